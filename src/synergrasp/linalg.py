@@ -1,0 +1,110 @@
+"""Rank decisions and subspace bases by singular value decomposition.
+
+Every rank decision in synergrasp goes through one rule: a singular value ``sigma_i`` counts
+when ``sigma_i > rtol * max(sigma_max, ref)`` and ``sigma_i > atol``. ``ref`` is the size the
+matrix would have without cancellation: for ``F = (I - G_K^R G) K J`` it is ``||K J||``, so a
+matrix that is zero up to round-off has rank 0 rather than the rank of its round-off. The default
+``rtol = 1e-9`` is far above round-off (about ``1e-15 * max(m, n)``) and far below any physical
+singular value of the paper's grasps (smallest about ``1e-3`` relative), so ranks are stable; a
+caller studying a near-singular grasp can pass its own tolerance anywhere a ``rtol`` argument is
+offered.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Default relative tolerance for rank decisions (see the module docstring).
+RANK_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class RankTol:
+    """Tolerance for rank decisions: ``sigma_i`` counts if ``> max(rtol * sigma_max, atol)``."""
+
+    rtol: float = RANK_RTOL
+    atol: float = 0.0
+
+    def threshold(self, sigma_max: float, ref: float = 0.0) -> float:
+        return max(self.rtol * max(sigma_max, ref), self.atol)
+
+
+def _tol(tol: RankTol | float | None) -> RankTol:
+    if tol is None:
+        return RankTol()
+    if isinstance(tol, RankTol):
+        return tol
+    return RankTol(rtol=float(tol))
+
+
+def _svd(A: np.ndarray):
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return (np.zeros((A.shape[0], 0)), np.zeros(0), np.zeros((0, A.shape[1])))
+    return np.linalg.svd(A, full_matrices=True)
+
+
+def _count(s: np.ndarray, tol: RankTol, ref: float = 0.0) -> int:
+    if s.size == 0 or s[0] == 0.0:
+        return 0
+    return int(np.sum(s > tol.threshold(float(s[0]), ref)))
+
+
+def numerical_rank(A, tol: RankTol | float | None = None, ref: float = 0.0) -> int:
+    """Rank of ``A`` (m, n): the number of singular values above the tolerance."""
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return 0
+    return _count(np.linalg.svd(A, compute_uv=False), _tol(tol), ref)
+
+
+def column_basis(A, tol: RankTol | float | None = None, ref: float = 0.0) -> np.ndarray:
+    """Orthonormal basis (m, r) of range(A) for ``A`` (m, n), r = rank(A)."""
+    A = np.asarray(A, dtype=float)
+    U, s, _ = _svd(A)
+    return U[:, : _count(s, _tol(tol), ref)].copy()
+
+
+def null_space(A, tol: RankTol | float | None = None, ref: float = 0.0) -> np.ndarray:
+    """Orthonormal basis (n, n - r) of null(A) for ``A`` (m, n), r = rank(A)."""
+    A = np.asarray(A, dtype=float)
+    n = A.shape[1]
+    if A.shape[0] == 0:
+        return np.eye(n)
+    _, s, Vt = _svd(A)
+    r = _count(s, _tol(tol), ref)
+    return Vt[r:].T.copy()
+
+
+def subspace_intersection_dim(A, B, tol: RankTol | float | None = None) -> int:
+    """dim(range(A) ∩ range(B)) = rank A + rank B - rank [A B]."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    if A.shape[1] == 0 or B.shape[1] == 0:
+        return 0
+    tol = _tol(tol)
+    return numerical_rank(A, tol) + numerical_rank(B, tol) - numerical_rank(np.hstack([A, B]), tol)
+
+
+def projector(A, tol: RankTol | float | None = None) -> np.ndarray:
+    """Orthogonal projector (m, m) onto range(A); two bases span one subspace iff projectors agree."""
+    Q = column_basis(A, tol)
+    return Q @ Q.T
+
+
+def pinv(A, tol: RankTol | float | None = None, ref: float = 0.0) -> np.ndarray:
+    """Moore–Penrose pseudoinverse with the same rank decision as :func:`numerical_rank`."""
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return np.zeros((A.shape[1], A.shape[0]))
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    r = _count(s, _tol(tol), ref)
+    return (Vt[:r].T / s[:r]) @ U[:, :r].T
+
+
+def skew(v) -> np.ndarray:
+    """Cross-product matrix [v]x (3, 3) with ``skew(v) @ u == np.cross(v, u)``."""
+    x, y, z = np.asarray(v, dtype=float)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
