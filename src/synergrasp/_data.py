@@ -10,7 +10,9 @@ from importlib import resources
 @cache
 def load_json(name: str) -> dict:
     """The parsed JSON data file ``synergrasp/data/<name>``."""
-    return json.loads(resources.files("synergrasp").joinpath("data").joinpath(name).read_text("utf-8"))
+    return json.loads(
+        resources.files("synergrasp").joinpath("data").joinpath(name).read_text("utf-8")
+    )
 
 
 def data_path(*parts: str):

@@ -32,9 +32,13 @@ def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.n
     try:
         a = np.array(x, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected an array of numbers, got {type(x).__name__} ({exc})") from None
+        raise InputError(
+            f"{name}: expected an array of numbers, got {type(x).__name__} ({exc})"
+        ) from None
     if shape is not None:
-        ok = a.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, a.shape, strict=False))
+        ok = a.ndim == len(shape) and all(
+            s is None or s == d for s, d in zip(shape, a.shape, strict=False)
+        )
         if not ok:
             raise InputError(
                 f"{name}: expected shape {_shape_str(shape)}, got {tuple(a.shape)}; "
@@ -43,7 +47,9 @@ def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.n
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
         where = "" if a.ndim == 0 else f" at index {tuple(int(i) for i in bad)}"
-        raise InputError(f"{name}: expected finite numbers, got {a[tuple(bad)]}{where}; remove NaN/inf")
+        raise InputError(
+            f"{name}: expected finite numbers, got {a[tuple(bad)]}{where}; remove NaN/inf"
+        )
     return a
 
 

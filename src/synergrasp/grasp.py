@@ -14,7 +14,13 @@ from functools import cached_property
 import numpy as np
 
 from .checks import check_array, check_nonnegative, check_positive, check_rotation, check_vector
-from .contacts import Contact, ContactType, check_contacts, contact_nearest_to_centre, contact_offsets
+from .contacts import (
+    Contact,
+    ContactType,
+    check_contacts,
+    contact_nearest_to_centre,
+    contact_offsets,
+)
 from .errors import InputError
 from .grasp_matrix import grasp_matrix
 from .hand import Hand
@@ -143,13 +149,17 @@ class Grasp:
             raise InputError("contacts: expected at least one contact, got none")
         for c in specs:
             if not isinstance(c, Contact | ContactSpec):
-                raise InputError(f"contacts: expected Contact or ContactSpec, got {type(c).__name__}")
+                raise InputError(
+                    f"contacts: expected Contact or ContactSpec, got {type(c).__name__}"
+                )
         set_("contacts", specs)
         n = self.hand.n
         syn = self.synergies
         if syn is None:
             syn = np.eye(n)
-        S_full = syn.S if isinstance(syn, SynergyBasis) else check_array(syn, "synergies", (None, None))
+        S_full = (
+            syn.S if isinstance(syn, SynergyBasis) else check_array(syn, "synergies", (None, None))
+        )
         if S_full.shape[0] != n:
             raise InputError(
                 f"synergies: expected a matrix with {n} rows (one per hand coordinate "
@@ -168,7 +178,9 @@ class Grasp:
         """The contacts at this posture and object centre."""
         out = []
         for s in self.contacts:
-            out.append(s if isinstance(s, Contact) else s.resolve(self.hand, self.posture, self.p_PE))
+            out.append(
+                s if isinstance(s, Contact) else s.resolve(self.hand, self.posture, self.p_PE)
+            )
         return check_contacts(self.hand, out)
 
     @property

@@ -119,7 +119,11 @@ class Finger:
 
     def check_link(self, link: int) -> int:
         """Return ``link`` after checking it is a link of this finger (1..m)."""
-        if isinstance(link, bool) or not isinstance(link, int | np.integer) or not 1 <= link <= self.n_joints:
+        if (
+            isinstance(link, bool)
+            or not isinstance(link, int | np.integer)
+            or not 1 <= link <= self.n_joints
+        ):
             raise InputError(
                 f"finger {self.name!r} link: expected an integer 1..{self.n_joints}, got {link!r}"
             )

@@ -98,7 +98,9 @@ def paradigmatic_hand(variant: str = "syngrasp20", thumb: str | None = None) -> 
                 Finger(name, np.vstack([dh[1], merged]), base @ _rot_x(dh[0, 0]), ("MM", "MP"))
             )
         else:
-            fingers.append(Finger(name, np.vstack([dh[0], dh[1], merged]), base, _JOINTS20[name][:3]))
+            fingers.append(
+                Finger(name, np.vstack([dh[0], dh[1], merged]), base, _JOINTS20[name][:3])
+            )
     joints = [j for f in fingers for j in f.joint_names]
     C = np.zeros((len(joints), len(SANTELLO_COORDINATES)))
     for i, j in enumerate(joints):

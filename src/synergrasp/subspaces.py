@@ -24,7 +24,14 @@ import numpy as np
 
 from .checks import check_array, check_vector
 from .errors import InputError
-from .linalg import RankTol, column_basis, null_space, numerical_rank, pinv, subspace_intersection_dim
+from .linalg import (
+    RankTol,
+    column_basis,
+    null_space,
+    numerical_rank,
+    pinv,
+    subspace_intersection_dim,
+)
 
 
 def weighted_pseudoinverse(G, K, tol: RankTol | float | None = None) -> np.ndarray:
@@ -133,7 +140,8 @@ class InternalForces:
             "lower": max(0, self.e + self.s - self.n),
             "upper": min(self.e, self.s),
             "holds": bool(
-                e_s_formula == self.e_s and max(0, self.e + self.s - self.n) <= self.e_s <= min(self.e, self.s)
+                e_s_formula == self.e_s
+                and max(0, self.e + self.s - self.n) <= self.e_s <= min(self.e, self.s)
             ),
         }
 
@@ -220,7 +228,9 @@ class EfficientBasis:
     AB1_pinv: np.ndarray
 
 
-def efficient_internal_forces(G, J, K, S, A=None, tol: RankTol | float | None = None) -> EfficientBasis:
+def efficient_internal_forces(
+    G, J, K, S, A=None, tol: RankTol | float | None = None
+) -> EfficientBasis:
     """Active internal forces by the efficient algorithm (19)-(22).
 
     Parameters as :func:`internal_forces`; ``A`` (c, h) a basis of null(G) if already known.
@@ -264,7 +274,9 @@ class SynergyResponse:
     delta_eta: np.ndarray
 
 
-def synergy_response(model: InternalForces, y, C_q, basis: EfficientBasis | None = None) -> SynergyResponse:
+def synergy_response(
+    model: InternalForces, y, C_q, basis: EfficientBasis | None = None
+) -> SynergyResponse:
     """Synergy command and motions that yield the internal force ``E_s y`` (23)-(28).
 
     Parameters

@@ -109,6 +109,10 @@ def select_synergies(S_full, first: int | None = None, subset: Sequence[int] | N
         return S_full[:, [int(i) - 1 for i in idx]]
     if first is None:
         return S_full.copy()
-    if isinstance(first, bool) or not isinstance(first, int | np.integer) or not 1 <= first <= n_syn:
+    if (
+        isinstance(first, bool)
+        or not isinstance(first, int | np.integer)
+        or not 1 <= first <= n_syn
+    ):
         raise InputError(f"synergies: expected a number of synergies 1..{n_syn}, got {first!r}")
     return S_full[:, : int(first)]

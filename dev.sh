@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Set-up and the two jobs of the README, on a fresh machine:
+#   bash dev.sh main   - install into .venv, then run the main job (the paper's case studies)
+#   bash dev.sh test   - install into .venv, then run the test suite
+set -euo pipefail
+cd "$(dirname "$0")"
+PY=${PYTHON:-python3}
+
+setup() {
+  if [ ! -x .venv/bin/python ]; then
+    "$PY" -m venv .venv
+  fi
+  .venv/bin/python -m pip install --quiet --upgrade pip
+  .venv/bin/python -m pip install --quiet -e ".[all]"
+}
+
+case "${1:-}" in
+  main)
+    setup
+    shift
+    if .venv/bin/synergrasp reproduce --help >/dev/null 2>&1; then
+      exec .venv/bin/synergrasp reproduce --out "${OUT:-report}" "$@"
+    else
+      exec .venv/bin/synergrasp analyze src/synergrasp/data/grasps/precision_sphere.toml "$@"
+    fi
+    ;;
+  test)
+    setup
+    shift
+    exec .venv/bin/python -m pytest -q "$@"
+    ;;
+  *)
+    echo "usage: bash dev.sh main|test [extra arguments]" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,1 @@
+"""Sub-commands of the ``synergrasp`` command line, one module each."""

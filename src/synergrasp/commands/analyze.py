@@ -1,0 +1,78 @@
+"""``synergrasp analyze``: sizes, ranks and internal-force subspaces of a grasp."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..linalg import RankTol
+from ._common import add_grasp_argument, add_synergy_arguments, grasp_and_synergies, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "analyze",
+        help="sizes, ranks and internal-force subspaces of a grasp",
+        description="Build G, J, K and the internal-force subspaces (paper (11)-(31)) of a grasp.",
+    )
+    add_grasp_argument(p)
+    add_synergy_arguments(p)
+    p.add_argument("--rtol", type=float, default=RankTol().rtol, help="relative rank tolerance")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def analysis_dict(grasp, model) -> dict:
+    """What ``analyze --json`` prints: sizes, ranks, bounds and the matrices."""
+    out = {"name": grasp.name, **model.ranks()}
+    out["rank_bounds"] = model.rank_bounds()
+    out["contacts"] = [
+        {"finger": c.finger, "link": c.link, "type": c.type.value, "p_PC": c.p_PC, "R_PC": c.R_PC}
+        for c in grasp.resolved_contacts
+    ]
+    out["p_PE"] = grasp.p_PE
+    out.update(G=model.G, J=model.J, K=model.K, S=model.S, E_s=model.E_s, P_s=model.P_s, A=model.A)
+    return out
+
+
+_TEXT = """\
+grasp {name}: {k} contacts ({types}), {n} hand coordinates, {s} synergies
+  c     = {c:3d}  contact force components
+  rank G= {rank_G:3d}  {rank_G_note}
+  h     = {h:3d}  internal forces: dim null(G)
+  e     = {e:3d}  active internal forces of the fully actuated hand (rank F)
+  p     = {p:3d}  passive internal forces of the fully actuated hand
+  e_s   = {e_s:3d}  active internal forces the synergies control (rank F S)
+  p_s   = {p_s:3d}  passive (preload) internal forces with synergies
+  bounds (29)-(31): e_s = s - dim(null F ∩ range S) = {e_s_formula}; {lower} <= e_s <= {upper}: {holds}
+  singular values of G: {sv}"""
+
+
+def run(args) -> int:
+    grasp, sel = grasp_and_synergies(args)
+    model = grasp.internal_forces(**sel, tol=RankTol(args.rtol))
+    if args.json:
+        print_json(analysis_dict(grasp, model))
+        return 0
+    r = model.ranks()
+    b = model.rank_bounds()
+    types = sorted({c.type.value for c in grasp.resolved_contacts})
+    note = (
+        "full: the contacts can resist any wrench"
+        if r["rank_G"] == 6
+        else "deficient: some wrenches cannot be resisted"
+    )
+    print(
+        _TEXT.format(
+            name=grasp.name,
+            k=len(grasp.resolved_contacts),
+            types=", ".join(types),
+            rank_G_note=note,
+            sv=np.array2string(np.linalg.svd(model.G, compute_uv=False), precision=4),
+            **r,
+            e_s_formula=b["e_s_formula"],
+            lower=b["lower"],
+            upper=b["upper"],
+            holds="holds" if b["holds"] else "VIOLATED",
+        )  # fmt: skip
+    )
+    return 0
