@@ -361,17 +361,26 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
                     None if c.point is None else np.array(c.point),
                     R,
                     None if c.normal is None else np.array(c.normal),
-                )  # fmt: skip
+                )
             )
         st, fo = gf.stiffness, gf.forces
         grasp = Grasp(
-            hand=hand, posture=x, p_PE=np.array(gf.object.centre), contacts=tuple(specs),
-            synergies=synergies, k_stru=st.k_stru, k_ss=st.k_ss,
+            hand=hand,
+            posture=x,
+            p_PE=np.array(gf.object.centre),
+            contacts=tuple(specs),
+            synergies=synergies,
+            k_stru=st.k_stru,
+            k_ss=st.k_ss,
             C_s=None if st.C_s is None else np.array(st.C_s),
             C_q=None if st.C_q is None else np.array(st.C_q),
-            mu=fo.mu, mu_t=fo.mu_t, f_min=fo.f_min, f_max=fo.f_max, w_E=np.array(fo.w_E),
+            mu=fo.mu,
+            mu_t=fo.mu_t,
+            f_min=fo.f_min,
+            f_max=fo.f_max,
+            w_E=np.array(fo.w_E),
             name=gf.name,
-        )  # fmt: skip
+        )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
         return grasp
     except GraspFileError:

@@ -73,6 +73,6 @@ def run(args) -> int:
             lower=b["lower"],
             upper=b["upper"],
             holds="holds" if b["holds"] else "VIOLATED",
-        )  # fmt: skip
+        )
     )
     return 0
