@@ -451,7 +451,9 @@ def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60):
     q = np.ascontiguousarray(q, dtype=np.int64)
     B, m, nx = G.shape
     if h.shape != (B, m) or c.shape != (nx,) or int(l) + int(q.sum()) != m:
-        raise ValueError(f"solve_cone_batch: inconsistent shapes G {G.shape}, h {h.shape}, c {c.shape}")
+        raise ValueError(
+            f"solve_cone_batch: inconsistent shapes G {G.shape}, h {h.shape}, c {c.shape}"
+        )
     x = np.zeros((B, nx))
     s = np.zeros((B, m))
     z = np.zeros((B, m))

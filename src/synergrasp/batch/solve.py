@@ -1,0 +1,264 @@
+"""Force closure and force optimisation for a batch of internal-force bases.
+
+:func:`batched_force_closure` and :func:`batched_gfo` take a list of ``E_s`` (one per instance,
+all with the same contacts and cones) and return what :func:`synergrasp.closure.force_closure_arrays`
+and :func:`synergrasp.optimize.optimize_forces_arrays` return instance by instance — the same
+statuses (their status rules are applied unchanged), margins and optima — but solved with the
+compiled interior-point method of :mod:`.ipm`, grouped by ``e_s``. An instance counts as solved
+by the batch only when certificates computed from its iterate decide it:
+
+- margin program: ``t_lo``, the margin of the returned force itself (min over contacts of the
+  distance inside its cone, divided by ``sum f_n``; a feasible point, so a lower bound on
+  ``t*``), and ``t_up``, the dual objective plus the dual residual times a bound on ``||x||``
+  (an upper bound). Force-closure is certified when ``t_lo > MARGIN_TOL + DECISION_BAND``, not
+  force-closure when ``t_up < MARGIN_TOL - DECISION_BAND``;
+- GFO: the returned force meets every cone, ``f_n >= f_min`` and ``f_max`` to ``FEAS_TOL``
+  (N, relative to ``max(1, max|f|)``), and the relative duality gap is below ``GAP_TOL``.
+  With ``w_E = 0`` and ``f_min > 0`` a certified ``t_up < -DECISION_BAND`` proves the GFO
+  infeasible (a feasible force would have margin >= 0), so those instances are not solved.
+
+Every other instance (not converged, or undecided by its certificates) is solved by the Clarabel
+path, the ``*_arrays`` functions themselves; ``solver`` says which path decided each instance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..closure import MARGIN_TOL, ClosureStatus, force_closure_arrays, structural_reason
+from ..cones import ContactCones, contact_cones
+from ..conic import SolverCache
+from ..optimize import Cost, GFOStatus, cost_weight, optimize_forces_arrays
+from .ipm import CONVERGED, INACCURATE, solve_cone_batch
+from .programs import gfo_stack, margin_stack
+
+#: Margins within this distance of MARGIN_TOL are left to the Clarabel path.
+DECISION_BAND = 1e-9
+#: Largest cone / bound violation (N, relative to max(1, max|f|)) of a certified GFO force.
+FEAS_TOL = 1e-7
+#: Largest relative duality gap of a certified GFO optimum.
+GAP_TOL = 1e-8
+
+#: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
+NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
+
+
+@dataclass(frozen=True, eq=False)
+class BatchClosure:
+    """Force closure of ``B`` instances.
+
+    ``status`` (B,) of ClosureStatus values (str); ``margin`` (B,) ``t*`` (fraction of the
+    total normal force; NaN where no program was solved); ``t_lo``, ``t_up`` (B,) the batch
+    certificates (NaN where not from the batch); ``solver`` (B,) str; ``iterations`` (B,).
+    """
+
+    status: np.ndarray
+    margin: np.ndarray
+    t_lo: np.ndarray
+    t_up: np.ndarray
+    solver: np.ndarray
+    iterations: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class BatchGFO:
+    """Force optimisation of ``B`` instances.
+
+    ``status`` (B,) of GFOStatus values (str); ``value`` (B,) ``Psi`` at the optimum (N or N·m;
+    NaN without a solution); ``f`` (B, c) optimal contact forces (N, contact frames; NaN rows
+    without a solution); ``solver`` (B,) str; ``iterations`` (B,).
+    """
+
+    status: np.ndarray
+    value: np.ndarray
+    f: np.ndarray
+    solver: np.ndarray
+    iterations: np.ndarray
+
+
+def _groups(e_s: np.ndarray, keys=None):
+    keys = e_s if keys is None else keys
+    for key in np.unique(keys, axis=0) if keys.ndim > 1 else np.unique(keys):
+        idx = np.nonzero(np.all(keys == key, axis=-1) if keys.ndim > 1 else keys == key)[0]
+        yield key, idx
+
+
+def batched_force_closure(
+    E_list: Sequence[np.ndarray],
+    types: Sequence,
+    mu: float,
+    mu_t: float,
+    rank_G: int,
+    cache: SolverCache | None = None,
+) -> BatchClosure:
+    """Force closure (Definition 1) of every ``E_s`` in ``E_list`` (each (c, e_s)).
+
+    Same contact ``types``, ``mu``, ``mu_t`` and ``rank_G`` for all; see the module docstring.
+    """
+    cones = contact_cones(types, mu, mu_t)
+    B = len(E_list)
+    e_s = np.array([E.shape[1] for E in E_list], dtype=int)
+    status = np.full(B, ClosureStatus.NOT_FORCE_CLOSURE.value, dtype=object)
+    margin = np.full(B, np.nan)
+    t_lo = np.full(B, np.nan)
+    t_up = np.full(B, np.nan)
+    solver = np.full(B, NONE, dtype=object)
+    iters = np.zeros(B, dtype=np.int32)
+    todo = []
+    for e, idx in _groups(e_s):
+        if structural_reason(rank_G, int(e)) is not None:
+            continue
+        E = np.stack([E_list[i] for i in idx])
+        prog, y_p, N, a_norm = margin_stack(cones, E)
+        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        iters[idx] = it
+        y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
+        f = np.einsum("bce,be->bc", E, y)
+        lo = _margin_of(cones, f)
+        rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
+        x_bound = 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1])
+        up = np.einsum("bm,bm->b", prog.h, z) + np.linalg.norm(rx, axis=1) * 2.0 * x_bound
+        ok = (st == CONVERGED) | (st == INACCURATE)
+        ok &= a_norm > 1e-6
+        fc = ok & (lo > MARGIN_TOL + DECISION_BAND)
+        nfc = ok & (up < MARGIN_TOL - DECISION_BAND)
+        for j, i in enumerate(idx):
+            if fc[j] or nfc[j]:
+                status[i] = (ClosureStatus.FORCE_CLOSURE if fc[j] else
+                             ClosureStatus.NOT_FORCE_CLOSURE).value  # fmt: skip
+                margin[i] = x[j, -1]
+                t_lo[i], t_up[i] = lo[j], up[j]
+                solver[i] = BATCHED
+            else:
+                todo.append(i)
+    for i in todo:
+        r = force_closure_arrays(E_list[i], types, mu, mu_t, rank_G, cache)
+        status[i] = r.status.value
+        margin[i] = np.nan if r.margin is None else r.margin
+        solver[i] = CLARABEL
+        iters[i] = r.iterations
+    return BatchClosure(status, margin, t_lo, t_up, solver, iters)
+
+
+def _residuals(cones: ContactCones, f: np.ndarray) -> np.ndarray:
+    """:meth:`ContactCones.cone_residuals` (B, k) of forces ``f`` (B, c), vectorised."""
+    u = cones.scale * f[:, cones.perm]
+    sq = u * u
+    first = cones.offsets[:-1]
+    sq[:, first] = 0.0
+    return np.sqrt(np.add.reduceat(sq, first, axis=1)) - u[:, first]
+
+
+def _force_norms(cones: ContactCones, f: np.ndarray) -> np.ndarray:
+    """:meth:`ContactCones.force_norms` (B, k) of forces ``f`` (B, c), vectorised."""
+    out = np.zeros((f.shape[0], cones.k))
+    np.add.at(out.T, cones.force_owner, (f[:, cones.force_rows] ** 2).T)
+    return np.sqrt(out)
+
+
+def _margin_of(cones: ContactCones, f: np.ndarray) -> np.ndarray:
+    """``min_i (-cone residual_i) / sum f_n`` (B,) of forces ``f`` (B, c)."""
+    total = f[:, cones.normal].sum(axis=1)
+    return np.min(-_residuals(cones, f), axis=1) / np.where(total > 0.0, total, np.nan)
+
+
+def batched_gfo(
+    E_list: Sequence[np.ndarray],
+    types: Sequence,
+    mu: float,
+    mu_t: float,
+    rank_G: int,
+    cost: Cost | str = Cost.F2,
+    f0=None,
+    f_min: float = 0.1,
+    f_max: float = math.inf,
+    J=None,
+    S_list: Sequence[np.ndarray] | None = None,
+    closure: BatchClosure | None = None,
+    cache: SolverCache | None = None,
+) -> BatchGFO:
+    """Grasping force optimisation (34) of every ``E_s`` in ``E_list``.
+
+    Parameters as :func:`synergrasp.optimize.optimize_forces_arrays`, with ``f0`` (c,) or
+    (B, c) N (zero if omitted), ``S_list`` one synergy matrix (n, s) per instance (for eta2)
+    and ``closure`` the :class:`BatchClosure` of the same instances (its certificates let
+    infeasible instances skip the solve when ``f0 = 0`` and ``f_min > 0``).
+    """
+    cost = Cost.parse(cost)
+    cones = contact_cones(types, mu, mu_t)
+    B, c = len(E_list), cones.c
+    f0 = np.zeros((B, c)) if f0 is None else np.broadcast_to(np.asarray(f0, float), (B, c))
+    e_s = np.array([E.shape[1] for E in E_list], dtype=int)
+    status = np.full(B, GFOStatus.NOT_FORCE_CLOSURE.value, dtype=object)
+    value = np.full(B, np.nan)
+    fout = np.full((B, c), np.nan)
+    solver = np.full(B, NONE, dtype=object)
+    iters = np.zeros(B, dtype=np.int32)
+    todo: list[int] = []
+    W: list = [None] * B
+    W_unit: list = [None] * B
+    if cost is not Cost.FINF:
+        shared = cost is not Cost.ETA2 or S_list is None
+        for i in range(B):
+            if i == 0 or not shared:
+                Wi = cost_weight(cost, c, J, None if S_list is None else S_list[i])
+                Wu = Wi / (np.linalg.norm(Wi, 2) or 1.0)
+            W[i], W_unit[i] = Wi, Wu
+    r_rows = np.array([0 if W[i] is None else W[i].shape[0] for i in range(B)])
+    keys = np.stack([e_s, r_rows], axis=1)
+    for (e, _), idx in _groups(e_s, keys):
+        if structural_reason(rank_G, int(e)) is not None:
+            continue
+        skip = np.zeros(idx.size, dtype=bool)
+        if closure is not None and f_min > 0.0:
+            zero_f0 = ~np.any(f0[idx] != 0.0, axis=1)
+            skip = zero_f0 & (closure.t_up[idx] < -DECISION_BAND)
+        idx_s = idx[~skip]
+        if idx_s.size == 0:
+            continue
+        E = np.stack([E_list[i] for i in idx_s])
+        F0 = np.ascontiguousarray(f0[idx_s])
+        if cost is Cost.FINF:
+            WE = Wf0 = None
+        else:
+            WE = np.stack([W_unit[i] @ Eb for i, Eb in zip(idx_s, E, strict=True)])
+            Wf0 = np.stack([W_unit[i] @ fb for i, fb in zip(idx_s, F0, strict=True)])
+        prog = gfo_stack(cones, E, F0, f_min, f_max, WE, Wf0)
+        x, s, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        iters[idx_s] = it
+        f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
+        scale = np.maximum(1.0, np.max(np.abs(f), axis=1))
+        viol = np.maximum(
+            np.max(_residuals(cones, f), axis=1), f_min - np.min(f[:, cones.normal], axis=1)
+        )
+        if math.isfinite(f_max):
+            viol = np.maximum(viol, np.max(_force_norms(cones, f), axis=1) - f_max)
+        pcost = x[:, e]
+        dcost = -np.einsum("bm,bm->b", prog.h, z)
+        gap_ok = np.abs(pcost - dcost) <= GAP_TOL * np.maximum(1.0, np.abs(pcost))
+        ok = ((st == CONVERGED) | (st == INACCURATE)) & (viol <= FEAS_TOL * scale) & gap_ok
+        for j, i in enumerate(idx_s):
+            if not ok[j]:
+                todo.append(int(i))
+                continue
+            fb = f[j]
+            status[i] = GFOStatus.OPTIMAL.value
+            value[i] = np.max(np.abs(fb)) if cost is Cost.FINF else np.linalg.norm(W[i] @ fb)
+            fout[i] = fb
+            solver[i] = BATCHED
+        solver[idx[skip]] = BATCHED
+    for i in todo:
+        S = None if S_list is None else S_list[i]
+        r = optimize_forces_arrays(E_list[i], types, mu, mu_t, rank_G, cost, f0[i], f_min,
+                                   f_max, J, S, cache)  # fmt: skip
+        status[i] = r.status.value
+        if r.status.has_solution:
+            value[i] = r.value
+            fout[i] = r.f
+        solver[i] = CLARABEL
+        iters[i] = r.iterations
+    return BatchGFO(status, value, fout, solver, iters)
