@@ -10,6 +10,9 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from .closure import MARGIN_TOL, ClosureResult, ClosureStatus, force_closure, force_closure_arrays
+from .cones import ContactCones, contact_cones
+from .conic import SolverCache
 from .contacts import Contact, ContactType, contact_frame, contact_nearest_to_centre
 from .errors import GraspFileError, InputError, ModelError, SynergraspError
 from .grasp import ContactSpec, Grasp
@@ -18,6 +21,7 @@ from .hand import Hand
 from .hand_jacobian import hand_jacobian
 from .kinematics import DHConvention, Finger, forward_kinematics, point_jacobian
 from .linalg import RankTol
+from .optimize import Cost, ForceOptimum, GFOStatus, optimize_forces, optimize_forces_arrays
 from .paradigmatic import paradigmatic_hand
 from .stiffness import contact_stiffness, joint_compliance, structural_compliance
 from .subspaces import (
@@ -32,11 +36,49 @@ from .subspaces import (
 from .synergies import SynergyBasis, santello_synergies, select_synergies
 
 __all__ = [
-    "Contact", "ContactSpec", "ContactType", "DHConvention", "EfficientBasis", "Finger", "Grasp",
-    "GraspFileError", "Hand", "InputError", "InternalForces", "ModelError", "RankTol",
-    "SynergraspError", "SynergyBasis", "SynergyResponse", "contact_frame",
-    "contact_nearest_to_centre", "contact_stiffness", "efficient_internal_forces",
-    "forward_kinematics", "grasp_matrix", "hand_jacobian", "internal_forces", "joint_compliance",
-    "paradigmatic_hand", "point_jacobian", "santello_synergies", "select_synergies",
-    "structural_compliance", "synergy_response", "weighted_pseudoinverse",
+    "MARGIN_TOL",
+    "ClosureResult",
+    "ClosureStatus",
+    "Contact",
+    "ContactCones",
+    "ContactSpec",
+    "ContactType",
+    "Cost",
+    "DHConvention",
+    "EfficientBasis",
+    "Finger",
+    "ForceOptimum",
+    "GFOStatus",
+    "Grasp",
+    "GraspFileError",
+    "Hand",
+    "InputError",
+    "InternalForces",
+    "ModelError",
+    "RankTol",
+    "SolverCache",
+    "SynergraspError",
+    "SynergyBasis",
+    "SynergyResponse",
+    "contact_cones",
+    "contact_frame",
+    "contact_nearest_to_centre",
+    "contact_stiffness",
+    "efficient_internal_forces",
+    "force_closure",
+    "force_closure_arrays",
+    "forward_kinematics",
+    "grasp_matrix",
+    "hand_jacobian",
+    "internal_forces",
+    "joint_compliance",
+    "optimize_forces",
+    "optimize_forces_arrays",
+    "paradigmatic_hand",
+    "point_jacobian",
+    "santello_synergies",
+    "select_synergies",
+    "structural_compliance",
+    "synergy_response",
+    "weighted_pseudoinverse",
 ]  # fmt: skip

@@ -1,0 +1,225 @@
+"""Force closure of a synergy-actuated grasp (paper Definition 1), by a margin program.
+
+A grasp is force-closure iff rank(G) = 6 and some internal force ``f = E_s y`` the synergies
+control lies strictly inside every contact's friction cone. The margin program decides it::
+
+    maximise t  over (y, t)
+    s.t.  per contact, the cone of :mod:`synergrasp.cones` with f_n replaced by (f_n - t):
+            hard finger   ||f_t|| <= mu (f_n - t)
+            soft finger   sqrt((f_t1² + f_t2²)/mu² + m_n²/mu_t²) <= f_n - t
+            frictionless  f_n >= t
+          f = E_s y   (the external wrench plays no part),   sum_i f_n,i = 1.
+
+The margin ``t*`` is a fraction of the total normal force, ``t* <= 1/k``; the grasp is
+force-closure iff rank G = 6, e_s >= 1 and ``t* > MARGIN_TOL``. With rank G < 6 or e_s = 0 the
+answer is NOT_FORCE_CLOSURE with that reason and no solver call. If no internal force has a
+nonzero total normal force the normalisation is infeasible: NOT_FORCE_CLOSURE as well.
+
+:func:`force_closure_arrays` is the array-level entry point (``E_s``, contact types, ``mu``,
+``mu_t``, ``rank_G``); :func:`force_closure` takes a :class:`~synergrasp.grasp.Grasp` and a
+synergy selection.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import check_array
+from .cones import ZERO, ContactCones, contact_cones
+from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
+
+#: Least margin (fraction of the total normal force) that counts as "strictly inside".
+MARGIN_TOL = 1e-7
+
+
+class ClosureStatus(enum.Enum):
+    """Outcome of the force-closure test; ``value`` is the name in JSON output."""
+
+    FORCE_CLOSURE = "force_closure"
+    NOT_FORCE_CLOSURE = "not_force_closure"
+    SOLVER_FAILURE = "solver_failure"
+
+
+@dataclass(frozen=True, eq=False)
+class ClosureResult:
+    """Result of the margin program.
+
+    Attributes
+    ----------
+    status : ClosureStatus
+    reason : str
+        Why (one sentence).
+    margin : float or None
+        ``t*``, a fraction of the total normal force (``<= 1/k``); None without a solve.
+    y : ndarray, shape (e_s,), or None
+        Witness coordinates in ``E_s``.
+    f : ndarray, shape (c,), or None
+        Witness internal force ``E_s y`` (contact frames), normalised to ``sum f_n = 1``
+        (dimensionless: only its direction matters).
+    cone_residuals : ndarray, shape (k,), or None
+        :meth:`ContactCones.cone_residuals` of ``f`` (``< 0``: strictly inside).
+    dual_cone : ndarray, shape (c,), or None
+        Certificate data: the dual variables of the cone rows (in cone-vector coordinates
+        ``u = T f``, one block per contact, each in its dual cone). With ``t* <= 0`` they are the
+        weights of a wrench-free combination of cone elements that no internal force can beat.
+    dual_normalisation : float or None
+        Dual of ``sum f_n = 1``; equals ``t*`` at an optimum (strong duality).
+    rank_G, e_s : int
+    solver_status : str
+        Clarabel's status name (``"not called"`` without a solve).
+    iterations : int
+    """
+
+    status: ClosureStatus
+    reason: str
+    margin: float | None
+    y: np.ndarray | None
+    f: np.ndarray | None
+    cone_residuals: np.ndarray | None
+    dual_cone: np.ndarray | None
+    dual_normalisation: float | None
+    rank_G: int
+    e_s: int
+    solver_status: str = "not called"
+    iterations: int = 0
+
+    @property
+    def is_force_closure(self) -> bool:
+        return self.status is ClosureStatus.FORCE_CLOSURE
+
+
+def structural_reason(rank_G: int, e_s: int) -> str | None:
+    """Why a grasp cannot be force-closure without solving anything (None if it may be)."""
+    if rank_G < 6:
+        return f"rank G = {rank_G} < 6: some object wrenches cannot be resisted by the contacts"
+    if e_s < 1:
+        return "e_s = 0: the synergies control no internal force"
+    return None
+
+
+def _margin_pattern(cones: ContactCones, e: int) -> ConicPattern:
+    c = cones.c
+    A_mask = np.zeros((1 + c, e + 1), dtype=bool)
+    A_mask[0, :e] = True
+    A_mask[1:, :e] = True
+    A_mask[1 + cones.offsets[:-1], e] = True
+    return ConicPattern(A_mask, [(ZERO, 1), *cones.cone_blocks()])
+
+
+def margin_program(cones: ContactCones, E_s: np.ndarray):
+    """Data ``(q, A, b)`` of the margin program in Clarabel's form, ``x = (y, t)``.
+
+    Rows: 0 the normalisation ``sum f_n = 1`` (zero cone); ``1 + offsets[i] ...`` contact ``i``'s
+    cone vector with ``t`` taken off its normal entry.
+    """
+    c, e = E_s.shape
+    A = np.zeros((1 + c, e + 1))
+    A[0, :e] = E_s[cones.normal].sum(axis=0)
+    A[1:, :e] = -(cones.scale[:, None] * E_s[cones.perm])
+    A[1 + cones.offsets[:-1], e] = 1.0
+    b = np.zeros(1 + c)
+    b[0] = 1.0
+    q = np.zeros(e + 1)
+    q[e] = -1.0
+    return q, A, b
+
+
+def force_closure_arrays(
+    E_s,
+    types: Sequence,
+    mu: float,
+    mu_t: float,
+    rank_G: int,
+    cache: SolverCache | None = None,
+) -> ClosureResult:
+    """Force closure (Definition 1) from arrays.
+
+    Parameters
+    ----------
+    E_s : array_like, shape (c, e_s)
+        Basis of the active internal forces (N per unit coordinate), contact frames.
+    types : sequence of ContactType or str, length k
+        Contact types, in the order of ``f``'s components.
+    mu : float
+        Friction coefficient (> 0).
+    mu_t : float
+        Torsional friction coefficient of soft fingers (m, > 0).
+    rank_G : int
+        Rank of the grasp matrix.
+    cache : SolverCache, optional
+        Reusable Clarabel solvers (the module default if omitted).
+
+    Returns
+    -------
+    ClosureResult
+        A status, never an exception, for grasps that are not force-closure.
+    """
+    cones = contact_cones(types, mu, mu_t)
+    E_s = check_array(E_s, "E_s", (cones.c, None))
+    return _closure(cones, E_s, int(rank_G), cache)
+
+
+def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> ClosureResult:
+    e = E_s.shape[1]
+    why = structural_reason(rank_G, e)
+    if why is not None:
+        return ClosureResult(
+            ClosureStatus.NOT_FORCE_CLOSURE, why, None, None, None, None, None, None, rank_G, e
+        )
+    cache = DEFAULT_CACHE if cache is None else cache
+    solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
+    q, A, b = margin_program(cones, E_s)
+    sol = solver.solve(q, A, b)
+    common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations)
+    if sol.infeasible:
+        return ClosureResult(
+            ClosureStatus.NOT_FORCE_CLOSURE,
+            "no controllable internal force has a nonzero total normal force",
+            None, None, None, None, None, None, **common,
+        )  # fmt: skip
+    if not sol.solved:
+        return ClosureResult(
+            ClosureStatus.SOLVER_FAILURE,
+            f"the margin program did not solve: Clarabel status {sol.status}",
+            None, None, None, None, None, None, **common,
+        )  # fmt: skip
+    y = sol.x[:e]
+    t = float(sol.x[e])
+    f = E_s @ y
+    if t > MARGIN_TOL:
+        status = ClosureStatus.FORCE_CLOSURE
+        reason = f"an internal force lies inside every cone with margin {t:.3g} of sum f_n"
+    else:
+        status = ClosureStatus.NOT_FORCE_CLOSURE
+        reason = (
+            f"margin {t:.3g} <= {MARGIN_TOL:g}: no controllable internal force lies strictly "
+            "inside every friction cone"
+        )
+    return ClosureResult(
+        status, reason, t, y, f, cones.cone_residuals(f), sol.z[1:].copy(), float(sol.z[0]),
+        **common,
+    )  # fmt: skip
+
+
+def force_closure(
+    grasp,
+    first: int | None = None,
+    subset: Sequence[int] | None = None,
+    S=None,
+    cache: SolverCache | None = None,
+) -> ClosureResult:
+    """Force closure (Definition 1) of ``grasp`` with the first ``first`` synergies, a 1-based
+    ``subset`` or a synergy matrix ``S`` (n, s) (all synergies if none is given)."""
+    model = grasp.internal_forces(first=first, subset=subset, S=S)
+    return force_closure_arrays(model.E_s, grasp.contact_types, grasp.mu, grasp.mu_t,
+                                model.rank_G, cache)  # fmt: skip
+
+
+__all__ = [
+    "MARGIN_TOL", "ClosureResult", "ClosureStatus", "force_closure",
+    "force_closure_arrays", "margin_program", "structural_reason",
+]  # fmt: skip
