@@ -228,7 +228,7 @@ def batched_gfo(
             WE = np.stack([W_unit[i] @ Eb for i, Eb in zip(idx_s, E, strict=True)])
             Wf0 = np.stack([W_unit[i] @ fb for i, fb in zip(idx_s, F0, strict=True)])
         prog = gfo_stack(cones, E, F0, f_min, f_max, WE, Wf0)
-        x, s, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx_s] = it
         f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
         scale = np.maximum(1.0, np.max(np.abs(f), axis=1))
