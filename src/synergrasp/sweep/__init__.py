@@ -1,0 +1,15 @@
+"""Sweeps: many grasp problems from one grasp file and a product of axes (issue: sweeps at scale).
+
+- :mod:`.spec`: the sweep file (TOML, pydantic) and :func:`load_sweep`;
+- :mod:`.chunk`: one chunk of problems solved by the batched path (:mod:`synergrasp.batch`);
+- :mod:`.run`: the runner (in-process or Dask), atomic Parquet chunk files, resume.
+"""
+
+from .chunk import COLUMNS, run_chunk
+from .run import read_results, run_sweep, summary_table
+from .spec import MIN_CHUNK, Sweep, SweepFile, load_sweep, parse_sweep_file
+
+__all__ = [
+    "COLUMNS", "MIN_CHUNK", "Sweep", "SweepFile", "load_sweep", "parse_sweep_file",
+    "read_results", "run_chunk", "run_sweep", "summary_table",
+]  # fmt: skip

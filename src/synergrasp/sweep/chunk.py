@@ -1,0 +1,172 @@
+"""One chunk of a sweep: decode its problems, build the bases in batches, solve, tabulate.
+
+A problem is one point of the product of the sweep's axes (:attr:`Sweep.axes`, subsets fastest).
+Problems sharing the object offset and stiffness share ``G``, ``J``, ``K`` and ``F``; their
+subsets' bases come from :func:`~synergrasp.batch.bases.subset_bases`, force closure (once per
+subset and ``mu``) and the force optimisation (per ``f_min``, ``f_max`` and cost) from
+:mod:`synergrasp.batch.solve`. A chunk's result depends only on the sweep and the chunk number,
+so a chunk computed twice, anywhere, gives the same table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pyarrow as pa
+
+from ..batch.bases import shared_model, subset_bases
+from ..batch.solve import batched_force_closure, batched_gfo
+from ..optimize import Cost
+from .spec import Sweep
+
+#: Columns of a sweep's result table, with their meaning (units) for the docs.
+COLUMNS = {
+    "problem": "problem number in the sweep (0-based)",
+    "chunk": "chunk number",
+    "subset": "engaged synergies, 1-based, comma-separated",
+    "s": "number of engaged synergies",
+    "offset_x": "object-centre offset x (m, palm frame)",
+    "offset_y": "object-centre offset y (m)",
+    "offset_z": "object-centre offset z (m)",
+    "k_stru": "contact stiffness (N/m)",
+    "k_ss": "joint stiffness (N·m/rad)",
+    "mu": "friction coefficient",
+    "f_min": "least normal force (N)",
+    "f_max": "largest contact force (N; inf: none)",
+    "cost": "GFO cost: f2, finf, tau2, eta2",
+    "rank_G": "rank of G",
+    "e_s": "dimension of the active internal forces",
+    "closure": "force_closure | not_force_closure | solver_failure",
+    "margin": "margin t* of the closure program (fraction of sum f_n; null without a solve)",
+    "closure_solver": "none | batched | clarabel",
+    "gfo": "optimal | inaccurate | infeasible | not_force_closure | solver_failure",
+    "value": "optimal cost (N, or N·m for tau2/eta2; null without a solution)",
+    "gfo_solver": "none | batched | clarabel",
+    "f": "optimal contact forces (c values, N, contact frames; null without a solution)",
+}
+
+
+def decode(sweep: Sweep, problems: np.ndarray) -> dict[str, np.ndarray]:
+    """Axis indices (one array per axis) of problem numbers ``problems`` (mixed radix)."""
+    out, rest = {}, np.asarray(problems, dtype=np.int64)
+    for name, values in reversed(sweep.axes):
+        out[name] = rest % len(values)
+        rest = rest // len(values)
+    return out
+
+
+_MODEL_CACHE: dict = {}
+
+
+def _model(sweep: Sweep, i_off: int, i_stru: int, i_ss: int):
+    key = (sweep.digest, i_off, i_stru, i_ss)
+    if key not in _MODEL_CACHE:
+        g = sweep.grasp
+        grasp = dataclasses.replace(
+            g, p_PE=g.p_PE + np.array(sweep.offsets[i_off]), k_stru=sweep.k_stru[i_stru],
+            k_ss=sweep.k_ss[i_ss],
+        )  # fmt: skip
+        if len(_MODEL_CACHE) > 64:
+            _MODEL_CACHE.clear()
+        _MODEL_CACHE[key] = (grasp, shared_model(grasp.G, grasp.J, grasp.K))
+    return _MODEL_CACHE[key]
+
+
+def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.Table:
+    """The result table of chunk ``chunk`` of ``sweep`` (columns :data:`COLUMNS`)."""
+    if numba_threads is not None:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
+    bounds = sweep.chunk_bounds()
+    problems = np.arange(bounds[chunk], bounds[chunk + 1], dtype=np.int64)
+    ix = decode(sweep, problems)
+    B = problems.size
+    g = sweep.grasp
+    c = g.c
+    cols = {
+        "rank_G": np.zeros(B, np.int16), "e_s": np.zeros(B, np.int16),
+        "closure": np.empty(B, object), "margin": np.full(B, np.nan),
+        "closure_solver": np.empty(B, object), "gfo": np.empty(B, object),
+        "value": np.full(B, np.nan), "gfo_solver": np.empty(B, object),
+    }  # fmt: skip
+    forces = np.full((B, c), np.nan)
+    model_key = np.stack([ix["offset"], ix["k_stru"], ix["k_ss"]], axis=1)
+    for key in np.unique(model_key, axis=0):
+        in_model = np.nonzero(np.all(model_key == key, axis=1))[0]
+        grasp, model = _model(sweep, *map(int, key))
+        sub_ids = np.unique(ix["subset"][in_model])
+        subsets = [sweep.subsets[i] for i in sub_ids]
+        E, e_s = subset_bases(model, grasp.S_full, subsets)
+        pos = {int(s): j for j, s in enumerate(sub_ids)}
+        f0 = model.G_KR @ grasp.w_E
+        for i_mu in np.unique(ix["mu"][in_model]):
+            rows_mu = in_model[ix["mu"][in_model] == i_mu]
+            mu = sweep.mu[i_mu]
+            # force closure: once per subset of this (model, mu)
+            need = np.unique(ix["subset"][rows_mu])
+            sel = [pos[int(s)] for s in need]
+            cl = batched_force_closure([E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t,
+                                       model.rank_G)  # fmt: skip
+            cl_at = {int(s): j for j, s in enumerate(need)}
+            for i_lo, i_hi, i_cost in {
+                (int(a), int(b), int(k))
+                for a, b, k in zip(
+                    ix["f_min"][rows_mu], ix["f_max"][rows_mu], ix["cost"][rows_mu], strict=True
+                )  # fmt: skip
+            }:
+                rows = rows_mu[
+                    (ix["f_min"][rows_mu] == i_lo) & (ix["f_max"][rows_mu] == i_hi)
+                    & (ix["cost"][rows_mu] == i_cost)
+                ]  # fmt: skip
+                subs = ix["subset"][rows]
+                jj = [cl_at[int(s)] for s in subs]
+                sub_cl = dataclasses.replace(
+                    cl, **{f.name: getattr(cl, f.name)[jj] for f in dataclasses.fields(cl)}
+                )
+                cost = Cost.parse(sweep.costs[i_cost])
+                res = batched_gfo(
+                    [E[pos[int(s)]] for s in subs], grasp.contact_types, mu, grasp.mu_t,
+                    model.rank_G, cost, f0, sweep.f_min[i_lo], sweep.f_max[i_hi], model.J,
+                    [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
+                    if cost is Cost.ETA2 else None,
+                    sub_cl,
+                )  # fmt: skip
+                cols["rank_G"][rows] = model.rank_G
+                cols["e_s"][rows] = e_s[[pos[int(s)] for s in subs]]
+                cols["closure"][rows] = sub_cl.status
+                cols["margin"][rows] = sub_cl.margin
+                cols["closure_solver"][rows] = sub_cl.solver
+                cols["gfo"][rows] = res.status
+                cols["value"][rows] = res.value
+                cols["gfo_solver"][rows] = res.solver
+                forces[rows] = res.f
+    sub_text = np.array([",".join(str(i + 1) for i in s) for s in sweep.subsets], dtype=object)
+    off = np.array(sweep.offsets)[ix["offset"]]
+    has_f = ~np.isnan(forces[:, 0])
+    f_list = pa.FixedSizeListArray.from_arrays(pa.array(forces.ravel()), c)
+    f_col = pa.array(
+        [row if ok else None for row, ok in zip(f_list.to_pylist(), has_f, strict=True)],
+        type=pa.list_(pa.float64(), c),
+    )
+    data = {
+        "problem": pa.array(problems), "chunk": pa.array(np.full(B, chunk, np.int32)),
+        "subset": pa.array(sub_text[ix["subset"]]),
+        "s": pa.array(np.array([len(s) for s in sweep.subsets], np.int16)[ix["subset"]]),
+        "offset_x": pa.array(off[:, 0]), "offset_y": pa.array(off[:, 1]),
+        "offset_z": pa.array(off[:, 2]),
+        "k_stru": pa.array(np.array(sweep.k_stru)[ix["k_stru"]]),
+        "k_ss": pa.array(np.array(sweep.k_ss)[ix["k_ss"]]),
+        "mu": pa.array(np.array(sweep.mu)[ix["mu"]]),
+        "f_min": pa.array(np.array(sweep.f_min)[ix["f_min"]]),
+        "f_max": pa.array(np.array(sweep.f_max)[ix["f_max"]]),
+        "cost": pa.array(np.array(sweep.costs, dtype=object)[ix["cost"]]),
+        "rank_G": pa.array(cols["rank_G"]), "e_s": pa.array(cols["e_s"]),
+        "closure": pa.array(cols["closure"]),
+        "margin": pa.array(cols["margin"], from_pandas=True),
+        "closure_solver": pa.array(cols["closure_solver"]), "gfo": pa.array(cols["gfo"]),
+        "value": pa.array(cols["value"], from_pandas=True),
+        "gfo_solver": pa.array(cols["gfo_solver"]), "f": f_col,
+    }  # fmt: skip
+    return pa.table(data)
