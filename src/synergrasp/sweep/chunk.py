@@ -17,6 +17,7 @@ import pyarrow as pa
 
 from ..batch.bases import shared_model, subset_bases
 from ..batch.solve import batched_force_closure, batched_gfo
+from ..conic import SolverCache
 from ..optimize import Cost
 from .spec import Sweep
 
@@ -79,6 +80,9 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
         import numba
 
         numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
+    # A fresh cache per chunk: a reused Clarabel solver's result can depend on what it solved
+    # before, and a chunk must give the same table wherever and whenever it runs.
+    cache = SolverCache()
     bounds = sweep.chunk_bounds()
     problems = np.arange(bounds[chunk], bounds[chunk + 1], dtype=np.int64)
     ix = decode(sweep, problems)
@@ -108,9 +112,9 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
             need = np.unique(ix["subset"][rows_mu])
             sel = [pos[int(s)] for s in need]
             cl = batched_force_closure([E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t,
-                                       model.rank_G)  # fmt: skip
+                                       model.rank_G, cache)  # fmt: skip
             cl_at = {int(s): j for j, s in enumerate(need)}
-            for i_lo, i_hi, i_cost in {
+            for i_lo, i_hi, i_cost in sorted({
                 (int(a), int(b), int(k))
                 for a, b, k in zip(
                     ix["f_min"][rows_mu], ix["f_max"][rows_mu], ix["cost"][rows_mu], strict=True
@@ -131,7 +135,7 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                     model.rank_G, cost, f0, sweep.f_min[i_lo], sweep.f_max[i_hi], model.J,
                     [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
                     if cost is Cost.ETA2 else None,
-                    sub_cl,
+                    sub_cl, cache,
                 )  # fmt: skip
                 cols["rank_G"][rows] = model.rank_G
                 cols["e_s"][rows] = e_s[[pos[int(s)] for s in subs]]
