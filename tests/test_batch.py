@@ -78,7 +78,7 @@ def test_subset_bases_match_the_core_on_every_subset():
 
 
 def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batched=0.9):
-    E, e_s = subset_bases(model, g.S_full, subsets)
+    E, _ = subset_bases(model, g.S_full, subsets)
     f_min = g.f_min if f_min is None else f_min
     f_max = g.f_max if f_max is None else f_max
     cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)

@@ -114,12 +114,14 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
             cl = batched_force_closure([E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t,
                                        model.rank_G, cache)  # fmt: skip
             cl_at = {int(s): j for j, s in enumerate(need)}
-            for i_lo, i_hi, i_cost in sorted({
-                (int(a), int(b), int(k))
-                for a, b, k in zip(
-                    ix["f_min"][rows_mu], ix["f_max"][rows_mu], ix["cost"][rows_mu], strict=True
-                )  # fmt: skip
-            }:
+            for i_lo, i_hi, i_cost in sorted(
+                {
+                    (int(a), int(b), int(k))
+                    for a, b, k in zip(
+                        ix["f_min"][rows_mu], ix["f_max"][rows_mu], ix["cost"][rows_mu], strict=True
+                    )
+                }
+            ):
                 rows = rows_mu[
                     (ix["f_min"][rows_mu] == i_lo) & (ix["f_max"][rows_mu] == i_hi)
                     & (ix["cost"][rows_mu] == i_cost)

@@ -238,11 +238,13 @@ def summary_table(df) -> str:
         fb = int(
             (grp["gfo_solver"] == "clarabel").sum() + (grp["closure_solver"] == "clarabel").sum()
         )
-        fmt = lambda x: f"{x:10.4g}" if len(v) else f"{'-':>10}"  # noqa: E731
+        stats = (
+            "".join(f" {x:10.4g}" for x in (v.min(), v.median(), v.max()))
+            if len(v)
+            else f" {'-':>10}" * 3
+        )
         lines.append(
             f"{cost:>5} {s:3d} {len(grp):9d} {(grp['closure'] == 'force_closure').mean():8.1%} "
-            f"{grp['gfo'].isin(['optimal', 'inaccurate']).mean():8.1%} "
-            f"{fmt(v.min() if len(v) else 0)} {fmt(v.median() if len(v) else 0)} "
-            f"{fmt(v.max() if len(v) else 0)} {fb:8d}"
+            f"{grp['gfo'].isin(['optimal', 'inaccurate']).mean():8.1%}{stats} {fb:8d}"
         )
     return "\n".join(lines)
