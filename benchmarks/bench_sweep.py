@@ -1,0 +1,165 @@
+"""Every synergy subset of the power grasp: batched path vs reused Clarabel vs a CVXPY loop.
+
+All 32,767 non-empty subsets of the 15 Santello synergies on the six-contact power grasp
+(``examples/grasps/power_six_contacts.toml``, a reconstruction: c = 18, rank G = 6, h = e = 12,
+hard fingers), force closure (margin program) and the ||f||_2 force optimisation (34), end to end
+from the grasp to the results:
+
+- batched: stacked subset bases + the compiled interior-point method (synergrasp.batch), Clarabel
+  for the instances it cannot certify; the first call's compile / cache-load time is reported
+  separately;
+- Clarabel: per subset the core's internal_forces and the reused-solver Clarabel path
+  (force_closure_arrays, optimize_forces_arrays);
+- CVXPY: per subset the core's internal_forces and both programs built with CVXPY and solved
+  (ECOS), the "plain loop".
+
+The two per-subset loops are timed on random samples (``--clarabel-sample``, ``--cvxpy-sample``;
+0 = every subset) and extrapolated to 32,767; the table says so. Agreement of the batched results
+with the Clarabel path on its sample is checked and printed.
+
+Run: ``PYTHONPATH=src python benchmarks/bench_sweep.py``
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+
+from synergrasp.batch.bases import shared_model, subset_bases
+from synergrasp.batch.solve import batched_force_closure, batched_gfo
+from synergrasp.closure import force_closure_arrays
+from synergrasp.conic import SolverCache
+from synergrasp.grasp_file import load_grasp
+from synergrasp.optimize import optimize_forces_arrays
+
+GRASP = Path(__file__).parents[1] / "examples" / "grasps" / "power_six_contacts.toml"
+
+
+def batched(path, subsets):
+    g = load_grasp(path)
+    model = shared_model(g.G, g.J, g.K)
+    E, _ = subset_bases(model, g.S_full, subsets)
+    cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)
+    res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", model.G_KR @ g.w_E,
+                      g.f_min, g.f_max, closure=cl)  # fmt: skip
+    return cl, res
+
+
+def clarabel_loop(path, subsets):
+    g = load_grasp(path)
+    cache = SolverCache()
+    out = []
+    for sub in subsets:
+        m = g.internal_forces(S=g.S_full[:, list(sub)])
+        fc = force_closure_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, cache)
+        opt = optimize_forces_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2",
+                                     m.G_KR @ g.w_E, g.f_min, g.f_max, cache=cache)  # fmt: skip
+        out.append((fc, opt))
+    return out
+
+
+def cvxpy_loop(path, subsets):
+    import cvxpy as cp
+
+    g = load_grasp(path)
+    out = []
+    for sub in subsets:
+        m = g.internal_forces(S=g.S_full[:, list(sub)])
+        e = m.e_s
+        if m.rank_G < 6 or e == 0:
+            out.append(None)
+            continue
+        y, t = cp.Variable(e), cp.Variable()
+        f = m.E_s @ y
+        cons = [cp.sum(f[2::3]) == 1]
+        cons += [
+            cp.norm(f[3 * i : 3 * i + 2]) <= g.mu * (f[3 * i + 2] - t) for i in range(g.c // 3)
+        ]
+        p1 = cp.Problem(cp.Maximize(t), cons)
+        p1.solve(solver=cp.ECOS)
+        y2 = cp.Variable(e)
+        f2 = m.G_KR @ g.w_E + m.E_s @ y2
+        cons2 = [cp.norm(f2[3 * i : 3 * i + 2]) <= g.mu * f2[3 * i + 2] for i in range(g.c // 3)]
+        cons2 += [f2[2::3] >= g.f_min]
+        p2 = cp.Problem(cp.Minimize(cp.norm(f2)), cons2)
+        p2.solve(solver=cp.ECOS)
+        out.append((t.value, p2.status, p2.value))
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clarabel-sample", type=int, default=3000)
+    ap.add_argument("--cvxpy-sample", type=int, default=300)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    n = 15
+    subsets = [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
+    N = len(subsets)
+    rng = np.random.default_rng(args.seed)
+
+    t = time.perf_counter()
+    batched(GRASP, subsets[:64])
+    t_first = time.perf_counter() - t
+    runs = []
+    for _ in range(3):
+        t = time.perf_counter()
+        cl, res = batched(GRASP, subsets)
+        runs.append(time.perf_counter() - t)
+    t_batch = min(runs)
+
+    def sample(k):
+        if k <= 0 or k >= N:
+            return np.arange(N)
+        return np.sort(rng.choice(N, k, replace=False))
+
+    idx_c = sample(args.clarabel_sample)
+    t = time.perf_counter()
+    ref = clarabel_loop(GRASP, [subsets[i] for i in idx_c])
+    t_clar = (time.perf_counter() - t) * N / idx_c.size
+    idx_x = sample(args.cvxpy_sample)
+    t = time.perf_counter()
+    cvxpy_loop(GRASP, [subsets[i] for i in idx_x])
+    t_cvx = (time.perf_counter() - t) * N / idx_x.size
+
+    bad_status = bad_value = 0
+    diffs = []
+    for i, (fc, opt) in zip(idx_c, ref, strict=True):
+        if fc.status.value != cl.status[i] or opt.status.value != res.status[i]:
+            bad_status += 1
+            diffs.append(
+                f"  subset {','.join(str(j + 1) for j in subsets[i])}: Clarabel path "
+                f"{fc.status.value} ({fc.solver_status}) / {opt.status.value}; batched "
+                f"{cl.status[i]} (margin {cl.margin[i]:.4g}, certified lower bound "
+                f"{cl.t_lo[i]:.4g}) / {res.status[i]}"
+            )
+        elif opt.value is not None and abs(opt.value - res.value[i]) > 1e-6 * opt.value:
+            bad_value += 1
+    n_fb = int(np.sum(cl.solver == "clarabel") + np.sum(res.solver == "clarabel"))
+
+    def note(idx):
+        return "all" if idx.size == N else f"sample of {idx.size}, extrapolated"
+
+    print(f"all {N} synergy subsets of {GRASP.name} (reconstructed grasp): force closure + ||f||_2")
+    print(f"{'path':<34} {'time (s)':>10} {'per subset':>12} {'vs batched':>11}  how timed")
+    rows = [
+        ("batched (numba IPM + fallback)", t_batch, "all, best of 3"),
+        ("reused-Clarabel loop", t_clar, note(idx_c)),
+        ("CVXPY loop (ECOS)", t_cvx, note(idx_x)),
+    ]
+    for name, tt, how in rows:
+        print(f"{name:<34} {tt:10.2f} {tt / N * 1e6:9.0f} us {tt / t_batch:10.1f}x  {how}")
+    print(f"batched first call (compile or cache load, 64 subsets): {t_first:.2f} s")
+    print(f"batched: {n_fb} of {2 * N} programs fell back to Clarabel; "
+          f"force-closure {np.mean(cl.status == 'force_closure'):.1%}")  # fmt: skip
+    print(f"agreement with the Clarabel path on its {idx_c.size} subsets: {bad_status} status "
+          f"differences, {bad_value} optima differing by more than 1e-6 relative")  # fmt: skip
+    print("\n".join(diffs))
+
+
+if __name__ == "__main__":
+    main()
