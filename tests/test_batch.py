@@ -78,16 +78,30 @@ def test_subset_bases_match_the_core_on_every_subset():
 
 
 def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batched=0.9):
+    """Every instance: status identical to the Clarabel path, optimum to 1e-6 relative.
+
+    Where the Clarabel path itself fails (``solver_failure``: a Clarabel numerical error) or
+    reaches only reduced accuracy (Clarabel ``AlmostSolved``), the batched answer is checked
+    against CVXPY/ECOS instead; such instances must stay rare.
+    """
     E, _ = subset_bases(model, g.S_full, subsets)
     f_min = g.f_min if f_min is None else f_min
     f_max = g.f_max if f_max is None else f_max
     cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)
     assert np.mean(cl.solver == BATCHED) >= min_batched
+    failures = 0
     for i, Eb in enumerate(E):
         ref = force_closure_arrays(Eb, g.contact_types, g.mu, g.mu_t, model.rank_G)
+        if ref.status.value == "solver_failure" or ref.solver_status == "AlmostSolved":
+            failures += 1
+            st, t = cvx_margin(Eb, g.contact_types, g.mu, g.mu_t)
+            assert st == "optimal" and cl.margin[i] == pytest.approx(t, rel=1e-6, abs=1e-8)
+            assert cl.status[i] == ("force_closure" if t > 1e-7 else "not_force_closure")
+            continue
         assert cl.status[i] == ref.status.value, (i, subsets[i])
         if ref.margin is not None:
             assert cl.margin[i] == pytest.approx(ref.margin, rel=1e-6, abs=1e-9)
+    assert failures <= 0.01 * len(E)
     for cost in costs:
         S_list = [g.S_full[:, list(s)] for s in subsets]
         res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, cost, None, f_min,
@@ -96,17 +110,22 @@ def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batch
         for i, Eb in enumerate(E):
             ref = optimize_forces_arrays(Eb, g.contact_types, g.mu, g.mu_t, model.rank_G, cost,
                                          None, f_min, f_max, model.J, S_list[i])  # fmt: skip
-            assert res.status[i] == ref.status.value, (cost, i, subsets[i])
+            if ref.status.value == "inaccurate" and res.solver[i] == BATCHED:
+                # Clarabel reached reduced accuracy only; the batch's optimum is certified
+                assert res.status[i] == "optimal"
+            else:
+                assert res.status[i] == ref.status.value, (cost, i, subsets[i])
             if ref.value is not None:
                 assert res.value[i] == pytest.approx(ref.value, rel=1e-6), (cost, i)
     return cl, E
 
 
 def test_batched_agrees_with_clarabel_on_every_subset_power_grasp():
-    # all 1023 subsets of S1..S10 on the six-contact power grasp (both statuses occur)
+    # all 4095 subsets of S1..S12 on the six-contact power grasp (both statuses occur); the
+    # full 32,767-subset comparison is benchmarks/verify_all_subsets.py
     g = load_grasp(EXAMPLES / "power_six_contacts.toml")
     model = shared_model(g.G, g.J, g.K)
-    cl, _ = _compare(g, model, _all_subsets(10))
+    cl, _ = _compare(g, model, _all_subsets(12))
     assert {"force_closure", "not_force_closure"} <= set(cl.status)
 
 
