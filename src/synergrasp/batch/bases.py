@@ -37,6 +37,11 @@ class SharedModel:
     rank_G: int
     tol: RankTol
 
+    @property
+    def KJ_norm(self) -> float:
+        """``||K J||_2``."""
+        return float(np.linalg.norm(self.KJ, 2))
+
 
 def shared_model(G, J, K, tol: RankTol | float | None = None) -> SharedModel:
     """The :class:`SharedModel` of a grasp's ``G`` (6, c), ``J`` (c, n), ``K`` (c, c)."""
@@ -46,6 +51,12 @@ def shared_model(G, J, K, tol: RankTol | float | None = None) -> SharedModel:
     KJ = K @ J
     F = (np.eye(G.shape[1]) - G_KR @ G) @ KJ
     return SharedModel(G, J, K, G_KR, KJ, F, numerical_rank(G, tol), tol)
+
+
+def _rank(sv: np.ndarray, ref: np.ndarray, tol: RankTol) -> np.ndarray:
+    """Ranks (B,) from singular values (B, s) with the core's rule (:mod:`synergrasp.linalg`)."""
+    thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
+    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
 
 
 def subset_bases(
@@ -79,10 +90,15 @@ def subset_bases(
         cols = np.array([subsets[i] for i in idx], dtype=int)  # (b, s)
         S_stack = np.swapaxes(ST[cols], 1, 2)  # (b, n, s)
         F_s = model.F @ S_stack  # (b, c, s)
-        ref = np.linalg.svd(model.KJ @ S_stack, compute_uv=False)[:, 0]
         U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
-        thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
-        r = np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
+        # The reference ||K J S_sub||_2 matters only if a singular value lies between
+        # rtol * sigma_max and rtol * ref; bound ref from above first, compute it where needed.
+        ref_ub = model.KJ_norm * np.linalg.norm(S_stack, axis=(1, 2))  # Frobenius >= 2-norm
+        r = _rank(sv, ref_ub, tol)
+        unsure = np.nonzero(r != _rank(sv, np.zeros(len(idx)), tol))[0]
+        if unsure.size:
+            ref = np.linalg.svd(model.KJ @ S_stack[unsure], compute_uv=False)[:, 0]
+            r[unsure] = _rank(sv[unsure], ref, tol)
         for j, i in enumerate(idx):
             E[i] = U[j, :, : r[j]]
             e_s[i] = r[j]
