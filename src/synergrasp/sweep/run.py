@@ -157,7 +157,13 @@ def _executor(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, ValueError, TimeoutError) as exc:
+            raise InputError(
+                f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler ({exc}); give the "
+                "address a running scheduler prints, e.g. tcp://10.0.0.5:8786"
+            ) from None
     cluster = LocalCluster(
         n_workers=int(workers), threads_per_worker=1, processes=True, dashboard_address=None
     )

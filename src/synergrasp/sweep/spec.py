@@ -205,6 +205,12 @@ def load_sweep(path) -> Sweep:
     grasp = load_grasp(grasp_path)
     subsets = _subsets(spec.subsets, grasp.S_full.shape[1], source)
     ax = spec.axes
+    for name, given in (("k_stru", grasp.C_s), ("k_ss", grasp.C_q)):
+        if getattr(ax, name) is not None and given is not None:
+            raise GraspFileError(
+                f"{source}: axes.{name}: the grasp file gives a full compliance matrix "
+                f"({'C_s' if name == 'k_stru' else 'C_q'}), so {name} has no effect; drop the axis"
+            )
     f_min = tuple(ax.f_min or (grasp.f_min,))
     f_max = tuple(ax.f_max or (grasp.f_max,))
     if max(f_min) > min(f_max):
