@@ -241,6 +241,39 @@ def _chol_solve(L, b, x):
 
 
 @njit(cache=True)
+def _gemv(A, v, b, alpha, out):
+    """``out = b + alpha A v``."""
+    for i in range(A.shape[0]):
+        t = 0.0
+        for j in range(A.shape[1]):
+            t += A[i, j] * v[j]
+        out[i] = b[i] + alpha * t
+
+
+@njit(cache=True)
+def _gemv_t(A, v, b, alpha, out):
+    """``out = b + alpha A^T v``."""
+    for j in range(A.shape[1]):
+        t = 0.0
+        for i in range(A.shape[0]):
+            t += A[i, j] * v[i]
+        out[j] = b[j] + alpha * t
+
+
+@njit(cache=True)
+def _gram(A, H):
+    """``H = A^T A``."""
+    n = A.shape[1]
+    for i in range(n):
+        for j in range(i + 1):
+            t = 0.0
+            for r in range(A.shape[0]):
+                t += A[r, i] * A[r, j]
+            H[i, j] = t
+            H[j, i] = t
+
+
+@njit(cache=True)
 def _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp):
     """Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs)).
 
@@ -251,18 +284,11 @@ def _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tm
     for i in range(m):
         tmp[i] = ds_t[i] - tmp[i]  # u
     rhs = np.empty(nx)
-    for j in range(nx):
-        t = bx[j]
-        for i in range(m):
-            t -= Gs[i, j] * tmp[i]
-        rhs[j] = t
+    _gemv_t(Gs, tmp, bx, -1.0, rhs)
     _chol_solve(L, rhs, dx)
+    _gemv(Gs, dx, tmp, 1.0, dzs)
     for i in range(m):
-        t = tmp[i]
-        for j in range(nx):
-            t += Gs[i, j] * dx[j]
-        dzs[i] = t
-        dss[i] = ds_t[i] - t
+        dss[i] = ds_t[i] - dzs[i]
     _apply_w(dzs, l, q, d, wbar, eta, dz, True)
     _apply_w(dss, l, q, d, wbar, eta, ds, False)
 
@@ -275,34 +301,19 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
     H = np.zeros((nx, nx))
     L = np.zeros((nx, nx))
     # --- initial point: least-squares x, minimum-norm z, shifted into the cone ---
-    for i in range(nx):
-        for j in range(nx):
-            t = 0.0
-            for r in range(m):
-                t += G[r, i] * G[r, j]
-            H[i, j] = t
+    _gram(G, H)
     if not _cholesky(H, L):
         return NUMERICAL, 0
+    zero_m = np.zeros(m)
+    zero_n = np.zeros(nx)
     rhs = np.empty(nx)
-    for j in range(nx):
-        t = 0.0
-        for r in range(m):
-            t += G[r, j] * h[r]
-        rhs[j] = t
+    _gemv_t(G, h, zero_n, 1.0, rhs)
     _chol_solve(L, rhs, x)
-    for r in range(m):
-        t = h[r]
-        for j in range(nx):
-            t -= G[r, j] * x[j]
-        s[r] = t
+    _gemv(G, x, h, -1.0, s)
     _shift_into_cone(s, l, q)
     tmpx = np.empty(nx)
     _chol_solve(L, c, tmpx)
-    for r in range(m):
-        t = 0.0
-        for j in range(nx):
-            t -= G[r, j] * tmpx[j]
-        z[r] = t
+    _gemv(G, tmpx, zero_m, -1.0, z)
     _shift_into_cone(z, l, q)
 
     d = np.empty(l)
@@ -336,20 +347,12 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
         for r in range(m):
             dcost -= h[r] * z[r]
             gap += s[r] * z[r]
-        pres = 0.0
         for r in range(m):
-            t = s[r] - h[r]
-            for j in range(nx):
-                t += G[r, j] * x[j]
-            rz[r] = t
-            pres += t * t
-        dres = 0.0
-        for j in range(nx):
-            t = c[j]
-            for r in range(m):
-                t += G[r, j] * z[r]
-            rx[j] = t
-            dres += t * t
+            tmp[r] = s[r] - h[r]
+        _gemv(G, x, tmp, 1.0, rz)
+        _gemv_t(G, z, c, 1.0, rx)
+        pres = np.sum(rz * rz)
+        dres = np.sum(rx * rx)
         pres = np.sqrt(pres) / hn
         dres = np.sqrt(dres) / cn
         gtol = tol_gap * max(1.0, min(abs(pcost), abs(dcost)))
@@ -371,13 +374,7 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
             _apply_w(col, l, q, d, wbar, eta, colo, True)
             for r in range(m):
                 Gs[r, j] = colo[r]
-        for i in range(nx):
-            for j in range(i + 1):
-                t = 0.0
-                for r in range(m):
-                    t += Gs[r, i] * Gs[r, j]
-                H[i, j] = t
-                H[j, i] = t
+        _gram(Gs, H)
         if not _cholesky(H, L):
             return fail, it
         for j in range(nx):
