@@ -17,7 +17,8 @@ The two per-subset loops are timed on random samples (``--clarabel-sample``, ``-
 0 = every subset) and extrapolated to 32,767; the table says so. Agreement of the batched results
 with the Clarabel path on its sample is checked and printed.
 
-Run: ``PYTHONPATH=src python benchmarks/bench_sweep.py``
+The batched path is also timed through the sweep runner (``examples/sweep_power_all_subsets.toml``
+to Parquet chunk files, in-process). Run: ``PYTHONPATH=src python benchmarks/bench_sweep.py``
 """
 
 from __future__ import annotations
@@ -111,6 +112,16 @@ def main():
         cl, res = batched(GRASP, subsets)
         runs.append(time.perf_counter() - t)
     t_batch = min(runs)
+    # the same through the sweep runner: sweep file -> Parquet chunk files
+    import tempfile
+
+    from synergrasp.sweep import load_sweep, run_sweep
+
+    sweep_file = GRASP.parents[1] / "sweep_power_all_subsets.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        run_sweep(load_sweep(sweep_file), Path(tmp) / "out", progress=False)
+        t_sweep = time.perf_counter() - t
 
     def sample(k):
         if k <= 0 or k >= N:
@@ -148,6 +159,7 @@ def main():
     print(f"{'path':<34} {'time (s)':>10} {'per subset':>12} {'vs batched':>11}  how timed")
     rows = [
         ("batched (numba IPM + fallback)", t_batch, "all, best of 3"),
+        ("  same via sweep runner + Parquet", t_sweep, "all, once"),
         ("reused-Clarabel loop", t_clar, note(idx_c)),
         ("CVXPY loop (ECOS)", t_cvx, note(idx_x)),
     ]
