@@ -148,18 +148,18 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                 cols["value"][rows] = res.value
                 cols["gfo_solver"][rows] = res.solver
                 forces[rows] = res.f
-    sub_text = np.array([",".join(str(i + 1) for i in s) for s in sweep.subsets], dtype=object)
+    ids, inv = np.unique(ix["subset"], return_inverse=True)
+    names = np.array([",".join(str(i + 1) for i in sweep.subsets[s]) for s in ids], dtype=object)
+    sizes = np.array([len(sweep.subsets[s]) for s in ids], dtype=np.int16)
     off = np.array(sweep.offsets)[ix["offset"]]
     has_f = ~np.isnan(forces[:, 0])
-    f_list = pa.FixedSizeListArray.from_arrays(pa.array(forces.ravel()), c)
-    f_col = pa.array(
-        [row if ok else None for row, ok in zip(f_list.to_pylist(), has_f, strict=True)],
-        type=pa.list_(pa.float64(), c),
+    f_col = pa.FixedSizeListArray.from_arrays(
+        pa.array(np.where(has_f[:, None], forces, 0.0).ravel()), c, mask=pa.array(~has_f)
     )
     data = {
         "problem": pa.array(problems), "chunk": pa.array(np.full(B, chunk, np.int32)),
-        "subset": pa.array(sub_text[ix["subset"]]),
-        "s": pa.array(np.array([len(s) for s in sweep.subsets], np.int16)[ix["subset"]]),
+        "subset": pa.array(names[inv]),
+        "s": pa.array(sizes[inv]),
         "offset_x": pa.array(off[:, 0]), "offset_y": pa.array(off[:, 1]),
         "offset_z": pa.array(off[:, 2]),
         "k_stru": pa.array(np.array(sweep.k_stru)[ix["k_stru"]]),
