@@ -89,13 +89,27 @@ Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 class AxesSpec(_Model):
     """The values to sweep; each omitted axis takes the grasp file's value."""
 
-    k_ss: list[Annotated[float, Field(gt=0)]] | None = Field(None, min_length=1)
-    k_stru: list[Annotated[float, Field(gt=0)]] | None = Field(None, min_length=1)
-    offsets: list[Vec3] | None = Field(None, min_length=1)
-    mu: list[Annotated[float, Field(gt=0)]] | None = Field(None, min_length=1)
-    f_min: list[Annotated[float, Field(ge=0)]] | None = Field(None, min_length=1)
-    f_max: list[Annotated[float, Field(gt=0)]] | None = Field(None, min_length=1)
-    costs: list[Literal["f2", "finf", "tau2", "eta2"]] = Field(["f2"], min_length=1)
+    k_ss: list[Annotated[float, Field(gt=0)]] | None = Field(
+        None, min_length=1, description="Joint stiffness values (N·m/rad)."
+    )
+    k_stru: list[Annotated[float, Field(gt=0)]] | None = Field(
+        None, min_length=1, description="Contact stiffness values (N/m)."
+    )
+    offsets: list[Vec3] | None = Field(
+        None, min_length=1, description="Object-centre offsets (m, palm frame) added to the centre."
+    )
+    mu: list[Annotated[float, Field(gt=0)]] | None = Field(
+        None, min_length=1, description="Friction coefficients."
+    )
+    f_min: list[Annotated[float, Field(ge=0)]] | None = Field(
+        None, min_length=1, description="Least normal forces (N)."
+    )
+    f_max: list[Annotated[float, Field(gt=0)]] | None = Field(
+        None, min_length=1, description="Largest contact forces (N); inf for no bound."
+    )
+    costs: list[Literal["f2", "finf", "tau2", "eta2"]] = Field(
+        ["f2"], min_length=1, description="GFO costs (34): ||f||_2, max|f_j|, ||tau||_2, ||eta||_2."
+    )
 
     _finite = field_validator("k_ss", "k_stru", "offsets", "mu", "f_min")(
         lambda v: v if v is None else _finite_list(v, "")
