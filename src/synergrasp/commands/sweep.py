@@ -25,7 +25,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..sweep import load_sweep, read_results, run_sweep, summary_table
+    try:
+        from ..sweep import load_sweep, read_results, run_sweep, summary_table
+    except ImportError as exc:
+        raise InputError(
+            f"sweep: a package it needs is missing ({exc.name}); install the extra: "
+            "pip install 'synergrasp[sweep]'"
+        ) from None
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {args.workers}")
