@@ -10,10 +10,17 @@ by the batch only when certificates computed from its iterate decide it:
 - margin program: ``t_lo``, the margin of the returned force itself (min over contacts of the
   distance inside its cone, divided by ``sum f_n``; a feasible point, so a lower bound on
   ``t*``), and ``t_up``, the dual objective plus the dual residual times a bound on ``||x||``
-  (an upper bound). Force-closure is certified when ``t_lo > MARGIN_TOL + DECISION_BAND``, not
-  force-closure when ``t_up < MARGIN_TOL - DECISION_BAND``;
+  (an upper bound), with the dual iterate in the dual cone. The margin is certified to
+  ``t_up - t_lo <= BRACKET_TOL`` (and reported as ``t_lo``); force-closure is certified when
+  ``t_lo > MARGIN_TOL + DECISION_BAND``, not force-closure when
+  ``t_up < MARGIN_TOL - DECISION_BAND``;
 - GFO: the returned force meets every cone, ``f_n >= f_min`` and ``f_max`` to ``FEAS_TOL``
-  (N, relative to ``max(1, max|f|)``), and the relative duality gap is below ``GAP_TOL``.
+  (N, relative to ``max(1, max|f|)``), and its cost exceeds the dual bound (dual objective less
+  dual residual times a bound on ``||x||``, dual iterate in the dual cone) by at most
+  ``GAP_TOL * max(1, cost)`` in the program's units (2-norm costs use ``W / ||W||_2``).
+
+The interior-point status itself decides nothing: an iterate that stopped on round-off but
+carries these certificates is accepted, one that converged but does not is not.
   With ``w_E = 0`` and ``f_min > 0`` a certified ``t_up < -DECISION_BAND`` proves the GFO
   infeasible (a feasible force would have margin >= 0), so those instances are not solved.
 
@@ -33,15 +40,17 @@ from ..closure import MARGIN_TOL, ClosureStatus, force_closure_arrays, structura
 from ..cones import ContactCones, contact_cones
 from ..conic import SolverCache
 from ..optimize import Cost, GFOStatus, cost_weight, optimize_forces_arrays
-from .ipm import CONVERGED, INACCURATE, solve_cone_batch
+from .ipm import solve_cone_batch
 from .programs import gfo_stack, margin_stack
 
 #: Margins within this distance of MARGIN_TOL are left to the Clarabel path.
 DECISION_BAND = 1e-9
 #: Largest cone / bound violation (N, relative to max(1, max|f|)) of a certified GFO force.
 FEAS_TOL = 1e-7
-#: Largest relative duality gap of a certified GFO optimum.
-GAP_TOL = 1e-8
+#: Largest certified suboptimality of a GFO optimum, relative to max(1, cost).
+GAP_TOL = 1e-7
+#: Widest certified bracket [t_lo, t_up] of a margin (fraction of sum f_n).
+BRACKET_TOL = 1e-8
 
 #: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
 NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
@@ -114,7 +123,7 @@ def batched_force_closure(
             continue
         E = np.stack([E_list[i] for i in idx])
         prog, y_p, N, a_norm = margin_stack(cones, E)
-        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, _, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx] = it
         y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
         f = np.einsum("bce,be->bc", E, y)
@@ -122,15 +131,14 @@ def batched_force_closure(
         rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
         x_bound = 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1])
         up = np.einsum("bm,bm->b", prog.h, z) + np.linalg.norm(rx, axis=1) * 2.0 * x_bound
-        ok = (st == CONVERGED) | (st == INACCURATE)
-        ok &= a_norm > 1e-6
+        ok = (a_norm > 1e-6) & _in_cone(z, prog.l, prog.q) & (up - lo <= BRACKET_TOL)
         fc = ok & (lo > MARGIN_TOL + DECISION_BAND)
         nfc = ok & (up < MARGIN_TOL - DECISION_BAND)
         for j, i in enumerate(idx):
             if fc[j] or nfc[j]:
                 status[i] = (ClosureStatus.FORCE_CLOSURE if fc[j] else
                              ClosureStatus.NOT_FORCE_CLOSURE).value  # fmt: skip
-                margin[i] = x[j, -1]
+                margin[i] = lo[j]
                 t_lo[i], t_up[i] = lo[j], up[j]
                 solver[i] = BATCHED
             else:
@@ -158,6 +166,16 @@ def _force_norms(cones: ContactCones, f: np.ndarray) -> np.ndarray:
     out = np.zeros((f.shape[0], cones.k))
     np.add.at(out.T, cones.force_owner, (f[:, cones.force_rows] ** 2).T)
     return np.sqrt(out)
+
+
+def _in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
+    """True (B,) where every block of ``z`` (B, m) is in its (self-dual) cone."""
+    ok = np.all(z[:, :l] >= 0.0, axis=1)
+    a = l
+    for k in q:
+        ok &= z[:, a] >= np.linalg.norm(z[:, a + 1 : a + k], axis=1)
+        a += k
+    return ok
 
 
 def _margin_of(cones: ContactCones, f: np.ndarray) -> np.ndarray:
@@ -228,7 +246,7 @@ def batched_gfo(
             WE = np.stack([W_unit[i] @ Eb for i, Eb in zip(idx_s, E, strict=True)])
             Wf0 = np.stack([W_unit[i] @ fb for i, fb in zip(idx_s, F0, strict=True)])
         prog = gfo_stack(cones, E, F0, f_min, f_max, WE, Wf0)
-        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, _, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx_s] = it
         f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
         scale = np.maximum(1.0, np.max(np.abs(f), axis=1))
@@ -237,10 +255,17 @@ def batched_gfo(
         )
         if math.isfinite(f_max):
             viol = np.maximum(viol, np.max(_force_norms(cones, f), axis=1) - f_max)
-        pcost = x[:, e]
-        dcost = -np.einsum("bm,bm->b", prog.h, z)
-        gap_ok = np.abs(pcost - dcost) <= GAP_TOL * np.maximum(1.0, np.abs(pcost))
-        ok = ((st == CONVERGED) | (st == INACCURATE)) & (viol <= FEAS_TOL * scale) & gap_ok
+        if cost is Cost.FINF:
+            upper = np.max(np.abs(f), axis=1)
+        else:
+            Wf = Wf0 + np.einsum("bre,be->br", WE, x[:, :e])
+            upper = np.linalg.norm(Wf, axis=1)
+        rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
+        lower = -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * (
+            1.0 + np.linalg.norm(x, axis=1)
+        )
+        ok = (viol <= FEAS_TOL * scale) & _in_cone(z, prog.l, prog.q)
+        ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
         for j, i in enumerate(idx_s):
             if not ok[j]:
                 todo.append(int(i))
