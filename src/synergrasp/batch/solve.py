@@ -24,8 +24,11 @@ carries these certificates is accepted, one that converged but does not is not.
   With ``w_E = 0`` and ``f_min > 0`` a certified ``t_up < -DECISION_BAND`` proves the GFO
   infeasible (a feasible force would have margin >= 0), so those instances are not solved.
 
-Every other instance (not converged, or undecided by its certificates) is solved by the Clarabel
-path, the ``*_arrays`` functions themselves; ``solver`` says which path decided each instance.
+Every other instance (undecided by its certificates) is solved by the Clarabel path, the
+``*_arrays`` functions themselves; ``solver`` says which path decided each instance. Without a
+``cache`` argument each such instance gets a fresh Clarabel solver: a reused solver's answer can
+depend on what it solved before (seen as Solved / AlmostSolved / NumericalError flipping), and a
+batch's result should depend only on its instances.
 """
 
 from __future__ import annotations
@@ -144,7 +147,7 @@ def batched_force_closure(
             else:
                 todo.append(i)
     for i in todo:
-        r = force_closure_arrays(E_list[i], types, mu, mu_t, rank_G, cache)
+        r = force_closure_arrays(E_list[i], types, mu, mu_t, rank_G, cache or SolverCache())
         status[i] = r.status.value
         margin[i] = np.nan if r.margin is None else r.margin
         solver[i] = CLARABEL
@@ -279,7 +282,7 @@ def batched_gfo(
     for i in todo:
         S = None if S_list is None else S_list[i]
         r = optimize_forces_arrays(E_list[i], types, mu, mu_t, rank_G, cost, f0[i], f_min,
-                                   f_max, J, S, cache)  # fmt: skip
+                                   f_max, J, S, cache or SolverCache())  # fmt: skip
         status[i] = r.status.value
         if r.status.has_solution:
             value[i] = r.value

@@ -17,7 +17,6 @@ import pyarrow as pa
 
 from ..batch.bases import shared_model, subset_bases
 from ..batch.solve import batched_force_closure, batched_gfo
-from ..conic import SolverCache
 from ..optimize import Cost
 from .spec import Sweep
 
@@ -80,9 +79,6 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
         import numba
 
         numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
-    # A fresh cache per chunk: a reused Clarabel solver's result can depend on what it solved
-    # before, and a chunk must give the same table wherever and whenever it runs.
-    cache = SolverCache()
     bounds = sweep.chunk_bounds()
     problems = np.arange(bounds[chunk], bounds[chunk + 1], dtype=np.int64)
     ix = decode(sweep, problems)
@@ -112,7 +108,7 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
             need = np.unique(ix["subset"][rows_mu])
             sel = [pos[int(s)] for s in need]
             cl = batched_force_closure([E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t,
-                                       model.rank_G, cache)  # fmt: skip
+                                       model.rank_G)  # fmt: skip
             cl_at = {int(s): j for j, s in enumerate(need)}
             for i_lo, i_hi, i_cost in sorted(
                 {
@@ -137,7 +133,7 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                     model.rank_G, cost, f0, sweep.f_min[i_lo], sweep.f_max[i_hi], model.J,
                     [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
                     if cost is Cost.ETA2 else None,
-                    sub_cl, cache,
+                    sub_cl,
                 )  # fmt: skip
                 cols["rank_G"][rows] = model.rank_G
                 cols["e_s"][rows] = e_s[[pos[int(s)] for s in subs]]
