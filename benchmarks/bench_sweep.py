@@ -92,6 +92,32 @@ def cvxpy_loop(path, subsets):
     return out
 
 
+_COLD = """
+import time, itertools, sys
+sys.path.insert(0, {bench!r})
+t = time.perf_counter()
+from bench_sweep import batched, GRASP
+subsets = [c for k in range(1, 16) for c in itertools.combinations(range(15), k)][:64]
+batched(GRASP, subsets)
+print(time.perf_counter() - t)
+"""
+
+
+def cold_compile_time() -> float:
+    """First call in a fresh process with an empty numba cache (imports + compilation), s."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        code = _COLD.format(bench=str(Path(__file__).parent))
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+    return float(out.stdout.split()[-1])
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clarabel-sample", type=int, default=3000)
@@ -165,7 +191,9 @@ def main():
     ]
     for name, tt, how in rows:
         print(f"{name:<34} {tt:10.2f} {tt / N * 1e6:9.0f} us {tt / t_batch:10.1f}x  {how}")
-    print(f"batched first call (compile or cache load, 64 subsets): {t_first:.2f} s")
+    print(f"batched first call in this process (numba cache present, 64 subsets): {t_first:.2f} s")
+    print(f"batched first call in a fresh process with an empty numba cache (imports + "
+          f"compilation, 64 subsets): {cold_compile_time():.2f} s")  # fmt: skip
     print(f"batched: {n_fb} of {2 * N} programs fell back to Clarabel; "
           f"force-closure {np.mean(cl.status == 'force_closure'):.1%}")  # fmt: skip
     print(f"agreement with the Clarabel path on its {idx_c.size} subsets: {bad_status} status "
