@@ -47,10 +47,15 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _finite(v: Any, name: str = "value"):
+def _finite(v: Any, name: str = ""):
     arr = np.asarray(v, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"expected finite numbers, got {v}")
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        where = "" if arr.ndim == 0 else f" at index {list(map(int, bad))}"
+        head = f"{name}: " if name else ""
+        raise ValueError(
+            f"{head}expected finite numbers, got {arr[tuple(bad)]}{where}; remove NaN/inf"
+        )
     return v
 
 
@@ -99,7 +104,7 @@ class HandSpec(_Model):
         if self.builtin is not None and (self.coupling is not None or self.coordinate_names):
             raise ValueError("'coupling' and 'coordinate_names' go with custom 'fingers' only")
         if self.coupling is not None:
-            _finite(self.coupling)
+            _finite(self.coupling, "coupling")
         return self
 
 
@@ -138,7 +143,7 @@ class ObjectSpec(_Model):
     radius: float | None = Field(None, gt=0, description="Size for drawing (m); not in the model.")
     name: str = ""
 
-    _check = field_validator("centre")(lambda v: _finite(v))
+    _check = field_validator("centre", "radius")(lambda v: _finite(v) if v is not None else v)
 
 
 class SynergySpec(_Model):
@@ -234,18 +239,57 @@ class GraspFile(_Model):
     contacts: list[ContactEntry] = Field(min_length=1)
 
 
+def _shown(value) -> str:
+    """A short rendering of an offending input value for a message."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+#: Messages for pydantic's error types: "expected ..., got ..." with the offending input.
+_TYPE_MESSAGES = {
+    "float_type": "expected a number",
+    "float_parsing": "expected a number",
+    "int_type": "expected a whole number",
+    "int_parsing": "expected a whole number",
+    "int_from_float": "expected a whole number",
+    "string_type": "expected a text string in quotes",
+    "list_type": "expected an array [...]",
+    "dict_type": "expected a table",
+    "model_type": "expected a table",
+    "model_attributes_type": "expected a table",
+    "bool_type": "expected true or false",
+    "finite_number": "expected a finite number",
+}
+
+
+def _error_message(e: dict) -> str:
+    t, ctx, got = e["type"], e.get("ctx", {}), e.get("input")
+    if t == "missing":
+        return "required field is missing; add it (see the grasp-file reference)"
+    if t == "extra_forbidden":
+        return "unknown field; check its spelling against the grasp-file reference"
+    if t in _TYPE_MESSAGES:
+        return f"{_TYPE_MESSAGES[t]}, got {_shown(got)}"
+    if t == "literal_error":
+        return f"expected one of {ctx.get('expected', '?')}, got {_shown(got)}"
+    if t in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(t, "<=")
+        bound = next(iter(ctx.values()), "?")
+        return f"expected a number {op} {bound}, got {_shown(got)}"
+    if t == "too_short":
+        return f"expected at least {ctx.get('min_length')} items, got {ctx.get('actual_length')}"
+    if t == "too_long":
+        return f"expected at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}"
+    return e["msg"].removeprefix("Value error, ")
+
+
 def _format_validation(err: ValidationError) -> str:
     parts = []
     for e in err.errors():
         loc = ""
         for item in e["loc"]:
             loc += f"[{item}]" if isinstance(item, int) else (f".{item}" if loc else str(item))
-        msg = e["msg"].removeprefix("Value error, ")
-        if e["type"] == "missing":
-            msg = "required field is missing"
-        elif e["type"] == "extra_forbidden":
-            msg = "unknown field; check its spelling against the grasp-file reference"
-        parts.append(f"{loc or 'file'}: {msg}")
+        parts.append(f"{loc or 'file'}: {_error_message(e)}")
     return "; ".join(parts[:3]) + (f" (and {len(parts) - 3} more)" if len(parts) > 3 else "")
 
 
@@ -273,25 +317,35 @@ def _load_csv(path: Path, source: str) -> np.ndarray:
 def build_hand(spec: HandSpec) -> Hand:
     if spec.builtin == "paradigmatic":
         return paradigmatic_hand(spec.variant, spec.thumb)
-    fingers = tuple(
-        Finger(
-            f.name,
-            np.array(f.dh),
-            np.array(f.base),
-            tuple(f.joint_names or ()),
-            DHConvention(f.convention),
-            np.array(f.tip),
-        )
-        for f in spec.fingers
-    )
+    fingers = []
+    for i, f in enumerate(spec.fingers):
+        try:
+            fingers.append(
+                Finger(
+                    f.name,
+                    np.array(f.dh),
+                    np.array(f.base),
+                    tuple(f.joint_names or ()),
+                    DHConvention(f.convention),
+                    np.array(f.tip),
+                )
+            )
+        except SynergraspError as exc:
+            raise GraspFileError(f"hand.fingers[{i}]: {exc}") from None
     C = None if spec.coupling is None else np.array(spec.coupling)
-    return Hand(fingers, C, tuple(spec.coordinate_names or ()), name="custom")
+    try:
+        return Hand(tuple(fingers), C, tuple(spec.coordinate_names or ()), name="custom")
+    except SynergraspError as exc:
+        raise GraspFileError(f"hand: {exc}") from None
 
 
 def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
     """The :class:`~synergrasp.grasp.Grasp` a validated :class:`GraspFile` describes."""
     try:
-        hand = build_hand(gf.hand)
+        try:
+            hand = build_hand(gf.hand)
+        except GraspFileError as exc:  # names the field; add the file
+            raise GraspFileError(f"{source}: {exc}") from None
         syn_spec = gf.synergies
         if syn_spec.csv is not None:
             S_full = _load_csv((base_dir or Path(".")) / syn_spec.csv, source)
@@ -349,7 +403,8 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
             m = hand.finger(c.finger).n_joints
             if c.link > m:
                 raise GraspFileError(
-                    f"{source}: contacts[{i}].link: finger {c.finger!r} has links 1..{m}, got {c.link}"
+                    f"{source}: contacts[{i}].link: expected a link 1..{m} of finger {c.finger!r}, "
+                    f"got {c.link}"
                 )
             t = ContactType.parse(c.type) if c.type else default_type
             R = None if c.frame is None else np.array(c.frame)
@@ -396,8 +451,13 @@ def load_grasp_file(path) -> GraspFile:
         text = path.read_text("utf-8")
     except FileNotFoundError:
         raise GraspFileError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GraspFileError(f"{path}: cannot read the file ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise GraspFileError(
+            f"{path.name}: cannot read the file: expected UTF-8 text, got byte "
+            f"0x{exc.object[exc.start]:02x} at position {exc.start}; save the file as UTF-8"
+        ) from None
+    except OSError as exc:
+        raise GraspFileError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
