@@ -36,8 +36,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..errors import InputError
-    from ..view import grasp_figure, grasp_png, write_html
-    from ..view.forces import optimal_force_frames, synergy_counts
+    from ..view import forces, grasp_figure, grasp_png, write_html
 
     path = Path(args.grasp)
     gf = load_grasp_file(path)
@@ -46,8 +45,8 @@ def run(args) -> int:
         raise InputError("--synergies: expected together with --cost (the forces it steps through)")
     frames = None
     if args.cost is not None:
-        synergy_counts(grasp, args.synergies)  # a bad N fails before any solve
-        frames = optimal_force_frames(grasp, args.cost, args.synergies)
+        forces.synergy_counts(grasp, args.synergies)  # a bad N fails before any solve
+        frames = forces.optimal_force_frames(grasp, args.cost, args.synergies)
     radius = gf.object.radius
     out = write_html(grasp_figure(grasp, object_radius=radius, frames=frames), args.out)
     print(f"wrote {out}")
