@@ -139,14 +139,18 @@ class PostureSpec(_Model):
 
 
 class ObjectSpec(_Model):
+    """The object: its centre E (moments are taken about it) and, for drawing, a radius."""
+
     centre: Vec3 = Field(description="Object centre E in the palm frame P (m).")
     radius: float | None = Field(None, gt=0, description="Size for drawing (m); not in the model.")
-    name: str = ""
+    name: str = Field("", description="A label for reports.")
 
     _check = field_validator("centre", "radius")(lambda v: _finite(v) if v is not None else v)
 
 
 class SynergySpec(_Model):
+    """The full synergy matrix: built in, or read from a CSV file."""
+
     builtin: Literal["santello", "identity"] | None = Field(
         "santello", description="Built-in full synergy matrix."
     )
@@ -162,6 +166,8 @@ class SynergySpec(_Model):
 
 
 class StiffnessSpec(_Model):
+    """Contact and joint compliance, paper (5)-(7): C_s = I / k_stru, C_q = I / k_ss by default."""
+
     k_stru: float = Field(K_STRU_NOMINAL, gt=0, description="Contact stiffness (N/m).")
     k_ss: float = Field(K_SS_NOMINAL, gt=0, description="Joint stiffness (N·m/rad).")
     C_s: Mat | None = Field(None, description="Full structural compliance (c x c, m/N).")
@@ -173,12 +179,16 @@ class StiffnessSpec(_Model):
 
 
 class ContactEntry(_Model):
-    finger: str
+    """One contact: by the paper's nearest-point rule, or an explicit point with normal or frame."""
+
+    finger: str = Field(description="Name of the finger touching the object.")
     link: int = Field(ge=1, description="Limb 1..m of the finger.")
     placement: Literal["nearest", "explicit"] | None = Field(
         None, description="'nearest' (default without a point) or 'explicit'."
     )
-    type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] | None = None
+    type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] | None = Field(
+        None, description="Contact model of this contact; forces.contact_type if not set."
+    )
     point: Vec3 | None = Field(None, description="Contact point in P (m).")
     normal: Vec3 | None = Field(None, description="Normal in P, into the object.")
     frame: Annotated[list[Vec3], Field(min_length=3, max_length=3)] | None = Field(
@@ -203,6 +213,8 @@ class ContactEntry(_Model):
 
 
 class ForcesSpec(_Model):
+    """Contact model, friction, force limits and the external wrench (paper (32)-(34))."""
+
     contact_type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] = Field(
         "hard_finger", description="Default contact model."
     )
@@ -228,15 +240,15 @@ class ForcesSpec(_Model):
 class GraspFile(_Model):
     """The whole grasp file."""
 
-    name: str = "grasp"
-    description: str = ""
-    hand: HandSpec
-    posture: PostureSpec = PostureSpec()
-    object: ObjectSpec
-    synergies: SynergySpec = SynergySpec()
-    stiffness: StiffnessSpec = StiffnessSpec()
-    forces: ForcesSpec = ForcesSpec()
-    contacts: list[ContactEntry] = Field(min_length=1)
+    name: str = Field("grasp", description="A label for reports.")
+    description: str = Field("", description="Free text.")
+    hand: HandSpec = Field(description="The hand.")
+    posture: PostureSpec = Field(PostureSpec(), description="The hand's posture at the grasp.")
+    object: ObjectSpec = Field(description="The object.")
+    synergies: SynergySpec = Field(SynergySpec(), description="The full synergy matrix.")
+    stiffness: StiffnessSpec = Field(StiffnessSpec(), description="Compliance.")
+    forces: ForcesSpec = Field(ForcesSpec(), description="Contact model and force limits.")
+    contacts: list[ContactEntry] = Field(min_length=1, description="The contacts, one table each.")
 
 
 def _shown(value) -> str:
