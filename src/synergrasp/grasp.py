@@ -90,7 +90,9 @@ class Grasp:
     synergies : SynergyBasis or ndarray, shape (n, n_syn)
         The full synergy matrix; :meth:`synergy_matrix` selects columns.
     k_stru : float
-        Contact (structural) stiffness (N/m); used when ``C_s`` is not given.
+        Contact (structural) stiffness (N/m); used when ``C_s`` is not given, as
+        ``C_s = I / k_stru`` (7). A soft finger's torsional component gets the same diagonal entry
+        (then in rad/(N·m)); give ``C_s`` to set it separately.
     k_ss : float
         Joint stiffness (N·m/rad); used when ``C_q`` is not given.
     C_s : ndarray, shape (c, c), optional
@@ -100,7 +102,9 @@ class Grasp:
     mu : float
         Friction coefficient (> 0).
     mu_t : float
-        Torsional friction coefficient of soft fingers (m), ``|m_n| <= mu_t f_n`` scale.
+        Torsional friction coefficient of soft fingers (m): the elliptic cone (33) is
+        ``sqrt((f_t1^2 + f_t2^2) / mu^2 + m_n^2 / mu_t^2) <= f_n``. Default 1.0, the paper's value
+        (whose unit the paper does not state).
     f_min : float
         Least normal force (N), >= 0.
     f_max : float
