@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,11 @@ import pytest
 from synergrasp.random import random_grasp, random_hand
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# Test helpers (``_scenes``, ``_cvx_reference``, ``browser``) are imported as top-level modules;
+# with ``tests/__init__.py`` pytest puts the repository root, not ``tests/``, on sys.path.
+if str(Path(__file__).parent) not in sys.path:
+    sys.path.insert(0, str(Path(__file__).parent))
 EXAMPLES = ROOT / "examples" / "grasps"
 
 #: Contact-type mixes exercised by the invariant tests.

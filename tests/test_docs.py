@@ -36,7 +36,9 @@ def test_docs_have_snippets():
     pages = _pages_with_code()
     assert len(pages) >= 10
     concepts = {p.values[0].name for p in pages if p.values[0].parent.name == "concepts"}
-    assert concepts == {p.name for p in (DOCS / "concepts").glob("*.md")}, "a concept page lacks code"
+    assert concepts == {p.name for p in (DOCS / "concepts").glob("*.md")}, (
+        "a concept page lacks code"
+    )
 
 
 @pytest.mark.parametrize(("page", "blocks"), _pages_with_code())

@@ -17,7 +17,8 @@ from synergrasp.contacts import ContactType
 from synergrasp.grasp_file import load_grasp
 from synergrasp.kinematics import forward_kinematics, joint_axes
 from synergrasp.random import random_grasp
-from synergrasp.view import ForceFrame, contact_forces_in_palm, grasp_figure, grasp_png, write_html
+from synergrasp.optimize import palm_forces
+from synergrasp.view import ForceFrame, grasp_figure, grasp_png, write_html
 from synergrasp.view.forces import synergy_counts
 from synergrasp.view.plotly_view import FORCE_HEADS, FORCE_SHAFTS
 from synergrasp.view.scene import grasp_scene
@@ -36,7 +37,7 @@ def _frames(grasp, seed=1):
     rng = np.random.default_rng(seed)
     out = []
     for s in range(1, 4):
-        F, M = contact_forces_in_palm(grasp, rng.normal(size=grasp.c))
+        F, M = palm_forces(grasp.resolved_contacts, rng.normal(size=grasp.c))
         out.append(ForceFrame(s, "test", float(s), F, M, f"s = {s}"))
     return out
 
@@ -51,28 +52,6 @@ def test_fingers_follow_the_kinematics():
         np.testing.assert_allclose(fd.points[-1], T[-1, :3, :3] @ f.tip + T[-1, :3, 3], atol=1e-15)
         np.testing.assert_allclose(fd.joints, joint_axes(f, T)[1], atol=1e-15)
         assert len(fd.points) == f.n_joints + 1
-
-
-def test_palm_forces_reproduce_the_grasp_matrix():
-    """Sum of per-contact forces and moments about E (with soft-finger torsion) = G f."""
-    for seed in range(5):
-        g = _grasp(seed)
-        f = np.random.default_rng(seed + 10).normal(size=g.c)
-        F, M = contact_forces_in_palm(g, f)
-        w = g.G @ f
-        np.testing.assert_allclose(F.sum(axis=0), w[:3], atol=1e-12)
-        moment = sum(
-            np.cross(c.p_PC - g.p_PE, F[i]) + M[i] * c.normal
-            for i, c in enumerate(g.resolved_contacts)
-        )
-        np.testing.assert_allclose(moment, w[3:], atol=1e-12)
-        assert M[0] == 0.0 and M[2] == 0.0  # only the soft finger has a torsional moment
-
-
-def test_palm_forces_reject_a_wrong_shape():
-    g = _grasp()
-    with pytest.raises(ValueError, match=r"contact forces: expected shape \(8,\), got \(7,\)"):
-        contact_forces_in_palm(g, np.zeros(7))
 
 
 def test_cones_open_at_atan_mu_away_from_the_object():

@@ -288,10 +288,11 @@ def _error_message(e: dict) -> str:
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(t, "<=")
         bound = next(iter(ctx.values()), "?")
         return f"expected a number {op} {bound}, got {_shown(got)}"
-    if t == "too_short":
-        return f"expected at least {ctx.get('min_length')} items, got {ctx.get('actual_length')}"
-    if t == "too_long":
-        return f"expected at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}"
+    if t in ("too_short", "too_long"):
+        n = ctx.get("min_length") if t == "too_short" else ctx.get("max_length")
+        bound = "at least" if t == "too_short" else "at most"
+        items = "item" if n == 1 else "items"
+        return f"expected {bound} {n} {items}, got {ctx.get('actual_length')}"
     return e["msg"].removeprefix("Value error, ")
 
 

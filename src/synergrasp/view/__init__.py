@@ -14,12 +14,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..grasp import Grasp
-from .scene import ForceFrame, Scene, contact_forces_in_palm, grasp_scene
+from .scene import ForceFrame, Scene, grasp_scene
 
 __all__ = [
     "ForceFrame",
     "Scene",
-    "contact_forces_in_palm",
     "grasp_figure",
     "grasp_png",
     "grasp_scene",

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..grasp import Grasp
-from .scene import ForceFrame, contact_forces_in_palm
+from .scene import ForceFrame
 
 
 def synergy_counts(grasp: Grasp, synergies: int | None) -> list[int]:
@@ -30,25 +30,27 @@ def optimal_force_frames(grasp: Grasp, cost, synergies: int | None = None) -> li
     Parameters
     ----------
     grasp : Grasp
+        Its ``mu``, ``mu_t``, ``f_min``, ``f_max`` and ``w_E`` set the problem.
     cost : str or synergrasp.optimize.Cost
         ``"f2"``, ``"finf"``, ``"tau2"`` or ``"eta2"``.
     synergies : int, optional
         N, the largest number of synergies engaged (default: all).
 
-    A count at which the program has no solution gives a frame with ``forces = None`` and the
-    solver's status; it is drawn without arrows.
+    A count at which the problem has no solution (infeasible, not force-closure) gives a frame
+    with ``forces = None``, the status and its reason; it is drawn without arrows.
     """
-    from ..optimize import Cost, optimize_grasp_forces
+    from ..optimize import Cost, optimize_forces
 
     cost = Cost.parse(cost)
     frames = []
     for s in synergy_counts(grasp, synergies):
-        res = optimize_grasp_forces(grasp, cost, first=s)
+        res = optimize_forces(grasp, cost, first=s)
         status = res.status.value
-        if res.f is None:
-            frames.append(ForceFrame(s, status, None, None, None, f"s = {s}: {status}"))
+        if not res.status.has_solution:
+            label = f"s = {s}: {status} ({res.reason})" if res.reason else f"s = {s}: {status}"
+            frames.append(ForceFrame(s, status, None, None, None, label))
             continue
-        forces, moments = contact_forces_in_palm(grasp, res.f)
-        label = f"s = {s}, {cost.value} = {res.value:.4g} ({status})"
-        frames.append(ForceFrame(s, status, float(res.value), forces, moments, label))
+        unit = "N" if cost in (Cost.F2, Cost.FINF) else "N·m"
+        label = f"s = {s}, {cost.value} = {res.value:.4g} {unit} ({status})"
+        frames.append(ForceFrame(s, status, float(res.value), res.f_palm, res.m_palm, label))
     return frames

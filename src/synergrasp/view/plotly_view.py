@@ -35,8 +35,8 @@ def _force_hover(scene: Scene, frame: ForceFrame) -> list[str]:
             f"{c.label}<br>|f| = {np.linalg.norm(f):.4g} N<br>f_n = {fn:.4g} N, "
             f"|f_t| = {ft:.4g} N<br>f (P) = [{f[0]:.4g}, {f[1]:.4g}, {f[2]:.4g}] N"
         )
-        if frame.moments is not None and frame.moments[i] != 0.0:
-            txt += f"<br>m_n = {frame.moments[i]:.4g} N·m"
+        if frame.moments is not None and np.any(frame.moments[i] != 0.0):
+            txt += f"<br>m_n = {float(frame.moments[i] @ c.n):.4g} N·m (torsion)"
         out.append(txt)
     return out
 

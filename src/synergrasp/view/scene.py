@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..contacts import ContactType, contact_offsets
+from ..contacts import ContactType
 from ..errors import InputError
 from ..grasp import Grasp
 from ..kinematics import joint_axes, limb_segment
@@ -50,8 +50,9 @@ class ForceFrame:
     """Contact forces with ``s`` synergies engaged.
 
     ``forces`` (k, 3) N are the contact forces in P (``None`` if the program had no solution);
-    ``moments`` (k,) N·m the torsional moments of soft fingers (0 for other types); ``status`` the
-    solver's status; ``value`` the cost at the optimum; ``label`` a one-line caption.
+    ``moments`` (k, 3) N·m the torsional moments ``m_n n`` of soft fingers in P (zero for other
+    types); ``status`` the solver's status; ``value`` the cost at the optimum; ``label`` a
+    one-line caption. :func:`synergrasp.optimize.palm_forces` gives both from ``f`` (c,).
     """
 
     s: int
@@ -144,30 +145,6 @@ def _finger_drawing(grasp: Grasp, name: str, T_P: np.ndarray) -> FingerDrawing:
     pts += [limb_segment(f, T_P, link)[1] for link in range(1, f.n_joints + 1)]
     _, o = joint_axes(f, T_P)
     return FingerDrawing(name, np.array(pts), o)
-
-
-def contact_forces_in_palm(grasp: Grasp, f) -> tuple[np.ndarray, np.ndarray]:
-    """Per-contact forces (k, 3) N in P and torsional moments (k,) N·m from ``f`` (c,).
-
-    ``f`` holds each contact's components in its own frame (t1, t2, n[, m_n]); the force in P is
-    ``R_PC @ (f_t1, f_t2, f_n)`` (``f_n n`` for a frictionless contact).
-    """
-    contacts = grasp.resolved_contacts
-    off = contact_offsets(contacts)
-    f = np.asarray(f, dtype=float)
-    if f.shape != (int(off[-1]),):
-        raise InputError(f"contact forces: expected shape ({int(off[-1])},), got {f.shape}")
-    forces = np.zeros((len(contacts), 3))
-    moments = np.zeros(len(contacts))
-    for i, c in enumerate(contacts):
-        fi = f[off[i] : off[i + 1]]
-        if c.type is ContactType.FRICTIONLESS:
-            forces[i] = fi[0] * c.normal
-        else:
-            forces[i] = c.R_PC @ fi[:3]
-            if c.type is ContactType.SOFT_FINGER:
-                moments[i] = fi[3]
-    return forces, moments
 
 
 def grasp_scene(
