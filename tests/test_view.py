@@ -16,8 +16,8 @@ from synergrasp.cli import main
 from synergrasp.contacts import ContactType
 from synergrasp.grasp_file import load_grasp
 from synergrasp.kinematics import forward_kinematics, joint_axes
-from synergrasp.random import random_grasp
 from synergrasp.optimize import palm_forces
+from synergrasp.random import random_grasp
 from synergrasp.view import ForceFrame, grasp_figure, grasp_png, write_html
 from synergrasp.view.forces import synergy_counts
 from synergrasp.view.plotly_view import FORCE_HEADS, FORCE_SHAFTS
