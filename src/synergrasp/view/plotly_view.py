@@ -79,45 +79,50 @@ def scene_figure(scene: Scene):
     """A plotly ``Figure`` of ``scene``; with force frames, a slider steps through them."""
     import plotly.graph_objects as go
 
-    traces = []
-    if len(scene.palm):
-        traces.append(
-            go.Scatter3d(
-                x=scene.palm[:, 0],
-                y=scene.palm[:, 1],
-                z=scene.palm[:, 2],
-                mode="lines",
-                line={"color": "grey", "width": 4},
-                name="palm",
-                hoverinfo="name",
-            )
+    def points(P, name, marker, text=None):
+        P = np.asarray(P, dtype=float).reshape(-1, 3)
+        return go.Scatter3d(
+            x=P[:, 0],
+            y=P[:, 1],
+            z=P[:, 2],
+            mode="markers",
+            marker=marker,
+            name=name,
+            text=text,
+            hoverinfo="text" if text is not None else "name",
         )
-    xs, ys, zs = _lines([fd.points for fd in scene.fingers])
-    traces.append(
-        go.Scatter3d(
+
+    def lines(polylines, name, colour, width, text=None):
+        xs, ys, zs = _lines(polylines)
+        return go.Scatter3d(
             x=xs,
             y=ys,
             z=zs,
             mode="lines",
-            line={"color": "royalblue", "width": 8},
-            name="finger links",
-            text=[fd.name for fd in scene.fingers for _ in range(len(fd.points) + 1)],
-            hoverinfo="text",
+            line={"color": colour, "width": width},
+            name=name,
+            text=text,
+            hoverinfo="text" if text is not None else "name",
+        )
+
+    traces = []
+    if len(scene.palm):
+        traces.append(lines([scene.palm], "palm", "grey", 4))
+    traces.append(
+        lines(
+            [fd.points for fd in scene.fingers],
+            "finger links",
+            "royalblue",
+            8,
+            [fd.name for fd in scene.fingers for _ in range(len(fd.points) + 1)],
         )
     )
-    J = np.vstack([fd.joints for fd in scene.fingers])
     traces.append(
-        go.Scatter3d(
-            x=J[:, 0],
-            y=J[:, 1],
-            z=J[:, 2],
-            mode="markers",
-            marker={"size": 4, "color": "navy"},
-            name="joints",
-            text=[
-                f"{fd.name} joint {j + 1}" for fd in scene.fingers for j in range(len(fd.joints))
-            ],
-            hoverinfo="text",
+        points(
+            np.vstack([fd.joints for fd in scene.fingers]),
+            "joints",
+            {"size": 4, "color": "navy"},
+            [f"{fd.name} joint {j + 1}" for fd in scene.fingers for j in range(len(fd.joints))],
         )
     )
     sphere = scene.sphere()
@@ -135,39 +140,22 @@ def scene_figure(scene: Scene):
             )
         )
     traces.append(
-        go.Scatter3d(
-            x=[scene.centre[0]],
-            y=[scene.centre[1]],
-            z=[scene.centre[2]],
-            mode="markers",
-            marker={"size": 4, "color": "darkorange", "symbol": "x"},
-            name="object centre E",
-            hoverinfo="name",
+        points(scene.centre, "object centre E", {"size": 4, "color": "darkorange", "symbol": "x"})
+    )
+    traces.append(
+        points(
+            [c.p for c in scene.contacts],
+            "contacts",
+            {"size": 6, "color": "black"},
+            [f"{c.label} ({c.type.value})" for c in scene.contacts],
         )
     )
-    P = np.array([c.p for c in scene.contacts])
     traces.append(
-        go.Scatter3d(
-            x=P[:, 0],
-            y=P[:, 1],
-            z=P[:, 2],
-            mode="markers",
-            marker={"size": 6, "color": "black"},
-            name="contacts",
-            text=[f"{c.label} ({c.type.value})" for c in scene.contacts],
-            hoverinfo="text",
-        )
-    )
-    xs, ys, zs = _lines([np.stack([c.p, c.p + scene.length * c.n]) for c in scene.contacts])
-    traces.append(
-        go.Scatter3d(
-            x=xs,
-            y=ys,
-            z=zs,
-            mode="lines",
-            line={"color": "green", "width": 4},
-            name="normals (into object)",
-            hoverinfo="name",
+        lines(
+            [np.stack([c.p, c.p + scene.length * c.n]) for c in scene.contacts],
+            "normals (into object)",
+            "green",
+            4,
         )
     )
     V, T = scene.cone_mesh()
