@@ -10,6 +10,13 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from .barrier import (
+    BarrierResult,
+    BarrierStatus,
+    barrier_function,
+    barrier_quality,
+    barrier_quality_arrays,
+)
 from .closure import MARGIN_TOL, ClosureResult, ClosureStatus, force_closure, force_closure_arrays
 from .cones import ContactCones, contact_cones
 from .conic import SolverCache
@@ -37,6 +44,8 @@ from .synergies import SynergyBasis, santello_synergies, select_synergies
 
 __all__ = [
     "MARGIN_TOL",
+    "BarrierResult",
+    "BarrierStatus",
     "ClosureResult",
     "ClosureStatus",
     "Contact",
@@ -60,6 +69,9 @@ __all__ = [
     "SynergraspError",
     "SynergyBasis",
     "SynergyResponse",
+    "barrier_function",
+    "barrier_quality",
+    "barrier_quality_arrays",
     "contact_cones",
     "contact_frame",
     "contact_nearest_to_centre",

@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .checks import check_array, check_vector
+from .checks import check_array, check_nonnegative, check_vector
 from .closure import ClosureStatus, _closure, structural_reason
 from .cones import NONNEG, SOC, ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
@@ -241,10 +241,8 @@ def _gfo_pattern(cones: ContactCones, e: int, cost: Cost, has_f_max: bool) -> Co
 
 
 def _check_limits(f_min, f_max) -> tuple[float, float]:
-    f_min = float(f_min)
+    f_min = check_nonnegative(f_min, "f_min")
     f_max = math.inf if f_max is None else float(f_max)
-    if not math.isfinite(f_min) or f_min < 0.0:
-        raise InputError(f"f_min: expected a finite number >= 0 (N), got {f_min}")
     if math.isnan(f_max) or f_max <= 0.0:
         raise InputError(f"f_max: expected a number > 0 (N) or inf for none, got {f_max}")
     if f_min > f_max:

@@ -62,3 +62,51 @@ def to_jsonable(obj):
 def print_json(obj) -> None:
     json.dump(to_jsonable(obj), sys.stdout, indent=1)
     sys.stdout.write("\n")
+
+
+def add_force_overrides(p, limits: bool = True) -> None:
+    """``--mu``, ``--mu-t`` (and with ``limits`` ``--f-min``, ``--f-max``) replacing the grasp
+    file's values."""
+    p.add_argument("--mu", type=float, help="friction coefficient (overrides the file)")
+    p.add_argument("--mu-t", type=float, help="torsional friction coefficient, m (overrides)")
+    if limits:
+        p.add_argument("--f-min", type=float, help="least normal force, N (overrides)")
+        p.add_argument("--f-max", type=float, help="largest contact force, N; inf for none")
+
+
+def apply_force_overrides(grasp, args):
+    """``grasp`` with the ``--mu``/``--mu-t``/``--f-min``/``--f-max`` values given."""
+    import dataclasses
+
+    keys = {"mu": "mu", "mu_t": "mu_t", "f_min": "f_min", "f_max": "f_max"}
+    new = {k: getattr(args, a) for k, a in keys.items() if getattr(args, a, None) is not None}
+    return dataclasses.replace(grasp, **new) if new else grasp
+
+
+def contact_rows(grasp, f) -> list[dict]:
+    """Per contact: finger, link, type, force in its contact frame and in the palm frame."""
+    from ..optimize import palm_forces
+
+    f_P, m_P = palm_forces(grasp.resolved_contacts, f)
+    rows, o = [], 0
+    for i, ct in enumerate(grasp.resolved_contacts):
+        rows.append(
+            {
+                "finger": ct.finger, "link": ct.link, "type": ct.type.value,
+                "f_contact": f[o : o + ct.size], "f_palm": f_P[i], "m_palm": m_P[i],
+            }
+        )  # fmt: skip
+        o += ct.size
+    return rows
+
+
+def format_contact_rows(rows) -> str:
+    """The rows of :func:`contact_rows` as a text table (N, N·m)."""
+    out = [
+        "  contact            type          f (contact frame: t1 t2 n [m_n])     f (palm: x y z)"
+    ]
+    for r in rows:
+        fc = " ".join(f"{v:9.4f}" for v in r["f_contact"])
+        fp = " ".join(f"{v:9.4f}" for v in r["f_palm"])
+        out.append(f"  {r['finger'] + ' ' + str(r['link']):18s} {r['type']:13s} {fc:38s} {fp}")
+    return "\n".join(out)
