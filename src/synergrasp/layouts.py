@@ -1,0 +1,380 @@
+"""The paper's two case-study grasps (Section 5.2), reconstructed: the cherry and the ashtray.
+
+The paper builds each grasp from the mean posture Santello's subjects used when miming the grasp
+of that object, a "reasonable" object centre CG, and the limbs in contact; on each contact limb
+the contact point is the limb's point nearest to CG and the normal points from it to CG. The
+per-object postures, CG positions and link lengths were never published, so **these layouts are
+reconstructions**, made by one reproducible fit per object:
+
+Fitting procedure (:func:`fit_layout`)
+--------------------------------------
+Unknowns: the activations ``sigma_0`` (k,) of the first k Santello synergies (rad), optional
+per-coordinate adjustments ``delta`` (rad), and the object centre ``p_PE`` (3,) (m). The posture
+is ``x = q_mean + S[:, :k] sigma_0 + delta`` (Santello's mean posture plus synergies), exactly
+what a grasp file's ``[posture]`` table (``base = "synergy_mean"``, ``synergies``, ``adjust``)
+expresses. The object is a shape around ``p_PE`` (:class:`ObjectShape`: a sphere of radius R, or
+an oblate spheroid with semi-axes a, a, b and its short axis along the palm normal z_P), whose
+surface residual ``g(d)`` (m) is ``|d| - R`` for the sphere and
+``a (sqrt((d_x^2 + d_y^2)/a^2 + d_z^2/b^2) - 1)`` for the spheroid (``d`` = point - centre, in
+P). ``scipy.optimize.least_squares`` (trust-region reflective, 2-point differences, default
+tolerances, start ``sigma_0 = 0``, ``delta = 0``, ``p_PE`` = the spec's guess) minimises the sum
+of squares of:
+
+1. *touch*: ``g(p_i - p_PE)`` for each contact limb i, with ``p_i`` the limb point nearest to
+   ``p_PE`` (the paper's rule): the contact point lies on the object surface;
+2. *pad*: ``0.01 m * max(0, t_pad - t_i)``, ``t_i`` in [0, 1] the position of ``p_i`` along its
+   limb: the contact is on the distal part of the limb, not at its proximal joint;
+3. *no penetration*: ``10 * min(0, g(q - p_PE))`` at 6 points q evenly along every other limb
+   of the hand (links 2..4 of every finger);
+4. *palm*: for the spheroid, ``10 * max(0, p_PE,z + b)``: the object stays on the palm side
+   of the palm plane z_P = 0;
+5. *regularisation*: ``lam * sigma_0`` and ``lam * delta`` (lam in m/rad), keeping the
+   posture near Santello's mean.
+
+The fitted values are written to ``synergrasp/data/grasps/<name>.toml`` (:func:`layout_toml`);
+each file's ``posture.fit_note`` records the objective and the residuals reached, and a test
+re-runs the fit and compares it with the shipped file. The structural numbers the paper states
+(cherry: c = 9, rank G = 6, h = e = 3, p = 0; ashtray: c = 18, rank G = 6, h = e = 12, p = 0)
+are checked on the result (:func:`layout_structure`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .contacts import nearest_point_on_segment
+from .errors import InputError
+from .grasp import Grasp
+from .grasp_file import builtin_grasp_path, load_grasp, parse_grasp_file
+from .kinematics import limb_segment
+from .paradigmatic import paradigmatic_hand
+from .stiffness import K_SS_NOMINAL, K_STRU_NOMINAL
+from .synergies import santello_synergies
+
+#: Names of the shipped case-study layouts.
+LAYOUT_NAMES = ("cherry", "ashtray")
+
+
+@dataclass(frozen=True)
+class ObjectShape:
+    """The object shape used to fit a layout (not part of the force model).
+
+    ``kind = "sphere"``: radius ``a`` (m). ``kind = "spheroid"``: oblate spheroid with semi-axes
+    ``a, a, b`` (m), its short axis along the palm normal z_P.
+    """
+
+    kind: str
+    a: float
+    b: float | None = None
+
+    def __post_init__(self):
+        if self.kind not in ("sphere", "spheroid"):
+            raise InputError(f"shape kind: expected 'sphere' or 'spheroid', got {self.kind!r}")
+        if self.kind == "spheroid" and (self.b is None or not 0 < self.b <= self.a):
+            raise InputError(f"spheroid: expected 0 < b <= a, got a = {self.a}, b = {self.b}")
+
+    def residual(self, d: np.ndarray) -> float:
+        """Surface residual g(d) (m) of a point at ``d`` (3,) (m, in P) from the centre:
+        zero on the surface, negative inside."""
+        if self.kind == "sphere":
+            return float(np.linalg.norm(d)) - self.a
+        a, b = self.a, self.b
+        return a * (math.sqrt((d[0] ** 2 + d[1] ** 2) / a**2 + d[2] ** 2 / b**2) - 1.0)
+
+    def describe(self) -> str:
+        if self.kind == "sphere":
+            return f"sphere of radius {self.a * 1e3:g} mm"
+        return (
+            f"oblate spheroid, semi-axes {self.a * 1e3:g}, {self.a * 1e3:g}, {self.b * 1e3:g} mm, "
+            "short axis along z_P"
+        )
+
+
+@dataclass(frozen=True)
+class LayoutSpec:
+    """What to fit: contact limbs, object shape, free posture parameters and weights.
+
+    ``contacts``: ((finger, link), ...); ``n_synergies``: k synergies with free activations;
+    ``adjust``: coordinate names with free additions; ``p_PE0`` (3,) m: start for the centre;
+    ``lam`` (m/rad): regularisation weight; ``t_pad``: least position of the contact along its
+    limb.
+    """
+
+    name: str
+    description: str
+    contacts: tuple[tuple[str, int], ...]
+    shape: ObjectShape
+    n_synergies: int
+    p_PE0: tuple[float, float, float]
+    adjust: tuple[str, ...] = ()
+    lam: float = 1e-3
+    t_pad: float = 0.3
+    object_name: str = ""
+
+
+CHERRY = LayoutSpec(
+    name="cherry",
+    description=(
+        "Precision grasp of a cherry (sphere of radius 11 mm) by the thumb, index and middle "
+        "distal limbs; reconstruction of the paper's Section 5.3 layout."
+    ),
+    contacts=(("thumb", 4), ("index", 4), ("middle", 4)),
+    shape=ObjectShape("sphere", 0.011),
+    n_synergies=3,
+    p_PE0=(-0.025, 0.075, -0.060),
+    t_pad=0.5,
+    object_name="cherry",
+)
+
+ASHTRAY = LayoutSpec(
+    name="ashtray",
+    description=(
+        "Power grasp of an ashtray (oblate spheroid, 45 mm radius, 15 mm half-thickness) by six "
+        "limbs: thumb distal, index distal, middle middle and distal, ring distal, little "
+        "distal; reconstruction of the paper's Section 5.4 layout."
+    ),
+    contacts=(
+        ("thumb", 4),
+        ("index", 4),
+        ("middle", 3),
+        ("middle", 4),
+        ("ring", 4),
+        ("little", 4),
+    ),
+    shape=ObjectShape("spheroid", 0.045, 0.015),
+    n_synergies=4,
+    p_PE0=(-0.005, 0.080, -0.045),
+    t_pad=0.3,
+    object_name="ashtray",
+)
+
+SPECS = {"cherry": CHERRY, "ashtray": ASHTRAY}
+
+
+@dataclass(frozen=True, eq=False)
+class LayoutFit:
+    """The result of :func:`fit_layout`.
+
+    ``sigma0`` (k,) rad, ``delta`` {name: rad}, ``posture`` (15,) rad, ``p_PE`` (3,) m;
+    ``touch`` (n_contacts,) m: surface residual of each contact point; ``t`` (n_contacts,):
+    position of each contact along its limb; ``penetration`` m: deepest penetration of another
+    limb (>= 0); ``cost``: the least-squares objective (half the sum of squares); ``nfev``.
+    """
+
+    spec: LayoutSpec
+    sigma0: np.ndarray
+    delta: dict[str, float]
+    posture: np.ndarray
+    p_PE: np.ndarray
+    touch: np.ndarray
+    t: np.ndarray
+    penetration: float
+    cost: float
+    nfev: int
+    success: bool
+    extra: dict = field(default_factory=dict)
+
+    def fit_note(self) -> str:
+        """A plain-text record of the procedure and the residuals (for ``posture.fit_note``)."""
+        s = self.spec
+        touch = ", ".join(
+            f"{f}{l} {v * 1e3:+.3f} mm" for (f, l), v in zip(s.contacts, self.touch, strict=True)
+        )
+        adj = f" plus adjustments of {', '.join(s.adjust)}" if s.adjust else ""
+        return (
+            f"Fitted by synergrasp.layouts.fit_{s.name}(): Santello mean posture plus the first "
+            f"{s.n_synergies} synergies{adj}, and the object centre, by scipy.optimize."
+            f"least_squares minimising (a) the surface residual of each contact limb's point "
+            f"nearest to the centre on a {s.shape.describe()}, (b) 0.01 m * max(0, {s.t_pad} - t) "
+            f"for the contact's position t along its limb, (c) 10 * penetration of every other "
+            f"limb, sampled at 6 points per limb, "
+            + ("(d) 10 * max(0, z_E + b) (object below the palm plane), " if s.shape.b else "")
+            + f"and (e) {s.lam:g} m/rad * the activations as regularisation. Residuals reached: "
+            f"touch {touch}; deepest penetration of another limb {self.penetration * 1e3:.3f} mm; "
+            f"objective {self.cost:.3e}. A reconstruction: the paper's posture, centre and link "
+            "lengths are not published."
+        )
+
+
+def _limb_segments(hand, x) -> dict[tuple[str, int], tuple[np.ndarray, np.ndarray]]:
+    frames = hand.finger_frames(x)
+    out = {}
+    for f in hand.fingers:
+        for link in range(1, f.n_joints + 1):
+            a, b = limb_segment(f, frames[f.name], link)
+            if np.linalg.norm(b - a) > 0.0:  # zero-length abduction links carry no surface
+                out[(f.name, link)] = (a, b)
+    return out
+
+
+_SAMPLES = np.linspace(0.0, 1.0, 6)
+
+
+def fit_layout(spec: LayoutSpec) -> LayoutFit:
+    """Fit posture and object centre so that the contact limbs touch the object (module doc)."""
+    from scipy.optimize import least_squares
+
+    hand = paradigmatic_hand()
+    basis = santello_synergies()
+    k, n_adj = spec.n_synergies, len(spec.adjust)
+    adj_idx = [hand.coordinate_names.index(nm) for nm in spec.adjust]
+    contacts = tuple(spec.contacts)
+    shape = spec.shape
+
+    def unpack(v):
+        sigma0, delta, p_PE = v[:k], v[k : k + n_adj], v[k + n_adj :]
+        x = basis.q_mean + basis.S[:, :k] @ sigma0
+        x[adj_idx] += delta
+        return x, p_PE, sigma0, delta
+
+    def evaluate(v):
+        x, p_PE, sigma0, delta = unpack(v)
+        segs = _limb_segments(hand, x)
+        touch, pad, t_all, pen = [], [], [], []
+        for key in contacts:
+            p, t = nearest_point_on_segment(*segs[key], p_PE)
+            touch.append(shape.residual(p - p_PE))
+            pad.append(0.01 * max(0.0, spec.t_pad - t))
+            t_all.append(t)
+        for key, (a, b) in segs.items():
+            if key in contacts:
+                continue
+            for t in _SAMPLES:
+                pen.append(min(0.0, shape.residual(a + t * (b - a) - p_PE)))
+        palm = [10.0 * max(0.0, p_PE[2] + shape.b)] if shape.b else []
+        r = np.concatenate(
+            [touch, pad, 10.0 * np.asarray(pen), palm, spec.lam * sigma0, spec.lam * delta]
+        )
+        return r, np.array(touch), np.array(t_all), max(0.0, -min(pen, default=0.0))
+
+    v0 = np.concatenate([np.zeros(k + n_adj), np.asarray(spec.p_PE0, dtype=float)])
+    x_scale = np.concatenate([np.ones(k + n_adj), np.full(3, 0.01)])
+    sol = least_squares(lambda v: evaluate(v)[0], v0, x_scale=x_scale)
+    x, p_PE, sigma0, delta = unpack(sol.x)
+    _, touch, t, pen = evaluate(sol.x)
+    return LayoutFit(
+        spec=spec,
+        sigma0=sigma0.copy(),
+        delta={nm: float(d) for nm, d in zip(spec.adjust, delta, strict=True)},
+        posture=x,
+        p_PE=p_PE.copy(),
+        touch=touch,
+        t=t,
+        penetration=float(pen),
+        cost=float(sol.cost),
+        nfev=int(sol.nfev),
+        success=bool(sol.success),
+    )
+
+
+def fit_cherry() -> LayoutFit:
+    """The cherry layout's fit (:data:`CHERRY`)."""
+    return fit_layout(CHERRY)
+
+
+def fit_ashtray() -> LayoutFit:
+    """The ashtray layout's fit (:data:`ASHTRAY`)."""
+    return fit_layout(ASHTRAY)
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def layout_toml(fit: LayoutFit) -> str:
+    """The grasp file (TOML text) of a fitted layout, with the paper's nominal data (Table 4)."""
+    s = fit.spec
+    lines = [
+        f"# {s.description}",
+        "# RECONSTRUCTION: the paper's postures, object centres and link lengths are not published.",
+        f"# Generated by synergrasp.layouts.fit_{s.name}(); regenerate with",
+        "#   python -m synergrasp.layouts --write",
+        f'name = "{s.name}"',
+        f'description = "{s.description}"',
+        "",
+        "[hand]",
+        'builtin = "paradigmatic"',
+        'variant = "syngrasp20"',
+        "",
+        "[posture]",
+        'base = "synergy_mean"',
+        f"synergies = [{', '.join(_fmt(v) for v in fit.sigma0)}]   # rad, S1..S{s.n_synergies}",
+    ]
+    if fit.delta:
+        lines.append(
+            "adjust = { " + ", ".join(f"{k} = {_fmt(v)}" for k, v in fit.delta.items()) + " }"
+        )
+    lines += [
+        f'fit_note = "{fit.fit_note()}"',
+        "",
+        "[object]",
+        f'name = "{s.object_name or s.name}"',
+        f"centre = [{', '.join(_fmt(v) for v in fit.p_PE)}]   # m, palm frame",
+        f"radius = {_fmt(s.shape.a)}   # m, for drawing ({s.shape.describe()})",
+        "",
+        "[synergies]",
+        'builtin = "santello"',
+        "",
+        "[stiffness]",
+        f"k_stru = {K_STRU_NOMINAL!r}   # N/m  (paper: 1 N/mm)",
+        f"k_ss = {K_SS_NOMINAL!r}      # N m/rad (paper: 100 N mm/rad)",
+        "",
+        "[forces]   # paper Table 4",
+        'contact_type = "hard_finger"',
+        "mu = 1.0",
+        "f_min = 0.1   # N",
+        "w_E = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+    ]
+    for finger, link in s.contacts:
+        lines += ["", "[[contacts]]", f'finger = "{finger}"', f"link = {link}"]
+    text = "\n".join(lines) + "\n"
+    import tomllib
+
+    parse_grasp_file(tomllib.loads(text), f"{s.name}.toml")  # the file must validate
+    return text
+
+
+def layout_path(name: str) -> Path:
+    """Path of a shipped layout's grasp file."""
+    if name not in LAYOUT_NAMES:
+        raise InputError(f"layout: expected one of {', '.join(LAYOUT_NAMES)}, got {name!r}")
+    return builtin_grasp_path(name)
+
+
+def load_layout(name: str) -> Grasp:
+    """The shipped grasp of layout ``name`` ("cherry" or "ashtray") with Table 4 nominal data."""
+    return load_grasp(layout_path(name))
+
+
+def layout_structure(grasp: Grasp) -> dict[str, int]:
+    """The structural numbers (keys as ``analyze --json``) with all synergies engaged."""
+    return grasp.internal_forces().ranks()
+
+
+def write_layout_files(directory) -> list[Path]:
+    """Re-fit both layouts and write ``<name>.toml`` into ``directory``."""
+    directory = Path(directory)
+    out = []
+    for name in LAYOUT_NAMES:
+        path = directory / f"{name}.toml"
+        path.write_text(layout_toml(fit_layout(SPECS[name])), "utf-8")
+        out.append(path)
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    from ._data import data_path
+
+    if "--write" in sys.argv:
+        for p in write_layout_files(Path(str(data_path("grasps")))):
+            print(p)
+    else:
+        for name in LAYOUT_NAMES:
+            f = fit_layout(SPECS[name])
+            print(name, f.fit_note())
