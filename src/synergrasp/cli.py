@@ -16,7 +16,7 @@ from . import __version__
 from .errors import SynergraspError
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("analyze",)
+COMMANDS = ("analyze", "reproduce")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -13,6 +13,7 @@ from .catalogue import (
     barrier_sweep,
     centre_offsets,
     centre_sweep,
+    contact_force_picture,
     engagement,
     order_sweep,
     single_synergy_study,
@@ -25,7 +26,7 @@ from .run import plan, run_studies
 
 __all__ = [
     "BARRIER_NOMINAL", "CENTRE_OFFSET", "COSTS", "EPS_NOMINAL", "STIFFNESS_VARIANTS",
-    "CaseModel", "barrier_settings", "barrier_sweep", "centre_offsets", "centre_sweep",
+    "CaseModel", "barrier_settings", "barrier_sweep", "centre_offsets", "centre_sweep", "contact_force_picture",
     "engagement", "order_sweep", "plan", "run_studies", "single_synergy_study", "subset_study",
     "subset_summary", "subsets", "synergy_label",
 ]  # fmt: skip

@@ -228,6 +228,38 @@ def barrier_sweep(
     return _frame(rows, layout=grasp.name)
 
 
+def contact_force_picture(
+    grasp: Grasp, s_values: Sequence[int] = (1, 3), params: dict | None = None
+) -> pd.DataFrame:
+    """The V-optimal contact forces with S1..S_s engaged, in the palm frame (paper Fig. 10).
+
+    One row per (s, contact): ``layout, s, status, contact (1-based), finger, link``, the
+    contact point ``p_x, p_y, p_z`` (m), the unit normal ``n_x, n_y, n_z`` (into the object) and
+    the force ``f_x, f_y, f_z`` (N, NaN without a strictly feasible force), all in P.
+    """
+    p = {**BARRIER_NOMINAL, "eps": EPS_NOMINAL, **(params or {})}
+    case = CaseModel.of(grasp)
+    contacts = case.grasp.resolved_contacts
+    rows = []
+    for s in s_values:
+        _, res = case.barrier(list(range(1, s + 1)), p["mu"], p["f_min"], p["f_max"], p["eps"])
+        for i, (c, blk) in enumerate(zip(contacts, case.cones.force_blocks, strict=True)):
+            f_P = (
+                np.full(3, math.nan)
+                if res.f is None
+                else c.R_PC[:, : len(blk)] @ res.f[list(blk)]
+                if len(blk) == 3
+                else c.normal * res.f[blk[0]]
+            )
+            rows.append(
+                {"s": s, "status": res.status, "contact": i + 1, "finger": c.finger,
+                 "link": c.link, "p_x": c.p_PC[0], "p_y": c.p_PC[1], "p_z": c.p_PC[2],
+                 "n_x": c.normal[0], "n_y": c.normal[1], "n_z": c.normal[2],
+                 "f_x": f_P[0], "f_y": f_P[1], "f_z": f_P[2]}
+            )  # fmt: skip
+    return _frame(rows, layout=grasp.name)
+
+
 def barrier_settings(layout: str, quick: bool = False) -> list[dict]:
     """The parameter sets of the barrier studies (paper Figs. 9, 11, 12, 13 for the cherry;
     18, 19 for the ashtray). Where the paper's values are only in figure legends we choose a
@@ -260,7 +292,20 @@ def barrier_settings(layout: str, quick: bool = False) -> list[dict]:
 
 
 __all__ = [
-    "BARRIER_NOMINAL", "CENTRE_OFFSET", "EPS_NOMINAL", "STIFFNESS_VARIANTS", "barrier_settings",
-    "barrier_sweep", "centre_offsets", "centre_sweep", "engagement", "order_sweep",
-    "single_synergy_study", "subset_study", "subset_summary", "subsets", "synergy_label",
+    "BARRIER_NOMINAL",
+    "CENTRE_OFFSET",
+    "EPS_NOMINAL",
+    "STIFFNESS_VARIANTS",
+    "barrier_settings",
+    "barrier_sweep",
+    "centre_offsets",
+    "centre_sweep",
+    "contact_force_picture",
+    "engagement",
+    "order_sweep",
+    "single_synergy_study",
+    "subset_study",
+    "subset_summary",
+    "subsets",
+    "synergy_label",
 ]  # fmt: skip

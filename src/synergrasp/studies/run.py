@@ -23,6 +23,7 @@ from .catalogue import (
     barrier_sweep,
     centre_offsets,
     centre_sweep,
+    contact_force_picture,
     order_sweep,
     single_synergy_study,
     subset_study,
@@ -65,6 +66,7 @@ def plan(quick: bool = False) -> list[Task]:
                  lambda g, p: subset_study(g, PAPER_POOL, PAPER_SIZES, progress=p)),
             Task(f"{layout}_barrier", layout, len(settings) * n,
                  lambda g, p, st=settings: barrier_sweep(g, st, progress=p)),
+            Task(f"{layout}_forces", layout, 2, lambda g, p: contact_force_picture(g)),
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip

@@ -1,0 +1,121 @@
+"""The report page: one self-contained HTML file (inline CSS, figures as base64 data URIs)."""
+
+from __future__ import annotations
+
+import base64
+import html
+
+_CSS = """
+body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em;
+       color: #222; line-height: 1.4; }
+h1 { font-size: 1.5em; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; }
+.note { background: #fff4d6; border: 2px solid #e0a800; padding: 0.8em 1em; font-size: 1.05em; }
+table { border-collapse: collapse; font-size: 0.82em; width: 100%; }
+th, td { border: 1px solid #ccc; padding: 3px 6px; vertical-align: top; text-align: left; }
+th { background: #f0f0f0; }
+td.matches { background: #e3f5e1; } td.differs { background: #fde2e2; }
+td.not-comparable { background: #eeeeee; }
+figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; } .po { margin: 0.2em 0; }
+code { font-size: 0.9em; }
+"""
+
+
+def _e(v) -> str:
+    return html.escape(str(v))
+
+
+def _table(headers, rows, classes=None) -> str:
+    out = ["<table><tr>" + "".join(f"<th>{_e(h)}</th>" for h in headers) + "</tr>"]
+    for i, r in enumerate(rows):
+        cells = []
+        for j, v in enumerate(r):
+            cls = classes[i][j] if classes and classes[i][j] else ""
+            cells.append(f'<td class="{cls}">{_e(v)}</td>' if cls else f"<td>{_e(v)}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    return "\n".join(out) + "</table>"
+
+
+def _num(v, nd=4):
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.{nd}g}"
+    return str(v)
+
+
+def render_html(results: dict, pngs: dict[str, bytes]) -> str:
+    """The page for ``results`` (see :func:`synergrasp.report.build_report`)."""
+    r = results
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{_e(r['title'])}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{_e(r['title'])}</h1>",
+        f"<p class='note'><strong>Reconstruction.</strong> {_e(r['reconstruction_note'])}</p>",
+    ]
+    if r["quick"]:
+        parts.append(
+            "<p class='note'>This is the reduced <code>--quick</code> run: the all-15 subset "
+            "study covers sizes 1-3 and 13-15 only, and fewer eps values are tried.</p>"
+        )
+    c = r["claims_summary"]
+    parts.append("<h2>Claims of the paper beside ours</h2>")
+    parts.append(
+        f"<p>{sum(c.values())} claims: <strong>{c['matches']} match</strong>, "
+        f"<strong>{c['differs']} differ</strong>, <strong>{c['not comparable']} not "
+        "comparable</strong>. Numbers match within 5% relative; counts and sets must be "
+        "equal; trends are checked as the reason says.</p>"
+    )
+    rows, classes = [], []
+    for cl in r["claims"]:
+        rows.append([cl["path"], cl["paper"], cl["ours"], cl["verdict"], cl["reason"]])
+        classes.append([None, None, None, cl["verdict"].replace(" ", "-"), None])
+    parts.append(_table(["claim", "paper", "ours", "verdict", "reason"], rows, classes))
+
+    parts.append("<h2>Layouts (reconstructed)</h2>")
+    keys = ["c", "n", "s", "rank_G", "h", "e", "e_s", "p", "p_s"]
+    parts.append(
+        _table(["layout", *keys], [[n, *[L[k] for k in keys]] for n, L in r["layouts"].items()])
+    )
+    for name, L in r["layouts"].items():
+        parts.append(f"<h3>{_e(name)}</h3><p>Object: {_e(L['object_shape'])}; centre "
+                     f"{_e([round(v, 2) for v in L['p_PE_mm']])} mm (palm frame).</p>")  # fmt: skip
+        parts.append(f"<p><em>Fit:</em> {_e(L['fit_note'])}</p>")
+        parts.append(
+            _table(
+                ["finger", "link", "contact point (mm)", "normal (into the object)"],
+                [[k["finger"], k["link"], [round(v, 2) for v in k["p_PC_mm"]],
+                  [round(v, 3) for v in k["normal"]]] for k in L["contacts"]],
+            )
+        )  # fmt: skip
+
+    parts.append("<h2>Figures (paper / ours)</h2>")
+    for f in r["figures"]:
+        b64 = base64.b64encode(pngs[f["key"]]).decode("ascii")
+        title = f"Fig. {f['number']}" if f["number"] != "extra" else "Extra figure"
+        parts.append(
+            f"<figure id='{_e(f['key'])}'><img alt='{_e(title)}: {_e(f['caption'])}' "
+            f"src='data:image/png;base64,{b64}'>"
+            f"<figcaption><strong>{_e(title)}.</strong> {_e(f['caption'])}"
+            f"<p class='po'><strong>Paper:</strong> {_e(f['paper'])}</p>"
+            f"<p class='po'><strong>Ours:</strong> {_e(f['ours'])}</p></figcaption></figure>"
+        )
+
+    parts.append("<h2>Subset studies</h2>")
+    for name, S in r["subsets"].items():
+        for key, title in (
+            ("without_S1_S4", "subsets of S5..S15"),
+            ("all_15", "subsets of S1..S15"),
+        ):
+            parts.append(f"<h3>{_e(name)}: {title}</h3>")
+            hdr = ["size", "n_subsets", "n_force_closure", "fraction", "mean", "variance", "best",
+                   "best_value"]  # fmt: skip
+            parts.append(_table(hdr, [[_num(row[h]) for h in hdr] for row in S[key]]))
+    parts.append("<h2>Run</h2>")
+    t = r.get("timings_s", {})
+    parts.append(
+        "<p>" + _e(", ".join(f"{k}: {v:.1f} s" for k, v in t.items())) + "</p>"
+        "<p>Raw tables (Parquet): " + _e(", ".join(r["tables"])) + "</p>"
+    )
+    parts.append("</body></html>")
+    return "\n".join(parts)
