@@ -201,10 +201,13 @@ def gfo(
     else:
         Mf = np.eye(c) if cost == "f2" else np.asarray(M, dtype=float)
         ME = Mf @ E_s
+        # scale the objective to order one: the argmin is unchanged, the solver's
+        # (absolute) gap tolerance then means a relative accuracy of the optimum
+        w = 1.0 / max(float(np.linalg.norm(ME, 2)) ** 2, 1e-300)
         P = np.zeros((nv, nv))
-        P[:e, :e] = ME.T @ ME
+        P[:e, :e] = w * (ME.T @ ME)
         q = np.zeros(nv)
-        q[:e] = ME.T @ (Mf @ f0)
+        q[:e] = w * (ME.T @ (Mf @ f0))
         # keep t bounded: t = 0 fixed
         add(np.zeros((1, e)), np.ones(1), np.zeros(1), clarabel.ZeroConeT(1))
     A = np.vstack(rows_A)
