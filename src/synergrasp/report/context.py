@@ -7,9 +7,10 @@ from dataclasses import dataclass, field, replace
 
 import pandas as pd
 
+from ..closure import ClosureStatus
 from ..grasp import Grasp
 
-FC = "force_closure"
+FC = ClosureStatus.FORCE_CLOSURE.value
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,9 +28,12 @@ from collections.abc import Callable, Iterable, Sequence
 import numpy as np
 import pandas as pd
 
+from ..closure import ClosureStatus
 from ..grasp import Grasp
 from .engine import COSTS, CaseModel, synergy_label
-from .solvers import FORCE_CLOSURE
+from .solvers import force_blocks
+
+FORCE_CLOSURE = ClosureStatus.FORCE_CLOSURE.value
 
 #: Stiffness variants the paper plots (Figs. 5, 7, 8, 14, 16, 17), SI units.
 STIFFNESS_VARIANTS: dict[str, dict[str, float]] = {
@@ -243,7 +246,7 @@ def contact_force_picture(
     rows = []
     for s in s_values:
         _, res = case.barrier(list(range(1, s + 1)), p["mu"], p["f_min"], p["f_max"], p["eps"])
-        for i, (c, blk) in enumerate(zip(contacts, case.cones.force_blocks, strict=True)):
+        for i, (c, blk) in enumerate(zip(contacts, force_blocks(case.cones), strict=True)):
             f_P = (
                 np.full(3, math.nan)
                 if res.f is None

@@ -15,7 +15,10 @@ from functools import cached_property
 
 import numpy as np
 
+from ..closure import ClosureStatus, force_closure_arrays
+from ..cones import ContactCones, contact_cones
 from ..grasp import Grasp
+from ..optimize import GFOStatus, optimize_forces_arrays
 from ..subspaces import InternalForces, internal_forces
 from . import solvers
 
@@ -64,13 +67,13 @@ class CaseModel:
         return self.grasp.K
 
     @cached_property
-    def cones(self) -> solvers.Cones:
+    def cones(self) -> ContactCones:
         g = self.grasp
-        return solvers.make_cones(g.contact_types, g.mu, g.mu_t)
+        return contact_cones(g.contact_types, g.mu, g.mu_t)
 
-    def cones_mu(self, mu: float) -> solvers.Cones:
+    def cones_mu(self, mu: float) -> ContactCones:
         g = self.grasp
-        return solvers.make_cones(g.contact_types, mu, g.mu_t)
+        return contact_cones(g.contact_types, mu, g.mu_t)
 
     @property
     def k(self) -> int:
@@ -103,31 +106,33 @@ class CaseModel:
         f_min = g.f_min if f_min is None else f_min
         f_max = g.f_max if f_max is None else f_max
         model = self.internal(subset)
-        cl = solvers.force_closure(model.E_s, self.cones, model.rank_G)
+        cl = force_closure_arrays(model.E_s, g.contact_types, g.mu, g.mu_t, model.rank_G)
         base = {
             "synergies": synergy_label(subset),
             "s": len(subset),
             "e_s": model.e_s,
-            "closure": cl.status,
+            "closure": cl.status.value,
             "margin": _cell(cl.margin),
         }
         if not costs:
-            return [{**base, "cost": "", "status": cl.status, "value": math.nan}]
+            return [{**base, "cost": "", "status": cl.status.value, "value": math.nan}]
         rows = []
         f0 = self.f0(model)
         for cost in costs:
-            if cl.status != solvers.FORCE_CLOSURE:
-                res = solvers.GFOOut(solvers.NOT_FORCE_CLOSURE, None, None)
-            else:
-                M = {"tau2": self.J.T, "eta2": model.S.T @ self.J.T}.get(cost)
-                res = solvers.gfo(cost, model.E_s, self.cones, f0, f_min, f_max, M)
-            f = res.f
+            if cl.status is ClosureStatus.FORCE_CLOSURE:
+                res = optimize_forces_arrays(
+                    model.E_s, g.contact_types, g.mu, g.mu_t, model.rank_G, cost, f0, f_min,
+                    f_max, J=self.J, S=model.S,
+                )  # fmt: skip
+                status, value, f = res.status.value, res.value, res.f
+            else:  # the paper's curves are undefined where the grasp is not force-closure
+                status, value, f = GFOStatus.NOT_FORCE_CLOSURE.value, None, None
             rows.append(
                 {
                     **base,
                     "cost": cost,
-                    "status": res.status,
-                    "value": _cell(res.cost),
+                    "status": status,
+                    "value": _cell(value),
                     "f_norm2": math.nan if f is None else float(np.linalg.norm(f)),
                     "f_norm_inf": math.nan if f is None else float(np.max(np.abs(f))),
                     "f_n_min": math.nan if f is None else float(f[self.cones.normal].min()),
