@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -475,7 +476,9 @@ def render(spec: FigureSpec, ctx) -> tuple[bytes, str]:
     try:
         ours = spec.draw(sub, fig)
         title = f"Fig. {spec.number}" if spec.number != "extra" else "Extra"
-        fig.suptitle(f"{title} (ours, reconstruction): {spec.caption}", fontsize=9)
+        fig.suptitle(
+            textwrap.fill(f"{title} (ours, reconstruction): {spec.caption}", 120), fontsize=9
+        )
         fig.tight_layout()
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=90)

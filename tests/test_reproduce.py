@@ -1,0 +1,106 @@
+"""``synergrasp reproduce --quick``: the report, its figures, results.json and the tables."""
+
+import base64
+import io
+import json
+import re
+from contextlib import redirect_stdout
+
+import pandas as pd
+import pytest
+
+from synergrasp.cli import main
+from synergrasp.layouts import LAYOUT_NAMES, layout_path
+from synergrasp.report import default_claims_path
+from synergrasp.report.claims import EVALUATORS, claim_paths, load_claims
+
+PNG = b"\x89PNG\r\n\x1a\n"
+PAPER_FIGURES = [f"fig{n:02d}" for n in range(5, 20)]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = main(["reproduce", "--out", str(out), "--quick", "--no-progress"])
+    assert rc == 0
+    return out, buf.getvalue()
+
+
+def test_outputs_exist(run):
+    out, stdout = run
+    assert (out / "report.html").is_file()
+    assert (out / "results.json").is_file()
+    for key in PAPER_FIGURES:
+        assert (out / "figures" / f"{key}.png").read_bytes().startswith(PNG)
+    tables = sorted(p.stem for p in (out / "tables").glob("*.parquet"))
+    for layout in LAYOUT_NAMES:
+        for study in ("order", "centre", "single", "subsets_paper", "subsets_all", "barrier"):
+            assert f"{layout}_{study}" in tables
+    assert not list((out / "tables").glob("*.tmp"))
+    assert "claims:" in stdout and "match" in stdout
+
+
+def test_every_image_is_an_embedded_png(run):
+    out, _ = run
+    html = (out / "report.html").read_text("utf-8")
+    imgs = re.findall(r"<img\b[^>]*>", html)
+    results = json.loads((out / "results.json").read_text("utf-8"))
+    assert len(imgs) == len(results["figures"]) >= len(PAPER_FIGURES)
+    for tag in imgs:
+        m = re.search(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", tag)
+        assert m, tag[:80]
+        assert base64.b64decode(m.group(1)).startswith(PNG)
+    # nothing to fetch from a network or from other files
+    assert not re.search(r"(src|href)=['\"](https?:)?//", html)
+    assert "<script" not in html and "<link" not in html
+
+
+def test_results_json_structure_matches_analyze(run, capsys):
+    out, _ = run
+    results = json.loads((out / "results.json").read_text("utf-8"))
+    keys = ["c", "n", "s", "rank_G", "h", "e", "e_s", "p", "p_s"]
+    for layout in LAYOUT_NAMES:
+        assert main(["analyze", "--json", str(layout_path(layout))]) == 0
+        analyzed = json.loads(capsys.readouterr().out)
+        assert {k: results["layouts"][layout][k] for k in keys} == {k: analyzed[k] for k in keys}
+    assert results["layouts"]["cherry"]["c"] == 9 and results["layouts"]["ashtray"]["h"] == 12
+
+
+def test_claims_table_covers_every_claim(run):
+    out, _ = run
+    results = json.loads((out / "results.json").read_text("utf-8"))
+    paths = [p for p, _ in claim_paths(load_claims(default_claims_path()))]
+    assert [c["path"] for c in results["claims"]] == paths
+    assert set(EVALUATORS) == set(paths)
+    verdicts = [c["verdict"] for c in results["claims"]]
+    assert set(verdicts) <= {"matches", "differs", "not comparable"}
+    assert results["claims_summary"] == {v: verdicts.count(v) for v in results["claims_summary"]}
+    assert all(c["reason"] and c["ours"] for c in results["claims"])
+    html = (out / "report.html").read_text("utf-8")
+    # the claims table comes first, after the reconstruction note
+    assert html.index("Reconstruction.") < html.index("Claims of the paper") < html.index("<img")
+
+
+def test_report_numbers_are_in_results_json(run):
+    """The subset counts the report shows are those of the Parquet tables."""
+    out, _ = run
+    results = json.loads((out / "results.json").read_text("utf-8"))
+    df = pd.read_parquet(out / "tables" / "ashtray_subsets_paper.parquet")
+    d = df[df["cost"] == "f2"]
+    for row in results["subsets"]["ashtray"]["without_S1_S4"]:
+        g = d[d["size"] == row["size"]]
+        assert row["n_subsets"] == len(g)
+        assert row["n_force_closure"] == int((g["closure"] == "force_closure").sum())
+    for f in results["figures"]:
+        assert f["paper"] and f["ours"]
+        assert (out / f["file"]).is_file()
+
+
+def test_bad_out_is_one_line_exit_2(tmp_path, capsys):
+    f = tmp_path / "file.txt"
+    f.write_text("x")
+    assert main(["reproduce", "--out", str(f), "--quick", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out: expected a directory" in err[0]

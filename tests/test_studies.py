@@ -1,0 +1,247 @@
+"""The Section 5 studies on the reconstructed layouts, checked against independent recomputations."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from _cvx_reference import cvx_gfo, cvx_margin
+from synergrasp.layouts import load_layout
+from synergrasp.studies import (
+    CaseModel,
+    barrier_sweep,
+    centre_sweep,
+    engagement,
+    order_sweep,
+    single_synergy_study,
+    subset_study,
+    subset_summary,
+)
+from synergrasp.studies.solvers import _v_branches, barrier, barrier_terms
+from synergrasp.subspaces import internal_force_map
+
+FC = "force_closure"
+
+
+@pytest.fixture(scope="module")
+def grasps():
+    return {n: load_layout(n) for n in ("cherry", "ashtray")}
+
+
+@pytest.fixture(scope="module")
+def orders(grasps):
+    variants = {"nominal": {}, "k_ss = 25 N·mm/rad": {"k_ss": 0.025}}
+    return {n: order_sweep(g, variants=variants) for n, g in grasps.items()}
+
+
+def _curve(df, cost, variant="nominal", order="forward"):
+    d = df[(df.cost == cost) & (df.variant == variant) & (df.order == order)]
+    return d.set_index("s").sort_index()
+
+
+@pytest.mark.parametrize("name", ["cherry", "ashtray"])
+def test_e_s_is_rank_of_F_S(name, grasps, orders):
+    """e_s in the table equals rank(F S) computed here from F (13) by an SVD."""
+    g = grasps[name]
+    F = internal_force_map(g.G, g.J, g.K)
+    d = _curve(orders[name], "f2")
+    for s, e_s in d["e_s"].items():
+        sv = np.linalg.svd(F @ g.S_full[:, :s], compute_uv=False)
+        assert e_s == int(np.sum(sv > 1e-9 * sv[0]))
+
+
+@pytest.mark.parametrize("name", ["cherry", "ashtray"])
+@pytest.mark.parametrize("cost", ["f2", "finf", "tau2"])
+def test_curves_plateau_exactly_where_e_s_reaches_e(name, cost, grasps, orders):
+    g = grasps[name]
+    e = g.internal_forces().e
+    d = _curve(orders[name], cost)
+    reach = int(d.index[d["e_s"] >= e][0])
+    plateau = d.loc[reach:, "value"].to_numpy()
+    assert np.all(np.isfinite(plateau))
+    np.testing.assert_allclose(plateau, plateau[0], rtol=1e-6)
+    before = d["value"].get(reach - 1, math.nan)
+    if not math.isnan(before):  # strictly above the plateau just before e_s reaches e ...
+        if cost == "finf" and plateau[0] == pytest.approx(g.f_min, rel=1e-7):
+            assert before >= plateau[0] * (1 - 1e-7)  # ... unless held at its floor f_min
+        else:
+            assert before > plateau[0] * (1 + 1e-4)
+    # while e_s < e the grasp has fewer internal forces: never better than the plateau
+    earlier = d.loc[: reach - 1, "value"].dropna().to_numpy()
+    assert np.all(earlier >= plateau[0] * (1 - 1e-6))
+    # the plateau is the fully actuated optimum (S = I), solved independently with ECOS
+    model = g.internal_forces(S=np.eye(g.n))
+    st, val, _ = cvx_gfo(model.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
+                         math.inf, cost, J=g.J)  # fmt: skip
+    assert st == "optimal"
+    assert plateau[0] == pytest.approx(val, rel=1e-5)
+
+
+def test_finf_equals_f_min_where_the_report_says_so(grasps, orders):
+    """The report's claim evaluator says at which s ||f||_inf = f_min; re-solve each with ECOS."""
+    from synergrasp.report import build_context
+    from synergrasp.report.claims import EVALUATORS
+
+    g = grasps["cherry"]
+    tables = {"cherry_order": orders["cherry"]}
+    ctx = build_context(tables, quick=True)
+    ours, verdict, _ = EVALUATORS["cherry/results/psi_f_inf/plateau_for_s>=3"](ctx, "0.1 N")
+    assert ours.startswith("||f||_inf = f_min = 0.1 N at s = ")
+    lo, hi = (int(v) for v in ours.rsplit("= ", 1)[1].split(".."))
+    d = _curve(orders["cherry"], "finf")
+    for s in range(1, 16):
+        v = d["value"].get(s, math.nan)
+        if lo <= s <= hi:
+            m = g.internal_forces(first=s)
+            st, ref, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
+                                 math.inf, "finf")  # fmt: skip
+            assert st == "optimal" and ref == pytest.approx(g.f_min, rel=1e-6)
+            assert v == pytest.approx(g.f_min, rel=1e-6)
+        else:
+            assert math.isnan(v) or v > g.f_min * (1 + 1e-6)
+    assert verdict == ("matches" if lo == 3 and hi == 15 else "differs")
+
+
+def test_finf_never_below_f_min(orders):
+    for df in orders.values():
+        v = df[df.cost == "finf"]["value"].dropna()
+        assert np.all(v >= 0.1 * (1 - 1e-7))
+        nmin = df[df.status == "optimal"]["f_n_min"]
+        assert np.all(nmin >= 0.1 * (1 - 1e-6))
+
+
+def test_subset_counts_equal_a_brute_force_recount(grasps):
+    """Force closure of every subset re-decided with ECOS on F S (no basis, no shared cones)."""
+    g = grasps["cherry"]
+    pool, sizes = range(5, 16), (1, 2)
+    df = subset_study(g, pool, sizes)
+    F = internal_force_map(g.G, g.J, g.K)
+    import itertools
+
+    fc_ref = {}
+    values_ref = {}
+    for k in sizes:
+        for sub in itertools.combinations(pool, k):
+            FS = F @ g.S_full[:, [i - 1 for i in sub]]
+            st, t = cvx_margin(FS, g.contact_types, g.mu, g.mu_t)
+            label = ",".join(f"S{i}" for i in sub)
+            fc_ref[label] = st.startswith("optimal") and t > 1e-6  # ECOS: "optimal_inaccurate" too
+            if fc_ref[label]:
+                m = g.internal_forces(subset=list(sub))
+                _, val, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t,
+                                    g.f_min, math.inf, "f2")  # fmt: skip
+                values_ref[label] = val
+    ours = dict(zip(df["synergies"], df["closure"] == FC, strict=True))
+    assert ours == fc_ref
+    summary = subset_summary(df).set_index("size")
+    for k in sizes:
+        labels = [lab for lab in fc_ref if lab.count("S") == k]
+        n_fc = sum(fc_ref[lab] for lab in labels)
+        assert summary.loc[k, "n_subsets"] == math.comb(11, k) == len(labels)
+        assert summary.loc[k, "n_force_closure"] == n_fc
+        vals = np.array([values_ref[lab] for lab in labels if fc_ref[lab]])
+        if n_fc:
+            assert summary.loc[k, "mean"] == pytest.approx(vals.mean(), rel=1e-5)
+            best = min((values_ref[lab], lab) for lab in labels if fc_ref[lab])
+            assert summary.loc[k, "best"] == best[1]
+        if n_fc > 1:
+            assert summary.loc[k, "variance"] == pytest.approx(vals.var(ddof=1), rel=1e-4)
+    assert sum(fc_ref.values()) > 0  # the recount is not vacuous
+
+
+@pytest.mark.parametrize("name", ["cherry", "ashtray"])
+def test_reverse_and_single_consistent_with_sweep(name, grasps, orders):
+    g = grasps[name]
+    df = orders[name]
+    single = single_synergy_study(g).set_index("synergy")
+    fwd, rev = _curve(df, "f2"), _curve(df, "f2", order="reverse")
+    # one synergy: forward s = 1 is S1 alone, reverse s = 1 is S15 alone
+    for row, i in ((fwd.loc[1], 1), (rev.loc[1], 15)):
+        assert row["closure"] == single.loc[i, "closure"]
+        assert row["margin"] == pytest.approx(single.loc[i, "margin"], rel=1e-9, abs=1e-12)
+        assert (math.isnan(row["value"]) and math.isnan(single.loc[i, "value"])) or row[
+            "value"
+        ] == pytest.approx(single.loc[i, "value"], rel=1e-7)
+    # all fifteen, either order: the same subspace, the same optimum
+    assert rev.loc[15, "e_s"] == fwd.loc[15, "e_s"]
+    assert rev.loc[15, "value"] == pytest.approx(fwd.loc[15, "value"], rel=1e-6)
+    # the reverse order engages S15, S14, ...: the labels say so
+    assert rev.loc[2, "synergies"] == "S15,S14"
+    # single-synergy statuses are the size-1 subsets of all fifteen
+    sub1 = subset_study(g, range(1, 16), [1]).set_index("synergies")
+    for i in range(1, 16):
+        assert sub1.loc[f"S{i}", "closure"] == single.loc[i, "closure"]
+
+
+def test_engagement_orders():
+    assert engagement("forward", 4) == [[1], [1, 2], [1, 2, 3], [1, 2, 3, 4]]
+    assert engagement("reverse", 3) == [[3], [3, 2], [3, 2, 1]]
+
+
+def test_centre_sweep_recomputes_contacts(grasps):
+    g = grasps["cherry"]
+    df = centre_sweep(g, costs=("f2",))
+    assert set(df["variant"]) == {"nominal", "x+5 mm", "x-5 mm", "y+5 mm", "y-5 mm", "z+5 mm",
+                                  "z-5 mm"}  # fmt: skip
+    nominal = df[df.variant == "nominal"].set_index("s")["value"]
+    ref = CaseModel.of(g).evaluate([1, 2, 3], ("f2",))[0]["value"]
+    assert nominal[3] == pytest.approx(ref, rel=1e-9)
+    moved = CaseModel.of(g, p_PE=g.p_PE + np.array([0.005, 0.0, 0.0])).grasp
+    for c0, c1 in zip(g.resolved_contacts, moved.resolved_contacts, strict=True):
+        # the normal follows the centre (a fingertip-end contact point may stay where it is)
+        assert np.linalg.norm(c1.normal - c0.normal) > 1e-3
+        d = moved.p_PE - c1.p_PC
+        np.testing.assert_allclose(c1.normal, d / np.linalg.norm(d), atol=1e-12)
+
+
+def test_v_is_c2_at_minus_eps():
+    for eps in (1e-3, 1e-5):
+        h = eps * 1e-6
+        lo = _v_branches(np.array([-eps - h]), eps)
+        hi = _v_branches(np.array([-eps + h]), eps)
+        for a, b in zip(lo, hi, strict=True):
+            assert float(a[0]) == pytest.approx(float(b[0]), rel=1e-4)
+
+
+def test_barrier_optimum_has_zero_gradient(grasps):
+    g = grasps["cherry"]
+    case = CaseModel.of(g)
+    m = case.internal([1, 2, 3])
+    cones = case.cones_mu(0.5)
+    res = barrier(m.E_s, cones, np.zeros(g.c), 1.0, 30.0, 1e-5)
+    assert res.status == "optimal"
+
+    def V(y):
+        f = m.E_s @ y
+        psi, _, _ = barrier_terms(f, cones, 0.5, 1.0, 30.0)
+        return float(_v_branches(psi, 1e-5)[0].sum())
+
+    y = np.linalg.lstsq(m.E_s, res.f, rcond=None)[0]
+    assert V(y) == pytest.approx(res.V, rel=1e-10)
+    h = 1e-6
+    grad = np.array([(V(y + h * e) - V(y - h * e)) / (2 * h) for e in np.eye(len(y))])
+    assert np.linalg.norm(grad) < 1e-4 * max(1.0, res.V)
+    rng = np.random.default_rng(0)
+    for _ in range(20):  # a minimum: no nearby point is lower
+        assert V(y + 1e-3 * rng.standard_normal(len(y))) >= res.V
+    # the parts add up, psi < 0 everywhere at a feasible optimum
+    assert res.V_f + res.V_m + res.V_M == pytest.approx(res.V, rel=1e-12)
+    assert np.all(res.psi < 0)
+    assert res.Theta == pytest.approx(res.theta.sum())
+
+
+def test_barrier_infeasible_is_a_status(grasps):
+    g = grasps["ashtray"]
+    df = barrier_sweep(g, [{"group": "mu", "label": "mu = 0.4", "mu": 0.4, "f_min": 5.0}], s_max=3)
+    assert set(df["status"]) == {"infeasible"}
+    assert df["V"].isna().all()
+
+
+def test_order_sweep_table_columns(orders):
+    df = orders["cherry"]
+    assert isinstance(df, pd.DataFrame)
+    for col in ("layout", "variant", "k_ss", "k_stru", "order", "s", "synergies", "e_s",
+                "closure", "margin", "cost", "status", "value"):  # fmt: skip
+        assert col in df.columns
+    assert set(df["k_ss"]) == {0.1, 0.025}
