@@ -59,26 +59,19 @@ def _first_defined(series: pd.Series):
     return None if d.empty else int(d.index[0])
 
 
-def curve(tab: pd.DataFrame, cost: str, variant: str = "nominal", order: str = "forward"):
-    """The optimal-cost curve (Series indexed by s; NaN where not force-closure)."""
-    d = tab[(tab["cost"] == cost) & (tab["variant"] == variant)]
-    if "order" in d:
-        d = d[d["order"] == order]
-    return d.set_index("s")["value"].sort_index()
+def _finish(ax, ylabel: str, title: str | None = None, legend: int = 7) -> None:
+    """Label a "value against s" panel: y label, title, s axis, legend."""
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    _s_axis(ax)
+    ax.legend(fontsize=legend)
 
 
 def _plateau_line(ax, e_reach):
     if e_reach is not None:
         ax.axvline(e_reach, color="grey", ls=":", lw=1)
         ax.text(e_reach, ax.get_ylim()[1], " e_s = e", va="top", fontsize=7, color="grey")
-
-
-def e_reach_s(tab: pd.DataFrame, e: int, variant: str = "nominal") -> int | None:
-    """Least s (forward order) where e_s reaches e."""
-    d = tab[(tab["variant"] == variant) & (tab.get("order", "forward") == "forward")]
-    d = d.drop_duplicates("s").set_index("s")["e_s"].sort_index()
-    hit = d[d >= e]
-    return None if hit.empty else int(hit.index[0])
 
 
 def _variant_label(v: str) -> str:
@@ -104,13 +97,13 @@ def _cost_vs_s(cost: str, groups=("kss", "kstru")):
         layout = ctx.layout
         tab = ctx.tables[f"{layout}_order"]
         e = ctx.structure[layout]["e"]
-        reach = e_reach_s(tab, e)
+        reach = ctx.e_reach(layout)
         axes = fig.subplots(1, len(groups))
         axes = np.atleast_1d(axes)
         for ax, grp, tag in zip(axes, groups, "ab", strict=False):
             variants = KSS_VARIANTS if grp == "kss" else KSTRU_VARIANTS
             for v in variants:
-                c = curve(tab, cost, v)
+                c = ctx.curve(layout, cost, v)
                 ax.plot(c.index, c.values, marker="o", ms=3,
                         color="k" if v == "nominal" else None, label=_variant_label(v))  # fmt: skip
             if cost == "finf":
@@ -120,19 +113,19 @@ def _cost_vs_s(cost: str, groups=("kss", "kstru")):
             _s_axis(ax)
             _plateau_line(ax, reach)
             ax.legend(fontsize=7)
-        c = curve(tab, cost)
+        c = ctx.curve(layout, cost)
         return (
             f"nominal curve {_describe_curve(c, unit)}; e_s reaches e = {e} at s = {reach}. "
-            + _undefined_variants(tab, cost)
+            + _undefined_variants(ctx, layout, tab, cost)
         )
 
     return draw
 
 
-def _undefined_variants(tab, cost) -> str:
+def _undefined_variants(ctx, layout, tab, cost) -> str:
     parts = []
     for v in tab["variant"].unique():
-        c = curve(tab, cost, v)
+        c = ctx.curve(layout, cost, v)
         first = _first_defined(c)
         if first != 1:
             parts.append(f"{v}: from s = {first}" if first else f"{v}: never")
@@ -145,7 +138,7 @@ def _centre_f2(ctx, fig):
     ax = fig.subplots()
     parts = []
     for v in tab["variant"].unique():
-        c = curve(tab, "f2", v)
+        c = ctx.curve(layout, "f2", v, table="centre")
         ax.plot(c.index, c.values, marker="o", ms=3, color="k" if v == "nominal" else None,
                 label=v)  # fmt: skip
         parts.append(f"{v}: from s = {_first_defined(c)}")
@@ -276,10 +269,12 @@ def _v_groups(groups):
                 ax.semilogy(g.index, g["V"], marker="o", ms=3, label=label)
                 first = _first_defined(g["V"])
                 notes.append(f"{label}: {'from s = ' + str(first) if first else 'never defined'}")
-            ax.set_ylabel("V at its minimum")
-            ax.set_title(f"({tag}) {grp} varied" if grp != "centre" else "centre moved", fontsize=9)
-            _s_axis(ax)
-            ax.legend(fontsize=6)
+            _finish(
+                ax,
+                "V at its minimum",
+                f"({tag}) {grp} varied" if grp != "centre" else "centre moved",
+                6,
+            )
         return "V defined — " + "; ".join(notes) + "."
 
     return draw
@@ -318,9 +313,8 @@ def _extra_reverse(ctx, fig):
     axes = fig.subplots(1, 2)
     notes = []
     for ax, layout in zip(axes, ("cherry", "ashtray"), strict=True):
-        tab = ctx.tables[f"{layout}_order"]
         for order in ("forward", "reverse"):
-            c = curve(tab, "f2", "nominal", order)
+            c = ctx.curve(layout, "f2", "nominal", order)
             ax.plot(
                 c.index,
                 c.values,
@@ -329,10 +323,7 @@ def _extra_reverse(ctx, fig):
                 label=f"{order} ({'S1..Ss' if order == 'forward' else 'S15..S(16-s)'})",
             )
             notes.append(f"{layout} {order}: from s = {_first_defined(c)}")
-        ax.set_ylabel(COST_LABEL["f2"])
-        ax.set_title(layout, fontsize=9)
-        _s_axis(ax)
-        ax.legend(fontsize=7)
+        _finish(ax, COST_LABEL["f2"], layout, 7)
     return "first force-closure s — " + "; ".join(notes) + "."
 
 
@@ -340,16 +331,12 @@ def _extra_tau(ctx, fig):
     axes = fig.subplots(1, 2)
     notes = []
     for ax, layout in zip(axes, ("cherry", "ashtray"), strict=True):
-        tab = ctx.tables[f"{layout}_order"]
         for v in (*KSS_VARIANTS, *KSTRU_VARIANTS[1:]):
-            c = curve(tab, "tau2", v)
+            c = ctx.curve(layout, "tau2", v)
             ax.plot(c.index, c.values, marker="o", ms=3, label=_variant_label(v),
                     color="k" if v == "nominal" else None)  # fmt: skip
-        notes.append(f"{layout}: {_describe_curve(curve(tab, 'tau2'), 'N·m')}")
-        ax.set_ylabel(COST_LABEL["tau2"])
-        ax.set_title(layout, fontsize=9)
-        _s_axis(ax)
-        ax.legend(fontsize=6)
+        notes.append(f"{layout}: {_describe_curve(ctx.curve(layout, 'tau2'), 'N·m')}")
+        _finish(ax, COST_LABEL["tau2"], layout, 6)
     return "; ".join(notes) + "."
 
 
@@ -408,10 +395,7 @@ def _extra_eps(ctx, fig):
         Vs = d.pivot(index="s", columns="eps", values="V").dropna()
         spread = float((Vs.max(axis=1) / Vs.min(axis=1) - 1).max()) if not Vs.empty else math.nan
         notes.append(f"{layout}: largest relative spread of V over eps {spread:.2e}")
-        ax.set_ylabel("V at its minimum")
-        ax.set_title(layout, fontsize=9)
-        _s_axis(ax)
-        ax.legend(fontsize=6)
+        _finish(ax, "V at its minimum", layout, 6)
     return "; ".join(notes) + "."
 
 
