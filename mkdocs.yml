@@ -22,6 +22,7 @@ nav:
       - Ranks of the subspaces: concepts/ranks.md
       - Force closure: concepts/force-closure.md
       - Grasping-force optimisation: concepts/optimization.md
+      - Barrier quality index V: concepts/barrier.md
       - Viewing a grasp: concepts/view.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md

@@ -127,17 +127,45 @@ def test_grasp_page_renders_and_the_slider_changes_the_forces(browser, grasp_pag
 
 @pytest.mark.skipif(
     importlib.util.find_spec("synergrasp.commands.reproduce") is None,
-    reason="'synergrasp reproduce' is not in this build yet",
+    reason="'synergrasp reproduce' is not in this build",
 )
-def test_report_page_renders(browser, tmp_path):  # pragma: no cover - needs the repro branch
+def test_report_page_renders(browser, tmp_path):
+    """report.html (the quick reproduction): loads with no console error and no network request,
+    every figure decodes, any plotly plot renders, and the page is not blank."""
     from synergrasp.cli import main
 
     out = tmp_path / "report"
-    assert main(["reproduce", "--out", str(out), "--quick"]) == 0
-    page = out / "report.html"
+    assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
+    results = json.loads((out / "results.json").read_text())
     b = browser
-    _open(b, page)
+    b.console_errors.clear()
+    b.open((out / "report.html").as_uri())
+    b.wait_for("document.readyState === 'complete'")
+    b.wait_for("Array.from(document.images).every(i => i.complete)")
     assert b.console_errors == []
     assert [u for u in _requests(b) if not u.startswith(("file:", "data:", "blob:"))] == []
+    sizes = json.loads(
+        b.eval(
+            "JSON.stringify(Array.from(document.images).map(i => [i.naturalWidth, i.naturalHeight]))"
+        )
+    )
+    assert len(sizes) >= len(results["figures"]) > 0
+    assert all(w > 100 and h > 100 for w, h in sizes), sizes
+    n_plots = b.eval("document.querySelectorAll('.js-plotly-plot').length")
+    if n_plots:
+        b.wait_for(
+            "Array.from(document.querySelectorAll('.js-plotly-plot')).every(p => p._fullLayout)"
+        )
     img = _png(b.screenshot())
-    assert float(img.std()) > 0.05
+    assert float(img.std()) > 0.05, "the report is blank"
+    # scroll to the first figure and check it is drawn (not a blank box)
+    r = json.loads(
+        b.eval(
+            "(() => { const i = document.images[0]; i.scrollIntoView(); "
+            "return JSON.stringify(i.getBoundingClientRect()); })()"
+        )
+    )
+    time.sleep(0.3)
+    fig = _crop(_png(b.screenshot()), r)
+    assert fig.size and float(fig.std()) > 0.05, "the first figure is blank"
+    assert b.console_errors == []
