@@ -274,16 +274,31 @@ def test_corpus_is_complete():
 
 
 def test_base_documents_are_valid(tmp_path, capsys):
+    from synergrasp.cli import COMMANDS
+
+    reads_grasp = {c for c in COMMANDS if c != "reproduce"}
+    assert reads_grasp == set(GRASP_COMMANDS), "a new command reads grasp files: add it"
     for base, doc in _base_docs().items():
         p = _write(tmp_path, base, doc)
         code, _out, err = _run(capsys, ["analyze", str(p)])
         assert code == 0, (base, err)
 
 
+#: Every command that reads a grasp file, with the arguments it needs besides the file.
+GRASP_COMMANDS = {
+    "analyze": [],
+    "closure": [],
+    "optimize": ["--cost", "f2"],
+    "view": ["--out", "page.html"],
+}
+
+
+@pytest.mark.parametrize("command", GRASP_COMMANDS)
 @pytest.mark.parametrize(("base", "doc", "path", "words"), _cases())
-def test_broken_grasp_file(tmp_path, capsys, base, doc, path, words):
+def test_broken_grasp_file(tmp_path, capsys, monkeypatch, command, base, doc, path, words):
+    monkeypatch.chdir(tmp_path)
     p = _write(tmp_path, base, doc)
-    code, out, err = _run(capsys, ["analyze", str(p)])
+    code, out, err = _run(capsys, [command, str(p), *GRASP_COMMANDS[command]])
     field = _label(tuple(x for x in path if not isinstance(x, int)))
     line = _check_one_line(code, err, [*words])
     # the message names the field (or, for a wrong table, the table)
