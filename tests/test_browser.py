@@ -60,6 +60,22 @@ def _colour_fraction(img: np.ndarray, rgb) -> float:
     return float(np.mean(np.all(np.abs(img - target) < 0.08, axis=-1)))
 
 
+def _changed(a: np.ndarray, b: np.ndarray) -> float:
+    """Fraction of pixels that differ visibly between two same-size pictures."""
+    return float(np.mean(np.any(np.abs(a - b) > 0.1, axis=-1)))
+
+
+def _shot_until(b: Browser, rect: dict, ok, timeout: float = 30.0) -> np.ndarray:
+    """Screenshots of ``rect`` until ``ok(picture)`` (WebGL may draw late on a busy machine);
+    the last picture is returned either way, for the caller's assertions."""
+    deadline = time.monotonic() + timeout
+    while True:
+        img = _crop(_png(b.screenshot()), rect)
+        if ok(img) or time.monotonic() > deadline:
+            return img
+        time.sleep(0.25)
+
+
 @pytest.fixture(scope="module")
 def browser():
     with Browser() as b:
@@ -79,7 +95,6 @@ def _open(b: Browser, page: Path) -> None:
     b.console_errors.clear()
     b.open(page.as_uri())
     b.wait_for(f"{PLOT} && {PLOT}._fullLayout && document.querySelector('.gl-container canvas')")
-    time.sleep(1.0)  # let WebGL draw
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +115,7 @@ def test_grasp_page_renders_and_the_slider_changes_the_forces(browser, grasp_pag
 
     scene = _rect(b, ".gl-container canvas")
     assert scene["width"] > 400 and scene["height"] > 300
-    before_img = _crop(_png(b.screenshot()), scene)
+    before_img = _shot_until(b, scene, lambda img: _colour_fraction(img, (220, 20, 60)) > 1e-4)
     assert float(before_img.std()) > 0.05, "the 3D scene is blank"
     assert _colour_fraction(before_img, (65, 105, 225)) > 1e-3, "no finger links drawn"
     assert _colour_fraction(before_img, (220, 20, 60)) > 1e-4, "no force arrows drawn"
@@ -112,16 +127,14 @@ def test_grasp_page_renders_and_the_slider_changes_the_forces(browser, grasp_pag
     rail = _rect(b, ".slider-rail-rect")
     b.click(rail["left"] + 2, rail["top"] + rail["height"] / 2)
     b.wait_for(f"{PLOT}._fullLayout.title.text.includes('s = 1,')")
-    time.sleep(1.0)
     after = json.loads(b.eval(FORCES))
-    after_img = _crop(_png(b.screenshot()), scene)
+    after_img = _shot_until(b, scene, lambda img: _changed(img, before_img) > 1e-4)
 
     assert "s = 1, f2 = " in after["title"]
     moved = [abs(a - c) for a, c in zip(after["x"], before["x"], strict=True) if a is not None]
     assert max(moved) > 1e-6, "the force arrows did not change"
     assert after["text"] != before["text"], "the hover magnitudes did not change"
-    changed = np.mean(np.any(np.abs(after_img - before_img) > 0.1, axis=-1))
-    assert changed > 1e-4, "the picture did not change"
+    assert _changed(after_img, before_img) > 1e-4, "the picture did not change"
     assert b.console_errors == []
 
 
