@@ -71,7 +71,8 @@ def test_docs_build_strict(tmp_path):
     log = r.stdout + r.stderr
     assert r.returncode == 0, log[-6000:]
     assert "WARNING" not in log, log[-6000:]
-    for page in ("reference/grasp-file/index.html", "reference/cli/index.html"):
+    pages = ("grasp-file", "sweep-file", "cli")
+    for page in (f"reference/{p}/index.html" for p in pages):
         assert (site / page).is_file(), page
     ref = (site / "reference/grasp-file/index.html").read_text()
     from synergrasp.grasp_file import GraspFile

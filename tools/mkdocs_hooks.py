@@ -63,6 +63,9 @@ def _bounds(prop: dict) -> str:
         b = _bounds(p)
         if b:
             out.append(b)
+    items = _bounds(prop.get("items", {})) if isinstance(prop.get("items"), dict) else ""
+    if items:
+        out.append(f"each {items}")
     return ", ".join(out)
 
 
@@ -79,56 +82,62 @@ def _default(info) -> str:
     if d is None:
         return "not set"
     if isinstance(d, BaseModel):
-        return "all defaults"
+        try:
+            if d == type(d)():
+                return "all defaults"
+        except Exception:  # a model with required fields
+            pass
+        return f"`{json.dumps(d.model_dump(by_alias=True, exclude_defaults=True))}`"
     if isinstance(d, float) and math.isinf(d):
         return "`inf`"
     text = json.dumps(d)
     return f"`{text}`" if len(text) < 60 else "identity"
 
 
-def grasp_file_reference() -> str:
-    """The grasp-file reference page (Markdown) from ``GraspFile.model_json_schema()``."""
-    from synergrasp import grasp_file
+def model_reference(module, root: str, title: str, kind: str) -> str:
+    """A file-format reference page (Markdown) from the pydantic model ``module.root``.
 
-    schema = grasp_file.GraspFile.model_json_schema()
+    The intro is the module docstring's first line and its first ``::`` literal block (the
+    example file); then one table per TOML table, found by following the schema's references.
+    """
+    schema = getattr(module, root).model_json_schema()
     defs = schema.get("$defs", {})
+    doc = module.__doc__ or ""
     lines = [
-        "# Grasp-file reference",
+        f"# {title}",
         "",
         "!!! note",
-        "    This page is generated from the pydantic model `synergrasp.grasp_file.GraspFile`",
+        f"    This page is generated from the pydantic model `{module.__name__}.{root}`",
         "    when the documentation is built; it cannot drift from the code.",
         "",
-        "A grasp file is TOML. SI units throughout: m, N, rad, N/m, N·m/rad; points and vectors in",
+        f"A {kind} is TOML. SI units throughout: m, N, rad, N/m, N·m/rad; points and vectors in",
         "the palm frame P. Unknown fields are errors (a misspelt field never goes unnoticed).",
         "",
-        (grasp_file.__doc__ or "").split("A minimal file::")[0].strip().splitlines()[0],
-        "",
-        "A minimal file:",
-        "",
-        "```toml",
-        *_minimal_example(grasp_file.__doc__ or ""),
-        "```",
+        doc.strip().splitlines()[0] if doc.strip() else "",
         "",
     ]
-    queue: list[tuple[str, dict, str]] = [("top level", schema, "GraspFile")]
+    example = _literal_block(doc)
+    if example:
+        lines += ["An example:", "", "```toml", *example, "```", ""]
+    queue: list[tuple[str, dict, str]] = [("top level", schema, root)]
     seen = set()
     while queue:
         where, model, name = queue.pop(0)
         if name in seen:
             continue
         seen.add(name)
-        doc = (getattr(grasp_file, name).__doc__ or "").strip()
+        cls = getattr(module, name)
+        cdoc = (cls.__doc__ or "").strip()
         lines += [f"## `{where}`" if where != "top level" else "## Top level", ""]
-        if doc and not doc.startswith(f"{name}("):
-            lines += [doc.splitlines()[0], ""]
+        if cdoc and not cdoc.startswith(f"{name}("):
+            lines += [cdoc.splitlines()[0], ""]
         lines += [
-            f"Model: `synergrasp.grasp_file.{name}`.",
+            f"Model: `{module.__name__}.{name}`.",
             "",
             "| field | type | default | bounds | description |",
             "|---|---|---|---|---|",
         ]
-        fields = getattr(grasp_file, name).model_fields
+        fields = {info.alias or fname: info for fname, info in cls.model_fields.items()}
         for fname, prop in model.get("properties", {}).items():
             ref = prop.get("$ref") or prop.get("items", {}).get("$ref")
             for alt in prop.get("anyOf", []):
@@ -153,16 +162,61 @@ def grasp_file_reference() -> str:
     lines += [
         "## Errors",
         "",
-        "A file that does not validate gives one line naming the file and the field, for example",
-        "`grasp.toml: forces.mu: expected a number > 0.0, got -1.0`; see [Errors](errors.md).",
+        f"A {kind} that does not validate gives one line naming the file and the field; see",
+        "[Errors](errors.md).",
         "",
     ]
     return "\n".join(lines)
 
 
-def _minimal_example(doc: str) -> list[str]:
-    block = doc.split("A minimal file::", 1)[1].split("Errors name", 1)[0]
-    return [ln[4:] if ln.startswith("    ") else ln for ln in block.strip("\n").splitlines()]
+def grasp_file_reference() -> str:
+    """The grasp-file reference page from ``synergrasp.grasp_file.GraspFile``."""
+    from synergrasp import grasp_file
+
+    return model_reference(grasp_file, "GraspFile", "Grasp-file reference", "grasp file")
+
+
+#: Where the sweep-file model lives (on the ``sweep`` branch until it is merged).
+SWEEP_MODULE, SWEEP_MODEL = "synergrasp.sweep.spec", "SweepFile"
+
+
+def sweep_file_reference() -> str:
+    """The sweep-file reference page from ``synergrasp.sweep.spec.SweepFile`` if it exists."""
+    import importlib
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec(SWEEP_MODULE) is not None
+    except ModuleNotFoundError:
+        found = False
+    if found:
+        module = importlib.import_module(SWEEP_MODULE)
+        return model_reference(module, SWEEP_MODEL, "Sweep-file reference", "sweep file")
+    return "\n".join(
+        [
+            "# Sweep-file reference",
+            "",
+            '!!! warning "TODO (for the lead): the sweep-file model is not in this build"',
+            f"    This page is generated from `{SWEEP_MODULE}.{SWEEP_MODEL}` (the `sweep` branch)",
+            "    as soon as that module is importable; until then there is nothing to document.",
+            "",
+        ]
+    )
+
+
+def _literal_block(doc: str) -> list[str]:
+    """The first reStructuredText ``::`` literal block of a docstring, dedented."""
+    import textwrap
+
+    if "::\n" not in doc:
+        return []
+    rest = doc.split("::\n", 1)[1].splitlines()
+    block = []
+    for ln in rest[1:] if rest and not rest[0].strip() else rest:
+        if ln.strip() and not ln.startswith("    "):
+            break
+        block.append(ln)
+    return textwrap.dedent("\n".join(block)).strip("\n").splitlines()
 
 
 def cli_reference() -> str:
@@ -207,6 +261,7 @@ def cli_reference() -> str:
 
 GENERATED = {
     "reference/grasp-file.md": grasp_file_reference,
+    "reference/sweep-file.md": sweep_file_reference,
     "reference/cli.md": cli_reference,
 }
 
