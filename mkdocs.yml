@@ -4,6 +4,7 @@ docs_dir: docs
 strict: true
 theme:
   name: material
+  font: false
   features:
     - navigation.sections
     - content.code.copy
