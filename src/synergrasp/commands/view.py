@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..grasp_file import build_grasp, load_grasp_file
+from ..optimize import Cost
+from ._common import add_grasp_argument
 
-COSTS = ("f2", "finf", "tau2", "eta2")
+COSTS = [c.value for c in Cost]
 
 
 def register(sub) -> None:
@@ -21,7 +23,7 @@ def register(sub) -> None:
             "them."
         ),
     )
-    p.add_argument("grasp", metavar="GRASP.toml", help="grasp file")
+    add_grasp_argument(p)
     p.add_argument("--out", required=True, metavar="HTML", help="the page to write")
     p.add_argument("--cost", choices=COSTS, help="GFO cost whose optimal forces are drawn")
     p.add_argument(
