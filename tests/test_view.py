@@ -157,3 +157,42 @@ def test_plotting_stays_out_of_the_core():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
+
+
+def test_cost_frames_are_the_gfo_optima():
+    """grasp_figure(cost=...) draws exactly optimize_forces' palm-frame forces for s = 1..N."""
+    from synergrasp.optimize import Cost, optimize_forces
+    from synergrasp.view.forces import optimal_force_frames
+
+    g = load_grasp(SPHERE)
+    frames = optimal_force_frames(g, "tau2", 3)
+    assert [fr.s for fr in frames] == [1, 2, 3]
+    for fr in frames:
+        ref = optimize_forces(g, Cost.TAU2, first=fr.s)
+        np.testing.assert_allclose(fr.forces, ref.f_palm, atol=1e-12)
+        assert fr.value == pytest.approx(ref.value, rel=1e-12)
+        assert fr.label == f"s = {fr.s}, tau2 = {ref.value:.4g} N·m (optimal)"
+    fig = grasp_figure(g, cost="tau2", synergies=3)
+    assert [f.name for f in fig.frames] == ["1", "2", "3"]
+    heads = fig.frames[0].data[1]
+    assert f"|f| = {np.linalg.norm(frames[0].forces[0]):.4g} N" in heads.text[0]
+
+
+def test_frames_without_a_solution_draw_no_arrows():
+    """A grasp that is not force-closure: every frame says why and has no force."""
+    import dataclasses
+
+    from synergrasp.view.forces import optimal_force_frames
+
+    g = load_grasp(SPHERE)
+    pinch = dataclasses.replace(g, contacts=g.contacts[:2])  # rank G = 5
+    frames = optimal_force_frames(pinch, "f2", 2)
+    for fr in frames:
+        assert fr.forces is None and fr.status == "not_force_closure"
+        assert fr.label.startswith(f"s = {fr.s}: not_force_closure (rank G = 5 < 6")
+    scene = grasp_scene(pinch, frames)
+    assert scene.force_scale == 0.0
+    tails, heads = scene.arrows(frames[0])
+    np.testing.assert_array_equal(tails, heads)
+    fig = grasp_figure(pinch, frames=frames)
+    assert "no force (not_force_closure)" in fig.frames[0].data[1].text[0]
