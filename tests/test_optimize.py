@@ -136,7 +136,7 @@ def _kkt(res, model, cones, f_min, f_max, cost, f0):
     if cost == "finf":
         return  # stationarity of the LP involves the epigraph rows, not returned
     W = cost_weight(Cost(cost), model.c, model.J, model.S)
-    W = W / np.linalg.norm(W, 2)
+    W = np.eye(model.c) if W is None else W / np.linalg.norm(W)  # the QP's scaling
     np.testing.assert_allclose(model.E_s.T @ (W.T @ (W @ f)), grad, atol=1e-7)
 
 

@@ -22,6 +22,7 @@ barrier's phase-1 program (:mod:`synergrasp.barrier`) share them.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -86,7 +87,7 @@ class ContactCones:
         """Contact index of each component of ``f``, shape (c,)."""
         return np.repeat(np.arange(self.k), self.sizes)
 
-    @property
+    @functools.cached_property
     def pattern(self) -> tuple:
         """The contact types as values: what fixes a cone program's sparsity pattern."""
         return tuple(t.value for t in self.types)
@@ -129,18 +130,18 @@ class ContactCones:
     def force_norms(self, f) -> np.ndarray:
         """``||(f_t1, f_t2, f_n)||`` (k,) N of every contact (soft-finger ``m_n`` excluded)."""
         f = np.asarray(f, dtype=float)
-        out = np.zeros(self.k)
-        np.add.at(out, self.force_owner, f[self.force_rows] ** 2)
-        return np.sqrt(out)
+        return np.sqrt(np.bincount(self.force_owner, f[self.force_rows] ** 2, minlength=self.k))
 
     def split(self, f) -> tuple[np.ndarray, ...]:
         """``f`` (c,) cut into one array of components per contact."""
-        f = np.asarray(f, dtype=float)
-        return tuple(f[a:b] for a, b in zip(self.offsets[:-1], self.offsets[1:], strict=True))
+        return tuple(np.split(np.asarray(f, dtype=float), self.offsets[1:-1]))
 
 
 def contact_cones(types: Sequence, mu: float, mu_t: float = 1.0) -> ContactCones:
     """The :class:`ContactCones` of contacts of ``types`` (ContactType or names).
+
+    Cached: the same arguments give the same (immutable) object, so per-pattern data keyed on
+    it (:func:`synergrasp.optimize.gfo_plan`) is reused.
 
     Parameters
     ----------
@@ -150,6 +151,14 @@ def contact_cones(types: Sequence, mu: float, mu_t: float = 1.0) -> ContactCones
     mu_t : float
         Torsional friction coefficient of soft fingers (m, > 0).
     """
+    try:
+        return _contact_cones(tuple(types), mu, mu_t)
+    except TypeError:  # unhashable arguments: build without the cache
+        return _contact_cones.__wrapped__(tuple(types), mu, mu_t)
+
+
+@functools.lru_cache(maxsize=1024)
+def _contact_cones(types: tuple, mu, mu_t) -> ContactCones:
     types = tuple(ContactType.parse(t) for t in types)
     if not types:
         raise InputError("contact types: expected at least one contact, got none")

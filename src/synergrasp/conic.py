@@ -42,6 +42,7 @@ def solver_settings(**overrides):
     # 1e-10 costs about two more iterations and gives ~1e-8.
     s.tol_gap_abs = 1e-10
     s.tol_gap_rel = 1e-10
+    s.iterative_refinement_enable = False
     for k, v in overrides.items():
         setattr(s, k, v)
     return s
@@ -136,10 +137,17 @@ class ReusableSolver:
             self._solver = clarabel.DefaultSolver(
                 pat.P_csc(P), q, pat.A_csc(A), b, clarabel_cones(pat.blocks), self.settings
             )
-        elif pat.has_P:
-            self._solver.update(P=pat.P_data(P), q=q, A=pat.A_data(A), b=b)
+            self._P_last = pat.P_data(P) if pat.has_P else None
         else:
-            self._solver.update(q=q, A=pat.A_data(A), b=b)
+            upd = dict(q=q, A=pat.A_data(A), b=b)
+            if pat.has_P:
+                P_data = pat.P_data(P)
+                # P is often the same from problem to problem (E_s^T E_s = I for an
+                # orthonormal basis): skip its update, which rescales and copies
+                if not np.array_equal(P_data, self._P_last):
+                    upd["P"] = P_data
+                    self._P_last = P_data
+            self._solver.update(**upd)
         sol = self._solver.solve()
         self.solves += 1
         return ConicSolution(

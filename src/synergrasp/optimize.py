@@ -31,6 +31,7 @@ or ``w_E`` too large); Clarabel "Solved" → OPTIMAL, "AlmostSolved" → INACCUR
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -152,10 +153,9 @@ class ForceOptimum:
 
 
 def cost_weight(cost: Cost, c: int, J=None, S=None) -> np.ndarray | None:
-    """``W`` (r, c) with ``Psi = ||W f||_2`` (None for finf): ``I``, ``J^T`` or ``S^T J^T``."""
-    if cost is Cost.F2:
-        return np.eye(c)
-    if cost is Cost.FINF:
+    """``W`` (r, c) with ``Psi = ||W f||_2`` (None for f2, meaning ``I``, and for finf):
+    ``J^T`` for tau2, ``S^T J^T`` for eta2."""
+    if cost in (Cost.F2, Cost.FINF):
         return None
     if J is None:
         raise InputError(f"cost {cost.value}: expected the hand Jacobian J (c x n), got none")
@@ -168,8 +168,56 @@ def cost_weight(cost: Cost, c: int, J=None, S=None) -> np.ndarray | None:
     return S.T @ J.T
 
 
+@dataclass(frozen=True, eq=False)
+class GFOPlan:
+    """The fixed part of the GFO program of one (cost, contacts, mu, mu_t, e_s, f_max bound)
+    pattern, in Clarabel's form with ``x = y`` (or ``(y, r)`` for finf)::
+
+        A = [L E_s, A_extra],   b = -L f0 + b_const(f_min, f_max)
+
+    ``L`` (m, c) maps a force to the rows (see the module doc for their order), so every row is
+    affine in ``f = f0 + E_s y``. ``fmin_rows`` and ``fmax_rows`` are where ``-f_min`` and
+    ``f_max`` enter ``b``; ``fmax_duals`` (k, 4) the rows of each contact's ``f_max`` SOC
+    (-1 padding for frictionless contacts).
+    """
+
+    cost: Cost
+    cones: ContactCones
+    e: int
+    has_f_max: bool
+    blocks: tuple
+    L: np.ndarray
+    A_extra: np.ndarray
+    fmin_rows: np.ndarray
+    fmax_rows: np.ndarray
+    fmax_duals: np.ndarray
+    pattern: ConicPattern
+
+    @property
+    def nvar(self) -> int:
+        return self.e + self.A_extra.shape[1]
+
+    def program(self, E_s, f0, f_min, f_max, W=None):
+        """Dense ``(P, q, A, b)``; ``P`` None for finf. ``W`` (r, c) weights tau2/eta2."""
+        m = self.L.shape[0]
+        A = np.empty((m, self.nvar))
+        A[:, : self.e] = self.L @ E_s
+        A[:, self.e :] = self.A_extra
+        b = -(self.L @ f0)
+        b[self.fmin_rows] -= f_min
+        b[self.fmax_rows] = f_max
+        if self.cost is Cost.FINF:
+            q = np.zeros(self.nvar)
+            q[self.e] = 1.0
+            return None, q, A, b
+        if W is None:
+            return E_s.T @ E_s, E_s.T @ f0, A, b
+        WE = W @ E_s
+        return WE.T @ WE, WE.T @ (W @ f0), A, b
+
+
 def _layout(cones: ContactCones, cost: Cost, has_f_max: bool):
-    """Cone blocks and row counts of the GFO program."""
+    """Cone blocks of the GFO program."""
     blocks = [*cones.cone_blocks(), (NONNEG, cones.k)]
     if cost is Cost.FINF:
         blocks.append((NONNEG, 2 * cones.c))
@@ -178,66 +226,44 @@ def _layout(cones: ContactCones, cost: Cost, has_f_max: bool):
     return blocks
 
 
-def gfo_program(
-    cones: ContactCones,
-    E_s: np.ndarray,
-    f0: np.ndarray,
-    cost: Cost,
-    f_min: float,
-    f_max: float,
-    W: np.ndarray | None,
-):
-    """Data ``(P, q, A, b, blocks)`` of the GFO program in Clarabel's form (see module doc).
-
-    ``P`` is dense (nvar, nvar) or None (finf); ``A`` dense (m, nvar). ``x = y`` (or ``(y, r)``
-    for finf).
-    """
-    c, e = E_s.shape
-    has_f_max = math.isfinite(f_max)
+@functools.lru_cache(maxsize=512)
+def gfo_plan(cost: Cost, cones: ContactCones, e: int, has_f_max: bool) -> GFOPlan:
+    """The :class:`GFOPlan` of a pattern (cached)."""
+    c, k = cones.c, cones.k
     blocks = _layout(cones, cost, has_f_max)
-    nvar = e + (1 if cost is Cost.FINF else 0)
     m = sum(size for _, size in blocks)
-    A = np.zeros((m, nvar))
-    b = np.zeros(m)
-    A[:c, :e] = -(cones.scale[:, None] * E_s[cones.perm])
-    b[:c] = cones.scale * f0[cones.perm]
-    k = cones.k
-    A[c : c + k, :e] = -E_s[cones.normal]
-    b[c : c + k] = f0[cones.normal] - f_min
+    L = np.zeros((m, c))
+    L[np.arange(c), cones.perm] = -cones.scale  # cone vectors u = T f
+    L[c + np.arange(k), cones.normal] = -1.0  # f_n - f_min >= 0
     r = c + k
-    P = q = None
-    if cost is Cost.FINF:
-        A[r : r + c, :e] = E_s
-        A[r : r + c, e] = -1.0
-        b[r : r + c] = -f0
-        A[r + c : r + 2 * c, :e] = -E_s
-        A[r + c : r + 2 * c, e] = -1.0
-        b[r + c : r + 2 * c] = f0
+    A_extra = np.zeros((m, 1 if cost is Cost.FINF else 0))
+    if cost is Cost.FINF:  # r - f_j >= 0, then r + f_j >= 0
+        L[r + np.arange(c), np.arange(c)] = 1.0
+        L[r + c + np.arange(c), np.arange(c)] = -1.0
+        A_extra[r : r + 2 * c, 0] = -1.0
         r += 2 * c
-        q = np.zeros(nvar)
-        q[e] = 1.0
-    else:
-        WE = W @ E_s
-        P = WE.T @ WE
-        q = WE.T @ (W @ f0)
-    if has_f_max:
-        for i in range(cones.k):
+    fmax_rows, fmax_duals = [], -np.ones((k, 4), dtype=int)
+    if has_f_max:  # (f_max, f_t1, f_t2, f_n) in SOC
+        for i in range(k):
             rows = cones.force_rows[cones.force_owner == i]
-            b[r] = f_max
-            A[r + 1 : r + 1 + rows.size, :e] = -E_s[rows]
-            b[r + 1 : r + 1 + rows.size] = f0[rows]
+            fmax_rows.append(r)
+            fmax_duals[i, : 1 + rows.size] = np.arange(r, r + 1 + rows.size)
+            L[r + 1 + np.arange(rows.size), rows] = -1.0
             r += 1 + rows.size
-    return P, q, A, b, blocks
-
-
-def _gfo_pattern(cones: ContactCones, e: int, cost: Cost, has_f_max: bool) -> ConicPattern:
-    # The pattern from a program built with unit data: every entry that can be nonzero is.
-    c = cones.c
-    P, _, A, _, blocks = gfo_program(
-        cones, np.ones((c, e)), np.ones(c), cost, 1.0, 1.0 if has_f_max else math.inf,
-        None if cost is Cost.FINF else np.ones((1, c)),
+    mask = np.hstack([(np.abs(L) @ np.ones((c, e))) != 0.0, A_extra != 0.0])
+    P_mask = None if cost is Cost.FINF else np.ones((e, e), dtype=bool)
+    return GFOPlan(
+        cost=cost, cones=cones, e=e, has_f_max=has_f_max, blocks=tuple(blocks), L=L,
+        A_extra=A_extra, fmin_rows=c + np.arange(k), fmax_rows=np.array(fmax_rows, dtype=int),
+        fmax_duals=fmax_duals, pattern=ConicPattern(mask, blocks, P_mask),
     )  # fmt: skip
-    return ConicPattern(A != 0.0, blocks, None if P is None else np.ones_like(P, dtype=bool))
+
+
+def gfo_program(cones: ContactCones, E_s, f0, cost: Cost, f_min, f_max, W=None):
+    """Dense data ``(P, q, A, b, blocks)`` of the GFO program in Clarabel's form (for checks
+    and other solvers); see :class:`GFOPlan`."""
+    plan = gfo_plan(cost, cones, E_s.shape[1], math.isfinite(f_max))
+    return (*plan.program(E_s, f0, f_min, f_max, W), list(plan.blocks))
 
 
 def _check_limits(f_min, f_max) -> tuple[float, float]:
@@ -289,7 +315,7 @@ def optimize_forces_arrays(
         Synergy matrix; gives ``eta`` and enables eta2.
     cache : SolverCache, optional
         Reusable solvers (module default if omitted): one per (cost, contact types, e_s,
-        f_max bound or not).
+        f_max bound or not); ``mu``, ``mu_t``, ``E_s``, ``f0`` and the limits are data.
 
     Returns
     -------
@@ -312,12 +338,12 @@ def _optimize(cones, E_s, rank_G, cost, f0, f_min, f_max, W, J, S, cache) -> For
         return ForceOptimum(GFOStatus.NOT_FORCE_CLOSURE, cost, why)
     cache = DEFAULT_CACHE if cache is None else cache
     has_f_max = math.isfinite(f_max)
-    key = ("gfo", cost.value, cones.pattern, e, has_f_max)
-    solver = cache.get(key, lambda: _gfo_pattern(cones, e, cost, has_f_max))
-    # Scale the QP's cost to order one (same minimiser): Clarabel's gap tolerances are absolute
-    # in the objective's units, and ||J^T f|| is ~100 times smaller than ||f||.
-    W_unit = None if W is None else W / (np.linalg.norm(W, 2) or 1.0)
-    P, q, A, b, _ = gfo_program(cones, E_s, f0, cost, f_min, f_max, W_unit)
+    plan = gfo_plan(cost, cones, e, has_f_max)
+    solver = cache.get(("gfo", cost.value, cones.pattern, e, has_f_max), lambda: plan.pattern)
+    # Scale the QP's cost to order one (same minimiser): ||J^T f|| is ~100 times smaller than
+    # ||f||, and Clarabel's gap tolerances are absolute for objectives below one.
+    W_unit = None if W is None else W / (np.linalg.norm(W) or 1.0)
+    P, q, A, b = plan.program(E_s, f0, f_min, f_max, W_unit)
     sol = solver.solve(q, A, b, P)
     info = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time)
     if sol.infeasible:
@@ -336,19 +362,18 @@ def _optimize(cones, E_s, rank_G, cost, f0, f_min, f_max, W, J, S, cache) -> For
             GFOStatus.SOLVER_FAILURE, cost, f"Clarabel stopped with status {sol.status}", **info
         )
     status = GFOStatus.OPTIMAL if sol.status == "Solved" else GFOStatus.INACCURATE
-    y = sol.x[:e].copy()
+    y = sol.x[:e]
     f = f0 + E_s @ y
     c, k = cones.c, cones.k
     z = sol.z
-    value = float(np.max(np.abs(f))) if cost is Cost.FINF else float(np.linalg.norm(W @ f))
+    if cost is Cost.FINF:
+        value = float(np.max(np.abs(f)))
+    else:
+        value = float(np.sqrt(f @ f)) if W is None else float(np.linalg.norm(W @ f))
     dual_f_max = None
     if has_f_max:
-        dual_f_max = np.zeros((k, 4))
-        r = c + k + (2 * c if cost is Cost.FINF else 0)
-        for i, t in enumerate(cones.types):
-            n = 2 if t.size == 1 else 4
-            dual_f_max[i, :n] = z[r : r + n]
-            r += n
+        idx = plan.fmax_duals
+        dual_f_max = np.where(idx >= 0, z[np.maximum(idx, 0)], 0.0)
     tau = None if J is None else np.asarray(J).T @ f
     eta = None if (tau is None or S is None) else np.asarray(S).T @ tau
     return ForceOptimum(
@@ -356,9 +381,9 @@ def _optimize(cones, E_s, rank_G, cost, f0, f_min, f_max, W, J, S, cache) -> For
         "Clarabel reached only reduced accuracy", value=value, y=y, f=f,
         f_contact=cones.split(f), tau=tau, eta=eta,
         cone_violation=float(np.max(cones.cone_residuals(f))),
-        normal_margin=float(np.min(cones.normal_residuals(f, f_min))),
-        force_excess=float(np.max(cones.force_norms(f)) - f_max),
-        dual_cone=z[:c].copy(), dual_f_min=z[c : c + k].copy(), dual_f_max=dual_f_max, **info,
+        normal_margin=float(np.min(f[cones.normal]) - f_min),
+        force_excess=float(np.max(cones.force_norms(f)) - f_max) if has_f_max else -math.inf,
+        dual_cone=z[:c], dual_f_min=z[c : c + k], dual_f_max=dual_f_max, **info,
     )  # fmt: skip
 
 
