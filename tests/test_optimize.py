@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +25,8 @@ from synergrasp.optimize import (
 
 HF, SF, PC = ContactType.HARD_FINGER, ContactType.SOFT_FINGER, ContactType.FRICTIONLESS
 COSTS = ["f2", "finf", "tau2", "eta2"]
-EXAMPLES = ["precision_sphere", "custom_three_finger"]
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples" / "grasps"
+EXAMPLES = ["precision_sphere", "custom_three_finger", "power_six_contacts"]
 
 
 def _random_case(seed):
@@ -85,18 +87,14 @@ def test_random_sample_has_enough_optima():
 
 @pytest.mark.parametrize("cost", COSTS)
 @pytest.mark.parametrize("name", EXAMPLES)
-@pytest.mark.parametrize("n_syn", [1, 2, 4, 15])
+@pytest.mark.parametrize("n_syn", [1, 2, 4, 12, 15])
 def test_examples_agree_with_ecos(name, n_syn, cost):
-    g = (
-        load_grasp(builtin_grasp_path(name))
-        if name == "precision_sphere"
-        else load_grasp(f"examples/grasps/{name}.toml")
-    )
+    g = load_grasp(EXAMPLES_DIR / f"{name}.toml")
     n_syn = min(n_syn, g.S_full.shape[1])
     res = optimize_forces(g, cost, first=n_syn)
     model = g.internal_forces(first=n_syn)
     f0 = model.G_KR @ g.w_E
-    if name == "precision_sphere" or n_syn == 15:
+    if name == "precision_sphere" or n_syn >= 12:
         assert res.status is GFOStatus.OPTIMAL
     _check_against_ecos(res, model, g.contact_types, g.mu, g.mu_t, g.f_min, g.f_max, f0, cost)
 
@@ -175,6 +173,20 @@ def test_two_opposed_soft_fingers_squeeze_with_f_min():
     assert res.value == pytest.approx(f_min, rel=1e-7)
 
 
+def test_two_opposed_soft_fingers_holding_a_weight():
+    # a 1 N load along z, tangential at both contacts: each carries 0.5 N of friction, so
+    # f_n >= 0.5 / mu = 1 N > f_min and ||f||_2 = sqrt(2 (1^2 + 0.5^2))
+    _, G, E, r = ring_scene(2, [SF, SF])
+    w_E = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    f0 = np.linalg.pinv(G) @ -w_E  # contact forces that balance the load (G_K^R with K = I)
+    res = optimize_forces_arrays(E, [SF, SF], 0.5, 0.01, r, "f2", f0, f_min=0.1)
+    assert res.status is GFOStatus.OPTIMAL
+    np.testing.assert_allclose(G @ res.f, -w_E, atol=1e-12)
+    assert res.value == pytest.approx(np.sqrt(2.5), rel=1e-7)
+    np.testing.assert_allclose(res.f[[2, 6]], 1.0, rtol=1e-7)
+    assert res.cone_violation == pytest.approx(0.0, abs=1e-7)  # friction at its limit
+
+
 def test_infinity_norm_never_below_f_min_and_reaches_it_on_the_example():
     g = load_grasp(builtin_grasp_path("precision_sphere"))
     values = []
@@ -243,7 +255,7 @@ def test_grasp_level_fields_and_synergy_command():
 def test_preload_on_passive_internal_forces_shifts_the_particular_force():
     # five synergies leave one passive internal force; a preload along it can make up for the
     # missing active one (the grasp is not force-closure with E_s alone)
-    g = load_grasp("examples/grasps/custom_three_finger.toml")
+    g = load_grasp(EXAMPLES_DIR / "custom_three_finger.toml")
     model = g.internal_forces(first=5)
     assert model.p_s == 1
     statuses = []

@@ -39,8 +39,9 @@ def parse_subset(text: str | None) -> list[int] | None:
 
 
 def grasp_and_synergies(args):
-    """The grasp of ``args.grasp`` and the ``first``/``subset`` selection of the arguments."""
-    grasp = load_grasp(args.grasp)
+    """The grasp of ``args.grasp`` (with any ``--mu``/``--mu-t``/``--f-min``/``--f-max``
+    overrides of :func:`add_force_overrides`) and the ``first``/``subset`` selection."""
+    grasp = apply_force_overrides(load_grasp(args.grasp), args)
     return grasp, {"first": args.synergies, "subset": parse_subset(args.subset)}
 
 

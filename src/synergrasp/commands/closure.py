@@ -7,7 +7,6 @@ from ._common import (
     add_force_overrides,
     add_grasp_argument,
     add_synergy_arguments,
-    apply_force_overrides,
     contact_rows,
     format_contact_rows,
     grasp_and_synergies,
@@ -47,7 +46,6 @@ def closure_dict(grasp, sel, res) -> dict:
 
 def run(args) -> int:
     grasp, sel = grasp_and_synergies(args)
-    grasp = apply_force_overrides(grasp, args)
     res = force_closure(grasp, **sel)
     if args.json:
         print_json(closure_dict(grasp, sel, res))

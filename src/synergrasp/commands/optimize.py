@@ -8,7 +8,6 @@ from ._common import (
     add_force_overrides,
     add_grasp_argument,
     add_synergy_arguments,
-    apply_force_overrides,
     contact_rows,
     format_contact_rows,
     grasp_and_synergies,
@@ -109,7 +108,6 @@ def _print_barrier(grasp, res) -> None:
 
 def run(args) -> int:
     grasp, sel = grasp_and_synergies(args)
-    grasp = apply_force_overrides(grasp, args)
     if args.cost == "barrier":
         res = barrier_quality(grasp, **sel, eps=args.eps, method=args.method)
         if args.json:
