@@ -23,6 +23,7 @@ barrier's phase-1 program (:mod:`synergrasp.barrier`) share them.
 from __future__ import annotations
 
 import functools
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -132,9 +133,16 @@ class ContactCones:
         f = np.asarray(f, dtype=float)
         return np.sqrt(np.bincount(self.force_owner, f[self.force_rows] ** 2, minlength=self.k))
 
+    @functools.cached_property
+    def slices(self) -> tuple[slice, ...]:
+        """Each contact's components in ``f``."""
+        o = self.offsets.tolist()
+        return tuple(slice(a, b) for a, b in itertools.pairwise(o))
+
     def split(self, f) -> tuple[np.ndarray, ...]:
         """``f`` (c,) cut into one array of components per contact."""
-        return tuple(np.split(np.asarray(f, dtype=float), self.offsets[1:-1]))
+        f = np.asarray(f, dtype=float)
+        return tuple(f[s] for s in self.slices)
 
 
 def contact_cones(types: Sequence, mu: float, mu_t: float = 1.0) -> ContactCones:

@@ -267,7 +267,8 @@ def gfo_program(cones: ContactCones, E_s, f0, cost: Cost, f_min, f_max, W=None):
 
 
 def _check_limits(f_min, f_max) -> tuple[float, float]:
-    f_min = check_nonnegative(f_min, "f_min")
+    if not (isinstance(f_min, float) and math.isfinite(f_min) and f_min >= 0.0):
+        f_min = check_nonnegative(f_min, "f_min")  # the slow path, with its error message
     f_max = math.inf if f_max is None else float(f_max)
     if math.isnan(f_max) or f_max <= 0.0:
         raise InputError(f"f_max: expected a number > 0 (N) or inf for none, got {f_max}")
