@@ -103,6 +103,24 @@ def test_psi_values_follow_table2():
     assert sum(B.parts(y).values()) == pytest.approx(B.value(y), rel=1e-14)
 
 
+def test_frictionless_contacts_have_no_friction_term():
+    *_, E, r = ring_scene(3, [PC, PC, PC])
+    B = barrier_function(E, [PC] * 3, 0.5, 1.0, 0.1, 5.0)
+    y = np.ones(E.shape[1])
+    f = B.forces(y)
+    p = B.psi(y)
+    assert p["f"].size == 0 and B.friction_contacts == ()
+    np.testing.assert_allclose(p["M"], np.abs(f) - 5.0, rtol=1e-14)
+    V, grad, H = B.value_grad_hess(y)
+    assert V == pytest.approx(B.value(y), rel=1e-14)
+    g_fd, H_fd = _fd(B, y, 1e-6)
+    np.testing.assert_allclose(grad, g_fd, rtol=1e-5)
+    np.testing.assert_allclose(H, H_fd, rtol=1e-4, atol=1e-6 * np.abs(H).max())
+    # three coplanar frictionless contacts: rank G < 6, reported as such
+    res = barrier_quality_arrays(E, [PC] * 3, 0.5, 1.0, r, 0.1, 5.0)
+    assert res.status is BarrierStatus.NOT_FORCE_CLOSURE
+
+
 def test_soft_finger_friction_term_is_the_elliptic_cone():
     *_, E, _r = ring_scene(2, [SF, SF])
     B = barrier_function(E, [SF, SF], 0.8, 0.01, 0.1, 5.0)

@@ -74,12 +74,26 @@ class Method(enum.Enum):
 def _phi(psi: np.ndarray, eps: float):
     """V_k (41) and its first two derivatives at each ``psi``."""
     inner = psi < -eps
+    if inner.all():  # the usual case at and near the optimum
+        r = 1.0 / psi
+        r2 = r * r
+        return 0.5 * r2, -r2 * r, 3.0 * r2 * r2
     p = np.where(inner, psi, -2.0 * eps)  # safe values for the 1/psi branch
     a, b, c = 1.5 / eps**4, 4.0 / eps**3, 3.0 / eps**2
     v = np.where(inner, 0.5 / p**2, (a * psi + b) * psi + c)
     d1 = np.where(inner, -1.0 / p**3, 2.0 * a * psi + b)
     d2 = np.where(inner, 3.0 / p**4, 2.0 * a)
     return v, d1, d2
+
+
+def _phi_value(psi: np.ndarray, eps: float) -> float:
+    """``sum V_k(psi)`` (41)."""
+    inner = psi < -eps
+    if inner.all():
+        return float(0.5 * np.sum(1.0 / (psi * psi)))
+    a, b, c = 1.5 / eps**4, 4.0 / eps**3, 3.0 / eps**2
+    p = np.where(inner, psi, -2.0 * eps)
+    return float(np.sum(np.where(inner, 0.5 / (p * p), (a * psi + b) * psi + c)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +137,8 @@ class BarrierFunction:
         return self.f0 + self.E_s @ y
 
     def _norm_terms(self, T: _NormTerms, f):
+        if T.alpha.size == 0:  # e.g. no friction term among frictionless contacts
+            return np.zeros(0), np.zeros(0), np.zeros(0)
         v = T.w * f[T.rows]
         nrm = np.sqrt(np.add.reduceat(v * v, T.starts))
         psi = T.alpha * nrm + T.gamma * f[T.lin] + T.delta
@@ -140,13 +156,20 @@ class BarrierFunction:
 
     def value(self, y) -> float:
         """``V(y)`` (42) (1/N²)."""
-        p = self.psi(y)
-        return float(sum(_phi(v, self.eps)[0].sum() for v in p.values()))
+        f = self.f0 + self.E_s @ y
+        psi = np.concatenate(
+            [
+                self._norm_terms(self._fric, f)[2],
+                self.f_min - f[self.cones.normal],
+                self._norm_terms(self._max, f)[2],
+            ]
+        )
+        return _phi_value(psi, self.eps)
 
     def parts(self, y) -> dict[str, float]:
         """``{"V_f", "V_m", "V_M"}``: V summed per constraint type."""
         p = self.psi(y)
-        return {f"V_{k}": float(_phi(v, self.eps)[0].sum()) for k, v in p.items()}
+        return {f"V_{k}": _phi_value(v, self.eps) for k, v in p.items()}
 
     def value_grad_hess(self, y):
         """``(V, dV/dy (e,), d²V/dy² (e, e))`` at ``y`` (e,), analytically."""
