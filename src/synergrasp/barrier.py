@@ -39,6 +39,7 @@ short of the minimum (see the tests and the benchmark).
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -171,33 +172,38 @@ class BarrierFunction:
         p = self.psi(y)
         return {f"V_{k}": _phi_value(v, self.eps) for k, v in p.items()}
 
+    @functools.cached_property
+    def _rows(self):
+        """Rows of E_s each term uses, gathered once: (E_n, [(B, E_lin) per norm group])."""
+        E = self.E_s
+        groups = [(T.w[:, None] * E[T.rows], E[T.lin]) for T in (self._fric, self._max)]
+        return E[self.cones.normal], groups
+
     def value_grad_hess(self, y):
         """``(V, dV/dy (e,), d²V/dy² (e, e))`` at ``y`` (e,), analytically."""
         y = np.asarray(y, dtype=float)
-        E = self.E_s
-        f = self.f0 + E @ y
-        e = E.shape[1]
+        f = self.f0 + self.E_s @ y
+        e = self.E_s.shape[1]
+        En, groups = self._rows
         V = 0.0
         g = np.zeros(e)
         H = np.zeros((e, e))
         # min normal force: psi = f_min - f_n, linear
-        En = E[self.cones.normal]
         v, d1, d2 = _phi(self.f_min - f[self.cones.normal], self.eps)
         V += v.sum()
         g -= En.T @ d1
         H += (En.T * d2) @ En
-        for T in (self._fric, self._max):
+        for T, (B, E_lin) in zip((self._fric, self._max), groups, strict=True):
             if T.rows.size == 0:
                 continue
             vv, nrm, psi = self._norm_terms(T, f)
             v, d1, d2 = _phi(psi, self.eps)
             V += v.sum()
-            B = T.w[:, None] * E[T.rows]  # (r, e)
             inv = 1.0 / np.maximum(nrm, 1e-300)
             a = np.add.reduceat((vv * inv[T.owner])[:, None] * B, T.starts, axis=0)  # (n, e)
             Gpsi = T.alpha[:, None] * a
             if T.gamma != 0.0:
-                Gpsi = Gpsi + T.gamma * E[T.lin]
+                Gpsi = Gpsi + T.gamma * E_lin
             g += Gpsi.T @ d1
             H += (Gpsi.T * d2) @ Gpsi
             cw = d1 * T.alpha * inv  # weight of each term's norm Hessian
@@ -383,16 +389,24 @@ def newton_minimize(
     evals = 1
     eye = np.eye(y.size)
     for it in range(max_iter):
-        reg = 0.0
-        while True:
-            try:
-                L = np.linalg.cholesky(H + reg * eye)
+        if not np.any(g):
+            return NewtonReport(y, V, 0.0, it, evals, True)
+        try:
+            d = -np.linalg.solve(H, g)
+        except np.linalg.LinAlgError:
+            d = g  # not a descent direction: falls through to the shifted solve
+        reg, scale = 0.0, abs(np.trace(H)) / y.size or 1.0
+        while not float(g @ d) < 0.0:  # H not positive definite here: shift its spectrum
+            reg = max(1e-12 * scale, 10.0 * reg)
+            if reg > 1e12 * scale:
+                d = -g  # steepest descent as the last resort
                 break
-            except np.linalg.LinAlgError:  # not positive definite: shift the spectrum
-                reg = max(1e-12 * abs(np.trace(H)) / y.size, 1e-300, 10.0 * reg)
-        d = -np.linalg.solve(L.T, np.linalg.solve(L, g))
+            try:
+                d = -np.linalg.solve(H + reg * eye, g)
+            except np.linalg.LinAlgError:
+                d = g
         dec = -float(g @ d) / 2.0
-        if dec <= tol * V:
+        if dec <= tol * abs(V):
             return NewtonReport(y, V, float(np.linalg.norm(g)), it, evals, True)
         t = 1.0
         while True:
@@ -403,7 +417,9 @@ def newton_minimize(
                 break
             t *= 0.5
             if t < 1e-10:
-                return NewtonReport(y, V, float(np.linalg.norm(g)), it, evals, dec <= 1e-10 * V)
+                return NewtonReport(
+                    y, V, float(np.linalg.norm(g)), it, evals, dec <= 1e-10 * abs(V)
+                )
         y = y_new
         V, g, H = B.value_grad_hess(y)
         evals += 1
