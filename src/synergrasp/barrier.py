@@ -32,8 +32,11 @@ Minimisers: a damped Newton method with a backtracking (Armijo) line search on t
 gradient and Hessian, started from a strictly feasible ``y`` found by a phase-1 cone program
 (maximise ``s`` with every ``psi <= -s``; Clarabel); or, for comparison only, Nelder–Mead
 with MATLAB ``fminsearch``'s defaults (``maxiter = maxfev = 200 len(y)``, ``xatol = fatol =
-1e-4``), which the paper used. On 12-dimensional grasps Nelder–Mead with that budget stops well
-short of the minimum (see the tests and the benchmark).
+1e-4``), which the paper used. With that budget Nelder–Mead is not a reliable minimiser in 12
+dimensions: on the six-contact power grasp, started half-way between the phase-1 point and the
+||f||_2 optimum, it spends all 2400 evaluations and stops about 5 % above min V (Newton: 7-8
+iterations, ~1 ms); only from the phase-1 point itself, which is already close to ``y*``, does it
+usually meet its tolerances (see ``tests/test_barrier.py`` and ``benchmarks/bench_solvers.py``).
 """
 
 from __future__ import annotations
