@@ -5,7 +5,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from _scenes import random_mixed_grasp, ring_scene
 from synergrasp.barrier import (
     BarrierStatus,
     _phi,
@@ -23,6 +22,8 @@ from synergrasp.grasp_file import builtin_grasp_path, load_grasp
 from synergrasp.hand import Hand
 from synergrasp.optimize import optimize_forces
 from synergrasp.random import random_rotation
+
+from ._scenes import random_mixed_grasp, ring_scene
 
 HF, SF, PC = ContactType.HARD_FINGER, ContactType.SOFT_FINGER, ContactType.FRICTIONLESS
 NOMINAL = dict(mu=0.5, f_min=1.0, f_max=30.0)  # the paper's Section 5.4 values

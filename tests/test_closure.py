@@ -5,8 +5,6 @@ import itertools
 import numpy as np
 import pytest
 
-from _cvx_reference import cvx_margin
-from _scenes import random_mixed_grasp, ring_scene
 from synergrasp.closure import (
     MARGIN_TOL,
     ClosureStatus,
@@ -17,6 +15,9 @@ from synergrasp.cones import contact_cones
 from synergrasp.contacts import ContactType
 from synergrasp.errors import InputError
 from synergrasp.grasp_file import builtin_grasp_path, load_grasp
+
+from ._cvx_reference import cvx_margin
+from ._scenes import random_mixed_grasp, ring_scene
 
 HF, SF, PC = ContactType.HARD_FINGER, ContactType.SOFT_FINGER, ContactType.FRICTIONLESS
 

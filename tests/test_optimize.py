@@ -2,13 +2,10 @@
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from _cvx_reference import cvx_gfo
-from _scenes import random_mixed_grasp, ring_scene
 from synergrasp.closure import force_closure_arrays
 from synergrasp.cones import contact_cones
 from synergrasp.conic import SolverCache
@@ -23,9 +20,12 @@ from synergrasp.optimize import (
     optimize_forces_arrays,
 )
 
+from ._cvx_reference import cvx_gfo
+from ._scenes import random_mixed_grasp, ring_scene
+from .conftest import EXAMPLES as EXAMPLES_DIR
+
 HF, SF, PC = ContactType.HARD_FINGER, ContactType.SOFT_FINGER, ContactType.FRICTIONLESS
 COSTS = ["f2", "finf", "tau2", "eta2"]
-EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples" / "grasps"
 EXAMPLES = ["precision_sphere", "custom_three_finger", "power_six_contacts"]
 
 

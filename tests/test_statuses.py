@@ -6,10 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from _scenes import random_mixed_grasp
 from synergrasp.barrier import BarrierStatus, barrier_quality
 from synergrasp.closure import ClosureStatus, force_closure
 from synergrasp.optimize import GFOStatus, optimize_forces
+
+from ._scenes import random_mixed_grasp
 
 
 def _finite_or_none(result):
