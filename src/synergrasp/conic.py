@@ -8,7 +8,14 @@ nonzero pattern are overwritten and the KKT system's symbolic factorisation is k
 Clarabel's presolve off and structural zeros kept, which :func:`solver_settings` sets; entries
 that happen to be zero in one problem are stored as explicit zeros, so every problem of a pattern
 has the same structure. Clarabel does not warm-start an interior-point solve, so what is saved is
-the set-up (allocation, equilibration structure, symbolic factorisation), not iterations.
+the set-up (allocation, equilibration structure, symbolic factorisation), not iterations. An
+unchanged ``P`` is not sent again. An updated solver keeps the equilibration scaling computed
+for its first problem, so its answers agree with a fresh solver's to the solver tolerance, not
+bit for bit.
+
+Settings (:func:`solver_settings`): gap tolerances 1e-10 (absolute and relative; Clarabel's 1e-8
+defaults leave ~1e-5 relative error on small objectives such as ``||J^T f||²``), iterative
+refinement off (these KKT systems are tiny and well conditioned; it cost ~40 % of the time).
 
 :class:`SolverCache` keeps one :class:`ReusableSolver` per pattern key (least recently used
 dropped beyond ``maxsize``). Cone programs in :mod:`synergrasp.closure`,

@@ -14,7 +14,9 @@ synergy forces). ``||f_i||`` in the ``f_max`` bound is the norm of the contact's
 Formulation (Clarabel's ``min ½ x^T P x + q^T x, A x + s = b, s in K``):
 
 - f2, tau2, eta2 are solved as the equivalent QP ``min ½ ||W f||²`` with ``W = I, J^T, S^T J^T``
-  (same minimiser as ``min ||W f||``; ``P = E_s^T W^T W E_s``), ``x = y``;
+  (same minimiser as ``min ||W f||``; ``P = E_s^T W^T W E_s``), ``x = y``; for tau2 and eta2
+  ``W`` is divided by its Frobenius norm first (same minimiser, an objective of order one), and
+  the duals are those of this scaled QP;
 - finf as the LP ``min r  s.t.  -r <= f_j <= r``, ``x = (y, r)``;
 - rows, in order: the cone vectors ``u = T f`` of all contacts (:class:`ContactCones`; SOC
   blocks, a nonnegative row per frictionless contact); ``f_n - f_min >= 0`` (k rows); for
