@@ -55,6 +55,7 @@ def run(args) -> int:
         print(f"  rank G = {res.rank_G}, e_s = {res.e_s}, mu = {grasp.mu:g}, mu_t = {grasp.mu_t:g}")
         if res.margin is not None:
             print(f"  margin t* = {res.margin:.6g} (fraction of sum f_n; tolerance {MARGIN_TOL:g})")
-            print("  witness internal force (normalised to sum f_n = 1):")
+            what = "witness" if res.is_force_closure else "best (outside some cone)"
+            print(f"  {what} internal force, normalised to sum f_n = 1:")
             print(format_contact_rows(contact_rows(grasp, res.f)))
     return 1 if res.status is ClosureStatus.SOLVER_FAILURE else 0
