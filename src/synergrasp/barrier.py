@@ -368,7 +368,10 @@ def strictly_feasible_start(B: BarrierFunction, cache: SolverCache | None = None
 
 
 @dataclass(frozen=True)
-class NewtonReport:
+class MinimizeReport:
+    """What a minimiser of V returned: ``y`` (e,), ``V(y)``, ``||dV/dy||``, iterations,
+    evaluations of V (with or without derivatives), and whether its tolerances were met."""
+
     y: np.ndarray
     value: float
     grad_norm: float
@@ -379,7 +382,7 @@ class NewtonReport:
 
 def newton_minimize(
     B: BarrierFunction, y0, max_iter: int = 200, tol: float = 1e-15
-) -> NewtonReport:
+) -> MinimizeReport:
     """Damped Newton on ``V`` from ``y0`` (e,), with an Armijo backtracking line search.
 
     Stops when half the squared Newton decrement ``g^T H^-1 g / 2`` falls below ``tol * V``
@@ -393,7 +396,7 @@ def newton_minimize(
     eye = np.eye(y.size)
     for it in range(max_iter):
         if not np.any(g):
-            return NewtonReport(y, V, 0.0, it, evals, True)
+            return MinimizeReport(y, V, 0.0, it, evals, True)
         try:
             d = -np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
@@ -410,7 +413,7 @@ def newton_minimize(
                 d = g
         dec = -float(g @ d) / 2.0
         if dec <= tol * abs(V):
-            return NewtonReport(y, V, float(np.linalg.norm(g)), it, evals, True)
+            return MinimizeReport(y, V, float(np.linalg.norm(g)), it, evals, True)
         t = 1.0
         while True:
             y_new = y + t * d
@@ -420,16 +423,16 @@ def newton_minimize(
                 break
             t *= 0.5
             if t < 1e-10:
-                return NewtonReport(
+                return MinimizeReport(
                     y, V, float(np.linalg.norm(g)), it, evals, dec <= 1e-10 * abs(V)
                 )
         y = y_new
         V, g, H = B.value_grad_hess(y)
         evals += 1
-    return NewtonReport(y, V, float(np.linalg.norm(g)), max_iter, evals, False)
+    return MinimizeReport(y, V, float(np.linalg.norm(g)), max_iter, evals, False)
 
 
-def nelder_mead_minimize(B: BarrierFunction, y0) -> NewtonReport:
+def nelder_mead_minimize(B: BarrierFunction, y0) -> MinimizeReport:
     """Nelder–Mead with MATLAB ``fminsearch``'s default budget and tolerances (comparison
     only): ``maxiter = maxfev = 200 len(y)``, ``xatol = fatol = 1e-4``."""
     from scipy.optimize import minimize
@@ -440,7 +443,7 @@ def nelder_mead_minimize(B: BarrierFunction, y0) -> NewtonReport:
         options=dict(maxiter=200 * n, maxfev=200 * n, xatol=1e-4, fatol=1e-4),
     )  # fmt: skip
     V, g, _ = B.value_grad_hess(res.x)
-    return NewtonReport(res.x, V, float(np.linalg.norm(g)), int(res.nit), int(res.nfev),
+    return MinimizeReport(res.x, V, float(np.linalg.norm(g)), int(res.nit), int(res.nfev),
                         bool(res.success))  # fmt: skip
 
 
