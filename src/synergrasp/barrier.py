@@ -32,13 +32,17 @@ Minimisers: a damped Newton method with a backtracking (Armijo) line search on t
 gradient and Hessian, started from a strictly feasible ``y`` found by a phase-1 cone program
 (maximise ``s`` with every ``psi <= -s``; Clarabel); or, for comparison only, Nelder–Mead
 with MATLAB ``fminsearch``'s defaults (``maxiter = maxfev = 200 len(y)``, ``xatol = fatol =
-1e-4``), which the paper used. On 12-dimensional grasps Nelder–Mead with that budget stops well
-short of the minimum (see the tests and the benchmark).
+1e-4``), which the paper used. With that budget Nelder–Mead is not a reliable minimiser in 12
+dimensions: on the six-contact power grasp, started half-way between the phase-1 point and the
+||f||_2 optimum, it spends all 2400 evaluations and stops about 5 % above min V (Newton: 7-8
+iterations, ~1 ms); only from the phase-1 point itself, which is already close to ``y*``, does it
+usually meet its tolerances (see ``tests/test_barrier.py`` and ``benchmarks/bench_solvers.py``).
 """
 
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -74,12 +78,26 @@ class Method(enum.Enum):
 def _phi(psi: np.ndarray, eps: float):
     """V_k (41) and its first two derivatives at each ``psi``."""
     inner = psi < -eps
+    if inner.all():  # the usual case at and near the optimum
+        r = 1.0 / psi
+        r2 = r * r
+        return 0.5 * r2, -r2 * r, 3.0 * r2 * r2
     p = np.where(inner, psi, -2.0 * eps)  # safe values for the 1/psi branch
     a, b, c = 1.5 / eps**4, 4.0 / eps**3, 3.0 / eps**2
     v = np.where(inner, 0.5 / p**2, (a * psi + b) * psi + c)
     d1 = np.where(inner, -1.0 / p**3, 2.0 * a * psi + b)
     d2 = np.where(inner, 3.0 / p**4, 2.0 * a)
     return v, d1, d2
+
+
+def _phi_value(psi: np.ndarray, eps: float) -> float:
+    """``sum V_k(psi)`` (41)."""
+    inner = psi < -eps
+    if inner.all():
+        return float(0.5 * np.sum(1.0 / (psi * psi)))
+    a, b, c = 1.5 / eps**4, 4.0 / eps**3, 3.0 / eps**2
+    p = np.where(inner, psi, -2.0 * eps)
+    return float(np.sum(np.where(inner, 0.5 / (p * p), (a * psi + b) * psi + c)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +141,8 @@ class BarrierFunction:
         return self.f0 + self.E_s @ y
 
     def _norm_terms(self, T: _NormTerms, f):
+        if T.alpha.size == 0:  # e.g. no friction term among frictionless contacts
+            return np.zeros(0), np.zeros(0), np.zeros(0)
         v = T.w * f[T.rows]
         nrm = np.sqrt(np.add.reduceat(v * v, T.starts))
         psi = T.alpha * nrm + T.gamma * f[T.lin] + T.delta
@@ -140,41 +160,53 @@ class BarrierFunction:
 
     def value(self, y) -> float:
         """``V(y)`` (42) (1/N²)."""
-        p = self.psi(y)
-        return float(sum(_phi(v, self.eps)[0].sum() for v in p.values()))
+        f = self.f0 + self.E_s @ y
+        psi = np.concatenate(
+            [
+                self._norm_terms(self._fric, f)[2],
+                self.f_min - f[self.cones.normal],
+                self._norm_terms(self._max, f)[2],
+            ]
+        )
+        return _phi_value(psi, self.eps)
 
     def parts(self, y) -> dict[str, float]:
         """``{"V_f", "V_m", "V_M"}``: V summed per constraint type."""
         p = self.psi(y)
-        return {f"V_{k}": float(_phi(v, self.eps)[0].sum()) for k, v in p.items()}
+        return {f"V_{k}": _phi_value(v, self.eps) for k, v in p.items()}
+
+    @functools.cached_property
+    def _rows(self):
+        """Rows of E_s each term uses, gathered once: (E_n, [(B, E_lin) per norm group])."""
+        E = self.E_s
+        groups = [(T.w[:, None] * E[T.rows], E[T.lin]) for T in (self._fric, self._max)]
+        return E[self.cones.normal], groups
 
     def value_grad_hess(self, y):
         """``(V, dV/dy (e,), d²V/dy² (e, e))`` at ``y`` (e,), analytically."""
         y = np.asarray(y, dtype=float)
-        E = self.E_s
-        f = self.f0 + E @ y
-        e = E.shape[1]
+        f = self.f0 + self.E_s @ y
+        e = self.E_s.shape[1]
+        En, groups = self._rows
         V = 0.0
         g = np.zeros(e)
         H = np.zeros((e, e))
         # min normal force: psi = f_min - f_n, linear
-        En = E[self.cones.normal]
         v, d1, d2 = _phi(self.f_min - f[self.cones.normal], self.eps)
         V += v.sum()
         g -= En.T @ d1
         H += (En.T * d2) @ En
-        for T in (self._fric, self._max):
+        for T, (B, E_lin) in zip((self._fric, self._max), groups, strict=True):
             if T.rows.size == 0:
                 continue
             vv, nrm, psi = self._norm_terms(T, f)
             v, d1, d2 = _phi(psi, self.eps)
             V += v.sum()
-            B = T.w[:, None] * E[T.rows]  # (r, e)
             inv = 1.0 / np.maximum(nrm, 1e-300)
             a = np.add.reduceat((vv * inv[T.owner])[:, None] * B, T.starts, axis=0)  # (n, e)
             Gpsi = T.alpha[:, None] * a
             if T.gamma != 0.0:
-                Gpsi = Gpsi + T.gamma * E[T.lin]
+                Gpsi = Gpsi + T.gamma * E_lin
             g += Gpsi.T @ d1
             H += (Gpsi.T * d2) @ Gpsi
             cw = d1 * T.alpha * inv  # weight of each term's norm Hessian
@@ -336,7 +368,10 @@ def strictly_feasible_start(B: BarrierFunction, cache: SolverCache | None = None
 
 
 @dataclass(frozen=True)
-class NewtonReport:
+class MinimizeReport:
+    """What a minimiser of V returned: ``y`` (e,), ``V(y)``, ``||dV/dy||``, iterations,
+    evaluations of V (with or without derivatives), and whether its tolerances were met."""
+
     y: np.ndarray
     value: float
     grad_norm: float
@@ -347,7 +382,7 @@ class NewtonReport:
 
 def newton_minimize(
     B: BarrierFunction, y0, max_iter: int = 200, tol: float = 1e-15
-) -> NewtonReport:
+) -> MinimizeReport:
     """Damped Newton on ``V`` from ``y0`` (e,), with an Armijo backtracking line search.
 
     Stops when half the squared Newton decrement ``g^T H^-1 g / 2`` falls below ``tol * V``
@@ -360,17 +395,25 @@ def newton_minimize(
     evals = 1
     eye = np.eye(y.size)
     for it in range(max_iter):
-        reg = 0.0
-        while True:
-            try:
-                L = np.linalg.cholesky(H + reg * eye)
+        if not np.any(g):
+            return MinimizeReport(y, V, 0.0, it, evals, True)
+        try:
+            d = -np.linalg.solve(H, g)
+        except np.linalg.LinAlgError:
+            d = g  # not a descent direction: falls through to the shifted solve
+        reg, scale = 0.0, abs(np.trace(H)) / y.size or 1.0
+        while not float(g @ d) < 0.0:  # H not positive definite here: shift its spectrum
+            reg = max(1e-12 * scale, 10.0 * reg)
+            if reg > 1e12 * scale:
+                d = -g  # steepest descent as the last resort
                 break
-            except np.linalg.LinAlgError:  # not positive definite: shift the spectrum
-                reg = max(1e-12 * abs(np.trace(H)) / y.size, 1e-300, 10.0 * reg)
-        d = -np.linalg.solve(L.T, np.linalg.solve(L, g))
+            try:
+                d = -np.linalg.solve(H + reg * eye, g)
+            except np.linalg.LinAlgError:
+                d = g
         dec = -float(g @ d) / 2.0
-        if dec <= tol * V:
-            return NewtonReport(y, V, float(np.linalg.norm(g)), it, evals, True)
+        if dec <= tol * abs(V):
+            return MinimizeReport(y, V, float(np.linalg.norm(g)), it, evals, True)
         t = 1.0
         while True:
             y_new = y + t * d
@@ -380,14 +423,16 @@ def newton_minimize(
                 break
             t *= 0.5
             if t < 1e-10:
-                return NewtonReport(y, V, float(np.linalg.norm(g)), it, evals, dec <= 1e-10 * V)
+                return MinimizeReport(
+                    y, V, float(np.linalg.norm(g)), it, evals, dec <= 1e-10 * abs(V)
+                )
         y = y_new
         V, g, H = B.value_grad_hess(y)
         evals += 1
-    return NewtonReport(y, V, float(np.linalg.norm(g)), max_iter, evals, False)
+    return MinimizeReport(y, V, float(np.linalg.norm(g)), max_iter, evals, False)
 
 
-def nelder_mead_minimize(B: BarrierFunction, y0) -> NewtonReport:
+def nelder_mead_minimize(B: BarrierFunction, y0) -> MinimizeReport:
     """Nelder–Mead with MATLAB ``fminsearch``'s default budget and tolerances (comparison
     only): ``maxiter = maxfev = 200 len(y)``, ``xatol = fatol = 1e-4``."""
     from scipy.optimize import minimize
@@ -398,7 +443,7 @@ def nelder_mead_minimize(B: BarrierFunction, y0) -> NewtonReport:
         options=dict(maxiter=200 * n, maxfev=200 * n, xatol=1e-4, fatol=1e-4),
     )  # fmt: skip
     V, g, _ = B.value_grad_hess(res.x)
-    return NewtonReport(res.x, V, float(np.linalg.norm(g)), int(res.nit), int(res.nfev),
+    return MinimizeReport(res.x, V, float(np.linalg.norm(g)), int(res.nit), int(res.nfev),
                         bool(res.success))  # fmt: skip
 
 

@@ -8,7 +8,14 @@ nonzero pattern are overwritten and the KKT system's symbolic factorisation is k
 Clarabel's presolve off and structural zeros kept, which :func:`solver_settings` sets; entries
 that happen to be zero in one problem are stored as explicit zeros, so every problem of a pattern
 has the same structure. Clarabel does not warm-start an interior-point solve, so what is saved is
-the set-up (allocation, equilibration structure, symbolic factorisation), not iterations.
+the set-up (allocation, equilibration structure, symbolic factorisation), not iterations. An
+unchanged ``P`` is not sent again. An updated solver keeps the equilibration scaling computed
+for its first problem, so its answers agree with a fresh solver's to the solver tolerance, not
+bit for bit.
+
+Settings (:func:`solver_settings`): gap tolerances 1e-10 (absolute and relative; Clarabel's 1e-8
+defaults leave ~1e-5 relative error on small objectives such as ``||J^T f||²``), iterative
+refinement off (these KKT systems are tiny and well conditioned; it cost ~40 % of the time).
 
 :class:`SolverCache` keeps one :class:`ReusableSolver` per pattern key (least recently used
 dropped beyond ``maxsize``). Cone programs in :mod:`synergrasp.closure`,
@@ -42,6 +49,7 @@ def solver_settings(**overrides):
     # 1e-10 costs about two more iterations and gives ~1e-8.
     s.tol_gap_abs = 1e-10
     s.tol_gap_rel = 1e-10
+    s.iterative_refinement_enable = False
     for k, v in overrides.items():
         setattr(s, k, v)
     return s
@@ -136,10 +144,17 @@ class ReusableSolver:
             self._solver = clarabel.DefaultSolver(
                 pat.P_csc(P), q, pat.A_csc(A), b, clarabel_cones(pat.blocks), self.settings
             )
-        elif pat.has_P:
-            self._solver.update(P=pat.P_data(P), q=q, A=pat.A_data(A), b=b)
+            self._P_last = pat.P_data(P) if pat.has_P else None
         else:
-            self._solver.update(q=q, A=pat.A_data(A), b=b)
+            upd = dict(q=q, A=pat.A_data(A), b=b)
+            if pat.has_P:
+                P_data = pat.P_data(P)
+                # P is often the same from problem to problem (E_s^T E_s = I for an
+                # orthonormal basis): skip its update, which rescales and copies
+                if not np.array_equal(P_data, self._P_last):
+                    upd["P"] = P_data
+                    self._P_last = P_data
+            self._solver.update(**upd)
         sol = self._solver.solve()
         self.solves += 1
         return ConicSolution(
