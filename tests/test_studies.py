@@ -143,8 +143,9 @@ def test_subset_counts_equal_a_brute_force_recount(grasps):
         vals = np.array([values_ref[lab] for lab in labels if fc_ref[lab]])
         if n_fc:
             assert summary.loc[k, "mean"] == pytest.approx(vals.mean(), rel=1e-5)
-            best = min((values_ref[lab], lab) for lab in labels if fc_ref[lab])
-            assert summary.loc[k, "best"] == best[1]
+            best = min(values_ref[lab] for lab in labels if fc_ref[lab])
+            ties = [lab for lab in labels if fc_ref[lab] and values_ref[lab] <= best * (1 + 1e-6)]
+            assert summary.loc[k, "best"] == ties[0]  # first in enumeration order
         if n_fc > 1:
             assert summary.loc[k, "variance"] == pytest.approx(vals.var(ddof=1), rel=1e-4)
     assert sum(fc_ref.values()) > 0  # the recount is not vacuous

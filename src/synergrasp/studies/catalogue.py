@@ -169,16 +169,24 @@ def subset_study(
     return _frame(rows, layout=grasp.name)
 
 
+#: Optimal costs within this relative distance of the least count as ties for "best".
+BEST_TIE_RTOL = 1e-6
+
+
 def subset_summary(df: pd.DataFrame, cost: str = "f2") -> pd.DataFrame:
     """Per subset size: how many subsets, how many force-closure, their fraction, the mean and
     (sample, ddof = 1) variance of the optimal cost over the force-closure ones, the best subset
-    and its cost. Columns: ``size, n_subsets, n_force_closure, fraction, mean, variance, best,
+    (least cost; among ties within :data:`BEST_TIE_RTOL`, the first in enumeration order) and
+    its cost. Columns: ``size, n_subsets, n_force_closure, fraction, mean, variance, best,
     best_value``."""
     d = df[df["cost"] == cost]
     out = []
     for size, g in d.groupby("size", sort=True):
         fc = g[g["closure"] == FORCE_CLOSURE]
-        best = fc.loc[fc["value"].idxmin()] if len(fc) else None
+        best = None
+        if len(fc):  # ties (a plateau) go to the first subset in enumeration order
+            near = fc[fc["value"] <= fc["value"].min() * (1 + BEST_TIE_RTOL)]
+            best = near.iloc[0]
         out.append(
             {
                 "size": int(size),
