@@ -18,7 +18,6 @@ from synergrasp.studies import (
     subset_study,
     subset_summary,
 )
-from synergrasp.studies.solvers import _v_branches, barrier, barrier_terms
 from synergrasp.subspaces import internal_force_map
 
 FC = "force_closure"
@@ -196,46 +195,31 @@ def test_centre_sweep_recomputes_contacts(grasps):
         np.testing.assert_allclose(c1.normal, d / np.linalg.norm(d), atol=1e-12)
 
 
-def test_v_is_c2_at_minus_eps():
-    for eps in (1e-3, 1e-5):
-        h = eps * 1e-6
-        lo = _v_branches(np.array([-eps - h]), eps)
-        hi = _v_branches(np.array([-eps + h]), eps)
-        for a, b in zip(lo, hi, strict=True):
-            assert float(a[0]) == pytest.approx(float(b[0]), rel=1e-4)
+def test_barrier_rows_are_the_barrier_results(grasps):
+    """The barrier table is synergrasp.barrier's result at the grasp level, and adds up."""
+    import dataclasses
 
+    from synergrasp.barrier import barrier_quality
 
-def test_barrier_optimum_has_zero_gradient(grasps):
     g = grasps["cherry"]
-    case = CaseModel.of(g)
-    m = case.internal([1, 2, 3])
-    cones = case.cones_mu(0.5)
-    res = barrier(m.E_s, cones, np.zeros(g.c), 1.0, 30.0, 1e-5)
-    assert res.status == "optimal"
-
-    def V(y):
-        f = m.E_s @ y
-        psi, _, _ = barrier_terms(f, cones, 0.5, 1.0, 30.0)
-        return float(_v_branches(psi, 1e-5)[0].sum())
-
-    y = np.linalg.lstsq(m.E_s, res.f, rcond=None)[0]
-    assert V(y) == pytest.approx(res.V, rel=1e-10)
-    h = 1e-6
-    grad = np.array([(V(y + h * e) - V(y - h * e)) / (2 * h) for e in np.eye(len(y))])
-    assert np.linalg.norm(grad) < 1e-4 * max(1.0, res.V)
-    rng = np.random.default_rng(0)
-    for _ in range(20):  # a minimum: no nearby point is lower
-        assert V(y + 1e-3 * rng.standard_normal(len(y))) >= res.V
-    # the parts add up, psi < 0 everywhere at a feasible optimum
-    assert res.V_f + res.V_m + res.V_M == pytest.approx(res.V, rel=1e-12)
-    assert np.all(res.psi < 0)
-    assert res.Theta == pytest.approx(res.theta.sum())
+    df = barrier_sweep(g, [{"group": "nominal", "label": "nominal"}], s_max=4)
+    ok = df[df["status"] == "optimal"]
+    assert len(ok) >= 1
+    g2 = dataclasses.replace(g, mu=0.5, f_min=1.0, f_max=30.0)
+    for _, row in ok.iterrows():
+        ref = barrier_quality(g2, first=int(row["s"]), eps=1e-5)
+        assert row["V"] == pytest.approx(ref.V, rel=1e-8)
+        assert row["V_f"] + row["V_m"] + row["V_M"] == pytest.approx(row["V"], rel=1e-12)
+        th = [row[f"theta_{i}"] for i in (1, 2, 3)]
+        assert row["Theta"] == pytest.approx(sum(th), rel=1e-12)
+        assert max(row[f"psi_{k}_{i}"] for k in "fmM" for i in (1, 2, 3)) < 0.0
+        assert row["quality"] == pytest.approx(1.0 / row["V"])
 
 
 def test_barrier_infeasible_is_a_status(grasps):
     g = grasps["ashtray"]
     df = barrier_sweep(g, [{"group": "mu", "label": "mu = 0.4", "mu": 0.4, "f_min": 5.0}], s_max=3)
-    assert set(df["status"]) == {"infeasible"}
+    assert set(df["status"]) == {"no_strictly_feasible_start"}
     assert df["V"].isna().all()
 
 

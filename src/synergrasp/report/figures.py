@@ -158,7 +158,7 @@ def _fig09(ctx, fig):
     a, b = fig.subplots(1, 2)
     for col, lab in (("V", "V"), ("V_f", "V_mu (friction)"), ("V_m", "V_min"), ("V_M", "V_max")):
         a.semilogy(d.index, d[col], marker="o", ms=3, label=lab)
-    a.set_ylabel("V (dimensionless)")
+    a.set_ylabel("V (1/N²; the paper: dimensionless)")
     a.set_title("(a) V and its parts", fontsize=9)
     _s_axis(a)
     a.legend(fontsize=7)

@@ -30,8 +30,8 @@ import pandas as pd
 
 from ..closure import ClosureStatus
 from ..grasp import Grasp
+from ..optimize import palm_forces
 from .engine import COSTS, CaseModel, synergy_label
-from .solvers import force_blocks
 
 FORCE_CLOSURE = ClosureStatus.FORCE_CLOSURE.value
 
@@ -254,19 +254,17 @@ def contact_force_picture(
     rows = []
     for s in s_values:
         _, res = case.barrier(list(range(1, s + 1)), p["mu"], p["f_min"], p["f_max"], p["eps"])
-        for i, (c, blk) in enumerate(zip(contacts, force_blocks(case.cones), strict=True)):
-            f_P = (
-                np.full(3, math.nan)
-                if res.f is None
-                else c.R_PC[:, : len(blk)] @ res.f[list(blk)]
-                if len(blk) == 3
-                else c.normal * res.f[blk[0]]
-            )
+        f_P = (  # each contact's force in P: R_PC (t1, t2, n components)
+            np.full((len(contacts), 3), math.nan)
+            if res.f is None
+            else palm_forces(contacts, res.f)[0]
+        )
+        for i, c in enumerate(contacts):
             rows.append(
-                {"s": s, "status": res.status, "contact": i + 1, "finger": c.finger,
+                {"s": s, "status": res.status.value, "contact": i + 1, "finger": c.finger,
                  "link": c.link, "p_x": c.p_PC[0], "p_y": c.p_PC[1], "p_z": c.p_PC[2],
                  "n_x": c.normal[0], "n_y": c.normal[1], "n_z": c.normal[2],
-                 "f_x": f_P[0], "f_y": f_P[1], "f_z": f_P[2]}
+                 "f_x": f_P[i, 0], "f_y": f_P[i, 1], "f_z": f_P[i, 2]}
             )  # fmt: skip
     return _frame(rows, layout=grasp.name)
 
