@@ -42,10 +42,11 @@ def run(args) -> int:
     t0 = time.perf_counter()
     with tqdm(total=total, desc="reproduce", unit="problem", disable=args.no_progress,
               file=sys.stderr) as bar:  # fmt: skip
-        tables = run_studies(out, args.quick, bar, tasks)
+        timings: dict[str, float] = {}
+        tables = run_studies(out, args.quick, bar, tasks, timings)
         t1 = time.perf_counter()
         bar.set_postfix_str("report")
-        timings = {"studies": t1 - t0}
+        timings["studies (total)"] = t1 - t0
         results = build_report(tables, out, args.quick, timings, progress=bar)
     t2 = time.perf_counter()
     c = results["claims_summary"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -86,12 +87,13 @@ def run_studies(
     quick: bool = False,
     progress=None,
     tasks: list[Task] | None = None,
+    timings: dict[str, float] | None = None,
 ) -> dict[str, pd.DataFrame]:
     """Run the tasks of :func:`plan` (or ``tasks``); returns ``{key: DataFrame}``.
 
     ``out``: directory whose ``tables/`` receives each table as it completes (None: keep in
     memory only). ``progress``: an object with ``update(n)`` and ``set_postfix_str(s)`` (a tqdm
-    bar), or None.
+    bar), or None. ``timings``: a dict that receives each task's wall time (s).
     """
     tasks = plan(quick) if tasks is None else tasks
     grasps = {name: load_layout(name) for name in {t.layout for t in tasks}}
@@ -100,6 +102,7 @@ def run_studies(
         if progress is not None:
             progress.set_postfix_str(t.key)
         done = 0
+        t0 = time.perf_counter()
 
         def step(k: int, _bar=progress) -> None:
             nonlocal done
@@ -108,6 +111,8 @@ def run_studies(
                 _bar.update(k)
 
         df = t.run(grasps[t.layout], step)
+        if timings is not None:
+            timings[t.key] = time.perf_counter() - t0
         if progress is not None and done < t.units:
             progress.update(t.units - done)
         tables[t.key] = df
