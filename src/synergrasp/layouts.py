@@ -114,6 +114,7 @@ class LayoutSpec:
     lam: float = 1e-3
     t_pad: float = 0.3
     object_name: str = ""
+    hand_variant: str = "syngrasp20"
 
 
 CHERRY = LayoutSpec(
@@ -218,7 +219,7 @@ def fit_layout(spec: LayoutSpec) -> LayoutFit:
     """Fit posture and object centre so that the contact limbs touch the object (module doc)."""
     from scipy.optimize import least_squares
 
-    hand = paradigmatic_hand()
+    hand = paradigmatic_hand(spec.hand_variant)
     basis = santello_synergies()
     k, n_adj = spec.n_synergies, len(spec.adjust)
     adj_idx = [hand.coordinate_names.index(nm) for nm in spec.adjust]
@@ -298,7 +299,7 @@ def layout_toml(fit: LayoutFit) -> str:
         "",
         "[hand]",
         'builtin = "paradigmatic"',
-        'variant = "syngrasp20"',
+        f'variant = "{s.hand_variant}"',
         "",
         "[posture]",
         'base = "synergy_mean"',
