@@ -6,7 +6,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from _cvx_reference import cvx_gfo, cvx_margin
 from synergrasp.layouts import load_layout
 from synergrasp.studies import (
     CaseModel,
@@ -19,6 +18,7 @@ from synergrasp.studies import (
     subset_summary,
 )
 from synergrasp.subspaces import internal_force_map
+from tests._cvx_reference import cvx_gfo, cvx_margin
 
 FC = "force_closure"
 
