@@ -89,3 +89,29 @@ def test_object_shape_residuals():
         ObjectShape("cube", 0.01)
     with pytest.raises(InputError, match="layout: expected one of cherry, ashtray, got 'mug'"):
         layout_path("mug")
+
+
+def test_grasp_from_fit_is_the_shipped_grasp(fits):
+    from synergrasp.layouts import grasp_from_fit
+
+    for name in LAYOUT_NAMES:
+        g1, g2 = grasp_from_fit(fits[name]), load_layout(name)
+        np.testing.assert_allclose(g1.posture, g2.posture, atol=1e-12)
+        np.testing.assert_allclose(g1.p_PE, g2.p_PE, atol=1e-15)
+        np.testing.assert_allclose(g1.G, g2.G, atol=1e-12)
+
+
+def test_reconstruction_sensitivity_row_of_the_shipped_layout():
+    from synergrasp.studies import CaseModel, reconstruction_sensitivity
+
+    df = reconstruction_sensitivity("cherry", [("shipped", SPECS["cherry"])])
+    row = df.iloc[0]
+    case = CaseModel.of(load_layout("cherry"))
+    single = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == "force_closure"]
+    assert row["single_fc"] == (",".join(f"S{i}" for i in single) or "none")
+    first = next(
+        s for s in range(1, 16)
+        if case.evaluate(list(range(1, s + 1)), ())[0]["closure"] == "force_closure"
+    )  # fmt: skip
+    assert row["first_fc_s"] == first
+    assert (row["c"], row["rank_G"], row["h"], row["e"], row["p"]) == (9, 6, 3, 3, 0)

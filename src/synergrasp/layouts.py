@@ -41,6 +41,7 @@ are checked on the result (:func:`layout_structure`).
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,7 +50,7 @@ import numpy as np
 from .contacts import nearest_point_on_segment
 from .errors import InputError
 from .grasp import Grasp
-from .grasp_file import builtin_grasp_path, load_grasp, parse_grasp_file
+from .grasp_file import build_grasp, builtin_grasp_path, load_grasp, parse_grasp_file
 from .kinematics import limb_segment
 from .paradigmatic import paradigmatic_hand
 from .stiffness import K_SS_NOMINAL, K_STRU_NOMINAL
@@ -333,10 +334,15 @@ def layout_toml(fit: LayoutFit) -> str:
     for finger, link in s.contacts:
         lines += ["", "[[contacts]]", f'finger = "{finger}"', f"link = {link}"]
     text = "\n".join(lines) + "\n"
-    import tomllib
-
     parse_grasp_file(tomllib.loads(text), f"{s.name}.toml")  # the file must validate
     return text
+
+
+def grasp_from_fit(fit: LayoutFit) -> Grasp:
+    """The :class:`Grasp` of a fitted layout, built exactly as its grasp file would be."""
+    text = layout_toml(fit)
+    gf = parse_grasp_file(tomllib.loads(text), f"{fit.spec.name}.toml")
+    return build_grasp(gf, source=f"{fit.spec.name}.toml")
 
 
 def layout_path(name: str) -> Path:

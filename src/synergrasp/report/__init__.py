@@ -141,6 +141,11 @@ def build_report(
         "barrier_nominal": {
             n: _records(ctx.barrier(n).drop(columns=["layout"])) for n in LAYOUT_NAMES
         },
+        "reconstruction_sensitivity": {
+            n: _records(tables[f"{n}_reconstruction"].drop(columns=["layout"]))
+            for n in LAYOUT_NAMES
+            if f"{n}_reconstruction" in tables
+        },
         "tables": sorted(f"tables/{k}.parquet" for k in tables),
     }
     results = to_jsonable(results)

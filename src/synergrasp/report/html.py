@@ -89,6 +89,22 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             )
         )  # fmt: skip
 
+    sens = r.get("reconstruction_sensitivity", {})
+    if sens:
+        parts.append("<h2>How much the results depend on the reconstruction</h2>")
+        parts.append(
+            "<p>Each layout re-fitted with another object size, more fitted synergies or the "
+            "strict Table 3 hand, then re-analysed: worst contact residual, structure, which "
+            "synergies alone give force closure, the least s with S1..Ss force-closure, the "
+            "closure margin of S1 alone (negative: not force-closure) and the optimal ||f||_2 "
+            "with all synergies.</p>"
+        )
+        hdr = ["variant", "touch_mm", "penetration_mm", "c", "rank_G", "h", "e", "p",
+               "single_fc", "first_fc_s", "margin_s1", "f2_plateau"]  # fmt: skip
+        for name, rows_ in sens.items():
+            parts.append(f"<h3>{_e(name)}</h3>")
+            parts.append(_table(hdr, [[_num(row[h]) for h in hdr] for row in rows_]))
+
     parts.append("<h2>Figures (paper / ours)</h2>")
     for f in r["figures"]:
         b64 = base64.b64encode(pngs[f["key"]]).decode("ascii")

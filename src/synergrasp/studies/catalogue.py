@@ -269,6 +269,71 @@ def contact_force_picture(
     return _frame(rows, layout=grasp.name)
 
 
+def reconstruction_variants() -> dict[str, list[tuple[str, object]]]:
+    """Alternative reconstructions of each layout (label, :class:`~synergrasp.layouts.LayoutSpec`)
+    for :func:`reconstruction_sensitivity`: other object sizes, and the strict Table 3 hand."""
+    from dataclasses import replace as rep
+
+    from ..layouts import ASHTRAY, CHERRY, ObjectShape
+
+    return {
+        "cherry": [
+            ("shipped (sphere R = 11 mm)", CHERRY),
+            ("sphere R = 10 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.010))),
+            ("sphere R = 12 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.012))),
+            ("first 5 synergies fitted", rep(CHERRY, n_synergies=5)),
+            ("Table 3 hand (no DIP joints)",
+             rep(CHERRY, hand_variant="table3",
+                 contacts=(("thumb", 4), ("index", 3), ("middle", 2)))),
+        ],
+        "ashtray": [
+            ("shipped (spheroid 45 x 15 mm)", ASHTRAY),
+            ("spheroid 40 x 15 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.040, 0.015))),
+            ("spheroid 50 x 15 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.050, 0.015))),
+            ("spheroid 45 x 20 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.045, 0.020))),
+            ("first 6 synergies fitted", rep(ASHTRAY, n_synergies=6)),
+        ],
+    }  # fmt: skip
+
+
+def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
+    """How much the headline results depend on the reconstruction: each alternative layout
+    (:func:`reconstruction_variants`) is re-fitted and re-analysed.
+
+    Columns: ``layout, variant, touch_mm`` (worst contact residual), ``penetration_mm``, the
+    structure ``c, rank_G, h, e, p``, ``single_fc`` (synergies that alone are force-closure),
+    ``first_fc_s`` (least s with S1..Ss force-closure), ``margin_s1`` (closure margin of S1
+    alone), ``f2_plateau`` (N, optimal ||f||_2 with all 15).
+    """
+    from ..layouts import fit_layout, grasp_from_fit
+
+    variants = reconstruction_variants()[layout] if variants is None else variants
+    rows = []
+    for label, spec in variants:
+        fit = fit_layout(spec)
+        case = CaseModel.of(grasp_from_fit(fit))
+        st = case.grasp.internal_forces().ranks()
+        single = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == FORCE_CLOSURE]
+        first, margin1 = None, math.nan
+        for s in range(1, 16):
+            r = case.evaluate(list(range(1, s + 1)), ())[0]
+            if s == 1:
+                margin1 = r["margin"]
+            if r["closure"] == FORCE_CLOSURE:
+                first = s
+                break
+        f2 = case.evaluate(list(range(1, 16)), ("f2",))[0]["value"]
+        rows.append({
+            "variant": label, "touch_mm": float(np.max(np.abs(fit.touch)) * 1e3),
+            "penetration_mm": fit.penetration * 1e3,
+            **{k: st[k] for k in ("c", "rank_G", "h", "e", "p")},
+            "single_fc": synergy_label(single) or "none",
+            "first_fc_s": math.nan if first is None else first,
+            "margin_s1": margin1, "f2_plateau": f2,
+        })  # fmt: skip
+    return _frame(rows, layout=layout)
+
+
 def barrier_settings(layout: str, quick: bool = False) -> list[dict]:
     """The parameter sets of the barrier studies (paper Figs. 9, 11, 12, 13 for the cherry;
     18, 19 for the ashtray). Where the paper's values are only in figure legends we choose a
@@ -312,6 +377,8 @@ __all__ = [
     "contact_force_picture",
     "engagement",
     "order_sweep",
+    "reconstruction_sensitivity",
+    "reconstruction_variants",
     "single_synergy_study",
     "subset_study",
     "subset_summary",

@@ -26,6 +26,7 @@ from .catalogue import (
     centre_sweep,
     contact_force_picture,
     order_sweep,
+    reconstruction_sensitivity,
     single_synergy_study,
     subset_study,
 )
@@ -68,6 +69,8 @@ def plan(quick: bool = False) -> list[Task]:
             Task(f"{layout}_barrier", layout, len(settings) * n,
                  lambda g, p, st=settings: barrier_sweep(g, st, progress=p)),
             Task(f"{layout}_forces", layout, 2, lambda g, p: contact_force_picture(g)),
+            Task(f"{layout}_reconstruction", layout, 5,
+                 lambda g, p, L=layout: reconstruction_sensitivity(L)),
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip
