@@ -25,7 +25,7 @@ MATCHES, DIFFERS, NOT_COMPARABLE = "matches", "differs", "not comparable"
 RTOL = 0.05
 #: Relative tolerance for "constant" (plateau) and "non-increasing" checks on our curves.
 FLAT = 1e-6
-RECON = "our posture/CG/link lengths are reconstructions (paper's not published)"
+RECON = "our posture, CG and link lengths are reconstructions (the paper's are not published; see the reconstruction-sensitivity table)"
 
 
 def claim_paths(claims: dict) -> list[tuple[str, object]]:
