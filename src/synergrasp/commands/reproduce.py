@@ -25,7 +25,23 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _check_extras() -> None:
+    import importlib.util
+
+    from ..errors import SynergraspError
+
+    missing = [
+        m for m in ("pandas", "pyarrow", "matplotlib") if importlib.util.find_spec(m) is None
+    ]
+    if missing:
+        raise SynergraspError(
+            f"reproduce: expected the packages {', '.join(missing)} (the 'report' extra), got "
+            "none installed; install them with: pip install 'synergrasp[report]'"
+        )
+
+
 def run(args) -> int:
+    _check_extras()
     from tqdm import tqdm
 
     from ..errors import InputError
