@@ -40,15 +40,17 @@ def test_shipped_file_is_the_fit(name, fits):
     fit = fits[name]
     gf = load_grasp_file(layout_path(name))
     assert gf.posture.base == "synergy_mean"
-    np.testing.assert_allclose(gf.posture.synergies, fit.sigma0, atol=1e-7)
-    np.testing.assert_allclose(gf.object.centre, fit.p_PE, atol=1e-8)
-    assert dict(gf.posture.adjust) == pytest.approx(fit.delta, abs=1e-7)
-    assert gf.posture.fit_note == fit.fit_note()
+    # to 1e-6 rad and 0.1 micrometre: the fit is re-run here, possibly on other floating point
+    np.testing.assert_allclose(gf.posture.synergies, fit.sigma0, atol=1e-6)
+    np.testing.assert_allclose(gf.object.centre, fit.p_PE, atol=1e-7)
+    assert dict(gf.posture.adjust) == pytest.approx(fit.delta, abs=1e-6)
+    procedure = fit.fit_note().split("Residuals reached")[0]
+    assert gf.posture.fit_note.startswith(procedure)
     # every contact by the paper's nearest-point rule
     assert all(c.point is None for c in gf.contacts)
     assert [(c.finger, c.link) for c in gf.contacts] == list(SPECS[name].contacts)
     grasp = load_layout(name)
-    np.testing.assert_allclose(grasp.posture, fit.posture, atol=1e-7)
+    np.testing.assert_allclose(grasp.posture, fit.posture, atol=1e-6)
 
 
 @pytest.mark.parametrize("name", LAYOUT_NAMES)

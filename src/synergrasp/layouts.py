@@ -16,8 +16,8 @@ expresses. The object is a shape around ``p_PE`` (:class:`ObjectShape`: a sphere
 an oblate spheroid with semi-axes a, a, b and its short axis along the palm normal z_P), whose
 surface residual ``g(d)`` (m) is ``|d| - R`` for the sphere and
 ``a (sqrt((d_x^2 + d_y^2)/a^2 + d_z^2/b^2) - 1)`` for the spheroid (``d`` = point - centre, in
-P). ``scipy.optimize.least_squares`` (trust-region reflective, 2-point differences, default
-tolerances, start ``sigma_0 = 0``, ``delta = 0``, ``p_PE`` = the spec's guess) minimises the sum
+P). ``scipy.optimize.least_squares`` (trust-region reflective, 2-point differences,
+``xtol = ftol = gtol = 1e-12``, start ``sigma_0 = 0``, ``delta = 0``, ``p_PE`` = the spec's guess) minimises the sum
 of squares of:
 
 1. *touch*: ``g(p_i - p_PE)`` for each contact limb i, with ``p_i`` the limb point nearest to
@@ -263,7 +263,9 @@ def fit_layout(spec: LayoutSpec) -> LayoutFit:
 
     v0 = np.concatenate([np.zeros(k + n_adj), np.asarray(spec.p_PE0, dtype=float)])
     x_scale = np.concatenate([np.ones(k + n_adj), np.full(3, 0.01)])
-    sol = least_squares(lambda v: evaluate(v)[0], v0, x_scale=x_scale)
+    sol = least_squares(
+        lambda v: evaluate(v)[0], v0, x_scale=x_scale, xtol=1e-12, ftol=1e-12, gtol=1e-12
+    )
     x, p_PE, sigma0, delta = unpack(sol.x)
     _, touch, t, pen = evaluate(sol.x)
     return LayoutFit(
