@@ -25,7 +25,23 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _check_extras() -> None:
+    import importlib.util
+
+    from ..errors import SynergraspError
+
+    missing = [
+        m for m in ("pandas", "pyarrow", "matplotlib") if importlib.util.find_spec(m) is None
+    ]
+    if missing:
+        raise SynergraspError(
+            f"reproduce: expected the packages {', '.join(missing)} (the 'report' extra), got "
+            "none installed; install them with: pip install 'synergrasp[report]'"
+        )
+
+
 def run(args) -> int:
+    _check_extras()
     from tqdm import tqdm
 
     from ..errors import InputError
@@ -42,10 +58,11 @@ def run(args) -> int:
     t0 = time.perf_counter()
     with tqdm(total=total, desc="reproduce", unit="problem", disable=args.no_progress,
               file=sys.stderr) as bar:  # fmt: skip
-        tables = run_studies(out, args.quick, bar, tasks)
+        timings: dict[str, float] = {}
+        tables = run_studies(out, args.quick, bar, tasks, timings)
         t1 = time.perf_counter()
         bar.set_postfix_str("report")
-        timings = {"studies": t1 - t0}
+        timings["studies (total)"] = t1 - t0
         results = build_report(tables, out, args.quick, timings, progress=bar)
     t2 = time.perf_counter()
     c = results["claims_summary"]

@@ -30,8 +30,8 @@ import pandas as pd
 
 from ..closure import ClosureStatus
 from ..grasp import Grasp
+from ..optimize import palm_forces
 from .engine import COSTS, CaseModel, synergy_label
-from .solvers import force_blocks
 
 FORCE_CLOSURE = ClosureStatus.FORCE_CLOSURE.value
 
@@ -169,16 +169,24 @@ def subset_study(
     return _frame(rows, layout=grasp.name)
 
 
+#: Optimal costs within this relative distance of the least count as ties for "best".
+BEST_TIE_RTOL = 1e-6
+
+
 def subset_summary(df: pd.DataFrame, cost: str = "f2") -> pd.DataFrame:
     """Per subset size: how many subsets, how many force-closure, their fraction, the mean and
     (sample, ddof = 1) variance of the optimal cost over the force-closure ones, the best subset
-    and its cost. Columns: ``size, n_subsets, n_force_closure, fraction, mean, variance, best,
+    (least cost; among ties within :data:`BEST_TIE_RTOL`, the first in enumeration order) and
+    its cost. Columns: ``size, n_subsets, n_force_closure, fraction, mean, variance, best,
     best_value``."""
     d = df[df["cost"] == cost]
     out = []
     for size, g in d.groupby("size", sort=True):
         fc = g[g["closure"] == FORCE_CLOSURE]
-        best = fc.loc[fc["value"].idxmin()] if len(fc) else None
+        best = None
+        if len(fc):  # ties (a plateau) go to the first subset in enumeration order
+            near = fc[fc["value"] <= fc["value"].min() * (1 + BEST_TIE_RTOL)]
+            best = near.iloc[0]
         out.append(
             {
                 "size": int(size),
@@ -246,21 +254,84 @@ def contact_force_picture(
     rows = []
     for s in s_values:
         _, res = case.barrier(list(range(1, s + 1)), p["mu"], p["f_min"], p["f_max"], p["eps"])
-        for i, (c, blk) in enumerate(zip(contacts, force_blocks(case.cones), strict=True)):
-            f_P = (
-                np.full(3, math.nan)
-                if res.f is None
-                else c.R_PC[:, : len(blk)] @ res.f[list(blk)]
-                if len(blk) == 3
-                else c.normal * res.f[blk[0]]
-            )
+        f_P = (  # each contact's force in P: R_PC (t1, t2, n components)
+            np.full((len(contacts), 3), math.nan)
+            if res.f is None
+            else palm_forces(contacts, res.f)[0]
+        )
+        for i, c in enumerate(contacts):
             rows.append(
-                {"s": s, "status": res.status, "contact": i + 1, "finger": c.finger,
+                {"s": s, "status": res.status.value, "contact": i + 1, "finger": c.finger,
                  "link": c.link, "p_x": c.p_PC[0], "p_y": c.p_PC[1], "p_z": c.p_PC[2],
                  "n_x": c.normal[0], "n_y": c.normal[1], "n_z": c.normal[2],
-                 "f_x": f_P[0], "f_y": f_P[1], "f_z": f_P[2]}
+                 "f_x": f_P[i, 0], "f_y": f_P[i, 1], "f_z": f_P[i, 2]}
             )  # fmt: skip
     return _frame(rows, layout=grasp.name)
+
+
+def reconstruction_variants() -> dict[str, list[tuple[str, object]]]:
+    """Alternative reconstructions of each layout (label, :class:`~synergrasp.layouts.LayoutSpec`)
+    for :func:`reconstruction_sensitivity`: other object sizes, and the strict Table 3 hand."""
+    from dataclasses import replace as rep
+
+    from ..layouts import ASHTRAY, CHERRY, ObjectShape
+
+    return {
+        "cherry": [
+            ("shipped (sphere R = 11 mm)", CHERRY),
+            ("sphere R = 10 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.010))),
+            ("sphere R = 12 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.012))),
+            ("first 5 synergies fitted", rep(CHERRY, n_synergies=5)),
+            ("Table 3 hand (no DIP joints)",
+             rep(CHERRY, hand_variant="table3",
+                 contacts=(("thumb", 4), ("index", 3), ("middle", 2)))),
+        ],
+        "ashtray": [
+            ("shipped (spheroid 45 x 15 mm)", ASHTRAY),
+            ("spheroid 40 x 15 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.040, 0.015))),
+            ("spheroid 50 x 15 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.050, 0.015))),
+            ("spheroid 45 x 20 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.045, 0.020))),
+            ("first 6 synergies fitted", rep(ASHTRAY, n_synergies=6)),
+        ],
+    }  # fmt: skip
+
+
+def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
+    """How much the headline results depend on the reconstruction: each alternative layout
+    (:func:`reconstruction_variants`) is re-fitted and re-analysed.
+
+    Columns: ``layout, variant, touch_mm`` (worst contact residual), ``penetration_mm``, the
+    structure ``c, rank_G, h, e, p``, ``single_fc`` (synergies that alone are force-closure),
+    ``first_fc_s`` (least s with S1..Ss force-closure), ``margin_s1`` (closure margin of S1
+    alone), ``f2_plateau`` (N, optimal ||f||_2 with all 15).
+    """
+    from ..layouts import fit_layout, grasp_from_fit
+
+    variants = reconstruction_variants()[layout] if variants is None else variants
+    rows = []
+    for label, spec in variants:
+        fit = fit_layout(spec)
+        case = CaseModel.of(grasp_from_fit(fit))
+        st = case.grasp.internal_forces().ranks()
+        single = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == FORCE_CLOSURE]
+        first, margin1 = None, math.nan
+        for s in range(1, 16):
+            r = case.evaluate(list(range(1, s + 1)), ())[0]
+            if s == 1:
+                margin1 = r["margin"]
+            if r["closure"] == FORCE_CLOSURE:
+                first = s
+                break
+        f2 = case.evaluate(list(range(1, 16)), ("f2",))[0]["value"]
+        rows.append({
+            "variant": label, "touch_mm": float(np.max(np.abs(fit.touch)) * 1e3),
+            "penetration_mm": fit.penetration * 1e3,
+            **{k: st[k] for k in ("c", "rank_G", "h", "e", "p")},
+            "single_fc": synergy_label(single) or "none",
+            "first_fc_s": math.nan if first is None else first,
+            "margin_s1": margin1, "f2_plateau": f2,
+        })  # fmt: skip
+    return _frame(rows, layout=layout)
 
 
 def barrier_settings(layout: str, quick: bool = False) -> list[dict]:
@@ -306,6 +377,8 @@ __all__ = [
     "contact_force_picture",
     "engagement",
     "order_sweep",
+    "reconstruction_sensitivity",
+    "reconstruction_variants",
     "single_synergy_study",
     "subset_study",
     "subset_summary",

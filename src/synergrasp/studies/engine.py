@@ -15,12 +15,12 @@ from functools import cached_property
 
 import numpy as np
 
+from ..barrier import BarrierResult, barrier_quality_arrays
 from ..closure import ClosureStatus, force_closure_arrays
 from ..cones import ContactCones, contact_cones
 from ..grasp import Grasp
 from ..optimize import GFOStatus, optimize_forces_arrays
 from ..subspaces import InternalForces, internal_forces
-from . import solvers
 
 #: The GFO costs of (34), by the names used in the tables: ||f||_2, ||f||_inf (component-wise),
 #: ||tau||_2 (tau = J^T f), ||eta||_2 (eta = S^T J^T f).
@@ -142,30 +142,40 @@ class CaseModel:
 
     def barrier(
         self, subset: Sequence[int], mu: float, f_min: float, f_max: float, eps: float
-    ) -> tuple[dict, solvers.BarrierOut]:
-        """Minimise V (35) with the synergies ``subset``; the table row and the full result.
+    ) -> tuple[dict, BarrierResult]:
+        """Minimise V (35) with the synergies ``subset`` (:mod:`synergrasp.barrier`, Newton);
+        the table row and the full result.
 
-        Row columns: ``synergies``, ``s``, ``e_s``, ``status``, ``V``, ``V_f``, ``V_m``, ``V_M``,
-        ``quality`` (1/V), ``Theta`` (rad), ``theta_i``, ``psi_f_i``, ``psi_m_i``, ``psi_M_i``
-        (N) for contacts i = 1..k, ``iterations``.
+        Row columns: ``synergies``, ``s``, ``e_s``, ``status``, ``V`` (1/N²), ``V_f``, ``V_m``,
+        ``V_M``, ``quality`` (1/V, N²), ``Theta`` (rad), ``theta_i``, ``psi_f_i``, ``psi_m_i``,
+        ``psi_M_i`` (N) for contacts i = 1..k, ``iterations``. Without a strictly feasible force
+        V is not defined (the paper's curves stop): status ``no_strictly_feasible_start``, NaN.
         """
+        g = self.grasp
         model = self.internal(subset)
-        res = solvers.barrier(model.E_s, self.cones_mu(mu), self.f0(model), f_min, f_max, eps)
+        res = barrier_quality_arrays(
+            model.E_s, g.contact_types, mu, g.mu_t, model.rank_G, f_min, f_max, eps,
+            f0=self.f0(model),
+        )  # fmt: skip
         row = {
             "synergies": synergy_label(subset),
             "s": len(subset),
             "e_s": model.e_s,
-            "status": res.status,
+            "status": res.status.value,
             "V": _cell(res.V),
             "V_f": _cell(res.V_f),
             "V_m": _cell(res.V_m),
             "V_M": _cell(res.V_M),
-            "quality": math.nan if res.V is None else 1.0 / res.V,
+            "quality": _cell(res.quality),
             "Theta": _cell(res.Theta),
             "iterations": res.iterations,
         }
+        fric = {c: j for j, c in enumerate(res.friction_contacts)}
         for i in range(self.k):
             row[f"theta_{i + 1}"] = math.nan if res.theta is None else float(res.theta[i])
-            for j, kind in enumerate(("f", "m", "M")):
-                row[f"psi_{kind}_{i + 1}"] = math.nan if res.psi is None else float(res.psi[i, j])
+            row[f"psi_f_{i + 1}"] = (
+                math.nan if res.psi_f is None or i not in fric else float(res.psi_f[fric[i]])
+            )
+            row[f"psi_m_{i + 1}"] = math.nan if res.psi_m is None else float(res.psi_m[i])
+            row[f"psi_M_{i + 1}"] = math.nan if res.psi_M is None else float(res.psi_M[i])
         return row, res

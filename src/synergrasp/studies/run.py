@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ from .catalogue import (
     centre_sweep,
     contact_force_picture,
     order_sweep,
+    reconstruction_sensitivity,
     single_synergy_study,
     subset_study,
 )
@@ -67,6 +69,8 @@ def plan(quick: bool = False) -> list[Task]:
             Task(f"{layout}_barrier", layout, len(settings) * n,
                  lambda g, p, st=settings: barrier_sweep(g, st, progress=p)),
             Task(f"{layout}_forces", layout, 2, lambda g, p: contact_force_picture(g)),
+            Task(f"{layout}_reconstruction", layout, 5,
+                 lambda g, p, L=layout: reconstruction_sensitivity(L)),
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip
@@ -86,12 +90,13 @@ def run_studies(
     quick: bool = False,
     progress=None,
     tasks: list[Task] | None = None,
+    timings: dict[str, float] | None = None,
 ) -> dict[str, pd.DataFrame]:
     """Run the tasks of :func:`plan` (or ``tasks``); returns ``{key: DataFrame}``.
 
     ``out``: directory whose ``tables/`` receives each table as it completes (None: keep in
     memory only). ``progress``: an object with ``update(n)`` and ``set_postfix_str(s)`` (a tqdm
-    bar), or None.
+    bar), or None. ``timings``: a dict that receives each task's wall time (s).
     """
     tasks = plan(quick) if tasks is None else tasks
     grasps = {name: load_layout(name) for name in {t.layout for t in tasks}}
@@ -100,6 +105,7 @@ def run_studies(
         if progress is not None:
             progress.set_postfix_str(t.key)
         done = 0
+        t0 = time.perf_counter()
 
         def step(k: int, _bar=progress) -> None:
             nonlocal done
@@ -108,6 +114,8 @@ def run_studies(
                 _bar.update(k)
 
         df = t.run(grasps[t.layout], step)
+        if timings is not None:
+            timings[t.key] = time.perf_counter() - t0
         if progress is not None and done < t.units:
             progress.update(t.units - done)
         tables[t.key] = df
