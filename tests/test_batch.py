@@ -158,7 +158,8 @@ def test_batched_agrees_with_cvxpy_ecos():
                       g.f_max, closure=cl)  # fmt: skip
     for i, Eb in enumerate(E):
         st, t = cvx_margin(Eb, g.contact_types, g.mu, g.mu_t)
-        assert st == "optimal"
+        # ECOS runs at 1e-10 tolerances; "optimal_inaccurate" means it stopped near them
+        assert st in ("optimal", "optimal_inaccurate")
         assert cl.margin[i] == pytest.approx(t, rel=1e-6, abs=1e-8)
         assert (cl.status[i] == "force_closure") == (t > 1e-7)
         st, val, _ = cvx_gfo(Eb, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, g.f_max,
@@ -166,4 +167,6 @@ def test_batched_agrees_with_cvxpy_ecos():
         if res.status[i] == "optimal":
             assert st == "optimal" and res.value[i] == pytest.approx(val, rel=1e-6)
         else:
-            assert res.status[i] == "not_force_closure" and st == "infeasible"
+            # not force-closure, or force-closure but f_max too small for f_min (INFEASIBLE)
+            assert st == "infeasible"
+            assert res.status[i] == ("infeasible" if t > 1e-7 else "not_force_closure")

@@ -61,18 +61,18 @@ costs = ["f2", "finf"]
     "text, message",
     [
         ('grasp = "power.toml"\nchunk_size = 10\n',
-         "s.toml: chunk_size: Input should be greater than or equal to 1000"),
+         "s.toml: chunk_size: expected a number >= 1000, got 10"),
         ('grasp = "power.toml"\n[subsets]\nmode = "first"\n',
          "s.toml: subsets: mode 'first' needs 'k', a non-empty list of sizes"),
         ('grasp = "power.toml"\n[subsets]\nmode = "all"\nk = [2]\n',
          "s.toml: subsets: mode 'all' takes no 'k' (it uses every size)"),
         ('grasp = "power.toml"\n[axes]\nmu = [-1.0]\n',
-         "s.toml: axes.mu[0]: Input should be greater than 0"),
+         "s.toml: axes.mu[0]: expected a number > 0.0, got -1.0"),
         ('grasp = "power.toml"\n[axes]\ncosts = ["f3"]\n',
-         "s.toml: axes.costs[0]: Input should be 'f2', 'finf', 'tau2' or 'eta2'"),
+         "s.toml: axes.costs[0]: expected one of 'f2', 'finf', 'tau2' or 'eta2', got 'f3'"),
         ('grasp = "power.toml"\n[axes]\nstiffness = [1.0]\n',
-         "s.toml: axes.stiffness: unknown field; check its spelling against the grasp-file reference"),
-        ("chunk_size = 2000\n", "s.toml: grasp: required field is missing"),
+         "s.toml: axes.stiffness: unknown field; check its spelling against the sweep-file reference"),
+        ("chunk_size = 2000\n", "s.toml: grasp: required field is missing; add it (see the sweep-file reference)"),
         ('grasp = "nowhere.toml"\n',
          "s.toml: grasp: file 'nowhere.toml' not found (paths are relative to the sweep file)"),
         ('grasp = "power.toml"\n[subsets]\nmode = "first"\nk = [16]\n',
@@ -94,9 +94,7 @@ def test_cli_error_is_one_line(tmp_path, capsys):
     p = _write(tmp_path, 'grasp = "power.toml"\nchunk_size = 10\n')
     assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert err == (
-        "synergrasp: error: s.toml: chunk_size: Input should be greater than or equal to 1000\n"
-    )
+    assert err == ("synergrasp: error: s.toml: chunk_size: expected a number >= 1000, got 10\n")
 
 
 def test_sweep_axes_and_chunks(tmp_path):

@@ -16,7 +16,7 @@ from . import __version__
 from .errors import SynergraspError
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("analyze", "sweep")
+COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -62,6 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"{type(exc).__name__}: {exc}")
     except KeyboardInterrupt:
         return _fail("interrupted")
+    except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error to report
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

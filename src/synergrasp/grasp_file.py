@@ -47,10 +47,15 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _finite(v: Any, name: str = "value"):
+def _finite(v: Any, name: str = ""):
     arr = np.asarray(v, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"expected finite numbers, got {v}")
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        where = "" if arr.ndim == 0 else f" at index {list(map(int, bad))}"
+        head = f"{name}: " if name else ""
+        raise ValueError(
+            f"{head}expected finite numbers, got {arr[tuple(bad)]}{where}; remove NaN/inf"
+        )
     return v
 
 
@@ -99,7 +104,7 @@ class HandSpec(_Model):
         if self.builtin is not None and (self.coupling is not None or self.coordinate_names):
             raise ValueError("'coupling' and 'coordinate_names' go with custom 'fingers' only")
         if self.coupling is not None:
-            _finite(self.coupling)
+            _finite(self.coupling, "coupling")
         return self
 
 
@@ -134,14 +139,18 @@ class PostureSpec(_Model):
 
 
 class ObjectSpec(_Model):
+    """The object: its centre E (moments are taken about it) and, for drawing, a radius."""
+
     centre: Vec3 = Field(description="Object centre E in the palm frame P (m).")
     radius: float | None = Field(None, gt=0, description="Size for drawing (m); not in the model.")
-    name: str = ""
+    name: str = Field("", description="A label for reports.")
 
-    _check = field_validator("centre")(lambda v: _finite(v))
+    _check = field_validator("centre", "radius")(lambda v: _finite(v) if v is not None else v)
 
 
 class SynergySpec(_Model):
+    """The full synergy matrix: built in, or read from a CSV file."""
+
     builtin: Literal["santello", "identity"] | None = Field(
         "santello", description="Built-in full synergy matrix."
     )
@@ -157,6 +166,8 @@ class SynergySpec(_Model):
 
 
 class StiffnessSpec(_Model):
+    """Contact and joint compliance, paper (5)-(7): C_s = I / k_stru, C_q = I / k_ss by default."""
+
     k_stru: float = Field(K_STRU_NOMINAL, gt=0, description="Contact stiffness (N/m).")
     k_ss: float = Field(K_SS_NOMINAL, gt=0, description="Joint stiffness (N·m/rad).")
     C_s: Mat | None = Field(None, description="Full structural compliance (c x c, m/N).")
@@ -168,12 +179,16 @@ class StiffnessSpec(_Model):
 
 
 class ContactEntry(_Model):
-    finger: str
+    """One contact: by the paper's nearest-point rule, or an explicit point with normal or frame."""
+
+    finger: str = Field(description="Name of the finger touching the object.")
     link: int = Field(ge=1, description="Limb 1..m of the finger.")
     placement: Literal["nearest", "explicit"] | None = Field(
         None, description="'nearest' (default without a point) or 'explicit'."
     )
-    type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] | None = None
+    type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] | None = Field(
+        None, description="Contact model of this contact; forces.contact_type if not set."
+    )
     point: Vec3 | None = Field(None, description="Contact point in P (m).")
     normal: Vec3 | None = Field(None, description="Normal in P, into the object.")
     frame: Annotated[list[Vec3], Field(min_length=3, max_length=3)] | None = Field(
@@ -198,6 +213,8 @@ class ContactEntry(_Model):
 
 
 class ForcesSpec(_Model):
+    """Contact model, friction, force limits and the external wrench (paper (32)-(34))."""
+
     contact_type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] = Field(
         "hard_finger", description="Default contact model."
     )
@@ -223,29 +240,70 @@ class ForcesSpec(_Model):
 class GraspFile(_Model):
     """The whole grasp file."""
 
-    name: str = "grasp"
-    description: str = ""
-    hand: HandSpec
-    posture: PostureSpec = PostureSpec()
-    object: ObjectSpec
-    synergies: SynergySpec = SynergySpec()
-    stiffness: StiffnessSpec = StiffnessSpec()
-    forces: ForcesSpec = ForcesSpec()
-    contacts: list[ContactEntry] = Field(min_length=1)
+    name: str = Field("grasp", description="A label for reports.")
+    description: str = Field("", description="Free text.")
+    hand: HandSpec = Field(description="The hand.")
+    posture: PostureSpec = Field(PostureSpec(), description="The hand's posture at the grasp.")
+    object: ObjectSpec = Field(description="The object.")
+    synergies: SynergySpec = Field(SynergySpec(), description="The full synergy matrix.")
+    stiffness: StiffnessSpec = Field(StiffnessSpec(), description="Compliance.")
+    forces: ForcesSpec = Field(ForcesSpec(), description="Contact model and force limits.")
+    contacts: list[ContactEntry] = Field(min_length=1, description="The contacts, one table each.")
 
 
-def _format_validation(err: ValidationError) -> str:
+def _shown(value) -> str:
+    """A short rendering of an offending input value for a message."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+#: Messages for pydantic's error types: "expected ..., got ..." with the offending input.
+_TYPE_MESSAGES = {
+    "float_type": "expected a number",
+    "float_parsing": "expected a number",
+    "int_type": "expected a whole number",
+    "int_parsing": "expected a whole number",
+    "int_from_float": "expected a whole number",
+    "string_type": "expected a text string in quotes",
+    "list_type": "expected an array [...]",
+    "dict_type": "expected a table",
+    "model_type": "expected a table",
+    "model_attributes_type": "expected a table",
+    "bool_type": "expected true or false",
+    "finite_number": "expected a finite number",
+}
+
+
+def _error_message(e: dict, reference: str = "grasp-file") -> str:
+    t, ctx, got = e["type"], e.get("ctx", {}), e.get("input")
+    if t == "missing":
+        return f"required field is missing; add it (see the {reference} reference)"
+    if t == "extra_forbidden":
+        return f"unknown field; check its spelling against the {reference} reference"
+    if t in _TYPE_MESSAGES:
+        return f"{_TYPE_MESSAGES[t]}, got {_shown(got)}"
+    if t == "literal_error":
+        return f"expected one of {ctx.get('expected', '?')}, got {_shown(got)}"
+    if t in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(t, "<=")
+        bound = next(iter(ctx.values()), "?")
+        return f"expected a number {op} {bound}, got {_shown(got)}"
+    if t in ("too_short", "too_long"):
+        n = ctx.get("min_length") if t == "too_short" else ctx.get("max_length")
+        bound = "at least" if t == "too_short" else "at most"
+        items = "item" if n == 1 else "items"
+        return f"expected {bound} {n} {items}, got {ctx.get('actual_length')}"
+    return e["msg"].removeprefix("Value error, ")
+
+
+def _format_validation(err: ValidationError, reference: str = "grasp-file") -> str:
+    """One line naming each invalid field (first three); ``reference`` names the format's docs."""
     parts = []
     for e in err.errors():
         loc = ""
         for item in e["loc"]:
             loc += f"[{item}]" if isinstance(item, int) else (f".{item}" if loc else str(item))
-        msg = e["msg"].removeprefix("Value error, ")
-        if e["type"] == "missing":
-            msg = "required field is missing"
-        elif e["type"] == "extra_forbidden":
-            msg = "unknown field; check its spelling against the grasp-file reference"
-        parts.append(f"{loc or 'file'}: {msg}")
+        parts.append(f"{loc or 'file'}: {_error_message(e, reference)}")
     return "; ".join(parts[:3]) + (f" (and {len(parts) - 3} more)" if len(parts) > 3 else "")
 
 
@@ -273,25 +331,35 @@ def _load_csv(path: Path, source: str) -> np.ndarray:
 def build_hand(spec: HandSpec) -> Hand:
     if spec.builtin == "paradigmatic":
         return paradigmatic_hand(spec.variant, spec.thumb)
-    fingers = tuple(
-        Finger(
-            f.name,
-            np.array(f.dh),
-            np.array(f.base),
-            tuple(f.joint_names or ()),
-            DHConvention(f.convention),
-            np.array(f.tip),
-        )
-        for f in spec.fingers
-    )
+    fingers = []
+    for i, f in enumerate(spec.fingers):
+        try:
+            fingers.append(
+                Finger(
+                    f.name,
+                    np.array(f.dh),
+                    np.array(f.base),
+                    tuple(f.joint_names or ()),
+                    DHConvention(f.convention),
+                    np.array(f.tip),
+                )
+            )
+        except SynergraspError as exc:
+            raise GraspFileError(f"hand.fingers[{i}]: {exc}") from None
     C = None if spec.coupling is None else np.array(spec.coupling)
-    return Hand(fingers, C, tuple(spec.coordinate_names or ()), name="custom")
+    try:
+        return Hand(tuple(fingers), C, tuple(spec.coordinate_names or ()), name="custom")
+    except SynergraspError as exc:
+        raise GraspFileError(f"hand: {exc}") from None
 
 
 def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
     """The :class:`~synergrasp.grasp.Grasp` a validated :class:`GraspFile` describes."""
     try:
-        hand = build_hand(gf.hand)
+        try:
+            hand = build_hand(gf.hand)
+        except GraspFileError as exc:  # names the field; add the file
+            raise GraspFileError(f"{source}: {exc}") from None
         syn_spec = gf.synergies
         if syn_spec.csv is not None:
             S_full = _load_csv((base_dir or Path(".")) / syn_spec.csv, source)
@@ -349,7 +417,8 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
             m = hand.finger(c.finger).n_joints
             if c.link > m:
                 raise GraspFileError(
-                    f"{source}: contacts[{i}].link: finger {c.finger!r} has links 1..{m}, got {c.link}"
+                    f"{source}: contacts[{i}].link: expected a link 1..{m} of finger {c.finger!r}, "
+                    f"got {c.link}"
                 )
             t = ContactType.parse(c.type) if c.type else default_type
             R = None if c.frame is None else np.array(c.frame)
@@ -396,8 +465,13 @@ def load_grasp_file(path) -> GraspFile:
         text = path.read_text("utf-8")
     except FileNotFoundError:
         raise GraspFileError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GraspFileError(f"{path}: cannot read the file ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise GraspFileError(
+            f"{path.name}: cannot read the file: expected UTF-8 text, got byte "
+            f"0x{exc.object[exc.start]:02x} at position {exc.start}; save the file as UTF-8"
+        ) from None
+    except OSError as exc:
+        raise GraspFileError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -227,6 +227,7 @@ def batched_gfo(
         for i in range(B):
             if i == 0 or not shared:
                 Wi = cost_weight(cost, c, J, None if S_list is None else S_list[i])
+                Wi = np.eye(c) if Wi is None else Wi  # f2: W = I
                 Wu = Wi / (np.linalg.norm(Wi, 2) or 1.0)
             W[i], W_unit[i] = Wi, Wu
     r_rows = np.array([0 if W[i] is None else W[i].shape[0] for i in range(B)])

@@ -168,7 +168,7 @@ def parse_sweep_file(data: dict, source: str = "sweep file") -> SweepFile:
     try:
         return SweepFile.model_validate(data)
     except ValidationError as err:
-        raise GraspFileError(f"{source}: {_format_validation(err)}") from None
+        raise GraspFileError(f"{source}: {_format_validation(err, 'sweep-file')}") from None
 
 
 def _subsets(spec: SubsetSpec, n_syn: int, source: str) -> tuple[tuple[int, ...], ...]:
