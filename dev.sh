@@ -18,11 +18,7 @@ case "${1:-}" in
   main)
     setup
     shift
-    if .venv/bin/synergrasp reproduce --help >/dev/null 2>&1; then
-      exec .venv/bin/synergrasp reproduce --out "${OUT:-report}" "$@"
-    else
-      exec .venv/bin/synergrasp analyze src/synergrasp/data/grasps/precision_sphere.toml "$@"
-    fi
+    exec .venv/bin/synergrasp reproduce --out "${OUT:-report}" "$@"
     ;;
   test)
     setup
