@@ -276,7 +276,8 @@ def test_corpus_is_complete():
 def test_base_documents_are_valid(tmp_path, capsys):
     from synergrasp.cli import COMMANDS
 
-    reads_grasp = {c for c in COMMANDS if c != "reproduce"}
+    # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py)
+    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep")}
     assert reads_grasp == set(GRASP_COMMANDS), "a new command reads grasp files: add it"
     for base, doc in _base_docs().items():
         p = _write(tmp_path, base, doc)

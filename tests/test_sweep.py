@@ -97,6 +97,17 @@ def test_cli_error_is_one_line(tmp_path, capsys):
     assert err == ("synergrasp: error: s.toml: chunk_size: expected a number >= 1000, got 10\n")
 
 
+def test_broken_grasp_file_of_a_sweep(tmp_path, capsys):
+    p = _write(tmp_path, 'grasp = "power.toml"\n')
+    text = (tmp_path / "power.toml").read_text().replace("mu = 0.5", "mu = -0.5")
+    (tmp_path / "power.toml").write_text(text)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err == (
+        "synergrasp: error: power.toml: forces.mu: expected a number > 0.0, got -0.5\n"
+    )
+    assert not (tmp_path / "o").exists()
+
+
 def test_sweep_axes_and_chunks(tmp_path):
     sw = load_sweep(_write(tmp_path, BIG))
     assert len(sw.subsets) == 4095 and sw.n_problems == 4095 * 4
