@@ -2,8 +2,8 @@
 
 All 32,767 non-empty subsets of the 15 Santello synergies on the six-contact power grasp
 (``examples/grasps/power_six_contacts.toml``, a reconstruction: c = 18, rank G = 6, h = e = 12,
-hard fingers), force closure (margin program) and the ||f||_2 force optimisation (34), end to end
-from the grasp to the results:
+hard fingers, the grasp file's mu = 0.5, f_min = 1 N, f_max = 30 N), force closure (margin
+program) and the ||f||_2 force optimisation (34), end to end from the grasp to the results:
 
 - batched: stacked subset bases + the compiled interior-point method (synergrasp.batch), Clarabel
   for the instances it cannot certify; the first call's compile / cache-load time is reported
@@ -86,6 +86,8 @@ def cvxpy_loop(path, subsets):
         f2 = m.G_KR @ g.w_E + m.E_s @ y2
         cons2 = [cp.norm(f2[3 * i : 3 * i + 2]) <= g.mu * f2[3 * i + 2] for i in range(g.c // 3)]
         cons2 += [f2[2::3] >= g.f_min]
+        if np.isfinite(g.f_max):
+            cons2 += [cp.norm(f2[3 * i : 3 * i + 3]) <= g.f_max for i in range(g.c // 3)]
         p2 = cp.Problem(cp.Minimize(cp.norm(f2)), cons2)
         p2.solve(solver=cp.ECOS)
         out.append((t.value, p2.status, p2.value))
