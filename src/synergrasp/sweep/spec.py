@@ -60,7 +60,7 @@ class SubsetSpec(_Model):
     """Which synergy subsets to engage."""
 
     mode: Literal["all", "first", "size"] = Field(
-        "first", description="'all' subsets of `from`, the 'first' k, or every subset of a 'size'."
+        "all", description="'all' subsets of `from`, the 'first' k, or every subset of a 'size'."
     )
     k: list[Annotated[int, Field(ge=1)]] | None = Field(
         None, description="'first': numbers of synergies; 'size': subset sizes."
@@ -119,11 +119,11 @@ class AxesSpec(_Model):
 class SweepFile(_Model):
     """The whole sweep file."""
 
-    name: str = "sweep"
-    description: str = ""
+    name: str = Field("sweep", description="Name shown in the progress bar and the manifest.")
+    description: str = Field("", description="Free text.")
     grasp: str = Field(description="Grasp file, relative to the sweep file.")
     chunk_size: int = Field(4096, ge=MIN_CHUNK, description="Problems per chunk (>= 1000).")
-    subsets: SubsetSpec = SubsetSpec(k=None, mode="all")
+    subsets: SubsetSpec = SubsetSpec()
     axes: AxesSpec = AxesSpec()
 
 
