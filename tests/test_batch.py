@@ -102,6 +102,7 @@ def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batch
         if ref.margin is not None:
             assert cl.margin[i] == pytest.approx(ref.margin, rel=1e-6, abs=1e-9)
     assert failures <= 0.01 * len(E)
+    results = {}
     for cost in costs:
         S_list = [g.S_full[:, list(s)] for s in subsets]
         res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, cost, None, f_min,
@@ -117,7 +118,8 @@ def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batch
                 assert res.status[i] == ref.status.value, (cost, i, subsets[i])
             if ref.value is not None:
                 assert res.value[i] == pytest.approx(ref.value, rel=1e-6), (cost, i)
-    return cl, E
+        results[cost] = res
+    return cl, results
 
 
 def test_batched_agrees_with_clarabel_on_every_subset_power_grasp():
@@ -133,8 +135,11 @@ def test_batched_agrees_with_clarabel_every_cost_and_f_max():
     g = load_grasp(EXAMPLES / "precision_sphere.toml")
     model = shared_model(g.G, g.J, g.K)
     # a finite f_max that binds for some subsets (those fall back and come out infeasible)
-    _compare(g, model, _all_subsets(8), costs=("f2", "finf", "tau2", "eta2"), f_max=3.0,
-             min_batched=0.7)  # fmt: skip
+    _, results = _compare(g, model, _all_subsets(8), costs=("f2", "finf", "tau2", "eta2"),
+                          f_max=3.0, min_batched=0.7)  # fmt: skip
+    # infeasibility by f_max is certified in the batch too (least largest force > f_max)
+    res = results["f2"]
+    assert np.any((res.status == "infeasible") & (res.solver == BATCHED))
 
 
 def test_batched_agrees_with_clarabel_mixed_contact_types():

@@ -97,17 +97,21 @@ def gfo_stack(
     f_max: float,
     WE: np.ndarray | None,
     Wf0: np.ndarray | None,
+    max_force: bool = False,
 ) -> StackedProgram:
     """The GFO programs of ``E`` (B, c, e) with ``f0`` (B, c) N.
 
     ``WE`` (B, r, e) and ``Wf0`` (B, r) are the cost rows ``W E_s`` and ``W f0`` of a 2-norm cost
-    (scaled ``W``); both None for finf.
+    (scaled ``W``); both None for finf. With ``max_force`` the program is instead
+    ``min tau`` s.t. the cones, ``f_n >= f_min`` and ``||f_i|| <= tau`` for every contact (the
+    least achievable largest contact force; ``f_max``, ``WE``, ``Wf0`` unused): a certified
+    optimum above ``f_max`` proves the GFO with that ``f_max`` infeasible.
     """
     B, c, e = E.shape
     k = cones.k
     nx = e + 1
-    finf = WE is None
-    has_f_max = math.isfinite(f_max)
+    finf = WE is None and not max_force
+    has_f_max = math.isfinite(f_max) or max_force
     lin, soc, q = _friction_rows(cones)
     TE = cones.scale[None, :, None] * E[:, cones.perm, :]
     Tf0 = cones.scale[None, :] * f0[:, cones.perm]
@@ -133,10 +137,12 @@ def gfo_stack(
             rows = cones.force_rows[cones.force_owner == i]
             Gb = np.zeros((B, 1 + rows.size, nx))
             Gb[:, 1:, :e] = -E[:, rows]
-            hb = np.concatenate([np.full((B, 1), f_max), f0[:, rows]], axis=1)
+            if max_force:
+                Gb[:, 0, e] = -1.0
+            hb = np.concatenate([np.full((B, 1), 0.0 if max_force else f_max), f0[:, rows]], 1)
             add(Gb, hb)
             q.append(1 + rows.size)
-    if not finf:
+    if not finf and not max_force:
         # ||W f0 + W E y||² = ||Q^T W f0 + R y||² + rho², W E = Q R: an SOC of e + 2 rows.
         Q, R = np.linalg.qr(WE)
         proj = np.einsum("bri,br->bi", Q, Wf0)

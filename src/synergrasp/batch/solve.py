@@ -18,6 +18,9 @@ by the batch only when certificates computed from its iterate decide it:
   (N, relative to ``max(1, max|f|)``), and its cost exceeds the dual bound (dual objective less
   dual residual times a bound on ``||x||``, dual iterate in the dual cone) by at most
   ``GAP_TOL * max(1, cost)`` in the program's units (2-norm costs use ``W / ||W||_2``).
+  With a finite ``f_max``, an instance whose least achievable largest contact force (another
+  batched cone program) has a certified lower bound above ``f_max`` is infeasible: INFEASIBLE,
+  or NOT_FORCE_CLOSURE when the closure says so (the rule of :mod:`synergrasp.optimize`).
 
 The interior-point status itself decides nothing: an iterate that stopped on round-off but
 carries these certificates is accepted, one that converged but does not is not.
@@ -171,6 +174,24 @@ def _force_norms(cones: ContactCones, f: np.ndarray) -> np.ndarray:
     return np.sqrt(out)
 
 
+_DECIDED = (ClosureStatus.FORCE_CLOSURE.value, ClosureStatus.NOT_FORCE_CLOSURE.value)
+
+
+def _exceeds_f_max(cones, E, F0, f_min, f_max) -> np.ndarray:
+    """True (B,) where the least achievable largest contact force is certified above ``f_max``.
+
+    Solves ``min tau`` s.t. cones, ``f_n >= f_min``, ``||f_i|| <= tau`` and takes its dual bound
+    (dual objective less dual residual times a bound on ``||x||``, dual iterate in the cone).
+    """
+    prog = gfo_stack(cones, E, F0, f_min, math.inf, None, None, max_force=True)
+    x, _, z, _, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+    rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
+    lower = -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * (
+        1.0 + np.linalg.norm(x, axis=1)
+    )
+    return _in_cone(z, prog.l, prog.q) & (lower > f_max * (1.0 + FEAS_TOL) + FEAS_TOL)
+
+
 def _in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
     """True (B,) where every block of ``z`` (B, m) is in its (self-dual) cone."""
     ok = np.all(z[:, :l] >= 0.0, axis=1)
@@ -270,7 +291,17 @@ def batched_gfo(
         )
         ok = (viol <= FEAS_TOL * scale) & _in_cone(z, prog.l, prog.q)
         ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
+        infeasible = np.zeros(idx_s.size, dtype=bool)
+        if math.isfinite(f_max) and closure is not None and not np.all(ok):
+            j_try = np.nonzero(~ok)[0]
+            infeasible[j_try] = _exceeds_f_max(cones, E[j_try], F0[j_try], f_min, f_max)
         for j, i in enumerate(idx_s):
+            if infeasible[j] and closure.status[i] in _DECIDED:
+                # optimize's rule: an infeasible GFO is NOT_FORCE_CLOSURE if the closure says so
+                nfc = closure.status[i] == ClosureStatus.NOT_FORCE_CLOSURE.value
+                status[i] = (GFOStatus.NOT_FORCE_CLOSURE if nfc else GFOStatus.INFEASIBLE).value
+                solver[i] = BATCHED
+                continue
             if not ok[j]:
                 todo.append(int(i))
                 continue
