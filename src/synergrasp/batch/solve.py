@@ -134,9 +134,7 @@ def batched_force_closure(
         y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
         f = np.einsum("bce,be->bc", E, y)
         lo = _margin_of(cones, f)
-        rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
-        x_bound = 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1])
-        up = np.einsum("bm,bm->b", prog.h, z) + np.linalg.norm(rx, axis=1) * 2.0 * x_bound
+        up = -_dual_bound(prog, z, 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1]))
         ok = (a_norm > 1e-6) & _in_cone(z, prog.l, prog.q) & (up - lo <= BRACKET_TOL)
         fc = ok & (lo > MARGIN_TOL + DECISION_BAND)
         nfc = ok & (up < MARGIN_TOL - DECISION_BAND)
@@ -185,11 +183,19 @@ def _exceeds_f_max(cones, E, F0, f_min, f_max) -> np.ndarray:
     """
     prog = gfo_stack(cones, E, F0, f_min, math.inf, None, None, max_force=True)
     x, _, z, _, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
-    rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
-    lower = -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * (
-        1.0 + np.linalg.norm(x, axis=1)
-    )
+    lower = _dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
     return _in_cone(z, prog.l, prog.q) & (lower > f_max * (1.0 + FEAS_TOL) + FEAS_TOL)
+
+
+def _dual_bound(prog, z: np.ndarray, x_bound: np.ndarray) -> np.ndarray:
+    """Lower bound (B,) on each program's optimum from its dual iterate ``z`` (B, m).
+
+    For any feasible ``x``: ``c^T x = -h^T z + r^T x + s^T z >= -h^T z - ||r|| ||x||`` with the
+    dual residual ``r = G^T z + c`` (``z`` in the dual cone); ``||x||`` is bounded by twice
+    ``x_bound`` (B,), a bound near the optimum.
+    """
+    rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
+    return -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * x_bound
 
 
 def _in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
@@ -285,10 +291,7 @@ def batched_gfo(
         else:
             Wf = Wf0 + np.einsum("bre,be->br", WE, x[:, :e])
             upper = np.linalg.norm(Wf, axis=1)
-        rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
-        lower = -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * (
-            1.0 + np.linalg.norm(x, axis=1)
-        )
+        lower = _dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
         ok = (viol <= FEAS_TOL * scale) & _in_cone(z, prog.l, prog.q)
         ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
         infeasible = np.zeros(idx_s.size, dtype=bool)
