@@ -13,7 +13,25 @@ control lies strictly inside every contact's friction cone. The margin program d
 The margin ``t*`` is a fraction of the total normal force, ``t* <= 1/k``; the grasp is
 force-closure iff rank G = 6, e_s >= 1 and ``t* > MARGIN_TOL``. With rank G < 6 or e_s = 0 the
 answer is NOT_FORCE_CLOSURE with that reason and no solver call. If no internal force has a
-nonzero total normal force the normalisation is infeasible: NOT_FORCE_CLOSURE as well.
+nonzero total normal force (``a = sum_i E_s[normal_i] = 0``, to ``NORMALISATION_TOL``) the
+normalisation is infeasible: NOT_FORCE_CLOSURE as well, without a solve.
+
+Formulation given to Clarabel: the normalisation is *eliminated*, ``y = a / ||a||² + N w`` with
+``N`` (e_s, e_s - 1) an orthonormal basis of ``null(a^T)`` (:func:`eliminate_normalisation`,
+shared with the batched path), over ``x = (w, t)``. Kept as an equality row (a zero cone) with
+every cone row homogeneous (``b = 0``), the program made Clarabel stop with NumericalError or
+InsufficientProgress on a few in a thousand instances, fresh solver or reused, whatever the
+tolerances or iterative refinement (e.g. subsets of 9-12 synergies of the six-contact power
+grasp, often with a contact at the apex ``f_n = t, f_t = 0`` of its shifted cone); eliminated,
+no instance of the power grasp's 32,767 subsets does.
+
+Status rule. Clarabel ``Solved``: FORCE_CLOSURE iff ``t* > MARGIN_TOL``, else
+NOT_FORCE_CLOSURE. ``AlmostSolved`` (after the retry of :mod:`synergrasp.conic`): the margin
+is only known to Clarabel's reduced accuracy, so when ``|t* - MARGIN_TOL| <= INACCURATE_BAND``
+the status is INACCURATE (the decision is not trusted either way) — unless the witness itself
+proves force closure (its own margin, computed from ``f``, exceeds MARGIN_TOL); farther from the
+threshold the decision stands and ``solver_status`` says AlmostSolved. Any other status:
+SOLVER_FAILURE.
 
 :func:`force_closure_arrays` is the array-level entry point (``E_s``, contact types, ``mu``,
 ``mu_t``, ``rank_G``); :func:`force_closure` takes a :class:`~synergrasp.grasp.Grasp` and a
@@ -29,11 +47,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import check_array
-from .cones import ZERO, ContactCones, contact_cones
+from .cones import ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
+from .linalg import complement_bases
 
 #: Least margin (fraction of the total normal force) that counts as "strictly inside".
 MARGIN_TOL = 1e-7
+#: Half-width of the band around MARGIN_TOL in which an AlmostSolved margin decides nothing
+#: (Clarabel's reduced tolerances: 5e-5 on the gap, 1e-4 on feasibility).
+INACCURATE_BAND = 1e-4
+#: ``||sum_i E_s[normal_i]||`` at or below which no internal force has a nonzero total normal
+#: force (``E_s`` orthonormal, so the norm is at most ``sqrt(k)``).
+NORMALISATION_TOL = 1e-9
 
 
 class ClosureStatus(enum.Enum):
@@ -41,6 +66,7 @@ class ClosureStatus(enum.Enum):
 
     FORCE_CLOSURE = "force_closure"
     NOT_FORCE_CLOSURE = "not_force_closure"
+    INACCURATE = "inaccurate"
     SOLVER_FAILURE = "solver_failure"
 
 
@@ -70,8 +96,11 @@ class ClosureResult:
         Dual of ``sum f_n = 1``; equals ``t*`` at an optimum (strong duality).
     rank_G, e_s : int
     solver_status : str
-        Clarabel's status name (``"not called"`` without a solve).
+        Clarabel's status name of the answer used (``"not called"`` without a solve).
     iterations : int
+    solver_attempt : int
+        Which attempt produced the answer (1: the reused solver, 2: the fresh retry of
+        :mod:`synergrasp.conic`; 0 without a solve).
     """
 
     status: ClosureStatus
@@ -86,6 +115,7 @@ class ClosureResult:
     e_s: int
     solver_status: str = "not called"
     iterations: int = 0
+    solver_attempt: int = 0
 
     @property
     def is_force_closure(self) -> bool:
@@ -101,31 +131,42 @@ def structural_reason(rank_G: int, e_s: int) -> str | None:
     return None
 
 
+def eliminate_normalisation(cones: ContactCones, E: np.ndarray):
+    """``(y_p, N, a_norm)`` with ``y = y_p + N w`` exactly the ``y`` of ``sum f_n = 1``.
+
+    ``E`` (B, c, e) stacked bases; ``a = sum_i E[normal_i]`` (B, e), ``y_p = a / ||a||²``
+    (B, e), ``N`` (B, e, e - 1) orthonormal bases of ``null(a^T)``, ``a_norm = ||a||`` (B,)
+    (``y_p`` is zero where ``a`` is).
+    """
+    a = E[:, cones.normal, :].sum(axis=1)
+    a_norm = np.linalg.norm(a, axis=1)
+    safe = np.where(a_norm > 0.0, a_norm, 1.0)
+    y_p = a / (safe * safe)[:, None]
+    return y_p, complement_bases(a / safe[:, None]), a_norm
+
+
 def _margin_pattern(cones: ContactCones, e: int) -> ConicPattern:
-    c = cones.c
-    A_mask = np.zeros((1 + c, e + 1), dtype=bool)
-    A_mask[0, :e] = True
-    A_mask[1:, :e] = True
-    A_mask[1 + cones.offsets[:-1], e] = True
-    return ConicPattern(A_mask, [(ZERO, 1), *cones.cone_blocks()])
+    A_mask = np.zeros((cones.c, e), dtype=bool)
+    A_mask[:, : e - 1] = True
+    A_mask[cones.offsets[:-1], e - 1] = True
+    return ConicPattern(A_mask, cones.cone_blocks())
 
 
 def margin_program(cones: ContactCones, E_s: np.ndarray):
-    """Data ``(q, A, b)`` of the margin program in Clarabel's form, ``x = (y, t)``.
+    """Data ``(q, A, b, y_p, N)`` of the margin program in Clarabel's form, ``x = (w, t)``.
 
-    Rows: 0 the normalisation ``sum f_n = 1`` (zero cone); ``1 + offsets[i] ...`` contact ``i``'s
-    cone vector with ``t`` taken off its normal entry.
+    ``y = y_p + N w`` (:func:`eliminate_normalisation`); rows ``offsets[i] ...`` hold contact
+    ``i``'s cone vector ``T E_s y`` with ``t`` taken off its normal entry.
     """
     c, e = E_s.shape
-    A = np.zeros((1 + c, e + 1))
-    A[0, :e] = E_s[cones.normal].sum(axis=0)
-    A[1:, :e] = -(cones.scale[:, None] * E_s[cones.perm])
-    A[1 + cones.offsets[:-1], e] = 1.0
-    b = np.zeros(1 + c)
-    b[0] = 1.0
-    q = np.zeros(e + 1)
-    q[e] = -1.0
-    return q, A, b
+    y_p, N, _ = (v[0] for v in eliminate_normalisation(cones, E_s[None]))
+    TE = cones.scale[:, None] * E_s[cones.perm]
+    A = np.zeros((c, e))
+    A[:, : e - 1] = -(TE @ N)
+    A[cones.offsets[:-1], e - 1] = 1.0
+    q = np.zeros(e)
+    q[e - 1] = -1.0
+    return q, A, TE @ y_p, y_p, N
 
 
 def force_closure_arrays(
@@ -170,27 +211,34 @@ def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> Closur
         return ClosureResult(
             ClosureStatus.NOT_FORCE_CLOSURE, why, None, None, None, None, None, None, rank_G, e
         )
+    none = (None,) * 6
+    if np.linalg.norm(E_s[cones.normal].sum(axis=0)) <= NORMALISATION_TOL:
+        return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, rank_G, e)
     cache = DEFAULT_CACHE if cache is None else cache
     solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
-    q, A, b = margin_program(cones, E_s)
+    q, A, b, y_p, N = margin_program(cones, E_s)
     sol = solver.solve(q, A, b)
-    common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations)
+    common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
+                  solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
-        return ClosureResult(
-            ClosureStatus.NOT_FORCE_CLOSURE,
-            "no controllable internal force has a nonzero total normal force",
-            None, None, None, None, None, None, **common,
-        )  # fmt: skip
+        return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, **common)
     if not sol.solved:
         return ClosureResult(
             ClosureStatus.SOLVER_FAILURE,
-            f"the margin program did not solve: Clarabel status {sol.status}",
-            None, None, None, None, None, None, **common,
+            f"the margin program did not solve: Clarabel status {sol.status}", *none, **common,
         )  # fmt: skip
-    y = sol.x[:e]
-    t = float(sol.x[e])
+    y = y_p + N @ sol.x[: e - 1]
+    t = float(sol.x[e - 1])
     f = E_s @ y
-    if t > MARGIN_TOL:
+    residuals = cones.cone_residuals(f)
+    witness = float(np.min(-residuals) / np.sum(f[cones.normal]))
+    if sol.status != "Solved" and abs(t - MARGIN_TOL) <= INACCURATE_BAND and witness <= MARGIN_TOL:
+        status = ClosureStatus.INACCURATE
+        reason = (
+            f"Clarabel reached only reduced accuracy ({sol.status}) and the margin {t:.3g} is "
+            f"within {INACCURATE_BAND:g} of {MARGIN_TOL:g}: force closure is undecided"
+        )
+    elif t > MARGIN_TOL:
         status = ClosureStatus.FORCE_CLOSURE
         reason = f"an internal force lies inside every cone with margin {t:.3g} of sum f_n"
     else:
@@ -199,10 +247,16 @@ def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> Closur
             f"margin {t:.3g} <= {MARGIN_TOL:g}: no controllable internal force lies strictly "
             "inside every friction cone"
         )
+    if sol.status != "Solved" and status is not ClosureStatus.INACCURATE:
+        reason += f" (Clarabel {sol.status}: reduced accuracy)"
+    z = sol.z
+    # dual of the eliminated sum f_n = 1: from stationarity in y, (T E_s)^T z = z_n a
     return ClosureResult(
-        status, reason, t, y, f, cones.cone_residuals(f), sol.z[1:].copy(), float(sol.z[0]),
-        **common,
+        status, reason, t, y, f, residuals, z.copy(), float(b @ z), **common,
     )  # fmt: skip
+
+
+_NO_NORMAL = "no controllable internal force has a nonzero total normal force"
 
 
 def force_closure(
@@ -220,6 +274,7 @@ def force_closure(
 
 
 __all__ = [
-    "MARGIN_TOL", "ClosureResult", "ClosureStatus", "force_closure",
-    "force_closure_arrays", "margin_program", "structural_reason",
+    "INACCURATE_BAND", "MARGIN_TOL", "NORMALISATION_TOL", "ClosureResult", "ClosureStatus",
+    "eliminate_normalisation", "force_closure", "force_closure_arrays", "margin_program",
+    "structural_reason",
 ]  # fmt: skip

@@ -8,14 +8,29 @@ nonzero pattern are overwritten and the KKT system's symbolic factorisation is k
 Clarabel's presolve off and structural zeros kept, which :func:`solver_settings` sets; entries
 that happen to be zero in one problem are stored as explicit zeros, so every problem of a pattern
 has the same structure. Clarabel does not warm-start an interior-point solve, so what is saved is
-the set-up (allocation, equilibration structure, symbolic factorisation), not iterations. An
-unchanged ``P`` is not sent again. An updated solver keeps the equilibration scaling computed
-for its first problem, so its answers agree with a fresh solver's to the solver tolerance, not
-bit for bit.
+the set-up (allocation, symbolic factorisation), not iterations. An unchanged ``P`` is not sent
+again.
 
-Settings (:func:`solver_settings`): gap tolerances 1e-10 (absolute and relative; Clarabel's 1e-8
-defaults leave ~1e-5 relative error on small objectives such as ``||J^T f||²``), iterative
-refinement off (these KKT systems are tiny and well conditioned; it cost ~40 % of the time).
+Settings (:func:`solver_settings`, the first attempt):
+
+- gap tolerances 1e-10 (absolute and relative; Clarabel's 1e-8 defaults leave ~1e-5 relative
+  error on small objectives such as ``||J^T f||²``);
+- iterative refinement off (these KKT systems are tiny; it cost ~40 % of the time);
+- **equilibration off**. Clarabel's in-place update rescales new data with the Ruiz scaling it
+  computed for the *first* problem, so with equilibration on a reused solver's answer depended
+  on what it had solved before (Solved / AlmostSolved / NumericalError flipping for the same
+  instance). The programs built here are scaled by construction (orthonormal ``E_s``, cone
+  vectors scaled by ``1/mu``, cost weights of unit norm), and on every subset of the six-contact
+  power grasp equilibration off is as accurate and reaches Solved as often or more often.
+  Without it a reused solver holds no data-dependent state: its answer is bit for bit a fresh
+  solver's.
+
+Retry policy: a solve whose status is not final (:data:`FINAL_STATUSES`: ``Solved``,
+``PrimalInfeasible``, ``DualInfeasible``) is solved once more by a *fresh* solver with
+:func:`retry_settings` (iterative refinement and equilibration on, same tolerances). The better
+of the two attempts is returned (Solved, then AlmostSolved, then the retry); ``attempt`` in
+:class:`ConicSolution` says which one (1: the reused solver, 2: the fresh retry) and
+``attempt_statuses`` what each returned.
 
 :class:`SolverCache` keeps one :class:`ReusableSolver` per pattern key (least recently used
 dropped beyond ``maxsize``). Cone programs in :mod:`synergrasp.closure`,
@@ -28,7 +43,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -50,9 +65,25 @@ def solver_settings(**overrides):
     s.tol_gap_abs = 1e-10
     s.tol_gap_rel = 1e-10
     s.iterative_refinement_enable = False
+    # in-place updates reuse the first problem's equilibration (see the module doc)
+    s.equilibrate_enable = False
     for k, v in overrides.items():
         setattr(s, k, v)
     return s
+
+
+def retry_settings(**overrides):
+    """Settings of the fresh solver that retries a non-final solve: :func:`solver_settings`
+    with iterative refinement and equilibration on."""
+    return solver_settings(
+        **{"iterative_refinement_enable": True, "equilibrate_enable": True, **overrides}
+    )
+
+
+#: Clarabel statuses accepted from the first attempt; any other status is retried once.
+FINAL_STATUSES = frozenset({"Solved", "PrimalInfeasible", "DualInfeasible"})
+#: Preference among attempts (lower is better; any other status ranks last).
+_RANK = {"Solved": 0, "PrimalInfeasible": 0, "DualInfeasible": 0, "AlmostSolved": 1}
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,7 +92,10 @@ class ConicSolution:
 
     ``status`` is Clarabel's status name (``"Solved"``, ``"PrimalInfeasible"``, ...); ``x`` (n,),
     ``s`` (m,) and ``z`` (m,) are the primal variables, slacks and duals (``z in K*``, with
-    ``P x + q + A^T z = 0`` at an optimum); ``obj`` is ``½ x^T P x + q^T x``.
+    ``P x + q + A^T z = 0`` at an optimum); ``obj`` is ``½ x^T P x + q^T x``. ``attempt`` is 1 for the
+    reused solver's answer and 2 for the fresh retry's; ``attempt_statuses`` holds the status
+    of every attempt made, in order. ``iterations`` and ``solve_time`` are those of the
+    returned attempt.
     """
 
     status: str
@@ -71,6 +105,8 @@ class ConicSolution:
     obj: float
     iterations: int
     solve_time: float
+    attempt: int = 1
+    attempt_statuses: tuple = ()
 
     @property
     def solved(self) -> bool:
@@ -125,13 +161,23 @@ class ConicPattern:
 
 
 class ReusableSolver:
-    """One Clarabel solver for every problem of a :class:`ConicPattern`, updated in place."""
+    """One Clarabel solver for every problem of a :class:`ConicPattern`, updated in place.
 
-    def __init__(self, pattern: ConicPattern, settings=None):
+    ``retry`` (default True): a non-final first status is retried once by a fresh solver with
+    ``retry_with`` settings (:func:`retry_settings` if None); see the module doc.
+    """
+
+    def __init__(self, pattern: ConicPattern, settings=None, retry: bool = True, retry_with=None):
         self.pattern = pattern
         self.settings = settings if settings is not None else solver_settings()
+        self.retry = bool(retry)
+        self.retry_with = retry_with
         self._solver = None
         self.solves = 0
+        self.retries = 0
+
+    def _cones(self):
+        return clarabel_cones(self.pattern.blocks)
 
     def solve(self, q, A, b, P=None) -> ConicSolution:
         """Solve with dense ``P`` (n, n) (or None), ``q`` (n,), ``A`` (m, n), ``b`` (m,)."""
@@ -142,7 +188,7 @@ class ReusableSolver:
         b = np.ascontiguousarray(b, dtype=float)
         if self._solver is None:
             self._solver = clarabel.DefaultSolver(
-                pat.P_csc(P), q, pat.A_csc(A), b, clarabel_cones(pat.blocks), self.settings
+                pat.P_csc(P), q, pat.A_csc(A), b, self._cones(), self.settings
             )
             self._P_last = pat.P_data(P) if pat.has_P else None
         else:
@@ -150,37 +196,52 @@ class ReusableSolver:
             if pat.has_P:
                 P_data = pat.P_data(P)
                 # P is often the same from problem to problem (E_s^T E_s = I for an
-                # orthonormal basis): skip its update, which rescales and copies
+                # orthonormal basis): skip its update, which copies
                 if not np.array_equal(P_data, self._P_last):
                     upd["P"] = P_data
                     self._P_last = P_data
             self._solver.update(**upd)
-        sol = self._solver.solve()
+        first = _solution(self._solver.solve(), 1)
         self.solves += 1
-        return ConicSolution(
-            status=str(sol.status),
-            x=np.asarray(sol.x, dtype=float),
-            s=np.asarray(sol.s, dtype=float),
-            z=np.asarray(sol.z, dtype=float),
-            obj=float(sol.obj_val),
-            iterations=int(sol.iterations),
-            solve_time=float(sol.solve_time),
-        )
+        if first.status in FINAL_STATUSES or not self.retry:
+            return first
+        self.retries += 1
+        settings = self.retry_with if self.retry_with is not None else retry_settings()
+        fresh = clarabel.DefaultSolver(pat.P_csc(P), q, pat.A_csc(A), b, self._cones(), settings)
+        second = _solution(fresh.solve(), 2)
+        best = min((second, first), key=lambda r: _RANK.get(r.status, 2))
+        return replace(best, attempt_statuses=(first.status, second.status))
+
+
+def _solution(sol, attempt: int) -> ConicSolution:
+    status = str(sol.status)
+    return ConicSolution(
+        status=status,
+        x=np.asarray(sol.x, dtype=float),
+        s=np.asarray(sol.s, dtype=float),
+        z=np.asarray(sol.z, dtype=float),
+        obj=float(sol.obj_val),
+        iterations=int(sol.iterations),
+        solve_time=float(sol.solve_time),
+        attempt=attempt,
+        attempt_statuses=(status,),
+    )
 
 
 class SolverCache:
     """Reusable solvers by pattern key, least recently used dropped beyond ``maxsize``."""
 
-    def __init__(self, maxsize: int = 256, settings=None):
+    def __init__(self, maxsize: int = 256, settings=None, retry: bool = True):
         self.maxsize = int(maxsize)
         self.settings = settings
+        self.retry = bool(retry)
         self._solvers: OrderedDict[Hashable, ReusableSolver] = OrderedDict()
 
     def get(self, key: Hashable, make_pattern: Callable[[], ConicPattern]) -> ReusableSolver:
         """The solver of ``key``, built from ``make_pattern()`` the first time."""
         solver = self._solvers.get(key)
         if solver is None:
-            solver = ReusableSolver(make_pattern(), self.settings)
+            solver = ReusableSolver(make_pattern(), self.settings, self.retry)
             self._solvers[key] = solver
             if len(self._solvers) > self.maxsize:
                 self._solvers.popitem(last=False)

@@ -27,7 +27,8 @@ Status rule (shared with the batched sweeper): rank G < 6 or e_s = 0 → NOT_FOR
 solver call; a primal-infeasible program → NOT_FORCE_CLOSURE if :func:`force_closure_arrays`
 says the grasp is not force-closure, else INFEASIBLE (e.g. ``f_max`` too small for ``f_min``,
 or ``w_E`` too large); Clarabel "Solved" → OPTIMAL, "AlmostSolved" → INACCURATE, anything else
-→ SOLVER_FAILURE. Without an optimum the arrays are None and the cost is None: never NaN.
+→ SOLVER_FAILURE — each after the retry policy of :mod:`synergrasp.conic` (a non-final status
+of the reused solver is retried once by a fresh solver; ``solver_attempt`` says which answered). Without an optimum the arrays are None and the cost is None: never NaN.
 """
 
 from __future__ import annotations
@@ -128,6 +129,9 @@ class ForceOptimum:
     iterations : int
     solve_time : float
         Clarabel's own solve time (s).
+    solver_attempt : int
+        Which attempt produced the answer (1: the reused solver, 2: the fresh retry of
+        :mod:`synergrasp.conic`; 0 without a solve).
     """
 
     status: GFOStatus
@@ -152,6 +156,7 @@ class ForceOptimum:
     solver_status: str = "not called"
     iterations: int = 0
     solve_time: float = 0.0
+    solver_attempt: int = 0
 
 
 def cost_weight(cost: Cost, c: int, J=None, S=None) -> np.ndarray | None:
@@ -348,7 +353,8 @@ def _optimize(cones, E_s, rank_G, cost, f0, f_min, f_max, W, J, S, cache) -> For
     W_unit = None if W is None else W / (np.linalg.norm(W) or 1.0)
     P, q, A, b = plan.program(E_s, f0, f_min, f_max, W_unit)
     sol = solver.solve(q, A, b, P)
-    info = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time)
+    info = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time,
+                solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
         closure = _closure(cones, E_s, rank_G, cache)
         if closure.status is ClosureStatus.NOT_FORCE_CLOSURE:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..closure import eliminate_normalisation
 from ..cones import SOC, ContactCones
 
 
@@ -49,31 +50,13 @@ def _friction_rows(cones: ContactCones):
     return np.array(lin, dtype=int), np.array(soc, dtype=int), q
 
 
-def _complement(u: np.ndarray) -> np.ndarray:
-    """Orthonormal bases (B, e, e - 1) of null(u_b^T) for unit vectors ``u`` (B, e).
-
-    The Householder reflection ``H = I - 2 v v^T / (v^T v)``, ``v = u + sign(u_0) e_0``, maps
-    ``e_0`` to ``-sign(u_0) u``; its other columns span the complement.
-    """
-    e = u.shape[1]
-    v = u.copy()
-    v[:, 0] += np.where(u[:, 0] >= 0.0, 1.0, -1.0)
-    vv = np.einsum("bi,bi->b", v, v)
-    H = np.eye(e)[None] - 2.0 * v[:, :, None] * v[:, None, :] / vv[:, None, None]
-    return np.ascontiguousarray(H[:, :, 1:])
-
-
 def margin_stack(cones: ContactCones, E: np.ndarray):
     """The margin programs of ``E`` (B, c, e), e >= 1.
 
     Returns ``(program, y_p (B, e), N (B, e, e - 1), a_norm (B,))``: ``y = y_p + N w``.
     """
     B, c, e = E.shape
-    a = E[:, cones.normal, :].sum(axis=1)  # (B, e)
-    a_norm = np.linalg.norm(a, axis=1)
-    safe = np.where(a_norm > 0.0, a_norm, 1.0)
-    y_p = a / (safe * safe)[:, None]
-    N = _complement(a / safe[:, None])
+    y_p, N, a_norm = eliminate_normalisation(cones, E)
     TE = cones.scale[None, :, None] * E[:, cones.perm, :]  # (B, c, e)
     lin, soc, q = _friction_rows(cones)
     order = np.concatenate([lin, soc])

@@ -29,9 +29,11 @@ carries these certificates is accepted, one that converged but does not is not.
 
 Every other instance (undecided by its certificates) is solved by the Clarabel path, the
 ``*_arrays`` functions themselves; ``solver`` says which path decided each instance. Without a
-``cache`` argument each such instance gets a fresh Clarabel solver: a reused solver's answer can
-depend on what it solved before (seen as Solved / AlmostSolved / NumericalError flipping), and a
-batch's result should depend only on its instances.
+``cache`` argument each such instance gets a fresh Clarabel solver (a reused one gives the same
+answer since :mod:`synergrasp.conic` turned equilibration off; the fresh solver keeps a batch's
+result independent of any cache's history by construction). A Clarabel-path closure can be
+``inaccurate`` (:mod:`synergrasp.closure`); like a solver failure it is neither of the decided
+closure statuses the GFO's infeasibility rule uses.
 """
 
 from __future__ import annotations
