@@ -37,6 +37,7 @@ from synergrasp.barrier import (
     newton_minimize,
     strictly_feasible_start,
 )
+from synergrasp.closure import force_closure_arrays
 from synergrasp.cones import contact_cones
 from synergrasp.conic import SolverCache
 from synergrasp.contacts import ContactType
@@ -142,6 +143,25 @@ def bench_gfo(name, k_positions, repeat, f_max):
     )
 
 
+def bench_closure(name, k_positions, repeat):
+    """Median microseconds of one margin program (force closure) with the reused solver."""
+    items = problems(name, k_positions)
+    g0, m0 = items[0]
+    cache = SolverCache()
+    args = [(m.E_s, m.rank_G) for _, m in items]
+
+    def ours(a):
+        return force_closure_arrays(a[0], g0.contact_types, g0.mu, g0.mu_t, a[1], cache)
+
+    res = [ours(a) for a in args]
+    return dict(
+        name=name,
+        e=m0.e_s,
+        t=_median_us(ours, args, repeat),
+        statuses=sorted({f"{r.status.value}/{r.solver_status}" for r in res}),
+    )
+
+
 def bench_barrier(name, k_positions, repeat, **overrides):
     items = problems(name, k_positions, **overrides)
     _g0, m0 = items[0]
@@ -197,6 +217,11 @@ def main(argv=None):
                 f"{r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} {r['c_']:10.0f} "
                 f"{r['b'] / r['a']:6.1f} {r['c_'] / r['a']:6.1f} {r['dev']:11.1e}"
             )
+    print()
+    print("Force closure, margin program (median microseconds per solve, reused solver)")
+    for name in ("precision_sphere", "power_six_contacts"):
+        r = bench_closure(name, args.positions, args.repeat)
+        print(f"{name:20s} e_s {r['e']:3d} {r['t']:9.0f}  {', '.join(r['statuses'])}")
     print()
     print("Barrier V (mu = 0.5, f_min = 1 N, f_max = 30 N, eps = 1e-6 N; median microseconds)")
     print(

@@ -134,22 +134,22 @@ def structural_reason(rank_G: int, e_s: int) -> str | None:
 def eliminate_normalisation(cones: ContactCones, E: np.ndarray):
     """``(y_p, N, a_norm)`` with ``y = y_p + N w`` exactly the ``y`` of ``sum f_n = 1``.
 
-    ``E`` (B, c, e) stacked bases; ``a = sum_i E[normal_i]`` (B, e), ``y_p = a / ||a||²``
-    (B, e), ``N`` (B, e, e - 1) orthonormal bases of ``null(a^T)``, ``a_norm = ||a||`` (B,)
-    (``y_p`` is zero where ``a`` is).
+    ``E`` (..., c, e): one basis or a stack; ``a = sum_i E[normal_i]`` (..., e),
+    ``y_p = a / ||a||²`` (..., e), ``N`` (..., e, e - 1) an orthonormal basis of ``null(a^T)``,
+    ``a_norm = ||a||`` (...) (``y_p`` is zero where ``a`` is).
     """
-    a = E[:, cones.normal, :].sum(axis=1)
-    a_norm = np.linalg.norm(a, axis=1)
+    a = E[..., cones.normal, :].sum(axis=-2)
+    a_norm = np.sqrt((a * a).sum(axis=-1))
     safe = np.where(a_norm > 0.0, a_norm, 1.0)
-    y_p = a / (safe * safe)[:, None]
-    return y_p, complement_bases(a / safe[:, None]), a_norm
+    y_p = a / (safe * safe)[..., None]
+    return y_p, complement_bases(a / safe[..., None]), a_norm
 
 
 def _margin_pattern(cones: ContactCones, e: int) -> ConicPattern:
     A_mask = np.zeros((cones.c, e), dtype=bool)
     A_mask[:, : e - 1] = True
     A_mask[cones.offsets[:-1], e - 1] = True
-    return ConicPattern(A_mask, cones.cone_blocks())
+    return ConicPattern(A_mask, cones.cone_blocks(), equilibrate=False)
 
 
 def margin_program(cones: ContactCones, E_s: np.ndarray):
@@ -158,15 +158,19 @@ def margin_program(cones: ContactCones, E_s: np.ndarray):
     ``y = y_p + N w`` (:func:`eliminate_normalisation`); rows ``offsets[i] ...`` hold contact
     ``i``'s cone vector ``T E_s y`` with ``t`` taken off its normal entry.
     """
+    return _margin_data(cones, E_s)[:5]
+
+
+def _margin_data(cones: ContactCones, E_s: np.ndarray):
     c, e = E_s.shape
-    y_p, N, _ = (v[0] for v in eliminate_normalisation(cones, E_s[None]))
+    y_p, N, a_norm = eliminate_normalisation(cones, E_s)
     TE = cones.scale[:, None] * E_s[cones.perm]
     A = np.zeros((c, e))
     A[:, : e - 1] = -(TE @ N)
     A[cones.offsets[:-1], e - 1] = 1.0
     q = np.zeros(e)
     q[e - 1] = -1.0
-    return q, A, TE @ y_p, y_p, N
+    return q, A, TE @ y_p, y_p, N, float(a_norm)
 
 
 def force_closure_arrays(
@@ -212,11 +216,11 @@ def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> Closur
             ClosureStatus.NOT_FORCE_CLOSURE, why, None, None, None, None, None, None, rank_G, e
         )
     none = (None,) * 6
-    if np.linalg.norm(E_s[cones.normal].sum(axis=0)) <= NORMALISATION_TOL:
+    q, A, b, y_p, N, a_norm = _margin_data(cones, E_s)
+    if a_norm <= NORMALISATION_TOL:
         return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, rank_G, e)
     cache = DEFAULT_CACHE if cache is None else cache
     solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
-    q, A, b, y_p, N = margin_program(cones, E_s)
     sol = solver.solve(q, A, b)
     common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
                   solver_attempt=sol.attempt)  # fmt: skip

@@ -16,14 +16,17 @@ Settings (:func:`solver_settings`, the first attempt):
 - gap tolerances 1e-10 (absolute and relative; Clarabel's 1e-8 defaults leave ~1e-5 relative
   error on small objectives such as ``||J^T f||²``);
 - iterative refinement off (these KKT systems are tiny; it cost ~40 % of the time);
-- **equilibration off**. Clarabel's in-place update rescales new data with the Ruiz scaling it
-  computed for the *first* problem, so with equilibration on a reused solver's answer depended
-  on what it had solved before (Solved / AlmostSolved / NumericalError flipping for the same
-  instance). The programs built here are scaled by construction (orthonormal ``E_s``, cone
-  vectors scaled by ``1/mu``, cost weights of unit norm), and on every subset of the six-contact
-  power grasp equilibration off is as accurate and reaches Solved as often or more often.
-  Without it a reused solver holds no data-dependent state: its answer is bit for bit a fresh
-  solver's.
+- equilibration as the pattern says (``ConicPattern.equilibrate``). Clarabel's in-place update
+  rescales new data with the Ruiz scaling it computed for the *first* problem, so with
+  equilibration on a reused solver's answer depends on what it solved before (Solved /
+  AlmostSolved / NumericalError could flip for the same instance). Without equilibration a
+  reused solver holds no data-dependent state and its answer is bit for bit a fresh solver's.
+  The margin program (:mod:`synergrasp.closure`; data scaled by construction: orthonormal
+  ``E_s``, cone vectors scaled by ``1/mu``) runs without it — on every subset of the six-contact
+  power grasp that is as accurate and reaches Solved more often. The force optimisation and the
+  barrier's phase-1 keep it: without it the ||f||_2 program of the power grasp takes ~4 more
+  iterations. Their reused answers agree with a fresh solver's to the solver tolerance, and a
+  non-final status is not kept (the retry below).
 
 Retry policy: a solve whose status is not final (:data:`FINAL_STATUSES`: ``Solved``,
 ``PrimalInfeasible``, ``DualInfeasible``) is solved once more by a *fresh* solver with
@@ -65,8 +68,6 @@ def solver_settings(**overrides):
     s.tol_gap_abs = 1e-10
     s.tol_gap_rel = 1e-10
     s.iterative_refinement_enable = False
-    # in-place updates reuse the first problem's equilibration (see the module doc)
-    s.equilibrate_enable = False
     for k, v in overrides.items():
         setattr(s, k, v)
     return s
@@ -74,7 +75,8 @@ def solver_settings(**overrides):
 
 def retry_settings(**overrides):
     """Settings of the fresh solver that retries a non-final solve: :func:`solver_settings`
-    with iterative refinement and equilibration on."""
+    with iterative refinement and equilibration on (the reused solver's overrides and the
+    pattern's ``equilibrate`` do not apply)."""
     return solver_settings(
         **{"iterative_refinement_enable": True, "equilibrate_enable": True, **overrides}
     )
@@ -128,9 +130,13 @@ class ConicPattern:
         Entries of ``P`` that may be nonzero (only the upper triangle is used); none if omitted.
     blocks : sequence of (kind, size)
         The cones of the rows of ``A``, in order (see :func:`synergrasp.cones.clarabel_cones`).
+    equilibrate : bool
+        Whether the reused solver equilibrates (see the module doc): False for programs whose
+        data is scaled by construction, so that reuse keeps no data-dependent state.
     """
 
-    def __init__(self, A_mask, blocks: Sequence[tuple[str, int]], P_mask=None):
+    def __init__(self, A_mask, blocks: Sequence[tuple[str, int]], P_mask=None, equilibrate=True):
+        self.equilibrate = bool(equilibrate)
         A_mask = np.asarray(A_mask, dtype=bool)
         self.m, self.n = A_mask.shape
         if sum(size for _, size in blocks) != self.m:
@@ -163,15 +169,18 @@ class ConicPattern:
 class ReusableSolver:
     """One Clarabel solver for every problem of a :class:`ConicPattern`, updated in place.
 
-    ``retry`` (default True): a non-final first status is retried once by a fresh solver with
-    ``retry_with`` settings (:func:`retry_settings` if None); see the module doc.
+    ``overrides`` (dict of Clarabel settings) apply on top of :func:`solver_settings` (with the
+    pattern's ``equilibrate``); ``retry`` (default True): a non-final first status is retried
+    once by a fresh solver with :func:`retry_settings`; see the module doc.
     """
 
-    def __init__(self, pattern: ConicPattern, settings=None, retry: bool = True, retry_with=None):
+    def __init__(self, pattern: ConicPattern, overrides=None, retry: bool = True):
         self.pattern = pattern
-        self.settings = settings if settings is not None else solver_settings()
+        self.overrides = dict(overrides or {})
+        self.settings = solver_settings(
+            **{"equilibrate_enable": pattern.equilibrate, **self.overrides}
+        )
         self.retry = bool(retry)
-        self.retry_with = retry_with
         self._solver = None
         self.solves = 0
         self.retries = 0
@@ -206,8 +215,9 @@ class ReusableSolver:
         if first.status in FINAL_STATUSES or not self.retry:
             return first
         self.retries += 1
-        settings = self.retry_with if self.retry_with is not None else retry_settings()
-        fresh = clarabel.DefaultSolver(pat.P_csc(P), q, pat.A_csc(A), b, self._cones(), settings)
+        fresh = clarabel.DefaultSolver(
+            pat.P_csc(P), q, pat.A_csc(A), b, self._cones(), retry_settings()
+        )
         second = _solution(fresh.solve(), 2)
         best = min((second, first), key=lambda r: _RANK.get(r.status, 2))
         return replace(best, attempt_statuses=(first.status, second.status))
@@ -229,11 +239,12 @@ def _solution(sol, attempt: int) -> ConicSolution:
 
 
 class SolverCache:
-    """Reusable solvers by pattern key, least recently used dropped beyond ``maxsize``."""
+    """Reusable solvers by pattern key, least recently used dropped beyond ``maxsize``;
+    ``overrides`` and ``retry`` are passed to every :class:`ReusableSolver`."""
 
-    def __init__(self, maxsize: int = 256, settings=None, retry: bool = True):
+    def __init__(self, maxsize: int = 256, overrides=None, retry: bool = True):
         self.maxsize = int(maxsize)
-        self.settings = settings
+        self.overrides = overrides
         self.retry = bool(retry)
         self._solvers: OrderedDict[Hashable, ReusableSolver] = OrderedDict()
 
@@ -241,7 +252,7 @@ class SolverCache:
         """The solver of ``key``, built from ``make_pattern()`` the first time."""
         solver = self._solvers.get(key)
         if solver is None:
-            solver = ReusableSolver(make_pattern(), self.settings, self.retry)
+            solver = ReusableSolver(make_pattern(), self.overrides, self.retry)
             self._solvers[key] = solver
             if len(self._solvers) > self.maxsize:
                 self._solvers.popitem(last=False)

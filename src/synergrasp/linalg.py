@@ -105,18 +105,17 @@ def pinv(A, tol: RankTol | float | None = None, ref: float = 0.0) -> np.ndarray:
 
 
 def complement_bases(u) -> np.ndarray:
-    """Orthonormal bases (B, e, e - 1) of null(u_b^T) for unit vectors ``u`` (B, e).
+    """Orthonormal bases (..., e, e - 1) of null(u^T) for unit vectors ``u`` (..., e).
 
     The Householder reflection ``H = I - 2 v v^T / (v^T v)``, ``v = u + sign(u_0) e_0``, maps
     ``e_0`` to ``-sign(u_0) u``; its other columns span the complement.
     """
     u = np.asarray(u, dtype=float)
-    e = u.shape[1]
     v = u.copy()
-    v[:, 0] += np.where(u[:, 0] >= 0.0, 1.0, -1.0)
-    vv = np.einsum("bi,bi->b", v, v)
-    H = np.eye(e)[None] - 2.0 * v[:, :, None] * v[:, None, :] / vv[:, None, None]
-    return np.ascontiguousarray(H[:, :, 1:])
+    v[..., 0] += np.where(u[..., 0] >= 0.0, 1.0, -1.0)
+    w = v * (2.0 / (v * v).sum(axis=-1))[..., None]
+    H = np.eye(u.shape[-1]) - w[..., :, None] * v[..., None, :]
+    return np.ascontiguousarray(H[..., 1:])
 
 
 def skew(v) -> np.ndarray:
