@@ -52,7 +52,8 @@ def gfo_dict(grasp, sel, res) -> dict:
             "cone_violation": res.cone_violation, "normal_margin": res.normal_margin,
             "force_excess": res.force_excess, "dual_cone": res.dual_cone,
             "dual_f_min": res.dual_f_min, "dual_f_max": res.dual_f_max,
-            "solver_status": res.solver_status, "iterations": res.iterations,
+            "solver_status": res.solver_status, "solver_attempt": res.solver_attempt,
+            "iterations": res.iterations,
             "solve_time": res.solve_time,
         },
     }  # fmt: skip
