@@ -15,17 +15,23 @@ import pandas as pd
 
 from .._data import data_path
 from ..commands._common import to_jsonable
-from ..layouts import LAYOUT_NAMES, SPECS, layout_structure, load_layout
+from ..layouts import LAYOUT_NAMES, layout_structure, load_layout
 from .claims import DIFFERS, MATCHES, NOT_COMPARABLE, claims_table, load_claims
 from .context import ReportContext
 
 #: The note the report opens with.
 RECONSTRUCTION_NOTE = (
     "The paper's hand postures, object centres (CG) and link lengths were never published. "
-    "Everything here is computed on RECONSTRUCTIONS: SynGrasp's paradigmatic-hand link lengths, "
-    "Santello's mean posture plus synergy activations fitted so that the chosen limbs touch a "
-    "modelled object (see 'Layouts'), and an object centre fitted with it. Where our numbers "
-    "differ from the paper's, the reconstruction is the first suspect."
+    "Everything here is computed on RECONSTRUCTIONS with SynGrasp's paradigmatic-hand link "
+    "lengths. Each layout is chosen from a family of candidates (Santello's mean posture with "
+    "scaled synergy activations and a rule-placed CG, and geometric fits that make the limbs "
+    "touch a modelled object) by one disclosed criterion: the paper's structure, S1 alone "
+    "force-closure, nearest the Santello mean posture. That one claim per layout is used to "
+    "select, so it is marked as such in the claims table, never counted as a match. Cherry: "
+    "the plain Santello mean posture, CG = centroid of the three fingertips. Ashtray: no "
+    "candidate met the criterion, so the geometric fit is kept (see 'Candidate "
+    "reconstructions'). Where our numbers differ from the paper's, the reconstruction is the "
+    "first suspect."
 )
 
 
@@ -59,13 +65,12 @@ def layout_summary(layout: str, grasp, structure: dict) -> dict:
     from ..layouts import layout_path
 
     gf = load_grasp_file(layout_path(layout))
-    spec = SPECS[layout]
     return {
         **structure,
         "p_PE_mm": (grasp.p_PE * 1e3).tolist(),
         "posture_rad": grasp.posture.tolist(),
         "synergy_activations_rad": list(gf.posture.synergies),
-        "object_shape": spec.shape.describe(),
+        "object_shape": gf.description,
         "fit_note": gf.posture.fit_note,
         "contacts": [
             {
@@ -140,6 +145,11 @@ def build_report(
         "curves": _curves(ctx),
         "barrier_nominal": {
             n: _records(ctx.barrier(n).drop(columns=["layout"])) for n in LAYOUT_NAMES
+        },
+        "layout_candidates": {
+            n: _records(tables[f"{n}_candidates"].drop(columns=["layout"]))
+            for n in LAYOUT_NAMES
+            if f"{n}_candidates" in tables
         },
         "reconstruction_sensitivity": {
             n: _records(tables[f"{n}_reconstruction"].drop(columns=["layout"]))

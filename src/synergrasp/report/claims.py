@@ -25,6 +25,8 @@ MATCHES, DIFFERS, NOT_COMPARABLE = "matches", "differs", "not comparable"
 RTOL = 0.05
 #: Relative tolerance for "constant" (plateau) and "non-increasing" checks on our curves.
 FLAT = 1e-6
+#: The reason of a claim used to select the reconstruction (see synergrasp.layouts.select_layout).
+SELECTED = "used to select the reconstruction (S1-alone force closure is the selection criterion), not evidence"
 RECON = "our posture, CG and link lengths are reconstructions (the paper's are not published; see the reconstruction-sensitivity table)"
 
 
@@ -141,7 +143,11 @@ def _unpublished(layout, what):
             ours = "; ".join(
                 f"{c.finger}: {np.round(c.normal, 3).tolist()}" for c in g.resolved_contacts
             )
-        return ours, NOT_COMPARABLE, "not published in the paper; ours come from the layout fit"
+        return (
+            ours,
+            NOT_COMPARABLE,
+            "not published in the paper; ours come from the layout's reconstruction",
+        )
 
     return ev
 
@@ -162,8 +168,14 @@ def _cherry_s1_f2(ctx, paper):
     ours = f"S1 alone: {st}, ||f||_2 = {_fmt(v, 'N')}"
     if st != FC:
         return ours, DIFFERS, f"S1 alone is not force-closure for us; {RECON}"
-    return ours, *_verdict(rel_close(v, 0.284, RTOL), "force-closure and within 5% of 0.284 N",
-                           f"force-closure but ||f||_2 differs from 0.284 N; {RECON}")  # fmt: skip
+    pre = (
+        "S1-alone closure was used to select the reconstruction (not evidence); the value is "
+        "a test: "
+        if ctx.calibrated("cherry")
+        else ""
+    )
+    return ours, *_verdict(rel_close(v, 0.284, RTOL), pre + "||f||_2 within 5% of 0.284 N",
+                           pre + f"||f||_2 differs from 0.284 N by more than 5%; {RECON}")  # fmt: skip
 
 
 def _trend_ev(layout, cost):
@@ -180,7 +192,15 @@ def _single(layout, expected):
     def ev(ctx, paper):
         ours = ctx.single_fc(layout)
         txt = ", ".join(f"S{i}" for i in ours) or "none"
-        return txt, *_verdict(ours == expected, "the same set", f"a different set; {RECON}")
+        pre = (
+            "S1's membership was used to select the reconstruction (not evidence); the rest "
+            "is a test: "
+            if ctx.calibrated(layout)
+            else ""
+        )
+        return txt, *_verdict(
+            ours == expected, pre + "the same set", pre + f"a different set; {RECON}"
+        )
 
     return ev
 
@@ -189,6 +209,8 @@ def _s1_fc(layout, cost):
     def ev(ctx, paper):
         st = ctx.closure(layout).get(1)
         v = ctx.curve(layout, cost).get(1, math.nan)
+        if ctx.calibrated(layout):
+            return f"S1 alone: {st} ({cost} = {_fmt(v, 'N')})", NOT_COMPARABLE, SELECTED
         return (f"S1 alone: {st} ({cost} = {_fmt(v, 'N')})",
                 *_verdict(st == FC, "force-closure with S1 alone", f"not force-closure with S1 alone; {RECON}"))  # fmt: skip
 
@@ -347,8 +369,14 @@ def _ashtray_variants_s1(ctx, paper):
         f"{v}: {s}" for v, s in firsts.items()
     )
     ok = nominal == 1 and all(s is not None and 1 < s <= 3 for s in firsts.values())
-    return ours, *_verdict(ok, "nominal FC at s = 1, the variants from s = 2 or 3",
-                           f"pattern differs; {RECON}")  # fmt: skip
+    pre = (
+        "nominal closure at s = 1 was used to select the reconstruction (not evidence); the "
+        "variants are a test: "
+        if ctx.calibrated("ashtray")
+        else ""
+    )
+    return ours, *_verdict(ok, pre + "nominal FC at s = 1, the variants from s = 2 or 3",
+                           pre + f"pattern differs; {RECON}")  # fmt: skip
 
 
 def _ashtray_cg_z(ctx, paper):
@@ -519,9 +547,13 @@ EVALUATORS: dict[str, Evaluator] = {
         "different solvers; the convex optima do not depend on the solver",
     ),
     "common/grasp_layout_procedure": _const(
-        "Santello mean posture + fitted synergy activations; CG fitted; nearest-point rule; limbs chosen by us",
+        "a reconstruction chosen from a candidate family by a disclosed criterion (S1-alone "
+        "force closure, nearest the Santello mean posture): cherry = Santello's overall mean "
+        "posture, CG = centroid of the contact limbs' distal points; ashtray = no candidate met "
+        "the criterion, geometric fit kept (mean posture + fitted activations, CG fitted); "
+        "nearest-point rule; limbs chosen by us",
         DIFFERS,
-        "the per-object recordings are not public, so the posture is reconstructed by a fit",
+        "the per-object mean postures and CGs are not public, so they are reconstructed",
     ),
     "common/contact_frame": _const(
         "frame with n along the normal from the contact to CG (into the object); G_i = [R; [p-o]x R]",

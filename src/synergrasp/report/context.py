@@ -68,6 +68,16 @@ class ReportContext:
         d = d[d["cost"] == "f2"]
         return sorted(int(i) for i in d.loc[d["closure"] == FC, "synergy"])
 
+    def calibrated(self, layout) -> bool:
+        """Was S1-alone force closure used to select this layout's reconstruction (the
+        selection criterion was met, see :func:`synergrasp.layouts.select_layout`)?"""
+        key = f"{layout}_candidates"
+        if key not in self.tables:
+            from ..studies import layout_candidate_table
+
+            self.tables[key] = layout_candidate_table(layout)
+        return bool(self.tables[key]["criterion_met"].iloc[0])
+
     def barrier(self, layout, group="nominal") -> pd.DataFrame:
         t = self.tables[f"{layout}_barrier"]
         return t[t["group"] == group]

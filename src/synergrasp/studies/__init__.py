@@ -15,6 +15,7 @@ from .catalogue import (
     centre_sweep,
     contact_force_picture,
     engagement,
+    layout_candidate_table,
     order_sweep,
     reconstruction_sensitivity,
     single_synergy_study,
@@ -28,6 +29,6 @@ from .run import plan, run_studies
 __all__ = [
     "BARRIER_NOMINAL", "CENTRE_OFFSET", "COSTS", "EPS_NOMINAL", "STIFFNESS_VARIANTS",
     "CaseModel", "barrier_settings", "barrier_sweep", "centre_offsets", "centre_sweep", "contact_force_picture",
-    "engagement", "order_sweep", "plan", "reconstruction_sensitivity", "run_studies", "single_synergy_study", "subset_study",
+    "engagement", "layout_candidate_table", "order_sweep", "plan", "reconstruction_sensitivity", "run_studies", "single_synergy_study", "subset_study",
     "subset_summary", "subsets", "synergy_label",
 ]  # fmt: skip

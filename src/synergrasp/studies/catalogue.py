@@ -270,66 +270,122 @@ def contact_force_picture(
 
 
 def reconstruction_variants() -> dict[str, list[tuple[str, object]]]:
-    """Alternative reconstructions of each layout (label, :class:`~synergrasp.layouts.LayoutSpec`)
-    for :func:`reconstruction_sensitivity`: other object sizes, and the strict Table 3 hand."""
+    """Alternative reconstructions of each layout for :func:`reconstruction_sensitivity`:
+    (label, what) with ``what`` the string ``"shipped"`` (the shipped layout), a
+    :class:`~synergrasp.layouts.LayoutSpec` (re-fitted by
+    :func:`~synergrasp.layouts.fit_layout`) or a callable returning a
+    :class:`~synergrasp.layouts.Candidate` (a rule-based reconstruction). Both kinds of
+    reconstruction appear for both layouts: the rule-based one (Santello mean posture, CG =
+    distal-point centroid) and the geometric fit, with other object sizes, more fitted
+    synergies or the strict Table 3 hand."""
     from dataclasses import replace as rep
 
-    from ..layouts import ASHTRAY, CHERRY, ObjectShape
+    from ..layouts import ASHTRAY, CHERRY, ObjectShape, rule_candidate
 
+    mean_rule = "Santello mean posture, CG = distal-point centroid (rule-based)"
     return {
         "cherry": [
-            ("shipped (sphere R = 11 mm)", CHERRY),
-            ("sphere R = 10 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.010))),
-            ("sphere R = 12 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.012))),
-            ("first 5 synergies fitted", rep(CHERRY, n_synergies=5)),
-            ("Table 3 hand (no DIP joints)",
+            (f"shipped: {mean_rule}", "shipped"),
+            ("geometric fit, sphere R = 11 mm (the previous shipped layout)", CHERRY),
+            ("geometric fit, sphere R = 10 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.010))),
+            ("geometric fit, sphere R = 12 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.012))),
+            ("geometric fit, first 5 synergies", rep(CHERRY, n_synergies=5)),
+            ("geometric fit, Table 3 hand (no DIP joints)",
              rep(CHERRY, hand_variant="table3",
                  contacts=(("thumb", 4), ("index", 3), ("middle", 2)))),
         ],
         "ashtray": [
-            ("shipped (spheroid 45 x 15 mm)", ASHTRAY),
-            ("spheroid 40 x 15 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.040, 0.015))),
-            ("spheroid 50 x 15 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.050, 0.015))),
-            ("spheroid 45 x 20 mm", rep(ASHTRAY, shape=ObjectShape("spheroid", 0.045, 0.020))),
-            ("first 6 synergies fitted", rep(ASHTRAY, n_synergies=6)),
+            ("shipped: geometric fit, spheroid 45 x 15 mm", "shipped"),
+            (mean_rule,
+             lambda: rule_candidate("ashtray", 0.0, "syngrasp", "distal-point centroid")),
+            ("geometric fit, spheroid 40 x 15 mm",
+             rep(ASHTRAY, shape=ObjectShape("spheroid", 0.040, 0.015))),
+            ("geometric fit, spheroid 50 x 15 mm",
+             rep(ASHTRAY, shape=ObjectShape("spheroid", 0.050, 0.015))),
+            ("geometric fit, spheroid 45 x 20 mm",
+             rep(ASHTRAY, shape=ObjectShape("spheroid", 0.045, 0.020))),
+            ("geometric fit, first 6 synergies", rep(ASHTRAY, n_synergies=6)),
         ],
+    }  # fmt: skip
+
+
+def _closure_summary(grasp) -> dict:
+    """``single_fc``, ``first_fc_s``, ``margin_s1`` and ``f2_plateau`` of a grasp."""
+    case = CaseModel.of(grasp)
+    single = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == FORCE_CLOSURE]
+    first, margin1 = None, math.nan
+    for s in range(1, 16):
+        r = case.evaluate(list(range(1, s + 1)), ())[0]
+        if s == 1:
+            margin1 = r["margin"]
+        if r["closure"] == FORCE_CLOSURE:
+            first = s
+            break
+    f2 = case.evaluate(list(range(1, 16)), ("f2",))[0]["value"]
+    return {
+        "single_fc": synergy_label(single) or "none",
+        "first_fc_s": math.nan if first is None else first,
+        "margin_s1": margin1, "f2_plateau": f2,
     }  # fmt: skip
 
 
 def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
     """How much the headline results depend on the reconstruction: each alternative layout
-    (:func:`reconstruction_variants`) is re-fitted and re-analysed.
+    (:func:`reconstruction_variants`) is built (re-fitted where it is a geometric fit) and
+    re-analysed.
 
-    Columns: ``layout, variant, touch_mm`` (worst contact residual), ``penetration_mm``, the
-    structure ``c, rank_G, h, e, p``, ``single_fc`` (synergies that alone are force-closure),
-    ``first_fc_s`` (least s with S1..Ss force-closure), ``margin_s1`` (closure margin of S1
-    alone), ``f2_plateau`` (N, optimal ||f||_2 with all 15).
+    Columns: ``layout, variant, touch_mm`` (worst contact residual of a geometric fit; NaN for
+    the other kinds, which model no surface), ``penetration_mm``, the structure ``c, rank_G,
+    h, e, p``, ``single_fc`` (synergies that alone are force-closure), ``first_fc_s`` (least s
+    with S1..Ss force-closure), ``margin_s1`` (closure margin of S1 alone), ``f2_plateau`` (N,
+    optimal ||f||_2 with all 15).
     """
-    from ..layouts import fit_layout, grasp_from_fit
+    from ..layouts import LayoutSpec, fit_layout, grasp_from_fit, load_layout
 
     variants = reconstruction_variants()[layout] if variants is None else variants
     rows = []
-    for label, spec in variants:
-        fit = fit_layout(spec)
-        case = CaseModel.of(grasp_from_fit(fit))
-        st = case.grasp.internal_forces().ranks()
-        single = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == FORCE_CLOSURE]
-        first, margin1 = None, math.nan
-        for s in range(1, 16):
-            r = case.evaluate(list(range(1, s + 1)), ())[0]
-            if s == 1:
-                margin1 = r["margin"]
-            if r["closure"] == FORCE_CLOSURE:
-                first = s
-                break
-        f2 = case.evaluate(list(range(1, 16)), ("f2",))[0]["value"]
+    for label, what in variants:
+        touch = pen = math.nan
+        if isinstance(what, LayoutSpec):
+            fit = fit_layout(what)
+            grasp = grasp_from_fit(fit)
+            touch, pen = float(np.max(np.abs(fit.touch)) * 1e3), fit.penetration * 1e3
+        elif what == "shipped":
+            grasp = load_layout(layout)
+        else:
+            grasp = what().grasp
+        st = grasp.internal_forces().ranks()
         rows.append({
-            "variant": label, "touch_mm": float(np.max(np.abs(fit.touch)) * 1e3),
-            "penetration_mm": fit.penetration * 1e3,
-            **{k: st[k] for k in ("c", "rank_G", "h", "e", "p")},
-            "single_fc": synergy_label(single) or "none",
-            "first_fc_s": math.nan if first is None else first,
-            "margin_s1": margin1, "f2_plateau": f2,
+            "variant": label, "touch_mm": touch, "penetration_mm": pen,
+            **{k: st[k] for k in ("c", "rank_G", "h", "e", "p")}, **_closure_summary(grasp),
+        })  # fmt: skip
+    return _frame(rows, layout=layout)
+
+
+def layout_candidate_table(layout: str) -> pd.DataFrame:
+    """The candidate family of a layout and the selection (:func:`synergrasp.layouts.
+    select_layout`), one row per candidate in listing order.
+
+    Columns: ``layout, index, label, family`` ("rule" | "fit"), ``thumb``, ``sigma_norm`` (rad,
+    ||sigma_0||_2), ``cg_x_mm, cg_y_mm, cg_z_mm`` (palm frame), ``c, rank_G, h, e, p``,
+    ``paper_structure``, ``s1_fc``, ``single_fc``, ``first_fc_s``, ``f2_s1`` (N, ||f||_2 at
+    s = 1), ``selected``, ``criterion_met`` (the selection's, same on every row).
+    """
+    from ..layouts import select_layout
+
+    sel = select_layout(layout)
+    rows = []
+    for i, c in enumerate(sel.candidates):
+        m = c.metrics
+        rows.append({
+            "index": i, "label": c.label, "family": c.family, "thumb": c.thumb,
+            "sigma_norm": m["sigma_norm"],
+            **{f"cg_{a}_mm": v * 1e3 for a, v in zip("xyz", c.p_PE, strict=True)},
+            **{k: m[k] for k in ("c", "rank_G", "h", "e", "p")},
+            "paper_structure": m["paper_structure"], "s1_fc": m["s1_fc"],
+            "single_fc": synergy_label(m["single_fc"]) or "none",
+            "first_fc_s": math.nan if m["first_fc_s"] is None else m["first_fc_s"],
+            "f2_s1": m["f2_s1"], "selected": i == sel.index, "criterion_met": sel.criterion_met,
         })  # fmt: skip
     return _frame(rows, layout=layout)
 
@@ -376,6 +432,7 @@ __all__ = [
     "centre_sweep",
     "contact_force_picture",
     "engagement",
+    "layout_candidate_table",
     "order_sweep",
     "reconstruction_sensitivity",
     "reconstruction_variants",
