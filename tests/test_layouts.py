@@ -1,4 +1,7 @@
-"""The reconstructed case-study layouts: structure, fit and the shipped grasp files."""
+"""The reconstructed case-study layouts: structure, candidates, selection and the shipped files."""
+
+import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -6,26 +9,35 @@ import pytest
 from synergrasp.errors import InputError
 from synergrasp.grasp_file import load_grasp_file
 from synergrasp.layouts import (
+    CG_RULES,
     LAYOUT_NAMES,
+    PAPER_STRUCTURE,
     SPECS,
     ObjectShape,
+    cg_by_rule,
     fit_ashtray,
     fit_cherry,
+    grasp_from_fit,
+    layout_candidates,
     layout_path,
     layout_structure,
     load_layout,
+    select_layout,
 )
-
-# Paper Sections 5.3 and 5.4.
-PAPER_STRUCTURE = {
-    "cherry": {"c": 9, "rank_G": 6, "h": 3, "e": 3, "p": 0},
-    "ashtray": {"c": 18, "rank_G": 6, "h": 12, "e": 12, "p": 0},
-}
+from synergrasp.paradigmatic import paradigmatic_hand
+from synergrasp.subspaces import internal_force_map
+from synergrasp.synergies import santello_synergies
+from tests._cvx_reference import cvx_gfo, cvx_margin
 
 
 @pytest.fixture(scope="module")
 def fits():
     return {"cherry": fit_cherry(), "ashtray": fit_ashtray()}
+
+
+@pytest.fixture(scope="module")
+def selections():
+    return {name: select_layout(name) for name in LAYOUT_NAMES}
 
 
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
@@ -36,21 +48,113 @@ def test_structure_matches_paper(name):
 
 
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
-def test_shipped_file_is_the_fit(name, fits):
-    fit = fits[name]
-    gf = load_grasp_file(layout_path(name))
-    assert gf.posture.base == "synergy_mean"
-    # to 1e-6 rad and 0.1 micrometre: the fit is re-run here, possibly on other floating point
-    np.testing.assert_allclose(gf.posture.synergies, fit.sigma0, atol=1e-6)
-    np.testing.assert_allclose(gf.object.centre, fit.p_PE, atol=1e-7)
-    assert dict(gf.posture.adjust) == pytest.approx(fit.delta, abs=1e-6)
-    procedure = fit.fit_note().split("Residuals reached")[0]
-    assert gf.posture.fit_note.startswith(procedure)
+def test_shipped_file_is_the_selection(name, selections):
+    sel = selections[name]
+    shipped = load_grasp_file(layout_path(name))
+    rebuilt = tomllib.loads(sel.text)
+    # to 1e-6 rad and 0.1 micrometre: the selection is re-run here, possibly on other floating point
+    np.testing.assert_allclose(
+        shipped.posture.synergies, rebuilt["posture"]["synergies"], atol=1e-6
+    )
+    np.testing.assert_allclose(shipped.object.centre, rebuilt["object"]["centre"], atol=1e-7)
+    np.testing.assert_allclose(shipped.posture.synergies, sel.chosen.sigma0, atol=1e-6)
+    assert shipped.hand.thumb == rebuilt["hand"].get("thumb")
+    assert dict(shipped.posture.adjust) == pytest.approx(rebuilt["posture"].get("adjust", {}))
+    # the note: criterion, family summary and the chosen candidate exactly; its procedure up to
+    # the numbers it reached
+    note, ref = shipped.posture.fit_note, rebuilt["posture"]["fit_note"]
+    head = ref.split("Procedure of the chosen candidate:")[0]
+    assert head.startswith("Selected by synergrasp.layouts.select_layout") and note.startswith(head)
+    for stop in ("Residuals reached", "the drawing radius"):
+        if stop in ref:
+            assert note.startswith(ref.split(stop)[0])
     # every contact by the paper's nearest-point rule
-    assert all(c.point is None for c in gf.contacts)
-    assert [(c.finger, c.link) for c in gf.contacts] == list(SPECS[name].contacts)
-    grasp = load_layout(name)
-    np.testing.assert_allclose(grasp.posture, fit.posture, atol=1e-6)
+    assert all(c.point is None for c in shipped.contacts)
+    assert [(c.finger, c.link) for c in shipped.contacts] == list(SPECS[name].contacts)
+    np.testing.assert_allclose(load_layout(name).posture, sel.chosen.grasp.posture, atol=1e-6)
+
+
+def test_the_selections(selections):
+    """Cherry: the criterion is met, by the plain Santello mean posture with the CG at the
+    fingertips' centroid. Ashtray: no candidate meets it, so its geometric fit is kept."""
+    cherry, ashtray = selections["cherry"], selections["ashtray"]
+    c = cherry.chosen
+    assert cherry.criterion_met and c.family == "rule" and c.thumb == "syngrasp"
+    assert np.all(c.sigma0 == 0.0)
+    np.testing.assert_allclose(c.grasp.posture, santello_synergies().q_mean, atol=0)
+    # the centre is the mean of the distal end points of the three distal limbs
+    from synergrasp.kinematics import limb_segment
+
+    hand = c.grasp.hand
+    frames = hand.finger_frames(c.grasp.posture)
+    ends = [limb_segment(hand.finger(f), frames[f], 4)[1] for f in ("thumb", "index", "middle")]
+    np.testing.assert_allclose(c.p_PE, np.mean(ends, axis=0), atol=1e-12)
+    np.testing.assert_allclose(load_layout("cherry").p_PE, c.p_PE, atol=1e-9)
+    assert not ashtray.criterion_met and ashtray.chosen.family == "fit"
+    assert ashtray.chosen.spec == SPECS["ashtray"]
+    assert not any(k.metrics["paper_structure"] and k.metrics["s1_fc"] for k in ashtray.candidates)
+
+
+@pytest.mark.parametrize("name", LAYOUT_NAMES)
+def test_selection_follows_the_criterion(name, selections):
+    sel = selections[name]
+    ok = [
+        i
+        for i, k in enumerate(sel.candidates)
+        if k.metrics["paper_structure"] and k.metrics["s1_fc"]
+    ]
+    if ok:
+        best = min(sel.candidates[i].metrics["sigma_norm"] for i in ok)
+        assert sel.index == min(i for i in ok if sel.candidates[i].metrics["sigma_norm"] <= best)
+    for k in sel.candidates:
+        assert k.metrics["sigma_norm"] == pytest.approx(float(np.linalg.norm(k.sigma0)), abs=0)
+
+
+@pytest.mark.parametrize("name", LAYOUT_NAMES)
+def test_candidate_closure_cross_checked_with_ecos(name, selections):
+    """Every candidate's structure and S1-alone closure re-decided independently: ranks by SVD
+    of G and F S, closure by ECOS on the margin program over F S1 (no shared code with the
+    Clarabel path); the cherry's ||f||_2 at s = 1 re-solved with ECOS."""
+    for k in selections[name].candidates:
+        g = k.grasp
+        sv = np.linalg.svd(g.G, compute_uv=False)
+        assert int(np.sum(sv > 1e-9 * sv[0])) == k.metrics["rank_G"]
+        F = internal_force_map(g.G, g.J, g.K)
+        sv = np.linalg.svd(F @ g.S_full, compute_uv=False)
+        assert int(np.sum(sv > 1e-9 * sv[0])) == k.metrics["e"]
+        st, t = cvx_margin(F @ g.S_full[:, :1], g.contact_types, g.mu, g.mu_t)
+        fc = st.startswith("optimal") and t > 1e-6
+        assert fc == k.metrics["s1_fc"], k.label
+        if fc:
+            m = g.internal_forces(first=1)
+            _, val, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
+                                math.inf, "f2")  # fmt: skip
+            assert k.metrics["f2_s1"] == pytest.approx(val, rel=1e-5)
+        else:
+            assert math.isnan(k.metrics["f2_s1"])
+    if name == "cherry":
+        # the shipped cherry: S1 alone force-closure, ||f||_2 = 0.289 N (paper 0.284 N)
+        assert selections[name].chosen.metrics["f2_s1"] == pytest.approx(0.2892, abs=5e-4)
+
+
+def test_cg_rules(fits):
+    spec = SPECS["cherry"]
+    hand = paradigmatic_hand()
+    x = fits["cherry"].posture  # a closed hand: some nearest points are not the fingertips
+    p = cg_by_rule(hand, x, spec.contacts, "contact-point centroid")
+    # a fixed point: the mean of the nearest-rule contact points of a grasp centred at p is p
+    from dataclasses import replace
+
+    g = replace(load_layout("cherry"), posture=x, p_PE=p)
+    np.testing.assert_allclose(np.mean([c.p_PC for c in g.resolved_contacts], axis=0), p,
+                               atol=1e-12)  # fmt: skip
+    q = cg_by_rule(hand, x, spec.contacts, "distal-point centroid")
+    assert np.linalg.norm(q - p) > 5e-4  # the two rules differ here (by about 1 mm)
+    with pytest.raises(InputError, match=r"CG rule: expected one of distal-point centroid, "):
+        cg_by_rule(hand, x, spec.contacts, "centre of mass")
+    with pytest.raises(InputError, match="layout: expected one of cherry, ashtray, got 'mug'"):
+        layout_candidates("mug")
+    assert len(CG_RULES) == 2
 
 
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
@@ -62,7 +166,7 @@ def test_fit_touches_and_does_not_penetrate(name, fits):
     assert fit.penetration < 1e-5
     assert np.all(fit.t >= spec.t_pad - 1e-6)
     # independent recomputation: the nearest-rule contact points lie on the object's surface
-    grasp = load_layout(name)
+    grasp = grasp_from_fit(fit)
     for c in grasp.resolved_contacts:
         assert abs(spec.shape.residual(c.p_PC - grasp.p_PE)) < 1e-4
         # the normal points from the contact to the centre
@@ -93,27 +197,30 @@ def test_object_shape_residuals():
         layout_path("mug")
 
 
-def test_grasp_from_fit_is_the_shipped_grasp(fits):
-    from synergrasp.layouts import grasp_from_fit
-
-    for name in LAYOUT_NAMES:
-        g1, g2 = grasp_from_fit(fits[name]), load_layout(name)
-        np.testing.assert_allclose(g1.posture, g2.posture, atol=1e-12)
-        np.testing.assert_allclose(g1.p_PE, g2.p_PE, atol=1e-15)
-        np.testing.assert_allclose(g1.G, g2.G, atol=1e-12)
+def test_the_ashtray_shipped_grasp_is_its_fit(fits):
+    g1, g2 = grasp_from_fit(fits["ashtray"]), load_layout("ashtray")
+    np.testing.assert_allclose(g1.posture, g2.posture, atol=1e-12)
+    np.testing.assert_allclose(g1.p_PE, g2.p_PE, atol=1e-15)
+    np.testing.assert_allclose(g1.G, g2.G, atol=1e-12)
 
 
-def test_reconstruction_sensitivity_row_of_the_shipped_layout():
+def test_reconstruction_sensitivity_rows():
     from synergrasp.studies import CaseModel, reconstruction_sensitivity
 
-    df = reconstruction_sensitivity("cherry", [("shipped", SPECS["cherry"])])
-    row = df.iloc[0]
-    case = CaseModel.of(load_layout("cherry"))
-    single = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == "force_closure"]
-    assert row["single_fc"] == (",".join(f"S{i}" for i in single) or "none")
-    first = next(
-        s for s in range(1, 16)
-        if case.evaluate(list(range(1, s + 1)), ())[0]["closure"] == "force_closure"
-    )  # fmt: skip
-    assert row["first_fc_s"] == first
-    assert (row["c"], row["rank_G"], row["h"], row["e"], row["p"]) == (9, 6, 3, 3, 0)
+    df = reconstruction_sensitivity(
+        "cherry", [("shipped", "shipped"), ("geometric fit", SPECS["cherry"])]
+    )
+    for row, grasp in zip(
+        df.itertuples(), (load_layout("cherry"), grasp_from_fit(fit_cherry())), strict=True
+    ):
+        case = CaseModel.of(grasp)
+        fc = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == "force_closure"]
+        assert row.single_fc == (",".join(f"S{i}" for i in fc) or "none")
+        first = next(
+            s for s in range(1, 16)
+            if case.evaluate(list(range(1, s + 1)), ())[0]["closure"] == "force_closure"
+        )  # fmt: skip
+        assert row.first_fc_s == first
+        assert (row.c, row.rank_G, row.h, row.e, row.p) == (9, 6, 3, 3, 0)
+    assert df.iloc[0]["first_fc_s"] == 1 and math.isnan(df.iloc[0]["touch_mm"])
+    assert df.iloc[1]["first_fc_s"] == 2 and df.iloc[1]["touch_mm"] < 0.1

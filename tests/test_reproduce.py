@@ -104,3 +104,32 @@ def test_bad_out_is_one_line_exit_2(tmp_path, capsys):
     assert main(["reproduce", "--out", str(f), "--quick", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--out: expected a directory" in err[0]
+
+
+def test_claims_used_for_the_selection_are_marked(run):
+    """The cherry's reconstruction was selected on S1-alone force closure: that claim is never
+    a match; the ashtray's criterion was not met (geometric fit kept), so none of its claims
+    is marked. The candidate tables are in results.json, the Parquet tables and the report."""
+    out, _ = run
+    results = json.loads((out / "results.json").read_text("utf-8"))
+    claims = {c["path"]: c for c in results["claims"]}
+    c = claims["cherry/results/psi_f_inf/s=1"]
+    assert c["verdict"] == "not comparable" and "used to select the reconstruction" in c["reason"]
+    c = claims["cherry/results/psi_f_2norm/s=1 (S1 only)"]
+    assert c["reason"].startswith("S1-alone closure was used to select the reconstruction")
+    assert "the value is a test" in c["reason"]
+    for path, c in claims.items():
+        if "used to select" in c["reason"]:
+            assert path.startswith("cherry/")
+            assert c["verdict"] != "matches" or "is a test" in c["reason"]
+    for layout, met in (("cherry", True), ("ashtray", False)):
+        rows = results["layout_candidates"][layout]
+        assert sum(r["selected"] for r in rows) == 1
+        assert all(r["criterion_met"] is met for r in rows)
+        sel = next(r for r in rows if r["selected"])
+        assert (sel["s1_fc"], sel["family"]) == ((True, "rule") if met else (False, "fit"))
+        df = pd.read_parquet(out / "tables" / f"{layout}_candidates.parquet")
+        assert len(df) == len(rows) and int(df["selected"].sum()) == 1
+    html = (out / "report.html").read_text("utf-8")
+    assert "Candidate reconstructions and the selection" in html
+    assert "no candidate met the criterion; geometric fit kept" in html

@@ -230,3 +230,19 @@ def test_order_sweep_table_columns(orders):
                 "closure", "margin", "cost", "status", "value"):  # fmt: skip
         assert col in df.columns
     assert set(df["k_ss"]) == {0.1, 0.025}
+
+
+def test_cherry_s1_alone_reference(grasps, orders):
+    """The shipped cherry (Santello mean posture): S1 alone force-closure, ||f||_2 = 0.289 N
+    (paper 0.284 N), re-solved with ECOS; ||f||_inf at s = 1 too."""
+    g = grasps["cherry"]
+    m = g.internal_forces(first=1)
+    for cost in ("f2", "finf"):
+        d = _curve(orders["cherry"], cost)
+        assert d.loc[1, "closure"] == FC
+        st, ref, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
+                             math.inf, cost)  # fmt: skip
+        assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
+    assert _curve(orders["cherry"], "f2").loc[1, "value"] == pytest.approx(0.2892, abs=5e-4)
+    # the ashtray (geometric fit kept) is not force-closure with S1 alone
+    assert _curve(orders["ashtray"], "f2").loc[1, "closure"] != FC
