@@ -89,45 +89,43 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             )
         )  # fmt: skip
 
-    cand = r.get("layout_candidates", {})
-    if cand:
-        parts.append("<h2>Candidate reconstructions and the selection</h2>")
-        parts.append(
-            "<p>For each layout a family of candidates is built (synergrasp.layouts."
-            "select_layout): Santello's mean posture plus alpha times the geometric fit's "
-            "activations (alpha 0 to 1), both thumb DH variants, the CG at the centroid of the "
-            "contact limbs' distal points or of the contact points themselves; and geometric "
-            "fits with other regularisation weights and object sizes. Criterion: among the "
-            "candidates with the paper's structure for which S1 alone is force-closure, the one "
-            "with the least ||sigma_0||; if none qualifies, the geometric fit is kept. The "
-            "claim used (S1-alone force closure) is marked in the claims table, not counted as "
-            "a match.</p>"
-        )
-        hdr = ["label", "sigma_norm", "c", "rank_G", "h", "e", "p", "s1_fc", "single_fc",
-               "first_fc_s", "f2_s1", "selected"]  # fmt: skip
-        for name, rows_ in cand.items():
-            met = rows_[0]["criterion_met"] if rows_ else False
-            parts.append(f"<h3>{_e(name)}: "
-                         f"{'criterion met' if met else 'no candidate met the criterion; geometric fit kept'}"
-                         "</h3>")  # fmt: skip
+    def per_layout_tables(title, intro, hdr, groups, subtitle=lambda name, rows_: name):
+        if not groups:
+            return
+        parts.append(f"<h2>{_e(title)}</h2><p>{_e(intro)}</p>")
+        for name, rows_ in groups.items():
+            parts.append(f"<h3>{_e(subtitle(name, rows_))}</h3>")
             parts.append(_table(hdr, [[_num(row[h]) for h in hdr] for row in rows_]))
 
-    sens = r.get("reconstruction_sensitivity", {})
-    if sens:
-        parts.append("<h2>How much the results depend on the reconstruction</h2>")
-        parts.append(
-            "<p>Each layout rebuilt another way (the rule-based reconstruction and the geometric "
-            "fit, the latter with another object size, more fitted synergies or the strict "
-            "Table 3 hand), then re-analysed: worst contact residual (geometric fits only), structure, which "
-            "synergies alone give force closure, the least s with S1..Ss force-closure, the "
-            "closure margin of S1 alone (negative: not force-closure) and the optimal ||f||_2 "
-            "with all synergies.</p>"
-        )
-        hdr = ["variant", "touch_mm", "penetration_mm", "c", "rank_G", "h", "e", "p",
-               "single_fc", "first_fc_s", "margin_s1", "f2_plateau"]  # fmt: skip
-        for name, rows_ in sens.items():
-            parts.append(f"<h3>{_e(name)}</h3>")
-            parts.append(_table(hdr, [[_num(row[h]) for h in hdr] for row in rows_]))
+    per_layout_tables(
+        "Candidate reconstructions and the selection",
+        "For each layout a family of candidates is built (synergrasp.layouts.select_layout): "
+        "Santello's mean posture plus alpha times the geometric fit's activations (alpha 0 to "
+        "1), both thumb DH variants, the CG at the centroid of the contact limbs' distal points "
+        "or of the contact points themselves; and geometric fits with other regularisation "
+        "weights and object sizes. Criterion: among the candidates with the paper's structure "
+        "for which S1 alone is force-closure, the one with the least ||sigma_0||; if none "
+        "qualifies, the geometric fit is kept. The claim used (S1-alone force closure) is "
+        "marked in the claims table, not counted as a match.",
+        ["label", "sigma_norm", "c", "rank_G", "h", "e", "p", "s1_fc", "single_fc",
+         "first_fc_s", "f2_s1", "selected"],
+        r.get("layout_candidates", {}),
+        lambda name, rows_: f"{name}: " + (
+            "criterion met" if rows_ and rows_[0]["criterion_met"]
+            else "no candidate met the criterion; geometric fit kept"),
+    )  # fmt: skip
+    per_layout_tables(
+        "How much the results depend on the reconstruction",
+        "Each layout rebuilt another way (the rule-based reconstruction and the geometric fit, "
+        "the latter with another object size, more fitted synergies or the strict Table 3 "
+        "hand), then re-analysed: worst contact residual (geometric fits only), structure, "
+        "which synergies alone give force closure, the least s with S1..Ss force-closure, the "
+        "closure margin of S1 alone (negative: not force-closure) and the optimal ||f||_2 with "
+        "all synergies.",
+        ["variant", "touch_mm", "penetration_mm", "c", "rank_G", "h", "e", "p", "single_fc",
+         "first_fc_s", "margin_s1", "f2_plateau"],
+        r.get("reconstruction_sensitivity", {}),
+    )  # fmt: skip
 
     parts.append("<h2>Figures (paper / ours)</h2>")
     for f in r["figures"]:
