@@ -130,6 +130,9 @@ def test_claims_used_for_the_selection_are_marked(run):
         assert (sel["s1_fc"], sel["family"]) == ((True, "rule") if met else (False, "fit"))
         df = pd.read_parquet(out / "tables" / f"{layout}_candidates.parquet")
         assert len(df) == len(rows) and int(df["selected"].sum()) == 1
+    proc = claims["common/grasp_layout_procedure"]["ours"]
+    assert "cherry: alpha = 0, thumb syngrasp, CG = distal-point centroid" in proc
+    assert "ashtray: geometric fit" in proc and "geometric fit kept" in proc
     html = (out / "report.html").read_text("utf-8")
     assert "Candidate reconstructions and the selection" in html
     assert "no candidate met the criterion; geometric fit kept" in html

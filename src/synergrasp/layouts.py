@@ -81,7 +81,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -502,10 +502,21 @@ class Candidate:
     sigma0: np.ndarray
     p_PE: np.ndarray
     thumb: str
-    text: str
+    note: str
+    radius: float
+    radius_note: str
     grasp: Grasp
     metrics: dict
     fit: LayoutFit | None = None
+
+    def toml(self, note: str | None = None) -> str:
+        """The candidate's grasp file (TOML text); ``note`` replaces its ``fit_note``."""
+        return _toml_text(
+            self.spec, self.sigma0, self.p_PE, self.note if note is None else note,
+            self.radius, self.radius_note, f"select_layout({self.spec.name!r})",
+            None if self.thumb == "syngrasp" else self.thumb,
+            None if self.fit is None else self.fit.delta, family_rule=self.fit is None,
+        )  # fmt: skip
 
 
 def candidate_metrics(grasp: Grasp, layout: str) -> dict:
@@ -544,15 +555,9 @@ def _rule_note(spec, alpha, rule, thumb, radius) -> str:
 
 
 def _candidate(spec, label, family, sigma0, p_PE, thumb, note, radius, radius_note, fit=None):
-    gen = f"select_layout({spec.name!r})"
-    th = None if thumb == "syngrasp" else thumb
-    delta = fit.delta if fit is not None else None
-    text = _toml_text(
-        spec, sigma0, p_PE, note, radius, radius_note, gen, th, delta, family_rule=fit is None
-    )
-    grasp = _grasp_from_text(text, spec.name)
-    return Candidate(label, family, spec, np.asarray(sigma0, float), np.asarray(p_PE, float),
-                     thumb, text, grasp, {}, fit)  # fmt: skip
+    c = Candidate(label, family, spec, np.asarray(sigma0, float), np.asarray(p_PE, float), thumb,
+                  note, radius, radius_note, None, {}, fit)  # fmt: skip
+    return replace(c, grasp=_grasp_from_text(c.toml(), spec.name))
 
 
 def rule_candidate(
@@ -599,8 +604,6 @@ def layout_candidates(name: str) -> list[Candidate]:
         for thumb in THUMBS:
             for rule in CG_RULES:
                 out.append(rule_candidate(name, alpha, thumb, rule, base))
-    from dataclasses import replace
-
     for lam in FIT_LAMS:
         for k in FIT_SCALES:
             fs = replace(spec, lam=lam, shape=_scaled_shape(spec.shape, k))
@@ -662,11 +665,7 @@ def select_layout(name: str) -> LayoutSelection:
            "No candidate met the criterion, so the geometric fit is kept. ")
         + "Procedure of the chosen candidate: "
     )  # fmt: skip
-    note = head + c.text.split('fit_note = "')[1].split('"\n')[0]
-    text = c.text.replace(c.text.split('fit_note = "')[1].split('"\n')[0], note, 1)
-    text = text.replace(f"layouts.fit_layout({name!r});", f"layouts.select_layout({name!r});", 1)
-    parse_grasp_file(tomllib.loads(text), f"{name}.toml")
-    return LayoutSelection(name, cands, index, met, text)
+    return LayoutSelection(name, cands, index, met, c.toml(head + c.note))
 
 
 def write_layout_files(directory) -> list[Path]:

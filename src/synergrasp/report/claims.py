@@ -491,6 +491,26 @@ def _orthonormal(ctx, paper):
             *_verdict(err < 1e-12, "an orthogonal 15x15 PCA matrix of Santello's data", "not orthogonal"))  # fmt: skip
 
 
+def _layout_procedure(ctx, paper):
+    parts = []
+    for layout in ("cherry", "ashtray"):
+        d = ctx.candidates(layout)
+        chosen = d.loc[d["selected"], "label"].iloc[0]
+        parts.append(f"{layout}: {chosen}" + ("" if ctx.calibrated(layout) else
+                     " (no candidate met the criterion, geometric fit kept)"))  # fmt: skip
+    ours = (
+        "chosen from a candidate family by a disclosed criterion (paper structure, S1 alone "
+        "force-closure, least ||sigma_0||); "
+        + "; ".join(parts)
+        + "; contacts by the nearest-point rule; limbs chosen by us"
+    )
+    return (
+        ours,
+        DIFFERS,
+        "the per-object mean postures and CGs are not public, so they are reconstructed",
+    )
+
+
 _WO = "results/without_S1_to_S4 (combinatorial search over S5..S15, 11 synergies)"
 
 
@@ -546,15 +566,7 @@ EVALUATORS: dict[str, Evaluator] = {
         NOT_COMPARABLE,
         "different solvers; the convex optima do not depend on the solver",
     ),
-    "common/grasp_layout_procedure": _const(
-        "a reconstruction chosen from a candidate family by a disclosed criterion (S1-alone "
-        "force closure, nearest the Santello mean posture): cherry = Santello's overall mean "
-        "posture, CG = centroid of the contact limbs' distal points; ashtray = no candidate met "
-        "the criterion, geometric fit kept (mean posture + fitted activations, CG fitted); "
-        "nearest-point rule; limbs chosen by us",
-        DIFFERS,
-        "the per-object mean postures and CGs are not public, so they are reconstructed",
-    ),
+    "common/grasp_layout_procedure": _layout_procedure,
     "common/contact_frame": _const(
         "frame with n along the normal from the contact to CG (into the object); G_i = [R; [p-o]x R]",
         MATCHES,

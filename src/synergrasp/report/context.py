@@ -68,15 +68,20 @@ class ReportContext:
         d = d[d["cost"] == "f2"]
         return sorted(int(i) for i in d.loc[d["closure"] == FC, "synergy"])
 
-    def calibrated(self, layout) -> bool:
-        """Was S1-alone force closure used to select this layout's reconstruction (the
-        selection criterion was met, see :func:`synergrasp.layouts.select_layout`)?"""
+    def candidates(self, layout) -> pd.DataFrame:
+        """The layout's candidate table (:func:`synergrasp.studies.layout_candidate_table`),
+        computed here if the run did not include it."""
         key = f"{layout}_candidates"
         if key not in self.tables:
             from ..studies import layout_candidate_table
 
             self.tables[key] = layout_candidate_table(layout)
-        return bool(self.tables[key]["criterion_met"].iloc[0])
+        return self.tables[key]
+
+    def calibrated(self, layout) -> bool:
+        """Was S1-alone force closure used to select this layout's reconstruction (the
+        selection criterion was met, see :func:`synergrasp.layouts.select_layout`)?"""
+        return bool(self.candidates(layout)["criterion_met"].iloc[0])
 
     def barrier(self, layout, group="nominal") -> pd.DataFrame:
         t = self.tables[f"{layout}_barrier"]

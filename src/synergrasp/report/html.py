@@ -64,7 +64,11 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         f"<p>{sum(c.values())} claims: <strong>{c['matches']} match</strong>, "
         f"<strong>{c['differs']} differ</strong>, <strong>{c['not comparable']} not "
         "comparable</strong>. Numbers match within 5% relative; counts and sets must be "
-        "equal; trends are checked as the reason says.</p>"
+        "equal; trends are checked as the reason says. "
+        f"{sum('used to select' in cl['reason'] for cl in r['claims'])} claim(s) were used, "
+        "wholly or in part, to select the reconstruction (their reason says so): a claim used "
+        "wholly counts as not comparable, never as a match; for one used in part, the verdict "
+        "is on the remaining part only.</p>"
     )
     rows, classes = [], []
     for cl in r["claims"]:
@@ -80,7 +84,7 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
     for name, L in r["layouts"].items():
         parts.append(f"<h3>{_e(name)}</h3><p>Object: {_e(L['object_shape'])}; centre "
                      f"{_e([round(v, 2) for v in L['p_PE_mm']])} mm (palm frame).</p>")  # fmt: skip
-        parts.append(f"<p><em>Fit:</em> {_e(L['fit_note'])}</p>")
+        parts.append(f"<p><em>Reconstruction:</em> {_e(L['fit_note'])}</p>")
         parts.append(
             _table(
                 ["finger", "link", "contact point (mm)", "normal (into the object)"],
