@@ -64,7 +64,11 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         f"<p>{sum(c.values())} claims: <strong>{c['matches']} match</strong>, "
         f"<strong>{c['differs']} differ</strong>, <strong>{c['not comparable']} not "
         "comparable</strong>. Numbers match within 5% relative; counts and sets must be "
-        "equal; trends are checked as the reason says.</p>"
+        "equal; trends are checked as the reason says. "
+        f"{sum('used to select' in cl['reason'] for cl in r['claims'])} claim(s) were used, "
+        "wholly or in part, to select the reconstruction (their reason says so): a claim used "
+        "wholly counts as not comparable, never as a match; for one used in part, the verdict "
+        "is on the remaining part only.</p>"
     )
     rows, classes = [], []
     for cl in r["claims"]:
@@ -80,7 +84,7 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
     for name, L in r["layouts"].items():
         parts.append(f"<h3>{_e(name)}</h3><p>Object: {_e(L['object_shape'])}; centre "
                      f"{_e([round(v, 2) for v in L['p_PE_mm']])} mm (palm frame).</p>")  # fmt: skip
-        parts.append(f"<p><em>Fit:</em> {_e(L['fit_note'])}</p>")
+        parts.append(f"<p><em>Reconstruction:</em> {_e(L['fit_note'])}</p>")
         parts.append(
             _table(
                 ["finger", "link", "contact point (mm)", "normal (into the object)"],
@@ -89,21 +93,43 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             )
         )  # fmt: skip
 
-    sens = r.get("reconstruction_sensitivity", {})
-    if sens:
-        parts.append("<h2>How much the results depend on the reconstruction</h2>")
-        parts.append(
-            "<p>Each layout re-fitted with another object size, more fitted synergies or the "
-            "strict Table 3 hand, then re-analysed: worst contact residual, structure, which "
-            "synergies alone give force closure, the least s with S1..Ss force-closure, the "
-            "closure margin of S1 alone (negative: not force-closure) and the optimal ||f||_2 "
-            "with all synergies.</p>"
-        )
-        hdr = ["variant", "touch_mm", "penetration_mm", "c", "rank_G", "h", "e", "p",
-               "single_fc", "first_fc_s", "margin_s1", "f2_plateau"]  # fmt: skip
-        for name, rows_ in sens.items():
-            parts.append(f"<h3>{_e(name)}</h3>")
+    def per_layout_tables(title, intro, hdr, groups, subtitle=lambda name, rows_: name):
+        if not groups:
+            return
+        parts.append(f"<h2>{_e(title)}</h2><p>{_e(intro)}</p>")
+        for name, rows_ in groups.items():
+            parts.append(f"<h3>{_e(subtitle(name, rows_))}</h3>")
             parts.append(_table(hdr, [[_num(row[h]) for h in hdr] for row in rows_]))
+
+    per_layout_tables(
+        "Candidate reconstructions and the selection",
+        "For each layout a family of candidates is built (synergrasp.layouts.select_layout): "
+        "Santello's mean posture plus alpha times the geometric fit's activations (alpha 0 to "
+        "1), both thumb DH variants, the CG at the centroid of the contact limbs' distal points "
+        "or of the contact points themselves; and geometric fits with other regularisation "
+        "weights and object sizes. Criterion: among the candidates with the paper's structure "
+        "for which S1 alone is force-closure, the one with the least ||sigma_0||; if none "
+        "qualifies, the geometric fit is kept. The claim used (S1-alone force closure) is "
+        "marked in the claims table, not counted as a match.",
+        ["label", "sigma_norm", "c", "rank_G", "h", "e", "p", "s1_fc", "single_fc",
+         "first_fc_s", "f2_s1", "selected"],
+        r.get("layout_candidates", {}),
+        lambda name, rows_: f"{name}: " + (
+            "criterion met" if rows_ and rows_[0]["criterion_met"]
+            else "no candidate met the criterion; geometric fit kept"),
+    )  # fmt: skip
+    per_layout_tables(
+        "How much the results depend on the reconstruction",
+        "Each layout rebuilt another way (the rule-based reconstruction and the geometric fit, "
+        "the latter with another object size, more fitted synergies or the strict Table 3 "
+        "hand), then re-analysed: worst contact residual (geometric fits only), structure, "
+        "which synergies alone give force closure, the least s with S1..Ss force-closure, the "
+        "closure margin of S1 alone (negative: not force-closure) and the optimal ||f||_2 with "
+        "all synergies.",
+        ["variant", "touch_mm", "penetration_mm", "c", "rank_G", "h", "e", "p", "single_fc",
+         "first_fc_s", "margin_s1", "f2_plateau"],
+        r.get("reconstruction_sensitivity", {}),
+    )  # fmt: skip
 
     parts.append("<h2>Figures (paper / ours)</h2>")
     for f in r["figures"]:
