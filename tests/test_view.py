@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import io
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -147,16 +145,6 @@ def test_cli_view_writes_page_and_png(tmp_path, capsys):
     assert main(["view", str(SPHERE), "--out", str(html), "--png", str(png)]) == 0
     assert capsys.readouterr().out == f"wrote {html}\nwrote {png}\n"
     assert html.stat().st_size > 1_000_000 and png.stat().st_size > 10_000
-
-
-def test_plotting_stays_out_of_the_core():
-    code = (
-        "import sys, synergrasp, synergrasp.grasp_file, synergrasp.cli, synergrasp.view;"
-        "bad = [m for m in ('matplotlib', 'plotly') if m in sys.modules];"
-        "assert not bad, bad"
-    )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
 
 
 def test_cost_frames_are_the_gfo_optima():

@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import sys
+from collections.abc import Iterable
 
 import numpy as np
 
 from ..errors import InputError
 from ..grasp_file import load_grasp
+
+
+def require_extra(command: str, extra: str, modules: Iterable[str]) -> None:
+    """Fail before any work if an optional package ``command`` needs is not installed.
+
+    ``extra`` is the name of the optional-dependency group in ``pyproject.toml`` that installs
+    ``modules`` (top-level import names); raises :class:`InputError` (one CLI line, exit 2).
+    """
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise InputError(
+            f"{command}: expected the optional packages {', '.join(missing)} (the '{extra}' "
+            f"extra), got them not installed; install them with: pip install 'synergrasp[{extra}]'"
+        )
 
 
 def add_grasp_argument(p) -> None:

@@ -6,6 +6,8 @@ import sys
 import time
 from pathlib import Path
 
+from ._common import require_extra
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -25,23 +27,9 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _check_extras() -> None:
-    import importlib.util
-
-    from ..errors import SynergraspError
-
-    missing = [
-        m for m in ("pandas", "pyarrow", "matplotlib") if importlib.util.find_spec(m) is None
-    ]
-    if missing:
-        raise SynergraspError(
-            f"reproduce: expected the packages {', '.join(missing)} (the 'report' extra), got "
-            "none installed; install them with: pip install 'synergrasp[report]'"
-        )
-
-
 def run(args) -> int:
-    _check_extras()
+    # up front: matplotlib is first imported for the figures, after the studies have run
+    require_extra("reproduce", "report", ("pandas", "pyarrow", "matplotlib"))
     from tqdm import tqdm
 
     from ..errors import InputError

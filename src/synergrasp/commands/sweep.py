@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..errors import InputError
+from ._common import require_extra
 
 
 def register(sub) -> None:
@@ -25,13 +26,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    try:
-        from ..sweep import load_sweep, read_results, run_sweep, summary_table
-    except ImportError as exc:
-        raise InputError(
-            f"sweep: a package it needs is missing ({exc.name}); install the extra: "
-            "pip install 'synergrasp[sweep]'"
-        ) from None
+    dask = ("dask", "distributed") if args.workers or args.scheduler else ()
+    require_extra("sweep", "sweep", ("pandas", "pyarrow", "numba", *dask))
+    from ..sweep import load_sweep, read_results, run_sweep, summary_table
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {args.workers}")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..grasp_file import build_grasp, load_grasp_file
 from ..optimize import Cost
-from ._common import add_grasp_argument
+from ._common import add_grasp_argument, require_extra
 
 COSTS = [c.value for c in Cost]
 
@@ -37,6 +37,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    require_extra("view", "report", ("plotly", "matplotlib") if args.png else ("plotly",))
     from ..errors import InputError
     from ..view import forces, grasp_figure, grasp_png, write_html
 
