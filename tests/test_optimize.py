@@ -99,7 +99,7 @@ def test_examples_agree_with_ecos(name, n_syn, cost):
     _check_against_ecos(res, model, g.contact_types, g.mu, g.mu_t, g.f_min, g.f_max, f0, cost)
 
 
-def _kkt(res, model, cones, f_min, f_max, cost, f0):
+def _kkt(res, model, cones, f_min, f_max, cost):
     """Check an optimum's certificate: primal feasibility, dual cones, complementary slackness
     and stationarity of the Clarabel form (QP for the 2-norms, LP for finf)."""
     f = res.f
@@ -107,7 +107,6 @@ def _kkt(res, model, cones, f_min, f_max, cost, f0):
     assert res.cone_violation <= tol
     assert res.normal_margin >= -tol
     u = cones.cone_vector(f)
-    grad = np.zeros(model.e_s)
     for a, b, t in zip(cones.offsets[:-1], cones.offsets[1:], cones.types, strict=True):
         z = res.dual_cone[a:b]
         if t is PC:
@@ -145,7 +144,7 @@ def test_optimality_certificate_on_random_grasps(seed, cost):
     res = _solve_case(g, model, mu, mu_t, f_min, f_max, f0, cost)
     if not res.status.has_solution:
         return
-    _kkt(res, model, contact_cones(g.contact_types, mu, mu_t), f_min, f_max, cost, f0)
+    _kkt(res, model, contact_cones(g.contact_types, mu, mu_t), f_min, f_max, cost)
 
 
 def test_three_fingertips_at_120_degrees_squeeze_with_f_min():

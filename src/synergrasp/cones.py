@@ -221,12 +221,3 @@ def clarabel_cones(blocks: Sequence[tuple[str, int]]) -> list:
         SOC: clarabel.SecondOrderConeT,
     }
     return [make[kind](size) for kind, size in merge_blocks(blocks)]
-
-
-def block_slices(blocks: Sequence[tuple[str, int]]) -> list[tuple[str, slice]]:
-    """Rows of each ``(kind, size)`` block (not merged), in order."""
-    out, r = [], 0
-    for kind, size in blocks:
-        out.append((kind, slice(r, r + size)))
-        r += size
-    return out

@@ -10,7 +10,6 @@ coordinates of Santello's data. The Jacobian in coordinates is ``J_x = J_q C``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,15 +120,3 @@ class Hand:
         """Every finger's link frames ``T_P`` (m + 1, 4, 4) in P (m) at coordinates ``x``."""
         q = self.joint_angles(x)
         return {f.name: forward_kinematics(f, q[self.joint_slice(f.name)]) for f in self.fingers}
-
-
-def coordinate_indices(hand: Hand, names: Sequence[str]) -> list[int]:
-    """Indices of coordinates by name; an :class:`InputError` lists the names that exist."""
-    out = []
-    for nm in names:
-        if nm not in hand.coordinate_names:
-            raise InputError(
-                f"coordinate: expected one of {', '.join(hand.coordinate_names)}, got {nm!r}"
-            )
-        out.append(hand.coordinate_names.index(nm))
-    return out

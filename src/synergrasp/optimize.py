@@ -266,13 +266,6 @@ def gfo_plan(cost: Cost, cones: ContactCones, e: int, has_f_max: bool) -> GFOPla
     )  # fmt: skip
 
 
-def gfo_program(cones: ContactCones, E_s, f0, cost: Cost, f_min, f_max, W=None):
-    """Dense data ``(P, q, A, b, blocks)`` of the GFO program in Clarabel's form (for checks
-    and other solvers); see :class:`GFOPlan`."""
-    plan = gfo_plan(cost, cones, E_s.shape[1], math.isfinite(f_max))
-    return (*plan.program(E_s, f0, f_min, f_max, W), list(plan.blocks))
-
-
 def _check_limits(f_min, f_max) -> tuple[float, float]:
     if not (isinstance(f_min, float) and math.isfinite(f_min) and f_min >= 0.0):
         f_min = check_nonnegative(f_min, "f_min")  # the slow path, with its error message

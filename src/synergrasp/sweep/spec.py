@@ -50,7 +50,7 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _finite_list(v, name):
+def _finite_list(v):
     if not np.all(np.isfinite(np.asarray(v, dtype=float))):
         raise ValueError(f"expected finite numbers, got {v}")
     return v
@@ -112,7 +112,7 @@ class AxesSpec(_Model):
     )
 
     _finite = field_validator("k_ss", "k_stru", "offsets", "mu", "f_min")(
-        lambda v: v if v is None else _finite_list(v, "")
+        lambda v: v if v is None else _finite_list(v)
     )
 
 
