@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -116,22 +117,32 @@ class ContactCones:
         """Per-contact cone residual ``||u_1:|| - u_0`` (k,) in N: ``<= 0`` inside the cone.
 
         Hard finger ``||f_t||/mu - f_n``; soft finger
-        ``sqrt((f_t1² + f_t2²)/mu² + m_n²/mu_t²) - f_n``; frictionless ``-f_n``.
+        ``sqrt((f_t1² + f_t2²)/mu² + m_n²/mu_t²) - f_n``; frictionless ``-f_n``. A stack of
+        forces ``f`` (B, c) gives (B, k).
         """
-        u = self.cone_vector(f)
+        f = np.asarray(f, dtype=float)
+        first = self.offsets[:-1]
+        u = self.scale * f[..., self.perm]
         sq = u * u
-        sq[self.offsets[:-1]] = 0.0
-        tang = np.sqrt(np.add.reduceat(sq, self.offsets[:-1]))
-        return tang - u[self.offsets[:-1]]
+        sq[..., first] = 0.0
+        return np.sqrt(np.add.reduceat(sq, first, axis=-1)) - u[..., first]
 
     def normal_residuals(self, f, f_min: float) -> np.ndarray:
         """``f_n - f_min`` (k,) N: ``>= 0`` where the least normal force is met."""
         return self.normal_forces(f) - float(f_min)
 
     def force_norms(self, f) -> np.ndarray:
-        """``||(f_t1, f_t2, f_n)||`` (k,) N of every contact (soft-finger ``m_n`` excluded)."""
+        """``||(f_t1, f_t2, f_n)||`` (k,) N of every contact (soft-finger ``m_n`` excluded); a
+        stack of forces ``f`` (B, c) gives (B, k)."""
         f = np.asarray(f, dtype=float)
-        return np.sqrt(np.bincount(self.force_owner, f[self.force_rows] ** 2, minlength=self.k))
+        sq = f[..., self.force_rows] ** 2
+        if sq.ndim == 1:  # one force: the per-solve path
+            return np.sqrt(np.bincount(self.force_owner, sq, minlength=self.k))
+        lead = sq.shape[:-1]
+        m = math.prod(lead)
+        bins = (np.arange(m)[:, None] * self.k + self.force_owner).ravel()
+        out = np.bincount(bins, sq.reshape(m, -1).ravel(), minlength=m * self.k)
+        return np.sqrt(out.reshape(*lead, self.k))
 
     @functools.cached_property
     def slices(self) -> tuple[slice, ...]:

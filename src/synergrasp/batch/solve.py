@@ -158,22 +158,6 @@ def batched_force_closure(
     return BatchClosure(status, margin, t_lo, t_up, solver, iters)
 
 
-def _residuals(cones: ContactCones, f: np.ndarray) -> np.ndarray:
-    """:meth:`ContactCones.cone_residuals` (B, k) of forces ``f`` (B, c), vectorised."""
-    u = cones.scale * f[:, cones.perm]
-    sq = u * u
-    first = cones.offsets[:-1]
-    sq[:, first] = 0.0
-    return np.sqrt(np.add.reduceat(sq, first, axis=1)) - u[:, first]
-
-
-def _force_norms(cones: ContactCones, f: np.ndarray) -> np.ndarray:
-    """:meth:`ContactCones.force_norms` (B, k) of forces ``f`` (B, c), vectorised."""
-    out = np.zeros((f.shape[0], cones.k))
-    np.add.at(out.T, cones.force_owner, (f[:, cones.force_rows] ** 2).T)
-    return np.sqrt(out)
-
-
 _DECIDED = (ClosureStatus.FORCE_CLOSURE.value, ClosureStatus.NOT_FORCE_CLOSURE.value)
 
 
@@ -213,7 +197,7 @@ def _in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
 def _margin_of(cones: ContactCones, f: np.ndarray) -> np.ndarray:
     """``min_i (-cone residual_i) / sum f_n`` (B,) of forces ``f`` (B, c)."""
     total = f[:, cones.normal].sum(axis=1)
-    return np.min(-_residuals(cones, f), axis=1) / np.where(total > 0.0, total, np.nan)
+    return np.min(-cones.cone_residuals(f), axis=1) / np.where(total > 0.0, total, np.nan)
 
 
 def batched_gfo(
@@ -284,10 +268,10 @@ def batched_gfo(
         f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
         scale = np.maximum(1.0, np.max(np.abs(f), axis=1))
         viol = np.maximum(
-            np.max(_residuals(cones, f), axis=1), f_min - np.min(f[:, cones.normal], axis=1)
+            np.max(cones.cone_residuals(f), axis=1), f_min - np.min(f[:, cones.normal], axis=1)
         )
         if math.isfinite(f_max):
-            viol = np.maximum(viol, np.max(_force_norms(cones, f), axis=1) - f_max)
+            viol = np.maximum(viol, np.max(cones.force_norms(f), axis=1) - f_max)
         if cost is Cost.FINF:
             upper = np.max(np.abs(f), axis=1)
         else:
