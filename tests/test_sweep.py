@@ -201,3 +201,12 @@ def test_dask_local_cluster_gives_identical_results(tmp_path):
         with distributed.Client(cluster) as client:
             run_sweep(sw, tmp_path / "dask", progress=False, client=client)
     _frames_equal(read_results(tmp_path / "local"), read_results(tmp_path / "dask"))
+
+
+def test_reading_a_directory_without_chunks(tmp_path):
+    with pytest.raises(InputError) as exc:
+        read_results(tmp_path)
+    assert str(exc.value) == (
+        f"{tmp_path}: expected finished chunk files (chunk-*.parquet), got none; run the sweep "
+        "into this directory first (synergrasp sweep SWEEP.toml --out DIR [--resume])"
+    )

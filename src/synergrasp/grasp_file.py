@@ -329,6 +329,7 @@ def _load_csv(path: Path, source: str) -> np.ndarray:
 
 
 def build_hand(spec: HandSpec) -> Hand:
+    """The :class:`~synergrasp.hand.Hand` of a grasp file's ``[hand]`` table (built-in or DH)."""
     if spec.builtin == "paradigmatic":
         return paradigmatic_hand(spec.variant, spec.thumb)
     fingers = []

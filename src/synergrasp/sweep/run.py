@@ -37,10 +37,12 @@ _CHUNK_RE = re.compile(r"^chunk-(\d{6})\.parquet$")
 
 
 def chunk_name(i: int) -> str:
+    """File name of chunk ``i`` in a sweep's output directory."""
     return f"chunk-{i:06d}.parquet"
 
 
-def _fsync_dir(path: Path) -> None:
+def _fsync(path: Path) -> None:
+    """Flush a file's or a directory's data to disk."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -52,16 +54,13 @@ def atomic_write_bytes(path: Path, write: Callable[[Path], None]) -> None:
     """Write ``path`` atomically: ``write(tmp)`` to a hidden file beside it, fsync, rename."""
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
     write(tmp)
-    fd = os.open(tmp, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+    _fsync(tmp)
     os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    _fsync(path.parent)
 
 
 def manifest_for(sweep: Sweep) -> dict:
+    """What ``manifest.json`` holds: the sweep's name, digest and chunk boundaries (for resume)."""
     bounds = sweep.chunk_bounds()
     return {
         "format": FORMAT,
@@ -118,6 +117,8 @@ def prepare_output(sweep: Sweep, out, resume: bool) -> tuple[Path, set[int]]:
 
 
 def write_chunk(out: Path, chunk: int, table) -> None:
+    """Write one chunk's results (a pyarrow Table of :data:`~synergrasp.sweep.COLUMNS`)
+    atomically as ``out / chunk_name(chunk)``."""
     import pyarrow.parquet as pq
 
     atomic_write_bytes(out / chunk_name(chunk), lambda tmp: pq.write_table(table, tmp))
@@ -128,9 +129,12 @@ def read_results(out):
     import pyarrow.parquet as pq
 
     out = Path(out)
-    files = sorted(p for p in out.iterdir() if _CHUNK_RE.match(p.name))
+    files = [out / chunk_name(i) for i in sorted(finished_chunks(out))]
     if not files:
-        raise InputError(f"{out}: no finished chunks")
+        raise InputError(
+            f"{out}: expected finished chunk files (chunk-*.parquet), got none; run the sweep "
+            "into this directory first (synergrasp sweep SWEEP.toml --out DIR [--resume])"
+        )
     import pyarrow as pa
 
     table = pa.concat_tables([pq.read_table(p) for p in files])
