@@ -102,10 +102,10 @@ def _phi_value(psi: np.ndarray, eps: float) -> float:
 
 @dataclass(frozen=True, eq=False)
 class _NormTerms:
-    """Terms ``psi_j = alpha_j ||w * f[rows_j]|| + gamma f[lin_j] + delta_j``."""
+    """Terms ``psi_j = alpha_j ||scale * f[rows_j]|| + gamma f[lin_j] + delta_j``."""
 
     rows: np.ndarray  # (r,) rows of f, grouped by term
-    w: np.ndarray  # (r,) scale
+    scale: np.ndarray  # (r,) weight of each row
     owner: np.ndarray  # (r,) term of each row
     starts: np.ndarray  # (n_terms,) first position of each term in rows
     alpha: np.ndarray  # (n_terms,)
@@ -143,7 +143,7 @@ class BarrierFunction:
     def _norm_terms(self, T: _NormTerms, f):
         if T.alpha.size == 0:  # e.g. no friction term among frictionless contacts
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        v = T.w * f[T.rows]
+        v = T.scale * f[T.rows]
         nrm = np.sqrt(np.add.reduceat(v * v, T.starts))
         psi = T.alpha * nrm + T.gamma * f[T.lin] + T.delta
         return v, nrm, psi
@@ -179,7 +179,7 @@ class BarrierFunction:
     def _rows(self):
         """Rows of E_s each term uses, gathered once: (E_n, [(B, E_lin) per norm group])."""
         E = self.E_s
-        groups = [(T.w[:, None] * E[T.rows], E[T.lin]) for T in (self._fric, self._max)]
+        groups = [(T.scale[:, None] * E[T.rows], E[T.lin]) for T in (self._fric, self._max)]
         return E[self.cones.normal], groups
 
     def value_grad_hess(self, y):
@@ -215,15 +215,15 @@ class BarrierFunction:
 
 
 def _norm_group(groups, gamma, delta, lin) -> _NormTerms:
-    rows, w, owner, starts, alpha = [], [], [], [], []
+    rows, scale, owner, starts, alpha = [], [], [], [], []
     for j, (r, s, al) in enumerate(groups):
         starts.append(len(rows))
         rows += list(r)
-        w += list(s)
+        scale += list(s)
         owner += [j] * len(r)
         alpha.append(al)
     return _NormTerms(
-        np.array(rows, dtype=int), np.array(w, dtype=float), np.array(owner, dtype=int),
+        np.array(rows, dtype=int), np.array(scale, dtype=float), np.array(owner, dtype=int),
         np.array(starts, dtype=int), np.array(alpha, dtype=float), np.array(lin, dtype=int),
         float(gamma), float(delta),
     )  # fmt: skip
@@ -306,7 +306,7 @@ def _phase1_blocks(B: BarrierFunction):
 def phase1_program(B: BarrierFunction):
     """``(q, A, b, blocks)`` of: maximise ``s`` over ``(y, s)`` with every psi <= -s.
 
-    Rows: per friction contact the SOC ``((f_n - s)/alpha, w * f_i)``; ``f_n - f_min - s >= 0``
+    Rows: per friction contact the SOC ``((f_n - s)/alpha, scale * f_i)``; ``f_n - f_min - s >= 0``
     (k rows); per contact the SOC ``(f_max - s, f_i)``.
     """
     E, f0, e = B.E_s, B.f0, B.e
@@ -318,13 +318,13 @@ def phase1_program(B: BarrierFunction):
     T = B._fric
     for j, al in enumerate(T.alpha):
         rows = T.rows[T.owner == j]
-        w = T.w[T.owner == j]
+        scale = T.scale[T.owner == j]
         n = T.lin[j]
         A[r, :e] = -E[n] / al
         A[r, e] = 1.0 / al
         b[r] = f0[n] / al
-        A[r + 1 : r + 1 + rows.size, :e] = -(w[:, None] * E[rows])
-        b[r + 1 : r + 1 + rows.size] = w * f0[rows]
+        A[r + 1 : r + 1 + rows.size, :e] = -(scale[:, None] * E[rows])
+        b[r + 1 : r + 1 + rows.size] = scale * f0[rows]
         r += 1 + rows.size
     nrm = B.cones.normal
     A[r : r + nrm.size, :e] = -E[nrm]
