@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import sys
@@ -93,10 +94,8 @@ def add_force_overrides(p, limits: bool = True) -> None:
 
 def apply_force_overrides(grasp, args):
     """``grasp`` with the ``--mu``/``--mu-t``/``--f-min``/``--f-max`` values given."""
-    import dataclasses
-
-    keys = {"mu": "mu", "mu_t": "mu_t", "f_min": "f_min", "f_max": "f_max"}
-    new = {k: getattr(args, a) for k, a in keys.items() if getattr(args, a, None) is not None}
+    keys = ("mu", "mu_t", "f_min", "f_max")
+    new = {k: v for k in keys if (v := getattr(args, k, None)) is not None}
     return dataclasses.replace(grasp, **new) if new else grasp
 
 
