@@ -26,6 +26,7 @@ from .checks import check_array, check_vector
 from .errors import InputError
 from .linalg import (
     RankTol,
+    _tol,
     column_basis,
     null_space,
     numerical_rank,
@@ -50,10 +51,17 @@ def weighted_pseudoinverse(G, K, tol: RankTol | float | None = None) -> np.ndarr
 def internal_force_map(G, J, K, tol: RankTol | float | None = None) -> np.ndarray:
     """``F = (I - G_K^R G) K J`` (c, n) (13): internal contact forces (N) per reference joint
     displacement (rad) of a fully actuated hand."""
-    G = np.asarray(G, dtype=float)
-    K = np.asarray(K, dtype=float)
-    c = G.shape[1]
-    return (np.eye(c) - weighted_pseudoinverse(G, K, tol) @ G) @ K @ np.asarray(J, dtype=float)
+    G, J, K = (np.asarray(a, dtype=float) for a in (G, J, K))
+    return force_maps(G, J, K, _tol(tol))[2]
+
+
+def force_maps(G: np.ndarray, J: np.ndarray, K: np.ndarray, tol: RankTol):
+    """``(G_KR, KJ, F)``: ``G_K^R`` (c, 6) (11), ``K J`` (c, n) N/rad and
+    ``F = (I - G_K^R G) K J`` (c, n) N/rad (13), from float arrays ``G`` (6, c), ``J`` (c, n),
+    ``K`` (c, c); shared by :func:`internal_forces` and :func:`synergrasp.batch.shared_model`."""
+    G_KR = weighted_pseudoinverse(G, K, tol)
+    KJ = K @ J
+    return G_KR, KJ, (np.eye(G.shape[1]) - G_KR @ G) @ KJ
 
 
 @dataclass(frozen=True, eq=False)
@@ -180,10 +188,8 @@ def internal_forces(G, J, K, S=None, tol: RankTol | float | None = None) -> Inte
     if S is None:
         S = np.eye(np.asarray(J).shape[1])
     G, J, K, S = _check_model_arrays(G, J, K, S)
-    tol = tol if isinstance(tol, RankTol) else RankTol() if tol is None else RankTol(float(tol))
-    G_KR = weighted_pseudoinverse(G, K, tol)
-    KJ = K @ J
-    F = (np.eye(G.shape[1]) - G_KR @ G) @ KJ
+    tol = _tol(tol)
+    G_KR, KJ, F = force_maps(G, J, K, tol)
     F_s = F @ S
     A = null_space(G, tol)
     # Rank references: the size F and F_s would have without the cancellation by (I - G_K^R G).

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..linalg import RankTol, _tol, numerical_rank
-from ..subspaces import weighted_pseudoinverse
+from ..subspaces import force_maps
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,9 +47,7 @@ def shared_model(G, J, K, tol: RankTol | float | None = None) -> SharedModel:
     """The :class:`SharedModel` of a grasp's ``G`` (6, c), ``J`` (c, n), ``K`` (c, c)."""
     G, J, K = (np.asarray(a, dtype=float) for a in (G, J, K))
     tol = _tol(tol)
-    G_KR = weighted_pseudoinverse(G, K, tol)
-    KJ = K @ J
-    F = (np.eye(G.shape[1]) - G_KR @ G) @ KJ
+    G_KR, KJ, F = force_maps(G, J, K, tol)
     return SharedModel(G, J, K, G_KR, KJ, F, numerical_rank(G, tol), tol)
 
 
