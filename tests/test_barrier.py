@@ -293,3 +293,12 @@ def test_bad_input_messages():
         barrier_function(E, [HF] * 3, 0.5, 1.0, 1.0, 30.0, eps=0.0)
     with pytest.raises(InputError, match=r"^f_min, f_max: expected f_min < f_max"):
         barrier_function(E, [HF] * 3, 0.5, 1.0, 5.0, 5.0)
+
+
+def test_unknown_method_is_an_input_error():
+    g = dataclasses.replace(load_grasp(builtin_grasp_path("precision_sphere")), f_max=30.0)
+    with pytest.raises(InputError) as exc:
+        barrier_quality(g, method="bfgs")
+    assert str(exc.value) == "method: expected one of newton, nelder-mead, got 'bfgs'"
+    # a name in another case is the same method
+    assert barrier_quality(g, method="NEWTON").method == "newton"

@@ -71,8 +71,21 @@ class BarrierStatus(enum.Enum):
 
 
 class Method(enum.Enum):
+    """Minimiser of V: damped Newton (default) or Nelder-Mead (the paper's fminsearch)."""
+
     NEWTON = "newton"
     NELDER_MEAD = "nelder-mead"
+
+    @classmethod
+    def parse(cls, value) -> Method:
+        if isinstance(value, Method):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            raise InputError(
+                f"method: expected one of {', '.join(m.value for m in cls)}, got {value!r}"
+            ) from None
 
 
 def _phi(psi: np.ndarray, eps: float):
@@ -545,9 +558,8 @@ def barrier_quality_arrays(
         Start; by default the phase-1 optimum. A given start must be strictly feasible
         (every psi < 0), else the status is NO_STRICTLY_FEASIBLE_START.
     """
-    method = Method(method) if not isinstance(method, Method) else method
     B = barrier_function(E_s, types, mu, mu_t, f_min, f_max, eps, f0)
-    return _minimize(B, int(rank_G), method, y0, cache)
+    return _minimize(B, int(rank_G), Method.parse(method), y0, cache)
 
 
 def _minimize(B: BarrierFunction, rank_G, method: Method, y0, cache) -> BarrierResult:
