@@ -137,6 +137,13 @@ def _kkt(res, model, cones, f_min, f_max, cost):
     np.testing.assert_allclose(model.E_s.T @ (W.T @ (W @ f)), grad, atol=1e-7)
 
 
+def test_certificate_cases_mostly_have_an_optimum():
+    """The certificate test below returns early where there is no optimum; keep it meaningful:
+    most of its seeded cases must have one (8 of 14 at the time of writing)."""
+    solved = sum(_solve_case(*_random_case(seed), "f2").status.has_solution for seed in range(14))
+    assert solved >= 7
+
+
 @pytest.mark.parametrize("cost", COSTS)
 @pytest.mark.parametrize("seed", range(14))
 def test_optimality_certificate_on_random_grasps(seed, cost):
