@@ -119,3 +119,28 @@ def test_centre_on_the_limb_is_a_model_error(precision_grasp):
 def test_grasp_requires_a_hand():
     with pytest.raises(InputError, match="hand: expected a Hand, got str"):
         Grasp("paradigmatic", np.zeros(15), np.zeros(3), ())
+
+
+@pytest.mark.parametrize("rtol", [-1.0, 0.0, 1.0, float("nan"), "1e-9"])
+def test_rank_tolerance_out_of_range(rtol):
+    from synergrasp.linalg import RankTol
+
+    with pytest.raises(InputError) as exc:
+        RankTol(rtol)
+    assert str(exc.value) == (
+        f"rtol: expected a relative rank tolerance 0 < rtol < 1, got {rtol!r}; the default is 1e-09"
+    )
+
+
+def test_cli_rank_tolerance_out_of_range(capsys):
+    """A negative --rtol used to print ranks with e > h; now it is a one-line error."""
+    from synergrasp.cli import main
+    from synergrasp.grasp_file import builtin_grasp_path
+
+    assert main(["analyze", str(builtin_grasp_path("precision_sphere")), "--rtol", "-1"]) == 2
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert out.err == (
+        "synergrasp: error: rtol: expected a relative rank tolerance 0 < rtol < 1, got -1.0; "
+        "the default is 1e-09\n"
+    )

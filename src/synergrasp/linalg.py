@@ -12,9 +12,13 @@ offered.
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
+
+from .errors import InputError
 
 #: Default relative tolerance for rank decisions (see the module docstring).
 RANK_RTOL = 1e-9
@@ -26,6 +30,19 @@ class RankTol:
 
     rtol: float = RANK_RTOL
     atol: float = 0.0
+
+    def __post_init__(self) -> None:
+        # a tolerance <= 0 counts round-off as rank (e.g. e > h), one >= 1 counts nothing
+        if not (isinstance(self.rtol, numbers.Real) and 0.0 < self.rtol < 1.0):
+            raise InputError(
+                f"rtol: expected a relative rank tolerance 0 < rtol < 1, got {self.rtol!r}; "
+                f"the default is {RANK_RTOL:g}"
+            )
+        if not (isinstance(self.atol, numbers.Real) and 0.0 <= self.atol < math.inf):
+            raise InputError(
+                f"atol: expected an absolute rank tolerance >= 0 (a finite singular value), "
+                f"got {self.atol!r}"
+            )
 
     def threshold(self, sigma_max: float, ref: float = 0.0) -> float:
         return max(self.rtol * max(sigma_max, ref), self.atol)
