@@ -144,3 +144,23 @@ def test_cli_rank_tolerance_out_of_range(capsys):
         "synergrasp: error: rtol: expected a relative rank tolerance 0 < rtol < 1, got -1.0; "
         "the default is 1e-09\n"
     )
+
+
+def test_stiffness_not_symmetric_positive_definite():
+    """K enters G_K^R through its Cholesky factor (lower triangle only) and F in full: a
+    non-symmetric K used to give subspaces of neither; an indefinite one a numpy traceback."""
+    from synergrasp.grasp_file import builtin_grasp_path, load_grasp
+    from synergrasp.subspaces import internal_forces
+
+    g = load_grasp(builtin_grasp_path("precision_sphere"))
+    lopsided = g.K + np.triu(np.ones_like(g.K), 1)
+    with pytest.raises(InputError) as exc:
+        internal_forces(g.G, g.J, lopsided)
+    assert str(exc.value) == "K: expected a symmetric matrix, got max|M - M^T| = 1"
+    for K in (-g.K, np.zeros_like(g.K)):
+        with pytest.raises(InputError) as exc:
+            internal_forces(g.G, g.J, K)
+        assert str(exc.value) == (
+            "K: expected a positive definite contact stiffness (N/m), got a matrix that is not; "
+            "build it with synergrasp.stiffness.contact_stiffness (6)"
+        )

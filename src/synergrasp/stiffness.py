@@ -17,13 +17,19 @@ K_STRU_NOMINAL = 1000.0
 K_SS_NOMINAL = 0.1
 
 
-def check_spd(M, name: str, size: int) -> np.ndarray:
-    """Return ``M`` (size, size) after checking it is symmetric positive definite."""
+def check_symmetric(M, name: str, size: int) -> np.ndarray:
+    """Return ``M`` (size, size) after checking it is symmetric (to 1e-12 of its largest entry)."""
     M = check_array(M, name, (size, size))
-    asym = float(np.max(np.abs(M - M.T))) if size else 0.0
-    scale = float(np.max(np.abs(M))) if size else 1.0
+    asym = float(np.max(np.abs(M - M.T))) if M.size else 0.0
+    scale = float(np.max(np.abs(M))) if M.size else 1.0
     if asym > 1e-12 * max(scale, 1e-300):
         raise InputError(f"{name}: expected a symmetric matrix, got max|M - M^T| = {asym:.3g}")
+    return M
+
+
+def check_spd(M, name: str, size: int) -> np.ndarray:
+    """Return ``M`` (size, size) after checking it is symmetric positive definite."""
+    M = check_symmetric(M, name, size)
     if size and float(np.linalg.eigvalsh(M)[0]) <= 0.0:
         raise InputError(
             f"{name}: expected a positive definite matrix, got smallest eigenvalue "

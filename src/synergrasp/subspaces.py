@@ -33,6 +33,7 @@ from .linalg import (
     pinv,
     subspace_intersection_dim,
 )
+from .stiffness import check_symmetric
 
 
 def weighted_pseudoinverse(G, K, tol: RankTol | float | None = None) -> np.ndarray:
@@ -43,7 +44,13 @@ def weighted_pseudoinverse(G, K, tol: RankTol | float | None = None) -> np.ndarr
     least elastic energy.
     """
     G = np.asarray(G, dtype=float)
-    L = np.linalg.cholesky(np.asarray(K, dtype=float))
+    try:
+        L = np.linalg.cholesky(np.asarray(K, dtype=float))
+    except np.linalg.LinAlgError:
+        raise InputError(
+            "K: expected a positive definite contact stiffness (N/m), got a matrix that is not; "
+            "build it with synergrasp.stiffness.contact_stiffness (6)"
+        ) from None
     # K G^T (G K G^T)^+ = L (G L)^+ with K = L L^T: the rank decision sees G L, not its square.
     return L @ pinv(G @ L, tol)
 
@@ -158,7 +165,7 @@ def _check_model_arrays(G, J, K, S):
     G = check_array(G, "G", (6, None))
     c = G.shape[1]
     J = check_array(J, "J", (c, None))
-    K = check_array(K, "K", (c, c))
+    K = check_symmetric(K, "K", c)
     n = J.shape[1]
     S = check_array(S, "S", (None, None))
     if S.shape[0] != n:
