@@ -164,3 +164,30 @@ def test_stiffness_not_symmetric_positive_definite():
             "K: expected a positive definite contact stiffness (N/m), got a matrix that is not; "
             "build it with synergrasp.stiffness.contact_stiffness (6)"
         )
+
+
+@pytest.mark.parametrize("rank_G", [7, -1, 6.0, 5.5, True, "6"])
+def test_rank_of_G_out_of_range(rank_G):
+    """rank_G = 7 used to be taken as full rank (a force-closure verdict), 5.5 truncated."""
+    from synergrasp.barrier import barrier_quality_arrays
+    from synergrasp.batch import batched_force_closure, batched_gfo
+    from synergrasp.closure import force_closure_arrays
+    from synergrasp.grasp_file import builtin_grasp_path, load_grasp
+    from synergrasp.optimize import optimize_forces_arrays
+
+    g = load_grasp(builtin_grasp_path("precision_sphere"))
+    E, types = g.internal_forces().E_s, g.contact_types
+    calls = [
+        lambda: force_closure_arrays(E, types, 1.0, 0.01, rank_G),
+        lambda: optimize_forces_arrays(E, types, 1.0, 0.01, rank_G),
+        lambda: barrier_quality_arrays(E, types, 1.0, 0.01, rank_G, 0.1, 30.0),
+        lambda: batched_force_closure([E], types, 1.0, 0.01, rank_G),
+        lambda: batched_gfo([E], types, 1.0, 0.01, rank_G),
+    ]
+    for call in calls:
+        with pytest.raises(InputError) as exc:
+            call()
+        assert str(exc.value) == (
+            "rank_G: expected the rank of the grasp matrix, a whole number 0..6, got "
+            f"{rank_G!r}; pass InternalForces.rank_G"
+        )

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .checks import check_array, check_nonnegative, check_positive, check_vector
+from .checks import check_array, check_nonnegative, check_positive, check_rank_G, check_vector
 from .closure import structural_reason
 from .cones import NONNEG, SOC, ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
@@ -559,7 +559,7 @@ def barrier_quality_arrays(
         (every psi < 0), else the status is NO_STRICTLY_FEASIBLE_START.
     """
     B = barrier_function(E_s, types, mu, mu_t, f_min, f_max, eps, f0)
-    return _minimize(B, int(rank_G), Method.parse(method), y0, cache)
+    return _minimize(B, check_rank_G(rank_G), Method.parse(method), y0, cache)
 
 
 def _minimize(B: BarrierFunction, rank_G, method: Method, y0, cache) -> BarrierResult:

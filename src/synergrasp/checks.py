@@ -7,6 +7,7 @@ or raises :class:`~synergrasp.errors.InputError` with a message of the form
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -51,6 +52,20 @@ def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.n
             f"{name}: expected finite numbers, got {a[tuple(bad)]}{where}; remove NaN/inf"
         )
     return a
+
+
+def check_rank_G(rank_G) -> int:
+    """Return ``rank_G`` as an int after checking it is a whole number 0..6 (the rank of G)."""
+    if (
+        isinstance(rank_G, bool)
+        or not isinstance(rank_G, numbers.Integral)
+        or not (0 <= rank_G <= 6)
+    ):
+        raise InputError(
+            f"rank_G: expected the rank of the grasp matrix, a whole number 0..6, got {rank_G!r}; "
+            "pass InternalForces.rank_G"
+        )
+    return int(rank_G)
 
 
 def check_vector(x, name: str, size: int | None = None) -> np.ndarray:

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import check_array
+from .checks import check_array, check_rank_G
 from .cones import ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
 from .linalg import complement_bases
@@ -205,7 +205,7 @@ def force_closure_arrays(
     """
     cones = contact_cones(types, mu, mu_t)
     E_s = check_array(E_s, "E_s", (cones.c, None))
-    return _closure(cones, E_s, int(rank_G), cache)
+    return _closure(cones, E_s, check_rank_G(rank_G), cache)
 
 
 def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> ClosureResult:

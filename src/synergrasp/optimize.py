@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .checks import check_array, check_nonnegative, check_vector
+from .checks import check_array, check_nonnegative, check_rank_G, check_vector
 from .closure import ClosureStatus, _closure, structural_reason
 from .cones import NONNEG, SOC, ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
@@ -329,7 +329,7 @@ def optimize_forces_arrays(
     f0 = np.zeros(cones.c) if f0 is None else check_vector(f0, "f0", cones.c)
     f_min, f_max = _check_limits(f_min, f_max)
     W = cost_weight(cost, cones.c, J, S)
-    return _optimize(cones, E_s, int(rank_G), cost, f0, f_min, f_max, W, J, S, cache)
+    return _optimize(cones, E_s, check_rank_G(rank_G), cost, f0, f_min, f_max, W, J, S, cache)
 
 
 def _optimize(cones, E_s, rank_G, cost, f0, f_min, f_max, W, J, S, cache) -> ForceOptimum:

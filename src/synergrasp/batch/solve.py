@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import check_rank_G
 from ..closure import MARGIN_TOL, ClosureStatus, force_closure_arrays, structural_reason
 from ..cones import ContactCones, contact_cones
 from ..conic import SolverCache
@@ -117,6 +118,7 @@ def batched_force_closure(
     Same contact ``types``, ``mu``, ``mu_t`` and ``rank_G`` for all; see the module docstring.
     """
     cones = contact_cones(types, mu, mu_t)
+    rank_G = check_rank_G(rank_G)
     B = len(E_list)
     e_s = np.array([E.shape[1] for E in E_list], dtype=int)
     status = np.full(B, ClosureStatus.NOT_FORCE_CLOSURE.value, dtype=object)
@@ -224,6 +226,7 @@ def batched_gfo(
     """
     cost = Cost.parse(cost)
     cones = contact_cones(types, mu, mu_t)
+    rank_G = check_rank_G(rank_G)
     B, c = len(E_list), cones.c
     f0 = np.zeros((B, c)) if f0 is None else np.broadcast_to(np.asarray(f0, float), (B, c))
     e_s = np.array([E.shape[1] for E in E_list], dtype=int)
