@@ -49,7 +49,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .checks import check_array, check_nonnegative, check_positive, check_rank_G, check_vector
+from .checks import (
+    check_array,
+    check_nonnegative,
+    check_positive,
+    check_rank_G,
+    check_vector,
+    parse_choice,
+)
 from .closure import structural_reason
 from .cones import NONNEG, SOC, ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
@@ -78,14 +85,7 @@ class Method(enum.Enum):
 
     @classmethod
     def parse(cls, value) -> Method:
-        if isinstance(value, Method):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise InputError(
-                f"method: expected one of {', '.join(m.value for m in cls)}, got {value!r}"
-            ) from None
+        return parse_choice(cls, value, "method")
 
 
 def _phi(psi: np.ndarray, eps: float):

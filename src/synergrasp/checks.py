@@ -54,6 +54,19 @@ def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.n
     return a
 
 
+def parse_choice(cls, value, name: str):
+    """The member of the string enum ``cls`` named ``value`` (case-insensitive), or an
+    :class:`InputError` listing the names."""
+    if isinstance(value, cls):
+        return value
+    try:
+        return cls(str(value).lower())
+    except ValueError:
+        raise InputError(
+            f"{name}: expected one of {', '.join(m.value for m in cls)}, got {value!r}"
+        ) from None
+
+
 def check_rank_G(rank_G) -> int:
     """Return ``rank_G`` as an int after checking it is a whole number 0..6 (the rank of G)."""
     if (

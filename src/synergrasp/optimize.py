@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .checks import check_array, check_nonnegative, check_rank_G, check_vector
+from .checks import check_array, check_nonnegative, check_rank_G, check_vector, parse_choice
 from .closure import ClosureStatus, _closure, structural_reason
 from .cones import NONNEG, SOC, ContactCones, contact_cones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
@@ -58,14 +58,7 @@ class Cost(enum.Enum):
 
     @classmethod
     def parse(cls, value) -> Cost:
-        if isinstance(value, Cost):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise InputError(
-                f"cost: expected one of {', '.join(c.value for c in cls)}, got {value!r}"
-            ) from None
+        return parse_choice(cls, value, "cost")
 
 
 class GFOStatus(enum.Enum):
