@@ -224,3 +224,76 @@ def test_reconstruction_sensitivity_rows():
         assert (row.c, row.rank_G, row.h, row.e, row.p) == (9, 6, 3, 3, 0)
     assert df.iloc[0]["first_fc_s"] == 1 and math.isnan(df.iloc[0]["touch_mm"])
     assert df.iloc[1]["first_fc_s"] == 2 and df.iloc[1]["touch_mm"] < 0.1
+
+
+def test_contact_enumeration_rule_and_counts(selections):
+    """The ashtray's contact enumeration: every 6 of the 10 middle and distal limbs (thumb
+    included) x 5 alphas x 2 thumbs x 2 CG rules, in listing order; it is the one the selection
+    used, and none of its rows meets the criterion."""
+    from synergrasp.layouts import ALPHAS, ENUM_LIMBS, THUMBS, contact_enumeration
+
+    e = contact_enumeration("ashtray")
+    assert selections["ashtray"].enumeration is e and selections["cherry"].enumeration is None
+    assert set(ENUM_LIMBS) == {(f, k) for f in ("thumb", "index", "middle", "ring", "little")
+                               for k in (3, 4)}  # fmt: skip
+    assert e.n_combinations == math.comb(10, 6) == 210
+    assert len(e.rows) == 210 * len(ALPHAS) * len(THUMBS) * len(CG_RULES) == 4200
+    combos = list(dict.fromkeys(r.limbs for r in e.rows))
+    assert len(combos) == 210 and all(len(set(c)) == 6 for c in combos)
+    assert all(set(c) <= set(ENUM_LIMBS) for c in combos) and combos == sorted(
+        combos, key=lambda c: [ENUM_LIMBS.index(x) for x in c]
+    )
+    # brute-force recount of the summary's numbers
+    ps = [r for r in e.rows if r.structure == (18, 6, 12, 12, 0)]
+    assert len(e.paper_structure()) == len(ps) > 0
+    assert e.qualifying() == [r for r in ps if r.s1_closure == "force_closure"] == []
+    assert all(r.s1_margin <= 1e-7 for r in ps)
+    assert e.best_margin().s1_margin == max(r.s1_margin for r in ps)
+    assert f"{len(ps)} with the paper's structure, 0 of them" in e.summary()
+    # all structures have c = 18, rank G = 6 and h = 12; some rows are S1-alone force-closure,
+    # but only with e < 12 (p > 0)
+    assert {r.structure[:3] for r in e.rows} == {(18, 6, 12)}
+    fc = [r for r in e.rows if r.s1_closure == "force_closure"]
+    assert fc and all(r.structure[3] < 12 for r in fc)
+    with pytest.raises(InputError, match="contact enumeration: expected one of ashtray, got 'ch"):
+        contact_enumeration("cherry")
+
+
+def test_contact_enumeration_matches_the_candidate_family(selections):
+    """The shipped limbs' 20 rows of the enumeration (grasps built by replace) agree with the
+    rule-based candidates (grasps built from their grasp files), row by row."""
+    from synergrasp.layouts import contact_enumeration
+
+    e = contact_enumeration("ashtray")
+    rows = [r for r in e.rows if r.limbs == SPECS["ashtray"].contacts]
+    rule = [k for k in selections["ashtray"].candidates if k.family == "rule"]
+    assert len(rows) == len(rule) == 20
+    for r, k in zip(rows, rule, strict=True):
+        assert k.label == f"alpha = {r.alpha:g}, thumb {r.thumb}, CG = {r.rule}"
+        np.testing.assert_allclose(r.p_PE, k.p_PE, atol=1e-12)
+        assert r.structure == tuple(k.metrics[x] for x in ("c", "rank_G", "h", "e", "p"))
+        assert (r.s1_closure == "force_closure") == k.metrics["s1_fc"]
+
+
+def test_contact_enumeration_cross_checked_with_ecos():
+    """The best-margin rows and a seeded sample: structure by SVD and the S1-alone margin by
+    ECOS on the margin program over F S1 (no shared code with the Clarabel path)."""
+    from synergrasp.layouts import contact_enumeration, enumeration_candidate
+
+    e = contact_enumeration("ashtray")
+    ps = sorted(e.paper_structure(), key=lambda r: -r.s1_margin)
+    rng = np.random.default_rng(4)
+    sample = ps[:3] + [e.rows[i] for i in rng.choice(len(e.rows), 12, replace=False)]
+    for r in sample:
+        k = enumeration_candidate(r)
+        g = k.grasp
+        assert [(c.finger, c.link) for c in g.contacts] == list(r.limbs)
+        sv = np.linalg.svd(g.G, compute_uv=False)
+        assert int(np.sum(sv > 1e-9 * sv[0])) == r.structure[1] == 6
+        F = internal_force_map(g.G, g.J, g.K)
+        sv = np.linalg.svd(F @ g.S_full, compute_uv=False)
+        assert int(np.sum(sv > 1e-9 * sv[0])) == r.structure[3] == k.metrics["e"]
+        st, t = cvx_margin(F @ g.S_full[:, :1], g.contact_types, g.mu, g.mu_t)
+        assert st.startswith("optimal")
+        assert t == pytest.approx(r.s1_margin, abs=1e-6), r.label
+        assert (t > 1e-6) == (r.s1_closure == "force_closure") == k.metrics["s1_fc"]

@@ -78,17 +78,19 @@ procedure, and a test re-runs the selection and compares it with the shipped fil
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import tomllib
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from .contacts import nearest_point_on_segment
 from .errors import InputError
-from .grasp import Grasp
+from .grasp import ContactSpec, Grasp
 from .grasp_file import build_grasp, builtin_grasp_path, load_grasp, parse_grasp_file
 from .kinematics import limb_segment
 from .paradigmatic import paradigmatic_hand
@@ -458,7 +460,8 @@ CRITERION = (
     "among the candidates with the paper's structure (c, rank G, h, e, p) for which S1 alone "
     "is force-closure, the one nearest Santello's mean posture (least ||sigma_0||_2); ties by "
     "the family's listing order (rule-based candidates first, alpha ascending, thumb syngrasp "
-    "before table3, CG rule distal-point centroid before contact-point centroid). If no "
+    "before table3, CG rule distal-point centroid before contact-point centroid; for the "
+    "ashtray the contact enumeration's candidates follow, in its listing order). If no "
     "candidate qualifies, the geometric fit of the layout (fit_layout) is kept."
 )
 
@@ -618,6 +621,166 @@ def layout_candidates(name: str) -> list[Candidate]:
     ]  # fmt: skip
 
 
+#: Limbs the contact enumeration draws from: the middle (link 3) and distal (link 4) limbs of
+#: the five fingers, thumb included (the limbs a power grasp of a flat object touches with its
+#: pads; the proximal limbs lie against the palm side, and including them, C(15, 6) = 5005
+#: combinations, is a screen of 100100 candidates that the CLI runs with ``--all-limbs``).
+ENUM_LIMBS = tuple((f, link) for f in ("thumb", "index", "middle", "ring", "little")
+                   for link in (3, 4))  # fmt: skip
+#: The limbs of the widened screen (``python -m synergrasp.layouts --all-limbs``): proximal,
+#: middle and distal limbs of the five fingers.
+ALL_LIMBS = tuple((f, link) for f in ("thumb", "index", "middle", "ring", "little")
+                  for link in (2, 3, 4))  # fmt: skip
+#: Layouts whose contact limbs the paper leaves open (the ashtray: Fig. 4b only) and the number
+#: of limbs in contact.
+ENUMERATED = {"ashtray": 6}
+
+
+@dataclass(frozen=True)
+class EnumerationRow:
+    """One screened candidate of :func:`contact_enumeration`: the contact ``limbs`` ((finger,
+    link), ...), the posture scaling ``alpha`` (sigma_0 = alpha sigma_fit), ``thumb``, CG
+    ``rule``, ``p_PE`` (3,) m, the structure ``c, rank_G, h, e, p`` (tuple), ``s1_closure``
+    (closure status with S1 alone) and ``s1_margin`` (the margin program's t*, a fraction of
+    the total normal force; NaN where no program is solved)."""
+
+    limbs: tuple[tuple[str, int], ...]
+    alpha: float
+    thumb: str
+    rule: str
+    p_PE: tuple[float, float, float]
+    structure: tuple[int, int, int, int, int]
+    s1_closure: str
+    s1_margin: float
+
+    @property
+    def label(self) -> str:
+        limbs = " ".join(f"{f}{link}" for f, link in self.limbs)
+        return f"limbs {limbs}; alpha = {self.alpha:g}, thumb {self.thumb}, CG = {self.rule}"
+
+
+@dataclass(frozen=True, eq=False)
+class ContactEnumeration:
+    """:func:`contact_enumeration`'s result: the ``rows`` in listing order (combinations of
+    ``limbs`` in :func:`itertools.combinations` order, then alpha, thumb, CG rule as in the
+    rule-based family) and the least s with S1..Ss force-closure of the best-margin rows."""
+
+    name: str
+    limbs: tuple[tuple[str, int], ...]
+    n_limbs: int
+    rows: tuple[EnumerationRow, ...]
+
+    @property
+    def n_combinations(self) -> int:
+        return math.comb(len(self.limbs), self.n_limbs)
+
+    def paper_structure(self) -> list[EnumerationRow]:
+        want = tuple(PAPER_STRUCTURE[self.name].values())
+        return [r for r in self.rows if r.structure == want]
+
+    def qualifying(self) -> list[EnumerationRow]:
+        """Rows with the paper's structure and S1 alone force-closure."""
+        return [r for r in self.paper_structure() if r.s1_closure == "force_closure"]
+
+    def best_margin(self) -> EnumerationRow | None:
+        """The row with the paper's structure and the largest S1-alone margin (listing order on
+        ties)."""
+        rows = [r for r in self.paper_structure() if not math.isnan(r.s1_margin)]
+        return max(rows, key=lambda r: r.s1_margin, default=None)
+
+    def summary(self) -> str:
+        ps, q, best = self.paper_structure(), self.qualifying(), self.best_margin()
+        limbs = ", ".join(f"{f}{link}" for f, link in self.limbs)
+        text = (
+            f"contact enumeration: every {self.n_limbs} of the limbs {limbs} "
+            f"({self.n_combinations} combinations) x {len(ALPHAS)} alphas x {len(THUMBS)} thumbs "
+            f"x {len(CG_RULES)} CG rules = {len(self.rows)} candidates, {len(ps)} with the "
+            f"paper's structure, {len(q)} of them force-closure with S1 alone"
+        )
+        if best is not None:
+            text += f"; largest S1-alone margin with the paper's structure {best.s1_margin:.3g}"
+        return text
+
+
+def _screen(grasp: Grasp, name: str) -> tuple[tuple[int, ...], str, float]:
+    from .studies.engine import CaseModel
+
+    st = grasp.internal_forces().ranks()
+    struct = tuple(int(st[k]) for k in ("c", "rank_G", "h", "e", "p"))
+    r = CaseModel.of(grasp).evaluate([1], ())[0]
+    return struct, r["closure"], float(r["margin"])
+
+
+@lru_cache(maxsize=4)
+def contact_enumeration(name: str = "ashtray", limbs: tuple | None = None) -> ContactEnumeration:
+    """Screen every choice of the contact limbs of layout ``name`` (module doc).
+
+    For each combination of :data:`ENUMERATED` [name] limbs among ``limbs`` (default
+    :data:`ENUM_LIMBS`) and each posture / thumb / CG rule of the rule-based family (posture
+    ``q_mean + S[:, :k] (alpha sigma_fit)``, sigma_fit the activations of
+    ``fit_layout(SPECS[name])``; centre by :func:`cg_by_rule` over the combination's limbs):
+    the structure (c, rank G, h, e, p) with all synergies and force closure with S1 alone
+    (Table 4 data, nearest-point contacts). Cached per process.
+    """
+    if name not in ENUMERATED:
+        raise InputError(
+            f"contact enumeration: expected one of {', '.join(ENUMERATED)}, got {name!r}"
+        )
+    limbs = ENUM_LIMBS if limbs is None else tuple(tuple(x) for x in limbs)
+    spec = SPECS[name]
+    base = fit_layout(spec)
+    template = load_layout(name)
+    basis = santello_synergies()
+    ctype = template.contact_types[0]
+    rows = []
+    for combo in itertools.combinations(limbs, ENUMERATED[name]):
+        contacts = tuple(ContactSpec(f, link, ctype) for f, link in combo)
+        for alpha in ALPHAS:
+            sigma0 = alpha * base.sigma0
+            x = basis.q_mean + basis.S[:, : len(sigma0)] @ sigma0
+            for thumb in THUMBS:
+                hand = _hand(spec.hand_variant, thumb)
+                for rule in CG_RULES:
+                    p_PE = cg_by_rule(hand, x, combo, rule)
+                    g = replace(template, hand=hand, posture=x, p_PE=p_PE, contacts=contacts)
+                    struct, status, margin = _screen(g, name)
+                    rows.append(EnumerationRow(combo, alpha, thumb, rule, tuple(map(float, p_PE)),
+                                               struct, status, margin))  # fmt: skip
+    return ContactEnumeration(name, limbs, ENUMERATED[name], tuple(rows))
+
+
+@lru_cache(maxsize=8)
+def _hand(variant: str, thumb: str):
+    return paradigmatic_hand(variant, thumb)
+
+
+def enumeration_candidate(row: EnumerationRow, name: str = "ashtray") -> Candidate:
+    """The full :class:`Candidate` (grasp file, metrics) of an enumeration row."""
+    spec = replace(SPECS[name], contacts=row.limbs, description=_limbs_description(name, row.limbs))
+    base = fit_layout(SPECS[name])
+    sigma0 = row.alpha * base.sigma0
+    probe = _candidate(spec, "", "rule", sigma0, row.p_PE, row.thumb, "", 0.01, "")
+    radius = float(
+        np.mean([np.linalg.norm(c.p_PC - probe.p_PE) for c in probe.grasp.resolved_contacts])
+    )
+    note = _rule_note(spec, row.alpha, row.rule, row.thumb, radius)
+    c = _candidate(spec, row.label, "enumerated", sigma0, row.p_PE, row.thumb, note, radius,
+                   "mean contact distance")  # fmt: skip
+    return replace(c, metrics={**candidate_metrics(c.grasp, name),
+                               "sigma_norm": float(np.linalg.norm(c.sigma0))})  # fmt: skip
+
+
+_LIMB_NAMES = {2: "proximal", 3: "middle", 4: "distal"}
+
+
+def _limbs_description(name: str, limbs) -> str:
+    parts = ", ".join(f"{f} {_LIMB_NAMES.get(link, f'link {link}')}" for f, link in limbs)
+    return (
+        f"Power grasp of an ashtray by six limbs: {parts}; reconstruction of the paper's "
+        "Section 5.4 layout (limbs chosen by the contact enumeration)."
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class LayoutSelection:
     """:func:`select_layout`'s result: the ``candidates`` (listing order), the ``index`` of the
@@ -629,6 +792,7 @@ class LayoutSelection:
     index: int
     criterion_met: bool
     text: str
+    enumeration: ContactEnumeration | None = None
 
     @property
     def chosen(self) -> Candidate:
@@ -651,6 +815,9 @@ def _summary(cands: list[Candidate]) -> str:
 def select_layout(name: str) -> LayoutSelection:
     """Build the candidates of layout ``name`` and choose by :data:`CRITERION`."""
     cands = layout_candidates(name)
+    enum = contact_enumeration(name) if name in ENUMERATED else None
+    if enum is not None:  # only the rows meeting the criterion need their full metrics
+        cands += [enumeration_candidate(r, name) for r in enum.qualifying()]
     ok = [i for i, c in enumerate(cands) if c.metrics["paper_structure"] and c.metrics["s1_fc"]]
     met = bool(ok)
     if met:
@@ -661,11 +828,12 @@ def select_layout(name: str) -> LayoutSelection:
     head = (
         f"Selected by synergrasp.layouts.select_layout('{name}'). Criterion: {CRITERION} "
         f"Family: {_summary(cands)}. "
+        + ("" if enum is None else f"Widened by the {enum.summary()}. ")
         + (f"Chosen: {c.label}. " if met else
            "No candidate met the criterion, so the geometric fit is kept. ")
         + "Procedure of the chosen candidate: "
     )  # fmt: skip
-    return LayoutSelection(name, cands, index, met, c.toml(head + c.note))
+    return LayoutSelection(name, cands, index, met, c.toml(head + c.note), enum)
 
 
 def write_layout_files(directory) -> list[Path]:
@@ -684,7 +852,11 @@ if __name__ == "__main__":  # pragma: no cover
 
     from ._data import data_path
 
-    if "--write" in sys.argv:
+    if "--all-limbs" in sys.argv:  # the widened screen: proximal limbs too (about 15 min)
+        e = contact_enumeration("ashtray", ALL_LIMBS)
+        print(e.summary())
+        print("best margin:", e.best_margin())
+    elif "--write" in sys.argv:
         for p in write_layout_files(Path(str(data_path("grasps")))):
             print(p)
     else:
@@ -696,3 +868,6 @@ if __name__ == "__main__":  # pragma: no cover
                       f"{m['c']},{m['rank_G']},{m['h']},{m['e']},{m['p']} s1_fc={m['s1_fc']} "
                       f"single={m['single_fc']} first={m['first_fc_s']} f2_s1={m['f2_s1']:.4g} "
                       f"|sigma|={m['sigma_norm']:.3f}")  # fmt: skip
+            if sel.enumeration is not None:
+                print(f"  {name} {sel.enumeration.summary()}")
+                print(f"  best margin: {sel.enumeration.best_margin().label}")

@@ -29,7 +29,9 @@ RECONSTRUCTION_NOTE = (
     "force-closure, nearest the Santello mean posture. That one claim per layout is used to "
     "select, so it is marked as such in the claims table, never counted as a match. Cherry: "
     "the plain Santello mean posture, CG = centroid of the three fingertips. Ashtray: no "
-    "candidate met the criterion, so the geometric fit is kept (see 'Candidate "
+    "candidate met the criterion, not even after widening the family to every choice of six "
+    "of the ten middle and distal limbs (the paper does not say which six limbs touch; see "
+    "'Contact enumeration'), so the geometric fit is kept (see 'Candidate "
     "reconstructions'). Where our numbers differ from the paper's, the reconstruction is the "
     "first suspect."
 )
@@ -150,6 +152,11 @@ def build_report(
             n: _records(tables[f"{n}_candidates"].drop(columns=["layout"]))
             for n in LAYOUT_NAMES
             if f"{n}_candidates" in tables
+        },
+        "contact_enumeration": {
+            n: _records(tables[f"{n}_enumeration"].drop(columns=["layout"]))
+            for n in LAYOUT_NAMES
+            if f"{n}_enumeration" in tables
         },
         "reconstruction_sensitivity": {
             n: _records(tables[f"{n}_reconstruction"].drop(columns=["layout"]))

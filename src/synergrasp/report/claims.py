@@ -205,6 +205,22 @@ def _single(layout, expected):
     return ev
 
 
+def _enumeration_note(ctx, layout) -> str:
+    """The contact enumeration's evidence (``""`` if the run has no enumeration table)."""
+    t = ctx.tables.get(f"{layout}_enumeration")
+    if t is None or t.empty:
+        return ""
+    r, least = t.iloc[0], t["first_fc_s"].min()
+    least = "none up to s = 15" if math.isnan(least) else f"{int(least)}"
+    return (
+        f"; the contact enumeration ({int(r['n_candidates'])} candidates over every six of the "
+        f"middle and distal limbs, {int(r['n_paper_structure'])} with the paper's structure) "
+        f"has {int(r['n_s1_fc'])} S1-alone force-closure with that structure (largest margin "
+        f"t* = {r['s1_margin']:.3g}, least s {least} among the "
+        f"{len(t)} best)"
+    )
+
+
 def _s1_fc(layout, cost):
     def ev(ctx, paper):
         st = ctx.closure(layout).get(1)
@@ -212,7 +228,7 @@ def _s1_fc(layout, cost):
         if ctx.calibrated(layout):
             return f"S1 alone: {st} ({cost} = {_fmt(v, 'N')})", NOT_COMPARABLE, SELECTED
         return (f"S1 alone: {st} ({cost} = {_fmt(v, 'N')})",
-                *_verdict(st == FC, "force-closure with S1 alone", f"not force-closure with S1 alone; {RECON}"))  # fmt: skip
+                *_verdict(st == FC, "force-closure with S1 alone", f"not force-closure with S1 alone; {RECON}{_enumeration_note(ctx, layout)}"))  # fmt: skip
 
     return ev
 
@@ -502,7 +518,8 @@ def _layout_procedure(ctx, paper):
         "chosen from a candidate family by a disclosed criterion (paper structure, S1 alone "
         "force-closure, least ||sigma_0||); "
         + "; ".join(parts)
-        + "; contacts by the nearest-point rule; limbs chosen by us"
+        + "; contacts by the nearest-point rule; cherry limbs as the paper states, ashtray "
+        "limbs chosen by us" + _enumeration_note(ctx, "ashtray")
     )
     return (
         ours,

@@ -119,6 +119,24 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             else "no candidate met the criterion; geometric fit kept"),
     )  # fmt: skip
     per_layout_tables(
+        "Contact enumeration: which limbs touch the ashtray",
+        "The paper does not state which six limbs touch the ashtray (its Fig. 4b only), so the "
+        "ashtray's family is widened along that axis (synergrasp.layouts.contact_enumeration): "
+        "every choice of six of the ten middle and distal limbs of the five fingers, thumb "
+        "included, each with the rule-based postures, both thumb variants and both CG rules, "
+        "screened for the paper's structure and S1-alone force closure; the same criterion "
+        "then applies. Shown: the candidates with the paper's structure and the largest "
+        "S1-alone margin t* (> 0 is force closure), each re-analysed in full.",
+        ["rank", "limbs", "alpha", "thumb", "rule", "s1_margin", "single_fc", "first_fc_s"],
+        r.get("contact_enumeration", {}),
+        lambda name, rows_: f"{name}: " + (
+            f"{rows_[0]['n_combinations']} limb combinations, {rows_[0]['n_candidates']} "
+            f"candidates, {rows_[0]['n_paper_structure']} with the paper's structure, "
+            f"{rows_[0]['n_s1_fc']} of them force-closure with S1 alone "
+            f"({rows_[0]['n_s1_fc_any']} S1-alone force-closure with another structure)"
+            if rows_ else "no candidate with the paper's structure"),
+    )  # fmt: skip
+    per_layout_tables(
         "How much the results depend on the reconstruction",
         "Each layout rebuilt another way (the rule-based reconstruction and the geometric fit, "
         "the latter with another object size, more fitted synergies or the strict Table 3 "

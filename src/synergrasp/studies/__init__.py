@@ -13,6 +13,7 @@ from .catalogue import (
     barrier_sweep,
     centre_offsets,
     centre_sweep,
+    contact_enumeration_table,
     contact_force_picture,
     engagement,
     layout_candidate_table,
@@ -28,7 +29,7 @@ from .run import plan, run_studies
 
 __all__ = [
     "BARRIER_NOMINAL", "CENTRE_OFFSET", "COSTS", "EPS_NOMINAL", "STIFFNESS_VARIANTS",
-    "CaseModel", "barrier_settings", "barrier_sweep", "centre_offsets", "centre_sweep", "contact_force_picture",
+    "CaseModel", "barrier_settings", "barrier_sweep", "centre_offsets", "centre_sweep", "contact_enumeration_table", "contact_force_picture",
     "engagement", "layout_candidate_table", "order_sweep", "plan", "reconstruction_sensitivity", "run_studies", "single_synergy_study", "subset_study",
     "subset_summary", "subsets", "synergy_label",
 ]  # fmt: skip

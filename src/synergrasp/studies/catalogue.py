@@ -390,6 +390,48 @@ def layout_candidate_table(layout: str) -> pd.DataFrame:
     return _frame(rows, layout=layout)
 
 
+#: Number of best-margin rows of the contact enumeration re-analysed in full in its table.
+ENUMERATION_TOP = 10
+
+
+def contact_enumeration_table(layout: str = "ashtray", top: int = ENUMERATION_TOP) -> pd.DataFrame:
+    """The contact enumeration of a layout (:func:`synergrasp.layouts.contact_enumeration`):
+    the ``top`` candidates with the paper's structure and the largest S1-alone margin, each
+    re-analysed in full, largest margin first; every row also carries the enumeration's counts.
+
+    Columns: ``layout, rank, label, limbs`` (e.g. "thumb4 index4 ..."), ``alpha, thumb, rule``,
+    ``cg_x_mm, cg_y_mm, cg_z_mm`` (palm frame), ``s1_margin`` (t*, fraction of the total normal
+    force; > 0 is force closure), ``single_fc``, ``first_fc_s`` (least s with S1..Ss
+    force-closure), ``n_combinations, n_candidates, n_paper_structure, n_s1_fc`` (S1-alone
+    force-closure with the paper's structure), ``n_s1_fc_any`` (S1-alone force-closure with any
+    structure).
+    """
+    from ..layouts import contact_enumeration, enumeration_candidate
+
+    e = contact_enumeration(layout)
+    ps = e.paper_structure()
+    best = sorted((r for r in ps if not math.isnan(r.s1_margin)), key=lambda r: -r.s1_margin)[
+        :top
+    ]  # sorted() is stable: ties stay in listing order
+    counts = {
+        "n_combinations": e.n_combinations, "n_candidates": len(e.rows),
+        "n_paper_structure": len(ps), "n_s1_fc": len(e.qualifying()),
+        "n_s1_fc_any": sum(r.s1_closure == "force_closure" for r in e.rows),
+    }  # fmt: skip
+    rows = []
+    for rank, r in enumerate(best, start=1):
+        m = enumeration_candidate(r, layout).metrics
+        rows.append({
+            "rank": rank, "label": r.label,
+            "limbs": " ".join(f"{f}{link}" for f, link in r.limbs),
+            "alpha": r.alpha, "thumb": r.thumb, "rule": r.rule,
+            **{f"cg_{a}_mm": v * 1e3 for a, v in zip("xyz", r.p_PE, strict=True)},
+            "s1_margin": r.s1_margin, "single_fc": synergy_label(m["single_fc"]) or "none",
+            "first_fc_s": math.nan if m["first_fc_s"] is None else m["first_fc_s"], **counts,
+        })  # fmt: skip
+    return _frame(rows, layout=layout)
+
+
 def barrier_settings(layout: str, quick: bool = False) -> list[dict]:
     """The parameter sets of the barrier studies (paper Figs. 9, 11, 12, 13 for the cherry;
     18, 19 for the ashtray). Where the paper's values are only in figure legends we choose a

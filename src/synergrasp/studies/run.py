@@ -17,13 +17,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..layouts import LAYOUT_NAMES, load_layout
+from ..layouts import ENUMERATED, LAYOUT_NAMES, load_layout
 from .catalogue import (
     STIFFNESS_VARIANTS,
     barrier_settings,
     barrier_sweep,
     centre_offsets,
     centre_sweep,
+    contact_enumeration_table,
     contact_force_picture,
     layout_candidate_table,
     order_sweep,
@@ -77,6 +78,9 @@ def plan(quick: bool = False) -> list[Task]:
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip
+        if layout in ENUMERATED:
+            tasks.append(Task(f"{layout}_enumeration", layout, 20,
+                              lambda g, p, L=layout: contact_enumeration_table(L)))  # fmt: skip
     return tasks
 
 
