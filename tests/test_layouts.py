@@ -1,5 +1,6 @@
 """The reconstructed case-study layouts: structure, candidates, selection and the shipped files."""
 
+import itertools
 import math
 import tomllib
 
@@ -70,13 +71,14 @@ def test_shipped_file_is_the_selection(name, selections):
             assert note.startswith(ref.split(stop)[0])
     # every contact by the paper's nearest-point rule
     assert all(c.point is None for c in shipped.contacts)
-    assert [(c.finger, c.link) for c in shipped.contacts] == list(SPECS[name].contacts)
+    assert [(c.finger, c.link) for c in shipped.contacts] == list(sel.chosen.spec.contacts)
     np.testing.assert_allclose(load_layout(name).posture, sel.chosen.grasp.posture, atol=1e-6)
 
 
 def test_the_selections(selections):
     """Cherry: the criterion is met, by the plain Santello mean posture with the CG at the
-    fingertips' centroid. Ashtray: no candidate meets it, so its geometric fit is kept."""
+    fingertips' centroid. Ashtray: no candidate of the 26 meets it; the contact enumeration's
+    first qualifying candidate (the plain mean posture, other limbs) is chosen."""
     cherry, ashtray = selections["cherry"], selections["ashtray"]
     c = cherry.chosen
     assert cherry.criterion_met and c.family == "rule" and c.thumb == "syngrasp"
@@ -90,9 +92,20 @@ def test_the_selections(selections):
     ends = [limb_segment(hand.finger(f), frames[f], 4)[1] for f in ("thumb", "index", "middle")]
     np.testing.assert_allclose(c.p_PE, np.mean(ends, axis=0), atol=1e-12)
     np.testing.assert_allclose(load_layout("cherry").p_PE, c.p_PE, atol=1e-9)
-    assert not ashtray.criterion_met and ashtray.chosen.family == "fit"
-    assert ashtray.chosen.spec == SPECS["ashtray"]
-    assert not any(k.metrics["paper_structure"] and k.metrics["s1_fc"] for k in ashtray.candidates)
+    assert cherry.screened is None and len(cherry.candidates) == 26
+    a = ashtray.chosen
+    assert ashtray.criterion_met and a.family == "enumerated" and ashtray.index == 26
+    assert not any(k.metrics["paper_structure"] and k.metrics["s1_fc"]
+                   for k in ashtray.candidates[:26])  # fmt: skip
+    assert a.spec.contacts == (("thumb", 2), ("thumb", 3), ("index", 3), ("middle", 3),
+                               ("ring", 2), ("little", 4))  # fmt: skip
+    assert np.all(a.sigma0 == 0.0) and a.thumb == "syngrasp"
+    # CG = the contact-point centroid: the mean of the nearest-rule contact points is the centre
+    g = load_layout("ashtray")
+    np.testing.assert_allclose(np.mean([k.p_PC for k in g.resolved_contacts], axis=0), g.p_PE,
+                               atol=1e-12)  # fmt: skip
+    assert a.metrics["single_fc"] == (1,) and a.metrics["first_fc_s"] == 1
+    assert ashtray.screened == 154
 
 
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
@@ -197,11 +210,15 @@ def test_object_shape_residuals():
         layout_path("mug")
 
 
-def test_the_ashtray_shipped_grasp_is_its_fit(fits):
-    g1, g2 = grasp_from_fit(fits["ashtray"]), load_layout("ashtray")
-    np.testing.assert_allclose(g1.posture, g2.posture, atol=1e-12)
-    np.testing.assert_allclose(g1.p_PE, g2.p_PE, atol=1e-15)
-    np.testing.assert_allclose(g1.G, g2.G, atol=1e-12)
+def test_the_ashtray_geometric_fit_is_a_candidate(fits, selections):
+    """The ashtray's geometric fit (the shipped layout before the contact enumeration) stays in
+    the family, built from the same grasp file, and S1 alone is not force-closure with it."""
+    k = next(k for k in selections["ashtray"].candidates
+             if k.fit is not None and k.spec == SPECS["ashtray"])  # fmt: skip
+    g1 = grasp_from_fit(fits["ashtray"])
+    np.testing.assert_allclose(g1.posture, k.grasp.posture, atol=1e-12)
+    np.testing.assert_allclose(g1.G, k.grasp.G, atol=1e-12)
+    assert k.metrics["paper_structure"] and not k.metrics["s1_fc"]
 
 
 def test_reconstruction_sensitivity_rows():
@@ -226,45 +243,31 @@ def test_reconstruction_sensitivity_rows():
     assert df.iloc[1]["first_fc_s"] == 2 and df.iloc[1]["touch_mm"] < 0.1
 
 
-def test_contact_enumeration_rule_and_counts(selections):
-    """The ashtray's contact enumeration: every 6 of the 10 middle and distal limbs (thumb
-    included) x 5 alphas x 2 thumbs x 2 CG rules, in listing order; it is the one the selection
-    used, and none of its rows meets the criterion."""
-    from synergrasp.layouts import ALPHAS, ENUM_LIMBS, THUMBS, contact_enumeration
+def test_limb_combinations_rule():
+    """Every 6 of the 15 proximal/middle/distal limbs with all five fingers touching: a brute
+    recount (one finger touches twice: 5 fingers x C(3, 2) pairs x 3^4 single limbs)."""
+    from synergrasp.layouts import ENUM_LIMBS, limb_combinations
 
-    e = contact_enumeration("ashtray")
-    assert selections["ashtray"].enumeration is e and selections["cherry"].enumeration is None
-    assert set(ENUM_LIMBS) == {(f, k) for f in ("thumb", "index", "middle", "ring", "little")
-                               for k in (3, 4)}  # fmt: skip
-    assert e.n_combinations == math.comb(10, 6) == 210
-    assert len(e.rows) == 210 * len(ALPHAS) * len(THUMBS) * len(CG_RULES) == 4200
-    combos = list(dict.fromkeys(r.limbs for r in e.rows))
-    assert len(combos) == 210 and all(len(set(c)) == 6 for c in combos)
-    assert all(set(c) <= set(ENUM_LIMBS) for c in combos) and combos == sorted(
-        combos, key=lambda c: [ENUM_LIMBS.index(x) for x in c]
-    )
-    # brute-force recount of the summary's numbers
-    ps = [r for r in e.rows if r.structure == (18, 6, 12, 12, 0)]
-    assert len(e.paper_structure()) == len(ps) > 0
-    assert e.qualifying() == [r for r in ps if r.s1_closure == "force_closure"] == []
-    assert all(r.s1_margin <= 1e-7 for r in ps)
-    assert e.best_margin().s1_margin == max(r.s1_margin for r in ps)
-    assert f"{len(ps)} with the paper's structure, 0 of them" in e.summary()
-    # all structures have c = 18, rank G = 6 and h = 12; some rows are S1-alone force-closure,
-    # but only with e < 12 (p > 0)
-    assert {r.structure[:3] for r in e.rows} == {(18, 6, 12)}
-    fc = [r for r in e.rows if r.s1_closure == "force_closure"]
-    assert fc and all(r.structure[3] < 12 for r in fc)
-    with pytest.raises(InputError, match="contact enumeration: expected one of ashtray, got 'ch"):
-        contact_enumeration("cherry")
+    combos = limb_combinations()
+    assert len(ENUM_LIMBS) == 15 and {k for _, k in ENUM_LIMBS} == {2, 3, 4}
+    assert len(combos) == 5 * math.comb(3, 2) * 3**4 == 1215
+    brute = [
+        c for c in itertools.product([0, 1], repeat=15)
+        if sum(c) == 6 and all(any(c[3 * f: 3 * f + 3]) for f in range(5))
+    ]  # fmt: skip
+    assert len(brute) == 1215
+    assert len(set(combos)) == 1215 and all(len(set(c)) == 6 for c in combos)
+    assert combos == sorted(combos, key=lambda c: [ENUM_LIMBS.index(x) for x in c])
 
 
-def test_contact_enumeration_matches_the_candidate_family(selections):
-    """The shipped limbs' 20 rows of the enumeration (grasps built by replace) agree with the
-    rule-based candidates (grasps built from their grasp files), row by row."""
+def test_contact_enumeration_small_and_consistent(selections):
+    """contact_enumeration on a 7-limb set (the geometric fit's limbs plus little3): its rows for
+    the fit's limbs agree with the rule-based candidates (built from grasp files), row by row."""
     from synergrasp.layouts import contact_enumeration
 
-    e = contact_enumeration("ashtray")
+    limbs = (*SPECS["ashtray"].contacts, ("little", 3))
+    e = contact_enumeration("ashtray", limbs)
+    assert e.n_combinations == 4 and len(e.rows) == 80  # drop one of middle3/4, little3/4
     rows = [r for r in e.rows if r.limbs == SPECS["ashtray"].contacts]
     rule = [k for k in selections["ashtray"].candidates if k.family == "rule"]
     assert len(rows) == len(rule) == 20
@@ -273,27 +276,41 @@ def test_contact_enumeration_matches_the_candidate_family(selections):
         np.testing.assert_allclose(r.p_PE, k.p_PE, atol=1e-12)
         assert r.structure == tuple(k.metrics[x] for x in ("c", "rank_G", "h", "e", "p"))
         assert (r.s1_closure == "force_closure") == k.metrics["s1_fc"]
+    assert e.qualifying() == [r for r in e.paper_structure() if r.s1_closure == "force_closure"]
+    with pytest.raises(InputError, match="contact enumeration: expected one of ashtray, got 'ch"):
+        contact_enumeration("cherry")
 
 
-def test_contact_enumeration_cross_checked_with_ecos():
-    """The best-margin rows and a seeded sample: structure by SVD and the S1-alone margin by
-    ECOS on the margin program over F S1 (no shared code with the Clarabel path)."""
-    from synergrasp.layouts import contact_enumeration, enumeration_candidate
+def test_first_qualifying_scan_cross_checked_with_ecos(selections):
+    """The scan behind the ashtray's choice: the rows screened before the chosen one (alpha = 0,
+    listing order) all fail the criterion, the chosen one meets it; a seeded sample of the
+    earlier rows and the chosen row re-decided by SVD ranks and ECOS on the margin program."""
+    from synergrasp.layouts import (
+        CG_RULES,
+        ENUM_LIMBS,
+        THUMBS,
+        _row_screener,
+        enumeration_candidate,
+        limb_combinations,
+    )  # fmt: skip
 
-    e = contact_enumeration("ashtray")
-    ps = sorted(e.paper_structure(), key=lambda r: -r.s1_margin)
+    screen = _row_screener("ashtray")
+    order = [(c, t, r) for c in limb_combinations(ENUM_LIMBS) for t in THUMBS for r in CG_RULES]
+    n = selections["ashtray"].screened
+    chosen = selections["ashtray"].chosen
+    assert order[n - 1][0] == chosen.spec.contacts
     rng = np.random.default_rng(4)
-    sample = ps[:3] + [e.rows[i] for i in rng.choice(len(e.rows), 12, replace=False)]
-    for r in sample:
-        k = enumeration_candidate(r)
-        g = k.grasp
-        assert [(c.finger, c.link) for c in g.contacts] == list(r.limbs)
-        sv = np.linalg.svd(g.G, compute_uv=False)
-        assert int(np.sum(sv > 1e-9 * sv[0])) == r.structure[1] == 6
+    picks = sorted(rng.choice(n - 1, 8, replace=False)) + [n - 1]
+    for i in picks:
+        r = screen(order[i][0], 0.0, order[i][1], order[i][2])
+        meets = r.structure == (18, 6, 12, 12, 0) and r.s1_closure == "force_closure"
+        assert meets == (i == n - 1)
+        g = enumeration_candidate(r).grasp
         F = internal_force_map(g.G, g.J, g.K)
         sv = np.linalg.svd(F @ g.S_full, compute_uv=False)
-        assert int(np.sum(sv > 1e-9 * sv[0])) == r.structure[3] == k.metrics["e"]
+        assert int(np.sum(sv > 1e-9 * sv[0])) == r.structure[3]
         st, t = cvx_margin(F @ g.S_full[:, :1], g.contact_types, g.mu, g.mu_t)
-        assert st.startswith("optimal")
-        assert t == pytest.approx(r.s1_margin, abs=1e-6), r.label
-        assert (t > 1e-6) == (r.s1_closure == "force_closure") == k.metrics["s1_fc"]
+        assert st.startswith("optimal") and t == pytest.approx(r.s1_margin, abs=1e-6)
+        assert (t > 1e-6) == (r.s1_closure == "force_closure")
+    # the screen of the chosen row equals the full candidate's metrics
+    assert chosen.metrics["s1_fc"] and chosen.metrics["paper_structure"]

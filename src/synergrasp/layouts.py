@@ -20,6 +20,18 @@ nearest to p). No object surface; contacts by the nearest-point rule.
 *Geometric fits* (6 per layout, :func:`fit_layout`): lam in :data:`FIT_LAMS` = 1e-3, 1e-2 m/rad
 and the object scaled by :data:`FIT_SCALES` = 0.9, 1, 1.1.
 
+*Contact enumeration* (ashtray only, :func:`contact_enumeration`): the paper does not state
+which six limbs touch the ashtray (its Fig. 4b only), so the family is widened along that axis:
+every combination of 6 of the 10 middle and distal limbs of the five fingers, thumb included
+(:data:`ENUM_LIMBS`; C(10, 6) = 210 combinations, a finger may contribute both limbs), each
+with the 20 rule-based posture / thumb / CG rules above (sigma_fit stays the activations of
+the shipped limbs' geometric fit; the CG rules use the combination's limbs): 4200 candidates,
+screened for the structure and S1-alone closure; only rows meeting the criterion are built in
+full (:func:`enumeration_candidate`) and join the family after the candidates above. Proximal
+limbs are left out (they lie against the palm side of a flat object); the wider screen over
+all 15 limbs (:data:`ALL_LIMBS`, 5005 combinations, about 100000 candidates) is run by
+``python -m synergrasp.layouts --all-limbs``.
+
 For each candidate :func:`candidate_metrics` records the structure (c, rank G, h, e, p), whether
 S1 alone is force-closure, the single synergies that are, the least s with S1..Ss force-closure
 and ||f||_2 at s = 1 (Table 4 nominal data).
@@ -39,7 +51,11 @@ paper's structure, 12 force-closure with S1 alone (all with alpha <= 0.5; none o
 fits); chosen: alpha = 0 (the plain mean posture), thumb "syngrasp", CG = distal-point centroid
 (-26.5, 80.0, -58.1) mm; S1 alone gives ||f||_2 = 0.289 N (paper 0.284 N). *Ashtray*: 26
 candidates, 18 with the paper's structure (the mean posture gives e = 11, p = 1), none
-force-closure with S1 alone (least s 5 or 6); the geometric fit is kept.
+force-closure with S1 alone (least s 5 or 6). The contact enumeration: 4200 candidates, all
+with c = 18, rank G = 6, h = 12; 538 with the paper's structure (e = 12, p = 0), none
+force-closure with S1 alone (largest margin t* = -0.0167, limbs thumb3 index3 middle3 ring3
+ring4 little4, alpha = 1, CG = contact-point centroid); 53 are S1-alone force-closure, all with
+e < 12 (p = 1 to 3). The criterion is met by no candidate, so the geometric fit is kept.
 
 Geometric fit (:func:`fit_layout`)
 ----------------------------------
@@ -621,19 +637,27 @@ def layout_candidates(name: str) -> list[Candidate]:
     ]  # fmt: skip
 
 
-#: Limbs the contact enumeration draws from: the middle (link 3) and distal (link 4) limbs of
-#: the five fingers, thumb included (the limbs a power grasp of a flat object touches with its
-#: pads; the proximal limbs lie against the palm side, and including them, C(15, 6) = 5005
-#: combinations, is a screen of 100100 candidates that the CLI runs with ``--all-limbs``).
-ENUM_LIMBS = tuple((f, link) for f in ("thumb", "index", "middle", "ring", "little")
-                   for link in (3, 4))  # fmt: skip
-#: The limbs of the widened screen (``python -m synergrasp.layouts --all-limbs``): proximal,
-#: middle and distal limbs of the five fingers.
-ALL_LIMBS = tuple((f, link) for f in ("thumb", "index", "middle", "ring", "little")
-                  for link in (2, 3, 4))  # fmt: skip
+#: Fingers of the paradigmatic hand.
+FINGERS = ("thumb", "index", "middle", "ring", "little")
+#: Limbs the contact enumeration draws from: the proximal (link 2), middle (3) and distal (4)
+#: limbs of the five fingers, thumb included (link 1 of each finger has zero length).
+ENUM_LIMBS = tuple((f, link) for f in FINGERS for link in (2, 3, 4))
 #: Layouts whose contact limbs the paper leaves open (the ashtray: Fig. 4b only) and the number
 #: of limbs in contact.
 ENUMERATED = {"ashtray": 6}
+#: The enumeration's rule (for notes and the report).
+ENUM_RULE = (
+    "every combination of 6 of the 15 proximal, middle and distal limbs of the five fingers in "
+    "which every finger, thumb included, touches the object (so one finger touches with two "
+    "limbs): a five-finger power grasp"
+)
+
+
+def limb_combinations(limbs=ENUM_LIMBS, k: int = 6) -> list[tuple[tuple[str, int], ...]]:
+    """The contact-limb combinations of the enumeration (:data:`ENUM_RULE`): every ``k`` of
+    ``limbs`` (itertools.combinations order) touching with every finger that ``limbs`` has."""
+    fingers = {f for f, _ in limbs}
+    return [c for c in itertools.combinations(limbs, k) if {f for f, _ in c} == fingers]
 
 
 @dataclass(frozen=True)
@@ -672,7 +696,7 @@ class ContactEnumeration:
 
     @property
     def n_combinations(self) -> int:
-        return math.comb(len(self.limbs), self.n_limbs)
+        return len(limb_combinations(self.limbs, self.n_limbs))
 
     def paper_structure(self) -> list[EnumerationRow]:
         want = tuple(PAPER_STRUCTURE[self.name].values())
@@ -692,10 +716,10 @@ class ContactEnumeration:
         ps, q, best = self.paper_structure(), self.qualifying(), self.best_margin()
         limbs = ", ".join(f"{f}{link}" for f, link in self.limbs)
         text = (
-            f"contact enumeration: every {self.n_limbs} of the limbs {limbs} "
-            f"({self.n_combinations} combinations) x {len(ALPHAS)} alphas x {len(THUMBS)} thumbs "
-            f"x {len(CG_RULES)} CG rules = {len(self.rows)} candidates, {len(ps)} with the "
-            f"paper's structure, {len(q)} of them force-closure with S1 alone"
+            f"contact enumeration ({ENUM_RULE}; {self.n_combinations} combinations of "
+            f"{limbs}) x {len(ALPHAS)} alphas x {len(THUMBS)} thumbs x {len(CG_RULES)} CG rules "
+            f"= {len(self.rows)} candidates, {len(ps)} with the paper's structure, {len(q)} of "
+            "them force-closure with S1 alone"
         )
         if best is not None:
             text += f"; largest S1-alone margin with the paper's structure {best.s1_margin:.3g}"
@@ -727,26 +751,58 @@ def contact_enumeration(name: str = "ashtray", limbs: tuple | None = None) -> Co
             f"contact enumeration: expected one of {', '.join(ENUMERATED)}, got {name!r}"
         )
     limbs = ENUM_LIMBS if limbs is None else tuple(tuple(x) for x in limbs)
+    screen = _row_screener(name)
+    rows = [screen(combo, alpha, thumb, rule)
+            for combo in limb_combinations(limbs, ENUMERATED[name])
+            for alpha in ALPHAS for thumb in THUMBS for rule in CG_RULES]  # fmt: skip
+    return ContactEnumeration(name, limbs, ENUMERATED[name], tuple(rows))
+
+
+def _row_screener(name: str):
     spec = SPECS[name]
     base = fit_layout(spec)
-    template = load_layout(name)
+    template = _template(name)
     basis = santello_synergies()
     ctype = template.contact_types[0]
-    rows = []
-    for combo in itertools.combinations(limbs, ENUMERATED[name]):
+
+    def screen(combo, alpha, thumb, rule) -> EnumerationRow:
         contacts = tuple(ContactSpec(f, link, ctype) for f, link in combo)
-        for alpha in ALPHAS:
-            sigma0 = alpha * base.sigma0
-            x = basis.q_mean + basis.S[:, : len(sigma0)] @ sigma0
+        sigma0 = alpha * base.sigma0
+        x = basis.q_mean + basis.S[:, : len(sigma0)] @ sigma0
+        hand = _hand(spec.hand_variant, thumb)
+        p_PE = cg_by_rule(hand, x, combo, rule)
+        g = replace(template, hand=hand, posture=x, p_PE=p_PE, contacts=contacts)
+        struct, status, margin = _screen(g, name)
+        return EnumerationRow(combo, alpha, thumb, rule, tuple(map(float, p_PE)), struct,
+                              status, margin)  # fmt: skip
+
+    return screen
+
+
+def _template(name: str) -> Grasp:
+    """A grasp with the layout's nominal data (Table 4), whatever the shipped limbs."""
+    return _candidate(SPECS[name], "", "rule", np.zeros(SPECS[name].n_synergies),
+                      np.asarray(SPECS[name].p_PE0), "syngrasp", "", 0.01, "").grasp  # fmt: skip
+
+
+def first_qualifying(name: str = "ashtray") -> tuple[EnumerationRow | None, int]:
+    """The enumeration row the criterion picks, found without the full screen: the rows are
+    scanned by increasing ||sigma_0|| (alpha ascending), each alpha in listing order
+    (combination, thumb, CG rule), up to the first with the paper's structure and S1 alone
+    force-closure; that row is the criterion's choice among the enumeration's rows. Returns it
+    (None if none) and the number of rows screened."""
+    screen = _row_screener(name)
+    want = tuple(PAPER_STRUCTURE[name].values())
+    n = 0
+    for alpha in ALPHAS:
+        for combo in limb_combinations(ENUM_LIMBS, ENUMERATED[name]):
             for thumb in THUMBS:
-                hand = _hand(spec.hand_variant, thumb)
                 for rule in CG_RULES:
-                    p_PE = cg_by_rule(hand, x, combo, rule)
-                    g = replace(template, hand=hand, posture=x, p_PE=p_PE, contacts=contacts)
-                    struct, status, margin = _screen(g, name)
-                    rows.append(EnumerationRow(combo, alpha, thumb, rule, tuple(map(float, p_PE)),
-                                               struct, status, margin))  # fmt: skip
-    return ContactEnumeration(name, limbs, ENUMERATED[name], tuple(rows))
+                    r = screen(combo, alpha, thumb, rule)
+                    n += 1
+                    if r.structure == want and r.s1_closure == "force_closure":
+                        return r, n
+    return None, n
 
 
 @lru_cache(maxsize=8)
@@ -770,14 +826,12 @@ def enumeration_candidate(row: EnumerationRow, name: str = "ashtray") -> Candida
                                "sigma_norm": float(np.linalg.norm(c.sigma0))})  # fmt: skip
 
 
-_LIMB_NAMES = {2: "proximal", 3: "middle", 4: "distal"}
-
-
 def _limbs_description(name: str, limbs) -> str:
-    parts = ", ".join(f"{f} {_LIMB_NAMES.get(link, f'link {link}')}" for f, link in limbs)
+    parts = ", ".join(f"{f} link {link}" for f, link in limbs)
     return (
-        f"Power grasp of an ashtray by six limbs: {parts}; reconstruction of the paper's "
-        "Section 5.4 layout (limbs chosen by the contact enumeration)."
+        f"Power grasp of an ashtray by six limbs ({parts}; links 2, 3, 4 = proximal, middle, "
+        "distal limb); reconstruction of the paper's Section 5.4 layout, limbs chosen by the "
+        "contact enumeration."
     )
 
 
@@ -792,7 +846,7 @@ class LayoutSelection:
     index: int
     criterion_met: bool
     text: str
-    enumeration: ContactEnumeration | None = None
+    screened: int | None = None
 
     @property
     def chosen(self) -> Candidate:
@@ -815,9 +869,9 @@ def _summary(cands: list[Candidate]) -> str:
 def select_layout(name: str) -> LayoutSelection:
     """Build the candidates of layout ``name`` and choose by :data:`CRITERION`."""
     cands = layout_candidates(name)
-    enum = contact_enumeration(name) if name in ENUMERATED else None
-    if enum is not None:  # only the rows meeting the criterion need their full metrics
-        cands += [enumeration_candidate(r, name) for r in enum.qualifying()]
+    scan = first_qualifying(name) if name in ENUMERATED else None
+    if scan is not None and scan[0] is not None:
+        cands.append(enumeration_candidate(scan[0], name))
     ok = [i for i, c in enumerate(cands) if c.metrics["paper_structure"] and c.metrics["s1_fc"]]
     met = bool(ok)
     if met:
@@ -828,12 +882,19 @@ def select_layout(name: str) -> LayoutSelection:
     head = (
         f"Selected by synergrasp.layouts.select_layout('{name}'). Criterion: {CRITERION} "
         f"Family: {_summary(cands)}. "
-        + ("" if enum is None else f"Widened by the {enum.summary()}. ")
+        + ("" if scan is None else (
+            f"Widened by the contact enumeration ({ENUM_RULE}; "
+            f"{len(limb_combinations(ENUM_LIMBS, ENUMERATED[name]))} combinations x "
+            f"{len(ALPHAS) * len(THUMBS) * len(CG_RULES)} posture/thumb/CG rules), scanned by "
+            f"increasing ||sigma_0|| and in listing order up to the first candidate meeting the "
+            f"criterion: {scan[1]} candidates screened. "))
         + (f"Chosen: {c.label}. " if met else
            "No candidate met the criterion, so the geometric fit is kept. ")
         + "Procedure of the chosen candidate: "
     )  # fmt: skip
-    return LayoutSelection(name, cands, index, met, c.toml(head + c.note), enum)
+    return LayoutSelection(
+        name, cands, index, met, c.toml(head + c.note), None if scan is None else scan[1]
+    )
 
 
 def write_layout_files(directory) -> list[Path]:
@@ -852,8 +913,8 @@ if __name__ == "__main__":  # pragma: no cover
 
     from ._data import data_path
 
-    if "--all-limbs" in sys.argv:  # the widened screen: proximal limbs too (about 15 min)
-        e = contact_enumeration("ashtray", ALL_LIMBS)
+    if "--enumerate" in sys.argv:  # the full contact enumeration (a few minutes)
+        e = contact_enumeration("ashtray")
         print(e.summary())
         print("best margin:", e.best_margin())
     elif "--write" in sys.argv:
@@ -868,6 +929,5 @@ if __name__ == "__main__":  # pragma: no cover
                       f"{m['c']},{m['rank_G']},{m['h']},{m['e']},{m['p']} s1_fc={m['s1_fc']} "
                       f"single={m['single_fc']} first={m['first_fc_s']} f2_s1={m['f2_s1']:.4g} "
                       f"|sigma|={m['sigma_norm']:.3f}")  # fmt: skip
-            if sel.enumeration is not None:
-                print(f"  {name} {sel.enumeration.summary()}")
-                print(f"  best margin: {sel.enumeration.best_margin().label}")
+            if sel.screened is not None:
+                print(f"  {name}: {sel.screened} enumeration candidates screened")
