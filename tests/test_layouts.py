@@ -314,3 +314,21 @@ def test_first_qualifying_scan_cross_checked_with_ecos(selections):
         assert (t > 1e-6) == (r.s1_closure == "force_closure")
     # the screen of the chosen row equals the full candidate's metrics
     assert chosen.metrics["s1_fc"] and chosen.metrics["paper_structure"]
+
+
+def test_contact_enumeration_table_small():
+    """The report's enumeration table on the 7-limb set: counts equal a recount of the rows,
+    rows by decreasing margin, each re-analysed in full."""
+    from synergrasp.layouts import contact_enumeration
+    from synergrasp.studies import contact_enumeration_table
+
+    limbs = (*SPECS["ashtray"].contacts, ("little", 3))
+    e = contact_enumeration("ashtray", limbs)
+    df = contact_enumeration_table("ashtray", top=3, limbs=limbs)
+    ps = e.paper_structure()
+    assert len(df) == min(3, len(ps)) > 0
+    assert (df["n_candidates"] == 80).all() and (df["n_paper_structure"] == len(ps)).all()
+    assert (df["n_s1_fc"] == len(e.qualifying())).all()
+    assert list(df["s1_margin"]) == sorted((r.s1_margin for r in ps), reverse=True)[: len(df)]
+    assert df["s1_margin"].iloc[0] == e.best_margin().s1_margin
+    assert set(df["limbs"]) <= {" ".join(f"{f}{k}" for f, k in r.limbs) for r in ps}

@@ -107,9 +107,9 @@ def test_bad_out_is_one_line_exit_2(tmp_path, capsys):
 
 
 def test_claims_used_for_the_selection_are_marked(run):
-    """The cherry's reconstruction was selected on S1-alone force closure: that claim is never
-    a match; the ashtray's criterion was not met (geometric fit kept), so none of its claims
-    is marked. The candidate tables are in results.json, the Parquet tables and the report."""
+    """Both reconstructions were selected on S1-alone force closure (the ashtray's from the
+    contact enumeration): that claim is never a match for either layout. The candidate tables
+    are in results.json, the Parquet tables and the report."""
     out, _ = run
     results = json.loads((out / "results.json").read_text("utf-8"))
     claims = {c["path"]: c for c in results["claims"]}
@@ -118,21 +118,22 @@ def test_claims_used_for_the_selection_are_marked(run):
     c = claims["cherry/results/psi_f_2norm/s=1 (S1 only)"]
     assert c["reason"].startswith("S1-alone closure was used to select the reconstruction")
     assert "the value is a test" in c["reason"]
-    for path, c in claims.items():
+    marked = {p.split("/")[0] for p, c in claims.items() if "used to select" in c["reason"]}
+    assert marked == {"cherry", "ashtray"}
+    for c in claims.values():
         if "used to select" in c["reason"]:
-            assert path.startswith("cherry/")
             assert c["verdict"] != "matches" or "is a test" in c["reason"]
-    for layout, met in (("cherry", True), ("ashtray", False)):
+    for layout, family in (("cherry", "rule"), ("ashtray", "enumerated")):
         rows = results["layout_candidates"][layout]
         assert sum(r["selected"] for r in rows) == 1
-        assert all(r["criterion_met"] is met for r in rows)
+        assert all(r["criterion_met"] is True for r in rows)
         sel = next(r for r in rows if r["selected"])
-        assert (sel["s1_fc"], sel["family"]) == ((True, "rule") if met else (False, "fit"))
+        assert (sel["s1_fc"], sel["family"]) == (True, family)
         df = pd.read_parquet(out / "tables" / f"{layout}_candidates.parquet")
         assert len(df) == len(rows) and int(df["selected"].sum()) == 1
     proc = claims["common/grasp_layout_procedure"]["ours"]
     assert "cherry: alpha = 0, thumb syngrasp, CG = distal-point centroid" in proc
-    assert "ashtray: geometric fit" in proc and "geometric fit kept" in proc
+    assert "ashtray: limbs thumb2 thumb3 index3 middle3 ring2 little4; alpha = 0" in proc
     html = (out / "report.html").read_text("utf-8")
     assert "Candidate reconstructions and the selection" in html
-    assert "no candidate met the criterion; geometric fit kept" in html
+    assert "no candidate met the criterion" not in html

@@ -213,8 +213,9 @@ def _enumeration_note(ctx, layout) -> str:
     r, least = t.iloc[0], t["first_fc_s"].min()
     least = "none up to s = 15" if math.isnan(least) else f"{int(least)}"
     return (
-        f"; the contact enumeration ({int(r['n_candidates'])} candidates over every six of the "
-        f"middle and distal limbs, {int(r['n_paper_structure'])} with the paper's structure) "
+        f"; the contact enumeration ({int(r['n_candidates'])} candidates, every six limbs "
+        f"touching with all five fingers, {int(r['n_paper_structure'])} with the paper's "
+        "structure) "
         f"has {int(r['n_s1_fc'])} S1-alone force-closure with that structure (largest margin "
         f"t* = {r['s1_margin']:.3g}, least s {least} among the "
         f"{len(t)} best)"
@@ -519,7 +520,8 @@ def _layout_procedure(ctx, paper):
         "force-closure, least ||sigma_0||); "
         + "; ".join(parts)
         + "; contacts by the nearest-point rule; cherry limbs as the paper states, ashtray "
-        "limbs chosen by us" + _enumeration_note(ctx, "ashtray")
+        "limbs (not stated in the paper) chosen by the same criterion from a contact "
+        "enumeration" + _enumeration_note(ctx, "ashtray")
     )
     return (
         ours,

@@ -107,10 +107,11 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         "Santello's mean posture plus alpha times the geometric fit's activations (alpha 0 to "
         "1), both thumb DH variants, the CG at the centroid of the contact limbs' distal points "
         "or of the contact points themselves; and geometric fits with other regularisation "
-        "weights and object sizes. Criterion: among the candidates with the paper's structure "
-        "for which S1 alone is force-closure, the one with the least ||sigma_0||; if none "
-        "qualifies, the geometric fit is kept. The claim used (S1-alone force closure) is "
-        "marked in the claims table, not counted as a match.",
+        "weights and object sizes; for the ashtray, the contact enumeration's first candidate "
+        "meeting the criterion is appended (see 'Contact enumeration'). Criterion: among the "
+        "candidates with the paper's structure for which S1 alone is force-closure, the one "
+        "with the least ||sigma_0||; if none qualifies, the geometric fit is kept. The claim "
+        "used (S1-alone force closure) is marked in the claims table, not counted as a match.",
         ["label", "sigma_norm", "c", "rank_G", "h", "e", "p", "s1_fc", "single_fc",
          "first_fc_s", "f2_s1", "selected"],
         r.get("layout_candidates", {}),
@@ -122,11 +123,12 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         "Contact enumeration: which limbs touch the ashtray",
         "The paper does not state which six limbs touch the ashtray (its Fig. 4b only), so the "
         "ashtray's family is widened along that axis (synergrasp.layouts.contact_enumeration): "
-        "every choice of six of the ten middle and distal limbs of the five fingers, thumb "
-        "included, each with the rule-based postures, both thumb variants and both CG rules, "
-        "screened for the paper's structure and S1-alone force closure; the same criterion "
-        "then applies. Shown: the candidates with the paper's structure and the largest "
-        "S1-alone margin t* (> 0 is force closure), each re-analysed in full.",
+        "every choice of six of the 15 proximal, middle and distal limbs (links 2, 3, 4) in "
+        "which all five fingers touch, each with the rule-based postures, both thumb variants "
+        "and both CG rules, screened for the paper's structure and S1-alone force closure; the "
+        "same criterion then applies (least ||sigma_0||, ties by listing order). Shown: the "
+        "candidates with the paper's structure and the largest S1-alone margin t* (> 0 is "
+        "force closure), each re-analysed in full. Limb labels: finger + link number.",
         ["rank", "limbs", "alpha", "thumb", "rule", "s1_margin", "single_fc", "first_fc_s"],
         r.get("contact_enumeration", {}),
         lambda name, rows_: f"{name}: " + (

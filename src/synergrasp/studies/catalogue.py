@@ -394,7 +394,9 @@ def layout_candidate_table(layout: str) -> pd.DataFrame:
 ENUMERATION_TOP = 10
 
 
-def contact_enumeration_table(layout: str = "ashtray", top: int = ENUMERATION_TOP) -> pd.DataFrame:
+def contact_enumeration_table(
+    layout: str = "ashtray", top: int = ENUMERATION_TOP, limbs: tuple | None = None
+) -> pd.DataFrame:
     """The contact enumeration of a layout (:func:`synergrasp.layouts.contact_enumeration`):
     the ``top`` candidates with the paper's structure and the largest S1-alone margin, each
     re-analysed in full, largest margin first; every row also carries the enumeration's counts.
@@ -408,7 +410,7 @@ def contact_enumeration_table(layout: str = "ashtray", top: int = ENUMERATION_TO
     """
     from ..layouts import contact_enumeration, enumeration_candidate
 
-    e = contact_enumeration(layout)
+    e = contact_enumeration(layout, limbs)  # limbs: default ENUM_LIMBS (the full screen)
     ps = e.paper_structure()
     best = sorted((r for r in ps if not math.isnan(r.s1_margin)), key=lambda r: -r.s1_margin)[
         :top

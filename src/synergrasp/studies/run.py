@@ -78,7 +78,7 @@ def plan(quick: bool = False) -> list[Task]:
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip
-        if layout in ENUMERATED:
+        if layout in ENUMERATED and not quick:  # the full screen takes minutes
             tasks.append(Task(f"{layout}_enumeration", layout, 20,
                               lambda g, p, L=layout: contact_enumeration_table(L)))  # fmt: skip
     return tasks
