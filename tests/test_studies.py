@@ -244,5 +244,12 @@ def test_cherry_s1_alone_reference(grasps, orders):
                              math.inf, cost)  # fmt: skip
         assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
     assert _curve(orders["cherry"], "f2").loc[1, "value"] == pytest.approx(0.2892, abs=5e-4)
-    # the ashtray (geometric fit kept) is not force-closure with S1 alone
-    assert _curve(orders["ashtray"], "f2").loc[1, "closure"] != FC
+    # the ashtray (selected from the contact enumeration on S1-alone closure) is force-closure
+    # with S1 alone; its ||f||_2 there re-solved with ECOS
+    a = grasps["ashtray"]
+    d = _curve(orders["ashtray"], "f2")
+    assert d.loc[1, "closure"] == FC
+    ma = a.internal_forces(first=1)
+    st, ref, _ = cvx_gfo(ma.E_s, np.zeros(a.c), a.contact_types, a.mu, a.mu_t, a.f_min,
+                         math.inf, "f2")  # fmt: skip
+    assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
