@@ -21,16 +21,19 @@ nearest to p). No object surface; contacts by the nearest-point rule.
 and the object scaled by :data:`FIT_SCALES` = 0.9, 1, 1.1.
 
 *Contact enumeration* (ashtray only, :func:`contact_enumeration`): the paper does not state
-which six limbs touch the ashtray (its Fig. 4b only), so the family is widened along that axis:
-every combination of 6 of the 10 middle and distal limbs of the five fingers, thumb included
-(:data:`ENUM_LIMBS`; C(10, 6) = 210 combinations, a finger may contribute both limbs), each
-with the 20 rule-based posture / thumb / CG rules above (sigma_fit stays the activations of
-the shipped limbs' geometric fit; the CG rules use the combination's limbs): 4200 candidates,
-screened for the structure and S1-alone closure; only rows meeting the criterion are built in
-full (:func:`enumeration_candidate`) and join the family after the candidates above. Proximal
-limbs are left out (they lie against the palm side of a flat object); the wider screen over
-all 15 limbs (:data:`ALL_LIMBS`, 5005 combinations, about 100000 candidates) is run by
-``python -m synergrasp.layouts --all-limbs``.
+which six limbs touch the ashtray (its Fig. 4b only), so the family is widened along that axis
+(:data:`ENUM_RULE`): every combination of 6 of the 15 proximal, middle and distal limbs
+(links 2, 3, 4; :data:`ENUM_LIMBS`) in which all five fingers, thumb included, touch (a
+five-finger power grasp: one finger touches with two limbs; :func:`limb_combinations`,
+5 x C(3, 2) x 3^4 = 1215 combinations), each with the 20 rule-based posture / thumb / CG rules
+above (sigma_fit stays the activations of the geometric fit; the CG rules use the
+combination's limbs): 24300 candidates, listed by combination (itertools order), alpha, thumb,
+CG rule. The selection does not need the full screen: ||sigma_0|| grows with alpha, so
+:func:`first_qualifying` screens the rows by alpha ascending, each alpha in listing order, up
+to the first meeting the criterion, which is then the criterion's choice among the
+enumeration's rows; it is built in full (:func:`enumeration_candidate`) and joins the family
+after the 26 candidates above. The full screen (a few minutes) is run by the report and by
+``python -m synergrasp.layouts --enumerate``.
 
 For each candidate :func:`candidate_metrics` records the structure (c, rank G, h, e, p), whether
 S1 alone is force-closure, the single synergies that are, the least s with S1..Ss force-closure
@@ -51,11 +54,18 @@ paper's structure, 12 force-closure with S1 alone (all with alpha <= 0.5; none o
 fits); chosen: alpha = 0 (the plain mean posture), thumb "syngrasp", CG = distal-point centroid
 (-26.5, 80.0, -58.1) mm; S1 alone gives ||f||_2 = 0.289 N (paper 0.284 N). *Ashtray*: 26
 candidates, 18 with the paper's structure (the mean posture gives e = 11, p = 1), none
-force-closure with S1 alone (least s 5 or 6). The contact enumeration: 4200 candidates, all
-with c = 18, rank G = 6, h = 12; 538 with the paper's structure (e = 12, p = 0), none
-force-closure with S1 alone (largest margin t* = -0.0167, limbs thumb3 index3 middle3 ring3
-ring4 little4, alpha = 1, CG = contact-point centroid); 53 are S1-alone force-closure, all with
-e < 12 (p = 1 to 3). The criterion is met by no candidate, so the geometric fit is kept.
+force-closure with S1 alone (least s 5 or 6). The contact enumeration: 24300 candidates, all
+with c = 18, rank G = 6, h = 12; 13281 with the paper's structure, 438 of them (96 limb
+combinations) force-closure with S1 alone, 82 of those with alpha = 0; 1050 are S1-alone
+force-closure with any structure. The scan reaches the first qualifying row after 154 rows:
+chosen: the plain Santello mean posture (alpha = 0), thumb "syngrasp", limbs thumb links 2 and
+3, index 3, middle 3, ring 2, little 4, CG = contact-point centroid (-15.3, 75.5, -26.7) mm;
+structure c = 18, rank G = 6, h = e = 12, p = 0; only S1 of the single synergies is
+force-closure (as in the paper); S1 alone gives ||f||_2 = 0.595 N. The largest S1-alone margin
+with the paper's structure (t* = 0.066, alpha = 0.25, limbs thumb2 index3 middle3 ring2
+little3 little4) is not chosen: the criterion ranks by ||sigma_0||, not by margin. With the
+middle and distal limbs only (the 80 combinations without a link 2) no candidate qualifies:
+every qualifying one touches with a proximal limb.
 
 Geometric fit (:func:`fit_layout`)
 ----------------------------------
@@ -85,7 +95,8 @@ guess) minimises the sum of squares of:
 The cherry's fit (sphere R = 11 mm, S1..S3; the shipped layout before the selection, now an
 alternative in the report's reconstruction-sensitivity study) moves S1 by about -1 rad to close
 the hand on the sphere, and S1 alone is then not force-closure; the ashtray's (spheroid
-45 x 45 x 15 mm, S1..S4, residuals within 0.033 mm) is the shipped ashtray.
+45 x 45 x 15 mm, S1..S4, residuals within 0.033 mm) was the shipped ashtray before the
+contact enumeration; it stays in the family (S1 alone not force-closure with it).
 
 The selected layout is written to ``synergrasp/data/grasps/<name>.toml``; each file's
 ``posture.fit_note`` records the criterion, the family summary, the chosen candidate and its
