@@ -487,8 +487,7 @@ CRITERION = (
     "among the candidates with the paper's structure (c, rank G, h, e, p) for which S1 alone "
     "is force-closure, the one nearest Santello's mean posture (least ||sigma_0||_2); ties by "
     "the family's listing order (rule-based candidates first, alpha ascending, thumb syngrasp "
-    "before table3, CG rule distal-point centroid before contact-point centroid; for the "
-    "ashtray the contact enumeration's candidates follow, in its listing order). If no "
+    "before table3, CG rule distal-point centroid before contact-point centroid). If no "
     "candidate qualifies, the geometric fit of the layout (fit_layout) is kept."
 )
 
@@ -880,6 +879,7 @@ def _summary(cands: list[Candidate]) -> str:
 def select_layout(name: str) -> LayoutSelection:
     """Build the candidates of layout ``name`` and choose by :data:`CRITERION`."""
     cands = layout_candidates(name)
+    n_family = len(cands)
     scan = first_qualifying(name) if name in ENUMERATED else None
     if scan is not None and scan[0] is not None:
         cands.append(enumeration_candidate(scan[0], name))
@@ -898,7 +898,9 @@ def select_layout(name: str) -> LayoutSelection:
             f"{len(limb_combinations(ENUM_LIMBS, ENUMERATED[name]))} combinations x "
             f"{len(ALPHAS) * len(THUMBS) * len(CG_RULES)} posture/thumb/CG rules), scanned by "
             f"increasing ||sigma_0|| and in listing order up to the first candidate meeting the "
-            f"criterion: {scan[1]} candidates screened. "))
+            f"criterion, which follows the {n_family} candidates above in listing order: "
+            f"{scan[1]} "
+            "candidates screened. "))
         + (f"Chosen: {c.label}. " if met else
            "No candidate met the criterion, so the geometric fit is kept. ")
         + "Procedure of the chosen candidate: "
