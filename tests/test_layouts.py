@@ -1,5 +1,6 @@
 """The reconstructed case-study layouts: structure, candidates, selection and the shipped files."""
 
+import itertools
 import math
 import tomllib
 
@@ -70,13 +71,14 @@ def test_shipped_file_is_the_selection(name, selections):
             assert note.startswith(ref.split(stop)[0])
     # every contact by the paper's nearest-point rule
     assert all(c.point is None for c in shipped.contacts)
-    assert [(c.finger, c.link) for c in shipped.contacts] == list(SPECS[name].contacts)
+    assert [(c.finger, c.link) for c in shipped.contacts] == list(sel.chosen.spec.contacts)
     np.testing.assert_allclose(load_layout(name).posture, sel.chosen.grasp.posture, atol=1e-6)
 
 
 def test_the_selections(selections):
     """Cherry: the criterion is met, by the plain Santello mean posture with the CG at the
-    fingertips' centroid. Ashtray: no candidate meets it, so its geometric fit is kept."""
+    fingertips' centroid. Ashtray: no candidate of the 26 meets it; the contact enumeration's
+    first qualifying candidate (the plain mean posture, other limbs) is chosen."""
     cherry, ashtray = selections["cherry"], selections["ashtray"]
     c = cherry.chosen
     assert cherry.criterion_met and c.family == "rule" and c.thumb == "syngrasp"
@@ -90,9 +92,20 @@ def test_the_selections(selections):
     ends = [limb_segment(hand.finger(f), frames[f], 4)[1] for f in ("thumb", "index", "middle")]
     np.testing.assert_allclose(c.p_PE, np.mean(ends, axis=0), atol=1e-12)
     np.testing.assert_allclose(load_layout("cherry").p_PE, c.p_PE, atol=1e-9)
-    assert not ashtray.criterion_met and ashtray.chosen.family == "fit"
-    assert ashtray.chosen.spec == SPECS["ashtray"]
-    assert not any(k.metrics["paper_structure"] and k.metrics["s1_fc"] for k in ashtray.candidates)
+    assert cherry.screened is None and len(cherry.candidates) == 26
+    a = ashtray.chosen
+    assert ashtray.criterion_met and a.family == "enumerated" and ashtray.index == 26
+    assert not any(k.metrics["paper_structure"] and k.metrics["s1_fc"]
+                   for k in ashtray.candidates[:26])  # fmt: skip
+    assert a.spec.contacts == (("thumb", 2), ("thumb", 3), ("index", 3), ("middle", 3),
+                               ("ring", 2), ("little", 4))  # fmt: skip
+    assert np.all(a.sigma0 == 0.0) and a.thumb == "syngrasp"
+    # CG = the contact-point centroid: the mean of the nearest-rule contact points is the centre
+    g = load_layout("ashtray")
+    np.testing.assert_allclose(np.mean([k.p_PC for k in g.resolved_contacts], axis=0), g.p_PE,
+                               atol=1e-12)  # fmt: skip
+    assert a.metrics["single_fc"] == (1,) and a.metrics["first_fc_s"] == 1
+    assert ashtray.screened == 154
 
 
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
@@ -197,11 +210,15 @@ def test_object_shape_residuals():
         layout_path("mug")
 
 
-def test_the_ashtray_shipped_grasp_is_its_fit(fits):
-    g1, g2 = grasp_from_fit(fits["ashtray"]), load_layout("ashtray")
-    np.testing.assert_allclose(g1.posture, g2.posture, atol=1e-12)
-    np.testing.assert_allclose(g1.p_PE, g2.p_PE, atol=1e-15)
-    np.testing.assert_allclose(g1.G, g2.G, atol=1e-12)
+def test_the_ashtray_geometric_fit_is_a_candidate(fits, selections):
+    """The ashtray's geometric fit (the shipped layout before the contact enumeration) stays in
+    the family, built from the same grasp file, and S1 alone is not force-closure with it."""
+    k = next(k for k in selections["ashtray"].candidates
+             if k.fit is not None and k.spec == SPECS["ashtray"])  # fmt: skip
+    g1 = grasp_from_fit(fits["ashtray"])
+    np.testing.assert_allclose(g1.posture, k.grasp.posture, atol=1e-12)
+    np.testing.assert_allclose(g1.G, k.grasp.G, atol=1e-12)
+    assert k.metrics["paper_structure"] and not k.metrics["s1_fc"]
 
 
 def test_reconstruction_sensitivity_rows():
@@ -224,3 +241,94 @@ def test_reconstruction_sensitivity_rows():
         assert (row.c, row.rank_G, row.h, row.e, row.p) == (9, 6, 3, 3, 0)
     assert df.iloc[0]["first_fc_s"] == 1 and math.isnan(df.iloc[0]["touch_mm"])
     assert df.iloc[1]["first_fc_s"] == 2 and df.iloc[1]["touch_mm"] < 0.1
+
+
+def test_limb_combinations_rule():
+    """Every 6 of the 15 proximal/middle/distal limbs with all five fingers touching: a brute
+    recount (one finger touches twice: 5 fingers x C(3, 2) pairs x 3^4 single limbs)."""
+    from synergrasp.layouts import ENUM_LIMBS, limb_combinations
+
+    combos = limb_combinations()
+    assert len(ENUM_LIMBS) == 15 and {k for _, k in ENUM_LIMBS} == {2, 3, 4}
+    assert len(combos) == 5 * math.comb(3, 2) * 3**4 == 1215
+    brute = [
+        c for c in itertools.product([0, 1], repeat=15)
+        if sum(c) == 6 and all(any(c[3 * f: 3 * f + 3]) for f in range(5))
+    ]  # fmt: skip
+    assert len(brute) == 1215
+    assert len(set(combos)) == 1215 and all(len(set(c)) == 6 for c in combos)
+    assert combos == sorted(combos, key=lambda c: [ENUM_LIMBS.index(x) for x in c])
+
+
+def test_contact_enumeration_small_and_consistent(selections):
+    """contact_enumeration on a 7-limb set (the geometric fit's limbs plus little3): its rows for
+    the fit's limbs agree with the rule-based candidates (built from grasp files), row by row."""
+    from synergrasp.layouts import contact_enumeration
+
+    limbs = (*SPECS["ashtray"].contacts, ("little", 3))
+    e = contact_enumeration("ashtray", limbs)
+    assert e.n_combinations == 4 and len(e.rows) == 80  # drop one of middle3/4, little3/4
+    rows = [r for r in e.rows if r.limbs == SPECS["ashtray"].contacts]
+    rule = [k for k in selections["ashtray"].candidates if k.family == "rule"]
+    assert len(rows) == len(rule) == 20
+    for r, k in zip(rows, rule, strict=True):
+        assert k.label == f"alpha = {r.alpha:g}, thumb {r.thumb}, CG = {r.rule}"
+        np.testing.assert_allclose(r.p_PE, k.p_PE, atol=1e-12)
+        assert r.structure == tuple(k.metrics[x] for x in ("c", "rank_G", "h", "e", "p"))
+        assert (r.s1_closure == "force_closure") == k.metrics["s1_fc"]
+    assert e.qualifying() == [r for r in e.paper_structure() if r.s1_closure == "force_closure"]
+    with pytest.raises(InputError, match="contact enumeration: expected one of ashtray, got 'ch"):
+        contact_enumeration("cherry")
+
+
+def test_first_qualifying_scan_cross_checked_with_ecos(selections):
+    """The scan behind the ashtray's choice: the rows screened before the chosen one (alpha = 0,
+    listing order) all fail the criterion, the chosen one meets it; a seeded sample of the
+    earlier rows and the chosen row re-decided by SVD ranks and ECOS on the margin program."""
+    from synergrasp.layouts import (
+        CG_RULES,
+        ENUM_LIMBS,
+        THUMBS,
+        _row_screener,
+        enumeration_candidate,
+        limb_combinations,
+    )  # fmt: skip
+
+    screen = _row_screener("ashtray")
+    order = [(c, t, r) for c in limb_combinations(ENUM_LIMBS) for t in THUMBS for r in CG_RULES]
+    n = selections["ashtray"].screened
+    chosen = selections["ashtray"].chosen
+    assert order[n - 1][0] == chosen.spec.contacts
+    rng = np.random.default_rng(4)
+    picks = sorted(rng.choice(n - 1, 8, replace=False)) + [n - 1]
+    for i in picks:
+        r = screen(order[i][0], 0.0, order[i][1], order[i][2])
+        meets = r.structure == (18, 6, 12, 12, 0) and r.s1_closure == "force_closure"
+        assert meets == (i == n - 1)
+        g = enumeration_candidate(r).grasp
+        F = internal_force_map(g.G, g.J, g.K)
+        sv = np.linalg.svd(F @ g.S_full, compute_uv=False)
+        assert int(np.sum(sv > 1e-9 * sv[0])) == r.structure[3]
+        st, t = cvx_margin(F @ g.S_full[:, :1], g.contact_types, g.mu, g.mu_t)
+        assert st.startswith("optimal") and t == pytest.approx(r.s1_margin, abs=1e-6)
+        assert (t > 1e-6) == (r.s1_closure == "force_closure")
+    # the screen of the chosen row equals the full candidate's metrics
+    assert chosen.metrics["s1_fc"] and chosen.metrics["paper_structure"]
+
+
+def test_contact_enumeration_table_small():
+    """The report's enumeration table on the 7-limb set: counts equal a recount of the rows,
+    rows by decreasing margin, each re-analysed in full."""
+    from synergrasp.layouts import contact_enumeration
+    from synergrasp.studies import contact_enumeration_table
+
+    limbs = (*SPECS["ashtray"].contacts, ("little", 3))
+    e = contact_enumeration("ashtray", limbs)
+    df = contact_enumeration_table("ashtray", top=3, limbs=limbs)
+    ps = e.paper_structure()
+    assert len(df) == min(3, len(ps)) > 0
+    assert (df["n_candidates"] == 80).all() and (df["n_paper_structure"] == len(ps)).all()
+    assert (df["n_s1_fc"] == len(e.qualifying())).all()
+    assert list(df["s1_margin"]) == sorted((r.s1_margin for r in ps), reverse=True)[: len(df)]
+    assert df["s1_margin"].iloc[0] == e.best_margin().s1_margin
+    assert set(df["limbs"]) <= {" ".join(f"{f}{k}" for f, k in r.limbs) for r in ps}

@@ -20,6 +20,21 @@ nearest to p). No object surface; contacts by the nearest-point rule.
 *Geometric fits* (6 per layout, :func:`fit_layout`): lam in :data:`FIT_LAMS` = 1e-3, 1e-2 m/rad
 and the object scaled by :data:`FIT_SCALES` = 0.9, 1, 1.1.
 
+*Contact enumeration* (ashtray only, :func:`contact_enumeration`): the paper does not state
+which six limbs touch the ashtray (its Fig. 4b only), so the family is widened along that axis
+(:data:`ENUM_RULE`): every combination of 6 of the 15 proximal, middle and distal limbs
+(links 2, 3, 4; :data:`ENUM_LIMBS`) in which all five fingers, thumb included, touch (a
+five-finger power grasp: one finger touches with two limbs; :func:`limb_combinations`,
+5 x C(3, 2) x 3^4 = 1215 combinations), each with the 20 rule-based posture / thumb / CG rules
+above (sigma_fit stays the activations of the geometric fit; the CG rules use the
+combination's limbs): 24300 candidates, listed by combination (itertools order), alpha, thumb,
+CG rule. The selection does not need the full screen: ||sigma_0|| grows with alpha, so
+:func:`first_qualifying` screens the rows by alpha ascending, each alpha in listing order, up
+to the first meeting the criterion, which is then the criterion's choice among the
+enumeration's rows; it is built in full (:func:`enumeration_candidate`) and joins the family
+after the 26 candidates above. The full screen (a few minutes) is run by the report and by
+``python -m synergrasp.layouts --enumerate``.
+
 For each candidate :func:`candidate_metrics` records the structure (c, rank G, h, e, p), whether
 S1 alone is force-closure, the single synergies that are, the least s with S1..Ss force-closure
 and ||f||_2 at s = 1 (Table 4 nominal data).
@@ -39,7 +54,18 @@ paper's structure, 12 force-closure with S1 alone (all with alpha <= 0.5; none o
 fits); chosen: alpha = 0 (the plain mean posture), thumb "syngrasp", CG = distal-point centroid
 (-26.5, 80.0, -58.1) mm; S1 alone gives ||f||_2 = 0.289 N (paper 0.284 N). *Ashtray*: 26
 candidates, 18 with the paper's structure (the mean posture gives e = 11, p = 1), none
-force-closure with S1 alone (least s 5 or 6); the geometric fit is kept.
+force-closure with S1 alone (least s 5 or 6). The contact enumeration: 24300 candidates, all
+with c = 18, rank G = 6, h = 12; 13281 with the paper's structure, 438 of them (96 limb
+combinations) force-closure with S1 alone, 82 of those with alpha = 0; 1050 are S1-alone
+force-closure with any structure. The scan reaches the first qualifying row after 154 rows:
+chosen: the plain Santello mean posture (alpha = 0), thumb "syngrasp", limbs thumb links 2 and
+3, index 3, middle 3, ring 2, little 4, CG = contact-point centroid (-15.3, 75.5, -26.7) mm;
+structure c = 18, rank G = 6, h = e = 12, p = 0; only S1 of the single synergies is
+force-closure (as in the paper); S1 alone gives ||f||_2 = 0.595 N. The largest S1-alone margin
+with the paper's structure (t* = 0.066, alpha = 0.25, limbs thumb2 index3 middle3 ring2
+little3 little4) is not chosen: the criterion ranks by ||sigma_0||, not by margin. With the
+middle and distal limbs only (the 80 combinations without a link 2) no candidate qualifies:
+every qualifying one touches with a proximal limb.
 
 Geometric fit (:func:`fit_layout`)
 ----------------------------------
@@ -69,7 +95,8 @@ guess) minimises the sum of squares of:
 The cherry's fit (sphere R = 11 mm, S1..S3; the shipped layout before the selection, now an
 alternative in the report's reconstruction-sensitivity study) moves S1 by about -1 rad to close
 the hand on the sphere, and S1 alone is then not force-closure; the ashtray's (spheroid
-45 x 45 x 15 mm, S1..S4, residuals within 0.033 mm) is the shipped ashtray.
+45 x 45 x 15 mm, S1..S4, residuals within 0.033 mm) was the shipped ashtray before the
+contact enumeration; it stays in the family (S1 alone not force-closure with it).
 
 The selected layout is written to ``synergrasp/data/grasps/<name>.toml``; each file's
 ``posture.fit_note`` records the criterion, the family summary, the chosen candidate and its
@@ -78,17 +105,19 @@ procedure, and a test re-runs the selection and compares it with the shipped fil
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import tomllib
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from .contacts import nearest_point_on_segment
 from .errors import InputError
-from .grasp import Grasp
+from .grasp import ContactSpec, Grasp
 from .grasp_file import build_grasp, builtin_grasp_path, load_grasp, parse_grasp_file
 from .kinematics import limb_segment
 from .paradigmatic import paradigmatic_hand
@@ -618,6 +647,204 @@ def layout_candidates(name: str) -> list[Candidate]:
     ]  # fmt: skip
 
 
+#: Fingers of the paradigmatic hand.
+FINGERS = ("thumb", "index", "middle", "ring", "little")
+#: Limbs the contact enumeration draws from: the proximal (link 2), middle (3) and distal (4)
+#: limbs of the five fingers, thumb included (link 1 of each finger has zero length).
+ENUM_LIMBS = tuple((f, link) for f in FINGERS for link in (2, 3, 4))
+#: Layouts whose contact limbs the paper leaves open (the ashtray: Fig. 4b only) and the number
+#: of limbs in contact.
+ENUMERATED = {"ashtray": 6}
+#: The enumeration's rule (for notes and the report).
+ENUM_RULE = (
+    "every combination of 6 of the 15 proximal, middle and distal limbs of the five fingers in "
+    "which every finger, thumb included, touches the object (so one finger touches with two "
+    "limbs): a five-finger power grasp"
+)
+
+
+def limb_combinations(limbs=ENUM_LIMBS, k: int = 6) -> list[tuple[tuple[str, int], ...]]:
+    """The contact-limb combinations of the enumeration (:data:`ENUM_RULE`): every ``k`` of
+    ``limbs`` (itertools.combinations order) touching with every finger that ``limbs`` has."""
+    fingers = {f for f, _ in limbs}
+    return [c for c in itertools.combinations(limbs, k) if {f for f, _ in c} == fingers]
+
+
+@dataclass(frozen=True)
+class EnumerationRow:
+    """One screened candidate of :func:`contact_enumeration`: the contact ``limbs`` ((finger,
+    link), ...), the posture scaling ``alpha`` (sigma_0 = alpha sigma_fit), ``thumb``, CG
+    ``rule``, ``p_PE`` (3,) m, the structure ``c, rank_G, h, e, p`` (tuple), ``s1_closure``
+    (closure status with S1 alone) and ``s1_margin`` (the margin program's t*, a fraction of
+    the total normal force; NaN where no program is solved)."""
+
+    limbs: tuple[tuple[str, int], ...]
+    alpha: float
+    thumb: str
+    rule: str
+    p_PE: tuple[float, float, float]
+    structure: tuple[int, int, int, int, int]
+    s1_closure: str
+    s1_margin: float
+
+    @property
+    def label(self) -> str:
+        limbs = " ".join(f"{f}{link}" for f, link in self.limbs)
+        return f"limbs {limbs}; alpha = {self.alpha:g}, thumb {self.thumb}, CG = {self.rule}"
+
+
+@dataclass(frozen=True, eq=False)
+class ContactEnumeration:
+    """:func:`contact_enumeration`'s result: the ``rows`` in listing order (combinations of
+    ``limbs`` in :func:`itertools.combinations` order, then alpha, thumb, CG rule as in the
+    rule-based family) and the least s with S1..Ss force-closure of the best-margin rows."""
+
+    name: str
+    limbs: tuple[tuple[str, int], ...]
+    n_limbs: int
+    rows: tuple[EnumerationRow, ...]
+
+    @property
+    def n_combinations(self) -> int:
+        return len(limb_combinations(self.limbs, self.n_limbs))
+
+    def paper_structure(self) -> list[EnumerationRow]:
+        want = tuple(PAPER_STRUCTURE[self.name].values())
+        return [r for r in self.rows if r.structure == want]
+
+    def qualifying(self) -> list[EnumerationRow]:
+        """Rows with the paper's structure and S1 alone force-closure."""
+        return [r for r in self.paper_structure() if r.s1_closure == "force_closure"]
+
+    def best_margin(self) -> EnumerationRow | None:
+        """The row with the paper's structure and the largest S1-alone margin (listing order on
+        ties)."""
+        rows = [r for r in self.paper_structure() if not math.isnan(r.s1_margin)]
+        return max(rows, key=lambda r: r.s1_margin, default=None)
+
+    def summary(self) -> str:
+        ps, q, best = self.paper_structure(), self.qualifying(), self.best_margin()
+        limbs = ", ".join(f"{f}{link}" for f, link in self.limbs)
+        text = (
+            f"contact enumeration ({ENUM_RULE}; {self.n_combinations} combinations of "
+            f"{limbs}) x {len(ALPHAS)} alphas x {len(THUMBS)} thumbs x {len(CG_RULES)} CG rules "
+            f"= {len(self.rows)} candidates, {len(ps)} with the paper's structure, {len(q)} of "
+            "them force-closure with S1 alone"
+        )
+        if best is not None:
+            text += f"; largest S1-alone margin with the paper's structure {best.s1_margin:.3g}"
+        return text
+
+
+def _screen(grasp: Grasp, name: str) -> tuple[tuple[int, ...], str, float]:
+    from .studies.engine import CaseModel
+
+    st = grasp.internal_forces().ranks()
+    struct = tuple(int(st[k]) for k in ("c", "rank_G", "h", "e", "p"))
+    r = CaseModel.of(grasp).evaluate([1], ())[0]
+    return struct, r["closure"], float(r["margin"])
+
+
+@lru_cache(maxsize=4)
+def contact_enumeration(name: str = "ashtray", limbs: tuple | None = None) -> ContactEnumeration:
+    """Screen every choice of the contact limbs of layout ``name`` (module doc).
+
+    For each combination of :data:`ENUMERATED` [name] limbs among ``limbs`` (default
+    :data:`ENUM_LIMBS`) and each posture / thumb / CG rule of the rule-based family (posture
+    ``q_mean + S[:, :k] (alpha sigma_fit)``, sigma_fit the activations of
+    ``fit_layout(SPECS[name])``; centre by :func:`cg_by_rule` over the combination's limbs):
+    the structure (c, rank G, h, e, p) with all synergies and force closure with S1 alone
+    (Table 4 data, nearest-point contacts). Cached per process.
+    """
+    if name not in ENUMERATED:
+        raise InputError(
+            f"contact enumeration: expected one of {', '.join(ENUMERATED)}, got {name!r}"
+        )
+    limbs = ENUM_LIMBS if limbs is None else tuple(tuple(x) for x in limbs)
+    screen = _row_screener(name)
+    rows = [screen(combo, alpha, thumb, rule)
+            for combo in limb_combinations(limbs, ENUMERATED[name])
+            for alpha in ALPHAS for thumb in THUMBS for rule in CG_RULES]  # fmt: skip
+    return ContactEnumeration(name, limbs, ENUMERATED[name], tuple(rows))
+
+
+def _row_screener(name: str):
+    spec = SPECS[name]
+    base = fit_layout(spec)
+    template = _template(name)
+    basis = santello_synergies()
+    ctype = template.contact_types[0]
+
+    def screen(combo, alpha, thumb, rule) -> EnumerationRow:
+        contacts = tuple(ContactSpec(f, link, ctype) for f, link in combo)
+        sigma0 = alpha * base.sigma0
+        x = basis.q_mean + basis.S[:, : len(sigma0)] @ sigma0
+        hand = _hand(spec.hand_variant, thumb)
+        p_PE = cg_by_rule(hand, x, combo, rule)
+        g = replace(template, hand=hand, posture=x, p_PE=p_PE, contacts=contacts)
+        struct, status, margin = _screen(g, name)
+        return EnumerationRow(combo, alpha, thumb, rule, tuple(map(float, p_PE)), struct,
+                              status, margin)  # fmt: skip
+
+    return screen
+
+
+def _template(name: str) -> Grasp:
+    """A grasp with the layout's nominal data (Table 4), whatever the shipped limbs."""
+    return _candidate(SPECS[name], "", "rule", np.zeros(SPECS[name].n_synergies),
+                      np.asarray(SPECS[name].p_PE0), "syngrasp", "", 0.01, "").grasp  # fmt: skip
+
+
+def first_qualifying(name: str = "ashtray") -> tuple[EnumerationRow | None, int]:
+    """The enumeration row the criterion picks, found without the full screen: the rows are
+    scanned by increasing ||sigma_0|| (alpha ascending), each alpha in listing order
+    (combination, thumb, CG rule), up to the first with the paper's structure and S1 alone
+    force-closure; that row is the criterion's choice among the enumeration's rows. Returns it
+    (None if none) and the number of rows screened."""
+    screen = _row_screener(name)
+    want = tuple(PAPER_STRUCTURE[name].values())
+    n = 0
+    for alpha in ALPHAS:
+        for combo in limb_combinations(ENUM_LIMBS, ENUMERATED[name]):
+            for thumb in THUMBS:
+                for rule in CG_RULES:
+                    r = screen(combo, alpha, thumb, rule)
+                    n += 1
+                    if r.structure == want and r.s1_closure == "force_closure":
+                        return r, n
+    return None, n
+
+
+@lru_cache(maxsize=8)
+def _hand(variant: str, thumb: str):
+    return paradigmatic_hand(variant, thumb)
+
+
+def enumeration_candidate(row: EnumerationRow, name: str = "ashtray") -> Candidate:
+    """The full :class:`Candidate` (grasp file, metrics) of an enumeration row."""
+    spec = replace(SPECS[name], contacts=row.limbs, description=_limbs_description(name, row.limbs))
+    base = fit_layout(SPECS[name])
+    sigma0 = row.alpha * base.sigma0
+    probe = _candidate(spec, "", "rule", sigma0, row.p_PE, row.thumb, "", 0.01, "")
+    radius = float(
+        np.mean([np.linalg.norm(c.p_PC - probe.p_PE) for c in probe.grasp.resolved_contacts])
+    )
+    note = _rule_note(spec, row.alpha, row.rule, row.thumb, radius)
+    c = _candidate(spec, row.label, "enumerated", sigma0, row.p_PE, row.thumb, note, radius,
+                   "mean contact distance")  # fmt: skip
+    return replace(c, metrics={**candidate_metrics(c.grasp, name),
+                               "sigma_norm": float(np.linalg.norm(c.sigma0))})  # fmt: skip
+
+
+def _limbs_description(name: str, limbs) -> str:
+    parts = ", ".join(f"{f} link {link}" for f, link in limbs)
+    return (
+        f"Power grasp of an ashtray by six limbs ({parts}; links 2, 3, 4 = proximal, middle, "
+        "distal limb); reconstruction of the paper's Section 5.4 layout, limbs chosen by the "
+        "contact enumeration."
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class LayoutSelection:
     """:func:`select_layout`'s result: the ``candidates`` (listing order), the ``index`` of the
@@ -629,6 +856,7 @@ class LayoutSelection:
     index: int
     criterion_met: bool
     text: str
+    screened: int | None = None
 
     @property
     def chosen(self) -> Candidate:
@@ -651,6 +879,10 @@ def _summary(cands: list[Candidate]) -> str:
 def select_layout(name: str) -> LayoutSelection:
     """Build the candidates of layout ``name`` and choose by :data:`CRITERION`."""
     cands = layout_candidates(name)
+    n_family = len(cands)
+    scan = first_qualifying(name) if name in ENUMERATED else None
+    if scan is not None and scan[0] is not None:
+        cands.append(enumeration_candidate(scan[0], name))
     ok = [i for i, c in enumerate(cands) if c.metrics["paper_structure"] and c.metrics["s1_fc"]]
     met = bool(ok)
     if met:
@@ -661,11 +893,21 @@ def select_layout(name: str) -> LayoutSelection:
     head = (
         f"Selected by synergrasp.layouts.select_layout('{name}'). Criterion: {CRITERION} "
         f"Family: {_summary(cands)}. "
+        + ("" if scan is None else (
+            f"Widened by the contact enumeration ({ENUM_RULE}; "
+            f"{len(limb_combinations(ENUM_LIMBS, ENUMERATED[name]))} combinations x "
+            f"{len(ALPHAS) * len(THUMBS) * len(CG_RULES)} posture/thumb/CG rules), scanned by "
+            f"increasing ||sigma_0|| and in listing order up to the first candidate meeting the "
+            f"criterion, which follows the {n_family} candidates above in listing order: "
+            f"{scan[1]} "
+            "candidates screened. "))
         + (f"Chosen: {c.label}. " if met else
            "No candidate met the criterion, so the geometric fit is kept. ")
         + "Procedure of the chosen candidate: "
     )  # fmt: skip
-    return LayoutSelection(name, cands, index, met, c.toml(head + c.note))
+    return LayoutSelection(
+        name, cands, index, met, c.toml(head + c.note), None if scan is None else scan[1]
+    )
 
 
 def write_layout_files(directory) -> list[Path]:
@@ -684,7 +926,11 @@ if __name__ == "__main__":  # pragma: no cover
 
     from ._data import data_path
 
-    if "--write" in sys.argv:
+    if "--enumerate" in sys.argv:  # the full contact enumeration (a few minutes)
+        e = contact_enumeration("ashtray")
+        print(e.summary())
+        print("best margin:", e.best_margin())
+    elif "--write" in sys.argv:
         for p in write_layout_files(Path(str(data_path("grasps")))):
             print(p)
     else:
@@ -696,3 +942,5 @@ if __name__ == "__main__":  # pragma: no cover
                       f"{m['c']},{m['rank_G']},{m['h']},{m['e']},{m['p']} s1_fc={m['s1_fc']} "
                       f"single={m['single_fc']} first={m['first_fc_s']} f2_s1={m['f2_s1']:.4g} "
                       f"|sigma|={m['sigma_norm']:.3f}")  # fmt: skip
+            if sel.screened is not None:
+                print(f"  {name}: {sel.screened} enumeration candidates screened")

@@ -28,8 +28,13 @@ RECONSTRUCTION_NOTE = (
     "touch a modelled object) by one disclosed criterion: the paper's structure, S1 alone "
     "force-closure, nearest the Santello mean posture. That one claim per layout is used to "
     "select, so it is marked as such in the claims table, never counted as a match. Cherry: "
-    "the plain Santello mean posture, CG = centroid of the three fingertips. Ashtray: no "
-    "candidate met the criterion, so the geometric fit is kept (see 'Candidate "
+    "the plain Santello mean posture, CG = centroid of the three fingertips. Ashtray: none of "
+    "the 26 candidates with the geometric fit's limbs met the criterion; the paper does not say "
+    "which six limbs touch, so the family is widened to every choice of six of the 15 "
+    "proximal, middle and distal limbs with all five fingers touching (see 'Contact "
+    "enumeration'), and its first qualifying candidate is chosen: the plain Santello mean "
+    "posture with limbs thumb 2 and 3, index 3, middle 3, ring 2, little 4 (links 2, 3, 4 = "
+    "proximal, middle, distal) and CG = centroid of the contact points (see 'Candidate "
     "reconstructions'). Where our numbers differ from the paper's, the reconstruction is the "
     "first suspect."
 )
@@ -150,6 +155,11 @@ def build_report(
             n: _records(tables[f"{n}_candidates"].drop(columns=["layout"]))
             for n in LAYOUT_NAMES
             if f"{n}_candidates" in tables
+        },
+        "contact_enumeration": {
+            n: _records(tables[f"{n}_enumeration"].drop(columns=["layout"]))
+            for n in LAYOUT_NAMES
+            if f"{n}_enumeration" in tables
         },
         "reconstruction_sensitivity": {
             n: _records(tables[f"{n}_reconstruction"].drop(columns=["layout"]))
