@@ -253,3 +253,35 @@ def test_cherry_s1_alone_reference(grasps, orders):
     st, ref, _ = cvx_gfo(ma.E_s, np.zeros(a.c), a.contact_types, a.mu, a.mu_t, a.f_min,
                          math.inf, "f2")  # fmt: skip
     assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
+
+
+@pytest.mark.parametrize("layout", ["cherry", "ashtray"])
+def test_batched_subset_study_equals_the_single_problem_path(grasps, layout):
+    """subset_study (batched path) gives CaseModel.evaluate's rows (Clarabel path), subset by subset:
+    same e_s and statuses, margins and optima to 1e-6 relative."""
+    g = grasps[layout]
+    pool, sizes = range(1, 16), (1, 2, 14, 15)
+    costs = ("f2", "finf", "eta2")
+    df = subset_study(g, pool, sizes, costs)
+    case = CaseModel.of(g)
+    import itertools
+
+    n_fc = 0
+    for k in sizes:
+        for sub in itertools.combinations(pool, k):
+            ref = case.evaluate(sub, costs)
+            got = df[df["synergies"] == ",".join(f"S{i}" for i in sub)].set_index("cost")
+            for r in ref:
+                row = got.loc[r["cost"]]
+                assert (row["e_s"], row["closure"], row["status"]) == (
+                    r["e_s"],
+                    r["closure"],
+                    r["status"],
+                )
+                if not math.isnan(r["margin"]):
+                    assert row["margin"] == pytest.approx(r["margin"], rel=1e-6, abs=1e-8)
+                if not math.isnan(r["value"]):
+                    n_fc += 1
+                    assert row["value"] == pytest.approx(r["value"], rel=1e-6)
+                    assert row["f_n_min"] == pytest.approx(r["f_n_min"], rel=1e-5, abs=1e-7)
+    assert n_fc > 20  # the comparison covers optima, not only statuses

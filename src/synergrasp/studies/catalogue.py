@@ -30,7 +30,7 @@ import pandas as pd
 
 from ..closure import ClosureStatus
 from ..grasp import Grasp
-from ..optimize import palm_forces
+from ..optimize import GFOStatus, palm_forces
 from .engine import COSTS, CaseModel, synergy_label
 
 FORCE_CLOSURE = ClosureStatus.FORCE_CLOSURE.value
@@ -156,16 +156,61 @@ def subset_study(
 ) -> pd.DataFrame:
     """Study 4: every subset of the synergies ``pool`` (1-based) of each size in ``sizes``.
 
-    Force closure for each, and the optimal costs of the force-closure ones. Columns:
-    ``layout, size, synergies, s, e_s, closure, margin, cost, status, value, ...``.
+    Force closure for each, and the optimal costs of the force-closure ones. Columns as
+    :meth:`CaseModel.evaluate` plus ``size``: ``layout, size, synergies, s, e_s, closure, margin,
+    cost, status, value, f_norm2, f_norm_inf, f_n_min``. Solved on the batched path
+    (:mod:`synergrasp.batch`: stacked subset bases, certified batched programs, the Clarabel path
+    for any instance the batch cannot certify), which gives the single-problem path's statuses and
+    optima (to 1e-6) at a fraction of its time.
     """
+    from ..batch import batched_force_closure, batched_gfo, shared_model, subset_bases
+
     case = CaseModel.of(grasp)
+    g = case.grasp
+    subs = list(subsets(pool, sizes))
+    if not subs:
+        return _frame([], layout=grasp.name)
+    model = shared_model(case.G, case.J, case.K)
+    E_list, e_s = subset_bases(model, g.S_full, [[i - 1 for i in sub] for sub in subs])
+    cl = batched_force_closure(E_list, g.contact_types, g.mu, g.mu_t, model.rank_G)
+    fc = np.nonzero(cl.status == ClosureStatus.FORCE_CLOSURE.value)[0]
+    f0 = model.G_KR @ g.w_E
+    results = {}
+    for cost in costs:
+        S_list = [g.S_full[:, [i - 1 for i in subs[j]]] for j in fc]
+        results[cost] = batched_gfo(
+            [E_list[j] for j in fc], g.contact_types, g.mu, g.mu_t, model.rank_G, cost, f0,
+            g.f_min, g.f_max, J=case.J, S_list=S_list,
+        )  # fmt: skip
+    pos = {int(j): r for r, j in enumerate(fc)}
+    normal = case.cones.normal
     rows = []
-    for sub in subsets(pool, sizes):
-        for r in case.evaluate(sub, costs):
-            rows.append({"size": len(sub), **r})
-        if progress:
-            progress(1)
+    for j, sub in enumerate(subs):
+        base = {
+            "size": len(sub), "synergies": synergy_label(sub), "s": len(sub), "e_s": int(e_s[j]),
+            "closure": cl.status[j], "margin": float(cl.margin[j]),
+        }  # fmt: skip
+        if not costs:
+            rows.append({**base, "cost": "", "status": cl.status[j], "value": math.nan})
+        for cost in costs:
+            r = pos.get(j)
+            f = None if r is None else results[cost].f[r]
+            ok = f is not None and np.all(np.isfinite(f))
+            rows.append(
+                {
+                    **base,
+                    "cost": cost,
+                    "status": GFOStatus.NOT_FORCE_CLOSURE.value
+                    if r is None
+                    else results[cost].status[r],
+                    "value": math.nan if r is None else float(results[cost].value[r]),
+                    "f_norm2": float(np.linalg.norm(f)) if ok else math.nan,
+                    "f_norm_inf": float(np.max(np.abs(f))) if ok else math.nan,
+                    "f_n_min": float(f[normal].min()) if ok else math.nan,
+                }
+            )
+    if progress:
+        progress(len(subs))
     return _frame(rows, layout=grasp.name)
 
 
