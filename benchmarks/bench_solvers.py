@@ -31,18 +31,18 @@ import warnings
 
 import numpy as np
 
-from synergrasp.barrier import (
+from synergrasp.forces.barrier import (
     barrier_function,
     nelder_mead_minimize,
     newton_minimize,
     strictly_feasible_start,
 )
-from synergrasp.closure import force_closure_arrays
-from synergrasp.cones import contact_cones
-from synergrasp.conic import SolverCache
-from synergrasp.contacts import ContactType
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-from synergrasp.optimize import optimize_forces_arrays
+from synergrasp.forces.closure import force_closure_arrays
+from synergrasp.forces.cones import contact_cones
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.model.contacts import ContactType
 
 
 def _median_us(fn, items, repeat):

@@ -5,7 +5,7 @@ All 32,767 non-empty subsets of the 15 Santello synergies on the six-contact pow
 hard fingers, the grasp file's mu = 0.5, f_min = 1 N, f_max = 30 N), force closure (margin
 program) and the ||f||_2 force optimisation (34), end to end from the grasp to the results:
 
-- batched: stacked subset bases + the compiled interior-point method (synergrasp.batch), Clarabel
+- batched: stacked subset bases + the compiled interior-point method (synergrasp.forces.batch), Clarabel
   for the instances it cannot certify; the first call's compile / cache-load time is reported
   separately;
 - Clarabel: per subset the core's internal_forces and the reused-solver Clarabel path
@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from synergrasp.batch.bases import shared_model, subset_bases
-from synergrasp.batch.solve import batched_force_closure, batched_gfo
-from synergrasp.closure import force_closure_arrays
-from synergrasp.conic import SolverCache
-from synergrasp.grasp_file import load_grasp
-from synergrasp.optimize import optimize_forces_arrays
+from synergrasp.forces.batch.bases import shared_model, subset_bases
+from synergrasp.forces.batch.solve import batched_force_closure, batched_gfo
+from synergrasp.forces.closure import force_closure_arrays
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.io.grasp_file import load_grasp
 
 GRASP = Path(__file__).parents[1] / "examples" / "grasps" / "power_six_contacts.toml"
 

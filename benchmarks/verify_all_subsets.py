@@ -18,12 +18,12 @@ from pathlib import Path
 import cvxpy as cp
 import numpy as np
 
-from synergrasp.batch.bases import shared_model, subset_bases
-from synergrasp.batch.solve import batched_force_closure, batched_gfo
-from synergrasp.closure import MARGIN_TOL, force_closure_arrays
-from synergrasp.conic import SolverCache
-from synergrasp.grasp_file import load_grasp
-from synergrasp.optimize import optimize_forces_arrays
+from synergrasp.forces.batch.bases import shared_model, subset_bases
+from synergrasp.forces.batch.solve import batched_force_closure, batched_gfo
+from synergrasp.forces.closure import MARGIN_TOL, force_closure_arrays
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.io.grasp_file import load_grasp
 
 GRASP = Path(__file__).parents[1] / "examples" / "grasps" / "power_six_contacts.toml"
 ECOS = dict(solver=cp.ECOS, abstol=1e-10, reltol=1e-10, feastol=1e-10, max_iters=500)

@@ -7,7 +7,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from synergrasp.grasp_file import builtin_grasp_path
+from synergrasp.io.grasp_file import builtin_grasp_path
 
 #: Environment variable naming the output directory (the ``--out`` argument wins).
 OUT_ENV = "SYNERGRASP_EXAMPLES_OUT"

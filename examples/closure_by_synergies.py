@@ -1,7 +1,7 @@
 """Which synergies make this grasp force-closure?
 
 Force closure (paper Definition 1) with each synergy alone, and with the first k synergies for
-k = 1..n, by the margin program of ``synergrasp.closure``: the margin t* is the largest
+k = 1..n, by the margin program of ``synergrasp.forces.closure``: the margin t* is the largest
 fraction of the total normal force by which some controllable internal force E_s y clears every
 friction cone (force-closure iff t* > MARGIN_TOL). Writes ``closure_by_synergies.csv`` and
 ``closure_by_synergies.png`` and prints the answer.
@@ -18,8 +18,8 @@ import csv
 import numpy as np
 from _common import figure, parse_args
 
-from synergrasp.closure import force_closure
-from synergrasp.grasp_file import load_grasp
+from synergrasp.forces.closure import force_closure
+from synergrasp.io.grasp_file import load_grasp
 
 
 def main() -> None:

@@ -20,8 +20,8 @@ import csv
 import numpy as np
 from _common import figure, parse_args
 
-from synergrasp.grasp_file import load_grasp, load_grasp_file
-from synergrasp.optimize import Cost, optimize_forces
+from synergrasp.forces.optimize import Cost, optimize_forces
+from synergrasp.io.grasp_file import load_grasp, load_grasp_file
 from synergrasp.view import grasp_figure, write_html
 
 

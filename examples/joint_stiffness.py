@@ -20,9 +20,9 @@ import dataclasses
 import numpy as np
 from _common import figure, parse_args
 
-from synergrasp.closure import force_closure
-from synergrasp.grasp_file import load_grasp
-from synergrasp.optimize import Cost, optimize_forces
+from synergrasp.forces.closure import force_closure
+from synergrasp.forces.optimize import Cost, optimize_forces
+from synergrasp.io.grasp_file import load_grasp
 
 K_SS = np.logspace(-3, 2, 11)  # N·m/rad
 SYNERGIES = (1, 2, 3)

@@ -18,8 +18,8 @@ import csv
 import numpy as np
 from _common import figure, parse_args
 
-from synergrasp.grasp_file import load_grasp
-from synergrasp.kinematics import limb_segment
+from synergrasp.io.grasp_file import load_grasp
+from synergrasp.model.kinematics import limb_segment
 
 
 def fingertips(grasp, x) -> dict[str, np.ndarray]:

@@ -1,7 +1,7 @@
 """Independent reference solves of the cone programs through CVXPY with ECOS.
 
 Written straight from the paper's cone equations (32)-(33) in each contact's components, not
-from :mod:`synergrasp.cones`, so that a mistake in the shared cone map would show up.
+from :mod:`synergrasp.forces.cones`, so that a mistake in the shared cone map would show up.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import warnings
 import cvxpy as cp
 import numpy as np
 
-from synergrasp.contacts import ContactType
+from synergrasp.model.contacts import ContactType
 
 ECOS_OPTS = dict(solver=cp.ECOS, abstol=1e-10, reltol=1e-10, feastol=1e-10, max_iters=500)
 

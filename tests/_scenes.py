@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from synergrasp.contacts import Contact, ContactType
-from synergrasp.grasp_matrix import grasp_matrix
 from synergrasp.linalg import null_space, numerical_rank
-from synergrasp.random import random_grasp
+from synergrasp.model.contacts import Contact, ContactType
+from synergrasp.model.grasp_matrix import grasp_matrix
+from synergrasp.model.random import random_grasp
 
 
 def ring_scene(k, types, radius=0.02, tilt=0.0):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synergrasp.random import random_grasp, random_hand
+from synergrasp.model.random import random_grasp, random_hand
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,6 +45,6 @@ def random_grasps():
 
 @pytest.fixture(scope="session")
 def precision_grasp():
-    from synergrasp.grasp_file import load_grasp
+    from synergrasp.io.grasp_file import load_grasp
 
     return load_grasp(EXAMPLES / "precision_sphere.toml")

@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from synergrasp.barrier import (
+from synergrasp.errors import InputError
+from synergrasp.forces.barrier import (
     BarrierStatus,
     _phi,
     barrier_function,
@@ -15,13 +16,12 @@ from synergrasp.barrier import (
     newton_minimize,
     strictly_feasible_start,
 )
-from synergrasp.contacts import ContactType
-from synergrasp.errors import InputError
-from synergrasp.grasp import ContactSpec
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-from synergrasp.hand import Hand
-from synergrasp.optimize import optimize_forces
-from synergrasp.random import random_rotation
+from synergrasp.forces.optimize import optimize_forces
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.model.contacts import ContactType
+from synergrasp.model.grasp import ContactSpec
+from synergrasp.model.hand import Hand
+from synergrasp.model.random import random_rotation
 
 from ._scenes import random_mixed_grasp, ring_scene
 

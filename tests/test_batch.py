@@ -11,14 +11,14 @@ import pytest
 import scipy.sparse as sp
 
 from _cvx_reference import cvx_gfo, cvx_margin
-from synergrasp.batch.bases import shared_model, subset_bases
-from synergrasp.batch.ipm import CONVERGED, solve_cone_batch
-from synergrasp.batch.solve import BATCHED, batched_force_closure, batched_gfo
-from synergrasp.closure import force_closure_arrays
-from synergrasp.grasp_file import load_grasp
+from synergrasp.forces.batch.bases import shared_model, subset_bases
+from synergrasp.forces.batch.ipm import CONVERGED, solve_cone_batch
+from synergrasp.forces.batch.solve import BATCHED, batched_force_closure, batched_gfo
+from synergrasp.forces.closure import force_closure_arrays
+from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.io.grasp_file import load_grasp
 from synergrasp.linalg import projector
-from synergrasp.optimize import optimize_forces_arrays
-from synergrasp.random import random_grasp
+from synergrasp.model.random import random_grasp
 
 EXAMPLES = __import__("pathlib").Path(__file__).parents[1] / "examples" / "grasps"
 

@@ -99,7 +99,7 @@ def _open(b: Browser, page: Path) -> None:
 
 @pytest.fixture(scope="module")
 def grasp_page(tmp_path_factory):
-    from synergrasp.cli import main
+    from synergrasp.cli.app import main
 
     out = tmp_path_factory.mktemp("view") / "grasp.html"
     code = main(["view", str(SPHERE), "--out", str(out), "--cost", "f2", "--synergies", str(N_SYN)])
@@ -139,13 +139,13 @@ def test_grasp_page_renders_and_the_slider_changes_the_forces(browser, grasp_pag
 
 
 @pytest.mark.skipif(
-    importlib.util.find_spec("synergrasp.commands.reproduce") is None,
+    importlib.util.find_spec("synergrasp.cli.reproduce") is None,
     reason="'synergrasp reproduce' is not in this build",
 )
 def test_report_page_renders(browser, tmp_path):
     """report.html (the quick reproduction): loads with no console error and no network request,
     every figure decodes, any plotly plot renders, and the page is not blank."""
-    from synergrasp.cli import main
+    from synergrasp.cli.app import main
 
     out = tmp_path / "report"
     assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0

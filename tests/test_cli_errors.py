@@ -1,5 +1,5 @@
 """A corpus of broken grasp files, generated from valid ones and the schema: every field of
-:class:`~synergrasp.grasp_file.GraspFile` missing (if required), of the wrong type, non-finite,
+:class:`~synergrasp.io.grasp_file.GraspFile` missing (if required), of the wrong type, non-finite,
 out of range, with unknown names; and malformed TOML. Each must give one readable line on stderr,
 exit code 2 and no traceback; ``--debug`` must give the traceback."""
 
@@ -18,8 +18,8 @@ import pytest
 import tomli_w
 from pydantic import BaseModel
 
-from synergrasp.cli import main
-from synergrasp.grasp_file import GraspFile
+from synergrasp.cli.app import main
+from synergrasp.io.grasp_file import GraspFile
 
 ROOT = Path(__file__).resolve().parents[1]
 GRASPS = ROOT / "examples" / "grasps"
@@ -274,7 +274,7 @@ def test_corpus_is_complete():
 
 
 def test_base_documents_are_valid(tmp_path, capsys):
-    from synergrasp.cli import COMMANDS
+    from synergrasp.cli.app import COMMANDS
 
     # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py)
     reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep")}

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from synergrasp.cli import main
-from synergrasp.closure import force_closure
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-from synergrasp.optimize import optimize_forces
+from synergrasp.cli.app import main
+from synergrasp.forces.closure import force_closure
+from synergrasp.forces.optimize import optimize_forces
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
 
 SPHERE = str(builtin_grasp_path("precision_sphere"))
 POWER = str(builtin_grasp_path("power_six_contacts"))

@@ -5,16 +5,16 @@ import itertools
 import numpy as np
 import pytest
 
-from synergrasp.closure import (
+from synergrasp.errors import InputError
+from synergrasp.forces.closure import (
     MARGIN_TOL,
     ClosureStatus,
     force_closure,
     force_closure_arrays,
 )
-from synergrasp.cones import contact_cones
-from synergrasp.contacts import ContactType
-from synergrasp.errors import InputError
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.forces.cones import contact_cones
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.model.contacts import ContactType
 
 from ._cvx_reference import cvx_margin
 from ._scenes import random_mixed_grasp, ring_scene

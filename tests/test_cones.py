@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synergrasp.cones import contact_cones
+from synergrasp.forces.cones import contact_cones
 
 TYPES = ["hard_finger", "soft_finger", "frictionless", "hard_finger", "soft_finger"]
 

@@ -75,14 +75,14 @@ def test_docs_build_strict(tmp_path):
     for page in (f"reference/{p}/index.html" for p in pages):
         assert (site / page).is_file(), page
     ref = (site / "reference/grasp-file/index.html").read_text()
-    from synergrasp.grasp_file import GraspFile
+    from synergrasp.io.grasp_file import GraspFile
 
     for name, info in GraspFile.model_fields.items():  # every top-level field is documented
         assert f"<code>{name}</code>" in ref, name
         if info.description:
             assert info.description.split(" (")[0][:30] in ref, name
     cli = (site / "reference/cli/index.html").read_text()
-    from synergrasp.cli import COMMANDS
+    from synergrasp.cli.app import COMMANDS
 
     for cmd in COMMANDS:
         assert f"synergrasp {cmd}" in cli, cmd

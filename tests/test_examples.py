@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synergrasp.closure import force_closure
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-from synergrasp.kinematics import point_jacobian
-from synergrasp.optimize import Cost, optimize_forces
+from synergrasp.forces.closure import force_closure
+from synergrasp.forces.optimize import Cost, optimize_forces
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.model.kinematics import point_jacobian
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py") if not p.name.startswith("_"))

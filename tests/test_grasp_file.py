@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from synergrasp.cli import main
+from synergrasp.cli.app import main
 from synergrasp.errors import GraspFileError
-from synergrasp.grasp_file import load_grasp, parse_grasp_file
+from synergrasp.io.grasp_file import load_grasp, parse_grasp_file
 
 from .conftest import EXAMPLES, ROOT
 

@@ -9,12 +9,12 @@ import pytest
 from scipy.linalg import expm
 
 from synergrasp import ContactType, Grasp, hand_jacobian
-from synergrasp.contacts import Contact, contact_offsets
-from synergrasp.grasp import ContactSpec
-from synergrasp.hand import Hand
-from synergrasp.kinematics import Finger
 from synergrasp.linalg import skew
-from synergrasp.random import random_transform
+from synergrasp.model.contacts import Contact, contact_offsets
+from synergrasp.model.grasp import ContactSpec
+from synergrasp.model.hand import Hand
+from synergrasp.model.kinematics import Finger
+from synergrasp.model.random import random_transform
 
 
 def test_grasp_matrix_transpose_is_contact_velocity(random_grasps):

@@ -15,9 +15,9 @@ from synergrasp import (
     ModelError,
     contact_nearest_to_centre,
 )
-from synergrasp.contacts import contact_frame
-from synergrasp.grasp import ContactSpec
-from synergrasp.kinematics import limb_segment
+from synergrasp.model.contacts import contact_frame
+from synergrasp.model.grasp import ContactSpec
+from synergrasp.model.kinematics import limb_segment
 
 
 def test_contact_frame_is_right_handed_and_deterministic():
@@ -134,8 +134,8 @@ def test_rank_tolerance_out_of_range(rtol):
 
 def test_cli_rank_tolerance_out_of_range(capsys):
     """A negative --rtol used to print ranks with e > h; now it is a one-line error."""
-    from synergrasp.cli import main
-    from synergrasp.grasp_file import builtin_grasp_path
+    from synergrasp.cli.app import main
+    from synergrasp.io.grasp_file import builtin_grasp_path
 
     assert main(["analyze", str(builtin_grasp_path("precision_sphere")), "--rtol", "-1"]) == 2
     out = capsys.readouterr()
@@ -149,8 +149,8 @@ def test_cli_rank_tolerance_out_of_range(capsys):
 def test_stiffness_not_symmetric_positive_definite():
     """K enters G_K^R through its Cholesky factor (lower triangle only) and F in full: a
     non-symmetric K used to give subspaces of neither; an indefinite one a numpy traceback."""
-    from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-    from synergrasp.subspaces import internal_forces
+    from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+    from synergrasp.model.subspaces import internal_forces
 
     g = load_grasp(builtin_grasp_path("precision_sphere"))
     lopsided = g.K + np.triu(np.ones_like(g.K), 1)
@@ -162,18 +162,18 @@ def test_stiffness_not_symmetric_positive_definite():
             internal_forces(g.G, g.J, K)
         assert str(exc.value) == (
             "K: expected a positive definite contact stiffness (N/m), got a matrix that is not; "
-            "build it with synergrasp.stiffness.contact_stiffness (6)"
+            "build it with synergrasp.model.stiffness.contact_stiffness (6)"
         )
 
 
 @pytest.mark.parametrize("rank_G", [7, -1, 6.0, 5.5, True, "6"])
 def test_rank_of_G_out_of_range(rank_G):
     """rank_G = 7 used to be taken as full rank (a force-closure verdict), 5.5 truncated."""
-    from synergrasp.barrier import barrier_quality_arrays
-    from synergrasp.batch import batched_force_closure, batched_gfo
-    from synergrasp.closure import force_closure_arrays
-    from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-    from synergrasp.optimize import optimize_forces_arrays
+    from synergrasp.forces.barrier import barrier_quality_arrays
+    from synergrasp.forces.batch import batched_force_closure, batched_gfo
+    from synergrasp.forces.closure import force_closure_arrays
+    from synergrasp.forces.optimize import optimize_forces_arrays
+    from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
 
     g = load_grasp(builtin_grasp_path("precision_sphere"))
     E, types = g.internal_forces().E_s, g.contact_types

@@ -9,10 +9,10 @@ import pytest
 
 from synergrasp import DHConvention, Finger, forward_kinematics, paradigmatic_hand, point_jacobian
 from synergrasp._data import load_json
-from synergrasp.kinematics import dh_transform, limb_segment
 from synergrasp.linalg import skew
-from synergrasp.random import random_finger
-from synergrasp.synergies import santello_synergies
+from synergrasp.model.kinematics import dh_transform, limb_segment
+from synergrasp.model.random import random_finger
+from synergrasp.model.synergies import santello_synergies
 
 
 def test_dh_products_written_in_docstring():

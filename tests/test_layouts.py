@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from synergrasp.errors import InputError
-from synergrasp.grasp_file import load_grasp_file
-from synergrasp.layouts import (
+from synergrasp.hands.paradigmatic import paradigmatic_hand
+from synergrasp.io.grasp_file import load_grasp_file
+from synergrasp.model.subspaces import internal_force_map
+from synergrasp.model.synergies import santello_synergies
+from synergrasp.paper.layouts import (
     CG_RULES,
     LAYOUT_NAMES,
     PAPER_STRUCTURE,
@@ -25,9 +28,6 @@ from synergrasp.layouts import (
     load_layout,
     select_layout,
 )
-from synergrasp.paradigmatic import paradigmatic_hand
-from synergrasp.subspaces import internal_force_map
-from synergrasp.synergies import santello_synergies
 from tests._cvx_reference import cvx_gfo, cvx_margin
 
 
@@ -65,7 +65,9 @@ def test_shipped_file_is_the_selection(name, selections):
     # the numbers it reached
     note, ref = shipped.posture.fit_note, rebuilt["posture"]["fit_note"]
     head = ref.split("Procedure of the chosen candidate:")[0]
-    assert head.startswith("Selected by synergrasp.layouts.select_layout") and note.startswith(head)
+    assert head.startswith(
+        "Selected by synergrasp.paper.layouts.select_layout"
+    ) and note.startswith(head)
     for stop in ("Residuals reached", "the drawing radius"):
         if stop in ref:
             assert note.startswith(ref.split(stop)[0])
@@ -85,7 +87,7 @@ def test_the_selections(selections):
     assert np.all(c.sigma0 == 0.0)
     np.testing.assert_allclose(c.grasp.posture, santello_synergies().q_mean, atol=0)
     # the centre is the mean of the distal end points of the three distal limbs
-    from synergrasp.kinematics import limb_segment
+    from synergrasp.model.kinematics import limb_segment
 
     hand = c.grasp.hand
     frames = hand.finger_frames(c.grasp.posture)
@@ -222,7 +224,7 @@ def test_the_ashtray_geometric_fit_is_a_candidate(fits, selections):
 
 
 def test_reconstruction_sensitivity_rows():
-    from synergrasp.studies import CaseModel, reconstruction_sensitivity
+    from synergrasp.paper.studies import CaseModel, reconstruction_sensitivity
 
     df = reconstruction_sensitivity(
         "cherry", [("shipped", "shipped"), ("geometric fit", SPECS["cherry"])]
@@ -246,7 +248,7 @@ def test_reconstruction_sensitivity_rows():
 def test_limb_combinations_rule():
     """Every 6 of the 15 proximal/middle/distal limbs with all five fingers touching: a brute
     recount (one finger touches twice: 5 fingers x C(3, 2) pairs x 3^4 single limbs)."""
-    from synergrasp.layouts import ENUM_LIMBS, limb_combinations
+    from synergrasp.paper.layouts import ENUM_LIMBS, limb_combinations
 
     combos = limb_combinations()
     assert len(ENUM_LIMBS) == 15 and {k for _, k in ENUM_LIMBS} == {2, 3, 4}
@@ -263,7 +265,7 @@ def test_limb_combinations_rule():
 def test_contact_enumeration_small_and_consistent(selections):
     """contact_enumeration on a 7-limb set (the geometric fit's limbs plus little3): its rows for
     the fit's limbs agree with the rule-based candidates (built from grasp files), row by row."""
-    from synergrasp.layouts import contact_enumeration
+    from synergrasp.paper.layouts import contact_enumeration
 
     limbs = (*SPECS["ashtray"].contacts, ("little", 3))
     e = contact_enumeration("ashtray", limbs)
@@ -285,7 +287,7 @@ def test_first_qualifying_scan_cross_checked_with_ecos(selections):
     """The scan behind the ashtray's choice: the rows screened before the chosen one (alpha = 0,
     listing order) all fail the criterion, the chosen one meets it; a seeded sample of the
     earlier rows and the chosen row re-decided by SVD ranks and ECOS on the margin program."""
-    from synergrasp.layouts import (
+    from synergrasp.paper.layouts import (
         CG_RULES,
         ENUM_LIMBS,
         THUMBS,
@@ -319,8 +321,8 @@ def test_first_qualifying_scan_cross_checked_with_ecos(selections):
 def test_contact_enumeration_table_small():
     """The report's enumeration table on the 7-limb set: counts equal a recount of the rows,
     rows by decreasing margin, each re-analysed in full."""
-    from synergrasp.layouts import contact_enumeration
-    from synergrasp.studies import contact_enumeration_table
+    from synergrasp.paper.layouts import contact_enumeration
+    from synergrasp.paper.studies import contact_enumeration_table
 
     limbs = (*SPECS["ashtray"].contacts, ("little", 3))
     e = contact_enumeration("ashtray", limbs)

@@ -6,19 +6,19 @@ import math
 import numpy as np
 import pytest
 
-from synergrasp.closure import force_closure_arrays
-from synergrasp.cones import contact_cones
-from synergrasp.conic import SolverCache
-from synergrasp.contacts import ContactType
 from synergrasp.errors import InputError
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-from synergrasp.optimize import (
+from synergrasp.forces.closure import force_closure_arrays
+from synergrasp.forces.cones import contact_cones
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.optimize import (
     Cost,
     GFOStatus,
     cost_weight,
     optimize_forces,
     optimize_forces_arrays,
 )
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.model.contacts import ContactType
 
 from ._cvx_reference import cvx_gfo
 from ._scenes import random_mixed_grasp, ring_scene

@@ -56,8 +56,8 @@ def test_extras_only_packages_are_the_optional_ones():
 
 def test_core_commands_work_without_the_extras():
     """analyze/closure/optimize (and every core module) with none of the extras installed."""
-    skip = ("synergrasp.view", "synergrasp.report", "synergrasp.studies", "synergrasp.sweep",
-            "synergrasp.batch", "synergrasp.layouts", "synergrasp.commands")  # fmt: skip
+    skip = ("synergrasp.view", "synergrasp.paper.report", "synergrasp.paper.studies", "synergrasp.sweep",
+            "synergrasp.forces.batch", "synergrasp.paper.layouts", "synergrasp.cli")  # fmt: skip
     modules = [
         m.name
         for m in pkgutil.walk_packages(synergrasp.__path__, "synergrasp.")
@@ -66,7 +66,7 @@ def test_core_commands_work_without_the_extras():
     code = (
         "import importlib\n"
         f"for m in {modules!r}:\n    importlib.import_module(m)\n"
-        "from synergrasp.cli import main\n"
+        "from synergrasp.cli.app import main\n"
         f"for argv in {list(CORE_COMMANDS)!r}:\n"
         "    assert main(argv) == 0, argv\n"
     )
@@ -91,7 +91,7 @@ def test_core_commands_work_without_the_extras():
 )
 def test_a_missing_extra_is_a_one_line_error_naming_it(tmp_path, argv, blocked, extra):
     argv = [a.replace("OUT", str(tmp_path)) for a in argv]
-    code = f"from synergrasp.cli import main\nsys.exit(main({argv!r}))\n"
+    code = f"from synergrasp.cli.app import main\nsys.exit(main({argv!r}))\n"
     r = _run_without(blocked, code)
     assert r.returncode == 2, r.stderr[-3000:]
     assert r.stderr == (
@@ -108,13 +108,13 @@ def test_plotting_stays_out_of_the_core(tmp_path):
     modules = [
         m.name
         for m in pkgutil.walk_packages(synergrasp.__path__, "synergrasp.")
-        if not m.name.startswith(("synergrasp.view.", "synergrasp.report"))
+        if not m.name.startswith(("synergrasp.view.", "synergrasp.paper.report"))
         and m.name != "synergrasp.__main__"
     ]
     code = (
         "import contextlib, importlib, io, sys\n"
         f"for m in {modules!r}:\n    importlib.import_module(m)\n"
-        "from synergrasp.cli import main\n"
+        "from synergrasp.cli.app import main\n"
         f"argvs = {[*CORE_COMMANDS, ['sweep', str(QUICK_SWEEP), '--out', str(tmp_path)]]!r}\n"
         "for argv in argvs:\n"
         "    with contextlib.redirect_stdout(io.StringIO()):\n"

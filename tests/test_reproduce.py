@@ -9,10 +9,10 @@ from contextlib import redirect_stdout
 import pandas as pd
 import pytest
 
-from synergrasp.cli import main
-from synergrasp.layouts import LAYOUT_NAMES, layout_path
-from synergrasp.report import default_claims_path
-from synergrasp.report.claims import EVALUATORS, claim_paths, load_claims
+from synergrasp.cli.app import main
+from synergrasp.paper.layouts import LAYOUT_NAMES, layout_path
+from synergrasp.paper.report import default_claims_path
+from synergrasp.paper.report.claims import EVALUATORS, claim_paths, load_claims
 
 PNG = b"\x89PNG\r\n\x1a\n"
 PAPER_FIGURES = [f"fig{n:02d}" for n in range(5, 20)]

@@ -1,7 +1,7 @@
 """The Clarabel path on instances that used to fail or flip, the retry policy and INACCURATE.
 
 The instances are synergy subsets of the six-contact power grasp (a reconstruction), with the
-bases of :func:`synergrasp.batch.bases.subset_bases` (0-based synergy indices), on which the
+bases of :func:`synergrasp.forces.batch.bases.subset_bases` (0-based synergy indices), on which the
 margin program with its normalisation kept as an equality row stopped with NumericalError,
 InsufficientProgress or AlmostSolved (fresh solver or reused), and on which a reused solver's
 answer depended on what it had solved before.
@@ -12,18 +12,18 @@ import functools
 import numpy as np
 import pytest
 
-from synergrasp.batch.bases import shared_model, subset_bases
-from synergrasp.closure import (
+from synergrasp.forces.batch.bases import shared_model, subset_bases
+from synergrasp.forces.closure import (
     INACCURATE_BAND,
     MARGIN_TOL,
     ClosureStatus,
     force_closure_arrays,
     margin_program,
 )
-from synergrasp.cones import contact_cones
-from synergrasp.conic import ConicPattern, ReusableSolver, SolverCache
-from synergrasp.grasp_file import builtin_grasp_path, load_grasp
-from synergrasp.optimize import GFOStatus, optimize_forces_arrays
+from synergrasp.forces.cones import contact_cones
+from synergrasp.forces.conic import ConicPattern, ReusableSolver, SolverCache
+from synergrasp.forces.optimize import GFOStatus, optimize_forces_arrays
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
 
 from ._cvx_reference import cvx_gfo, cvx_margin
 

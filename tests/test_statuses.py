@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from synergrasp.barrier import BarrierStatus, barrier_quality
-from synergrasp.closure import ClosureStatus, force_closure
-from synergrasp.optimize import GFOStatus, optimize_forces
+from synergrasp.forces.barrier import BarrierStatus, barrier_quality
+from synergrasp.forces.closure import ClosureStatus, force_closure
+from synergrasp.forces.optimize import GFOStatus, optimize_forces
 
 from ._scenes import random_mixed_grasp
 

@@ -6,8 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from synergrasp.layouts import load_layout
-from synergrasp.studies import (
+from synergrasp.model.subspaces import internal_force_map
+from synergrasp.paper.layouts import load_layout
+from synergrasp.paper.studies import (
     CaseModel,
     barrier_sweep,
     centre_sweep,
@@ -17,7 +18,6 @@ from synergrasp.studies import (
     subset_study,
     subset_summary,
 )
-from synergrasp.subspaces import internal_force_map
 from tests._cvx_reference import cvx_gfo, cvx_margin
 
 FC = "force_closure"
@@ -79,8 +79,8 @@ def test_curves_plateau_exactly_where_e_s_reaches_e(name, cost, grasps, orders):
 
 def test_finf_equals_f_min_where_the_report_says_so(grasps, orders):
     """The report's claim evaluator says at which s ||f||_inf = f_min; re-solve each with ECOS."""
-    from synergrasp.report import build_context
-    from synergrasp.report.claims import EVALUATORS
+    from synergrasp.paper.report import build_context
+    from synergrasp.paper.report.claims import EVALUATORS
 
     g = grasps["cherry"]
     tables = {"cherry_order": orders["cherry"]}
@@ -196,10 +196,10 @@ def test_centre_sweep_recomputes_contacts(grasps):
 
 
 def test_barrier_rows_are_the_barrier_results(grasps):
-    """The barrier table is synergrasp.barrier's result at the grasp level, and adds up."""
+    """The barrier table is synergrasp.forces.barrier's result at the grasp level, and adds up."""
     import dataclasses
 
-    from synergrasp.barrier import barrier_quality
+    from synergrasp.forces.barrier import barrier_quality
 
     g = grasps["cherry"]
     df = barrier_sweep(g, [{"group": "nominal", "label": "nominal"}], s_max=4)

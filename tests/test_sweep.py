@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from synergrasp.cli import main
+from synergrasp.cli.app import main
 from synergrasp.errors import GraspFileError, InputError
 from synergrasp.sweep import load_sweep, read_results, run_sweep
 
@@ -133,8 +133,8 @@ def test_sweep_results_match_single_problem_path(tmp_path):
     run_sweep(sw, tmp_path / "out", progress=False)
     df = read_results(tmp_path / "out")
     assert list(df["problem"]) == list(range(sw.n_problems))
-    from synergrasp.closure import force_closure
-    from synergrasp.optimize import optimize_forces
+    from synergrasp.forces.closure import force_closure
+    from synergrasp.forces.optimize import optimize_forces
 
     g = sw.grasp
     rng = np.random.default_rng(0)

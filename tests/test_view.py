@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synergrasp.cli import main
-from synergrasp.contacts import ContactType
-from synergrasp.grasp_file import load_grasp
-from synergrasp.kinematics import forward_kinematics, joint_axes
-from synergrasp.optimize import palm_forces
-from synergrasp.random import random_grasp
+from synergrasp.cli.app import main
+from synergrasp.forces.optimize import palm_forces
+from synergrasp.io.grasp_file import load_grasp
+from synergrasp.model.contacts import ContactType
+from synergrasp.model.kinematics import forward_kinematics, joint_axes
+from synergrasp.model.random import random_grasp
 from synergrasp.view import ForceFrame, grasp_figure, grasp_png, write_html
 from synergrasp.view.forces import synergy_counts
 from synergrasp.view.plotly_view import FORCE_HEADS, FORCE_SHAFTS
@@ -149,7 +149,7 @@ def test_cli_view_writes_page_and_png(tmp_path, capsys):
 
 def test_cost_frames_are_the_gfo_optima():
     """grasp_figure(cost=...) draws exactly optimize_forces' palm-frame forces for s = 1..N."""
-    from synergrasp.optimize import Cost, optimize_forces
+    from synergrasp.forces.optimize import Cost, optimize_forces
     from synergrasp.view.forces import optimal_force_frames
 
     g = load_grasp(SPHERE)

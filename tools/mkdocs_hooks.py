@@ -1,8 +1,8 @@
 """mkdocs hooks: generate the reference pages from the code, so they cannot drift.
 
-- ``reference/grasp-file.md`` from the pydantic model :class:`synergrasp.grasp_file.GraspFile`
+- ``reference/grasp-file.md`` from the pydantic model :class:`synergrasp.io.grasp_file.GraspFile`
   (its JSON schema: field types, defaults, bounds and descriptions);
-- ``reference/cli.md`` from the argparse parser of :mod:`synergrasp.cli`.
+- ``reference/cli.md`` from the argparse parser of :mod:`synergrasp.cli.app`.
 
 The pages are added to the build as generated files; nothing is written into ``docs/``.
 Run ``python tools/mkdocs_hooks.py OUT_DIR`` to write them to a directory instead.
@@ -170,18 +170,18 @@ def model_reference(module, root: str, title: str, kind: str) -> str:
 
 
 def grasp_file_reference() -> str:
-    """The grasp-file reference page from ``synergrasp.grasp_file.GraspFile``."""
-    from synergrasp import grasp_file
+    """The grasp-file reference page from ``synergrasp.io.grasp_file.GraspFile``."""
+    from synergrasp.io import grasp_file
 
     return model_reference(grasp_file, "GraspFile", "Grasp-file reference", "grasp file")
 
 
 #: Where the sweep-file model lives (on the ``sweep`` branch until it is merged).
-SWEEP_MODULE, SWEEP_MODEL = "synergrasp.sweep.spec", "SweepFile"
+SWEEP_MODULE, SWEEP_MODEL = "synergrasp.io.sweep_file", "SweepFile"
 
 
 def sweep_file_reference() -> str:
-    """The sweep-file reference page from ``synergrasp.sweep.spec.SweepFile`` if it exists."""
+    """The sweep-file reference page from ``synergrasp.io.sweep_file.SweepFile`` if it exists."""
     import importlib
     import importlib.util
 
@@ -223,7 +223,7 @@ def cli_reference() -> str:
     """The command-line reference page (Markdown) from the argparse parser."""
     import argparse
 
-    from synergrasp import cli
+    from synergrasp.cli import app as cli
 
     old = os.environ.get("COLUMNS")
     os.environ["COLUMNS"] = "96"
@@ -233,7 +233,7 @@ def cli_reference() -> str:
             "# Command-line reference",
             "",
             "!!! note",
-            "    This page is generated from the argparse parser of `synergrasp.cli` when the",
+            "    This page is generated from the argparse parser of `synergrasp.cli.app` when the",
             "    documentation is built.",
             "",
             "Every error is one line on stderr and exit code 2; `synergrasp --debug COMMAND ...`",

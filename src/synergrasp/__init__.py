@@ -8,39 +8,59 @@ synergies. SI units throughout (m, N, rad, N/m, N·m/rad); wrenches are force th
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
-from .barrier import (
+from ._version import __version__
+from .errors import GraspFileError, InputError, ModelError, SynergraspError
+from .forces import (
+    MARGIN_TOL,
     BarrierResult,
     BarrierStatus,
+    ClosureResult,
+    ClosureStatus,
+    ContactCones,
+    Cost,
+    ForceOptimum,
+    GFOStatus,
+    SolverCache,
     barrier_function,
     barrier_quality,
     barrier_quality_arrays,
+    contact_cones,
+    force_closure,
+    force_closure_arrays,
+    optimize_forces,
+    optimize_forces_arrays,
 )
-from .closure import MARGIN_TOL, ClosureResult, ClosureStatus, force_closure, force_closure_arrays
-from .cones import ContactCones, contact_cones
-from .conic import SolverCache
-from .contacts import Contact, ContactType, contact_frame, contact_nearest_to_centre
-from .errors import GraspFileError, InputError, ModelError, SynergraspError
-from .grasp import ContactSpec, Grasp
-from .grasp_matrix import grasp_matrix
-from .hand import Hand
-from .hand_jacobian import hand_jacobian
-from .kinematics import DHConvention, Finger, forward_kinematics, point_jacobian
+from .hands import paradigmatic_hand
+from .io import load_grasp
 from .linalg import RankTol
-from .optimize import Cost, ForceOptimum, GFOStatus, optimize_forces, optimize_forces_arrays
-from .paradigmatic import paradigmatic_hand
-from .stiffness import contact_stiffness, joint_compliance, structural_compliance
-from .subspaces import (
+from .model import (
+    Contact,
+    ContactSpec,
+    ContactType,
+    DHConvention,
     EfficientBasis,
+    Finger,
+    Grasp,
+    Hand,
     InternalForces,
+    SynergyBasis,
     SynergyResponse,
+    contact_frame,
+    contact_nearest_to_centre,
+    contact_stiffness,
     efficient_internal_forces,
+    forward_kinematics,
+    grasp_matrix,
+    hand_jacobian,
     internal_forces,
+    joint_compliance,
+    point_jacobian,
+    santello_synergies,
+    select_synergies,
+    structural_compliance,
     synergy_response,
     weighted_pseudoinverse,
 )
-from .synergies import SynergyBasis, santello_synergies, select_synergies
 
 __all__ = [
     "MARGIN_TOL",
@@ -69,6 +89,7 @@ __all__ = [
     "SynergraspError",
     "SynergyBasis",
     "SynergyResponse",
+    "__version__",
     "barrier_function",
     "barrier_quality",
     "barrier_quality_arrays",
@@ -84,6 +105,7 @@ __all__ = [
     "hand_jacobian",
     "internal_forces",
     "joint_compliance",
+    "load_grasp",
     "optimize_forces",
     "optimize_forces_arrays",
     "paradigmatic_hand",

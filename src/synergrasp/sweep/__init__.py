@@ -1,13 +1,13 @@
 """Sweeps: many grasp problems from one grasp file and a product of axes (issue: sweeps at scale).
 
 - :mod:`.spec`: the sweep file (TOML, pydantic) and :func:`load_sweep`;
-- :mod:`.chunk`: one chunk of problems solved by the batched path (:mod:`synergrasp.batch`);
+- :mod:`.chunk`: one chunk of problems solved by the batched path (:mod:`synergrasp.forces.batch`);
 - :mod:`.run`: the runner (in-process or Dask), atomic Parquet chunk files, resume.
 """
 
+from ..io.sweep_file import MIN_CHUNK, Sweep, SweepFile, load_sweep, parse_sweep_file
 from .chunk import COLUMNS, run_chunk
 from .run import read_results, run_sweep, summary_table
-from .spec import MIN_CHUNK, Sweep, SweepFile, load_sweep, parse_sweep_file
 
 __all__ = [
     "COLUMNS", "MIN_CHUNK", "Sweep", "SweepFile", "load_sweep", "parse_sweep_file",

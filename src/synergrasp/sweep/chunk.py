@@ -2,9 +2,9 @@
 
 A problem is one point of the product of the sweep's axes (:attr:`Sweep.axes`, subsets fastest).
 Problems sharing the object offset and stiffness share ``G``, ``J``, ``K`` and ``F``; their
-subsets' bases come from :func:`~synergrasp.batch.bases.subset_bases`, force closure (once per
+subsets' bases come from :func:`~synergrasp.forces.batch.bases.subset_bases`, force closure (once per
 subset and ``mu``) and the force optimisation (per ``f_min``, ``f_max`` and cost) from
-:mod:`synergrasp.batch.solve`. A chunk's result depends only on the sweep and the chunk number,
+:mod:`synergrasp.forces.batch.solve`. A chunk's result depends only on the sweep and the chunk number,
 so a chunk computed twice, anywhere, gives the same table.
 """
 
@@ -15,10 +15,10 @@ import dataclasses
 import numpy as np
 import pyarrow as pa
 
-from ..batch.bases import shared_model, subset_bases
-from ..batch.solve import batched_force_closure, batched_gfo
-from ..optimize import Cost
-from .spec import Sweep
+from ..forces.batch.bases import shared_model, subset_bases
+from ..forces.batch.solve import batched_force_closure, batched_gfo
+from ..forces.optimize import Cost
+from ..io.sweep_file import Sweep
 
 #: Columns of a sweep's result table, with their meaning (units) for the docs.
 COLUMNS = {

@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import InputError
+from ..io.sweep_file import Sweep
 from .chunk import run_chunk
-from .spec import Sweep
 
 FORMAT = "synergrasp-sweep/1"
 _CHUNK_RE = re.compile(r"^chunk-(\d{6})\.parquet$")

@@ -2,7 +2,7 @@
 
 plotly and matplotlib are imported only inside these functions, never by the numerical core.
 
->>> from synergrasp.grasp_file import builtin_grasp_path, load_grasp
+>>> from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
 >>> from synergrasp.view import grasp_figure
 >>> fig = grasp_figure(load_grasp(builtin_grasp_path("precision_sphere")), object_radius=0.012)
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..grasp import Grasp
+from ..model.grasp import Grasp
 from .scene import ForceFrame, Scene, grasp_scene
 
 __all__ = [

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..grasp import Grasp
+from ..model.grasp import Grasp
 from .scene import ForceFrame
 
 
@@ -31,7 +31,7 @@ def optimal_force_frames(grasp: Grasp, cost, synergies: int | None = None) -> li
     ----------
     grasp : Grasp
         Its ``mu``, ``mu_t``, ``f_min``, ``f_max`` and ``w_E`` set the problem.
-    cost : str or synergrasp.optimize.Cost
+    cost : str or synergrasp.forces.optimize.Cost
         ``"f2"``, ``"finf"``, ``"tau2"`` or ``"eta2"``.
     synergies : int, optional
         N, the largest number of synergies engaged (default: all).
@@ -39,7 +39,7 @@ def optimal_force_frames(grasp: Grasp, cost, synergies: int | None = None) -> li
     A count at which the problem has no solution (infeasible, not force-closure) gives a frame
     with ``forces = None``, the status and its reason; it is drawn without arrows.
     """
-    from ..optimize import Cost, optimize_forces
+    from ..forces.optimize import Cost, optimize_forces
 
     cost = Cost.parse(cost)
     frames = []

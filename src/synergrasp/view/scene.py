@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..contacts import ContactType
 from ..errors import InputError
-from ..grasp import Grasp
-from ..kinematics import joint_axes, limb_segment
+from ..model.contacts import ContactType
+from ..model.grasp import Grasp
+from ..model.kinematics import joint_axes, limb_segment
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class ForceFrame:
     ``forces`` (k, 3) N are the contact forces in P (``None`` if the program had no solution);
     ``moments`` (k, 3) N·m the torsional moments ``m_n n`` of soft fingers in P (zero for other
     types); ``status`` the solver's status; ``value`` the cost at the optimum; ``label`` a
-    one-line caption. :func:`synergrasp.optimize.palm_forces` gives both from ``f`` (c,).
+    one-line caption. :func:`synergrasp.forces.optimize.palm_forces` gives both from ``f`` (c,).
     """
 
     s: int

@@ -1,0 +1,112 @@
+"""Arguments and helpers shared by sub-commands."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import sys
+from collections.abc import Iterable
+
+from ..errors import InputError
+from ..io.grasp_file import load_grasp
+from ..io.jsonable import to_jsonable
+
+
+def require_extra(command: str, extra: str, modules: Iterable[str]) -> None:
+    """Fail before any work if an optional package ``command`` needs is not installed.
+
+    ``extra`` is the name of the optional-dependency group in ``pyproject.toml`` that installs
+    ``modules`` (top-level import names); raises :class:`InputError` (one CLI line, exit 2).
+    """
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise InputError(
+            f"{command}: expected the optional packages {', '.join(missing)} (the '{extra}' "
+            f"extra), got them not installed; install them with: pip install 'synergrasp[{extra}]'"
+        )
+
+
+def add_grasp_argument(p) -> None:
+    p.add_argument("grasp", metavar="GRASP.toml", help="grasp file")
+
+
+def add_synergy_arguments(p) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--synergies", type=int, metavar="N", help="engage the first N synergies")
+    g.add_argument(
+        "--subset", metavar="I,J,...", help="engage these synergies (1-based), e.g. 1,3,4"
+    )
+
+
+def parse_subset(text: str | None) -> list[int] | None:
+    """``"1,3,4"`` → ``[1, 3, 4]``; a clear error for anything else."""
+    if text is None:
+        return None
+    try:
+        out = [int(v) for v in text.replace(" ", "").split(",") if v]
+    except ValueError:
+        raise InputError(
+            f"--subset: expected comma-separated synergy numbers like 1,3,4, got {text!r}"
+        ) from None
+    if not out:
+        raise InputError("--subset: expected at least one synergy number")
+    return out
+
+
+def grasp_and_synergies(args):
+    """The grasp of ``args.grasp`` (with any ``--mu``/``--mu-t``/``--f-min``/``--f-max``
+    overrides of :func:`add_force_overrides`) and the ``first``/``subset`` selection."""
+    grasp = apply_force_overrides(load_grasp(args.grasp), args)
+    return grasp, {"first": args.synergies, "subset": parse_subset(args.subset)}
+
+
+def print_json(obj) -> None:
+    json.dump(to_jsonable(obj), sys.stdout, indent=1)
+    sys.stdout.write("\n")
+
+
+def add_force_overrides(p, limits: bool = True) -> None:
+    """``--mu``, ``--mu-t`` (and with ``limits`` ``--f-min``, ``--f-max``) replacing the grasp
+    file's values."""
+    p.add_argument("--mu", type=float, help="friction coefficient (overrides the file)")
+    p.add_argument("--mu-t", type=float, help="torsional friction coefficient, m (overrides)")
+    if limits:
+        p.add_argument("--f-min", type=float, help="least normal force, N (overrides)")
+        p.add_argument("--f-max", type=float, help="largest contact force, N; inf for none")
+
+
+def apply_force_overrides(grasp, args):
+    """``grasp`` with the ``--mu``/``--mu-t``/``--f-min``/``--f-max`` values given."""
+    keys = ("mu", "mu_t", "f_min", "f_max")
+    new = {k: v for k in keys if (v := getattr(args, k, None)) is not None}
+    return dataclasses.replace(grasp, **new) if new else grasp
+
+
+def contact_rows(grasp, f) -> list[dict]:
+    """Per contact: finger, link, type, force in its contact frame and in the palm frame."""
+    from ..forces.optimize import palm_forces
+
+    f_P, m_P = palm_forces(grasp.resolved_contacts, f)
+    rows, o = [], 0
+    for i, ct in enumerate(grasp.resolved_contacts):
+        rows.append(
+            {
+                "finger": ct.finger, "link": ct.link, "type": ct.type.value,
+                "f_contact": f[o : o + ct.size], "f_palm": f_P[i], "m_palm": m_P[i],
+            }
+        )  # fmt: skip
+        o += ct.size
+    return rows
+
+
+def format_contact_rows(rows) -> str:
+    """The rows of :func:`contact_rows` as a text table (N, N·m)."""
+    out = [
+        "  contact            type          f (contact frame: t1 t2 n [m_n])     f (palm: x y z)"
+    ]
+    for r in rows:
+        fc = " ".join(f"{v:9.4f}" for v in r["f_contact"])
+        fp = " ".join(f"{v:9.4f}" for v in r["f_palm"])
+        out.append(f"  {r['finger'] + ' ' + str(r['link']):18s} {r['type']:13s} {fc:38s} {fp}")
+    return "\n".join(out)

@@ -1,0 +1,62 @@
+"""``synergrasp reproduce``: the paper's Section 5 case studies, rebuilt, in one report."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from ._common import require_extra
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="rebuild the paper's case studies (cherry, ashtray) and write a report",
+        description=(
+            "Run every Section 5 study on the reconstructed cherry and ashtray layouts; write "
+            "DIR/report.html (self-contained), DIR/figures/*.png, DIR/results.json and the raw "
+            "tables as DIR/tables/*.parquet (each written as soon as it is finished)."
+        ),
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--quick", action="store_true", help="reduced run (CI): fewer subsets and eps values"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    # up front: matplotlib is first imported for the figures, after the studies have run
+    require_extra("reproduce", "report", ("pandas", "pyarrow", "matplotlib", "numba"))
+    from tqdm import tqdm
+
+    from ..errors import InputError
+    from ..paper.report import build_report
+    from ..paper.report.figures import FIGURES
+    from ..paper.studies import plan, run_studies
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: expected a directory, got the file {out}; give a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = plan(args.quick)
+    total = sum(t.units for t in tasks) + len(FIGURES)
+    t0 = time.perf_counter()
+    with tqdm(total=total, desc="reproduce", unit="problem", disable=args.no_progress,
+              file=sys.stderr) as bar:  # fmt: skip
+        timings: dict[str, float] = {}
+        tables = run_studies(out, args.quick, bar, tasks, timings)
+        t1 = time.perf_counter()
+        bar.set_postfix_str("report")
+        timings["studies (total)"] = t1 - t0
+        results = build_report(tables, out, args.quick, timings, progress=bar)
+    t2 = time.perf_counter()
+    c = results["claims_summary"]
+    print(
+        f"wrote {out / 'report.html'} ({len(results['figures'])} figures, "
+        f"{len(tables)} tables) in {t2 - t0:.1f} s; claims: {c['matches']} match, "
+        f"{c['differs']} differ, {c['not comparable']} not comparable"
+    )
+    return 0

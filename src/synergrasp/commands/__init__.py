@@ -1,1 +1,0 @@
-"""Sub-commands of the ``synergrasp`` command line, one module each."""

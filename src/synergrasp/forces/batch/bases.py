@@ -1,0 +1,103 @@
+"""Internal-force bases for a whole batch of synergy subsets at once.
+
+Every subset ``S_sub`` (n, s) of the columns of one full synergy matrix shares the grasp's
+``F = (I - G_K^R G) K J`` (13), so ``F_s = F S_sub`` (12) for all subsets of one size is one
+stack (B, c, s) and their bases ``E_s`` come from one stacked SVD. The rank decision is the
+core's (:mod:`synergrasp.linalg`): a singular value counts when it exceeds
+``max(rtol * max(sigma_max, ||K J S_sub||_2), atol)``, exactly as in
+:func:`synergrasp.model.subspaces.internal_forces`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...linalg import RankTol, _tol, numerical_rank
+from ...model.subspaces import force_maps
+
+
+@dataclass(frozen=True, eq=False)
+class SharedModel:
+    """What every synergy subset of one grasp shares.
+
+    ``G`` (6, c), ``J`` (c, n) m/rad, ``K`` (c, c) N/m, ``G_KR`` (c, 6) (11), ``KJ = K J``
+    (c, n) and ``F`` (c, n) N/rad (13), all in contact frames / the palm frame P as in
+    :class:`~synergrasp.model.subspaces.InternalForces`; ``rank_G``; ``tol`` the rank tolerance.
+    """
+
+    G: np.ndarray
+    J: np.ndarray
+    K: np.ndarray
+    G_KR: np.ndarray
+    KJ: np.ndarray
+    F: np.ndarray
+    rank_G: int
+    tol: RankTol
+
+    @property
+    def KJ_norm(self) -> float:
+        """``||K J||_2``."""
+        return float(np.linalg.norm(self.KJ, 2))
+
+
+def shared_model(G, J, K, tol: RankTol | float | None = None) -> SharedModel:
+    """The :class:`SharedModel` of a grasp's ``G`` (6, c), ``J`` (c, n), ``K`` (c, c)."""
+    G, J, K = (np.asarray(a, dtype=float) for a in (G, J, K))
+    tol = _tol(tol)
+    G_KR, KJ, F = force_maps(G, J, K, tol)
+    return SharedModel(G, J, K, G_KR, KJ, F, numerical_rank(G, tol), tol)
+
+
+def _rank(sv: np.ndarray, ref: np.ndarray, tol: RankTol) -> np.ndarray:
+    """Ranks (B,) from singular values (B, s) with the core's rule (:mod:`synergrasp.linalg`)."""
+    thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
+    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
+
+
+def subset_bases(
+    model: SharedModel, S_full, subsets: Sequence[Sequence[int]]
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """``E_s`` (c, e_s) for every subset, by stacked SVDs grouped by subset size.
+
+    Parameters
+    ----------
+    model : SharedModel
+    S_full : array_like, shape (n, n_syn)
+        The full synergy matrix.
+    subsets : sequence of sequences of int
+        0-based column indices of ``S_full``, one sequence per subset (non-empty).
+
+    Returns
+    -------
+    E : list of ndarray (c, e_s)
+        Orthonormal bases of range(F S_sub), in the order of ``subsets``.
+    e_s : ndarray of int, shape (B,)
+    """
+    S_full = np.asarray(S_full, dtype=float)
+    B = len(subsets)
+    E: list[np.ndarray | None] = [None] * B
+    e_s = np.zeros(B, dtype=int)
+    sizes = np.array([len(sub) for sub in subsets], dtype=int)
+    ST = S_full.T
+    tol = model.tol
+    for s in np.unique(sizes):
+        idx = np.nonzero(sizes == s)[0]
+        cols = np.array([subsets[i] for i in idx], dtype=int)  # (b, s)
+        S_stack = np.swapaxes(ST[cols], 1, 2)  # (b, n, s)
+        F_s = model.F @ S_stack  # (b, c, s)
+        U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
+        # The reference ||K J S_sub||_2 matters only if a singular value lies between
+        # rtol * sigma_max and rtol * ref; bound ref from above first, compute it where needed.
+        ref_ub = model.KJ_norm * np.linalg.norm(S_stack, axis=(1, 2))  # Frobenius >= 2-norm
+        r = _rank(sv, ref_ub, tol)
+        unsure = np.nonzero(r != _rank(sv, np.zeros(len(idx)), tol))[0]
+        if unsure.size:
+            ref = np.linalg.svd(model.KJ @ S_stack[unsure], compute_uv=False)[:, 0]
+            r[unsure] = _rank(sv[unsure], ref, tol)
+        for j, i in enumerate(idx):
+            E[i] = U[j, :, : r[j]]
+            e_s[i] = r[j]
+    return E, e_s  # type: ignore[return-value]

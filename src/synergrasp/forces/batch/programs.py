@@ -1,0 +1,143 @@
+"""The shared cone programs (COMMON formulation) as stacked data for :mod:`.ipm`.
+
+Both programs are built for ``B`` instances that share the contact cones and ``e_s``; each
+instance has its own ``E_s``. The form is ``min c^T x, G x + s = h, s in K`` with the orthant
+rows first, then the second-order cones (what :func:`~synergrasp.forces.batch.ipm.solve_cone_batch`
+takes). Cone vectors ``u = T f`` come from :class:`synergrasp.forces.cones.ContactCones`.
+
+- Margin program (force closure): the normalisation ``sum f_n = 1`` is eliminated,
+  ``y = a / ||a||² + N w`` with ``a = sum_i E_s[normal_i]`` and ``N`` an orthonormal basis of
+  ``null(a^T)``; ``x = (w, t)``, minimise ``-t``; rows ``u_i - t e`` in each contact's cone.
+- GFO (34): ``x = (y, tau)``, minimise ``tau``; rows: friction cones of ``f = f0 + E_s y``,
+  ``f_n - f_min >= 0``, for finf ``tau -+ f_j >= 0``, with ``f_max`` the SOCs
+  ``(f_max, f_t1, f_t2, f_n)``, for the 2-norm costs the epigraph SOC ``(tau, W f)`` in
+  reduced form ``(tau, rho, Q^T W f0 + R y)`` with ``W E_s = Q R``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..closure import eliminate_normalisation
+from ..cones import SOC, ContactCones
+
+
+@dataclass(frozen=True, eq=False)
+class StackedProgram:
+    """``B`` cone programs of one layout: ``G`` (B, m, nx), ``h`` (B, m), ``c`` (nx,), the
+    orthant size ``l`` and SOC sizes ``q``."""
+
+    G: np.ndarray
+    h: np.ndarray
+    c: np.ndarray
+    l: int
+    q: np.ndarray
+
+
+def _friction_rows(cones: ContactCones):
+    """Rows of ``u = T f`` split into orthant rows (frictionless) and SOC blocks (others)."""
+    lin, soc, q = [], [], []
+    for (kind, size), o in zip(cones.cone_blocks(), cones.offsets[:-1], strict=True):
+        rows = list(range(int(o), int(o) + size))
+        if kind == SOC:
+            soc += rows
+            q.append(size)
+        else:
+            lin += rows
+    return np.array(lin, dtype=int), np.array(soc, dtype=int), q
+
+
+def margin_stack(cones: ContactCones, E: np.ndarray):
+    """The margin programs of ``E`` (B, c, e), e >= 1.
+
+    Returns ``(program, y_p (B, e), N (B, e, e - 1), a_norm (B,))``: ``y = y_p + N w``.
+    """
+    B, c, e = E.shape
+    y_p, N, a_norm = eliminate_normalisation(cones, E)
+    TE = cones.scale[None, :, None] * E[:, cones.perm, :]  # (B, c, e)
+    lin, soc, q = _friction_rows(cones)
+    order = np.concatenate([lin, soc])
+    TEo = TE[:, order, :]
+    first = np.zeros(c)
+    first[cones.offsets[:-1]] = 1.0  # t comes off each block's first entry
+    G = np.empty((B, c, e))
+    G[:, :, : e - 1] = -(TEo @ N)
+    G[:, :, e - 1] = first[order]
+    h = np.einsum("bce,be->bc", TEo, y_p)
+    cvec = np.zeros(e)
+    cvec[-1] = -1.0
+    return StackedProgram(G, h, cvec, lin.size, np.array(q, dtype=int)), y_p, N, a_norm
+
+
+def gfo_stack(
+    cones: ContactCones,
+    E: np.ndarray,
+    f0: np.ndarray,
+    f_min: float,
+    f_max: float,
+    WE: np.ndarray | None,
+    Wf0: np.ndarray | None,
+    max_force: bool = False,
+) -> StackedProgram:
+    """The GFO programs of ``E`` (B, c, e) with ``f0`` (B, c) N.
+
+    ``WE`` (B, r, e) and ``Wf0`` (B, r) are the cost rows ``W E_s`` and ``W f0`` of a 2-norm cost
+    (scaled ``W``); both None for finf. With ``max_force`` the program is instead
+    ``min tau`` s.t. the cones, ``f_n >= f_min`` and ``||f_i|| <= tau`` for every contact (the
+    least achievable largest contact force; ``f_max``, ``WE``, ``Wf0`` unused): a certified
+    optimum above ``f_max`` proves the GFO with that ``f_max`` infeasible.
+    """
+    B, c, e = E.shape
+    k = cones.k
+    nx = e + 1
+    finf = WE is None and not max_force
+    has_f_max = math.isfinite(f_max) or max_force
+    lin, soc, q = _friction_rows(cones)
+    TE = cones.scale[None, :, None] * E[:, cones.perm, :]
+    Tf0 = cones.scale[None, :] * f0[:, cones.perm]
+    Gs, hs = [], []
+
+    def add(Gb, hb):
+        Gs.append(Gb)
+        hs.append(hb)
+
+    zeros = lambda r: np.zeros((B, r, 1))  # noqa: E731
+    ones = lambda r: np.ones((B, r, 1))  # noqa: E731
+    # --- orthant ---
+    add(np.concatenate([-TE[:, lin], zeros(lin.size)], axis=2), Tf0[:, lin])
+    add(np.concatenate([-E[:, cones.normal], zeros(k)], axis=2), f0[:, cones.normal] - f_min)
+    if finf:
+        add(np.concatenate([E, -ones(c)], axis=2), -f0)
+        add(np.concatenate([-E, -ones(c)], axis=2), f0)
+    l = lin.size + k + (2 * c if finf else 0)
+    # --- second-order cones ---
+    add(np.concatenate([-TE[:, soc], zeros(soc.size)], axis=2), Tf0[:, soc])
+    if has_f_max:
+        for i in range(k):
+            rows = cones.force_rows[cones.force_owner == i]
+            Gb = np.zeros((B, 1 + rows.size, nx))
+            Gb[:, 1:, :e] = -E[:, rows]
+            if max_force:
+                Gb[:, 0, e] = -1.0
+            hb = np.concatenate([np.full((B, 1), 0.0 if max_force else f_max), f0[:, rows]], 1)
+            add(Gb, hb)
+            q.append(1 + rows.size)
+    if not finf and not max_force:
+        # ||W f0 + W E y||² = ||Q^T W f0 + R y||² + rho², W E = Q R: an SOC of e + 2 rows.
+        Q, R = np.linalg.qr(WE)
+        proj = np.einsum("bri,br->bi", Q, Wf0)
+        rho = np.linalg.norm(Wf0 - np.einsum("bri,bi->br", Q, proj), axis=1)
+        r = R.shape[1]
+        Gb = np.zeros((B, 2 + r, nx))
+        Gb[:, 0, e] = -1.0
+        Gb[:, 2:, :e] = -R
+        add(Gb, np.concatenate([np.zeros((B, 1)), rho[:, None], proj], axis=1))
+        q.append(2 + r)
+    cvec = np.zeros(nx)
+    cvec[e] = 1.0
+    return StackedProgram(
+        np.concatenate(Gs, axis=1), np.concatenate(hs, axis=1), cvec, l, np.array(q, dtype=int)
+    )

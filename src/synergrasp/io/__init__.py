@@ -1,0 +1,11 @@
+"""Files in and out: grasp files, sweep files, JSON-ready results.
+
+Layer 3 (imports :mod:`synergrasp.hands`, :mod:`synergrasp.forces`, :mod:`synergrasp.model`
+and below). :mod:`.grasp_file` reads (and validates, once) a grasp file into a
+:class:`~synergrasp.model.Grasp`; :mod:`.sweep_file` reads a sweep file;
+:mod:`.jsonable` turns results into JSON values.
+"""
+
+from .grasp_file import build_grasp, load_grasp, load_grasp_file, parse_grasp_file
+
+__all__ = ["build_grasp", "load_grasp", "load_grasp_file", "parse_grasp_file"]
