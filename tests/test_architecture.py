@@ -29,7 +29,6 @@ MAX_LINES = 450
 OVERSIZE = {
     "forces/barrier.py",
     "forces/batch/ipm.py",
-    "io/grasp_file.py",
     "paper/layouts.py",
     "paper/report/claims.py",
     "paper/report/figures.py",

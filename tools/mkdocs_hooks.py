@@ -1,6 +1,6 @@
 """mkdocs hooks: generate the reference pages from the code, so they cannot drift.
 
-- ``reference/grasp-file.md`` from the pydantic model :class:`synergrasp.io.grasp_file.GraspFile`
+- ``reference/grasp-file.md`` from the pydantic model :class:`synergrasp.io.grasp_schema.GraspFile`
   (its JSON schema: field types, defaults, bounds and descriptions);
 - ``reference/cli.md`` from the argparse parser of :mod:`synergrasp.cli.app`.
 
@@ -170,10 +170,10 @@ def model_reference(module, root: str, title: str, kind: str) -> str:
 
 
 def grasp_file_reference() -> str:
-    """The grasp-file reference page from ``synergrasp.io.grasp_file.GraspFile``."""
-    from synergrasp.io import grasp_file
+    """The grasp-file reference page from ``synergrasp.io.grasp_schema.GraspFile``."""
+    from synergrasp.io import grasp_schema
 
-    return model_reference(grasp_file, "GraspFile", "Grasp-file reference", "grasp file")
+    return model_reference(grasp_schema, "GraspFile", "Grasp-file reference", "grasp file")
 
 
 #: Where the sweep-file model lives (on the ``sweep`` branch until it is merged).

@@ -40,7 +40,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..errors import GraspFileError
 from ..model.grasp import Grasp
-from .grasp_file import _format_validation, load_grasp
+from .grasp_file import load_grasp
+from .grasp_schema import _format_validation
 
 #: Least number of problems in a chunk (unless the whole sweep is smaller).
 MIN_CHUNK = 1000
