@@ -87,13 +87,15 @@ def contact_frame(n) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Contact:
-    """A contact on link ``link`` (1-based) of finger ``finger``.
+    """A contact on link ``link`` (1-based) of DH finger ``finger``, or on a named link.
 
     Attributes
     ----------
     finger : str
-    link : int
-        1..m; the contact moves with joints 1..link.
+        The DH finger; ignored (may be ``""``) when ``link`` is a link name.
+    link : int or str
+        1..m: the finger's link, moved by its joints 1..link; or the name of any link of the
+        hand's tree (the palm included), moved by the joints between the root and it.
     p_PC : ndarray, shape (3,)
         The contact point in the palm frame P (m).
     R_PC : ndarray, shape (3, 3)
@@ -102,16 +104,21 @@ class Contact:
     """
 
     finger: str
-    link: int
+    link: int | str
     p_PC: np.ndarray
     R_PC: np.ndarray
     type: ContactType = ContactType.HARD_FINGER
 
     def __post_init__(self):
-        label = f"contact on {self.finger!r} link {self.link}"
+        label = contact_label(self.finger, self.link)
         object.__setattr__(self, "p_PC", check_vector(self.p_PC, f"{label} point", 3))
         object.__setattr__(self, "R_PC", check_rotation(self.R_PC, f"{label} frame"))
         object.__setattr__(self, "type", ContactType.parse(self.type))
+
+    @property
+    def label(self) -> str:
+        """``"index link 3"`` or the link's name, for reports."""
+        return self.link if isinstance(self.link, str) else f"{self.finger} link {self.link}"
 
     @property
     def normal(self) -> np.ndarray:
@@ -123,9 +130,20 @@ class Contact:
         return self.type.size
 
     @classmethod
-    def from_normal(cls, finger: str, link: int, p_PC, n, type=ContactType.HARD_FINGER) -> Contact:
+    def from_normal(
+        cls, finger: str, link: int | str, p_PC, n, type=ContactType.HARD_FINGER
+    ) -> Contact:
         """A contact whose frame is :func:`contact_frame` of the normal ``n`` (3,) in P."""
         return cls(finger, link, p_PC, contact_frame(n), type)
+
+
+def contact_label(finger: str, link) -> str:
+    """How messages name a contact: ``contact on 'index' link 3`` or ``contact on link 'x'``."""
+    return (
+        f"contact on link {link!r}"
+        if isinstance(link, str)
+        else f"contact on {finger!r} link {link}"
+    )
 
 
 def nearest_point_on_segment(a, b, p) -> tuple[np.ndarray, float]:
@@ -141,12 +159,12 @@ def nearest_point_on_segment(a, b, p) -> tuple[np.ndarray, float]:
 ON_SEGMENT_TOL = 1e-9
 
 
-def contact_nearest_to_centre(hand, x, finger: str, link: int, p_PE, type=ContactType.HARD_FINGER):
+def contact_nearest_to_centre(hand, x, finger: str, link, p_PE, type=ContactType.HARD_FINGER):
     """The paper's placement rule (Section 5.2) for one limb.
 
     The contact point is the point of limb ``link`` of ``finger`` (its segment, see
-    :func:`~synergrasp.model.kinematics.limb_segment`) nearest to the object centre ``p_PE``; the normal
-    points from it to ``p_PE``.
+    :meth:`~synergrasp.model.hand.Hand.limb_segment`; ``link`` a number of a DH finger or a
+    link name) nearest to the object centre ``p_PE``; the normal points from it to ``p_PE``.
 
     Parameters
     ----------
@@ -165,19 +183,16 @@ def contact_nearest_to_centre(hand, x, finger: str, link: int, p_PE, type=Contac
         If the centre lies on the segment (closer than :data:`ON_SEGMENT_TOL`), so that the normal
         is undefined.
     """
-    from .kinematics import limb_segment
-
-    f = hand.finger(finger)
-    link = f.check_link(link)
+    if not isinstance(link, str):
+        link = hand.finger(finger).check_link(link)
     p_PE = check_vector(p_PE, "object centre", 3)
-    T_P = hand.finger_frames(x)[finger]
-    a, b = limb_segment(f, T_P, link)
+    a, b = hand.limb_segment(x, finger, link)
     p, _ = nearest_point_on_segment(a, b, p_PE)
     d = p_PE - p
     dist = float(np.linalg.norm(d))
     if dist < ON_SEGMENT_TOL:
         raise ModelError(
-            f"contact on {finger!r} link {link}: the object centre {np.round(p_PE, 6).tolist()} m "
+            f"{contact_label(finger, link)}: the object centre {np.round(p_PE, 6).tolist()} m "
             "lies on the limb, so the contact normal is undefined; move the centre off the limb"
         )
     return Contact.from_normal(finger, link, p, d / dist, type)
@@ -200,12 +215,12 @@ def normal_indices(contacts: Sequence[Contact]) -> np.ndarray:
 
 
 def check_contacts(hand, contacts: Sequence[Contact]) -> tuple[Contact, ...]:
-    """Return the contacts after checking each names a finger and link of ``hand``."""
+    """Return the contacts after checking each names a link of ``hand``."""
     contacts = tuple(contacts)
     if not contacts:
         raise InputError("contacts: expected at least one contact, got none")
     for c in contacts:
         if not isinstance(c, Contact):
             raise InputError(f"contacts: expected Contact objects, got {type(c).__name__}")
-        hand.finger(c.finger).check_link(c.link)
+        hand.resolve_link(c.finger, c.link)
     return contacts

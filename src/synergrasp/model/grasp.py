@@ -20,6 +20,7 @@ from .contacts import (
     Contact,
     ContactType,
     check_contacts,
+    contact_label,
     contact_nearest_to_centre,
     contact_offsets,
 )
@@ -41,7 +42,7 @@ class ContactSpec:
     """
 
     finger: str
-    link: int
+    link: int | str
     type: ContactType = ContactType.HARD_FINGER
     p_PC: np.ndarray | None = None
     R_PC: np.ndarray | None = None
@@ -49,7 +50,7 @@ class ContactSpec:
 
     def __post_init__(self):
         object.__setattr__(self, "type", ContactType.parse(self.type))
-        label = f"contact on {self.finger!r} link {self.link}"
+        label = contact_label(self.finger, self.link)
         if self.p_PC is None:
             if self.R_PC is not None or self.normal is not None:
                 raise InputError(f"{label}: a frame or normal needs a point; give 'point' too")
@@ -69,7 +70,7 @@ class ContactSpec:
         """The :class:`Contact` for posture ``x`` (n,) and object centre ``p_PE`` (3,)."""
         if self.nearest:
             return contact_nearest_to_centre(hand, x, self.finger, self.link, p_PE, self.type)
-        hand.finger(self.finger).check_link(self.link)
+        hand.resolve_link(self.finger, self.link)
         if self.R_PC is not None:
             return Contact(self.finger, self.link, self.p_PC, self.R_PC, self.type)
         return Contact.from_normal(self.finger, self.link, self.p_PC, self.normal, self.type)

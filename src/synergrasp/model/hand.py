@@ -1,8 +1,15 @@
-"""A hand: fingers, joint names and a linear coupling from independent coordinates to joints.
+"""A hand: a kinematic tree of links and an affine coupling from independent coordinates to joints.
 
 The hand's *coordinates* ``x`` (n,) are what synergies, joint stiffness and the paper's
-Jacobian J refer to; its *joints* ``q`` (n_joints,) are what the DH chains turn. They are related
-by a constant coupling ``q = C x`` (n_joints, n). With ``C = I`` every joint is independent; the
+Jacobian J refer to; its *joints* ``q`` (n_joints,) are what the tree's joints turn. They are
+related by a constant affine coupling ``q = C x + q_0`` (C: (n_joints, n), q_0: (n_joints,),
+zero unless a model file's mimic / equality offsets give one).
+
+A hand is built either from DH fingers (:class:`~synergrasp.model.kinematics.Finger`; the tree
+is then made by :func:`~synergrasp.model.kinematics.dh_links`, link l of finger f named
+``"f/l"``, the root ``"palm"``) or from a :class:`~synergrasp.model.tree.KinematicTree` (the
+model-file loaders in :mod:`synergrasp.hands`). Either way its *fingers* (chains) are the
+subtrees below the root. With ``C = I`` every joint is independent; the
 paradigmatic hand uses ``C`` to tie each DIP joint at 2/3 of its PIP joint, lock the middle
 abduction and measure little-finger abduction relative to the ring finger, so that it has the 15
 coordinates of Santello's data. The Jacobian in coordinates is ``J_x = J_q C``.
@@ -10,38 +17,93 @@ coordinates of Santello's data. The Jacobian in coordinates is ``J_x = J_q C``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..checks import check_array, check_vector
-from ..errors import InputError
-from .kinematics import Finger, forward_kinematics
+from ..errors import InputError, ModelError
+from .geometry import Geom, GeomKind
+from .kinematics import Finger, dh_link_name, dh_links, forward_kinematics, limb_segment
+from .tree import KinematicTree, Link
+
+
+@dataclass(frozen=True, eq=False)
+class Coupling:
+    """One coupled joint of a model file: ``q_joint = multiplier · q_of + offset``."""
+
+    joint: str
+    of: str
+    multiplier: float
+    offset: float
+    source: str
+
+
+@dataclass(frozen=True, eq=False)
+class HandInfo:
+    """What a model file said beyond the tree, and where each value came from.
+
+    Attributes
+    ----------
+    source : str
+        The model file (or ``"DH tables"``).
+    couplings : tuple of Coupling
+    effort_limits : ndarray (n,) or None
+        Per coordinate: the effort limit (N·m; N for a prismatic joint) of the joint the
+        coordinate is; ``inf`` where the file gives none; ``None`` if it gives none at all.
+    joint_stiffness : ndarray (n, n) or None
+        Joint stiffness in coordinates (N·m/rad), ``C^T K_q C`` from the file's actuators.
+    stiffness_source : str
+        Where ``joint_stiffness`` came from, or why there is none.
+    notes : tuple of str
+        What the loader left out or assumed, one sentence each.
+    """
+
+    source: str = "DH tables"
+    couplings: tuple[Coupling, ...] = ()
+    effort_limits: np.ndarray | None = None
+    joint_stiffness: np.ndarray | None = None
+    stiffness_source: str = "none in the hand; the grasp's k_ss or C_q is used"
+    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
 class Hand:
-    """Fingers and a coupling ``q = C x`` from n coordinates to the fingers' joints.
+    """A kinematic tree and a coupling ``q = C x + q_0`` from n coordinates to its joints.
 
     Attributes
     ----------
     fingers : tuple of Finger
-        The serial chains; their joints, in this order, make up ``q``.
+        DH chains; their joints, in this order, make up ``q``. Empty when ``tree`` is given.
     coupling : ndarray, shape (n_joints, n)
         ``C`` (rad/rad). Identity if not given.
     coordinate_names : tuple of str, length n
         Names of the coordinates ``x``; the joint names if no coupling is given.
     name : str
         A label for reports.
+    tree : KinematicTree, optional
+        The links and joints (model-file hands); built from ``fingers`` if not given.
+    offset : ndarray (n_joints,), optional
+        ``q_0`` (rad or m); zero if not given.
+    info : HandInfo
+        Limits, stiffness and provenance from a model file.
     """
 
-    fingers: tuple[Finger, ...]
+    fingers: tuple[Finger, ...] = ()
     coupling: np.ndarray | None = None
     coordinate_names: tuple[str, ...] = ()
     name: str = "hand"
+    tree: KinematicTree | None = None
+    offset: np.ndarray | None = None
+    info: HandInfo = field(default_factory=HandInfo)
 
     def __post_init__(self):
         fingers = tuple(self.fingers)
+        if self.tree is not None:
+            if fingers:
+                raise InputError("hand: give DH fingers or a kinematic tree, not both")
+            self._init_tree(self.tree)
+            return
         if not fingers:
             raise InputError("hand fingers: expected at least one finger, got none")
         for f in fingers:
@@ -54,6 +116,21 @@ class Hand:
         if len(set(joints)) != len(joints):
             raise InputError(f"hand joint names: expected unique names, got {joints}")
         object.__setattr__(self, "fingers", fingers)
+        links = [Link("palm")] + [lk for f in fingers for lk in dh_links(f)]
+        tree = KinematicTree(tuple(links))
+        dh_of = {
+            dh_link_name(f.name, i + 1): (f.name, i + 1) for f in fingers for i in range(f.n_joints)
+        }
+        object.__setattr__(self, "_dh_of", dh_of)
+        offsets = np.cumsum([0] + [f.n_joints for f in fingers])
+        object.__setattr__(self, "_offsets", offsets)
+        self._init_tree(tree)
+
+    def _init_tree(self, tree: KinematicTree):
+        if not isinstance(tree, KinematicTree):
+            raise InputError(f"hand tree: expected a KinematicTree, got {type(tree).__name__}")
+        object.__setattr__(self, "tree", tree)
+        joints = list(tree.joint_names)
         nq = len(joints)
         if self.coupling is None:
             C = np.eye(nq)
@@ -70,8 +147,11 @@ class Hand:
             raise InputError(f"hand coordinate_names: expected unique names, got {list(coord)}")
         object.__setattr__(self, "coupling", C)
         object.__setattr__(self, "coordinate_names", coord)
-        offsets = np.cumsum([0] + [f.n_joints for f in fingers])
-        object.__setattr__(self, "_offsets", offsets)
+        q0 = np.zeros(nq) if self.offset is None else check_vector(self.offset, "hand offset", nq)
+        object.__setattr__(self, "offset", q0)
+        chains = tuple((c, tree.subtree(c)) for c in tree.children(tree.root))
+        object.__setattr__(self, "_chains", chains)
+        object.__setattr__(self, "_chain_of", {lk: c for c, sub in chains for lk in sub})
 
     @property
     def n(self) -> int:
@@ -85,17 +165,30 @@ class Hand:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return tuple(j for f in self.fingers for j in f.joint_names)
+        return self.tree.joint_names
 
     @property
     def finger_names(self) -> tuple[str, ...]:
-        return tuple(f.name for f in self.fingers)
+        """The DH fingers' names, or the chains' (the root's child links) for a tree hand."""
+        if self.fingers:
+            return tuple(f.name for f in self.fingers)
+        return tuple(c for c, _ in self._chains)
+
+    @property
+    def chains(self) -> dict[str, tuple[str, ...]]:
+        """Each chain (a child link of the root) and the links of its subtree, in tree order."""
+        return dict(self._chains)
 
     def finger_index(self, name: str) -> int:
-        """Position of finger ``name``; an :class:`InputError` lists the names that exist."""
+        """Position of DH finger ``name``; an :class:`InputError` lists the names that exist."""
         for i, f in enumerate(self.fingers):
             if f.name == name:
                 return i
+        if not self.fingers:
+            raise InputError(
+                f"finger: hand {self.name!r} has no DH fingers, got {name!r}; name the contact's "
+                'link instead (link = "<link name>")'
+            )
         raise InputError(
             f"finger: expected one of {', '.join(map(repr, self.finger_names))}, got {name!r}"
         )
@@ -113,10 +206,116 @@ class Hand:
         return check_vector(x, name, self.n)
 
     def joint_angles(self, x) -> np.ndarray:
-        """Joint angles ``q = C x`` (n_joints,) in rad for coordinates ``x`` (n,) in rad."""
-        return self.coupling @ self.check_coordinates(x)
+        """Joint values ``q = C x + q_0`` (n_joints,) (rad, m for prismatic joints)."""
+        return self.coupling @ self.check_coordinates(x) + self.offset
+
+    # ---- links ---------------------------------------------------------------------------
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        return self.tree.link_names
+
+    @property
+    def link_geoms(self) -> dict[str, tuple[Geom, ...]]:
+        """Every link's collision shapes, each placed by ``X_LG`` in the link frame L."""
+        return {lk.name: lk.geoms for lk in self.tree.links}
+
+    def link_poses(self, x) -> dict[str, np.ndarray]:
+        """Every link's pose ``X_PL`` (4, 4) in the palm frame P (m) at coordinates ``x``."""
+        X = self.tree.kinematics(self.joint_angles(x)).X_PL
+        return dict(zip(self.tree.link_names, X, strict=True))
+
+    def chain_of(self, link: str) -> str | None:
+        """The chain (finger) a link belongs to; ``None`` for the root."""
+        self.tree.link_index(link)
+        return self._chain_of.get(link)
+
+    def resolve_link(self, finger: str, link) -> str:
+        """The tree link a contact names: link number ``link`` of DH finger ``finger``, or a
+        link name (``finger`` then ignored); an :class:`InputError` says what exists."""
+        if isinstance(link, str):
+            self.tree.link_index(link)
+            return link
+        return dh_link_name(finger, self.finger(finger).check_link(link))
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """``[lower, upper]`` (n_joints, 2) of every joint (rad or m; inf where none)."""
+        return np.array([j.limits for j in self.tree.joints]).reshape(-1, 2)
+
+    @property
+    def coordinate_limits(self) -> np.ndarray:
+        """``[lower, upper]`` (n, 2) per coordinate: the values for which every joint that moves
+        with that coordinate alone (a row of C with one non-zero entry) stays within its limits."""
+        lim = np.tile([-np.inf, np.inf], (self.n, 1))
+        for row, q0, (lo, hi) in zip(self.coupling, self.offset, self.joint_limits, strict=True):
+            nz = np.flatnonzero(row)
+            if len(nz) != 1:
+                continue
+            i, m = nz[0], row[nz[0]]
+            a, b = sorted(((lo - q0) / m, (hi - q0) / m))
+            lim[i] = [max(lim[i, 0], a), min(lim[i, 1], b)]
+        return lim
+
+    @property
+    def effort_limits(self) -> np.ndarray | None:
+        """Effort limit per coordinate (n,) N·m (N for prismatic), or None: see :class:`HandInfo`."""
+        return self.info.effort_limits
+
+    @property
+    def joint_stiffness(self) -> np.ndarray | None:
+        """Joint stiffness (n, n) N·m/rad in coordinates from the model file, or None."""
+        return self.info.joint_stiffness
+
+    def limit_violations(self, x, tol: float = 1e-9) -> list[str]:
+        """One sentence per joint outside its limits at coordinates ``x`` (empty if none)."""
+        q = self.joint_angles(x)
+        out = []
+        for j, v in zip(self.tree.joints, q, strict=True):
+            lo, hi = j.limits
+            if v < lo - tol or v > hi + tol:
+                out.append(
+                    f"joint {j.name!r} at {v:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]"
+                )
+        return out
+
+    def limb_segment(self, x, finger: str, link) -> tuple[np.ndarray, np.ndarray]:
+        """End points (3,), (3,) in P (m) of the limb of a contact's link.
+
+        A DH link's limb is :func:`~synergrasp.model.kinematics.limb_segment`. A tree link's
+        runs from its origin to its only child's origin; a link with no child or several
+        (a fingertip, the palm) ends at the point of its collision geometry farthest from its
+        origin (a capsule's or cylinder's axis end, a sphere's or box's centre, a mesh vertex).
+        """
+        name = self.resolve_link(finger, link)
+        if name in getattr(self, "_dh_of", {}):
+            f, l = self._dh_of[name]
+            return limb_segment(self.finger(f), self.finger_frames(x)[f], l)
+        poses = self.link_poses(x)
+        X = poses[name]
+        kids = self.tree.children(name)
+        if len(kids) == 1:
+            return X[:3, 3].copy(), poses[kids[0]][:3, 3].copy()
+        ends = [_geom_points(g) for g in self.link_geoms[name]]
+        if not ends:
+            raise ModelError(
+                f"contact on link {name!r}: the link has {len(kids)} child links and no collision "
+                "geometry, so it has no limb for the nearest-point rule; give the contact a point"
+            )
+        pts = np.vstack(ends)
+        far = pts[int(np.argmax(np.linalg.norm(pts, axis=1)))]
+        return X[:3, 3].copy(), X[:3, :3] @ far + X[:3, 3]
 
     def finger_frames(self, x) -> dict[str, np.ndarray]:
-        """Every finger's link frames ``T_P`` (m + 1, 4, 4) in P (m) at coordinates ``x``."""
+        """Every DH finger's link frames ``T_P`` (m + 1, 4, 4) in P (m) at coordinates ``x``."""
         q = self.joint_angles(x)
         return {f.name: forward_kinematics(f, q[self.joint_slice(f.name)]) for f in self.fingers}
+
+
+def _geom_points(g: Geom) -> np.ndarray:
+    """Candidate limb ends (k, 3) of a shape, in its link's frame (m)."""
+    c, R = g.X_FG[:3, 3], g.X_FG[:3, :3]
+    if g.kind in (GeomKind.CAPSULE, GeomKind.CYLINDER):
+        return np.array([c + R[:, 2] * g.size[1], c - R[:, 2] * g.size[1]])
+    if g.kind is GeomKind.MESH:
+        return g.vertices @ R.T + c
+    return c[None]

@@ -8,7 +8,25 @@ import numpy as np
 
 from .contacts import Contact, ContactType, check_contacts, contact_offsets
 from .hand import Hand
-from .kinematics import forward_kinematics, joint_axes, point_jacobian_from_axes
+
+
+def joint_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
+    """Hand Jacobian ``J_q`` (c, n_joints) over the hand's joints ``q`` (see :func:`hand_jacobian`)."""
+    contacts = check_contacts(hand, contacts)
+    kin = hand.tree.kinematics(hand.joint_angles(x))
+    off = contact_offsets(contacts)
+    Jq = np.zeros((off[-1], hand.n_joints))
+    for i, c in enumerate(contacts):
+        Jv, Jw = hand.tree.point_jacobian(kin, hand.resolve_link(c.finger, c.link), c.p_PC)
+        R = c.R_PC
+        if c.type is ContactType.FRICTIONLESS:
+            rows = R[:, 2:3].T @ Jv
+        elif c.type is ContactType.SOFT_FINGER:
+            rows = np.vstack([R.T @ Jv, R[:, 2] @ Jw])
+        else:
+            rows = R.T @ Jv
+        Jq[off[i] : off[i + 1]] = rows
+    return Jq
 
 
 def hand_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
@@ -18,7 +36,7 @@ def hand_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
     ----------
     hand : Hand
     x : array_like, shape (n,)
-        Posture in the hand's coordinates (rad).
+        Posture in the hand's coordinates (rad; m for prismatic joints).
     contacts : sequence of Contact
         Contact points ``p_PC`` are taken as fixed to their links at posture ``x``.
 
@@ -28,26 +46,8 @@ def hand_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
         Rows: each contact's components in its frame C_i (m/rad for translations, rad/rad for the
         soft-finger spin); ``J_i = R_PC^T Jv_i C`` (hard finger), plus ``n^T Jw_i C`` (soft
         finger), or only ``n^T Jv_i C`` (frictionless), where ``Jv_i``, ``Jw_i`` are the
-        point's linear and angular velocity Jacobians in P over the hand's joints and ``C`` the
-        hand's coupling.
+        point's linear and angular velocity Jacobians in P over the hand's joints (the joints
+        between the root and the contact's link; none for a palm contact) and ``C`` the hand's
+        coupling (``dq = C dx``, the offset ``q_0`` drops out).
     """
-    contacts = check_contacts(hand, contacts)
-    q = hand.joint_angles(x)
-    frames = {}
-    off = contact_offsets(contacts)
-    Jq = np.zeros((off[-1], hand.n_joints))
-    for i, c in enumerate(contacts):
-        f = hand.finger(c.finger)
-        sl = hand.joint_slice(c.finger)
-        if c.finger not in frames:
-            frames[c.finger] = joint_axes(f, forward_kinematics(f, q[sl]))
-        Jv, Jw = point_jacobian_from_axes(*frames[c.finger], c.link, c.p_PC)
-        R = c.R_PC
-        if c.type is ContactType.FRICTIONLESS:
-            rows = R[:, 2:3].T @ Jv
-        elif c.type is ContactType.SOFT_FINGER:
-            rows = np.vstack([R.T @ Jv, R[:, 2] @ Jw])
-        else:
-            rows = R.T @ Jv
-        Jq[off[i] : off[i + 1], sl] = rows
-    return Jq @ hand.coupling
+    return joint_jacobian(hand, x, contacts) @ hand.coupling

@@ -209,3 +209,50 @@ def point_jacobian_from_axes(z: np.ndarray, o: np.ndarray, link: int, p_P: np.nd
     Jw[:, :link] = z[:link].T
     Jv[:, :link] = np.cross(z[:link], p_P - o[:link]).T
     return Jv, Jw
+
+
+def _rot_x_trans_x(alpha: float, a: float) -> np.ndarray:
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array([[1.0, 0.0, 0.0, a], [0.0, ca, -sa, 0.0], [0.0, sa, ca, 0.0], [0, 0, 0, 1.0]])
+
+
+def _rot_z_trans_z(theta: float, d: float) -> np.ndarray:
+    ct, st = np.cos(theta), np.sin(theta)
+    return np.array([[ct, -st, 0.0, 0.0], [st, ct, 0.0, 0.0], [0.0, 0.0, 1.0, d], [0, 0, 0, 1.0]])
+
+
+def dh_link_name(finger: str, link: int) -> str:
+    """Tree name of link ``link`` (1..m) of DH finger ``finger``: ``"<finger>/<link>"``."""
+    return f"{finger}/{link}"
+
+
+def dh_links(finger: Finger, parent: str = "palm") -> tuple:
+    """The finger's links as :class:`~synergrasp.model.tree.Link` values (see
+    :mod:`synergrasp.model.tree`), named :func:`dh_link_name`, link 1 a child of ``parent``.
+
+    Each row becomes one revolute joint about the z axis of its joint frame: ``STANDARD``
+    ``X_pre = I`` (``T_P0`` for link 1), ``X_post = A_i(q = 0)``; ``MODIFIED``
+    ``X_pre = Rot_x(alpha) Trans_x(a)`` (after ``T_P0`` for link 1),
+    ``X_post = Rot_z(theta) Trans_z(d)``. Link l's frame is then ``T_Pl`` of
+    :func:`forward_kinematics` and its joints' axes and origins those of :func:`joint_axes`.
+    """
+    from .tree import Joint, Link
+
+    links = []
+    for i, (alpha, a, theta, d) in enumerate(finger.dh):
+        if finger.convention is DHConvention.STANDARD:
+            pre, post = np.eye(4), dh_transform(alpha, a, theta, d)
+        else:
+            pre, post = _rot_x_trans_x(alpha, a), _rot_z_trans_z(theta, d)
+        if i == 0:
+            pre = finger.base @ pre
+        links.append(
+            Link(
+                dh_link_name(finger.name, i + 1),
+                parent if i == 0 else dh_link_name(finger.name, i),
+                pre,
+                (Joint(finger.joint_names[i]),),
+                post,
+            )
+        )
+    return tuple(links)
