@@ -30,7 +30,7 @@ from .forces import (
     optimize_forces,
     optimize_forces_arrays,
 )
-from .hands import paradigmatic_hand
+from .hands import load_hand, paradigmatic_hand
 from .io import load_grasp
 from .linalg import RankTol
 from .model import (
@@ -106,6 +106,7 @@ __all__ = [
     "internal_forces",
     "joint_compliance",
     "load_grasp",
+    "load_hand",
     "optimize_forces",
     "optimize_forces_arrays",
     "paradigmatic_hand",

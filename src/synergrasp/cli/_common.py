@@ -108,5 +108,7 @@ def format_contact_rows(rows) -> str:
     for r in rows:
         fc = " ".join(f"{v:9.4f}" for v in r["f_contact"])
         fp = " ".join(f"{v:9.4f}" for v in r["f_palm"])
-        out.append(f"  {r['finger'] + ' ' + str(r['link']):18s} {r['type']:13s} {fc:38s} {fp}")
+        out.append(
+            f"  {(r['finger'] + ' ' + str(r['link'])).strip():18s} {r['type']:13s} {fc:38s} {fp}"
+        )
     return "\n".join(out)

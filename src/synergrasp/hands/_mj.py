@@ -312,7 +312,9 @@ def build_parts(model, label: str, root, fingers, ratio: float) -> HandParts:
         notes=tuple(notes),
     )
     name = model.names[: model.names.index(b"\0")].decode() if model.names else ""
-    return HandParts(name or label, tuple(links), C, q0, coords, info)
+    if not name or name == "MuJoCo Model":  # MuJoCo's name for a model without one
+        name = label.rsplit(".", 1)[0]
+    return HandParts(name, tuple(links), C, q0, coords, info)
 
 
 def _tendon_joints(model, t: int) -> list[tuple[int, float]]:

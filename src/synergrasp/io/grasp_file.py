@@ -60,8 +60,17 @@ def _load_csv(path: Path, source: str) -> np.ndarray:
     return np.array(rows)
 
 
-def build_hand(spec: HandSpec) -> Hand:
-    """The :class:`~synergrasp.model.hand.Hand` of a grasp file's ``[hand]`` table (built-in or DH)."""
+def build_hand(spec: HandSpec, base_dir: Path | None = None) -> Hand:
+    """The :class:`~synergrasp.model.hand.Hand` of a grasp file's ``[hand]`` table (built-in,
+    DH or a model file, the latter relative to ``base_dir``)."""
+    if spec.file is not None:
+        from ..hands.model_file import load_hand
+
+        try:
+            return load_hand(spec.file, spec.root, spec.fingers, base_dir=base_dir)
+        except SynergraspError as exc:
+            msg = str(exc)
+            raise GraspFileError(msg if msg.startswith("hand.") else f"hand.file: {msg}") from None
     if spec.builtin == "paradigmatic":
         return paradigmatic_hand(spec.variant, spec.thumb)
     fingers = []
@@ -147,6 +156,20 @@ def build_contacts(gf: GraspFile, hand: Hand, source: str) -> tuple[ContactSpec,
     default_type = ContactType.parse(gf.forces.contact_type)
     specs = []
     for i, c in enumerate(gf.contacts):
+        if isinstance(c.link, str):
+            if c.link not in hand.link_names:
+                shown = ", ".join(map(repr, hand.link_names[:30]))
+                raise GraspFileError(
+                    f"{source}: contacts[{i}].link: unknown link {c.link!r} of hand {hand.name!r}; "
+                    f"expected one of {shown}{', ...' if len(hand.link_names) > 30 else ''}"
+                )
+            specs.append(_contact_spec(c, "", default_type))
+            continue
+        if not hand.fingers:
+            raise GraspFileError(
+                f"{source}: contacts[{i}].link: hand {hand.name!r} is a kinematic tree, so a "
+                f"link number means nothing; name the link, e.g. link = {hand.link_names[-1]!r}"
+            )
         if c.finger not in hand.finger_names:
             raise GraspFileError(
                 f"{source}: contacts[{i}].finger: unknown finger {c.finger!r}; expected one of "
@@ -158,19 +181,20 @@ def build_contacts(gf: GraspFile, hand: Hand, source: str) -> tuple[ContactSpec,
                 f"{source}: contacts[{i}].link: expected a link 1..{m} of finger {c.finger!r}, "
                 f"got {c.link}"
             )
-        t = ContactType.parse(c.type) if c.type else default_type
-        R = None if c.frame is None else np.array(c.frame)
-        specs.append(
-            ContactSpec(
-                c.finger,
-                c.link,
-                t,
-                None if c.point is None else np.array(c.point),
-                R,
-                None if c.normal is None else np.array(c.normal),
-            )
-        )
+        specs.append(_contact_spec(c, c.finger, default_type))
     return tuple(specs)
+
+
+def _contact_spec(c, finger: str, default_type: ContactType) -> ContactSpec:
+    t = ContactType.parse(c.type) if c.type else default_type
+    return ContactSpec(
+        finger,
+        c.link,
+        t,
+        None if c.point is None else np.array(c.point),
+        None if c.frame is None else np.array(c.frame),
+        None if c.normal is None else np.array(c.normal),
+    )
 
 
 def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
@@ -182,7 +206,7 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
     base_dir = base_dir or Path(".")
     try:
         try:
-            hand = build_hand(gf.hand)
+            hand = build_hand(gf.hand, base_dir)
         except GraspFileError as exc:  # names the field; add the file
             raise GraspFileError(f"{source}: {exc}") from None
         synergies, q_mean = build_synergies(gf, hand, base_dir, source)
@@ -190,6 +214,9 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
         x = build_posture(gf, hand, S_full, q_mean, source)
         specs = build_contacts(gf, hand, source)
         st, fo = gf.stiffness, gf.forces
+        C_q = None if st.C_q is None else np.array(st.C_q)
+        if C_q is None and "k_ss" not in st.model_fields_set and hand.joint_stiffness is not None:
+            C_q = np.linalg.inv(hand.joint_stiffness)  # the model file's actuator stiffness
         grasp = Grasp(
             hand=hand,
             posture=x,
@@ -199,7 +226,7 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
             k_stru=st.k_stru,
             k_ss=st.k_ss,
             C_s=None if st.C_s is None else np.array(st.C_s),
-            C_q=None if st.C_q is None else np.array(st.C_q),
+            C_q=C_q,
             mu=fo.mu,
             mu_t=fo.mu_t,
             f_min=fo.f_min,

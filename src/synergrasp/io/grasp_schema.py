@@ -64,21 +64,43 @@ class FingerSpec(_Model):
 
 
 class HandSpec(_Model):
-    """Either a built-in hand or fingers as DH tables."""
+    """A built-in hand, fingers as DH tables, or a robot model file (MJCF or URDF)."""
 
     builtin: Literal["paradigmatic"] | None = Field(None, description="A built-in hand.")
+    file: str | None = Field(
+        None,
+        description="An MJCF (.xml) or URDF (.urdf) file, relative to the grasp file, or "
+        "'pkg://<distribution>/<path>' inside an installed Python package (needs the hands extra).",
+    )
+    root: str | None = Field(
+        None, description="With 'file': the palm link (its frame is P); default the model's root."
+    )
     variant: Literal["syngrasp20", "table3"] = Field(
         "syngrasp20", description="Paradigmatic hand variant (see synergrasp.hands.paradigmatic)."
     )
     thumb: Literal["syngrasp", "table3"] | None = Field(None, description="Thumb DH alphas.")
-    fingers: list[FingerSpec] | None = Field(None, description="Custom fingers.")
+    fingers: list[FingerSpec] | list[str] | None = Field(
+        None, description="Custom DH fingers; with 'file': the names of the chains to keep."
+    )
     coupling: Mat | None = Field(None, description="C (n_joints x n): joints q = C x.")
     coordinate_names: list[str] | None = Field(None, description="Names of the coordinates x.")
 
     @model_validator(mode="after")
     def _one_kind(self):
+        if self.file is not None:
+            if self.builtin is not None:
+                raise ValueError("expected one of 'builtin' or 'file', got both")
+            if self.fingers and not isinstance(self.fingers[0], str):
+                raise ValueError("with 'file', 'fingers' lists chain names, e.g. ['rh_ffknuckle']")
+            if self.coupling is not None or self.coordinate_names:
+                raise ValueError("'coupling' and 'coordinate_names' go with custom 'fingers' only")
+            return self
+        if self.root is not None:
+            raise ValueError("'root' goes with 'file' only")
+        if self.fingers and isinstance(self.fingers[0], str):
+            raise ValueError("'fingers' as chain names goes with 'file'; give DH tables otherwise")
         if (self.builtin is None) == (self.fingers is None):
-            raise ValueError("expected exactly one of 'builtin' or 'fingers'")
+            raise ValueError("expected exactly one of 'builtin', 'fingers' or 'file'")
         if self.builtin is not None and (self.coupling is not None or self.coordinate_names):
             raise ValueError("'coupling' and 'coordinate_names' go with custom 'fingers' only")
         if self.coupling is not None:
@@ -159,8 +181,11 @@ class StiffnessSpec(_Model):
 class ContactEntry(_Model):
     """One contact: by the paper's nearest-point rule, or an explicit point with normal or frame."""
 
-    finger: str = Field(description="Name of the finger touching the object.")
-    link: int = Field(ge=1, description="Limb 1..m of the finger.")
+    finger: str | None = Field(None, description="The DH finger touching the object.")
+    link: int | str = Field(
+        description="Limb 1..m of the DH finger, or the name of any link of the hand (the palm "
+        "included), as the model file names it."
+    )
     placement: Literal["nearest", "explicit"] | None = Field(
         None, description="'nearest' (default without a point) or 'explicit'."
     )
@@ -176,6 +201,24 @@ class ContactEntry(_Model):
     _check = field_validator("point", "normal", "frame")(
         lambda v: _finite(v) if v is not None else v
     )
+
+    @field_validator("link", mode="before")
+    @classmethod
+    def _link(cls, v):
+        if isinstance(v, bool) or not isinstance(v, int | str):
+            kind = "a whole number" if isinstance(v, float) else "a link number or name"
+            raise ValueError(f"expected {kind}, got {v!r}")
+        if isinstance(v, int) and v < 1:
+            raise ValueError(f"expected a number >= 1, got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _finger_for_numbers(self):
+        if isinstance(self.link, int) and self.finger is None:
+            raise ValueError("a link number needs 'finger'; or name the link (link = \"<name>\")")
+        if isinstance(self.link, str) and self.finger is not None:
+            raise ValueError("a named link needs no 'finger'; drop 'finger'")
+        return self
 
     @model_validator(mode="after")
     def _placement(self):

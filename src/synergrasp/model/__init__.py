@@ -12,7 +12,7 @@ the immutable :class:`Grasp` that ties them together (:mod:`.grasp`).
 from .contacts import Contact, ContactType, contact_frame, contact_nearest_to_centre
 from .grasp import ContactSpec, Grasp
 from .grasp_matrix import grasp_matrix
-from .hand import Hand
+from .hand import Coupling, Hand, HandInfo
 from .hand_jacobian import hand_jacobian
 from .kinematics import DHConvention, Finger, forward_kinematics, point_jacobian
 from .stiffness import contact_stiffness, joint_compliance, structural_compliance
@@ -26,17 +26,24 @@ from .subspaces import (
     weighted_pseudoinverse,
 )
 from .synergies import SynergyBasis, santello_synergies, select_synergies
+from .tree import Joint, JointType, KinematicTree, Link
 
 __all__ = [
     "Contact",
     "ContactSpec",
     "ContactType",
+    "Coupling",
     "DHConvention",
     "EfficientBasis",
     "Finger",
     "Grasp",
     "Hand",
+    "HandInfo",
     "InternalForces",
+    "Joint",
+    "JointType",
+    "KinematicTree",
+    "Link",
     "SynergyBasis",
     "SynergyResponse",
     "contact_frame",

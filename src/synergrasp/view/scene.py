@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ModelError
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
 from ..model.kinematics import joint_axes, limb_segment
@@ -147,6 +147,30 @@ def _finger_drawing(grasp: Grasp, name: str, T_P: np.ndarray) -> FingerDrawing:
     return FingerDrawing(name, np.array(pts), o)
 
 
+def _tree_drawings(grasp: Grasp) -> tuple[FingerDrawing, ...]:
+    """A model-file hand as sticks: one polyline per root-to-leaf path of link origins (ending
+    at the leaf's limb end), with the joints on the path."""
+    hand = grasp.hand
+    tree = hand.tree
+    kin = tree.kinematics(hand.joint_angles(grasp.posture))
+    out = []
+    for chain, links in hand.chains.items():
+        for leaf in (lk for lk in links if not tree.children(lk)):
+            path = []
+            i = tree.link_index(leaf)
+            while i > 0:
+                path.append(i)
+                i = tree.parent_index(i)
+            pts = [kin.X_PL[0, :3, 3]] + [kin.X_PL[k, :3, 3] for k in reversed(path)]
+            try:
+                pts.append(hand.limb_segment(grasp.posture, "", leaf)[1])
+            except ModelError:
+                pass
+            o = kin.o[tree.moving_joints(leaf)]
+            out.append(FingerDrawing(leaf if len(links) > 1 else chain, np.array(pts), o))
+    return tuple(out)
+
+
 def grasp_scene(
     grasp: Grasp,
     frames: Sequence[ForceFrame] = (),
@@ -167,13 +191,15 @@ def grasp_scene(
     """
     if object_radius is not None and not (np.isfinite(object_radius) and object_radius > 0):
         raise InputError(f"object radius: expected a number > 0 (m), got {object_radius}")
-    frames_P = grasp.hand.finger_frames(grasp.posture)
-    fingers = tuple(_finger_drawing(grasp, nm, T) for nm, T in frames_P.items())
+    if grasp.hand.fingers:
+        frames_P = grasp.hand.finger_frames(grasp.posture)
+        fingers = tuple(_finger_drawing(grasp, nm, T) for nm, T in frames_P.items())
+    else:
+        fingers = _tree_drawings(grasp)
     bases = [fd.points[0] for fd in fingers] + [np.zeros(3)]
     palm = _palm_outline(np.array(bases))
     contacts = tuple(
-        ContactDrawing(f"{c.finger} link {c.link}", c.type, c.p_PC, c.normal, c.R_PC)
-        for c in grasp.resolved_contacts
+        ContactDrawing(c.label, c.type, c.p_PC, c.normal, c.R_PC) for c in grasp.resolved_contacts
     )
     all_pts = np.vstack([fd.points for fd in fingers] + [grasp.p_PE[None]])
     extent = float(np.max(np.ptp(all_pts, axis=0)))
