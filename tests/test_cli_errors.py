@@ -60,7 +60,14 @@ def _base_docs() -> dict[str, dict]:
     custom["hand"]["fingers"][0]["tip"] = [0.0, 0.0, 0.0]
     framed = copy.deepcopy(explicit)
     framed["contacts"][0], framed["contacts"][1] = explicit["contacts"][1], explicit["contacts"][0]
-    return {"sphere": sphere, "custom": custom, "explicit": explicit, "framed": framed}
+    model = tomllib.loads((GRASPS / "shadow_precision.toml").read_text())  # hand.file, hand.root
+    return {
+        "sphere": sphere,
+        "custom": custom,
+        "explicit": explicit,
+        "framed": framed,
+        "model": model,
+    }
 
 
 def _fields(model: type[BaseModel], prefix: tuple = ()):
@@ -276,8 +283,9 @@ def test_corpus_is_complete():
 def test_base_documents_are_valid(tmp_path, capsys):
     from synergrasp.cli.app import COMMANDS
 
-    # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py)
-    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep")}
+    # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py); hand builds only
+    # a grasp file's [hand] table (its errors: tests/test_hand_files.py)
+    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep", "hand")}
     assert reads_grasp == set(GRASP_COMMANDS), "a new command reads grasp files: add it"
     for base, doc in _base_docs().items():
         p = _write(tmp_path, base, doc)

@@ -215,9 +215,14 @@ class ContactEntry(_Model):
     @model_validator(mode="after")
     def _finger_for_numbers(self):
         if isinstance(self.link, int) and self.finger is None:
-            raise ValueError("a link number needs 'finger'; or name the link (link = \"<name>\")")
+            raise ValueError(
+                "expected 'finger' with a link number, got none; add 'finger' or name the link"
+            )
         if isinstance(self.link, str) and self.finger is not None:
-            raise ValueError("a named link needs no 'finger'; drop 'finger'")
+            raise ValueError(
+                f"expected no 'finger' with a named link, got finger = {self.finger!r}; drop "
+                "'finger', or give the finger's link number"
+            )
         return self
 
     @model_validator(mode="after")
