@@ -292,3 +292,14 @@ def test_bad_mjcf_and_grasp_files(tmp_path, capsys, files):
         "bad_link.toml: contacts[2].link: unknown link 'b_distal' of hand 'tri'; expected one of 'palm'"
         in err
     )
+
+
+def test_posture_outside_the_limits_is_a_warning(files, capsys):
+    text = GRASP_URDF.format(contacts=CONTACTS_URDF).replace('"a_J1" = 0.6', '"a_J1" = 1.7')
+    (files / "outside.toml").write_text(text)
+    assert main(["analyze", str(files / "outside.toml")]) == 0
+    err = capsys.readouterr().err
+    assert err == (
+        f"synergrasp: warning: {files / 'outside.toml'}: posture: joint 'a_J1' at 1.7 is outside "
+        "its limits [-1.5, 1.5]\n"
+    )
