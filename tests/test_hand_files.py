@@ -303,3 +303,15 @@ def test_posture_outside_the_limits_is_a_warning(files, capsys):
         f"synergrasp: warning: {files / 'outside.toml'}: posture: joint 'a_J1' at 1.7 is outside "
         "its limits [-1.5, 1.5]\n"
     )
+
+
+def test_view_draws_link_shapes(files):
+    from synergrasp.view.scene import grasp_scene
+
+    g = load_grasp(files / "tri_urdf.toml")
+    V, T = grasp_scene(g).link_mesh
+    assert T.max() == len(V) - 1
+    X = g.hand.link_poses(g.posture)["t_prox"]
+    centre = X[:3, :3] @ [0, 0, 0.02] + X[:3, 3]  # the sphere of radius 9 mm on t_prox
+    on_sphere = np.isclose(np.linalg.norm(V - centre, axis=1), 0.009, rtol=0, atol=1e-12)
+    assert on_sphere.sum() == 162  # trimesh's icosphere, 2 subdivisions

@@ -28,6 +28,11 @@ def scene_axes(scene: Scene, frame: ForceFrame | None = None, ax=None):
     ax.scatter(*P.T, color="black", s=25, label="contacts")
     N = np.array([c.n for c in scene.contacts])
     ax.quiver(*P.T, *(scene.length * N).T, color="green", lw=1.5, label="normals (into object)")
+    if scene.link_mesh is not None:
+        LV, LT = scene.link_mesh
+        ax.add_collection3d(
+            Poly3DCollection(LV[LT], facecolor="lightsteelblue", alpha=0.35, edgecolor="none")
+        )
     V, T = scene.cone_mesh(16)
     if len(T):
         ax.add_collection3d(

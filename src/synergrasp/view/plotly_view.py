@@ -158,6 +158,23 @@ def scene_figure(scene: Scene):
             4,
         )
     )
+    if scene.link_mesh is not None:
+        LV, LT = scene.link_mesh
+        traces.append(
+            go.Mesh3d(
+                x=LV[:, 0],
+                y=LV[:, 1],
+                z=LV[:, 2],
+                i=LT[:, 0],
+                j=LT[:, 1],
+                k=LT[:, 2],
+                color="lightsteelblue",
+                opacity=0.6,
+                name="link shapes (collision geometry)",
+                showlegend=True,
+                hoverinfo="name",
+            )
+        )
     V, T = scene.cone_mesh()
     if len(T):
         traces.append(

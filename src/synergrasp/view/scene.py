@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import InputError, ModelError
 from ..model.contacts import ContactType
+from ..model.geometry import Geom, GeomKind
 from ..model.grasp import Grasp
 from ..model.kinematics import joint_axes, limb_segment
 
@@ -77,6 +78,9 @@ class Scene:
     length: float  # drawing length of normals and cones (m)
     frames: tuple[ForceFrame, ...]
     force_scale: float  # m per N for the force arrows
+    #: the links' collision shapes as one triangle mesh (vertices (v, 3) m in P, triangles
+    #: (t, 3)), for hands whose model file gives them; None otherwise
+    link_mesh: tuple[np.ndarray, np.ndarray] | None = None
 
     def cone_mesh(self, resolution: int = 24) -> tuple[np.ndarray, np.ndarray]:
         """Friction cones of the contacts with friction as one triangle mesh.
@@ -145,6 +149,43 @@ def _finger_drawing(grasp: Grasp, name: str, T_P: np.ndarray) -> FingerDrawing:
     pts += [limb_segment(f, T_P, link)[1] for link in range(1, f.n_joints + 1)]
     _, o = joint_axes(f, T_P)
     return FingerDrawing(name, np.array(pts), o)
+
+
+def geom_mesh(g: Geom) -> tuple[np.ndarray, np.ndarray]:
+    """A collision shape as a triangle mesh in the frame it is attached to: vertices (v, 3) m
+    and triangles (t, 3); primitives tessellated by ``trimesh.creation``."""
+    import trimesh.creation as tc
+
+    if g.kind is GeomKind.MESH:
+        V, F = g.vertices, g.faces
+    else:
+        r = g.size[0]
+        m = {
+            GeomKind.SPHERE: lambda: tc.icosphere(subdivisions=2, radius=r),
+            GeomKind.CAPSULE: lambda: tc.capsule(height=2 * g.size[1], radius=r, count=[12, 12]),
+            GeomKind.CYLINDER: lambda: tc.cylinder(radius=r, height=2 * g.size[1], sections=16),
+            GeomKind.BOX: lambda: tc.box(extents=2 * g.size),
+        }[g.kind]()
+        V, F = np.asarray(m.vertices, float), np.asarray(m.faces, np.int64)
+    return V @ g.X_FG[:3, :3].T + g.X_FG[:3, 3], F
+
+
+def _link_mesh(grasp: Grasp) -> tuple[np.ndarray, np.ndarray] | None:
+    hand = grasp.hand
+    if not any(hand.link_geoms.values()):
+        return None
+    try:
+        import trimesh.creation  # noqa: F401  (the hands extra)
+    except ImportError:
+        return None
+    verts, tris, n = [], [], 0
+    for name, X in hand.link_poses(grasp.posture).items():
+        for g in hand.link_geoms[name]:
+            V, F = geom_mesh(g)
+            verts.append(V @ X[:3, :3].T + X[:3, 3])
+            tris.append(F + n)
+            n += len(V)
+    return np.vstack(verts), np.vstack(tris)
 
 
 def _tree_drawings(grasp: Grasp) -> tuple[FingerDrawing, ...]:
@@ -224,4 +265,5 @@ def grasp_scene(
         length=length,
         frames=tuple(frames),
         force_scale=force_scale,
+        link_mesh=None if grasp.hand.fingers else _link_mesh(grasp),
     )
