@@ -315,3 +315,36 @@ def test_view_draws_link_shapes(files):
     centre = X[:3, :3] @ [0, 0, 0.02] + X[:3, 3]  # the sphere of radius 9 mm on t_prox
     on_sphere = np.isclose(np.linalg.norm(V - centre, axis=1), 0.009, rtol=0, atol=1e-12)
     assert on_sphere.sum() == 162  # trimesh's icosphere, 2 subdivisions
+
+
+def test_urdf_package_mesh_read_as_mujoco_compiles_it(tmp_path):
+    """A collision mesh named package://NAME/... (the ROS layout), off its own centre: MuJoCo
+    re-centres compiled meshes and moves the geom's pose instead, so the vertices placed by
+    X_LG must be the file's own vertices in the link frame, as trimesh reads them."""
+    trimesh = pytest.importorskip("trimesh")
+    pkg = tmp_path / "share" / "my_hand_description"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "meshes").mkdir()
+    box = trimesh.creation.box(extents=[0.01, 0.02, 0.03])
+    box.apply_translation([0.01, 0.0, 0.02])
+    box.export(pkg / "meshes" / "pad.stl")
+    mesh = '<mesh filename="package://my_hand_description/meshes/pad.stl"/>'
+    text = URDF.replace('<sphere radius="0.009"/>', mesh).replace(
+        '<origin xyz="0 0 0.02"/><geometry>' + mesh,
+        '<origin xyz="0 0 0.02" rpy="0.3 0 0"/><geometry>' + mesh,
+    )
+    (pkg / "urdf" / "tri.urdf").write_text(text)
+    (g,) = load_hand(pkg / "urdf" / "tri.urdf").link_geoms["t_prox"]
+    assert g.kind.value == "mesh"
+    placed = g.vertices @ g.X_FG[:3, :3].T + g.X_FG[:3, 3]
+    R = np.array([[1, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]])
+    expected = trimesh.load(pkg / "meshes" / "pad.stl").vertices @ R.T + [0, 0, 0.02]
+    assert len(placed) == len(expected) == 8
+    d = np.linalg.norm(placed[:, None] - expected[None], axis=2)
+    assert d.min(axis=1).max() < 1e-6  # STL stores float32
+    missing = text.replace("my_hand_description/meshes", "other_description/meshes")
+    (pkg / "urdf" / "tri.urdf").write_text(missing)
+    with pytest.raises(
+        InputError, match=r"tri.urdf: mesh 'package://other_description/meshes/pad.stl' not found"
+    ):
+        load_hand(pkg / "urdf" / "tri.urdf")

@@ -99,6 +99,20 @@ def _check_urdf_joints(path: Path) -> None:
             )
 
 
+def _package_file(uri: str, path: Path) -> str:
+    """``package://NAME/rest`` (ROS) as a path: ``rest`` inside the nearest folder above the URDF
+    named ``NAME`` or holding ``NAME``; an :class:`InputError` if there is none."""
+    name, _, rest = uri[len("package://") :].partition("/")
+    for folder in path.resolve().parents:
+        for root in (folder, folder / name):
+            if root.name == name and (root / rest).is_file():
+                return str(root / rest)
+    raise InputError(
+        f"{path.name}: mesh {uri!r} not found: no folder {name!r} above the URDF holds {rest!r}; "
+        "keep the package's folder layout or give the mesh as a relative path"
+    )
+
+
 def compile_model(path: Path):
     """MuJoCo's compiled ``MjModel`` of an MJCF or URDF file (fixed links kept, inertias made
     valid: they play no part in kinematics); an :class:`InputError` carries MuJoCo's message."""
@@ -112,6 +126,12 @@ def compile_model(path: Path):
         _check_urdf_joints(path)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
+        if path.suffix.lower() == ".urdf":
+            for mesh in spec.meshes:
+                if mesh.file.startswith("package://"):
+                    mesh.file = _package_file(mesh.file, path)
+                elif mesh.file.startswith("file://"):
+                    mesh.file = mesh.file[len("file://") :]
         spec.compiler.fusestatic = False
         spec.compiler.balanceinertia = True
         spec.compiler.boundmass = 1e-9
