@@ -7,9 +7,10 @@ joints, 18 coordinates) at one posture of the example precision grasp
 (``examples/grasps/shadow_precision.toml``, 3 fingertip contacts), the script times, as
 wall-clock medians over ``N`` repetitions in µs:
 
-  (a) synergrasp: forward kinematics of every link (``tree.kinematics``), the hand Jacobian J
-      at the contacts (coordinates, with the coupling), and the whole model build
-      G, J, K, E_s (``Grasp`` from the file's values: the placed contacts, ``internal_forces``);
+  (a) synergrasp: forward kinematics of every link (``tree.kinematics``), FK + the hand
+      Jacobian J at the contacts (coordinates, with the coupling), and the whole model build
+      G, J, K, E_s (a ``Grasp`` from the file's values: contacts placed by the nearest-point
+      rule, ``internal_forces``), each with its own forward kinematics;
   (b) MuJoCo: ``mj_kinematics`` + ``mj_comPos`` and one ``mj_jac`` per contact (the joint
       Jacobians at the same points), on the compiled model of the same file.
 
@@ -76,16 +77,26 @@ def main() -> None:
     Jq = joint_jacobian(hand, x, contacts)
     assert np.allclose(Jq, mj_jacobians(), rtol=1e-10, atol=1e-12), "Jacobians differ"
 
-    def build():
-        g = dataclasses.replace(grasp)  # a fresh Grasp: contacts placed, G, J, K, E_s computed
-        return g.internal_forces().E_s
+    # two postures 1e-12 rad apart, alternated, so that the hand's one-posture kinematics
+    # cache never serves a repetition: every figure below includes its forward kinematics
+    xs = [x, x + 1e-12]
+    state = {"k": 0}
 
-    q = hand.joint_angles(x)
+    def next_x():
+        state["k"] ^= 1
+        return xs[state["k"]]
+
+    def build():  # a fresh Grasp: contacts placed (nearest rule), G, J, K, E_s computed
+        return dataclasses.replace(grasp, posture=next_x()).internal_forces().E_s
+
     rows = [
-        ("FK, all 23 links", median_us(lambda: hand.tree.kinematics(q), args.repeat)),
         (
-            "J at 3 contacts (coordinates)",
-            median_us(lambda: hand_jacobian(hand, x, contacts), args.repeat),
+            "FK, all 23 links",
+            median_us(lambda: hand.tree.kinematics(hand.joint_angles(next_x())), args.repeat),
+        ),
+        (
+            "FK + J at 3 contacts",
+            median_us(lambda: hand_jacobian(hand, next_x(), contacts), args.repeat),
         ),
         ("model build G, J, K, E_s", median_us(build, args.repeat)),
     ]

@@ -32,8 +32,9 @@ def test_dh_tree_equals_dh_products(convention, seed):
     hand = random_hand(rng, n_fingers=3, convention=convention)
     x = rng.uniform(-1.5, 1.5, hand.n)
     q = hand.joint_angles(x)
-    kin = hand.tree.kinematics(q)
-    poses = hand.link_poses(x)
+    kin = hand.tree.kinematics(q)  # the generic evaluation, not the hand's DH shortcut
+    poses = dict(zip(hand.link_names, kin.X_PL, strict=True))
+    np.testing.assert_allclose(np.stack(list(hand.link_poses(x).values())), kin.X_PL, atol=1e-14)
     for f in hand.fingers:
         T = forward_kinematics(f, q[hand.joint_slice(f.name)])
         z, o = joint_axes(f, T)

@@ -24,8 +24,15 @@ import numpy as np
 from ..checks import check_array, check_vector
 from ..errors import InputError, ModelError
 from .geometry import Geom, GeomKind
-from .kinematics import Finger, dh_link_name, dh_links, forward_kinematics, limb_segment
-from .tree import KinematicTree, Link
+from .kinematics import (
+    Finger,
+    dh_link_name,
+    dh_links,
+    forward_kinematics,
+    joint_axes,
+    limb_segment,
+)
+from .tree import KinematicTree, Link, TreeKinematics
 
 
 @dataclass(frozen=True, eq=False)
@@ -219,10 +226,36 @@ class Hand:
         """Every link's collision shapes, each placed by ``X_LG`` in the link frame L."""
         return {lk.name: lk.geoms for lk in self.tree.links}
 
+    def kinematics(self, x) -> TreeKinematics:
+        """The tree's poses and joint axes at coordinates ``x`` (the last posture's is kept:
+        placing k contacts and J at one posture compute it once). Treat it as read-only."""
+        q = self.joint_angles(x)
+        key = q.tobytes()
+        cached = self.__dict__.get("_last_kin")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        kin = self._dh_kinematics(q) if self.fingers else self.tree.kinematics(q)
+        for a in (kin.X_PL, kin.z, kin.o):
+            a.flags.writeable = False
+        object.__setattr__(self, "_last_kin", (key, kin))
+        return kin
+
+    def _dh_kinematics(self, q: np.ndarray) -> TreeKinematics:
+        """A DH hand's tree evaluated by its DH products (:func:`forward_kinematics`,
+        :func:`joint_axes`), so that its numbers are bit for bit those of the DH formulas
+        (``tests/test_tree.py`` checks the generic tree evaluation equal to them to 1e-14)."""
+        X, z, o = [np.eye(4)[None]], [], []
+        for f in self.fingers:
+            T = forward_kinematics(f, q[self.joint_slice(f.name)])
+            zf, of = joint_axes(f, T)
+            X.append(T[1:])
+            z.append(zf)
+            o.append(of)
+        return TreeKinematics(np.concatenate(X), np.concatenate(z), np.concatenate(o))
+
     def link_poses(self, x) -> dict[str, np.ndarray]:
         """Every link's pose ``X_PL`` (4, 4) in the palm frame P (m) at coordinates ``x``."""
-        X = self.tree.kinematics(self.joint_angles(x)).X_PL
-        return dict(zip(self.tree.link_names, X, strict=True))
+        return dict(zip(self.tree.link_names, self.kinematics(x).X_PL, strict=True))
 
     def chain_of(self, link: str) -> str | None:
         """The chain (finger) a link belongs to; ``None`` for the root."""

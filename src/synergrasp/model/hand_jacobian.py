@@ -8,16 +8,22 @@ import numpy as np
 
 from .contacts import Contact, ContactType, check_contacts, contact_offsets
 from .hand import Hand
+from .kinematics import point_jacobian_from_axes
 
 
 def joint_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
     """Hand Jacobian ``J_q`` (c, n_joints) over the hand's joints ``q`` (see :func:`hand_jacobian`)."""
     contacts = check_contacts(hand, contacts)
-    kin = hand.tree.kinematics(hand.joint_angles(x))
+    kin = hand.kinematics(x)
     off = contact_offsets(contacts)
     Jq = np.zeros((off[-1], hand.n_joints))
     for i, c in enumerate(contacts):
-        Jv, Jw = hand.tree.point_jacobian(kin, hand.resolve_link(c.finger, c.link), c.p_PC)
+        if isinstance(c.link, str):
+            cols = slice(None)
+            Jv, Jw = hand.tree.point_jacobian(kin, c.link, c.p_PC)
+        else:  # link l of a DH finger: its joints 1..l, the DH formula's columns
+            cols = hand.joint_slice(c.finger)
+            Jv, Jw = point_jacobian_from_axes(kin.z[cols], kin.o[cols], c.link, c.p_PC)
         R = c.R_PC
         if c.type is ContactType.FRICTIONLESS:
             rows = R[:, 2:3].T @ Jv
@@ -25,7 +31,7 @@ def joint_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
             rows = np.vstack([R.T @ Jv, R[:, 2] @ Jw])
         else:
             rows = R.T @ Jv
-        Jq[off[i] : off[i + 1]] = rows
+        Jq[off[i] : off[i + 1], cols] = rows
     return Jq
 
 

@@ -197,6 +197,19 @@ class KinematicTree:
         set_("_moves", moves)
         set_("_joints", tuple(j for _, j in joints))
         set_("_revolute", np.array([j.type is JointType.REVOLUTE for _, j in joints], dtype=bool))
+        # per-joint constants of the batched motions (see ``motions``)
+        A = np.array([j.axis for _, j in joints]).reshape(nq, 3)
+        K = np.zeros((nq, 3, 3))
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -A[:, 2], A[:, 1], -A[:, 0]
+        K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = A[:, 2], -A[:, 1], A[:, 0]
+        set_("_axes", A)
+        set_("_skew", K)
+        set_("_outer", A[:, :, None] * A[:, None, :])
+        set_("_pos", np.array([j.pos for _, j in joints]).reshape(nq, 3))
+        set_("_ref", np.array([j.ref for _, j in joints]))
+        eye = np.eye(4)
+        set_("_pre_I", [bool(np.array_equal(lk.X_pre, eye)) for lk in links])
+        set_("_post_I", [bool(np.array_equal(lk.X_post, eye)) for lk in links])
 
     @property
     def root(self) -> str:
@@ -247,22 +260,42 @@ class KinematicTree:
         """Boolean mask (n_joints,) of the joints that move link ``name``."""
         return self._moves[self.link_index(name)].copy()
 
+    def motions(self, q) -> np.ndarray:
+        """``M_j(q_j)`` (n_joints, 4, 4) of every joint at once (:meth:`Joint.motion`)."""
+        s = np.asarray(q, dtype=float) - self._ref
+        c, sn = np.cos(s)[:, None, None], np.sin(s)[:, None, None]
+        R = c * np.eye(3) + sn * self._skew + (1.0 - c) * self._outer
+        rev = self._revolute
+        M = np.zeros((self.n_joints, 4, 4))
+        M[:, 3, 3] = 1.0
+        M[rev, :3, :3] = R[rev]
+        M[rev, :3, 3] = self._pos[rev] - np.einsum("kij,kj->ki", R[rev], self._pos[rev])
+        M[~rev, :3, :3] = np.eye(3)
+        M[~rev, :3, 3] = self._axes[~rev] * s[~rev, None]
+        return M
+
     def kinematics(self, q) -> TreeKinematics:
         """Every link's pose and every joint's axis in P at joint values ``q`` (n_joints,)."""
         q = check_vector(q, "joint values q", self.n_joints)
+        M = self.motions(q)
         nl = len(self.links)
         X_PL = np.empty((nl, 4, 4))
         z = np.empty((self.n_joints, 3))
         o = np.empty((self.n_joints, 3))
         k = 0
         for i, lk in enumerate(self.links):
-            X = lk.X_pre if i == 0 else X_PL[self._parent[i]] @ lk.X_pre
-            for j in lk.joints:
-                z[k] = X[:3, :3] @ j.axis
-                o[k] = X[:3, :3] @ j.pos + X[:3, 3]
-                X = X @ j.motion(q[k])
+            if i == 0:
+                X = lk.X_pre
+            else:
+                X = X_PL[self._parent[i]]
+                if not self._pre_I[i]:
+                    X = X @ lk.X_pre
+            for _ in lk.joints:
+                z[k] = X[:3, :3] @ self._axes[k]
+                o[k] = X[:3, :3] @ self._pos[k] + X[:3, 3]
+                X = X @ M[k]
                 k += 1
-            X_PL[i] = X @ lk.X_post
+            X_PL[i] = X if self._post_I[i] else X @ lk.X_post
         return TreeKinematics(X_PL, z, o)
 
     def point_jacobian(self, kin: TreeKinematics, link: str, p_P) -> tuple[np.ndarray, np.ndarray]:
