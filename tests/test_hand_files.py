@@ -348,3 +348,24 @@ def test_urdf_package_mesh_read_as_mujoco_compiles_it(tmp_path):
         InputError, match=r"tri.urdf: mesh 'package://other_description/meshes/pad.stl' not found"
     ):
         load_hand(pkg / "urdf" / "tri.urdf")
+
+
+def test_actuator_stiffness_becomes_the_grasp_compliance(tmp_path, capsys):
+    """K = C^T (sum kp a a^T) C: a_J1 kp 2; a_J2 = 0.7 a_J1 + 0.05 unactuated; b_J1 kp 3 with
+    gear 2 (3 · 2^2 = 12); b_S kp 5 -> diag(2, 12, 5) N·m/rad, and C_q = K^-1 in the grasp."""
+    text = MJCF.replace("</actuator>", '<position joint="b_S" kp="5"/></actuator>')
+    (tmp_path / "tri.xml").write_text(text)
+    (tmp_path / "g.toml").write_text(GRASP_MJCF)
+    g = load_grasp(tmp_path / "g.toml")
+    np.testing.assert_allclose(g.hand.joint_stiffness, np.diag([2.0, 12.0, 5.0]), atol=1e-14)
+    np.testing.assert_allclose(g.C_q_matrix, np.diag([0.5, 1 / 12, 0.2]), atol=1e-15)
+    assert main(["hand", str(tmp_path / "g.toml")]) == 0
+    assert (
+        "grasp stiffness used: the model file's: position-actuator gains" in capsys.readouterr().out
+    )
+    (tmp_path / "g.toml").write_text(GRASP_MJCF + "[stiffness]\nk_ss = 0.5\n")
+    np.testing.assert_allclose(load_grasp(tmp_path / "g.toml").C_q_matrix, np.eye(3) / 0.5)
+    assert main(["hand", str(tmp_path / "g.toml")]) == 0
+    assert capsys.readouterr().out.endswith(
+        "grasp stiffness used: k_ss = 0.5 N·m/rad on every coordinate (the grasp file's stiffness.k_ss)\n"
+    )

@@ -57,7 +57,13 @@ def close(a, b):
 
 
 @pytest.fixture(
-    scope="module", params=[("shadow", SHADOW, "robot0:palm"), ("allegro", ALLEGRO, None)]
+    scope="module",
+    params=[
+        ("shadow", SHADOW, "robot0:palm"),
+        ("shadow-mount", SHADOW, None),
+        ("allegro", ALLEGRO, None),
+    ],
+    ids=["shadow", "shadow-default-root", "allegro"],
 )
 def model_and_hand(request):
     _, file, root = request.param
@@ -83,6 +89,10 @@ def test_real_hands_have_the_expected_structure(model_and_hand):
         # kp = 1 N·m/rad position actuators on every coordinate -> K = C^T K_q C = I
         np.testing.assert_allclose(hand.joint_stiffness, np.eye(18), atol=1e-15)
         assert hand.effort_limits[hand.coordinate_names.index("robot0:FFJ1")] == 0.7245
+    elif hand.tree.root == "robot0:hand mount":  # the default: the one moving top-level body
+        assert (hand.n_joints, hand.n) == (24, 20)
+        assert hand.joint_names[:2] == ("robot0:WRJ1", "robot0:WRJ0")
+        assert hand.finger_names == ("robot0:forearm",)
     else:
         assert (hand.n_joints, hand.n) == (16, 16)
         assert hand.joint_stiffness is None

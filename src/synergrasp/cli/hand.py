@@ -111,13 +111,26 @@ def hand_text(hand) -> str:
 
 def run(args) -> int:
     fingers = None if args.fingers is None else [f for f in args.fingers.split(",") if f]
+    used = None
     if Path(args.file).suffix.lower() == ".toml":
         gf = load_grasp_file(args.file)
         hand = build_hand(gf.hand, Path(args.file).parent)
+        used = grasp_stiffness_source(gf, hand)
     else:
         hand = load_hand(args.file, root=args.root, fingers=fingers)
     if args.json:
-        print_json(hand_dict(hand))
+        print_json(hand_dict(hand) | ({"grasp_stiffness": used} if used else {}))
     else:
-        print(hand_text(hand))
+        print(hand_text(hand) + (f"\ngrasp stiffness used: {used}" if used else ""))
     return 0
+
+
+def grasp_stiffness_source(gf, hand) -> str:
+    """Which joint stiffness a grasp file's grasp uses, and where it comes from."""
+    st = gf.stiffness
+    if st.C_q is not None:
+        return "the grasp file's stiffness.C_q"
+    if "k_ss" in st.model_fields_set or hand.joint_stiffness is None:
+        how = "the grasp file's stiffness.k_ss" if "k_ss" in st.model_fields_set else "the default"
+        return f"k_ss = {st.k_ss:g} N·m/rad on every coordinate ({how})"
+    return f"the model file's: {hand.info.stiffness_source}"
