@@ -146,3 +146,29 @@ def test_jacobians_equal_mujoco_and_couplings_are_J_times_C(model_and_hand):
         Jq_mj = np.vstack(rows)
         close(joint_jacobian(hand, x, contacts), Jq_mj)
         close(hand_jacobian(hand, x, contacts), Jq_mj @ hand.coupling)
+
+
+def test_fingers_keeps_only_the_named_chains(capsys):
+    from synergrasp.cli import main
+
+    keep = ["robot0:ffknuckle", "robot0:thbase"]
+    full = load_hand(SHADOW, root="robot0:palm")
+    hand = load_hand(SHADOW, root="robot0:palm", fingers=keep)
+    assert hand.finger_names == tuple(keep)
+    assert hand.joint_names == tuple(
+        f"robot0:{j}"
+        for j in ("FFJ3", "FFJ2", "FFJ1", "FFJ0", "THJ4", "THJ3", "THJ2", "THJ1", "THJ0")
+    )
+    assert hand.n == 8 and [c.joint for c in hand.info.couplings] == ["robot0:FFJ0"]
+    x_full = np.linspace(0.1, 0.5, full.n)
+    x = x_full[[full.coordinate_names.index(c) for c in hand.coordinate_names]]
+    for name, X in hand.link_poses(x).items():
+        np.testing.assert_array_equal(X, full.link_poses(x_full)[name])
+    with pytest.raises(
+        Exception, match=r"hand.fingers: expected chains of 'robot0:palm' \('robot0:ffknuckle'"
+    ):
+        load_hand(SHADOW, root="robot0:palm", fingers=["robot0:ffdistal"])
+    assert (
+        main(["hand", SHADOW, "--root", "robot0:palm", "--fingers", ",".join(keep), "--json"]) == 0
+    )
+    assert "robot0:mfknuckle" not in capsys.readouterr().out
