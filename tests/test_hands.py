@@ -172,3 +172,20 @@ def test_fingers_keeps_only_the_named_chains(capsys):
         main(["hand", SHADOW, "--root", "robot0:palm", "--fingers", ",".join(keep), "--json"]) == 0
     )
     assert "robot0:mfknuckle" not in capsys.readouterr().out
+
+
+def test_enumeration_values_used_by_the_loader_are_mujocos():
+    """hands/_mj.py reads the compiled model by enumeration value (it imports no mujoco)."""
+    assert [int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)] == [0, 1]
+    assert [int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)] == [2, 3]
+    from synergrasp.hands._mj import _GEOM_KINDS
+
+    names = {2: "SPHERE", 3: "CAPSULE", 5: "CYLINDER", 6: "BOX"}
+    for value, kind in _GEOM_KINDS.items():
+        assert int(getattr(mujoco.mjtGeom, f"mjGEOM_{names[value]}")) == value
+        assert kind.value == names[value].lower()
+    assert int(mujoco.mjtGeom.mjGEOM_MESH) == 7
+    assert [int(mujoco.mjtEq.mjEQ_CONNECT), int(mujoco.mjtEq.mjEQ_WELD)] == [0, 1]
+    assert int(mujoco.mjtEq.mjEQ_JOINT) == 2 and int(mujoco.mjtWrap.mjWRAP_JOINT) == 1
+    assert [int(mujoco.mjtTrn.mjTRN_JOINT), int(mujoco.mjtTrn.mjTRN_TENDON)] == [0, 3]
+    assert int(mujoco.mjtBias.mjBIAS_AFFINE) == 1
