@@ -241,7 +241,7 @@ def build_parts(model, label: str, root, fingers, ratio: float) -> HandParts:
         if j1 not in jindex and (j2 < 0 or j2 not in jindex):
             continue
         pc = np.asarray(model.eq_data[e][:5], dtype=float)
-        if np.any(pc[2:] != 0):
+        if j2 >= 0 and np.any(pc[2:] != 0):
             deg = int(np.flatnonzero(pc)[-1])
             raise InputError(
                 f"{label}: equality {enames[e]!r}: joint {jnames[j1]!r} is a polynomial of degree "
