@@ -189,3 +189,19 @@ def test_enumeration_values_used_by_the_loader_are_mujocos():
     assert int(mujoco.mjtEq.mjEQ_JOINT) == 2 and int(mujoco.mjtWrap.mjWRAP_JOINT) == 1
     assert [int(mujoco.mjtTrn.mjTRN_JOINT), int(mujoco.mjtTrn.mjTRN_TENDON)] == [0, 3]
     assert int(mujoco.mjtBias.mjBIAS_AFFINE) == 1
+
+
+def test_hand_command_on_the_shadow_hand(capsys):
+    from synergrasp.cli import main
+
+    assert main(["hand", SHADOW, "--root", "robot0:palm"]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    lines = out.splitlines()
+    assert lines[0].startswith("hand reach (reach.xml): 23 links, 22 joints, 18 coordinates;")
+    assert "  robot0:FFJ0 = 1.14184 · robot0:FFJ1 + 0   from fixed tendon 'robot0:T_FFJ1c'" in lines
+    assert (
+        "      joint robot0:LFJ4: revolute axis [0.571 0.    0.821] limits [0.    0.785] effort 0.9"
+        in lines
+    )
+    assert "note: 36 fixed tendons are length limits, not couplings; not modelled" in lines
