@@ -9,7 +9,16 @@ synergies. SI units throughout (m, N, rad, N/m, N·m/rad); wrenches are force th
 from __future__ import annotations
 
 from ._version import __version__
-from .errors import GraspFileError, InputError, ModelError, SynergraspError
+from .errors import (
+    ContactGeometryWarning,
+    GraspFileError,
+    InputError,
+    ModelError,
+    PlausibilityWarning,
+    SynergraspError,
+    SynergraspWarning,
+    UnitsWarning,
+)
 from .forces import (
     MARGIN_TOL,
     BarrierResult,
@@ -70,6 +79,7 @@ __all__ = [
     "ClosureStatus",
     "Contact",
     "ContactCones",
+    "ContactGeometryWarning",
     "ContactSpec",
     "ContactType",
     "Cost",
@@ -84,11 +94,14 @@ __all__ = [
     "InputError",
     "InternalForces",
     "ModelError",
+    "PlausibilityWarning",
     "RankTol",
     "SolverCache",
     "SynergraspError",
+    "SynergraspWarning",
     "SynergyBasis",
     "SynergyResponse",
+    "UnitsWarning",
     "__version__",
     "barrier_function",
     "barrier_quality",

@@ -28,3 +28,23 @@ class GraspFileError(InputError):
 
 class ModelError(SynergraspError):
     """Valid input from which the requested model quantity cannot be built."""
+
+
+class SynergraspWarning(UserWarning):
+    """Base class of the sanity-check warnings: input that is valid but looks mistaken.
+
+    Silence one kind with ``warnings.simplefilter("ignore", UnitsWarning)`` (or the CLI's
+    ``--ignore-warning UnitsWarning``); see the errors reference for each check.
+    """
+
+
+class UnitsWarning(SynergraspWarning):
+    """A value whose size suggests the wrong unit (mm for m, degrees for rad, N/mm for N/m)."""
+
+
+class PlausibilityWarning(SynergraspWarning):
+    """A value in its right unit but outside the physically plausible range (e.g. mu > 5)."""
+
+
+class ContactGeometryWarning(SynergraspWarning):
+    """Contact geometry that contradicts the object, e.g. a normal pointing away from its centre."""

@@ -8,7 +8,7 @@ import json
 import sys
 from collections.abc import Iterable
 
-from ..errors import InputError
+from ..errors import InputError, SynergraspWarning
 from ..io.grasp_file import load_grasp
 from ..io.jsonable import to_jsonable
 
@@ -61,7 +61,35 @@ def grasp_and_synergies(args):
     return grasp, {"first": args.synergies, "subset": parse_subset(args.subset)}
 
 
+#: Warnings caught while the command runs (``warnings.catch_warnings(record=True)`` in
+#: :func:`synergrasp.cli.app.main`), and the sanity-warning lines already printed.
+CAUGHT: list = []
+SHOWN: set[str] = set()
+
+
+def sanity_warnings() -> list[dict]:
+    """The distinct sanity warnings caught so far: ``{"category": ..., "message": ...}``."""
+    out, seen = [], set()
+    for w in CAUGHT:
+        text = str(w.message).replace("\n", " ")
+        if issubclass(w.category, SynergraspWarning) and text not in seen:
+            seen.add(text)
+            out.append({"category": w.category.__name__, "message": text})
+    return out
+
+
+def flush_warnings() -> None:
+    """Print each sanity warning not yet printed to stderr, one line each."""
+    for w in sanity_warnings():
+        if w["message"] not in SHOWN:
+            SHOWN.add(w["message"])
+            print(f"synergrasp: warning: {w['message']} [{w['category']}]", file=sys.stderr)
+
+
 def print_json(obj) -> None:
+    """``obj`` as JSON on stdout; a dict gains ``warnings``: the sanity warnings (may be [])."""
+    if isinstance(obj, dict):
+        obj = {**obj, "warnings": sanity_warnings()}
     json.dump(to_jsonable(obj), sys.stdout, indent=1)
     sys.stdout.write("\n")
 

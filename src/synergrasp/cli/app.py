@@ -11,9 +11,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
+from .. import errors
 from .._version import __version__
 from ..errors import SynergraspError
+from . import _common
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view")
@@ -25,8 +28,16 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _fail(message: str) -> int:
+    _common.flush_warnings()
     print(f"synergrasp: error: {message}".replace("\n", " "), file=sys.stderr)
     return 2
+
+
+#: The warning classes ``--ignore-warning`` accepts, by name.
+WARNINGS = {c.__name__: c for c in (
+    errors.SynergraspWarning, errors.UnitsWarning, errors.PlausibilityWarning,
+    errors.ContactGeometryWarning,
+)}  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"synergrasp {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser.add_argument(
+        "--ignore-warning", action="append", default=[], choices=sorted(WARNINGS),
+        metavar="NAME", help=f"silence a sanity warning ({', '.join(sorted(WARNINGS))})",
+    )  # fmt: skip
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMANDS:
@@ -44,11 +59,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 success, 2 bad input)."""
+    """Run the command line; returns the exit code (0 success, 2 bad input).
+
+    Sanity warnings (:class:`~synergrasp.errors.SynergraspWarning`) go to stderr, one line
+    each, and into ``--json`` output under ``warnings``; other warnings are shown as Python
+    shows them.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
+    caught: list = []
+    _common.SHOWN.clear()
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", errors.SynergraspWarning)
+            _common.CAUGHT = caught
+            return _main(argv)
+    finally:
+        _common.flush_warnings()
+        _common.CAUGHT = []
+        for w in caught:
+            if not issubclass(w.category, errors.SynergraspWarning):
+                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+def _main(argv: list[str]) -> int:
     debug = "--debug" in argv
     try:
         args = build_parser().parse_args(argv)
+        for name in args.ignore_warning:
+            warnings.simplefilter("ignore", WARNINGS[name])
         return int(args.func(args) or 0)
     except SystemExit as exc:
         return int(exc.code or 0) if isinstance(exc.code, int) else _fail(str(exc.code))

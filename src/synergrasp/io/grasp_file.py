@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import csv
 import tomllib
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import GraspFileError, SynergraspError
+from ..errors import GraspFileError, SynergraspError, SynergraspWarning
 from ..hands.paradigmatic import paradigmatic_hand
 from ..model.contacts import ContactType
 from ..model.grasp import ContactSpec, Grasp
@@ -173,6 +175,23 @@ def build_contacts(gf: GraspFile, hand: Hand, source: str) -> tuple[ContactSpec,
     return tuple(specs)
 
 
+@contextmanager
+def _warnings_naming(source: str):
+    """Re-emit the sanity warnings raised inside with the file's name in front (also when an
+    error follows them)."""
+    caught: list = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SynergraspWarning)
+            yield
+    finally:
+        for w in caught:
+            if issubclass(w.category, SynergraspWarning):
+                warnings.warn(f"{source}: {w.message}", w.category, stacklevel=5)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
     """The :class:`~synergrasp.model.grasp.Grasp` a validated :class:`GraspFile` describes.
 
@@ -190,23 +209,24 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
         x = build_posture(gf, hand, S_full, q_mean, source)
         specs = build_contacts(gf, hand, source)
         st, fo = gf.stiffness, gf.forces
-        grasp = Grasp(
-            hand=hand,
-            posture=x,
-            p_PE=np.array(gf.object.centre),
-            contacts=specs,
-            synergies=synergies,
-            k_stru=st.k_stru,
-            k_ss=st.k_ss,
-            C_s=None if st.C_s is None else np.array(st.C_s),
-            C_q=None if st.C_q is None else np.array(st.C_q),
-            mu=fo.mu,
-            mu_t=fo.mu_t,
-            f_min=fo.f_min,
-            f_max=fo.f_max,
-            w_E=np.array(fo.w_E),
-            name=gf.name,
-        )
+        with _warnings_naming(source):
+            grasp = Grasp(
+                hand=hand,
+                posture=x,
+                p_PE=np.array(gf.object.centre),
+                contacts=specs,
+                synergies=synergies,
+                k_stru=st.k_stru,
+                k_ss=st.k_ss,
+                C_s=None if st.C_s is None else np.array(st.C_s),
+                C_q=None if st.C_q is None else np.array(st.C_q),
+                mu=fo.mu,
+                mu_t=fo.mu_t,
+                f_min=fo.f_min,
+                f_max=fo.f_max,
+                w_E=np.array(fo.w_E),
+                name=gf.name,
+            )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
         return grasp
     except GraspFileError:

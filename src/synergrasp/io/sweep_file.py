@@ -40,6 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..errors import GraspFileError
 from ..model.grasp import Grasp
+from ..model.sanity import check_mu, check_reach, check_stiffness
 from .grasp_file import load_grasp
 from .grasp_schema import _format_validation
 
@@ -226,6 +227,14 @@ def load_sweep(path) -> Sweep:
                 f"{source}: axes.{name}: the grasp file gives a full compliance matrix "
                 f"({'C_s' if name == 'k_stru' else 'C_q'}), so {name} has no effect; drop the axis"
             )
+    for m in ax.mu or ():
+        check_mu(m, f"{source}: axes.mu")
+    for k in ax.k_stru or ():
+        check_stiffness(k_stru=k, where=f"{source}: axes.")
+    for k in ax.k_ss or ():
+        check_stiffness(k_ss=k, where=f"{source}: axes.")
+    for o in ax.offsets or ():
+        check_reach(grasp.p_PE + np.array(o), f"{source}: object centre + axes.offsets {o}")
     f_min = tuple(ax.f_min or (grasp.f_min,))
     f_max = tuple(ax.f_max or (grasp.f_max,))
     if max(f_min) > min(f_max):

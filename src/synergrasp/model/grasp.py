@@ -26,6 +26,7 @@ from .contacts import (
 from .grasp_matrix import grasp_matrix
 from .hand import Hand
 from .hand_jacobian import hand_jacobian
+from .sanity import check_grasp
 from .stiffness import K_SS_NOMINAL, K_STRU_NOMINAL, check_spd, contact_stiffness
 from .subspaces import InternalForces, internal_forces
 from .synergies import SynergyBasis, select_synergies
@@ -175,6 +176,7 @@ class Grasp:
         c = int(sum(ContactType.parse(s.type).size for s in specs))
         if self.C_s is not None:
             set_("C_s", check_spd(self.C_s, "C_s", c))
+        check_grasp(self)  # warnings for likely unit mistakes; errors for impossible contacts
 
     # ---- resolved model quantities -------------------------------------------------------
     @cached_property

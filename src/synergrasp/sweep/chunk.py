@@ -11,10 +11,12 @@ so a chunk computed twice, anywhere, gives the same table.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 import pyarrow as pa
 
+from ..errors import SynergraspWarning
 from ..forces.batch.bases import shared_model, subset_bases
 from ..forces.batch.solve import batched_force_closure, batched_gfo
 from ..forces.optimize import Cost
@@ -63,10 +65,12 @@ def _model(sweep: Sweep, i_off: int, i_stru: int, i_ss: int):
     key = (sweep.digest, i_off, i_stru, i_ss)
     if key not in _MODEL_CACHE:
         g = sweep.grasp
-        grasp = dataclasses.replace(
-            g, p_PE=g.p_PE + np.array(sweep.offsets[i_off]), k_stru=sweep.k_stru[i_stru],
-            k_ss=sweep.k_ss[i_ss],
-        )  # fmt: skip
+        with warnings.catch_warnings():  # load_sweep checked the axes' values once
+            warnings.simplefilter("ignore", SynergraspWarning)
+            grasp = dataclasses.replace(
+                g, p_PE=g.p_PE + np.array(sweep.offsets[i_off]), k_stru=sweep.k_stru[i_stru],
+                k_ss=sweep.k_ss[i_ss],
+            )  # fmt: skip
         if len(_MODEL_CACHE) > 64:
             _MODEL_CACHE.clear()
         _MODEL_CACHE[key] = (grasp, shared_model(grasp.G, grasp.J, grasp.K))

@@ -1,0 +1,192 @@
+"""Sanity checks: valid input that is probably a mistake (wrong unit, implausible value).
+
+A value typed in the wrong unit passes every shape and sign check and gives a wrong number
+(an object centre typed in mm moves the object metres away; the margin comes out -7929). These
+checks run once, where a :class:`~synergrasp.model.grasp.Grasp` is constructed (and hence where a
+grasp or sweep file is built), and warn with a :class:`~synergrasp.errors.SynergraspWarning`
+subclass; where the result would be meaningless they raise instead.
+
+===========================================  =========================  ========================
+check                                        threshold                  outcome
+===========================================  =========================  ========================
+object centre / contact point from palm O_P  ``> PALM_REACH`` = 0.5 m   UnitsWarning (mm?)
+a posture coordinate                         ``|x_i| > 2 pi``           UnitsWarning (degrees?)
+``k_stru`` (or ``1 / diag C_s``)             outside ``K_STRU_RANGE``   UnitsWarning (N/mm?)
+``k_ss`` (or ``1 / diag C_q``)               outside ``K_SS_RANGE``     UnitsWarning (N·mm/rad?)
+``mu``                                       ``> MU_MAX`` = 5           PlausibilityWarning
+explicit contact point from its limb         ``> CONTACT_LINK_TOL``     ModelError
+explicit contact normal n vs centre E        ``n · (p_PE - p_PC) < 0``  ContactGeometryWarning
+===========================================  =========================  ========================
+
+For a DH finger the limb is the segment of :func:`~synergrasp.model.kinematics.limb_segment`
+(the bone axis), so the tolerance is a finger's radius with room to spare. Contacts placed by
+the nearest-point rule lie on the limb with the normal towards the centre by construction, so
+only explicit contacts are checked.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+
+import numpy as np
+
+from ..errors import ContactGeometryWarning, ModelError, PlausibilityWarning, UnitsWarning
+from .contacts import Contact, nearest_point_on_segment
+from .kinematics import limb_segment
+
+#: Farthest plausible distance (m) of the object centre or a contact point from the palm origin.
+PALM_REACH = 0.5
+#: Largest plausible magnitude of a posture coordinate (rad).
+ANGLE_LIMIT = 2.0 * math.pi
+#: Plausible contact stiffness (N/m): from a soft pad (10 N/m) to a steel fingertip (1e7 N/m);
+#: the paper's 1 N/mm is 1000 N/m, so k_stru = 1 is N/mm typed as N/m.
+K_STRU_RANGE = (10.0, 1.0e7)
+#: Plausible joint stiffness (N·m/rad) of a finger joint; the paper's 100 N·mm/rad is 0.1 N·m/rad,
+#: so k_ss = 100 is N·mm/rad typed as N·m/rad.
+K_SS_RANGE = (1.0e-4, 50.0)
+#: Largest plausible friction coefficient (rubber on rubber is about 1-2).
+MU_MAX = 5.0
+#: Largest distance (m) of an explicit contact point from its limb's segment.
+CONTACT_LINK_TOL = 0.025
+
+
+def _internal(frame) -> bool:
+    module = str(frame.f_globals.get("__name__", ""))
+    return (
+        module.startswith("synergrasp.") or module == "dataclasses"
+        or frame.f_code.co_filename == "<string>"  # a dataclass's generated __init__
+    )  # fmt: skip
+
+
+def _caller_level() -> int:
+    """``stacklevel`` of the first frame outside synergrasp (and dataclass machinery)."""
+    frame, level = sys._getframe(2), 2
+    while frame is not None and _internal(frame):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
+def _warn(category, message: str) -> None:
+    silence = f"warnings.simplefilter('ignore', synergrasp.{category.__name__})"
+    warnings.warn(
+        f"{message} (to silence: {silence} or synergrasp --ignore-warning {category.__name__})",
+        category,
+        stacklevel=_caller_level(),
+    )
+
+
+def _fmt(v) -> str:
+    return str(np.round(np.asarray(v, dtype=float), 6).tolist())
+
+
+def check_reach(p, name: str) -> None:
+    """Warn (UnitsWarning) if the point ``p`` (3,) (m, in P) is farther than 0.5 m from O_P."""
+    d = float(np.linalg.norm(p))
+    if d > PALM_REACH:
+        _warn(
+            UnitsWarning,
+            f"{name}: {_fmt(p)} is {d:.4g} m from the palm origin, farther than {PALM_REACH} m: "
+            "it looks like mm; give metres (divide by 1000)",
+        )
+
+
+def check_posture(hand, x) -> None:
+    """Warn (UnitsWarning) for coordinates ``x`` (n,) beyond 2 pi rad (degrees typed as rad)."""
+    big = np.nonzero(np.abs(x) > ANGLE_LIMIT)[0]
+    if big.size:
+        shown = ", ".join(f"{hand.coordinate_names[i]} = {x[i]:.4g}" for i in big[:4])
+        more = f" and {big.size - 4} more" if big.size > 4 else ""
+        _warn(
+            UnitsWarning,
+            f"posture: {shown}{more} rad is beyond 2 pi: it looks like degrees; give radians "
+            "(multiply by pi/180)",
+        )
+
+
+def _check_range(value: float, name: str, unit: str, bounds, hint: str) -> None:
+    lo, hi = bounds
+    if not lo <= value <= hi:
+        _warn(
+            UnitsWarning,
+            f"{name}: {value:.4g} {unit} is outside the plausible range {lo:g}..{hi:g} {unit}: "
+            f"{hint}",
+        )
+
+
+def check_stiffness(k_stru=None, k_ss=None, C_q=None, where: str = "") -> None:
+    """Warn (UnitsWarning) for contact stiffness ``k_stru`` (N/m), joint stiffness ``k_ss``
+    (N·m/rad) or joint compliance ``C_q`` (n, n) (rad/(N·m)) outside the plausible SI ranges;
+    ``None`` skips a check, ``where`` prefixes the names (e.g. ``"axes."``)."""
+    if k_stru is not None:
+        _check_range(k_stru, f"{where}k_stru", "N/m", K_STRU_RANGE,
+                     "is it N/mm? give N/m (1 N/mm = 1000 N/m)")  # fmt: skip
+    if k_ss is not None:
+        _check_range(k_ss, f"{where}k_ss", "N·m/rad", K_SS_RANGE,
+                     "is it N·mm/rad? give N·m/rad (100 N·mm/rad = 0.1 N·m/rad)")  # fmt: skip
+    if C_q is not None:
+        k = 1.0 / np.diag(C_q)
+        for v in sorted({float(k.min()), float(k.max())}):
+            _check_range(v, f"{where}1 / diag(C_q)", "N·m/rad", K_SS_RANGE,
+                         "is C_q in rad/(N·mm)? give rad/(N·m)")  # fmt: skip
+
+
+def check_mu(mu: float, name: str = "mu") -> None:
+    """Warn (PlausibilityWarning) for a friction coefficient above 5."""
+    if mu > MU_MAX:
+        _warn(
+            PlausibilityWarning,
+            f"{name}: {mu:.4g} is above {MU_MAX:g}, far beyond any real pair of materials "
+            "(rubber on rubber is about 1-2); give the friction coefficient, not a percentage "
+            "or an angle",
+        )
+
+
+def check_explicit_contact(hand, x, p_PE, contact: Contact) -> None:
+    """Check an explicitly placed contact against its limb and the object centre.
+
+    Raises :class:`~synergrasp.errors.ModelError` if ``contact.p_PC`` is farther than
+    :data:`CONTACT_LINK_TOL` from the segment of its limb at posture ``x`` (n,) (rad); warns if
+    the point is far from the palm or the normal points away from the centre ``p_PE`` (3,).
+    """
+    label = f"contact on {contact.finger!r} link {contact.link}"
+    check_reach(contact.p_PC, f"{label} point")
+    finger = hand.finger(contact.finger)
+    a, b = limb_segment(finger, hand.finger_frames(x)[contact.finger], contact.link)
+    q, _ = nearest_point_on_segment(a, b, contact.p_PC)
+    d = float(np.linalg.norm(contact.p_PC - q))
+    if d > CONTACT_LINK_TOL:
+        raise ModelError(
+            f"{label}: the point {_fmt(contact.p_PC)} m is {d:.4g} m from the limb (segment "
+            f"{_fmt(a)} to {_fmt(b)} m; nearest limb point {_fmt(q)} m), farther than "
+            f"{CONTACT_LINK_TOL} m; give a point on that link (m, palm frame), another link, or "
+            "drop 'point' to place the contact by the nearest-point rule"
+        )
+    to_centre = p_PE - contact.p_PC
+    if float(contact.normal @ to_centre) < 0.0:
+        cos = float(contact.normal @ to_centre) / max(float(np.linalg.norm(to_centre)), 1e-300)
+        _warn(
+            ContactGeometryWarning,
+            f"{label}: the normal {_fmt(contact.normal)} points away from the object centre "
+            f"({math.degrees(math.acos(max(-1.0, min(1.0, cos)))):.0f} deg from the direction to "
+            "it); give the normal into the object (flip its sign, or the frame's third column)",
+        )
+
+
+def check_grasp(grasp) -> None:
+    """Every check above on a :class:`~synergrasp.model.grasp.Grasp` (called at construction)."""
+    check_reach(grasp.p_PE, "object centre")
+    check_posture(grasp.hand, grasp.posture)
+    check_stiffness(
+        grasp.k_stru if grasp.C_s is None else None,
+        grasp.k_ss if grasp.C_q is None else None,
+        grasp.C_q,
+    )
+    check_mu(grasp.mu)
+    for c in grasp.contacts:
+        if isinstance(c, Contact):
+            check_explicit_contact(grasp.hand, grasp.posture, grasp.p_PE, c)
+        elif not c.nearest:
+            check_explicit_contact(grasp.hand, grasp.posture, grasp.p_PE, c.resolve(grasp.hand,
+                                   grasp.posture, grasp.p_PE))  # fmt: skip
