@@ -30,6 +30,7 @@ nav:
   - Reference:
       - Grasp files: reference/grasp-file.md
       - Sweep files: reference/sweep-file.md
+      - Sweep output: reference/sweep-output.md
       - Command line: reference/cli.md
       - Errors: reference/errors.md
       - Python API: reference/api.md

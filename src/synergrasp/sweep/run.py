@@ -1,13 +1,17 @@
 """Run a sweep chunk by chunk into a Parquet dataset that survives being killed.
 
-The output directory holds ``manifest.json`` (what the sweep is: its digest, the number of
-problems and the chunk boundaries) and one ``chunk-NNNNNN.parquet`` per finished chunk. Each chunk
-file is written to a hidden temporary file in the same directory, flushed to disk (fsync) and
-renamed into place (``os.replace``, atomic), so a chunk file either exists complete or not at
-all; temporaries left by a killed run start with a dot (Parquet readers skip them) and are
-removed on the next start. ``resume=True`` checks the manifest's digest against the sweep (a
-changed sweep or grasp file is refused) and runs only the missing chunks, so a run killed at any
-moment loses nothing and duplicates nothing.
+The output directory holds only ``chunk-NNNNNN.parquet`` files, one per finished chunk, so that
+it reads as one dataset with any Parquet reader given the directory (``pandas.read_parquet``,
+``pyarrow.dataset.dataset``, ``polars.read_parquet``, DuckDB's ``read_parquet``). What the sweep
+is (its digest, number of problems and chunks, axes; :func:`manifest_for`) is stored in each chunk
+file's key-value metadata under ``synergrasp.sweep`` (JSON), not in a file beside them (a JSON
+file in the directory stops polars and DuckDB from reading it); :func:`read_manifest` returns it.
+Each chunk file is written to a hidden temporary file in the same directory, flushed to disk
+(fsync) and renamed into place (``os.replace``, atomic), so a chunk file either exists complete or
+not at all; temporaries left by a killed run start with a dot and are removed on the next start.
+``resume=True`` checks the finished chunks' manifest against the sweep (a changed sweep or grasp
+file is refused) and runs only the missing chunks, so a run killed at any moment loses nothing
+and duplicates nothing.
 
 Chunks run in this process by default, on a ``dask.distributed`` LocalCluster of ``workers``
 processes, or on a running Dask cluster (``scheduler`` address). Results come back to this
@@ -33,6 +37,8 @@ from ..io.sweep_file import Sweep
 from .chunk import run_chunk
 
 FORMAT = "synergrasp-sweep/1"
+#: Key of the manifest (JSON) in each chunk file's Parquet key-value metadata.
+MANIFEST_KEY = "synergrasp.sweep"
 _CHUNK_RE = re.compile(r"^chunk-(\d{6})\.parquet$")
 
 
@@ -60,16 +66,15 @@ def atomic_write_bytes(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def manifest_for(sweep: Sweep) -> dict:
-    """What ``manifest.json`` holds: the sweep's name, digest and chunk boundaries (for resume)."""
-    bounds = sweep.chunk_bounds()
+    """What a sweep's chunk files carry in their metadata: name, digest, sizes (for resume)."""
     return {
         "format": FORMAT,
         "synergrasp": __version__,
         "name": sweep.spec.name,
         "digest": sweep.digest,
         "n_problems": int(sweep.n_problems),
-        "n_chunks": int(bounds.size - 1),
-        "chunk_bounds": [int(b) for b in bounds],
+        "n_chunks": int(sweep.chunk_bounds().size - 1),
+        "chunk_size": int(sweep.spec.chunk_size),
         "axes": {name: len(values) for name, values in sweep.axes},
         "grasp": sweep.spec.grasp,
     }
@@ -80,6 +85,26 @@ def finished_chunks(out: Path) -> set[int]:
     return {int(m.group(1)) for p in out.iterdir() if (m := _CHUNK_RE.match(p.name))}
 
 
+def read_manifest(out) -> dict | None:
+    """The manifest (:func:`manifest_for`) stored in the first finished chunk file of ``out``,
+    or None if there is no chunk file; an :class:`InputError` if that file carries none."""
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    done = sorted(finished_chunks(out))
+    if not done:
+        return None
+    path = out / chunk_name(done[0])
+    try:
+        meta = pq.read_schema(path).metadata or {}
+        return json.loads(meta[MANIFEST_KEY.encode()])
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(
+            f"--out {out}: {path.name} is not a synergrasp sweep chunk (no readable manifest: "
+            f"{type(exc).__name__}); choose an empty directory"
+        ) from None
+
+
 def prepare_output(sweep: Sweep, out, resume: bool) -> tuple[Path, set[int]]:
     """Create or check the output directory; returns it and the chunks already finished."""
     out = Path(out)
@@ -87,40 +112,29 @@ def prepare_output(sweep: Sweep, out, resume: bool) -> tuple[Path, set[int]]:
     for p in out.iterdir():  # temporaries of a killed run
         if p.name.startswith(".") and p.name.endswith(".tmp"):
             p.unlink()
-    man_path = out / "manifest.json"
-    manifest = manifest_for(sweep)
-    if man_path.exists():
-        if not resume:
-            raise InputError(
-                f"--out {out}: the directory already holds a sweep; pass --resume to continue "
-                "it or choose another directory"
-            )
-        try:
-            old = json.loads(man_path.read_text("utf-8"))
-        except (OSError, ValueError) as exc:
-            raise InputError(f"--out {out}: manifest.json is unreadable ({exc})") from None
-        if (
-            old.get("digest") != manifest["digest"]
-            or old.get("chunk_bounds") != manifest["chunk_bounds"]
-        ):
-            raise InputError(
-                f"--resume: the sweep or its grasp file changed since {out} was started "
-                f"(digest {str(old.get('digest'))[:12]} != {manifest['digest'][:12]}); "
-                "start a new output directory"
-            )
-        return out, finished_chunks(out) & set(range(manifest["n_chunks"]))
-    if any(_CHUNK_RE.match(p.name) for p in out.iterdir()):
-        raise InputError(f"--out {out}: chunk files without a manifest; choose an empty directory")
-    text = json.dumps(manifest, indent=1)
-    atomic_write_bytes(man_path, lambda tmp: tmp.write_text(text, "utf-8"))
-    return out, set()
+    if not finished_chunks(out):
+        return out, set()
+    if not resume:
+        raise InputError(
+            f"--out {out}: the directory already holds a sweep; pass --resume to continue "
+            "it or choose another directory"
+        )
+    old, manifest = read_manifest(out) or {}, manifest_for(sweep)
+    if any(old.get(k) != manifest[k] for k in ("digest", "n_problems", "n_chunks")):
+        raise InputError(
+            f"--resume: the sweep or its grasp file changed since {out} was started "
+            f"(digest {str(old.get('digest'))[:12]} != {manifest['digest'][:12]}); "
+            "start a new output directory"
+        )
+    return out, finished_chunks(out) & set(range(manifest["n_chunks"]))
 
 
-def write_chunk(out: Path, chunk: int, table) -> None:
-    """Write one chunk's results (a pyarrow Table of :data:`~synergrasp.sweep.COLUMNS`)
-    atomically as ``out / chunk_name(chunk)``."""
+def write_chunk(out: Path, chunk: int, table, manifest: dict) -> None:
+    """Write one chunk's results (a pyarrow Table of :data:`~synergrasp.sweep.COLUMNS`) with the
+    sweep's ``manifest`` in its metadata, atomically as ``out / chunk_name(chunk)``."""
     import pyarrow.parquet as pq
 
+    table = table.replace_schema_metadata({MANIFEST_KEY: json.dumps(manifest)})
     atomic_write_bytes(out / chunk_name(chunk), lambda tmp: pq.write_table(table, tmp))
 
 
@@ -191,6 +205,7 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
     out, done = prepare_output(sweep, out, resume)
+    manifest = manifest_for(sweep)
     bounds = sweep.chunk_bounds()
     n_chunks = bounds.size - 1
     todo = [i for i in range(n_chunks) if i not in done]
@@ -209,7 +224,7 @@ def run_sweep(
             client, own = _executor(workers, scheduler)
         if client is None:
             for i in todo:
-                write_chunk(out, i, run_chunk(sweep, i))
+                write_chunk(out, i, run_chunk(sweep, i), manifest)
                 bar.update(int(sizes[i]))
         else:
             from dask.distributed import as_completed
@@ -223,7 +238,7 @@ def run_sweep(
             }  # fmt: skip
             for fut in as_completed(futures):
                 i = futures[fut]
-                write_chunk(out, i, fut.result())
+                write_chunk(out, i, fut.result(), manifest)
                 bar.update(int(sizes[i]))
                 fut.release()
     finally:
