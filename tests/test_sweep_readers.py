@@ -14,28 +14,16 @@ import pytest
 from synergrasp.errors import InputError
 from synergrasp.sweep import COLUMNS, load_sweep, read_manifest, read_results, run_sweep
 
-ROOT = Path(__file__).parents[1]
+from .test_sweep import SMALL  # 2,100 problems in two chunks
 
-SWEEP = """
-name = "readers"
-grasp = "precision.toml"
-chunk_size = 1000
-[subsets]
-mode = "size"
-k = [1, 2, 3]
-from = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
-[axes]
-mu = [0.5, 1.0, 1.5]
-f_min = [0.1, 1.0]
-costs = ["f2", "finf"]
-"""
+ROOT = Path(__file__).parents[1]
 
 
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("readers")
     shutil.copy(ROOT / "examples" / "grasps" / "precision_sphere.toml", tmp / "precision.toml")
-    (tmp / "s.toml").write_text(SWEEP)
+    (tmp / "s.toml").write_text(SMALL)
     sw = load_sweep(tmp / "s.toml")
     run_sweep(sw, tmp / "out", progress=False)
     return sw, tmp / "out", read_results(tmp / "out")
@@ -111,7 +99,7 @@ def test_manifest_is_in_every_chunk(swept):
     sw, out, _ = swept
     man = read_manifest(out)
     assert man["digest"] == sw.digest and man["n_problems"] == sw.n_problems == 2100
-    assert man["n_chunks"] == 2 and man["chunk_size"] == 1000 and man["name"] == "readers"
+    assert man["n_chunks"] == 2 and man["chunk_size"] == 1000 and man["name"] == "small"
     for p in sorted(out.glob("chunk-*.parquet")):
         assert json.loads(pq.read_schema(p).metadata[b"synergrasp.sweep"]) == man
 
