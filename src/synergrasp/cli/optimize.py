@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from ..forces.barrier import EPS_DEFAULT, BarrierStatus, barrier_quality
 from ..forces.optimize import Cost, GFOStatus, optimize_forces
 from ._common import (
@@ -41,6 +43,11 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _finite_or_none(v):
+    """JSON has no infinity: ``force_excess`` is -inf without an upper bound; write null."""
+    return v if v is None or math.isfinite(v) else None
+
+
 def gfo_dict(grasp, sel, res) -> dict:
     out = {
         "grasp": grasp.name, "synergies": sel, "cost": res.cost.value,
@@ -50,7 +57,7 @@ def gfo_dict(grasp, sel, res) -> dict:
         "delta_xi_E": res.delta_xi_E,
         "diagnostics": {
             "cone_violation": res.cone_violation, "normal_margin": res.normal_margin,
-            "force_excess": res.force_excess, "dual_cone": res.dual_cone,
+            "force_excess": _finite_or_none(res.force_excess), "dual_cone": res.dual_cone,
             "dual_f_min": res.dual_f_min, "dual_f_max": res.dual_f_max,
             "solver_status": res.solver_status, "solver_attempt": res.solver_attempt,
             "iterations": res.iterations,
