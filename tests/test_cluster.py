@@ -126,7 +126,7 @@ def test_sweep_survives_a_killed_worker(tmp_path):
                     "60",
                 ],
                 tmp_path / f"worker{i}.log",
-            )  # fmt: skip
+            )
             for i in range(2)
         ]
         _wait_for(lambda: _n_workers(address) == 2, 120, "two workers", procs)
