@@ -28,14 +28,13 @@ def register(sub) -> None:
 def run(args) -> int:
     dask = ("dask", "distributed") if args.workers or args.scheduler else ()
     require_extra("sweep", "sweep", ("pandas", "pyarrow", "numba", *dask))
-    from ..sweep import load_sweep, read_results, run_sweep, summary_table
+    from ..sweep import load_sweep, run_sweep, summary_table
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {args.workers}")
     sweep = load_sweep(args.sweep)
     rep = run_sweep(sweep, args.out, args.workers, args.scheduler, args.resume,
                     progress=not args.no_progress)  # fmt: skip
-    df = read_results(rep.out)
     rate = rep.problems_run / rep.seconds if rep.seconds > 0 else float("inf")
     print(
         f"sweep {sweep.spec.name}: {rep.n_problems} problems in {rep.n_chunks} chunks "
@@ -44,5 +43,5 @@ def run(args) -> int:
     )
     print(f"grasp {sweep.spec.grasp} (a reconstruction: the paper's postures and object "
           "positions are not published)")  # fmt: skip
-    print(summary_table(df))
+    print(summary_table(rep.out))  # streamed over the chunk files
     return 0

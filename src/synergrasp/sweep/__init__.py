@@ -7,7 +7,8 @@
 
 from ..io.sweep_file import MIN_CHUNK, Sweep, SweepFile, load_sweep, parse_sweep_file
 from .chunk import COLUMNS, run_chunk
-from .run import read_manifest, read_results, run_sweep, summary_table
+from .run import read_manifest, read_results, run_sweep
+from .summary import summary_table
 
 __all__ = [
     "COLUMNS", "MIN_CHUNK", "Sweep", "SweepFile", "load_sweep", "parse_sweep_file",

@@ -20,6 +20,7 @@ process, which alone writes files, so workers need no shared file system.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import re
@@ -231,16 +232,26 @@ def run_sweep(
 
             threads = 1 if workers or scheduler or own else None
             sweep_f = client.scatter(sweep, broadcast=True)
-            futures = {
-                client.submit(run_chunk, sweep_f, i, threads, key=f"sweep-{sweep.digest[:12]}-{i}",
-                              pure=False): i
-                for i in todo
-            }  # fmt: skip
-            for fut in as_completed(futures):
-                i = futures[fut]
+
+            def submit(i: int):
+                key = f"sweep-{sweep.digest[:12]}-{i}"
+                fut = client.submit(run_chunk, sweep_f, i, threads, key=key, pure=False)
+                futures[fut] = i
+                return fut
+
+            # a bounded window of chunks in flight, so that results wait in no queue that grows
+            # with the sweep: two per worker thread (one running, one ready)
+            window = max(4, 2 * sum(client.nthreads().values()))
+            pending = iter(todo)
+            futures: dict = {}
+            running = as_completed([submit(i) for i in itertools.islice(pending, window)])
+            for fut in running:
+                i = futures.pop(fut)
                 write_chunk(out, i, fut.result(), manifest)
                 bar.update(int(sizes[i]))
                 fut.release()
+                if (nxt := next(pending, None)) is not None:
+                    running.add(submit(nxt))
     finally:
         bar.close()
         if own is not None:
@@ -250,26 +261,3 @@ def run_sweep(
         out, int(sweep.n_problems), int(n_chunks), len(todo), len(done),
         time.perf_counter() - t0, int(sum(sizes[i] for i in todo)),
     )  # fmt: skip
-
-
-def summary_table(df) -> str:
-    """A text table: per cost and subset size, problems, force-closure share, cost range."""
-    lines = [
-        f"{'cost':>5} {'s':>3} {'problems':>9} {'closure':>8} {'optimal':>8} {'min':>10} "
-        f"{'median':>10} {'max':>10} {'clarabel':>8}"
-    ]
-    for (cost, s), grp in df.groupby(["cost", "s"], sort=True):
-        v = grp["value"].dropna()
-        fb = int(
-            (grp["gfo_solver"] == "clarabel").sum() + (grp["closure_solver"] == "clarabel").sum()
-        )
-        stats = (
-            "".join(f" {x:10.4g}" for x in (v.min(), v.median(), v.max()))
-            if len(v)
-            else f" {'-':>10}" * 3
-        )
-        lines.append(
-            f"{cost:>5} {s:3d} {len(grp):9d} {(grp['closure'] == 'force_closure').mean():8.1%} "
-            f"{grp['gfo'].isin(['optimal', 'inaccurate']).mean():8.1%}{stats} {fb:8d}"
-        )
-    return "\n".join(lines)
