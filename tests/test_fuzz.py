@@ -192,8 +192,11 @@ def _finite_json(obj, where="") -> None:
 
 
 def _check_run(argv, capsys, fuzzing: bool = True) -> tuple[int, str]:
-    code = main(argv)
+    with warnings.catch_warnings(record=True) as shown:  # what main shows besides its lines
+        warnings.simplefilter("always")
+        code = main(argv)
     out = capsys.readouterr()
+    assert [str(w.message) for w in shown] == [], argv
     if fuzzing:
         event(f"{argv[0]} exit {code}")
     assert "Traceback" not in out.err, out.err
@@ -307,3 +310,19 @@ def test_unmutated_files_pass_the_fuzz_checks(tmp_path, capsys, base):
         code, out = _check_run([cmd, "--json", str(base)], capsys, fuzzing=False)
         assert code == 0
         _finite_json(json.loads(out))
+
+
+def test_huge_entries_are_refused_without_overflow_warnings():
+    """Found by the fuzzer: a frame of huge entries overflowed R^T R (a RuntimeWarning on
+    stderr besides the error line), and a huge normal's norm overflowed to inf, so that it
+    became the zero vector."""
+    from synergrasp.checks import check_rotation, check_unit_vector
+    from synergrasp.errors import InputError
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match=r"max\|R\^T R - I\| = inf"):
+            check_rotation(1e200 * np.eye(3), "frame")
+        n = check_unit_vector([1e300, 1e300, 0.0])
+    np.testing.assert_allclose(n, [np.sqrt(0.5), np.sqrt(0.5), 0.0], rtol=1e-15)
+    np.testing.assert_allclose(check_unit_vector([0.0, 3.0, 4.0]), [0.0, 0.6, 0.8], rtol=1e-15)

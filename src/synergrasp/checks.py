@@ -111,7 +111,8 @@ def check_rotation(R, name: str = "R", tol: float = ROTATION_TOL) -> np.ndarray:
         If ``R`` is not 3x3, not finite, not orthonormal to ``tol`` or a reflection.
     """
     R = check_array(R, name, (3, 3))
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: err = inf, refused below
+        err = float(np.max(np.abs(R.T @ R - np.eye(3))))
     if err > tol:
         raise InputError(
             f"{name}: expected an orthonormal 3x3 rotation (max|R^T R - I| <= {tol:g}), "
@@ -135,6 +136,9 @@ def check_transform(T, name: str = "T", tol: float = ROTATION_TOL) -> np.ndarray
 def check_unit_vector(n, name: str = "n", tol: float = 1e-9) -> np.ndarray:
     """Return ``n`` (3,) normalised, after checking it is finite and not (near) zero."""
     n = check_vector(n, name, 3)
+    big = float(np.max(np.abs(n)))
+    if big > 1.0:  # scale first: the norm of huge entries would overflow to inf (and n / inf = 0)
+        n = n / big
     norm = float(np.linalg.norm(n))
     if norm <= tol:
         raise InputError(f"{name}: expected a non-zero 3-vector, got {n.tolist()}")
