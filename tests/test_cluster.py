@@ -29,7 +29,7 @@ from .test_sweep import BIG, _frames_equal
 pytest.importorskip("distributed")
 
 ROOT = Path(__file__).resolve().parents[1]
-DASK = Path(sys.executable).with_name("dask")
+DASK = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
 HOST = "127.0.0.1"
 
 
@@ -104,29 +104,12 @@ def test_sweep_survives_a_killed_worker(tmp_path):
     address = f"tcp://{HOST}:{port}"
     out = tmp_path / "cluster"
     with _processes() as procs:
-        sched = _start(procs, [str(DASK), "scheduler", "--host", HOST, "--port", str(port),
+        sched = _start(procs, [*DASK, "scheduler", "--host", HOST, "--port", str(port),
                                "--no-dashboard"], tmp_path / "scheduler.log")  # fmt: skip
+        worker = [*DASK, "worker", address, "--host", HOST, "--nthreads", "1", "--nworkers", "1",
+                  "--no-dashboard", "--death-timeout", "60"]  # fmt: skip
         workers = [
-            _start(
-                procs,
-                [
-                    str(DASK),
-                    "worker",
-                    address,
-                    "--host",
-                    HOST,
-                    "--nthreads",
-                    "1",
-                    "--nworkers",
-                    "1",
-                    "--no-dashboard",
-                    "--name",
-                    f"w{i}",
-                    "--death-timeout",
-                    "60",
-                ],
-                tmp_path / f"worker{i}.log",
-            )
+            _start(procs, [*worker, "--name", f"w{i}"], tmp_path / f"worker{i}.log")
             for i in range(2)
         ]
         _wait_for(lambda: _n_workers(address) == 2, 120, "two workers", procs)
