@@ -132,6 +132,7 @@ def _frame_free(g: Grasp, s: int) -> dict:
     }
 
 
+@pytest.mark.filterwarnings("ignore::synergrasp.UnitsWarning")  # scenes moved far from P
 def test_rigid_motion_and_tangent_choice_leave_frame_free_quantities(random_grasps):
     rng = np.random.default_rng(11)
     for g in random_grasps:

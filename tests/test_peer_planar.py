@@ -8,10 +8,12 @@ rank G = 5; the one internal force is the squeeze along that line, and the finge
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
-from synergrasp import ContactSpec, Finger, Grasp, Hand
+from synergrasp import ContactSpec, Finger, Grasp, Hand, UnitsWarning
 from synergrasp._data import load_json
 
 
@@ -38,9 +40,13 @@ def _peer_grasp(synergies=None):
     centre = np.array(d["object"]["centre_inferred"])
     contacts = [ContactSpec(f.name, 2) for f in fingers]
     p = d["parameters"]
-    return d, Grasp(
-        hand, np.zeros(4), centre, contacts, synergies, k_stru=p["k_c_contact"], k_ss=p["k_q_joint"]
-    )
+    with warnings.catch_warnings():  # a planar model of unit link lengths, not a human hand
+        warnings.simplefilter("ignore", UnitsWarning)
+        grasp = Grasp(
+            hand, np.zeros(4), centre, contacts, synergies, k_stru=p["k_c_contact"],
+            k_ss=p["k_q_joint"],
+        )  # fmt: skip
+    return d, grasp
 
 
 def test_dh_rebuild_matches_the_tool_frames():

@@ -88,7 +88,7 @@ def check_reach(p, name: str) -> None:
         _warn(
             UnitsWarning,
             f"{name}: {_fmt(p)} is {d:.4g} m from the palm origin, farther than {PALM_REACH} m: "
-            "it looks like mm; give metres (divide by 1000)",
+            "it looks like mm; give metres (divide by 1000), in the palm frame",
         )
 
 
