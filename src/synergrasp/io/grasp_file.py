@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import csv
 import tomllib
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import GraspFileError, SynergraspError
+from ..errors import GraspFileError, SynergraspError, SynergraspWarning
 from ..hands.paradigmatic import paradigmatic_hand
 from ..model.contacts import ContactType
 from ..model.grasp import ContactSpec, Grasp
@@ -197,6 +199,23 @@ def _contact_spec(c, finger: str, default_type: ContactType) -> ContactSpec:
     )
 
 
+@contextmanager
+def _warnings_naming(source: str):
+    """Re-emit the sanity warnings raised inside with the file's name in front (also when an
+    error follows them)."""
+    caught: list = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SynergraspWarning)
+            yield
+    finally:
+        for w in caught:
+            if issubclass(w.category, SynergraspWarning):
+                warnings.warn(f"{source}: {w.message}", w.category, stacklevel=5)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
     """The :class:`~synergrasp.model.grasp.Grasp` a validated :class:`GraspFile` describes.
 
@@ -217,23 +236,24 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
         C_q = None if st.C_q is None else np.array(st.C_q)
         if C_q is None and "k_ss" not in st.model_fields_set and hand.joint_stiffness is not None:
             C_q = np.linalg.inv(hand.joint_stiffness)  # the model file's actuator stiffness
-        grasp = Grasp(
-            hand=hand,
-            posture=x,
-            p_PE=np.array(gf.object.centre),
-            contacts=specs,
-            synergies=synergies,
-            k_stru=st.k_stru,
-            k_ss=st.k_ss,
-            C_s=None if st.C_s is None else np.array(st.C_s),
-            C_q=C_q,
-            mu=fo.mu,
-            mu_t=fo.mu_t,
-            f_min=fo.f_min,
-            f_max=fo.f_max,
-            w_E=np.array(fo.w_E),
-            name=gf.name,
-        )
+        with _warnings_naming(source):
+            grasp = Grasp(
+                hand=hand,
+                posture=x,
+                p_PE=np.array(gf.object.centre),
+                contacts=specs,
+                synergies=synergies,
+                k_stru=st.k_stru,
+                k_ss=st.k_ss,
+                C_s=None if st.C_s is None else np.array(st.C_s),
+                C_q=C_q,
+                mu=fo.mu,
+                mu_t=fo.mu_t,
+                f_min=fo.f_min,
+                f_max=fo.f_max,
+                w_E=np.array(fo.w_E),
+                name=gf.name,
+            )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
         return grasp
     except GraspFileError:
