@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import synergrasp
+
 mujoco = pytest.importorskip("mujoco")
 
 from synergrasp import load_grasp, load_hand  # noqa: E402
@@ -300,9 +302,14 @@ def test_posture_outside_the_limits_is_a_warning(files, capsys):
     assert main(["analyze", str(files / "outside.toml")]) == 0
     err = capsys.readouterr().err
     assert err == (
-        f"synergrasp: warning: {files / 'outside.toml'}: posture: joint 'a_J1' at 1.7 is outside "
-        "its limits [-1.5, 1.5]\n"
+        "synergrasp: warning: outside.toml: posture: joint 'a_J1' at 1.7 is outside its limits "
+        "[-1.5, 1.5]; give a posture within the model file's joint limits (synergrasp hand FILE "
+        "lists them) (to silence: warnings.simplefilter('ignore', synergrasp.PlausibilityWarning) "
+        "or synergrasp --ignore-warning PlausibilityWarning) [PlausibilityWarning]\n"
     )
+    # the same check in Python: a PlausibilityWarning at Grasp construction
+    with pytest.warns(synergrasp.PlausibilityWarning, match="'a_J1' at 1.7 is outside"):
+        load_grasp(files / "outside.toml")
 
 
 def test_view_draws_link_shapes(files):

@@ -58,8 +58,6 @@ def grasp_and_synergies(args):
     """The grasp of ``args.grasp`` (with any ``--mu``/``--mu-t``/``--f-min``/``--f-max``
     overrides of :func:`add_force_overrides`) and the ``first``/``subset`` selection."""
     grasp = apply_force_overrides(load_grasp(args.grasp), args)
-    for w in grasp.hand.limit_violations(grasp.posture):  # a model file's joint limits
-        print(f"synergrasp: warning: {args.grasp}: posture: {w}", file=sys.stderr)
     return grasp, {"first": args.synergies, "subset": parse_subset(args.subset)}
 
 

@@ -106,7 +106,9 @@ class Hand:
 
     def __post_init__(self):
         fingers = tuple(self.fingers)
-        if self.tree is not None:
+        # A DH hand's tree is derived from its fingers (marked ``_from_dh``); it comes back in
+        # with ``dataclasses.replace(hand, fingers=...)`` and is then rebuilt from the fingers.
+        if self.tree is not None and not (fingers and getattr(self.tree, "_from_dh", False)):
             if fingers:
                 raise InputError("hand: give DH fingers or a kinematic tree, not both")
             self._init_tree(self.tree)
@@ -125,6 +127,7 @@ class Hand:
         object.__setattr__(self, "fingers", fingers)
         links = [Link("palm")] + [lk for f in fingers for lk in dh_links(f)]
         tree = KinematicTree(tuple(links))
+        object.__setattr__(tree, "_from_dh", True)
         dh_of = {
             dh_link_name(f.name, i + 1): (f.name, i + 1) for f in fingers for i in range(f.n_joints)
         }

@@ -11,6 +11,7 @@ check                                        threshold                  outcome
 ===========================================  =========================  ========================
 object centre / contact point from palm O_P  ``> PALM_REACH`` = 0.5 m   UnitsWarning (mm?)
 a posture coordinate                         ``|x_i| > 2 pi``           UnitsWarning (degrees?)
+a joint of a model-file hand                 outside its limits         PlausibilityWarning
 ``k_stru`` (or ``1 / diag C_s``)             outside ``K_STRU_RANGE``   UnitsWarning (N/mm?)
 ``k_ss`` (or ``1 / diag C_q``)               outside ``K_SS_RANGE``     UnitsWarning (N·mm/rad?)
 ``mu``                                       ``> MU_MAX`` = 5           PlausibilityWarning
@@ -34,7 +35,6 @@ import numpy as np
 
 from ..errors import ContactGeometryWarning, ModelError, PlausibilityWarning, UnitsWarning
 from .contacts import Contact, nearest_point_on_segment
-from .kinematics import limb_segment
 
 #: Farthest plausible distance (m) of the object centre or a contact point from the palm origin.
 PALM_REACH = 0.5
@@ -93,7 +93,8 @@ def check_reach(p, name: str) -> None:
 
 
 def check_posture(hand, x) -> None:
-    """Warn (UnitsWarning) for coordinates ``x`` (n,) beyond 2 pi rad (degrees typed as rad)."""
+    """Warn (UnitsWarning) for coordinates ``x`` (n,) beyond 2 pi rad (degrees typed as rad),
+    and (PlausibilityWarning) for joints outside the hand's joint limits."""
     big = np.nonzero(np.abs(x) > ANGLE_LIMIT)[0]
     if big.size:
         shown = ", ".join(f"{hand.coordinate_names[i]} = {x[i]:.4g}" for i in big[:4])
@@ -102,6 +103,14 @@ def check_posture(hand, x) -> None:
             UnitsWarning,
             f"posture: {shown}{more} rad is beyond 2 pi: it looks like degrees; give radians "
             "(multiply by pi/180)",
+        )
+    outside = hand.limit_violations(x)  # the model file's joint limits (none for DH hands)
+    if outside:
+        more = f" and {len(outside) - 3} more" if len(outside) > 3 else ""
+        _warn(
+            PlausibilityWarning,
+            f"posture: {'; '.join(outside[:3])}{more}; give a posture within the model file's "
+            "joint limits (synergrasp hand FILE lists them)",
         )
 
 
@@ -143,6 +152,51 @@ def check_mu(mu: float, name: str = "mu") -> None:
         )
 
 
+def _link_box(geoms) -> tuple[np.ndarray, np.ndarray]:
+    """Corners ``lo``, ``hi`` (3,), (3,) of the box in the link frame L (m) around a link's
+    collision shapes (a capsule's or cylinder's axis ends and a sphere's centre padded by the
+    radius, a box's corners, a mesh's vertices)."""
+    pts = []
+    for g in geoms:
+        c, R = g.X_FG[:3, 3], g.X_FG[:3, :3]
+        if g.kind.value == "mesh":
+            pts.append(g.vertices @ R.T + c)
+            continue
+        if g.kind.value == "box":
+            signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+            pts.append((signs * g.size) @ R.T + c)
+            continue
+        r = g.size[0]
+        ends = (
+            [c] if g.kind.value == "sphere" else [c + R[:, 2] * g.size[1], c - R[:, 2] * g.size[1]]
+        )
+        pts += [e + r * s for e in ends for s in np.vstack([np.eye(3), -np.eye(3)])]
+    P = np.vstack(pts)
+    return P.min(axis=0), P.max(axis=0)
+
+
+def _distance_from_link(hand, x, contact: Contact) -> tuple[float, str]:
+    """Distance (m) of an explicit contact point from its link, and what it was measured to.
+
+    A DH limb (and a tree link without collision shapes): the limb segment
+    (:meth:`~synergrasp.model.hand.Hand.limb_segment`). A tree link with collision shapes: the
+    box around them in the link frame (:func:`_link_box`), a bound that never exceeds the
+    distance to the shapes themselves, so the check can only err towards accepting a point.
+    """
+    name = hand.resolve_link(contact.finger, contact.link)
+    geoms = hand.link_geoms.get(name, ())
+    if geoms and name not in getattr(hand, "_dh_of", {}):
+        X_PL = hand.link_poses(x)[name]
+        p_L = X_PL[:3, :3].T @ (contact.p_PC - X_PL[:3, 3])
+        lo, hi = _link_box(geoms)
+        d = float(np.linalg.norm(np.maximum(lo - p_L, 0.0) + np.maximum(p_L - hi, 0.0)))
+        return d, f"collision shapes of link {name!r} (their bounding box in the link frame)"
+    a, b = hand.limb_segment(x, contact.finger, contact.link)
+    q, _ = nearest_point_on_segment(a, b, contact.p_PC)
+    d = float(np.linalg.norm(contact.p_PC - q))
+    return d, f"limb (segment {_fmt(a)} to {_fmt(b)} m; nearest limb point {_fmt(q)} m)"
+
+
 def check_explicit_contact(hand, x, p_PE, contact: Contact) -> None:
     """Check an explicitly placed contact against its limb and the object centre.
 
@@ -152,16 +206,12 @@ def check_explicit_contact(hand, x, p_PE, contact: Contact) -> None:
     """
     label = f"contact on {contact.finger!r} link {contact.link}"
     check_reach(contact.p_PC, f"{label} point")
-    finger = hand.finger(contact.finger)
-    a, b = limb_segment(finger, hand.finger_frames(x)[contact.finger], contact.link)
-    q, _ = nearest_point_on_segment(a, b, contact.p_PC)
-    d = float(np.linalg.norm(contact.p_PC - q))
+    d, where = _distance_from_link(hand, x, contact)
     if d > CONTACT_LINK_TOL:
         raise ModelError(
-            f"{label}: the point {_fmt(contact.p_PC)} m is {d:.4g} m from the limb (segment "
-            f"{_fmt(a)} to {_fmt(b)} m; nearest limb point {_fmt(q)} m), farther than "
-            f"{CONTACT_LINK_TOL} m; give a point on that link (m, palm frame), another link, or "
-            "drop 'point' to place the contact by the nearest-point rule"
+            f"{label}: the point {_fmt(contact.p_PC)} m is {d:.4g} m from the {where}, farther "
+            f"than {CONTACT_LINK_TOL} m; give a point on that link (m, palm frame), another link, "
+            "or drop 'point' to place the contact by the nearest-point rule"
         )
     to_centre = p_PE - contact.p_PC
     if float(contact.normal @ to_centre) < 0.0:
