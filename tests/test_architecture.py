@@ -17,7 +17,7 @@ LAYERS = [
     {"errors"},
     {"linalg", "checks", "_data", "_version"},
     {"model"},
-    {"hands", "forces"},
+    {"hands", "forces", "objects"},
     {"io"},
     {"view", "sweep"},
     {"paper"},

@@ -1,0 +1,234 @@
+"""Closing the hand on the object along a synergy (SynGrasp's SGcloseHand, GraspIt!'s autoGrasp).
+
+From a pre-shape ``x0`` (n,) (rad) the reference posture moves along a direction ``d`` (n,) in
+the hand's coordinates (a synergy column ``S[:, k]``, or any direction), ``x <- x + h d`` on the
+coordinates still moving, in steps that turn no coordinate by more than ``step`` (rad). When a
+link comes within ``tolerance`` of the object (bisection on the step to put it in the band
+``|distance| <= tolerance``), the coordinates that move that link stop (those with a nonzero
+entry of the coupling ``C`` in the rows of the finger's joints 1..l for limb l); the finger's
+distal joints go on closing until their own links touch, as in GraspIt!'s autoGrasp. A coordinate
+also stops at its limit: ``limits`` (n, 2) (rad) if given, and in any case ``max_travel`` from
+the pre-shape (default pi/2: a DH hand has no joint limits of its own, and a quarter turn of any
+coordinate from the pre-shape is beyond the finger's closing range). The closing ends when every
+coordinate that ``d`` moves has stopped.
+
+The closing sign: ``d`` and ``-d`` are tried over a small step (``step``) and the one along which
+the links' summed distance to the object decreases is taken (``sign`` forces one).
+
+A pre-shape that already penetrates the object (Santello's mean posture is half closed, and a
+sphere of 30-40 mm does not fit between its fingertips) is first opened: all of ``d``'s
+coordinates move the opening way, in the same steps, until no finger link is within the
+tolerance (GraspIt!'s open-then-close); the closing starts from there.
+
+Coupled coordinates are stopped together: with the paradigmatic hand's coupling, the little
+finger's absolute abduction is ring abduction RA + LA, so the ring finger touching stops RA, and
+the little finger's abduction with it.
+
+The reference posture may be driven on past contact afterwards (the paper's preload); the grasp
+built from the result is the softly underactuated model at the touching posture.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import check_array, check_positive, check_vector
+from ..errors import InputError
+from ..model.contacts import ContactType
+from ..model.hand import Hand
+from .links import LinkShape
+from .search import TOLERANCE, GeometryContacts, contacts_from_geometry, link_distances
+from .shapes import GraspObject
+
+#: Largest turn (rad) of any coordinate in one step (0.5 deg).
+STEP = np.deg2rad(0.5)
+#: Default travel limit (rad) of each coordinate from the pre-shape.
+MAX_TRAVEL = np.pi / 2
+_BISECTIONS = 50
+
+
+@dataclass(frozen=True)
+class ClosingResult:
+    """The closed hand.
+
+    Attributes
+    ----------
+    posture : ndarray (n,)
+        Final coordinates (rad).
+    contacts : GeometryContacts
+        Contacts and link distances at ``posture``.
+    touched : tuple of str
+        Links in the order they touched.
+    stopped_by : tuple of str, length n
+        Why each coordinate stopped: a link's name, ``"limit"``, or ``""`` (not moved by ``d``).
+    sign : int
+        The closing sign (+1 or -1) applied to ``d``.
+    travel : ndarray (n,)
+        ``posture - x0`` (rad).
+    opened : ndarray (n,)
+        The posture the closing started from (rad): ``x0``, or ``x0`` opened if it penetrated.
+    evaluations : int
+        Number of postures whose link distances were computed.
+    """
+
+    posture: np.ndarray
+    contacts: GeometryContacts
+    touched: tuple[str, ...]
+    stopped_by: tuple[str, ...]
+    sign: int
+    travel: np.ndarray
+    opened: np.ndarray
+    evaluations: int
+
+    @property
+    def limited(self) -> tuple[int, ...]:
+        """Indices of the coordinates that stopped at a limit, not on a contact."""
+        return tuple(i for i, s in enumerate(self.stopped_by) if s == "limit")
+
+
+def _drivers(hand: Hand, s: LinkShape) -> np.ndarray:
+    """Boolean (n,): the coordinates that move link shape ``s`` (none for the palm)."""
+    if s.finger is None:
+        return np.zeros(hand.n, bool)
+    sl = hand.joint_slice(s.finger)
+    rows = hand.coupling[sl][: s.link]
+    return np.any(rows != 0.0, axis=0)
+
+
+def close_hand(
+    hand: Hand,
+    shapes: Callable[[np.ndarray], Sequence[LinkShape]],
+    obj: GraspObject,
+    x0,
+    direction,
+    tolerance: float = TOLERANCE,
+    contact_type=ContactType.HARD_FINGER,
+    limits=None,
+    max_travel: float = MAX_TRAVEL,
+    step: float = STEP,
+    sign: int | None = None,
+) -> ClosingResult:
+    """Close ``hand`` from ``x0`` along ``direction`` until its links touch ``obj``.
+
+    Parameters
+    ----------
+    hand : Hand
+        Gives the coupling that says which coordinates move which link.
+    shapes : callable
+        ``shapes(x) -> sequence of LinkShape`` in P (a :class:`~.links.CapsuleLinks` or
+        :class:`~.links.ModelLinks`).
+    obj : GraspObject
+    x0 : array_like (n,)
+        Pre-shape (rad).
+    direction : array_like (n,)
+        Closing direction in the coordinates (rad per unit travel), e.g. a synergy column.
+    tolerance : float
+        Contact band (m): a link touches within ``tolerance`` of the surface, either side.
+    contact_type : ContactType or str
+    limits : array_like (n, 2), optional
+        Lower and upper bound (rad) of each coordinate.
+    max_travel : float
+        Largest move (rad) of any coordinate from ``x0``.
+    step : float
+        Largest turn (rad) of any coordinate per step.
+    sign : {+1, -1}, optional
+        Force the closing sign (default: chosen, see the module docstring).
+
+    Returns
+    -------
+    ClosingResult
+    """
+    x = hand.check_coordinates(x0, "pre-shape").copy()
+    x_start = x.copy()
+    d = check_vector(direction, "closing direction", hand.n)
+    if not np.any(d != 0):
+        raise InputError("closing direction: expected a nonzero direction, got all zeros")
+    d = d / np.max(np.abs(d))
+    tol = float(tolerance)
+    step, max_travel = check_positive(step, "step"), check_positive(max_travel, "max_travel")
+    lo, hi = x - max_travel, x + max_travel
+    if limits is not None:
+        L = check_array(limits, "limits", (hand.n, 2))
+        lo, hi = np.maximum(lo, L[:, 0]), np.minimum(hi, L[:, 1])
+    count = [0]
+
+    def dist(xx):
+        count[0] += 1
+        return link_distances(shapes(xx), obj)
+
+    shape0 = tuple(shapes(x))
+    drivers = {s.name: _drivers(hand, s) for s in shape0}
+    if sign is None:
+        tot = [sum(ld.distance for ld in dist(x + sg * step * d)) for sg in (1, -1)]
+        sign = 1 if tot[0] <= tot[1] else -1
+    elif sign not in (1, -1):
+        raise InputError(f"closing sign: expected +1 or -1, got {sign!r}")
+    d = sign * d
+    moving = d != 0
+
+    def clear(lds):
+        return all(ld.distance > tol for ld in lds if ld.finger is not None)
+
+    while not clear(dist(x)):  # open a penetrating pre-shape first
+        if np.any((x - step * d < lo - 1e-12) | (x - step * d > hi + 1e-12)):
+            raise InputError(
+                f"closing: the pre-shape penetrates the object and opening by {max_travel:.3g} "
+                "rad does not free it; move the object away from the hand"
+            )
+        x = x - step * d
+    x_open = x.copy()
+    stopped = [""] * hand.n
+    touched: list[str] = []
+
+    def stop_touching(lds):
+        for ld in lds:
+            if ld.distance <= tol and ld.name not in touched:
+                drv = drivers[ld.name] & moving
+                touched.append(ld.name)
+                for j in np.flatnonzero(drv):
+                    stopped[j] = ld.name
+                moving[drv] = False
+
+    stop_touching(dist(x))
+    while np.any(moving):
+        v = np.where(moving, d, 0.0)
+        # the largest step to the nearest limit of a moving coordinate
+        room = np.where(v > 0, hi - x, np.where(v < 0, x - lo, np.inf)) / np.abs(np.where(v, v, 1))
+        h = min(step, float(np.min(room)))
+        active = {n for n, drv in drivers.items() if np.any(drv & moving)}
+
+        def g(s, x=x, v=v, active=active):
+            lds = dist(x + s * v)
+            return min((ld.distance for ld in lds if ld.name in active), default=np.inf), lds
+
+        gh, lds = g(h)
+        if gh <= tol:
+            if gh < -tol:  # passed through the band: bisect back into it
+                a, b = 0.0, h
+                for _ in range(_BISECTIONS):
+                    m = 0.5 * (a + b)
+                    gm, lds_m = g(m)
+                    if gm > tol:
+                        a = m
+                    elif gm < -tol:
+                        b = m
+                    else:
+                        h, lds = m, lds_m
+                        break
+                else:
+                    h, lds = b, g(b)[1]
+            x = x + h * v
+            stop_touching(lds)
+        else:
+            x = x + h * v
+        at_limit = moving & (((v > 0) & (x >= hi - 1e-12)) | ((v < 0) & (x <= lo + 1e-12)))
+        for j in np.flatnonzero(at_limit):
+            stopped[j] = "limit"
+        moving[at_limit] = False
+    result = contacts_from_geometry(shapes(x), obj, tol, contact_type)
+    return ClosingResult(
+        x, result, tuple(touched), tuple(stopped), int(sign), x - x_start, x_open, count[0] + 1
+    )

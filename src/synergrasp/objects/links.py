@@ -1,0 +1,130 @@
+"""The hand's collision shapes at a posture: what the contact search collides with the object.
+
+The search needs only a sequence of :class:`LinkShape` (a link's name, the finger and limb a
+contact on it moves with, and a :class:`~synergrasp.model.geometry.Geom` placed in the palm frame
+P) for a posture ``x``. A *link-shape source* is any callable ``shapes(x) -> tuple[LinkShape,
+...]``. Two are built here:
+
+- :class:`CapsuleLinks` for a DH hand, whose limbs have no geometry of their own: each limb
+  segment (:func:`~synergrasp.model.kinematics.limb_segment`) becomes a capsule of radius
+  ``radius`` (the grasp file's ``[hand] link_radius``, default :data:`LINK_RADIUS`, 9 mm: a
+  human finger's half thickness, close to the paradigmatic hand's proportions). A limb of zero
+  length (an abduction joint's DH row with ``a = d = 0``) has no capsule: the next limb's
+  hemispherical end cap already covers its point.
+- :class:`ModelLinks` for a hand whose links carry their own shapes (URDF ``<collision>``,
+  MJCF ``<geom>``): it asks the hand for ``link_poses(x) -> {link: X_PL}`` and reads
+  ``link_geoms -> {link: (Geom, ...)}`` (each in its link frame L), and places each shape in P.
+  ``links`` maps a link name to the ``(finger, limb)`` whose Jacobian a contact on it uses; a
+  link not in the map (the palm) is collided and reported but gives no contact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import check_positive
+from ..model.geometry import Geom, GeomKind
+from ..model.hand import Hand
+from ..model.kinematics import limb_segment
+
+#: Default capsule radius (m) of a DH hand's limbs.
+LINK_RADIUS = 0.009
+
+#: Limbs shorter than this (m) get no capsule (see the module docstring).
+MIN_LIMB = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class LinkShape:
+    """One collision shape of a hand at a posture.
+
+    Attributes
+    ----------
+    name : str
+        The link's name (``"index link 4"`` for a DH limb, the model file's link name otherwise).
+    finger : str or None
+        The finger whose Jacobian a contact on this shape uses; ``None`` for the palm.
+    link : int or None
+        The limb 1..m of ``finger``; ``None`` for the palm.
+    geom : Geom
+        The shape, placed in P (``geom.X_FG`` is its pose in P, m).
+    """
+
+    name: str
+    finger: str | None
+    link: int | None
+    geom: Geom
+
+
+def _cross(u, v) -> np.ndarray:
+    """``u × v`` for (3,) vectors (np.cross's axis handling costs 10x this in the closing loop)."""
+    return np.array(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    )
+
+
+def capsule_between(a, b, radius: float, name: str = "") -> Geom:
+    """A capsule :class:`Geom` of ``radius`` (m) whose axis runs from ``a`` to ``b`` (3,) in P."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ab = b - a
+    L = float(np.linalg.norm(ab))
+    z = ab / L
+    k = int(np.argmin(np.abs(z)))
+    e = np.zeros(3)
+    e[k] = 1.0
+    x = _cross(e, z)
+    x /= np.linalg.norm(x)
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([x, _cross(z, x), z])
+    X[:3, 3] = (a + b) / 2
+    return Geom(GeomKind.CAPSULE, [radius, L / 2], X, name=name)
+
+
+@dataclass(frozen=True, eq=False)
+class CapsuleLinks:
+    """Link shapes of a DH :class:`Hand`: a capsule of ``radius`` (m) around each limb segment."""
+
+    hand: Hand
+    radius: float = LINK_RADIUS
+
+    def __post_init__(self):
+        object.__setattr__(self, "radius", check_positive(self.radius, "link_radius"))
+
+    def __call__(self, x) -> tuple[LinkShape, ...]:
+        """The capsules (in P, m) at coordinates ``x`` (n,) (rad)."""
+        out = []
+        for name, T_P in self.hand.finger_frames(x).items():
+            f = self.hand.finger(name)
+            for link in range(1, f.n_joints + 1):
+                a, b = limb_segment(f, T_P, link)
+                if np.linalg.norm(b - a) < MIN_LIMB:
+                    continue
+                label = f"{name} link {link}"
+                out.append(LinkShape(label, name, link, capsule_between(a, b, self.radius, label)))
+        return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelLinks:
+    """Link shapes of a hand that carries its own (``link_poses(x)``, ``link_geoms``).
+
+    ``links`` maps a link name to ``(finger, limb)``; see the module docstring. To plug in a
+    model-file hand: ``ModelLinks(hand, {"ffdistal": ("index", 4), ...})``, or let the hand give
+    the map itself as ``hand.contact_links`` (read when ``links`` is ``None``).
+    """
+
+    hand: object
+    links: Mapping[str, tuple[str, int]] | None = None
+
+    def __call__(self, x) -> tuple[LinkShape, ...]:
+        links = self.links if self.links is not None else getattr(self.hand, "contact_links", {})
+        poses = self.hand.link_poses(x)
+        out = []
+        for name, geoms in self.hand.link_geoms.items():
+            finger, link = links.get(name, (None, None))
+            for g in geoms:
+                out.append(LinkShape(name, finger, link, g.placed(poses[name])))
+        return tuple(out)

@@ -1,0 +1,140 @@
+"""Contacts from geometry: where a hand's link shapes touch the object, at one posture.
+
+For each link, :func:`~synergrasp.objects.collision.proximity` gives the signed distance to the
+object and its witness points. A link *touches* when its distance is at most ``tolerance`` (it
+is then apart by less than the tolerance, or penetrates by less than it, or by more: a
+*penetration* beyond the tolerance, reported). Each touching link of a finger gives **one**
+contact:
+
+- the contact point ``p_PC`` is the witness point on the object's surface;
+- the normal ``n`` is the object's inward normal there (from the link into the object, the
+  convention of :mod:`synergrasp.model.contacts`): coal's normal from the link to the object,
+  which for a separated pair is ``(p_object - p_link) / distance`` and for a penetrating pair the
+  direction of least penetration (EPA);
+- the type is the grasp file's contact type.
+
+A link that touches in a patch (a capsule lying flat on a box face, a cylinder's side along a
+cylinder) has a whole set of closest points; coal returns one of them (its witness point), and
+that single point is the contact. A patch that must carry a moment is modelled with a soft-finger
+contact (its torsional moment) or by giving the patch's corners as explicit ``[[contacts]]``.
+A link with several shapes takes the shape nearest the object. The palm (a link with no finger)
+is collided and reported, and gives no contact (it has no joints to transmit force through).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import check_nonnegative
+from ..model.contacts import Contact, ContactType
+from .collision import coal_shape, proximity
+from .links import LinkShape
+from .shapes import GraspObject
+
+#: Default contact tolerance (m): a link within 0.5 mm of the object (apart or inside) touches.
+TOLERANCE = 5e-4
+
+
+@dataclass(frozen=True)
+class LinkDistance:
+    """One link against the object: signed distance (m), points and normal in P.
+
+    ``p_object`` (3,) is the witness point on the object's surface (the contact point), ``p_link``
+    (3,) the one on the link, ``n`` (3,) the object's inward normal at ``p_object``.
+    """
+
+    name: str
+    finger: str | None
+    link: int | None
+    distance: float
+    p_object: np.ndarray
+    p_link: np.ndarray
+    n: np.ndarray
+
+
+@dataclass(frozen=True)
+class GeometryContacts:
+    """The result of :func:`contacts_from_geometry`.
+
+    Attributes
+    ----------
+    contacts : tuple of Contact
+        One per touching finger link, in the order of the link shapes.
+    links : tuple of LinkDistance
+        Every link (palm included) with its signed distance, nearest shape first per link.
+    tolerance : float
+        The tolerance used (m).
+    """
+
+    contacts: tuple[Contact, ...]
+    links: tuple[LinkDistance, ...]
+    tolerance: float
+
+    @property
+    def touching(self) -> tuple[LinkDistance, ...]:
+        """Links within the tolerance of the object, palm included."""
+        return tuple(ld for ld in self.links if ld.distance <= self.tolerance)
+
+    @property
+    def penetrating(self) -> tuple[LinkDistance, ...]:
+        """Links inside the object by more than the tolerance."""
+        return tuple(ld for ld in self.links if ld.distance < -self.tolerance)
+
+    @property
+    def max_penetration(self) -> float:
+        """Deepest penetration of any link (m); 0 if none penetrates."""
+        return max((max(0.0, -ld.distance) for ld in self.links), default=0.0)
+
+    def describe_penetration(self) -> str:
+        """``"index link 4 by 3.1 mm, palm by 0.8 mm"`` for the links beyond the tolerance."""
+        return ", ".join(f"{ld.name} by {-ld.distance * 1e3:.3g} mm" for ld in self.penetrating)
+
+
+def link_distances(shapes: Sequence[LinkShape], obj: GraspObject) -> tuple[LinkDistance, ...]:
+    """Signed distance of every link to the object (a link's nearest shape), in link order."""
+    target = coal_shape(obj.geom)
+    best: dict[str, LinkDistance] = {}
+    for s in shapes:
+        pr = proximity(s.geom, obj.geom, shape_B=target)
+        ld = LinkDistance(s.name, s.finger, s.link, pr.distance, pr.p_B, pr.p_A, pr.n)
+        if s.name not in best or ld.distance < best[s.name].distance:
+            best[s.name] = ld
+    return tuple(best.values())
+
+
+def contacts_from_geometry(
+    shapes: Sequence[LinkShape],
+    obj: GraspObject,
+    tolerance: float = TOLERANCE,
+    contact_type=ContactType.HARD_FINGER,
+) -> GeometryContacts:
+    """The contacts of links touching ``obj`` (see the module docstring).
+
+    Parameters
+    ----------
+    shapes : sequence of LinkShape
+        The hand's shapes in P at the posture (a link-shape source's output).
+    obj : GraspObject
+    tolerance : float
+        Distance (m) within which a link touches (apart or penetrating).
+    contact_type : ContactType or str
+        The model of every contact found.
+
+    Returns
+    -------
+    GeometryContacts
+        Contacts (point on the object's surface in P, m; normal into the object) and every
+        link's distance; penetration beyond ``tolerance`` is reported, not raised.
+    """
+    tolerance = check_nonnegative(tolerance, "contact tolerance")
+    t = ContactType.parse(contact_type)
+    links = link_distances(shapes, obj)
+    contacts = tuple(
+        Contact.from_normal(ld.finger, ld.link, ld.p_object, ld.n, t)
+        for ld in links
+        if ld.finger is not None and ld.distance <= tolerance
+    )
+    return GeometryContacts(contacts, links, tolerance)
