@@ -21,6 +21,8 @@ from pydantic import BaseModel
 from synergrasp.cli.app import main
 from synergrasp.io.grasp_file import GraspFile
 
+from ._object_docs import object_docs
+
 ROOT = Path(__file__).resolve().parents[1]
 GRASPS = ROOT / "examples" / "grasps"
 
@@ -60,7 +62,11 @@ def _base_docs() -> dict[str, dict]:
     custom["hand"]["fingers"][0]["tip"] = [0.0, 0.0, 0.0]
     framed = copy.deepcopy(explicit)
     framed["contacts"][0], framed["contacts"][1] = explicit["contacts"][1], explicit["contacts"][0]
-    return {"sphere": sphere, "custom": custom, "explicit": explicit, "framed": framed}
+    custom["hand"]["link_radius"] = 0.008
+    return {
+        "sphere": sphere, "custom": custom, "explicit": explicit, "framed": framed,
+        **object_docs(),
+    }  # fmt: skip
 
 
 def _fields(model: type[BaseModel], prefix: tuple = ()):

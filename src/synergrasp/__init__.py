@@ -31,7 +31,7 @@ from .forces import (
     optimize_forces_arrays,
 )
 from .hands import paradigmatic_hand
-from .io import load_grasp
+from .io import load_grasp, load_grasp_setup
 from .linalg import RankTol
 from .model import (
     Contact,
@@ -61,11 +61,13 @@ from .model import (
     synergy_response,
     weighted_pseudoinverse,
 )
+from .objects import CapsuleLinks, GraspObject, close_hand, contacts_from_geometry
 
 __all__ = [
     "MARGIN_TOL",
     "BarrierResult",
     "BarrierStatus",
+    "CapsuleLinks",
     "ClosureResult",
     "ClosureStatus",
     "Contact",
@@ -80,6 +82,7 @@ __all__ = [
     "GFOStatus",
     "Grasp",
     "GraspFileError",
+    "GraspObject",
     "Hand",
     "InputError",
     "InternalForces",
@@ -93,10 +96,12 @@ __all__ = [
     "barrier_function",
     "barrier_quality",
     "barrier_quality_arrays",
+    "close_hand",
     "contact_cones",
     "contact_frame",
     "contact_nearest_to_centre",
     "contact_stiffness",
+    "contacts_from_geometry",
     "efficient_internal_forces",
     "force_closure",
     "force_closure_arrays",
@@ -106,6 +111,7 @@ __all__ = [
     "internal_forces",
     "joint_compliance",
     "load_grasp",
+    "load_grasp_setup",
     "optimize_forces",
     "optimize_forces_arrays",
     "paradigmatic_hand",

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,15 +35,19 @@ from ..model.grasp import ContactSpec, Grasp
 from ..model.hand import Hand
 from ..model.kinematics import DHConvention, Finger
 from ..model.synergies import SynergyBasis, santello_synergies
+from .grasp_objects import SearchOutcome, build_object, object_w_E, search_contacts
 from .grasp_schema import GraspFile, HandSpec, parse_grasp_file
 
 __all__ = [
     "GraspFile",
+    "GraspSetup",
     "build_grasp",
+    "build_grasp_setup",
     "build_hand",
     "builtin_grasp_path",
     "load_grasp",
     "load_grasp_file",
+    "load_grasp_setup",
     "parse_grasp_file",
 ]
 
@@ -173,11 +178,25 @@ def build_contacts(gf: GraspFile, hand: Hand, source: str) -> tuple[ContactSpec,
     return tuple(specs)
 
 
-def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
-    """The :class:`~synergrasp.model.grasp.Grasp` a validated :class:`GraspFile` describes.
+@dataclass(frozen=True)
+class GraspSetup:
+    """A grasp file built: the :class:`~synergrasp.model.grasp.Grasp`, the object
+    (a :class:`~synergrasp.objects.GraspObject`, ``None`` without ``object.shape``) and what
+    ``[contact_search]`` found (``None`` without it)."""
+
+    grasp: Grasp
+    object: object = None
+    search: SearchOutcome | None = None
+
+
+def build_grasp_setup(
+    gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file"
+) -> GraspSetup:
+    """The :class:`GraspSetup` a validated :class:`GraspFile` describes.
 
     Each table is built by its own function (:func:`build_hand`, :func:`build_synergies`,
-    :func:`build_posture`, :func:`build_contacts`); errors name the file and the field.
+    :func:`build_posture`, :func:`build_contacts`; the object and ``[contact_search]`` by
+    :mod:`.grasp_objects`); errors name the file and the field.
     """
     base_dir = base_dir or Path(".")
     try:
@@ -188,12 +207,18 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
         synergies, q_mean = build_synergies(gf, hand, base_dir, source)
         S_full = synergies.S if isinstance(synergies, SynergyBasis) else synergies
         x = build_posture(gf, hand, S_full, q_mean, source)
-        specs = build_contacts(gf, hand, source)
+        obj = build_object(gf, base_dir, source)
+        search = None
+        if gf.contact_search is not None:
+            search = search_contacts(gf, hand, obj, x, S_full, source)
+            x, specs = search.posture, search.contacts
+        else:
+            specs = build_contacts(gf, hand, source)
         st, fo = gf.stiffness, gf.forces
         grasp = Grasp(
             hand=hand,
             posture=x,
-            p_PE=np.array(gf.object.centre),
+            p_PE=obj.centre if obj is not None else np.array(gf.object.centre),
             contacts=specs,
             synergies=synergies,
             k_stru=st.k_stru,
@@ -204,15 +229,21 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
             mu_t=fo.mu_t,
             f_min=fo.f_min,
             f_max=fo.f_max,
-            w_E=np.array(fo.w_E),
+            w_E=np.array(fo.w_E) + object_w_E(gf, obj),
             name=gf.name,
         )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
-        return grasp
+        return GraspSetup(grasp, obj, search)
     except GraspFileError:
         raise
     except SynergraspError as exc:
         raise GraspFileError(f"{source}: {exc}") from None
+
+
+def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "grasp file") -> Grasp:
+    """The :class:`~synergrasp.model.grasp.Grasp` a validated :class:`GraspFile` describes
+    (:func:`build_grasp_setup`'s grasp)."""
+    return build_grasp_setup(gf, base_dir, source).grasp
 
 
 def load_grasp_file(path) -> GraspFile:
@@ -240,6 +271,12 @@ def load_grasp(path) -> Grasp:
     """Read, validate and build the :class:`~synergrasp.model.grasp.Grasp` of a grasp file."""
     path = Path(path)
     return build_grasp(load_grasp_file(path), path.parent, path.name)
+
+
+def load_grasp_setup(path) -> GraspSetup:
+    """Read, validate and build a grasp file's :class:`GraspSetup` (grasp, object, search)."""
+    path = Path(path)
+    return build_grasp_setup(load_grasp_file(path), path.parent, path.name)
 
 
 def builtin_grasp_path(name: str) -> Path:

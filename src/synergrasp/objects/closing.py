@@ -13,7 +13,9 @@ coordinate from the pre-shape is beyond the finger's closing range). The closing
 coordinate that ``d`` moves has stopped.
 
 The closing sign: ``d`` and ``-d`` are tried over a small step (``step``) and the one along which
-the links' summed distance to the object decreases is taken (``sign`` forces one).
+the finger links' shapes (their frames' origins, a capsule's midpoint) come closer, summed, to
+the object's centre is taken (``sign`` forces one). Centres rather than signed distances,
+because a penetrating pre-shape's depths (EPA) are not smooth enough to give the sign.
 
 A pre-shape that already penetrates the object (Santello's mean posture is half closed, and a
 sphere of 30-40 mm does not fit between its fingertips) is first opened: all of ``d``'s
@@ -162,7 +164,15 @@ def close_hand(
     shape0 = tuple(shapes(x))
     drivers = {s.name: _drivers(hand, s) for s in shape0}
     if sign is None:
-        tot = [sum(ld.distance for ld in dist(x + sg * step * d)) for sg in (1, -1)]
+        c = obj.centre
+        tot = [
+            sum(
+                np.linalg.norm(s.geom.X_FG[:3, 3] - c)
+                for s in shapes(x + sg * step * d)
+                if s.finger
+            )
+            for sg in (1, -1)
+        ]
         sign = 1 if tot[0] <= tot[1] else -1
     elif sign not in (1, -1):
         raise InputError(f"closing sign: expected +1 or -1, got {sign!r}")

@@ -61,6 +61,11 @@ class Proximity:
     n: np.ndarray
 
 
+#: GJK convergence tolerance given to coal (its default 1e-6 leaves normals against a cylinder
+#: 1e-5 off their exact direction; 1e-10 puts them within 1e-9). EPA (penetration) keeps coal's
+#: default: tightening it made deep penetrations (20-30 mm) jump by 10 mm between tolerances.
+GJK_TOLERANCE = 1e-10
+
 _MESH_CACHE: dict[tuple[int, int, bool], tuple] = {}
 
 
@@ -137,6 +142,7 @@ def proximity(A: Geom, B: Geom, shape_A=None, shape_B=None) -> Proximity:
     TB = coal.Transform3s(B.X_FG[:3, :3], B.X_FG[:3, 3])
     req = coal.DistanceRequest()
     req.enable_signed_distance = True
+    req.gjk_tolerance = GJK_TOLERANCE
     res = coal.DistanceResult()
     d = float(coal.distance(gA, TA, gB, TB, req, res))
     p_A = np.array(res.getNearestPoint1(), float)

@@ -172,9 +172,9 @@ class GraspObject:
         return V @ X[:3, :3].T + X[:3, 3], np.asarray(F, int)
 
 
-def sphere(radius: float, p_PO=(0.0, 0.0, 0.0), **kw) -> GraspObject:
-    """A sphere of ``radius`` (m) centred at ``p_PO`` (3,) in P (m)."""
-    return GraspObject(Geom(GeomKind.SPHERE, [radius], pose(p_PO), name="sphere"), **kw)
+def sphere(radius: float, p_PO=(0.0, 0.0, 0.0), R_PO=None, **kw) -> GraspObject:
+    """A sphere of ``radius`` (m) centred at ``p_PO`` (3,) in P (m), frame rotated by ``R_PO``."""
+    return GraspObject(Geom(GeomKind.SPHERE, [radius], pose(p_PO, R_PO), name="sphere"), **kw)
 
 
 def cylinder(radius: float, length: float, p_PO=(0.0, 0.0, 0.0), R_PO=None, **kw) -> GraspObject:
