@@ -112,3 +112,33 @@ def test_files_without_a_shape_keep_working():
     doc["object"]["position"] = [0.0, 0.0, 0.0]
     with pytest.raises(GraspFileError, match=r"object: position need a 'shape'"):
         _build(doc)
+
+
+def test_view_draws_the_object_surface_and_link_shapes_the_contacts_lie_on(ball, tmp_path):
+    pytest.importorskip("plotly")
+    from synergrasp.objects import CapsuleLinks
+    from synergrasp.view import grasp_figure
+    from synergrasp.view.scene import grasp_scene
+
+    g, obj = ball.grasp, ball.object
+    scene = grasp_scene(g, obj=obj, links=CapsuleLinks(g.hand))
+    V, T = scene.surface
+    assert len(T) == 1280 and scene.radius is None  # the icosphere, not the decorative sphere
+    np.testing.assert_allclose(np.linalg.norm(V - obj.centre, axis=1), 0.035, atol=1e-12)
+    LV, _ = scene.link_surface
+    for c in scene.contacts:  # on the object's surface, and on a link's capsule (its tessellation)
+        assert np.linalg.norm(c.p - obj.centre) == pytest.approx(0.035, abs=1e-9)
+        assert np.min(np.linalg.norm(LV - c.p, axis=1)) < 0.004
+    names = {tr.name for tr in grasp_figure(g, obj=obj, links=CapsuleLinks(g.hand)).data}
+    assert {"object", "link shapes", "contacts"} <= names
+
+
+def test_cli_view_of_a_searched_grasp(tmp_path, capsys):
+    pytest.importorskip("plotly")
+    from synergrasp.cli.app import main
+
+    assert (
+        main(["view", str(GRASPS / "mesh_ellipsoid.toml"), "--out", str(tmp_path / "v.html")]) == 0
+    )
+    html = (tmp_path / "v.html").read_text()
+    assert '"name":"object"' in html and '"name":"link shapes"' in html

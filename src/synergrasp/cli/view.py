@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..forces.optimize import Cost
-from ..io.grasp_file import build_grasp, load_grasp_file
+from ..io.grasp_file import build_grasp_setup, load_grasp_file
 from ._common import add_grasp_argument, require_extra
 
 COSTS = [c.value for c in Cost]
@@ -43,7 +43,8 @@ def run(args) -> int:
 
     path = Path(args.grasp)
     gf = load_grasp_file(path)
-    grasp = build_grasp(gf, path.parent, path.name)
+    setup = build_grasp_setup(gf, path.parent, path.name)
+    grasp = setup.grasp
     if args.synergies is not None and args.cost is None:
         raise InputError("--synergies: expected together with --cost (the forces it steps through)")
     frames = None
@@ -51,8 +52,13 @@ def run(args) -> int:
         forces.synergy_counts(grasp, args.synergies)  # a bad N fails before any solve
         frames = forces.optimal_force_frames(grasp, args.cost, args.synergies)
     radius = gf.object.radius
-    out = write_html(grasp_figure(grasp, object_radius=radius, frames=frames), args.out)
+    shown = {"object_radius": radius, "frames": frames}
+    if setup.object is not None:  # the object's real surface, and the links' shapes
+        from ..objects import CapsuleLinks
+
+        shown |= {"obj": setup.object, "links": CapsuleLinks(grasp.hand, gf.hand.link_radius)}
+    out = write_html(grasp_figure(grasp, **shown), args.out)
     print(f"wrote {out}")
     if args.png:
-        print(f"wrote {grasp_png(grasp, args.png, object_radius=radius, frames=frames)}")
+        print(f"wrote {grasp_png(grasp, args.png, **shown)}")
     return 0

@@ -12,7 +12,7 @@ from .closing import ClosingResult, close_hand
 from .collision import Proximity, proximity
 from .links import LINK_RADIUS, CapsuleLinks, LinkShape, ModelLinks, capsule_between
 from .search import TOLERANCE, GeometryContacts, LinkDistance, contacts_from_geometry
-from .shapes import GraspObject, box, capsule, cylinder, mesh_geom, sphere
+from .shapes import GraspObject, box, capsule, cylinder, geom_surface, mesh_geom, sphere
 
 __all__ = [
     "LINK_RADIUS",
@@ -31,6 +31,7 @@ __all__ = [
     "close_hand",
     "contacts_from_geometry",
     "cylinder",
+    "geom_surface",
     "mesh_geom",
     "proximity",
     "sphere",

@@ -146,30 +146,34 @@ class GraspObject:
         return -np.concatenate([f, np.cross(self.p_PCoM - self.centre, f)])
 
     def surface(self, resolution: int = 3) -> tuple[np.ndarray, np.ndarray]:
-        """The object's surface as triangles for drawing: vertices (V, 3) in P (m), faces (T, 3).
+        """The object's surface as triangles in P (:func:`geom_surface` of its shape)."""
+        return geom_surface(self.geom, resolution)
 
-        Primitives are tessellated by trimesh (an icosphere of subdivision ``resolution``,
-        cylinders and capsules with ``8 * resolution`` segments); meshes are their own triangles.
-        """
-        import trimesh
 
-        g, s = self.geom, self.geom.size
-        if g.kind is GeomKind.MESH:
-            V, F = g.vertices, g.faces
+def geom_surface(geom: Geom, resolution: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """A shape's surface as triangles for drawing: vertices (V, 3) in F (m), faces (T, 3).
+
+    Primitives are tessellated by trimesh (an icosphere of subdivision ``resolution``, cylinders
+    and capsules with ``8 * resolution`` segments); meshes are their own triangles. The vertices
+    are placed by ``geom.X_FG``.
+    """
+    import trimesh
+
+    g, s = geom, geom.size
+    if g.kind is GeomKind.MESH:
+        V, F = g.vertices, g.faces
+    else:
+        if g.kind is GeomKind.SPHERE:
+            m = trimesh.creation.icosphere(subdivisions=resolution, radius=s[0])
+        elif g.kind is GeomKind.CAPSULE:
+            m = trimesh.creation.capsule(height=2 * s[1], radius=s[0], count=[8 * resolution] * 2)
+        elif g.kind is GeomKind.CYLINDER:
+            m = trimesh.creation.cylinder(radius=s[0], height=2 * s[1], sections=8 * resolution)
         else:
-            if g.kind is GeomKind.SPHERE:
-                m = trimesh.creation.icosphere(subdivisions=resolution, radius=s[0])
-            elif g.kind is GeomKind.CAPSULE:
-                m = trimesh.creation.capsule(
-                    height=2 * s[1], radius=s[0], count=[8 * resolution] * 2
-                )
-            elif g.kind is GeomKind.CYLINDER:
-                m = trimesh.creation.cylinder(radius=s[0], height=2 * s[1], sections=8 * resolution)
-            else:
-                m = trimesh.creation.box(extents=2 * s)
-            V, F = np.asarray(m.vertices, float), np.asarray(m.faces, int)
-        X = g.X_FG
-        return V @ X[:3, :3].T + X[:3, 3], np.asarray(F, int)
+            m = trimesh.creation.box(extents=2 * s)
+        V, F = np.asarray(m.vertices, float), np.asarray(m.faces, int)
+    X = g.X_FG
+    return V @ X[:3, :3].T + X[:3, 3], np.asarray(F, int)
 
 
 def sphere(radius: float, p_PO=(0.0, 0.0, 0.0), R_PO=None, **kw) -> GraspObject:

@@ -26,12 +26,12 @@ __all__ = [
 ]
 
 
-def _scene(grasp, cost, synergies, object_radius, frames) -> Scene:
+def _scene(grasp, cost, synergies, object_radius, frames, obj=None, links=None) -> Scene:
     if frames is None and cost is not None:
         from .forces import optimal_force_frames
 
         frames = optimal_force_frames(grasp, cost, synergies)
-    return grasp_scene(grasp, frames or (), object_radius)
+    return grasp_scene(grasp, frames or (), object_radius, obj=obj, links=links)
 
 
 def grasp_figure(
@@ -40,6 +40,8 @@ def grasp_figure(
     synergies: int | None = None,
     object_radius: float | None = None,
     frames=None,
+    obj=None,
+    links=None,
 ):
     """Interactive 3D plotly ``Figure`` of a grasp (palm frame P, m).
 
@@ -60,10 +62,13 @@ def grasp_figure(
         Sphere radius (m) to draw at the object centre.
     frames : sequence of ForceFrame, optional
         Precomputed force frames to draw instead of solving for ``cost``.
+    obj, links : optional
+        The object (its real surface is drawn) and a link-shape source (the links' collision
+        shapes are drawn); see :func:`~synergrasp.view.scene.grasp_scene`.
     """
     from .plotly_view import scene_figure
 
-    return scene_figure(_scene(grasp, cost, synergies, object_radius, frames))
+    return scene_figure(_scene(grasp, cost, synergies, object_radius, frames, obj, links))
 
 
 def write_html(fig, path) -> Path:
@@ -82,6 +87,8 @@ def grasp_png(
     object_radius: float | None = None,
     frames=None,
     dpi: int = 150,
+    obj=None,
+    links=None,
 ) -> Path:
     """Static matplotlib rendering of the :func:`grasp_figure` scene, written to ``path`` (PNG).
 
@@ -89,7 +96,7 @@ def grasp_png(
     """
     from .mpl_view import scene_axes
 
-    scene = _scene(grasp, cost, synergies, object_radius, frames)
+    scene = _scene(grasp, cost, synergies, object_radius, frames, obj, links)
     ax = scene_axes(scene, scene.frames[-1] if scene.frames else None)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

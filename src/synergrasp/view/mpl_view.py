@@ -23,6 +23,14 @@ def scene_axes(scene: Scene, frame: ForceFrame | None = None, ax=None):
     sphere = scene.sphere(16)
     if sphere is not None:
         ax.plot_surface(*sphere, color="gold", alpha=0.3, linewidth=0)
+    for mesh, colour, alpha in (
+        (scene.surface, "gold", 0.35),
+        (scene.link_surface, "steelblue", 0.15),
+    ):
+        if mesh is not None:
+            V, T = mesh
+            ax.add_collection3d(Poly3DCollection(V[T], facecolor=colour, alpha=alpha,
+                                                 edgecolor="none"))  # fmt: skip
     ax.scatter(*scene.centre, color="darkorange", marker="x", s=30, label="object centre E")
     P = np.array([c.p for c in scene.contacts])
     ax.scatter(*P.T, color="black", s=25, label="contacts")
@@ -38,7 +46,11 @@ def scene_axes(scene: Scene, frame: ForceFrame | None = None, ax=None):
         ax.quiver(*tails.T, *(heads - tails).T, color="crimson", lw=2.5, label="contact forces")
         for c, f in zip(scene.contacts, frame.forces, strict=True):
             ax.text(*c.p, f"{np.linalg.norm(f):.3g} N", fontsize=7, color="crimson")
-    pts = np.vstack([fd.points for fd in scene.fingers] + [scene.centre[None]])
+    pts = np.vstack(
+        [fd.points for fd in scene.fingers]
+        + [scene.centre[None]]
+        + ([scene.surface[0]] if scene.surface is not None else [])
+    )
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     half = 0.55 * float(np.max(hi - lo))
     mid = 0.5 * (lo + hi)

@@ -139,6 +139,28 @@ def scene_figure(scene: Scene):
                 hoverinfo="name",
             )
         )
+    for mesh, name, colour, opacity in (
+        (scene.surface, "object", "gold", 0.45),
+        (scene.link_surface, "link shapes", "lightsteelblue", 0.3),
+    ):
+        if mesh is not None:
+            V, T = mesh
+            traces.append(
+                go.Mesh3d(
+                    x=V[:, 0],
+                    y=V[:, 1],
+                    z=V[:, 2],
+                    i=T[:, 0],
+                    j=T[:, 1],
+                    k=T[:, 2],
+                    color=colour,
+                    opacity=opacity,
+                    name=name,
+                    showlegend=True,
+                    hoverinfo="name",
+                    flatshading=True,
+                )  # fmt: skip
+            )
     traces.append(
         points(scene.centre, "object centre E", {"size": 4, "color": "darkorange", "symbol": "x"})
     )

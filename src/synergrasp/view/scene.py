@@ -77,6 +77,8 @@ class Scene:
     length: float  # drawing length of normals and cones (m)
     frames: tuple[ForceFrame, ...]
     force_scale: float  # m per N for the force arrows
+    surface: tuple[np.ndarray, np.ndarray] | None = None  # object triangles: (V, 3) m, (T, 3)
+    link_surface: tuple[np.ndarray, np.ndarray] | None = None  # the links' shapes, one mesh
 
     def cone_mesh(self, resolution: int = 24) -> tuple[np.ndarray, np.ndarray]:
         """Friction cones of the contacts with friction as one triangle mesh.
@@ -147,11 +149,25 @@ def _finger_drawing(grasp: Grasp, name: str, T_P: np.ndarray) -> FingerDrawing:
     return FingerDrawing(name, np.array(pts), o)
 
 
+def _merged(meshes) -> tuple[np.ndarray, np.ndarray] | None:
+    """One triangle mesh from several (V, F) pairs, or None for none."""
+    meshes = list(meshes)
+    if not meshes:
+        return None
+    offsets = np.cumsum([0] + [len(V) for V, _ in meshes[:-1]])
+    return (
+        np.vstack([V for V, _ in meshes]),
+        np.vstack([F + o for (_, F), o in zip(meshes, offsets, strict=True)]),
+    )
+
+
 def grasp_scene(
     grasp: Grasp,
     frames: Sequence[ForceFrame] = (),
     object_radius: float | None = None,
     title: str | None = None,
+    obj=None,
+    links=None,
 ) -> Scene:
     """The :class:`Scene` of ``grasp`` with optional force ``frames`` (palm frame, m).
 
@@ -162,8 +178,14 @@ def grasp_scene(
         Contact forces to draw, one frame per synergy count; see
         :func:`synergrasp.view.forces.optimal_force_frames`.
     object_radius : float, optional
-        Radius (m) of the sphere drawn at the object centre; none is drawn without it.
+        Radius (m) of the sphere drawn at the object centre; none is drawn without it (nor with
+        ``obj``, whose real surface is drawn instead).
     title : str, optional
+    obj : GraspObject, optional
+        The object (:mod:`synergrasp.objects`): its surface is drawn.
+    links : callable, optional
+        A link-shape source (``links(x) -> LinkShape, ...``, e.g.
+        :class:`~synergrasp.objects.CapsuleLinks`): the links' collision shapes are drawn.
     """
     if object_radius is not None and not (np.isfinite(object_radius) and object_radius > 0):
         raise InputError(f"object radius: expected a number > 0 (m), got {object_radius}")
@@ -187,15 +209,23 @@ def grasp_scene(
         default=0.0,
     )
     force_scale = 0.3 * extent / f_max if f_max > 0 else 0.0
+    from ..objects.shapes import geom_surface
+
+    surface = None if obj is None else obj.surface()
+    link_surface = None
+    if links is not None:
+        link_surface = _merged(geom_surface(s.geom, 2) for s in links(grasp.posture))
     return Scene(
         title=title or grasp.name,
         palm=palm,
         fingers=fingers,
         centre=grasp.p_PE,
-        radius=object_radius,
+        radius=None if obj is not None else object_radius,
         contacts=contacts,
         mu=grasp.mu,
         length=length,
         frames=tuple(frames),
         force_scale=force_scale,
+        surface=surface,
+        link_surface=link_surface,
     )
