@@ -105,6 +105,21 @@ def scene_figure(scene: Scene):
             hoverinfo="text" if text is not None else "name",
         )
 
+    def mesh_trace(V, T, name, colour, opacity):
+        return go.Mesh3d(
+            x=V[:, 0],
+            y=V[:, 1],
+            z=V[:, 2],
+            i=T[:, 0],
+            j=T[:, 1],
+            k=T[:, 2],
+            color=colour,
+            opacity=opacity,
+            name=name,
+            showlegend=True,
+            hoverinfo="name",
+        )
+
     traces = []
     if len(scene.palm):
         traces.append(lines([scene.palm], "palm", "grey", 4))
@@ -144,23 +159,7 @@ def scene_figure(scene: Scene):
         (scene.link_surface, "link shapes", "lightsteelblue", 0.3),
     ):
         if mesh is not None:
-            V, T = mesh
-            traces.append(
-                go.Mesh3d(
-                    x=V[:, 0],
-                    y=V[:, 1],
-                    z=V[:, 2],
-                    i=T[:, 0],
-                    j=T[:, 1],
-                    k=T[:, 2],
-                    color=colour,
-                    opacity=opacity,
-                    name=name,
-                    showlegend=True,
-                    hoverinfo="name",
-                    flatshading=True,
-                )  # fmt: skip
-            )
+            traces.append(mesh_trace(*mesh, name, colour, opacity))
     traces.append(
         points(scene.centre, "object centre E", {"size": 4, "color": "darkorange", "symbol": "x"})
     )
@@ -182,21 +181,7 @@ def scene_figure(scene: Scene):
     )
     V, T = scene.cone_mesh()
     if len(T):
-        traces.append(
-            go.Mesh3d(
-                x=V[:, 0],
-                y=V[:, 1],
-                z=V[:, 2],
-                i=T[:, 0],
-                j=T[:, 1],
-                k=T[:, 2],
-                color="seagreen",
-                opacity=0.25,
-                name=f"friction cones (mu = {scene.mu:g})",
-                showlegend=True,
-                hoverinfo="name",
-            )
-        )
+        traces.append(mesh_trace(V, T, f"friction cones (mu = {scene.mu:g})", "seagreen", 0.25))
     layout = {
         "title": {"text": scene.title},
         "scene": {
