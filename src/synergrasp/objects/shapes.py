@@ -12,6 +12,7 @@ Meshes are read with ``trimesh`` (STL, OBJ, PLY, ...): :func:`mesh_geom`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -115,9 +116,9 @@ class GraspObject:
         """Pose (4, 4) of the object frame O in P (m)."""
         return self.geom.X_FG
 
-    @property
+    @cached_property
     def p_PCoM(self) -> np.ndarray:
-        """Centre of mass (3,) in P (m)."""
+        """Centre of mass (3,) in P (m); a mesh's is computed once (trimesh's mass properties)."""
         p_O = self.p_OCoM
         if p_O is None:
             p_O = (
