@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 
 import numpy as np
 import pytest
@@ -142,3 +143,22 @@ def test_cli_view_of_a_searched_grasp(tmp_path, capsys):
     )
     html = (tmp_path / "v.html").read_text()
     assert '"name":"object"' in html and '"name":"link shapes"' in html
+
+
+def test_cli_analyze_reports_the_search(capsys):
+    import json
+
+    from synergrasp.cli.app import main
+
+    path = str(GRASPS / "close_sphere.toml")
+    assert main(["analyze", path]) == 0
+    out = capsys.readouterr().out
+    assert "contacts from geometry (closing the hand): 5 links touch: " in out
+    assert re.search(r"deepest penetration 0\.\d+ mm \(tolerance 0\.5 mm\)", out)
+    assert main(["analyze", path, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)["contact_search"]
+    assert d["mode"] == "close" and d["sign"] in (1, -1) and len(d["posture"]) == 15
+    assert sorted(d["touched"]) == sorted(f"{f} link 4" for f in
+                                          ("thumb", "index", "middle", "ring", "little"))  # fmt: skip
+    assert all(abs(d["distances"][n]) <= d["tolerance"] for n in d["touched"])
+    assert "limit" not in d["stopped_by"] and d["max_penetration"] <= d["tolerance"]

@@ -9,7 +9,7 @@ import sys
 from collections.abc import Iterable
 
 from ..errors import InputError
-from ..io.grasp_file import load_grasp
+from ..io.grasp_file import load_grasp_setup
 from ..io.jsonable import to_jsonable
 
 
@@ -54,10 +54,18 @@ def parse_subset(text: str | None) -> list[int] | None:
     return out
 
 
+def grasp_setup(args):
+    """The :class:`~synergrasp.io.grasp_file.GraspSetup` of ``args.grasp`` (grasp, object,
+    contact search), its grasp with any ``--mu``/``--mu-t``/``--f-min``/``--f-max`` overrides of
+    :func:`add_force_overrides`."""
+    setup = load_grasp_setup(args.grasp)
+    return dataclasses.replace(setup, grasp=apply_force_overrides(setup.grasp, args))
+
+
 def grasp_and_synergies(args):
-    """The grasp of ``args.grasp`` (with any ``--mu``/``--mu-t``/``--f-min``/``--f-max``
-    overrides of :func:`add_force_overrides`) and the ``first``/``subset`` selection."""
-    grasp = apply_force_overrides(load_grasp(args.grasp), args)
+    """The grasp of ``args.grasp`` (with the overrides, see :func:`grasp_setup`) and the
+    ``first``/``subset`` selection."""
+    grasp = grasp_setup(args).grasp
     return grasp, {"first": args.synergies, "subset": parse_subset(args.subset)}
 
 

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..linalg import RankTol
-from ._common import add_grasp_argument, add_synergy_arguments, grasp_and_synergies, print_json
+from ._common import (
+    add_grasp_argument,
+    add_synergy_arguments,
+    grasp_setup,
+    parse_subset,
+    print_json,
+)
 
 
 def register(sub) -> None:
@@ -21,8 +27,44 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def analysis_dict(grasp, model) -> dict:
-    """What ``analyze --json`` prints: sizes, ranks, bounds and the matrices."""
+def search_dict(setup) -> dict | None:
+    """What ``[contact_search]`` found: links touched (in order, when closing), every link's
+    signed distance (m), the deepest penetration (m) and the posture (rad); None without it."""
+    if setup.search is None:
+        return None
+    res = setup.search.result
+    found = getattr(res, "contacts", res)  # a ClosingResult holds the GeometryContacts
+    return {
+        "mode": "close" if found is not res else "geometry",
+        "touched": list(getattr(res, "touched", (ld.name for ld in found.touching))),
+        "distances": {ld.name: ld.distance for ld in found.links},
+        "max_penetration": found.max_penetration,
+        "tolerance": found.tolerance,
+        "posture": setup.search.posture,
+        "sign": getattr(res, "sign", None),
+        "stopped_by": list(getattr(res, "stopped_by", ())),
+    }
+
+
+def search_text(setup) -> str:
+    """Two lines on what ``[contact_search]`` found ('' without it)."""
+    d = search_dict(setup)
+    if d is None:
+        return ""
+    how = "closing the hand" if d["mode"] == "close" else "at the posture"
+    limited = [setup.grasp.hand.coordinate_names[i] for i, s in enumerate(d["stopped_by"])
+               if s == "limit"]  # fmt: skip
+    tail = f"; stopped at their limit: {', '.join(limited)}" if limited else ""
+    return (
+        f"\n  contacts from geometry ({how}): {len(d['touched'])} links touch: "
+        f"{', '.join(d['touched'])}\n  deepest penetration {d['max_penetration'] * 1e3:.3g} mm "
+        f"(tolerance {d['tolerance'] * 1e3:.3g} mm){tail}"
+    )
+
+
+def analysis_dict(grasp, model, setup=None) -> dict:
+    """What ``analyze --json`` prints: sizes, ranks, bounds and the matrices (and, for a file
+    with ``[contact_search]``, what the search found)."""
     out = {"name": grasp.name, **model.ranks()}
     out["rank_bounds"] = model.rank_bounds()
     out["contacts"] = [
@@ -31,6 +73,8 @@ def analysis_dict(grasp, model) -> dict:
     ]
     out["p_PE"] = grasp.p_PE
     out.update(G=model.G, J=model.J, K=model.K, S=model.S, E_s=model.E_s, P_s=model.P_s, A=model.A)
+    if setup is not None and setup.search is not None:
+        out["contact_search"] = search_dict(setup)
     return out
 
 
@@ -48,10 +92,11 @@ grasp {name}: {k} contacts ({types}), {n} hand coordinates, {s} synergies
 
 
 def run(args) -> int:
-    grasp, sel = grasp_and_synergies(args)
+    setup = grasp_setup(args)
+    grasp, sel = setup.grasp, {"first": args.synergies, "subset": parse_subset(args.subset)}
     model = grasp.internal_forces(**sel, tol=RankTol(args.rtol))
     if args.json:
-        print_json(analysis_dict(grasp, model))
+        print_json(analysis_dict(grasp, model, setup))
         return 0
     r = model.ranks()
     b = model.rank_bounds()
@@ -74,5 +119,6 @@ def run(args) -> int:
             upper=b["upper"],
             holds="holds" if b["holds"] else "VIOLATED",
         )
+        + search_text(setup)
     )
     return 0
