@@ -236,3 +236,58 @@ def test_closed_grasp_force_closure_and_forces(closed_sphere):
     # the forces hold the object's weight: G f = w_E = (0, 0, m g0, 0, 0, 0)
     np.testing.assert_allclose(g.G @ fo.f, [0, 0, 0.1 * 9.80665, 0, 0, 0], atol=1e-6)
     assert float(np.linalg.norm(fo.f)) >= 0.1 * 9.80665 / len(res.contacts.contacts)
+
+
+def test_non_convex_mesh_torus_agrees_with_its_analytic_distance():
+    """A torus is not convex: coal's BVH path. Distance of a small sphere (a fingertip) to the
+    torus is sqrt((rho - R)^2 + z^2) - r - r_tip, to the mesh's chordal error."""
+    R, r, r_tip = 0.04, 0.012, 0.006
+    tor = trimesh.creation.torus(major_radius=R, minor_radius=r, major_sections=64,
+                                 minor_sections=32)  # fmt: skip
+    V, F = np.asarray(tor.vertices), np.asarray(tor.faces)
+    # the mesh's vertices lie on the torus; its triangles deviate from it by at most the sagitta
+    # of its sections (inside where the surface is convex, outside on the saddle of the hole)
+    chord = R * (1 - np.cos(np.pi / 64)) + r * (1 - np.cos(np.pi / 32)) + 1e-6
+    obj = GraspObject(Geom(GeomKind.MESH, [], np.eye(4), V, F))
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        phi, theta = rng.uniform(0, 2 * np.pi, 2)
+        gap = rng.uniform(0.001, 0.01)
+        rho = R + (r + r_tip + gap) * np.cos(theta)
+        p = np.array([rho * np.cos(phi), rho * np.sin(phi), (r + r_tip + gap) * np.sin(theta)])
+        X = np.eye(4)
+        X[:3, 3] = p
+        pr = proximity(Geom(GeomKind.SPHERE, [r_tip], X), obj.geom)
+        assert abs(pr.distance - gap) <= chord
+        # the inward normal points from the tip towards the tube's centre circle
+        c = R * np.array([np.cos(phi), np.sin(phi), 0.0])
+        assert pr.n @ (c - p) / np.linalg.norm(c - p) > np.cos(np.radians(6))
+    # the hole: a tip on the axis is nearer the inner equator, not the (absent) centre
+    pr = proximity(Geom(GeomKind.SPHERE, [r_tip], np.eye(4)), obj.geom)
+    assert abs(pr.distance - (R - r - r_tip)) <= chord
+
+
+def test_closing_stops_at_limits_when_nothing_is_touched():
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    far = sphere(0.02, [0.0, 0.3, -0.3])  # 40 cm away: no finger reaches it
+    res = close_hand(hand, CapsuleLinks(hand), far, syn.q_mean, syn.S[:, 0], max_travel=0.3)
+    assert res.contacts.contacts == () and res.touched == ()
+    moved = syn.S[:, 0] != 0
+    assert all(s == "limit" for s, m in zip(res.stopped_by, moved, strict=True) if m)
+    assert np.max(np.abs(res.travel)) == pytest.approx(0.3, abs=1e-12)  # the largest mover
+    # given limits narrower than max_travel stop the coordinates there
+    lim = np.column_stack([syn.q_mean - 0.1, syn.q_mean + 0.1])
+    res = close_hand(hand, CapsuleLinks(hand), far, syn.q_mean, syn.S[:, 0], limits=lim)
+    assert np.max(np.abs(res.travel)) == pytest.approx(0.1, abs=1e-12)
+    assert np.all(res.posture >= lim[:, 0] - 1e-12) and np.all(res.posture <= lim[:, 1] + 1e-12)
+    with pytest.raises(InputError, match="closing direction: expected a nonzero direction"):
+        close_hand(hand, CapsuleLinks(hand), far, syn.q_mean, np.zeros(15))
+
+
+def test_open_mesh_has_no_centre_of_mass():
+    box_mesh = trimesh.creation.box(extents=[0.02, 0.02, 0.02])
+    F = np.asarray(box_mesh.faces)[:-2]  # drop two triangles: the mesh is open
+    obj = GraspObject(Geom(GeomKind.MESH, [], np.eye(4), np.asarray(box_mesh.vertices), F))
+    with pytest.raises(InputError, match="the mesh is not closed, so its centre of mass is "
+                       "undefined; give the object's centre_of_mass or centre"):  # fmt: skip
+        obj.centre  # noqa: B018
