@@ -24,6 +24,7 @@ from synergrasp.objects import (  # noqa: E402
     close_hand,
     contacts_from_geometry,
     cylinder,
+    link_shapes,
     mesh_geom,
     proximity,
     sphere,
@@ -190,8 +191,11 @@ def test_model_link_shapes_agree_with_the_dh_capsules():
     hand, syn = paradigmatic_hand(), santello_synergies()
     x = syn.q_mean + 0.3 * syn.S[:, 1]
     obj = sphere(0.03, [-0.01, 0.075, -0.06])
+    model_hand = _GeomHand(hand, 0.009)
+    assert isinstance(link_shapes(model_hand), ModelLinks)  # its own shapes are used
+    assert isinstance(link_shapes(hand, 0.009), CapsuleLinks)  # a DH hand gets capsules
     a = contacts_from_geometry(CapsuleLinks(hand, 0.009)(x), obj, tolerance=0.05)
-    b = contacts_from_geometry(ModelLinks(_GeomHand(hand, 0.009))(x), obj, tolerance=0.05)
+    b = contacts_from_geometry(link_shapes(model_hand)(x), obj, tolerance=0.05)
     assert [c.finger for c in a.contacts] == [c.finger for c in b.contacts] and len(a.contacts) > 5
     for ca, cb in zip(a.contacts, b.contacts, strict=True):
         np.testing.assert_allclose(ca.p_PC, cb.p_PC, atol=1e-9)

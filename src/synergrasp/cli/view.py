@@ -54,9 +54,9 @@ def run(args) -> int:
     radius = gf.object.radius
     shown = {"object_radius": radius, "frames": frames}
     if setup.object is not None:  # the object's real surface, and the links' shapes
-        from ..objects import CapsuleLinks
+        from ..objects import link_shapes
 
-        shown |= {"obj": setup.object, "links": CapsuleLinks(grasp.hand, gf.hand.link_radius)}
+        shown |= {"obj": setup.object, "links": link_shapes(grasp.hand, gf.hand.link_radius)}
     out = write_html(grasp_figure(grasp, **shown), args.out)
     print(f"wrote {out}")
     if args.png:

@@ -6,8 +6,9 @@
 ``mesh_scale`` to metres), ``position`` and ``rotation`` (R_PO) in P, and optionally ``mass``,
 ``centre_of_mass`` (in O) and ``gravity`` (in P). ``[contact_search] mode = "geometry"`` finds the
 contacts at the posture; ``mode = "close"`` closes the hand from it along ``synergy`` (1-based)
-or ``direction`` first (:func:`synergrasp.objects.close_hand`). A DH hand's limbs are capsules
-of ``[hand] link_radius``.
+or ``direction`` first (:func:`synergrasp.objects.close_hand`). The hand's link shapes are
+:func:`synergrasp.objects.link_shapes`: its own, or for a DH hand capsules of ``[hand]
+link_radius`` around its limbs.
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ def search_contacts(gf: GraspFile, hand: Hand, obj, x, S_full, source: str) -> S
 
     cs = gf.contact_search
     t = ContactType.parse(gf.forces.contact_type)
-    shapes = objects.CapsuleLinks(hand, gf.hand.link_radius)
+    shapes = objects.link_shapes(hand, gf.hand.link_radius)
     try:
         if cs.mode == "geometry":
             res = objects.contacts_from_geometry(shapes(x), obj, cs.tolerance, t)

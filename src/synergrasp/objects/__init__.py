@@ -10,7 +10,7 @@ shapes (:mod:`.links`) with it through coal (:mod:`.collision`); :func:`close_ha
 
 from .closing import ClosingResult, close_hand
 from .collision import Proximity, proximity
-from .links import LINK_RADIUS, CapsuleLinks, LinkShape, ModelLinks, capsule_between
+from .links import LINK_RADIUS, CapsuleLinks, LinkShape, ModelLinks, capsule_between, link_shapes
 from .search import TOLERANCE, GeometryContacts, LinkDistance, contacts_from_geometry
 from .shapes import GraspObject, box, capsule, cylinder, geom_surface, mesh_geom, sphere
 
@@ -32,6 +32,7 @@ __all__ = [
     "contacts_from_geometry",
     "cylinder",
     "geom_surface",
+    "link_shapes",
     "mesh_geom",
     "proximity",
     "sphere",

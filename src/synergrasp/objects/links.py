@@ -128,3 +128,12 @@ class ModelLinks:
             for g in geoms:
                 out.append(LinkShape(name, finger, link, g.placed(poses[name])))
         return tuple(out)
+
+
+def link_shapes(hand, radius: float = LINK_RADIUS):
+    """The link-shape source of ``hand``: :class:`ModelLinks` if it carries its own shapes
+    (``link_poses`` and ``link_geoms``, with ``contact_links`` mapping links to fingers), else
+    :class:`CapsuleLinks` of ``radius`` (m) around its DH limbs."""
+    if hasattr(hand, "link_geoms") and hasattr(hand, "link_poses"):
+        return ModelLinks(hand)
+    return CapsuleLinks(hand, radius)
