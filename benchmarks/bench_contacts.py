@@ -16,6 +16,10 @@ least):
       every finger touches), with the number of postures it evaluated and the time per posture
       evaluation, against (a) (one posture evaluation) as the baseline.
 
+  (c) the choice of collision library: coal (used) against python-fcl (if installed; not a
+      dependency) on 200 seeded capsule-sphere and capsule-icosphere queries, 2 mm inside to
+      4 mm apart: time per query (best of 5) and the largest error against the exact distance.
+
 The Shadow hand is not benchmarked yet: its model-file loader (with link geometry) is another
 branch's work; ``ModelLinks`` plugs it in. Times are wall-clock on this machine, measured in the
 same run; the ratios are what to compare.
@@ -36,10 +40,12 @@ from synergrasp.objects import (
     CapsuleLinks,
     GraspObject,
     box,
+    capsule_between,
     close_hand,
     contacts_from_geometry,
     cylinder,
     mesh_geom,
+    proximity,
     shapes,
     sphere,
 )
@@ -104,6 +110,69 @@ def main() -> None:
             f" {t_geo / t_near:>6.1f} | {1e3 * t_close:>9.1f} {res.evaluations:>8}"
             f" {1e3 * per:>10.3f} {per / t_geo:>7.2f} {1e3 * res.contacts.max_penetration:>10.3f}"
         )
+    compare_libraries()
+
+
+def _library_cases(rng, R, r):
+    cases = []
+    for _ in range(200):
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        gap = rng.uniform(-0.002, 0.004)
+        t = np.cross(u, rng.normal(size=3))
+        t /= np.linalg.norm(t)
+        mid = u * (R + r + gap)
+        cases.append((capsule_between(mid - 0.01 * t, mid + 0.01 * t, r), gap))
+    return cases
+
+
+def compare_libraries() -> None:
+    """(c): coal against python-fcl on the same queries (exact answer: the analytic sphere)."""
+    import trimesh
+
+    from synergrasp.model.geometry import Geom, GeomKind
+    from synergrasp.objects.collision import coal_shape
+
+    R, r = 0.035, 0.009
+    cases = _library_cases(np.random.default_rng(0), R, r)
+    ico = trimesh.creation.icosphere(subdivisions=3, radius=R)
+    V, F = np.asarray(ico.vertices), np.asarray(ico.faces)
+    ball, mesh = sphere(R).geom, Geom(GeomKind.MESH, [], np.eye(4), V, F)
+    c_mesh = coal_shape(mesh)
+    runs = {
+        "coal sphere": lambda L: proximity(L, ball).distance,
+        "coal icosphere": lambda L: proximity(L, mesh, shape_B=c_mesh).distance,
+    }
+    try:
+        import fcl
+    except ImportError:
+        print("(c) python-fcl is not installed: coal only")
+    else:
+        f_bvh = fcl.BVHModel()
+        f_bvh.beginModel(len(V), len(F))
+        f_bvh.addSubModel(V, F)
+        f_bvh.endModel()
+
+        def fcl_distance(L, other):
+            req = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
+            X = L.X_FG
+            link = fcl.CollisionObject(
+                fcl.Capsule(L.size[0], 2 * L.size[1]), fcl.Transform(X[:3, :3], X[:3, 3])
+            )
+            obj = fcl.CollisionObject(other, fcl.Transform())
+            return fcl.distance(link, obj, req, fcl.DistanceResult())
+
+        f_ball = fcl.Sphere(R)
+        runs["fcl sphere"] = lambda L: fcl_distance(L, f_ball)
+        runs["fcl icosphere"] = lambda L: fcl_distance(L, f_bvh)
+    gap = np.array([g for _, g in cases])
+    print(f"(c) {'library, object':<16} {'us/query':>9} {'max err apart mm':>17} {'inside mm':>10}")
+    for name, fn in runs.items():
+        per, d = _best(lambda fn=fn: np.array([fn(L) for L, _ in cases]), 5)
+        per /= len(cases)
+        err = np.abs(d - gap)
+        print(f"    {name:<16} {1e6 * per:>9.1f} {1e3 * err[gap > 0].max():>17.4f}"
+              f" {1e3 * err[gap < 0].max():>10.4f}")  # fmt: skip
 
 
 if __name__ == "__main__":
