@@ -66,8 +66,12 @@ def _cross(u, v) -> np.ndarray:
     )
 
 
-def capsule_between(a, b, radius: float, name: str = "") -> Geom:
-    """A capsule :class:`Geom` of ``radius`` (m) whose axis runs from ``a`` to ``b`` (3,) in P."""
+def capsule_between(a, b, radius: float, name: str = "", trusted: bool = False) -> Geom:
+    """A capsule :class:`Geom` of ``radius`` (m) whose axis runs from ``a`` to ``b`` (3,) in P.
+
+    ``trusted=True`` (for :class:`CapsuleLinks`, whose radius is checked once and whose limbs
+    are longer than :data:`MIN_LIMB`) skips the :class:`Geom` checks.
+    """
     a, b = np.asarray(a, float), np.asarray(b, float)
     ab = b - a
     L = float(np.linalg.norm(ab))
@@ -80,7 +84,16 @@ def capsule_between(a, b, radius: float, name: str = "") -> Geom:
     X = np.eye(4)
     X[:3, :3] = np.column_stack([x, _cross(z, x), z])
     X[:3, 3] = (a + b) / 2
-    return Geom(GeomKind.CAPSULE, [radius, L / 2], X, name=name)
+    if not trusted:
+        return Geom(GeomKind.CAPSULE, [radius, L / 2], X, name=name)
+    # the closing loop builds ~15 of these per posture; Geom's checks (a rotation test per
+    # frame) cost more than the collision query. X is orthonormal and right-handed by
+    # construction and radius, L > 0 were checked by the caller, so the value is built unchecked.
+    g = object.__new__(Geom)
+    for k, v in (("kind", GeomKind.CAPSULE), ("size", np.array([radius, L / 2])), ("X_FG", X),
+                 ("vertices", None), ("faces", None), ("name", name)):  # fmt: skip
+        object.__setattr__(g, k, v)
+    return g
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,7 +116,8 @@ class CapsuleLinks:
                 if np.linalg.norm(b - a) < MIN_LIMB:
                     continue
                 label = f"{name} link {link}"
-                out.append(LinkShape(label, name, link, capsule_between(a, b, self.radius, label)))
+                geom = capsule_between(a, b, self.radius, label, trusted=True)
+                out.append(LinkShape(label, name, link, geom))
         return tuple(out)
 
 
