@@ -295,3 +295,22 @@ def test_open_mesh_has_no_centre_of_mass():
     with pytest.raises(InputError, match="the mesh is not closed, so its centre of mass is "
                        "undefined; give the object's centre_of_mass or centre"):  # fmt: skip
         obj.centre  # noqa: B018
+
+
+def test_dh_capsules_are_valid_geoms_around_the_limbs():
+    """CapsuleLinks builds its capsules unchecked; each passes Geom's checks and spans its limb."""
+    from synergrasp.model.kinematics import limb_segment
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    x = syn.q_mean + np.random.default_rng(4).normal(0, 0.3, 15)
+    frames = hand.finger_frames(x)
+    shapes = CapsuleLinks(hand, 0.0085)(x)
+    assert len(shapes) == 15  # 20 limbs less 5 of zero length (the abduction rows)
+    for s in shapes:
+        g = Geom(s.geom.kind, s.geom.size, s.geom.X_FG, name=s.geom.name)  # the checks pass
+        a, b = limb_segment(hand.finger(s.finger), frames[s.finger], s.link)
+        z, p = g.X_FG[:3, 2], g.X_FG[:3, 3]
+        np.testing.assert_allclose([p - g.size[1] * z, p + g.size[1] * z], [a, b], atol=1e-12)
+        assert g.size[0] == 0.0085
+    with pytest.raises(InputError, match="link_radius"):
+        CapsuleLinks(hand, 0.0)
