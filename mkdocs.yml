@@ -26,6 +26,7 @@ nav:
       - Barrier quality index V: concepts/barrier.md
       - Viewing a grasp: concepts/view.md
       - Hands from model files: concepts/hands.md
+      - Objects and contacts from geometry: concepts/objects.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md
   - Reference:

@@ -21,6 +21,8 @@ from pydantic import BaseModel
 from synergrasp.cli.app import main
 from synergrasp.io.grasp_file import GraspFile
 
+from ._object_docs import object_docs
+
 ROOT = Path(__file__).resolve().parents[1]
 GRASPS = ROOT / "examples" / "grasps"
 
@@ -61,12 +63,14 @@ def _base_docs() -> dict[str, dict]:
     framed = copy.deepcopy(explicit)
     framed["contacts"][0], framed["contacts"][1] = explicit["contacts"][1], explicit["contacts"][0]
     model = tomllib.loads((GRASPS / "shadow_precision.toml").read_text())  # hand.file, hand.root
+    custom["hand"]["link_radius"] = 0.008
     return {
         "sphere": sphere,
         "custom": custom,
         "explicit": explicit,
         "framed": framed,
         "model": model,
+        **object_docs(),
     }
 
 

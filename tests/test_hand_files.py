@@ -316,7 +316,7 @@ def test_view_draws_link_shapes(files):
     from synergrasp.view.scene import grasp_scene
 
     g = load_grasp(files / "tri_urdf.toml")
-    V, T = grasp_scene(g).link_mesh
+    V, T = grasp_scene(g).link_surface
     assert T.max() == len(V) - 1
     X = g.hand.link_poses(g.posture)["t_prox"]
     centre = X[:3, :3] @ [0, 0, 0.02] + X[:3, 3]  # the sphere of radius 9 mm on t_prox

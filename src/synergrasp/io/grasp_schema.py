@@ -9,32 +9,14 @@ the :class:`~synergrasp.model.Grasp` a file describes is :mod:`.grasp_file`'s jo
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ..errors import GraspFileError
 from ..model.stiffness import K_SS_NOMINAL, K_STRU_NOMINAL
-
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Mat = list[list[float]]
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _finite(v: Any, name: str = ""):
-    arr = np.asarray(v, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        where = "" if arr.ndim == 0 else f" at index {list(map(int, bad))}"
-        head = f"{name}: " if name else ""
-        raise ValueError(
-            f"{head}expected finite numbers, got {arr[tuple(bad)]}{where}; remove NaN/inf"
-        )
-    return v
+from .object_schema import ContactSearchSpec, ObjectSpec
+from .schema_base import Mat, Vec3, _finite, _Model
 
 
 class FingerSpec(_Model):
@@ -84,6 +66,14 @@ class HandSpec(_Model):
     )
     coupling: Mat | None = Field(None, description="C (n_joints x n): joints q = C x.")
     coordinate_names: list[str] | None = Field(None, description="Names of the coordinates x.")
+    link_radius: float = Field(
+        0.009,
+        gt=0,
+        description="Radius (m) of the capsule around each limb of a DH hand, for "
+        "contacts from geometry (9 mm: about a human finger's half thickness).",
+    )
+
+    _check = field_validator("link_radius")(lambda v: _finite(v))
 
     @model_validator(mode="after")
     def _one_kind(self):
@@ -136,16 +126,6 @@ class PostureSpec(_Model):
         if self.values is not None and (self.synergies or self.adjust or self.base != "zero"):
             raise ValueError("'values' gives the whole posture: drop 'base', 'synergies', 'adjust'")
         return self
-
-
-class ObjectSpec(_Model):
-    """The object: its centre E (moments are taken about it) and, for drawing, a radius."""
-
-    centre: Vec3 = Field(description="Object centre E in the palm frame P (m).")
-    radius: float | None = Field(None, gt=0, description="Size for drawing (m); not in the model.")
-    name: str = Field("", description="A label for reports.")
-
-    _check = field_validator("centre", "radius")(lambda v: _finite(v) if v is not None else v)
 
 
 class SynergySpec(_Model):
@@ -274,7 +254,24 @@ class GraspFile(_Model):
     synergies: SynergySpec = Field(SynergySpec(), description="The full synergy matrix.")
     stiffness: StiffnessSpec = Field(StiffnessSpec(), description="Compliance.")
     forces: ForcesSpec = Field(ForcesSpec(), description="Contact model and force limits.")
-    contacts: list[ContactEntry] = Field(min_length=1, description="The contacts, one table each.")
+    contacts: list[ContactEntry] | None = Field(
+        None, min_length=1, description="The contacts, one table each (or [contact_search])."
+    )
+    contact_search: ContactSearchSpec | None = Field(
+        None, description="Contacts from geometry, instead of the [[contacts]] list."
+    )
+
+    @model_validator(mode="after")
+    def _contacts_or_search(self):
+        if self.contact_search is None and not self.contacts:
+            raise ValueError(
+                "expected a [[contacts]] list or a [contact_search] table, got neither"
+            )
+        if self.contact_search is not None and self.contacts:
+            raise ValueError("expected [[contacts]] or [contact_search], not both")
+        if self.contact_search is not None and self.object.shape is None:
+            raise ValueError("[contact_search] needs the object's shape: add object.shape")
+        return self
 
 
 def _shown(value) -> str:

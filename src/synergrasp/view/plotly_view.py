@@ -105,6 +105,21 @@ def scene_figure(scene: Scene):
             hoverinfo="text" if text is not None else "name",
         )
 
+    def mesh_trace(V, T, name, colour, opacity):
+        return go.Mesh3d(
+            x=V[:, 0],
+            y=V[:, 1],
+            z=V[:, 2],
+            i=T[:, 0],
+            j=T[:, 1],
+            k=T[:, 2],
+            color=colour,
+            opacity=opacity,
+            name=name,
+            showlegend=True,
+            hoverinfo="name",
+        )
+
     traces = []
     if len(scene.palm):
         traces.append(lines([scene.palm], "palm", "grey", 4))
@@ -139,6 +154,12 @@ def scene_figure(scene: Scene):
                 hoverinfo="name",
             )
         )
+    for mesh, name, colour, opacity in (
+        (scene.surface, "object", "gold", 0.45),
+        (scene.link_surface, "link shapes", "lightsteelblue", 0.3),
+    ):
+        if mesh is not None:
+            traces.append(mesh_trace(*mesh, name, colour, opacity))
     traces.append(
         points(scene.centre, "object centre E", {"size": 4, "color": "darkorange", "symbol": "x"})
     )
@@ -158,40 +179,9 @@ def scene_figure(scene: Scene):
             4,
         )
     )
-    if scene.link_mesh is not None:
-        LV, LT = scene.link_mesh
-        traces.append(
-            go.Mesh3d(
-                x=LV[:, 0],
-                y=LV[:, 1],
-                z=LV[:, 2],
-                i=LT[:, 0],
-                j=LT[:, 1],
-                k=LT[:, 2],
-                color="lightsteelblue",
-                opacity=0.6,
-                name="link shapes (collision geometry)",
-                showlegend=True,
-                hoverinfo="name",
-            )
-        )
     V, T = scene.cone_mesh()
     if len(T):
-        traces.append(
-            go.Mesh3d(
-                x=V[:, 0],
-                y=V[:, 1],
-                z=V[:, 2],
-                i=T[:, 0],
-                j=T[:, 1],
-                k=T[:, 2],
-                color="seagreen",
-                opacity=0.25,
-                name=f"friction cones (mu = {scene.mu:g})",
-                showlegend=True,
-                hoverinfo="name",
-            )
-        )
+        traces.append(mesh_trace(V, T, f"friction cones (mu = {scene.mu:g})", "seagreen", 0.25))
     layout = {
         "title": {"text": scene.title},
         "scene": {

@@ -21,7 +21,6 @@ import numpy as np
 
 from ..errors import InputError, ModelError
 from ..model.contacts import ContactType
-from ..model.geometry import Geom, GeomKind
 from ..model.grasp import Grasp
 from ..model.kinematics import joint_axes, limb_segment
 
@@ -78,9 +77,8 @@ class Scene:
     length: float  # drawing length of normals and cones (m)
     frames: tuple[ForceFrame, ...]
     force_scale: float  # m per N for the force arrows
-    #: the links' collision shapes as one triangle mesh (vertices (v, 3) m in P, triangles
-    #: (t, 3)), for hands whose model file gives them; None otherwise
-    link_mesh: tuple[np.ndarray, np.ndarray] | None = None
+    surface: tuple[np.ndarray, np.ndarray] | None = None  # object triangles: (V, 3) m, (T, 3)
+    link_surface: tuple[np.ndarray, np.ndarray] | None = None  # the links' shapes, one mesh
 
     def cone_mesh(self, resolution: int = 24) -> tuple[np.ndarray, np.ndarray]:
         """Friction cones of the contacts with friction as one triangle mesh.
@@ -151,43 +149,6 @@ def _finger_drawing(grasp: Grasp, name: str, T_P: np.ndarray) -> FingerDrawing:
     return FingerDrawing(name, np.array(pts), o)
 
 
-def geom_mesh(g: Geom) -> tuple[np.ndarray, np.ndarray]:
-    """A collision shape as a triangle mesh in the frame it is attached to: vertices (v, 3) m
-    and triangles (t, 3); primitives tessellated by ``trimesh.creation``."""
-    import trimesh.creation as tc
-
-    if g.kind is GeomKind.MESH:
-        V, F = g.vertices, g.faces
-    else:
-        r = g.size[0]
-        m = {
-            GeomKind.SPHERE: lambda: tc.icosphere(subdivisions=2, radius=r),
-            GeomKind.CAPSULE: lambda: tc.capsule(height=2 * g.size[1], radius=r, count=[12, 12]),
-            GeomKind.CYLINDER: lambda: tc.cylinder(radius=r, height=2 * g.size[1], sections=16),
-            GeomKind.BOX: lambda: tc.box(extents=2 * g.size),
-        }[g.kind]()
-        V, F = np.asarray(m.vertices, float), np.asarray(m.faces, np.int64)
-    return V @ g.X_FG[:3, :3].T + g.X_FG[:3, 3], F
-
-
-def _link_mesh(grasp: Grasp) -> tuple[np.ndarray, np.ndarray] | None:
-    hand = grasp.hand
-    if not any(hand.link_geoms.values()):
-        return None
-    try:
-        import trimesh.creation  # noqa: F401  (the hands extra)
-    except ImportError:
-        return None
-    verts, tris, n = [], [], 0
-    for name, X in hand.link_poses(grasp.posture).items():
-        for g in hand.link_geoms[name]:
-            V, F = geom_mesh(g)
-            verts.append(V @ X[:3, :3].T + X[:3, 3])
-            tris.append(F + n)
-            n += len(V)
-    return np.vstack(verts), np.vstack(tris)
-
-
 def _tree_drawings(grasp: Grasp) -> tuple[FingerDrawing, ...]:
     """A model-file hand as sticks: one polyline per root-to-leaf path of link origins (ending
     at the leaf's limb end), with the joints on the path."""
@@ -212,11 +173,25 @@ def _tree_drawings(grasp: Grasp) -> tuple[FingerDrawing, ...]:
     return tuple(out)
 
 
+def _merged(meshes) -> tuple[np.ndarray, np.ndarray] | None:
+    """One triangle mesh from several (V, F) pairs, or None for none."""
+    meshes = list(meshes)
+    if not meshes:
+        return None
+    offsets = np.cumsum([0] + [len(V) for V, _ in meshes[:-1]])
+    return (
+        np.vstack([V for V, _ in meshes]),
+        np.vstack([F + o for (_, F), o in zip(meshes, offsets, strict=True)]),
+    )
+
+
 def grasp_scene(
     grasp: Grasp,
     frames: Sequence[ForceFrame] = (),
     object_radius: float | None = None,
     title: str | None = None,
+    obj=None,
+    links=None,
 ) -> Scene:
     """The :class:`Scene` of ``grasp`` with optional force ``frames`` (palm frame, m).
 
@@ -227,8 +202,14 @@ def grasp_scene(
         Contact forces to draw, one frame per synergy count; see
         :func:`synergrasp.view.forces.optimal_force_frames`.
     object_radius : float, optional
-        Radius (m) of the sphere drawn at the object centre; none is drawn without it.
+        Radius (m) of the sphere drawn at the object centre; none is drawn without it (nor with
+        ``obj``, whose real surface is drawn instead).
     title : str, optional
+    obj : GraspObject, optional
+        The object (:mod:`synergrasp.objects`): its surface is drawn.
+    links : callable, optional
+        A link-shape source (``links(x) -> LinkShape, ...``, e.g.
+        :class:`~synergrasp.objects.CapsuleLinks`): the links' collision shapes are drawn.
     """
     if object_radius is not None and not (np.isfinite(object_radius) and object_radius > 0):
         raise InputError(f"object radius: expected a number > 0 (m), got {object_radius}")
@@ -254,16 +235,30 @@ def grasp_scene(
         default=0.0,
     )
     force_scale = 0.3 * extent / f_max if f_max > 0 else 0.0
+    from ..objects.shapes import geom_surface
+
+    surface = None if obj is None else obj.surface()
+    link_surface = None
+    if links is not None:
+        link_surface = _merged(geom_surface(s.geom, 2) for s in links(grasp.posture))
+    elif any(grasp.hand.link_geoms.values()):  # a model-file hand's own collision shapes
+        poses = grasp.hand.link_poses(grasp.posture)
+        link_surface = _merged(
+            geom_surface(g.placed(poses[name]), 2)
+            for name, geoms in grasp.hand.link_geoms.items()
+            for g in geoms
+        )
     return Scene(
         title=title or grasp.name,
         palm=palm,
         fingers=fingers,
         centre=grasp.p_PE,
-        radius=object_radius,
+        radius=None if obj is not None else object_radius,
         contacts=contacts,
         mu=grasp.mu,
         length=length,
         frames=tuple(frames),
         force_scale=force_scale,
-        link_mesh=None if grasp.hand.fingers else _link_mesh(grasp),
+        surface=surface,
+        link_surface=link_surface,
     )
