@@ -2,6 +2,7 @@
 # Set-up and the two jobs of the README, on a fresh machine:
 #   bash dev.sh main   - install into .venv, then run the main job (the paper's case studies)
 #   bash dev.sh test   - install into .venv, then run the test suite
+#   bash dev.sh quick  - install into .venv, then run the fast subset (not slow, not browser)
 set -euo pipefail
 cd "$(dirname "$0")"
 PY=${PYTHON:-python3}
@@ -25,8 +26,13 @@ case "${1:-}" in
     shift
     exec .venv/bin/python -m pytest -q "$@"
     ;;
+  quick)
+    setup
+    shift
+    exec .venv/bin/python -m pytest -q -m "not slow and not browser" "$@"
+    ;;
   *)
-    echo "usage: bash dev.sh main|test [extra arguments]" >&2
+    echo "usage: bash dev.sh main|test|quick [extra arguments]" >&2
     exit 2
     ;;
 esac

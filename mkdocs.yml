@@ -13,6 +13,7 @@ nav:
   - Getting started: getting-started.md
   - Conventions: conventions.md
   - Glossary: glossary.md
+  - Architecture: architecture.md
   - Concepts:
       - Contacts and the grasp matrix G: concepts/grasp-matrix.md
       - Hand Jacobian J: concepts/hand-jacobian.md
