@@ -72,7 +72,7 @@ def check_rank_G(rank_G) -> int:
     if (
         isinstance(rank_G, bool)
         or not isinstance(rank_G, numbers.Integral)
-        or not (0 <= rank_G <= 6)
+        or not (0 <= int(rank_G) <= 6)
     ):
         raise InputError(
             f"rank_G: expected the rank of the grasp matrix, a whole number 0..6, got {rank_G!r}; "

@@ -67,7 +67,7 @@ class ContactSpec:
 
     def resolve(self, hand: Hand, x, p_PE) -> Contact:
         """The :class:`Contact` for posture ``x`` (n,) and object centre ``p_PE`` (3,)."""
-        if self.nearest:
+        if self.p_PC is None:  # self.nearest
             return contact_nearest_to_centre(hand, x, self.finger, self.link, p_PE, self.type)
         hand.finger(self.finger).check_link(self.link)
         if self.R_PC is not None:
@@ -129,6 +129,7 @@ class Grasp:
     f_max: float = math.inf
     w_E: np.ndarray = field(default_factory=lambda: np.zeros(6))
     name: str = "grasp"
+    _S_full: np.ndarray = field(init=False, repr=False, compare=False)  # set in __post_init__
 
     def __post_init__(self):
         if not isinstance(self.hand, Hand):

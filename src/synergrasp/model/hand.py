@@ -10,7 +10,8 @@ coordinates of Santello's data. The Jacobian in coordinates is ``J_x = J_q C``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -39,6 +40,7 @@ class Hand:
     coupling: np.ndarray | None = None
     coordinate_names: tuple[str, ...] = ()
     name: str = "hand"
+    _offsets: np.ndarray = field(init=False, repr=False, compare=False)  # set in __post_init__
 
     def __post_init__(self):
         fingers = tuple(self.fingers)
@@ -76,12 +78,12 @@ class Hand:
     @property
     def n(self) -> int:
         """Number of independent coordinates (the paper's n)."""
-        return self.coupling.shape[1]
+        return cast(np.ndarray, self.coupling).shape[1]  # an array after __post_init__
 
     @property
     def n_joints(self) -> int:
         """Number of joints of all fingers."""
-        return self.coupling.shape[0]
+        return cast(np.ndarray, self.coupling).shape[0]  # an array after __post_init__
 
     @property
     def joint_names(self) -> tuple[str, ...]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -33,7 +34,7 @@ def hand_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
     """
     contacts = check_contacts(hand, contacts)
     q = hand.joint_angles(x)
-    frames = {}
+    frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     off = contact_offsets(contacts)
     Jq = np.zeros((off[-1], hand.n_joints))
     for i, c in enumerate(contacts):
@@ -50,4 +51,4 @@ def hand_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
         else:
             rows = R.T @ Jv
         Jq[off[i] : off[i + 1], sl] = rows
-    return Jq @ hand.coupling
+    return Jq @ cast(np.ndarray, hand.coupling)  # an array after Hand.__post_init__

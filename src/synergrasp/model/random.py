@@ -109,6 +109,7 @@ def random_grasp(
     centre = np.mean([p for _, _, p in picks], axis=0) + rng.normal(scale=0.005, size=3)
     specs = []
     for (fname, link, p), t in zip(picks, types, strict=True):
+        t = ContactType.parse(t)
         n = centre - p
         n = n / np.linalg.norm(n) + rng.normal(scale=0.3, size=3)
         n /= np.linalg.norm(n)
