@@ -46,6 +46,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -563,13 +564,15 @@ def barrier_quality_arrays(
 
 
 def _minimize(B: BarrierFunction, rank_G, method: Method, y0, cache) -> BarrierResult:
-    base = dict(method=method.value, eps=B.eps, friction_contacts=B.friction_contacts)
+    base: dict[str, Any] = dict(
+        method=method.value, eps=B.eps, friction_contacts=B.friction_contacts
+    )
     why = structural_reason(rank_G, B.e)
     if why is not None:
         return BarrierResult(BarrierStatus.NOT_FORCE_CLOSURE, why, **base)
     if y0 is None:
         y0, s, solver_status = strictly_feasible_start(B, cache)
-        if y0 is None:
+        if y0 is None or s is None:  # both None when the solve failed
             return BarrierResult(
                 BarrierStatus.SOLVER_FAILURE,
                 f"the phase-1 program did not solve: Clarabel status {solver_status}", **base,

@@ -43,6 +43,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -215,14 +216,14 @@ def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> Closur
         return ClosureResult(
             ClosureStatus.NOT_FORCE_CLOSURE, why, None, None, None, None, None, None, rank_G, e
         )
-    none = (None,) * 6
+    none = (None, None, None, None, None, None)  # margin .. dual_normalisation
     q, A, b, y_p, N, a_norm = _margin_data(cones, E_s)
     if a_norm <= NORMALISATION_TOL:
         return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, rank_G, e)
     cache = DEFAULT_CACHE if cache is None else cache
     solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
     sol = solver.solve(q, A, b)
-    common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
+    common: dict[str, Any] = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
                   solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
         return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, **common)

@@ -227,8 +227,8 @@ def clarabel_cones(blocks: Sequence[tuple[str, int]]) -> list:
     import clarabel
 
     make = {
-        ZERO: clarabel.ZeroConeT,
-        NONNEG: clarabel.NonnegativeConeT,
-        SOC: clarabel.SecondOrderConeT,
+        ZERO: clarabel.ZeroConeT,  # pyright: ignore[reportAttributeAccessIssue]  # clarabel: compiled, no stubs
+        NONNEG: clarabel.NonnegativeConeT,  # pyright: ignore[reportAttributeAccessIssue]  # clarabel: compiled, no stubs
+        SOC: clarabel.SecondOrderConeT,  # pyright: ignore[reportAttributeAccessIssue]  # clarabel: compiled, no stubs
     }
     return [make[kind](size) for kind, size in merge_blocks(blocks)]

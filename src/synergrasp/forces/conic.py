@@ -51,6 +51,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import InputError
 from .cones import clarabel_cones
 
 
@@ -58,7 +59,7 @@ def solver_settings(**overrides):
     """Clarabel settings for reusable solvers: quiet, presolve off, structural zeros kept."""
     import clarabel
 
-    s = clarabel.DefaultSettings()
+    s = clarabel.DefaultSettings()  # pyright: ignore[reportAttributeAccessIssue]  # clarabel: compiled, no stubs
     s.verbose = False
     s.presolve_enable = False
     s.input_sparse_dropzeros = False
@@ -155,7 +156,9 @@ class ConicPattern:
         """The values of dense ``A`` (m, n) at the pattern's entries, in CSC order."""
         return A[self._A_rows, self._A_cols]
 
-    def P_data(self, P: np.ndarray) -> np.ndarray:
+    def P_data(self, P: np.ndarray | None) -> np.ndarray:
+        if P is None:
+            raise InputError("P: expected the (n, n) cost matrix of a quadratic pattern, got None")
         return P[self._P_rows, self._P_cols]
 
     def A_csc(self, A: np.ndarray) -> sp.csc_matrix:
@@ -196,7 +199,7 @@ class ReusableSolver:
         q = np.ascontiguousarray(q, dtype=float)
         b = np.ascontiguousarray(b, dtype=float)
         if self._solver is None:
-            self._solver = clarabel.DefaultSolver(
+            self._solver = clarabel.DefaultSolver(  # pyright: ignore[reportAttributeAccessIssue]  # clarabel: compiled, no stubs
                 pat.P_csc(P), q, pat.A_csc(A), b, self._cones(), self.settings
             )
             self._P_last = pat.P_data(P) if pat.has_P else None
@@ -206,7 +209,7 @@ class ReusableSolver:
                 P_data = pat.P_data(P)
                 # P is often the same from problem to problem (E_s^T E_s = I for an
                 # orthonormal basis): skip its update, which copies
-                if not np.array_equal(P_data, self._P_last):
+                if self._P_last is None or not np.array_equal(P_data, self._P_last):
                     upd["P"] = P_data
                     self._P_last = P_data
             self._solver.update(**upd)
@@ -215,7 +218,7 @@ class ReusableSolver:
         if first.status in FINAL_STATUSES or not self.retry:
             return first
         self.retries += 1
-        fresh = clarabel.DefaultSolver(
+        fresh = clarabel.DefaultSolver(  # pyright: ignore[reportAttributeAccessIssue]  # clarabel: compiled, no stubs
             pat.P_csc(P), q, pat.A_csc(A), b, self._cones(), retry_settings()
         )
         second = _solution(fresh.solve(), 2)

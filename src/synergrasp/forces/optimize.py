@@ -38,6 +38,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -339,7 +340,7 @@ def _optimize(cones, E_s, rank_G, cost, f0, f_min, f_max, W, J, S, cache) -> For
     W_unit = None if W is None else W / (np.linalg.norm(W) or 1.0)
     P, q, A, b = plan.program(E_s, f0, f_min, f_max, W_unit)
     sol = solver.solve(q, A, b, P)
-    info = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time,
+    info: dict[str, Any] = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time,
                 solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
         closure = _closure(cones, E_s, rank_G, cache)

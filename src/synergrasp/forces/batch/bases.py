@@ -85,7 +85,7 @@ def subset_bases(
     tol = model.tol
     for s in np.unique(sizes):
         idx = np.nonzero(sizes == s)[0]
-        cols = np.array([subsets[i] for i in idx], dtype=int)  # (b, s)
+        cols = np.array([subsets[int(i)] for i in idx], dtype=int)  # (b, s)
         S_stack = np.swapaxes(ST[cols], 1, 2)  # (b, n, s)
         F_s = model.F @ S_stack  # (b, c, s)
         U, sv, _ = np.linalg.svd(F_s, full_matrices=False)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import InputError
 from ..closure import eliminate_normalisation
 from ..cones import SOC, ContactCones
 
@@ -126,6 +127,8 @@ def gfo_stack(
             add(Gb, hb)
             q.append(1 + rows.size)
     if not finf and not max_force:
+        if WE is None or Wf0 is None:
+            raise InputError("Wf0: expected the cost rows W f0 (B, r) with WE, got None")
         # ||W f0 + W E y||² = ||Q^T W f0 + R y||² + rho², W E = Q R: an SOC of e + 2 rows.
         Q, R = np.linalg.qr(WE)
         proj = np.einsum("bri,br->bi", Q, Wf0)

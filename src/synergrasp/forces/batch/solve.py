@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -131,7 +132,7 @@ def batched_force_closure(
     for e, idx in _groups(e_s):
         if structural_reason(rank_G, int(e)) is not None:
             continue
-        E = np.stack([E_list[i] for i in idx])
+        E = np.stack([E_list[int(i)] for i in idx])
         prog, y_p, N, a_norm = margin_stack(cones, E)
         x, _, z, _, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx] = it
@@ -278,7 +279,7 @@ def batched_gfo(
         if cost is Cost.FINF:
             upper = np.max(np.abs(f), axis=1)
         else:
-            Wf = Wf0 + np.einsum("bre,be->br", WE, x[:, :e])
+            Wf = Wf0 + np.einsum("bre,be->br", cast(np.ndarray, WE), x[:, :e])  # not finf
             upper = np.linalg.norm(Wf, axis=1)
         lower = _dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
         ok = (viol <= FEAS_TOL * scale) & _in_cone(z, prog.l, prog.q)
@@ -288,7 +289,7 @@ def batched_gfo(
             j_try = np.nonzero(~ok)[0]
             infeasible[j_try] = _exceeds_f_max(cones, E[j_try], F0[j_try], f_min, f_max)
         for j, i in enumerate(idx_s):
-            if infeasible[j] and closure.status[i] in _DECIDED:
+            if infeasible[j] and closure is not None and closure.status[i] in _DECIDED:
                 # optimize's rule: an infeasible GFO is NOT_FORCE_CLOSURE if the closure says so
                 nfc = closure.status[i] == ClosureStatus.NOT_FORCE_CLOSURE.value
                 status[i] = (GFOStatus.NOT_FORCE_CLOSURE if nfc else GFOStatus.INFEASIBLE).value
