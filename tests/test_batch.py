@@ -41,6 +41,7 @@ def _random_cone_programs(rng, B, nx, q):
     return G, h, rng.standard_normal(nx), l
 
 
+@pytest.mark.slow
 def test_ipm_matches_clarabel_on_random_cone_programs():
     rng = np.random.default_rng(7)
     q = [3, 3, 4, 6]
@@ -122,6 +123,7 @@ def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batch
     return cl, results
 
 
+@pytest.mark.slow
 def test_batched_agrees_with_clarabel_on_every_subset_power_grasp():
     # all 4095 subsets of S1..S12 on the six-contact power grasp (both statuses occur); the
     # full 32,767-subset comparison is benchmarks/verify_all_subsets.py
@@ -151,6 +153,7 @@ def test_batched_agrees_with_clarabel_mixed_contact_types():
              min_batched=0.5)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_batched_agrees_with_cvxpy_ecos():
     g = load_grasp(EXAMPLES / "power_six_contacts.toml")
     model = shared_model(g.G, g.J, g.K)

@@ -20,10 +20,13 @@ import pytest
 
 from browser import Browser, chromium_path
 
-pytestmark = pytest.mark.skipif(
-    chromium_path() is None,
-    reason="chromium is not installed (CI installs Debian's chromium in .ci/run)",
-)
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        chromium_path() is None,
+        reason="chromium is not installed (CI installs Debian's chromium in .ci/run)",
+    ),
+]
 
 ROOT = Path(__file__).resolve().parents[1]
 SPHERE = ROOT / "examples" / "grasps" / "precision_sphere.toml"

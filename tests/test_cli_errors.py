@@ -361,6 +361,7 @@ def test_view_bad_arguments(tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_debug_shows_traceback(tmp_path):
     p = tmp_path / "broken.toml"
     p.write_text("[hand\n")

@@ -41,6 +41,7 @@ def test_docs_have_snippets():
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("page", "blocks"), _pages_with_code())
 def test_snippets_run(tmp_path, page, blocks):
     script = tmp_path / "snippets.py"
@@ -56,6 +57,7 @@ def test_snippets_run(tmp_path, page, blocks):
     assert r.returncode == 0, f"{page.name}:\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
 
 
+@pytest.mark.slow
 def test_docs_build_strict(tmp_path):
     pytest.importorskip("mkdocs")
     pytest.importorskip("mkdocstrings")

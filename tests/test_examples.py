@@ -18,6 +18,9 @@ from synergrasp.forces.optimize import Cost, optimize_forces
 from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
 from synergrasp.model.kinematics import point_jacobian
 
+# every example runs as a script in a fresh interpreter (2 to 4 s each)
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py") if not p.name.startswith("_"))
 OUTPUTS = {

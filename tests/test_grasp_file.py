@@ -139,6 +139,7 @@ def test_analyze_text_and_subset(capsys):
     assert "2 synergies" in text and "e_s   =   2" in text and "holds" in text
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -48,6 +48,7 @@ def test_structure_matches_paper(name):
     assert r["n"] == 15 and r["s"] == 15 and r["e_s"] == r["e"] and r["p_s"] == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
 def test_shipped_file_is_the_selection(name, selections):
     sel = selections[name]
@@ -77,6 +78,7 @@ def test_shipped_file_is_the_selection(name, selections):
     np.testing.assert_allclose(load_layout(name).posture, sel.chosen.grasp.posture, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_the_selections(selections):
     """Cherry: the criterion is met, by the plain Santello mean posture with the CG at the
     fingertips' centroid. Ashtray: no candidate of the 26 meets it; the contact enumeration's
@@ -110,6 +112,7 @@ def test_the_selections(selections):
     assert ashtray.screened == 154
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
 def test_selection_follows_the_criterion(name, selections):
     sel = selections[name]
@@ -125,6 +128,7 @@ def test_selection_follows_the_criterion(name, selections):
         assert k.metrics["sigma_norm"] == pytest.approx(float(np.linalg.norm(k.sigma0)), abs=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LAYOUT_NAMES)
 def test_candidate_closure_cross_checked_with_ecos(name, selections):
     """Every candidate's structure and S1-alone closure re-decided independently: ranks by SVD
@@ -212,6 +216,7 @@ def test_object_shape_residuals():
         layout_path("mug")
 
 
+@pytest.mark.slow
 def test_the_ashtray_geometric_fit_is_a_candidate(fits, selections):
     """The ashtray's geometric fit (the shipped layout before the contact enumeration) stays in
     the family, built from the same grasp file, and S1 alone is not force-closure with it."""
@@ -262,6 +267,7 @@ def test_limb_combinations_rule():
     assert combos == sorted(combos, key=lambda c: [ENUM_LIMBS.index(x) for x in c])
 
 
+@pytest.mark.slow
 def test_contact_enumeration_small_and_consistent(selections):
     """contact_enumeration on a 7-limb set (the geometric fit's limbs plus little3): its rows for
     the fit's limbs agree with the rule-based candidates (built from grasp files), row by row."""
@@ -283,6 +289,7 @@ def test_contact_enumeration_small_and_consistent(selections):
         contact_enumeration("cherry")
 
 
+@pytest.mark.slow
 def test_first_qualifying_scan_cross_checked_with_ecos(selections):
     """The scan behind the ashtray's choice: the rows screened before the chosen one (alpha = 0,
     listing order) all fail the criterion, the chosen one meets it; a seeded sample of the
@@ -318,6 +325,7 @@ def test_first_qualifying_scan_cross_checked_with_ecos(selections):
     assert chosen.metrics["s1_fc"] and chosen.metrics["paper_structure"]
 
 
+@pytest.mark.slow
 def test_contact_enumeration_table_small():
     """The report's enumeration table on the 7-limb set: counts equal a recount of the rows,
     rows by decreasing margin, each re-analysed in full."""

@@ -54,6 +54,7 @@ def test_extras_only_packages_are_the_optional_ones():
     ]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_core_commands_work_without_the_extras():
     """analyze/closure/optimize (and every core module) with none of the extras installed."""
     skip = ("synergrasp.view", "synergrasp.paper.report", "synergrasp.paper.studies", "synergrasp.sweep",
@@ -75,6 +76,7 @@ def test_core_commands_work_without_the_extras():
     assert "worst cone residual" in r.stdout and r.stderr == ""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("argv", "blocked", "extra"),
     [
@@ -102,6 +104,7 @@ def test_a_missing_extra_is_a_one_line_error_naming_it(tmp_path, argv, blocked, 
     assert list(tmp_path.iterdir()) == []  # failed before doing any work
 
 
+@pytest.mark.slow
 def test_plotting_stays_out_of_the_core(tmp_path):
     """Every module outside view/ and report/ imported, the core commands and a sweep run: no
     matplotlib or plotly in the interpreter afterwards."""

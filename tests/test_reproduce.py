@@ -14,6 +14,9 @@ from synergrasp.paper.layouts import LAYOUT_NAMES, layout_path
 from synergrasp.paper.report import default_claims_path
 from synergrasp.paper.report.claims import EVALUATORS, claim_paths, load_claims
 
+# the module fixture runs the whole reduced reproduce (about 100 s on a loaded machine)
+pytestmark = pytest.mark.slow
+
 PNG = b"\x89PNG\r\n\x1a\n"
 PAPER_FIGURES = [f"fig{n:02d}" for n in range(5, 20)]
 

@@ -77,6 +77,7 @@ def test_curves_plateau_exactly_where_e_s_reaches_e(name, cost, grasps, orders):
     assert plateau[0] == pytest.approx(val, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_finf_equals_f_min_where_the_report_says_so(grasps, orders):
     """The report's claim evaluator says at which s ||f||_inf = f_min; re-solve each with ECOS."""
     from synergrasp.paper.report import build_context
@@ -110,6 +111,7 @@ def test_finf_never_below_f_min(orders):
         assert np.all(nmin >= 0.1 * (1 - 1e-6))
 
 
+@pytest.mark.slow
 def test_subset_counts_equal_a_brute_force_recount(grasps):
     """Force closure of every subset re-decided with ECOS on F S (no basis, no shared cones)."""
     g = grasps["cherry"]
@@ -255,6 +257,7 @@ def test_cherry_s1_alone_reference(grasps, orders):
     assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("layout", ["cherry", "ashtray"])
 def test_batched_subset_study_equals_the_single_problem_path(grasps, layout):
     """subset_study (batched path) gives CaseModel.evaluate's rows (Clarabel path), subset by subset:

@@ -128,6 +128,7 @@ def _frames_equal(a: pd.DataFrame, b: pd.DataFrame):
             pd.testing.assert_series_equal(a[col], b[col], check_exact=True)
 
 
+@pytest.mark.slow
 def test_sweep_results_match_single_problem_path(tmp_path):
     sw = load_sweep(_write(tmp_path, SMALL))
     run_sweep(sw, tmp_path / "out", progress=False)
@@ -151,6 +152,7 @@ def test_sweep_results_match_single_problem_path(tmp_path):
             assert row.value == pytest.approx(ref.value, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
     sweep_path = _write(tmp_path, BIG)
     sw = load_sweep(sweep_path)
@@ -191,6 +193,7 @@ def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
         run_sweep(load_sweep(changed), out, resume=True, progress=False)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_identical_results(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     sw = load_sweep(_write(tmp_path, SMALL))

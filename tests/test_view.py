@@ -140,6 +140,7 @@ def test_synergy_counts():
         synergy_counts(g, 2.5)
 
 
+@pytest.mark.slow
 def test_cli_view_writes_page_and_png(tmp_path, capsys):
     html, png = tmp_path / "g.html", tmp_path / "g.png"
     assert main(["view", str(SPHERE), "--out", str(html), "--png", str(png)]) == 0
