@@ -64,6 +64,8 @@ def build_hand(spec: HandSpec) -> Hand:
     """The :class:`~synergrasp.model.hand.Hand` of a grasp file's ``[hand]`` table (built-in or DH)."""
     if spec.builtin == "paradigmatic":
         return paradigmatic_hand(spec.variant, spec.thumb)
+    if spec.fingers is None:  # HandSpec's validator rules this out
+        raise GraspFileError("hand: expected exactly one of 'builtin' or 'fingers', got neither")
     fingers = []
     for i, f in enumerate(spec.fingers):
         try:

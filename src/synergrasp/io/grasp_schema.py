@@ -9,6 +9,7 @@ the :class:`~synergrasp.model.Grasp` a file describes is :mod:`.grasp_file`'s jo
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -221,11 +222,11 @@ class GraspFile(_Model):
     name: str = Field("grasp", description="A label for reports.")
     description: str = Field("", description="Free text.")
     hand: HandSpec = Field(description="The hand.")
-    posture: PostureSpec = Field(PostureSpec(), description="The hand's posture at the grasp.")
+    posture: PostureSpec = Field(PostureSpec(), description="The hand's posture at the grasp.")  # pyright: ignore[reportCallIssue]  # pydantic: positional Field defaults
     object: ObjectSpec = Field(description="The object.")
-    synergies: SynergySpec = Field(SynergySpec(), description="The full synergy matrix.")
-    stiffness: StiffnessSpec = Field(StiffnessSpec(), description="Compliance.")
-    forces: ForcesSpec = Field(ForcesSpec(), description="Contact model and force limits.")
+    synergies: SynergySpec = Field(SynergySpec(), description="The full synergy matrix.")  # pyright: ignore[reportCallIssue]  # pydantic: positional Field defaults
+    stiffness: StiffnessSpec = Field(StiffnessSpec(), description="Compliance.")  # pyright: ignore[reportCallIssue]  # pydantic: positional Field defaults
+    forces: ForcesSpec = Field(ForcesSpec(), description="Contact model and force limits.")  # pyright: ignore[reportCallIssue]  # pydantic: positional Field defaults
     contacts: list[ContactEntry] = Field(min_length=1, description="The contacts, one table each.")
 
 
@@ -252,7 +253,7 @@ _TYPE_MESSAGES = {
 }
 
 
-def _error_message(e: dict, reference: str = "grasp-file") -> str:
+def _error_message(e: Mapping[str, Any], reference: str = "grasp-file") -> str:
     t, ctx, got = e["type"], e.get("ctx", {}), e.get("input")
     if t == "missing":
         return f"required field is missing; add it (see the {reference} reference)"

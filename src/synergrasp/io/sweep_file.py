@@ -124,8 +124,8 @@ class SweepFile(_Model):
     description: str = Field("", description="Free text.")
     grasp: str = Field(description="Grasp file, relative to the sweep file.")
     chunk_size: int = Field(4096, ge=MIN_CHUNK, description="Problems per chunk (>= 1000).")
-    subsets: SubsetSpec = SubsetSpec()
-    axes: AxesSpec = AxesSpec()
+    subsets: SubsetSpec = SubsetSpec()  # pyright: ignore[reportCallIssue]  # pydantic: positional Field defaults
+    axes: AxesSpec = AxesSpec()  # pyright: ignore[reportCallIssue]  # pydantic: positional Field defaults
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,7 +135,7 @@ class Sweep:
     spec: SweepFile
     grasp: Grasp
     subsets: tuple[tuple[int, ...], ...]
-    offsets: tuple[tuple[float, float, float], ...]
+    offsets: tuple[tuple[float, ...], ...]  # (x, y, z) each, m
     k_stru: tuple[float, ...]
     k_ss: tuple[float, ...]
     mu: tuple[float, ...]
@@ -181,12 +181,17 @@ def _subsets(spec: SubsetSpec, n_syn: int, source: str) -> tuple[tuple[int, ...]
                     f"has {n_syn} synergies), got {v}"
                 )
 
+    if spec.k is None and spec.mode != "all":  # SubsetSpec's validator rules this out
+        raise GraspFileError(
+            f"{source}: subsets.k: expected a list of sizes for mode {spec.mode!r}"
+        )
+    ks = spec.k or []
     if spec.mode == "first":
-        check("k", spec.k)
-        return tuple(tuple(range(k)) for k in spec.k)
+        check("k", ks)
+        return tuple(tuple(range(k)) for k in ks)
     pool = sorted(spec.from_) if spec.from_ is not None else list(range(1, n_syn + 1))
     check("from", pool)
-    sizes = range(1, len(pool) + 1) if spec.mode == "all" else spec.k
+    sizes = range(1, len(pool) + 1) if spec.mode == "all" else ks
     for k in sizes:
         if k > len(pool):
             raise GraspFileError(
