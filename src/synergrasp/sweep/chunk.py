@@ -78,7 +78,8 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
     if numba_threads is not None:
         import numba
 
-        numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
+        max_threads = numba.config.NUMBA_NUM_THREADS  # pyright: ignore[reportPrivateImportUsage, reportAttributeAccessIssue]  # numba: config is set at import
+        numba.set_num_threads(max(1, min(int(numba_threads), max_threads)))
     bounds = sweep.chunk_bounds()
     problems = np.arange(bounds[chunk], bounds[chunk + 1], dtype=np.int64)
     ix = decode(sweep, problems)

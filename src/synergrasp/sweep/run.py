@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -50,7 +51,7 @@ def _fsync(path: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write_bytes(path: Path, write: Callable[[Path], object]) -> None:
     """Write ``path`` atomically: ``write(tmp)`` to a hidden file beside it, fsync, rename."""
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
     write(tmp)
@@ -168,8 +169,12 @@ def _executor(workers: int | None, scheduler: str | None):
                 f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler ({exc}); give the "
                 "address a running scheduler prints, e.g. tcp://10.0.0.5:8786"
             ) from None
+    n_workers = int(cast(int, workers))  # not None here: no scheduler and no workers returned
     cluster = LocalCluster(
-        n_workers=int(workers), threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
     )
     return Client(cluster), cluster
 
@@ -228,7 +233,7 @@ def run_sweep(
                 fut.release()
     finally:
         bar.close()
-        if own is not None:
+        if own is not None and client is not None:
             client.close()
             own.close()
     return RunReport(

@@ -93,5 +93,5 @@ def grasp_png(
     ax = scene_axes(scene, scene.frames[-1] if scene.frames else None)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ax.figure.savefig(path, dpi=dpi, bbox_inches="tight")
+    ax.figure.savefig(path, dpi=dpi, bbox_inches="tight")  # pyright: ignore[reportAttributeAccessIssue]  # matplotlib types it Figure | SubFigure; scene_axes makes a Figure
     return path

@@ -46,7 +46,7 @@ def optimal_force_frames(grasp: Grasp, cost, synergies: int | None = None) -> li
     for s in synergy_counts(grasp, synergies):
         res = optimize_forces(grasp, cost, first=s)
         status = res.status.value
-        if not res.status.has_solution:
+        if not res.status.has_solution or res.value is None:
             label = f"s = {s}: {status} ({res.reason})" if res.reason else f"s = {s}: {status}"
             frames.append(ForceFrame(s, status, None, None, None, label))
             continue

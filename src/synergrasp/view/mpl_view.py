@@ -37,7 +37,9 @@ def scene_axes(scene: Scene, frame: ForceFrame | None = None, ax=None):
         tails, heads = scene.arrows(frame)
         ax.quiver(*tails.T, *(heads - tails).T, color="crimson", lw=2.5, label="contact forces")
         for c, f in zip(scene.contacts, frame.forces, strict=True):
-            ax.text(*c.p, f"{np.linalg.norm(f):.3g} N", fontsize=7, color="crimson")
+            ax.text(
+                c.p[0], c.p[1], c.p[2], f"{np.linalg.norm(f):.3g} N", fontsize=7, color="crimson"
+            )
     pts = np.vstack([fd.points for fd in scene.fingers] + [scene.centre[None]])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     half = 0.55 * float(np.max(hi - lo))
