@@ -395,3 +395,16 @@ def test_exact_messages(tmp_path, capsys, case):
     code, _, err = _run(capsys, ["analyze", str(_write(tmp_path, base, doc))])
     assert code == 2
     assert err == f"synergrasp: error: broken.toml: {EXACT[case]}\n"
+
+
+@pytest.mark.slow
+def test_a_reader_that_goes_away_is_not_an_error():
+    """``synergrasp analyze ... | head -c1``: stdout's reader closes before the output is written;
+    the command exits 1 with nothing on stderr (not the one-line BrokenPipeError of exit 2)."""
+    argv = [sys.executable, "-m", "synergrasp", "analyze", str(GRASPS / "precision_sphere.toml")]
+    p = subprocess.Popen([*argv, "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # the child has not imported synergrasp yet, let alone written
+    err = p.stderr.read()
+    assert p.wait(timeout=120) == 1
+    assert err == b""

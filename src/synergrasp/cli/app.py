@@ -56,17 +56,17 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         return _fail(str(exc))
+    except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error to report
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except (OSError, ValueError) as exc:
         if debug:
             raise
         return _fail(f"{type(exc).__name__}: {exc}")
     except KeyboardInterrupt:
         return _fail("interrupted")
-    except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error to report
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover
