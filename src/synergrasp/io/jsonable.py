@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
-def to_jsonable(obj):
+def to_jsonable(obj) -> Any:
     """Arrays → nested lists, numpy scalars → Python numbers, inf/nan → strings."""
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}

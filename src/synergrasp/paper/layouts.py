@@ -112,6 +112,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -151,14 +152,15 @@ class ObjectShape:
         zero on the surface, negative inside."""
         if self.kind == "sphere":
             return float(np.linalg.norm(d)) - self.a
-        a, b = self.a, self.b
+        a, b = self.a, cast(float, self.b)  # a spheroid's b, checked in __post_init__
         return a * (math.sqrt((d[0] ** 2 + d[1] ** 2) / a**2 + d[2] ** 2 / b**2) - 1.0)
 
     def describe(self) -> str:
         if self.kind == "sphere":
             return f"sphere of radius {self.a * 1e3:g} mm"
+        b = cast(float, self.b)  # a spheroid's b, checked in __post_init__
         return (
-            f"oblate spheroid, semi-axes {self.a * 1e3:g}, {self.a * 1e3:g}, {self.b * 1e3:g} mm, "
+            f"oblate spheroid, semi-axes {self.a * 1e3:g}, {self.a * 1e3:g}, {b * 1e3:g} mm, "
             "short axis along z_P"
         )
 
@@ -584,8 +586,9 @@ def _rule_note(spec, alpha, rule, thumb, radius) -> str:
 
 
 def _candidate(spec, label, family, sigma0, p_PE, thumb, note, radius, radius_note, fit=None):
+    # grasp: a placeholder until replace() below sets it (toml() does not read it)
     c = Candidate(label, family, spec, np.asarray(sigma0, float), np.asarray(p_PE, float), thumb,
-                  note, radius, radius_note, None, {}, fit)  # fmt: skip
+                  note, radius, radius_note, cast(Grasp, None), {}, fit)  # fmt: skip
     return replace(c, grasp=_grasp_from_text(c.toml(), spec.name))
 
 
@@ -682,8 +685,8 @@ class EnumerationRow:
     alpha: float
     thumb: str
     rule: str
-    p_PE: tuple[float, float, float]
-    structure: tuple[int, int, int, int, int]
+    p_PE: tuple[float, ...]  # (3,)
+    structure: tuple[int, ...]  # (c, rank_G, h, e, p)
     s1_closure: str
     s1_margin: float
 

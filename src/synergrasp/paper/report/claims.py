@@ -79,6 +79,8 @@ def _trend(ctx: ReportContext, layout: str, cost: str, variant="nominal", table=
     first = _curve_defined(c).index.min() if not _curve_defined(c).empty else None
     if first is None:
         return False, "never force-closure"
+    if reach is None:
+        return False, "e_s never reaches e"
     ni, pl = _non_increasing(c), _plateau_from(c, reach)
     # the plateau starts exactly at reach: the value before it (if defined) is larger
     before = c.get(reach - 1, math.nan)

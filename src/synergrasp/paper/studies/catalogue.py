@@ -24,6 +24,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Iterable, Sequence
+from typing import cast
 
 import numpy as np
 import pandas as pd
@@ -204,9 +205,9 @@ def subset_study(
                     if r is None
                     else results[cost].status[r],
                     "value": math.nan if r is None else float(results[cost].value[r]),
-                    "f_norm2": float(np.linalg.norm(f)) if ok else math.nan,
-                    "f_norm_inf": float(np.max(np.abs(f))) if ok else math.nan,
-                    "f_n_min": float(f[normal].min()) if ok else math.nan,
+                    "f_norm2": float(np.linalg.norm(f)) if ok and f is not None else math.nan,
+                    "f_norm_inf": float(np.max(np.abs(f))) if ok and f is not None else math.nan,
+                    "f_n_min": float(f[normal].min()) if ok and f is not None else math.nan,
                 }
             )
     if progress:
@@ -234,7 +235,7 @@ def subset_summary(df: pd.DataFrame, cost: str = "f2") -> pd.DataFrame:
             best = near.iloc[0]
         out.append(
             {
-                "size": int(size),
+                "size": int(size),  # pyright: ignore[reportArgumentType]  # pandas-stubs: group keys are Scalar
                 "n_subsets": len(g),
                 "n_force_closure": len(fc),
                 "fraction": len(fc) / len(g),
@@ -385,7 +386,7 @@ def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
     with S1..Ss force-closure), ``margin_s1`` (closure margin of S1 alone), ``f2_plateau`` (N,
     optimal ||f||_2 with all 15).
     """
-    from ..layouts import LayoutSpec, fit_layout, grasp_from_fit, load_layout
+    from ..layouts import Candidate, LayoutSpec, fit_layout, grasp_from_fit, load_layout
 
     variants = reconstruction_variants()[layout] if variants is None else variants
     rows = []
@@ -398,7 +399,7 @@ def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
         elif what == "shipped":
             grasp = load_layout(layout)
         else:
-            grasp = what().grasp
+            grasp = cast(Callable[[], Candidate], what)().grasp  # a rule-based reconstruction
         st = grasp.internal_forces().ranks()
         rows.append({
             "variant": label, "touch_mm": touch, "penetration_mm": pen,
