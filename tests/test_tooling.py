@@ -93,7 +93,7 @@ def test_the_version_is_written_once():
     assert attr == "synergrasp._version.__version__"
     assert synergrasp.__version__ == __version__
     assert re.fullmatch(r"\d+\.\d+\.\d+(?:[.-]?\w+)?", __version__), __version__
-    literal = re.compile(rf"(?<![\w.]){re.escape(__version__)}(?![\w.])")
+    literal = re.compile(rf"(?<![\d.]){re.escape(__version__)}(?!\.?\d)")
     others = [
         str(p.relative_to(ROOT))
         for p in sorted(SRC.rglob("*"))
