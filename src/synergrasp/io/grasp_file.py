@@ -80,6 +80,8 @@ def build_hand(spec: HandSpec, base_dir: Path | None = None) -> Hand:
             raise GraspFileError(msg if msg.startswith("hand.") else f"hand.file: {msg}") from None
     if spec.builtin == "paradigmatic":
         return paradigmatic_hand(spec.variant, spec.thumb)
+    if spec.fingers is None:  # HandSpec's validator rules this out
+        raise GraspFileError("hand: expected exactly one of 'builtin' or 'fingers', got neither")
     fingers = []
     for i, f in enumerate(spec.fingers):
         try:
