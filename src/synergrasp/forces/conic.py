@@ -37,13 +37,27 @@ of the two attempts is returned (Solved, then AlmostSolved, then the retry); ``a
 
 :class:`SolverCache` keeps one :class:`ReusableSolver` per pattern key (least recently used
 dropped beyond ``maxsize``). Cone programs in :mod:`synergrasp.forces.closure`,
-:mod:`synergrasp.forces.optimize` and :mod:`synergrasp.forces.barrier` use a module-wide default cache unless
-given one; a process that solves many problems concurrently (threads) should pass each thread
-its own cache.
+:mod:`synergrasp.forces.optimize` and :mod:`synergrasp.forces.barrier` use the default cache
+(:data:`DEFAULT_CACHE`) unless given one.
+
+Threads. A Clarabel solver is one mutable Rust object: Clarabel releases the GIL while it
+solves, so two threads updating or solving the same solver at once collide (PyO3 raises
+``RuntimeError: Already borrowed``; before this rule, 12 of 88 calls from 8 threads did). The
+default cache is therefore **per thread** (:class:`ThreadLocalCache`: each thread gets its own
+:class:`SolverCache` on first use) rather than one cache behind a lock: threads never wait
+for each other, solves run in parallel (the GIL is released), and each thread's answers are
+those of a serial run of its own calls — bit for bit for the unequilibrated margin program,
+to the solver tolerance for the others (see the equilibration note above); a lock would
+serialise every solve of a pattern across threads and make a reused solver's history depend
+on the threads' interleaving. The price is one set-up per pattern per thread. A cache passed
+explicitly may still be shared between threads: each :class:`ReusableSolver` holds a lock
+around its update and solve, and :meth:`SolverCache.get` one around the LRU bookkeeping, so a
+shared cache is safe (solves of one pattern then take turns).
 """
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, replace
@@ -182,6 +196,7 @@ class ReusableSolver:
         )
         self.retry = bool(retry)
         self._solver = None
+        self._lock = threading.Lock()
         self.solves = 0
         self.retries = 0
 
@@ -189,7 +204,13 @@ class ReusableSolver:
         return clarabel_cones(self.pattern.blocks)
 
     def solve(self, q, A, b, P=None) -> ConicSolution:
-        """Solve with dense ``P`` (n, n) (or None), ``q`` (n,), ``A`` (m, n), ``b`` (m,)."""
+        """Solve with dense ``P`` (n, n) (or None), ``q`` (n,), ``A`` (m, n), ``b`` (m,).
+
+        One thread at a time per solver (a lock; see the module doc)."""
+        with self._lock:
+            return self._solve(q, A, b, P)
+
+    def _solve(self, q, A, b, P) -> ConicSolution:
         import clarabel
 
         pat = self.pattern
@@ -247,25 +268,55 @@ class SolverCache:
         self.overrides = overrides
         self.retry = bool(retry)
         self._solvers: OrderedDict[Hashable, ReusableSolver] = OrderedDict()
+        self._lock = threading.Lock()
 
     def get(self, key: Hashable, make_pattern: Callable[[], ConicPattern]) -> ReusableSolver:
         """The solver of ``key``, built from ``make_pattern()`` the first time."""
-        solver = self._solvers.get(key)
-        if solver is None:
-            solver = ReusableSolver(make_pattern(), self.overrides, self.retry)
-            self._solvers[key] = solver
-            if len(self._solvers) > self.maxsize:
-                self._solvers.popitem(last=False)
-        else:
-            self._solvers.move_to_end(key)
-        return solver
+        with self._lock:
+            solver = self._solvers.get(key)
+            if solver is None:
+                solver = ReusableSolver(make_pattern(), self.overrides, self.retry)
+                self._solvers[key] = solver
+                if len(self._solvers) > self.maxsize:
+                    self._solvers.popitem(last=False)
+            else:
+                self._solvers.move_to_end(key)
+            return solver
 
     def __len__(self) -> int:
         return len(self._solvers)
 
     def clear(self) -> None:
-        self._solvers.clear()
+        with self._lock:
+            self._solvers.clear()
 
 
-#: The cache used when a cone-program function is given none.
-DEFAULT_CACHE = SolverCache()
+class ThreadLocalCache:
+    """A :class:`SolverCache` per thread, made on the thread's first use (see the module doc);
+    ``maxsize``, ``overrides`` and ``retry`` are those of every thread's cache. ``len`` and
+    :meth:`clear` concern the calling thread's cache."""
+
+    def __init__(self, maxsize: int = 256, overrides=None, retry: bool = True):
+        self._args = (int(maxsize), overrides, bool(retry))
+        self._local = threading.local()
+
+    @property
+    def cache(self) -> SolverCache:
+        """The calling thread's cache."""
+        cache = getattr(self._local, "cache", None)
+        if cache is None:
+            cache = self._local.cache = SolverCache(*self._args)
+        return cache
+
+    def get(self, key: Hashable, make_pattern: Callable[[], ConicPattern]) -> ReusableSolver:
+        return self.cache.get(key, make_pattern)
+
+    def __len__(self) -> int:
+        return len(self.cache)
+
+    def clear(self) -> None:
+        self.cache.clear()
+
+
+#: The cache used when a cone-program function is given none: one per thread.
+DEFAULT_CACHE = ThreadLocalCache()

@@ -44,6 +44,8 @@ COLUMNS = {
     "value": "optimal cost (N, or N·m for tau2/eta2; null without a solution)",
     "gfo_solver": "none | batched | clarabel",
     "f": "optimal contact forces (c values, N, contact frames; null without a solution)",
+    "closure_fallback": "why the Clarabel path decided the closure (null where it did not)",
+    "gfo_fallback": "why the Clarabel path solved the GFO (null where it did not)",
 }
 
 
@@ -90,6 +92,7 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
         "closure": np.empty(B, object), "margin": np.full(B, np.nan),
         "closure_solver": np.empty(B, object), "gfo": np.empty(B, object),
         "value": np.full(B, np.nan), "gfo_solver": np.empty(B, object),
+        "closure_fallback": np.full(B, None, object), "gfo_fallback": np.full(B, None, object),
     }  # fmt: skip
     forces = np.full((B, c), np.nan)
     model_key = np.stack([ix["offset"], ix["k_stru"], ix["k_ss"]], axis=1)
@@ -143,6 +146,8 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                 cols["gfo"][rows] = res.status
                 cols["value"][rows] = res.value
                 cols["gfo_solver"][rows] = res.solver
+                cols["closure_fallback"][rows] = sub_cl.fallback
+                cols["gfo_fallback"][rows] = res.fallback
                 forces[rows] = res.f
     ids, inv = np.unique(ix["subset"], return_inverse=True)
     names = np.array([",".join(str(i + 1) for i in sweep.subsets[s]) for s in ids], dtype=object)
@@ -170,5 +175,7 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
         "closure_solver": pa.array(cols["closure_solver"]), "gfo": pa.array(cols["gfo"]),
         "value": pa.array(cols["value"], from_pandas=True),
         "gfo_solver": pa.array(cols["gfo_solver"]), "f": f_col,
+        "closure_fallback": pa.array(cols["closure_fallback"], pa.string()),
+        "gfo_fallback": pa.array(cols["gfo_fallback"], pa.string()),
     }  # fmt: skip
     return pa.table(data)

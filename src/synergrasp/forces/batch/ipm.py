@@ -1,4 +1,4 @@
-"""A compiled primal-dual interior-point method for batches of small cone programs.
+"""A compiled primal-dual interior-point method for batches of small cone programs: the driver.
 
 Every instance of a batch is a cone program in the standard form of Clarabel and ECOS::
 
@@ -10,13 +10,38 @@ dimension ``l`` (the first ``l`` rows) and second-order cones of dimensions ``q[
 one call share ``c``, ``l`` and ``q``; ``G`` and ``h`` differ.
 
 The method is the infeasible-start path-following method of CVXOPT's ``coneqp`` (Vandenberghe,
-"The CVXOPT linear and quadratic cone program solvers", 2010): Nesterov-Todd scaling, normal
-equations ``G^T W^-2 G`` solved by Cholesky, Mehrotra's predictor-corrector with centring
-``sigma = (1 - alpha_aff)^3``. It has no infeasibility detection: an instance that does not meet
-the tolerances within ``max_iter`` iterations is reported as not converged, and the caller
-(:mod:`synergrasp.forces.batch.solve`) sends it to the Clarabel path. Each instance is solved by one
-thread; the batch is split across threads by ``numba.prange``. Compiled functions are cached on
-disk (``cache=True``), so only the first call in a fresh environment pays the compile time.
+"The CVXOPT linear and quadratic cone program solvers", 2010): Nesterov-Todd scaling
+(:mod:`.cone_algebra`), normal equations ``G^T W^-2 G`` solved by Cholesky (:mod:`.kernels`),
+Mehrotra's predictor-corrector with centring ``sigma = (1 - alpha_aff)^3``, and — as CVXOPT
+does by default for problems with second-order cones — one step of iterative refinement of
+every Newton solve (:func:`_newton_refined`).
+
+Why the refinement. Without it the normal equations lose accuracy as the scaling becomes
+ill-conditioned near the optimum (``cond(W)² ~ 1/gap``), and the dual residual, which each
+step only reduces by its solve error, stalls above the tolerance: on the six-contact power
+grasp with cost eta2 and mu = 0.9 (an instance whose optimal contact force lies on a friction
+cone's boundary) it grew from 2e-13 to 2e-8 while the gap fell to 5e-14 far below its
+tolerance. The method kept iterating until ``s`` and ``z`` of that cone lay on the cone's
+boundary to working precision; their determinants became rounding noise, the computed
+normalised product ``s^T z / sqrt(det s det z)`` came out as exactly -1 (it is >= 1), the
+scaling's ``gamma`` was 0 and the compiled code divided by it (``ZeroDivisionError`` in
+``_solve_batch``). With one refinement step the same instance converges in 14 iterations with
+a dual residual of 4e-15.
+
+Statuses (:data:`STATUS_NAMES`). It has no infeasibility detection: an instance that does not
+meet the tolerances within ``max_iter`` iterations is MAX_ITER. Every numerical failure is a
+status, never an exception (the kernels are compiled with ``error_model="numpy"``, so a stray
+division gives ``inf``/``nan`` that is detected): ZERO_PIVOT (the normal matrix is not positive
+definite to working precision), NOT_INTERIOR (``s`` or ``z`` left the interior numerically, so
+the scaling is undefined), NON_FINITE (a non-finite residual or step). A failure within 100x of
+the tolerances is INACCURATE instead (stopped by round-off near the solution). The caller
+(:mod:`synergrasp.forces.batch.solve`) decides each instance by certificates computed from its
+iterate, whatever the status, and sends the rest to the Clarabel path with the status as the
+recorded reason.
+
+Each instance is solved by one thread; the batch is split across threads by
+``numba.prange``. Compiled functions are cached on disk (``cache=True``), so only the first call
+in a fresh environment pays the compile time.
 """
 
 from __future__ import annotations
@@ -24,266 +49,39 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .cone_algebra import _apply_w, _jordan, _jordan_div, _max_step, _scaling, _shift_into_cone
+from .kernels import _chol_solve, _cholesky, _gemv, _gemv_t, _gram
+
 #: Status codes of :func:`solve_cone_batch`.
 CONVERGED = 1
 #: Stopped by round-off (the iterate reached a cone boundary) within 100x of the tolerances.
 INACCURATE = 2
 MAX_ITER = 0
-NUMERICAL = -1
+ZERO_PIVOT = -2
+NOT_INTERIOR = -3
+NON_FINITE = -4
+#: Readable name of every status code (what the batched path records as a fallback reason).
+STATUS_NAMES = {
+    CONVERGED: "converged",
+    INACCURATE: "inaccurate",
+    MAX_ITER: "iteration limit",
+    ZERO_PIVOT: "zero pivot",
+    NOT_INTERIOR: "not interior (scaling undefined)",
+    NON_FINITE: "non-finite step",
+}
 
 
-@njit(cache=True, inline="always")
-def _soc_det(u, a, q):
-    d = u[a] * u[a]
-    for i in range(a + 1, a + q):
-        d -= u[i] * u[i]
-    return d
-
-
-@njit(cache=True)
-def _shift_into_cone(u, l, q):
-    """``u += (1 + alpha) e`` if ``u`` is not interior (alpha = most negative eigenvalue)."""
-    alpha = -1e300
-    for i in range(l):
-        alpha = max(alpha, -u[i])
-    a = l
-    for k in range(q.size):
-        nrm = 0.0
-        for i in range(a + 1, a + q[k]):
-            nrm += u[i] * u[i]
-        alpha = max(alpha, np.sqrt(nrm) - u[a])
-        a += q[k]
-    if alpha >= -1e-8:
-        for i in range(l):
-            u[i] += 1.0 + alpha
-        a = l
-        for k in range(q.size):
-            u[a] += 1.0 + alpha
-            a += q[k]
-
-
-@njit(cache=True)
-def _max_step(u, du, l, q):
-    """Largest ``alpha`` with ``u + alpha du`` in the cone (u interior); ``1e300`` if none."""
-    amax = 1e300
-    for i in range(l):
-        if du[i] < 0.0:
-            amax = min(amax, -u[i] / du[i])
-    a = l
-    for k in range(q.size):
-        qa = du[a] * du[a]
-        qb = u[a] * du[a]
-        qc = u[a] * u[a]
-        for i in range(a + 1, a + q[k]):
-            qa -= du[i] * du[i]
-            qb -= u[i] * du[i]
-            qc -= u[i] * u[i]
-        qb *= 2.0
-        # smallest positive root of qa t^2 + qb t + qc (qc > 0)
-        r = 1e300
-        if qa == 0.0:
-            if qb < 0.0:
-                r = -qc / qb
-        else:
-            disc = qb * qb - 4.0 * qa * qc
-            if disc >= 0.0:
-                sq = np.sqrt(disc)
-                qq = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)
-                if qq != 0.0:
-                    r1 = qq / qa
-                    r2 = qc / qq
-                    if r1 > 0.0:
-                        r = min(r, r1)
-                    if r2 > 0.0:
-                        r = min(r, r2)
-        amax = min(amax, r)
-        a += q[k]
-    return amax
-
-
-@njit(cache=True)
-def _scaling(s, z, l, q, d, wbar, eta, lam):
-    """Nesterov-Todd scaling W (W z = W^-1 s = lam); False if s or z left the cone.
-
-    Stored as ``d`` (orthant: W = diag(d)) and, per cone, ``eta`` and ``v`` (in ``wbar``) with
-    ``W = eta (2 v v^T - J)``, ``v^T J v = 1``.
-    """
-    for i in range(l):
-        if s[i] <= 0.0 or z[i] <= 0.0:
-            return False
-        d[i] = np.sqrt(s[i] / z[i])
-        lam[i] = np.sqrt(s[i] * z[i])
-    a = l
-    for k in range(q.size):
-        n = q[k]
-        ds = _soc_det(s, a, n)
-        dz = _soc_det(z, a, n)
-        if ds <= 0.0 or dz <= 0.0 or s[a] <= 0.0 or z[a] <= 0.0:
-            return False
-        ns = np.sqrt(ds)
-        nz = np.sqrt(dz)
-        dot = 0.0
-        for i in range(n):
-            dot += s[a + i] * z[a + i]
-        gamma = np.sqrt(0.5 * (1.0 + dot / (ns * nz)))
-        eta[k] = np.sqrt(ns / nz)
-        wbar[a] = (s[a] / ns + z[a] / nz) / (2.0 * gamma)
-        for i in range(a + 1, a + n):
-            wbar[i] = (s[i] / ns - z[i] / nz) / (2.0 * gamma)
-        # W = eta P(w)^(1/2) with P(w) = 2 w w^T - J; P(w)^(1/2) = 2 v v^T - J,
-        # v = (w + e) / sqrt(2 (w_0 + 1)); store v.
-        sc = 1.0 / np.sqrt(2.0 * (wbar[a] + 1.0))
-        wbar[a] = (wbar[a] + 1.0) * sc
-        for i in range(a + 1, a + n):
-            wbar[i] *= sc
-        a += n
-    _apply_w(z, l, q, d, wbar, eta, lam, False)
-    return True
-
-
-@njit(cache=True)
-def _apply_w(v, l, q, d, wbar, eta, out, inverse):
-    """``out = W v`` (or ``W^-1 v``); W = eta (2 w w^T - J), W^-1 = (2 J w w^T J - J) / eta.
-
-    Here ``w`` is the vector stored by :func:`_scaling` (``v`` there), with ``w^T J w = 1``.
-    """
-    for i in range(l):
-        out[i] = v[i] / d[i] if inverse else v[i] * d[i]
-    a = l
-    for k in range(q.size):
-        n = q[k]
-        if inverse:
-            t = wbar[a] * v[a]
-            for i in range(a + 1, a + n):
-                t -= wbar[i] * v[i]
-            e = 1.0 / eta[k]
-            out[a] = e * (2.0 * wbar[a] * t - v[a])
-            for i in range(a + 1, a + n):
-                out[i] = e * (-2.0 * wbar[i] * t + v[i])
-        else:
-            t = 0.0
-            for i in range(a, a + n):
-                t += wbar[i] * v[i]
-            e = eta[k]
-            out[a] = e * (2.0 * wbar[a] * t - v[a])
-            for i in range(a + 1, a + n):
-                out[i] = e * (2.0 * wbar[i] * t + v[i])
-        a += n
-
-
-@njit(cache=True)
-def _jordan(u, v, l, q, out):
-    """Jordan product ``out = u ∘ v``."""
-    for i in range(l):
-        out[i] = u[i] * v[i]
-    a = l
-    for k in range(q.size):
-        t = 0.0
-        for i in range(a, a + q[k]):
-            t += u[i] * v[i]
-        u0, v0 = u[a], v[a]
-        out[a] = t
-        for i in range(a + 1, a + q[k]):
-            out[i] = u0 * v[i] + v0 * u[i]
-        a += q[k]
-
-
-@njit(cache=True)
-def _jordan_div(lam, v, l, q, out):
-    """``out = lam ⧵ v``, the solution of ``lam ∘ out = v``."""
-    for i in range(l):
-        out[i] = v[i] / lam[i]
-    a = l
-    for k in range(q.size):
-        n = q[k]
-        det = _soc_det(lam, a, n)
-        t = lam[a] * v[a]
-        for i in range(a + 1, a + n):
-            t -= lam[i] * v[i]
-        x0 = t / det
-        out[a] = x0
-        for i in range(a + 1, a + n):
-            out[i] = (v[i] - x0 * lam[i]) / lam[a]
-        a += n
-
-
-@njit(cache=True)
-def _cholesky(H, L):
-    n = H.shape[0]
-    for j in range(n):
-        t = H[j, j]
-        for k in range(j):
-            t -= L[j, k] * L[j, k]
-        if t <= 0.0:
-            return False
-        L[j, j] = np.sqrt(t)
-        for i in range(j + 1, n):
-            t = H[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
-    return True
-
-
-@njit(cache=True)
-def _chol_solve(L, b, x):
-    n = L.shape[0]
-    for i in range(n):
-        t = b[i]
-        for k in range(i):
-            t -= L[i, k] * x[k]
-        x[i] = t / L[i, i]
-    for i in range(n - 1, -1, -1):
-        t = x[i]
-        for k in range(i + 1, n):
-            t -= L[k, i] * x[k]
-        x[i] = t / L[i, i]
-
-
-@njit(cache=True)
-def _gemv(A, v, b, alpha, out):
-    """``out = b + alpha A v``."""
-    for i in range(A.shape[0]):
-        t = 0.0
-        for j in range(A.shape[1]):
-            t += A[i, j] * v[j]
-        out[i] = b[i] + alpha * t
-
-
-@njit(cache=True)
-def _gemv_t(A, v, b, alpha, out):
-    """``out = b + alpha A^T v``."""
-    for j in range(A.shape[1]):
-        t = 0.0
-        for i in range(A.shape[0]):
-            t += A[i, j] * v[i]
-        out[j] = b[j] + alpha * t
-
-
-@njit(cache=True)
-def _gram(A, H):
-    """``H = A^T A``."""
-    n = A.shape[1]
-    for i in range(n):
-        for j in range(i + 1):
-            t = 0.0
-            for r in range(A.shape[0]):
-                t += A[r, i] * A[r, j]
-            H[i, j] = t
-            H[j, i] = t
-
-
-@njit(cache=True)
-def _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp):
+@njit(cache=True, error_model="numpy")
+def _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp, rhs):
     """Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs)).
 
-    Also returns the scaled steps ``dzs = W dz`` and ``dss = W^-1 ds``.
+    Also returns the scaled steps ``dzs = W dz`` and ``dss = W^-1 ds``; ``tmp`` (m,) and
+    ``rhs`` (nx,) are scratch.
     """
-    m, nx = G.shape
+    m = G.shape[0]
     _apply_w(bz, l, q, d, wbar, eta, tmp, True)
     for i in range(m):
         tmp[i] = ds_t[i] - tmp[i]  # u
-    rhs = np.empty(nx)
     _gemv_t(Gs, tmp, bx, -1.0, rhs)
     _chol_solve(L, rhs, dx)
     _gemv(Gs, dx, tmp, 1.0, dzs)
@@ -293,7 +91,43 @@ def _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tm
     _apply_w(dss, l, q, d, wbar, eta, ds, False)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _newton_refined(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm):
+    """:func:`_newton` followed by one step of iterative refinement: the residuals of the three
+    equations at the computed step are solved for with the same factorisation and the
+    correction added. ``wx`` (2, nx) and ``wm`` (7, m) are scratch."""
+    m, nx = G.shape
+    tmp = wm[6]
+    _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp, wx[1])
+    rx, rz, rs = wx[0], wm[0], wm[1]
+    _gemv_t(G, dz, bx, -1.0, rx)  # bx - G^T dz
+    _gemv(G, dx, bz, -1.0, rz)  # bz - G dx - ds
+    for i in range(m):
+        rz[i] -= ds[i]
+    _apply_w(dz, l, q, d, wbar, eta, wm[2], False)
+    _apply_w(ds, l, q, d, wbar, eta, wm[3], True)
+    for i in range(m):
+        rs[i] = ds_t[i] - wm[2][i] - wm[3][i]  # ds_t - W dz - W^-1 ds
+    ex, es, ez, ezs, ess = wx[0], wm[2], wm[3], wm[4], wm[5]
+    _newton(G, Gs, L, rx, rz, rs, l, q, d, wbar, eta, ex, es, ez, ezs, ess, tmp, wx[1])
+    for i in range(nx):
+        dx[i] += ex[i]
+    for i in range(m):
+        ds[i] += es[i]
+        dz[i] += ez[i]
+        dzs[i] += ezs[i]
+        dss[i] += ess[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _finite(v) -> bool:
+    for i in range(v.size):
+        if not np.isfinite(v[i]):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
     m, nx = G.shape
     nsoc = q.size
@@ -303,7 +137,7 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
     # --- initial point: least-squares x, minimum-norm z, shifted into the cone ---
     _gram(G, H)
     if not _cholesky(H, L):
-        return NUMERICAL, 0
+        return ZERO_PIVOT, 0
     zero_m = np.zeros(m)
     zero_n = np.zeros(nx)
     rhs = np.empty(nx)
@@ -335,6 +169,8 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
     dss = np.empty(m)
     tmp = np.empty(m)
     tmp2 = np.empty(m)
+    wx = np.empty((2, nx))
+    wm = np.empty((7, m))
     hn = max(1.0, np.sqrt(np.sum(h * h)))
     cn = max(1.0, np.sqrt(np.sum(c * c)))
     for it in range(max_iter):
@@ -355,6 +191,8 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
         dres = np.sum(rx * rx)
         pres = np.sqrt(pres) / hn
         dres = np.sqrt(dres) / cn
+        if not (np.isfinite(pres) and np.isfinite(dres) and np.isfinite(gap)):
+            return NON_FINITE, it
         gtol = tol_gap * max(1.0, min(abs(pcost), abs(dcost)))
         if pres <= tol_feas and dres <= tol_feas and gap <= gtol and abs(pcost - dcost) <= gtol:
             return CONVERGED, it
@@ -364,10 +202,9 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
             and gap <= 1e2 * gtol
             and abs(pcost - dcost) <= 1e2 * gtol
         )
-        fail = INACCURATE if close else NUMERICAL
         # scaling and the normal matrix
         if not _scaling(s, z, l, q, d, wbar, eta, lam):
-            return fail, it
+            return INACCURATE if close else NOT_INTERIOR, it
         for j in range(nx):
             for r in range(m):
                 col[r] = G[r, j]
@@ -376,7 +213,7 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
                 Gs[r, j] = colo[r]
         _gram(Gs, H)
         if not _cholesky(H, L):
-            return fail, it
+            return INACCURATE if close else ZERO_PIVOT, it
         for j in range(nx):
             bx[j] = -rx[j]
         for r in range(m):
@@ -384,7 +221,7 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
         # predictor: ds_t = lam ⧵ (-lam∘lam) = -lam
         for r in range(m):
             ds_t[r] = -lam[r]
-        _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp)
+        _newton_refined(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm)
         a_aff = min(1.0, _max_step(s, ds, l, q), _max_step(z, dz, l, q))
         sigma = (1.0 - a_aff) ** 3
         mu = gap / nu
@@ -400,11 +237,13 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
             tmp[a] += sigma * mu
             a += q[k]
         _jordan_div(lam, tmp, l, q, ds_t)
-        _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp)
+        _newton_refined(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm)
         amax = min(_max_step(s, ds, l, q), _max_step(z, dz, l, q))
+        if not (amax > 0.0 and _finite(dx) and _finite(ds) and _finite(dz)):
+            return INACCURATE if close else NON_FINITE, it
         alpha = min(1.0, 0.99 * amax)
         if close and alpha < 1e-8:
-            return fail, it
+            return INACCURATE, it
         for j in range(nx):
             x[j] += alpha * dx[j]
         for r in range(m):
@@ -413,7 +252,7 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
     return MAX_ITER, max_iter
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def _solve_batch(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z, status, iters):
     for b in prange(G.shape[0]):
         st, it = _solve_one(G[b], h[b], c, l, q, tol_feas, tol_gap, max_iter, x[b], s[b], z[b])
@@ -438,9 +277,8 @@ def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60):
 
     Returns
     -------
-    x (B, nx), s (B, m), z (B, m), status (B,) int8 (CONVERGED, INACCURATE, MAX_ITER,
-    NUMERICAL),
-    iterations (B,) int32.
+    x (B, nx), s (B, m), z (B, m), status (B,) int8 (the codes of :data:`STATUS_NAMES`),
+    iterations (B,) int32. Never raises for a numerical failure: that is a status.
     """
     G = np.ascontiguousarray(G, dtype=np.float64)
     h = np.ascontiguousarray(h, dtype=np.float64)

@@ -28,7 +28,11 @@ carries these certificates is accepted, one that converged but does not is not.
   infeasible (a feasible force would have margin >= 0), so those instances are not solved.
 
 Every other instance (undecided by its certificates) is solved by the Clarabel path, the
-``*_arrays`` functions themselves; ``solver`` says which path decided each instance. Without a
+``*_arrays`` functions themselves; ``solver`` says which path decided each instance and
+``fallback`` why the Clarabel path was needed (:func:`fallback_reason`: the interior-point
+status — iteration limit, zero pivot, not interior, non-finite step, inaccurate — or
+"uncertified" when it converged but its certificates decide nothing). The compiled method never
+raises on a numerical failure (:mod:`.ipm`), so a batch always completes. Without a
 ``cache`` argument each such instance gets a fresh Clarabel solver (a reused one gives the same
 answer since :mod:`synergrasp.forces.conic` turned equilibration off; the fresh solver keeps a batch's
 result independent of any cache's history by construction). A Clarabel-path closure can be
@@ -49,7 +53,7 @@ from ..closure import MARGIN_TOL, ClosureStatus, force_closure_arrays, structura
 from ..cones import ContactCones, contact_cones
 from ..conic import SolverCache
 from ..optimize import Cost, GFOStatus, cost_weight, optimize_forces_arrays
-from .ipm import solve_cone_batch
+from .ipm import CONVERGED, STATUS_NAMES, solve_cone_batch
 from .programs import gfo_stack, margin_stack
 
 #: Margins within this distance of MARGIN_TOL are left to the Clarabel path.
@@ -71,7 +75,8 @@ class BatchClosure:
 
     ``status`` (B,) of ClosureStatus values (str); ``margin`` (B,) ``t*`` (fraction of the
     total normal force; NaN where no program was solved); ``t_lo``, ``t_up`` (B,) the batch
-    certificates (NaN where not from the batch); ``solver`` (B,) str; ``iterations`` (B,).
+    certificates (NaN where not from the batch); ``solver`` (B,) str; ``iterations`` (B,);
+    ``fallback`` (B,) why the Clarabel path solved the instance (None where it did not).
     """
 
     status: np.ndarray
@@ -80,6 +85,7 @@ class BatchClosure:
     t_up: np.ndarray
     solver: np.ndarray
     iterations: np.ndarray
+    fallback: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,7 +94,8 @@ class BatchGFO:
 
     ``status`` (B,) of GFOStatus values (str); ``value`` (B,) ``Psi`` at the optimum (N or N·m;
     NaN without a solution); ``f`` (B, c) optimal contact forces (N, contact frames; NaN rows
-    without a solution); ``solver`` (B,) str; ``iterations`` (B,).
+    without a solution); ``solver`` (B,) str; ``iterations`` (B,); ``fallback`` (B,) why the
+    Clarabel path solved the instance (None where it did not).
     """
 
     status: np.ndarray
@@ -96,6 +103,16 @@ class BatchGFO:
     f: np.ndarray
     solver: np.ndarray
     iterations: np.ndarray
+    fallback: np.ndarray
+
+
+def fallback_reason(ipm_status: int) -> str:
+    """Why an instance the batch did not decide goes to the Clarabel path."""
+    if ipm_status == CONVERGED:
+        return (
+            "uncertified: the interior-point method converged but its certificates decide nothing"
+        )
+    return f"interior-point method: {STATUS_NAMES.get(int(ipm_status), f'status {ipm_status}')}"
 
 
 def _groups(e_s: np.ndarray, keys=None):
@@ -127,13 +144,14 @@ def batched_force_closure(
     t_up = np.full(B, np.nan)
     solver = np.full(B, NONE, dtype=object)
     iters = np.zeros(B, dtype=np.int32)
+    fallback = np.full(B, None, dtype=object)
     todo = []
     for e, idx in _groups(e_s):
         if structural_reason(rank_G, int(e)) is not None:
             continue
         E = np.stack([E_list[i] for i in idx])
         prog, y_p, N, a_norm = margin_stack(cones, E)
-        x, _, z, _, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx] = it
         y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
         f = np.einsum("bce,be->bc", E, y)
@@ -151,13 +169,14 @@ def batched_force_closure(
                 solver[i] = BATCHED
             else:
                 todo.append(i)
+                fallback[i] = fallback_reason(st[j])
     for i in todo:
         r = force_closure_arrays(E_list[i], types, mu, mu_t, rank_G, cache or SolverCache())
         status[i] = r.status.value
         margin[i] = np.nan if r.margin is None else r.margin
         solver[i] = CLARABEL
         iters[i] = r.iterations
-    return BatchClosure(status, margin, t_lo, t_up, solver, iters)
+    return BatchClosure(status, margin, t_lo, t_up, solver, iters, fallback)
 
 
 _DECIDED = (ClosureStatus.FORCE_CLOSURE.value, ClosureStatus.NOT_FORCE_CLOSURE.value)
@@ -235,6 +254,7 @@ def batched_gfo(
     fout = np.full((B, c), np.nan)
     solver = np.full(B, NONE, dtype=object)
     iters = np.zeros(B, dtype=np.int32)
+    fallback = np.full(B, None, dtype=object)
     todo: list[int] = []
     W: list = [None] * B
     W_unit: list = [None] * B
@@ -266,7 +286,7 @@ def batched_gfo(
             WE = np.stack([W_unit[i] @ Eb for i, Eb in zip(idx_s, E, strict=True)])
             Wf0 = np.stack([W_unit[i] @ fb for i, fb in zip(idx_s, F0, strict=True)])
         prog = gfo_stack(cones, E, F0, f_min, f_max, WE, Wf0)
-        x, _, z, _, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx_s] = it
         f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
         scale = np.maximum(1.0, np.max(np.abs(f), axis=1))
@@ -296,6 +316,7 @@ def batched_gfo(
                 continue
             if not ok[j]:
                 todo.append(int(i))
+                fallback[i] = fallback_reason(st[j])
                 continue
             fb = f[j]
             status[i] = GFOStatus.OPTIMAL.value
@@ -313,4 +334,4 @@ def batched_gfo(
             fout[i] = r.f
         solver[i] = CLARABEL
         iters[i] = r.iterations
-    return BatchGFO(status, value, fout, solver, iters)
+    return BatchGFO(status, value, fout, solver, iters, fallback)
