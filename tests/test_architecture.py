@@ -28,7 +28,6 @@ MAX_LINES = 450
 # Modules over MAX_LINES that are still to be split by concern; the list may only shrink.
 OVERSIZE = {
     "forces/barrier.py",
-    "forces/batch/ipm.py",
     "paper/layouts.py",
     "paper/report/claims.py",
     "paper/report/figures.py",
