@@ -27,7 +27,6 @@ RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 MAX_LINES = 450
 # Modules over MAX_LINES that are still to be split by concern; the list may only shrink.
 OVERSIZE = {
-    "forces/barrier.py",
     "paper/layouts.py",
     "paper/report/claims.py",
     "paper/report/figures.py",

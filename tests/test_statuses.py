@@ -56,10 +56,37 @@ def test_random_grasps_give_statuses_with_finite_fields(seed):
 
 
 def test_the_random_sample_reaches_every_outcome():
-    outcomes = set()
+    # one status vocabulary for every program: keep the programs' outcomes apart
+    gfo, barrier = set(), set()
     for seed in range(12):
         g = _case(seed)
-        outcomes.add(optimize_forces(g, "f2").status)
-        outcomes.add(barrier_quality(g).status)
-    assert {GFOStatus.OPTIMAL, GFOStatus.NOT_FORCE_CLOSURE, GFOStatus.INFEASIBLE} <= outcomes
-    assert {BarrierStatus.OPTIMAL, BarrierStatus.NO_STRICTLY_FEASIBLE_START} <= outcomes
+        gfo.add(optimize_forces(g, "f2").status)
+        barrier.add(barrier_quality(g).status)
+    assert {GFOStatus.OPTIMAL, GFOStatus.NOT_FORCE_CLOSURE, GFOStatus.INFEASIBLE} <= gfo
+    assert {BarrierStatus.OPTIMAL, BarrierStatus.NO_STRICTLY_FEASIBLE_START} <= barrier
+
+
+def test_one_vocabulary_and_its_predicates():
+    from synergrasp import Status
+
+    assert ClosureStatus is GFOStatus is BarrierStatus is Status
+    # the JSON names the CLI prints
+    assert {s.value for s in Status} == {
+        "force_closure", "not_force_closure", "optimal", "inaccurate", "infeasible",
+        "no_strictly_feasible_start", "max_iterations", "solver_failure",
+    }  # fmt: skip
+    has = {s.value for s in Status if s.has_solution}
+    assert has == {"optimal", "inaccurate", "force_closure", "max_iterations"}
+    cert = {s.value for s in Status if s.certified}
+    assert cert == {
+        "optimal", "force_closure", "not_force_closure", "infeasible",
+        "no_strictly_feasible_start",
+    }  # fmt: skip
+    # has_solution is what the results carry: an answer point exactly then
+    for seed in range(12):
+        g = _case(seed)
+        for r in (optimize_forces(g, "f2"), barrier_quality(g), force_closure(g)):
+            if r.status.has_solution:
+                assert r.f is not None and r.y is not None
+            elif r.status is not Status.NOT_FORCE_CLOSURE:  # may carry a diagnostic force
+                assert r.f is None

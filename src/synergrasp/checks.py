@@ -22,6 +22,16 @@ def _shape_str(shape: Sequence[int | None]) -> str:
     return "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
 
 
+def _numbers(x, name: str) -> np.ndarray:
+    """``x`` as a float64 array, or an InputError naming ``name``."""
+    try:
+        return np.array(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(
+            f"{name}: expected an array of numbers, got {type(x).__name__} ({exc})"
+        ) from None
+
+
 def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.ndarray:
     """Return ``x`` as a finite float64 array of the given shape (``None`` = any length).
 
@@ -30,12 +40,7 @@ def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.n
     InputError
         If ``x`` cannot be converted to numbers, has the wrong shape or holds NaN or infinity.
     """
-    try:
-        a = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(
-            f"{name}: expected an array of numbers, got {type(x).__name__} ({exc})"
-        ) from None
+    a = _numbers(x, name)
     if shape is not None:
         ok = a.ndim == len(shape) and all(
             s is None or s == d for s, d in zip(shape, a.shape, strict=False)
@@ -146,3 +151,25 @@ def check_choice(value, name: str, choices: Sequence[str]) -> str:
     if value not in choices:
         raise InputError(f"{name}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
     return value
+
+
+def check_tau_max(tau_max, n: int, name: str = "tau_max") -> np.ndarray | None:
+    """Return torque limits as an (n,) float64 array of numbers > 0 (N·m; ``inf`` for an
+    unlimited coordinate), a number broadcast to all ``n`` coordinates, or None for none."""
+    if tau_max is None:
+        return None
+    a = _numbers(tau_max, name)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise InputError(
+            f"{name}: expected a number or a list of {n} numbers (N·m, one per hand coordinate), "
+            f"got shape {tuple(a.shape)}; give one limit per coordinate"
+        )
+    bad = np.nonzero(~(a > 0.0))[0]
+    if bad.size:
+        raise InputError(
+            f"{name}: expected limits > 0 (N·m; inf for none), got {a[bad[0]]} at index "
+            f"{int(bad[0])}; a zero limit would forbid any torque on that coordinate"
+        )
+    return a

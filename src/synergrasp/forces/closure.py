@@ -33,23 +33,25 @@ proves force closure (its own margin, computed from ``f``, exceeds MARGIN_TOL); 
 threshold the decision stands and ``solver_status`` says AlmostSolved. Any other status:
 SOLVER_FAILURE.
 
-:func:`force_closure_arrays` is the array-level entry point (``E_s``, contact types, ``mu``,
-``mu_t``, ``rank_G``); :func:`force_closure` takes a :class:`~synergrasp.model.grasp.Grasp` and a
-synergy selection.
+:func:`solve_closure` takes a :class:`~synergrasp.forces.problem.ForceProblem` (built and
+validated once) and is what the other programs call; :func:`force_closure_arrays` (``E_s``,
+contact types, ``mu``, ``mu_t``, ``rank_G``) and :func:`force_closure` (a
+:class:`~synergrasp.model.grasp.Grasp` and a synergy selection) build the problem and call it.
+Statuses are :class:`~synergrasp.forces.status.Status` values (``ClosureStatus`` is an alias).
 """
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..checks import check_array, check_rank_G
 from ..linalg import complement_bases
-from .cones import ContactCones, contact_cones
+from .cones import ContactCones
 from .conic import DEFAULT_CACHE, ConicPattern, SolverCache
+from .problem import ForceProblem, force_problem, structural_reason
+from .status import ClosureStatus, Status
 
 #: Least margin (fraction of the total normal force) that counts as "strictly inside".
 MARGIN_TOL = 1e-7
@@ -61,22 +63,14 @@ INACCURATE_BAND = 1e-4
 NORMALISATION_TOL = 1e-9
 
 
-class ClosureStatus(enum.Enum):
-    """Outcome of the force-closure test; ``value`` is the name in JSON output."""
-
-    FORCE_CLOSURE = "force_closure"
-    NOT_FORCE_CLOSURE = "not_force_closure"
-    INACCURATE = "inaccurate"
-    SOLVER_FAILURE = "solver_failure"
-
-
 @dataclass(frozen=True, eq=False)
 class ClosureResult:
     """Result of the margin program.
 
     Attributes
     ----------
-    status : ClosureStatus
+    status : Status
+        FORCE_CLOSURE, NOT_FORCE_CLOSURE, INACCURATE or SOLVER_FAILURE.
     reason : str
         Why (one sentence).
     margin : float or None
@@ -103,7 +97,7 @@ class ClosureResult:
         :mod:`synergrasp.forces.conic`; 0 without a solve).
     """
 
-    status: ClosureStatus
+    status: Status
     reason: str
     margin: float | None
     y: np.ndarray | None
@@ -119,16 +113,7 @@ class ClosureResult:
 
     @property
     def is_force_closure(self) -> bool:
-        return self.status is ClosureStatus.FORCE_CLOSURE
-
-
-def structural_reason(rank_G: int, e_s: int) -> str | None:
-    """Why a grasp cannot be force-closure without solving anything (None if it may be)."""
-    if rank_G < 6:
-        return f"rank G = {rank_G} < 6: some object wrenches cannot be resisted by the contacts"
-    if e_s < 1:
-        return "e_s = 0: the synergies control no internal force"
-    return None
+        return self.status is Status.FORCE_CLOSURE
 
 
 def eliminate_normalisation(cones: ContactCones, E: np.ndarray):
@@ -203,32 +188,33 @@ def force_closure_arrays(
     ClosureResult
         A status, never an exception, for grasps that are not force-closure.
     """
-    cones = contact_cones(types, mu, mu_t)
-    E_s = check_array(E_s, "E_s", (cones.c, None))
-    return _closure(cones, E_s, check_rank_G(rank_G), cache)
+    return solve_closure(ForceProblem.from_arrays(E_s, types, mu, mu_t, rank_G), cache)
 
 
-def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> ClosureResult:
-    e = E_s.shape[1]
-    why = structural_reason(rank_G, e)
+def solve_closure(problem: ForceProblem, cache: SolverCache | None = None) -> ClosureResult:
+    """Force closure (Definition 1) of a :class:`~synergrasp.forces.problem.ForceProblem` (its
+    cones, ``E_s`` and ``rank_G``; ``f0`` and the limits play no part)."""
+    cones, E_s, rank_G = problem.cones, problem.E_s, problem.rank_G
+    e = problem.e
+    why = problem.structural_reason()
     if why is not None:
         return ClosureResult(
-            ClosureStatus.NOT_FORCE_CLOSURE, why, None, None, None, None, None, None, rank_G, e
+            Status.NOT_FORCE_CLOSURE, why, None, None, None, None, None, None, rank_G, e
         )
     none = (None,) * 6
     q, A, b, y_p, N, a_norm = _margin_data(cones, E_s)
     if a_norm <= NORMALISATION_TOL:
-        return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, rank_G, e)
+        return ClosureResult(Status.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, rank_G, e)
     cache = DEFAULT_CACHE if cache is None else cache
     solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
     sol = solver.solve(q, A, b)
     common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
                   solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
-        return ClosureResult(ClosureStatus.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, **common)
+        return ClosureResult(Status.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, **common)
     if not sol.solved:
         return ClosureResult(
-            ClosureStatus.SOLVER_FAILURE,
+            Status.SOLVER_FAILURE,
             f"the margin program did not solve: Clarabel status {sol.status}", *none, **common,
         )  # fmt: skip
     y = y_p + N @ sol.x[: e - 1]
@@ -237,21 +223,21 @@ def _closure(cones: ContactCones, E_s: np.ndarray, rank_G: int, cache) -> Closur
     residuals = cones.cone_residuals(f)
     witness = float(np.min(-residuals) / np.sum(f[cones.normal]))
     if sol.status != "Solved" and abs(t - MARGIN_TOL) <= INACCURATE_BAND and witness <= MARGIN_TOL:
-        status = ClosureStatus.INACCURATE
+        status = Status.INACCURATE
         reason = (
             f"Clarabel reached only reduced accuracy ({sol.status}) and the margin {t:.3g} is "
             f"within {INACCURATE_BAND:g} of {MARGIN_TOL:g}: force closure is undecided"
         )
     elif t > MARGIN_TOL:
-        status = ClosureStatus.FORCE_CLOSURE
+        status = Status.FORCE_CLOSURE
         reason = f"an internal force lies inside every cone with margin {t:.3g} of sum f_n"
     else:
-        status = ClosureStatus.NOT_FORCE_CLOSURE
+        status = Status.NOT_FORCE_CLOSURE
         reason = (
             f"margin {t:.3g} <= {MARGIN_TOL:g}: no controllable internal force lies strictly "
             "inside every friction cone"
         )
-    if sol.status != "Solved" and status is not ClosureStatus.INACCURATE:
+    if sol.status != "Solved" and status is not Status.INACCURATE:
         reason += f" (Clarabel {sol.status}: reduced accuracy)"
     z = sol.z
     # dual of the eliminated sum f_n = 1: from stationarity in y, (T E_s)^T z = z_n a
@@ -272,13 +258,11 @@ def force_closure(
 ) -> ClosureResult:
     """Force closure (Definition 1) of ``grasp`` with the first ``first`` synergies, a 1-based
     ``subset`` or a synergy matrix ``S`` (n, s) (all synergies if none is given)."""
-    model = grasp.internal_forces(first=first, subset=subset, S=S)
-    return force_closure_arrays(model.E_s, grasp.contact_types, grasp.mu, grasp.mu_t,
-                                model.rank_G, cache)  # fmt: skip
+    return solve_closure(force_problem(grasp, first, subset, S), cache)
 
 
 __all__ = [
     "INACCURATE_BAND", "MARGIN_TOL", "NORMALISATION_TOL", "ClosureResult", "ClosureStatus",
-    "eliminate_normalisation", "force_closure", "force_closure_arrays", "margin_program",
-    "structural_reason",
+    "Status", "eliminate_normalisation", "force_closure", "force_closure_arrays",
+    "margin_program", "solve_closure", "structural_reason",
 ]  # fmt: skip

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import check_tau_max
 from ..errors import GraspFileError, SynergraspError
 from ..hands.paradigmatic import paradigmatic_hand
 from ..model.contacts import ContactType
@@ -206,6 +207,7 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
             f_max=fo.f_max,
             w_E=np.array(fo.w_E),
             name=gf.name,
+            tau_max=check_tau_max(fo.tau_max, hand.n, "forces.tau_max"),
         )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
         return grasp

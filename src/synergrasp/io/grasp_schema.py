@@ -203,6 +203,11 @@ class ForcesSpec(_Model):
     w_E: Annotated[list[float], Field(min_length=6, max_length=6)] = Field(
         [0.0] * 6, description="External wrench: force (N) then moment about E (N·m), in P."
     )
+    tau_max: float | list[float] | None = Field(
+        None,
+        description="Torque limit per hand coordinate (N·m): one number for all, or a list of "
+        "n (inf: unlimited); none if omitted.",
+    )
 
     _check = field_validator("mu", "mu_t", "f_min", "w_E")(lambda v: _finite(v))
 

@@ -13,7 +13,14 @@ from functools import cached_property
 
 import numpy as np
 
-from ..checks import check_array, check_nonnegative, check_positive, check_rotation, check_vector
+from ..checks import (
+    check_array,
+    check_nonnegative,
+    check_positive,
+    check_rotation,
+    check_tau_max,
+    check_vector,
+)
 from ..errors import InputError
 from ..linalg import RankTol
 from .contacts import (
@@ -112,6 +119,12 @@ class Grasp:
     w_E : ndarray, shape (6,)
         External wrench to balance: force (N) then moment about E (N·m), in P.
     name : str
+    tau_max : ndarray, shape (n,), optional
+        Torque limit of every hand coordinate (N·m; ``inf`` for an unlimited one; a number is
+        used for all): the force programs keep ``|(J^T f)_j| <= tau_max_j``. With coupled joints
+        (one coordinate driving several joints) ``(J^T f)_j`` is the coordinate's combined
+        effort, i.e. the limit of the actuator that drives it (see
+        :mod:`synergrasp.forces.problem`). None: no limits.
     """
 
     hand: Hand
@@ -129,6 +142,7 @@ class Grasp:
     f_max: float = math.inf
     w_E: np.ndarray = field(default_factory=lambda: np.zeros(6))
     name: str = "grasp"
+    tau_max: np.ndarray | None = None
 
     def __post_init__(self):
         if not isinstance(self.hand, Hand):
@@ -158,6 +172,7 @@ class Grasp:
                 )
         set_("contacts", specs)
         n = self.hand.n
+        set_("tau_max", check_tau_max(self.tau_max, n))
         syn = self.synergies
         if syn is None:
             syn = np.eye(n)

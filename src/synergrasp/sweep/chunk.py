@@ -136,7 +136,7 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                     model.rank_G, cost, f0, sweep.f_min[i_lo], sweep.f_max[i_hi], model.J,
                     [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
                     if cost is Cost.ETA2 else None,
-                    sub_cl,
+                    sub_cl, tau_max=grasp.tau_max,
                 )  # fmt: skip
                 cols["rank_G"][rows] = model.rank_G
                 cols["e_s"][rows] = e_s[[pos[int(s)] for s in subs]]

@@ -12,9 +12,17 @@
 
 from .bases import SharedModel, shared_model, subset_bases
 from .ipm import solve_cone_batch
-from .solve import BatchClosure, BatchGFO, batched_force_closure, batched_gfo
+from .solve import (
+    BatchClosure,
+    BatchGFO,
+    batched_force_closure,
+    batched_gfo,
+    solve_closure_batch,
+    solve_gfo_batch,
+)
 
 __all__ = [
     "BatchClosure", "BatchGFO", "SharedModel", "batched_force_closure", "batched_gfo",
-    "shared_model", "solve_cone_batch", "subset_bases",
+    "shared_model", "solve_closure_batch", "solve_cone_batch", "solve_gfo_batch",
+    "subset_bases",
 ]  # fmt: skip

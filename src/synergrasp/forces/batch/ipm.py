@@ -49,6 +49,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ..status import Status
 from .cone_algebra import _apply_w, _jordan, _jordan_div, _max_step, _scaling, _shift_into_cone
 from .kernels import _chol_solve, _cholesky, _gemv, _gemv_t, _gram
 
@@ -68,6 +69,16 @@ STATUS_NAMES = {
     ZERO_PIVOT: "zero pivot",
     NOT_INTERIOR: "not interior (scaling undefined)",
     NON_FINITE: "non-finite step",
+}
+#: The status vocabulary of every program (:mod:`synergrasp.forces.status`) for each code: the
+#: method's own verdict on its iterate, before the certificates of :mod:`.solve` decide.
+AS_STATUS = {
+    CONVERGED: Status.OPTIMAL,
+    INACCURATE: Status.INACCURATE,
+    MAX_ITER: Status.MAX_ITERATIONS,
+    ZERO_PIVOT: Status.SOLVER_FAILURE,
+    NOT_INTERIOR: Status.SOLVER_FAILURE,
+    NON_FINITE: Status.SOLVER_FAILURE,
 }
 
 

@@ -9,7 +9,8 @@ takes). Cone vectors ``u = T f`` come from :class:`synergrasp.forces.cones.Conta
   ``y = a / ||a||² + N w`` with ``a = sum_i E_s[normal_i]`` and ``N`` an orthonormal basis of
   ``null(a^T)``; ``x = (w, t)``, minimise ``-t``; rows ``u_i - t e`` in each contact's cone.
 - GFO (34): ``x = (y, tau)``, minimise ``tau``; rows: friction cones of ``f = f0 + E_s y``,
-  ``f_n - f_min >= 0``, for finf ``tau -+ f_j >= 0``, with ``f_max`` the SOCs
+  ``f_n - f_min >= 0``, for finf ``tau -+ f_j >= 0``, with torque limits
+  ``tau_max -+ J^T f >= 0``, with ``f_max`` the SOCs
   ``(f_max, f_t1, f_t2, f_n)``, for the 2-norm costs the epigraph SOC ``(tau, W f)`` in
   reduced form ``(tau, rho, Q^T W f0 + R y)`` with ``W E_s = Q R``.
 """
@@ -81,6 +82,7 @@ def gfo_stack(
     WE: np.ndarray | None,
     Wf0: np.ndarray | None,
     max_force: bool = False,
+    tau: tuple | None = None,
 ) -> StackedProgram:
     """The GFO programs of ``E`` (B, c, e) with ``f0`` (B, c) N.
 
@@ -88,7 +90,9 @@ def gfo_stack(
     (scaled ``W``); both None for finf. With ``max_force`` the program is instead
     ``min tau`` s.t. the cones, ``f_n >= f_min`` and ``||f_i|| <= tau`` for every contact (the
     least achievable largest contact force; ``f_max``, ``WE``, ``Wf0`` unused): a certified
-    optimum above ``f_max`` proves the GFO with that ``f_max`` infeasible.
+    optimum above ``f_max`` proves the GFO with that ``f_max`` infeasible. ``tau`` =
+    ``(J^T E (B, t, e), J^T f0 (B, t), tau_max (t,))`` of the ``t`` limited hand coordinates adds
+    the orthant rows ``tau_max -+ J^T f >= 0`` (N·m).
     """
     B, c, e = E.shape
     k = cones.k
@@ -112,7 +116,13 @@ def gfo_stack(
     if finf:
         add(np.concatenate([E, -ones(c)], axis=2), -f0)
         add(np.concatenate([-E, -ones(c)], axis=2), f0)
-    l = lin.size + k + (2 * c if finf else 0)
+    n_tau = 0
+    if tau is not None:
+        JtE, Jtf0, lim = tau
+        n_tau = JtE.shape[1]
+        add(np.concatenate([JtE, zeros(n_tau)], axis=2), lim - Jtf0)  # tau_max - J^T f >= 0
+        add(np.concatenate([-JtE, zeros(n_tau)], axis=2), lim + Jtf0)  # tau_max + J^T f >= 0
+    l = lin.size + k + (2 * c if finf else 0) + 2 * n_tau
     # --- second-order cones ---
     add(np.concatenate([-TE[:, soc], zeros(soc.size)], axis=2), Tf0[:, soc])
     if has_f_max:

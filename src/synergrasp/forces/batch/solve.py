@@ -1,7 +1,9 @@
 """Force closure and force optimisation for a batch of internal-force bases.
 
-:func:`batched_force_closure` and :func:`batched_gfo` take a list of ``E_s`` (one per instance,
-all with the same contacts and cones) and return what :func:`synergrasp.forces.closure.force_closure_arrays`
+:func:`solve_closure_batch` and :func:`solve_gfo_batch` take a sequence of
+:class:`~synergrasp.forces.problem.ForceProblem` (one per instance, all with the same cones,
+``rank_G``, limits and ``J``; their own ``E_s``, ``f0`` and ``S``); :func:`batched_force_closure`
+and :func:`batched_gfo` build those problems from a list of ``E_s`` (one per instance). They return what :func:`synergrasp.forces.closure.force_closure_arrays`
 and :func:`synergrasp.forces.optimize.optimize_forces_arrays` return instance by instance — the same
 statuses (their status rules are applied unchanged), margins and optima — but solved with the
 compiled interior-point method of :mod:`.ipm`, grouped by ``e_s``. An instance counts as solved
@@ -14,7 +16,8 @@ by the batch only when certificates computed from its iterate decide it:
   ``t_up - t_lo <= BRACKET_TOL`` (and reported as ``t_lo``); force-closure is certified when
   ``t_lo > MARGIN_TOL + DECISION_BAND``, not force-closure when
   ``t_up < MARGIN_TOL - DECISION_BAND``;
-- GFO: the returned force meets every cone, ``f_n >= f_min`` and ``f_max`` to ``FEAS_TOL``
+- GFO: the returned force meets every cone, ``f_n >= f_min``, ``f_max`` and the torque limits
+  ``|J^T f| <= tau_max`` to ``FEAS_TOL``
   (N, relative to ``max(1, max|f|)``), and its cost exceeds the dual bound (dual objective less
   dual residual times a bound on ``||x||``, dual iterate in the dual cone) by at most
   ``GAP_TOL * max(1, cost)`` in the program's units (2-norm costs use ``W / ||W||_2``).
@@ -44,26 +47,31 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ...checks import check_rank_G
-from ..closure import MARGIN_TOL, ClosureStatus, force_closure_arrays, structural_reason
-from ..cones import ContactCones, contact_cones
+from ...checks import check_array
+from ...errors import InputError
+from ..closure import MARGIN_TOL, solve_closure
+from ..cones import contact_cones
 from ..conic import SolverCache
-from ..optimize import Cost, GFOStatus, cost_weight, optimize_forces_arrays
+from ..gfo_program import Cost, weight_of
+from ..optimize import solve_gfo
+from ..problem import ForceProblem
+from ..status import Status
+from .certificates import (
+    BRACKET_TOL,
+    DECISION_BAND,
+    FEAS_TOL,
+    GAP_TOL,
+    dual_bound,
+    exceeds_f_max,
+    in_cone,
+    margin_of,
+)
 from .ipm import CONVERGED, STATUS_NAMES, solve_cone_batch
 from .programs import gfo_stack, margin_stack
-
-#: Margins within this distance of MARGIN_TOL are left to the Clarabel path.
-DECISION_BAND = 1e-9
-#: Largest cone / bound violation (N, relative to max(1, max|f|)) of a certified GFO force.
-FEAS_TOL = 1e-7
-#: Largest certified suboptimality of a GFO optimum, relative to max(1, cost).
-GAP_TOL = 1e-7
-#: Widest certified bracket [t_lo, t_up] of a margin (fraction of sum f_n).
-BRACKET_TOL = 1e-8
 
 #: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
 NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
@@ -73,7 +81,7 @@ NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
 class BatchClosure:
     """Force closure of ``B`` instances.
 
-    ``status`` (B,) of ClosureStatus values (str); ``margin`` (B,) ``t*`` (fraction of the
+    ``status`` (B,) of :class:`~synergrasp.forces.status.Status` values (str); ``margin`` (B,) ``t*`` (fraction of the
     total normal force; NaN where no program was solved); ``t_lo``, ``t_up`` (B,) the batch
     certificates (NaN where not from the batch); ``solver`` (B,) str; ``iterations`` (B,);
     ``fallback`` (B,) why the Clarabel path solved the instance (None where it did not).
@@ -92,7 +100,7 @@ class BatchClosure:
 class BatchGFO:
     """Force optimisation of ``B`` instances.
 
-    ``status`` (B,) of GFOStatus values (str); ``value`` (B,) ``Psi`` at the optimum (N or N·m;
+    ``status`` (B,) of :class:`~synergrasp.forces.status.Status` values (str); ``value`` (B,) ``Psi`` at the optimum (N or N·m;
     NaN without a solution); ``f`` (B, c) optimal contact forces (N, contact frames; NaN rows
     without a solution); ``solver`` (B,) str; ``iterations`` (B,); ``fallback`` (B,) why the
     Clarabel path solved the instance (None where it did not).
@@ -122,6 +130,31 @@ def _groups(e_s: np.ndarray, keys=None):
         yield key, idx
 
 
+def _problems(E_list, types, mu, mu_t, rank_G, f0=None, f_min=0.1, f_max=math.inf, J=None,
+              S_list=None, tau_max=None) -> list[ForceProblem]:  # fmt: skip
+    """One validated template problem, then one problem per ``E_s`` (shapes checked) sharing
+    its cones, ``rank_G``, limits and ``J``; ``f0`` (c,) or (B, c), ``S_list`` one (n, s) each."""
+    c = contact_cones(types, mu, mu_t).c
+    B = len(E_list)
+    F0 = None if f0 is None else check_array(np.broadcast_to(np.asarray(f0, float), (B, c)), "f0")
+    t = ForceProblem.from_arrays(np.zeros((c, 0)), types, mu, mu_t, rank_G,
+                                 None if F0 is None or B == 0 else F0[0], f_min, f_max, J, None,
+                                 tau_max)  # fmt: skip
+    n = None if t.J is None else t.J.shape[1]
+    out = []
+    for i, E in enumerate(E_list):
+        E = np.asarray(E, dtype=float)
+        if E.ndim != 2 or E.shape[0] != c:
+            raise InputError(f"E_list[{i}]: expected shape ({c}, any), got {E.shape}")
+        S = None
+        if S_list is not None:
+            S = np.asarray(S_list[i], dtype=float)
+            if S.ndim != 2 or (n is not None and S.shape[0] != n):
+                raise InputError(f"S_list[{i}]: expected shape ({n}, any), got {S.shape}")
+        out.append(replace(t, E_s=E, S=S, f0=t.f0 if F0 is None else F0[i]))
+    return out
+
+
 def batched_force_closure(
     E_list: Sequence[np.ndarray],
     types: Sequence,
@@ -134,11 +167,15 @@ def batched_force_closure(
 
     Same contact ``types``, ``mu``, ``mu_t`` and ``rank_G`` for all; see the module docstring.
     """
-    cones = contact_cones(types, mu, mu_t)
-    rank_G = check_rank_G(rank_G)
-    B = len(E_list)
-    e_s = np.array([E.shape[1] for E in E_list], dtype=int)
-    status = np.full(B, ClosureStatus.NOT_FORCE_CLOSURE.value, dtype=object)
+    return solve_closure_batch(_problems(E_list, types, mu, mu_t, rank_G), cache)
+
+
+def solve_closure_batch(
+    problems: Sequence[ForceProblem], cache: SolverCache | None = None
+) -> BatchClosure:
+    """Force closure of every problem (same cones and ``rank_G``; see the module docstring)."""
+    B = len(problems)
+    status = np.full(B, Status.NOT_FORCE_CLOSURE.value, dtype=object)
     margin = np.full(B, np.nan)
     t_lo = np.full(B, np.nan)
     t_up = np.full(B, np.nan)
@@ -146,24 +183,25 @@ def batched_force_closure(
     iters = np.zeros(B, dtype=np.int32)
     fallback = np.full(B, None, dtype=object)
     todo = []
-    for e, idx in _groups(e_s):
-        if structural_reason(rank_G, int(e)) is not None:
+    e_s = np.array([p.e for p in problems], dtype=int)
+    for _, idx in _groups(e_s):
+        if problems[idx[0]].structural_reason() is not None:
             continue
-        E = np.stack([E_list[i] for i in idx])
+        cones = problems[idx[0]].cones
+        E = np.stack([problems[i].E_s for i in idx])
         prog, y_p, N, a_norm = margin_stack(cones, E)
         x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx] = it
         y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
         f = np.einsum("bce,be->bc", E, y)
-        lo = _margin_of(cones, f)
-        up = -_dual_bound(prog, z, 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1]))
-        ok = (a_norm > 1e-6) & _in_cone(z, prog.l, prog.q) & (up - lo <= BRACKET_TOL)
+        lo = margin_of(cones, f)
+        up = -dual_bound(prog, z, 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1]))
+        ok = (a_norm > 1e-6) & in_cone(z, prog.l, prog.q) & (up - lo <= BRACKET_TOL)
         fc = ok & (lo > MARGIN_TOL + DECISION_BAND)
         nfc = ok & (up < MARGIN_TOL - DECISION_BAND)
         for j, i in enumerate(idx):
             if fc[j] or nfc[j]:
-                status[i] = (ClosureStatus.FORCE_CLOSURE if fc[j] else
-                             ClosureStatus.NOT_FORCE_CLOSURE).value  # fmt: skip
+                status[i] = (Status.FORCE_CLOSURE if fc[j] else Status.NOT_FORCE_CLOSURE).value
                 margin[i] = lo[j]
                 t_lo[i], t_up[i] = lo[j], up[j]
                 solver[i] = BATCHED
@@ -171,7 +209,7 @@ def batched_force_closure(
                 todo.append(i)
                 fallback[i] = fallback_reason(st[j])
     for i in todo:
-        r = force_closure_arrays(E_list[i], types, mu, mu_t, rank_G, cache or SolverCache())
+        r = solve_closure(problems[i], cache or SolverCache())
         status[i] = r.status.value
         margin[i] = np.nan if r.margin is None else r.margin
         solver[i] = CLARABEL
@@ -179,46 +217,7 @@ def batched_force_closure(
     return BatchClosure(status, margin, t_lo, t_up, solver, iters, fallback)
 
 
-_DECIDED = (ClosureStatus.FORCE_CLOSURE.value, ClosureStatus.NOT_FORCE_CLOSURE.value)
-
-
-def _exceeds_f_max(cones, E, F0, f_min, f_max) -> np.ndarray:
-    """True (B,) where the least achievable largest contact force is certified above ``f_max``.
-
-    Solves ``min tau`` s.t. cones, ``f_n >= f_min``, ``||f_i|| <= tau`` and takes its dual bound
-    (dual objective less dual residual times a bound on ``||x||``, dual iterate in the cone).
-    """
-    prog = gfo_stack(cones, E, F0, f_min, math.inf, None, None, max_force=True)
-    x, _, z, _, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
-    lower = _dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
-    return _in_cone(z, prog.l, prog.q) & (lower > f_max * (1.0 + FEAS_TOL) + FEAS_TOL)
-
-
-def _dual_bound(prog, z: np.ndarray, x_bound: np.ndarray) -> np.ndarray:
-    """Lower bound (B,) on each program's optimum from its dual iterate ``z`` (B, m).
-
-    For any feasible ``x``: ``c^T x = -h^T z + r^T x + s^T z >= -h^T z - ||r|| ||x||`` with the
-    dual residual ``r = G^T z + c`` (``z`` in the dual cone); ``||x||`` is bounded by twice
-    ``x_bound`` (B,), a bound near the optimum.
-    """
-    rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
-    return -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * x_bound
-
-
-def _in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
-    """True (B,) where every block of ``z`` (B, m) is in its (self-dual) cone."""
-    ok = np.all(z[:, :l] >= 0.0, axis=1)
-    a = l
-    for k in q:
-        ok &= z[:, a] >= np.linalg.norm(z[:, a + 1 : a + k], axis=1)
-        a += k
-    return ok
-
-
-def _margin_of(cones: ContactCones, f: np.ndarray) -> np.ndarray:
-    """``min_i (-cone residual_i) / sum f_n`` (B,) of forces ``f`` (B, c)."""
-    total = f[:, cones.normal].sum(axis=1)
-    return np.min(-cones.cone_residuals(f), axis=1) / np.where(total > 0.0, total, np.nan)
+_DECIDED = (Status.FORCE_CLOSURE.value, Status.NOT_FORCE_CLOSURE.value)
 
 
 def batched_gfo(
@@ -235,6 +234,7 @@ def batched_gfo(
     S_list: Sequence[np.ndarray] | None = None,
     closure: BatchClosure | None = None,
     cache: SolverCache | None = None,
+    tau_max=None,
 ) -> BatchGFO:
     """Grasping force optimisation (34) of every ``E_s`` in ``E_list``.
 
@@ -244,74 +244,109 @@ def batched_gfo(
     infeasible instances skip the solve when ``f0 = 0`` and ``f_min > 0``).
     """
     cost = Cost.parse(cost)
-    cones = contact_cones(types, mu, mu_t)
-    rank_G = check_rank_G(rank_G)
-    B, c = len(E_list), cones.c
-    f0 = np.zeros((B, c)) if f0 is None else np.broadcast_to(np.asarray(f0, float), (B, c))
-    e_s = np.array([E.shape[1] for E in E_list], dtype=int)
-    status = np.full(B, GFOStatus.NOT_FORCE_CLOSURE.value, dtype=object)
+    problems = _problems(E_list, types, mu, mu_t, rank_G, f0, f_min, f_max, J, S_list, tau_max)
+    return solve_gfo_batch(problems, cost, closure, cache)
+
+
+def _weights(problems, cost: Cost):
+    """``W`` and ``W / ||W||_2`` per problem (computed once when all share ``S``)."""
+    B = len(problems)
+    W: list = [None] * B
+    W_unit: list = [None] * B
+    if cost is Cost.FINF or not B:
+        return W, W_unit
+    shared = cost is not Cost.ETA2 or all(p.S is problems[0].S for p in problems)
+    for i, p in enumerate(problems):
+        if i == 0 or not shared:
+            Wi = weight_of(cost, p.J, p.S)
+            Wi = np.eye(p.c) if Wi is None else Wi  # f2: W = I
+            Wu = Wi / (np.linalg.norm(Wi, 2) or 1.0)
+        W[i], W_unit[i] = Wi, Wu
+    return W, W_unit
+
+
+def _violation(p: ForceProblem, f: np.ndarray, JtE_f: np.ndarray | None) -> np.ndarray:
+    """Largest violation (B,) N (or N·m) of the cones, f_min, f_max and torque limits."""
+    cones = p.cones
+    viol = np.maximum(
+        np.max(cones.cone_residuals(f), axis=1), p.f_min - np.min(f[:, cones.normal], axis=1)
+    )
+    if p.has_f_max:
+        viol = np.maximum(viol, np.max(cones.force_norms(f), axis=1) - p.f_max)
+    if JtE_f is not None:
+        lim = p.tau_max[list(p.tau_rows)]
+        viol = np.maximum(viol, np.max(np.abs(JtE_f) - lim, axis=1))
+    return viol
+
+
+def solve_gfo_batch(
+    problems: Sequence[ForceProblem],
+    cost: Cost | str = Cost.F2,
+    closure: BatchClosure | None = None,
+    cache: SolverCache | None = None,
+) -> BatchGFO:
+    """Grasping force optimisation (34) of every problem (same cones, ``rank_G``, limits and
+    ``J``; own ``E_s``, ``f0``, ``S``); see :func:`batched_gfo` and the module docstring."""
+    cost = Cost.parse(cost)
+    B = len(problems)
+    c = problems[0].c if B else 0
+    status = np.full(B, Status.NOT_FORCE_CLOSURE.value, dtype=object)
     value = np.full(B, np.nan)
     fout = np.full((B, c), np.nan)
     solver = np.full(B, NONE, dtype=object)
     iters = np.zeros(B, dtype=np.int32)
     fallback = np.full(B, None, dtype=object)
     todo: list[int] = []
-    W: list = [None] * B
-    W_unit: list = [None] * B
-    if cost is not Cost.FINF:
-        shared = cost is not Cost.ETA2 or S_list is None
-        for i in range(B):
-            if i == 0 or not shared:
-                Wi = cost_weight(cost, c, J, None if S_list is None else S_list[i])
-                Wi = np.eye(c) if Wi is None else Wi  # f2: W = I
-                Wu = Wi / (np.linalg.norm(Wi, 2) or 1.0)
-            W[i], W_unit[i] = Wi, Wu
+    W, W_unit = _weights(problems, cost)
+    e_s = np.array([p.e for p in problems], dtype=int)
     r_rows = np.array([0 if W[i] is None else W[i].shape[0] for i in range(B)])
-    keys = np.stack([e_s, r_rows], axis=1)
-    for (e, _), idx in _groups(e_s, keys):
-        if structural_reason(rank_G, int(e)) is not None:
+    f0 = np.array([p.f0 for p in problems]).reshape(B, c)
+    for (e, _), idx in _groups(e_s, np.stack([e_s, r_rows], axis=1)):
+        p = problems[idx[0]]
+        if p.structural_reason() is not None:
             continue
         skip = np.zeros(idx.size, dtype=bool)
-        if closure is not None and f_min > 0.0:
+        if closure is not None and p.f_min > 0.0:
             zero_f0 = ~np.any(f0[idx] != 0.0, axis=1)
             skip = zero_f0 & (closure.t_up[idx] < -DECISION_BAND)
         idx_s = idx[~skip]
         if idx_s.size == 0:
             continue
-        E = np.stack([E_list[i] for i in idx_s])
+        E = np.stack([problems[i].E_s for i in idx_s])
         F0 = np.ascontiguousarray(f0[idx_s])
         if cost is Cost.FINF:
             WE = Wf0 = None
         else:
             WE = np.stack([W_unit[i] @ Eb for i, Eb in zip(idx_s, E, strict=True)])
             Wf0 = np.stack([W_unit[i] @ fb for i, fb in zip(idx_s, F0, strict=True)])
-        prog = gfo_stack(cones, E, F0, f_min, f_max, WE, Wf0)
+        tau = None
+        if p.tau_rows:
+            Jt = p.J[:, list(p.tau_rows)].T
+            tau = (np.einsum("tc,bce->bte", Jt, E), F0 @ Jt.T, p.tau_max[list(p.tau_rows)])
+        prog = gfo_stack(p.cones, E, F0, p.f_min, p.f_max, WE, Wf0, tau=tau)
         x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx_s] = it
         f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
         scale = np.maximum(1.0, np.max(np.abs(f), axis=1))
-        viol = np.maximum(
-            np.max(cones.cone_residuals(f), axis=1), f_min - np.min(f[:, cones.normal], axis=1)
-        )
-        if math.isfinite(f_max):
-            viol = np.maximum(viol, np.max(cones.force_norms(f), axis=1) - f_max)
+        tau_f = None if tau is None else tau[1] + np.einsum("bte,be->bt", tau[0], x[:, :e])
+        viol = _violation(p, f, tau_f)
         if cost is Cost.FINF:
             upper = np.max(np.abs(f), axis=1)
         else:
             Wf = Wf0 + np.einsum("bre,be->br", WE, x[:, :e])
             upper = np.linalg.norm(Wf, axis=1)
-        lower = _dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
-        ok = (viol <= FEAS_TOL * scale) & _in_cone(z, prog.l, prog.q)
+        lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
+        ok = (viol <= FEAS_TOL * scale) & in_cone(z, prog.l, prog.q)
         ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
         infeasible = np.zeros(idx_s.size, dtype=bool)
-        if math.isfinite(f_max) and closure is not None and not np.all(ok):
+        if p.has_f_max and closure is not None and not np.all(ok):
             j_try = np.nonzero(~ok)[0]
-            infeasible[j_try] = _exceeds_f_max(cones, E[j_try], F0[j_try], f_min, f_max)
+            infeasible[j_try] = exceeds_f_max(p.cones, E[j_try], F0[j_try], p.f_min, p.f_max)
         for j, i in enumerate(idx_s):
             if infeasible[j] and closure.status[i] in _DECIDED:
                 # optimize's rule: an infeasible GFO is NOT_FORCE_CLOSURE if the closure says so
-                nfc = closure.status[i] == ClosureStatus.NOT_FORCE_CLOSURE.value
-                status[i] = (GFOStatus.NOT_FORCE_CLOSURE if nfc else GFOStatus.INFEASIBLE).value
+                nfc = closure.status[i] == Status.NOT_FORCE_CLOSURE.value
+                status[i] = (Status.NOT_FORCE_CLOSURE if nfc else Status.INFEASIBLE).value
                 solver[i] = BATCHED
                 continue
             if not ok[j]:
@@ -319,15 +354,13 @@ def batched_gfo(
                 fallback[i] = fallback_reason(st[j])
                 continue
             fb = f[j]
-            status[i] = GFOStatus.OPTIMAL.value
+            status[i] = Status.OPTIMAL.value
             value[i] = np.max(np.abs(fb)) if cost is Cost.FINF else np.linalg.norm(W[i] @ fb)
             fout[i] = fb
             solver[i] = BATCHED
         solver[idx[skip]] = BATCHED
     for i in todo:
-        S = None if S_list is None else S_list[i]
-        r = optimize_forces_arrays(E_list[i], types, mu, mu_t, rank_G, cost, f0[i], f_min,
-                                   f_max, J, S, cache or SolverCache())  # fmt: skip
+        r = solve_gfo(problems[i], cost, cache or SolverCache())
         status[i] = r.status.value
         if r.status.has_solution:
             value[i] = r.value

@@ -1,0 +1,64 @@
+"""Certificates that decide a batched instance from its interior-point iterate.
+
+A feasible point bounds an optimum from one side, the dual iterate (when in the dual cone) from
+the other (:func:`dual_bound`); :mod:`.solve` accepts an instance only when the two meet (see
+its module doc for the rules and :data:`BRACKET_TOL`, :data:`FEAS_TOL`, :data:`GAP_TOL`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..cones import ContactCones
+from .ipm import solve_cone_batch
+from .programs import gfo_stack
+
+#: Margins within this distance of MARGIN_TOL are left to the Clarabel path.
+DECISION_BAND = 1e-9
+#: Largest cone / bound violation (N, relative to max(1, max|f|)) of a certified GFO force.
+FEAS_TOL = 1e-7
+#: Largest certified suboptimality of a GFO optimum, relative to max(1, cost).
+GAP_TOL = 1e-7
+#: Widest certified bracket [t_lo, t_up] of a margin (fraction of sum f_n).
+BRACKET_TOL = 1e-8
+
+
+def exceeds_f_max(cones, E, F0, f_min, f_max) -> np.ndarray:
+    """True (B,) where the least achievable largest contact force is certified above ``f_max``.
+
+    Solves ``min tau`` s.t. cones, ``f_n >= f_min``, ``||f_i|| <= tau`` and takes its dual bound
+    (dual objective less dual residual times a bound on ``||x||``, dual iterate in the cone).
+    """
+    prog = gfo_stack(cones, E, F0, f_min, math.inf, None, None, max_force=True)
+    x, _, z, _, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+    lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
+    return in_cone(z, prog.l, prog.q) & (lower > f_max * (1.0 + FEAS_TOL) + FEAS_TOL)
+
+
+def dual_bound(prog, z: np.ndarray, x_bound: np.ndarray) -> np.ndarray:
+    """Lower bound (B,) on each program's optimum from its dual iterate ``z`` (B, m).
+
+    For any feasible ``x``: ``c^T x = -h^T z + r^T x + s^T z >= -h^T z - ||r|| ||x||`` with the
+    dual residual ``r = G^T z + c`` (``z`` in the dual cone); ``||x||`` is bounded by twice
+    ``x_bound`` (B,), a bound near the optimum.
+    """
+    rx = np.einsum("bmn,bm->bn", prog.G, z) + prog.c
+    return -np.einsum("bm,bm->b", prog.h, z) - np.linalg.norm(rx, axis=1) * 2.0 * x_bound
+
+
+def in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
+    """True (B,) where every block of ``z`` (B, m) is in its (self-dual) cone."""
+    ok = np.all(z[:, :l] >= 0.0, axis=1)
+    a = l
+    for k in q:
+        ok &= z[:, a] >= np.linalg.norm(z[:, a + 1 : a + k], axis=1)
+        a += k
+    return ok
+
+
+def margin_of(cones: ContactCones, f: np.ndarray) -> np.ndarray:
+    """``min_i (-cone residual_i) / sum f_n`` (B,) of forces ``f`` (B, c)."""
+    total = f[:, cones.normal].sum(axis=1)
+    return np.min(-cones.cone_residuals(f), axis=1) / np.where(total > 0.0, total, np.nan)
