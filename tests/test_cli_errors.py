@@ -54,7 +54,7 @@ def _base_docs() -> dict[str, dict]:
     explicit["object"]["name"] = "ball"
     explicit["stiffness"]["C_s"] = [[1e-3 if i == j else 0.0 for j in range(10)] for i in range(10)]
     explicit["stiffness"]["C_q"] = [[10.0 if i == j else 0.0 for j in range(15)] for i in range(15)]
-    explicit["forces"].update(mu_t=0.5, f_max=30.0)
+    explicit["forces"].update(mu_t=0.5, f_max=30.0, tau_max=10.0)
     custom["hand"]["coupling"] = [[1.0 if i == j else 0.0 for j in range(9)] for i in range(9)]
     custom["synergies"] = {"csv": "syn.csv"}
     custom["hand"]["fingers"][0]["tip"] = [0.0, 0.0, 0.0]
@@ -176,7 +176,7 @@ def _mutations(docs):
         value = _get(docs[base], path)
         if kind == "float":
             cases.append((f"{label}-nan", base, path, math.nan, ["expected"]))
-            if label != "forces.f_max":  # inf means "no limit" there
+            if label not in ("forces.f_max", "forces.tau_max"):  # inf means "no limit" there
                 cases.append((f"{label}-inf", base, path, math.inf, ["expected"]))
             b = _bounds(info)
             if b is not None:

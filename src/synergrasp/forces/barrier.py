@@ -51,6 +51,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -177,7 +178,9 @@ def solve_barrier(
     ``method`` and ``y0`` as :func:`barrier_quality_arrays`."""
     B = barrier_of(problem, eps)
     method = Method.parse(method)
-    base = dict(method=method.value, eps=B.eps, friction_contacts=B.friction_contacts)
+    base: dict[str, Any] = dict(
+        method=method.value, eps=B.eps, friction_contacts=B.friction_contacts
+    )
     why = problem.structural_reason()
     if why is not None:
         return BarrierResult(Status.NOT_FORCE_CLOSURE, why, **base)

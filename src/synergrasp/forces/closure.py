@@ -44,6 +44,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -208,7 +209,7 @@ def solve_closure(problem: ForceProblem, cache: SolverCache | None = None) -> Cl
     cache = DEFAULT_CACHE if cache is None else cache
     solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
     sol = solver.solve(q, A, b)
-    common = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
+    common: dict[str, Any] = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
                   solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
         return ClosureResult(Status.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, **common)

@@ -291,13 +291,14 @@ class SolverCache:
             self._solvers.clear()
 
 
-class ThreadLocalCache:
+class ThreadLocalCache(SolverCache):
     """A :class:`SolverCache` per thread, made on the thread's first use (see the module doc);
     ``maxsize``, ``overrides`` and ``retry`` are those of every thread's cache. ``len`` and
-    :meth:`clear` concern the calling thread's cache."""
+    :meth:`clear` concern the calling thread's cache. It holds no solver itself."""
 
     def __init__(self, maxsize: int = 256, overrides=None, retry: bool = True):
-        self._args = (int(maxsize), overrides, bool(retry))
+        self.maxsize, self.overrides, self.retry = int(maxsize), overrides, bool(retry)
+        self._args = (self.maxsize, overrides, self.retry)
         self._local = threading.local()
 
     @property

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -207,7 +208,7 @@ def solve_gfo(
     W_unit = None if W is None else W / (np.linalg.norm(W) or 1.0)
     P, q, A, b = plan.program(problem, W_unit)
     sol = solver.solve(q, A, b, P)
-    info = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time,
+    info: dict[str, Any] = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time,
                 solver_attempt=sol.attempt)  # fmt: skip
     if sol.infeasible:
         closure = solve_closure(problem, cache)

@@ -43,6 +43,7 @@ from ..checks import (
     check_vector,
 )
 from ..errors import InputError
+from ..model.subspaces import InternalForces
 from .cones import ContactCones, contact_cones
 
 
@@ -85,7 +86,7 @@ class ForceProblem:
     J: np.ndarray | None = None
     S: np.ndarray | None = None
     tau_max: np.ndarray | None = None
-    model: object = None
+    model: InternalForces | None = None
 
     @property
     def c(self) -> int:
