@@ -103,13 +103,22 @@ def _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tm
 
 
 @njit(cache=True, error_model="numpy")
-def _newton_refined(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm):
-    """:func:`_newton` followed by one step of iterative refinement: the residuals of the three
-    equations at the computed step are solved for with the same factorisation and the
+def _newton_refined(
+    G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm, refine
+):
+    """:func:`_newton` followed by ``refine`` steps of iterative refinement: the residuals of
+    the three equations at the computed step are solved for with the same factorisation and the
     correction added. ``wx`` (2, nx) and ``wm`` (7, m) are scratch."""
-    m, nx = G.shape
     tmp = wm[6]
     _newton(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, tmp, wx[1])
+    for _ in range(refine):
+        _refine_once(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm)
+
+
+@njit(cache=True, error_model="numpy")
+def _refine_once(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm):
+    m, nx = G.shape
+    tmp = wm[6]
     rx, rz, rs = wx[0], wm[0], wm[1]
     _gemv_t(G, dz, bx, -1.0, rx)  # bx - G^T dz
     _gemv(G, dx, bz, -1.0, rz)  # bz - G dx - ds
@@ -139,7 +148,7 @@ def _finite(v) -> bool:
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
+def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, refine, x, s, z):
     m, nx = G.shape
     nsoc = q.size
     nu = l + nsoc
@@ -232,7 +241,9 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
         # predictor: ds_t = lam ⧵ (-lam∘lam) = -lam
         for r in range(m):
             ds_t[r] = -lam[r]
-        _newton_refined(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm)
+        _newton_refined(
+            G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm, refine
+        )
         a_aff = min(1.0, _max_step(s, ds, l, q), _max_step(z, dz, l, q))
         sigma = (1.0 - a_aff) ** 3
         mu = gap / nu
@@ -248,7 +259,9 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
             tmp[a] += sigma * mu
             a += q[k]
         _jordan_div(lam, tmp, l, q, ds_t)
-        _newton_refined(G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm)
+        _newton_refined(
+            G, Gs, L, bx, bz, ds_t, l, q, d, wbar, eta, dx, ds, dz, dzs, dss, wx, wm, refine
+        )
         amax = min(_max_step(s, ds, l, q), _max_step(z, dz, l, q))
         if not (amax > 0.0 and _finite(dx) and _finite(ds) and _finite(dz)):
             return INACCURATE if close else NON_FINITE, it
@@ -264,14 +277,16 @@ def _solve_one(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _solve_batch(G, h, c, l, q, tol_feas, tol_gap, max_iter, x, s, z, status, iters):
+def _solve_batch(G, h, c, l, q, tol_feas, tol_gap, max_iter, refine, x, s, z, status, iters):
     for b in prange(G.shape[0]):
-        st, it = _solve_one(G[b], h[b], c, l, q, tol_feas, tol_gap, max_iter, x[b], s[b], z[b])
+        st, it = _solve_one(
+            G[b], h[b], c, l, q, tol_feas, tol_gap, max_iter, refine, x[b], s[b], z[b]
+        )
         status[b] = st
         iters[b] = it
 
 
-def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60):
+def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60, refine=1):
     """Solve ``B`` cone programs ``min c^T x, G x + s = h, s ∈ K`` (see the module docstring).
 
     Parameters
@@ -285,6 +300,9 @@ def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60):
         Dimensions of the second-order cones, in row order after the orthant; ``l + sum(q) = m``.
     tol_feas, tol_gap : float
         Relative primal/dual residual and duality-gap tolerances.
+    refine : int
+        Iterative-refinement steps per Newton solve (1, see the module doc; 0 only for
+        comparison, ``benchmarks/bench_ipm.py``).
 
     Returns
     -------
@@ -306,6 +324,6 @@ def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60):
     status = np.zeros(B, dtype=np.int8)
     iters = np.zeros(B, dtype=np.int32)
     if B:
-        _solve_batch(G, h, c, int(l), q, float(tol_feas), float(tol_gap), int(max_iter), x, s, z,
-                     status, iters)  # fmt: skip
+        _solve_batch(G, h, c, int(l), q, float(tol_feas), float(tol_gap), int(max_iter),
+                     int(refine), x, s, z, status, iters)  # fmt: skip
     return x, s, z, status, iters
