@@ -8,6 +8,8 @@ within the limits, and the coordinate Jacobian equals the joint Jacobian times C
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -205,3 +207,30 @@ def test_hand_command_on_the_shadow_hand(capsys):
         in lines
     )
     assert "note: 36 fixed tendons are length limits, not couplings; not modelled" in lines
+
+
+def test_effort_limits_become_the_grasps_torque_limits(tmp_path):
+    """The model file's effort limits are the grasp's tau_max unless [forces] tau_max is given;
+    a limit too small for f_min makes the optimisation infeasible (a status, not an error)."""
+    import tomllib
+
+    import tomli_w
+
+    import synergrasp as sg
+
+    src = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "shadow_precision.toml"
+    g = sg.load_grasp(src)
+    np.testing.assert_array_equal(g.tau_max, g.hand.effort_limits)
+    assert g.tau_max[g.hand.coordinate_names.index("robot0:FFJ1")] == pytest.approx(0.7245)
+    opt = sg.optimize_forces(g, "f2")
+    assert opt.status is sg.GFOStatus.OPTIMAL and opt.torque_excess < 0  # slack: unchanged
+    doc = tomllib.loads(src.read_text())
+    doc.setdefault("forces", {})["tau_max"] = 1e-5
+    hand = doc["hand"]
+    if not str(hand["file"]).startswith("pkg://"):
+        hand["file"] = str((src.parent / hand["file"]).resolve())
+    p = tmp_path / "tight.toml"
+    p.write_text(tomli_w.dumps(doc))
+    tight = sg.load_grasp(p)
+    np.testing.assert_array_equal(tight.tau_max, np.full(tight.hand.n, 1e-5))
+    assert sg.optimize_forces(tight, "f2").status is sg.GFOStatus.INFEASIBLE

@@ -46,6 +46,10 @@ def _check_same(df, ref):
             a = [None if v is None else list(v) for v in df[col]]
             b = [None if v is None else list(v) for v in ref[col]]
             assert a == b
+        elif df[col].to_numpy().dtype == object:  # strings with nulls (None or NaN for null)
+            a = [None if not isinstance(v, str) else v for v in df[col]]
+            b = [None if not isinstance(v, str) else v for v in ref[col]]
+            assert a == b, col
         else:
             np.testing.assert_array_equal(df[col].to_numpy(), ref[col].to_numpy(), err_msg=col)
 

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import check_tau_max
 from ..errors import GraspFileError, SynergraspError, SynergraspWarning
 from ..hands.paradigmatic import paradigmatic_hand
 from ..model.contacts import ContactType
@@ -260,6 +261,11 @@ def build_grasp_setup(
         else:
             specs = build_contacts(gf, hand, source)
         st, fo = gf.stiffness, gf.forces
+        # torque limits: the file's [forces] tau_max, else the model file's effort limits
+        if fo.tau_max is not None:
+            tau_max = check_tau_max(fo.tau_max, hand.n, "forces.tau_max")
+        else:
+            tau_max = hand.effort_limits
         C_q = None if st.C_q is None else np.array(st.C_q)
         if C_q is None and "k_ss" not in st.model_fields_set and hand.joint_stiffness is not None:
             C_q = np.linalg.inv(hand.joint_stiffness)  # the model file's actuator stiffness
@@ -280,6 +286,7 @@ def build_grasp_setup(
                 f_max=fo.f_max,
                 w_E=np.array(fo.w_E) + object_w_E(gf, obj),
                 name=gf.name,
+                tau_max=tau_max,
             )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
         return GraspSetup(grasp, obj, search)
