@@ -24,6 +24,7 @@ nav:
       - Force closure: concepts/force-closure.md
       - Grasping-force optimisation: concepts/optimization.md
       - Barrier quality index V: concepts/barrier.md
+      - Grasp quality metrics: concepts/metrics.md
       - Viewing a grasp: concepts/view.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md

@@ -18,7 +18,7 @@ LAYERS = [
     {"linalg", "checks", "_data", "_version"},
     {"model"},
     {"hands", "forces"},
-    {"io"},
+    {"io", "metrics"},
     {"view", "sweep"},
     {"paper"},
     {"cli"},

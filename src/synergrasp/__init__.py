@@ -33,6 +33,13 @@ from .forces import (
 from .hands import paradigmatic_hand
 from .io import load_grasp
 from .linalg import RankTol
+from .metrics import (
+    GraspMetrics,
+    ferrari_canny_exact,
+    ferrari_canny_linearised,
+    grasp_metrics,
+    syngrasp_indices,
+)
 from .model import (
     Contact,
     ContactSpec,
@@ -80,6 +87,7 @@ __all__ = [
     "GFOStatus",
     "Grasp",
     "GraspFileError",
+    "GraspMetrics",
     "Hand",
     "InputError",
     "InternalForces",
@@ -98,10 +106,13 @@ __all__ = [
     "contact_nearest_to_centre",
     "contact_stiffness",
     "efficient_internal_forces",
+    "ferrari_canny_exact",
+    "ferrari_canny_linearised",
     "force_closure",
     "force_closure_arrays",
     "forward_kinematics",
     "grasp_matrix",
+    "grasp_metrics",
     "hand_jacobian",
     "internal_forces",
     "joint_compliance",
@@ -114,5 +125,6 @@ __all__ = [
     "select_synergies",
     "structural_compliance",
     "synergy_response",
+    "syngrasp_indices",
     "weighted_pseudoinverse",
 ]  # fmt: skip

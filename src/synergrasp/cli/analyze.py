@@ -18,6 +18,12 @@ def register(sub) -> None:
     add_synergy_arguments(p)
     p.add_argument("--rtol", type=float, default=RankTol().rtol, help="relative rank tolerance")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--metrics", action="store_true",
+        help="also the quality indices (SynGrasp's, Ferrari-Canny epsilon, the paper's)",
+    )  # fmt: skip
+    p.add_argument("--length", type=float, metavar="L", help="torque scale for --metrics, m")
+    p.add_argument("--edges", type=int, default=8, metavar="M", help="cone edges for epsilon")
     p.set_defaults(func=run)
 
 
@@ -50,8 +56,16 @@ grasp {name}: {k} contacts ({types}), {n} hand coordinates, {s} synergies
 def run(args) -> int:
     grasp, sel = grasp_and_synergies(args)
     model = grasp.internal_forces(**sel, tol=RankTol(args.rtol))
+    metrics = None
+    if getattr(args, "metrics", False):
+        from ..metrics import grasp_metrics
+
+        metrics = grasp_metrics(grasp, **sel, L=args.length, m=args.edges).to_dict()
     if args.json:
-        print_json(analysis_dict(grasp, model))
+        out = analysis_dict(grasp, model)
+        if metrics is not None:
+            out["metrics"] = metrics
+        print_json(out)
         return 0
     r = model.ranks()
     b = model.rank_bounds()
@@ -75,4 +89,27 @@ def run(args) -> int:
             holds="holds" if b["holds"] else "VIOLATED",
         )
     )
+    if metrics is not None:
+        print(_metrics_text(metrics))
     return 0
+
+
+def _metrics_text(d: dict) -> str:
+    def v(x):
+        return "n/a" if x is None else f"{x:.6g}"
+
+    rows = [
+        f"quality indices (wrenches scaled by L = {d['L']:.4g} m; cones with {d['m']} edges)",
+        f"  sigma_min(G_L)        {v(d['sigma_min_G'])}   SGminSVG",
+        f"  isotropy G_L          {v(d['isotropy_G'])}   SGgraspIsotropyIndex",
+        f"  ellipsoid volume      {v(d['ellipsoid_volume'])}   SGmanipEllipsoidVolume (1/rad^6)",
+        f"  dist. singular        {v(d['dist_singular'])}   SGdistSingularConfiguration (1/rad)",
+        f"  unif. transformation  {v(d['unif_transf'])}   SGunifTransf (>= 1, 1 best)",
+        f"  epsilon L1            {v(d['epsilon_l1'])}   Ferrari-Canny, linearised cones",
+        f"  epsilon L-inf         {v(d['epsilon_linf'])}   Ferrari-Canny, linearised cones",
+        f"  epsilon exact (L1)    {v(d['epsilon_exact'])}   exact cones (cone program)",
+        f"  closure margin t*     {v(d['closure_margin'])}   paper, Definition 1",
+        f"  barrier 1/V           {v(d['barrier_quality'])}   paper (35)-(42)",
+        f"  optimal ||f||_2       {v(d['f2_opt'])}   paper (34), N",
+    ]
+    return "\n".join(rows)

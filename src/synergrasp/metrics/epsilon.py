@@ -1,0 +1,432 @@
+"""The Ferrari-Canny epsilon: the largest origin-centred ball in the grasp wrench space.
+
+Ferrari and Canny (ICRA 1992) measure a grasp by the radius ``epsilon`` of the largest ball
+about the origin inside the set ``W`` of wrenches the contacts can apply with bounded force;
+``epsilon`` is the least wrench magnitude, over all directions, that a unit-bounded grasp can
+resist in the worst direction, and ``epsilon > 0`` iff the grasp is force-closure (every
+contact force in its friction cone, all contacts used — the hand and synergies play no part).
+Two force bounds, each with normal forces in newtons:
+
+- **L1** (``Q_1``): ``sum_i f_n,i <= 1``; ``W_1 = conv(union_i W_i)``;
+- **L-infinity** (``Q_inf``): ``f_n,i <= 1`` for every contact; ``W_inf = W_1 ⊕ ... ⊕ W_k``
+  (Minkowski sum of each contact's ``conv({0} ∪ W_i)``),
+
+with ``W_i = {G_i f_i : f_i in FC_i, f_n,i = 1}`` the contact's unit-normal-force wrenches.
+Wrenches are scaled, ``(f, m / L)``, with the characteristic length ``L`` (m) of
+:mod:`.indices`, so ``epsilon`` is in newtons per newton of normal force (dimensionless) and is
+unchanged by the length unit when ``L`` scales with it (the default does).
+
+Linearised cones (:func:`ferrari_canny_linearised`): a hard finger's cone is replaced by the
+inscribed pyramid of ``m`` edges ``(mu cos a_j, mu sin a_j, 1)``, ``a_j = 2 pi j / m`` from the
+contact frame's ``t1``; a soft finger's elliptic cone (33) by ``m`` points of a Fibonacci
+lattice on its unit sphere ``(f_t1/mu, f_t2/mu, m_n/mu_t)``; a frictionless contact is its
+normal. ``W`` becomes a polytope whose facets qhull finds (:class:`scipy.spatial.ConvexHull`);
+``epsilon`` is the least distance from the origin to a facet plane. Because the m-edge pyramid
+lies between the cones of friction ``mu cos(pi/m)`` and ``mu``, for hard fingers
+``epsilon_exact(mu cos(pi/m)) <= epsilon_m <= epsilon_exact(mu)``: it converges as ``m`` grows,
+and does not depend on the tangent frame beyond that bracket.
+
+Exact cones (:func:`ferrari_canny_exact`): ``epsilon = min_{||u|| = 1} h_W(u)`` with the support
+function ``h_W(u) = max_{w in W} u^T w``. For one contact ``h_i(u) = a_n + ||Lambda a_t||``
+with ``a = (D G_i)^T u`` and ``Lambda = diag(mu, mu[, mu_t])`` (a frictionless contact: ``a_n``);
+``h_1 = max_i h_i`` and ``h_inf = sum_i max(0, h_i)``. The sphere minimisation is local
+(SLSQP on the epigraph, started from the normals of the nearest facets of the linearised hull),
+and the value reported is the support at the minimiser evaluated by a cone program (Clarabel,
+:func:`support_cone_program`) — the exact cones, no linearisation. When the origin lies outside
+``W`` the minimum is ``-dist(0, W)``, reported as ``signed`` (``value`` is then 0).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import check_array, check_positive, parse_choice
+from ..errors import InputError
+from ..forces.cones import clarabel_cones, contact_cones
+from ..model.contacts import ContactType
+from .indices import scaled_grasp_matrix
+
+#: Default number of edges of a linearised friction cone.
+M_DEFAULT = 8
+#: Largest number of Minkowski-sum points ``prod_i (m_i + 1)`` the L-infinity hull is built from;
+#: beyond it (six contacts with 8 edges: 531,441) qhull's facet enumeration takes minutes and
+#: the L-infinity value is found by local minimisation instead (``method = "local"``).
+LINF_HULL_MAX = 4096
+#: ``epsilon`` at or below this (relative to the largest primitive wrench) is not force-closure.
+EPS_TOL = 1e-9
+
+
+class WrenchNorm(enum.Enum):
+    """The force bound of the wrench space; ``value`` is the name used in JSON and the CLI."""
+
+    L1 = "l1"
+    LINF = "linf"
+
+    @classmethod
+    def parse(cls, value) -> WrenchNorm:
+        return parse_choice(cls, value, "wrench norm")
+
+
+@dataclass(frozen=True, eq=False)
+class Epsilon:
+    """A Ferrari-Canny epsilon.
+
+    - ``value``: ``epsilon >= 0`` (N per N of normal force, wrenches scaled ``(f, m / L)``);
+    - ``signed``: the least facet-plane distance (linearised) or ``min_u h_W(u)`` (exact);
+      negative when the origin is outside ``W``;
+    - ``force_closure``: ``value`` above :data:`EPS_TOL` (relative);
+    - ``direction`` (6,): the unit scaled wrench direction ``u`` of the weakest resistance, or
+      None when ``W`` is not full-dimensional;
+    - ``norm`` (WrenchNorm), ``m`` (edges; None for exact cones), ``L`` (m), ``method``
+      (``"qhull"`` or ``"socp"``), ``reason`` (one sentence).
+    """
+
+    value: float
+    signed: float
+    force_closure: bool
+    direction: np.ndarray | None
+    norm: WrenchNorm
+    m: int | None
+    L: float
+    method: str
+    reason: str
+
+
+def _blocks(G, types):
+    types = tuple(ContactType.parse(t) for t in types)
+    c = sum(t.size for t in types)
+    if G.shape[1] != c:
+        raise InputError(
+            f"G: expected {c} columns for contacts of types "
+            f"{', '.join(t.value for t in types)}, got {G.shape[1]}"
+        )
+    out, o = [], 0
+    for t in types:
+        out.append((t, G[:, o : o + t.size]))
+        o += t.size
+    return out
+
+
+def _fibonacci_sphere(m: int) -> np.ndarray:
+    """``m`` nearly uniform unit vectors (m, 3) (golden-angle spiral)."""
+    i = np.arange(m) + 0.5
+    z = 1.0 - 2.0 * i / m
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * i
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def primitive_forces(type, mu: float, mu_t: float, m: int) -> np.ndarray:
+    """Contact-frame forces (c_i, m_i) with unit normal force on the linearised cone's boundary.
+
+    Hard finger: ``(mu cos a_j, mu sin a_j, 1)``, ``a_j = 2 pi j / m`` (m of them); soft finger:
+    ``(mu x, mu y, 1, mu_t z)`` for ``m`` Fibonacci points ``(x, y, z)`` of the unit sphere;
+    frictionless: ``(1,)``.
+    """
+    t = ContactType.parse(type)
+    if t is ContactType.FRICTIONLESS:
+        return np.ones((1, 1))
+    if t is ContactType.HARD_FINGER:
+        a = 2.0 * math.pi * np.arange(m) / m
+        return np.vstack([mu * np.cos(a), mu * np.sin(a), np.ones(m)])
+    p = _fibonacci_sphere(m)
+    return np.vstack([mu * p[:, 0], mu * p[:, 1], np.ones(m), mu_t * p[:, 2]])
+
+
+def _check_m(m) -> int:
+    if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 3:
+        raise InputError(f"m: expected a whole number of cone edges >= 3, got {m!r}")
+    return int(m)
+
+
+def primitive_wrenches(G, types, mu, mu_t, L, m: int = M_DEFAULT) -> list[np.ndarray]:
+    """Per contact, the scaled wrenches (6, m_i) of :func:`primitive_forces`: ``D G_i f_ij``."""
+    G_L = scaled_grasp_matrix(G, L)
+    mu, mu_t = check_positive(mu, "mu"), check_positive(mu_t, "mu_t")
+    m = _check_m(m)
+    return [B @ primitive_forces(t, mu, mu_t, m) for t, B in _blocks(G_L, types)]
+
+
+def _hull(points: np.ndarray):
+    """``ConvexHull`` of (N, 6) points, or None if they do not span 6 dimensions."""
+    from scipy.spatial import ConvexHull
+
+    centred = points - points.mean(axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False)
+    if sv.size < 6 or sv[5] <= 1e-10 * max(sv[0], 1e-300):
+        return None
+    return ConvexHull(points)
+
+
+def _minkowski_vertices(sets: Sequence[np.ndarray]) -> np.ndarray:
+    """Vertices (N, 6) of ``conv(P_1) ⊕ ... ⊕ conv(P_k)``, each ``P_i`` (N_i, 6), pruned to the
+    hull's vertices whenever the partial sum spans 6 dimensions (qhull)."""
+    acc = np.zeros((1, 6))
+    for P in sets:
+        acc = (acc[:, None, :] + P[None, :, :]).reshape(-1, 6)
+        h = _hull(acc)
+        if h is not None:
+            acc = acc[h.vertices]
+    return acc
+
+
+def _not_full(norm, m, L, method, why) -> Epsilon:
+    return Epsilon(0.0, 0.0, False, None, norm, m, float(L), method, why)
+
+
+def ferrari_canny_linearised(
+    G, types, mu: float, mu_t: float, L: float, m: int = M_DEFAULT, norm="l1"
+) -> Epsilon:
+    """Ferrari-Canny epsilon with cones linearised by ``m`` edges (module doc), by qhull.
+
+    Parameters
+    ----------
+    G : array_like, shape (6, c)
+        Grasp matrix (43)-(46) of contacts of ``types`` (columns in contact frames).
+    types : sequence of ContactType or str, length k
+    mu, mu_t : float
+        Friction (dimensionless) and soft-finger torsional friction (m) coefficients.
+    L : float
+        Torque scale (m): wrenches are ``(f, m / L)``.
+    m : int
+        Edges per cone (>= 3).
+    norm : "l1" or "linf"
+    """
+    norm = WrenchNorm.parse(norm)
+    G = check_array(G, "G", (6, None))
+    W = primitive_wrenches(G, types, mu, mu_t, L, m)
+    l1_pts = np.hstack(W).T
+    scale = float(np.max(np.linalg.norm(l1_pts, axis=1)))
+    if norm is WrenchNorm.LINF and math.prod(w.shape[1] + 1 for w in W) > LINF_HULL_MAX:
+        return _linf_local(W, l1_pts, scale, m, L)
+    pts = l1_pts if norm is WrenchNorm.L1 else _minkowski_vertices(
+        [np.vstack([np.zeros(6), w.T]) for w in W])  # fmt: skip
+    hull = _hull(pts)
+    if hull is None:
+        return _not_full(norm, m, L, "qhull", "the wrench space is not 6-dimensional")
+    d = -hull.equations[:, -1]
+    j = int(np.argmin(d))
+    return _result(float(d[j]), scale, hull.equations[j, :6].copy(), norm, int(m), L, "qhull")
+
+
+def _result(signed, scale, u, norm, m, L, method) -> Epsilon:
+    fc = signed > EPS_TOL * scale
+    reason = (
+        "the origin is inside the wrench space"
+        if fc
+        else "the origin is on or outside the wrench space's boundary"
+    )
+    return Epsilon(max(0.0, signed), signed, fc, u, norm, m, float(L), method, reason)
+
+
+def _linf_local(W, l1_pts, scale, m, L, starts: int = 12) -> Epsilon:
+    """L-infinity epsilon of the linearised cones by local minimisation of
+    ``h(u) = sum_i max(0, max_j u^T w_ij)`` on the unit sphere (SLSQP on the smooth epigraph
+    ``s_i >= u^T w_ij``, ``s_i >= 0``), started from the ``starts`` nearest facet normals of the
+    L1 hull and the 12 signed axes; an upper bound of the hull value, equal to it when a start
+    lies in the minimiser's basin (checked against the hull on 3-4 contacts in the tests)."""
+    from scipy.optimize import minimize
+
+    hull = _hull(l1_pts)
+    if hull is None:
+        return _not_full(WrenchNorm.LINF, m, L, "local", "the wrench space is not 6-dimensional")
+    k = len(W)
+    Wt = [w.T for w in W]
+    rows = np.vstack([np.hstack([-w, np.tile(np.eye(k)[i], (w.shape[0], 1))])
+                      for i, w in enumerate(Wt)])  # fmt: skip
+
+    def h(u):
+        return float(sum(max(0.0, float(np.max(w @ u))) for w in Wt))
+
+    order = np.argsort(-hull.equations[:, -1])[:starts]
+    inits = [hull.equations[j, :6] for j in order] + list(np.vstack([np.eye(6), -np.eye(6)]))
+    best, u_best = math.inf, None
+    for u0 in inits:
+        x0 = np.concatenate([u0, [max(0.0, float(np.max(w @ u0))) for w in Wt]])
+        res = minimize(
+            lambda x: float(np.sum(x[6:])), x0,
+            jac=lambda x: np.concatenate([np.zeros(6), np.ones(k)]), method="SLSQP",
+            constraints=[
+                {"type": "ineq", "fun": lambda x: rows @ x, "jac": lambda x: rows},
+                {"type": "ineq", "fun": lambda x: x[6:],
+                 "jac": lambda x: np.hstack([np.zeros((k, 6)), np.eye(k)])},
+                {"type": "eq", "fun": lambda x: x[:6] @ x[:6] - 1.0,
+                 "jac": lambda x: np.concatenate([2 * x[:6], np.zeros(k)])},
+            ],
+            options={"ftol": 1e-14, "maxiter": 500},
+        )  # fmt: skip
+        u = res.x[:6] / np.linalg.norm(res.x[:6])
+        val = h(u)
+        if val < best:
+            best, u_best = val, u
+    return _result(best, scale, u_best, WrenchNorm.LINF, m, L, "local")
+
+
+def _contact_terms(G_L, types, mu, mu_t):
+    """Per contact: (B_i (6, c_i), normal index, tangential indices, weights Lambda)."""
+    out = []
+    for t, B in _blocks(G_L, types):
+        if t is ContactType.FRICTIONLESS:
+            out.append((B, 0, np.zeros(0, int), np.zeros(0)))
+        elif t is ContactType.HARD_FINGER:
+            out.append((B, 2, np.array([0, 1]), np.array([mu, mu])))
+        else:
+            out.append((B, 2, np.array([0, 1, 3]), np.array([mu, mu, mu_t])))
+    return out
+
+
+def _h_and_grad(terms, u):
+    """Each contact's exact support ``h_i(u)`` (k,) and its gradient (k, 6)."""
+    h, g = np.zeros(len(terms)), np.zeros((len(terms), 6))
+    for i, (B, ni, ti, lam) in enumerate(terms):
+        a = B.T @ u
+        h[i] = a[ni]
+        gi = B[:, ni].copy()
+        if ti.size:
+            v = lam * a[ti]
+            nv = float(np.linalg.norm(v))
+            h[i] += nv
+            if nv > 0:
+                gi += B[:, ti] @ (lam * v / nv)
+        g[i] = gi
+    return h, g
+
+
+def support_exact(G, types, mu, mu_t, L, u, norm="l1") -> float:
+    """Closed-form support ``h_W(u)`` of the exact-cone wrench space (module doc) at ``u`` (6,)."""
+    norm = WrenchNorm.parse(norm)
+    terms = _contact_terms(scaled_grasp_matrix(G, L), types, float(mu), float(mu_t))
+    h, _ = _h_and_grad(terms, check_array(u, "u", (6,)))
+    return float(np.max(h)) if norm is WrenchNorm.L1 else float(np.sum(np.maximum(h, 0.0)))
+
+
+def support_cone_program(G, types, mu, mu_t, L, u, norm="l1") -> float:
+    """``h_W(u) = max u^T (D G f)`` over the exact cones (32)-(33), by Clarabel.
+
+    ``L1``: ``sum_i f_n,i = 1`` (a zero-cone row); ``L-infinity``: ``f_n,i <= 1`` (nonnegative
+    rows). Cones as :mod:`synergrasp.forces.cones` writes them (``T f`` in Lorentz cones).
+    Settings: presolve on, gap tolerances 1e-10 (the default 1e-8 leaves ~1e-6 relative error on
+    values of order 0.1, too loose to compare with the closed form), quiet.
+    """
+    import clarabel
+    import scipy.sparse as sp
+
+    norm = WrenchNorm.parse(norm)
+    G_L = scaled_grasp_matrix(G, L)
+    cones = contact_cones(types, mu, mu_t)
+    u = check_array(u, "u", (6,))
+    c, k = cones.c, cones.k
+    q = -(G_L.T @ u)
+    T = cones.cone_matrix()
+    Nn = np.zeros((k, c))
+    Nn[np.arange(k), cones.normal] = 1.0
+    if norm is WrenchNorm.L1:
+        A = np.vstack([Nn.sum(axis=0, keepdims=True), -T])
+        b = np.concatenate([[1.0], np.zeros(c)])
+        blocks = [("zero", 1), *cones.cone_blocks()]
+    else:
+        A = np.vstack([Nn, -T])
+        b = np.concatenate([np.ones(k), np.zeros(c)])
+        blocks = [("nonneg", k), *cones.cone_blocks()]
+    s = clarabel.DefaultSettings()
+    s.verbose = False
+    s.tol_gap_abs = s.tol_gap_rel = 1e-10
+    solver = clarabel.DefaultSolver(
+        sp.csc_matrix((c, c)), q, sp.csc_matrix(A), b, clarabel_cones(blocks), s
+    )
+    sol = solver.solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved"):
+        raise InputError(f"support cone program: Clarabel returned {sol.status}")
+    return float(-sol.obj_val)
+
+
+def _minimise_on_sphere(terms, u0, norm):
+    from scipy.optimize import minimize
+
+    k = len(terms)
+    if norm is WrenchNorm.L1:
+        x0 = np.concatenate([u0, [np.max(_h_and_grad(terms, u0)[0])]])
+
+        def cons(x):
+            return x[6] - _h_and_grad(terms, x[:6])[0]
+
+        def cons_jac(x):
+            _, g = _h_and_grad(terms, x[:6])
+            return np.hstack([-g, np.ones((k, 1))])
+
+        def obj(x):
+            return x[6]
+
+        def obj_jac(x):
+            return np.concatenate([np.zeros(6), [1.0]])
+
+        extra = []
+    else:
+        h0 = _h_and_grad(terms, u0)[0]
+        x0 = np.concatenate([u0, np.maximum(h0, 0.0)])
+
+        def cons(x):
+            return x[6:] - _h_and_grad(terms, x[:6])[0]
+
+        def cons_jac(x):
+            _, g = _h_and_grad(terms, x[:6])
+            return np.hstack([-g, np.eye(k)])
+
+        def obj(x):
+            return float(np.sum(x[6:]))
+
+        def obj_jac(x):
+            return np.concatenate([np.zeros(6), np.ones(k)])
+
+        extra = [{"type": "ineq", "fun": lambda x: x[6:], "jac": lambda x: np.hstack(
+            [np.zeros((k, 6)), np.eye(k)])}]  # fmt: skip
+    res = minimize(
+        obj, x0, jac=obj_jac, method="SLSQP",
+        constraints=[
+            {"type": "ineq", "fun": cons, "jac": cons_jac},
+            {"type": "eq", "fun": lambda x: x[:6] @ x[:6] - 1.0,
+             "jac": lambda x: np.concatenate([2 * x[:6], np.zeros(x.size - 6)])},
+            *extra,
+        ],
+        options={"ftol": 1e-14, "maxiter": 500},
+    )  # fmt: skip
+    u = res.x[:6] / np.linalg.norm(res.x[:6])
+    h, _ = _h_and_grad(terms, u)
+    val = float(np.max(h)) if norm is WrenchNorm.L1 else float(np.sum(np.maximum(h, 0.0)))
+    return val, u
+
+
+def ferrari_canny_exact(
+    G, types, mu: float, mu_t: float, L: float, norm="l1", m_start: int = 16, starts: int = 8
+) -> Epsilon:
+    """Ferrari-Canny epsilon over the exact friction cones (module doc).
+
+    ``m_start`` edges give the linearised hull whose ``starts`` nearest facet normals start the
+    local minimisations of ``h_W`` on the unit sphere; the best minimiser's support is then
+    evaluated by :func:`support_cone_program`. Parameters as :func:`ferrari_canny_linearised`.
+    """
+    norm = WrenchNorm.parse(norm)
+    G = check_array(G, "G", (6, None))
+    mu, mu_t = check_positive(mu, "mu"), check_positive(mu_t, "mu_t")
+    G_L = scaled_grasp_matrix(G, L)
+    W = primitive_wrenches(G, types, mu, mu_t, L, m_start)
+    pts = np.hstack(W).T  # the L1 hull's facet normals start both norms' searches
+    hull = _hull(pts)
+    if hull is None:
+        return _not_full(norm, None, L, "socp", "the wrench space is not 6-dimensional")
+    terms = _contact_terms(G_L, types, mu, mu_t)
+    order = np.argsort(-hull.equations[:, -1])[: max(1, int(starts))]
+    inits = [hull.equations[j, :6] for j in order] + list(np.vstack([np.eye(6), -np.eye(6)]))
+    best, u_best = math.inf, None
+    for u0 in inits:
+        val, u = _minimise_on_sphere(terms, u0, norm)
+        if val < best:
+            best, u_best = val, u
+    signed = support_cone_program(G, types, mu, mu_t, L, u_best, norm)
+    scale = float(np.max(np.linalg.norm(pts, axis=1)))
+    return _result(signed, scale, u_best, norm, None, L, "socp")
