@@ -60,7 +60,11 @@ def _base_docs() -> dict[str, dict]:
     custom["hand"]["fingers"][0]["tip"] = [0.0, 0.0, 0.0]
     framed = copy.deepcopy(explicit)
     framed["contacts"][0], framed["contacts"][1] = explicit["contacts"][1], explicit["contacts"][0]
-    return {"sphere": sphere, "custom": custom, "explicit": explicit, "framed": framed}
+    filed = copy.deepcopy(sphere)
+    filed["synergies"] = {"file": "syn_mean.csv"}  # a synergy file with its mean posture
+    return {
+        "sphere": sphere, "custom": custom, "explicit": explicit, "framed": framed, "filed": filed,
+    }  # fmt: skip
 
 
 def _fields(model: type[BaseModel], prefix: tuple = ()):
@@ -205,7 +209,7 @@ def _mutations(docs):
         elif kind == "dict":
             cases.append((f"{label}-unknown-name", base, path, {"XX": 0.1}, ["unknown", "XX"]))
             cases.append((f"{label}-nan", base, path, {"IM": math.nan}, ["expected"]))
-        elif kind == "str" and path[-1] in ("finger", "csv"):
+        elif kind == "str" and path[-1] in ("finger", "csv", "file"):
             cases.append((f"{label}-unknown-name", base, path, "nosuch", ["nosuch"]))
         if kind in ("table", "tables"):
             target = value if kind == "table" else value[0]
@@ -238,6 +242,12 @@ def _cases():
 def _write(tmp_path: Path, base: str, doc: dict) -> Path:
     p = tmp_path / "broken.toml"
     p.write_text(tomli_w.dumps(doc))
+    if base == "filed":
+        from synergrasp.io.synergy_file import save_synergy_file
+        from synergrasp.model.synergies import SANTELLO_COORDINATES, santello_synergies
+
+        syn = santello_synergies()
+        save_synergy_file(tmp_path / "syn_mean.csv", syn.S, syn.q_mean, SANTELLO_COORDINATES)
     if base == "custom":
         (tmp_path / "syn.csv").write_text("\n".join(",".join(["0.5"] * 9) for _ in range(9)))
     return p
@@ -276,8 +286,9 @@ def test_corpus_is_complete():
 def test_base_documents_are_valid(tmp_path, capsys):
     from synergrasp.cli.app import COMMANDS
 
-    # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py)
-    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep")}
+    # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py); synergies a
+    # postures CSV (tests/test_synergy_pca.py)
+    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep", "synergies")}
     assert reads_grasp == set(GRASP_COMMANDS), "a new command reads grasp files: add it"
     for base, doc in _base_docs().items():
         p = _write(tmp_path, base, doc)

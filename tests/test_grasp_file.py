@@ -99,12 +99,14 @@ def test_centre_on_limb_in_a_file(tmp_path):
 
 
 def test_synergy_csv(tmp_path):
+    # an older numbers-only CSV has no mean posture: accepted with the posture written out
     S = np.linalg.qr(np.random.default_rng(0).normal(size=(15, 15)))[0][:, :5]
     np.savetxt(tmp_path / "S.csv", S, delimiter=",")
     text = (
         (EXAMPLES / "precision_sphere.toml")
         .read_text()
         .replace('builtin = "santello"', 'csv = "S.csv"')
+        .replace('base = "synergy_mean"', 'base = "zero"')
     )
     g = load_grasp(_write(tmp_path, text))
     np.testing.assert_allclose(g.S_full, S)

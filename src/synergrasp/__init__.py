@@ -65,6 +65,7 @@ from .model import (
     santello_synergies,
     select_synergies,
     structural_compliance,
+    synergies_from_postures,
     synergy_response,
     weighted_pseudoinverse,
 )
@@ -124,6 +125,7 @@ __all__ = [
     "santello_synergies",
     "select_synergies",
     "structural_compliance",
+    "synergies_from_postures",
     "synergy_response",
     "syngrasp_indices",
     "weighted_pseudoinverse",

@@ -11,17 +11,22 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
 from .._version import __version__
 from ..errors import SynergraspError
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view")
+COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view", "synergies")
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2, as for every other input error
         raise SystemExit(_fail(f"{self.prog}: {message}"))
+
+
+def _one_line_warning(message, category, *args, **kwargs) -> str:
+    return f"synergrasp: warning: {message}\n".replace("\n", " ").rstrip() + "\n"
 
 
 def _fail(message: str) -> int:
@@ -47,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 success, 2 bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
+    warnings.formatwarning = _one_line_warning
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)

@@ -7,5 +7,14 @@ and below). :mod:`.grasp_file` reads (and validates, once) a grasp file into a
 """
 
 from .grasp_file import build_grasp, load_grasp, load_grasp_file, parse_grasp_file
+from .synergy_file import SynergyFile, load_synergy_file, save_synergy_file
 
-__all__ = ["build_grasp", "load_grasp", "load_grasp_file", "parse_grasp_file"]
+__all__ = [
+    "SynergyFile",
+    "build_grasp",
+    "load_grasp",
+    "load_grasp_file",
+    "load_synergy_file",
+    "parse_grasp_file",
+    "save_synergy_file",
+]

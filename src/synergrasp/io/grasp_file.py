@@ -21,7 +21,6 @@ Errors name the file and the field: ``grasp.toml: contacts[1].link: ...``.
 
 from __future__ import annotations
 
-import csv
 import tomllib
 from pathlib import Path
 
@@ -34,7 +33,9 @@ from ..model.grasp import ContactSpec, Grasp
 from ..model.hand import Hand
 from ..model.kinematics import DHConvention, Finger
 from ..model.synergies import SynergyBasis, santello_synergies
+from ..model.synergy_pca import warn_if_not_orthonormal
 from .grasp_schema import GraspFile, HandSpec, parse_grasp_file
+from .synergy_file import load_synergy_file
 
 __all__ = [
     "GraspFile",
@@ -45,19 +46,6 @@ __all__ = [
     "load_grasp_file",
     "parse_grasp_file",
 ]
-
-
-def _load_csv(path: Path, source: str) -> np.ndarray:
-    try:
-        with path.open(newline="") as fh:
-            rows = [[float(v) for v in row] for row in csv.reader(fh) if row]
-    except FileNotFoundError:
-        raise GraspFileError(f"{source}: synergies.csv: file {path.name!r} not found") from None
-    except ValueError as exc:
-        raise GraspFileError(f"{source}: synergies.csv: expected numbers only ({exc})") from None
-    if not rows or len({len(r) for r in rows}) != 1:
-        raise GraspFileError(f"{source}: synergies.csv: expected a rectangular table of numbers")
-    return np.array(rows)
 
 
 def build_hand(spec: HandSpec) -> Hand:
@@ -88,12 +76,50 @@ def build_hand(spec: HandSpec) -> Hand:
 
 def build_synergies(gf: GraspFile, hand: Hand, base_dir: Path, source: str):
     """The synergy matrix (n, n_s) or :class:`SynergyBasis` and the mean posture (n,) (rad) of
-    the ``[synergies]`` table."""
+    the ``[synergies]`` table.
+
+    A synergy file (``csv`` or ``file``, see :mod:`.synergy_file`) must carry its mean posture,
+    unless the grasp file gives the posture explicitly (``posture.values``, or
+    ``posture.base = "zero"`` written out); columns that are not orthonormal give a
+    :class:`~synergrasp.model.synergy_pca.SynergyWarning`.
+    """
     spec = gf.synergies
-    if spec.csv is not None:
-        S_full = _load_csv(base_dir / spec.csv, source)
-        synergies: SynergyBasis | np.ndarray = S_full
-        q_mean = np.zeros(hand.n)
+    rel = spec.csv if spec.csv is not None else spec.file
+    if rel is not None:
+        key = "csv" if spec.csv is not None else "file"
+        sf = load_synergy_file(base_dir / rel, f"{source}: synergies.{key}: {rel}")
+        if sf.S.shape[0] != hand.n:
+            raise GraspFileError(
+                f"{source}: synergies: expected a matrix with {hand.n} rows (one per hand "
+                f"coordinate), got {sf.S.shape[0]} rows"
+            )
+        if sf.coordinate_names and tuple(sf.coordinate_names) != tuple(hand.coordinate_names):
+            raise GraspFileError(
+                f"{source}: synergies.{key}: expected the coordinates "
+                f"{', '.join(hand.coordinate_names)}, got {', '.join(sf.coordinate_names)}"
+            )
+        q_mean = sf.q_mean
+        explicit = gf.posture.values is not None or (
+            "base" in gf.posture.model_fields_set and gf.posture.base == "zero"
+        )
+        if q_mean is None and not explicit:
+            raise GraspFileError(
+                f"{source}: synergies.{key}: {rel!r} has no mean posture; add a row labelled "
+                "'mean' (the posture the synergies are centred on, rad; `synergrasp synergies` "
+                "writes one) or use an NPZ file with q_mean, or give the posture explicitly "
+                '(posture.values, or posture.base = "zero")'
+            )
+        if q_mean is None:
+            q_mean = np.zeros(hand.n)
+        elif q_mean.shape != (hand.n,):
+            raise GraspFileError(
+                f"{source}: synergies.{key}: expected a mean posture of {hand.n} angles, got "
+                f"{q_mean.size}"
+            )
+        warn_if_not_orthonormal(sf.S, f"{source}: synergies.{key}: {rel}")
+        synergies: SynergyBasis | np.ndarray = SynergyBasis(
+            S=sf.S, q_mean=q_mean, coordinate_names=tuple(hand.coordinate_names), name=rel
+        )
     elif spec.builtin == "identity":
         synergies = np.eye(hand.n)
         q_mean = np.zeros(hand.n)

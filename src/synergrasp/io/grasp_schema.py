@@ -135,11 +135,19 @@ class SynergySpec(_Model):
     csv: str | None = Field(
         None, description="Path (relative to the grasp file) of an n x n_syn CSV."
     )
+    file: str | None = Field(
+        None,
+        description="Path (relative to the grasp file) of a synergy file with its mean posture: "
+        "labelled CSV (a row per synergy and a 'mean' row) or NPZ (S, q_mean).",
+    )
 
     @model_validator(mode="after")
     def _one(self):
-        if self.csv is not None and "builtin" in self.model_fields_set:
-            raise ValueError("expected one of 'builtin' or 'csv', got both")
+        given = [k for k in ("csv", "file") if getattr(self, k) is not None]
+        if "builtin" in self.model_fields_set:
+            given.append("builtin")
+        if len(given) > 1:
+            raise ValueError(f"expected one of 'builtin', 'csv' or 'file', got {', '.join(given)}")
         return self
 
 

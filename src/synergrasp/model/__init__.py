@@ -26,6 +26,7 @@ from .subspaces import (
     weighted_pseudoinverse,
 )
 from .synergies import SynergyBasis, santello_synergies, select_synergies
+from .synergy_pca import SynergyPCA, SynergyWarning, synergies_from_postures
 
 __all__ = [
     "Contact",
@@ -38,7 +39,9 @@ __all__ = [
     "Hand",
     "InternalForces",
     "SynergyBasis",
+    "SynergyPCA",
     "SynergyResponse",
+    "SynergyWarning",
     "contact_frame",
     "contact_nearest_to_centre",
     "contact_stiffness",
@@ -52,6 +55,7 @@ __all__ = [
     "santello_synergies",
     "select_synergies",
     "structural_compliance",
+    "synergies_from_postures",
     "synergy_response",
     "weighted_pseudoinverse",
 ]
