@@ -55,6 +55,7 @@ def _base_docs() -> dict[str, dict]:
     explicit["stiffness"]["C_s"] = [[1e-3 if i == j else 0.0 for j in range(10)] for i in range(10)]
     explicit["stiffness"]["C_q"] = [[10.0 if i == j else 0.0 for j in range(15)] for i in range(15)]
     explicit["forces"].update(mu_t=0.5, f_max=30.0)
+    explicit["stiffness"]["k_z"] = 5.0  # compliant synergies (SynGrasp K_z)
     custom["hand"]["coupling"] = [[1.0 if i == j else 0.0 for j in range(9)] for i in range(9)]
     custom["synergies"] = {"csv": "syn.csv"}
     custom["hand"]["fingers"][0]["tip"] = [0.0, 0.0, 0.0]
@@ -180,7 +181,7 @@ def _mutations(docs):
         value = _get(docs[base], path)
         if kind == "float":
             cases.append((f"{label}-nan", base, path, math.nan, ["expected"]))
-            if label != "forces.f_max":  # inf means "no limit" there
+            if label not in ("forces.f_max", "stiffness.k_z"):  # inf: "no limit" / "rigid"
                 cases.append((f"{label}-inf", base, path, math.inf, ["expected"]))
             b = _bounds(info)
             if b is not None:

@@ -232,6 +232,7 @@ def build_grasp(gf: GraspFile, base_dir: Path | None = None, source: str = "gras
             f_max=fo.f_max,
             w_E=np.array(fo.w_E),
             name=gf.name,
+            k_z=st.k_z,
         )
         grasp.resolved_contacts  # noqa: B018  (place contacts now, so errors surface here)
         return grasp

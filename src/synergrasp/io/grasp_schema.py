@@ -158,6 +158,9 @@ class StiffnessSpec(_Model):
     k_ss: float = Field(K_SS_NOMINAL, gt=0, description="Joint stiffness (N·m/rad).")
     C_s: Mat | None = Field(None, description="Full structural compliance (c x c, m/N).")
     C_q: Mat | None = Field(None, description="Full joint compliance (n x n, rad/(N·m)).")
+    k_z: float = Field(
+        math.inf, gt=0, description="Synergy stiffness (N·m per unit activation); inf: rigid."
+    )
 
     _check = field_validator("k_stru", "k_ss", "C_s", "C_q")(
         lambda v: _finite(v) if v is not None else v

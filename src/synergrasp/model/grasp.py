@@ -112,6 +112,10 @@ class Grasp:
     w_E : ndarray, shape (6,)
         External wrench to balance: force (N) then moment about E (N·m), in P.
     name : str
+    k_z : float
+        Synergy stiffness (N·m per unit activation), ``K_z = k_z I``; ``inf`` (default): rigid
+        synergies, the paper's model. Finite: K becomes SynGrasp's equivalent stiffness
+        (:mod:`synergrasp.model.compliance`), which depends on the synergies engaged.
     """
 
     hand: Hand
@@ -129,6 +133,7 @@ class Grasp:
     f_max: float = math.inf
     w_E: np.ndarray = field(default_factory=lambda: np.zeros(6))
     name: str = "grasp"
+    k_z: float = math.inf
 
     def __post_init__(self):
         if not isinstance(self.hand, Hand):
@@ -142,6 +147,9 @@ class Grasp:
         set_("mu", check_positive(self.mu, "mu"))
         set_("mu_t", check_positive(self.mu_t, "mu_t"))
         set_("f_min", check_nonnegative(self.f_min, "f_min"))
+        if not float(self.k_z) > 0.0:
+            raise InputError(f"k_z: expected a synergy stiffness > 0 (inf: rigid), got {self.k_z}")
+        set_("k_z", float(self.k_z))
         f_max = float(self.f_max)
         if math.isnan(f_max) or f_max <= 0.0:
             raise InputError(f"f_max: expected a number > 0 (or inf for no limit), got {f_max}")
@@ -245,4 +253,15 @@ class Grasp:
             S = self.synergy_matrix(first, subset)
         elif first is not None or subset is not None:
             raise InputError("synergies: give S, first or subset, not several")
-        return internal_forces(self.G, self.J, self.K, S, tol)
+        return internal_forces(self.G, self.J, self.K_with(S), S, tol)
+
+    def K_with(self, S) -> np.ndarray:
+        """Contact stiffness (c, c) N/m with synergies ``S`` (n, s) engaged: ``K`` (6) for rigid
+        synergies (``k_z = inf``), else SynGrasp's ``K_eq`` with ``K_z = k_z I``."""
+        if math.isinf(self.k_z):
+            return self.K
+        from .compliance import equivalent_contact_stiffness
+
+        return equivalent_contact_stiffness(
+            self.J, self.C_s_matrix, self.C_q_matrix, np.asarray(S, float), self.k_z
+        )
