@@ -63,6 +63,7 @@ def _base_docs() -> dict[str, dict]:
     framed["contacts"][0], framed["contacts"][1] = explicit["contacts"][1], explicit["contacts"][0]
     filed = copy.deepcopy(sphere)
     filed["synergies"] = {"file": "syn_mean.csv"}  # a synergy file with its mean posture
+    filed["contacts"][0] = {"finger": "thumb", "link": 4, "placement": "fraction", "fraction": 0.6}
     return {
         "sphere": sphere, "custom": custom, "explicit": explicit, "framed": framed, "filed": filed,
     }  # fmt: skip

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..linalg import RankTol
+from ..model.frames import palm_components
 from ._common import add_grasp_argument, add_synergy_arguments, grasp_and_synergies, print_json
 
 
@@ -37,6 +38,10 @@ def analysis_dict(grasp, model) -> dict:
     ]
     out["p_PE"] = grasp.p_PE
     out.update(G=model.G, J=model.J, K=model.K, S=model.S, E_s=model.E_s, P_s=model.P_s, A=model.A)
+    # the same in palm-frame components (SynGrasp's convention; synergrasp.model.frames)
+    out["palm"] = palm_components(
+        grasp.resolved_contacts, model.G, model.J, model.K, E_s=model.E_s, P_s=model.P_s, A=model.A
+    )
     return out
 
 

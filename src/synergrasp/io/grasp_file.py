@@ -194,6 +194,7 @@ def build_contacts(gf: GraspFile, hand: Hand, source: str) -> tuple[ContactSpec,
                 None if c.point is None else np.array(c.point),
                 R,
                 None if c.normal is None else np.array(c.normal),
+                c.fraction,
             )
         )
     return tuple(specs)

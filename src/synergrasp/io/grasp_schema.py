@@ -172,8 +172,17 @@ class ContactEntry(_Model):
 
     finger: str = Field(description="Name of the finger touching the object.")
     link: int = Field(ge=1, description="Limb 1..m of the finger.")
-    placement: Literal["nearest", "explicit"] | None = Field(
-        None, description="'nearest' (default without a point) or 'explicit'."
+    placement: Literal["nearest", "explicit", "fraction"] | None = Field(
+        None,
+        description="'nearest' (default without a point), 'explicit' (with a point) or "
+        "'fraction' (with a fraction).",
+    )
+    fraction: float | None = Field(
+        None,
+        ge=0.0,
+        le=1.0,
+        description="Position along the limb, 0 = its base joint, 1 = its end (SynGrasp's "
+        "SGaddContact alpha); normal towards the object centre unless 'normal' is given.",
     )
     type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] | None = Field(
         None, description="Contact model of this contact; forces.contact_type if not set."
@@ -184,13 +193,27 @@ class ContactEntry(_Model):
         None, description="R_PC: rows of the 3x3 matrix whose columns are t1, t2, n."
     )
 
-    _check = field_validator("point", "normal", "frame")(
+    _check = field_validator("point", "normal", "frame", "fraction")(
         lambda v: _finite(v) if v is not None else v
     )
 
     @model_validator(mode="after")
     def _placement(self):
-        placement = self.placement or ("explicit" if self.point is not None else "nearest")
+        placement = self.placement or (
+            "explicit"
+            if self.point is not None
+            else "fraction"
+            if self.fraction is not None
+            else "nearest"
+        )
+        if placement == "fraction":
+            if self.fraction is None or self.point is not None or self.frame is not None:
+                raise ValueError(
+                    "a 'fraction' contact needs 'fraction' (0..1) and takes no point or frame"
+                )
+            return self
+        if self.fraction is not None:
+            raise ValueError(f"'fraction' goes with placement 'fraction', not {placement!r}")
         if placement == "nearest" and (self.point or self.normal or self.frame):
             raise ValueError("a 'nearest' contact takes no point, normal or frame")
         if placement == "explicit":

@@ -173,14 +173,54 @@ def contact_nearest_to_centre(hand, x, finger: str, link: int, p_PE, type=Contac
     T_P = hand.finger_frames(x)[finger]
     a, b = limb_segment(f, T_P, link)
     p, _ = nearest_point_on_segment(a, b, p_PE)
+    return _towards(finger, link, p, p_PE, type, (
+        f"contact on {finger!r} link {link}: the object centre {np.round(p_PE, 6).tolist()} m "
+        "lies on the limb, so the contact normal is undefined; move the centre off the limb"
+    ))  # fmt: skip
+
+
+def _towards(finger, link, p, p_PE, type, message: str) -> Contact:
+    """The contact at ``p`` with its normal towards ``p_PE``; ModelError(message) if they meet."""
     d = p_PE - p
     dist = float(np.linalg.norm(d))
     if dist < ON_SEGMENT_TOL:
-        raise ModelError(
-            f"contact on {finger!r} link {link}: the object centre {np.round(p_PE, 6).tolist()} m "
-            "lies on the limb, so the contact normal is undefined; move the centre off the limb"
-        )
+        raise ModelError(message)
     return Contact.from_normal(finger, link, p, d / dist, type)
+
+
+def contact_at_fraction(
+    hand,
+    x,
+    finger: str,
+    link: int,
+    fraction: float,
+    p_PE,
+    type=ContactType.HARD_FINGER,
+    normal=None,
+) -> Contact:
+    """SynGrasp's placement (``SGaddContact``): the point ``a + fraction (b - a)`` of limb
+    ``link`` of ``finger`` (segment ``a -> b`` of :func:`~synergrasp.model.kinematics.limb_segment`,
+    0 = the link's base joint, 1 = its end) at posture ``x`` (n,), normal ``normal`` (3,) in P or,
+    if omitted, from the point towards the object centre ``p_PE`` (3,) m.
+
+    Raises
+    ------
+    ModelError
+        If no normal is given and the point is at the centre.
+    """
+    from .kinematics import limb_segment
+
+    f = hand.finger(finger)
+    link = f.check_link(link)
+    a, b = limb_segment(f, hand.finger_frames(x)[finger], link)
+    p = a + float(fraction) * (b - a)
+    if normal is not None:
+        return Contact.from_normal(finger, link, p, check_unit_vector(
+            np.asarray(normal, float) / np.linalg.norm(normal), "normal"), type)  # fmt: skip
+    return _towards(finger, link, p, check_vector(p_PE, "object centre", 3), type, (
+        f"contact on {finger!r} link {link} at fraction {fraction}: the point is the object "
+        "centre, so the normal is undefined; give a normal or move the centre"
+    ))  # fmt: skip
 
 
 def contact_sizes(contacts: Sequence[Contact]) -> np.ndarray:

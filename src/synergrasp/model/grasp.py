@@ -20,6 +20,7 @@ from .contacts import (
     Contact,
     ContactType,
     check_contacts,
+    contact_at_fraction,
     contact_nearest_to_centre,
     contact_offsets,
 )
@@ -38,6 +39,10 @@ class ContactSpec:
     With ``p_PC`` omitted the contact is the point of the limb nearest to the object centre,
     normal towards the centre (:func:`~synergrasp.model.contacts.contact_nearest_to_centre`). With
     ``p_PC`` (3,) in P (m) give either ``R_PC`` (3, 3) or ``normal`` (3,) (into the object).
+    With ``fraction`` in [0, 1] (SynGrasp's ``SGaddContact`` alpha) the contact is the point
+    ``a + fraction (b - a)`` of the limb segment ``a -> b`` (0: the link's base joint, 1: its
+    end), moving with the posture; its normal is ``normal`` (3,) in P if given, else towards the
+    object centre (as SynGrasp's ``SGmakeObject``).
     """
 
     finger: str
@@ -46,10 +51,22 @@ class ContactSpec:
     p_PC: np.ndarray | None = None
     R_PC: np.ndarray | None = None
     normal: np.ndarray | None = None
+    fraction: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "type", ContactType.parse(self.type))
         label = f"contact on {self.finger!r} link {self.link}"
+        if self.fraction is not None:
+            t = float(self.fraction)
+            if not 0.0 <= t <= 1.0 or self.p_PC is not None or self.R_PC is not None:
+                raise InputError(
+                    f"{label}: fraction: expected a number in [0, 1] (0: link base, 1: link end) "
+                    f"and no point or frame, got fraction {self.fraction!r}"
+                )
+            object.__setattr__(self, "fraction", t)
+            if self.normal is not None:
+                object.__setattr__(self, "normal", check_vector(self.normal, f"{label} normal", 3))
+            return
         if self.p_PC is None:
             if self.R_PC is not None or self.normal is not None:
                 raise InputError(f"{label}: a frame or normal needs a point; give 'point' too")
@@ -63,10 +80,13 @@ class ContactSpec:
     @property
     def nearest(self) -> bool:
         """True if placed by the nearest-point rule."""
-        return self.p_PC is None
+        return self.p_PC is None and self.fraction is None
 
     def resolve(self, hand: Hand, x, p_PE) -> Contact:
         """The :class:`Contact` for posture ``x`` (n,) and object centre ``p_PE`` (3,)."""
+        if self.fraction is not None:
+            return contact_at_fraction(hand, x, self.finger, self.link, self.fraction, p_PE,
+                                       self.type, self.normal)  # fmt: skip
         if self.nearest:
             return contact_nearest_to_centre(hand, x, self.finger, self.link, p_PE, self.type)
         hand.finger(self.finger).check_link(self.link)
