@@ -84,6 +84,35 @@ def test_two_antipodal_soft_fingers_known_epsilon(mu, mu_t):
     assert abs(e1.direction[3]) == pytest.approx(1.0, abs=1e-5)  # pure torque about x
 
 
+@pytest.mark.parametrize("mu", [0.3, 0.8])
+@pytest.mark.parametrize("rho", [0.5, 1.0, 2.0])
+def test_planar_grasp_known_epsilon(mu, rho):
+    # two antipodal hard fingers on a disk of radius r in the x-y plane, wrenches (f_x, f_y,
+    # m_z / L), rho = r / L. The planar wedge is exact for m even (edges along +-t1 in the
+    # plane), so linearised, exact and analytic agree. L1: the tetrahedron of the four edge
+    # wrenches (1, mu, -mu rho), (1, -mu, mu rho), (-1, -mu, -mu rho), (-1, mu, mu rho) has
+    # every facet at mu rho / sqrt(rho^2 (1 + mu^2) + 1); L-inf: the facet through
+    # (1, mu, -mu rho), (0, 2 mu, 0), (0, 0, 2 mu rho) at 2 mu rho / sqrt(rho^2 (1 + 4 mu^2) + 1)
+    _, G, _, _ = ring_scene(2, ["hf", "hf"], radius=R)
+    L = R / rho
+    e1 = mu * rho / math.sqrt(rho**2 * (1 + mu**2) + 1)
+    einf = 2 * mu * rho / math.sqrt(rho**2 * (1 + 4 * mu**2) + 1)
+    rows = (0, 1, 5)
+    for m in (4, 8):
+        assert ferrari_canny_linearised(G, ["hf"] * 2, mu, 1.0, L, m, "l1", rows).value == (
+            pytest.approx(e1, rel=1e-12)
+        )
+        assert ferrari_canny_linearised(G, ["hf"] * 2, mu, 1.0, L, m, "linf", rows).value == (
+            pytest.approx(einf, rel=1e-12)
+        )
+    assert ferrari_canny_exact(G, ["hf"] * 2, mu, 1.0, L, "l1", rows=rows).value == pytest.approx(
+        e1, rel=1e-8
+    )
+    assert ferrari_canny_exact(G, ["hf"] * 2, mu, 1.0, L, "linf", rows=rows).value == (
+        pytest.approx(einf, rel=1e-8)
+    )
+
+
 def test_three_fingers_linearised_converges_to_exact_inside_the_bracket():
     _, G, _, _ = ring_scene(3, ["hf"] * 3, radius=R)
     mu = 0.5

@@ -80,7 +80,7 @@ class Epsilon:
     - ``signed``: the least facet-plane distance (linearised) or ``min_u h_W(u)`` (exact);
       negative when the origin is outside ``W``;
     - ``force_closure``: ``value`` above :data:`EPS_TOL` (relative);
-    - ``direction`` (6,): the unit scaled wrench direction ``u`` of the weakest resistance, or
+    - ``direction`` (d,): the unit scaled wrench direction ``u`` of the weakest resistance, or
       None when ``W`` is not full-dimensional;
     - ``norm`` (WrenchNorm), ``m`` (edges; None for exact cones), ``L`` (m), ``method``
       (``"qhull"`` or ``"socp"``), ``reason`` (one sentence).
@@ -144,31 +144,46 @@ def _check_m(m) -> int:
     return int(m)
 
 
-def primitive_wrenches(G, types, mu, mu_t, L, m: int = M_DEFAULT) -> list[np.ndarray]:
-    """Per contact, the scaled wrenches (6, m_i) of :func:`primitive_forces`: ``D G_i f_ij``."""
+def _scaled_rows(G, L, rows) -> np.ndarray:
+    """``G_L`` (6, c), or its wrench ``rows`` (d, c) (e.g. ``(0, 1, 5)``: a planar grasp's
+    ``f_x, f_y, m_z``)."""
     G_L = scaled_grasp_matrix(G, L)
+    if rows is None:
+        return G_L
+    rows = [int(r) for r in rows]
+    if len(set(rows)) != len(rows) or not all(0 <= r < 6 for r in rows) or len(rows) < 2:
+        raise InputError(f"rows: expected distinct wrench rows 0..5 (at least 2), got {rows}")
+    return G_L[rows]
+
+
+def primitive_wrenches(G, types, mu, mu_t, L, m: int = M_DEFAULT, rows=None) -> list[np.ndarray]:
+    """Per contact, the scaled wrenches (d, m_i) of :func:`primitive_forces`: ``D G_i f_ij``
+    (``d = 6``, or ``len(rows)``)."""
+    G_L = _scaled_rows(G, L, rows)
     mu, mu_t = check_positive(mu, "mu"), check_positive(mu_t, "mu_t")
     m = _check_m(m)
     return [B @ primitive_forces(t, mu, mu_t, m) for t, B in _blocks(G_L, types)]
 
 
 def _hull(points: np.ndarray):
-    """``ConvexHull`` of (N, 6) points, or None if they do not span 6 dimensions."""
+    """``ConvexHull`` of (N, d) points, or None if they do not span d dimensions."""
     from scipy.spatial import ConvexHull
 
+    d = points.shape[1]
     centred = points - points.mean(axis=0)
     sv = np.linalg.svd(centred, compute_uv=False)
-    if sv.size < 6 or sv[5] <= 1e-10 * max(sv[0], 1e-300):
+    if sv.size < d or sv[d - 1] <= 1e-10 * max(sv[0], 1e-300):
         return None
     return ConvexHull(points)
 
 
 def _minkowski_vertices(sets: Sequence[np.ndarray]) -> np.ndarray:
-    """Vertices (N, 6) of ``conv(P_1) ⊕ ... ⊕ conv(P_k)``, each ``P_i`` (N_i, 6), pruned to the
-    hull's vertices whenever the partial sum spans 6 dimensions (qhull)."""
-    acc = np.zeros((1, 6))
+    """Vertices (N, d) of ``conv(P_1) ⊕ ... ⊕ conv(P_k)``, each ``P_i`` (N_i, d), pruned to the
+    hull's vertices whenever the partial sum spans d dimensions (qhull)."""
+    d = sets[0].shape[1]
+    acc = np.zeros((1, d))
     for P in sets:
-        acc = (acc[:, None, :] + P[None, :, :]).reshape(-1, 6)
+        acc = (acc[:, None, :] + P[None, :, :]).reshape(-1, d)
         h = _hull(acc)
         if h is not None:
             acc = acc[h.vertices]
@@ -180,7 +195,7 @@ def _not_full(norm, m, L, method, why) -> Epsilon:
 
 
 def ferrari_canny_linearised(
-    G, types, mu: float, mu_t: float, L: float, m: int = M_DEFAULT, norm="l1"
+    G, types, mu: float, mu_t: float, L: float, m: int = M_DEFAULT, norm="l1", rows=None
 ) -> Epsilon:
     """Ferrari-Canny epsilon with cones linearised by ``m`` edges (module doc), by qhull.
 
@@ -196,22 +211,26 @@ def ferrari_canny_linearised(
     m : int
         Edges per cone (>= 3).
     norm : "l1" or "linf"
+    rows : sequence of int, optional
+        Keep only these wrench rows (a planar grasp in the x-y plane: ``(0, 1, 5)``, wrenches
+        ``(f_x, f_y, m_z / L)``); all six by default.
     """
     norm = WrenchNorm.parse(norm)
     G = check_array(G, "G", (6, None))
-    W = primitive_wrenches(G, types, mu, mu_t, L, m)
+    W = primitive_wrenches(G, types, mu, mu_t, L, m, rows)
+    d = W[0].shape[0]
     l1_pts = np.hstack(W).T
     scale = float(np.max(np.linalg.norm(l1_pts, axis=1)))
     if norm is WrenchNorm.LINF and math.prod(w.shape[1] + 1 for w in W) > LINF_HULL_MAX:
         return _linf_local(W, l1_pts, scale, m, L)
     pts = l1_pts if norm is WrenchNorm.L1 else _minkowski_vertices(
-        [np.vstack([np.zeros(6), w.T]) for w in W])  # fmt: skip
+        [np.vstack([np.zeros(d), w.T]) for w in W])  # fmt: skip
     hull = _hull(pts)
     if hull is None:
-        return _not_full(norm, m, L, "qhull", "the wrench space is not 6-dimensional")
-    d = -hull.equations[:, -1]
-    j = int(np.argmin(d))
-    return _result(float(d[j]), scale, hull.equations[j, :6].copy(), norm, int(m), L, "qhull")
+        return _not_full(norm, m, L, "qhull", f"the wrench space is not {d}-dimensional")
+    off = -hull.equations[:, -1]
+    j = int(np.argmin(off))
+    return _result(float(off[j]), scale, hull.equations[j, :d].copy(), norm, int(m), L, "qhull")
 
 
 def _result(signed, scale, u, norm, m, L, method) -> Epsilon:
@@ -233,8 +252,9 @@ def _linf_local(W, l1_pts, scale, m, L, starts: int = 12) -> Epsilon:
     from scipy.optimize import minimize
 
     hull = _hull(l1_pts)
+    d = l1_pts.shape[1]
     if hull is None:
-        return _not_full(WrenchNorm.LINF, m, L, "local", "the wrench space is not 6-dimensional")
+        return _not_full(WrenchNorm.LINF, m, L, "local", f"the wrench space is not {d}-dimensional")
     k = len(W)
     Wt = [w.T for w in W]
     rows = np.vstack([np.hstack([-w, np.tile(np.eye(k)[i], (w.shape[0], 1))])
@@ -244,23 +264,23 @@ def _linf_local(W, l1_pts, scale, m, L, starts: int = 12) -> Epsilon:
         return float(sum(max(0.0, float(np.max(w @ u))) for w in Wt))
 
     order = np.argsort(-hull.equations[:, -1])[:starts]
-    inits = [hull.equations[j, :6] for j in order] + list(np.vstack([np.eye(6), -np.eye(6)]))
+    inits = [hull.equations[j, :d] for j in order] + list(np.vstack([np.eye(d), -np.eye(d)]))
     best, u_best = math.inf, None
     for u0 in inits:
         x0 = np.concatenate([u0, [max(0.0, float(np.max(w @ u0))) for w in Wt]])
         res = minimize(
-            lambda x: float(np.sum(x[6:])), x0,
-            jac=lambda x: np.concatenate([np.zeros(6), np.ones(k)]), method="SLSQP",
+            lambda x: float(np.sum(x[d:])), x0,
+            jac=lambda x: np.concatenate([np.zeros(d), np.ones(k)]), method="SLSQP",
             constraints=[
                 {"type": "ineq", "fun": lambda x: rows @ x, "jac": lambda x: rows},
-                {"type": "ineq", "fun": lambda x: x[6:],
-                 "jac": lambda x: np.hstack([np.zeros((k, 6)), np.eye(k)])},
-                {"type": "eq", "fun": lambda x: x[:6] @ x[:6] - 1.0,
-                 "jac": lambda x: np.concatenate([2 * x[:6], np.zeros(k)])},
+                {"type": "ineq", "fun": lambda x: x[d:],
+                 "jac": lambda x: np.hstack([np.zeros((k, d)), np.eye(k)])},
+                {"type": "eq", "fun": lambda x: x[:d] @ x[:d] - 1.0,
+                 "jac": lambda x: np.concatenate([2 * x[:d], np.zeros(k)])},
             ],
             options={"ftol": 1e-14, "maxiter": 500},
         )  # fmt: skip
-        u = res.x[:6] / np.linalg.norm(res.x[:6])
+        u = res.x[:d] / np.linalg.norm(res.x[:d])
         val = h(u)
         if val < best:
             best, u_best = val, u
@@ -268,7 +288,7 @@ def _linf_local(W, l1_pts, scale, m, L, starts: int = 12) -> Epsilon:
 
 
 def _contact_terms(G_L, types, mu, mu_t):
-    """Per contact: (B_i (6, c_i), normal index, tangential indices, weights Lambda)."""
+    """Per contact: (B_i (d, c_i), normal index, tangential indices, weights Lambda)."""
     out = []
     for t, B in _blocks(G_L, types):
         if t is ContactType.FRICTIONLESS:
@@ -281,8 +301,8 @@ def _contact_terms(G_L, types, mu, mu_t):
 
 
 def _h_and_grad(terms, u):
-    """Each contact's exact support ``h_i(u)`` (k,) and its gradient (k, 6)."""
-    h, g = np.zeros(len(terms)), np.zeros((len(terms), 6))
+    """Each contact's exact support ``h_i(u)`` (k,) and its gradient (k, d)."""
+    h, g = np.zeros(len(terms)), np.zeros((len(terms), u.size))
     for i, (B, ni, ti, lam) in enumerate(terms):
         a = B.T @ u
         h[i] = a[ni]
@@ -297,15 +317,16 @@ def _h_and_grad(terms, u):
     return h, g
 
 
-def support_exact(G, types, mu, mu_t, L, u, norm="l1") -> float:
-    """Closed-form support ``h_W(u)`` of the exact-cone wrench space (module doc) at ``u`` (6,)."""
+def support_exact(G, types, mu, mu_t, L, u, norm="l1", rows=None) -> float:
+    """Closed-form support ``h_W(u)`` of the exact-cone wrench space (module doc) at ``u`` (d,)."""
     norm = WrenchNorm.parse(norm)
-    terms = _contact_terms(scaled_grasp_matrix(G, L), types, float(mu), float(mu_t))
-    h, _ = _h_and_grad(terms, check_array(u, "u", (6,)))
+    G_L = _scaled_rows(G, L, rows)
+    terms = _contact_terms(G_L, types, float(mu), float(mu_t))
+    h, _ = _h_and_grad(terms, check_array(u, "u", (G_L.shape[0],)))
     return float(np.max(h)) if norm is WrenchNorm.L1 else float(np.sum(np.maximum(h, 0.0)))
 
 
-def support_cone_program(G, types, mu, mu_t, L, u, norm="l1") -> float:
+def support_cone_program(G, types, mu, mu_t, L, u, norm="l1", rows=None) -> float:
     """``h_W(u) = max u^T (D G f)`` over the exact cones (32)-(33), by Clarabel.
 
     ``L1``: ``sum_i f_n,i = 1`` (a zero-cone row); ``L-infinity``: ``f_n,i <= 1`` (nonnegative
@@ -317,9 +338,9 @@ def support_cone_program(G, types, mu, mu_t, L, u, norm="l1") -> float:
     import scipy.sparse as sp
 
     norm = WrenchNorm.parse(norm)
-    G_L = scaled_grasp_matrix(G, L)
+    G_L = _scaled_rows(G, L, rows)
     cones = contact_cones(types, mu, mu_t)
-    u = check_array(u, "u", (6,))
+    u = check_array(u, "u", (G_L.shape[0],))
     c, k = cones.c, cones.k
     q = -(G_L.T @ u)
     T = cones.cone_matrix()
@@ -349,21 +370,22 @@ def _minimise_on_sphere(terms, u0, norm):
     from scipy.optimize import minimize
 
     k = len(terms)
+    d = u0.size
     if norm is WrenchNorm.L1:
         x0 = np.concatenate([u0, [np.max(_h_and_grad(terms, u0)[0])]])
 
         def cons(x):
-            return x[6] - _h_and_grad(terms, x[:6])[0]
+            return x[d] - _h_and_grad(terms, x[:d])[0]
 
         def cons_jac(x):
-            _, g = _h_and_grad(terms, x[:6])
+            _, g = _h_and_grad(terms, x[:d])
             return np.hstack([-g, np.ones((k, 1))])
 
         def obj(x):
-            return x[6]
+            return x[d]
 
         def obj_jac(x):
-            return np.concatenate([np.zeros(6), [1.0]])
+            return np.concatenate([np.zeros(d), [1.0]])
 
         extra = []
     else:
@@ -371,38 +393,46 @@ def _minimise_on_sphere(terms, u0, norm):
         x0 = np.concatenate([u0, np.maximum(h0, 0.0)])
 
         def cons(x):
-            return x[6:] - _h_and_grad(terms, x[:6])[0]
+            return x[d:] - _h_and_grad(terms, x[:d])[0]
 
         def cons_jac(x):
-            _, g = _h_and_grad(terms, x[:6])
+            _, g = _h_and_grad(terms, x[:d])
             return np.hstack([-g, np.eye(k)])
 
         def obj(x):
-            return float(np.sum(x[6:]))
+            return float(np.sum(x[d:]))
 
         def obj_jac(x):
-            return np.concatenate([np.zeros(6), np.ones(k)])
+            return np.concatenate([np.zeros(d), np.ones(k)])
 
-        extra = [{"type": "ineq", "fun": lambda x: x[6:], "jac": lambda x: np.hstack(
-            [np.zeros((k, 6)), np.eye(k)])}]  # fmt: skip
+        extra = [{"type": "ineq", "fun": lambda x: x[d:], "jac": lambda x: np.hstack(
+            [np.zeros((k, d)), np.eye(k)])}]  # fmt: skip
     res = minimize(
         obj, x0, jac=obj_jac, method="SLSQP",
         constraints=[
             {"type": "ineq", "fun": cons, "jac": cons_jac},
-            {"type": "eq", "fun": lambda x: x[:6] @ x[:6] - 1.0,
-             "jac": lambda x: np.concatenate([2 * x[:6], np.zeros(x.size - 6)])},
+            {"type": "eq", "fun": lambda x: x[:d] @ x[:d] - 1.0,
+             "jac": lambda x: np.concatenate([2 * x[:d], np.zeros(x.size - d)])},
             *extra,
         ],
         options={"ftol": 1e-14, "maxiter": 500},
     )  # fmt: skip
-    u = res.x[:6] / np.linalg.norm(res.x[:6])
+    u = res.x[:d] / np.linalg.norm(res.x[:d])
     h, _ = _h_and_grad(terms, u)
     val = float(np.max(h)) if norm is WrenchNorm.L1 else float(np.sum(np.maximum(h, 0.0)))
     return val, u
 
 
 def ferrari_canny_exact(
-    G, types, mu: float, mu_t: float, L: float, norm="l1", m_start: int = 16, starts: int = 8
+    G,
+    types,
+    mu: float,
+    mu_t: float,
+    L: float,
+    norm="l1",
+    m_start: int = 16,
+    starts: int = 8,
+    rows=None,
 ) -> Epsilon:
     """Ferrari-Canny epsilon over the exact friction cones (module doc).
 
@@ -413,20 +443,21 @@ def ferrari_canny_exact(
     norm = WrenchNorm.parse(norm)
     G = check_array(G, "G", (6, None))
     mu, mu_t = check_positive(mu, "mu"), check_positive(mu_t, "mu_t")
-    G_L = scaled_grasp_matrix(G, L)
-    W = primitive_wrenches(G, types, mu, mu_t, L, m_start)
+    G_L = _scaled_rows(G, L, rows)
+    d = G_L.shape[0]
+    W = primitive_wrenches(G, types, mu, mu_t, L, m_start, rows)
     pts = np.hstack(W).T  # the L1 hull's facet normals start both norms' searches
     hull = _hull(pts)
     if hull is None:
-        return _not_full(norm, None, L, "socp", "the wrench space is not 6-dimensional")
+        return _not_full(norm, None, L, "socp", f"the wrench space is not {d}-dimensional")
     terms = _contact_terms(G_L, types, mu, mu_t)
     order = np.argsort(-hull.equations[:, -1])[: max(1, int(starts))]
-    inits = [hull.equations[j, :6] for j in order] + list(np.vstack([np.eye(6), -np.eye(6)]))
+    inits = [hull.equations[j, :d] for j in order] + list(np.vstack([np.eye(d), -np.eye(d)]))
     best, u_best = math.inf, None
     for u0 in inits:
         val, u = _minimise_on_sphere(terms, u0, norm)
         if val < best:
             best, u_best = val, u
-    signed = support_cone_program(G, types, mu, mu_t, L, u_best, norm)
+    signed = support_cone_program(G, types, mu, mu_t, L, u_best, norm, rows)
     scale = float(np.max(np.linalg.norm(pts, axis=1)))
     return _result(signed, scale, u_best, norm, None, L, "socp")
