@@ -5,15 +5,8 @@ and below). Every index is computed on wrenches scaled by a characteristic lengt
 an explicit argument (:mod:`.indices`); see ``docs/concepts/metrics.md``.
 """
 
-from .epsilon import (
-    Epsilon,
-    WrenchNorm,
-    ferrari_canny_exact,
-    ferrari_canny_linearised,
-    primitive_wrenches,
-    support_cone_program,
-    support_exact,
-)
+from .epsilon import Epsilon, WrenchNorm, ferrari_canny_linearised, primitive_wrenches
+from .epsilon_exact import ferrari_canny_exact, support_cone_program, support_exact
 from .indices import (
     Manipulability,
     SynGraspIndices,

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..forces import barrier_quality, force_closure, optimize_forces
-from .epsilon import M_DEFAULT, Epsilon, ferrari_canny_exact, ferrari_canny_linearised
+from .epsilon import M_DEFAULT, Epsilon, ferrari_canny_linearised
+from .epsilon_exact import ferrari_canny_exact
 from .indices import (
     Manipulability,
     SynGraspIndices,
