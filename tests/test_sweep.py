@@ -90,6 +90,19 @@ def test_sweep_file_errors(tmp_path, text, message):
     assert str(err.value) == message
 
 
+def test_compliant_synergies_are_refused(tmp_path):
+    # the batched path builds K once per grasp (rigid synergies): a finite k_z would be ignored
+    p = _write(tmp_path, 'grasp = "power.toml"\n')
+    text = (tmp_path / "power.toml").read_text()
+    (tmp_path / "power.toml").write_text(text.replace("k_ss = 0.1", "k_ss = 0.1\nk_z = 0.5", 1))
+    with pytest.raises(GraspFileError) as err:
+        load_sweep(p)
+    assert str(err.value) == (
+        "s.toml: grasp: 'power.toml' sets stiffness.k_z = 0.5 (compliant synergies), which "
+        "sweeps do not support yet; remove k_z (rigid synergies) to sweep"
+    )
+
+
 def test_cli_error_is_one_line(tmp_path, capsys):
     p = _write(tmp_path, 'grasp = "power.toml"\nchunk_size = 10\n')
     assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2

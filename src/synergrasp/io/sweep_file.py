@@ -218,6 +218,11 @@ def load_sweep(path) -> Sweep:
             f"{source}: grasp: file {spec.grasp!r} not found (paths are relative to the sweep file)"
         )
     grasp = load_grasp(grasp_path)
+    if np.isfinite(grasp.k_z):  # the batched path builds K once per grasp: rigid synergies only
+        raise GraspFileError(
+            f"{source}: grasp: {spec.grasp!r} sets stiffness.k_z = {grasp.k_z} (compliant "
+            "synergies), which sweeps do not support yet; remove k_z (rigid synergies) to sweep"
+        )
     subsets = _subsets(spec.subsets, grasp.S_full.shape[1], source)
     ax = spec.axes
     for name, given in (("k_stru", grasp.C_s), ("k_ss", grasp.C_q)):
