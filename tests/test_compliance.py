@@ -106,3 +106,22 @@ def test_quasistatic_response_needs_rank_6():
     g = random_grasp(rng, n_contacts=1, n_synergies=3)
     with pytest.raises(Exception, match="rank G < 6"):
         quasistatic_response(g.G, g.J, g.C_s_matrix, g.C_q_matrix, g.synergy_matrix(), np.ones(3))
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_rigid_body_motions_change_no_contact_force(case):
+    from synergrasp.model.compliance import rigid_body_motions
+
+    g, s = list(_grasps())[case]
+    S = g.synergy_matrix(first=min(s + 4, g.S_full.shape[1]))  # more synergies than e_s
+    rb = rigid_body_motions(g.G, g.J, g.K, S)
+    model = g.internal_forces(S=S)
+    assert rb.Z_rb.shape[1] == S.shape[1] - model.e_s  # (29)
+    for i in range(rb.Z_rb.shape[1]):
+        q = quasistatic_response(g.G, g.J, g.C_s_matrix, g.C_q_matrix, S, rb.Z_rb[:, i])
+        scale = np.max(np.abs(g.K @ g.J @ S))
+        assert np.max(np.abs(q.delta_lambda)) < 1e-9 * scale
+        np.testing.assert_allclose(q.delta_u, rb.U_rb[:, i], atol=1e-9 * np.max(np.abs(rb.U_rb)))
+        np.testing.assert_allclose(q.delta_q, rb.Q_rb[:, i], atol=1e-9)
+        # the contacts move as points of the rigid object: J S z = G^T u
+        np.testing.assert_allclose(g.J @ S @ rb.Z_rb[:, i], g.G.T @ rb.U_rb[:, i], atol=1e-9)

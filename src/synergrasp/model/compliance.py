@@ -30,6 +30,7 @@ import numpy as np
 
 from ..checks import check_array, check_vector
 from ..errors import InputError
+from ..linalg import null_space
 from .stiffness import check_spd, check_symmetric
 
 
@@ -152,3 +153,30 @@ def grasp_quasistatic(grasp, delta_z_r, first=None, subset=None, w_ext=None):
     return quasistatic_response(
         grasp.G, grasp.J, grasp.C_s_matrix, grasp.C_q_matrix, S, delta_z_r, grasp.k_z, w_ext
     )
+
+
+@dataclass(frozen=True, eq=False)
+class RigidBodyMotions:
+    """SGrbMotions: the synergy commands that move hand and object without changing any contact
+    force (Prattichizzo, Malvezzi, Bicchi, RSS 2010).
+
+    ``Z_rb`` (s, r): orthonormal basis of ``null(F_s)``, ``F_s = (I - G_K^R G) K J S`` (12)-(13),
+    so ``r = s - e_s``; ``U_rb`` (6, r): the object displacement ``(G K G^T)^-1 G K J S Z_rb``
+    (m, rad) each produces; ``Q_rb`` (n, r): the joint displacement ``S Z_rb`` (rad, no torque).
+    """
+
+    Z_rb: np.ndarray
+    U_rb: np.ndarray
+    Q_rb: np.ndarray
+
+
+def rigid_body_motions(G, J, K, S, tol=None) -> RigidBodyMotions:
+    """:class:`RigidBodyMotions` of ``G`` (6, c), ``J`` (c, n), ``K`` (c, c) N/m (``K`` or
+    ``K_eq``), ``S`` (n, s)."""
+    from .subspaces import internal_forces
+
+    model = internal_forces(G, J, K, S, tol)
+    ref = float(np.linalg.norm(model.K @ model.J @ model.S, 2)) if model.S.size else 0.0
+    Z = null_space(model.F_s, model.tol, ref)
+    U = model.G_KR.T @ (model.J @ model.S @ Z) if Z.size else np.zeros((6, 0))
+    return RigidBodyMotions(Z_rb=Z, U_rb=U, Q_rb=model.S @ Z)
