@@ -270,3 +270,20 @@ def test_analyze_metrics_json(capsys):
     assert d["epsilon_l1"] <= d["epsilon_exact"] + 1e-9 and d["epsilon_exact"] > 0
     assert main(["analyze", path, "--metrics"]) == 0
     assert "epsilon exact (L1)" in capsys.readouterr().out
+
+
+def test_soft_finger_lattice_converges_from_below():
+    # three soft fingers (custom DH hand): the Fibonacci lattice is inscribed in the elliptic
+    # cone, so every linearised value is below the exact one; it closes in as m grows (m = 128
+    # needs qhull's joggle fallback: the plain hull stops with a wide-merge error there)
+    g = load_grasp("examples/grasps/custom_three_finger.toml")
+    L = characteristic_length(np.array([c.p_PC for c in g.resolved_contacts]), g.p_PE)
+    exact = ferrari_canny_exact(g.G, g.contact_types, g.mu, g.mu_t, L).value
+    vals = [
+        ferrari_canny_linearised(g.G, g.contact_types, g.mu, g.mu_t, L, m).signed
+        for m in (8, 16, 32, 64, 128)
+    ]
+    assert all(v <= exact + 1e-9 for v in vals)
+    assert vals[0] < 0 < vals[1]  # m = 8 misses force closure that the exact cones have
+    assert exact - vals[-1] < 0.1 * exact
+    assert exact == pytest.approx(0.05779, abs=5e-5)

@@ -166,14 +166,20 @@ def primitive_wrenches(G, types, mu, mu_t, L, m: int = M_DEFAULT, rows=None) -> 
 
 def _hull(points: np.ndarray):
     """``ConvexHull`` of (N, d) points, or None if they do not span d dimensions."""
-    from scipy.spatial import ConvexHull
+    from scipy.spatial import ConvexHull, QhullError
 
     d = points.shape[1]
     centred = points - points.mean(axis=0)
     sv = np.linalg.svd(centred, compute_uv=False)
     if sv.size < d or sv[d - 1] <= 1e-10 * max(sv[0], 1e-300):
         return None
-    return ConvexHull(points)
+    try:
+        return ConvexHull(points)
+    except QhullError:
+        # a "wide merge" topology error on nearly degenerate input (many coplanar points, e.g.
+        # soft-finger lattices with m >= 128): qhull's joggle option perturbs the input by about
+        # 1e-11 relative and always returns simplicial facets
+        return ConvexHull(points, qhull_options="QJ")
 
 
 def _minkowski_vertices(sets: Sequence[np.ndarray]) -> np.ndarray:
