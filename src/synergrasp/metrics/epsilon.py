@@ -53,8 +53,9 @@ from .indices import scaled_grasp_matrix
 #: Default number of edges of a linearised friction cone.
 M_DEFAULT = 8
 #: Largest number of Minkowski-sum points ``prod_i (m_i + 1)`` the L-infinity hull is built from;
-#: beyond it (six contacts with 8 edges: 531,441) qhull's facet enumeration takes minutes and
-#: the L-infinity value is found by local minimisation instead (``method = "local"``).
+#: beyond it the L-infinity value is found by local minimisation instead (``method = "local"``).
+#: Measured on the six-contact power grasp with m = 4 (15,625 points): hull 40 s, local search
+#: 0.14 s, same value to 1e-15; three contacts with m = 16 (4,913 points): hull 44 s.
 LINF_HULL_MAX = 4096
 #: ``epsilon`` at or below this (relative to the largest primitive wrench) is not force-closure.
 EPS_TOL = 1e-9
