@@ -25,6 +25,7 @@ nav:
       - Force closure: concepts/force-closure.md
       - Grasping-force optimisation: concepts/optimization.md
       - Barrier quality index V: concepts/barrier.md
+      - Grasp quality metrics: concepts/metrics.md
       - Viewing a grasp: concepts/view.md
       - Hands from model files: concepts/hands.md
       - Objects and contacts from geometry: concepts/objects.md

@@ -14,6 +14,7 @@ import types
 import typing
 from pathlib import Path
 
+import numpy as np
 import pytest
 import tomli_w
 from pydantic import BaseModel
@@ -57,6 +58,7 @@ def _base_docs() -> dict[str, dict]:
     explicit["stiffness"]["C_s"] = [[1e-3 if i == j else 0.0 for j in range(10)] for i in range(10)]
     explicit["stiffness"]["C_q"] = [[10.0 if i == j else 0.0 for j in range(15)] for i in range(15)]
     explicit["forces"].update(mu_t=0.5, f_max=30.0, tau_max=10.0)
+    explicit["stiffness"]["k_z"] = 5.0  # compliant synergies (SynGrasp K_z)
     custom["hand"]["coupling"] = [[1.0 if i == j else 0.0 for j in range(9)] for i in range(9)]
     custom["synergies"] = {"csv": "syn.csv"}
     custom["hand"]["fingers"][0]["tip"] = [0.0, 0.0, 0.0]
@@ -64,12 +66,16 @@ def _base_docs() -> dict[str, dict]:
     framed["contacts"][0], framed["contacts"][1] = explicit["contacts"][1], explicit["contacts"][0]
     model = tomllib.loads((GRASPS / "shadow_precision.toml").read_text())  # hand.file, hand.root
     custom["hand"]["link_radius"] = 0.008
+    filed = copy.deepcopy(sphere)
+    filed["synergies"] = {"file": "syn_mean.csv"}  # a synergy file with its mean posture
+    filed["contacts"][0] = {"finger": "thumb", "link": 4, "placement": "fraction", "fraction": 0.6}
     return {
         "sphere": sphere,
         "custom": custom,
         "explicit": explicit,
         "framed": framed,
         "model": model,
+        "filed": filed,
         **object_docs(),
     }
 
@@ -187,7 +193,8 @@ def _mutations(docs):
         value = _get(docs[base], path)
         if kind == "float":
             cases.append((f"{label}-nan", base, path, math.nan, ["expected"]))
-            if label not in ("forces.f_max", "forces.tau_max"):  # inf means "no limit" there
+            # inf means "no limit" (f_max, tau_max) or "rigid" (k_z) there
+            if label not in ("forces.f_max", "forces.tau_max", "stiffness.k_z"):
                 cases.append((f"{label}-inf", base, path, math.inf, ["expected"]))
             b = _bounds(info)
             if b is not None:
@@ -216,7 +223,7 @@ def _mutations(docs):
         elif kind == "dict":
             cases.append((f"{label}-unknown-name", base, path, {"XX": 0.1}, ["unknown", "XX"]))
             cases.append((f"{label}-nan", base, path, {"IM": math.nan}, ["expected"]))
-        elif kind == "str" and path[-1] in ("finger", "csv"):
+        elif kind == "str" and path[-1] in ("finger", "csv", "file"):
             cases.append((f"{label}-unknown-name", base, path, "nosuch", ["nosuch"]))
         if kind in ("table", "tables"):
             target = value if kind == "table" else value[0]
@@ -249,8 +256,17 @@ def _cases():
 def _write(tmp_path: Path, base: str, doc: dict) -> Path:
     p = tmp_path / "broken.toml"
     p.write_text(tomli_w.dumps(doc))
+    if base == "filed":
+        from synergrasp.io.synergy_file import save_synergy_file
+        from synergrasp.model.synergies import SANTELLO_COORDINATES, santello_synergies
+
+        syn = santello_synergies()
+        save_synergy_file(tmp_path / "syn_mean.csv", syn.S, syn.q_mean, SANTELLO_COORDINATES)
     if base == "custom":
-        (tmp_path / "syn.csv").write_text("\n".join(",".join(["0.5"] * 9) for _ in range(9)))
+        # orthonormal columns (a rotation of the identity), so that no SynergyWarning joins the
+        # one error line these tests expect
+        Q = np.linalg.qr(np.random.default_rng(0).standard_normal((9, 9)))[0]
+        (tmp_path / "syn.csv").write_text("\n".join(",".join(map(repr, r)) for r in Q.tolist()))
     return p
 
 
@@ -288,8 +304,9 @@ def test_base_documents_are_valid(tmp_path, capsys):
     from synergrasp.cli.app import COMMANDS
 
     # sweep reads a sweep file (its broken grasp files: tests/test_sweep.py); hand builds only
-    # a grasp file's [hand] table (its errors: tests/test_hand_files.py)
-    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep", "hand")}
+    # a grasp file's [hand] table (its errors: tests/test_hand_files.py); synergies a postures
+    # CSV (tests/test_synergy_pca.py)
+    reads_grasp = {c for c in COMMANDS if c not in ("reproduce", "sweep", "hand", "synergies")}
     assert reads_grasp == set(GRASP_COMMANDS), "a new command reads grasp files: add it"
     for base, doc in _base_docs().items():
         p = _write(tmp_path, base, doc)

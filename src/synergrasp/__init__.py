@@ -17,6 +17,7 @@ from .errors import (
     PlausibilityWarning,
     SynergraspError,
     SynergraspWarning,
+    SynergyWarning,
     UnitsWarning,
 )
 from .forces import (
@@ -48,6 +49,13 @@ from .forces import (
 from .hands import load_hand, paradigmatic_hand
 from .io import load_grasp, load_grasp_setup
 from .linalg import RankTol
+from .metrics import (
+    GraspMetrics,
+    ferrari_canny_exact,
+    ferrari_canny_linearised,
+    grasp_metrics,
+    syngrasp_indices,
+)
 from .model import (
     Contact,
     ContactSpec,
@@ -73,6 +81,7 @@ from .model import (
     santello_synergies,
     select_synergies,
     structural_compliance,
+    synergies_from_postures,
     synergy_response,
     weighted_pseudoinverse,
 )
@@ -99,6 +108,7 @@ __all__ = [
     "GFOStatus",
     "Grasp",
     "GraspFileError",
+    "GraspMetrics",
     "GraspObject",
     "Hand",
     "InputError",
@@ -112,6 +122,7 @@ __all__ = [
     "SynergraspWarning",
     "SynergyBasis",
     "SynergyResponse",
+    "SynergyWarning",
     "UnitsWarning",
     "__version__",
     "barrier_function",
@@ -124,11 +135,14 @@ __all__ = [
     "contact_stiffness",
     "contacts_from_geometry",
     "efficient_internal_forces",
+    "ferrari_canny_exact",
+    "ferrari_canny_linearised",
     "force_closure",
     "force_closure_arrays",
     "force_problem",
     "forward_kinematics",
     "grasp_matrix",
+    "grasp_metrics",
     "hand_jacobian",
     "internal_forces",
     "joint_compliance",
@@ -145,6 +159,8 @@ __all__ = [
     "solve_closure",
     "solve_gfo",
     "structural_compliance",
+    "synergies_from_postures",
     "synergy_response",
+    "syngrasp_indices",
     "weighted_pseudoinverse",
 ]  # fmt: skip

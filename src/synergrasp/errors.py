@@ -48,3 +48,7 @@ class PlausibilityWarning(SynergraspWarning):
 
 class ContactGeometryWarning(SynergraspWarning):
     """Contact geometry that contradicts the object, e.g. a normal pointing away from its centre."""
+
+
+class SynergyWarning(SynergraspWarning):
+    """A synergy matrix is usable but not what the model assumes (e.g. not orthonormal)."""

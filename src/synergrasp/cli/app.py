@@ -19,12 +19,16 @@ from ..errors import SynergraspError
 from . import _common
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view", "hand")
+COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view", "hand", "synergies")
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2, as for every other input error
         raise SystemExit(_fail(f"{self.prog}: {message}"))
+
+
+def _one_line_warning(message, category, *args, **kwargs) -> str:
+    return f"synergrasp: warning: {message}\n".replace("\n", " ").rstrip() + "\n"
 
 
 def _fail(message: str) -> int:
@@ -83,6 +87,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     debug = "--debug" in argv
+    previous, warnings.formatwarning = warnings.formatwarning, _one_line_warning
+    try:
+        return _run(argv, debug)
+    finally:  # a caller running main() in its own process keeps its warning format
+        warnings.formatwarning = previous
+
+
+def _run(argv: list[str], debug: bool) -> int:
     try:
         args = build_parser().parse_args(argv)
         for name in args.ignore_warning:

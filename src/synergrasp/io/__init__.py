@@ -17,6 +17,17 @@ from .grasp_file import (
     load_grasp_setup,
     parse_grasp_file,
 )
+from .synergy_file import SynergyFile, load_synergy_file, save_synergy_file
 
-__all__ = ["build_grasp", "load_grasp", "load_grasp_file", "parse_grasp_file"]
-__all__ += ["GraspSetup", "build_grasp_setup", "load_grasp_setup"]
+__all__ = [
+    "GraspSetup",
+    "SynergyFile",
+    "build_grasp",
+    "build_grasp_setup",
+    "load_grasp",
+    "load_grasp_file",
+    "load_grasp_setup",
+    "load_synergy_file",
+    "parse_grasp_file",
+    "save_synergy_file",
+]

@@ -138,11 +138,19 @@ class SynergySpec(_Model):
     csv: str | None = Field(
         None, description="Path (relative to the grasp file) of an n x n_syn CSV."
     )
+    file: str | None = Field(
+        None,
+        description="Path (relative to the grasp file) of a synergy file with its mean posture: "
+        "labelled CSV (a row per synergy and a 'mean' row) or NPZ (S, q_mean).",
+    )
 
     @model_validator(mode="after")
     def _one(self):
-        if self.csv is not None and "builtin" in self.model_fields_set:
-            raise ValueError("expected one of 'builtin' or 'csv', got both")
+        given = [k for k in ("csv", "file") if getattr(self, k) is not None]
+        if "builtin" in self.model_fields_set:
+            given.append("builtin")
+        if len(given) > 1:
+            raise ValueError(f"expected one of 'builtin', 'csv' or 'file', got {', '.join(given)}")
         return self
 
 
@@ -153,6 +161,9 @@ class StiffnessSpec(_Model):
     k_ss: float = Field(K_SS_NOMINAL, gt=0, description="Joint stiffness (N·m/rad).")
     C_s: Mat | None = Field(None, description="Full structural compliance (c x c, m/N).")
     C_q: Mat | None = Field(None, description="Full joint compliance (n x n, rad/(N·m)).")
+    k_z: float = Field(
+        math.inf, gt=0, description="Synergy stiffness (N·m per unit activation); inf: rigid."
+    )
 
     _check = field_validator("k_stru", "k_ss", "C_s", "C_q")(
         lambda v: _finite(v) if v is not None else v
@@ -167,8 +178,17 @@ class ContactEntry(_Model):
         description="Limb 1..m of the DH finger, or the name of any link of the hand (the palm "
         "included), as the model file names it."
     )
-    placement: Literal["nearest", "explicit"] | None = Field(
-        None, description="'nearest' (default without a point) or 'explicit'."
+    placement: Literal["nearest", "explicit", "fraction"] | None = Field(
+        None,
+        description="'nearest' (default without a point), 'explicit' (with a point) or "
+        "'fraction' (with a fraction).",
+    )
+    fraction: float | None = Field(
+        None,
+        ge=0.0,
+        le=1.0,
+        description="Position along the limb, 0 = its base joint, 1 = its end (SynGrasp's "
+        "SGaddContact alpha); normal towards the object centre unless 'normal' is given.",
     )
     type: Literal["hard_finger", "soft_finger", "frictionless", "pcwf", "sf", "pc"] | None = Field(
         None, description="Contact model of this contact; forces.contact_type if not set."
@@ -179,7 +199,7 @@ class ContactEntry(_Model):
         None, description="R_PC: rows of the 3x3 matrix whose columns are t1, t2, n."
     )
 
-    _check = field_validator("point", "normal", "frame")(
+    _check = field_validator("point", "normal", "frame", "fraction")(
         lambda v: _finite(v) if v is not None else v
     )
 
@@ -208,7 +228,21 @@ class ContactEntry(_Model):
 
     @model_validator(mode="after")
     def _placement(self):
-        placement = self.placement or ("explicit" if self.point is not None else "nearest")
+        placement = self.placement or (
+            "explicit"
+            if self.point is not None
+            else "fraction"
+            if self.fraction is not None
+            else "nearest"
+        )
+        if placement == "fraction":
+            if self.fraction is None or self.point is not None or self.frame is not None:
+                raise ValueError(
+                    "a 'fraction' contact needs 'fraction' (0..1) and takes no point or frame"
+                )
+            return self
+        if self.fraction is not None:
+            raise ValueError(f"'fraction' goes with placement 'fraction', not {placement!r}")
         if placement == "nearest" and (self.point or self.normal or self.frame):
             raise ValueError("a 'nearest' contact takes no point, normal or frame")
         if placement == "explicit":

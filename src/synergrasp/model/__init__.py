@@ -26,6 +26,7 @@ from .subspaces import (
     weighted_pseudoinverse,
 )
 from .synergies import SynergyBasis, santello_synergies, select_synergies
+from .synergy_pca import SynergyPCA, SynergyWarning, synergies_from_postures
 from .tree import Joint, JointType, KinematicTree, Link
 
 __all__ = [
@@ -45,7 +46,9 @@ __all__ = [
     "KinematicTree",
     "Link",
     "SynergyBasis",
+    "SynergyPCA",
     "SynergyResponse",
+    "SynergyWarning",
     "contact_frame",
     "contact_nearest_to_centre",
     "contact_stiffness",
@@ -59,6 +62,7 @@ __all__ = [
     "santello_synergies",
     "select_synergies",
     "structural_compliance",
+    "synergies_from_postures",
     "synergy_response",
     "weighted_pseudoinverse",
 ]

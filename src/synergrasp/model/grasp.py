@@ -27,6 +27,7 @@ from .contacts import (
     Contact,
     ContactType,
     check_contacts,
+    contact_at_fraction,
     contact_label,
     contact_nearest_to_centre,
     contact_offsets,
@@ -47,6 +48,10 @@ class ContactSpec:
     With ``p_PC`` omitted the contact is the point of the limb nearest to the object centre,
     normal towards the centre (:func:`~synergrasp.model.contacts.contact_nearest_to_centre`). With
     ``p_PC`` (3,) in P (m) give either ``R_PC`` (3, 3) or ``normal`` (3,) (into the object).
+    With ``fraction`` in [0, 1] (SynGrasp's ``SGaddContact`` alpha) the contact is the point
+    ``a + fraction (b - a)`` of the limb segment ``a -> b`` (0: the link's base joint, 1: its
+    end), moving with the posture; its normal is ``normal`` (3,) in P if given, else towards the
+    object centre (as SynGrasp's ``SGmakeObject``).
     """
 
     finger: str
@@ -55,10 +60,22 @@ class ContactSpec:
     p_PC: np.ndarray | None = None
     R_PC: np.ndarray | None = None
     normal: np.ndarray | None = None
+    fraction: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "type", ContactType.parse(self.type))
         label = contact_label(self.finger, self.link)
+        if self.fraction is not None:
+            t = float(self.fraction)
+            if not 0.0 <= t <= 1.0 or self.p_PC is not None or self.R_PC is not None:
+                raise InputError(
+                    f"{label}: fraction: expected a number in [0, 1] (0: link base, 1: link end) "
+                    f"and no point or frame, got fraction {self.fraction!r}"
+                )
+            object.__setattr__(self, "fraction", t)
+            if self.normal is not None:
+                object.__setattr__(self, "normal", check_vector(self.normal, f"{label} normal", 3))
+            return
         if self.p_PC is None:
             if self.R_PC is not None or self.normal is not None:
                 raise InputError(f"{label}: a frame or normal needs a point; give 'point' too")
@@ -72,11 +89,14 @@ class ContactSpec:
     @property
     def nearest(self) -> bool:
         """True if placed by the nearest-point rule."""
-        return self.p_PC is None
+        return self.p_PC is None and self.fraction is None
 
     def resolve(self, hand: Hand, x, p_PE) -> Contact:
         """The :class:`Contact` for posture ``x`` (n,) and object centre ``p_PE`` (3,)."""
-        if self.p_PC is None:  # self.nearest
+        if self.fraction is not None:
+            return contact_at_fraction(hand, x, self.finger, self.link, self.fraction, p_PE,
+                                       self.type, self.normal)  # fmt: skip
+        if self.nearest:
             return contact_nearest_to_centre(hand, x, self.finger, self.link, p_PE, self.type)
         hand.resolve_link(self.finger, self.link)
         if self.R_PC is not None:
@@ -127,6 +147,10 @@ class Grasp:
         (one coordinate driving several joints) ``(J^T f)_j`` is the coordinate's combined
         effort, i.e. the limit of the actuator that drives it (see
         :mod:`synergrasp.forces.problem`). None: no limits.
+    k_z : float
+        Synergy stiffness (N·m per unit activation), ``K_z = k_z I``; ``inf`` (default): rigid
+        synergies, the paper's model. Finite: K becomes SynGrasp's equivalent stiffness
+        (:mod:`synergrasp.model.compliance`), which depends on the synergies engaged.
     """
 
     hand: Hand
@@ -145,6 +169,7 @@ class Grasp:
     w_E: np.ndarray = field(default_factory=lambda: np.zeros(6))
     name: str = "grasp"
     tau_max: np.ndarray | None = None
+    k_z: float = math.inf
     _S_full: np.ndarray = field(init=False, repr=False, compare=False)  # set in __post_init__
 
     def __post_init__(self):
@@ -159,6 +184,9 @@ class Grasp:
         set_("mu", check_positive(self.mu, "mu"))
         set_("mu_t", check_positive(self.mu_t, "mu_t"))
         set_("f_min", check_nonnegative(self.f_min, "f_min"))
+        if not float(self.k_z) > 0.0:
+            raise InputError(f"k_z: expected a synergy stiffness > 0 (inf: rigid), got {self.k_z}")
+        set_("k_z", float(self.k_z))
         f_max = float(self.f_max)
         if math.isnan(f_max) or f_max <= 0.0:
             raise InputError(f"f_max: expected a number > 0 (or inf for no limit), got {f_max}")
@@ -264,4 +292,15 @@ class Grasp:
             S = self.synergy_matrix(first, subset)
         elif first is not None or subset is not None:
             raise InputError("synergies: give S, first or subset, not several")
-        return internal_forces(self.G, self.J, self.K, S, tol)
+        return internal_forces(self.G, self.J, self.K_with(S), S, tol)
+
+    def K_with(self, S) -> np.ndarray:
+        """Contact stiffness (c, c) N/m with synergies ``S`` (n, s) engaged: ``K`` (6) for rigid
+        synergies (``k_z = inf``), else SynGrasp's ``K_eq`` with ``K_z = k_z I``."""
+        if math.isinf(self.k_z):
+            return self.K
+        from .compliance import equivalent_contact_stiffness
+
+        return equivalent_contact_stiffness(
+            self.J, self.C_s_matrix, self.C_q_matrix, np.asarray(S, float), self.k_z
+        )
