@@ -30,7 +30,6 @@ OVERSIZE = {
     "forces/barrier.py",
     "forces/batch/ipm.py",
     "paper/layouts.py",
-    "paper/report/claims.py",
     "paper/report/figures.py",
     "paper/studies/catalogue.py",
 }

@@ -79,13 +79,15 @@ def test_curves_plateau_exactly_where_e_s_reaches_e(name, cost, grasps, orders):
 
 def test_finf_equals_f_min_where_the_report_says_so(grasps, orders):
     """The report's claim evaluator says at which s ||f||_inf = f_min; re-solve each with ECOS."""
-    from synergrasp.paper.report import build_context
-    from synergrasp.paper.report.claims import EVALUATORS
+    from synergrasp.paper.report import build_context, default_claims_path
+    from synergrasp.paper.report.claims import evaluate_claim, load_claims
 
     g = grasps["cherry"]
     tables = {"cherry_order": orders["cherry"]}
     ctx = build_context(tables, quick=True)
-    ours, verdict, _ = EVALUATORS["cherry/results/psi_f_inf/plateau_for_s>=3"](ctx, "0.1 N")
+    row = evaluate_claim("cherry/results/psi_f_inf/plateau_for_s>=3", ctx,
+                         load_claims(default_claims_path()))  # fmt: skip
+    ours, verdict = row["ours"], row["verdict"]
     assert ours.startswith("||f||_inf = f_min = 0.1 N at s = ")
     lo, hi = (int(v) for v in ours.rsplit("= ", 1)[1].split(".."))
     d = _curve(orders["cherry"], "finf")

@@ -34,6 +34,7 @@ def run(args) -> int:
 
     from ..errors import InputError
     from ..paper.report import build_report
+    from ..paper.report.claims import summary_line
     from ..paper.report.figures import FIGURES
     from ..paper.studies import plan, run_studies
 
@@ -53,10 +54,9 @@ def run(args) -> int:
         timings["studies (total)"] = t1 - t0
         results = build_report(tables, out, args.quick, timings, progress=bar)
     t2 = time.perf_counter()
-    c = results["claims_summary"]
     print(
         f"wrote {out / 'report.html'} ({len(results['figures'])} figures, "
-        f"{len(tables)} tables) in {t2 - t0:.1f} s; claims: {c['matches']} match, "
-        f"{c['differs']} differ, {c['not comparable']} not comparable"
+        f"{len(tables)} tables) in {t2 - t0:.1f} s; claims: "
+        + summary_line(results["claims_summary"])
     )
     return 0

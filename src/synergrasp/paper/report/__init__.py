@@ -16,7 +16,7 @@ import pandas as pd
 from ..._data import data_path
 from ...io.jsonable import to_jsonable
 from ..layouts import LAYOUT_NAMES, layout_structure, load_layout
-from .claims import DIFFERS, MATCHES, NOT_COMPARABLE, claims_table, load_claims
+from .claims import claims_summary, claims_table, load_claims
 from .context import ReportContext
 
 #: The note the report opens with.
@@ -113,7 +113,7 @@ def build_report(
     (out / "figures").mkdir(parents=True, exist_ok=True)
     ctx = build_context(tables, quick)
     claims = claims_table(load_claims(claims_path or default_claims_path()), ctx)
-    counts = {v: sum(r["verdict"] == v for r in claims) for v in (MATCHES, DIFFERS, NOT_COMPARABLE)}
+    counts = claims_summary(claims)
     fig_rows, pngs = [], {}
     for spec in figs.FIGURES:
         png, ours = figs.render(spec, ctx)

@@ -58,23 +58,39 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             "<p class='note'>This is the reduced <code>--quick</code> run: the all-15 subset "
             "study covers sizes 1-3 and 13-15 only, and fewer eps values are tried.</p>"
         )
-    c = r["claims_summary"]
+    res, inp = r["claims_summary"]["results"], r["claims_summary"]["inputs"]
     parts.append("<h2>Claims of the paper beside ours</h2>")
     parts.append(
-        f"<p>{sum(c.values())} claims: <strong>{c['matches']} match</strong>, "
-        f"<strong>{c['differs']} differ</strong>, <strong>{c['not comparable']} not "
-        "comparable</strong>. Numbers match within 5% relative; counts and sets must be "
-        "equal; trends are checked as the reason says. "
+        f"<p>Of the paper's {sum(res.values())} result claims: <strong>{res['matches']} "
+        f"match</strong>, <strong>{res['differs']} differ</strong>, <strong>"
+        f"{res['not comparable']} not comparable</strong>. Every paper value is read from the "
+        "claims file; numbers match within 5% relative; counts and sets must be equal; trends "
+        "are checked as the reason says. "
         f"{sum('used to select' in cl['reason'] for cl in r['claims'])} claim(s) were used, "
         "wholly or in part, to select the reconstruction (their reason says so): a claim used "
         "wholly counts as not comparable, never as a match; for one used in part, the verdict "
-        "is on the remaining part only.</p>"
+        "is on the remaining part only. The inputs and definitions we take from the paper are "
+        "listed apart below and are not evidence.</p>"
     )
-    rows, classes = [], []
-    for cl in r["claims"]:
-        rows.append([cl["path"], cl["paper"], cl["ours"], cl["verdict"], cl["reason"]])
-        classes.append([None, None, None, cl["verdict"].replace(" ", "-"), None])
-    parts.append(_table(["claim", "paper", "ours", "verdict", "reason"], rows, classes))
+
+    def claim_rows(section):
+        rows, classes = [], []
+        for cl in r["claims"]:
+            if cl["section"] == section:
+                rows.append([cl["path"], cl["paper"], cl["ours"], cl["verdict"], cl["reason"]])
+                cls = {"same": "matches", "different": "differs"}.get(cl["verdict"], cl["verdict"])
+                classes.append([None, None, None, cls.replace(" ", "-"), None])
+        return _table(["claim", "paper", "ours", "verdict", "reason"], rows, classes)
+
+    parts.append(claim_rows("result"))
+    parts.append("<h3>Inputs and definitions taken from the paper (not counted)</h3>")
+    parts.append(
+        f"<p>{sum(inp.values())} inputs, units and definitions: {inp['same']} the same as "
+        f"ours, {inp['different']} different, {inp['not comparable']} not comparable (mostly "
+        "not published). Each is still checked: a value against our setting, a unit by its "
+        "SI factor, a formula evaluated against our implementation.</p>"
+    )
+    parts.append(claim_rows("input"))
 
     parts.append("<h2>Layouts (reconstructed)</h2>")
     keys = ["c", "n", "s", "rank_G", "h", "e", "e_s", "p", "p_s"]
