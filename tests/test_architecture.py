@@ -29,9 +29,6 @@ MAX_LINES = 450
 OVERSIZE = {
     "forces/barrier.py",
     "forces/batch/ipm.py",
-    "paper/layouts.py",
-    "paper/report/figures.py",
-    "paper/studies/catalogue.py",
 }
 
 

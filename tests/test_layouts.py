@@ -334,3 +334,40 @@ def test_contact_enumeration_table_small():
     assert list(df["s1_margin"]) == sorted((r.s1_margin for r in ps), reverse=True)[: len(df)]
     assert df["s1_margin"].iloc[0] == e.best_margin().s1_margin
     assert set(df["limbs"]) <= {" ".join(f"{f}{k}" for f, k in r.limbs) for r in ps}
+
+
+def test_shipped_screen_is_the_full_enumeration():
+    """The shipped screen of the full contact enumeration: every candidate of the family in
+    listing order; a seeded sample re-screened agrees (check_screen); the first qualifying row
+    by alpha, then listing order, is the one the independent scan (first_qualifying) finds; a
+    tampered row is refused with the row named."""
+    import pandas as pd
+
+    from synergrasp.errors import ModelError
+    from synergrasp.paper.layouts import (
+        check_screen,
+        enumeration_from_frame,
+        first_qualifying,
+        screen_frame,
+        screen_path,
+        shipped_enumeration,
+    )
+
+    e = shipped_enumeration("ashtray")
+    assert len(e.rows) == 1215 * 20 and e.n_combinations == 1215
+    df = check_screen(e, n=25, seed=101)
+    assert len(df) == 25 and df["agree"].all()
+    q = e.qualifying()
+    first = min(q, key=lambda r: (r.alpha, e.rows.index(r)))
+    row, n = first_qualifying("ashtray")
+    assert row == first
+    assert n == sum(1 for r in e.rows[: e.rows.index(first) + 1] if r.alpha == first.alpha)
+    # a stale or edited screen is refused
+    bad = pd.read_parquet(screen_path("ashtray"))
+    i = int(df["index"].iloc[3])
+    bad.loc[i, "s1_margin"] += 1e-3
+    with pytest.raises(ModelError, match=f"row {i} "):  # the same seed re-screens row i
+        check_screen(enumeration_from_frame(bad), n=25, seed=101)
+    with pytest.raises(ModelError, match="listing order"):
+        enumeration_from_frame(bad.iloc[::-1].reset_index(drop=True))
+    assert screen_frame(e).equals(pd.read_parquet(screen_path("ashtray")))

@@ -261,3 +261,44 @@ def test_every_verdict_moves_when_its_paper_value_is_perturbed(run):
         if after["verdict"] == before["verdict"]:
             stuck.append((path, before["verdict"], node[keys[-1]]))
     assert not stuck, stuck
+
+
+def test_progress_is_weighted_and_full_only_at_the_end():
+    """The bar counts estimated seconds: a task's units advance its weight pro rata, never past
+    it (a task reporting more units than planned stays at its share), a task reporting nothing
+    jumps to its share when it ends, and the bar reaches its total only with the last task."""
+    from synergrasp.paper.studies import plan, run_studies, total_weight
+    from synergrasp.paper.studies.run import Task
+
+    class Bar:
+        n, history = 0.0, []
+
+        def update(self, w):
+            self.n += w
+            self.history.append(self.n)
+
+        def set_postfix_str(self, s):
+            pass
+
+    def chatty(g, p):
+        p(3)  # 3 of 10 units: 30% of the weight
+        assert bar.n == pytest.approx(1.5)
+        p(20)  # more than planned: capped at the task's weight
+        assert bar.n == pytest.approx(5.0)
+        return pd.DataFrame({"x": [1]})
+
+    tasks = [Task("cherry_a", "cherry", 10, chatty, cost=5.0),
+             Task("cherry_b", "cherry", 4, lambda g, p: pd.DataFrame({"x": [2]}), cost=1.0)]  # fmt: skip
+    bar = Bar()
+    tables = run_studies(None, progress=bar, tasks=tasks)
+    assert sorted(tables) == ["cherry_a", "cherry_b"]
+    assert bar.n == pytest.approx(total_weight(tasks)) == pytest.approx(6.0)
+    assert all(h < 6.0 - 1e-9 for h in bar.history[:-1])
+    # the full run checks the shipped enumeration screen (a sample) instead of running it
+    quick = {t.key: t for t in plan(quick=False)}
+    full = {t.key: t for t in plan(quick=False, full_enumeration=True)}
+    assert "ashtray_enumeration_check" in quick and "ashtray_enumeration_screen" not in quick
+    assert full["ashtray_enumeration_screen"].units == 24300
+    assert (
+        full["ashtray_enumeration_screen"].weight > 20 * quick["ashtray_enumeration_check"].weight
+    )

@@ -5,8 +5,12 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 from ._common import require_extra
+
+#: Estimated seconds per report figure (weights the progress bar; see SECONDS_PER_UNIT).
+FIGURE_SECONDS = 2.1
 
 
 def register(sub) -> None:
@@ -24,6 +28,12 @@ def register(sub) -> None:
         "--quick", action="store_true", help="reduced run (CI): fewer subsets and eps values"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--full-enumeration",
+        action="store_true",
+        help="run the ashtray's full contact enumeration (minutes) instead of checking its "
+        "shipped screen on a sample; writes DIR/tables/ashtray_enumeration_screen.parquet",
+    )
     p.set_defaults(func=run)
 
 
@@ -36,23 +46,27 @@ def run(args) -> int:
     from ..paper.report import build_report
     from ..paper.report.claims import summary_line
     from ..paper.report.figures import FIGURES
-    from ..paper.studies import plan, run_studies
+    from ..paper.studies import WeightedProgress, plan, run_studies, total_weight
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: expected a directory, got the file {out}; give a directory")
     out.mkdir(parents=True, exist_ok=True)
-    tasks = plan(args.quick)
-    total = sum(t.units for t in tasks) + len(FIGURES)
+    tasks = plan(args.quick, full_enumeration=args.full_enumeration)
+    # the bar counts estimated seconds of work (each study weighted by what it really takes)
+    figures_weight = FIGURE_SECONDS * len(FIGURES)
+    total = total_weight(tasks) + figures_weight
     t0 = time.perf_counter()
-    with tqdm(total=total, desc="reproduce", unit="problem", disable=args.no_progress,
-              file=sys.stderr) as bar:  # fmt: skip
+    with tqdm(total=total, desc="reproduce", unit="s", disable=args.no_progress,
+              file=sys.stderr, bar_format="{l_bar}{bar}| {elapsed}<{remaining}{postfix}") as bar:  # fmt: skip
+        weighted = WeightedProgress(bar)
         timings: dict[str, float] = {}
-        tables = run_studies(out, args.quick, bar, tasks, timings)
+        tables = run_studies(out, args.quick, weighted, tasks, timings)
         t1 = time.perf_counter()
-        bar.set_postfix_str("report")
+        weighted.set_postfix_str("report")
         timings["studies (total)"] = t1 - t0
-        results = build_report(tables, out, args.quick, timings, progress=bar)
+        figures = SimpleNamespace(update=weighted.scaled(figures_weight, len(FIGURES)))
+        results = build_report(tables, out, args.quick, timings, progress=figures)
     t2 = time.perf_counter()
     print(
         f"wrote {out / 'report.html'} ({len(results['figures'])} figures, "

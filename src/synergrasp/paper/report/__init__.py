@@ -161,6 +161,11 @@ def build_report(
             for n in LAYOUT_NAMES
             if f"{n}_enumeration" in tables
         },
+        "contact_enumeration_check": {
+            n: _records(tables[f"{n}_enumeration_check"].drop(columns=["layout"]))
+            for n in LAYOUT_NAMES
+            if f"{n}_enumeration_check" in tables
+        },
         "reconstruction_sensitivity": {
             n: _records(tables[f"{n}_reconstruction"].drop(columns=["layout"]))
             for n in LAYOUT_NAMES

@@ -151,7 +151,8 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             f"{rows_[0]['n_combinations']} limb combinations, {rows_[0]['n_candidates']} "
             f"candidates, {rows_[0]['n_paper_structure']} with the paper's structure, "
             f"{rows_[0]['n_s1_fc']} of them force-closure with S1 alone "
-            f"({rows_[0]['n_s1_fc_any']} S1-alone force-closure with another structure)"
+            f"({rows_[0]['n_s1_fc_any']} S1-alone force-closure with another structure); "
+            f"screen: {rows_[0].get('screen', 'computed in this run')}"
             if rows_ else "no candidate with the paper's structure"),
     )  # fmt: skip
     per_layout_tables(

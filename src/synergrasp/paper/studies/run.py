@@ -24,13 +24,17 @@ from .catalogue import (
     barrier_sweep,
     centre_offsets,
     centre_sweep,
-    contact_enumeration_table,
     contact_force_picture,
-    layout_candidate_table,
     order_sweep,
-    reconstruction_sensitivity,
     single_synergy_study,
     subset_study,
+)
+from .reconstruction import (
+    ENUMERATION_TOP,
+    contact_enumeration_table,
+    enumeration_check_table,
+    layout_candidate_table,
+    reconstruction_sensitivity,
 )
 
 #: Synergy pool and sizes of the paper's combinatorial study (without S1..S4).
@@ -40,19 +44,81 @@ PAPER_SIZES = tuple(range(1, 7))
 QUICK_ALL_SIZES = (1, 2, 3, 13, 14, 15)
 
 
+#: Wall seconds per unit of each task in a full run (measured at this version on the 2-core
+#: machine under load; only their ratios matter: they weight the progress bar so that its share
+#: and ETA follow the real work, not the count of problems).
+SECONDS_PER_UNIT = {
+    "cherry_order": 6.9e-3, "cherry_centre": 5.0e-3, "cherry_single": 3.6e-3,
+    "cherry_subsets_paper": 2.0e-3, "cherry_barrier": 8.5e-3, "cherry_forces": 6.5e-3,
+    "cherry_candidates": 1.13, "cherry_reconstruction": 0.62, "cherry_subsets_all": 3.8e-4,
+    "ashtray_order": 8.1e-3, "ashtray_centre": 6.7e-3, "ashtray_single": 3.2e-3,
+    "ashtray_subsets_paper": 3.3e-4, "ashtray_barrier": 8.5e-3, "ashtray_forces": 6.3e-3,
+    "ashtray_candidates": 3.74, "ashtray_reconstruction": 4.25, "ashtray_subsets_all": 7.2e-4,
+    "ashtray_enumeration_check": 4.6e-2, "ashtray_enumeration": 0.52,
+    "ashtray_enumeration_screen": 2.6e-2,
+}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Task:
-    """One table: ``key`` (file name), ``layout``, ``units`` (problems, for the progress bar)
-    and ``run(grasp, progress) -> DataFrame``."""
+    """One table: ``key`` (file name), ``layout``, ``units`` (its steps, for the progress bar),
+    ``run(grasp, progress) -> DataFrame`` and ``cost`` (estimated seconds, weighting the bar;
+    default ``units`` x :data:`SECONDS_PER_UNIT` of the task)."""
 
     key: str
     layout: str
     units: int
     run: Callable
+    cost: float = 0.0
+
+    @property
+    def weight(self) -> float:
+        return self.cost or self.units * SECONDS_PER_UNIT.get(self.key, 0.01)
 
 
-def plan(quick: bool = False) -> list[Task]:
-    """The tasks of a run, both layouts, in the order they run."""
+def _enumeration_tasks(layout: str, full: bool) -> list[Task]:
+    """The contact enumeration's tasks: the full screen (minutes) if ``full``, else a check of
+    its shipped result (a seeded sample re-screened); then its table from that screen."""
+    from ..layouts import (
+        ALPHAS,
+        CG_RULES,
+        ENUM_LIMBS,
+        SCREEN_CHECK,
+        THUMBS,
+        limb_combinations,
+        run_enumeration,
+        screen_frame,
+        shipped_enumeration,
+    )  # fmt: skip
+
+    if not full:
+        return [
+            Task(f"{layout}_enumeration_check", layout, SCREEN_CHECK,
+                 lambda g, p: enumeration_check_table(layout, progress=p)),
+            Task(f"{layout}_enumeration", layout, ENUMERATION_TOP,
+                 lambda g, p: contact_enumeration_table(
+                     layout, enumeration=shipped_enumeration(layout), progress=p,
+                     screen=f"shipped (synergrasp/data/{layout}_enumeration.parquet), "
+                     f"{SCREEN_CHECK} rows re-screened in this run: all agree")),
+        ]  # fmt: skip
+    held = {}
+
+    def screen(g, p):
+        held["e"] = run_enumeration(layout, progress=p)
+        return screen_frame(held["e"])
+
+    n = len(limb_combinations(ENUM_LIMBS, ENUMERATED[layout])) * len(ALPHAS) * len(THUMBS)
+    n *= len(CG_RULES)
+    return [
+        Task(f"{layout}_enumeration_screen", layout, n, screen),
+        Task(f"{layout}_enumeration", layout, ENUMERATION_TOP,
+             lambda g, p: contact_enumeration_table(layout, enumeration=held["e"], progress=p)),
+    ]  # fmt: skip
+
+
+def plan(quick: bool = False, full_enumeration: bool = False) -> list[Task]:
+    """The tasks of a run, both layouts, in the order they run. The contact enumeration is
+    checked against its shipped screen, or run in full if ``full_enumeration``."""
     n = 15
     tasks = []
     all_sizes = QUICK_ALL_SIZES if quick else tuple(range(1, n + 1))
@@ -78,10 +144,46 @@ def plan(quick: bool = False) -> list[Task]:
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip
-        if layout in ENUMERATED and not quick:  # the full screen takes minutes
-            tasks.append(Task(f"{layout}_enumeration", layout, 20,
-                              lambda g, p, L=layout: contact_enumeration_table(L)))  # fmt: skip
+        if layout in ENUMERATED:
+            tasks += _enumeration_tasks(layout, full_enumeration)
     return tasks
+
+
+class WeightedProgress:
+    """A tqdm-like bar advanced in estimated seconds: ``step(task)`` returns the callback a task
+    reports its units to; each unit advances ``task.weight / task.units``, and never past the
+    task's weight, so the bar reaches 100% only when the last task ends."""
+
+    def __init__(self, bar):
+        self.bar = bar
+
+    def set_postfix_str(self, s: str) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix_str(s)
+
+    def advance(self, w: float) -> None:
+        total = getattr(self.bar, "total", None)
+        if total:  # float sums: never past the total
+            w = min(w, total - self.bar.n)
+        if self.bar is not None and w > 0:
+            self.bar.update(w)
+
+    def scaled(self, weight: float, units: int):
+        """A callback ``update(k)`` advancing ``weight * k / units``, at most ``weight`` in all."""
+        state = {"done": 0.0}
+
+        def update(k: int = 1) -> None:
+            w = min(weight * k / max(units, 1), weight - state["done"])
+            state["done"] += w
+            self.advance(w)
+
+        update.remaining = lambda: weight - state["done"]  # type: ignore[attr-defined]
+        return update
+
+
+def total_weight(tasks: list[Task]) -> float:
+    """The progress bar's total for ``tasks`` (estimated seconds)."""
+    return sum(t.weight for t in tasks)
 
 
 def write_table(df: pd.DataFrame, path: Path) -> None:
@@ -102,29 +204,28 @@ def run_studies(
     """Run the tasks of :func:`plan` (or ``tasks``); returns ``{key: DataFrame}``.
 
     ``out``: directory whose ``tables/`` receives each table as it completes (None: keep in
-    memory only). ``progress``: an object with ``update(n)`` and ``set_postfix_str(s)`` (a tqdm
-    bar), or None. ``timings``: a dict that receives each task's wall time (s).
+    memory only). ``progress``: a tqdm bar (``update(n)``, ``set_postfix_str(s)``) whose total
+    is :func:`total_weight` of the tasks, or a :class:`WeightedProgress`, or None. ``timings``: a dict that receives each task's wall time (s).
     """
     tasks = plan(quick) if tasks is None else tasks
     grasps = {name: load_layout(name) for name in {t.layout for t in tasks}}
+    bar = (
+        progress
+        if isinstance(progress, WeightedProgress) or progress is None
+        else WeightedProgress(progress)
+    )
     tables = {}
     for t in tasks:
-        if progress is not None:
-            progress.set_postfix_str(t.key)
-        done = 0
+        step = None
+        if bar is not None:
+            bar.set_postfix_str(t.key)
+            step = bar.scaled(t.weight, t.units)
         t0 = time.perf_counter()
-
-        def step(k: int, _bar=progress) -> None:
-            nonlocal done
-            done += k
-            if _bar is not None:
-                _bar.update(k)
-
         df = t.run(grasps[t.layout], step)
         if timings is not None:
             timings[t.key] = time.perf_counter() - t0
-        if progress is not None and done < t.units:
-            progress.update(t.units - done)
+        if step is not None:
+            bar.advance(step.remaining())
         tables[t.key] = df
         if out is not None:
             write_table(df, Path(out) / "tables" / f"{t.key}.parquet")
