@@ -50,7 +50,7 @@ def _run_without(blocked: list[str], code: str) -> subprocess.CompletedProcess:
 
 def test_extras_only_packages_are_the_optional_ones():
     assert _extras_only_packages() == [
-        "dask", "distributed", "matplotlib", "numba", "pandas", "plotly", "pyarrow",
+        "dask", "distributed", "matplotlib", "numba", "pandas", "plotly", "pyarrow", "tomli_w",
     ]  # fmt: skip
 
 

@@ -117,8 +117,9 @@ def _enumeration_tasks(layout: str, full: bool) -> list[Task]:
 
 
 def plan(quick: bool = False, full_enumeration: bool = False) -> list[Task]:
-    """The tasks of a run, both layouts, in the order they run. The contact enumeration is
-    checked against its shipped screen, or run in full if ``full_enumeration``."""
+    """The tasks of a run, both layouts, in the order they run. The full run checks the
+    contact enumeration's shipped screen, or runs it in full if ``full_enumeration``; the quick
+    run leaves it out (tests/test_layouts.py checks the shipped screen)."""
     n = 15
     tasks = []
     all_sizes = QUICK_ALL_SIZES if quick else tuple(range(1, n + 1))
@@ -144,7 +145,7 @@ def plan(quick: bool = False, full_enumeration: bool = False) -> list[Task]:
             Task(f"{layout}_subsets_all", layout, n_all,
                  lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
         ]  # fmt: skip
-        if layout in ENUMERATED:
+        if layout in ENUMERATED and not quick:  # the quick run (CI) leaves it to the tests
             tasks += _enumeration_tasks(layout, full_enumeration)
     return tasks
 
