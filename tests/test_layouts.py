@@ -371,3 +371,19 @@ def test_shipped_screen_is_the_full_enumeration():
     with pytest.raises(ModelError, match="listing order"):
         enumeration_from_frame(bad.iloc[::-1].reset_index(drop=True))
     assert screen_frame(e).equals(pd.read_parquet(screen_path("ashtray")))
+
+
+def test_results_log_is_generated_from_the_selection(selections):
+    """The results log (python -m synergrasp.paper.layouts) is computed, not written: every
+    candidate's line, the chosen one starred, and the enumeration's counts of the shipped screen."""
+    from synergrasp.paper.layouts import results_log, shipped_enumeration
+
+    log = results_log(selections)
+    for name, sel in selections.items():
+        lines = [x for x in log.splitlines() if x.startswith(("* ", "  ")) and f" {name} " in x]
+        assert len(lines) == len(sel.candidates)
+        assert [x[0] for x in lines].count("*") == 1
+        assert lines[sel.index].startswith(f"* {name} {sel.chosen.label}: ")
+    e = shipped_enumeration("ashtray")
+    assert f"{selections['ashtray'].screened} enumeration rows screened" in log
+    assert f"{len(e.paper_structure())} with the paper's structure, {len(e.qualifying())} of" in log
