@@ -26,12 +26,7 @@ LAYERS = [
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 MAX_LINES = 450
 # Modules over MAX_LINES that are still to be split by concern; the list may only shrink.
-OVERSIZE = {
-    "paper/layouts.py",
-    "paper/report/claims.py",
-    "paper/report/figures.py",
-    "paper/studies/catalogue.py",
-}
+OVERSIZE: set[str] = set()
 
 
 def _top(module_path: Path) -> str:
