@@ -19,7 +19,7 @@ LAYERS = [
     {"model"},
     {"hands", "forces", "objects"},
     {"io"},
-    {"view", "sweep"},
+    {"view", "sweep", "plan"},
     {"paper"},
     {"cli"},
 ]

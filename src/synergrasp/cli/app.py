@@ -16,7 +16,7 @@ from .._version import __version__
 from ..errors import SynergraspError
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view")
+COMMANDS = ("analyze", "closure", "optimize", "sweep", "plan", "reproduce", "view")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -17,11 +17,9 @@ process, which alone writes files, so workers need no shared file system.
 from __future__ import annotations
 
 import json
-import os
 import re
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +27,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InputError
+from ..io.atomic import atomic_write_bytes
 from ..io.sweep_file import Sweep
 from .chunk import run_chunk
 
@@ -39,24 +38,6 @@ _CHUNK_RE = re.compile(r"^chunk-(\d{6})\.parquet$")
 def chunk_name(i: int) -> str:
     """File name of chunk ``i`` in a sweep's output directory."""
     return f"chunk-{i:06d}.parquet"
-
-
-def _fsync(path: Path) -> None:
-    """Flush a file's or a directory's data to disk."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write_bytes(path: Path, write: Callable[[Path], None]) -> None:
-    """Write ``path`` atomically: ``write(tmp)`` to a hidden file beside it, fsync, rename."""
-    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
-    write(tmp)
-    _fsync(tmp)
-    os.replace(tmp, path)
-    _fsync(path.parent)
 
 
 def manifest_for(sweep: Sweep) -> dict:

@@ -1,0 +1,249 @@
+"""One candidate through the pipeline: pre-shape and pose -> closed hand -> grasp -> quality.
+
+:meth:`PlanProblem.evaluate` decodes a candidate ``u`` (:mod:`.space`), places the object,
+closes the hand from the pre-shape along the closing synergy until its links touch
+(:func:`synergrasp.objects.close_hand`), builds the :class:`~synergrasp.model.grasp.Grasp` of
+the contacts found (the template grasp's stiffness, friction, force limits and w_E, plus the
+object's weight), tests force closure with the first k synergies and scores it (:mod:`.quality`).
+
+A candidate is *rejected*, its reason kept, at the first stage that fails, in this order (the
+``stage`` number grades the optimiser's penalty, so that CMA-ES is pulled towards feasibility):
+
+====== ============ ===================================================================
+stage  status       reason
+====== ============ ===================================================================
+5      closing      the closing failed (a pre-shape that cannot be opened free of the object)
+4      no_contact   no finger link touches the object
+3      penetration  a link (palm included) is inside the object beyond the tolerance
+2      not_closure  not force-closure with k synergies (the closure test's reason)
+1      no_quality   force-closure, but the quality could not be computed (its reason)
+0      ok           scored
+====== ============ ===================================================================
+
+The loss of an accepted candidate is the quality's :meth:`~.quality.Quality.loss`; a rejected
+one gets ``REJECT + stage + grade`` with ``grade`` in [0, 1) (penetration depth over 10 mm;
+minus the closure margin times k), larger than any accepted loss.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..forces.closure import force_closure
+from ..forces.conic import SolverCache
+from ..model.contacts import ContactType
+from ..model.grasp import Grasp
+from ..objects import TOLERANCE, CapsuleLinks, GraspObject, ModelLinks, close_hand
+from .quality import Quality, get_quality
+from .space import SearchSpace, rotation_matrix
+
+#: The planner's closing step (rad), see :class:`PlanProblem`.
+CLOSING_STEP = float(np.deg2rad(2.0))
+#: Offset (dimensionless) of a rejected candidate's loss above every accepted loss.
+REJECT = 1000.0
+STAGES = {"ok": 0, "no_quality": 1, "not_closure": 2, "penetration": 3, "no_contact": 4,
+          "closing": 5}  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One evaluated candidate.
+
+    Attributes
+    ----------
+    u : ndarray (d,)
+        The candidate in [-1, 1]^d.
+    status : str
+        ``"ok"`` or the rejecting stage (module docstring); ``reason`` says why.
+    quality : float
+        The quality's value (its unit), NaN when rejected.
+    loss : float
+        What the optimiser minimises.
+    posture : ndarray (n,) or None
+        The closed posture (rad).
+    X_PO : ndarray (4, 4)
+        The object's pose in P (m).
+    contacts : tuple of Contact
+    grasp : Grasp or None
+        The grasp model (None before a grasp could be built).
+    f : ndarray (c,) or None
+        The quality's forces (N, contact frames), where it has them.
+    margin : float
+        The closure margin t* (NaN without a closure test).
+    rank_G, e_s : int
+        (-1 without a closure test.)
+    touched : tuple of str
+        Links that stopped the closing, in order.
+    max_penetration : float
+        Deepest link penetration (m).
+    seconds : float
+        Wall time of the evaluation (s).
+    """
+
+    u: np.ndarray
+    status: str
+    reason: str
+    quality: float
+    loss: float
+    posture: np.ndarray | None
+    X_PO: np.ndarray
+    contacts: tuple = ()
+    grasp: Grasp | None = None
+    f: np.ndarray | None = None
+    margin: float = float("nan")
+    rank_G: int = -1
+    e_s: int = -1
+    touched: tuple = ()
+    max_penetration: float = 0.0
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def link_source(hand, link_radius: float | None = None):
+    """The hand's link shapes: its own (a model-file hand with ``link_geoms``) or DH capsules."""
+    if hasattr(hand, "link_geoms") and hasattr(hand, "link_poses"):
+        return ModelLinks(hand)
+    return CapsuleLinks(hand) if link_radius is None else CapsuleLinks(hand, link_radius)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanProblem:
+    """Everything one evaluation needs (picklable: it travels to Dask workers).
+
+    Attributes
+    ----------
+    template : Grasp
+        Gives the hand, the full synergy matrix, the base posture ``x_base`` (its ``posture``),
+        stiffness, friction, force limits and the external wrench (the object's weight is added).
+    obj : GraspObject
+        The object at its nominal pose in P.
+    space : SearchSpace
+    quality : Quality
+    contact_type : ContactType
+    close_synergy : int
+        The synergy (1-based) the hand closes along.
+    tolerance : float
+        Contact band (m).
+    step : float
+        The closing's largest turn per step (rad); default 2 deg, four times
+        :data:`synergrasp.objects.closing.STEP`: the bisection still puts each link in the
+        contact band, and a fingertip moves about 3 mm per step, less than any object's size.
+    shapes : link-shape source, optional
+        ``shapes(x) -> LinkShape...`` (default :func:`link_source` of the hand).
+    """
+
+    template: Grasp
+    obj: GraspObject
+    space: SearchSpace
+    quality: Quality
+    contact_type: ContactType = ContactType.HARD_FINGER
+    close_synergy: int = 1
+    tolerance: float = TOLERANCE
+    step: float = CLOSING_STEP
+    shapes: object = None
+    _cache: SolverCache = field(default_factory=SolverCache, repr=False)
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("quality", get_quality(self.quality))
+        set_("space", self.space.for_object(self.obj))
+        set_("contact_type", ContactType.parse(self.contact_type))
+        n_syn = self.template.S_full.shape[1]
+        if self.space.k > n_syn or self.space.k < 1:
+            raise InputError(f"synergies: expected k in 1..{n_syn}, got {self.space.k}")
+        if not 1 <= int(self.close_synergy) <= n_syn:
+            raise InputError(f"close_synergy: expected 1..{n_syn}, got {self.close_synergy}")
+        if self.shapes is None:
+            set_("shapes", link_source(self.template.hand))
+        if self.quality.check is not None:
+            self.quality.check(self.template)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_cache"] = None  # solvers are rebuilt where the problem lands
+        return state
+
+    def __setstate__(self, state):
+        state["_cache"] = SolverCache()
+        self.__dict__.update(state)
+
+    @property
+    def k(self) -> int:
+        return self.space.k
+
+    def pre_shape(self, sigma) -> np.ndarray:
+        """``x0 = x_base + S[:, :k] sigma`` (n,) (rad)."""
+        return self.template.posture + self.template.S_full[:, : self.k] @ sigma
+
+    def placed_object(self, dp, omega) -> GraspObject:
+        """The object moved by ``dp`` (3,) (m) and turned by ``omega`` (3,) (rad) about its centre."""
+        X = self.obj.X_PO.copy()
+        R = rotation_matrix(omega)
+        c = self.obj.centre
+        X[:3, :3] = R @ X[:3, :3]
+        X[:3, 3] = R @ (X[:3, 3] - c) + c + dp
+        p_PE = None if self.obj.p_PE is None else self.obj.p_PE + dp
+        return replace(self.obj, geom=replace(self.obj.geom, X_FG=X), p_PE=p_PE)
+
+    def evaluate(self, u) -> Evaluation:
+        """The candidate ``u`` (d,) through the pipeline (module docstring)."""
+        t0 = time.perf_counter()
+        u = np.asarray(u, float)
+        dec = self.space.decode(u)
+        obj = self.placed_object(dec.dp, dec.omega)
+        x0 = self.pre_shape(dec.sigma)
+        base = {"u": u, "X_PO": obj.X_PO}
+
+        def reject(status, reason, grade=0.0, **kw):
+            loss = REJECT + STAGES[status] + min(max(grade, 0.0), 0.999)
+            return Evaluation(status=status, reason=reason, quality=float("nan"), loss=loss,
+                              seconds=time.perf_counter() - t0, **base, **kw)  # fmt: skip
+
+        S = self.template.S_full
+        try:
+            closing = close_hand(
+                self.template.hand, self.shapes, obj, x0, S[:, self.close_synergy - 1],
+                self.tolerance, self.contact_type, step=self.step,
+            )  # fmt: skip
+        except InputError as exc:
+            return reject("closing", str(exc), posture=None)
+        gc = closing.contacts
+        info = {"posture": closing.posture, "contacts": gc.contacts, "touched": closing.touched,
+                "max_penetration": gc.max_penetration}  # fmt: skip
+        if not gc.contacts:
+            return reject("no_contact", "no finger link touches the object", **info)
+        if gc.penetrating:
+            reason = f"links inside the object beyond {self.tolerance * 1e3:.3g} mm: "
+            return reject("penetration", reason + gc.describe_penetration(),
+                          gc.max_penetration / 0.01, **info)  # fmt: skip
+        t = self.template
+        grasp = replace(t, posture=closing.posture, p_PE=obj.centre, contacts=gc.contacts,
+                        C_s=None, w_E=t.w_E + obj.w_E(), name="planned")  # fmt: skip
+        closure = force_closure(grasp, first=self.k, cache=self._cache)
+        info.update(
+            grasp=grasp,
+            rank_G=closure.rank_G,
+            e_s=closure.e_s,
+            margin=float("nan") if closure.margin is None else float(closure.margin),
+        )
+        if not closure.is_force_closure:
+            grade = 0.5 if closure.margin is None else -closure.margin * len(gc.contacts)
+            return reject("not_closure", closure.reason, grade, **info)
+        score = self.quality.score(grasp, self.k, closure, self._cache)
+        if score.value is None:
+            return reject("no_quality", score.reason, **info)
+        return Evaluation(status="ok", reason="", quality=score.value,
+                          loss=self.quality.loss(score.value), f=score.f,
+                          seconds=time.perf_counter() - t0, **base, **info)  # fmt: skip
+
+
+def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
+    """:meth:`PlanProblem.evaluate` of each row of ``U`` (m, d) (a Dask task's work)."""
+    return [problem.evaluate(u) for u in np.atleast_2d(U)]

@@ -1,0 +1,87 @@
+"""The planner's grasps as grasp files, and re-evaluating a grasp file's quality.
+
+A planned grasp is written as an ordinary grasp file (:mod:`synergrasp.io.grasp_schema`): the
+template file's hand, synergies, stiffness and forces tables, the closed posture as explicit
+``[posture] values``, the object centre E, ``w_E`` including the object's weight, and every
+contact explicit (point and frame ``R_PC``), so that loading it rebuilds the same
+:class:`~synergrasp.model.grasp.Grasp` without a contact search. Floats are written by
+``tomli_w`` with Python's shortest round-trip representation, so the file's numbers are the
+model's numbers bit for bit. The object's shape and pose (``X_PO``) go into a comment and into
+``ranking.json`` beside the files.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..forces.closure import force_closure
+from ..io.grasp_file import load_grasp
+from .quality import get_quality
+
+
+def _rel_csv(gf, base_dir: Path, out_dir: Path) -> dict:
+    data = gf.synergies.model_dump(exclude_none=True, exclude_unset=True)
+    if gf.synergies.csv is not None:
+        src = (Path(base_dir) / gf.synergies.csv).resolve()
+        data["csv"] = os.path.relpath(src, Path(out_dir).resolve())
+    return data
+
+
+def grasp_file_data(gf, grasp, obj, base_dir: Path, out_dir: Path, name: str, note: str) -> dict:
+    """The TOML tables (a dict) of ``grasp`` on the template :class:`GraspFile` ``gf``."""
+    forces = gf.forces.model_dump()
+    forces["w_E"] = [float(v) for v in grasp.w_E]
+    forces["f_max"] = float(grasp.f_max)
+    stiffness = gf.stiffness.model_dump(exclude_none=True)
+    stiffness.pop("C_s", None)  # one row per contact of the template: not this grasp's
+    contacts = [
+        {"finger": c.finger, "link": int(c.link), "type": c.type.value,
+         "point": [float(v) for v in c.p_PC], "frame": [[float(v) for v in row] for row in c.R_PC]}
+        for c in grasp.resolved_contacts
+    ]  # fmt: skip
+    radius = float(np.max(obj.geom.size)) if obj.geom.size.size else None
+    object_table = {"centre": [float(v) for v in grasp.p_PE], "name": obj.name or "object"}
+    if radius:
+        object_table["radius"] = radius
+    return {
+        "name": name,
+        "description": note,
+        "hand": gf.hand.model_dump(exclude_none=True, exclude_unset=True),
+        "posture": {
+            "values": [float(v) for v in grasp.posture],
+            "fit_note": "closed by synergrasp plan",
+        },
+        "object": object_table,
+        "synergies": _rel_csv(gf, base_dir, out_dir),
+        "stiffness": stiffness,
+        "forces": forces,
+        "contacts": contacts,
+    }
+
+
+def write_grasp_file(path: Path, data: dict, header: str) -> None:
+    """Write ``data`` as TOML to ``path`` (atomically), ``header`` as comment lines on top."""
+    import tomli_w
+
+    from ..io.atomic import atomic_write_bytes
+
+    text = "".join(f"# {line}\n" for line in header.splitlines()) + tomli_w.dumps(data)
+    atomic_write_bytes(Path(path), lambda tmp: tmp.write_text(text, "utf-8"))
+
+
+def requality(grasp, quality, k: int) -> tuple[str, float | None, str]:
+    """Re-score a grasp as the planner does: (status, value, reason) with ``k`` synergies."""
+    q = get_quality(quality)
+    closure = force_closure(grasp, first=k)
+    if not closure.is_force_closure:
+        return "not_closure", None, closure.reason
+    score = q.score(grasp, k, closure, None)
+    return ("ok" if score.value is not None else "no_quality"), score.value, score.reason
+
+
+def reevaluate_file(path, quality, k: int) -> tuple[str, float | None, str]:
+    """Load the grasp file ``path`` and :func:`requality` it."""
+    return requality(load_grasp(path), quality, k)

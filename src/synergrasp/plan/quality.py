@@ -1,0 +1,127 @@
+"""The planner's grasp qualities: a registry of name -> how to score a force-closure grasp.
+
+Each :class:`Quality` gives a value and its sense (+1: larger is better, -1: smaller is better),
+computed with the grasp's optimal forces where the quality has them:
+
+- ``barrier``: ``1/V(y*)`` (N²), the paper's force-closure quality index (35), by
+  :func:`~synergrasp.forces.barrier.barrier_quality` (needs a finite ``f_max``, (38)); larger
+  is better; the forces are ``f0 + E_s y*``.
+- ``f2``: ``||f*||_2`` (N) of the optimal grasping forces (34), by
+  :func:`~synergrasp.forces.optimize.optimize_forces` with cost ``f2``; smaller is better.
+- ``margin``: the force-closure margin ``t*`` (a fraction of the total normal force, at most
+  ``1/k``) of :func:`~synergrasp.forces.closure.force_closure`; larger is better.
+- ``epsilon``: the Ferrari-Canny epsilon from :mod:`synergrasp.metrics` when that package is
+  present (:func:`register_quality` wires it); without it, asking for it is an error that says so.
+
+Every candidate is tested for force closure first (Definition 1); only force-closure grasps are
+scored. :func:`register_quality` adds a quality (a metric package plugs in this way).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..forces.barrier import barrier_quality
+from ..forces.optimize import optimize_forces
+
+
+@dataclass(frozen=True)
+class Score:
+    """A quality's verdict on one force-closure grasp: ``value`` (None if it could not be
+    computed, with ``reason``) and the forces it was computed with, ``f`` (c,) (N, contact
+    frames) or None."""
+
+    value: float | None
+    reason: str = ""
+    f: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Quality:
+    """A named quality: ``score(grasp, k, closure, cache) -> Score``; ``sense`` +1 / -1
+    (larger / smaller is better); ``unit``; ``check(grasp)`` raises InputError before a search
+    whose every candidate would fail (e.g. the barrier without ``f_max``)."""
+
+    name: str
+    sense: int
+    unit: str
+    score: Callable
+    check: Callable | None = None
+
+    def loss(self, value: float) -> float:
+        """The optimiser's loss of a value: ``-sense * log(value)`` (scale-free), for value > 0."""
+        if value > 0:
+            return -self.sense * math.log(value)
+        return -self.sense * value  # a non-positive value (never for force-closure grasps)
+
+
+def _barrier(grasp, k, closure, cache) -> Score:
+    res = barrier_quality(grasp, first=k, cache=cache)
+    if res.quality is None:
+        return Score(None, f"barrier: {res.status.value}: {res.reason}")
+    return Score(float(res.quality), "", res.f)
+
+
+def _barrier_check(grasp) -> None:
+    if not math.isfinite(grasp.f_max):
+        raise InputError(
+            "quality barrier: expected a finite forces.f_max in the grasp file (the barrier V "
+            "has no minimum without (38)); set f_max (the paper uses 30 N) or choose --quality f2"
+        )
+
+
+def _f2(grasp, k, closure, cache) -> Score:
+    res = optimize_forces(grasp, "f2", first=k, cache=cache)
+    if not res.status.has_solution:
+        return Score(None, f"f2: {res.status.value}: {res.reason}")
+    return Score(float(res.value), "", res.f)
+
+
+def _margin(grasp, k, closure, cache) -> Score:
+    return Score(float(closure.margin), "", None)
+
+
+def _epsilon_missing(grasp, k, closure, cache) -> Score:  # pragma: no cover - guarded by check
+    raise InputError(EPSILON_MISSING)
+
+
+EPSILON_MISSING = (
+    "quality epsilon: needs synergrasp.metrics (the Ferrari-Canny epsilon), which this "
+    "installation does not have; choose --quality barrier, f2 or margin"
+)
+
+
+def _epsilon_check(grasp) -> None:
+    raise InputError(EPSILON_MISSING)
+
+
+QUALITIES: dict[str, Quality] = {
+    "barrier": Quality("barrier", +1, "N^2", _barrier, _barrier_check),
+    "f2": Quality("f2", -1, "N", _f2),
+    "margin": Quality("margin", +1, "1", _margin),
+    "epsilon": Quality("epsilon", +1, "N", _epsilon_missing, _epsilon_check),
+}
+
+
+def register_quality(quality: Quality) -> None:
+    """Add (or replace) a quality in the registry, e.g. ``epsilon`` from a metrics package."""
+    if not isinstance(quality, Quality):
+        raise InputError(f"quality: expected a Quality, got {type(quality).__name__}")
+    QUALITIES[quality.name] = quality
+
+
+def get_quality(name) -> Quality:
+    """The registered quality ``name`` (an InputError listing the names otherwise)."""
+    if isinstance(name, Quality):
+        return name
+    try:
+        return QUALITIES[str(name)]
+    except KeyError:
+        raise InputError(
+            f"--quality: expected one of {', '.join(QUALITIES)}, got {name!r}"
+        ) from None

@@ -1,0 +1,142 @@
+"""Every evaluated candidate on disk: one Parquet chunk per generation, written atomically.
+
+``DIR/manifest.json`` says what the run is (a digest of the grasp file, object, search space,
+quality, optimiser, budget, restarts and seed); ``DIR/candidates/gen-R-G.parquet`` holds the
+candidates of generation G of restart R (method, restart, generation, index, the candidate ``u``
+and its decoded values, status, reason, quality, loss, contacts, closure data, time). Each file
+is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
+:func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
+
+Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
+gives the same candidates; a generation whose file exists is told its stored losses instead of
+being evaluated again (its candidates are checked to be the stored ones), so a run killed at
+any moment loses at most the generations in flight and never evaluates a stored one twice.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .._version import __version__
+from ..errors import InputError
+from ..io.atomic import atomic_write_bytes
+
+FORMAT = "synergrasp-plan/1"
+_GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")
+COLUMNS = (
+    "method", "restart", "generation", "index", "u", "sigma", "dp", "omega", "status", "reason",
+    "quality", "loss", "n_contacts", "contacts", "touched", "max_penetration", "margin",
+    "rank_G", "e_s", "posture", "seconds",
+)  # fmt: skip
+
+
+def gen_name(restart: int, generation: int) -> str:
+    return f"gen-{restart:03d}-{generation:05d}.parquet"
+
+
+def digest(manifest: dict) -> str:
+    """SHA-256 of the run's defining inputs (the manifest without its digest)."""
+    text = json.dumps({k: v for k, v in manifest.items() if k != "digest"}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def prepare(out, manifest: dict, resume: bool) -> Path:
+    """Create or check ``out``: a new run needs a fresh directory, ``resume`` the same run."""
+    out = Path(out)
+    cand = out / "candidates"
+    cand.mkdir(parents=True, exist_ok=True)
+    for p in cand.iterdir():  # temporaries of a killed run
+        if p.name.startswith(".") and p.name.endswith(".tmp"):
+            p.unlink()
+    manifest = {**manifest, "format": FORMAT, "synergrasp": __version__}
+    manifest["digest"] = digest({k: v for k, v in manifest.items() if k != "synergrasp"})
+    path = out / "manifest.json"
+    if path.exists():
+        if not resume:
+            raise InputError(
+                f"--out {out}: the directory already holds a plan; pass --resume to continue it "
+                "or choose another directory"
+            )
+        try:
+            old = json.loads(path.read_text("utf-8"))
+        except (OSError, ValueError) as exc:
+            raise InputError(f"--out {out}: manifest.json is unreadable ({exc})") from None
+        if old.get("digest") != manifest["digest"]:
+            changed = sorted(k for k in manifest if k not in ("digest", "synergrasp")
+                             and old.get(k) != manifest[k])  # fmt: skip
+            raise InputError(
+                f"--resume: the plan changed since {out} was started ({', '.join(changed)}); "
+                "rerun with the same arguments or start a new output directory"
+            )
+        return out
+    if any(_GEN_RE.match(p.name) for p in cand.iterdir()):
+        raise InputError(f"--out {out}: candidate files without a manifest; choose an empty one")
+    text = json.dumps(manifest, indent=1)
+    atomic_write_bytes(path, lambda tmp: tmp.write_text(text, "utf-8"))
+    return out
+
+
+def rows_of(evaluations, problem, method: str, restart: int, generation: int) -> list[dict]:
+    """The Parquet rows (one per :class:`~.evaluate.Evaluation`)."""
+    rows = []
+    for i, ev in enumerate(evaluations):
+        dec = problem.space.decode(ev.u)
+        rows.append({
+            "method": method, "restart": restart, "generation": generation, "index": i,
+            "u": ev.u.tolist(), "sigma": dec.sigma.tolist(), "dp": dec.dp.tolist(),
+            "omega": dec.omega.tolist(), "status": ev.status, "reason": ev.reason,
+            "quality": float(ev.quality), "loss": float(ev.loss),
+            "n_contacts": len(ev.contacts),
+            "contacts": " ".join(f"{c.finger}{c.link}" for c in ev.contacts),
+            "touched": ", ".join(ev.touched), "max_penetration": float(ev.max_penetration),
+            "margin": float(ev.margin), "rank_G": int(ev.rank_G), "e_s": int(ev.e_s),
+            "posture": None if ev.posture is None else ev.posture.tolist(),
+            "seconds": float(ev.seconds),
+        })  # fmt: skip
+    return rows
+
+
+def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
+    """Write one generation's rows atomically."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist(rows)
+    path = out / "candidates" / gen_name(restart, generation)
+    atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def stored_generations(out: Path) -> set[tuple[int, int]]:
+    """(restart, generation) of every generation file present."""
+    cand = Path(out) / "candidates"
+    if not cand.is_dir():
+        return set()
+    return {(int(m.group(1)), int(m.group(2))) for p in cand.iterdir()
+            if (m := _GEN_RE.match(p.name))}  # fmt: skip
+
+
+def read_generation(out: Path, restart: int, generation: int) -> tuple[np.ndarray, np.ndarray]:
+    """The stored candidates ``U`` (m, d) and losses (m,) of one generation."""
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(Path(out) / "candidates" / gen_name(restart, generation),
+                      columns=["u", "loss"])  # fmt: skip
+    return np.array(t.column("u").to_pylist(), float), np.asarray(t.column("loss"), float)
+
+
+def read_candidates(out):
+    """Every evaluated candidate so far as a pandas DataFrame (restart, generation, index order)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    gens = sorted(stored_generations(out))
+    if not gens:
+        raise InputError(f"{out}: expected candidate files (candidates/gen-*.parquet), got none")
+    table = pa.concat_tables([pq.read_table(out / "candidates" / gen_name(*g)) for g in gens])
+    return table.to_pandas()
