@@ -25,6 +25,7 @@ nav:
       - Grasping-force optimisation: concepts/optimization.md
       - Barrier quality index V: concepts/barrier.md
       - Viewing a grasp: concepts/view.md
+      - Grasp planning: concepts/planning.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md
   - Reference:

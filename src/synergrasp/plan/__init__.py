@@ -11,6 +11,7 @@ for ``workers``/``scheduler``) and the ``objects`` extra at call time only; impo
 """
 
 from .evaluate import Evaluation, PlanProblem, evaluate_batch, link_source
+from .gallery import write_gallery
 from .objspec import parse_object
 from .output import reevaluate_file, requality
 from .planner import PlannedGrasp, PlanResult, plan_grasps
@@ -40,4 +41,5 @@ __all__ = [
     "register_quality",
     "requality",
     "split_budget",
+    "write_gallery",
 ]

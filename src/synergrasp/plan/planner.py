@@ -69,6 +69,8 @@ class PlanResult:
         The best ``n_best`` accepted candidates, best first.
     seconds : float
         Wall time of the search (s).
+    problem : PlanProblem
+        What was searched (object, space, quality).
     """
 
     out: Path
@@ -84,6 +86,7 @@ class PlanResult:
     reasons: dict
     best: tuple
     seconds: float
+    problem: PlanProblem
 
     @property
     def best_quality(self) -> float:
@@ -205,7 +208,7 @@ def plan_grasps(
     q = problem.quality
     return PlanResult(out, method, q.name, q.unit, q.sense, problem.k, int(budget),
                       rep.evaluated, rep.replayed, int((df["status"] == "ok").sum()),
-                      dict(Counter(df["status"])), best, rep.seconds)  # fmt: skip
+                      dict(Counter(df["status"])), best, rep.seconds, problem)  # fmt: skip
 
 
 def _rank_and_write(problem, gf, base_dir, df, out: Path, n_best: int) -> tuple:

@@ -1,0 +1,164 @@
+"""Benchmark the grasp planner: evaluations per second, where the time goes, CMA-ES vs random.
+
+    python benchmarks/bench_plan.py [--evals 40] [--budget 60] [--seeds 3] [--table-only]
+
+Part 1 times ``--evals`` random candidates on the paradigmatic hand with a 35 mm sphere through
+the pipeline (close, model, closure, quality) and each stage on its own; the baseline beside it
+is the analysis alone (model, closure, quality of the same closed grasps, no closing) and the
+issue's target of 1,000 evaluations per second. Part 2 runs CMA-ES and random search at the same
+budget over several seeds for a sphere, a cylinder and a box (k = 2 synergies, quality barrier)
+and prints the table of docs/concepts/planning.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from synergrasp.forces.closure import force_closure
+from synergrasp.objects import close_hand
+from synergrasp.plan import plan_grasps
+from synergrasp.plan.planner import make_problem
+
+GRASP = """\
+name = "bench-plan"
+[hand]
+builtin = "paradigmatic"
+[posture]
+base = "synergy_mean"
+[object]
+centre = [-0.01, 0.075, -0.06]
+[stiffness]
+k_stru = 1000.0
+k_ss = 0.1
+[forces]
+mu = 1.0
+f_min = 0.1
+f_max = 30.0
+[[contacts]]
+finger = "thumb"
+link = 4
+"""
+OBJECTS = {
+    "sphere r 35 mm": "sphere:r=0.035",
+    "cylinder r 20 mm, l 100 mm, across the palm": "cylinder:r=0.02,l=0.10,axis=1x0x0",
+    "box 40 mm cube": "box:size=0.04x0.04x0.04",
+}
+TARGET = 1000.0
+
+
+def stage_times(problem, U):
+    """Per-stage wall times (s) of the pipeline for the candidates U (m, d), and the closed grasps."""
+    t = {"close": 0.0, "model": 0.0, "closure": 0.0, "quality": 0.0}
+    grasps = []
+    S = problem.template.S_full
+    for u in U:
+        dec = problem.space.decode(u)
+        obj = problem.placed_object(dec.dp, dec.omega)
+        t0 = time.perf_counter()
+        try:
+            cl = close_hand(problem.template.hand, problem.shapes, obj, problem.pre_shape(dec.sigma),
+                            S[:, 0], problem.tolerance, problem.contact_type, step=problem.step)  # fmt: skip
+        except Exception:
+            t["close"] += time.perf_counter() - t0
+            continue
+        t1 = time.perf_counter()
+        t["close"] += t1 - t0
+        if not cl.contacts.contacts or cl.contacts.penetrating:
+            continue
+        g = replace(problem.template, posture=cl.posture, p_PE=obj.centre,
+                    contacts=cl.contacts.contacts, C_s=None)  # fmt: skip
+        g.internal_forces(first=problem.k)
+        t2 = time.perf_counter()
+        fc = force_closure(g, first=problem.k, cache=problem._cache)
+        t3 = time.perf_counter()
+        if fc.is_force_closure:
+            problem.quality.score(g, problem.k, fc, problem._cache)
+        t4 = time.perf_counter()
+        t["model"] += t2 - t1
+        t["closure"] += t3 - t2
+        t["quality"] += t4 - t3
+        grasps.append(g)
+    return t, grasps
+
+
+def analysis_rate(problem, grasps) -> float:
+    """Evaluations per second of model + closure + quality alone (fresh Grasp values)."""
+    t0 = time.perf_counter()
+    for g in grasps:
+        g = replace(g)
+        fc = force_closure(g, first=problem.k, cache=problem._cache)
+        if fc.is_force_closure:
+            problem.quality.score(g, problem.k, fc, problem._cache)
+    return len(grasps) / (time.perf_counter() - t0)
+
+
+def part1(grasp_path: Path, n: int) -> None:
+    problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
+    rng = np.random.default_rng(0)
+    U = rng.uniform(-1, 1, (n, problem.space.dim))
+    t0 = time.perf_counter()
+    evs = [problem.evaluate(u) for u in U]
+    full = time.perf_counter() - t0
+    stages, grasps = stage_times(problem, U)
+    total = sum(stages.values())
+    rate = n / full
+    print(f"pipeline on the paradigmatic hand, sphere r 35 mm, k = 2, quality barrier, {n} random"
+          " candidates:")  # fmt: skip
+    print(f"  full evaluation        {rate:10.2f} /s   ({full / n * 1e3:.1f} ms each)")
+    for k, v in stages.items():
+        print(f"    {k:<8} {v / n * 1e3:8.2f} ms per candidate  ({v / total:5.1%})")
+    if grasps:
+        base = analysis_rate(problem, grasps)
+        print(f"  baseline: model + closure + quality alone {base:10.1f} /s  "
+              f"(ratio full / baseline {rate / base:.3f})")  # fmt: skip
+    print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.4f}")
+    statuses = {s: sum(ev.status == s for ev in evs) for s in {ev.status for ev in evs}}
+    print(f"  statuses: {statuses}")
+
+
+def part2(grasp_path: Path, budget: int, seeds: int, restarts: int) -> None:
+    print("\n| object | budget | seeds | CMA-ES best 1/V (N^2), median [min, max] | random "
+          "best, median [min, max] | CMA-ES better | median ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    for label, spec in OBJECTS.items():
+        best = {"cma": [], "random": []}
+        for seed in range(seeds):
+            for method in best:
+                with tempfile.TemporaryDirectory() as out:
+                    r = plan_grasps(grasp_path, spec, 2, "barrier", budget, seed, out, method,
+                                    restarts, n_best=1)  # fmt: skip
+                    best[method].append(r.best_quality if r.best else 0.0)
+        c, r = best["cma"], best["random"]
+        wins = sum(a > b for a, b in zip(c, r, strict=True))
+        ratios = [a / b for a, b in zip(c, r, strict=True) if b > 0]
+        ratio = f"{statistics.median(ratios):.2f}" if ratios else "-"
+        fmt = lambda v: f"{statistics.median(v):.4g} [{min(v):.4g}, {max(v):.4g}]"  # noqa: E731
+        print(f"| {label} | {budget} | {seeds} | {fmt(c)} | {fmt(r)} | {wins}/{seeds} | {ratio} |",
+              flush=True)  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--evals", type=int, default=40)
+    ap.add_argument("--budget", type=int, default=60)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--restarts", type=int, default=1)
+    ap.add_argument("--table-only", action="store_true")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as d:
+        grasp_path = Path(d) / "hand.toml"
+        grasp_path.write_text(GRASP)
+        if not args.table_only:
+            part1(grasp_path, args.evals)
+        part2(grasp_path, args.budget, args.seeds, args.restarts)
+
+
+if __name__ == "__main__":
+    main()
