@@ -291,6 +291,7 @@ GRASP_COMMANDS = {
     "closure": [],
     "optimize": ["--cost", "f2"],
     "view": ["--out", "page.html"],
+    "plan": ["--object", "sphere:r=0.035", "--synergies", "2", "--budget", "1", "--out", "o"],
 }
 
 
