@@ -26,7 +26,6 @@ from synergrasp.plan import (
     read_candidates,
     reevaluate_file,
     split_budget,
-    write_gallery,
 )
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.space import rotation_matrix
@@ -148,8 +147,10 @@ def test_planner_returns_force_closure_grasps_that_reevaluate(grasp_file, tmp_pa
     ranking = json.loads((tmp_path / "ranking.json").read_text())
     assert [g["quality"] for g in ranking["grasps"]] == [b.quality for b in res.best]
     if obj == SPHERE and importlib.util.find_spec("plotly"):
-        page = write_gallery(res).read_text()
-        assert page.count("<h2>Rank ") == len(res.best) and "Mesh3d" in page
+        from synergrasp.view.gallery import plan_gallery
+
+        page = plan_gallery(res).read_text()
+        assert page.count("<h2>Rank ") == len(res.best) and "mesh3d" in page
         assert f"{res.best[0].quality:.9g} N^2" in page
 
 
@@ -190,6 +191,42 @@ def read_candidates_file(path):
     import pyarrow.parquet as pq
 
     return pq.read_table(path).to_pandas()
+
+
+def test_the_grasp_files_object_and_contact_search(tmp_path):
+    """--object omitted: the file's [object] shape (with its mass and gravity) and the closing
+    tolerance of [contact_search]; the written grasp file carries the object and re-evaluates."""
+    p = tmp_path / "file.toml"
+    p.write_text(
+        GRASP.split("[[contacts]]")[0].replace(
+            "[object]\ncentre = [-0.01, 0.075, -0.06]\n",
+            '[object]\nshape = "sphere"\nradius = 0.035\nposition = [-0.01, 0.075, -0.06]\n'
+            "mass = 0.1\ngravity = [0.0, -9.8, 0.0]\n",
+        )
+        + '[contact_search]\nmode = "close"\nsynergy = 1\ntolerance = 0.0008\n'
+    )
+    problem, _, described = make_problem(p, None, 2, "f2")
+    assert problem.tolerance == 0.0008 and described["object"]["mass"] == 0.1
+    res = plan_grasps(p, None, 2, "f2", budget=10, seed=2, out=tmp_path / "o", restarts=1,
+                      n_best=1)  # fmt: skip
+    assert res.best, res.reasons
+    b = res.best[0]
+    np.testing.assert_allclose(b.grasp.w_E, [0, 0.1 * 9.8, 0, 0, 0, 0], atol=1e-15)
+    from synergrasp.io.grasp_file import load_grasp_setup
+
+    setup = load_grasp_setup(b.path)
+    assert setup.object.geom.size[0] == 0.035 and setup.search is None
+    np.testing.assert_array_equal(setup.grasp.w_E, b.grasp.w_E)
+    status, value, _ = reevaluate_file(b.path, "f2", 2)
+    assert status == "ok" and value == pytest.approx(b.quality, rel=1e-9)
+    with pytest.raises(InputError, match=r"--object: expected an object spec .* got neither"):
+        make_problem(_no_shape(tmp_path), None, 2, "f2")
+
+
+def _no_shape(tmp_path):
+    q = tmp_path / "no_shape.toml"
+    q.write_text(GRASP)
+    return q
 
 
 def test_quality_errors(grasp_file, tmp_path):

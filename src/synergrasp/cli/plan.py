@@ -18,7 +18,8 @@ def register(sub) -> None:
         "centre) and mass=KG) or a TOML file with an [object] table.",
     )
     add_grasp_argument(p)
-    p.add_argument("--object", required=True, metavar="OBJECT", help="object spec (see above)")
+    p.add_argument("--object", metavar="OBJECT",
+                   help="object spec (see above); default the grasp file's [object] shape")  # fmt: skip
     p.add_argument("--synergies", type=int, required=True, metavar="k",
                    help="synergies in the pre-shape and the force model")  # fmt: skip
     p.add_argument("--quality", choices=("barrier", "epsilon", "f2", "margin"), default="barrier",
@@ -75,8 +76,8 @@ def run(args) -> int:
     for b in res.best:
         print(f"{b.rank:4d} {b.quality:16.6g} {len(b.evaluation.contacts):10d}  {b.path}")
     if args.gallery and res.best:
-        from ..plan.gallery import write_gallery
+        from ..view.gallery import plan_gallery
 
-        print(f"gallery: {write_gallery(res)}")
+        print(f"gallery: {plan_gallery(res)}")
     print(f"candidates: {res.out / 'candidates'} (Parquet, one file per generation)")
     return 0

@@ -10,8 +10,7 @@ as grasp files (:mod:`.output`). Needs the ``plan`` extra (cma, pandas, pyarrow,
 for ``workers``/``scheduler``) and the ``objects`` extra at call time only; imports no plotting.
 """
 
-from .evaluate import Evaluation, PlanProblem, evaluate_batch, link_source
-from .gallery import write_gallery
+from .evaluate import Evaluation, PlanProblem, evaluate_batch
 from .objspec import parse_object
 from .output import reevaluate_file, requality
 from .planner import PlannedGrasp, PlanResult, plan_grasps
@@ -32,7 +31,6 @@ __all__ = [
     "SearchSpace",
     "evaluate_batch",
     "get_quality",
-    "link_source",
     "parse_object",
     "plan_grasps",
     "popsize",
@@ -41,5 +39,4 @@ __all__ = [
     "register_quality",
     "requality",
     "split_budget",
-    "write_gallery",
 ]

@@ -37,7 +37,8 @@ from ..forces.closure import force_closure
 from ..forces.conic import SolverCache
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
-from ..objects import TOLERANCE, CapsuleLinks, GraspObject, ModelLinks, close_hand
+from ..objects import TOLERANCE, GraspObject, close_hand, link_shapes
+from ..objects.shapes import G0
 from .quality import Quality, get_quality
 from .space import SearchSpace, rotation_matrix
 
@@ -106,13 +107,6 @@ class Evaluation:
         return self.status == "ok"
 
 
-def link_source(hand, link_radius: float | None = None):
-    """The hand's link shapes: its own (a model-file hand with ``link_geoms``) or DH capsules."""
-    if hasattr(hand, "link_geoms") and hasattr(hand, "link_poses"):
-        return ModelLinks(hand)
-    return CapsuleLinks(hand) if link_radius is None else CapsuleLinks(hand, link_radius)
-
-
 @dataclass(frozen=True, eq=False)
 class PlanProblem:
     """Everything one evaluation needs (picklable: it travels to Dask workers).
@@ -121,7 +115,8 @@ class PlanProblem:
     ----------
     template : Grasp
         Gives the hand, the full synergy matrix, the base posture ``x_base`` (its ``posture``),
-        stiffness, friction, force limits and the external wrench (the object's weight is added).
+        stiffness, friction, force limits and the external wrench (the object's weight is added);
+        its contacts are never used (each candidate gets those its closing finds).
     obj : GraspObject
         The object at its nominal pose in P.
     space : SearchSpace
@@ -136,7 +131,10 @@ class PlanProblem:
         :data:`synergrasp.objects.closing.STEP`: the bisection still puts each link in the
         contact band, and a fingertip moves about 3 mm per step, less than any object's size.
     shapes : link-shape source, optional
-        ``shapes(x) -> LinkShape...`` (default :func:`link_source` of the hand).
+        ``shapes(x) -> LinkShape...`` (default :func:`synergrasp.objects.link_shapes` of the
+        hand: its own shapes, or capsules around a DH hand's limbs).
+    gravity : (3,)
+        Gravity in P (m/s^2) for the object's weight.
     """
 
     template: Grasp
@@ -148,6 +146,7 @@ class PlanProblem:
     tolerance: float = TOLERANCE
     step: float = CLOSING_STEP
     shapes: object = None
+    gravity: tuple = (0.0, 0.0, -G0)
     _cache: SolverCache = field(default_factory=SolverCache, repr=False)
 
     def __post_init__(self):
@@ -161,7 +160,7 @@ class PlanProblem:
         if not 1 <= int(self.close_synergy) <= n_syn:
             raise InputError(f"close_synergy: expected 1..{n_syn}, got {self.close_synergy}")
         if self.shapes is None:
-            set_("shapes", link_source(self.template.hand))
+            set_("shapes", link_shapes(self.template.hand))
         if self.quality.check is not None:
             self.quality.check(self.template)
 
@@ -225,7 +224,7 @@ class PlanProblem:
                           gc.max_penetration / 0.01, **info)  # fmt: skip
         t = self.template
         grasp = replace(t, posture=closing.posture, p_PE=obj.centre, contacts=gc.contacts,
-                        C_s=None, w_E=t.w_E + obj.w_E(), name="planned")  # fmt: skip
+                        C_s=None, w_E=t.w_E + obj.w_E(self.gravity), name="planned")  # fmt: skip
         closure = force_closure(grasp, first=self.k, cache=self._cache)
         info.update(
             grasp=grasp,

@@ -2,7 +2,7 @@
 
 A planned grasp is written as an ordinary grasp file (:mod:`synergrasp.io.grasp_schema`): the
 template file's hand, synergies, stiffness and forces tables, the closed posture as explicit
-``[posture] values``, the object centre E, ``w_E`` including the object's weight, and every
+``[posture] values``, and every
 contact explicit (point and frame ``R_PC``), so that loading it rebuilds the same
 :class:`~synergrasp.model.grasp.Grasp` without a contact search. Floats are written by
 ``tomli_w`` with Python's shortest round-trip representation, so the file's numbers are the
@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-
-import numpy as np
 
 from ..forces.closure import force_closure
 from ..io.grasp_file import load_grasp
@@ -30,10 +28,41 @@ def _rel_csv(gf, base_dir: Path, out_dir: Path) -> dict:
     return data
 
 
-def grasp_file_data(gf, grasp, obj, base_dir: Path, out_dir: Path, name: str, note: str) -> dict:
-    """The TOML tables (a dict) of ``grasp`` on the template :class:`GraspFile` ``gf``."""
+def object_table(obj, gravity, name: str = "") -> dict:
+    """The grasp file's ``[object]`` table of a primitive :class:`GraspObject` (shape, sizes,
+    pose, mass): loading it rebuilds the same object, its centre and its weight; None for a
+    mesh (the grasp file then gives the centre, and ``w_E`` the weight)."""
+    from ..model.geometry import GeomKind
+
+    g, s = obj.geom, obj.geom.size
+    kind = g.kind
+    t: dict = {"name": name or obj.name or kind.value, "shape": kind.value}
+    if kind is GeomKind.SPHERE:
+        t["radius"] = float(s[0])
+    elif kind in (GeomKind.CYLINDER, GeomKind.CAPSULE):
+        t["radius"], t["length"] = float(s[0]), float(2.0 * s[1])
+    elif kind is GeomKind.BOX:
+        t["size"] = [float(2.0 * v) for v in s]
+    else:  # a mesh: its file is not ours to copy; the centre only, the weight in w_E
+        return None
+    t["position"] = [float(v) for v in g.X_FG[:3, 3]]
+    t["rotation"] = [[float(v) for v in row] for row in g.X_FG[:3, :3]]
+    if obj.mass is not None:
+        t["mass"] = float(obj.mass)
+        t["gravity"] = [float(v) for v in gravity]
+    if obj.p_OCoM is not None:
+        t["centre_of_mass"] = [float(v) for v in obj.p_OCoM]
+    if obj.p_PE is not None:
+        t["centre"] = [float(v) for v in obj.p_PE]
+    return t
+
+
+def grasp_file_data(gf, grasp, obj, gravity, template_w_E, base_dir: Path, out_dir: Path,
+                    name: str, note: str) -> dict:  # fmt: skip
+    """The TOML tables (a dict) of ``grasp`` on the template :class:`GraspFile` ``gf``: the
+    object's table (its weight is added to ``template_w_E`` (6,) by the loader, as the planner
+    did)."""
     forces = gf.forces.model_dump()
-    forces["w_E"] = [float(v) for v in grasp.w_E]
     forces["f_max"] = float(grasp.f_max)
     stiffness = gf.stiffness.model_dump(exclude_none=True)
     stiffness.pop("C_s", None)  # one row per contact of the template: not this grasp's
@@ -42,10 +71,11 @@ def grasp_file_data(gf, grasp, obj, base_dir: Path, out_dir: Path, name: str, no
          "point": [float(v) for v in c.p_PC], "frame": [[float(v) for v in row] for row in c.R_PC]}
         for c in grasp.resolved_contacts
     ]  # fmt: skip
-    radius = float(np.max(obj.geom.size)) if obj.geom.size.size else None
-    object_table = {"centre": [float(v) for v in grasp.p_PE], "name": obj.name or "object"}
-    if radius:
-        object_table["radius"] = radius
+    table = object_table(obj, gravity)
+    w_E = template_w_E if table is not None else grasp.w_E
+    forces["w_E"] = [float(v) for v in w_E]
+    if table is None:
+        table = {"centre": [float(v) for v in grasp.p_PE], "name": obj.name or "mesh"}
     return {
         "name": name,
         "description": note,
@@ -54,7 +84,7 @@ def grasp_file_data(gf, grasp, obj, base_dir: Path, out_dir: Path, name: str, no
             "values": [float(v) for v in grasp.posture],
             "fit_note": "closed by synergrasp plan",
         },
-        "object": object_table,
+        "object": table,
         "synergies": _rel_csv(gf, base_dir, out_dir),
         "stiffness": stiffness,
         "forces": forces,

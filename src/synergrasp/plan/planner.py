@@ -15,10 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..io.grasp_file import build_grasp, load_grasp_file
+from ..errors import GraspFileError, InputError, SynergraspError
+from ..io.grasp_file import build_hand, build_posture, build_synergies, load_grasp_file
+from ..io.grasp_objects import build_object
 from ..model.contacts import ContactType
-from ..objects import TOLERANCE
+from ..model.grasp import ContactSpec, Grasp
+from ..model.synergies import SynergyBasis
+from ..objects import TOLERANCE, link_shapes
 from .evaluate import CLOSING_STEP, Evaluation, PlanProblem
 from .objspec import parse_object
 from .output import grasp_file_data, write_grasp_file
@@ -103,18 +106,65 @@ def default_restarts(budget: int) -> int:
     return max(1, min(8, budget // 100))
 
 
+def template_grasp(gf, base_dir: Path, source: str):
+    """The template :class:`Grasp` of a grasp file (hand, synergies, base posture, stiffness,
+    forces; its contacts a placeholder never resolved) and the file's object (or None).
+
+    The file's ``[[contacts]]`` and ``[contact_search]`` are not run: each candidate's contacts
+    come from its own closing.
+    """
+    try:
+        try:
+            hand = build_hand(gf.hand)
+        except GraspFileError as exc:
+            raise GraspFileError(f"{source}: {exc}") from None
+        synergies, q_mean = build_synergies(gf, hand, base_dir, source)
+        S_full = synergies.S if isinstance(synergies, SynergyBasis) else synergies
+        x = build_posture(gf, hand, S_full, q_mean, source)
+        file_obj = build_object(gf, base_dir, source)
+        centre = file_obj.centre if file_obj is not None else gf.object.centre
+        st, fo = gf.stiffness, gf.forces
+        placeholder = ContactSpec(hand.finger_names[0], hand.finger(hand.finger_names[0]).n_joints)
+        template = Grasp(hand, x, np.asarray(centre, float), (placeholder,), synergies,
+                         st.k_stru, st.k_ss, None, None if st.C_q is None else np.array(st.C_q),
+                         fo.mu, fo.mu_t, fo.f_min, fo.f_max, np.array(fo.w_E), gf.name)  # fmt: skip
+    except GraspFileError:
+        raise
+    except SynergraspError as exc:
+        raise GraspFileError(f"{source}: {exc}") from None
+    return template, file_obj
+
+
 def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = None,
-                 close_synergy: int = 1, tolerance: float = TOLERANCE,
+                 close_synergy: int | None = None, tolerance: float | None = None,
                  step: float = CLOSING_STEP, shapes=None):  # fmt: skip
-    """The :class:`PlanProblem` of a grasp file, an object spec and the search options; also
-    returns the template :class:`GraspFile` and the manifest entries describing the problem."""
+    """The :class:`PlanProblem` of a grasp file, an object spec (None: the file's ``[object]``
+    shape) and the search options; also returns the template :class:`GraspFile` and the
+    manifest entries describing the problem. ``close_synergy`` and ``tolerance`` default to the
+    file's ``[contact_search]`` (else 1 and :data:`~synergrasp.objects.TOLERANCE`)."""
     path = Path(grasp_path)
     gf = load_grasp_file(path)
-    template = build_grasp(gf, path.parent, path.name)
-    obj = parse_object(obj, template.p_PE)
+    template, file_obj = template_grasp(gf, path.parent, path.name)
+    if obj is None:
+        if file_obj is None:
+            raise InputError(
+                f"--object: expected an object spec (e.g. sphere:r=0.035) or an [object] shape "
+                f"in {path.name}, got neither"
+            )
+        obj = file_obj
+    else:
+        obj = parse_object(obj, template.p_PE)
+    cs = gf.contact_search
+    if close_synergy is None:
+        close_synergy = cs.synergy if cs is not None and cs.synergy is not None else 1
+    if tolerance is None:
+        tolerance = cs.tolerance if cs is not None else TOLERANCE
+    if shapes is None:
+        shapes = link_shapes(template.hand, gf.hand.link_radius)
     contact_type = ContactType.parse(gf.forces.contact_type)
+    gravity = tuple(float(v) for v in gf.object.gravity)
     problem = PlanProblem(template, obj, SearchSpace(k, **(space or {})), get_quality(quality),
-                          contact_type, close_synergy, tolerance, step, shapes)  # fmt: skip
+                          contact_type, close_synergy, tolerance, step, shapes, gravity)  # fmt: skip
     described = {
         "grasp": path.read_text("utf-8"),
         "object": {
@@ -133,8 +183,8 @@ def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = Non
             "rotation_range": problem.space.rotation_range,
         },
         "quality": problem.quality.name,
-        "close_synergy": int(close_synergy),
-        "tolerance": float(tolerance),
+        "close_synergy": int(problem.close_synergy),
+        "tolerance": float(problem.tolerance),
         "step": float(step),
     }
     return problem, gf, described
@@ -144,7 +194,7 @@ def plan_grasps(
     grasp, object, synergies: int, quality: str = "barrier", budget: int = 200, seed: int = 0,
     out=None, method: str = "cma", restarts: int | None = None, workers: int | None = None,
     scheduler: str | None = None, resume: bool = False, n_best: int = 5, progress: bool = False,
-    space: dict | None = None, close_synergy: int = 1, tolerance: float = TOLERANCE,
+    space: dict | None = None, close_synergy: int | None = None, tolerance: float | None = None,
     shapes=None, client=None,
 ) -> PlanResult:  # fmt: skip
     """Search ``synergies`` = k pre-shape activations and the object's pose for the best grasps.
@@ -153,10 +203,12 @@ def plan_grasps(
     ----------
     grasp : path
         A grasp file: its hand, synergies, posture (the pre-shape base ``x_base``), stiffness
-        and forces are used; its contacts are replaced by those the closing finds and its
-        ``[object] centre`` is the object's nominal centre.
-    object : str or GraspObject
-        ``"sphere:r=0.035"``, a TOML file with ``[object]`` (:mod:`.objspec`), or an object.
+        and forces are used; its ``[[contacts]]`` / ``[contact_search]`` are not run (each
+        candidate's contacts come from its closing; ``[contact_search]`` gives the closing
+        synergy and tolerance); its ``[object]`` is the object's nominal pose.
+    object : str, GraspObject or None
+        ``"sphere:r=0.035"``, a TOML file with ``[object]`` (:mod:`.objspec`), an object, or
+        None for the grasp file's ``[object]`` shape.
     synergies : int
         k: synergies in the pre-shape and in the force model.
     quality : {"barrier", "epsilon", "f2", "margin"}
@@ -178,10 +230,12 @@ def plan_grasps(
     space : dict, optional
         :class:`~.space.SearchSpace` options (``sigma_range``, ``position_range``, ``rotation``,
         ``roll_axis``, ``rotation_range``).
-    close_synergy, tolerance :
-        The closing synergy (1-based) and contact band (m).
+    close_synergy, tolerance : optional
+        The closing synergy (1-based) and contact band (m); default the file's
+        ``[contact_search]``, else 1 and 0.5 mm.
     shapes : link-shape source, optional
-        For a hand with its own link geometry (default: from the hand, :func:`.evaluate.link_source`).
+        Default :func:`synergrasp.objects.link_shapes` (a model-file hand's own shapes, or
+        capsules of ``[hand] link_radius`` around DH limbs).
 
     Returns
     -------
@@ -229,12 +283,11 @@ def _rank_and_write(problem, gf, base_dir, df, out: Path, n_best: int) -> tuple:
         dec = problem.space.decode(u)
         note = (f"Rank {rank} of synergrasp plan: {problem.quality.name} = {ev.quality!r} "
                 f"{problem.quality.unit} with k = {problem.k} synergies.")  # fmt: skip
-        header = (f"{note}\nobject: {problem.obj.geom.kind.value} size {problem.obj.geom.size.tolist()}"
-                  f" (half lengths, m), X_PO = {np.round(ev.X_PO, 9).tolist()}\n"
-                  f"pre-shape sigma = {dec.sigma.tolist()} rad; contacts from geometry, then "
-                  "written explicitly")  # fmt: skip
+        header = (f"{note}\npre-shape sigma = {dec.sigma.tolist()} rad; contacts from geometry "
+                  "(closing), written explicitly")  # fmt: skip
         placed = problem.placed_object(dec.dp, dec.omega)
-        data = grasp_file_data(gf, ev.grasp, placed, base_dir, out, f"{gf.name}-plan-{rank}", note)
+        data = grasp_file_data(gf, ev.grasp, placed, problem.gravity, problem.template.w_E,
+                               base_dir, out, f"{gf.name}-plan-{rank}", note)  # fmt: skip
         write_grasp_file(path, data, header)
         best.append(PlannedGrasp(rank, float(ev.quality), u, int(row["restart"]),
                                  int(row["generation"]), int(row["index"]), ev, path))  # fmt: skip

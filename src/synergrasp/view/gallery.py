@@ -1,9 +1,11 @@
-"""An HTML gallery of a plan's best grasps: 3D views, their forces and metrics.
+"""An HTML gallery of a grasp plan's best grasps: 3D views, their forces and metrics.
+
+It reads a :class:`synergrasp.plan.PlanResult` (``best``, ``problem``, ``quality``, ...) by its
+attributes: the view layer sits beside the planner, not above it.
 
 One self-contained page (plotly.js inline once): for each ranked grasp, the
 :func:`synergrasp.view.grasp_figure` scene (hand, contacts, friction cones, the optimal ``f2``
-forces with a slider over s = 1..k synergies) with the object's real surface added (its
-triangles, :meth:`~synergrasp.objects.GraspObject.surface`), and a table of its quality,
+forces with a slider over s = 1..k synergies, the object's real surface), and a table of its quality,
 closure data and contact forces. plotly is imported here only, when the gallery is written.
 """
 
@@ -18,23 +20,14 @@ from ..forces.closure import force_closure
 from ..forces.optimize import optimize_forces
 
 
-def _object_trace(obj):
-    import plotly.graph_objects as go
-
-    V, F = obj.surface()
-    return go.Mesh3d(x=V[:, 0], y=V[:, 1], z=V[:, 2], i=F[:, 0], j=F[:, 1], k=F[:, 2],
-                     color="lightsteelblue", opacity=0.35, name=obj.name or "object",
-                     hoverinfo="name")  # fmt: skip
-
-
 def _table(rows) -> str:
     body = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
     return f"<table>{body}</table>"
 
 
-def write_gallery(result, path=None) -> Path:
+def plan_gallery(result, path=None) -> Path:
     """Write ``gallery.html`` of a :class:`~.planner.PlanResult` (into its ``out``); returns it."""
-    from ..view import grasp_figure
+    from . import grasp_figure
 
     path = Path(path) if path is not None else result.out / "gallery.html"
     parts = [
@@ -48,9 +41,9 @@ def write_gallery(result, path=None) -> Path:
     ]
     for i, b in enumerate(result.best):
         g, ev = b.grasp, b.evaluation
-        fig = grasp_figure(g, cost="f2", synergies=result.k)
         dec = result.problem.space.decode(b.u)
-        fig.add_trace(_object_trace(result.problem.placed_object(dec.dp, dec.omega)))
+        obj = result.problem.placed_object(dec.dp, dec.omega)
+        fig = grasp_figure(g, cost="f2", synergies=result.k, obj=obj)
         fig.update_layout(title=f"rank {b.rank}: {result.quality} = {b.quality:.6g} {result.unit}")
         fc = force_closure(g, first=result.k)
         fo = optimize_forces(g, "f2", first=result.k)
