@@ -135,6 +135,8 @@ class PlanProblem:
         hand: its own shapes, or capsules around a DH hand's limbs).
     gravity : (3,)
         Gravity in P (m/s^2) for the object's weight.
+    direction : (n,), optional
+        A closing direction in the coordinates instead of the synergy ``close_synergy``.
     """
 
     template: Grasp
@@ -147,6 +149,7 @@ class PlanProblem:
     step: float = CLOSING_STEP
     shapes: object = None
     gravity: tuple = (0.0, 0.0, -G0)
+    direction: tuple | None = None
     _cache: SolverCache = field(default_factory=SolverCache, repr=False)
 
     def __post_init__(self):
@@ -206,9 +209,10 @@ class PlanProblem:
                               seconds=time.perf_counter() - t0, **base, **kw)  # fmt: skip
 
         S = self.template.S_full
+        d = S[:, self.close_synergy - 1] if self.direction is None else np.array(self.direction)
         try:
             closing = close_hand(
-                self.template.hand, self.shapes, obj, x0, S[:, self.close_synergy - 1],
+                self.template.hand, self.shapes, obj, x0, d,
                 self.tolerance, self.contact_type, step=self.step,
             )  # fmt: skip
         except InputError as exc:

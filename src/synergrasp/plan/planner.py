@@ -16,7 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GraspFileError, InputError, SynergraspError
-from ..io.grasp_file import build_hand, build_posture, build_synergies, load_grasp_file
+from ..io.grasp_file import (
+    build_grasp,
+    build_hand,
+    build_posture,
+    build_synergies,
+    load_grasp_file,
+)
 from ..io.grasp_objects import build_object
 from ..model.contacts import ContactType
 from ..model.grasp import ContactSpec, Grasp
@@ -110,9 +116,19 @@ def template_grasp(gf, base_dir: Path, source: str):
     """The template :class:`Grasp` of a grasp file (hand, synergies, base posture, stiffness,
     forces; its contacts a placeholder never resolved) and the file's object (or None).
 
-    The file's ``[[contacts]]`` and ``[contact_search]`` are not run: each candidate's contacts
-    come from its own closing.
+    The file's ``[contact_search]`` is not run and its ``[[contacts]]`` are not used (each
+    candidate's contacts come from its own closing), but ``[[contacts]]`` are checked as every
+    command checks them, so a broken file is an error here too. A per-contact ``stiffness.C_s``
+    cannot apply to contacts the planner finds: it is an error (``k_stru`` sets ``C_s``).
     """
+    if gf.contact_search is None:
+        build_grasp(gf, base_dir, source)  # the file is a valid grasp (its contacts unused)
+    if gf.stiffness.C_s is not None:
+        raise GraspFileError(
+            f"{source}: stiffness.C_s: expected no per-contact compliance when planning (the "
+            "planner finds its own contacts, so a c x c matrix cannot apply); remove C_s and "
+            "set k_stru (C_s = I / k_stru)"
+        )
     try:
         try:
             hand = build_hand(gf.hand)
@@ -155,6 +171,18 @@ def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = Non
     else:
         obj = parse_object(obj, template.p_PE)
     cs = gf.contact_search
+    n_syn, direction = template.S_full.shape[1], None
+    if cs is not None and cs.synergy is not None and not 1 <= cs.synergy <= n_syn:
+        raise GraspFileError(
+            f"{path.name}: contact_search.synergy: expected 1..{n_syn}, got {cs.synergy}"
+        )
+    if close_synergy is None and cs is not None and cs.direction is not None:
+        if len(cs.direction) != template.hand.n:
+            raise GraspFileError(
+                f"{path.name}: contact_search.direction: expected {template.hand.n} numbers (one "
+                f"per coordinate), got {len(cs.direction)}"
+            )
+        direction = tuple(float(v) for v in cs.direction)
     if close_synergy is None:
         close_synergy = cs.synergy if cs is not None and cs.synergy is not None else 1
     if tolerance is None:
@@ -164,7 +192,8 @@ def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = Non
     contact_type = ContactType.parse(gf.forces.contact_type)
     gravity = tuple(float(v) for v in gf.object.gravity)
     problem = PlanProblem(template, obj, SearchSpace(k, **(space or {})), get_quality(quality),
-                          contact_type, close_synergy, tolerance, step, shapes, gravity)  # fmt: skip
+                          contact_type, close_synergy, tolerance, step, shapes, gravity,
+                          direction)  # fmt: skip
     described = {
         "grasp": path.read_text("utf-8"),
         "object": {
@@ -184,6 +213,7 @@ def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = Non
         },
         "quality": problem.quality.name,
         "close_synergy": int(problem.close_synergy),
+        "close_direction": None if direction is None else list(direction),
         "tolerance": float(problem.tolerance),
         "step": float(step),
     }
