@@ -1,6 +1,6 @@
 """Benchmark the grasp planner: evaluations per second, where the time goes, CMA-ES vs random.
 
-    python benchmarks/bench_plan.py [--evals 40] [--budget 60] [--seeds 3] [--table-only]
+    python benchmarks/bench_plan.py [--evals 40] [--budget 60] [--seeds 3] [--table-only | --speed-only]
 
 Part 1 times ``--evals`` random candidates on the paradigmatic hand with a 35 mm sphere through
 the pipeline (close, model, closure, quality) and each stage on its own; the baseline beside it
@@ -151,13 +151,15 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--restarts", type=int, default=1)
     ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--speed-only", action="store_true")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         grasp_path = Path(d) / "hand.toml"
         grasp_path.write_text(GRASP)
         if not args.table_only:
             part1(grasp_path, args.evals)
-        part2(grasp_path, args.budget, args.seeds, args.restarts)
+        if not args.speed_only:
+            part2(grasp_path, args.budget, args.seeds, args.restarts)
 
 
 if __name__ == "__main__":
