@@ -62,6 +62,7 @@ from .model import (
     weighted_pseudoinverse,
 )
 from .objects import CapsuleLinks, GraspObject, close_hand, contacts_from_geometry
+from .plan import PlanResult, plan_grasps
 
 __all__ = [
     "MARGIN_TOL",
@@ -87,6 +88,7 @@ __all__ = [
     "InputError",
     "InternalForces",
     "ModelError",
+    "PlanResult",
     "RankTol",
     "SolverCache",
     "SynergraspError",
@@ -115,6 +117,7 @@ __all__ = [
     "optimize_forces",
     "optimize_forces_arrays",
     "paradigmatic_hand",
+    "plan_grasps",
     "point_jacobian",
     "santello_synergies",
     "select_synergies",
