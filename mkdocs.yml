@@ -29,6 +29,7 @@ nav:
       - Viewing a grasp: concepts/view.md
       - Hands from model files: concepts/hands.md
       - Objects and contacts from geometry: concepts/objects.md
+      - Grasp planning: concepts/planning.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md
   - Reference:

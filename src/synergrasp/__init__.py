@@ -86,6 +86,7 @@ from .model import (
     weighted_pseudoinverse,
 )
 from .objects import CapsuleLinks, GraspObject, close_hand, contacts_from_geometry
+from .plan import PlanResult, plan_grasps
 
 __all__ = [
     "MARGIN_TOL",
@@ -114,6 +115,7 @@ __all__ = [
     "InputError",
     "InternalForces",
     "ModelError",
+    "PlanResult",
     "PlausibilityWarning",
     "RankTol",
     "SolverCache",
@@ -152,6 +154,7 @@ __all__ = [
     "optimize_forces",
     "optimize_forces_arrays",
     "paradigmatic_hand",
+    "plan_grasps",
     "point_jacobian",
     "santello_synergies",
     "select_synergies",

@@ -19,7 +19,17 @@ from ..errors import SynergraspError
 from . import _common
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("analyze", "closure", "optimize", "sweep", "reproduce", "view", "hand", "synergies")
+COMMANDS = (
+    "analyze",
+    "closure",
+    "optimize",
+    "sweep",
+    "plan",
+    "reproduce",
+    "view",
+    "hand",
+    "synergies",
+)
 
 
 class _Parser(argparse.ArgumentParser):
