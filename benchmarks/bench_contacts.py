@@ -171,8 +171,10 @@ def compare_libraries() -> None:
         per, d = _best(lambda fn=fn: np.array([fn(L) for L, _ in cases]), 5)
         per /= len(cases)
         err = np.abs(d - gap)
-        print(f"    {name:<16} {1e6 * per:>9.1f} {1e3 * err[gap > 0].max():>17.4f}"
-              f" {1e3 * err[gap < 0].max():>10.4f}")  # fmt: skip
+        print(
+            f"    {name:<16} {1e6 * per:>9.1f} {1e3 * err[gap > 0].max():>17.4f}"
+            f" {1e3 * err[gap < 0].max():>10.4f}"
+        )
 
 
 if __name__ == "__main__":

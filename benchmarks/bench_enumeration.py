@@ -46,8 +46,10 @@ def main() -> None:
     shipped_enumeration.cache_clear()
     df = check_screen(shipped_enumeration("ashtray"))
     checked = time.perf_counter() - t0
-    print(f"(a) full screen, {len(combos) * per_combo} rows at {per_row * 1e3:.2f} ms/row "
-          f"(measured on {args.rows * per_combo}): {full:.1f} s (extrapolated)")  # fmt: skip
+    print(
+        f"(a) full screen, {len(combos) * per_combo} rows at {per_row * 1e3:.2f} ms/row "
+        f"(measured on {args.rows * per_combo}): {full:.1f} s (extrapolated)"
+    )
     print(f"(b) shipped screen read + {len(df)} rows re-screened: {checked:.2f} s")
     print(f"ratio (a)/(b): {full / checked:.0f}x")
 

@@ -93,8 +93,10 @@ def main():
                 counts[refine] = run(progs, refine)
                 best = min(best, time.perf_counter() - t0)
             t[refine] = best
-        print(f"{cost:>5} {mu:4.1f} {t[1]:10.2f} {t[0]:10.2f} {t[1] / t[0]:6.2f}  "
-              f"refine=1 {dict(counts[1])}  refine=0 {dict(counts[0])}")  # fmt: skip
+        print(
+            f"{cost:>5} {mu:4.1f} {t[1]:10.2f} {t[0]:10.2f} {t[1] / t[0]:6.2f}  "
+            f"refine=1 {dict(counts[1])}  refine=0 {dict(counts[0])}"
+        )
 
 
 if __name__ == "__main__":

@@ -63,8 +63,16 @@ def stage_times(problem, U):
         obj = problem.placed_object(dec.dp, dec.omega)
         t0 = time.perf_counter()
         try:
-            cl = close_hand(problem.template.hand, problem.shapes, obj, problem.pre_shape(dec.sigma),
-                            S[:, 0], problem.tolerance, problem.contact_type, step=problem.step)  # fmt: skip
+            cl = close_hand(
+                problem.template.hand,
+                problem.shapes,
+                obj,
+                problem.pre_shape(dec.sigma),
+                S[:, 0],
+                problem.tolerance,
+                problem.contact_type,
+                step=problem.step,
+            )
         except Exception:
             t["close"] += time.perf_counter() - t0
             continue
@@ -72,8 +80,13 @@ def stage_times(problem, U):
         t["close"] += t1 - t0
         if not cl.contacts.contacts or cl.contacts.penetrating:
             continue
-        g = replace(problem.template, posture=cl.posture, p_PE=obj.centre,
-                    contacts=cl.contacts.contacts, C_s=None)  # fmt: skip
+        g = replace(
+            problem.template,
+            posture=cl.posture,
+            p_PE=obj.centre,
+            contacts=cl.contacts.contacts,
+            C_s=None,
+        )
         g.internal_forces(first=problem.k)
         t2 = time.perf_counter()
         fc = force_closure(g, first=problem.k, cache=problem._cache)
@@ -109,39 +122,57 @@ def part1(grasp_path: Path, n: int) -> None:
     stages, grasps = stage_times(problem, U)
     total = sum(stages.values())
     rate = n / full
-    print(f"pipeline on the paradigmatic hand, sphere r 35 mm, k = 2, quality barrier, {n} random"
-          " candidates:")  # fmt: skip
+    print(
+        f"pipeline on the paradigmatic hand, sphere r 35 mm, k = 2, quality barrier, {n} random"
+        " candidates:"
+    )
     print(f"  full evaluation        {rate:10.2f} /s   ({full / n * 1e3:.1f} ms each)")
     for k, v in stages.items():
         print(f"    {k:<8} {v / n * 1e3:8.2f} ms per candidate  ({v / total:5.1%})")
     if grasps:
         base = analysis_rate(problem, grasps)
-        print(f"  baseline: model + closure + quality alone {base:10.1f} /s  "
-              f"(ratio full / baseline {rate / base:.3f})")  # fmt: skip
+        print(
+            f"  baseline: model + closure + quality alone {base:10.1f} /s  "
+            f"(ratio full / baseline {rate / base:.3f})"
+        )
     print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.4f}")
     statuses = {s: sum(ev.status == s for ev in evs) for s in {ev.status for ev in evs}}
     print(f"  statuses: {statuses}")
 
 
 def part2(grasp_path: Path, budget: int, seeds: int, restarts: int) -> None:
-    print("\n| object | budget | seeds | CMA-ES best 1/V (N^2), median [min, max] | random "
-          "best, median [min, max] | CMA-ES better | median ratio |")  # fmt: skip
+    print(
+        "\n| object | budget | seeds | CMA-ES best 1/V (N^2), median [min, max] | random "
+        "best, median [min, max] | CMA-ES better | median ratio |"
+    )
     print("|---|---|---|---|---|---|---|")
     for label, spec in OBJECTS.items():
         best = {"cma": [], "random": []}
         for seed in range(seeds):
             for method in best:
                 with tempfile.TemporaryDirectory() as out:
-                    r = plan_grasps(grasp_path, spec, 2, "barrier", budget, seed, out, method,
-                                    restarts, n_best=1)  # fmt: skip
+                    r = plan_grasps(
+                        grasp_path,
+                        spec,
+                        2,
+                        "barrier",
+                        budget,
+                        seed,
+                        out,
+                        method,
+                        restarts,
+                        n_best=1,
+                    )
                     best[method].append(r.best_quality if r.best else 0.0)
         c, r = best["cma"], best["random"]
         wins = sum(a > b for a, b in zip(c, r, strict=True))
         ratios = [a / b for a, b in zip(c, r, strict=True) if b > 0]
         ratio = f"{statistics.median(ratios):.2f}" if ratios else "-"
         fmt = lambda v: f"{statistics.median(v):.4g} [{min(v):.4g}, {max(v):.4g}]"  # noqa: E731
-        print(f"| {label} | {budget} | {seeds} | {fmt(c)} | {fmt(r)} | {wins}/{seeds} | {ratio} |",
-              flush=True)  # fmt: skip
+        print(
+            f"| {label} | {budget} | {seeds} | {fmt(c)} | {fmt(r)} | {wins}/{seeds} | {ratio} |",
+            flush=True,
+        )
 
 
 def main() -> None:

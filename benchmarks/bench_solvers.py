@@ -188,13 +188,20 @@ def bench_barrier(name, k_positions, repeat, **overrides):
     newton_mid = [newton_minimize(B, y) for B, y in mid]
     gap = lambda a, b: max((x.value - y.value) / y.value for x, y in zip(a, b, strict=True))  # noqa: E731
     return dict(
-        name=name, e=m0.e_s, n=len(Bs), p1=t_p1, newton=t_newton, nm=t_nm,
+        name=name,
+        e=m0.e_s,
+        n=len(Bs),
+        p1=t_p1,
+        newton=t_newton,
+        nm=t_nm,
         newton_iters=statistics.median(r.iterations for r in newton),
         nm_evals=statistics.median(r.evaluations for r in nm),
-        nm_conv=sum(r.converged for r in nm), gap=gap(nm, newton),
-        nm_mid_conv=sum(r.converged for r in nm_mid), gap_mid=gap(nm_mid, newton),
+        nm_conv=sum(r.converged for r in nm),
+        gap=gap(nm, newton),
+        nm_mid_conv=sum(r.converged for r in nm_mid),
+        gap_mid=gap(nm_mid, newton),
         newton_mid_dev=gap(newton_mid, newton),
-    )  # fmt: skip
+    )
 
 
 def main(argv=None):

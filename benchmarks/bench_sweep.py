@@ -45,8 +45,18 @@ def batched(path, subsets):
     model = shared_model(g.G, g.J, g.K)
     E, _ = subset_bases(model, g.S_full, subsets)
     cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)
-    res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", model.G_KR @ g.w_E,
-                      g.f_min, g.f_max, closure=cl)  # fmt: skip
+    res = batched_gfo(
+        E,
+        g.contact_types,
+        g.mu,
+        g.mu_t,
+        model.rank_G,
+        "f2",
+        model.G_KR @ g.w_E,
+        g.f_min,
+        g.f_max,
+        closure=cl,
+    )
     return cl, res
 
 
@@ -57,8 +67,18 @@ def clarabel_loop(path, subsets):
     for sub in subsets:
         m = g.internal_forces(S=g.S_full[:, list(sub)])
         fc = force_closure_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, cache)
-        opt = optimize_forces_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2",
-                                     m.G_KR @ g.w_E, g.f_min, g.f_max, cache=cache)  # fmt: skip
+        opt = optimize_forces_arrays(
+            m.E_s,
+            g.contact_types,
+            g.mu,
+            g.mu_t,
+            m.rank_G,
+            "f2",
+            m.G_KR @ g.w_E,
+            g.f_min,
+            g.f_max,
+            cache=cache,
+        )
         out.append((fc, opt))
     return out
 
@@ -115,8 +135,9 @@ def cold_compile_time() -> float:
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         code = _COLD.format(bench=str(Path(__file__).parent))
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                             text=True, check=True)  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
     return float(out.stdout.split()[-1])
 
 
@@ -194,12 +215,18 @@ def main():
     for name, tt, how in rows:
         print(f"{name:<34} {tt:10.2f} {tt / N * 1e6:9.0f} us {tt / t_batch:10.1f}x  {how}")
     print(f"batched first call in this process (numba cache present, 64 subsets): {t_first:.2f} s")
-    print(f"batched first call in a fresh process with an empty numba cache (imports + "
-          f"compilation, 64 subsets): {cold_compile_time():.2f} s")  # fmt: skip
-    print(f"batched: {n_fb} of {2 * N} programs fell back to Clarabel; "
-          f"force-closure {np.mean(cl.status == 'force_closure'):.1%}")  # fmt: skip
-    print(f"agreement with the Clarabel path on its {idx_c.size} subsets: {bad_status} status "
-          f"differences, {bad_value} optima differing by more than 1e-6 relative")  # fmt: skip
+    print(
+        f"batched first call in a fresh process with an empty numba cache (imports + "
+        f"compilation, 64 subsets): {cold_compile_time():.2f} s"
+    )
+    print(
+        f"batched: {n_fb} of {2 * N} programs fell back to Clarabel; "
+        f"force-closure {np.mean(cl.status == 'force_closure'):.1%}"
+    )
+    print(
+        f"agreement with the Clarabel path on its {idx_c.size} subsets: {bad_status} status "
+        f"differences, {bad_value} optima differing by more than 1e-6 relative"
+    )
     print("\n".join(diffs))
 
 

@@ -109,9 +109,18 @@ def main() -> None:
         for name, large in (("small", False), ("large", True)):
             path = _sweep_file(tmp, name, large)
             new_rss, new_t, text = _peak_rss(
-                [sys.executable, "-m", "synergrasp", "sweep", str(path), "--out",
-                 str(tmp / f"{name}-new"), "--no-progress"], env,
-            )  # fmt: skip
+                [
+                    sys.executable,
+                    "-m",
+                    "synergrasp",
+                    "sweep",
+                    str(path),
+                    "--out",
+                    str(tmp / f"{name}-new"),
+                    "--no-progress",
+                ],
+                env,
+            )
             n = int(text.split(" problems in ", 1)[0].rsplit(" ", 1)[-1])
             old_rss = old_t = float("nan")
             if not args.skip_old:
@@ -121,16 +130,21 @@ def main() -> None:
             shutil.rmtree(tmp / f"{name}-new", ignore_errors=True)
             shutil.rmtree(tmp / f"{name}-old", ignore_errors=True)
             rows.append((n, new_rss, new_t, old_rss, old_t))
-            print(f"  measured {n:,} problems: new {new_rss:.0f} MB ({new_t:.0f} s), "
-                  f"old {old_rss:.0f} MB ({old_t:.0f} s)", flush=True)  # fmt: skip
+            print(
+                f"  measured {n:,} problems: new {new_rss:.0f} MB ({new_t:.0f} s), "
+                f"old {old_rss:.0f} MB ({old_t:.0f} s)",
+                flush=True,
+            )
     print(f"\ngrasp: {args.grasp or 'precision_sphere, thumb contact only'}; chunks of 4,096")
     print(f"{'problems':>10} {'new peak RSS':>13} {'old peak RSS':>13} {'old / new':>10}")
     for n, new_rss, _, old_rss, _ in rows:
         print(f"{n:>10,} {new_rss:>10.0f} MB {old_rss:>10.0f} MB {old_rss / new_rss:>10.2f}")
     (n1, a1, _, b1, _), (n2, a2, _, b2, _) = rows
     ratio = a2 / a1
-    print(f"\n{n2:,} vs {n1:,} problems: new {ratio:.3f} (within 20%: "
-          f"{'yes' if abs(ratio - 1) <= 0.2 else 'NO'}), old {b2 / b1:.3f}")  # fmt: skip
+    print(
+        f"\n{n2:,} vs {n1:,} problems: new {ratio:.3f} (within 20%: "
+        f"{'yes' if abs(ratio - 1) <= 0.2 else 'NO'}), old {b2 / b1:.3f}"
+    )
 
 
 if __name__ == "__main__":

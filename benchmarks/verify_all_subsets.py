@@ -46,14 +46,25 @@ def main():
     subsets = [c for k in range(1, 16) for c in itertools.combinations(range(15), k)]
     E, _ = subset_bases(model, g.S_full, subsets)
     cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)
-    res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None, g.f_min,
-                      g.f_max, closure=cl)  # fmt: skip
+    res = batched_gfo(
+        E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None, g.f_min, g.f_max, closure=cl
+    )
     cache = SolverCache()
     tally = Counter()
     for i, Eb in enumerate(E):
         fc = force_closure_arrays(Eb, g.contact_types, g.mu, g.mu_t, model.rank_G, cache)
-        opt = optimize_forces_arrays(Eb, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2",
-                                     None, g.f_min, g.f_max, cache=cache)  # fmt: skip
+        opt = optimize_forces_arrays(
+            Eb,
+            g.contact_types,
+            g.mu,
+            g.mu_t,
+            model.rank_G,
+            "f2",
+            None,
+            g.f_min,
+            g.f_max,
+            cache=cache,
+        )
         same_fc = fc.status.value == cl.status[i] and (
             fc.margin is None or abs(fc.margin - cl.margin[i]) <= 1e-6 * abs(fc.margin) + 1e-9
         )
@@ -64,19 +75,27 @@ def main():
             batched_ok = (cl.status[i] == "force_closure") == (t > MARGIN_TOL) and abs(
                 cl.margin[i] - t
             ) <= 1e-6 * abs(t) + 1e-9
-            tally[f"closure: differs (Clarabel {fc.status.value}/{fc.solver_status}), ECOS "
-                  f"sides with {'batched' if batched_ok else 'Clarabel'}"] += 1  # fmt: skip
+            tally[
+                f"closure: differs (Clarabel {fc.status.value}/{fc.solver_status}), ECOS "
+                f"sides with {'batched' if batched_ok else 'Clarabel'}"
+            ] += 1
         same_gfo = opt.status.value == res.status[i] and (
             opt.value is None or abs(opt.value - res.value[i]) <= 1e-6 * opt.value
         )
-        key = "gfo: identical" if same_gfo else (
-            f"gfo: differs (Clarabel {opt.status.value}/{opt.solver_status}, batched "
-            f"{res.status[i]})"
-        )  # fmt: skip
+        key = (
+            "gfo: identical"
+            if same_gfo
+            else (
+                f"gfo: differs (Clarabel {opt.status.value}/{opt.solver_status}, batched "
+                f"{res.status[i]})"
+            )
+        )
         tally[key] += 1
-    print(f"{len(E)} subsets of {GRASP.name}; batched path solved "
-          f"{np.mean(cl.solver != 'clarabel'):.2%} of the closure and "
-          f"{np.mean(res.solver != 'clarabel'):.2%} of the GFO instances itself")  # fmt: skip
+    print(
+        f"{len(E)} subsets of {GRASP.name}; batched path solved "
+        f"{np.mean(cl.solver != 'clarabel'):.2%} of the closure and "
+        f"{np.mean(res.solver != 'clarabel'):.2%} of the GFO instances itself"
+    )
     for k, v in sorted(tally.items()):
         print(f"{v:7d}  {k}")
 

@@ -43,8 +43,11 @@ def main() -> None:
     fig, (a1, a2) = figure(1, 2, figsize=(10, 3.5))
     for ax, sel, title in ((a1, alone, "one synergy alone"), (a2, first, "the first k synergies")):
         m = np.array([np.nan if r[3] is None else r[3] for r in sel])
-        ax.bar(range(1, len(sel) + 1), m, color=["seagreen" if r[2] == "force_closure"
-                                                 else "indianred" for r in sel])  # fmt: skip
+        ax.bar(
+            range(1, len(sel) + 1),
+            m,
+            color=["seagreen" if r[2] == "force_closure" else "indianred" for r in sel],
+        )
         ax.axhline(0.0, color="black", lw=0.8)
         ax.set_xlabel("synergy" if sel is alone else "k")
         ax.set_ylabel("margin t* (fraction of sum f_n)")

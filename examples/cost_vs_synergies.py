@@ -34,8 +34,13 @@ def main() -> None:
         w = csv.writer(fh)
         w.writerow(["s", *(f"{c.value}_value" for c in Cost), *(f"{c.value}_status" for c in Cost)])
         for s in range(n_syn):
-            w.writerow([s + 1, *(table[c][s].value for c in Cost),
-                        *(table[c][s].status.value for c in Cost)])  # fmt: skip
+            w.writerow(
+                [
+                    s + 1,
+                    *(table[c][s].value for c in Cost),
+                    *(table[c][s].status.value for c in Cost),
+                ]
+            )
     fig, axes = figure(1, 4, figsize=(14, 3.2))
     units = {Cost.F2: "N", Cost.FINF: "N", Cost.TAU2: "N·m", Cost.ETA2: "N·m"}
     for ax, c in zip(axes, Cost, strict=True):

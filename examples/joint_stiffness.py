@@ -61,10 +61,12 @@ def main() -> None:
         sel = [r for r in rows if r[1] == s]
         fc = [r[0] for r in sel if r[2] == "force_closure"]
         where = (
-            "at every k_ss swept" if len(fc) == len(sel)
-            else f"at k_ss = {', '.join(f'{k:.3g}' for k in fc)} N·m/rad" if fc
+            "at every k_ss swept"
+            if len(fc) == len(sel)
+            else f"at k_ss = {', '.join(f'{k:.3g}' for k in fc)} N·m/rad"
+            if fc
             else "at no k_ss swept"
-        )  # fmt: skip
+        )
         solved = [r for r in sel if r[5] is not None]
         best = min(solved, key=lambda r: r[5]) if solved else None
         tail = f"; least ||f||_2 = {best[5]:.4g} N at k_ss = {best[0]:.3g}" if best else ""

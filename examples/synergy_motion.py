@@ -58,8 +58,12 @@ def main() -> None:
     fig, ax = figure(figsize=(7, 4))
     width = 0.8 / len(names)
     for j, nm in enumerate(names):
-        ax.bar(np.arange(1, N + 1) + (j - len(names) / 2 + 0.5) * width, 1e3 * speed[:, j],
-               width, label=nm)  # fmt: skip
+        ax.bar(
+            np.arange(1, N + 1) + (j - len(names) / 2 + 0.5) * width,
+            1e3 * speed[:, j],
+            width,
+            label=nm,
+        )
     ax.set_xlabel("synergy")
     ax.set_ylabel("fingertip speed (mm per unit activation)")
     ax.set_title(f"{grasp.name}: what each synergy does to the fingertips (reconstructed hand)")

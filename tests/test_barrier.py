@@ -63,9 +63,11 @@ def test_table2_coefficients_make_V_C2_across_minus_eps():
 def _fd(B, y, h):
     g = np.array([(B.value(y + h * e) - B.value(y - h * e)) / (2 * h) for e in np.eye(y.size)])
     H = np.array(
-        [(B.value_grad_hess(y + h * e)[1] - B.value_grad_hess(y - h * e)[1]) / (2 * h)
-         for e in np.eye(y.size)]
-    )  # fmt: skip
+        [
+            (B.value_grad_hess(y + h * e)[1] - B.value_grad_hess(y - h * e)[1]) / (2 * h)
+            for e in np.eye(y.size)
+        ]
+    )
     return g, H
 
 

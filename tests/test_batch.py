@@ -52,8 +52,9 @@ def test_ipm_matches_clarabel_on_random_cone_programs():
         st = clarabel.DefaultSettings()
         st.verbose = False
         cones = [clarabel.NonnegativeConeT(l)] + [clarabel.SecondOrderConeT(k) for k in q]
-        sol = clarabel.DefaultSolver(sp.csc_matrix((5, 5)), c, sp.csc_matrix(G[b]), h[b], cones,
-                                     st).solve()  # fmt: skip
+        sol = clarabel.DefaultSolver(
+            sp.csc_matrix((5, 5)), c, sp.csc_matrix(G[b]), h[b], cones, st
+        ).solve()
         assert str(sol.status) == "Solved"
         assert c @ x[b] == pytest.approx(sol.obj_val, rel=1e-7, abs=1e-8)
         # certificates: primal residual, dual residual, complementary gap
@@ -106,12 +107,35 @@ def _compare(g, model, subsets, costs=("f2",), f_min=None, f_max=None, min_batch
     results = {}
     for cost in costs:
         S_list = [g.S_full[:, list(s)] for s in subsets]
-        res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, cost, None, f_min,
-                          f_max, model.J, S_list, cl)  # fmt: skip
+        res = batched_gfo(
+            E,
+            g.contact_types,
+            g.mu,
+            g.mu_t,
+            model.rank_G,
+            cost,
+            None,
+            f_min,
+            f_max,
+            model.J,
+            S_list,
+            cl,
+        )
         assert np.mean(res.solver != "clarabel") >= min_batched
         for i, Eb in enumerate(E):
-            ref = optimize_forces_arrays(Eb, g.contact_types, g.mu, g.mu_t, model.rank_G, cost,
-                                         None, f_min, f_max, model.J, S_list[i])  # fmt: skip
+            ref = optimize_forces_arrays(
+                Eb,
+                g.contact_types,
+                g.mu,
+                g.mu_t,
+                model.rank_G,
+                cost,
+                None,
+                f_min,
+                f_max,
+                model.J,
+                S_list[i],
+            )
             if ref.status.value == "inaccurate" and res.solver[i] == BATCHED:
                 # Clarabel reached reduced accuracy only; the batch's optimum is certified
                 assert res.status[i] == "optimal"
@@ -137,8 +161,9 @@ def test_batched_agrees_with_clarabel_every_cost_and_f_max():
     g = load_grasp(EXAMPLES / "precision_sphere.toml")
     model = shared_model(g.G, g.J, g.K)
     # a finite f_max that binds for some subsets (those fall back and come out infeasible)
-    _, results = _compare(g, model, _all_subsets(8), costs=("f2", "finf", "tau2", "eta2"),
-                          f_max=3.0, min_batched=0.7)  # fmt: skip
+    _, results = _compare(
+        g, model, _all_subsets(8), costs=("f2", "finf", "tau2", "eta2"), f_max=3.0, min_batched=0.7
+    )
     # infeasibility by f_max is certified in the batch too (least largest force > f_max)
     res = results["f2"]
     assert np.any((res.status == "infeasible") & (res.solver == BATCHED))
@@ -146,11 +171,13 @@ def test_batched_agrees_with_clarabel_every_cost_and_f_max():
 
 def test_batched_agrees_with_clarabel_mixed_contact_types():
     rng = np.random.default_rng(3)
-    g = random_grasp(rng, n_contacts=4, types=["soft_finger", "hard_finger", "frictionless",
-                                               "hard_finger"])  # fmt: skip
+    g = random_grasp(
+        rng, n_contacts=4, types=["soft_finger", "hard_finger", "frictionless", "hard_finger"]
+    )
     model = shared_model(g.G, g.J, g.K)
-    _compare(g, model, _all_subsets(min(8, g.S_full.shape[1])), costs=("f2", "finf"),
-             min_batched=0.5)  # fmt: skip
+    _compare(
+        g, model, _all_subsets(min(8, g.S_full.shape[1])), costs=("f2", "finf"), min_batched=0.5
+    )
 
 
 @pytest.mark.slow
@@ -162,16 +189,18 @@ def test_batched_agrees_with_cvxpy_ecos():
     subsets = [all_subs[i] for i in rng.choice(len(all_subs), 40, replace=False)]
     E, _ = subset_bases(model, g.S_full, subsets)
     cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)
-    res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None, g.f_min,
-                      g.f_max, closure=cl)  # fmt: skip
+    res = batched_gfo(
+        E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None, g.f_min, g.f_max, closure=cl
+    )
     for i, Eb in enumerate(E):
         st, t = cvx_margin(Eb, g.contact_types, g.mu, g.mu_t)
         # ECOS runs at 1e-10 tolerances; "optimal_inaccurate" means it stopped near them
         assert st in ("optimal", "optimal_inaccurate")
         assert cl.margin[i] == pytest.approx(t, rel=1e-6, abs=1e-8)
         assert (cl.status[i] == "force_closure") == (t > 1e-7)
-        st, val, _ = cvx_gfo(Eb, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, g.f_max,
-                             "f2")  # fmt: skip
+        st, val, _ = cvx_gfo(
+            Eb, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, g.f_max, "f2"
+        )
         if res.status[i] == "optimal":
             assert st == "optimal" and res.value[i] == pytest.approx(val, rel=1e-6)
         else:

@@ -61,15 +61,25 @@ def test_sweep_over_every_cost_and_mu_completes_and_matches_clarabel(sweep_rows)
         if key not in cases:
             subset = [int(i) for i in row.subset.split(",")]
             m = g.internal_forces(subset=subset)
-            cases[key] = (m, force_closure_arrays(m.E_s, g.contact_types, row.mu, g.mu_t,
-                                                  m.rank_G))  # fmt: skip
+            cases[key] = (m, force_closure_arrays(m.E_s, g.contact_types, row.mu, g.mu_t, m.rank_G))
         m, cl = cases[key]
         assert row.closure == cl.status.value, (row.subset, row.mu)
         if cl.margin is not None:
             assert row.margin == pytest.approx(cl.margin, rel=1e-6, abs=1e-9)
         f0 = m.G_KR @ g.w_E
-        ref = optimize_forces_arrays(m.E_s, g.contact_types, row.mu, g.mu_t, m.rank_G, row.cost,
-                                     f0, g.f_min, g.f_max, m.J, m.S)  # fmt: skip
+        ref = optimize_forces_arrays(
+            m.E_s,
+            g.contact_types,
+            row.mu,
+            g.mu_t,
+            m.rank_G,
+            row.cost,
+            f0,
+            g.f_min,
+            g.f_max,
+            m.J,
+            m.S,
+        )
         assert row.gfo == ref.status.value, (row.subset, row.mu, row.cost)
         if ref.value is not None:
             assert row.value == pytest.approx(ref.value, rel=1e-6), (row.subset, row.mu, row.cost)
@@ -94,15 +104,17 @@ def test_the_crashing_instance_converges_with_a_small_dual_residual():
     W = S.T @ g.J.T
     W_unit = W / np.linalg.norm(W, 2)
     f0 = np.zeros((1, cones.c))  # w_E = 0 in this grasp file
-    prog = gfo_stack(cones, E[None], f0, g.f_min, g.f_max, (W_unit @ E)[None],
-                     np.zeros((1, W.shape[0])))  # fmt: skip
+    prog = gfo_stack(
+        cones, E[None], f0, g.f_min, g.f_max, (W_unit @ E)[None], np.zeros((1, W.shape[0]))
+    )
     x, s, z, status, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
     assert status[0] == CONVERGED and it[0] < 30
     assert np.linalg.norm(np.einsum("bmn,bm->bn", prog.G, z)[0] + prog.c) <= 1e-9  # tol_feas
     assert s[0] @ z[0] < 1e-8
     m = g.internal_forces(subset=sub)
-    ref = optimize_forces_arrays(m.E_s, g.contact_types, 0.9, g.mu_t, m.rank_G, "eta2", None,
-                                 g.f_min, g.f_max, m.J, m.S)  # fmt: skip
+    ref = optimize_forces_arrays(
+        m.E_s, g.contact_types, 0.9, g.mu_t, m.rank_G, "eta2", None, g.f_min, g.f_max, m.J, m.S
+    )
     assert np.linalg.norm(W @ (E @ x[0, :-1])) == pytest.approx(ref.value, rel=1e-7)
 
 
@@ -130,8 +142,9 @@ def test_fallback_reasons_are_recorded():
     res = batched_gfo([m.E_s], g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, 1e3, 1e3 + 1e-9)
     assert res.solver[0] == CLARABEL
     assert res.fallback[0] == "interior-point method: iteration limit"
-    ref = optimize_forces_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, 1e3,
-                                 1e3 + 1e-9)  # fmt: skip
+    ref = optimize_forces_arrays(
+        m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, 1e3, 1e3 + 1e-9
+    )
     assert res.status[0] == ref.status.value == "infeasible"
 
 
@@ -139,7 +152,8 @@ def test_sweep_table_records_the_fallback_reasons(sweep_rows):
     _, df = sweep_rows
     on_clarabel = (df.gfo_solver == "clarabel").to_numpy()
     assert np.array_equal(df.gfo_fallback.notna().to_numpy(), on_clarabel)
-    assert np.array_equal(df.closure_fallback.notna().to_numpy(),
-                          (df.closure_solver == "clarabel").to_numpy())  # fmt: skip
+    assert np.array_equal(
+        df.closure_fallback.notna().to_numpy(), (df.closure_solver == "clarabel").to_numpy()
+    )
     for reason in df.gfo_fallback.dropna():
         assert reason.startswith(("interior-point method: ", "uncertified: "))

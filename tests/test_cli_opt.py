@@ -75,10 +75,12 @@ def test_overrides_change_the_problem(capsys):
         (["optimize", SPHERE, "--mu", "-1"], "synergrasp: error: mu: expected a number > 0"),
         (["closure", SPHERE, "--subset", "1,x"], "synergrasp: error: --subset: expected"),
         (["closure", "missing.toml"], "synergrasp: error: "),
-        (["optimize", SPHERE, "--cost", "barrier", "--f-max", "30", "--eps", "-1"],
-         "synergrasp: error: eps: expected a number > 0, got -1.0"),
+        (
+            ["optimize", SPHERE, "--cost", "barrier", "--f-max", "30", "--eps", "-1"],
+            "synergrasp: error: eps: expected a number > 0, got -1.0",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert main(argv) == 2
     err = capsys.readouterr().err

@@ -97,8 +97,13 @@ def test_witness_and_duals_certify_the_margin():
 def _random_closure(seed):
     g, mu, mu_t = random_mixed_grasp(np.random.default_rng(seed))
     model = g.internal_forces()
-    return g, model, mu, mu_t, force_closure_arrays(model.E_s, g.contact_types, mu, mu_t,
-                                                    model.rank_G)  # fmt: skip
+    return (
+        g,
+        model,
+        mu,
+        mu_t,
+        force_closure_arrays(model.E_s, g.contact_types, mu, mu_t, model.rank_G),
+    )
 
 
 @pytest.mark.parametrize("seed", range(24))

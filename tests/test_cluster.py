@@ -65,8 +65,14 @@ def _processes():
 
 def _start(procs, args, log: Path) -> subprocess.Popen:
     fh = log.open("wb")
-    p = subprocess.Popen(args, env=_env(), stdout=fh, stderr=subprocess.STDOUT,
-                         start_new_session=True, cwd=log.parent)  # fmt: skip
+    p = subprocess.Popen(
+        args,
+        env=_env(),
+        stdout=fh,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        cwd=log.parent,
+    )
     procs.append(p)
     return p
 
@@ -104,18 +110,46 @@ def test_sweep_survives_a_killed_worker(tmp_path):
     address = f"tcp://{HOST}:{port}"
     out = tmp_path / "cluster"
     with _processes() as procs:
-        sched = _start(procs, [*DASK, "scheduler", "--host", HOST, "--port", str(port),
-                               "--no-dashboard"], tmp_path / "scheduler.log")  # fmt: skip
-        worker = [*DASK, "worker", address, "--host", HOST, "--nthreads", "1", "--nworkers", "1",
-                  "--no-dashboard", "--death-timeout", "60"]  # fmt: skip
+        sched = _start(
+            procs,
+            [*DASK, "scheduler", "--host", HOST, "--port", str(port), "--no-dashboard"],
+            tmp_path / "scheduler.log",
+        )
+        worker = [
+            *DASK,
+            "worker",
+            address,
+            "--host",
+            HOST,
+            "--nthreads",
+            "1",
+            "--nworkers",
+            "1",
+            "--no-dashboard",
+            "--death-timeout",
+            "60",
+        ]
         workers = [
             _start(procs, [*worker, "--name", f"w{i}"], tmp_path / f"worker{i}.log")
             for i in range(2)
         ]
         _wait_for(lambda: _n_workers(address) == 2, 120, "two workers", procs)
-        run = _start(procs, [sys.executable, "-m", "synergrasp", "sweep", str(sweep_path),
-                             "--out", str(out), "--scheduler", address, "--no-progress"],
-                     tmp_path / "sweep.log")  # fmt: skip
+        run = _start(
+            procs,
+            [
+                sys.executable,
+                "-m",
+                "synergrasp",
+                "sweep",
+                str(sweep_path),
+                "--out",
+                str(out),
+                "--scheduler",
+                address,
+                "--no-progress",
+            ],
+            tmp_path / "sweep.log",
+        )
         chunks = lambda: len(list(out.glob("chunk-*.parquet")))  # noqa: E731
         _wait_for(lambda: chunks() >= 2, 300, "the first chunks", [sched, *workers, run])
         os.killpg(workers[0].pid, signal.SIGKILL)  # nanny and worker
@@ -136,8 +170,17 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys):
     shutil.copy(ROOT / "examples" / "grasps" / "power_six_contacts.toml", tmp_path / "power.toml")
     (tmp_path / "s.toml").write_text(BIG)
     address = f"tcp://{HOST}:{_free_port()}"  # nothing listens there
-    code = main(["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out"),
-                 "--scheduler", address, "--no-progress"])  # fmt: skip
+    code = main(
+        [
+            "sweep",
+            str(tmp_path / "s.toml"),
+            "--out",
+            str(tmp_path / "out"),
+            "--scheduler",
+            address,
+            "--no-progress",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2
     assert len(err.splitlines()) == 1, err

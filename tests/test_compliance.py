@@ -80,10 +80,12 @@ def test_grasp_stiffness_is_spd_and_a_finite_difference_of_the_response(k_z):
         # finite difference: the object's displacement under small external wrenches
         h = 1e-3
         base = grasp_quasistatic(g, np.zeros(s), first=s).delta_u
-        dU = np.column_stack([
-            (grasp_quasistatic(g, np.zeros(s), first=s, w_ext=h * e).delta_u - base) / h
-            for e in np.eye(6)
-        ])  # fmt: skip
+        dU = np.column_stack(
+            [
+                (grasp_quasistatic(g, np.zeros(s), first=s, w_ext=h * e).delta_u - base) / h
+                for e in np.eye(6)
+            ]
+        )
         np.testing.assert_allclose(np.linalg.inv(dU), KG, rtol=1e-6, atol=1e-6 * np.max(np.abs(KG)))
 
 

@@ -37,10 +37,15 @@ GRASPS = sorted((ROOT / "examples" / "grasps").glob("*.toml"))
 #: ``SYNERGRASP_FUZZ_SCALE=20`` (say) runs 20 times the examples, with fresh random draws.
 SCALE = int(os.environ.get("SYNERGRASP_FUZZ_SCALE", "1"))
 FUZZ = settings(
-    deadline=None, derandomize=SCALE == 1, database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
-                           HealthCheck.data_too_large],
-)  # fmt: skip
+    deadline=None,
+    derandomize=SCALE == 1,
+    database=None,
+    suppress_health_check=[
+        HealthCheck.too_slow,
+        HealthCheck.function_scoped_fixture,
+        HealthCheck.data_too_large,
+    ],
+)
 
 # ---- random valid grasps through the model invariants --------------------------------------
 
@@ -50,9 +55,10 @@ FUZZ = settings(
     seed=st.integers(0, 2**32 - 1),
     n_contacts=st.integers(1, 5),
     coupled=st.booleans(),
-    soft=st.lists(st.sampled_from(["hard_finger", "soft_finger", "frictionless"]), min_size=5,
-                  max_size=5),
-)  # fmt: skip
+    soft=st.lists(
+        st.sampled_from(["hard_finger", "soft_finger", "frictionless"]), min_size=5, max_size=5
+    ),
+)
 def test_random_grasps_keep_the_model_invariants(seed, n_contacts, coupled, soft):
     rng = np.random.default_rng(seed)
     hand = random_hand(rng, n_fingers=max(2, min(n_contacts, 4)), coupled=coupled)
@@ -105,10 +111,25 @@ _leaf = st.one_of(
     st.integers(-(10**6), 10**6),
     st.sampled_from([0, 1, -1, 0.0, 1e-300, 1e300, 7, 16, 3.14159]),
     st.text(alphabet="abcdxyz_1 ", max_size=6),
-    st.sampled_from(["thumb", "index", "paradigmatic", "santello", "identity", "soft_finger",
-                     "explicit", "f2", "eta2", "all", "first", "size", "modified"]),
+    st.sampled_from(
+        [
+            "thumb",
+            "index",
+            "paradigmatic",
+            "santello",
+            "identity",
+            "soft_finger",
+            "explicit",
+            "f2",
+            "eta2",
+            "all",
+            "first",
+            "size",
+            "modified",
+        ]
+    ),
     st.booleans(),
-)  # fmt: skip
+)
 _value = st.one_of(
     _leaf,
     st.lists(_leaf, max_size=4),
@@ -226,17 +247,20 @@ _EXTRA = st.one_of(
     st.tuples(st.just("--subset"), st.sampled_from(["1,3", "0", "2,2", "16", "x", "1,,2"])).map(
         list
     ),
-    st.tuples(st.sampled_from(["--mu", "--f-min", "--f-max", "--mu-t"]),
-              st.sampled_from(["0", "-1", "nan", "inf", "0.3", "1e9", "6"])).map(list),
+    st.tuples(
+        st.sampled_from(["--mu", "--f-min", "--f-max", "--mu-t"]),
+        st.sampled_from(["0", "-1", "nan", "inf", "0.3", "1e9", "6"]),
+    ).map(list),
     st.tuples(st.just("--cost"), st.sampled_from(["f2", "finf", "tau2", "eta2", "barrier"])).map(
         list
     ),
-)  # fmt: skip
+)
 
 
 @settings(FUZZ, max_examples=120 * SCALE)
-@given(data=st.data(), base=st.sampled_from(GRASPS), n=st.integers(1, 3), cmd=_COMMANDS,
-       extra=_EXTRA)  # fmt: skip
+@given(
+    data=st.data(), base=st.sampled_from(GRASPS), n=st.integers(1, 3), cmd=_COMMANDS, extra=_EXTRA
+)
 def test_mutated_grasp_files_through_every_command(tmp_path, capsys, data, base, n, cmd, extra):
     doc = _mutate(data, tomllib.loads(base.read_text("utf-8")), n)
     path = tmp_path / "g.toml"

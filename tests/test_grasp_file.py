@@ -42,18 +42,42 @@ def _base():
     ("edit", "message"),
     [
         (lambda d: d.pop("hand"), "g.toml: hand: required field is missing"),
-        (lambda d: d["hand"].update(builtin="robotiq"), "g.toml: hand.builtin: expected one of 'paradigmatic', got 'robotiq'"),
-        (lambda d: d["object"].update(centre=[0, 0]), "g.toml: object.centre: expected at least 3 items, got 2"),
-        (lambda d: d["object"].update(centre=[0, "x", 0]), r"g.toml: object.centre\[1\]: expected a number, got 'x'"),
-        (lambda d: d["object"].update(centre=[0, float("nan"), 0]), r"g.toml: object.centre: expected finite numbers, got nan at index \[1\]; remove NaN/inf"),
+        (
+            lambda d: d["hand"].update(builtin="robotiq"),
+            "g.toml: hand.builtin: expected one of 'paradigmatic', got 'robotiq'",
+        ),
+        (
+            lambda d: d["object"].update(centre=[0, 0]),
+            "g.toml: object.centre: expected at least 3 items, got 2",
+        ),
+        (
+            lambda d: d["object"].update(centre=[0, "x", 0]),
+            r"g.toml: object.centre\[1\]: expected a number, got 'x'",
+        ),
+        (
+            lambda d: d["object"].update(centre=[0, float("nan"), 0]),
+            r"g.toml: object.centre: expected finite numbers, got nan at index \[1\]; remove NaN/inf",
+        ),
         (lambda d: d.update(forces={"mu": 0}), "g.toml: forces.mu: expected a number > 0.0, got 0"),
-        (lambda d: d.update(forces={"f_min": 3, "f_max": 1}), "g.toml: forces: expected f_min <= f_max, got f_min = 3.0 > f_max = 1.0"),
-        (lambda d: d["contacts"][1].update(link=0), r"g.toml: contacts\[1\].link: expected a number >= 1, got 0"),
-        (lambda d: d["contacts"][1].update(lnk=2), r"g.toml: contacts\[1\].lnk: unknown field; check its spelling"),
-        (lambda d: d["contacts"][0].update(point=[0, 0, 0]), r"g.toml: contacts\[0\]: an explicit contact needs exactly one of 'normal' or 'frame'"),
+        (
+            lambda d: d.update(forces={"f_min": 3, "f_max": 1}),
+            "g.toml: forces: expected f_min <= f_max, got f_min = 3.0 > f_max = 1.0",
+        ),
+        (
+            lambda d: d["contacts"][1].update(link=0),
+            r"g.toml: contacts\[1\].link: expected a number >= 1, got 0",
+        ),
+        (
+            lambda d: d["contacts"][1].update(lnk=2),
+            r"g.toml: contacts\[1\].lnk: unknown field; check its spelling",
+        ),
+        (
+            lambda d: d["contacts"][0].update(point=[0, 0, 0]),
+            r"g.toml: contacts\[0\]: an explicit contact needs exactly one of 'normal' or 'frame'",
+        ),
         (lambda d: d.update(contacts=[]), "g.toml: contacts: expected at least 1 item, got 0"),
     ],
-)  # fmt: skip
+)
 def test_schema_errors_name_the_field(edit, message):
     d = _base()
     edit(d)
@@ -70,18 +94,28 @@ def _write(tmp_path, text):
 def test_build_errors_name_the_field(tmp_path):
     base = (EXAMPLES / "precision_sphere.toml").read_text()
     cases = [
-        (base.replace('finger = "middle"', 'finger = "pinky"'),
-         r"g.toml: contacts\[2\].finger: unknown finger 'pinky'; expected one of thumb, index, middle, ring, little"),
-        (base.replace('finger = "middle"\nlink = 4', 'finger = "middle"\nlink = 7'),
-         r"g.toml: contacts\[2\].link: expected a link 1..4 of finger 'middle', got 7"),
-        (base.replace('base = "synergy_mean"', 'base = "synergy_mean"\nadjust = { XX = 0.1 }'),
-         r"g.toml: posture.adjust: unknown coordinate 'XX'; expected one of TR, TA"),
-        (base.replace('base = "synergy_mean"', 'values = [0.0, 1.0]'),
-         r"g.toml: posture.values: expected 15 angles \(one per coordinate TR, TA"),
-        (base.replace("centre = [", "centre = [[") .replace("-0.058113]", "-0.058113]]"),
-         r"g.toml: object.centre\[0\]: expected a number, got \[-0.026486, 0.079993, -0.058113\]"),
+        (
+            base.replace('finger = "middle"', 'finger = "pinky"'),
+            r"g.toml: contacts\[2\].finger: unknown finger 'pinky'; expected one of thumb, index, middle, ring, little",
+        ),
+        (
+            base.replace('finger = "middle"\nlink = 4', 'finger = "middle"\nlink = 7'),
+            r"g.toml: contacts\[2\].link: expected a link 1..4 of finger 'middle', got 7",
+        ),
+        (
+            base.replace('base = "synergy_mean"', 'base = "synergy_mean"\nadjust = { XX = 0.1 }'),
+            r"g.toml: posture.adjust: unknown coordinate 'XX'; expected one of TR, TA",
+        ),
+        (
+            base.replace('base = "synergy_mean"', "values = [0.0, 1.0]"),
+            r"g.toml: posture.values: expected 15 angles \(one per coordinate TR, TA",
+        ),
+        (
+            base.replace("centre = [", "centre = [[").replace("-0.058113]", "-0.058113]]"),
+            r"g.toml: object.centre\[0\]: expected a number, got \[-0.026486, 0.079993, -0.058113\]",
+        ),
         (base + "\n[[contacts\n", r"g.toml: malformed TOML"),
-    ]  # fmt: skip
+    ]
     for text, message in cases:
         with pytest.raises(GraspFileError, match=message):
             load_grasp(_write(tmp_path, text))
@@ -125,8 +159,16 @@ def test_analyze_json(capsys):
     )
     out = json.loads(capsys.readouterr().out)
     assert {k: out[k] for k in ("c", "n", "s", "rank_G", "h", "e", "e_s", "p", "p_s")} == {
-        "c": 9, "n": 15, "s": 2, "rank_G": 6, "h": 3, "e": 3, "e_s": 2, "p": 0, "p_s": 1,
-    }  # fmt: skip
+        "c": 9,
+        "n": 15,
+        "s": 2,
+        "rank_G": 6,
+        "h": 3,
+        "e": 3,
+        "e_s": 2,
+        "p": 0,
+        "p_s": 1,
+    }
     assert np.array(out["G"]).shape == (6, 9)
     assert np.array(out["J"]).shape == (9, 15)
     assert np.array(out["K"]).shape == (9, 9)
@@ -146,12 +188,24 @@ def test_analyze_text_and_subset(capsys):
     ("args", "message"),
     [
         (["analyze", "missing.toml"], "synergrasp: error: missing.toml: file not found"),
-        (["analyze", "EX", "--subset", "1,x"], "synergrasp: error: --subset: expected comma-separated synergy numbers like 1,3,4, got '1,x'"),
-        (["analyze", "EX", "--synergies", "16"], "synergrasp: error: synergies: expected a number of synergies 1..15, got 16"),
-        (["analyze", "EX", "--synergies", "2", "--subset", "1"], "synergrasp: error: synergrasp analyze: argument --subset: not allowed with argument --synergies"),
-        (["frobnicate"], "synergrasp: error: synergrasp: argument COMMAND: invalid choice: 'frobnicate'"),
+        (
+            ["analyze", "EX", "--subset", "1,x"],
+            "synergrasp: error: --subset: expected comma-separated synergy numbers like 1,3,4, got '1,x'",
+        ),
+        (
+            ["analyze", "EX", "--synergies", "16"],
+            "synergrasp: error: synergies: expected a number of synergies 1..15, got 16",
+        ),
+        (
+            ["analyze", "EX", "--synergies", "2", "--subset", "1"],
+            "synergrasp: error: synergrasp analyze: argument --subset: not allowed with argument --synergies",
+        ),
+        (
+            ["frobnicate"],
+            "synergrasp: error: synergrasp: argument COMMAND: invalid choice: 'frobnicate'",
+        ),
     ],
-)  # fmt: skip
+)
 def test_cli_errors_are_one_line_exit_2(args, message):
     args = [str(EXAMPLES / "precision_sphere.toml") if a == "EX" else a for a in args]
     proc = subprocess.run(

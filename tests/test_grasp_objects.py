@@ -69,12 +69,18 @@ def test_object_documents_build_force_closure_grasps(name):
 def test_penetration_and_missed_objects_are_errors(ball):
     doc = geometry_doc(ball.grasp.posture)
     doc["object"]["radius"] = 0.038  # 3 mm larger: every fingertip inside
-    with pytest.raises(GraspFileError, match=r"t\.toml: contact_search: links penetrate the "
-                       r"object beyond the tolerance of 0\.6 mm: thumb link 4 by [23]\.\d+ mm"):  # fmt: skip
+    with pytest.raises(
+        GraspFileError,
+        match=r"t\.toml: contact_search: links penetrate the "
+        r"object beyond the tolerance of 0\.6 mm: thumb link 4 by [23]\.\d+ mm",
+    ):
         _build(doc)
     doc["object"]["radius"] = 0.02
-    with pytest.raises(GraspFileError, match=r"no link touches the object \(nearest: \w+ link "
-                       r"\d, 1\d\.\d+ mm away\); move the object or use mode = 'close'"):  # fmt: skip
+    with pytest.raises(
+        GraspFileError,
+        match=r"no link touches the object \(nearest: \w+ link "
+        r"\d, 1\d\.\d+ mm away\); move the object or use mode = 'close'",
+    ):
         _build(doc)
 
 
@@ -105,8 +111,11 @@ def test_bad_object_and_search_tables(edit, message):
 
 
 def test_files_without_a_shape_keep_working():
-    doc = {"hand": {"builtin": "paradigmatic"}, "object": {"centre": [0.0, 0.08, -0.05],
-           "mass": 0.2}, "contacts": [{"finger": "thumb", "link": 4}]}  # fmt: skip
+    doc = {
+        "hand": {"builtin": "paradigmatic"},
+        "object": {"centre": [0.0, 0.08, -0.05], "mass": 0.2},
+        "contacts": [{"finger": "thumb", "link": 4}],
+    }
     s = _build(doc)
     assert s.object is None and s.search is None
     np.testing.assert_allclose(s.grasp.w_E, [0, 0, 0.2 * G0, 0, 0, 0])
@@ -158,7 +167,8 @@ def test_cli_analyze_reports_the_search(capsys):
     assert main(["analyze", path, "--json"]) == 0
     d = json.loads(capsys.readouterr().out)["contact_search"]
     assert d["mode"] == "close" and d["sign"] in (1, -1) and len(d["posture"]) == 15
-    assert sorted(d["touched"]) == sorted(f"{f} link 4" for f in
-                                          ("thumb", "index", "middle", "ring", "little"))  # fmt: skip
+    assert sorted(d["touched"]) == sorted(
+        f"{f} link 4" for f in ("thumb", "index", "middle", "ring", "little")
+    )
     assert all(abs(d["distances"][n]) <= d["tolerance"] for n in d["touched"])
     assert "limit" not in d["stopped_by"] and d["max_penetration"] <= d["tolerance"]

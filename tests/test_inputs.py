@@ -36,20 +36,38 @@ def test_contact_frame_is_right_handed_and_deterministic():
 @pytest.mark.parametrize(
     ("make", "exc", "message"),
     [
-        (lambda: Contact("f", 1, [0, 0, np.nan], np.eye(3)), InputError,
-         r"contact on 'f' link 1 point: expected finite numbers, got nan at index \(2,\)"),
-        (lambda: Contact("f", 1, [0, 0], np.eye(3)), InputError,
-         r"contact on 'f' link 1 point: expected shape \(3\), got \(2,\)"),
-        (lambda: Contact("f", 1, [0, 0, 0], 1.01 * np.eye(3)), InputError,
-         r"contact on 'f' link 1 frame: expected an orthonormal 3x3 rotation"),
-        (lambda: Contact("f", 1, [0, 0, 0], np.diag([1.0, 1.0, -1.0])), InputError,
-         r"contact on 'f' link 1 frame: expected det\(R\) = \+1 \(right-handed frame\), got -1"),
-        (lambda: Contact("f", 1, [0, 0, 0], np.eye(3), "sticky"), InputError,
-         r"contact type: expected one of 'hard_finger' \(alias 'pcwf'\)"),
-        (lambda: contact_frame([0.0, 0.0, 0.0]), InputError,
-         r"normal: expected a non-zero 3-vector, got \[0.0, 0.0, 0.0\]"),
+        (
+            lambda: Contact("f", 1, [0, 0, np.nan], np.eye(3)),
+            InputError,
+            r"contact on 'f' link 1 point: expected finite numbers, got nan at index \(2,\)",
+        ),
+        (
+            lambda: Contact("f", 1, [0, 0], np.eye(3)),
+            InputError,
+            r"contact on 'f' link 1 point: expected shape \(3\), got \(2,\)",
+        ),
+        (
+            lambda: Contact("f", 1, [0, 0, 0], 1.01 * np.eye(3)),
+            InputError,
+            r"contact on 'f' link 1 frame: expected an orthonormal 3x3 rotation",
+        ),
+        (
+            lambda: Contact("f", 1, [0, 0, 0], np.diag([1.0, 1.0, -1.0])),
+            InputError,
+            r"contact on 'f' link 1 frame: expected det\(R\) = \+1 \(right-handed frame\), got -1",
+        ),
+        (
+            lambda: Contact("f", 1, [0, 0, 0], np.eye(3), "sticky"),
+            InputError,
+            r"contact type: expected one of 'hard_finger' \(alias 'pcwf'\)",
+        ),
+        (
+            lambda: contact_frame([0.0, 0.0, 0.0]),
+            InputError,
+            r"normal: expected a non-zero 3-vector, got \[0.0, 0.0, 0.0\]",
+        ),
     ],
-)  # fmt: skip
+)
 def test_contact_errors(make, exc, message):
     with pytest.raises(exc, match=message):
         make()

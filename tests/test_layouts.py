@@ -99,15 +99,23 @@ def test_the_selections(selections):
     assert cherry.screened is None and len(cherry.candidates) == 26
     a = ashtray.chosen
     assert ashtray.criterion_met and a.family == "enumerated" and ashtray.index == 26
-    assert not any(k.metrics["paper_structure"] and k.metrics["s1_fc"]
-                   for k in ashtray.candidates[:26])  # fmt: skip
-    assert a.spec.contacts == (("thumb", 2), ("thumb", 3), ("index", 3), ("middle", 3),
-                               ("ring", 2), ("little", 4))  # fmt: skip
+    assert not any(
+        k.metrics["paper_structure"] and k.metrics["s1_fc"] for k in ashtray.candidates[:26]
+    )
+    assert a.spec.contacts == (
+        ("thumb", 2),
+        ("thumb", 3),
+        ("index", 3),
+        ("middle", 3),
+        ("ring", 2),
+        ("little", 4),
+    )
     assert np.all(a.sigma0 == 0.0) and a.thumb == "syngrasp"
     # CG = the contact-point centroid: the mean of the nearest-rule contact points is the centre
     g = load_layout("ashtray")
-    np.testing.assert_allclose(np.mean([k.p_PC for k in g.resolved_contacts], axis=0), g.p_PE,
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        np.mean([k.p_PC for k in g.resolved_contacts], axis=0), g.p_PE, atol=1e-12
+    )
     assert a.metrics["single_fc"] == (1,) and a.metrics["first_fc_s"] == 1
     assert ashtray.screened == 154
 
@@ -146,8 +154,9 @@ def test_candidate_closure_cross_checked_with_ecos(name, selections):
         assert fc == k.metrics["s1_fc"], k.label
         if fc:
             m = g.internal_forces(first=1)
-            _, val, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
-                                math.inf, "f2")  # fmt: skip
+            _, val, _ = cvx_gfo(
+                m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, math.inf, "f2"
+            )
             assert k.metrics["f2_s1"] == pytest.approx(val, rel=1e-5)
         else:
             assert math.isnan(k.metrics["f2_s1"])
@@ -165,8 +174,9 @@ def test_cg_rules(fits):
     from dataclasses import replace
 
     g = replace(load_layout("cherry"), posture=x, p_PE=p)
-    np.testing.assert_allclose(np.mean([c.p_PC for c in g.resolved_contacts], axis=0), p,
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        np.mean([c.p_PC for c in g.resolved_contacts], axis=0), p, atol=1e-12
+    )
     q = cg_by_rule(hand, x, spec.contacts, "distal-point centroid")
     assert np.linalg.norm(q - p) > 5e-4  # the two rules differ here (by about 1 mm)
     with pytest.raises(InputError, match=r"CG rule: expected one of distal-point centroid, "):
@@ -220,8 +230,11 @@ def test_object_shape_residuals():
 def test_the_ashtray_geometric_fit_is_a_candidate(fits, selections):
     """The ashtray's geometric fit (the shipped layout before the contact enumeration) stays in
     the family, built from the same grasp file, and S1 alone is not force-closure with it."""
-    k = next(k for k in selections["ashtray"].candidates
-             if k.fit is not None and k.spec == SPECS["ashtray"])  # fmt: skip
+    k = next(
+        k
+        for k in selections["ashtray"].candidates
+        if k.fit is not None and k.spec == SPECS["ashtray"]
+    )
     g1 = grasp_from_fit(fits["ashtray"])
     np.testing.assert_allclose(g1.posture, k.grasp.posture, atol=1e-12)
     np.testing.assert_allclose(g1.G, k.grasp.G, atol=1e-12)
@@ -241,9 +254,10 @@ def test_reconstruction_sensitivity_rows():
         fc = [i for i in range(1, 16) if case.evaluate([i], ())[0]["closure"] == "force_closure"]
         assert row.single_fc == (",".join(f"S{i}" for i in fc) or "none")
         first = next(
-            s for s in range(1, 16)
+            s
+            for s in range(1, 16)
             if case.evaluate(list(range(1, s + 1)), ())[0]["closure"] == "force_closure"
-        )  # fmt: skip
+        )
         assert row.first_fc_s == first
         assert (row.c, row.rank_G, row.h, row.e, row.p) == (9, 6, 3, 3, 0)
     assert df.iloc[0]["first_fc_s"] == 1 and math.isnan(df.iloc[0]["touch_mm"])
@@ -259,9 +273,10 @@ def test_limb_combinations_rule():
     assert len(ENUM_LIMBS) == 15 and {k for _, k in ENUM_LIMBS} == {2, 3, 4}
     assert len(combos) == 5 * math.comb(3, 2) * 3**4 == 1215
     brute = [
-        c for c in itertools.product([0, 1], repeat=15)
-        if sum(c) == 6 and all(any(c[3 * f: 3 * f + 3]) for f in range(5))
-    ]  # fmt: skip
+        c
+        for c in itertools.product([0, 1], repeat=15)
+        if sum(c) == 6 and all(any(c[3 * f : 3 * f + 3]) for f in range(5))
+    ]
     assert len(brute) == 1215
     assert len(set(combos)) == 1215 and all(len(set(c)) == 6 for c in combos)
     assert combos == sorted(combos, key=lambda c: [ENUM_LIMBS.index(x) for x in c])
@@ -301,7 +316,7 @@ def test_first_qualifying_scan_cross_checked_with_ecos(selections):
         _row_screener,
         enumeration_candidate,
         limb_combinations,
-    )  # fmt: skip
+    )
 
     screen = _row_screener("ashtray")
     order = [(c, t, r) for c in limb_combinations(ENUM_LIMBS) for t in THUMBS for r in CG_RULES]

@@ -256,9 +256,15 @@ def test_analyze_metrics_json(capsys):
     assert main(["analyze", path, "--synergies", "3", "--metrics", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)["metrics"]
     keys = (
-        "sigma_min_G", "isotropy_G", "ellipsoid_volume", "dist_singular", "unif_transf",
-        "epsilon_l1", "epsilon_linf", "epsilon_exact",
-    )  # fmt: skip
+        "sigma_min_G",
+        "isotropy_G",
+        "ellipsoid_volume",
+        "dist_singular",
+        "unif_transf",
+        "epsilon_l1",
+        "epsilon_linf",
+        "epsilon_exact",
+    )
     assert set(keys) <= set(d)
     ref = grasp_metrics(load_grasp(path), first=3).to_dict()
     for key in keys + ("closure_margin", "f2_opt"):

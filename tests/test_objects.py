@@ -110,8 +110,9 @@ def test_mesh_icosphere_agrees_with_the_sphere_to_its_chordal_error():
     n_f /= np.linalg.norm(n_f, axis=1)[:, None]
     chord = Rs - float(np.min(np.abs(np.sum(n_f * V[F[:, 0]], axis=1))))  # sagitta, ~0.5 mm
     assert 1e-4 < chord < 1e-3
-    mesh = GraspObject(Geom(GeomKind.MESH, [], np.eye(4) + np.pad(c0[:, None], ((0, 1), (3, 0))),
-                            V, F))  # fmt: skip
+    mesh = GraspObject(
+        Geom(GeomKind.MESH, [], np.eye(4) + np.pad(c0[:, None], ((0, 1), (3, 0))), V, F)
+    )
     exact = sphere(Rs, c0)
     rng = np.random.default_rng(5)
     for _ in range(25):
@@ -136,8 +137,7 @@ def test_penetration_is_reported_beyond_the_tolerance():
     assert res.max_penetration == pytest.approx(0.003, abs=1e-9)
     assert [ld.name for ld in res.penetrating] == ["index link 4"]
     assert res.describe_penetration() == "index link 4 by 3 mm"
-    palm = LinkShape("palm", None, None, Geom(GeomKind.BOX, [0.04, 0.05, 0.01],
-                                              np.eye(4)))  # fmt: skip
+    palm = LinkShape("palm", None, None, Geom(GeomKind.BOX, [0.04, 0.05, 0.01], np.eye(4)))
     res = contacts_from_geometry([palm], obj)
     assert res.contacts == () and res.penetrating[0].name == "palm"  # reported, no contact
 
@@ -231,8 +231,16 @@ def test_closing_along_s1_around_a_sphere_touches_with_the_fingertips(closed_sph
 
 def test_closed_grasp_force_closure_and_forces(closed_sphere):
     hand, syn, obj, res = closed_sphere
-    g = Grasp(hand, res.posture, obj.centre, res.contacts.contacts, syn, k_stru=1000.0,
-              k_ss=0.1, w_E=obj.w_E())  # fmt: skip
+    g = Grasp(
+        hand,
+        res.posture,
+        obj.centre,
+        res.contacts.contacts,
+        syn,
+        k_stru=1000.0,
+        k_ss=0.1,
+        w_E=obj.w_E(),
+    )
     fc = force_closure(g)
     assert fc.rank_G == 6 and fc.e_s >= 1 and fc.is_force_closure
     fo = optimize_forces(g, "f2")
@@ -246,8 +254,9 @@ def test_non_convex_mesh_torus_agrees_with_its_analytic_distance():
     """A torus is not convex: coal's BVH path. Distance of a small sphere (a fingertip) to the
     torus is sqrt((rho - R)^2 + z^2) - r - r_tip, to the mesh's chordal error."""
     R, r, r_tip = 0.04, 0.012, 0.006
-    tor = trimesh.creation.torus(major_radius=R, minor_radius=r, major_sections=64,
-                                 minor_sections=32)  # fmt: skip
+    tor = trimesh.creation.torus(
+        major_radius=R, minor_radius=r, major_sections=64, minor_sections=32
+    )
     V, F = np.asarray(tor.vertices), np.asarray(tor.faces)
     # the mesh's vertices lie on the torus; its triangles deviate from it by at most the sagitta
     # of its sections (inside where the surface is convex, outside on the saddle of the hole)
@@ -292,8 +301,11 @@ def test_open_mesh_has_no_centre_of_mass():
     box_mesh = trimesh.creation.box(extents=[0.02, 0.02, 0.02])
     F = np.asarray(box_mesh.faces)[:-2]  # drop two triangles: the mesh is open
     obj = GraspObject(Geom(GeomKind.MESH, [], np.eye(4), np.asarray(box_mesh.vertices), F))
-    with pytest.raises(InputError, match="the mesh is not closed, so its centre of mass is "
-                       "undefined; give the object's centre_of_mass or centre"):  # fmt: skip
+    with pytest.raises(
+        InputError,
+        match="the mesh is not closed, so its centre of mass is "
+        "undefined; give the object's centre_of_mass or centre",
+    ):
         obj.centre  # noqa: B018
 
 

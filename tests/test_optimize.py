@@ -42,9 +42,18 @@ def _random_case(seed):
 
 def _solve_case(g, model, mu, mu_t, f_min, f_max, f0, cost):
     return optimize_forces_arrays(
-        model.E_s, g.contact_types, mu, mu_t, model.rank_G, cost, f0, f_min, f_max,
-        model.J, model.S,
-    )  # fmt: skip
+        model.E_s,
+        g.contact_types,
+        mu,
+        mu_t,
+        model.rank_G,
+        cost,
+        f0,
+        f_min,
+        f_max,
+        model.J,
+        model.S,
+    )
 
 
 def _check_against_ecos(res, model, types, mu, mu_t, f_min, f_max, f0, cost):

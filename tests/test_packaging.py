@@ -50,15 +50,29 @@ def _run_without(blocked: list[str], code: str) -> subprocess.CompletedProcess:
 
 def test_extras_only_packages_are_the_optional_ones():
     assert _extras_only_packages() == [
-        "dask", "distributed", "matplotlib", "numba", "pandas", "plotly", "pyarrow", "tomli_w",
-    ]  # fmt: skip
+        "dask",
+        "distributed",
+        "matplotlib",
+        "numba",
+        "pandas",
+        "plotly",
+        "pyarrow",
+        "tomli_w",
+    ]
 
 
 @pytest.mark.slow
 def test_core_commands_work_without_the_extras():
     """analyze/closure/optimize (and every core module) with none of the extras installed."""
-    skip = ("synergrasp.view", "synergrasp.paper.report", "synergrasp.paper.studies", "synergrasp.sweep",
-            "synergrasp.forces.batch", "synergrasp.paper.layouts", "synergrasp.cli")  # fmt: skip
+    skip = (
+        "synergrasp.view",
+        "synergrasp.paper.report",
+        "synergrasp.paper.studies",
+        "synergrasp.sweep",
+        "synergrasp.forces.batch",
+        "synergrasp.paper.layouts",
+        "synergrasp.cli",
+    )
     modules = [
         m.name
         for m in pkgutil.walk_packages(synergrasp.__path__, "synergrasp.")

@@ -43,9 +43,14 @@ def _peer_grasp(synergies=None):
     with warnings.catch_warnings():  # a planar model of unit link lengths, not a human hand
         warnings.simplefilter("ignore", UnitsWarning)
         grasp = Grasp(
-            hand, np.zeros(4), centre, contacts, synergies, k_stru=p["k_c_contact"],
+            hand,
+            np.zeros(4),
+            centre,
+            contacts,
+            synergies,
+            k_stru=p["k_c_contact"],
             k_ss=p["k_q_joint"],
-        )  # fmt: skip
+        )
     return d, grasp
 
 

@@ -62,8 +62,7 @@ def grasp_file(tmp_path_factory) -> Path:
 
 
 def test_space_decodes_to_bounds_and_rotations():
-    sp = SearchSpace(3, sigma_range=0.5, position_range=0.01, rotation="roll",
-                     roll_axis=(0, 0, 2))  # fmt: skip
+    sp = SearchSpace(3, sigma_range=0.5, position_range=0.01, rotation="roll", roll_axis=(0, 0, 2))
     assert sp.dim == 7 and sp.names[-1] == "roll"
     d = sp.decode([1, -1, 0.5, 1, 0, -1, 0.5])
     np.testing.assert_allclose(d.sigma, [0.5, -0.5, 0.25])
@@ -71,8 +70,9 @@ def test_space_decodes_to_bounds_and_rotations():
     np.testing.assert_allclose(d.omega, [0, 0, np.pi / 4])
     # Rodrigues against the analytic rotation about z
     c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
-    np.testing.assert_allclose(rotation_matrix(d.omega), [[c, -s, 0], [s, c, 0], [0, 0, 1]],
-                               atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        rotation_matrix(d.omega), [[c, -s, 0], [s, c, 0], [0, 0, 1]], atol=1e-15
+    )
     assert split_budget(10, 3) == [4, 3, 3] and popsize(7) == 9
 
 
@@ -120,8 +120,9 @@ def test_pipeline_rejects_with_reasons_and_accepts_force_closure(grasp_file):
         assert np.linalg.norm(ct.p_PC - ev.grasp.p_PE) == pytest.approx(0.035, abs=1e-9)
     dec = problem.space.decode(u_ok)
     np.testing.assert_allclose(ev.grasp.p_PE, np.array([-0.01, 0.075, -0.06]) + dec.dp)
-    again = contacts_from_geometry(CapsuleLinks(ev.grasp.hand)(ev.posture),
-                                   problem.placed_object(dec.dp, dec.omega))  # fmt: skip
+    again = contacts_from_geometry(
+        CapsuleLinks(ev.grasp.hand)(ev.posture), problem.placed_object(dec.dp, dec.omega)
+    )
     assert again.max_penetration <= TOLERANCE
     # the weight of the sphere is in w_E: G f = w_E with the barrier's forces
     bar, _, _ = make_problem(grasp_file, SPHERE, 2, "barrier")
@@ -131,15 +132,23 @@ def test_pipeline_rejects_with_reasons_and_accepts_force_closure(grasp_file):
 
 @pytest.mark.parametrize("obj", [SPHERE, CYLINDER, BOX])
 def test_planner_returns_force_closure_grasps_that_reevaluate(grasp_file, tmp_path, obj):
-    res = plan_grasps(grasp_file, obj, 2, "barrier", budget=30, seed=0, out=tmp_path, restarts=1,
-                      n_best=2)  # fmt: skip
+    res = plan_grasps(
+        grasp_file, obj, 2, "barrier", budget=30, seed=0, out=tmp_path, restarts=1, n_best=2
+    )
     assert res.best, res.reasons
     df = read_candidates(tmp_path)
-    assert len(df) == 30 and set(df["status"]) <= {"ok", "not_closure", "closing", "penetration",
-                                                    "no_contact", "no_quality"}  # fmt: skip
+    assert len(df) == 30 and set(df["status"]) <= {
+        "ok",
+        "not_closure",
+        "closing",
+        "penetration",
+        "no_contact",
+        "no_quality",
+    }
     assert (df.loc[df["status"] != "ok", "reason"].str.len() > 0).all()
-    assert res.best_quality == pytest.approx(df.loc[df["status"] == "ok", "quality"].max(),
-                                             rel=1e-12)  # fmt: skip
+    assert res.best_quality == pytest.approx(
+        df.loc[df["status"] == "ok", "quality"].max(), rel=1e-12
+    )
     for b in res.best:
         assert force_closure(b.grasp, first=2).is_force_closure
         status, value, _ = reevaluate_file(b.path, "barrier", 2)
@@ -180,8 +189,7 @@ def test_seeded_runs_repeat_and_resume_loses_nothing(grasp_file, tmp_path):
     assert list(dc["status"]) == list(da["status"])
     assert c.best_quality == pytest.approx(a.best_quality, rel=1e-9)
     with pytest.raises(InputError, match=r"the plan changed since .* \(budget\)"):
-        plan_grasps(grasp_file, SPHERE, 2, "f2", out=a.out, resume=True,
-                    **{**kw, "budget": 30})  # fmt: skip
+        plan_grasps(grasp_file, SPHERE, 2, "f2", out=a.out, resume=True, **{**kw, "budget": 30})
     # random search: another sequence from the same seed
     r = plan_grasps(grasp_file, SPHERE, 2, "f2", out=tmp_path / "r", method="random", **kw)
     assert not np.array_equal(np.stack(read_candidates(r.out)["u"]), np.stack(da["u"]))
@@ -207,8 +215,7 @@ def test_the_grasp_files_object_and_contact_search(tmp_path):
     )
     problem, _, described = make_problem(p, None, 2, "f2")
     assert problem.tolerance == 0.0008 and described["object"]["mass"] == 0.1
-    res = plan_grasps(p, None, 2, "f2", budget=10, seed=2, out=tmp_path / "o", restarts=1,
-                      n_best=1)  # fmt: skip
+    res = plan_grasps(p, None, 2, "f2", budget=10, seed=2, out=tmp_path / "o", restarts=1, n_best=1)
     assert res.best, res.reasons
     b = res.best[0]
     np.testing.assert_allclose(b.grasp.w_E, [0, 0.1 * 9.8, 0, 0, 0, 0], atol=1e-15)
@@ -250,14 +257,44 @@ def test_dask_restarts_give_the_in_process_candidates(grasp_file, tmp_path):
 
 def test_cli_plan_and_its_errors(grasp_file, tmp_path, capsys):
     out = tmp_path / "cli"
-    code = main(["plan", str(grasp_file), "--object", SPHERE, "--synergies", "2", "--quality",
-                 "margin", "--budget", "8", "--restarts", "1", "--out", str(out), "--best", "1",
-                 "--no-progress"])  # fmt: skip
+    code = main(
+        [
+            "plan",
+            str(grasp_file),
+            "--object",
+            SPHERE,
+            "--synergies",
+            "2",
+            "--quality",
+            "margin",
+            "--budget",
+            "8",
+            "--restarts",
+            "1",
+            "--out",
+            str(out),
+            "--best",
+            "1",
+            "--no-progress",
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 0 and "plan cma: 8 candidates (8 evaluated now, 0 read back)" in text
     assert len(read_candidates(out)) == 8
-    code = main(["plan", str(grasp_file), "--object", "cone:r=1", "--synergies", "2",
-                 "--budget", "8", "--out", str(tmp_path / "x")])  # fmt: skip
+    code = main(
+        [
+            "plan",
+            str(grasp_file),
+            "--object",
+            "cone:r=1",
+            "--synergies",
+            "2",
+            "--budget",
+            "8",
+            "--out",
+            str(tmp_path / "x"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "expected a shape sphere" in err
     shutil.rmtree(tmp_path / "x", ignore_errors=True)
@@ -277,7 +314,12 @@ def test_epsilon_quality_is_the_metrics_epsilon_of_the_returned_grasp(grasp_file
     g = load_grasp(b.path)
     pts = np.array([c.p_PC for c in g.resolved_contacts])
     eps = ferrari_canny_linearised(
-        g.G, [c.type for c in g.resolved_contacts], g.mu, g.mu_t,
-        characteristic_length(pts, g.p_PE), 8, "l1",
-    )  # fmt: skip
+        g.G,
+        [c.type for c in g.resolved_contacts],
+        g.mu,
+        g.mu_t,
+        characteristic_length(pts, g.p_PE),
+        8,
+        "l1",
+    )
     assert eps.value == pytest.approx(b.quality, rel=1e-9)

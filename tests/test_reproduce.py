@@ -79,8 +79,10 @@ def test_claims_table_covers_every_claim(run):
     assert [c["path"] for c in results["claims"]] == paths
     assert set(RULES) == set(paths)
     summary = results["claims_summary"]
-    for section, words in (("result", ("matches", "differs", "not comparable")),
-                           ("input", ("same", "different", "not comparable"))):  # fmt: skip
+    for section, words in (
+        ("result", ("matches", "differs", "not comparable")),
+        ("input", ("same", "different", "not comparable")),
+    ):
         verdicts = [c["verdict"] for c in results["claims"] if c["section"] == section]
         assert set(verdicts) <= set(words)
         assert summary[section + "s"] == {v: verdicts.count(v) for v in words}
@@ -91,8 +93,10 @@ def test_claims_table_covers_every_claim(run):
     assert sum(summary["results"].values()) + sum(summary["inputs"].values()) == len(paths)
     _, stdout = run
     r = summary["results"]
-    assert (f"of the paper's {sum(r.values())} result claims: {r['matches']} match, "
-            f"{r['differs']} differ, {r['not comparable']} not comparable") in stdout  # fmt: skip
+    assert (
+        f"of the paper's {sum(r.values())} result claims: {r['matches']} match, "
+        f"{r['differs']} differ, {r['not comparable']} not comparable"
+    ) in stdout
     assert all(c["reason"] and c["ours"] for c in results["claims"])
     html = (out / "report.html").read_text("utf-8")
     # the claims table comes first, after the reconstruction note
@@ -290,8 +294,10 @@ def test_progress_is_weighted_and_full_only_at_the_end():
         assert bar.n == pytest.approx(5.0)
         return pd.DataFrame({"x": [1]})
 
-    tasks = [Task("cherry_a", "cherry", 10, chatty, cost=5.0),
-             Task("cherry_b", "cherry", 4, lambda g, p: pd.DataFrame({"x": [2]}), cost=1.0)]  # fmt: skip
+    tasks = [
+        Task("cherry_a", "cherry", 10, chatty, cost=5.0),
+        Task("cherry_b", "cherry", 4, lambda g, p: pd.DataFrame({"x": [2]}), cost=1.0),
+    ]
     bar = Bar()
     tables = run_studies(None, progress=bar, tasks=tasks)
     assert sorted(tables) == ["cherry_a", "cherry_b"]

@@ -196,8 +196,11 @@ def test_normal_pointing_away_from_the_centre(tmp_path):
 
 def test_sweep_axes_are_checked(tmp_path):
     (tmp_path / "grasp.toml").write_text(SPHERE.read_text("utf-8"), "utf-8")
-    sweep = {"grasp": "grasp.toml", "subsets": {"mode": "first", "k": [1]},
-             "axes": {"mu": [0.5, 80.0], "k_stru": [1.0], "offsets": [[0.0, 0.0, 0.0], [1.0, 0, 0]]}}  # fmt: skip
+    sweep = {
+        "grasp": "grasp.toml",
+        "subsets": {"mode": "first", "k": [1]},
+        "axes": {"mu": [0.5, 80.0], "k_stru": [1.0], "offsets": [[0.0, 0.0, 0.0], [1.0, 0, 0]]},
+    }
     p = _write(tmp_path, sweep, "sweep.toml")
     caught = _caught(lambda: load_sweep(p))
     msgs = [str(w.message) for w in caught]
@@ -251,8 +254,12 @@ def test_warnings_come_before_an_error_line(tmp_path, capsys):
     _, b, n = _tip_contact()
     doc = _doc(SPHERE)
     doc["forces"]["mu"] = 80.0
-    doc["contacts"][1] = {"finger": "index", "link": 4, "point": (b + 1.0).tolist(),
-                          "normal": n.tolist()}  # fmt: skip
+    doc["contacts"][1] = {
+        "finger": "index",
+        "link": 4,
+        "point": (b + 1.0).tolist(),
+        "normal": n.tolist(),
+    }
     p = _write(tmp_path, doc)
     assert main(["analyze", str(p)]) == 2
     err = capsys.readouterr().err.splitlines()

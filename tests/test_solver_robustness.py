@@ -78,11 +78,22 @@ def test_margin_of_formerly_failing_instances_matches_ecos(subset):
 def test_gfo_the_reused_solver_left_almost_solved_matches_ecos():
     g, model = _power()
     (E,) = _bases([ALMOST_GFO])
-    res = optimize_forces_arrays(E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None,
-                                 g.f_min, g.f_max, cache=SolverCache())  # fmt: skip
+    res = optimize_forces_arrays(
+        E,
+        g.contact_types,
+        g.mu,
+        g.mu_t,
+        model.rank_G,
+        "f2",
+        None,
+        g.f_min,
+        g.f_max,
+        cache=SolverCache(),
+    )
     assert res.status is GFOStatus.OPTIMAL
-    status, value, _ = cvx_gfo(E, np.zeros(E.shape[0]), g.contact_types, g.mu, g.mu_t, g.f_min,
-                               g.f_max, "f2")  # fmt: skip
+    status, value, _ = cvx_gfo(
+        E, np.zeros(E.shape[0]), g.contact_types, g.mu, g.mu_t, g.f_min, g.f_max, "f2"
+    )
     assert status in ("optimal", "optimal_inaccurate")
     assert res.value == pytest.approx(value, rel=1e-6)
 
@@ -92,9 +103,12 @@ def test_reused_and_fresh_solvers_agree_on_a_sequence_that_used_to_flip():
     # equilibration it then applied to the instances that failed (see FAILED_MARGIN); the
     # margin program now runs without equilibration: bit for bit the fresh solver's answer
     seq = [
-        tuple(range(11)), tuple(range(12)), *FAILED_MARGIN, (1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12),
+        tuple(range(11)),
+        tuple(range(12)),
+        *FAILED_MARGIN,
+        (1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12),
         *reversed(FAILED_MARGIN),
-    ]  # fmt: skip
+    ]
     cache = SolverCache()
     for E in _bases(seq):
         reused, fresh = _closure(E, cache), _closure(E, SolverCache())
@@ -104,9 +118,21 @@ def test_reused_and_fresh_solvers_agree_on_a_sequence_that_used_to_flip():
     g, model = _power()
     cache = SolverCache()
     for E in _bases([tuple(range(11)), ALMOST_GFO, *FAILED_MARGIN]):
-        a, b = (optimize_forces_arrays(E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2",
-                                       None, g.f_min, g.f_max, cache=c)
-                for c in (cache, SolverCache()))  # fmt: skip
+        a, b = (
+            optimize_forces_arrays(
+                E,
+                g.contact_types,
+                g.mu,
+                g.mu_t,
+                model.rank_G,
+                "f2",
+                None,
+                g.f_min,
+                g.f_max,
+                cache=c,
+            )
+            for c in (cache, SolverCache())
+        )
         # the GFO keeps equilibration: equal to the solver tolerance; a reused solver's
         # non-final status (here AlmostSolved on ALMOST_GFO) is retried by a fresh one
         assert a.status is b.status and a.solver_status == b.solver_status

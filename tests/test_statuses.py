@@ -32,9 +32,13 @@ def _case(seed):
     rng = np.random.default_rng(100 + seed)
     g, mu, mu_t = random_mixed_grasp(rng, n_synergies=(1, 8))
     return dataclasses.replace(
-        g, mu=mu, mu_t=mu_t, f_min=0.5, f_max=float(rng.choice([5.0, 30.0])),
+        g,
+        mu=mu,
+        mu_t=mu_t,
+        f_min=0.5,
+        f_max=float(rng.choice([5.0, 30.0])),
         w_E=rng.normal(scale=0.3, size=6),
-    )  # fmt: skip
+    )
 
 
 @pytest.mark.parametrize("seed", range(12))
@@ -72,16 +76,25 @@ def test_one_vocabulary_and_its_predicates():
     assert ClosureStatus is GFOStatus is BarrierStatus is Status
     # the JSON names the CLI prints
     assert {s.value for s in Status} == {
-        "force_closure", "not_force_closure", "optimal", "inaccurate", "infeasible",
-        "no_strictly_feasible_start", "max_iterations", "solver_failure",
-    }  # fmt: skip
+        "force_closure",
+        "not_force_closure",
+        "optimal",
+        "inaccurate",
+        "infeasible",
+        "no_strictly_feasible_start",
+        "max_iterations",
+        "solver_failure",
+    }
     has = {s.value for s in Status if s.has_solution}
     assert has == {"optimal", "inaccurate", "force_closure", "max_iterations"}
     cert = {s.value for s in Status if s.certified}
     assert cert == {
-        "optimal", "force_closure", "not_force_closure", "infeasible",
+        "optimal",
+        "force_closure",
+        "not_force_closure",
+        "infeasible",
         "no_strictly_feasible_start",
-    }  # fmt: skip
+    }
     # has_solution is what the results carry: an answer point exactly then
     for seed in range(12):
         g = _case(seed)

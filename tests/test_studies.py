@@ -71,8 +71,9 @@ def test_curves_plateau_exactly_where_e_s_reaches_e(name, cost, grasps, orders):
     assert np.all(earlier >= plateau[0] * (1 - 1e-6))
     # the plateau is the fully actuated optimum (S = I), solved independently with ECOS
     model = g.internal_forces(S=np.eye(g.n))
-    st, val, _ = cvx_gfo(model.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
-                         math.inf, cost, J=g.J)  # fmt: skip
+    st, val, _ = cvx_gfo(
+        model.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, math.inf, cost, J=g.J
+    )
     assert st == "optimal"
     assert plateau[0] == pytest.approx(val, rel=1e-5)
 
@@ -86,8 +87,9 @@ def test_finf_equals_f_min_where_the_report_says_so(grasps, orders):
     g = grasps["cherry"]
     tables = {"cherry_order": orders["cherry"]}
     ctx = build_context(tables, quick=True)
-    row = evaluate_claim("cherry/results/psi_f_inf/plateau_for_s>=3", ctx,
-                         load_claims(default_claims_path()))  # fmt: skip
+    row = evaluate_claim(
+        "cherry/results/psi_f_inf/plateau_for_s>=3", ctx, load_claims(default_claims_path())
+    )
     ours, verdict = row["ours"], row["verdict"]
     assert ours.startswith("||f||_inf = f_min = 0.1 N at s = ")
     lo, hi = (int(v) for v in ours.rsplit("= ", 1)[1].split(".."))
@@ -96,8 +98,9 @@ def test_finf_equals_f_min_where_the_report_says_so(grasps, orders):
         v = d["value"].get(s, math.nan)
         if lo <= s <= hi:
             m = g.internal_forces(first=s)
-            st, ref, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
-                                 math.inf, "finf")  # fmt: skip
+            st, ref, _ = cvx_gfo(
+                m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, math.inf, "finf"
+            )
             assert st == "optimal" and ref == pytest.approx(g.f_min, rel=1e-6)
             assert v == pytest.approx(g.f_min, rel=1e-6)
         else:
@@ -132,8 +135,9 @@ def test_subset_counts_equal_a_brute_force_recount(grasps):
             fc_ref[label] = st.startswith("optimal") and t > 1e-6  # ECOS: "optimal_inaccurate" too
             if fc_ref[label]:
                 m = g.internal_forces(subset=list(sub))
-                _, val, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t,
-                                    g.f_min, math.inf, "f2")  # fmt: skip
+                _, val, _ = cvx_gfo(
+                    m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, math.inf, "f2"
+                )
                 values_ref[label] = val
     ours = dict(zip(df["synergies"], df["closure"] == FC, strict=True))
     assert ours == fc_ref
@@ -186,8 +190,15 @@ def test_engagement_orders():
 def test_centre_sweep_recomputes_contacts(grasps):
     g = grasps["cherry"]
     df = centre_sweep(g, costs=("f2",))
-    assert set(df["variant"]) == {"nominal", "x+5 mm", "x-5 mm", "y+5 mm", "y-5 mm", "z+5 mm",
-                                  "z-5 mm"}  # fmt: skip
+    assert set(df["variant"]) == {
+        "nominal",
+        "x+5 mm",
+        "x-5 mm",
+        "y+5 mm",
+        "y-5 mm",
+        "z+5 mm",
+        "z-5 mm",
+    }
     nominal = df[df.variant == "nominal"].set_index("s")["value"]
     ref = CaseModel.of(g).evaluate([1, 2, 3], ("f2",))[0]["value"]
     assert nominal[3] == pytest.approx(ref, rel=1e-9)
@@ -230,8 +241,21 @@ def test_barrier_infeasible_is_a_status(grasps):
 def test_order_sweep_table_columns(orders):
     df = orders["cherry"]
     assert isinstance(df, pd.DataFrame)
-    for col in ("layout", "variant", "k_ss", "k_stru", "order", "s", "synergies", "e_s",
-                "closure", "margin", "cost", "status", "value"):  # fmt: skip
+    for col in (
+        "layout",
+        "variant",
+        "k_ss",
+        "k_stru",
+        "order",
+        "s",
+        "synergies",
+        "e_s",
+        "closure",
+        "margin",
+        "cost",
+        "status",
+        "value",
+    ):
         assert col in df.columns
     assert set(df["k_ss"]) == {0.1, 0.025}
 
@@ -244,8 +268,9 @@ def test_cherry_s1_alone_reference(grasps, orders):
     for cost in ("f2", "finf"):
         d = _curve(orders["cherry"], cost)
         assert d.loc[1, "closure"] == FC
-        st, ref, _ = cvx_gfo(m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min,
-                             math.inf, cost)  # fmt: skip
+        st, ref, _ = cvx_gfo(
+            m.E_s, np.zeros(g.c), g.contact_types, g.mu, g.mu_t, g.f_min, math.inf, cost
+        )
         assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
     assert _curve(orders["cherry"], "f2").loc[1, "value"] == pytest.approx(0.2892, abs=5e-4)
     # the ashtray (selected from the contact enumeration on S1-alone closure) is force-closure
@@ -254,8 +279,9 @@ def test_cherry_s1_alone_reference(grasps, orders):
     d = _curve(orders["ashtray"], "f2")
     assert d.loc[1, "closure"] == FC
     ma = a.internal_forces(first=1)
-    st, ref, _ = cvx_gfo(ma.E_s, np.zeros(a.c), a.contact_types, a.mu, a.mu_t, a.f_min,
-                         math.inf, "f2")  # fmt: skip
+    st, ref, _ = cvx_gfo(
+        ma.E_s, np.zeros(a.c), a.contact_types, a.mu, a.mu_t, a.f_min, math.inf, "f2"
+    )
     assert st == "optimal" and d.loc[1, "value"] == pytest.approx(ref, rel=1e-5)
 
 

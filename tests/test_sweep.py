@@ -60,30 +60,53 @@ costs = ["f2", "finf"]
 @pytest.mark.parametrize(
     "text, message",
     [
-        ('grasp = "power.toml"\nchunk_size = 10\n',
-         "s.toml: chunk_size: expected a number >= 1000, got 10"),
-        ('grasp = "power.toml"\n[subsets]\nmode = "first"\n',
-         "s.toml: subsets: mode 'first' needs 'k', a non-empty list of sizes"),
-        ('grasp = "power.toml"\n[subsets]\nmode = "all"\nk = [2]\n',
-         "s.toml: subsets: mode 'all' takes no 'k' (it uses every size)"),
-        ('grasp = "power.toml"\n[axes]\nmu = [-1.0]\n',
-         "s.toml: axes.mu[0]: expected a number > 0.0, got -1.0"),
-        ('grasp = "power.toml"\n[axes]\ncosts = ["f3"]\n',
-         "s.toml: axes.costs[0]: expected one of 'f2', 'finf', 'tau2' or 'eta2', got 'f3'"),
-        ('grasp = "power.toml"\n[axes]\nstiffness = [1.0]\n',
-         "s.toml: axes.stiffness: unknown field; check its spelling against the sweep-file reference"),
-        ("chunk_size = 2000\n", "s.toml: grasp: required field is missing; add it (see the sweep-file reference)"),
-        ('grasp = "nowhere.toml"\n',
-         "s.toml: grasp: file 'nowhere.toml' not found (paths are relative to the sweep file)"),
-        ('grasp = "power.toml"\n[subsets]\nmode = "first"\nk = [16]\n',
-         "s.toml: subsets.k: expected synergy numbers 1..15 (the grasp has 15 synergies), got 16"),
-        ('grasp = "power.toml"\n[subsets]\nmode = "size"\nk = [4]\nfrom = [1, 2, 3]\n',
-         "s.toml: subsets.k: expected sizes 1..3 (the number of synergies in 'from'), got 4"),
-        ('grasp = "power.toml"\n[axes]\nf_min = [2.0]\nf_max = [1.0]\n',
-         "s.toml: axes.f_min, axes.f_max: expected every f_min <= every f_max, got f_min = 2.0 "
-         "> f_max = 1.0"),
+        (
+            'grasp = "power.toml"\nchunk_size = 10\n',
+            "s.toml: chunk_size: expected a number >= 1000, got 10",
+        ),
+        (
+            'grasp = "power.toml"\n[subsets]\nmode = "first"\n',
+            "s.toml: subsets: mode 'first' needs 'k', a non-empty list of sizes",
+        ),
+        (
+            'grasp = "power.toml"\n[subsets]\nmode = "all"\nk = [2]\n',
+            "s.toml: subsets: mode 'all' takes no 'k' (it uses every size)",
+        ),
+        (
+            'grasp = "power.toml"\n[axes]\nmu = [-1.0]\n',
+            "s.toml: axes.mu[0]: expected a number > 0.0, got -1.0",
+        ),
+        (
+            'grasp = "power.toml"\n[axes]\ncosts = ["f3"]\n',
+            "s.toml: axes.costs[0]: expected one of 'f2', 'finf', 'tau2' or 'eta2', got 'f3'",
+        ),
+        (
+            'grasp = "power.toml"\n[axes]\nstiffness = [1.0]\n',
+            "s.toml: axes.stiffness: unknown field; check its spelling against the sweep-file reference",
+        ),
+        (
+            "chunk_size = 2000\n",
+            "s.toml: grasp: required field is missing; add it (see the sweep-file reference)",
+        ),
+        (
+            'grasp = "nowhere.toml"\n',
+            "s.toml: grasp: file 'nowhere.toml' not found (paths are relative to the sweep file)",
+        ),
+        (
+            'grasp = "power.toml"\n[subsets]\nmode = "first"\nk = [16]\n',
+            "s.toml: subsets.k: expected synergy numbers 1..15 (the grasp has 15 synergies), got 16",
+        ),
+        (
+            'grasp = "power.toml"\n[subsets]\nmode = "size"\nk = [4]\nfrom = [1, 2, 3]\n',
+            "s.toml: subsets.k: expected sizes 1..3 (the number of synergies in 'from'), got 4",
+        ),
+        (
+            'grasp = "power.toml"\n[axes]\nf_min = [2.0]\nf_max = [1.0]\n',
+            "s.toml: axes.f_min, axes.f_max: expected every f_min <= every f_max, got f_min = 2.0 "
+            "> f_max = 1.0",
+        ),
     ],
-)  # fmt: skip
+)
 def test_sweep_file_errors(tmp_path, text, message):
     with pytest.raises(GraspFileError) as err:
         load_sweep(_write(tmp_path, text))
@@ -176,9 +199,20 @@ def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
     out = tmp_path / "killed"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "synergrasp", "sweep", str(sweep_path), "--out", str(out),
-         "--no-progress"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "synergrasp",
+            "sweep",
+            str(sweep_path),
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         if out.is_dir() and len(list(out.glob("chunk-*.parquet"))) >= 2:
@@ -212,8 +246,9 @@ def test_dask_local_cluster_gives_identical_results(tmp_path):
     sw = load_sweep(_write(tmp_path, SMALL))
     assert sw.chunk_bounds().size - 1 == 2
     run_sweep(sw, tmp_path / "local", progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster:  # fmt: skip
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
         with distributed.Client(cluster) as client:
             run_sweep(sw, tmp_path / "dask", progress=False, client=client)
     _frames_equal(read_results(tmp_path / "local"), read_results(tmp_path / "dask"))

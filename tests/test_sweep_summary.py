@@ -77,10 +77,19 @@ def _frame(rng) -> pd.DataFrame:
     }
     parts = []
     for i, (name, v) in enumerate(groups.items()):
-        parts.append(pd.DataFrame({
-            "cost": name, "s": i + 1, "closure": "force_closure", "gfo": "optimal",
-            "value": v, "gfo_solver": "batched", "closure_solver": "batched",
-        }))  # fmt: skip
+        parts.append(
+            pd.DataFrame(
+                {
+                    "cost": name,
+                    "s": i + 1,
+                    "closure": "force_closure",
+                    "gfo": "optimal",
+                    "value": v,
+                    "gfo_solver": "batched",
+                    "closure_solver": "batched",
+                }
+            )
+        )
     return pd.concat(parts, ignore_index=True).sample(frac=1.0, random_state=1)
 
 

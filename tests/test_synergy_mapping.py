@@ -81,8 +81,9 @@ def test_mapping_onto_a_random_dh_hand():
     syn = santello_synergies()
     robot = Hand(tuple(random_finger(rng, f"r{i}", 3) for i in range(5)), name="random")
     x_r = rng.uniform(-1, 1, robot.n)
-    m = object_based_mapping(human, syn.q_mean, syn.S[:, :3], robot, x_r, FINGERS,
-                             [f.name for f in robot.fingers])  # fmt: skip
+    m = object_based_mapping(
+        human, syn.q_mean, syn.S[:, :3], robot, x_r, FINGERS, [f.name for f in robot.fingers]
+    )
     assert m.S_r.shape == (15, 3)
     assert m.residual < 1e-8  # 15 joints for 15 fingertip coordinates: reproduced exactly
     assert m.radius_r != pytest.approx(m.radius_h, rel=0.05)

@@ -115,8 +115,12 @@ def test_non_orthonormal_columns_warn(tmp_path):
     # what it changes: the subspaces depend only on the span
     ref = load_grasp(EXAMPLES / "precision_sphere.toml")
     assert g.internal_forces(first=4).ranks() == ref.internal_forces(first=4).ranks()
-    save_synergy_file(tmp_path / "S.csv", S / [1.0, 2.0, 1.0, 1.0], santello_synergies().q_mean,
-                      SANTELLO_COORDINATES)  # fmt: skip
+    save_synergy_file(
+        tmp_path / "S.csv",
+        S / [1.0, 2.0, 1.0, 1.0],
+        santello_synergies().q_mean,
+        SANTELLO_COORDINATES,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_grasp(tmp_path / "g.toml")

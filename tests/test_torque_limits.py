@@ -31,8 +31,7 @@ def _two_fingers(tau_max, J_cols=((0, 0, 1, 0, 0, -1),)):
     E[2, 0] = E[5, 1] = 1.0
     f0 = np.array([2.0, 0, 0, 0, 0, 0])
     J = np.array(J_cols, dtype=float).T
-    return ForceProblem.from_arrays(E, [HF, HF], 0.5, 1.0, 6, f0, 1.0, math.inf, J, None,
-                                    tau_max)  # fmt: skip
+    return ForceProblem.from_arrays(E, [HF, HF], 0.5, 1.0, 6, f0, 1.0, math.inf, J, None, tau_max)
 
 
 def test_analytic_case_where_the_limit_binds():
@@ -116,8 +115,21 @@ def test_batched_path_equals_clarabel_with_limits():
     tau_max[3] = math.inf  # an unlimited coordinate among limited ones
     statuses, binding = set(), 0
     for cost in COSTS:
-        res = batched_gfo(E, g.contact_types, g.mu, g.mu_t, model.rank_G, cost, None, g.f_min,
-                          g.f_max, model.J, S_list, cl, tau_max=tau_max)  # fmt: skip
+        res = batched_gfo(
+            E,
+            g.contact_types,
+            g.mu,
+            g.mu_t,
+            model.rank_G,
+            cost,
+            None,
+            g.f_min,
+            g.f_max,
+            model.J,
+            S_list,
+            cl,
+            tau_max=tau_max,
+        )
         # the optima come from the batch (infeasible ones, which the compiled method cannot
         # detect, from the Clarabel path with the iteration limit as the recorded reason)
         assert np.mean(res.solver[res.status == "optimal"] == "batched") >= 0.9
@@ -126,9 +138,20 @@ def test_batched_path_equals_clarabel_with_limits():
             r.startswith(("interior-point", "uncertified")) for r in res.fallback[on_clarabel]
         )
         for i, Eb in enumerate(E):
-            ref = optimize_forces_arrays(Eb, g.contact_types, g.mu, g.mu_t, model.rank_G, cost,
-                                         None, g.f_min, g.f_max, model.J, S_list[i],
-                                         tau_max=tau_max)  # fmt: skip
+            ref = optimize_forces_arrays(
+                Eb,
+                g.contact_types,
+                g.mu,
+                g.mu_t,
+                model.rank_G,
+                cost,
+                None,
+                g.f_min,
+                g.f_max,
+                model.J,
+                S_list[i],
+                tau_max=tau_max,
+            )
             assert res.status[i] == ref.status.value, (cost, subsets[i])
             if ref.value is not None:
                 assert res.value[i] == pytest.approx(ref.value, rel=1e-6), (cost, subsets[i])

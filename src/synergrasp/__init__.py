@@ -166,4 +166,4 @@ __all__ = [
     "synergy_response",
     "syngrasp_indices",
     "weighted_pseudoinverse",
-]  # fmt: skip
+]

@@ -128,10 +128,14 @@ def contact_rows(grasp, f) -> list[dict]:
     for i, ct in enumerate(grasp.resolved_contacts):
         rows.append(
             {
-                "finger": ct.finger, "link": ct.link, "type": ct.type.value,
-                "f_contact": f[o : o + ct.size], "f_palm": f_P[i], "m_palm": m_P[i],
+                "finger": ct.finger,
+                "link": ct.link,
+                "type": ct.type.value,
+                "f_contact": f[o : o + ct.size],
+                "f_palm": f_P[i],
+                "m_palm": m_P[i],
             }
-        )  # fmt: skip
+        )
         o += ct.size
     return rows
 

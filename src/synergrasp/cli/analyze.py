@@ -26,9 +26,10 @@ def register(sub) -> None:
     p.add_argument("--rtol", type=float, default=RankTol().rtol, help="relative rank tolerance")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
-        "--metrics", action="store_true",
+        "--metrics",
+        action="store_true",
         help="also the quality indices (SynGrasp's, Ferrari-Canny epsilon, the paper's)",
-    )  # fmt: skip
+    )
     p.add_argument("--length", type=float, metavar="L", help="torque scale for --metrics, m")
     p.add_argument("--edges", type=int, default=8, metavar="M", help="cone edges for epsilon")
     p.set_defaults(func=run)
@@ -59,8 +60,9 @@ def search_text(setup) -> str:
     if d is None:
         return ""
     how = "closing the hand" if d["mode"] == "close" else "at the posture"
-    limited = [setup.grasp.hand.coordinate_names[i] for i, s in enumerate(d["stopped_by"])
-               if s == "limit"]  # fmt: skip
+    limited = [
+        setup.grasp.hand.coordinate_names[i] for i, s in enumerate(d["stopped_by"]) if s == "limit"
+    ]
     tail = f"; stopped at their limit: {', '.join(limited)}" if limited else ""
     return (
         f"\n  contacts from geometry ({how}): {len(d['touched'])} links touch: "

@@ -48,10 +48,15 @@ def _fail(message: str) -> int:
 
 
 #: The warning classes ``--ignore-warning`` accepts, by name.
-WARNINGS = {c.__name__: c for c in (
-    errors.SynergraspWarning, errors.UnitsWarning, errors.PlausibilityWarning,
-    errors.ContactGeometryWarning,
-)}  # fmt: skip
+WARNINGS = {
+    c.__name__: c
+    for c in (
+        errors.SynergraspWarning,
+        errors.UnitsWarning,
+        errors.PlausibilityWarning,
+        errors.ContactGeometryWarning,
+    )
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,9 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"synergrasp {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     parser.add_argument(
-        "--ignore-warning", action="append", default=[], choices=sorted(WARNINGS),
-        metavar="NAME", help=f"silence a sanity warning ({', '.join(sorted(WARNINGS))})",
-    )  # fmt: skip
+        "--ignore-warning",
+        action="append",
+        default=[],
+        choices=sorted(WARNINGS),
+        metavar="NAME",
+        help=f"silence a sanity warning ({', '.join(sorted(WARNINGS))})",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMANDS:

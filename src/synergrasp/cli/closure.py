@@ -34,13 +34,24 @@ def register(sub) -> None:
 def closure_dict(grasp, sel, res) -> dict:
     """What ``closure --json`` prints."""
     out = {
-        "grasp": grasp.name, "synergies": sel, "status": res.status.value, "reason": res.reason,
-        "margin": res.margin, "margin_tol": MARGIN_TOL, "rank_G": res.rank_G, "e_s": res.e_s,
-        "mu": grasp.mu, "mu_t": grasp.mu_t, "y": res.y, "cone_residuals": res.cone_residuals,
-        "dual_cone": res.dual_cone, "dual_normalisation": res.dual_normalisation,
-        "solver_status": res.solver_status, "solver_attempt": res.solver_attempt,
+        "grasp": grasp.name,
+        "synergies": sel,
+        "status": res.status.value,
+        "reason": res.reason,
+        "margin": res.margin,
+        "margin_tol": MARGIN_TOL,
+        "rank_G": res.rank_G,
+        "e_s": res.e_s,
+        "mu": grasp.mu,
+        "mu_t": grasp.mu_t,
+        "y": res.y,
+        "cone_residuals": res.cone_residuals,
+        "dual_cone": res.dual_cone,
+        "dual_normalisation": res.dual_normalisation,
+        "solver_status": res.solver_status,
+        "solver_attempt": res.solver_attempt,
         "iterations": res.iterations,
-    }  # fmt: skip
+    }
     out["contacts"] = None if res.f is None else contact_rows(grasp, res.f)
     return out
 

@@ -36,9 +36,11 @@ def register(sub) -> None:
         "--eps", type=float, default=EPS_DEFAULT, help=f"barrier eps, N (default {EPS_DEFAULT:g})"
     )
     p.add_argument(
-        "--method", choices=["newton", "nelder-mead"], default="newton",
+        "--method",
+        choices=["newton", "nelder-mead"],
+        default="newton",
         help="barrier minimiser (nelder-mead: the paper's fminsearch, for comparison)",
-    )  # fmt: skip
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -50,39 +52,71 @@ def _finite_or_none(v):
 
 def gfo_dict(grasp, sel, res) -> dict:
     out = {
-        "grasp": grasp.name, "synergies": sel, "cost": res.cost.value,
-        "status": res.status.value, "reason": res.reason, "value": res.value,
-        "mu": grasp.mu, "mu_t": grasp.mu_t, "f_min": grasp.f_min, "f_max": grasp.f_max,
-        "y": res.y, "tau": res.tau, "eta": res.eta, "delta_sigma": res.delta_sigma,
+        "grasp": grasp.name,
+        "synergies": sel,
+        "cost": res.cost.value,
+        "status": res.status.value,
+        "reason": res.reason,
+        "value": res.value,
+        "mu": grasp.mu,
+        "mu_t": grasp.mu_t,
+        "f_min": grasp.f_min,
+        "f_max": grasp.f_max,
+        "y": res.y,
+        "tau": res.tau,
+        "eta": res.eta,
+        "delta_sigma": res.delta_sigma,
         "delta_xi_E": res.delta_xi_E,
         "diagnostics": {
-            "cone_violation": res.cone_violation, "normal_margin": res.normal_margin,
-            "force_excess": _finite_or_none(res.force_excess), "dual_cone": res.dual_cone,
-            "dual_f_min": res.dual_f_min, "dual_f_max": res.dual_f_max,
-            "solver_status": res.solver_status, "solver_attempt": res.solver_attempt,
+            "cone_violation": res.cone_violation,
+            "normal_margin": res.normal_margin,
+            "force_excess": _finite_or_none(res.force_excess),
+            "dual_cone": res.dual_cone,
+            "dual_f_min": res.dual_f_min,
+            "dual_f_max": res.dual_f_max,
+            "solver_status": res.solver_status,
+            "solver_attempt": res.solver_attempt,
             "iterations": res.iterations,
             "solve_time": res.solve_time,
         },
-    }  # fmt: skip
+    }
     out["contacts"] = None if res.f is None else contact_rows(grasp, res.f)
     return out
 
 
 def barrier_dict(grasp, sel, res) -> dict:
     out = {
-        "grasp": grasp.name, "synergies": sel, "cost": "barrier", "method": res.method,
-        "status": res.status.value, "reason": res.reason, "value": res.V, "V": res.V,
-        "quality": res.quality, "eps": res.eps,
-        "mu": grasp.mu, "mu_t": grasp.mu_t, "f_min": grasp.f_min, "f_max": grasp.f_max,
+        "grasp": grasp.name,
+        "synergies": sel,
+        "cost": "barrier",
+        "method": res.method,
+        "status": res.status.value,
+        "reason": res.reason,
+        "value": res.V,
+        "V": res.V,
+        "quality": res.quality,
+        "eps": res.eps,
+        "mu": grasp.mu,
+        "mu_t": grasp.mu_t,
+        "f_min": grasp.f_min,
+        "f_max": grasp.f_max,
         "y": res.y,
         "diagnostics": {
-            "V_f": res.V_f, "V_m": res.V_m, "V_M": res.V_M, "psi_f": res.psi_f,
-            "friction_contacts": list(res.friction_contacts), "psi_m": res.psi_m,
-            "psi_M": res.psi_M, "theta": res.theta, "Theta": res.Theta,
-            "grad_norm": res.grad_norm, "start_margin": res.start_margin,
-            "iterations": res.iterations, "evaluations": res.evaluations,
+            "V_f": res.V_f,
+            "V_m": res.V_m,
+            "V_M": res.V_M,
+            "psi_f": res.psi_f,
+            "friction_contacts": list(res.friction_contacts),
+            "psi_m": res.psi_m,
+            "psi_M": res.psi_M,
+            "theta": res.theta,
+            "Theta": res.Theta,
+            "grad_norm": res.grad_norm,
+            "start_margin": res.start_margin,
+            "iterations": res.iterations,
+            "evaluations": res.evaluations,
         },
-    }  # fmt: skip
+    }
     out["contacts"] = None if res.f is None else contact_rows(grasp, res.f)
     return out
 

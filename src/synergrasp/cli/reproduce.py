@@ -57,8 +57,14 @@ def run(args) -> int:
     figures_weight = FIGURE_SECONDS * len(FIGURES)
     total = total_weight(tasks) + figures_weight
     t0 = time.perf_counter()
-    with tqdm(total=total, desc="reproduce", unit="s", disable=args.no_progress,
-              file=sys.stderr, bar_format="{l_bar}{bar}| {elapsed}<{remaining}{postfix}") as bar:  # fmt: skip
+    with tqdm(
+        total=total,
+        desc="reproduce",
+        unit="s",
+        disable=args.no_progress,
+        file=sys.stderr,
+        bar_format="{l_bar}{bar}| {elapsed}<{remaining}{postfix}",
+    ) as bar:
         weighted = WeightedProgress(bar)
         timings: dict[str, float] = {}
         tables = run_studies(out, args.quick, weighted, tasks, timings)

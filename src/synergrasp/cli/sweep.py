@@ -33,15 +33,18 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {args.workers}")
     sweep = load_sweep(args.sweep)
-    rep = run_sweep(sweep, args.out, args.workers, args.scheduler, args.resume,
-                    progress=not args.no_progress)  # fmt: skip
+    rep = run_sweep(
+        sweep, args.out, args.workers, args.scheduler, args.resume, progress=not args.no_progress
+    )
     rate = rep.problems_run / rep.seconds if rep.seconds > 0 else float("inf")
     print(
         f"sweep {sweep.spec.name}: {rep.n_problems} problems in {rep.n_chunks} chunks "
         f"({rep.ran} run now, {rep.skipped} already finished); {rep.problems_run} problems in "
         f"{rep.seconds:.2f} s ({rate:.0f}/s); results in {rep.out}"
     )
-    print(f"grasp {sweep.spec.grasp} (a reconstruction: the paper's postures and object "
-          "positions are not published)")  # fmt: skip
+    print(
+        f"grasp {sweep.spec.grasp} (a reconstruction: the paper's postures and object "
+        "positions are not published)"
+    )
     print(summary_table(rep.out))  # streamed over the chunk files
     return 0

@@ -189,8 +189,9 @@ def solve_barrier(
         if y0 is None or s is None:  # both None when the solve failed
             return BarrierResult(
                 Status.SOLVER_FAILURE,
-                f"the phase-1 program did not solve: Clarabel status {solver_status}", **base,
-            )  # fmt: skip
+                f"the phase-1 program did not solve: Clarabel status {solver_status}",
+                **base,
+            )
     else:
         y0 = check_vector(y0, "y0", B.e)
         s = -max(float(np.max(v)) if v.size else -math.inf for v in B.psi(y0).values())
@@ -199,8 +200,10 @@ def solve_barrier(
             Status.NO_STRICTLY_FEASIBLE_START,
             f"no y makes every psi < 0 (best margin {s:.3g} N): no force within the cones, "
             "f_min and f_max",
-            start_margin=s, y0=y0, **base,
-        )  # fmt: skip
+            start_margin=s,
+            y0=y0,
+            **base,
+        )
     rep = newton_minimize(B, y0) if method is Method.NEWTON else nelder_mead_minimize(B, y0)
     psi = B.psi(rep.y)
     parts = B.parts(rep.y)
@@ -208,16 +211,32 @@ def solve_barrier(
     theta = contact_angles(B.cones, f)
     status = Status.OPTIMAL if rep.converged else Status.MAX_ITERATIONS
     reason = (
-        "converged" if rep.converged else
-        "the iteration/evaluation budget ran out before the tolerances were met"
-    )  # fmt: skip
+        "converged"
+        if rep.converged
+        else "the iteration/evaluation budget ran out before the tolerances were met"
+    )
     return BarrierResult(
-        status, reason, y=rep.y, f=f, V=rep.value, quality=1.0 / rep.value,
-        V_f=parts["V_f"], V_m=parts["V_m"], V_M=parts["V_M"],
-        psi_f=psi["f"], psi_m=psi["m"], psi_M=psi["M"], theta=theta, Theta=float(theta.sum()),
-        grad_norm=rep.grad_norm, start_margin=s, y0=y0, iterations=rep.iterations,
-        evaluations=rep.evaluations, **base,
-    )  # fmt: skip
+        status,
+        reason,
+        y=rep.y,
+        f=f,
+        V=rep.value,
+        quality=1.0 / rep.value,
+        V_f=parts["V_f"],
+        V_m=parts["V_m"],
+        V_M=parts["V_M"],
+        psi_f=psi["f"],
+        psi_m=psi["m"],
+        psi_M=psi["M"],
+        theta=theta,
+        Theta=float(theta.sum()),
+        grad_norm=rep.grad_norm,
+        start_margin=s,
+        y0=y0,
+        iterations=rep.iterations,
+        evaluations=rep.evaluations,
+        **base,
+    )
 
 
 def barrier_quality(
@@ -237,8 +256,21 @@ def barrier_quality(
 
 
 __all__ = [
-    "EPS_DEFAULT", "BarrierFunction", "BarrierResult", "BarrierStatus", "Method",
-    "MinimizeReport", "Status", "barrier_function", "barrier_of", "barrier_quality",
-    "barrier_quality_arrays", "contact_angles", "nelder_mead_minimize", "newton_minimize",
-    "phase1_program", "solve_barrier", "strictly_feasible_start",
-]  # fmt: skip
+    "EPS_DEFAULT",
+    "BarrierFunction",
+    "BarrierResult",
+    "BarrierStatus",
+    "Method",
+    "MinimizeReport",
+    "Status",
+    "barrier_function",
+    "barrier_of",
+    "barrier_quality",
+    "barrier_quality_arrays",
+    "contact_angles",
+    "nelder_mead_minimize",
+    "newton_minimize",
+    "phase1_program",
+    "solve_barrier",
+    "strictly_feasible_start",
+]

@@ -190,10 +190,15 @@ def _norm_group(groups, gamma, delta, lin) -> _NormTerms:
         owner += [j] * len(r)
         alpha.append(al)
     return _NormTerms(
-        np.array(rows, dtype=int), np.array(scale, dtype=float), np.array(owner, dtype=int),
-        np.array(starts, dtype=int), np.array(alpha, dtype=float), np.array(lin, dtype=int),
-        float(gamma), float(delta),
-    )  # fmt: skip
+        np.array(rows, dtype=int),
+        np.array(scale, dtype=float),
+        np.array(owner, dtype=int),
+        np.array(starts, dtype=int),
+        np.array(alpha, dtype=float),
+        np.array(lin, dtype=int),
+        float(gamma),
+        float(delta),
+    )
 
 
 def barrier_function(
@@ -259,7 +264,9 @@ def barrier_of(problem: ForceProblem, eps: float = EPS_DEFAULT) -> BarrierFuncti
         rows = cones.force_rows[cones.force_owner == i]
         mx.append((rows, np.ones(rows.size), 1.0))
     return BarrierFunction(
-        problem=problem, eps=eps, friction_contacts=tuple(fric_idx),
+        problem=problem,
+        eps=eps,
+        friction_contacts=tuple(fric_idx),
         _fric=_norm_group(fric, -1.0, 0.0, fric_lin),
         _max=_norm_group(mx, 0.0, -f_max, cones.normal),
-    )  # fmt: skip
+    )

@@ -97,9 +97,12 @@ def nelder_mead_minimize(B: BarrierFunction, y0) -> MinimizeReport:
 
     n = len(y0)
     res = minimize(
-        B.value, np.array(y0, dtype=float), method="Nelder-Mead",
+        B.value,
+        np.array(y0, dtype=float),
+        method="Nelder-Mead",
         options=dict(maxiter=200 * n, maxfev=200 * n, xatol=1e-4, fatol=1e-4),
-    )  # fmt: skip
+    )
     V, g, _ = B.value_grad_hess(res.x)
-    return MinimizeReport(res.x, V, float(np.linalg.norm(g)), int(res.nit), int(res.nfev),
-                        bool(res.success))  # fmt: skip
+    return MinimizeReport(
+        res.x, V, float(np.linalg.norm(g)), int(res.nit), int(res.nfev), bool(res.success)
+    )

@@ -80,9 +80,7 @@ def strictly_feasible_start(B: BarrierFunction, cache: SolverCache | None = None
     q, A, b, blocks = phase1_program(B)
     key = ("phase1", B.cones.pattern, B.e)
     # the pattern from unit data: every entry that can be nonzero is (E_s may hold exact zeros)
-    solver = cache.get(
-        key, lambda: ConicPattern(phase1_program(_unit(B))[1] != 0.0, blocks)
-    )  # fmt: skip
+    solver = cache.get(key, lambda: ConicPattern(phase1_program(_unit(B))[1] != 0.0, blocks))
     sol = solver.solve(q, A, b)
     if not sol.solved:
         return None, None, sol.status

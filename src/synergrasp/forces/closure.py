@@ -209,15 +209,22 @@ def solve_closure(problem: ForceProblem, cache: SolverCache | None = None) -> Cl
     cache = DEFAULT_CACHE if cache is None else cache
     solver = cache.get(("margin", cones.pattern, e), lambda: _margin_pattern(cones, e))
     sol = solver.solve(q, A, b)
-    common: dict[str, Any] = dict(rank_G=rank_G, e_s=e, solver_status=sol.status, iterations=sol.iterations,
-                  solver_attempt=sol.attempt)  # fmt: skip
+    common: dict[str, Any] = dict(
+        rank_G=rank_G,
+        e_s=e,
+        solver_status=sol.status,
+        iterations=sol.iterations,
+        solver_attempt=sol.attempt,
+    )
     if sol.infeasible:
         return ClosureResult(Status.NOT_FORCE_CLOSURE, _NO_NORMAL, *none, **common)
     if not sol.solved:
         return ClosureResult(
             Status.SOLVER_FAILURE,
-            f"the margin program did not solve: Clarabel status {sol.status}", *none, **common,
-        )  # fmt: skip
+            f"the margin program did not solve: Clarabel status {sol.status}",
+            *none,
+            **common,
+        )
     y = y_p + N @ sol.x[: e - 1]
     t = float(sol.x[e - 1])
     f = E_s @ y
@@ -243,8 +250,16 @@ def solve_closure(problem: ForceProblem, cache: SolverCache | None = None) -> Cl
     z = sol.z
     # dual of the eliminated sum f_n = 1: from stationarity in y, (T E_s)^T z = z_n a
     return ClosureResult(
-        status, reason, t, y, f, residuals, z.copy(), float(b @ z), **common,
-    )  # fmt: skip
+        status,
+        reason,
+        t,
+        y,
+        f,
+        residuals,
+        z.copy(),
+        float(b @ z),
+        **common,
+    )
 
 
 _NO_NORMAL = "no controllable internal force has a nonzero total normal force"
@@ -263,7 +278,16 @@ def force_closure(
 
 
 __all__ = [
-    "INACCURATE_BAND", "MARGIN_TOL", "NORMALISATION_TOL", "ClosureResult", "ClosureStatus",
-    "Status", "eliminate_normalisation", "force_closure", "force_closure_arrays",
-    "margin_program", "solve_closure", "structural_reason",
-]  # fmt: skip
+    "INACCURATE_BAND",
+    "MARGIN_TOL",
+    "NORMALISATION_TOL",
+    "ClosureResult",
+    "ClosureStatus",
+    "Status",
+    "eliminate_normalisation",
+    "force_closure",
+    "force_closure_arrays",
+    "margin_program",
+    "solve_closure",
+    "structural_reason",
+]

@@ -202,10 +202,17 @@ def _contact_cones(types: tuple, mu, mu_t) -> ContactCones:
         force_rows += [o, o + 1, o + 2]
         force_owner += [i, i, i]
     return ContactCones(
-        types=types, mu=mu, mu_t=mu_t, sizes=sizes, offsets=offsets, normal=normal,
-        perm=np.array(perm, dtype=int), scale=np.array(scale),
-        force_rows=np.array(force_rows, dtype=int), force_owner=np.array(force_owner, dtype=int),
-    )  # fmt: skip
+        types=types,
+        mu=mu,
+        mu_t=mu_t,
+        sizes=sizes,
+        offsets=offsets,
+        normal=normal,
+        perm=np.array(perm, dtype=int),
+        scale=np.array(scale),
+        force_rows=np.array(force_rows, dtype=int),
+        force_owner=np.array(force_owner, dtype=int),
+    )
 
 
 def merge_blocks(blocks: Sequence[tuple[str, int]]) -> list[tuple[str, int]]:

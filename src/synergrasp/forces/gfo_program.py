@@ -184,8 +184,17 @@ def gfo_plan(
     mask[tau_start:, :e] = True  # the torque rows: ±J^T E_s, data
     P_mask = None if cost is Cost.FINF else np.ones((e, e), dtype=bool)
     return GFOPlan(
-        cost=cost, cones=cones, e=e, has_f_max=has_f_max, blocks=tuple(blocks), L=L,
-        A_extra=A_extra, fmin_rows=c + np.arange(k), fmax_rows=np.array(fmax_rows, dtype=int),
-        fmax_duals=fmax_duals, tau_rows=tuple(tau_rows), tau_start=tau_start,
+        cost=cost,
+        cones=cones,
+        e=e,
+        has_f_max=has_f_max,
+        blocks=tuple(blocks),
+        L=L,
+        A_extra=A_extra,
+        fmin_rows=c + np.arange(k),
+        fmax_rows=np.array(fmax_rows, dtype=int),
+        fmax_duals=fmax_duals,
+        tau_rows=tuple(tau_rows),
+        tau_start=tau_start,
         pattern=ConicPattern(mask, blocks, P_mask),
-    )  # fmt: skip
+    )

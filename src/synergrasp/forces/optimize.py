@@ -182,8 +182,9 @@ def optimize_forces_arrays(
         ``f_palm``, ``m_palm``, ``delta_sigma`` and ``delta_xi_E`` are None at this level.
     """
     cost = Cost.parse(cost)
-    problem = ForceProblem.from_arrays(E_s, types, mu, mu_t, rank_G, f0, f_min, f_max, J, S,
-                                       tau_max)  # fmt: skip
+    problem = ForceProblem.from_arrays(
+        E_s, types, mu, mu_t, rank_G, f0, f_min, f_max, J, S, tau_max
+    )
     return solve_gfo(problem, cost, cache)
 
 
@@ -208,8 +209,12 @@ def solve_gfo(
     W_unit = None if W is None else W / (np.linalg.norm(W) or 1.0)
     P, q, A, b = plan.program(problem, W_unit)
     sol = solver.solve(q, A, b, P)
-    info: dict[str, Any] = dict(solver_status=sol.status, iterations=sol.iterations, solve_time=sol.solve_time,
-                solver_attempt=sol.attempt)  # fmt: skip
+    info: dict[str, Any] = dict(
+        solver_status=sol.status,
+        iterations=sol.iterations,
+        solve_time=sol.solve_time,
+        solver_attempt=sol.attempt,
+    )
     if sol.infeasible:
         closure = solve_closure(problem, cache)
         if closure.status is Status.NOT_FORCE_CLOSURE:
@@ -254,16 +259,27 @@ def _optimum(problem: ForceProblem, cost: Cost, plan: GFOPlan, sol, W, info) -> 
         torque_excess = float(np.max(np.abs(tau[rows]) - problem.tau_max[rows]))
         dual_tau = plan.tau_duals(z, problem.J.shape[1])
     return ForceOptimum(
-        status=status, cost=cost, reason="optimal" if status is Status.OPTIMAL else
-        "Clarabel reached only reduced accuracy", value=value, y=y, f=f,
-        f_contact=cones.split(f), tau=tau, eta=eta,
+        status=status,
+        cost=cost,
+        reason="optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy",
+        value=value,
+        y=y,
+        f=f,
+        f_contact=cones.split(f),
+        tau=tau,
+        eta=eta,
         cone_violation=float(np.max(cones.cone_residuals(f))),
         normal_margin=float(np.min(f[cones.normal]) - problem.f_min),
         force_excess=float(np.max(cones.force_norms(f)) - problem.f_max)
-        if problem.has_f_max else -math.inf,
-        dual_cone=z[:c], dual_f_min=z[c : c + k], dual_f_max=dual_f_max,
-        torque_excess=torque_excess, dual_tau_max=dual_tau, **info,
-    )  # fmt: skip
+        if problem.has_f_max
+        else -math.inf,
+        dual_cone=z[:c],
+        dual_f_min=z[c : c + k],
+        dual_f_max=dual_f_max,
+        torque_excess=torque_excess,
+        dual_tau_max=dual_tau,
+        **info,
+    )
 
 
 def palm_forces(contacts, f) -> tuple[np.ndarray, np.ndarray]:
@@ -314,6 +330,15 @@ def optimize_forces(
 
 
 __all__ = [
-    "Cost", "ForceOptimum", "GFOStatus", "Status", "cost_weight", "gfo_plan", "optimize_forces",
-    "optimize_forces_arrays", "palm_forces", "particular_force", "solve_gfo",
-]  # fmt: skip
+    "Cost",
+    "ForceOptimum",
+    "GFOStatus",
+    "Status",
+    "cost_weight",
+    "gfo_plan",
+    "optimize_forces",
+    "optimize_forces_arrays",
+    "palm_forces",
+    "particular_force",
+    "solve_gfo",
+]

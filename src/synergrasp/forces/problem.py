@@ -171,10 +171,17 @@ class ForceProblem:
         (p_s,) on the passive internal forces ``P_s``. The grasp validated its own fields."""
         model = grasp.internal_forces(first=first, subset=subset, S=S)
         return cls(
-            contact_cones(grasp.contact_types, grasp.mu, grasp.mu_t), model.E_s, model.rank_G,
-            particular_force(model, grasp.w_E, z), grasp.f_min, grasp.f_max, model.J, model.S,
-            getattr(grasp, "tau_max", None), model,
-        )  # fmt: skip
+            contact_cones(grasp.contact_types, grasp.mu, grasp.mu_t),
+            model.E_s,
+            model.rank_G,
+            particular_force(model, grasp.w_E, z),
+            grasp.f_min,
+            grasp.f_max,
+            model.J,
+            model.S,
+            getattr(grasp, "tau_max", None),
+            model,
+        )
 
 
 #: The problem of a grasp and a synergy selection: :meth:`ForceProblem.from_grasp`.
@@ -213,5 +220,9 @@ def particular_force(model, w_E=None, z=None) -> np.ndarray:
 
 
 __all__ = [
-    "ForceProblem", "check_limits", "force_problem", "particular_force", "structural_reason",
-]  # fmt: skip
+    "ForceProblem",
+    "check_limits",
+    "force_problem",
+    "particular_force",
+    "structural_reason",
+]

@@ -149,10 +149,15 @@ class Sweep:
     def axes(self) -> list[tuple[str, tuple]]:
         """The axes, outermost first; subsets vary fastest."""
         return [
-            ("offset", self.offsets), ("k_stru", self.k_stru), ("k_ss", self.k_ss),
-            ("mu", self.mu), ("f_min", self.f_min), ("f_max", self.f_max),
-            ("cost", self.costs), ("subset", self.subsets),
-        ]  # fmt: skip
+            ("offset", self.offsets),
+            ("k_stru", self.k_stru),
+            ("k_ss", self.k_ss),
+            ("mu", self.mu),
+            ("f_min", self.f_min),
+            ("f_max", self.f_max),
+            ("cost", self.costs),
+            ("subset", self.subsets),
+        ]
 
     @property
     def n_problems(self) -> int:
@@ -256,9 +261,15 @@ def load_sweep(path) -> Sweep:
     for part in (text, grasp_path.read_bytes()):
         h.update(hashlib.sha256(part).digest())
     return Sweep(
-        spec=spec, grasp=grasp, subsets=subsets,
+        spec=spec,
+        grasp=grasp,
+        subsets=subsets,
         offsets=tuple(tuple(map(float, o)) for o in (ax.offsets or ([0.0, 0.0, 0.0],))),
-        k_stru=tuple(ax.k_stru or (grasp.k_stru,)), k_ss=tuple(ax.k_ss or (grasp.k_ss,)),
-        mu=tuple(ax.mu or (grasp.mu,)), f_min=f_min, f_max=f_max, costs=tuple(ax.costs),
+        k_stru=tuple(ax.k_stru or (grasp.k_stru,)),
+        k_ss=tuple(ax.k_ss or (grasp.k_ss,)),
+        mu=tuple(ax.mu or (grasp.mu,)),
+        f_min=f_min,
+        f_max=f_max,
+        costs=tuple(ax.costs),
         digest=h.hexdigest(),
-    )  # fmt: skip
+    )

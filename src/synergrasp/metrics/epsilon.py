@@ -229,8 +229,11 @@ def ferrari_canny_linearised(
     scale = float(np.max(np.linalg.norm(l1_pts, axis=1)))
     if norm is WrenchNorm.LINF and math.prod(w.shape[1] + 1 for w in W) > LINF_HULL_MAX:
         return _linf_local(W, l1_pts, scale, m, L)
-    pts = l1_pts if norm is WrenchNorm.L1 else _minkowski_vertices(
-        [np.vstack([np.zeros(d), w.T]) for w in W])  # fmt: skip
+    pts = (
+        l1_pts
+        if norm is WrenchNorm.L1
+        else _minkowski_vertices([np.vstack([np.zeros(d), w.T]) for w in W])
+    )
     hull = _hull(pts)
     if hull is None:
         return _not_full(norm, m, L, "qhull", f"the wrench space is not {d}-dimensional")
@@ -263,8 +266,9 @@ def _linf_local(W, l1_pts, scale, m, L, starts: int = 12) -> Epsilon:
         return _not_full(WrenchNorm.LINF, m, L, "local", f"the wrench space is not {d}-dimensional")
     k = len(W)
     Wt = [w.T for w in W]
-    rows = np.vstack([np.hstack([-w, np.tile(np.eye(k)[i], (w.shape[0], 1))])
-                      for i, w in enumerate(Wt)])  # fmt: skip
+    rows = np.vstack(
+        [np.hstack([-w, np.tile(np.eye(k)[i], (w.shape[0], 1))]) for i, w in enumerate(Wt)]
+    )
 
     def h(u):
         return float(sum(max(0.0, float(np.max(w @ u))) for w in Wt))
@@ -275,17 +279,25 @@ def _linf_local(W, l1_pts, scale, m, L, starts: int = 12) -> Epsilon:
     for u0 in inits:
         x0 = np.concatenate([u0, [max(0.0, float(np.max(w @ u0))) for w in Wt]])
         res = minimize(
-            lambda x: float(np.sum(x[d:])), x0,
-            jac=lambda x: np.concatenate([np.zeros(d), np.ones(k)]), method="SLSQP",
+            lambda x: float(np.sum(x[d:])),
+            x0,
+            jac=lambda x: np.concatenate([np.zeros(d), np.ones(k)]),
+            method="SLSQP",
             constraints=[
                 {"type": "ineq", "fun": lambda x: rows @ x, "jac": lambda x: rows},
-                {"type": "ineq", "fun": lambda x: x[d:],
-                 "jac": lambda x: np.hstack([np.zeros((k, d)), np.eye(k)])},
-                {"type": "eq", "fun": lambda x: x[:d] @ x[:d] - 1.0,
-                 "jac": lambda x: np.concatenate([2 * x[:d], np.zeros(k)])},
+                {
+                    "type": "ineq",
+                    "fun": lambda x: x[d:],
+                    "jac": lambda x: np.hstack([np.zeros((k, d)), np.eye(k)]),
+                },
+                {
+                    "type": "eq",
+                    "fun": lambda x: x[:d] @ x[:d] - 1.0,
+                    "jac": lambda x: np.concatenate([2 * x[:d], np.zeros(k)]),
+                },
             ],
             options={"ftol": 1e-14, "maxiter": 500},
-        )  # fmt: skip
+        )
         u = res.x[:d] / np.linalg.norm(res.x[:d])
         val = h(u)
         if val < best:

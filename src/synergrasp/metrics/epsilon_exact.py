@@ -147,18 +147,29 @@ def _minimise_on_sphere(terms, u0, norm):
         def obj_jac(x):
             return np.concatenate([np.zeros(d), np.ones(k)])
 
-        extra = [{"type": "ineq", "fun": lambda x: x[d:], "jac": lambda x: np.hstack(
-            [np.zeros((k, d)), np.eye(k)])}]  # fmt: skip
+        extra = [
+            {
+                "type": "ineq",
+                "fun": lambda x: x[d:],
+                "jac": lambda x: np.hstack([np.zeros((k, d)), np.eye(k)]),
+            }
+        ]
     res = minimize(
-        obj, x0, jac=obj_jac, method="SLSQP",
+        obj,
+        x0,
+        jac=obj_jac,
+        method="SLSQP",
         constraints=[
             {"type": "ineq", "fun": cons, "jac": cons_jac},
-            {"type": "eq", "fun": lambda x: x[:d] @ x[:d] - 1.0,
-             "jac": lambda x: np.concatenate([2 * x[:d], np.zeros(x.size - d)])},
+            {
+                "type": "eq",
+                "fun": lambda x: x[:d] @ x[:d] - 1.0,
+                "jac": lambda x: np.concatenate([2 * x[:d], np.zeros(x.size - d)]),
+            },
             *extra,
         ],
         options={"ftol": 1e-14, "maxiter": 500},
-    )  # fmt: skip
+    )
     u = res.x[:d] / np.linalg.norm(res.x[:d])
     h, _ = _h_and_grad(terms, u)
     val = float(np.max(h)) if norm is WrenchNorm.L1 else float(np.sum(np.maximum(h, 0.0)))

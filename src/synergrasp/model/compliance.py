@@ -117,12 +117,14 @@ def quasistatic_response(G, J, C_s, C_q, S, delta_z_r, K_z=None, w_ext=None):
     C_z = synergy_compliance(K_z, s)
     Z = np.zeros
     # rows: contacts (c), joints (n), synergies (s), object (6); columns: u, lambda, q, z
-    A = np.block([
-        [G.T,          C_s,              -J,         Z((c, s))],
-        [Z((n, 6)),    C_q @ J.T,        np.eye(n),  -S],
-        [Z((s, 6)),    C_z @ S.T @ J.T,  Z((s, n)),  np.eye(s)],
-        [Z((6, 6)),    G,                Z((6, n)),  Z((6, s))],
-    ])  # fmt: skip
+    A = np.block(
+        [
+            [G.T, C_s, -J, Z((c, s))],
+            [Z((n, 6)), C_q @ J.T, np.eye(n), -S],
+            [Z((s, 6)), C_z @ S.T @ J.T, Z((s, n)), np.eye(s)],
+            [Z((6, 6)), G, Z((6, n)), Z((6, s))],
+        ]
+    )
     b = np.concatenate([np.zeros(c + n), z_r, -w])
     try:
         x = np.linalg.solve(A, b)
@@ -134,9 +136,14 @@ def quasistatic_response(G, J, C_s, C_q, S, delta_z_r, K_z=None, w_ext=None):
     du, lam, q, z = np.split(x, np.cumsum([6, c, n]))
     tau = J.T @ lam
     return QuasistaticResponse(
-        delta_u=du, delta_lambda=lam, delta_tau=tau, delta_q=q, delta_sigma=S.T @ tau,
-        delta_z=z, delta_qr=S @ z_r,
-    )  # fmt: skip
+        delta_u=du,
+        delta_lambda=lam,
+        delta_tau=tau,
+        delta_q=q,
+        delta_sigma=S.T @ tau,
+        delta_z=z,
+        delta_qr=S @ z_r,
+    )
 
 
 def grasp_stiffness_of(grasp, first=None, subset=None) -> np.ndarray:

@@ -188,10 +188,17 @@ def contact_nearest_to_centre(hand, x, finger: str, link, p_PE, type=ContactType
     p_PE = check_vector(p_PE, "object centre", 3)
     a, b = hand.limb_segment(x, finger, link)
     p, _ = nearest_point_on_segment(a, b, p_PE)
-    return _towards(finger, link, p, p_PE, type, (
-        f"{contact_label(finger, link)}: the object centre {np.round(p_PE, 6).tolist()} m "
-        "lies on the limb, so the contact normal is undefined; move the centre off the limb"
-    ))  # fmt: skip
+    return _towards(
+        finger,
+        link,
+        p,
+        p_PE,
+        type,
+        (
+            f"{contact_label(finger, link)}: the object centre {np.round(p_PE, 6).tolist()} m "
+            "lies on the limb, so the contact normal is undefined; move the centre off the limb"
+        ),
+    )
 
 
 def _towards(finger, link, p, p_PE, type, message: str) -> Contact:
@@ -228,12 +235,24 @@ def contact_at_fraction(
     a, b = hand.limb_segment(x, finger, link)  # a DH limb, or a tree link's (Hand.limb_segment)
     p = a + float(fraction) * (b - a)
     if normal is not None:
-        return Contact.from_normal(finger, link, p, check_unit_vector(
-            np.asarray(normal, float) / np.linalg.norm(normal), "normal"), type)  # fmt: skip
-    return _towards(finger, link, p, check_vector(p_PE, "object centre", 3), type, (
-        f"{contact_label(finger, link)} at fraction {fraction}: the point is the object "
-        "centre, so the normal is undefined; give a normal or move the centre"
-    ))  # fmt: skip
+        return Contact.from_normal(
+            finger,
+            link,
+            p,
+            check_unit_vector(np.asarray(normal, float) / np.linalg.norm(normal), "normal"),
+            type,
+        )
+    return _towards(
+        finger,
+        link,
+        p,
+        check_vector(p_PE, "object centre", 3),
+        type,
+        (
+            f"{contact_label(finger, link)} at fraction {fraction}: the point is the object "
+            "centre, so the normal is undefined; give a normal or move the centre"
+        ),
+    )
 
 
 def contact_sizes(contacts: Sequence[Contact]) -> np.ndarray:

@@ -94,8 +94,9 @@ class ContactSpec:
     def resolve(self, hand: Hand, x, p_PE) -> Contact:
         """The :class:`Contact` for posture ``x`` (n,) and object centre ``p_PE`` (3,)."""
         if self.fraction is not None:
-            return contact_at_fraction(hand, x, self.finger, self.link, self.fraction, p_PE,
-                                       self.type, self.normal)  # fmt: skip
+            return contact_at_fraction(
+                hand, x, self.finger, self.link, self.fraction, p_PE, self.type, self.normal
+            )
         if self.nearest:
             return contact_nearest_to_centre(hand, x, self.finger, self.link, p_PE, self.type)
         hand.resolve_link(self.finger, self.link)

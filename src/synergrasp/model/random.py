@@ -120,6 +120,12 @@ def random_grasp(
         specs.append(ContactSpec(fname, link, t, p, np.column_stack([t1, np.cross(n, t1), n])))
     S = random_orthonormal(rng, hand.n)[:, : (n_synergies or hand.n)]
     return Grasp(
-        hand=hand, posture=x, p_PE=centre, contacts=tuple(specs), synergies=S,
-        k_stru=float(rng.uniform(200, 5000)), k_ss=float(rng.uniform(0.02, 1.0)), name="random",
-    )  # fmt: skip
+        hand=hand,
+        posture=x,
+        p_PE=centre,
+        contacts=tuple(specs),
+        synergies=S,
+        k_stru=float(rng.uniform(200, 5000)),
+        k_ss=float(rng.uniform(0.02, 1.0)),
+        name="random",
+    )

@@ -55,9 +55,10 @@ CONTACT_LINK_TOL = 0.025
 def _internal(frame) -> bool:
     module = str(frame.f_globals.get("__name__", ""))
     return (
-        module.startswith("synergrasp.") or module == "dataclasses"
+        module.startswith("synergrasp.")
+        or module == "dataclasses"
         or frame.f_code.co_filename == "<string>"  # a dataclass's generated __init__
-    )  # fmt: skip
+    )
 
 
 def _caller_level() -> int:
@@ -129,16 +130,31 @@ def check_stiffness(k_stru=None, k_ss=None, C_q=None, where: str = "") -> None:
     (N·m/rad) or joint compliance ``C_q`` (n, n) (rad/(N·m)) outside the plausible SI ranges;
     ``None`` skips a check, ``where`` prefixes the names (e.g. ``"axes."``)."""
     if k_stru is not None:
-        _check_range(k_stru, f"{where}k_stru", "N/m", K_STRU_RANGE,
-                     "is it N/mm? give N/m (1 N/mm = 1000 N/m)")  # fmt: skip
+        _check_range(
+            k_stru,
+            f"{where}k_stru",
+            "N/m",
+            K_STRU_RANGE,
+            "is it N/mm? give N/m (1 N/mm = 1000 N/m)",
+        )
     if k_ss is not None:
-        _check_range(k_ss, f"{where}k_ss", "N·m/rad", K_SS_RANGE,
-                     "is it N·mm/rad? give N·m/rad (100 N·mm/rad = 0.1 N·m/rad)")  # fmt: skip
+        _check_range(
+            k_ss,
+            f"{where}k_ss",
+            "N·m/rad",
+            K_SS_RANGE,
+            "is it N·mm/rad? give N·m/rad (100 N·mm/rad = 0.1 N·m/rad)",
+        )
     if C_q is not None:
         k = 1.0 / np.diag(C_q)
         for v in sorted({float(k.min()), float(k.max())}):
-            _check_range(v, f"{where}1 / diag(C_q)", "N·m/rad", K_SS_RANGE,
-                         "is C_q in rad/(N·mm)? give rad/(N·m)")  # fmt: skip
+            _check_range(
+                v,
+                f"{where}1 / diag(C_q)",
+                "N·m/rad",
+                K_SS_RANGE,
+                "is C_q in rad/(N·mm)? give rad/(N·m)",
+            )
 
 
 def check_mu(mu: float, name: str = "mu") -> None:
@@ -238,5 +254,9 @@ def check_grasp(grasp) -> None:
         if isinstance(c, Contact):
             check_explicit_contact(grasp.hand, grasp.posture, grasp.p_PE, c)
         elif not c.nearest:
-            check_explicit_contact(grasp.hand, grasp.posture, grasp.p_PE, c.resolve(grasp.hand,
-                                   grasp.posture, grasp.p_PE))  # fmt: skip
+            check_explicit_contact(
+                grasp.hand,
+                grasp.posture,
+                grasp.p_PE,
+                c.resolve(grasp.hand, grasp.posture, grasp.p_PE),
+            )

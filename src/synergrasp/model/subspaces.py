@@ -137,9 +137,16 @@ class InternalForces:
     def ranks(self) -> dict[str, int]:
         """The sizes and subspace dimensions as a dict (keys as in ``analyze --json``)."""
         return {
-            "c": self.c, "n": self.n, "s": self.s, "rank_G": self.rank_G, "h": self.h,
-            "e": self.e, "e_s": self.e_s, "p": self.p, "p_s": self.p_s,
-        }  # fmt: skip
+            "c": self.c,
+            "n": self.n,
+            "s": self.s,
+            "rank_G": self.rank_G,
+            "h": self.h,
+            "e": self.e,
+            "e_s": self.e_s,
+            "p": self.p,
+            "p_s": self.p_s,
+        }
 
     def rank_bounds(self) -> dict[str, int | bool]:
         """The paper's rank relations (29)-(31), each evaluated independently.
@@ -202,11 +209,21 @@ def internal_forces(G, J, K, S=None, tol: RankTol | float | None = None) -> Inte
     # Rank references: the size F and F_s would have without the cancellation by (I - G_K^R G).
     ref_F, ref_Fs = _norm2(KJ), _norm2(KJ @ S)
     return InternalForces(
-        G=G, J=J, K=K, S=S, G_KR=G_KR, F=F, F_s=F_s, A=A,
-        E=column_basis(F, tol, ref_F), P=_passive_basis(G, J, tol),
-        E_s=column_basis(F_s, tol, ref_Fs), P_s=_passive_basis(G, J @ S, tol),
-        rank_G=numerical_rank(G, tol), tol=tol,
-    )  # fmt: skip
+        G=G,
+        J=J,
+        K=K,
+        S=S,
+        G_KR=G_KR,
+        F=F,
+        F_s=F_s,
+        A=A,
+        E=column_basis(F, tol, ref_F),
+        P=_passive_basis(G, J, tol),
+        E_s=column_basis(F_s, tol, ref_Fs),
+        P_s=_passive_basis(G, J @ S, tol),
+        rank_G=numerical_rank(G, tol),
+        tol=tol,
+    )
 
 
 def _norm2(M: np.ndarray) -> float:
@@ -261,9 +278,14 @@ def efficient_internal_forces(
     B1, B2, B3 = B_s[:h], B_s[h : h + s], B_s[h + s :]
     AB1 = A @ B1
     return EfficientBasis(
-        Q_s=Q_s, B_s=B_s, B_s1=B1, B_s2=B2, B_s3=B3,
-        E_s=column_basis(AB1, tol, 1.0), AB1_pinv=pinv(AB1, tol, 1.0),
-    )  # fmt: skip
+        Q_s=Q_s,
+        B_s=B_s,
+        B_s1=B1,
+        B_s2=B2,
+        B_s3=B3,
+        E_s=column_basis(AB1, tol, 1.0),
+        AB1_pinv=pinv(AB1, tol, 1.0),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -314,6 +336,11 @@ def synergy_response(
     d_tau = model.J.T @ model.F @ d_qr
     d_q = d_qr - C_q @ d_tau
     return SynergyResponse(
-        f=f, delta_sigma=d_sigma, delta_q_r=d_qr, delta_xi_E=d_xi, delta_q=d_q,
-        delta_tau=d_tau, delta_eta=model.S.T @ d_tau,
-    )  # fmt: skip
+        f=f,
+        delta_sigma=d_sigma,
+        delta_q_r=d_qr,
+        delta_xi_E=d_xi,
+        delta_q=d_q,
+        delta_tau=d_tau,
+        delta_eta=model.S.T @ d_tau,
+    )

@@ -17,8 +17,22 @@ from ..errors import InputError
 
 #: Santello's 15 measured coordinates in the paper's order (LA relative to the ring finger).
 SANTELLO_COORDINATES = (
-    "TR", "TA", "TM", "TI", "IA", "IM", "IP", "MM", "MP", "RA", "RM", "RP", "LA", "LM", "LP",
-)  # fmt: skip
+    "TR",
+    "TA",
+    "TM",
+    "TI",
+    "IA",
+    "IM",
+    "IP",
+    "MM",
+    "MP",
+    "RA",
+    "RM",
+    "RP",
+    "LA",
+    "LM",
+    "LP",
+)
 
 
 @dataclass(frozen=True, eq=False)

@@ -90,8 +90,14 @@ def capsule_between(a, b, radius: float, name: str = "", trusted: bool = False) 
     # frame) cost more than the collision query. X is orthonormal and right-handed by
     # construction and radius, L > 0 were checked by the caller, so the value is built unchecked.
     g = object.__new__(Geom)
-    for k, v in (("kind", GeomKind.CAPSULE), ("size", np.array([radius, L / 2])), ("X_FG", X),
-                 ("vertices", None), ("faces", None), ("name", name)):  # fmt: skip
+    for k, v in (
+        ("kind", GeomKind.CAPSULE),
+        ("size", np.array([radius, L / 2])),
+        ("X_FG", X),
+        ("vertices", None),
+        ("faces", None),
+        ("name", name),
+    ):
         object.__setattr__(g, k, v)
     return g
 

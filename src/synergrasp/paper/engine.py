@@ -121,9 +121,18 @@ class CaseModel:
         for cost in costs:
             if cl.status is ClosureStatus.FORCE_CLOSURE:
                 res = optimize_forces_arrays(
-                    model.E_s, g.contact_types, g.mu, g.mu_t, model.rank_G, cost, f0, f_min,
-                    f_max, J=self.J, S=model.S,
-                )  # fmt: skip
+                    model.E_s,
+                    g.contact_types,
+                    g.mu,
+                    g.mu_t,
+                    model.rank_G,
+                    cost,
+                    f0,
+                    f_min,
+                    f_max,
+                    J=self.J,
+                    S=model.S,
+                )
                 status, value, f = res.status.value, res.value, res.f
             else:  # the paper's curves are undefined where the grasp is not force-closure
                 status, value, f = GFOStatus.NOT_FORCE_CLOSURE.value, None, None
@@ -154,9 +163,16 @@ class CaseModel:
         g = self.grasp
         model = self.internal(subset)
         res = barrier_quality_arrays(
-            model.E_s, g.contact_types, mu, g.mu_t, model.rank_G, f_min, f_max, eps,
+            model.E_s,
+            g.contact_types,
+            mu,
+            g.mu_t,
+            model.rank_G,
+            f_min,
+            f_max,
+            eps,
             f0=self.f0(model),
-        )  # fmt: skip
+        )
         row = {
             "synergies": synergy_label(subset),
             "s": len(subset),

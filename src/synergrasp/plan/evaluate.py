@@ -46,8 +46,14 @@ from .space import SearchSpace, rotation_matrix
 CLOSING_STEP = float(np.deg2rad(2.0))
 #: Offset (dimensionless) of a rejected candidate's loss above every accepted loss.
 REJECT = 1000.0
-STAGES = {"ok": 0, "no_quality": 1, "not_closure": 2, "penetration": 3, "no_contact": 4,
-          "closing": 5}  # fmt: skip
+STAGES = {
+    "ok": 0,
+    "no_quality": 1,
+    "not_closure": 2,
+    "penetration": 3,
+    "no_contact": 4,
+    "closing": 5,
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -205,30 +211,55 @@ class PlanProblem:
 
         def reject(status, reason, grade=0.0, **kw):
             loss = REJECT + STAGES[status] + min(max(grade, 0.0), 0.999)
-            return Evaluation(status=status, reason=reason, quality=float("nan"), loss=loss,
-                              seconds=time.perf_counter() - t0, **base, **kw)  # fmt: skip
+            return Evaluation(
+                status=status,
+                reason=reason,
+                quality=float("nan"),
+                loss=loss,
+                seconds=time.perf_counter() - t0,
+                **base,
+                **kw,
+            )
 
         S = self.template.S_full
         d = S[:, self.close_synergy - 1] if self.direction is None else np.array(self.direction)
         try:
             closing = close_hand(
-                self.template.hand, self.shapes, obj, x0, d,
-                self.tolerance, self.contact_type, step=self.step,
-            )  # fmt: skip
+                self.template.hand,
+                self.shapes,
+                obj,
+                x0,
+                d,
+                self.tolerance,
+                self.contact_type,
+                step=self.step,
+            )
         except InputError as exc:
             return reject("closing", str(exc), posture=None)
         gc = closing.contacts
-        info = {"posture": closing.posture, "contacts": gc.contacts, "touched": closing.touched,
-                "max_penetration": gc.max_penetration}  # fmt: skip
+        info = {
+            "posture": closing.posture,
+            "contacts": gc.contacts,
+            "touched": closing.touched,
+            "max_penetration": gc.max_penetration,
+        }
         if not gc.contacts:
             return reject("no_contact", "no finger link touches the object", **info)
         if gc.penetrating:
             reason = f"links inside the object beyond {self.tolerance * 1e3:.3g} mm: "
-            return reject("penetration", reason + gc.describe_penetration(),
-                          gc.max_penetration / 0.01, **info)  # fmt: skip
+            return reject(
+                "penetration", reason + gc.describe_penetration(), gc.max_penetration / 0.01, **info
+            )
         t = self.template
-        grasp = replace(t, posture=closing.posture, p_PE=obj.centre, contacts=gc.contacts,
-                        C_s=None, w_E=t.w_E + obj.w_E(self.gravity), name="planned")  # fmt: skip
+        grasp = replace(
+            t,
+            posture=closing.posture,
+            p_PE=obj.centre,
+            contacts=gc.contacts,
+            C_s=None,
+            w_E=t.w_E + obj.w_E(self.gravity),
+            name="planned",
+        )
         closure = force_closure(grasp, first=self.k, cache=self._cache)
         info.update(
             grasp=grasp,
@@ -242,9 +273,16 @@ class PlanProblem:
         score = self.quality.score(grasp, self.k, closure, self._cache)
         if score.value is None:
             return reject("no_quality", score.reason, **info)
-        return Evaluation(status="ok", reason="", quality=score.value,
-                          loss=self.quality.loss(score.value), f=score.f,
-                          seconds=time.perf_counter() - t0, **base, **info)  # fmt: skip
+        return Evaluation(
+            status="ok",
+            reason="",
+            quality=score.value,
+            loss=self.quality.loss(score.value),
+            f=score.f,
+            seconds=time.perf_counter() - t0,
+            **base,
+            **info,
+        )
 
 
 def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:

@@ -27,8 +27,14 @@ from ..errors import InputError
 
 SHAPES = {"sphere": ("r",), "cylinder": ("r", "l"), "capsule": ("r", "l"), "box": ("size",)}
 _KEYS = {"r", "l", "size", "at", "axis", "mass"}
-_TOML = {"radius": "r", "length": "l", "size": "size", "position": "at", "axis": "axis",
-         "mass": "mass"}  # fmt: skip
+_TOML = {
+    "radius": "r",
+    "length": "l",
+    "size": "size",
+    "position": "at",
+    "axis": "axis",
+    "mass": "mass",
+}
 
 
 def _number_list(text: str, key: str) -> list[float]:
@@ -81,8 +87,12 @@ def build(shape: str, values: dict, centre) -> object:
 
 
 def example(shape: str) -> str:
-    return {"sphere": "sphere:r=0.035", "cylinder": "cylinder:r=0.025,l=0.12",
-            "capsule": "capsule:r=0.02,l=0.08", "box": "box:size=0.05x0.05x0.08"}[shape]  # fmt: skip
+    return {
+        "sphere": "sphere:r=0.035",
+        "cylinder": "cylinder:r=0.025,l=0.12",
+        "capsule": "capsule:r=0.02,l=0.08",
+        "box": "box:size=0.05x0.05x0.08",
+    }[shape]
 
 
 def parse_object(spec, centre) -> object:

@@ -74,8 +74,9 @@ def object_table(obj, gravity, name: str = "") -> dict:
     return t
 
 
-def grasp_file_data(gf, grasp, obj, gravity, template_w_E, base_dir: Path, out_dir: Path,
-                    name: str, note: str) -> dict:  # fmt: skip
+def grasp_file_data(
+    gf, grasp, obj, gravity, template_w_E, base_dir: Path, out_dir: Path, name: str, note: str
+) -> dict:
     """The TOML tables (a dict) of ``grasp`` on the template :class:`GraspFile` ``gf``: the
     object's table (its weight is added to ``template_w_E`` (6,) by the loader, as the planner
     did)."""
@@ -84,11 +85,15 @@ def grasp_file_data(gf, grasp, obj, gravity, template_w_E, base_dir: Path, out_d
     stiffness = gf.stiffness.model_dump(exclude_none=True)
     stiffness.pop("C_s", None)  # one row per contact of the template: not this grasp's
     contacts = [
-        {**({"finger": c.finger} if c.finger else {}),  # a tree link is named by itself
-         "link": c.link if isinstance(c.link, str) else int(c.link), "type": c.type.value,
-         "point": [float(v) for v in c.p_PC], "frame": [[float(v) for v in row] for row in c.R_PC]}
+        {
+            **({"finger": c.finger} if c.finger else {}),  # a tree link is named by itself
+            "link": c.link if isinstance(c.link, str) else int(c.link),
+            "type": c.type.value,
+            "point": [float(v) for v in c.p_PC],
+            "frame": [[float(v) for v in row] for row in c.R_PC],
+        }
         for c in grasp.resolved_contacts
-    ]  # fmt: skip
+    ]
     table = object_table(obj, gravity)
     w_E = template_w_E if table is not None else grasp.w_E
     forces["w_E"] = [float(v) for v in w_E]

@@ -141,9 +141,23 @@ def template_grasp(gf, base_dir: Path, source: str):
         centre = file_obj.centre if file_obj is not None else gf.object.centre
         st, fo = gf.stiffness, gf.forces
         placeholder = ContactSpec(hand.finger_names[0], hand.finger(hand.finger_names[0]).n_joints)
-        template = Grasp(hand, x, np.asarray(centre, float), (placeholder,), synergies,
-                         st.k_stru, st.k_ss, None, None if st.C_q is None else np.array(st.C_q),
-                         fo.mu, fo.mu_t, fo.f_min, fo.f_max, np.array(fo.w_E), gf.name)  # fmt: skip
+        template = Grasp(
+            hand,
+            x,
+            np.asarray(centre, float),
+            (placeholder,),
+            synergies,
+            st.k_stru,
+            st.k_ss,
+            None,
+            None if st.C_q is None else np.array(st.C_q),
+            fo.mu,
+            fo.mu_t,
+            fo.f_min,
+            fo.f_max,
+            np.array(fo.w_E),
+            gf.name,
+        )
     except GraspFileError:
         raise
     except SynergraspError as exc:
@@ -151,9 +165,17 @@ def template_grasp(gf, base_dir: Path, source: str):
     return template, file_obj
 
 
-def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = None,
-                 close_synergy: int | None = None, tolerance: float | None = None,
-                 step: float = CLOSING_STEP, shapes=None):  # fmt: skip
+def make_problem(
+    grasp_path,
+    obj,
+    k: int,
+    quality: str,
+    space: dict | None = None,
+    close_synergy: int | None = None,
+    tolerance: float | None = None,
+    step: float = CLOSING_STEP,
+    shapes=None,
+):
     """The :class:`PlanProblem` of a grasp file, an object spec (None: the file's ``[object]``
     shape) and the search options; also returns the template :class:`GraspFile` and the
     manifest entries describing the problem. ``close_synergy`` and ``tolerance`` default to the
@@ -191,9 +213,19 @@ def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = Non
         shapes = link_shapes(template.hand, gf.hand.link_radius)
     contact_type = ContactType.parse(gf.forces.contact_type)
     gravity = tuple(float(v) for v in gf.object.gravity)
-    problem = PlanProblem(template, obj, SearchSpace(k, **(space or {})), get_quality(quality),
-                          contact_type, close_synergy, tolerance, step, shapes, gravity,
-                          direction)  # fmt: skip
+    problem = PlanProblem(
+        template,
+        obj,
+        SearchSpace(k, **(space or {})),
+        get_quality(quality),
+        contact_type,
+        close_synergy,
+        tolerance,
+        step,
+        shapes,
+        gravity,
+        direction,
+    )
     described = {
         "grasp": path.read_text("utf-8"),
         "object": {
@@ -221,12 +253,26 @@ def make_problem(grasp_path, obj, k: int, quality: str, space: dict | None = Non
 
 
 def plan_grasps(
-    grasp, object, synergies: int, quality: str = "barrier", budget: int = 200, seed: int = 0,
-    out=None, method: str = "cma", restarts: int | None = None, workers: int | None = None,
-    scheduler: str | None = None, resume: bool = False, n_best: int = 5, progress: bool = False,
-    space: dict | None = None, close_synergy: int | None = None, tolerance: float | None = None,
-    shapes=None, client=None,
-) -> PlanResult:  # fmt: skip
+    grasp,
+    object,
+    synergies: int,
+    quality: str = "barrier",
+    budget: int = 200,
+    seed: int = 0,
+    out=None,
+    method: str = "cma",
+    restarts: int | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    n_best: int = 5,
+    progress: bool = False,
+    space: dict | None = None,
+    close_synergy: int | None = None,
+    tolerance: float | None = None,
+    shapes=None,
+    client=None,
+) -> PlanResult:
     """Search ``synergies`` = k pre-shape activations and the object's pose for the best grasps.
 
     Parameters
@@ -279,25 +325,55 @@ def plan_grasps(
     restarts = default_restarts(budget) if restarts is None else restarts
     if isinstance(restarts, bool) or not isinstance(restarts, int) or not 1 <= restarts <= budget:
         raise InputError(f"restarts: expected a whole number 1..budget, got {restarts!r}")
-    problem, gf, described = make_problem(grasp, object, synergies, quality, space,
-                                          close_synergy, tolerance, shapes=shapes)  # fmt: skip
+    problem, gf, described = make_problem(
+        grasp, object, synergies, quality, space, close_synergy, tolerance, shapes=shapes
+    )
     out = Path(tempfile.mkdtemp(prefix="synergrasp-plan-")) if out is None else Path(out)
-    manifest = {**described, "method": method, "budget": int(budget), "restarts": int(restarts),
-                "seed": int(seed)}  # fmt: skip
+    manifest = {
+        **described,
+        "method": method,
+        "budget": int(budget),
+        "restarts": int(restarts),
+        "seed": int(seed),
+    }
     out = prepare(out, manifest, resume)
-    rep = run_search(problem, out, method, int(budget), int(restarts), int(seed), workers,
-                     scheduler, progress, client)  # fmt: skip
+    rep = run_search(
+        problem,
+        out,
+        method,
+        int(budget),
+        int(restarts),
+        int(seed),
+        workers,
+        scheduler,
+        progress,
+        client,
+    )
     df = read_candidates(out)
     best = _rank_and_write(problem, gf, Path(grasp).parent, df, out, n_best)
     q = problem.quality
-    return PlanResult(out, method, q.name, q.unit, q.sense, problem.k, int(budget),
-                      rep.evaluated, rep.replayed, int((df["status"] == "ok").sum()),
-                      dict(Counter(df["status"])), best, rep.seconds, problem)  # fmt: skip
+    return PlanResult(
+        out,
+        method,
+        q.name,
+        q.unit,
+        q.sense,
+        problem.k,
+        int(budget),
+        rep.evaluated,
+        rep.replayed,
+        int((df["status"] == "ok").sum()),
+        dict(Counter(df["status"])),
+        best,
+        rep.seconds,
+        problem,
+    )
 
 
 def _rank_and_write(problem, gf, base_dir, df, out: Path, n_best: int) -> tuple:
-    ok = df[df["status"] == "ok"].sort_values(["loss", "restart", "generation", "index"],
-                                              kind="stable")  # fmt: skip
+    ok = df[df["status"] == "ok"].sort_values(
+        ["loss", "restart", "generation", "index"], kind="stable"
+    )
     best, seen, ranking = [], set(), []
     for _, row in ok.iterrows():
         if len(best) >= n_best:
@@ -311,25 +387,64 @@ def _rank_and_write(problem, gf, base_dir, df, out: Path, n_best: int) -> tuple:
         rank = len(best) + 1
         path = out / f"grasp-{rank:02d}.toml"
         dec = problem.space.decode(u)
-        note = (f"Rank {rank} of synergrasp plan: {problem.quality.name} = {ev.quality!r} "
-                f"{problem.quality.unit} with k = {problem.k} synergies.")  # fmt: skip
-        header = (f"{note}\npre-shape sigma = {dec.sigma.tolist()} rad; contacts from geometry "
-                  "(closing), written explicitly")  # fmt: skip
+        note = (
+            f"Rank {rank} of synergrasp plan: {problem.quality.name} = {ev.quality!r} "
+            f"{problem.quality.unit} with k = {problem.k} synergies."
+        )
+        header = (
+            f"{note}\npre-shape sigma = {dec.sigma.tolist()} rad; contacts from geometry "
+            "(closing), written explicitly"
+        )
         placed = problem.placed_object(dec.dp, dec.omega)
-        data = grasp_file_data(gf, ev.grasp, placed, problem.gravity, problem.template.w_E,
-                               base_dir, out, f"{gf.name}-plan-{rank}", note)  # fmt: skip
+        data = grasp_file_data(
+            gf,
+            ev.grasp,
+            placed,
+            problem.gravity,
+            problem.template.w_E,
+            base_dir,
+            out,
+            f"{gf.name}-plan-{rank}",
+            note,
+        )
         write_grasp_file(path, data, header)
-        best.append(PlannedGrasp(rank, float(ev.quality), u, int(row["restart"]),
-                                 int(row["generation"]), int(row["index"]), ev, path))  # fmt: skip
-        ranking.append({"rank": rank, "file": path.name, "quality": float(ev.quality),
-                        "stored_quality": float(row["quality"]), "u": u.tolist(),
-                        "X_PO": ev.X_PO.tolist(), "restart": int(row["restart"]),
-                        "generation": int(row["generation"]), "index": int(row["index"]),
-                        "contacts": row["contacts"]})  # fmt: skip
+        best.append(
+            PlannedGrasp(
+                rank,
+                float(ev.quality),
+                u,
+                int(row["restart"]),
+                int(row["generation"]),
+                int(row["index"]),
+                ev,
+                path,
+            )
+        )
+        ranking.append(
+            {
+                "rank": rank,
+                "file": path.name,
+                "quality": float(ev.quality),
+                "stored_quality": float(row["quality"]),
+                "u": u.tolist(),
+                "X_PO": ev.X_PO.tolist(),
+                "restart": int(row["restart"]),
+                "generation": int(row["generation"]),
+                "index": int(row["index"]),
+                "contacts": row["contacts"],
+            }
+        )
     from ..io.atomic import atomic_write_bytes
 
-    text = json.dumps({"quality": problem.quality.name, "unit": problem.quality.unit,
-                       "sense": problem.quality.sense, "k": problem.k, "grasps": ranking},
-                      indent=1)  # fmt: skip
+    text = json.dumps(
+        {
+            "quality": problem.quality.name,
+            "unit": problem.quality.unit,
+            "sense": problem.quality.sense,
+            "k": problem.k,
+            "grasps": ranking,
+        },
+        indent=1,
+    )
     atomic_write_bytes(out / "ranking.json", lambda tmp: tmp.write_text(text, "utf-8"))
     return tuple(best)

@@ -61,8 +61,13 @@ class Restart:
 
             u0 = self.rng.uniform(-0.5, 0.5, dim)
             rng = self.rng
-            opts = {"bounds": [-1.0, 1.0], "popsize": self.pop, "seed": np.nan, "verbose": -9,
-                    "randn": lambda lam, n: rng.standard_normal((lam, n))}  # fmt: skip
+            opts = {
+                "bounds": [-1.0, 1.0],
+                "popsize": self.pop,
+                "seed": np.nan,
+                "verbose": -9,
+                "randn": lambda lam, n: rng.standard_normal((lam, n)),
+            }
             self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
 
     @property
@@ -104,8 +109,9 @@ def dask_client(workers: int | None, scheduler: str | None):
     if scheduler is None:
         if workers < 1:
             raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
-        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                               dashboard_address=None)  # fmt: skip
+        cluster = LocalCluster(
+            n_workers=int(workers), threads_per_worker=1, processes=True, dashboard_address=None
+        )
         return Client(cluster), cluster
     try:
         return Client(scheduler, timeout="20s"), None
@@ -136,11 +142,20 @@ def run_search(
 
     if method not in METHODS:
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
-    states = [Restart(method, problem.space.dim, seed, r, b)
-              for r, b in enumerate(split_budget(budget, restarts))]  # fmt: skip
+    states = [
+        Restart(method, problem.space.dim, seed, r, b)
+        for r, b in enumerate(split_budget(budget, restarts))
+    ]
     stored = stored_generations(out)
-    bar = tqdm(total=budget, unit="cand", disable=not progress, file=sys.stderr,
-               desc=f"plan {method}", dynamic_ncols=True, smoothing=0.1)  # fmt: skip
+    bar = tqdm(
+        total=budget,
+        unit="cand",
+        disable=not progress,
+        file=sys.stderr,
+        desc=f"plan {method}",
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
     t0 = time.perf_counter()
     counts = {"evaluated": 0, "replayed": 0}
 
@@ -163,8 +178,9 @@ def run_search(
         return None
 
     def finish(st: Restart, U, evs):
-        write_generation(out, st.restart, st.generation,
-                         rows_of(evs, problem, method, st.restart, st.generation))  # fmt: skip
+        write_generation(
+            out, st.restart, st.generation, rows_of(evs, problem, method, st.restart, st.generation)
+        )
         st.tell(U, np.array([ev.loss for ev in evs]))
         counts["evaluated"] += len(evs)
         bar.update(len(evs))

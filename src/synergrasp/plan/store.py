@@ -29,10 +29,28 @@ from ..io.atomic import atomic_write_bytes
 FORMAT = "synergrasp-plan/1"
 _GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")
 COLUMNS = (
-    "method", "restart", "generation", "index", "u", "sigma", "dp", "omega", "status", "reason",
-    "quality", "loss", "n_contacts", "contacts", "touched", "max_penetration", "margin",
-    "rank_G", "e_s", "posture", "seconds",
-)  # fmt: skip
+    "method",
+    "restart",
+    "generation",
+    "index",
+    "u",
+    "sigma",
+    "dp",
+    "omega",
+    "status",
+    "reason",
+    "quality",
+    "loss",
+    "n_contacts",
+    "contacts",
+    "touched",
+    "max_penetration",
+    "margin",
+    "rank_G",
+    "e_s",
+    "posture",
+    "seconds",
+)
 
 
 def gen_name(restart: int, generation: int) -> str:
@@ -67,8 +85,11 @@ def prepare(out, manifest: dict, resume: bool) -> Path:
         except (OSError, ValueError) as exc:
             raise InputError(f"--out {out}: manifest.json is unreadable ({exc})") from None
         if old.get("digest") != manifest["digest"]:
-            changed = sorted(k for k in manifest if k not in ("digest", "synergrasp")
-                             and old.get(k) != manifest[k])  # fmt: skip
+            changed = sorted(
+                k
+                for k in manifest
+                if k not in ("digest", "synergrasp") and old.get(k) != manifest[k]
+            )
             raise InputError(
                 f"--resume: the plan changed since {out} was started ({', '.join(changed)}); "
                 "rerun with the same arguments or start a new output directory"
@@ -86,18 +107,31 @@ def rows_of(evaluations, problem, method: str, restart: int, generation: int) ->
     rows = []
     for i, ev in enumerate(evaluations):
         dec = problem.space.decode(ev.u)
-        rows.append({
-            "method": method, "restart": restart, "generation": generation, "index": i,
-            "u": ev.u.tolist(), "sigma": dec.sigma.tolist(), "dp": dec.dp.tolist(),
-            "omega": dec.omega.tolist(), "status": ev.status, "reason": ev.reason,
-            "quality": float(ev.quality), "loss": float(ev.loss),
-            "n_contacts": len(ev.contacts),
-            "contacts": " ".join(f"{c.finger}{c.link}" for c in ev.contacts),
-            "touched": ", ".join(ev.touched), "max_penetration": float(ev.max_penetration),
-            "margin": float(ev.margin), "rank_G": int(ev.rank_G), "e_s": int(ev.e_s),
-            "posture": None if ev.posture is None else ev.posture.tolist(),
-            "seconds": float(ev.seconds),
-        })  # fmt: skip
+        rows.append(
+            {
+                "method": method,
+                "restart": restart,
+                "generation": generation,
+                "index": i,
+                "u": ev.u.tolist(),
+                "sigma": dec.sigma.tolist(),
+                "dp": dec.dp.tolist(),
+                "omega": dec.omega.tolist(),
+                "status": ev.status,
+                "reason": ev.reason,
+                "quality": float(ev.quality),
+                "loss": float(ev.loss),
+                "n_contacts": len(ev.contacts),
+                "contacts": " ".join(f"{c.finger}{c.link}" for c in ev.contacts),
+                "touched": ", ".join(ev.touched),
+                "max_penetration": float(ev.max_penetration),
+                "margin": float(ev.margin),
+                "rank_G": int(ev.rank_G),
+                "e_s": int(ev.e_s),
+                "posture": None if ev.posture is None else ev.posture.tolist(),
+                "seconds": float(ev.seconds),
+            }
+        )
     return rows
 
 
@@ -116,16 +150,18 @@ def stored_generations(out: Path) -> set[tuple[int, int]]:
     cand = Path(out) / "candidates"
     if not cand.is_dir():
         return set()
-    return {(int(m.group(1)), int(m.group(2))) for p in cand.iterdir()
-            if (m := _GEN_RE.match(p.name))}  # fmt: skip
+    return {
+        (int(m.group(1)), int(m.group(2))) for p in cand.iterdir() if (m := _GEN_RE.match(p.name))
+    }
 
 
 def read_generation(out: Path, restart: int, generation: int) -> tuple[np.ndarray, np.ndarray]:
     """The stored candidates ``U`` (m, d) and losses (m,) of one generation."""
     import pyarrow.parquet as pq
 
-    t = pq.read_table(Path(out) / "candidates" / gen_name(restart, generation),
-                      columns=["u", "loss"])  # fmt: skip
+    t = pq.read_table(
+        Path(out) / "candidates" / gen_name(restart, generation), columns=["u", "loss"]
+    )
     return np.array(t.column("u").to_pylist(), float), np.asarray(t.column("loss"), float)
 
 

@@ -11,6 +11,15 @@ from .run import read_manifest, read_results, run_sweep
 from .summary import summary_table
 
 __all__ = [
-    "COLUMNS", "MIN_CHUNK", "Sweep", "SweepFile", "load_sweep", "parse_sweep_file",
-    "read_manifest", "read_results", "run_chunk", "run_sweep", "summary_table",
-]  # fmt: skip
+    "COLUMNS",
+    "MIN_CHUNK",
+    "Sweep",
+    "SweepFile",
+    "load_sweep",
+    "parse_sweep_file",
+    "read_manifest",
+    "read_results",
+    "run_chunk",
+    "run_sweep",
+    "summary_table",
+]

@@ -70,9 +70,11 @@ def _model(sweep: Sweep, i_off: int, i_stru: int, i_ss: int):
         with warnings.catch_warnings():  # load_sweep checked the axes' values once
             warnings.simplefilter("ignore", SynergraspWarning)
             grasp = dataclasses.replace(
-                g, p_PE=g.p_PE + np.array(sweep.offsets[i_off]), k_stru=sweep.k_stru[i_stru],
+                g,
+                p_PE=g.p_PE + np.array(sweep.offsets[i_off]),
+                k_stru=sweep.k_stru[i_stru],
                 k_ss=sweep.k_ss[i_ss],
-            )  # fmt: skip
+            )
         if len(_MODEL_CACHE) > 64:
             _MODEL_CACHE.clear()
         _MODEL_CACHE[key] = (grasp, shared_model(grasp.G, grasp.J, grasp.K))
@@ -93,12 +95,17 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
     g = sweep.grasp
     c = g.c
     cols = {
-        "rank_G": np.zeros(B, np.int16), "e_s": np.zeros(B, np.int16),
-        "closure": np.empty(B, object), "margin": np.full(B, np.nan),
-        "closure_solver": np.empty(B, object), "gfo": np.empty(B, object),
-        "value": np.full(B, np.nan), "gfo_solver": np.empty(B, object),
-        "closure_fallback": np.full(B, None, object), "gfo_fallback": np.full(B, None, object),
-    }  # fmt: skip
+        "rank_G": np.zeros(B, np.int16),
+        "e_s": np.zeros(B, np.int16),
+        "closure": np.empty(B, object),
+        "margin": np.full(B, np.nan),
+        "closure_solver": np.empty(B, object),
+        "gfo": np.empty(B, object),
+        "value": np.full(B, np.nan),
+        "gfo_solver": np.empty(B, object),
+        "closure_fallback": np.full(B, None, object),
+        "gfo_fallback": np.full(B, None, object),
+    }
     forces = np.full((B, c), np.nan)
     model_key = np.stack([ix["offset"], ix["k_stru"], ix["k_ss"]], axis=1)
     for key in np.unique(model_key, axis=0):
@@ -115,8 +122,9 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
             # force closure: once per subset of this (model, mu)
             need = np.unique(ix["subset"][rows_mu])
             sel = [pos[int(s)] for s in need]
-            cl = batched_force_closure([E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t,
-                                       model.rank_G)  # fmt: skip
+            cl = batched_force_closure(
+                [E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t, model.rank_G
+            )
             cl_at = {int(s): j for j, s in enumerate(need)}
             for i_lo, i_hi, i_cost in sorted(
                 {
@@ -127,9 +135,10 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                 }
             ):
                 rows = rows_mu[
-                    (ix["f_min"][rows_mu] == i_lo) & (ix["f_max"][rows_mu] == i_hi)
+                    (ix["f_min"][rows_mu] == i_lo)
+                    & (ix["f_max"][rows_mu] == i_hi)
                     & (ix["cost"][rows_mu] == i_cost)
-                ]  # fmt: skip
+                ]
                 subs = ix["subset"][rows]
                 jj = [cl_at[int(s)] for s in subs]
                 sub_cl = dataclasses.replace(
@@ -137,12 +146,22 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
                 )
                 cost = Cost.parse(sweep.costs[i_cost])
                 res = batched_gfo(
-                    [E[pos[int(s)]] for s in subs], grasp.contact_types, mu, grasp.mu_t,
-                    model.rank_G, cost, f0, sweep.f_min[i_lo], sweep.f_max[i_hi], model.J,
+                    [E[pos[int(s)]] for s in subs],
+                    grasp.contact_types,
+                    mu,
+                    grasp.mu_t,
+                    model.rank_G,
+                    cost,
+                    f0,
+                    sweep.f_min[i_lo],
+                    sweep.f_max[i_hi],
+                    model.J,
                     [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
-                    if cost is Cost.ETA2 else None,
-                    sub_cl, tau_max=grasp.tau_max,
-                )  # fmt: skip
+                    if cost is Cost.ETA2
+                    else None,
+                    sub_cl,
+                    tau_max=grasp.tau_max,
+                )
                 cols["rank_G"][rows] = model.rank_G
                 cols["e_s"][rows] = e_s[[pos[int(s)] for s in subs]]
                 cols["closure"][rows] = sub_cl.status
@@ -163,10 +182,12 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
         pa.array(np.where(has_f[:, None], forces, 0.0).ravel()), c, mask=pa.array(~has_f)
     )
     data = {
-        "problem": pa.array(problems), "chunk": pa.array(np.full(B, chunk, np.int32)),
+        "problem": pa.array(problems),
+        "chunk": pa.array(np.full(B, chunk, np.int32)),
         "subset": pa.array(names[inv]),
         "s": pa.array(sizes[inv]),
-        "offset_x": pa.array(off[:, 0]), "offset_y": pa.array(off[:, 1]),
+        "offset_x": pa.array(off[:, 0]),
+        "offset_y": pa.array(off[:, 1]),
         "offset_z": pa.array(off[:, 2]),
         "k_stru": pa.array(np.array(sweep.k_stru)[ix["k_stru"]]),
         "k_ss": pa.array(np.array(sweep.k_ss)[ix["k_ss"]]),
@@ -174,13 +195,16 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
         "f_min": pa.array(np.array(sweep.f_min)[ix["f_min"]]),
         "f_max": pa.array(np.array(sweep.f_max)[ix["f_max"]]),
         "cost": pa.array(np.array(sweep.costs, dtype=object)[ix["cost"]]),
-        "rank_G": pa.array(cols["rank_G"]), "e_s": pa.array(cols["e_s"]),
+        "rank_G": pa.array(cols["rank_G"]),
+        "e_s": pa.array(cols["e_s"]),
         "closure": pa.array(cols["closure"]),
         "margin": pa.array(cols["margin"], from_pandas=True),
-        "closure_solver": pa.array(cols["closure_solver"]), "gfo": pa.array(cols["gfo"]),
+        "closure_solver": pa.array(cols["closure_solver"]),
+        "gfo": pa.array(cols["gfo"]),
         "value": pa.array(cols["value"], from_pandas=True),
-        "gfo_solver": pa.array(cols["gfo_solver"]), "f": f_col,
+        "gfo_solver": pa.array(cols["gfo_solver"]),
+        "f": f_col,
         "closure_fallback": pa.array(cols["closure_fallback"], pa.string()),
         "gfo_fallback": pa.array(cols["gfo_fallback"], pa.string()),
-    }  # fmt: skip
+    }
     return pa.table(data)

@@ -200,10 +200,16 @@ def run_sweep(
     from tqdm import tqdm
 
     bar = tqdm(
-        total=int(sweep.n_problems), initial=int(sum(sizes[i] for i in done)), unit="problem",
-        unit_scale=True, disable=not progress, file=sys.stderr, desc=sweep.spec.name,
-        dynamic_ncols=True, smoothing=0.1,
-    )  # fmt: skip
+        total=int(sweep.n_problems),
+        initial=int(sum(sizes[i] for i in done)),
+        unit="problem",
+        unit_scale=True,
+        disable=not progress,
+        file=sys.stderr,
+        desc=sweep.spec.name,
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
     t0 = time.perf_counter()
     own = None
     try:
@@ -244,6 +250,11 @@ def run_sweep(
             client.close()
             own.close()
     return RunReport(
-        out, int(sweep.n_problems), int(n_chunks), len(todo), len(done),
-        time.perf_counter() - t0, int(sum(sizes[i] for i in todo)),
-    )  # fmt: skip
+        out,
+        int(sweep.n_problems),
+        int(n_chunks),
+        len(todo),
+        len(done),
+        time.perf_counter() - t0,
+        int(sum(sizes[i] for i in todo)),
+    )

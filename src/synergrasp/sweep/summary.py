@@ -100,9 +100,10 @@ def _medians(frames, stats: dict[tuple[str, int], GroupStats]) -> None:
     while todo:
         edges = {k: np.linspace(iv.lo, iv.hi, BINS + 1) for k, iv in todo.items()}
         gather = {
-            k for k, iv in todo.items()
+            k
+            for k, iv in todo.items()
             if iv.count <= GATHER or not np.all(np.diff(edges[k]) > 0)  # too narrow to split
-        }  # fmt: skip
+        }
         edges = {k: e for k, e in edges.items() if k not in gather}
         hist = {k: np.zeros(BINS, np.int64) for k in edges}
         kept: dict = {k: {} for k in gather}  # value -> count
@@ -130,9 +131,12 @@ def _medians(frames, stats: dict[tuple[str, int], GroupStats]) -> None:
             b1, b2 = (int(np.searchsorted(cum, r, side="right")) for r in ranks)
             before = int(cum[b1 - 1]) if b1 else 0
             new = _Interval(
-                float(edges[key][b1]), float(edges[key][b2 + 1]), iv.closed and b2 == BINS - 1,
-                iv.below + before, int(cum[b2]) - before,
-            )  # fmt: skip
+                float(edges[key][b1]),
+                float(edges[key][b2 + 1]),
+                iv.closed and b2 == BINS - 1,
+                iv.below + before,
+                int(cum[b2]) - before,
+            )
             if new.count >= iv.count:  # no progress (values a few ulps apart): gather them
                 new.count = 0
             todo[key] = new

@@ -29,8 +29,9 @@ def scene_axes(scene: Scene, frame: ForceFrame | None = None, ax=None):
     ):
         if mesh is not None:
             V, T = mesh
-            ax.add_collection3d(Poly3DCollection(V[T], facecolor=colour, alpha=alpha,
-                                                 edgecolor="none"))  # fmt: skip
+            ax.add_collection3d(
+                Poly3DCollection(V[T], facecolor=colour, alpha=alpha, edgecolor="none")
+            )
     ax.scatter(*scene.centre, color="darkorange", marker="x", s=30, label="object centre E")
     P = np.array([c.p for c in scene.contacts])
     ax.scatter(*P.T, color="black", s=25, label="contacts")

@@ -22,7 +22,14 @@ from .solve import (
 )
 
 __all__ = [
-    "BatchClosure", "BatchGFO", "SharedModel", "batched_force_closure", "batched_gfo",
-    "shared_model", "solve_closure_batch", "solve_cone_batch", "solve_gfo_batch",
+    "BatchClosure",
+    "BatchGFO",
+    "SharedModel",
+    "batched_force_closure",
+    "batched_gfo",
+    "shared_model",
+    "solve_closure_batch",
+    "solve_cone_batch",
+    "solve_gfo_batch",
     "subset_bases",
-]  # fmt: skip
+]

@@ -324,6 +324,20 @@ def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60, re
     status = np.zeros(B, dtype=np.int8)
     iters = np.zeros(B, dtype=np.int32)
     if B:
-        _solve_batch(G, h, c, int(l), q, float(tol_feas), float(tol_gap), int(max_iter),
-                     int(refine), x, s, z, status, iters)  # fmt: skip
+        _solve_batch(
+            G,
+            h,
+            c,
+            int(l),
+            q,
+            float(tol_feas),
+            float(tol_gap),
+            int(max_iter),
+            int(refine),
+            x,
+            s,
+            z,
+            status,
+            iters,
+        )
     return x, s, z, status, iters

@@ -131,16 +131,37 @@ def _groups(e_s: np.ndarray, keys=None):
         yield key, idx
 
 
-def _problems(E_list, types, mu, mu_t, rank_G, f0=None, f_min=0.1, f_max=math.inf, J=None,
-              S_list=None, tau_max=None) -> list[ForceProblem]:  # fmt: skip
+def _problems(
+    E_list,
+    types,
+    mu,
+    mu_t,
+    rank_G,
+    f0=None,
+    f_min=0.1,
+    f_max=math.inf,
+    J=None,
+    S_list=None,
+    tau_max=None,
+) -> list[ForceProblem]:
     """One validated template problem, then one problem per ``E_s`` (shapes checked) sharing
     its cones, ``rank_G``, limits and ``J``; ``f0`` (c,) or (B, c), ``S_list`` one (n, s) each."""
     c = contact_cones(types, mu, mu_t).c
     B = len(E_list)
     F0 = None if f0 is None else check_array(np.broadcast_to(np.asarray(f0, float), (B, c)), "f0")
-    t = ForceProblem.from_arrays(np.zeros((c, 0)), types, mu, mu_t, rank_G,
-                                 None if F0 is None or B == 0 else F0[0], f_min, f_max, J, None,
-                                 tau_max)  # fmt: skip
+    t = ForceProblem.from_arrays(
+        np.zeros((c, 0)),
+        types,
+        mu,
+        mu_t,
+        rank_G,
+        None if F0 is None or B == 0 else F0[0],
+        f_min,
+        f_max,
+        J,
+        None,
+        tau_max,
+    )
     n = None if t.J is None else t.J.shape[1]
     out = []
     for i, E in enumerate(E_list):

@@ -207,4 +207,4 @@ __all__ = [
     "shipped_enumeration",
     "write_layout_files",
     "write_screen",
-]  # fmt: skip
+]

@@ -96,10 +96,15 @@ class Candidate:
         """The candidate's grasp file (:class:`~synergrasp.io.grasp_schema.GraspFile`); ``note``
         replaces its ``fit_note``."""
         return layout_file(
-            self.spec, self.sigma0, self.p_PE, self.note if note is None else note, self.radius,
+            self.spec,
+            self.sigma0,
+            self.p_PE,
+            self.note if note is None else note,
+            self.radius,
             None if self.thumb == "syngrasp" else self.thumb,
-            None if self.fit is None else self.fit.delta, family_rule=self.fit is None,
-        )  # fmt: skip
+            None if self.fit is None else self.fit.delta,
+            family_rule=self.fit is None,
+        )
 
     def toml(self, note: str | None = None) -> str:
         """The candidate's grasp file as TOML text (written with tomli-w)."""
@@ -124,9 +129,13 @@ def candidate_metrics(grasp: Grasp, layout: str) -> dict:
             break
     struct = {k: int(st[k]) for k in ("c", "rank_G", "h", "e", "p")}
     return {
-        **struct, "paper_structure": struct == PAPER_STRUCTURE[layout],
-        "s1_fc": first == 1, "single_fc": single, "first_fc_s": first, "f2_s1": f2,
-    }  # fmt: skip
+        **struct,
+        "paper_structure": struct == PAPER_STRUCTURE[layout],
+        "s1_fc": first == 1,
+        "single_fc": single,
+        "first_fc_s": first,
+        "f2_s1": f2,
+    }
 
 
 def _rule_note(spec, alpha, rule, thumb, radius) -> str:
@@ -142,8 +151,20 @@ def _rule_note(spec, alpha, rule, thumb, radius) -> str:
 
 
 def _candidate(spec, label, family, sigma0, p_PE, thumb, note, radius, radius_note, fit=None):
-    c = Candidate(label, family, spec, np.asarray(sigma0, float), np.asarray(p_PE, float), thumb,
-                  note, radius, radius_note, None, {}, fit)  # fmt: skip
+    c = Candidate(
+        label,
+        family,
+        spec,
+        np.asarray(sigma0, float),
+        np.asarray(p_PE, float),
+        thumb,
+        note,
+        radius,
+        radius_note,
+        None,
+        {},
+        fit,
+    )
     return replace(c, grasp=grasp_from_file(c.file()))
 
 
@@ -165,8 +186,9 @@ def rule_candidate(
     radius = float(np.mean([np.linalg.norm(c.p_PC - p_PE) for c in probe.grasp.resolved_contacts]))
     note = _rule_note(spec, alpha, rule, thumb, radius)
     label = f"alpha = {alpha:g}, thumb {thumb}, CG = {rule}"
-    return _candidate(spec, label, "rule", sigma0, p_PE, thumb, note, radius,
-                      "mean contact distance")  # fmt: skip
+    return _candidate(
+        spec, label, "rule", sigma0, p_PE, thumb, note, radius, "mean contact distance"
+    )
 
 
 def _scaled_shape(shape: ObjectShape, k: float) -> ObjectShape:
@@ -196,10 +218,27 @@ def layout_candidates(name: str) -> list[Candidate]:
             fs = replace(spec, lam=lam, shape=_scaled_shape(spec.shape, k))
             fit = base if (lam, k) == (spec.lam, 1.0) else fit_layout(fs)
             label = f"geometric fit, lam = {lam:g} m/rad, {fs.shape.describe()}"
-            out.append(_candidate(fs, label, "fit", fit.sigma0, fit.p_PE, "syngrasp",
-                                  fit.fit_note(), fs.shape.a, fs.shape.describe(), fit))  # fmt: skip
+            out.append(
+                _candidate(
+                    fs,
+                    label,
+                    "fit",
+                    fit.sigma0,
+                    fit.p_PE,
+                    "syngrasp",
+                    fit.fit_note(),
+                    fs.shape.a,
+                    fs.shape.describe(),
+                    fit,
+                )
+            )
     return [
-        replace(c, metrics={**candidate_metrics(c.grasp, name),
-                            "sigma_norm": float(np.linalg.norm(c.sigma0))})
+        replace(
+            c,
+            metrics={
+                **candidate_metrics(c.grasp, name),
+                "sigma_norm": float(np.linalg.norm(c.sigma0)),
+            },
+        )
         for c in out
-    ]  # fmt: skip
+    ]

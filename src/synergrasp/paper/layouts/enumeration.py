@@ -175,16 +175,26 @@ def _row_screener(name: str):
         p_PE = cg_by_rule(hand, x, combo, rule)
         g = replace(template, hand=hand, posture=x, p_PE=p_PE, contacts=contacts)
         struct, status, margin = _screen(g, name)
-        return EnumerationRow(combo, alpha, thumb, rule, tuple(map(float, p_PE)), struct,
-                              status, margin)  # fmt: skip
+        return EnumerationRow(
+            combo, alpha, thumb, rule, tuple(map(float, p_PE)), struct, status, margin
+        )
 
     return screen
 
 
 def _template(name: str) -> Grasp:
     """A grasp with the layout's nominal data (Table 4), whatever the shipped limbs."""
-    return _candidate(SPECS[name], "", "rule", np.zeros(SPECS[name].n_synergies),
-                      np.asarray(SPECS[name].p_PE0), "syngrasp", "", 0.01, "").grasp  # fmt: skip
+    return _candidate(
+        SPECS[name],
+        "",
+        "rule",
+        np.zeros(SPECS[name].n_synergies),
+        np.asarray(SPECS[name].p_PE0),
+        "syngrasp",
+        "",
+        0.01,
+        "",
+    ).grasp
 
 
 def first_qualifying(name: str = "ashtray") -> tuple[EnumerationRow | None, int]:
@@ -222,10 +232,21 @@ def enumeration_candidate(row: EnumerationRow, name: str = "ashtray") -> Candida
         np.mean([np.linalg.norm(c.p_PC - probe.p_PE) for c in probe.grasp.resolved_contacts])
     )
     note = _rule_note(spec, row.alpha, row.rule, row.thumb, radius)
-    c = _candidate(spec, row.label, "enumerated", sigma0, row.p_PE, row.thumb, note, radius,
-                   "mean contact distance")  # fmt: skip
-    return replace(c, metrics={**candidate_metrics(c.grasp, name),
-                               "sigma_norm": float(np.linalg.norm(c.sigma0))})  # fmt: skip
+    c = _candidate(
+        spec,
+        row.label,
+        "enumerated",
+        sigma0,
+        row.p_PE,
+        row.thumb,
+        note,
+        radius,
+        "mean contact distance",
+    )
+    return replace(
+        c,
+        metrics={**candidate_metrics(c.grasp, name), "sigma_norm": float(np.linalg.norm(c.sigma0))},
+    )
 
 
 def _limbs_description(name: str, limbs) -> str:

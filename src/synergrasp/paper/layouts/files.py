@@ -44,15 +44,19 @@ def layout_file(
         "name": spec.name,
         "description": description,
         "hand": hand | ({"thumb": thumb} if thumb is not None else {}),
-        "posture": posture | ({"adjust": {k: float(v) for k, v in delta.items()}} if delta else {})
+        "posture": posture
+        | ({"adjust": {k: float(v) for k, v in delta.items()}} if delta else {})
         | {"fit_note": note},
-        "object": {"name": spec.object_name or spec.name, "centre": [float(v) for v in p_PE],
-                   "radius": float(radius)},
+        "object": {
+            "name": spec.object_name or spec.name,
+            "centre": [float(v) for v in p_PE],
+            "radius": float(radius),
+        },
         "synergies": {"builtin": "santello"},
         "stiffness": {"k_stru": K_STRU_NOMINAL, "k_ss": K_SS_NOMINAL},
         "forces": dict(TABLE4_FORCES),
         "contacts": [{"finger": f, "link": link} for f, link in spec.contacts],
-    }  # fmt: skip
+    }
     return parse_grasp_file(data, f"{spec.name}.toml")
 
 
@@ -83,15 +87,22 @@ def grasp_from_file(gf: GraspFile) -> Grasp:
 def layout_toml(fit, note: str | None = None) -> str:
     """The grasp file (TOML text) of a fitted layout (:class:`~.fit.LayoutFit`), with the paper's
     nominal data; ``note`` replaces the fit's own ``fit_note``."""
-    gf = layout_file(fit.spec, fit.sigma0, fit.p_PE, fit.fit_note() if note is None else note,
-                     fit.spec.shape.a, delta=fit.delta)  # fmt: skip
+    gf = layout_file(
+        fit.spec,
+        fit.sigma0,
+        fit.p_PE,
+        fit.fit_note() if note is None else note,
+        fit.spec.shape.a,
+        delta=fit.delta,
+    )
     return file_text(gf, f"fit_layout({fit.spec.name!r})", fit.spec.shape.describe())
 
 
 def grasp_from_fit(fit) -> Grasp:
     """The :class:`Grasp` of a fitted layout, built exactly as its grasp file would be."""
-    gf = layout_file(fit.spec, fit.sigma0, fit.p_PE, fit.fit_note(), fit.spec.shape.a,
-                     delta=fit.delta)  # fmt: skip
+    gf = layout_file(
+        fit.spec, fit.sigma0, fit.p_PE, fit.fit_note(), fit.spec.shape.a, delta=fit.delta
+    )
     return grasp_from_file(gf)
 
 

@@ -56,12 +56,21 @@ def screen_frame(e: ContactEnumeration):
     ``s1_closure``, ``s1_margin``."""
     import pandas as pd
 
-    return pd.DataFrame([{
-        "limbs": _limbs_text(r.limbs), "alpha": r.alpha, "thumb": r.thumb, "rule": r.rule,
-        **dict(zip(("cg_x", "cg_y", "cg_z"), r.p_PE, strict=True)),
-        **dict(zip(_STRUCT, r.structure, strict=True)),
-        "s1_closure": r.s1_closure, "s1_margin": r.s1_margin,
-    } for r in e.rows])  # fmt: skip
+    return pd.DataFrame(
+        [
+            {
+                "limbs": _limbs_text(r.limbs),
+                "alpha": r.alpha,
+                "thumb": r.thumb,
+                "rule": r.rule,
+                **dict(zip(("cg_x", "cg_y", "cg_z"), r.p_PE, strict=True)),
+                **dict(zip(_STRUCT, r.structure, strict=True)),
+                "s1_closure": r.s1_closure,
+                "s1_margin": r.s1_margin,
+            }
+            for r in e.rows
+        ]
+    )
 
 
 def _listing(name: str) -> list[tuple]:
@@ -84,12 +93,27 @@ def enumeration_from_frame(df, name: str = "ashtray") -> ContactEnumeration:
             "it with `python -m synergrasp.paper.layouts --enumerate`"
         )
     rows = tuple(
-        EnumerationRow(combo, float(a), t, r, (float(x), float(y), float(z)),
-                       tuple(int(v) for v in struct), str(st), float(m))
+        EnumerationRow(
+            combo,
+            float(a),
+            t,
+            r,
+            (float(x), float(y), float(z)),
+            tuple(int(v) for v in struct),
+            str(st),
+            float(m),
+        )
         for (combo, a, t, r), x, y, z, *struct, st, m in zip(
-            listing, df["cg_x"], df["cg_y"], df["cg_z"], *(df[k] for k in _STRUCT),
-            df["s1_closure"], df["s1_margin"], strict=True)
-    )  # fmt: skip
+            listing,
+            df["cg_x"],
+            df["cg_y"],
+            df["cg_z"],
+            *(df[k] for k in _STRUCT),
+            df["s1_closure"],
+            df["s1_margin"],
+            strict=True,
+        )
+    )
     return ContactEnumeration(name, ENUM_LIMBS, ENUMERATED[name], rows)
 
 
@@ -108,8 +132,9 @@ def write_screen(e: ContactEnumeration, path: Path | str | None = None) -> Path:
     return path
 
 
-def check_screen(e: ContactEnumeration, n: int = SCREEN_CHECK, seed: int = SCREEN_SEED,
-                 progress=None):  # fmt: skip
+def check_screen(
+    e: ContactEnumeration, n: int = SCREEN_CHECK, seed: int = SCREEN_SEED, progress=None
+):
     """Screen a seeded random sample of ``n`` rows of ``e`` again; returns a DataFrame (one row
     per re-screened candidate: ``index, label``, shipped and recomputed ``structure``,
     ``s1_closure``, ``s1_margin``, ``agree``). Raises :class:`ModelError` on any disagreement.
@@ -124,16 +149,28 @@ def check_screen(e: ContactEnumeration, n: int = SCREEN_CHECK, seed: int = SCREE
     for i in picks:
         r = e.rows[i]
         now = screen(r.limbs, r.alpha, r.thumb, r.rule)
-        agree = (now.structure == r.structure and now.s1_closure == r.s1_closure
-                 and np.allclose(now.p_PE, r.p_PE, rtol=0, atol=CENTRE_ATOL)
-                 and (abs(now.s1_margin - r.s1_margin) <= MARGIN_ATOL
-                      or (np.isnan(now.s1_margin) and np.isnan(r.s1_margin))))  # fmt: skip
-        out.append({
-            "index": int(i), "label": r.label,
-            "structure": " ".join(map(str, r.structure)), "structure_now": " ".join(map(str, now.structure)),
-            "s1_closure": r.s1_closure, "s1_closure_now": now.s1_closure,
-            "s1_margin": r.s1_margin, "s1_margin_now": now.s1_margin, "agree": bool(agree),
-        })  # fmt: skip
+        agree = (
+            now.structure == r.structure
+            and now.s1_closure == r.s1_closure
+            and np.allclose(now.p_PE, r.p_PE, rtol=0, atol=CENTRE_ATOL)
+            and (
+                abs(now.s1_margin - r.s1_margin) <= MARGIN_ATOL
+                or (np.isnan(now.s1_margin) and np.isnan(r.s1_margin))
+            )
+        )
+        out.append(
+            {
+                "index": int(i),
+                "label": r.label,
+                "structure": " ".join(map(str, r.structure)),
+                "structure_now": " ".join(map(str, now.structure)),
+                "s1_closure": r.s1_closure,
+                "s1_closure_now": now.s1_closure,
+                "s1_margin": r.s1_margin,
+                "s1_margin_now": now.s1_margin,
+                "agree": bool(agree),
+            }
+        )
         if not agree:
             raise ModelError(
                 f"contact enumeration screen: row {i} ({r.label}) re-screened gives structure "

@@ -76,18 +76,26 @@ def select_layout(name: str) -> LayoutSelection:
     head = (
         f"Selected by synergrasp.paper.layouts.select_layout('{name}'). Criterion: {CRITERION} "
         f"Family: {_summary(cands)}. "
-        + ("" if scan is None else (
-            f"Widened by the contact enumeration ({ENUM_RULE}; "
-            f"{len(limb_combinations(ENUM_LIMBS, ENUMERATED[name]))} combinations x "
-            f"{len(ALPHAS) * len(THUMBS) * len(CG_RULES)} posture/thumb/CG rules), scanned by "
-            f"increasing ||sigma_0|| and in listing order up to the first candidate meeting the "
-            f"criterion, which follows the {n_family} candidates above in listing order: "
-            f"{scan[1]} "
-            "candidates screened. "))
-        + (f"Chosen: {c.label}. " if met else
-           "No candidate met the criterion, so the geometric fit is kept. ")
+        + (
+            ""
+            if scan is None
+            else (
+                f"Widened by the contact enumeration ({ENUM_RULE}; "
+                f"{len(limb_combinations(ENUM_LIMBS, ENUMERATED[name]))} combinations x "
+                f"{len(ALPHAS) * len(THUMBS) * len(CG_RULES)} posture/thumb/CG rules), scanned by "
+                f"increasing ||sigma_0|| and in listing order up to the first candidate meeting the "
+                f"criterion, which follows the {n_family} candidates above in listing order: "
+                f"{scan[1]} "
+                "candidates screened. "
+            )
+        )
+        + (
+            f"Chosen: {c.label}. "
+            if met
+            else "No candidate met the criterion, so the geometric fit is kept. "
+        )
         + "Procedure of the chosen candidate: "
-    )  # fmt: skip
+    )
     return LayoutSelection(
         name, cands, index, met, head + c.note, None if scan is None else scan[1]
     )

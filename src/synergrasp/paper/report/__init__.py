@@ -119,11 +119,17 @@ def build_report(
         png, ours = figs.render(spec, ctx)
         (out / "figures" / f"{spec.key}.png").write_bytes(png)
         pngs[spec.key] = png
-        fig_rows.append({
-            "key": spec.key, "number": spec.number, "layout": spec.layout,
-            "caption": spec.caption, "paper": spec.paper, "ours": ours,
-            "file": f"figures/{spec.key}.png",
-        })  # fmt: skip
+        fig_rows.append(
+            {
+                "key": spec.key,
+                "number": spec.number,
+                "layout": spec.layout,
+                "caption": spec.caption,
+                "paper": spec.paper,
+                "ours": ours,
+                "file": f"figures/{spec.key}.png",
+            }
+        )
         if progress is not None:
             progress.update(1)
     subsets = {

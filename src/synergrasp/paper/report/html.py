@@ -98,16 +98,25 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         _table(["layout", *keys], [[n, *[L[k] for k in keys]] for n, L in r["layouts"].items()])
     )
     for name, L in r["layouts"].items():
-        parts.append(f"<h3>{_e(name)}</h3><p>Object: {_e(L['object_shape'])}; centre "
-                     f"{_e([round(v, 2) for v in L['p_PE_mm']])} mm (palm frame).</p>")  # fmt: skip
+        parts.append(
+            f"<h3>{_e(name)}</h3><p>Object: {_e(L['object_shape'])}; centre "
+            f"{_e([round(v, 2) for v in L['p_PE_mm']])} mm (palm frame).</p>"
+        )
         parts.append(f"<p><em>Reconstruction:</em> {_e(L['fit_note'])}</p>")
         parts.append(
             _table(
                 ["finger", "link", "contact point (mm)", "normal (into the object)"],
-                [[k["finger"], k["link"], [round(v, 2) for v in k["p_PC_mm"]],
-                  [round(v, 3) for v in k["normal"]]] for k in L["contacts"]],
+                [
+                    [
+                        k["finger"],
+                        k["link"],
+                        [round(v, 2) for v in k["p_PC_mm"]],
+                        [round(v, 3) for v in k["normal"]],
+                    ]
+                    for k in L["contacts"]
+                ],
             )
-        )  # fmt: skip
+        )
 
     def per_layout_tables(title, intro, hdr, groups, subtitle=lambda name, rows_: name):
         if not groups:
@@ -128,13 +137,30 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         "candidates with the paper's structure for which S1 alone is force-closure, the one "
         "with the least ||sigma_0||; if none qualifies, the geometric fit is kept. The claim "
         "used (S1-alone force closure) is marked in the claims table, not counted as a match.",
-        ["label", "sigma_norm", "c", "rank_G", "h", "e", "p", "s1_fc", "single_fc",
-         "first_fc_s", "f2_s1", "selected"],
+        [
+            "label",
+            "sigma_norm",
+            "c",
+            "rank_G",
+            "h",
+            "e",
+            "p",
+            "s1_fc",
+            "single_fc",
+            "first_fc_s",
+            "f2_s1",
+            "selected",
+        ],
         r.get("layout_candidates", {}),
-        lambda name, rows_: f"{name}: " + (
-            "criterion met" if rows_ and rows_[0]["criterion_met"]
-            else "no candidate met the criterion; geometric fit kept"),
-    )  # fmt: skip
+        lambda name, rows_: (
+            f"{name}: "
+            + (
+                "criterion met"
+                if rows_ and rows_[0]["criterion_met"]
+                else "no candidate met the criterion; geometric fit kept"
+            )
+        ),
+    )
     per_layout_tables(
         "Contact enumeration: which limbs touch the ashtray",
         "The paper does not state which six limbs touch the ashtray (its Fig. 4b only), so the "
@@ -147,14 +173,19 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         "force closure), each re-analysed in full. Limb labels: finger + link number.",
         ["rank", "limbs", "alpha", "thumb", "rule", "s1_margin", "single_fc", "first_fc_s"],
         r.get("contact_enumeration", {}),
-        lambda name, rows_: f"{name}: " + (
-            f"{rows_[0]['n_combinations']} limb combinations, {rows_[0]['n_candidates']} "
-            f"candidates, {rows_[0]['n_paper_structure']} with the paper's structure, "
-            f"{rows_[0]['n_s1_fc']} of them force-closure with S1 alone "
-            f"({rows_[0]['n_s1_fc_any']} S1-alone force-closure with another structure); "
-            f"screen: {rows_[0].get('screen', 'computed in this run')}"
-            if rows_ else "no candidate with the paper's structure"),
-    )  # fmt: skip
+        lambda name, rows_: (
+            f"{name}: "
+            + (
+                f"{rows_[0]['n_combinations']} limb combinations, {rows_[0]['n_candidates']} "
+                f"candidates, {rows_[0]['n_paper_structure']} with the paper's structure, "
+                f"{rows_[0]['n_s1_fc']} of them force-closure with S1 alone "
+                f"({rows_[0]['n_s1_fc_any']} S1-alone force-closure with another structure); "
+                f"screen: {rows_[0].get('screen', 'computed in this run')}"
+                if rows_
+                else "no candidate with the paper's structure"
+            )
+        ),
+    )
     per_layout_tables(
         "How much the results depend on the reconstruction",
         "Each layout rebuilt another way (the rule-based reconstruction and the geometric fit, "
@@ -163,10 +194,22 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         "which synergies alone give force closure, the least s with S1..Ss force-closure, the "
         "closure margin of S1 alone (negative: not force-closure) and the optimal ||f||_2 with "
         "all synergies.",
-        ["variant", "touch_mm", "penetration_mm", "c", "rank_G", "h", "e", "p", "single_fc",
-         "first_fc_s", "margin_s1", "f2_plateau"],
+        [
+            "variant",
+            "touch_mm",
+            "penetration_mm",
+            "c",
+            "rank_G",
+            "h",
+            "e",
+            "p",
+            "single_fc",
+            "first_fc_s",
+            "margin_s1",
+            "f2_plateau",
+        ],
         r.get("reconstruction_sensitivity", {}),
-    )  # fmt: skip
+    )
 
     parts.append("<h2>Figures (paper / ours)</h2>")
     for f in r["figures"]:
@@ -187,8 +230,16 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
             ("all_15", "subsets of S1..S15"),
         ):
             parts.append(f"<h3>{_e(name)}: {title}</h3>")
-            hdr = ["size", "n_subsets", "n_force_closure", "fraction", "mean", "variance", "best",
-                   "best_value"]  # fmt: skip
+            hdr = [
+                "size",
+                "n_subsets",
+                "n_force_closure",
+                "fraction",
+                "mean",
+                "variance",
+                "best",
+                "best_value",
+            ]
             parts.append(_table(hdr, [[_num(row[h]) for h in hdr] for row in S[key]]))
     parts.append("<h2>Run</h2>")
     t = r.get("timings_s", {})

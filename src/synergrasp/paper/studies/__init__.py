@@ -61,4 +61,4 @@ __all__ = [
     "subsets",
     "synergy_label",
     "total_weight",
-]  # fmt: skip
+]

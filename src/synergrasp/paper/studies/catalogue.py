@@ -99,9 +99,14 @@ def order_sweep(
             for subset in engagement(order, n):
                 for r in case.evaluate(subset, costs):
                     rows.append(
-                        {"variant": label, "k_ss": case.grasp.k_ss, "k_stru": case.grasp.k_stru,
-                         "order": order, **r}
-                    )  # fmt: skip
+                        {
+                            "variant": label,
+                            "k_ss": case.grasp.k_ss,
+                            "k_stru": case.grasp.k_stru,
+                            "order": order,
+                            **r,
+                        }
+                    )
                 if progress:
                     progress(1)
     return _frame(rows, layout=grasp.name)
@@ -179,17 +184,30 @@ def subset_study(
     for cost in costs:
         S_list = [g.S_full[:, [i - 1 for i in subs[j]]] for j in fc]
         results[cost] = batched_gfo(
-            [E_list[j] for j in fc], g.contact_types, g.mu, g.mu_t, model.rank_G, cost, f0,
-            g.f_min, g.f_max, J=case.J, S_list=S_list,
-        )  # fmt: skip
+            [E_list[j] for j in fc],
+            g.contact_types,
+            g.mu,
+            g.mu_t,
+            model.rank_G,
+            cost,
+            f0,
+            g.f_min,
+            g.f_max,
+            J=case.J,
+            S_list=S_list,
+        )
     pos = {int(j): r for r, j in enumerate(fc)}
     normal = case.cones.normal
     rows = []
     for j, sub in enumerate(subs):
         base = {
-            "size": len(sub), "synergies": synergy_label(sub), "s": len(sub), "e_s": int(e_s[j]),
-            "closure": cl.status[j], "margin": float(cl.margin[j]),
-        }  # fmt: skip
+            "size": len(sub),
+            "synergies": synergy_label(sub),
+            "s": len(sub),
+            "e_s": int(e_s[j]),
+            "closure": cl.status[j],
+            "margin": float(cl.margin[j]),
+        }
         if not costs:
             rows.append({**base, "cost": "", "status": cl.status[j], "value": math.nan})
         for cost in costs:
@@ -275,10 +293,19 @@ def barrier_sweep(
         for subset in engagement("forward", n, s_max):
             row, _ = case.barrier(subset, p["mu"], p["f_min"], p["f_max"], p["eps"])
             rows.append(
-                {"group": p["group"], "label": p["label"], "mu": p["mu"], "f_min": p["f_min"],
-                 "f_max": p["f_max"], "eps": p["eps"], "dx": off[0], "dy": off[1], "dz": off[2],
-                 **row}
-            )  # fmt: skip
+                {
+                    "group": p["group"],
+                    "label": p["label"],
+                    "mu": p["mu"],
+                    "f_min": p["f_min"],
+                    "f_max": p["f_max"],
+                    "eps": p["eps"],
+                    "dx": off[0],
+                    "dy": off[1],
+                    "dz": off[2],
+                    **row,
+                }
+            )
             if progress:
                 progress(1)
     return _frame(rows, layout=grasp.name)
@@ -306,11 +333,23 @@ def contact_force_picture(
         )
         for i, c in enumerate(contacts):
             rows.append(
-                {"s": s, "status": res.status.value, "contact": i + 1, "finger": c.finger,
-                 "link": c.link, "p_x": c.p_PC[0], "p_y": c.p_PC[1], "p_z": c.p_PC[2],
-                 "n_x": c.normal[0], "n_y": c.normal[1], "n_z": c.normal[2],
-                 "f_x": f_P[i, 0], "f_y": f_P[i, 1], "f_z": f_P[i, 2]}
-            )  # fmt: skip
+                {
+                    "s": s,
+                    "status": res.status.value,
+                    "contact": i + 1,
+                    "finger": c.finger,
+                    "link": c.link,
+                    "p_x": c.p_PC[0],
+                    "p_y": c.p_PC[1],
+                    "p_z": c.p_PC[2],
+                    "n_x": c.normal[0],
+                    "n_y": c.normal[1],
+                    "n_z": c.normal[2],
+                    "f_x": f_P[i, 0],
+                    "f_y": f_P[i, 1],
+                    "f_z": f_P[i, 2],
+                }
+            )
     return _frame(rows, layout=grasp.name)
 
 
@@ -362,4 +401,4 @@ __all__ = [
     "subset_summary",
     "subsets",
     "synergy_label",
-]  # fmt: skip
+]

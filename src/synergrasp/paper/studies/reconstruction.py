@@ -34,23 +34,36 @@ def reconstruction_variants() -> dict[str, list[tuple[str, object]]]:
             ("geometric fit, sphere R = 10 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.010))),
             ("geometric fit, sphere R = 12 mm", rep(CHERRY, shape=ObjectShape("sphere", 0.012))),
             ("geometric fit, first 5 synergies", rep(CHERRY, n_synergies=5)),
-            ("geometric fit, Table 3 hand (no DIP joints)",
-             rep(CHERRY, hand_variant="table3",
-                 contacts=(("thumb", 4), ("index", 3), ("middle", 2)))),
+            (
+                "geometric fit, Table 3 hand (no DIP joints)",
+                rep(
+                    CHERRY,
+                    hand_variant="table3",
+                    contacts=(("thumb", 4), ("index", 3), ("middle", 2)),
+                ),
+            ),
         ],
         "ashtray": [
             ("shipped: geometric fit, spheroid 45 x 15 mm", "shipped"),
-            (mean_rule,
-             lambda: rule_candidate("ashtray", 0.0, "syngrasp", "distal-point centroid")),
-            ("geometric fit, spheroid 40 x 15 mm",
-             rep(ASHTRAY, shape=ObjectShape("spheroid", 0.040, 0.015))),
-            ("geometric fit, spheroid 50 x 15 mm",
-             rep(ASHTRAY, shape=ObjectShape("spheroid", 0.050, 0.015))),
-            ("geometric fit, spheroid 45 x 20 mm",
-             rep(ASHTRAY, shape=ObjectShape("spheroid", 0.045, 0.020))),
+            (
+                mean_rule,
+                lambda: rule_candidate("ashtray", 0.0, "syngrasp", "distal-point centroid"),
+            ),
+            (
+                "geometric fit, spheroid 40 x 15 mm",
+                rep(ASHTRAY, shape=ObjectShape("spheroid", 0.040, 0.015)),
+            ),
+            (
+                "geometric fit, spheroid 50 x 15 mm",
+                rep(ASHTRAY, shape=ObjectShape("spheroid", 0.050, 0.015)),
+            ),
+            (
+                "geometric fit, spheroid 45 x 20 mm",
+                rep(ASHTRAY, shape=ObjectShape("spheroid", 0.045, 0.020)),
+            ),
             ("geometric fit, first 6 synergies", rep(ASHTRAY, n_synergies=6)),
         ],
-    }  # fmt: skip
+    }
 
 
 def _closure_summary(grasp) -> dict:
@@ -69,8 +82,9 @@ def _closure_summary(grasp) -> dict:
     return {
         "single_fc": synergy_label(single) or "none",
         "first_fc_s": math.nan if first is None else first,
-        "margin_s1": margin1, "f2_plateau": f2,
-    }  # fmt: skip
+        "margin_s1": margin1,
+        "f2_plateau": f2,
+    }
 
 
 def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
@@ -99,10 +113,15 @@ def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
         else:
             grasp = what().grasp
         st = grasp.internal_forces().ranks()
-        rows.append({
-            "variant": label, "touch_mm": touch, "penetration_mm": pen,
-            **{k: st[k] for k in ("c", "rank_G", "h", "e", "p")}, **_closure_summary(grasp),
-        })  # fmt: skip
+        rows.append(
+            {
+                "variant": label,
+                "touch_mm": touch,
+                "penetration_mm": pen,
+                **{k: st[k] for k in ("c", "rank_G", "h", "e", "p")},
+                **_closure_summary(grasp),
+            }
+        )
     return _frame(rows, layout=layout)
 
 
@@ -121,16 +140,24 @@ def layout_candidate_table(layout: str) -> pd.DataFrame:
     rows = []
     for i, c in enumerate(sel.candidates):
         m = c.metrics
-        rows.append({
-            "index": i, "label": c.label, "family": c.family, "thumb": c.thumb,
-            "sigma_norm": m["sigma_norm"],
-            **{f"cg_{a}_mm": v * 1e3 for a, v in zip("xyz", c.p_PE, strict=True)},
-            **{k: m[k] for k in ("c", "rank_G", "h", "e", "p")},
-            "paper_structure": m["paper_structure"], "s1_fc": m["s1_fc"],
-            "single_fc": synergy_label(m["single_fc"]) or "none",
-            "first_fc_s": math.nan if m["first_fc_s"] is None else m["first_fc_s"],
-            "f2_s1": m["f2_s1"], "selected": i == sel.index, "criterion_met": sel.criterion_met,
-        })  # fmt: skip
+        rows.append(
+            {
+                "index": i,
+                "label": c.label,
+                "family": c.family,
+                "thumb": c.thumb,
+                "sigma_norm": m["sigma_norm"],
+                **{f"cg_{a}_mm": v * 1e3 for a, v in zip("xyz", c.p_PE, strict=True)},
+                **{k: m[k] for k in ("c", "rank_G", "h", "e", "p")},
+                "paper_structure": m["paper_structure"],
+                "s1_fc": m["s1_fc"],
+                "single_fc": synergy_label(m["single_fc"]) or "none",
+                "first_fc_s": math.nan if m["first_fc_s"] is None else m["first_fc_s"],
+                "f2_s1": m["f2_s1"],
+                "selected": i == sel.index,
+                "criterion_met": sel.criterion_met,
+            }
+        )
     return _frame(rows, layout=layout)
 
 
@@ -169,28 +196,39 @@ def contact_enumeration_table(
         :top
     ]  # sorted() is stable: ties stay in listing order
     counts = {
-        "n_combinations": e.n_combinations, "n_candidates": len(e.rows),
-        "n_paper_structure": len(ps), "n_s1_fc": len(e.qualifying()),
+        "n_combinations": e.n_combinations,
+        "n_candidates": len(e.rows),
+        "n_paper_structure": len(ps),
+        "n_s1_fc": len(e.qualifying()),
         "n_s1_fc_any": sum(r.s1_closure == "force_closure" for r in e.rows),
-    }  # fmt: skip
+    }
     rows = []
     for rank, r in enumerate(best, start=1):
         m = enumeration_candidate(r, layout).metrics
         if tuple(m[k] for k in ("c", "rank_G", "h", "e", "p")) != r.structure or m["s1_fc"] != (
             r.s1_closure == "force_closure"
         ):
-            raise ModelError(f"contact enumeration: {r.label}: the full re-analysis disagrees "
-                             "with the screen; regenerate it (python -m synergrasp.paper.layouts "
-                             "--enumerate)")  # fmt: skip
-        rows.append({
-            "rank": rank, "label": r.label,
-            "limbs": " ".join(f"{f}{link}" for f, link in r.limbs),
-            "alpha": r.alpha, "thumb": r.thumb, "rule": r.rule,
-            **{f"cg_{a}_mm": v * 1e3 for a, v in zip("xyz", r.p_PE, strict=True)},
-            "s1_margin": r.s1_margin, "single_fc": synergy_label(m["single_fc"]) or "none",
-            "first_fc_s": math.nan if m["first_fc_s"] is None else m["first_fc_s"], **counts,
-            "screen": screen,
-        })  # fmt: skip
+            raise ModelError(
+                f"contact enumeration: {r.label}: the full re-analysis disagrees "
+                "with the screen; regenerate it (python -m synergrasp.paper.layouts "
+                "--enumerate)"
+            )
+        rows.append(
+            {
+                "rank": rank,
+                "label": r.label,
+                "limbs": " ".join(f"{f}{link}" for f, link in r.limbs),
+                "alpha": r.alpha,
+                "thumb": r.thumb,
+                "rule": r.rule,
+                **{f"cg_{a}_mm": v * 1e3 for a, v in zip("xyz", r.p_PE, strict=True)},
+                "s1_margin": r.s1_margin,
+                "single_fc": synergy_label(m["single_fc"]) or "none",
+                "first_fc_s": math.nan if m["first_fc_s"] is None else m["first_fc_s"],
+                **counts,
+                "screen": screen,
+            }
+        )
         if progress is not None:
             progress(1)
     return _frame(rows, layout=layout)
@@ -202,5 +240,7 @@ def enumeration_check_table(layout: str = "ashtray", progress=None) -> pd.DataFr
     raises :class:`~synergrasp.errors.ModelError` on any disagreement."""
     from ..layouts import check_screen, shipped_enumeration
 
-    return _frame(check_screen(shipped_enumeration(layout), progress=progress).to_dict("records"),
-                  layout=layout)  # fmt: skip
+    return _frame(
+        check_screen(shipped_enumeration(layout), progress=progress).to_dict("records"),
+        layout=layout,
+    )

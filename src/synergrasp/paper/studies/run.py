@@ -48,15 +48,28 @@ QUICK_ALL_SIZES = (1, 2, 3, 13, 14, 15)
 #: machine under load; only their ratios matter: they weight the progress bar so that its share
 #: and ETA follow the real work, not the count of problems).
 SECONDS_PER_UNIT = {
-    "cherry_order": 6.9e-3, "cherry_centre": 5.0e-3, "cherry_single": 3.6e-3,
-    "cherry_subsets_paper": 2.0e-3, "cherry_barrier": 8.5e-3, "cherry_forces": 6.5e-3,
-    "cherry_candidates": 1.13, "cherry_reconstruction": 0.62, "cherry_subsets_all": 3.8e-4,
-    "ashtray_order": 8.1e-3, "ashtray_centre": 6.7e-3, "ashtray_single": 3.2e-3,
-    "ashtray_subsets_paper": 3.3e-4, "ashtray_barrier": 8.5e-3, "ashtray_forces": 6.3e-3,
-    "ashtray_candidates": 3.74, "ashtray_reconstruction": 4.25, "ashtray_subsets_all": 7.2e-4,
-    "ashtray_enumeration_check": 4.6e-2, "ashtray_enumeration": 0.52,
+    "cherry_order": 6.9e-3,
+    "cherry_centre": 5.0e-3,
+    "cherry_single": 3.6e-3,
+    "cherry_subsets_paper": 2.0e-3,
+    "cherry_barrier": 8.5e-3,
+    "cherry_forces": 6.5e-3,
+    "cherry_candidates": 1.13,
+    "cherry_reconstruction": 0.62,
+    "cherry_subsets_all": 3.8e-4,
+    "ashtray_order": 8.1e-3,
+    "ashtray_centre": 6.7e-3,
+    "ashtray_single": 3.2e-3,
+    "ashtray_subsets_paper": 3.3e-4,
+    "ashtray_barrier": 8.5e-3,
+    "ashtray_forces": 6.3e-3,
+    "ashtray_candidates": 3.74,
+    "ashtray_reconstruction": 4.25,
+    "ashtray_subsets_all": 7.2e-4,
+    "ashtray_enumeration_check": 4.6e-2,
+    "ashtray_enumeration": 0.52,
     "ashtray_enumeration_screen": 2.6e-2,
-}  # fmt: skip
+}
 
 
 @dataclass(frozen=True)
@@ -89,18 +102,29 @@ def _enumeration_tasks(layout: str, full: bool) -> list[Task]:
         run_enumeration,
         screen_frame,
         shipped_enumeration,
-    )  # fmt: skip
+    )
 
     if not full:
         return [
-            Task(f"{layout}_enumeration_check", layout, SCREEN_CHECK,
-                 lambda g, p: enumeration_check_table(layout, progress=p)),
-            Task(f"{layout}_enumeration", layout, ENUMERATION_TOP,
-                 lambda g, p: contact_enumeration_table(
-                     layout, enumeration=shipped_enumeration(layout), progress=p,
-                     screen=f"shipped (synergrasp/data/{layout}_enumeration.parquet), "
-                     f"{SCREEN_CHECK} rows re-screened in this run: all agree")),
-        ]  # fmt: skip
+            Task(
+                f"{layout}_enumeration_check",
+                layout,
+                SCREEN_CHECK,
+                lambda g, p: enumeration_check_table(layout, progress=p),
+            ),
+            Task(
+                f"{layout}_enumeration",
+                layout,
+                ENUMERATION_TOP,
+                lambda g, p: contact_enumeration_table(
+                    layout,
+                    enumeration=shipped_enumeration(layout),
+                    progress=p,
+                    screen=f"shipped (synergrasp/data/{layout}_enumeration.parquet), "
+                    f"{SCREEN_CHECK} rows re-screened in this run: all agree",
+                ),
+            ),
+        ]
     held = {}
 
     def screen(g, p):
@@ -111,9 +135,13 @@ def _enumeration_tasks(layout: str, full: bool) -> list[Task]:
     n *= len(CG_RULES)
     return [
         Task(f"{layout}_enumeration_screen", layout, n, screen),
-        Task(f"{layout}_enumeration", layout, ENUMERATION_TOP,
-             lambda g, p: contact_enumeration_table(layout, enumeration=held["e"], progress=p)),
-    ]  # fmt: skip
+        Task(
+            f"{layout}_enumeration",
+            layout,
+            ENUMERATION_TOP,
+            lambda g, p: contact_enumeration_table(layout, enumeration=held["e"], progress=p),
+        ),
+    ]
 
 
 def plan(quick: bool = False, full_enumeration: bool = False) -> list[Task]:
@@ -128,23 +156,48 @@ def plan(quick: bool = False, full_enumeration: bool = False) -> list[Task]:
     for layout in LAYOUT_NAMES:
         settings = barrier_settings(layout, quick)
         tasks += [
-            Task(f"{layout}_order", layout, len(STIFFNESS_VARIANTS) * 2 * n,
-                 lambda g, p: order_sweep(g, progress=p)),
-            Task(f"{layout}_centre", layout, len(centre_offsets()) * n,
-                 lambda g, p: centre_sweep(g, progress=p)),
+            Task(
+                f"{layout}_order",
+                layout,
+                len(STIFFNESS_VARIANTS) * 2 * n,
+                lambda g, p: order_sweep(g, progress=p),
+            ),
+            Task(
+                f"{layout}_centre",
+                layout,
+                len(centre_offsets()) * n,
+                lambda g, p: centre_sweep(g, progress=p),
+            ),
             Task(f"{layout}_single", layout, n, lambda g, p: single_synergy_study(g)),
-            Task(f"{layout}_subsets_paper", layout, n_paper,
-                 lambda g, p: subset_study(g, PAPER_POOL, PAPER_SIZES, progress=p)),
-            Task(f"{layout}_barrier", layout, len(settings) * n,
-                 lambda g, p, st=settings: barrier_sweep(g, st, progress=p)),
+            Task(
+                f"{layout}_subsets_paper",
+                layout,
+                n_paper,
+                lambda g, p: subset_study(g, PAPER_POOL, PAPER_SIZES, progress=p),
+            ),
+            Task(
+                f"{layout}_barrier",
+                layout,
+                len(settings) * n,
+                lambda g, p, st=settings: barrier_sweep(g, st, progress=p),
+            ),
             Task(f"{layout}_forces", layout, 2, lambda g, p: contact_force_picture(g)),
-            Task(f"{layout}_candidates", layout, 5,
-                 lambda g, p, L=layout: layout_candidate_table(L)),
-            Task(f"{layout}_reconstruction", layout, 6,
-                 lambda g, p, L=layout: reconstruction_sensitivity(L)),
-            Task(f"{layout}_subsets_all", layout, n_all,
-                 lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p)),
-        ]  # fmt: skip
+            Task(
+                f"{layout}_candidates", layout, 5, lambda g, p, L=layout: layout_candidate_table(L)
+            ),
+            Task(
+                f"{layout}_reconstruction",
+                layout,
+                6,
+                lambda g, p, L=layout: reconstruction_sensitivity(L),
+            ),
+            Task(
+                f"{layout}_subsets_all",
+                layout,
+                n_all,
+                lambda g, p, sz=all_sizes: subset_study(g, range(1, n + 1), sz, progress=p),
+            ),
+        ]
         if layout in ENUMERATED and not quick:  # the quick run (CI) leaves it to the tests
             tasks += _enumeration_tasks(layout, full_enumeration)
     return tasks

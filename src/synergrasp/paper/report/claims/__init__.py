@@ -96,10 +96,14 @@ def evaluate_claim(path: str, ctx: ReportContext, claims: dict) -> dict:
     allowed = RESULT_VERDICTS if rule.section == "result" else INPUT_VERDICTS
     assert verdict in allowed, (path, verdict)
     return {
-        "path": path, "layout": path.split("/")[0], "section": rule.section,
+        "path": path,
+        "layout": path.split("/")[0],
+        "section": rule.section,
         "paper": value if isinstance(value, str) else json.dumps(value),
-        "ours": ours, "verdict": verdict, "reason": reason,
-    }  # fmt: skip
+        "ours": ours,
+        "verdict": verdict,
+        "reason": reason,
+    }
 
 
 def claims_table(claims: dict, ctx: ReportContext) -> list[dict]:

@@ -29,8 +29,15 @@ def plateau_from(c, s0) -> bool:
     return bool(len(d) and np.all(np.abs(d - d.iloc[0]) <= FLAT * abs(d.iloc[0]) + 1e-12))
 
 
-def trend(ctx, layout: str, cost: str, sign: int = -1, s0: int | None = None, variant="nominal",
-          table="order") -> tuple[bool, str]:  # fmt: skip
+def trend(
+    ctx,
+    layout: str,
+    cost: str,
+    sign: int = -1,
+    s0: int | None = None,
+    variant="nominal",
+    table="order",
+) -> tuple[bool, str]:
     """(ok, text): monotone in direction ``sign`` where defined, constant from ``s0`` (our
     e_s = e if None) and only from there."""
     c = ctx.curve(layout, cost, variant, table=table)

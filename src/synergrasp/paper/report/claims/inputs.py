@@ -10,13 +10,17 @@ import re
 
 import numpy as np
 
-from ....forces.barrier import barrier_function
 from . import read
+from .inputs_barrier import V_ij_rule, psi_rule, quality_rule
 from .verdicts import DIFFERENT, NOT_COMPARABLE, SAME, same
 
 _LAYOUTS = ("cherry", "ashtray")
-_QUANTITY = {"force": "force", "length": "length", "stiffness_contact": "contact stiffness",
-             "stiffness_joint": "joint stiffness"}  # fmt: skip
+_QUANTITY = {
+    "force": "force",
+    "length": "length",
+    "stiffness_contact": "contact stiffness",
+    "stiffness_joint": "joint stiffness",
+}
 
 
 def _unit_of(claim, key: str) -> tuple[str, float]:
@@ -30,8 +34,11 @@ def _unit(key):
         quantity, factor = read.unit(claim.path, claim.value)
         ok = quantity == _QUANTITY[key]
         ours = f"SI; paper values x {factor:g} on reading" if ok else "SI"
-        return ours, *same(ok, f"a {quantity} unit, converted to SI",
-                           f"{claim.value!r} is a {quantity} unit, not a {_QUANTITY[key]} unit")  # fmt: skip
+        return ours, *same(
+            ok,
+            f"a {quantity} unit, converted to SI",
+            f"{claim.value!r} is a {quantity} unit, not a {_QUANTITY[key]} unit",
+        )
 
     return ev
 
@@ -86,8 +93,11 @@ def _synergies(ctx, claim):
 def _stiffness_model(ctx, claim):
     d = read.definitions(claim.path, re.sub(r"\(eqs?\.[^)]*\)", "", str(claim.value)))
     form = {k: re.sub(r"\s", "", v) for k, v in d.items()}
-    text_ok = (form.get("K") == "(Cs+JCqJ^T)^-1" and form.get("Cs", "").startswith("(1/kstru)")
-               and form.get("Cq", "").startswith("(1/kss)"))  # fmt: skip
+    text_ok = (
+        form.get("K") == "(Cs+JCqJ^T)^-1"
+        and form.get("Cs", "").startswith("(1/kstru)")
+        and form.get("Cq", "").startswith("(1/kss)")
+    )
     errs = []
     for n in _LAYOUTS:
         g = ctx.grasps[n]
@@ -97,8 +107,11 @@ def _stiffness_model(ctx, claim):
         errs.append(float(np.abs(g.C_q_matrix - np.eye(g.J.shape[1]) / g.k_ss).max() * g.k_ss))
     err = max(errs)
     ours = f"K = (C_s + J C_q J^T)^-1, C_s = I/k_stru, C_q = I/k_ss (checked, rel. err {err:.1e})"
-    return ours, *same(text_ok and err < 1e-10, "the same model",
-                       "a different formula" if not text_ok else "our K is not that formula")  # fmt: skip
+    return ours, *same(
+        text_ok and err < 1e-10,
+        "the same model",
+        "a different formula" if not text_ok else "our K is not that formula",
+    )
 
 
 def _w_E(ctx, claim):
@@ -109,9 +122,17 @@ def _w_E(ctx, claim):
 
 
 def _contact_type(ctx, claim):
-    paper = read.word(claim.path, claim.value, {"hard finger": "hard_finger", "pcwf": "hard_finger",
-                                                 "soft finger": "soft_finger", "sf": "soft_finger",
-                                                 "frictionless": "frictionless"})  # fmt: skip
+    paper = read.word(
+        claim.path,
+        claim.value,
+        {
+            "hard finger": "hard_finger",
+            "pcwf": "hard_finger",
+            "soft finger": "soft_finger",
+            "sf": "soft_finger",
+            "frictionless": "frictionless",
+        },
+    )
     ours = sorted({t.value for g in ctx.grasps.values() for t in g.contact_types})
     return ", ".join(ours), *same(
         ours == [paper], f"{paper} at every contact", f"the paper's is {paper}"
@@ -152,8 +173,22 @@ _OUR_SOLVERS = ("clarabel", "nelder-mead")
 
 def _solver(ctx, claim):
     names = [n.strip().lower() for n in re.findall(r"[A-Za-z][\w-]+", str(claim.value))]
-    paper = [n for n in names if n in ("cvx", "sdpt3", "sedumi", "mosek", "clarabel", "ecos",
-                                       "fminsearch", "nelder-mead", "newton")]  # fmt: skip
+    paper = [
+        n
+        for n in names
+        if n
+        in (
+            "cvx",
+            "sdpt3",
+            "sedumi",
+            "mosek",
+            "clarabel",
+            "ecos",
+            "fminsearch",
+            "nelder-mead",
+            "newton",
+        )
+    ]
     ours = "Clarabel interior point (SOCP); damped Newton for V, Nelder-Mead as an option"
     if paper and all(n in _OUR_SOLVERS for n in paper):
         return ours, SAME, "the same solvers"
@@ -165,10 +200,16 @@ def _solver(ctx, claim):
 
 
 #: What we do for each step of the paper's layout procedure, by the words of the step.
-_STEPS = (("nearest", SAME, "contacts by the nearest-point rule"),
-          ("not public", NOT_COMPARABLE, "posture reconstructed (Santello's data per object is not public)"),
-          ("reasonable", NOT_COMPARABLE, "CG placed by a disclosed rule"),
-          ("limbs", NOT_COMPARABLE, "limbs chosen by a disclosed criterion"))  # fmt: skip
+_STEPS = (
+    ("nearest", SAME, "contacts by the nearest-point rule"),
+    (
+        "not public",
+        NOT_COMPARABLE,
+        "posture reconstructed (Santello's data per object is not public)",
+    ),
+    ("reasonable", NOT_COMPARABLE, "CG placed by a disclosed rule"),
+    ("limbs", NOT_COMPARABLE, "limbs chosen by a disclosed criterion"),
+)
 
 
 def _procedure(ctx, claim):
@@ -178,8 +219,14 @@ def _procedure(ctx, claim):
     for layout in _LAYOUTS:
         d = ctx.candidates(layout)
         chosen = d.loc[d["selected"], "label"].iloc[0]
-        parts.append(f"{layout}: {chosen}" + ("" if ctx.calibrated(layout) else
-                     " (no candidate met the criterion, geometric fit kept)"))  # fmt: skip
+        parts.append(
+            f"{layout}: {chosen}"
+            + (
+                ""
+                if ctx.calibrated(layout)
+                else " (no candidate met the criterion, geometric fit kept)"
+            )
+        )
     ours = (
         "chosen from a candidate family by a disclosed criterion (paper structure, S1 alone "
         "force-closure, least ||sigma_0||); " + "; ".join(parts) + "; contacts by the "
@@ -203,91 +250,27 @@ def _procedure(ctx, claim):
 
 
 def _contact_frame(ctx, claim):
-    into = read.word(claim.path, claim.value, {"outward normal of the fingertip": 1, "into the object": 1,
-                                               "outward normal of the object": -1, "out of the object": -1})  # fmt: skip
+    into = read.word(
+        claim.path,
+        claim.value,
+        {
+            "outward normal of the fingertip": 1,
+            "into the object": 1,
+            "outward normal of the object": -1,
+            "out of the object": -1,
+        },
+    )
     dots = [
         float(c.normal @ (g.p_PE - c.p_PC))
         for g in ctx.grasps.values()
         for c in g.resolved_contacts
     ]
     ok = all(np.sign(d) == into for d in dots)
-    ours = ("n along the normal from the contact into the object (n·(CG - p) > 0 at every "
-            "contact); G_i = [R; [p-o]x R] (43)")  # fmt: skip
+    ours = (
+        "n along the normal from the contact into the object (n·(CG - p) > 0 at every "
+        "contact); G_i = [R; [p-o]x R] (43)"
+    )
     return ours, *same(ok, "the same normal direction", "the opposite normal direction")
-
-
-# ---- the barrier's definitions, evaluated against synergrasp.forces.barrier --------------------
-_MU, _FMIN, _FMAX, _EPS = 0.5, 1.0, 30.0, 0.5
-#: Test forces (t1, t2, n) in N: inside and outside (41)'s switch point, cone interior and edge.
-_FORCES = ((0.1, -0.2, 1.2), (0.4, 0.1, 2.0), (2.0, 1.0, 5.0), (0.0, 0.0, 29.8), (0.3, 0.3, 1.45))
-
-
-def _barrier(f):
-    B = barrier_function(np.zeros((3, 0)), ["hard_finger"], _MU, 1.0, _FMIN, _FMAX, _EPS)
-    f0 = np.zeros(3)
-    f0[B.cones.normal[0]] = f[2]
-    t = [i for i in range(3) if i != B.cones.normal[0]]
-    f0[t] = f[:2]
-    B = barrier_function(np.zeros((3, 0)), ["hard_finger"], _MU, 1.0, _FMIN, _FMAX, _EPS, f0=f0)
-    return B, B.psi(np.zeros(0))
-
-
-def _paper_psi(path, text, f):
-    d = read.definitions(path, text)
-    expr = re.split(r",", str(text))[0]
-    names = {"mu": _MU, "fmin": _FMIN, "fmax": _FMAX, "norm_f_ij": float(np.linalg.norm(f)),
-             "f_ij3": f[2]}  # fmt: skip
-    for k, v in d.items():
-        names[k] = read.formula(path, v, names)
-    return read.formula(path, expr, names)
-
-
-def _psi(key):
-    def ev(ctx, claim):
-        err = max(abs(_paper_psi(claim.path, claim.value, np.array(f))
-                      - float(_barrier(np.array(f))[1][key][0])) for f in _FORCES)  # fmt: skip
-        ours = {"f": "alpha ||f_i|| - f_in, alpha = (1 + mu^2)^-1/2", "m": "f_min - f_in",
-                "M": "||f_i|| - f_max"}[key] + f" (synergrasp.forces.barrier; paper's formula evaluated, |diff| = {err:.1e} N)"  # fmt: skip
-        return ours, *same(err < 1e-12, "the same expression", "a different expression")
-
-    return ev
-
-
-def _V_ij(ctx, claim):
-    text = str(claim.value)
-    inner = re.match(r"\s*(.+?)\s+inside", text)
-    outer = re.search(r",\s*(.+?)\s+outside", text)
-    if not (inner and outer):
-        read._fail(claim.path, text, "'<formula> inside ..., <formula> outside'")
-    d = {k: re.sub(r"\s*\([^()]*\s[A-Za-z]{2,}\s[^()]*\)\s*$", "", v)
-         for k, v in read.definitions(claim.path, text).items()}  # fmt: skip
-    err = 0.0
-    for f in _FORCES:
-        B, psi = _barrier(np.array(f))
-        names = {"eps": _EPS}
-        for k in ("d", "a", "b", "c"):
-            names[k] = read.formula(claim.path, d.get(k, "nan"), {**names, "nan": math.nan})
-        total = 0.0
-        for p in np.concatenate(list(psi.values())):
-            form = inner.group(1) if p < -_EPS else outer.group(1)
-            total += read.formula(claim.path, form, {**names, "psi": float(p)})
-        err = max(err, abs(total - B.value(np.zeros(0))) / abs(total))
-    ours = ("V = 1/(2 psi^2) for psi < -eps, a psi^2 + b psi + c otherwise, a = 3/(2 eps^4), "
-            f"b = 4/eps^3, c = 3/eps^2 (synergrasp.forces.barrier; paper's evaluated, rel. diff {err:.1e})")  # fmt: skip
-    return ours, *same(err < 1e-12, "the same function (41)", "a different function")
-
-
-def _quality(ctx, claim):
-    text = str(claim.value).replace("V(y*)", "V")
-    d = ctx.barrier("cherry")
-    d = d[d["status"] == "optimal"]
-    err = max(
-        abs(read.formula(claim.path, text, {"V": v}) - q) / q
-        for v, q in zip(d["V"], d["quality"], strict=True)
-    )
-    return f"1/V(y*) (column 'quality'; rel. diff {err:.1e})", *same(
-        err < 1e-12, "the same index", "a different index"
-    )
 
 
 # ---- the layouts ------------------------------------------------------------------------------
@@ -321,8 +304,11 @@ def _n_contacts(layout):
 def _c(layout):
     def ev(ctx, claim):
         c = ctx.structure[layout]["c"]
-        return str(c), *same(c == read.number(claim.path, claim.value),
-                             "the same number of force components (3 per hard-finger contact)", f"ours {c}")  # fmt: skip
+        return str(c), *same(
+            c == read.number(claim.path, claim.value),
+            "the same number of force components (3 per hard-finger contact)",
+            f"ours {c}",
+        )
 
     return ev
 
@@ -338,8 +324,11 @@ def _contacts(layout):
         if not named:
             return ours, NOT_COMPARABLE, "the paper does not state its limbs; ours are our choice"
         mine = sorted({c.finger for c in cs}, key=_FINGERS.index)
-        return ours, *same(mine == named, f"the same fingers ({', '.join(named)}); ours on the distal limbs",
-                           f"the paper's fingers are {', '.join(named)}")  # fmt: skip
+        return ours, *same(
+            mine == named,
+            f"the same fingers ({', '.join(named)}); ours on the distal limbs",
+            f"the paper's fingers are {', '.join(named)}",
+        )
 
     return ev
 
@@ -414,21 +403,24 @@ INPUT_RULES = {
     "common/solver_used_in_paper": _solver,
     "common/grasp_layout_procedure": _procedure,
     "common/contact_frame": _contact_frame,
-    "common/V_barrier/psi_friction": _psi("f"),
-    "common/V_barrier/psi_min": _psi("m"),
-    "common/V_barrier/psi_max": _psi("M"),
-    "common/V_barrier/V_ij": _V_ij,
-    "common/V_barrier/quality_index": _quality,
+    "common/V_barrier/psi_friction": psi_rule("f"),
+    "common/V_barrier/psi_min": psi_rule("m"),
+    "common/V_barrier/psi_max": psi_rule("M"),
+    "common/V_barrier/V_ij": V_ij_rule,
+    "common/V_barrier/quality_index": quality_rule,
     **{f"{n}/type": _type(n) for n in _LAYOUTS},
     **{f"{n}/n_contacts": _n_contacts(n) for n in _LAYOUTS},
     **{f"{n}/contacts": _contacts(n) for n in _LAYOUTS},
     **{f"{n}/c": _c(n) for n in _LAYOUTS},
-    **{f"{n}/{w}": _unpublished(n, w) for n in _LAYOUTS
-       for w in ("object_CG_mm", "joint_posture_rad", "contact_points_mm", "contact_normals")},
+    **{
+        f"{n}/{w}": _unpublished(n, w)
+        for n in _LAYOUTS
+        for w in ("object_CG_mm", "joint_posture_rad", "contact_points_mm", "contact_normals")
+    },
     "cherry/results/V_cost/params/mu": _barrier_nominal("mu"),
     "cherry/results/V_cost/params/fmin_N": _barrier_nominal("f_min"),
     "cherry/results/V_cost/params/fmax_N": _barrier_nominal("f_max"),
     "ashtray/results/V_cost/mu_sweep/fmin_N": _ashtray_mu_sweep("f_min"),
     "ashtray/results/V_cost/mu_sweep/fmax_N": _ashtray_mu_sweep("f_max"),
     "ashtray/results/V_cost/mu_sweep/mu": _ashtray_mu_sweep("mu"),
-}  # fmt: skip
+}

@@ -69,15 +69,32 @@ def word(path: str, value, choices: dict[str, object]):
 
 def closure(path: str, value) -> bool:
     """Does the text say force closure (True) or not (False)?"""
-    return word(path, value, {"force closure": True, "force-closure": True,
-                              "not force closure": False, "no force closure": False,
-                              "no force-closure": False, "not force-closure": False})  # fmt: skip
+    return word(
+        path,
+        value,
+        {
+            "force closure": True,
+            "force-closure": True,
+            "not force closure": False,
+            "no force closure": False,
+            "no force-closure": False,
+            "not force-closure": False,
+        },
+    )
 
 
 def direction(path: str, value) -> int:
     """-1 for "decreases"/"lowers", +1 for "increases"/"raises" (the first such word)."""
-    words = {"decrease": -1, "decreases": -1, "lowers": -1, "falls": -1,
-             "increase": 1, "increases": 1, "raises": 1, "rises": 1}  # fmt: skip
+    words = {
+        "decrease": -1,
+        "decreases": -1,
+        "lowers": -1,
+        "falls": -1,
+        "increase": 1,
+        "increases": 1,
+        "raises": 1,
+        "rises": 1,
+    }
     m = re.search(r"\b(" + "|".join(words) + r")\b", str(value).lower())
     if not m:
         _fail(path, value, "a direction (decreases / increases)")
@@ -98,9 +115,15 @@ def after(path: str, value, key: str) -> float:
 
 
 # ---- formulas --------------------------------------------------------------------------------
-_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-        ast.Div: operator.truediv, ast.Pow: operator.pow, ast.USub: operator.neg,
-        ast.UAdd: operator.pos}  # fmt: skip
+_OPS = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+    ast.USub: operator.neg,
+    ast.UAdd: operator.pos,
+}
 
 
 def formula(path: str, text: str, names: dict[str, float]) -> float:
@@ -156,11 +179,16 @@ def definitions(path: str, text: str) -> dict[str, str]:
 
 #: SI factor and quantity of the units the claims file may name (value_SI = factor * value).
 UNITS = {
-    "N": ("force", 1.0), "mm": ("length", 1e-3), "m": ("length", 1.0),
-    "N/mm": ("contact stiffness", 1e3), "N/m": ("contact stiffness", 1.0),
-    "N mm/rad": ("joint stiffness", 1e-3), "N m/rad": ("joint stiffness", 1.0),
-    "N·mm/rad": ("joint stiffness", 1e-3), "N·m/rad": ("joint stiffness", 1.0),
-}  # fmt: skip
+    "N": ("force", 1.0),
+    "mm": ("length", 1e-3),
+    "m": ("length", 1.0),
+    "N/mm": ("contact stiffness", 1e3),
+    "N/m": ("contact stiffness", 1.0),
+    "N mm/rad": ("joint stiffness", 1e-3),
+    "N m/rad": ("joint stiffness", 1.0),
+    "N·mm/rad": ("joint stiffness", 1e-3),
+    "N·m/rad": ("joint stiffness", 1.0),
+}
 
 
 def unit(path: str, value) -> tuple[str, float]:

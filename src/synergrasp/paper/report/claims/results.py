@@ -6,11 +6,10 @@ from __future__ import annotations
 import math
 import re
 
-import numpy as np
-
 from ..context import FC
 from . import read
-from .curves import defined, monotone, non_increasing, plateau_from, trend
+from .curves import defined, monotone, non_increasing, trend
+from .results_barrier import v_sensitivity, v_trend
 from .verdicts import DIFFERS, NOT_COMPARABLE, RECON, RTOL, SELECTED, fmt, verdict
 
 
@@ -53,10 +52,17 @@ def _cherry_s1_f2(ctx, claim):
     ours = f"S1 alone: {st}, ||f||_2 = {fmt(v, 'N')}"
     if bad := _s1_mismatch(ctx, "cherry", fc, st):
         return ours, *bad
-    pre = ("S1-alone closure was used to select the reconstruction (not evidence); the value is "
-           "a test: " if ctx.calibrated("cherry") else "")  # fmt: skip
-    return ours, *verdict(read.is_close(v, paper, RTOL), pre + f"||f||_2 within 5% of {paper:g} N",
-                          pre + f"||f||_2 differs from {paper:g} N by more than 5%; {RECON}")  # fmt: skip
+    pre = (
+        "S1-alone closure was used to select the reconstruction (not evidence); the value is "
+        "a test: "
+        if ctx.calibrated("cherry")
+        else ""
+    )
+    return ours, *verdict(
+        read.is_close(v, paper, RTOL),
+        pre + f"||f||_2 within 5% of {paper:g} N",
+        pre + f"||f||_2 differs from {paper:g} N by more than 5%; {RECON}",
+    )
 
 
 def _trend_ev(layout, cost):
@@ -64,8 +70,11 @@ def _trend_ev(layout, cost):
         sign = read.direction(claim.path, claim.value)
         s0 = int(re.findall(r"=\s*(\d+)", str(claim.value))[-1])
         ok, text = trend(ctx, layout, cost, sign, s0)
-        return text, *verdict(ok, f"{'decreasing' if sign < 0 else 'increasing'}, then a plateau from s = {s0}",
-                              f"trend differs; {RECON}")  # fmt: skip
+        return text, *verdict(
+            ok,
+            f"{'decreasing' if sign < 0 else 'increasing'}, then a plateau from s = {s0}",
+            f"trend differs; {RECON}",
+        )
 
     return ev
 
@@ -104,8 +113,11 @@ def _finf_plateau(ctx, claim):
     at = [int(s) for s, v in c.dropna().items() if abs(v - f_min) <= 1e-6 * f_min]
     ok = all(read.is_close(v, paper, RTOL) for s, v in c.items() if s >= s0)
     ours = f"||f||_inf = f_min = {f_min} N at s = {at[0]}..{at[-1]}" if at else "never at f_min"
-    return ours, *verdict(ok, f"within 5% of {paper:g} N for every s >= {s0}",
-                          f"not {paper:g} N for every s >= {s0}; {RECON}")  # fmt: skip
+    return ours, *verdict(
+        ok,
+        f"within 5% of {paper:g} N for every s >= {s0}",
+        f"not {paper:g} N for every s >= {s0}; {RECON}",
+    )
 
 
 def _eta(ctx, claim):
@@ -128,98 +140,13 @@ def _tau(ctx, claim):
     )
     ok, text = trend(ctx, "cherry", "tau2")
     ok2, _ = trend(ctx, "cherry", "f2")
-    return text, *verdict((ok == ok2 and ok) == alike, "the same shape as ||f||_2 (decrease, plateau at e)"
-                          if alike else "a different shape from ||f||_2", "the shape relation differs")  # fmt: skip
-
-
-_PART = {"friction": "V_f", "mu": "V_f", "fmin": "V_m", "fmax": "V_M"}
-
-
-def _v_trend(ctx, claim):
-    text = str(claim.value)
-    sign = read.direction(claim.path, text)
-    m = re.search(r"s\s*=\s*(\d+)\s*\.\.\s*(\d+)", text)
-    if not m:
-        read._fail(claim.path, text, "'s=<a>..<b>'")
-    first_p, flat_p = int(m.group(1)), int(m.group(2))
-    dom_p = _PART[read.word(claim.path, re.search(r"dominant term ([^;]+)", text).group(1),
-                            {"friction": "friction", "v_mu": "mu", "fmin": "fmin", "fmax": "fmax"})]  # fmt: skip
-    theta_part = re.search(r"theta_\d+[^;]*", text).group(0)
-    theta_p, theta_dir = (
-        int(read.after(claim.path, theta_part, "theta_")),
-        read.direction(claim.path, theta_part),
+    return text, *verdict(
+        (ok == ok2 and ok) == alike,
+        "the same shape as ||f||_2 (decrease, plateau at e)"
+        if alike
+        else "a different shape from ||f||_2",
+        "the shape relation differs",
     )
-    follows_p = "Theta follows V" in text
-    d = ctx.barrier("cherry").set_index("s").sort_index()
-    ok = d[d["status"] == "optimal"]
-    if ok.empty:
-        return "V never defined", DIFFERS, f"no strictly feasible force; {RECON}"
-    first = int(ok.index[0])
-    mono, flat = monotone(ok["V"], sign), plateau_from(ok["V"], flat_p)
-    dom = ok[["V_f", "V_m", "V_M"]].mean().idxmax()
-    th = ok[[c for c in ok.columns if c.startswith("theta_")]]
-    most = int(np.argmax(theta_dir * (th.iloc[-1].to_numpy() - th.iloc[0].to_numpy()))) + 1
-    follows = bool(np.corrcoef(ok["Theta"], ok["V"])[0, 1] > 0) if len(ok) > 2 else False
-    ours = (f"V defined from s = {first}, {'monotone' if mono else 'not monotone'}, "
-            f"{'constant' if flat else 'not constant'} from s = {flat_p}; dominant part {dom}; "
-            f"theta_{most} changes most; {'Theta follows V' if follows else 'Theta does not follow V'}")  # fmt: skip
-    good = (
-        mono
-        and flat
-        and first == first_p
-        and dom == dom_p
-        and most == theta_p
-        and follows == follows_p
-    )
-    return ours, *verdict(
-        good, "every part of the trend holds", f"at least one part differs; {RECON}"
-    )
-
-
-def _monotone_in(ctx, layout, col, sign_V):
-    """Does V rise (``sign_V = +1``) or fall with ``col`` at every s where all are defined?"""
-    piv = ctx.barrier(layout, col).pivot_table(index="s", columns=col, values="V").dropna()
-    if piv.empty or piv.shape[1] < 2:
-        return None, "no s where every setting is defined", []
-    ok = bool(np.all(sign_V * np.diff(piv.to_numpy(), axis=1) > 0))
-    word = "rises" if sign_V > 0 else "falls"
-    return (
-        ok,
-        f"{word} with {col} at every s ({len(piv)} s values)" if ok else f"not monotone in {col}",
-        list(piv.columns),
-    )
-
-
-def _v_sensitivity(layout, names=("mu", "fmin", "fmax")):
-    """V against mu, f_min, f_max: tightening a constraint (less friction, more least force, a
-    smaller largest force) raises V, relaxing lowers it (the direction read from the text if it
-    says one, else this physical reading of Figs. 12 and 19)."""
-
-    def ev(ctx, claim):
-        text = f"{claim.value} ({claim.path.rsplit('/', 1)[1].replace('_', ' ')})"
-        relax = -1
-        if re.search(r"\b(lowers|raises)\b", text):
-            relax = read.direction(claim.path, text)
-        named = [n for n in names if re.search(rf"\b{n}\b", text)]
-        if not named:
-            read._fail(claim.path, text, "the parameters varied (mu, fmin, fmax)")
-        col = {"mu": ("mu", 1), "fmin": ("f_min", -1), "fmax": ("f_max", 1)}
-        checks, missing = [], []
-        for n in named:
-            c, relax_dir = col[n]
-            ok, txt, values = _monotone_in(ctx, layout, c, relax * relax_dir)
-            rng = re.search(rf"\b{n}\s+({read._NUM})\s*->\s*({read._NUM})", text)
-            if rng and not {float(rng.group(1)), float(rng.group(2))} <= set(values):
-                missing.append(f"{n} {rng.group(1)} -> {rng.group(2)}")
-            checks.append((ok, f"V {txt}"))
-        ours = "; ".join(t for _, t in checks)
-        if missing:
-            return ours, NOT_COMPARABLE, "we do not study " + ", ".join(missing)
-        return ours, *verdict(all(c is True for c, _ in checks),
-                              f"V {'falls' if relax < 0 else 'rises'} as the constraints are relaxed",
-                              "some direction differs (see our value)")  # fmt: skip
-
-    return ev
 
 
 def _cg_trend(ctx, claim):
@@ -245,10 +172,16 @@ def _cg_trend(ctx, claim):
     for lab, g in ctx.barrier("cherry", "centre").groupby("label"):
         if lab in labels and not non_increasing(g.set_index("s").sort_index()["V"]):
             bad.append(f"V {lab}")
-    ours = ("||f||_2 and V non-increasing in s for every displacement" if not bad
-            else "trend breaks for: " + ", ".join(bad))  # fmt: skip
-    return ours, *verdict((not bad) == unchanged, "the same (un)changed trend under every move",
-                          "the trend changes for some displacements" if unchanged else "the trend does not change")  # fmt: skip
+    ours = (
+        "||f||_2 and V non-increasing in s for every displacement"
+        if not bad
+        else "trend breaks for: " + ", ".join(bad)
+    )
+    return ours, *verdict(
+        (not bad) == unchanged,
+        "the same (un)changed trend under every move",
+        "the trend changes for some displacements" if unchanged else "the trend does not change",
+    )
 
 
 def _stiff_trend(ctx, claim):
@@ -268,10 +201,21 @@ def _stiff_trend(ctx, claim):
             NOT_COMPARABLE,
             f"we do not vary {', '.join(n for n in named if not studied[n]) or 'that'}",
         )
-    bad = [f"{cost} {v}" for v in ["nominal", *[v for vs in studied.values() for v in vs]] for cost in ("f2", "finf")
-           if defined(c := ctx.curve("cherry", cost, v)).empty or not non_increasing(c)]  # fmt: skip
-    ours = (", ".join([v for vs in studied.values() for v in vs]) + ": " +
-            ("||f||_2, ||f||_inf non-increasing for all" if not bad else "trend breaks: " + ", ".join(bad)))  # fmt: skip
+    bad = [
+        f"{cost} {v}"
+        for v in ["nominal", *[v for vs in studied.values() for v in vs]]
+        for cost in ("f2", "finf")
+        if defined(c := ctx.curve("cherry", cost, v)).empty or not non_increasing(c)
+    ]
+    ours = (
+        ", ".join([v for vs in studied.values() for v in vs])
+        + ": "
+        + (
+            "||f||_2, ||f||_inf non-increasing for all"
+            if not bad
+            else "trend breaks: " + ", ".join(bad)
+        )
+    )
     return ours, *verdict(
         not bad, "trends robust to the stiffness variants", "some variant differs"
     )
@@ -292,8 +236,11 @@ def _eps(ctx, claim):
     ours = f"largest relative spread of V(y*) over eps = {', '.join(f'{v:g}' for v in sorted(values))} N, both layouts: {worst:.2e}"
     if not any(math.isclose(lo, v) for v in values) or not any(math.isclose(hi, v) for v in values):
         return ours, NOT_COMPARABLE, f"we do not try eps = {lo:g} ... {hi:g} N"
-    return ours, *verdict((worst <= 0.01) == same_p, "substantially the same (spread <= 1%)"
-                          if same_p else "V changes with eps", "V changes with eps" if same_p else "V does not change")  # fmt: skip
+    return ours, *verdict(
+        (worst <= 0.01) == same_p,
+        "substantially the same (spread <= 1%)" if same_p else "V changes with eps",
+        "V changes with eps" if same_p else "V does not change",
+    )
 
 
 def _ashtray_f2(ctx, claim):
@@ -390,8 +337,8 @@ RESULT_RULES = {
     f"{_C}/psi_f_inf/plateau_for_s>=3": _finf_plateau,
     f"{_C}/psi_eta": _eta,
     f"{_C}/psi_tau": _tau,
-    f"{_C}/V_cost/trend": _v_trend,
-    f"{_C}/V_sensitivity": _v_sensitivity("cherry"),
+    f"{_C}/V_cost/trend": v_trend,
+    f"{_C}/V_sensitivity": v_sensitivity("cherry"),
     f"{_C}/CG_sensitivity": _cg_trend,
     f"{_C}/stiffness_sensitivity": _stiff_trend,
     "common/V_barrier/eps_tested": _eps,
@@ -400,5 +347,5 @@ RESULT_RULES = {
     f"{_A}/not_force_closure_at_s=1": _ashtray_variants,
     f"{_A}/CG_sensitivity": _ashtray_cg,
     f"{_A}/V_cost/mu_sweep/result": _mu_result,
-    f"{_A}/V_cost/fmin_fmax_sweep": _v_sensitivity("ashtray", ("fmin", "fmax")),
+    f"{_A}/V_cost/fmin_fmax_sweep": v_sensitivity("ashtray", ("fmin", "fmax")),
 }

@@ -97,8 +97,14 @@ def _cost_vs_s(cost: str, groups=("kss", "kstru")):
             variants = KSS_VARIANTS if grp == "kss" else KSTRU_VARIANTS
             for v in variants:
                 c = ctx.curve(layout, cost, v)
-                ax.plot(c.index, c.values, marker="o", ms=3,
-                        color="k" if v == "nominal" else None, label=_variant_label(v))  # fmt: skip
+                ax.plot(
+                    c.index,
+                    c.values,
+                    marker="o",
+                    ms=3,
+                    color="k" if v == "nominal" else None,
+                    label=_variant_label(v),
+                )
             if cost == "finf":
                 ax.axhline(ctx.grasps[layout].f_min, color="r", ls="--", lw=0.8, label="f_min")
             ax.set_ylabel(COST_LABEL[cost])
@@ -132,8 +138,7 @@ def _centre_f2(ctx, fig):
     parts = []
     for v in tab["variant"].unique():
         c = ctx.curve(layout, "f2", v, table="centre")
-        ax.plot(c.index, c.values, marker="o", ms=3, color="k" if v == "nominal" else None,
-                label=v)  # fmt: skip
+        ax.plot(c.index, c.values, marker="o", ms=3, color="k" if v == "nominal" else None, label=v)
         parts.append(f"{v}: from s = {_first_defined(c)}")
     ax.set_ylabel(COST_LABEL["f2"])
     _s_axis(ax)

@@ -39,8 +39,14 @@ def _extra_tau(ctx, fig):
     for ax, layout in zip(axes, ("cherry", "ashtray"), strict=True):
         for v in (*KSS_VARIANTS, *KSTRU_VARIANTS[1:]):
             c = ctx.curve(layout, "tau2", v)
-            ax.plot(c.index, c.values, marker="o", ms=3, label=_variant_label(v),
-                    color="k" if v == "nominal" else None)  # fmt: skip
+            ax.plot(
+                c.index,
+                c.values,
+                marker="o",
+                ms=3,
+                label=_variant_label(v),
+                color="k" if v == "nominal" else None,
+            )
         notes.append(f"{layout}: {_describe_curve(ctx.curve(layout, 'tau2'), 'N·m')}")
         _finish(ax, COST_LABEL["tau2"], layout, 6)
     return "; ".join(notes) + "."
@@ -70,8 +76,10 @@ def _extra_subsets(ctx, fig):
 
     axes = fig.subplots(1, 2)
     notes = []
-    for ax, key, title in ((axes[0], "subsets_paper", "subsets of S5..S15"),
-                           (axes[1], "subsets_all", "subsets of S1..S15")):  # fmt: skip
+    for ax, key, title in (
+        (axes[0], "subsets_paper", "subsets of S5..S15"),
+        (axes[1], "subsets_all", "subsets of S1..S15"),
+    ):
         for layout in ("cherry", "ashtray"):
             sm = subset_summary(ctx.tables[f"{layout}_{key}"])
             ax.plot(sm["size"], 100 * sm["fraction"], marker="o", ms=3, label=layout)

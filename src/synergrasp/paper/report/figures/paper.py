@@ -49,22 +49,48 @@ def _fig10(ctx, fig):
         d = tab[tab["s"] == s]
         ax.plot(d["p_x"] * 1e3, d["p_y"] * 1e3, "r*", ms=10, label="contact points")
         L = 8.0
-        ax.quiver(d["p_x"] * 1e3, d["p_y"] * 1e3, d["n_x"] * L, d["n_y"] * L, color="b",
-                  angles="xy", scale_units="xy", scale=1, width=0.006, label="normals")  # fmt: skip
+        ax.quiver(
+            d["p_x"] * 1e3,
+            d["p_y"] * 1e3,
+            d["n_x"] * L,
+            d["n_y"] * L,
+            color="b",
+            angles="xy",
+            scale_units="xy",
+            scale=1,
+            width=0.006,
+            label="normals",
+        )
         if d["f_x"].notna().all():
             fmax = float(np.sqrt(d["f_x"] ** 2 + d["f_y"] ** 2).max()) or 1.0
             sc = 15.0 / fmax
-            ax.quiver(d["p_x"] * 1e3, d["p_y"] * 1e3, d["f_x"] * sc, d["f_y"] * sc, color="k",
-                      angles="xy", scale_units="xy", scale=1, width=0.004,
-                      label=f"forces (15 mm = {fmax:.3g} N)")  # fmt: skip
+            ax.quiver(
+                d["p_x"] * 1e3,
+                d["p_y"] * 1e3,
+                d["f_x"] * sc,
+                d["f_y"] * sc,
+                color="k",
+                angles="xy",
+                scale_units="xy",
+                scale=1,
+                width=0.004,
+                label=f"forces (15 mm = {fmax:.3g} N)",
+            )
             out.append(f"s = {s}: forces shown")
         else:
-            ax.text(0.5, 0.02, "no strictly feasible force:\nV not defined", ha="center",
-                    transform=ax.transAxes, fontsize=8)  # fmt: skip
+            ax.text(
+                0.5,
+                0.02,
+                "no strictly feasible force:\nV not defined",
+                ha="center",
+                transform=ax.transAxes,
+                fontsize=8,
+            )
             out.append(f"s = {s}: no strictly feasible force")
         for _, r in d.iterrows():
-            ax.annotate(f" {int(r['contact'])}-{r['finger']}", (r["p_x"] * 1e3, r["p_y"] * 1e3),
-                        fontsize=7)  # fmt: skip
+            ax.annotate(
+                f" {int(r['contact'])}-{r['finger']}", (r["p_x"] * 1e3, r["p_y"] * 1e3), fontsize=7
+            )
         ax.plot(p_E[0] * 1e3, p_E[1] * 1e3, "g+", ms=10, label="CG")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x_P (mm)")
@@ -84,8 +110,13 @@ def _fig11(ctx, fig):
         ("m", "sum psi_m (min)"),
         ("M", "sum psi_M (max)"),
     ):
-        a.plot(d.index, d[[f"psi_{kind}_{i}" for i in range(1, k + 1)]].sum(axis=1, min_count=k),
-               marker="o", ms=3, label=lab)  # fmt: skip
+        a.plot(
+            d.index,
+            d[[f"psi_{kind}_{i}" for i in range(1, k + 1)]].sum(axis=1, min_count=k),
+            marker="o",
+            ms=3,
+            label=lab,
+        )
     a.axhline(0.0, color="k", lw=0.8)
     a.set_ylabel("psi (N)")
     a.set_title("(a) sum of psi per constraint type", fontsize=9)
@@ -102,8 +133,10 @@ def _fig11(ctx, fig):
     ok = d[d["status"] == "optimal"]
     if ok.empty:
         return "no strictly feasible force for any s."
-    sums = {kind: ok[[f"psi_{kind}_{i}" for i in range(1, k + 1)]].sum(axis=1).iloc[-1]
-            for kind in "fmM"}  # fmt: skip
+    sums = {
+        kind: ok[[f"psi_{kind}_{i}" for i in range(1, k + 1)]].sum(axis=1).iloc[-1]
+        for kind in "fmM"
+    }
     closest = max(sums, key=sums.get)
     return (
         f"at s = 15 the constraint type nearest to zero is psi_{closest} (sums: "
