@@ -30,7 +30,7 @@ from ..model.geometry import Geom, GeomKind
 
 def _coal():
     try:
-        import coal
+        import coal  # pyright: ignore[reportMissingImports]  # under cmeel.prefix (a .pth path pyright does not follow)
     except ImportError:  # pragma: no cover - the objects extra is part of 'all'
         raise InputError(
             "contacts from geometry: the collision library 'coal' is not installed; install "
