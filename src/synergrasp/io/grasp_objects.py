@@ -8,7 +8,8 @@
 contacts at the posture; ``mode = "close"`` closes the hand from it along ``synergy`` (1-based)
 or ``direction`` first (:func:`synergrasp.objects.close_hand`). The hand's link shapes are
 :func:`synergrasp.objects.link_shapes`: its own, or for a DH hand capsules of ``[hand]
-link_radius`` around its limbs.
+link_radius`` around its limbs; ``palm_contacts = true`` lets a model-file hand's palm give
+contacts.
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ def search_contacts(gf: GraspFile, hand: Hand, obj, x, S_full, source: str) -> S
 
     cs = gf.contact_search
     t = ContactType.parse(gf.forces.contact_type)
-    shapes = objects.link_shapes(hand, gf.hand.link_radius)
+    shapes = objects.link_shapes(hand, gf.hand.link_radius, cs.palm_contacts)
     try:
         if cs.mode == "geometry":
             res = objects.contacts_from_geometry(shapes(x), obj, cs.tolerance, t)

@@ -120,6 +120,11 @@ class ContactSearchSpec(_Model):
     max_travel: float = Field(
         math.pi / 2, gt=0, description="Largest move of any coordinate while closing (rad)."
     )
+    palm_contacts: bool = Field(
+        False,
+        description="A model-file hand: the palm's links (moved by no joint) give contacts "
+        "too (a power grasp); otherwise they are collided and reported only.",
+    )
 
     _check = field_validator("direction", "tolerance", "max_travel")(
         lambda v: _finite(v) if v is not None else v

@@ -5,22 +5,26 @@ the hand's coordinates (a synergy column ``S[:, k]``, or any direction), ``x <- 
 coordinates still moving, in steps that turn no coordinate by more than ``step`` (rad). When a
 link comes within ``tolerance`` of the object (bisection on the step to put it in the band
 ``|distance| <= tolerance``), the coordinates that move that link stop (those with a nonzero
-entry of the coupling ``C`` in the rows of the finger's joints 1..l for limb l); the finger's
-distal joints go on closing until their own links touch, as in GraspIt!'s autoGrasp. A coordinate
-also stops at its limit: ``limits`` (n, 2) (rad) if given, and in any case ``max_travel`` from
-the pre-shape (default pi/2: a DH hand has no joint limits of its own, and a quarter turn of any
-coordinate from the pre-shape is beyond the finger's closing range). The closing ends when every
-coordinate that ``d`` moves has stopped.
+entry of the coupling ``C`` (``q = C x + q_0``) in the rows of the joints that move the link:
+a DH finger's joints 1..l for limb l, a tree link's ``hand.tree.moving_joints(link)``); the
+finger's distal joints go on closing until their own links touch, as in GraspIt!'s autoGrasp. A
+link that no coordinate moves (the palm) stops nothing. A coordinate also stops at its limit:
+``limits`` (n, 2) (rad), by default ``hand.coordinate_limits`` (a model file's joint limits; none
+for a DH hand), and in any case ``max_travel`` from the pre-shape (default pi/2: a DH hand has no
+joint limits of its own, and a quarter turn of any coordinate from the pre-shape is beyond the
+finger's closing range); a pre-shape outside its limits is not moved further out. The closing
+ends when every coordinate that ``d`` moves has stopped.
 
 The closing sign: ``d`` and ``-d`` are tried over a small step (``step``) and the one along which
-the finger links' shapes (their frames' origins, a capsule's midpoint) come closer, summed, to
+the shapes of the links ``d`` moves (their frames' origins, a capsule's midpoint) come closer, summed, to
 the object's centre is taken (``sign`` forces one). Centres rather than signed distances,
 because a penetrating pre-shape's depths (EPA) are not smooth enough to give the sign.
 
 A pre-shape that already penetrates the object (Santello's mean posture is half closed, and a
 sphere of 30-40 mm does not fit between its fingertips) is first opened: all of ``d``'s
 coordinates move the opening way, in the same steps, until no finger link is within the
-tolerance (GraspIt!'s open-then-close); the closing starts from there.
+tolerance (GraspIt!'s open-then-close); the closing starts from there. Only links that the
+closing moves count (a palm inside the object is reported by the contacts, not opened).
 
 Coupled coordinates are stopped together: with the paradigmatic hand's coupling, the little
 finger's absolute abduction is ring abduction RA + LA, so the ring finger touching stops RA, and
@@ -93,10 +97,12 @@ class ClosingResult:
 
 def _drivers(hand: Hand, s: LinkShape) -> np.ndarray:
     """Boolean (n,): the coordinates that move link shape ``s`` (none for the palm)."""
-    if s.finger is None:
+    if isinstance(s.link, str):  # a tree link, named by itself (the palm's too)
+        rows = hand.coupling[hand.tree.moving_joints(s.link)]
+    elif s.finger is None:
         return np.zeros(hand.n, bool)
-    sl = hand.joint_slice(s.finger)
-    rows = hand.coupling[sl][: s.link]
+    else:
+        rows = hand.coupling[hand.joint_slice(s.finger)][: s.link]
     return np.any(rows != 0.0, axis=0)
 
 
@@ -131,7 +137,7 @@ def close_hand(
         Contact band (m): a link touches within ``tolerance`` of the surface, either side.
     contact_type : ContactType or str
     limits : array_like (n, 2), optional
-        Lower and upper bound (rad) of each coordinate.
+        Lower and upper bound (rad) of each coordinate; default ``hand.coordinate_limits``.
     max_travel : float
         Largest move (rad) of any coordinate from ``x0``.
     step : float
@@ -152,24 +158,25 @@ def close_hand(
     tol = float(tolerance)
     step, max_travel = check_positive(step, "step"), check_positive(max_travel, "max_travel")
     lo, hi = x - max_travel, x + max_travel
-    if limits is not None:
-        L = check_array(limits, "limits", (hand.n, 2))
-        lo, hi = np.maximum(lo, L[:, 0]), np.minimum(hi, L[:, 1])
+    L = hand.coordinate_limits if limits is None else check_array(limits, "limits", (hand.n, 2))
+    lo, hi = np.minimum(np.maximum(lo, L[:, 0]), x), np.maximum(np.minimum(hi, L[:, 1]), x)
     count = [0]
 
     def dist(xx):
         count[0] += 1
         return link_distances(shapes(xx), obj)
 
-    shape0 = tuple(shapes(x))
-    drivers = {s.name: _drivers(hand, s) for s in shape0}
+    drivers: dict[str, np.ndarray] = {}
+    for s in shapes(x):  # a link with several shapes: any of them names its drivers
+        drivers[s.name] = drivers.get(s.name, np.zeros(hand.n, bool)) | _drivers(hand, s)
+    driven = {name for name, drv in drivers.items() if np.any(drv & (d != 0))}  # d moves them
     if sign is None:
         c = obj.centre
         tot = [
             sum(
                 np.linalg.norm(s.geom.X_FG[:3, 3] - c)
                 for s in shapes(x + sg * step * d)
-                if s.finger
+                if s.name in driven
             )
             for sg in (1, -1)
         ]
@@ -180,7 +187,7 @@ def close_hand(
     moving = d != 0
 
     def clear(lds):
-        return all(ld.distance > tol for ld in lds if ld.finger is not None)
+        return all(ld.distance > tol for ld in lds if ld.name in driven)
 
     while not clear(dist(x)):  # open a penetrating pre-shape first
         if np.any((x - step * d < lo - 1e-12) | (x - step * d > hi + 1e-12)):

@@ -14,8 +14,15 @@ P) for a posture ``x``. A *link-shape source* is any callable ``shapes(x) -> tup
 - :class:`ModelLinks` for a hand whose links carry their own shapes (URDF ``<collision>``,
   MJCF ``<geom>``): it asks the hand for ``link_poses(x) -> {link: X_PL}`` and reads
   ``link_geoms -> {link: (Geom, ...)}`` (each in its link frame L), and places each shape in P.
-  ``links`` maps a link name to the ``(finger, limb)`` whose Jacobian a contact on it uses; a
-  link not in the map (the palm) is collided and reported but gives no contact.
+  Every link's shapes are collided. For a model-file :class:`Hand` (a kinematic tree) a contact
+  on a link is named by the link itself: finger ``""`` and ``link`` the link's name, as
+  :class:`~synergrasp.model.grasp.ContactSpec` takes it. The *palm* is every link that no joint
+  moves (the root, and links fixed to it): it is collided and reported, and gives a contact
+  only with ``palm_contacts=True`` (a power grasp leans the object on the palm; the palm's
+  contact has a zero hand Jacobian: it is fixed in P, and carries force through the contact
+  stiffness only). A hand that is not a tree (a duck-typed one) may give ``links`` (or
+  ``hand.contact_links``): a map from link name to the DH ``(finger, limb)`` a contact on it
+  uses; a link not in that map is collided and gives no contact.
 """
 
 from __future__ import annotations
@@ -46,16 +53,17 @@ class LinkShape:
     name : str
         The link's name (``"index link 4"`` for a DH limb, the model file's link name otherwise).
     finger : str or None
-        The finger whose Jacobian a contact on this shape uses; ``None`` for the palm.
-    link : int or None
-        The limb 1..m of ``finger``; ``None`` for the palm.
+        The DH finger whose Jacobian a contact on this shape uses, ``""`` for a tree link
+        (named by ``link``), ``None`` for a shape that gives no contact (the palm).
+    link : int, str or None
+        The limb 1..m of DH ``finger``, or the tree link's name; ``None`` for the palm.
     geom : Geom
         The shape, placed in P (``geom.X_FG`` is its pose in P, m).
     """
 
     name: str
     finger: str | None
-    link: int | None
+    link: int | str | None
     geom: Geom
 
 
@@ -131,30 +139,58 @@ class CapsuleLinks:
 class ModelLinks:
     """Link shapes of a hand that carries its own (``link_poses(x)``, ``link_geoms``).
 
-    ``links`` maps a link name to ``(finger, limb)``; see the module docstring. To plug in a
-    model-file hand: ``ModelLinks(hand, {"ffdistal": ("index", 4), ...})``, or let the hand give
-    the map itself as ``hand.contact_links`` (read when ``links`` is ``None``).
+    Parameters
+    ----------
+    hand : Hand or object
+        A model-file :class:`Hand`, or any object with ``link_poses`` and ``link_geoms``.
+    links : mapping, optional
+        Link name -> ``(finger, limb)`` of the contact on it; default ``hand.contact_links``
+        if the hand has one, else (a tree :class:`Hand`) every moving link named by itself,
+        ``("", link)`` (see the module docstring).
+    palm_contacts : bool
+        With the tree rule, whether the palm's links (moved by no joint) give contacts too.
+        Default ``False``: the palm is collided and reported only.
     """
 
     hand: object
-    links: Mapping[str, tuple[str, int]] | None = None
+    links: Mapping[str, tuple[str, int | str]] | None = None
+    palm_contacts: bool = False
+
+    def __post_init__(self):
+        links = self.links if self.links is not None else getattr(self.hand, "contact_links", None)
+        if links is None:
+            links = tree_contact_links(self.hand, self.palm_contacts)
+        object.__setattr__(self, "_map", dict(links))
 
     def __call__(self, x) -> tuple[LinkShape, ...]:
-        links = self.links if self.links is not None else getattr(self.hand, "contact_links", {})
+        """The link shapes (in P, m) at coordinates ``x`` (n,) (rad)."""
         poses = self.hand.link_poses(x)
         out = []
         for name, geoms in self.hand.link_geoms.items():
-            finger, link = links.get(name, (None, None))
+            finger, link = self._map.get(name, (None, None))
             for g in geoms:
                 out.append(LinkShape(name, finger, link, g.placed(poses[name])))
         return tuple(out)
 
 
-def link_shapes(hand, radius: float = LINK_RADIUS):
+def tree_contact_links(hand: Hand, palm_contacts: bool = False) -> dict[str, tuple[str, str]]:
+    """``{link: ("", link)}`` for every link of a tree :class:`Hand` that a joint moves, and
+    for the palm's links (moved by no joint) too if ``palm_contacts``."""
+    tree = getattr(hand, "tree", None)
+    if tree is None:
+        return {}
+    return {
+        name: ("", name)
+        for name in tree.link_names
+        if palm_contacts or bool(np.any(tree.moving_joints(name)))
+    }
+
+
+def link_shapes(hand, radius: float = LINK_RADIUS, palm_contacts: bool = False):
     """The link-shape source of ``hand``: :class:`ModelLinks` if it carries its own shapes
-    (``link_poses`` and ``link_geoms``, with ``contact_links`` mapping links to fingers), else
-    :class:`CapsuleLinks` of ``radius`` (m) around its DH limbs."""
+    (``link_poses`` and ``link_geoms``; ``palm_contacts`` says whether its palm gives
+    contacts), else :class:`CapsuleLinks` of ``radius`` (m) around its DH limbs."""
     geoms = getattr(hand, "link_geoms", None)
     if geoms and any(geoms.values()) and hasattr(hand, "link_poses"):
-        return ModelLinks(hand)
+        return ModelLinks(hand, palm_contacts=palm_contacts)
     return CapsuleLinks(hand, radius)
