@@ -20,9 +20,12 @@ least):
       dependency) on 200 seeded capsule-sphere and capsule-icosphere queries, 2 mm inside to
       4 mm apart: time per query (best of 5) and the largest error against the exact distance.
 
-The Shadow hand is not benchmarked yet: its model-file loader (with link geometry) is another
-branch's work; ``ModelLinks`` plugs it in. Times are wall-clock on this machine, measured in the
-same run; the ratios are what to compare.
+  (d) the Shadow hand (MJCF of the gymnasium-robotics wheel, if installed; 22 links, its own
+      boxes and capsules through ``ModelLinks`` with palm contacts) on the 40 mm bar of
+      examples/grasps/shadow_cylinder_power.toml: the same (a) and (b) columns, closing along
+      that file's direction from the open hand, beside the paradigmatic hand's rows above.
+
+Times are wall-clock on this machine, measured in the same run; the ratios are what to compare.
 """
 
 from __future__ import annotations
@@ -110,7 +113,40 @@ def main() -> None:
             f" {t_geo / t_near:>6.1f} | {1e3 * t_close:>9.1f} {res.evaluations:>8}"
             f" {1e3 * per:>10.3f} {per / t_geo:>7.2f} {1e3 * res.contacts.max_penetration:>10.3f}"
         )
+    shadow_row(args.repeat, head)
     compare_libraries()
+
+
+def shadow_row(repeat: int, head: str) -> None:
+    """(d): the Shadow hand's power grasp, the columns of (a) and (b)."""
+    try:
+        from synergrasp.io.grasp_file import load_grasp_setup
+
+        setup = load_grasp_setup(ROOT / "examples" / "grasps" / "shadow_cylinder_power.toml")
+    except Exception as exc:  # the wheel with the model file is not installed
+        print(f"(d) Shadow hand skipped: {exc}")
+        return
+    from synergrasp.objects import ModelLinks
+
+    g, obj = setup.grasp, setup.object
+    hand, links = g.hand, ModelLinks(g.hand, palm_contacts=True)
+    x0 = np.zeros(hand.n)
+    d = np.array([0, 1, 1, 0, 1, 1, 0, 1, 1, 0, 0, 1, 1, 0.5, 1, 0, 0.5, -1], float)
+    t_close, res = _best(lambda: close_hand(hand, links, obj, x0, d, sign=1), repeat)
+    x = res.posture
+    t_geo, found = _best(lambda: contacts_from_geometry(links(x), obj), repeat)
+    touching = [c.link for c in found.contacts]
+    t_near, _ = _best(
+        lambda: [contact_nearest_to_centre(hand, x, "", k, obj.centre) for k in touching], repeat
+    )
+    per = t_close / res.evaluations
+    print(f"(d) Shadow hand: {len(links(x))} link shapes (MJCF boxes and capsules)")
+    print(head)
+    print(
+        f"{'bar r20':<14} {len(touching):>8} {1e3 * t_geo:>11.3f} {1e3 * t_near:>10.3f}"
+        f" {t_geo / t_near:>6.1f} | {1e3 * t_close:>9.1f} {res.evaluations:>8}"
+        f" {1e3 * per:>10.3f} {per / t_geo:>7.2f} {1e3 * res.contacts.max_penetration:>10.3f}"
+    )
 
 
 def _library_cases(rng, R, r):
