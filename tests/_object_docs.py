@@ -20,7 +20,7 @@ def object_docs() -> dict[str, dict]:
     search at the closed posture."""
     ball = tomllib.loads((GRASPS / "close_sphere.toml").read_text())
     closed = copy.deepcopy(ball)
-    closed["contact_search"].update(sign=-1, max_travel=1.5)
+    closed["contact_search"].update(sign=-1, max_travel=1.5, palm_contacts=False)
     closed["object"].update(
         centre_of_mass=[0.0, 0.0, 0.001],
         gravity=[0.0, 0.0, -9.81],

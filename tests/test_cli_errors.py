@@ -140,7 +140,7 @@ def _kind(ann) -> str:
         return "dict"
     if isinstance(ann, type) and issubclass(ann, BaseModel):
         return "table"
-    return {float: "float", int: "int", str: "str"}[ann]
+    return {float: "float", int: "int", str: "str", bool: "bool"}[ann]
 
 
 def _get(doc, path):

@@ -333,6 +333,7 @@ _TYPE_MESSAGES = {
     "model_type": "expected a table",
     "model_attributes_type": "expected a table",
     "bool_type": "expected true or false",
+    "bool_parsing": "expected true or false",
     "finite_number": "expected a finite number",
 }
 
