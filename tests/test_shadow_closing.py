@@ -154,3 +154,19 @@ def test_closing_respects_the_model_files_joint_limits(power):
         limits=np.tile([-np.pi, np.pi], (hand.n, 1)),
     )  # without the file's limits: max_travel
     assert wide.posture[j] == pytest.approx(np.pi / 2, abs=1e-12)
+
+
+def test_the_planner_accepts_the_shadow_hand(power, tmp_path):
+    """Before, the planner's template contact named a DH finger and a tree hand raised; now each
+    candidate is closed with the hand's own shapes and gets a status (identity synergies give
+    pre-shapes of no grasping meaning, so no candidate need be force-closure)."""
+    import warnings
+
+    from synergrasp.plan import plan_grasps
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # pre-shapes outside the joint limits are warned of
+        res = plan_grasps(EXAMPLE, None, 2, "f2", budget=4, method="random", out=tmp_path / "p")
+    assert res.evaluated == 4 and res.accepted + sum(res.reasons.values()) == 4
+    assert res.problem.direction == (0, 1, 1, 0, 1, 1, 0, 1, 1, 0, 0, 1, 1, 0.5, 1, 0, 0.5, -1)
+    assert res.problem.shapes.palm_contacts  # [contact_search] palm_contacts = true

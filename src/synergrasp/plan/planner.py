@@ -140,7 +140,7 @@ def template_grasp(gf, base_dir: Path, source: str):
         file_obj = build_object(gf, base_dir, source)
         centre = file_obj.centre if file_obj is not None else gf.object.centre
         st, fo = gf.stiffness, gf.forces
-        placeholder = ContactSpec(hand.finger_names[0], hand.finger(hand.finger_names[0]).n_joints)
+        placeholder = ContactSpec("", next(iter(hand.chains.values()))[-1])  # a tree link
         template = Grasp(
             hand,
             x,
@@ -210,7 +210,7 @@ def make_problem(
     if tolerance is None:
         tolerance = cs.tolerance if cs is not None else TOLERANCE
     if shapes is None:
-        shapes = link_shapes(template.hand, gf.hand.link_radius)
+        shapes = link_shapes(template.hand, gf.hand.link_radius, bool(cs and cs.palm_contacts))
     contact_type = ContactType.parse(gf.forces.contact_type)
     gravity = tuple(float(v) for v in gf.object.gravity)
     problem = PlanProblem(
