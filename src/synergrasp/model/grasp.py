@@ -10,6 +10,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import cast
 
 import numpy as np
 
@@ -100,9 +101,10 @@ class ContactSpec:
         if self.nearest:
             return contact_nearest_to_centre(hand, x, self.finger, self.link, p_PE, self.type)
         hand.resolve_link(self.finger, self.link)
+        p_PC = cast(np.ndarray, self.p_PC)  # not nearest, no fraction: __post_init__ checked it
         if self.R_PC is not None:
-            return Contact(self.finger, self.link, self.p_PC, self.R_PC, self.type)
-        return Contact.from_normal(self.finger, self.link, self.p_PC, self.normal, self.type)
+            return Contact(self.finger, self.link, p_PC, self.R_PC, self.type)
+        return Contact.from_normal(self.finger, self.link, p_PC, self.normal, self.type)
 
 
 @dataclass(frozen=True, eq=False)

@@ -105,6 +105,9 @@ class Hand:
     offset: np.ndarray | None = None
     info: HandInfo = field(default_factory=HandInfo)
     _offsets: np.ndarray = field(init=False, repr=False, compare=False)  # set in __post_init__
+    _chains: tuple[tuple[str, tuple[str, ...]], ...] = field(init=False, repr=False, compare=False)
+    _chain_of: dict[str, str] = field(init=False, repr=False, compare=False)
+    _dh_of: dict[str, tuple[str, int]] = field(init=False, repr=False, compare=False)  # DH hands
 
     def __post_init__(self):
         fingers = tuple(self.fingers)
@@ -177,7 +180,7 @@ class Hand:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return self.tree.joint_names
+        return cast(KinematicTree, self.tree).joint_names
 
     @property
     def finger_names(self) -> tuple[str, ...]:
@@ -224,12 +227,12 @@ class Hand:
     # ---- links ---------------------------------------------------------------------------
     @property
     def link_names(self) -> tuple[str, ...]:
-        return self.tree.link_names
+        return cast(KinematicTree, self.tree).link_names
 
     @property
     def link_geoms(self) -> dict[str, tuple[Geom, ...]]:
         """Every link's collision shapes, each placed by ``X_LG`` in the link frame L."""
-        return {lk.name: lk.geoms for lk in self.tree.links}
+        return {lk.name: lk.geoms for lk in cast(KinematicTree, self.tree).links}
 
     def kinematics(self, x) -> TreeKinematics:
         """The tree's poses and joint axes at coordinates ``x`` (the last posture's is kept:
@@ -239,7 +242,9 @@ class Hand:
         cached = self.__dict__.get("_last_kin")
         if cached is not None and cached[0] == key:
             return cached[1]
-        kin = self._dh_kinematics(q) if self.fingers else self.tree.kinematics(q)
+        kin = (
+            self._dh_kinematics(q) if self.fingers else cast(KinematicTree, self.tree).kinematics(q)
+        )
         for a in (kin.X_PL, kin.z, kin.o):
             a.flags.writeable = False
         object.__setattr__(self, "_last_kin", (key, kin))
@@ -260,32 +265,39 @@ class Hand:
 
     def link_poses(self, x) -> dict[str, np.ndarray]:
         """Every link's pose ``X_PL`` (4, 4) in the palm frame P (m) at coordinates ``x``."""
-        return dict(zip(self.tree.link_names, self.kinematics(x).X_PL, strict=True))
+        return dict(
+            zip(cast(KinematicTree, self.tree).link_names, self.kinematics(x).X_PL, strict=True)
+        )
 
     def chain_of(self, link: str) -> str | None:
         """The chain (finger) a link belongs to; ``None`` for the root."""
-        self.tree.link_index(link)
+        cast(KinematicTree, self.tree).link_index(link)
         return self._chain_of.get(link)
 
     def resolve_link(self, finger: str, link) -> str:
         """The tree link a contact names: link number ``link`` of DH finger ``finger``, or a
         link name (``finger`` then ignored); an :class:`InputError` says what exists."""
         if isinstance(link, str):
-            self.tree.link_index(link)
+            cast(KinematicTree, self.tree).link_index(link)
             return link
         return dh_link_name(finger, self.finger(finger).check_link(link))
 
     @property
     def joint_limits(self) -> np.ndarray:
         """``[lower, upper]`` (n_joints, 2) of every joint (rad or m; inf where none)."""
-        return np.array([j.limits for j in self.tree.joints]).reshape(-1, 2)
+        return np.array([j.limits for j in cast(KinematicTree, self.tree).joints]).reshape(-1, 2)
 
     @property
     def coordinate_limits(self) -> np.ndarray:
         """``[lower, upper]`` (n, 2) per coordinate: the values for which every joint that moves
         with that coordinate alone (a row of C with one non-zero entry) stays within its limits."""
         lim = np.tile([-np.inf, np.inf], (self.n, 1))
-        for row, q0, (lo, hi) in zip(self.coupling, self.offset, self.joint_limits, strict=True):
+        for row, q0, (lo, hi) in zip(
+            cast(np.ndarray, self.coupling),
+            cast(np.ndarray, self.offset),
+            self.joint_limits,
+            strict=True,
+        ):
             nz = np.flatnonzero(row)
             if len(nz) != 1:
                 continue
@@ -308,7 +320,7 @@ class Hand:
         """One sentence per joint outside its limits at coordinates ``x`` (empty if none)."""
         q = self.joint_angles(x)
         out = []
-        for j, v in zip(self.tree.joints, q, strict=True):
+        for j, v in zip(cast(KinematicTree, self.tree).joints, q, strict=True):
             lo, hi = j.limits
             if v < lo - tol or v > hi + tol:
                 out.append(
@@ -330,7 +342,7 @@ class Hand:
             return limb_segment(self.finger(f), self.finger_frames(x)[f], l)
         poses = self.link_poses(x)
         X = poses[name]
-        kids = self.tree.children(name)
+        kids = cast(KinematicTree, self.tree).children(name)
         if len(kids) == 1:
             return X[:3, 3].copy(), poses[kids[0]][:3, 3].copy()
         ends = [_geom_points(g) for g in self.link_geoms[name]]

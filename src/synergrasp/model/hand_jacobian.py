@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
 from .contacts import Contact, ContactType, check_contacts, contact_offsets
 from .hand import Hand
 from .kinematics import point_jacobian_from_axes
+from .tree import KinematicTree
 
 
 def joint_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
@@ -20,7 +22,8 @@ def joint_jacobian(hand: Hand, x, contacts: Sequence[Contact]) -> np.ndarray:
     for i, c in enumerate(contacts):
         if isinstance(c.link, str):
             cols = slice(None)
-            Jv, Jw = hand.tree.point_jacobian(kin, c.link, c.p_PC)
+            tree = cast(KinematicTree, hand.tree)  # set by Hand.__post_init__
+            Jv, Jw = tree.point_jacobian(kin, c.link, c.p_PC)
         else:  # link l of a DH finger: its joints 1..l, the DH formula's columns
             cols = hand.joint_slice(c.finger)
             Jv, Jw = point_jacobian_from_axes(kin.z[cols], kin.o[cols], c.link, c.p_PC)

@@ -157,6 +157,19 @@ class KinematicTree:
     """Links, root first and parents before children; the joints in link order make ``q``."""
 
     links: tuple[Link, ...]
+    # set in __post_init__
+    _index: dict[str, int] = field(init=False, repr=False, compare=False)
+    _parent: np.ndarray = field(init=False, repr=False, compare=False)
+    _moves: np.ndarray = field(init=False, repr=False, compare=False)
+    _joints: tuple[Joint, ...] = field(init=False, repr=False, compare=False)
+    _revolute: np.ndarray = field(init=False, repr=False, compare=False)
+    _axes: np.ndarray = field(init=False, repr=False, compare=False)
+    _skew: np.ndarray = field(init=False, repr=False, compare=False)
+    _outer: np.ndarray = field(init=False, repr=False, compare=False)
+    _pos: np.ndarray = field(init=False, repr=False, compare=False)
+    _ref: np.ndarray = field(init=False, repr=False, compare=False)
+    _pre_I: list[bool] = field(init=False, repr=False, compare=False)
+    _post_I: list[bool] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         links = tuple(self.links)

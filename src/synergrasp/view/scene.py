@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from ..errors import InputError, ModelError
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
 from ..model.kinematics import joint_axes, limb_segment
+from ..model.tree import KinematicTree
 
 
 @dataclass(frozen=True)
@@ -153,7 +155,7 @@ def _tree_drawings(grasp: Grasp) -> tuple[FingerDrawing, ...]:
     """A model-file hand as sticks: one polyline per root-to-leaf path of link origins (ending
     at the leaf's limb end), with the joints on the path."""
     hand = grasp.hand
-    tree = hand.tree
+    tree = cast(KinematicTree, hand.tree)  # set by Hand.__post_init__
     kin = tree.kinematics(hand.joint_angles(grasp.posture))
     out = []
     for chain, links in hand.chains.items():
