@@ -73,6 +73,8 @@ def build_hand(spec: HandSpec, base_dir: Path | None = None) -> Hand:
         raise GraspFileError("hand: expected exactly one of 'builtin' or 'fingers', got neither")
     fingers = []
     for i, f in enumerate(spec.fingers):
+        if isinstance(f, str):  # HandSpec's validator rules this out
+            raise GraspFileError(f"hand.fingers[{i}]: expected a DH table, got the name {f!r}")
         try:
             fingers.append(
                 Finger(
@@ -191,7 +193,7 @@ def build_contacts(gf: GraspFile, hand: Hand, source: str) -> tuple[ContactSpec,
     """The contact specifications of the ``[[contacts]]`` list."""
     default_type = ContactType.parse(gf.forces.contact_type)
     specs = []
-    for i, c in enumerate(gf.contacts):
+    for i, c in enumerate(gf.contacts or ()):
         if isinstance(c.link, str):
             if c.link not in hand.link_names:
                 shown = ", ".join(map(repr, hand.link_names[:30]))

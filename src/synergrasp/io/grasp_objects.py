@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -48,17 +49,21 @@ def build_object(gf: GraspFile, base_dir: Path, source: str):
         "p_PE": None if spec.centre is None else np.array(spec.centre),
         "name": spec.name,
     }
+    # ObjectSpec's validator requires each shape's keys (radius, length, size, mesh)
+    radius, length = cast(float, spec.radius), cast(float, spec.length)
     try:
         p = spec.position
         if spec.shape == "sphere":
-            return objects.sphere(spec.radius, p, R, **kw)
+            return objects.sphere(radius, p, R, **kw)
         if spec.shape == "cylinder":
-            return objects.cylinder(spec.radius, spec.length, p, R, **kw)
+            return objects.cylinder(radius, length, p, R, **kw)
         if spec.shape == "capsule":
-            return objects.capsule(spec.radius, spec.length, p, R, **kw)
+            return objects.capsule(radius, length, p, R, **kw)
         if spec.shape == "box":
             return objects.box(spec.size, p, R, **kw)
-        geom = objects.mesh_geom(base_dir / spec.mesh, spec.mesh_scale, objects.shapes.pose(p, R))
+        geom = objects.mesh_geom(
+            base_dir / cast(str, spec.mesh), spec.mesh_scale, objects.shapes.pose(p, R)
+        )
         obj = objects.GraspObject(geom, **kw)
         obj.centre  # noqa: B018  (an open mesh without a centre fails here)
         return obj
@@ -81,6 +86,10 @@ def search_contacts(gf: GraspFile, hand: Hand, obj, x, S_full, source: str) -> S
     from .. import objects
 
     cs = gf.contact_search
+    if cs is None:
+        raise GraspFileError(
+            f"{source}: contact_search: expected a [contact_search] table, got none"
+        )
     t = ContactType.parse(gf.forces.contact_type)
     shapes = objects.link_shapes(hand, gf.hand.link_radius)
     try:
@@ -96,12 +105,13 @@ def search_contacts(gf: GraspFile, hand: Hand, obj, x, S_full, source: str) -> S
                     )
                 d = S_full[:, cs.synergy - 1]
             else:
-                if len(cs.direction) != hand.n:
+                direction = cast(list[float], cs.direction)  # mode 'close': synergy or direction
+                if len(direction) != hand.n:
                     raise GraspFileError(
                         f"{source}: contact_search.direction: expected {hand.n} numbers (one "
-                        f"per coordinate), got {len(cs.direction)}"
+                        f"per coordinate), got {len(direction)}"
                     )
-                d = np.array(cs.direction)
+                d = np.array(direction)
             closing = objects.close_hand(
                 hand, shapes, obj, x, d, cs.tolerance, t, max_travel=cs.max_travel, sign=cs.sign
             )
