@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -256,8 +256,10 @@ def _optimum(problem: ForceProblem, cost: Cost, plan: GFOPlan, sol, W, info) -> 
     torque_excess, dual_tau = None, None
     if problem.tau_rows:
         rows = list(problem.tau_rows)
-        torque_excess = float(np.max(np.abs(tau[rows]) - problem.tau_max[rows]))
-        dual_tau = plan.tau_duals(z, problem.J.shape[1])
+        # torque rows exist only with tau_max, and tau_max only with J (ForceProblem.from_arrays)
+        tau, tau_max = cast(np.ndarray, tau), cast(np.ndarray, problem.tau_max)
+        torque_excess = float(np.max(np.abs(tau[rows]) - tau_max[rows]))
+        dual_tau = plan.tau_duals(z, cast(np.ndarray, problem.J).shape[1])
     return ForceOptimum(
         status=status,
         cost=cost,
@@ -316,13 +318,14 @@ def optimize_forces(
     command (23) and object motion (25) of the internal part ``E_s y`` (via
     :func:`~synergrasp.model.subspaces.synergy_response`).
     """
-    from ..model.subspaces import synergy_response
+    from ..model.subspaces import InternalForces, synergy_response
 
     problem = force_problem(grasp, first, subset, S, z)
     res = solve_gfo(problem, cost, cache)
     if not res.status.has_solution:
         return res
-    resp = synergy_response(problem.model, res.y, grasp.C_q_matrix)
+    model = cast(InternalForces, problem.model)  # force_problem sets it from the grasp
+    resp = synergy_response(model, res.y, grasp.C_q_matrix)
     f_P, m_P = palm_forces(grasp.resolved_contacts, res.f)
     return replace(
         res, f_palm=f_P, m_palm=m_P, delta_sigma=resp.delta_sigma, delta_xi_E=resp.delta_xi_E

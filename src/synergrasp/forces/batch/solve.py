@@ -207,10 +207,10 @@ def solve_closure_batch(
     todo = []
     e_s = np.array([p.e for p in problems], dtype=int)
     for _, idx in _groups(e_s):
-        if problems[idx[0]].structural_reason() is not None:
+        if problems[int(idx[0])].structural_reason() is not None:
             continue
-        cones = problems[idx[0]].cones
-        E = np.stack([problems[i].E_s for i in idx])
+        cones = problems[int(idx[0])].cones
+        E = np.stack([problems[int(i)].E_s for i in idx])
         prog, y_p, N, a_norm = margin_stack(cones, E)
         x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
         iters[idx] = it
@@ -296,7 +296,7 @@ def _violation(p: ForceProblem, f: np.ndarray, JtE_f: np.ndarray | None) -> np.n
     if p.has_f_max:
         viol = np.maximum(viol, np.max(cones.force_norms(f), axis=1) - p.f_max)
     if JtE_f is not None:
-        lim = p.tau_max[list(p.tau_rows)]
+        lim = cast(np.ndarray, p.tau_max)[list(p.tau_rows)]  # JtE_f only with tau_max
         viol = np.maximum(viol, np.max(np.abs(JtE_f) - lim, axis=1))
     return viol
 
