@@ -233,7 +233,7 @@ def run_sweep(
 
             # a bounded window of chunks in flight, so that results wait in no queue that grows
             # with the sweep: two per worker thread (one running, one ready)
-            window = max(4, 2 * sum(client.nthreads().values()))
+            window = max(4, 2 * sum(client.nthreads().values()))  # pyright: ignore[reportAttributeAccessIssue]  # dask: sync/async union
             pending = iter(todo)
             futures: dict = {}
             running = as_completed([submit(i) for i in itertools.islice(pending, window)])

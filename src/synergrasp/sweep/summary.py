@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +53,7 @@ def _frames(source) -> Callable[[list[str]], Iterator]:
     return lambda cols: (pq.read_table(p, columns=cols).to_pandas() for p in files)
 
 
-def _groups(df) -> Iterator[tuple[tuple[str, int], object]]:
+def _groups(df) -> Iterator[tuple[tuple[str, int], Any]]:
     for (cost, s), grp in df.groupby(["cost", "s"], sort=False):
         yield (str(cost), int(s)), grp
 
