@@ -94,7 +94,7 @@ def _geoms(model, b: int, geom_names: list[str]) -> tuple[tuple[Geom, ...], list
             f0, nf = model.mesh_faceadr[m], model.mesh_facenum[m]
             V = np.array(model.mesh_vert[v0 : v0 + nv], dtype=float)
             F = np.array(model.mesh_face[f0 : f0 + nf], dtype=np.int64)
-            out.append(Geom(GeomKind.MESH, (), X, V, F, geom_names[g]))
+            out.append(Geom(GeomKind.MESH, np.zeros(0), X, V, F, geom_names[g]))
         else:
             skipped.append(geom_names[g])
     return tuple(out), skipped
@@ -192,7 +192,7 @@ def build_parts(model, label: str, root, fingers, ratio: float) -> HandParts:
                     f"{label}: joint {jnames[j]!r}: a {kind} joint is not supported; expected "
                     "hinge, slide or none (fixed) below the palm"
                 )
-            limits = model.jnt_range[j] if model.jnt_limited[j] else [-np.inf, np.inf]
+            limits = model.jnt_range[j] if model.jnt_limited[j] else np.array([-np.inf, np.inf])
             e = effort.get(j, np.inf)
             if model.jnt_actfrclimited[j]:
                 e = float(np.max(np.abs(model.jnt_actfrcrange[j])))

@@ -125,7 +125,7 @@ def compile_model(path: Path):
     if path.suffix.lower() == ".urdf":
         _check_urdf_joints(path)
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))  # pyright: ignore[reportAttributeAccessIssue]  # mujoco stubs
         if path.suffix.lower() == ".urdf":
             for mesh in spec.meshes:
                 if mesh.file.startswith("package://"):
