@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -96,7 +97,7 @@ def _drivers(hand: Hand, s: LinkShape) -> np.ndarray:
     if s.finger is None:
         return np.zeros(hand.n, bool)
     sl = hand.joint_slice(s.finger)
-    rows = hand.coupling[sl][: s.link]
+    rows = cast(np.ndarray, hand.coupling)[sl][: s.link]  # an array after Hand.__post_init__
     return np.any(rows != 0.0, axis=0)
 
 

@@ -85,7 +85,7 @@ def capsule_between(a, b, radius: float, name: str = "", trusted: bool = False) 
     X[:3, :3] = np.column_stack([x, _cross(z, x), z])
     X[:3, 3] = (a + b) / 2
     if not trusted:
-        return Geom(GeomKind.CAPSULE, [radius, L / 2], X, name=name)
+        return Geom(GeomKind.CAPSULE, np.array([radius, L / 2]), X, name=name)
     # the closing loop builds ~15 of these per posture; Geom's checks (a rotation test per
     # frame) cost more than the collision query. X is orthonormal and right-handed by
     # construction and radius, L > 0 were checked by the caller, so the value is built unchecked.
@@ -136,7 +136,7 @@ class ModelLinks:
     the map itself as ``hand.contact_links`` (read when ``links`` is ``None``).
     """
 
-    hand: object
+    hand: Hand
     links: Mapping[str, tuple[str, int]] | None = None
 
     def __call__(self, x) -> tuple[LinkShape, ...]:

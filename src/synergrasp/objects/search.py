@@ -135,6 +135,6 @@ def contacts_from_geometry(
     contacts = tuple(
         Contact.from_normal(ld.finger, ld.link, ld.p_object, ld.n, t)
         for ld in links
-        if ld.finger is not None and ld.distance <= tolerance
+        if ld.finger is not None and ld.link is not None and ld.distance <= tolerance
     )
     return GeometryContacts(contacts, links, tolerance)

@@ -179,18 +179,20 @@ def geom_surface(geom: Geom, resolution: int = 3) -> tuple[np.ndarray, np.ndarra
 
 def sphere(radius: float, p_PO=(0.0, 0.0, 0.0), R_PO=None, **kw) -> GraspObject:
     """A sphere of ``radius`` (m) centred at ``p_PO`` (3,) in P (m), frame rotated by ``R_PO``."""
-    return GraspObject(Geom(GeomKind.SPHERE, [radius], pose(p_PO, R_PO), name="sphere"), **kw)
+    return GraspObject(
+        Geom(GeomKind.SPHERE, np.array([radius]), pose(p_PO, R_PO), name="sphere"), **kw
+    )
 
 
 def cylinder(radius: float, length: float, p_PO=(0.0, 0.0, 0.0), R_PO=None, **kw) -> GraspObject:
     """A cylinder of ``radius`` and full ``length`` (m), axis the z of ``R_PO`` (3, 3)."""
-    g = Geom(GeomKind.CYLINDER, [radius, length / 2], pose(p_PO, R_PO), name="cylinder")
+    g = Geom(GeomKind.CYLINDER, np.array([radius, length / 2]), pose(p_PO, R_PO), name="cylinder")
     return GraspObject(g, **kw)
 
 
 def capsule(radius: float, length: float, p_PO=(0.0, 0.0, 0.0), R_PO=None, **kw) -> GraspObject:
     """A capsule of ``radius`` and straight part ``length`` (m), axis the z of ``R_PO``."""
-    g = Geom(GeomKind.CAPSULE, [radius, length / 2], pose(p_PO, R_PO), name="capsule")
+    g = Geom(GeomKind.CAPSULE, np.array([radius, length / 2]), pose(p_PO, R_PO), name="capsule")
     return GraspObject(g, **kw)
 
 
