@@ -68,7 +68,9 @@ def support_exact(G, types, mu, mu_t, L, u, norm="l1", rows=None) -> float:
     return float(np.max(h)) if norm is WrenchNorm.L1 else float(np.sum(np.maximum(h, 0.0)))
 
 
-def support_cone_program(G, types, mu, mu_t, L, u, norm="l1", rows=None) -> float:
+def support_cone_program(
+    G, types, mu, mu_t, L, u, norm: str | WrenchNorm = "l1", rows=None
+) -> float:
     """``h_W(u) = max u^T (D G f)`` over the exact cones (32)-(33), by Clarabel.
 
     ``L1``: ``sum_i f_n,i = 1`` (a zero-cone row); ``L-infinity``: ``f_n,i <= 1`` (nonnegative
@@ -96,10 +98,10 @@ def support_cone_program(G, types, mu, mu_t, L, u, norm="l1", rows=None) -> floa
         A = np.vstack([Nn, -T])
         b = np.concatenate([np.ones(k), np.zeros(c)])
         blocks = [("nonneg", k), *cones.cone_blocks()]
-    s = clarabel.DefaultSettings()
+    s = clarabel.DefaultSettings()  # pyright: ignore[reportAttributeAccessIssue]  # no stubs
     s.verbose = False
     s.tol_gap_abs = s.tol_gap_rel = 1e-10
-    solver = clarabel.DefaultSolver(
+    solver = clarabel.DefaultSolver(  # pyright: ignore[reportAttributeAccessIssue]  # no stubs
         sp.csc_matrix((c, c)), q, sp.csc_matrix(A), b, clarabel_cones(blocks), s
     )
     sol = solver.solve()
@@ -123,10 +125,10 @@ def _minimise_on_sphere(terms, u0, norm):
             _, g = _h_and_grad(terms, x[:d])
             return np.hstack([-g, np.ones((k, 1))])
 
-        def obj(x):
-            return x[d]
+        def obj(x: np.ndarray) -> float:
+            return float(x[d])
 
-        def obj_jac(x):
+        def obj_jac(x: np.ndarray) -> np.ndarray:
             return np.concatenate([np.zeros(d), [1.0]])
 
         extra = []
@@ -141,10 +143,10 @@ def _minimise_on_sphere(terms, u0, norm):
             _, g = _h_and_grad(terms, x[:d])
             return np.hstack([-g, np.eye(k)])
 
-        def obj(x):
+        def obj(x: np.ndarray) -> float:
             return float(np.sum(x[d:]))
 
-        def obj_jac(x):
+        def obj_jac(x: np.ndarray) -> np.ndarray:
             return np.concatenate([np.zeros(d), np.ones(k)])
 
         extra = [

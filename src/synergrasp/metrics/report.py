@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -108,7 +109,7 @@ def grasp_metrics(
         force=force_manipulability(G, J, L, S, tol),
         closure_margin=fc.margin,
         barrier_quality=None if quality is None or not np.isfinite(quality) else float(quality),
-        f2_opt=float(opt.value) if opt.status.has_solution else None,
+        f2_opt=float(cast(float, opt.value)) if opt.status.has_solution else None,
         L=float(L),
         m=int(m),
     )

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -81,7 +82,7 @@ def _f2(grasp, k, closure, cache) -> Score:
     res = optimize_forces(grasp, "f2", first=k, cache=cache)
     if not res.status.has_solution:
         return Score(None, f"f2: {res.status.value}: {res.reason}")
-    return Score(float(res.value), "", res.f)
+    return Score(float(cast(float, res.value)), "", res.f)  # a value with a solution
 
 
 def _margin(grasp, k, closure, cache) -> Score:
