@@ -21,7 +21,7 @@ def fsync_path(path: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write_bytes(path: Path, write: Callable[[Path], object]) -> None:
     """Write ``path`` atomically: ``write(tmp)`` to a hidden file beside it, fsync, rename."""
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
     write(tmp)

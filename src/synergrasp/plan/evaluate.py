@@ -28,7 +28,9 @@ minus the closure margin times k), larger than any accepted loss.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 import numpy as np
 
@@ -38,6 +40,7 @@ from ..forces.conic import SolverCache
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
 from ..objects import TOLERANCE, GraspObject, close_hand, link_shapes
+from ..objects.links import LinkShape
 from ..objects.shapes import G0
 from .quality import Quality, get_quality
 from .space import SearchSpace, rotation_matrix
@@ -153,7 +156,7 @@ class PlanProblem:
     close_synergy: int = 1
     tolerance: float = TOLERANCE
     step: float = CLOSING_STEP
-    shapes: object = None
+    shapes: Callable[[np.ndarray], Sequence[LinkShape]] | None = None
     gravity: tuple = (0.0, 0.0, -G0)
     direction: tuple | None = None
     _cache: SolverCache = field(default_factory=SolverCache, repr=False)
@@ -226,7 +229,9 @@ class PlanProblem:
         try:
             closing = close_hand(
                 self.template.hand,
-                self.shapes,
+                cast(
+                    Callable[[np.ndarray], Sequence[LinkShape]], self.shapes
+                ),  # set in __post_init__
                 obj,
                 x0,
                 d,

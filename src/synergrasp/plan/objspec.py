@@ -20,10 +20,14 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..objects import GraspObject
 
 SHAPES = {"sphere": ("r",), "cylinder": ("r", "l"), "capsule": ("r", "l"), "box": ("size",)}
 _KEYS = {"r", "l", "size", "at", "axis", "mass"}
@@ -57,7 +61,7 @@ def _axis_rotation(axis) -> np.ndarray:
     return capsule_between(np.zeros(3), z / np.linalg.norm(z), 1.0).X_FG[:3, :3]
 
 
-def build(shape: str, values: dict, centre) -> object:
+def build(shape: str, values: dict, centre) -> GraspObject:
     """The :class:`~synergrasp.objects.GraspObject` of ``shape`` and its ``values``."""
     from .. import objects
 
@@ -95,7 +99,7 @@ def example(shape: str) -> str:
     }[shape]
 
 
-def parse_object(spec, centre) -> object:
+def parse_object(spec, centre) -> GraspObject:
     """A GraspObject from a shape string or an ``[object]`` TOML file (module docstring).
 
     ``centre`` (3,) (m, in P) is the nominal centre when the spec gives none.

@@ -45,7 +45,7 @@ def _hand_table(gf, base_dir: Path, out_dir: Path) -> dict:
     return data
 
 
-def object_table(obj, gravity, name: str = "") -> dict:
+def object_table(obj, gravity, name: str = "") -> dict | None:
     """The grasp file's ``[object]`` table of a primitive :class:`GraspObject` (shape, sizes,
     pose, mass): loading it rebuilds the same object, its centre and its weight; None for a
     mesh (the grasp file then gives the centre, and ``w_E`` the weight)."""

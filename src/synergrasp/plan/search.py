@@ -107,10 +107,13 @@ def dask_client(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler is None:
-        if workers < 1:
+        if workers is None or workers < 1:
             raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
         cluster = LocalCluster(
-            n_workers=int(workers), threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
         )
         return Client(cluster), cluster
     try:
@@ -218,7 +221,7 @@ def run_search(
                 submit(st)
     finally:
         bar.close()
-        if own is not None:
+        if own is not None and client is not None:  # own: the client was made here
             client.close()
             own.close()
     return SearchReport(counts["evaluated"], counts["replayed"], time.perf_counter() - t0)
