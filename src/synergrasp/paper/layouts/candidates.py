@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
@@ -161,7 +162,7 @@ def _candidate(spec, label, family, sigma0, p_PE, thumb, note, radius, radius_no
         note,
         radius,
         radius_note,
-        None,
+        cast(Grasp, None),  # replaced below, once c.file() can be written
         {},
         fit,
     )

@@ -63,8 +63,8 @@ class EnumerationRow:
     alpha: float
     thumb: str
     rule: str
-    p_PE: tuple[float, float, float]
-    structure: tuple[int, int, int, int, int]
+    p_PE: tuple[float, ...]  # (3,) m
+    structure: tuple[int, ...]  # (c, rank_G, h, e, p)
     s1_closure: str
     s1_margin: float
 

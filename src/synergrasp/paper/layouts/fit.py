@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -39,14 +40,15 @@ class ObjectShape:
         zero on the surface, negative inside."""
         if self.kind == "sphere":
             return float(np.linalg.norm(d)) - self.a
-        a, b = self.a, self.b
+        a, b = self.a, cast(float, self.b)  # a spheroid has b
         return a * (math.sqrt((d[0] ** 2 + d[1] ** 2) / a**2 + d[2] ** 2 / b**2) - 1.0)
 
     def describe(self) -> str:
         if self.kind == "sphere":
             return f"sphere of radius {self.a * 1e3:g} mm"
+        b = cast(float, self.b)  # a spheroid has b
         return (
-            f"oblate spheroid, semi-axes {self.a * 1e3:g}, {self.a * 1e3:g}, {self.b * 1e3:g} mm, "
+            f"oblate spheroid, semi-axes {self.a * 1e3:g}, {self.a * 1e3:g}, {b * 1e3:g} mm, "
             "short axis along z_P"
         )
 

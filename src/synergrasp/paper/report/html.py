@@ -78,7 +78,8 @@ def render_html(results: dict, pngs: dict[str, bytes]) -> str:
         for cl in r["claims"]:
             if cl["section"] == section:
                 rows.append([cl["path"], cl["paper"], cl["ours"], cl["verdict"], cl["reason"]])
-                cls = {"same": "matches", "different": "differs"}.get(cl["verdict"], cl["verdict"])
+                verdict: str = cl["verdict"]
+                cls = {"same": "matches", "different": "differs"}.get(verdict, verdict)
                 classes.append([None, None, None, cls.replace(" ", "-"), None])
         return _table(["claim", "paper", "ours", "verdict", "reason"], rows, classes)
 

@@ -5,6 +5,7 @@ screen or its shipped result, checked)."""
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -111,7 +112,7 @@ def reconstruction_sensitivity(layout: str, variants=None) -> pd.DataFrame:
         elif what == "shipped":
             grasp = load_layout(layout)
         else:
-            grasp = what().grasp
+            grasp = cast(Any, what)().grasp  # a layout factory (reconstruction_variants)
         st = grasp.internal_forces().ranks()
         rows.append(
             {

@@ -278,7 +278,7 @@ def run_studies(
         df = t.run(grasps[t.layout], step)
         if timings is not None:
             timings[t.key] = time.perf_counter() - t0
-        if step is not None:
+        if step is not None and bar is not None:  # a step only with a bar
             bar.advance(step.remaining())
         tables[t.key] = df
         if out is not None:

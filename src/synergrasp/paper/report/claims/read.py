@@ -11,17 +11,28 @@ import ast
 import math
 import operator
 import re
+from typing import NoReturn, TypeVar
 
 from ....errors import InputError
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
+_T = TypeVar("_T")
 
-def _fail(path: str, text, what: str):
+
+def _fail(path: str, text, what: str) -> NoReturn:
     raise InputError(
         f"claims {path}: expected {what}, got {text!r}; fix the claims file (see "
         "synergrasp.paper.report.claims)"
     )
+
+
+def search(path: str, pattern: str, text) -> re.Match[str]:
+    """``re.search(pattern, str(text))``; a claim that does not match fails with :func:`_fail`."""
+    m = re.search(pattern, str(text))
+    if m is None:
+        _fail(path, text, f"text matching {pattern!r}")
+    return m
 
 
 def number(path: str, value, unit: str | None = None) -> float:
@@ -57,7 +68,7 @@ def synergies(path: str, value) -> list[int]:
     return out
 
 
-def word(path: str, value, choices: dict[str, object]):
+def word(path: str, value, choices: dict[str, _T]) -> _T:
     """The meaning of the first of ``choices`` (a phrase, case-insensitive) in the text; longer
     phrases first, so ``"not force closure"`` wins over ``"force closure"``."""
     text = str(value).lower()

@@ -154,7 +154,12 @@ def _cg_trend(ctx, claim):
 
     text = str(claim.value)
     d = read.after(claim.path, text, "+-")
-    axes = re.search(r"along\s+([xyz](?:\s*,\s*[xyz])*)", text).group(1).replace(" ", "").split(",")
+    axes = (
+        read.search(claim.path, r"along\s+([xyz](?:\s*,\s*[xyz])*)", text)
+        .group(1)
+        .replace(" ", "")
+        .split(",")
+    )
     unchanged = read.word(claim.path, text, {"unchanged": True, "changed": False})
     labels = [f"{a}{s}{d:g} mm" for a in axes for s in "+-"]
     have = set(ctx.tables["cherry_centre"]["variant"].unique())
@@ -265,8 +270,10 @@ def _ashtray_f2(ctx, claim):
 
 def _ashtray_variants(ctx, claim):
     text = str(claim.value)
-    kss = read.numbers(claim.path, re.search(r"kss\s*=\s*([\d.,\s]+)", text).group(1))
-    kstru = read.numbers(claim.path, re.search(r"kstru\s*=\s*([\d.,\s]+)", text).group(1))
+    kss = read.numbers(claim.path, read.search(claim.path, r"kss\s*=\s*([\d.,\s]+)", text).group(1))
+    kstru = read.numbers(
+        claim.path, read.search(claim.path, r"kstru\s*=\s*([\d.,\s]+)", text).group(1)
+    )
     fix = max(read.synergies(claim.path, text.split(";")[-1]))
     vs = [f"k_ss = {v:g} N·mm/rad" for v in kss] + [f"k_stru = {v:g} N/mm" for v in kstru]
     have = set(ctx.tables["ashtray_order"]["variant"].unique())
@@ -289,7 +296,7 @@ def _ashtray_variants(ctx, claim):
 def _ashtray_cg(ctx, claim):
     from ...studies import CENTRE_OFFSET
 
-    m = re.search(r"([+-])\s*([xyz])", str(claim.value))
+    m = read.search(claim.path, r"([+-])\s*([xyz])", claim.value)
     s_p = int(read.after(claim.path, claim.value, "s <"))
     label = f"{m.group(2)}{m.group(1)}{CENTRE_OFFSET * 1e3:g} mm"
     s = ctx.first_fc("ashtray", label, table="centre")
@@ -304,7 +311,8 @@ def _mu_result(ctx, claim):
     want = {}
     for part in str(claim.value).split(";"):
         mus = read.numbers(
-            claim.path, re.search(r"mu\s*=\s*([\d.,\s]+?)(?:\s+[a-z]|$)", part.strip()).group(1)
+            claim.path,
+            read.search(claim.path, r"mu\s*=\s*([\d.,\s]+?)(?:\s+[a-z]|$)", part.strip()).group(1),
         )
         s = 1 if "all s" in part else int(read.after(claim.path, part, "s>="))
         want |= {m: s for m in mus}

@@ -25,11 +25,11 @@ def v_trend(ctx, claim):
     dom_p = _PART[
         read.word(
             claim.path,
-            re.search(r"dominant term ([^;]+)", text).group(1),
+            read.search(claim.path, r"dominant term ([^;]+)", text).group(1),
             {"friction": "friction", "v_mu": "mu", "fmin": "fmin", "fmax": "fmax"},
         )
     ]
-    theta_part = re.search(r"theta_\d+[^;]*", text).group(0)
+    theta_part = read.search(claim.path, r"theta_\d+[^;]*", text).group(0)
     theta_p, theta_dir = (
         int(read.after(claim.path, theta_part, "theta_")),
         read.direction(claim.path, theta_part),

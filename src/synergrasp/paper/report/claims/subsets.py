@@ -28,11 +28,13 @@ def _label(subset) -> str:
 
 
 def _size(claim) -> int:
-    return int(re.search(r"dim_(\d+)/", claim.path).group(1))
+    return int(read.search(claim.path, r"dim_(\d+)/", claim.path).group(1))
 
 
 def _dim123(ctx, claim):
-    sizes = [int(v) for v in re.search(r"dim_([\d_]+)", claim.path).group(1).split("_")]
+    sizes = [
+        int(v) for v in read.search(claim.path, r"dim_([\d_]+)", claim.path).group(1).split("_")
+    ]
     text = str(claim.value)
     paper = 0 if re.match(r"\s*no\b", text) else int(read.number(claim.path, text))
     sm = _summary(ctx)

@@ -137,7 +137,7 @@ def _fig11(ctx, fig):
         kind: ok[[f"psi_{kind}_{i}" for i in range(1, k + 1)]].sum(axis=1).iloc[-1]
         for kind in "fmM"
     }
-    closest = max(sums, key=sums.get)
+    closest = max(sums, key=lambda kind: sums[kind])
     return (
         f"at s = 15 the constraint type nearest to zero is psi_{closest} (sums: "
         + ", ".join(f"{kk} {v:.3g} N" for kk, v in sums.items())
