@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -45,6 +46,7 @@ from ..checks import check_array, check_positive, check_vector
 from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
+from ..model.tree import KinematicTree
 from .links import LinkShape
 from .search import TOLERANCE, GeometryContacts, contacts_from_geometry, link_distances
 from .shapes import GraspObject
@@ -98,11 +100,13 @@ class ClosingResult:
 def _drivers(hand: Hand, s: LinkShape) -> np.ndarray:
     """Boolean (n,): the coordinates that move link shape ``s`` (none for the palm)."""
     if isinstance(s.link, str):  # a tree link, named by itself (the palm's too)
-        rows = hand.coupling[hand.tree.moving_joints(s.link)]
+        tree = cast(KinematicTree, hand.tree)  # set by Hand.__post_init__ for every hand
+        rows = cast(np.ndarray, hand.coupling)[tree.moving_joints(s.link)]
     elif s.finger is None:
         return np.zeros(hand.n, bool)
     else:
-        rows = hand.coupling[hand.joint_slice(s.finger)][: s.link]
+        sl = hand.joint_slice(s.finger)
+        rows = cast(np.ndarray, hand.coupling)[sl][: s.link]  # an array after Hand.__post_init__
     return np.any(rows != 0.0, axis=0)
 
 

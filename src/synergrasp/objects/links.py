@@ -28,7 +28,7 @@ P) for a posture ``x``. A *link-shape source* is any callable ``shapes(x) -> tup
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -93,7 +93,7 @@ def capsule_between(a, b, radius: float, name: str = "", trusted: bool = False) 
     X[:3, :3] = np.column_stack([x, _cross(z, x), z])
     X[:3, 3] = (a + b) / 2
     if not trusted:
-        return Geom(GeomKind.CAPSULE, [radius, L / 2], X, name=name)
+        return Geom(GeomKind.CAPSULE, np.array([radius, L / 2]), X, name=name)
     # the closing loop builds ~15 of these per posture; Geom's checks (a rotation test per
     # frame) cost more than the collision query. X is orthonormal and right-handed by
     # construction and radius, L > 0 were checked by the caller, so the value is built unchecked.
@@ -152,9 +152,10 @@ class ModelLinks:
         Default ``False``: the palm is collided and reported only.
     """
 
-    hand: object
+    hand: Hand
     links: Mapping[str, tuple[str, int | str]] | None = None
     palm_contacts: bool = False
+    _map: dict = field(init=False, repr=False, compare=False)  # set in __post_init__
 
     def __post_init__(self):
         links = self.links if self.links is not None else getattr(self.hand, "contact_links", None)
