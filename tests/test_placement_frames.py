@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+import synergrasp
 from synergrasp.cli.app import main
 from synergrasp.errors import GraspFileError, InputError
 from synergrasp.io.grasp_file import load_grasp
@@ -61,7 +62,10 @@ def test_fraction_in_a_grasp_file(tmp_path):
     )
     assert "fraction = 0.5" in text
     (tmp_path / "g.toml").write_text(text)
-    g = load_grasp(tmp_path / "g.toml")
+    # +z points away from this object's centre: the given normal is kept, and the sanity check
+    # says so (it covers contacts placed by fraction too)
+    with pytest.warns(synergrasp.ContactGeometryWarning, match="contact on 'index' link 4: the"):
+        g = load_grasp(tmp_path / "g.toml")
     c = next(c for c in g.resolved_contacts if c.finger == "index")
     a, b = limb_segment(g.hand.finger("index"), g.hand.finger_frames(g.posture)["index"], 4)
     np.testing.assert_allclose(c.p_PC, 0.5 * (a + b), atol=1e-15)
