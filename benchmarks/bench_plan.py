@@ -26,25 +26,9 @@ from synergrasp.objects import close_hand
 from synergrasp.plan import plan_grasps
 from synergrasp.plan.planner import make_problem
 
-GRASP = """\
-name = "bench-plan"
-[hand]
-builtin = "paradigmatic"
-[posture]
-base = "synergy_mean"
-[object]
-centre = [-0.01, 0.075, -0.06]
-[stiffness]
-k_stru = 1000.0
-k_ss = 0.1
-[forces]
-mu = 1.0
-f_min = 0.1
-f_max = 30.0
-[[contacts]]
-finger = "thumb"
-link = 4
-"""
+#: The planner's template grasp file (examples/grasps/plan_paradigmatic.toml).
+TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+GRASP = TEMPLATE.read_text()
 OBJECTS = {
     "sphere r 35 mm": "sphere:r=0.035",
     "cylinder r 20 mm, l 100 mm, across the palm": "cylinder:r=0.02,l=0.10,axis=1x0x0",

@@ -30,25 +30,9 @@ from synergrasp.plan import (
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.space import rotation_matrix
 
-GRASP = """\
-name = "plan-test"
-[hand]
-builtin = "paradigmatic"
-[posture]
-base = "synergy_mean"
-[object]
-centre = [-0.01, 0.075, -0.06]
-[stiffness]
-k_stru = 1000.0
-k_ss = 0.1
-[forces]
-mu = 1.0
-f_min = 0.1
-f_max = 30.0
-[[contacts]]            # replaced by the planner's contacts
-finger = "thumb"
-link = 4
-"""
+#: The planner's template grasp file (examples/grasps/plan_paradigmatic.toml).
+TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+GRASP = TEMPLATE.read_text()
 SPHERE = "sphere:r=0.035,mass=0.1"
 CYLINDER = "cylinder:r=0.02,l=0.10,axis=1x0x0"
 BOX = "box:size=0.04x0.04x0.04"
