@@ -275,3 +275,29 @@ def test_thresholds_are_the_documented_ones():
         sanity.K_STRU_RANGE[0] < synergrasp.model.stiffness.K_STRU_NOMINAL < sanity.K_STRU_RANGE[1]
     )
     assert sanity.K_SS_RANGE[0] < synergrasp.model.stiffness.K_SS_NOMINAL < sanity.K_SS_RANGE[1]
+
+
+def test_torque_limit_in_n_mm_is_a_units_warning():
+    """tau_max = 700 (N·mm typed as N·m) warns; a finger-sized 0.7 N·m and inf do not."""
+    g = load_grasp(SPHERE)
+    assert _caught(lambda: dataclasses.replace(g, tau_max=np.full(g.hand.n, 0.7))) == []
+    assert _caught(lambda: dataclasses.replace(g, tau_max=np.full(g.hand.n, np.inf))) == []
+    caught = _caught(lambda: dataclasses.replace(g, tau_max=np.full(g.hand.n, 700.0)))
+    assert [w.category for w in caught] == [UnitsWarning]
+    assert str(caught[0].message).startswith(
+        "tau_max: 700 N·m at coordinate 0 is above 100 N·m, far beyond a finger joint: it looks "
+        "like N·mm; give N·m (divide by 1000)"
+    )
+
+
+def test_object_sized_in_mm_is_a_units_warning():
+    """A 35 mm ball typed as radius 35 (or a mesh read in mm) warns; radius 0.035 does not."""
+    from synergrasp.objects import sphere
+
+    assert _caught(lambda: sphere(0.035, [0.0, 0.07, -0.06])) == []
+    caught = _caught(lambda: sphere(35.0, [0.0, 0.07, -0.06]))
+    assert [w.category for w in caught] == [UnitsWarning]
+    assert str(caught[0].message).startswith(
+        "object 'sphere': its largest extent is 70 m, more than 0.5 m: it looks like mm; give "
+        "metres (for a mesh file in mm set mesh_scale = 0.001)"
+    )

@@ -74,7 +74,9 @@ def test_too_small_a_limit_is_infeasible():
 
 def test_slack_and_infinite_limits_give_the_same_results():
     g = load_grasp(GRASPS / "power_six_contacts.toml")
-    slack = dataclasses.replace(g, tau_max=1e3)
+    slack = dataclasses.replace(
+        g, tau_max=50.0
+    )  # slack (the optima need < 0.1 N·m), below the N·mm warning
     none = dataclasses.replace(g, tau_max=[math.inf] * g.n)
     for cost, k in itertools.product(COSTS, (6, 9, 15)):
         ref = optimize_forces(g, cost, first=k, cache=SolverCache())
@@ -84,7 +86,7 @@ def test_slack_and_infinite_limits_give_the_same_results():
         if ref.value is not None:
             assert a.value == pytest.approx(ref.value, rel=1e-7)
             np.testing.assert_array_equal(b.y, ref.y)  # inf limits: no rows at all
-            assert a.torque_excess < -900.0 and b.torque_excess is None
+            assert a.torque_excess < -45.0 and b.torque_excess is None
 
 
 def test_limits_bind_in_every_cost_on_the_power_grasp():

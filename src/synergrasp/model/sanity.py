@@ -15,6 +15,8 @@ a joint of a model-file hand                 outside its limits         Plausibi
 ``k_stru`` (or ``1 / diag C_s``)             outside ``K_STRU_RANGE``   UnitsWarning (N/mm?)
 ``k_ss`` (or ``1 / diag C_q``)               outside ``K_SS_RANGE``     UnitsWarning (N·mm/rad?)
 ``mu``                                       ``> MU_MAX`` = 5           PlausibilityWarning
+a finite torque limit ``tau_max``            ``> TAU_MAX_PLAUSIBLE``    UnitsWarning (N·mm?)
+an object's largest extent (objects layer)   ``> OBJECT_SIZE_MAX``      UnitsWarning (mm?)
 explicit contact point from its limb         ``> CONTACT_LINK_TOL``     ModelError
 explicit contact normal n vs centre E        ``n · (p_PE - p_PC) < 0``  ContactGeometryWarning
 ===========================================  =========================  ========================
@@ -48,6 +50,10 @@ K_STRU_RANGE = (10.0, 1.0e7)
 K_SS_RANGE = (1.0e-4, 50.0)
 #: Largest plausible friction coefficient (rubber on rubber is about 1-2).
 MU_MAX = 5.0
+#: Largest plausible torque limit (N·m) of a hand coordinate (finger joints: about 0.1-10 N·m).
+TAU_MAX_PLAUSIBLE = 100.0
+#: Largest plausible size (m) of a grasped object (its largest extent).
+OBJECT_SIZE_MAX = 0.5
 #: Largest distance (m) of an explicit contact point from its limb's segment.
 CONTACT_LINK_TOL = 0.025
 
@@ -240,6 +246,31 @@ def check_explicit_contact(hand, x, p_PE, contact: Contact) -> None:
         )
 
 
+def check_tau_max(tau_max) -> None:
+    """Warn (UnitsWarning) for finite torque limits (n,) above :data:`TAU_MAX_PLAUSIBLE` N·m."""
+    if tau_max is None:
+        return
+    big = np.nonzero(np.isfinite(tau_max) & (tau_max > TAU_MAX_PLAUSIBLE))[0]
+    if big.size:
+        _warn(
+            UnitsWarning,
+            f"tau_max: {float(tau_max[big[0]]):.4g} N·m at coordinate {int(big[0])} is above "
+            f"{TAU_MAX_PLAUSIBLE:g} N·m, far beyond a finger joint: it looks like N·mm; give "
+            "N·m (divide by 1000)",
+        )
+
+
+def check_size(extent: float, name: str) -> None:
+    """Warn (UnitsWarning) for an object whose largest extent (m) is above
+    :data:`OBJECT_SIZE_MAX` (a mesh file in mm read as m, a radius typed in mm)."""
+    if extent > OBJECT_SIZE_MAX:
+        _warn(
+            UnitsWarning,
+            f"{name}: its largest extent is {extent:.4g} m, more than {OBJECT_SIZE_MAX} m: it "
+            "looks like mm; give metres (for a mesh file in mm set mesh_scale = 0.001)",
+        )
+
+
 def check_grasp(grasp) -> None:
     """Every check above on a :class:`~synergrasp.model.grasp.Grasp` (called at construction)."""
     check_reach(grasp.p_PE, "object centre")
@@ -250,6 +281,7 @@ def check_grasp(grasp) -> None:
         grasp.C_q,
     )
     check_mu(grasp.mu)
+    check_tau_max(grasp.tau_max)
     for c in grasp.contacts:
         if isinstance(c, Contact):
             check_explicit_contact(grasp.hand, grasp.posture, grasp.p_PE, c)

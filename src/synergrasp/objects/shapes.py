@@ -20,6 +20,7 @@ import numpy as np
 from ..checks import check_nonnegative, check_transform, check_vector
 from ..errors import InputError
 from ..model.geometry import Geom, GeomKind
+from ..model.sanity import check_size
 
 #: Standard gravity (m/s^2).
 G0 = 9.80665
@@ -75,6 +76,18 @@ def _mesh_centre_of_mass(geom: Geom) -> np.ndarray:
     return np.asarray(mesh.center_mass, float)
 
 
+def _extent(g: Geom) -> float:
+    """The largest extent (m) of a shape: a diameter, a length or a bounding-box diagonal."""
+    if g.kind is GeomKind.MESH:
+        return float(np.linalg.norm(np.ptp(g.vertices, axis=0)))
+    if g.kind is GeomKind.BOX:
+        return float(2.0 * np.linalg.norm(g.size))
+    if g.kind is GeomKind.SPHERE:
+        return float(2.0 * g.size[0])
+    r, h = g.size
+    return float(2.0 * (h + r) if g.kind is GeomKind.CAPSULE else 2.0 * max(h, r))
+
+
 @dataclass(frozen=True, eq=False)
 class GraspObject:
     """An object in the palm frame P.
@@ -110,6 +123,7 @@ class GraspObject:
             )
         if self.p_PE is not None:
             object.__setattr__(self, "p_PE", check_vector(self.p_PE, "object centre", 3))
+        check_size(_extent(self.geom), f"object {self.name or self.geom.kind.value!r}")
 
     @property
     def X_PO(self) -> np.ndarray:
