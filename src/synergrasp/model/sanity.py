@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import ContactGeometryWarning, ModelError, PlausibilityWarning, UnitsWarning
 from .contacts import Contact, nearest_point_on_segment
+from .geometry import GeomKind
 
 #: Farthest plausible distance (m) of the object centre or a contact point from the palm origin.
 PALM_REACH = 0.5
@@ -181,16 +182,16 @@ def _link_box(geoms) -> tuple[np.ndarray, np.ndarray]:
     pts = []
     for g in geoms:
         c, R = g.X_FG[:3, 3], g.X_FG[:3, :3]
-        if g.kind.value == "mesh":
+        if g.kind is GeomKind.MESH:
             pts.append(g.vertices @ R.T + c)
             continue
-        if g.kind.value == "box":
+        if g.kind is GeomKind.BOX:
             signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
             pts.append((signs * g.size) @ R.T + c)
             continue
         r = g.size[0]
         ends = (
-            [c] if g.kind.value == "sphere" else [c + R[:, 2] * g.size[1], c - R[:, 2] * g.size[1]]
+            [c] if g.kind is GeomKind.SPHERE else [c + R[:, 2] * g.size[1], c - R[:, 2] * g.size[1]]
         )
         pts += [e + r * s for e in ends for s in np.vstack([np.eye(3), -np.eye(3)])]
     P = np.vstack(pts)
