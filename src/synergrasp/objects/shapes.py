@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -79,7 +80,8 @@ def _mesh_centre_of_mass(geom: Geom) -> np.ndarray:
 def _extent(g: Geom) -> float:
     """The largest extent (m) of a shape: a diameter, a length or a bounding-box diagonal."""
     if g.kind is GeomKind.MESH:
-        return float(np.linalg.norm(np.ptp(g.vertices, axis=0)))
+        V = cast(np.ndarray, g.vertices)  # a mesh Geom always has vertices (Geom checks it)
+        return float(np.linalg.norm(np.ptp(V, axis=0)))
     if g.kind is GeomKind.BOX:
         return float(2.0 * np.linalg.norm(g.size))
     if g.kind is GeomKind.SPHERE:
