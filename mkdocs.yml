@@ -32,6 +32,7 @@ nav:
       - Grasp planning: concepts/planning.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md
+  - Performance: performance.md
   - Reference:
       - Grasp files: reference/grasp-file.md
       - Sweep files: reference/sweep-file.md
