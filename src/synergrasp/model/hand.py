@@ -33,6 +33,7 @@ from .kinematics import (
     joint_axes,
     limb_segment,
 )
+from .kinematics_batch import tree_kinematics_batch
 from .tree import KinematicTree, Link, TreeKinematics
 
 
@@ -268,6 +269,24 @@ class Hand:
         return dict(
             zip(cast(KinematicTree, self.tree).link_names, self.kinematics(x).X_PL, strict=True)
         )
+
+    def joint_angles_batch(self, X) -> np.ndarray:
+        """Joint values ``Q = X C^T + q_0`` (B, n_joints) for postures ``X`` (B, n)."""
+        X = check_array(X, "postures", (None, self.n))
+        return X @ cast(np.ndarray, self.coupling).T + self.offset
+
+    def kinematics_batch(self, X) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`kinematics` for B postures ``X`` (B, n) at once: link poses ``X_PL``
+        (B, n_links, 4, 4) m, joint axes ``z`` (B, n_joints, 3) and axis points ``o``
+        (B, n_joints, 3) m, in P (:func:`~synergrasp.model.kinematics_batch.tree_kinematics_batch`)."""
+        Q = self.joint_angles_batch(X)
+        return tree_kinematics_batch(cast(KinematicTree, self.tree), Q)
+
+    def link_poses_batch(self, X) -> np.ndarray:
+        """Every link's pose ``X_PL`` (B, n_links, 4, 4) in the palm frame P (m) for postures
+        ``X`` (B, n) (rad; m for prismatic coordinates); links in :attr:`link_names` order, the
+        same frames as :meth:`link_poses` (equal to it to round-off, ``tests/test_model_batch.py``)."""
+        return self.kinematics_batch(X)[0]
 
     def chain_of(self, link: str) -> str | None:
         """The chain (finger) a link belongs to; ``None`` for the root."""
