@@ -85,6 +85,15 @@ from .model import (
     synergy_response,
     weighted_pseudoinverse,
 )
+from .model.batch import (
+    GraspModel,
+    GraspModelBatch,
+    LinkContacts,
+    build_contact_sets,
+    build_offsets,
+    build_postures,
+    grasp_model,
+)
 from .objects import CapsuleLinks, GraspObject, close_hand, contacts_from_geometry
 from .plan import PlanResult, plan_grasps
 
@@ -110,10 +119,13 @@ __all__ = [
     "Grasp",
     "GraspFileError",
     "GraspMetrics",
+    "GraspModel",
+    "GraspModelBatch",
     "GraspObject",
     "Hand",
     "InputError",
     "InternalForces",
+    "LinkContacts",
     "ModelError",
     "PlanResult",
     "PlausibilityWarning",
@@ -130,6 +142,9 @@ __all__ = [
     "barrier_function",
     "barrier_quality",
     "barrier_quality_arrays",
+    "build_contact_sets",
+    "build_offsets",
+    "build_postures",
     "close_hand",
     "contact_cones",
     "contact_frame",
@@ -145,6 +160,7 @@ __all__ = [
     "forward_kinematics",
     "grasp_matrix",
     "grasp_metrics",
+    "grasp_model",
     "hand_jacobian",
     "internal_forces",
     "joint_compliance",

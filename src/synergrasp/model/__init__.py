@@ -6,9 +6,19 @@ Layer 1 (imports only :mod:`synergrasp.errors`, :mod:`synergrasp.checks`,
 the grasp matrix G (:mod:`.grasp_matrix`, (43)-(46)), the hand Jacobian J
 (:mod:`.hand_jacobian`, (48)-(52)), stiffness K (:mod:`.stiffness`, (5)-(7)), synergies S
 (:mod:`.synergies`), the internal-force subspaces E, E_s, P_s (:mod:`.subspaces`, (8)-(31)) and
-the immutable :class:`Grasp` that ties them together (:mod:`.grasp`).
+the immutable :class:`Grasp` that ties them together (:mod:`.grasp`); G, J, K and E_s of many
+grasps at once (over postures, object centres, contact sets) in :mod:`.batch`.
 """
 
+from .batch import (
+    GraspModel,
+    GraspModelBatch,
+    LinkContacts,
+    build_contact_sets,
+    build_offsets,
+    build_postures,
+    grasp_model,
+)
 from .contacts import Contact, ContactType, contact_frame, contact_nearest_to_centre
 from .grasp import ContactSpec, Grasp
 from .grasp_matrix import grasp_matrix
@@ -38,6 +48,8 @@ __all__ = [
     "EfficientBasis",
     "Finger",
     "Grasp",
+    "GraspModel",
+    "GraspModelBatch",
     "Hand",
     "HandInfo",
     "InternalForces",
@@ -45,16 +57,21 @@ __all__ = [
     "JointType",
     "KinematicTree",
     "Link",
+    "LinkContacts",
     "SynergyBasis",
     "SynergyPCA",
     "SynergyResponse",
     "SynergyWarning",
+    "build_contact_sets",
+    "build_offsets",
+    "build_postures",
     "contact_frame",
     "contact_nearest_to_centre",
     "contact_stiffness",
     "efficient_internal_forces",
     "forward_kinematics",
     "grasp_matrix",
+    "grasp_model",
     "hand_jacobian",
     "internal_forces",
     "joint_compliance",

@@ -364,15 +364,21 @@ class Hand:
         kids = cast(KinematicTree, self.tree).children(name)
         if len(kids) == 1:
             return X[:3, 3].copy(), poses[kids[0]][:3, 3].copy()
+        far = self.limb_end_point(name, len(kids))
+        return X[:3, 3].copy(), X[:3, :3] @ far + X[:3, 3]
+
+    def limb_end_point(self, name: str, n_children: int) -> np.ndarray:
+        """Where the limb of tree link ``name`` without a single child ends: the point (3,) of
+        its collision geometry farthest from its origin, in its frame (m); see :meth:`limb_segment`."""
         ends = [_geom_points(g) for g in self.link_geoms[name]]
         if not ends:
             raise ModelError(
-                f"contact on link {name!r}: the link has {len(kids)} child links and no collision "
-                "geometry, so it has no limb for the nearest-point rule; give the contact a point"
+                f"contact on link {name!r}: the link has {n_children} child links and no "
+                "collision geometry, so it has no limb for the nearest-point rule; give the "
+                "contact a point"
             )
         pts = np.vstack(ends)
-        far = pts[int(np.argmax(np.linalg.norm(pts, axis=1)))]
-        return X[:3, 3].copy(), X[:3, :3] @ far + X[:3, 3]
+        return pts[int(np.argmax(np.linalg.norm(pts, axis=1)))]
 
     def finger_frames(self, x) -> dict[str, np.ndarray]:
         """Every DH finger's link frames ``T_P`` (m + 1, 4, 4) in P (m) at coordinates ``x``."""

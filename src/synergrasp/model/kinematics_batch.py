@@ -34,6 +34,7 @@ class _Level:
     pre: np.ndarray
     post: np.ndarray
     slots: tuple[tuple[np.ndarray, np.ndarray], ...]
+    pre_I: bool
     post_I: bool
 
 
@@ -58,14 +59,16 @@ def _plan(tree: KinematicTree) -> tuple[_Level, ...]:
         for s in range(int(n_j.max()) if n_j.size else 0):
             where = np.flatnonzero(n_j > s)
             slots.append((where, first[idx[where]] + s))
+        pre = np.array([links[i].X_pre for i in idx])
         post = np.array([links[i].X_post for i in idx])
         levels.append(
             _Level(
                 idx,
                 tree._parent[idx],
-                np.array([links[i].X_pre for i in idx]),
+                pre,
                 post,
                 tuple(slots),
+                bool(np.all(pre == eye)) and d > 0,
                 bool(np.all(post == eye)),
             )
         )
@@ -113,20 +116,22 @@ def tree_kinematics_batch(
         A point of each joint's axis in P (m).
     """
     B = Q.shape[0]
-    nq = tree.n_joints
     M = motions_batch(tree, Q)
     X_PL = np.empty((B, len(tree.links), 4, 4))
-    z = np.empty((B, nq, 3))
-    o = np.empty((B, nq, 3))
+    X_PJ = np.empty((B, tree.n_joints, 4, 4))  # each joint's frame J before its motion
     for lv in _plan(tree):
         if lv.parents[0] < 0:  # the root level (one link)
             X = np.broadcast_to(lv.pre, (B,) + lv.pre.shape).copy()
+        elif lv.pre_I:
+            X = X_PL[:, lv.parents]
         else:
             X = X_PL[:, lv.parents] @ lv.pre
         for where, jts in lv.slots:
             Xw = X[:, where]
-            z[:, jts] = np.einsum("blij,lj->bli", Xw[..., :3, :3], tree._axes[jts])
-            o[:, jts] = np.einsum("blij,lj->bli", Xw[..., :3, :3], tree._pos[jts]) + Xw[..., :3, 3]
+            X_PJ[:, jts] = Xw
             X[:, where] = Xw @ M[:, jts]
         X_PL[:, lv.links] = X if lv.post_I else X @ lv.post
+    R_PJ = X_PJ[..., :3, :3]
+    z = np.einsum("bkij,kj->bki", R_PJ, tree._axes)
+    o = np.einsum("bkij,kj->bki", R_PJ, tree._pos) + X_PJ[..., :3, 3]
     return X_PL, z, o

@@ -1,0 +1,313 @@
+"""Building many grasp models at once: over postures (a planner's inner loop), over object
+centres or contact sets (sweeps), and one grasp fast.
+
+Three builders return a :class:`GraspModelBatch` of B stacked models, each the grasp matrix G
+(43)-(46), the hand Jacobian J (48)-(52), the contact stiffness K (6) and the active
+internal-force basis E_s (12)-(13) (formulas: :mod:`synergrasp.model.batch_core`):
+
+- :func:`build_postures`: one hand, B postures ``X`` (B, n), contacts fixed to links in link
+  coordinates (:class:`LinkContacts`, e.g. :meth:`LinkContacts.from_grasp`), B or one object
+  centre;
+- :func:`build_offsets`: one grasp, B object centres ``p_PE`` (B, 3): what
+  ``dataclasses.replace(grasp, p_PE=p)`` gives for each p (contacts placed by the nearest-point or
+  fraction rule re-placed, contacts given in P kept), its forward kinematics done once;
+- :func:`build_contact_sets`: one posture, B contact sets given in P (points, frames).
+
+:func:`grasp_model` is the single build of a :class:`~synergrasp.model.grasp.Grasp` by the same
+code (B = 1), equal to ``grasp.G``, ``grasp.J``, ``grasp.K`` and ``grasp.internal_forces().E_s``
+to round-off (``tests/test_model_batch.py``).
+
+Inputs are checked once here, at the public boundary; the kernels take checked arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import cast
+
+import numpy as np
+
+from ..checks import check_array
+from ..errors import InputError
+from ..linalg import RankTol, _tol
+from .batch_core import component_index, stacked_active_basis, stacked_G, stacked_Jq, stacked_K
+from .contacts import ContactType
+from .grasp import Grasp
+from .hand import Hand
+from .placement_batch import ContactPlan, transform_points
+from .tree import KinematicTree
+
+
+@dataclass(frozen=True, eq=False)
+class GraspModelBatch:
+    """B grasp models with the same contact list (c components, n hand coordinates).
+
+    Attributes
+    ----------
+    G : ndarray (B, 6, c)
+        Grasp matrices (43)-(46): rows force (N) then moment about E (N·m), in P.
+    J : ndarray (B, c, n)
+        Hand Jacobians in the hand's coordinates (48)-(52), m/rad.
+    K : ndarray (B, c, c)
+        Contact stiffness (6), N/m.
+    E_s : ndarray (B, c, e_max)
+        Active internal-force bases (12)-(13), zero-padded: ``E_s[b, :, :e_s[b]]`` has
+        orthonormal columns (N per unit coordinate), the columns after ``e_s[b]`` are zero;
+        ``e_max = min(c, s)``. :meth:`basis` gives one unpadded.
+    e_s : ndarray (B,) int
+        ``dim range F_s`` of each instance.
+    p_PC : ndarray (B, k, 3)
+        Contact points in P (m).
+    R_PC : ndarray (B, k, 3, 3)
+        Contact frames in P (columns t1, t2, n).
+    types : tuple of ContactType, length k
+    """
+
+    G: np.ndarray
+    J: np.ndarray
+    K: np.ndarray
+    E_s: np.ndarray
+    e_s: np.ndarray
+    p_PC: np.ndarray
+    R_PC: np.ndarray
+    types: tuple[ContactType, ...]
+
+    def __len__(self) -> int:
+        return self.G.shape[0]
+
+    def basis(self, b: int) -> np.ndarray:
+        """``E_s`` (c, e_s[b]) of instance ``b``."""
+        return self.E_s[b, :, : int(self.e_s[b])]
+
+
+@dataclass(frozen=True, eq=False)
+class GraspModel:
+    """One grasp's G (6, c), J (c, n) m/rad, K (c, c) N/m and E_s (c, e_s) (see
+    :class:`GraspModelBatch`); ``p_PC`` (k, 3) m and ``R_PC`` (k, 3, 3) in P."""
+
+    G: np.ndarray
+    J: np.ndarray
+    K: np.ndarray
+    E_s: np.ndarray
+    p_PC: np.ndarray
+    R_PC: np.ndarray
+    types: tuple[ContactType, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class LinkContacts:
+    """k contacts fixed to links: ``links`` (k,) names, points ``p_LC`` (k, 3) (m) and frames
+    ``R_LC`` (k, 3, 3) (columns t1, t2, n) in their link's frame L, and their ``types``."""
+
+    links: tuple[str, ...]
+    p_LC: np.ndarray
+    R_LC: np.ndarray
+    types: tuple[ContactType, ...]
+
+    def __post_init__(self):
+        k = len(self.links)
+        if k == 0:
+            raise InputError("contacts: expected at least one contact, got none")
+        object.__setattr__(self, "links", tuple(self.links))
+        object.__setattr__(self, "p_LC", check_array(self.p_LC, "p_LC", (k, 3)))
+        R = check_array(self.R_LC, "R_LC", (k, 3, 3))
+        err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
+        if err > 1e-6 or np.any(np.linalg.det(R) < 0):
+            raise InputError(f"R_LC: expected rotation matrices, got max|R^T R - I| = {err:.3g}")
+        object.__setattr__(self, "R_LC", R)
+        types = tuple(ContactType.parse(t) for t in self.types)
+        if len(types) != k:
+            raise InputError(f"types: expected {k} contact types (one per link), got {len(types)}")
+        object.__setattr__(self, "types", types)
+
+    @classmethod
+    def from_grasp(cls, grasp: Grasp) -> LinkContacts:
+        """The grasp's contacts at its posture, fixed to their links."""
+        hand = grasp.hand
+        names = tuple(hand.resolve_link(c.finger, c.link) for c in grasp.resolved_contacts)
+        poses = hand.link_poses(grasp.posture)
+        X = np.array([poses[nm] for nm in names])
+        R_LP = np.swapaxes(X[:, :3, :3], -1, -2)
+        p = np.array([c.p_PC for c in grasp.resolved_contacts])
+        R = np.array([c.R_PC for c in grasp.resolved_contacts])
+        p_LC = np.einsum("kij,kj->ki", R_LP, p - X[:, :3, 3])
+        return cls(names, p_LC, R_LP @ R, grasp.contact_types)
+
+
+def _stiffness(hand: Hand, c: int, k_stru, k_ss, C_s, C_q) -> tuple[np.ndarray, np.ndarray]:
+    """``C_s`` (c, c) m/N and ``C_q`` (n, n) rad/(N·m): the matrices if given, else
+    ``I / k_stru`` and ``I / k_ss`` (7)."""
+    from .stiffness import check_spd, joint_compliance, structural_compliance
+
+    C_s = structural_compliance(c, k_stru) if C_s is None else check_spd(C_s, "C_s", c)
+    C_q = joint_compliance(hand.n, k_ss) if C_q is None else check_spd(C_q, "C_q", hand.n)
+    return C_s, C_q
+
+
+def _synergies(hand: Hand, S) -> np.ndarray:
+    if S is None:
+        return np.eye(hand.n)
+    S = check_array(S, "S", (None, None))
+    if S.shape[0] != hand.n:
+        raise InputError(
+            f"S: expected a synergy matrix with {hand.n} rows (one per hand coordinate), got "
+            f"{S.shape[0]} rows"
+        )
+    return S
+
+
+def _centres(p_PE, B: int) -> np.ndarray:
+    p = check_array(p_PE, "object centre p_PE")
+    if p.shape == (3,):
+        return p[None]
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] not in (1, B):
+        raise InputError(
+            f"object centre p_PE: expected shape (3,) or ({B}, 3), got {p.shape}; one centre "
+            "for all instances or one per instance"
+        )
+    return p
+
+
+def _build(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, tol) -> GraspModelBatch:
+    """The stacked model from checked arrays (the kernels of :mod:`.batch_core`)."""
+    tree = cast(KinematicTree, hand.tree)
+    kidx, cidx = component_index(types)
+    B = p_PC.shape[0]
+    p_PE = np.broadcast_to(p_PE, (B, 3))
+    G = stacked_G(p_PC, R_PC, p_PE, kidx, cidx)
+    Jq = stacked_Jq(z, o, tree._moves[links], tree._revolute, p_PC, R_PC, kidx, cidx)
+    J = Jq @ cast(np.ndarray, hand.coupling)
+    JS = J @ S
+    K = stacked_K(J, C_s, C_q, JS, k_z)
+    E_s, e_s = stacked_active_basis(G, K, K @ JS, tol)
+    return GraspModelBatch(G, J, K, E_s, e_s, p_PC, R_PC, tuple(types))
+
+
+def build_postures(
+    hand: Hand,
+    X,
+    contacts: LinkContacts,
+    p_PE,
+    S=None,
+    k_stru: float = 1000.0,
+    k_ss: float = 0.1,
+    C_s=None,
+    C_q=None,
+    k_z: float = math.inf,
+    tol: RankTol | float | None = None,
+) -> GraspModelBatch:
+    """G, J, K and E_s at B postures ``X`` (B, n) (rad) with contacts fixed to links.
+
+    ``p_PE`` (3,) or (B, 3) m: the object centre(s) in P. ``S`` (n, s): synergies (identity if
+    omitted). Stiffness as :class:`~synergrasp.model.grasp.Grasp`: ``C_s`` (c, c) m/N or
+    ``I / k_stru`` (N/m), ``C_q`` (n, n) rad/(N·m) or ``I / k_ss`` (N·m/rad), ``k_z`` the synergy
+    stiffness (inf: rigid). Contact points ``p_PC = X_PL p_LC`` and frames ``R_PC = R_PL R_LC``
+    move with their links.
+    """
+    if not isinstance(contacts, LinkContacts):
+        raise InputError(f"contacts: expected LinkContacts, got {type(contacts).__name__}")
+    tree = cast(KinematicTree, hand.tree)
+    links = np.array([tree.link_index(nm) for nm in contacts.links], dtype=int)
+    X_PL, z, o = hand.kinematics_batch(X)
+    p_PE = _centres(p_PE, len(X_PL))
+    Xc = X_PL[:, links]
+    p_PC = transform_points(Xc, contacts.p_LC)
+    R_PC = Xc[..., :3, :3] @ contacts.R_LC
+    c = int(sum(t.size for t in contacts.types))
+    C_s, C_q = _stiffness(hand, c, k_stru, k_ss, C_s, C_q)
+    S = _synergies(hand, S)
+    return _build(hand, z, o, links, contacts.types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, _tol(tol))
+
+
+def build_offsets(grasp: Grasp, p_PE, S=None, tol: RankTol | float | None = None):
+    """G, J, K and E_s of ``grasp`` with its object centre at each of ``p_PE`` (B, 3) m.
+
+    Instance b is ``dataclasses.replace(grasp, p_PE=p_PE[b])``: contacts placed by the
+    nearest-point or fraction rule follow the centre, contacts given in P stay. ``S`` (n, s)
+    defaults to the grasp's full synergy matrix (as ``grasp.internal_forces()``).
+    """
+    if not isinstance(grasp, Grasp):
+        raise InputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
+    p_PE = check_array(p_PE, "object centres p_PE", (None, 3))
+    hand = grasp.hand
+    plan = _plan_of(grasp)
+    X_PL, z, o = _grasp_kinematics(grasp)
+    p_PC, R_PC = plan.place(X_PL, p_PE)
+    S = grasp.S_full if S is None else _synergies(hand, S)
+    return _build(
+        hand,
+        z,
+        o,
+        plan.links,
+        plan.types,
+        np.ascontiguousarray(p_PC),
+        np.ascontiguousarray(R_PC),
+        p_PE,
+        S,
+        grasp.C_s_matrix,
+        grasp.C_q_matrix,
+        grasp.k_z,
+        _tol(tol),
+    )
+
+
+def build_contact_sets(
+    grasp: Grasp, p_PC, R_PC, p_PE=None, S=None, tol: RankTol | float | None = None
+) -> GraspModelBatch:
+    """G, J, K and E_s of ``grasp`` (its hand, posture, links and contact types) with B other
+    contact sets: points ``p_PC`` (B, k, 3) m and frames ``R_PC`` (B, k, 3, 3) in P, and object
+    centres ``p_PE`` (3,) or (B, 3) m (the grasp's if omitted)."""
+    k = len(grasp.contacts)
+    p_PC = check_array(p_PC, "contact points p_PC", (None, k, 3))
+    R_PC = check_array(R_PC, "contact frames R_PC", (len(p_PC), k, 3, 3))
+    err = np.abs(np.swapaxes(R_PC, -1, -2) @ R_PC - np.eye(3)).max() if R_PC.size else 0.0
+    if err > 1e-6:
+        raise InputError(f"R_PC: expected rotation matrices, got max|R^T R - I| = {err:.3g}")
+    p_PE = _centres(grasp.p_PE if p_PE is None else p_PE, len(p_PC))
+    plan = _plan_of(grasp)
+    _, z, o = _grasp_kinematics(grasp)
+    S = grasp.S_full if S is None else _synergies(grasp.hand, S)
+    C_s, C_q = grasp.C_s_matrix, grasp.C_q_matrix
+    return _build(
+        grasp.hand,
+        z,
+        o,
+        plan.links,
+        plan.types,
+        p_PC,
+        R_PC,
+        p_PE,
+        S,
+        C_s,
+        C_q,
+        grasp.k_z,
+        _tol(tol),
+    )
+
+
+def grasp_model(grasp: Grasp, S=None, tol: RankTol | float | None = None) -> GraspModel:
+    """One grasp's G, J, K and E_s by the stacked code (B = 1): ``grasp.G``, ``grasp.J``,
+    ``grasp.K`` and ``grasp.internal_forces(S=S).E_s`` (S: the full synergy matrix if omitted)
+    to round-off, with the contacts placed afresh from the hand (nothing cached on the grasp)."""
+    m = build_offsets(grasp, grasp.p_PE[None], S, tol)
+    return GraspModel(m.G[0], m.J[0], m.K[0], m.basis(0), m.p_PC[0], m.R_PC[0], m.types)
+
+
+def _plan_of(grasp: Grasp) -> ContactPlan:
+    return ContactPlan.of(grasp.hand, grasp.contacts, grasp.posture, grasp.p_PE)
+
+
+def _grasp_kinematics(grasp: Grasp):
+    return grasp.hand.kinematics_batch(grasp.posture[None])
+
+
+__all__ = [
+    "GraspModel",
+    "GraspModelBatch",
+    "LinkContacts",
+    "build_contact_sets",
+    "build_offsets",
+    "build_postures",
+    "grasp_model",
+]

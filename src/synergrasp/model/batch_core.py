@@ -1,0 +1,112 @@
+"""Stacked kernels of the grasp model: G, J, K and E_s of B grasps in array code.
+
+The same formulas as the per-grasp functions, evaluated for B instances with k contacts at once
+(every array has a leading B axis; inputs are already checked float arrays):
+
+- G (6, c), (43)-(46) (:func:`~synergrasp.model.grasp_matrix.grasp_matrix`): the contact's
+  block ``[R_PC ; [p_PC - p_PE]x R_PC]`` (plus ``[0 ; n]`` for a soft finger, the normal column
+  only for a frictionless one), built for all contacts as one (B, k, 6, 4) array and gathered to
+  the columns the contact types keep;
+- J (c, n), (48)-(52) (:func:`~synergrasp.model.hand_jacobian.hand_jacobian`): per contact
+  ``R_PC^T Jv`` (and ``n^T Jw``), ``Jv_j = z_j × (p_PC - o_j)`` for the revolute joints moving
+  the contact's link (``z_j`` for a prismatic one), times the coupling C;
+- K (c, c), (6) (:func:`~synergrasp.model.stiffness.contact_stiffness`):
+  ``K = (C_s + J C_q J^T)^-1`` (plus ``J S C_z S^T J^T`` for compliant synergies,
+  :mod:`synergrasp.model.compliance`), by stacked Cholesky;
+- E_s (c, e_s), (12)-(13) (:func:`~synergrasp.model.subspaces.internal_forces`): an
+  orthonormal basis of range ``F_s``, ``F_s = (I - G_K^R G) K J S`` evaluated as
+  ``K J S - G_K^R (G K J S)`` with ``G_K^R = L (G L)^+``, ``K = L L^T`` (11): thin SVDs of
+  (6, c) and (c, s) matrices, never a (c, c) one; ranks by the rule of :mod:`synergrasp.linalg`
+  (the reference ``||K J S||_2`` of ``column_basis`` bounded from above by its Frobenius norm,
+  computed exactly only where the bound could change the rank).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..linalg import RankTol
+from .contacts import ContactType
+from .placement_batch import cross
+
+_COLS = {ContactType.HARD_FINGER: (0, 1, 2), ContactType.SOFT_FINGER: (0, 1, 2, 3)}
+_COLS[ContactType.FRICTIONLESS] = (2,)
+
+
+def component_index(types) -> tuple[np.ndarray, np.ndarray]:
+    """``(contact, component)`` (c,) each: which of the 4 stacked components (t1, t2, n, spin)
+    of which contact every row of J / column of G is."""
+    kc = [(i, j) for i, t in enumerate(types) for j in _COLS[ContactType(t)]]
+    return np.array([i for i, _ in kc], dtype=int), np.array([j for _, j in kc], dtype=int)
+
+
+def stacked_G(p_PC, R_PC, p_PE, kidx, cidx) -> np.ndarray:
+    """G (B, 6, c) from points (B, k, 3) m, frames (B, k, 3, 3) and centres (B, 3) m."""
+    r = p_PC - p_PE[:, None, :]
+    Rt = np.swapaxes(R_PC, -1, -2)  # rows t1, t2, n
+    full = np.zeros(R_PC.shape[:2] + (4, 6))  # (B, k, component, wrench)
+    full[..., :3, :3] = Rt
+    full[..., :3, 3:] = cross(r[:, :, None, :], Rt)
+    full[..., 3, 3:] = R_PC[..., 2]
+    return np.swapaxes(full[:, kidx, cidx], 1, 2)
+
+
+def stacked_Jq(z, o, moves, revolute, p_PC, R_PC, kidx, cidx) -> np.ndarray:
+    """J_q (B, c, n_joints) from joint axes z and points o (B or 1, n_joints, 3), the mask
+    ``moves`` (k, n_joints) of joints moving each contact's link, the revolute mask (n_joints,),
+    contact points (B, k, 3) m and frames (B, k, 3, 3)."""
+    rev = (moves & revolute)[..., None]
+    pri = (moves & ~revolute)[..., None]
+    zk = z[:, None]  # (B, 1, nq, 3)
+    Jv = np.where(rev, cross(zk, p_PC[:, :, None, :] - o[:, None]), 0.0)
+    if pri.any():
+        Jv = Jv + np.where(pri, zk, 0.0)
+    rows = np.empty(Jv.shape[:2] + (4, Jv.shape[2]))  # (B, k, component, nq)
+    rows[:, :, :3] = np.swapaxes(R_PC, -1, -2) @ np.swapaxes(Jv, -1, -2)
+    rows[:, :, 3] = np.einsum("bki,bkji->bkj", R_PC[..., 2], np.where(rev, zk, 0.0))
+    return rows[:, kidx, cidx]
+
+
+def stacked_K(J, C_s, C_q, JS=None, k_z=np.inf) -> np.ndarray:
+    """``K = (C_s + J C_q J^T [+ J S S^T J^T / k_z])^-1`` (B, c, c) N/m for J (B, c, n) m/rad,
+    C_s (c, c) m/N, C_q (n, n) rad/(N·m) (6)."""
+    M = (J @ C_q) @ np.swapaxes(J, -1, -2) + C_s
+    if JS is not None and np.isfinite(k_z):
+        M = M + (JS @ np.swapaxes(JS, -1, -2)) / k_z
+    M = 0.5 * (M + np.swapaxes(M, -1, -2))
+    Linv = np.linalg.inv(np.linalg.cholesky(M))
+    return np.swapaxes(Linv, -1, -2) @ Linv
+
+
+def _rank(sv: np.ndarray, ref, tol: RankTol) -> np.ndarray:
+    """Ranks (B,) from singular values (B, m) (descending) by :meth:`RankTol.threshold`."""
+    thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
+    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
+
+
+def stacked_active_basis(G, K, KJS, tol: RankTol) -> tuple[np.ndarray, np.ndarray]:
+    """``E_s`` of B grasps (12)-(13): G (B, 6, c), K (B, c, c) N/m, ``K J S`` (B, c, s) N/rad.
+
+    Returns ``E`` (B, c, min(c, s)) with orthonormal columns ``E[b, :, :e_s[b]]`` (the rest
+    zero) and ``e_s`` (B,) int.
+    """
+    L = np.linalg.cholesky(K)
+    GL = G @ L
+    U, sv, Vt = np.linalg.svd(GL, full_matrices=False)
+    r = _rank(sv, 0.0, tol) if sv.shape[1] else np.zeros(len(G), dtype=int)
+    keep = np.arange(sv.shape[1]) < r[:, None]
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    G_KR = L @ ((np.swapaxes(Vt, -1, -2) * inv[:, None, :]) @ np.swapaxes(U, -1, -2))
+    F_s = KJS - G_KR @ (G @ KJS)
+    B = len(G)
+    if F_s.shape[1] == 0 or F_s.shape[2] == 0:
+        return np.zeros(F_s.shape[:2] + (0,)), np.zeros(B, dtype=int)
+    U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
+    ref_ub = np.sqrt(np.sum(KJS * KJS, axis=(1, 2)))  # Frobenius >= 2-norm
+    e_s = _rank(sv, ref_ub, tol)
+    unsure = np.flatnonzero(e_s != _rank(sv, np.zeros(B), tol))
+    if unsure.size:
+        ref = np.linalg.svd(KJS[unsure], compute_uv=False)[:, 0]
+        e_s[unsure] = _rank(sv[unsure], ref, tol)
+    E = np.where(np.arange(U.shape[2]) < e_s[:, None, None], U, 0.0)
+    return E, e_s
