@@ -31,12 +31,16 @@ import numpy as np
 from ..checks import check_array
 from ..errors import InputError
 from ..linalg import RankTol, _tol
+from ._threads import blas_single_thread
 from .batch_core import component_index, stacked_active_basis, stacked_G, stacked_Jq, stacked_K
 from .contacts import ContactType
 from .grasp import Grasp
 from .hand import Hand
 from .placement_batch import ContactPlan, transform_points
 from .tree import KinematicTree
+
+#: Instances per stacked evaluation in :func:`build_postures` (its arrays then stay in cache).
+CHUNK = 512
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,7 +174,13 @@ def _centres(p_PE, B: int) -> np.ndarray:
 
 
 def _build(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, tol) -> GraspModelBatch:
-    """The stacked model from checked arrays (the kernels of :mod:`.batch_core`)."""
+    """The stacked model from checked arrays (the kernels of :mod:`.batch_core`), BLAS on one
+    thread (:mod:`._threads`)."""
+    with blas_single_thread():
+        return _build_kernels(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, tol)
+
+
+def _build_kernels(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, tol):
     tree = cast(KinematicTree, hand.tree)
     kidx, cidx = component_index(types)
     B = p_PC.shape[0]
@@ -179,8 +189,8 @@ def _build(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, tol) ->
     Jq = stacked_Jq(z, o, tree._moves[links], tree._revolute, p_PC, R_PC, kidx, cidx)
     J = Jq @ cast(np.ndarray, hand.coupling)
     JS = J @ S
-    K = stacked_K(J, C_s, C_q, JS, k_z)
-    E_s, e_s = stacked_active_basis(G, K, K @ JS, tol)
+    K, W = stacked_K(J, C_s, C_q, JS, k_z)
+    E_s, e_s = stacked_active_basis(G, W, K @ JS, tol)
     return GraspModelBatch(G, J, K, E_s, e_s, p_PC, R_PC, tuple(types))
 
 
@@ -209,15 +219,31 @@ def build_postures(
         raise InputError(f"contacts: expected LinkContacts, got {type(contacts).__name__}")
     tree = cast(KinematicTree, hand.tree)
     links = np.array([tree.link_index(nm) for nm in contacts.links], dtype=int)
-    X_PL, z, o = hand.kinematics_batch(X)
-    p_PE = _centres(p_PE, len(X_PL))
-    Xc = X_PL[:, links]
-    p_PC = transform_points(Xc, contacts.p_LC)
-    R_PC = Xc[..., :3, :3] @ contacts.R_LC
+    X = check_array(X, "postures", (None, hand.n))
+    p_PE = _centres(p_PE, len(X))
     c = int(sum(t.size for t in contacts.types))
     C_s, C_q = _stiffness(hand, c, k_stru, k_ss, C_s, C_q)
     S = _synergies(hand, S)
-    return _build(hand, z, o, links, contacts.types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z, _tol(tol))
+    tol = _tol(tol)
+    parts = []
+    for i in range(0, max(len(X), 1), CHUNK):  # chunks that stay in cache
+        X_PL, z, o = hand.kinematics_batch(X[i : i + CHUNK])
+        Xc = X_PL[:, links]
+        p_PC = transform_points(Xc, contacts.p_LC)
+        R_PC = Xc[..., :3, :3] @ contacts.R_LC
+        P = p_PE if len(p_PE) == 1 else p_PE[i : i + CHUNK]
+        parts.append(
+            _build(hand, z, o, links, contacts.types, p_PC, R_PC, P, S, C_s, C_q, k_z, tol)
+        )
+    return _concat(parts)
+
+
+def _concat(parts: list[GraspModelBatch]) -> GraspModelBatch:
+    if len(parts) == 1:
+        return parts[0]
+    cat = lambda k: np.concatenate([getattr(m, k) for m in parts])  # noqa: E731
+    keys = ("G", "J", "K", "E_s", "e_s", "p_PC", "R_PC")
+    return GraspModelBatch(*(cat(k) for k in keys), types=parts[0].types)
 
 
 def build_offsets(grasp: Grasp, p_PE, S=None, tol: RankTol | float | None = None):
@@ -245,8 +271,7 @@ def build_offsets(grasp: Grasp, p_PE, S=None, tol: RankTol | float | None = None
         np.ascontiguousarray(R_PC),
         p_PE,
         S,
-        grasp.C_s_matrix,
-        grasp.C_q_matrix,
+        *_grasp_compliance(grasp, plan),
         grasp.k_z,
         _tol(tol),
     )
@@ -268,7 +293,7 @@ def build_contact_sets(
     plan = _plan_of(grasp)
     _, z, o = _grasp_kinematics(grasp)
     S = grasp.S_full if S is None else _synergies(grasp.hand, S)
-    C_s, C_q = grasp.C_s_matrix, grasp.C_q_matrix
+    C_s, C_q = _grasp_compliance(grasp, plan)
     return _build(
         grasp.hand,
         z,
@@ -296,6 +321,13 @@ def grasp_model(grasp: Grasp, S=None, tol: RankTol | float | None = None) -> Gra
 
 def _plan_of(grasp: Grasp) -> ContactPlan:
     return ContactPlan.of(grasp.hand, grasp.contacts, grasp.posture, grasp.p_PE)
+
+
+def _grasp_compliance(grasp: Grasp, plan: ContactPlan) -> tuple[np.ndarray, np.ndarray]:
+    """``grasp.C_s_matrix`` and ``grasp.C_q_matrix`` without resolving the grasp's contacts."""
+    c = int(sum(t.size for t in plan.types))
+    C_s = grasp.C_s if grasp.C_s is not None else np.eye(c) / grasp.k_stru
+    return C_s, grasp.C_q_matrix
 
 
 def _grasp_kinematics(grasp: Grasp):

@@ -15,7 +15,7 @@ The same formulas as the per-grasp functions, evaluated for B instances with k c
   :mod:`synergrasp.model.compliance`), by stacked Cholesky;
 - E_s (c, e_s), (12)-(13) (:func:`~synergrasp.model.subspaces.internal_forces`): an
   orthonormal basis of range ``F_s``, ``F_s = (I - G_K^R G) K J S`` evaluated as
-  ``K J S - G_K^R (G K J S)`` with ``G_K^R = L (G L)^+``, ``K = L L^T`` (11): thin SVDs of
+  ``K J S - G_K^R (G K J S)`` with ``G_K^R = W (G W)^+``, ``K = W W^T`` (11): thin SVDs of
   (6, c) and (c, s) matrices, never a (c, c) one; ranks by the rule of :mod:`synergrasp.linalg`
   (the reference ``||K J S||_2`` of ``column_basis`` bounded from above by its Frobenius norm,
   computed exactly only where the bound could change the rank).
@@ -63,19 +63,21 @@ def stacked_Jq(z, o, moves, revolute, p_PC, R_PC, kidx, cidx) -> np.ndarray:
         Jv = Jv + np.where(pri, zk, 0.0)
     rows = np.empty(Jv.shape[:2] + (4, Jv.shape[2]))  # (B, k, component, nq)
     rows[:, :, :3] = np.swapaxes(R_PC, -1, -2) @ np.swapaxes(Jv, -1, -2)
-    rows[:, :, 3] = np.einsum("bki,bkji->bkj", R_PC[..., 2], np.where(rev, zk, 0.0))
+    rows[:, :, 3] = np.where(rev[..., 0], (z[:, None] @ R_PC[..., 2:3])[..., 0], 0.0)
     return rows[:, kidx, cidx]
 
 
-def stacked_K(J, C_s, C_q, JS=None, k_z=np.inf) -> np.ndarray:
+def stacked_K(J, C_s, C_q, JS=None, k_z=np.inf) -> tuple[np.ndarray, np.ndarray]:
     """``K = (C_s + J C_q J^T [+ J S S^T J^T / k_z])^-1`` (B, c, c) N/m for J (B, c, n) m/rad,
-    C_s (c, c) m/N, C_q (n, n) rad/(N·m) (6)."""
+    C_s (c, c) m/N, C_q (n, n) rad/(N·m) (6), and a square factor W (B, c, c) with
+    ``K = W W^T`` (``W = L^-T`` for the Cholesky factor L of ``K^-1``)."""
     M = (J @ C_q) @ np.swapaxes(J, -1, -2) + C_s
     if JS is not None and np.isfinite(k_z):
         M = M + (JS @ np.swapaxes(JS, -1, -2)) / k_z
     M = 0.5 * (M + np.swapaxes(M, -1, -2))
     Linv = np.linalg.inv(np.linalg.cholesky(M))
-    return np.swapaxes(Linv, -1, -2) @ Linv
+    W = np.swapaxes(Linv, -1, -2)
+    return W @ Linv, W
 
 
 def _rank(sv: np.ndarray, ref, tol: RankTol) -> np.ndarray:
@@ -84,19 +86,20 @@ def _rank(sv: np.ndarray, ref, tol: RankTol) -> np.ndarray:
     return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
 
 
-def stacked_active_basis(G, K, KJS, tol: RankTol) -> tuple[np.ndarray, np.ndarray]:
-    """``E_s`` of B grasps (12)-(13): G (B, 6, c), K (B, c, c) N/m, ``K J S`` (B, c, s) N/rad.
+def stacked_active_basis(G, W, KJS, tol: RankTol) -> tuple[np.ndarray, np.ndarray]:
+    """``E_s`` of B grasps (12)-(13): G (B, 6, c), a factor W (B, c, c) of ``K = W W^T`` (N/m;
+    ``G_K^R = W (G W)^+`` for any such factor, and ``G W`` has the singular values of
+    ``(G K G^T)^1/2`` whichever it is), ``K J S`` (B, c, s) N/rad.
 
     Returns ``E`` (B, c, min(c, s)) with orthonormal columns ``E[b, :, :e_s[b]]`` (the rest
     zero) and ``e_s`` (B,) int.
     """
-    L = np.linalg.cholesky(K)
-    GL = G @ L
+    GL = G @ W
     U, sv, Vt = np.linalg.svd(GL, full_matrices=False)
     r = _rank(sv, 0.0, tol) if sv.shape[1] else np.zeros(len(G), dtype=int)
     keep = np.arange(sv.shape[1]) < r[:, None]
     inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
-    G_KR = L @ ((np.swapaxes(Vt, -1, -2) * inv[:, None, :]) @ np.swapaxes(U, -1, -2))
+    G_KR = W @ ((np.swapaxes(Vt, -1, -2) * inv[:, None, :]) @ np.swapaxes(U, -1, -2))
     F_s = KJS - G_KR @ (G @ KJS)
     B = len(G)
     if F_s.shape[1] == 0 or F_s.shape[2] == 0:

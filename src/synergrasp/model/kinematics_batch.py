@@ -87,10 +87,10 @@ def motions_batch(tree: KinematicTree, Q: np.ndarray) -> np.ndarray:
     M[..., 3, 3] = 1.0
     if rev.all():
         M[..., :3, :3] = R
-        M[..., :3, 3] = tree._pos - np.einsum("bkij,kj->bki", R, tree._pos)
+        M[..., :3, 3] = tree._pos - (R @ tree._pos[:, :, None])[..., 0]
         return M
     M[..., :3, :3] = np.where(rev[:, None, None], R, np.eye(3))
-    t_rev = tree._pos - np.einsum("bkij,kj->bki", R, tree._pos)
+    t_rev = tree._pos - (R @ tree._pos[:, :, None])[..., 0]
     M[..., :3, 3] = np.where(rev[:, None], t_rev, tree._axes * s[..., None])
     return M
 
@@ -132,6 +132,6 @@ def tree_kinematics_batch(
             X[:, where] = Xw @ M[:, jts]
         X_PL[:, lv.links] = X if lv.post_I else X @ lv.post
     R_PJ = X_PJ[..., :3, :3]
-    z = np.einsum("bkij,kj->bki", R_PJ, tree._axes)
-    o = np.einsum("bkij,kj->bki", R_PJ, tree._pos) + X_PJ[..., :3, 3]
+    z = (R_PJ @ tree._axes[:, :, None])[..., 0]
+    o = (R_PJ @ tree._pos[:, :, None])[..., 0] + X_PJ[..., :3, 3]
     return X_PL, z, o

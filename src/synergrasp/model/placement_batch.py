@@ -25,7 +25,25 @@ from .kinematics import DHConvention, dh_link_name
 from .tree import KinematicTree
 
 
+def _link_of(hand: Hand, finger: str, link) -> int:
+    """Index in ``hand.link_names`` of the link a contact names (checked), kept on the hand."""
+    cache = hand.__dict__.setdefault("_contact_links", {})
+    key = (finger, link)
+    if key not in cache:
+        cache[key] = cast(KinematicTree, hand.tree).link_index(hand.resolve_link(finger, link))
+    return cache[key]
+
+
 def limb_anchors(hand: Hand, finger: str, link) -> tuple[int, np.ndarray, int, np.ndarray]:
+    """:func:`_limb_anchors`, kept on the (immutable) hand per ``(finger, link)``."""
+    cache = hand.__dict__.setdefault("_limb_anchors", {})
+    key = (finger, link)
+    if key not in cache:
+        cache[key] = _limb_anchors(hand, finger, link)
+    return cache[key]
+
+
+def _limb_anchors(hand: Hand, finger: str, link) -> tuple[int, np.ndarray, int, np.ndarray]:
     """``(la, p_a, lb, p_b)``: the limb of a contact's link as two points, ``p_a`` (3,) fixed to
     link ``la`` and ``p_b`` (3,) to link ``lb`` (indices into ``hand.link_names``, points in the
     link frames, m), so that ``hand.limb_segment(x, finger, link)`` is ``(X_P,la p_a, X_P,lb p_b)``
@@ -60,7 +78,9 @@ def contact_frames(n: np.ndarray) -> np.ndarray:
     e = np.arange(3) == np.argmin(np.abs(n), axis=-1)[..., None]
     t1 = e - np.where(e, n, 0.0).sum(axis=-1, keepdims=True) * n
     t1 /= np.sqrt(np.sum(t1 * t1, axis=-1, keepdims=True))
-    return np.stack([t1, cross(n, t1), n], axis=-1)
+    R = np.empty(n.shape + (3,))
+    R[..., 0], R[..., 1], R[..., 2] = t1, cross(n, t1), n
+    return R
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -68,12 +88,14 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     axis bookkeeping)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0], out[..., 1], out[..., 2] = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    return out
 
 
 def transform_points(X: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``X p`` for poses X (..., 4, 4) and points p (..., 3) (broadcast), m."""
-    return np.einsum("...ij,...j->...i", X[..., :3, :3], p) + X[..., :3, 3]
+    return (X[..., :3, :3] @ p[..., None])[..., 0] + X[..., :3, 3]
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +103,7 @@ class ContactPlan:
     """A grasp's contact list compiled for stacked placement (k contacts).
 
     - ``links`` (k,) int: the link each contact is fixed to (Jacobian), in ``hand.link_names``;
-    - ``types``: the contact types; ``labels``: how messages name the contacts;
+    - ``types``: the contact types; ``specs``: the contacts as given (for messages);
     - ``la``, ``lb`` (k,) int and ``pa``, ``pb`` (k, 3) m: limb anchors (:func:`limb_anchors`);
     - ``t`` (k,): the fraction along the limb, NaN for the nearest-point rule;
     - ``fixed`` (k,) bool: point and frame given in P (``p_PC`` (k, 3) m, ``R_PC`` (k, 3, 3));
@@ -91,7 +113,7 @@ class ContactPlan:
 
     links: np.ndarray
     types: tuple[ContactType, ...]
-    labels: tuple[str, ...]
+    specs: tuple
     la: np.ndarray
     pa: np.ndarray
     lb: np.ndarray
@@ -107,27 +129,25 @@ class ContactPlan:
         """The plan of ``contacts`` (Contact or :class:`~synergrasp.model.grasp.ContactSpec`
         values, checked); ``x`` (n,) and ``p_PE`` (3,) resolve the contacts given in P."""
         k = len(contacts)
-        tree = cast(KinematicTree, hand.tree)
         links, la, lb = (np.zeros(k, dtype=int) for _ in range(3))
         pa, pb, p_PC = (np.zeros((k, 3)) for _ in range(3))
         R_PC = np.tile(np.eye(3), (k, 1, 1))
         t = np.full(k, np.nan)
         fixed, R_given = np.zeros(k, dtype=bool), np.zeros(k, dtype=bool)
         for i, s in enumerate(contacts):
-            links[i] = tree.link_index(hand.resolve_link(s.finger, s.link))
-            if isinstance(s, Contact) or (s.p_PC is not None):
-                c = s if isinstance(s, Contact) else s.resolve(hand, x, p_PE)
-                fixed[i], p_PC[i], R_PC[i] = True, c.p_PC, c.R_PC
+            links[i] = _link_of(hand, s.finger, s.link)
+            if isinstance(s, Contact) or s.p_PC is not None:  # given in P (checked on creation)
+                fixed[i], p_PC[i] = True, s.p_PC
+                R_PC[i] = s.R_PC if s.R_PC is not None else contact_frame(s.normal)
                 continue
             la[i], pa[i], lb[i], pb[i] = limb_anchors(hand, s.finger, s.link)
             if s.fraction is not None:
                 t[i] = s.fraction
                 if s.normal is not None:
                     R_given[i] = True
-                    R_PC[i] = contact_frame(np.asarray(s.normal, float) / np.linalg.norm(s.normal))
+                    R_PC[i] = contact_frame(s.normal)
         types = tuple(ContactType.parse(s.type) for s in contacts)
-        labels = tuple(contact_label(s.finger, s.link) for s in contacts)
-        return cls(links, types, labels, la, pa, lb, pb, t, fixed, R_given, p_PC, R_PC)
+        return cls(links, types, tuple(contacts), la, pa, lb, pb, t, fixed, R_given, p_PC, R_PC)
 
     def place(self, X_PL: np.ndarray, p_PE: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Contact points ``p_PC`` (B, k, 3) m and frames ``R_PC`` (B, k, 3, 3) in P for link
@@ -136,15 +156,13 @@ class ContactPlan:
         Raises ModelError where a normal towards the centre is undefined (centre on the limb
         or at the point), naming the contact and the instance.
         """
-        B = max(X_PL.shape[0], p_PE.shape[0])
         a = transform_points(X_PL[:, self.la], self.pa)
         b = transform_points(X_PL[:, self.lb], self.pb)
         ab = b - a
         L2 = np.sum(ab * ab, axis=-1)
         c = p_PE[:, None, :]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t_near = np.clip(np.sum((c - a) * ab, axis=-1) / L2, 0.0, 1.0)
-        t_near = np.where(L2 == 0.0, 0.0, t_near)
+        # a zero-length limb has (c - a) . ab = 0, so t = 0 there as in nearest_point_on_segment
+        t_near = np.clip(np.sum((c - a) * ab, axis=-1) / np.where(L2 > 0.0, L2, 1.0), 0.0, 1.0)
         t = np.where(np.isnan(self.t), t_near, self.t)
         p = a + t[..., None] * ab
         d = c - p
@@ -152,14 +170,14 @@ class ContactPlan:
         towards = ~(self.fixed | self.R_given)
         bad = towards & (dist < ON_SEGMENT_TOL)
         if bad.any():
-            b_i, k_i = (int(v[0]) for v in np.nonzero(np.broadcast_to(bad, (B,) + bad.shape[1:])))
+            b_i, k_i = (int(v[0]) for v in np.nonzero(bad))
             raise ModelError(
-                f"{self.labels[k_i]} (instance {b_i}): the object centre "
+                f"{contact_label(self.specs[k_i].finger, self.specs[k_i].link)} (instance {b_i}): "
+                f"the object centre "
                 f"{np.round(p_PE[min(b_i, len(p_PE) - 1)], 6).tolist()} m lies on the contact's "
                 "limb point, so the contact normal is undefined; move the centre off the limb"
             )
-        with np.errstate(invalid="ignore", divide="ignore"):
-            R = contact_frames(d / dist[..., None])
+        R = contact_frames(d / np.where(dist > 0.0, dist, 1.0)[..., None])
         R = np.where(towards[:, None, None], R, self.R_PC)
         p = np.where(self.fixed[:, None], self.p_PC, p)
-        return np.broadcast_to(p, (B,) + p.shape[1:]), np.broadcast_to(R, (B,) + R.shape[1:])
+        return p, R
