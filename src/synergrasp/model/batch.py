@@ -190,7 +190,7 @@ def _build_kernels(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z,
     J = Jq @ cast(np.ndarray, hand.coupling)
     JS = J @ S
     K, W = stacked_K(J, C_s, C_q, JS, k_z)
-    E_s, e_s = stacked_active_basis(G, W, K @ JS, tol)
+    E_s, e_s = stacked_active_basis(G, W, JS, tol)
     return GraspModelBatch(G, J, K, E_s, e_s, p_PC, R_PC, tuple(types))
 
 

@@ -14,11 +14,9 @@ The same formulas as the per-grasp functions, evaluated for B instances with k c
   ``K = (C_s + J C_q J^T)^-1`` (plus ``J S C_z S^T J^T`` for compliant synergies,
   :mod:`synergrasp.model.compliance`), by stacked Cholesky;
 - E_s (c, e_s), (12)-(13) (:func:`~synergrasp.model.subspaces.internal_forces`): an
-  orthonormal basis of range ``F_s``, ``F_s = (I - G_K^R G) K J S`` evaluated as
-  ``K J S - G_K^R (G K J S)`` with ``G_K^R = W (G W)^+``, ``K = W W^T`` (11): thin SVDs of
-  (6, c) and (c, s) matrices, never a (c, c) one; ranks by the rule of :mod:`synergrasp.linalg`
-  (the reference ``||K J S||_2`` of ``column_basis`` bounded from above by its Frobenius norm,
-  computed exactly only where the bound could change the rank).
+  orthonormal basis of range ``F_s``, ``F_s = (I - G_K^R G) K J S``, from the null space of
+  ``G W`` (``K = W W^T``) and an (h, s) SVD, h = dim null(G) (:func:`stacked_active_basis`);
+  never a (c, c) SVD.
 """
 
 from __future__ import annotations
@@ -86,30 +84,50 @@ def _rank(sv: np.ndarray, ref, tol: RankTol) -> np.ndarray:
     return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
 
 
-def stacked_active_basis(G, W, KJS, tol: RankTol) -> tuple[np.ndarray, np.ndarray]:
-    """``E_s`` of B grasps (12)-(13): G (B, 6, c), a factor W (B, c, c) of ``K = W W^T`` (N/m;
-    ``G_K^R = W (G W)^+`` for any such factor, and ``G W`` has the singular values of
-    ``(G K G^T)^1/2`` whichever it is), ``K J S`` (B, c, s) N/rad.
+def stacked_active_basis(G, W, JS, tol: RankTol) -> tuple[np.ndarray, np.ndarray]:
+    """``E_s`` of B grasps (12)-(13) from G (B, 6, c), a factor W (B, c, c) of the contact
+    stiffness ``K = W W^T`` (N/m) and ``J S`` (B, c, s) m/rad.
+
+    With ``G_K^R = W (G W)^+`` (11) (any square factor of K gives it, and ``G W`` has the
+    singular values of ``(G K G^T)^1/2`` whichever it is), ``I - G_K^R G = W N N^T W^-1`` for
+    an orthonormal basis N (c, h) of null(G W), so::
+
+        F_s = (I - G_K^R G) K J S = (W N) (N^T W^T J S)
+
+    and with ``W N = Q R`` (thin QR, Q (c, h)) ``F_s = Q (R N^T W^T J S)``: the singular values
+    and left singular vectors of F_s come from the (h, s) matrix ``R N^T W^T J S`` (h = c -
+    rank G, 3 for the cherry), never from a (c, s) or (c, c) SVD. ``E_s = Q U[:, :e_s]``; ranks
+    by the rule of :mod:`synergrasp.linalg`, rank G W with reference 0 (as ``pinv``), e_s with
+    reference ``||K J S||_2`` (as ``internal_forces``; bounded from above by the Frobenius norm,
+    computed exactly only where the bound could change the rank).
 
     Returns ``E`` (B, c, min(c, s)) with orthonormal columns ``E[b, :, :e_s[b]]`` (the rest
     zero) and ``e_s`` (B,) int.
     """
-    GL = G @ W
-    U, sv, Vt = np.linalg.svd(GL, full_matrices=False)
-    r = _rank(sv, 0.0, tol) if sv.shape[1] else np.zeros(len(G), dtype=int)
-    keep = np.arange(sv.shape[1]) < r[:, None]
-    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
-    G_KR = W @ ((np.swapaxes(Vt, -1, -2) * inv[:, None, :]) @ np.swapaxes(U, -1, -2))
-    F_s = KJS - G_KR @ (G @ KJS)
-    B = len(G)
-    if F_s.shape[1] == 0 or F_s.shape[2] == 0:
-        return np.zeros(F_s.shape[:2] + (0,)), np.zeros(B, dtype=int)
-    U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
+    B, c, s = JS.shape
+    E = np.zeros((B, c, min(c, s)))
+    e_s = np.zeros(B, dtype=int)
+    if c == 0 or s == 0:
+        return E, e_s
+    _, sv, Vt = np.linalg.svd(G @ W, full_matrices=True)
+    rank_G = _rank(sv, 0.0, tol)
+    WtJS = np.swapaxes(W, -1, -2) @ JS
+    KJS = W @ WtJS
     ref_ub = np.sqrt(np.sum(KJS * KJS, axis=(1, 2)))  # Frobenius >= 2-norm
-    e_s = _rank(sv, ref_ub, tol)
-    unsure = np.flatnonzero(e_s != _rank(sv, np.zeros(B), tol))
-    if unsure.size:
-        ref = np.linalg.svd(KJS[unsure], compute_uv=False)[:, 0]
-        e_s[unsure] = _rank(sv[unsure], ref, tol)
-    E = np.where(np.arange(U.shape[2]) < e_s[:, None, None], U, 0.0)
+    for r in np.unique(rank_G):
+        idx = np.flatnonzero(rank_G == r) if len(rank_G) > 1 else np.zeros(1, dtype=int)
+        if r >= c:
+            continue  # null(G) = {0}: no internal force
+        N = np.swapaxes(Vt[idx, r:], -1, -2)  # (b, c, h)
+        Q, R = np.linalg.qr(W[idx] @ N)
+        U, sv_F, _ = np.linalg.svd(R @ (np.swapaxes(N, -1, -2) @ WtJS[idx]), full_matrices=False)
+        e = _rank(sv_F, ref_ub[idx], tol)
+        unsure = np.flatnonzero(e != _rank(sv_F, np.zeros(len(idx)), tol))
+        if unsure.size:
+            ref = np.linalg.svd(KJS[idx[unsure]], compute_uv=False)[:, 0]
+            e[unsure] = _rank(sv_F[unsure], ref, tol)
+        basis = Q @ U  # (b, c, min(h, s))
+        k = basis.shape[2]
+        E[idx, :, :k] = np.where(np.arange(k) < e[:, None, None], basis, 0.0)
+        e_s[idx] = e
     return E, e_s
