@@ -30,6 +30,7 @@ nav:
       - Hands from model files: concepts/hands.md
       - Objects and contacts from geometry: concepts/objects.md
       - Grasp planning: concepts/planning.md
+      - Many grasp models at once: concepts/batch-model.md
   - Examples: examples.md
   - Coming from SynGrasp: coming-from-syngrasp.md
   - Performance: performance.md

@@ -10,6 +10,7 @@ smallest kept singular value is >= 1e-6 relative on these grasps); contact point
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 
 import numpy as np
@@ -177,3 +178,19 @@ def test_batched_builders_reject_bad_input_and_undefined_normals():
     P = np.array([g.p_PE, 0.5 * (a + b)])
     with pytest.raises(ModelError, match=r"contact on 'thumb' link 4 \(instance 1\)"):
         build_offsets(g, P)
+
+
+def test_the_build_without_threadpoolctl_gives_the_same_model(monkeypatch):
+    """The one-thread BLAS limit (model/_threads.py) changes no result: with the limit off (as
+    without the ``fast`` extra) the cherry's offsets batch equals the one built with it."""
+    from synergrasp.model import _threads
+
+    g = load_grasp(builtin_grasp_path("cherry"))
+    P = g.p_PE + np.random.default_rng(2).uniform(-0.01, 0.01, (6, 3))
+    with_limit = build_offsets(g, P)
+    monkeypatch.setitem(_threads._state, "controller", None)
+    assert isinstance(_threads.blas_single_thread(), type(contextlib.nullcontext()))
+    without = build_offsets(g, P)
+    for name in ("G", "J", "K"):
+        np.testing.assert_allclose(getattr(without, name), getattr(with_limit, name), atol=1e-12)
+    np.testing.assert_array_equal(without.e_s, with_limit.e_s)
