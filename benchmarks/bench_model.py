@@ -36,12 +36,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import statistics
 import time
 
 import numpy as np
-from bench_hands import median_us  # the benchmarks' one timing rule (medians after a warm-up)
 
 from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+from synergrasp.model._threads import blas_single_thread
 from synergrasp.model.batch import LinkContacts, build_offsets, build_postures, grasp_model
 from synergrasp.model.contacts import Contact
 from synergrasp.model.grasp_matrix import grasp_matrix
@@ -54,9 +55,26 @@ from synergrasp.model.subspaces import internal_forces
 SYNGRASP_OCTAVE_MS = (23.0, 26.0)
 
 
+def _once(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def _times(fn, repeat: int) -> list[float]:
+    fn()  # warm-up
+    return [_once(fn) for _ in range(repeat)]
+
+
 def median_s(fn, repeat: int) -> float:
     """Median wall-clock seconds of ``fn()`` over ``repeat`` runs (after one warm-up)."""
-    return 1e-6 * median_us(fn, repeat)
+    return statistics.median(_times(fn, repeat))
+
+
+def best_s(fn, repeat: int) -> float:
+    """Least wall-clock seconds of ``fn()`` over ``repeat`` runs: the least-disturbed run, for the
+    growth table, whose figures are compared with each other across the run."""
+    return min(_times(fn, repeat))
 
 
 def row(label: str, fig: float, base: float, unit: str, base_label: str, rate=False) -> None:
@@ -171,32 +189,39 @@ def offsets(args) -> None:
     row("build_offsets(grasp, P)", new, loop1, "s", "loop: replace + grasp_model")
 
 
+def _reference_full(g):
+    """The path the issue measured: a validated Grasp, G, J, K and every subspace."""
+    r = dataclasses.replace(g)
+    return r.G, r.J, r.K, r.internal_forces()
+
+
 def growth(args) -> None:
     print("(4) one model build on seeded random grasps, c contacts, ceil(c/2) fingers x 3 joints")
     print(
-        f"  {'c':>3} {'n':>3} | {'grasp_model ms':>14} {'/ c=6':>6} | {'reference ms':>12} {'/ c=6':>6} | ratio"
+        "  (best of N runs; grasp_model timed first: the reference's threaded BLAS leaves busy"
+        "\n   threads behind; 'ref 1 thr' is the reference with BLAS held at one thread)"
     )
-    rows = []
+    cases = []
     for c in (3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30):
         rng = np.random.default_rng(1000 + c)
         hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
         g = random_grasp(rng, hand, c)
         ref_g = dataclasses.replace(g)
         check(grasp_model(g), ref_g.G, ref_g.J, ref_g.K, ref_g.internal_forces().E_s)
-        rep = max(5, args.repeat // (4 if c > 15 else 1))
-        new = median_s(lambda g=g: grasp_model(g), rep)
-
-        def ref_fn(g=g):
-            r = dataclasses.replace(g)
-            return r.G, r.J, r.K, r.internal_forces()
-
-        ref = median_s(ref_fn, max(5, rep // 4))
-        rows.append((c, hand.n, new, ref))
-    base = {r[0]: r for r in rows}[6]
-    for c, n, new, ref in rows:
+        cases.append((c, g, max(5, args.repeat // (4 if c > 15 else 1))))
+    new = {c: best_s(lambda g=g: grasp_model(g), rep) for c, g, rep in cases}
+    with blas_single_thread():
+        ref1 = {c: best_s(lambda g=g: _reference_full(g), max(5, rep // 4)) for c, g, rep in cases}
+    ref = {c: best_s(lambda g=g: _reference_full(g), max(5, rep // 4)) for c, g, rep in cases}
+    print(
+        f"  {'c':>3} {'n':>3} | {'grasp_model ms':>14} {'/ c=6':>6} | {'reference ms':>12} "
+        f"{'/ c=6':>6} | ratio | {'ref 1 thr ms':>12} {'/ c=6':>6}"
+    )
+    for c, g, _ in cases:
         print(
-            f"  {c:>3} {n:>3} | {1e3 * new:>14.3f} {new / base[2]:>6.2f} | {1e3 * ref:>12.3f} "
-            f"{ref / base[3]:>6.2f} | {ref / new:5.1f}x"
+            f"  {c:>3} {g.n:>3} | {1e3 * new[c]:>14.3f} {new[c] / new[6]:>6.2f} | "
+            f"{1e3 * ref[c]:>12.3f} {ref[c] / ref[6]:>6.2f} | {ref[c] / new[c]:4.1f}x | "
+            f"{1e3 * ref1[c]:>12.3f} {ref1[c] / ref1[6]:>6.2f}"
         )
 
 
