@@ -26,7 +26,7 @@ def _axis(rng):
 
 
 def _tree_hand(rng) -> Hand:
-    """A root with a joint, a two-joint link (revolute + prismatic), fixed links, a branch."""
+    """A root with a joint, a two-joint link (revolute + prismatic), fixed links, branches."""
     tree = KinematicTree(
         (
             Link("palm", None, random_transform(rng), (Joint("r", axis=_axis(rng), ref=0.2),)),
@@ -44,6 +44,8 @@ def _tree_hand(rng) -> Hand:
             Link("tip", "b", random_transform(rng)),
             Link("c", "a", random_transform(rng), (Joint("c1", axis=_axis(rng)),)),
             Link("d", "palm", random_transform(rng), (Joint("d1", axis=_axis(rng)),)),
+            # a prismatic joint at the depth of b and c: one slot mixing both joint types
+            Link("e", "d", random_transform(rng), (Joint("e1", JointType.PRISMATIC, _axis(rng)),)),
         )
     )
     C = rng.normal(size=(tree.n_joints, 4))

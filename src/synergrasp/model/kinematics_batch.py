@@ -5,37 +5,95 @@ The same product as :meth:`KinematicTree.kinematics <synergrasp.model.tree.Kinem
 
     X_PL(q) = X_P,parent(q) · X_pre · M_1(q_1) · … · M_k(q_k) · X_post
 
-evaluated for B joint vectors ``Q`` (B, n_joints) together: the joint motions ``M_j`` of all
-joints and postures in one stacked Rodrigues formula, then the links one *depth level* at a
-time (every link whose parent is already placed, a (B, L, 4, 4) stacked product per level), so
-a hand of 5 fingers of 4 links costs about 5 stacked products, whatever B. DH hands are trees
+evaluated for B joint vectors ``Q`` (B, n_joints) together. Each joint's motion is written as a
+turn about (or a shift along) the z axis between two constants,
+``M = Trans(pos) Rot(axis, u) Trans(-pos) = (Trans(pos) A) Rot_z(u) (A^T Trans(-pos))`` with A a
+rotation taking z to the axis, so that a link's pose is ``X_P,parent C_0 Z_1 C_1 … Z_k C_k``
+with constant ``C_i``: right-multiplying by ``Rot_z(u)`` only turns the first two columns
+(``c col_0 + s col_1``, ``c col_1 - s col_0``, elementwise over all postures), and a shift along z
+adds ``u col_2`` to the origin. The links are evaluated one *depth level* at a time (every link
+whose parent is already placed: a (B, L, 4, 4) stacked product with the constants per level),
+so a hand of 5 fingers of 4 links costs about 5 stacked products, whatever B. DH hands are trees
 (:func:`~synergrasp.model.kinematics.dh_links`), so the one evaluation serves both.
 
-The joint axes ``z_j`` and points ``o_j`` (in P, the Jacobian's ingredients) come out of the same
-pass: the joint frame J before joint j's motion, ``z_j = R_PJ axis_j``, ``o_j = X_PJ pos_j``.
+The joint axes ``z_j`` and points ``o_j`` (in P, the Jacobian's ingredients) are read off the
+same pass: before joint j's turn the frame ``X_P,parent C_0 … C_{j-1}`` has its z axis on the
+joint's axis and its origin at ``pos_j``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
-from .tree import KinematicTree
+from .tree import JointType, KinematicTree
+
+
+@dataclass(frozen=True, eq=False)
+class _Slot:
+    """Joint ``s`` of the links of a level that have one: their positions ``where`` in the
+    level, the joints ``jts``, which are ``prismatic``, and the constant ``after`` (m, 4, 4) that
+    follows the joint's motion (None: all the identity)."""
+
+    where: np.ndarray
+    jts: np.ndarray
+    prismatic: np.ndarray
+    after: np.ndarray | None
 
 
 @dataclass(frozen=True, eq=False)
 class _Level:
-    """Links of one depth: ``links`` (L,) indices, ``parents`` (L,) (-1: the root), ``pre`` and
-    ``post`` (L, 4, 4), and per joint slot s the pair (positions in the level, joint indices)."""
+    """Links of one depth: ``links`` (L,) indices, ``parents`` (L,) (-1: the root), the constant
+    ``before`` (L, 4, 4) that precedes the first joint (None: all the identity), the slots."""
 
     links: np.ndarray
     parents: np.ndarray
-    pre: np.ndarray
-    post: np.ndarray
-    slots: tuple[tuple[np.ndarray, np.ndarray], ...]
-    pre_I: bool
-    post_I: bool
+    before: np.ndarray | None
+    slots: tuple[_Slot, ...]
+
+
+def _z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation (4, 4) whose z axis is the unit ``axis`` (the identity for z itself)."""
+    T = np.eye(4)
+    if np.array_equal(axis, [0.0, 0.0, 1.0]):
+        return T
+    k = int(np.argmin(np.abs(axis)))
+    e = np.zeros(3)
+    e[k] = 1.0
+    t1 = e - (e @ axis) * axis
+    t1 /= np.linalg.norm(t1)
+    T[:3, :3] = np.column_stack([t1, np.cross(axis, t1), axis])
+    return T
+
+
+def _trans(p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
+def _link_constants(lk) -> list[np.ndarray]:
+    """``C_0 .. C_k`` (each (4, 4)) with ``X_pre M_1 … M_k X_post = C_0 Z_1 C_1 … Z_k C_k``, each
+    ``Z_j`` a rotation about z by ``q_j - ref_j`` (revolute) or a shift along z (prismatic):
+    ``M = Trans(pos) Rot(axis, .) Trans(-pos) = (Trans(pos) A) Rot_z(.) (A^T Trans(-pos))`` with
+    A the rotation taking z to the axis (:func:`_z_to`)."""
+    if not lk.joints:
+        return [lk.X_pre @ lk.X_post]
+    C = [lk.X_pre]
+    for j in lk.joints:
+        pos = j.pos if j.type is JointType.REVOLUTE else np.zeros(3)
+        A = _z_to(j.axis)
+        C[-1] = C[-1] @ _trans(pos) @ A
+        C.append(A.T @ _trans(-pos))
+    C[-1] = C[-1] @ lk.X_post
+    return C
+
+
+def _stack(Cs: list[np.ndarray]) -> np.ndarray | None:
+    A = np.array(Cs)
+    return None if np.all(A == np.eye(4)) else A
 
 
 def _plan(tree: KinematicTree) -> tuple[_Level, ...]:
@@ -50,49 +108,27 @@ def _plan(tree: KinematicTree) -> tuple[_Level, ...]:
         if i:
             depth[i] = depth[tree.parent_index(i)] + 1
         first[i + 1] = first[i] + len(lk.joints)
+    consts = [_link_constants(lk) for lk in links]
     levels = []
-    eye = np.eye(4)
     for d in range(int(depth.max()) + 1):
         idx = np.flatnonzero(depth == d)
         n_j = np.array([len(links[i].joints) for i in idx], dtype=int)
         slots = []
         for s in range(int(n_j.max()) if n_j.size else 0):
             where = np.flatnonzero(n_j > s)
-            slots.append((where, first[idx[where]] + s))
-        pre = np.array([links[i].X_pre for i in idx])
-        post = np.array([links[i].X_post for i in idx])
-        levels.append(
-            _Level(
-                idx,
-                tree._parent[idx],
-                pre,
-                post,
-                tuple(slots),
-                bool(np.all(pre == eye)) and d > 0,
-                bool(np.all(post == eye)),
+            jts = first[idx[where]] + s
+            slots.append(
+                _Slot(
+                    where, jts, ~tree._revolute[jts], _stack([consts[i][s + 1] for i in idx[where]])
+                )
             )
-        )
+        before = _stack([consts[i][0] for i in idx])
+        if d == 0 and before is None:
+            before = np.eye(4)[None]
+        levels.append(_Level(idx, tree._parent[idx], before, tuple(slots)))
     plan = tuple(levels)
     object.__setattr__(tree, "_batch_plan", plan)
     return plan
-
-
-def motions_batch(tree: KinematicTree, Q: np.ndarray) -> np.ndarray:
-    """``M_j(q_j)`` (B, n_joints, 4, 4) for joint values ``Q`` (B, n_joints) (rad or m)."""
-    s = Q - tree._ref
-    c, sn = np.cos(s)[..., None, None], np.sin(s)[..., None, None]
-    R = c * np.eye(3) + sn * tree._skew + (1.0 - c) * tree._outer
-    rev = tree._revolute
-    M = np.zeros(Q.shape + (4, 4))
-    M[..., 3, 3] = 1.0
-    if rev.all():
-        M[..., :3, :3] = R
-        M[..., :3, 3] = tree._pos - (R @ tree._pos[:, :, None])[..., 0]
-        return M
-    M[..., :3, :3] = np.where(rev[:, None, None], R, np.eye(3))
-    t_rev = tree._pos - (R @ tree._pos[:, :, None])[..., 0]
-    M[..., :3, 3] = np.where(rev[:, None], t_rev, tree._axes * s[..., None])
-    return M
 
 
 def tree_kinematics_batch(
@@ -116,22 +152,32 @@ def tree_kinematics_batch(
         A point of each joint's axis in P (m).
     """
     B = Q.shape[0]
-    M = motions_batch(tree, Q)
+    nq = tree.n_joints
+    u = Q - tree._ref  # rad (revolute) or m (prismatic)
+    cos, sin = np.cos(u), np.sin(u)
     X_PL = np.empty((B, len(tree.links), 4, 4))
-    X_PJ = np.empty((B, tree.n_joints, 4, 4))  # each joint's frame J before its motion
+    z = np.empty((B, nq, 3))
+    o = np.empty((B, nq, 3))
     for lv in _plan(tree):
         if lv.parents[0] < 0:  # the root level (one link)
-            X = np.broadcast_to(lv.pre, (B,) + lv.pre.shape).copy()
-        elif lv.pre_I:
+            root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
+            X = np.broadcast_to(root, (B,) + root.shape).copy()
+        elif lv.before is None:
             X = X_PL[:, lv.parents]
         else:
-            X = X_PL[:, lv.parents] @ lv.pre
-        for where, jts in lv.slots:
-            Xw = X[:, where]
-            X_PJ[:, jts] = Xw
-            X[:, where] = Xw @ M[:, jts]
-        X_PL[:, lv.links] = X if lv.post_I else X @ lv.post
-    R_PJ = X_PJ[..., :3, :3]
-    z = (R_PJ @ tree._axes[:, :, None])[..., 0]
-    o = (R_PJ @ tree._pos[:, :, None])[..., 0] + X_PJ[..., :3, 3]
+            X = X_PL[:, lv.parents] @ lv.before
+        for sl in lv.slots:
+            Y = X[:, sl.where]
+            z[:, sl.jts] = Y[..., :3, 2]
+            o[:, sl.jts] = Y[..., :3, 3]
+            c, s = cos[:, sl.jts, None], sin[:, sl.jts, None]
+            a, b = Y[..., :, 0].copy(), Y[..., :, 1]
+            if sl.prismatic.any():  # Z = Trans_z(u): the origin moves along the z column
+                rev = ~sl.prismatic[:, None]
+                Y[..., :, 3] += np.where(rev, 0.0, u[:, sl.jts, None] * Y[..., :, 2])
+                c, s = np.where(rev, c, 1.0), np.where(rev, s, 0.0)
+            Y[..., :, 0] = c * a + s * b  # Y Rot_z(u): columns 0 and 1 turn
+            Y[..., :, 1] = c * b - s * a
+            X[:, sl.where] = Y if sl.after is None else Y @ sl.after
+        X_PL[:, lv.links] = X
     return X_PL, z, o
