@@ -114,8 +114,8 @@ def stacked_active_basis(G, W, JS, tol: RankTol) -> tuple[np.ndarray, np.ndarray
     WtJS = np.swapaxes(W, -1, -2) @ JS
     KJS = W @ WtJS
     ref_ub = np.sqrt(np.sum(KJS * KJS, axis=(1, 2)))  # Frobenius >= 2-norm
-    for r in np.unique(rank_G):
-        idx = np.flatnonzero(rank_G == r) if len(rank_G) > 1 else np.zeros(1, dtype=int)
+    for r in np.unique(rank_G) if B > 1 else rank_G:
+        idx = np.flatnonzero(rank_G == r) if B > 1 else np.zeros(1, dtype=int)
         if r >= c:
             continue  # null(G) = {0}: no internal force
         N = np.swapaxes(Vt[idx, r:], -1, -2)  # (b, c, h)
