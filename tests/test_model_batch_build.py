@@ -173,6 +173,13 @@ def test_batched_builders_reject_bad_input_and_undefined_normals():
         build_postures(g.hand, np.zeros((2, 15)), LinkContacts.from_grasp(g), np.zeros((3, 3)))
     with pytest.raises(InputError, match="R_LC: expected rotation matrices"):
         LinkContacts(("index/4",), [[0, 0, 0]], [2 * np.eye(3)], ("hard_finger",))
+    R = np.array([[c.R_PC for c in g.resolved_contacts]])
+    R[0, 1, :, 0] *= -1.0  # a reflection, not a rotation
+    with pytest.raises(InputError, match=r"contact frames R_PC: expected rotation matrices .*det"):
+        build_contact_sets(g, np.zeros((1, 3, 3)), R)
+    # an empty batch is an empty model, not an error
+    empty = build_offsets(g, np.zeros((0, 3)))
+    assert empty.G.shape == (0, 6, 9) and empty.K.shape == (0, 9, 9) and empty.e_s.shape == (0,)
     # a centre on the thumb's distal limb: the nearest-point normal is undefined
     a, b = g.hand.limb_segment(g.posture, "thumb", 4)
     P = np.array([g.p_PE, 0.5 * (a + b)])

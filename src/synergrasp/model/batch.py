@@ -28,7 +28,7 @@ from typing import cast
 
 import numpy as np
 
-from ..checks import check_array
+from ..checks import ROTATION_TOL, check_array
 from ..errors import InputError
 from ..linalg import RankTol, _tol
 from ._threads import blas_single_thread
@@ -115,11 +115,7 @@ class LinkContacts:
             raise InputError("contacts: expected at least one contact, got none")
         object.__setattr__(self, "links", tuple(self.links))
         object.__setattr__(self, "p_LC", check_array(self.p_LC, "p_LC", (k, 3)))
-        R = check_array(self.R_LC, "R_LC", (k, 3, 3))
-        err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
-        if err > 1e-6 or np.any(np.linalg.det(R) < 0):
-            raise InputError(f"R_LC: expected rotation matrices, got max|R^T R - I| = {err:.3g}")
-        object.__setattr__(self, "R_LC", R)
+        object.__setattr__(self, "R_LC", _rotations(self.R_LC, "R_LC", (k, 3, 3)))
         types = tuple(ContactType.parse(t) for t in self.types)
         if len(types) != k:
             raise InputError(f"types: expected {k} contact types (one per link), got {len(types)}")
@@ -137,6 +133,21 @@ class LinkContacts:
         R = np.array([c.R_PC for c in grasp.resolved_contacts])
         p_LC = np.einsum("kij,kj->ki", R_LP, p - X[:, :3, 3])
         return cls(names, p_LC, R_LP @ R, grasp.contact_types)
+
+
+def _rotations(R, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``R`` as rotation matrices of ``shape`` (..., 3, 3), or an InputError (as
+    :func:`~synergrasp.checks.check_rotation`, to its tolerance)."""
+    R = check_array(R, name, shape)
+    if R.size:
+        err = float(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max())
+        det = np.linalg.det(R)
+        if err > ROTATION_TOL or np.any(np.abs(det - 1.0) > ROTATION_TOL):
+            raise InputError(
+                f"{name}: expected rotation matrices (columns t1, t2, n), got max|R^T R - I| = "
+                f"{err:.3g}, det between {det.min():.3g} and {det.max():.3g}; give proper rotations"
+            )
+    return R
 
 
 def _stiffness(hand: Hand, c: int, k_stru, k_ss, C_s, C_q) -> tuple[np.ndarray, np.ndarray]:
@@ -246,12 +257,16 @@ def _concat(parts: list[GraspModelBatch]) -> GraspModelBatch:
     return GraspModelBatch(*(cat(k) for k in keys), types=parts[0].types)
 
 
-def build_offsets(grasp: Grasp, p_PE, S=None, tol: RankTol | float | None = None):
+def build_offsets(
+    grasp: Grasp, p_PE, S=None, tol: RankTol | float | None = None
+) -> GraspModelBatch:
     """G, J, K and E_s of ``grasp`` with its object centre at each of ``p_PE`` (B, 3) m.
 
     Instance b is ``dataclasses.replace(grasp, p_PE=p_PE[b])``: contacts placed by the
     nearest-point or fraction rule follow the centre, contacts given in P stay. ``S`` (n, s)
-    defaults to the grasp's full synergy matrix (as ``grasp.internal_forces()``).
+    defaults to the grasp's full synergy matrix (as ``grasp.internal_forces()``). The
+    plausibility warnings a new ``Grasp`` gives (:mod:`synergrasp.model.sanity`) are not
+    repeated per centre; an undefined normal (the centre on a limb) is a ModelError.
     """
     if not isinstance(grasp, Grasp):
         raise InputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
@@ -285,10 +300,7 @@ def build_contact_sets(
     centres ``p_PE`` (3,) or (B, 3) m (the grasp's if omitted)."""
     k = len(grasp.contacts)
     p_PC = check_array(p_PC, "contact points p_PC", (None, k, 3))
-    R_PC = check_array(R_PC, "contact frames R_PC", (len(p_PC), k, 3, 3))
-    err = np.abs(np.swapaxes(R_PC, -1, -2) @ R_PC - np.eye(3)).max() if R_PC.size else 0.0
-    if err > 1e-6:
-        raise InputError(f"R_PC: expected rotation matrices, got max|R^T R - I| = {err:.3g}")
+    R_PC = _rotations(R_PC, "contact frames R_PC", (len(p_PC), k, 3, 3))
     p_PE = _centres(grasp.p_PE if p_PE is None else p_PE, len(p_PC))
     plan = _plan_of(grasp)
     _, z, o = _grasp_kinematics(grasp)
