@@ -201,3 +201,34 @@ def test_the_build_without_threadpoolctl_gives_the_same_model(monkeypatch):
     for name in ("G", "J", "K"):
         np.testing.assert_allclose(getattr(without, name), getattr(with_limit, name), atol=1e-12)
     np.testing.assert_array_equal(without.e_s, with_limit.e_s)
+
+
+def test_concurrent_builds_restore_the_blas_threads():
+    """Builds in 8 threads at once give the serial result, and afterwards BLAS has the thread
+    count it had before (the last build out restores it; inside a build it is 1)."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from concurrent.futures import ThreadPoolExecutor
+
+    from synergrasp.model import _threads
+
+    g = load_grasp(builtin_grasp_path("cherry"))
+    build_offsets(g, g.p_PE[None])  # the first build finds the BLAS libraries loaded by then
+    libs = _threads._state["controller"].select(user_api="blas").lib_controllers
+    held = {lib.filepath for lib in libs}
+    assert held  # numpy's BLAS, which the kernels use, among them
+
+    def blas_threads():
+        info = threadpoolctl.threadpool_info()
+        return [i["num_threads"] for i in info if i["filepath"] in held]
+
+    P = g.p_PE + np.random.default_rng(0).uniform(-0.01, 0.01, (50, 3))
+    before = blas_threads()
+    serial = build_offsets(g, P)
+    with ThreadPoolExecutor(8) as ex:
+        outs = list(ex.map(lambda _: build_offsets(g, P), range(48)))
+    assert blas_threads() == before and _threads._state["depth"] == 0
+    for m in outs:
+        np.testing.assert_array_equal(m.G, serial.G)
+        np.testing.assert_array_equal(m.e_s, serial.e_s)
+    with _threads.blas_single_thread():
+        assert set(blas_threads()) == {1}
