@@ -15,8 +15,8 @@ The same formulas as the per-grasp functions, evaluated for B instances with k c
   :mod:`synergrasp.model.compliance`), by stacked Cholesky;
 - E_s (c, e_s), (12)-(13) (:func:`~synergrasp.model.subspaces.internal_forces`): an
   orthonormal basis of range ``F_s``, ``F_s = (I - G_K^R G) K J S``, from the null space of
-  ``G W`` (``K = W W^T``) and an (h, s) SVD, h = dim null(G) (:func:`stacked_active_basis`);
-  never a (c, c) SVD.
+  ``G W`` (``K = W W^T``) and an (h, s) SVD, h = dim null(G) (:func:`stacked_active_basis`):
+  SVDs of (6, c) and (h, s) matrices only, never of a (c, s) or (c, c) one.
 """
 
 from __future__ import annotations
