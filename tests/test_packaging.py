@@ -53,7 +53,6 @@ def test_extras_only_packages_are_the_optional_ones():
         "dask",
         "distributed",
         "matplotlib",
-        "numba",
         "pandas",
         "plotly",
         "pyarrow",
@@ -94,7 +93,7 @@ def test_core_commands_work_without_the_extras():
 @pytest.mark.parametrize(
     ("argv", "blocked", "extra"),
     [
-        (["sweep", str(QUICK_SWEEP), "--out", "OUT"], ["numba"], "sweep"),
+        (["sweep", str(QUICK_SWEEP), "--out", "OUT"], ["pyarrow"], "sweep"),
         (["sweep", str(QUICK_SWEEP), "--out", "OUT", "--workers", "2"], ["distributed"], "sweep"),
         (["view", str(SPHERE), "--out", "OUT/g.html"], ["plotly"], "report"),
         (

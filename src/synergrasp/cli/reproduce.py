@@ -39,7 +39,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     # up front: matplotlib is first imported for the figures, after the studies have run
-    require_extra("reproduce", "report", ("pandas", "pyarrow", "matplotlib", "numba"))
+    require_extra("reproduce", "report", ("pandas", "pyarrow", "matplotlib"))
     from tqdm import tqdm
 
     from ..errors import InputError

@@ -27,7 +27,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     dask = ("dask", "distributed") if args.workers or args.scheduler else ()
-    require_extra("sweep", "sweep", ("pandas", "pyarrow", "numba", *dask))
+    require_extra("sweep", "sweep", ("pandas", "pyarrow", *dask))
     from ..sweep import load_sweep, run_sweep, summary_table
 
     if args.workers is not None and args.workers < 1:

@@ -18,6 +18,7 @@ import pyarrow as pa
 
 from ..errors import SynergraspWarning
 from ..forces.batch.bases import shared_model, subset_bases
+from ..forces.batch.ipm import available_cpus, set_num_threads
 from ..forces.batch.solve import batched_force_closure, batched_gfo
 from ..forces.optimize import Cost
 from ..io.sweep_file import Sweep
@@ -81,13 +82,12 @@ def _model(sweep: Sweep, i_off: int, i_stru: int, i_ss: int):
     return _MODEL_CACHE[key]
 
 
-def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.Table:
-    """The result table of chunk ``chunk`` of ``sweep`` (columns :data:`COLUMNS`)."""
-    if numba_threads is not None:
-        import numba
-
-        max_threads = numba.config.NUMBA_NUM_THREADS  # pyright: ignore[reportPrivateImportUsage, reportAttributeAccessIssue]  # numba: config is set at import
-        numba.set_num_threads(max(1, min(int(numba_threads), max_threads)))
+def run_chunk(sweep: Sweep, chunk: int, threads: int | None = None) -> pa.Table:
+    """The result table of chunk ``chunk`` of ``sweep`` (columns :data:`COLUMNS`); ``threads``:
+    the compiled method's threads (:func:`~synergrasp.forces.batch.ipm.set_num_threads`, at
+    most the CPUs; 1 on a Dask worker, whose processes already fill the CPUs)."""
+    if threads is not None:
+        set_num_threads(max(1, min(int(threads), available_cpus())))
     bounds = sweep.chunk_bounds()
     problems = np.arange(bounds[chunk], bounds[chunk + 1], dtype=np.int64)
     ix = decode(sweep, problems)

@@ -2,8 +2,8 @@
 
 - :mod:`.bases`: ``E_s`` for every synergy subset by stacked SVDs (:func:`subset_bases`);
 - :mod:`.programs`: the margin and GFO cone programs as stacked arrays;
-- :mod:`.ipm`: a compiled (numba) primal-dual interior-point method for batches of small cone
-  programs (:func:`solve_cone_batch`);
+- :mod:`.ipm`: a compiled (C, built at install) primal-dual interior-point method for batches
+  of small cone programs (:func:`solve_cone_batch`);
 - :mod:`.solve`: certified force closure and force optimisation for a batch, with the
   single-problem Clarabel path (:mod:`synergrasp.forces.closure`, :mod:`synergrasp.forces.optimize`) for
   every instance the certificates do not decide (:func:`batched_force_closure`,

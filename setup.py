@@ -1,0 +1,36 @@
+"""The compiled interior-point method (``synergrasp.forces.batch._ipm``, C99), built at install.
+
+Everything else is configured in pyproject.toml. The extension is optional: without a C compiler
+the install still succeeds and the batched path sends every instance to the Clarabel path with
+one warning saying how to fix it (:mod:`synergrasp.forces.batch.ipm`).
+
+Flags (GCC/Clang): ``-O3`` (the method's loops are tiny and hot), ``-ffp-contract=off`` (no fused
+multiply-add, so the result does not depend on the machine the wheel is built for), ``-pthread``
+(the batch is split over threads); no ``-march=native``, so a wheel runs on any x86-64.
+"""
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+UNIX_FLAGS = ["-O3", "-ffp-contract=off", "-pthread"]
+
+
+class BuildExt(build_ext):
+    def build_extensions(self):
+        if self.compiler.compiler_type == "unix":
+            for ext in self.extensions:
+                ext.extra_compile_args = UNIX_FLAGS
+                ext.extra_link_args = ["-pthread"]
+        super().build_extensions()
+
+
+setup(
+    ext_modules=[
+        Extension(
+            "synergrasp.forces.batch._ipm",
+            sources=["src/synergrasp/forces/batch/_ipm.c"],
+            optional=True,
+        )
+    ],
+    cmdclass={"build_ext": BuildExt},
+)

@@ -1,0 +1,608 @@
+/* The compiled interior-point method of synergrasp.forces.batch.ipm, in C99.
+ *
+ * Every instance of a batch is a cone program  min c^T x  s.t.  G x + s = h,  s in K,  with
+ * K = R^l_+ x Q^q[0] x Q^q[1] x ... (see the Python module ipm.py for the method, its settings
+ * and its statuses; this file is its implementation, built at install time by setuptools).
+ *
+ * Layout: G (B, m, nx), h (B, m), x (B, nx), s (B, m), z (B, m) are C-contiguous doubles;
+ * q (nsoc,) int64; status (B,) int8; iters (B,) int32.  The instances are independent: a batch
+ * is split into contiguous slices, one per thread (pthreads), each with its own workspace, so
+ * the result of an instance does not depend on the number of threads.
+ *
+ * Floating point: no -ffast-math and no contraction (-ffp-contract=off in setup.py), every sum
+ * is accumulated in index order; a division by zero gives inf/nan, which the driver detects and
+ * reports as a status (never a trap: the default IEEE environment).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define CONVERGED 1
+#define INACCURATE 2
+#define MAX_ITER 0
+#define ZERO_PIVOT (-2)
+#define NOT_INTERIOR (-3)
+#define NON_FINITE (-4)
+#define NO_MEMORY (-6)
+
+/* Least trusted normalised product s^T z / sqrt(det s det z) (cone_algebra.py). */
+#define MIN_NORMALISED_PRODUCT 0.5
+
+/* Python's min/max semantics (the first argument unless the second compares less/greater). */
+static inline double mn(double a, double b) { return b < a ? b : a; }
+static inline double mx(double a, double b) { return b > a ? b : a; }
+
+/* ------------------------------------------------------------------ dense kernels ---- */
+
+/* Lower-triangular L with L L^T = H (n, n); 0 at a pivot <= 0 or NaN. */
+static int cholesky(const double *H, double *L, int n) {
+    for (int j = 0; j < n; j++) {
+        double t = H[j * n + j];
+        for (int k = 0; k < j; k++) t -= L[j * n + k] * L[j * n + k];
+        if (!(t > 0.0)) return 0;
+        L[j * n + j] = sqrt(t);
+        for (int i = j + 1; i < n; i++) {
+            double u = H[i * n + j];
+            for (int k = 0; k < j; k++) u -= L[i * n + k] * L[j * n + k];
+            L[i * n + j] = u / L[j * n + j];
+        }
+    }
+    return 1;
+}
+
+/* x = (L L^T)^-1 b by forward and back substitution (x may not alias b). */
+static void chol_solve(const double *L, const double *b, double *x, int n) {
+    for (int i = 0; i < n; i++) {
+        double t = b[i];
+        for (int k = 0; k < i; k++) t -= L[i * n + k] * x[k];
+        x[i] = t / L[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double t = x[i];
+        for (int k = i + 1; k < n; k++) t -= L[k * n + i] * x[k];
+        x[i] = t / L[i * n + i];
+    }
+}
+
+/* out = b + alpha A v, A (m, n). */
+static void gemv(const double *A, const double *v, const double *b, double alpha, double *out,
+                 int m, int n) {
+    for (int i = 0; i < m; i++) {
+        double t = 0.0;
+        const double *a = A + (size_t)i * n;
+        for (int j = 0; j < n; j++) t += a[j] * v[j];
+        out[i] = b[i] + alpha * t;
+    }
+}
+
+/* out = b + alpha A^T v, A (m, n); sums over rows in row order. */
+static void gemv_t(const double *A, const double *v, const double *b, double alpha, double *out,
+                   int m, int n) {
+    for (int j = 0; j < n; j++) {
+        double t = 0.0;
+        for (int i = 0; i < m; i++) t += A[(size_t)i * n + j] * v[i];
+        out[j] = b[j] + alpha * t;
+    }
+}
+
+/* H = A^T A, A (m, n). */
+static void gram(const double *A, double *H, int m, int n) {
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j <= i; j++) {
+            double t = 0.0;
+            for (int r = 0; r < m; r++) t += A[(size_t)r * n + i] * A[(size_t)r * n + j];
+            H[i * n + j] = t;
+            H[j * n + i] = t;
+        }
+    }
+}
+
+/* ------------------------------------------------------------------ cone algebra ----- */
+
+typedef struct {
+    int l, nsoc;
+    const int64_t *q;
+} Cone;
+
+static inline double soc_det(const double *u, int a, int n) {
+    double d = u[a] * u[a];
+    for (int i = a + 1; i < a + n; i++) d -= u[i] * u[i];
+    return d;
+}
+
+/* u += (1 + alpha) e if u is not interior (alpha = most negative eigenvalue). */
+static void shift_into_cone(double *u, const Cone *K) {
+    double alpha = -1e300;
+    for (int i = 0; i < K->l; i++) alpha = mx(alpha, -u[i]);
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double nrm = 0.0;
+        for (int i = a + 1; i < a + n; i++) nrm += u[i] * u[i];
+        alpha = mx(alpha, sqrt(nrm) - u[a]);
+        a += n;
+    }
+    if (alpha >= -1e-8) {
+        for (int i = 0; i < K->l; i++) u[i] += 1.0 + alpha;
+        a = K->l;
+        for (int k = 0; k < K->nsoc; k++) {
+            u[a] += 1.0 + alpha;
+            a += (int)K->q[k];
+        }
+    }
+}
+
+/* Largest alpha with u + alpha du in the cone (u interior); 1e300 if none. */
+static double max_step(const double *u, const double *du, const Cone *K) {
+    double amax = 1e300;
+    for (int i = 0; i < K->l; i++)
+        if (du[i] < 0.0) amax = mn(amax, -u[i] / du[i]);
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double qa = du[a] * du[a], qb = u[a] * du[a], qc = u[a] * u[a];
+        for (int i = a + 1; i < a + n; i++) {
+            qa -= du[i] * du[i];
+            qb -= u[i] * du[i];
+            qc -= u[i] * u[i];
+        }
+        qb *= 2.0;
+        /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
+        double r = 1e300;
+        if (qa == 0.0) {
+            if (qb < 0.0) r = -qc / qb;
+        } else {
+            double disc = qb * qb - 4.0 * qa * qc;
+            if (disc >= 0.0) {
+                double sq = sqrt(disc);
+                double qq = qb >= 0.0 ? -0.5 * (qb + sq) : -0.5 * (qb - sq);
+                if (qq != 0.0) {
+                    double r1 = qq / qa, r2 = qc / qq;
+                    if (r1 > 0.0) r = mn(r, r1);
+                    if (r2 > 0.0) r = mn(r, r2);
+                }
+            }
+        }
+        amax = mn(amax, r);
+        a += n;
+    }
+    return amax;
+}
+
+/* out = W v (or W^-1 v); W = eta (2 w w^T - J), W^-1 = (2 J w w^T J - J) / eta. */
+static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
+                    const double *eta, double *out, int inverse) {
+    int l = K->l;
+    if (inverse)
+        for (int i = 0; i < l; i++) out[i] = v[i] / d[i];
+    else
+        for (int i = 0; i < l; i++) out[i] = v[i] * d[i];
+    int a = l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        if (inverse) {
+            double t = wbar[a] * v[a];
+            for (int i = a + 1; i < a + n; i++) t -= wbar[i] * v[i];
+            double e = 1.0 / eta[k];
+            out[a] = e * (2.0 * wbar[a] * t - v[a]);
+            for (int i = a + 1; i < a + n; i++) out[i] = e * (-2.0 * wbar[i] * t + v[i]);
+        } else {
+            double t = 0.0;
+            for (int i = a; i < a + n; i++) t += wbar[i] * v[i];
+            double e = eta[k];
+            out[a] = e * (2.0 * wbar[a] * t - v[a]);
+            for (int i = a + 1; i < a + n; i++) out[i] = e * (2.0 * wbar[i] * t + v[i]);
+        }
+        a += n;
+    }
+}
+
+/* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior. */
+static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
+                   double *eta, double *lam) {
+    for (int i = 0; i < K->l; i++) {
+        if (!(s[i] > 0.0 && z[i] > 0.0)) return 0;
+        d[i] = sqrt(s[i] / z[i]);
+        lam[i] = sqrt(s[i] * z[i]);
+        if (!(d[i] > 0.0 && lam[i] > 0.0 && d[i] < INFINITY)) return 0; /* under/overflow */
+    }
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double dets = soc_det(s, a, n), detz = soc_det(z, a, n);
+        if (!(dets > 0.0 && detz > 0.0 && s[a] > 0.0 && z[a] > 0.0)) return 0;
+        double ns = sqrt(dets), nz = sqrt(detz);
+        double dot = 0.0;
+        for (int i = 0; i < n; i++) dot += s[a + i] * z[a + i];
+        double v = dot / (ns * nz); /* >= 1 in exact arithmetic */
+        if (!(v >= MIN_NORMALISED_PRODUCT && v < INFINITY)) return 0;
+        double gamma = sqrt(0.5 * (1.0 + v));
+        eta[k] = sqrt(ns / nz);
+        wbar[a] = (s[a] / ns + z[a] / nz) / (2.0 * gamma);
+        for (int i = a + 1; i < a + n; i++) wbar[i] = (s[i] / ns - z[i] / nz) / (2.0 * gamma);
+        /* P(w)^(1/2) = 2 v v^T - J, v = (w + e) / sqrt(2 (w_0 + 1)); store v. */
+        double sc = 1.0 / sqrt(2.0 * (wbar[a] + 1.0));
+        wbar[a] = (wbar[a] + 1.0) * sc;
+        for (int i = a + 1; i < a + n; i++) wbar[i] *= sc;
+        a += n;
+    }
+    apply_w(z, K, d, wbar, eta, lam, 0);
+    return 1;
+}
+
+/* Jordan product out = u o v. */
+static void jordan(const double *u, const double *v, const Cone *K, double *out) {
+    for (int i = 0; i < K->l; i++) out[i] = u[i] * v[i];
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double t = 0.0;
+        for (int i = a; i < a + n; i++) t += u[i] * v[i];
+        double u0 = u[a], v0 = v[a];
+        out[a] = t;
+        for (int i = a + 1; i < a + n; i++) out[i] = u0 * v[i] + v0 * u[i];
+        a += n;
+    }
+}
+
+/* out = lam \ v, the solution of lam o out = v. */
+static void jordan_div(const double *lam, const double *v, const Cone *K, double *out) {
+    for (int i = 0; i < K->l; i++) out[i] = v[i] / lam[i];
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double det = soc_det(lam, a, n);
+        double t = lam[a] * v[a];
+        for (int i = a + 1; i < a + n; i++) t -= lam[i] * v[i];
+        double x0 = t / det;
+        out[a] = x0;
+        for (int i = a + 1; i < a + n; i++) out[i] = (v[i] - x0 * lam[i]) / lam[a];
+        a += n;
+    }
+}
+
+/* ------------------------------------------------------------------ the method ------- */
+
+typedef struct {
+    int m, nx;
+    Cone K;
+    const double *G, *Gs, *L, *d, *wbar, *eta;
+} Sys;
+
+/* Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs));
+ * also the scaled steps dzs = W dz, dss = W^-1 ds.  tmp (m,), rhs (nx,) scratch. */
+static void newton(const Sys *S, const double *bx, const double *bz, const double *ds_t,
+                   double *dx, double *ds, double *dz, double *dzs, double *dss, double *tmp,
+                   double *rhs) {
+    int m = S->m, nx = S->nx;
+    apply_w(bz, &S->K, S->d, S->wbar, S->eta, tmp, 1);
+    for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
+    gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
+    chol_solve(S->L, rhs, dx, nx);
+    gemv(S->Gs, dx, tmp, 1.0, dzs, m, nx);
+    for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
+    apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
+    apply_w(dss, &S->K, S->d, S->wbar, S->eta, ds, 0);
+}
+
+/* One step of iterative refinement: the residuals of the three equations at the step, solved
+ * with the same factorisation, the correction added.  wx (2, nx), wm (7, m) scratch. */
+static void refine_once(const Sys *S, const double *bx, const double *bz, const double *ds_t,
+                        double *dx, double *ds, double *dz, double *dzs, double *dss, double *wx,
+                        double *wm) {
+    int m = S->m, nx = S->nx;
+    double *tmp = wm + 6 * m;
+    double *rx = wx, *rz = wm, *rs = wm + m;
+    gemv_t(S->G, dz, bx, -1.0, rx, m, nx); /* bx - G^T dz */
+    gemv(S->G, dx, bz, -1.0, rz, m, nx);   /* bz - G dx - ds */
+    for (int i = 0; i < m; i++) rz[i] -= ds[i];
+    apply_w(dz, &S->K, S->d, S->wbar, S->eta, wm + 2 * m, 0);
+    apply_w(ds, &S->K, S->d, S->wbar, S->eta, wm + 3 * m, 1);
+    for (int i = 0; i < m; i++) rs[i] = ds_t[i] - wm[2 * m + i] - wm[3 * m + i];
+    double *ex = wx, *es = wm + 2 * m, *ez = wm + 3 * m, *ezs = wm + 4 * m, *ess = wm + 5 * m;
+    newton(S, rx, rz, rs, ex, es, ez, ezs, ess, tmp, wx + nx);
+    for (int i = 0; i < nx; i++) dx[i] += ex[i];
+    for (int i = 0; i < m; i++) {
+        ds[i] += es[i];
+        dz[i] += ez[i];
+        dzs[i] += ezs[i];
+        dss[i] += ess[i];
+    }
+}
+
+static void newton_refined(const Sys *S, const double *bx, const double *bz, const double *ds_t,
+                           double *dx, double *ds, double *dz, double *dzs, double *dss,
+                           double *wx, double *wm, int refine) {
+    newton(S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wm + 6 * S->m, wx + S->nx);
+    for (int r = 0; r < refine; r++) refine_once(S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm);
+}
+
+static int all_finite(const double *v, int n) {
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}
+
+/* Doubles of workspace one instance needs. */
+static size_t work_size(int m, int nx, int l, int nsoc) {
+    return (size_t)2 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)8 * nx + l + nsoc;
+}
+
+static int solve_one(const double *G, const double *h, const double *c, const Cone *K, int m,
+                     int nx, double tol_feas, double tol_gap, int max_iter, int refine,
+                     double *x, double *s, double *z, int *iters, double *w) {
+    int l = K->l, nsoc = K->nsoc, nu = l + nsoc;
+    double *H = w;
+    w += nx * nx;
+    double *L = w;
+    w += nx * nx;
+    double *Gs = w;
+    w += (size_t)m * nx;
+    double *zero_m = w, *wbar = w + m, *lam = w + 2 * m, *col = w + 3 * m, *colo = w + 4 * m;
+    double *rz = w + 5 * m, *bz = w + 6 * m, *ds_t = w + 7 * m, *ds = w + 8 * m;
+    double *dz = w + 9 * m, *dzs = w + 10 * m, *dss = w + 11 * m, *tmp = w + 12 * m;
+    double *tmp2 = w + 13 * m, *wm = w + 14 * m; /* wm: 7 m */
+    w += 21 * m;
+    double *zero_n = w, *rhs = w + nx, *tmpx = w + 2 * nx, *rx = w + 3 * nx, *bx = w + 4 * nx;
+    double *dx = w + 5 * nx, *wx = w + 6 * nx; /* wx: 2 nx */
+    w += 8 * nx;
+    double *d = w, *eta = w + l;
+    memset(zero_m, 0, sizeof(double) * m);
+    memset(zero_n, 0, sizeof(double) * nx);
+    memset(L, 0, sizeof(double) * nx * nx);
+    Sys S = {m, nx, *K, G, Gs, L, d, wbar, eta};
+    *iters = 0;
+
+    /* initial point: least-squares x, minimum-norm z, shifted into the cone */
+    gram(G, H, m, nx);
+    if (!cholesky(H, L, nx)) return ZERO_PIVOT;
+    gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
+    chol_solve(L, rhs, x, nx);
+    gemv(G, x, h, -1.0, s, m, nx);
+    shift_into_cone(s, K);
+    chol_solve(L, c, tmpx, nx);
+    gemv(G, tmpx, zero_m, -1.0, z, m, nx);
+    shift_into_cone(z, K);
+
+    double hh = 0.0, cc = 0.0;
+    for (int r = 0; r < m; r++) hh += h[r] * h[r];
+    for (int j = 0; j < nx; j++) cc += c[j] * c[j];
+    double hn = mx(1.0, sqrt(hh)), cn = mx(1.0, sqrt(cc));
+    for (int it = 0; it < max_iter; it++) {
+        *iters = it;
+        /* residuals and convergence test */
+        double pcost = 0.0, dcost = 0.0, gap = 0.0;
+        for (int j = 0; j < nx; j++) pcost += c[j] * x[j];
+        for (int r = 0; r < m; r++) {
+            dcost -= h[r] * z[r];
+            gap += s[r] * z[r];
+        }
+        for (int r = 0; r < m; r++) tmp[r] = s[r] - h[r];
+        gemv(G, x, tmp, 1.0, rz, m, nx);
+        gemv_t(G, z, c, 1.0, rx, m, nx);
+        double pres = 0.0, dres = 0.0;
+        for (int r = 0; r < m; r++) pres += rz[r] * rz[r];
+        for (int j = 0; j < nx; j++) dres += rx[j] * rx[j];
+        pres = sqrt(pres) / hn;
+        dres = sqrt(dres) / cn;
+        if (!(isfinite(pres) && isfinite(dres) && isfinite(gap))) return NON_FINITE;
+        double gtol = tol_gap * mx(1.0, mn(fabs(pcost), fabs(dcost)));
+        if (pres <= tol_feas && dres <= tol_feas && gap <= gtol && fabs(pcost - dcost) <= gtol)
+            return CONVERGED;
+        int close = pres <= 1e2 * tol_feas && dres <= 1e2 * tol_feas && gap <= 1e2 * gtol &&
+                    fabs(pcost - dcost) <= 1e2 * gtol;
+        /* scaling and the normal matrix */
+        if (!scaling(s, z, K, d, wbar, eta, lam)) return close ? INACCURATE : NOT_INTERIOR;
+        for (int j = 0; j < nx; j++) {
+            for (int r = 0; r < m; r++) col[r] = G[(size_t)r * nx + j];
+            apply_w(col, K, d, wbar, eta, colo, 1);
+            for (int r = 0; r < m; r++) Gs[(size_t)r * nx + j] = colo[r];
+        }
+        gram(Gs, H, m, nx);
+        if (!cholesky(H, L, nx)) return close ? INACCURATE : ZERO_PIVOT;
+        for (int j = 0; j < nx; j++) bx[j] = -rx[j];
+        for (int r = 0; r < m; r++) bz[r] = -rz[r];
+        /* predictor: ds_t = lam \ (-lam o lam) = -lam */
+        for (int r = 0; r < m; r++) ds_t[r] = -lam[r];
+        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, refine);
+        double a_aff = mn(mn(1.0, max_step(s, ds, K)), max_step(z, dz, K));
+        double om = 1.0 - a_aff;
+        double sigma = om * (om * om);
+        double mu = gap / nu;
+        /* corrector: lam o (...) = -lam o lam - dss o dzs + sigma mu e */
+        jordan(lam, lam, K, tmp);
+        jordan(dss, dzs, K, tmp2);
+        for (int r = 0; r < m; r++) tmp[r] = -tmp[r] - tmp2[r];
+        for (int r = 0; r < l; r++) tmp[r] += sigma * mu;
+        int a = l;
+        for (int k = 0; k < nsoc; k++) {
+            tmp[a] += sigma * mu;
+            a += (int)K->q[k];
+        }
+        jordan_div(lam, tmp, K, ds_t);
+        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, refine);
+        double amax = mn(max_step(s, ds, K), max_step(z, dz, K));
+        if (!(amax > 0.0 && all_finite(dx, nx) && all_finite(ds, m) && all_finite(dz, m)))
+            return close ? INACCURATE : NON_FINITE;
+        double alpha = mn(1.0, 0.99 * amax);
+        if (close && alpha < 1e-8) return INACCURATE;
+        for (int j = 0; j < nx; j++) x[j] += alpha * dx[j];
+        for (int r = 0; r < m; r++) {
+            s[r] += alpha * ds[r];
+            z[r] += alpha * dz[r];
+        }
+    }
+    *iters = max_iter;
+    return MAX_ITER;
+}
+
+/* ------------------------------------------------------------------ the batch -------- */
+
+typedef struct {
+    const double *G, *h, *c;
+    Cone K;
+    int m, nx, max_iter, refine;
+    double tol_feas, tol_gap;
+    double *x, *s, *z;
+    int8_t *status;
+    int32_t *iters;
+    int64_t lo, hi;
+} Slice;
+
+static void *solve_slice(void *arg) {
+    Slice *A = (Slice *)arg;
+    int m = A->m, nx = A->nx;
+    double *w = (double *)malloc(sizeof(double) * work_size(m, nx, A->K.l, A->K.nsoc));
+    for (int64_t b = A->lo; b < A->hi; b++) {
+        if (w == NULL) {
+            A->status[b] = NO_MEMORY;
+            A->iters[b] = 0;
+            continue;
+        }
+        int it = 0;
+        int st = solve_one(A->G + b * m * nx, A->h + b * m, A->c, &A->K, m, nx, A->tol_feas,
+                           A->tol_gap, A->max_iter, A->refine, A->x + b * nx, A->s + b * m,
+                           A->z + b * m, &it, w);
+        A->status[b] = (int8_t)st;
+        A->iters[b] = it;
+    }
+    free(w);
+    return NULL;
+}
+
+/* Solve the batch on `nthreads` threads (contiguous slices; 1: the calling thread).  The
+ * entry point of the ctypes binding as well as of the Python function below. */
+void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64_t B, int m,
+                        int nx, int l, const int64_t *q, int nsoc, double tol_feas,
+                        double tol_gap, int max_iter, int refine, double *x, double *s, double *z,
+                        int8_t *status, int32_t *iters, int nthreads) {
+    Slice base = {G, h, c, {l, nsoc, q}, m, nx, max_iter, refine, tol_feas, tol_gap,
+                  x, s, z, status, iters, 0, B};
+    if (nthreads > B) nthreads = (int)B;
+    if (nthreads <= 1) {
+        solve_slice(&base);
+        return;
+    }
+    Slice *sl = (Slice *)malloc(sizeof(Slice) * nthreads);
+    pthread_t *th = (pthread_t *)malloc(sizeof(pthread_t) * nthreads);
+    int *started = (int *)calloc(nthreads, sizeof(int));
+    if (sl == NULL || th == NULL || started == NULL) {
+        free(sl), free(th), free(started);
+        solve_slice(&base);
+        return;
+    }
+    for (int t = 0; t < nthreads; t++) {
+        sl[t] = base;
+        sl[t].lo = B * t / nthreads;
+        sl[t].hi = B * (t + 1) / nthreads;
+        if (t > 0) started[t] = pthread_create(&th[t], NULL, solve_slice, &sl[t]) == 0;
+    }
+    solve_slice(&sl[0]);
+    for (int t = 1; t < nthreads; t++) {
+        if (started[t])
+            pthread_join(th[t], NULL);
+        else
+            solve_slice(&sl[t]); /* could not start a thread: solve its slice here */
+    }
+    free(sl), free(th), free(started);
+}
+
+/* ------------------------------------------------------------------ Python binding --- */
+
+static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t nbytes, const char *name) {
+    if (PyObject_GetBuffer(o, v, writable ? (PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE)
+                                          : PyBUF_C_CONTIGUOUS) < 0)
+        return 0;
+    if (v->len != nbytes) {
+        PyErr_Format(PyExc_ValueError, "solve_batch: %s has %zd bytes, expected %zd", name,
+                     v->len, nbytes);
+        PyBuffer_Release(v);
+        v->obj = NULL;
+        return 0;
+    }
+    return 1;
+}
+
+/* solve_batch(G, h, c, l, q, tol_feas, tol_gap, max_iter, refine, x, s, z, status, iters,
+ *             nthreads) -> None; shapes are read from B, m, nx = x, s rows (see ipm.py). */
+static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 18) {
+        PyErr_SetString(PyExc_TypeError,
+                        "solve_batch: expected 18 arguments (G, h, c, q, x, s, z, status, "
+                        "iters, B, m, nx, l, tol_feas, tol_gap, max_iter, refine, nthreads)");
+        return NULL;
+    }
+    long long B = PyLong_AsLongLong(args[9]);
+    long m = PyLong_AsLong(args[10]), nx = PyLong_AsLong(args[11]), l = PyLong_AsLong(args[12]);
+    double tol_feas = PyFloat_AsDouble(args[13]), tol_gap = PyFloat_AsDouble(args[14]);
+    long max_iter = PyLong_AsLong(args[15]), refine = PyLong_AsLong(args[16]);
+    long nthreads = PyLong_AsLong(args[17]);
+    if (PyErr_Occurred()) return NULL;
+    if (B < 0 || m < 1 || nx < 1 || l < 0 || l > m || m > (1 << 20) || nx > (1 << 12)) {
+        PyErr_SetString(PyExc_ValueError, "solve_batch: sizes out of range");
+        return NULL;
+    }
+    Py_buffer v[9];
+    for (int i = 0; i < 9; i++) v[i].obj = NULL;
+    const Py_ssize_t d = sizeof(double);
+    Py_ssize_t nq = 0;
+    int ok = 1;
+    ok = ok && get_buf(args[0], &v[0], 0, d * B * m * nx, "G");
+    ok = ok && get_buf(args[1], &v[1], 0, d * B * m, "h");
+    ok = ok && get_buf(args[2], &v[2], 0, d * nx, "c");
+    if (ok) {
+        ok = PyObject_GetBuffer(args[3], &v[3], PyBUF_C_CONTIGUOUS) == 0;
+        nq = ok ? v[3].len / (Py_ssize_t)sizeof(int64_t) : 0;
+    }
+    ok = ok && get_buf(args[4], &v[4], 1, d * B * nx, "x");
+    ok = ok && get_buf(args[5], &v[5], 1, d * B * m, "s");
+    ok = ok && get_buf(args[6], &v[6], 1, d * B * m, "z");
+    ok = ok && get_buf(args[7], &v[7], 1, B, "status");
+    ok = ok && get_buf(args[8], &v[8], 1, 4 * B, "iters");
+    if (ok) {
+        const int64_t *q = (const int64_t *)v[3].buf;
+        int64_t sum = l;
+        for (Py_ssize_t k = 0; k < nq; k++) {
+            if (q[k] < 1) sum = -1;
+            if (sum >= 0) sum += q[k];
+        }
+        if (sum != m) {
+            PyErr_SetString(PyExc_ValueError, "solve_batch: l + sum(q) != m (or a cone < 1)");
+            ok = 0;
+        }
+    }
+    if (ok && B > 0) {
+        Py_BEGIN_ALLOW_THREADS;
+        sg_ipm_solve_batch((const double *)v[0].buf, (const double *)v[1].buf,
+                           (const double *)v[2].buf, B, (int)m, (int)nx, (int)l,
+                           (const int64_t *)v[3].buf, (int)nq, tol_feas, tol_gap, (int)max_iter,
+                           (int)refine, (double *)v[4].buf, (double *)v[5].buf,
+                           (double *)v[6].buf, (int8_t *)v[7].buf, (int32_t *)v[8].buf,
+                           (int)nthreads);
+        Py_END_ALLOW_THREADS;
+    }
+    for (int i = 0; i < 9; i++)
+        if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"solve_batch", (PyCFunction)(void (*)(void))py_solve_batch, METH_FASTCALL,
+     "Solve a batch of cone programs in place (see synergrasp.forces.batch.ipm)."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_ipm",
+    "The compiled interior-point method (C99); see synergrasp.forces.batch.ipm.", -1, methods,
+    NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__ipm(void) { return PyModule_Create(&module); }
