@@ -5,14 +5,15 @@ the install still succeeds and the batched path sends every instance to the Clar
 one warning saying how to fix it (:mod:`synergrasp.forces.batch.ipm`).
 
 Flags (GCC/Clang): ``-O3`` (the method's loops are tiny and hot), ``-ffp-contract=off`` (no fused
-multiply-add, so the result does not depend on the machine the wheel is built for), ``-pthread``
+multiply-add, so the result does not depend on the machine the wheel is built for),
+``-fno-math-errno`` (``sqrt`` is one instruction; the method never reads ``errno``), ``-pthread``
 (the batch is split over threads); no ``-march=native``, so a wheel runs on any x86-64.
 """
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-UNIX_FLAGS = ["-O3", "-ffp-contract=off", "-pthread"]
+UNIX_FLAGS = ["-O3", "-ffp-contract=off", "-fno-math-errno", "-pthread"]
 
 
 class BuildExt(build_ext):

@@ -39,7 +39,8 @@ static inline double mx(double a, double b) { return b > a ? b : a; }
 
 /* ------------------------------------------------------------------ dense kernels ---- */
 
-/* Lower-triangular L with L L^T = H (n, n); 0 at a pivot <= 0 or NaN. */
+/* Lower-triangular L with L L^T = H (n, n; the lower triangle is read); 0 at a pivot <= 0 or
+ * NaN. */
 static int cholesky(const double *H, double *L, int n) {
     for (int j = 0; j < n; j++) {
         double t = H[j * n + j];
@@ -55,7 +56,7 @@ static int cholesky(const double *H, double *L, int n) {
     return 1;
 }
 
-/* x = (L L^T)^-1 b by forward and back substitution (x may not alias b). */
+/* x = (L L^T)^-1 b by forward and back substitution (L from cholesky; x may not alias b). */
 static void chol_solve(const double *L, const double *b, double *x, int n) {
     for (int i = 0; i < n; i++) {
         double t = b[i];
@@ -69,35 +70,49 @@ static void chol_solve(const double *L, const double *b, double *x, int n) {
     }
 }
 
-/* out = b + alpha A v, A (m, n). */
-static void gemv(const double *A, const double *v, const double *b, double alpha, double *out,
+/* out = b + alpha A v from AT = A^T (n, m) (A is (m, n)); out must not alias b or v.  Each
+ * sum (A v)_i accumulated over j in order, as a row dot product would, on whole rows of AT
+ * (the loop vectorises). */
+static void gemv(const double *AT, const double *v, const double *b, double alpha, double *out,
                  int m, int n) {
-    for (int i = 0; i < m; i++) {
-        double t = 0.0;
-        const double *a = A + (size_t)i * n;
-        for (int j = 0; j < n; j++) t += a[j] * v[j];
-        out[i] = b[i] + alpha * t;
+    for (int i = 0; i < m; i++) out[i] = 0.0;
+    for (int j = 0; j < n; j++) {
+        const double *a = AT + (size_t)j * m;
+        double vj = v[j];
+        for (int i = 0; i < m; i++) out[i] += a[i] * vj;
     }
+    for (int i = 0; i < m; i++) out[i] = b[i] + alpha * out[i];
 }
 
-/* out = b + alpha A^T v, A (m, n); sums over rows in row order. */
+/* AT = A^T, A (m, n). */
+static void transpose(const double *A, double *AT, int m, int n) {
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < n; j++) AT[(size_t)j * m + i] = A[(size_t)i * n + j];
+}
+
+/* out = b + alpha A^T v, A (m, n); out must not alias b or v.  Accumulated row by row (each
+ * sum in row order, as a column-by-column loop would; the row loop vectorises). */
 static void gemv_t(const double *A, const double *v, const double *b, double alpha, double *out,
                    int m, int n) {
-    for (int j = 0; j < n; j++) {
-        double t = 0.0;
-        for (int i = 0; i < m; i++) t += A[(size_t)i * n + j] * v[i];
-        out[j] = b[j] + alpha * t;
+    for (int j = 0; j < n; j++) out[j] = 0.0;
+    for (int i = 0; i < m; i++) {
+        const double *a = A + (size_t)i * n;
+        double vi = v[i];
+        for (int j = 0; j < n; j++) out[j] += a[j] * vi;
     }
+    for (int j = 0; j < n; j++) out[j] = b[j] + alpha * out[j];
 }
 
-/* H = A^T A, A (m, n). */
+/* The lower triangle of H = A^T A, A (m, n) (all cholesky reads), by rank-one updates row by
+ * row: each entry summed in row order, the inner loop vectorises. */
 static void gram(const double *A, double *H, int m, int n) {
-    for (int i = 0; i < n; i++) {
-        for (int j = 0; j <= i; j++) {
-            double t = 0.0;
-            for (int r = 0; r < m; r++) t += A[(size_t)r * n + i] * A[(size_t)r * n + j];
-            H[i * n + j] = t;
-            H[j * n + i] = t;
+    memset(H, 0, sizeof(double) * n * n);
+    for (int r = 0; r < m; r++) {
+        const double *a = A + (size_t)r * n;
+        for (int i = 0; i < n; i++) {
+            double ai = a[i];
+            double *hi = H + i * n;
+            for (int j = 0; j <= i; j++) hi[j] += ai * a[j];
         }
     }
 }
@@ -141,7 +156,7 @@ static void shift_into_cone(double *u, const Cone *K) {
 static double max_step(const double *u, const double *du, const Cone *K) {
     double amax = 1e300;
     for (int i = 0; i < K->l; i++)
-        if (du[i] < 0.0) amax = mn(amax, -u[i] / du[i]);
+        if (du[i] < 0.0 && -u[i] > amax * du[i]) amax = mn(amax, -u[i] / du[i]); /* divide rarely */
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
@@ -202,7 +217,36 @@ static void apply_w(const double *v, const Cone *K, const double *d, const doubl
     }
 }
 
-/* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior. */
+/* Gs = W^-1 G, G (m, n), cone block by cone block on whole rows (W is block diagonal): the
+ * operations of apply_w(inverse) on every column, in the same order; t (n,) scratch. */
+static void scale_rows(const double *G, const Cone *K, const double *d, const double *wbar,
+                       const double *eta, double *Gs, double *t, int n) {
+    for (int r = 0; r < K->l; r++)
+        for (int j = 0; j < n; j++) Gs[(size_t)r * n + j] = G[(size_t)r * n + j] / d[r];
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int q = (int)K->q[k];
+        const double *g0 = G + (size_t)a * n;
+        double *s0 = Gs + (size_t)a * n;
+        for (int j = 0; j < n; j++) t[j] = wbar[a] * g0[j];
+        for (int i = a + 1; i < a + q; i++) {
+            const double *gi = G + (size_t)i * n;
+            for (int j = 0; j < n; j++) t[j] -= wbar[i] * gi[j];
+        }
+        double e = 1.0 / eta[k];
+        for (int j = 0; j < n; j++) s0[j] = e * (2.0 * wbar[a] * t[j] - g0[j]);
+        for (int i = a + 1; i < a + q; i++) {
+            const double *gi = G + (size_t)i * n;
+            double *si = Gs + (size_t)i * n;
+            for (int j = 0; j < n; j++) si[j] = e * (-2.0 * wbar[i] * t[j] + gi[j]);
+        }
+        a += q;
+    }
+}
+
+/* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior.
+ * Stored as d (l,: W = diag(d) on the orthant) and, per cone, eta and
+ * v (in wbar) with W = eta (2 v v^T - J), v^T J v = 1. */
 static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
                    double *eta, double *lam) {
     for (int i = 0; i < K->l; i++) {
@@ -271,7 +315,7 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
 typedef struct {
     int m, nx;
     Cone K;
-    const double *G, *Gs, *L, *d, *wbar, *eta;
+    const double *G, *GT, *Gs, *GsT, *L, *d, *wbar, *eta; /* GT = G^T, GsT = Gs^T */
 } Sys;
 
 /* Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs));
@@ -284,7 +328,7 @@ static void newton(const Sys *S, const double *bx, const double *bz, const doubl
     for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
     gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
     chol_solve(S->L, rhs, dx, nx);
-    gemv(S->Gs, dx, tmp, 1.0, dzs, m, nx);
+    gemv(S->GsT, dx, tmp, 1.0, dzs, m, nx);
     for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
     apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
     apply_w(dss, &S->K, S->d, S->wbar, S->eta, ds, 0);
@@ -299,7 +343,7 @@ static void refine_once(const Sys *S, const double *bx, const double *bz, const 
     double *tmp = wm + 6 * m;
     double *rx = wx, *rz = wm, *rs = wm + m;
     gemv_t(S->G, dz, bx, -1.0, rx, m, nx); /* bx - G^T dz */
-    gemv(S->G, dx, bz, -1.0, rz, m, nx);   /* bz - G dx - ds */
+    gemv(S->GT, dx, bz, -1.0, rz, m, nx);  /* bz - G dx - ds */
     for (int i = 0; i < m; i++) rz[i] -= ds[i];
     apply_w(dz, &S->K, S->d, S->wbar, S->eta, wm + 2 * m, 0);
     apply_w(ds, &S->K, S->d, S->wbar, S->eta, wm + 3 * m, 1);
@@ -330,7 +374,7 @@ static int all_finite(const double *v, int n) {
 
 /* Doubles of workspace one instance needs. */
 static size_t work_size(int m, int nx, int l, int nsoc) {
-    return (size_t)2 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)8 * nx + l + nsoc;
+    return (size_t)2 * nx * nx + (size_t)3 * m * nx + (size_t)21 * m + (size_t)8 * nx + l + nsoc;
 }
 
 static int solve_one(const double *G, const double *h, const double *c, const Cone *K, int m,
@@ -341,9 +385,9 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     w += nx * nx;
     double *L = w;
     w += nx * nx;
-    double *Gs = w;
-    w += (size_t)m * nx;
-    double *zero_m = w, *wbar = w + m, *lam = w + 2 * m, *col = w + 3 * m, *colo = w + 4 * m;
+    double *Gs = w, *GT = w + (size_t)m * nx, *GsT = w + (size_t)2 * m * nx;
+    w += (size_t)3 * m * nx;
+    double *zero_m = w, *wbar = w + m, *lam = w + 2 * m, *col = w + 3 * m; /* col: 2 m */
     double *rz = w + 5 * m, *bz = w + 6 * m, *ds_t = w + 7 * m, *ds = w + 8 * m;
     double *dz = w + 9 * m, *dzs = w + 10 * m, *dss = w + 11 * m, *tmp = w + 12 * m;
     double *tmp2 = w + 13 * m, *wm = w + 14 * m; /* wm: 7 m */
@@ -355,7 +399,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     memset(zero_m, 0, sizeof(double) * m);
     memset(zero_n, 0, sizeof(double) * nx);
     memset(L, 0, sizeof(double) * nx * nx);
-    Sys S = {m, nx, *K, G, Gs, L, d, wbar, eta};
+    Sys S = {m, nx, *K, G, GT, Gs, GsT, L, d, wbar, eta};
+    transpose(G, GT, m, nx);
     *iters = 0;
 
     /* initial point: least-squares x, minimum-norm z, shifted into the cone */
@@ -363,10 +408,10 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     if (!cholesky(H, L, nx)) return ZERO_PIVOT;
     gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
     chol_solve(L, rhs, x, nx);
-    gemv(G, x, h, -1.0, s, m, nx);
+    gemv(GT, x, h, -1.0, s, m, nx);
     shift_into_cone(s, K);
     chol_solve(L, c, tmpx, nx);
-    gemv(G, tmpx, zero_m, -1.0, z, m, nx);
+    gemv(GT, tmpx, zero_m, -1.0, z, m, nx);
     shift_into_cone(z, K);
 
     double hh = 0.0, cc = 0.0;
@@ -383,7 +428,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             gap += s[r] * z[r];
         }
         for (int r = 0; r < m; r++) tmp[r] = s[r] - h[r];
-        gemv(G, x, tmp, 1.0, rz, m, nx);
+        gemv(GT, x, tmp, 1.0, rz, m, nx);
         gemv_t(G, z, c, 1.0, rx, m, nx);
         double pres = 0.0, dres = 0.0;
         for (int r = 0; r < m; r++) pres += rz[r] * rz[r];
@@ -398,11 +443,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
                     fabs(pcost - dcost) <= 1e2 * gtol;
         /* scaling and the normal matrix */
         if (!scaling(s, z, K, d, wbar, eta, lam)) return close ? INACCURATE : NOT_INTERIOR;
-        for (int j = 0; j < nx; j++) {
-            for (int r = 0; r < m; r++) col[r] = G[(size_t)r * nx + j];
-            apply_w(col, K, d, wbar, eta, colo, 1);
-            for (int r = 0; r < m; r++) Gs[(size_t)r * nx + j] = colo[r];
-        }
+        scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
+        transpose(Gs, GsT, m, nx);
         gram(Gs, H, m, nx);
         if (!cholesky(H, L, nx)) return close ? INACCURATE : ZERO_PIVOT;
         for (int j = 0; j < nx; j++) bx[j] = -rx[j];
