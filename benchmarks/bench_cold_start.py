@@ -66,33 +66,37 @@ print(time.perf_counter() - t0)
 """
 
 
-def _fresh(code: str, cache: str) -> list[float]:
+def _fresh(code: str, cache: str, python: str = sys.executable) -> list[float]:
     """Run ``code`` in a fresh interpreter with ``cache`` as its numba cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    r = subprocess.run(
-        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
-    )
+    r = subprocess.run([python, "-c", code], env=env, capture_output=True, text=True, check=True)
     return [float(v) for v in r.stdout.split()]
 
 
-def _cli(cache: str, out: str) -> float:
+def _cli(cache: str, out: str, python: str = sys.executable) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     t = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "synergrasp", "sweep", str(SWEEP), "--out", out, "--no-progress"],
+        [python, "-m", "synergrasp", "sweep", str(SWEEP), "--out", out, "--no-progress"],
         env=env, capture_output=True, check=True,
     )  # fmt: skip
     return time.perf_counter() - t
 
 
 def _row(name: str, t: float, base: float, base_name: str) -> None:
-    print(f"{name:<44} {t:8.3f} s  {base_name:<34} {base:8.3f} s  {t / base:7.2f}x")
+    print(f"{name:<44} {t:8.3f} s  {base_name:<34} {base:8.3f} s  {t / base:8.3g}x")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clarabel-sample", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--baseline-python",
+        metavar="PY",
+        help="an interpreter with another install of synergrasp (e.g. a checkout from before "
+        "the C method, compiling with numba at run time): its cold figures as baselines",
+    )
     args = ap.parse_args()
     sys.path.insert(0, str(BENCH))
     from bench_sweep import GRASP, clarabel_loop
@@ -101,7 +105,7 @@ def main():
 
     print(f"compiled method built: {available()}; threads: {get_num_threads()}")
     with tempfile.TemporaryDirectory() as tmp:
-        caches = [os.path.join(tmp, f"cache{i}") for i in range(3)]
+        caches = [os.path.join(tmp, f"cache{i}") for i in range(6)]
         for c in caches:
             os.mkdir(c)
         code = _FIRST_CALL.format(bench=str(BENCH))
@@ -111,6 +115,12 @@ def main():
         sweep_warm = _fresh(_SWEEP.format(sweep=str(SWEEP), out=f"{tmp}/o2"), caches[1])[0]
         cli_cold = _cli(caches[2], f"{tmp}/o3")
         cli_warm = _cli(caches[2], f"{tmp}/o4")
+        base = None
+        if args.baseline_python:
+            py = args.baseline_python
+            imp_b, first_b, _ = _fresh(code, caches[3], py)
+            sweep_b = _fresh(_SWEEP.format(sweep=str(SWEEP), out=f"{tmp}/o5"), caches[4], py)[0]
+            base = (imp_b, first_b, sweep_b, _cli(caches[5], f"{tmp}/o6", py))
     subsets = [c for k in range(1, 16) for c in itertools.combinations(range(15), k)]
     N = len(subsets)
     rng = np.random.default_rng(args.seed)
@@ -132,6 +142,13 @@ def main():
         f"reused Clarabel (sample {idx.size})",
     )
     _row("synergrasp sweep (whole command)", cli_cold, cli_warm, "same, second process")
+    if base is not None:
+        print(f"baseline interpreter {args.baseline_python} (fresh processes, empty caches):")
+        name = "baseline install, cold"
+        _row("import synergrasp.forces.batch + .sweep", imp_cold, base[0], name)
+        _row("first call: batched, 64 subsets", first_cold, base[1], name)
+        _row("all-subsets sweep, from start of solving", sweep_cold, base[2], name)
+        _row("synergrasp sweep (whole command)", cli_cold, base[3], name)
 
 
 if __name__ == "__main__":

@@ -1,27 +1,42 @@
-"""The compiled interior-point method with and without iterative refinement, in one run.
+"""The compiled interior-point method (C, ``synergrasp.forces.batch._ipm``), in one run.
 
-The synergy subsets of the six-contact power grasp (``examples/grasps/power_six_contacts.toml``)
-that are force-closure at mu = 0.5 and 0.9 — the instances a sweep hands to the compiled method
-(the others are decided by the closure certificates) — the GFO programs (34) of each cost (the
-grasp file's f_min = 1 N, f_max = 30 N), stacked by e_s as the batched path builds them, solved by
-``solve_cone_batch`` with ``refine=1`` (the default: one refinement step per Newton solve) and
-``refine=0`` (the method before the eta2 / mu = 0.9 fix; with it the scaling's safety net
-reports NOT_INTERIOR where the compiled code used to divide by zero). Printed per case: wall
-time of each (best of ``--repeat``), their ratio, and how many instances end in each status
-(every status but ``converged`` goes to the Clarabel path in a sweep). Run:
-``PYTHONPATH=src python benchmarks/bench_ipm.py``
+1. Fixed cost of one call (B = 1 and B = 0, best of many): the CPython-API binding the package
+   uses (``_ipm.solve_batch``, ``METH_FASTCALL`` and the buffer protocol) beside a ctypes call of
+   the same C function (``sg_ipm_solve_batch``, ``argtypes`` declared, ``ndarray.ctypes.data``
+   pointers), and ``solve_cone_batch`` end to end (its checks and output arrays) beside the bare
+   binding: what a single solve routed through the batched method pays on top of solving.
+2. The programs of all 32,767 synergy subsets of the power grasp (closure + ||f||_2, recorded
+   from ``benchmarks/bench_sweep.py``'s ``batched``): the method on one thread beside all
+   threads (wall time, best of ``--repeat``), iterations per instance, and on one thread the
+   CPU time per iteration and the method's share of the whole batched path's CPU time (CPU
+   time: robust to the load of a shared machine).
+3. The synergy subsets of the six-contact power grasp (``examples/grasps/power_six_contacts.toml``)
+   that are force-closure at mu = 0.5 and 0.9 — the instances a sweep hands to the compiled method
+   (the others are decided by the closure certificates) — the GFO programs (34) of each cost (the
+   grasp file's f_min = 1 N, f_max = 30 N), stacked by e_s as the batched path builds them, solved
+   by ``solve_cone_batch`` with ``refine=1`` (the default: one refinement step per Newton solve)
+   and ``refine=0`` (the method before the eta2 / mu = 0.9 fix; with it the scaling's safety net
+   reports NOT_INTERIOR where the former compiled code divided by zero). Printed per case: wall
+   time of each (best of ``--repeat``), their ratio, and how many instances end in each status
+   (every status but ``converged`` goes to the Clarabel path in a sweep).
+
+Run: ``python benchmarks/bench_ipm.py`` (with the package installed, so that the method is built)
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import ctypes
 import itertools
+import sys
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
 
+from synergrasp.forces.batch import certificates, ipm, solve
 from synergrasp.forces.batch.bases import shared_model, subset_bases
 from synergrasp.forces.batch.ipm import STATUS_NAMES, solve_cone_batch
 from synergrasp.forces.batch.programs import gfo_stack
@@ -65,10 +80,97 @@ def run(progs, refine):
     return counts
 
 
+def call_overhead():
+    """Section 1: fixed cost per call of each binding, us."""
+    lib = ctypes.CDLL(ipm._ipm.__file__)  # pyright: ignore[reportOptionalMemberAccess]
+    f = lib.sg_ipm_solve_batch
+    P, I, D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+    f.argtypes = [P, P, P, ctypes.c_int64, I, I, I, P, I, D, D, I, I, P, P, P, P, P, I]
+    f.restype = None
+    # min x1 + x2 + x3 s.t. x <= 1 (17 iterations)
+    c, q = np.ones(3), np.zeros(0, np.int64)
+    print("fixed cost per call (best of 5 x 20,000):")
+    for B in (0, 1):
+        G, h = np.tile(np.eye(3), (B, 1, 1)), np.ones((B, 3))
+        x, s, z = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+        st, it = np.zeros(B, np.int8), np.zeros(B, np.int32)
+        args = (G, h, c, q, x, s, z, st, it)
+
+        def capi(args=args, B=B):
+            ipm._ipm.solve_batch(*args, B, 3, 3, 3, 1e-9, 1e-9, 60, 1, 1)  # pyright: ignore[reportOptionalMemberAccess]
+
+        def cty(G=G, h=h, x=x, s=s, z=z, st=st, it=it, B=B):
+            f(G.ctypes.data, h.ctypes.data, c.ctypes.data, B, 3, 3, 3, q.ctypes.data, 0,
+              1e-9, 1e-9, 60, 1, x.ctypes.data, s.ctypes.data, z.ctypes.data, st.ctypes.data,
+              it.ctypes.data, 1)  # fmt: skip
+
+        def full(G=G, h=h):
+            solve_cone_batch(G, h, c, 3, q)
+
+        t = {}
+        for name, fn in (("capi", capi), ("ctypes", cty), ("full", full)):
+            fn()
+            t[name] = min(timeit.repeat(fn, number=20000, repeat=5)) / 20000 * 1e6
+        print(f"  B = {B}: CPython API {t['capi']:6.2f} us   ctypes {t['ctypes']:6.2f} us   "
+              f"ratio {t['ctypes'] / t['capi']:5.1f}x")  # fmt: skip
+        if B:
+            print(f"  B = 1: solve_cone_batch end to end {t['full']:6.2f} us   bare CPython-API "
+                  f"call {t['capi']:6.2f} us   wrapper {t['full'] - t['capi']:5.2f} us")  # fmt: skip
+
+
+def all_subsets(repeat):
+    """Section 2: the 32,767-subset programs on one thread and on all."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_sweep import batched
+
+    progs = []
+
+    def record(G, h, c, l, q, *a, **k):
+        progs.append((G, h, c, l, q))
+        return solve_cone_batch(G, h, c, l, q, *a, **k)
+
+    subsets = [t for k in range(1, 16) for t in itertools.combinations(range(15), k)]
+    solve.solve_cone_batch = certificates.solve_cone_batch = record
+    try:
+        batched(GRASP, subsets)
+    finally:
+        solve.solve_cone_batch = certificates.solve_cone_batch = solve_cone_batch
+    n = ipm.get_num_threads()
+    wall, cpu = {}, {}
+    for threads in (1, n):
+        ipm.set_num_threads(threads)
+        wall[threads] = cpu[threads] = np.inf
+        for _ in range(repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            its = sum(int(solve_cone_batch(*p)[4].sum()) for p in progs)
+            wall[threads] = min(wall[threads], time.perf_counter() - t0)
+            cpu[threads] = min(cpu[threads], time.process_time() - c0)
+    # the share, in CPU time on one thread (robust to the machine's load)
+    ipm.set_num_threads(1)
+    path = np.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        batched(GRASP, subsets)
+        path = min(path, time.process_time() - c0)
+    ipm.set_num_threads(n)
+    B = sum(p[0].shape[0] for p in progs)
+    print(f"all {len(subsets)} subsets (closure + f2): {len(progs)} calls, {B} programs, "
+          f"{its / B:.1f} iterations per program (best of {repeat})")  # fmt: skip
+    print(f"  wall: 1 thread {wall[1]:6.3f} s   {n} threads {wall[n]:6.3f} s   "
+          f"ratio {wall[1] / wall[n]:5.2f}x")  # fmt: skip
+    print(f"  CPU, 1 thread: the method {cpu[1]:6.3f} s ({cpu[1] / its * 1e6:4.2f} us per "
+          f"iteration)   the whole batched path {path:6.3f} s   method's share "
+          f"{cpu[1] / path:5.1%}")  # fmt: skip
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
+    if not ipm.available():
+        raise SystemExit(ipm.MISSING_MESSAGE)
+    call_overhead()
+    all_subsets(args.repeat)
     g = load_grasp(GRASP)
     model = shared_model(g.G, g.J, g.K)
     subsets = [t for k in range(1, 16) for t in itertools.combinations(range(15), k)]
@@ -79,7 +181,7 @@ def main():
         fc[mu] = [i for i in range(len(subsets)) if cl.status[i] == "force_closure"]
         print(f"mu = {mu}: {len(fc[mu])} force-closure subsets of {len(subsets)}")
     warm = programs(g, model, [E_all[i] for i in fc[0.5][:50]], subsets, "f2", 0.5)
-    run(warm, 1), run(warm, 0)  # compile / load the cache
+    run(warm, 1), run(warm, 0)  # warm up
     print(f"best of {args.repeat}")
     print(f"{'cost':>5} {'mu':>4} {'refine=1 s':>10} {'refine=0 s':>10} {'ratio':>6}  statuses")
     for cost, mu in itertools.product(("f2", "finf", "tau2", "eta2"), (0.5, 0.9)):

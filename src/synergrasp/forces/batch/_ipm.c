@@ -70,20 +70,6 @@ static void chol_solve(const double *L, const double *b, double *x, int n) {
     }
 }
 
-/* out = b + alpha A v from AT = A^T (n, m) (A is (m, n)); out must not alias b or v.  Each
- * sum (A v)_i accumulated over j in order, as a row dot product would, on whole rows of AT
- * (the loop vectorises). */
-static void gemv(const double *AT, const double *v, const double *b, double alpha, double *out,
-                 int m, int n) {
-    for (int i = 0; i < m; i++) out[i] = 0.0;
-    for (int j = 0; j < n; j++) {
-        const double *a = AT + (size_t)j * m;
-        double vj = v[j];
-        for (int i = 0; i < m; i++) out[i] += a[i] * vj;
-    }
-    for (int i = 0; i < m; i++) out[i] = b[i] + alpha * out[i];
-}
-
 /* AT = A^T, A (m, n). */
 static void transpose(const double *A, double *AT, int m, int n) {
     for (int i = 0; i < m; i++)
@@ -91,7 +77,8 @@ static void transpose(const double *A, double *AT, int m, int n) {
 }
 
 /* out = b + alpha A^T v, A (m, n); out must not alias b or v.  Accumulated row by row (each
- * sum in row order, as a column-by-column loop would; the row loop vectorises). */
+ * sum in row order, as a column-by-column loop would; the row loop vectorises).  A product
+ * G v is gemv_t on G^T (kept beside G), so its sums run in the order of a row dot product. */
 static void gemv_t(const double *A, const double *v, const double *b, double alpha, double *out,
                    int m, int n) {
     for (int j = 0; j < n; j++) out[j] = 0.0;
@@ -328,7 +315,7 @@ static void newton(const Sys *S, const double *bx, const double *bz, const doubl
     for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
     gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
     chol_solve(S->L, rhs, dx, nx);
-    gemv(S->GsT, dx, tmp, 1.0, dzs, m, nx);
+    gemv_t(S->GsT, dx, tmp, 1.0, dzs, nx, m); /* u + Gs dx */
     for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
     apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
     apply_w(dss, &S->K, S->d, S->wbar, S->eta, ds, 0);
@@ -343,7 +330,7 @@ static void refine_once(const Sys *S, const double *bx, const double *bz, const 
     double *tmp = wm + 6 * m;
     double *rx = wx, *rz = wm, *rs = wm + m;
     gemv_t(S->G, dz, bx, -1.0, rx, m, nx); /* bx - G^T dz */
-    gemv(S->GT, dx, bz, -1.0, rz, m, nx);  /* bz - G dx - ds */
+    gemv_t(S->GT, dx, bz, -1.0, rz, nx, m); /* bz - G dx (- ds below) */
     for (int i = 0; i < m; i++) rz[i] -= ds[i];
     apply_w(dz, &S->K, S->d, S->wbar, S->eta, wm + 2 * m, 0);
     apply_w(ds, &S->K, S->d, S->wbar, S->eta, wm + 3 * m, 1);
@@ -408,10 +395,10 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     if (!cholesky(H, L, nx)) return ZERO_PIVOT;
     gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
     chol_solve(L, rhs, x, nx);
-    gemv(GT, x, h, -1.0, s, m, nx);
+    gemv_t(GT, x, h, -1.0, s, nx, m); /* h - G x */
     shift_into_cone(s, K);
     chol_solve(L, c, tmpx, nx);
-    gemv(GT, tmpx, zero_m, -1.0, z, m, nx);
+    gemv_t(GT, tmpx, zero_m, -1.0, z, nx, m);
     shift_into_cone(z, K);
 
     double hh = 0.0, cc = 0.0;
@@ -428,7 +415,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             gap += s[r] * z[r];
         }
         for (int r = 0; r < m; r++) tmp[r] = s[r] - h[r];
-        gemv(GT, x, tmp, 1.0, rz, m, nx);
+        gemv_t(GT, x, tmp, 1.0, rz, nx, m); /* G x + s - h */
         gemv_t(G, z, c, 1.0, rx, m, nx);
         double pres = 0.0, dres = 0.0;
         for (int r = 0; r < m; r++) pres += rz[r] * rz[r];
