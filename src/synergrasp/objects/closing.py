@@ -47,6 +47,7 @@ from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
 from ..model.tree import KinematicTree
+from .field import shape_centres
 from .links import LinkShape
 from .search import TOLERANCE, GeometryContacts, contacts_from_geometry, link_distances
 from .shapes import GraspObject
@@ -99,15 +100,50 @@ class ClosingResult:
 
 def _drivers(hand: Hand, s: LinkShape) -> np.ndarray:
     """Boolean (n,): the coordinates that move link shape ``s`` (none for the palm)."""
-    if isinstance(s.link, str):  # a tree link, named by itself (the palm's too)
+    return link_drivers(hand, s.finger, s.link)
+
+
+def link_drivers(hand: Hand, finger: str | None, link) -> np.ndarray:
+    """Boolean (n,): the coordinates that move the link of a shape with ``finger``, ``link``."""
+    if isinstance(link, str):  # a tree link, named by itself (the palm's too)
         tree = cast(KinematicTree, hand.tree)  # set by Hand.__post_init__ for every hand
-        rows = cast(np.ndarray, hand.coupling)[tree.moving_joints(s.link)]
-    elif s.finger is None:
+        rows = cast(np.ndarray, hand.coupling)[tree.moving_joints(link)]
+    elif finger is None or link is None:
         return np.zeros(hand.n, bool)
     else:
-        sl = hand.joint_slice(s.finger)
-        rows = cast(np.ndarray, hand.coupling)[sl][: s.link]  # an array after Hand.__post_init__
+        sl = hand.joint_slice(finger)
+        rows = cast(np.ndarray, hand.coupling)[sl][:link]  # an array after Hand.__post_init__
     return np.any(rows != 0.0, axis=0)
+
+
+def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step):
+    """The checked pre-shape ``x`` (n,), the direction ``d`` scaled to ``max |d_i| = 1``, the
+    tolerance, step and the bounds ``lo``, ``hi`` (n,) of each coordinate (module docstring)."""
+    x = hand.check_coordinates(x0, "pre-shape").copy()
+    d = check_vector(direction, "closing direction", hand.n)
+    if not np.any(d != 0):
+        raise InputError("closing direction: expected a nonzero direction, got all zeros")
+    d = d / np.max(np.abs(d))
+    tol = float(tolerance)
+    step, max_travel = check_positive(step, "step"), check_positive(max_travel, "max_travel")
+    lo, hi = x - max_travel, x + max_travel
+    L = hand.coordinate_limits if limits is None else check_array(limits, "limits", (hand.n, 2))
+    lo, hi = np.minimum(np.maximum(lo, L[:, 0]), x), np.maximum(np.minimum(hi, L[:, 1]), x)
+    return x, d, tol, step, lo, hi
+
+
+def closing_sign(centres, obj: GraspObject, x, d, step: float, driven, sign) -> int:
+    """The closing sign (module docstring): ``centres(X) -> (C (2, S, 3), shape link names)``
+    at ``x + step d`` and ``x - step d``; the sign whose driven shapes are nearer the centre."""
+    if sign is None:
+        C, names = centres(np.array([x + sg * step * d for sg in (1, -1)]))
+        keep = np.array([name in driven for name in names], bool)
+        c = obj.centre
+        tot = [sum(np.linalg.norm(p - c) for p in C[k][keep]) for k in (0, 1)]
+        return 1 if tot[0] <= tot[1] else -1
+    if sign not in (1, -1):
+        raise InputError(f"closing sign: expected +1 or -1, got {sign!r}")
+    return sign
 
 
 def close_hand(
@@ -122,6 +158,7 @@ def close_hand(
     max_travel: float = MAX_TRAVEL,
     step: float = STEP,
     sign: int | None = None,
+    method: str = "batched",
 ) -> ClosingResult:
     """Close ``hand`` from ``x0`` along ``direction`` until its links touch ``obj``.
 
@@ -148,22 +185,24 @@ def close_hand(
         Largest turn (rad) of any coordinate per step.
     sign : {+1, -1}, optional
         Force the closing sign (default: chosen, see the module docstring).
+    method : {"batched", "steps"}
+        ``"steps"`` takes the steps one posture at a time; ``"batched"`` (default,
+        :mod:`.closing_batched`) computes the same steps and bisections ahead in batches of
+        postures and gives the same result (the same decisions on the same postures).
 
     Returns
     -------
     ClosingResult
     """
-    x = hand.check_coordinates(x0, "pre-shape").copy()
+    if method == "batched":
+        from .closing_batched import close_batched
+
+        args = (hand, shapes, obj, x0, direction, tolerance, contact_type, limits, max_travel)
+        return close_batched(*args, step, sign)
+    if method != "steps":
+        raise InputError(f"closing method: expected 'batched' or 'steps', got {method!r}")
+    x, d, tol, step, lo, hi = prepare(hand, x0, direction, tolerance, limits, max_travel, step)
     x_start = x.copy()
-    d = check_vector(direction, "closing direction", hand.n)
-    if not np.any(d != 0):
-        raise InputError("closing direction: expected a nonzero direction, got all zeros")
-    d = d / np.max(np.abs(d))
-    tol = float(tolerance)
-    step, max_travel = check_positive(step, "step"), check_positive(max_travel, "max_travel")
-    lo, hi = x - max_travel, x + max_travel
-    L = hand.coordinate_limits if limits is None else check_array(limits, "limits", (hand.n, 2))
-    lo, hi = np.minimum(np.maximum(lo, L[:, 0]), x), np.maximum(np.minimum(hi, L[:, 1]), x)
     count = [0]
 
     def dist(xx):
@@ -174,19 +213,8 @@ def close_hand(
     for s in shapes(x):  # a link with several shapes: any of them names its drivers
         drivers[s.name] = drivers.get(s.name, np.zeros(hand.n, bool)) | _drivers(hand, s)
     driven = {name for name, drv in drivers.items() if np.any(drv & (d != 0))}  # d moves them
-    if sign is None:
-        c = obj.centre
-        tot = [
-            sum(
-                np.linalg.norm(s.geom.X_FG[:3, 3] - c)
-                for s in shapes(x + sg * step * d)
-                if s.name in driven
-            )
-            for sg in (1, -1)
-        ]
-        sign = 1 if tot[0] <= tot[1] else -1
-    elif sign not in (1, -1):
-        raise InputError(f"closing sign: expected +1 or -1, got {sign!r}")
+
+    sign = closing_sign(lambda X: shape_centres(shapes, X), obj, x, d, step, driven, sign)
     d = sign * d
     moving = d != 0
 

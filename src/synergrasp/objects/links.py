@@ -35,7 +35,7 @@ import numpy as np
 from ..checks import check_positive
 from ..model.geometry import Geom, GeomKind
 from ..model.hand import Hand
-from ..model.kinematics import limb_segment
+from ..model.kinematics import DHConvention, dh_link_name, forward_kinematics, limb_segment
 
 #: Default capsule radius (m) of a DH hand's limbs.
 LINK_RADIUS = 0.009
@@ -133,6 +133,58 @@ class CapsuleLinks:
                 geom = capsule_between(a, b, self.radius, label, trusted=True)
                 out.append(LinkShape(label, name, link, geom))
         return tuple(out)
+
+    def labels(self) -> tuple[tuple[str, str, int], ...]:
+        """``(name, finger, limb)`` of each capsule, in the order of :meth:`__call__` (a limb's
+        length does not depend on the posture, so the same limbs have capsules at every one)."""
+        cached = self.__dict__.get("_labels")
+        if cached is not None:
+            return cached
+        out = []
+        for f in self.hand.fingers:
+            T = forward_kinematics(f, np.zeros(f.n_joints))
+            for link in range(1, f.n_joints + 1):
+                a, b = limb_segment(f, T, link)
+                if np.linalg.norm(b - a) >= MIN_LIMB:
+                    out.append((f"{f.name} link {link}", f.name, link))
+        object.__setattr__(self, "_labels", tuple(out))
+        return self.__dict__["_labels"]
+
+    def segments(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """The capsules' axis end points ``a``, ``b`` (B, S, 3) in P (m) at postures ``X``
+        (B, n) (rad), capsules in :meth:`labels` order (:func:`limb_segment`'s rule)."""
+        hand = self.hand
+        poses = link_poses_batch(hand, X)
+        index = {name: i for i, name in enumerate(hand.link_names)}
+        A, B = [], []
+        for _name, finger, link in self.labels():
+            f = hand.finger(finger)
+            m = f.n_joints
+
+            def frame(l, f=f):
+                if l == 0:
+                    return np.broadcast_to(f.base, (len(poses), 4, 4))
+                return poses[:, index[dh_link_name(f.name, l)]]
+
+            i, j = (link - 1, link) if f.convention is DHConvention.STANDARD else (link, link + 1)
+            A.append(frame(i)[:, :3, 3])
+            if link < m:
+                B.append(frame(j)[:, :3, 3])
+            else:
+                T = frame(m)
+                B.append(T[:, :3, :3] @ f.tip + T[:, :3, 3])
+        return np.stack(A, 1), np.stack(B, 1)
+
+
+def link_poses_batch(hand, X) -> np.ndarray:
+    """Every link's pose ``X_PL`` (B, n_links, 4, 4) in P (m) at postures ``X`` (B, n), links
+    in ``hand.link_names`` order: ``hand.link_poses_batch`` where the hand has it, else
+    ``hand.link_poses`` posture by posture."""
+    batch = getattr(hand, "link_poses_batch", None)
+    if batch is not None:
+        return np.asarray(batch(X))
+    names = hand.link_names
+    return np.array([[P[n] for n in names] for P in map(hand.link_poses, np.atleast_2d(X))])
 
 
 @dataclass(frozen=True, eq=False)

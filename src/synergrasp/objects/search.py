@@ -30,7 +30,9 @@ import numpy as np
 
 from ..checks import check_nonnegative
 from ..model.contacts import Contact, ContactType
+from ..model.geometry import GeomKind
 from .collision import coal_shape, proximity
+from .distance import CLOSED_FORM, segment_distances
 from .links import LinkShape
 from .shapes import GraspObject
 
@@ -94,12 +96,30 @@ class GeometryContacts:
 
 
 def link_distances(shapes: Sequence[LinkShape], obj: GraspObject) -> tuple[LinkDistance, ...]:
-    """Signed distance of every link to the object (a link's nearest shape), in link order."""
-    target = coal_shape(obj.geom)
+    """Signed distance of every link to the object (a link's nearest shape), in link order.
+
+    Capsules against a sphere, capsule, box or cylinder take the closed forms of
+    :mod:`.distance` (all at once), every other pair coal's :func:`~.collision.proximity`.
+    """
+    shapes = list(shapes)
+    closed = obj.geom.kind in CLOSED_FORM
+    caps = [i for i, s in enumerate(shapes) if closed and s.geom.kind is GeomKind.CAPSULE]
+    found: dict[int, tuple] = {}
+    if caps:
+        X = np.array([shapes[i].geom.X_FG for i in caps])
+        size = np.array([shapes[i].geom.size for i in caps])
+        half = X[:, :3, 2] * size[:, 1:2]
+        res = segment_distances(X[:, :3, 3] - half, X[:, :3, 3] + half, size[:, 0], obj.geom, True)
+        for k, i in enumerate(caps):
+            found[i] = (float(res.d[k]), res.p_obj[k], res.p_link[k], res.n[k])
+    target = None
     best: dict[str, LinkDistance] = {}
-    for s in shapes:
-        pr = proximity(s.geom, obj.geom, shape_B=target)
-        ld = LinkDistance(s.name, s.finger, s.link, pr.distance, pr.p_B, pr.p_A, pr.n)
+    for i, s in enumerate(shapes):
+        if i not in found:
+            target = coal_shape(obj.geom) if target is None else target
+            pr = proximity(s.geom, obj.geom, shape_B=target)
+            found[i] = (pr.distance, pr.p_B, pr.p_A, pr.n)
+        ld = LinkDistance(s.name, s.finger, s.link, *found[i])
         if s.name not in best or ld.distance < best[s.name].distance:
             best[s.name] = ld
     return tuple(best.values())
@@ -130,8 +150,15 @@ def contacts_from_geometry(
         link's distance; penetration beyond ``tolerance`` is reported, not raised.
     """
     tolerance = check_nonnegative(tolerance, "contact tolerance")
-    t = ContactType.parse(contact_type)
-    links = link_distances(shapes, obj)
+    return geometry_contacts(
+        link_distances(shapes, obj), tolerance, ContactType.parse(contact_type)
+    )
+
+
+def geometry_contacts(
+    links: tuple[LinkDistance, ...], tolerance: float, t: ContactType
+) -> GeometryContacts:
+    """The contacts (of type ``t``) of the finger links within ``tolerance`` (m) in ``links``."""
     contacts = tuple(
         Contact.from_normal(ld.finger, ld.link, ld.p_object, ld.n, t)
         for ld in links
