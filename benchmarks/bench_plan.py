@@ -3,9 +3,13 @@
     python benchmarks/bench_plan.py [--evals 40] [--budget 60] [--seeds 3] [--table-only | --speed-only]
 
 Part 1 times ``--evals`` random candidates on the paradigmatic hand with a 35 mm sphere through
-the pipeline (close, model, closure, quality) and each stage on its own; the baseline beside it
-is the analysis alone (model, closure, quality of the same closed grasps, no closing) and the
-issue's target of 1,000 evaluations per second. Part 2 runs CMA-ES and random search at the same
+the pipeline (close, model, closure, quality), in generations of CMA-ES's population size
+(``evaluate_batch``: the generation's closings side by side), and each stage on its own; the
+baseline beside it is the previous pipeline measured in the same run on the first
+``--old-evals`` candidates (the fixed-step closing, ``close_hand(method="steps")``, one
+candidate at a time, then the same analysis), with the ratio, whether both made the same
+decisions, the forward kinematics' share of the closing, and the issue's target of 1,000
+evaluations per second. Part 2 runs CMA-ES and random search at the same
 budget over several seeds for a sphere, a cylinder and a box (k = 2 synergies, quality barrier)
 and prints the table of docs/concepts/planning.md.
 """
@@ -21,10 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
+from synergrasp.errors import InputError
 from synergrasp.forces.closure import force_closure
-from synergrasp.objects import close_hand
+from synergrasp.model.hand import Hand
+from synergrasp.objects import close_hand, links
+from synergrasp.objects.closing_batched import close_many
 from synergrasp.plan import plan_grasps
+from synergrasp.plan.evaluate import evaluate_batch
 from synergrasp.plan.planner import make_problem
+from synergrasp.plan.search import popsize
 
 #: The planner's template grasp file (examples/grasps/plan_paradigmatic.toml).
 TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
@@ -37,91 +46,148 @@ OBJECTS = {
 TARGET = 1000.0
 
 
-def stage_times(problem, U):
-    """Per-stage wall times (s) of the pipeline for the candidates U (m, d), and the closed grasps."""
-    t = {"close": 0.0, "model": 0.0, "closure": 0.0, "quality": 0.0}
-    grasps = []
-    S = problem.template.S_full
+def closing_args(problem, u):
+    """The closing of candidate u: (object, pre-shape)."""
+    dec = problem.space.decode(u)
+    return problem.placed_object(dec.dp, dec.omega), problem.pre_shape(dec.sigma)
+
+
+def old_pipeline(problem, U):
+    """The previous pipeline, candidate by candidate: the fixed-step closing (method="steps")
+    then the analysis; returns the evaluations and the closing's share of the time (s)."""
+    evs, t_close = [], 0.0
     for u in U:
-        dec = problem.space.decode(u)
-        obj = problem.placed_object(dec.dp, dec.omega)
+        obj, x0 = closing_args(problem, u)
         t0 = time.perf_counter()
         try:
             cl = close_hand(
                 problem.template.hand,
                 problem.shapes,
                 obj,
-                problem.pre_shape(dec.sigma),
-                S[:, 0],
+                x0,
+                problem.closing_direction(),
                 problem.tolerance,
                 problem.contact_type,
                 step=problem.step,
+                method="steps",
             )
-        except Exception:
-            t["close"] += time.perf_counter() - t0
-            continue
+        except InputError as exc:
+            cl = exc
         t1 = time.perf_counter()
-        t["close"] += t1 - t0
-        if not cl.contacts.contacts or cl.contacts.penetrating:
-            continue
-        g = replace(
-            problem.template,
-            posture=cl.posture,
-            p_PE=obj.centre,
-            contacts=cl.contacts.contacts,
-            C_s=None,
-        )
-        g.internal_forces(first=problem.k)
-        t2 = time.perf_counter()
-        fc = force_closure(g, first=problem.k, cache=problem._cache)
-        t3 = time.perf_counter()
-        if fc.is_force_closure:
-            problem.quality.score(g, problem.k, fc, problem._cache)
-        t4 = time.perf_counter()
-        t["model"] += t2 - t1
-        t["closure"] += t3 - t2
-        t["quality"] += t4 - t3
-        grasps.append(g)
-    return t, grasps
+        t_close += t1 - t0
+        evs.append(problem.analyse(u, obj, cl, t1 - t0))
+    return evs, t_close
 
 
-def analysis_rate(problem, grasps) -> float:
-    """Evaluations per second of model + closure + quality alone (fresh Grasp values)."""
-    t0 = time.perf_counter()
+def new_closing(problem, U):
+    """The batched closing of a generation U (close_many)."""
+    objs, X0 = zip(*(closing_args(problem, u) for u in U), strict=True)
+    return close_many(
+        problem.template.hand,
+        problem.shapes,
+        list(objs),
+        np.array(X0),
+        problem.closing_direction(),
+        problem.tolerance,
+        problem.contact_type,
+        step=problem.step,
+    )
+
+
+def analysis_times(problem, evs):
+    """Per-stage wall times (s) of model, closure and quality for the closed grasps of evs."""
+    t = {"model": 0.0, "closure": 0.0, "quality": 0.0}
+    grasps = [ev.grasp for ev in evs if ev.grasp is not None]
     for g in grasps:
         g = replace(g)
+        t0 = time.perf_counter()
+        g.internal_forces(first=problem.k)
+        t1 = time.perf_counter()
         fc = force_closure(g, first=problem.k, cache=problem._cache)
+        t2 = time.perf_counter()
         if fc.is_force_closure:
             problem.quality.score(g, problem.k, fc, problem._cache)
-    return len(grasps) / (time.perf_counter() - t0)
+        t3 = time.perf_counter()
+        t["model"] += t1 - t0
+        t["closure"] += t2 - t1
+        t["quality"] += t3 - t2
+    return t, len(grasps)
 
 
-def part1(grasp_path: Path, n: int) -> None:
+class _Timed:
+    """Wraps the closing's batched link poses (engineer model's Hand.link_poses_batch where
+    merged, a per-posture loop here) to time the forward kinematics inside the closing."""
+
+    def __init__(self):
+        self.seconds, self.postures, self.inner = 0.0, 0, links.link_poses_batch
+
+    def __call__(self, hand, X):
+        t0 = time.perf_counter()
+        out = self.inner(hand, X)
+        self.seconds += time.perf_counter() - t0
+        self.postures += len(X)
+        return out
+
+
+def part1(grasp_path: Path, n: int, n_old: int) -> None:
     problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
+    pop = popsize(problem.space.dim)
     rng = np.random.default_rng(0)
     U = rng.uniform(-1, 1, (n, problem.space.dim))
+    gens = [U[i : i + pop] for i in range(0, n, pop)]
+    evaluate_batch(problem, gens[0])  # warm: imports, solver caches
     t0 = time.perf_counter()
-    evs = [problem.evaluate(u) for u in U]
+    evs = [ev for G in gens for ev in evaluate_batch(problem, G)]
     full = time.perf_counter() - t0
-    stages, grasps = stage_times(problem, U)
-    total = sum(stages.values())
-    rate = n / full
+    timed = _Timed()
+    links.link_poses_batch = timed
+    try:
+        t0 = time.perf_counter()
+        closings = [c for G in gens for c in new_closing(problem, G)]
+        close = time.perf_counter() - t0
+    finally:
+        links.link_poses_batch = timed.inner
+    old_evs, old_close = old_pipeline(problem, U[:n_old])
+    old_full = sum(ev.seconds for ev in old_evs)
+    same = sum(
+        (a.status, a.touched) == (b.status, b.touched)
+        and (a.posture is None or np.allclose(a.posture, b.posture, rtol=0, atol=1e-12))
+        for a, b in zip(old_evs, evs, strict=False)
+    )
+    stages, n_grasps = analysis_times(problem, evs)
+    rate, old_rate = n / full, n_old / old_full
+    fk = "Hand.link_poses_batch" if hasattr(Hand, "link_poses_batch") else "a loop of link_poses"
     print(
         f"pipeline on the paradigmatic hand, sphere r 35 mm, k = 2, quality barrier, {n} random"
-        " candidates:"
+        f" candidates in generations of {pop} (CMA-ES's population); baseline: the previous"
+        f" pipeline (fixed-step closing, one candidate at a time) on the first {n_old}:"
     )
-    print(f"  full evaluation        {rate:10.2f} /s   ({full / n * 1e3:.1f} ms each)")
+    print(
+        f"  full evaluation   {rate:10.1f} /s  baseline {old_rate:8.2f} /s  ratio {rate / old_rate:7.1f}"
+        f"   ({full / n * 1e3:.2f} ms each)"
+    )
+    c_ms, old_c_ms = close / n * 1e3, old_close / n_old * 1e3
+    print(
+        f"  closing alone     {c_ms:8.3f} ms/candidate  baseline {old_c_ms:8.2f} ms  ratio "
+        f"{old_c_ms / c_ms:7.1f}   ({n / close:.0f} closings/s)"
+    )
+    fk_ms = timed.seconds / n * 1e3
+    print(
+        f"    of which forward kinematics ({fk}): {fk_ms:.3f} ms/candidate, "
+        f"{timed.postures / n:.1f} postures/candidate, {timed.postures / timed.seconds:,.0f}"
+        f" postures/s; the closing's own work {c_ms - fk_ms:.3f} ms/candidate"
+    )
     for k, v in stages.items():
-        print(f"    {k:<8} {v / n * 1e3:8.2f} ms per candidate  ({v / total:5.1%})")
-    if grasps:
-        base = analysis_rate(problem, grasps)
-        print(
-            f"  baseline: model + closure + quality alone {base:10.1f} /s  "
-            f"(ratio full / baseline {rate / base:.3f})"
-        )
-    print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.4f}")
-    statuses = {s: sum(ev.status == s for ev in evs) for s in {ev.status for ev in evs}}
-    print(f"  statuses: {statuses}")
+        print(f"  {k:<8} {v / max(n_grasps, 1) * 1e3:8.3f} ms per closed grasp ({n_grasps} grasps)")
+    ana = sum(stages.values())
+    if n_grasps:
+        print(f"  analysis alone (model + closure + quality): {n_grasps / ana:8.1f} /s")
+    print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f}")
+    print(f"  same decisions as the previous pipeline: {same}/{min(n_old, n)} candidates")
+    statuses = {s: sum(ev.status == s for ev in evs) for s in sorted({ev.status for ev in evs})}
+    print(
+        f"  statuses: {statuses}; closings that failed: {sum(isinstance(c, InputError) for c in closings)}"
+    )
 
 
 def part2(grasp_path: Path, budget: int, seeds: int, restarts: int) -> None:
@@ -161,7 +227,8 @@ def part2(grasp_path: Path, budget: int, seeds: int, restarts: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--evals", type=int, default=40)
+    ap.add_argument("--evals", type=int, default=200)
+    ap.add_argument("--old-evals", type=int, default=30)
     ap.add_argument("--budget", type=int, default=60)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--restarts", type=int, default=1)
@@ -172,7 +239,7 @@ def main() -> None:
         grasp_path = Path(d) / "hand.toml"
         grasp_path.write_text(GRASP)
         if not args.table_only:
-            part1(grasp_path, args.evals)
+            part1(grasp_path, args.evals, args.old_evals)
         if not args.speed_only:
             part2(grasp_path, args.budget, args.seeds, args.restarts)
 

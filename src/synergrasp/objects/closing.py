@@ -132,18 +132,22 @@ def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step):
     return x, d, tol, step, lo, hi
 
 
-def closing_sign(centres, obj: GraspObject, x, d, step: float, driven, sign) -> int:
-    """The closing sign (module docstring): ``centres(X) -> (C (2, S, 3), shape link names)``
-    at ``x + step d`` and ``x - step d``; the sign whose driven shapes are nearer the centre."""
-    if sign is None:
-        C, names = centres(np.array([x + sg * step * d for sg in (1, -1)]))
-        keep = np.array([name in driven for name in names], bool)
-        c = obj.centre
-        tot = [sum(np.linalg.norm(p - c) for p in C[k][keep]) for k in (0, 1)]
-        return 1 if tot[0] <= tot[1] else -1
+def sign_postures(x, d, step: float) -> np.ndarray:
+    """The two postures (2, n) ``x + step d`` and ``x - step d`` the closing sign compares."""
+    return np.array([x + sg * step * d for sg in (1, -1)])
+
+
+def pick_sign(C, names, centre, driven) -> int:
+    """The closing sign (module docstring) from the shapes' centres ``C`` (2, S, 3) at the
+    :func:`sign_postures`: the sign whose driven shapes are nearer the object's centre."""
+    keep = np.array([name in driven for name in names], bool)
+    tot = [sum(np.linalg.norm(p - centre) for p in C[k][keep]) for k in (0, 1)]
+    return 1 if tot[0] <= tot[1] else -1
+
+
+def check_sign(sign) -> None:
     if sign not in (1, -1):
         raise InputError(f"closing sign: expected +1 or -1, got {sign!r}")
-    return sign
 
 
 def close_hand(
@@ -214,7 +218,9 @@ def close_hand(
         drivers[s.name] = drivers.get(s.name, np.zeros(hand.n, bool)) | _drivers(hand, s)
     driven = {name for name, drv in drivers.items() if np.any(drv & (d != 0))}  # d moves them
 
-    sign = closing_sign(lambda X: shape_centres(shapes, X), obj, x, d, step, driven, sign)
+    if sign is None:
+        sign = pick_sign(*shape_centres(shapes, sign_postures(x, d, step)), obj.centre, driven)
+    check_sign(sign)
     d = sign * d
     moving = d != 0
 

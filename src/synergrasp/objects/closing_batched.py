@@ -1,43 +1,62 @@
-"""The closing of :mod:`.closing`, with its steps and bisections computed ahead in batches.
+"""The closing of :mod:`.closing`, its steps and bisections computed ahead, a population at once.
 
 :func:`~.closing.close_hand` with ``method="steps"`` takes one step (or one bisection) at a
 time and computes the link distances of each posture as it reaches it: about 100 postures per
 candidate, each a forward kinematics and some 15 distance queries, one after the other.
-:func:`close_batched` makes the same decisions on the same postures, but computes the postures
-ahead of need in batches (:class:`~.field.LinkField`: one batched forward kinematics and the
-closed-form distances of :mod:`.distance` on arrays):
+:func:`close_many` makes the same decisions on the same postures for B candidates (pre-shapes
+and object poses), but computes postures ahead of need, all candidates' in one batch
+(:class:`~.field.LinkField`: one batched forward kinematics and the closed-form distances of
+:mod:`.distance` on arrays):
 
 - between two *events* (a link touching, a coordinate reaching its limit) the coordinates that
   move, the direction ``v`` and the links that count do not change, so the next :data:`CHUNK`
   steps ``x_k = x_{k-1} + h_k v`` are known in advance (the same floating-point sums the
-  stepping makes, ``h_k = min(step, room)``, stopping at the first step that reaches a limit);
-  their distances are computed at once and the first step whose nearest moving link is within
-  the tolerance is the event;
+  stepping makes, ``h_k = min(step, room)``, up to the first step that reaches a limit); their
+  distances are computed at once and the first step whose nearest moving link is within the
+  tolerance is the event;
 - the bisection that puts a link back into the band after a step passed through it visits the
   midpoints ``m = (a + b) / 2`` of a binary tree whose branch each distance decides; the
   :data:`DEPTH` levels of that tree below the current bracket are computed at once (the same
-  expressions the bisection evaluates) and the bisection is then walked through them.
+  expressions the bisection evaluates) and the bisection walks through them.
 
-Postures beyond an event are computed and not used (a chunk is cheap next to 16 sequential
-calls); the decisions, and so the closed posture, touched links and contacts, are those of the
-stepping (``tests/test_closing_batched.py`` compares the two on seeded candidates).
+Each candidate's closing is a generator that yields the postures it needs and is sent their
+distances; :func:`close_many` runs the B generators side by side, one batched distance call per
+round. Postures beyond an event are computed and not used; the decisions, and so the closed
+posture, touched links and contacts, are the stepping's (``tests/test_closing_batched.py``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Generator, Sequence
+
 import numpy as np
 
+from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
-from .closing import _BISECTIONS, ClosingResult, closing_sign, link_drivers, prepare
+from .closing import (
+    _BISECTIONS,
+    MAX_TRAVEL,
+    STEP,
+    ClosingResult,
+    check_sign,
+    link_drivers,
+    pick_sign,
+    prepare,
+    sign_postures,
+)
 from .field import LinkField
 from .search import geometry_contacts
 from .shapes import GraspObject
 
-#: Steps computed ahead per batch.
+#: Steps computed ahead per batch when opening, and when no bound on the links' motion is
+#: known (a generic link-shape source).
 CHUNK = 16
+#: Steps computed per batch from the first one where a link may be in the band.
+AHEAD = 4
 #: Levels of the bisection tree computed ahead per batch (2^DEPTH - 1 midpoints).
 DEPTH = 3
+_LIMIT_TOL = 1e-12
 
 
 def _tree(a: float, b: float, depth: int) -> list[tuple[float, float, float]]:
@@ -53,55 +72,65 @@ def _tree(a: float, b: float, depth: int) -> list[tuple[float, float, float]]:
     return out
 
 
-def close_batched(
-    hand: Hand,
-    shapes,
-    obj: GraspObject,
-    x0,
-    direction,
-    tolerance,
-    contact_type,
-    limits,
-    max_travel,
-    step,
-    sign,
-) -> ClosingResult:
-    """:func:`~.closing.close_hand` (same parameters and result), postures batched (module
-    docstring)."""
-    from ..errors import InputError
+def _bisect(base, v, h: float, row_h, active, tol: float):
+    """The stepping's bisection of ``[0, h]`` into the band (a generator: yields postures,
+    is sent their distances); returns the step taken and its distances."""
+    a, b = 0.0, h
+    rows: dict[tuple[float, float], np.ndarray] = {}
+    last = {b: row_h}
+    for _ in range(_BISECTIONS):
+        if (a, b) not in rows:
+            nodes = _tree(a, b, DEPTH)
+            D = yield np.array([base + m * v for _, _, m in nodes])
+            for (lo, hi, _), r in zip(nodes, D, strict=True):
+                rows[(lo, hi)] = r
+        row = rows[(a, b)]
+        m = 0.5 * (a + b)
+        last[m] = row
+        gm = float(np.min(row[active])) if np.any(active) else np.inf
+        if gm > tol:
+            a = m
+        elif gm < -tol:
+            b = m
+        else:
+            return m, row
+    return b, last[b]
 
-    x, d, tol, step, lo, hi = prepare(hand, x0, direction, tolerance, limits, max_travel, step)
+
+def _closing(
+    hand: Hand, field: LinkField, drv, obj: GraspObject, x0, direction, tol_args, sign
+) -> Generator[tuple[str, np.ndarray], np.ndarray, tuple]:
+    """One candidate's closing (module docstring): yields ``("d", X)`` (postures whose link
+    distances it needs) or ``("c", X)`` (whose shape centres); returns the closed posture,
+    touched links, stops, sign, pre-shape and opened posture."""
+    x, d, tol, step, lo, hi = prepare(hand, x0, direction, *tol_args)
     x_start = x.copy()
-    field = LinkField(hand, shapes, obj, x, tol)
-    drv = np.array(
-        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
-    )
-    drv = drv.reshape(len(field.names), hand.n)
     driven_mask = np.any(drv & (d != 0), axis=1)
-    driven = {n for n, m in zip(field.names, driven_mask, strict=True) if m}
-    sign = closing_sign(field.centres, obj, x, d, step, driven, sign)
+    if sign is None:
+        C, names = yield ("c", sign_postures(x, d, step))
+        driven = {n for n, m in zip(field.names, driven_mask, strict=True) if m}
+        sign = pick_sign(C, names, obj.centre, driven)
+    check_sign(sign)
     d = sign * d
     moving = d != 0
 
-    # open a penetrating pre-shape first (the stepping's loop, CHUNK postures at a time)
     D_x = None
-    while D_x is None:
-        X = [x]
-        for _ in range(CHUNK - 1):
-            X.append(X[-1] - step * d)
-        D = field.distances(np.array(X))
-        for k in range(len(X)):
-            if np.all(D[k][driven_mask] > tol):
-                x, D_x = X[k], D[k]
-                break
-            nxt = X[k] - step * d
-            if np.any((nxt < lo - 1e-12) | (nxt > hi + 1e-12)):
-                raise InputError(
-                    f"closing: the pre-shape penetrates the object and opening by "
-                    f"{max_travel:.3g} rad does not free it; move the object away from the hand"
-                )
-        else:
-            x = X[-1] - step * d
+    while D_x is None:  # open a penetrating pre-shape first
+        X = np.add.accumulate(np.vstack([x, np.tile(-(step * d), (CHUNK, 1))]), axis=0)
+        D = yield ("d", X[:-1])
+        clear = np.all(D[:, driven_mask] > tol, axis=1)
+        out = np.any((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL), axis=1)
+        stop = np.flatnonzero(clear | out)
+        if len(stop) == 0:
+            x = X[-1]
+            continue
+        k = int(stop[0])
+        if not clear[k]:
+            raise InputError(
+                f"closing: the pre-shape penetrates the object and opening by {tol_args[2]:.3g} "
+                "rad does not free it; move the object away from the hand"
+            )
+        x, D_x = X[k], D[k]
     x_open = x.copy()
     stopped = [""] * hand.n
     touched: list[str] = []
@@ -117,73 +146,152 @@ def close_batched(
                 moving[hit] = False
 
     stop_touching(D_x)
+    lb = D_x  # a lower bound (L,) of every link's distance at x (exact where just computed)
     while np.any(moving):
         v = np.where(moving, d, 0.0)
         active = np.any(drv & moving, axis=1)
-
-        def g(row, active=active):
-            return float(np.min(row[active])) if np.any(active) else np.inf
-
-        bases, hs, X = [], [], []
-        xk = x
-        for _ in range(CHUNK):
-            room = np.where(v > 0, hi - xk, np.where(v < 0, xk - lo, np.inf))
-            h = min(step, float(np.min(room / np.abs(np.where(v, v, 1)))))
-            bases.append(xk)
-            hs.append(h)
-            xk = xk + h * v
-            X.append(xk)
-            if np.any(moving & (((v > 0) & (xk >= hi - 1e-12)) | ((v < 0) & (xk <= lo + 1e-12)))):
-                break
-        D = field.distances(np.array(X))
-        for k in range(len(X)):
-            gh = g(D[k])
-            x = X[k]
-            if gh <= tol:
-                row = D[k]
-                if gh < -tol:  # passed through the band: bisect back into it
-                    h, row = _bisect(field, bases[k], v, hs[k], D[k], g, tol)
+        X, bases, hs = _path(x, v, step, lo, hi, moving)
+        i, event = 0, False
+        while i < len(X) and not event:
+            if field.reach is not None:  # skip the steps where no moving link can be in band
+                low = lb[active] - field.motion(x, X[i:])[:, active]
+                maybe = np.flatnonzero(np.min(low, axis=1, initial=np.inf) <= tol)
+                if len(maybe) == 0:
+                    lb = lb - field.motion(x, X[-1:])[0]
+                    x, i = X[-1], len(X)
+                    break
+                i += int(maybe[0])
+            sel = slice(i, min(i + (CHUNK if field.reach is None else AHEAD), len(X)))
+            D = yield ("d", X[sel])
+            G = np.min(np.where(active, D, np.inf), axis=1)
+            hit = np.flatnonzero(G <= tol)
+            if len(hit):
+                k = i + int(hit[0])
+                x, row = X[k], D[hit[0]]
+                if G[hit[0]] < -tol:  # passed through the band: bisect back into it
+                    gen = _bisect(bases[k], v, float(hs[k]), row, active, tol)
+                    h, row = yield from _tagged(gen)
                     x = bases[k] + h * v
                 stop_touching(row)
-                break
-        at_limit = moving & (((v > 0) & (x >= hi - 1e-12)) | ((v < 0) & (x <= lo + 1e-12)))
+                lb, event = row, True
+            else:
+                x, lb, i = X[sel][-1], D[-1], sel.stop
+        at_limit = moving & (
+            ((v > 0) & (x >= hi - _LIMIT_TOL)) | ((v < 0) & (x <= lo + _LIMIT_TOL))
+        )
         for j in np.flatnonzero(at_limit):
             stopped[j] = "limit"
         moving[at_limit] = False
-    result = geometry_contacts(field.link_distances(x), tol, ContactType.parse(contact_type))
-    return ClosingResult(
-        x,
-        result,
-        tuple(touched),
-        tuple(stopped),
-        int(sign),
-        x - x_start,
-        x_open,
-        field.evaluated,
-    )
+    return x, tuple(touched), tuple(stopped), int(sign), x_start, x_open
 
 
-def _bisect(field: LinkField, base, v, h: float, row_h, g, tol: float):
-    """The stepping's bisection of ``[0, h]`` (``g(row)``: the nearest moving link's distance)
-    into the band, :data:`DEPTH` levels of midpoints at a time: the step taken and its row."""
-    a, b = 0.0, h
-    rows: dict[tuple[float, float], np.ndarray] = {}
-    last = {b: row_h}
-    for _ in range(_BISECTIONS):
-        key = (a, b)
-        if key not in rows:
-            nodes = _tree(a, b, DEPTH)
-            D = field.distances(np.array([base + m * v for _, _, m in nodes]))
-            for (lo, hi, _), r in zip(nodes, D, strict=True):
-                rows[(lo, hi)] = r
-        row = rows[key]
-        m = 0.5 * (a + b)
-        last[m] = row
-        gm = g(row)
-        if gm > tol:
-            a = m
-        elif gm < -tol:
-            b = m
+def _path(x, v, step: float, lo, hi, moving):
+    """The stepping's postures from ``x`` along ``v`` up to the first that reaches a limit:
+    ``X`` (K, n), each step's start ``bases`` (K, n) and length ``hs`` (K,) (the same sums
+    ``x + h v`` with ``h = min(step, room)`` the stepping makes)."""
+    absv = np.abs(np.where(v, v, 1))
+    room0 = float(np.min(np.where(v > 0, hi - x, np.where(v < 0, x - lo, np.inf)) / absv))
+    K = int(min(room0 / step, 1e6)) + 3
+    X = np.add.accumulate(np.vstack([x, np.tile(step * v, (K, 1))]), axis=0)
+    bases = X[:-1]
+    room = np.min(np.where(v > 0, hi - bases, np.where(v < 0, bases - lo, np.inf)) / absv, axis=1)
+    hs = np.full(K, step)
+    short = np.flatnonzero(room < step)
+    if len(short):  # the step to the nearest limit, and none after it
+        k = int(short[0])
+        hs[k] = room[k]
+        X = X[: k + 2].copy()
+        X[k + 1] = bases[k] + room[k] * v
+    X = X[1:]
+    lim = moving & (((v > 0) & (X >= hi - _LIMIT_TOL)) | ((v < 0) & (X <= lo + _LIMIT_TOL)))
+    first = np.flatnonzero(np.any(lim, axis=1))
+    n = int(first[0]) + 1 if len(first) else len(X)
+    return X[:n], bases[:n], hs[:n]
+
+
+def _tagged(gen):
+    """Pass a generator's bare posture requests on as ``("d", X)``; return its value."""
+    try:
+        req = next(gen)
+        while True:
+            req = gen.send((yield ("d", req)))
+    except StopIteration as stop:
+        return stop.value
+
+
+def close_many(
+    hand: Hand,
+    shapes,
+    objs: Sequence[GraspObject],
+    X0,
+    direction,
+    tolerance,
+    contact_type=ContactType.HARD_FINGER,
+    limits=None,
+    max_travel: float = MAX_TRAVEL,
+    step: float = STEP,
+    sign: int | None = None,
+) -> list[ClosingResult | InputError]:
+    """Close the hand from each pre-shape ``X0[i]`` (B, n) on the object ``objs[i]`` (the same
+    shape at B poses), as :func:`~.closing.close_hand` does one by one (same parameters);
+    a candidate whose closing fails gets its :class:`~synergrasp.errors.InputError` instead."""
+    X0 = np.atleast_2d(np.asarray(X0, float))
+    t = ContactType.parse(contact_type)
+    field = LinkField(hand, shapes, objs, X0[0], float(tolerance))
+    drv = np.array(
+        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
+    ).reshape(len(field.names), hand.n)
+    tol_args = (tolerance, limits, max_travel, step)
+    out: list = [None] * len(X0)
+    gens, reqs, counts = {}, {}, [1] * len(X0)
+
+    def advance(i, value):
+        try:
+            req = next(gens[i]) if value is None else gens[i].send(value)
+        except StopIteration as stop:
+            out[i] = stop.value
+            reqs.pop(i, None)
+        except InputError as exc:
+            out[i] = exc
+            reqs.pop(i, None)
         else:
-            return m, row
-    return b, last[b]
+            reqs[i] = req
+            counts[i] += len(req[1])
+
+    for i, x0 in enumerate(X0):
+        gens[i] = _closing(hand, field, drv, objs[i], x0, direction, tol_args, sign)
+        advance(i, None)
+    while reqs:
+        answers: dict[int, object] = {}
+        for kind in ("d", "c"):
+            ids = [i for i, (k, _) in reqs.items() if k == kind]
+            if not ids:
+                continue
+            X = np.concatenate([reqs[i][1] for i in ids])
+            rows = np.repeat(ids, [len(reqs[i][1]) for i in ids])
+            if kind == "d":
+                D, cut = field.distances(X, rows), np.cumsum([len(reqs[i][1]) for i in ids])
+                answers.update(zip(ids, np.split(D, cut[:-1]), strict=True))
+            else:
+                C, names = field.centres(X)
+                answers.update((i, (C[2 * j : 2 * j + 2], names)) for j, i in enumerate(ids))
+        for i, ans in answers.items():
+            advance(i, ans)
+    done = [i for i, r in enumerate(out) if isinstance(r, tuple)]
+    finals = field.link_distances(np.array([out[i][0] for i in done]), done) if done else []
+    for i, links in zip(done, finals, strict=True):
+        x, touched, stopped, sg, x_start, x_open = out[i]
+        gc = geometry_contacts(links, float(tolerance), t)
+        out[i] = ClosingResult(x, gc, touched, stopped, sg, x - x_start, x_open, counts[i])
+    return out
+
+
+def close_batched(
+    hand, shapes, obj, x0, direction, tolerance, contact_type, limits, max_travel, step, sign
+) -> ClosingResult:
+    """:func:`~.closing.close_hand` of one candidate through :func:`close_many`."""
+    args = (tolerance, contact_type, limits, max_travel, step, sign)
+    (res,) = close_many(hand, shapes, [obj], np.asarray(x0, float)[None], direction, *args)
+    if isinstance(res, InputError):
+        raise res
+    return res

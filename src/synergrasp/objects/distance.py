@@ -87,8 +87,8 @@ def nearest_on_segments(a, b, c):
     return a + t[..., None] * u, t
 
 
-def segment_sphere(a, b, r: float, c, R: float) -> SegmentDistances:
-    """Capsule ``a b`` (..., 3) of radius ``r`` against the sphere of centre ``c`` (3,), ``R`` (m)."""
+def segment_sphere(a, b, r, c, R: float) -> SegmentDistances:
+    """Capsule ``a b`` (..., 3) of radius ``r`` against the sphere of centre ``c`` (..., 3), ``R`` (m)."""
     c = np.broadcast_to(np.asarray(c, float), np.shape(a))
     q, _ = nearest_on_segments(a, b, c)
     return _finish(q, c, r, R, np.zeros(np.shape(a)[:-1], bool))
@@ -109,25 +109,26 @@ def closest_between_segments(a1, b1, a2, b2):
     return a1 + s[..., None] * d1, a2 + t[..., None] * d2
 
 
-def segment_capsule(a, b, r: float, a2, b2, r2: float) -> SegmentDistances:
-    """Capsule ``a b`` (..., 3), radius ``r``, against the capsule ``a2 b2`` (3,), ``r2`` (m)."""
+def segment_capsule(a, b, r, a2, b2, r2: float) -> SegmentDistances:
+    """Capsule ``a b`` (..., 3), radius ``r``, against the capsule ``a2 b2`` (..., 3), ``r2`` (m)."""
     shape = np.shape(a)
     q1, q2 = closest_between_segments(a, b, np.broadcast_to(a2, shape), np.broadcast_to(b2, shape))
     return _finish(q1, q2, r, r2, np.zeros(shape[:-1], bool))
 
 
 def _in_frame(X_PO, a, b):
-    R, p = X_PO[:3, :3], X_PO[:3, 3]
-    return (a - p) @ R, (b - p) @ R
+    """``a``, ``b`` (..., 3) in the frame of the pose(s) ``X_PO`` ((..., ) 4, 4)."""
+    R, p = X_PO[..., :3, :3], X_PO[..., :3, 3]
+    return np.einsum("...i,...ij->...j", a - p, R), np.einsum("...i,...ij->...j", b - p, R)
 
 
 def _to_P(X_PO, v):
-    return v @ X_PO[:3, :3].T + X_PO[:3, 3]
+    return np.einsum("...ij,...j->...i", X_PO[..., :3, :3], v) + X_PO[..., :3, 3]
 
 
-def segment_box(a, b, r: float, X_PO, h) -> SegmentDistances:
+def segment_box(a, b, r, X_PO, h) -> SegmentDistances:
     """Capsule ``a b`` (..., 3) in P, radius ``r``, against the box of half sizes ``h`` (3,) at
-    pose ``X_PO`` (4, 4) (see the module docstring)."""
+    pose ``X_PO`` ((..., ) 4, 4) (see the module docstring)."""
     h = np.asarray(h, float)
     pa, pb = _in_frame(X_PO, a, b)
     u = pb - pa
@@ -174,12 +175,13 @@ def segment_cylinder(a, b, r, X_PO, R: float, H: float, cutoff=None) -> SegmentD
     that bound (a value above ``cutoff``; its witnesses are the capsule's) and skips the
     bisection."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    axis = X_PO[:3, 2] * H
-    out = segment_capsule(a, b, r, X_PO[:3, 3] - axis, X_PO[:3, 3] + axis, R)
+    axis = X_PO[..., :3, 2] * H
+    out = segment_capsule(a, b, r, X_PO[..., :3, 3] - axis, X_PO[..., :3, 3] + axis, R)
     todo = np.ones(out.d.shape, bool) if cutoff is None else out.d <= cutoff
     if not np.any(todo):
         return out
-    pa, pb = _in_frame(X_PO, a[todo], b[todo])
+    X_sub = np.broadcast_to(X_PO, todo.shape + (4, 4))[todo]
+    pa, pb = _in_frame(X_sub, a[todo], b[todo])
     u = pb - pa
     lo, hi = np.zeros(len(pa)), np.ones(len(pa))
     for _ in range(_BISECTIONS):  # the derivative of the convex distance changes sign once
@@ -197,7 +199,7 @@ def segment_cylinder(a, b, r, X_PO, R: float, H: float, cutoff=None) -> SegmentD
     p = pa + t[:, None] * u
     deep = np.take_along_axis(f, k, -1)[:, 0] <= _DEEP2
     rr = np.broadcast_to(np.asarray(r, float), todo.shape)[todo]
-    sub = _finish(_to_P(X_PO, p), _to_P(X_PO, _cylinder_point(p, R, H)), rr, 0.0, deep)
+    sub = _finish(_to_P(X_sub, p), _to_P(X_sub, _cylinder_point(p, R, H)), rr, 0.0, deep)
     fields = [np.array(v, copy=True) for v in (out.d, out.p_link, out.p_obj, out.n, out.deep)]
     for full, part in zip(fields, (sub.d, sub.p_link, sub.p_obj, sub.n, sub.deep), strict=True):
         full[todo] = part
@@ -205,19 +207,23 @@ def segment_cylinder(a, b, r, X_PO, R: float, H: float, cutoff=None) -> SegmentD
 
 
 def segment_distances(
-    a, b, r, obj: Geom, exact: bool = False, cutoff: float | None = None
+    a, b, r, obj: Geom, exact: bool = False, cutoff: float | None = None, X_PO=None
 ) -> SegmentDistances:
-    """Capsules ``a b`` (..., 3) in P of radius ``r`` (m; a number or an array (...,)) against the primitive ``obj`` (placed
-    in P; a kind of :data:`CLOSED_FORM`). ``exact=True`` replaces the bound of ``deep`` entries
-    by coal's signed distance and witnesses (:func:`~.collision.proximity`); ``cutoff`` (m, a
-    cylinder only) lets entries beyond it keep a lower bound above it (:func:`segment_cylinder`)."""
+    """Capsules ``a b`` (..., 3) in P of radius ``r`` (m; a number or an array (...,)) against
+    the primitive ``obj`` (a kind of :data:`CLOSED_FORM`), placed in P by ``obj.X_FG`` or by
+    ``X_PO`` (..., 4, 4), one pose per capsule (broadcast: the same object at other poses).
+
+    ``exact=True`` replaces the bound of ``deep`` entries by coal's signed distance and
+    witnesses (:func:`~.collision.proximity`); ``cutoff`` (m, a cylinder only) lets entries
+    beyond it keep a lower bound above it (:func:`segment_cylinder`)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    X, s = obj.X_FG, obj.size
+    X = obj.X_FG if X_PO is None else np.asarray(X_PO, float)
+    s = obj.size
     if obj.kind is GeomKind.SPHERE:
-        res = segment_sphere(a, b, r, X[:3, 3], float(s[0]))
+        res = segment_sphere(a, b, r, X[..., :3, 3], float(s[0]))
     elif obj.kind is GeomKind.CAPSULE:
-        axis = X[:3, 2] * float(s[1])
-        res = segment_capsule(a, b, r, X[:3, 3] - axis, X[:3, 3] + axis, float(s[0]))
+        axis = X[..., :3, 2] * float(s[1])
+        res = segment_capsule(a, b, r, X[..., :3, 3] - axis, X[..., :3, 3] + axis, float(s[0]))
     elif obj.kind is GeomKind.BOX:
         res = segment_box(a, b, r, X, s)
     elif obj.kind is GeomKind.CYLINDER:
@@ -225,19 +231,22 @@ def segment_distances(
     else:
         raise ValueError(f"no closed form for a capsule against a {obj.kind.value}")
     if exact and np.any(res.deep):
-        res = _exact_deep(a, b, r, obj, res)
+        res = _exact_deep(a, b, r, obj, X, res)
     return res
 
 
-def _exact_deep(a, b, r, obj: Geom, res: SegmentDistances) -> SegmentDistances:
+def _exact_deep(a, b, r, obj: Geom, X, res: SegmentDistances) -> SegmentDistances:
+    from dataclasses import replace
+
     from .collision import coal_shape, proximity
     from .links import capsule_between
 
     d, pl, po, n = res.d.copy(), res.p_link.copy(), res.p_obj.copy(), res.n.copy()
     target = coal_shape(obj)
     radii = np.broadcast_to(np.asarray(r, float), res.deep.shape)
+    poses = np.broadcast_to(X, res.deep.shape + (4, 4))
     for i in zip(*np.nonzero(res.deep), strict=True):
         link = capsule_between(a[i], b[i], float(radii[i]), trusted=True)
-        pr = proximity(link, obj, shape_B=target)
+        pr = proximity(link, replace(obj, X_FG=np.array(poses[i])), shape_B=target)
         d[i], pl[i], po[i], n[i] = pr.distance, pr.p_A, pr.p_B, pr.n
     return SegmentDistances(d, pl, po, n, res.deep)

@@ -30,7 +30,9 @@ class LinkField:
     ----------
     hand : Hand
     shapes : link-shape source (``shapes(x) -> sequence of LinkShape``)
-    obj : GraspObject
+    objs : sequence of GraspObject
+        The object at one or more poses (the candidates of a population: one shape, several
+        poses); each posture of a batch names the object it is measured against.
     x : array_like (n,)
         A posture, to read the links of a generic source (their names, fingers and limbs).
     tolerance : float
@@ -47,16 +49,22 @@ class LinkField:
         Postures whose distances were computed so far.
     """
 
-    def __init__(self, hand: Hand, shapes, obj: GraspObject, x, tolerance: float):
-        self.shapes, self.obj, self.evaluated, self.tolerance = shapes, obj, 0, float(tolerance)
+    def __init__(self, hand: Hand, shapes, objs: Sequence[GraspObject], x, tolerance: float):
+        self.shapes, self.objs, self.evaluated, self.tolerance = shapes, objs, 0, float(tolerance)
+        g0 = objs[0].geom
         self.fast = (
             isinstance(shapes, CapsuleLinks)
             and shapes.hand is hand
-            and obj.geom.kind in CLOSED_FORM
+            and g0.kind in CLOSED_FORM
+            and all(o.geom.kind is g0.kind and np.array_equal(o.geom.size, g0.size) for o in objs)
             and shapes.radius > tolerance
         )
+        self.poses = np.array([o.X_PO for o in objs])
+        # (L, n_joints) link reach (CapsuleLinks.reach) bounds the links' motion; None: no bound
+        self.reach = None
         if self.fast:
             labels = shapes.labels()
+            self.reach = shapes.reach()
         else:
             seen: dict[str, tuple] = {}
             for s in shapes(x):
@@ -66,20 +74,28 @@ class LinkField:
         self.fingers = tuple(f for _, f, _ in labels)
         self.links = tuple(lk for _, _, lk in labels)
 
-    def distances(self, X) -> np.ndarray:
+    def motion(self, x, X) -> np.ndarray:
+        """A bound (K, L) (m) on how far any point of each link moves from posture ``x`` (n,)
+        to each of ``X`` (K, n) along the straight line between them (fast path only)."""
+        C = self.shapes.hand.coupling
+        return (np.abs((X - x) @ C.T) @ self.reach.T) * (1.0 + 1e-9) + 1e-12
+
+    def distances(self, X, rows=None) -> np.ndarray:
         """Signed distances (B, L) (m) of the links at postures ``X`` (B, n): exact in the band
         ``[-r, tolerance]``; below it an entry may be the bound ``-r``, above it a lower bound
-        above the tolerance (:mod:`.distance`): every comparison with ``+-tolerance`` exact."""
+        above the tolerance (:mod:`.distance`): every comparison with ``+-tolerance`` exact.
+        ``rows`` (B,) int: the object of each posture (default the first)."""
         X = np.atleast_2d(X)
+        rows = np.zeros(len(X), int) if rows is None else np.asarray(rows, int)
         self.evaluated += len(X)
         if self.fast:
             a, b = self.shapes.segments(X)
-            r = self.shapes.radius
-            return segment_distances(a, b, r, self.obj.geom, cutoff=self.tolerance).d
+            r, g0, cut = self.shapes.radius, self.objs[0].geom, self.tolerance
+            return segment_distances(a, b, r, g0, cutoff=cut, X_PO=self.poses[rows][:, None]).d
         index = {n: i for i, n in enumerate(self.names)}
         D = np.full((len(X), len(self.names)), np.inf)
         for k, x in enumerate(X):
-            for ld in link_distances(self._shapes(x), self.obj):
+            for ld in link_distances(self._shapes(x), self.objs[rows[k]]):
                 D[k, index[ld.name]] = ld.distance
         return D
 
@@ -92,20 +108,27 @@ class LinkField:
             return (a + b) / 2, self.names
         return shape_centres(self.shapes, X)
 
-    def link_distances(self, x) -> tuple[LinkDistance, ...]:
-        """Every link's exact signed distance, witness points and normal at posture ``x`` (n,),
-        as :func:`~.search.link_distances` gives them."""
-        self.evaluated += 1
+    def link_distances(self, X, rows) -> list[tuple[LinkDistance, ...]]:
+        """Every link's exact signed distance, witness points and normal at each posture of
+        ``X`` (B, n) against object ``rows`` (B,), as :func:`~.search.link_distances` gives them."""
+        X = np.atleast_2d(X)
+        self.evaluated += len(X)
         if not self.fast:
-            return link_distances(self._shapes(x), self.obj)
-        a, b = self.shapes.segments(np.asarray(x, float)[None])
-        res = segment_distances(a[0], b[0], self.shapes.radius, self.obj.geom, exact=True)
-        return tuple(
-            LinkDistance(name, f, lk, float(res.d[i]), res.p_obj[i], res.p_link[i], res.n[i])
-            for i, (name, f, lk) in enumerate(
-                zip(self.names, self.fingers, self.links, strict=True)
+            return [
+                link_distances(self._shapes(x), self.objs[r]) for x, r in zip(X, rows, strict=True)
+            ]
+        a, b = self.shapes.segments(X)
+        poses = self.poses[np.asarray(rows, int)][:, None]
+        res = segment_distances(a, b, self.shapes.radius, self.objs[0].geom, True, X_PO=poses)
+        labels = list(zip(self.names, self.fingers, self.links, strict=True))
+        d = res.d.tolist()
+        return [
+            tuple(
+                LinkDistance(name, f, lk, d[k][i], res.p_obj[k, i], res.p_link[k, i], res.n[k, i])
+                for i, (name, f, lk) in enumerate(labels)
             )
-        )
+            for k in range(len(X))
+        ]
 
     def _shapes(self, x) -> Sequence[LinkShape]:
         return self.shapes(x)

@@ -150,6 +150,21 @@ class CapsuleLinks:
         object.__setattr__(self, "_labels", tuple(out))
         return self.__dict__["_labels"]
 
+    def reach(self) -> np.ndarray:
+        """``R`` (S, n_joints) (m): a bound on the distance of any point of capsule s from the
+        axis of joint j (the finger's DH row lengths ``sqrt(a^2 + d^2)`` from row j on, plus
+        the tip's offset; 0 for a joint that does not move s). A move of the joints by ``dq``
+        moves no point of capsule s by more than ``sum_j |dq_j| R[s, j]`` (revolute joints)."""
+        hand = self.hand
+        R = np.zeros((len(self.labels()), hand.n_joints))
+        for k, (_, finger, link) in enumerate(self.labels()):
+            f = hand.finger(finger)
+            lengths = np.hypot(f.dh[:, 1], f.dh[:, 3])
+            far = np.cumsum(lengths[::-1])[::-1] + np.linalg.norm(f.tip)  # from row j on
+            start = hand.joint_slice(finger).start
+            R[k, start : start + link] = far[:link]
+        return R
+
     def segments(self, X) -> tuple[np.ndarray, np.ndarray]:
         """The capsules' axis end points ``a``, ``b`` (B, S, 3) in P (m) at postures ``X``
         (B, n) (rad), capsules in :meth:`labels` order (:func:`limb_segment`'s rule)."""

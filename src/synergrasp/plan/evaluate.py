@@ -30,7 +30,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import cast
 
 import numpy as np
 
@@ -39,7 +38,8 @@ from ..forces.closure import force_closure
 from ..forces.conic import SolverCache
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
-from ..objects import TOLERANCE, GraspObject, close_hand, link_shapes
+from ..objects import TOLERANCE, GraspObject, link_shapes
+from ..objects.closing_batched import close_many
 from ..objects.links import LinkShape
 from ..objects.shapes import G0
 from .quality import Quality, get_quality
@@ -205,11 +205,19 @@ class PlanProblem:
 
     def evaluate(self, u) -> Evaluation:
         """The candidate ``u`` (d,) through the pipeline (module docstring)."""
-        t0 = time.perf_counter()
-        u = np.asarray(u, float)
-        dec = self.space.decode(u)
-        obj = self.placed_object(dec.dp, dec.omega)
-        x0 = self.pre_shape(dec.sigma)
+        return evaluate_batch(self, np.asarray(u, float)[None])[0]
+
+    def closing_direction(self) -> np.ndarray:
+        """The closing direction (n,) in the coordinates: ``direction``, else the synergy
+        ``close_synergy`` of the template's synergy matrix."""
+        S = self.template.S_full
+        return S[:, self.close_synergy - 1] if self.direction is None else np.array(self.direction)
+
+    def analyse(self, u, obj: GraspObject, closing, seconds: float) -> Evaluation:
+        """The rest of the pipeline for a candidate ``u`` whose object is ``obj`` and whose
+        closing gave ``closing`` (a ClosingResult, or the InputError of a failed closing);
+        ``seconds`` is the wall time already spent on it (its share of the closing)."""
+        t0 = time.perf_counter() - seconds
         base = {"u": u, "X_PO": obj.X_PO}
 
         def reject(status, reason, grade=0.0, **kw):
@@ -224,23 +232,8 @@ class PlanProblem:
                 **kw,
             )
 
-        S = self.template.S_full
-        d = S[:, self.close_synergy - 1] if self.direction is None else np.array(self.direction)
-        try:
-            closing = close_hand(
-                self.template.hand,
-                cast(
-                    Callable[[np.ndarray], Sequence[LinkShape]], self.shapes
-                ),  # set in __post_init__
-                obj,
-                x0,
-                d,
-                self.tolerance,
-                self.contact_type,
-                step=self.step,
-            )
-        except InputError as exc:
-            return reject("closing", str(exc), posture=None)
+        if isinstance(closing, InputError):
+            return reject("closing", str(closing), posture=None)
         gc = closing.contacts
         info = {
             "posture": closing.posture,
@@ -291,5 +284,27 @@ class PlanProblem:
 
 
 def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
-    """:meth:`PlanProblem.evaluate` of each row of ``U`` (m, d) (a Dask task's work)."""
-    return [problem.evaluate(u) for u in np.atleast_2d(U)]
+    """:meth:`PlanProblem.evaluate` of each row of ``U`` (m, d) (a generation; a Dask task's
+    work): the m closings run side by side (:func:`~synergrasp.objects.closing_batched.close_many`,
+    one batch of postures per round for all of them), then each closed grasp is analysed."""
+    t0 = time.perf_counter()
+    U = np.atleast_2d(np.asarray(U, float))
+    objs, X0 = [], []
+    for u in U:
+        dec = problem.space.decode(u)
+        objs.append(problem.placed_object(dec.dp, dec.omega))
+        X0.append(problem.pre_shape(dec.sigma))
+    closings = close_many(
+        problem.template.hand,
+        problem.shapes,
+        objs,
+        np.array(X0),
+        problem.closing_direction(),
+        problem.tolerance,
+        problem.contact_type,
+        step=problem.step,
+    )
+    share = (time.perf_counter() - t0) / len(U)
+    return [
+        problem.analyse(u, obj, cl, share) for u, obj, cl in zip(U, objs, closings, strict=True)
+    ]
