@@ -81,3 +81,71 @@ def test_batched_closing_opens_a_penetrating_pre_shape_and_stops_at_limits():
     _same(a, b)
     with pytest.raises(InputError, match="closing method: expected 'batched' or 'steps'"):
         close_hand(hand, shapes, far, syn.q_mean, syn.S[:, 0], method="bisect")
+
+
+def test_a_population_closes_as_each_candidate_does_alone():
+    """close_many (a generation side by side, the object at a pose per candidate) against the
+    stepping one candidate at a time (a candidate that cannot be opened would get its error)."""
+    from synergrasp.objects.closing_batched import close_many
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    rng = np.random.default_rng(5)
+    objs, X0 = [], []
+    for _ in range(6):
+        X = OBJECTS["box"].X_PO.copy()
+        X[:3, 3] += rng.uniform(-0.02, 0.02, 3)
+        objs.append(replace(OBJECTS["box"], geom=replace(OBJECTS["box"].geom, X_FG=X)))
+        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    step = np.deg2rad(2.0)
+    res = close_many(hand, shapes, objs, np.array(X0), syn.S[:, 0], 5e-4, step=step)
+    for obj, x0, b in zip(objs, X0, res, strict=True):
+        try:
+            a = close_hand(hand, shapes, obj, x0, syn.S[:, 0], step=step, method="steps")
+        except InputError as exc:
+            assert isinstance(b, InputError) and str(b) == str(exc)
+            continue
+        _same(a, b)
+    assert sum(not isinstance(b, InputError) for b in res) >= 3
+
+
+def test_batched_capsules_and_the_bound_on_their_motion():
+    """CapsuleLinks.segments equals the capsules of CapsuleLinks(x) posture by posture, and
+    no end point of a capsule moves farther than LinkField.motion's bound between postures."""
+    from synergrasp.objects.field import LinkField
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    rng = np.random.default_rng(6)
+    X = syn.q_mean + rng.normal(0.0, 0.5, (20, hand.n))
+    A, B = shapes.segments(X)
+    for x, a, b in zip(X, A, B, strict=True):
+        caps = shapes(x)
+        assert [c.name for c in caps] == [n for n, _, _ in shapes.labels()]
+        for c, p, q in zip(caps, a, b, strict=True):
+            half = c.geom.X_FG[:3, 2] * c.geom.size[1]
+            np.testing.assert_allclose(p, c.geom.X_FG[:3, 3] - half, atol=1e-15)
+            np.testing.assert_allclose(q, c.geom.X_FG[:3, 3] + half, atol=1e-15)
+    field = LinkField(hand, shapes, [OBJECTS["sphere"]], X[0], 5e-4)
+    bound = field.motion(X[0], X[1:])  # (19, S)
+    moved = np.maximum(np.linalg.norm(A[1:] - A[0], axis=-1), np.linalg.norm(B[1:] - B[0], axis=-1))
+    assert np.all(moved <= bound) and np.median(moved / bound) > 0.05  # valid, not vacuous
+
+
+def test_object_poses_per_capsule_give_the_single_pose_answers():
+    from synergrasp.objects.distance import segment_distances
+
+    rng = np.random.default_rng(7)
+    A = rng.uniform(-0.06, 0.06, (5, 4, 3))
+    B = A + rng.normal(size=(5, 4, 3)) * 0.02
+    for obj in OBJECTS.values():
+        poses = []
+        for _ in range(5):
+            X = obj.X_PO.copy()
+            X[:3, 3] += rng.uniform(-0.02, 0.02, 3)
+            poses.append(X)
+        res = segment_distances(A, B, 0.009, obj.geom, X_PO=np.array(poses)[:, None])
+        for k, X in enumerate(poses):
+            one = segment_distances(A[k], B[k], 0.009, replace(obj.geom, X_FG=X))
+            np.testing.assert_allclose(res.d[k], one.d, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(res.p_obj[k], one.p_obj, rtol=0, atol=1e-15)

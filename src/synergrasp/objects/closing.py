@@ -116,9 +116,10 @@ def link_drivers(hand: Hand, finger: str | None, link) -> np.ndarray:
     return np.any(rows != 0.0, axis=0)
 
 
-def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step):
+def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step, trusted=False):
     """The checked pre-shape ``x`` (n,), the direction ``d`` scaled to ``max |d_i| = 1``, the
-    tolerance, step and the bounds ``lo``, ``hi`` (n,) of each coordinate (module docstring)."""
+    tolerance, step and the bounds ``lo``, ``hi`` (n,) of each coordinate (module docstring).
+    ``trusted``: ``limits`` is ``hand.coordinate_limits`` or was checked already."""
     x = hand.check_coordinates(x0, "pre-shape").copy()
     d = check_vector(direction, "closing direction", hand.n)
     if not np.any(d != 0):
@@ -127,7 +128,10 @@ def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step):
     tol = float(tolerance)
     step, max_travel = check_positive(step, "step"), check_positive(max_travel, "max_travel")
     lo, hi = x - max_travel, x + max_travel
-    L = hand.coordinate_limits if limits is None else check_array(limits, "limits", (hand.n, 2))
+    if limits is None:
+        L = hand.coordinate_limits
+    else:
+        L = limits if trusted else check_array(limits, "limits", (hand.n, 2))
     lo, hi = np.minimum(np.maximum(lo, L[:, 0]), x), np.maximum(np.minimum(hi, L[:, 1]), x)
     return x, d, tol, step, lo, hi
 
@@ -141,7 +145,7 @@ def pick_sign(C, names, centre, driven) -> int:
     """The closing sign (module docstring) from the shapes' centres ``C`` (2, S, 3) at the
     :func:`sign_postures`: the sign whose driven shapes are nearer the object's centre."""
     keep = np.array([name in driven for name in names], bool)
-    tot = [sum(np.linalg.norm(p - centre) for p in C[k][keep]) for k in (0, 1)]
+    tot = [sum(np.linalg.norm(C[k][keep] - centre, axis=1).tolist()) for k in (0, 1)]
     return 1 if tot[0] <= tot[1] else -1
 
 

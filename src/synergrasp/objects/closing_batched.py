@@ -31,6 +31,7 @@ from collections.abc import Generator, Sequence
 
 import numpy as np
 
+from ..checks import check_array
 from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
@@ -241,7 +242,11 @@ def close_many(
     drv = np.array(
         [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
     ).reshape(len(field.names), hand.n)
-    tol_args = (tolerance, limits, max_travel, step)
+    if limits is None:  # once for all candidates
+        limits = hand.coordinate_limits
+    else:
+        limits = check_array(limits, "limits", (hand.n, 2))
+    tol_args = (tolerance, limits, max_travel, step, True)
     out: list = [None] * len(X0)
     gens, reqs, counts = {}, {}, [1] * len(X0)
 

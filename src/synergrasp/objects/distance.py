@@ -62,7 +62,17 @@ class SegmentDistances:
 
 
 def _dot(u, v):
-    return np.einsum("...i,...i->...", u, v)
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+
+def _rotate_T(R, w):
+    """``R^T w`` for rotations R (..., 3, 3) and vectors w (..., 3) (broadcast)."""
+    return np.stack([_dot(R[..., :, j], w) for j in range(3)], -1)
+
+
+def _rotate(R, w):
+    """``R w`` for rotations R (..., 3, 3) and vectors w (..., 3) (broadcast)."""
+    return np.stack([_dot(R[..., i, :], w) for i in range(3)], -1)
 
 
 def _unit(w, dist):
@@ -119,11 +129,11 @@ def segment_capsule(a, b, r, a2, b2, r2: float) -> SegmentDistances:
 def _in_frame(X_PO, a, b):
     """``a``, ``b`` (..., 3) in the frame of the pose(s) ``X_PO`` ((..., ) 4, 4)."""
     R, p = X_PO[..., :3, :3], X_PO[..., :3, 3]
-    return np.einsum("...i,...ij->...j", a - p, R), np.einsum("...i,...ij->...j", b - p, R)
+    return _rotate_T(R, a - p), _rotate_T(R, b - p)
 
 
 def _to_P(X_PO, v):
-    return np.einsum("...ij,...j->...i", X_PO[..., :3, :3], v) + X_PO[..., :3, 3]
+    return _rotate(X_PO[..., :3, :3], v) + X_PO[..., :3, 3]
 
 
 def segment_box(a, b, r, X_PO, h) -> SegmentDistances:

@@ -168,27 +168,35 @@ class CapsuleLinks:
     def segments(self, X) -> tuple[np.ndarray, np.ndarray]:
         """The capsules' axis end points ``a``, ``b`` (B, S, 3) in P (m) at postures ``X``
         (B, n) (rad), capsules in :meth:`labels` order (:func:`limb_segment`'s rule)."""
+        poses = link_poses_batch(self.hand, X)
+        start, s_base, end, tip = self._segment_plan()
+        o = poses[:, :, :3, 3]
+        A = np.where(np.isnan(s_base), o[:, start], s_base)
+        T = poses[:, end]
+        B = T[..., :3, 3] + np.einsum("bsij,sj->bsi", T[..., :3, :3], tip)
+        return A, B
+
+    def _segment_plan(self):
+        """Where each capsule's ends come from in the link poses: the start's link index
+        (S,), the start point where it is a finger's base (S, 3; NaN otherwise), the end's
+        link index (S,) and the point in that link's frame (S, 3) (the tip, or its origin)."""
+        plan = self.__dict__.get("_plan")
+        if plan is not None:
+            return plan
         hand = self.hand
-        poses = link_poses_batch(hand, X)
         index = {name: i for i, name in enumerate(hand.link_names)}
-        A, B = [], []
-        for _name, finger, link in self.labels():
+        start, s_base, end, tip = [], [], [], []
+        for _, finger, link in self.labels():
             f = hand.finger(finger)
-            m = f.n_joints
-
-            def frame(l, f=f):
-                if l == 0:
-                    return np.broadcast_to(f.base, (len(poses), 4, 4))
-                return poses[:, index[dh_link_name(f.name, l)]]
-
             i, j = (link - 1, link) if f.convention is DHConvention.STANDARD else (link, link + 1)
-            A.append(frame(i)[:, :3, 3])
-            if link < m:
-                B.append(frame(j)[:, :3, 3])
-            else:
-                T = frame(m)
-                B.append(T[:, :3, :3] @ f.tip + T[:, :3, 3])
-        return np.stack(A, 1), np.stack(B, 1)
+            start.append(index[dh_link_name(f.name, i)] if i > 0 else 0)
+            s_base.append(f.base[:3, 3] if i == 0 else np.full(3, np.nan))
+            last = link == f.n_joints
+            end.append(index[dh_link_name(f.name, f.n_joints if last else j)])
+            tip.append(f.tip if last else np.zeros(3))
+        plan = (np.array(start), np.array(s_base), np.array(end), np.array(tip, float))
+        object.__setattr__(self, "_plan", plan)
+        return plan
 
 
 def link_poses_batch(hand, X) -> np.ndarray:
