@@ -52,11 +52,11 @@ from .shapes import GraspObject
 
 #: Steps computed ahead per batch when opening, and when no bound on the links' motion is
 #: known (a generic link-shape source).
-CHUNK = 16
+CHUNK = 8
 #: Steps computed per batch from the first one where a link may be in the band.
 AHEAD = 4
 #: Levels of the bisection tree computed ahead per batch (2^DEPTH - 1 midpoints).
-DEPTH = 3
+DEPTH = 2
 _LIMIT_TOL = 1e-12
 
 
@@ -116,14 +116,15 @@ def _closing(
     moving = d != 0
 
     D_x = None
+    n_ahead = 1  # most pre-shapes are clear: ask for the pre-shape alone first
     while D_x is None:  # open a penetrating pre-shape first
-        X = np.add.accumulate(np.vstack([x, np.tile(-(step * d), (CHUNK, 1))]), axis=0)
+        X = np.add.accumulate(np.vstack([x, np.tile(-(step * d), (n_ahead, 1))]), axis=0)
         D = yield ("d", X[:-1])
         clear = np.all(D[:, driven_mask] > tol, axis=1)
         out = np.any((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL), axis=1)
         stop = np.flatnonzero(clear | out)
         if len(stop) == 0:
-            x = X[-1]
+            x, n_ahead = X[-1], CHUNK
             continue
         k = int(stop[0])
         if not clear[k]:

@@ -155,6 +155,9 @@ class CapsuleLinks:
         axis of joint j (the finger's DH row lengths ``sqrt(a^2 + d^2)`` from row j on, plus
         the tip's offset; 0 for a joint that does not move s). A move of the joints by ``dq``
         moves no point of capsule s by more than ``sum_j |dq_j| R[s, j]`` (revolute joints)."""
+        cached = self.__dict__.get("_reach")
+        if cached is not None:
+            return cached
         hand = self.hand
         R = np.zeros((len(self.labels()), hand.n_joints))
         for k, (_, finger, link) in enumerate(self.labels()):
@@ -163,6 +166,7 @@ class CapsuleLinks:
             far = np.cumsum(lengths[::-1])[::-1] + np.linalg.norm(f.tip)  # from row j on
             start = hand.joint_slice(finger).start
             R[k, start : start + link] = far[:link]
+        object.__setattr__(self, "_reach", R)
         return R
 
     def segments(self, X) -> tuple[np.ndarray, np.ndarray]:

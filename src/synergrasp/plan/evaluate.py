@@ -27,6 +27,7 @@ minus the closure margin times k), larger than any accepted loss.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -201,7 +202,15 @@ class PlanProblem:
         X[:3, :3] = R @ X[:3, :3]
         X[:3, 3] = R @ (X[:3, 3] - c) + c + dp
         p_PE = None if self.obj.p_PE is None else self.obj.p_PE + dp
-        return replace(self.obj, geom=replace(self.obj.geom, X_FG=X), p_PE=p_PE)
+        # the object was checked once (its pose, size and mass); a rigid move keeps it valid,
+        # so the moved copy skips the checks (a rotation test per candidate)
+        geom = copy.copy(self.obj.geom)
+        object.__setattr__(geom, "X_FG", X)
+        moved = copy.copy(self.obj)
+        moved.__dict__.pop("p_PCoM", None)  # the cached centre of mass moves with it
+        object.__setattr__(moved, "geom", geom)
+        object.__setattr__(moved, "p_PE", p_PE)
+        return moved
 
     def evaluate(self, u) -> Evaluation:
         """The candidate ``u`` (d,) through the pipeline (module docstring)."""

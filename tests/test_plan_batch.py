@@ -1,0 +1,66 @@
+"""The planner's batched evaluation: a generation at once gives each candidate's evaluation."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("coal")
+pytest.importorskip("cma")
+
+from synergrasp.objects.closing import close_hand
+from synergrasp.plan.evaluate import evaluate_batch
+from synergrasp.plan.planner import make_problem
+
+TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return make_problem(TEMPLATE, "box:size=0.04x0.05x0.06,mass=0.1", 2, "f2")[0]
+
+
+def test_a_generation_evaluates_as_each_candidate_alone(problem):
+    rng = np.random.default_rng(3)
+    U = rng.uniform(-1, 1, (6, problem.space.dim))
+    batch = evaluate_batch(problem, U)
+    assert sum(ev.ok for ev in batch) >= 1 and len({ev.status for ev in batch}) >= 2
+    for u, b in zip(U, batch, strict=True):
+        a = problem.evaluate(u)
+        assert (a.status, a.reason, a.touched) == (b.status, b.reason, b.touched)
+        if a.ok:
+            assert b.quality == pytest.approx(a.quality, rel=1e-12)
+            np.testing.assert_allclose(b.posture, a.posture, rtol=0, atol=1e-12)
+
+
+def test_the_moved_object_equals_the_checked_one_and_closes_as_the_stepping(problem):
+    """placed_object skips the checks of a rigid move: the same pose, centre and weight as the
+    checked construction; and the planner's closing makes the stepping's decisions."""
+    rng = np.random.default_rng(4)
+    u = rng.uniform(-1, 1, problem.space.dim)
+    dec = problem.space.decode(u)
+    fast = problem.placed_object(dec.dp, dec.omega)
+    checked = replace(problem.obj, geom=replace(problem.obj.geom, X_FG=fast.X_PO))
+    np.testing.assert_array_equal(fast.centre, checked.centre)
+    np.testing.assert_array_equal(fast.w_E(), checked.w_E())
+    assert fast.w_E()[2] == pytest.approx(0.1 * 9.80665)
+    assert problem.obj.X_PO is not fast.X_PO and not np.array_equal(problem.obj.X_PO, fast.X_PO)
+    ev = problem.evaluate(u)
+    if ev.status == "closing":
+        return
+    a = close_hand(
+        problem.template.hand,
+        problem.shapes,
+        fast,
+        problem.pre_shape(dec.sigma),
+        problem.closing_direction(),
+        problem.tolerance,
+        problem.contact_type,
+        step=problem.step,
+        method="steps",
+    )
+    np.testing.assert_allclose(ev.posture, a.posture, rtol=0, atol=1e-12)
+    assert ev.touched == a.touched
