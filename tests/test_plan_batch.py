@@ -64,3 +64,31 @@ def test_the_moved_object_equals_the_checked_one_and_closes_as_the_stepping(prob
     )
     np.testing.assert_allclose(ev.posture, a.posture, rtol=0, atol=1e-12)
     assert ev.touched == a.touched
+
+
+def test_the_candidate_grasp_is_the_checked_grasp(problem):
+    """candidate_grasp (no construction checks) against dataclasses.replace (checked): every
+    field, and the model built from them (G, J, K, E_s), equal."""
+    from synergrasp.plan.evaluate import candidate_grasp
+
+    rng = np.random.default_rng(5)
+    ev = next(
+        e
+        for e in (problem.evaluate(u) for u in rng.uniform(-1, 1, (20, problem.space.dim)))
+        if e.ok
+    )
+    t = problem.template
+    changes = {
+        "posture": ev.posture,
+        "p_PE": ev.grasp.p_PE,
+        "contacts": ev.contacts,
+        "C_s": None,
+        "w_E": ev.grasp.w_E,
+        "name": "planned",
+    }
+    fast, checked = candidate_grasp(t, **changes), replace(t, **changes)
+    assert fast.contacts == checked.contacts and fast.hand is checked.hand
+    np.testing.assert_array_equal(fast.posture, checked.posture)
+    for name in ("G", "J", "K", "S_full"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(checked, name))
+    np.testing.assert_allclose(fast.internal_forces(2).E_s, checked.internal_forces(2).E_s)

@@ -30,7 +30,7 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -258,7 +258,7 @@ class PlanProblem:
                 "penetration", reason + gc.describe_penetration(), gc.max_penetration / 0.01, **info
             )
         t = self.template
-        grasp = replace(
+        grasp = candidate_grasp(
             t,
             posture=closing.posture,
             p_PE=obj.centre,
@@ -290,6 +290,21 @@ class PlanProblem:
             **base,
             **info,
         )
+
+
+def candidate_grasp(template: Grasp, **changes) -> Grasp:
+    """``dataclasses.replace(template, **changes)`` without :class:`Grasp`'s construction checks.
+
+    The template was checked when the problem was made; a candidate changes only its posture
+    (the closing's, within the coordinates' limits), object centre, weight and contacts, and
+    those contacts lie on the object's surface within the contact tolerance of their link's
+    shape at that posture by construction, so the checks a grasp file's hand-placed contacts
+    need (each one within 25 mm of its limb: a forward kinematics per contact) cannot fail. Every field is the template's or the given value, as
+    ``replace`` gives them; no derived quantity is copied (they are computed on demand)."""
+    g = object.__new__(Grasp)
+    for f in fields(Grasp):
+        object.__setattr__(g, f.name, changes.get(f.name, getattr(template, f.name)))
+    return g
 
 
 def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
