@@ -55,7 +55,7 @@ def closing_args(problem, u):
 def old_pipeline(problem, U):
     """The previous pipeline, candidate by candidate: the fixed-step closing (method="steps")
     then the analysis; returns the evaluations and the closing's share of the time (s)."""
-    evs, t_close = [], 0.0
+    evs, t_close, postures = [], 0.0, []
     for u in U:
         obj, x0 = closing_args(problem, u)
         t0 = time.perf_counter()
@@ -71,12 +71,13 @@ def old_pipeline(problem, U):
                 step=problem.step,
                 method="steps",
             )
+            postures.append(cl.evaluations)
         except InputError as exc:
             cl = exc
         t1 = time.perf_counter()
         t_close += t1 - t0
         evs.append(problem.analyse(u, obj, cl, t1 - t0))
-    return evs, t_close
+    return evs, t_close, float(np.mean(postures)) if postures else float("nan")
 
 
 def new_closing(problem, U):
@@ -147,7 +148,7 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
         close = time.perf_counter() - t0
     finally:
         links.link_poses_batch = timed.inner
-    old_evs, old_close = old_pipeline(problem, U[:n_old])
+    old_evs, old_close, old_postures = old_pipeline(problem, U[:n_old])
     old_full = sum(ev.seconds for ev in old_evs)
     same = sum(
         (a.status, a.touched) == (b.status, b.touched)
@@ -174,8 +175,9 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
     fk_ms = timed.seconds / n * 1e3
     print(
         f"    of which forward kinematics ({fk}): {fk_ms:.3f} ms/candidate, "
-        f"{timed.postures / n:.1f} postures/candidate, {timed.postures / timed.seconds:,.0f}"
-        f" postures/s; the closing's own work {c_ms - fk_ms:.3f} ms/candidate"
+        f"{timed.postures / n:.1f} postures/candidate (baseline {old_postures:.1f}), "
+        f"{timed.postures / timed.seconds:,.0f} postures/s; the closing's own work "
+        f"{c_ms - fk_ms:.3f} ms/candidate"
     )
     for k, v in stages.items():
         print(f"  {k:<8} {v / max(n_grasps, 1) * 1e3:8.3f} ms per closed grasp ({n_grasps} grasps)")

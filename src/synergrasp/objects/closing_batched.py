@@ -120,8 +120,8 @@ def _closing(
     while D_x is None:  # open a penetrating pre-shape first
         X = np.add.accumulate(np.vstack([x, np.tile(-(step * d), (n_ahead, 1))]), axis=0)
         D = yield ("d", X[:-1])
-        clear = np.all(D[:, driven_mask] > tol, axis=1)
-        out = np.any((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL), axis=1)
+        clear = np.asarray(np.all(D[:, driven_mask] > tol, axis=1))
+        out = np.asarray(np.any((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL), axis=1))
         stop = np.flatnonzero(clear | out)
         if len(stop) == 0:
             x, n_ahead = X[-1], CHUNK

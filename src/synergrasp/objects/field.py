@@ -13,6 +13,7 @@ the source's output); a link with several shapes takes the nearest.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -78,7 +79,8 @@ class LinkField:
         """A bound (K, L) (m) on how far any point of each link moves from posture ``x`` (n,)
         to each of ``X`` (K, n) along the straight line between them (fast path only)."""
         C = self.shapes.hand.coupling
-        return (np.abs((X - x) @ C.T) @ self.reach.T) * (1.0 + 1e-9) + 1e-12
+        R = cast(np.ndarray, self.reach)  # set on the fast path, the only one that asks
+        return (np.abs((X - x) @ C.T) @ R.T) * (1.0 + 1e-9) + 1e-12
 
     def distances(self, X, rows=None) -> np.ndarray:
         """Signed distances (B, L) (m) of the links at postures ``X`` (B, n): exact in the band
