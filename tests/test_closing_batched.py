@@ -149,3 +149,18 @@ def test_object_poses_per_capsule_give_the_single_pose_answers():
             one = segment_distances(A[k], B[k], 0.009, replace(obj.geom, X_FG=X))
             np.testing.assert_allclose(res.d[k], one.d, rtol=0, atol=1e-15)
             np.testing.assert_allclose(res.p_obj[k], one.p_obj, rtol=0, atol=1e-15)
+
+
+def test_population_input_errors():
+    from synergrasp.objects.closing_batched import close_many
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes, obj = CapsuleLinks(hand), OBJECTS["sphere"]
+    with pytest.raises(InputError, match=r"pre-shape: expected shape \(15\), got \(14,\)"):
+        close_hand(hand, shapes, obj, syn.q_mean[:14], syn.S[:, 0])
+    with pytest.raises(InputError, match="objects: expected one per pre-shape"):
+        close_many(hand, shapes, [obj], np.tile(syn.q_mean, (2, 1)), syn.S[:, 0], 5e-4)
+    res = close_many(hand, shapes, [obj, obj], np.tile(syn.q_mean, (2, 1)), np.zeros(15), 5e-4)
+    assert all(
+        isinstance(r, InputError) and "closing direction: expected a nonzero" in str(r) for r in res
+    )

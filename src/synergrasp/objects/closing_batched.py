@@ -237,7 +237,12 @@ def close_many(
     """Close the hand from each pre-shape ``X0[i]`` (B, n) on the object ``objs[i]`` (the same
     shape at B poses), as :func:`~.closing.close_hand` does one by one (same parameters);
     a candidate whose closing fails gets its :class:`~synergrasp.errors.InputError` instead."""
-    X0 = np.atleast_2d(np.asarray(X0, float))
+    X0 = check_array(np.atleast_2d(np.asarray(X0, float)), "pre-shapes", (None, hand.n))
+    if len(objs) != len(X0):
+        raise InputError(
+            f"objects: expected one per pre-shape ({len(X0)}), got {len(objs)}; pass the object "
+            "at each candidate's pose"
+        )
     t = ContactType.parse(contact_type)
     field = LinkField(hand, shapes, objs, X0[0], float(tolerance))
     drv = np.array(
@@ -297,7 +302,8 @@ def close_batched(
 ) -> ClosingResult:
     """:func:`~.closing.close_hand` of one candidate through :func:`close_many`."""
     args = (tolerance, contact_type, limits, max_travel, step, sign)
-    (res,) = close_many(hand, shapes, [obj], np.asarray(x0, float)[None], direction, *args)
+    x0 = hand.check_coordinates(x0, "pre-shape")
+    (res,) = close_many(hand, shapes, [obj], x0[None], direction, *args)
     if isinstance(res, InputError):
         raise res
     return res
