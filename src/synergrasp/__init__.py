@@ -85,7 +85,7 @@ from .model import (
     synergy_response,
     weighted_pseudoinverse,
 )
-from .objects import CapsuleLinks, GraspObject, close_hand, contacts_from_geometry
+from .objects import CapsuleLinks, GraspObject, close_hand, close_many, contacts_from_geometry
 from .plan import PlanResult, plan_grasps
 
 __all__ = [
@@ -131,6 +131,7 @@ __all__ = [
     "barrier_quality",
     "barrier_quality_arrays",
     "close_hand",
+    "close_many",
     "contact_cones",
     "contact_frame",
     "contact_nearest_to_centre",

@@ -9,11 +9,17 @@ and object poses), but computes postures ahead of need, all candidates' in one b
 :mod:`.distance` on arrays):
 
 - between two *events* (a link touching, a coordinate reaching its limit) the coordinates that
-  move, the direction ``v`` and the links that count do not change, so the next :data:`CHUNK`
-  steps ``x_k = x_{k-1} + h_k v`` are known in advance (the same floating-point sums the
-  stepping makes, ``h_k = min(step, room)``, up to the first step that reaches a limit); their
-  distances are computed at once and the first step whose nearest moving link is within the
-  tolerance is the event;
+  move, the direction ``v`` and the links that count do not change, so the steps
+  ``x_k = x_{k-1} + h_k v`` up to the first that reaches a limit are known in advance (the same
+  floating-point sums the stepping makes, ``h_k = min(step, room)``);
+- a step can be an event only if a moving link is within the tolerance there; a link's
+  distance changes by no more than its points move, and a move of the joints by ``dq`` moves
+  no point of a capsule by more than ``sum_j |dq_j| R_j`` (:meth:`~.links.CapsuleLinks.reach`,
+  :meth:`~.field.LinkField.motion`), so from the last posture whose distances are known the
+  steps where every moving link's lower bound stays above the tolerance are skipped, and the
+  next :data:`AHEAD` steps from the first one that might be an event are computed at once
+  (:data:`CHUNK` steps at a time for a link-shape source without that bound); the first step
+  whose nearest moving link is within the tolerance is the event;
 - the bisection that puts a link back into the band after a step passed through it visits the
   midpoints ``m = (a + b) / 2`` of a binary tree whose branch each distance decides; the
   :data:`DEPTH` levels of that tree below the current bracket are computed at once (the same
@@ -21,8 +27,9 @@ and object poses), but computes postures ahead of need, all candidates' in one b
 
 Each candidate's closing is a generator that yields the postures it needs and is sent their
 distances; :func:`close_many` runs the B generators side by side, one batched distance call per
-round. Postures beyond an event are computed and not used; the decisions, and so the closed
-posture, touched links and contacts, are the stepping's (``tests/test_closing_batched.py``).
+round. Postures beyond an event are computed and not used, skipped ones are never computed;
+the decisions, and so the closed posture, touched links and contacts, are the stepping's
+(``tests/test_closing_batched.py``).
 """
 
 from __future__ import annotations
