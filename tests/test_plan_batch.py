@@ -92,3 +92,26 @@ def test_the_candidate_grasp_is_the_checked_grasp(problem):
     for name in ("G", "J", "K", "S_full"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(checked, name))
     np.testing.assert_allclose(fast.internal_forces(2).E_s, checked.internal_forces(2).E_s)
+
+
+def test_qualities_on_the_shared_problem_are_the_public_functions(problem):
+    """The planner solves closure and quality on one ForceProblem: the barrier and f2 scores
+    equal barrier_quality / optimize_forces of the grasp (to 1e-9: the planner reuses its
+    solvers, so Clarabel's iterates differ in the last digits)."""
+    from synergrasp import barrier_quality, force_closure, optimize_forces
+    from synergrasp.plan.quality import get_quality
+
+    rng = np.random.default_rng(6)
+    ev = next(
+        e
+        for e in (problem.evaluate(u) for u in rng.uniform(-1, 1, (30, problem.space.dim)))
+        if e.ok
+    )
+    g, k = ev.grasp, problem.k
+    closure = force_closure(g, first=k)
+    assert closure.margin == pytest.approx(ev.margin, rel=1e-9)
+    f2 = get_quality("f2").score(g, k, closure, None)
+    assert f2.value == pytest.approx(ev.quality, rel=1e-9)
+    assert f2.value == pytest.approx(optimize_forces(g, "f2", first=k).value, rel=1e-12)
+    barrier = get_quality("barrier").score(g, k, closure, None)
+    assert barrier.value == pytest.approx(barrier_quality(g, first=k).quality, rel=1e-12)

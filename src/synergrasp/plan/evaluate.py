@@ -35,8 +35,9 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..errors import InputError
-from ..forces.closure import force_closure
+from ..forces.closure import solve_closure
 from ..forces.conic import SolverCache
+from ..forces.problem import force_problem
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
 from ..objects import TOLERANCE, GraspObject, link_shapes
@@ -267,7 +268,8 @@ class PlanProblem:
             w_E=t.w_E + obj.w_E(self.gravity),
             name="planned",
         )
-        closure = force_closure(grasp, first=self.k, cache=self._cache)
+        fp = force_problem(grasp, first=self.k)  # the model (E_s, rank_G, f0) built once
+        closure = solve_closure(fp, self._cache)  # = force_closure(grasp, first=k)
         info.update(
             grasp=grasp,
             rank_G=closure.rank_G,
@@ -277,7 +279,8 @@ class PlanProblem:
         if not closure.is_force_closure:
             grade = 0.5 if closure.margin is None else -closure.margin * len(gc.contacts)
             return reject("not_closure", closure.reason, grade, **info)
-        score = self.quality.score(grasp, self.k, closure, self._cache)
+        extra = {"problem": fp} if self.quality.takes_problem else {}
+        score = self.quality.score(grasp, self.k, closure, self._cache, **extra)
         if score.value is None:
             return reject("no_quality", score.reason, **info)
         return Evaluation(

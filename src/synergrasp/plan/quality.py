@@ -27,8 +27,9 @@ from typing import cast
 import numpy as np
 
 from ..errors import InputError
-from ..forces.barrier import barrier_quality
-from ..forces.optimize import optimize_forces
+from ..forces.barrier import solve_barrier
+from ..forces.optimize import solve_gfo
+from ..forces.problem import force_problem
 from ..metrics.epsilon import M_DEFAULT, ferrari_canny_linearised
 from ..metrics.indices import characteristic_length
 
@@ -48,13 +49,17 @@ class Score:
 class Quality:
     """A named quality: ``score(grasp, k, closure, cache) -> Score``; ``sense`` +1 / -1
     (larger / smaller is better); ``unit``; ``check(grasp)`` raises InputError before a search
-    whose every candidate would fail (e.g. the barrier without ``f_max``)."""
+    whose every candidate would fail (e.g. the barrier without ``f_max``). ``takes_problem``:
+    ``score`` also takes ``problem=``, the :class:`~synergrasp.forces.problem.ForceProblem`
+    the closure test was solved on (the grasp's model with the first k synergies), so that the
+    model is not built twice."""
 
     name: str
     sense: int
     unit: str
     score: Callable
     check: Callable | None = None
+    takes_problem: bool = False
 
     def loss(self, value: float) -> float:
         """The optimiser's loss of a value: ``-sense * log(value)`` (scale-free), for value > 0."""
@@ -63,8 +68,10 @@ class Quality:
         return -self.sense * value  # a non-positive value (never for force-closure grasps)
 
 
-def _barrier(grasp, k, closure, cache) -> Score:
-    res = barrier_quality(grasp, first=k, cache=cache)
+def _barrier(grasp, k, closure, cache, problem=None) -> Score:
+    """``barrier_quality(grasp, first=k)``, on ``problem`` when given (the same problem)."""
+    problem = force_problem(grasp, first=k) if problem is None else problem
+    res = solve_barrier(problem, cache=cache)
     if res.quality is None:
         return Score(None, f"barrier: {res.status.value}: {res.reason}")
     return Score(float(res.quality), "", res.f)
@@ -78,8 +85,11 @@ def _barrier_check(grasp) -> None:
         )
 
 
-def _f2(grasp, k, closure, cache) -> Score:
-    res = optimize_forces(grasp, "f2", first=k, cache=cache)
+def _f2(grasp, k, closure, cache, problem=None) -> Score:
+    """``optimize_forces(grasp, "f2", first=k)``'s optimum and forces, on ``problem`` when
+    given (the same problem)."""
+    problem = force_problem(grasp, first=k) if problem is None else problem
+    res = solve_gfo(problem, "f2", cache)
     if not res.status.has_solution:
         return Score(None, f"f2: {res.status.value}: {res.reason}")
     return Score(float(cast(float, res.value)), "", res.f)  # a value with a solution
@@ -106,8 +116,8 @@ def _epsilon(grasp, k, closure, cache) -> Score:
 
 
 QUALITIES: dict[str, Quality] = {
-    "barrier": Quality("barrier", +1, "N^2", _barrier, _barrier_check),
-    "f2": Quality("f2", -1, "N", _f2),
+    "barrier": Quality("barrier", +1, "N^2", _barrier, _barrier_check, True),
+    "f2": Quality("f2", -1, "N", _f2, None, True),
     "margin": Quality("margin", +1, "1", _margin),
     "epsilon": Quality("epsilon", +1, "1", _epsilon),
 }
