@@ -94,7 +94,7 @@ from .model.batch import (
     build_postures,
     grasp_model,
 )
-from .objects import CapsuleLinks, GraspObject, close_hand, contacts_from_geometry
+from .objects import CapsuleLinks, GraspObject, close_hand, close_many, contacts_from_geometry
 from .plan import PlanResult, plan_grasps
 
 __all__ = [
@@ -146,6 +146,7 @@ __all__ = [
     "build_offsets",
     "build_postures",
     "close_hand",
+    "close_many",
     "contact_cones",
     "contact_frame",
     "contact_nearest_to_centre",

@@ -35,7 +35,7 @@ import numpy as np
 from ..checks import check_positive
 from ..model.geometry import Geom, GeomKind
 from ..model.hand import Hand
-from ..model.kinematics import limb_segment
+from ..model.kinematics import DHConvention, dh_link_name, forward_kinematics, limb_segment
 
 #: Default capsule radius (m) of a DH hand's limbs.
 LINK_RADIUS = 0.009
@@ -133,6 +133,85 @@ class CapsuleLinks:
                 geom = capsule_between(a, b, self.radius, label, trusted=True)
                 out.append(LinkShape(label, name, link, geom))
         return tuple(out)
+
+    def labels(self) -> tuple[tuple[str, str, int], ...]:
+        """``(name, finger, limb)`` of each capsule, in the order of :meth:`__call__` (a limb's
+        length does not depend on the posture, so the same limbs have capsules at every one)."""
+        cached = self.__dict__.get("_labels")
+        if cached is not None:
+            return cached
+        out = []
+        for f in self.hand.fingers:
+            T = forward_kinematics(f, np.zeros(f.n_joints))
+            for link in range(1, f.n_joints + 1):
+                a, b = limb_segment(f, T, link)
+                if np.linalg.norm(b - a) >= MIN_LIMB:
+                    out.append((f"{f.name} link {link}", f.name, link))
+        object.__setattr__(self, "_labels", tuple(out))
+        return self.__dict__["_labels"]
+
+    def reach(self) -> np.ndarray:
+        """``R`` (S, n_joints) (m): a bound on the distance of any point of capsule s from the
+        axis of joint j (the finger's DH row lengths ``sqrt(a^2 + d^2)`` from row j on, plus
+        the tip's offset; 0 for a joint that does not move s). A move of the joints by ``dq``
+        moves no point of capsule s by more than ``sum_j |dq_j| R[s, j]`` (revolute joints)."""
+        cached = self.__dict__.get("_reach")
+        if cached is not None:
+            return cached
+        hand = self.hand
+        R = np.zeros((len(self.labels()), hand.n_joints))
+        for k, (_, finger, link) in enumerate(self.labels()):
+            f = hand.finger(finger)
+            lengths = np.hypot(f.dh[:, 1], f.dh[:, 3])
+            far = np.cumsum(lengths[::-1])[::-1] + np.linalg.norm(f.tip)  # from row j on
+            start = hand.joint_slice(finger).start
+            R[k, start : start + link] = far[:link]
+        object.__setattr__(self, "_reach", R)
+        return R
+
+    def segments(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """The capsules' axis end points ``a``, ``b`` (B, S, 3) in P (m) at postures ``X``
+        (B, n) (rad), capsules in :meth:`labels` order (:func:`limb_segment`'s rule)."""
+        poses = link_poses_batch(self.hand, X)
+        start, s_base, end, tip = self._segment_plan()
+        o = poses[:, :, :3, 3]
+        A = np.where(np.isnan(s_base), o[:, start], s_base)
+        T = poses[:, end]
+        B = T[..., :3, 3] + np.einsum("bsij,sj->bsi", T[..., :3, :3], tip)
+        return A, B
+
+    def _segment_plan(self):
+        """Where each capsule's ends come from in the link poses: the start's link index
+        (S,), the start point where it is a finger's base (S, 3; NaN otherwise), the end's
+        link index (S,) and the point in that link's frame (S, 3) (the tip, or its origin)."""
+        plan = self.__dict__.get("_plan")
+        if plan is not None:
+            return plan
+        hand = self.hand
+        index = {name: i for i, name in enumerate(hand.link_names)}
+        start, s_base, end, tip = [], [], [], []
+        for _, finger, link in self.labels():
+            f = hand.finger(finger)
+            i, j = (link - 1, link) if f.convention is DHConvention.STANDARD else (link, link + 1)
+            start.append(index[dh_link_name(f.name, i)] if i > 0 else 0)
+            s_base.append(f.base[:3, 3] if i == 0 else np.full(3, np.nan))
+            last = link == f.n_joints
+            end.append(index[dh_link_name(f.name, f.n_joints if last else j)])
+            tip.append(f.tip if last else np.zeros(3))
+        plan = (np.array(start), np.array(s_base), np.array(end), np.array(tip, float))
+        object.__setattr__(self, "_plan", plan)
+        return plan
+
+
+def link_poses_batch(hand, X) -> np.ndarray:
+    """Every link's pose ``X_PL`` (B, n_links, 4, 4) in P (m) at postures ``X`` (B, n), links
+    in ``hand.link_names`` order: ``hand.link_poses_batch`` where the hand has it, else
+    ``hand.link_poses`` posture by posture."""
+    batch = getattr(hand, "link_poses_batch", None)
+    if batch is not None:
+        return np.asarray(batch(X))
+    names = hand.link_names
+    return np.array([[P[n] for n in names] for P in map(hand.link_poses, np.atleast_2d(X))])
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,19 +27,21 @@ minus the closure margin times k), larger than any accepted loss.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
-from typing import cast
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..errors import InputError
-from ..forces.closure import force_closure
+from ..forces.closure import solve_closure
 from ..forces.conic import SolverCache
+from ..forces.problem import force_problem
 from ..model.contacts import ContactType
 from ..model.grasp import Grasp
-from ..objects import TOLERANCE, GraspObject, close_hand, link_shapes
+from ..objects import TOLERANCE, GraspObject, link_shapes
+from ..objects.closing_batched import close_many
 from ..objects.links import LinkShape
 from ..objects.shapes import G0
 from .quality import Quality, get_quality
@@ -201,15 +203,31 @@ class PlanProblem:
         X[:3, :3] = R @ X[:3, :3]
         X[:3, 3] = R @ (X[:3, 3] - c) + c + dp
         p_PE = None if self.obj.p_PE is None else self.obj.p_PE + dp
-        return replace(self.obj, geom=replace(self.obj.geom, X_FG=X), p_PE=p_PE)
+        # the object was checked once (its pose, size and mass); a rigid move keeps it valid,
+        # so the moved copy skips the checks (a rotation test per candidate)
+        geom = copy.copy(self.obj.geom)
+        object.__setattr__(geom, "X_FG", X)
+        moved = copy.copy(self.obj)
+        moved.__dict__.pop("p_PCoM", None)  # the cached centre of mass moves with it
+        object.__setattr__(moved, "geom", geom)
+        object.__setattr__(moved, "p_PE", p_PE)
+        return moved
 
     def evaluate(self, u) -> Evaluation:
         """The candidate ``u`` (d,) through the pipeline (module docstring)."""
-        t0 = time.perf_counter()
-        u = np.asarray(u, float)
-        dec = self.space.decode(u)
-        obj = self.placed_object(dec.dp, dec.omega)
-        x0 = self.pre_shape(dec.sigma)
+        return evaluate_batch(self, np.asarray(u, float)[None])[0]
+
+    def closing_direction(self) -> np.ndarray:
+        """The closing direction (n,) in the coordinates: ``direction``, else the synergy
+        ``close_synergy`` of the template's synergy matrix."""
+        S = self.template.S_full
+        return S[:, self.close_synergy - 1] if self.direction is None else np.array(self.direction)
+
+    def analyse(self, u, obj: GraspObject, closing, seconds: float) -> Evaluation:
+        """The rest of the pipeline for a candidate ``u`` whose object is ``obj`` and whose
+        closing gave ``closing`` (a ClosingResult, or the InputError of a failed closing);
+        ``seconds`` is the wall time already spent on it (its share of the closing)."""
+        t0 = time.perf_counter() - seconds
         base = {"u": u, "X_PO": obj.X_PO}
 
         def reject(status, reason, grade=0.0, **kw):
@@ -224,23 +242,8 @@ class PlanProblem:
                 **kw,
             )
 
-        S = self.template.S_full
-        d = S[:, self.close_synergy - 1] if self.direction is None else np.array(self.direction)
-        try:
-            closing = close_hand(
-                self.template.hand,
-                cast(
-                    Callable[[np.ndarray], Sequence[LinkShape]], self.shapes
-                ),  # set in __post_init__
-                obj,
-                x0,
-                d,
-                self.tolerance,
-                self.contact_type,
-                step=self.step,
-            )
-        except InputError as exc:
-            return reject("closing", str(exc), posture=None)
+        if isinstance(closing, InputError):
+            return reject("closing", str(closing), posture=None)
         gc = closing.contacts
         info = {
             "posture": closing.posture,
@@ -256,7 +259,7 @@ class PlanProblem:
                 "penetration", reason + gc.describe_penetration(), gc.max_penetration / 0.01, **info
             )
         t = self.template
-        grasp = replace(
+        grasp = candidate_grasp(
             t,
             posture=closing.posture,
             p_PE=obj.centre,
@@ -265,7 +268,8 @@ class PlanProblem:
             w_E=t.w_E + obj.w_E(self.gravity),
             name="planned",
         )
-        closure = force_closure(grasp, first=self.k, cache=self._cache)
+        fp = force_problem(grasp, first=self.k)  # the model (E_s, rank_G, f0) built once
+        closure = solve_closure(fp, self._cache)  # = force_closure(grasp, first=k)
         info.update(
             grasp=grasp,
             rank_G=closure.rank_G,
@@ -275,7 +279,8 @@ class PlanProblem:
         if not closure.is_force_closure:
             grade = 0.5 if closure.margin is None else -closure.margin * len(gc.contacts)
             return reject("not_closure", closure.reason, grade, **info)
-        score = self.quality.score(grasp, self.k, closure, self._cache)
+        extra = {"problem": fp} if self.quality.takes_problem else {}
+        score = self.quality.score(grasp, self.k, closure, self._cache, **extra)
         if score.value is None:
             return reject("no_quality", score.reason, **info)
         return Evaluation(
@@ -290,6 +295,43 @@ class PlanProblem:
         )
 
 
+def candidate_grasp(template: Grasp, **changes) -> Grasp:
+    """``dataclasses.replace(template, **changes)`` without :class:`Grasp`'s construction checks.
+
+    The template was checked when the problem was made; a candidate changes only its posture
+    (the closing's, within the coordinates' limits), object centre, weight and contacts, and
+    those contacts lie on the object's surface within the contact tolerance of their link's
+    shape at that posture by construction, so the checks a grasp file's hand-placed contacts
+    need (each one within 25 mm of its limb: a forward kinematics per contact) cannot fail. Every field is the template's or the given value, as
+    ``replace`` gives them; no derived quantity is copied (they are computed on demand)."""
+    g = object.__new__(Grasp)
+    for f in fields(Grasp):
+        object.__setattr__(g, f.name, changes.get(f.name, getattr(template, f.name)))
+    return g
+
+
 def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
-    """:meth:`PlanProblem.evaluate` of each row of ``U`` (m, d) (a Dask task's work)."""
-    return [problem.evaluate(u) for u in np.atleast_2d(U)]
+    """:meth:`PlanProblem.evaluate` of each row of ``U`` (m, d) (a generation; a Dask task's
+    work): the m closings run side by side (:func:`~synergrasp.objects.closing_batched.close_many`,
+    one batch of postures per round for all of them), then each closed grasp is analysed."""
+    t0 = time.perf_counter()
+    U = np.atleast_2d(np.asarray(U, float))
+    objs, X0 = [], []
+    for u in U:
+        dec = problem.space.decode(u)
+        objs.append(problem.placed_object(dec.dp, dec.omega))
+        X0.append(problem.pre_shape(dec.sigma))
+    closings = close_many(
+        problem.template.hand,
+        problem.shapes,
+        objs,
+        np.array(X0),
+        problem.closing_direction(),
+        problem.tolerance,
+        problem.contact_type,
+        step=problem.step,
+    )
+    share = (time.perf_counter() - t0) / len(U)
+    return [
+        problem.analyse(u, obj, cl, share) for u, obj, cl in zip(U, objs, closings, strict=True)
+    ]
