@@ -82,7 +82,9 @@ def grasp_file_data(
     did)."""
     forces = gf.forces.model_dump(exclude_none=True)
     forces["f_max"] = float(grasp.f_max)
-    stiffness = gf.stiffness.model_dump(exclude_none=True)
+    # only what the template set: an unset k_ss lets the loader take a model file's joint
+    # stiffness, as the planner's template did (synergrasp.plan.template)
+    stiffness = gf.stiffness.model_dump(exclude_none=True, exclude_unset=True)
     stiffness.pop("C_s", None)  # one row per contact of the template: not this grasp's
     contacts = [
         {

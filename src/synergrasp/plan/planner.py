@@ -15,26 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import GraspFileError, InputError, SynergraspError
+from ..errors import GraspFileError, InputError
 from ..io.grasp_file import (
-    build_grasp,
-    build_hand,
-    build_posture,
-    build_synergies,
     load_grasp_file,
 )
-from ..io.grasp_objects import build_object
 from ..model.contacts import ContactType
-from ..model.grasp import ContactSpec, Grasp
-from ..model.synergies import SynergyBasis
 from ..objects import TOLERANCE, link_shapes
 from .evaluate import CLOSING_STEP, Evaluation, PlanProblem
 from .objspec import parse_object
 from .output import grasp_file_data, write_grasp_file
+from .preshape import LimitedPlanProblem
 from .quality import get_quality
 from .search import METHODS, run_search
 from .space import SearchSpace
 from .store import prepare, read_candidates
+from .template import template_grasp
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,59 +107,6 @@ def default_restarts(budget: int) -> int:
     return max(1, min(8, budget // 100))
 
 
-def template_grasp(gf, base_dir: Path, source: str):
-    """The template :class:`Grasp` of a grasp file (hand, synergies, base posture, stiffness,
-    forces; its contacts a placeholder never resolved) and the file's object (or None).
-
-    The file's ``[contact_search]`` is not run and its ``[[contacts]]`` are not used (each
-    candidate's contacts come from its own closing), but ``[[contacts]]`` are checked as every
-    command checks them, so a broken file is an error here too. A per-contact ``stiffness.C_s``
-    cannot apply to contacts the planner finds: it is an error (``k_stru`` sets ``C_s``).
-    """
-    if gf.contact_search is None:
-        build_grasp(gf, base_dir, source)  # the file is a valid grasp (its contacts unused)
-    if gf.stiffness.C_s is not None:
-        raise GraspFileError(
-            f"{source}: stiffness.C_s: expected no per-contact compliance when planning (the "
-            "planner finds its own contacts, so a c x c matrix cannot apply); remove C_s and "
-            "set k_stru (C_s = I / k_stru)"
-        )
-    try:
-        try:
-            hand = build_hand(gf.hand)
-        except GraspFileError as exc:
-            raise GraspFileError(f"{source}: {exc}") from None
-        synergies, q_mean = build_synergies(gf, hand, base_dir, source)
-        S_full = synergies.S if isinstance(synergies, SynergyBasis) else synergies
-        x = build_posture(gf, hand, S_full, q_mean, source)
-        file_obj = build_object(gf, base_dir, source)
-        centre = file_obj.centre if file_obj is not None else gf.object.centre
-        st, fo = gf.stiffness, gf.forces
-        placeholder = ContactSpec("", next(iter(hand.chains.values()))[-1])  # a tree link
-        template = Grasp(
-            hand,
-            x,
-            np.asarray(centre, float),
-            (placeholder,),
-            synergies,
-            st.k_stru,
-            st.k_ss,
-            None,
-            None if st.C_q is None else np.array(st.C_q),
-            fo.mu,
-            fo.mu_t,
-            fo.f_min,
-            fo.f_max,
-            np.array(fo.w_E),
-            gf.name,
-        )
-    except GraspFileError:
-        raise
-    except SynergraspError as exc:
-        raise GraspFileError(f"{source}: {exc}") from None
-    return template, file_obj
-
-
 def make_problem(
     grasp_path,
     obj,
@@ -176,10 +118,9 @@ def make_problem(
     step: float = CLOSING_STEP,
     shapes=None,
 ):
-    """The :class:`PlanProblem` of a grasp file, an object spec (None: the file's ``[object]``
-    shape) and the search options; also returns the template :class:`GraspFile` and the
-    manifest entries describing the problem. ``close_synergy`` and ``tolerance`` default to the
-    file's ``[contact_search]`` (else 1 and :data:`~synergrasp.objects.TOLERANCE`)."""
+    """The :class:`~.preshape.LimitedPlanProblem` of a grasp file, an object spec (None: the
+    file's ``[object]`` shape) and the search options, the template :class:`GraspFile` and the
+    manifest entries; ``close_synergy``, ``tolerance`` default to ``[contact_search]``'s."""
     path = Path(grasp_path)
     gf = load_grasp_file(path)
     template, file_obj = template_grasp(gf, path.parent, path.name)
@@ -213,7 +154,7 @@ def make_problem(
         shapes = link_shapes(template.hand, gf.hand.link_radius, bool(cs and cs.palm_contacts))
     contact_type = ContactType.parse(gf.forces.contact_type)
     gravity = tuple(float(v) for v in gf.object.gravity)
-    problem = PlanProblem(
+    problem = LimitedPlanProblem(
         template,
         obj,
         SearchSpace(k, **(space or {})),

@@ -135,12 +135,48 @@ def rows_of(evaluations, problem, method: str, restart: int, generation: int) ->
     return rows
 
 
+#: Column types of the Parquet rows (:func:`rows_of`), fixed so that every generation file has
+#: the same schema (a generation whose closings all failed has no posture: a null list).
+_COLUMNS = (
+    ("method", "string"),
+    ("restart", "int64"),
+    ("generation", "int64"),
+    ("index", "int64"),
+    ("u", "list"),
+    ("sigma", "list"),
+    ("dp", "list"),
+    ("omega", "list"),
+    ("status", "string"),
+    ("reason", "string"),
+    ("quality", "float64"),
+    ("loss", "float64"),
+    ("n_contacts", "int64"),
+    ("contacts", "string"),
+    ("touched", "string"),
+    ("max_penetration", "float64"),
+    ("margin", "float64"),
+    ("rank_G", "int64"),
+    ("e_s", "int64"),
+    ("posture", "list"),
+    ("seconds", "float64"),
+)
+
+
+def _schema():
+    import pyarrow as pa
+
+    types = {"string": pa.string(), "int64": pa.int64(), "float64": pa.float64()}
+    return pa.schema(
+        [(n, pa.list_(pa.float64()) if t == "list" else types[t]) for n, t in _COLUMNS]
+    )
+
+
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
     """Write one generation's rows atomically."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pylist(rows)
+    table = pa.Table.from_pylist(rows, schema=_schema())
     path = out / "candidates" / gen_name(restart, generation)
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
 
@@ -174,5 +210,6 @@ def read_candidates(out):
     gens = sorted(stored_generations(out))
     if not gens:
         raise InputError(f"{out}: expected candidate files (candidates/gen-*.parquet), got none")
-    table = pa.concat_tables([pq.read_table(out / "candidates" / gen_name(*g)) for g in gens])
+    tables = [pq.read_table(out / "candidates" / gen_name(*g)) for g in gens]
+    table = pa.concat_tables(tables, promote_options="default")  # older files: null postures
     return table.to_pandas()
