@@ -7,7 +7,8 @@ the pipeline (close, model, closure, quality) and each stage on its own; the bas
 is the analysis alone (model, closure, quality of the same closed grasps, no closing) and the
 issue's target of 1,000 evaluations per second. Part 2 runs CMA-ES and random search at the same
 budget over several seeds for a sphere, a cylinder and a box (k = 2 synergies, quality barrier)
-and prints the table of docs/concepts/planning.md.
+on the paradigmatic hand and a cylinder on the Shadow hand (k = 4, quality f2; ``--hands``
+picks the rows) and prints the table of docs/concepts/planning.md.
 """
 
 from __future__ import annotations
@@ -124,39 +125,77 @@ def part1(grasp_path: Path, n: int) -> None:
     print(f"  statuses: {statuses}")
 
 
-def part2(grasp_path: Path, budget: int, seeds: int, restarts: int) -> None:
-    print(
-        "\n| object | budget | seeds | CMA-ES best 1/V (N^2), median [min, max] | random "
-        "best, median [min, max] | CMA-ES better | median ratio |"
-    )
-    print("|---|---|---|---|---|---|---|")
-    for label, spec in OBJECTS.items():
-        best = {"cma": [], "random": []}
-        for seed in range(seeds):
-            for method in best:
-                with tempfile.TemporaryDirectory() as out:
-                    r = plan_grasps(
-                        grasp_path,
-                        spec,
-                        2,
-                        "barrier",
-                        budget,
-                        seed,
-                        out,
-                        method,
-                        restarts,
-                        n_best=1,
-                    )
-                    best[method].append(r.best_quality if r.best else 0.0)
-        c, r = best["cma"], best["random"]
-        wins = sum(a > b for a, b in zip(c, r, strict=True))
-        ratios = [a / b for a, b in zip(c, r, strict=True) if b > 0]
-        ratio = f"{statistics.median(ratios):.2f}" if ratios else "-"
-        fmt = lambda v: f"{statistics.median(v):.4g} [{min(v):.4g}, {max(v):.4g}]"  # noqa: E731
-        print(
-            f"| {label} | {budget} | {seeds} | {fmt(c)} | {fmt(r)} | {wins}/{seeds} | {ratio} |",
-            flush=True,
+#: The comparison's rows: (hand, template, object label, object spec, k, quality).
+SHADOW = TEMPLATE.parent / "plan_shadow.toml"
+ROWS = (
+    *(("paradigmatic", TEMPLATE, label, spec, 2, "barrier") for label, spec in OBJECTS.items()),
+    (
+        "Shadow",
+        SHADOW,
+        "cylinder r 20 mm, l 80 mm, 0.1 kg, across the palm",
+        "cylinder:r=0.02,l=0.08,axis=1x0x0,mass=0.1",
+        4,
+        "f2",
+    ),
+)
+
+
+def best_per_seed(template, spec, k, quality, budget, seeds, restarts, method) -> list[float]:
+    """The best quality of one run per seed (NaN where the run found no force-closure grasp)."""
+    out = []
+    for seed in range(seeds):
+        with tempfile.TemporaryDirectory() as d:
+            r = plan_grasps(template, spec, k, quality, budget, seed, d, method, restarts, n_best=1)
+            out.append(r.best_quality)
+            print(f"    {method:<6} seed {seed}: {r.best_quality:.6g}  {r.reasons}", flush=True)
+    return out
+
+
+def compare(c: list[float], r: list[float], sense: int) -> tuple[int, list[float]]:
+    """CMA-ES's wins over random search (a seed where only one found a grasp is won by it; both
+    none: nobody wins) and the margins: CMA-ES's best over random's in the better-is-larger
+    sense (``c / r`` if larger is better, ``r / c`` if smaller), > 1 where CMA-ES is better."""
+    wins, margins = 0, []
+    for a, b in zip(c, r, strict=True):
+        if np.isnan(a) or np.isnan(b):
+            wins += int(not np.isnan(a))
+            continue
+        wins += int(sense * (a - b) > 0)
+        margins.append(a / b if sense > 0 else b / a)
+    return wins, margins
+
+
+def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...]) -> None:
+    """The table of docs/concepts/planning.md: best quality per seed, CMA-ES against random."""
+    from synergrasp.plan.quality import get_quality
+
+    lines = []
+    for hand, template, label, spec, k, quality in ROWS:
+        if hand.lower() not in hands:
+            continue
+        print(f"  {hand}, {label}, k = {k}, {quality}, budget {budget}:", flush=True)
+        runs = {
+            m: best_per_seed(template, spec, k, quality, budget, seeds, restarts, m)
+            for m in ("cma", "random")
+        }
+        q = get_quality(quality)
+        wins, margins = compare(runs["cma"], runs["random"], q.sense)
+        fmt = lambda v: ", ".join("none" if np.isnan(x) else f"{x:.4g}" for x in v)  # noqa: E731
+        med = f"{statistics.median(margins):.2f}" if margins else "-"
+        found = lambda v: sum(not np.isnan(x) for x in v)  # noqa: E731
+        better = "larger" if q.sense > 0 else "smaller"
+        lines.append(
+            f"| {hand} | {label} | {k} | {q.name} ({q.unit}, {better} is better) | {budget} | "
+            f"{fmt(runs['cma'])} | {fmt(runs['random'])} | {found(runs['cma'])}/"
+            f"{found(runs['random'])} | {med} | {wins}/{seeds} |"
         )
+    print(
+        f"\n| hand | object | k | quality | budget | CMA-ES best per seed (seeds 0..{seeds - 1}) "
+        "| random best per seed | seeds with a grasp, CMA-ES/random | median margin "
+        "| CMA-ES wins |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("\n".join(lines), flush=True)
 
 
 def main() -> None:
@@ -166,6 +205,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--restarts", type=int, default=1)
     ap.add_argument("--table-only", action="store_true")
+    ap.add_argument(
+        "--hands", nargs="+", default=["paradigmatic", "shadow"], help="rows of the table"
+    )
     ap.add_argument("--speed-only", action="store_true")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
@@ -174,7 +216,7 @@ def main() -> None:
         if not args.table_only:
             part1(grasp_path, args.evals)
         if not args.speed_only:
-            part2(grasp_path, args.budget, args.seeds, args.restarts)
+            part2(args.budget, args.seeds, args.restarts, tuple(args.hands))
 
 
 if __name__ == "__main__":

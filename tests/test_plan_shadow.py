@@ -199,6 +199,7 @@ def test_the_template_is_the_model_the_written_file_loads(shadow):
     problem, _, _ = make_problem(TEMPLATE, CYLINDER, 4, "f2")
     t = problem.template
     np.testing.assert_array_equal(t.tau_max, shadow.effort_limits)
+    assert t.C_q is not None
     np.testing.assert_allclose(t.C_q, np.linalg.inv(shadow.joint_stiffness), rtol=1e-15)
 
 

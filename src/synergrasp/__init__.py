@@ -46,7 +46,7 @@ from .forces import (
     solve_closure,
     solve_gfo,
 )
-from .hands import load_hand, paradigmatic_hand
+from .hands import load_hand, paradigmatic_hand, shadow_santello_synergies
 from .io import load_grasp, load_grasp_setup
 from .linalg import RankTol
 from .metrics import (
@@ -158,6 +158,7 @@ __all__ = [
     "point_jacobian",
     "santello_synergies",
     "select_synergies",
+    "shadow_santello_synergies",
     "solve_barrier",
     "solve_closure",
     "solve_gfo",

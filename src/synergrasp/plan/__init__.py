@@ -14,6 +14,7 @@ from .evaluate import Evaluation, PlanProblem, evaluate_batch
 from .objspec import parse_object
 from .output import reevaluate_file, requality
 from .planner import PlannedGrasp, PlanResult, plan_grasps
+from .preshape import LimitedPlanProblem
 from .quality import QUALITIES, Quality, Score, get_quality, register_quality
 from .search import METHODS, popsize, split_budget
 from .space import SearchSpace
@@ -23,6 +24,7 @@ __all__ = [
     "METHODS",
     "QUALITIES",
     "Evaluation",
+    "LimitedPlanProblem",
     "PlanProblem",
     "PlanResult",
     "PlannedGrasp",
