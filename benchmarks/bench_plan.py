@@ -140,15 +140,17 @@ ROWS = (
 )
 
 
-def best_per_seed(template, spec, k, quality, budget, seeds, restarts, method) -> list[float]:
-    """The best quality of one run per seed (NaN where the run found no force-closure grasp)."""
-    out = []
+def best_per_seed(template, spec, k, quality, budget, seeds, restarts, method):
+    """The best quality of one run per seed (NaN where the run found no force-closure grasp)
+    and the number of force-closure candidates of each run."""
+    out, accepted = [], []
     for seed in range(seeds):
         with tempfile.TemporaryDirectory() as d:
             r = plan_grasps(template, spec, k, quality, budget, seed, d, method, restarts, n_best=1)
             out.append(r.best_quality)
+            accepted.append(r.accepted)
             print(f"    {method:<6} seed {seed}: {r.best_quality:.6g}  {r.reasons}", flush=True)
-    return out
+    return out, accepted
 
 
 def compare(c: list[float], r: list[float], sense: int) -> tuple[int, list[float]]:
@@ -174,10 +176,11 @@ def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...]) -> Non
         if hand.lower() not in hands:
             continue
         print(f"  {hand}, {label}, k = {k}, {quality}, budget {budget}:", flush=True)
-        runs = {
-            m: best_per_seed(template, spec, k, quality, budget, seeds, restarts, m)
-            for m in ("cma", "random")
-        }
+        runs, accepted = {}, {}
+        for m in ("cma", "random"):
+            runs[m], accepted[m] = best_per_seed(
+                template, spec, k, quality, budget, seeds, restarts, m
+            )
         q = get_quality(quality)
         wins, margins = compare(runs["cma"], runs["random"], q.sense)
         fmt = lambda v: ", ".join("none" if np.isnan(x) else f"{x:.4g}" for x in v)  # noqa: E731
@@ -187,14 +190,15 @@ def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...]) -> Non
         lines.append(
             f"| {hand} | {label} | {k} | {q.name} ({q.unit}, {better} is better) | {budget} | "
             f"{fmt(runs['cma'])} | {fmt(runs['random'])} | {found(runs['cma'])}/"
-            f"{found(runs['random'])} | {med} | {wins}/{seeds} |"
+            f"{found(runs['random'])} | {statistics.median(accepted['cma']):g}/"
+            f"{statistics.median(accepted['random']):g} | {med} | {wins}/{seeds} |"
         )
     print(
         f"\n| hand | object | k | quality | budget | CMA-ES best per seed (seeds 0..{seeds - 1}) "
-        "| random best per seed | seeds with a grasp, CMA-ES/random | median margin "
-        "| CMA-ES wins |"
+        "| random best per seed | seeds with a grasp, CMA-ES/random | force-closure candidates "
+        "per run, median, CMA-ES/random | median margin | CMA-ES wins |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(lines), flush=True)
 
 
