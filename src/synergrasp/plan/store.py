@@ -135,48 +135,28 @@ def rows_of(evaluations, problem, method: str, restart: int, generation: int) ->
     return rows
 
 
-#: Column types of the Parquet rows (:func:`rows_of`), fixed so that every generation file has
-#: the same schema (a generation whose closings all failed has no posture: a null list).
-_COLUMNS = (
-    ("method", "string"),
-    ("restart", "int64"),
-    ("generation", "int64"),
-    ("index", "int64"),
-    ("u", "list"),
-    ("sigma", "list"),
-    ("dp", "list"),
-    ("omega", "list"),
-    ("status", "string"),
-    ("reason", "string"),
-    ("quality", "float64"),
-    ("loss", "float64"),
-    ("n_contacts", "int64"),
-    ("contacts", "string"),
-    ("touched", "string"),
-    ("max_penetration", "float64"),
-    ("margin", "float64"),
-    ("rank_G", "int64"),
-    ("e_s", "int64"),
-    ("posture", "list"),
-    ("seconds", "float64"),
-)
+#: List columns of the Parquet rows (:func:`rows_of`): typed list<double> even in a generation
+#: where every value is None (all its closings failed: no posture), so that every generation
+#: file has the same schema and they concatenate.
+_LIST_COLUMNS = ("u", "sigma", "dp", "omega", "posture")
 
 
-def _schema():
+def _table(rows: list[dict]):
     import pyarrow as pa
 
-    types = {"string": pa.string(), "int64": pa.int64(), "float64": pa.float64()}
-    return pa.schema(
-        [(n, pa.list_(pa.float64()) if t == "list" else types[t]) for n, t in _COLUMNS]
-    )
+    table = pa.Table.from_pylist(rows)
+    for i, f in enumerate(table.schema):
+        if f.name in _LIST_COLUMNS and pa.types.is_null(f.type):
+            col = pa.array([None] * len(table), type=pa.list_(pa.float64()))
+            table = table.set_column(i, f.name, col)
+    return table
 
 
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
     """Write one generation's rows atomically."""
-    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pylist(rows, schema=_schema())
+    table = _table(rows)
     path = out / "candidates" / gen_name(restart, generation)
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
 
