@@ -135,12 +135,28 @@ def rows_of(evaluations, problem, method: str, restart: int, generation: int) ->
     return rows
 
 
-def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
-    """Write one generation's rows atomically."""
+#: List columns of the Parquet rows (:func:`rows_of`): typed list<double> even in a generation
+#: where every value is None (all its closings failed: no posture), so that every generation
+#: file has the same schema and they concatenate.
+_LIST_COLUMNS = ("u", "sigma", "dp", "omega", "posture")
+
+
+def _table(rows: list[dict]):
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     table = pa.Table.from_pylist(rows)
+    for i, f in enumerate(table.schema):
+        if f.name in _LIST_COLUMNS and pa.types.is_null(f.type):
+            col = pa.array([None] * len(table), type=pa.list_(pa.float64()))
+            table = table.set_column(i, f.name, col)
+    return table
+
+
+def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
+    """Write one generation's rows atomically."""
+    import pyarrow.parquet as pq
+
+    table = _table(rows)
     path = out / "candidates" / gen_name(restart, generation)
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
 
@@ -174,5 +190,6 @@ def read_candidates(out):
     gens = sorted(stored_generations(out))
     if not gens:
         raise InputError(f"{out}: expected candidate files (candidates/gen-*.parquet), got none")
-    table = pa.concat_tables([pq.read_table(out / "candidates" / gen_name(*g)) for g in gens])
+    tables = [pq.read_table(out / "candidates" / gen_name(*g)) for g in gens]
+    table = pa.concat_tables(tables, promote_options="default")  # older files: null postures
     return table.to_pandas()
