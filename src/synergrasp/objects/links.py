@@ -205,8 +205,8 @@ class CapsuleLinks:
 
 def link_poses_batch(hand, X) -> np.ndarray:
     """Every link's pose ``X_PL`` (B, n_links, 4, 4) in P (m) at postures ``X`` (B, n), links
-    in ``hand.link_names`` order: ``hand.link_poses_batch`` where the hand has it, else
-    ``hand.link_poses`` posture by posture."""
+    in ``hand.link_names`` order: :meth:`Hand.link_poses_batch` (every synergrasp hand), else
+    ``hand.link_poses`` posture by posture (a duck-typed hand, see :class:`ModelLinks`)."""
     batch = getattr(hand, "link_poses_batch", None)
     if batch is not None:
         return np.asarray(batch(X))
