@@ -8,6 +8,9 @@ e_s = 12) — both reconstructions, not the paper's grasps — the script builds
 same pattern (the object centre moved by up to 2 mm; contacts by the nearest rule, so G, J, K and
 E_s change) and times, per solve (median over all solves):
 
+  (f) ``optimize_forces_arrays(..., method="fast")``: the compiled interior-point method on a
+      batch of one, accepted by the batch's certificates, Clarabel behind (everything a caller
+      pays), and the bare ``solve_cone_batch`` call of it;
   (a) ``optimize_forces_arrays``: the array-level entry point with the reused Clarabel solver
       (problem data built and updated in place; everything a caller pays), and the bare
       ``DefaultSolver.solve`` of that solver;
@@ -110,8 +113,18 @@ def bench_gfo(name, k_positions, repeat, f_max):
             a[0], types, mu, mu_t, a[2], "f2", a[1], g0.f_min, f_max, cache=cache
         )
 
+    def fast(a):
+        return optimize_forces_arrays(
+            a[0], types, mu, mu_t, a[2], "f2", a[1], g0.f_min, f_max, cache=cache, method="fast"
+        )
+
     values = [ours(a).value for a in args]
+    fast_res = [fast(a) for a in args]
+    n_fast = sum(r.method == "fast" for r in fast_res)
+    dev_f = max(abs(r.value - v) / v for r, v in zip(fast_res, values, strict=True))
+    t_f = _median_us(fast, args, repeat)
     t_a = _median_us(ours, args, repeat)
+    t_ipm = _median_us(lambda a: _bare_ipm(a, types, mu, mu_t, g0.f_min, f_max), args, repeat)
     solver = next(iter(cache._solvers.values()))._solver
     t_raw = _median_us(lambda _: solver.solve(), args[:1], repeat * len(args))
     iters = solver.solve().iterations
@@ -139,8 +152,28 @@ def bench_gfo(name, k_positions, repeat, f_max):
         max(abs(v - r) / r for v, r in zip(values, ref, strict=True)) for ref in (ref_b, ref_c)
     )
     return dict(
-        name=name, c=c, e=e, f_max=f_max, iters=iters, a=t_a, raw=t_raw, b=t_b, c_=t_c, dev=dev
-    )
+        name=name, c=c, e=e, f_max=f_max, iters=iters, a=t_a, raw=t_raw, b=t_b, c_=t_c, dev=dev,
+        f=t_f, ipm=t_ipm, dev_f=dev_f, n_fast=n_fast, n=len(args),
+    )  # fmt: skip
+
+
+def _bare_ipm(a, types, mu, mu_t, f_min, f_max):
+    """The fast path's program of ``a``, built once per call site, solved (the bare call)."""
+    from synergrasp.forces.batch.ipm import solve_cone_batch
+    from synergrasp.forces.batch.single import _assemble, single_plan
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.problem import ForceProblem
+
+    key = id(a[0])
+    if key not in _PROGRAMS:
+        p = ForceProblem.from_arrays(a[0], types, mu, mu_t, a[2], a[1], f_min, f_max)
+        plan = single_plan(Cost.F2, p.cones, p.e, p.has_f_max, ())
+        G, h, q, *_ = _assemble(plan, p, None)
+        _PROGRAMS[key] = (G[None], h[None], plan.cvec, plan.l, q)
+    return solve_cone_batch(*_PROGRAMS[key])
+
+
+_PROGRAMS: dict = {}
 
 
 def bench_closure(name, k_positions, repeat):
@@ -212,17 +245,19 @@ def main(argv=None):
     contact_cones([ContactType.HARD_FINGER], 1.0)  # import Clarabel before timing
     print("Grasping force optimisation, cost ||f||_2 (median microseconds per solve)")
     print(
-        f"{'grasp':20s} {'c':>3s} {'e_s':>3s} {'f_max':>6s} {'it':>3s} {'(a) ours':>9s} "
-        f"{'bare':>7s} {'(b) cvxpy':>10s} {'(c) param':>10s} {'b/a':>6s} {'c/a':>6s} "
-        f"{'max rel dev':>11s}"
+        f"{'grasp':20s} {'c':>3s} {'e_s':>3s} {'f_max':>6s} {'it':>3s} {'(f) fast':>9s} "
+        f"{'ipm':>6s} {'(a) ours':>9s} {'bare':>7s} {'(b) cvxpy':>10s} {'(c) param':>10s} "
+        f"{'a/f':>6s} {'b/f':>6s} {'c/f':>6s} {'fast':>6s} {'dev f':>8s} {'dev a':>8s}"
     )
     for name in ("precision_sphere", "power_six_contacts"):
         for f_max in (math.inf, 30.0):
             r = bench_gfo(name, args.positions, args.repeat, f_max)
             print(
                 f"{name:20s} {r['c']:3d} {r['e']:3d} {r['f_max']:6g} {r['iters']:3d} "
-                f"{r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} {r['c_']:10.0f} "
-                f"{r['b'] / r['a']:6.1f} {r['c_'] / r['a']:6.1f} {r['dev']:11.1e}"
+                f"{r['f']:9.0f} {r['ipm']:6.0f} {r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} "
+                f"{r['c_']:10.0f} {r['a'] / r['f']:6.1f} {r['b'] / r['f']:6.1f} "
+                f"{r['c_'] / r['f']:6.1f} {r['n_fast']:3d}/{r['n']:<2d} {r['dev_f']:8.1e} "
+                f"{r['dev']:8.1e}"
             )
     print()
     print("Force closure, margin program (median microseconds per solve, reused solver)")
@@ -248,6 +283,10 @@ def main(argv=None):
         )
     print()
     print(
+        "(f) optimize_forces_arrays(method='fast'): compiled IPM on a batch of one, certified,"
+        " Clarabel behind; ipm: its bare solve_cone_batch call; fast: problems the fast path"
+        " decided itself; dev f: largest relative deviation of (f) from (a); dev a: of (a) from"
+        " CVXPY. "
         "(a) optimize_forces_arrays with a reused, updated-in-place Clarabel solver (data build"
         " + update + solve + result); bare: DefaultSolver.solve alone; (b) CVXPY problem built"
         " per solve, Clarabel; (c) CVXPY Parameters, re-solved, Clarabel. it: Clarabel"

@@ -37,6 +37,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from ..errors import InputError
 from .closure import solve_closure
 from .conic import DEFAULT_CACHE, SolverCache
 from .gfo_program import Cost, GFOPlan, cost_weight, gfo_plan, weight_of
@@ -101,6 +102,10 @@ class ForceOptimum:
     dual_tau_max : ndarray (n, 2) or None
         Duals of ``tau_j <= tau_max_j`` and ``-tau_j <= tau_max_j`` (>= 0, zero where slack and
         for unlimited coordinates); None without limits.
+    method : str
+        The path that answered: ``"clarabel"`` or ``"fast"`` (:func:`solve_gfo`).
+    fallback : str or None
+        Why a ``method="fast"`` call was answered by Clarabel (None otherwise).
     """
 
     status: Status
@@ -128,6 +133,12 @@ class ForceOptimum:
     solver_attempt: int = 0
     torque_excess: float | None = None
     dual_tau_max: np.ndarray | None = None
+    method: str = "clarabel"
+    fallback: str | None = None
+
+
+#: The solution paths of :func:`solve_gfo` (see its docstring).
+METHODS = ("clarabel", "fast")
 
 
 def optimize_forces_arrays(
@@ -144,6 +155,7 @@ def optimize_forces_arrays(
     S=None,
     cache: SolverCache | None = None,
     tau_max=None,
+    method: str = "clarabel",
 ) -> ForceOptimum:
     """Grasping force optimisation (34) from arrays.
 
@@ -175,6 +187,8 @@ def optimize_forces_arrays(
     tau_max : float or array_like, shape (n,), optional
         Torque limit (N·m) of every hand coordinate, ``|(J^T f)_j| <= tau_max_j`` (``inf``: no
         limit); needs ``J``.
+    method : str
+        ``"clarabel"`` (default) or ``"fast"``; see :func:`solve_gfo`.
 
     Returns
     -------
@@ -185,19 +199,55 @@ def optimize_forces_arrays(
     problem = ForceProblem.from_arrays(
         E_s, types, mu, mu_t, rank_G, f0, f_min, f_max, J, S, tau_max
     )
-    return solve_gfo(problem, cost, cache)
+    return solve_gfo(problem, cost, cache, method)
 
 
 def solve_gfo(
-    problem: ForceProblem, cost: Cost | str = Cost.F2, cache: SolverCache | None = None
+    problem: ForceProblem,
+    cost: Cost | str = Cost.F2,
+    cache: SolverCache | None = None,
+    method: str = "clarabel",
 ) -> ForceOptimum:
     """Grasping force optimisation (34) of a :class:`~synergrasp.forces.problem.ForceProblem`
-    with ``cost``; the arrays level of :class:`ForceOptimum` (no palm-frame fields)."""
+    with ``cost``; the arrays level of :class:`ForceOptimum` (no palm-frame fields).
+
+    ``method="fast"`` solves on the compiled interior-point method of the batched path
+    (:mod:`synergrasp.forces.batch.single`, a batch of one) and accepts its answer only when the
+    batch's certificates decide it (feasible to 1e-7, certified gap 1e-7 relative: the optimum
+    is Clarabel's to 1e-6, the status OPTIMAL as Clarabel's "Solved"); anything else — not
+    certified, infeasible, a numerical failure — goes to the Clarabel path, whose result is
+    returned with ``fallback`` saying why. ``method`` says which path answered
+    (``"fast"``: ``solver_status`` is the interior-point status, ``solver_attempt`` 0, the duals
+    in Clarabel's layout and scale, ``solve_time`` 0).
+
+    Why Clarabel stays the default **(choice)**: a first fast call pays the compiled method's
+    start-up (loading numba and its cached code, or compiling it in a fresh environment) which
+    a one-off solve (the CLI's ``opt``) would not recover; Clarabel's statuses, attempts and
+    solve times are what the CLI and the JSON output report; and the fast path's gain is the
+    per-call cost, which matters to callers solving many problems one at a time (planners,
+    loops), who pass ``method="fast"``. Sweeps use the batched path (:mod:`synergrasp.forces.batch`).
+    """
     cost = Cost.parse(cost)
     W = weight_of(cost, problem.J, problem.S)
     why = problem.structural_reason()
     if why is not None:
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
+    fallback = None
+    if method == "fast":
+        from .batch.single import solve_fast
+
+        fast, fallback = solve_fast(problem, cost, W)
+        if fast is not None:
+            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
+            plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
+            return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
+    elif method != "clarabel":
+        raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    res = _solve_clarabel(problem, cost, cache, W)
+    return res if fallback is None else replace(res, fallback=fallback)
+
+
+def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:
     cache = DEFAULT_CACHE if cache is None else cache
     cones, e, tau_rows = problem.cones, problem.e, problem.tau_rows
     has_f_max = problem.has_f_max
@@ -224,7 +274,8 @@ def solve_gfo(
         return ForceOptimum(
             Status.SOLVER_FAILURE, cost, f"Clarabel stopped with status {sol.status}", **info
         )
-    return _optimum(problem, cost, plan, sol, W, info)
+    status = Status.OPTIMAL if sol.status == "Solved" else Status.INACCURATE
+    return _optimum(problem, cost, plan, status, sol.x, sol.z, W, info)
 
 
 def _infeasible_reason(problem: ForceProblem) -> str:
@@ -236,22 +287,32 @@ def _infeasible_reason(problem: ForceProblem) -> str:
     )
 
 
-def _optimum(problem: ForceProblem, cost: Cost, plan: GFOPlan, sol, W, info) -> ForceOptimum:
-    status = Status.OPTIMAL if sol.status == "Solved" else Status.INACCURATE
+def _optimum(
+    problem: ForceProblem, cost: Cost, plan: GFOPlan, status: Status, x, z, W, info, diag=None
+) -> ForceOptimum:
+    """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``diag`` =
+    ``(f, cone_violation, normal_margin, force_excess, tau)`` when already computed."""
     cones, e = problem.cones, problem.e
-    y = sol.x[:e]
-    f = problem.f0 + problem.E_s @ y
+    y = x[:e]
     c, k = cones.c, cones.k
-    z = sol.z
+    if diag is None:
+        f = problem.f0 + problem.E_s @ y
+        viol = float(np.max(cones.cone_residuals(f)))
+        margin = float(np.min(f[cones.normal]) - problem.f_min)
+        excess = (
+            float(np.max(cones.force_norms(f)) - problem.f_max) if problem.has_f_max else -math.inf
+        )
+        tau = problem.tau(f)
+    else:
+        f, viol, margin, excess, tau = diag
     if cost is Cost.FINF:
         value = float(np.max(np.abs(f)))
     else:
-        value = float(np.sqrt(f @ f)) if W is None else float(np.linalg.norm(W @ f))
+        value = math.sqrt(float(f @ f)) if W is None else float(np.linalg.norm(W @ f))
     dual_f_max = None
     if problem.has_f_max:
         idx = plan.fmax_duals
         dual_f_max = np.where(idx >= 0, z[np.maximum(idx, 0)], 0.0)
-    tau = problem.tau(f)
     eta = None if (tau is None or problem.S is None) else problem.S.T @ tau
     torque_excess, dual_tau = None, None
     if problem.tau_rows:
@@ -270,11 +331,9 @@ def _optimum(problem: ForceProblem, cost: Cost, plan: GFOPlan, sol, W, info) -> 
         f_contact=cones.split(f),
         tau=tau,
         eta=eta,
-        cone_violation=float(np.max(cones.cone_residuals(f))),
-        normal_margin=float(np.min(f[cones.normal]) - problem.f_min),
-        force_excess=float(np.max(cones.force_norms(f)) - problem.f_max)
-        if problem.has_f_max
-        else -math.inf,
+        cone_violation=viol,
+        normal_margin=margin,
+        force_excess=excess,
         dual_cone=z[:c],
         dual_f_min=z[c : c + k],
         dual_f_max=dual_f_max,
@@ -309,6 +368,7 @@ def optimize_forces(
     S=None,
     z=None,
     cache: SolverCache | None = None,
+    method: str = "clarabel",
 ) -> ForceOptimum:
     """Grasping force optimisation (34) of ``grasp`` with its ``mu``, ``mu_t``, ``f_min``,
     ``f_max``, ``w_E`` and ``tau_max``, the chosen synergies (``first``, 1-based ``subset`` or
@@ -316,12 +376,13 @@ def optimize_forces(
 
     Fills every field of :class:`ForceOptimum`, including the palm-frame forces and the synergy
     command (23) and object motion (25) of the internal part ``E_s y`` (via
-    :func:`~synergrasp.model.subspaces.synergy_response`).
+    :func:`~synergrasp.model.subspaces.synergy_response`). ``method``: ``"clarabel"`` or
+    ``"fast"``, see :func:`solve_gfo`.
     """
     from ..model.subspaces import InternalForces, synergy_response
 
     problem = force_problem(grasp, first, subset, S, z)
-    res = solve_gfo(problem, cost, cache)
+    res = solve_gfo(problem, cost, cache, method)
     if not res.status.has_solution:
         return res
     model = cast(InternalForces, problem.model)  # force_problem sets it from the grasp

@@ -1,0 +1,285 @@
+"""One force optimisation (34) on the compiled interior-point method, certified, Clarabel behind.
+
+The fast path of :func:`synergrasp.forces.optimize.solve_gfo` (``method="fast"``): the GFO of one
+:class:`~synergrasp.forces.problem.ForceProblem` is written as the cone program of
+:mod:`.programs` (``min t`` over ``x = (y, t)``, ``G x + s = h``, orthant rows first, then the
+second-order cones) and solved by :func:`~synergrasp.forces.batch.ipm.solve_cone_batch` on a
+batch of one. It is accepted only when the batch's certificates (:mod:`.certificates`) decide it:
+the returned force meets every cone, ``f_n >= f_min``, ``f_max`` and the torque limits to
+``FEAS_TOL`` (relative to ``max(1, max|f|)``), the dual iterate lies in the dual cone, and the
+cost exceeds the dual bound by at most ``GAP_TOL * max(1, cost)``. Everything else (not certified,
+an interior-point failure, an infeasible program, which the method cannot detect) is solved by
+the Clarabel path itself, :func:`~synergrasp.forces.optimize.solve_gfo`, whose result is
+returned with ``fallback`` saying why.
+
+Row layout. Every row of the program is affine in ``f = f0 + E_s y`` and ``t``::
+
+    s = M f + s_const + col t,   i.e.   G = -[M E_s, col],   h = M f0 + s_const
+
+with ``M`` (m, c) and ``col`` (m,) fixed per pattern (cost, contact types, ``mu``, ``mu_t``,
+``e_s``, ``f_max`` bound or not, limited coordinates; :func:`single_plan`, cached), the torque
+rows ``∓J^T`` and the cost rows ``W`` the data of each problem. Rows: the frictionless cone
+vectors, ``f_n - f_min`` (k), for finf ``t ∓ f_j`` (2c), the torque rows ``tau_max ∓ J^T f``
+(2t) — the orthant — then the friction SOCs ``u_i = T_i f``, the ``f_max`` SOCs
+``(f_max, f_t1, f_t2, f_n)`` and, for the 2-norm costs, the epigraph SOC ``(t, W_u f)`` (not
+reduced by a QR of ``W E_s`` as the batch does: one product builds the whole program, and the
+program is the same). ``W_u = W / ||W||_F`` (``I`` for f2): the scaling of Clarabel's QP, so
+that Clarabel's duals are ``||W_u f*||`` times these (the epigraph's gradient is
+``W_u^T W_u f / ||W_u f||``, the QP's ``W_u^T W_u f``; 1 for finf) and are reported in
+Clarabel's layout and scale (:class:`~synergrasp.forces.optimize.ForceOptimum`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cones import NONNEG, ContactCones
+from ..gfo_program import Cost, gfo_plan
+from ..problem import ForceProblem
+from .certificates import FEAS_TOL, GAP_TOL
+from .ipm import STATUS_NAMES, solve_cone_batch
+
+
+@dataclass(frozen=True, eq=False)
+class SinglePlan:
+    """The fixed part of one pattern's program (see the module doc).
+
+    ``M`` (m, c) all rows when none is data (f2 / finf without torque limits), else ``M_orth``
+    (l0, c) / ``M_soc`` (m1, c) the fixed rows before / after the torque rows; ``col`` (m,)
+    the coefficients of ``t`` (zero for the data rows); ``fmin_rows``,
+    ``fmax_rows`` where ``-f_min`` / ``f_max`` enter ``h`` (final row numbers); ``l`` the
+    orthant size and ``q`` (int64) the SOC sizes; ``cvec`` (nx,); ``heads``, ``tails``,
+    ``tail_owner`` the SOC rows for the dual-cone test; ``ours``, ``theirs`` matching rows of
+    this program and of Clarabel's (:func:`~synergrasp.forces.gfo_program.gfo_plan`).
+    """
+
+    cost: Cost
+    e: int
+    n_tau: int
+    M: np.ndarray | None
+    M_orth: np.ndarray
+    M_soc: np.ndarray
+    col: np.ndarray
+    fmin_rows: np.ndarray
+    fmax_rows: np.ndarray
+    l: int
+    q: np.ndarray
+    cvec: np.ndarray
+    heads: np.ndarray
+    tails: np.ndarray
+    tail_owner: np.ndarray
+    ours: np.ndarray
+    theirs: np.ndarray
+    m_clarabel: int
+
+
+@functools.lru_cache(maxsize=512)
+def single_plan(
+    cost: Cost, cones: ContactCones, e: int, has_f_max: bool, tau_rows: tuple = ()
+) -> SinglePlan:
+    """The :class:`SinglePlan` of a pattern (cached; ``tau_rows`` the limited coordinates)."""
+    c, k = cones.c, cones.k
+    ref = gfo_plan(cost, cones, e, has_f_max, tau_rows)  # Clarabel's rows, for the duals
+    orth: list[tuple] = []  # (M row (c,), const, col, clarabel row)
+    soc: list[tuple] = []
+    q: list[int] = []
+    eye = np.eye(c)
+    zero = np.zeros(c)
+    for (kind, size), o in zip(cones.cone_blocks(), cones.offsets[:-1], strict=True):
+        rows = [(cones.scale[u] * eye[cones.perm[u]], 0.0, 0.0, u) for u in range(o, o + size)]
+        if kind == NONNEG:
+            orth += rows
+        else:
+            soc += rows
+            q.append(size)
+    n_fmin = len(orth)
+    orth += [(eye[cones.normal[i]], 0.0, 0.0, c + i) for i in range(k)]
+    if cost is Cost.FINF:
+        orth += [(-eye[j], 0.0, 1.0, c + k + j) for j in range(c)]
+        orth += [(eye[j], 0.0, 1.0, c + k + c + j) for j in range(c)]
+    n_tau = len(tau_rows)
+    l = len(orth) + 2 * n_tau
+    fmax_rows = []
+    if has_f_max:
+        r_clar = int(ref.fmax_rows[0]) if ref.fmax_rows.size else 0
+        for i in range(k):
+            rows = cones.force_rows[cones.force_owner == i]
+            fmax_rows.append(l + len(soc))
+            soc.append((zero, 0.0, 0.0, r_clar))
+            soc += [(eye[r], 0.0, 0.0, r_clar + 1 + j) for j, r in enumerate(rows)]
+            q.append(1 + rows.size)
+            r_clar += 1 + rows.size
+    if cost is not Cost.FINF:  # the epigraph SOC (t, W_u f); W_u's rows are data (f2: I)
+        soc.append((zero, 0.0, 1.0, -1))
+        r = c if cost is Cost.F2 else None
+        q.append(1 + (r or 0))  # tau2 / eta2: completed per problem (see _assemble)
+        if cost is Cost.F2:
+            soc += [(eye[j], 0.0, 0.0, -1) for j in range(c)]
+    rows = orth + [None] * (2 * n_tau) + soc
+    theirs = np.array([-1 if row is None else row[3] for row in rows], dtype=int)
+    theirs[len(orth) : l] = ref.tau_start + np.arange(2 * n_tau)  # upper then lower, as ours
+    M_orth = np.array([row[0] for row in orth]).reshape(len(orth), c)
+    M_soc = np.array([row[0] for row in soc]).reshape(len(soc), c)
+    col = np.array([0.0 if row is None else row[2] for row in rows])
+    ours = np.nonzero(theirs >= 0)[0]
+    q_a = np.array(q, dtype=np.int64)
+    heads, tails, owner = _soc_rows(l, q_a)
+    cvec = np.zeros(e + 1)
+    cvec[e] = 1.0
+    return SinglePlan(
+        cost=cost,
+        e=e,
+        n_tau=n_tau,
+        M=np.concatenate([M_orth, M_soc]) if n_tau == 0 and cost in (Cost.F2, Cost.FINF) else None,
+        M_orth=M_orth,
+        M_soc=M_soc,
+        col=col,
+        fmin_rows=np.arange(n_fmin, n_fmin + k),
+        fmax_rows=np.array(fmax_rows, dtype=int),
+        l=l,
+        q=q_a,
+        cvec=cvec,
+        heads=heads,
+        tails=tails,
+        tail_owner=owner,
+        ours=ours,
+        theirs=theirs[ours],
+        m_clarabel=int(ref.L.shape[0]),
+    )
+
+
+def _soc_rows(l: int, q: np.ndarray):
+    """Head rows (nq,), tail rows and the cone each tail row belongs to, of SOCs ``q`` after an
+    orthant of ``l`` rows."""
+    starts = l + np.concatenate([[0], np.cumsum(q)[:-1]]).astype(int)[: q.size]
+    tails = np.concatenate([[]] + [np.arange(s + 1, s + n) for s, n in zip(starts, q, strict=True)])
+    owner = np.repeat(np.arange(q.size), q - 1)
+    return starts, tails.astype(int), owner
+
+
+def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
+    """``(G (m, nx), h (m,), q, heads, tails, owner)`` of ``problem``."""
+    if plan.M is not None:
+        M, q = plan.M, plan.q
+        heads, tails, owner = plan.heads, plan.tails, plan.tail_owner
+    else:
+        parts = [plan.M_orth]
+        if plan.n_tau:
+            Jt = problem.J[:, list(problem.tau_rows)].T  # pyright: ignore[reportOptionalSubscript]  # tau rows need J
+            parts += [-Jt, Jt]
+        parts.append(plan.M_soc)
+        q = plan.q
+        if W_u is not None:
+            parts.append(W_u)
+            q = plan.q.copy()
+            q[-1] = 1 + W_u.shape[0]
+        M = np.concatenate(parts)
+        heads, tails, owner = _soc_rows(plan.l, q)
+    m = M.shape[0]
+    e = plan.e
+    G = np.empty((m, e + 1))
+    np.matmul(M, problem.E_s, out=G[:, :e])
+    G[:, :e] *= -1.0
+    col = (
+        plan.col if m == plan.col.size else np.concatenate([plan.col, np.zeros(m - plan.col.size)])
+    )
+    G[:, e] = -col
+    h = M @ problem.f0
+    if plan.n_tau:
+        lim = problem.tau_max[list(problem.tau_rows)]  # pyright: ignore[reportOptionalSubscript]  # tau rows need limits
+        r = plan.l - 2 * plan.n_tau
+        h[r : plan.l] += np.concatenate([lim, lim])
+    h[plan.fmin_rows] -= problem.f_min
+    if plan.fmax_rows.size:
+        h[plan.fmax_rows] += problem.f_max
+    return G, h, q, heads, tails, owner
+
+
+def _solve_alone(G, h, cvec, l, q):
+    """:func:`solve_cone_batch` on a batch of one, on the calling thread alone: with numba's
+    thread pool the parallel launch of a single instance waits for worker threads, which on a
+    loaded machine took milliseconds (a mean of 3.5 ms against a median of 0.3 ms on the power
+    grasp); ``numba.set_num_threads(1)`` (thread-local, ~1 µs) runs it in place."""
+    try:
+        import numba
+    except ImportError:  # a compiled method without numba: nothing to pin
+        numba = None
+    n = 1 if numba is None else numba.get_num_threads()
+    if n != 1:
+        numba.set_num_threads(1)  # pyright: ignore[reportOptionalMemberAccess]  # n != 1 only with numba
+    try:
+        x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q)
+    finally:
+        if n != 1:
+            numba.set_num_threads(n)  # pyright: ignore[reportOptionalMemberAccess]
+    return x[0], z[0], st, it
+
+
+@dataclass(frozen=True, eq=False)
+class FastSolution:
+    """A certified interior-point solution in the terms of the Clarabel path: ``x`` (y, or
+    (y, r) for finf), ``z`` in Clarabel's row layout and scale, ``iterations``, ``status`` and
+    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau)`` of the result."""
+
+    x: np.ndarray
+    z: np.ndarray
+    iterations: int
+    status: str
+    diag: tuple
+
+
+def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | None, str]:
+    """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
+
+    ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
+    certificates decide it, else ``(None, why)``.
+    """
+    cones = problem.cones
+    plan = single_plan(cost, cones, problem.e, problem.has_f_max, problem.tau_rows)
+    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    e = plan.e
+    y = x[:e]
+    f = problem.f0 + problem.E_s @ y
+    # the batch's certificates (solve.py), for one instance
+    cone_violation = float(cones.cone_residuals(f).max())
+    normal_margin = float(f[cones.normal].min()) - problem.f_min
+    force_excess = (
+        float(cones.force_norms(f).max()) - problem.f_max if problem.has_f_max else -math.inf
+    )
+    viol = max(cone_violation, -normal_margin, force_excess)
+    tau = None if problem.J is None else problem.J.T @ f
+    if plan.n_tau:
+        rows = list(problem.tau_rows)
+        lim = problem.tau_max[rows]  # pyright: ignore[reportOptionalSubscript]  # tau rows need limits
+        viol = max(viol, float((np.abs(tau[rows]) - lim).max()))  # pyright: ignore[reportOptionalSubscript]
+    if cost is Cost.FINF:
+        upper = float(np.abs(f).max())
+    else:
+        Wf = f if W_u is None else W_u @ f
+        upper = math.sqrt(float(Wf @ Wf))
+    r = G.T @ z + plan.cvec
+    lower = -float(h @ z) - math.sqrt(float(r @ r)) * 2.0 * (1.0 + math.sqrt(float(x @ x)))
+    zt = z[tails]
+    in_cone = bool((z[: plan.l] >= 0.0).all()) and bool(
+        (np.sqrt(np.bincount(owner, zt * zt, minlength=q.size)) <= z[heads]).all()
+    )
+    scale = max(1.0, float(np.abs(f).max()))
+    if not (viol <= FEAS_TOL * scale and in_cone and upper - lower <= GAP_TOL * max(1.0, upper)):
+        from .solve import fallback_reason
+
+        return None, fallback_reason(int(st[0]))
+    z_out = np.zeros(plan.m_clarabel)
+    z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
+    x_out = x if cost is Cost.FINF else y
+    status = f"ipm {STATUS_NAMES.get(int(st[0]), int(st[0]))}, certified"
+    diag = (f, cone_violation, normal_margin, force_excess, tau)
+    return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
+
+
+__all__ = ["FastSolution", "SinglePlan", "single_plan", "solve_fast"]
