@@ -25,15 +25,17 @@ GAP_TOL = 1e-7
 BRACKET_TOL = 1e-8
 
 
-def exceeds_f_max(cones, E, F0, f_min, f_max) -> np.ndarray:
+def exceeds_f_max(cones, E, F0, f_min, f_max, scale=None) -> np.ndarray:
     """True (B,) where the least achievable largest contact force is certified above ``f_max``.
 
     Solves ``min tau`` s.t. cones, ``f_n >= f_min``, ``||f_i|| <= tau`` and takes its dual bound
     (dual objective less dual residual times a bound on ``||x||``, dual iterate in the cone).
+    ``f_min``, ``f_max`` a number or (B,); ``scale`` (B, c) per-instance cone scales.
     """
-    prog = gfo_stack(cones, E, F0, f_min, math.inf, None, None, max_force=True)
+    prog = gfo_stack(cones, E, F0, f_min, math.inf, None, None, max_force=True, scale=scale)
     x, _, z, _, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
     lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
+    f_max = np.asarray(f_max, dtype=float)
     return in_cone(z, prog.l, prog.q) & (lower > f_max * (1.0 + FEAS_TOL) + FEAS_TOL)
 
 
@@ -51,14 +53,30 @@ def dual_bound(prog, z: np.ndarray, x_bound: np.ndarray) -> np.ndarray:
 def in_cone(z: np.ndarray, l: int, q) -> np.ndarray:
     """True (B,) where every block of ``z`` (B, m) is in its (self-dual) cone."""
     ok = np.all(z[:, :l] >= 0.0, axis=1)
-    a = l
-    for k in q:
-        ok &= z[:, a] >= np.linalg.norm(z[:, a + 1 : a + k], axis=1)
-        a += k
-    return ok
+    q = np.asarray(q, dtype=int)
+    if q.size == 0:
+        return ok
+    starts = l + np.concatenate([[0], np.cumsum(q)[:-1]])
+    sq = z[:, l:] ** 2
+    sq[:, starts - l] = 0.0
+    tails = np.sqrt(np.add.reduceat(sq, starts - l, axis=1))  # (B, n_soc)
+    return ok & np.all(z[:, starts] >= tails, axis=1)
 
 
-def margin_of(cones: ContactCones, f: np.ndarray) -> np.ndarray:
+def cone_residuals(cones: ContactCones, f: np.ndarray, scale=None) -> np.ndarray:
+    """:meth:`ContactCones.cone_residuals` (B, k) of forces ``f`` (B, c), with per-instance
+    cone scales ``scale`` (B, c) (contacts of the same types, own ``mu``, ``mu_t``) if given."""
+    if scale is None:
+        return cones.cone_residuals(f)
+    first = cones.offsets[:-1]
+    u = scale * f[:, cones.perm]
+    sq = u * u
+    sq[:, first] = 0.0
+    return np.sqrt(np.add.reduceat(sq, first, axis=1)) - u[:, first]
+
+
+def margin_of(cones: ContactCones, f: np.ndarray, scale=None) -> np.ndarray:
     """``min_i (-cone residual_i) / sum f_n`` (B,) of forces ``f`` (B, c)."""
     total = f[:, cones.normal].sum(axis=1)
-    return np.min(-cones.cone_residuals(f), axis=1) / np.where(total > 0.0, total, np.nan)
+    res = cone_residuals(cones, f, scale)
+    return np.min(-res, axis=1) / np.where(total > 0.0, total, np.nan)

@@ -1,9 +1,11 @@
 """The shared cone programs (COMMON formulation) as stacked data for :mod:`.ipm`.
 
-Both programs are built for ``B`` instances that share the contact cones and ``e_s``; each
-instance has its own ``E_s``. The form is ``min c^T x, G x + s = h, s in K`` with the orthant
-rows first, then the second-order cones (what :func:`~synergrasp.forces.batch.ipm.solve_cone_batch`
-takes). Cone vectors ``u = T f`` come from :class:`synergrasp.forces.cones.ContactCones`.
+Both programs are built for ``B`` instances that share the contact types and ``e_s`` (the
+program's *layout*: orthant size, SOC sizes, ``nx``, ``c``); each instance has its own ``E_s``,
+``f0`` and, optionally, its own cone scale (``mu``, ``mu_t``: ``scale`` (B, c)), limits
+(``f_min``, ``f_max`` (B,)) and torque rows (its own ``J`` and ``tau_max``). The form is
+``min c^T x, G x + s = h, s in K`` with the orthant rows first, then the second-order cones
+(what :func:`~synergrasp.forces.batch.ipm.solve_cone_batch` takes). Cone vectors ``u = T f`` come from :class:`synergrasp.forces.cones.ContactCones`.
 
 - Margin program (force closure): the normalisation ``sum f_n = 1`` is eliminated,
   ``y = a / ||a||² + N w`` with ``a = sum_i E_s[normal_i]`` and ``N`` an orthonormal basis of
@@ -17,7 +19,6 @@ takes). Cone vectors ``u = T f`` come from :class:`synergrasp.forces.cones.Conta
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,14 +53,21 @@ def _friction_rows(cones: ContactCones):
     return np.array(lin, dtype=int), np.array(soc, dtype=int), q
 
 
-def margin_stack(cones: ContactCones, E: np.ndarray):
-    """The margin programs of ``E`` (B, c, e), e >= 1.
+def _scaled(cones: ContactCones, scale, A: np.ndarray) -> np.ndarray:
+    """``T A`` for ``A`` (B, c, ...) with the cones' scale or a per-instance ``scale`` (B, c)."""
+    sc = cones.scale[None, :] if scale is None else scale
+    return sc.reshape(sc.shape + (1,) * (A.ndim - 2)) * A[:, cones.perm]
+
+
+def margin_stack(cones: ContactCones, E: np.ndarray, scale=None):
+    """The margin programs of ``E`` (B, c, e), e >= 1; ``scale`` (B, c) per-instance cone
+    scales (contacts of the same types with their own ``mu``, ``mu_t``), else the cones'.
 
     Returns ``(program, y_p (B, e), N (B, e, e - 1), a_norm (B,))``: ``y = y_p + N w``.
     """
     B, c, e = E.shape
     y_p, N, a_norm = eliminate_normalisation(cones, E)
-    TE = cones.scale[None, :, None] * E[:, cones.perm, :]  # (B, c, e)
+    TE = _scaled(cones, scale, E)  # (B, c, e)
     lin, soc, q = _friction_rows(cones)
     order = np.concatenate([lin, soc])
     TEo = TE[:, order, :]
@@ -78,31 +86,36 @@ def gfo_stack(
     cones: ContactCones,
     E: np.ndarray,
     f0: np.ndarray,
-    f_min: float,
-    f_max: float,
+    f_min: float | np.ndarray,
+    f_max: float | np.ndarray,
     WE: np.ndarray | None,
     Wf0: np.ndarray | None,
     max_force: bool = False,
     tau: tuple | None = None,
+    scale=None,
 ) -> StackedProgram:
     """The GFO programs of ``E`` (B, c, e) with ``f0`` (B, c) N.
 
+    ``f_min``, ``f_max`` (N) a number or one per instance (B,) (all finite or all inf);
+    ``scale`` (B, c) per-instance cone scales (see :func:`margin_stack`).
     ``WE`` (B, r, e) and ``Wf0`` (B, r) are the cost rows ``W E_s`` and ``W f0`` of a 2-norm cost
     (scaled ``W``); both None for finf. With ``max_force`` the program is instead
     ``min tau`` s.t. the cones, ``f_n >= f_min`` and ``||f_i|| <= tau`` for every contact (the
     least achievable largest contact force; ``f_max``, ``WE``, ``Wf0`` unused): a certified
     optimum above ``f_max`` proves the GFO with that ``f_max`` infeasible. ``tau`` =
     ``(J^T E (B, t, e), J^T f0 (B, t), tau_max (t,))`` of the ``t`` limited hand coordinates adds
-    the orthant rows ``tau_max -+ J^T f >= 0`` (N·m).
+    the orthant rows ``tau_max -+ J^T f >= 0`` (N·m); ``tau_max`` (t,) or (B, t).
     """
     B, c, e = E.shape
     k = cones.k
     nx = e + 1
     finf = WE is None and not max_force
-    has_f_max = math.isfinite(f_max) or max_force
+    lo = np.asarray(f_min, dtype=float).reshape(-1, 1)  # (1 or B, 1)
+    hi = np.asarray(f_max, dtype=float).reshape(-1, 1)
+    has_f_max = bool(np.all(np.isfinite(hi))) or max_force
     lin, soc, q = _friction_rows(cones)
-    TE = cones.scale[None, :, None] * E[:, cones.perm, :]
-    Tf0 = cones.scale[None, :] * f0[:, cones.perm]
+    TE = _scaled(cones, scale, E)
+    Tf0 = _scaled(cones, scale, f0)
     Gs, hs = [], []
 
     def add(Gb, hb):
@@ -113,7 +126,7 @@ def gfo_stack(
     ones = lambda r: np.ones((B, r, 1))  # noqa: E731
     # --- orthant ---
     add(np.concatenate([-TE[:, lin], zeros(lin.size)], axis=2), Tf0[:, lin])
-    add(np.concatenate([-E[:, cones.normal], zeros(k)], axis=2), f0[:, cones.normal] - f_min)
+    add(np.concatenate([-E[:, cones.normal], zeros(k)], axis=2), f0[:, cones.normal] - lo)
     if finf:
         add(np.concatenate([E, -ones(c)], axis=2), -f0)
         add(np.concatenate([-E, -ones(c)], axis=2), f0)
@@ -133,7 +146,8 @@ def gfo_stack(
             Gb[:, 1:, :e] = -E[:, rows]
             if max_force:
                 Gb[:, 0, e] = -1.0
-            hb = np.concatenate([np.full((B, 1), 0.0 if max_force else f_max), f0[:, rows]], 1)
+            head = np.zeros((B, 1)) if max_force else np.broadcast_to(hi, (B, 1))
+            hb = np.concatenate([head, f0[:, rows]], 1)
             add(Gb, hb)
             q.append(1 + rows.size)
     if not finf and not max_force:
