@@ -18,7 +18,14 @@ The two per-subset loops are timed on random samples (``--clarabel-sample``, ``-
 with the Clarabel path on its sample is checked and printed.
 
 The batched path is also timed through the sweep runner (``examples/sweep_power_all_subsets.toml``
-to Parquet chunk files, in-process). Run: ``PYTHONPATH=src python benchmarks/bench_sweep.py``
+to Parquet chunk files, in-process).
+
+Second part, a sweep of another shape: ``examples/sweep_offsets_grid.toml``, the power grasp with
+all synergies at 21 x 21 object-centre offsets (441 problems, each its own G, J, K, E_s),
+through the sweep runner (force closure + ||f||_2, Parquet output, models built afresh) against
+a plain Python loop over ``optimize_forces`` (||f||_2 only) on the same grasps; the model build
+(``synergrasp.sweep.models.sweep_models``, the same for both) is timed on its own, and the
+optima are compared. Run: ``PYTHONPATH=src python benchmarks/bench_sweep.py [--grid-only]``
 """
 
 from __future__ import annotations
@@ -141,12 +148,65 @@ def cold_compile_time() -> float:
     return float(out.stdout.split()[-1])
 
 
+def offsets_grid(repeat: int = 3) -> None:
+    """The 441-offset sweep against a plain loop over optimize_forces (best of ``repeat``)."""
+    import tempfile
+
+    from synergrasp.forces.optimize import optimize_forces
+    from synergrasp.sweep import load_sweep, read_results, run_sweep
+    from synergrasp.sweep import models as sweep_models_mod
+
+    sw = load_sweep(GRASP.parents[1] / "sweep_offsets_grid.toml")
+    keys = np.array([(i, 0, 0) for i in range(len(sw.offsets))])
+    t_sweep, t_loop, t_build = [], [], []
+    for _ in range(repeat):
+        sweep_models_mod._CACHE.clear()
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            run_sweep(sw, Path(tmp) / "out", progress=False)
+            t_sweep.append(time.perf_counter() - t)
+            df = read_results(Path(tmp) / "out")
+        sweep_models_mod._CACHE.clear()
+        t = time.perf_counter()
+        sweep_models_mod.sweep_models(sw, keys)
+        t_build.append(time.perf_counter() - t)
+        grasps = [sweep_models_mod.sweep_grasp(sw, i, 0, 0) for i in range(len(sw.offsets))]
+        t = time.perf_counter()
+        ref = [optimize_forces(g, "f2") for g in grasps]
+        t_loop.append(time.perf_counter() - t)
+    ts, tl, tb = min(t_sweep), min(t_loop), min(t_build)
+    bad = sum(r.status.value != s_ for r, s_ in zip(ref, df["gfo"], strict=True))
+    dev = max(abs(r.value - v) / r.value for r, v in zip(ref, df["value"], strict=True) if r.value)
+    N = len(ref)
+    print(f"\n{N} object-centre offsets of {GRASP.name} (21 x 21 grid, all synergies)")
+    print(f"{'path':<46} {'time (s)':>9} {'per problem':>12} {'loop / this':>12}")
+    rows = [
+        ("plain loop over optimize_forces (f2)", tl),
+        ("sweep runner (closure + f2, Parquet)", ts),
+        ("  of which the models (sweep_models)", tb),
+        ("  the sweep without its models", ts - tb),
+        ("  the loop without its models", tl - tb),
+    ]
+    for name, tt in rows:
+        print(f"{name:<46} {tt:9.2f} {tt / N * 1e6:9.0f} us {tl / tt:11.1f}x")
+    print(
+        f"agreement with the loop: {bad} status differences, largest relative difference of "
+        f"the optima {dev:.1e}; solved by the batch: {np.mean(df['gfo_solver'] == 'batched'):.0%}"
+        f" (GFO), {np.mean(df['closure_solver'] == 'batched'):.0%} (closure); best of {repeat}"
+    )
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clarabel-sample", type=int, default=3000)
     ap.add_argument("--cvxpy-sample", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--grid-only", action="store_true", help="only the 441-offset grid part")
     args = ap.parse_args()
+    if args.grid_only:
+        batched(GRASP, [(0,)])  # load the compiled method first
+        offsets_grid()
+        return
     n = 15
     subsets = [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
     N = len(subsets)
@@ -228,6 +288,7 @@ def main():
         f"differences, {bad_value} optima differing by more than 1e-6 relative"
     )
     print("\n".join(diffs))
+    offsets_grid()
 
 
 if __name__ == "__main__":

@@ -15,14 +15,19 @@ Example (every field but ``grasp`` is optional)::
     [axes]                  # each a list; default: the grasp file's value
     k_ss = [0.1]            # N·m/rad
     k_stru = [1000.0]       # N/m
-    offsets = [[0.0, 0.0, 0.0]]    # m, added to the object centre (palm frame)
+    offsets = [[0.0, 0.0, 0.0]]    # m, added to the object centre (palm frame), or a grid:
+    # offsets = { x = [-0.01, 0.01, 21], z = [-0.01, 0.01, 21] }   # [start, stop, count] each
     mu = [1.0]
     f_min = [0.1]           # N
     f_max = [inf]           # N; inf: no bound
     costs = ["f2"]          # f2, finf, tau2, eta2
 
-The sweep is the Cartesian product of the axes and the subsets. Errors name the file and the
-field: ``sweep.toml: subsets.k: ...``.
+The sweep is the Cartesian product of the axes and the subsets. ``offsets`` is either the list of
+offsets or a grid of ranges: each of ``x``, ``y``, ``z`` (m, palm frame) is ``[start, stop,
+count]``, ``count`` evenly spaced values from ``start`` to ``stop`` inclusive (``numpy.linspace``;
+``count = 1`` needs ``start = stop``), an omitted coordinate is 0, and the grid's points are every
+combination, ``x`` varying slowest and ``z`` fastest (at most :data:`MAX_GRID` points). Errors
+name the file and the field: ``sweep.toml: subsets.k: ...``.
 """
 
 from __future__ import annotations
@@ -46,6 +51,44 @@ from .grasp_schema import _format_validation
 
 #: Least number of problems in a chunk (unless the whole sweep is smaller).
 MIN_CHUNK = 1000
+#: Most points of an offset grid.
+MAX_GRID = 1_000_000
+_RANGE = "[start, stop, count] (start, stop in m; count an integer >= 1)"
+
+
+def _axis_range(name: str, r) -> np.ndarray:
+    """The values of one range ``[start, stop, count]`` of an offset grid."""
+    ok = isinstance(r, (list, tuple)) and len(r) == 3
+    ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
+    if not ok or not isinstance(r[2], int) or r[2] < 1 or not np.all(np.isfinite(r[:2])):
+        raise ValueError(f"{name}: expected {_RANGE}, got {r!r}")
+    start, stop, count = float(r[0]), float(r[1]), int(r[2])
+    if count == 1 and start != stop:
+        raise ValueError(
+            f"{name}: expected start = stop for count 1 (one value), got [{start}, {stop}, 1]; "
+            "give count >= 2 for a range"
+        )
+    return np.linspace(start, stop, count)
+
+
+def expand_offset_grid(grid) -> list[list[float]]:
+    """The points ``[x, y, z]`` (m) of an offset grid ``{x = [start, stop, count], ...}``
+    (see the module doc: ``x`` slowest, ``z`` fastest, omitted coordinates 0)."""
+    if not isinstance(grid, dict) or not grid:
+        raise ValueError(
+            f"expected a list of [x, y, z] offsets or a table of ranges x, y, z = {_RANGE}, "
+            f"got {grid!r}"
+        )
+    extra = sorted(set(grid) - {"x", "y", "z"})
+    if extra:
+        raise ValueError(
+            f"expected ranges named x, y or z = {_RANGE}, got {', '.join(map(repr, extra))}"
+        )
+    axes = [_axis_range(k, grid[k]) if k in grid else np.zeros(1) for k in ("x", "y", "z")]
+    n = math.prod(a.size for a in axes)
+    if n > MAX_GRID:
+        raise ValueError(f"expected at most {MAX_GRID} grid points, got {n}; use coarser ranges")
+    return [list(p) for p in itertools.product(*(a.tolist() for a in axes))]
 
 
 class _Model(BaseModel):
@@ -98,7 +141,11 @@ class AxesSpec(_Model):
         None, min_length=1, description="Contact stiffness values (N/m)."
     )
     offsets: list[Vec3] | None = Field(
-        None, min_length=1, description="Object-centre offsets (m, palm frame) added to the centre."
+        None,
+        min_length=1,
+        description="Object-centre offsets (m, palm frame) added to the centre: a list of "
+        "[x, y, z], or a grid of ranges {x = [start, stop, count], y = ..., z = ...} (omitted "
+        "coordinates 0; every combination, x slowest, z fastest).",
     )
     mu: list[Annotated[float, Field(gt=0)]] | None = Field(
         None, min_length=1, description="Friction coefficients."
@@ -116,6 +163,11 @@ class AxesSpec(_Model):
     _finite = field_validator("k_ss", "k_stru", "offsets", "mu", "f_min")(
         lambda v: v if v is None else _finite_list(v)
     )
+
+    @field_validator("offsets", mode="before")
+    @classmethod
+    def _grid(cls, v):
+        return expand_offset_grid(v) if isinstance(v, dict) else v
 
 
 class SweepFile(_Model):

@@ -1,26 +1,32 @@
-"""One chunk of a sweep: decode its problems, build the bases in batches, solve, tabulate.
+"""One chunk of a sweep: decode its problems, build the models and bases, solve, tabulate.
 
 A problem is one point of the product of the sweep's axes (:attr:`Sweep.axes`, subsets fastest).
-Problems sharing the object offset and stiffness share ``G``, ``J``, ``K`` and ``F``; their
-subsets' bases come from :func:`~synergrasp.forces.batch.bases.subset_bases`, force closure (once per
-subset and ``mu``) and the force optimisation (per ``f_min``, ``f_max`` and cost) from
-:mod:`synergrasp.forces.batch.solve`. A chunk's result depends only on the sweep and the chunk number,
-so a chunk computed twice, anywhere, gives the same table.
+Problems sharing the object offset and stiffness share ``G``, ``J``, ``K`` and ``F``
+(:func:`~synergrasp.sweep.models.sweep_models`, the one place models are built); their subsets'
+bases come from :func:`~synergrasp.forces.batch.bases.subset_bases`. Force closure (once per
+model, ``mu`` and subset) and the force optimisation (per cost) of the whole chunk are each one
+call of :mod:`synergrasp.forces.batch.solve` over blocks of problems
+(:class:`~synergrasp.forces.batch.instances.BlockInstances`): problems of every model, ``mu`` and
+limits are batched together whenever their cone programs share a layout, so a grid of object
+offsets is solved in a few batches, not one per offset. A chunk's result depends only on the
+sweep and the chunk number, so a chunk computed twice, anywhere, gives the same table.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import warnings
+import math
 
 import numpy as np
 import pyarrow as pa
 
-from ..errors import SynergraspWarning
-from ..forces.batch.bases import shared_model, subset_bases
-from ..forces.batch.solve import batched_force_closure, batched_gfo
+from ..forces.batch.bases import subset_bases
+from ..forces.batch.instances import BlockInstances, SharedInstances
+from ..forces.batch.solve import BatchClosure, solve_closure_batch, solve_gfo_batch
 from ..forces.optimize import Cost
+from ..forces.problem import ForceProblem
 from ..io.sweep_file import Sweep
+from .models import sweep_models
 
 #: Columns of a sweep's result table, with their meaning (units) for the docs.
 COLUMNS = {
@@ -60,25 +66,50 @@ def decode(sweep: Sweep, problems: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-_MODEL_CACHE: dict = {}
+def _take(cl: BatchClosure, at: np.ndarray) -> BatchClosure:
+    """The closure results of instances ``at`` (in that order)."""
+    return dataclasses.replace(
+        cl, **{f.name: getattr(cl, f.name)[at] for f in dataclasses.fields(cl)}
+    )
 
 
-def _model(sweep: Sweep, i_off: int, i_stru: int, i_ss: int):
-    key = (sweep.digest, i_off, i_stru, i_ss)
-    if key not in _MODEL_CACHE:
-        g = sweep.grasp
-        with warnings.catch_warnings():  # load_sweep checked the axes' values once
-            warnings.simplefilter("ignore", SynergraspWarning)
-            grasp = dataclasses.replace(
-                g,
-                p_PE=g.p_PE + np.array(sweep.offsets[i_off]),
-                k_stru=sweep.k_stru[i_stru],
-                k_ss=sweep.k_ss[i_ss],
-            )
-        if len(_MODEL_CACHE) > 64:
-            _MODEL_CACHE.clear()
-        _MODEL_CACHE[key] = (grasp, shared_model(grasp.G, grasp.J, grasp.K))
-    return _MODEL_CACHE[key]
+def _blocks(sweep: Sweep, models, bases, keys: np.ndarray, cost: Cost | None = None) -> list:
+    """One :class:`SharedInstances` block per run of equal leading columns of ``keys`` —
+    rows ``(model, mu, subset)`` (closure) or ``(model, mu, f_min, f_max, subset)`` (GFO,
+    ``cost``), sorted — holding the bases of its rows' subsets."""
+    lead = keys[:, :-1]
+    cut = np.flatnonzero(np.any(np.diff(lead, axis=0) != 0, axis=1)) + 1
+    out = []
+    for part in np.split(np.arange(keys.shape[0]), cut):
+        m, i_mu = int(lead[part[0], 0]), int(lead[part[0], 1])
+        grasp, model = models[m]
+        lo, hi = (
+            (sweep.f_min[int(lead[part[0], 2])], sweep.f_max[int(lead[part[0], 3])])
+            if cost is not None
+            else (0.1, math.inf)
+        )
+        t = ForceProblem.from_arrays(
+            np.zeros((model.J.shape[0], 0)),
+            grasp.contact_types,
+            sweep.mu[i_mu],
+            grasp.mu_t,
+            model.rank_G,
+            model.G_KR @ grasp.w_E,
+            lo,
+            hi,
+            model.J if cost is not None else None,
+            None,
+            grasp.tau_max if cost is not None else None,
+        )
+        subs = keys[part, -1]
+        E = [bases[(m, int(s))][0] for s in subs]
+        S = (
+            [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
+            if cost is Cost.ETA2
+            else None
+        )
+        out.append(SharedInstances(t, E, None, S, cost or Cost.F2))
+    return out
 
 
 def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.Table:
@@ -108,71 +139,43 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
     }
     forces = np.full((B, c), np.nan)
     model_key = np.stack([ix["offset"], ix["k_stru"], ix["k_ss"]], axis=1)
-    for key in np.unique(model_key, axis=0):
-        in_model = np.nonzero(np.all(model_key == key, axis=1))[0]
-        grasp, model = _model(sweep, *map(int, key))
-        sub_ids = np.unique(ix["subset"][in_model])
-        subsets = [sweep.subsets[i] for i in sub_ids]
-        E, e_s = subset_bases(model, grasp.S_full, subsets)
-        pos = {int(s): j for j, s in enumerate(sub_ids)}
-        f0 = model.G_KR @ grasp.w_E
-        for i_mu in np.unique(ix["mu"][in_model]):
-            rows_mu = in_model[ix["mu"][in_model] == i_mu]
-            mu = sweep.mu[i_mu]
-            # force closure: once per subset of this (model, mu)
-            need = np.unique(ix["subset"][rows_mu])
-            sel = [pos[int(s)] for s in need]
-            cl = batched_force_closure(
-                [E[j] for j in sel], grasp.contact_types, mu, grasp.mu_t, model.rank_G
-            )
-            cl_at = {int(s): j for j, s in enumerate(need)}
-            for i_lo, i_hi, i_cost in sorted(
-                {
-                    (int(a), int(b), int(k))
-                    for a, b, k in zip(
-                        ix["f_min"][rows_mu], ix["f_max"][rows_mu], ix["cost"][rows_mu], strict=True
-                    )
-                }
-            ):
-                rows = rows_mu[
-                    (ix["f_min"][rows_mu] == i_lo)
-                    & (ix["f_max"][rows_mu] == i_hi)
-                    & (ix["cost"][rows_mu] == i_cost)
-                ]
-                subs = ix["subset"][rows]
-                jj = [cl_at[int(s)] for s in subs]
-                sub_cl = dataclasses.replace(
-                    cl, **{f.name: getattr(cl, f.name)[jj] for f in dataclasses.fields(cl)}
-                )
-                cost = Cost.parse(sweep.costs[i_cost])
-                res = batched_gfo(
-                    [E[pos[int(s)]] for s in subs],
-                    grasp.contact_types,
-                    mu,
-                    grasp.mu_t,
-                    model.rank_G,
-                    cost,
-                    f0,
-                    sweep.f_min[i_lo],
-                    sweep.f_max[i_hi],
-                    model.J,
-                    [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
-                    if cost is Cost.ETA2
-                    else None,
-                    sub_cl,
-                    tau_max=grasp.tau_max,
-                )
-                cols["rank_G"][rows] = model.rank_G
-                cols["e_s"][rows] = e_s[[pos[int(s)] for s in subs]]
-                cols["closure"][rows] = sub_cl.status
-                cols["margin"][rows] = sub_cl.margin
-                cols["closure_solver"][rows] = sub_cl.solver
-                cols["gfo"][rows] = res.status
-                cols["value"][rows] = res.value
-                cols["gfo_solver"][rows] = res.solver
-                cols["closure_fallback"][rows] = sub_cl.fallback
-                cols["gfo_fallback"][rows] = res.fallback
-                forces[rows] = res.f
+    keys, m_of = np.unique(model_key, axis=0, return_inverse=True)
+    m_of = m_of.reshape(-1)
+    models = sweep_models(sweep, keys)
+    # the bases of every (model, subset) the chunk needs: one stacked SVD per model and size
+    bases: dict = {}
+    for m, (grasp, model) in enumerate(models):
+        sub_ids = np.unique(ix["subset"][m_of == m])
+        E, e_s = subset_bases(model, grasp.S_full, [sweep.subsets[i] for i in sub_ids])
+        bases.update({(m, int(s)): (E[j], int(e_s[j])) for j, s in enumerate(sub_ids)})
+    # force closure: one instance per (model, mu, subset), all in one batched solve
+    cl_key = np.stack([m_of, ix["mu"], ix["subset"]], axis=1)
+    cl_keys, cl_of = np.unique(cl_key, axis=0, return_inverse=True)
+    cl = solve_closure_batch(BlockInstances(_blocks(sweep, models, bases, cl_keys)))
+    cl_of = cl_of.reshape(-1)
+    for i_cost, name in enumerate(sweep.costs):
+        cost = Cost.parse(name)
+        rows = np.nonzero(ix["cost"] == i_cost)[0]
+        if rows.size == 0:
+            continue
+        gk = np.stack([m_of[rows], ix["mu"][rows], ix["f_min"][rows], ix["f_max"][rows]], 1)
+        order = np.lexsort((ix["subset"][rows], *gk.T[::-1]))
+        rows = rows[order]
+        gk = np.concatenate([gk[order], ix["subset"][rows, None]], axis=1)
+        blocks = _blocks(sweep, models, bases, gk, cost)
+        res = solve_gfo_batch(BlockInstances(blocks, cost), cost, _take(cl, cl_of[rows]))
+        cols["gfo"][rows] = res.status
+        cols["value"][rows] = res.value
+        cols["gfo_solver"][rows] = res.solver
+        cols["gfo_fallback"][rows] = res.fallback
+        forces[rows] = res.f
+    at = cl_of
+    cols["rank_G"][:] = [models[m][1].rank_G for m in m_of]
+    cols["e_s"][:] = [bases[(int(m), int(s))][1] for m, s in zip(m_of, ix["subset"], strict=True)]
+    cols["closure"][:] = cl.status[at]
+    cols["margin"][:] = cl.margin[at]
+    cols["closure_solver"][:] = cl.solver[at]
+    cols["closure_fallback"][:] = cl.fallback[at]
     ids, inv = np.unique(ix["subset"], return_inverse=True)
     names = np.array([",".join(str(i + 1) for i in sweep.subsets[s]) for s in ids], dtype=object)
     sizes = np.array([len(sweep.subsets[s]) for s in ids], dtype=np.int16)

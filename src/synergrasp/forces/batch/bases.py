@@ -91,7 +91,8 @@ def subset_bases(
         U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
         # The reference ||K J S_sub||_2 matters only if a singular value lies between
         # rtol * sigma_max and rtol * ref; bound ref from above first, compute it where needed.
-        ref_ub = model.KJ_norm * np.linalg.norm(S_stack, axis=(1, 2))  # Frobenius >= 2-norm
+        # Frobenius norms >= 2-norms: an upper bound without an SVD of K J
+        ref_ub = np.linalg.norm(model.KJ) * np.linalg.norm(S_stack, axis=(1, 2))
         r = _rank(sv, ref_ub, tol)
         unsure = np.nonzero(r != _rank(sv, np.zeros(len(idx)), tol))[0]
         if unsure.size:

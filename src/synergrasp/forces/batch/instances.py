@@ -159,7 +159,10 @@ class SharedInstances(Instances):
             W = weight_of(cost, t.J, t.S)
             W = np.eye(t.c) if W is None else W  # f2: W = I
         self._W0 = W
-        self._Wu0 = None if W is None else W / (np.linalg.norm(W, 2) or 1.0)
+        if W is None or cost is Cost.F2:
+            self._Wu0 = W  # f2: W = I, ||I||_2 = 1
+        else:
+            self._Wu0 = W / (np.linalg.norm(W, 2) or 1.0)
 
     def __len__(self) -> int:
         return len(self.E_list)
@@ -183,6 +186,9 @@ class SharedInstances(Instances):
         t = self.template
         if t.rank_G < 6:
             return {}
+        e0 = int(self.e_s[0]) if self.e_s.size else 0
+        if not (gfo and self.cost is Cost.ETA2) and np.all(self.e_s == e0):  # one size
+            return {(e0,): np.arange(self.e_s.size)} if e0 >= 1 else {}
         if gfo and self.cost is Cost.ETA2:  # the cost's rows: one per engaged synergy
             r = np.array([np.asarray(S).shape[1] for S in self.S_list or ()], dtype=int)
             keys = np.stack([self.e_s, r], axis=1)
@@ -290,3 +296,99 @@ def shared_instances(
             if S.ndim != 2 or (n is not None and S.shape[0] != n):
                 raise InputError(f"S_list[{i}]: expected shape ({n}, any), got {S.shape}")
     return SharedInstances(t, E_list, F0, S_list, cost)
+
+
+class BlockInstances(Instances):
+    """Several :class:`SharedInstances` blocks read as one batch (instance numbers run through
+    the blocks in order): e.g. a sweep's problems, one block per (object offset, stiffness,
+    ``mu``, limits) with the synergy subsets of that model. Blocks of one program layout are
+    solved together whatever their grasps."""
+
+    def __init__(self, blocks, cost: Cost = Cost.F2):
+        self.blocks, self.cost = list(blocks), cost
+        self.starts = np.concatenate([[0], np.cumsum([len(b) for b in self.blocks])]).astype(int)
+
+    def __len__(self) -> int:
+        return int(self.starts[-1])
+
+    @property
+    def c(self) -> int:
+        return max((b.c for b in self.blocks), default=0)
+
+    def _split(self, idx):
+        """``(block, local indices)`` of sorted global indices ``idx``, in order."""
+        idx = np.asarray(idx, dtype=int)
+        blk = np.searchsorted(self.starts, idx, side="right") - 1
+        cut = np.flatnonzero(np.diff(blk)) + 1
+        for part in np.split(np.arange(idx.size), cut):
+            if part.size:
+                b = int(blk[part[0]])
+                yield self.blocks[b], idx[part] - self.starts[b]
+
+    def _cat(self, idx, method, *arrays):
+        """``method`` of every block on its part of ``idx`` (and of the per-instance
+        ``arrays``), results concatenated along the first axis."""
+        out, o = [], 0
+        for blk, loc in self._split(idx):
+            out.append(getattr(blk, method)(loc, *(a[o : o + loc.size] for a in arrays)))
+            o += loc.size
+        if isinstance(out[0], tuple):
+            return tuple(
+                None if p[0] is None else np.concatenate(p) for p in zip(*out, strict=True)
+            )
+        return np.concatenate(out)
+
+    def _locate(self, i: int):
+        b = int(np.searchsorted(self.starts, i, side="right") - 1)
+        return self.blocks[b], i - int(self.starts[b])
+
+    def problem(self, i: int) -> ForceProblem:
+        blk, j = self._locate(i)
+        return blk.problem(j)
+
+    def e_of(self, i: int) -> int:
+        blk, j = self._locate(i)
+        return blk.e_of(j)
+
+    def layouts(self, gfo: bool) -> dict:
+        out: dict = {}
+        for blk, start in zip(self.blocks, self.starts[:-1], strict=True):
+            t = blk.template
+            for key, idx in blk.layouts(gfo).items():
+                full = (t.cones.pattern, key[0])
+                if gfo:
+                    r = {Cost.FINF: 0, Cost.F2: t.c}.get(self.cost)
+                    if r is None:  # tau2: n rows; eta2: one per engaged synergy
+                        r = key[1] if self.cost is Cost.ETA2 else t.J.shape[1]  # pyright: ignore[reportOptionalMemberAccess]  # tau2 needs J
+                    full += (r, t.has_f_max, len(t.tau_rows))
+                out.setdefault(full, []).append(idx + start)
+        return {k: np.concatenate(v) for k, v in out.items()}
+
+    def cones(self, idx):
+        parts = [(blk.template.cones, loc.size) for blk, loc in self._split(idx)]
+        first = parts[0][0]
+        if all(c is first for c, _ in parts):
+            return first, None
+        return first, np.concatenate([np.broadcast_to(c.scale, (n, c.c)) for c, n in parts])
+
+    def E(self, idx) -> np.ndarray:
+        return cast(np.ndarray, self._cat(idx, "E"))
+
+    def f0(self, idx) -> np.ndarray:
+        return cast(np.ndarray, self._cat(idx, "f0"))
+
+    def limits(self, idx):
+        return self._cat(idx, "limits")
+
+    def tau(self, idx, E, F0):
+        if not self._locate(int(idx[0]))[0].template.tau_rows:
+            return None
+        return self._cat(idx, "tau", E, F0)
+
+    def weighted(self, idx, E, F0):
+        return self._cat(idx, "weighted", E, F0)
+
+    def values(self, idx, f) -> np.ndarray:
+        if not idx.size:
+            return np.zeros(0)
+        return cast(np.ndarray, self._cat(idx, "values", f))
