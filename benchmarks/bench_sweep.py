@@ -158,7 +158,7 @@ def offsets_grid(repeat: int = 3) -> None:
 
     sw = load_sweep(GRASP.parents[1] / "sweep_offsets_grid.toml")
     keys = np.array([(i, 0, 0) for i in range(len(sw.offsets))])
-    t_sweep, t_loop, t_build = [], [], []
+    t_sweep, t_loop, t_build, t_warm, t_loop_warm = [], [], [], [], []
     for _ in range(repeat):
         sweep_models_mod._CACHE.clear()
         with tempfile.TemporaryDirectory() as tmp:
@@ -166,6 +166,10 @@ def offsets_grid(repeat: int = 3) -> None:
             run_sweep(sw, Path(tmp) / "out", progress=False)
             t_sweep.append(time.perf_counter() - t)
             df = read_results(Path(tmp) / "out")
+        with tempfile.TemporaryDirectory() as tmp:  # the models are cached now
+            t = time.perf_counter()
+            run_sweep(sw, Path(tmp) / "out", progress=False)
+            t_warm.append(time.perf_counter() - t)
         sweep_models_mod._CACHE.clear()
         t = time.perf_counter()
         sweep_models_mod.sweep_models(sw, keys)
@@ -174,21 +178,26 @@ def offsets_grid(repeat: int = 3) -> None:
         t = time.perf_counter()
         ref = [optimize_forces(g, "f2") for g in grasps]
         t_loop.append(time.perf_counter() - t)
-    ts, tl, tb = min(t_sweep), min(t_loop), min(t_build)
+        t = time.perf_counter()  # again on the same grasps: their G, J, K are cached
+        ref = [optimize_forces(g, "f2") for g in grasps]
+        t_loop_warm.append(time.perf_counter() - t)
+    ts, tl, tb, tw, tlw = map(min, (t_sweep, t_loop, t_build, t_warm, t_loop_warm))
     bad = sum(r.status.value != s_ for r, s_ in zip(ref, df["gfo"], strict=True))
     dev = max(abs(r.value - v) / r.value for r, v in zip(ref, df["value"], strict=True) if r.value)
     N = len(ref)
     print(f"\n{N} object-centre offsets of {GRASP.name} (21 x 21 grid, all synergies)")
     print(f"{'path':<46} {'time (s)':>9} {'per problem':>12} {'loop / this':>12}")
+    print("(loop / this: the first row's time over this row's; 'built' rows against each other)")
     rows = [
         ("plain loop over optimize_forces (f2)", tl),
         ("sweep runner (closure + f2, Parquet)", ts),
-        ("  of which the models (sweep_models)", tb),
-        ("  the sweep without its models", ts - tb),
-        ("  the loop without its models", tl - tb),
+        ("the models alone (sweep_models)", tb),
+        ("sweep runner, models already built", tw),
+        ("plain loop, grasps' G, J, K already built", tlw),
     ]
     for name, tt in rows:
-        print(f"{name:<46} {tt:9.2f} {tt / N * 1e6:9.0f} us {tl / tt:11.1f}x")
+        base = tlw if "already built" in name else tl
+        print(f"{name:<46} {tt:9.2f} {tt / N * 1e6:9.0f} us {base / tt:11.1f}x")
     print(
         f"agreement with the loop: {bad} status differences, largest relative difference of "
         f"the optima {dev:.1e}; solved by the batch: {np.mean(df['gfo_solver'] == 'batched'):.0%}"

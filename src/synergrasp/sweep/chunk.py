@@ -20,9 +20,10 @@ import math
 import numpy as np
 import pyarrow as pa
 
-from ..forces.batch.bases import subset_bases
+from ..forces.batch.bases import model_subset_bases
 from ..forces.batch.instances import BlockInstances, SharedInstances
 from ..forces.batch.solve import BatchClosure, solve_closure_batch, solve_gfo_batch
+from ..forces.cones import contact_cones
 from ..forces.optimize import Cost
 from ..forces.problem import ForceProblem
 from ..io.sweep_file import Sweep
@@ -88,11 +89,11 @@ def _blocks(sweep: Sweep, models, bases, keys: np.ndarray, cost: Cost | None = N
             if cost is not None
             else (0.1, math.inf)
         )
-        t = ForceProblem.from_arrays(
-            np.zeros((model.J.shape[0], 0)),
-            grasp.contact_types,
-            sweep.mu[i_mu],
-            grasp.mu_t,
+        # the template's parts were validated where they came from (grasp file, sweep axes)
+        c = model.J.shape[0]
+        t = ForceProblem(
+            contact_cones(grasp.contact_types, sweep.mu[i_mu], grasp.mu_t),
+            np.zeros((c, 0)),
             model.rank_G,
             model.G_KR @ grasp.w_E,
             lo,
@@ -142,12 +143,15 @@ def run_chunk(sweep: Sweep, chunk: int, numba_threads: int | None = None) -> pa.
     keys, m_of = np.unique(model_key, axis=0, return_inverse=True)
     m_of = m_of.reshape(-1)
     models = sweep_models(sweep, keys)
-    # the bases of every (model, subset) the chunk needs: one stacked SVD per model and size
-    bases: dict = {}
-    for m, (grasp, model) in enumerate(models):
-        sub_ids = np.unique(ix["subset"][m_of == m])
-        E, e_s = subset_bases(model, grasp.S_full, [sweep.subsets[i] for i in sub_ids])
-        bases.update({(m, int(s)): (E[j], int(e_s[j])) for j, s in enumerate(sub_ids)})
+    # the bases of every (model, subset) the chunk needs: stacked SVDs across the models
+    pairs = np.unique(np.stack([m_of, ix["subset"]], axis=1), axis=0)
+    E, e_s = model_subset_bases(
+        [model for _, model in models],
+        sweep.grasp.S_full,
+        pairs[:, 0],
+        [sweep.subsets[int(s)] for s in pairs[:, 1]],
+    )
+    bases = {(int(m), int(s)): (E[j], int(e_s[j])) for j, (m, s) in enumerate(pairs)}
     # force closure: one instance per (model, mu, subset), all in one batched solve
     cl_key = np.stack([m_of, ix["mu"], ix["subset"]], axis=1)
     cl_keys, cl_of = np.unique(cl_key, axis=0, return_inverse=True)

@@ -76,27 +76,40 @@ def subset_bases(
         Orthonormal bases of range(F S_sub), in the order of ``subsets``.
     e_s : ndarray of int, shape (B,)
     """
+    return model_subset_bases([model], S_full, np.zeros(len(subsets), dtype=int), subsets)
+
+
+def model_subset_bases(
+    models: Sequence[SharedModel], S_full, which, subsets: Sequence[Sequence[int]]
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """:func:`subset_bases` of pairs (model ``which[i]``, subset ``subsets[i]``) of several
+    models of one hand (same ``c``, ``n`` and rank tolerance, e.g. the object offsets of a
+    sweep), by stacked SVDs grouped by subset size across the models."""
     S_full = np.asarray(S_full, dtype=float)
+    which = np.asarray(which, dtype=int)
     B = len(subsets)
     E: list[np.ndarray | None] = [None] * B
     e_s = np.zeros(B, dtype=int)
     sizes = np.array([len(sub) for sub in subsets], dtype=int)
     ST = S_full.T
-    tol = model.tol
+    tol = models[0].tol
+    F = np.stack([m.F for m in models])  # (M, c, n)
+    KJ_F = np.array([np.linalg.norm(m.KJ) for m in models])  # Frobenius >= 2-norm
     for s in np.unique(sizes):
         idx = np.nonzero(sizes == s)[0]
         cols = np.array([subsets[int(i)] for i in idx], dtype=int)  # (b, s)
         S_stack = np.swapaxes(ST[cols], 1, 2)  # (b, n, s)
-        F_s = model.F @ S_stack  # (b, c, s)
+        w = which[idx]
+        F_s = (F[w[0]] @ S_stack) if np.all(w == w[0]) else np.matmul(F[w], S_stack)
         U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
         # The reference ||K J S_sub||_2 matters only if a singular value lies between
         # rtol * sigma_max and rtol * ref; bound ref from above first, compute it where needed.
-        # Frobenius norms >= 2-norms: an upper bound without an SVD of K J
-        ref_ub = np.linalg.norm(model.KJ) * np.linalg.norm(S_stack, axis=(1, 2))
+        ref_ub = KJ_F[w] * np.linalg.norm(S_stack, axis=(1, 2))
         r = _rank(sv, ref_ub, tol)
         unsure = np.nonzero(r != _rank(sv, np.zeros(len(idx)), tol))[0]
         if unsure.size:
-            ref = np.linalg.svd(model.KJ @ S_stack[unsure], compute_uv=False)[:, 0]
+            KJ = np.stack([models[int(m)].KJ for m in w[unsure]])
+            ref = np.linalg.svd(KJ @ S_stack[unsure], compute_uv=False)[:, 0]
             r[unsure] = _rank(sv[unsure], ref, tol)
         for j, i in enumerate(idx):
             E[i] = U[j, :, : r[j]]
