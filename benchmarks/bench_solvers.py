@@ -159,8 +159,7 @@ def bench_gfo(name, k_positions, repeat, f_max):
 
 def _bare_ipm(a, types, mu, mu_t, f_min, f_max):
     """The fast path's program of ``a``, built once per call site, solved (the bare call)."""
-    from synergrasp.forces.batch.ipm import solve_cone_batch
-    from synergrasp.forces.batch.single import _assemble, single_plan
+    from synergrasp.forces.batch.single import _assemble, _solve_alone, single_plan
     from synergrasp.forces.gfo_program import Cost
     from synergrasp.forces.problem import ForceProblem
 
@@ -169,8 +168,8 @@ def _bare_ipm(a, types, mu, mu_t, f_min, f_max):
         p = ForceProblem.from_arrays(a[0], types, mu, mu_t, a[2], a[1], f_min, f_max)
         plan = single_plan(Cost.F2, p.cones, p.e, p.has_f_max, ())
         G, h, q, *_ = _assemble(plan, p, None)
-        _PROGRAMS[key] = (G[None], h[None], plan.cvec, plan.l, q)
-    return solve_cone_batch(*_PROGRAMS[key])
+        _PROGRAMS[key] = (G, h, plan.cvec, plan.l, q)
+    return _solve_alone(*_PROGRAMS[key])  # solve_cone_batch on the calling thread, as (f)
 
 
 _PROGRAMS: dict = {}
