@@ -4,6 +4,10 @@
 - :mod:`.programs`: the margin and GFO cone programs as stacked arrays;
 - :mod:`.ipm`: a compiled (numba) primal-dual interior-point method for batches of small cone
   programs (:func:`solve_cone_batch`);
+- :mod:`.instances`: a batch's instances (a list of problems, or subsets of one grasp read as
+  arrays, or blocks of those), grouped by the layout of their cone programs;
+- :mod:`.single`: one force optimisation on the compiled method, certified, Clarabel behind
+  (``solve_gfo(..., method="fast")``);
 - :mod:`.solve`: certified force closure and force optimisation for a batch, with the
   single-problem Clarabel path (:mod:`synergrasp.forces.closure`, :mod:`synergrasp.forces.optimize`) for
   every instance the certificates do not decide (:func:`batched_force_closure`,
