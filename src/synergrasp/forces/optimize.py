@@ -30,6 +30,7 @@ answered). Without an optimum the arrays are None and the cost is None: never Na
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -234,9 +235,7 @@ def solve_gfo(
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
     fallback = None
     if method == "fast":
-        from .batch.single import solve_fast
-
-        fast, fallback = solve_fast(problem, cost, W)
+        fast, fallback = _solve_fast()(problem, cost, W)
         if fast is not None:
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
@@ -245,6 +244,15 @@ def solve_gfo(
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     res = _solve_clarabel(problem, cost, cache, W)
     return res if fallback is None else replace(res, fallback=fallback)
+
+
+@functools.cache
+def _solve_fast():
+    """:func:`synergrasp.forces.batch.single.solve_fast`, imported on first use (it loads the
+    compiled method)."""
+    from .batch.single import solve_fast
+
+    return solve_fast
 
 
 def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:

@@ -199,15 +199,22 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     return G, h, q, heads, tails, owner
 
 
+@functools.cache
+def _numba():
+    """The numba module, or None (a compiled method without numba: nothing to pin)."""
+    try:
+        import numba
+    except ImportError:
+        return None
+    return numba
+
+
 def _solve_alone(G, h, cvec, l, q):
     """:func:`solve_cone_batch` on a batch of one, on the calling thread alone: with numba's
     thread pool the parallel launch of a single instance waits for worker threads, which on a
     loaded machine took milliseconds (a mean of 3.5 ms against a median of 0.3 ms on the power
     grasp); ``numba.set_num_threads(1)`` (thread-local, ~1 µs) runs it in place."""
-    try:
-        import numba
-    except ImportError:  # a compiled method without numba: nothing to pin
-        numba = None
+    numba = _numba()
     n = 1 if numba is None else numba.get_num_threads()
     if n != 1:
         numba.set_num_threads(1)  # pyright: ignore[reportOptionalMemberAccess]  # n != 1 only with numba
@@ -258,8 +265,9 @@ def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | Non
         rows = list(problem.tau_rows)
         lim = problem.tau_max[rows]  # pyright: ignore[reportOptionalSubscript]  # tau rows need limits
         viol = max(viol, float((np.abs(tau[rows]) - lim).max()))  # pyright: ignore[reportOptionalSubscript]
+    f_abs = float(np.abs(f).max())
     if cost is Cost.FINF:
-        upper = float(np.abs(f).max())
+        upper = f_abs
     else:
         Wf = f if W_u is None else W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
@@ -269,7 +277,7 @@ def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | Non
     in_cone = bool((z[: plan.l] >= 0.0).all()) and bool(
         (np.sqrt(np.bincount(owner, zt * zt, minlength=q.size)) <= z[heads]).all()
     )
-    scale = max(1.0, float(np.abs(f).max()))
+    scale = max(1.0, f_abs)
     if not (viol <= FEAS_TOL * scale and in_cone and upper - lower <= GAP_TOL * max(1.0, upper)):
         from .solve import fallback_reason
 
@@ -277,9 +285,12 @@ def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | Non
     z_out = np.zeros(plan.m_clarabel)
     z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
     x_out = x if cost is Cost.FINF else y
-    status = f"ipm {STATUS_NAMES.get(int(st[0]), int(st[0]))}, certified"
+    status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
     diag = (f, cone_violation, normal_margin, force_excess, tau)
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
 
+
+#: ``solver_status`` of a certified fast solve, by interior-point status.
+_STATUS_TEXT = {code: f"ipm {name}, certified" for code, name in STATUS_NAMES.items()}
 
 __all__ = ["FastSolution", "SinglePlan", "single_plan", "solve_fast"]
