@@ -2,6 +2,7 @@
 Nelder–Mead.
 
     PYTHONPATH=src python benchmarks/bench_solvers.py [--repeat N] [--positions K]
+    PYTHONPATH=src python benchmarks/bench_solvers.py --agreement   # fast vs Clarabel, 32,767
 
 For the example precision grasp (c = 9, e_s = 3) and the six-contact power grasp (c = 18,
 e_s = 12) — both reconstructions, not the paper's grasps — the script builds K problems of the
@@ -236,11 +237,55 @@ def bench_barrier(name, k_positions, repeat, **overrides):
     )
 
 
+def agreement_all_subsets() -> None:
+    """The fast path against the reused-Clarabel path on all 32,767 synergy subsets of the
+    power grasp (||f||_2, the grasp's f_min, f_max and w_E): statuses and optima; where the
+    statuses differ, a fresh Clarabel solver is the referee."""
+    import itertools
+
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    subsets = [c for k in range(1, 16) for c in itertools.combinations(range(15), k)]
+    cache = SolverCache()
+    n_fast = n_diff = 0
+    dev = 0.0
+    notes = []
+    for sub in subsets:
+        m = g.internal_forces(S=g.S_full[:, list(sub)])
+        a = (m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", m.G_KR @ g.w_E)
+        a += (g.f_min, g.f_max)
+        ref = optimize_forces_arrays(*a, cache=cache)
+        fast = optimize_forces_arrays(*a, cache=cache, method="fast")
+        n_fast += fast.method == "fast"
+        if fast.status is not ref.status:
+            n_diff += 1
+            fresh = optimize_forces_arrays(*a, cache=SolverCache())
+            notes.append(
+                f"  subset {','.join(str(i + 1) for i in sub)}: reused Clarabel "
+                f"{ref.status.value} ({ref.solver_status}), fast {fast.status.value} "
+                f"({fast.method}), fresh Clarabel {fresh.status.value} ({fresh.solver_status}), "
+                f"|fast - fresh| / fresh = {abs(fast.value - fresh.value) / fresh.value:.1e}"
+                if fast.value is not None and fresh.value is not None
+                else ""
+            )
+        elif ref.value is not None:
+            dev = max(dev, abs(fast.value - ref.value) / ref.value)
+    print(
+        f"fast path vs reused Clarabel on all {len(subsets)} subsets of the power grasp (f2): "
+        f"{n_diff} status differences, largest relative difference of the optima {dev:.1e}; "
+        f"{n_fast} decided by the fast path itself, the rest by its Clarabel fallback"
+    )
+    print("\n".join(notes))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=40, help="passes over the problems")
     ap.add_argument("--positions", type=int, default=10, help="object positions per grasp")
+    ap.add_argument("--agreement", action="store_true", help="only the all-subsets agreement check")
     args = ap.parse_args(argv)
+    if args.agreement:
+        agreement_all_subsets()
+        return
     contact_cones([ContactType.HARD_FINGER], 1.0)  # import Clarabel before timing
     print("Grasping force optimisation, cost ||f||_2 (median microseconds per solve)")
     print(

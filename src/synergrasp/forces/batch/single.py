@@ -199,6 +199,12 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     return G, h, q, heads, tails, owner
 
 
+#: Iteration limit of a single solve. The certified optima of all 32,767 synergy subsets of the
+#: power grasp took at most 23 iterations; an infeasible program, which the method cannot
+#: detect, stops here and goes to Clarabel after half the batch's 60 iterations.
+MAX_ITER = 30
+
+
 @functools.cache
 def _numba():
     """The numba module, or None (a compiled method without numba: nothing to pin)."""
@@ -219,7 +225,7 @@ def _solve_alone(G, h, cvec, l, q):
     if n != 1:
         numba.set_num_threads(1)  # pyright: ignore[reportOptionalMemberAccess]  # n != 1 only with numba
     try:
-        x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q)
+        x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q, max_iter=MAX_ITER)
     finally:
         if n != 1:
             numba.set_num_threads(n)  # pyright: ignore[reportOptionalMemberAccess]
