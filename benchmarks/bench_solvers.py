@@ -2,12 +2,16 @@
 Nelder–Mead.
 
     PYTHONPATH=src python benchmarks/bench_solvers.py [--repeat N] [--positions K]
+    PYTHONPATH=src python benchmarks/bench_solvers.py --agreement   # fast vs Clarabel, 32,767
 
 For the example precision grasp (c = 9, e_s = 3) and the six-contact power grasp (c = 18,
 e_s = 12) — both reconstructions, not the paper's grasps — the script builds K problems of the
 same pattern (the object centre moved by up to 2 mm; contacts by the nearest rule, so G, J, K and
 E_s change) and times, per solve (median over all solves):
 
+  (f) ``optimize_forces_arrays(..., method="fast")``: the compiled interior-point method on a
+      batch of one, accepted by the batch's certificates, Clarabel behind (everything a caller
+      pays), and the bare ``solve_cone_batch`` call of it;
   (a) ``optimize_forces_arrays``: the array-level entry point with the reused Clarabel solver
       (problem data built and updated in place; everything a caller pays), and the bare
       ``DefaultSolver.solve`` of that solver;
@@ -110,8 +114,18 @@ def bench_gfo(name, k_positions, repeat, f_max):
             a[0], types, mu, mu_t, a[2], "f2", a[1], g0.f_min, f_max, cache=cache
         )
 
+    def fast(a):
+        return optimize_forces_arrays(
+            a[0], types, mu, mu_t, a[2], "f2", a[1], g0.f_min, f_max, cache=cache, method="fast"
+        )
+
     values = [ours(a).value for a in args]
+    fast_res = [fast(a) for a in args]
+    n_fast = sum(r.method == "fast" for r in fast_res)
+    dev_f = max(abs(r.value - v) / v for r, v in zip(fast_res, values, strict=True))
+    t_f = _median_us(fast, args, repeat)
     t_a = _median_us(ours, args, repeat)
+    t_ipm = _median_us(lambda a: _bare_ipm(a, types, mu, mu_t, g0.f_min, f_max), args, repeat)
     solver = next(iter(cache._solvers.values()))._solver
     t_raw = _median_us(lambda _: solver.solve(), args[:1], repeat * len(args))
     iters = solver.solve().iterations
@@ -139,8 +153,27 @@ def bench_gfo(name, k_positions, repeat, f_max):
         max(abs(v - r) / r for v, r in zip(values, ref, strict=True)) for ref in (ref_b, ref_c)
     )
     return dict(
-        name=name, c=c, e=e, f_max=f_max, iters=iters, a=t_a, raw=t_raw, b=t_b, c_=t_c, dev=dev
-    )
+        name=name, c=c, e=e, f_max=f_max, iters=iters, a=t_a, raw=t_raw, b=t_b, c_=t_c, dev=dev,
+        f=t_f, ipm=t_ipm, dev_f=dev_f, n_fast=n_fast, n=len(args),
+    )  # fmt: skip
+
+
+def _bare_ipm(a, types, mu, mu_t, f_min, f_max):
+    """The fast path's program of ``a``, built once per call site, solved (the bare call)."""
+    from synergrasp.forces.batch.single import _assemble, _solve_alone, single_plan
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.problem import ForceProblem
+
+    key = id(a[0])
+    if key not in _PROGRAMS:
+        p = ForceProblem.from_arrays(a[0], types, mu, mu_t, a[2], a[1], f_min, f_max)
+        plan = single_plan(Cost.F2, p.cones, p.e, p.has_f_max, ())
+        G, h, q, *_ = _assemble(plan, p, None)
+        _PROGRAMS[key] = (G, h, plan.cvec, plan.l, q)
+    return _solve_alone(*_PROGRAMS[key])  # solve_cone_batch on the calling thread, as (f)
+
+
+_PROGRAMS: dict = {}
 
 
 def bench_closure(name, k_positions, repeat):
@@ -204,25 +237,71 @@ def bench_barrier(name, k_positions, repeat, **overrides):
     )
 
 
+def agreement_all_subsets() -> None:
+    """The fast path against the reused-Clarabel path on all 32,767 synergy subsets of the
+    power grasp (||f||_2, the grasp's f_min, f_max and w_E): statuses and optima; where the
+    statuses differ, a fresh Clarabel solver is the referee."""
+    import itertools
+
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    subsets = [c for k in range(1, 16) for c in itertools.combinations(range(15), k)]
+    cache = SolverCache()
+    n_fast = n_diff = 0
+    dev = 0.0
+    notes = []
+    for sub in subsets:
+        m = g.internal_forces(S=g.S_full[:, list(sub)])
+        a = (m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", m.G_KR @ g.w_E)
+        a += (g.f_min, g.f_max)
+        ref = optimize_forces_arrays(*a, cache=cache)
+        fast = optimize_forces_arrays(*a, cache=cache, method="fast")
+        n_fast += fast.method == "fast"
+        if fast.status is not ref.status:
+            n_diff += 1
+            fresh = optimize_forces_arrays(*a, cache=SolverCache())
+            notes.append(
+                f"  subset {','.join(str(i + 1) for i in sub)}: reused Clarabel "
+                f"{ref.status.value} ({ref.solver_status}), fast {fast.status.value} "
+                f"({fast.method}), fresh Clarabel {fresh.status.value} ({fresh.solver_status}), "
+                f"|fast - fresh| / fresh = {abs(fast.value - fresh.value) / fresh.value:.1e}"
+                if fast.value is not None and fresh.value is not None
+                else ""
+            )
+        elif ref.value is not None:
+            dev = max(dev, abs(fast.value - ref.value) / ref.value)
+    print(
+        f"fast path vs reused Clarabel on all {len(subsets)} subsets of the power grasp (f2): "
+        f"{n_diff} status differences, largest relative difference of the optima {dev:.1e}; "
+        f"{n_fast} decided by the fast path itself, the rest by its Clarabel fallback"
+    )
+    print("\n".join(notes))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=40, help="passes over the problems")
     ap.add_argument("--positions", type=int, default=10, help="object positions per grasp")
+    ap.add_argument("--agreement", action="store_true", help="only the all-subsets agreement check")
     args = ap.parse_args(argv)
+    if args.agreement:
+        agreement_all_subsets()
+        return
     contact_cones([ContactType.HARD_FINGER], 1.0)  # import Clarabel before timing
     print("Grasping force optimisation, cost ||f||_2 (median microseconds per solve)")
     print(
-        f"{'grasp':20s} {'c':>3s} {'e_s':>3s} {'f_max':>6s} {'it':>3s} {'(a) ours':>9s} "
-        f"{'bare':>7s} {'(b) cvxpy':>10s} {'(c) param':>10s} {'b/a':>6s} {'c/a':>6s} "
-        f"{'max rel dev':>11s}"
+        f"{'grasp':20s} {'c':>3s} {'e_s':>3s} {'f_max':>6s} {'it':>3s} {'(f) fast':>9s} "
+        f"{'ipm':>6s} {'(a) ours':>9s} {'bare':>7s} {'(b) cvxpy':>10s} {'(c) param':>10s} "
+        f"{'a/f':>6s} {'b/f':>6s} {'c/f':>6s} {'fast':>6s} {'dev f':>8s} {'dev a':>8s}"
     )
     for name in ("precision_sphere", "power_six_contacts"):
         for f_max in (math.inf, 30.0):
             r = bench_gfo(name, args.positions, args.repeat, f_max)
             print(
                 f"{name:20s} {r['c']:3d} {r['e']:3d} {r['f_max']:6g} {r['iters']:3d} "
-                f"{r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} {r['c_']:10.0f} "
-                f"{r['b'] / r['a']:6.1f} {r['c_'] / r['a']:6.1f} {r['dev']:11.1e}"
+                f"{r['f']:9.0f} {r['ipm']:6.0f} {r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} "
+                f"{r['c_']:10.0f} {r['a'] / r['f']:6.1f} {r['b'] / r['f']:6.1f} "
+                f"{r['c_'] / r['f']:6.1f} {r['n_fast']:3d}/{r['n']:<2d} {r['dev_f']:8.1e} "
+                f"{r['dev']:8.1e}"
             )
     print()
     print("Force closure, margin program (median microseconds per solve, reused solver)")
@@ -248,6 +327,10 @@ def main(argv=None):
         )
     print()
     print(
+        "(f) optimize_forces_arrays(method='fast'): compiled IPM on a batch of one, certified,"
+        " Clarabel behind; ipm: its bare solve_cone_batch call; fast: problems the fast path"
+        " decided itself; dev f: largest relative deviation of (f) from (a); dev a: of (a) from"
+        " CVXPY. "
         "(a) optimize_forces_arrays with a reused, updated-in-place Clarabel solver (data build"
         " + update + solve + result); bare: DefaultSolver.solve alone; (b) CVXPY problem built"
         " per solve, Clarabel; (c) CVXPY Parameters, re-solved, Clarabel. it: Clarabel"
