@@ -116,6 +116,32 @@ def analysis_times(problem, evs):
     return t, len(grasps)
 
 
+def batched_times(problem, evs, pop):
+    """Per-stage wall times (s) of the batched analysis (:mod:`synergrasp.plan.analysis`) of
+    the same closed grasps, a generation (``pop`` candidates' grasps) per call: stacked model,
+    batched closure, then the quality of the force-closure ones."""
+    from synergrasp.plan.analysis import generation_closures, generation_problems
+
+    t = {"model": 0.0, "closure": 0.0, "quality": 0.0}
+    grasps = [ev.grasp for ev in evs if ev.grasp is not None]
+    for i in range(0, len(grasps), pop):
+        gen = [replace(g) for g in grasps[i : i + pop]]
+        t0 = time.perf_counter()
+        fps = generation_problems(gen, problem.k)
+        t1 = time.perf_counter()
+        closures = generation_closures(fps, problem._cache)
+        t2 = time.perf_counter()
+        for g, fp, fc in zip(gen, fps, closures, strict=True):
+            if fc.is_force_closure:
+                extra = {"problem": fp} if problem.quality.takes_problem else {}
+                problem.quality.score(g, problem.k, fc, problem._cache, **extra)
+        t3 = time.perf_counter()
+        t["model"] += t1 - t0
+        t["closure"] += t2 - t1
+        t["quality"] += t3 - t2
+    return t
+
+
 class _Timed:
     """Wraps the closing's batched link poses (engineer model's Hand.link_poses_batch where
     merged, a per-posture loop here) to time the forward kinematics inside the closing."""
@@ -180,11 +206,24 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
         f"{timed.postures / timed.seconds:,.0f} postures/s; the closing's own work "
         f"{c_ms - fk_ms:.3f} ms/candidate"
     )
+    batched = batched_times(problem, evs, pop)
+    per = lambda v: v / max(n_grasps, 1) * 1e3  # noqa: E731
+    print(
+        f"  analysis of the {n_grasps} closed grasps, batched a generation at a time "
+        "(plan.analysis); baseline: one Grasp model and Clarabel closure per candidate:"
+    )
     for k, v in stages.items():
-        print(f"  {k:<8} {v / max(n_grasps, 1) * 1e3:8.3f} ms per closed grasp ({n_grasps} grasps)")
-    ana = sum(stages.values())
+        b = batched[k]
+        print(
+            f"    {k:<8} {per(b):8.3f} ms per closed grasp  baseline {per(v):8.3f} ms  "
+            f"ratio {v / b:6.2f}"
+        )
+    ana, bana = sum(stages.values()), sum(batched.values())
     if n_grasps:
-        print(f"  analysis alone (model + closure + quality): {n_grasps / ana:8.1f} /s")
+        print(
+            f"    analysis (model + closure + quality) {n_grasps / bana:8.1f} /s  baseline "
+            f"{n_grasps / ana:8.1f} /s  ratio {ana / bana:6.2f}"
+        )
     print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f}")
     print(f"  same decisions as the previous pipeline: {same}/{min(n_old, n)} candidates")
     statuses = {s: sum(ev.status == s for ev in evs) for s in sorted({ev.status for ev in evs})}

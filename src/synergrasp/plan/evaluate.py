@@ -30,7 +30,8 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
+from typing import cast
 
 import numpy as np
 
@@ -44,6 +45,7 @@ from ..objects import TOLERANCE, GraspObject, link_shapes
 from ..objects.closing_batched import close_many
 from ..objects.links import LinkShape
 from ..objects.shapes import G0
+from .analysis import generation_closures, generation_problems
 from .quality import Quality, get_quality
 from .space import SearchSpace, rotation_matrix
 
@@ -225,25 +227,23 @@ class PlanProblem:
 
     def analyse(self, u, obj: GraspObject, closing, seconds: float) -> Evaluation:
         """The rest of the pipeline for a candidate ``u`` whose object is ``obj`` and whose
-        closing gave ``closing`` (a ClosingResult, or the InputError of a failed closing);
-        ``seconds`` is the wall time already spent on it (its share of the closing)."""
+        closing gave ``closing`` (a ClosureResult, or the InputError of a failed closing);
+        ``seconds`` is the wall time already spent on it (its share of the closing). The
+        per-candidate path: its own model (``force_problem``) and Clarabel closure test."""
         t0 = time.perf_counter() - seconds
+        pending = self.screen(u, obj, closing, t0)
+        if isinstance(pending, Evaluation):
+            return pending
+        fp = force_problem(pending.grasp, first=self.k)  # the model (E_s, rank_G, f0) built once
+        return self.score(pending, fp, solve_closure(fp, self._cache))  # = force_closure(g, k)
+
+    def screen(self, u, obj: GraspObject, closing, t0: float):
+        """The stages before the model: a rejected :class:`Evaluation` (closing, no contact,
+        penetration), else the :class:`Pending` candidate with its grasp; ``t0`` the
+        candidate's start time (``time.perf_counter``)."""
         base = {"u": u, "X_PO": obj.X_PO}
-
-        def reject(status, reason, grade=0.0, **kw):
-            loss = REJECT + STAGES[status] + min(max(grade, 0.0), 0.999)
-            return Evaluation(
-                status=status,
-                reason=reason,
-                quality=float("nan"),
-                loss=loss,
-                seconds=time.perf_counter() - t0,
-                **base,
-                **kw,
-            )
-
         if isinstance(closing, InputError):
-            return reject("closing", str(closing), posture=None)
+            return _reject(t0, base, "closing", str(closing), posture=None)
         gc = closing.contacts
         info = {
             "posture": closing.posture,
@@ -252,12 +252,12 @@ class PlanProblem:
             "max_penetration": gc.max_penetration,
         }
         if not gc.contacts:
-            return reject("no_contact", "no finger link touches the object", **info)
+            return _reject(t0, base, "no_contact", "no finger link touches the object", **info)
         if gc.penetrating:
             reason = f"links inside the object beyond {self.tolerance * 1e3:.3g} mm: "
-            return reject(
-                "penetration", reason + gc.describe_penetration(), gc.max_penetration / 0.01, **info
-            )
+            reason += gc.describe_penetration()
+            grade = gc.max_penetration / 0.01
+            return _reject(t0, base, "penetration", reason, grade, **info)
         t = self.template
         grasp = candidate_grasp(
             t,
@@ -268,8 +268,12 @@ class PlanProblem:
             w_E=t.w_E + obj.w_E(self.gravity),
             name="planned",
         )
-        fp = force_problem(grasp, first=self.k)  # the model (E_s, rank_G, f0) built once
-        closure = solve_closure(fp, self._cache)  # = force_closure(grasp, first=k)
+        return Pending(t0, base, info, grasp)
+
+    def score(self, pending: Pending, fp, closure) -> Evaluation:
+        """The closure verdict and the quality of a :class:`Pending` candidate whose force
+        problem (the first k synergies) is ``fp`` and closure result ``closure``."""
+        t0, base, info, grasp = pending.t0, pending.base, dict(pending.info), pending.grasp
         info.update(
             grasp=grasp,
             rank_G=closure.rank_G,
@@ -277,12 +281,13 @@ class PlanProblem:
             margin=float("nan") if closure.margin is None else float(closure.margin),
         )
         if not closure.is_force_closure:
-            grade = 0.5 if closure.margin is None else -closure.margin * len(gc.contacts)
-            return reject("not_closure", closure.reason, grade, **info)
+            n = len(info["contacts"])
+            grade = 0.5 if closure.margin is None else -closure.margin * n
+            return _reject(t0, base, "not_closure", closure.reason, grade, **info)
         extra = {"problem": fp} if self.quality.takes_problem else {}
         score = self.quality.score(grasp, self.k, closure, self._cache, **extra)
         if score.value is None:
-            return reject("no_quality", score.reason, **info)
+            return _reject(t0, base, "no_quality", score.reason, **info)
         return Evaluation(
             status="ok",
             reason="",
@@ -293,6 +298,33 @@ class PlanProblem:
             **base,
             **info,
         )
+
+
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """A closed candidate that passed the geometric stages: its start time ``t0`` (s,
+    ``time.perf_counter``), ``base`` and ``info`` (fields of its :class:`Evaluation`) and its
+    ``grasp``."""
+
+    t0: float
+    base: dict
+    info: dict
+    grasp: Grasp
+
+
+def _reject(t0: float, base: dict, status: str, reason: str, grade: float = 0.0, **kw):
+    """A rejected :class:`Evaluation`: loss ``REJECT + stage + grade`` (grade clipped to
+    [0, 0.999])."""
+    loss = REJECT + STAGES[status] + min(max(grade, 0.0), 0.999)
+    return Evaluation(
+        status=status,
+        reason=reason,
+        quality=float("nan"),
+        loss=loss,
+        seconds=time.perf_counter() - t0,
+        **base,
+        **kw,
+    )
 
 
 def candidate_grasp(template: Grasp, **changes) -> Grasp:
@@ -316,6 +348,27 @@ def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
     one batch of postures per round for all of them), then each closed grasp is analysed."""
     t0 = time.perf_counter()
     U = np.atleast_2d(np.asarray(U, float))
+    objs, closings = close_generation(problem, U)
+    share = (time.perf_counter() - t0) / len(U)
+    t_start = time.perf_counter() - share
+    out = [
+        problem.screen(u, obj, cl, t_start) for u, obj, cl in zip(U, objs, closings, strict=True)
+    ]
+    todo = [i for i, ev in enumerate(out) if isinstance(ev, Pending)]
+    if todo:
+        t1 = time.perf_counter()
+        pend = [cast(Pending, out[i]) for i in todo]
+        fps = generation_problems([p.grasp for p in pend], problem.k)
+        closures = generation_closures(fps, problem._cache)
+        each = share + (time.perf_counter() - t1) / len(todo)  # closing + batch, per candidate
+        for i, p, fp, cl in zip(todo, pend, fps, closures, strict=True):
+            out[i] = problem.score(replace(p, t0=time.perf_counter() - each), fp, cl)
+    return cast(list[Evaluation], out)
+
+
+def close_generation(problem: PlanProblem, U) -> tuple[list[GraspObject], list]:
+    """The placed objects and the closings (:func:`~synergrasp.objects.closing_batched.close_many`:
+    a ClosingResult or the InputError of a failed closing) of the candidates ``U`` (m, d)."""
     objs, X0 = [], []
     for u in U:
         dec = problem.space.decode(u)
@@ -331,7 +384,4 @@ def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
         problem.contact_type,
         step=problem.step,
     )
-    share = (time.perf_counter() - t0) / len(U)
-    return [
-        problem.analyse(u, obj, cl, share) for u, obj, cl in zip(U, objs, closings, strict=True)
-    ]
+    return objs, closings

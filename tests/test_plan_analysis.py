@@ -1,0 +1,99 @@
+"""The planner's batched analysis of a generation equals the per-candidate one.
+
+Two independent paths on seeded generations: the stacked models and batched closure of
+:mod:`synergrasp.plan.analysis` against each candidate's own ``force_problem`` (the Grasp's
+model) and Clarabel closure test (:meth:`PlanProblem.analyse`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("coal")
+pytest.importorskip("cma")
+
+from synergrasp.forces.closure import solve_closure
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.problem import force_problem
+from synergrasp.plan.analysis import generation_closures, generation_problems
+from synergrasp.plan.evaluate import close_generation, evaluate_batch
+from synergrasp.plan.planner import make_problem
+
+TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+
+
+@pytest.fixture(scope="module", params=["barrier", "f2"])
+def problem(request):
+    return make_problem(TEMPLATE, "sphere:r=0.035", 2, request.param)[0]
+
+
+def test_stacked_problems_equal_each_grasps_force_problem(problem):
+    """E_s spans the same space (projectors to 1e-9), rank_G and e_s equal, f0, J, S equal
+    to 1e-9 (relative to their size), for every closed candidate of two seeded generations
+    (several contact counts among them)."""
+    grasps = [
+        ev.grasp
+        for s in (0, 1)
+        for ev in evaluate_batch(
+            problem, np.random.default_rng(s).uniform(-1, 1, (16, problem.space.dim))
+        )
+        if ev.grasp is not None
+    ]
+    assert len({len(g.contacts) for g in grasps}) >= 2
+    stacked = generation_problems(grasps, problem.k)
+    for g, p in zip(grasps, stacked, strict=True):
+        q = force_problem(g, first=problem.k)
+        assert (p.rank_G, p.e, p.cones.types) == (q.rank_G, q.e, q.cones.types)
+        np.testing.assert_allclose(p.E_s @ p.E_s.T, q.E_s @ q.E_s.T, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(p.f0, q.f0, rtol=0, atol=1e-9 * max(1.0, np.abs(q.f0).max()))
+        np.testing.assert_allclose(p.J, q.J, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(p.S, q.S)
+        assert (p.f_min, p.f_max) == (q.f_min, q.f_max)
+
+
+def test_batched_closures_decide_as_clarabel(problem):
+    """Statuses identical to the per-candidate Clarabel closure; margins to 1e-8 where the
+    batch decided (not force-closure), equal where Clarabel solved (force-closure)."""
+    grasps = [
+        ev.grasp
+        for ev in evaluate_batch(
+            problem, np.random.default_rng(2).uniform(-1, 1, (24, problem.space.dim))
+        )
+        if ev.grasp is not None
+    ]
+    fps = generation_problems(grasps, problem.k)
+    got = generation_closures(fps, SolverCache())
+    statuses = set()
+    for g, r in zip(grasps, got, strict=True):
+        ref = solve_closure(force_problem(g, first=problem.k), SolverCache())
+        assert r.status is ref.status and (r.rank_G, r.e_s) == (ref.rank_G, ref.e_s)
+        statuses.add(r.status.value)
+        if ref.margin is not None:
+            tol = 1e-8 if r.solver_status.startswith("batched") else 1e-9
+            assert r.margin == pytest.approx(ref.margin, abs=tol)
+    assert statuses == {"force_closure", "not_force_closure"}
+
+
+def test_a_generation_analysed_together_equals_each_candidate_analysed_alone(problem):
+    """evaluate_batch (stacked models, batched closure) against PlanProblem.analyse (each
+    candidate's Grasp model and Clarabel) on the same closings: statuses and reasons' stage
+    identical, qualities and forces of accepted candidates to 1e-9, rejected losses to 1e-7."""
+    U = np.random.default_rng(7).uniform(-1, 1, (24, problem.space.dim))
+    batch = evaluate_batch(problem, U)
+    objs, closings = close_generation(problem, U)
+    accepted = 0
+    for u, obj, cl, b in zip(U, objs, closings, batch, strict=True):
+        a = problem.analyse(u, obj, cl, 0.0)
+        assert a.status == b.status and (a.rank_G, a.e_s) == (b.rank_G, b.e_s)
+        assert b.loss == pytest.approx(a.loss, rel=1e-9, abs=1e-7)
+        if a.ok:
+            accepted += 1
+            assert b.quality == pytest.approx(a.quality, rel=1e-9)
+            assert b.margin == pytest.approx(a.margin, rel=1e-9)
+            np.testing.assert_allclose(b.f, a.f, rtol=0, atol=1e-7 * np.abs(a.f).max())
+        elif a.status != "not_closure":
+            assert a.reason == b.reason
+    assert accepted >= 1 and any(ev.status == "not_closure" for ev in batch)
