@@ -30,9 +30,8 @@ from synergrasp.errors import InputError
 from synergrasp.forces.closure import force_closure
 from synergrasp.model.hand import Hand
 from synergrasp.objects import close_hand, links
-from synergrasp.objects.closing_batched import close_many
 from synergrasp.plan import plan_grasps
-from synergrasp.plan.evaluate import evaluate_batch
+from synergrasp.plan.evaluate import close_generation, evaluate_batch
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.search import popsize
 
@@ -82,18 +81,8 @@ def old_pipeline(problem, U):
 
 
 def new_closing(problem, U):
-    """The batched closing of a generation U (close_many)."""
-    objs, X0 = zip(*(closing_args(problem, u) for u in U), strict=True)
-    return close_many(
-        problem.template.hand,
-        problem.shapes,
-        list(objs),
-        np.array(X0),
-        problem.closing_direction(),
-        problem.tolerance,
-        problem.contact_type,
-        step=problem.step,
-    )
+    """The batched closing of a generation U (close_many, as evaluate_batch runs it)."""
+    return close_generation(problem, U)[1]
 
 
 def analysis_times(problem, evs):
@@ -167,6 +156,12 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
     t0 = time.perf_counter()
     evs = [ev for G in gens for ev in evaluate_batch(problem, G)]
     full = time.perf_counter() - t0
+    t0 = time.perf_counter()  # the same closings, each closed grasp analysed on its own
+    for G in gens:
+        objs, cls = close_generation(problem, G)
+        for u, obj, cl in zip(G, objs, cls, strict=True):
+            problem.analyse(u, obj, cl, 0.0)
+    per_candidate = time.perf_counter() - t0
     timed = _Timed()
     links.link_poses_batch = timed
     try:
@@ -193,6 +188,11 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
     print(
         f"  full evaluation   {rate:10.1f} /s  baseline {old_rate:8.2f} /s  ratio {rate / old_rate:7.1f}"
         f"   ({full / n * 1e3:.2f} ms each)"
+    )
+    print(
+        f"  full evaluation   {rate:10.1f} /s  baseline {n / per_candidate:8.2f} /s  ratio "
+        f"{per_candidate / full:7.2f}   (baseline: the batched closing, then each closed grasp "
+        "analysed on its own, PlanProblem.analyse)"
     )
     c_ms, old_c_ms = close / n * 1e3, old_close / n_old * 1e3
     print(
