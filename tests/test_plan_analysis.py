@@ -7,6 +7,7 @@ model) and Clarabel closure test (:meth:`PlanProblem.analyse`).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +26,15 @@ from synergrasp.plan.planner import make_problem
 TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
 
 
-@pytest.fixture(scope="module", params=["barrier", "f2"])
+@pytest.fixture(
+    scope="module",
+    params=[("barrier", "hard_finger"), ("f2", "hard_finger"), ("f2", "soft_finger")],
+    ids=["barrier", "f2", "f2-soft"],
+)
 def problem(request):
-    return make_problem(TEMPLATE, "sphere:r=0.035", 2, request.param)[0]
+    quality, contact_type = request.param
+    p = make_problem(TEMPLATE, "sphere:r=0.035", 2, quality)[0]
+    return replace(p, contact_type=contact_type)
 
 
 def test_stacked_problems_equal_each_grasps_force_problem(problem):
@@ -43,6 +50,7 @@ def test_stacked_problems_equal_each_grasps_force_problem(problem):
         if ev.grasp is not None
     ]
     assert len({len(g.contacts) for g in grasps}) >= 2
+    assert {t for g in grasps for t in g.contact_types} == {problem.contact_type}
     stacked = generation_problems(grasps, problem.k)
     for g, p in zip(grasps, stacked, strict=True):
         q = force_problem(g, first=problem.k)
