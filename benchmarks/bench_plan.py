@@ -30,9 +30,8 @@ from synergrasp.errors import InputError
 from synergrasp.forces.closure import force_closure
 from synergrasp.model.hand import Hand
 from synergrasp.objects import close_hand, links
-from synergrasp.objects.closing_batched import close_many
 from synergrasp.plan import plan_grasps
-from synergrasp.plan.evaluate import evaluate_batch
+from synergrasp.plan.evaluate import close_generation, evaluate_batch
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.search import popsize
 
@@ -82,18 +81,8 @@ def old_pipeline(problem, U):
 
 
 def new_closing(problem, U):
-    """The batched closing of a generation U (close_many)."""
-    objs, X0 = zip(*(closing_args(problem, u) for u in U), strict=True)
-    return close_many(
-        problem.template.hand,
-        problem.shapes,
-        list(objs),
-        np.array(X0),
-        problem.closing_direction(),
-        problem.tolerance,
-        problem.contact_type,
-        step=problem.step,
-    )
+    """The batched closing of a generation U (close_many, as evaluate_batch runs it)."""
+    return close_generation(problem, U)[1]
 
 
 def analysis_times(problem, evs):
@@ -114,6 +103,32 @@ def analysis_times(problem, evs):
         t["closure"] += t2 - t1
         t["quality"] += t3 - t2
     return t, len(grasps)
+
+
+def batched_times(problem, evs, pop):
+    """Per-stage wall times (s) of the batched analysis (:mod:`synergrasp.plan.analysis`) of
+    the same closed grasps, a generation (``pop`` candidates' grasps) per call: stacked model,
+    batched closure, then the quality of the force-closure ones."""
+    from synergrasp.plan.analysis import generation_closures, generation_problems
+
+    t = {"model": 0.0, "closure": 0.0, "quality": 0.0}
+    grasps = [ev.grasp for ev in evs if ev.grasp is not None]
+    for i in range(0, len(grasps), pop):
+        gen = [replace(g) for g in grasps[i : i + pop]]
+        t0 = time.perf_counter()
+        fps = generation_problems(gen, problem.k)
+        t1 = time.perf_counter()
+        closures = generation_closures(fps, problem._cache)
+        t2 = time.perf_counter()
+        for g, fp, fc in zip(gen, fps, closures, strict=True):
+            if fc.is_force_closure:
+                extra = {"problem": fp} if problem.quality.takes_problem else {}
+                problem.quality.score(g, problem.k, fc, problem._cache, **extra)
+        t3 = time.perf_counter()
+        t["model"] += t1 - t0
+        t["closure"] += t2 - t1
+        t["quality"] += t3 - t2
+    return t
 
 
 class _Timed:
@@ -141,6 +156,12 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
     t0 = time.perf_counter()
     evs = [ev for G in gens for ev in evaluate_batch(problem, G)]
     full = time.perf_counter() - t0
+    t0 = time.perf_counter()  # the same closings, each closed grasp analysed on its own
+    for G in gens:
+        objs, cls = close_generation(problem, G)
+        for u, obj, cl in zip(G, objs, cls, strict=True):
+            problem.analyse(u, obj, cl, 0.0)
+    per_candidate = time.perf_counter() - t0
     timed = _Timed()
     links.link_poses_batch = timed
     try:
@@ -168,6 +189,11 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
         f"  full evaluation   {rate:10.1f} /s  baseline {old_rate:8.2f} /s  ratio {rate / old_rate:7.1f}"
         f"   ({full / n * 1e3:.2f} ms each)"
     )
+    print(
+        f"  full evaluation   {rate:10.1f} /s  baseline {n / per_candidate:8.2f} /s  ratio "
+        f"{per_candidate / full:7.2f}   (baseline: the batched closing, then each closed grasp "
+        "analysed on its own, PlanProblem.analyse)"
+    )
     c_ms, old_c_ms = close / n * 1e3, old_close / n_old * 1e3
     print(
         f"  closing alone     {c_ms:8.3f} ms/candidate  baseline {old_c_ms:8.2f} ms  ratio "
@@ -180,11 +206,24 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
         f"{timed.postures / timed.seconds:,.0f} postures/s; the closing's own work "
         f"{c_ms - fk_ms:.3f} ms/candidate"
     )
+    batched = batched_times(problem, evs, pop)
+    per = lambda v: v / max(n_grasps, 1) * 1e3  # noqa: E731
+    print(
+        f"  analysis of the {n_grasps} closed grasps, batched a generation at a time "
+        "(plan.analysis); baseline: one Grasp model and Clarabel closure per candidate:"
+    )
     for k, v in stages.items():
-        print(f"  {k:<8} {v / max(n_grasps, 1) * 1e3:8.3f} ms per closed grasp ({n_grasps} grasps)")
-    ana = sum(stages.values())
+        b = batched[k]
+        print(
+            f"    {k:<8} {per(b):8.3f} ms per closed grasp  baseline {per(v):8.3f} ms  "
+            f"ratio {v / b:6.2f}"
+        )
+    ana, bana = sum(stages.values()), sum(batched.values())
     if n_grasps:
-        print(f"  analysis alone (model + closure + quality): {n_grasps / ana:8.1f} /s")
+        print(
+            f"    analysis (model + closure + quality) {n_grasps / bana:8.1f} /s  baseline "
+            f"{n_grasps / ana:8.1f} /s  ratio {ana / bana:6.2f}"
+        )
     print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f}")
     print(f"  same decisions as the previous pipeline: {same}/{min(n_old, n)} candidates")
     statuses = {s: sum(ev.status == s for ev in evs) for s in sorted({ev.status for ev in evs})}
