@@ -41,7 +41,7 @@ from ..cones import NONNEG, ContactCones
 from ..gfo_program import Cost, gfo_plan
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL, GAP_TOL
-from .ipm import STATUS_NAMES, solve_cone_batch
+from .ipm import STATUS_NAMES, _ipm, solve_cone_batch
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,7 +54,11 @@ class SinglePlan:
     ``fmax_rows`` where ``-f_min`` / ``f_max`` enter ``h`` (final row numbers); ``l`` the
     orthant size and ``q`` (int64) the SOC sizes; ``cvec`` (nx,); ``heads``, ``tails``,
     ``tail_owner`` the SOC rows for the dual-cone test; ``ours``, ``theirs`` matching rows of
-    this program and of Clarabel's (:func:`~synergrasp.forces.gfo_program.gfo_plan`).
+    this program and of Clarabel's (:func:`~synergrasp.forces.gfo_program.gfo_plan`);
+    ``neg_M``, ``neg_col`` ``-M``, ``-col`` (``G``'s fixed part, negated once);
+    ``free_rows`` the cone rows of frictionless contacts (the first orthant rows), ``n_contact_soc`` the
+    friction SOCs (the first cones) and ``fmax_socs`` the ``f_max`` SOCs among the cones (the
+    certificates read the cone and bound residuals off the slack ``s = h - G x``).
     """
 
     cost: Cost
@@ -75,6 +79,11 @@ class SinglePlan:
     ours: np.ndarray
     theirs: np.ndarray
     m_clarabel: int
+    neg_M: np.ndarray | None
+    neg_col: np.ndarray
+    free_rows: np.ndarray
+    n_contact_soc: int
+    fmax_socs: slice
 
 
 @functools.lru_cache(maxsize=512)
@@ -130,11 +139,13 @@ def single_plan(
     heads, tails, owner = _soc_rows(l, q_a)
     cvec = np.zeros(e + 1)
     cvec[e] = 1.0
+    M = np.concatenate([M_orth, M_soc]) if n_tau == 0 and cost in (Cost.F2, Cost.FINF) else None
+    n_csoc = sum(kind != NONNEG for kind, _ in cones.cone_blocks())
     return SinglePlan(
         cost=cost,
         e=e,
         n_tau=n_tau,
-        M=np.concatenate([M_orth, M_soc]) if n_tau == 0 and cost in (Cost.F2, Cost.FINF) else None,
+        M=M,
         M_orth=M_orth,
         M_soc=M_soc,
         col=col,
@@ -149,6 +160,11 @@ def single_plan(
         ours=ours,
         theirs=theirs[ours],
         m_clarabel=int(ref.L.shape[0]),
+        neg_M=None if M is None else -M,
+        neg_col=-col,
+        free_rows=np.arange(n_fmin),
+        n_contact_soc=n_csoc,
+        fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
     )
 
 
@@ -164,7 +180,7 @@ def _soc_rows(l: int, q: np.ndarray):
 def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     """``(G (m, nx), h (m,), q, heads, tails, owner)`` of ``problem``."""
     if plan.M is not None:
-        M, q = plan.M, plan.q
+        M, neg_M, q = plan.M, plan.neg_M, plan.q
         heads, tails, owner = plan.heads, plan.tails, plan.tail_owner
     else:
         parts = [plan.M_orth]
@@ -178,16 +194,14 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
             q = plan.q.copy()
             q[-1] = 1 + W_u.shape[0]
         M = np.concatenate(parts)
+        neg_M = -M
         heads, tails, owner = _soc_rows(plan.l, q)
     m = M.shape[0]
     e = plan.e
     G = np.empty((m, e + 1))
-    np.matmul(M, problem.E_s, out=G[:, :e])
-    G[:, :e] *= -1.0
-    col = (
-        plan.col if m == plan.col.size else np.concatenate([plan.col, np.zeros(m - plan.col.size)])
-    )
-    G[:, e] = -col
+    np.matmul(neg_M, problem.E_s, out=G[:, :e])  # -(M E_s): negation is exact
+    G[: plan.neg_col.size, e] = plan.neg_col
+    G[plan.neg_col.size :, e] = 0.0  # the W_u rows of tau2 / eta2
     h = M @ problem.f0
     if plan.n_tau:
         lim = problem.tau_max[list(problem.tau_rows)]  # pyright: ignore[reportOptionalSubscript]  # tau rows need limits
@@ -206,10 +220,18 @@ MAX_ITER = 30
 
 
 def _solve_alone(G, h, cvec, l, q):
-    """:func:`solve_cone_batch` on a batch of one: the compiled method runs a batch this small
-    on the calling thread (no thread start-up; :mod:`.ipm`)."""
-    x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q, max_iter=MAX_ITER)
-    return x[0], z[0], st, it
+    """:func:`solve_cone_batch` on a batch of one, ``G`` (m, nx) and ``h`` (m,) C-contiguous
+    float64 as :func:`_assemble` builds them: the compiled routine called directly (it checks
+    every buffer's size itself) on the calling thread, without the batch wrapper's copies and
+    checks; the wrapper when the compiled method is missing (its warning and status)."""
+    if _ipm is None:
+        x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q, max_iter=MAX_ITER)
+        return x[0], z[0], st, it
+    m, nx = G.shape
+    x, s, z = np.zeros(nx), np.zeros(m), np.zeros(m)
+    st, it = np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int32)
+    _ipm.solve_batch(G, h, cvec, q, x, s, z, st, it, 1, m, nx, l, 1e-9, 1e-9, MAX_ITER, 1, 1)
+    return x, z, st, it
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,18 +261,23 @@ def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | Non
     e = plan.e
     y = x[:e]
     f = problem.f0 + problem.E_s @ y
-    # the batch's certificates (solve.py), for one instance
-    cone_violation = float(cones.cone_residuals(f).max())
-    normal_margin = float(f[cones.normal].min()) - problem.f_min
-    force_excess = (
-        float(cones.force_norms(f).max()) - problem.f_max if problem.has_f_max else -math.inf
+    # the batch's certificates (solve.py), for one instance, read off the slack s = h - G x:
+    # its rows are the cone vectors u = T f, f_n - f_min, the torque slacks and the f_max SOCs
+    # (f_max, f_i), so one product and one per-cone norm give every residual
+    s = h - G @ x
+    st_ = s[tails]
+    soc_res = np.sqrt(np.bincount(owner, st_ * st_, minlength=q.size)) - s[heads]
+    n_csoc = plan.n_contact_soc
+    cone_violation = max(
+        float(soc_res[:n_csoc].max()) if n_csoc else -math.inf,
+        float(-s[plan.free_rows].max()) if plan.free_rows.size else -math.inf,
     )
+    normal_margin = float(s[plan.fmin_rows].min())
+    force_excess = float(soc_res[plan.fmax_socs].max()) if problem.has_f_max else -math.inf
     viol = max(cone_violation, -normal_margin, force_excess)
     tau = None if problem.J is None else problem.J.T @ f
-    if plan.n_tau:
-        rows = list(problem.tau_rows)
-        lim = problem.tau_max[rows]  # pyright: ignore[reportOptionalSubscript]  # tau rows need limits
-        viol = max(viol, float((np.abs(tau[rows]) - lim).max()))  # pyright: ignore[reportOptionalSubscript]
+    if plan.n_tau:  # the torque rows tau_max -+ J^T f >= 0
+        viol = max(viol, float(-s[plan.l - 2 * plan.n_tau : plan.l].min()))
     f_abs = float(np.abs(f).max())
     if cost is Cost.FINF:
         upper = f_abs
