@@ -217,6 +217,18 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
 #: power grasp took at most 23 iterations; an infeasible program, which the method cannot
 #: detect, stops here and goes to Clarabel after half the batch's 60 iterations.
 MAX_ITER = 30
+#: Stopping tolerance (relative residuals and gap) of a single solve **(choice)**: ten times the
+#: batch's 1e-9, without iterative refinement (:data:`REFINE`). Acceptance is decided by the
+#: certificates (:data:`~.certificates.FEAS_TOL`, :data:`~.certificates.GAP_TOL`, 1e-7), not
+#: by the stopping rule, so this only trades iterations against answers handed to Clarabel.
+#: Measured on the power grasp (10 object positions): about one iteration fewer and the Newton
+#: solves ~30% cheaper (f_max = 30 N: 147 -> 93 us per solve; none lost to the fallback); on
+#: every 16th of its 32,767 synergy subsets 453 of 2,048 decided by the fast path (454 at
+#: 1e-9 with refinement, 425 at 1e-9 without), optima 3.5e-9 from Clarabel's; on the seeded
+#: random grasps of tests/test_fast_path.py the same 168 of 240 decided, statuses Clarabel's.
+TOL = 1e-8
+#: Iterative-refinement steps per Newton solve of a single solve (the batch uses 1).
+REFINE = 0
 
 
 def _solve_alone(G, h, cvec, l, q):
@@ -230,7 +242,7 @@ def _solve_alone(G, h, cvec, l, q):
     m, nx = G.shape
     x, s, z = np.zeros(nx), np.zeros(m), np.zeros(m)
     st, it = np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int32)
-    _ipm.solve_batch(G, h, cvec, q, x, s, z, st, it, 1, m, nx, l, 1e-9, 1e-9, MAX_ITER, 1, 1)
+    _ipm.solve_batch(G, h, cvec, q, x, s, z, st, it, 1, m, nx, l, TOL, TOL, MAX_ITER, REFINE, 1)
     return x, z, st, it
 
 
