@@ -321,8 +321,8 @@ def _optimum(
         value = math.sqrt(float(f @ f)) if W is None else float(np.linalg.norm(W @ f))
     dual_f_max = None
     if problem.has_f_max:
-        idx = plan.fmax_duals
-        dual_f_max = np.where(idx >= 0, z[np.maximum(idx, 0)], 0.0)
+        take, present = _fmax_gather(plan)
+        dual_f_max = np.where(present, z[take], 0.0)
     eta = None if (tau is None or problem.S is None) else problem.S.T @ tau
     torque_excess, dual_tau = None, None
     if problem.tau_rows:
@@ -351,6 +351,14 @@ def _optimum(
         dual_tau_max=dual_tau,
         **info,
     )
+
+
+@functools.lru_cache(maxsize=512)
+def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of ``z`` (k, 4) and where they exist, for the ``f_max`` duals of ``plan`` (cached
+    per plan: the gather of every solve is fixed by the pattern)."""
+    idx = plan.fmax_duals
+    return np.maximum(idx, 0), idx >= 0
 
 
 def palm_forces(contacts, f) -> tuple[np.ndarray, np.ndarray]:
