@@ -56,7 +56,7 @@ class SinglePlan:
     ``tail_owner`` the SOC rows for the dual-cone test; ``ours``, ``theirs`` matching rows of
     this program and of Clarabel's (:func:`~synergrasp.forces.gfo_program.gfo_plan`);
     ``neg_M``, ``neg_col`` ``-M``, ``-col`` (``G``'s fixed part, negated once);
-    ``free_rows`` the cone rows of frictionless contacts (the first orthant rows), ``n_contact_soc`` the
+    the cone rows of frictionless contacts are the first orthant rows, ``n_contact_soc`` the
     friction SOCs (the first cones) and ``fmax_socs`` the ``f_max`` SOCs among the cones (the
     certificates read the cone and bound residuals off the slack ``s = h - G x``).
     """
@@ -81,7 +81,6 @@ class SinglePlan:
     m_clarabel: int
     neg_M: np.ndarray | None
     neg_col: np.ndarray
-    free_rows: np.ndarray
     n_contact_soc: int
     fmax_socs: slice
 
@@ -162,7 +161,6 @@ def single_plan(
         m_clarabel=int(ref.L.shape[0]),
         neg_M=None if M is None else -M,
         neg_col=-col,
-        free_rows=np.arange(n_fmin),
         n_contact_soc=n_csoc,
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
     )
@@ -280,11 +278,12 @@ def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | Non
     st_ = s[tails]
     soc_res = np.sqrt(np.bincount(owner, st_ * st_, minlength=q.size)) - s[heads]
     n_csoc = plan.n_contact_soc
+    n_free = int(plan.fmin_rows[0])  # the frictionless cone rows come first, then f_n - f_min
     cone_violation = max(
         float(soc_res[:n_csoc].max()) if n_csoc else -math.inf,
-        float(-s[plan.free_rows].max()) if plan.free_rows.size else -math.inf,
+        -float(s[:n_free].min()) if n_free else -math.inf,
     )
-    normal_margin = float(s[plan.fmin_rows].min())
+    normal_margin = float(s[n_free : n_free + problem.k].min())
     force_excess = float(soc_res[plan.fmax_socs].max()) if problem.has_f_max else -math.inf
     viol = max(cone_violation, -normal_margin, force_excess)
     tau = None if problem.J is None else problem.J.T @ f
