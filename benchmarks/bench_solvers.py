@@ -11,7 +11,7 @@ E_s change) and times, per solve (median over all solves):
 
   (f) ``optimize_forces_arrays(..., method="fast")``: the compiled interior-point method on a
       batch of one, accepted by the batch's certificates, Clarabel behind (everything a caller
-      pays), and the bare ``solve_cone_batch`` call of it;
+      pays), and the bare call of the compiled routine in it;
   (a) ``optimize_forces_arrays``: the array-level entry point with the reused Clarabel solver
       (problem data built and updated in place; everything a caller pays), and the bare
       ``DefaultSolver.solve`` of that solver;
@@ -170,7 +170,7 @@ def _bare_ipm(a, types, mu, mu_t, f_min, f_max):
         plan = single_plan(Cost.F2, p.cones, p.e, p.has_f_max, ())
         G, h, q, *_ = _assemble(plan, p, None)
         _PROGRAMS[key] = (G, h, plan.cvec, plan.l, q)
-    return _solve_alone(*_PROGRAMS[key])  # solve_cone_batch on the calling thread, as (f)
+    return _solve_alone(*_PROGRAMS[key])  # the compiled routine on the calling thread, as (f)
 
 
 _PROGRAMS: dict = {}
@@ -328,7 +328,7 @@ def main(argv=None):
     print()
     print(
         "(f) optimize_forces_arrays(method='fast'): compiled IPM on a batch of one, certified,"
-        " Clarabel behind; ipm: its bare solve_cone_batch call; fast: problems the fast path"
+        " Clarabel behind; ipm: its bare compiled-routine call; fast: problems the fast path"
         " decided itself; dev f: largest relative deviation of (f) from (a); dev a: of (a) from"
         " CVXPY. "
         "(a) optimize_forces_arrays with a reused, updated-in-place Clarabel solver (data build"
