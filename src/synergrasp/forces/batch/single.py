@@ -12,6 +12,10 @@ an interior-point failure, an infeasible program, which the method cannot detect
 the Clarabel path itself, :func:`~synergrasp.forces.optimize.solve_gfo`, whose result is
 returned with ``fallback`` saying why.
 
+The compiled routine is called directly (:func:`_solve_alone`), stopped at :data:`TOL` without
+iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
+slack ``s = h - G x`` of the program, whose rows are those residuals (see below).
+
 Row layout. Every row of the program is affine in ``f = f0 + E_s y`` and ``t``::
 
     s = M f + s_const + col t,   i.e.   G = -[M E_s, col],   h = M f0 + s_const
