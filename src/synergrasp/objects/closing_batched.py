@@ -54,7 +54,7 @@ from .closing import (
     sign_postures,
 )
 from .field import LinkField
-from .search import geometry_contacts
+from .search import closed_contacts
 from .shapes import GraspObject
 
 #: Steps computed ahead per batch when opening, and when no bound on the links' motion is
@@ -299,7 +299,7 @@ def close_many(
     finals = field.link_distances(np.array([out[i][0] for i in done]), done) if done else []
     for i, links in zip(done, finals, strict=True):
         x, touched, stopped, sg, x_start, x_open = out[i]
-        gc = geometry_contacts(links, float(tolerance), t)
+        gc = closed_contacts(links, float(tolerance), t)
         out[i] = ClosingResult(x, gc, touched, stopped, sg, x - x_start, x_open, counts[i])
     return out
 

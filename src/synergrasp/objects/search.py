@@ -165,3 +165,40 @@ def geometry_contacts(
         if ld.finger is not None and ld.link is not None and ld.distance <= tolerance
     )
     return GeometryContacts(contacts, links, tolerance)
+
+
+def closed_contacts(
+    links: tuple[LinkDistance, ...], tolerance: float, t: ContactType
+) -> GeometryContacts:
+    """:func:`geometry_contacts` of a closing's links, without the checks of a hand-placed
+    contact: the witness points and unit normals come from the closed forms or coal (finite,
+    ``|n| = 1``), so each frame is :func:`~synergrasp.model.contacts.contact_frame`'s formula
+    evaluated on all normals at once (columns ``t1, t2, n``, ``t1`` the palm axis least
+    aligned with ``n`` projected on the tangent plane) and each Contact is set field by field
+    (``tests/test_closed_contacts.py``: equal to the checked construction)."""
+    sel = [
+        ld
+        for ld in links
+        if ld.finger is not None and ld.link is not None and ld.distance <= tolerance
+    ]
+    if not sel:
+        return GeometryContacts((), links, tolerance)
+    n = np.array([ld.n for ld in sel], float)  # (k, 3)
+    k = np.argmin(np.abs(n), axis=1)
+    t1 = -n[np.arange(len(n)), k][:, None] * n
+    t1[np.arange(len(n)), k] += 1.0  # a - (a . n) n with a the k-th palm axis
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    R = np.stack([t1, np.cross(n, t1), n], axis=-1)  # (k, 3, 3) columns t1, t2, n
+    contacts = []
+    for ld, R_PC in zip(sel, R, strict=True):
+        c = object.__new__(Contact)
+        for name, value in (
+            ("finger", ld.finger),
+            ("link", ld.link),
+            ("p_PC", np.array(ld.p_object, float)),
+            ("R_PC", R_PC),
+            ("type", t),
+        ):
+            object.__setattr__(c, name, value)
+        contacts.append(c)
+    return GeometryContacts(tuple(contacts), links, tolerance)
