@@ -84,6 +84,7 @@ def _bisect(base, v, h: float, row_h, active, tol: float):
     """The stepping's bisection of ``[0, h]`` into the band (a generator: yields postures,
     is sent their distances); returns the step taken and its distances."""
     a, b = 0.0, h
+    has_active = bool(active.any())
     rows: dict[tuple[float, float], np.ndarray] = {}
     last = {b: row_h}
     for _ in range(_BISECTIONS):
@@ -95,7 +96,7 @@ def _bisect(base, v, h: float, row_h, active, tol: float):
         row = rows[(a, b)]
         m = 0.5 * (a + b)
         last[m] = row
-        gm = float(np.min(row[active])) if np.any(active) else np.inf
+        gm = float(row[active].min()) if has_active else np.inf
         if gm > tol:
             a = m
         elif gm < -tol:
@@ -125,15 +126,15 @@ def _closing(
     D_x = None
     n_ahead = 1  # most pre-shapes are clear: ask for the pre-shape alone first
     while D_x is None:  # open a penetrating pre-shape first
-        X = np.add.accumulate(np.vstack([x, np.tile(-(step * d), (n_ahead, 1))]), axis=0)
+        X = _steps(x, -(step * d), n_ahead)
         D = yield ("d", X[:-1])
-        clear = np.asarray(np.all(D[:, driven_mask] > tol, axis=1))
-        out = np.asarray(np.any((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL), axis=1))
-        stop = np.flatnonzero(clear | out)
-        if len(stop) == 0:
+        clear = (D[:, driven_mask] > tol).all(axis=1)
+        out = ((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL)).any(axis=1)
+        stop = clear | out
+        if not stop.any():
             x, n_ahead = X[-1], CHUNK
             continue
-        k = int(stop[0])
+        k = int(stop.argmax())
         if not clear[k]:
             raise InputError(
                 f"closing: the pre-shape penetrates the object and opening by {tol_args[2]:.3g} "
@@ -145,39 +146,40 @@ def _closing(
     touched: list[str] = []
 
     def stop_touching(row):
-        for i in np.flatnonzero(row <= tol):
+        for i in (row <= tol).nonzero()[0].tolist():
             name = field.names[i]
             if name not in touched:
                 hit = drv[i] & moving
                 touched.append(name)
-                for j in np.flatnonzero(hit):
+                for j in hit.nonzero()[0].tolist():
                     stopped[j] = name
                 moving[hit] = False
 
     stop_touching(D_x)
     lb = D_x  # a lower bound (L,) of every link's distance at x (exact where just computed)
-    while np.any(moving):
+    while moving.any():
         v = np.where(moving, d, 0.0)
-        active = np.any(drv & moving, axis=1)
+        active = (drv & moving).any(axis=1)
         X, bases, hs = _path(x, v, step, lo, hi, moving)
         i, event = 0, False
         while i < len(X) and not event:
             if field.reach is not None:  # skip the steps where no moving link can be in band
-                low = lb[active] - field.motion(x, X[i:])[:, active]
-                maybe = np.flatnonzero(np.min(low, axis=1, initial=np.inf) <= tol)
-                if len(maybe) == 0:
-                    lb = lb - field.motion(x, X[-1:])[0]
+                M = field.motion(x, X[i:])
+                maybe = (lb[active] - M[:, active]).min(axis=1, initial=np.inf) <= tol
+                if not maybe.any():
+                    lb = lb - M[-1]
                     x, i = X[-1], len(X)
                     break
-                i += int(maybe[0])
+                i += int(maybe.argmax())
             sel = slice(i, min(i + (CHUNK if field.reach is None else AHEAD), len(X)))
             D = yield ("d", X[sel])
-            G = np.min(np.where(active, D, np.inf), axis=1)
-            hit = np.flatnonzero(G <= tol)
-            if len(hit):
-                k = i + int(hit[0])
-                x, row = X[k], D[hit[0]]
-                if G[hit[0]] < -tol:  # passed through the band: bisect back into it
+            G = np.where(active, D, np.inf).min(axis=1)
+            in_band = G <= tol
+            if in_band.any():
+                first = int(in_band.argmax())
+                k = i + first
+                x, row = X[k], D[first]
+                if G[first] < -tol:  # passed through the band: bisect back into it
                     gen = _bisect(bases[k], v, float(hs[k]), row, active, tol)
                     h, row = yield from _tagged(gen)
                     x = bases[k] + h * v
@@ -188,7 +190,7 @@ def _closing(
         at_limit = moving & (
             ((v > 0) & (x >= hi - _LIMIT_TOL)) | ((v < 0) & (x <= lo + _LIMIT_TOL))
         )
-        for j in np.flatnonzero(at_limit):
+        for j in at_limit.nonzero()[0].tolist():
             stopped[j] = "limit"
         moving[at_limit] = False
     return x, tuple(touched), tuple(stopped), int(sign), x_start, x_open
@@ -201,21 +203,28 @@ def _path(x, v, step: float, lo, hi, moving):
     absv = np.abs(np.where(v, v, 1))
     room0 = float(np.min(np.where(v > 0, hi - x, np.where(v < 0, x - lo, np.inf)) / absv))
     K = int(min(room0 / step, 1e6)) + 3
-    X = np.add.accumulate(np.vstack([x, np.tile(step * v, (K, 1))]), axis=0)
+    X = _steps(x, step * v, K)
     bases = X[:-1]
     room = np.min(np.where(v > 0, hi - bases, np.where(v < 0, bases - lo, np.inf)) / absv, axis=1)
     hs = np.full(K, step)
-    short = np.flatnonzero(room < step)
-    if len(short):  # the step to the nearest limit, and none after it
-        k = int(short[0])
+    short = room < step
+    if short.any():  # the step to the nearest limit, and none after it
+        k = int(short.argmax())
         hs[k] = room[k]
         X = X[: k + 2].copy()
         X[k + 1] = bases[k] + room[k] * v
     X = X[1:]
     lim = moving & (((v > 0) & (X >= hi - _LIMIT_TOL)) | ((v < 0) & (X <= lo + _LIMIT_TOL)))
-    first = np.flatnonzero(np.any(lim, axis=1))
-    n = int(first[0]) + 1 if len(first) else len(X)
+    first = lim.any(axis=1)
+    n = int(first.argmax()) + 1 if first.any() else len(X)
     return X[:n], bases[:n], hs[:n]
+
+
+def _steps(x, dx, K: int) -> np.ndarray:
+    """``x, x + dx, x + dx + dx, ...`` (K + 1, n): the stepping's running sums."""
+    X = np.empty((K + 1, len(x)))
+    X[0], X[1:] = x, dx
+    return np.add.accumulate(X, axis=0, out=X)
 
 
 def _tagged(gen):
