@@ -128,8 +128,8 @@ def _closing(
     while D_x is None:  # open a penetrating pre-shape first
         X = _steps(x, -(step * d), n_ahead)
         D = yield ("d", X[:-1])
-        clear = (D[:, driven_mask] > tol).all(axis=1)
-        out = ((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL)).any(axis=1)
+        clear = np.asarray((D[:, driven_mask] > tol).all(axis=1))  # (K,) for the type checker
+        out = np.asarray(((X[1:] < lo - _LIMIT_TOL) | (X[1:] > hi + _LIMIT_TOL)).any(axis=1))
         stop = clear | out
         if not stop.any():
             x, n_ahead = X[-1], CHUNK
