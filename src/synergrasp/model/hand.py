@@ -18,6 +18,7 @@ coordinates of Santello's data. The Jacobian in coordinates is ``J_x = J_q C``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import cast
 
 import numpy as np
@@ -306,10 +307,11 @@ class Hand:
         """``[lower, upper]`` (n_joints, 2) of every joint (rad or m; inf where none)."""
         return np.array([j.limits for j in cast(KinematicTree, self.tree).joints]).reshape(-1, 2)
 
-    @property
+    @cached_property
     def coordinate_limits(self) -> np.ndarray:
         """``[lower, upper]`` (n, 2) per coordinate: the values for which every joint that moves
-        with that coordinate alone (a row of C with one non-zero entry) stays within its limits."""
+        with that coordinate alone (a row of C with one non-zero entry) stays within its limits.
+        Computed once per hand (the planner reads it per candidate) and read-only."""
         lim = np.tile([-np.inf, np.inf], (self.n, 1))
         for row, q0, (lo, hi) in zip(
             cast(np.ndarray, self.coupling),
@@ -323,6 +325,7 @@ class Hand:
             i, m = nz[0], row[nz[0]]
             a, b = sorted(((lo - q0) / m, (hi - q0) / m))
             lim[i] = [max(lim[i, 0], a), min(lim[i, 1], b)]
+        lim.setflags(write=False)
         return lim
 
     @property
