@@ -83,3 +83,45 @@ def test_offsets_of_one_grasp_form_one_batch():
         ref = solve_gfo(p, "f2", SolverCache())
         assert res.status[i] == ref.status.value
         assert res.value[i] == pytest.approx(ref.value, rel=1e-6)
+
+
+def test_relaxed_limits_resolved_where_active():
+    """The GFO is solved first without its f_max and torque-limit rows (solve.RELAX_LIMITS);
+    where a limit binds the relaxed optimum violates it and the full program is solved. Torque
+    limits at 1.5x (inactive) and 0.6x (active) of |J^T f| at the unlimited optimum, f_max = 30 N
+    (inactive): every status and optimum is Clarabel's, the active ones above the unlimited optimum, and
+    the batch agrees with the batch solved without the relaxation."""
+    from synergrasp.forces.batch import solve as batch_solve
+
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    p = force_problem(g)
+    free = solve_gfo(p, "f2", SolverCache())
+    tau_free = p.J.T @ free.f  # pyright: ignore[reportOptionalMemberAccess, reportOptionalOperand]
+    n = tau_free.size
+    problems = []
+    for i in range(2 * n):
+        tau_max = np.full(n, np.inf)
+        tau_max[i % n] = max(abs(tau_free[i % n]), 1e-3) * (0.6 if i < n else 1.5)
+        problems.append(dataclasses.replace(p, tau_max=tau_max))
+    cl = solve_closure_batch(problems)
+    res = solve_gfo_batch(problems, "f2", cl)
+    active = 0
+    for i, pi in enumerate(problems):
+        ref = solve_gfo(pi, "f2", SolverCache())
+        assert res.status[i] == ref.status.value, i
+        if ref.value is None:  # too tight: no force meets it
+            continue
+        assert res.value[i] == pytest.approx(ref.value, rel=1e-6)
+        active += bool(ref.value > free.value * (1 + 1e-6))
+        if i >= n:  # a limit 1.5x above the unlimited torque does not bind
+            assert ref.value == pytest.approx(free.value, rel=1e-6)
+    assert 5 <= active <= n  # some torque limits bind, and only tight ones
+    assert np.all(res.solver[res.status == "optimal"] == BATCHED)  # infeasible: Clarabel's
+    try:
+        batch_solve.RELAX_LIMITS = False
+        full = solve_gfo_batch(problems, "f2", cl)
+    finally:
+        batch_solve.RELAX_LIMITS = True
+    np.testing.assert_array_equal(full.status, res.status)
+    np.testing.assert_array_equal(full.solver, res.solver)
+    np.testing.assert_allclose(full.value, res.value, rtol=1e-6)

@@ -234,6 +234,53 @@ def _violation(cones, scale, f, f_min, f_max, tau_f, lim) -> np.ndarray:
     return viol
 
 
+#: Solve the GFO first without its ``f_max`` and torque-limit rows (exact; see :func:`_gfo_pass`).
+RELAX_LIMITS = True
+
+
+def _rows(a, j):
+    """Rows ``j`` of a stacked array, or of each array of a tuple (the torque rows)."""
+    return tuple(_rows(b, j) for b in a) if isinstance(a, tuple) else a[j]
+
+
+def _gfo_pass(cost: Cost, data: tuple, relax: bool):
+    """One batched solve of GFO programs; ``(x, ipm status, iterations, f (B, c), ok)``.
+
+    ``data = (cones, E, F0, f_min, f_max, WE, Wf0, tau, scale)`` as :func:`.programs.gfo_stack`
+    takes them. ``ok`` marks the certified optima (module doc): a force meeting the cones,
+    ``f_min``, ``f_max`` and ``|J^T f| <= tau_max`` to ``FEAS_TOL`` whose cost exceeds the dual
+    bound by at most ``GAP_TOL``.
+
+    With ``relax`` the program is solved without the ``f_max`` SOC rows and the torque-limit
+    rows — a relaxation of the GFO — while ``ok`` still checks those limits on the returned
+    force. This is exact: the relaxation's dual bound is a lower bound of its optimum, hence of
+    the constrained optimum (the relaxation's feasible set contains the GFO's), and a force that
+    meets every constraint of the GFO is feasible for it, its cost an upper bound; the same gap
+    certifies it as the GFO's optimum (a relaxation's optimum feasible for the original is
+    optimal for it). The instances it does not certify (a limit active at the optimum, or the
+    relaxed iterate undecided) are solved again with the rows. On the power grasp (f_max = 30 N,
+    ``||f|| ~ 3 N``) the rows are 24 of 62 and inactive on every subset.
+    """
+    cones, E, F0, lo, hi, WE, Wf0, tau, sc = data
+    e = E.shape[2]
+    hi_prog = np.full_like(hi, math.inf) if relax else hi
+    prog = gfo_stack(cones, E, F0, lo, hi_prog, WE, Wf0, tau=None if relax else tau, scale=sc)
+    x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+    f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
+    fscale = np.maximum(1.0, np.max(np.abs(f), axis=1))
+    tau_f = None if tau is None else tau[1] + np.einsum("bte,be->bt", tau[0], x[:, :e])
+    viol = _violation(cones, sc, f, lo, hi, tau_f, None if tau is None else tau[2])
+    if cost is Cost.FINF:
+        upper = np.max(np.abs(f), axis=1)
+    else:
+        Wf = Wf0 + np.einsum("bre,be->br", cast(np.ndarray, WE), x[:, :e])  # not finf
+        upper = np.linalg.norm(Wf, axis=1)
+    lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
+    ok = (viol <= FEAS_TOL * fscale) & in_cone(z, prog.l, prog.q)
+    ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
+    return x, st, it, f, ok
+
+
 def solve_gfo_batch(
     problems: Sequence[ForceProblem] | Instances,
     cost: Cost | str = Cost.F2,
@@ -256,7 +303,6 @@ def solve_gfo_batch(
     todo: list[int] = []
     for idx in inst.layouts(gfo=True).values():
         cones, scale = inst.cones(idx)
-        e = inst.e_of(int(idx[0]))
         f_min, f_max = inst.limits(idx)
         f0 = inst.f0(idx)
         skip = np.zeros(idx.size, dtype=bool)
@@ -274,27 +320,23 @@ def solve_gfo_batch(
         lo, hi = f_min[keep], f_max[keep]
         WE, Wf0 = inst.weighted(idx_s, E, F0)
         tau = inst.tau(idx_s, E, F0)
-        prog = gfo_stack(cones, E, F0, lo, hi, WE, Wf0, tau=tau, scale=sc)
-        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
-        iters[idx_s] = it
-        f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
-        fscale = np.maximum(1.0, np.max(np.abs(f), axis=1))
-        tau_f = None if tau is None else tau[1] + np.einsum("bte,be->bt", tau[0], x[:, :e])
-        viol = _violation(cones, sc, f, lo, hi, tau_f, None if tau is None else tau[2])
-        if cost is Cost.FINF:
-            upper = np.max(np.abs(f), axis=1)
-        else:
-            Wf = Wf0 + np.einsum("bre,be->br", cast(np.ndarray, WE), x[:, :e])  # not finf
-            upper = np.linalg.norm(Wf, axis=1)
-        lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
-        ok = (viol <= FEAS_TOL * fscale) & in_cone(z, prog.l, prog.q)
-        ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
+        data = (cones, E, F0, lo, hi, WE, Wf0, tau, sc)
+        relax = RELAX_LIMITS and (tau is not None or bool(np.all(np.isfinite(hi))))
+        x, st, it, f, ok = _gfo_pass(cost, data, relax)
         infeasible = np.zeros(idx_s.size, dtype=bool)
         if np.all(np.isfinite(hi)) and closure is not None and not np.all(ok):
             j = np.nonzero(~ok)[0]
             infeasible[j] = exceeds_f_max(
                 cones, E[j], F0[j], lo[j], hi[j], None if sc is None else sc[j]
             )
+        # re-solve with the limit rows where the relaxation failed and f_max is not out of reach
+        # (a certified-infeasible instance has no feasible force the full program could return)
+        if relax and np.any(~ok & ~infeasible):
+            j = np.nonzero(~ok & ~infeasible)[0]
+            sub = (cones, *(None if a is None else _rows(a, j) for a in data[1:]))
+            x[j], st[j], it_j, f[j], ok[j] = _gfo_pass(cost, sub, False)
+            it[j] += it_j
+        iters[idx_s] = it
         for j, i in enumerate(idx_s):
             if infeasible[j] and closure is not None and closure.status[i] in _DECIDED:
                 # optimize's rule: an infeasible GFO is NOT_FORCE_CLOSURE if the closure says so
