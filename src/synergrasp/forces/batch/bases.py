@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...linalg import RankTol, _tol, numerical_rank
+from ...model._threads import blas_single_thread
 from ...model.subspaces import force_maps
 
 
@@ -84,7 +85,17 @@ def model_subset_bases(
 ) -> tuple[list[np.ndarray], np.ndarray]:
     """:func:`subset_bases` of pairs (model ``which[i]``, subset ``subsets[i]``) of several
     models of one hand (same ``c``, ``n`` and rank tolerance, e.g. the object offsets of a
-    sweep), by stacked SVDs grouped by subset size across the models."""
+    sweep), by stacked SVDs grouped by subset size across the models.
+
+    BLAS is held at one thread (:func:`synergrasp.model._threads.blas_single_thread`): the
+    stacked SVDs are one small LAPACK call per matrix, which a threaded BLAS only slows down
+    (all 32,767 subsets of the power grasp: 0.66 s -> 0.53 s, same run, load ~3.5).
+    """
+    with blas_single_thread():
+        return _model_subset_bases(models, S_full, which, subsets)
+
+
+def _model_subset_bases(models, S_full, which, subsets):
     S_full = np.asarray(S_full, dtype=float)
     which = np.asarray(which, dtype=int)
     B = len(subsets)
