@@ -5,9 +5,9 @@ All 32,767 non-empty subsets of the 15 Santello synergies on the six-contact pow
 hard fingers, the grasp file's mu = 0.5, f_min = 1 N, f_max = 30 N), force closure (margin
 program) and the ||f||_2 force optimisation (34), end to end from the grasp to the results:
 
-- batched: stacked subset bases + the compiled interior-point method (synergrasp.forces.batch), Clarabel
-  for the instances it cannot certify; the first call's compile / cache-load time is reported
-  separately;
+- batched: stacked subset bases + the compiled (C) interior-point method (synergrasp.forces.batch),
+  Clarabel for the instances it cannot certify; the first call in a fresh process (imports and
+  the first batched call; nothing is compiled at run time) is reported separately;
 - Clarabel: per subset the core's internal_forces and the reused-solver Clarabel path
   (force_closure_arrays, optimize_forces_arrays);
 - CVXPY: per subset the core's internal_forces and both programs built with CVXPY and solved
@@ -133,18 +133,15 @@ print(time.perf_counter() - t)
 
 
 def cold_compile_time() -> float:
-    """First call in a fresh process with an empty numba cache (imports + compilation), s."""
-    import os
+    """First call in a fresh process (imports + the first batched call on 64 subsets), s.
+
+    The interior-point method is C compiled at install time, so this is import and first-call
+    cost only (it was numba's compilation, 8-12 s, before)."""
     import subprocess
     import sys
-    import tempfile
 
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        code = _COLD.format(bench=str(Path(__file__).parent))
-        out = subprocess.run(
-            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
-        )
+    code = _COLD.format(bench=str(Path(__file__).parent))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.split()[-1])
 
 
@@ -276,17 +273,17 @@ def main():
     print(f"all {N} synergy subsets of {GRASP.name} (reconstructed grasp): force closure + ||f||_2")
     print(f"{'path':<34} {'time (s)':>10} {'per subset':>12} {'vs batched':>11}  how timed")
     rows = [
-        ("batched (numba IPM + fallback)", t_batch, "all, best of 3"),
+        ("batched (C IPM + fallback)", t_batch, "all, best of 3"),
         ("  same via sweep runner + Parquet", t_sweep, "all, once"),
         ("reused-Clarabel loop", t_clar, note(idx_c)),
         ("CVXPY loop (ECOS)", t_cvx, note(idx_x)),
     ]
     for name, tt, how in rows:
         print(f"{name:<34} {tt:10.2f} {tt / N * 1e6:9.0f} us {tt / t_batch:10.1f}x  {how}")
-    print(f"batched first call in this process (numba cache present, 64 subsets): {t_first:.2f} s")
+    print(f"batched first call in this process (64 subsets): {t_first:.2f} s")
     print(
-        f"batched first call in a fresh process with an empty numba cache (imports + "
-        f"compilation, 64 subsets): {cold_compile_time():.2f} s"
+        f"batched first call in a fresh process (imports + first call, 64 subsets; nothing "
+        f"compiled at run time): {cold_compile_time():.2f} s"
     )
     print(
         f"batched: {n_fb} of {2 * N} programs fell back to Clarabel; "
