@@ -96,7 +96,8 @@ def test_relaxed_limits_resolved_where_active():
     g = load_grasp(EXAMPLES / "power_six_contacts.toml")
     p = force_problem(g)
     free = solve_gfo(p, "f2", SolverCache())
-    tau_free = p.J.T @ free.f  # pyright: ignore[reportOptionalMemberAccess, reportOptionalOperand]
+    assert p.J is not None and free.f is not None and free.value is not None
+    tau_free = p.J.T @ free.f
     n = tau_free.size
     problems = []
     for i in range(2 * n):

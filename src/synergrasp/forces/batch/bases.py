@@ -95,7 +95,7 @@ def model_subset_bases(
         return _model_subset_bases(models, S_full, which, subsets)
 
 
-def _model_subset_bases(models, S_full, which, subsets):
+def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray], np.ndarray]:
     S_full = np.asarray(S_full, dtype=float)
     which = np.asarray(which, dtype=int)
     B = len(subsets)
