@@ -28,6 +28,8 @@ by the batch only when certificates computed from its iterate decide it:
   With a finite ``f_max``, an instance whose least achievable largest contact force (another
   batched cone program) has a certified lower bound above ``f_max`` is infeasible: INFEASIBLE,
   or NOT_FORCE_CLOSURE when the closure says so (the rule of :mod:`synergrasp.forces.optimize`).
+  The GFO is solved first without its ``f_max`` and torque-limit rows and certified against
+  them (an exact relaxation, :func:`_gfo_pass`); the rest is solved again with the rows.
 
 The interior-point status itself decides nothing: an iterate that stopped on round-off but
 carries these certificates is accepted, one that converged but does not is not.
@@ -106,8 +108,9 @@ class BatchGFO:
 
     ``status`` (B,) of :class:`~synergrasp.forces.status.Status` values (str); ``value`` (B,) ``Psi`` at the optimum (N or N·m;
     NaN without a solution); ``f`` (B, c) optimal contact forces (N, contact frames; NaN rows
-    without a solution); ``solver`` (B,) str; ``iterations`` (B,); ``fallback`` (B,) why the
-    Clarabel path solved the instance (None where it did not).
+    without a solution); ``solver`` (B,) str; ``iterations`` (B,) (of both solves where the
+    relaxed program, :func:`_gfo_pass`, was solved again with its limit rows); ``fallback``
+    (B,) why the Clarabel path solved the instance (None where it did not).
     """
 
     status: np.ndarray
