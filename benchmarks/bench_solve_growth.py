@@ -1,0 +1,127 @@
+"""Growth of one ||f||_2 force optimisation with the size of the grasp.
+
+    python benchmarks/bench_solve_growth.py [--grasps 8] [--repeat 20]
+
+For c = 3..30 hard-finger contacts on seeded random grasps (``synergrasp.model.random``: a hand
+of ceil(c/2) fingers x 3 joints, as ``benchmarks/bench_model.py``'s growth table; mu = 1,
+mu_t = 0.01 m (unused by hard fingers), f_min = 0.1 N, no f_max, w_E = 0, all synergies), the script times one ||f||_2 solve (34) from
+``E_s`` to the result, median over ``--grasps`` grasps x ``--repeat`` passes, on
+
+- the reused-Clarabel path (``optimize_forces_arrays``, one :class:`SolverCache`), and
+- the fast path (``method="fast"``: the compiled interior-point method on a batch of one,
+  certified, Clarabel behind for what it does not decide),
+
+and prints each beside its value at c = 6 (the issue's reference: 20 contacts should cost at
+most 4x what 6 do) and the linear reference c / 6, with the statuses (random grasps are often
+not force-closure: those solves are Clarabel's infeasibility detection) and ``e_s``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+import warnings
+
+import numpy as np
+
+from synergrasp.errors import SynergraspWarning
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.model.random import random_grasp, random_hand
+
+CONTACTS = (3, 4, 6, 8, 10, 12, 15, 20, 25, 30)
+
+
+def cases(c: int, n_grasps: int):
+    out = []
+    for k in range(n_grasps):
+        rng = np.random.default_rng(7000 + 100 * c + k)
+        hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SynergraspWarning)
+            g = random_grasp(rng, hand, c)
+            m = g.internal_forces()
+        out.append((m.E_s, g.contact_types, m.rank_G))
+    return out
+
+
+def median_us(fn, items, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        for it in items:
+            t = time.perf_counter()
+            fn(it)
+            times.append(time.perf_counter() - t)
+    return 1e6 * statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grasps", type=int, default=8)
+    ap.add_argument("--repeat", type=int, default=20)
+    args = ap.parse_args()
+    cache = SolverCache()
+
+    def clarabel(it):
+        E, types, r = it
+        return optimize_forces_arrays(E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache)
+
+    def fast(it):
+        E, types, r = it
+        return optimize_forces_arrays(
+            E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache, method="fast"
+        )
+
+    rows = []
+    for c in CONTACTS:
+        items = cases(c, args.grasps)
+        a = [clarabel(it) for it in items]
+        b = [fast(it) for it in items]
+        same = sum(x.status == y.status for x, y in zip(a, b, strict=True))
+        dev = max(
+            (
+                abs(x.value - y.value) / max(1.0, abs(x.value))
+                for x, y in zip(a, b, strict=True)
+                if x.status.has_solution and y.status.has_solution
+            ),
+            default=0.0,
+        )
+        n_opt = sum(x.status.has_solution for x in a)
+        decided = sum(getattr(y, "method", "") == "fast" for y in b)
+        rows.append(
+            (
+                c,
+                items[0][0].shape[1],
+                n_opt,
+                decided,
+                same,
+                dev,
+                median_us(clarabel, items, args.repeat),
+                median_us(fast, items, args.repeat),
+            )
+        )
+    ref = {r[0]: r for r in rows}[6]
+    print(
+        f"bench_solve_growth: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+        f"{args.grasps} grasps per c, median of {args.repeat} passes (µs per solve)"
+    )
+    print(
+        f"{'c':>3} {'e_s':>4} {'opt':>4} {'fast':>4} {'same':>4} {'dev':>8} | "
+        f"{'Clarabel':>9} {'/ c=6':>6} | {'fast path':>9} {'/ c=6':>6} | {'c/6':>5}"
+    )
+    for c, e, n_opt, decided, same, dev, tc, tf in rows:
+        print(
+            f"{c:>3} {e:>4} {n_opt:>4} {decided:>4} {same:>4} {dev:8.1e} | {tc:9.0f} "
+            f"{tc / ref[6]:6.2f} | {tf:9.0f} {tf / ref[7]:6.2f} | {c / 6:5.2f}"
+        )
+    print(
+        "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
+        "statuses equal; dev: largest relative difference of the optima. Random grasps are "
+        "seeded reconstructions of no real hand."
+    )
+
+
+if __name__ == "__main__":
+    main()
