@@ -72,7 +72,7 @@ from ...errors import SynergraspWarning
 from ..status import Status
 
 try:
-    from . import _ipm  # pyright: ignore[reportAttributeAccessIssue]  # built by setup.py
+    from . import _ipm  # built by setup.py; typed by _ipm.pyi
 except ImportError:  # an install without a C compiler
     _ipm = None
 

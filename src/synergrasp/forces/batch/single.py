@@ -38,6 +38,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -182,7 +183,7 @@ def _soc_rows(l: int, q: np.ndarray):
 def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     """``(G (m, nx), h (m,), q, heads, tails, owner)`` of ``problem``."""
     if plan.M is not None:
-        M, neg_M, q = plan.M, plan.neg_M, plan.q
+        M, neg_M, q = plan.M, cast(np.ndarray, plan.neg_M), plan.q  # set with M
         heads, tails, owner = plan.heads, plan.tails, plan.tail_owner
     else:
         parts = [plan.M_orth]

@@ -1,0 +1,27 @@
+"""Type stub of the compiled interior-point method (``_ipm.c``, built at install by setup.py);
+the Python-level wrapper and its documentation: :func:`synergrasp.forces.batch.ipm.solve_cone_batch`."""
+
+import numpy as np
+
+def solve_batch(
+    G: np.ndarray,
+    h: np.ndarray,
+    c: np.ndarray,
+    q: np.ndarray,
+    x: np.ndarray,
+    s: np.ndarray,
+    z: np.ndarray,
+    status: np.ndarray,
+    iters: np.ndarray,
+    B: int,
+    m: int,
+    nx: int,
+    l: int,
+    tol_feas: float,
+    tol_gap: float,
+    max_iter: int,
+    refine: int,
+    threads: int,
+    /,
+) -> None:
+    """Solve ``B`` cone programs in place (``x``, ``s``, ``z``, ``status``, ``iters``)."""
