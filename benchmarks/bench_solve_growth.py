@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
 import warnings
 
 import numpy as np
+from bench_solvers import _median_us  # the timer of the single-solve table
 
 from synergrasp.errors import SynergraspWarning
 from synergrasp.forces.conic import SolverCache
@@ -45,16 +45,6 @@ def cases(c: int, n_grasps: int):
             m = g.internal_forces()
         out.append((m.E_s, g.contact_types, m.rank_G))
     return out
-
-
-def median_us(fn, items, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        for it in items:
-            t = time.perf_counter()
-            fn(it)
-            times.append(time.perf_counter() - t)
-    return 1e6 * statistics.median(times)
 
 
 def main() -> None:
@@ -98,8 +88,8 @@ def main() -> None:
                 decided,
                 same,
                 dev,
-                median_us(clarabel, items, args.repeat),
-                median_us(fast, items, args.repeat),
+                _median_us(clarabel, items, args.repeat),
+                _median_us(fast, items, args.repeat),
             )
         )
     ref = {r[0]: r for r in rows}[6]

@@ -69,6 +69,14 @@ def _count(s: np.ndarray, tol: RankTol, ref: float = 0.0) -> int:
     return int(np.sum(s > tol.threshold(float(s[0]), ref)))
 
 
+def stacked_ranks(sv: np.ndarray, tol: RankTol, ref=0.0) -> np.ndarray:
+    """Ranks (B,) from the singular values ``sv`` (B, s) of B matrices (each row descending) by
+    the rule of :func:`numerical_rank` (:meth:`RankTol.threshold`), ``ref`` a scalar or (B,):
+    what the stacked builders of the batched paths share."""
+    thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
+    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
+
+
 def numerical_rank(A, tol: RankTol | float | None = None, ref: float = 0.0) -> int:
     """Rank of ``A`` (m, n): the number of singular values above the tolerance."""
     A = np.asarray(A, dtype=float)

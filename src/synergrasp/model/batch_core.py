@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..linalg import RankTol
+from ..linalg import RankTol, stacked_ranks
 from .contacts import ContactType
 from .placement_batch import cross
 
@@ -78,12 +78,6 @@ def stacked_K(J, C_s, C_q, JS=None, k_z=np.inf) -> tuple[np.ndarray, np.ndarray]
     return W @ Linv, W
 
 
-def _rank(sv: np.ndarray, ref, tol: RankTol) -> np.ndarray:
-    """Ranks (B,) from singular values (B, m) (descending) by :meth:`RankTol.threshold`."""
-    thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
-    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
-
-
 def stacked_active_basis(G, W, JS, tol: RankTol) -> tuple[np.ndarray, np.ndarray]:
     """``E_s`` of B grasps (12)-(13) from G (B, 6, c), a factor W (B, c, c) of the contact
     stiffness ``K = W W^T`` (N/m) and ``J S`` (B, c, s) m/rad.
@@ -110,7 +104,7 @@ def stacked_active_basis(G, W, JS, tol: RankTol) -> tuple[np.ndarray, np.ndarray
     if c == 0 or s == 0:
         return E, e_s
     _, sv, Vt = np.linalg.svd(G @ W, full_matrices=True)
-    rank_G = _rank(sv, 0.0, tol)
+    rank_G = stacked_ranks(sv, tol)
     WtJS = np.swapaxes(W, -1, -2) @ JS
     KJS = W @ WtJS
     ref_ub = np.sqrt(np.sum(KJS * KJS, axis=(1, 2)))  # Frobenius >= 2-norm
@@ -121,11 +115,11 @@ def stacked_active_basis(G, W, JS, tol: RankTol) -> tuple[np.ndarray, np.ndarray
         N = np.swapaxes(Vt[idx, r:], -1, -2)  # (b, c, h)
         Q, R = np.linalg.qr(W[idx] @ N)
         U, sv_F, _ = np.linalg.svd(R @ (np.swapaxes(N, -1, -2) @ WtJS[idx]), full_matrices=False)
-        e = _rank(sv_F, ref_ub[idx], tol)
-        unsure = np.flatnonzero(e != _rank(sv_F, np.zeros(len(idx)), tol))
+        e = stacked_ranks(sv_F, tol, ref_ub[idx])
+        unsure = np.flatnonzero(e != stacked_ranks(sv_F, tol))
         if unsure.size:
             ref = np.linalg.svd(KJS[idx[unsure]], compute_uv=False)[:, 0]
-            e[unsure] = _rank(sv_F[unsure], ref, tol)
+            e[unsure] = stacked_ranks(sv_F[unsure], tol, ref)
         basis = Q @ U  # (b, c, min(h, s))
         k = basis.shape[2]
         E[idx, :, :k] = np.where(np.arange(k) < e[:, None, None], basis, 0.0)

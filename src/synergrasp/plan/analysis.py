@@ -36,7 +36,7 @@ from ..forces.cones import contact_cones
 from ..forces.conic import SolverCache
 from ..forces.problem import ForceProblem
 from ..forces.status import Status
-from ..linalg import RankTol
+from ..linalg import RankTol, stacked_ranks
 from ..model._threads import blas_single_thread
 from ..model.batch_core import (
     component_index,
@@ -98,7 +98,7 @@ def _stack(grasps: list[Grasp], types: tuple, k: int, z, o) -> list[ForceProblem
     _, W = stacked_K(J, C_s, g0.C_q_matrix, JS, g0.k_z)  # K = W W^T (6)
     tol = RankTol()
     E, e_s = stacked_active_basis(G, W, JS, tol)
-    rank_G = _ranks(np.linalg.svd(G, compute_uv=False), tol)
+    rank_G = stacked_ranks(np.linalg.svd(G, compute_uv=False), tol)
     f0 = _particular(G, W, w_E, tol)
     cones = contact_cones(types, g0.mu, g0.mu_t)
     tau_max = getattr(g0, "tau_max", None)
@@ -118,20 +118,13 @@ def _stack(grasps: list[Grasp], types: tuple, k: int, z, o) -> list[ForceProblem
     ]
 
 
-def _ranks(sv: np.ndarray, tol: RankTol) -> np.ndarray:
-    """Ranks (B,) from singular values (B, m), descending, by the rule of
-    :func:`~synergrasp.linalg.numerical_rank` (reference 0)."""
-    thr = np.maximum(tol.rtol * sv[:, 0], tol.atol)
-    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
-
-
 def _particular(G, W, w_E, tol: RankTol) -> np.ndarray:
     """``f0 = G_K^R w_E = W (G W)^+ w_E`` (B, c) N (11), for a square factor W (B, c, c) of K
     (``K = W W^T``: any such factor gives ``G_K^R``, as
     :func:`~synergrasp.model.subspaces.weighted_pseudoinverse`'s Cholesky factor does), the
     pseudoinverse cut by the rank rule of :func:`~synergrasp.linalg.pinv`."""
     U, sv, Vt = np.linalg.svd(G @ W, full_matrices=False)  # (B, 6, 6), (B, 6), (B, 6, c)
-    keep = np.arange(sv.shape[1]) < _ranks(sv, tol)[:, None]
+    keep = np.arange(sv.shape[1]) < stacked_ranks(sv, tol)[:, None]
     coef = np.where(keep, np.einsum("bij,bi->bj", U, w_E) / np.where(keep, sv, 1.0), 0.0)
     return np.einsum("bcd,bd->bc", W, np.einsum("bjc,bj->bc", Vt, coef))
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...linalg import RankTol, _tol, numerical_rank
+from ...linalg import RankTol, _tol, numerical_rank, stacked_ranks
 from ...model._threads import blas_single_thread
 from ...model.subspaces import force_maps
 
@@ -50,12 +50,6 @@ def shared_model(G, J, K, tol: RankTol | float | None = None) -> SharedModel:
     tol = _tol(tol)
     G_KR, KJ, F = force_maps(G, J, K, tol)
     return SharedModel(G, J, K, G_KR, KJ, F, numerical_rank(G, tol), tol)
-
-
-def _rank(sv: np.ndarray, ref: np.ndarray, tol: RankTol) -> np.ndarray:
-    """Ranks (B,) from singular values (B, s) with the core's rule (:mod:`synergrasp.linalg`)."""
-    thr = np.maximum(tol.rtol * np.maximum(sv[:, 0], ref), tol.atol)
-    return np.where(sv[:, 0] == 0.0, 0, np.sum(sv > thr[:, None], axis=1))
 
 
 def subset_bases(
@@ -116,12 +110,12 @@ def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray
         # The reference ||K J S_sub||_2 matters only if a singular value lies between
         # rtol * sigma_max and rtol * ref; bound ref from above first, compute it where needed.
         ref_ub = KJ_F[w] * np.linalg.norm(S_stack, axis=(1, 2))
-        r = _rank(sv, ref_ub, tol)
-        unsure = np.nonzero(r != _rank(sv, np.zeros(len(idx)), tol))[0]
+        r = stacked_ranks(sv, tol, ref_ub)
+        unsure = np.nonzero(r != stacked_ranks(sv, tol))[0]
         if unsure.size:
             KJ = np.stack([models[int(m)].KJ for m in w[unsure]])
             ref = np.linalg.svd(KJ @ S_stack[unsure], compute_uv=False)[:, 0]
-            r[unsure] = _rank(sv[unsure], ref, tol)
+            r[unsure] = stacked_ranks(sv[unsure], tol, ref)
         for j, i in enumerate(idx):
             E[i] = U[j, :, : r[j]]
             e_s[i] = r[j]
