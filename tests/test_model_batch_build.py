@@ -22,6 +22,7 @@ from synergrasp.model import ContactSpec, Grasp
 from synergrasp.model.batch import (
     LinkContacts,
     build_contact_sets,
+    build_grasps,
     build_offsets,
     build_postures,
     grasp_model,
@@ -232,3 +233,50 @@ def test_concurrent_builds_restore_the_blas_threads():
         np.testing.assert_array_equal(m.e_s, serial.e_s)
     with _threads.blas_single_thread():
         assert set(blas_threads()) == {1}
+
+
+def test_grasps_batch_equals_each_grasp_model():
+    """B grasps of one hand, own postures, contacts (nearest rule and given) and centres."""
+    rng = np.random.default_rng(31)
+    hand = random_hand(rng, n_fingers=3, coupled=True)
+    types = ["hard_finger", "soft_finger", "hard_finger", "frictionless"]
+    grasps = [random_grasp(rng, hand, 4, types=types) for _ in range(6)]
+    g0 = grasps[0]
+    grasps = [
+        dataclasses.replace(g, k_stru=g0.k_stru, k_ss=g0.k_ss, synergies=g0.S_full) for g in grasps
+    ]
+    S = g0.synergy_matrix(first=3)
+    m = build_grasps(grasps, S)
+    assert len({tuple(np.round(g.posture, 6)) for g in grasps}) == len(grasps)  # not one grasp
+    for b, g in enumerate(grasps):
+        ref = grasp_model(g, S)
+        _assert_model(m.G[b], m.J[b], m.K[b], m.basis(b), ref.G, ref.J, ref.K, ref.E_s)
+        np.testing.assert_allclose(
+            m.W[b] @ m.W[b].T, m.K[b], rtol=0, atol=1e-10 * np.abs(ref.K).max()
+        )
+    nearest = load_grasp(builtin_grasp_path("precision_sphere"))  # contacts by the nearest rule
+    moved = dataclasses.replace(nearest, p_PE=nearest.p_PE + [0.002, 0.0, -0.001])
+    two = build_grasps([nearest, moved])
+    for b, g in enumerate((nearest, moved)):
+        _assert_grasp(grasp_model(g), g)
+        ref = grasp_model(g)
+        _assert_model(two.G[b], two.J[b], two.K[b], two.basis(b), ref.G, ref.J, ref.K, ref.E_s)
+
+
+def test_grasps_batch_rejects_mixed_templates():
+    rng = np.random.default_rng(32)
+    hand = random_hand(rng, n_fingers=2)
+    a = random_grasp(rng, hand, 3)
+    b = dataclasses.replace(random_grasp(rng, hand, 3), k_stru=a.k_stru, k_ss=a.k_ss)
+    with pytest.raises(InputError, match=r"^grasps: expected a non-empty sequence of Grasp$"):
+        build_grasps([])
+    other_types = random_grasp(rng, hand, 3, types=["soft_finger"] * 3)
+    with pytest.raises(
+        InputError,
+        match=r"^grasps\[1\]: expected the hand and contact types of grasps\[0\] \(hard_finger, "
+        r"hard_finger, hard_finger\), got soft_finger, soft_finger, soft_finger$",
+    ):
+        build_grasps([a, other_types])
+    with pytest.raises(InputError, match=r"^grasps\[1\]: expected the stiffness of grasps\[0\]"):
+        build_grasps([a, dataclasses.replace(b, k_stru=2 * a.k_stru)])
+    assert len(build_grasps([a, b])) == 2

@@ -69,7 +69,7 @@ def _count(s: np.ndarray, tol: RankTol, ref: float = 0.0) -> int:
     return int(np.sum(s > tol.threshold(float(s[0]), ref)))
 
 
-def stacked_ranks(sv: np.ndarray, tol: RankTol, ref=0.0) -> np.ndarray:
+def stacked_ranks(sv: np.ndarray, tol: RankTol, ref: float | np.ndarray = 0.0) -> np.ndarray:
     """Ranks (B,) from the singular values ``sv`` (B, s) of B matrices (each row descending) by
     the rule of :func:`numerical_rank` (:meth:`RankTol.threshold`), ``ref`` a scalar or (B,):
     what the stacked builders of the batched paths share."""

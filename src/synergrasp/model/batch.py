@@ -23,6 +23,7 @@ Inputs are checked once here, at the public boundary; the kernels take checked a
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -33,7 +34,7 @@ from ..errors import InputError
 from ..linalg import RankTol, _tol
 from ._threads import blas_single_thread
 from .batch_core import component_index, stacked_active_basis, stacked_G, stacked_Jq, stacked_K
-from .contacts import ContactType
+from .contacts import Contact, ContactType
 from .grasp import Grasp
 from .hand import Hand
 from .placement_batch import ContactPlan, transform_points
@@ -66,6 +67,9 @@ class GraspModelBatch:
     R_PC : ndarray (B, k, 3, 3)
         Contact frames in P (columns t1, t2, n).
     types : tuple of ContactType, length k
+    W : ndarray (B, c, c)
+        A square factor of K, ``K = W W^T`` (N^1/2 m^-1/2): what ``G_K^R`` (11) is computed
+        from without another factorisation.
     """
 
     G: np.ndarray
@@ -76,6 +80,7 @@ class GraspModelBatch:
     p_PC: np.ndarray
     R_PC: np.ndarray
     types: tuple[ContactType, ...]
+    W: np.ndarray
 
     def __len__(self) -> int:
         return self.G.shape[0]
@@ -202,7 +207,7 @@ def _build_kernels(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, k_z,
     JS = J @ S
     K, W = stacked_K(J, C_s, C_q, JS, k_z)
     E_s, e_s = stacked_active_basis(G, W, JS, tol)
-    return GraspModelBatch(G, J, K, E_s, e_s, p_PC, R_PC, tuple(types))
+    return GraspModelBatch(G, J, K, E_s, e_s, p_PC, R_PC, tuple(types), W)
 
 
 def build_postures(
@@ -254,7 +259,7 @@ def _concat(parts: list[GraspModelBatch]) -> GraspModelBatch:
         return parts[0]
     cat = lambda k: np.concatenate([getattr(m, k) for m in parts])  # noqa: E731
     keys = ("G", "J", "K", "E_s", "e_s", "p_PC", "R_PC")
-    return GraspModelBatch(*(cat(k) for k in keys), types=parts[0].types)
+    return GraspModelBatch(*(cat(k) for k in keys), types=parts[0].types, W=cat("W"))
 
 
 def build_offsets(
@@ -286,10 +291,64 @@ def build_offsets(
         np.ascontiguousarray(R_PC),
         p_PE,
         S,
-        *_grasp_compliance(grasp, plan),
+        _grasp_compliance(grasp, _components(plan)),
+        grasp.C_q_matrix,
         grasp.k_z,
         _tol(tol),
     )
+
+
+def build_grasps(
+    grasps: Sequence[Grasp], S=None, tol: RankTol | float | None = None
+) -> GraspModelBatch:
+    """G, J, K and E_s of B grasps of one hand with the same contact types, stiffness and
+    synergies, each with its own posture, contacts (links, points, frames in P) and object
+    centre: a planner's closed candidates. Instance b equals :func:`grasp_model` of
+    ``grasps[b]`` (with ``S``, default the first grasp's full synergy matrix) to round-off; the
+    kinematics of all postures is one call, each instance with its own links' joint masks."""
+    grasps = list(grasps)
+    if not grasps or not all(isinstance(g, Grasp) for g in grasps):
+        raise InputError("grasps: expected a non-empty sequence of Grasp")
+    g0 = grasps[0]
+    hand = g0.hand
+    contacts = [_placed(g) for g in grasps]
+    types = tuple(c.type for c in contacts[0])
+    for b, (g, cs) in enumerate(zip(grasps, contacts, strict=True)):
+        if g.hand is not hand or tuple(c.type for c in cs) != types:
+            raise InputError(
+                f"grasps[{b}]: expected the hand and contact types of grasps[0] "
+                f"({', '.join(t.value for t in types)}), got "
+                f"{', '.join(c.type.value for c in cs)}"
+                + ("" if g.hand is hand else " on another hand")
+            )
+    c = int(sum(t.size for t in types))
+    C_s, C_q = _grasp_compliance(g0, c), g0.C_q_matrix
+    for b, g in enumerate(grasps[1:], 1):
+        same = g.k_z == g0.k_z and np.array_equal(g.C_q_matrix, C_q)
+        if not (same and np.array_equal(_grasp_compliance(g, c), C_s)):
+            raise InputError(
+                f"grasps[{b}]: expected the stiffness of grasps[0] (k_stru, k_ss, C_s, C_q, "
+                "k_z: one template), got other values; build grasps of other stiffness "
+                "separately"
+            )
+    tree = cast(KinematicTree, hand.tree)
+    links = np.array(
+        [[tree.link_index(hand.resolve_link(c.finger, c.link)) for c in cs] for cs in contacts]
+    )  # (B, k): a links' joint mask per instance
+    _, z, o = hand.kinematics_batch(np.array([g.posture for g in grasps]))
+    p_PC = np.array([[c.p_PC for c in cs] for cs in contacts])  # (B, k, 3) m, P
+    R_PC = np.array([[c.R_PC for c in cs] for cs in contacts])  # (B, k, 3, 3)
+    p_PE = np.array([g.p_PE for g in grasps])  # (B, 3) m
+    S = g0.S_full if S is None else _synergies(hand, S)
+    return _build(hand, z, o, links, types, p_PC, R_PC, p_PE, S, C_s, C_q, g0.k_z, _tol(tol))
+
+
+def _placed(g: Grasp):
+    """The grasp's contacts placed (points and frames in P): as given when they are
+    :class:`Contact` already (checked when the grasp was made), else resolved."""
+    if all(isinstance(c, Contact) for c in g.contacts):
+        return g.contacts
+    return g.resolved_contacts
 
 
 def build_contact_sets(
@@ -305,7 +364,7 @@ def build_contact_sets(
     plan = _plan_of(grasp)
     _, z, o = _grasp_kinematics(grasp)
     S = grasp.S_full if S is None else _synergies(grasp.hand, S)
-    C_s, C_q = _grasp_compliance(grasp, plan)
+    C_s, C_q = _grasp_compliance(grasp, _components(plan)), grasp.C_q_matrix
     return _build(
         grasp.hand,
         z,
@@ -335,11 +394,14 @@ def _plan_of(grasp: Grasp) -> ContactPlan:
     return ContactPlan.of(grasp.hand, grasp.contacts, grasp.posture, grasp.p_PE)
 
 
-def _grasp_compliance(grasp: Grasp, plan: ContactPlan) -> tuple[np.ndarray, np.ndarray]:
-    """``grasp.C_s_matrix`` and ``grasp.C_q_matrix`` without resolving the grasp's contacts."""
-    c = int(sum(t.size for t in plan.types))
-    C_s = grasp.C_s if grasp.C_s is not None else np.eye(c) / grasp.k_stru
-    return C_s, grasp.C_q_matrix
+def _components(plan: ContactPlan) -> int:
+    """c, the number of force components of a contact plan."""
+    return int(sum(t.size for t in plan.types))
+
+
+def _grasp_compliance(grasp: Grasp, c: int) -> np.ndarray:
+    """``grasp.C_s_matrix`` (c, c) m/N without resolving the grasp's contacts."""
+    return grasp.C_s if grasp.C_s is not None else np.eye(c) / grasp.k_stru
 
 
 def _grasp_kinematics(grasp: Grasp):
@@ -351,6 +413,7 @@ __all__ = [
     "GraspModelBatch",
     "LinkContacts",
     "build_contact_sets",
+    "build_grasps",
     "build_offsets",
     "build_postures",
     "grasp_model",

@@ -2,10 +2,11 @@
 
 :func:`generation_problems` builds the :class:`~synergrasp.forces.problem.ForceProblem` of every
 closed candidate of a generation (the grasp model with the first k synergies: ``E_s``,
-``rank_G``, ``f0``, ``J``, ``S``) by the stacked kernels of :mod:`synergrasp.model.batch_core`
-instead of one :class:`~synergrasp.model.grasp.Grasp` model each: the candidates' contacts
-differ (links, points, frames) but those with the same contact types are one stack, the
-kinematics of all their postures one call, each instance with its own links' joint masks.
+``rank_G``, ``f0``, ``J``, ``S``) by the stacked builder
+:func:`~synergrasp.model.batch.build_grasps` instead of one :class:`~synergrasp.model.grasp.Grasp`
+model each: the candidates' contacts differ (links, points, frames) but those with the same
+contact types are one stack, the kinematics of all their postures one call, each instance with
+its own links' joint masks.
 What it gives equals ``force_problem(grasp, first=k)`` of each candidate's grasp to round-off
 (``tests/test_plan_analysis.py``): G (43)-(46), J (48)-(52), K (6) and E_s (12)-(13) by the
 formulas of :func:`~synergrasp.model.batch.build_postures`, ``rank_G`` and ``G_K^R`` (11) by
@@ -38,79 +39,46 @@ from ..forces.problem import ForceProblem
 from ..forces.status import Status
 from ..linalg import RankTol, stacked_ranks
 from ..model._threads import blas_single_thread
-from ..model.batch_core import (
-    component_index,
-    stacked_active_basis,
-    stacked_G,
-    stacked_Jq,
-    stacked_K,
-)
+from ..model.batch import build_grasps
 from ..model.grasp import Grasp
-from ..model.tree import KinematicTree
 
 
 def generation_problems(grasps: Sequence[Grasp], k: int) -> list[ForceProblem]:
     """``force_problem(g, first=k)`` of every grasp (one hand, one template: stiffness,
     synergies, limits shared; own posture, contacts, centre and ``w_E``), by stacks of the
-    grasps with the same contact types (module docstring); the kinematics of all postures in
-    one call."""
+    grasps with the same contact types (module docstring)."""
     out: list[ForceProblem | None] = [None] * len(grasps)
-    if not grasps:
-        return []
     groups: dict[tuple, list[int]] = {}
     for i, g in enumerate(grasps):
         groups.setdefault(tuple(c.type for c in g.contacts), []).append(i)
-    with blas_single_thread():
-        _, z, o = grasps[0].hand.kinematics_batch(np.array([g.posture for g in grasps]))
-        for types, idx in groups.items():
-            sub = [grasps[i] for i in idx]
-            for i, p in zip(idx, _stack(sub, types, k, z[idx], o[idx]), strict=True):
-                out[i] = p
+    for idx in groups.values():
+        for i, p in zip(idx, _stack([grasps[i] for i in idx], k), strict=True):
+            out[i] = p
     return cast(list[ForceProblem], out)
 
 
-def _stack(grasps: list[Grasp], types: tuple, k: int, z, o) -> list[ForceProblem]:
-    """The problems of grasps with the same contact ``types``, from their joint axes ``z`` and
-    points ``o`` (B, n_joints, 3) in P."""
+def _stack(grasps: list[Grasp], k: int) -> list[ForceProblem]:
+    """The problems of grasps with the same contact types: their models by
+    :func:`~synergrasp.model.batch.build_grasps` (with the first k synergies), ``rank_G`` by the
+    rank rule, ``f0 = G_K^R w_E`` (11) from the builder's factor of K."""
     g0 = grasps[0]
-    hand = g0.hand
-    tree = cast(KinematicTree, hand.tree)
-    masks: dict[str, np.ndarray] = {}
-    moves = np.empty((len(grasps), len(types), tree.n_joints), dtype=bool)
-    for b, g in enumerate(grasps):
-        for j, ct in enumerate(g.contacts):
-            name = hand.resolve_link(ct.finger, ct.link)
-            if name not in masks:
-                masks[name] = tree.moving_joints(name)
-            moves[b, j] = masks[name]
-    p_PC = np.array([[ct.p_PC for ct in g.contacts] for g in grasps])  # (B, k, 3) m, P
-    R_PC = np.array([[ct.R_PC for ct in g.contacts] for g in grasps])  # (B, k, 3, 3)
-    p_PE = np.array([g.p_PE for g in grasps])  # (B, 3) m
-    w_E = np.array([g.w_E for g in grasps])  # (B, 6) N, N·m
-    kidx, cidx = component_index(types)
-    c = kidx.size
-    G = stacked_G(p_PC, R_PC, p_PE, kidx, cidx)  # (B, 6, c)
-    J = stacked_Jq(z, o, moves, tree._revolute, p_PC, R_PC, kidx, cidx)
-    J = J @ cast(np.ndarray, hand.coupling)  # (B, c, n) m/rad
     S = g0.synergy_matrix(first=k)  # (n, k)
-    JS = J @ S
-    C_s = g0.C_s if g0.C_s is not None else np.eye(c) / g0.k_stru
-    _, W = stacked_K(J, C_s, g0.C_q_matrix, JS, g0.k_z)  # K = W W^T (6)
     tol = RankTol()
-    E, e_s = stacked_active_basis(G, W, JS, tol)
-    rank_G = stacked_ranks(np.linalg.svd(G, compute_uv=False), tol)
-    f0 = _particular(G, W, w_E, tol)
-    cones = contact_cones(types, g0.mu, g0.mu_t)
+    with blas_single_thread():
+        m = build_grasps(grasps, S, tol)
+        rank_G = stacked_ranks(np.linalg.svd(m.G, compute_uv=False), tol)
+        f0 = _particular(m.G, m.W, np.array([g.w_E for g in grasps]), tol)  # (B, c) N
+    cones = contact_cones(m.types, g0.mu, g0.mu_t)
     tau_max = getattr(g0, "tau_max", None)
     return [
         ForceProblem(
             cones,
-            E[b, :, : e_s[b]].copy(),
+            m.basis(b).copy(),
             int(rank_G[b]),
             f0[b],
             g0.f_min,
             g0.f_max,
-            J[b],
+            m.J[b],
             S,
             tau_max,
         )
