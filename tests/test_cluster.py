@@ -95,6 +95,18 @@ def _n_workers(address: str) -> int:
         return len(c.scheduler_info()["workers"])
 
 
+def _holders(address: str, prefix: str) -> set[str]:
+    """Names of the workers that hold a key starting with ``prefix``."""
+    from distributed import Client
+
+    with Client(address, timeout="10s") as c:
+        names = {a: w["name"] for a, w in c.scheduler_info()["workers"].items()}
+        who_has = c.who_has()
+    return {
+        str(names[a]) for k, addrs in who_has.items() if str(k).startswith(prefix) for a in addrs
+    }
+
+
 def test_sweep_survives_a_killed_worker(tmp_path):
     shutil.copy(ROOT / "examples" / "grasps" / "power_six_contacts.toml", tmp_path / "power.toml")
     # more chunks than the two workers finish before the kill
@@ -152,8 +164,14 @@ def test_sweep_survives_a_killed_worker(tmp_path):
         )
         chunks = lambda: len(list(out.glob("chunk-*.parquet")))  # noqa: E731
         _wait_for(lambda: chunks() >= 2, 300, "the first chunks", [sched, *workers, run])
-        os.killpg(workers[0].pid, signal.SIGKILL)  # nanny and worker
-        workers[0].wait(timeout=30)
+        # kill a worker that holds the sweep the chunks read: the scheduler's active memory
+        # manager keeps one replica of it, and losing that replica once cancelled every chunk
+        # ("already forgotten") when the sweep went out as scattered data
+        prefix = f"sweep-{sw.digest[:12]}-spec"
+        _wait_for(lambda: _holders(address, prefix), 60, "the sweep on a worker", procs)
+        victim = 0 if "w0" in _holders(address, prefix) else 1
+        os.killpg(workers[victim].pid, signal.SIGKILL)  # nanny and worker
+        workers[victim].wait(timeout=30)
         killed_at = chunks()
         assert killed_at < n_chunks, "the worker must be killed part-way"
         assert run.wait(timeout=600) == 0, (tmp_path / "sweep.log").read_text()[-3000:]
@@ -161,7 +179,7 @@ def test_sweep_survives_a_killed_worker(tmp_path):
     assert chunks() == n_chunks
     _frames_equal(read_results(out), ref)
     sched_log = (tmp_path / "scheduler.log").read_text()
-    assert any("Remove worker" in ln and "name: w0" in ln for ln in sched_log.splitlines())
+    assert any("Remove worker" in ln and f"name: w{victim}" in ln for ln in sched_log.splitlines())
     log = (tmp_path / "sweep.log").read_text()
     assert f"{sw.n_problems} problems in {n_chunks} chunks ({n_chunks} run now" in log
 

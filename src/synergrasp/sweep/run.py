@@ -15,7 +15,10 @@ and duplicates nothing.
 
 Chunks run in this process by default, on a ``dask.distributed`` LocalCluster of ``workers``
 processes, or on a running Dask cluster (``scheduler`` address). Results come back to this
-process, which alone writes files, so workers need no shared file system.
+process, which alone writes files, so workers need no shared file system. A lost worker costs
+only the chunks it was running: the sweep reaches workers as a task's result (recomputed if the
+worker holding it dies), and a chunk the cluster cancels is submitted again, at most
+:data:`CHUNK_TRIES` times; a chunk that raises stops the run with its error.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import json
 import re
 import sys
 import time
+from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
@@ -41,6 +45,8 @@ FORMAT = "synergrasp-sweep/1"
 #: Key of the manifest (JSON) in each chunk file's Parquet key-value metadata.
 MANIFEST_KEY = "synergrasp.sweep"
 _CHUNK_RE = re.compile(r"^chunk-(\d{6})\.parquet$")
+#: How many times a chunk the cluster cancels (not one that raises) is submitted on a cluster.
+CHUNK_TRIES = 3
 
 
 def chunk_name(i: int) -> str:
@@ -151,6 +157,11 @@ class RunReport:
     problems_run: int
 
 
+def _same(x):
+    """``x`` itself: the task whose result carries the sweep to the workers."""
+    return x
+
+
 def _executor(workers: int | None, scheduler: str | None):
     """A dask Client (and the cluster it started), or None to run in-process."""
     if scheduler is None and not workers:
@@ -223,10 +234,17 @@ def run_sweep(
             from dask.distributed import as_completed
 
             threads = 1 if workers or scheduler or own else None
-            sweep_f = client.scatter(sweep, broadcast=True)
+            # The sweep reaches the workers as the result of a task, not as scattered data:
+            # scattered data has no recipe, the scheduler's active memory manager keeps one
+            # replica of it, and losing the worker that held that replica once cancelled the
+            # chunks submitted after it ("already forgotten"). A task's result is recomputed
+            # on a surviving worker instead.
+            sweep_f = client.submit(_same, sweep, key=f"sweep-{sweep.digest[:12]}-spec", pure=False)
+            tries: dict[int, int] = {}
 
             def submit(i: int):
-                key = f"sweep-{sweep.digest[:12]}-{i}"
+                tries[i] = tries.get(i, 0) + 1
+                key = f"sweep-{sweep.digest[:12]}-{i}-{tries[i]}"
                 fut = client.submit(run_chunk, sweep_f, i, threads, key=key, pure=False)
                 futures[fut] = i
                 return fut
@@ -239,7 +257,16 @@ def run_sweep(
             running = as_completed([submit(i) for i in itertools.islice(pending, window)])
             for fut in running:
                 i = futures.pop(fut)
-                write_chunk(out, i, fut.result(), manifest)
+                try:
+                    table = fut.result()
+                except CancelledError:
+                    # cancelled by the cluster (a lost worker held what it needed), not by an
+                    # error of its own, which propagates: run it again, a bounded number of times
+                    if tries[i] >= CHUNK_TRIES:
+                        raise
+                    running.add(submit(i))
+                    continue
+                write_chunk(out, i, table, manifest)
                 bar.update(int(sizes[i]))
                 fut.release()
                 if (nxt := next(pending, None)) is not None:
