@@ -207,7 +207,34 @@ def test_sweep_axes_are_checked(tmp_path):
     assert [w.category for w in caught] == [PlausibilityWarning, UnitsWarning, UnitsWarning], msgs
     assert msgs[0].startswith("sweep.toml: axes.mu: 80 is above 5")
     assert msgs[1].startswith("sweep.toml: axes.k_stru: 1 N/m is outside the plausible range")
-    assert msgs[2].startswith("sweep.toml: object centre + axes.offsets [1.0, 0.0, 0.0]: ")
+    far = load_grasp(tmp_path / "grasp.toml").p_PE + [1.0, 0.0, 0.0]
+    assert msgs[2].startswith(
+        "sweep.toml: object centre + axes.offsets: 1 of 2 points are farther than 0.5 m from the "
+        f"palm origin (the farthest, number 1, {np.round(far, 6).tolist()}, is "
+        f"{np.linalg.norm(far):.4g} m): it looks like mm; give metres (divide by 1000)"
+    )
+
+
+def test_an_offset_grid_in_mm_warns_once(tmp_path):
+    (tmp_path / "grasp.toml").write_text(SPHERE.read_text("utf-8"), "utf-8")
+    sweep = {
+        "grasp": "grasp.toml",
+        "subsets": {"mode": "first", "k": [1]},
+        "axes": {"offsets": {"x": [-10.0, 10.0, 21], "z": [-10.0, 10.0, 21]}},
+    }
+    caught = _caught(lambda: load_sweep(_write(tmp_path, sweep, "sweep.toml")))
+    assert [w.category for w in caught] == [UnitsWarning]
+    msg = str(caught[0].message)
+    # offsets typed in mm (+-10 "m" in steps of 1 "m"): every point but the centre's own is
+    # farther than 0.5 m, and one warning counts them
+    c = load_grasp(tmp_path / "grasp.toml").p_PE
+    g = np.stack(np.meshgrid(np.linspace(-10, 10, 21), np.linspace(-10, 10, 21), indexing="ij"))
+    P = np.column_stack([g[0].ravel() + c[0], np.full(441, c[1]), g[1].ravel() + c[2]])
+    n_far = int((np.linalg.norm(P, axis=1) > 0.5).sum())
+    assert n_far == 440
+    assert msg.startswith(
+        f"sweep.toml: object centre + axes.offsets: {n_far} of 441 points are farther than 0.5 m"
+    ), msg
 
 
 def test_cli_shows_each_warning_once_on_stderr_and_in_json(tmp_path, capsys):

@@ -300,8 +300,8 @@ def load_sweep(path) -> Sweep:
         check_stiffness(k_stru=k, where=f"{source}: axes.")
     for k in ax.k_ss or ():
         check_stiffness(k_ss=k, where=f"{source}: axes.")
-    for o in ax.offsets or ():
-        check_reach(grasp.p_PE + np.array(o), f"{source}: object centre + axes.offsets {o}")
+    if ax.offsets:  # one warning for a whole grid, not one per point
+        check_reach(grasp.p_PE + np.array(ax.offsets), f"{source}: object centre + axes.offsets")
     f_min = tuple(ax.f_min or (grasp.f_min,))
     f_max = tuple(ax.f_max or (grasp.f_max,))
     if max(f_min) > min(f_max):

@@ -90,14 +90,28 @@ def _fmt(v) -> str:
 
 
 def check_reach(p, name: str) -> None:
-    """Warn (UnitsWarning) if the point ``p`` (3,) (m, in P) is farther than 0.5 m from O_P."""
-    d = float(np.linalg.norm(p))
-    if d > PALM_REACH:
-        _warn(
-            UnitsWarning,
-            f"{name}: {_fmt(p)} is {d:.4g} m from the palm origin, farther than {PALM_REACH} m: "
-            "it looks like mm; give metres (divide by 1000), in the palm frame",
+    """Warn (UnitsWarning) if the point ``p`` (3,) (m, in P) is farther than 0.5 m from O_P.
+
+    ``p`` may also be a stack of points (N, 3), e.g. a sweep's grid of object centres: then one
+    warning counts the points beyond reach and names the farthest, instead of one per point.
+    """
+    P = np.asarray(p, dtype=float).reshape(-1, 3)
+    d = np.linalg.norm(P, axis=1)
+    far = np.nonzero(d > PALM_REACH)[0]
+    if not far.size:
+        return
+    i = int(far[np.argmax(d[far])])
+    if P.shape[0] == 1:
+        what = f"{name}: {_fmt(P[0])} is {d[0]:.4g} m from the palm origin, farther than "
+        what += f"{PALM_REACH} m"
+    else:
+        what = (
+            f"{name}: {far.size} of {P.shape[0]} points are farther than {PALM_REACH} m from "
+            f"the palm origin (the farthest, number {i}, {_fmt(P[i])}, is {d[i]:.4g} m)"
         )
+    _warn(
+        UnitsWarning, f"{what}: it looks like mm; give metres (divide by 1000), in the palm frame"
+    )
 
 
 def check_posture(hand, x) -> None:
