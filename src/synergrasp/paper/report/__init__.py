@@ -157,25 +157,18 @@ def build_report(
         "barrier_nominal": {
             n: _records(ctx.barrier(n).drop(columns=["layout"])) for n in LAYOUT_NAMES
         },
-        "layout_candidates": {
-            n: _records(tables[f"{n}_candidates"].drop(columns=["layout"]))
-            for n in LAYOUT_NAMES
-            if f"{n}_candidates" in tables
-        },
-        "contact_enumeration": {
-            n: _records(tables[f"{n}_enumeration"].drop(columns=["layout"]))
-            for n in LAYOUT_NAMES
-            if f"{n}_enumeration" in tables
-        },
-        "contact_enumeration_check": {
-            n: _records(tables[f"{n}_enumeration_check"].drop(columns=["layout"]))
-            for n in LAYOUT_NAMES
-            if f"{n}_enumeration_check" in tables
-        },
-        "reconstruction_sensitivity": {
-            n: _records(tables[f"{n}_reconstruction"].drop(columns=["layout"]))
-            for n in LAYOUT_NAMES
-            if f"{n}_reconstruction" in tables
+        **{
+            key: {
+                n: _records(tables[f"{n}_{suffix}"].drop(columns=["layout"]))
+                for n in LAYOUT_NAMES
+                if f"{n}_{suffix}" in tables
+            }
+            for key, suffix in (
+                ("layout_candidates", "candidates"),
+                ("contact_enumeration", "enumeration"),
+                ("contact_enumeration_check", "enumeration_check"),
+                ("reconstruction_sensitivity", "reconstruction"),
+            )
         },
         "tables": sorted(f"tables/{k}.parquet" for k in tables),
     }

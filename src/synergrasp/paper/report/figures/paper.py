@@ -39,6 +39,11 @@ def _fig09(ctx, fig):
     )
 
 
+def _arrows(ax, d, u, v, **style) -> None:
+    """Arrows (u, v) in mm on the plot, from the contact points of the rows ``d`` (p_x, p_y, m)."""
+    ax.quiver(d["p_x"] * 1e3, d["p_y"] * 1e3, u, v, angles="xy", scale_units="xy", scale=1, **style)
+
+
 def _fig10(ctx, fig):
     tab = ctx.tables[f"{ctx.layout}_forces"]
     svals = sorted(tab["s"].unique())
@@ -49,30 +54,16 @@ def _fig10(ctx, fig):
         d = tab[tab["s"] == s]
         ax.plot(d["p_x"] * 1e3, d["p_y"] * 1e3, "r*", ms=10, label="contact points")
         L = 8.0
-        ax.quiver(
-            d["p_x"] * 1e3,
-            d["p_y"] * 1e3,
-            d["n_x"] * L,
-            d["n_y"] * L,
-            color="b",
-            angles="xy",
-            scale_units="xy",
-            scale=1,
-            width=0.006,
-            label="normals",
-        )
+        _arrows(ax, d, d["n_x"] * L, d["n_y"] * L, color="b", width=0.006, label="normals")
         if d["f_x"].notna().all():
             fmax = float(np.sqrt(d["f_x"] ** 2 + d["f_y"] ** 2).max()) or 1.0
             sc = 15.0 / fmax
-            ax.quiver(
-                d["p_x"] * 1e3,
-                d["p_y"] * 1e3,
+            _arrows(
+                ax,
+                d,
                 d["f_x"] * sc,
                 d["f_y"] * sc,
                 color="k",
-                angles="xy",
-                scale_units="xy",
-                scale=1,
                 width=0.004,
                 label=f"forces (15 mm = {fmax:.3g} N)",
             )
