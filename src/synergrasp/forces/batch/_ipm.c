@@ -39,34 +39,58 @@ static inline double mx(double a, double b) { return b > a ? b : a; }
 
 /* ------------------------------------------------------------------ dense kernels ---- */
 
-/* Lower-triangular L with L L^T = H (n, n; the lower triangle is read); 0 at a pivot <= 0 or
- * NaN. */
-static int cholesky(const double *H, double *L, int n) {
+/* Lower-triangular L with L L^T = H (n, n; the lower triangle is read), also U = L^T (both
+ * row-major, so that each triangular solve below runs along contiguous rows) and the
+ * reciprocal pivots dinv = 1 / diag(L); 0 at a pivot <= 0 or NaN.  Right-looking: after
+ * column j is scaled, the trailing lower triangle takes the rank-one update - l_j l_j^T,
+ * whose inner loop runs along a row of L and a row of U (contiguous, vectorises).  Each
+ * entry still receives H_ik - L_i0 L_k0 - L_i1 L_k1 - ... in column order, the sums of the
+ * left-looking (dot-product) form; a column is scaled by the reciprocal pivot (one division
+ * per column instead of one per entry). */
+static int cholesky(const double *H, double *L, double *U, double *dinv, int n) {
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];
     for (int j = 0; j < n; j++) {
-        double t = H[j * n + j];
-        for (int k = 0; k < j; k++) t -= L[j * n + k] * L[j * n + k];
+        double t = L[j * n + j];
         if (!(t > 0.0)) return 0;
-        L[j * n + j] = sqrt(t);
+        double p = sqrt(t), r = 1.0 / p;
+        L[j * n + j] = p;
+        U[j * n + j] = p;
+        dinv[j] = r;
+        double *col = U + j * n; /* column j of L, below the diagonal, as row j of U */
         for (int i = j + 1; i < n; i++) {
-            double u = H[i * n + j];
-            for (int k = 0; k < j; k++) u -= L[i * n + k] * L[j * n + k];
-            L[i * n + j] = u / L[j * n + j];
+            double v = L[i * n + j] * r;
+            L[i * n + j] = v;
+            col[i] = v;
+        }
+        for (int i = j + 1; i < n; i++) {
+            double li = col[i];
+            double *row = L + i * n;
+            for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];
         }
     }
     return 1;
 }
 
-/* x = (L L^T)^-1 b by forward and back substitution (L from cholesky; x may not alias b). */
-static void chol_solve(const double *L, const double *b, double *x, int n) {
-    for (int i = 0; i < n; i++) {
-        double t = b[i];
-        for (int k = 0; k < i; k++) t -= L[i * n + k] * x[k];
-        x[i] = t / L[i * n + i];
+/* x = (L L^T)^-1 b by forward and back substitution, both column-oriented (axpy along a row
+ * of U for the forward pass, along a row of L for the backward pass; L, U, dinv from
+ * cholesky; x may not alias b).  Forward: each x_i receives b_i - L_i0 x_0 - L_i1 x_1 - ...
+ * in column order; backward: x_k receives y_k - L_{n-1,k} x_{n-1} - ... from the last row
+ * up. */
+static void chol_solve(const double *L, const double *U, const double *dinv, const double *b,
+                       double *x, int n) {
+    for (int i = 0; i < n; i++) x[i] = b[i];
+    for (int j = 0; j < n; j++) {
+        double xj = x[j] * dinv[j];
+        x[j] = xj;
+        const double *col = U + j * n;
+        for (int i = j + 1; i < n; i++) x[i] -= col[i] * xj;
     }
     for (int i = n - 1; i >= 0; i--) {
-        double t = x[i];
-        for (int k = i + 1; k < n; k++) t -= L[k * n + i] * x[k];
-        x[i] = t / L[i * n + i];
+        double xi = x[i] * dinv[i];
+        x[i] = xi;
+        const double *row = L + i * n;
+        for (int k = 0; k < i; k++) x[k] -= row[k] * xi;
     }
 }
 
@@ -77,12 +101,25 @@ static void transpose(const double *A, double *AT, int m, int n) {
 }
 
 /* out = b + alpha A^T v, A (m, n); out must not alias b or v.  Accumulated row by row (each
- * sum in row order, as a column-by-column loop would; the row loop vectorises).  A product
- * G v is gemv_t on G^T (kept beside G), so its sums run in the order of a row dot product. */
+ * sum in row order, as a column-by-column loop would; the row loop vectorises), four rows per
+ * pass over out (((out_j + a0_j v0) + a1_j v1) + a2_j v2) + a3_j v3: the same sums in the
+ * same order, out loaded and stored once per four rows.  A product G v is gemv_t on G^T
+ * (kept beside G), so its sums run in the order of a row dot product. */
 static void gemv_t(const double *A, const double *v, const double *b, double alpha, double *out,
                    int m, int n) {
     for (int j = 0; j < n; j++) out[j] = 0.0;
-    for (int i = 0; i < m; i++) {
+    int i = 0;
+    for (; i + 4 <= m; i += 4) {
+        const double *a0 = A + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        double v0 = v[i], v1 = v[i + 1], v2 = v[i + 2], v3 = v[i + 3];
+        for (int j = 0; j < n; j++) {
+            double t = out[j] + a0[j] * v0;
+            t += a1[j] * v1;
+            t += a2[j] * v2;
+            out[j] = t + a3[j] * v3;
+        }
+    }
+    for (; i < m; i++) {
         const double *a = A + (size_t)i * n;
         double vi = v[i];
         for (int j = 0; j < n; j++) out[j] += a[j] * vi;
@@ -91,10 +128,25 @@ static void gemv_t(const double *A, const double *v, const double *b, double alp
 }
 
 /* The lower triangle of H = A^T A, A (m, n) (all cholesky reads), by rank-one updates row by
- * row: each entry summed in row order, the inner loop vectorises. */
+ * row: each entry summed in row order, the inner loop vectorises; four rows per pass over H,
+ * as in gemv_t. */
 static void gram(const double *A, double *H, int m, int n) {
     memset(H, 0, sizeof(double) * n * n);
-    for (int r = 0; r < m; r++) {
+    int r = 0;
+    for (; r + 4 <= m; r += 4) {
+        const double *a0 = A + (size_t)r * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        for (int i = 0; i < n; i++) {
+            double b0 = a0[i], b1 = a1[i], b2 = a2[i], b3 = a3[i];
+            double *hi = H + i * n;
+            for (int j = 0; j <= i; j++) {
+                double t = hi[j] + b0 * a0[j];
+                t += b1 * a1[j];
+                t += b2 * a2[j];
+                hi[j] = t + b3 * a3[j];
+            }
+        }
+    }
+    for (; r < m; r++) {
         const double *a = A + (size_t)r * n;
         for (int i = 0; i < n; i++) {
             double ai = a[i];
@@ -302,7 +354,7 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
 typedef struct {
     int m, nx;
     Cone K;
-    const double *G, *GT, *Gs, *GsT, *L, *d, *wbar, *eta; /* GT = G^T, GsT = Gs^T */
+    const double *G, *GT, *Gs, *GsT, *L, *U, *dinv, *d, *wbar, *eta; /* GT = G^T, GsT = Gs^T */
 } Sys;
 
 /* Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs));
@@ -314,7 +366,7 @@ static void newton(const Sys *S, const double *bx, const double *bz, const doubl
     apply_w(bz, &S->K, S->d, S->wbar, S->eta, tmp, 1);
     for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
     gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
-    chol_solve(S->L, rhs, dx, nx);
+    chol_solve(S->L, S->U, S->dinv, rhs, dx, nx);
     gemv_t(S->GsT, dx, tmp, 1.0, dzs, nx, m); /* u + Gs dx */
     for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
     apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
@@ -361,7 +413,7 @@ static int all_finite(const double *v, int n) {
 
 /* Doubles of workspace one instance needs. */
 static size_t work_size(int m, int nx, int l, int nsoc) {
-    return (size_t)2 * nx * nx + (size_t)3 * m * nx + (size_t)21 * m + (size_t)8 * nx + l + nsoc;
+    return (size_t)3 * nx * nx + (size_t)3 * m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
 }
 
 static int solve_one(const double *G, const double *h, const double *c, const Cone *K, int m,
@@ -372,6 +424,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     w += nx * nx;
     double *L = w;
     w += nx * nx;
+    double *U = w;
+    w += nx * nx;
     double *Gs = w, *GT = w + (size_t)m * nx, *GsT = w + (size_t)2 * m * nx;
     w += (size_t)3 * m * nx;
     double *zero_m = w, *wbar = w + m, *lam = w + 2 * m, *col = w + 3 * m; /* col: 2 m */
@@ -381,23 +435,25 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     w += 21 * m;
     double *zero_n = w, *rhs = w + nx, *tmpx = w + 2 * nx, *rx = w + 3 * nx, *bx = w + 4 * nx;
     double *dx = w + 5 * nx, *wx = w + 6 * nx; /* wx: 2 nx */
-    w += 8 * nx;
+    double *dinv = w + 8 * nx;
+    w += 9 * nx;
     double *d = w, *eta = w + l;
     memset(zero_m, 0, sizeof(double) * m);
     memset(zero_n, 0, sizeof(double) * nx);
     memset(L, 0, sizeof(double) * nx * nx);
-    Sys S = {m, nx, *K, G, GT, Gs, GsT, L, d, wbar, eta};
+    memset(U, 0, sizeof(double) * nx * nx);
+    Sys S = {m, nx, *K, G, GT, Gs, GsT, L, U, dinv, d, wbar, eta};
     transpose(G, GT, m, nx);
     *iters = 0;
 
     /* initial point: least-squares x, minimum-norm z, shifted into the cone */
     gram(G, H, m, nx);
-    if (!cholesky(H, L, nx)) return ZERO_PIVOT;
+    if (!cholesky(H, L, U, dinv, nx)) return ZERO_PIVOT;
     gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
-    chol_solve(L, rhs, x, nx);
+    chol_solve(L, U, dinv, rhs, x, nx);
     gemv_t(GT, x, h, -1.0, s, nx, m); /* h - G x */
     shift_into_cone(s, K);
-    chol_solve(L, c, tmpx, nx);
+    chol_solve(L, U, dinv, c, tmpx, nx);
     gemv_t(GT, tmpx, zero_m, -1.0, z, nx, m);
     shift_into_cone(z, K);
 
@@ -433,7 +489,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
         scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
         transpose(Gs, GsT, m, nx);
         gram(Gs, H, m, nx);
-        if (!cholesky(H, L, nx)) return close ? INACCURATE : ZERO_PIVOT;
+        if (!cholesky(H, L, U, dinv, nx)) return close ? INACCURATE : ZERO_PIVOT;
         for (int j = 0; j < nx; j++) bx[j] = -rx[j];
         for (int r = 0; r < m; r++) bz[r] = -rz[r];
         /* predictor: ds_t = lam \ (-lam o lam) = -lam */
