@@ -10,8 +10,9 @@
  * the result of an instance does not depend on the number of threads.
  *
  * Floating point: no -ffast-math and no contraction (-ffp-contract=off in setup.py), every sum
- * is accumulated in index order; a division by zero gives inf/nan, which the driver detects and
- * reports as a status (never a trap: the default IEEE environment).
+ * is accumulated in a fixed order (index order; the back substitution from the last row up),
+ * so vectorised and scalar code give the same bits; a division by zero gives inf/nan, which
+ * the driver detects and reports as a status (never a trap: the default IEEE environment).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -32,6 +33,15 @@
 
 /* Least trusted normalised product s^T z / sqrt(det s det z) (cone_algebra.py). */
 #define MIN_NORMALISED_PRODUCT 0.5
+
+/* Iterative refinement (ipm.py, "Why the refinement"): the round-off it corrects only stalls
+ * the method near the optimum, so the corrector's Newton solve (the step taken) is refined
+ * `refine` times once every residual and the gap are within REFINE_NEAR times their
+ * tolerances, and CLOSE_REFINE * refine times within 100 times (the last iterations, where
+ * the scaling is worst conditioned); the predictor (only its step length and second-order
+ * term are used) and the early iterations are not refined. */
+#define REFINE_NEAR 1e4
+#define CLOSE_REFINE 3
 
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
@@ -482,6 +492,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
         double gtol = tol_gap * mx(1.0, mn(fabs(pcost), fabs(dcost)));
         if (pres <= tol_feas && dres <= tol_feas && gap <= gtol && fabs(pcost - dcost) <= gtol)
             return CONVERGED;
+        int near = pres <= REFINE_NEAR * tol_feas && dres <= REFINE_NEAR * tol_feas &&
+                   gap <= REFINE_NEAR * gtol;
         int close = pres <= 1e2 * tol_feas && dres <= 1e2 * tol_feas && gap <= 1e2 * gtol &&
                     fabs(pcost - dcost) <= 1e2 * gtol;
         /* scaling and the normal matrix */
@@ -494,7 +506,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
         for (int r = 0; r < m; r++) bz[r] = -rz[r];
         /* predictor: ds_t = lam \ (-lam o lam) = -lam */
         for (int r = 0; r < m; r++) ds_t[r] = -lam[r];
-        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, refine);
+        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, 0);
         double a_aff = mn(mn(1.0, max_step(s, ds, K)), max_step(z, dz, K));
         double om = 1.0 - a_aff;
         double sigma = om * (om * om);
@@ -510,7 +522,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             a += (int)K->q[k];
         }
         jordan_div(lam, tmp, K, ds_t);
-        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, refine);
+        int steps = close ? CLOSE_REFINE * refine : near ? refine : 0;
+        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, steps);
         double amax = mn(max_step(s, ds, K), max_step(z, dz, K));
         if (!(amax > 0.0 && all_finite(dx, nx) && all_finite(ds, m) && all_finite(dz, m)))
             return close ? INACCURATE : NON_FINITE;

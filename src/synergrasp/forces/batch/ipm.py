@@ -14,8 +14,8 @@ The method is the infeasible-start path-following method of CVXOPT's ``coneqp`` 
 (``W z = W^-1 s = lam``; ``W = diag(d)`` on the orthant, ``W = eta (2 v v^T - J)`` with
 ``v^T J v = 1`` and ``J = diag(1, -I)`` on each cone; section 4 there), normal equations
 ``G^T W^-2 G`` solved by Cholesky, Mehrotra's predictor-corrector with centring
-``sigma = (1 - alpha_aff)^3``, and — as CVXOPT does by default for problems with second-order
-cones — one step of iterative refinement of every Newton solve (``refine``).
+``sigma = (1 - alpha_aff)^3``, and iterative refinement of the corrector's Newton solve near
+the optimum (``refine``; see "Why the refinement" for where it is applied and why).
 
 Implementation. The method is C99 (``_ipm.c`` next to this module), compiled when the package
 is installed (``setup.py``: ``-O3 -ffp-contract=off``, no ``-march=native``, so a wheel runs on
@@ -23,8 +23,13 @@ every x86-64 and no fused multiply-add makes its numbers depend on the machine).
 compiled at run time: the first call costs what every call costs. It replaced a numba
 implementation of the same algorithm (statuses, tolerances and refinement unchanged; x equal to
 it to 1e-10 on the 32,767 synergy subsets of the power grasp) whose first call in a fresh
-environment spent 8-12 s compiling. Every sum is accumulated in index order and every division
-by zero gives ``inf``/``nan`` (the default IEEE environment), which the method detects.
+environment spent 8-12 s compiling; since then the refinement is applied only where it is
+needed (below) and the dense kernels were reorganised (the normal matrix and the products with
+``G`` four rows per pass over the output, a right-looking Cholesky with reciprocal pivots and
+both triangular solves along contiguous rows). Every sum is accumulated in a fixed order (index
+order; the back substitution from the last row up), so an instance's result does not depend on
+the machine or the thread count, and every division by zero gives ``inf``/``nan`` (the default
+IEEE environment), which the method detects.
 
 Threads. The instances are independent; a batch is split into contiguous slices, one per thread
 (pthreads, started by the C code with the GIL released), each thread with its own workspace, so
@@ -43,6 +48,18 @@ boundary to working precision; their determinants became rounding noise, the com
 normalised product ``s^T z / sqrt(det s det z)`` came out as exactly -1 (it is >= 1), the
 scaling's ``gamma = sqrt((1 + v) / 2)`` was 0 and the former compiled code divided by it. With
 one refinement step the same instance converges in 14 iterations with a dual residual of 4e-15.
+
+Where the refinement is applied (:data:`REFINE_NEAR`, :data:`CLOSE_REFINE`). CVXOPT refines
+every Newton solve; the round-off it corrects only matters near the optimum, and only in the
+step the method takes. So the predictor's solve (of which only the step length and the
+second-order term are used) is never refined, the corrector's is refined ``refine`` times
+once every relative residual and the gap are within ``REFINE_NEAR`` = 1e4 times their
+tolerances and ``CLOSE_REFINE * refine`` = 3 times within 100 times (the last iterations,
+where the scaling is worst conditioned), and not at all before. Measured on the 40,448
+programs of the 32,767 synergy subsets of the power grasp (``benchmarks/bench_ipm.py``): the
+same iteration counts, 40,439 converged instead of 40,421 (the stalls that ended NOT_INTERIOR
+or ZERO_PIVOT with a dual residual of 1e-6 now converge), and the margin programs 1.25x and
+the GFO programs 1.28x faster than refining every solve once.
 As a safety net the scaling refuses ("not interior") any cone whose computed normalised product
 is not finite or below :data:`MIN_NORMALISED_PRODUCT`, and any orthant entry whose
 ``sqrt(s z)`` or ``sqrt(s / z)`` under- or overflows.
@@ -115,6 +132,11 @@ AS_STATUS = {
 #: arithmetic); below it the determinants are rounding noise and the NT scaling is undefined.
 #: (The value compiled into ``_ipm.c``; stated here for the documentation.)
 MIN_NORMALISED_PRODUCT = 0.5
+#: Refinement starts once every relative residual and the gap are within this factor of
+#: their tolerances (the value compiled into ``_ipm.c``; stated here for the documentation).
+REFINE_NEAR = 1e4
+#: Within 100x of the tolerances the corrector is refined ``CLOSE_REFINE * refine`` times.
+CLOSE_REFINE = 3
 #: Fewest instances per thread: below ``2 * MIN_PER_THREAD`` a batch runs on one thread.
 MIN_PER_THREAD = 16
 #: The warning of a missing compiled method (once per process).
@@ -170,8 +192,9 @@ def solve_cone_batch(G, h, c, l, q, tol_feas=1e-9, tol_gap=1e-9, max_iter=60, re
     tol_feas, tol_gap : float
         Relative primal/dual residual and duality-gap tolerances.
     refine : int
-        Iterative-refinement steps per Newton solve (1, see the module doc; 0 only for
-        comparison, ``benchmarks/bench_ipm.py``).
+        Iterative-refinement steps of the corrector's Newton solve near the optimum (1; three
+        times as many in the last iterations; see the module doc); 0: none (for comparison,
+        ``benchmarks/bench_ipm.py``, and the single solve of :mod:`.single`).
 
     Returns
     -------
