@@ -104,17 +104,10 @@ static void chol_solve(const double *L, const double *U, const double *dinv, con
     }
 }
 
-/* AT = A^T, A (m, n). */
-static void transpose(const double *A, double *AT, int m, int n) {
-    for (int i = 0; i < m; i++)
-        for (int j = 0; j < n; j++) AT[(size_t)j * m + i] = A[(size_t)i * n + j];
-}
-
 /* out = b + alpha A^T v, A (m, n); out must not alias b or v.  Accumulated row by row (each
  * sum in row order, as a column-by-column loop would; the row loop vectorises), four rows per
  * pass over out (((out_j + a0_j v0) + a1_j v1) + a2_j v2) + a3_j v3: the same sums in the
- * same order, out loaded and stored once per four rows.  A product G v is gemv_t on G^T
- * (kept beside G), so its sums run in the order of a row dot product. */
+ * same order, out loaded and stored once per four rows.  (A product G v is gemv below.) */
 static void gemv_t(const double *A, const double *v, const double *b, double alpha, double *out,
                    int m, int n) {
     for (int j = 0; j < n; j++) out[j] = 0.0;
@@ -135,6 +128,19 @@ static void gemv_t(const double *A, const double *v, const double *b, double alp
         for (int j = 0; j < n; j++) out[j] += a[j] * vi;
     }
     for (int j = 0; j < n; j++) out[j] = b[j] + alpha * out[j];
+}
+
+/* out = b + alpha A v, A (m, n), by row dot products, each summed in column order: the sums
+ * of gemv_t on A^T, bit for bit, without forming A^T; the rows are independent chains, which
+ * the processor overlaps.  out must not alias b or v. */
+static void gemv(const double *A, const double *v, const double *b, double alpha, double *out,
+                 int m, int n) {
+    for (int i = 0; i < m; i++) {
+        const double *a = A + (size_t)i * n;
+        double t = 0.0;
+        for (int j = 0; j < n; j++) t += a[j] * v[j];
+        out[i] = b[i] + alpha * t;
+    }
 }
 
 /* The lower triangle of H = A^T A, A (m, n) (all cholesky reads), by rank-one updates row by
@@ -364,7 +370,7 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
 typedef struct {
     int m, nx;
     Cone K;
-    const double *G, *GT, *Gs, *GsT, *L, *U, *dinv, *d, *wbar, *eta; /* GT = G^T, GsT = Gs^T */
+    const double *G, *Gs, *L, *U, *dinv, *d, *wbar, *eta;
 } Sys;
 
 /* Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs));
@@ -377,7 +383,7 @@ static void newton(const Sys *S, const double *bx, const double *bz, const doubl
     for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
     gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
     chol_solve(S->L, S->U, S->dinv, rhs, dx, nx);
-    gemv_t(S->GsT, dx, tmp, 1.0, dzs, nx, m); /* u + Gs dx */
+    gemv(S->Gs, dx, tmp, 1.0, dzs, m, nx); /* u + Gs dx */
     for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
     apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
     apply_w(dss, &S->K, S->d, S->wbar, S->eta, ds, 0);
@@ -392,7 +398,7 @@ static void refine_once(const Sys *S, const double *bx, const double *bz, const 
     double *tmp = wm + 6 * m;
     double *rx = wx, *rz = wm, *rs = wm + m;
     gemv_t(S->G, dz, bx, -1.0, rx, m, nx); /* bx - G^T dz */
-    gemv_t(S->GT, dx, bz, -1.0, rz, nx, m); /* bz - G dx (- ds below) */
+    gemv(S->G, dx, bz, -1.0, rz, m, nx); /* bz - G dx (- ds below) */
     for (int i = 0; i < m; i++) rz[i] -= ds[i];
     apply_w(dz, &S->K, S->d, S->wbar, S->eta, wm + 2 * m, 0);
     apply_w(ds, &S->K, S->d, S->wbar, S->eta, wm + 3 * m, 1);
@@ -423,7 +429,7 @@ static int all_finite(const double *v, int n) {
 
 /* Doubles of workspace one instance needs. */
 static size_t work_size(int m, int nx, int l, int nsoc) {
-    return (size_t)3 * nx * nx + (size_t)3 * m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
+    return (size_t)3 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
 }
 
 static int solve_one(const double *G, const double *h, const double *c, const Cone *K, int m,
@@ -436,8 +442,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     w += nx * nx;
     double *U = w;
     w += nx * nx;
-    double *Gs = w, *GT = w + (size_t)m * nx, *GsT = w + (size_t)2 * m * nx;
-    w += (size_t)3 * m * nx;
+    double *Gs = w;
+    w += (size_t)m * nx;
     double *zero_m = w, *wbar = w + m, *lam = w + 2 * m, *col = w + 3 * m; /* col: 2 m */
     double *rz = w + 5 * m, *bz = w + 6 * m, *ds_t = w + 7 * m, *ds = w + 8 * m;
     double *dz = w + 9 * m, *dzs = w + 10 * m, *dss = w + 11 * m, *tmp = w + 12 * m;
@@ -452,8 +458,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     memset(zero_n, 0, sizeof(double) * nx);
     memset(L, 0, sizeof(double) * nx * nx);
     memset(U, 0, sizeof(double) * nx * nx);
-    Sys S = {m, nx, *K, G, GT, Gs, GsT, L, U, dinv, d, wbar, eta};
-    transpose(G, GT, m, nx);
+    Sys S = {m, nx, *K, G, Gs, L, U, dinv, d, wbar, eta};
     *iters = 0;
 
     /* initial point: least-squares x, minimum-norm z, shifted into the cone */
@@ -461,10 +466,10 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     if (!cholesky(H, L, U, dinv, nx)) return ZERO_PIVOT;
     gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
     chol_solve(L, U, dinv, rhs, x, nx);
-    gemv_t(GT, x, h, -1.0, s, nx, m); /* h - G x */
+    gemv(G, x, h, -1.0, s, m, nx); /* h - G x */
     shift_into_cone(s, K);
     chol_solve(L, U, dinv, c, tmpx, nx);
-    gemv_t(GT, tmpx, zero_m, -1.0, z, nx, m);
+    gemv(G, tmpx, zero_m, -1.0, z, m, nx);
     shift_into_cone(z, K);
 
     double hh = 0.0, cc = 0.0;
@@ -481,7 +486,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             gap += s[r] * z[r];
         }
         for (int r = 0; r < m; r++) tmp[r] = s[r] - h[r];
-        gemv_t(GT, x, tmp, 1.0, rz, nx, m); /* G x + s - h */
+        gemv(G, x, tmp, 1.0, rz, m, nx); /* G x + s - h */
         gemv_t(G, z, c, 1.0, rx, m, nx);
         double pres = 0.0, dres = 0.0;
         for (int r = 0; r < m; r++) pres += rz[r] * rz[r];
@@ -499,7 +504,6 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
         /* scaling and the normal matrix */
         if (!scaling(s, z, K, d, wbar, eta, lam)) return close ? INACCURATE : NOT_INTERIOR;
         scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
-        transpose(Gs, GsT, m, nx);
         gram(Gs, H, m, nx);
         if (!cholesky(H, L, U, dinv, nx)) return close ? INACCURATE : ZERO_PIVOT;
         for (int j = 0; j < nx; j++) bx[j] = -rx[j];
