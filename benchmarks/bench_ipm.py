@@ -20,7 +20,19 @@
    time of each (best of ``--repeat``), their ratio, and how many instances end in each status
    (every status but ``converged`` goes to the Clarabel path in a sweep).
 
+4. The per-program figures of issue 13's two targets: the recorded margin programs (closure)
+   and GFO programs of section 2, and the power grasp's single ||f||_2 program (cost f2, the
+   grasp file's f_max = 30 N, 10 object positions; built as the fast path builds it and solved
+   as it calls the method: a batch of one on the calling thread, tolerance 1e-8, no
+   refinement, 30 iterations at most). Per program: µs and iterations of the method (one
+   thread, CPU time for the batches, median wall time of a call for the single program)
+   beside Clarabel's own ``solve()`` on the same programs (solver built outside the timing; a
+   seeded sample of the batches) and the ratio; with ``--baseline SO`` also beside another
+   build of the extension (e.g. the main branch's ``_ipm*.so``) on the same programs, with
+   the statuses and optima compared.
+
 Run: ``python benchmarks/bench_ipm.py`` (with the package installed, so that the method is built)
+[--baseline PATH_TO_OTHER_BUILD.so] [--sample N]
 """
 
 from __future__ import annotations
@@ -28,13 +40,17 @@ from __future__ import annotations
 import argparse
 import collections
 import ctypes
+import importlib.util
 import itertools
+import statistics
 import sys
 import time
 import timeit
 from pathlib import Path
 
+import clarabel
 import numpy as np
+import scipy.sparse as sp
 
 from synergrasp.forces.batch import certificates, ipm, solve
 from synergrasp.forces.batch.bases import shared_model, subset_bases
@@ -161,16 +177,158 @@ def all_subsets(repeat):
     print(f"  CPU, 1 thread: the method {cpu[1]:6.3f} s ({cpu[1] / its * 1e6:4.2f} us per "
           f"iteration)   the whole batched path {path:6.3f} s   method's share "
           f"{cpu[1] / path:5.1%}")  # fmt: skip
+    return progs
+
+
+def _load_build(path):
+    """Another build of the extension (``--baseline``), loaded from its file."""
+    spec = importlib.util.spec_from_file_location("synergrasp.forces.batch._ipm", path)
+    mod = importlib.util.module_from_spec(spec)  # pyright: ignore[reportArgumentType]
+    spec.loader.exec_module(mod)  # pyright: ignore[reportOptionalMemberAccess]
+    return mod
+
+
+def _call(mod, G, h, c, l, q, tol=1e-9, max_iter=60, refine=1):
+    """One call of a build's ``solve_batch`` on the calling thread: x, status, iterations."""
+    B, m, nx = G.shape
+    x, s, z = np.zeros((B, nx)), np.zeros((B, m)), np.zeros((B, m))
+    st, it = np.zeros(B, np.int8), np.zeros(B, np.int32)
+    q = np.ascontiguousarray(q, dtype=np.int64)
+    mod.solve_batch(G, h, c, q, x, s, z, st, it, B, m, nx, l, tol, tol, max_iter, refine, 1)
+    return x, st, it
+
+
+def _clarabel_solvers(G, h, c, l, q):
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    cones = [clarabel.NonnegativeConeT(int(l))] + [clarabel.SecondOrderConeT(int(k)) for k in q]
+    n = G.shape[-1]
+    P = sp.csc_matrix((n, n))
+    return [
+        clarabel.DefaultSolver(P, c, sp.csc_matrix(Gb), hb, cones, st)
+        for Gb, hb in zip(G, h, strict=True)
+    ]
+
+
+def _single_programs():
+    """The power grasp's ||f||_2 program at 10 object positions, as the fast path builds it."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_solvers import problems
+
+    from synergrasp.forces.batch.single import _assemble, single_plan
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.problem import ForceProblem
+
+    out = []
+    for g, m in problems("power_six_contacts", 10, f_max=30.0):
+        p = ForceProblem.from_arrays(
+            m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, np.zeros(m.c), g.f_min, g.f_max
+        )
+        plan = single_plan(Cost.F2, p.cones, p.e, p.has_f_max, ())
+        G, h, q, *_ = _assemble(plan, p, None)
+        out.append((G[None], h[None], plan.cvec, plan.l, q))
+    return out
+
+
+def per_program(progs, repeat, sample, baseline):
+    """Section 4: µs and iterations per program, the method beside Clarabel (and --baseline)."""
+    from synergrasp.forces.batch.single import MAX_ITER, REFINE, TOL
+
+    builds = {"this build": ipm._ipm}
+    if baseline:
+        builds["baseline build"] = _load_build(baseline)
+    rng = np.random.default_rng(0)
+    kinds = {
+        "margin programs (closure)": [p for p in progs if p[3] == 0],
+        "GFO programs (f2, f_max certificates)": [p for p in progs if p[3] != 0],
+    }
+    print(f"per program (the method on one thread; Clarabel's solve() on a sample of {sample})")
+    print(f"{'programs':<40} {'build':<15} {'us':>8} {'iters':>6} {'Clarabel us':>12} "
+          f"{'iters':>6} {'ratio':>6}")  # fmt: skip
+    for name, group in kinds.items():
+        group = [tuple(np.ascontiguousarray(a, dtype=float) for a in p[:3]) + p[3:5] for p in group]
+        B = sum(p[0].shape[0] for p in group)
+        # Clarabel on a seeded sample of the same programs
+        flat = [(p, b) for p in group for b in range(p[0].shape[0])]
+        pick = rng.choice(len(flat), min(sample, len(flat)), replace=False)
+        t_cl, it_cl = 0.0, 0
+        for i in pick:
+            (G, h, c, l, q), b = flat[i]
+            (solver,) = _clarabel_solvers(G[b : b + 1], h[b : b + 1], c, l, q)
+            t0 = time.process_time()
+            sol = solver.solve()
+            t_cl += time.process_time() - t0
+            it_cl += sol.iterations
+        us_cl = t_cl / len(pick) * 1e6
+        res = {}
+        for bname, mod in builds.items():
+            best = np.inf
+            for _ in range(repeat):
+                c0 = time.process_time()
+                res[bname] = [_call(mod, *p) for p in group]
+                best = min(best, time.process_time() - c0)
+            its = sum(int(r[2].sum()) for r in res[bname])
+            us = best / B * 1e6
+            print(f"{name:<40} {bname:<15} {us:8.2f} {its / B:6.2f} {us_cl:12.2f} "
+                  f"{it_cl / len(pick):6.2f} {us_cl / us:5.1f}x")  # fmt: skip
+        if baseline:
+            _compare(group, res["this build"], res["baseline build"])
+    single = _single_programs()
+    t_cl, it_cl = [], []
+    for G, h, c, l, q in single:
+        (solver,) = _clarabel_solvers(G, h, c, l, q)
+        for _ in range(5 * repeat):
+            t0 = time.perf_counter()
+            sol = solver.solve()
+            t_cl.append(time.perf_counter() - t0)
+        it_cl.append(sol.iterations)
+    us_cl = statistics.median(t_cl) * 1e6
+    m, nx = single[0][0].shape[1:]
+    res = {}
+    for bname, mod in builds.items():
+        times = []
+        for _ in range(20 * repeat):
+            for p in single:
+                t0 = time.perf_counter()
+                _call(mod, *p, tol=TOL, max_iter=MAX_ITER, refine=REFINE)
+                times.append(time.perf_counter() - t0)
+        res[bname] = [_call(mod, *p, tol=TOL, max_iter=MAX_ITER, refine=REFINE) for p in single]
+        us = statistics.median(times) * 1e6
+        its = np.mean([int(r[2][0]) for r in res[bname]])
+        print(f"{'power grasp single f2 (' + str(m) + ' x ' + str(nx) + ', B = 1)':<40} "
+              f"{bname:<15} {us:8.2f} {its:6.2f} {us_cl:12.2f} {np.mean(it_cl):6.2f} "
+              f"{us_cl / us:5.1f}x   <- target of the call: 30-40 us")  # fmt: skip
+    if baseline:
+        _compare(single, res["this build"], res["baseline build"])
+
+
+def _compare(group, new, old):
+    """Statuses and optima of two builds on the same programs (both converged: optima)."""
+    n_diff, worst, conv = 0, 0.0, [0, 0]
+    for p, (x1, s1, _), (x0, s0, _) in zip(group, new, old, strict=True):
+        c = p[2]
+        n_diff += int(np.sum(s1 != s0))
+        conv[0] += int(np.sum(s0 == ipm.CONVERGED))
+        conv[1] += int(np.sum(s1 == ipm.CONVERGED))
+        ok = (s1 == ipm.CONVERGED) & (s0 == ipm.CONVERGED)
+        if ok.any():
+            o1, o0 = x1[ok] @ c, x0[ok] @ c
+            worst = max(worst, float(np.max(np.abs(o1 - o0) / np.maximum(1.0, np.abs(o0)))))
+    print(f"  this build vs baseline: converged {conv[1]} vs {conv[0]}, {n_diff} statuses "
+          f"differ, optima (both converged) within {worst:.1e} relative")  # fmt: skip
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--sample", type=int, default=300, help="programs per kind for Clarabel")
+    ap.add_argument("--baseline", help="another build of the extension (a _ipm*.so file)")
     args = ap.parse_args()
     if not ipm.available():
         raise SystemExit(ipm.MISSING_MESSAGE)
     call_overhead()
-    all_subsets(args.repeat)
+    progs = all_subsets(args.repeat)
+    per_program(progs, args.repeat, args.sample, args.baseline)
     g = load_grasp(GRASP)
     model = shared_model(g.G, g.J, g.K)
     subsets = [t for k in range(1, 16) for t in itertools.combinations(range(15), k)]
