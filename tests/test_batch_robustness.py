@@ -135,13 +135,14 @@ def test_numerical_failures_are_statuses_not_exceptions():
 
 
 def test_fallback_reasons_are_recorded():
-    # f_min = 1000 N with f_max just above it: infeasible, which the compiled method (no
-    # infeasibility detection) cannot finish; the iteration limit sends it to Clarabel
+    # f_min = 1000 N with f_max just above it: infeasible; the compiled method stops with a
+    # Farkas certificate (status INFEASIBLE), which the batched path records as the reason
+    # it hands the instance to Clarabel
     g = __import__("synergrasp").load_grasp(POWER)
     m = g.internal_forces(first=15)
     res = batched_gfo([m.E_s], g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, 1e3, 1e3 + 1e-9)
     assert res.solver[0] == CLARABEL
-    assert res.fallback[0] == "interior-point method: iteration limit"
+    assert res.fallback[0] == "interior-point method: infeasible (Farkas certificate)"
     ref = optimize_forces_arrays(
         m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, 1e3, 1e3 + 1e-9
     )

@@ -2,9 +2,13 @@
 random programs of every size the dense kernels treat differently (rows in blocks of four and
 a remainder, 1 to 13 variables) against Clarabel on the same programs, results independent of
 the thread count on them, and the instance that converges only because the corrector is
-refined near the optimum."""
+refined near the optimum; primal infeasibility stopped with a Farkas certificate, recomputed
+independently (analytic programs and the power grasp's infeasible force programs, against the
+Clarabel path)."""
 
 from __future__ import annotations
+
+import itertools
 
 import clarabel
 import numpy as np
@@ -13,9 +17,16 @@ import scipy.sparse as sp
 
 from synergrasp.forces.batch import ipm
 from synergrasp.forces.batch.bases import shared_model, subset_bases
-from synergrasp.forces.batch.ipm import CONVERGED, solve_cone_batch
+from synergrasp.forces.batch.ipm import (
+    CONVERGED,
+    INFEASIBLE,
+    infeasibility_radius,
+    solve_cone_batch,
+)
 from synergrasp.forces.batch.programs import gfo_stack
 from synergrasp.forces.cones import contact_cones
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.optimize import optimize_forces_arrays
 from synergrasp.io.grasp_file import load_grasp
 from test_batch import _random_cone_programs
 
@@ -97,3 +108,60 @@ def test_the_near_optimum_refinement_decides_a_stalling_instance():
     assert x[0] @ prog.c == pytest.approx(ref.obj_val, rel=1e-7)
     _, _, _, st0, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q, refine=0)
     assert st0[0] != CONVERGED
+
+
+def test_an_infeasible_linear_program_stops_with_its_farkas_ray():
+    # x >= 1 and x <= 0: rows -x + s = -1, x + s = 0; the ray z = (1, 1) has G^T z = 0 and
+    # h^T z = -1, so no x at all is feasible (radius inf)
+    G = np.array([[[-1.0], [1.0]]])
+    h = np.array([[-1.0, 0.0]])
+    _, _, z, st, it = solve_cone_batch(G, h, np.array([1.0]), 2, [])
+    assert st[0] == INFEASIBLE and it[0] < 30
+    assert h[0] @ z[0] == pytest.approx(-1.0, abs=1e-12)
+    assert z[0] == pytest.approx([1.0, 1.0], rel=1e-8)
+    assert infeasibility_radius(G, h, z, 2, [])[0] >= 1e9
+    # a vector that proves nothing: outside the cone, or with h^T z >= 0
+    assert infeasibility_radius(G, h, np.array([[1.0, -1.0]]), 2, [])[0] == 0.0
+    assert infeasibility_radius(G, h, np.array([[0.0, 1.0]]), 2, [])[0] == 0.0
+
+
+def test_an_infeasible_cone_program_stops_with_its_farkas_ray():
+    # x in Q^3 and x_0 <= -1 (no point of the cone has x_0 < 0); x1, x2 free in the cone
+    G = np.zeros((1, 4, 3))
+    G[0, 0, 0] = 1.0  # s_0 = -1 - x_0 >= 0
+    G[0, 1:, :] = -np.eye(3)  # s_1..3 = x in Q^3
+    h = np.array([[-1.0, 0.0, 0.0, 0.0]])
+    _, _, z, st, _ = solve_cone_batch(G, h, np.array([1.0, 0.5, -0.5]), 1, [3])
+    assert st[0] == INFEASIBLE
+    assert infeasibility_radius(G, h, z, 1, [3])[0] >= 1e9  # tol_feas 1e-9
+
+
+def test_infeasible_force_programs_are_certified_and_feasible_ones_never():
+    # the ||f||_2 programs (f_max = 30 N) of every 64th synergy subset of the power grasp:
+    # each one the Clarabel path finds infeasible (not force-closure, or f_max) stops with a
+    # certificate, recomputed here; each feasible one converges
+    g = load_grasp(POWER)
+    subsets = [t for k in range(1, 16) for t in itertools.combinations(range(15), k)][::64]
+    model = shared_model(g.G, g.J, g.K)
+    E, _ = subset_bases(model, g.S_full, subsets)
+    cones = contact_cones(g.contact_types, g.mu, g.mu_t)
+    cache = SolverCache()
+    seen = set()
+    for Eb in E:
+        WE = (Eb / np.linalg.norm(np.eye(cones.c), 2))[None]
+        prog = gfo_stack(
+            cones, Eb[None], np.zeros((1, cones.c)), g.f_min, g.f_max, WE, np.zeros((1, cones.c))
+        )
+        _, _, z, st, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        ref = optimize_forces_arrays(
+            Eb, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None, g.f_min, g.f_max,
+            cache=cache,
+        )  # fmt: skip
+        seen.add(ref.status.value)
+        if ref.status.value == "optimal":
+            assert st[0] == CONVERGED
+        else:
+            assert ref.status.value in ("not_force_closure", "infeasible")
+            assert st[0] == INFEASIBLE
+            assert infeasibility_radius(prog.G, prog.h, z, prog.l, prog.q)[0] >= 1e9
+    assert {"optimal", "not_force_closure"} <= seen  # both kinds occur: not vacuous

@@ -25,6 +25,7 @@
 
 #define CONVERGED 1
 #define INACCURATE 2
+#define INFEASIBLE 3
 #define MAX_ITER 0
 #define ZERO_PIVOT (-2)
 #define NOT_INTERIOR (-3)
@@ -497,6 +498,19 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
         double gtol = tol_gap * mx(1.0, mn(fabs(pcost), fabs(dcost)));
         if (pres <= tol_feas && dres <= tol_feas && gap <= gtol && fabs(pcost - dcost) <= gtol)
             return CONVERGED;
+        /* primal infeasibility: z (interior to K = K*) with h^T z < 0 and G^T z = rx - c
+         * small against it is a Farkas ray; scaled to h^T z = -1 it proves that no x with
+         * ||x|| < 1 / ||G^T z|| is feasible (z^T (h - G x) >= 0 for s in K).  Returned in z,
+         * for the caller to verify (ipm.py: infeasibility_radius). */
+        if (dcost > 0.0) {
+            double gz = 0.0;
+            for (int j = 0; j < nx; j++) gz += (rx[j] - c[j]) * (rx[j] - c[j]);
+            if (sqrt(gz) <= tol_feas * dcost) {
+                double inv = 1.0 / dcost;
+                for (int r = 0; r < m; r++) z[r] *= inv;
+                return INFEASIBLE;
+            }
+        }
         int near = pres <= REFINE_NEAR * tol_feas && dres <= REFINE_NEAR * tol_feas &&
                    gap <= REFINE_NEAR * gtol;
         int close = pres <= 1e2 * tol_feas && dres <= 1e2 * tol_feas && gap <= 1e2 * gtol &&
