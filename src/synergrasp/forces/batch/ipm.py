@@ -47,7 +47,8 @@ tolerance. The method kept iterating until ``s`` and ``z`` of that cone lay on t
 boundary to working precision; their determinants became rounding noise, the computed
 normalised product ``s^T z / sqrt(det s det z)`` came out as exactly -1 (it is >= 1), the
 scaling's ``gamma = sqrt((1 + v) / 2)`` was 0 and the former compiled code divided by it. With
-one refinement step the same instance converges in 14 iterations with a dual residual of 4e-15.
+one refinement step the same instance converged in 14 iterations with a dual residual of 4e-15;
+with the schedule below in 12, dual residual 2e-11 (tolerance 1e-9).
 
 Where the refinement is applied (:data:`REFINE_NEAR`, :data:`CLOSE_REFINE`). CVXOPT refines
 every Newton solve; the round-off it corrects only matters near the optimum, and only in the
