@@ -44,6 +44,26 @@
 #define REFINE_NEAR 1e4
 #define CLOSE_REFINE 3
 
+/* A routine on one cone block, inlined into each call so that the calls with the constant
+ * n = 3 (every friction cone) are compiled with their loops unrolled: the same operations in
+ * the same order as the generic ones. */
+#if defined(__GNUC__)
+#define CONE_INLINE static inline __attribute__((always_inline))
+#else
+#define CONE_INLINE static inline
+#endif
+/* `call` (which reads the cone size as n_) with n_ = n, compiled once for the constant 3. */
+#define PER_CONE(n, call)       \
+    do {                        \
+        if ((n) == 3) {         \
+            const int n_ = 3;   \
+            call;               \
+        } else {                \
+            const int n_ = (n); \
+            call;               \
+        }                       \
+    } while (0)
+
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
 static inline double mx(double a, double b) { return b > a ? b : a; }
@@ -209,6 +229,34 @@ static void shift_into_cone(double *u, const Cone *K) {
 }
 
 /* Largest alpha with u + alpha du in the cone (u interior); 1e300 if none. */
+/* Smallest positive root of |u + t du|_J = 0 for one cone block (u interior); 1e300 if none. */
+CONE_INLINE double soc_step(const double *u, const double *du, int n) {
+    double qa = du[0] * du[0], qb = u[0] * du[0], qc = u[0] * u[0];
+    for (int i = 1; i < n; i++) {
+        qa -= du[i] * du[i];
+        qb -= u[i] * du[i];
+        qc -= u[i] * u[i];
+    }
+    qb *= 2.0;
+    /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
+    double r = 1e300;
+    if (qa == 0.0) {
+        if (qb < 0.0) r = -qc / qb;
+    } else {
+        double disc = qb * qb - 4.0 * qa * qc;
+        if (disc >= 0.0) {
+            double sq = sqrt(disc);
+            double qq = qb >= 0.0 ? -0.5 * (qb + sq) : -0.5 * (qb - sq);
+            if (qq != 0.0) {
+                double r1 = qq / qa, r2 = qc / qq;
+                if (r1 > 0.0) r = mn(r, r1);
+                if (r2 > 0.0) r = mn(r, r2);
+            }
+        }
+    }
+    return r;
+}
+
 static double max_step(const double *u, const double *du, const Cone *K) {
     double amax = 1e300;
     for (int i = 0; i < K->l; i++)
@@ -216,29 +264,8 @@ static double max_step(const double *u, const double *du, const Cone *K) {
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        double qa = du[a] * du[a], qb = u[a] * du[a], qc = u[a] * u[a];
-        for (int i = a + 1; i < a + n; i++) {
-            qa -= du[i] * du[i];
-            qb -= u[i] * du[i];
-            qc -= u[i] * u[i];
-        }
-        qb *= 2.0;
-        /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
-        double r = 1e300;
-        if (qa == 0.0) {
-            if (qb < 0.0) r = -qc / qb;
-        } else {
-            double disc = qb * qb - 4.0 * qa * qc;
-            if (disc >= 0.0) {
-                double sq = sqrt(disc);
-                double qq = qb >= 0.0 ? -0.5 * (qb + sq) : -0.5 * (qb - sq);
-                if (qq != 0.0) {
-                    double r1 = qq / qa, r2 = qc / qq;
-                    if (r1 > 0.0) r = mn(r, r1);
-                    if (r2 > 0.0) r = mn(r, r2);
-                }
-            }
-        }
+        double r;
+        PER_CONE(n, r = soc_step(u + a, du + a, n_));
         amax = mn(amax, r);
         a += n;
     }
@@ -246,6 +273,22 @@ static double max_step(const double *u, const double *du, const Cone *K) {
 }
 
 /* out = W v (or W^-1 v); W = eta (2 w w^T - J), W^-1 = (2 J w w^T J - J) / eta. */
+CONE_INLINE void apply_w_soc(const double *v, const double *wb, double eta, double *out, int n,
+                             int inverse) {
+    if (inverse) {
+        double t = wb[0] * v[0];
+        for (int i = 1; i < n; i++) t -= wb[i] * v[i];
+        double e = 1.0 / eta;
+        out[0] = e * (2.0 * wb[0] * t - v[0]);
+        for (int i = 1; i < n; i++) out[i] = e * (-2.0 * wb[i] * t + v[i]);
+    } else {
+        double t = 0.0;
+        for (int i = 0; i < n; i++) t += wb[i] * v[i];
+        out[0] = eta * (2.0 * wb[0] * t - v[0]);
+        for (int i = 1; i < n; i++) out[i] = eta * (2.0 * wb[i] * t + v[i]);
+    }
+}
+
 static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
                     const double *eta, double *out, int inverse) {
     int l = K->l;
@@ -256,19 +299,10 @@ static void apply_w(const double *v, const Cone *K, const double *d, const doubl
     int a = l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        if (inverse) {
-            double t = wbar[a] * v[a];
-            for (int i = a + 1; i < a + n; i++) t -= wbar[i] * v[i];
-            double e = 1.0 / eta[k];
-            out[a] = e * (2.0 * wbar[a] * t - v[a]);
-            for (int i = a + 1; i < a + n; i++) out[i] = e * (-2.0 * wbar[i] * t + v[i]);
-        } else {
-            double t = 0.0;
-            for (int i = a; i < a + n; i++) t += wbar[i] * v[i];
-            double e = eta[k];
-            out[a] = e * (2.0 * wbar[a] * t - v[a]);
-            for (int i = a + 1; i < a + n; i++) out[i] = e * (2.0 * wbar[i] * t + v[i]);
-        }
+        if (inverse)
+            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 1));
+        else
+            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 0));
         a += n;
     }
 }
@@ -300,6 +334,26 @@ static void scale_rows(const double *G, const Cone *K, const double *d, const do
     }
 }
 
+/* The NT scaling of one cone block (see scaling); 0 if not interior. */
+CONE_INLINE int scaling_soc(const double *s, const double *z, double *wb, double *eta, int n) {
+    double dets = soc_det(s, 0, n), detz = soc_det(z, 0, n);
+    if (!(dets > 0.0 && detz > 0.0 && s[0] > 0.0 && z[0] > 0.0)) return 0;
+    double ns = sqrt(dets), nz = sqrt(detz);
+    double dot = 0.0;
+    for (int i = 0; i < n; i++) dot += s[i] * z[i];
+    double v = dot / (ns * nz); /* >= 1 in exact arithmetic */
+    if (!(v >= MIN_NORMALISED_PRODUCT && v < INFINITY)) return 0;
+    double gamma = sqrt(0.5 * (1.0 + v));
+    *eta = sqrt(ns / nz);
+    wb[0] = (s[0] / ns + z[0] / nz) / (2.0 * gamma);
+    for (int i = 1; i < n; i++) wb[i] = (s[i] / ns - z[i] / nz) / (2.0 * gamma);
+    /* P(w)^(1/2) = 2 v v^T - J, v = (w + e) / sqrt(2 (w_0 + 1)); store v. */
+    double sc = 1.0 / sqrt(2.0 * (wb[0] + 1.0));
+    wb[0] = (wb[0] + 1.0) * sc;
+    for (int i = 1; i < n; i++) wb[i] *= sc;
+    return 1;
+}
+
 /* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior.
  * Stored as d (l,: W = diag(d) on the orthant) and, per cone, eta and
  * v (in wbar) with W = eta (2 v v^T - J), v^T J v = 1. */
@@ -313,26 +367,21 @@ static int scaling(const double *s, const double *z, const Cone *K, double *d, d
     }
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
-        int n = (int)K->q[k];
-        double dets = soc_det(s, a, n), detz = soc_det(z, a, n);
-        if (!(dets > 0.0 && detz > 0.0 && s[a] > 0.0 && z[a] > 0.0)) return 0;
-        double ns = sqrt(dets), nz = sqrt(detz);
-        double dot = 0.0;
-        for (int i = 0; i < n; i++) dot += s[a + i] * z[a + i];
-        double v = dot / (ns * nz); /* >= 1 in exact arithmetic */
-        if (!(v >= MIN_NORMALISED_PRODUCT && v < INFINITY)) return 0;
-        double gamma = sqrt(0.5 * (1.0 + v));
-        eta[k] = sqrt(ns / nz);
-        wbar[a] = (s[a] / ns + z[a] / nz) / (2.0 * gamma);
-        for (int i = a + 1; i < a + n; i++) wbar[i] = (s[i] / ns - z[i] / nz) / (2.0 * gamma);
-        /* P(w)^(1/2) = 2 v v^T - J, v = (w + e) / sqrt(2 (w_0 + 1)); store v. */
-        double sc = 1.0 / sqrt(2.0 * (wbar[a] + 1.0));
-        wbar[a] = (wbar[a] + 1.0) * sc;
-        for (int i = a + 1; i < a + n; i++) wbar[i] *= sc;
+        int n = (int)K->q[k], ok;
+        PER_CONE(n, ok = scaling_soc(s + a, z + a, wbar + a, eta + k, n_));
+        if (!ok) return 0;
         a += n;
     }
     apply_w(z, K, d, wbar, eta, lam, 0);
     return 1;
+}
+
+CONE_INLINE void jordan_soc(const double *u, const double *v, double *out, int n) {
+    double t = 0.0;
+    for (int i = 0; i < n; i++) t += u[i] * v[i];
+    double u0 = u[0], v0 = v[0];
+    out[0] = t;
+    for (int i = 1; i < n; i++) out[i] = u0 * v[i] + v0 * u[i];
 }
 
 /* Jordan product out = u o v. */
@@ -341,13 +390,18 @@ static void jordan(const double *u, const double *v, const Cone *K, double *out)
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        double t = 0.0;
-        for (int i = a; i < a + n; i++) t += u[i] * v[i];
-        double u0 = u[a], v0 = v[a];
-        out[a] = t;
-        for (int i = a + 1; i < a + n; i++) out[i] = u0 * v[i] + v0 * u[i];
+        PER_CONE(n, jordan_soc(u + a, v + a, out + a, n_));
         a += n;
     }
+}
+
+CONE_INLINE void jordan_div_soc(const double *lam, const double *v, double *out, int n) {
+    double det = soc_det(lam, 0, n);
+    double t = lam[0] * v[0];
+    for (int i = 1; i < n; i++) t -= lam[i] * v[i];
+    double x0 = t / det;
+    out[0] = x0;
+    for (int i = 1; i < n; i++) out[i] = (v[i] - x0 * lam[i]) / lam[0];
 }
 
 /* out = lam \ v, the solution of lam o out = v. */
@@ -356,12 +410,7 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        double det = soc_det(lam, a, n);
-        double t = lam[a] * v[a];
-        for (int i = a + 1; i < a + n; i++) t -= lam[i] * v[i];
-        double x0 = t / det;
-        out[a] = x0;
-        for (int i = a + 1; i < a + n; i++) out[i] = (v[i] - x0 * lam[i]) / lam[a];
+        PER_CONE(n, jordan_div_soc(lam + a, v + a, out + a, n_));
         a += n;
     }
 }
