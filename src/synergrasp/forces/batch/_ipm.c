@@ -10,8 +10,9 @@
  * the result of an instance does not depend on the number of threads.
  *
  * Floating point: no -ffast-math and no contraction (-ffp-contract=off in setup.py), every sum
- * is accumulated in index order; a division by zero gives inf/nan, which the driver detects and
- * reports as a status (never a trap: the default IEEE environment).
+ * is accumulated in a fixed order (index order; the back substitution from the last row up),
+ * so vectorised and scalar code give the same bits; a division by zero gives inf/nan, which
+ * the driver detects and reports as a status (never a trap: the default IEEE environment).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -24,6 +25,7 @@
 
 #define CONVERGED 1
 #define INACCURATE 2
+#define INFEASIBLE 3
 #define MAX_ITER 0
 #define ZERO_PIVOT (-2)
 #define NOT_INTERIOR (-3)
@@ -33,56 +35,115 @@
 /* Least trusted normalised product s^T z / sqrt(det s det z) (cone_algebra.py). */
 #define MIN_NORMALISED_PRODUCT 0.5
 
+/* Iterative refinement (ipm.py, "Why the refinement"): the round-off it corrects only stalls
+ * the method near the optimum, so the corrector's Newton solve (the step taken) is refined
+ * `refine` times once every residual and the gap are within REFINE_NEAR times their
+ * tolerances, and CLOSE_REFINE * refine times within 100 times (the last iterations, where
+ * the scaling is worst conditioned); the predictor (only its step length and second-order
+ * term are used) and the early iterations are not refined. */
+#define REFINE_NEAR 1e4
+#define CLOSE_REFINE 3
+
+/* A routine on one cone block, inlined into each call so that the calls with the constant
+ * n = 3 (every friction cone) are compiled with their loops unrolled: the same operations in
+ * the same order as the generic ones. */
+#if defined(__GNUC__)
+#define CONE_INLINE static inline __attribute__((always_inline))
+#else
+#define CONE_INLINE static inline
+#endif
+/* `call` (which reads the cone size as n_) with n_ = n, compiled once for the constant 3. */
+#define PER_CONE(n, call)       \
+    do {                        \
+        if ((n) == 3) {         \
+            const int n_ = 3;   \
+            call;               \
+        } else {                \
+            const int n_ = (n); \
+            call;               \
+        }                       \
+    } while (0)
+
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
 static inline double mx(double a, double b) { return b > a ? b : a; }
 
 /* ------------------------------------------------------------------ dense kernels ---- */
 
-/* Lower-triangular L with L L^T = H (n, n; the lower triangle is read); 0 at a pivot <= 0 or
- * NaN. */
-static int cholesky(const double *H, double *L, int n) {
+/* Lower-triangular L with L L^T = H (n, n; the lower triangle is read), also U = L^T (both
+ * row-major, so that each triangular solve below runs along contiguous rows) and the
+ * reciprocal pivots dinv = 1 / diag(L); 0 at a pivot <= 0 or NaN.  Right-looking: after
+ * column j is scaled, the trailing lower triangle takes the rank-one update - l_j l_j^T,
+ * whose inner loop runs along a row of L and a row of U (contiguous, vectorises).  Each
+ * entry still receives H_ik - L_i0 L_k0 - L_i1 L_k1 - ... in column order, the sums of the
+ * left-looking (dot-product) form; a column is scaled by the reciprocal pivot (one division
+ * per column instead of one per entry). */
+static int cholesky(const double *H, double *L, double *U, double *dinv, int n) {
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];
     for (int j = 0; j < n; j++) {
-        double t = H[j * n + j];
-        for (int k = 0; k < j; k++) t -= L[j * n + k] * L[j * n + k];
+        double t = L[j * n + j];
         if (!(t > 0.0)) return 0;
-        L[j * n + j] = sqrt(t);
+        double p = sqrt(t), r = 1.0 / p;
+        L[j * n + j] = p;
+        U[j * n + j] = p;
+        dinv[j] = r;
+        double *col = U + j * n; /* column j of L, below the diagonal, as row j of U */
         for (int i = j + 1; i < n; i++) {
-            double u = H[i * n + j];
-            for (int k = 0; k < j; k++) u -= L[i * n + k] * L[j * n + k];
-            L[i * n + j] = u / L[j * n + j];
+            double v = L[i * n + j] * r;
+            L[i * n + j] = v;
+            col[i] = v;
+        }
+        for (int i = j + 1; i < n; i++) {
+            double li = col[i];
+            double *row = L + i * n;
+            for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];
         }
     }
     return 1;
 }
 
-/* x = (L L^T)^-1 b by forward and back substitution (L from cholesky; x may not alias b). */
-static void chol_solve(const double *L, const double *b, double *x, int n) {
-    for (int i = 0; i < n; i++) {
-        double t = b[i];
-        for (int k = 0; k < i; k++) t -= L[i * n + k] * x[k];
-        x[i] = t / L[i * n + i];
+/* x = (L L^T)^-1 b by forward and back substitution, both column-oriented (axpy along a row
+ * of U for the forward pass, along a row of L for the backward pass; L, U, dinv from
+ * cholesky; x may not alias b).  Forward: each x_i receives b_i - L_i0 x_0 - L_i1 x_1 - ...
+ * in column order; backward: x_k receives y_k - L_{n-1,k} x_{n-1} - ... from the last row
+ * up. */
+static void chol_solve(const double *L, const double *U, const double *dinv, const double *b,
+                       double *x, int n) {
+    for (int i = 0; i < n; i++) x[i] = b[i];
+    for (int j = 0; j < n; j++) {
+        double xj = x[j] * dinv[j];
+        x[j] = xj;
+        const double *col = U + j * n;
+        for (int i = j + 1; i < n; i++) x[i] -= col[i] * xj;
     }
     for (int i = n - 1; i >= 0; i--) {
-        double t = x[i];
-        for (int k = i + 1; k < n; k++) t -= L[k * n + i] * x[k];
-        x[i] = t / L[i * n + i];
+        double xi = x[i] * dinv[i];
+        x[i] = xi;
+        const double *row = L + i * n;
+        for (int k = 0; k < i; k++) x[k] -= row[k] * xi;
     }
-}
-
-/* AT = A^T, A (m, n). */
-static void transpose(const double *A, double *AT, int m, int n) {
-    for (int i = 0; i < m; i++)
-        for (int j = 0; j < n; j++) AT[(size_t)j * m + i] = A[(size_t)i * n + j];
 }
 
 /* out = b + alpha A^T v, A (m, n); out must not alias b or v.  Accumulated row by row (each
- * sum in row order, as a column-by-column loop would; the row loop vectorises).  A product
- * G v is gemv_t on G^T (kept beside G), so its sums run in the order of a row dot product. */
+ * sum in row order, as a column-by-column loop would; the row loop vectorises), four rows per
+ * pass over out (((out_j + a0_j v0) + a1_j v1) + a2_j v2) + a3_j v3: the same sums in the
+ * same order, out loaded and stored once per four rows.  (A product G v is gemv below.) */
 static void gemv_t(const double *A, const double *v, const double *b, double alpha, double *out,
                    int m, int n) {
     for (int j = 0; j < n; j++) out[j] = 0.0;
-    for (int i = 0; i < m; i++) {
+    int i = 0;
+    for (; i + 4 <= m; i += 4) {
+        const double *a0 = A + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        double v0 = v[i], v1 = v[i + 1], v2 = v[i + 2], v3 = v[i + 3];
+        for (int j = 0; j < n; j++) {
+            double t = out[j] + a0[j] * v0;
+            t += a1[j] * v1;
+            t += a2[j] * v2;
+            out[j] = t + a3[j] * v3;
+        }
+    }
+    for (; i < m; i++) {
         const double *a = A + (size_t)i * n;
         double vi = v[i];
         for (int j = 0; j < n; j++) out[j] += a[j] * vi;
@@ -90,11 +151,39 @@ static void gemv_t(const double *A, const double *v, const double *b, double alp
     for (int j = 0; j < n; j++) out[j] = b[j] + alpha * out[j];
 }
 
+/* out = b + alpha A v, A (m, n), by row dot products, each summed in column order: the sums
+ * of gemv_t on A^T, bit for bit, without forming A^T; the rows are independent chains, which
+ * the processor overlaps.  out must not alias b or v. */
+static void gemv(const double *A, const double *v, const double *b, double alpha, double *out,
+                 int m, int n) {
+    for (int i = 0; i < m; i++) {
+        const double *a = A + (size_t)i * n;
+        double t = 0.0;
+        for (int j = 0; j < n; j++) t += a[j] * v[j];
+        out[i] = b[i] + alpha * t;
+    }
+}
+
 /* The lower triangle of H = A^T A, A (m, n) (all cholesky reads), by rank-one updates row by
- * row: each entry summed in row order, the inner loop vectorises. */
+ * row: each entry summed in row order, the inner loop vectorises; four rows per pass over H,
+ * as in gemv_t. */
 static void gram(const double *A, double *H, int m, int n) {
     memset(H, 0, sizeof(double) * n * n);
-    for (int r = 0; r < m; r++) {
+    int r = 0;
+    for (; r + 4 <= m; r += 4) {
+        const double *a0 = A + (size_t)r * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        for (int i = 0; i < n; i++) {
+            double b0 = a0[i], b1 = a1[i], b2 = a2[i], b3 = a3[i];
+            double *hi = H + i * n;
+            for (int j = 0; j <= i; j++) {
+                double t = hi[j] + b0 * a0[j];
+                t += b1 * a1[j];
+                t += b2 * a2[j];
+                hi[j] = t + b3 * a3[j];
+            }
+        }
+    }
+    for (; r < m; r++) {
         const double *a = A + (size_t)r * n;
         for (int i = 0; i < n; i++) {
             double ai = a[i];
@@ -140,6 +229,34 @@ static void shift_into_cone(double *u, const Cone *K) {
 }
 
 /* Largest alpha with u + alpha du in the cone (u interior); 1e300 if none. */
+/* Smallest positive root of |u + t du|_J = 0 for one cone block (u interior); 1e300 if none. */
+CONE_INLINE double soc_step(const double *u, const double *du, int n) {
+    double qa = du[0] * du[0], qb = u[0] * du[0], qc = u[0] * u[0];
+    for (int i = 1; i < n; i++) {
+        qa -= du[i] * du[i];
+        qb -= u[i] * du[i];
+        qc -= u[i] * u[i];
+    }
+    qb *= 2.0;
+    /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
+    double r = 1e300;
+    if (qa == 0.0) {
+        if (qb < 0.0) r = -qc / qb;
+    } else {
+        double disc = qb * qb - 4.0 * qa * qc;
+        if (disc >= 0.0) {
+            double sq = sqrt(disc);
+            double qq = qb >= 0.0 ? -0.5 * (qb + sq) : -0.5 * (qb - sq);
+            if (qq != 0.0) {
+                double r1 = qq / qa, r2 = qc / qq;
+                if (r1 > 0.0) r = mn(r, r1);
+                if (r2 > 0.0) r = mn(r, r2);
+            }
+        }
+    }
+    return r;
+}
+
 static double max_step(const double *u, const double *du, const Cone *K) {
     double amax = 1e300;
     for (int i = 0; i < K->l; i++)
@@ -147,29 +264,8 @@ static double max_step(const double *u, const double *du, const Cone *K) {
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        double qa = du[a] * du[a], qb = u[a] * du[a], qc = u[a] * u[a];
-        for (int i = a + 1; i < a + n; i++) {
-            qa -= du[i] * du[i];
-            qb -= u[i] * du[i];
-            qc -= u[i] * u[i];
-        }
-        qb *= 2.0;
-        /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
-        double r = 1e300;
-        if (qa == 0.0) {
-            if (qb < 0.0) r = -qc / qb;
-        } else {
-            double disc = qb * qb - 4.0 * qa * qc;
-            if (disc >= 0.0) {
-                double sq = sqrt(disc);
-                double qq = qb >= 0.0 ? -0.5 * (qb + sq) : -0.5 * (qb - sq);
-                if (qq != 0.0) {
-                    double r1 = qq / qa, r2 = qc / qq;
-                    if (r1 > 0.0) r = mn(r, r1);
-                    if (r2 > 0.0) r = mn(r, r2);
-                }
-            }
-        }
+        double r;
+        PER_CONE(n, r = soc_step(u + a, du + a, n_));
         amax = mn(amax, r);
         a += n;
     }
@@ -177,6 +273,22 @@ static double max_step(const double *u, const double *du, const Cone *K) {
 }
 
 /* out = W v (or W^-1 v); W = eta (2 w w^T - J), W^-1 = (2 J w w^T J - J) / eta. */
+CONE_INLINE void apply_w_soc(const double *v, const double *wb, double eta, double *out, int n,
+                             int inverse) {
+    if (inverse) {
+        double t = wb[0] * v[0];
+        for (int i = 1; i < n; i++) t -= wb[i] * v[i];
+        double e = 1.0 / eta;
+        out[0] = e * (2.0 * wb[0] * t - v[0]);
+        for (int i = 1; i < n; i++) out[i] = e * (-2.0 * wb[i] * t + v[i]);
+    } else {
+        double t = 0.0;
+        for (int i = 0; i < n; i++) t += wb[i] * v[i];
+        out[0] = eta * (2.0 * wb[0] * t - v[0]);
+        for (int i = 1; i < n; i++) out[i] = eta * (2.0 * wb[i] * t + v[i]);
+    }
+}
+
 static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
                     const double *eta, double *out, int inverse) {
     int l = K->l;
@@ -187,19 +299,10 @@ static void apply_w(const double *v, const Cone *K, const double *d, const doubl
     int a = l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        if (inverse) {
-            double t = wbar[a] * v[a];
-            for (int i = a + 1; i < a + n; i++) t -= wbar[i] * v[i];
-            double e = 1.0 / eta[k];
-            out[a] = e * (2.0 * wbar[a] * t - v[a]);
-            for (int i = a + 1; i < a + n; i++) out[i] = e * (-2.0 * wbar[i] * t + v[i]);
-        } else {
-            double t = 0.0;
-            for (int i = a; i < a + n; i++) t += wbar[i] * v[i];
-            double e = eta[k];
-            out[a] = e * (2.0 * wbar[a] * t - v[a]);
-            for (int i = a + 1; i < a + n; i++) out[i] = e * (2.0 * wbar[i] * t + v[i]);
-        }
+        if (inverse)
+            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 1));
+        else
+            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 0));
         a += n;
     }
 }
@@ -231,6 +334,26 @@ static void scale_rows(const double *G, const Cone *K, const double *d, const do
     }
 }
 
+/* The NT scaling of one cone block (see scaling); 0 if not interior. */
+CONE_INLINE int scaling_soc(const double *s, const double *z, double *wb, double *eta, int n) {
+    double dets = soc_det(s, 0, n), detz = soc_det(z, 0, n);
+    if (!(dets > 0.0 && detz > 0.0 && s[0] > 0.0 && z[0] > 0.0)) return 0;
+    double ns = sqrt(dets), nz = sqrt(detz);
+    double dot = 0.0;
+    for (int i = 0; i < n; i++) dot += s[i] * z[i];
+    double v = dot / (ns * nz); /* >= 1 in exact arithmetic */
+    if (!(v >= MIN_NORMALISED_PRODUCT && v < INFINITY)) return 0;
+    double gamma = sqrt(0.5 * (1.0 + v));
+    *eta = sqrt(ns / nz);
+    wb[0] = (s[0] / ns + z[0] / nz) / (2.0 * gamma);
+    for (int i = 1; i < n; i++) wb[i] = (s[i] / ns - z[i] / nz) / (2.0 * gamma);
+    /* P(w)^(1/2) = 2 v v^T - J, v = (w + e) / sqrt(2 (w_0 + 1)); store v. */
+    double sc = 1.0 / sqrt(2.0 * (wb[0] + 1.0));
+    wb[0] = (wb[0] + 1.0) * sc;
+    for (int i = 1; i < n; i++) wb[i] *= sc;
+    return 1;
+}
+
 /* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior.
  * Stored as d (l,: W = diag(d) on the orthant) and, per cone, eta and
  * v (in wbar) with W = eta (2 v v^T - J), v^T J v = 1. */
@@ -244,26 +367,21 @@ static int scaling(const double *s, const double *z, const Cone *K, double *d, d
     }
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
-        int n = (int)K->q[k];
-        double dets = soc_det(s, a, n), detz = soc_det(z, a, n);
-        if (!(dets > 0.0 && detz > 0.0 && s[a] > 0.0 && z[a] > 0.0)) return 0;
-        double ns = sqrt(dets), nz = sqrt(detz);
-        double dot = 0.0;
-        for (int i = 0; i < n; i++) dot += s[a + i] * z[a + i];
-        double v = dot / (ns * nz); /* >= 1 in exact arithmetic */
-        if (!(v >= MIN_NORMALISED_PRODUCT && v < INFINITY)) return 0;
-        double gamma = sqrt(0.5 * (1.0 + v));
-        eta[k] = sqrt(ns / nz);
-        wbar[a] = (s[a] / ns + z[a] / nz) / (2.0 * gamma);
-        for (int i = a + 1; i < a + n; i++) wbar[i] = (s[i] / ns - z[i] / nz) / (2.0 * gamma);
-        /* P(w)^(1/2) = 2 v v^T - J, v = (w + e) / sqrt(2 (w_0 + 1)); store v. */
-        double sc = 1.0 / sqrt(2.0 * (wbar[a] + 1.0));
-        wbar[a] = (wbar[a] + 1.0) * sc;
-        for (int i = a + 1; i < a + n; i++) wbar[i] *= sc;
+        int n = (int)K->q[k], ok;
+        PER_CONE(n, ok = scaling_soc(s + a, z + a, wbar + a, eta + k, n_));
+        if (!ok) return 0;
         a += n;
     }
     apply_w(z, K, d, wbar, eta, lam, 0);
     return 1;
+}
+
+CONE_INLINE void jordan_soc(const double *u, const double *v, double *out, int n) {
+    double t = 0.0;
+    for (int i = 0; i < n; i++) t += u[i] * v[i];
+    double u0 = u[0], v0 = v[0];
+    out[0] = t;
+    for (int i = 1; i < n; i++) out[i] = u0 * v[i] + v0 * u[i];
 }
 
 /* Jordan product out = u o v. */
@@ -272,13 +390,18 @@ static void jordan(const double *u, const double *v, const Cone *K, double *out)
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        double t = 0.0;
-        for (int i = a; i < a + n; i++) t += u[i] * v[i];
-        double u0 = u[a], v0 = v[a];
-        out[a] = t;
-        for (int i = a + 1; i < a + n; i++) out[i] = u0 * v[i] + v0 * u[i];
+        PER_CONE(n, jordan_soc(u + a, v + a, out + a, n_));
         a += n;
     }
+}
+
+CONE_INLINE void jordan_div_soc(const double *lam, const double *v, double *out, int n) {
+    double det = soc_det(lam, 0, n);
+    double t = lam[0] * v[0];
+    for (int i = 1; i < n; i++) t -= lam[i] * v[i];
+    double x0 = t / det;
+    out[0] = x0;
+    for (int i = 1; i < n; i++) out[i] = (v[i] - x0 * lam[i]) / lam[0];
 }
 
 /* out = lam \ v, the solution of lam o out = v. */
@@ -287,12 +410,7 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        double det = soc_det(lam, a, n);
-        double t = lam[a] * v[a];
-        for (int i = a + 1; i < a + n; i++) t -= lam[i] * v[i];
-        double x0 = t / det;
-        out[a] = x0;
-        for (int i = a + 1; i < a + n; i++) out[i] = (v[i] - x0 * lam[i]) / lam[a];
+        PER_CONE(n, jordan_div_soc(lam + a, v + a, out + a, n_));
         a += n;
     }
 }
@@ -302,7 +420,7 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
 typedef struct {
     int m, nx;
     Cone K;
-    const double *G, *GT, *Gs, *GsT, *L, *d, *wbar, *eta; /* GT = G^T, GsT = Gs^T */
+    const double *G, *Gs, *L, *U, *dinv, *d, *wbar, *eta;
 } Sys;
 
 /* Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs));
@@ -314,8 +432,8 @@ static void newton(const Sys *S, const double *bx, const double *bz, const doubl
     apply_w(bz, &S->K, S->d, S->wbar, S->eta, tmp, 1);
     for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
     gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
-    chol_solve(S->L, rhs, dx, nx);
-    gemv_t(S->GsT, dx, tmp, 1.0, dzs, nx, m); /* u + Gs dx */
+    chol_solve(S->L, S->U, S->dinv, rhs, dx, nx);
+    gemv(S->Gs, dx, tmp, 1.0, dzs, m, nx); /* u + Gs dx */
     for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
     apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
     apply_w(dss, &S->K, S->d, S->wbar, S->eta, ds, 0);
@@ -330,7 +448,7 @@ static void refine_once(const Sys *S, const double *bx, const double *bz, const 
     double *tmp = wm + 6 * m;
     double *rx = wx, *rz = wm, *rs = wm + m;
     gemv_t(S->G, dz, bx, -1.0, rx, m, nx); /* bx - G^T dz */
-    gemv_t(S->GT, dx, bz, -1.0, rz, nx, m); /* bz - G dx (- ds below) */
+    gemv(S->G, dx, bz, -1.0, rz, m, nx); /* bz - G dx (- ds below) */
     for (int i = 0; i < m; i++) rz[i] -= ds[i];
     apply_w(dz, &S->K, S->d, S->wbar, S->eta, wm + 2 * m, 0);
     apply_w(ds, &S->K, S->d, S->wbar, S->eta, wm + 3 * m, 1);
@@ -361,7 +479,7 @@ static int all_finite(const double *v, int n) {
 
 /* Doubles of workspace one instance needs. */
 static size_t work_size(int m, int nx, int l, int nsoc) {
-    return (size_t)2 * nx * nx + (size_t)3 * m * nx + (size_t)21 * m + (size_t)8 * nx + l + nsoc;
+    return (size_t)3 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
 }
 
 static int solve_one(const double *G, const double *h, const double *c, const Cone *K, int m,
@@ -372,8 +490,10 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     w += nx * nx;
     double *L = w;
     w += nx * nx;
-    double *Gs = w, *GT = w + (size_t)m * nx, *GsT = w + (size_t)2 * m * nx;
-    w += (size_t)3 * m * nx;
+    double *U = w;
+    w += nx * nx;
+    double *Gs = w;
+    w += (size_t)m * nx;
     double *zero_m = w, *wbar = w + m, *lam = w + 2 * m, *col = w + 3 * m; /* col: 2 m */
     double *rz = w + 5 * m, *bz = w + 6 * m, *ds_t = w + 7 * m, *ds = w + 8 * m;
     double *dz = w + 9 * m, *dzs = w + 10 * m, *dss = w + 11 * m, *tmp = w + 12 * m;
@@ -381,24 +501,25 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     w += 21 * m;
     double *zero_n = w, *rhs = w + nx, *tmpx = w + 2 * nx, *rx = w + 3 * nx, *bx = w + 4 * nx;
     double *dx = w + 5 * nx, *wx = w + 6 * nx; /* wx: 2 nx */
-    w += 8 * nx;
+    double *dinv = w + 8 * nx;
+    w += 9 * nx;
     double *d = w, *eta = w + l;
     memset(zero_m, 0, sizeof(double) * m);
     memset(zero_n, 0, sizeof(double) * nx);
     memset(L, 0, sizeof(double) * nx * nx);
-    Sys S = {m, nx, *K, G, GT, Gs, GsT, L, d, wbar, eta};
-    transpose(G, GT, m, nx);
+    memset(U, 0, sizeof(double) * nx * nx);
+    Sys S = {m, nx, *K, G, Gs, L, U, dinv, d, wbar, eta};
     *iters = 0;
 
     /* initial point: least-squares x, minimum-norm z, shifted into the cone */
     gram(G, H, m, nx);
-    if (!cholesky(H, L, nx)) return ZERO_PIVOT;
+    if (!cholesky(H, L, U, dinv, nx)) return ZERO_PIVOT;
     gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
-    chol_solve(L, rhs, x, nx);
-    gemv_t(GT, x, h, -1.0, s, nx, m); /* h - G x */
+    chol_solve(L, U, dinv, rhs, x, nx);
+    gemv(G, x, h, -1.0, s, m, nx); /* h - G x */
     shift_into_cone(s, K);
-    chol_solve(L, c, tmpx, nx);
-    gemv_t(GT, tmpx, zero_m, -1.0, z, nx, m);
+    chol_solve(L, U, dinv, c, tmpx, nx);
+    gemv(G, tmpx, zero_m, -1.0, z, m, nx);
     shift_into_cone(z, K);
 
     double hh = 0.0, cc = 0.0;
@@ -415,7 +536,7 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             gap += s[r] * z[r];
         }
         for (int r = 0; r < m; r++) tmp[r] = s[r] - h[r];
-        gemv_t(GT, x, tmp, 1.0, rz, nx, m); /* G x + s - h */
+        gemv(G, x, tmp, 1.0, rz, m, nx); /* G x + s - h */
         gemv_t(G, z, c, 1.0, rx, m, nx);
         double pres = 0.0, dres = 0.0;
         for (int r = 0; r < m; r++) pres += rz[r] * rz[r];
@@ -426,19 +547,33 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
         double gtol = tol_gap * mx(1.0, mn(fabs(pcost), fabs(dcost)));
         if (pres <= tol_feas && dres <= tol_feas && gap <= gtol && fabs(pcost - dcost) <= gtol)
             return CONVERGED;
+        /* primal infeasibility: z (interior to K = K*) with h^T z < 0 and G^T z = rx - c
+         * small against it is a Farkas ray; scaled to h^T z = -1 it proves that no x with
+         * ||x|| < 1 / ||G^T z|| is feasible (z^T (h - G x) >= 0 for s in K).  Returned in z,
+         * for the caller to verify (ipm.py: infeasibility_radius). */
+        if (dcost > 0.0) {
+            double gz = 0.0;
+            for (int j = 0; j < nx; j++) gz += (rx[j] - c[j]) * (rx[j] - c[j]);
+            if (sqrt(gz) <= tol_feas * dcost) {
+                double inv = 1.0 / dcost;
+                for (int r = 0; r < m; r++) z[r] *= inv;
+                return INFEASIBLE;
+            }
+        }
+        int near = pres <= REFINE_NEAR * tol_feas && dres <= REFINE_NEAR * tol_feas &&
+                   gap <= REFINE_NEAR * gtol;
         int close = pres <= 1e2 * tol_feas && dres <= 1e2 * tol_feas && gap <= 1e2 * gtol &&
                     fabs(pcost - dcost) <= 1e2 * gtol;
         /* scaling and the normal matrix */
         if (!scaling(s, z, K, d, wbar, eta, lam)) return close ? INACCURATE : NOT_INTERIOR;
         scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
-        transpose(Gs, GsT, m, nx);
         gram(Gs, H, m, nx);
-        if (!cholesky(H, L, nx)) return close ? INACCURATE : ZERO_PIVOT;
+        if (!cholesky(H, L, U, dinv, nx)) return close ? INACCURATE : ZERO_PIVOT;
         for (int j = 0; j < nx; j++) bx[j] = -rx[j];
         for (int r = 0; r < m; r++) bz[r] = -rz[r];
         /* predictor: ds_t = lam \ (-lam o lam) = -lam */
         for (int r = 0; r < m; r++) ds_t[r] = -lam[r];
-        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, refine);
+        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, 0);
         double a_aff = mn(mn(1.0, max_step(s, ds, K)), max_step(z, dz, K));
         double om = 1.0 - a_aff;
         double sigma = om * (om * om);
@@ -454,7 +589,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             a += (int)K->q[k];
         }
         jordan_div(lam, tmp, K, ds_t);
-        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, refine);
+        int steps = close ? CLOSE_REFINE * refine : near ? refine : 0;
+        newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, steps);
         double amax = mn(max_step(s, ds, K), max_step(z, dz, K));
         if (!(amax > 0.0 && all_finite(dx, nx) && all_finite(ds, m) && all_finite(dz, m)))
             return close ? INACCURATE : NON_FINITE;
