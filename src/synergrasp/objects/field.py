@@ -110,6 +110,22 @@ class LinkField:
             return (a + b) / 2, self.names
         return shape_centres(self.shapes, X)
 
+    def survey(self, X, rows, S) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+        """:meth:`distances` (B, L) of postures ``X`` (B, n) against objects ``rows`` and the
+        :meth:`centres` (B, K, S, 3) of postures ``S`` (B, K, n), in one forward kinematics on
+        the fast path (a closing's first round: its pre-shapes and its sign's postures)."""
+        B, K, n = S.shape
+        if not self.fast:
+            C, names = self.centres(S.reshape(-1, n))
+            return self.distances(X, rows), C.reshape(B, K, *C.shape[1:]), names
+        self.evaluated += len(X)
+        a, b = self.shapes.segments(np.concatenate([X, S.reshape(-1, n)]))
+        r, g0, cut = self.shapes.radius, self.objs[0].geom, self.tolerance
+        poses = self.poses[np.asarray(rows, int)][:, None]
+        D = segment_distances(a[:B], b[:B], r, g0, cutoff=cut, X_PO=poses).d
+        C = ((a[B:] + b[B:]) / 2).reshape(B, K, -1, 3)
+        return D, C, self.names
+
     def link_distances(self, X, rows) -> list[tuple[LinkDistance, ...]]:
         """Every link's exact signed distance, witness points and normal at each posture of
         ``X`` (B, n) against object ``rows`` (B,), as :func:`~.search.link_distances` gives them."""
