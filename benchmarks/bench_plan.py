@@ -18,6 +18,7 @@ picks the rows) and prints the table of docs/concepts/planning.md.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -31,7 +32,7 @@ from synergrasp.forces.closure import force_closure
 from synergrasp.model.hand import Hand
 from synergrasp.objects import close_hand, links
 from synergrasp.plan import plan_grasps
-from synergrasp.plan.evaluate import close_generation, evaluate_batch
+from synergrasp.plan.evaluate import close_generation, evaluate_batch, evaluate_generations
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.search import popsize
 
@@ -146,7 +147,27 @@ class _Timed:
         return out
 
 
-def part1(grasp_path: Path, n: int, n_old: int) -> None:
+def load() -> str:
+    """The machine's load averages (1, 5, 15 min): the benchmark shares it."""
+    return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def batched_generations(problem, gens, per: int):
+    """Wall times (s) of the full evaluation and of the closing alone of ``gens``, ``per``
+    generations evaluated together (:func:`evaluate_generations`, as independent restarts'
+    generations can be)."""
+    groups = [gens[i : i + per] for i in range(0, len(gens), per)]
+    t0 = time.perf_counter()
+    evs = [ev for grp in groups for gen in evaluate_generations(problem, grp) for ev in gen]
+    full = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for grp in groups:
+        close_generation(problem, np.concatenate(grp))
+    return evs, full, time.perf_counter() - t0
+
+
+def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
+    print(f"[{load()}]")
     problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
     pop = popsize(problem.space.dim)
     rng = np.random.default_rng(0)
@@ -224,12 +245,36 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
             f"    analysis (model + closure + quality) {n_grasps / bana:8.1f} /s  baseline "
             f"{n_grasps / ana:8.1f} /s  ratio {ana / bana:6.2f}"
         )
-    print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f}")
+    big_evs, big_full, big_close = batched_generations(problem, gens, together)
+    big_rate = n / big_full
+    print(
+        f"  {together} generations evaluated together (evaluate_generations, batches of {together * pop}, "
+        f"as {together} independent restarts' generations); baseline: generations of {pop} alone:"
+    )
+    print(
+        f"    full evaluation {big_rate:10.1f} /s  baseline {rate:8.1f} /s  ratio "
+        f"{big_rate / rate:6.2f}   (against the fixed-step baseline: ratio {big_rate / old_rate:.1f})"
+    )
+    print(
+        f"    closing alone   {big_close / n * 1e3:8.3f} ms/candidate  baseline {c_ms:8.3f} ms  "
+        f"ratio {c_ms / (big_close / n * 1e3):6.2f}"
+    )
+    same_big = sum(
+        (a.status, a.reason, a.touched) == (b.status, b.reason, b.touched)
+        and (not a.ok or abs(a.quality - b.quality) <= 1e-9 * abs(a.quality))
+        for a, b in zip(evs, big_evs, strict=True)
+    )
+    print(f"    same status, reason, touched links and quality (1e-9): {same_big}/{n} candidates")
+    print(
+        f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f} (generations of "
+        f"{pop}), {big_rate / TARGET:.3f} (batches of {together * pop})"
+    )
     print(f"  same decisions as the previous pipeline: {same}/{min(n_old, n)} candidates")
     statuses = {s: sum(ev.status == s for ev in evs) for s in sorted({ev.status for ev in evs})}
     print(
         f"  statuses: {statuses}; closings that failed: {sum(isinstance(c, InputError) for c in closings)}"
     )
+    print(f"[{load()}]")
 
 
 #: The comparison's rows: (hand, template, object label, object spec, k, quality).
@@ -321,12 +366,15 @@ def main() -> None:
         "--hands", nargs="+", default=["paradigmatic", "shadow"], help="rows of the table"
     )
     ap.add_argument("--speed-only", action="store_true")
+    ap.add_argument(
+        "--together", type=int, default=8, help="generations per batch (evaluate_generations)"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         grasp_path = Path(d) / "hand.toml"
         grasp_path.write_text(GRASP)
         if not args.table_only:
-            part1(grasp_path, args.evals, args.old_evals)
+            part1(grasp_path, args.evals, args.old_evals, args.together)
         if not args.speed_only:
             part2(args.budget, args.seeds, args.restarts, tuple(args.hands))
 

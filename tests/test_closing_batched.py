@@ -86,7 +86,6 @@ def test_batched_closing_opens_a_penetrating_pre_shape_and_stops_at_limits():
 def test_a_population_closes_as_each_candidate_does_alone():
     """close_many (a generation side by side, the object at a pose per candidate) against the
     stepping one candidate at a time (a candidate that cannot be opened would get its error)."""
-    from synergrasp.objects.closing_batched import close_many
 
     hand, syn = paradigmatic_hand(), santello_synergies()
     shapes = CapsuleLinks(hand)
@@ -97,16 +96,24 @@ def test_a_population_closes_as_each_candidate_does_alone():
         X[:3, 3] += rng.uniform(-0.02, 0.02, 3)
         objs.append(replace(OBJECTS["box"], geom=replace(OBJECTS["box"].geom, X_FG=X)))
         X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 3
+
+
+def _population_as_stepping(hand, shapes, objs, X0, d) -> int:
+    """close_many of the candidates against the stepping of each (a candidate that cannot be
+    opened gets the stepping's error); the number closed."""
+    from synergrasp.objects.closing_batched import close_many
+
     step = np.deg2rad(2.0)
-    res = close_many(hand, shapes, objs, np.array(X0), syn.S[:, 0], 5e-4, step=step)
+    res = close_many(hand, shapes, objs, np.array(X0), d, 5e-4, step=step)
     for obj, x0, b in zip(objs, X0, res, strict=True):
         try:
-            a = close_hand(hand, shapes, obj, x0, syn.S[:, 0], step=step, method="steps")
+            a = close_hand(hand, shapes, obj, x0, d, step=step, method="steps")
         except InputError as exc:
             assert isinstance(b, InputError) and str(b) == str(exc)
             continue
         _same(a, b)
-    assert sum(not isinstance(b, InputError) for b in res) >= 3
+    return sum(not isinstance(b, InputError) for b in res)
 
 
 def test_batched_capsules_and_the_bound_on_their_motion():
@@ -164,3 +171,20 @@ def test_population_input_errors():
     assert all(
         isinstance(r, InputError) and "closing direction: expected a nonzero" in str(r) for r in res
     )
+
+
+@pytest.mark.parametrize("kind", ["sphere", "cylinder"])
+def test_a_large_population_closes_as_the_stepping(kind):
+    """close_many of 20 candidates (more than lockstep.FEW bisecting at once: the shallower
+    tree; fewer steps ahead per scanning candidate) against the stepping of each."""
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    rng = np.random.default_rng(21)
+    objs, X0 = [], []
+    for _ in range(20):
+        X = OBJECTS[kind].X_PO.copy()
+        X[:3, 3] += rng.uniform(-0.015, 0.015, 3)
+        objs.append(replace(OBJECTS[kind], geom=replace(OBJECTS[kind].geom, X_FG=X)))
+        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 10

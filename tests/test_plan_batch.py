@@ -115,3 +115,29 @@ def test_qualities_on_the_shared_problem_are_the_public_functions(problem):
     assert f2.value == pytest.approx(optimize_forces(g, "f2", first=k).value, rel=1e-12)
     barrier = get_quality("barrier").score(g, k, closure, None)
     assert barrier.value == pytest.approx(barrier_quality(g, first=k).quality, rel=1e-12)
+
+
+def test_generations_evaluated_together_equal_each_generation_alone(problem):
+    """evaluate_generations (three generations in one batch: the lockstep closing's rounds
+    shared, more candidates than FEW bisecting and scanning at once) gives each generation's
+    evaluate_batch: statuses, reasons, touched links, postures and qualities."""
+    from synergrasp.plan.evaluate import evaluate_generations
+
+    rng = np.random.default_rng(3)  # the first six: those of the test above
+    Us = [rng.uniform(-1, 1, (m, problem.space.dim)) for m in (6, 8, 5)]
+    together = evaluate_generations(problem, Us)
+    assert [len(g) for g in together] == [6, 8, 5]
+    statuses = set()
+    for U, gen in zip(Us, together, strict=True):
+        for a, b in zip(evaluate_batch(problem, U), gen, strict=True):
+            assert (a.status, a.reason, a.touched) == (b.status, b.reason, b.touched)
+            statuses.add(a.status)
+            if a.posture is not None:
+                np.testing.assert_array_equal(b.posture, a.posture)
+            if a.ok:
+                # the stacked models of another stack differ by round-off: 1e-9, as the
+                # planner's grasp files promise
+                assert b.quality == pytest.approx(a.quality, rel=1e-9, abs=0)
+                assert b.margin == pytest.approx(a.margin, rel=1e-9, abs=0)
+    assert "ok" in statuses and len(statuses) >= 2
+    assert evaluate_generations(problem, []) == []

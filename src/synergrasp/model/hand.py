@@ -281,13 +281,18 @@ class Hand:
         (B, n_links, 4, 4) m, joint axes ``z`` (B, n_joints, 3) and axis points ``o``
         (B, n_joints, 3) m, in P (:func:`~synergrasp.model.kinematics_batch.tree_kinematics_batch`)."""
         Q = self.joint_angles_batch(X)
-        return tree_kinematics_batch(cast(KinematicTree, self.tree), Q)
+        return cast(
+            tuple[np.ndarray, np.ndarray, np.ndarray],
+            tree_kinematics_batch(cast(KinematicTree, self.tree), Q),
+        )
 
     def link_poses_batch(self, X) -> np.ndarray:
         """Every link's pose ``X_PL`` (B, n_links, 4, 4) in the palm frame P (m) for postures
         ``X`` (B, n) (rad; m for prismatic coordinates); links in :attr:`link_names` order, the
         same frames as :meth:`link_poses` (equal to it to round-off, ``tests/test_model_batch.py``)."""
-        return self.kinematics_batch(X)[0]
+        return tree_kinematics_batch(
+            cast(KinematicTree, self.tree), self.joint_angles_batch(X), axes=False
+        )[0]
 
     def chain_of(self, link: str) -> str | None:
         """The chain (finger) a link belongs to; ``None`` for the root."""

@@ -132,8 +132,8 @@ def _plan(tree: KinematicTree) -> tuple[_Level, ...]:
 
 
 def tree_kinematics_batch(
-    tree: KinematicTree, Q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    tree: KinematicTree, Q: np.ndarray, axes: bool = True
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Every link's pose and every joint's axis in P for B joint vectors.
 
     Parameters
@@ -141,6 +141,9 @@ def tree_kinematics_batch(
     tree : KinematicTree
     Q : ndarray, shape (B, n_joints)
         Joint values (rad, m for prismatic joints), already checked (finite floats).
+    axes : bool
+        Whether to read off the joint axes (``False``: ``z`` and ``o`` are None, the link
+        poses alone, as the closing asks for them).
 
     Returns
     -------
@@ -156,8 +159,8 @@ def tree_kinematics_batch(
     u = Q - tree._ref  # rad (revolute) or m (prismatic)
     cos, sin = np.cos(u), np.sin(u)
     X_PL = np.empty((B, len(tree.links), 4, 4))
-    z = np.empty((B, nq, 3))
-    o = np.empty((B, nq, 3))
+    z = np.empty((B, nq, 3)) if axes else None
+    o = np.empty((B, nq, 3)) if axes else None
     for lv in _plan(tree):
         if lv.parents[0] < 0:  # the root level (one link)
             root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
@@ -167,9 +170,11 @@ def tree_kinematics_batch(
         else:
             X = X_PL[:, lv.parents] @ lv.before
         for sl in lv.slots:
-            Y = X[:, sl.where]
-            z[:, sl.jts] = Y[..., :3, 2]
-            o[:, sl.jts] = Y[..., :3, 3]
+            whole = len(sl.where) == len(lv.links)  # every link of the level: no gather
+            Y = X if whole else X[:, sl.where]
+            if z is not None and o is not None:
+                z[:, sl.jts] = Y[..., :3, 2]
+                o[:, sl.jts] = Y[..., :3, 3]
             c, s = cos[:, sl.jts, None], sin[:, sl.jts, None]
             a, b = Y[..., :, 0].copy(), Y[..., :, 1]
             if sl.prismatic.any():  # Z = Trans_z(u): the origin moves along the z column
@@ -178,6 +183,9 @@ def tree_kinematics_batch(
                 c, s = np.where(rev, c, 1.0), np.where(rev, s, 0.0)
             Y[..., :, 0] = c * a + s * b  # Y Rot_z(u): columns 0 and 1 turn
             Y[..., :, 1] = c * b - s * a
-            X[:, sl.where] = Y if sl.after is None else Y @ sl.after
+            if whole:
+                X = Y if sl.after is None else Y @ sl.after
+            else:
+                X[:, sl.where] = Y if sl.after is None else Y @ sl.after
         X_PL[:, lv.links] = X
     return X_PL, z, o

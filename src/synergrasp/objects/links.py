@@ -177,7 +177,7 @@ class CapsuleLinks:
         o = poses[:, :, :3, 3]
         A = np.where(np.isnan(s_base), o[:, start], s_base)
         T = poses[:, end]
-        B = T[..., :3, 3] + np.einsum("bsij,sj->bsi", T[..., :3, :3], tip)
+        B = T[..., :3, 3] + (T[..., :3, :3] @ tip[:, :, None])[..., 0]
         return A, B
 
     def _segment_plan(self):

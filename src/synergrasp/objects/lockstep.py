@@ -110,6 +110,8 @@ class Lockstep:
         self.errors: dict[int, InputError] = {}
         self.sign = np.ones(B, int)
         self.pending: dict = {}
+        self._events: list = []
+        self._ends: list = []
 
     # ---- the first round: the sign and the pre-shapes' distances ----------------------------
     def start(self, centres, sign) -> None:
@@ -214,11 +216,21 @@ class Lockstep:
         self._segment(idx)
 
     def _event(self, idx, x, row) -> None:
-        """Candidates ``idx`` reach the event posture ``x`` (m, n) with distances ``row``."""
+        """Candidates ``idx`` reach the event posture ``x`` (m, n) with distances ``row``
+        (their touches and segment ends are taken once per round, :meth:`_settle`)."""
         self.x[idx] = x
-        self._touch(idx, row)
         self.lb[idx] = row
-        self._end(idx)
+        self._events.append((idx, row))
+
+    def _settle(self) -> None:
+        """This round's events (:meth:`_event`) and segment ends, all candidates at once."""
+        if self._events:
+            idx = np.concatenate([e[0] for e in self._events])
+            self._touch(idx, np.concatenate([e[1] for e in self._events]))
+            self._ends.append(idx)
+        if self._ends:
+            self._end(np.concatenate(self._ends))
+        self._events, self._ends = [], []
 
     # ---- a segment's path -------------------------------------------------------------------
     def _window(self, idx):
@@ -345,7 +357,7 @@ class Lockstep:
             self.x[w] = p["X"][c, last]
             self.lb[w] = D[c, last]
             self.j[w] += p["k"][c, last] + 1
-            self._end(w[p["ends"][c]])
+            self._ends.append(w[p["ends"][c]])
         self.pending = {}
 
     # ---- the bisection ----------------------------------------------------------------------
@@ -430,3 +442,4 @@ class Lockstep:
                 self._scanned(Ds)
             if len(bi):
                 self._bisected(bi, ms, D[at:].reshape(len(bi), ms.shape[1], L))
+            self._settle()

@@ -10,7 +10,7 @@ as grasp files (:mod:`.output`). Needs the ``plan`` extra (cma, pandas, pyarrow,
 for ``workers``/``scheduler``) and the ``objects`` extra at call time only; imports no plotting.
 """
 
-from .evaluate import Evaluation, PlanProblem, evaluate_batch
+from .evaluate import Evaluation, PlanProblem, evaluate_batch, evaluate_generations
 from .objspec import parse_object
 from .output import reevaluate_file, requality
 from .planner import PlannedGrasp, PlanResult, plan_grasps
@@ -32,6 +32,7 @@ __all__ = [
     "Score",
     "SearchSpace",
     "evaluate_batch",
+    "evaluate_generations",
     "get_quality",
     "parse_object",
     "plan_grasps",

@@ -366,6 +366,23 @@ def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
     return cast(list[Evaluation], out)
 
 
+def evaluate_generations(problem: PlanProblem, Us: Sequence) -> list[list[Evaluation]]:
+    """:func:`evaluate_batch` of several generations ``Us`` (each (m_i, d): independent
+    restarts' generations, or any candidates whose evaluation does not wait for another's)
+    as one batch: their closings side by side in one :func:`close_generation` (the lockstep
+    closing's rounds shared), their models and closures stacked together. Each candidate's
+    evaluation depends on it alone (the closing, model, closure and quality of one candidate
+    read no other's), so the result of each generation is :func:`evaluate_batch`'s of it
+    alone (``tests/test_plan_batch.py``); only the ``seconds`` (the batch's time shared out)
+    differ."""
+    Us = [np.atleast_2d(np.asarray(U, float)) for U in Us]
+    if not Us:
+        return []
+    evs = evaluate_batch(problem, np.concatenate(Us))
+    ends = np.cumsum([len(U) for U in Us]).tolist()
+    return [evs[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
+
+
 def close_generation(problem: PlanProblem, U) -> tuple[list[GraspObject], list]:
     """The placed objects and the closings (:func:`~synergrasp.objects.closing_batched.close_many`:
     a ClosingResult or the InputError of a failed closing) of the candidates ``U`` (m, d)."""
