@@ -109,8 +109,11 @@ def analysis_times(problem, evs):
 def batched_times(problem, evs, pop):
     """Per-stage wall times (s) of the batched analysis (:mod:`synergrasp.plan.analysis`) of
     the same closed grasps, a generation (``pop`` candidates' grasps) per call: stacked model,
-    batched closure, then the quality of the force-closure ones."""
+    batched closure, then the quality of the force-closure ones (the barrier's Newton stacked,
+    :mod:`synergrasp.plan.barrier_batch`)."""
     from synergrasp.plan.analysis import generation_closures, generation_problems
+    from synergrasp.plan.barrier_batch import generation_barriers
+    from synergrasp.plan.quality import _barrier
 
     t = {"model": 0.0, "closure": 0.0, "quality": 0.0}
     grasps = [ev.grasp for ev in evs if ev.grasp is not None]
@@ -121,10 +124,14 @@ def batched_times(problem, evs, pop):
         t1 = time.perf_counter()
         closures = generation_closures(fps, problem._cache)
         t2 = time.perf_counter()
-        for g, fp, fc in zip(gen, fps, closures, strict=True):
-            if fc.is_force_closure:
-                extra = {"problem": fp} if problem.quality.takes_problem else {}
-                problem.quality.score(g, problem.k, fc, problem._cache, **extra)
+        fc = [j for j, c in enumerate(closures) if c.is_force_closure]
+        scores = [None] * len(fc)
+        if problem.quality.score is _barrier:  # stacked Newton (plan.barrier_batch)
+            scores = generation_barriers([fps[j] for j in fc], problem._cache)
+        for j, sc in zip(fc, scores, strict=True):
+            if sc is None:
+                extra = {"problem": fps[j]} if problem.quality.takes_problem else {}
+                problem.quality.score(gen[j], problem.k, closures[j], problem._cache, **extra)
         t3 = time.perf_counter()
         t["model"] += t1 - t0
         t["closure"] += t2 - t1

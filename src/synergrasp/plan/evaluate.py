@@ -46,7 +46,8 @@ from ..objects.closing_batched import close_many
 from ..objects.links import LinkShape
 from ..objects.shapes import G0
 from .analysis import generation_closures, generation_problems
-from .quality import Quality, get_quality
+from .barrier_batch import generation_barriers
+from .quality import Quality, _barrier, get_quality
 from .space import SearchSpace, rotation_matrix
 
 #: The planner's closing step (rad), see :class:`PlanProblem`.
@@ -270,9 +271,10 @@ class PlanProblem:
         )
         return Pending(t0, base, info, grasp)
 
-    def score(self, pending: Pending, fp, closure) -> Evaluation:
+    def score(self, pending: Pending, fp, closure, scored=None) -> Evaluation:
         """The closure verdict and the quality of a :class:`Pending` candidate whose force
-        problem (the first k synergies) is ``fp`` and closure result ``closure``."""
+        problem (the first k synergies) is ``fp`` and closure result ``closure``; ``scored``:
+        its quality's :class:`~.quality.Score` computed already (a generation's, batched)."""
         t0, base, info, grasp = pending.t0, pending.base, dict(pending.info), pending.grasp
         info.update(
             grasp=grasp,
@@ -284,8 +286,10 @@ class PlanProblem:
             n = len(info["contacts"])
             grade = 0.5 if closure.margin is None else -closure.margin * n
             return _reject(t0, base, "not_closure", closure.reason, grade, **info)
-        extra = {"problem": fp} if self.quality.takes_problem else {}
-        score = self.quality.score(grasp, self.k, closure, self._cache, **extra)
+        score = scored
+        if score is None:
+            extra = {"problem": fp} if self.quality.takes_problem else {}
+            score = self.quality.score(grasp, self.k, closure, self._cache, **extra)
         if score.value is None:
             return _reject(t0, base, "no_quality", score.reason, **info)
         return Evaluation(
@@ -360,9 +364,15 @@ def evaluate_batch(problem: PlanProblem, U) -> list[Evaluation]:
         pend = [cast(Pending, out[i]) for i in todo]
         fps = generation_problems([p.grasp for p in pend], problem.k)
         closures = generation_closures(fps, problem._cache)
+        scores: list = [None] * len(fps)
+        if problem.quality.score is _barrier:  # the barrier's Newton stacked over the grasps
+            fc = [j for j, cl in enumerate(closures) if cl.is_force_closure]
+            found = generation_barriers([fps[j] for j in fc], problem._cache)
+            for j, sc in zip(fc, found, strict=True):
+                scores[j] = sc
         each = share + (time.perf_counter() - t1) / len(todo)  # closing + batch, per candidate
-        for i, p, fp, cl in zip(todo, pend, fps, closures, strict=True):
-            out[i] = problem.score(replace(p, t0=time.perf_counter() - each), fp, cl)
+        for i, p, fp, cl, sc in zip(todo, pend, fps, closures, scores, strict=True):
+            out[i] = problem.score(replace(p, t0=time.perf_counter() - each), fp, cl, sc)
     return cast(list[Evaluation], out)
 
 

@@ -1,0 +1,169 @@
+"""The barrier quality (35) of a generation's force-closure grasps, Newton's iterations stacked.
+
+:func:`~synergrasp.forces.barrier.solve_barrier` minimises ``V(y)`` (42) of one grasp by damped
+Newton (:func:`~synergrasp.forces.barrier_minimize.newton_minimize`) from the phase-1 start:
+about 8 iterations, each ``V``, its gradient and Hessian (and a line search of ``V`` values)
+computed for one small problem in Python. :func:`generation_barriers` runs the same iteration
+for every grasp of a generation whose ``V`` has the same structure (the same contact types: the
+same terms of (36)-(38) over the same rows of ``f``), the stacked problems' ``V``, ``dV/dy``
+and ``d²V/dy²`` (the formulas of :class:`~synergrasp.forces.barrier_function.BarrierFunction`
+on arrays (m, ...)) and the candidates' Newton steps and Armijo line searches advanced in
+lockstep, each with its own step length and stopping test (the decrement ``g^T H^-1 g / 2``
+below ``1e-15 V``; ``1e-10 V`` when the line search finds no decrease). The start is each
+grasp's phase-1 optimum (:func:`~synergrasp.forces.barrier_phase1.strictly_feasible_start`,
+Clarabel, as before). A grasp whose Hessian needs the shifted solve, whose start is not
+strictly feasible or whose problem is not force-closure by its structure gets ``None`` (the
+per-candidate path scores it). The quality ``1/V(y*)`` and the forces ``f0 + E_s y*`` equal
+the per-candidate ones to round-off (``tests/test_plan_analysis.py``: 1e-9).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..forces.barrier_function import EPS_DEFAULT, barrier_of
+from ..forces.barrier_phase1 import strictly_feasible_start
+from ..forces.conic import SolverCache
+from ..forces.problem import ForceProblem
+from .quality import Score
+
+#: newton_minimize's budget and tolerance.
+MAX_ITER, TOL = 200, 1e-15
+
+
+def generation_barriers(problems: Sequence[ForceProblem], cache: SolverCache) -> list:
+    """The barrier :class:`~.quality.Score` of each problem (module docstring), ``None``
+    where the per-candidate path must score it."""
+    out: list = [None] * len(problems)
+    groups: dict[tuple, list] = {}
+    for i, p in enumerate(problems):
+        if p.structural_reason() is not None:
+            continue
+        B = barrier_of(p, EPS_DEFAULT)
+        y0, s, _ = strictly_feasible_start(B, cache)
+        if y0 is None or s is None or s <= 0.0:
+            continue
+        groups.setdefault((p.cones.types, B.e), []).append((i, B, np.asarray(y0, float)))
+    for members in groups.values():
+        stack = _Stack([B for _, B, _ in members])
+        Y, ok = _newton(stack, np.array([y for _, _, y in members]))
+        for (i, B, _), y, good in zip(members, Y, ok, strict=True):
+            if good:
+                V = B.value(y)
+                out[i] = Score(float(1.0 / V), "", B.forces(y))
+    return out
+
+
+class _Stack:
+    """``V``, ``dV/dy`` and ``d²V/dy²`` of m barrier functions of one structure, stacked."""
+
+    def __init__(self, Bs):
+        B0 = Bs[0]
+        self.eps, self.f_min = B0.eps, B0.f_min
+        self.normal = B0.cones.normal
+        self.E = np.array([B.E_s for B in Bs])  # (m, c, e)
+        self.f0 = np.array([B.f0 for B in Bs])  # (m, c)
+        self.terms = [T for T in (B0._fric, B0._max) if T.rows.size]
+        self.En = self.E[:, self.normal]
+        self.rows = [(T.scale[:, None] * self.E[:, T.rows], self.E[:, T.lin]) for T in self.terms]
+
+    def _f(self, Y):
+        return self.f0 + (self.E @ Y[..., None])[..., 0]
+
+    def _norm(self, T, F):
+        v = T.scale * F[:, T.rows]
+        nrm = np.sqrt(np.add.reduceat(v * v, T.starts, axis=1))
+        return v, nrm, T.alpha * nrm + T.gamma * F[:, T.lin] + T.delta
+
+    def value(self, Y, sel) -> np.ndarray:
+        """``V`` (k,) of the members ``sel`` at ``Y`` (k, e)."""
+        F = self.f0[sel] + (self.E[sel] @ Y[..., None])[..., 0]
+        psi = [self.f_min - F[:, self.normal]] + [self._norm(T, F)[2] for T in self.terms]
+        return _phi(np.concatenate(psi, 1), self.eps)[0].sum(1)
+
+    def vgh(self, Y, sel):
+        """``(V (k,), g (k, e), H (k, e, e))`` of the members ``sel`` at ``Y`` (k, e)."""
+        F = self.f0[sel] + (self.E[sel] @ Y[..., None])[..., 0]
+        En = self.En[sel]
+        v, d1, d2 = _phi(self.f_min - F[:, self.normal], self.eps)
+        V = v.sum(1)
+        g = -np.einsum("mke,mk->me", En, d1)
+        H = np.einsum("mke,mk,mkf->mef", En, d2, En)
+        for T, (Brow, E_lin) in zip(self.terms, self.rows, strict=True):
+            Brow, E_lin = Brow[sel], E_lin[sel]
+            vv, nrm, psi = self._norm(T, F)
+            v, d1, d2 = _phi(psi, self.eps)
+            V = V + v.sum(1)
+            inv = 1.0 / np.maximum(nrm, 1e-300)
+            a = np.add.reduceat((vv * inv[:, T.owner])[..., None] * Brow, T.starts, axis=1)
+            G = T.alpha[:, None] * a
+            if T.gamma != 0.0:
+                G = G + T.gamma * E_lin
+            g = g + np.einsum("mne,mn->me", G, d1)
+            H = H + np.einsum("mne,mn,mnf->mef", G, d2, G)
+            cw = d1 * T.alpha * inv
+            H = H + np.einsum("mre,mr,mrf->mef", Brow, cw[:, T.owner], Brow)
+            H = H - np.einsum("mne,mn,mnf->mef", a, cw, a)
+        return V, g, H
+
+
+def _phi(psi, eps):
+    """V_k (41) and its first two derivatives, elementwise (``barrier_function._phi``)."""
+    inner = psi < -eps
+    p = np.where(inner, psi, -2.0 * eps)
+    r = 1.0 / p
+    r2 = r * r
+    a, b, c = 1.5 / eps**4, 4.0 / eps**3, 3.0 / eps**2
+    v = np.where(inner, 0.5 * r2, (a * psi + b) * psi + c)
+    d1 = np.where(inner, -r2 * r, 2.0 * a * psi + b)
+    d2 = np.where(inner, 3.0 * r2 * r2, 2.0 * a)
+    return v, d1, d2
+
+
+def _newton(S: _Stack, Y):
+    """Damped Newton with Armijo backtracking (``newton_minimize``) for all members at once:
+    the minimisers (m, e) and whether each ended as ``newton_minimize`` would without the
+    shifted solve (False: leave it to the per-candidate path)."""
+    m = len(Y)
+    ok = np.ones(m, bool)
+    live = np.arange(m)
+    V, g, H = S.vgh(Y, live)
+    V, g, H = V.copy(), g.copy(), H.copy()
+    for _ in range(MAX_ITER):
+        if not len(live):
+            break
+        gl, Hl, Vl = g[live], H[live], V[live]
+        zero = ~np.any(gl != 0, axis=1)
+        try:
+            d = -np.linalg.solve(Hl, gl[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            ok[live] = False  # a singular Hessian: the per-candidate path's shifted solve
+            break
+        gd = np.einsum("me,me->m", gl, d)
+        shift = ~zero & ~(gd < 0.0)
+        ok[live[shift]] = False
+        dec = -gd / 2.0
+        done = zero | shift | (dec <= TOL * np.abs(Vl))
+        keep = ~done
+        live, d, dec, Vl = live[keep], d[keep], dec[keep], Vl[keep]
+        t = np.ones(len(live))
+        Ynew = Y[live].copy()
+        searching = np.ones(len(live), bool)
+        stuck = np.zeros(len(live), bool)
+        while searching.any():
+            s = np.flatnonzero(searching)
+            Yt = Y[live[s]] + t[s, None] * d[s]
+            Vt = S.value(Yt, live[s])
+            acc = Vt <= Vl[s] - 2e-4 * t[s] * dec[s]
+            Ynew[s[acc]] = Yt[acc]
+            t[s[~acc]] *= 0.5
+            lost = ~acc & (t[s] < 1e-10)  # no decrease: newton_minimize stops at y
+            stuck[s[lost]] = True
+            searching[s[acc | lost]] = False
+        live = live[~stuck]
+        Y[live] = Ynew[~stuck]
+        if len(live):
+            V[live], g[live], H[live] = S.vgh(Y[live], live)
+    return Y, ok
