@@ -105,3 +105,33 @@ def test_a_generation_analysed_together_equals_each_candidate_analysed_alone(pro
         elif a.status != "not_closure":
             assert a.reason == b.reason
     assert accepted >= 1 and any(ev.status == "not_closure" for ev in batch)
+
+
+@pytest.mark.parametrize("contact_type", ["hard_finger", "soft_finger"])
+def test_stacked_barrier_newton_equals_each_grasps_solve_barrier(contact_type):
+    """generation_barriers (V's Newton stacked over a generation's force-closure grasps)
+    against solve_barrier of each grasp's own problem: quality 1/V* to 1e-9, forces to 1e-7 of
+    their largest; a problem that is not force-closure by its structure is left to the
+    per-candidate path (None)."""
+    from synergrasp.forces.barrier import solve_barrier
+    from synergrasp.plan.barrier_batch import generation_barriers
+
+    p = make_problem(TEMPLATE, "sphere:r=0.035", 2, "barrier")[0]
+    p = replace(p, contact_type=contact_type)
+    U = np.random.default_rng(8).uniform(-1, 1, (40, p.space.dim))
+    grasps = [ev.grasp for ev in evaluate_batch(p, U) if ev.grasp is not None]
+    fps = generation_problems(grasps, p.k)
+    cache = SolverCache()
+    fc = [
+        fp for fp, c in zip(fps, generation_closures(fps, cache), strict=True) if c.is_force_closure
+    ]
+    assert len(fc) >= 3 and len({fp.cones.types for fp in fc}) >= 2  # several stacks
+    scores = generation_barriers(fc, cache)
+    for fp, sc in zip(fc, scores, strict=True):
+        ref = solve_barrier(fp, cache=cache)
+        assert sc is not None and ref.quality is not None
+        assert sc.value == pytest.approx(ref.quality, rel=1e-9, abs=0)
+        np.testing.assert_allclose(sc.f, ref.f, rtol=0, atol=1e-7 * np.abs(ref.f).max())
+    low = replace(fc[0], rank_G=5)  # the same grasp with a rank-deficient G: no solve
+    assert low.structural_reason() is not None
+    assert generation_barriers([low, fc[0]], cache)[0] is None
