@@ -160,17 +160,22 @@ def load() -> str:
 
 
 def batched_generations(problem, gens, per: int):
-    """Wall times (s) of the full evaluation and of the closing alone of ``gens``, ``per``
-    generations evaluated together (:func:`evaluate_generations`, as independent restarts'
-    generations can be)."""
+    """Wall times (s) of ``gens`` evaluated ``per`` generations together
+    (:func:`evaluate_generations`, as independent restarts' generations can be) and one at a
+    time (:func:`evaluate_batch`), group by group in turn (so that a change of the shared
+    machine's load hits both), and of the closing alone of each group together."""
     groups = [gens[i : i + per] for i in range(0, len(gens), per)]
-    t0 = time.perf_counter()
-    evs = [ev for grp in groups for gen in evaluate_generations(problem, grp) for ev in gen]
-    full = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    evs, full, alone, close = [], 0.0, 0.0, 0.0
     for grp in groups:
+        t0 = time.perf_counter()
+        evs += [ev for gen in evaluate_generations(problem, grp) for ev in gen]
+        t1 = time.perf_counter()
+        for G in grp:
+            evaluate_batch(problem, G)
+        t2 = time.perf_counter()
         close_generation(problem, np.concatenate(grp))
-    return evs, full, time.perf_counter() - t0
+        full, alone, close = full + t1 - t0, alone + t2 - t1, close + time.perf_counter() - t2
+    return evs, full, alone, close
 
 
 def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
@@ -181,15 +186,15 @@ def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
     U = rng.uniform(-1, 1, (n, problem.space.dim))
     gens = [U[i : i + pop] for i in range(0, n, pop)]
     evaluate_batch(problem, gens[0])  # warm: imports, solver caches
-    t0 = time.perf_counter()
-    evs = [ev for G in gens for ev in evaluate_batch(problem, G)]
-    full = time.perf_counter() - t0
-    t0 = time.perf_counter()  # the same closings, each closed grasp analysed on its own
-    for G in gens:
+    evs, full, per_candidate = [], 0.0, 0.0
+    for G in gens:  # in turn, generation by generation: the load's changes hit both
+        t0 = time.perf_counter()
+        evs += evaluate_batch(problem, G)
+        t1 = time.perf_counter()  # the same closings, each closed grasp analysed on its own
         objs, cls = close_generation(problem, G)
         for u, obj, cl in zip(G, objs, cls, strict=True):
             problem.analyse(u, obj, cl, 0.0)
-    per_candidate = time.perf_counter() - t0
+        full, per_candidate = full + t1 - t0, per_candidate + time.perf_counter() - t1
     timed = _Timed()
     links.link_poses_batch = timed
     try:
@@ -252,15 +257,16 @@ def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
             f"    analysis (model + closure + quality) {n_grasps / bana:8.1f} /s  baseline "
             f"{n_grasps / ana:8.1f} /s  ratio {ana / bana:6.2f}"
         )
-    big_evs, big_full, big_close = batched_generations(problem, gens, together)
-    big_rate = n / big_full
+    big_evs, big_full, alone, big_close = batched_generations(problem, gens, together)
+    big_rate, alone_rate = n / big_full, n / alone
     print(
         f"  {together} generations evaluated together (evaluate_generations, batches of {together * pop}, "
         f"as {together} independent restarts' generations); baseline: generations of {pop} alone:"
     )
     print(
-        f"    full evaluation {big_rate:10.1f} /s  baseline {rate:8.1f} /s  ratio "
-        f"{big_rate / rate:6.2f}   (against the fixed-step baseline: ratio {big_rate / old_rate:.1f})"
+        f"    full evaluation {big_rate:10.1f} /s  baseline {alone_rate:8.1f} /s  ratio "
+        f"{big_rate / alone_rate:6.2f}   (baseline measured in turn with it; against the "
+        f"fixed-step baseline: ratio {big_rate / old_rate:.1f})"
     )
     print(
         f"    closing alone   {big_close / n * 1e3:8.3f} ms/candidate  baseline {c_ms:8.3f} ms  "
