@@ -38,8 +38,10 @@ WINDOW = 24
 #: :data:`BUDGET` postures over the scanning candidates, at least :data:`AHEAD` and at most
 #: :data:`AHEAD_MAX` each (a round's fixed cost is shared by fewer candidates at the tail).
 AHEAD, AHEAD_MAX, BUDGET = 4, 16, 64
-#: Steps evaluated per round when opening, and without a bound on the links' motion.
-CHUNK = 8
+#: Steps evaluated per round without a bound on the links' motion, and at least when opening:
+#: about :data:`OPEN_BUDGET` postures over the opening candidates, at most :data:`OPEN_MAX`
+#: each (a pre-shape deep in the object opens in a round or two).
+CHUNK, OPEN_BUDGET, OPEN_MAX = 8, 256, 48
 #: Levels of the bisection tree evaluated per round (2^DEPTH - 1 midpoints): DEPTH while
 #: at most :data:`FEW` candidates bisect, one level less for more.
 DEPTH, FEW = 3, 8
@@ -410,12 +412,13 @@ class Lockstep:
             self._scan_requests()
             o = np.flatnonzero(self.phase == OPEN)
             bi = np.flatnonzero(self.phase == BISECT)
-            Xo = steps(self.x[o], -(self.step * self.d[o]), CHUNK) if len(o) else None
+            C = min(max(OPEN_BUDGET // max(len(o), 1), CHUNK), OPEN_MAX)  # opening steps each
+            Xo = steps(self.x[o], -(self.step * self.d[o]), C) if len(o) else None
             ms = self._tree(bi) if len(bi) else None
             parts, owners = [], []
             if len(o):
                 parts.append(Xo[:, :-1].reshape(-1, n))
-                owners.append(np.repeat(o, CHUNK))
+                owners.append(np.repeat(o, C))
             p = self.pending
             if p:
                 parts.append(p["X"][p["ok"]])
@@ -431,8 +434,8 @@ class Lockstep:
             np.add.at(self.counts, who, 1)
             at = 0
             if len(o):
-                Do = D[: len(o) * CHUNK].reshape(len(o), CHUNK, L)
-                at = len(o) * CHUNK
+                Do = D[: len(o) * C].reshape(len(o), C, L)
+                at = len(o) * C
                 self._opened(o, Xo, Do)
             if p:
                 ok = p["ok"]
