@@ -89,8 +89,9 @@ class _Stack:
         En = self.En[sel]
         v, d1, d2 = _phi(self.f_min - F[:, self.normal], self.eps)
         V = v.sum(1)
-        g = -np.einsum("mke,mk->me", En, d1)
-        H = np.einsum("mke,mk,mkf->mef", En, d2, En)
+        EnT = En.transpose(0, 2, 1)
+        g = -(EnT @ d1[..., None])[..., 0]
+        H = (EnT * d2[:, None, :]) @ En
         for T, (Brow, E_lin) in zip(self.terms, self.rows, strict=True):
             Brow, E_lin = Brow[sel], E_lin[sel]
             vv, nrm, psi = self._norm(T, F)
@@ -101,17 +102,21 @@ class _Stack:
             G = T.alpha[:, None] * a
             if T.gamma != 0.0:
                 G = G + T.gamma * E_lin
-            g = g + np.einsum("mne,mn->me", G, d1)
-            H = H + np.einsum("mne,mn,mnf->mef", G, d2, G)
+            GT, aT, BT = G.transpose(0, 2, 1), a.transpose(0, 2, 1), Brow.transpose(0, 2, 1)
+            g = g + (GT @ d1[..., None])[..., 0]
             cw = d1 * T.alpha * inv
-            H = H + np.einsum("mre,mr,mrf->mef", Brow, cw[:, T.owner], Brow)
-            H = H - np.einsum("mne,mn,mnf->mef", a, cw, a)
+            H = H + (GT * d2[:, None, :]) @ G + (BT * cw[:, None, T.owner]) @ Brow
+            H = H - (aT * cw[:, None, :]) @ a
         return V, g, H
 
 
 def _phi(psi, eps):
     """V_k (41) and its first two derivatives, elementwise (``barrier_function._phi``)."""
     inner = psi < -eps
+    if inner.all():  # the usual case at and near the optimum
+        r = 1.0 / psi
+        r2 = r * r
+        return 0.5 * r2, -r2 * r, 3.0 * r2 * r2
     p = np.where(inner, psi, -2.0 * eps)
     r = 1.0 / p
     r2 = r * r
@@ -141,7 +146,7 @@ def _newton(S: _Stack, Y):
         except np.linalg.LinAlgError:
             ok[live] = False  # a singular Hessian: the per-candidate path's shifted solve
             break
-        gd = np.einsum("me,me->m", gl, d)
+        gd = (gl * d).sum(1)
         shift = ~zero & ~(gd < 0.0)
         ok[live[shift]] = False
         dec = -gd / 2.0
