@@ -99,16 +99,16 @@ def test_a_population_closes_as_each_candidate_does_alone():
     assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 3
 
 
-def _population_as_stepping(hand, shapes, objs, X0, d) -> int:
+def _population_as_stepping(hand, shapes, objs, X0, d, sign=None) -> int:
     """close_many of the candidates against the stepping of each (a candidate that cannot be
     opened gets the stepping's error); the number closed."""
     from synergrasp.objects.closing_batched import close_many
 
     step = np.deg2rad(2.0)
-    res = close_many(hand, shapes, objs, np.array(X0), d, 5e-4, step=step)
+    res = close_many(hand, shapes, objs, np.array(X0), d, 5e-4, step=step, sign=sign)
     for obj, x0, b in zip(objs, X0, res, strict=True):
         try:
-            a = close_hand(hand, shapes, obj, x0, d, step=step, method="steps")
+            a = close_hand(hand, shapes, obj, x0, d, step=step, sign=sign, method="steps")
         except InputError as exc:
             assert isinstance(b, InputError) and str(b) == str(exc)
             continue
@@ -188,3 +188,50 @@ def test_a_large_population_closes_as_the_stepping(kind):
         objs.append(replace(OBJECTS[kind], geom=replace(OBJECTS[kind].geom, X_FG=X)))
         X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
     assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 10
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_a_population_with_a_forced_sign_closes_as_the_stepping(sign):
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    rng = np.random.default_rng(31)
+    objs, X0 = [], []
+    for _ in range(4):
+        X = OBJECTS["sphere"].X_PO.copy()
+        X[:3, 3] += rng.uniform(-0.01, 0.01, 3)
+        objs.append(replace(OBJECTS["sphere"], geom=replace(OBJECTS["sphere"].geom, X_FG=X)))
+        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    assert _population_as_stepping(hand, CapsuleLinks(hand), objs, X0, syn.S[:, 0], sign) >= 1
+
+
+def test_a_shadow_generation_closes_as_the_stepping():
+    """The planner's Shadow template (model-file links: meshes and coal, no motion bound): a
+    generation's closings side by side against the stepping of each candidate."""
+    pytest.importorskip("mujoco")
+    pytest.importorskip("cma")
+    from pathlib import Path
+
+    from synergrasp.plan.evaluate import close_generation
+    from synergrasp.plan.planner import make_problem
+
+    template = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_shadow.toml"
+    try:
+        problem = make_problem(template, "cylinder:r=0.02,l=0.08,axis=1x0x0,mass=0.1", 4, "f2")[0]
+    except Exception as exc:  # the wheel with the model file is not installed
+        if "gymnasium" in str(exc):
+            pytest.skip(str(exc))
+        raise
+    U = np.random.default_rng(41).uniform(-1, 1, (3, problem.space.dim))
+    objs, res = close_generation(problem, U)
+    hand, d = problem.template.hand, problem.closing_direction()
+    closed = 0
+    for u, obj, b in zip(U, objs, res, strict=True):
+        dec = problem.space.decode(u)
+        args = (hand, problem.shapes, obj, problem.pre_shape(dec.sigma), d, problem.tolerance)
+        try:
+            a = close_hand(*args, problem.contact_type, step=problem.step, method="steps")
+        except InputError as exc:
+            assert isinstance(b, InputError) and str(b) == str(exc)
+            continue
+        _same(a, b)
+        closed += 1
+    assert closed >= 1
