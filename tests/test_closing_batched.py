@@ -90,13 +90,21 @@ def test_a_population_closes_as_each_candidate_does_alone():
     hand, syn = paradigmatic_hand(), santello_synergies()
     shapes = CapsuleLinks(hand)
     rng = np.random.default_rng(5)
-    objs, X0 = [], []
-    for _ in range(6):
-        X = OBJECTS["box"].X_PO.copy()
-        X[:3, 3] += rng.uniform(-0.02, 0.02, 3)
-        objs.append(replace(OBJECTS["box"], geom=replace(OBJECTS["box"].geom, X_FG=X)))
-        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    objs, X0 = _candidates("box", 6, rng, 0.02)
     assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 3
+
+
+def _candidates(kind, n, rng, spread):
+    """``n`` seeded candidates: the object ``kind`` moved by up to ``spread`` (m) per axis and
+    pre-shapes on the first two synergies."""
+    syn = santello_synergies()
+    objs, X0 = [], []
+    for _ in range(n):
+        X = OBJECTS[kind].X_PO.copy()
+        X[:3, 3] += rng.uniform(-spread, spread, 3)
+        objs.append(replace(OBJECTS[kind], geom=replace(OBJECTS[kind].geom, X_FG=X)))
+        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    return objs, X0
 
 
 def _population_as_stepping(hand, shapes, objs, X0, d, sign=None) -> int:
@@ -181,12 +189,7 @@ def test_a_large_population_closes_as_the_stepping(kind):
     hand, syn = paradigmatic_hand(), santello_synergies()
     shapes = CapsuleLinks(hand)
     rng = np.random.default_rng(21)
-    objs, X0 = [], []
-    for _ in range(20):
-        X = OBJECTS[kind].X_PO.copy()
-        X[:3, 3] += rng.uniform(-0.015, 0.015, 3)
-        objs.append(replace(OBJECTS[kind], geom=replace(OBJECTS[kind].geom, X_FG=X)))
-        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    objs, X0 = _candidates(kind, 20, rng, 0.015)
     assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 10
 
 
@@ -194,12 +197,7 @@ def test_a_large_population_closes_as_the_stepping(kind):
 def test_a_population_with_a_forced_sign_closes_as_the_stepping(sign):
     hand, syn = paradigmatic_hand(), santello_synergies()
     rng = np.random.default_rng(31)
-    objs, X0 = [], []
-    for _ in range(4):
-        X = OBJECTS["sphere"].X_PO.copy()
-        X[:3, 3] += rng.uniform(-0.01, 0.01, 3)
-        objs.append(replace(OBJECTS["sphere"], geom=replace(OBJECTS["sphere"].geom, X_FG=X)))
-        X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    objs, X0 = _candidates("sphere", 4, rng, 0.01)
     assert _population_as_stepping(hand, CapsuleLinks(hand), objs, X0, syn.S[:, 0], sign) >= 1
 
 
