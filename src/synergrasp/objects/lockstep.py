@@ -235,14 +235,14 @@ class Lockstep:
         self._events, self._ends = [], []
 
     # ---- a segment's path -------------------------------------------------------------------
-    def _window(self, idx):
+    def _window(self, idx, size: int = WINDOW):
         """The next steps of the paths of ``idx`` from their postures: ``X``, ``bases`` (m, W,
         n), ``hs`` (m, W) (the stepping's ``_path``: running sums, the step to the nearest
         limit and none after it, the first step at a limit last), the number of valid steps
         (m,) and whether the path ends there (m,)."""
         x, v, lo, hi = self.x[idx], self.v[idx], self.lo[idx][:, None], self.hi[idx][:, None]
         rem = self.kcap[idx] - self.j[idx]
-        W = int(min(WINDOW, rem.max()))
+        W = int(min(size, rem.max()))
         X = steps(x, self.step * v, W)
         bases = X[:, :-1]
         absv = np.abs(np.where(v, v, 1))[:, None]
@@ -276,8 +276,10 @@ class Lockstep:
         A = min(max(BUDGET // max(len(need), 1), AHEAD), AHEAD_MAX)  # steps per candidate
         A = A if self.field.reach is not None else CHUNK
         reqs = []
+        size = WINDOW
         while len(need):
-            X, bases, hs, nv, ended = self._window(need)
+            X, bases, hs, nv, ended = self._window(need, size)
+            size = min(2 * size, 4096)  # a long path cleared window by window: longer windows
             W = X.shape[1]
             valid = np.arange(W) < nv[:, None]
             M = None
