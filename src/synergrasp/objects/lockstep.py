@@ -282,13 +282,12 @@ class Lockstep:
             size = min(2 * size, 4096)  # a long path cleared window by window: longer windows
             W = X.shape[1]
             valid = np.arange(W) < nv[:, None]
-            M = None
             if self.field.reach is not None:
                 M = self.field.motion(self.x[need][:, None], X)  # (m, W, L)
                 gap = np.where(self.active[need][:, None], self.lb[need][:, None] - M, np.inf)
                 maybe = (gap.min(-1) <= self.tol) & valid
-            else:
-                maybe = valid
+            else:  # no bound: every step may touch (M unused)
+                maybe, M = valid, np.zeros(valid.shape + (len(self.field.names),))
             has = maybe.any(1)
             r = np.flatnonzero(~has)
             if len(r):  # the whole window cleared: move to its last step
@@ -415,8 +414,8 @@ class Lockstep:
             o = np.flatnonzero(self.phase == OPEN)
             bi = np.flatnonzero(self.phase == BISECT)
             C = min(max(OPEN_BUDGET // max(len(o), 1), CHUNK), OPEN_MAX)  # opening steps each
-            Xo = steps(self.x[o], -(self.step * self.d[o]), C) if len(o) else None
-            ms = self._tree(bi) if len(bi) else None
+            Xo = steps(self.x[o], -(self.step * self.d[o]), C)
+            ms = self._tree(bi) if len(bi) else np.zeros((0, 1))
             parts, owners = [], []
             if len(o):
                 parts.append(Xo[:, :-1].reshape(-1, n))
