@@ -18,6 +18,7 @@ picks the rows) and prints the table of docs/concepts/planning.md.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -31,7 +32,7 @@ from synergrasp.forces.closure import force_closure
 from synergrasp.model.hand import Hand
 from synergrasp.objects import close_hand, links
 from synergrasp.plan import plan_grasps
-from synergrasp.plan.evaluate import close_generation, evaluate_batch
+from synergrasp.plan.evaluate import close_generation, evaluate_batch, evaluate_generations
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.search import popsize
 
@@ -108,8 +109,11 @@ def analysis_times(problem, evs):
 def batched_times(problem, evs, pop):
     """Per-stage wall times (s) of the batched analysis (:mod:`synergrasp.plan.analysis`) of
     the same closed grasps, a generation (``pop`` candidates' grasps) per call: stacked model,
-    batched closure, then the quality of the force-closure ones."""
+    batched closure, then the quality of the force-closure ones (the barrier's Newton stacked,
+    :mod:`synergrasp.plan.barrier_batch`)."""
     from synergrasp.plan.analysis import generation_closures, generation_problems
+    from synergrasp.plan.barrier_batch import generation_barriers
+    from synergrasp.plan.quality import _barrier
 
     t = {"model": 0.0, "closure": 0.0, "quality": 0.0}
     grasps = [ev.grasp for ev in evs if ev.grasp is not None]
@@ -120,10 +124,14 @@ def batched_times(problem, evs, pop):
         t1 = time.perf_counter()
         closures = generation_closures(fps, problem._cache)
         t2 = time.perf_counter()
-        for g, fp, fc in zip(gen, fps, closures, strict=True):
-            if fc.is_force_closure:
-                extra = {"problem": fp} if problem.quality.takes_problem else {}
-                problem.quality.score(g, problem.k, fc, problem._cache, **extra)
+        fc = [j for j, c in enumerate(closures) if c.is_force_closure]
+        scores = [None] * len(fc)
+        if problem.quality.score is _barrier:  # stacked Newton (plan.barrier_batch)
+            scores = generation_barriers([fps[j] for j in fc], problem._cache)
+        for j, sc in zip(fc, scores, strict=True):
+            if sc is None:
+                extra = {"problem": fps[j]} if problem.quality.takes_problem else {}
+                problem.quality.score(gen[j], problem.k, closures[j], problem._cache, **extra)
         t3 = time.perf_counter()
         t["model"] += t1 - t0
         t["closure"] += t2 - t1
@@ -146,22 +154,47 @@ class _Timed:
         return out
 
 
-def part1(grasp_path: Path, n: int, n_old: int) -> None:
+def load() -> str:
+    """The machine's load averages (1, 5, 15 min): the benchmark shares it."""
+    return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def batched_generations(problem, gens, per: int):
+    """Wall times (s) of ``gens`` evaluated ``per`` generations together
+    (:func:`evaluate_generations`, as independent restarts' generations can be) and one at a
+    time (:func:`evaluate_batch`), group by group in turn (so that a change of the shared
+    machine's load hits both), and of the closing alone of each group together."""
+    groups = [gens[i : i + per] for i in range(0, len(gens), per)]
+    evs, full, alone, close = [], 0.0, 0.0, 0.0
+    for grp in groups:
+        t0 = time.perf_counter()
+        evs += [ev for gen in evaluate_generations(problem, grp) for ev in gen]
+        t1 = time.perf_counter()
+        for G in grp:
+            evaluate_batch(problem, G)
+        t2 = time.perf_counter()
+        close_generation(problem, np.concatenate(grp))
+        full, alone, close = full + t1 - t0, alone + t2 - t1, close + time.perf_counter() - t2
+    return evs, full, alone, close
+
+
+def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
+    print(f"[{load()}]")
     problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
     pop = popsize(problem.space.dim)
     rng = np.random.default_rng(0)
     U = rng.uniform(-1, 1, (n, problem.space.dim))
     gens = [U[i : i + pop] for i in range(0, n, pop)]
     evaluate_batch(problem, gens[0])  # warm: imports, solver caches
-    t0 = time.perf_counter()
-    evs = [ev for G in gens for ev in evaluate_batch(problem, G)]
-    full = time.perf_counter() - t0
-    t0 = time.perf_counter()  # the same closings, each closed grasp analysed on its own
-    for G in gens:
+    evs, full, per_candidate = [], 0.0, 0.0
+    for G in gens:  # in turn, generation by generation: the load's changes hit both
+        t0 = time.perf_counter()
+        evs += evaluate_batch(problem, G)
+        t1 = time.perf_counter()  # the same closings, each closed grasp analysed on its own
         objs, cls = close_generation(problem, G)
         for u, obj, cl in zip(G, objs, cls, strict=True):
             problem.analyse(u, obj, cl, 0.0)
-    per_candidate = time.perf_counter() - t0
+        full, per_candidate = full + t1 - t0, per_candidate + time.perf_counter() - t1
     timed = _Timed()
     links.link_poses_batch = timed
     try:
@@ -224,12 +257,37 @@ def part1(grasp_path: Path, n: int, n_old: int) -> None:
             f"    analysis (model + closure + quality) {n_grasps / bana:8.1f} /s  baseline "
             f"{n_grasps / ana:8.1f} /s  ratio {ana / bana:6.2f}"
         )
-    print(f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f}")
+    big_evs, big_full, alone, big_close = batched_generations(problem, gens, together)
+    big_rate, alone_rate = n / big_full, n / alone
+    print(
+        f"  {together} generations evaluated together (evaluate_generations, batches of {together * pop}, "
+        f"as {together} independent restarts' generations); baseline: generations of {pop} alone:"
+    )
+    print(
+        f"    full evaluation {big_rate:10.1f} /s  baseline {alone_rate:8.1f} /s  ratio "
+        f"{big_rate / alone_rate:6.2f}   (baseline measured in turn with it; against the "
+        f"fixed-step baseline: ratio {big_rate / old_rate:.1f})"
+    )
+    print(
+        f"    closing alone   {big_close / n * 1e3:8.3f} ms/candidate  baseline {c_ms:8.3f} ms  "
+        f"ratio {c_ms / (big_close / n * 1e3):6.2f}"
+    )
+    same_big = sum(
+        (a.status, a.reason, a.touched) == (b.status, b.reason, b.touched)
+        and (not a.ok or abs(a.quality - b.quality) <= 1e-9 * abs(a.quality))
+        for a, b in zip(evs, big_evs, strict=True)
+    )
+    print(f"    same status, reason, touched links and quality (1e-9): {same_big}/{n} candidates")
+    print(
+        f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f} (generations of "
+        f"{pop}), {big_rate / TARGET:.3f} (batches of {together * pop})"
+    )
     print(f"  same decisions as the previous pipeline: {same}/{min(n_old, n)} candidates")
     statuses = {s: sum(ev.status == s for ev in evs) for s in sorted({ev.status for ev in evs})}
     print(
         f"  statuses: {statuses}; closings that failed: {sum(isinstance(c, InputError) for c in closings)}"
     )
+    print(f"[{load()}]")
 
 
 #: The comparison's rows: (hand, template, object label, object spec, k, quality).
@@ -321,12 +379,15 @@ def main() -> None:
         "--hands", nargs="+", default=["paradigmatic", "shadow"], help="rows of the table"
     )
     ap.add_argument("--speed-only", action="store_true")
+    ap.add_argument(
+        "--together", type=int, default=8, help="generations per batch (evaluate_generations)"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         grasp_path = Path(d) / "hand.toml"
         grasp_path.write_text(GRASP)
         if not args.table_only:
-            part1(grasp_path, args.evals, args.old_evals)
+            part1(grasp_path, args.evals, args.old_evals, args.together)
         if not args.speed_only:
             part2(args.budget, args.seeds, args.restarts, tuple(args.hands))
 

@@ -86,27 +86,42 @@ def test_batched_closing_opens_a_penetrating_pre_shape_and_stops_at_limits():
 def test_a_population_closes_as_each_candidate_does_alone():
     """close_many (a generation side by side, the object at a pose per candidate) against the
     stepping one candidate at a time (a candidate that cannot be opened would get its error)."""
-    from synergrasp.objects.closing_batched import close_many
 
     hand, syn = paradigmatic_hand(), santello_synergies()
     shapes = CapsuleLinks(hand)
     rng = np.random.default_rng(5)
+    objs, X0 = _candidates("box", 6, rng, 0.02)
+    assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 3
+
+
+def _candidates(kind, n, rng, spread):
+    """``n`` seeded candidates: the object ``kind`` moved by up to ``spread`` (m) per axis and
+    pre-shapes on the first two synergies."""
+    syn = santello_synergies()
     objs, X0 = [], []
-    for _ in range(6):
-        X = OBJECTS["box"].X_PO.copy()
-        X[:3, 3] += rng.uniform(-0.02, 0.02, 3)
-        objs.append(replace(OBJECTS["box"], geom=replace(OBJECTS["box"].geom, X_FG=X)))
+    for _ in range(n):
+        X = OBJECTS[kind].X_PO.copy()
+        X[:3, 3] += rng.uniform(-spread, spread, 3)
+        objs.append(replace(OBJECTS[kind], geom=replace(OBJECTS[kind].geom, X_FG=X)))
         X0.append(syn.q_mean + syn.S[:, :2] @ rng.uniform(-1, 1, 2))
+    return objs, X0
+
+
+def _population_as_stepping(hand, shapes, objs, X0, d, sign=None) -> int:
+    """close_many of the candidates against the stepping of each (a candidate that cannot be
+    opened gets the stepping's error); the number closed."""
+    from synergrasp.objects.closing_batched import close_many
+
     step = np.deg2rad(2.0)
-    res = close_many(hand, shapes, objs, np.array(X0), syn.S[:, 0], 5e-4, step=step)
+    res = close_many(hand, shapes, objs, np.array(X0), d, 5e-4, step=step, sign=sign)
     for obj, x0, b in zip(objs, X0, res, strict=True):
         try:
-            a = close_hand(hand, shapes, obj, x0, syn.S[:, 0], step=step, method="steps")
+            a = close_hand(hand, shapes, obj, x0, d, step=step, sign=sign, method="steps")
         except InputError as exc:
             assert isinstance(b, InputError) and str(b) == str(exc)
             continue
         _same(a, b)
-    assert sum(not isinstance(b, InputError) for b in res) >= 3
+    return sum(not isinstance(b, InputError) for b in res)
 
 
 def test_batched_capsules_and_the_bound_on_their_motion():
@@ -164,3 +179,57 @@ def test_population_input_errors():
     assert all(
         isinstance(r, InputError) and "closing direction: expected a nonzero" in str(r) for r in res
     )
+
+
+@pytest.mark.parametrize("kind", ["sphere", "cylinder"])
+def test_a_large_population_closes_as_the_stepping(kind):
+    """close_many of 20 candidates (more than lockstep.FEW bisecting at once: the shallower
+    tree; fewer steps ahead per scanning candidate) against the stepping of each."""
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    rng = np.random.default_rng(21)
+    objs, X0 = _candidates(kind, 20, rng, 0.015)
+    assert _population_as_stepping(hand, shapes, objs, X0, syn.S[:, 0]) >= 10
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_a_population_with_a_forced_sign_closes_as_the_stepping(sign):
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    rng = np.random.default_rng(31)
+    objs, X0 = _candidates("sphere", 4, rng, 0.01)
+    assert _population_as_stepping(hand, CapsuleLinks(hand), objs, X0, syn.S[:, 0], sign) >= 1
+
+
+def test_a_shadow_generation_closes_as_the_stepping():
+    """The planner's Shadow template (model-file links: meshes and coal, no motion bound): a
+    generation's closings side by side against the stepping of each candidate."""
+    pytest.importorskip("mujoco")
+    pytest.importorskip("cma")
+    from pathlib import Path
+
+    from synergrasp.plan.evaluate import close_generation
+    from synergrasp.plan.planner import make_problem
+
+    template = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_shadow.toml"
+    try:
+        problem = make_problem(template, "cylinder:r=0.02,l=0.08,axis=1x0x0,mass=0.1", 4, "f2")[0]
+    except Exception as exc:  # the wheel with the model file is not installed
+        if "gymnasium" in str(exc):
+            pytest.skip(str(exc))
+        raise
+    U = np.random.default_rng(41).uniform(-1, 1, (3, problem.space.dim))
+    objs, res = close_generation(problem, U)
+    hand, d = problem.template.hand, problem.closing_direction()
+    closed = 0
+    for u, obj, b in zip(U, objs, res, strict=True):
+        dec = problem.space.decode(u)
+        args = (hand, problem.shapes, obj, problem.pre_shape(dec.sigma), d, problem.tolerance)
+        try:
+            a = close_hand(*args, problem.contact_type, step=problem.step, method="steps")
+        except InputError as exc:
+            assert isinstance(b, InputError) and str(b) == str(exc)
+            continue
+        _same(a, b)
+        closed += 1
+    assert closed >= 1
