@@ -1,4 +1,5 @@
-"""The compiled interior-point method (``synergrasp.forces.batch._ipm``, C99), built at install.
+"""The compiled interior-point method (``synergrasp.forces.batch._ipm``, C99) and the single-solve
+certificates (``synergrasp.forces.batch._certify``, C99), built at install.
 
 Everything else is configured in pyproject.toml. The extension is optional: without a C compiler
 the install still succeeds and the batched path sends every instance to the Clarabel path with
@@ -31,7 +32,12 @@ setup(
             "synergrasp.forces.batch._ipm",
             sources=["src/synergrasp/forces/batch/_ipm.c"],
             optional=True,
-        )
+        ),
+        Extension(  # the single-solve fast path's certificates (forces.batch.single)
+            "synergrasp.forces.batch._certify",
+            sources=["src/synergrasp/forces/batch/_certify.c"],
+            optional=True,
+        ),
     ],
     cmdclass={"build_ext": BuildExt},
 )

@@ -129,3 +129,87 @@ def test_structural_cases_need_no_solver(precision_grasp):
     ref, fast = _pair(m.E_s[:, :0], g, m.rank_G, "f2", None, 0.1, math.inf, None, None, None)
     assert ref.status is fast.status and fast.status.value == "not_force_closure"
     assert fast.solver_status == "not called"
+
+
+def _program(problem, cost, W):
+    """The fast path's program of ``problem`` and the interior-point iterate of it."""
+    from synergrasp.forces.batch.single import _assemble, _solve_alone, single_plan
+
+    plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
+    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    x, z, _, _ = _solve_alone(G, h, plan.cvec, plan.l, q)
+    return plan, (G, h, q, heads, tails, owner), x, z
+
+
+@pytest.mark.skipif(
+    __import__("synergrasp.forces.batch.single", fromlist=["_certify"])._certify is None,
+    reason="the compiled certificates are not built",
+)
+@pytest.mark.parametrize("cost", COSTS)
+def test_compiled_certificates_match_numpy(random_grasps, cost):
+    """The compiled certificate quantities (``_certify.c``) against the numpy ones on the
+    iterates of seeded random grasps (every contact mix, f_max, torque limits): the force to
+    1e-13 and every quantity to 1e-12 relative to the problem's scale, the dual-cone verdict
+    identical — two implementations of the same sums."""
+    from synergrasp.forces.batch.single import _certify_numpy, certificates
+    from synergrasp.forces.gfo_program import Cost, weight_of
+    from synergrasp.forces.problem import ForceProblem
+
+    cost = Cost.parse(cost)
+    n = 0
+    for g in random_grasps:
+        m = g.internal_forces()
+        f0 = m.G_KR @ np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+        for f_max, tau_max in ((math.inf, None), (30.0, None), (math.inf, 0.05)):
+            p = ForceProblem.from_arrays(
+                m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, f0, 0.1, f_max, m.J, m.S, tau_max
+            )
+            if p.structural_reason() is not None:
+                continue
+            plan, (G, h, q, *rows), x, z = _program(p, cost, weight_of(cost, p.J, p.S))
+            f_c, out_c = certificates(plan, G, h, x, z, p.E_s, p.f0, q, *rows)
+            f_n, out_n = _certify_numpy(plan, G, h, x, z, p.E_s, p.f0, q, *rows)
+            scale = 1.0 + np.abs(out_n[np.isfinite(out_n)]).max()
+            np.testing.assert_allclose(f_c, f_n, rtol=0, atol=1e-13 * scale)
+            assert np.array_equal(np.isfinite(out_c), np.isfinite(out_n))
+            fin = np.isfinite(out_n)
+            np.testing.assert_allclose(out_c[fin], out_n[fin], rtol=0, atol=1e-12 * scale)
+            assert out_c[7] == out_n[7]
+            n += 1
+    assert n >= 30
+
+
+def test_certificates_reject_a_wrong_iterate():
+    """The certificates can fail: on the power grasp (f_max = 30 N) the interior-point iterate
+    is accepted, while the same iterate moved off the optimum (y + 1e-3 in one coordinate, a
+    feasible but suboptimal force: the gap fails), with a dual entry flipped out of its cone,
+    with the dual scaled by 1.1 (no longer a tight bound) or with a NaN is rejected, by the
+    compiled and by the numpy certificates alike."""
+    from synergrasp.forces.batch.single import _certify_numpy, accept, certificates
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.problem import ForceProblem
+
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    m = g.internal_forces()
+    p = ForceProblem.from_arrays(
+        m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ g.w_E, g.f_min, g.f_max
+    )
+    plan, (G, h, q, *rows), x, z = _program(p, Cost.F2, None)
+
+    def verdicts(x, z):
+        out = []
+        for fn in (certificates, _certify_numpy):
+            _, o = fn(plan, G, h, x, z, p.E_s, p.f0, q, *rows)
+            out.append(accept(plan, Cost.F2, o, float(o[9])))
+        return out
+
+    assert verdicts(x, z) == [True, True]
+    x_off = x.copy()
+    x_off[0] += 1e-3
+    z_out = z.copy()
+    z_out[plan.l] = -abs(z_out[plan.l]) - 1.0  # an SOC head below its tail's norm
+    z_nan = z.copy()
+    z_nan[3] = np.nan
+    for xb, zb in ((x_off, z), (x, z_out), (x, 1.1 * z), (x, z_nan)):
+        assert verdicts(xb, zb) == [False, False]

@@ -50,7 +50,7 @@ def check_array(x, name: str, shape: Sequence[int | None] | None = None) -> np.n
                 f"{name}: expected shape {_shape_str(shape)}, got {tuple(a.shape)}; "
                 "pass an array of that shape"
             )
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         bad = np.argwhere(~np.isfinite(a))[0]
         where = "" if a.ndim == 0 else f" at index {tuple(int(i) for i in bad)}"
         raise InputError(

@@ -48,6 +48,11 @@ from ..problem import ForceProblem
 from .certificates import FEAS_TOL, GAP_TOL
 from .ipm import STATUS_NAMES, _ipm, solve_cone_batch
 
+try:
+    from . import _certify  # built by setup.py; typed by _certify.pyi
+except ImportError:  # an install without a C compiler: the numpy certificates
+    _certify = None
+
 
 @dataclass(frozen=True, eq=False)
 class SinglePlan:
@@ -63,7 +68,9 @@ class SinglePlan:
     ``neg_M``, ``neg_col`` ``-M``, ``-col`` (``G``'s fixed part, negated once);
     the cone rows of frictionless contacts are the first orthant rows, ``n_contact_soc`` the
     friction SOCs (the first cones) and ``fmax_socs`` the ``f_max`` SOCs among the cones (the
-    certificates read the cone and bound residuals off the slack ``s = h - G x``).
+    certificates read the cone and bound residuals off the slack ``s = h - G x``); ``spec``
+    (9,) int64 those rows for the compiled certificates (``_certify.c``: ``l``, the
+    frictionless rows, ``k``, the torque rows, the friction and the ``f_max`` SOCs).
     """
 
     cost: Cost
@@ -88,6 +95,7 @@ class SinglePlan:
     neg_col: np.ndarray
     n_contact_soc: int
     fmax_socs: slice
+    spec: np.ndarray
 
 
 @functools.lru_cache(maxsize=512)
@@ -168,6 +176,10 @@ def single_plan(
         neg_col=-col,
         n_contact_soc=n_csoc,
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
+        spec=np.array(
+            [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)],
+            dtype=np.int64,
+        ),
     )
 
 
@@ -262,60 +274,110 @@ class FastSolution:
     diag: tuple
 
 
+def _certify_numpy(plan: SinglePlan, G, h, x, z, E, f0, q, heads, tails, owner):
+    """``(f (c,), out (10,))`` as the compiled ``gfo_certificates`` computes them (``_certify.c``
+    documents ``out``), in numpy: the reference the tests hold the compiled one to, and what
+    runs when it is not built."""
+    e = E.shape[1]
+    f = f0 + E @ x[:e]
+    # the rows of s = h - G x are the cone vectors u = T f, f_n - f_min, the torque slacks and
+    # the f_max SOCs (f_max, f_i), so one product and one per-cone norm give every residual
+    s = h - G @ x
+    st_ = s[tails]
+    soc_res = np.sqrt(np.bincount(owner, st_ * st_, minlength=q.size)) - s[heads]
+    n_csoc = plan.n_contact_soc
+    n_free = int(plan.fmin_rows[0])  # the frictionless cone rows come first, then f_n - f_min
+    k = plan.fmin_rows.size
+    cone_violation = max(
+        float(soc_res[:n_csoc].max()) if n_csoc else -math.inf,
+        -float(s[:n_free].min()) if n_free else -math.inf,
+    )
+    normal_margin = float(s[n_free : n_free + k].min())
+    fmax = soc_res[plan.fmax_socs]
+    force_excess = float(fmax.max()) if fmax.size else -math.inf
+    tau_viol = -float(s[plan.l - 2 * plan.n_tau : plan.l].min()) if plan.n_tau else -math.inf
+    r = G.T @ z + plan.cvec
+    zt = z[tails]
+    in_cone = bool((z[: plan.l] >= 0.0).all()) and bool(
+        (np.sqrt(np.bincount(owner, zt * zt, minlength=q.size)) <= z[heads]).all()
+    )
+    out = np.array(
+        [
+            cone_violation,
+            normal_margin,
+            force_excess,
+            tau_viol,
+            float(h @ z),
+            math.sqrt(float(r @ r)),
+            math.sqrt(float(x @ x)),
+            float(in_cone),
+            float(np.abs(f).max()),
+            math.sqrt(float(f @ f)),
+        ]
+    )
+    return f, out
+
+
+def certificates(plan: SinglePlan, G, h, x, z, E, f0, q, heads, tails, owner):
+    """``(f (c,), out (10,))``: the force ``f0 + E y`` and the certificate quantities of the
+    iterate ``(x, z)`` of the program ``(G, h)`` (:func:`_assemble`), from the compiled
+    ``_certify.gfo_certificates`` (one call) or, when it is not built, :func:`_certify_numpy`.
+    ``out``: cone violation, normal margin, force excess, torque violation, ``h^T z``,
+    ``||G^T z + c||``, ``||x||``, z in the dual cone (1.0 / 0.0), ``max|f|``, ``||f||``."""
+    if _certify is None:
+        return _certify_numpy(plan, G, h, x, z, E, f0, q, heads, tails, owner)
+    m, nx = G.shape
+    c, e = E.shape
+    if not E.flags.c_contiguous:
+        E = np.ascontiguousarray(E)
+    s, f, out = np.empty(m), np.empty(c), np.empty(10)
+    _certify.gfo_certificates(G, h, plan.cvec, x, z, E, f0, q, plan.spec, s, f, out, m, nx, c, e)
+    return f, out
+
+
+def accept(plan: SinglePlan, cost: Cost, out: np.ndarray, upper: float) -> bool:
+    """Whether the certificate quantities ``out`` (:func:`certificates`) prove the iterate
+    optimal: every cone, ``f_min``, ``f_max`` and torque limit met to ``FEAS_TOL`` relative to
+    ``max(1, max|f|)``, the dual iterate in the dual cone, and the cost ``upper`` within
+    ``GAP_TOL * max(1, upper)`` of the dual bound ``-h^T z - ||G^T z + c|| * 2 (1 + ||x||)``."""
+    viol, margin, excess, tau_viol, hz, rnorm, xnorm, in_cone, f_abs, _ = out.tolist()
+    viol = max(viol, -margin, excess, tau_viol)
+    lower = -hz - rnorm * 2.0 * (1.0 + xnorm)
+    return (
+        viol <= FEAS_TOL * max(1.0, f_abs)
+        and in_cone == 1.0
+        and upper - lower <= GAP_TOL * max(1.0, upper)
+    )
+
+
 def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | None, str]:
     """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
 
     ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
     certificates decide it, else ``(None, why)``.
     """
-    cones = problem.cones
-    plan = single_plan(cost, cones, problem.e, problem.has_f_max, problem.tau_rows)
+    plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
     x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
-    e = plan.e
-    y = x[:e]
-    f = problem.f0 + problem.E_s @ y
-    # the batch's certificates (solve.py), for one instance, read off the slack s = h - G x:
-    # its rows are the cone vectors u = T f, f_n - f_min, the torque slacks and the f_max SOCs
-    # (f_max, f_i), so one product and one per-cone norm give every residual
-    s = h - G @ x
-    st_ = s[tails]
-    soc_res = np.sqrt(np.bincount(owner, st_ * st_, minlength=q.size)) - s[heads]
-    n_csoc = plan.n_contact_soc
-    n_free = int(plan.fmin_rows[0])  # the frictionless cone rows come first, then f_n - f_min
-    cone_violation = max(
-        float(soc_res[:n_csoc].max()) if n_csoc else -math.inf,
-        -float(s[:n_free].min()) if n_free else -math.inf,
-    )
-    normal_margin = float(s[n_free : n_free + problem.k].min())
-    force_excess = float(soc_res[plan.fmax_socs].max()) if problem.has_f_max else -math.inf
-    viol = max(cone_violation, -normal_margin, force_excess)
-    tau = None if problem.J is None else problem.J.T @ f
-    if plan.n_tau:  # the torque rows tau_max -+ J^T f >= 0
-        viol = max(viol, float(-s[plan.l - 2 * plan.n_tau : plan.l].min()))
-    f_abs = float(np.abs(f).max())
+    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
     if cost is Cost.FINF:
-        upper = f_abs
+        upper = float(out[8])
+    elif W_u is None:
+        upper = float(out[9])
     else:
-        Wf = f if W_u is None else W_u @ f
+        Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
-    r = G.T @ z + plan.cvec
-    lower = -float(h @ z) - math.sqrt(float(r @ r)) * 2.0 * (1.0 + math.sqrt(float(x @ x)))
-    zt = z[tails]
-    in_cone = bool((z[: plan.l] >= 0.0).all()) and bool(
-        (np.sqrt(np.bincount(owner, zt * zt, minlength=q.size)) <= z[heads]).all()
-    )
-    scale = max(1.0, f_abs)
-    if not (viol <= FEAS_TOL * scale and in_cone and upper - lower <= GAP_TOL * max(1.0, upper)):
+    if not accept(plan, cost, out, upper):
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
     z_out = np.zeros(plan.m_clarabel)
     z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
-    x_out = x if cost is Cost.FINF else y
+    x_out = x if cost is Cost.FINF else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
-    diag = (f, cone_violation, normal_margin, force_excess, tau)
+    tau = None if problem.J is None else problem.J.T @ f
+    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
 
 

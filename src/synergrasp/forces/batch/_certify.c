@@ -1,0 +1,190 @@
+/* The certificates of one interior-point solution of the single-solve fast path, in C99.
+ *
+ * synergrasp.forces.batch.single solves one force optimisation (34) as the cone program
+ * min c^T x  s.t.  G x + s = h,  s in K  (K = R^l_+ x Q^q[0] x Q^q[1] x ...) and accepts the
+ * iterate (x, z) only when its certificates decide it. Every quantity the certificates need is
+ * read off the slack s = h - G x, the force f = f0 + E y, the dual iterate z and the dual
+ * residual G^T z + c; numpy computes them with some 30 calls of about a microsecond each, this
+ * function in one (see single.py, _certify_numpy, for the same computation in numpy, which the
+ * tests hold this one to).
+ *
+ * Layout: G (m, nx), h (m,), c (nx,), x (nx,), z (m,), E (nf, ne), f0 (nf,) C-contiguous
+ * doubles; q (nq,) int64; spec (9,) int64 = (l, n_free, k, tau_lo, tau_hi, csoc_lo, csoc_hi,
+ * fmax_lo, fmax_hi): the first n_free rows are frictionless cone rows, the next k rows
+ * f_n - f_min, rows [tau_lo, tau_hi) the torque slacks (all in the orthant), cones
+ * [csoc_lo, csoc_hi) the friction SOCs and [fmax_lo, fmax_hi) the f_max SOCs (indices among
+ * the SOCs). Outputs: f (nf,) = f0 + E x[:ne], out (10,) doubles:
+ *   0 cone violation   max(max friction-SOC residual ||s_1:|| - s_0, max over the
+ *                      frictionless rows of -s), -inf when there is none
+ *   1 normal margin    min over the f_min rows of s (+inf when k = 0)
+ *   2 force excess     max f_max-SOC residual, -inf without f_max
+ *   3 torque violation max over the torque rows of -s, -inf without limits
+ *   4 h^T z            5 ||G^T z + c||        6 ||x||
+ *   7 1.0 when z is in the (self-dual) cone K, else 0.0 (also 0.0 when any entry of s, z
+ *     or x is not finite: such an iterate is never accepted)
+ *   8 max |f_j|        9 ||f||
+ * Every sum is accumulated in index order (as numpy's bincount does for the cone norms).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <stdint.h>
+
+static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t nbytes, const char *name) {
+    if (PyObject_GetBuffer(o, v, writable ? (PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE)
+                                          : PyBUF_C_CONTIGUOUS) < 0)
+        return 0;
+    if (v->len != nbytes) {
+        PyErr_Format(PyExc_ValueError, "gfo_certificates: %s has %zd bytes, expected %zd", name,
+                     v->len, nbytes);
+        PyBuffer_Release(v);
+        v->obj = NULL;
+        return 0;
+    }
+    return 1;
+}
+
+static void certify(const double *G, const double *h, const double *c, const double *x,
+                    const double *z, const double *E, const double *f0, const int64_t *q,
+                    const int64_t *spec, long m, long nx, long nf, long ne, long nq, double *s,
+                    double *f, double *out) {
+    const long l = (long)spec[0], n_free = (long)spec[1], k = (long)spec[2];
+    const long tau_lo = (long)spec[3], tau_hi = (long)spec[4];
+    const long csoc_lo = (long)spec[5], csoc_hi = (long)spec[6];
+    const long fmax_lo = (long)spec[7], fmax_hi = (long)spec[8];
+    int finite = 1; /* a non-finite iterate is never in the cone (out[7] = 0) */
+    for (long i = 0; i < m; i++) {
+        double acc = 0.0;
+        for (long j = 0; j < nx; j++) acc += G[i * nx + j] * x[j];
+        s[i] = h[i] - acc;
+        if (!isfinite(s[i]) || !isfinite(z[i])) finite = 0;
+    }
+    double viol = -INFINITY, margin = INFINITY, excess = -INFINITY, tau = -INFINITY;
+    int in_cone = 1;
+    for (long i = 0; i < l; i++)
+        if (!(z[i] >= 0.0)) in_cone = 0;
+    for (long i = 0; i < n_free; i++)
+        if (-s[i] > viol) viol = -s[i];
+    for (long i = n_free; i < n_free + k; i++)
+        if (s[i] < margin) margin = s[i];
+    for (long i = tau_lo; i < tau_hi; i++)
+        if (-s[i] > tau) tau = -s[i];
+    long r = l;
+    for (long j = 0; j < nq; j++) {
+        long n = (long)q[j];
+        double ss = 0.0, zz = 0.0;
+        for (long i = r + 1; i < r + n; i++) {
+            ss += s[i] * s[i];
+            zz += z[i] * z[i];
+        }
+        double res = sqrt(ss) - s[r];
+        if (!(sqrt(zz) <= z[r])) in_cone = 0;
+        if (j >= csoc_lo && j < csoc_hi && res > viol) viol = res;
+        if (j >= fmax_lo && j < fmax_hi && res > excess) excess = res;
+        r += n;
+    }
+    double hz = 0.0, rr = 0.0, xx = 0.0;
+    for (long i = 0; i < m; i++) hz += h[i] * z[i];
+    for (long j = 0; j < nx; j++) {
+        double acc = 0.0;
+        for (long i = 0; i < m; i++) acc += G[i * nx + j] * z[i];
+        acc += c[j];
+        rr += acc * acc;
+        xx += x[j] * x[j];
+        if (!isfinite(x[j])) finite = 0;
+    }
+    double fmax = 0.0, ff = 0.0;
+    for (long i = 0; i < nf; i++) {
+        double acc = 0.0;
+        for (long j = 0; j < ne; j++) acc += E[i * ne + j] * x[j];
+        f[i] = f0[i] + acc;
+        double a = fabs(f[i]);
+        if (a > fmax || isnan(a)) fmax = a;
+        ff += f[i] * f[i];
+    }
+    out[0] = viol, out[1] = margin, out[2] = excess, out[3] = tau;
+    out[4] = hz, out[5] = sqrt(rr), out[6] = sqrt(xx), out[7] = (in_cone && finite) ? 1.0 : 0.0;
+    out[8] = fmax, out[9] = sqrt(ff);
+}
+
+/* gfo_certificates(G, h, c, x, z, E, f0, q, spec, s, f, out, m, nx, nf, ne) -> None. */
+static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 16) {
+        PyErr_SetString(PyExc_TypeError,
+                        "gfo_certificates: expected 16 arguments (G, h, c, x, z, E, f0, q, spec, "
+                        "s, f, out, m, nx, nf, ne)");
+        return NULL;
+    }
+    long m = PyLong_AsLong(args[12]), nx = PyLong_AsLong(args[13]);
+    long nf = PyLong_AsLong(args[14]), ne = PyLong_AsLong(args[15]);
+    if (PyErr_Occurred()) return NULL;
+    if (m < 1 || nx < 1 || nf < 1 || ne < 0 || ne > nx || m > (1 << 20) || nx > (1 << 12) ||
+        nf > (1 << 20)) {
+        PyErr_SetString(PyExc_ValueError, "gfo_certificates: sizes out of range");
+        return NULL;
+    }
+    Py_buffer v[12];
+    for (int i = 0; i < 12; i++) v[i].obj = NULL;
+    const Py_ssize_t d = sizeof(double);
+    Py_ssize_t nq = 0;
+    int ok = 1;
+    ok = ok && get_buf(args[0], &v[0], 0, d * m * nx, "G");
+    ok = ok && get_buf(args[1], &v[1], 0, d * m, "h");
+    ok = ok && get_buf(args[2], &v[2], 0, d * nx, "c");
+    ok = ok && get_buf(args[3], &v[3], 0, d * nx, "x");
+    ok = ok && get_buf(args[4], &v[4], 0, d * m, "z");
+    ok = ok && get_buf(args[5], &v[5], 0, d * nf * ne, "E");
+    ok = ok && get_buf(args[6], &v[6], 0, d * nf, "f0");
+    if (ok) {
+        ok = PyObject_GetBuffer(args[7], &v[7], PyBUF_C_CONTIGUOUS) == 0;
+        nq = ok ? v[7].len / (Py_ssize_t)sizeof(int64_t) : 0;
+    }
+    ok = ok && get_buf(args[8], &v[8], 0, 9 * (Py_ssize_t)sizeof(int64_t), "spec");
+    ok = ok && get_buf(args[9], &v[9], 1, d * m, "s");
+    ok = ok && get_buf(args[10], &v[10], 1, d * nf, "f");
+    ok = ok && get_buf(args[11], &v[11], 1, d * 10, "out");
+    if (ok) {
+        const int64_t *q = (const int64_t *)v[7].buf, *spec = (const int64_t *)v[8].buf;
+        int64_t sum = spec[0];
+        for (Py_ssize_t j = 0; j < nq; j++) {
+            if (q[j] < 1) sum = -1;
+            if (sum >= 0) sum += q[j];
+        }
+        int rows_ok = spec[0] >= 0 && spec[1] >= 0 && spec[2] >= 0 && spec[1] + spec[2] <= spec[0];
+        rows_ok = rows_ok && spec[3] >= 0 && spec[3] <= spec[4] && spec[4] <= spec[0];
+        rows_ok = rows_ok && spec[5] >= 0 && spec[5] <= spec[6] && spec[6] <= nq;
+        rows_ok = rows_ok && spec[7] >= 0 && spec[7] <= spec[8] && spec[8] <= nq;
+        if (sum != m || !rows_ok) {
+            PyErr_SetString(PyExc_ValueError,
+                            "gfo_certificates: l + sum(q) != m, a cone < 1 or rows out of range");
+            ok = 0;
+        }
+    }
+    if (ok)
+        certify((const double *)v[0].buf, (const double *)v[1].buf, (const double *)v[2].buf,
+                (const double *)v[3].buf, (const double *)v[4].buf, (const double *)v[5].buf,
+                (const double *)v[6].buf, (const int64_t *)v[7].buf, (const int64_t *)v[8].buf,
+                m, nx, nf, ne, (long)nq, (double *)v[9].buf, (double *)v[10].buf,
+                (double *)v[11].buf);
+    for (int i = 0; i < 12; i++)
+        if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"gfo_certificates", (PyCFunction)(void (*)(void))py_certificates, METH_FASTCALL,
+     "The certificate quantities of one fast-path solution (see "
+     "synergrasp.forces.batch.single)."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_certify",
+    "Certificates of one interior-point solution (C99); see synergrasp.forces.batch.single.",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__certify(void) { return PyModule_Create(&module); }
