@@ -213,3 +213,96 @@ def test_certificates_reject_a_wrong_iterate():
     z_nan[3] = np.nan
     for xb, zb in ((x_off, z), (x, z_out), (x, 1.1 * z), (x, z_nan)):
         assert verdicts(xb, zb) == [False, False]
+
+
+def _growth_problems(contacts, per_c):
+    """Seeded random grasps as ``benchmarks/bench_solve_growth.py`` builds them (hard fingers,
+    mu = 1, f_min = 0.1 N, f0 = 0, all synergies): many are not force-closure."""
+    import warnings
+
+    from synergrasp.errors import SynergraspWarning
+    from synergrasp.forces.problem import ForceProblem
+    from synergrasp.model.random import random_grasp, random_hand
+
+    out = []
+    for c in contacts:
+        for k in range(per_c):
+            rng = np.random.default_rng(7000 + 100 * c + k)
+            hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SynergraspWarning)
+                m = random_grasp(rng, hand, c).internal_forces()
+            out.append(ForceProblem.from_arrays(m.E_s, ["hard_finger"] * c, 1.0, 0.01, m.rank_G))
+    return out
+
+
+def test_closure_test_decides_not_force_closure_as_clarabel():
+    """On seeded random grasps with 3-10 contacts and f0 = 0 (a fifth are not force-closure):
+    every status of the fast path is the Clarabel path's; the not-force-closure grasps whose
+    margin (Clarabel's) is below -1e-6 are decided by the fast path's closure test itself (no
+    Clarabel fallback, ``method="fast"``), and the test never calls a force-closure grasp not
+    force-closure."""
+    from synergrasp.forces.batch.single_closure import not_closure
+    from synergrasp.forces.closure import solve_closure
+    from synergrasp.forces.optimize import solve_gfo
+
+    n_nfc = n_fast_nfc = 0
+    for p in _growth_problems((3, 4, 6, 8, 10), 8):
+        ref = solve_gfo(p, "f2", SolverCache())
+        fast = solve_gfo(p, "f2", SolverCache(), "fast")
+        _agree(ref, fast)
+        if p.structural_reason() is not None:
+            continue
+        verdict = not_closure(p)
+        if ref.status.value != "not_force_closure":
+            assert verdict is None
+            continue
+        margin = solve_closure(p, SolverCache()).margin
+        if margin is None or margin > -1e-6:  # a margin of 0: no margin certificate exists
+            continue
+        n_nfc += 1
+        if verdict is not None:
+            assert verdict.upper < 0.0 and verdict.margin <= verdict.upper
+            assert fast.method == "fast" and fast.fallback is None and fast.value is None
+            assert fast.reason.startswith(f"margin {verdict.margin:.3g} <= 1e-07")
+            n_fast_nfc += 1
+    assert n_nfc >= 6 and n_fast_nfc == n_nfc, (n_nfc, n_fast_nfc)
+
+
+def test_closure_test_rejects_a_wrong_iterate():
+    """The margin certificate can fail: on a grasp it proves not force-closure, the same
+    iterate with its dual scaled by 1.5 (a loose bound), a dual head flipped out of its cone,
+    the primal moved off the optimum (the bracket widens) or a NaN decides nothing; a
+    force-closure grasp's own iterate decides nothing either."""
+    from synergrasp.forces.batch.single_closure import (
+        BATCH_MAX_ITER,
+        BATCH_TOL,
+        margin_program,
+        solve_one,
+        verdict,
+    )
+
+    problems = _growth_problems((4, 6, 8), 8)
+    nfc = fc = None
+    for p in problems:
+        if p.structural_reason() is not None:
+            continue
+        prog = margin_program(p)
+        x, z, st, it = solve_one(*prog[:5], BATCH_TOL, BATCH_MAX_ITER, 1)
+        v = verdict(p, prog, x, z, st, it)
+        if v is not None and nfc is None:
+            nfc = (p, prog, x, z, st, it)
+        if v is None and fc is None and x[-1] > 1e-3:  # a clearly positive margin
+            fc = (p, prog, x, z, st, it)
+    assert nfc is not None and fc is not None
+    p, prog, x, z, st, it = nfc
+    l = prog[3]
+    x_off = x.copy()
+    x_off[0] += 1e-2
+    z_out = z.copy()
+    z_out[l] = -1.0
+    z_nan = z.copy()
+    z_nan[0] = np.nan
+    for xb, zb in ((x, 1.5 * z), (x, z_out), (x_off, z), (x, z_nan)):
+        assert verdict(p, prog, xb, zb, st, it) is None
+    assert verdict(*fc) is None

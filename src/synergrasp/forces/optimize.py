@@ -219,7 +219,11 @@ def solve_gfo(
     certified, infeasible, a numerical failure — goes to the Clarabel path, whose result is
     returned with ``fallback`` saying why. ``method`` says which path answered
     (``"fast"``: ``solver_status`` is the interior-point status, ``solver_attempt`` 0, the duals
-    in Clarabel's layout and scale, ``solve_time`` 0).
+    in Clarabel's layout and scale, ``solve_time`` 0). With ``f0 = 0`` and ``f_min > 0`` a GFO
+    the certificates do not decide is first given to the closure test of
+    :mod:`synergrasp.forces.batch.single_closure` (one margin program): a certified margin
+    below zero proves it infeasible and the grasp not force-closure, NOT_FORCE_CLOSURE as the
+    Clarabel path finds, answered by the fast path (no optimum, no duals).
 
     Why Clarabel stays the default **(choice)**: Clarabel's statuses, attempts and solve times
     are what the CLI and the JSON output report, and it detects infeasibility, which the
@@ -237,7 +241,11 @@ def solve_gfo(
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
     fallback = None
     if method == "fast":
-        fast, fallback = _solve_fast()(problem, cost, W)
+        solve_fast, not_closure = _solve_fast()
+        fast, fallback = solve_fast(problem, cost, W)
+        if isinstance(fast, not_closure):  # certified infeasible: not force-closure
+            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
+            return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, fast.reason, **info)
         if fast is not None:
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
@@ -250,11 +258,13 @@ def solve_gfo(
 
 @functools.cache
 def _solve_fast():
-    """:func:`synergrasp.forces.batch.single.solve_fast`, imported on first use (it loads the
-    compiled method)."""
+    """:func:`synergrasp.forces.batch.single.solve_fast` and its not-force-closure verdict
+    (:class:`synergrasp.forces.batch.single_closure.NotClosure`), imported on first use (they
+    load the compiled method)."""
     from .batch.single import solve_fast
+    from .batch.single_closure import NotClosure
 
-    return solve_fast
+    return solve_fast, NotClosure
 
 
 def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import cast
 
 import numpy as np
@@ -46,12 +46,14 @@ from ..cones import NONNEG, ContactCones
 from ..gfo_program import Cost, gfo_plan
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL, GAP_TOL
-from .ipm import STATUS_NAMES, _ipm, solve_cone_batch
-
-try:
-    from . import _certify  # built by setup.py; typed by _certify.pyi
-except ImportError:  # an install without a C compiler: the numpy certificates
-    _certify = None
+from .ipm import STATUS_NAMES
+from .single_closure import (
+    NotClosure,
+    _certify,  # None without a C compiler: the numpy certificates
+    not_closure,
+    solve_one,
+)
+from .single_closure import decides as closure_decides
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,18 +249,9 @@ REFINE = 0
 
 
 def _solve_alone(G, h, cvec, l, q):
-    """:func:`solve_cone_batch` on a batch of one, ``G`` (m, nx) and ``h`` (m,) C-contiguous
-    float64 as :func:`_assemble` builds them: the compiled routine called directly (it checks
-    every buffer's size itself) on the calling thread, without the batch wrapper's copies and
-    checks; the wrapper when the compiled method is missing (its warning and status)."""
-    if _ipm is None:
-        x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q, max_iter=MAX_ITER)
-        return x[0], z[0], st, it
-    m, nx = G.shape
-    x, s, z = np.zeros(nx), np.zeros(m), np.zeros(m)
-    st, it = np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int32)
-    _ipm.solve_batch(G, h, cvec, q, x, s, z, st, it, 1, m, nx, l, TOL, TOL, MAX_ITER, REFINE, 1)
-    return x, z, st, it
+    """:func:`.single_closure.solve_one` with the single solve's settings (:data:`TOL`,
+    :data:`MAX_ITER`, :data:`REFINE`): ``(x, z, status (1,), iterations (1,))``."""
+    return solve_one(G, h, cvec, l, q, TOL, MAX_ITER, REFINE)
 
 
 @dataclass(frozen=True, eq=False)
@@ -350,12 +343,34 @@ def accept(plan: SinglePlan, cost: Cost, out: np.ndarray, upper: float) -> bool:
     )
 
 
-def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | None, str]:
+#: Run the closure test (:mod:`.single_closure`) before the GFO where it can decide it
+#: (``f0 = 0``, ``f_min > 0``) **(choice: False)**; False runs it only after the GFO was not
+#: certified, before the Clarabel fallback. Both orders give the same statuses (the test only
+#: proves what the Clarabel path would find); the order trades the margin program's cost on
+#: every force-closure grasp against a failed GFO run on every grasp that is not. Measured on
+#: ``benchmarks/bench_solve_growth.py`` (8 grasps per c, median us, load 4-5; off / after /
+#: first): c = 6: 109 / 101 / 177; c = 10: 241 / 204 / 303; c = 15: 407 / 405 / 608;
+#: c = 20: 2729 / 1357 / 1105; c = 25: 4608 / 4917 / 4907. First pays the margin program on
+#: every force-closure grasp and gains only at c = 20, because most grasps that are not
+#: force-closure at c >= 20 have a margin of 0 (to 1e-11: some contact's force can only touch
+#: its cone's boundary), which no margin certificate can separate from MARGIN_TOL.
+CLOSURE_FIRST = False
+
+
+def solve_fast(
+    problem: ForceProblem, cost: Cost, W
+) -> tuple[FastSolution | NotClosure | None, str]:
     """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
 
     ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
-    certificates decide it, else ``(None, why)``.
+    certificates decide it (a :class:`NotClosure` when the closure test proves the grasp not
+    force-closure, :mod:`.single_closure`), else ``(None, why)``.
     """
+    gate = closure_decides(problem)
+    if gate and CLOSURE_FIRST:
+        verdict = not_closure(problem)
+        if verdict is not None:
+            return verdict, ""
     plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
@@ -369,6 +384,10 @@ def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | Non
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
     if not accept(plan, cost, out, upper):
+        if gate and not CLOSURE_FIRST:
+            verdict = not_closure(problem)
+            if verdict is not None:
+                return replace(verdict, iterations=verdict.iterations + int(it[0])), ""
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
