@@ -11,7 +11,8 @@ E_s change) and times, per solve (median over all solves):
 
   (f) ``optimize_forces_arrays(..., method="fast")``: the compiled interior-point method on a
       batch of one, accepted by the batch's certificates, Clarabel behind (everything a caller
-      pays), and the bare call of the compiled routine in it;
+      pays, a fresh problem built and validated per solve), the same on problems built once
+      (``solve_gfo``: (p), the validation less), and the bare call of the compiled routine;
   (a) ``optimize_forces_arrays``: the array-level entry point with the reused Clarabel solver
       (problem data built and updated in place; everything a caller pays), and the bare
       ``DefaultSolver.solve`` of that solver;
@@ -119,11 +120,26 @@ def bench_gfo(name, k_positions, repeat, f_max):
             a[0], types, mu, mu_t, a[2], "f2", a[1], g0.f_min, f_max, cache=cache, method="fast"
         )
 
+    from synergrasp.forces.optimize import solve_gfo
+    from synergrasp.forces.problem import ForceProblem
+
+    # (p): the problem built and validated once, passed down unchanged (nothing is cached on it:
+    # the fast path keeps per-pattern data only, so (f), which builds a fresh problem per solve,
+    # is the honest figure and (p) differs from it by the validation alone)
+    prebuilt = [
+        ForceProblem.from_arrays(a[0], types, mu, mu_t, a[2], a[1], g0.f_min, f_max) for a in args
+    ]
+
+    def fast_prebuilt(p):
+        return solve_gfo(p, "f2", cache, "fast")
+
     values = [ours(a).value for a in args]
     fast_res = [fast(a) for a in args]
+    assert [r.value for r in fast_res] == [fast_prebuilt(p).value for p in prebuilt]
     n_fast = sum(r.method == "fast" for r in fast_res)
     dev_f = max(abs(r.value - v) / v for r, v in zip(fast_res, values, strict=True))
     t_f = _median_us(fast, args, repeat)
+    t_p = _median_us(fast_prebuilt, prebuilt, repeat)
     t_a = _median_us(ours, args, repeat)
     t_ipm = _median_us(lambda a: _bare_ipm(a, types, mu, mu_t, g0.f_min, f_max), args, repeat)
     solver = next(iter(cache._solvers.values()))._solver
@@ -154,7 +170,7 @@ def bench_gfo(name, k_positions, repeat, f_max):
     )
     return dict(
         name=name, c=c, e=e, f_max=f_max, iters=iters, a=t_a, raw=t_raw, b=t_b, c_=t_c, dev=dev,
-        f=t_f, ipm=t_ipm, dev_f=dev_f, n_fast=n_fast, n=len(args),
+        f=t_f, p=t_p, ipm=t_ipm, dev_f=dev_f, n_fast=n_fast, n=len(args),
     )  # fmt: skip
 
 
@@ -290,19 +306,31 @@ def main(argv=None):
     print("Grasping force optimisation, cost ||f||_2 (median microseconds per solve)")
     print(
         f"{'grasp':20s} {'c':>3s} {'e_s':>3s} {'f_max':>6s} {'it':>3s} {'(f) fast':>9s} "
-        f"{'ipm':>6s} {'(a) ours':>9s} {'bare':>7s} {'(b) cvxpy':>10s} {'(c) param':>10s} "
+        f"{'(p)':>6s} {'ipm':>6s} {'(a) ours':>9s} {'bare':>7s} {'(b) cvxpy':>10s} {'(c) param':>10s} "
         f"{'a/f':>6s} {'b/f':>6s} {'c/f':>6s} {'fast':>6s} {'dev f':>8s} {'dev a':>8s}"
     )
+    target = None
     for name in ("precision_sphere", "power_six_contacts"):
         for f_max in (math.inf, 30.0):
             r = bench_gfo(name, args.positions, args.repeat, f_max)
+            if name == "power_six_contacts" and f_max == 30.0:
+                target = r
             print(
                 f"{name:20s} {r['c']:3d} {r['e']:3d} {r['f_max']:6g} {r['iters']:3d} "
-                f"{r['f']:9.0f} {r['ipm']:6.0f} {r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} "
+                f"{r['f']:9.0f} {r['p']:6.0f} {r['ipm']:6.0f} {r['a']:9.0f} {r['raw']:7.0f} {r['b']:10.0f} "
                 f"{r['c_']:10.0f} {r['a'] / r['f']:6.1f} {r['b'] / r['f']:6.1f} "
                 f"{r['c_'] / r['f']:6.1f} {r['n_fast']:3d}/{r['n']:<2d} {r['dev_f']:8.1e} "
                 f"{r['dev']:8.1e}"
             )
+    if target is not None:
+        r = target
+        print(
+            f"TARGET one f2 solve of the power grasp (f_max 30 N) <= 60 us: fast path, fresh "
+            f"problem per solve {r['f']:.0f} us (prebuilt problem {r['p']:.0f} us; its IPM call "
+            f"{r['ipm']:.0f} us, the rest {r['f'] - r['ipm']:.0f} us) against reused Clarabel "
+            f"{r['a']:.0f} us in the same run: ratio {r['a'] / r['f']:.2f}x; "
+            f"{'met' if r['f'] <= 60.0 else 'not met'}"
+        )
     print()
     print("Force closure, margin program (median microseconds per solve, reused solver)")
     for name in ("precision_sphere", "power_six_contacts"):
@@ -328,7 +356,8 @@ def main(argv=None):
     print()
     print(
         "(f) optimize_forces_arrays(method='fast'): compiled IPM on a batch of one, certified,"
-        " Clarabel behind; ipm: its bare compiled-routine call; fast: problems the fast path"
+        " Clarabel behind, a fresh ForceProblem built and validated per solve; (p) solve_gfo"
+        " (method='fast') on problems built once; ipm: its bare compiled-routine call; fast: problems the fast path"
         " decided itself; dev f: largest relative deviation of (f) from (a); dev a: of (a) from"
         " CVXPY. "
         "(a) optimize_forces_arrays with a reused, updated-in-place Clarabel solver (data build"

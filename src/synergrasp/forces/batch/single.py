@@ -72,7 +72,8 @@ class SinglePlan:
     friction SOCs (the first cones) and ``fmax_socs`` the ``f_max`` SOCs among the cones (the
     certificates read the cone and bound residuals off the slack ``s = h - G x``); ``spec``
     (9,) int64 those rows for the compiled certificates (``_certify.c``: ``l``, the
-    frictionless rows, ``k``, the torque rows, the friction and the ``f_max`` SOCs).
+    frictionless rows, ``k``, the torque rows, the friction and the ``f_max`` SOCs);
+    ``M_lim`` (m, c + 2) ``M`` with the ``f_min`` and ``f_max`` columns of ``h`` (with ``M``).
     """
 
     cost: Cost
@@ -98,6 +99,7 @@ class SinglePlan:
     n_contact_soc: int
     fmax_socs: slice
     spec: np.ndarray
+    M_lim: np.ndarray | None
 
 
 @functools.lru_cache(maxsize=512)
@@ -178,11 +180,23 @@ def single_plan(
         neg_col=-col,
         n_contact_soc=n_csoc,
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
+        M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
         spec=np.array(
             [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)],
             dtype=np.int64,
         ),
     )
+
+
+def _with_limits(M: np.ndarray, n_fmin: int, k: int, fmax_rows: list) -> np.ndarray:
+    """``[M, -1 on the f_min rows, 1 on the f_max heads]`` (m, c + 2): ``h`` as one product with
+    ``(f0, f_min, f_max)`` — every row has at most two nonzero terms, so it is the sum
+    ``_assemble`` computes otherwise, bit for bit."""
+    out = np.zeros((M.shape[0], M.shape[1] + 2))
+    out[:, :-2] = M
+    out[n_fmin + np.arange(k), -2] = -1.0
+    out[np.asarray(fmax_rows, dtype=int), -1] = 1.0
+    return out
 
 
 def _soc_rows(l: int, q: np.ndarray):
@@ -218,6 +232,13 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     G = np.empty((m, e + 1))
     np.matmul(neg_M, problem.E_s, out=G[:, :e])  # -(M E_s): negation is exact
     G[: plan.neg_col.size, e] = plan.neg_col
+    if plan.M_lim is not None:  # h = M f0 - f_min (f_min rows) + f_max (f_max heads), one call
+        c = problem.f0.size
+        v = np.empty(c + 2)
+        v[:c] = problem.f0
+        v[c] = problem.f_min
+        v[c + 1] = problem.f_max if plan.fmax_rows.size else 0.0
+        return G, plan.M_lim @ v, q, heads, tails, owner
     G[plan.neg_col.size :, e] = 0.0  # the W_u rows of tau2 / eta2
     h = M @ problem.f0
     if plan.n_tau:
@@ -366,8 +387,7 @@ def solve_fast(
     certificates decide it (a :class:`NotClosure` when the closure test proves the grasp not
     force-closure, :mod:`.single_closure`), else ``(None, why)``.
     """
-    gate = closure_decides(problem)
-    if gate and CLOSURE_FIRST:
+    if CLOSURE_FIRST and closure_decides(problem):
         verdict = not_closure(problem)
         if verdict is not None:
             return verdict, ""
@@ -384,7 +404,7 @@ def solve_fast(
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
     if not accept(plan, cost, out, upper):
-        if gate and not CLOSURE_FIRST:
+        if not CLOSURE_FIRST and closure_decides(problem):
             verdict = not_closure(problem)
             if verdict is not None:
                 return replace(verdict, iterations=verdict.iterations + int(it[0])), ""
