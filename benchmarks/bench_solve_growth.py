@@ -13,7 +13,9 @@ mu_t = 0.01 m (unused by hard fingers), f_min = 0.1 N, no f_max, w_E = 0, all sy
 
 and prints each beside its value at c = 6 (the issue's reference: 20 contacts should cost at
 most 4x what 6 do) and the linear reference c / 6, with the statuses (random grasps are often
-not force-closure: those solves are Clarabel's infeasibility detection) and ``e_s``.
+not force-closure: those solves are infeasibility detection) and ``e_s``; then the same medians
+over the grasps with an optimum only, so that what the median over all grasps says about the
+solve itself and what it says about the share of infeasible grasps can be told apart.
 """
 
 from __future__ import annotations
@@ -80,6 +82,7 @@ def main() -> None:
         )
         n_opt = sum(x.status.has_solution for x in a)
         decided = sum(getattr(y, "method", "") == "fast" for y in b)
+        fc = [it for it, x in zip(items, a, strict=True) if x.status.has_solution]
         rows.append(
             (
                 c,
@@ -90,6 +93,8 @@ def main() -> None:
                 dev,
                 _median_us(clarabel, items, args.repeat),
                 _median_us(fast, items, args.repeat),
+                _median_us(clarabel, fc, args.repeat) if fc else math.nan,
+                _median_us(fast, fc, args.repeat) if fc else math.nan,
             )
         )
     ref = {r[0]: r for r in rows}[6]
@@ -99,17 +104,29 @@ def main() -> None:
     )
     print(
         f"{'c':>3} {'e_s':>4} {'opt':>4} {'fast':>4} {'same':>4} {'dev':>8} | "
-        f"{'Clarabel':>9} {'/ c=6':>6} | {'fast path':>9} {'/ c=6':>6} | {'c/6':>5}"
+        f"{'Clarabel':>9} {'/ c=6':>6} | {'fast path':>9} {'/ c=6':>6} {'C/fast':>6} | "
+        f"{'opt only: Clarabel':>18} {'/ c=6':>6} {'fast':>7} {'/ c=6':>6} | {'c/6':>5}"
     )
-    for c, e, n_opt, decided, same, dev, tc, tf in rows:
+    for c, e, n_opt, decided, same, dev, tc, tf, tco, tfo in rows:
         print(
             f"{c:>3} {e:>4} {n_opt:>4} {decided:>4} {same:>4} {dev:8.1e} | {tc:9.0f} "
-            f"{tc / ref[6]:6.2f} | {tf:9.0f} {tf / ref[7]:6.2f} | {c / 6:5.2f}"
+            f"{tc / ref[6]:6.2f} | {tf:9.0f} {tf / ref[7]:6.2f} {tc / tf:6.2f} | {tco:18.0f} "
+            f"{tco / ref[8]:6.2f} {tfo:7.0f} {tfo / ref[9]:6.2f} | {c / 6:5.2f}"
+        )
+    r20 = {r[0]: r for r in rows}.get(20)
+    if r20 is not None:
+        print(
+            f"TARGET one f2 solve with 20 contacts <= 4x the cost of 6: fast path "
+            f"{r20[7] / ref[7]:.2f}x ({'met' if r20[7] / ref[7] <= 4.0 else 'not met'}), reused "
+            f"Clarabel (same run) {r20[6] / ref[6]:.2f}x; on the grasps with an optimum only: "
+            f"fast {r20[9] / ref[9]:.2f}x, Clarabel {r20[8] / ref[8]:.2f}x"
         )
     print(
         "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
-        "statuses equal; dev: largest relative difference of the optima. Random grasps are "
-        "seeded reconstructions of no real hand."
+        "statuses equal; dev: largest relative difference of the optima; C/fast: reused "
+        "Clarabel's time over the fast path's; opt only: the medians over the grasps with an "
+        "optimum (the others are infeasibility detection). Random grasps are seeded "
+        "reconstructions of no real hand."
     )
 
 

@@ -12,6 +12,7 @@ import pytest
 from synergrasp.errors import InputError
 from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.optimize import optimize_forces, optimize_forces_arrays
+from synergrasp.forces.status import Status
 from synergrasp.io.grasp_file import load_grasp
 
 from .conftest import EXAMPLES
@@ -237,17 +238,19 @@ def _growth_problems(contacts, per_c):
 
 
 def test_closure_test_decides_not_force_closure_as_clarabel():
-    """On seeded random grasps with 3-10 contacts and f0 = 0 (a fifth are not force-closure):
-    every status of the fast path is the Clarabel path's; the not-force-closure grasps whose
-    margin (Clarabel's) is below -1e-6 are decided by the fast path's closure test itself (no
-    Clarabel fallback, ``method="fast"``), and the test never calls a force-closure grasp not
-    force-closure."""
+    """On seeded random grasps with 3-10 and 20 contacts and f0 = 0 (a fifth, at 20 contacts
+    five of eight, are not force-closure): every status of the fast path is the Clarabel
+    path's, including those whose Clarabel fallback took its closure status from the fast
+    path's margin certificate (margin 0: GFO infeasible by Clarabel, not force-closure by the
+    certificate); the not-force-closure grasps whose margin (Clarabel's) is below -1e-6 are
+    decided by the fast path's closure test itself (no Clarabel fallback, ``method="fast"``),
+    and the test never calls a force-closure grasp not force-closure."""
     from synergrasp.forces.batch.single_closure import not_closure
     from synergrasp.forces.closure import solve_closure
     from synergrasp.forces.optimize import solve_gfo
 
     n_nfc = n_fast_nfc = 0
-    for p in _growth_problems((3, 4, 6, 8, 10), 8):
+    for p in _growth_problems((3, 4, 6, 8, 10, 20), 8):
         ref = solve_gfo(p, "f2", SolverCache())
         fast = solve_gfo(p, "f2", SolverCache(), "fast")
         _agree(ref, fast)
@@ -273,7 +276,7 @@ def test_closure_test_rejects_a_wrong_iterate():
     """The margin certificate can fail: on a grasp it proves not force-closure, the same
     iterate with its dual scaled by 1.5 (a loose bound), a dual head flipped out of its cone,
     the primal moved off the optimum (the bracket widens) or a NaN decides nothing; a
-    force-closure grasp's own iterate decides nothing either."""
+    force-closure grasp's own iterate is certified force-closure and proves no infeasibility."""
     from synergrasp.forces.batch.single_closure import (
         BATCH_MAX_ITER,
         BATCH_TOL,
@@ -290,9 +293,9 @@ def test_closure_test_rejects_a_wrong_iterate():
         prog = margin_program(p)
         x, z, st, it = solve_one(*prog[:5], BATCH_TOL, BATCH_MAX_ITER, 1)
         v = verdict(p, prog, x, z, st, it)
-        if v is not None and nfc is None:
+        if v is not None and v.infeasible_gfo and nfc is None:
             nfc = (p, prog, x, z, st, it)
-        if v is None and fc is None and x[-1] > 1e-3:  # a clearly positive margin
+        if v is not None and fc is None and x[-1] > 1e-3:  # a clearly positive margin
             fc = (p, prog, x, z, st, it)
     assert nfc is not None and fc is not None
     p, prog, x, z, st, it = nfc
@@ -305,4 +308,5 @@ def test_closure_test_rejects_a_wrong_iterate():
     z_nan[0] = np.nan
     for xb, zb in ((x, 1.5 * z), (x, z_out), (x_off, z), (x, z_nan)):
         assert verdict(p, prog, xb, zb, st, it) is None
-    assert verdict(*fc) is None
+    v = verdict(*fc)
+    assert not v.infeasible_gfo and v.closure is Status.FORCE_CLOSURE and v.margin > 1e-3

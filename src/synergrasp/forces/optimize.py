@@ -239,11 +239,11 @@ def solve_gfo(
     why = problem.structural_reason()
     if why is not None:
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
-    fallback = None
+    fallback = closure = None
     if method == "fast":
-        solve_fast, not_closure = _solve_fast()
-        fast, fallback = solve_fast(problem, cost, W)
-        if isinstance(fast, not_closure):  # certified infeasible: not force-closure
+        solve_fast, margin_certificate = _solve_fast()
+        fast, fallback, closure = solve_fast(problem, cost, W)
+        if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, fast.reason, **info)
         if fast is not None:
@@ -252,22 +252,25 @@ def solve_gfo(
             return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
     elif method != "clarabel":
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    res = _solve_clarabel(problem, cost, cache, W)
+    res = _solve_clarabel(problem, cost, cache, W, closure)
     return res if fallback is None else replace(res, fallback=fallback)
 
 
 @functools.cache
 def _solve_fast():
-    """:func:`synergrasp.forces.batch.single.solve_fast` and its not-force-closure verdict
-    (:class:`synergrasp.forces.batch.single_closure.NotClosure`), imported on first use (they
-    load the compiled method)."""
+    """:func:`synergrasp.forces.batch.single.solve_fast` and its margin certificate
+    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`), imported on first use
+    (they load the compiled method)."""
     from .batch.single import solve_fast
-    from .batch.single_closure import NotClosure
+    from .batch.single_closure import MarginCertificate
 
-    return solve_fast, NotClosure
+    return solve_fast, MarginCertificate
 
 
-def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:
+def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W, closure=None) -> ForceOptimum:
+    """The Clarabel path; ``closure`` a certified margin (the fast path's,
+    :class:`~synergrasp.forces.batch.single_closure.MarginCertificate`) whose closure status, if
+    it has one, replaces the margin program's solve when the GFO is infeasible."""
     cache = DEFAULT_CACHE if cache is None else cache
     cones, e, tau_rows = problem.cones, problem.e, problem.tau_rows
     has_f_max = problem.has_f_max
@@ -286,8 +289,12 @@ def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum
         solver_attempt=sol.attempt,
     )
     if sol.infeasible:
-        closure = solve_closure(problem, cache)
-        if closure.status is Status.NOT_FORCE_CLOSURE:
+        if closure is None or closure.closure is None:
+            closure = solve_closure(problem, cache)
+            nfc = closure.status is Status.NOT_FORCE_CLOSURE
+        else:
+            nfc = closure.closure is Status.NOT_FORCE_CLOSURE
+        if nfc:
             return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, closure.reason, **info)
         return ForceOptimum(Status.INFEASIBLE, cost, _infeasible_reason(problem), **info)
     if not sol.solved:

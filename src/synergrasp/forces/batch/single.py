@@ -48,9 +48,9 @@ from ..problem import ForceProblem
 from .certificates import FEAS_TOL, GAP_TOL
 from .ipm import STATUS_NAMES
 from .single_closure import (
-    NotClosure,
+    MarginCertificate,
     _certify,  # None without a C compiler: the numpy certificates
-    not_closure,
+    margin_certificate,
     solve_one,
 )
 from .single_closure import decides as closure_decides
@@ -380,17 +380,20 @@ CLOSURE_FIRST = False
 
 def solve_fast(
     problem: ForceProblem, cost: Cost, W
-) -> tuple[FastSolution | NotClosure | None, str]:
+) -> tuple[FastSolution | MarginCertificate | None, str, MarginCertificate | None]:
     """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
 
-    ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
-    certificates decide it (a :class:`NotClosure` when the closure test proves the grasp not
-    force-closure, :mod:`.single_closure`), else ``(None, why)``.
+    ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "", None)`` when the
+    certificates decide it (a :class:`~.single_closure.MarginCertificate` when the closure test
+    proves the GFO infeasible and the grasp not force-closure, :mod:`.single_closure`), else
+    ``(None, why, closure)`` with ``closure`` the margin certificate the Clarabel fallback may
+    take its closure status from (None when there is none).
     """
+    closure = None
     if CLOSURE_FIRST and closure_decides(problem):
-        verdict = not_closure(problem)
-        if verdict is not None:
-            return verdict, ""
+        closure = margin_certificate(problem)
+        if closure is not None and closure.infeasible_gfo:
+            return closure, "", None
     plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
@@ -405,19 +408,19 @@ def solve_fast(
         upper = math.sqrt(float(Wf @ Wf))
     if not accept(plan, cost, out, upper):
         if not CLOSURE_FIRST and closure_decides(problem):
-            verdict = not_closure(problem)
-            if verdict is not None:
-                return replace(verdict, iterations=verdict.iterations + int(it[0])), ""
+            closure = margin_certificate(problem)
+            if closure is not None and closure.infeasible_gfo:
+                return replace(closure, iterations=closure.iterations + int(it[0])), "", None
         from .solve import fallback_reason
 
-        return None, fallback_reason(int(st[0]))
+        return None, fallback_reason(int(st[0])), closure
     z_out = np.zeros(plan.m_clarabel)
     z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
     x_out = x if cost is Cost.FINF else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
-    return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
+    return FastSolution(x_out, z_out, int(it[0]), status, diag), "", None
 
 
 #: ``solver_status`` of a certified fast solve, by interior-point status.

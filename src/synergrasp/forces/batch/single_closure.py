@@ -18,6 +18,14 @@ closure: on the random grasps of ``benchmarks/bench_solve_growth.py`` with 20 an
 most grasps are not force-closure, and that was most of the fast path's cost. The margin
 program is smaller than the GFO (``c`` rows, ``e_s`` variables; about 45% of the GFO's
 interior-point time there).
+
+When the margin does not prove the GFO infeasible but its bracket decides the closure (clear of
+``MARGIN_TOL`` by ``DECISION_BAND``, as the batch decides it), the Clarabel fallback takes that
+closure status instead of solving the margin program again if its GFO is infeasible (the rule of
+:mod:`synergrasp.forces.optimize`: NOT_FORCE_CLOSURE if the closure says so, else INFEASIBLE).
+Most grasps of that benchmark that are not force-closure at c >= 20 have a margin of 0 (to
+1e-11): no margin certificate proves their GFO infeasible, only Clarabel's infeasibility
+detection does.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ import numpy as np
 from ..closure import MARGIN_TOL
 from ..cones import ContactCones
 from ..problem import ForceProblem
+from ..status import Status
 from .certificates import BRACKET_TOL, DECISION_BAND, in_cone
 from .ipm import STATUS_NAMES, _ipm, solve_cone_batch
 from .programs import _friction_rows
@@ -45,10 +54,10 @@ A_NORM_MIN = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
-class NotClosure:
-    """A GFO certified infeasible because the grasp is not force-closure: ``margin`` the
-    margin of the returned force (``t_lo``), ``upper`` the certified bound ``t_up`` on ``t*``,
-    ``iterations`` of the margin program, ``status`` its interior-point status (text)."""
+class MarginCertificate:
+    """The certified margin of a grasp: ``margin`` the margin ``t_lo`` of the returned force
+    (a lower bound on ``t*``), ``upper`` the certified upper bound ``t_up``, ``iterations`` of
+    the margin program, ``status`` its interior-point status (text)."""
 
     margin: float
     upper: float
@@ -56,11 +65,35 @@ class NotClosure:
     status: str
 
     @property
+    def infeasible_gfo(self) -> bool:
+        """``t_up < -DECISION_BAND``: with ``f0 = 0``, ``f_min > 0`` the GFO is infeasible."""
+        return self.upper < -DECISION_BAND
+
+    @property
+    def closure(self) -> Status | None:
+        """FORCE_CLOSURE / NOT_FORCE_CLOSURE when the bracket is clear of ``MARGIN_TOL`` by
+        ``DECISION_BAND`` (the batch's rule), else None."""
+        if self.margin > MARGIN_TOL + DECISION_BAND:
+            return Status.FORCE_CLOSURE
+        if self.upper < MARGIN_TOL - DECISION_BAND:
+            return Status.NOT_FORCE_CLOSURE
+        return None
+
+    @property
     def reason(self) -> str:
+        if self.closure is Status.FORCE_CLOSURE:
+            return (
+                f"an internal force lies inside every cone with margin {self.margin:.3g} of "
+                "sum f_n (certified)"
+            )
         return (
             f"margin {self.margin:.3g} <= {MARGIN_TOL:g} (certified at most {self.upper:.3g}): "
             "no controllable internal force lies strictly inside every friction cone"
         )
+
+
+#: The verdict that decides a GFO (:func:`not_closure`).
+NotClosure = MarginCertificate
 
 
 def decides(problem: ForceProblem) -> bool:
@@ -82,9 +115,15 @@ def _layout(cones: ContactCones):
     return rows, first[rows], int(lin.size), np.array(q, dtype=np.int64), spec
 
 
-def not_closure(problem: ForceProblem) -> NotClosure | None:
-    """The certified not-force-closure verdict of ``problem`` (see the module doc), or None
-    when the margin program does not prove it (force-closure, or undecided).
+def not_closure(problem: ForceProblem) -> MarginCertificate | None:
+    """The certificate of ``problem``'s margin when it proves the GFO infeasible and the grasp
+    not force-closure (``t_up < -DECISION_BAND``; see the module doc), else None."""
+    cert = margin_certificate(problem)
+    return cert if cert is not None and cert.infeasible_gfo else None
+
+
+def margin_certificate(problem: ForceProblem) -> MarginCertificate | None:
+    """The certified margin of ``problem`` (None when its certificates fail).
 
     The program is :func:`.programs.margin_stack`'s for one instance (:func:`margin_program`),
     solved with the batch's settings, and certified as :func:`.solve.solve_closure_batch`
@@ -122,13 +161,12 @@ def margin_program(problem: ForceProblem):
     return G, TE @ y_p, _cvec(e), l, q, np.ascontiguousarray(E @ N), E @ y_p
 
 
-def verdict(problem: ForceProblem, prog, x, z, st, it) -> NotClosure | None:
-    """The verdict of the iterate ``(x, z)`` (status ``st`` (1,), ``it`` (1,) iterations) of
-    the margin program ``prog`` (:func:`margin_program`): :class:`NotClosure` when the dual
-    iterate lies in the dual cone, the bracket ``[t_lo, t_up]`` is within ``BRACKET_TOL`` and
-    ``t_up < -DECISION_BAND``; ``t_lo`` is the margin of the iterate's force itself, ``t_up``
-    the dual objective plus the dual residual times a bound on ``||x||``
-    (:func:`.certificates.dual_bound`). None otherwise."""
+def verdict(problem: ForceProblem, prog, x, z, st, it) -> MarginCertificate | None:
+    """The certificate of the iterate ``(x, z)`` (status ``st`` (1,), ``it`` (1,) iterations)
+    of the margin program ``prog`` (:func:`margin_program`) when the dual iterate lies in the
+    dual cone and the bracket ``[t_lo, t_up]`` is within ``BRACKET_TOL``; ``t_lo`` is the margin
+    of the iterate's force itself, ``t_up`` the dual objective plus the dual residual times a
+    bound on ``||x||`` (:func:`.certificates.dual_bound`). None otherwise."""
     cones = problem.cones
     G, h, cvec, l, q, EN, f0 = prog
     c, e = G.shape
@@ -144,10 +182,10 @@ def verdict(problem: ForceProblem, prog, x, z, st, it) -> NotClosure | None:
         z_in = bool(in_cone(z[None], l, q)[0])
     lo = float(np.min(-cones.cone_residuals(f)) / f[cones.normal].sum())
     up = hz + rnorm * 2.0 * (1.0 + f_norm + abs(float(x[-1])))
-    if not (z_in and up - lo <= BRACKET_TOL and up < -DECISION_BAND):
+    if not (z_in and up - lo <= BRACKET_TOL):
         return None
     name = STATUS_NAMES.get(int(st[0]), f"status {int(st[0])}")
-    return NotClosure(lo, up, int(it[0]), f"ipm {name}, margin certified")
+    return MarginCertificate(lo, up, int(it[0]), f"ipm {name}, margin certified")
 
 
 @functools.lru_cache(maxsize=64)
