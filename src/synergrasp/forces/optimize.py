@@ -244,7 +244,9 @@ def solve_gfo(
         solve_fast, margin_certificate = _solve_fast()
         fast, fallback, closure = solve_fast(problem, cost, W)
         if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
-            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
+            info: dict[str, Any] = dict(
+                solver_status=fast.status, iterations=fast.iterations, method="fast"
+            )
             return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, fast.reason, **info)
         if fast is not None:
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
