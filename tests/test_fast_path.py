@@ -240,9 +240,7 @@ def _growth_problems(contacts, per_c):
 def test_closure_test_decides_not_force_closure_as_clarabel():
     """On seeded random grasps with 3-10 and 20 contacts and f0 = 0 (a fifth, at 20 contacts
     five of eight, are not force-closure): every status of the fast path is the Clarabel
-    path's, including those whose Clarabel fallback took its closure status from the fast
-    path's margin certificate (margin 0: GFO infeasible by Clarabel, not force-closure by the
-    certificate); the not-force-closure grasps whose margin (Clarabel's) is below -1e-6 are
+    path's; the not-force-closure grasps whose margin (Clarabel's) is below -1e-6 are
     decided by the fast path's closure test itself (no Clarabel fallback, ``method="fast"``),
     and the test never calls a force-closure grasp not force-closure."""
     from synergrasp.forces.batch.single_closure import not_closure
@@ -310,3 +308,19 @@ def test_closure_test_rejects_a_wrong_iterate():
         assert verdict(p, prog, xb, zb, st, it) is None
     v = verdict(*fc)
     assert not v.infeasible_gfo and v.closure is Status.FORCE_CLOSURE and v.margin > 1e-3
+
+
+def test_fast_path_keeps_clarabels_status_where_its_closure_is_inaccurate():
+    """Random grasps with 25 and 30 contacts: four of the sixteen are not force-closure with a
+    margin of 0, and Clarabel's own margin program stops at AlmostSolved there (closure
+    INACCURATE, so the Clarabel path says INFEASIBLE); the fast path's fallback keeps exactly
+    that status although its own margin certificate would say not force-closure."""
+    from synergrasp.forces.optimize import solve_gfo
+
+    statuses = []
+    for p in _growth_problems((25, 30), 8):
+        ref = solve_gfo(p, "f2", SolverCache())
+        fast = solve_gfo(p, "f2", SolverCache(), "fast")
+        _agree(ref, fast)
+        statuses.append(ref.status.value)
+    assert statuses.count("infeasible") >= 3, statuses

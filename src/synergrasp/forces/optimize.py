@@ -239,10 +239,10 @@ def solve_gfo(
     why = problem.structural_reason()
     if why is not None:
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
-    fallback = closure = None
+    fallback = None
     if method == "fast":
         solve_fast, margin_certificate = _solve_fast()
-        fast, fallback, closure = solve_fast(problem, cost, W)
+        fast, fallback = solve_fast(problem, cost, W)
         if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
             info: dict[str, Any] = dict(
                 solver_status=fast.status, iterations=fast.iterations, method="fast"
@@ -254,7 +254,7 @@ def solve_gfo(
             return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
     elif method != "clarabel":
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    res = _solve_clarabel(problem, cost, cache, W, closure)
+    res = _solve_clarabel(problem, cost, cache, W)
     return res if fallback is None else replace(res, fallback=fallback)
 
 
@@ -269,10 +269,7 @@ def _solve_fast():
     return solve_fast, MarginCertificate
 
 
-def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W, closure=None) -> ForceOptimum:
-    """The Clarabel path; ``closure`` a certified margin (the fast path's,
-    :class:`~synergrasp.forces.batch.single_closure.MarginCertificate`) whose closure status, if
-    it has one, replaces the margin program's solve when the GFO is infeasible."""
+def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:
     cache = DEFAULT_CACHE if cache is None else cache
     cones, e, tau_rows = problem.cones, problem.e, problem.tau_rows
     has_f_max = problem.has_f_max
@@ -291,12 +288,8 @@ def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W, closure=None) -
         solver_attempt=sol.attempt,
     )
     if sol.infeasible:
-        if closure is None or closure.closure is None:
-            closure = solve_closure(problem, cache)
-            nfc = closure.status is Status.NOT_FORCE_CLOSURE
-        else:
-            nfc = closure.closure is Status.NOT_FORCE_CLOSURE
-        if nfc:
+        closure = solve_closure(problem, cache)
+        if closure.status is Status.NOT_FORCE_CLOSURE:
             return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, closure.reason, **info)
         return ForceOptimum(Status.INFEASIBLE, cost, _infeasible_reason(problem), **info)
     if not sol.solved:

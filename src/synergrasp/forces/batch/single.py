@@ -380,20 +380,18 @@ CLOSURE_FIRST = False
 
 def solve_fast(
     problem: ForceProblem, cost: Cost, W
-) -> tuple[FastSolution | MarginCertificate | None, str, MarginCertificate | None]:
+) -> tuple[FastSolution | MarginCertificate | None, str]:
     """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
 
-    ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "", None)`` when the
+    ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
     certificates decide it (a :class:`~.single_closure.MarginCertificate` when the closure test
     proves the GFO infeasible and the grasp not force-closure, :mod:`.single_closure`), else
-    ``(None, why, closure)`` with ``closure`` the margin certificate the Clarabel fallback may
-    take its closure status from (None when there is none).
+    ``(None, why)``.
     """
-    closure = None
     if CLOSURE_FIRST and closure_decides(problem):
         closure = margin_certificate(problem)
         if closure is not None and closure.infeasible_gfo:
-            return closure, "", None
+            return closure, ""
     plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
@@ -410,17 +408,17 @@ def solve_fast(
         if not CLOSURE_FIRST and closure_decides(problem):
             closure = margin_certificate(problem)
             if closure is not None and closure.infeasible_gfo:
-                return replace(closure, iterations=closure.iterations + int(it[0])), "", None
+                return replace(closure, iterations=closure.iterations + int(it[0])), ""
         from .solve import fallback_reason
 
-        return None, fallback_reason(int(st[0])), closure
+        return None, fallback_reason(int(st[0]))
     z_out = np.zeros(plan.m_clarabel)
     z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
     x_out = x if cost is Cost.FINF else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
-    return FastSolution(x_out, z_out, int(it[0]), status, diag), "", None
+    return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
 
 
 #: ``solver_status`` of a certified fast solve, by interior-point status.

@@ -19,13 +19,13 @@ most grasps are not force-closure, and that was most of the fast path's cost. Th
 program is smaller than the GFO (``c`` rows, ``e_s`` variables; about 45% of the GFO's
 interior-point time there).
 
-When the margin does not prove the GFO infeasible but its bracket decides the closure (clear of
-``MARGIN_TOL`` by ``DECISION_BAND``, as the batch decides it), the Clarabel fallback takes that
-closure status instead of solving the margin program again if its GFO is infeasible (the rule of
-:mod:`synergrasp.forces.optimize`: NOT_FORCE_CLOSURE if the closure says so, else INFEASIBLE).
 Most grasps of that benchmark that are not force-closure at c >= 20 have a margin of 0 (to
 1e-11): no margin certificate proves their GFO infeasible, only Clarabel's infeasibility
-detection does.
+detection does. Their Clarabel fallback also solves its own margin program, although the
+certificate here often decides the closure (NOT_FORCE_CLOSURE by the batch's rule): on some of
+them (4 of the 16 grasps with 25 and 30 contacts of that benchmark) Clarabel's margin stops at
+AlmostSolved within ``INACCURATE_BAND`` of ``MARGIN_TOL``, its closure is INACCURATE and the
+Clarabel path's status INFEASIBLE, which the fast path must keep (statuses identical).
 """
 
 from __future__ import annotations
