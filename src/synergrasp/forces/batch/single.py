@@ -14,7 +14,11 @@ returned with ``fallback`` saying why.
 
 The compiled routine is called directly (:func:`_solve_alone`), stopped at :data:`TOL` without
 iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
-slack ``s = h - G x`` of the program, whose rows are those residuals (see below).
+slack ``s = h - G x`` of the program, whose rows are those residuals (see below), by one call of
+the compiled ``_certify.gfo_certificates`` (:func:`certificates`; :func:`_certify_numpy` is the
+same in numpy, its reference and its fallback without a C compiler). A GFO with ``f0 = 0`` and
+``f_min > 0`` that the certificates do not decide goes to the closure test of
+:mod:`.single_closure` before Clarabel (:data:`CLOSURE_FIRST`).
 
 Row layout. Every row of the program is affine in ``f = f0 + E_s y`` and ``t``::
 
