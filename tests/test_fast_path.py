@@ -144,7 +144,7 @@ def _program(problem, cost, W):
 
 
 @pytest.mark.skipif(
-    __import__("synergrasp.forces.batch.single", fromlist=["_certify"])._certify is None,
+    __import__("synergrasp.forces.batch.single_closure", fromlist=["_certify"])._certify is None,
     reason="the compiled certificates are not built",
 )
 @pytest.mark.parametrize("cost", COSTS)
@@ -153,7 +153,7 @@ def test_compiled_certificates_match_numpy(random_grasps, cost):
     iterates of seeded random grasps (every contact mix, f_max, torque limits): the force to
     1e-13 and every quantity to 1e-12 relative to the problem's scale, the dual-cone verdict
     identical — two implementations of the same sums."""
-    from synergrasp.forces.batch.single import _certify_numpy, certificates
+    from synergrasp.forces.batch.single_certify import _certify_numpy, certificates
     from synergrasp.forces.gfo_program import Cost, weight_of
     from synergrasp.forces.problem import ForceProblem
 
@@ -187,7 +187,7 @@ def test_certificates_reject_a_wrong_iterate():
     feasible but suboptimal force: the gap fails), with a dual entry flipped out of its cone,
     with the dual scaled by 1.1 (no longer a tight bound) or with a NaN is rejected, by the
     compiled and by the numpy certificates alike."""
-    from synergrasp.forces.batch.single import _certify_numpy, accept, certificates
+    from synergrasp.forces.batch.single_certify import _certify_numpy, accept, certificates
     from synergrasp.forces.gfo_program import Cost
     from synergrasp.forces.problem import ForceProblem
 
@@ -324,3 +324,54 @@ def test_fast_path_keeps_clarabels_status_where_its_closure_is_inaccurate():
         _agree(ref, fast)
         statuses.append(ref.status.value)
     assert statuses.count("infeasible") >= 3, statuses
+
+
+def test_reduced_f2_program_is_the_gfo():
+    """The reduced f2 epigraph ``(t, rho, E_s^T f0 + y)`` (``single.REDUCED_F2``) against the
+    full ``(t, f)`` on the power grasp (f_max 30 N, w_E = gravity-like, 10 synergy subsets):
+    both certified, the same optimum to 1e-8 relative, and E_s's orthonormality measured
+    below 1e-12; with a basis of the same range that is not orthonormal the fast path measures
+    it, solves the full program instead and still answers Clarabel's optimum."""
+    from synergrasp.forces.batch.single import _attempt, single_plan
+    from synergrasp.forces.batch.single_certify import accept
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.optimize import solve_gfo
+    from synergrasp.forces.problem import ForceProblem
+
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    rng = np.random.default_rng(3)
+    w_E = np.array([0.0, 0.0, -2.0, 0.0, 0.0, 0.0])
+    compared = 0
+    for _ in range(10):
+        sub = sorted(rng.choice(15, size=int(rng.integers(6, 15)), replace=False))
+        m = g.internal_forces(S=g.S_full[:, sub])
+        p = ForceProblem.from_arrays(
+            m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
+        )
+        if p.structural_reason() is not None:
+            continue
+        key = (Cost.F2, p.cones, p.e, True, ())
+        red, full = single_plan(*key), single_plan(*key, reduce=False)
+        assert red.tail is not None and full.tail is None
+        assert red.q[-1] == p.e + 2 and full.q[-1] == p.c + 1
+        *_, out_r, up_r = _attempt(red, p, Cost.F2, None)
+        *_, out_f, up_f = _attempt(full, p, Cost.F2, None)
+        if not (accept(red, Cost.F2, out_r, up_r) and accept(full, Cost.F2, out_f, up_f)):
+            continue  # not force-closure with this subset: nothing to compare
+        assert out_r[10] <= 1e-12 and out_f[10] == 0.0
+        assert up_r == pytest.approx(up_f, rel=1e-8)
+        compared += 1
+    assert compared >= 5, compared
+    # the same range, a skewed basis: E_s A with A upper triangular (not orthonormal)
+    m = g.internal_forces()
+    A = np.eye(m.e_s) + np.triu(rng.uniform(0.0, 0.5, (m.e_s, m.e_s)), 1)
+    p = ForceProblem.from_arrays(
+        m.E_s @ A, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
+    )
+    red = single_plan(Cost.F2, p.cones, p.e, True, ())
+    *_, out_r, _ = _attempt(red, p, Cost.F2, None)
+    assert out_r[10] > 1e-3
+    ref = solve_gfo(p, "f2", SolverCache())
+    fast = solve_gfo(p, "f2", SolverCache(), "fast")
+    assert fast.method == "fast"
+    _agree(ref, fast)

@@ -9,11 +9,11 @@
  * tests hold this one to).
  *
  * Layout: G (m, nx), h (m,), c (nx,), x (nx,), z (m,), E (nf, ne), f0 (nf,) C-contiguous
- * doubles; q (nq,) int64; spec (9,) int64 = (l, n_free, k, tau_lo, tau_hi, csoc_lo, csoc_hi,
- * fmax_lo, fmax_hi): the first n_free rows are frictionless cone rows, the next k rows
+ * doubles; q (nq,) int64; spec (10,) int64 = (l, n_free, k, tau_lo, tau_hi, csoc_lo, csoc_hi,
+ * fmax_lo, fmax_hi, orth): the first n_free rows are frictionless cone rows, the next k rows
  * f_n - f_min, rows [tau_lo, tau_hi) the torque slacks (all in the orthant), cones
  * [csoc_lo, csoc_hi) the friction SOCs and [fmax_lo, fmax_hi) the f_max SOCs (indices among
- * the SOCs). Outputs: f (nf,) = f0 + E x[:ne], out (10,) doubles:
+ * the SOCs); orth != 0 asks for out[10]. Outputs: f (nf,) = f0 + E x[:ne], out (11,) doubles:
  *   0 cone violation   max(max friction-SOC residual ||s_1:|| - s_0, max over the
  *                      frictionless rows of -s), -inf when there is none
  *   1 normal margin    min over the f_min rows of s (+inf when k = 0)
@@ -23,6 +23,7 @@
  *   7 1.0 when z is in the (self-dual) cone K, else 0.0 (also 0.0 when any entry of s, z
  *     or x is not finite: such an iterate is never accepted)
  *   8 max |f_j|        9 ||f||
+ *  10 max |(E^T E - I)_ij| when orth != 0 (how far E is from orthonormal columns), else 0
  * Every sum is accumulated in index order (as numpy's bincount does for the cone norms).
  */
 #define PY_SSIZE_T_CLEAN
@@ -106,6 +107,16 @@ static void certify(const double *G, const double *h, const double *c, const dou
     out[0] = viol, out[1] = margin, out[2] = excess, out[3] = tau;
     out[4] = hz, out[5] = sqrt(rr), out[6] = sqrt(xx), out[7] = (in_cone && finite) ? 1.0 : 0.0;
     out[8] = fmax, out[9] = sqrt(ff);
+    double orth = 0.0;
+    if (spec[9] != 0)
+        for (long a = 0; a < ne; a++)
+            for (long b = a; b < ne; b++) {
+                double acc = 0.0;
+                for (long i = 0; i < nf; i++) acc += E[i * ne + a] * E[i * ne + b];
+                double d = fabs(acc - (a == b ? 1.0 : 0.0));
+                if (d > orth || isnan(d)) orth = d;
+            }
+    out[10] = orth;
 }
 
 /* gfo_certificates(G, h, c, x, z, E, f0, q, spec, s, f, out, m, nx, nf, ne) -> None. */
@@ -141,10 +152,10 @@ static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize
         ok = PyObject_GetBuffer(args[7], &v[7], PyBUF_C_CONTIGUOUS) == 0;
         nq = ok ? v[7].len / (Py_ssize_t)sizeof(int64_t) : 0;
     }
-    ok = ok && get_buf(args[8], &v[8], 0, 9 * (Py_ssize_t)sizeof(int64_t), "spec");
+    ok = ok && get_buf(args[8], &v[8], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
     ok = ok && get_buf(args[9], &v[9], 1, d * m, "s");
     ok = ok && get_buf(args[10], &v[10], 1, d * nf, "f");
-    ok = ok && get_buf(args[11], &v[11], 1, d * 10, "out");
+    ok = ok && get_buf(args[11], &v[11], 1, d * 11, "out");
     if (ok) {
         const int64_t *q = (const int64_t *)v[7].buf, *spec = (const int64_t *)v[8].buf;
         int64_t sum = spec[0];

@@ -22,4 +22,4 @@ def gfo_certificates(
     ne: int,
     /,
 ) -> None:
-    """Fill ``s`` = h - G x, ``f`` = f0 + E x[:ne] and the ten certificate quantities ``out``."""
+    """Fill ``s`` = h - G x, ``f`` = f0 + E x[:ne] and the eleven certificate quantities ``out``."""

@@ -15,7 +15,7 @@ returned with ``fallback`` saying why.
 The compiled routine is called directly (:func:`_solve_alone`), stopped at :data:`TOL` without
 iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
 slack ``s = h - G x`` of the program, whose rows are those residuals (see below), by one call of
-the compiled ``_certify.gfo_certificates`` (:func:`certificates`; :func:`_certify_numpy` is the
+the compiled ``_certify.gfo_certificates`` (:func:`.single_certify.certificates`; its
 same in numpy, its reference and its fallback without a C compiler). A GFO with ``f0 = 0`` and
 ``f_min > 0`` that the certificates do not decide goes to the closure test of
 :mod:`.single_closure` before Clarabel (:data:`CLOSURE_FIRST`).
@@ -49,14 +49,9 @@ import numpy as np
 from ..cones import NONNEG, ContactCones
 from ..gfo_program import Cost, gfo_plan
 from ..problem import ForceProblem
-from .certificates import FEAS_TOL, GAP_TOL
 from .ipm import STATUS_NAMES
-from .single_closure import (
-    MarginCertificate,
-    _certify,  # None without a C compiler: the numpy certificates
-    margin_certificate,
-    solve_one,
-)
+from .single_certify import ORTHONORMAL_TOL, accept, certificates
+from .single_closure import MarginCertificate, margin_certificate, solve_one
 from .single_closure import decides as closure_decides
 
 
@@ -75,9 +70,12 @@ class SinglePlan:
     the cone rows of frictionless contacts are the first orthant rows, ``n_contact_soc`` the
     friction SOCs (the first cones) and ``fmax_socs`` the ``f_max`` SOCs among the cones (the
     certificates read the cone and bound residuals off the slack ``s = h - G x``); ``spec``
-    (9,) int64 those rows for the compiled certificates (``_certify.c``: ``l``, the
-    frictionless rows, ``k``, the torque rows, the friction and the ``f_max`` SOCs);
-    ``M_lim`` (m, c + 2) ``M`` with the ``f_min`` and ``f_max`` columns of ``h`` (with ``M``).
+    (10,) int64 those rows for the compiled certificates (``_certify.c``: ``l``, the
+    frictionless rows, ``k``, the torque rows, the friction and the ``f_max`` SOCs, whether to
+    measure ``E_s``'s orthonormality);
+    ``M_lim`` (m, c + 2) ``M`` with the ``f_min`` and ``f_max`` columns of ``h`` (with ``M``);
+    ``tail`` (e + 1, e + 1) the fixed ``G`` rows ``(rho, E_s^T f0 + y)`` of the reduced f2
+    epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise).
     """
 
     cost: Cost
@@ -104,13 +102,20 @@ class SinglePlan:
     fmax_socs: slice
     spec: np.ndarray
     M_lim: np.ndarray | None
+    tail: np.ndarray | None
 
 
 @functools.lru_cache(maxsize=512)
 def single_plan(
-    cost: Cost, cones: ContactCones, e: int, has_f_max: bool, tau_rows: tuple = ()
+    cost: Cost,
+    cones: ContactCones,
+    e: int,
+    has_f_max: bool,
+    tau_rows: tuple = (),
+    reduce: bool = True,
 ) -> SinglePlan:
-    """The :class:`SinglePlan` of a pattern (cached; ``tau_rows`` the limited coordinates)."""
+    """The :class:`SinglePlan` of a pattern (cached; ``tau_rows`` the limited coordinates;
+    ``reduce`` False: the full f2 epigraph even where :data:`REDUCED_F2` applies)."""
     c, k = cones.c, cones.k
     ref = gfo_plan(cost, cones, e, has_f_max, tau_rows)  # Clarabel's rows, for the duals
     orth: list[tuple] = []  # (M row (c,), const, col, clarabel row)
@@ -142,11 +147,13 @@ def single_plan(
             soc += [(eye[r], 0.0, 0.0, r_clar + 1 + j) for j, r in enumerate(rows)]
             q.append(1 + rows.size)
             r_clar += 1 + rows.size
+    # f2 without torque rows: the epigraph SOC reduced to (t, rho, E_s^T f0 + y) (REDUCED_F2)
+    reduced = reduce and REDUCED_F2 and cost is Cost.F2 and n_tau == 0
     if cost is not Cost.FINF:  # the epigraph SOC (t, W_u f); W_u's rows are data (f2: I)
         soc.append((zero, 0.0, 1.0, -1))
         r = c if cost is Cost.F2 else None
-        q.append(1 + (r or 0))  # tau2 / eta2: completed per problem (see _assemble)
-        if cost is Cost.F2:
+        q.append(e + 2 if reduced else 1 + (r or 0))  # tau2 / eta2: completed per problem
+        if cost is Cost.F2 and not reduced:
             soc += [(eye[j], 0.0, 0.0, -1) for j in range(c)]
     rows = orth + [None] * (2 * n_tau) + soc
     theirs = np.array([-1 if row is None else row[3] for row in rows], dtype=int)
@@ -155,6 +162,10 @@ def single_plan(
     M_soc = np.array([row[0] for row in soc]).reshape(len(soc), c)
     col = np.array([0.0 if row is None else row[2] for row in rows])
     ours = np.nonzero(theirs >= 0)[0]
+    tail = None
+    if reduced:  # rows (rho, E_s^T f0 + y) after the t row: G = [0; -I] with a zero t column
+        tail = np.zeros((e + 1, e + 1))
+        tail[1:, :e] = -np.eye(e)
     q_a = np.array(q, dtype=np.int64)
     heads, tails, owner = _soc_rows(l, q_a)
     cvec = np.zeros(e + 1)
@@ -185,8 +196,10 @@ def single_plan(
         n_contact_soc=n_csoc,
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
         M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
+        tail=tail,
         spec=np.array(
-            [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)],
+            [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)]
+            + [int(reduced)],
             dtype=np.int64,
         ),
     )
@@ -237,12 +250,27 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     np.matmul(neg_M, problem.E_s, out=G[:, :e])  # -(M E_s): negation is exact
     G[: plan.neg_col.size, e] = plan.neg_col
     if plan.M_lim is not None:  # h = M f0 - f_min (f_min rows) + f_max (f_max heads), one call
-        c = problem.f0.size
+        f0 = problem.f0
+        c = f0.size
         v = np.empty(c + 2)
-        v[:c] = problem.f0
+        v[:c] = f0
         v[c] = problem.f_min
         v[c + 1] = problem.f_max if plan.fmax_rows.size else 0.0
-        return G, plan.M_lim @ v, q, heads, tails, owner
+        if plan.tail is None:
+            return G, plan.M_lim @ v, q, heads, tails, owner
+        m0 = plan.M_lim.shape[0]
+        G = np.empty((m0 + plan.e + 1, e + 1))
+        np.matmul(neg_M, problem.E_s, out=G[:m0, :e])
+        G[:m0, e] = plan.neg_col
+        G[m0:] = plan.tail
+        h = np.zeros(m0 + plan.e + 1)
+        np.matmul(plan.M_lim, v, out=h[:m0])
+        if f0.any():  # ||f0 + E_s y||² = rho² + ||E_s^T f0 + y||², E_s orthonormal
+            p = problem.E_s.T @ f0
+            h[m0 + 1 :] = p
+            d = f0 - problem.E_s @ p
+            h[m0] = math.sqrt(float(d @ d))
+        return G, h, q, heads, tails, owner
     G[plan.neg_col.size :, e] = 0.0  # the W_u rows of tau2 / eta2
     h = M @ problem.f0
     if plan.n_tau:
@@ -255,6 +283,16 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     return G, h, q, heads, tails, owner
 
 
+#: Solve f2 without torque rows with the epigraph SOC ``(t, rho, E_s^T f0 + y)`` (e_s + 2 rows,
+#: ``rho = ||f0 - E_s E_s^T f0||``) instead of ``(t, f)`` (c + 1 rows) **(choice)**: the same
+#: program when ``E_s`` has orthonormal columns (``||f0 + E_s y||² = rho² + ||E_s^T f0 + y||²``;
+#: the models' ``E_s`` are orthonormal to 1e-15), as the batch reduces it by a QR of ``W E_s``.
+#: The certificates check it (``max|E_s^T E_s - I| <= ORTHONORMAL_TOL``, computed in the same
+#: compiled call; otherwise the program with the full epigraph is solved instead): the cost is ``||f||`` of the returned force, the bound the dual bound of the
+#: program solved, which bounds the GFO's optimum when the two programs are the same. Fewer
+#: rows: 62 instead of 67 on the power grasp with f_max, 108 instead of 141 on a random grasp
+#: with 20 contacts (e_s = 26).
+REDUCED_F2 = True
 #: Iteration limit of a single solve. The certified optima of all 32,767 synergy subsets of the
 #: power grasp took at most 23 iterations; an infeasible program, which the method cannot
 #: detect, stops here and goes to Clarabel after half the batch's 60 iterations.
@@ -292,82 +330,6 @@ class FastSolution:
     diag: tuple
 
 
-def _certify_numpy(plan: SinglePlan, G, h, x, z, E, f0, q, heads, tails, owner):
-    """``(f (c,), out (10,))`` as the compiled ``gfo_certificates`` computes them (``_certify.c``
-    documents ``out``), in numpy: the reference the tests hold the compiled one to, and what
-    runs when it is not built."""
-    e = E.shape[1]
-    f = f0 + E @ x[:e]
-    # the rows of s = h - G x are the cone vectors u = T f, f_n - f_min, the torque slacks and
-    # the f_max SOCs (f_max, f_i), so one product and one per-cone norm give every residual
-    s = h - G @ x
-    st_ = s[tails]
-    soc_res = np.sqrt(np.bincount(owner, st_ * st_, minlength=q.size)) - s[heads]
-    n_csoc = plan.n_contact_soc
-    n_free = int(plan.fmin_rows[0])  # the frictionless cone rows come first, then f_n - f_min
-    k = plan.fmin_rows.size
-    cone_violation = max(
-        float(soc_res[:n_csoc].max()) if n_csoc else -math.inf,
-        -float(s[:n_free].min()) if n_free else -math.inf,
-    )
-    normal_margin = float(s[n_free : n_free + k].min())
-    fmax = soc_res[plan.fmax_socs]
-    force_excess = float(fmax.max()) if fmax.size else -math.inf
-    tau_viol = -float(s[plan.l - 2 * plan.n_tau : plan.l].min()) if plan.n_tau else -math.inf
-    r = G.T @ z + plan.cvec
-    zt = z[tails]
-    in_cone = bool((z[: plan.l] >= 0.0).all()) and bool(
-        (np.sqrt(np.bincount(owner, zt * zt, minlength=q.size)) <= z[heads]).all()
-    )
-    out = np.array(
-        [
-            cone_violation,
-            normal_margin,
-            force_excess,
-            tau_viol,
-            float(h @ z),
-            math.sqrt(float(r @ r)),
-            math.sqrt(float(x @ x)),
-            float(in_cone),
-            float(np.abs(f).max()),
-            math.sqrt(float(f @ f)),
-        ]
-    )
-    return f, out
-
-
-def certificates(plan: SinglePlan, G, h, x, z, E, f0, q, heads, tails, owner):
-    """``(f (c,), out (10,))``: the force ``f0 + E y`` and the certificate quantities of the
-    iterate ``(x, z)`` of the program ``(G, h)`` (:func:`_assemble`), from the compiled
-    ``_certify.gfo_certificates`` (one call) or, when it is not built, :func:`_certify_numpy`.
-    ``out``: cone violation, normal margin, force excess, torque violation, ``h^T z``,
-    ``||G^T z + c||``, ``||x||``, z in the dual cone (1.0 / 0.0), ``max|f|``, ``||f||``."""
-    if _certify is None:
-        return _certify_numpy(plan, G, h, x, z, E, f0, q, heads, tails, owner)
-    m, nx = G.shape
-    c, e = E.shape
-    if not E.flags.c_contiguous:
-        E = np.ascontiguousarray(E)
-    s, f, out = np.empty(m), np.empty(c), np.empty(10)
-    _certify.gfo_certificates(G, h, plan.cvec, x, z, E, f0, q, plan.spec, s, f, out, m, nx, c, e)
-    return f, out
-
-
-def accept(plan: SinglePlan, cost: Cost, out: np.ndarray, upper: float) -> bool:
-    """Whether the certificate quantities ``out`` (:func:`certificates`) prove the iterate
-    optimal: every cone, ``f_min``, ``f_max`` and torque limit met to ``FEAS_TOL`` relative to
-    ``max(1, max|f|)``, the dual iterate in the dual cone, and the cost ``upper`` within
-    ``GAP_TOL * max(1, upper)`` of the dual bound ``-h^T z - ||G^T z + c|| * 2 (1 + ||x||)``."""
-    viol, margin, excess, tau_viol, hz, rnorm, xnorm, in_cone, f_abs, _ = out.tolist()
-    viol = max(viol, -margin, excess, tau_viol)
-    lower = -hz - rnorm * 2.0 * (1.0 + xnorm)
-    return (
-        viol <= FEAS_TOL * max(1.0, f_abs)
-        and in_cone == 1.0
-        and upper - lower <= GAP_TOL * max(1.0, upper)
-    )
-
-
 #: Run the closure test (:mod:`.single_closure`) before the GFO where it can decide it
 #: (``f0 = 0``, ``f_min > 0``) **(choice: False)**; False runs it only after the GFO was not
 #: certified, before the Clarabel fallback. Both orders give the same statuses (the test only
@@ -380,6 +342,23 @@ def accept(plan: SinglePlan, cost: Cost, out: np.ndarray, upper: float) -> bool:
 #: force-closure at c >= 20 have a margin of 0 (to 1e-11: some contact's force can only touch
 #: its cone's boundary), which no margin certificate can separate from MARGIN_TOL.
 CLOSURE_FIRST = False
+
+
+def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
+    """``(x, z, status, iterations, f, out, upper)``: ``problem``'s program of ``plan`` solved
+    and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the cost
+    of the returned force."""
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
+    if cost is Cost.FINF:
+        upper = float(out[8])
+    elif W_u is None:
+        upper = float(out[9])
+    else:
+        Wf = W_u @ f
+        upper = math.sqrt(float(Wf @ Wf))
+    return x, z, st, it, f, out, upper
 
 
 def solve_fast(
@@ -396,18 +375,13 @@ def solve_fast(
         closure = margin_certificate(problem)
         if closure is not None and closure.infeasible_gfo:
             return closure, ""
-    plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
+    key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
+    plan = single_plan(*key)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
-    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
-    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
-    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
-    if cost is Cost.FINF:
-        upper = float(out[8])
-    elif W_u is None:
-        upper = float(out[9])
-    else:
-        Wf = W_u @ f
-        upper = math.sqrt(float(Wf @ Wf))
+    x, z, st, it, f, out, upper = _attempt(plan, problem, cost, W_u)
+    if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:  # the reduced f2 needs it
+        plan = single_plan(*key, reduce=False)
+        x, z, st, it, f, out, upper = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         if not CLOSURE_FIRST and closure_decides(problem):
             closure = margin_certificate(problem)

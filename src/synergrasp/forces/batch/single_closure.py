@@ -111,7 +111,7 @@ def _layout(cones: ContactCones):
     rows = np.concatenate([lin, soc]).astype(int)
     first = np.zeros(cones.c)
     first[cones.offsets[:-1]] = 1.0
-    spec = np.array([lin.size, 0, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
+    spec = np.array([lin.size, 0, 0, 0, 0, 0, 0, 0, 0, 0], dtype=np.int64)
     return rows, first[rows], int(lin.size), np.array(q, dtype=np.int64), spec
 
 
@@ -171,7 +171,7 @@ def verdict(problem: ForceProblem, prog, x, z, st, it) -> MarginCertificate | No
     G, h, cvec, l, q, EN, f0 = prog
     c, e = G.shape
     if _certify is not None:
-        s, f, out = np.empty(c), np.empty(c), np.empty(10)
+        s, f, out = np.empty(c), np.empty(c), np.empty(11)
         spec = _layout(cones)[4]
         _certify.gfo_certificates(G, h, cvec, x, z, EN, f0, q, spec, s, f, out, c, e, c, e - 1)
         hz, rnorm, z_in, f_norm = float(out[4]), float(out[5]), out[7] == 1.0, float(out[9])
