@@ -244,10 +244,11 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
         M = np.concatenate(parts)
         neg_M = -M
         heads, tails, owner = _soc_rows(plan.l, q)
-    m = M.shape[0]
+    m0 = M.shape[0]  # M's rows; the reduced f2 epigraph's (rho, E_s^T f0 + y) follow
     e = plan.e
+    m = m0 if plan.tail is None else m0 + e + 1
     G = np.empty((m, e + 1))
-    np.matmul(neg_M, problem.E_s, out=G[:, :e])  # -(M E_s): negation is exact
+    np.matmul(neg_M, problem.E_s, out=G[:m0, :e])  # -(M E_s): negation is exact
     G[: plan.neg_col.size, e] = plan.neg_col
     if plan.M_lim is not None:  # h = M f0 - f_min (f_min rows) + f_max (f_max heads), one call
         f0 = problem.f0
@@ -258,12 +259,8 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
         v[c + 1] = problem.f_max if plan.fmax_rows.size else 0.0
         if plan.tail is None:
             return G, plan.M_lim @ v, q, heads, tails, owner
-        m0 = plan.M_lim.shape[0]
-        G = np.empty((m0 + plan.e + 1, e + 1))
-        np.matmul(neg_M, problem.E_s, out=G[:m0, :e])
-        G[:m0, e] = plan.neg_col
         G[m0:] = plan.tail
-        h = np.zeros(m0 + plan.e + 1)
+        h = np.zeros(m)
         np.matmul(plan.M_lim, v, out=h[:m0])
         if f0.any():  # ||f0 + E_s y||² = rho² + ||E_s^T f0 + y||², E_s orthonormal
             p = problem.E_s.T @ f0
