@@ -1,6 +1,7 @@
 """Growth of one ||f||_2 force optimisation with the size of the grasp.
 
     python benchmarks/bench_solve_growth.py [--grasps 8] [--repeat 20]
+    python benchmarks/bench_solve_growth.py --closure-orders   # where the closure test runs
 
 For c = 3..30 hard-finger contacts on seeded random grasps (``synergrasp.model.random``: a hand
 of ceil(c/2) fingers x 3 joints, as ``benchmarks/bench_model.py``'s growth table; mu = 1,
@@ -49,10 +50,42 @@ def cases(c: int, n_grasps: int):
     return out
 
 
+def closure_orders(fast, n_grasps: int, repeat: int) -> None:
+    """The fast path's median per c with the closure test of ``forces.batch.single_closure``
+    off, after a failed GFO (the default, ``single.CLOSURE_FIRST = False``) and before the GFO,
+    in one process (statuses are the same in all three: the test proves only what Clarabel
+    finds)."""
+    from synergrasp.forces.batch import single
+
+    decides = single.closure_decides
+    modes = {"off": (lambda p: False, False), "after": (decides, False), "first": (decides, True)}
+    print(f"fast path, median µs per solve, {n_grasps} grasps per c, {repeat} passes")
+    print(f"{'c':>3} " + " ".join(f"{m:>8}" for m in modes) + f" {'first/after':>11}")
+    try:
+        for c in CONTACTS:
+            items = cases(c, n_grasps)
+            times = {}
+            for mode, (gate, first) in modes.items():
+                single.closure_decides, single.CLOSURE_FIRST = gate, first
+                times[mode] = _median_us(fast, items, repeat)
+            print(
+                f"{c:>3} "
+                + " ".join(f"{v:8.0f}" for v in times.values())
+                + f" {times['first'] / times['after']:11.2f}"
+            )
+    finally:
+        single.closure_decides, single.CLOSURE_FIRST = decides, False
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grasps", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument(
+        "--closure-orders",
+        action="store_true",
+        help="only the fast path with its closure test off / after a failed GFO / before it",
+    )
     args = ap.parse_args()
     cache = SolverCache()
 
@@ -66,6 +99,9 @@ def main() -> None:
             E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache, method="fast"
         )
 
+    if args.closure_orders:
+        closure_orders(fast, args.grasps, args.repeat)
+        return
     rows = []
     for c in CONTACTS:
         items = cases(c, args.grasps)

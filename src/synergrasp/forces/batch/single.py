@@ -331,10 +331,10 @@ class FastSolution:
 #: (``f0 = 0``, ``f_min > 0``) **(choice: False)**; False runs it only after the GFO was not
 #: certified, before the Clarabel fallback. Both orders give the same statuses (the test only
 #: proves what the Clarabel path would find); the order trades the margin program's cost on
-#: every force-closure grasp against a failed GFO run on every grasp that is not. Measured on
-#: ``benchmarks/bench_solve_growth.py`` (8 grasps per c, median us, load 4-5; off / after /
-#: first): c = 6: 109 / 101 / 177; c = 10: 241 / 204 / 303; c = 15: 407 / 405 / 608;
-#: c = 20: 2729 / 1357 / 1105; c = 25: 4608 / 4917 / 4907. First pays the margin program on
+#: every force-closure grasp against a failed GFO run on every grasp that is not. Measured by
+#: ``benchmarks/bench_solve_growth.py --closure-orders`` (8 grasps per c, median us, load 7.5;
+#: off / after / first): c = 6: 109 / 94 / 170; c = 10: 198 / 198 / 318; c = 15: 390 / 342 /
+#: 573; c = 20: 3007 / 1238 / 1051; c = 25: 7124 / 5405 / 4979. First pays the margin program on
 #: every force-closure grasp and gains only at c = 20, because most grasps that are not
 #: force-closure at c >= 20 have a margin of 0 (to 1e-11: some contact's force can only touch
 #: its cone's boundary), which no margin certificate can separate from MARGIN_TOL.
