@@ -375,3 +375,41 @@ def test_reduced_f2_program_is_the_gfo():
     fast = solve_gfo(p, "f2", SolverCache(), "fast")
     assert fast.method == "fast"
     _agree(ref, fast)
+
+
+def test_numpy_certificates_give_the_same_answers(monkeypatch):
+    """Without the compiled certificates (an install without a C compiler builds neither
+    extension; here only ``_certify`` is hidden) the numpy ones decide the same: the closure
+    test's margins to 1e-12 on not-force-closure random grasps, and the fast path's statuses,
+    methods and optima on random grasps and the power grasp."""
+    from synergrasp.forces.batch import single_certify, single_closure
+    from synergrasp.forces.optimize import solve_gfo
+    from synergrasp.forces.problem import ForceProblem
+
+    problems = _growth_problems((4, 6, 8, 10), 4)
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    m = g.internal_forces()
+    problems.append(
+        ForceProblem.from_arrays(
+            m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ g.w_E, g.f_min, g.f_max
+        )
+    )
+    compiled = [
+        (solve_gfo(p, "f2", SolverCache(), "fast"), single_closure.margin_certificate(p))
+        for p in problems
+    ]
+    monkeypatch.setattr(single_closure, "_certify", None)
+    monkeypatch.setattr(single_certify, "_certify", None)
+    n_nfc = 0
+    for p, (res, cert) in zip(problems, compiled, strict=True):
+        res_n = solve_gfo(p, "f2", SolverCache(), "fast")
+        assert (res_n.status, res_n.method) == (res.status, res.method)
+        if res.value is not None:
+            assert res_n.value == pytest.approx(res.value, rel=1e-12)
+        cert_n = single_closure.margin_certificate(p)
+        assert (cert_n is None) == (cert is None)
+        if cert is not None:
+            assert cert_n.margin == pytest.approx(cert.margin, abs=1e-12)
+            assert cert_n.upper == pytest.approx(cert.upper, abs=1e-12)
+            n_nfc += cert.infeasible_gfo
+    assert n_nfc >= 2
