@@ -413,3 +413,19 @@ def test_numpy_certificates_give_the_same_answers(monkeypatch):
             assert cert_n.upper == pytest.approx(cert.upper, abs=1e-12)
             n_nfc += cert.infeasible_gfo
     assert n_nfc >= 2
+
+
+def test_margin_certificate_decisions():
+    """The decision rules of a certified margin: infeasible (GFO, f0 = 0) only below -1e-4,
+    the closure's band of inaccurate margins; the closure status by the batch's rule."""
+    from synergrasp.forces.batch.single_closure import MarginCertificate
+
+    def cert(lo, up):
+        return MarginCertificate(lo, up, 9, "ipm converged, margin certified")
+
+    assert cert(-2e-4 - 1e-9, -2e-4).infeasible_gfo
+    assert not cert(-5e-5 - 1e-9, -5e-5).infeasible_gfo  # Clarabel may call it inaccurate
+    assert cert(-5e-5 - 1e-9, -5e-5).closure is Status.NOT_FORCE_CLOSURE
+    assert cert(1e-3, 1e-3 + 1e-9).closure is Status.FORCE_CLOSURE
+    assert cert(1e-7, 1e-7 + 1e-9).closure is None  # at the threshold: undecided
+    assert cert(-0.01, -0.01).reason.startswith("margin -0.01 <= 1e-07")

@@ -4,13 +4,16 @@ With ``f0 = 0`` (no external wrench, no preload) and ``f_min > 0`` the force opt
 is feasible only if the grasp is force-closure: a feasible force ``f = E_s y`` has every
 ``f_n >= f_min > 0`` and lies in every cone, so ``f / sum f_n`` is feasible for the margin
 program (:mod:`synergrasp.forces.closure`) with margin ``>= 0``. A certified upper bound
-``t_up < -DECISION_BAND`` of the margin therefore proves the GFO infeasible, and the grasp not
+``t_up < 0`` of the margin therefore proves the GFO infeasible, and the grasp not
 force-closure (``t* <= t_up < MARGIN_TOL``): the status the Clarabel path gives such a problem
 (its GFO is infeasible, its closure NOT_FORCE_CLOSURE; :mod:`synergrasp.forces.optimize`). It is
 the rule the batched path uses to skip those instances (:func:`.solve.solve_gfo_batch`), with
 the same certificates (:func:`.solve.solve_closure_batch`): the dual iterate in the dual cone,
 ``t_up - t_lo <= BRACKET_TOL`` (``t_lo`` the margin of the returned force itself) and
-``||sum_i E_s[normal_i]|| > 1e-6``.
+``||sum_i E_s[normal_i]|| > 1e-6``; the bound it needs is stricter than the batch's
+``-DECISION_BAND``: ``t_up < -INACCURATE_BAND`` (:data:`INFEASIBLE_BELOW`), so that Clarabel's
+own margin, even where it stops at AlmostSolved, is outside the band in which the Clarabel
+path calls the closure INACCURATE (and the GFO INFEASIBLE).
 
 Why it exists: the interior-point method cannot detect infeasibility, so such a GFO runs to its
 iteration limit (or a zero pivot) and then goes to Clarabel, which solves the GFO and the
@@ -36,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..closure import MARGIN_TOL
+from ..closure import INACCURATE_BAND, MARGIN_TOL
 from ..cones import ContactCones
 from ..problem import ForceProblem
 from ..status import Status
@@ -51,6 +54,12 @@ except ImportError:  # an install without a C compiler: numpy
 
 #: Least ``||sum_i E_s[normal_i]||`` for which the batch trusts the eliminated normalisation.
 A_NORM_MIN = 1e-6
+#: Certified margin bound below which a GFO with ``f0 = 0``, ``f_min > 0`` is decided
+#: infeasible (not force-closure) **(choice)**: ``-INACCURATE_BAND``, beyond the band of
+#: :mod:`synergrasp.forces.closure` in which an AlmostSolved Clarabel margin makes the closure
+#: INACCURATE (the strictly negative margins of the random grasps of ``bench_solve_growth.py``
+#: are all below -4e-4, so none is lost to it).
+INFEASIBLE_BELOW = -INACCURATE_BAND
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,8 +75,9 @@ class MarginCertificate:
 
     @property
     def infeasible_gfo(self) -> bool:
-        """``t_up < -DECISION_BAND``: with ``f0 = 0``, ``f_min > 0`` the GFO is infeasible."""
-        return self.upper < -DECISION_BAND
+        """``t_up < INFEASIBLE_BELOW``: with ``f0 = 0``, ``f_min > 0`` the GFO is infeasible and
+        the Clarabel path's status NOT_FORCE_CLOSURE."""
+        return self.upper < INFEASIBLE_BELOW
 
     @property
     def closure(self) -> Status | None:
@@ -117,7 +127,7 @@ def _layout(cones: ContactCones):
 
 def not_closure(problem: ForceProblem) -> MarginCertificate | None:
     """The certificate of ``problem``'s margin when it proves the GFO infeasible and the grasp
-    not force-closure (``t_up < -DECISION_BAND``; see the module doc), else None."""
+    not force-closure (``t_up < INFEASIBLE_BELOW``; see the module doc), else None."""
     cert = margin_certificate(problem)
     return cert if cert is not None and cert.infeasible_gfo else None
 
