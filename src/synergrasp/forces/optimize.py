@@ -222,7 +222,7 @@ def solve_gfo(
     in Clarabel's layout and scale, ``solve_time`` 0). With ``f0 = 0`` and ``f_min > 0`` a GFO
     the certificates do not decide is first given to the closure test of
     :mod:`synergrasp.forces.batch.single_closure` (one margin program): a certified margin
-    below zero proves it infeasible and the grasp not force-closure, NOT_FORCE_CLOSURE as the
+    below -1e-4 proves it infeasible and the grasp not force-closure, NOT_FORCE_CLOSURE as the
     Clarabel path finds, answered by the fast path (no optimum, no duals).
 
     Why Clarabel stays the default **(choice)**: Clarabel's statuses, attempts and solve times
