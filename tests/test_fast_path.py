@@ -12,6 +12,7 @@ import pytest
 from synergrasp.errors import InputError
 from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.optimize import optimize_forces, optimize_forces_arrays
+from synergrasp.forces.status import Status
 from synergrasp.io.grasp_file import load_grasp
 
 from .conftest import EXAMPLES
@@ -129,3 +130,302 @@ def test_structural_cases_need_no_solver(precision_grasp):
     ref, fast = _pair(m.E_s[:, :0], g, m.rank_G, "f2", None, 0.1, math.inf, None, None, None)
     assert ref.status is fast.status and fast.status.value == "not_force_closure"
     assert fast.solver_status == "not called"
+
+
+def _program(problem, cost, W):
+    """The fast path's program of ``problem`` and the interior-point iterate of it."""
+    from synergrasp.forces.batch.single import _assemble, _solve_alone, single_plan
+
+    plan = single_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
+    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    x, z, _, _ = _solve_alone(G, h, plan.cvec, plan.l, q)
+    return plan, (G, h, q, heads, tails, owner), x, z
+
+
+@pytest.mark.skipif(
+    __import__("synergrasp.forces.batch.single_closure", fromlist=["_certify"])._certify is None,
+    reason="the compiled certificates are not built",
+)
+@pytest.mark.parametrize("cost", COSTS)
+def test_compiled_certificates_match_numpy(random_grasps, cost):
+    """The compiled certificate quantities (``_certify.c``) against the numpy ones on the
+    iterates of seeded random grasps (every contact mix, f_max, torque limits): the force to
+    1e-13 and every quantity to 1e-12 relative to the problem's scale, the dual-cone verdict
+    identical — two implementations of the same sums."""
+    from synergrasp.forces.batch.single_certify import _certify_numpy, certificates
+    from synergrasp.forces.gfo_program import Cost, weight_of
+    from synergrasp.forces.problem import ForceProblem
+
+    cost = Cost.parse(cost)
+    n = 0
+    for g in random_grasps:
+        m = g.internal_forces()
+        f0 = m.G_KR @ np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+        for f_max, tau_max in ((math.inf, None), (30.0, None), (math.inf, 0.05)):
+            p = ForceProblem.from_arrays(
+                m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, f0, 0.1, f_max, m.J, m.S, tau_max
+            )
+            if p.structural_reason() is not None:
+                continue
+            plan, (G, h, q, *rows), x, z = _program(p, cost, weight_of(cost, p.J, p.S))
+            f_c, out_c = certificates(plan, G, h, x, z, p.E_s, p.f0, q, *rows)
+            f_n, out_n = _certify_numpy(plan, G, h, x, z, p.E_s, p.f0, q, *rows)
+            scale = 1.0 + np.abs(out_n[np.isfinite(out_n)]).max()
+            np.testing.assert_allclose(f_c, f_n, rtol=0, atol=1e-13 * scale)
+            assert np.array_equal(np.isfinite(out_c), np.isfinite(out_n))
+            fin = np.isfinite(out_n)
+            np.testing.assert_allclose(out_c[fin], out_n[fin], rtol=0, atol=1e-12 * scale)
+            assert out_c[7] == out_n[7]
+            n += 1
+    assert n >= 30
+
+
+def test_certificates_reject_a_wrong_iterate():
+    """The certificates can fail: on the power grasp (f_max = 30 N) the interior-point iterate
+    is accepted, while the same iterate moved off the optimum (y + 1e-3 in one coordinate, a
+    feasible but suboptimal force: the gap fails), with a dual entry flipped out of its cone,
+    with the dual scaled by 1.1 (no longer a tight bound) or with a NaN is rejected, by the
+    compiled and by the numpy certificates alike."""
+    from synergrasp.forces.batch.single_certify import _certify_numpy, accept, certificates
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.problem import ForceProblem
+
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    m = g.internal_forces()
+    p = ForceProblem.from_arrays(
+        m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ g.w_E, g.f_min, g.f_max
+    )
+    plan, (G, h, q, *rows), x, z = _program(p, Cost.F2, None)
+
+    def verdicts(x, z):
+        out = []
+        for fn in (certificates, _certify_numpy):
+            _, o = fn(plan, G, h, x, z, p.E_s, p.f0, q, *rows)
+            out.append(accept(plan, Cost.F2, o, float(o[9])))
+        return out
+
+    assert verdicts(x, z) == [True, True]
+    x_off = x.copy()
+    x_off[0] += 1e-3
+    z_out = z.copy()
+    z_out[plan.l] = -abs(z_out[plan.l]) - 1.0  # an SOC head below its tail's norm
+    z_nan = z.copy()
+    z_nan[3] = np.nan
+    for xb, zb in ((x_off, z), (x, z_out), (x, 1.1 * z), (x, z_nan)):
+        assert verdicts(xb, zb) == [False, False]
+
+
+def _growth_problems(contacts, per_c):
+    """Seeded random grasps as ``benchmarks/bench_solve_growth.py`` builds them (hard fingers,
+    mu = 1, f_min = 0.1 N, f0 = 0, all synergies): many are not force-closure."""
+    import warnings
+
+    from synergrasp.errors import SynergraspWarning
+    from synergrasp.forces.problem import ForceProblem
+    from synergrasp.model.random import random_grasp, random_hand
+
+    out = []
+    for c in contacts:
+        for k in range(per_c):
+            rng = np.random.default_rng(7000 + 100 * c + k)
+            hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SynergraspWarning)
+                m = random_grasp(rng, hand, c).internal_forces()
+            out.append(ForceProblem.from_arrays(m.E_s, ["hard_finger"] * c, 1.0, 0.01, m.rank_G))
+    return out
+
+
+def test_closure_test_decides_not_force_closure_as_clarabel():
+    """On seeded random grasps with 3-10 and 20 contacts and f0 = 0 (a fifth, at 20 contacts
+    five of eight, are not force-closure): every status of the fast path is the Clarabel
+    path's; the not-force-closure grasps whose margin (Clarabel's) is below -1e-6 are
+    decided by the fast path's closure test itself (no Clarabel fallback, ``method="fast"``),
+    and the test never calls a force-closure grasp not force-closure."""
+    from synergrasp.forces.batch.single_closure import not_closure
+    from synergrasp.forces.closure import solve_closure
+    from synergrasp.forces.optimize import solve_gfo
+
+    n_nfc = n_fast_nfc = 0
+    for p in _growth_problems((3, 4, 6, 8, 10, 20), 8):
+        ref = solve_gfo(p, "f2", SolverCache())
+        fast = solve_gfo(p, "f2", SolverCache(), "fast")
+        _agree(ref, fast)
+        if p.structural_reason() is not None:
+            continue
+        verdict = not_closure(p)
+        if ref.status.value != "not_force_closure":
+            assert verdict is None
+            continue
+        margin = solve_closure(p, SolverCache()).margin
+        if margin is None or margin > -1e-6:  # a margin of 0: no margin certificate exists
+            continue
+        n_nfc += 1
+        if verdict is not None:
+            assert verdict.upper < 0.0 and verdict.margin <= verdict.upper
+            assert fast.method == "fast" and fast.fallback is None and fast.value is None
+            assert fast.reason.startswith(f"margin {verdict.margin:.3g} <= 1e-07")
+            n_fast_nfc += 1
+    assert n_nfc >= 6 and n_fast_nfc == n_nfc, (n_nfc, n_fast_nfc)
+
+
+def test_closure_test_rejects_a_wrong_iterate():
+    """The margin certificate can fail: on a grasp it proves not force-closure, the same
+    iterate with its dual scaled by 1.5 (a loose bound), a dual head flipped out of its cone,
+    the primal moved off the optimum (the bracket widens) or a NaN decides nothing; a
+    force-closure grasp's own iterate is certified force-closure and proves no infeasibility."""
+    from synergrasp.forces.batch.single_closure import (
+        BATCH_MAX_ITER,
+        BATCH_TOL,
+        margin_program,
+        solve_one,
+        verdict,
+    )
+
+    problems = _growth_problems((4, 6, 8), 8)
+    nfc = fc = None
+    for p in problems:
+        if p.structural_reason() is not None:
+            continue
+        prog = margin_program(p)
+        x, z, st, it = solve_one(*prog[:5], BATCH_TOL, BATCH_MAX_ITER, 1)
+        v = verdict(p, prog, x, z, st, it)
+        if v is not None and v.infeasible_gfo and nfc is None:
+            nfc = (p, prog, x, z, st, it)
+        if v is not None and fc is None and x[-1] > 1e-3:  # a clearly positive margin
+            fc = (p, prog, x, z, st, it)
+    assert nfc is not None and fc is not None
+    p, prog, x, z, st, it = nfc
+    l = prog[3]
+    x_off = x.copy()
+    x_off[0] += 1e-2
+    z_out = z.copy()
+    z_out[l] = -1.0
+    z_nan = z.copy()
+    z_nan[0] = np.nan
+    for xb, zb in ((x, 1.5 * z), (x, z_out), (x_off, z), (x, z_nan)):
+        assert verdict(p, prog, xb, zb, st, it) is None
+    v = verdict(*fc)
+    assert not v.infeasible_gfo and v.closure is Status.FORCE_CLOSURE and v.margin > 1e-3
+
+
+def test_fast_path_keeps_clarabels_status_where_its_closure_is_inaccurate():
+    """Random grasps with 25 and 30 contacts: four of the sixteen are not force-closure with a
+    margin of 0, and Clarabel's own margin program stops at AlmostSolved there (closure
+    INACCURATE, so the Clarabel path says INFEASIBLE); the fast path's fallback keeps exactly
+    that status although its own margin certificate would say not force-closure."""
+    from synergrasp.forces.optimize import solve_gfo
+
+    statuses = []
+    for p in _growth_problems((25, 30), 8):
+        ref = solve_gfo(p, "f2", SolverCache())
+        fast = solve_gfo(p, "f2", SolverCache(), "fast")
+        _agree(ref, fast)
+        statuses.append(ref.status.value)
+    assert statuses.count("infeasible") >= 3, statuses
+
+
+def test_reduced_f2_program_is_the_gfo():
+    """The reduced f2 epigraph ``(t, rho, E_s^T f0 + y)`` (``single.REDUCED_F2``) against the
+    full ``(t, f)`` on the power grasp (f_max 30 N, w_E = gravity-like, 10 synergy subsets):
+    both certified, the same optimum to 1e-8 relative, and E_s's orthonormality measured
+    below 1e-12; with a basis of the same range that is not orthonormal the fast path measures
+    it, solves the full program instead and still answers Clarabel's optimum."""
+    from synergrasp.forces.batch.single import _attempt, single_plan
+    from synergrasp.forces.batch.single_certify import accept
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.optimize import solve_gfo
+    from synergrasp.forces.problem import ForceProblem
+
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    rng = np.random.default_rng(3)
+    w_E = np.array([0.0, 0.0, -2.0, 0.0, 0.0, 0.0])
+    compared = 0
+    for _ in range(10):
+        sub = sorted(rng.choice(15, size=int(rng.integers(6, 15)), replace=False))
+        m = g.internal_forces(S=g.S_full[:, sub])
+        p = ForceProblem.from_arrays(
+            m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
+        )
+        if p.structural_reason() is not None:
+            continue
+        key = (Cost.F2, p.cones, p.e, True, ())
+        red, full = single_plan(*key), single_plan(*key, reduce=False)
+        assert red.tail is not None and full.tail is None
+        assert red.q[-1] == p.e + 2 and full.q[-1] == p.c + 1
+        *_, out_r, up_r = _attempt(red, p, Cost.F2, None)
+        *_, out_f, up_f = _attempt(full, p, Cost.F2, None)
+        if not (accept(red, Cost.F2, out_r, up_r) and accept(full, Cost.F2, out_f, up_f)):
+            continue  # not force-closure with this subset: nothing to compare
+        assert out_r[10] <= 1e-12 and out_f[10] == 0.0
+        assert up_r == pytest.approx(up_f, rel=1e-8)
+        compared += 1
+    assert compared >= 5, compared
+    # the same range, a skewed basis: E_s A with A upper triangular (not orthonormal)
+    m = g.internal_forces()
+    A = np.eye(m.e_s) + np.triu(rng.uniform(0.0, 0.5, (m.e_s, m.e_s)), 1)
+    p = ForceProblem.from_arrays(
+        m.E_s @ A, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
+    )
+    red = single_plan(Cost.F2, p.cones, p.e, True, ())
+    *_, out_r, _ = _attempt(red, p, Cost.F2, None)
+    assert out_r[10] > 1e-3
+    ref = solve_gfo(p, "f2", SolverCache())
+    fast = solve_gfo(p, "f2", SolverCache(), "fast")
+    assert fast.method == "fast"
+    _agree(ref, fast)
+
+
+def test_numpy_certificates_give_the_same_answers(monkeypatch):
+    """Without the compiled certificates (an install without a C compiler builds neither
+    extension; here only ``_certify`` is hidden) the numpy ones decide the same: the closure
+    test's margins to 1e-12 on not-force-closure random grasps, and the fast path's statuses,
+    methods and optima on random grasps and the power grasp."""
+    from synergrasp.forces.batch import single_certify, single_closure
+    from synergrasp.forces.optimize import solve_gfo
+    from synergrasp.forces.problem import ForceProblem
+
+    problems = _growth_problems((4, 6, 8, 10), 4)
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    m = g.internal_forces()
+    problems.append(
+        ForceProblem.from_arrays(
+            m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ g.w_E, g.f_min, g.f_max
+        )
+    )
+    compiled = [
+        (solve_gfo(p, "f2", SolverCache(), "fast"), single_closure.margin_certificate(p))
+        for p in problems
+    ]
+    monkeypatch.setattr(single_closure, "_certify", None)
+    monkeypatch.setattr(single_certify, "_certify", None)
+    n_nfc = 0
+    for p, (res, cert) in zip(problems, compiled, strict=True):
+        res_n = solve_gfo(p, "f2", SolverCache(), "fast")
+        assert (res_n.status, res_n.method) == (res.status, res.method)
+        if res.value is not None:
+            assert res_n.value == pytest.approx(res.value, rel=1e-12)
+        cert_n = single_closure.margin_certificate(p)
+        assert (cert_n is None) == (cert is None)
+        if cert is not None:
+            assert cert_n.margin == pytest.approx(cert.margin, abs=1e-12)
+            assert cert_n.upper == pytest.approx(cert.upper, abs=1e-12)
+            n_nfc += cert.infeasible_gfo
+    assert n_nfc >= 2
+
+
+def test_margin_certificate_decisions():
+    """The decision rules of a certified margin: infeasible (GFO, f0 = 0) only below -1e-4,
+    the closure's band of inaccurate margins; the closure status by the batch's rule."""
+    from synergrasp.forces.batch.single_closure import MarginCertificate
+
+    def cert(lo, up):
+        return MarginCertificate(lo, up, 9, "ipm converged, margin certified")
+
+    assert cert(-2e-4 - 1e-9, -2e-4).infeasible_gfo
+    assert not cert(-5e-5 - 1e-9, -5e-5).infeasible_gfo  # Clarabel may call it inaccurate
+    assert cert(-5e-5 - 1e-9, -5e-5).closure is Status.NOT_FORCE_CLOSURE
+    assert cert(1e-3, 1e-3 + 1e-9).closure is Status.FORCE_CLOSURE
+    assert cert(1e-7, 1e-7 + 1e-9).closure is None  # at the threshold: undecided
+    assert cert(-0.01, -0.01).reason.startswith("margin -0.01 <= 1e-07")

@@ -14,7 +14,11 @@ returned with ``fallback`` saying why.
 
 The compiled routine is called directly (:func:`_solve_alone`), stopped at :data:`TOL` without
 iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
-slack ``s = h - G x`` of the program, whose rows are those residuals (see below).
+slack ``s = h - G x`` of the program, whose rows are those residuals (see below), by one call of
+the compiled ``_certify.gfo_certificates`` (:func:`.single_certify.certificates`; its
+same in numpy, its reference and its fallback without a C compiler). A GFO with ``f0 = 0`` and
+``f_min > 0`` that the certificates do not decide goes to the closure test of
+:mod:`.single_closure` before Clarabel (:data:`CLOSURE_FIRST`).
 
 Row layout. Every row of the program is affine in ``f = f0 + E_s y`` and ``t``::
 
@@ -37,7 +41,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import cast
 
 import numpy as np
@@ -45,8 +49,10 @@ import numpy as np
 from ..cones import NONNEG, ContactCones
 from ..gfo_program import Cost, gfo_plan
 from ..problem import ForceProblem
-from .certificates import FEAS_TOL, GAP_TOL
-from .ipm import STATUS_NAMES, _ipm, solve_cone_batch
+from .ipm import STATUS_NAMES
+from .single_certify import ORTHONORMAL_TOL, accept, certificates
+from .single_closure import MarginCertificate, margin_certificate, solve_one
+from .single_closure import decides as closure_decides
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,7 +69,13 @@ class SinglePlan:
     ``neg_M``, ``neg_col`` ``-M``, ``-col`` (``G``'s fixed part, negated once);
     the cone rows of frictionless contacts are the first orthant rows, ``n_contact_soc`` the
     friction SOCs (the first cones) and ``fmax_socs`` the ``f_max`` SOCs among the cones (the
-    certificates read the cone and bound residuals off the slack ``s = h - G x``).
+    certificates read the cone and bound residuals off the slack ``s = h - G x``); ``spec``
+    (10,) int64 those rows for the compiled certificates (``_certify.c``: ``l``, the
+    frictionless rows, ``k``, the torque rows, the friction and the ``f_max`` SOCs, whether to
+    measure ``E_s``'s orthonormality);
+    ``M_lim`` (m, c + 2) ``M`` with the ``f_min`` and ``f_max`` columns of ``h`` (with ``M``);
+    ``tail`` (e + 1, e + 1) the fixed ``G`` rows ``(rho, E_s^T f0 + y)`` of the reduced f2
+    epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise).
     """
 
     cost: Cost
@@ -88,13 +100,22 @@ class SinglePlan:
     neg_col: np.ndarray
     n_contact_soc: int
     fmax_socs: slice
+    spec: np.ndarray
+    M_lim: np.ndarray | None
+    tail: np.ndarray | None
 
 
 @functools.lru_cache(maxsize=512)
 def single_plan(
-    cost: Cost, cones: ContactCones, e: int, has_f_max: bool, tau_rows: tuple = ()
+    cost: Cost,
+    cones: ContactCones,
+    e: int,
+    has_f_max: bool,
+    tau_rows: tuple = (),
+    reduce: bool = True,
 ) -> SinglePlan:
-    """The :class:`SinglePlan` of a pattern (cached; ``tau_rows`` the limited coordinates)."""
+    """The :class:`SinglePlan` of a pattern (cached; ``tau_rows`` the limited coordinates;
+    ``reduce`` False: the full f2 epigraph even where :data:`REDUCED_F2` applies)."""
     c, k = cones.c, cones.k
     ref = gfo_plan(cost, cones, e, has_f_max, tau_rows)  # Clarabel's rows, for the duals
     orth: list[tuple] = []  # (M row (c,), const, col, clarabel row)
@@ -126,11 +147,13 @@ def single_plan(
             soc += [(eye[r], 0.0, 0.0, r_clar + 1 + j) for j, r in enumerate(rows)]
             q.append(1 + rows.size)
             r_clar += 1 + rows.size
+    # f2 without torque rows: the epigraph SOC reduced to (t, rho, E_s^T f0 + y) (REDUCED_F2)
+    reduced = reduce and REDUCED_F2 and cost is Cost.F2 and n_tau == 0
     if cost is not Cost.FINF:  # the epigraph SOC (t, W_u f); W_u's rows are data (f2: I)
         soc.append((zero, 0.0, 1.0, -1))
         r = c if cost is Cost.F2 else None
-        q.append(1 + (r or 0))  # tau2 / eta2: completed per problem (see _assemble)
-        if cost is Cost.F2:
+        q.append(e + 2 if reduced else 1 + (r or 0))  # tau2 / eta2: completed per problem
+        if cost is Cost.F2 and not reduced:
             soc += [(eye[j], 0.0, 0.0, -1) for j in range(c)]
     rows = orth + [None] * (2 * n_tau) + soc
     theirs = np.array([-1 if row is None else row[3] for row in rows], dtype=int)
@@ -139,6 +162,10 @@ def single_plan(
     M_soc = np.array([row[0] for row in soc]).reshape(len(soc), c)
     col = np.array([0.0 if row is None else row[2] for row in rows])
     ours = np.nonzero(theirs >= 0)[0]
+    tail = None
+    if reduced:  # rows (rho, E_s^T f0 + y) after the t row: G = [0; -I] with a zero t column
+        tail = np.zeros((e + 1, e + 1))
+        tail[1:, :e] = -np.eye(e)
     q_a = np.array(q, dtype=np.int64)
     heads, tails, owner = _soc_rows(l, q_a)
     cvec = np.zeros(e + 1)
@@ -168,7 +195,25 @@ def single_plan(
         neg_col=-col,
         n_contact_soc=n_csoc,
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
+        M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
+        tail=tail,
+        spec=np.array(
+            [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)]
+            + [int(reduced)],
+            dtype=np.int64,
+        ),
     )
+
+
+def _with_limits(M: np.ndarray, n_fmin: int, k: int, fmax_rows: list) -> np.ndarray:
+    """``[M, -1 on the f_min rows, 1 on the f_max heads]`` (m, c + 2): ``h`` as one product with
+    ``(f0, f_min, f_max)`` — every row has at most two nonzero terms, so it is the sum
+    ``_assemble`` computes otherwise, bit for bit."""
+    out = np.zeros((M.shape[0], M.shape[1] + 2))
+    out[:, :-2] = M
+    out[n_fmin + np.arange(k), -2] = -1.0
+    out[np.asarray(fmax_rows, dtype=int), -1] = 1.0
+    return out
 
 
 def _soc_rows(l: int, q: np.ndarray):
@@ -199,11 +244,30 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
         M = np.concatenate(parts)
         neg_M = -M
         heads, tails, owner = _soc_rows(plan.l, q)
-    m = M.shape[0]
+    m0 = M.shape[0]  # M's rows; the reduced f2 epigraph's (rho, E_s^T f0 + y) follow
     e = plan.e
+    m = m0 if plan.tail is None else m0 + e + 1
     G = np.empty((m, e + 1))
-    np.matmul(neg_M, problem.E_s, out=G[:, :e])  # -(M E_s): negation is exact
+    np.matmul(neg_M, problem.E_s, out=G[:m0, :e])  # -(M E_s): negation is exact
     G[: plan.neg_col.size, e] = plan.neg_col
+    if plan.M_lim is not None:  # h = M f0 - f_min (f_min rows) + f_max (f_max heads), one call
+        f0 = problem.f0
+        c = f0.size
+        v = np.empty(c + 2)
+        v[:c] = f0
+        v[c] = problem.f_min
+        v[c + 1] = problem.f_max if plan.fmax_rows.size else 0.0
+        if plan.tail is None:
+            return G, plan.M_lim @ v, q, heads, tails, owner
+        G[m0:] = plan.tail
+        h = np.zeros(m)
+        np.matmul(plan.M_lim, v, out=h[:m0])
+        if f0.any():  # ||f0 + E_s y||² = rho² + ||E_s^T f0 + y||², E_s orthonormal
+            p = problem.E_s.T @ f0
+            h[m0 + 1 :] = p
+            d = f0 - problem.E_s @ p
+            h[m0] = math.sqrt(float(d @ d))
+        return G, h, q, heads, tails, owner
     G[plan.neg_col.size :, e] = 0.0  # the W_u rows of tau2 / eta2
     h = M @ problem.f0
     if plan.n_tau:
@@ -216,6 +280,16 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     return G, h, q, heads, tails, owner
 
 
+#: Solve f2 without torque rows with the epigraph SOC ``(t, rho, E_s^T f0 + y)`` (e_s + 2 rows,
+#: ``rho = ||f0 - E_s E_s^T f0||``) instead of ``(t, f)`` (c + 1 rows) **(choice)**: the same
+#: program when ``E_s`` has orthonormal columns (``||f0 + E_s y||² = rho² + ||E_s^T f0 + y||²``;
+#: the models' ``E_s`` are orthonormal to 1e-15), as the batch reduces it by a QR of ``W E_s``.
+#: The certificates check it (``max|E_s^T E_s - I| <= ORTHONORMAL_TOL``, computed in the same
+#: compiled call; otherwise the program with the full epigraph is solved instead): the cost is ``||f||`` of the returned force, the bound the dual bound of the
+#: program solved, which bounds the GFO's optimum when the two programs are the same. Fewer
+#: rows: 62 instead of 67 on the power grasp with f_max, 108 instead of 141 on a random grasp
+#: with 20 contacts (e_s = 26).
+REDUCED_F2 = True
 #: Iteration limit of a single solve. The certified optima of all 32,767 synergy subsets of the
 #: power grasp took at most 23 iterations; an infeasible program, which the method cannot
 #: detect, stops here and goes to Clarabel after half the batch's 60 iterations.
@@ -235,18 +309,9 @@ REFINE = 0
 
 
 def _solve_alone(G, h, cvec, l, q):
-    """:func:`solve_cone_batch` on a batch of one, ``G`` (m, nx) and ``h`` (m,) C-contiguous
-    float64 as :func:`_assemble` builds them: the compiled routine called directly (it checks
-    every buffer's size itself) on the calling thread, without the batch wrapper's copies and
-    checks; the wrapper when the compiled method is missing (its warning and status)."""
-    if _ipm is None:
-        x, _, z, st, it = solve_cone_batch(G[None], h[None], cvec, l, q, max_iter=MAX_ITER)
-        return x[0], z[0], st, it
-    m, nx = G.shape
-    x, s, z = np.zeros(nx), np.zeros(m), np.zeros(m)
-    st, it = np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int32)
-    _ipm.solve_batch(G, h, cvec, q, x, s, z, st, it, 1, m, nx, l, TOL, TOL, MAX_ITER, REFINE, 1)
-    return x, z, st, it
+    """:func:`.single_closure.solve_one` with the single solve's settings (:data:`TOL`,
+    :data:`MAX_ITER`, :data:`REFINE`): ``(x, z, status (1,), iterations (1,))``."""
+    return solve_one(G, h, cvec, l, q, TOL, MAX_ITER, REFINE)
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,60 +327,72 @@ class FastSolution:
     diag: tuple
 
 
-def solve_fast(problem: ForceProblem, cost: Cost, W) -> tuple[FastSolution | None, str]:
+#: Run the closure test (:mod:`.single_closure`) before the GFO where it can decide it
+#: (``f0 = 0``, ``f_min > 0``) **(choice: False)**; False runs it only after the GFO was not
+#: certified, before the Clarabel fallback. Both orders give the same statuses (the test only
+#: proves what the Clarabel path would find); the order trades the margin program's cost on
+#: every force-closure grasp against a failed GFO run on every grasp that is not. Measured by
+#: ``benchmarks/bench_solve_growth.py --closure-orders`` (8 grasps per c, median us, load 7.5;
+#: off / after / first): c = 6: 109 / 94 / 170; c = 10: 198 / 198 / 318; c = 15: 390 / 342 /
+#: 573; c = 20: 3007 / 1238 / 1051; c = 25: 7124 / 5405 / 4979. First pays the margin program on
+#: every force-closure grasp and gains only at c = 20, because most grasps that are not
+#: force-closure at c >= 20 have a margin of 0 (to 1e-11: some contact's force can only touch
+#: its cone's boundary), which no margin certificate can separate from MARGIN_TOL.
+CLOSURE_FIRST = False
+
+
+def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
+    """``(x, z, status, iterations, f, out, upper)``: ``problem``'s program of ``plan`` solved
+    and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the cost
+    of the returned force."""
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
+    if cost is Cost.FINF:
+        upper = float(out[8])
+    elif W_u is None:
+        upper = float(out[9])
+    else:
+        Wf = W_u @ f
+        upper = math.sqrt(float(Wf @ Wf))
+    return x, z, st, it, f, out, upper
+
+
+def solve_fast(
+    problem: ForceProblem, cost: Cost, W
+) -> tuple[FastSolution | MarginCertificate | None, str]:
     """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
 
     ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
-    certificates decide it, else ``(None, why)``.
+    certificates decide it (a :class:`~.single_closure.MarginCertificate` when the closure test
+    proves the GFO infeasible and the grasp not force-closure, :mod:`.single_closure`), else
+    ``(None, why)``.
     """
-    cones = problem.cones
-    plan = single_plan(cost, cones, problem.e, problem.has_f_max, problem.tau_rows)
+    if CLOSURE_FIRST and closure_decides(problem):
+        closure = margin_certificate(problem)
+        if closure is not None and closure.infeasible_gfo:
+            return closure, ""
+    key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
+    plan = single_plan(*key)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
-    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
-    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
-    e = plan.e
-    y = x[:e]
-    f = problem.f0 + problem.E_s @ y
-    # the batch's certificates (solve.py), for one instance, read off the slack s = h - G x:
-    # its rows are the cone vectors u = T f, f_n - f_min, the torque slacks and the f_max SOCs
-    # (f_max, f_i), so one product and one per-cone norm give every residual
-    s = h - G @ x
-    st_ = s[tails]
-    soc_res = np.sqrt(np.bincount(owner, st_ * st_, minlength=q.size)) - s[heads]
-    n_csoc = plan.n_contact_soc
-    n_free = int(plan.fmin_rows[0])  # the frictionless cone rows come first, then f_n - f_min
-    cone_violation = max(
-        float(soc_res[:n_csoc].max()) if n_csoc else -math.inf,
-        -float(s[:n_free].min()) if n_free else -math.inf,
-    )
-    normal_margin = float(s[n_free : n_free + problem.k].min())
-    force_excess = float(soc_res[plan.fmax_socs].max()) if problem.has_f_max else -math.inf
-    viol = max(cone_violation, -normal_margin, force_excess)
-    tau = None if problem.J is None else problem.J.T @ f
-    if plan.n_tau:  # the torque rows tau_max -+ J^T f >= 0
-        viol = max(viol, float(-s[plan.l - 2 * plan.n_tau : plan.l].min()))
-    f_abs = float(np.abs(f).max())
-    if cost is Cost.FINF:
-        upper = f_abs
-    else:
-        Wf = f if W_u is None else W_u @ f
-        upper = math.sqrt(float(Wf @ Wf))
-    r = G.T @ z + plan.cvec
-    lower = -float(h @ z) - math.sqrt(float(r @ r)) * 2.0 * (1.0 + math.sqrt(float(x @ x)))
-    zt = z[tails]
-    in_cone = bool((z[: plan.l] >= 0.0).all()) and bool(
-        (np.sqrt(np.bincount(owner, zt * zt, minlength=q.size)) <= z[heads]).all()
-    )
-    scale = max(1.0, f_abs)
-    if not (viol <= FEAS_TOL * scale and in_cone and upper - lower <= GAP_TOL * max(1.0, upper)):
+    x, z, st, it, f, out, upper = _attempt(plan, problem, cost, W_u)
+    if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:  # the reduced f2 needs it
+        plan = single_plan(*key, reduce=False)
+        x, z, st, it, f, out, upper = _attempt(plan, problem, cost, W_u)
+    if not accept(plan, cost, out, upper):
+        if not CLOSURE_FIRST and closure_decides(problem):
+            closure = margin_certificate(problem)
+            if closure is not None and closure.infeasible_gfo:
+                return replace(closure, iterations=closure.iterations + int(it[0])), ""
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
     z_out = np.zeros(plan.m_clarabel)
     z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
-    x_out = x if cost is Cost.FINF else y
+    x_out = x if cost is Cost.FINF else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
-    diag = (f, cone_violation, normal_margin, force_excess, tau)
+    tau = None if problem.J is None else problem.J.T @ f
+    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
 
 
