@@ -97,15 +97,27 @@ def test_binding_torque_limit_fast_path():
     assert np.max(fast.dual_tau_max[j]) > 0.0
 
 
-def test_infeasible_goes_to_clarabel_with_the_same_status():
-    """f_max below f_min's reach: the interior-point method cannot detect infeasibility, so the
-    Clarabel path answers (INFEASIBLE, as without the fast path) and ``fallback`` says why."""
+def test_infeasible_is_proved_by_the_farkas_ray_with_the_clarabel_status(monkeypatch):
+    """f_max below f_min's reach: the method stops INFEASIBLE with a Farkas ray, whose radius
+    (recomputed from G, h, z) exceeds 1e8, so the fast path answers INFEASIBLE itself, the
+    status of the Clarabel path (its closure test says force-closure); with the radius
+    threshold out of reach the same problem goes to Clarabel, and ``fallback`` says why."""
+    from synergrasp.forces.batch import single
+
     g = load_grasp(EXAMPLES / "power_six_contacts.toml")
     m = g.internal_forces()
-    ref, fast = _pair(m.E_s, g, m.rank_G, "f2", m.G_KR @ g.w_E, 1.0, 1.05, None, None, None)
+    args = (m.E_s, g, m.rank_G, "f2", m.G_KR @ g.w_E, 1.0, 1.05, None, None, None)
+    ref, fast = _pair(*args)
     assert ref.status.value == "infeasible"
+    assert fast.status is ref.status and fast.method == "fast" and fast.fallback is None
+    assert fast.reason == ref.reason
+    head, radius = fast.solver_status.split(", radius ")
+    assert head == "ipm infeasible (Farkas certificate)"
+    assert float(radius) >= single.INFEASIBLE_RADIUS == 1e8
+    monkeypatch.setattr(single, "INFEASIBLE_RADIUS", math.inf)
+    ref, fast = _pair(*args)
     assert fast.status is ref.status and fast.method == "clarabel"
-    assert fast.fallback.startswith(("interior-point method", "uncertified"))
+    assert fast.fallback == "interior-point method: infeasible (Farkas certificate)"
 
 
 def test_grasp_level_fast_path_fills_the_palm_fields(precision_grasp):
@@ -354,8 +366,8 @@ def test_reduced_f2_program_is_the_gfo():
         red, full = single_plan(*key), single_plan(*key, reduce=False)
         assert red.tail is not None and full.tail is None
         assert red.q[-1] == p.e + 2 and full.q[-1] == p.c + 1
-        *_, out_r, up_r = _attempt(red, p, Cost.F2, None)
-        *_, out_f, up_f = _attempt(full, p, Cost.F2, None)
+        *_, out_r, up_r, _ = _attempt(red, p, Cost.F2, None)
+        *_, out_f, up_f, _ = _attempt(full, p, Cost.F2, None)
         if not (accept(red, Cost.F2, out_r, up_r) and accept(full, Cost.F2, out_f, up_f)):
             continue  # not force-closure with this subset: nothing to compare
         assert out_r[10] <= 1e-12 and out_f[10] == 0.0
@@ -369,7 +381,7 @@ def test_reduced_f2_program_is_the_gfo():
         m.E_s @ A, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
     )
     red = single_plan(Cost.F2, p.cones, p.e, True, ())
-    *_, out_r, _ = _attempt(red, p, Cost.F2, None)
+    *_, out_r, _, _ = _attempt(red, p, Cost.F2, None)
     assert out_r[10] > 1e-3
     ref = solve_gfo(p, "f2", SolverCache())
     fast = solve_gfo(p, "f2", SolverCache(), "fast")

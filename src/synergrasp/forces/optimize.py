@@ -223,13 +223,17 @@ def solve_gfo(
     the certificates do not decide is first given to the closure test of
     :mod:`synergrasp.forces.batch.single_closure` (one margin program): a certified margin
     below -1e-4 proves it infeasible and the grasp not force-closure, NOT_FORCE_CLOSURE as the
-    Clarabel path finds, answered by the fast path (no optimum, no duals).
+    Clarabel path finds, answered by the fast path (no optimum, no duals). A program the
+    method proves infeasible (its Farkas ray, infeasibility radius >= 1e8:
+    :class:`synergrasp.forces.batch.single.InfeasibleProgram`) skips Clarabel's GFO solve; its
+    status (NOT_FORCE_CLOSURE or INFEASIBLE) comes from the closure test, as on the Clarabel
+    path.
 
     Why Clarabel stays the default **(choice)**: Clarabel's statuses, attempts and solve times
-    are what the CLI and the JSON output report, and it detects infeasibility, which the
-    interior-point method cannot (an infeasible program runs to its iteration limit,
-    :data:`synergrasp.forces.batch.single.MAX_ITER`, before
-    Clarabel decides it, so for not-force-closure grasps the fast path costs more); the fast
+    are what the CLI and the JSON output report, and its infeasibility detection is the
+    reference (a program infeasible only by a hair, e.g. a margin of exactly 0, can run to the
+    method's iteration limit, :data:`synergrasp.forces.batch.single.MAX_ITER`, before Clarabel
+    decides it, so for such grasps the fast path costs more); the fast
     path's gain is the per-call cost of feasible problems, which matters to callers solving
     many of them one at a time (planners, loops), who pass ``method="fast"``. Sweeps use the
     batched path (:mod:`synergrasp.forces.batch`).
@@ -241,13 +245,16 @@ def solve_gfo(
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
     fallback = None
     if method == "fast":
-        solve_fast, margin_certificate = _solve_fast()
+        solve_fast, margin_certificate, infeasible_program = _solve_fast()
         fast, fallback = solve_fast(problem, cost, W)
         if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
             info: dict[str, Any] = dict(
                 solver_status=fast.status, iterations=fast.iterations, method="fast"
             )
             return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, fast.reason, **info)
+        if isinstance(fast, infeasible_program):  # Farkas ray: the closure test decides
+            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
+            return _infeasible(problem, cost, cache, info)
         if fast is not None:
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
@@ -260,13 +267,14 @@ def solve_gfo(
 
 @functools.cache
 def _solve_fast():
-    """:func:`synergrasp.forces.batch.single.solve_fast` and its margin certificate
-    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`), imported on first use
-    (they load the compiled method)."""
-    from .batch.single import solve_fast
+    """:func:`synergrasp.forces.batch.single.solve_fast`, its margin certificate
+    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`) and its proof of an
+    infeasible program (:class:`synergrasp.forces.batch.single.InfeasibleProgram`), imported on
+    first use (they load the compiled method)."""
+    from .batch.single import InfeasibleProgram, solve_fast
     from .batch.single_closure import MarginCertificate
 
-    return solve_fast, MarginCertificate
+    return solve_fast, MarginCertificate, InfeasibleProgram
 
 
 def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:
@@ -288,16 +296,22 @@ def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum
         solver_attempt=sol.attempt,
     )
     if sol.infeasible:
-        closure = solve_closure(problem, cache)
-        if closure.status is Status.NOT_FORCE_CLOSURE:
-            return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, closure.reason, **info)
-        return ForceOptimum(Status.INFEASIBLE, cost, _infeasible_reason(problem), **info)
+        return _infeasible(problem, cost, cache, info)
     if not sol.solved:
         return ForceOptimum(
             Status.SOLVER_FAILURE, cost, f"Clarabel stopped with status {sol.status}", **info
         )
     status = Status.OPTIMAL if sol.status == "Solved" else Status.INACCURATE
     return _optimum(problem, cost, plan, status, sol.x, sol.z, W, info)
+
+
+def _infeasible(problem: ForceProblem, cost: Cost, cache, info: dict) -> ForceOptimum:
+    """The result of an infeasible GFO program: NOT_FORCE_CLOSURE if the closure test
+    (:func:`~synergrasp.forces.closure.solve_closure`) says so, else INFEASIBLE."""
+    closure = solve_closure(problem, cache)
+    if closure.status is Status.NOT_FORCE_CLOSURE:
+        return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, closure.reason, **info)
+    return ForceOptimum(Status.INFEASIBLE, cost, _infeasible_reason(problem), **info)
 
 
 def _infeasible_reason(problem: ForceProblem) -> str:

@@ -7,10 +7,12 @@ second-order cones) and solved by :func:`~synergrasp.forces.batch.ipm.solve_cone
 batch of one. It is accepted only when the batch's certificates (:mod:`.certificates`) decide it:
 the returned force meets every cone, ``f_n >= f_min``, ``f_max`` and the torque limits to
 ``FEAS_TOL`` (relative to ``max(1, max|f|)``), the dual iterate lies in the dual cone, and the
-cost exceeds the dual bound by at most ``GAP_TOL * max(1, cost)``. Everything else (not certified,
-an interior-point failure, an infeasible program, which the method cannot detect) is solved by
-the Clarabel path itself, :func:`~synergrasp.forces.optimize.solve_gfo`, whose result is
-returned with ``fallback`` saying why.
+cost exceeds the dual bound by at most ``GAP_TOL * max(1, cost)``. A program the method stops
+as INFEASIBLE is accepted as infeasible only when its Farkas ray proves an infeasibility radius
+of at least :data:`INFEASIBLE_RADIUS` (:class:`InfeasibleProgram`; the status then comes from
+the closure test, as on the Clarabel path). Everything else (not certified, an interior-point
+failure) is solved by the Clarabel path itself, :func:`~synergrasp.forces.optimize.solve_gfo`,
+whose result is returned with ``fallback`` saying why.
 
 The compiled routine is called directly (:func:`_solve_alone`), stopped at :data:`TOL` without
 iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
@@ -49,7 +51,7 @@ import numpy as np
 from ..cones import NONNEG, ContactCones
 from ..gfo_program import Cost, gfo_plan
 from ..problem import ForceProblem
-from .ipm import STATUS_NAMES
+from .ipm import INFEASIBLE, STATUS_NAMES, infeasibility_radius
 from .single_certify import ORTHONORMAL_TOL, accept, certificates
 from .single_closure import MarginCertificate, margin_certificate, solve_one
 from .single_closure import decides as closure_decides
@@ -342,11 +344,15 @@ CLOSURE_FIRST = False
 
 
 def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
-    """``(x, z, status, iterations, f, out, upper)``: ``problem``'s program of ``plan`` solved
-    and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the cost
-    of the returned force."""
+    """``(x, z, status, iterations, f, out, upper, radius)``: ``problem``'s program of ``plan``
+    solved and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the
+    cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
+    (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
     x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    radius = 0.0
+    if int(st[0]) == INFEASIBLE:
+        radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
     f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
     if cost is Cost.FINF:
         upper = float(out[8])
@@ -355,18 +361,19 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     else:
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
-    return x, z, st, it, f, out, upper
+    return x, z, st, it, f, out, upper, radius
 
 
 def solve_fast(
     problem: ForceProblem, cost: Cost, W
-) -> tuple[FastSolution | MarginCertificate | None, str]:
+) -> tuple[FastSolution | MarginCertificate | InfeasibleProgram | None, str]:
     """Solve the GFO of ``problem`` (structurally possible) on the compiled path.
 
     ``W`` (r, c) the cost weight (None for f2 / finf). Returns ``(solution, "")`` when the
     certificates decide it (a :class:`~.single_closure.MarginCertificate` when the closure test
-    proves the GFO infeasible and the grasp not force-closure, :mod:`.single_closure`), else
-    ``(None, why)``.
+    proves the GFO infeasible and the grasp not force-closure, :mod:`.single_closure`; an
+    :class:`InfeasibleProgram` when the method's Farkas ray proves the program infeasible),
+    else ``(None, why)``.
     """
     if CLOSURE_FIRST and closure_decides(problem):
         closure = margin_certificate(problem)
@@ -375,15 +382,17 @@ def solve_fast(
     key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     plan = single_plan(*key)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
-    x, z, st, it, f, out, upper = _attempt(plan, problem, cost, W_u)
-    if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:  # the reduced f2 needs it
-        plan = single_plan(*key, reduce=False)
-        x, z, st, it, f, out, upper = _attempt(plan, problem, cost, W_u)
+    x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+    if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:
+        plan = single_plan(*key, reduce=False)  # the reduced f2 needs an orthonormal E_s
+        x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         if not CLOSURE_FIRST and closure_decides(problem):
             closure = margin_certificate(problem)
             if closure is not None and closure.infeasible_gfo:
                 return replace(closure, iterations=closure.iterations + int(it[0])), ""
+        if radius >= INFEASIBLE_RADIUS:
+            return InfeasibleProgram(int(it[0]), radius), ""
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
@@ -396,7 +405,29 @@ def solve_fast(
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
 
 
+#: Least infeasibility radius (:func:`.ipm.infeasibility_radius`, in the units of ``x = (y, t)``)
+#: accepted as a proof that the GFO is infeasible **(choice: 1 / TOL = 1e8)**: a feasible
+#: force would have to exceed 1e8 N, which is how Clarabel itself decides primal infeasibility
+#: (its ``eps_primal_inf`` 1e-8: ``||A^T z|| <= 1e-8 (-b^T z)``).
+INFEASIBLE_RADIUS = 1.0 / TOL
+
+
+@dataclass(frozen=True, eq=False)
+class InfeasibleProgram:
+    """The GFO's program proved infeasible by the method's Farkas ray (status INFEASIBLE,
+    ``radius >= INFEASIBLE_RADIUS``): the Clarabel path's GFO would be infeasible, and its
+    status (NOT_FORCE_CLOSURE or INFEASIBLE) is decided by its closure test
+    (:func:`synergrasp.forces.optimize.solve_gfo`), without Clarabel's GFO solve."""
+
+    iterations: int
+    radius: float
+
+    @property
+    def status(self) -> str:
+        return f"ipm {STATUS_NAMES[INFEASIBLE]}, radius {self.radius:.3g}"
+
+
 #: ``solver_status`` of a certified fast solve, by interior-point status.
 _STATUS_TEXT = {code: f"ipm {name}, certified" for code, name in STATUS_NAMES.items()}
 
-__all__ = ["FastSolution", "SinglePlan", "single_plan", "solve_fast"]
+__all__ = ["FastSolution", "InfeasibleProgram", "SinglePlan", "single_plan", "solve_fast"]
