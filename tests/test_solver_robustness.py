@@ -48,9 +48,18 @@ def _power():
 
 
 def _bases(subsets):
+    """The bases the instances were found with: the left singular vectors of ``F S_sub`` (what
+    ``subset_bases`` returned before its Gram-Schmidt path; a Clarabel iterate, and so whether a
+    reused solver stops at AlmostSolved, depends on the basis, not only on its range), checked
+    against ``subset_bases``' range and rank."""
     g, model = _power()
-    E, _ = subset_bases(model, g.S_full, list(subsets))
-    return list(E)
+    E_gs, e_s = subset_bases(model, g.S_full, list(subsets))
+    out = []
+    for sub, Eb, e in zip(subsets, E_gs, e_s, strict=True):
+        U = np.linalg.svd(model.F @ g.S_full[:, list(sub)], full_matrices=False)[0][:, :e]
+        np.testing.assert_allclose(U @ U.T, Eb @ Eb.T, atol=1e-9)
+        out.append(U)
+    return out
 
 
 def _closure(E, cache):

@@ -1,15 +1,20 @@
 """Internal-force bases for a whole batch of synergy subsets at once.
 
 Every subset ``S_sub`` (n, s) of the columns of one full synergy matrix shares the grasp's
-``F = (I - G_K^R G) K J`` (13), so ``F_s = F S_sub`` (12) for all subsets of one size is one
-stack (B, c, s) and their bases ``E_s`` come from one stacked SVD. The rank decision is the
-core's (:mod:`synergrasp.linalg`): a singular value counts when it exceeds
-``max(rtol * max(sigma_max, ||K J S_sub||_2), atol)``, exactly as in
-:func:`synergrasp.model.subspaces.internal_forces`.
+``F = (I - G_K^R G) K J`` (13), so ``F_s = F S_sub`` (12) of a subset is its prefix's ``F_s``
+and one more column. Bases ``E_s`` of ``range(F_s)`` come from Gram-Schmidt over the prefixes
+(:func:`_prefix_bases`, ``O(c s)`` per subset) wherever ``F_s`` is certified of full column
+rank by the core's rule, and from one stacked SVD per subset size for the rest (rank-deficient
+or nearly so). The rank decision is the core's (:mod:`synergrasp.linalg`): a singular value
+counts when it exceeds ``max(rtol * max(sigma_max, ||K J S_sub||_2), atol)``, exactly as in
+:func:`synergrasp.model.subspaces.internal_forces`. All 32,767 subsets of the power grasp:
+0.54-0.62 s by SVDs alone, 0.08-0.12 s now (the 121 subsets of 13 or more synergies, whose
+``F_s`` has rank 12, go to the SVDs).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -55,7 +60,7 @@ def shared_model(G, J, K, tol: RankTol | float | None = None) -> SharedModel:
 def subset_bases(
     model: SharedModel, S_full, subsets: Sequence[Sequence[int]]
 ) -> tuple[list[np.ndarray], np.ndarray]:
-    """``E_s`` (c, e_s) for every subset, by stacked SVDs grouped by subset size.
+    """``E_s`` (c, e_s) for every subset (Gram-Schmidt where certified, else stacked SVDs).
 
     Parameters
     ----------
@@ -79,7 +84,7 @@ def model_subset_bases(
 ) -> tuple[list[np.ndarray], np.ndarray]:
     """:func:`subset_bases` of pairs (model ``which[i]``, subset ``subsets[i]``) of several
     models of one hand (same ``c``, ``n`` and rank tolerance, e.g. the object offsets of a
-    sweep), by stacked SVDs grouped by subset size across the models.
+    sweep), batched across the models (Gram-Schmidt where certified, else stacked SVDs).
 
     BLAS is held at one thread (:func:`synergrasp.model._threads.blas_single_thread`): the
     stacked SVDs are one small LAPACK call per matrix, which a threaded BLAS only slows down
@@ -89,6 +94,13 @@ def model_subset_bases(
         return _model_subset_bases(models, S_full, which, subsets)
 
 
+#: A Gram-Schmidt basis is kept only where the certified lower bound on ``sigma_min(F S_sub)``
+#: exceeds this multiple of the rank threshold's upper bound (:func:`_prefix_bases`); the
+#: factor covers the round-off of the bound itself (relative ``~ s eps cond``, below 1e-5 for
+#: any certified subset, whose condition number is below ``1 / (CERTIFY_FACTOR rtol)``).
+CERTIFY_FACTOR = 10.0
+
+
 def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray], np.ndarray]:
     S_full = np.asarray(S_full, dtype=float)
     which = np.asarray(which, dtype=int)
@@ -96,14 +108,20 @@ def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray
     E: list[np.ndarray | None] = [None] * B
     e_s = np.zeros(B, dtype=int)
     sizes = np.array([len(sub) for sub in subsets], dtype=int)
-    ST = S_full.T
+    smax = int(sizes.max()) if B else 0
+    P = np.full((B, smax), -1, dtype=int)  # the subsets' columns, row by row, -1 after the end
+    P[np.arange(smax) < sizes[:, None]] = np.fromiter(
+        itertools.chain.from_iterable(subsets), dtype=int, count=int(sizes.sum())
+    )
     tol = models[0].tol
     F = np.stack([m.F for m in models])  # (M, c, n)
     KJ_F = np.array([np.linalg.norm(m.KJ) for m in models])  # Frobenius >= 2-norm
-    for s in np.unique(sizes):
-        idx = np.nonzero(sizes == s)[0]
-        cols = np.array([subsets[int(i)] for i in idx], dtype=int)  # (b, s)
-        S_stack = np.swapaxes(ST[cols], 1, 2)  # (b, n, s)
+    done = _prefix_bases(F @ S_full, S_full, KJ_F, tol, which, P, sizes, E, e_s)
+    rest = np.nonzero(~done)[0]
+    ST = S_full.T
+    for s in np.unique(sizes[rest]):
+        idx = rest[sizes[rest] == s]
+        S_stack = np.swapaxes(ST[P[idx, :s]], 1, 2)  # (b, n, s)
         w = which[idx]
         F_s = (F[w[0]] @ S_stack) if np.all(w == w[0]) else np.matmul(F[w], S_stack)
         U, sv, _ = np.linalg.svd(F_s, full_matrices=False)
@@ -120,3 +138,75 @@ def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray
             E[i] = U[j, :, : r[j]]
             e_s[i] = r[j]
     return E, e_s  # type: ignore[return-value]
+
+
+def _prefix_bases(FS, S_full, KJ_F, tol: RankTol, which, P, sizes, E, e_s) -> np.ndarray:
+    """Bases of the subsets whose ``F S_sub`` is certified of full column rank, by Gram-Schmidt
+    over their prefixes; fills ``E`` and ``e_s`` there and returns where (B,) bool.
+
+    A subset ``(j_1, ..., j_s)`` (columns of ``S_full``) extends its prefix ``(j_1, ...,
+    j_{s-1})`` by one column ``v = F S_full[:, j_s]`` (c,): with the prefix's orthonormal ``Q``
+    (c, s - 1), ``p = Q^T v`` and ``rho = ||v - Q p||`` (classical Gram-Schmidt, applied twice,
+    which keeps ``Q`` orthonormal to round-off), ``F S_sub = [Q, q] R`` with ``R = [[R', p],
+    [0, rho]]``. The same recurrence updates ``R^-1`` and ``||R^-1||_F``, and
+    ``sigma_min(F S_sub) = 1 / ||R^-1||_2 >= 1 / ||R^-1||_F``. The core's rule
+    (:func:`synergrasp.model.subspaces.internal_forces`, :mod:`synergrasp.linalg`) counts a
+    singular value when it exceeds ``max(rtol * max(sigma_max, ||K J S_sub||_2), atol)``; with
+    ``sigma_max <= ||F S_sub||_F`` and ``||K J S_sub||_2 <= ||K J||_F ||S_sub||_F`` that
+    threshold is bounded above, and where the lower bound on ``sigma_min`` exceeds
+    :data:`CERTIFY_FACTOR` times the upper bound on the threshold, the rank is ``s`` by the core's
+    rule and ``Q`` (c, s) is an orthonormal basis of ``range(F S_sub)`` (the core's ``E_s`` up to
+    an orthogonal change of coordinates, which no program's optimum depends on). A subset whose
+    prefix is not certified is not either (its rank is decided by the SVD path). Costs
+    ``O(c s)`` per subset and prefix instead of an SVD each.
+    """
+    B = P.shape[0]
+    done = np.zeros(B, dtype=bool)
+    c, n_col = FS.shape[1], FS.shape[2]
+    s_norm2 = np.sum(S_full * S_full, axis=0)  # (n_syn,)
+    prev_of_row = np.full(B, -1, dtype=int)
+    Q = np.zeros((1, c, 0))
+    Rinv = np.zeros((1, 0, 0))
+    nf2 = fro2 = s2 = np.zeros(1)
+    cert = np.ones(1, dtype=bool)
+    for k in range(1, P.shape[1] + 1):
+        rows = np.nonzero(sizes >= k)[0]
+        # a prefix is (its parent prefix, its last column): one integer key per row
+        up = which[rows] if k == 1 else prev_of_row[rows]
+        _, first, inv = np.unique(
+            up * n_col + P[rows, k - 1], return_index=True, return_inverse=True
+        )
+        inv = inv.reshape(-1)
+        parent = np.zeros(first.size, dtype=int) if k == 1 else up[first]
+        m, j = which[rows[first]], P[rows[first], k - 1]
+        ok = cert[parent]
+        Qp, Rp = Q[parent], Rinv[parent]  # (b, c, k - 1), (b, k - 1, k - 1)
+        v = FS[m, :, j]  # (b, c)
+        p = np.einsum("bck,bc->bk", Qp, v)
+        w = v - np.einsum("bck,bk->bc", Qp, p)
+        p2 = np.einsum("bck,bc->bk", Qp, w)
+        w -= np.einsum("bck,bk->bc", Qp, p2)
+        p += p2
+        rho = np.sqrt(np.einsum("bc,bc->b", w, w))
+        ok &= rho > 0.0
+        inv_rho = 1.0 / np.where(ok, rho, 1.0)
+        Rp_p = np.einsum("bij,bj->bi", Rp, p)
+        Q = np.concatenate([Qp, (w * inv_rho[:, None])[:, :, None]], axis=2)
+        Rinv = np.zeros((first.size, k, k))
+        Rinv[:, : k - 1, : k - 1] = Rp
+        Rinv[:, : k - 1, k - 1] = -Rp_p * inv_rho[:, None]
+        Rinv[:, k - 1, k - 1] = inv_rho
+        nf2 = nf2[parent] + (np.einsum("bi,bi->b", Rp_p, Rp_p) + 1.0) * inv_rho**2
+        fro2 = fro2[parent] + np.einsum("bc,bc->b", v, v)
+        s2 = s2[parent] + s_norm2[j]
+        thr_ub = np.maximum(tol.rtol * np.maximum(np.sqrt(fro2), KJ_F[m] * np.sqrt(s2)), tol.atol)
+        cert = ok & np.isfinite(nf2) & (1.0 / np.sqrt(nf2) > CERTIFY_FACTOR * thr_ub)
+        prev_of_row[:] = -1
+        prev_of_row[rows] = inv
+        ends = rows[sizes[rows] == k]
+        ends = ends[cert[prev_of_row[ends]]]
+        for i, node in zip(ends.tolist(), prev_of_row[ends].tolist(), strict=True):
+            E[i] = Q[node]
+        e_s[ends] = k
+        done[ends] = True
+    return done

@@ -1,0 +1,110 @@
+"""The subset bases' Gram-Schmidt path (`forces.batch.bases._prefix_bases`) against the core's
+SVD-based `internal_forces`, on seeded random grasps, near-singular subsets and several models."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from synergrasp.forces.batch import bases
+from synergrasp.forces.batch.bases import model_subset_bases, shared_model, subset_bases
+from synergrasp.linalg import projector
+from synergrasp.model.random import random_grasp
+from synergrasp.model.subspaces import internal_forces
+
+
+def _check_against_core(model, S_full, subsets, E, e_s):
+    for sub, Eb, e in zip(subsets, E, e_s, strict=True):
+        core = internal_forces(model.G, model.J, model.K, S_full[:, list(sub)], model.tol)
+        assert e == core.e_s == Eb.shape[1], sub
+        np.testing.assert_allclose(Eb.T @ Eb, np.eye(e), atol=1e-12)
+        np.testing.assert_allclose(projector(Eb), projector(core.E_s), atol=1e-9)
+
+
+def _paths(monkeypatch, *args):
+    """The bases with and without the Gram-Schmidt path, and how many it decided."""
+    calls = []
+    real = bases._prefix_bases
+
+    def counted(*a):
+        done = real(*a)
+        calls.append(int(done.sum()))
+        return done
+
+    monkeypatch.setattr(bases, "_prefix_bases", counted)
+    fast = model_subset_bases(*args)
+    monkeypatch.setattr(bases, "_prefix_bases", lambda *a: np.zeros(a[5].shape[0], dtype=bool))
+    svd = model_subset_bases(*args)
+    return fast, svd, calls[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_gram_schmidt_bases_equal_the_core_on_random_grasps(seed, monkeypatch):
+    rng = np.random.default_rng(seed)
+    g = random_grasp(rng, n_contacts=int(rng.integers(3, 6)))
+    model = shared_model(g.G, g.J, g.K)
+    n = g.S_full.shape[1]
+    # every subset of up to 4 synergies, in a shuffled order, some with unsorted columns
+    subsets = [
+        list(t) for k in range(1, min(n, 4) + 1) for t in itertools.combinations(range(n), k)
+    ]
+    subsets = [subsets[i] for i in rng.permutation(len(subsets))]
+    for sub in subsets[::3]:
+        sub.reverse()
+    (E, e_s), (_, e0), n_gs = _paths(monkeypatch, [model], g.S_full, [0] * len(subsets), subsets)
+    np.testing.assert_array_equal(e_s, e0)
+    assert n_gs > 0
+    _check_against_core(model, g.S_full, subsets, E, e_s)
+
+
+def test_rank_deficient_and_near_singular_subsets_go_to_the_svd(monkeypatch):
+    rng = np.random.default_rng(5)
+    g = random_grasp(rng, n_contacts=4)
+    model = shared_model(g.G, g.J, g.K)
+    S = g.S_full[:, :3]
+    u = rng.standard_normal(S.shape[0])
+    # column 3 = column 0 (rank deficient); 4: column 0 + 1e-12 u (below rtol = 1e-9 relative:
+    # rank deficient by the core's rule); 5: column 0 + 1e-8 u (full rank, but within
+    # CERTIFY_FACTOR of the threshold: the SVD decides); 6: a repeated column in one subset
+    S_full = np.column_stack([S, S[:, 0], S[:, 0] + 1e-12 * u, S[:, 0] + 1e-8 * u])
+    subsets = [[0, 1], [0, 3], [1, 0, 4], [0, 5], [2, 2], [5], [0, 1, 2]]
+    (E, e_s), (_, e0), n_gs = _paths(monkeypatch, [model], S_full, [0] * 7, subsets)
+    np.testing.assert_array_equal(e_s, e0)
+    _check_against_core(model, S_full, subsets, E, e_s)
+    assert n_gs == 3  # [0, 1], [5] and [0, 1, 2]; every other subset by the SVD
+    assert e_s.tolist() == [2, 1, 2, 2, 1, 1, 3]
+
+
+def test_several_models_share_one_pass():
+    rng = np.random.default_rng(11)
+    g = random_grasp(rng, n_contacts=3)
+    models = [shared_model(g.G, g.J, g.K * k) for k in (1.0, 2.5)]
+    subsets = [[0], [0, 1], [1, 2], [0, 1, 2], [0, 1], [0, 1]]
+    which = [0, 1, 1, 0, 0, 1]
+    E, e_s = model_subset_bases(models, g.S_full, which, subsets)
+    for m in range(2):
+        at = [i for i, w in enumerate(which) if w == m]
+        _check_against_core(
+            models[m], g.S_full, [subsets[i] for i in at], [E[i] for i in at], e_s[at]
+        )
+    # the same subset of one model, asked twice, gets the same basis; a scaled K the same range
+    np.testing.assert_array_equal(E[1], E[5])
+    np.testing.assert_allclose(E[1] @ E[1].T, E[4] @ E[4].T, atol=1e-12)
+
+
+def test_power_grasp_all_subsets_rank_and_range(monkeypatch):
+    from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    model = shared_model(g.G, g.J, g.K)
+    subsets = [t for k in range(1, 16) for t in itertools.combinations(range(15), k)]
+    (E, e_s), (E0, e0), n_gs = _paths(monkeypatch, [model], g.S_full, [0] * len(subsets), subsets)
+    np.testing.assert_array_equal(e_s, e0)
+    assert n_gs == len(subsets) - 121  # the subsets of 13-15 synergies have rank 12 < s
+    for i in range(0, len(subsets), 97):
+        np.testing.assert_allclose(E[i] @ E[i].T, E0[i] @ E0[i].T, atol=1e-10)
+    E1, _ = subset_bases(model, g.S_full, subsets[:50])
+    for a, b in zip(E1, E[:50], strict=True):
+        np.testing.assert_allclose(a @ a.T, b @ b.T, atol=1e-12)
