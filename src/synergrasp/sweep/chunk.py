@@ -28,6 +28,7 @@ from ..forces.cones import contact_cones
 from ..forces.optimize import Cost
 from ..forces.problem import ForceProblem
 from ..io.sweep_file import Sweep
+from . import arrow as A
 from .models import sweep_models
 
 #: Columns of a sweep's result table, with their meaning (units) for the docs.
@@ -181,37 +182,35 @@ def run_chunk(sweep: Sweep, chunk: int, threads: int | None = None) -> pa.Table:
     cols["closure_solver"][:] = cl.solver[at]
     cols["closure_fallback"][:] = cl.fallback[at]
     ids, inv = np.unique(ix["subset"], return_inverse=True)
-    names = np.array([",".join(str(i + 1) for i in sweep.subsets[s]) for s in ids], dtype=object)
-    sizes = np.array([len(sweep.subsets[s]) for s in ids], dtype=np.int16)
+    label = [str(i + 1) for i in range(sweep.grasp.S_full.shape[1])]
+    names = [",".join([label[i] for i in sweep.subsets[s]]) for s in ids.tolist()]
+    sizes = np.array([len(sweep.subsets[s]) for s in ids.tolist()], dtype=np.int16)
     off = np.array(sweep.offsets)[ix["offset"]]
     has_f = ~np.isnan(forces[:, 0])
-    f_col = pa.FixedSizeListArray.from_arrays(
-        pa.array(np.where(has_f[:, None], forces, 0.0).ravel()), c, mask=pa.array(~has_f)
-    )
     data = {
-        "problem": pa.array(problems),
-        "chunk": pa.array(np.full(B, chunk, np.int32)),
-        "subset": pa.array(names[inv]),
-        "s": pa.array(sizes[inv]),
-        "offset_x": pa.array(off[:, 0]),
-        "offset_y": pa.array(off[:, 1]),
-        "offset_z": pa.array(off[:, 2]),
-        "k_stru": pa.array(np.array(sweep.k_stru)[ix["k_stru"]]),
-        "k_ss": pa.array(np.array(sweep.k_ss)[ix["k_ss"]]),
-        "mu": pa.array(np.array(sweep.mu)[ix["mu"]]),
-        "f_min": pa.array(np.array(sweep.f_min)[ix["f_min"]]),
-        "f_max": pa.array(np.array(sweep.f_max)[ix["f_max"]]),
-        "cost": pa.array(np.array(sweep.costs, dtype=object)[ix["cost"]]),
-        "rank_G": pa.array(cols["rank_G"]),
-        "e_s": pa.array(cols["e_s"]),
-        "closure": pa.array(cols["closure"]),
-        "margin": pa.array(cols["margin"], from_pandas=True),
-        "closure_solver": pa.array(cols["closure_solver"]),
-        "gfo": pa.array(cols["gfo"]),
-        "value": pa.array(cols["value"], from_pandas=True),
-        "gfo_solver": pa.array(cols["gfo_solver"]),
-        "f": f_col,
-        "closure_fallback": pa.array(cols["closure_fallback"], pa.string()),
-        "gfo_fallback": pa.array(cols["gfo_fallback"], pa.string()),
+        "problem": A.numbers(problems),
+        "chunk": A.numbers(np.full(B, chunk, np.int32)),
+        "subset": A.strings([names[i] for i in inv.tolist()]),
+        "s": A.numbers(sizes[inv]),
+        "offset_x": A.numbers(off[:, 0]),
+        "offset_y": A.numbers(off[:, 1]),
+        "offset_z": A.numbers(off[:, 2]),
+        "k_stru": A.numbers(np.array(sweep.k_stru, dtype=float)[ix["k_stru"]]),
+        "k_ss": A.numbers(np.array(sweep.k_ss, dtype=float)[ix["k_ss"]]),
+        "mu": A.numbers(np.array(sweep.mu, dtype=float)[ix["mu"]]),
+        "f_min": A.numbers(np.array(sweep.f_min, dtype=float)[ix["f_min"]]),
+        "f_max": A.numbers(np.array(sweep.f_max, dtype=float)[ix["f_max"]]),
+        "cost": A.strings(np.array(sweep.costs, dtype=object)[ix["cost"]]),
+        "rank_G": A.numbers(cols["rank_G"]),
+        "e_s": A.numbers(cols["e_s"]),
+        "closure": A.strings(cols["closure"]),
+        "margin": A.floats(cols["margin"]),
+        "closure_solver": A.strings(cols["closure_solver"]),
+        "gfo": A.strings(cols["gfo"]),
+        "value": A.floats(cols["value"]),
+        "gfo_solver": A.strings(cols["gfo_solver"]),
+        "f": A.fixed_lists(forces, has_f),
+        "closure_fallback": A.strings(cols["closure_fallback"]),
+        "gfo_fallback": A.strings(cols["gfo_fallback"]),
     }
     return pa.table(data)
