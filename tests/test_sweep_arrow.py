@@ -60,3 +60,21 @@ def test_a_chunk_is_tabulated_without_pandas():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     rows, pandas = out.stdout.split()
     assert int(rows) > 0 and pandas == "False"
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5])
+def test_unique_rows_equal_numpy_unique_axis_0(k):
+    from synergrasp.sweep.chunk import unique_rows
+
+    rng = np.random.default_rng(k)
+    a = rng.integers(0, 4, (500, k))
+    rows, inv = unique_rows(a)
+    ref, ref_inv = np.unique(a, axis=0, return_inverse=True)
+    np.testing.assert_array_equal(rows, ref)
+    np.testing.assert_array_equal(inv, ref_inv.reshape(-1))
+    np.testing.assert_array_equal(rows[inv], a)
+    # radices whose product overflows int64 take numpy's own path
+    big = np.column_stack([a, rng.integers(0, 2**40, 500), rng.integers(0, 2**40, 500)])
+    rows, inv = unique_rows(big)
+    np.testing.assert_array_equal(rows, np.unique(big, axis=0))
+    np.testing.assert_array_equal(rows[inv], big)

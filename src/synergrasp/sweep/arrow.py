@@ -50,16 +50,17 @@ def booleans(values: np.ndarray) -> pa.Array:
 
 def strings(values) -> pa.Array:
     """A string column of ``values`` (n,): ``str`` items, ``None`` for null."""
-    values = list(values)
-    n = len(values)
-    memo: dict = {None: b""}  # a chunk's columns repeat a few values: encode each once
-    enc = [memo[v] if v in memo else memo.setdefault(v, v.encode()) for v in values]
-    offsets = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(np.fromiter(map(len, enc), dtype=np.int32, count=n), out=offsets[1:])
-    valid = np.fromiter((v is not None for v in values), dtype=bool, count=n)
-    bitmap, nulls = _validity(valid)
-    buffers = [bitmap, pa.py_buffer(offsets), pa.py_buffer(b"".join(enc))]
-    return pa.Array.from_buffers(pa.string(), n, buffers, null_count=nulls)
+    codes: dict = {}  # a chunk's columns repeat a few values: each distinct one encoded once
+    at = np.array([codes.setdefault(v, len(codes)) for v in values], dtype=np.intp)
+    keys = list(codes)
+    enc = [b"" if k is None else k.encode() for k in keys]
+    size = np.array([len(e) for e in enc], dtype=np.int32)
+    offsets = np.zeros(at.size + 1, dtype=np.int32)
+    np.cumsum(size[at], out=offsets[1:])
+    bitmap, nulls = _validity(np.array([k is not None for k in keys], dtype=bool)[at])
+    data = b"".join(map(enc.__getitem__, at.tolist()))
+    buffers = [bitmap, pa.py_buffer(offsets), pa.py_buffer(data)]
+    return pa.Array.from_buffers(pa.string(), at.size, buffers, null_count=nulls)
 
 
 def fixed_lists(values: np.ndarray, valid: np.ndarray) -> pa.Array:
@@ -68,4 +69,7 @@ def fixed_lists(values: np.ndarray, valid: np.ndarray) -> pa.Array:
     values = np.asarray(values, dtype=np.float64)
     c = values.shape[1]
     flat = numbers(np.where(valid[:, None], values, 0.0).ravel())
-    return pa.FixedSizeListArray.from_arrays(flat, c, mask=booleans(~valid))
+    bitmap, nulls = _validity(valid)  # (from_arrays with a mask would import pyarrow.compute)
+    return pa.Array.from_buffers(
+        pa.list_(pa.float64(), c), valid.size, [bitmap], null_count=nulls, children=[flat]
+    )

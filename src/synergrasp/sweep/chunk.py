@@ -69,6 +69,35 @@ def decode(sweep: Sweep, problems: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(a, axis=0, return_inverse=True)`` of a nonnegative int array ``a`` (B, k):
+    the rows are read as mixed-radix integers (one sort of a 1-d array instead of a sort of
+    row records; the same lexicographic order)."""
+    a = np.asarray(a, dtype=np.int64)
+    radix = a.max(axis=0) + 1 if a.size else np.ones(a.shape[1], dtype=np.int64)
+    if float(np.prod(radix.astype(float))) >= 2.0**62:  # would overflow: the general path
+        rows, inv = np.unique(a, axis=0, return_inverse=True)
+        return rows, inv.reshape(-1)
+    code = np.zeros(a.shape[0], dtype=np.int64)
+    for j in range(a.shape[1]):
+        code = code * radix[j] + a[:, j]
+    _, first, inv = np.unique(code, return_index=True, return_inverse=True)
+    return a[first], inv.reshape(-1)
+
+
+class _Bases:
+    """The bases of a chunk's (model, subset) pairs: ``E`` list, ``e_s`` (P,), looked up by
+    the pairs' codes ``model * n_subsets + subset`` (sorted)."""
+
+    def __init__(self, pairs: np.ndarray, E, e_s, n_subsets: int):
+        self.E, self.e_s, self.n = E, np.asarray(e_s), n_subsets
+        self.codes = pairs[:, 0].astype(np.int64) * n_subsets + pairs[:, 1]
+
+    def at(self, m, s) -> np.ndarray:
+        """Pair numbers of models ``m`` and subsets ``s`` (arrays or numbers)."""
+        return np.searchsorted(self.codes, np.asarray(m, dtype=np.int64) * self.n + s)
+
+
 def _take(cl: BatchClosure, at: np.ndarray) -> BatchClosure:
     """The closure results of instances ``at`` (in that order)."""
     return dataclasses.replace(
@@ -105,7 +134,7 @@ def _blocks(sweep: Sweep, models, bases, keys: np.ndarray, cost: Cost | None = N
             grasp.tau_max if cost is not None else None,
         )
         subs = keys[part, -1]
-        E = [bases[(m, int(s))][0] for s in subs]
+        E = [bases.E[j] for j in bases.at(m, subs).tolist()]
         S = (
             [grasp.S_full[:, list(sweep.subsets[int(s)])] for s in subs]
             if cost is Cost.ETA2
@@ -141,23 +170,21 @@ def run_chunk(sweep: Sweep, chunk: int, threads: int | None = None) -> pa.Table:
     }
     forces = np.full((B, c), np.nan)
     model_key = np.stack([ix["offset"], ix["k_stru"], ix["k_ss"]], axis=1)
-    keys, m_of = np.unique(model_key, axis=0, return_inverse=True)
-    m_of = m_of.reshape(-1)
+    keys, m_of = unique_rows(model_key)
     models = sweep_models(sweep, keys)
     # the bases of every (model, subset) the chunk needs: stacked SVDs across the models
-    pairs = np.unique(np.stack([m_of, ix["subset"]], axis=1), axis=0)
+    pairs = unique_rows(np.stack([m_of, ix["subset"]], axis=1))[0]
     E, e_s = model_subset_bases(
         [model for _, model in models],
         sweep.grasp.S_full,
         pairs[:, 0],
-        [sweep.subsets[int(s)] for s in pairs[:, 1]],
+        [sweep.subsets[s] for s in pairs[:, 1].tolist()],
     )
-    bases = {(int(m), int(s)): (E[j], int(e_s[j])) for j, (m, s) in enumerate(pairs)}
+    bases = _Bases(pairs, E, e_s, len(sweep.subsets))
     # force closure: one instance per (model, mu, subset), all in one batched solve
     cl_key = np.stack([m_of, ix["mu"], ix["subset"]], axis=1)
-    cl_keys, cl_of = np.unique(cl_key, axis=0, return_inverse=True)
+    cl_keys, cl_of = unique_rows(cl_key)
     cl = solve_closure_batch(BlockInstances(_blocks(sweep, models, bases, cl_keys)))
-    cl_of = cl_of.reshape(-1)
     for i_cost, name in enumerate(sweep.costs):
         cost = Cost.parse(name)
         rows = np.nonzero(ix["cost"] == i_cost)[0]
@@ -175,8 +202,8 @@ def run_chunk(sweep: Sweep, chunk: int, threads: int | None = None) -> pa.Table:
         cols["gfo_fallback"][rows] = res.fallback
         forces[rows] = res.f
     at = cl_of
-    cols["rank_G"][:] = [models[m][1].rank_G for m in m_of]
-    cols["e_s"][:] = [bases[(int(m), int(s))][1] for m, s in zip(m_of, ix["subset"], strict=True)]
+    cols["rank_G"][:] = np.array([model.rank_G for _, model in models])[m_of]
+    cols["e_s"][:] = bases.e_s[bases.at(m_of, ix["subset"])]
     cols["closure"][:] = cl.status[at]
     cols["margin"][:] = cl.margin[at]
     cols["closure_solver"][:] = cl.solver[at]
