@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
 import time
 from pathlib import Path
 
@@ -65,6 +66,49 @@ def batched(path, subsets):
         closure=cl,
     )
     return cl, res
+
+
+def former_path(path, subsets):
+    """:func:`batched` as it was before this session's changes on this side of the compiled
+    method: subset bases by stacked SVDs only, margin programs with one refinement step."""
+    from synergrasp.forces.batch import bases, solve
+
+    saved = bases.PREFIX_BASES, solve.MARGIN_REFINE
+    bases.PREFIX_BASES, solve.MARGIN_REFINE = False, 1
+    try:
+        return batched(path, subsets)
+    finally:
+        bases.PREFIX_BASES, solve.MARGIN_REFINE = saved
+
+
+def parts(path, subsets, repeat=3):
+    """Best-of-``repeat`` times (s) of the batched path's parts: bases (Gram-Schmidt + SVDs, and
+    SVDs only), closure (margin refinement 0 and 1), GFO; alternating, same process."""
+    from synergrasp.forces.batch import bases, solve
+
+    g = load_grasp(path)
+    model = shared_model(g.G, g.J, g.K)
+    out: dict[str, list[float]] = {}
+
+    def timed(name, f, *a, **k):
+        t = time.perf_counter()
+        r = f(*a, **k)
+        out.setdefault(name, []).append(time.perf_counter() - t)
+        return r
+
+    args = (g.contact_types, g.mu, g.mu_t, model.rank_G)
+    f0 = model.G_KR @ g.w_E
+    for _ in range(repeat):
+        E, _ = timed("bases", subset_bases, model, g.S_full, subsets)
+        bases.PREFIX_BASES = False
+        timed("bases, SVDs only", subset_bases, model, g.S_full, subsets)
+        bases.PREFIX_BASES = True
+        cl = timed("closure", batched_force_closure, E, *args)
+        solve.MARGIN_REFINE = 1
+        timed("closure, refine 1", batched_force_closure, E, *args)
+        solve.MARGIN_REFINE = 0
+        timed("gfo", batched_gfo, E, *args, "f2", f0, g.f_min, g.f_max, closure=cl)
+    return {k: min(v) for k, v in out.items()}
 
 
 def clarabel_loop(path, subsets):
@@ -221,12 +265,17 @@ def main():
     t = time.perf_counter()
     batched(GRASP, subsets[:64])
     t_first = time.perf_counter() - t
-    runs = []
-    for _ in range(3):
+    runs, former = [], []
+    for _ in range(3):  # alternating with the former path (the same-run baseline)
         t = time.perf_counter()
         cl, res = batched(GRASP, subsets)
         runs.append(time.perf_counter() - t)
-    t_batch = min(runs)
+        t = time.perf_counter()
+        cl0, res0 = former_path(GRASP, subsets)
+        former.append(time.perf_counter() - t)
+    t_batch, t_former = min(runs), min(former)
+    same0 = np.array_equal(cl.status, cl0.status) and np.array_equal(res.status, res0.status)
+    part = parts(GRASP, subsets)
     # the same through the sweep runner: sweep file -> Parquet chunk files
     import tempfile
 
@@ -270,7 +319,22 @@ def main():
     def note(idx):
         return "all" if idx.size == N else f"sample of {idx.size}, extrapolated"
 
+    print(f"load average (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"all {N} synergy subsets of {GRASP.name} (reconstructed grasp): force closure + ||f||_2")
+    print(
+        f"TARGET (issue 13: <= 1 s warm): batched path {t_batch:.3f} s; the former path "
+        f"(bases by SVDs only, margin refinement 1) {t_former:.3f} s, same run: "
+        f"{t_former / t_batch:.2f}x; statuses identical to it: {same0}"
+    )
+    print(
+        f"{'part (best of 3, alternating)':<34} {'time (s)':>10} {'baseline':<22} {'time (s)':>9} ratio"
+    )
+    for name, base in (("bases", "bases, SVDs only"), ("closure", "closure, refine 1")):
+        print(
+            f"{name:<34} {part[name]:10.3f} {base:<22} {part[base]:9.3f} "
+            f"{part[base] / part[name]:.2f}x"
+        )
+    print(f"{'gfo':<34} {part['gfo']:10.3f}")
     print(f"{'path':<34} {'time (s)':>10} {'per subset':>12} {'vs batched':>11}  how timed")
     rows = [
         ("batched (C IPM + fallback)", t_batch, "all, best of 3"),

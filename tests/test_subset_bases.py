@@ -35,7 +35,7 @@ def _paths(monkeypatch, *args):
 
     monkeypatch.setattr(bases, "_prefix_bases", counted)
     fast = model_subset_bases(*args)
-    monkeypatch.setattr(bases, "_prefix_bases", lambda *a: np.zeros(a[5].shape[0], dtype=bool))
+    monkeypatch.setattr(bases, "PREFIX_BASES", False)
     svd = model_subset_bases(*args)
     return fast, svd, calls[0]
 
@@ -108,3 +108,25 @@ def test_power_grasp_all_subsets_rank_and_range(monkeypatch):
     E1, _ = subset_bases(model, g.S_full, subsets[:50])
     for a, b in zip(E1, E[:50], strict=True):
         np.testing.assert_allclose(a @ a.T, b @ b.T, atol=1e-12)
+
+
+def test_margin_programs_without_refinement_decide_as_with_it(monkeypatch):
+    """``solve.MARGIN_REFINE = 0`` against one refinement step, on 2,000 seeded random subsets
+    of the power grasp: the same statuses and solvers, margins within 1e-10."""
+    from synergrasp.forces.batch import solve
+    from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    model = shared_model(g.G, g.J, g.K)
+    subsets = [t for k in range(1, 16) for t in itertools.combinations(range(15), k)]
+    pick = np.random.default_rng(3).choice(len(subsets), 2000, replace=False)
+    E, _ = subset_bases(model, g.S_full, [subsets[i] for i in pick])
+    args = (E, g.contact_types, g.mu, g.mu_t, model.rank_G)
+    assert solve.MARGIN_REFINE == 0
+    fast = solve.batched_force_closure(*args)
+    monkeypatch.setattr(solve, "MARGIN_REFINE", 1)
+    ref = solve.batched_force_closure(*args)
+    np.testing.assert_array_equal(fast.status, ref.status)
+    np.testing.assert_array_equal(fast.solver, ref.solver)
+    np.testing.assert_allclose(fast.margin, ref.margin, rtol=0, atol=1e-10)
+    assert np.mean(fast.solver == "batched") > 0.99

@@ -99,6 +99,9 @@ def model_subset_bases(
 #: factor covers the round-off of the bound itself (relative ``~ s eps cond``, below 1e-5 for
 #: any certified subset, whose condition number is below ``1 / (CERTIFY_FACTOR rtol)``).
 CERTIFY_FACTOR = 10.0
+#: Use the Gram-Schmidt path where it is certified (False: stacked SVDs for every subset, the
+#: former path; kept for ``benchmarks/bench_sweep.py``'s same-run baseline and the tests).
+PREFIX_BASES = True
 
 
 def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray], np.ndarray]:
@@ -116,7 +119,11 @@ def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray
     tol = models[0].tol
     F = np.stack([m.F for m in models])  # (M, c, n)
     KJ_F = np.array([np.linalg.norm(m.KJ) for m in models])  # Frobenius >= 2-norm
-    done = _prefix_bases(F @ S_full, S_full, KJ_F, tol, which, P, sizes, E, e_s)
+    done = (
+        _prefix_bases(F @ S_full, S_full, KJ_F, tol, which, P, sizes, E, e_s)
+        if PREFIX_BASES
+        else np.zeros(B, dtype=bool)
+    )
     rest = np.nonzero(~done)[0]
     ST = S_full.T
     for s in np.unique(sizes[rest]):

@@ -81,6 +81,15 @@ from .programs import gfo_stack, margin_stack
 
 #: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
 NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
+#: Iterative-refinement steps of the margin programs' Newton solves (``refine`` of
+#: :func:`.ipm.solve_cone_batch`). Zero: the margin program is a small well-scaled SOCP whose
+#: iterate the certificates (the bracket ``t_up - t_lo <= BRACKET_TOL``) accept or send to the
+#: Clarabel path whatever the method did, and without refinement they accept the same instances:
+#: on the 32,767 subsets of each example grasp the statuses are identical, the fallbacks the same
+#: (power grasp: 1 of 32,767) and the margins within 1e-13, for 10-45% less time in the method
+#: (power grasp 1.03 -> 0.94 s of CPU, one thread). The GFO keeps the method's default (one
+#: step): without it 120 more of the power grasp's GFOs went to Clarabel.
+MARGIN_REFINE = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,7 +174,9 @@ def solve_closure_batch(
         cones, scale = inst.cones(idx)
         E = inst.E(idx)
         prog, y_p, N, a_norm = margin_stack(cones, E, scale)
-        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, st, it = solve_cone_batch(
+            prog.G, prog.h, prog.c, prog.l, prog.q, refine=MARGIN_REFINE
+        )
         iters[idx] = it
         y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
         f = np.einsum("bce,be->bc", E, y)
