@@ -58,6 +58,7 @@ from typing import cast
 
 import numpy as np
 
+from ...model._threads import blas_single_thread
 from ..closure import MARGIN_TOL, solve_closure
 from ..conic import SolverCache
 from ..gfo_program import Cost
@@ -159,7 +160,15 @@ def solve_closure_batch(
 ) -> BatchClosure:
     """Force closure of every problem (any cones, ``rank_G``; see the module docstring):
     instances whose margin programs share a layout (contact types and ``e_s``) are solved in
-    one batch, each with its own ``E_s`` and cone scale (``mu``, ``mu_t``)."""
+    one batch, each with its own ``E_s`` and cone scale (``mu``, ``mu_t``).
+
+    BLAS is held at one thread meanwhile (the stacked products are many small matrices, which
+    BLAS threads only contend for; ``blas_single_thread``)."""
+    with blas_single_thread():
+        return _solve_closure_batch(problems, cache)
+
+
+def _solve_closure_batch(problems, cache) -> BatchClosure:
     inst = problems if isinstance(problems, Instances) else Instances(problems)
     B = len(inst)
     status = np.full(B, Status.NOT_FORCE_CLOSURE.value, dtype=object)
@@ -304,8 +313,13 @@ def solve_gfo_batch(
     """Grasping force optimisation (34) of every problem; see :func:`batched_gfo` and the
     module docstring. Instances whose programs share a layout (contact types, ``e_s``, the
     cost's rows, ``f_max`` bound or not, number of limited coordinates) are solved in one
-    batch, each with its own ``E_s``, ``f0``, cone scale, limits, ``J`` and ``S``."""
-    cost = Cost.parse(cost)
+    batch, each with its own ``E_s``, ``f0``, cone scale, limits, ``J`` and ``S``; BLAS at one
+    thread as in :func:`solve_closure_batch`."""
+    with blas_single_thread():
+        return _solve_gfo_batch(problems, Cost.parse(cost), closure, cache)
+
+
+def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
     inst = problems if isinstance(problems, Instances) else Instances(problems, cost)
     B, c = len(inst), inst.c
     status = np.full(B, Status.NOT_FORCE_CLOSURE.value, dtype=object)
