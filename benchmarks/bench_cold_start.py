@@ -83,6 +83,10 @@ def _cli(cache: str, out: str, python: str = sys.executable) -> float:
     return time.perf_counter() - t
 
 
+def _load() -> str:
+    return ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
 def _row(name: str, t: float, base: float, base_name: str) -> None:
     print(f"{name:<44} {t:8.3f} s  {base_name:<34} {base:8.3f} s  {t / base:8.3g}x")
 
@@ -104,6 +108,7 @@ def main():
     from synergrasp.forces.batch.ipm import available, get_num_threads
 
     print(f"compiled method built: {available()}; threads: {get_num_threads()}")
+    print(f"load average at start (1, 5, 15 min): {_load()}")
     with tempfile.TemporaryDirectory() as tmp:
         caches = [os.path.join(tmp, f"cache{i}") for i in range(6)]
         for c in caches:
@@ -142,6 +147,10 @@ def main():
         f"reused Clarabel (sample {idx.size})",
     )
     _row("synergrasp sweep (whole command)", cli_cold, cli_warm, "same, second process")
+    print(
+        f"TARGET (issue 13: <= 3 s from the start of solving, fresh process): {sweep_cold:.3f} s; "
+        f"import {imp_cold:.3f} s reported separately"
+    )
     if base is not None:
         print(f"baseline interpreter {args.baseline_python} (fresh processes, empty caches):")
         name = "baseline install, cold"
@@ -149,6 +158,7 @@ def main():
         _row("first call: batched, 64 subsets", first_cold, base[1], name)
         _row("all-subsets sweep, from start of solving", sweep_cold, base[2], name)
         _row("synergrasp sweep (whole command)", cli_cold, base[3], name)
+    print(f"load average at end (1, 5, 15 min): {_load()}")
 
 
 if __name__ == "__main__":
