@@ -130,3 +130,33 @@ def test_margin_programs_without_refinement_decide_as_with_it(monkeypatch):
     np.testing.assert_array_equal(fast.solver, ref.solver)
     np.testing.assert_allclose(fast.margin, ref.margin, rtol=0, atol=1e-10)
     assert np.mean(fast.solver == "batched") > 0.99
+
+
+@pytest.mark.parametrize("cost", ["f2", "eta2"])
+def test_shared_instances_layouts_group_by_size_and_cost_rows(cost):
+    """``SharedInstances.layouts``: every instance of e_s >= 1 in exactly one group, in order,
+    keyed by e_s (and the engaged synergies for eta2), keys ascending — against a dict built
+    instance by instance."""
+    from synergrasp.forces.batch.instances import shared_instances
+    from synergrasp.forces.gfo_program import Cost
+
+    rng = np.random.default_rng(8)
+    g = random_grasp(rng, n_contacts=4)
+    model = shared_model(g.G, g.J, g.K)
+    n = g.S_full.shape[1]
+    subsets = [list(rng.choice(n, int(rng.integers(1, 5)), replace=False)) for _ in range(60)]
+    E, _ = subset_bases(model, g.S_full, subsets)
+    E = list(E) + [np.zeros((g.c, 0))]  # e_s = 0: no program
+    S = [g.S_full[:, s] for s in subsets] + [g.S_full[:, :1]]
+    inst = shared_instances(
+        E, g.contact_types, g.mu, g.mu_t, model.rank_G, J=g.J, S_list=S, cost=Cost.parse(cost)
+    )
+    for gfo in (False, True):
+        ref: dict = {}
+        for i, Eb in enumerate(E):
+            if Eb.shape[1] >= 1:
+                key = (Eb.shape[1], S[i].shape[1]) if gfo and cost == "eta2" else (Eb.shape[1],)
+                ref.setdefault(key, []).append(i)
+        got = inst.layouts(gfo)
+        assert list(got) == sorted(ref)
+        assert {k: v.tolist() for k, v in got.items()} == ref

@@ -191,15 +191,23 @@ class SharedInstances(Instances):
             return {(e0,): np.arange(self.e_s.size)} if e0 >= 1 else {}
         if gfo and self.cost is Cost.ETA2:  # the cost's rows: one per engaged synergy
             r = np.array([np.asarray(S).shape[1] for S in self.S_list or ()], dtype=int)
-            keys = np.stack([self.e_s, r], axis=1)
         else:
-            keys = self.e_s[:, None]
+            r = np.zeros_like(self.e_s)
+        # one integer per (e_s, r), sorted as the pairs are; instances in order within each
+        code = self.e_s.astype(np.int64) * (int(r.max(initial=0)) + 1) + r
+        order = np.argsort(code, kind="stable")
+        cut = np.flatnonzero(np.diff(code[order])) + 1
         out = {}
-        for key in np.unique(keys, axis=0):
-            if key[0] < 1:
+        for idx in np.split(order, cut):
+            if idx.size == 0 or self.e_s[idx[0]] < 1:
                 continue
-            idx = np.nonzero(np.all(keys == key, axis=1))[0]
-            out[tuple(int(k) for k in key)] = idx
+            i = int(idx[0])
+            key = (
+                (int(self.e_s[i]), int(r[i]))
+                if gfo and self.cost is Cost.ETA2
+                else (int(self.e_s[i]),)
+            )
+            out[key] = idx
         return out
 
     def cones(self, idx):
@@ -286,10 +294,13 @@ def shared_instances(
         tau_max,
     )
     n = None if t.J is None else t.J.shape[1]
-    E_list = [np.asarray(E, dtype=float) for E in E_list]
-    for i, E in enumerate(E_list):
-        if E.ndim != 2 or E.shape[0] != c:
-            raise InputError(f"E_list[{i}]: expected shape ({c}, any), got {E.shape}")
+    E_list = [
+        E if type(E) is np.ndarray and E.dtype == np.float64 else np.asarray(E, dtype=float)
+        for E in E_list
+    ]
+    bad = next((i for i, E in enumerate(E_list) if E.ndim != 2 or E.shape[0] != c), None)
+    if bad is not None:
+        raise InputError(f"E_list[{bad}]: expected shape ({c}, any), got {E_list[bad].shape}")
     if S_list is not None:
         S_list = [np.asarray(S, dtype=float) for S in S_list]
         for i, S in enumerate(S_list):
