@@ -6,7 +6,11 @@ Force closure and the ||f||_2 force optimisation (34) on ``examples/grasps/power
 CVXPY/ECOS (tight tolerances) is solved as a third, independent reference and the table says
 which of the two it sides with.
 
-Run: ``PYTHONPATH=src python benchmarks/verify_all_subsets.py`` (about a minute).
+``--grasp FILE`` checks another grasp file the same way, with its external wrench: both paths
+get ``f0 = G_K^R w_E`` (the power grasp's default run keeps ``f0 = 0``, as before).
+
+Run: ``PYTHONPATH=src python benchmarks/verify_all_subsets.py [--grasp FILE]`` (about a minute
+per grasp).
 """
 
 from __future__ import annotations
@@ -41,13 +45,20 @@ def ecos_margin(E, mu):
 
 
 def main():
-    g = load_grasp(GRASP)
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grasp", type=Path, default=None, help="another grasp file (with its w_E)")
+    path = ap.parse_args().grasp or GRASP
+    g = load_grasp(path)
     model = shared_model(g.G, g.J, g.K)
-    subsets = [c for k in range(1, 16) for c in itertools.combinations(range(15), k)]
+    n = g.S_full.shape[1]
+    subsets = [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
     E, _ = subset_bases(model, g.S_full, subsets)
+    f0 = None if path == GRASP else model.G_KR @ g.w_E
     cl = batched_force_closure(E, g.contact_types, g.mu, g.mu_t, model.rank_G)
     res = batched_gfo(
-        E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", None, g.f_min, g.f_max, closure=cl
+        E, g.contact_types, g.mu, g.mu_t, model.rank_G, "f2", f0, g.f_min, g.f_max, closure=cl
     )
     cache = SolverCache()
     tally = Counter()
@@ -60,7 +71,7 @@ def main():
             g.mu_t,
             model.rank_G,
             "f2",
-            None,
+            f0,
             g.f_min,
             g.f_max,
             cache=cache,
@@ -92,7 +103,7 @@ def main():
         )
         tally[key] += 1
     print(
-        f"{len(E)} subsets of {GRASP.name}; batched path solved "
+        f"{len(E)} subsets of {path.name}; batched path solved "
         f"{np.mean(cl.solver != 'clarabel'):.2%} of the closure and "
         f"{np.mean(res.solver != 'clarabel'):.2%} of the GFO instances itself"
     )

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..cones import ContactCones
 from .ipm import solve_cone_batch
-from .programs import gfo_stack
+from .programs import StackedProgram, _friction_rows, _scaled, gfo_stack
 
 #: Margins within this distance of MARGIN_TOL are left to the Clarabel path.
 DECISION_BAND = 1e-9
@@ -37,6 +37,53 @@ def exceeds_f_max(cones, E, F0, f_min, f_max, scale=None) -> np.ndarray:
     lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
     f_max = np.asarray(f_max, dtype=float)
     return in_cone(z, prog.l, prog.q) & (lower > f_max * (1.0 + FEAS_TOL) + FEAS_TOL)
+
+
+def infeasible_gfo(cones: ContactCones, E, F0, f_min, scale=None) -> np.ndarray:
+    """True (B,) where no ``f = f0 + E_s y`` meets the friction cones and ``f_n >= f_min``,
+    certified: then every GFO of these instances (any cost, ``f_max``, torque limits) is
+    infeasible.
+
+    The phase-one program ``max t`` over ``(y, t)`` s.t. every contact's cone vector of ``f``
+    with ``t`` taken off its first entry (the normal force, scaled) in its cone, ``f_n - f_min
+    >= t`` and ``t <= t_cap = 1 + max|f0|`` (N; keeps it bounded) is strictly feasible for any
+    ``y`` and small ``t``, so the method needs no infeasible start. The GFO is feasible iff its
+    optimum ``t* >= 0``; the dual bound (dual iterate in the dual cone, less the dual residual
+    times a bound on ``||x||``; :func:`dual_bound`) is an upper bound on ``t*``, and an instance
+    is certified infeasible when that bound is below ``-FEAS_TOL * max(1, max|f0|)``: every
+    force violates a cone or ``f_min`` by more than the certified GFOs are allowed to
+    (:data:`FEAS_TOL`), so the Clarabel path's feasibility tolerance (1e-8) cannot find one
+    either. ``E`` (B, c, e), ``F0`` (B, c) N, ``f_min`` a number or (B,) N, ``scale`` (B, c).
+    """
+    B, c, e = E.shape
+    lin, soc, q = _friction_rows(cones)
+    TE, Tf0 = _scaled(cones, scale, E), _scaled(cones, scale, F0)
+    first = np.zeros(c)
+    first[cones.offsets[:-1]] = 1.0  # t comes off each block's first entry
+    lo = np.broadcast_to(np.asarray(f_min, dtype=float).reshape(-1, 1), (B, 1))
+    f_scale = np.maximum(1.0, np.max(np.abs(F0), axis=1))  # (B,)
+    k = cones.k
+    G = np.zeros((B, lin.size + k + 1 + soc.size, e + 1))
+    h = np.empty((B, G.shape[1]))
+    G[:, : lin.size, :e] = -TE[:, lin]
+    G[:, : lin.size, e] = first[lin]
+    h[:, : lin.size] = Tf0[:, lin]
+    r = lin.size
+    G[:, r : r + k, :e] = -E[:, cones.normal]
+    G[:, r : r + k, e] = 1.0  # f_n - f_min - t >= 0
+    h[:, r : r + k] = F0[:, cones.normal] - lo
+    G[:, r + k, e] = 1.0  # t <= t_cap
+    h[:, r + k] = f_scale
+    r += k + 1
+    G[:, r:, :e] = -TE[:, soc]
+    G[:, r:, e] = first[soc]
+    h[:, r:] = Tf0[:, soc]
+    cvec = np.zeros(e + 1)
+    cvec[e] = -1.0
+    prog = StackedProgram(G, h, cvec, r, np.array(q, dtype=int))
+    x, _, z, _, _ = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+    t_up = -dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
+    return in_cone(z, prog.l, prog.q) & (t_up < -FEAS_TOL * f_scale)
 
 
 def dual_bound(prog, z: np.ndarray, x_bound: np.ndarray) -> np.ndarray:

@@ -74,6 +74,7 @@ from .certificates import (
     dual_bound,
     exceeds_f_max,
     in_cone,
+    infeasible_gfo,
     margin_of,
 )
 from .instances import Instances, shared_instances
@@ -259,6 +260,9 @@ def _violation(cones, scale, f, f_min, f_max, tau_f, lim) -> np.ndarray:
 
 #: Solve the GFO first without its ``f_max`` and torque-limit rows (exact; see :func:`_gfo_pass`).
 RELAX_LIMITS = True
+#: Certify infeasible GFOs by the phase-one program (:func:`.certificates.infeasible_gfo`): before
+#: the solve where the closure is NOT_FORCE_CLOSURE, after it where the solve is not certified.
+CERTIFY_INFEASIBLE = True
 
 
 def _rows(a, j):
@@ -346,6 +350,21 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
         F0 = np.ascontiguousarray(f0[keep])
         sc = None if scale is None else scale[keep]
         lo, hi = f_min[keep], f_max[keep]
+        if closure is not None and CERTIFY_INFEASIBLE:
+            # not force-closure: most such GFOs are infeasible; a certified phase-one program
+            # decides them (NOT_FORCE_CLOSURE, optimize's rule) instead of a solve to the
+            # iteration limit and the Clarabel path
+            j = np.nonzero(closure.status[idx_s] == Status.NOT_FORCE_CLOSURE.value)[0]
+            out = np.zeros(idx_s.size, dtype=bool)
+            if j.size:
+                out[j] = infeasible_gfo(cones, E[j], F0[j], lo[j], None if sc is None else sc[j])
+            if np.any(out):
+                solver[idx_s[out]] = BATCHED  # status: NOT_FORCE_CLOSURE already
+                inn = ~out
+                idx_s, E, F0, lo, hi = idx_s[inn], E[inn], F0[inn], lo[inn], hi[inn]
+                sc = None if sc is None else sc[inn]
+                if idx_s.size == 0:
+                    continue
         WE, Wf0 = inst.weighted(idx_s, E, F0)
         tau = inst.tau(idx_s, E, F0)
         data = (cones, E, F0, lo, hi, WE, Wf0, tau, sc)
@@ -357,6 +376,9 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
             infeasible[j] = exceeds_f_max(
                 cones, E[j], F0[j], lo[j], hi[j], None if sc is None else sc[j]
             )
+        if closure is not None and CERTIFY_INFEASIBLE and np.any(~ok & ~infeasible):
+            j = np.nonzero(~ok & ~infeasible)[0]
+            infeasible[j] = infeasible_gfo(cones, E[j], F0[j], lo[j], None if sc is None else sc[j])
         # re-solve with the limit rows where the relaxation failed and f_max is not out of reach
         # (a certified-infeasible instance has no feasible force the full program could return)
         if relax and np.any(~ok & ~infeasible):
