@@ -30,6 +30,11 @@ by the batch only when certificates computed from its iterate decide it:
   or NOT_FORCE_CLOSURE when the closure says so (the rule of :mod:`synergrasp.forces.optimize`).
   The GFO is solved first without its ``f_max`` and torque-limit rows and certified against
   them (an exact relaxation, :func:`_gfo_pass`); the rest is solved again with the rows.
+  An instance whose phase-one program (:func:`.certificates.infeasible_gfo`) certifies that no
+  force meets the cones and ``f_min`` is infeasible, by the same rule; it is solved before the
+  GFO where the closure is NOT_FORCE_CLOSURE (with an external load ``f0 != 0`` most of those
+  GFOs are infeasible, which the interior-point method cannot detect) and after it where the
+  GFO is not certified.
 
 The interior-point status itself decides nothing: an iterate that stopped on round-off but
 carries these certificates is accepted, one that converged but does not is not.
