@@ -111,6 +111,28 @@ def parts(path, subsets, repeat=3):
     return {k: min(v) for k, v in out.items()}
 
 
+def cpu_one_thread(subsets, repeat=3):
+    """CPU time (s) of the batched path and the former one with the compiled method on one
+    thread, best of ``repeat`` alternating: a figure the machine's load moves far less than
+    wall time (BLAS held at one thread as well)."""
+    from synergrasp.forces.batch.ipm import get_num_threads, set_num_threads
+    from synergrasp.model._threads import blas_single_thread
+
+    n = get_num_threads()
+    set_num_threads(1)
+    out: dict[str, list[float]] = {"new": [], "former": []}
+    try:
+        with blas_single_thread():
+            for _ in range(repeat):
+                for name, f in (("new", batched), ("former", former_path)):
+                    t = time.process_time()
+                    f(GRASP, subsets)
+                    out[name].append(time.process_time() - t)
+    finally:
+        set_num_threads(n)
+    return {k: min(v) for k, v in out.items()}
+
+
 def clarabel_loop(path, subsets):
     g = load_grasp(path)
     cache = SolverCache()
@@ -275,6 +297,7 @@ def main():
         former.append(time.perf_counter() - t)
     t_batch, t_former = min(runs), min(former)
     same0 = np.array_equal(cl.status, cl0.status) and np.array_equal(res.status, res0.status)
+    cpu = cpu_one_thread(subsets)
     part = parts(GRASP, subsets)
     # the same through the sweep runner: sweep file -> Parquet chunk files
     import tempfile
@@ -325,6 +348,10 @@ def main():
         f"TARGET (issue 13: <= 1 s warm): batched path {t_batch:.3f} s; the former path "
         f"(bases by SVDs only, margin refinement 1) {t_former:.3f} s, same run: "
         f"{t_former / t_batch:.2f}x; statuses identical to it: {same0}"
+    )
+    print(
+        f"CPU time, compiled method on one thread: {cpu['new']:.3f} s; former path "
+        f"{cpu['former']:.3f} s; ratio {cpu['former'] / cpu['new']:.2f}x"
     )
     print(
         f"{'part (best of 3, alternating)':<34} {'time (s)':>10} {'baseline':<22} {'time (s)':>9} ratio"
