@@ -160,3 +160,18 @@ def test_shared_instances_layouts_group_by_size_and_cost_rows(cost):
         got = inst.layouts(gfo)
         assert list(got) == sorted(ref)
         assert {k: v.tolist() for k, v in got.items()} == ref
+
+
+@pytest.mark.parametrize("bad", [-1, 99])
+def test_column_indices_out_of_range_are_an_input_error(bad):
+    from synergrasp.errors import InputError
+
+    g = random_grasp(np.random.default_rng(0), n_contacts=3)
+    model = shared_model(g.G, g.J, g.K)
+    n = g.S_full.shape[1]
+    with pytest.raises(InputError) as err:
+        subset_bases(model, g.S_full, [[0], [1, bad]])
+    assert str(err.value) == (
+        f"subsets: expected 0-based column indices of S_full (0 to {n - 1}), got {bad}; "
+        "pass each subset as the columns it engages"
+    )

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import InputError
 from ...linalg import RankTol, _tol, numerical_rank, stacked_ranks
 from ...model._threads import blas_single_thread
 from ...model.subspaces import force_maps
@@ -112,10 +113,16 @@ def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray
     e_s = np.zeros(B, dtype=int)
     sizes = np.array([len(sub) for sub in subsets], dtype=int)
     smax = int(sizes.max()) if B else 0
+    flat = np.fromiter(itertools.chain.from_iterable(subsets), dtype=int, count=int(sizes.sum()))
+    n_syn = S_full.shape[1]
+    if flat.size and (flat.min() < 0 or flat.max() >= n_syn):
+        bad = int(flat[(flat < 0) | (flat >= n_syn)][0])
+        raise InputError(
+            f"subsets: expected 0-based column indices of S_full (0 to {n_syn - 1}), got {bad}; "
+            "pass each subset as the columns it engages"
+        )
     P = np.full((B, smax), -1, dtype=int)  # the subsets' columns, row by row, -1 after the end
-    P[np.arange(smax) < sizes[:, None]] = np.fromiter(
-        itertools.chain.from_iterable(subsets), dtype=int, count=int(sizes.sum())
-    )
+    P[np.arange(smax) < sizes[:, None]] = flat
     tol = models[0].tol
     F = np.stack([m.F for m in models])  # (M, c, n)
     KJ_F = np.array([np.linalg.norm(m.KJ) for m in models])  # Frobenius >= 2-norm
