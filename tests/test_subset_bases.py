@@ -175,3 +175,50 @@ def test_column_indices_out_of_range_are_an_input_error(bad):
         f"subsets: expected 0-based column indices of S_full (0 to {n - 1}), got {bad}; "
         "pass each subset as the columns it engages"
     )
+
+
+def test_subsets_spanning_range_F_share_one_basis_and_one_program(monkeypatch):
+    """The power grasp's 576 subsets with e_s = rank F = 12 get one basis object, the core's
+    ``E`` (range F); the batched solvers solve their programs once, and every result equals
+    what each subset gets with its own basis (statuses, solvers; margins and optima to 1e-9)."""
+    from synergrasp.forces.batch import solve
+    from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    model = shared_model(g.G, g.J, g.K)
+    subsets = [t for k in range(10, 16) for t in itertools.combinations(range(15), k)]
+    E, e_s = subset_bases(model, g.S_full, subsets)
+    full = np.nonzero(e_s == 12)[0]
+    assert full.size == 576 and len({id(E[i]) for i in full}) == 1
+    core_E = internal_forces(model.G, model.J, model.K, g.S_full, model.tol).E
+    np.testing.assert_allclose(projector(E[full[0]]), projector(core_E), atol=1e-12)
+
+    counted = []
+    real = solve.solve_cone_batch
+
+    def counting(G, *a, **k):
+        counted.append(G.shape[0])
+        return real(G, *a, **k)
+
+    monkeypatch.setattr(solve, "solve_cone_batch", counting)
+    args = (g.contact_types, g.mu, g.mu_t, model.rank_G)
+    f0 = model.G_KR @ g.w_E
+
+    def run(E):
+        counted.clear()
+        cl = solve.batched_force_closure(E, *args)
+        res = solve.batched_gfo(E, *args, "f2", f0, g.f_min, g.f_max, closure=cl)
+        return cl, res, sum(counted)
+
+    cl, res, n_shared = run(E)
+    monkeypatch.setattr(bases, "SHARE_FULL_RANGE", False)
+    E_own, _ = subset_bases(model, g.S_full, subsets)
+    assert len({id(E_own[i]) for i in full}) == 576
+    cl0, res0, n_own = run(E_own)
+    assert n_own - n_shared >= 2 * 575  # one margin and one GFO program instead of 576 each
+    np.testing.assert_array_equal(cl.status, cl0.status)
+    np.testing.assert_array_equal(res.status, res0.status)
+    np.testing.assert_array_equal(cl.solver, cl0.solver)
+    np.testing.assert_allclose(cl.margin, cl0.margin, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.value, res0.value, rtol=1e-9)
+    assert np.all(cl.margin[full] == cl.margin[full[0]])

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InputError
-from ...linalg import RankTol, _tol, numerical_rank, stacked_ranks
+from ...linalg import RankTol, _tol, column_basis, numerical_rank, stacked_ranks
 from ...model._threads import blas_single_thread
 from ...model.subspaces import force_maps
 
@@ -103,6 +103,8 @@ CERTIFY_FACTOR = 10.0
 #: Use the Gram-Schmidt path where it is certified (False: stacked SVDs for every subset, the
 #: former path; kept for ``benchmarks/bench_sweep.py``'s same-run baseline and the tests).
 PREFIX_BASES = True
+#: Subsets spanning all of ``range(F)`` share one basis object (:func:`_share_full_range`).
+SHARE_FULL_RANGE = True
 
 
 def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray], np.ndarray]:
@@ -151,7 +153,26 @@ def _model_subset_bases(models, S_full, which, subsets) -> tuple[list[np.ndarray
         for j, i in enumerate(idx):
             E[i] = U[j, :, : r[j]]
             e_s[i] = r[j]
+    if SHARE_FULL_RANGE:
+        _share_full_range(models, which, E, e_s)
     return E, e_s  # type: ignore[return-value]
+
+
+def _share_full_range(models, which, E, e_s) -> None:
+    """Give every subset whose ``e_s`` equals ``rank F`` its model's basis of ``range(F)``
+    (the core's ``E``, :func:`synergrasp.linalg.column_basis` of ``F`` with the reference
+    ``||K J||_2``), one array object per model: ``range(F S_sub)`` lies in ``range(F)``, so
+    with the same dimension (both ranks by the core's rule) they are the same subspace, and
+    such subsets pose the same programs (the batched solvers solve an ``E_s`` object shared by
+    several instances once, :meth:`.instances.Instances.duplicates`)."""
+    full: dict[int, tuple[int, np.ndarray]] = {}
+    for m in np.unique(which).tolist():
+        model = models[m]
+        ref = float(np.linalg.norm(model.KJ, 2))
+        U = column_basis(model.F, model.tol, ref)
+        full[m] = (U.shape[1], U)
+    for i in np.nonzero(e_s == np.array([full[m][0] for m in which.tolist()]))[0].tolist():
+        E[i] = full[int(which[i])][1]
 
 
 def _prefix_bases(FS, S_full, KJ_F, tol: RankTol, which, P, sizes, E, e_s) -> np.ndarray:

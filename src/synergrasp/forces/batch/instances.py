@@ -72,6 +72,12 @@ class Instances:
         """``e_s`` of instance ``i``."""
         return self.problems[i].e
 
+    def duplicates(self, idx) -> np.ndarray | None:
+        """For instances ``idx`` of one layout, the position in ``idx`` of each one's
+        representative (an earlier instance posing the very same programs, else itself), or None
+        when there is none to share (each problem here has its own data)."""
+        return None
+
     def layouts(self, gfo: bool) -> dict:
         """Instance numbers of each program layout (structurally impossible ones left out)."""
         keys = []
@@ -213,6 +219,17 @@ class SharedInstances(Instances):
     def cones(self, idx):
         return self.template.cones, None
 
+    def duplicates(self, idx) -> np.ndarray | None:
+        # one template: instances with the same E_s array object (and the template's f0, no own
+        # S) pose identical programs, e.g. the subsets that span all of range(F)
+        if self.F0 is not None or self.S_list is not None:
+            return None
+        first: dict[int, int] = {}
+        rep = np.array(
+            [first.setdefault(id(self.E_list[i]), j) for j, i in enumerate(idx.tolist())]
+        )
+        return None if rep.size == 0 or bool(np.all(rep == np.arange(rep.size))) else rep
+
     def E(self, idx) -> np.ndarray:
         return np.stack([self.E_list[int(i)] for i in idx])
 
@@ -306,7 +323,9 @@ def shared_instances(
         for i, S in enumerate(S_list):
             if S.ndim != 2 or (n is not None and S.shape[0] != n):
                 raise InputError(f"S_list[{i}]: expected shape ({n}, any), got {S.shape}")
-    return SharedInstances(t, E_list, F0, S_list, cost)
+    # one f0 (c,) for all: the template's (what lets instances sharing an E_s share programs)
+    one_f0 = f0 is not None and np.ndim(f0) == 1
+    return SharedInstances(t, E_list, None if one_f0 else F0, S_list, cost)
 
 
 class BlockInstances(Instances):
@@ -374,6 +393,15 @@ class BlockInstances(Instances):
                     full += (r, t.has_f_max, len(t.tau_rows))
                 out.setdefault(full, []).append(idx + start)
         return {k: np.concatenate(v) for k, v in out.items()}
+
+    def duplicates(self, idx) -> np.ndarray | None:
+        out, o, any_dup = [], 0, False
+        for blk, loc in self._split(idx):
+            r = blk.duplicates(loc)
+            any_dup |= r is not None
+            out.append(o + (np.arange(loc.size) if r is None else r))
+            o += loc.size
+        return np.concatenate(out) if any_dup else None
 
     def cones(self, idx):
         parts = [(blk.template.cones, loc.size) for blk, loc in self._split(idx)]

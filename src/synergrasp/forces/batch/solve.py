@@ -174,6 +174,25 @@ def solve_closure_batch(
         return _solve_closure_batch(problems, cache)
 
 
+def _shared(inst: Instances, idx: np.ndarray, dups: list):
+    """The instances of ``idx`` to solve: each is solved once for all that pose its programs
+    (:meth:`.instances.Instances.duplicates`); ``dups`` gets ``(members, representatives)``
+    (global numbers) whose results are copied at the end."""
+    rep = inst.duplicates(idx)
+    if rep is None:
+        return idx
+    own = rep == np.arange(rep.size)
+    dups.append((idx[~own], idx[rep[~own]]))
+    return idx[own]
+
+
+def _copy(dups: list, *arrays) -> None:
+    """Every member's results from its representative's (after the Clarabel path ran)."""
+    for members, reps in dups:
+        for a in arrays:
+            a[members] = a[reps]
+
+
 def _solve_closure_batch(problems, cache) -> BatchClosure:
     inst = problems if isinstance(problems, Instances) else Instances(problems)
     B = len(inst)
@@ -184,8 +203,9 @@ def _solve_closure_batch(problems, cache) -> BatchClosure:
     solver = np.full(B, NONE, dtype=object)
     iters = np.zeros(B, dtype=np.int32)
     fallback = np.full(B, None, dtype=object)
-    todo = []
+    todo, dups = [], []
     for idx in inst.layouts(gfo=False).values():
+        idx = _shared(inst, idx, dups)
         cones, scale = inst.cones(idx)
         E = inst.E(idx)
         prog, y_p, N, a_norm = margin_stack(cones, E, scale)
@@ -215,6 +235,7 @@ def _solve_closure_batch(problems, cache) -> BatchClosure:
         margin[i] = np.nan if r.margin is None else r.margin
         solver[i] = CLARABEL
         iters[i] = r.iterations
+    _copy(dups, status, margin, t_lo, t_up, solver, iters, fallback)
     return BatchClosure(status, margin, t_lo, t_up, solver, iters, fallback)
 
 
@@ -338,7 +359,9 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
     iters = np.zeros(B, dtype=np.int32)
     fallback = np.full(B, None, dtype=object)
     todo: list[int] = []
+    dups: list = []
     for idx in inst.layouts(gfo=True).values():
+        idx = _shared(inst, idx, dups)
         cones, scale = inst.cones(idx)
         f_min, f_max = inst.limits(idx)
         f0 = inst.f0(idx)
@@ -416,4 +439,5 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
             fout[i, : r.f.size] = r.f  # pyright: ignore[reportOptionalMemberAccess]  # has_solution: f set
         solver[i] = CLARABEL
         iters[i] = r.iterations
+    _copy(dups, status, value, fout, solver, iters, fallback)
     return BatchGFO(status, value, fout, solver, iters, fallback)
