@@ -70,15 +70,21 @@ def batched(path, subsets):
 
 def former_path(path, subsets):
     """:func:`batched` as it was before this session's changes on this side of the compiled
-    method: subset bases by stacked SVDs only, margin programs with one refinement step."""
+    method: subset bases by stacked SVDs only, each subset its own basis and programs, margin
+    programs with one refinement step, no phase-one infeasibility certificate."""
     from synergrasp.forces.batch import bases, solve
 
-    saved = bases.PREFIX_BASES, solve.MARGIN_REFINE
-    bases.PREFIX_BASES, solve.MARGIN_REFINE = False, 1
+    flags = (bases, "PREFIX_BASES"), (bases, "SHARE_FULL_RANGE"), (solve, "CERTIFY_INFEASIBLE")
+    saved = [getattr(m, a) for m, a in flags], solve.MARGIN_REFINE
+    for m, a in flags:
+        setattr(m, a, False)
+    solve.MARGIN_REFINE = 1
     try:
         return batched(path, subsets)
     finally:
-        bases.PREFIX_BASES, solve.MARGIN_REFINE = saved
+        for (m, a), v in zip(flags, saved[0], strict=True):
+            setattr(m, a, v)
+        solve.MARGIN_REFINE = saved[1]
 
 
 def parts(path, subsets, repeat=3):
@@ -346,7 +352,7 @@ def main():
     print(f"all {N} synergy subsets of {GRASP.name} (reconstructed grasp): force closure + ||f||_2")
     print(
         f"TARGET (issue 13: <= 1 s warm): batched path {t_batch:.3f} s; the former path "
-        f"(bases by SVDs only, margin refinement 1) {t_former:.3f} s, same run: "
+        f"(SVD bases, own programs, margin refinement 1) {t_former:.3f} s, same run: "
         f"{t_former / t_batch:.2f}x; statuses identical to it: {same0}"
     )
     print(

@@ -165,14 +165,18 @@ def _share_full_range(models, which, E, e_s) -> None:
     with the same dimension (both ranks by the core's rule) they are the same subspace, and
     such subsets pose the same programs (the batched solvers solve an ``E_s`` object shared by
     several instances once, :meth:`.instances.Instances.duplicates`)."""
-    full: dict[int, tuple[int, np.ndarray]] = {}
-    for m in np.unique(which).tolist():
+    # rank F >= every e_s of the model: only a model with two or more subsets at its largest
+    # e_s can share (a sweep over object offsets has one subset per model: no SVD of F there)
+    e_max = np.zeros(len(models), dtype=int)
+    np.maximum.at(e_max, which, e_s)
+    at_max = e_s == e_max[which]
+    n_at_max = np.bincount(which[at_max], minlength=len(models))
+    for m in np.nonzero(n_at_max >= 2)[0].tolist():
         model = models[m]
-        ref = float(np.linalg.norm(model.KJ, 2))
-        U = column_basis(model.F, model.tol, ref)
-        full[m] = (U.shape[1], U)
-    for i in np.nonzero(e_s == np.array([full[m][0] for m in which.tolist()]))[0].tolist():
-        E[i] = full[int(which[i])][1]
+        U = column_basis(model.F, model.tol, float(np.linalg.norm(model.KJ, 2)))
+        if U.shape[1] == e_max[m]:
+            for i in np.nonzero(at_max & (which == m))[0].tolist():
+                E[i] = U
 
 
 def _prefix_bases(FS, S_full, KJ_F, tol: RankTol, which, P, sizes, E, e_s) -> np.ndarray:
