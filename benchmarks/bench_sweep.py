@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
 import time
 from pathlib import Path
 
@@ -65,6 +66,77 @@ def batched(path, subsets):
         closure=cl,
     )
     return cl, res
+
+
+def former_path(path, subsets):
+    """:func:`batched` as it was before this session's changes on this side of the compiled
+    method: subset bases by stacked SVDs only, each subset its own basis and programs, margin
+    programs with one refinement step, no phase-one infeasibility certificate."""
+    from synergrasp.forces.batch import bases, solve
+
+    flags = (bases, "PREFIX_BASES"), (bases, "SHARE_FULL_RANGE"), (solve, "CERTIFY_INFEASIBLE")
+    saved = [getattr(m, a) for m, a in flags], solve.MARGIN_REFINE
+    for m, a in flags:
+        setattr(m, a, False)
+    solve.MARGIN_REFINE = 1
+    try:
+        return batched(path, subsets)
+    finally:
+        for (m, a), v in zip(flags, saved[0], strict=True):
+            setattr(m, a, v)
+        solve.MARGIN_REFINE = saved[1]
+
+
+def parts(path, subsets, repeat=3):
+    """Best-of-``repeat`` times (s) of the batched path's parts: bases (Gram-Schmidt + SVDs, and
+    SVDs only), closure (margin refinement 0 and 1), GFO; alternating, same process."""
+    from synergrasp.forces.batch import bases, solve
+
+    g = load_grasp(path)
+    model = shared_model(g.G, g.J, g.K)
+    out: dict[str, list[float]] = {}
+
+    def timed(name, f, *a, **k):
+        t = time.perf_counter()
+        r = f(*a, **k)
+        out.setdefault(name, []).append(time.perf_counter() - t)
+        return r
+
+    args = (g.contact_types, g.mu, g.mu_t, model.rank_G)
+    f0 = model.G_KR @ g.w_E
+    for _ in range(repeat):
+        E, _ = timed("bases", subset_bases, model, g.S_full, subsets)
+        bases.PREFIX_BASES = False
+        timed("bases, SVDs only", subset_bases, model, g.S_full, subsets)
+        bases.PREFIX_BASES = True
+        cl = timed("closure", batched_force_closure, E, *args)
+        solve.MARGIN_REFINE = 1
+        timed("closure, refine 1", batched_force_closure, E, *args)
+        solve.MARGIN_REFINE = 0
+        timed("gfo", batched_gfo, E, *args, "f2", f0, g.f_min, g.f_max, closure=cl)
+    return {k: min(v) for k, v in out.items()}
+
+
+def cpu_one_thread(subsets, repeat=3):
+    """CPU time (s) of the batched path and the former one with the compiled method on one
+    thread, best of ``repeat`` alternating: a figure the machine's load moves far less than
+    wall time (BLAS held at one thread as well)."""
+    from synergrasp.forces.batch.ipm import get_num_threads, set_num_threads
+    from synergrasp.model._threads import blas_single_thread
+
+    n = get_num_threads()
+    set_num_threads(1)
+    out: dict[str, list[float]] = {"new": [], "former": []}
+    try:
+        with blas_single_thread():
+            for _ in range(repeat):
+                for name, f in (("new", batched), ("former", former_path)):
+                    t = time.process_time()
+                    f(GRASP, subsets)
+                    out[name].append(time.process_time() - t)
+    finally:
+        set_num_threads(n)
+    return {k: min(v) for k, v in out.items()}
 
 
 def clarabel_loop(path, subsets):
@@ -221,12 +293,18 @@ def main():
     t = time.perf_counter()
     batched(GRASP, subsets[:64])
     t_first = time.perf_counter() - t
-    runs = []
-    for _ in range(3):
+    runs, former = [], []
+    for _ in range(3):  # alternating with the former path (the same-run baseline)
         t = time.perf_counter()
         cl, res = batched(GRASP, subsets)
         runs.append(time.perf_counter() - t)
-    t_batch = min(runs)
+        t = time.perf_counter()
+        cl0, res0 = former_path(GRASP, subsets)
+        former.append(time.perf_counter() - t)
+    t_batch, t_former = min(runs), min(former)
+    same0 = np.array_equal(cl.status, cl0.status) and np.array_equal(res.status, res0.status)
+    cpu = cpu_one_thread(subsets)
+    part = parts(GRASP, subsets)
     # the same through the sweep runner: sweep file -> Parquet chunk files
     import tempfile
 
@@ -270,7 +348,26 @@ def main():
     def note(idx):
         return "all" if idx.size == N else f"sample of {idx.size}, extrapolated"
 
+    print(f"load average (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"all {N} synergy subsets of {GRASP.name} (reconstructed grasp): force closure + ||f||_2")
+    print(
+        f"TARGET (issue 13: <= 1 s warm): batched path {t_batch:.3f} s; the former path "
+        f"(SVD bases, own programs, margin refinement 1) {t_former:.3f} s, same run: "
+        f"{t_former / t_batch:.2f}x; statuses identical to it: {same0}"
+    )
+    print(
+        f"CPU time, compiled method on one thread: {cpu['new']:.3f} s; former path "
+        f"{cpu['former']:.3f} s; ratio {cpu['former'] / cpu['new']:.2f}x"
+    )
+    print(
+        f"{'part (best of 3, alternating)':<34} {'time (s)':>10} {'baseline':<22} {'time (s)':>9} ratio"
+    )
+    for name, base in (("bases", "bases, SVDs only"), ("closure", "closure, refine 1")):
+        print(
+            f"{name:<34} {part[name]:10.3f} {base:<22} {part[base]:9.3f} "
+            f"{part[base] / part[name]:.2f}x"
+        )
+    print(f"{'gfo':<34} {part['gfo']:10.3f}")
     print(f"{'path':<34} {'time (s)':>10} {'per subset':>12} {'vs batched':>11}  how timed")
     rows = [
         ("batched (C IPM + fallback)", t_batch, "all, best of 3"),

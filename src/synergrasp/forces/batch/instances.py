@@ -72,6 +72,12 @@ class Instances:
         """``e_s`` of instance ``i``."""
         return self.problems[i].e
 
+    def duplicates(self, idx) -> np.ndarray | None:
+        """For instances ``idx`` of one layout, the position in ``idx`` of each one's
+        representative (an earlier instance posing the very same programs, else itself), or None
+        when there is none to share (each problem here has its own data)."""
+        return None
+
     def layouts(self, gfo: bool) -> dict:
         """Instance numbers of each program layout (structurally impossible ones left out)."""
         keys = []
@@ -191,19 +197,38 @@ class SharedInstances(Instances):
             return {(e0,): np.arange(self.e_s.size)} if e0 >= 1 else {}
         if gfo and self.cost is Cost.ETA2:  # the cost's rows: one per engaged synergy
             r = np.array([np.asarray(S).shape[1] for S in self.S_list or ()], dtype=int)
-            keys = np.stack([self.e_s, r], axis=1)
         else:
-            keys = self.e_s[:, None]
+            r = np.zeros_like(self.e_s)
+        # one integer per (e_s, r), sorted as the pairs are; instances in order within each
+        code = self.e_s.astype(np.int64) * (int(r.max(initial=0)) + 1) + r
+        order = np.argsort(code, kind="stable")
+        cut = np.flatnonzero(np.diff(code[order])) + 1
         out = {}
-        for key in np.unique(keys, axis=0):
-            if key[0] < 1:
+        for idx in np.split(order, cut):
+            if idx.size == 0 or self.e_s[idx[0]] < 1:
                 continue
-            idx = np.nonzero(np.all(keys == key, axis=1))[0]
-            out[tuple(int(k) for k in key)] = idx
+            i = int(idx[0])
+            key = (
+                (int(self.e_s[i]), int(r[i]))
+                if gfo and self.cost is Cost.ETA2
+                else (int(self.e_s[i]),)
+            )
+            out[key] = idx
         return out
 
     def cones(self, idx):
         return self.template.cones, None
+
+    def duplicates(self, idx) -> np.ndarray | None:
+        # one template: instances with the same E_s array object (and the template's f0, no own
+        # S) pose identical programs, e.g. the subsets that span all of range(F)
+        if self.F0 is not None or self.S_list is not None:
+            return None
+        first: dict[int, int] = {}
+        rep = np.array(
+            [first.setdefault(id(self.E_list[i]), j) for j, i in enumerate(idx.tolist())]
+        )
+        return None if rep.size == 0 or bool(np.all(rep == np.arange(rep.size))) else rep
 
     def E(self, idx) -> np.ndarray:
         return np.stack([self.E_list[int(i)] for i in idx])
@@ -286,16 +311,21 @@ def shared_instances(
         tau_max,
     )
     n = None if t.J is None else t.J.shape[1]
-    E_list = [np.asarray(E, dtype=float) for E in E_list]
-    for i, E in enumerate(E_list):
-        if E.ndim != 2 or E.shape[0] != c:
-            raise InputError(f"E_list[{i}]: expected shape ({c}, any), got {E.shape}")
+    E_list = [
+        E if type(E) is np.ndarray and E.dtype == np.float64 else np.asarray(E, dtype=float)
+        for E in E_list
+    ]
+    bad = next((i for i, E in enumerate(E_list) if E.ndim != 2 or E.shape[0] != c), None)
+    if bad is not None:
+        raise InputError(f"E_list[{bad}]: expected shape ({c}, any), got {E_list[bad].shape}")
     if S_list is not None:
         S_list = [np.asarray(S, dtype=float) for S in S_list]
         for i, S in enumerate(S_list):
             if S.ndim != 2 or (n is not None and S.shape[0] != n):
                 raise InputError(f"S_list[{i}]: expected shape ({n}, any), got {S.shape}")
-    return SharedInstances(t, E_list, F0, S_list, cost)
+    # one f0 (c,) for all: the template's (what lets instances sharing an E_s share programs)
+    one_f0 = f0 is not None and np.ndim(f0) == 1
+    return SharedInstances(t, E_list, None if one_f0 else F0, S_list, cost)
 
 
 class BlockInstances(Instances):
@@ -363,6 +393,15 @@ class BlockInstances(Instances):
                     full += (r, t.has_f_max, len(t.tau_rows))
                 out.setdefault(full, []).append(idx + start)
         return {k: np.concatenate(v) for k, v in out.items()}
+
+    def duplicates(self, idx) -> np.ndarray | None:
+        out, o, any_dup = [], 0, False
+        for blk, loc in self._split(idx):
+            r = blk.duplicates(loc)
+            any_dup |= r is not None
+            out.append(o + (np.arange(loc.size) if r is None else r))
+            o += loc.size
+        return np.concatenate(out) if any_dup else None
 
     def cones(self, idx):
         parts = [(blk.template.cones, loc.size) for blk, loc in self._split(idx)]

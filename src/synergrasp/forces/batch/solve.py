@@ -30,6 +30,11 @@ by the batch only when certificates computed from its iterate decide it:
   or NOT_FORCE_CLOSURE when the closure says so (the rule of :mod:`synergrasp.forces.optimize`).
   The GFO is solved first without its ``f_max`` and torque-limit rows and certified against
   them (an exact relaxation, :func:`_gfo_pass`); the rest is solved again with the rows.
+  An instance whose phase-one program (:func:`.certificates.infeasible_gfo`) certifies that no
+  force meets the cones and ``f_min`` is infeasible, by the same rule; it is solved before the
+  GFO where the closure is NOT_FORCE_CLOSURE (with an external load ``f0 != 0`` most of those
+  GFOs are infeasible, which the interior-point method cannot detect) and after it where the
+  GFO is not certified.
 
 The interior-point status itself decides nothing: an iterate that stopped on round-off but
 carries these certificates is accepted, one that converged but does not is not.
@@ -58,6 +63,7 @@ from typing import cast
 
 import numpy as np
 
+from ...model._threads import blas_single_thread
 from ..closure import MARGIN_TOL, solve_closure
 from ..conic import SolverCache
 from ..gfo_program import Cost
@@ -73,6 +79,7 @@ from .certificates import (
     dual_bound,
     exceeds_f_max,
     in_cone,
+    infeasible_gfo,
     margin_of,
 )
 from .instances import Instances, shared_instances
@@ -81,6 +88,15 @@ from .programs import gfo_stack, margin_stack
 
 #: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
 NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
+#: Iterative-refinement steps of the margin programs' Newton solves (``refine`` of
+#: :func:`.ipm.solve_cone_batch`). Zero: the margin program is a small well-scaled SOCP whose
+#: iterate the certificates (the bracket ``t_up - t_lo <= BRACKET_TOL``) accept or send to the
+#: Clarabel path whatever the method did, and without refinement they accept the same instances:
+#: on the 32,767 subsets of each example grasp the statuses are identical, the fallbacks the same
+#: (power grasp: 1 of 32,767) and the margins within 1e-13, for 10-45% less time in the method
+#: (power grasp 1.03 -> 0.94 s of CPU, one thread). The GFO keeps the method's default (one
+#: step): without it 120 more of the power grasp's GFOs went to Clarabel.
+MARGIN_REFINE = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,7 +166,34 @@ def solve_closure_batch(
 ) -> BatchClosure:
     """Force closure of every problem (any cones, ``rank_G``; see the module docstring):
     instances whose margin programs share a layout (contact types and ``e_s``) are solved in
-    one batch, each with its own ``E_s`` and cone scale (``mu``, ``mu_t``)."""
+    one batch, each with its own ``E_s`` and cone scale (``mu``, ``mu_t``).
+
+    BLAS is held at one thread meanwhile (the stacked products are many small matrices, which
+    BLAS threads only contend for; ``blas_single_thread``)."""
+    with blas_single_thread():
+        return _solve_closure_batch(problems, cache)
+
+
+def _shared(inst: Instances, idx: np.ndarray, dups: list):
+    """The instances of ``idx`` to solve: each is solved once for all that pose its programs
+    (:meth:`.instances.Instances.duplicates`); ``dups`` gets ``(members, representatives)``
+    (global numbers) whose results are copied at the end."""
+    rep = inst.duplicates(idx)
+    if rep is None:
+        return idx
+    own = rep == np.arange(rep.size)
+    dups.append((idx[~own], idx[rep[~own]]))
+    return idx[own]
+
+
+def _copy(dups: list, *arrays) -> None:
+    """Every member's results from its representative's (after the Clarabel path ran)."""
+    for members, reps in dups:
+        for a in arrays:
+            a[members] = a[reps]
+
+
+def _solve_closure_batch(problems, cache) -> BatchClosure:
     inst = problems if isinstance(problems, Instances) else Instances(problems)
     B = len(inst)
     status = np.full(B, Status.NOT_FORCE_CLOSURE.value, dtype=object)
@@ -160,12 +203,15 @@ def solve_closure_batch(
     solver = np.full(B, NONE, dtype=object)
     iters = np.zeros(B, dtype=np.int32)
     fallback = np.full(B, None, dtype=object)
-    todo = []
+    todo, dups = [], []
     for idx in inst.layouts(gfo=False).values():
+        idx = _shared(inst, idx, dups)
         cones, scale = inst.cones(idx)
         E = inst.E(idx)
         prog, y_p, N, a_norm = margin_stack(cones, E, scale)
-        x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
+        x, _, z, st, it = solve_cone_batch(
+            prog.G, prog.h, prog.c, prog.l, prog.q, refine=MARGIN_REFINE
+        )
         iters[idx] = it
         y = y_p + np.einsum("bij,bj->bi", N, x[:, :-1])
         f = np.einsum("bce,be->bc", E, y)
@@ -189,6 +235,7 @@ def solve_closure_batch(
         margin[i] = np.nan if r.margin is None else r.margin
         solver[i] = CLARABEL
         iters[i] = r.iterations
+    _copy(dups, status, margin, t_lo, t_up, solver, iters, fallback)
     return BatchClosure(status, margin, t_lo, t_up, solver, iters, fallback)
 
 
@@ -239,6 +286,9 @@ def _violation(cones, scale, f, f_min, f_max, tau_f, lim) -> np.ndarray:
 
 #: Solve the GFO first without its ``f_max`` and torque-limit rows (exact; see :func:`_gfo_pass`).
 RELAX_LIMITS = True
+#: Certify infeasible GFOs by the phase-one program (:func:`.certificates.infeasible_gfo`): before
+#: the solve where the closure is NOT_FORCE_CLOSURE, after it where the solve is not certified.
+CERTIFY_INFEASIBLE = True
 
 
 def _rows(a, j):
@@ -293,8 +343,13 @@ def solve_gfo_batch(
     """Grasping force optimisation (34) of every problem; see :func:`batched_gfo` and the
     module docstring. Instances whose programs share a layout (contact types, ``e_s``, the
     cost's rows, ``f_max`` bound or not, number of limited coordinates) are solved in one
-    batch, each with its own ``E_s``, ``f0``, cone scale, limits, ``J`` and ``S``."""
-    cost = Cost.parse(cost)
+    batch, each with its own ``E_s``, ``f0``, cone scale, limits, ``J`` and ``S``; BLAS at one
+    thread as in :func:`solve_closure_batch`."""
+    with blas_single_thread():
+        return _solve_gfo_batch(problems, Cost.parse(cost), closure, cache)
+
+
+def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
     inst = problems if isinstance(problems, Instances) else Instances(problems, cost)
     B, c = len(inst), inst.c
     status = np.full(B, Status.NOT_FORCE_CLOSURE.value, dtype=object)
@@ -304,7 +359,9 @@ def solve_gfo_batch(
     iters = np.zeros(B, dtype=np.int32)
     fallback = np.full(B, None, dtype=object)
     todo: list[int] = []
+    dups: list = []
     for idx in inst.layouts(gfo=True).values():
+        idx = _shared(inst, idx, dups)
         cones, scale = inst.cones(idx)
         f_min, f_max = inst.limits(idx)
         f0 = inst.f0(idx)
@@ -321,6 +378,21 @@ def solve_gfo_batch(
         F0 = np.ascontiguousarray(f0[keep])
         sc = None if scale is None else scale[keep]
         lo, hi = f_min[keep], f_max[keep]
+        if closure is not None and CERTIFY_INFEASIBLE:
+            # not force-closure: most such GFOs are infeasible; a certified phase-one program
+            # decides them (NOT_FORCE_CLOSURE, optimize's rule) instead of a solve to the
+            # iteration limit and the Clarabel path
+            j = np.nonzero(closure.status[idx_s] == Status.NOT_FORCE_CLOSURE.value)[0]
+            out = np.zeros(idx_s.size, dtype=bool)
+            if j.size:
+                out[j] = infeasible_gfo(cones, E[j], F0[j], lo[j], None if sc is None else sc[j])
+            if np.any(out):
+                solver[idx_s[out]] = BATCHED  # status: NOT_FORCE_CLOSURE already
+                inn = ~out
+                idx_s, E, F0, lo, hi = idx_s[inn], E[inn], F0[inn], lo[inn], hi[inn]
+                sc = None if sc is None else sc[inn]
+                if idx_s.size == 0:
+                    continue
         WE, Wf0 = inst.weighted(idx_s, E, F0)
         tau = inst.tau(idx_s, E, F0)
         data = (cones, E, F0, lo, hi, WE, Wf0, tau, sc)
@@ -332,6 +404,9 @@ def solve_gfo_batch(
             infeasible[j] = exceeds_f_max(
                 cones, E[j], F0[j], lo[j], hi[j], None if sc is None else sc[j]
             )
+        if closure is not None and CERTIFY_INFEASIBLE and np.any(~ok & ~infeasible):
+            j = np.nonzero(~ok & ~infeasible)[0]
+            infeasible[j] = infeasible_gfo(cones, E[j], F0[j], lo[j], None if sc is None else sc[j])
         # re-solve with the limit rows where the relaxation failed and f_max is not out of reach
         # (a certified-infeasible instance has no feasible force the full program could return)
         if relax and np.any(~ok & ~infeasible):
@@ -364,4 +439,5 @@ def solve_gfo_batch(
             fout[i, : r.f.size] = r.f  # pyright: ignore[reportOptionalMemberAccess]  # has_solution: f set
         solver[i] = CLARABEL
         iters[i] = r.iterations
+    _copy(dups, status, value, fout, solver, iters, fallback)
     return BatchGFO(status, value, fout, solver, iters, fallback)
