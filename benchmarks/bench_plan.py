@@ -274,14 +274,21 @@ def compare(c: list[float], r: list[float], sense: int) -> tuple[int, list[float
     return wins, margins
 
 
-def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...]) -> None:
+def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...], shadow_k: int) -> None:
     """The table of docs/concepts/planning.md: best quality per seed, CMA-ES against random."""
+    import datetime
+    import os
+    import sys
+
     from synergrasp.plan.quality import get_quality
 
+    started = datetime.datetime.now(datetime.UTC)
+    load0 = os.getloadavg()
     lines = []
     for hand, template, label, spec, k, quality in ROWS:
         if hand.lower() not in hands:
             continue
+        k = shadow_k if hand == "Shadow" else k
         print(f"  {hand}, {label}, k = {k}, {quality}, budget {budget}:", flush=True)
         runs, accepted = {}, {}
         for m in ("cma", "random"):
@@ -291,7 +298,11 @@ def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...]) -> Non
         q = get_quality(quality)
         wins, margins = compare(runs["cma"], runs["random"], q.sense)
         fmt = lambda v: ", ".join("none" if np.isnan(x) else f"{x:.4g}" for x in v)  # noqa: E731
-        med = f"{statistics.median(margins):.2f}" if margins else "-"
+        med = (
+            f"{statistics.median(margins):.2f} ({min(margins):.2f} to {max(margins):.2f})"
+            if margins
+            else "-"
+        )
         found = lambda v: sum(not np.isnan(x) for x in v)  # noqa: E731
         better = "larger" if q.sense > 0 else "smaller"
         lines.append(
@@ -300,10 +311,17 @@ def part2(budget: int, seeds: int, restarts: int, hands: tuple[str, ...]) -> Non
             f"{found(runs['random'])} | {statistics.median(accepted['cma']):g}/"
             f"{statistics.median(accepted['random']):g} | {med} | {wins}/{seeds} |"
         )
+    load1 = os.getloadavg()
+    print(
+        f"\n{' '.join(['python', *sys.argv])}\nstarted {started:%Y-%m-%d %H:%M} UTC, "
+        f"{(datetime.datetime.now(datetime.UTC) - started).total_seconds() / 60:.1f} min; "
+        f"load average (1, 5, 15 min) {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} at the start, "
+        f"{load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} at the end"
+    )
     print(
         f"\n| hand | object | k | quality | budget | CMA-ES best per seed (seeds 0..{seeds - 1}) "
         "| random best per seed | seeds with a grasp, CMA-ES/random | force-closure candidates "
-        "per run, median, CMA-ES/random | median margin | CMA-ES wins |"
+        "per run, median, CMA-ES/random | margin, median (range) | CMA-ES wins |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(lines), flush=True)
@@ -321,6 +339,9 @@ def main() -> None:
         "--hands", nargs="+", default=["paradigmatic", "shadow"], help="rows of the table"
     )
     ap.add_argument("--speed-only", action="store_true")
+    ap.add_argument(
+        "--shadow-k", type=int, default=4, help="synergies k of the Shadow row (default 4)"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         grasp_path = Path(d) / "hand.toml"
@@ -328,7 +349,7 @@ def main() -> None:
         if not args.table_only:
             part1(grasp_path, args.evals, args.old_evals)
         if not args.speed_only:
-            part2(args.budget, args.seeds, args.restarts, tuple(args.hands))
+            part2(args.budget, args.seeds, args.restarts, tuple(args.hands), args.shadow_k)
 
 
 if __name__ == "__main__":

@@ -139,6 +139,11 @@ def test_planner_returns_force_closure_grasps_that_reevaluate(grasp_file, tmp_pa
         assert status == "ok" and value == pytest.approx(b.quality, rel=1e-9, abs=1e-12)
     ranking = json.loads((tmp_path / "ranking.json").read_text())
     assert [g["quality"] for g in ranking["grasps"]] == [b.quality for b in res.best]
+    # each file re-evaluates to the quality the search stored for its candidate (Parquet)
+    for b, g in zip(res.best, ranking["grasps"], strict=True):
+        assert b.path is not None and g["file"] == b.path.name
+        _, value, _ = reevaluate_file(b.path, "barrier", 2)
+        assert value == pytest.approx(g["stored_quality"], rel=1e-9)
     if obj == SPHERE and importlib.util.find_spec("plotly"):
         from synergrasp.view.gallery import plan_gallery
 

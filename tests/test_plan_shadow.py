@@ -8,6 +8,7 @@ examples/grasps/shadow_santello_synergies.csv written by synergrasp.hands.shadow
 from __future__ import annotations
 
 import itertools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -242,3 +243,9 @@ def test_planning_the_shadow_hand_on_a_cylinder_returns_force_closure_grasps(
     assert float(ok["quality"].min()) == pytest.approx(
         float(files[0].read_text().split("f2 = ")[1].split(" N")[0]), rel=1e-9
     )
+    # and to the quality the search stored for its candidate (the Parquet table)
+    ranking = json.loads((out / "ranking.json").read_text())["grasps"]
+    assert [g["file"] for g in ranking] == [p.name for p in files]
+    for g in ranking:
+        _, value, _ = reevaluate_file(out / g["file"], "f2", 4)
+        assert value == pytest.approx(g["stored_quality"], rel=1e-9)

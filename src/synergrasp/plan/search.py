@@ -6,16 +6,51 @@ generation is evaluated (in this process, or as one task on a Dask cluster), wri
 (:mod:`.store`) and told back; on Dask every restart keeps one generation in flight, so the
 restarts run in parallel while this process alone writes files (workers need no shared disk).
 
-- ``"cma"``: :class:`cma.CMAEvolutionStrategy` in the box ``[-1, 1]^d`` (option ``bounds``),
-  start ``u0`` uniform in ``[-0.5, 0.5]^d`` and step ``sigma0 = 0.4`` (a fifth of the box),
-  population ``4 + floor(3 ln d)`` (cma's default); its normal samples come from the restart's
-  own generator (option ``randn``, NumPy's global state untouched: ``seed = nan``), so a restart
-  is reproducible whatever runs beside it.
-- ``"random"``: the baseline, ``u`` uniform in ``[-1, 1]^d``, in generations of the same size.
+``"cma"``: :class:`cma.CMAEvolutionStrategy` in the box ``[-1, 1]^d`` (option ``bounds``:
+pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and why:
+
+- start ``u0`` uniform in ``[-U0, U0]^d = [-0.5, 0.5]^d`` and step ``SIGMA0 = 0.4`` (a fifth
+  of the box's width, inside Hansen's advice of a quarter to a sixth of the range): the
+  first generation spreads over the box's central part, where the template puts the object
+  within reach (starting every run at the box's centre, step 0.4 or 0.5, was mixed on the
+  seeds 0..9 below: better on the sphere, worse on the cylinder, even on the box);
+- population ``4 + floor(3 ln d)`` (cma's default; 8 for d = 5, 10 for d = 8): at 200
+  evaluations that is 20 to 25 generations; twice that population (10 to 12 generations)
+  lost more paired seeds against random search on the cylinder and the box (4/10, 6/10);
+- **elitism** (``CMA_elitist = True``, :data:`ELITIST`): pycma prepends the best solution
+  found so far to the generation it recombines, at no extra evaluation. The evaluation is
+  deterministic (no noise to be fooled by) and the budget is a few tens of generations, in
+  which the non-elitist comma selection loses a good grasp whenever the next generation
+  falls mostly into the infeasible region (most candidates are rejected: 55 to 85 % on the
+  paradigmatic hand), and the mean drifts away from it. Measured on the paradigmatic hand at
+  a budget of 200, one restart, seeds 0..9 (mean over the seeds of the best log-quality,
+  barrier): sphere 1.734 -> 1.883, cylinder 2.151 -> 2.236, box 2.083 -> 2.118, random
+  search 1.652, 2.071, 1.838; the worst seed's best quality rose on all three (sphere 5.42
+  -> 5.56, cylinder 3.12 -> 5.08, box 4.29 -> 5.14 N^2);
+- **IPOP restarts** within a restart (Auger and Hansen, CEC 2005): when pycma's own
+  termination criteria fire (``es.stop()``: the step or the function values stop changing,
+  stagnation, an ill-conditioned covariance), a new run starts from a new ``u0`` with twice the
+  population (:data:`IPOP_FACTOR`), so a long budget is not spent at a vanished step size
+  and later runs search more globally. A generation of rejected candidates only, with equal
+  losses (every closing failed: they all cost ``1000 + 5``), is a plateau, not convergence:
+  there pycma's criteria on function values (``tolfun``, ``tolflatfitness``, ...) do not end
+  the run (:func:`converged`) and the run goes on as before. On the paradigmatic hand at a
+  budget of 200 no run stops (a restart is one run); a run that stops after a count of its own
+  generations was tried (6, 8 or 10 generations without improvement) and was no better;
+- rejected candidates are not resampled (a resample costs a full evaluation): their graded
+  penalty (:mod:`.evaluate`: ``1000 + stage + grade``) ranks them below every grasp and
+  among themselves by how far they are from feasible; CMA-ES uses only the ranking;
+- the normal samples come from the restart's own generator (option ``randn``; also the
+  elitist's rescaling draws from it), NumPy's global state untouched (``seed = nan``), so a
+  restart is reproducible whatever runs beside it.
+
+``"random"``: the baseline, ``u`` uniform in ``[-1, 1]^d`` (the same box, decoded and
+evaluated by the same pipeline), in generations of ``popsize(d)``, the same budget.
 
 Restart ``r`` of seed ``s`` draws from ``numpy.random.default_rng([s, r])``. A generation that
 would exceed the restart's budget is cut to fit (CMA-ES is not told a cut generation: it is the
-last one).
+last one). Every draw happens in the order of the asks and tells, so a replay that tells the
+stored losses asks the stored candidates again (``--resume``).
 """
 
 from __future__ import annotations
@@ -28,11 +63,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .evaluate import PlanProblem, evaluate_batch
+from .evaluate import REJECT, PlanProblem, evaluate_batch
 from .store import read_generation, rows_of, stored_generations, write_generation
 
 METHODS = ("cma", "random")
+#: CMA-ES's initial step in the box [-1, 1]^d (a fifth of its width).
 SIGMA0 = 0.4
+#: Half-width of the box the start point of a CMA-ES run is drawn from.
+U0 = 0.5
+#: pycma's ``CMA_elitist``: the best-ever solution joins the recombination (not re-evaluated).
+ELITIST = True
+#: pycma's stops on function values: no convergence when the generation is all penalties.
+VALUE_STOPS = frozenset({"tolfun", "tolfunhist", "tolfunrel", "tolflatfitness"})
+#: IPOP: each new run of a restart has IPOP_FACTOR times the previous run's population.
+IPOP_FACTOR = 2
 
 
 def popsize(dim: int) -> int:
@@ -47,7 +91,15 @@ def split_budget(budget: int, restarts: int) -> list[int]:
 
 
 class Restart:
-    """One restart's optimiser: :meth:`ask` a generation ``U`` (m, d), :meth:`tell` its losses."""
+    """One restart's optimiser: :meth:`ask` a generation ``U`` (m, d), :meth:`tell` its losses.
+
+    For ``"cma"`` the restart is a sequence of CMA-ES *runs* (IPOP, module docstring): a run
+    that cma stops (``es.stop()``: converged or stagnated) is followed by a fresh one with
+    twice the population, while the restart's budget lasts; ``runs`` lists each run's first
+    generation and population. Every draw (start points, normal samples) comes from the
+    restart's generator in the order of the asks and tells, so replaying the same losses
+    replays the same candidates (``--resume``).
+    """
 
     def __init__(self, method: str, dim: int, seed: int, restart: int, budget: int):
         self.method, self.dim, self.restart, self.budget = method, dim, restart, budget
@@ -56,19 +108,30 @@ class Restart:
         self.generation = 0
         self.pop = popsize(dim)
         self.es = None
+        self.run = -1  # the CMA-ES run (IPOP) within this restart
+        self.runs: list[tuple[int, int]] = []  # (first generation, population) of each run
         if method == "cma":
-            import cma
+            self._new_run()
 
-            u0 = self.rng.uniform(-0.5, 0.5, dim)
-            rng = self.rng
-            opts = {
-                "bounds": [-1.0, 1.0],
-                "popsize": self.pop,
-                "seed": np.nan,
-                "verbose": -9,
-                "randn": lambda lam, n: rng.standard_normal((lam, n)),
-            }
-            self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
+    def _new_run(self) -> None:
+        """Start CMA-ES run ``run + 1``: start point uniform in ``[-U0, U0]^d``, step
+        :data:`SIGMA0`, population ``popsize(d) * IPOP_FACTOR**run``."""
+        import cma
+
+        self.run += 1
+        self.pop = popsize(self.dim) * IPOP_FACTOR**self.run
+        self.runs.append((self.generation, self.pop))
+        u0 = self.rng.uniform(-U0, U0, self.dim)
+        rng = self.rng
+        opts = {
+            "bounds": [-1.0, 1.0],
+            "popsize": self.pop,
+            "CMA_elitist": ELITIST,
+            "seed": np.nan,
+            "verbose": -9,
+            "randn": lambda lam, n: rng.standard_normal((lam, n)),
+        }
+        self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
 
     @property
     def done(self) -> bool:
@@ -83,8 +146,22 @@ class Restart:
     def tell(self, U: np.ndarray, losses: np.ndarray) -> None:
         self.used += len(U)
         self.generation += 1
-        if self.es is not None and len(U) == self.pop:
-            self.es.tell(list(U), [float(v) for v in losses])
+        if self.es is None or len(U) != self.pop:  # random search, or the cut last generation
+            return
+        self.es.tell(list(U), [float(v) for v in losses])
+        if not self.done and converged(self.es.stop(), losses):
+            self._new_run()
+
+
+def converged(stop: dict, losses) -> bool:
+    """Whether pycma's termination ``stop`` (``es.stop()``, criterion -> value) ends a run
+    whose last generation had ``losses`` (m,): any criterion, except that a generation of
+    rejected candidates only (every loss >= REJECT) is a plateau of penalties: equal or nearly
+    equal losses there (every closing failed) say nothing about convergence, so the criteria
+    on function values (:data:`VALUE_STOPS`) do not end the run."""
+    if min(losses) >= REJECT:
+        return any(k not in VALUE_STOPS for k in stop)
+    return bool(stop)
 
 
 @dataclass(frozen=True)
