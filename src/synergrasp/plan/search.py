@@ -12,8 +12,12 @@ pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and
 - start ``u0`` uniform in ``[-U0, U0]^d = [-0.5, 0.5]^d`` and step ``SIGMA0 = 0.4`` (a fifth
   of the box's width, inside Hansen's advice of a quarter to a sixth of the range): the
   first generation spreads over the box's central part, where the template puts the object
-  within reach (starting every run at the box's centre, step 0.4 or 0.5, was mixed on the
-  seeds 0..9 below: better on the sphere, worse on the cylinder, even on the box);
+  within reach. Tried on the seeds 0..9 below and dropped: every run from the box's centre
+  (step 0.4 or 0.5: better on the sphere, worse on the cylinder, even on the box); a step of
+  0.6 (no consistent gain: mean best log-quality 1.738, 2.175, 2.117 without elitism, against
+  1.734, 2.151, 2.083 at 0.4); a start from the best of a first random generation of 20 or 40
+  candidates with step 0.3 (it lost the cylinder on 6 and 7 of 10 seeds against random
+  search: the best of a few random grasps is often in a poor basin);
 - population ``4 + floor(3 ln d)`` (cma's default; 8 for d = 5, 10 for d = 8): at 200
   evaluations that is 20 to 25 generations; twice that population (10 to 12 generations)
   lost more paired seeds against random search on the cylinder and the box (4/10, 6/10);
