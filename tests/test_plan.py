@@ -184,6 +184,27 @@ def test_seeded_runs_repeat_and_resume_loses_nothing(grasp_file, tmp_path):
     assert not np.array_equal(np.stack(read_candidates(r.out)["u"]), np.stack(da["u"]))
 
 
+def test_restarts_evaluated_together_equal_restarts_one_by_one(grasp_file, tmp_path, monkeypatch):
+    """The in-process search evaluates the restarts' next generations as one batch
+    (``evaluate_generations``); with each generation evaluated on its own instead, the run asks
+    the same candidates and gets the same losses and statuses."""
+    from synergrasp.plan import evaluate, search
+
+    kw = {"budget": 24, "seed": 5, "restarts": 3, "n_best": 1}
+    a = plan_grasps(grasp_file, SPHERE, 2, "f2", out=tmp_path / "a", **kw)
+    monkeypatch.setattr(
+        search,
+        "evaluate_generations",
+        lambda problem, Us: [evaluate.evaluate_batch(problem, U) for U in Us],
+    )
+    b = plan_grasps(grasp_file, SPHERE, 2, "f2", out=tmp_path / "b", **kw)
+    da, db = read_candidates(a.out), read_candidates(b.out)
+    assert len(da) == 24 and sorted(set(da["restart"])) == [0, 1, 2]
+    np.testing.assert_array_equal(np.stack(da["u"]), np.stack(db["u"]))
+    np.testing.assert_allclose(da["loss"], db["loss"], rtol=1e-9)
+    assert list(da["status"]) == list(db["status"])
+
+
 def read_candidates_file(path):
     import pyarrow.parquet as pq
 

@@ -67,7 +67,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .evaluate import REJECT, PlanProblem, evaluate_batch
+from .evaluate import REJECT, PlanProblem, evaluate_batch, evaluate_generations
 from .store import read_generation, rows_of, stored_generations, write_generation
 
 METHODS = ("cma", "random")
@@ -276,9 +276,13 @@ def run_search(
         if client is None:
             client, own = dask_client(workers, scheduler)
         if client is None:
-            for st in states:
-                while (U := replay(st)) is not None:
-                    finish(st, U, evaluate_batch(problem, U))
+            # the restarts' next generations evaluated as one batch (their closings in one
+            # lockstep): exact, each restart has its own generator and each candidate's
+            # evaluation reads no other's; only the order of the writes changes
+            while asks := [(st, U) for st in states if (U := replay(st)) is not None]:
+                evs = evaluate_generations(problem, [U for _, U in asks])
+                for (st, U), ev in zip(asks, evs, strict=True):
+                    finish(st, U, ev)
         else:
             from dask.distributed import as_completed
 
