@@ -6,8 +6,8 @@
  *
  * Layout: G (B, m, nx), h (B, m), x (B, nx), s (B, m), z (B, m) are C-contiguous doubles;
  * q (nsoc,) int64; status (B,) int8; iters (B,) int32.  The instances are independent: a batch
- * is split into contiguous slices, one per thread (pthreads), each with its own workspace, so
- * the result of an instance does not depend on the number of threads.
+ * is shared out GRAIN instances at a time over threads (pthreads), each with its own workspace,
+ * so the result of an instance does not depend on the number of threads.
  *
  * Floating point: no -ffast-math and no contraction (-ffp-contract=off in setup.py), every sum
  * is accumulated in a fixed order (index order; the back substitution from the last row up),
@@ -617,64 +617,76 @@ typedef struct {
     int8_t *status;
     int32_t *iters;
     int64_t lo, hi;
+    int64_t *next; /* the shared counter of a threaded batch (NULL: solve lo..hi) */
 } Slice;
+
+/* Instances a thread takes from the shared counter at a time: the instances of a batch differ
+ * in their iteration counts (a force-closure margin program takes 8, one that is not 12, a
+ * GFO 10-30), so fixed slices leave one thread waiting for the other; GRAIN = 8 keeps the
+ * counter's atomic add below 1e-3 of the work (an instance is 10-100 us). */
+#define GRAIN 8
 
 static void *solve_slice(void *arg) {
     Slice *A = (Slice *)arg;
     int m = A->m, nx = A->nx;
     double *w = (double *)malloc(sizeof(double) * work_size(m, nx, A->K.l, A->K.nsoc));
-    for (int64_t b = A->lo; b < A->hi; b++) {
-        if (w == NULL) {
-            A->status[b] = NO_MEMORY;
-            A->iters[b] = 0;
-            continue;
+    for (;;) {
+        int64_t lo = A->lo, hi = A->hi;
+        if (A->next != NULL) {
+            lo = __atomic_fetch_add(A->next, (int64_t)GRAIN, __ATOMIC_RELAXED);
+            if (lo >= A->hi) break;
+            if (hi > lo + GRAIN) hi = lo + GRAIN;
         }
-        int it = 0;
-        int st = solve_one(A->G + b * m * nx, A->h + b * m, A->c, &A->K, m, nx, A->tol_feas,
-                           A->tol_gap, A->max_iter, A->refine, A->x + b * nx, A->s + b * m,
-                           A->z + b * m, &it, w);
-        A->status[b] = (int8_t)st;
-        A->iters[b] = it;
+        for (int64_t b = lo; b < hi; b++) {
+            if (w == NULL) {
+                A->status[b] = NO_MEMORY;
+                A->iters[b] = 0;
+                continue;
+            }
+            int it = 0;
+            int st = solve_one(A->G + b * m * nx, A->h + b * m, A->c, &A->K, m, nx,
+                               A->tol_feas, A->tol_gap, A->max_iter, A->refine, A->x + b * nx,
+                               A->s + b * m, A->z + b * m, &it, w);
+            A->status[b] = (int8_t)st;
+            A->iters[b] = it;
+        }
+        if (A->next == NULL) break;
     }
     free(w);
     return NULL;
 }
 
-/* Solve the batch on `nthreads` threads (contiguous slices; 1: the calling thread).  The
- * entry point of the ctypes binding as well as of the Python function below. */
+/* Solve the batch on `nthreads` threads (1: the calling thread).  The threads, the calling one
+ * among them, take GRAIN instances at a time from a shared counter until none is left, so a
+ * thread that could not be started only leaves its share to the others; each instance is
+ * solved alone in its thread's workspace, so the result does not depend on which thread
+ * solved it or on the number of threads.  The entry point of the Python function below. */
 void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64_t B, int m,
                         int nx, int l, const int64_t *q, int nsoc, double tol_feas,
                         double tol_gap, int max_iter, int refine, double *x, double *s, double *z,
                         int8_t *status, int32_t *iters, int nthreads) {
+    int64_t next = 0;
     Slice base = {G, h, c, {l, nsoc, q}, m, nx, max_iter, refine, tol_feas, tol_gap,
-                  x, s, z, status, iters, 0, B};
+                  x, s, z, status, iters, 0, B, NULL};
     if (nthreads > B) nthreads = (int)B;
     if (nthreads <= 1) {
         solve_slice(&base);
         return;
     }
-    Slice *sl = (Slice *)malloc(sizeof(Slice) * nthreads);
     pthread_t *th = (pthread_t *)malloc(sizeof(pthread_t) * nthreads);
     int *started = (int *)calloc(nthreads, sizeof(int));
-    if (sl == NULL || th == NULL || started == NULL) {
-        free(sl), free(th), free(started);
+    if (th == NULL || started == NULL) {
+        free(th), free(started);
         solve_slice(&base);
         return;
     }
-    for (int t = 0; t < nthreads; t++) {
-        sl[t] = base;
-        sl[t].lo = B * t / nthreads;
-        sl[t].hi = B * (t + 1) / nthreads;
-        if (t > 0) started[t] = pthread_create(&th[t], NULL, solve_slice, &sl[t]) == 0;
-    }
-    solve_slice(&sl[0]);
-    for (int t = 1; t < nthreads; t++) {
-        if (started[t])
-            pthread_join(th[t], NULL);
-        else
-            solve_slice(&sl[t]); /* could not start a thread: solve its slice here */
-    }
-    free(sl), free(th), free(started);
+    base.next = &next;
+    for (int t = 1; t < nthreads; t++)
+        started[t] = pthread_create(&th[t], NULL, solve_slice, &base) == 0;
+    solve_slice(&base);
+    for (int t = 1; t < nthreads; t++)
+        if (started[t]) pthread_join(th[t], NULL);
+    free(th), free(started);
 }
 
 /* ------------------------------------------------------------------ Python binding --- */
