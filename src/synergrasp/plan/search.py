@@ -157,12 +157,14 @@ class Restart:
             self._new_run()
 
 
-def converged(stop: dict, losses) -> bool:
-    """Whether pycma's termination ``stop`` (``es.stop()``, criterion -> value) ends a run
-    whose last generation had ``losses`` (m,): any criterion, except that a generation of
+def converged(stop, losses) -> bool:
+    """Whether pycma's termination ``stop`` (``es.stop()``, criterion -> value; None, as pycma
+    types it, is no criterion) ends a run whose last generation had ``losses`` (m,): any
+    criterion, except that a generation of
     rejected candidates only (every loss >= REJECT) is a plateau of penalties: equal or nearly
     equal losses there (every closing failed) say nothing about convergence, so the criteria
     on function values (:data:`VALUE_STOPS`) do not end the run."""
+    stop = stop or {}
     if min(losses) >= REJECT:
         return any(k not in VALUE_STOPS for k in stop)
     return bool(stop)
