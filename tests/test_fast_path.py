@@ -441,3 +441,40 @@ def test_margin_certificate_decisions():
     assert cert(1e-3, 1e-3 + 1e-9).closure is Status.FORCE_CLOSURE
     assert cert(1e-7, 1e-7 + 1e-9).closure is None  # at the threshold: undecided
     assert cert(-0.01, -0.01).reason.startswith("margin -0.01 <= 1e-07")
+
+
+def test_f_max_relaxation_is_the_full_program(monkeypatch):
+    """An f2 GFO with f_max (30 N, no contact near it) solved first without its f_max cones
+    (``single.RELAX_F_MAX``): the same status, optimum (1e-8 relative), forces and duals in
+    Clarabel's layout (f_max duals 0) as the full program on the fast path, and Clarabel's
+    optimum; with f_max below the relaxed optimum's largest force the relaxation is refused
+    and the full program answers, as Clarabel does."""
+    from synergrasp.forces.batch import single
+
+    g = load_grasp(EXAMPLES / "power_six_contacts.toml")
+    m = g.internal_forces()
+    f0 = m.G_KR @ np.array([0.0, 0.0, -2.0, 0.0, 0.0, 0.0])
+    args = (m.E_s, g, m.rank_G, "f2", f0, g.f_min, 30.0, None, None, None)
+    ref, relaxed = _pair(*args)
+    monkeypatch.setattr(single, "RELAX_F_MAX", False)
+    _, full = _pair(*args)
+    monkeypatch.setattr(single, "RELAX_F_MAX", True)
+    assert relaxed.method == full.method == "fast"
+    assert relaxed.solver_status.endswith(", f_max relaxed")
+    assert not full.solver_status.endswith(", f_max relaxed")
+    _agree(ref, relaxed)
+    assert relaxed.value == pytest.approx(full.value, rel=1e-8)
+    # both certified to a gap of 1e-7 relative: ||f - f*||^2 <= 2e-7 ||f*||^2 for each (the cost
+    # ||f||^2 is 2-strongly convex on the GFO's convex feasible set, f* its minimiser)
+    assert np.linalg.norm(relaxed.f - full.f) <= 2 * math.sqrt(2e-7) * np.linalg.norm(full.f)
+    assert not np.any(relaxed.dual_f_max) and relaxed.force_excess < 0
+    scale = np.abs(full.dual_cone).max()
+    np.testing.assert_allclose(relaxed.dual_cone, full.dual_cone, atol=1e-5 * scale)
+    np.testing.assert_allclose(relaxed.dual_f_min, full.dual_f_min, atol=1e-5 * scale)
+    np.testing.assert_allclose(full.dual_f_max, 0.0, atol=1e-5 * scale)
+    # f_max below the optimum's largest contact force: the bound is active
+    f_max = 0.95 * max(float(np.linalg.norm(fc[:3])) for fc in relaxed.f_contact)
+    ref, fast = _pair(m.E_s, g, m.rank_G, "f2", f0, g.f_min, f_max, None, None, None)
+    _agree(ref, fast)
+    assert ref.status.value == "optimal" and ref.force_excess == pytest.approx(0.0, abs=1e-6)
+    assert fast.method == "fast" and not fast.solver_status.endswith(", f_max relaxed")

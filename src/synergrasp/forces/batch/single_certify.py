@@ -19,7 +19,7 @@ from .certificates import FEAS_TOL, GAP_TOL
 from .single_closure import _certify  # None without a C compiler: the numpy certificates
 
 if TYPE_CHECKING:
-    from .single import SinglePlan
+    from .single_program import SinglePlan
 
 #: Largest ``|E_s^T E_s - I|`` for which the reduced f2 program is the GFO (its optimum within
 #: about this much, relative, of the GFO's: far below ``GAP_TOL``).
