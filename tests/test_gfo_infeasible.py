@@ -4,6 +4,7 @@ analytic cases, and the batched statuses against the Clarabel path on a grasp wi
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -45,8 +46,9 @@ def test_two_fingers_analytic():
 @pytest.mark.parametrize("certify", [True, False])
 def test_loaded_grasp_statuses_equal_the_clarabel_path(certify, monkeypatch):
     """close_sphere (gravity on the object): the batched GFO's statuses and optima equal the
-    Clarabel path's on 400 seeded subsets, with and without the certificate; with it, the
-    infeasible not-force-closure GFOs are decided by the batch."""
+    Clarabel path's on 400 seeded subsets, with and without the phase-one certificate; the
+    infeasible not-force-closure GFOs are decided by the batch either way (without the
+    certificate by the method's Farkas ray), and by Clarabel when neither proof is accepted."""
     monkeypatch.setattr(solve, "CERTIFY_INFEASIBLE", certify)
     g = load_grasp(EXAMPLES / "close_sphere.toml")
     model = shared_model(g.G, g.J, g.K)
@@ -66,7 +68,11 @@ def test_loaded_grasp_statuses_equal_the_clarabel_path(certify, monkeypatch):
             assert v == pytest.approx(r.value, rel=1e-6)
     nfc = res.status == "not_force_closure"
     assert nfc.sum() > 50
-    if certify:
-        assert np.all(res.solver[nfc] == solve.BATCHED)
-    else:
+    # with the phase-one certificate or, without it, by the method's own Farkas ray
+    # (ipm.INFEASIBLE): every infeasible not-force-closure GFO is decided by the batch
+    assert np.all(res.solver[nfc] == solve.BATCHED)
+    if not certify:
+        monkeypatch.setattr(solve, "INFEASIBLE_RADIUS", math.inf)  # no proof accepted
+        res = solve.batched_gfo(E, *args, "f2", f0, g.f_min, g.f_max, closure=cl)
+        assert [r.status.value for r in ref] == res.status.tolist()
         assert np.all(res.solver[nfc] == solve.CLARABEL)

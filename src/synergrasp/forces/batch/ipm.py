@@ -189,6 +189,14 @@ def get_num_threads() -> int:
     return _num_threads
 
 
+#: Least infeasibility radius (:func:`infeasibility_radius`, in the units of ``x``) accepted as a
+#: proof that a program is infeasible **(choice: 1e8)**: a feasible ``x`` (forces in N) would
+#: have to exceed 1e8, which is how Clarabel itself decides primal infeasibility (its
+#: ``eps_primal_inf`` 1e-8: ``||A^T z|| <= 1e-8 (-b^T z)``). Used by the single solve and the
+#: batched GFO.
+INFEASIBLE_RADIUS = 1e8
+
+
 def infeasibility_radius(G, h, z, l, q) -> np.ndarray:
     """Radius (B,) within which no ``x`` is feasible, proved by the dual vectors ``z`` (B, m).
 

@@ -50,6 +50,7 @@ from ..gfo_program import Cost
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
 from .ipm import INFEASIBLE, STATUS_NAMES, infeasibility_radius
+from .ipm import INFEASIBLE_RADIUS as IPM_INFEASIBLE_RADIUS
 from .single_certify import ORTHONORMAL_TOL, accept, certificates
 from .single_closure import MarginCertificate, margin_certificate, solve_one
 from .single_closure import decides as closure_decides
@@ -203,11 +204,9 @@ def solve_fast(
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
 
 
-#: Least infeasibility radius (:func:`.ipm.infeasibility_radius`, in the units of ``x = (y, t)``)
-#: accepted as a proof that the GFO is infeasible **(choice: 1 / TOL = 1e8)**: a feasible
-#: force would have to exceed 1e8 N, which is how Clarabel itself decides primal infeasibility
-#: (its ``eps_primal_inf`` 1e-8: ``||A^T z|| <= 1e-8 (-b^T z)``).
-INFEASIBLE_RADIUS = 1.0 / TOL
+#: Least infeasibility radius accepted as a proof of an infeasible GFO: :data:`.ipm.INFEASIBLE_RADIUS`
+#: (1e8; ``1 / TOL``).
+INFEASIBLE_RADIUS = IPM_INFEASIBLE_RADIUS
 
 
 @dataclass(frozen=True, eq=False)

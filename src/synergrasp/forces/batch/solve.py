@@ -83,7 +83,14 @@ from .certificates import (
     margin_of,
 )
 from .instances import Instances, shared_instances
-from .ipm import CONVERGED, STATUS_NAMES, solve_cone_batch
+from .ipm import (
+    CONVERGED,
+    INFEASIBLE,
+    INFEASIBLE_RADIUS,
+    STATUS_NAMES,
+    infeasibility_radius,
+    solve_cone_batch,
+)
 from .programs import gfo_stack, margin_stack
 
 #: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
@@ -297,7 +304,10 @@ def _rows(a, j):
 
 
 def _gfo_pass(cost: Cost, data: tuple, relax: bool):
-    """One batched solve of GFO programs; ``(x, ipm status, iterations, f (B, c), ok)``.
+    """One batched solve of GFO programs; ``(x, ipm status, iterations, f (B, c), ok,
+    proved)``, ``proved`` the programs the method stopped INFEASIBLE with a Farkas ray of
+    infeasibility radius >= :data:`.ipm.INFEASIBLE_RADIUS` (recomputed from G, h, z: a
+    relaxation proved infeasible proves the GFO infeasible).
 
     ``data = (cones, E, F0, f_min, f_max, WE, Wf0, tau, scale)`` as :func:`.programs.gfo_stack`
     takes them. ``ok`` marks the certified optima (module doc): a force meeting the cones,
@@ -331,7 +341,12 @@ def _gfo_pass(cost: Cost, data: tuple, relax: bool):
     lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
     ok = (viol <= FEAS_TOL * fscale) & in_cone(z, prog.l, prog.q)
     ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
-    return x, st, it, f, ok
+    proved = st == INFEASIBLE
+    if np.any(proved):
+        j = np.nonzero(proved)[0]
+        radius = infeasibility_radius(prog.G[j], prog.h[j], z[j], prog.l, prog.q)
+        proved[j] = radius >= INFEASIBLE_RADIUS
+    return x, st, it, f, ok, proved
 
 
 def solve_gfo_batch(
@@ -397,10 +412,10 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
         tau = inst.tau(idx_s, E, F0)
         data = (cones, E, F0, lo, hi, WE, Wf0, tau, sc)
         relax = RELAX_LIMITS and (tau is not None or bool(np.all(np.isfinite(hi))))
-        x, st, it, f, ok = _gfo_pass(cost, data, relax)
-        infeasible = np.zeros(idx_s.size, dtype=bool)
-        if np.all(np.isfinite(hi)) and closure is not None and not np.all(ok):
-            j = np.nonzero(~ok)[0]
+        x, st, it, f, ok, infeasible = _gfo_pass(cost, data, relax)
+        infeasible &= ~ok  # the Farkas ray decides; the programs below only what it left open
+        if np.all(np.isfinite(hi)) and closure is not None and np.any(~ok & ~infeasible):
+            j = np.nonzero(~ok & ~infeasible)[0]
             infeasible[j] = exceeds_f_max(
                 cones, E[j], F0[j], lo[j], hi[j], None if sc is None else sc[j]
             )
@@ -412,7 +427,8 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
         if relax and np.any(~ok & ~infeasible):
             j = np.nonzero(~ok & ~infeasible)[0]
             sub = (cones, *(None if a is None else _rows(a, j) for a in data[1:]))
-            x[j], st[j], it_j, f[j], ok[j] = _gfo_pass(cost, sub, False)
+            x[j], st[j], it_j, f[j], ok[j], infeasible[j] = _gfo_pass(cost, sub, False)
+            infeasible[j] &= ~ok[j]
             it[j] += it_j
         iters[idx_s] = it
         for j, i in enumerate(idx_s):
