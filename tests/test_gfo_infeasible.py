@@ -72,7 +72,9 @@ def test_loaded_grasp_statuses_equal_the_clarabel_path(certify, monkeypatch):
     # (ipm.INFEASIBLE): every infeasible not-force-closure GFO is decided by the batch
     assert np.all(res.solver[nfc] == solve.BATCHED)
     if not certify:
-        monkeypatch.setattr(solve, "INFEASIBLE_RADIUS", math.inf)  # no proof accepted
+        from synergrasp.forces.batch import gfo_pass
+
+        monkeypatch.setattr(gfo_pass, "INFEASIBLE_RADIUS", math.inf)  # no proof accepted
         res = solve.batched_gfo(E, *args, "f2", f0, g.f_min, g.f_max, closure=cl)
         assert [r.status.value for r in ref] == res.status.tolist()
         assert np.all(res.solver[nfc] == solve.CLARABEL)

@@ -200,7 +200,10 @@ def test_subsets_spanning_range_F_share_one_basis_and_one_program(monkeypatch):
         counted.append(G.shape[0])
         return real(G, *a, **k)
 
-    monkeypatch.setattr(solve, "solve_cone_batch", counting)
+    from synergrasp.forces.batch import gfo_pass
+
+    monkeypatch.setattr(solve, "solve_cone_batch", counting)  # margin programs
+    monkeypatch.setattr(gfo_pass, "solve_cone_batch", counting)  # GFO programs
     args = (g.contact_types, g.mu, g.mu_t, model.rank_G)
     f0 = model.G_KR @ g.w_E
 

@@ -29,7 +29,7 @@ by the batch only when certificates computed from its iterate decide it:
   batched cone program) has a certified lower bound above ``f_max`` is infeasible: INFEASIBLE,
   or NOT_FORCE_CLOSURE when the closure says so (the rule of :mod:`synergrasp.forces.optimize`).
   The GFO is solved first without its ``f_max`` and torque-limit rows and certified against
-  them (an exact relaxation, :func:`_gfo_pass`); the rest is solved again with the rows.
+  them (an exact relaxation, :func:`.gfo_pass.gfo_pass`); the rest is solved again with the rows.
   An instance whose phase-one program (:func:`.certificates.infeasible_gfo`) certifies that no
   force meets the cones and ``f_min`` is infeasible, by the same rule; it is solved before the
   GFO where the closure is NOT_FORCE_CLOSURE (with an external load ``f0 != 0`` most of those
@@ -59,7 +59,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 
@@ -73,25 +72,20 @@ from ..status import Status
 from .certificates import (
     BRACKET_TOL,
     DECISION_BAND,
-    FEAS_TOL,
-    GAP_TOL,
-    cone_residuals,
     dual_bound,
     exceeds_f_max,
     in_cone,
     infeasible_gfo,
     margin_of,
 )
+from .gfo_pass import gfo_pass, rows_of
 from .instances import Instances, shared_instances
 from .ipm import (
     CONVERGED,
-    INFEASIBLE,
-    INFEASIBLE_RADIUS,
     STATUS_NAMES,
-    infeasibility_radius,
     solve_cone_batch,
 )
-from .programs import gfo_stack, margin_stack
+from .programs import margin_stack
 
 #: Values of ``solver``: decided without a solve, by the batch, by the Clarabel path.
 NONE, BATCHED, CLARABEL = "none", "batched", "clarabel"
@@ -132,7 +126,7 @@ class BatchGFO:
     ``status`` (B,) of :class:`~synergrasp.forces.status.Status` values (str); ``value`` (B,) ``Psi`` at the optimum (N or N·m;
     NaN without a solution); ``f`` (B, c) optimal contact forces (N, contact frames; NaN rows
     without a solution); ``solver`` (B,) str; ``iterations`` (B,) (of both solves where the
-    relaxed program, :func:`_gfo_pass`, was solved again with its limit rows); ``fallback``
+    relaxed program, :func:`.gfo_pass.gfo_pass`, was solved again with its limit rows); ``fallback``
     (B,) why the Clarabel path solved the instance (None where it did not).
     """
 
@@ -279,74 +273,11 @@ def batched_gfo(
     return solve_gfo_batch(inst, cost, closure, cache)
 
 
-def _violation(cones, scale, f, f_min, f_max, tau_f, lim) -> np.ndarray:
-    """Largest violation (B,) N (or N·m) of the cones, f_min, f_max (B,) and torque limits."""
-    viol = np.maximum(
-        np.max(cone_residuals(cones, f, scale), axis=1), f_min - np.min(f[:, cones.normal], axis=1)
-    )
-    if np.all(np.isfinite(f_max)):
-        viol = np.maximum(viol, np.max(cones.force_norms(f), axis=1) - f_max)
-    if tau_f is not None:
-        viol = np.maximum(viol, np.max(np.abs(tau_f) - lim, axis=1))
-    return viol
-
-
-#: Solve the GFO first without its ``f_max`` and torque-limit rows (exact; see :func:`_gfo_pass`).
+#: Solve the GFO first without its ``f_max`` and torque-limit rows (exact; see :func:`.gfo_pass.gfo_pass`).
 RELAX_LIMITS = True
 #: Certify infeasible GFOs by the phase-one program (:func:`.certificates.infeasible_gfo`): before
 #: the solve where the closure is NOT_FORCE_CLOSURE, after it where the solve is not certified.
 CERTIFY_INFEASIBLE = True
-
-
-def _rows(a, j):
-    """Rows ``j`` of a stacked array, or of each array of a tuple (the torque rows)."""
-    return tuple(_rows(b, j) for b in a) if isinstance(a, tuple) else a[j]
-
-
-def _gfo_pass(cost: Cost, data: tuple, relax: bool):
-    """One batched solve of GFO programs; ``(x, ipm status, iterations, f (B, c), ok,
-    proved)``, ``proved`` the programs the method stopped INFEASIBLE with a Farkas ray of
-    infeasibility radius >= :data:`.ipm.INFEASIBLE_RADIUS` (recomputed from G, h, z: a
-    relaxation proved infeasible proves the GFO infeasible).
-
-    ``data = (cones, E, F0, f_min, f_max, WE, Wf0, tau, scale)`` as :func:`.programs.gfo_stack`
-    takes them. ``ok`` marks the certified optima (module doc): a force meeting the cones,
-    ``f_min``, ``f_max`` and ``|J^T f| <= tau_max`` to ``FEAS_TOL`` whose cost exceeds the dual
-    bound by at most ``GAP_TOL``.
-
-    With ``relax`` the program is solved without the ``f_max`` SOC rows and the torque-limit
-    rows — a relaxation of the GFO — while ``ok`` still checks those limits on the returned
-    force. This is exact: the relaxation's dual bound is a lower bound of its optimum, hence of
-    the constrained optimum (the relaxation's feasible set contains the GFO's), and a force that
-    meets every constraint of the GFO is feasible for it, its cost an upper bound; the same gap
-    certifies it as the GFO's optimum (a relaxation's optimum feasible for the original is
-    optimal for it). The instances it does not certify (a limit active at the optimum, or the
-    relaxed iterate undecided) are solved again with the rows. On the power grasp (f_max = 30 N,
-    ``||f|| ~ 3 N``) the rows are 24 of 62 and inactive on every subset.
-    """
-    cones, E, F0, lo, hi, WE, Wf0, tau, sc = data
-    e = E.shape[2]
-    hi_prog = np.full_like(hi, math.inf) if relax else hi
-    prog = gfo_stack(cones, E, F0, lo, hi_prog, WE, Wf0, tau=None if relax else tau, scale=sc)
-    x, _, z, st, it = solve_cone_batch(prog.G, prog.h, prog.c, prog.l, prog.q)
-    f = F0 + np.einsum("bce,be->bc", E, x[:, :e])
-    fscale = np.maximum(1.0, np.max(np.abs(f), axis=1))
-    tau_f = None if tau is None else tau[1] + np.einsum("bte,be->bt", tau[0], x[:, :e])
-    viol = _violation(cones, sc, f, lo, hi, tau_f, None if tau is None else tau[2])
-    if cost is Cost.FINF:
-        upper = np.max(np.abs(f), axis=1)
-    else:
-        Wf = Wf0 + np.einsum("bre,be->br", cast(np.ndarray, WE), x[:, :e])  # not finf
-        upper = np.linalg.norm(Wf, axis=1)
-    lower = dual_bound(prog, z, 1.0 + np.linalg.norm(x, axis=1))
-    ok = (viol <= FEAS_TOL * fscale) & in_cone(z, prog.l, prog.q)
-    ok &= upper - lower <= GAP_TOL * np.maximum(1.0, upper)
-    proved = st == INFEASIBLE
-    if np.any(proved):
-        j = np.nonzero(proved)[0]
-        radius = infeasibility_radius(prog.G[j], prog.h[j], z[j], prog.l, prog.q)
-        proved[j] = radius >= INFEASIBLE_RADIUS
-    return x, st, it, f, ok, proved
 
 
 def solve_gfo_batch(
@@ -412,7 +343,7 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
         tau = inst.tau(idx_s, E, F0)
         data = (cones, E, F0, lo, hi, WE, Wf0, tau, sc)
         relax = RELAX_LIMITS and (tau is not None or bool(np.all(np.isfinite(hi))))
-        x, st, it, f, ok, infeasible = _gfo_pass(cost, data, relax)
+        x, st, it, f, ok, infeasible = gfo_pass(cost, data, relax)
         infeasible &= ~ok  # the Farkas ray decides; the programs below only what it left open
         if np.all(np.isfinite(hi)) and closure is not None and np.any(~ok & ~infeasible):
             j = np.nonzero(~ok & ~infeasible)[0]
@@ -426,8 +357,8 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
         # (a certified-infeasible instance has no feasible force the full program could return)
         if relax and np.any(~ok & ~infeasible):
             j = np.nonzero(~ok & ~infeasible)[0]
-            sub = (cones, *(None if a is None else _rows(a, j) for a in data[1:]))
-            x[j], st[j], it_j, f[j], ok[j], infeasible[j] = _gfo_pass(cost, sub, False)
+            sub = (cones, *(None if a is None else rows_of(a, j) for a in data[1:]))
+            x[j], st[j], it_j, f[j], ok[j], infeasible[j] = gfo_pass(cost, sub, False)
             infeasible[j] &= ~ok[j]
             it[j] += it_j
         iters[idx_s] = it
