@@ -10,7 +10,13 @@ mu_t = 0.01 m (unused by hard fingers), f_min = 0.1 N, no f_max, w_E = 0, all sy
 
 - the reused-Clarabel path (``optimize_forces_arrays``, one :class:`SolverCache`), and
 - the fast path (``method="fast"``: the compiled interior-point method on a batch of one,
-  certified, Clarabel behind for what it does not decide),
+  certified, Clarabel behind for what it does not decide), from arrays (no model: as before
+  the structured program existed),
+- the structured path (``method="structured"``, :mod:`synergrasp.forces.structured`: the
+  block-sparse program in the stiffness model's coordinates, Clarabel's sparse LDL, dense
+  Clarabel behind), on the problem with its model, and
+- the fast path on the problem with its model (``method="fast"``: what the compiled method
+  does not decide goes to the structured program before dense Clarabel),
 
 and prints each beside its value at c = 6 (the issue's reference: 20 contacts should cost at
 most 4x what 6 do) and the linear reference c / 6, with the statuses (random grasps are often
@@ -30,8 +36,10 @@ import numpy as np
 from bench_solvers import _median_us  # the timer of the single-solve table
 
 from synergrasp.errors import SynergraspWarning
+from synergrasp.forces.cones import contact_cones
 from synergrasp.forces.conic import SolverCache
-from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.forces.optimize import optimize_forces_arrays, solve_gfo
+from synergrasp.forces.problem import ForceProblem
 from synergrasp.model.random import random_grasp, random_hand
 
 CONTACTS = (3, 4, 6, 8, 10, 12, 15, 20, 25, 30)
@@ -46,7 +54,9 @@ def cases(c: int, n_grasps: int):
             warnings.simplefilter("ignore", SynergraspWarning)
             g = random_grasp(rng, hand, c)
             m = g.internal_forces()
-        out.append((m.E_s, g.contact_types, m.rank_G))
+        cones = contact_cones(g.contact_types, 1.0, 0.01)
+        problem = ForceProblem(cones, m.E_s, m.rank_G, np.zeros(m.c), 0.1, J=m.J, S=m.S, model=m)
+        out.append((m.E_s, g.contact_types, m.rank_G, problem))
     return out
 
 
@@ -77,6 +87,12 @@ def closure_orders(fast, n_grasps: int, repeat: int) -> None:
         single.closure_decides, single.CLOSURE_FIRST = decides, False
 
 
+def _medians(paths, items, fc, repeat) -> list[float]:
+    """Median µs of each path over all ``items``, then over ``fc`` (those with an optimum)."""
+    t = [_median_us(path, items, repeat) for path in paths]
+    return t + [_median_us(path, fc, repeat) if fc else math.nan for path in paths]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grasps", type=int, default=8)
@@ -90,47 +106,61 @@ def main() -> None:
     cache = SolverCache()
 
     def clarabel(it):
-        E, types, r = it
+        E, types, r, _ = it
         return optimize_forces_arrays(E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache)
 
     def fast(it):
-        E, types, r = it
+        E, types, r, _ = it
         return optimize_forces_arrays(
             E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache, method="fast"
         )
 
+    def structured(it):
+        return solve_gfo(it[3], "f2", cache, method="structured")
+
+    def fast_model(it):
+        return solve_gfo(it[3], "f2", cache, method="fast")
+
     if args.closure_orders:
         closure_orders(fast, args.grasps, args.repeat)
         return
-    rows = []
+    rows, new_rows = [], []
     for c in CONTACTS:
         items = cases(c, args.grasps)
         a = [clarabel(it) for it in items]
         b = [fast(it) for it in items]
+        others = [[path(it) for it in items] for path in (structured, fast_model)]
         same = sum(x.status == y.status for x, y in zip(a, b, strict=True))
+        same_new = sum(x.status == y.status == z.status for x, y, z in zip(a, *others, strict=True))
         dev = max(
             (
                 abs(x.value - y.value) / max(1.0, abs(x.value))
-                for x, y in zip(a, b, strict=True)
+                for res in (b, *others)
+                for x, y in zip(a, res, strict=True)
                 if x.status.has_solution and y.status.has_solution
             ),
             default=0.0,
         )
+        by_struct = sum(y.method == "structured" for y in others[0])
+        by_fast_model = (
+            sum(y.method == "fast" for y in others[1]),
+            sum(y.method == "structured" for y in others[1]),
+        )
         n_opt = sum(x.status.has_solution for x in a)
         decided = sum(getattr(y, "method", "") == "fast" for y in b)
         fc = [it for it, x in zip(items, a, strict=True) if x.status.has_solution]
+
+        e_s = items[0][0].shape[1]
         rows.append(
+            (c, e_s, n_opt, decided, same, dev, *_medians((clarabel, fast), items, fc, args.repeat))
+        )
+        new_rows.append(
             (
                 c,
-                items[0][0].shape[1],
-                n_opt,
-                decided,
-                same,
-                dev,
-                _median_us(clarabel, items, args.repeat),
-                _median_us(fast, items, args.repeat),
-                _median_us(clarabel, fc, args.repeat) if fc else math.nan,
-                _median_us(fast, fc, args.repeat) if fc else math.nan,
+                same_new,
+                by_struct,
+                by_fast_model,
+                *_medians((structured, fast_model), items, fc, args.repeat),
             )
         )
     ref = {r[0]: r for r in rows}[6]
@@ -157,13 +187,48 @@ def main() -> None:
             f"Clarabel (same run) {r20[6] / ref[6]:.2f}x; on the grasps with an optimum only: "
             f"fast {r20[9] / ref[9]:.2f}x, Clarabel {r20[8] / ref[8]:.2f}x"
         )
+    new_table(rows, new_rows)
     print(
         "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
         "statuses equal; dev: largest relative difference of the optima; C/fast: reused "
         "Clarabel's time over the fast path's; opt only: the medians over the grasps with an "
         "optimum (the others are infeasibility detection). Random grasps are seeded "
-        "reconstructions of no real hand."
+        "reconstructions of no real hand. Second table: same: statuses of Clarabel, structured "
+        "and fast+structured all equal; by S: answered by the structured program itself; "
+        "fast+S by: fast / structured; base fast: the fast path from arrays (first table, "
+        "same run); fast/f+S: its time over the fast path's with the model."
     )
+
+
+def new_table(rows, new_rows) -> None:
+    """The structured path's and the fast path's with the model, beside the fast path from
+    arrays (the baseline, same run), and their TARGET lines."""
+    base = {r[0]: r for r in rows}
+    ref = {r[0]: r for r in new_rows}[6]
+    print(
+        f"{'c':>3} {'same':>4} {'by S':>4} {'fast+S by':>9} | {'structured':>10} {'/ c=6':>6} | "
+        f"{'fast+S':>7} {'/ c=6':>6} | {'base fast':>9} {'/ c=6':>6} {'fast/f+S':>8} | "
+        f"{'opt only: S':>11} {'/ c=6':>6} {'f+S':>7} {'/ c=6':>6}"
+    )
+    for c, same, by_s, (by_f, by_fs), ts, tfs, tso, tfso in new_rows:
+        tf = base[c][7]
+        print(
+            f"{c:>3} {same:>4} {by_s:>4} {f'{by_f} / {by_fs}':>9} | {ts:10.0f} "
+            f"{ts / ref[4]:6.2f} | {tfs:7.0f} {tfs / ref[5]:6.2f} | {tf:9.0f} "
+            f"{tf / base[6][7]:6.2f} {tf / tfs:8.2f} | {tso:11.0f} {tso / ref[6]:6.2f} "
+            f"{tfso:7.0f} {tfso / ref[7]:6.2f}"
+        )
+    r20 = {r[0]: r for r in new_rows}.get(20)
+    if r20 is None:
+        return
+    for label, i in (("structured path", 4), ("fast path with the model", 5)):
+        g = r20[i] / ref[i]
+        print(
+            f"TARGET one f2 solve with 20 contacts <= 4x the cost of 6: {label} {g:.2f}x "
+            f"({'met' if g <= 4.0 else 'not met'}; {r20[i]:.0f} us at c=20, {ref[i]:.0f} us at "
+            f"c=6); on the grasps with an optimum only {r20[i + 2] / ref[i + 2]:.2f}x; baseline "
+            f"fast path from arrays (same run) {base[20][7] / base[6][7]:.2f}x"
+        )
 
 
 if __name__ == "__main__":

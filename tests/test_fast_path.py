@@ -132,7 +132,7 @@ def test_grasp_level_fast_path_fills_the_palm_fields(precision_grasp):
 def test_bad_method_is_an_input_error(precision_grasp):
     with pytest.raises(InputError) as err:
         optimize_forces(precision_grasp, "f2", method="ipm")
-    assert str(err.value) == "method: expected one of clarabel, fast, got 'ipm'"
+    assert str(err.value) == "method: expected one of clarabel, fast, structured, got 'ipm'"
 
 
 def test_structural_cases_need_no_solver(precision_grasp):

@@ -206,3 +206,36 @@ def test_declines_what_it_does_not_formulate():
     assert solve_structured(p, "finf", cache) is None
     assert solve_structured(p, "tau2", cache) is None
     assert solve_structured(dataclasses.replace(p, model=None), "f2", cache) is None
+
+
+def test_solve_gfo_methods_use_the_structured_program(precision_grasp):
+    """``method="structured"`` answers from the block-sparse program (a grasp's problem has its
+    model) and fills the grasp-level fields as the Clarabel path; from arrays it has no model
+    and the Clarabel path answers, ``fallback`` saying why; an unknown method names all three."""
+    from synergrasp.errors import InputError
+    from synergrasp.forces.optimize import optimize_forces, optimize_forces_arrays
+
+    ref = optimize_forces(precision_grasp, "f2")
+    got = optimize_forces(precision_grasp, "f2", method="structured")
+    assert got.method == "structured" and got.fallback is None
+    assert got.status is ref.status and got.value == pytest.approx(ref.value, rel=1e-6)
+    np.testing.assert_allclose(got.f_palm, ref.f_palm, atol=1e-5 * max(1.0, ref.value))
+    m = precision_grasp.internal_forces()
+    g = precision_grasp
+    arr = optimize_forces_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, 6, method="structured")
+    assert arr.method == "clarabel" and "no model" in arr.fallback
+    with pytest.raises(InputError, match="clarabel, fast, structured"):
+        optimize_forces(precision_grasp, "f2", method="dense")
+
+
+def test_fast_path_hands_what_it_does_not_decide_to_the_structured_program():
+    """The benchmark's grasp (c = 20, k = 2): the compiled method stops at a zero pivot; with the
+    model the structured program decides it (NOT_FORCE_CLOSURE, as Clarabel), ``fallback``
+    keeping the method's reason."""
+    cache = SolverCache()
+    p = force_problem(bench_grasp(20, 2))
+    ref = solve_gfo(p, "f2", cache)
+    got = solve_gfo(p, "f2", cache, method="fast")
+    assert got.status is ref.status
+    assert got.method == "structured"
+    assert got.fallback == "interior-point method: zero pivot"

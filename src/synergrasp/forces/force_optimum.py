@@ -72,9 +72,11 @@ class ForceOptimum:
         Duals of ``tau_j <= tau_max_j`` and ``-tau_j <= tau_max_j`` (>= 0, zero where slack and
         for unlimited coordinates); None without limits.
     method : str
-        The path that answered: ``"clarabel"`` or ``"fast"`` (:func:`~synergrasp.forces.optimize.solve_gfo`).
+        The path that answered: ``"clarabel"``, ``"fast"`` or ``"structured"``
+        (:func:`~synergrasp.forces.optimize.solve_gfo`).
     fallback : str or None
-        Why a ``method="fast"`` call was answered by Clarabel (None otherwise).
+        Why a ``method="fast"`` (or ``"structured"``) call was answered by another path than
+        the one asked for (None otherwise).
     """
 
     status: Status

@@ -47,7 +47,7 @@ from .problem import ForceProblem, force_problem, particular_force
 from .status import GFOStatus, Status
 
 #: The solution paths of :func:`solve_gfo` (see its docstring).
-METHODS = ("clarabel", "fast")
+METHODS = ("clarabel", "fast", "structured")
 
 
 def optimize_forces_arrays(
@@ -97,7 +97,8 @@ def optimize_forces_arrays(
         Torque limit (N·m) of every hand coordinate, ``|(J^T f)_j| <= tau_max_j`` (``inf``: no
         limit); needs ``J``.
     method : str
-        ``"clarabel"`` (default) or ``"fast"``; see :func:`solve_gfo`.
+        ``"clarabel"`` (default), ``"fast"`` or ``"structured"`` (which needs the model: from
+        arrays it is the Clarabel path); see :func:`solve_gfo`.
 
     Returns
     -------
@@ -137,6 +138,15 @@ def solve_gfo(
     status (NOT_FORCE_CLOSURE or INFEASIBLE) comes from the closure test, as on the Clarabel
     path.
 
+    ``method="structured"`` solves the ||f||_2 GFO of a problem with its model (built from a
+    grasp) on the block-sparse program of :mod:`synergrasp.forces.structured` (Clarabel, cost
+    linear in the number of fingers); with ``method="fast"`` that program is what a GFO the
+    compiled method does not decide goes to before the dense Clarabel program (at c >= 20
+    most such GFOs are infeasibility detections, which it decides several times faster). What
+    it does not decide (another cost, ``f_max``, torque limits, AlmostSolved, a force outside
+    ``range(E_s)``) goes to the Clarabel path; ``method`` says ``"structured"`` when it
+    answered.
+
     Why Clarabel stays the default **(choice)**: Clarabel's statuses, attempts and solve times
     are what the CLI and the JSON output report, and its infeasibility detection is the
     reference (a program infeasible only by a hair, e.g. a margin of exactly 0, can run to the
@@ -167,8 +177,17 @@ def solve_gfo(
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
             return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
-    elif method != "clarabel":
+    elif method not in METHODS:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method != "clarabel" and problem.model is not None:  # the block-sparse program
+        from .structured import solve_structured
+
+        res = solve_structured(problem, cost, cache)
+        if res is not None:
+            return res if fallback is None else replace(res, fallback=fallback)
+        fallback = fallback or "the structured program did not decide it"
+    elif method == "structured":
+        fallback = "a problem from arrays has no model (G, J, K, S) for the structured program"
     res = _solve_clarabel(problem, cost, cache, W)
     return res if fallback is None else replace(res, fallback=fallback)
 
