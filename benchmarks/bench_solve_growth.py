@@ -36,6 +36,7 @@ import numpy as np
 from bench_solvers import _median_us  # the timer of the single-solve table
 
 from synergrasp.errors import SynergraspWarning
+from synergrasp.forces.closure import solve_closure
 from synergrasp.forces.cones import contact_cones
 from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.optimize import optimize_forces_arrays, solve_gfo
@@ -121,6 +122,9 @@ def main() -> None:
     def fast_model(it):
         return solve_gfo(it[3], "f2", cache, method="fast")
 
+    def closure(it):
+        return solve_closure(it[3], cache)
+
     if args.closure_orders:
         closure_orders(fast, args.grasps, args.repeat)
         return
@@ -149,6 +153,12 @@ def main() -> None:
         n_opt = sum(x.status.has_solution for x in a)
         decided = sum(getattr(y, "method", "") == "fast" for y in b)
         fc = [it for it, x in zip(items, a, strict=True) if x.status.has_solution]
+        # infeasible GFOs: their status needs the dense closure test (see new_table)
+        nfc = [
+            it
+            for it, x in zip(items, a, strict=True)
+            if not x.status.has_solution and x.solver_status != "not called"
+        ]
 
         e_s = items[0][0].shape[1]
         rows.append(
@@ -161,6 +171,7 @@ def main() -> None:
                 by_struct,
                 by_fast_model,
                 *_medians((structured, fast_model), items, fc, args.repeat),
+                _median_us(closure, nfc, args.repeat) if nfc else math.nan,
             )
         )
     ref = {r[0]: r for r in rows}[6]
@@ -196,7 +207,11 @@ def main() -> None:
         "reconstructions of no real hand. Second table: same: statuses of Clarabel, structured "
         "and fast+structured all equal; by S: answered by the structured program itself; "
         "fast+S by: fast / structured; base fast: the fast path from arrays (first table, "
-        "same run); fast/f+S: its time over the fast path's with the model."
+        "same run); fast/f+S: its time over the fast path's with the model; closure: the dense "
+        "closure test alone (solve_closure, Clarabel) on the grasps whose GFO is infeasible, "
+        "which every path runs to tell NOT_FORCE_CLOSURE from INFEASIBLE as the Clarabel path "
+        "does, over the fast path's (with the model) median at c = 6: a floor of the "
+        "all-grasps median where most grasps are infeasible."
     )
 
 
@@ -208,15 +223,16 @@ def new_table(rows, new_rows) -> None:
     print(
         f"{'c':>3} {'same':>4} {'by S':>4} {'fast+S by':>9} | {'structured':>10} {'/ c=6':>6} | "
         f"{'fast+S':>7} {'/ c=6':>6} | {'base fast':>9} {'/ c=6':>6} {'fast/f+S':>8} | "
-        f"{'opt only: S':>11} {'/ c=6':>6} {'f+S':>7} {'/ c=6':>6}"
+        f"{'opt only: S':>11} {'/ c=6':>6} {'f+S':>7} {'/ c=6':>6} | {'closure':>7} "
+        f"{'/ fast c=6':>10}"
     )
-    for c, same, by_s, (by_f, by_fs), ts, tfs, tso, tfso in new_rows:
+    for c, same, by_s, (by_f, by_fs), ts, tfs, tso, tfso, tcl in new_rows:
         tf = base[c][7]
         print(
             f"{c:>3} {same:>4} {by_s:>4} {f'{by_f} / {by_fs}':>9} | {ts:10.0f} "
             f"{ts / ref[4]:6.2f} | {tfs:7.0f} {tfs / ref[5]:6.2f} | {tf:9.0f} "
             f"{tf / base[6][7]:6.2f} {tf / tfs:8.2f} | {tso:11.0f} {tso / ref[6]:6.2f} "
-            f"{tfso:7.0f} {tfso / ref[7]:6.2f}"
+            f"{tfso:7.0f} {tfso / ref[7]:6.2f} | {tcl:7.0f} {tcl / ref[5]:10.2f}"
         )
     r20 = {r[0]: r for r in new_rows}.get(20)
     if r20 is None:
