@@ -239,3 +239,45 @@ def test_fast_path_hands_what_it_does_not_decide_to_the_structured_program():
     assert got.status is ref.status
     assert got.method == "structured"
     assert got.fallback == "interior-point method: zero pivot"
+
+
+def test_structured_on_every_contact_mix_and_coupled_hands(random_grasps):
+    """The shared seeded grasps of every contact mix (hard, soft, frictionless) and coupled hands
+    (J in the hand's coordinates, dense across fingers: correct, only not sparse), with
+    w_E != 0: the structured program's status and optimum are dense Clarabel's, and it decides
+    nearly all of them itself."""
+    cache = SolverCache()
+    decided = total = 0
+    for g in random_grasps:
+        g = dataclasses.replace(g, w_E=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
+        p = force_problem(g)
+        if p.structural_reason() is not None:
+            continue
+        ref = solve_gfo(p, "f2", cache)
+        got = solve_structured(p, "f2", cache)
+        total += 1
+        if got is None:  # not decided: the dense path answers, as solve_gfo does
+            via = solve_gfo(p, "f2", cache, method="structured")
+            assert via.method == "clarabel" and via.fallback and via.status is ref.status
+            continue
+        decided += 1
+        _agree(ref, got)
+    assert total >= 10 and decided >= total - 1
+
+
+def test_a_force_outside_range_E_s_goes_to_the_dense_path():
+    """A singular square S, the projector I - v v^T with v F's first right singular vector
+    (rank n - 1): the program's force set is range((I - G_K^R G) K J), one dimension more
+    than range(E_s) = range(F S), and its optimum leaves range(E_s) (beyond RANGE_TOL), so
+    the dense path answers, with its result."""
+    g = bench_grasp(6, 0)
+    v = np.linalg.svd(g.internal_forces().F)[2][0]
+    g = dataclasses.replace(g, synergies=np.eye(v.size) - np.outer(v, v))
+    p = force_problem(g)
+    assert p.e == np.linalg.matrix_rank(p.model.F, tol=1e-9 * np.linalg.norm(p.model.F, 2)) - 1
+    cache = SolverCache()
+    ref = solve_gfo(p, "f2", cache)
+    assert ref.status.name == "OPTIMAL"
+    assert solve_structured(p, "f2", cache) is None
+    via = solve_gfo(p, "f2", cache, method="structured")
+    assert via.method == "clarabel" and via.value == pytest.approx(ref.value, rel=1e-9)
