@@ -41,6 +41,7 @@ from synergrasp.forces.cones import contact_cones
 from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.optimize import optimize_forces_arrays, solve_gfo
 from synergrasp.forces.problem import ForceProblem
+from synergrasp.forces.structured import structured_margin
 from synergrasp.model.random import random_grasp, random_hand
 
 CONTACTS = (3, 4, 6, 8, 10, 12, 15, 20, 25, 30)
@@ -125,6 +126,9 @@ def main() -> None:
     def closure(it):
         return solve_closure(it[3], cache)
 
+    def margin_s(it):
+        return structured_margin(it[3], cache)
+
     if args.closure_orders:
         closure_orders(fast, args.grasps, args.repeat)
         return
@@ -172,6 +176,7 @@ def main() -> None:
                 by_fast_model,
                 *_medians((structured, fast_model), items, fc, args.repeat),
                 _median_us(closure, nfc, args.repeat) if nfc else math.nan,
+                _median_us(margin_s, nfc, args.repeat) if nfc else math.nan,
             )
         )
     ref = {r[0]: r for r in rows}[6]
@@ -211,7 +216,10 @@ def main() -> None:
         "closure test alone (solve_closure, Clarabel) on the grasps whose GFO is infeasible, "
         "which every path runs to tell NOT_FORCE_CLOSURE from INFEASIBLE as the Clarabel path "
         "does, over the fast path's (with the model) median at c = 6: a floor of the "
-        "all-grasps median where most grasps are infeasible."
+        "all-grasps median where most grasps are infeasible; S margin: the same margin program "
+        "in the block-sparse coordinates (forces.structured.structured_margin: the same t*; "
+        "it decides the margin-0 grasps the dense one leaves INACCURATE, so it cannot stand in "
+        "for it while the statuses must be the Clarabel path's)."
     )
 
 
@@ -224,15 +232,16 @@ def new_table(rows, new_rows) -> None:
         f"{'c':>3} {'same':>4} {'by S':>4} {'fast+S by':>9} | {'structured':>10} {'/ c=6':>6} | "
         f"{'fast+S':>7} {'/ c=6':>6} | {'base fast':>9} {'/ c=6':>6} {'fast/f+S':>8} | "
         f"{'opt only: S':>11} {'/ c=6':>6} {'f+S':>7} {'/ c=6':>6} | {'closure':>7} "
-        f"{'/ fast c=6':>10}"
+        f"{'/ fast c=6':>10} {'S margin':>8} {'/ fast c=6':>10}"
     )
-    for c, same, by_s, (by_f, by_fs), ts, tfs, tso, tfso, tcl in new_rows:
+    for c, same, by_s, (by_f, by_fs), ts, tfs, tso, tfso, tcl, tsm in new_rows:
         tf = base[c][7]
         print(
             f"{c:>3} {same:>4} {by_s:>4} {f'{by_f} / {by_fs}':>9} | {ts:10.0f} "
             f"{ts / ref[4]:6.2f} | {tfs:7.0f} {tfs / ref[5]:6.2f} | {tf:9.0f} "
             f"{tf / base[6][7]:6.2f} {tf / tfs:8.2f} | {tso:11.0f} {tso / ref[6]:6.2f} "
-            f"{tfso:7.0f} {tfso / ref[7]:6.2f} | {tcl:7.0f} {tcl / ref[5]:10.2f}"
+            f"{tfso:7.0f} {tfso / ref[7]:6.2f} | {tcl:7.0f} {tcl / ref[5]:10.2f} {tsm:8.0f} "
+            f"{tsm / ref[5]:10.2f}"
         )
     r20 = {r[0]: r for r in new_rows}.get(20)
     if r20 is None:

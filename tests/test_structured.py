@@ -281,3 +281,33 @@ def test_a_force_outside_range_E_s_goes_to_the_dense_path():
     assert solve_structured(p, "f2", cache) is None
     via = solve_gfo(p, "f2", cache, method="structured")
     assert via.method == "clarabel" and via.value == pytest.approx(ref.value, rel=1e-9)
+
+
+def test_structured_margin_is_the_dense_margin():
+    """The closure margin in the block-sparse coordinates: the analytic triangle's t* = 1/3 (the
+    bound 1/k, reached by equal normal squeezes), and on the benchmark's grasps the dense
+    program's t* to 1e-8 wherever the dense program is Solved. Where the dense program stops
+    AlmostSolved (margin-0 grasps at c = 25, 30: closure INACCURATE), this one is Solved with
+    t* <= MARGIN_TOL, i.e. not force-closure, as their infeasible GFO (f0 = 0, f_min > 0)
+    already proves."""
+    from synergrasp.forces.closure import MARGIN_TOL, solve_closure
+    from synergrasp.forces.structured import structured_margin
+
+    p, _ = _triangle_problem()
+    cache = SolverCache()
+    status, t = structured_margin(p, cache)
+    assert status == "Solved" and t == pytest.approx(1 / 3, abs=1e-8)
+    assert structured_margin(dataclasses.replace(p, model=None), cache) is None
+    almost = 0
+    for c, k in [(6, 0), (6, 4), (20, 0), (20, 1), (20, 4), (25, 5), (30, 0)]:
+        p = force_problem(bench_grasp(c, k))
+        ref = solve_closure(p, cache)
+        status, t = structured_margin(p, cache)
+        assert status == "Solved"
+        if ref.solver_status == "Solved":
+            assert t == pytest.approx(ref.margin, abs=1e-8)
+            assert (t > MARGIN_TOL) == (ref.status.name == "FORCE_CLOSURE")
+        else:
+            almost += 1
+            assert ref.status.name == "INACCURATE" and t <= MARGIN_TOL
+    assert almost >= 1

@@ -183,11 +183,48 @@ def solve_structured(
     return _optimum(problem, cost, plan, Status.OPTIMAL, y, sol.z[6:], None, info)
 
 
+def structured_margin(problem: ForceProblem, cache: SolverCache | None = None):
+    """The closure margin (Definition 1, the margin program of :mod:`.closure`) in the
+    block-sparse coordinates: ``max t`` over ``(x, t)`` with ``f = M x``, ``G M x = 0``,
+    ``sum_i f_n,i = 1`` (equality rows) and every contact's cone with ``f_n`` replaced by
+    ``f_n - t``. Its optimum ``t*`` is the dense program's (the margin is a property of the
+    force set ``range(E_s)``, not of its coordinates; with ``range(E_s)`` as
+    :func:`force_map`'s). Returns ``(Clarabel status, t*)`` (``t*`` None without a solution),
+    or None without the model. A measurement of what the closure test would cost in these
+    coordinates (``benchmarks/bench_solve_growth.py``); the statuses of the force optimisation
+    come from the dense closure test (the module doc)."""
+    model = problem.model
+    if model is None:
+        return None
+    cones = problem.cones
+    c = cones.c
+    M = force_map(model.G, model.J, model.K, model.S)
+    nv = M.shape[1]
+    A = np.zeros((7 + c, nv + 1))
+    A[:6, :nv] = model.G @ M
+    A[6, :nv] = M[cones.normal].sum(axis=0)
+    A[7:, :nv] = -(cones.scale[:, None] * M[cones.perm])
+    A[7 + cones.offsets[:-1], nv] = 1.0
+    b = np.zeros(7 + c)
+    b[6] = 1.0
+    q = np.zeros(nv + 1)
+    q[nv] = -1.0
+    blocks = [(ZERO, 7), *cones.cone_blocks()]
+    key = ("structured-margin", tuple(blocks), M.shape, np.packbits(M != 0.0).tobytes())
+    mask = A != 0.0
+    mask[:7, :nv] = True
+    cache = DEFAULT_CACHE if cache is None else cache
+    solver = cache.get(key, lambda: ConicPattern(mask, blocks, equilibrate=True))
+    sol = solver.solve(q, A, b)
+    return sol.status, (float(sol.x[nv]) if sol.solved else None)
+
+
 __all__ = [
     "RANGE_TOL",
     "StructuredProgram",
     "force_map",
     "solve_program",
     "solve_structured",
+    "structured_margin",
     "structured_program",
 ]
