@@ -15,7 +15,8 @@ By (12)-(13), ``range(E_s) = range(F_s)``, ``F_s = (I - G_K^R G) K J S`` with
 
     f = f0 + M x,     G M x = 0    (6 equality rows)
 
-where ``J' = J`` when ``S`` is square and invertible (all synergies: ``range(J S) = range(J)``)
+where ``J' = J`` when ``S`` is square (all synergies: ``range(J S) = range(J)`` for an
+invertible ``S``; for a singular one the set contains ``range(E_s)``, see :func:`force_map`)
 and ``J' = J S`` otherwise. ``K = (C_s + J C_q J^T)^-1`` (6) is block-diagonal by finger when
 the compliances are (``J C_q J^T`` couples only the contacts of one finger), ``J`` is
 block-sparse by finger, so a contact's rows involve only its finger's coordinates and ``w``:
