@@ -157,7 +157,7 @@ def main() -> None:
         n_opt = sum(x.status.has_solution for x in a)
         decided = sum(getattr(y, "method", "") == "fast" for y in b)
         fc = [it for it, x in zip(items, a, strict=True) if x.status.has_solution]
-        # infeasible GFOs: their status needs the dense closure test (see new_table)
+        # infeasible GFOs: what the dense closure test would cost them (see new_table)
         nfc = [
             it
             for it, x in zip(items, a, strict=True)
@@ -214,11 +214,12 @@ def main() -> None:
         "fast+S by: fast / structured; base fast: the fast path from arrays (first table, "
         "same run); fast/f+S: its time over the fast path's with the model; closure: the dense "
         "closure test alone (solve_closure, Clarabel) on the grasps whose GFO is infeasible, "
-        "which every path runs to tell NOT_FORCE_CLOSURE from INFEASIBLE as the Clarabel path "
-        "does, over the fast path's (with the model) median at c = 6: a floor of the "
-        "all-grasps median where most grasps are infeasible; S margin: the same margin program "
-        "in the block-sparse coordinates (forces.structured.structured_margin: the same t*; "
-        "it decides the margin-0 grasps the dense one leaves INACCURATE, so it cannot stand in "
+        "over the fast path's (with the model) median at c = 6: what telling NOT_FORCE_CLOSURE "
+        "from INFEASIBLE costs where a grasp has a load or upper limits (these grasps have "
+        "neither, so their infeasible GFO proves them not force-closure and no path runs it: "
+        "ForceProblem.infeasible_means_not_closure); S margin: the same margin program in the "
+        "block-sparse coordinates (forces.structured.structured_margin: the same t*; it "
+        "decides the margin-0 grasps the dense one leaves INACCURATE, so it cannot stand in "
         "for it while the statuses must be the Clarabel path's)."
     )
 

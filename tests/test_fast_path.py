@@ -322,20 +322,45 @@ def test_closure_test_rejects_a_wrong_iterate():
     assert not v.infeasible_gfo and v.closure is Status.FORCE_CLOSURE and v.margin > 1e-3
 
 
-def test_fast_path_keeps_clarabels_status_where_its_closure_is_inaccurate():
+def test_an_unloaded_infeasible_gfo_is_not_force_closure_where_the_closure_is_inaccurate():
     """Random grasps with 25 and 30 contacts: four of the sixteen are not force-closure with a
     margin of 0, and Clarabel's own margin program stops at AlmostSolved there (closure
-    INACCURATE, so the Clarabel path says INFEASIBLE); the fast path's fallback keeps exactly
-    that status although its own margin certificate would say not force-closure."""
-    from synergrasp.forces.optimize import solve_gfo
+    INACCURATE). Without load and upper limits the infeasible GFO itself proves them not
+    force-closure (``ForceProblem.infeasible_means_not_closure``): the Clarabel path and the
+    fast path both say NOT_FORCE_CLOSURE, for that reason (before: INFEASIBLE, the closure
+    test's undecided verdict). With an ``f_max`` the rule does not apply, and the closure
+    test's INACCURATE leaves those grasps INFEASIBLE, as before."""
+    from synergrasp.forces.closure import solve_closure
+    from synergrasp.forces.optimize import NFC_BY_GFO, solve_gfo
 
-    statuses = []
+    inaccurate = 0
     for p in _growth_problems((25, 30), 8):
         ref = solve_gfo(p, "f2", SolverCache())
         fast = solve_gfo(p, "f2", SolverCache(), "fast")
         _agree(ref, fast)
-        statuses.append(ref.status.value)
-    assert statuses.count("infeasible") >= 3, statuses
+        assert p.infeasible_means_not_closure
+        if solve_closure(p, SolverCache()).status is not Status.INACCURATE:
+            continue
+        inaccurate += 1
+        assert ref.status is Status.NOT_FORCE_CLOSURE and ref.reason == NFC_BY_GFO
+        capped = dataclasses.replace(p, f_max=1e3)
+        assert not capped.infeasible_means_not_closure
+        assert solve_gfo(capped, "f2", SolverCache()).status is Status.INFEASIBLE
+    assert inaccurate >= 3, inaccurate
+
+
+def test_infeasible_means_not_closure_needs_no_load_no_limits_and_f_min():
+    """The rule's conditions, one at a time, on one random grasp's problem."""
+    p = _growth_problems((6,), 1)[0]
+    assert p.infeasible_means_not_closure
+    f0 = np.zeros(p.c)
+    f0[2] = 1e-9
+    for changed in (
+        dataclasses.replace(p, f0=f0),
+        dataclasses.replace(p, f_min=0.0),
+        dataclasses.replace(p, f_max=50.0),
+    ):
+        assert not changed.infeasible_means_not_closure
 
 
 def test_reduced_f2_program_is_the_gfo():

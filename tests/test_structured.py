@@ -79,17 +79,22 @@ def test_structured_matches_dense_on_benchmark_grasps(c):
 
 
 def test_structured_covers_every_status():
-    """The benchmark's c = 25 and 30 grasps include optimal, not force-closure and infeasible
-    ones (margin-0 grasps whose closure test is INACCURATE): all three agree."""
+    """The benchmark's c = 25 and 30 grasps, unloaded and with a small load w_E, include
+    optimal, not force-closure and infeasible ones (loaded margin-0 grasps whose closure test
+    is INACCURATE; unloaded, their infeasible GFO proves them not force-closure): all three
+    agree, and the unloaded ones are never INFEASIBLE."""
     cache = SolverCache()
-    seen = set()
+    seen = {None: set(), "load": set()}
+    w_E = np.array([0.0, 0.0, -0.05, 0.0, 0.0, 0.0])
     for c in (25, 30):
         for k in range(8):
-            p = force_problem(bench_grasp(c, k))
-            ref = solve_gfo(p, "f2", cache)
-            _agree(ref, solve_structured(p, "f2", cache))
-            seen.add(ref.status.name)
-    assert seen == {"OPTIMAL", "NOT_FORCE_CLOSURE", "INFEASIBLE"}
+            for load in seen:
+                p = force_problem(bench_grasp(c, k, w_E=None if load is None else w_E))
+                ref = solve_gfo(p, "f2", cache)
+                _agree(ref, solve_structured(p, "f2", cache))
+                seen[load].add(ref.status.name)
+    assert seen[None] == {"OPTIMAL", "NOT_FORCE_CLOSURE"}
+    assert seen["load"] == {"OPTIMAL", "NOT_FORCE_CLOSURE", "INFEASIBLE"}
 
 
 @pytest.mark.parametrize("c", [6, 10])

@@ -19,8 +19,10 @@ torque rows) is :mod:`synergrasp.forces.gfo_program`. Torque limits are per hand
 (see :mod:`synergrasp.forces.problem` for what that means for coupled joints).
 
 Status rule (shared with the batched sweeper): rank G < 6 or e_s = 0 → NOT_FORCE_CLOSURE with no
-solver call; a primal-infeasible program → NOT_FORCE_CLOSURE if :func:`force_closure_arrays`
-says the grasp is not force-closure, else INFEASIBLE (e.g. ``f_max`` too small for ``f_min``,
+solver call; a primal-infeasible program → NOT_FORCE_CLOSURE without a closure test where it
+proves that itself (no load ``f0 = 0``, ``f_min > 0``, no ``f_max``, no torque limits:
+:attr:`ForceProblem.infeasible_means_not_closure`), else NOT_FORCE_CLOSURE if
+:func:`force_closure_arrays` says the grasp is not force-closure, else INFEASIBLE (e.g. ``f_max`` too small for ``f_min``,
 ``w_E`` too large, or ``tau_max`` too small); Clarabel "Solved" → OPTIMAL, "AlmostSolved" → INACCURATE, anything else
 → SOLVER_FAILURE — each after the retry policy of :mod:`synergrasp.forces.conic` (a non-final status
 of the reused solver is retried once by a fresh solver; ``solver_attempt`` says which
@@ -232,9 +234,22 @@ def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum
     return _optimum(problem, cost, plan, status, sol.x, sol.z, W, info)
 
 
+#: The reason of a NOT_FORCE_CLOSURE proved by the GFO itself (``infeasible_means_not_closure``).
+NFC_BY_GFO = (
+    "no controllable internal force lies strictly inside every friction cone: none meets the "
+    "cones with f_n >= f_min, which one would, scaled, in a force-closure grasp (the GFO has "
+    "no load, no f_max and no torque limits)"
+)
+
+
 def _infeasible(problem: ForceProblem, cost: Cost, cache, info: dict) -> ForceOptimum:
-    """The result of an infeasible GFO program: NOT_FORCE_CLOSURE if the closure test
-    (:func:`~synergrasp.forces.closure.solve_closure`) says so, else INFEASIBLE."""
+    """The result of an infeasible GFO program: NOT_FORCE_CLOSURE if the program alone proves
+    it (:attr:`~synergrasp.forces.problem.ForceProblem.infeasible_means_not_closure`: no load
+    and no upper limits; then no closure test runs, and none whose margin program stops
+    AlmostSolved within its band of 0 can leave the status INFEASIBLE), else if the closure
+    test (:func:`~synergrasp.forces.closure.solve_closure`) says so, else INFEASIBLE."""
+    if problem.infeasible_means_not_closure:
+        return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, NFC_BY_GFO, **info)
     closure = solve_closure(problem, cache)
     if closure.status is Status.NOT_FORCE_CLOSURE:
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, closure.reason, **info)

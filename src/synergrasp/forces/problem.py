@@ -112,6 +112,14 @@ class ForceProblem:
             return ()
         return tuple(int(j) for j in np.nonzero(np.isfinite(self.tau_max))[0])
 
+    @property
+    def infeasible_means_not_closure(self) -> bool:
+        """Whether an infeasible GFO alone proves the grasp not force-closure: ``f0 = 0``,
+        ``f_min > 0`` and no upper limit (``f_max``, ``tau_max``). A force-closure grasp has an
+        internal force strictly inside every cone (Definition 1), and that force scaled until
+        every ``f_n >= f_min`` is feasible, since the cones are cones and nothing bounds it."""
+        return self.f_min > 0 and not self.has_f_max and not self.tau_rows and not np.any(self.f0)
+
     def structural_reason(self) -> str | None:
         """Why the grasp cannot be force-closure without solving anything (None if it may be)."""
         return structural_reason(self.rank_G, self.e)

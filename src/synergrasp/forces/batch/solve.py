@@ -363,6 +363,10 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
             it[j] += it_j
         iters[idx_s] = it
         for j, i in enumerate(idx_s):
+            if infeasible[j] and inst.problem(i).infeasible_means_not_closure:
+                status[i] = Status.NOT_FORCE_CLOSURE.value  # optimize's rule: no load, no limits
+                solver[i] = BATCHED
+                continue
             if infeasible[j] and closure is not None and closure.status[i] in _DECIDED:
                 # optimize's rule: an infeasible GFO is NOT_FORCE_CLOSURE if the closure says so
                 nfc = closure.status[i] == Status.NOT_FORCE_CLOSURE.value
