@@ -233,3 +233,41 @@ def test_a_shadow_generation_closes_as_the_stepping():
         _same(a, b)
         closed += 1
     assert closed >= 1
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_the_reach_bounds_each_capsule_by_its_own_rows(convention):
+    """CapsuleLinks.reach: along straight paths of small steps (as the closing takes them), no
+    end point of a capsule moves farther than sum_j |dq_j| R[s, j], for both DH conventions and
+    coupled hands; the bound counts only the rows up to the capsule's end frame, so a
+    proximal limb's bound is below the whole finger's length (the previous rule), and it is
+    nearly attained (a straight finger turned about its first joint)."""
+    from synergrasp.model.kinematics import DHConvention
+    from synergrasp.model.random import random_hand
+
+    conv = DHConvention.STANDARD if convention == "standard" else DHConvention.MODIFIED
+    rng = np.random.default_rng(11)
+    for coupled in (False, True):
+        hand = random_hand(rng, n_fingers=3, coupled=coupled, convention=conv)
+        shapes = CapsuleLinks(hand)
+        R = shapes.reach()
+        ratios = []
+        for _ in range(20):
+            x = rng.uniform(-1.0, 1.0, hand.n)
+            v = rng.normal(size=hand.n) * 0.02
+            X = x + np.arange(1, 6)[:, None] * v  # (5, n) a path of small steps
+            A, B = shapes.segments(np.vstack([x, X]))
+            dq = np.abs((X - x) @ hand.coupling.T)  # (5, n_joints)
+            bound = dq @ R.T  # (5, S)
+            moved = np.maximum(
+                np.linalg.norm(A[1:] - A[0], axis=-1), np.linalg.norm(B[1:] - B[0], axis=-1)
+            )
+            assert np.all(moved <= bound * (1 + 1e-9) + 1e-15)
+            ratios.append(np.max(moved / np.maximum(bound, 1e-300)))
+        assert max(ratios) > 0.3  # not vacuous
+        for k, (_, finger, link) in enumerate(shapes.labels()):
+            f = hand.finger(finger)
+            whole = np.hypot(f.dh[:, 1], f.dh[:, 3]).sum() + np.linalg.norm(f.tip)
+            s = hand.joint_slice(finger).start
+            assert R[k, s] <= whole + 1e-15
+            assert not R[k, s + link :].any()  # joints after the limb do not move it

@@ -152,9 +152,16 @@ class CapsuleLinks:
 
     def reach(self) -> np.ndarray:
         """``R`` (S, n_joints) (m): a bound on the distance of any point of capsule s from the
-        axis of joint j (the finger's DH row lengths ``sqrt(a^2 + d^2)`` from row j on, plus
-        the tip's offset; 0 for a joint that does not move s). A move of the joints by ``dq``
-        moves no point of capsule s by more than ``sum_j |dq_j| R[s, j]`` (revolute joints)."""
+        axis of joint j, 0 for a joint that does not move s. A move of the joints by ``dq``
+        moves no point of capsule s by more than ``sum_j |dq_j| R[s, j]`` (revolute joints).
+
+        Joint j turns about the axis through the origin of frame ``j`` (``STANDARD``; frame
+        ``j + 1`` with ``MODIFIED``, 0-based j), and each DH row moves the next frame's origin
+        by ``sqrt(a^2 + d^2)`` (its ``x`` and ``z`` offsets are orthogonal), so the capsule's
+        end frame ``e`` (:func:`~synergrasp.model.kinematics.limb_segment`) is within the sum
+        of those lengths of the rows from the axis to ``e`` (plus ``|tip|`` for the last limb,
+        which ends at the tip); its start is nearer, and the distance to an axis is convex
+        along the capsule's axis, so its ends bound every point of it."""
         cached = self.__dict__.get("_reach")
         if cached is not None:
             return cached
@@ -162,10 +169,14 @@ class CapsuleLinks:
         R = np.zeros((len(self.labels()), hand.n_joints))
         for k, (_, finger, link) in enumerate(self.labels()):
             f = hand.finger(finger)
+            m = f.n_joints
             lengths = np.hypot(f.dh[:, 1], f.dh[:, 3])
-            far = np.cumsum(lengths[::-1])[::-1] + np.linalg.norm(f.tip)  # from row j on
+            off = 0 if f.convention is DHConvention.STANDARD else 1
+            e = min(link + off, m)  # the end frame (the last limb: frame m and the tip)
+            tip = float(np.linalg.norm(f.tip)) if link == m else 0.0
             start = hand.joint_slice(finger).start
-            R[k, start : start + link] = far[:link]
+            for j in range(link):  # joints 0 .. link - 1 (0-based) move limb `link`
+                R[k, start + j] = lengths[j + off : e].sum() + tip
         object.__setattr__(self, "_reach", R)
         return R
 
