@@ -166,6 +166,26 @@ def test_object_poses_per_capsule_give_the_single_pose_answers():
             np.testing.assert_allclose(res.p_obj[k], one.p_obj, rtol=0, atol=1e-15)
 
 
+def test_the_closings_gaps_are_the_distances_bit_for_bit():
+    """segment_gaps (the closing's distances without witnesses) gives segment_distances(...).d
+    exactly, for every closed-form object, with one pose per capsule and a cutoff, on capsules
+    inside, touching and outside the object."""
+    from synergrasp.objects.distance import segment_distances, segment_gaps
+
+    rng = np.random.default_rng(8)
+    for obj in OBJECTS.values():
+        c = obj.X_PO[:3, 3]
+        A = c + rng.uniform(-0.07, 0.07, (40, 6, 3))
+        B = A + rng.normal(size=(40, 6, 3)) * 0.02
+        X = np.array([obj.X_PO] * 40)
+        X[:, :3, 3] += rng.uniform(-0.01, 0.01, (40, 3))
+        for cut in (None, 5e-4):
+            d = segment_distances(A, B, 0.009, obj.geom, cutoff=cut, X_PO=X[:, None]).d
+            gaps = segment_gaps(A, B, 0.009, obj.geom, cutoff=cut, X_PO=X[:, None])
+            assert np.array_equal(gaps, d)
+            assert (d < 0).any() and (d > 0.01).any()  # inside and outside both met
+
+
 def test_population_input_errors():
     from synergrasp.objects.closing_batched import close_many
 

@@ -245,6 +245,28 @@ def segment_distances(
     return res
 
 
+def segment_gaps(a, b, r, obj: Geom, cutoff: float | None = None, X_PO=None) -> np.ndarray:
+    """``segment_distances(a, b, r, obj, cutoff=cutoff, X_PO=X_PO).d`` (...,) (m) alone, as the
+    closing asks for it: against a sphere or a capsule without the witness points and normals
+    (the same operations on the same values, so the same distances bit for bit); other
+    objects through :func:`segment_distances`."""
+    X = obj.X_FG if X_PO is None else np.asarray(X_PO, float)
+    if obj.kind is GeomKind.SPHERE or obj.kind is GeomKind.CAPSULE:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        s = obj.size
+        if obj.kind is GeomKind.SPHERE:
+            c = np.broadcast_to(np.asarray(X[..., :3, 3], float), np.shape(a))
+            w = c - nearest_on_segments(a, b, c)[0]
+        else:
+            axis = X[..., :3, 2] * float(s[1])
+            o, shape = X[..., :3, 3], np.shape(a)
+            a2, b2 = np.broadcast_to(o - axis, shape), np.broadcast_to(o + axis, shape)
+            q1, q2 = closest_between_segments(a, b, a2, b2)
+            w = q2 - q1
+        return np.sqrt(_dot(w, w)) - r - float(s[0])
+    return segment_distances(a, b, r, obj, cutoff=cutoff, X_PO=X_PO).d
+
+
 def _exact_deep(a, b, r, obj: Geom, X, res: SegmentDistances) -> SegmentDistances:
     from dataclasses import replace
 

@@ -18,7 +18,7 @@ from typing import cast
 import numpy as np
 
 from ..model.hand import Hand
-from .distance import CLOSED_FORM, segment_distances
+from .distance import CLOSED_FORM, segment_distances, segment_gaps
 from .links import CapsuleLinks, LinkShape
 from .search import LinkDistance, link_distances
 from .shapes import GraspObject
@@ -93,7 +93,7 @@ class LinkField:
         if self.fast:
             a, b = self.shapes.segments(X)
             r, g0, cut = self.shapes.radius, self.objs[0].geom, self.tolerance
-            return segment_distances(a, b, r, g0, cutoff=cut, X_PO=self.poses[rows][:, None]).d
+            return segment_gaps(a, b, r, g0, cutoff=cut, X_PO=self.poses[rows][:, None])
         index = {n: i for i, n in enumerate(self.names)}
         D = np.full((len(X), len(self.names)), np.inf)
         for k, x in enumerate(X):
@@ -122,7 +122,7 @@ class LinkField:
         a, b = self.shapes.segments(np.concatenate([X, S.reshape(-1, n)]))
         r, g0, cut = self.shapes.radius, self.objs[0].geom, self.tolerance
         poses = self.poses[np.asarray(rows, int)][:, None]
-        D = segment_distances(a[:B], b[:B], r, g0, cutoff=cut, X_PO=poses).d
+        D = segment_gaps(a[:B], b[:B], r, g0, cutoff=cut, X_PO=poses)
         C = ((a[B:] + b[B:]) / 2).reshape(B, K, -1, 3)
         return D, C, self.names
 

@@ -187,8 +187,11 @@ class CapsuleLinks:
         start, s_base, end, tip = self._segment_plan()
         o = poses[:, :, :3, 3]
         A = np.where(np.isnan(s_base), o[:, start], s_base)
-        T = poses[:, end]
-        B = T[..., :3, 3] + (T[..., :3, :3] @ tip[:, :, None])[..., 0]
+        B = o[:, end]  # a limb's end: its end link's origin, plus the tip for the last limbs
+        far = np.flatnonzero(np.any(tip != 0, axis=1))
+        if len(far):
+            T = poses[:, end[far]]
+            B[:, far] += (T[..., :3, :3] @ tip[far, :, None])[..., 0]
         return A, B
 
     def _segment_plan(self):

@@ -85,13 +85,8 @@ class Lockstep:
         B, n = x.shape
         self.centre = centre  # (B, 3) each object's centre in P (m)
         L = len(field.names)
-        self.field, self.drv, self.tol, self.step, self.max_travel = (
-            field,
-            drv,
-            tol,
-            step,
-            max_travel,
-        )
+        self.field, self.drv, self.tol = field, drv, tol
+        self.step, self.max_travel = step, max_travel
         self.x, self.x_start, self.lo, self.hi = x.copy(), x.copy(), lo, hi
         self.driven = np.any(drv & (d != 0), axis=1)  # (L,) the links d moves
         self.d0, self.d = d, np.tile(d, (B, 1))
@@ -189,6 +184,8 @@ class Lockstep:
         """Start the next segment of candidates ``idx``: the direction ``v`` of the moving
         coordinates, the links that count, the stepping's path length cap; done if none
         moves."""
+        if not len(idx):
+            return
         mv = self.moving[idx]
         live = mv.any(1)
         self.phase[idx[~live]] = DONE
@@ -208,6 +205,8 @@ class Lockstep:
 
     def _end(self, idx) -> None:
         """The end of a segment: the moving coordinates at a limit stop; the next segment."""
+        if not len(idx):
+            return
         x, v, mv = self.x[idx], self.v[idx], self.moving[idx]
         at = mv & (
             ((v > 0) & (x >= self.hi[idx] - _LIMIT_TOL))
