@@ -304,31 +304,12 @@ class Lockstep:
                 i0 = maybe[h].argmax(1)
                 k = np.minimum(i0[:, None] + np.arange(A), nv[h, None] - 1)  # (m, A) clipped
                 ok = (i0[:, None] + np.arange(A)) < nv[h, None]
-                rh = h[:, None]
-                reqs.append(
-                    (
-                        need[h],
-                        X[rh, k],
-                        bases[rh, k],
-                        hs[rh, k],
-                        ok,
-                        k,
-                        ended[h] & (k[:, -1] == nv[h] - 1),
-                    )
-                )
+                rh, fin = h[:, None], ended[h] & (k[:, -1] == nv[h] - 1)
+                reqs.append((need[h], X[rh, k], bases[rh, k], hs[rh, k], ok, k, fin))
             need = np.concatenate([again, need[r[~ended[r]]]]) if len(r) else again
-        if reqs:
-            self.pending = {
-                "idx": np.concatenate([q[0] for q in reqs]),
-                "X": np.concatenate([q[1] for q in reqs]),
-                "bases": np.concatenate([q[2] for q in reqs]),
-                "hs": np.concatenate([q[3] for q in reqs]),
-                "ok": np.concatenate([q[4] for q in reqs]),
-                "k": np.concatenate([q[5] for q in reqs]),
-                "ends": np.concatenate([q[6] for q in reqs]),
-            }
-        else:
-            self.pending = {}
+        keys = ("idx", "X", "bases", "hs", "ok", "k", "ends")
+        cat = [np.concatenate([q[i] for q in reqs]) for i in range(len(keys))] if reqs else []
+        self.pending = dict(zip(keys, cat, strict=False))  # {} without requests
 
     def _scanned(self, D) -> None:
         """The answers ``D`` (m, A, L) of the pending steps: the first step in band is the
