@@ -15,6 +15,7 @@ from synergrasp.objects import CapsuleLinks, box, cylinder, sphere
 from synergrasp.objects.search import (
     LinkDistance,
     closed_contacts,
+    closed_contacts_many,
     geometry_contacts,
     link_distances,
 )
@@ -77,3 +78,29 @@ def test_closed_contacts_of_random_normals_and_none():
     _assert_same(geometry_contacts(links, 0.0, t), closed_contacts(links, 0.0, t))
     none = closed_contacts(links, -1.0, t)
     assert none.contacts == () and none.links is links
+
+
+def test_many_closings_contacts_equal_each_closings_alone():
+    """closed_contacts_many (a population's frames at once) gives each closing's
+    closed_contacts bit for bit, closings without a contact included."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes, obj, t = CapsuleLinks(hand), sphere(0.035, CENTRE), ContactType.HARD_FINGER
+    rng = np.random.default_rng(13)
+    many = [
+        link_distances(shapes(syn.q_mean + syn.S[:, :3] @ rng.uniform(-2, 2, 3)), obj)
+        for _ in range(12)
+    ]
+    tol = float(np.median([ld.distance for links in many for ld in links]))
+    together = closed_contacts_many(many, tol, t)
+    sizes = []
+    for links, b in zip(many, together, strict=True):
+        a = closed_contacts(links, tol, t)
+        assert len(a.contacts) == len(b.contacts) and b.links is links
+        sizes.append(len(a.contacts))
+        for u, w in zip(a.contacts, b.contacts, strict=True):
+            assert (w.finger, w.link, w.type) == (u.finger, u.link, u.type)
+            assert w.p_PC.tobytes() == u.p_PC.tobytes() and w.R_PC.tobytes() == u.R_PC.tobytes()
+    assert sum(sizes) >= 20
+    none, some = closed_contacts_many([many[0], many[1]], -1.0, t)  # no link within -1 m
+    assert none.contacts == () == some.contacts and none.links is many[0]
+    assert closed_contacts_many([], tol, t) == []

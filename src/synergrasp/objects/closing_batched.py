@@ -43,7 +43,7 @@ from ..model.hand import Hand
 from .closing import MAX_TRAVEL, STEP, ClosingResult, check_sign, link_drivers
 from .field import LinkField
 from .lockstep import LIMIT, NONE, Lockstep
-from .search import closed_contacts
+from .search import closed_contacts_many
 from .shapes import GraspObject
 
 
@@ -102,14 +102,14 @@ def close_many(
     done = [i for i, e in enumerate(out) if e is None]
     finals = field.link_distances(run.x[done], done) if done else []
     names = np.array(("limit", "", *field.names), object)
-    for i, links in zip(done, finals, strict=True):
+    closed = closed_contacts_many(finals, tol, t)
+    for i, gc in zip(done, closed, strict=True):
         order = np.lexsort((np.arange(len(field.names)), run.touch[i]))
         touched = tuple(field.names[k] for k in order if run.touch[i, k] >= 0)
         code = np.where(
             run.stopped[i] == LIMIT, 0, np.where(run.stopped[i] == NONE, 1, run.stopped[i] + 2)
         )
         x = run.x[i].copy()
-        gc = closed_contacts(links, tol, t)
         out[i] = ClosingResult(
             x,
             gc,

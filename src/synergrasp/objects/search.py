@@ -176,29 +176,47 @@ def closed_contacts(
     evaluated on all normals at once (columns ``t1, t2, n``, ``t1`` the palm axis least
     aligned with ``n`` projected on the tangent plane) and each Contact is set field by field
     (``tests/test_closed_contacts.py``: equal to the checked construction)."""
+    return closed_contacts_many([links], tolerance, t)[0]
+
+
+def closed_contacts_many(
+    many: Sequence[tuple[LinkDistance, ...]], tolerance: float, t: ContactType
+) -> list[GeometryContacts]:
+    """:func:`closed_contacts` of each closing's links in ``many``, the frames of all their
+    contacts computed at once (row by row the same operations, so the same frames)."""
     sel = [
-        ld
-        for ld in links
-        if ld.finger is not None and ld.link is not None and ld.distance <= tolerance
+        [
+            ld
+            for ld in links
+            if ld.finger is not None and ld.link is not None and ld.distance <= tolerance
+        ]
+        for links in many
     ]
-    if not sel:
-        return GeometryContacts((), links, tolerance)
-    n = np.array([ld.n for ld in sel], float)  # (k, 3)
+    flat = [ld for s in sel for ld in s]
+    R = _frames(np.array([ld.n for ld in flat], float).reshape(-1, 3))
+    out, at = [], 0
+    for links, s in zip(many, sel, strict=True):
+        contacts = []
+        for ld, R_PC in zip(s, R[at : at + len(s)], strict=True):
+            c = object.__new__(Contact)
+            for name, value in (
+                ("finger", ld.finger),
+                ("link", ld.link),
+                ("p_PC", np.array(ld.p_object, float)),
+                ("R_PC", R_PC),
+                ("type", t),
+            ):
+                object.__setattr__(c, name, value)
+            contacts.append(c)
+        at += len(s)
+        out.append(GeometryContacts(tuple(contacts), links, tolerance))
+    return out
+
+
+def _frames(n: np.ndarray) -> np.ndarray:
+    """Contact frames (k, 3, 3) (columns ``t1, t2, n``) of unit normals ``n`` (k, 3)."""
     k = np.argmin(np.abs(n), axis=1)
     t1 = -n[np.arange(len(n)), k][:, None] * n
     t1[np.arange(len(n)), k] += 1.0  # a - (a . n) n with a the k-th palm axis
     t1 /= np.linalg.norm(t1, axis=1)[:, None]
-    R = np.stack([t1, np.cross(n, t1), n], axis=-1)  # (k, 3, 3) columns t1, t2, n
-    contacts = []
-    for ld, R_PC in zip(sel, R, strict=True):
-        c = object.__new__(Contact)
-        for name, value in (
-            ("finger", ld.finger),
-            ("link", ld.link),
-            ("p_PC", np.array(ld.p_object, float)),
-            ("R_PC", R_PC),
-            ("type", t),
-        ):
-            object.__setattr__(c, name, value)
-        contacts.append(c)
-    return GeometryContacts(tuple(contacts), links, tolerance)
+    return np.stack([t1, np.cross(n, t1), n], axis=-1)
