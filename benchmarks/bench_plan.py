@@ -9,7 +9,11 @@ baseline beside it is the previous pipeline measured in the same run on the firs
 ``--old-evals`` candidates (the fixed-step closing, ``close_hand(method="steps")``, one
 candidate at a time, then the same analysis), with the ratio, whether both made the same
 decisions, the forward kinematics' share of the closing, and the issue's target of 1,000
-evaluations per second. Part 2 runs CMA-ES and random search at the same
+evaluations per second; then ``--together`` and twice as many generations per batch
+(``evaluate_generations``, as independent restarts' generations are evaluated) against the
+same generations one at a time, and ``--processes`` worker processes each evaluating its
+share in batches of ``--together`` generations against one such process (the machine's two
+cores; the planner's in-process search uses one). Part 2 runs CMA-ES and random search at the same
 budget over several seeds for a sphere, a cylinder and a box (k = 2 synergies, quality barrier)
 on the paradigmatic hand and a cylinder on the Shadow hand (k = 4, quality f2; ``--hands``
 picks the rows) and prints the table of docs/concepts/planning.md.
@@ -178,7 +182,38 @@ def batched_generations(problem, gens, per: int):
     return evs, full, alone, close
 
 
-def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
+def _worker(args):
+    """One process's share of :func:`two_processes`: the wall-clock start and end (s,
+    ``time.time``) of evaluating its candidates in batches (the problem built and warmed
+    first, outside the timing)."""
+    grasp_path, U, size, start_at = args
+    problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
+    evaluate_batch(problem, U[:8])  # warm: imports, solver caches
+    while time.time() < start_at:  # the processes start together
+        time.sleep(0.001)
+    t0 = time.time()
+    for i in range(0, len(U), size):
+        evaluate_batch(problem, U[i : i + size])
+    return t0, time.time()
+
+
+def two_processes(grasp_path: Path, U, size: int, processes: int):
+    """Evaluations per second of ``U`` split over ``processes`` worker processes (each its
+    share in batches of ``size``; wall time from the first start to the last end), and of one
+    such process evaluating all of ``U`` (the baseline), in turn."""
+    import multiprocessing as mp
+
+    parts = np.array_split(U, processes)
+    with mp.get_context("spawn").Pool(processes) as pool:
+        pool.map(_worker, [(grasp_path, U[:16], size, 0.0)] * processes)  # imports
+        go = time.time() + 2.0  # after every worker has built its problem
+        spans = pool.map(_worker, [(grasp_path, P, size, go) for P in parts])
+        t0, t1 = pool.apply(_worker, ((grasp_path, U, size, 0.0),))
+    wall = max(b for _, b in spans) - min(a for a, _ in spans)
+    return len(U) / wall, len(U) / (t1 - t0)
+
+
+def part1(grasp_path: Path, n: int, n_old: int, together: int = 8, processes: int = 2) -> None:
     print(f"[{load()}]")
     problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
     pop = popsize(problem.space.dim)
@@ -278,11 +313,28 @@ def part1(grasp_path: Path, n: int, n_old: int, together: int = 8) -> None:
         for a, b in zip(evs, big_evs, strict=True)
     )
     print(f"    same status, reason, touched links and quality (1e-9): {same_big}/{n} candidates")
-    print(
-        f"  target {TARGET:.0f} /s: ratio full / target {rate / TARGET:.3f} (generations of "
-        f"{pop}), {big_rate / TARGET:.3f} (batches of {together * pop})"
-    )
     print(f"  same decisions as the previous pipeline: {same}/{min(n_old, n)} candidates")
+    big2 = 2 * together
+    _, full2, alone2, close2 = batched_generations(problem, gens, big2)
+    print(
+        f"  {big2} generations together (batches of {big2 * pop}): full evaluation "
+        f"{n / full2:8.1f} /s  baseline (generations of {pop} alone) {n / alone2:8.1f} /s  "
+        f"ratio {alone2 / full2:5.2f}; closing {close2 / n * 1e3:.3f} ms/candidate"
+    )
+    if processes > 1:
+        rate_p, rate_1 = two_processes(grasp_path, U, pop * together, processes)
+        print(
+            f"  {processes} processes, each evaluating batches of {pop * together} (as "
+            f"{processes} workers each given {together} restarts' generations would): "
+            f"{rate_p:8.1f} /s  baseline one process {rate_1:8.1f} /s  ratio "
+            f"{rate_p / rate_1:5.2f}"
+        )
+    print(
+        f"  TARGET {TARGET:.0f} evaluations/s: generations of {pop} {rate:.1f} /s "
+        f"({rate / TARGET:.3f}), batches of {together * pop} {big_rate:.1f} /s "
+        f"({big_rate / TARGET:.3f}), batches of {big2 * pop} {n / full2:.1f} /s "
+        f"({n / full2 / TARGET:.3f})"
+    )
     statuses = {s: sum(ev.status == s for ev in evs) for s in sorted({ev.status for ev in evs})}
     print(
         f"  statuses: {statuses}; closings that failed: {sum(isinstance(c, InputError) for c in closings)}"
@@ -401,6 +453,9 @@ def main() -> None:
         "--together", type=int, default=8, help="generations per batch (evaluate_generations)"
     )
     ap.add_argument(
+        "--processes", type=int, default=2, help="worker processes for the machine's figure"
+    )
+    ap.add_argument(
         "--shadow-k", type=int, default=4, help="synergies k of the Shadow row (default 4)"
     )
     args = ap.parse_args()
@@ -408,7 +463,7 @@ def main() -> None:
         grasp_path = Path(d) / "hand.toml"
         grasp_path.write_text(GRASP)
         if not args.table_only:
-            part1(grasp_path, args.evals, args.old_evals, args.together)
+            part1(grasp_path, args.evals, args.old_evals, args.together, args.processes)
         if not args.speed_only:
             part2(args.budget, args.seeds, args.restarts, tuple(args.hands), args.shadow_k)
 
