@@ -135,3 +135,36 @@ def test_stacked_barrier_newton_equals_each_grasps_solve_barrier(contact_type):
     low = replace(fc[0], rank_G=5)  # the same grasp with a rank-deficient G: no solve
     assert low.structural_reason() is not None
     assert generation_barriers([low, fc[0]], cache)[0] is None
+
+
+def test_batched_phase_one_starts_are_strictly_feasible_and_optimal():
+    """feasible_starts (the phase-1 programs of a generation solved by the batched
+    interior-point method): every start makes every psi of V strictly negative and its margin
+    s* is Clarabel's optimum (strictly_feasible_start) to 1e-7 relative, over several
+    contact-type stacks; a grasp without a strictly feasible force (f_min above f_max) gets
+    Clarabel's answer itself (s* <= 0)."""
+    from synergrasp.forces.barrier_function import EPS_DEFAULT, barrier_of
+    from synergrasp.forces.barrier_phase1 import strictly_feasible_start
+    from synergrasp.plan.barrier_batch import feasible_starts
+
+    p = make_problem(TEMPLATE, "sphere:r=0.035", 2, "barrier")[0]
+    U = np.random.default_rng(9).uniform(-1, 1, (48, p.space.dim))
+    cache = SolverCache()
+    Bs = []
+    for contact_type in ("hard_finger", "soft_finger"):
+        q = replace(p, contact_type=contact_type)
+        grasps = [ev.grasp for ev in evaluate_batch(q, U) if ev.grasp is not None]
+        fps = generation_problems(grasps, q.k)
+        closures = generation_closures(fps, cache)
+        fc = [fp for fp, c in zip(fps, closures, strict=True) if c.is_force_closure]
+        Bs += [barrier_of(fp, EPS_DEFAULT) for fp in fc]
+    assert len(Bs) >= 6 and len({B.cones.pattern for B in Bs}) >= 3
+    bad = barrier_of(replace(fc[0], f_min=0.1, f_max=0.12), EPS_DEFAULT)  # cannot hold w_E
+    starts = feasible_starts([*Bs, bad], cache)
+    for B, (y0, s) in zip(Bs, starts[:-1], strict=True):
+        ref_s = strictly_feasible_start(B, cache)[1]
+        assert s == pytest.approx(ref_s, rel=1e-7) and s > 0
+        assert max(float(np.max(v)) for v in B.psi(y0).values() if v.size) <= -s * (1 - 1e-7)
+    y_bad, s_bad, _ = strictly_feasible_start(bad, cache)  # a reused Clarabel: to round-off
+    assert s_bad < 0 and starts[-1][1] == pytest.approx(s_bad, rel=1e-9)
+    np.testing.assert_allclose(starts[-1][0], y_bad, rtol=1e-7, atol=1e-9)

@@ -10,8 +10,10 @@ and ``d²V/dy²`` (the formulas of :class:`~synergrasp.forces.barrier_function.B
 on arrays (m, ...)) and the candidates' Newton steps and Armijo line searches advanced in
 lockstep, each with its own step length and stopping test (the decrement ``g^T H^-1 g / 2``
 below ``1e-15 V``; ``1e-10 V`` when the line search finds no decrease). The start is each
-grasp's phase-1 optimum (:func:`~synergrasp.forces.barrier_phase1.strictly_feasible_start`,
-Clarabel, as before). A grasp whose Hessian needs the shifted solve, whose start is not
+grasp's phase-1 optimum, the phase-1 programs of one pattern solved together by the batched
+interior-point method (:func:`feasible_starts`; Clarabel's
+:func:`~synergrasp.forces.barrier_phase1.strictly_feasible_start` where it does not give a
+strictly feasible start). A grasp whose Hessian needs the shifted solve, whose start is not
 strictly feasible or whose problem is not force-closure by its structure gets ``None`` (the
 per-candidate path scores it). The quality ``1/V(y*)`` and the forces ``f0 + E_s y*`` equal
 the per-candidate ones to round-off (``tests/test_plan_analysis.py``: 1e-9).
@@ -24,7 +26,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..forces.barrier_function import EPS_DEFAULT, barrier_of
-from ..forces.barrier_phase1 import strictly_feasible_start
+from ..forces.barrier_phase1 import phase1_program, strictly_feasible_start
+from ..forces.batch.ipm import CONVERGED, solve_cone_batch
+from ..forces.cones import NONNEG
 from ..forces.conic import SolverCache
 from ..forces.problem import ForceProblem
 from .quality import Score
@@ -38,14 +42,12 @@ def generation_barriers(problems: Sequence[ForceProblem], cache: SolverCache) ->
     where the per-candidate path must score it."""
     out: list = [None] * len(problems)
     groups: dict[tuple, list] = {}
-    for i, p in enumerate(problems):
-        if p.structural_reason() is not None:
-            continue
-        B = barrier_of(p, EPS_DEFAULT)
-        y0, s, _ = strictly_feasible_start(B, cache)
+    todo = [(i, barrier_of(p, EPS_DEFAULT)) for i, p in enumerate(problems)]
+    todo = [(i, B) for (i, B) in todo if problems[i].structural_reason() is None]
+    for (i, B), (y0, s) in zip(todo, feasible_starts([B for _, B in todo], cache), strict=True):
         if y0 is None or s is None or s <= 0.0:
             continue
-        groups.setdefault((p.cones.types, B.e), []).append((i, B, np.asarray(y0, float)))
+        groups.setdefault((B.cones.types, B.e), []).append((i, B, np.asarray(y0, float)))
     for members in groups.values():
         stack = _Stack([B for _, B, _ in members])
         Y, ok = _newton(stack, np.array([y for _, _, y in members]))
@@ -54,6 +56,60 @@ def generation_barriers(problems: Sequence[ForceProblem], cache: SolverCache) ->
                 V = B.value(y)
                 out[i] = Score(float(1.0 / V), "", B.forces(y))
     return out
+
+
+def feasible_starts(Bs: Sequence, cache: SolverCache) -> list[tuple]:
+    """A strictly feasible start ``(y0, s*)`` of each barrier function (``s* > 0``: every psi
+    ``<= -s*`` at ``y0``), or ``strictly_feasible_start``'s answer ``(y0, s*)``.
+
+    The phase-1 programs (:func:`~synergrasp.forces.barrier_phase1.phase1_program`: maximise
+    ``s`` with every psi ``<= -s``) of barriers of one pattern are solved together by the
+    batched interior-point method (:func:`~synergrasp.forces.batch.ipm.solve_cone_batch`, its
+    rows reordered orthant first); a start is kept where the method converged with ``s* >``
+    :data:`S_MIN` and every psi of ``V`` is strictly negative at it (checked on ``y0``
+    itself). The others go to Clarabel's ``strictly_feasible_start``, as before. Any strictly
+    feasible start will do: ``V`` is strictly convex where every psi < 0, so Newton's method
+    reaches the one minimiser from either (the qualities agree with Clarabel's start to
+    round-off, ``tests/test_plan_analysis.py``)."""
+    out: list = [None] * len(Bs)
+    groups: dict[tuple, list[int]] = {}
+    for i, B in enumerate(Bs):
+        groups.setdefault((B.cones.pattern, B.e), []).append(i)
+    for idx in groups.values():
+        progs = [phase1_program(Bs[i]) for i in idx]
+        q, _, _, blocks = progs[0]
+        at = np.cumsum([0] + [size for _, size in blocks])
+        nonneg = [
+            r
+            for (kind, size), a in zip(blocks, at, strict=False)
+            if kind == NONNEG
+            for r in range(a, a + size)
+        ]
+        socs = [
+            (a, size) for (kind, size), a in zip(blocks, at, strict=False) if kind != NONNEG
+        ]
+        order = np.array(nonneg + [r for a, size in socs for r in range(a, a + size)], int)
+        G = np.array([A[order] for _, A, _, _ in progs])
+        h = np.array([b[order] for _, _, b, _ in progs])
+        x, _, _, status, _ = solve_cone_batch(G, h, q, len(nonneg), [size for _, size in socs])
+        for j, i in enumerate(idx):
+            B, e = Bs[i], Bs[i].e
+            y0, s = x[j, :e].copy(), float(x[j, e])
+            if status[j] == CONVERGED and s > S_MIN and _strict(B, y0):
+                out[i] = (y0, s)
+            else:
+                y0, s, _ = strictly_feasible_start(B, cache)
+                out[i] = (y0, s)
+    return out
+
+
+#: Least phase-1 margin (N) of a start taken from the batched method.
+S_MIN = 1e-6
+
+
+def _strict(B, y) -> bool:
+    """Whether every psi of ``B`` is strictly negative at ``y``."""
+    return all(float(np.max(v)) < 0.0 for v in B.psi(y).values() if v.size)
 
 
 class _Stack:
