@@ -89,6 +89,33 @@ def test_batched_fk_of_a_general_tree(seed):
     _check_against_single(hand, rng.uniform(-1.5, 1.5, (6, hand.n)))
 
 
+def test_evenly_spaced_levels_are_read_and_written_by_slices_bit_for_bit(monkeypatch):
+    """The plan's evenly spaced link, parent and joint indices become slices (views, no
+    gather or scatter); the poses and axes are those of the index arrays bit for bit, on the
+    paradigmatic hand (every level evenly spaced) and general trees (some not)."""
+    from synergrasp.model import kinematics_batch as kb
+
+    assert kb._index(np.array([1, 5, 9])) == slice(1, 10, 4)
+    assert kb._index(np.array([3])) == slice(3, 4, 1)
+    for a in ([1, 2, 4], [-1], [4, 2], []):
+        assert not isinstance(kb._index(np.array(a, int)), slice)
+    rng = np.random.default_rng(7)
+    for hand in (paradigmatic_hand(), _tree_hand(rng), _tree_hand(rng)):
+        tree = hand.tree
+        Q = rng.uniform(-1.5, 1.5, (11, tree.n_joints))
+        tree.__dict__.pop("_batch_plan", None)
+        fast = kb.tree_kinematics_batch(tree, Q)
+        sliced = sum(isinstance(lv.at, slice) for lv in kb._plan(tree))
+        tree.__dict__.pop("_batch_plan", None)
+        with monkeypatch.context() as m:
+            m.setattr(kb, "_index", lambda a: a)  # index arrays everywhere
+            plain = kb.tree_kinematics_batch(tree, Q)
+            tree.__dict__.pop("_batch_plan", None)
+        assert sliced >= 1
+        for u, w in zip(fast, plain, strict=True):
+            np.testing.assert_array_equal(u, w)
+
+
 def test_batched_fk_input_errors_and_empty_batch():
     hand = paradigmatic_hand()
     with pytest.raises(InputError, match=r"postures: expected shape \(any, 15\), got \(3, 14\)"):

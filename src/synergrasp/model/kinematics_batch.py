@@ -23,7 +23,7 @@ joint's axis and its origin at ``pos_j``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
@@ -41,6 +41,12 @@ class _Slot:
     jts: np.ndarray
     prismatic: np.ndarray
     after: np.ndarray | None
+    cols: slice | np.ndarray = field(init=False, repr=False)  # jts, as _index gives it
+    shift: bool = field(init=False, repr=False)  # any prismatic joint
+
+    def __post_init__(self):  # the index forms the evaluation uses (:func:`_index`)
+        object.__setattr__(self, "cols", _index(self.jts))
+        object.__setattr__(self, "shift", bool(self.prismatic.any()))
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +58,23 @@ class _Level:
     parents: np.ndarray
     before: np.ndarray | None
     slots: tuple[_Slot, ...]
+    at: slice | np.ndarray = field(init=False, repr=False)  # links, as _index gives it
+    src: slice | np.ndarray = field(init=False, repr=False)  # parents, as _index gives it
+
+    def __post_init__(self):  # the index forms the evaluation uses (:func:`_index`)
+        object.__setattr__(self, "at", _index(self.links))
+        object.__setattr__(self, "src", _index(self.parents))
+
+
+def _index(a: np.ndarray):
+    """``a`` (k,) int as a slice where it is an increasing arithmetic progression (basic
+    indexing: a view, and an assignment without a scatter), else ``a`` itself."""
+    if a.size == 0 or a[0] < 0:
+        return a
+    step = int(a[1] - a[0]) if a.size > 1 else 1
+    if step <= 0 or not np.array_equal(a, a[0] + step * np.arange(a.size)):
+        return a
+    return slice(int(a[0]), int(a[-1]) + 1, step)
 
 
 def _z_to(axis: np.ndarray) -> np.ndarray:
@@ -166,18 +189,18 @@ def tree_kinematics_batch(
             root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
             X = np.broadcast_to(root, (B,) + root.shape).copy()
         elif lv.before is None:
-            X = X_PL[:, lv.parents]
+            X = np.array(X_PL[:, lv.src])  # a copy: the level's links are written in place
         else:
-            X = X_PL[:, lv.parents] @ lv.before
+            X = X_PL[:, lv.src] @ lv.before
         for sl in lv.slots:
             whole = len(sl.where) == len(lv.links)  # every link of the level: no gather
             Y = X if whole else X[:, sl.where]
             if z is not None and o is not None:
-                z[:, sl.jts] = Y[..., :3, 2]
-                o[:, sl.jts] = Y[..., :3, 3]
-            c, s = cos[:, sl.jts, None], sin[:, sl.jts, None]
+                z[:, sl.cols] = Y[..., :3, 2]
+                o[:, sl.cols] = Y[..., :3, 3]
+            c, s = cos[:, sl.cols, None], sin[:, sl.cols, None]
             a, b = Y[..., :, 0].copy(), Y[..., :, 1]
-            if sl.prismatic.any():  # Z = Trans_z(u): the origin moves along the z column
+            if sl.shift:  # Z = Trans_z(u): the origin moves along the z column
                 rev = ~sl.prismatic[:, None]
                 Y[..., :, 3] += np.where(rev, 0.0, u[:, sl.jts, None] * Y[..., :, 2])
                 c, s = np.where(rev, c, 1.0), np.where(rev, s, 0.0)
@@ -187,5 +210,5 @@ def tree_kinematics_batch(
                 X = Y if sl.after is None else Y @ sl.after
             else:
                 X[:, sl.where] = Y if sl.after is None else Y @ sl.after
-        X_PL[:, lv.links] = X
+        X_PL[:, lv.at] = X
     return X_PL, z, o
