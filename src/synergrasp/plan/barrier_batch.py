@@ -63,7 +63,7 @@ def feasible_starts(Bs: Sequence, cache: SolverCache) -> list[tuple]:
     ``<= -s*`` at ``y0``), or ``strictly_feasible_start``'s answer ``(y0, s*)``.
 
     The phase-1 programs (:func:`~synergrasp.forces.barrier_phase1.phase1_program`: maximise
-    ``s`` with every psi ``<= -s``) of barriers of one pattern are solved together by the
+    ``s`` with every psi ``<= -s``) of barriers of one shape are solved together by the
     batched interior-point method (:func:`~synergrasp.forces.batch.ipm.solve_cone_batch`, its
     rows reordered orthant first); a start is kept where the method converged with ``s* >``
     :data:`S_MIN` and every psi of ``V`` is strictly negative at it (checked on ``y0``
@@ -72,11 +72,12 @@ def feasible_starts(Bs: Sequence, cache: SolverCache) -> list[tuple]:
     reaches the one minimiser from either (the qualities agree with Clarabel's start to
     round-off, ``tests/test_plan_analysis.py``)."""
     out: list = [None] * len(Bs)
+    programs = [phase1_program(B) for B in Bs]
     groups: dict[tuple, list[int]] = {}
-    for i, B in enumerate(Bs):
-        groups.setdefault((B.cones.pattern, B.e), []).append(i)
+    for i, (B, prog) in enumerate(zip(Bs, programs, strict=True)):
+        groups.setdefault((B.e, tuple(prog[3])), []).append(i)  # one shape and cone list
     for idx in groups.values():
-        progs = [phase1_program(Bs[i]) for i in idx]
+        progs = [programs[i] for i in idx]
         q, _, _, blocks = progs[0]
         at = np.cumsum([0] + [size for _, size in blocks])
         nonneg = [
@@ -85,9 +86,7 @@ def feasible_starts(Bs: Sequence, cache: SolverCache) -> list[tuple]:
             if kind == NONNEG
             for r in range(a, a + size)
         ]
-        socs = [
-            (a, size) for (kind, size), a in zip(blocks, at, strict=False) if kind != NONNEG
-        ]
+        socs = [(a, size) for (kind, size), a in zip(blocks, at, strict=False) if kind != NONNEG]
         order = np.array(nonneg + [r for a, size in socs for r in range(a, a + size)], int)
         G = np.array([A[order] for _, A, _, _ in progs])
         h = np.array([b[order] for _, _, b, _ in progs])
