@@ -85,13 +85,8 @@ class Lockstep:
         B, n = x.shape
         self.centre = centre  # (B, 3) each object's centre in P (m)
         L = len(field.names)
-        self.field, self.drv, self.tol, self.step, self.max_travel = (
-            field,
-            drv,
-            tol,
-            step,
-            max_travel,
-        )
+        self.field, self.drv, self.tol = field, drv, tol
+        self.step, self.max_travel = step, max_travel
         self.x, self.x_start, self.lo, self.hi = x.copy(), x.copy(), lo, hi
         self.driven = np.any(drv & (d != 0), axis=1)  # (L,) the links d moves
         self.d0, self.d = d, np.tile(d, (B, 1))
@@ -189,6 +184,8 @@ class Lockstep:
         """Start the next segment of candidates ``idx``: the direction ``v`` of the moving
         coordinates, the links that count, the stepping's path length cap; done if none
         moves."""
+        if not len(idx):
+            return
         mv = self.moving[idx]
         live = mv.any(1)
         self.phase[idx[~live]] = DONE
@@ -208,6 +205,8 @@ class Lockstep:
 
     def _end(self, idx) -> None:
         """The end of a segment: the moving coordinates at a limit stop; the next segment."""
+        if not len(idx):
+            return
         x, v, mv = self.x[idx], self.v[idx], self.moving[idx]
         at = mv & (
             ((v > 0) & (x >= self.hi[idx] - _LIMIT_TOL))
@@ -305,31 +304,12 @@ class Lockstep:
                 i0 = maybe[h].argmax(1)
                 k = np.minimum(i0[:, None] + np.arange(A), nv[h, None] - 1)  # (m, A) clipped
                 ok = (i0[:, None] + np.arange(A)) < nv[h, None]
-                rh = h[:, None]
-                reqs.append(
-                    (
-                        need[h],
-                        X[rh, k],
-                        bases[rh, k],
-                        hs[rh, k],
-                        ok,
-                        k,
-                        ended[h] & (k[:, -1] == nv[h] - 1),
-                    )
-                )
+                rh, fin = h[:, None], ended[h] & (k[:, -1] == nv[h] - 1)
+                reqs.append((need[h], X[rh, k], bases[rh, k], hs[rh, k], ok, k, fin))
             need = np.concatenate([again, need[r[~ended[r]]]]) if len(r) else again
-        if reqs:
-            self.pending = {
-                "idx": np.concatenate([q[0] for q in reqs]),
-                "X": np.concatenate([q[1] for q in reqs]),
-                "bases": np.concatenate([q[2] for q in reqs]),
-                "hs": np.concatenate([q[3] for q in reqs]),
-                "ok": np.concatenate([q[4] for q in reqs]),
-                "k": np.concatenate([q[5] for q in reqs]),
-                "ends": np.concatenate([q[6] for q in reqs]),
-            }
-        else:
-            self.pending = {}
+        keys = ("idx", "X", "bases", "hs", "ok", "k", "ends")
+        cat = [np.concatenate([q[i] for q in reqs]) for i in range(len(keys))] if reqs else []
+        self.pending = dict(zip(keys, cat, strict=False))  # {} without requests
 
     def _scanned(self, D) -> None:
         """The answers ``D`` (m, A, L) of the pending steps: the first step in band is the
