@@ -164,33 +164,39 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
     }
 }
 
-/* The lower triangle of H = A^T A, A (m, n) (all cholesky reads), by rank-one updates row by
- * row: each entry summed in row order, the inner loop vectorises; four rows per pass over H,
- * as in gemv_t. */
-static void gram(const double *A, double *H, int m, int n) {
-    memset(H, 0, sizeof(double) * n * n);
+/* H += the lower triangle of A^T T, A and T (m, n), H (n, n) with row stride nh, by rank-one
+ * updates row by row: each entry summed in row order, the inner loop vectorises; four rows per
+ * pass over H, as in gemv_t.  gram (T = A) and the structured rows' B^T (C B) use it. */
+static void gram_acc(const double *A, const double *T, double *H, int m, int n, int nh) {
     int r = 0;
     for (; r + 4 <= m; r += 4) {
         const double *a0 = A + (size_t)r * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        const double *t0 = T + (size_t)r * n, *t1 = t0 + n, *t2 = t1 + n, *t3 = t2 + n;
         for (int i = 0; i < n; i++) {
             double b0 = a0[i], b1 = a1[i], b2 = a2[i], b3 = a3[i];
-            double *hi = H + i * n;
+            double *hi = H + i * nh;
             for (int j = 0; j <= i; j++) {
-                double t = hi[j] + b0 * a0[j];
-                t += b1 * a1[j];
-                t += b2 * a2[j];
-                hi[j] = t + b3 * a3[j];
+                double t = hi[j] + b0 * t0[j];
+                t += b1 * t1[j];
+                t += b2 * t2[j];
+                hi[j] = t + b3 * t3[j];
             }
         }
     }
     for (; r < m; r++) {
-        const double *a = A + (size_t)r * n;
+        const double *a = A + (size_t)r * n, *t = T + (size_t)r * n;
         for (int i = 0; i < n; i++) {
             double ai = a[i];
-            double *hi = H + i * n;
-            for (int j = 0; j <= i; j++) hi[j] += ai * a[j];
+            double *hi = H + i * nh;
+            for (int j = 0; j <= i; j++) hi[j] += ai * t[j];
         }
     }
+}
+
+/* The lower triangle of H = A^T A, A (m, n) (all cholesky reads). */
+static void gram(const double *A, double *H, int m, int n) {
+    memset(H, 0, sizeof(double) * n * n);
+    gram_acc(A, A, H, m, n, n);
 }
 
 /* ------------------------------------------------------------------ cone algebra ----- */
@@ -415,13 +421,258 @@ static void jordan_div(const double *lam, const double *v, const Cone *K, double
     }
 }
 
+/* ------------------------------------------------------------------ structured rows -- */
+
+/* A program whose rows repeat a few directions (the single solve of forces.batch.single: the
+ * power grasp's 38-62 rows are multiples of its 18 rows of E_s or unit vectors).  Every row of
+ * G is a multiple of a row of a dense B (r, nb), nb <= nx (its columns nb.. zero), or of a unit
+ * vector, or zero:
+ *     G_i = alpha_i B[ref_i]        0 <= ref_i < r
+ *     G_i = alpha_i e_(ref_i - r)   r <= ref_i < r + nx
+ *     G_i = 0                       ref_i < 0.
+ * B's rows are partitioned into contiguous groups (gstart (ng + 1,), gstart[0] = 0,
+ * gstart[ng] = r), and the nonzero rows of every cone block (each orthant row a block of its
+ * own) are all unit rows or all rows of one group (rows_setup checks it).  Then the normal
+ * matrix G^T W^-2 G needs neither W^-1 G nor a product over all m rows:
+ *     unit blocks:   H[u_j, u_k] += alpha_j alpha_k (W^-2)_jk
+ *     group blocks:  C_g[p_j, p_k] += alpha_j alpha_k (W^-2)_jk,  then  H += B_g^T C_g B_g
+ * with W^-2 = diag(1 / d^2) on the orthant and, on a cone with W = eta (2 v v^T - J),
+ * W^-2 = (I + 4 (v^T v) u u^T - 2 u v^T - 2 v u^T) / eta^2, u = J v (W^-1 = (2 u u^T - J) / eta
+ * squared, J u = v, J^2 = I).  Products with G go through B x (r rows instead of m).  The
+ * Newton solve uses W^-1 on vectors (Gs^T u = G^T (W^-1 u), Gs dx = W^-1 (G dx)).  The same
+ * method as the dense path; the sums are grouped differently, so the iterates agree with it to
+ * rounding, not bit for bit (tests/test_ipm_rows.py). */
+typedef struct {
+    const double *B, *alpha;
+    const int64_t *ref;
+    int r, nb, ng;
+    const int64_t *gstart;
+    int *rgroup; /* (r,) the group of each row of B */
+    int *bgroup; /* (l + nsoc,) the group of each cone block, -1 unit rows, -2 no nonzero row */
+    int *coff;   /* (ng,) offset of each group's C_g in C */
+    double *C;   /* (sum n_g^2,) */
+    double *T;   /* (r, nb): blockdiag(C_g) B */
+    double *bx;  /* (r,) */
+    double *pu;  /* (3, m): a unit block's alpha u, alpha v, alpha (rows_normal) */
+    int *ucol;   /* (m,): their columns */
+} Rows;
+
+/* Doubles / ints of workspace the structured rows need beyond work_size. */
+static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) {
+    size_t c = 0;
+    for (int g = 0; g < ng; g++) {
+        size_t n = (size_t)(gstart[g + 1] - gstart[g]);
+        c += n * n;
+    }
+    return c + (size_t)r * nb + (size_t)r + 3 * (size_t)m;
+}
+
+/* Fill R's derived arrays (workspace w: rows_doubles doubles, iw: r + l + nsoc + ng + m ints);
+ * 0 when a cone block mixes unit rows with rows of B or rows of two groups. */
+static int rows_setup(Rows *R, const Cone *K, int m, double *w, int *iw) {
+    int r = R->r, nblk = K->l + K->nsoc;
+    R->rgroup = iw;
+    R->bgroup = iw + r;
+    R->coff = iw + r + nblk;
+    int off = 0;
+    for (int g = 0; g < R->ng; g++) {
+        int n = (int)(R->gstart[g + 1] - R->gstart[g]);
+        for (int a = (int)R->gstart[g]; a < (int)R->gstart[g + 1]; a++) R->rgroup[a] = g;
+        R->coff[g] = off;
+        off += n * n;
+    }
+    R->C = w;
+    R->T = w + off;
+    R->bx = w + off + (size_t)r * R->nb;
+    R->pu = R->bx + r;
+    R->ucol = R->coff + R->ng;
+    int row = 0;
+    for (int b = 0; b < nblk; b++) {
+        int n = b < K->l ? 1 : (int)K->q[b - K->l], kind = -2;
+        for (int i = row; i < row + n; i++) {
+            int64_t ref = R->ref[i];
+            if (ref < 0) continue;
+            int ki = ref < r ? R->rgroup[ref] : -1;
+            if (kind == -2) kind = ki;
+            else if (kind != ki) return 0;
+        }
+        R->bgroup[b] = kind;
+        row += n;
+    }
+    return row == m;
+}
+
+/* out = b + alpha G v (b NULL: 0). */
+static void rows_gemv(const Rows *R, const double *v, const double *b, double alpha, double *out,
+                      int m) {
+    int r = R->r, nb = R->nb;
+    for (int a = 0; a < r; a++) {
+        const double *ba = R->B + (size_t)a * nb;
+        double t = 0.0;
+        for (int j = 0; j < nb; j++) t += ba[j] * v[j];
+        R->bx[a] = t;
+    }
+    for (int i = 0; i < m; i++) {
+        int64_t ref = R->ref[i];
+        double g = ref < 0 ? 0.0 : R->alpha[i] * (ref < r ? R->bx[ref] : v[ref - r]);
+        out[i] = (b == NULL ? 0.0 : b[i]) + alpha * g;
+    }
+}
+
+/* out = b + alpha G^T v; out must not alias b or v. */
+static void rows_gemv_t(const Rows *R, const double *v, const double *b, double alpha,
+                        double *out, int m, int nx) {
+    int r = R->r, nb = R->nb;
+    double *wr = R->bx;
+    for (int a = 0; a < r; a++) wr[a] = 0.0;
+    for (int j = 0; j < nx; j++) out[j] = 0.0;
+    for (int i = 0; i < m; i++) {
+        int64_t ref = R->ref[i];
+        if (ref < 0) continue;
+        if (ref < r) wr[ref] += R->alpha[i] * v[i];
+        else out[ref - r] += R->alpha[i] * v[i];
+    }
+    for (int a = 0; a < r; a++) {
+        const double *ba = R->B + (size_t)a * nb;
+        double wa = wr[a];
+        for (int j = 0; j < nb; j++) out[j] += ba[j] * wa;
+    }
+    for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
+}
+
+/* w (the entry of W^-2 between rows i and k of one block) times alpha_i alpha_k into H or C_g:
+ * the pair (i, k), i != k, stands for both (i, k) and (k, i). */
+static inline void rows_add(const Rows *R, double *H, int nx, int64_t ri, int64_t rk, double w,
+                            int diag) {
+    int r = R->r;
+    if (ri >= r) { /* unit rows (the block's kind: all or none) */
+        int a = (int)(ri - r), b = (int)(rk - r);
+        if (a == b) H[a * nx + a] += diag ? w : 2.0 * w;
+        else if (a > b) H[a * nx + b] += w;
+        else H[b * nx + a] += w;
+        return;
+    }
+    int g = R->rgroup[ri], g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);
+    double *Cg = R->C + R->coff[g];
+    int a = (int)ri - g0, b = (int)rk - g0;
+    Cg[a * n + b] += w;
+    if (!diag) Cg[b * n + a] += w;
+}
+
+/* T = C B for one group (C (n, n), B (n, nb)): each entry summed over q in order, in registers
+ * (inlined; unrolled for the constant n = 3 of a contact's three rows). */
+CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb, int n) {
+    for (int p = 0; p < n; p++) {
+        const double *cp = C + p * n;
+        double *tp = T + (size_t)p * nb;
+        for (int j = 0; j < nb; j++) {
+            double t = cp[0] * B[j];
+            for (int q = 1; q < n; q++) t += cp[q] * B[(size_t)q * nb + j];
+            tp[j] = t;
+        }
+    }
+}
+
+/* The lower triangle of H = G^T W^-2 G (identity: G^T G) from the structured rows. */
+static void rows_normal(const Rows *R, const Cone *K, const double *d, const double *wbar,
+                        const double *eta, double *H, int m, int nx, int identity) {
+    memset(H, 0, sizeof(double) * nx * nx);
+    memset(R->C, 0, sizeof(double) * (size_t)(R->T - R->C));
+    const double *al = R->alpha;
+    for (int i = 0; i < K->l; i++) {
+        int64_t ri = R->ref[i];
+        if (ri < 0) continue;
+        double w = identity ? 1.0 : 1.0 / (d[i] * d[i]);
+        rows_add(R, H, nx, ri, ri, al[i] * al[i] * w, 1);
+    }
+    int a0 = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        if (R->bgroup[K->l + k] == -2) {
+            a0 += n;
+            continue;
+        }
+        const double *v = wbar + a0;
+        double e2 = identity ? 1.0 : 1.0 / (eta[k] * eta[k]), vv4 = 0.0;
+        if (!identity) {
+            for (int j = 0; j < n; j++) vv4 += v[j] * v[j];
+            vv4 *= 4.0;
+        }
+        if (R->bgroup[K->l + k] == -1 && !identity) { /* unit rows: straight into H */
+            double *pa = R->pu, *pv = R->pu + m, *pal = R->pu + 2 * m;
+            int cnt = 0;
+            for (int j = 0; j < n; j++) {
+                int64_t rj = R->ref[a0 + j];
+                if (rj < 0) continue;
+                double aj = al[a0 + j];
+                pa[cnt] = aj * (j == 0 ? v[0] : -v[j]);
+                pv[cnt] = aj * v[j];
+                pal[cnt] = aj;
+                R->ucol[cnt++] = (int)(rj - R->r);
+            }
+            for (int j = 0; j < cnt; j++) {
+                int cj = R->ucol[j];
+                double pj = pa[j], vj = pv[j];
+                for (int i = 0; i < j; i++) {
+                    int ci = R->ucol[i];
+                    double w = (vv4 * pj * pa[i] - 2.0 * pj * pv[i] - 2.0 * vj * pa[i]) * e2;
+                    if (ci == cj) H[cj * nx + cj] += 2.0 * w;
+                    else if (cj > ci) H[cj * nx + ci] += w;
+                    else H[ci * nx + cj] += w;
+                }
+                H[cj * nx + cj] += (pal[j] * pal[j] + vv4 * pj * pj - 4.0 * pj * vj) * e2;
+            }
+            a0 += n;
+            continue;
+        }
+        for (int j = 0; j < n; j++) {
+            int64_t rj = R->ref[a0 + j];
+            if (rj < 0) continue;
+            double uj = identity ? 0.0 : (j == 0 ? v[0] : -v[j]), aj = al[a0 + j];
+            for (int i = 0; i <= j; i++) {
+                int64_t ri = R->ref[a0 + i];
+                if (ri < 0) continue;
+                double w;
+                if (identity) {
+                    if (i != j) continue;
+                    w = 1.0;
+                } else {
+                    double ui = i == 0 ? v[0] : -v[i];
+                    w = ((i == j ? 1.0 : 0.0) + vv4 * uj * ui - 2.0 * uj * v[i] - 2.0 * v[j] * ui) * e2;
+                }
+                rows_add(R, H, nx, rj, ri, aj * al[a0 + i] * w, i == j);
+            }
+        }
+        a0 += n;
+    }
+    int nb = R->nb, r = R->r;
+    for (int g = 0; g < R->ng; g++) { /* T = blockdiag(C_g) B */
+        int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);
+        const double *Cg = R->C + R->coff[g], *Bg = R->B + (size_t)g0 * nb;
+        PER_CONE(n, rows_block(Cg, Bg, R->T + (size_t)g0 * nb, nb, n_));
+    }
+    gram_acc(R->B, R->T, H, r, nb, nx); /* H += B^T T (symmetric, as C is) */
+}
+
 /* ------------------------------------------------------------------ the method ------- */
 
 typedef struct {
     int m, nx;
     Cone K;
     const double *G, *Gs, *L, *U, *dinv, *d, *wbar, *eta;
+    const Rows *R; /* the structured rows (G unused), or NULL: the dense G */
 } Sys;
+
+/* out = b + alpha G v and out = b + alpha G^T v, dense or structured. */
+static void sys_gemv(const Sys *S, const double *v, const double *b, double alpha, double *out) {
+    if (S->R != NULL) rows_gemv(S->R, v, b, alpha, out, S->m);
+    else gemv(S->G, v, b, alpha, out, S->m, S->nx);
+}
+static void sys_gemv_t(const Sys *S, const double *v, const double *b, double alpha,
+                       double *out) {
+    if (S->R != NULL) rows_gemv_t(S->R, v, b, alpha, out, S->m, S->nx);
+    else gemv_t(S->G, v, b, alpha, out, S->m, S->nx);
+}
 
 /* Solve G^T dz = bx, G dx + ds = bz, W dz + W^-1 ds = ds_t (Gs = W^-1 G, L = chol(Gs^T Gs));
  * also the scaled steps dzs = W dz, dss = W^-1 ds.  tmp (m,), rhs (nx,) scratch. */
@@ -431,9 +682,18 @@ static void newton(const Sys *S, const double *bx, const double *bz, const doubl
     int m = S->m, nx = S->nx;
     apply_w(bz, &S->K, S->d, S->wbar, S->eta, tmp, 1);
     for (int i = 0; i < m; i++) tmp[i] = ds_t[i] - tmp[i]; /* u */
-    gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
-    chol_solve(S->L, S->U, S->dinv, rhs, dx, nx);
-    gemv(S->Gs, dx, tmp, 1.0, dzs, m, nx); /* u + Gs dx */
+    if (S->R != NULL) { /* Gs = W^-1 G not formed: dss, dz and ds are scratch until set below */
+        apply_w(tmp, &S->K, S->d, S->wbar, S->eta, dss, 1);
+        rows_gemv_t(S->R, dss, bx, -1.0, rhs, m, nx); /* bx - G^T W^-1 u */
+        chol_solve(S->L, S->U, S->dinv, rhs, dx, nx);
+        rows_gemv(S->R, dx, NULL, 1.0, dz, m);
+        apply_w(dz, &S->K, S->d, S->wbar, S->eta, ds, 1);
+        for (int i = 0; i < m; i++) dzs[i] = tmp[i] + ds[i]; /* u + W^-1 G dx */
+    } else {
+        gemv_t(S->Gs, tmp, bx, -1.0, rhs, m, nx);
+        chol_solve(S->L, S->U, S->dinv, rhs, dx, nx);
+        gemv(S->Gs, dx, tmp, 1.0, dzs, m, nx); /* u + Gs dx */
+    }
     for (int i = 0; i < m; i++) dss[i] = ds_t[i] - dzs[i];
     apply_w(dzs, &S->K, S->d, S->wbar, S->eta, dz, 1);
     apply_w(dss, &S->K, S->d, S->wbar, S->eta, ds, 0);
@@ -447,8 +707,8 @@ static void refine_once(const Sys *S, const double *bx, const double *bz, const 
     int m = S->m, nx = S->nx;
     double *tmp = wm + 6 * m;
     double *rx = wx, *rz = wm, *rs = wm + m;
-    gemv_t(S->G, dz, bx, -1.0, rx, m, nx); /* bx - G^T dz */
-    gemv(S->G, dx, bz, -1.0, rz, m, nx); /* bz - G dx (- ds below) */
+    sys_gemv_t(S, dz, bx, -1.0, rx); /* bx - G^T dz */
+    sys_gemv(S, dx, bz, -1.0, rz);   /* bz - G dx (- ds below) */
     for (int i = 0; i < m; i++) rz[i] -= ds[i];
     apply_w(dz, &S->K, S->d, S->wbar, S->eta, wm + 2 * m, 0);
     apply_w(ds, &S->K, S->d, S->wbar, S->eta, wm + 3 * m, 1);
@@ -482,9 +742,9 @@ static size_t work_size(int m, int nx, int l, int nsoc) {
     return (size_t)3 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
 }
 
-static int solve_one(const double *G, const double *h, const double *c, const Cone *K, int m,
-                     int nx, double tol_feas, double tol_gap, int max_iter, int refine,
-                     double *x, double *s, double *z, int *iters, double *w) {
+static int solve_one(const double *G, const Rows *R, const double *h, const double *c,
+                     const Cone *K, int m, int nx, double tol_feas, double tol_gap, int max_iter,
+                     int refine, double *x, double *s, double *z, int *iters, double *w) {
     int l = K->l, nsoc = K->nsoc, nu = l + nsoc;
     double *H = w;
     w += nx * nx;
@@ -508,18 +768,19 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
     memset(zero_n, 0, sizeof(double) * nx);
     memset(L, 0, sizeof(double) * nx * nx);
     memset(U, 0, sizeof(double) * nx * nx);
-    Sys S = {m, nx, *K, G, Gs, L, U, dinv, d, wbar, eta};
+    Sys S = {m, nx, *K, G, Gs, L, U, dinv, d, wbar, eta, R};
     *iters = 0;
 
     /* initial point: least-squares x, minimum-norm z, shifted into the cone */
-    gram(G, H, m, nx);
+    if (R != NULL) rows_normal(R, K, d, wbar, eta, H, m, nx, 1);
+    else gram(G, H, m, nx);
     if (!cholesky(H, L, U, dinv, nx)) return ZERO_PIVOT;
-    gemv_t(G, h, zero_n, 1.0, rhs, m, nx);
+    sys_gemv_t(&S, h, zero_n, 1.0, rhs);
     chol_solve(L, U, dinv, rhs, x, nx);
-    gemv(G, x, h, -1.0, s, m, nx); /* h - G x */
+    sys_gemv(&S, x, h, -1.0, s); /* h - G x */
     shift_into_cone(s, K);
     chol_solve(L, U, dinv, c, tmpx, nx);
-    gemv(G, tmpx, zero_m, -1.0, z, m, nx);
+    sys_gemv(&S, tmpx, zero_m, -1.0, z);
     shift_into_cone(z, K);
 
     double hh = 0.0, cc = 0.0;
@@ -536,8 +797,8 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
             gap += s[r] * z[r];
         }
         for (int r = 0; r < m; r++) tmp[r] = s[r] - h[r];
-        gemv(G, x, tmp, 1.0, rz, m, nx); /* G x + s - h */
-        gemv_t(G, z, c, 1.0, rx, m, nx);
+        sys_gemv(&S, x, tmp, 1.0, rz); /* G x + s - h */
+        sys_gemv_t(&S, z, c, 1.0, rx);
         double pres = 0.0, dres = 0.0;
         for (int r = 0; r < m; r++) pres += rz[r] * rz[r];
         for (int j = 0; j < nx; j++) dres += rx[j] * rx[j];
@@ -566,8 +827,12 @@ static int solve_one(const double *G, const double *h, const double *c, const Co
                     fabs(pcost - dcost) <= 1e2 * gtol;
         /* scaling and the normal matrix */
         if (!scaling(s, z, K, d, wbar, eta, lam)) return close ? INACCURATE : NOT_INTERIOR;
-        scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
-        gram(Gs, H, m, nx);
+        if (R != NULL) {
+            rows_normal(R, K, d, wbar, eta, H, m, nx, 0);
+        } else {
+            scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
+            gram(Gs, H, m, nx);
+        }
         if (!cholesky(H, L, U, dinv, nx)) return close ? INACCURATE : ZERO_PIVOT;
         for (int j = 0; j < nx; j++) bx[j] = -rx[j];
         for (int r = 0; r < m; r++) bz[r] = -rz[r];
@@ -644,7 +909,7 @@ static void *solve_slice(void *arg) {
                 continue;
             }
             int it = 0;
-            int st = solve_one(A->G + b * m * nx, A->h + b * m, A->c, &A->K, m, nx,
+            int st = solve_one(A->G + b * m * nx, NULL, A->h + b * m, A->c, &A->K, m, nx,
                                A->tol_feas, A->tol_gap, A->max_iter, A->refine, A->x + b * nx,
                                A->s + b * m, A->z + b * m, &it, w);
             A->status[b] = (int8_t)st;
@@ -705,6 +970,16 @@ static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t nbytes, c
     return 1;
 }
 
+/* l + sum(q), or -1 when a cone has fewer than one row. */
+static int64_t cone_rows(long l, const int64_t *q, Py_ssize_t nq) {
+    int64_t sum = l;
+    for (Py_ssize_t k = 0; k < nq; k++) {
+        if (q[k] < 1) return -1;
+        sum += q[k];
+    }
+    return sum;
+}
+
 /* solve_batch(G, h, c, l, q, tol_feas, tol_gap, max_iter, refine, x, s, z, status, iters,
  *             nthreads) -> None; shapes are read from B, m, nx = x, s rows (see ipm.py). */
 static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -743,13 +1018,7 @@ static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_
     ok = ok && get_buf(args[7], &v[7], 1, B, "status");
     ok = ok && get_buf(args[8], &v[8], 1, 4 * B, "iters");
     if (ok) {
-        const int64_t *q = (const int64_t *)v[3].buf;
-        int64_t sum = l;
-        for (Py_ssize_t k = 0; k < nq; k++) {
-            if (q[k] < 1) sum = -1;
-            if (sum >= 0) sum += q[k];
-        }
-        if (sum != m) {
+        if (cone_rows(l, (const int64_t *)v[3].buf, nq) != m) {
             PyErr_SetString(PyExc_ValueError, "solve_batch: l + sum(q) != m (or a cone < 1)");
             ok = 0;
         }
@@ -770,9 +1039,115 @@ static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_
     Py_RETURN_NONE;
 }
 
+/* solve_rows(B, ref, alpha, gstart, h, c, q, x, s, z, status, iters, m, nx, l, nb, tol_feas,
+ *            tol_gap, max_iter, refine) -> None: one program with structured rows (see Rows;
+ * B (r, nb), r = gstart[-1]; ref (m,) int64, alpha (m,), gstart (ng + 1,) int64), solved on the
+ * calling thread; the outputs as solve_batch's with B = 1. */
+static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 20) {
+        PyErr_SetString(PyExc_TypeError,
+                        "solve_rows: expected 20 arguments (B, ref, alpha, gstart, h, c, q, x, s, "
+                        "z, status, iters, m, nx, l, nb, tol_feas, tol_gap, max_iter, refine)");
+        return NULL;
+    }
+    long m = PyLong_AsLong(args[12]), nx = PyLong_AsLong(args[13]);
+    long l = PyLong_AsLong(args[14]), nb = PyLong_AsLong(args[15]);
+    double tol_feas = PyFloat_AsDouble(args[16]), tol_gap = PyFloat_AsDouble(args[17]);
+    long max_iter = PyLong_AsLong(args[18]), refine = PyLong_AsLong(args[19]);
+    if (PyErr_Occurred()) return NULL;
+    if (m < 1 || nx < 1 || l < 0 || l > m || nb < 0 || nb > nx || m > (1 << 20) ||
+        nx > (1 << 12)) {
+        PyErr_SetString(PyExc_ValueError, "solve_rows: sizes out of range");
+        return NULL;
+    }
+    Py_buffer v[12];
+    for (int i = 0; i < 12; i++) v[i].obj = NULL;
+    const Py_ssize_t d = sizeof(double), i8 = sizeof(int64_t);
+    Py_ssize_t nq = 0, ng = 0;
+    long r = 0;
+    int ok = PyObject_GetBuffer(args[3], &v[3], PyBUF_C_CONTIGUOUS) == 0;
+    if (ok) {
+        ng = v[3].len / i8 - 1;
+        const int64_t *gs = (const int64_t *)v[3].buf;
+        ok = ng >= 0 && gs[0] == 0;
+        for (Py_ssize_t g = 0; ok && g < ng; g++) ok = gs[g + 1] >= gs[g];
+        r = ok ? (long)gs[ng] : 0;
+        ok = ok && r <= (1 << 20);
+        if (!ok) PyErr_SetString(PyExc_ValueError, "solve_rows: gstart not 0 <= ... increasing");
+    }
+    ok = ok && get_buf(args[0], &v[0], 0, d * r * nb, "B");
+    ok = ok && get_buf(args[1], &v[1], 0, i8 * m, "ref");
+    ok = ok && get_buf(args[2], &v[2], 0, d * m, "alpha");
+    ok = ok && get_buf(args[4], &v[4], 0, d * m, "h");
+    ok = ok && get_buf(args[5], &v[5], 0, d * nx, "c");
+    if (ok) {
+        ok = PyObject_GetBuffer(args[6], &v[6], PyBUF_C_CONTIGUOUS) == 0;
+        nq = ok ? v[6].len / i8 : 0;
+    }
+    ok = ok && get_buf(args[7], &v[7], 1, d * nx, "x");
+    ok = ok && get_buf(args[8], &v[8], 1, d * m, "s");
+    ok = ok && get_buf(args[9], &v[9], 1, d * m, "z");
+    ok = ok && get_buf(args[10], &v[10], 1, 1, "status");
+    ok = ok && get_buf(args[11], &v[11], 1, 4, "iters");
+    if (ok) {
+        const int64_t *ref = (const int64_t *)v[1].buf;
+        int64_t sum = cone_rows(l, (const int64_t *)v[6].buf, nq);
+        for (long i = 0; i < m; i++)
+            if (ref[i] >= r + nx) sum = -1;
+        if (sum != m) {
+            PyErr_SetString(PyExc_ValueError,
+                            "solve_rows: l + sum(q) != m, a cone < 1 or ref >= r + nx");
+            ok = 0;
+        }
+    }
+    double *w = NULL;
+    int *iw = NULL;
+    Rows R;
+    Cone K = {(int)l, (int)nq, ok ? (const int64_t *)v[6].buf : NULL};
+    if (ok) {
+        R.B = (const double *)v[0].buf;
+        R.alpha = (const double *)v[2].buf;
+        R.ref = (const int64_t *)v[1].buf;
+        R.r = (int)r, R.nb = (int)nb, R.ng = (int)ng;
+        R.gstart = (const int64_t *)v[3].buf;
+        w = (double *)malloc(sizeof(double) * (work_size((int)m, (int)nx, (int)l, (int)nq) +
+                                               rows_doubles(R.gstart, (int)ng, (int)nb, (int)r,
+                                                            (int)m)));
+        iw = (int *)malloc(sizeof(int) * ((size_t)r + l + nq + ng + m + 1));
+        if (w == NULL || iw == NULL) {
+            PyErr_NoMemory();
+            ok = 0;
+        }
+    }
+    if (ok && !rows_setup(&R, &K, (int)m, w + work_size((int)m, (int)nx, (int)l, (int)nq), iw)) {
+        PyErr_SetString(PyExc_ValueError,
+                        "solve_rows: a cone block mixes unit rows and rows of B, or two groups");
+        ok = 0;
+    }
+    if (ok) {
+        int it = 0, st;
+        Py_BEGIN_ALLOW_THREADS;
+        st = solve_one(NULL, &R, (const double *)v[4].buf, (const double *)v[5].buf, &K, (int)m,
+                       (int)nx, tol_feas, tol_gap, (int)max_iter, (int)refine, (double *)v[7].buf,
+                       (double *)v[8].buf, (double *)v[9].buf, &it, w);
+        Py_END_ALLOW_THREADS;
+        *(int8_t *)v[10].buf = (int8_t)st;
+        *(int32_t *)v[11].buf = it;
+    }
+    free(w);
+    free(iw);
+    for (int i = 0; i < 12; i++)
+        if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"solve_batch", (PyCFunction)(void (*)(void))py_solve_batch, METH_FASTCALL,
      "Solve a batch of cone programs in place (see synergrasp.forces.batch.ipm)."},
+    {"solve_rows", (PyCFunction)(void (*)(void))py_solve_rows, METH_FASTCALL,
+     "Solve one cone program with structured rows in place (see synergrasp.forces.batch.ipm)."},
     {NULL, NULL, 0, NULL},
 };
 

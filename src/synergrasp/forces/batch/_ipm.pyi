@@ -25,3 +25,29 @@ def solve_batch(
     /,
 ) -> None:
     """Solve ``B`` cone programs in place (``x``, ``s``, ``z``, ``status``, ``iters``)."""
+
+def solve_rows(
+    B: np.ndarray,
+    ref: np.ndarray,
+    alpha: np.ndarray,
+    gstart: np.ndarray,
+    h: np.ndarray,
+    c: np.ndarray,
+    q: np.ndarray,
+    x: np.ndarray,
+    s: np.ndarray,
+    z: np.ndarray,
+    status: np.ndarray,
+    iters: np.ndarray,
+    m: int,
+    nx: int,
+    l: int,
+    nb: int,
+    tol_feas: float,
+    tol_gap: float,
+    max_iter: int,
+    refine: int,
+    /,
+) -> None:
+    """Solve one cone program whose rows are ``alpha_i`` times a row of ``B`` (r, nb) or of
+    ``I`` (``ref``; ``_ipm.c``, "structured rows") in place, on the calling thread."""

@@ -43,13 +43,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
 from ..gfo_program import Cost
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
-from .ipm import INFEASIBLE, STATUS_NAMES, infeasibility_radius
+from .ipm import INFEASIBLE, STATUS_NAMES, _ipm, infeasibility_radius
 from .ipm import INFEASIBLE_RADIUS as IPM_INFEASIBLE_RADIUS
 from .single_certify import ORTHONORMAL_TOL, accept, certificates
 from .single_closure import MarginCertificate, margin_certificate, solve_one
@@ -78,6 +79,29 @@ def _solve_alone(G, h, cvec, l, q):
     """:func:`.single_closure.solve_one` with the single solve's settings (:data:`TOL`,
     :data:`MAX_ITER`, :data:`REFINE`): ``(x, z, status (1,), iterations (1,))``."""
     return solve_one(G, h, cvec, l, q, TOL, MAX_ITER, REFINE)
+
+
+#: Solve a program whose rows are multiples of rows of ``E_s`` or unit vectors
+#: (:attr:`.single_program.SinglePlan.rows`: the reduced f2 programs) by the compiled
+#: ``solve_rows``, which forms the normal matrix per contact from ``E_s``'s rows instead of over
+#: all rows **(choice: True)**. The same method; its iterates agree with the dense
+#: ``solve_batch``'s to rounding (tests/test_ipm_rows.py). Measured on the power grasp (f_max
+#: relaxed, 38 rows, 18 distinct): see docs/performance.md.
+STRUCTURED_ROWS = True
+
+
+def _solve_rows(plan: SinglePlan, E, h, q):
+    """``_solve_alone`` of the program of ``plan`` (``plan.rows`` set) with ``B = E`` (c, e),
+    by the compiled ``solve_rows``."""
+    ref, alpha, gstart = cast(tuple, plan.rows)  # set: the caller tested it
+    m, nx = ref.size, plan.e + 1
+    x, s, z = np.zeros(nx), np.zeros(m), np.zeros(m)
+    st, it = np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int32)
+    _ipm.solve_rows(  # pyright: ignore[reportOptionalMemberAccess]  # checked by the caller
+        E, ref, alpha, gstart, h, plan.cvec, q, x, s, z, st, it, m, nx, plan.l, plan.e,
+        TOL, TOL, MAX_ITER, REFINE,
+    )  # fmt: skip
+    return x, z, st, it
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,7 +137,13 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
     (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
-    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    if STRUCTURED_ROWS and plan.rows is not None and _ipm is not None:
+        E = problem.E_s
+        x, z, st, it = _solve_rows(
+            plan, E if E.flags.c_contiguous else np.ascontiguousarray(E), h, q
+        )
+    else:
+        x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
     radius = 0.0
     if int(st[0]) == INFEASIBLE:
         radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])

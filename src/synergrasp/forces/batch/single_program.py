@@ -38,7 +38,9 @@ class SinglePlan:
     measure ``E_s``'s orthonormality);
     ``M_lim`` (m, c + 2) ``M`` with the ``f_min`` and ``f_max`` columns of ``h`` (with ``M``);
     ``tail`` (e + 1, e + 1) the fixed ``G`` rows ``(rho, E_s^T f0 + y)`` of the reduced f2
-    epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise).
+    epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise); ``rows`` ``(ref, alpha,
+    gstart)`` the program's rows as multiples of rows of ``E_s`` or of unit vectors for the
+    compiled ``solve_rows`` (:func:`_structured_rows`; None where a row is neither).
     """
 
     cost: Cost
@@ -66,6 +68,7 @@ class SinglePlan:
     spec: np.ndarray
     M_lim: np.ndarray | None
     tail: np.ndarray | None
+    rows: tuple | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -160,12 +163,41 @@ def single_plan(
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
         M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
         tail=tail,
+        rows=_structured_rows(M, col, cones, e)
+        if M is not None and tail is not None and has_f_max
+        else None,
         spec=np.array(
             [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)]
             + [int(reduced)],
             dtype=np.int64,
         ),
     )
+
+
+def _structured_rows(M: np.ndarray, col: np.ndarray, cones: ContactCones, e: int):
+    """``(ref (m,) int64, alpha (m,), gstart (k + 1,) int64)`` of the reduced f2 program
+    ``G = [-(M E_s), -col; tail]`` for ``_ipm.solve_rows``: row ``i`` is ``alpha_i E_s[ref_i]``
+    (padded with a zero ``t`` entry; ``0 <= ref_i < c``), ``alpha_i e_(ref_i - c)`` (a unit row
+    of ``x = (y, t)``) or zero (``ref_i = -1``); ``E_s``'s rows grouped by contact
+    (``cones.offsets``), so that each cone's rows lie in one contact. None when a row of ``M``
+    has more than one nonzero or one together with a ``t`` coefficient (not the case for any
+    reduced f2 program; checked, not assumed). Built only for programs with ``f_max`` cones
+    **(choice)**: on the power grasp the program with them (62 rows) is solved 1.16x faster
+    this way, the one without (38 rows, the f_max relaxation's) no faster (1.01x; products with
+    ``E_s`` and the per-cone terms cost what the dense normal matrix saves at that size)."""
+    m0, c = M.shape
+    nz = M != 0.0
+    if (nz.sum(axis=1) > 1).any() or (nz.any(axis=1) & (col[:m0] != 0.0)).any():
+        return None
+    ref = np.full(m0 + e + 1, -1, dtype=np.int64)
+    alpha = np.zeros(m0 + e + 1)
+    has, j = nz.any(axis=1), nz.argmax(axis=1)
+    ref[:m0] = np.where(has, j, np.where(col[:m0] != 0.0, c + e, -1))
+    alpha[:m0] = np.where(has, -M[np.arange(m0), j], -col[:m0])
+    ref[m0 + 1 :] = c + np.arange(e)  # the tail: rho (zero), then -y
+    alpha[m0 + 1 :] = -1.0
+    alpha[ref < 0] = 0.0
+    return ref, alpha, cones.offsets.astype(np.int64)
 
 
 def _with_limits(M: np.ndarray, n_fmin: int, k: int, fmax_rows: list) -> np.ndarray:
