@@ -171,22 +171,31 @@ def bench_gfo(name, k_positions, repeat, f_max):
     return dict(
         name=name, c=c, e=e, f_max=f_max, iters=iters, a=t_a, raw=t_raw, b=t_b, c_=t_c, dev=dev,
         f=t_f, p=t_p, ipm=t_ipm, dev_f=dev_f, n_fast=n_fast, n=len(args),
+        m=_PROGRAMS[id(args[0][0])][2],
     )  # fmt: skip
 
 
 def _bare_ipm(a, types, mu, mu_t, f_min, f_max):
-    """The fast path's program of ``a``, built once per call site, solved (the bare call)."""
-    from synergrasp.forces.batch.single import _assemble, _solve_alone, single_plan
+    """The program the fast path solves first for ``a`` (without the ``f_max`` cones where
+    ``single.RELAX_F_MAX`` applies), built once per call site, solved by the compiled routine
+    the fast path calls for it (the bare call)."""
+    from synergrasp.forces.batch import single
     from synergrasp.forces.gfo_program import Cost
     from synergrasp.forces.problem import ForceProblem
 
     key = id(a[0])
     if key not in _PROGRAMS:
         p = ForceProblem.from_arrays(a[0], types, mu, mu_t, a[2], a[1], f_min, f_max)
-        plan = single_plan(Cost.F2, p.cones, p.e, p.has_f_max, ())
-        G, h, q, *_ = _assemble(plan, p, None)
-        _PROGRAMS[key] = (G, h, plan.cvec, plan.l, q)
-    return _solve_alone(*_PROGRAMS[key])  # the compiled routine on the calling thread, as (f)
+        relax = single.RELAX_F_MAX and p.has_f_max
+        plan = single.single_plan(Cost.F2, p.cones, p.e, p.has_f_max and not relax, ())
+        G, h, q, *_ = single._assemble(plan, p, None)
+        if single.STRUCTURED_ROWS and plan.rows is not None:
+            E = np.ascontiguousarray(p.E_s)
+            _PROGRAMS[key] = (single._solve_rows, (plan, E, h, q), G.shape[0])
+        else:
+            _PROGRAMS[key] = (single._solve_alone, (G, h, plan.cvec, plan.l, q), G.shape[0])
+    fn, args, _ = _PROGRAMS[key]
+    return fn(*args)  # the compiled routine on the calling thread, as (f)
 
 
 _PROGRAMS: dict = {}
@@ -327,7 +336,8 @@ def main(argv=None):
         print(
             f"TARGET one f2 solve of the power grasp (f_max 30 N) <= 60 us: fast path, fresh "
             f"problem per solve {r['f']:.0f} us (prebuilt problem {r['p']:.0f} us; its IPM call "
-            f"{r['ipm']:.0f} us, the rest {r['f'] - r['ipm']:.0f} us) against reused Clarabel "
+            f"{r['ipm']:.0f} us ({r['m']} rows), the rest {r['f'] - r['ipm']:.0f} us) against "
+            f"reused Clarabel "
             f"{r['a']:.0f} us in the same run: ratio {r['a'] / r['f']:.2f}x; "
             f"{'met' if r['f'] <= 60.0 else 'not met'}"
         )
@@ -357,7 +367,8 @@ def main(argv=None):
     print(
         "(f) optimize_forces_arrays(method='fast'): compiled IPM on a batch of one, certified,"
         " Clarabel behind, a fresh ForceProblem built and validated per solve; (p) solve_gfo"
-        " (method='fast') on problems built once; ipm: its bare compiled-routine call; fast: problems the fast path"
+        " (method='fast') on problems built once; ipm: the bare compiled-routine call on the program"
+        " the fast path solves first (without the f_max cones where it relaxes them); fast: problems the fast path"
         " decided itself; dev f: largest relative deviation of (f) from (a); dev a: of (a) from"
         " CVXPY. "
         "(a) optimize_forces_arrays with a reused, updated-in-place Clarabel solver (data build"

@@ -478,3 +478,39 @@ def test_f_max_relaxation_is_the_full_program(monkeypatch):
     _agree(ref, fast)
     assert ref.status.value == "optimal" and ref.force_excess == pytest.approx(0.0, abs=1e-6)
     assert fast.method == "fast" and not fast.solver_status.endswith(", f_max relaxed")
+
+
+def test_result_builder_is_the_constructor(precision_grasp):
+    """``optimize._result`` (one dictionary update) builds the object ``ForceOptimum(...)``
+    builds: every field equal, defaults included, frozen, on a solved fast-path problem."""
+    from synergrasp.forces.force_optimum import ForceOptimum
+    from synergrasp.forces.optimize import _result
+
+    m = precision_grasp.internal_forces()
+    res = optimize_forces_arrays(
+        m.E_s, precision_grasp.contact_types, precision_grasp.mu, precision_grasp.mu_t,
+        m.rank_G, "f2", None, 0.1, 30.0, method="fast",
+    )  # fmt: skip
+    assert res.method == "fast" and res.status is Status.OPTIMAL
+    values = {f.name: getattr(res, f.name) for f in dataclasses.fields(res) if f.name != "eta"}
+    fresh, built = ForceOptimum(**values), _result(**values)
+    for f in dataclasses.fields(ForceOptimum):
+        assert getattr(built, f.name) is getattr(fresh, f.name), f.name
+    assert built.eta is None and vars(built).keys() == vars(fresh).keys()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        built.value = 0.0  # type: ignore[misc]
+
+
+def test_relaxation_force_norms_are_the_cones(random_grasps):
+    """The relaxed solve's ``||f_i||`` by one product (``single._relaxation``'s ``agg``) equals
+    :meth:`ContactCones.force_norms` to rounding on seeded random forces of every contact mix."""
+    from synergrasp.forces.batch.single import _relaxation
+    from synergrasp.forces.cones import contact_cones
+    from synergrasp.forces.gfo_program import Cost
+
+    rng = np.random.default_rng(11)
+    for g in random_grasps:
+        cones = contact_cones(g.contact_types, g.mu, g.mu_t)
+        agg = _relaxation(Cost.F2, cones, 1)[2]
+        f = rng.standard_normal(cones.c) * 10.0
+        np.testing.assert_allclose(np.sqrt(agg @ (f * f)), cones.force_norms(f), rtol=1e-15)

@@ -33,7 +33,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import MISSING, fields, replace
 from typing import Any, cast
 
 import numpy as np
@@ -256,7 +256,7 @@ def _optimum(
     dual_f_max = None
     if problem.has_f_max:
         take, present = _fmax_gather(plan)
-        dual_f_max = np.where(present, z[take], 0.0)
+        dual_f_max = z[take] if present is None else np.where(present, z[take], 0.0)
     eta = None if (tau is None or problem.S is None) else problem.S.T @ tau
     torque_excess, dual_tau = None, None
     if problem.tau_rows:
@@ -265,7 +265,7 @@ def _optimum(
         tau, tau_max = cast(np.ndarray, tau), cast(np.ndarray, problem.tau_max)
         torque_excess = float(np.max(np.abs(tau[rows]) - tau_max[rows]))
         dual_tau = plan.tau_duals(z, cast(np.ndarray, problem.J).shape[1])
-    return ForceOptimum(
+    return _result(
         status=status,
         cost=cost,
         reason="optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy",
@@ -288,11 +288,27 @@ def _optimum(
 
 
 @functools.lru_cache(maxsize=512)
-def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of ``z`` (k, 4) and where they exist, for the ``f_max`` duals of ``plan`` (cached
-    per plan: the gather of every solve is fixed by the pattern)."""
+def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray | None]:
+    """Rows of ``z`` (k, 4) and where they exist (None: everywhere), for the ``f_max`` duals of
+    ``plan`` (cached per plan: the gather of every solve is fixed by the pattern)."""
     idx = plan.fmax_duals
-    return np.maximum(idx, 0), idx >= 0
+    present = idx >= 0
+    return np.maximum(idx, 0), None if present.all() else present
+
+
+#: Every field of :class:`ForceOptimum` with its default.
+_DEFAULTS = {f.name: f.default for f in fields(ForceOptimum) if f.default is not MISSING}
+
+
+def _result(**values) -> ForceOptimum:
+    """``ForceOptimum(**values)`` with the fields set in one dictionary update instead of one
+    ``object.__setattr__`` per field (the frozen dataclass's ``__init__``: 27 calls, about half
+    of building an optimum's result on the fast path). The same object: every field set, no
+    ``__post_init__`` to run (``tests/test_fast_path.py`` compares it with the constructor's)."""
+    out = object.__new__(ForceOptimum)
+    out.__dict__.update(_DEFAULTS)
+    out.__dict__.update(values)
+    return out
 
 
 def palm_forces(contacts, f) -> tuple[np.ndarray, np.ndarray]:

@@ -41,12 +41,14 @@ Clarabel's layout and scale (:class:`~synergrasp.forces.optimize.ForceOptimum`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import cast
 
 import numpy as np
 
+from ..cones import ContactCones
 from ..gfo_program import Cost
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
@@ -168,25 +170,37 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
 RELAX_F_MAX = True
 
 
+@functools.lru_cache(maxsize=512)
+def _relaxation(cost: Cost, cones: ContactCones, e: int) -> tuple[SinglePlan, int, np.ndarray]:
+    """``(plan, m, agg)`` of the relaxation of a pattern (cached): the plan of its program
+    without the ``f_max`` cones, the number of rows ``m`` of the GFO's Clarabel layout with
+    them, and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
+    (``||f_i||² = (agg @ (f * f))_i``, :meth:`~synergrasp.forces.cones.ContactCones.force_norms`
+    in one product: 1.3 instead of 4.2 us with the largest)."""
+    plan = single_plan(cost, cones, e, False, ())
+    agg = np.zeros((cones.k, cones.c))
+    agg[cones.force_owner, cones.force_rows] = 1.0
+    return plan, single_plan(cost, cones, e, True, ()).m_clarabel, agg
+
+
 def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u) -> FastSolution | None:
     """The GFO of ``problem`` solved without its ``f_max`` cones (:data:`RELAX_F_MAX`), when
     the certificates accept that optimum and its forces meet ``f_max``; else None."""
-    plan = single_plan(cost, problem.cones, problem.e, False, ())
+    plan, m_full, agg = _relaxation(cost, problem.cones, problem.e)
     x, z, st, it, f, out, upper, _ = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         return None
-    excess = float(np.max(problem.cones.force_norms(f))) - problem.f_max
+    excess = math.sqrt(max((agg @ (f * f)).tolist())) - problem.f_max
     if not excess <= FEAS_TOL * max(1.0, float(out[8])):
         return None
     # the relaxation's rows (cones, f_min) are the first rows of the GFO's Clarabel layout;
     # its f_max rows get 0
-    full = single_plan(cost, problem.cones, problem.e, True, ())
-    z_out = np.zeros(full.m_clarabel)
+    z_out = np.zeros(m_full)
     z_out[plan.theirs] = z[plan.ours] * upper
-    status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
+    status = _RELAXED_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified, f_max relaxed"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), excess, tau)
-    return FastSolution(x[: plan.e], z_out, int(it[0]), status + ", f_max relaxed", diag)
+    return FastSolution(x[: plan.e], z_out, int(it[0]), status, diag)
 
 
 def solve_fast(
@@ -256,5 +270,6 @@ class InfeasibleProgram:
 
 #: ``solver_status`` of a certified fast solve, by interior-point status.
 _STATUS_TEXT = {code: f"ipm {name}, certified" for code, name in STATUS_NAMES.items()}
+_RELAXED_TEXT = {code: f"{text}, f_max relaxed" for code, text in _STATUS_TEXT.items()}
 
 __all__ = ["FastSolution", "InfeasibleProgram", "SinglePlan", "single_plan", "solve_fast"]

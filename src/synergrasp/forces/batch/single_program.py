@@ -40,7 +40,9 @@ class SinglePlan:
     ``tail`` (e + 1, e + 1) the fixed ``G`` rows ``(rho, E_s^T f0 + y)`` of the reduced f2
     epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise); ``rows`` ``(ref, alpha,
     gstart)`` the program's rows as multiples of rows of ``E_s`` or of unit vectors for the
-    compiled ``solve_rows`` (:func:`_structured_rows`; None where a row is neither).
+    compiled ``solve_rows`` (:func:`_structured_rows`; None where a row is neither);
+    ``G_fixed`` (m, e + 1) ``G`` with zeros where ``-(M E_s)`` goes (the ``t`` column and the
+    tail; with ``M``), copied and completed per problem by one product.
     """
 
     cost: Cost
@@ -69,6 +71,7 @@ class SinglePlan:
     M_lim: np.ndarray | None
     tail: np.ndarray | None
     rows: tuple | None = None
+    G_fixed: np.ndarray | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -163,6 +166,7 @@ def single_plan(
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
         M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
         tail=tail,
+        G_fixed=None if M is None else _fixed_part(col, tail, e),
         rows=_structured_rows(M, col, cones, e)
         if M is not None and tail is not None and has_f_max
         else None,
@@ -198,6 +202,17 @@ def _structured_rows(M: np.ndarray, col: np.ndarray, cones: ContactCones, e: int
     alpha[m0 + 1 :] = -1.0
     alpha[ref < 0] = 0.0
     return ref, alpha, cones.offsets.astype(np.int64)
+
+
+def _fixed_part(col: np.ndarray, tail: np.ndarray | None, e: int) -> np.ndarray:
+    """``G`` of a program with every row fixed (``M`` set) but ``-(M E_s)``: ``-col`` in the
+    ``t`` column, then the reduced epigraph's ``tail`` rows (if any)."""
+    m0 = col.size
+    G = np.zeros((m0 + (0 if tail is None else e + 1), e + 1))
+    G[:m0, e] = -col
+    if tail is not None:
+        G[m0:] = tail
+    return G
 
 
 def _with_limits(M: np.ndarray, n_fmin: int, k: int, fmax_rows: list) -> np.ndarray:
@@ -242,9 +257,13 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     m0 = M.shape[0]  # M's rows; the reduced f2 epigraph's (rho, E_s^T f0 + y) follow
     e = plan.e
     m = m0 if plan.tail is None else m0 + e + 1
-    G = np.empty((m, e + 1))
-    np.matmul(neg_M, problem.E_s, out=G[:m0, :e])  # -(M E_s): negation is exact
-    G[: plan.neg_col.size, e] = plan.neg_col
+    if plan.G_fixed is not None:  # the t column and the tail fixed: one copy, one product
+        G = plan.G_fixed.copy()
+        np.matmul(neg_M, problem.E_s, out=G[:m0, :e])  # -(M E_s): negation is exact
+    else:
+        G = np.empty((m, e + 1))
+        np.matmul(neg_M, problem.E_s, out=G[:m0, :e])
+        G[: plan.neg_col.size, e] = plan.neg_col
     if plan.M_lim is not None:  # h = M f0 - f_min (f_min rows) + f_max (f_max heads), one call
         f0 = problem.f0
         c = f0.size
@@ -254,7 +273,6 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
         v[c + 1] = problem.f_max if plan.fmax_rows.size else 0.0
         if plan.tail is None:
             return G, plan.M_lim @ v, q, heads, tails, owner
-        G[m0:] = plan.tail
         h = np.zeros(m)
         np.matmul(plan.M_lim, v, out=h[:m0])
         if f0.any():  # ||f0 + E_s y||² = rho² + ||E_s^T f0 + y||², E_s orthonormal
