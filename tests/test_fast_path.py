@@ -514,3 +514,29 @@ def test_relaxation_force_norms_are_the_cones(random_grasps):
         agg = _relaxation(Cost.F2, cones, 1)[2]
         f = rng.standard_normal(cones.c) * 10.0
         np.testing.assert_allclose(np.sqrt(agg @ (f * f)), cones.force_norms(f), rtol=1e-15)
+
+
+def test_problem_validation_shortcut_is_check_array():
+    """``ForceProblem.from_arrays``'s shortcut for float64 arrays (``problem._float_rows``)
+    returns what ``check_array`` returns (a copy, equal), sends every bad array to it (the same
+    error messages: NaN, infinity, wrong shape; other dtypes converted as it converts them)."""
+    from synergrasp.checks import check_array
+    from synergrasp.forces.problem import _float_rows
+
+    rng = np.random.default_rng(5)
+    E = rng.standard_normal((6, 3))
+    out = _float_rows(E, "E_s", 6, 2)
+    assert out is not E and np.array_equal(out, check_array(E, "E_s", (6, None)))
+    big = np.full((6, 3), 1e308)  # finite, however large
+    assert np.array_equal(_float_rows(big, "E_s", 6, 2), big)
+    assert np.array_equal(_float_rows(E.astype(np.float32), "E_s", 6, 2), E.astype(np.float32))
+    for bad in (np.where(np.eye(6, 3) > 0, np.nan, E), np.where(np.eye(6, 3) > 0, np.inf, E)):
+        with pytest.raises(InputError) as mine:
+            _float_rows(bad, "E_s", 6, 2)
+        with pytest.raises(InputError) as ref:
+            check_array(bad, "E_s", (6, None))
+        assert str(mine.value) == str(ref.value) and "finite" in str(mine.value)
+    with pytest.raises(InputError, match=r"^f0: expected shape \(6\), got \(5,\)"):
+        _float_rows(np.zeros(5), "f0", 6, 1)
+    with pytest.raises(InputError, match=r"^E_s: expected shape \(6, any\), got \(6,\)"):
+        _float_rows(np.zeros(6), "E_s", 6, 2)

@@ -139,8 +139,8 @@ class ForceProblem:
         contact types, ``mu`` > 0, ``mu_t`` > 0 in m, ``f0`` zero if omitted; ``tau_max`` a
         number for every coordinate or (n,), which needs ``J``)."""
         cones = contact_cones(types, mu, mu_t)
-        E_s = check_array(E_s, "E_s", (cones.c, None))
-        f0 = np.zeros(cones.c) if f0 is None else check_vector(f0, "f0", cones.c)
+        E_s = _float_rows(E_s, "E_s", cones.c, 2)
+        f0 = np.zeros(cones.c) if f0 is None else _float_rows(f0, "f0", cones.c, 1)
         f_min, f_max = check_limits(f_min, f_max)
         if J is not None:
             J = check_array(J, "J", (cones.c, None))
@@ -208,6 +208,23 @@ def check_limits(f_min, f_max) -> tuple[float, float]:
     if f_min > f_max:
         raise InputError(f"f_min, f_max: expected f_min <= f_max, got {f_min} > {f_max}")
     return f_min, f_max
+
+
+def _float_rows(x, name: str, rows: int, ndim: int) -> np.ndarray:
+    """:func:`~synergrasp.checks.check_array` of ``x`` with shape ``(rows,)`` (``ndim`` 1) or
+    ``(rows, any)`` (2): a float64 copy, finite. An ndarray already of that dtype and shape
+    with finite entries is copied without the general path (its conversion and shape test:
+    about 1.5 instead of 3.7 us for the power grasp's E_s, per solve); anything else, every
+    error message included, goes through ``check_array``."""
+    if (
+        type(x) is np.ndarray
+        and x.dtype == np.float64
+        and x.ndim == ndim
+        and x.shape[0] == rows
+        and np.isfinite(x).all()
+    ):
+        return x.copy()
+    return check_array(x, name, (rows,) if ndim == 1 else (rows, None))
 
 
 def particular_force(model, w_E=None, z=None) -> np.ndarray:
