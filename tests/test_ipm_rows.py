@@ -82,3 +82,72 @@ def test_solve_rows_refuses_a_cone_across_two_groups():
     q = np.array([4], dtype=np.int64)
     with pytest.raises(ValueError, match="mixes unit rows and rows of B, or two groups"):
         ipm._ipm.solve_rows(*args, q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0)
+
+
+_WITHOUT_LIBRARY = """
+import json, sys, warnings
+sys.modules["synergrasp.forces.batch._ipm"] = None  # an install without a C compiler
+import numpy as np
+from synergrasp.forces.optimize import optimize_forces_arrays
+from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
+g = load_grasp(builtin_grasp_path("power_six_contacts"))
+m = g.internal_forces()
+out = []
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    for f_max in (30.0, 1.7, 1.5):  # relaxation accepted; refused (the full program); infeasible
+        a = (m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, g.f_min, f_max)
+        r = optimize_forces_arrays(*a, method="fast")
+        out.append([r.status.value, r.value, r.method, r.fallback])
+print(json.dumps(out))
+"""
+
+
+def test_without_the_compiled_method_the_single_solve_is_clarabels():
+    """An install without the compiled method: the fast path (relaxed and full f_max programs,
+    the structured rows among them) hands every solve to Clarabel with the reason, and the
+    results are the Clarabel path's."""
+    import json
+    import subprocess
+    import sys
+
+    from synergrasp.forces.optimize import optimize_forces_arrays
+
+    r = subprocess.run(
+        [sys.executable, "-c", _WITHOUT_LIBRARY], capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = json.loads(r.stdout)
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    m = g.internal_forces()
+    for (status, value, method, fallback), f_max in zip(out, (30.0, 1.7, 1.5), strict=True):
+        a = (m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, g.f_min, f_max)
+        ref = optimize_forces_arrays(*a)
+        assert (
+            method == "clarabel" and fallback == "interior-point method: compiled method not built"
+        )
+        assert status == ref.status.value
+        assert (value is None) == (ref.value is None)
+        if value is not None:
+            assert value == pytest.approx(ref.value, rel=1e-9)
+
+
+def test_a_binding_f_max_is_solved_on_the_rows_as_clarabel_solves_it(monkeypatch):
+    """The power grasp with f_max = 1.7 N (the relaxed optimum's largest contact force is
+    1.93 N): the full program goes through ``solve_rows`` and the fast path's optimum, status
+    and f_max duals are the Clarabel path's (optimum to 1e-6, duals to 1e-4 of their scale)."""
+    from synergrasp.forces.batch import single
+    from synergrasp.forces.optimize import optimize_forces_arrays
+
+    calls = []
+    solve_rows = single._solve_rows
+    monkeypatch.setattr(single, "_solve_rows", lambda *a: calls.append(1) or solve_rows(*a))
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    m = g.internal_forces()
+    a = (m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, "f2", None, g.f_min, 1.7)
+    fast, ref = optimize_forces_arrays(*a, method="fast"), optimize_forces_arrays(*a)
+    assert calls and fast.method == "fast" and fast.status is ref.status
+    assert fast.value == pytest.approx(ref.value, rel=1e-6)
+    assert fast.force_excess == pytest.approx(0.0, abs=1e-6)  # the bound is active
+    scale = np.abs(ref.dual_f_max).max()
+    np.testing.assert_allclose(fast.dual_f_max, ref.dual_f_max, rtol=0, atol=1e-4 * scale)

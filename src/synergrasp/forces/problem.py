@@ -154,7 +154,9 @@ class ForceProblem:
                     "tau_max: torque limits need the hand Jacobian J (c x n), got none; pass J"
                 )
             tau_max = check_tau_max(tau_max, J.shape[1])
-        return cls(cones, E_s, check_rank_G(rank_G), f0, f_min, f_max, J, S, tau_max)
+        if not (type(rank_G) is int and 0 <= rank_G <= 6):  # the common case without the ABC test
+            rank_G = check_rank_G(rank_G)
+        return cls(cones, E_s, rank_G, f0, f_min, f_max, J, S, tau_max)
 
     @classmethod
     def from_grasp(

@@ -92,6 +92,11 @@ def _solve_alone(G, h, cvec, l, q):
 STRUCTURED_ROWS = True
 
 
+#: Whether the compiled ``solve_rows`` is there (not without a C compiler, nor in a build
+#: older than it: those solve every program by the dense method or its fallback).
+_SOLVE_ROWS = getattr(_ipm, "solve_rows", None) is not None
+
+
 def _solve_rows(plan: SinglePlan, E, h, q):
     """``_solve_alone`` of the program of ``plan`` (``plan.rows`` set) with ``B = E`` (c, e),
     by the compiled ``solve_rows``."""
@@ -139,7 +144,7 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
     (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
     G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
-    if STRUCTURED_ROWS and plan.rows is not None and _ipm is not None:
+    if STRUCTURED_ROWS and plan.rows is not None and _SOLVE_ROWS:
         E = problem.E_s
         x, z, st, it = _solve_rows(
             plan, E if E.flags.c_contiguous else np.ascontiguousarray(E), h, q
