@@ -8,6 +8,8 @@ tolerance is 1e-8)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -151,3 +153,49 @@ def test_a_binding_f_max_is_solved_on_the_rows_as_clarabel_solves_it(monkeypatch
     assert fast.force_excess == pytest.approx(0.0, abs=1e-6)  # the bound is active
     scale = np.abs(ref.dual_f_max).max()
     np.testing.assert_allclose(fast.dual_f_max, ref.dual_f_max, rtol=0, atol=1e-4 * scale)
+
+
+def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps):
+    """``_ipm.solve_single`` (assembly, method and certificates in one compiled call) against
+    the program assembled in numpy, solved and certified apart (``single._attempt_apart``) on
+    every fixed-row program (f2 reduced and full, finf; f_max or not; f0 zero or a weight's) of
+    seeded random grasps of every contact mix and the power grasp: status, iterations, x, z,
+    the force and every certificate quantity identical to the last bit."""
+    from synergrasp.forces.batch import single
+
+    power = load_grasp(builtin_grasp_path("power_six_contacts"))
+    n = 0
+    for g in [*random_grasps, power]:
+        m = g.internal_forces()
+        for w_E in (np.zeros(6), np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])):
+            for f_max in (np.inf, 30.0):
+                p = ForceProblem.from_arrays(
+                    m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, 0.1, f_max
+                )
+                if p.structural_reason() is not None:
+                    continue
+                for cost, has_f_max, reduce in (
+                    (Cost.F2, False, True), (Cost.F2, False, False), (Cost.FINF, p.has_f_max, True)
+                ):  # fmt: skip
+                    plan = single_plan(cost, p.cones, p.e, has_f_max, (), reduce=reduce)
+                    assert plan.G_fixed is not None and plan.rows is None
+                    x, z, st, it, f, out, _ = single._attempt_apart(plan, p, None)
+                    xb, zb, fb, outb, stb, itb = single._solve_single(plan, p)
+                    assert (int(st[0]), int(it[0])) == (stb[0], itb[0])
+                    for a, b in ((x, xb), (z, zb), (f, fb), (out, outb)):
+                        assert np.array_equal(a, b, equal_nan=True)
+                    n += 1
+    assert n >= 60
+
+
+def test_solve_single_refuses_a_bad_layout():
+    """A cone layout that does not add up to the program's rows is refused with the reason."""
+    from synergrasp.forces.batch import single
+
+    g = load_grasp(builtin_grasp_path("power_six_contacts"))
+    m = g.internal_forces()
+    p = ForceProblem.from_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, None, 0.1)
+    plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+    bad = dataclasses.replace(plan, q=plan.q[:-1].copy())
+    with pytest.raises(ValueError, match="l \\+ sum\\(q\\) != m"):
+        single._solve_single(bad, p)

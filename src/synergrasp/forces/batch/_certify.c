@@ -46,78 +46,7 @@ static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t nbytes, c
     return 1;
 }
 
-static void certify(const double *G, const double *h, const double *c, const double *x,
-                    const double *z, const double *E, const double *f0, const int64_t *q,
-                    const int64_t *spec, long m, long nx, long nf, long ne, long nq, double *s,
-                    double *f, double *out) {
-    const long l = (long)spec[0], n_free = (long)spec[1], k = (long)spec[2];
-    const long tau_lo = (long)spec[3], tau_hi = (long)spec[4];
-    const long csoc_lo = (long)spec[5], csoc_hi = (long)spec[6];
-    const long fmax_lo = (long)spec[7], fmax_hi = (long)spec[8];
-    int finite = 1; /* a non-finite iterate is never in the cone (out[7] = 0) */
-    for (long i = 0; i < m; i++) {
-        double acc = 0.0;
-        for (long j = 0; j < nx; j++) acc += G[i * nx + j] * x[j];
-        s[i] = h[i] - acc;
-        if (!isfinite(s[i]) || !isfinite(z[i])) finite = 0;
-    }
-    double viol = -INFINITY, margin = INFINITY, excess = -INFINITY, tau = -INFINITY;
-    int in_cone = 1;
-    for (long i = 0; i < l; i++)
-        if (!(z[i] >= 0.0)) in_cone = 0;
-    for (long i = 0; i < n_free; i++)
-        if (-s[i] > viol) viol = -s[i];
-    for (long i = n_free; i < n_free + k; i++)
-        if (s[i] < margin) margin = s[i];
-    for (long i = tau_lo; i < tau_hi; i++)
-        if (-s[i] > tau) tau = -s[i];
-    long r = l;
-    for (long j = 0; j < nq; j++) {
-        long n = (long)q[j];
-        double ss = 0.0, zz = 0.0;
-        for (long i = r + 1; i < r + n; i++) {
-            ss += s[i] * s[i];
-            zz += z[i] * z[i];
-        }
-        double res = sqrt(ss) - s[r];
-        if (!(sqrt(zz) <= z[r])) in_cone = 0;
-        if (j >= csoc_lo && j < csoc_hi && res > viol) viol = res;
-        if (j >= fmax_lo && j < fmax_hi && res > excess) excess = res;
-        r += n;
-    }
-    double hz = 0.0, rr = 0.0, xx = 0.0;
-    for (long i = 0; i < m; i++) hz += h[i] * z[i];
-    for (long j = 0; j < nx; j++) {
-        double acc = 0.0;
-        for (long i = 0; i < m; i++) acc += G[i * nx + j] * z[i];
-        acc += c[j];
-        rr += acc * acc;
-        xx += x[j] * x[j];
-        if (!isfinite(x[j])) finite = 0;
-    }
-    double fmax = 0.0, ff = 0.0;
-    for (long i = 0; i < nf; i++) {
-        double acc = 0.0;
-        for (long j = 0; j < ne; j++) acc += E[i * ne + j] * x[j];
-        f[i] = f0[i] + acc;
-        double a = fabs(f[i]);
-        if (a > fmax || isnan(a)) fmax = a;
-        ff += f[i] * f[i];
-    }
-    out[0] = viol, out[1] = margin, out[2] = excess, out[3] = tau;
-    out[4] = hz, out[5] = sqrt(rr), out[6] = sqrt(xx), out[7] = (in_cone && finite) ? 1.0 : 0.0;
-    out[8] = fmax, out[9] = sqrt(ff);
-    double orth = 0.0;
-    if (spec[9] != 0)
-        for (long a = 0; a < ne; a++)
-            for (long b = a; b < ne; b++) {
-                double acc = 0.0;
-                for (long i = 0; i < nf; i++) acc += E[i * ne + a] * E[i * ne + b];
-                double d = fabs(acc - (a == b ? 1.0 : 0.0));
-                if (d > orth || isnan(d)) orth = d;
-            }
-    out[10] = orth;
-}
+#include "_certify_core.h"
 
 /* gfo_certificates(G, h, c, x, z, E, f0, q, spec, s, f, out, m, nx, nf, ne) -> None. */
 static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -157,17 +86,7 @@ static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize
     ok = ok && get_buf(args[10], &v[10], 1, d * nf, "f");
     ok = ok && get_buf(args[11], &v[11], 1, d * 11, "out");
     if (ok) {
-        const int64_t *q = (const int64_t *)v[7].buf, *spec = (const int64_t *)v[8].buf;
-        int64_t sum = spec[0];
-        for (Py_ssize_t j = 0; j < nq; j++) {
-            if (q[j] < 1) sum = -1;
-            if (sum >= 0) sum += q[j];
-        }
-        int rows_ok = spec[0] >= 0 && spec[1] >= 0 && spec[2] >= 0 && spec[1] + spec[2] <= spec[0];
-        rows_ok = rows_ok && spec[3] >= 0 && spec[3] <= spec[4] && spec[4] <= spec[0];
-        rows_ok = rows_ok && spec[5] >= 0 && spec[5] <= spec[6] && spec[6] <= nq;
-        rows_ok = rows_ok && spec[7] >= 0 && spec[7] <= spec[8] && spec[8] <= nq;
-        if (sum != m || !rows_ok) {
+        if (!certify_spec_ok((const int64_t *)v[8].buf, (const int64_t *)v[7].buf, (long)nq, m)) {
             PyErr_SetString(PyExc_ValueError,
                             "gfo_certificates: l + sum(q) != m, a cone < 1 or rows out of range");
             ok = 0;

@@ -23,6 +23,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "_certify_core.h" /* certify: the fast path's certificates, for solve_single */
+
 #define CONVERGED 1
 #define INACCURATE 2
 #define INFEASIBLE 3
@@ -1143,11 +1145,117 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
     Py_RETURN_NONE;
 }
 
+/* solve_single(E, f0, neg_M, M_lim, G_fixed, c, q, spec, x, z, f, out, h_tail, m, nx, l, m0,
+ *              nf, f_min, f_max, tol, max_iter, refine) -> (status, iterations): the single
+ * solve's program of a fixed-row pattern (forces.batch.single_program: G = G_fixed with
+ * -(M E) in its first m0 rows and ne = nx - 1 columns, h = M_lim (f0, f_min, f_max) followed
+ * by h_tail (m - m0,), the reduced f2 epigraph's (rho, E^T f0) or nothing) assembled, solved
+ * on the calling thread and certified (certify, as gfo_certificates) in one call: x (nx,),
+ * z (m,), f (nf,), out (11,) written. */
+static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 23) {
+        PyErr_SetString(PyExc_TypeError,
+                        "solve_single: expected 23 arguments (E, f0, neg_M, M_lim, G_fixed, c, q, "
+                        "spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
+                        "max_iter, refine)");
+        return NULL;
+    }
+    long m = PyLong_AsLong(args[13]), nx = PyLong_AsLong(args[14]), l = PyLong_AsLong(args[15]);
+    long m0 = PyLong_AsLong(args[16]), nf = PyLong_AsLong(args[17]);
+    double f_min = PyFloat_AsDouble(args[18]), f_max = PyFloat_AsDouble(args[19]);
+    double tol = PyFloat_AsDouble(args[20]);
+    long max_iter = PyLong_AsLong(args[21]), refine = PyLong_AsLong(args[22]);
+    if (PyErr_Occurred()) return NULL;
+    long ne = nx - 1;
+    if (m < 1 || nx < 2 || nf < 1 || l < 0 || l > m || m0 < 1 || m > (1 << 20) ||
+        nx > (1 << 12) || nf > (1 << 20) || !(m == m0 || m == m0 + ne + 1)) {
+        PyErr_SetString(PyExc_ValueError, "solve_single: sizes out of range");
+        return NULL;
+    }
+    Py_buffer v[13];
+    for (int i = 0; i < 13; i++) v[i].obj = NULL;
+    const Py_ssize_t d = sizeof(double);
+    Py_ssize_t nq = 0;
+    int ok = get_buf(args[0], &v[0], 0, d * nf * ne, "E");
+    ok = ok && get_buf(args[1], &v[1], 0, d * nf, "f0");
+    ok = ok && get_buf(args[2], &v[2], 0, d * m0 * nf, "neg_M");
+    ok = ok && get_buf(args[3], &v[3], 0, d * m0 * (nf + 2), "M_lim");
+    ok = ok && get_buf(args[4], &v[4], 0, d * m * nx, "G_fixed");
+    ok = ok && get_buf(args[5], &v[5], 0, d * nx, "c");
+    if (ok) {
+        ok = PyObject_GetBuffer(args[6], &v[6], PyBUF_C_CONTIGUOUS) == 0;
+        nq = ok ? v[6].len / (Py_ssize_t)sizeof(int64_t) : 0;
+    }
+    ok = ok && get_buf(args[7], &v[7], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
+    ok = ok && get_buf(args[8], &v[8], 1, d * nx, "x");
+    ok = ok && get_buf(args[9], &v[9], 1, d * m, "z");
+    ok = ok && get_buf(args[10], &v[10], 1, d * nf, "f");
+    ok = ok && get_buf(args[11], &v[11], 1, d * 11, "out");
+    ok = ok && get_buf(args[12], &v[12], 0, d * (m - m0), "h_tail");
+    const int64_t *q = ok ? (const int64_t *)v[6].buf : NULL;
+    const int64_t *spec = ok ? (const int64_t *)v[7].buf : NULL;
+    if (ok && (cone_rows(l, q, nq) != m || spec[0] != l || !certify_spec_ok(spec, q, (long)nq, m))) {
+        PyErr_SetString(PyExc_ValueError,
+                        "solve_single: l + sum(q) != m, a cone < 1 or spec's rows out of range");
+        ok = 0;
+    }
+    double *buf = NULL;
+    int st = 0, it = 0;
+    if (ok) {
+        size_t need = (size_t)m * nx + 2 * (size_t)m + work_size((int)m, (int)nx, (int)l, (int)nq);
+        buf = (double *)malloc(sizeof(double) * need);
+        if (buf == NULL) {
+            PyErr_NoMemory();
+            ok = 0;
+        }
+    }
+    if (ok) {
+        const double *E = (const double *)v[0].buf, *f0 = (const double *)v[1].buf;
+        const double *nM = (const double *)v[2].buf, *Ml = (const double *)v[3].buf;
+        double *G = buf, *h = buf + (size_t)m * nx, *s = h + m, *w = s + m;
+        Cone K = {(int)l, (int)nq, q};
+        Py_BEGIN_ALLOW_THREADS;
+        memcpy(G, v[4].buf, sizeof(double) * m * nx);
+        for (long i = 0; i < m0; i++) { /* -(M E), M's zeros skipped (one nonzero per row) */
+            double *gi = G + i * nx;
+            for (long k = 0; k < nf; k++) {
+                double a = nM[i * nf + k];
+                if (a == 0.0) continue;
+                const double *ek = E + k * ne;
+                for (long j = 0; j < ne; j++) gi[j] += a * ek[j];
+            }
+        }
+        for (long i = 0; i < m0; i++) { /* h = M_lim (f0, f_min, f_max) */
+            const double *mi = Ml + i * (nf + 2);
+            double t = 0.0;
+            for (long k = 0; k < nf; k++) t += mi[k] * f0[k];
+            t += mi[nf] * f_min;
+            h[i] = t + mi[nf + 1] * f_max;
+        }
+        memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
+        st = solve_one(G, NULL, h, (const double *)v[5].buf, &K, (int)m, (int)nx, tol, tol,
+                       (int)max_iter, (int)refine, (double *)v[8].buf, s, (double *)v[9].buf,
+                       &it, w);
+        certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
+                (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
+                (double *)v[10].buf, (double *)v[11].buf);
+        Py_END_ALLOW_THREADS;
+    }
+    free(buf);
+    for (int i = 0; i < 13; i++)
+        if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
+    return Py_BuildValue("(ii)", st, it);
+}
+
 static PyMethodDef methods[] = {
     {"solve_batch", (PyCFunction)(void (*)(void))py_solve_batch, METH_FASTCALL,
      "Solve a batch of cone programs in place (see synergrasp.forces.batch.ipm)."},
     {"solve_rows", (PyCFunction)(void (*)(void))py_solve_rows, METH_FASTCALL,
      "Solve one cone program with structured rows in place (see synergrasp.forces.batch.ipm)."},
+    {"solve_single", (PyCFunction)(void (*)(void))py_solve_single, METH_FASTCALL,
+     "Assemble, solve and certify the single solve's program (see forces.batch.single)."},
     {NULL, NULL, 0, NULL},
 };
 

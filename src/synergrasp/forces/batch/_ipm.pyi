@@ -51,3 +51,33 @@ def solve_rows(
 ) -> None:
     """Solve one cone program whose rows are ``alpha_i`` times a row of ``B`` (r, nb) or of
     ``I`` (``ref``; ``_ipm.c``, "structured rows") in place, on the calling thread."""
+
+def solve_single(
+    E: np.ndarray,
+    f0: np.ndarray,
+    neg_M: np.ndarray,
+    M_lim: np.ndarray,
+    G_fixed: np.ndarray,
+    c: np.ndarray,
+    q: np.ndarray,
+    spec: np.ndarray,
+    x: np.ndarray,
+    z: np.ndarray,
+    f: np.ndarray,
+    out: np.ndarray,
+    h_tail: np.ndarray,
+    m: int,
+    nx: int,
+    l: int,
+    m0: int,
+    nf: int,
+    f_min: float,
+    f_max: float,
+    tol: float,
+    max_iter: int,
+    refine: int,
+    /,
+) -> tuple[int, int]:
+    """Assemble, solve and certify the single solve's fixed-row program in one call
+    (``_ipm.c``; :func:`synergrasp.forces.batch.single._solve_single`): ``(status, iterations)``,
+    ``x``, ``z``, ``f``, ``out`` written."""

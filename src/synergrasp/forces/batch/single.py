@@ -18,7 +18,10 @@ The compiled routine is called directly (:func:`_solve_alone`), stopped at :data
 iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
 slack ``s = h - G x`` of the program, whose rows are those residuals (see below), by one call of
 the compiled ``_certify.gfo_certificates`` (:func:`.single_certify.certificates`; its
-same in numpy, its reference and its fallback without a C compiler). A GFO with ``f0 = 0`` and
+same in numpy, its reference and its fallback without a C compiler). A program whose rows are
+all fixed by the pattern (f2 and finf without torque limits) is assembled, solved and certified
+in one compiled call instead (:data:`FUSED`, ``_ipm.solve_single``: the same numbers), and the
+reduced f2 program with ``f_max`` cones is solved on its distinct rows (:data:`STRUCTURED_ROWS`). A GFO with ``f0 = 0`` and
 ``f_min > 0`` that the certificates do not decide goes to the closure test of
 :mod:`.single_closure` before Clarabel (:data:`CLOSURE_FIRST`).
 
@@ -83,6 +86,60 @@ def _solve_alone(G, h, cvec, l, q):
     return solve_one(G, h, cvec, l, q, TOL, MAX_ITER, REFINE)
 
 
+def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
+    """``(x, z, status, iterations, f, out, radius)`` of :func:`_attempt` by three calls:
+    the program assembled in numpy, solved (:func:`_solve_alone` or :func:`_solve_rows`) and
+    certified (:func:`.single_certify.certificates`)."""
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    if STRUCTURED_ROWS and plan.rows is not None and _SOLVE_ROWS:
+        E = problem.E_s
+        x, z, st, it = _solve_rows(
+            plan, E if E.flags.c_contiguous else np.ascontiguousarray(E), h, q
+        )
+    else:
+        x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    radius = 0.0
+    if int(st[0]) == INFEASIBLE:
+        radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
+    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
+    return x, z, st, it, f, out, radius
+
+
+#: Assemble, solve and certify a fixed-row program (f2 and finf without torque limits, the
+#: f_max relaxation's among them) in one compiled call, ``_ipm.solve_single`` **(choice:
+#: True)**: the same program, method and certificates as :func:`_attempt_apart`'s three calls
+#: (tests/test_ipm_rows.py), without ``G`` and ``h`` in numpy and two calls' argument parsing
+#: and output arrays. Measured on the power grasp: see docs/performance.md.
+FUSED = True
+#: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`).
+_SOLVE_SINGLE = getattr(_ipm, "solve_single", None) is not None
+
+
+def _solve_single(plan: SinglePlan, problem: ForceProblem):
+    """``(x, z, f, out, (status,), (iterations,))`` of ``plan``'s program (``G_fixed`` set) for
+    ``problem`` by the compiled ``solve_single``."""
+    E = problem.E_s
+    if not E.flags.c_contiguous:
+        E = np.ascontiguousarray(E)
+    G0 = cast(np.ndarray, plan.G_fixed)
+    m, nx = G0.shape
+    c = E.shape[0]
+    x, z, f, out = np.zeros(nx), np.zeros(m), np.empty(c), np.empty(11)
+    f_max = problem.f_max if plan.fmax_rows.size else 0.0
+    f0, m0 = problem.f0, cast(np.ndarray, plan.M).shape[0]
+    tail = np.zeros(m - m0)  # the reduced epigraph's (rho, E^T f0), as _assemble computes it
+    if m > m0 and f0.any():
+        p = E.T @ f0
+        tail[1:] = p
+        d = f0 - E @ p
+        tail[0] = math.sqrt(float(d @ d))
+    st, it = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]  # _SOLVE_SINGLE
+        E, f0, plan.neg_M, plan.M_lim, G0, plan.cvec, plan.q, plan.spec, x, z, f, out, tail,
+        m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
+    )  # fmt: skip
+    return x, z, f, out, (st,), (it,)
+
+
 #: Solve a program whose rows are multiples of rows of ``E_s`` or unit vectors
 #: (:attr:`.single_program.SinglePlan.rows`: the reduced f2 programs) by the compiled
 #: ``solve_rows``, which forms the normal matrix per contact from ``E_s``'s rows instead of over
@@ -143,18 +200,14 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     solved and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the
     cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
     (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
-    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
-    if STRUCTURED_ROWS and plan.rows is not None and _SOLVE_ROWS:
-        E = problem.E_s
-        x, z, st, it = _solve_rows(
-            plan, E if E.flags.c_contiguous else np.ascontiguousarray(E), h, q
-        )
+    if FUSED and plan.G_fixed is not None and plan.rows is None and _SOLVE_SINGLE:
+        x, z, f, out, st, it = _solve_single(plan, problem)
+        radius = 0.0
+        if st[0] == INFEASIBLE:  # rare: the program in numpy for the radius
+            G, h, q, *_ = _assemble(plan, problem, W_u)
+            radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
     else:
-        x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
-    radius = 0.0
-    if int(st[0]) == INFEASIBLE:
-        radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
-    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
+        x, z, st, it, f, out, radius = _attempt_apart(plan, problem, W_u)
     if cost is Cost.FINF:
         upper = float(out[8])
     elif W_u is None:
