@@ -89,6 +89,14 @@ solves every instance by Clarabel — slower, never a different number. The call
 (:mod:`synergrasp.forces.batch.solve`) decides each instance by certificates computed from its
 iterate, whatever the status, and sends the rest to the Clarabel path with the status as the
 recorded reason.
+
+Two more entry points of the same method serve the single solve
+(:mod:`synergrasp.forces.batch.single`): ``_ipm.solve_rows`` for a program whose rows are
+multiples of a few distinct rows (or unit vectors), which forms the normal matrix from those
+rows, block by block of the cones (``_ipm.c``, "structured rows"; the iterates agree with the
+dense method's to rounding), and ``_ipm.solve_single``, which assembles a fixed-row program from
+``E_s`` and the limits, solves it and computes its certificates in one call (the same numbers
+as the three steps apart, bit for bit).
 """
 
 from __future__ import annotations
