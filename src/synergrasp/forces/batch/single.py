@@ -133,8 +133,9 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
         tail[1:] = p
         d = f0 - E @ p
         tail[0] = math.sqrt(float(d @ d))
+    neg_M, M_lim = cast(np.ndarray, plan.neg_M), cast(np.ndarray, plan.M_lim)  # set with M
     st, it = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]  # _SOLVE_SINGLE
-        E, f0, plan.neg_M, plan.M_lim, G0, plan.cvec, plan.q, plan.spec, x, z, f, out, tail,
+        E, f0, neg_M, M_lim, G0, plan.cvec, plan.q, plan.spec, x, z, f, out, tail,
         m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
     )  # fmt: skip
     return x, z, f, out, (st,), (it,)
