@@ -18,7 +18,10 @@ The compiled routine is called directly (:func:`_solve_alone`), stopped at :data
 iterative refinement (:data:`REFINE`), and the residuals of the certificates are read off the
 slack ``s = h - G x`` of the program, whose rows are those residuals (see below), by one call of
 the compiled ``_certify.gfo_certificates`` (:func:`.single_certify.certificates`; its
-same in numpy, its reference and its fallback without a C compiler). A GFO with ``f0 = 0`` and
+same in numpy, its reference and its fallback without a C compiler). A program whose rows are
+all fixed by the pattern (f2 and finf without torque limits) is assembled, solved and certified
+in one compiled call instead (:data:`FUSED`, ``_ipm.solve_single``: the same numbers), and the
+reduced f2 program with ``f_max`` cones is solved on its distinct rows (:data:`STRUCTURED_ROWS`). A GFO with ``f0 = 0`` and
 ``f_min > 0`` that the certificates do not decide goes to the closure test of
 :mod:`.single_closure` before Clarabel (:data:`CLOSURE_FIRST`).
 
@@ -41,15 +44,18 @@ Clarabel's layout and scale (:class:`~synergrasp.forces.optimize.ForceOptimum`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
+from ..cones import ContactCones
 from ..gfo_program import Cost
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
-from .ipm import INFEASIBLE, STATUS_NAMES, infeasibility_radius
+from .ipm import INFEASIBLE, STATUS_NAMES, _ipm, infeasibility_radius
 from .ipm import INFEASIBLE_RADIUS as IPM_INFEASIBLE_RADIUS
 from .single_certify import ORTHONORMAL_TOL, accept, certificates
 from .single_closure import MarginCertificate, margin_certificate, solve_one
@@ -78,6 +84,89 @@ def _solve_alone(G, h, cvec, l, q):
     """:func:`.single_closure.solve_one` with the single solve's settings (:data:`TOL`,
     :data:`MAX_ITER`, :data:`REFINE`): ``(x, z, status (1,), iterations (1,))``."""
     return solve_one(G, h, cvec, l, q, TOL, MAX_ITER, REFINE)
+
+
+def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
+    """``(x, z, status, iterations, f, out, radius)`` of :func:`_attempt` by three calls:
+    the program assembled in numpy, solved (:func:`_solve_alone` or :func:`_solve_rows`) and
+    certified (:func:`.single_certify.certificates`)."""
+    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
+    if STRUCTURED_ROWS and plan.rows is not None and _SOLVE_ROWS:
+        E = problem.E_s
+        x, z, st, it = _solve_rows(
+            plan, E if E.flags.c_contiguous else np.ascontiguousarray(E), h, q
+        )
+    else:
+        x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
+    radius = 0.0
+    if int(st[0]) == INFEASIBLE:
+        radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
+    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
+    return x, z, st, it, f, out, radius
+
+
+#: Assemble, solve and certify a fixed-row program (f2 and finf without torque limits, the
+#: f_max relaxation's among them) in one compiled call, ``_ipm.solve_single`` **(choice:
+#: True)**: the same program, method and certificates as :func:`_attempt_apart`'s three calls
+#: (tests/test_ipm_rows.py), without ``G`` and ``h`` in numpy and two calls' argument parsing
+#: and output arrays. Measured on the power grasp: see docs/performance.md.
+FUSED = True
+#: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`).
+_SOLVE_SINGLE = getattr(_ipm, "solve_single", None) is not None
+
+
+def _solve_single(plan: SinglePlan, problem: ForceProblem):
+    """``(x, z, f, out, (status,), (iterations,))`` of ``plan``'s program (``G_fixed`` set) for
+    ``problem`` by the compiled ``solve_single``."""
+    E = problem.E_s
+    if not E.flags.c_contiguous:
+        E = np.ascontiguousarray(E)
+    G0 = cast(np.ndarray, plan.G_fixed)
+    m, nx = G0.shape
+    c = E.shape[0]
+    x, z, f, out = np.zeros(nx), np.zeros(m), np.empty(c), np.empty(11)
+    f_max = problem.f_max if plan.fmax_rows.size else 0.0
+    f0, m0 = problem.f0, cast(np.ndarray, plan.M).shape[0]
+    tail = np.zeros(m - m0)  # the reduced epigraph's (rho, E^T f0), as _assemble computes it
+    if m > m0 and f0.any():
+        p = E.T @ f0
+        tail[1:] = p
+        d = f0 - E @ p
+        tail[0] = math.sqrt(float(d @ d))
+    neg_M, M_lim = cast(np.ndarray, plan.neg_M), cast(np.ndarray, plan.M_lim)  # set with M
+    st, it = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]  # _SOLVE_SINGLE
+        E, f0, neg_M, M_lim, G0, plan.cvec, plan.q, plan.spec, x, z, f, out, tail,
+        m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
+    )  # fmt: skip
+    return x, z, f, out, (st,), (it,)
+
+
+#: Solve a program whose rows are multiples of rows of ``E_s`` or unit vectors
+#: (:attr:`.single_program.SinglePlan.rows`: the reduced f2 programs) by the compiled
+#: ``solve_rows``, which forms the normal matrix per contact from ``E_s``'s rows instead of over
+#: all rows **(choice: True)**. The same method; its iterates agree with the dense
+#: ``solve_batch``'s to rounding (tests/test_ipm_rows.py). Measured on the power grasp (f_max
+#: relaxed, 38 rows, 18 distinct): see docs/performance.md.
+STRUCTURED_ROWS = True
+
+
+#: Whether the compiled ``solve_rows`` is there (not without a C compiler, nor in a build
+#: older than it: those solve every program by the dense method or its fallback).
+_SOLVE_ROWS = getattr(_ipm, "solve_rows", None) is not None
+
+
+def _solve_rows(plan: SinglePlan, E, h, q):
+    """``_solve_alone`` of the program of ``plan`` (``plan.rows`` set) with ``B = E`` (c, e),
+    by the compiled ``solve_rows``."""
+    ref, alpha, gstart = cast(tuple, plan.rows)  # set: the caller tested it
+    m, nx = ref.size, plan.e + 1
+    x, s, z = np.zeros(nx), np.zeros(m), np.zeros(m)
+    st, it = np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int32)
+    _ipm.solve_rows(  # pyright: ignore[reportOptionalMemberAccess]  # checked by the caller
+        E, ref, alpha, gstart, h, plan.cvec, q, x, s, z, st, it, m, nx, plan.l, plan.e,
+        TOL, TOL, MAX_ITER, REFINE,
+    )  # fmt: skip
+    return x, z, st, it
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,12 +201,14 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     solved and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the
     cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
     (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
-    G, h, q, heads, tails, owner = _assemble(plan, problem, W_u)
-    x, z, st, it = _solve_alone(G, h, plan.cvec, plan.l, q)
-    radius = 0.0
-    if int(st[0]) == INFEASIBLE:
-        radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
-    f, out = certificates(plan, G, h, x, z, problem.E_s, problem.f0, q, heads, tails, owner)
+    if FUSED and plan.G_fixed is not None and plan.rows is None and _SOLVE_SINGLE:
+        x, z, f, out, st, it = _solve_single(plan, problem)
+        radius = 0.0
+        if st[0] == INFEASIBLE:  # rare: the program in numpy for the radius
+            G, h, q, *_ = _assemble(plan, problem, W_u)
+            radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
+    else:
+        x, z, st, it, f, out, radius = _attempt_apart(plan, problem, W_u)
     if cost is Cost.FINF:
         upper = float(out[8])
     elif W_u is None:
@@ -138,25 +229,37 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
 RELAX_F_MAX = True
 
 
+@functools.lru_cache(maxsize=512)
+def _relaxation(cost: Cost, cones: ContactCones, e: int) -> tuple[SinglePlan, int, np.ndarray]:
+    """``(plan, m, agg)`` of the relaxation of a pattern (cached): the plan of its program
+    without the ``f_max`` cones, the number of rows ``m`` of the GFO's Clarabel layout with
+    them, and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
+    (``||f_i||² = (agg @ (f * f))_i``, :meth:`~synergrasp.forces.cones.ContactCones.force_norms`
+    in one product: 1.3 instead of 4.2 us with the largest)."""
+    plan = single_plan(cost, cones, e, False, ())
+    agg = np.zeros((cones.k, cones.c))
+    agg[cones.force_owner, cones.force_rows] = 1.0
+    return plan, single_plan(cost, cones, e, True, ()).m_clarabel, agg
+
+
 def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u) -> FastSolution | None:
     """The GFO of ``problem`` solved without its ``f_max`` cones (:data:`RELAX_F_MAX`), when
     the certificates accept that optimum and its forces meet ``f_max``; else None."""
-    plan = single_plan(cost, problem.cones, problem.e, False, ())
+    plan, m_full, agg = _relaxation(cost, problem.cones, problem.e)
     x, z, st, it, f, out, upper, _ = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         return None
-    excess = float(np.max(problem.cones.force_norms(f))) - problem.f_max
+    excess = math.sqrt(max((agg @ (f * f)).tolist())) - problem.f_max
     if not excess <= FEAS_TOL * max(1.0, float(out[8])):
         return None
     # the relaxation's rows (cones, f_min) are the first rows of the GFO's Clarabel layout;
     # its f_max rows get 0
-    full = single_plan(cost, problem.cones, problem.e, True, ())
-    z_out = np.zeros(full.m_clarabel)
+    z_out = np.zeros(m_full)
     z_out[plan.theirs] = z[plan.ours] * upper
-    status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
+    status = _RELAXED_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified, f_max relaxed"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), excess, tau)
-    return FastSolution(x[: plan.e], z_out, int(it[0]), status + ", f_max relaxed", diag)
+    return FastSolution(x[: plan.e], z_out, int(it[0]), status, diag)
 
 
 def solve_fast(
@@ -226,5 +329,6 @@ class InfeasibleProgram:
 
 #: ``solver_status`` of a certified fast solve, by interior-point status.
 _STATUS_TEXT = {code: f"ipm {name}, certified" for code, name in STATUS_NAMES.items()}
+_RELAXED_TEXT = {code: f"{text}, f_max relaxed" for code, text in _STATUS_TEXT.items()}
 
 __all__ = ["FastSolution", "InfeasibleProgram", "SinglePlan", "single_plan", "solve_fast"]

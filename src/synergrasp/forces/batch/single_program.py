@@ -38,7 +38,11 @@ class SinglePlan:
     measure ``E_s``'s orthonormality);
     ``M_lim`` (m, c + 2) ``M`` with the ``f_min`` and ``f_max`` columns of ``h`` (with ``M``);
     ``tail`` (e + 1, e + 1) the fixed ``G`` rows ``(rho, E_s^T f0 + y)`` of the reduced f2
-    epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise).
+    epigraph after ``M``'s rows (:data:`REDUCED_F2`; None otherwise); ``rows`` ``(ref, alpha,
+    gstart)`` the program's rows as multiples of rows of ``E_s`` or of unit vectors for the
+    compiled ``solve_rows`` (:func:`_structured_rows`; None where a row is neither);
+    ``G_fixed`` (m, e + 1) ``G`` with zeros where ``-(M E_s)`` goes (the ``t`` column and the
+    tail; with ``M``), copied and completed per problem by one product.
     """
 
     cost: Cost
@@ -66,6 +70,8 @@ class SinglePlan:
     spec: np.ndarray
     M_lim: np.ndarray | None
     tail: np.ndarray | None
+    rows: tuple | None = None
+    G_fixed: np.ndarray | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -160,12 +166,53 @@ def single_plan(
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
         M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
         tail=tail,
+        G_fixed=None if M is None else _fixed_part(col, tail, e),
+        rows=_structured_rows(M, col, cones, e)
+        if M is not None and tail is not None and has_f_max
+        else None,
         spec=np.array(
             [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)]
             + [int(reduced)],
             dtype=np.int64,
         ),
     )
+
+
+def _structured_rows(M: np.ndarray, col: np.ndarray, cones: ContactCones, e: int):
+    """``(ref (m,) int64, alpha (m,), gstart (k + 1,) int64)`` of the reduced f2 program
+    ``G = [-(M E_s), -col; tail]`` for ``_ipm.solve_rows``: row ``i`` is ``alpha_i E_s[ref_i]``
+    (padded with a zero ``t`` entry; ``0 <= ref_i < c``), ``alpha_i e_(ref_i - c)`` (a unit row
+    of ``x = (y, t)``) or zero (``ref_i = -1``); ``E_s``'s rows grouped by contact
+    (``cones.offsets``), so that each cone's rows lie in one contact. None when a row of ``M``
+    has more than one nonzero or one together with a ``t`` coefficient (not the case for any
+    reduced f2 program; checked, not assumed). Built only for programs with ``f_max`` cones
+    **(choice)**: on the power grasp the program with them (62 rows) is solved 1.16x faster
+    this way, the one without (38 rows, the f_max relaxation's) no faster (1.01x; products with
+    ``E_s`` and the per-cone terms cost what the dense normal matrix saves at that size)."""
+    m0, c = M.shape
+    nz = M != 0.0
+    if (nz.sum(axis=1) > 1).any() or (nz.any(axis=1) & (col[:m0] != 0.0)).any():
+        return None
+    ref = np.full(m0 + e + 1, -1, dtype=np.int64)
+    alpha = np.zeros(m0 + e + 1)
+    has, j = nz.any(axis=1), nz.argmax(axis=1)
+    ref[:m0] = np.where(has, j, np.where(col[:m0] != 0.0, c + e, -1))
+    alpha[:m0] = np.where(has, -M[np.arange(m0), j], -col[:m0])
+    ref[m0 + 1 :] = c + np.arange(e)  # the tail: rho (zero), then -y
+    alpha[m0 + 1 :] = -1.0
+    alpha[ref < 0] = 0.0
+    return ref, alpha, cones.offsets.astype(np.int64)
+
+
+def _fixed_part(col: np.ndarray, tail: np.ndarray | None, e: int) -> np.ndarray:
+    """``G`` of a program with every row fixed (``M`` set) but ``-(M E_s)``: ``-col`` in the
+    ``t`` column, then the reduced epigraph's ``tail`` rows (if any)."""
+    m0 = col.size
+    G = np.zeros((m0 + (0 if tail is None else e + 1), e + 1))
+    G[:m0, e] = -col
+    if tail is not None:
+        G[m0:] = tail
+    return G
 
 
 def _with_limits(M: np.ndarray, n_fmin: int, k: int, fmax_rows: list) -> np.ndarray:
@@ -210,9 +257,13 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
     m0 = M.shape[0]  # M's rows; the reduced f2 epigraph's (rho, E_s^T f0 + y) follow
     e = plan.e
     m = m0 if plan.tail is None else m0 + e + 1
-    G = np.empty((m, e + 1))
-    np.matmul(neg_M, problem.E_s, out=G[:m0, :e])  # -(M E_s): negation is exact
-    G[: plan.neg_col.size, e] = plan.neg_col
+    if plan.G_fixed is not None:  # the t column and the tail fixed: one copy, one product
+        G = plan.G_fixed.copy()
+        np.matmul(neg_M, problem.E_s, out=G[:m0, :e])  # -(M E_s): negation is exact
+    else:
+        G = np.empty((m, e + 1))
+        np.matmul(neg_M, problem.E_s, out=G[:m0, :e])
+        G[: plan.neg_col.size, e] = plan.neg_col
     if plan.M_lim is not None:  # h = M f0 - f_min (f_min rows) + f_max (f_max heads), one call
         f0 = problem.f0
         c = f0.size
@@ -222,7 +273,6 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
         v[c + 1] = problem.f_max if plan.fmax_rows.size else 0.0
         if plan.tail is None:
             return G, plan.M_lim @ v, q, heads, tails, owner
-        G[m0:] = plan.tail
         h = np.zeros(m)
         np.matmul(plan.M_lim, v, out=h[:m0])
         if f0.any():  # ||f0 + E_s y||² = rho² + ||E_s^T f0 + y||², E_s orthonormal
