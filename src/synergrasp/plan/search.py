@@ -21,16 +21,48 @@ pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and
 - population ``4 + floor(3 ln d)`` (cma's default; 8 for d = 5, 10 for d = 8): at 200
   evaluations that is 20 to 25 generations; twice that population (10 to 12 generations)
   lost more paired seeds against random search on the cylinder and the box (4/10, 6/10);
-- **elitism** (``CMA_elitist = True``, :data:`ELITIST`): pycma prepends the best solution
-  found so far to the generation it recombines, at no extra evaluation. The evaluation is
-  deterministic (no noise to be fooled by) and the budget is a few tens of generations, in
-  which the non-elitist comma selection loses a good grasp whenever the next generation
-  falls mostly into the infeasible region (most candidates are rejected: 55 to 85 % on the
-  paradigmatic hand), and the mean drifts away from it. Measured on the paradigmatic hand at
-  a budget of 200, one restart, seeds 0..9 (mean over the seeds of the best log-quality,
-  barrier): sphere 1.734 -> 1.883, cylinder 2.151 -> 2.236, box 2.083 -> 2.118, random
-  search 1.652, 2.071, 1.838; the worst seed's best quality rose on all three (sphere 5.42
-  -> 5.56, cylinder 3.12 -> 5.08, box 4.29 -> 5.14 N^2);
+- **elitism in the last quarter of a restart's budget** (pycma's ``CMA_elitist``, switched on
+  from evaluation ``ceil(ELITIST_FROM * N_r)`` of a restart of ``N_r``, :data:`ELITIST_FROM`
+  = 0.75; :attr:`Restart.elitist_from`): from the first generation whose first candidate is
+  at or after it, pycma prepends the run's best solution to the generation it recombines (at
+  no extra evaluation); before it the selection is comma selection. The evaluation is
+  deterministic (no noise to be fooled by), and the comma selection loses a good grasp
+  whenever the next generation falls mostly into the infeasible region (55 to 85 % of the
+  candidates are rejected on the paradigmatic hand, about 70 % on the Shadow hand) and the
+  mean drifts away from it; but an elite from the start pins the mean to the first grasps
+  found and the step collapses around them. The Shadow hand's two seeds lost to random
+  search with elitism from the start (k = 4, budget 300: seed 0 1.979 N against random
+  search's 1.840, seed 2 3.785 against 2.525) show it: seed 0 found one grasp (3.25 N) in
+  generation 2, the elite held the mean there and the step fell from 0.36 to 0.09 by
+  generation 17 and 0.04 at the end; seed 2 found its first grasps after 15 generations of
+  rejections and converged around them (step 0.20 -> 0.06). The comma selection kept its
+  step at 0.22 to 0.36 throughout and found its best (1.426 N, 2.367 N) late (seed 2: in the
+  last generation). So the run explores with comma selection for three quarters of its
+  budget and keeps and refines its best grasp in the last quarter. Measured (one restart,
+  seeds 0..9 at a budget of 200 on the paradigmatic hand: CMA-ES's wins against random
+  search for the sphere, the cylinder and the box, and the geometric mean of the best
+  barrier quality, N^2; random search 5.22, 7.93, 6.28):
+
+  none (comma selection): 9, 6, 7 wins, 5.66, 8.59, 8.03; Shadow 6 of 6 won;
+  from the start: 8, 8, 7, 6.58, 9.36, 8.31; Shadow 4 of 6;
+  from half the budget: 8, 7, 9, 5.78, 8.60, 8.61; Shadow seed 2 lost;
+  **from three quarters** (chosen): 9, 7, 8, 5.70, 9.13, 8.67; Shadow seed 0 won
+  (1.747 N), seed 2 lost (2.822 N);
+  the elite only in the kappa generations after the one it was found in (the
+  (mu, kappa, lambda) ES of Schwefel and Rudolph, 1995): kappa = 1: 9, 7, 7, 6.12, 8.57,
+  7.88; kappa = 2: 9, 7, 8, 6.10, 9.86, 8.27; kappa = 3: 9, 7, 8, 6.40, 9.33, 8.33, Shadow
+  seeds 0 and 2 lost; kappa = 5: 9, 7, 8, 6.42, 9.15, 8.50;
+  from the start, but only a grasp as the elite (never a rejected candidate): 8, 8, 7,
+  6.58, 9.24, 8.31; Shadow seed 0 lost;
+  from the start, with pycma's ``tolx = 0.1`` (a new IPOP run once the steps are below a
+  twentieth of the box): 9, 8, 7, 6.40, 9.35, 8.12; Shadow seed 0 lost.
+
+  (Shadow: k = 4, budget 300, seeds 0..5 against random search; "seed 2 lost": the variant
+  was screened on seeds 0 and 2, the two that elitism from the start lost: from half the budget
+  1.568 and 3.936 N, kappa = 3 3.252 and 4.419 N, a grasp as the elite 1.925 N on seed 0,
+  ``tolx`` 2.191 N on seed 0.) No variant wins every seed: the contact set, and with it the
+  quality, changes by jumps, and with 20 to 30 generations a lost seed is a run that
+  settled on a poorer family of grasps;
 - **IPOP restarts** within a restart (Auger and Hansen, CEC 2005): when pycma's own
   termination criteria fire (``es.stop()``: the step or the function values stop changing,
   stagnation, an ill-conditioned covariance), a new run starts from a new ``u0`` with twice the
@@ -77,6 +109,8 @@ SIGMA0 = 0.4
 U0 = 0.5
 #: pycma's ``CMA_elitist``: the best-ever solution joins the recombination (not re-evaluated).
 ELITIST = True
+#: Elitism is on from this fraction of a restart's budget (0: from the start, 1: never).
+ELITIST_FROM = 0.75
 #: pycma's stops on function values: no convergence when the generation is all penalties.
 VALUE_STOPS = frozenset({"tolfun", "tolfunhist", "tolfunrel", "tolflatfitness"})
 #: IPOP: each new run of a restart has IPOP_FACTOR times the previous run's population.
@@ -114,6 +148,8 @@ class Restart:
         self.es = None
         self.run = -1  # the CMA-ES run (IPOP) within this restart
         self.runs: list[tuple[int, int]] = []  # (first generation, population) of each run
+        #: the evaluation from which the told generations are recombined elitist
+        self.elitist_from = math.ceil(ELITIST_FROM * budget) if ELITIST else budget + 1
         if method == "cma":
             self._new_run()
 
@@ -130,12 +166,18 @@ class Restart:
         opts = {
             "bounds": [-1.0, 1.0],
             "popsize": self.pop,
-            "CMA_elitist": ELITIST,
+            "CMA_elitist": self.elitist,
             "seed": np.nan,
             "verbose": -9,
             "randn": lambda lam, n: rng.standard_normal((lam, n)),
         }
         self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
+
+    @property
+    def elitist(self) -> bool:
+        """Whether the generation asked next is recombined elitist: its first candidate is
+        evaluation ``used`` (0-based) of the restart, at or after :attr:`elitist_from`."""
+        return self.used >= self.elitist_from
 
     @property
     def done(self) -> bool:
@@ -148,6 +190,8 @@ class Restart:
         return self.rng.uniform(-1.0, 1.0, (m, self.dim))
 
     def tell(self, U: np.ndarray, losses: np.ndarray) -> None:
+        if self.es is not None:
+            self.es.opts["CMA_elitist"] = self.elitist  # pycma reads it in every tell
         self.used += len(U)
         self.generation += 1
         if self.es is None or len(U) != self.pop:  # random search, or the cut last generation
