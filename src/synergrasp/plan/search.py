@@ -46,8 +46,9 @@ pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and
   none (comma selection): 9, 6, 7 wins, 5.66, 8.59, 8.03; Shadow 6 of 6 won;
   from the start: 8, 8, 7, 6.58, 9.36, 8.31; Shadow 4 of 6;
   from half the budget: 8, 7, 9, 5.78, 8.60, 8.61; Shadow seed 2 lost;
-  **from three quarters** (chosen): 9, 7, 8, 5.70, 9.13, 8.67; Shadow seed 0 won
-  (1.747 N), seed 2 lost (2.822 N);
+  **from three quarters** (chosen): 9, 7, 8, 5.70, 9.13, 8.67; Shadow 5 of 6 (seed 0 won
+  with 1.747 N, seed 2 lost with 2.822 N against 2.525), geometric mean 1.57 N (from the
+  start 1.58, none 1.53, random search 2.65);
   the elite only in the kappa generations after the one it was found in (the
   (mu, kappa, lambda) ES of Schwefel and Rudolph, 1995): kappa = 1: 9, 7, 7, 6.12, 8.57,
   7.88; kappa = 2: 9, 7, 8, 6.10, 9.86, 8.27; kappa = 3: 9, 7, 8, 6.40, 9.33, 8.33, Shadow
