@@ -64,7 +64,7 @@ def test_a_plateau_of_equal_penalties_does_not_end_the_run():
     for _ in range(6):
         U = st.ask()
         st.tell(U, np.full(len(U), REJECT + 5.0))
-        assert "tolfun" in st.es.stop()
+        assert st.es is not None and "tolfun" in (st.es.stop() or {})
     assert st.runs == [(0, popsize(8))] and st.run == 0
     st.tell(st.ask(), np.full(10, -2.0))
     assert st.runs == [(0, 10), (7, 20)]
@@ -85,6 +85,7 @@ def test_elitism_keeps_the_best_grasp_against_a_generation_of_rejections(monkeyp
         good = U[0]
         V = st.ask()
         st.tell(V, np.full(len(V), 1002.0 + np.linspace(0, 0.5, len(V))))
+        assert st.es is not None
         means[elitist] = np.linalg.norm(st.es.mean - good)
     assert means[True] < means[False]
 
@@ -131,6 +132,7 @@ def drive_elite(st: Restart, gens: int) -> tuple[list[np.ndarray], list[int]]:
         U = st.ask()
         st.tell(U, elite_loss(U, gen))
         asked.append(U)
+        assert st.es is not None and st.es.pop_sorted is not None
         if len(st.es.pop_sorted) == st.pop + 1:
             prepended.append(gen)
     return asked, prepended
@@ -195,7 +197,7 @@ def test_resume_across_the_switch_to_elitism_loses_nothing(tmp_path, monkeypatch
     from synergrasp.plan.store import read_candidates
 
     monkeypatch.setattr(search, "ELITIST_FROM", 0.75)
-    kw = {"budget": 64, "seed": 0, "restarts": 1, "n_best": 1}
+    kw: dict = {"budget": 64, "seed": 0, "restarts": 1, "n_best": 1}
     a = plan_grasps(TEMPLATE, "sphere:r=0.035", 2, "barrier", out=tmp_path / "a", **kw)
     da = read_candidates(a.out)
     files = sorted((a.out / "candidates").glob("gen-000-*.parquet"))

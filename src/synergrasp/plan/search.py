@@ -48,7 +48,11 @@ pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and
   from half the budget: 8, 7, 9, 5.78, 8.60, 8.61; Shadow seed 2 lost;
   **from three quarters** (chosen): 9, 7, 8, 5.70, 9.13, 8.67; Shadow 5 of 6 (seed 0 won
   with 1.747 N, seed 2 lost with 2.822 N against 2.525), geometric mean 1.57 N (from the
-  start 1.58, none 1.53, random search 2.65);
+  start 1.58, none 1.53, random search 2.65); but Shadow k = 3 (seeds 0..2 at 300) 2 of 3,
+  seed 1 without a grasp (from the start: 3 of 3): while every candidate is rejected the
+  elite is the one nearest to force closure, and keeping it climbs the closure margin into
+  the rare force-closure region (not tried: elitism until the first grasp, then comma
+  selection, then elitism in the last quarter);
   the elite only in the kappa generations after the one it was found in (the
   (mu, kappa, lambda) ES of Schwefel and Rudolph, 1995): kappa = 1: 9, 7, 7, 6.12, 8.57,
   7.88; kappa = 2: 9, 7, 8, 6.10, 9.86, 8.27; kappa = 3: 9, 7, 8, 6.40, 9.33, 8.33, Shadow
