@@ -51,8 +51,9 @@ pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and
   start 1.58, none 1.53, random search 2.65); but Shadow k = 3 (seeds 0..2 at 300) 2 of 3,
   seed 1 without a grasp (from the start: 3 of 3): while every candidate is rejected the
   elite is the one nearest to force closure, and keeping it climbs the closure margin into
-  the rare force-closure region (not tried: elitism until the first grasp, then comma
-  selection, then elitism in the last quarter);
+  the rare force-closure region; elitism until the run's first grasp, then comma selection,
+  then elitism in the last quarter (screened only): 9, 6, 8, 5.70, 8.95, 8.67; Shadow k = 4
+  seed 2 won (1.229 N), seed 0 lost (2.162 N); k = 3 seed 1 a grasp (2.639 N);
   the elite only in the kappa generations after the one it was found in (the
   (mu, kappa, lambda) ES of Schwefel and Rudolph, 1995): kappa = 1: 9, 7, 7, 6.12, 8.57,
   7.88; kappa = 2: 9, 7, 8, 6.10, 9.86, 8.27; kappa = 3: 9, 7, 8, 6.40, 9.33, 8.33, Shadow
