@@ -256,8 +256,10 @@ def test_quality_errors(grasp_file, tmp_path):
 
 
 def test_dask_restarts_give_the_in_process_candidates(grasp_file, tmp_path):
+    """Five restarts on two workers: groups of three and two restarts, each group's next
+    generations one task; the same candidates and losses as in this process."""
     pytest.importorskip("distributed")
-    kw = {"budget": 12, "seed": 5, "restarts": 2, "n_best": 1}
+    kw = {"budget": 30, "seed": 5, "restarts": 5, "n_best": 1}
     a = plan_grasps(grasp_file, SPHERE, 1, "margin", out=tmp_path / "a", **kw)
     d = plan_grasps(grasp_file, SPHERE, 1, "margin", out=tmp_path / "d", workers=2, **kw)
     da, dd = read_candidates(a.out), read_candidates(d.out)

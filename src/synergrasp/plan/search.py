@@ -2,9 +2,12 @@
 
 The budget ``N`` (candidate evaluations) is split over ``restarts`` independent restarts (the
 first ``N mod R`` get one more). Each restart asks its optimiser for a generation, the
-generation is evaluated (in this process, or as one task on a Dask cluster), written to disk
-(:mod:`.store`) and told back; on Dask every restart keeps one generation in flight, so the
-restarts run in parallel while this process alone writes files (workers need no shared disk).
+generation is evaluated, written to disk (:mod:`.store`) and told back. In this process the
+restarts' next generations are evaluated as one batch (their closings in one lockstep); on a
+Dask cluster the restarts are dealt into one group per worker thread, and each group's next
+generations are one task (one batch), so the groups run in parallel while this process alone
+writes files (workers need no shared disk). Either way each candidate's evaluation reads no
+other's, so the candidates and their results are those of one generation at a time.
 
 ``"cma"``: :class:`cma.CMAEvolutionStrategy` in the box ``[-1, 1]^d`` (option ``bounds``:
 pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and why:
@@ -105,7 +108,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .evaluate import REJECT, PlanProblem, evaluate_batch, evaluate_generations
+from .evaluate import REJECT, PlanProblem, evaluate_generations
 from .store import read_generation, rows_of, stored_generations, write_generation
 
 METHODS = ("cma", "random")
@@ -338,24 +341,29 @@ def run_search(
         else:
             from dask.distributed import as_completed
 
+            # one group of restarts per worker thread, each group's next generations one
+            # task (one batch, as in this process); the groups run side by side
             prob_f = client.scatter(problem, broadcast=True)
             futures = {}
+            n_groups = max(1, min(len(states), sum(client.nthreads().values())))
 
-            def submit(st):
-                U = replay(st)
-                if U is not None:
-                    fut = client.submit(evaluate_batch, prob_f, U, pure=False)
-                    futures[fut] = (st, U)
+            def submit(group):
+                asks = [(st, U) for st in group if (U := replay(st)) is not None]
+                if asks:
+                    Us = [U for _, U in asks]
+                    fut = client.submit(evaluate_generations, prob_f, Us, pure=False)
+                    futures[fut] = (group, asks)
                     ac.add(fut)
 
             ac = as_completed()
-            for st in states:
-                submit(st)
+            for g in range(n_groups):
+                submit(states[g::n_groups])
             for fut in ac:
-                st, U = futures.pop(fut)
-                finish(st, U, fut.result())
+                group, asks = futures.pop(fut)
+                for (st, U), evs in zip(asks, fut.result(), strict=True):
+                    finish(st, U, evs)
                 fut.release()
-                submit(st)
+                submit(group)
     finally:
         bar.close()
         if own is not None and client is not None:  # own: the client was made here
