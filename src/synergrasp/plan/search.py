@@ -104,6 +104,7 @@ import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -345,7 +346,8 @@ def run_search(
             # task (one batch, as in this process); the groups run side by side
             prob_f = client.scatter(problem, broadcast=True)
             futures = {}
-            n_groups = max(1, min(len(states), sum(client.nthreads().values())))
+            threads = cast(dict, client.nthreads())  # a dict from a synchronous client
+            n_groups = max(1, min(len(states), sum(threads.values())))
 
             def submit(group):
                 asks = [(st, U) for st in group if (U := replay(st)) is not None]
