@@ -31,13 +31,13 @@ setup(
         Extension(
             "synergrasp.forces.batch._ipm",
             sources=["src/synergrasp/forces/batch/_ipm.c"],
-            depends=["src/synergrasp/forces/batch/_certify_core.h"],
+            depends=["src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
             optional=True,
         ),
         Extension(  # the single-solve fast path's certificates (forces.batch.single)
             "synergrasp.forces.batch._certify",
             sources=["src/synergrasp/forces/batch/_certify.c"],
-            depends=["src/synergrasp/forces/batch/_certify_core.h"],
+            depends=["src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
             optional=True,
         ),
     ],

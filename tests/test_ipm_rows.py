@@ -86,6 +86,25 @@ def test_solve_rows_refuses_a_cone_across_two_groups():
         ipm._ipm.solve_rows(*args, q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0)
 
 
+def test_a_buffer_of_the_wrong_size_names_its_binding():
+    """The compiled bindings share one buffer check (``_buffers.h``): a buffer whose size does
+    not match its shape is refused with the binding's own name, the argument and both sizes."""
+    B = np.eye(4)
+    ref = np.array([0, 1, 2, 3], dtype=np.int64)
+    gstart = np.array([0, 4], dtype=np.int64)
+    args = (B, ref, np.ones(4), gstart, np.array([1.0, 0, 0, 0]), np.ones(4))
+    out = (np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(1, np.int8), np.zeros(1, np.int32))
+    q = np.array([4], dtype=np.int64)
+    with pytest.raises(ValueError, match="^solve_rows: x has 24 bytes, expected 32$"):
+        ipm._ipm.solve_rows(*args, q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0)
+    G, h, c = np.zeros(3), np.zeros(2), np.zeros(2)
+    outs = (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(1, np.int8), np.zeros(1, np.int32))
+    with pytest.raises(ValueError, match="^solve_batch: G has 24 bytes, expected 32$"):
+        ipm._ipm.solve_batch(
+            G, h, c, np.array([2], np.int64), *outs, 1, 2, 2, 0, 1e-8, 1e-8, 9, 0, 1
+        )
+
+
 _WITHOUT_LIBRARY = """
 import json, sys, warnings
 sys.modules["synergrasp.forces.batch._ipm"] = None  # an install without a C compiler

@@ -32,25 +32,14 @@
 #include <math.h>
 #include <stdint.h>
 
-static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t nbytes, const char *name) {
-    if (PyObject_GetBuffer(o, v, writable ? (PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE)
-                                          : PyBUF_C_CONTIGUOUS) < 0)
-        return 0;
-    if (v->len != nbytes) {
-        PyErr_Format(PyExc_ValueError, "gfo_certificates: %s has %zd bytes, expected %zd", name,
-                     v->len, nbytes);
-        PyBuffer_Release(v);
-        v->obj = NULL;
-        return 0;
-    }
-    return 1;
-}
+#include "_buffers.h"
 
 #include "_certify_core.h"
 
 /* gfo_certificates(G, h, c, x, z, E, f0, q, spec, s, f, out, m, nx, nf, ne) -> None. */
 static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
+    static const char fn[] = "gfo_certificates";
     if (nargs != 16) {
         PyErr_SetString(PyExc_TypeError,
                         "gfo_certificates: expected 16 arguments (G, h, c, x, z, E, f0, q, spec, "
@@ -70,21 +59,21 @@ static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize
     const Py_ssize_t d = sizeof(double);
     Py_ssize_t nq = 0;
     int ok = 1;
-    ok = ok && get_buf(args[0], &v[0], 0, d * m * nx, "G");
-    ok = ok && get_buf(args[1], &v[1], 0, d * m, "h");
-    ok = ok && get_buf(args[2], &v[2], 0, d * nx, "c");
-    ok = ok && get_buf(args[3], &v[3], 0, d * nx, "x");
-    ok = ok && get_buf(args[4], &v[4], 0, d * m, "z");
-    ok = ok && get_buf(args[5], &v[5], 0, d * nf * ne, "E");
-    ok = ok && get_buf(args[6], &v[6], 0, d * nf, "f0");
+    ok = ok && get_buf(fn, args[0], &v[0], 0, d * m * nx, "G");
+    ok = ok && get_buf(fn, args[1], &v[1], 0, d * m, "h");
+    ok = ok && get_buf(fn, args[2], &v[2], 0, d * nx, "c");
+    ok = ok && get_buf(fn, args[3], &v[3], 0, d * nx, "x");
+    ok = ok && get_buf(fn, args[4], &v[4], 0, d * m, "z");
+    ok = ok && get_buf(fn, args[5], &v[5], 0, d * nf * ne, "E");
+    ok = ok && get_buf(fn, args[6], &v[6], 0, d * nf, "f0");
     if (ok) {
         ok = PyObject_GetBuffer(args[7], &v[7], PyBUF_C_CONTIGUOUS) == 0;
         nq = ok ? v[7].len / (Py_ssize_t)sizeof(int64_t) : 0;
     }
-    ok = ok && get_buf(args[8], &v[8], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
-    ok = ok && get_buf(args[9], &v[9], 1, d * m, "s");
-    ok = ok && get_buf(args[10], &v[10], 1, d * nf, "f");
-    ok = ok && get_buf(args[11], &v[11], 1, d * 11, "out");
+    ok = ok && get_buf(fn, args[8], &v[8], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
+    ok = ok && get_buf(fn, args[9], &v[9], 1, d * m, "s");
+    ok = ok && get_buf(fn, args[10], &v[10], 1, d * nf, "f");
+    ok = ok && get_buf(fn, args[11], &v[11], 1, d * 11, "out");
     if (ok) {
         if (!certify_spec_ok((const int64_t *)v[8].buf, (const int64_t *)v[7].buf, (long)nq, m)) {
             PyErr_SetString(PyExc_ValueError,

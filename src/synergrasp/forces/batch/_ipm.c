@@ -958,19 +958,7 @@ void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64
 
 /* ------------------------------------------------------------------ Python binding --- */
 
-static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t nbytes, const char *name) {
-    if (PyObject_GetBuffer(o, v, writable ? (PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE)
-                                          : PyBUF_C_CONTIGUOUS) < 0)
-        return 0;
-    if (v->len != nbytes) {
-        PyErr_Format(PyExc_ValueError, "solve_batch: %s has %zd bytes, expected %zd", name,
-                     v->len, nbytes);
-        PyBuffer_Release(v);
-        v->obj = NULL;
-        return 0;
-    }
-    return 1;
-}
+#include "_buffers.h"
 
 /* l + sum(q), or -1 when a cone has fewer than one row. */
 static int64_t cone_rows(long l, const int64_t *q, Py_ssize_t nq) {
@@ -986,6 +974,7 @@ static int64_t cone_rows(long l, const int64_t *q, Py_ssize_t nq) {
  *             nthreads) -> None; shapes are read from B, m, nx = x, s rows (see ipm.py). */
 static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
+    static const char fn[] = "solve_batch";
     if (nargs != 18) {
         PyErr_SetString(PyExc_TypeError,
                         "solve_batch: expected 18 arguments (G, h, c, q, x, s, z, status, "
@@ -1007,18 +996,18 @@ static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_
     const Py_ssize_t d = sizeof(double);
     Py_ssize_t nq = 0;
     int ok = 1;
-    ok = ok && get_buf(args[0], &v[0], 0, d * B * m * nx, "G");
-    ok = ok && get_buf(args[1], &v[1], 0, d * B * m, "h");
-    ok = ok && get_buf(args[2], &v[2], 0, d * nx, "c");
+    ok = ok && get_buf(fn, args[0], &v[0], 0, d * B * m * nx, "G");
+    ok = ok && get_buf(fn, args[1], &v[1], 0, d * B * m, "h");
+    ok = ok && get_buf(fn, args[2], &v[2], 0, d * nx, "c");
     if (ok) {
         ok = PyObject_GetBuffer(args[3], &v[3], PyBUF_C_CONTIGUOUS) == 0;
         nq = ok ? v[3].len / (Py_ssize_t)sizeof(int64_t) : 0;
     }
-    ok = ok && get_buf(args[4], &v[4], 1, d * B * nx, "x");
-    ok = ok && get_buf(args[5], &v[5], 1, d * B * m, "s");
-    ok = ok && get_buf(args[6], &v[6], 1, d * B * m, "z");
-    ok = ok && get_buf(args[7], &v[7], 1, B, "status");
-    ok = ok && get_buf(args[8], &v[8], 1, 4 * B, "iters");
+    ok = ok && get_buf(fn, args[4], &v[4], 1, d * B * nx, "x");
+    ok = ok && get_buf(fn, args[5], &v[5], 1, d * B * m, "s");
+    ok = ok && get_buf(fn, args[6], &v[6], 1, d * B * m, "z");
+    ok = ok && get_buf(fn, args[7], &v[7], 1, B, "status");
+    ok = ok && get_buf(fn, args[8], &v[8], 1, 4 * B, "iters");
     if (ok) {
         if (cone_rows(l, (const int64_t *)v[3].buf, nq) != m) {
             PyErr_SetString(PyExc_ValueError, "solve_batch: l + sum(q) != m (or a cone < 1)");
@@ -1047,6 +1036,7 @@ static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_
  * calling thread; the outputs as solve_batch's with B = 1. */
 static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
+    static const char fn[] = "solve_rows";
     if (nargs != 20) {
         PyErr_SetString(PyExc_TypeError,
                         "solve_rows: expected 20 arguments (B, ref, alpha, gstart, h, c, q, x, s, "
@@ -1078,20 +1068,20 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
         ok = ok && r <= (1 << 20);
         if (!ok) PyErr_SetString(PyExc_ValueError, "solve_rows: gstart not 0 <= ... increasing");
     }
-    ok = ok && get_buf(args[0], &v[0], 0, d * r * nb, "B");
-    ok = ok && get_buf(args[1], &v[1], 0, i8 * m, "ref");
-    ok = ok && get_buf(args[2], &v[2], 0, d * m, "alpha");
-    ok = ok && get_buf(args[4], &v[4], 0, d * m, "h");
-    ok = ok && get_buf(args[5], &v[5], 0, d * nx, "c");
+    ok = ok && get_buf(fn, args[0], &v[0], 0, d * r * nb, "B");
+    ok = ok && get_buf(fn, args[1], &v[1], 0, i8 * m, "ref");
+    ok = ok && get_buf(fn, args[2], &v[2], 0, d * m, "alpha");
+    ok = ok && get_buf(fn, args[4], &v[4], 0, d * m, "h");
+    ok = ok && get_buf(fn, args[5], &v[5], 0, d * nx, "c");
     if (ok) {
         ok = PyObject_GetBuffer(args[6], &v[6], PyBUF_C_CONTIGUOUS) == 0;
         nq = ok ? v[6].len / i8 : 0;
     }
-    ok = ok && get_buf(args[7], &v[7], 1, d * nx, "x");
-    ok = ok && get_buf(args[8], &v[8], 1, d * m, "s");
-    ok = ok && get_buf(args[9], &v[9], 1, d * m, "z");
-    ok = ok && get_buf(args[10], &v[10], 1, 1, "status");
-    ok = ok && get_buf(args[11], &v[11], 1, 4, "iters");
+    ok = ok && get_buf(fn, args[7], &v[7], 1, d * nx, "x");
+    ok = ok && get_buf(fn, args[8], &v[8], 1, d * m, "s");
+    ok = ok && get_buf(fn, args[9], &v[9], 1, d * m, "z");
+    ok = ok && get_buf(fn, args[10], &v[10], 1, 1, "status");
+    ok = ok && get_buf(fn, args[11], &v[11], 1, 4, "iters");
     if (ok) {
         const int64_t *ref = (const int64_t *)v[1].buf;
         int64_t sum = cone_rows(l, (const int64_t *)v[6].buf, nq);
@@ -1154,6 +1144,7 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
  * z (m,), f (nf,), out (11,) written. */
 static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
+    static const char fn[] = "solve_single";
     if (nargs != 23) {
         PyErr_SetString(PyExc_TypeError,
                         "solve_single: expected 23 arguments (E, f0, neg_M, M_lim, G_fixed, c, q, "
@@ -1177,22 +1168,22 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     for (int i = 0; i < 13; i++) v[i].obj = NULL;
     const Py_ssize_t d = sizeof(double);
     Py_ssize_t nq = 0;
-    int ok = get_buf(args[0], &v[0], 0, d * nf * ne, "E");
-    ok = ok && get_buf(args[1], &v[1], 0, d * nf, "f0");
-    ok = ok && get_buf(args[2], &v[2], 0, d * m0 * nf, "neg_M");
-    ok = ok && get_buf(args[3], &v[3], 0, d * m0 * (nf + 2), "M_lim");
-    ok = ok && get_buf(args[4], &v[4], 0, d * m * nx, "G_fixed");
-    ok = ok && get_buf(args[5], &v[5], 0, d * nx, "c");
+    int ok = get_buf(fn, args[0], &v[0], 0, d * nf * ne, "E");
+    ok = ok && get_buf(fn, args[1], &v[1], 0, d * nf, "f0");
+    ok = ok && get_buf(fn, args[2], &v[2], 0, d * m0 * nf, "neg_M");
+    ok = ok && get_buf(fn, args[3], &v[3], 0, d * m0 * (nf + 2), "M_lim");
+    ok = ok && get_buf(fn, args[4], &v[4], 0, d * m * nx, "G_fixed");
+    ok = ok && get_buf(fn, args[5], &v[5], 0, d * nx, "c");
     if (ok) {
         ok = PyObject_GetBuffer(args[6], &v[6], PyBUF_C_CONTIGUOUS) == 0;
         nq = ok ? v[6].len / (Py_ssize_t)sizeof(int64_t) : 0;
     }
-    ok = ok && get_buf(args[7], &v[7], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
-    ok = ok && get_buf(args[8], &v[8], 1, d * nx, "x");
-    ok = ok && get_buf(args[9], &v[9], 1, d * m, "z");
-    ok = ok && get_buf(args[10], &v[10], 1, d * nf, "f");
-    ok = ok && get_buf(args[11], &v[11], 1, d * 11, "out");
-    ok = ok && get_buf(args[12], &v[12], 0, d * (m - m0), "h_tail");
+    ok = ok && get_buf(fn, args[7], &v[7], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
+    ok = ok && get_buf(fn, args[8], &v[8], 1, d * nx, "x");
+    ok = ok && get_buf(fn, args[9], &v[9], 1, d * m, "z");
+    ok = ok && get_buf(fn, args[10], &v[10], 1, d * nf, "f");
+    ok = ok && get_buf(fn, args[11], &v[11], 1, d * 11, "out");
+    ok = ok && get_buf(fn, args[12], &v[12], 0, d * (m - m0), "h_tail");
     const int64_t *q = ok ? (const int64_t *)v[6].buf : NULL;
     const int64_t *spec = ok ? (const int64_t *)v[7].buf : NULL;
     if (ok && (cone_rows(l, q, nq) != m || spec[0] != l || !certify_spec_ok(spec, q, (long)nq, m))) {
