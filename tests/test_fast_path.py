@@ -253,13 +253,15 @@ def test_closure_test_decides_not_force_closure_as_clarabel():
     """On seeded random grasps with 3-10 and 20 contacts and f0 = 0 (a fifth, at 20 contacts
     five of eight, are not force-closure): every status of the fast path is the Clarabel
     path's; the not-force-closure grasps whose margin (Clarabel's) is below -1e-6 are
-    decided by the fast path's closure test itself (no Clarabel fallback, ``method="fast"``),
-    and the test never calls a force-closure grasp not force-closure."""
+    decided by the fast path itself (no Clarabel fallback, ``method="fast"``): by the method's
+    Farkas ray where that proves the GFO infeasible (no load, no limits: no margin program
+    runs), else by its closure test; and the closure test never calls a force-closure grasp
+    not force-closure."""
     from synergrasp.forces.batch.single_closure import not_closure
     from synergrasp.forces.closure import solve_closure
-    from synergrasp.forces.optimize import solve_gfo
+    from synergrasp.forces.optimize import NFC_BY_GFO, solve_gfo
 
-    n_nfc = n_fast_nfc = 0
+    n_nfc = n_fast_nfc = n_farkas = 0
     for p in _growth_problems((3, 4, 6, 8, 10, 20), 8):
         ref = solve_gfo(p, "f2", SolverCache())
         fast = solve_gfo(p, "f2", SolverCache(), "fast")
@@ -277,9 +279,18 @@ def test_closure_test_decides_not_force_closure_as_clarabel():
         if verdict is not None:
             assert verdict.upper < 0.0 and verdict.margin <= verdict.upper
             assert fast.method == "fast" and fast.fallback is None and fast.value is None
-            assert fast.reason.startswith(f"margin {verdict.margin:.3g} <= 1e-07")
+            n_farkas += fast.reason == NFC_BY_GFO
+            if fast.reason != NFC_BY_GFO:
+                assert fast.reason.startswith(f"margin {verdict.margin:.3g} <= 1e-07")
+            # with an f_max that binds nothing, the infeasibility alone proves nothing: the
+            # closure test decides (after the relaxation, proved infeasible, and no full solve)
+            capped = dataclasses.replace(p, f_max=1e3)
+            fast_c = solve_gfo(capped, "f2", SolverCache(), "fast")
+            assert fast_c.status is Status.NOT_FORCE_CLOSURE and fast_c.method == "fast"
+            assert fast_c.reason.startswith(f"margin {verdict.margin:.3g} <= 1e-07")
             n_fast_nfc += 1
     assert n_nfc >= 6 and n_fast_nfc == n_nfc, (n_nfc, n_fast_nfc)
+    assert n_farkas >= n_nfc // 2, (n_farkas, n_nfc)
 
 
 def test_closure_test_rejects_a_wrong_iterate():
@@ -565,3 +576,40 @@ def test_problem_validation_shortcut_is_check_array():
         _float_rows(np.zeros(5), "f0", 6, 1)
     with pytest.raises(InputError, match=r"^E_s: expected shape \(6, any\), got \(6,\)"):
         _float_rows(np.zeros(6), "E_s", 6, 2)
+
+
+def test_a_farkas_proof_skips_the_margin_program_and_the_full_solve(monkeypatch):
+    """Not-force-closure random grasps with 20 contacts: where the method's Farkas ray proves
+    the GFO infeasible and the problem has no load and no limits, no margin program runs;
+    with an f_max, a relaxation proved infeasible is not followed by the full program (one
+    solve, then the closure test). Statuses are the Clarabel path's throughout."""
+    from synergrasp.forces.batch import single
+    from synergrasp.forces.optimize import NFC_BY_GFO, solve_gfo
+
+    calls = {"margin": 0, "attempt": 0}
+    margin, attempt = single.margin_certificate, single._attempt
+
+    def count(name, fn):
+        def wrapped(*a):
+            calls[name] += 1
+            return fn(*a)
+
+        return wrapped
+
+    monkeypatch.setattr(single, "margin_certificate", count("margin", margin))
+    monkeypatch.setattr(single, "_attempt", count("attempt", attempt))
+    n_farkas = n_relaxed = 0
+    for p in _growth_problems((20,), 8):
+        for q in (p, dataclasses.replace(p, f_max=1e3)):
+            ref = solve_gfo(q, "f2", SolverCache())
+            calls.update(margin=0, attempt=0)
+            fast = solve_gfo(q, "f2", SolverCache(), "fast")
+            _agree(ref, fast)
+            if fast.reason == NFC_BY_GFO and fast.fallback is None:  # the fast path's proof
+                assert q.infeasible_means_not_closure and calls == {"margin": 0, "attempt": 1}
+                n_farkas += 1
+            elif q.has_f_max and fast.method == "fast" and ref.status is Status.NOT_FORCE_CLOSURE:
+                if calls["attempt"] == 1:  # the relaxation proved it; the closure test decided
+                    assert calls["margin"] == 1
+                    n_relaxed += 1
+    assert n_farkas >= 3 and n_relaxed >= 3, (n_farkas, n_relaxed)

@@ -242,13 +242,15 @@ def _relaxation(cost: Cost, cones: ContactCones, e: int) -> tuple[SinglePlan, in
     return plan, single_plan(cost, cones, e, True, ()).m_clarabel, agg
 
 
-def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u) -> FastSolution | None:
+def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     """The GFO of ``problem`` solved without its ``f_max`` cones (:data:`RELAX_F_MAX`), when
-    the certificates accept that optimum and its forces meet ``f_max``; else None."""
+    the certificates accept that optimum and its forces meet ``f_max``; what decides it when
+    the method proves the relaxation infeasible (then so is the GFO: :func:`_undecided`); else
+    None."""
     plan, m_full, agg = _relaxation(cost, problem.cones, problem.e)
-    x, z, st, it, f, out, upper, _ = _attempt(plan, problem, cost, W_u)
+    x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
-        return None
+        return _undecided(problem, int(it[0]), radius) if radius >= INFEASIBLE_RADIUS else None
     excess = math.sqrt(max((agg @ (f * f)).tolist())) - problem.f_max
     if not excess <= FEAS_TOL * max(1.0, float(out[8])):
         return None
@@ -273,10 +275,8 @@ def solve_fast(
     :class:`InfeasibleProgram` when the method's Farkas ray proves the program infeasible),
     else ``(None, why)``.
     """
-    if CLOSURE_FIRST and closure_decides(problem):
-        closure = margin_certificate(problem)
-        if closure is not None and closure.infeasible_gfo:
-            return closure, ""
+    if CLOSURE_FIRST and (closure := _closure(problem)) is not None:
+        return closure, ""
     key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     if RELAX_F_MAX and cost is Cost.F2 and problem.has_f_max and not problem.tau_rows:
@@ -289,12 +289,8 @@ def solve_fast(
         plan = single_plan(*key, reduce=False)  # the reduced f2 needs an orthonormal E_s
         x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
-        if not CLOSURE_FIRST and closure_decides(problem):
-            closure = margin_certificate(problem)
-            if closure is not None and closure.infeasible_gfo:
-                return replace(closure, iterations=closure.iterations + int(it[0])), ""
-        if radius >= INFEASIBLE_RADIUS:
-            return InfeasibleProgram(int(it[0]), radius), ""
+        if (decided := _undecided(problem, int(it[0]), radius)) is not None:
+            return decided, ""
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
@@ -305,6 +301,29 @@ def solve_fast(
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
+
+
+def _closure(problem: ForceProblem) -> MarginCertificate | None:
+    """The closure test's proof that the GFO is infeasible and the grasp not force-closure
+    (:mod:`.single_closure`), where it applies (``f0 = 0``, ``f_min > 0``); else None."""
+    if not closure_decides(problem):
+        return None
+    closure = margin_certificate(problem)
+    return closure if closure is not None and closure.infeasible_gfo else None
+
+
+def _undecided(problem: ForceProblem, it: int, radius: float):
+    """What decides a GFO whose program the certificates did not accept after ``it``
+    iterations: the method's Farkas ray (``radius``) where the problem's infeasibility alone
+    means not force-closure (no load, no upper limits: no closure test needed), else the
+    closure test's certificate (:func:`_closure`, unless it ran first), else the Farkas ray
+    (the status then from the Clarabel path's closure test); None if nothing does."""
+    proved = radius >= INFEASIBLE_RADIUS
+    if proved and problem.infeasible_means_not_closure:
+        return InfeasibleProgram(it, radius)
+    if not CLOSURE_FIRST and (closure := _closure(problem)) is not None:
+        return replace(closure, iterations=closure.iterations + it)
+    return InfeasibleProgram(it, radius) if proved else None
 
 
 #: Least infeasibility radius accepted as a proof of an infeasible GFO: :data:`.ipm.INFEASIBLE_RADIUS`
