@@ -95,11 +95,11 @@ def test_a_buffer_of_the_wrong_size_names_its_binding():
     args = (B, ref, np.ones(4), gstart, np.array([1.0, 0, 0, 0]), np.ones(4))
     out = (np.zeros(3), np.zeros(4), np.zeros(4), np.zeros(1, np.int8), np.zeros(1, np.int32))
     q = np.array([4], dtype=np.int64)
-    with pytest.raises(ValueError, match="^solve_rows: x has 24 bytes, expected 32$"):
+    with pytest.raises(ValueError, match=r"^solve_rows: x has 24 bytes, expected 32$"):
         ipm._ipm.solve_rows(*args, q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0)
     G, h, c = np.zeros(3), np.zeros(2), np.zeros(2)
     outs = (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(1, np.int8), np.zeros(1, np.int32))
-    with pytest.raises(ValueError, match="^solve_batch: G has 24 bytes, expected 32$"):
+    with pytest.raises(ValueError, match=r"^solve_batch: G has 24 bytes, expected 32$"):
         ipm._ipm.solve_batch(
             G, h, c, np.array([2], np.int64), *outs, 1, 2, 2, 0, 1e-8, 1e-8, 9, 0, 1
         )

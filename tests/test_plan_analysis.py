@@ -132,6 +132,15 @@ def test_stacked_barrier_newton_equals_each_grasps_solve_barrier(contact_type):
         assert sc is not None and ref.quality is not None
         assert sc.value == pytest.approx(ref.quality, rel=1e-9, abs=0)
         np.testing.assert_allclose(sc.f, ref.f, rtol=0, atol=1e-7 * np.abs(ref.f).max())
+    # the same grasp with other limits in the same call: never stacked with the first (each
+    # stack takes its limits and cone terms from its first member)
+    f_max = fc[0].f_max * 3 if np.isfinite(fc[0].f_max) else 50.0
+    mixed = [fc[0], replace(fc[0], f_max=f_max), replace(fc[0], f_min=2 * fc[0].f_min)]
+    for fp, sc in zip(mixed, generation_barriers(mixed, cache), strict=True):
+        ref = solve_barrier(fp, cache=cache)
+        assert sc is not None and ref.quality is not None
+        assert sc.value == pytest.approx(ref.quality, rel=1e-9, abs=0)
+    assert len({sc.value for sc in generation_barriers(mixed, cache)}) == 3
     low = replace(fc[0], rank_G=5)  # the same grasp with a rank-deficient G: no solve
     assert low.structural_reason() is not None
     assert generation_barriers([low, fc[0]], cache)[0] is None

@@ -42,12 +42,18 @@ def generation_barriers(problems: Sequence[ForceProblem], cache: SolverCache) ->
     where the per-candidate path must score it."""
     out: list = [None] * len(problems)
     groups: dict[tuple, list] = {}
-    todo = [(i, barrier_of(p, EPS_DEFAULT)) for i, p in enumerate(problems)]
-    todo = [(i, B) for (i, B) in todo if problems[i].structural_reason() is None]
+    todo = [
+        (i, barrier_of(p, EPS_DEFAULT))
+        for i, p in enumerate(problems)
+        if p.structural_reason() is None
+    ]
     for (i, B), (y0, s) in zip(todo, feasible_starts([B for _, B in todo], cache), strict=True):
         if y0 is None or s is None or s <= 0.0:
             continue
-        groups.setdefault((B.cones.types, B.e), []).append((i, B, np.asarray(y0, float)))
+        # one stack per pattern and parameter set: _Stack takes eps, f_min and the cone terms
+        # (mu, mu_t, f_max) from its first member
+        key = (B.cones.types, B.e, B.cones.mu, B.cones.mu_t, B.f_min, B.f_max, B.eps)
+        groups.setdefault(key, []).append((i, B, np.asarray(y0, float)))
     for members in groups.values():
         stack = _Stack([B for _, B, _ in members])
         Y, ok = _newton(stack, np.array([y for _, _, y in members]))
