@@ -181,7 +181,7 @@ def solve_gfo(
             return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
     elif method not in METHODS:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    if method != "clarabel" and problem.model is not None:  # the block-sparse program
+    if problem.model is not None and (method == "structured" or _hand_on(problem, method)):
         from .structured import solve_structured
 
         res = solve_structured(problem, cost, cache)
@@ -192,6 +192,21 @@ def solve_gfo(
         fallback = "a problem from arrays has no model (G, J, K, S) for the structured program"
     res = _solve_clarabel(problem, cost, cache, W)
     return res if fallback is None else replace(res, fallback=fallback)
+
+
+#: Contacts from which ``method="fast"`` hands what it leaves undecided to the structured
+#: program before dense Clarabel **(choice)**: below it dense Clarabel is faster (c = 15:
+#: close_sphere 892 against 225 us, mesh_ellipsoid 335 against 188 us); with fewer synergies
+#: than joints (``J S``) the structured program's map has no block sparsity (a c = 20 grasp
+#: with 4 synergies: 665 against 537 us), so it is not tried there either.
+STRUCTURED_FROM = 20
+
+
+def _hand_on(problem: ForceProblem, method: str) -> bool:
+    """Whether ``method="fast"`` tries the structured program (:data:`STRUCTURED_FROM`)."""
+    S = problem.model.S if problem.model is not None else None
+    square = S is None or S.shape[0] == S.shape[1]
+    return method == "fast" and problem.c >= STRUCTURED_FROM and square
 
 
 @functools.cache

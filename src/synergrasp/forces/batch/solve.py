@@ -341,6 +341,8 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
                     continue
         WE, Wf0 = inst.weighted(idx_s, E, F0)
         tau = inst.tau(idx_s, E, F0)
+        # optimize's rule, per instance (ForceProblem.infeasible_means_not_closure)
+        unloaded = (lo > 0.0) & ~np.any(F0 != 0.0, axis=1) & ~np.isfinite(hi) & (tau is None)
         data = (cones, E, F0, lo, hi, WE, Wf0, tau, sc)
         relax = RELAX_LIMITS and (tau is not None or bool(np.all(np.isfinite(hi))))
         x, st, it, f, ok, infeasible = gfo_pass(cost, data, relax)
@@ -363,7 +365,7 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
             it[j] += it_j
         iters[idx_s] = it
         for j, i in enumerate(idx_s):
-            if infeasible[j] and inst.problem(i).infeasible_means_not_closure:
+            if infeasible[j] and unloaded[j]:
                 status[i] = Status.NOT_FORCE_CLOSURE.value  # optimize's rule: no load, no limits
                 solver[i] = BATCHED
                 continue
