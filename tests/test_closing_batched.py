@@ -291,3 +291,26 @@ def test_the_reach_bounds_each_capsule_by_its_own_rows(convention):
             s = hand.joint_slice(finger).start
             assert R[k, s] <= whole + 1e-15
             assert not R[k, s + link :].any()  # joints after the limb do not move it
+
+
+def test_a_contact_band_in_mm_warns_and_a_negative_one_is_refused():
+    """``tolerance`` is a band in m: 0.5 (meant as 0.5 mm) warns how to fix it, on the single
+    and the batched closing; a band <= 0 is an InputError (one per candidate when batched)."""
+    from synergrasp.errors import UnitsWarning
+    from synergrasp.objects.closing_batched import close_many
+
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes, obj = CapsuleLinks(hand), OBJECTS["sphere"]
+    fix = r"tolerance: a contact band of 0\.5 m is wider than 0\.01 m: it looks like mm; give "
+    fix += r"metres \(divide by 1000: 0\.0005 m\)"
+    # (with a 0.5 m band every link touches at once, and the closing cannot open: the error
+    # the user then meets comes after the warning that says why)
+    with pytest.warns(UnitsWarning, match=fix), pytest.raises(InputError, match="penetrates"):
+        close_hand(hand, shapes, obj, syn.q_mean, syn.S[:, 0], tolerance=0.5)
+    X0 = np.tile(syn.q_mean, (2, 1))
+    with pytest.warns(UnitsWarning, match=fix):
+        close_many(hand, shapes, [obj, obj], X0, syn.S[:, 0], 0.5)
+    with pytest.raises(InputError, match=r"^tolerance: expected a number > 0, got -0\.001$"):
+        close_hand(hand, shapes, obj, syn.q_mean, syn.S[:, 0], tolerance=-1e-3)
+    res = close_many(hand, shapes, [obj, obj], X0, syn.S[:, 0], 0.0)
+    assert all(str(r) == "tolerance: expected a number > 0, got 0.0" for r in res), res

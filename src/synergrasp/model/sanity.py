@@ -57,6 +57,8 @@ TAU_MAX_PLAUSIBLE = 100.0
 OBJECT_SIZE_MAX = 0.5
 #: Largest distance (m) of an explicit contact point from its limb's segment.
 CONTACT_LINK_TOL = 0.025
+#: Widest plausible contact band of a closing (m): 1 cm (the default is 0.5 mm).
+CONTACT_BAND_MAX = 0.01
 
 
 def _internal(frame) -> bool:
@@ -283,6 +285,17 @@ def check_size(extent: float, name: str) -> None:
             UnitsWarning,
             f"{name}: its largest extent is {extent:.4g} m, more than {OBJECT_SIZE_MAX} m: it "
             "looks like mm; give metres (for a mesh file in mm set mesh_scale = 0.001)",
+        )
+
+
+def check_contact_band(tolerance: float, name: str = "tolerance") -> None:
+    """Warn (UnitsWarning) for a closing's contact band (m) wider than
+    :data:`CONTACT_BAND_MAX` (a band typed in mm: 0.5 for 0.5 mm)."""
+    if tolerance > CONTACT_BAND_MAX:
+        _warn(
+            UnitsWarning,
+            f"{name}: a contact band of {tolerance:.4g} m is wider than {CONTACT_BAND_MAX} m: it "
+            f"looks like mm; give metres (divide by 1000: {tolerance / 1000:.4g} m)",
         )
 
 

@@ -46,6 +46,7 @@ from ..checks import check_array, check_positive, check_vector
 from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
+from ..model.sanity import check_contact_band
 from ..model.tree import KinematicTree
 from .field import shape_centres
 from .links import LinkShape
@@ -125,7 +126,7 @@ def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step, trus
     if not np.any(d != 0):
         raise InputError("closing direction: expected a nonzero direction, got all zeros")
     d = d / np.max(np.abs(d))
-    tol = float(tolerance)
+    tol = check_band(tolerance)
     step, max_travel = check_positive(step, "step"), check_positive(max_travel, "max_travel")
     lo, hi = x - max_travel, x + max_travel
     if limits is None:
@@ -134,6 +135,14 @@ def prepare(hand: Hand, x0, direction, tolerance, limits, max_travel, step, trus
         L = limits if trusted else check_array(limits, "limits", (hand.n, 2))
     lo, hi = np.minimum(np.maximum(lo, L[:, 0]), x), np.maximum(np.minimum(hi, L[:, 1]), x)
     return x, d, tol, step, lo, hi
+
+
+def check_band(tolerance) -> float:
+    """The contact band ``tolerance`` (m) checked: positive, and a warning when it looks like mm
+    (:func:`~synergrasp.model.sanity.check_contact_band`)."""
+    tol = check_positive(tolerance, "tolerance")
+    check_contact_band(tol)
+    return tol
 
 
 def sign_postures(x, d, step: float) -> np.ndarray:

@@ -40,7 +40,7 @@ from ..checks import check_array, check_positive, check_vector
 from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
-from .closing import MAX_TRAVEL, STEP, ClosingResult, check_sign, link_drivers
+from .closing import MAX_TRAVEL, STEP, ClosingResult, check_band, check_sign, link_drivers
 from .field import LinkField
 from .lockstep import LIMIT, NONE, Lockstep
 from .search import closed_contacts_many
@@ -80,12 +80,12 @@ def close_many(
             raise InputError("closing direction: expected a nonzero direction, got all zeros")
         step = check_positive(step, "step")
         max_travel = check_positive(max_travel, "max_travel")
+        tol = check_band(tolerance)
         if sign is not None:
             check_sign(sign)
     except InputError as exc:
         return [exc] * len(X0)
     d = d / np.max(np.abs(d))
-    tol = float(tolerance)
     lo, hi = X0 - max_travel, X0 + max_travel  # closing.prepare's bounds, all at once
     lo = np.minimum(np.maximum(lo, limits[:, 0]), X0)
     hi = np.maximum(np.minimum(hi, limits[:, 1]), X0)
