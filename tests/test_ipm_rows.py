@@ -64,7 +64,7 @@ def test_solve_rows_agrees_with_the_dense_method(random_grasps):
         xa, za, sa, ia = _solve_alone(G, h, plan.cvec, plan.l, q)
         xb, zb, sb, ib = _solve_rows(plan, np.ascontiguousarray(p.E_s), h, q)
         assert sa[0] == sb[0]
-        assert abs(int(ia[0]) - int(ib[0])) <= 1
+        assert int(ia[0]) == int(ib[0])
         n += 1
         if sa[0] == ipm.CONVERGED:
             n_conv += 1

@@ -75,7 +75,7 @@ def test_structured_matches_dense_on_benchmark_grasps(c):
         ref = solve_gfo(p, "f2", cache)
         _agree(ref, solve_structured(p, "f2", cache))
         statuses.add(ref.status.name)
-    assert statuses  # (which statuses occur is the seeds', not asserted)
+    assert statuses <= {"OPTIMAL", "NOT_FORCE_CLOSURE", "INFEASIBLE"}, statuses
 
 
 def test_structured_covers_every_status():
@@ -133,12 +133,10 @@ def test_force_set_is_range_of_E_s():
             m = bench_grasp(12, k, n_synergies=n_syn).internal_forces()
             M = force_map(m.G, m.J, m.K, m.S)
             N = null_space(m.G @ M)
-            B = np.linalg.qr(M @ N)[0]
             rank = np.linalg.matrix_rank(M @ N, tol=1e-9 * np.linalg.norm(M @ N, 2))
             assert rank == m.e_s
             U = np.linalg.svd(M @ N, full_matrices=False)[0][:, :rank]
             np.testing.assert_allclose(U @ U.T, m.E_s @ m.E_s.T, atol=1e-9)
-            assert B.shape[0] == m.c
 
 
 def test_rows_are_local_to_a_finger():

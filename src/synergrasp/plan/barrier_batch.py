@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..forces.barrier_function import EPS_DEFAULT, barrier_of
+from ..forces.barrier_function import EPS_DEFAULT, _phi, barrier_of
 from ..forces.barrier_phase1 import phase1_program, strictly_feasible_start
 from ..forces.batch.ipm import CONVERGED, solve_cone_batch
 from ..forces.cones import NONNEG
@@ -130,9 +130,6 @@ class _Stack:
         self.En = self.E[:, self.normal]
         self.rows = [(T.scale[:, None] * self.E[:, T.rows], self.E[:, T.lin]) for T in self.terms]
 
-    def _f(self, Y):
-        return self.f0 + (self.E @ Y[..., None])[..., 0]
-
     def _norm(self, T, F):
         v = T.scale * F[:, T.rows]
         nrm = np.sqrt(np.add.reduceat(v * v, T.starts, axis=1))
@@ -169,23 +166,6 @@ class _Stack:
             H = H + (GT * d2[:, None, :]) @ G + (BT * cw[:, None, T.owner]) @ Brow
             H = H - (aT * cw[:, None, :]) @ a
         return V, g, H
-
-
-def _phi(psi, eps):
-    """V_k (41) and its first two derivatives, elementwise (``barrier_function._phi``)."""
-    inner = psi < -eps
-    if inner.all():  # the usual case at and near the optimum
-        r = 1.0 / psi
-        r2 = r * r
-        return 0.5 * r2, -r2 * r, 3.0 * r2 * r2
-    p = np.where(inner, psi, -2.0 * eps)
-    r = 1.0 / p
-    r2 = r * r
-    a, b, c = 1.5 / eps**4, 4.0 / eps**3, 3.0 / eps**2
-    v = np.where(inner, 0.5 * r2, (a * psi + b) * psi + c)
-    d1 = np.where(inner, -r2 * r, 2.0 * a * psi + b)
-    d2 = np.where(inner, 3.0 * r2 * r2, 2.0 * a)
-    return v, d1, d2
 
 
 def _newton(S: _Stack, Y):

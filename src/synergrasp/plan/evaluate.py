@@ -383,8 +383,9 @@ def evaluate_generations(problem: PlanProblem, Us: Sequence) -> list[list[Evalua
     closing's rounds shared), their models and closures stacked together. Each candidate's
     evaluation depends on it alone (the closing, model, closure and quality of one candidate
     read no other's), so the result of each generation is :func:`evaluate_batch`'s of it
-    alone (``tests/test_plan_batch.py``); only the ``seconds`` (the batch's time shared out)
-    differ."""
+    alone: the same statuses and reasons, qualities and losses to round-off (the stacked
+    model builds sum in another order; ``tests/test_plan_batch.py``, 1e-9), and ``seconds``
+    the batch's time shared out."""
     Us = [np.atleast_2d(np.asarray(U, float)) for U in Us]
     if not Us:
         return []

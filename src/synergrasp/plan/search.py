@@ -7,7 +7,10 @@ restarts' next generations are evaluated as one batch (their closings in one loc
 Dask cluster the restarts are dealt into one group per worker thread, and each group's next
 generations are one task (one batch), so the groups run in parallel while this process alone
 writes files (workers need no shared disk). Either way each candidate's evaluation reads no
-other's, so the candidates and their results are those of one generation at a time.
+other's: statuses and reasons are those of one generation at a time, and losses agree with
+them to round-off (stacked model builds sum in another order; ``tests/test_plan_batch.py``,
+1e-9), so a run's candidates depend on its restarts and workers only through that round-off;
+``--resume`` replays the stored losses exactly.
 
 ``"cma"``: :class:`cma.CMAEvolutionStrategy` in the box ``[-1, 1]^d`` (option ``bounds``:
 pycma's ``BoundTransform``, every asked candidate lies in the box). Settings and why:
@@ -333,8 +336,8 @@ def run_search(
             client, own = dask_client(workers, scheduler)
         if client is None:
             # the restarts' next generations evaluated as one batch (their closings in one
-            # lockstep): exact, each restart has its own generator and each candidate's
-            # evaluation reads no other's; only the order of the writes changes
+            # lockstep): each restart has its own generator and each candidate's evaluation
+            # reads no other's (losses to round-off, module doc); the order of the writes changes
             while asks := [(st, U) for st in states if (U := replay(st)) is not None]:
                 evs = evaluate_generations(problem, [U for _, U in asks])
                 for (st, U), ev in zip(asks, evs, strict=True):

@@ -23,6 +23,9 @@ FEAS_TOL = 1e-7
 GAP_TOL = 1e-7
 #: Widest certified bracket [t_lo, t_up] of a margin (fraction of sum f_n).
 BRACKET_TOL = 1e-8
+#: Least ``||sum_i E_s[normal_i]||`` for which a margin program trusts the eliminated
+#: normalisation (the batch's and the single closure test's).
+A_NORM_MIN = 1e-6
 
 
 def exceeds_f_max(cones, E, F0, f_min, f_max, scale=None) -> np.ndarray:

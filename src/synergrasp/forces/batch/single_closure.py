@@ -43,7 +43,7 @@ from ..closure import INACCURATE_BAND, MARGIN_TOL
 from ..cones import ContactCones
 from ..problem import ForceProblem
 from ..status import Status
-from .certificates import BRACKET_TOL, DECISION_BAND, in_cone
+from .certificates import A_NORM_MIN, BRACKET_TOL, DECISION_BAND, in_cone
 from .ipm import STATUS_NAMES, _ipm, solve_cone_batch
 from .programs import _friction_rows
 
@@ -52,8 +52,6 @@ try:
 except ImportError:  # an install without a C compiler: numpy
     _certify = None
 
-#: Least ``||sum_i E_s[normal_i]||`` for which the batch trusts the eliminated normalisation.
-A_NORM_MIN = 1e-6
 #: Certified margin bound below which a GFO with ``f0 = 0``, ``f_min > 0`` is decided
 #: infeasible (not force-closure) **(choice)**: ``-INACCURATE_BAND``, beyond the band of
 #: :mod:`synergrasp.forces.closure` in which an AlmostSolved Clarabel margin makes the closure
@@ -100,10 +98,6 @@ class MarginCertificate:
             f"margin {self.margin:.3g} <= {MARGIN_TOL:g} (certified at most {self.upper:.3g}): "
             "no controllable internal force lies strictly inside every friction cone"
         )
-
-
-#: The verdict that decides a GFO (:func:`not_closure`).
-NotClosure = MarginCertificate
 
 
 def decides(problem: ForceProblem) -> bool:

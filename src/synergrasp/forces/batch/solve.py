@@ -70,6 +70,7 @@ from ..optimize import solve_gfo
 from ..problem import ForceProblem
 from ..status import Status
 from .certificates import (
+    A_NORM_MIN,
     BRACKET_TOL,
     DECISION_BAND,
     dual_bound,
@@ -218,7 +219,7 @@ def _solve_closure_batch(problems, cache) -> BatchClosure:
         f = np.einsum("bce,be->bc", E, y)
         lo = margin_of(cones, f, scale)
         up = -dual_bound(prog, z, 1.0 + np.linalg.norm(f, axis=1) + np.abs(x[:, -1]))
-        ok = (a_norm > 1e-6) & in_cone(z, prog.l, prog.q) & (up - lo <= BRACKET_TOL)
+        ok = (a_norm > A_NORM_MIN) & in_cone(z, prog.l, prog.q) & (up - lo <= BRACKET_TOL)
         fc = ok & (lo > MARGIN_TOL + DECISION_BAND)
         nfc = ok & (up < MARGIN_TOL - DECISION_BAND)
         done = fc | nfc
