@@ -340,6 +340,13 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
                 sc = None if sc is None else sc[inn]
                 if idx_s.size == 0:
                     continue
+        # the closure-NFC instances left here were tested above: the test after the solve
+        # would give the same answer on the same data
+        tested = (
+            closure.status[idx_s] == Status.NOT_FORCE_CLOSURE.value
+            if closure is not None and CERTIFY_INFEASIBLE
+            else np.zeros(idx_s.size, dtype=bool)
+        )
         WE, Wf0 = inst.weighted(idx_s, E, F0)
         tau = inst.tau(idx_s, E, F0)
         # optimize's rule, per instance (ForceProblem.infeasible_means_not_closure)
@@ -353,8 +360,8 @@ def _solve_gfo_batch(problems, cost: Cost, closure, cache) -> BatchGFO:
             infeasible[j] = exceeds_f_max(
                 cones, E[j], F0[j], lo[j], hi[j], None if sc is None else sc[j]
             )
-        if closure is not None and CERTIFY_INFEASIBLE and np.any(~ok & ~infeasible):
-            j = np.nonzero(~ok & ~infeasible)[0]
+        if closure is not None and CERTIFY_INFEASIBLE and np.any(~ok & ~infeasible & ~tested):
+            j = np.nonzero(~ok & ~infeasible & ~tested)[0]
             infeasible[j] = infeasible_gfo(cones, E[j], F0[j], lo[j], None if sc is None else sc[j])
         # re-solve with the limit rows where the relaxation failed and f_max is not out of reach
         # (a certified-infeasible instance has no feasible force the full program could return)
