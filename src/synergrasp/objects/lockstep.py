@@ -93,6 +93,8 @@ class Lockstep:
         self.phase = np.full(B, OPEN)
         self.moving = np.zeros((B, n), bool)
         self.v = np.zeros((B, n))
+        # a segment's limits on arrays (:meth:`_segment`): sign, |v|, signed limit, threshold
+        self.sg, self.absv, self.wall, self.thr = (np.ones((B, n)) for _ in range(4))
         self.active = np.zeros((B, L), bool)
         self.stopped = np.full((B, n), NONE)
         self.touch = np.full((B, L), -1)  # the event at which each link touched (-1: never)
@@ -197,8 +199,17 @@ class Lockstep:
         self.v[idx] = v
         self.active[idx] = (self.drv[None] & mv[:, None, :]).any(-1)
         x, lo, hi = self.x[idx], self.lo[idx], self.hi[idx]
-        absv = np.abs(np.where(v, v, 1))
-        room0 = np.min(np.where(v > 0, hi - x, np.where(v < 0, x - lo, np.inf)) / absv, axis=1)
+        # the limit each coordinate runs to, signed so that ``wall - sg x`` is the room left
+        # (``hi - x`` for v > 0, ``x - lo`` for v < 0, inf for v = 0; negation is exact, so
+        # these are the stepping's values bit for bit) and the limit test ``sg x >= thr``
+        # (``x >= hi - tol`` for v > 0, ``x <= lo + tol`` for v < 0, never for v = 0)
+        sg = np.where(v < 0, -1.0, 1.0)
+        self.sg[idx], self.absv[idx] = sg, np.abs(np.where(v, v, 1))
+        self.wall[idx] = np.where(v > 0, hi, np.where(v < 0, -lo, np.inf))
+        self.thr[idx] = np.where(
+            v > 0, hi - _LIMIT_TOL, np.where(v < 0, -(lo + _LIMIT_TOL), np.inf)
+        )
+        room0 = np.min((self.wall[idx] - sg * x) / self.absv[idx], axis=1)
         self.kcap[idx] = np.minimum(room0 / self.step, 1e6).astype(int) + 3
         self.j[idx] = 0
         self.phase[idx] = SCAN
@@ -239,14 +250,13 @@ class Lockstep:
         n), ``hs`` (m, W) (the stepping's ``_path``: running sums, the step to the nearest
         limit and none after it, the first step at a limit last), the number of valid steps
         (m,) and whether the path ends there (m,)."""
-        x, v, lo, hi = self.x[idx], self.v[idx], self.lo[idx][:, None], self.hi[idx][:, None]
+        x, v = self.x[idx], self.v[idx]
         rem = self.kcap[idx] - self.j[idx]
         W = int(min(size, rem.max()))
         X = steps(x, self.step * v, W)
         bases = X[:, :-1]
-        absv = np.abs(np.where(v, v, 1))[:, None]
-        vv = v[:, None]
-        room = np.min(np.where(vv > 0, hi - bases, np.where(vv < 0, bases - lo, np.inf)) / absv, 2)
+        sg = self.sg[idx][:, None]
+        room = np.min((self.wall[idx][:, None] - sg * bases) / self.absv[idx][:, None], 2)
         inside = np.arange(W) < rem[:, None]
         short = (room < self.step) & inside
         hs = np.full((len(idx), W), self.step)
@@ -256,10 +266,7 @@ class Lockstep:
         if len(r):
             hs[r, ks[r]] = room[r, ks[r]]
             Xs[r, ks[r]] = bases[r, ks[r]] + room[r, ks[r], None] * v[r]
-        mv = self.moving[idx][:, None]
-        lim = (
-            mv & (((vv > 0) & (Xs >= hi - _LIMIT_TOL)) | ((vv < 0) & (Xs <= lo + _LIMIT_TOL)))
-        ).any(2)
+        lim = (sg * Xs >= self.thr[idx][:, None]).any(2)  # a moving coordinate at its limit
         lim &= inside & (~has_s[:, None] | (np.arange(W) <= ks[:, None]))
         end = np.where(has_s, ks, W + rem)  # the last step: first short, or the cap
         end = np.minimum(end, rem - 1)
