@@ -213,7 +213,14 @@ def two_processes(grasp_path: Path, U, size: int, processes: int):
     return len(U) / wall, len(U) / (t1 - t0)
 
 
-def part1(grasp_path: Path, n: int, n_old: int, together: int = 8, processes: int = 2) -> None:
+def part1(
+    grasp_path: Path,
+    n: int,
+    n_old: int,
+    together: int = 8,
+    processes: int = 2,
+    run_budget: int = 1600,
+) -> None:
     print(f"[{load()}]")
     problem, _, _ = make_problem(grasp_path, OBJECTS["sphere r 35 mm"], 2, "barrier")
     pop = popsize(problem.space.dim)
@@ -329,6 +336,16 @@ def part1(grasp_path: Path, n: int, n_old: int, together: int = 8, processes: in
             f"{rate_p:8.1f} /s  baseline one process {rate_1:8.1f} /s  ratio "
             f"{rate_p / rate_1:5.2f}"
         )
+    if run_budget:
+        fast, slow = whole_runs(run_budget, together, 2)
+        print(
+            f"  whole plan_grasps runs (budget {run_budget}, {together} restarts, seed 0; the "
+            f"search's time): {max(fast):8.1f} /s  baseline (files written in the search loop) "
+            f"{max(slow):8.1f} /s  ratio {max(fast) / max(slow):5.2f}  (best of 2 each: "
+            f"{', '.join(f'{v:.1f}' for v in fast)} / {', '.join(f'{v:.1f}' for v in slow)}); "
+            f"against the evaluation alone in batches of {together * pop}: "
+            f"{max(fast) / big_rate:.2f}"
+        )
     print(
         f"  TARGET {TARGET:.0f} evaluations/s: generations of {pop} {rate:.1f} /s "
         f"({rate / TARGET:.3f}), batches of {together * pop} {big_rate:.1f} /s "
@@ -340,6 +357,50 @@ def part1(grasp_path: Path, n: int, n_old: int, together: int = 8, processes: in
         f"  statuses: {statuses}; closings that failed: {sum(isinstance(c, InputError) for c in closings)}"
     )
     print(f"[{load()}]")
+
+
+class _InlineWriter:
+    """The baseline of :func:`whole_runs`: each generation's file written, fsynced and renamed
+    in the search loop (:func:`synergrasp.plan.store.write_generation`, as before the
+    background :class:`~synergrasp.plan.store.GenerationWriter`)."""
+
+    def __init__(self, out):
+        self.out = out
+
+    def submit(self, restart, generation, rows):
+        from synergrasp.plan.store import write_generation
+
+        write_generation(self.out, restart, generation, rows)
+
+    def close(self):
+        pass
+
+
+def whole_runs(budget: int, restarts: int, reps: int) -> tuple[list[float], list[float]]:
+    """Evaluations per second of whole ``plan_grasps`` runs (paradigmatic hand, 35 mm sphere,
+    k = 2, barrier, seed 0, ``restarts``; the search's time, ``PlanResult.seconds``: asks,
+    evaluations, tells and the candidate files) with the files written on the store's
+    background thread and, in turn, written in the search loop (the baseline): ``reps`` of
+    each, the best seed-0 quality checked equal."""
+    from synergrasp.plan import search
+
+    fast, slow, best = [], [], set()
+    store_writer = search.GenerationWriter
+    for _ in range(reps):
+        for rates, writer in ((fast, store_writer), (slow, _InlineWriter)):
+            search.GenerationWriter = writer
+            try:
+                with tempfile.TemporaryDirectory() as d:
+                    r = plan_grasps(
+                        TEMPLATE, OBJECTS["sphere r 35 mm"], 2, "barrier", budget, 0,
+                        Path(d) / "run", restarts=restarts, n_best=1,
+                    )  # fmt: skip
+            finally:
+                search.GenerationWriter = store_writer
+            rates.append(budget / r.seconds)
+            best.add(r.best_quality)
+    assert len(best) == 1, f"the runs found different best grasps: {best}"
+    return fast, slow
 
 
 #: The comparison's rows: (hand, template, object label, object spec, k, quality).
@@ -456,6 +517,12 @@ def main() -> None:
         "--processes", type=int, default=2, help="worker processes for the machine's figure"
     )
     ap.add_argument(
+        "--run-budget",
+        type=int,
+        default=1600,
+        help="budget of the whole plan_grasps runs timed (0: none)",
+    )
+    ap.add_argument(
         "--shadow-k", type=int, default=4, help="synergies k of the Shadow row (default 4)"
     )
     args = ap.parse_args()
@@ -463,7 +530,14 @@ def main() -> None:
         grasp_path = Path(d) / "hand.toml"
         grasp_path.write_text(GRASP)
         if not args.table_only:
-            part1(grasp_path, args.evals, args.old_evals, args.together, args.processes)
+            part1(
+                grasp_path,
+                args.evals,
+                args.old_evals,
+                args.together,
+                args.processes,
+                args.run_budget,
+            )
         if not args.speed_only:
             part2(args.budget, args.seeds, args.restarts, tuple(args.hands), args.shadow_k)
 

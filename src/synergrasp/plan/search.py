@@ -2,9 +2,9 @@
 
 The budget ``N`` (candidate evaluations) is split over ``restarts`` independent restarts (the
 first ``N mod R`` get one more). Each restart asks its optimiser for a generation, the
-generation is evaluated, written to disk (:mod:`.store`) and told back. In this process the
-restarts' next generations are evaluated as one batch (their closings in one lockstep); on a
-Dask cluster the restarts are dealt into one group per worker thread, and each group's next
+generation is evaluated, handed to the store (:mod:`.store`: written on a background thread)
+and told back. In this process the restarts' next generations are evaluated as one batch
+(their closings in one lockstep); on a Dask cluster the restarts are dealt into one group per worker thread, and each group's next
 generations are one task (one batch), so the groups run in parallel while this process alone
 writes files (workers need no shared disk). Either way each candidate's evaluation reads no
 other's: statuses and reasons are those of one generation at a time, and losses agree with
@@ -113,7 +113,7 @@ import numpy as np
 
 from ..errors import InputError
 from .evaluate import REJECT, PlanProblem, evaluate_generations
-from .store import read_generation, rows_of, stored_generations, write_generation
+from .store import GenerationWriter, read_generation, rows_of, stored_generations
 
 METHODS = ("cma", "random")
 #: CMA-ES's initial step in the box [-1, 1]^d (a fifth of its width).
@@ -320,10 +320,11 @@ def run_search(
             bar.update(len(U_s))
         return None
 
+    writer = GenerationWriter(out)
+
     def finish(st: Restart, U, evs):
-        write_generation(
-            out, st.restart, st.generation, rows_of(evs, problem, method, st.restart, st.generation)
-        )
+        rows = rows_of(evs, problem, method, st.restart, st.generation)
+        writer.submit(st.restart, st.generation, rows)  # written while the search goes on
         st.tell(U, np.array([ev.loss for ev in evs]))
         counts["evaluated"] += len(evs)
         bar.update(len(evs))
@@ -371,7 +372,10 @@ def run_search(
                 submit(group)
     finally:
         bar.close()
-        if own is not None and client is not None:  # own: the client was made here
-            client.close()
-            own.close()
+        try:
+            writer.close()  # every generation on disk before the candidates are read
+        finally:
+            if own is not None and client is not None:  # own: the client was made here
+                client.close()
+                own.close()
     return SearchReport(counts["evaluated"], counts["replayed"], time.perf_counter() - t0)

@@ -7,6 +7,11 @@ and its decoded values, status, reason, quality, loss, contacts, closure data, t
 is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
 :func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
 
+The search hands each generation's rows to a :class:`GenerationWriter`, which builds, writes,
+fsyncs and renames the files in order on one background thread while the next generations are
+evaluated (the fsyncs wait on the disk, not the processor: about 4 ms each, two per file, as
+long as a round's evaluation on a busy disk); a file appears only once it is on disk, as before.
+
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
 gives the same candidates; a generation whose file exists is told its stored losses instead of
 being evaluated again (its candidates are checked to be the stored ones), so a run killed at
@@ -159,6 +164,48 @@ def write_generation(out: Path, restart: int, generation: int, rows: list[dict])
     table = _table(rows)
     path = out / "candidates" / gen_name(restart, generation)
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
+
+
+class GenerationWriter:
+    """:func:`write_generation` on one background thread, in the order of :meth:`submit`.
+
+    The search goes on while the files are written and flushed; a killed run loses the
+    generations not yet renamed into place, which resume evaluates again (the replay asks the
+    same candidates). An error of a write is raised by the next :meth:`submit` or by
+    :meth:`close`, which waits for every file (use it as a context manager)."""
+
+    def __init__(self, out: Path):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.out = Path(out)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan-store")
+        self._futures: list = []
+
+    def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
+        """Queue one generation's rows (not changed afterwards)."""
+        self._check()
+        self._futures.append(
+            self._pool.submit(write_generation, self.out, restart, generation, rows)
+        )
+
+    def _check(self) -> None:
+        done = [f for f in self._futures if f.done()]
+        self._futures = [f for f in self._futures if not f.done()]
+        for f in done:
+            f.result()  # re-raises the write's error
+
+    def close(self) -> None:
+        """Wait until every queued file is written; raise the first write error."""
+        self._pool.shutdown(wait=True)
+        futures, self._futures = self._futures, []
+        for f in futures:
+            f.result()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def stored_generations(out: Path) -> set[tuple[int, int]]:

@@ -1,0 +1,64 @@
+"""The planner's candidate files written on a background thread (plan.store.GenerationWriter):
+the files the synchronous write gives, in order, and a write's error raised, not lost."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyarrow")
+
+from synergrasp.plan.planner import make_problem
+from synergrasp.plan.store import (
+    GenerationWriter,
+    read_candidates,
+    read_generation,
+    rows_of,
+    stored_generations,
+    write_generation,
+)
+
+TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+
+
+@pytest.fixture(scope="module")
+def generations():
+    """Three generations of four seeded candidates, evaluated (their Parquet rows)."""
+    problem, _, _ = make_problem(TEMPLATE, "sphere:r=0.035", 2, "f2")
+    rng = np.random.default_rng(4)
+    gens = []
+    for g in range(3):
+        U = rng.uniform(-1, 1, (4, problem.space.dim))
+        gens.append((g, rows_of([problem.evaluate(u) for u in U], problem, "cma", 1, g)))
+    return gens
+
+
+def test_background_writes_equal_the_synchronous_ones(generations, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out in (a, b):
+        (out / "candidates").mkdir(parents=True)
+    with GenerationWriter(b) as writer:
+        for g, rows in generations:
+            write_generation(a, 1, g, rows)
+            writer.submit(1, g, rows)
+    assert stored_generations(b) == stored_generations(a) == {(1, 0), (1, 1), (1, 2)}
+    for g, rows in generations:
+        U_a, loss_a = read_generation(a, 1, g)
+        U_b, loss_b = read_generation(b, 1, g)
+        np.testing.assert_array_equal(U_b, U_a)
+        np.testing.assert_array_equal(loss_b, loss_a)
+        np.testing.assert_array_equal(loss_b, [r["loss"] for r in rows])
+    da, db = read_candidates(a), read_candidates(b)
+    assert list(db.columns) == list(da.columns)
+    assert list(db["status"]) == list(da["status"]) and list(db["reason"]) == list(da["reason"])
+    assert not [p for p in (b / "candidates").iterdir() if p.name.startswith(".")]
+
+
+def test_a_failed_write_is_raised(generations, tmp_path):
+    """No candidates/ directory: the write fails on the thread; close() raises its error."""
+    writer = GenerationWriter(tmp_path / "missing")
+    writer.submit(0, 0, generations[0][1])
+    with pytest.raises(FileNotFoundError):
+        writer.close()
