@@ -58,6 +58,9 @@ class _Level:
     parents: np.ndarray
     before: np.ndarray | None
     slots: tuple[_Slot, ...]
+    #: (1, L, 4, 4) the level's poses before its joints when every parent is a root without
+    #: joints (its pose the same at every posture): ``X_P,root · before``, computed once
+    fixed: np.ndarray | None = None
     at: slice | np.ndarray = field(init=False, repr=False)  # links, as _index gives it
     src: slice | np.ndarray = field(init=False, repr=False)  # parents, as _index gives it
 
@@ -148,7 +151,13 @@ def _plan(tree: KinematicTree) -> tuple[_Level, ...]:
         before = _stack([consts[i][0] for i in idx])
         if d == 0 and before is None:
             before = np.eye(4)[None]
-        levels.append(_Level(idx, tree._parent[idx], before, tuple(slots)))
+        parents, fixed = tree._parent[idx], None
+        if d > 0 and np.all(parents == 0) and not levels[0].slots:  # a root without joints:
+            # its children's poses before their joints are the same at every posture
+            root = np.empty((1, len(links), 4, 4))
+            root[:, 0] = levels[0].before[0]
+            fixed = root[:, parents] if before is None else root[:, parents] @ before
+        levels.append(_Level(idx, parents, before, tuple(slots), fixed))
     plan = tuple(levels)
     object.__setattr__(tree, "_batch_plan", plan)
     return plan
@@ -188,6 +197,8 @@ def tree_kinematics_batch(
         if lv.parents[0] < 0:  # the root level (one link)
             root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
             X = np.broadcast_to(root, (B,) + root.shape).copy()
+        elif lv.fixed is not None:  # the root's children: X_P,root · before, the same products
+            X = np.broadcast_to(lv.fixed, (B,) + lv.fixed.shape[1:]).copy()
         elif lv.before is None:
             X = np.array(X_PL[:, lv.src])  # a copy: the level's links are written in place
         else:
@@ -199,13 +210,15 @@ def tree_kinematics_batch(
                 z[:, sl.cols] = Y[..., :3, 2]
                 o[:, sl.cols] = Y[..., :3, 3]
             c, s = cos[:, sl.cols, None], sin[:, sl.cols, None]
-            a, b = Y[..., :, 0].copy(), Y[..., :, 1]
+            # a pose's last row is (0, 0, 0, 1): its rotation columns' zeros stay zeros, so
+            # only rows 0..2 turn
+            a, b = Y[..., :3, 0].copy(), Y[..., :3, 1]
             if sl.shift:  # Z = Trans_z(u): the origin moves along the z column
                 rev = ~sl.prismatic[:, None]
                 Y[..., :, 3] += np.where(rev, 0.0, u[:, sl.jts, None] * Y[..., :, 2])
                 c, s = np.where(rev, c, 1.0), np.where(rev, s, 0.0)
-            Y[..., :, 0] = c * a + s * b  # Y Rot_z(u): columns 0 and 1 turn
-            Y[..., :, 1] = c * b - s * a
+            Y[..., :3, 0] = c * a + s * b  # Y Rot_z(u): columns 0 and 1 turn
+            Y[..., :3, 1] = c * b - s * a
             if whole:
                 X = Y if sl.after is None else Y @ sl.after
             else:
