@@ -139,14 +139,29 @@ class LinkField:
         poses = self.poses[np.asarray(rows, int)][:, None]
         res = segment_distances(a, b, self.shapes.radius, self.objs[0].geom, True, X_PO=poses)
         labels = list(zip(self.names, self.fingers, self.links, strict=True))
-        d = res.d.tolist()
-        return [
-            tuple(
-                LinkDistance(name, f, lk, d[k][i], res.p_obj[k, i], res.p_link[k, i], res.n[k, i])
-                for i, (name, f, lk) in enumerate(labels)
-            )
-            for k in range(len(X))
-        ]
+        L = len(labels)
+        d = res.d.ravel().tolist()
+        # each row (3,) a view, as res.p_obj[k, i] gives it; the frozen LinkDistance set field
+        # by field (its __init__'s checks-free assignments, without the per-field call)
+        p_obj, p_link, n = (list(a.reshape(-1, 3)) for a in (res.p_obj, res.p_link, res.n))
+        out = []
+        for k in range(len(X)):
+            row = []
+            for i, (name, f, lk) in enumerate(labels):
+                j = k * L + i
+                ld = object.__new__(LinkDistance)
+                ld.__dict__.update(
+                    name=name,
+                    finger=f,
+                    link=lk,
+                    distance=d[j],
+                    p_object=p_obj[j],
+                    p_link=p_link[j],
+                    n=n[j],
+                )
+                row.append(ld)
+            out.append(tuple(row))
+        return out
 
     def _shapes(self, x) -> Sequence[LinkShape]:
         return self.shapes(x)

@@ -185,14 +185,25 @@ class CapsuleLinks:
         (B, n) (rad), capsules in :meth:`labels` order (:func:`limb_segment`'s rule)."""
         poses = link_poses_batch(self.hand, X)
         start, s_base, end, tip = self._segment_plan()
+        based, far = self._segment_masks()
         o = poses[:, :, :3, 3]
-        A = np.where(np.isnan(s_base), o[:, start], s_base)
+        A = o[:, start]
+        A[:, based] = s_base[based]  # a finger's first limb starts at its base
         B = o[:, end]  # a limb's end: its end link's origin, plus the tip for the last limbs
-        far = np.flatnonzero(np.any(tip != 0, axis=1))
         if len(far):
             T = poses[:, end[far]]
             B[:, far] += (T[..., :3, :3] @ tip[far, :, None])[..., 0]
         return A, B
+
+    def _segment_masks(self) -> tuple[np.ndarray, np.ndarray]:
+        """The capsules that start at a finger's base (S,) bool and those whose end carries a
+        tip offset (indices), from :meth:`_segment_plan`."""
+        masks = self.__dict__.get("_masks")
+        if masks is None:
+            _, s_base, _, tip = self._segment_plan()
+            masks = (~np.isnan(s_base).any(1), np.flatnonzero(np.any(tip != 0, axis=1)))
+            object.__setattr__(self, "_masks", masks)
+        return masks
 
     def _segment_plan(self):
         """Where each capsule's ends come from in the link poses: the start's link index
