@@ -193,16 +193,21 @@ def tree_kinematics_batch(
     X_PL = np.empty((B, len(tree.links), 4, 4))
     z = np.empty((B, nq, 3)) if axes else None
     o = np.empty((B, nq, 3)) if axes else None
+    prev, X = np.zeros(0, int), None  # the previous level's links and their poses
     for lv in _plan(tree):
+        # a chain (each parent the previous level's link in its place): the previous level's
+        # poses themselves, X_PL holds their copy
+        chained = X is not None and np.array_equal(lv.parents, prev)
         if lv.parents[0] < 0:  # the root level (one link)
             root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
             X = np.broadcast_to(root, (B,) + root.shape).copy()
         elif lv.fixed is not None:  # the root's children: X_P,root · before, the same products
             X = np.broadcast_to(lv.fixed, (B,) + lv.fixed.shape[1:]).copy()
         elif lv.before is None:
-            X = np.array(X_PL[:, lv.src])  # a copy: the level's links are written in place
+            # a copy: the level's links are written in place
+            X = X if chained else np.array(X_PL[:, lv.src])
         else:
-            X = X_PL[:, lv.src] @ lv.before
+            X = (X if chained else X_PL[:, lv.src]) @ lv.before
         for sl in lv.slots:
             whole = len(sl.where) == len(lv.links)  # every link of the level: no gather
             Y = X if whole else X[:, sl.where]
@@ -224,4 +229,5 @@ def tree_kinematics_batch(
             else:
                 X[:, sl.where] = Y if sl.after is None else Y @ sl.after
         X_PL[:, lv.at] = X
+        prev = lv.links
     return X_PL, z, o
