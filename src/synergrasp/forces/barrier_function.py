@@ -247,7 +247,19 @@ def barrier_of(problem: ForceProblem, eps: float = EPS_DEFAULT) -> BarrierFuncti
         )
     if f_max <= f_min:
         raise InputError(f"f_min, f_max: expected f_min < f_max, got {f_min} >= {f_max}")
-    cones = problem.cones
+    fric_idx, fric, mx = _terms(problem.cones, float(f_max))
+    return BarrierFunction(
+        problem=problem, eps=eps, friction_contacts=fric_idx, _fric=fric, _max=mx
+    )
+
+
+def _terms(cones: ContactCones, f_max: float) -> tuple[tuple, _NormTerms, _NormTerms]:
+    """The friction contacts and the terms (37), (38) of ``V`` for ``cones`` and ``f_max``
+    (N): they depend on nothing else, so they are built once per cones object and ``f_max``
+    (a planner's stack of problems shares one cones object) and shared (never modified)."""
+    cache = cones.__dict__.setdefault("_barrier_terms", {})  # a frozen dataclass's own dict
+    if f_max in cache:
+        return cache[f_max]
     fric, fric_lin, fric_idx = [], [], []
     for i, (o, t) in enumerate(zip(cones.offsets, cones.types, strict=False)):
         if t is ContactType.HARD_FINGER:
@@ -263,10 +275,10 @@ def barrier_of(problem: ForceProblem, eps: float = EPS_DEFAULT) -> BarrierFuncti
     for i in range(cones.k):
         rows = cones.force_rows[cones.force_owner == i]
         mx.append((rows, np.ones(rows.size), 1.0))
-    return BarrierFunction(
-        problem=problem,
-        eps=eps,
-        friction_contacts=tuple(fric_idx),
-        _fric=_norm_group(fric, -1.0, 0.0, fric_lin),
-        _max=_norm_group(mx, 0.0, -f_max, cones.normal),
+    terms = (
+        tuple(fric_idx),
+        _norm_group(fric, -1.0, 0.0, fric_lin),
+        _norm_group(mx, 0.0, -f_max, cones.normal),
     )
+    cache[f_max] = terms
+    return terms

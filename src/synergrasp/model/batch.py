@@ -324,6 +324,8 @@ def build_grasps(
     c = int(sum(t.size for t in types))
     C_s, C_q = _grasp_compliance(g0, c), g0.C_q_matrix
     for b, g in enumerate(grasps[1:], 1):
+        if _same_stiffness(g, g0):  # one template's values (a planner's candidates)
+            continue
         same = g.k_z == g0.k_z and np.array_equal(g.C_q_matrix, C_q)
         if not (same and np.array_equal(_grasp_compliance(g, c), C_s)):
             raise InputError(
@@ -332,9 +334,15 @@ def build_grasps(
                 "separately"
             )
     tree = cast(KinematicTree, hand.tree)
-    links = np.array(
-        [[tree.link_index(hand.resolve_link(c.finger, c.link)) for c in cs] for cs in contacts]
-    )  # (B, k): a links' joint mask per instance
+    index: dict = {}  # (finger, link) -> tree link, each resolved once
+
+    def link_of(c) -> int:
+        key = (c.finger, c.link)
+        if key not in index:
+            index[key] = tree.link_index(hand.resolve_link(c.finger, c.link))
+        return index[key]
+
+    links = np.array([[link_of(c) for c in cs] for cs in contacts])  # (B, k): joint masks
     _, z, o = hand.kinematics_batch(np.array([g.posture for g in grasps]))
     p_PC = np.array([[c.p_PC for c in cs] for cs in contacts])  # (B, k, 3) m, P
     R_PC = np.array([[c.R_PC for c in cs] for cs in contacts])  # (B, k, 3, 3)
@@ -397,6 +405,18 @@ def _plan_of(grasp: Grasp) -> ContactPlan:
 def _components(plan: ContactPlan) -> int:
     """c, the number of force components of a contact plan."""
     return int(sum(t.size for t in plan.types))
+
+
+def _same_stiffness(g: Grasp, g0: Grasp) -> bool:
+    """Whether ``g`` has ``g0``'s stiffness values themselves (the same ``C_s``, ``C_q``
+    objects and equal ``k_stru``, ``k_ss``, ``k_z``): then its compliances are ``g0``'s."""
+    return (
+        g.C_s is g0.C_s
+        and g.C_q is g0.C_q
+        and g.k_stru == g0.k_stru
+        and g.k_ss == g0.k_ss
+        and g.k_z == g0.k_z
+    )
 
 
 def _grasp_compliance(grasp: Grasp, c: int) -> np.ndarray:
