@@ -70,6 +70,58 @@ def phase1_program(B: BarrierFunction):
     return q, A, b, blocks
 
 
+def phase1_programs(Bs):
+    """:func:`phase1_program` of every barrier function of ``Bs`` at once: ``(q, A (G, m,
+    e + 1), b (G, m), blocks)``. The functions share one structure (the cones' contact types,
+    ``mu``, ``mu_t``, ``f_min``, ``f_max``: one row layout and one set of weights, taken from
+    the first) and differ in ``E_s`` and ``f0``; each row is the same operation on the same
+    values as in :func:`phase1_program`, so ``A[i]``, ``b[i]`` are its program bit for bit."""
+    B0 = Bs[0]
+    e, blocks = B0.e, _phase1_blocks(B0)
+    m = sum(size for _, size in blocks)
+    div, mul, neg, tail, heads, col = [], [], [], [], [], np.zeros(m)
+    r, T = 0, B0._fric
+    for j, al in enumerate(T.alpha):  # the rows of phase1_program, in its order
+        rows = T.rows[T.owner == j]
+        div.append((r, T.lin[j], al))
+        col[r] = 1.0 / al
+        scale = T.scale[T.owner == j]
+        mul += [(r + 1 + i, f, w) for i, (f, w) in enumerate(zip(rows, scale, strict=True))]
+        r += 1 + rows.size
+    nrm = B0.cones.normal
+    neg += [(r + i, f, 1.0) for i, f in enumerate(nrm)]
+    col[r : r + nrm.size] = 1.0
+    r += nrm.size
+    T = B0._max
+    for j in range(B0.cones.k):
+        rows = T.rows[T.owner == j]
+        heads.append(r)
+        col[r] = 1.0
+        tail += [(r + 1 + i, f, 1.0) for i, f in enumerate(rows)]
+        r += 1 + rows.size
+    E = np.array([B.E_s for B in Bs]).reshape(len(Bs), -1, e)  # (G, c, e)
+    f0 = np.array([B.f0 for B in Bs]).reshape(len(Bs), -1)  # (G, c)
+    A, b = np.zeros((len(Bs), m, e + 1)), np.zeros((len(Bs), m))
+    for rows_, op in ((div, "div"), (mul, "mul"), (neg, "neg"), (tail, "tail")):
+        if not rows_:
+            continue
+        at, src, w = (np.array(v) for v in zip(*rows_, strict=True))
+        if op == "div":  # -E[n] / al, f0[n] / al
+            A[:, at, :e] = -E[:, src] / w[:, None]
+            b[:, at] = f0[:, src] / w
+        elif op == "mul":  # -(scale E[rows]), scale f0[rows]
+            A[:, at, :e] = -(w[:, None] * E[:, src])
+            b[:, at] = w * f0[:, src]
+        else:  # -E[rows]; f0[nrm] - f_min, f0[rows]
+            A[:, at, :e] = -E[:, src]
+            b[:, at] = f0[:, src] - B0.f_min if op == "neg" else f0[:, src]
+    b[:, heads] = B0.f_max
+    A[:, :, e] = col
+    q = np.zeros(e + 1)
+    q[e] = -1.0
+    return q, A, b, blocks
+
+
 def strictly_feasible_start(B: BarrierFunction, cache: SolverCache | None = None):
     """``(y0, s*, solver_status)``: the phase-1 optimum, every psi <= -s* at ``y0``.
 

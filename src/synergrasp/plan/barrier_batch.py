@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..forces.barrier_function import EPS_DEFAULT, _phi, barrier_of
-from ..forces.barrier_phase1 import phase1_program, strictly_feasible_start
+from ..forces.barrier_phase1 import phase1_programs, strictly_feasible_start
 from ..forces.batch.ipm import CONVERGED, solve_cone_batch
 from ..forces.cones import NONNEG
 from ..forces.conic import SolverCache
@@ -78,7 +78,7 @@ def feasible_starts(Bs: Sequence, cache: SolverCache) -> list[tuple]:
     reaches the one minimiser from either (the qualities agree with Clarabel's start to
     round-off, ``tests/test_plan_analysis.py``)."""
     out: list = [None] * len(Bs)
-    programs = [phase1_program(B) for B in Bs]
+    programs = _programs(Bs)
     groups: dict[tuple, list[int]] = {}
     for i, (B, prog) in enumerate(zip(Bs, programs, strict=True)):
         groups.setdefault((B.e, tuple(prog[3])), []).append(i)  # one shape and cone list
@@ -105,6 +105,23 @@ def feasible_starts(Bs: Sequence, cache: SolverCache) -> list[tuple]:
             else:
                 y0, s, _ = strictly_feasible_start(B, cache)
                 out[i] = (y0, s)
+    return out
+
+
+def _programs(Bs: Sequence) -> list[tuple]:
+    """:func:`~synergrasp.forces.barrier_phase1.phase1_program` of each barrier function,
+    built together for those of one structure (contact types, ``mu``, ``mu_t``, ``f_min``,
+    ``f_max``: :func:`~synergrasp.forces.barrier_phase1.phase1_programs`, the same
+    programs bit for bit)."""
+    out: list = [None] * len(Bs)
+    groups: dict[tuple, list[int]] = {}
+    for i, B in enumerate(Bs):
+        c = B.cones
+        groups.setdefault((B.e, c.types, c.mu, c.mu_t, B.f_min, B.f_max), []).append(i)
+    for idx in groups.values():
+        q, A, b, blocks = phase1_programs([Bs[i] for i in idx])
+        for j, i in enumerate(idx):
+            out[i] = (q, A[j], b[j], blocks)
     return out
 
 
