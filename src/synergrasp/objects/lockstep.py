@@ -53,6 +53,17 @@ OPEN, SCAN, BISECT, DONE, FAIL = range(5)
 NONE, LIMIT = -2, -1
 
 
+#: The reductions on bool and float arrays as the ufuncs themselves (``ndarray.any``,
+#: ``.min`` and ``np.flatnonzero`` go through Python wrappers, a few microseconds per call on
+#: the small arrays of a round): the same results.
+_any, _min = np.logical_or.reduce, np.minimum.reduce
+
+
+def _where(a: np.ndarray) -> np.ndarray:
+    """``np.flatnonzero`` of a 1-D array."""
+    return a.nonzero()[0]
+
+
 def steps(x, dx, K: int) -> np.ndarray:
     """``x, x + dx, x + dx + dx, ...`` (B, K + 1, n) for ``x``, ``dx`` (B, n): the stepping's
     running sums (``np.add.accumulate``: each a sum of the previous one)."""
@@ -146,9 +157,9 @@ class Lockstep:
         clear = (D[..., self.driven] > tol).all(-1)  # (m, K)
         nxt = X[:, 1:]
         lo, hi = self.lo[idx][:, None], self.hi[idx][:, None]
-        out = ((nxt < lo - _LIMIT_TOL) | (nxt > hi + _LIMIT_TOL)).any(-1)
+        out = _any((nxt < lo - _LIMIT_TOL) | (nxt > hi + _LIMIT_TOL), -1)
         stop = clear | out
-        has, k = stop.any(1), stop.argmax(1)
+        has, k = _any(stop, 1), stop.argmax(1)
         r = np.arange(len(idx))
         ok = has & clear[r, k]
         for i in idx[has & ~ok].tolist():
@@ -176,7 +187,7 @@ class Lockstep:
             return
         mv = self.moving[idx]
         hit = new[:, :, None] & self.drv[None] & mv[:, None, :]  # (m, L, n)
-        any_hit = hit.any(1)
+        any_hit = _any(hit, 1)
         self.stopped[idx] = np.where(any_hit, hit.argmax(1), self.stopped[idx])
         self.moving[idx] = mv & ~any_hit
         self.touch[idx] = np.where(new, self.events[idx][:, None], self.touch[idx])
@@ -189,7 +200,7 @@ class Lockstep:
         if not len(idx):
             return
         mv = self.moving[idx]
-        live = mv.any(1)
+        live = _any(mv, 1)
         self.phase[idx[~live]] = DONE
         idx = idx[live]
         if not len(idx):
@@ -197,7 +208,7 @@ class Lockstep:
         mv = mv[live]
         v = np.where(mv, self.d[idx], 0.0)
         self.v[idx] = v
-        self.active[idx] = (self.drv[None] & mv[:, None, :]).any(-1)
+        self.active[idx] = _any(self.drv[None] & mv[:, None, :], -1)
         x, lo, hi = self.x[idx], self.lo[idx], self.hi[idx]
         # the limit each coordinate runs to, signed so that ``wall - sg x`` is the room left
         # (``hi - x`` for v > 0, ``x - lo`` for v < 0, inf for v = 0; negation is exact, so
@@ -209,7 +220,7 @@ class Lockstep:
         self.thr[idx] = np.where(
             v > 0, hi - _LIMIT_TOL, np.where(v < 0, -(lo + _LIMIT_TOL), np.inf)
         )
-        room0 = np.min((self.wall[idx] - sg * x) / self.absv[idx], axis=1)
+        room0 = _min((self.wall[idx] - sg * x) / self.absv[idx], axis=1)
         self.kcap[idx] = np.minimum(room0 / self.step, 1e6).astype(int) + 3
         self.j[idx] = 0
         self.phase[idx] = SCAN
@@ -218,11 +229,8 @@ class Lockstep:
         """The end of a segment: the moving coordinates at a limit stop; the next segment."""
         if not len(idx):
             return
-        x, v, mv = self.x[idx], self.v[idx], self.moving[idx]
-        at = mv & (
-            ((v > 0) & (x >= self.hi[idx] - _LIMIT_TOL))
-            | ((v < 0) & (x <= self.lo[idx] + _LIMIT_TOL))
-        )
+        mv = self.moving[idx]
+        at = mv & (self.sg[idx] * self.x[idx] >= self.thr[idx])  # the segment's limit test
         self.stopped[idx] = np.where(at, LIMIT, self.stopped[idx])
         self.moving[idx] = mv & ~at
         self._segment(idx)
@@ -256,21 +264,21 @@ class Lockstep:
         X = steps(x, self.step * v, W)
         bases = X[:, :-1]
         sg = self.sg[idx][:, None]
-        room = np.min((self.wall[idx][:, None] - sg * bases) / self.absv[idx][:, None], 2)
+        room = _min((self.wall[idx][:, None] - sg * bases) / self.absv[idx][:, None], 2)
         inside = np.arange(W) < rem[:, None]
         short = (room < self.step) & inside
         hs = np.full((len(idx), W), self.step)
-        has_s, ks = short.any(1), short.argmax(1)
-        r = np.flatnonzero(has_s)
+        has_s, ks = _any(short, 1), short.argmax(1)
+        r = _where(has_s)
         Xs = X[:, 1:].copy()
         if len(r):
             hs[r, ks[r]] = room[r, ks[r]]
             Xs[r, ks[r]] = bases[r, ks[r]] + room[r, ks[r], None] * v[r]
-        lim = (sg * Xs >= self.thr[idx][:, None]).any(2)  # a moving coordinate at its limit
+        lim = _any(sg * Xs >= self.thr[idx][:, None], 2)  # a moving coordinate at its limit
         lim &= inside & (~has_s[:, None] | (np.arange(W) <= ks[:, None]))
         end = np.where(has_s, ks, W + rem)  # the last step: first short, or the cap
         end = np.minimum(end, rem - 1)
-        end = np.where(lim.any(1), np.minimum(end, lim.argmax(1)), end)
+        end = np.where(_any(lim, 1), np.minimum(end, lim.argmax(1)), end)
         ended = end < W
         return Xs, bases, hs, np.where(ended, end + 1, W), ended
 
@@ -278,7 +286,7 @@ class Lockstep:
         """For every scanning candidate without a request: skip the steps its bound clears
         (ending segments where the whole rest is cleared) until the first that may be in the
         band, and name the steps to evaluate from there (``self.pending``)."""
-        need = np.flatnonzero(self.phase == SCAN)
+        need = _where(self.phase == SCAN)
         A = min(max(BUDGET // max(len(need), 1), AHEAD), AHEAD_MAX)  # steps per candidate
         A = A if self.field.reach is not None else CHUNK
         reqs = []
@@ -291,11 +299,11 @@ class Lockstep:
             if self.field.reach is not None:
                 M = self.field.motion(self.x[need][:, None], X)  # (m, W, L)
                 gap = np.where(self.active[need][:, None], self.lb[need][:, None] - M, np.inf)
-                maybe = (gap.min(-1) <= self.tol) & valid
+                maybe = (_min(gap, -1) <= self.tol) & valid
             else:  # no bound: every step may touch (M unused)
                 maybe, M = valid, np.zeros(valid.shape + (len(self.field.names),))
-            has = maybe.any(1)
-            r = np.flatnonzero(~has)
+            has = _any(maybe, 1)
+            r = _where(~has)
             if len(r):  # the whole window cleared: move to its last step
                 last, who = nv[r] - 1, need[r]
                 self.x[who] = X[r, last]
@@ -306,7 +314,7 @@ class Lockstep:
                 again = who[done][self.phase[who[done]] == SCAN]
             else:
                 again = np.zeros(0, int)
-            h = np.flatnonzero(has)
+            h = _where(has)
             if len(h):
                 i0 = maybe[h].argmax(1)
                 k = np.minimum(i0[:, None] + np.arange(A), nv[h, None] - 1)  # (m, A) clipped
@@ -323,24 +331,24 @@ class Lockstep:
         event (bisected if it passed through the band), else the scan goes on from the last."""
         p, tol = self.pending, self.tol
         idx, ok = p["idx"], p["ok"]
-        G = np.where(self.active[idx][:, None], D, np.inf).min(-1)
+        G = _min(np.where(self.active[idx][:, None], D, np.inf), -1)
         G = np.where(ok, G, np.inf)
         band = G <= tol
-        has, f = band.any(1), band.argmax(1)
+        has, f = _any(band, 1), band.argmax(1)
         r = np.arange(len(idx))
         Gf = G[r, f]
         deep = has & (Gf < -tol)
-        e = np.flatnonzero(has & ~deep)
+        e = _where(has & ~deep)
         if len(e):
             self._event(idx[e], p["X"][e, f[e]], D[e, f[e]])
-        b = np.flatnonzero(deep)
+        b = _where(deep)
         if len(b):
             w = idx[b]
             self.base[w] = p["bases"][b, f[b]]
             self.a[w], self.b[w] = 0.0, p["hs"][b, f[b]]
             self.row_b[w], self.it[w] = D[b, f[b]], 0
             self.phase[w] = BISECT
-        c = np.flatnonzero(~has)
+        c = _where(~has)
         if len(c):
             last = ok[c].sum(1) - 1
             w = idx[c]
@@ -374,7 +382,7 @@ class Lockstep:
         for level in range(int(np.log2(ms.shape[1] + 1))):
             flat = (2**level - 1) + node
             m, rw = ms[r, flat], D[r, flat]
-            gm = np.where(act, rw, np.inf).min(-1)
+            gm = _min(np.where(act, rw, np.inf), -1)
             up, down = walking & (gm > tol), walking & (gm < -tol)
             inband = walking & ~up & ~down
             a, b = np.where(up, m, a), np.where(down, m, b)
@@ -387,7 +395,7 @@ class Lockstep:
         out = ~found & (it >= BISECTIONS)
         h, row = np.where(out, b, h), np.where(out[:, None], row_b, row)
         self.a[idx], self.b[idx], self.row_b[idx], self.it[idx] = a, b, row_b, it
-        fin = np.flatnonzero(found | out)
+        fin = _where(found | out)
         if len(fin):
             w = idx[fin]
             self._event(w, self.base[w] + h[fin, None] * self.v[w], row[fin])
@@ -398,8 +406,8 @@ class Lockstep:
         L, n = len(self.field.names), self.x.shape[1]
         while True:
             self._scan_requests()
-            o = np.flatnonzero(self.phase == OPEN)
-            bi = np.flatnonzero(self.phase == BISECT)
+            o = _where(self.phase == OPEN)
+            bi = _where(self.phase == BISECT)
             C = min(max(OPEN_BUDGET // max(len(o), 1), CHUNK), OPEN_MAX)  # opening steps each
             Xo = steps(self.x[o], -(self.step * self.d[o]), C)
             ms = self._tree(bi) if len(bi) else np.zeros((0, 1))
