@@ -7,10 +7,11 @@ and its decoded values, status, reason, quality, loss, contacts, closure data, t
 is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
 :func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
 
-The search hands each generation's rows to a :class:`GenerationWriter`, which builds, writes,
-fsyncs and renames the files in order on one background thread while the next generations are
-evaluated (the fsyncs wait on the disk, not the processor: about 4 ms each, two per file, as
-long as a round's evaluation on a busy disk); a file appears only once it is on disk, as before.
+The search hands each generation's rows to a :class:`GenerationWriter`: it writes the
+temporary file at once and leaves the fsyncs and the rename to one background thread, in
+order, while the next generations are evaluated (an fsync waits on the disk, not the
+processor: up to several ms each on a busy disk, two per file); a file still appears only
+once it is on disk.
 
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
 gives the same candidates; a generation whose file exists is told its stored losses instead of
@@ -29,7 +30,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InputError
-from ..io.atomic import atomic_write_bytes
+from ..io.atomic import atomic_write_bytes, publish, write_temporary
 
 FORMAT = "synergrasp-plan/1"
 _GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")
@@ -167,11 +168,13 @@ def write_generation(out: Path, restart: int, generation: int, rows: list[dict])
 
 
 class GenerationWriter:
-    """:func:`write_generation` on one background thread, in the order of :meth:`submit`.
+    """:func:`write_generation`, its fsyncs and rename on one background thread in the order
+    of :meth:`submit` (the temporary file is written by :meth:`submit` itself: building and
+    encoding the table holds the interpreter, an fsync does not).
 
-    The search goes on while the files are written and flushed; a killed run loses the
-    generations not yet renamed into place, which resume evaluates again (the replay asks the
-    same candidates). An error of a write is raised by the next :meth:`submit` or by
+    The search goes on while the files are flushed; a killed run loses the generations not
+    yet renamed into place, which resume evaluates again (the replay asks the same
+    candidates). An error of a flush is raised by the next :meth:`submit` or by
     :meth:`close`, which waits for every file (use it as a context manager)."""
 
     def __init__(self, out: Path):
@@ -183,10 +186,13 @@ class GenerationWriter:
 
     def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
         """Queue one generation's rows (not changed afterwards)."""
+        import pyarrow.parquet as pq
+
         self._check()
-        self._futures.append(
-            self._pool.submit(write_generation, self.out, restart, generation, rows)
-        )
+        table = _table(rows)
+        path = self.out / "candidates" / gen_name(restart, generation)
+        tmp = write_temporary(path, lambda tmp: pq.write_table(table, tmp))
+        self._futures.append(self._pool.submit(publish, tmp, path))
 
     def _check(self) -> None:
         done = [f for f in self._futures if f.done()]
