@@ -57,18 +57,20 @@ def test_background_writes_equal_the_synchronous_ones(generations, tmp_path):
 
 
 def test_a_failed_write_is_raised(generations, tmp_path):
-    """No candidates/ directory: the temporary cannot be written, submit raises at once; a
-    rename that fails on the thread (a directory in the file's place) is raised by close,
-    and the generations queued before it are on disk."""
+    """Writes fail on the thread: no candidates/ directory (the temporary cannot be written),
+    raised by close; a rename that fails (a directory in the file's place) is raised by the
+    next submit or close, and the generations queued before it are on disk."""
+    writer = GenerationWriter(tmp_path / "missing")
+    writer.submit(0, 0, generations[0][1])
     with pytest.raises(FileNotFoundError):
-        GenerationWriter(tmp_path / "missing").submit(0, 0, generations[0][1])
+        writer.close()
     out = tmp_path / "out"
     (out / "candidates" / "gen-000-00001.parquet").mkdir(parents=True)
     (out / "candidates" / "gen-000-00001.parquet" / "x").write_text("in the way")
     writer = GenerationWriter(out)
     writer.submit(0, 0, generations[0][1])
     writer.submit(0, 1, generations[1][1])
-    with pytest.raises(OSError):
+    with pytest.raises(IsADirectoryError):
         writer.close()
     U, _ = read_generation(out, 0, 0)
     assert len(U) == len(generations[0][1])

@@ -23,18 +23,8 @@ def fsync_path(path: Path) -> None:
 
 def atomic_write_bytes(path: Path, write: Callable[[Path], object]) -> None:
     """Write ``path`` atomically: ``write(tmp)`` to a hidden file beside it, fsync, rename."""
-    publish(write_temporary(path, write), path)
-
-
-def write_temporary(path: Path, write: Callable[[Path], object]) -> Path:
-    """``write(tmp)`` to the hidden temporary beside ``path``; returns it (for :func:`publish`)."""
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
     write(tmp)
-    return tmp
-
-
-def publish(tmp: Path, path: Path) -> None:
-    """Flush the temporary ``tmp`` to disk and rename it to ``path``, then flush the directory."""
     fsync_path(tmp)
     os.replace(tmp, path)
     fsync_path(path.parent)

@@ -7,11 +7,11 @@ and its decoded values, status, reason, quality, loss, contacts, closure data, t
 is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
 :func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
 
-The search hands each generation's rows to a :class:`GenerationWriter`: it writes the
-temporary file at once and leaves the fsyncs and the rename to one background thread, in
-order, while the next generations are evaluated (an fsync waits on the disk, not the
-processor: up to several ms each on a busy disk, two per file); a file still appears only
-once it is on disk.
+The search hands each generation's rows to a :class:`GenerationWriter`: it builds the table
+at once and leaves the encoding, the fsyncs and the rename to one background thread, in
+order, while the next generations are evaluated (pyarrow encodes without holding the
+interpreter, and an fsync waits on the disk, not the processor: up to several ms each on a
+busy disk, two per file); a file still appears only once it is on disk.
 
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
 gives the same candidates; a generation whose file exists is told its stored losses instead of
@@ -30,7 +30,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import InputError
-from ..io.atomic import atomic_write_bytes, publish, write_temporary
+from ..io.atomic import atomic_write_bytes
 
 FORMAT = "synergrasp-plan/1"
 _GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")
@@ -160,21 +160,17 @@ def _table(rows: list[dict]):
 
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
     """Write one generation's rows atomically."""
-    import pyarrow.parquet as pq
-
-    table = _table(rows)
-    path = out / "candidates" / gen_name(restart, generation)
-    atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
+    _write_table(_table(rows), out / "candidates" / gen_name(restart, generation))
 
 
 class GenerationWriter:
-    """:func:`write_generation`, its fsyncs and rename on one background thread in the order
-    of :meth:`submit` (the temporary file is written by :meth:`submit` itself: building and
-    encoding the table holds the interpreter, an fsync does not).
+    """:func:`write_generation` on one background thread in the order of :meth:`submit`
+    (the table is built by :meth:`submit` itself: that holds the interpreter; the encoding,
+    fsyncs and rename do not).
 
-    The search goes on while the files are flushed; a killed run loses the generations not
+    The search goes on while the files are written; a killed run loses the generations not
     yet renamed into place, which resume evaluates again (the replay asks the same
-    candidates). An error of a flush is raised by the next :meth:`submit` or by
+    candidates). An error of a write is raised by the next :meth:`submit` or by
     :meth:`close`, which waits for every file (use it as a context manager)."""
 
     def __init__(self, out: Path):
@@ -186,13 +182,10 @@ class GenerationWriter:
 
     def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
         """Queue one generation's rows (not changed afterwards)."""
-        import pyarrow.parquet as pq
-
         self._check()
         table = _table(rows)
         path = self.out / "candidates" / gen_name(restart, generation)
-        tmp = write_temporary(path, lambda tmp: pq.write_table(table, tmp))
-        self._futures.append(self._pool.submit(publish, tmp, path))
+        self._futures.append(self._pool.submit(_write_table, table, path))
 
     def _check(self) -> None:
         done = [f for f in self._futures if f.done()]
@@ -212,6 +205,14 @@ class GenerationWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _write_table(table, path: Path) -> None:
+    """Write ``table`` atomically to ``path`` (pyarrow releases the interpreter while it
+    encodes and writes; the fsyncs wait on the disk)."""
+    import pyarrow.parquet as pq
+
+    atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
 
 
 def stored_generations(out: Path) -> set[tuple[int, int]]:
