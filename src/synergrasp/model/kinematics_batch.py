@@ -193,11 +193,11 @@ def tree_kinematics_batch(
     X_PL = np.empty((B, len(tree.links), 4, 4))
     z = np.empty((B, nq, 3)) if axes else None
     o = np.empty((B, nq, 3)) if axes else None
-    prev, X = np.zeros(0, int), None  # the previous level's links and their poses
+    prev, last = np.zeros(0, int), None  # the previous level's links and their poses
     for lv in _plan(tree):
         # a chain (each parent the previous level's link in its place): the previous level's
         # poses themselves, X_PL holds their copy
-        chained = X is not None and np.array_equal(lv.parents, prev)
+        chain = last if last is not None and np.array_equal(lv.parents, prev) else None
         if lv.parents[0] < 0:  # the root level (one link)
             root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
             X = np.broadcast_to(root, (B,) + root.shape).copy()
@@ -205,9 +205,9 @@ def tree_kinematics_batch(
             X = np.broadcast_to(lv.fixed, (B,) + lv.fixed.shape[1:]).copy()
         elif lv.before is None:
             # a copy: the level's links are written in place
-            X = X if chained else np.array(X_PL[:, lv.src])
+            X = chain if chain is not None else np.array(X_PL[:, lv.src])
         else:
-            X = (X if chained else X_PL[:, lv.src]) @ lv.before
+            X = (chain if chain is not None else X_PL[:, lv.src]) @ lv.before
         for sl in lv.slots:
             whole = len(sl.where) == len(lv.links)  # every link of the level: no gather
             Y = X if whole else X[:, sl.where]
@@ -229,5 +229,5 @@ def tree_kinematics_batch(
             else:
                 X[:, sl.where] = Y if sl.after is None else Y @ sl.after
         X_PL[:, lv.at] = X
-        prev = lv.links
+        prev, last = lv.links, X
     return X_PL, z, o

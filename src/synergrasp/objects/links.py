@@ -201,7 +201,8 @@ class CapsuleLinks:
         masks = self.__dict__.get("_masks")
         if masks is None:
             _, s_base, _, tip = self._segment_plan()
-            masks = (~np.isnan(s_base).any(1), np.flatnonzero(np.any(tip != 0, axis=1)))
+            based = ~np.any(np.isnan(s_base), axis=1)
+            masks = (np.asarray(based, bool), np.flatnonzero(np.any(tip != 0, axis=1)))
             object.__setattr__(self, "_masks", masks)
         return masks
 
