@@ -7,6 +7,12 @@ and its decoded values, status, reason, quality, loss, contacts, closure data, t
 is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
 :func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
 
+The search hands each generation's rows to a :class:`GenerationWriter`: it builds the table
+at once and leaves the encoding, the fsyncs and the rename to one background thread, in
+order, while the next generations are evaluated (pyarrow encodes without holding the
+interpreter, and an fsync waits on the disk, not the processor: up to several ms each on a
+busy disk, two per file); a file still appears only once it is on disk.
+
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
 gives the same candidates; a generation whose file exists is told its stored losses instead of
 being evaluated again (its candidates are checked to be the stored ones), so a run killed at
@@ -154,10 +160,58 @@ def _table(rows: list[dict]):
 
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
     """Write one generation's rows atomically."""
+    _write_table(_table(rows), out / "candidates" / gen_name(restart, generation))
+
+
+class GenerationWriter:
+    """:func:`write_generation` on one background thread in the order of :meth:`submit`
+    (the table is built by :meth:`submit` itself: that holds the interpreter; the encoding,
+    fsyncs and rename do not).
+
+    The search goes on while the files are written; a killed run loses the generations not
+    yet renamed into place, which resume evaluates again (the replay asks the same
+    candidates). An error of a write is raised by the next :meth:`submit` or by
+    :meth:`close`, which waits for every file (use it as a context manager)."""
+
+    def __init__(self, out: Path):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.out = Path(out)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan-store")
+        self._futures: list = []
+
+    def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
+        """Queue one generation's rows (not changed afterwards)."""
+        self._check()
+        table = _table(rows)
+        path = self.out / "candidates" / gen_name(restart, generation)
+        self._futures.append(self._pool.submit(_write_table, table, path))
+
+    def _check(self) -> None:
+        done = [f for f in self._futures if f.done()]
+        self._futures = [f for f in self._futures if not f.done()]
+        for f in done:
+            f.result()  # re-raises the write's error
+
+    def close(self) -> None:
+        """Wait until every queued file is written; raise the first write error."""
+        self._pool.shutdown(wait=True)
+        futures, self._futures = self._futures, []
+        for f in futures:
+            f.result()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _write_table(table, path: Path) -> None:
+    """Write ``table`` atomically to ``path`` (pyarrow releases the interpreter while it
+    encodes and writes; the fsyncs wait on the disk)."""
     import pyarrow.parquet as pq
 
-    table = _table(rows)
-    path = out / "candidates" / gen_name(restart, generation)
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
 
 
