@@ -537,6 +537,36 @@ def test_result_builder_is_the_constructor(precision_grasp):
         built.value = 0.0  # type: ignore[misc]
 
 
+def test_problem_and_solution_builders_are_the_constructors(precision_grasp):
+    """``ForceProblem.from_arrays`` and ``single._fast_solution`` (one dictionary update each)
+    build the objects their dataclass constructors build: every field the same object, frozen;
+    a subclass of ``ForceProblem`` still goes through its constructor."""
+    from synergrasp.forces.batch.single import FastSolution, _fast_solution
+    from synergrasp.forces.problem import ForceProblem
+
+    g = precision_grasp
+    m = g.internal_forces()
+    p = ForceProblem.from_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, None, 0.1, 30.0)
+    values = {f.name: getattr(p, f.name) for f in dataclasses.fields(ForceProblem)}
+    fresh = ForceProblem(**values)
+    assert vars(p).keys() == vars(fresh).keys() and p.model is None and p.f_max == 30.0
+    for f in dataclasses.fields(ForceProblem):
+        assert getattr(p, f.name) is getattr(fresh, f.name), f.name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.f_max = 1.0  # type: ignore[misc]
+
+    class Sub(ForceProblem):
+        pass
+
+    sub = Sub.from_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, None, 0.1, 30.0)
+    assert type(sub) is Sub and np.array_equal(sub.E_s, p.E_s)
+    args = (np.zeros(3), np.ones(4), 7, "ipm converged, certified", (1.0,), None)
+    built, ref = _fast_solution(*args), FastSolution(*args)
+    assert vars(built).keys() == vars(ref).keys()
+    for f in dataclasses.fields(FastSolution):
+        assert getattr(built, f.name) is getattr(ref, f.name), f.name
+
+
 def test_relaxation_force_norms_are_the_cones(random_grasps):
     """The relaxed solve's ``||f_i||`` by one product (``single._relaxation``'s ``agg``) equals
     :meth:`ContactCones.force_norms` to rounding on seeded random forces of every contact mix."""

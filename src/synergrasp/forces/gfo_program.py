@@ -25,6 +25,7 @@ from __future__ import annotations
 import enum
 import functools
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -44,7 +45,11 @@ class Cost(enum.Enum):
 
     @classmethod
     def parse(cls, value) -> Cost:
-        return parse_choice(cls, value, "cost")
+        """The member named ``value`` (a member, or its name in any case)."""
+        if value.__class__ is cls:  # the common cases without parse_choice's general path
+            return value
+        member = cls._value2member_map_.get(value) if value.__class__ is str else None
+        return cast(Cost, member) if member is not None else parse_choice(cls, value, "cost")
 
 
 def weight_of(cost: Cost, J, S) -> np.ndarray | None:

@@ -165,8 +165,13 @@ def solve_gfo(
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
     fallback = None
     if method == "fast":
-        solve_fast, margin_certificate, infeasible_program = _solve_fast()
+        solve_fast, margin_certificate, infeasible_program, fast_solution = _solve_fast()
         fast, fallback = solve_fast(problem, cost, W)
+        if fast.__class__ is fast_solution:  # certified optimal (the common case first)
+            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
+            return _optimum(
+                problem, cost, fast.plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag
+            )
         if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
             info: dict[str, Any] = dict(
                 solver_status=fast.status, iterations=fast.iterations, method="fast"
@@ -175,10 +180,6 @@ def solve_gfo(
         if isinstance(fast, infeasible_program):  # Farkas ray: the closure test decides
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             return _infeasible(problem, cost, cache, info)
-        if fast is not None:
-            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
-            plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
-            return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
     elif method not in METHODS:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if problem.model is not None and (method == "structured" or _hand_on(problem, method)):
@@ -212,13 +213,14 @@ def _hand_on(problem: ForceProblem, method: str) -> bool:
 @functools.cache
 def _solve_fast():
     """:func:`synergrasp.forces.batch.single.solve_fast`, its margin certificate
-    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`) and its proof of an
-    infeasible program (:class:`synergrasp.forces.batch.single.InfeasibleProgram`), imported on
+    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`), its proof of an
+    infeasible program (:class:`synergrasp.forces.batch.single.InfeasibleProgram`) and its
+    certified solution (:class:`synergrasp.forces.batch.single.FastSolution`), imported on
     first use (they load the compiled method)."""
-    from .batch.single import InfeasibleProgram, solve_fast
+    from .batch.single import FastSolution, InfeasibleProgram, solve_fast
     from .batch.single_closure import MarginCertificate
 
-    return solve_fast, MarginCertificate, InfeasibleProgram
+    return solve_fast, MarginCertificate, InfeasibleProgram, FastSolution
 
 
 def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:
@@ -321,7 +323,7 @@ def _optimum(
         value=value,
         y=y,
         f=f,
-        f_contact=cones.split(f),
+        f_contact=tuple([f[s] for s in cones.slices]),  # cones.split(f): f is a float array
         tau=tau,
         eta=eta,
         cone_violation=viol,

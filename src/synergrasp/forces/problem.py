@@ -164,7 +164,16 @@ class ForceProblem:
             tau_max = check_tau_max(tau_max, J.shape[1])
         if not (type(rank_G) is int and 0 <= rank_G <= 6):  # the common case without the ABC test
             rank_G = check_rank_G(rank_G)
-        return cls(cones, E_s, rank_G, f0, f_min, f_max, J, S, tau_max)
+        if cls is not ForceProblem:
+            return cls(cones, E_s, rank_G, f0, f_min, f_max, J, S, tau_max)
+        # the frozen dataclass's fields set by one dictionary update instead of ten
+        # object.__setattr__ calls (about 1.5 us per solve): the same object, no __post_init__
+        out = object.__new__(ForceProblem)
+        out.__dict__.update(
+            cones=cones, E_s=E_s, rank_G=rank_G, f0=f0, f_min=f_min, f_max=f_max, J=J, S=S,
+            tau_max=tau_max, model=None,
+        )  # fmt: skip
+        return out
 
     @classmethod
     def from_grasp(

@@ -52,7 +52,7 @@ from typing import cast
 import numpy as np
 
 from ..cones import ContactCones
-from ..gfo_program import Cost
+from ..gfo_program import Cost, GFOPlan
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
 from .ipm import INFEASIBLE, STATUS_NAMES, _ipm, infeasibility_radius
@@ -128,7 +128,7 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
     f_max = problem.f_max if plan.fmax_rows.size else 0.0
     f0, m0 = problem.f0, cast(np.ndarray, plan.M).shape[0]
     tail = np.zeros(m - m0)  # the reduced epigraph's (rho, E^T f0), as _assemble computes it
-    if m > m0 and f0.any():
+    if m > m0 and np.count_nonzero(f0):
         p = E.T @ f0
         tail[1:] = p
         d = f0 - E @ p
@@ -172,14 +172,37 @@ def _solve_rows(plan: SinglePlan, E, h, q):
 @dataclass(frozen=True, eq=False)
 class FastSolution:
     """A certified interior-point solution in the terms of the Clarabel path: ``x`` (y, or
-    (y, r) for finf), ``z`` in Clarabel's row layout and scale, ``iterations``, ``status`` and
-    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau)`` of the result."""
+    (y, r) for finf), ``z`` in Clarabel's row layout and scale, ``iterations``, ``status``,
+    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau)`` of the result and
+    ``plan`` the pattern's Clarabel plan (:func:`~synergrasp.forces.gfo_program.gfo_plan`: the
+    layout of ``z``)."""
 
     x: np.ndarray
     z: np.ndarray
     iterations: int
     status: str
     diag: tuple
+    plan: GFOPlan
+
+
+def _fast_solution(x, z, iterations: int, status: str, diag: tuple, plan) -> FastSolution:
+    """``FastSolution(...)`` with its fields set by one dictionary update instead of six
+    frozen ``object.__setattr__`` calls (the same object; no ``__post_init__``)."""
+    out = object.__new__(FastSolution)
+    out.__dict__.update(x=x, z=z, iterations=iterations, status=status, diag=diag, plan=plan)
+    return out
+
+
+def _clarabel_duals(plan: SinglePlan, z: np.ndarray, scale: float, m: int) -> np.ndarray:
+    """``z`` of ``plan``'s program in Clarabel's layout (``m`` rows; rows Clarabel has and this
+    program has not, 0), times ``scale``: by slices where the rows are one run."""
+    out = np.zeros(m)
+    if plan.gather is not None:
+        ours, theirs = plan.gather
+        np.multiply(z[ours], scale, out=out[theirs])
+    else:
+        out[plan.theirs] = z[plan.ours] * scale
+    return out
 
 
 #: Run the closure test (:mod:`.single_closure`) before the GFO where it can decide it
@@ -230,16 +253,18 @@ RELAX_F_MAX = True
 
 
 @functools.lru_cache(maxsize=512)
-def _relaxation(cost: Cost, cones: ContactCones, e: int) -> tuple[SinglePlan, int, np.ndarray]:
-    """``(plan, m, agg)`` of the relaxation of a pattern (cached): the plan of its program
-    without the ``f_max`` cones, the number of rows ``m`` of the GFO's Clarabel layout with
-    them, and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
+def _relaxation(
+    cost: Cost, cones: ContactCones, e: int
+) -> tuple[SinglePlan, SinglePlan, np.ndarray]:
+    """``(plan, full, agg)`` of the relaxation of a pattern (cached): the plan of its program
+    without the ``f_max`` cones, the plan with them (whose Clarabel layout the duals take),
+    and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
     (``||f_i||² = (agg @ (f * f))_i``, :meth:`~synergrasp.forces.cones.ContactCones.force_norms`
     in one product: 1.3 instead of 4.2 us with the largest)."""
     plan = single_plan(cost, cones, e, False, ())
     agg = np.zeros((cones.k, cones.c))
     agg[cones.force_owner, cones.force_rows] = 1.0
-    return plan, single_plan(cost, cones, e, True, ()).m_clarabel, agg
+    return plan, single_plan(cost, cones, e, True, ()), agg
 
 
 def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
@@ -247,7 +272,7 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     the certificates accept that optimum and its forces meet ``f_max``; what decides it when
     the method proves the relaxation infeasible (then so is the GFO: :func:`_undecided`); else
     None."""
-    plan, m_full, agg = _relaxation(cost, problem.cones, problem.e)
+    plan, full, agg = _relaxation(cost, problem.cones, problem.e)
     x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         return _undecided(problem, int(it[0]), radius) if radius >= INFEASIBLE_RADIUS else None
@@ -256,12 +281,12 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
         return None
     # the relaxation's rows (cones, f_min) are the first rows of the GFO's Clarabel layout;
     # its f_max rows get 0
-    z_out = np.zeros(m_full)
-    z_out[plan.theirs] = z[plan.ours] * upper
-    status = _RELAXED_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified, f_max relaxed"
+    z_out = _clarabel_duals(plan, z, upper, full.m_clarabel)
+    st0 = int(st[0])
+    status = _RELAXED_TEXT.get(st0) or f"ipm status {st0}, certified, f_max relaxed"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), excess, tau)
-    return FastSolution(x[: plan.e], z_out, int(it[0]), status, diag)
+    return _fast_solution(x[: plan.e], z_out, int(it[0]), status, diag, full.ref)
 
 
 def solve_fast(
@@ -277,12 +302,14 @@ def solve_fast(
     """
     if CLOSURE_FIRST and (closure := _closure(problem)) is not None:
         return closure, ""
-    key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
-    if RELAX_F_MAX and cost is Cost.F2 and problem.has_f_max and not problem.tau_rows:
+    tau_rows = problem.tau_rows
+    has_f_max = problem.has_f_max
+    if RELAX_F_MAX and cost is Cost.F2 and has_f_max and not tau_rows:
         relaxed = _solve_relaxed(problem, cost, W_u)
         if relaxed is not None:
             return relaxed, ""
+    key = (cost, problem.cones, problem.e, has_f_max, tau_rows)
     plan = single_plan(*key)
     x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
     if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:
@@ -294,13 +321,12 @@ def solve_fast(
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
-    z_out = np.zeros(plan.m_clarabel)
-    z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
+    z_out = _clarabel_duals(plan, z, 1.0 if cost is Cost.FINF else upper, plan.m_clarabel)
     x_out = x if cost is Cost.FINF else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
-    return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
+    return _fast_solution(x_out, z_out, int(it[0]), status, diag, plan.ref), ""
 
 
 def _closure(problem: ForceProblem) -> MarginCertificate | None:

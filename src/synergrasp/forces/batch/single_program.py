@@ -14,7 +14,7 @@ from typing import cast
 import numpy as np
 
 from ..cones import NONNEG, ContactCones
-from ..gfo_program import Cost, gfo_plan
+from ..gfo_program import Cost, GFOPlan, gfo_plan
 from ..problem import ForceProblem
 
 
@@ -42,7 +42,10 @@ class SinglePlan:
     gstart)`` the program's rows as multiples of rows of ``E_s`` or of unit vectors for the
     compiled ``solve_rows`` (:func:`_structured_rows`; None where a row is neither);
     ``G_fixed`` (m, e + 1) ``G`` with zeros where ``-(M E_s)`` goes (the ``t`` column and the
-    tail; with ``M``), copied and completed per problem by one product.
+    tail; with ``M``), copied and completed per problem by one product; ``ref`` the pattern's
+    Clarabel plan (:func:`~synergrasp.forces.gfo_program.gfo_plan`, for the duals' layout);
+    ``gather`` ``(ours, theirs)`` as slices where both are one run of consecutive rows (the
+    duals copied by slicing; None otherwise).
     """
 
     cost: Cost
@@ -72,6 +75,8 @@ class SinglePlan:
     tail: np.ndarray | None
     rows: tuple | None = None
     G_fixed: np.ndarray | None = None
+    ref: GFOPlan | None = None
+    gather: tuple[slice, slice] | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -170,6 +175,8 @@ def single_plan(
         rows=_structured_rows(M, col, cones, e)
         if M is not None and tail is not None and has_f_max
         else None,
+        ref=ref,
+        gather=_runs(ours, theirs[ours]),
         spec=np.array(
             [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)]
             + [int(reduced)],
@@ -202,6 +209,18 @@ def _structured_rows(M: np.ndarray, col: np.ndarray, cones: ContactCones, e: int
     alpha[m0 + 1 :] = -1.0
     alpha[ref < 0] = 0.0
     return ref, alpha, cones.offsets.astype(np.int64)
+
+
+def _runs(ours: np.ndarray, theirs: np.ndarray) -> tuple[slice, slice] | None:
+    """``(ours, theirs)`` as slices when each is one run of consecutive rows, else None."""
+    n = ours.size
+    if (
+        n
+        and np.array_equal(np.diff(ours), np.ones(n - 1))
+        and np.array_equal(np.diff(theirs), np.ones(n - 1))
+    ):
+        return slice(int(ours[0]), int(ours[0]) + n), slice(int(theirs[0]), int(theirs[0]) + n)
+    return None
 
 
 def _fixed_part(col: np.ndarray, tail: np.ndarray | None, e: int) -> np.ndarray:
