@@ -71,13 +71,30 @@ static void certify(const double *G, const double *h, const double *c, const dou
     out[8] = fmax, out[9] = sqrt(ff);
     double orth = 0.0;
     if (spec[9] != 0)
-        for (long a = 0; a < ne; a++)
-            for (long b = a; b < ne; b++) {
+        for (long a = 0; a < ne; a++) {
+            long b = a;
+            for (; b + 4 <= ne; b += 4) { /* four columns' sums at a time, each in row order */
+                double acc[4] = {0.0, 0.0, 0.0, 0.0};
+                for (long i = 0; i < nf; i++) {
+                    double ea = E[i * ne + a];
+                    const double *eb = E + i * ne + b;
+                    acc[0] += ea * eb[0];
+                    acc[1] += ea * eb[1];
+                    acc[2] += ea * eb[2];
+                    acc[3] += ea * eb[3];
+                }
+                for (int u = 0; u < 4; u++) {
+                    double d = fabs(acc[u] - (a == b + u ? 1.0 : 0.0));
+                    if (d > orth || isnan(d)) orth = d;
+                }
+            }
+            for (; b < ne; b++) {
                 double acc = 0.0;
                 for (long i = 0; i < nf; i++) acc += E[i * ne + a] * E[i * ne + b];
                 double d = fabs(acc - (a == b ? 1.0 : 0.0));
                 if (d > orth || isnan(d)) orth = d;
             }
+        }
     out[10] = orth;
 }
 

@@ -154,11 +154,27 @@ static void gemv_t(const double *A, const double *v, const double *b, double alp
 }
 
 /* out = b + alpha A v, A (m, n), by row dot products, each summed in column order: the sums
- * of gemv_t on A^T, bit for bit, without forming A^T; the rows are independent chains, which
- * the processor overlaps.  out must not alias b or v. */
+ * of gemv_t on A^T, bit for bit, without forming A^T; four rows' sums at a time, independent
+ * chains in one loop (each still in column order).  out must not alias b or v. */
 static void gemv(const double *A, const double *v, const double *b, double alpha, double *out,
                  int m, int n) {
-    for (int i = 0; i < m; i++) {
+    int i = 0;
+    for (; i + 4 <= m; i += 4) {
+        const double *a0 = A + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+        for (int j = 0; j < n; j++) {
+            double vj = v[j];
+            t0 += a0[j] * vj;
+            t1 += a1[j] * vj;
+            t2 += a2[j] * vj;
+            t3 += a3[j] * vj;
+        }
+        out[i] = b[i] + alpha * t0;
+        out[i + 1] = b[i + 1] + alpha * t1;
+        out[i + 2] = b[i + 2] + alpha * t2;
+        out[i + 3] = b[i + 3] + alpha * t3;
+    }
+    for (; i < m; i++) {
         const double *a = A + (size_t)i * n;
         double t = 0.0;
         for (int j = 0; j < n; j++) t += a[j] * v[j];
@@ -166,14 +182,16 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
     }
 }
 
-/* H += the lower triangle of A^T T, A and T (m, n), H (n, n) with row stride nh, by rank-one
- * updates row by row: each entry summed in row order, the inner loop vectorises; four rows per
- * pass over H, as in gemv_t.  gram (T = A) and the structured rows' B^T (C B) use it. */
-static void gram_acc(const double *A, const double *T, double *H, int m, int n, int nh) {
+/* H += the lower triangle of A^T T, A and T (m, n) with row stride ld >= n, H (n, n) with row
+ * stride nh, by rank-one updates row by row: each entry summed in row order, the inner loop
+ * vectorises; four rows per pass over H, as in gemv_t.  gram (T = A) and the structured rows'
+ * B^T (C B) use it. */
+static void gram_acc_ld(const double *A, const double *T, double *H, int m, int n, int ld,
+                        int nh) {
     int r = 0;
     for (; r + 4 <= m; r += 4) {
-        const double *a0 = A + (size_t)r * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
-        const double *t0 = T + (size_t)r * n, *t1 = t0 + n, *t2 = t1 + n, *t3 = t2 + n;
+        const double *a0 = A + (size_t)r * ld, *a1 = a0 + ld, *a2 = a1 + ld, *a3 = a2 + ld;
+        const double *t0 = T + (size_t)r * ld, *t1 = t0 + ld, *t2 = t1 + ld, *t3 = t2 + ld;
         for (int i = 0; i < n; i++) {
             double b0 = a0[i], b1 = a1[i], b2 = a2[i], b3 = a3[i];
             double *hi = H + i * nh;
@@ -186,7 +204,7 @@ static void gram_acc(const double *A, const double *T, double *H, int m, int n, 
         }
     }
     for (; r < m; r++) {
-        const double *a = A + (size_t)r * n, *t = T + (size_t)r * n;
+        const double *a = A + (size_t)r * ld, *t = T + (size_t)r * ld;
         for (int i = 0; i < n; i++) {
             double ai = a[i];
             double *hi = H + i * nh;
@@ -195,10 +213,17 @@ static void gram_acc(const double *A, const double *T, double *H, int m, int n, 
     }
 }
 
-/* The lower triangle of H = A^T A, A (m, n) (all cholesky reads). */
-static void gram(const double *A, double *H, int m, int n) {
+static void gram_acc(const double *A, const double *T, double *H, int m, int n, int nh) {
+    gram_acc_ld(A, T, H, m, n, n, nh);
+}
+
+/* The lower triangle of H = A^T A, A (m, n) (all cholesky reads), whose first r0 rows are zero
+ * in the last column: those rows' products with it (+-0, added to H's +0) are skipped, the
+ * same sums bit for bit. */
+static void gram(const double *A, double *H, int m, int n, int r0) {
     memset(H, 0, sizeof(double) * n * n);
-    gram_acc(A, A, H, m, n, n);
+    gram_acc_ld(A, A, H, r0, n - 1, n, n);
+    gram_acc(A + (size_t)r0 * n, A + (size_t)r0 * n, H, m - r0, n, n);
 }
 
 /* ------------------------------------------------------------------ cone algebra ----- */
@@ -739,6 +764,17 @@ static int all_finite(const double *v, int n) {
     return 1;
 }
 
+/* Rows of G (m, n) before the first cone block with a nonzero entry in the last column (the
+ * epigraph's t): W^-1 G, block diagonal, keeps that column zero there. */
+static int zero_last_rows(const double *G, const Cone *K, int m, int n) {
+    int r = 0;
+    while (r < m && G[(size_t)r * n + n - 1] == 0.0) r++;
+    if (r < K->l) return r;
+    int a = K->l;
+    for (int k = 0; k < K->nsoc && a + (int)K->q[k] <= r; k++) a += (int)K->q[k];
+    return a;
+}
+
 /* Doubles of workspace one instance needs. */
 static size_t work_size(int m, int nx, int l, int nsoc) {
     return (size_t)3 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
@@ -772,10 +808,11 @@ static int solve_one(const double *G, const Rows *R, const double *h, const doub
     memset(U, 0, sizeof(double) * nx * nx);
     Sys S = {m, nx, *K, G, Gs, L, U, dinv, d, wbar, eta, R};
     *iters = 0;
+    const int r0 = R != NULL ? 0 : zero_last_rows(G, K, m, nx);
 
     /* initial point: least-squares x, minimum-norm z, shifted into the cone */
     if (R != NULL) rows_normal(R, K, d, wbar, eta, H, m, nx, 1);
-    else gram(G, H, m, nx);
+    else gram(G, H, m, nx, r0);
     if (!cholesky(H, L, U, dinv, nx)) return ZERO_PIVOT;
     sys_gemv_t(&S, h, zero_n, 1.0, rhs);
     chol_solve(L, U, dinv, rhs, x, nx);
@@ -833,7 +870,7 @@ static int solve_one(const double *G, const Rows *R, const double *h, const doub
             rows_normal(R, K, d, wbar, eta, H, m, nx, 0);
         } else {
             scale_rows(G, K, d, wbar, eta, Gs, col, nx); /* col: nx <= m doubles (rank G = nx) */
-            gram(Gs, H, m, nx);
+            gram(Gs, H, m, nx, r0);
         }
         if (!cholesky(H, L, U, dinv, nx)) return close ? INACCURATE : ZERO_PIVOT;
         for (int j = 0; j < nx; j++) bx[j] = -rx[j];

@@ -198,8 +198,8 @@ def _clarabel_duals(plan: SinglePlan, z: np.ndarray, scale: float, m: int) -> np
     program has not, 0), times ``scale``: by slices where the rows are one run."""
     out = np.zeros(m)
     if plan.gather is not None:
-        ours, theirs = plan.gather
-        np.multiply(z[ours], scale, out=out[theirs])
+        for ours, theirs in plan.gather:
+            np.multiply(z[ours], scale, out=out[theirs])
     else:
         out[plan.theirs] = z[plan.ours] * scale
     return out

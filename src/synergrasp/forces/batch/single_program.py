@@ -7,6 +7,7 @@ it to keep each module small.
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 from dataclasses import dataclass
 from typing import cast
@@ -44,8 +45,8 @@ class SinglePlan:
     ``G_fixed`` (m, e + 1) ``G`` with zeros where ``-(M E_s)`` goes (the ``t`` column and the
     tail; with ``M``), copied and completed per problem by one product; ``ref`` the pattern's
     Clarabel plan (:func:`~synergrasp.forces.gfo_program.gfo_plan`, for the duals' layout);
-    ``gather`` ``(ours, theirs)`` as slices where both are one run of consecutive rows (the
-    duals copied by slicing; None otherwise).
+    ``gather`` ``(ours, theirs)`` as pairs of slices, one per run of rows consecutive in both
+    (the duals copied by slicing; None where there are many).
     """
 
     cost: Cost
@@ -76,7 +77,7 @@ class SinglePlan:
     rows: tuple | None = None
     G_fixed: np.ndarray | None = None
     ref: GFOPlan | None = None
-    gather: tuple[slice, slice] | None = None
+    gather: tuple | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -211,16 +212,25 @@ def _structured_rows(M: np.ndarray, col: np.ndarray, cones: ContactCones, e: int
     return ref, alpha, cones.offsets.astype(np.int64)
 
 
-def _runs(ours: np.ndarray, theirs: np.ndarray) -> tuple[slice, slice] | None:
-    """``(ours, theirs)`` as slices when each is one run of consecutive rows, else None."""
+def _runs(ours: np.ndarray, theirs: np.ndarray) -> tuple | None:
+    """``((ours, theirs), ...)`` slices of the runs of rows consecutive in both, when there are
+    at most :data:`MAX_RUNS` (the duals copied by slicing), else None."""
     n = ours.size
-    if (
-        n
-        and np.array_equal(np.diff(ours), np.ones(n - 1))
-        and np.array_equal(np.diff(theirs), np.ones(n - 1))
-    ):
-        return slice(int(ours[0]), int(ours[0]) + n), slice(int(theirs[0]), int(theirs[0]) + n)
-    return None
+    if not n:
+        return None
+    cut = np.nonzero((np.diff(ours) != 1) | (np.diff(theirs) != 1))[0] + 1
+    if cut.size >= MAX_RUNS:
+        return None
+    bounds = [0, *cut.tolist(), n]
+    return tuple(
+        (slice(int(ours[a]), int(ours[a]) + b - a), slice(int(theirs[a]), int(theirs[a]) + b - a))
+        for a, b in itertools.pairwise(bounds)
+    )
+
+
+#: Most runs of consecutive rows for which the duals are copied by slices (one slice copy is
+#: about 0.2 us, a fancy-indexed copy of the power grasp's 24 rows about 0.7 us).
+MAX_RUNS = 4
 
 
 def _fixed_part(col: np.ndarray, tail: np.ndarray | None, e: int) -> np.ndarray:
