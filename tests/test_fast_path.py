@@ -402,8 +402,8 @@ def test_reduced_f2_program_is_the_gfo():
         red, full = single_plan(*key), single_plan(*key, reduce=False)
         assert red.tail is not None and full.tail is None
         assert red.q[-1] == p.e + 2 and full.q[-1] == p.c + 1
-        *_, out_r, up_r, _ = _attempt(red, p, Cost.F2, None)
-        *_, out_f, up_f, _ = _attempt(full, p, Cost.F2, None)
+        *_, out_r, up_r, _, _ = _attempt(red, p, Cost.F2, None)
+        *_, out_f, up_f, _, _ = _attempt(full, p, Cost.F2, None)
         if not (accept(red, Cost.F2, out_r, up_r) and accept(full, Cost.F2, out_f, up_f)):
             continue  # not force-closure with this subset: nothing to compare
         assert out_r[10] <= 1e-12 and out_f[10] == 0.0
@@ -417,7 +417,7 @@ def test_reduced_f2_program_is_the_gfo():
         m.E_s @ A, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
     )
     red = single_plan(Cost.F2, p.cones, p.e, True, ())
-    *_, out_r, _, _ = _attempt(red, p, Cost.F2, None)
+    *_, out_r, _, _, _ = _attempt(red, p, Cost.F2, None)
     assert out_r[10] > 1e-3
     ref = solve_gfo(p, "f2", SolverCache())
     fast = solve_gfo(p, "f2", SolverCache(), "fast")
@@ -529,7 +529,7 @@ def test_result_builder_is_the_constructor(precision_grasp):
     )  # fmt: skip
     assert res.method == "fast" and res.status is Status.OPTIMAL
     values = {f.name: getattr(res, f.name) for f in dataclasses.fields(res) if f.name != "eta"}
-    fresh, built = ForceOptimum(**values), _result(**values)
+    fresh, built = ForceOptimum(**values), _result(dict(values))
     for f in dataclasses.fields(ForceOptimum):
         assert getattr(built, f.name) is getattr(fresh, f.name), f.name
     assert built.eta is None and vars(built).keys() == vars(fresh).keys()
@@ -572,12 +572,11 @@ def test_relaxation_force_norms_are_the_cones(random_grasps):
     :meth:`ContactCones.force_norms` to rounding on seeded random forces of every contact mix."""
     from synergrasp.forces.batch.single import _relaxation
     from synergrasp.forces.cones import contact_cones
-    from synergrasp.forces.gfo_program import Cost
 
     rng = np.random.default_rng(11)
     for g in random_grasps:
         cones = contact_cones(g.contact_types, g.mu, g.mu_t)
-        agg = _relaxation(Cost.F2, cones, 1)[2]
+        agg = _relaxation(cones, 1)[2]
         f = rng.standard_normal(cones.c) * 10.0
         np.testing.assert_allclose(np.sqrt(agg @ (f * f)), cones.force_norms(f), rtol=1e-15)
 

@@ -199,10 +199,13 @@ def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps):
                     plan = single_plan(cost, p.cones, p.e, has_f_max, (), reduce=reduce)
                     assert plan.G_fixed is not None and plan.rows is None
                     x, z, st, it, f, out, _ = single._attempt_apart(plan, p, None)
-                    xb, zb, fb, outb, stb, itb = single._solve_single(plan, p)
+                    xb, zb, fb, outb, stb, itb, fnorm = single._solve_single(plan, p)
                     assert (int(st[0]), int(it[0])) == (stb[0], itb[0])
                     for a, b in ((x, xb), (z, zb), (f, fb), (out, outb)):
                         assert np.array_equal(a, b, equal_nan=True)
+                    # the largest contact force norm, against the cones' own (another sum)
+                    ref = float(np.max(p.cones.force_norms(fb)))
+                    assert abs(fnorm - ref) <= 1e-14 * max(1.0, ref)
                     n += 1
     assert n >= 60
 
@@ -217,4 +220,7 @@ def test_solve_single_refuses_a_bad_layout():
     plan = single_plan(Cost.F2, p.cones, p.e, False, ())
     bad = dataclasses.replace(plan, q=plan.q[:-1].copy())
     with pytest.raises(ValueError, match="l \\+ sum\\(q\\) != m"):
+        single._solve_single(bad, p)
+    bad = dataclasses.replace(plan, f_owner=np.full(p.c, p.c, dtype=np.int64))
+    with pytest.raises(ValueError, match=r"owner not in -1 \.\. nf - 1"):
         single._solve_single(bad, p)

@@ -285,11 +285,12 @@ def _infeasible_reason(problem: ForceProblem) -> str:
 def _optimum(
     problem: ForceProblem, cost: Cost, plan: GFOPlan, status: Status, x, z, W, info, diag=None
 ) -> ForceOptimum:
-    """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``diag`` =
+    """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``info`` the solver's
+    fields (the result's are added to it: each caller's own dictionary); ``diag`` =
     ``(f, cone_violation, normal_margin, force_excess, tau)`` when already computed."""
-    cones, e = problem.cones, problem.e
+    cones, e = problem.cones, problem.E_s.shape[1]
     y = x[:e]
-    c, k = cones.c, cones.k
+    c, k = problem.E_s.shape[0], len(cones.types)
     if diag is None:
         f = problem.f0 + problem.E_s @ y
         viol = float(np.max(cones.cone_residuals(f)))
@@ -305,18 +306,18 @@ def _optimum(
     else:
         value = math.sqrt(float(f @ f)) if W is None else float(np.linalg.norm(W @ f))
     dual_f_max = None
-    if problem.has_f_max:
+    if problem.f_max != math.inf:  # has_f_max (f_max is a float > 0, not NaN)
         take, present = _fmax_gather(plan)
         dual_f_max = z[take] if present is None else np.where(present, z[take], 0.0)
     eta = None if (tau is None or problem.S is None) else problem.S.T @ tau
     torque_excess, dual_tau = None, None
-    if problem.tau_rows:
+    if problem.tau_max is not None and problem.tau_rows:
         rows = list(problem.tau_rows)
         # torque rows exist only with tau_max, and tau_max only with J (ForceProblem.from_arrays)
         tau, tau_max = cast(np.ndarray, tau), cast(np.ndarray, problem.tau_max)
         torque_excess = float(np.max(np.abs(tau[rows]) - tau_max[rows]))
         dual_tau = plan.tau_duals(z, cast(np.ndarray, problem.J).shape[1])
-    return _result(
+    info.update(
         status=status,
         cost=cost,
         reason="optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy",
@@ -334,8 +335,8 @@ def _optimum(
         dual_f_max=dual_f_max,
         torque_excess=torque_excess,
         dual_tau_max=dual_tau,
-        **info,
     )
+    return _result(info)
 
 
 @functools.lru_cache(maxsize=512)
@@ -351,8 +352,8 @@ def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray | None]:
 _DEFAULTS = {f.name: f.default for f in fields(ForceOptimum) if f.default is not MISSING}
 
 
-def _result(**values) -> ForceOptimum:
-    """``ForceOptimum(**values)`` with the fields set in one dictionary update instead of one
+def _result(values: dict) -> ForceOptimum:
+    """``ForceOptimum(**values)`` with the fields set by dictionary updates instead of one
     ``object.__setattr__`` per field (the frozen dataclass's ``__init__``: 27 calls, about half
     of building an optimum's result on the fast path). The same object: every field set, no
     ``__post_init__`` to run (``tests/test_fast_path.py`` compares it with the constructor's)."""

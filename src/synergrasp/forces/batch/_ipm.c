@@ -1173,20 +1173,23 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
 }
 
 /* solve_single(E, f0, neg_M, M_lim, G_fixed, c, q, spec, x, z, f, out, h_tail, m, nx, l, m0,
- *              nf, f_min, f_max, tol, max_iter, refine) -> (status, iterations): the single
+ *              nf, f_min, f_max, tol, max_iter, refine, owner)
+ *     -> (status, iterations, largest contact force norm): the single
  * solve's program of a fixed-row pattern (forces.batch.single_program: G = G_fixed with
  * -(M E) in its first m0 rows and ne = nx - 1 columns, h = M_lim (f0, f_min, f_max) followed
  * by h_tail (m - m0,), the reduced f2 epigraph's (rho, E^T f0) or nothing) assembled, solved
  * on the calling thread and certified (certify, as gfo_certificates) in one call: x (nx,),
- * z (m,), f (nf,), out (11,) written. */
+ * z (m,), f (nf,), out (11,) written; owner (nf,) int64 the contact of each component of f that
+ * is a force (-1: none, e.g. a soft finger's moment), whose norms ||f_i|| (each sum of squares
+ * in component order) give the largest returned (the f_max check of the relaxation). */
 static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     static const char fn[] = "solve_single";
-    if (nargs != 23) {
+    if (nargs != 24) {
         PyErr_SetString(PyExc_TypeError,
-                        "solve_single: expected 23 arguments (E, f0, neg_M, M_lim, G_fixed, c, q, "
+                        "solve_single: expected 24 arguments (E, f0, neg_M, M_lim, G_fixed, c, q, "
                         "spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
-                        "max_iter, refine)");
+                        "max_iter, refine, owner)");
         return NULL;
     }
     long m = PyLong_AsLong(args[13]), nx = PyLong_AsLong(args[14]), l = PyLong_AsLong(args[15]);
@@ -1201,8 +1204,8 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         PyErr_SetString(PyExc_ValueError, "solve_single: sizes out of range");
         return NULL;
     }
-    Py_buffer v[13];
-    for (int i = 0; i < 13; i++) v[i].obj = NULL;
+    Py_buffer v[14];
+    for (int i = 0; i < 14; i++) v[i].obj = NULL;
     const Py_ssize_t d = sizeof(double);
     Py_ssize_t nq = 0;
     int ok = get_buf(fn, args[0], &v[0], 0, d * nf * ne, "E");
@@ -1221,6 +1224,16 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     ok = ok && get_buf(fn, args[10], &v[10], 1, d * nf, "f");
     ok = ok && get_buf(fn, args[11], &v[11], 1, d * 11, "out");
     ok = ok && get_buf(fn, args[12], &v[12], 0, d * (m - m0), "h_tail");
+    ok = ok && get_buf(fn, args[23], &v[13], 0, (Py_ssize_t)sizeof(int64_t) * nf, "owner");
+    long nk = 0; /* contacts: 1 + the largest owner */
+    if (ok) {
+        const int64_t *ow = (const int64_t *)v[13].buf;
+        for (long i = 0; i < nf && ok; i++) {
+            if (ow[i] < -1 || ow[i] >= nf) ok = 0;
+            else if (ow[i] + 1 > nk) nk = (long)ow[i] + 1;
+        }
+        if (!ok) PyErr_SetString(PyExc_ValueError, "solve_single: owner not in -1 .. nf - 1");
+    }
     const int64_t *q = ok ? (const int64_t *)v[6].buf : NULL;
     const int64_t *spec = ok ? (const int64_t *)v[7].buf : NULL;
     if (ok && (cone_rows(l, q, nq) != m || spec[0] != l || !certify_spec_ok(spec, q, (long)nq, m))) {
@@ -1228,10 +1241,11 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
                         "solve_single: l + sum(q) != m, a cone < 1 or spec's rows out of range");
         ok = 0;
     }
-    double *buf = NULL;
+    double *buf = NULL, fnorm = 0.0;
     int st = 0, it = 0;
     if (ok) {
-        size_t need = (size_t)m * nx + 2 * (size_t)m + work_size((int)m, (int)nx, (int)l, (int)nq);
+        size_t need = (size_t)m * nx + 2 * (size_t)m + work_size((int)m, (int)nx, (int)l, (int)nq) +
+                      (size_t)nk;
         buf = (double *)malloc(sizeof(double) * need);
         if (buf == NULL) {
             PyErr_NoMemory();
@@ -1268,13 +1282,23 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
                 (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
                 (double *)v[10].buf, (double *)v[11].buf);
+        double *acc = w + work_size((int)m, (int)nx, (int)l, (int)nq); /* (nk,) */
+        const int64_t *ow = (const int64_t *)v[13].buf;
+        const double *fv = (const double *)v[10].buf;
+        for (long i = 0; i < nk; i++) acc[i] = 0.0;
+        for (long i = 0; i < nf; i++)
+            if (ow[i] >= 0) acc[ow[i]] += fv[i] * fv[i];
+        for (long i = 0; i < nk; i++) { /* a NaN propagates (the caller's test then fails) */
+            double r = sqrt(acc[i]);
+            if (r > fnorm || isnan(r)) fnorm = r;
+        }
         Py_END_ALLOW_THREADS;
     }
     free(buf);
-    for (int i = 0; i < 13; i++)
+    for (int i = 0; i < 14; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
-    return Py_BuildValue("(ii)", st, it);
+    return Py_BuildValue("(iid)", st, it, fnorm);
 }
 
 static PyMethodDef methods[] = {

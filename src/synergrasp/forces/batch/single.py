@@ -116,29 +116,27 @@ _SOLVE_SINGLE = getattr(_ipm, "solve_single", None) is not None
 
 
 def _solve_single(plan: SinglePlan, problem: ForceProblem):
-    """``(x, z, f, out, (status,), (iterations,))`` of ``plan``'s program (``G_fixed`` set) for
-    ``problem`` by the compiled ``solve_single``."""
+    """``(x, z, f, out, (status,), (iterations,), largest ||f_i||)`` of ``plan``'s program
+    (``G_fixed`` set) for ``problem`` by the compiled ``solve_single``."""
     E = problem.E_s
     if not E.flags.c_contiguous:
         E = np.ascontiguousarray(E)
-    G0 = cast(np.ndarray, plan.G_fixed)
-    m, nx = G0.shape
+    m, nx, m0 = plan.dims
     c = E.shape[0]
     x, z, f, out = np.zeros(nx), np.zeros(m), np.empty(c), np.empty(11)
     f_max = problem.f_max if plan.fmax_rows.size else 0.0
-    f0, m0 = problem.f0, cast(np.ndarray, plan.M).shape[0]
-    tail = np.zeros(m - m0)  # the reduced epigraph's (rho, E^T f0), as _assemble computes it
-    if m > m0 and np.count_nonzero(f0):
+    f0, tail = problem.f0, plan.zero_tail
+    if m > m0 and np.count_nonzero(f0):  # the reduced epigraph's (rho, E^T f0), as _assemble
+        tail = np.zeros(m - m0)
         p = E.T @ f0
         tail[1:] = p
         d = f0 - E @ p
         tail[0] = math.sqrt(float(d @ d))
-    neg_M, M_lim = cast(np.ndarray, plan.neg_M), cast(np.ndarray, plan.M_lim)  # set with M
-    st, it = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]  # _SOLVE_SINGLE
-        E, f0, neg_M, M_lim, G0, plan.cvec, plan.q, plan.spec, x, z, f, out, tail,
-        m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
+    st, it, fnorm = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
+        E, f0, plan.neg_M, plan.M_lim, plan.G_fixed, plan.cvec, plan.q, plan.spec, x, z, f, out,
+        tail, m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE, plan.f_owner,
     )  # fmt: skip
-    return x, z, f, out, (st,), (it,)
+    return x, z, f, out, (st,), (it,), fnorm
 
 
 #: Solve a program whose rows are multiples of rows of ``E_s`` or unit vectors
@@ -220,12 +218,14 @@ CLOSURE_FIRST = False
 
 
 def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
-    """``(x, z, status, iterations, f, out, upper, radius)``: ``problem``'s program of ``plan``
-    solved and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the
-    cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
-    (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
+    """``(x, z, status, iterations, f, out, upper, radius, fnorm)``: ``problem``'s program of
+    ``plan`` solved and its certificate quantities (:func:`.single_certify.certificates`);
+    ``upper`` the cost of the returned force; ``radius`` the infeasibility radius its dual
+    iterate proves (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE,
+    else 0; ``fnorm`` the largest ``||f_i||`` where the compiled call gave it, else None."""
+    fnorm = None
     if FUSED and plan.G_fixed is not None and plan.rows is None and _SOLVE_SINGLE:
-        x, z, f, out, st, it = _solve_single(plan, problem)
+        x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
         radius = 0.0
         if st[0] == INFEASIBLE:  # rare: the program in numpy for the radius
             G, h, q, *_ = _assemble(plan, problem, W_u)
@@ -239,7 +239,7 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     else:
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
-    return x, z, st, it, f, out, upper, radius
+    return x, z, st, it, f, out, upper, radius, fnorm
 
 
 #: Solve an f2 GFO with ``f_max`` (and no torque limits) first without its ``f_max`` cones, as
@@ -253,18 +253,17 @@ RELAX_F_MAX = True
 
 
 @functools.lru_cache(maxsize=512)
-def _relaxation(
-    cost: Cost, cones: ContactCones, e: int
-) -> tuple[SinglePlan, SinglePlan, np.ndarray]:
-    """``(plan, full, agg)`` of the relaxation of a pattern (cached): the plan of its program
+def _relaxation(cones: ContactCones, e: int) -> tuple[SinglePlan, SinglePlan, np.ndarray]:
+    """``(plan, full, agg)`` of the f2 relaxation of a pattern (cached; keyed without the cost,
+    whose enum hashes in Python): the plan of its program
     without the ``f_max`` cones, the plan with them (whose Clarabel layout the duals take),
     and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
     (``||f_i||² = (agg @ (f * f))_i``, :meth:`~synergrasp.forces.cones.ContactCones.force_norms`
     in one product: 1.3 instead of 4.2 us with the largest)."""
-    plan = single_plan(cost, cones, e, False, ())
+    plan = single_plan(Cost.F2, cones, e, False, ())
     agg = np.zeros((cones.k, cones.c))
     agg[cones.force_owner, cones.force_rows] = 1.0
-    return plan, single_plan(cost, cones, e, True, ()), agg
+    return plan, single_plan(Cost.F2, cones, e, True, ()), agg
 
 
 def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
@@ -272,11 +271,13 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     the certificates accept that optimum and its forces meet ``f_max``; what decides it when
     the method proves the relaxation infeasible (then so is the GFO: :func:`_undecided`); else
     None."""
-    plan, full, agg = _relaxation(cost, problem.cones, problem.e)
-    x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+    plan, full, agg = _relaxation(problem.cones, problem.E_s.shape[1])
+    x, z, st, it, f, out, upper, radius, fnorm = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         return _undecided(problem, int(it[0]), radius) if radius >= INFEASIBLE_RADIUS else None
-    excess = math.sqrt(max((agg @ (f * f)).tolist())) - problem.f_max
+    if fnorm is None:
+        fnorm = math.sqrt(max((agg @ (f * f)).tolist()))
+    excess = fnorm - problem.f_max
     if not excess <= FEAS_TOL * max(1.0, float(out[8])):
         return None
     # the relaxation's rows (cones, f_min) are the first rows of the GFO's Clarabel layout;
@@ -311,10 +312,10 @@ def solve_fast(
             return relaxed, ""
     key = (cost, problem.cones, problem.e, has_f_max, tau_rows)
     plan = single_plan(*key)
-    x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+    x, z, st, it, f, out, upper, radius, _ = _attempt(plan, problem, cost, W_u)
     if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:
         plan = single_plan(*key, reduce=False)  # the reduced f2 needs an orthonormal E_s
-        x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+        x, z, st, it, f, out, upper, radius, _ = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         if (decided := _undecided(problem, int(it[0]), radius)) is not None:
             return decided, ""

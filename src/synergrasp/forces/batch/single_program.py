@@ -46,7 +46,11 @@ class SinglePlan:
     tail; with ``M``), copied and completed per problem by one product; ``ref`` the pattern's
     Clarabel plan (:func:`~synergrasp.forces.gfo_program.gfo_plan`, for the duals' layout);
     ``gather`` ``(ours, theirs)`` as pairs of slices, one per run of rows consecutive in both
-    (the duals copied by slicing; None where there are many).
+    (the duals copied by slicing; None where there are many); ``dims`` ``(m, nx, m0)`` the
+    program's rows, columns and ``M``'s rows, ``zero_tail`` (read-only zeros, ``m - m0``) the
+    reduced epigraph's ``(rho, E_s^T f0)`` of ``f0 = 0`` (with ``M``); ``f_owner`` (c,) int64
+    the contact of each component of ``f`` that is a force, -1 for the others (soft fingers'
+    ``m_n``), for the compiled largest ``||f_i||``.
     """
 
     cost: Cost
@@ -78,6 +82,9 @@ class SinglePlan:
     G_fixed: np.ndarray | None = None
     ref: GFOPlan | None = None
     gather: tuple | None = None
+    dims: tuple[int, int, int] = (0, 0, 0)
+    zero_tail: np.ndarray | None = None
+    f_owner: np.ndarray | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -178,6 +185,9 @@ def single_plan(
         else None,
         ref=ref,
         gather=_runs(ours, theirs[ours]),
+        dims=(m_rows := len(rows) + (0 if tail is None else e + 1), e + 1, len(rows)),
+        zero_tail=None if M is None else _read_only(np.zeros(m_rows - len(rows))),
+        f_owner=_force_owner(cones),
         spec=np.array(
             [l, n_fmin, k, l - 2 * n_tau, l, 0, n_csoc, n_csoc, n_csoc + (k if has_f_max else 0)]
             + [int(reduced)],
@@ -231,6 +241,19 @@ def _runs(ours: np.ndarray, theirs: np.ndarray) -> tuple | None:
 #: Most runs of consecutive rows for which the duals are copied by slices (one slice copy is
 #: about 0.2 us, a fancy-indexed copy of the power grasp's 24 rows about 0.7 us).
 MAX_RUNS = 4
+
+
+def _force_owner(cones: ContactCones) -> np.ndarray:
+    """(c,) int64: contact ``i`` at the components of ``f`` that are its forces, else -1."""
+    out = np.full(cones.c, -1, dtype=np.int64)
+    out[cones.force_rows] = cones.force_owner
+    return _read_only(out)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a``, made read-only (shared by every solve of a pattern)."""
+    a.flags.writeable = False
+    return a
 
 
 def _fixed_part(col: np.ndarray, tail: np.ndarray | None, e: int) -> np.ndarray:
