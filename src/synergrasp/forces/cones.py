@@ -79,9 +79,9 @@ class ContactCones:
         """Number of contacts."""
         return len(self.types)
 
-    @property
+    @functools.cached_property
     def c(self) -> int:
-        """Number of force components."""
+        """Number of force components (cached: read several times per solve)."""
         return int(self.offsets[-1])
 
     @property

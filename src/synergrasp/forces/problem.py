@@ -240,7 +240,7 @@ def _float_rows(x, name: str, rows: int, ndim: int) -> np.ndarray:
         and x.dtype == np.float64
         and x.ndim == ndim
         and x.shape[0] == rows
-        and np.isfinite(x).all()
+        and np.count_nonzero(np.isfinite(x)) == x.size  # .all() is a ufunc reduction: slower
     ):
         return x.copy()
     return check_array(x, name, (rows,) if ndim == 1 else (rows, None))

@@ -193,13 +193,16 @@ def _fast_solution(x, z, iterations: int, status: str, diag: tuple, plan) -> Fas
 
 def _clarabel_duals(plan: SinglePlan, z: np.ndarray, scale: float, m: int) -> np.ndarray:
     """``z`` of ``plan``'s program in Clarabel's layout (``m`` rows; rows Clarabel has and this
-    program has not, 0), times ``scale``: by slices where the rows are one run."""
+    program has not, 0), times ``scale`` (finite, >= 0: the zeros stay +0): copied by slices
+    where the rows are a few runs, then scaled in place."""
     out = np.zeros(m)
     if plan.gather is not None:
         for ours, theirs in plan.gather:
-            np.multiply(z[ours], scale, out=out[theirs])
+            out[theirs] = z[ours]
     else:
-        out[plan.theirs] = z[plan.ours] * scale
+        out[plan.theirs] = z[plan.ours]
+    if scale != 1.0:
+        out *= scale
     return out
 
 
