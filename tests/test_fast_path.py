@@ -517,24 +517,24 @@ def test_f_max_relaxation_is_the_full_program(monkeypatch):
 
 
 def test_result_builder_is_the_constructor(precision_grasp):
-    """``optimize._result`` (one dictionary update) builds the object ``ForceOptimum(...)``
-    builds: every field equal, defaults included, frozen, on a solved fast-path problem."""
+    """``optimize._optimum`` (the fields written into the object's dictionary) builds the object
+    ``ForceOptimum(...)`` builds: every field the same, defaults included, frozen, on a solved
+    fast-path problem and a Clarabel one."""
     from synergrasp.forces.force_optimum import ForceOptimum
-    from synergrasp.forces.optimize import _result
 
     m = precision_grasp.internal_forces()
-    res = optimize_forces_arrays(
-        m.E_s, precision_grasp.contact_types, precision_grasp.mu, precision_grasp.mu_t,
-        m.rank_G, "f2", None, 0.1, 30.0, method="fast",
-    )  # fmt: skip
-    assert res.method == "fast" and res.status is Status.OPTIMAL
-    values = {f.name: getattr(res, f.name) for f in dataclasses.fields(res) if f.name != "eta"}
-    fresh, built = ForceOptimum(**values), _result(dict(values))
-    for f in dataclasses.fields(ForceOptimum):
-        assert getattr(built, f.name) is getattr(fresh, f.name), f.name
-    assert built.eta is None and vars(built).keys() == vars(fresh).keys()
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        built.value = 0.0  # type: ignore[misc]
+    for method in ("fast", "clarabel"):
+        res = optimize_forces_arrays(
+            m.E_s, precision_grasp.contact_types, precision_grasp.mu, precision_grasp.mu_t,
+            m.rank_G, "f2", None, 0.1, 30.0, method=method,
+        )  # fmt: skip
+        assert res.method == method and res.status is Status.OPTIMAL
+        fresh = ForceOptimum(**{f.name: getattr(res, f.name) for f in dataclasses.fields(res)})
+        for f in dataclasses.fields(ForceOptimum):
+            assert getattr(res, f.name) is getattr(fresh, f.name), f.name
+        assert vars(res).keys() == vars(fresh).keys() and res.eta is None
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            res.value = 0.0  # type: ignore[misc]
 
 
 def test_problem_and_solution_builders_are_the_constructors(precision_grasp):

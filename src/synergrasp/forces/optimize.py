@@ -286,7 +286,7 @@ def _optimum(
     problem: ForceProblem, cost: Cost, plan: GFOPlan, status: Status, x, z, W, info, diag=None
 ) -> ForceOptimum:
     """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``info`` the solver's
-    fields (the result's are added to it: each caller's own dictionary); ``diag`` =
+    fields; ``diag`` =
     ``(f, cone_violation, normal_margin, force_excess, tau)`` when already computed."""
     cones, e = problem.cones, problem.E_s.shape[1]
     y = x[:e]
@@ -317,26 +317,33 @@ def _optimum(
         tau, tau_max = cast(np.ndarray, tau), cast(np.ndarray, problem.tau_max)
         torque_excess = float(np.max(np.abs(tau[rows]) - tau_max[rows]))
         dual_tau = plan.tau_duals(z, cast(np.ndarray, problem.J).shape[1])
-    info.update(
-        status=status,
-        cost=cost,
-        reason="optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy",
-        value=value,
-        y=y,
-        f=f,
-        f_contact=tuple([f[s] for s in cones.slices]),  # cones.split(f): f is a float array
-        tau=tau,
-        eta=eta,
-        cone_violation=viol,
-        normal_margin=margin,
-        force_excess=excess,
-        dual_cone=z[:c],
-        dual_f_min=z[c : c + k],
-        dual_f_max=dual_f_max,
-        torque_excess=torque_excess,
-        dual_tau_max=dual_tau,
+    # the frozen dataclass's 27 fields written straight into the new object's dictionary (its
+    # __init__ makes one object.__setattr__ call per field; keyword updates build a dict more):
+    # the same object (tests/test_fast_path.py compares it with the constructor's)
+    out = object.__new__(ForceOptimum)
+    d = out.__dict__
+    d.update(_DEFAULTS)
+    d.update(info)
+    d["status"] = status
+    d["cost"] = cost
+    d["reason"] = (
+        "optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy"
     )
-    return _result(info)
+    d["value"] = value
+    d["y"] = y
+    d["f"] = f
+    d["f_contact"] = tuple([f[s] for s in cones.slices])  # cones.split(f): f is a float array
+    d["tau"] = tau
+    d["eta"] = eta
+    d["cone_violation"] = viol
+    d["normal_margin"] = margin
+    d["force_excess"] = excess
+    d["dual_cone"] = z[:c]
+    d["dual_f_min"] = z[c : c + k]
+    d["dual_f_max"] = dual_f_max
+    d["torque_excess"] = torque_excess
+    d["dual_tau_max"] = dual_tau
+    return out
 
 
 @functools.lru_cache(maxsize=512)
@@ -350,17 +357,6 @@ def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray | None]:
 
 #: Every field of :class:`ForceOptimum` with its default.
 _DEFAULTS = {f.name: f.default for f in fields(ForceOptimum) if f.default is not MISSING}
-
-
-def _result(values: dict) -> ForceOptimum:
-    """``ForceOptimum(**values)`` with the fields set by dictionary updates instead of one
-    ``object.__setattr__`` per field (the frozen dataclass's ``__init__``: 27 calls, about half
-    of building an optimum's result on the fast path). The same object: every field set, no
-    ``__post_init__`` to run (``tests/test_fast_path.py`` compares it with the constructor's)."""
-    out = object.__new__(ForceOptimum)
-    out.__dict__.update(_DEFAULTS)
-    out.__dict__.update(values)
-    return out
 
 
 def palm_forces(contacts, f) -> tuple[np.ndarray, np.ndarray]:
