@@ -166,13 +166,12 @@ class ForceProblem:
             rank_G = check_rank_G(rank_G)
         if cls is not ForceProblem:
             return cls(cones, E_s, rank_G, f0, f_min, f_max, J, S, tau_max)
-        # the frozen dataclass's fields set by one dictionary update instead of ten
+        # the frozen dataclass's fields written into the new object's dictionary instead of ten
         # object.__setattr__ calls (about 1.5 us per solve): the same object, no __post_init__
         out = object.__new__(ForceProblem)
-        out.__dict__.update(
-            cones=cones, E_s=E_s, rank_G=rank_G, f0=f0, f_min=f_min, f_max=f_max, J=J, S=S,
-            tau_max=tau_max, model=None,
-        )  # fmt: skip
+        d = out.__dict__
+        d["cones"], d["E_s"], d["rank_G"], d["f0"], d["f_min"] = cones, E_s, rank_G, f0, f_min
+        d["f_max"], d["J"], d["S"], d["tau_max"], d["model"] = f_max, J, S, tau_max, None
         return out
 
     @classmethod

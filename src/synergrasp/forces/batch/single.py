@@ -184,10 +184,13 @@ class FastSolution:
 
 
 def _fast_solution(x, z, iterations: int, status: str, diag: tuple, plan) -> FastSolution:
-    """``FastSolution(...)`` with its fields set by one dictionary update instead of six
-    frozen ``object.__setattr__`` calls (the same object; no ``__post_init__``)."""
+    """``FastSolution(...)`` with its fields written into the object's dictionary instead of
+    six frozen ``object.__setattr__`` calls (the same object; no ``__post_init__``)."""
     out = object.__new__(FastSolution)
-    out.__dict__.update(x=x, z=z, iterations=iterations, status=status, diag=diag, plan=plan)
+    d = out.__dict__
+    d["x"], d["z"], d["iterations"], d["status"], d["diag"], d["plan"] = (
+        x, z, iterations, status, diag, plan
+    )  # fmt: skip
     return out
 
 
