@@ -615,8 +615,8 @@ def test_a_farkas_proof_skips_the_margin_program_and_the_full_solve(monkeypatch)
     from synergrasp.forces.batch import single
     from synergrasp.forces.optimize import NFC_BY_GFO, solve_gfo
 
-    calls = {"margin": 0, "attempt": 0}
-    margin, attempt = single.margin_certificate, single._attempt
+    calls = {"margin": 0, "solve": 0}  # margin programs, compiled GFO solves
+    margin, solve = single.margin_certificate, single._solve_single
 
     def count(name, fn):
         def wrapped(*a):
@@ -626,19 +626,19 @@ def test_a_farkas_proof_skips_the_margin_program_and_the_full_solve(monkeypatch)
         return wrapped
 
     monkeypatch.setattr(single, "margin_certificate", count("margin", margin))
-    monkeypatch.setattr(single, "_attempt", count("attempt", attempt))
+    monkeypatch.setattr(single, "_solve_single", count("solve", solve))
     n_farkas = n_relaxed = 0
     for p in _growth_problems((20,), 8):
         for q in (p, dataclasses.replace(p, f_max=1e3)):
             ref = solve_gfo(q, "f2", SolverCache())
-            calls.update(margin=0, attempt=0)
+            calls.update(margin=0, solve=0)
             fast = solve_gfo(q, "f2", SolverCache(), "fast")
             _agree(ref, fast)
             if fast.reason == NFC_BY_GFO and fast.fallback is None:  # the fast path's proof
-                assert q.infeasible_means_not_closure and calls == {"margin": 0, "attempt": 1}
+                assert q.infeasible_means_not_closure and calls == {"margin": 0, "solve": 1}
                 n_farkas += 1
             elif q.has_f_max and fast.method == "fast" and ref.status is Status.NOT_FORCE_CLOSURE:
-                if calls["attempt"] == 1:  # the relaxation proved it; the closure test decided
+                if calls["solve"] == 1:  # the relaxation proved it; the closure test decided
                     assert calls["margin"] == 1
                     n_relaxed += 1
     assert n_farkas >= 3 and n_relaxed >= 3, (n_farkas, n_relaxed)

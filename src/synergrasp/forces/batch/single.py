@@ -232,10 +232,7 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     fnorm = None
     if FUSED and plan.G_fixed is not None and plan.rows is None and _SOLVE_SINGLE:
         x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
-        radius = 0.0
-        if st[0] == INFEASIBLE:  # rare: the program in numpy for the radius
-            G, h, q, *_ = _assemble(plan, problem, W_u)
-            radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
+        radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
     else:
         x, z, st, it, f, out, radius = _attempt_apart(plan, problem, W_u)
     if cost is Cost.FINF:
@@ -246,6 +243,13 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
     return x, z, st, it, f, out, upper, radius, fnorm
+
+
+def _radius(plan: SinglePlan, problem: ForceProblem, z, W_u) -> float:
+    """The infeasibility radius the dual iterate ``z`` of a program the fused call stopped
+    INFEASIBLE proves (rare: the program assembled in numpy for it)."""
+    G, h, q, *_ = _assemble(plan, problem, W_u)
+    return float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
 
 
 #: Solve an f2 GFO with ``f_max`` (and no torque limits) first without its ``f_max`` cones, as
@@ -278,7 +282,12 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     the method proves the relaxation infeasible (then so is the GFO: :func:`_undecided`); else
     None."""
     plan, full, agg = _relaxation(problem.cones, problem.E_s.shape[1])
-    x, z, st, it, f, out, upper, radius, fnorm = _attempt(plan, problem, cost, W_u)
+    if FUSED and _SOLVE_SINGLE and plan.rows is None:  # _attempt's fused branch (fixed rows)
+        x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
+        upper = float(out[9])  # ||f||: f2
+        radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
+    else:
+        x, z, st, it, f, out, upper, radius, fnorm = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         return _undecided(problem, int(it[0]), radius) if radius >= INFEASIBLE_RADIUS else None
     if fnorm is None:
@@ -309,13 +318,13 @@ def solve_fast(
     """
     if CLOSURE_FIRST and (closure := _closure(problem)) is not None:
         return closure, ""
-    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     tau_rows = problem.tau_rows
     has_f_max = problem.has_f_max
     if RELAX_F_MAX and cost is Cost.F2 and has_f_max and not tau_rows:
-        relaxed = _solve_relaxed(problem, cost, W_u)
+        relaxed = _solve_relaxed(problem, cost, None)  # f2: W is None
         if relaxed is not None:
             return relaxed, ""
+    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     key = (cost, problem.cones, problem.e, has_f_max, tau_rows)
     plan = single_plan(*key)
     x, z, st, it, f, out, upper, radius, _ = _attempt(plan, problem, cost, W_u)
