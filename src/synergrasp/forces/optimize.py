@@ -167,7 +167,7 @@ def solve_gfo(
     if method == "fast":
         solve_fast, margin_certificate, infeasible_program, fast_solution = _solve_fast()
         fast, fallback = solve_fast(problem, cost, W)
-        if fast.__class__ is fast_solution:  # certified optimal (the common case first)
+        if isinstance(fast, fast_solution):  # certified optimal (the common case first)
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             return _optimum(
                 problem, cost, fast.plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag

@@ -76,8 +76,10 @@ def solve_single(
     tol: float,
     max_iter: int,
     refine: int,
+    owner: np.ndarray,
     /,
-) -> tuple[int, int]:
+) -> tuple[int, int, float]:
     """Assemble, solve and certify the single solve's fixed-row program in one call
-    (``_ipm.c``; :func:`synergrasp.forces.batch.single._solve_single`): ``(status, iterations)``,
-    ``x``, ``z``, ``f``, ``out`` written."""
+    (``_ipm.c``; :func:`synergrasp.forces.batch.single._solve_single`): ``(status, iterations,
+    largest contact force norm)`` (``owner`` (nf,) int64: the contact of each force component,
+    -1 for none), ``x``, ``z``, ``f``, ``out`` written."""

@@ -133,8 +133,12 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
         d = f0 - E @ p
         tail[0] = math.sqrt(float(d @ d))
     st, it, fnorm = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
-        E, f0, plan.neg_M, plan.M_lim, plan.G_fixed, plan.cvec, plan.q, plan.spec, x, z, f, out,
-        tail, m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE, plan.f_owner,
+        E, f0,
+        plan.neg_M, plan.M_lim, plan.G_fixed,  # pyright: ignore[reportArgumentType]  # with M
+        plan.cvec, plan.q, plan.spec, x, z, f, out,
+        tail,  # pyright: ignore[reportArgumentType]  # with M
+        m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
+        plan.f_owner,  # pyright: ignore[reportArgumentType]  # set by single_plan
     )  # fmt: skip
     return x, z, f, out, (st,), (it,), fnorm
 
