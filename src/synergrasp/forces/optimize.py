@@ -304,7 +304,7 @@ def _optimum(
     if cost is Cost.FINF:
         value = float(np.max(np.abs(f)))
     else:
-        value = math.sqrt(float(f @ f)) if W is None else float(np.linalg.norm(W @ f))
+        value = math.sqrt(f.dot(f)) if W is None else float(np.linalg.norm(W @ f))  # dot: f @ f
     dual_f_max = None
     if problem.f_max != math.inf:  # has_f_max (f_max is a float > 0, not NaN)
         take, present = _fmax_gather(plan)
