@@ -1317,4 +1317,14 @@ static struct PyModuleDef module = {
     NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__ipm(void) { return PyModule_Create(&module); }
+/* SOLVE_SINGLE_VERSION: 2 since solve_single takes the force components' contacts (owner) and
+ * returns the largest contact force norm; a caller finding an older build (no attribute: 1)
+ * does not call it (forces.batch.single: the program assembled, solved, certified apart). */
+PyMODINIT_FUNC PyInit__ipm(void) {
+    PyObject *mod = PyModule_Create(&module);
+    if (mod != NULL && PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 2) < 0) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
+}

@@ -83,3 +83,6 @@ def solve_single(
     (``_ipm.c``; :func:`synergrasp.forces.batch.single._solve_single`): ``(status, iterations,
     largest contact force norm)`` (``owner`` (nf,) int64: the contact of each force component,
     -1 for none), ``x``, ``z``, ``f``, ``out`` written."""
+
+#: 2: ``solve_single`` takes ``owner`` and returns the largest contact force norm.
+SOLVE_SINGLE_VERSION: int

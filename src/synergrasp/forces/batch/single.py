@@ -111,8 +111,13 @@ def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
 #: (tests/test_ipm_rows.py), without ``G`` and ``h`` in numpy and two calls' argument parsing
 #: and output arrays. Measured on the power grasp: see docs/performance.md.
 FUSED = True
-#: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`).
-_SOLVE_SINGLE = getattr(_ipm, "solve_single", None) is not None
+#: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`) and takes the
+#: force components' contacts (``SOLVE_SINGLE_VERSION`` 2: a build older than that is not
+#: called; its programs are solved by :func:`_attempt_apart`).
+_SOLVE_SINGLE = (
+    getattr(_ipm, "solve_single", None) is not None
+    and getattr(_ipm, "SOLVE_SINGLE_VERSION", 1) >= 2
+)
 
 
 def _solve_single(plan: SinglePlan, problem: ForceProblem):
