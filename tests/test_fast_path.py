@@ -402,8 +402,8 @@ def test_reduced_f2_program_is_the_gfo():
         red, full = single_plan(*key), single_plan(*key, reduce=False)
         assert red.tail is not None and full.tail is None
         assert red.q[-1] == p.e + 2 and full.q[-1] == p.c + 1
-        *_, out_r, up_r, _ = _attempt(red, p, Cost.F2, None)
-        *_, out_f, up_f, _ = _attempt(full, p, Cost.F2, None)
+        *_, out_r, up_r, _, _ = _attempt(red, p, Cost.F2, None)
+        *_, out_f, up_f, _, _ = _attempt(full, p, Cost.F2, None)
         if not (accept(red, Cost.F2, out_r, up_r) and accept(full, Cost.F2, out_f, up_f)):
             continue  # not force-closure with this subset: nothing to compare
         assert out_r[10] <= 1e-12 and out_f[10] == 0.0
@@ -417,7 +417,7 @@ def test_reduced_f2_program_is_the_gfo():
         m.E_s @ A, g.contact_types, g.mu, g.mu_t, m.rank_G, m.G_KR @ w_E, g.f_min, 30.0
     )
     red = single_plan(Cost.F2, p.cones, p.e, True, ())
-    *_, out_r, _, _ = _attempt(red, p, Cost.F2, None)
+    *_, out_r, _, _, _ = _attempt(red, p, Cost.F2, None)
     assert out_r[10] > 1e-3
     ref = solve_gfo(p, "f2", SolverCache())
     fast = solve_gfo(p, "f2", SolverCache(), "fast")
@@ -517,24 +517,54 @@ def test_f_max_relaxation_is_the_full_program(monkeypatch):
 
 
 def test_result_builder_is_the_constructor(precision_grasp):
-    """``optimize._result`` (one dictionary update) builds the object ``ForceOptimum(...)``
-    builds: every field equal, defaults included, frozen, on a solved fast-path problem."""
+    """``optimize._optimum`` (the fields written into the object's dictionary) builds the object
+    ``ForceOptimum(...)`` builds: every field the same, defaults included, frozen, on a solved
+    fast-path problem and a Clarabel one."""
     from synergrasp.forces.force_optimum import ForceOptimum
-    from synergrasp.forces.optimize import _result
 
     m = precision_grasp.internal_forces()
-    res = optimize_forces_arrays(
-        m.E_s, precision_grasp.contact_types, precision_grasp.mu, precision_grasp.mu_t,
-        m.rank_G, "f2", None, 0.1, 30.0, method="fast",
-    )  # fmt: skip
-    assert res.method == "fast" and res.status is Status.OPTIMAL
-    values = {f.name: getattr(res, f.name) for f in dataclasses.fields(res) if f.name != "eta"}
-    fresh, built = ForceOptimum(**values), _result(**values)
-    for f in dataclasses.fields(ForceOptimum):
-        assert getattr(built, f.name) is getattr(fresh, f.name), f.name
-    assert built.eta is None and vars(built).keys() == vars(fresh).keys()
+    for method in ("fast", "clarabel"):
+        res = optimize_forces_arrays(
+            m.E_s, precision_grasp.contact_types, precision_grasp.mu, precision_grasp.mu_t,
+            m.rank_G, "f2", None, 0.1, 30.0, method=method,
+        )  # fmt: skip
+        assert res.method == method and res.status is Status.OPTIMAL
+        fresh = ForceOptimum(**{f.name: getattr(res, f.name) for f in dataclasses.fields(res)})
+        for f in dataclasses.fields(ForceOptimum):
+            assert getattr(res, f.name) is getattr(fresh, f.name), f.name
+        assert vars(res).keys() == vars(fresh).keys() and res.eta is None
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            res.value = 0.0  # type: ignore[misc]
+
+
+def test_problem_and_solution_builders_are_the_constructors(precision_grasp):
+    """``ForceProblem.from_arrays`` and ``single._fast_solution`` (one dictionary update each)
+    build the objects their dataclass constructors build: every field the same object, frozen;
+    a subclass of ``ForceProblem`` still goes through its constructor."""
+    from synergrasp.forces.batch.single import FastSolution, _fast_solution
+    from synergrasp.forces.problem import ForceProblem
+
+    g = precision_grasp
+    m = g.internal_forces()
+    p = ForceProblem.from_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, None, 0.1, 30.0)
+    values = {f.name: getattr(p, f.name) for f in dataclasses.fields(ForceProblem)}
+    fresh = ForceProblem(**values)
+    assert vars(p).keys() == vars(fresh).keys() and p.model is None and p.f_max == 30.0
+    for f in dataclasses.fields(ForceProblem):
+        assert getattr(p, f.name) is getattr(fresh, f.name), f.name
     with pytest.raises(dataclasses.FrozenInstanceError):
-        built.value = 0.0  # type: ignore[misc]
+        p.f_max = 1.0  # type: ignore[misc]
+
+    class Sub(ForceProblem):
+        pass
+
+    sub = Sub.from_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, None, 0.1, 30.0)
+    assert type(sub) is Sub and np.array_equal(sub.E_s, p.E_s)
+    args = (np.zeros(3), np.ones(4), 7, "ipm converged, certified", (1.0,), None)
+    built, ref = _fast_solution(*args), FastSolution(*args)
+    assert vars(built).keys() == vars(ref).keys()
+    for f in dataclasses.fields(FastSolution):
+        assert getattr(built, f.name) is getattr(ref, f.name), f.name
 
 
 def test_relaxation_force_norms_are_the_cones(random_grasps):
@@ -542,12 +572,11 @@ def test_relaxation_force_norms_are_the_cones(random_grasps):
     :meth:`ContactCones.force_norms` to rounding on seeded random forces of every contact mix."""
     from synergrasp.forces.batch.single import _relaxation
     from synergrasp.forces.cones import contact_cones
-    from synergrasp.forces.gfo_program import Cost
 
     rng = np.random.default_rng(11)
     for g in random_grasps:
         cones = contact_cones(g.contact_types, g.mu, g.mu_t)
-        agg = _relaxation(Cost.F2, cones, 1)[2]
+        agg = _relaxation(cones, 1)[2]
         f = rng.standard_normal(cones.c) * 10.0
         np.testing.assert_allclose(np.sqrt(agg @ (f * f)), cones.force_norms(f), rtol=1e-15)
 
@@ -586,8 +615,8 @@ def test_a_farkas_proof_skips_the_margin_program_and_the_full_solve(monkeypatch)
     from synergrasp.forces.batch import single
     from synergrasp.forces.optimize import NFC_BY_GFO, solve_gfo
 
-    calls = {"margin": 0, "attempt": 0}
-    margin, attempt = single.margin_certificate, single._attempt
+    calls = {"margin": 0, "solve": 0}  # margin programs, compiled GFO solves
+    margin, solve = single.margin_certificate, single._solve_single
 
     def count(name, fn):
         def wrapped(*a):
@@ -597,19 +626,19 @@ def test_a_farkas_proof_skips_the_margin_program_and_the_full_solve(monkeypatch)
         return wrapped
 
     monkeypatch.setattr(single, "margin_certificate", count("margin", margin))
-    monkeypatch.setattr(single, "_attempt", count("attempt", attempt))
+    monkeypatch.setattr(single, "_solve_single", count("solve", solve))
     n_farkas = n_relaxed = 0
     for p in _growth_problems((20,), 8):
         for q in (p, dataclasses.replace(p, f_max=1e3)):
             ref = solve_gfo(q, "f2", SolverCache())
-            calls.update(margin=0, attempt=0)
+            calls.update(margin=0, solve=0)
             fast = solve_gfo(q, "f2", SolverCache(), "fast")
             _agree(ref, fast)
             if fast.reason == NFC_BY_GFO and fast.fallback is None:  # the fast path's proof
-                assert q.infeasible_means_not_closure and calls == {"margin": 0, "attempt": 1}
+                assert q.infeasible_means_not_closure and calls == {"margin": 0, "solve": 1}
                 n_farkas += 1
             elif q.has_f_max and fast.method == "fast" and ref.status is Status.NOT_FORCE_CLOSURE:
-                if calls["attempt"] == 1:  # the relaxation proved it; the closure test decided
+                if calls["solve"] == 1:  # the relaxation proved it; the closure test decided
                     assert calls["margin"] == 1
                     n_relaxed += 1
     assert n_farkas >= 3 and n_relaxed >= 3, (n_farkas, n_relaxed)

@@ -165,8 +165,13 @@ def solve_gfo(
         return ForceOptimum(Status.NOT_FORCE_CLOSURE, cost, why)
     fallback = None
     if method == "fast":
-        solve_fast, margin_certificate, infeasible_program = _solve_fast()
+        solve_fast, margin_certificate, infeasible_program, fast_solution = _solve_fast()
         fast, fallback = solve_fast(problem, cost, W)
+        if isinstance(fast, fast_solution):  # certified optimal (the common case first)
+            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
+            return _optimum(
+                problem, cost, fast.plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag
+            )
         if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
             info: dict[str, Any] = dict(
                 solver_status=fast.status, iterations=fast.iterations, method="fast"
@@ -175,10 +180,6 @@ def solve_gfo(
         if isinstance(fast, infeasible_program):  # Farkas ray: the closure test decides
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
             return _infeasible(problem, cost, cache, info)
-        if fast is not None:
-            info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
-            plan = gfo_plan(cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
-            return _optimum(problem, cost, plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag)
     elif method not in METHODS:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if problem.model is not None and (method == "structured" or _hand_on(problem, method)):
@@ -212,13 +213,14 @@ def _hand_on(problem: ForceProblem, method: str) -> bool:
 @functools.cache
 def _solve_fast():
     """:func:`synergrasp.forces.batch.single.solve_fast`, its margin certificate
-    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`) and its proof of an
-    infeasible program (:class:`synergrasp.forces.batch.single.InfeasibleProgram`), imported on
+    (:class:`synergrasp.forces.batch.single_closure.MarginCertificate`), its proof of an
+    infeasible program (:class:`synergrasp.forces.batch.single.InfeasibleProgram`) and its
+    certified solution (:class:`synergrasp.forces.batch.single.FastSolution`), imported on
     first use (they load the compiled method)."""
-    from .batch.single import InfeasibleProgram, solve_fast
+    from .batch.single import FastSolution, InfeasibleProgram, solve_fast
     from .batch.single_closure import MarginCertificate
 
-    return solve_fast, MarginCertificate, InfeasibleProgram
+    return solve_fast, MarginCertificate, InfeasibleProgram, FastSolution
 
 
 def _solve_clarabel(problem: ForceProblem, cost: Cost, cache, W) -> ForceOptimum:
@@ -283,11 +285,12 @@ def _infeasible_reason(problem: ForceProblem) -> str:
 def _optimum(
     problem: ForceProblem, cost: Cost, plan: GFOPlan, status: Status, x, z, W, info, diag=None
 ) -> ForceOptimum:
-    """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``diag`` =
+    """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``info`` the solver's
+    fields; ``diag`` =
     ``(f, cone_violation, normal_margin, force_excess, tau)`` when already computed."""
-    cones, e = problem.cones, problem.e
+    cones, e = problem.cones, problem.E_s.shape[1]
     y = x[:e]
-    c, k = cones.c, cones.k
+    c, k = problem.E_s.shape[0], len(cones.types)
     if diag is None:
         f = problem.f0 + problem.E_s @ y
         viol = float(np.max(cones.cone_residuals(f)))
@@ -301,39 +304,46 @@ def _optimum(
     if cost is Cost.FINF:
         value = float(np.max(np.abs(f)))
     else:
-        value = math.sqrt(float(f @ f)) if W is None else float(np.linalg.norm(W @ f))
+        value = math.sqrt(f.dot(f)) if W is None else float(np.linalg.norm(W @ f))  # dot: f @ f
     dual_f_max = None
-    if problem.has_f_max:
+    if problem.f_max != math.inf:  # has_f_max (f_max is a float > 0, not NaN)
         take, present = _fmax_gather(plan)
         dual_f_max = z[take] if present is None else np.where(present, z[take], 0.0)
     eta = None if (tau is None or problem.S is None) else problem.S.T @ tau
     torque_excess, dual_tau = None, None
-    if problem.tau_rows:
+    if problem.tau_max is not None and problem.tau_rows:
         rows = list(problem.tau_rows)
         # torque rows exist only with tau_max, and tau_max only with J (ForceProblem.from_arrays)
         tau, tau_max = cast(np.ndarray, tau), cast(np.ndarray, problem.tau_max)
         torque_excess = float(np.max(np.abs(tau[rows]) - tau_max[rows]))
         dual_tau = plan.tau_duals(z, cast(np.ndarray, problem.J).shape[1])
-    return _result(
-        status=status,
-        cost=cost,
-        reason="optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy",
-        value=value,
-        y=y,
-        f=f,
-        f_contact=cones.split(f),
-        tau=tau,
-        eta=eta,
-        cone_violation=viol,
-        normal_margin=margin,
-        force_excess=excess,
-        dual_cone=z[:c],
-        dual_f_min=z[c : c + k],
-        dual_f_max=dual_f_max,
-        torque_excess=torque_excess,
-        dual_tau_max=dual_tau,
-        **info,
+    # the frozen dataclass's 27 fields written straight into the new object's dictionary (its
+    # __init__ makes one object.__setattr__ call per field; keyword updates build a dict more):
+    # the same object (tests/test_fast_path.py compares it with the constructor's)
+    out = object.__new__(ForceOptimum)
+    d = out.__dict__
+    d.update(_DEFAULTS)
+    d.update(info)
+    d["status"] = status
+    d["cost"] = cost
+    d["reason"] = (
+        "optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy"
     )
+    d["value"] = value
+    d["y"] = y
+    d["f"] = f
+    d["f_contact"] = tuple([f[s] for s in cones.slices])  # cones.split(f): f is a float array
+    d["tau"] = tau
+    d["eta"] = eta
+    d["cone_violation"] = viol
+    d["normal_margin"] = margin
+    d["force_excess"] = excess
+    d["dual_cone"] = z[:c]
+    d["dual_f_min"] = z[c : c + k]
+    d["dual_f_max"] = dual_f_max
+    d["torque_excess"] = torque_excess
+    d["dual_tau_max"] = dual_tau
+    return out
 
 
 @functools.lru_cache(maxsize=512)
@@ -347,17 +357,6 @@ def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray | None]:
 
 #: Every field of :class:`ForceOptimum` with its default.
 _DEFAULTS = {f.name: f.default for f in fields(ForceOptimum) if f.default is not MISSING}
-
-
-def _result(**values) -> ForceOptimum:
-    """``ForceOptimum(**values)`` with the fields set in one dictionary update instead of one
-    ``object.__setattr__`` per field (the frozen dataclass's ``__init__``: 27 calls, about half
-    of building an optimum's result on the fast path). The same object: every field set, no
-    ``__post_init__`` to run (``tests/test_fast_path.py`` compares it with the constructor's)."""
-    out = object.__new__(ForceOptimum)
-    out.__dict__.update(_DEFAULTS)
-    out.__dict__.update(values)
-    return out
 
 
 def palm_forces(contacts, f) -> tuple[np.ndarray, np.ndarray]:

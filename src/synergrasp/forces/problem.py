@@ -164,7 +164,15 @@ class ForceProblem:
             tau_max = check_tau_max(tau_max, J.shape[1])
         if not (type(rank_G) is int and 0 <= rank_G <= 6):  # the common case without the ABC test
             rank_G = check_rank_G(rank_G)
-        return cls(cones, E_s, rank_G, f0, f_min, f_max, J, S, tau_max)
+        if cls is not ForceProblem:
+            return cls(cones, E_s, rank_G, f0, f_min, f_max, J, S, tau_max)
+        # the frozen dataclass's fields written into the new object's dictionary instead of ten
+        # object.__setattr__ calls (about 1.5 us per solve): the same object, no __post_init__
+        out = object.__new__(ForceProblem)
+        d = out.__dict__
+        d["cones"], d["E_s"], d["rank_G"], d["f0"], d["f_min"] = cones, E_s, rank_G, f0, f_min
+        d["f_max"], d["J"], d["S"], d["tau_max"], d["model"] = f_max, J, S, tau_max, None
+        return out
 
     @classmethod
     def from_grasp(
@@ -231,7 +239,7 @@ def _float_rows(x, name: str, rows: int, ndim: int) -> np.ndarray:
         and x.dtype == np.float64
         and x.ndim == ndim
         and x.shape[0] == rows
-        and np.isfinite(x).all()
+        and np.count_nonzero(np.isfinite(x)) == x.size  # .all() is a ufunc reduction: slower
     ):
         return x.copy()
     return check_array(x, name, (rows,) if ndim == 1 else (rows, None))

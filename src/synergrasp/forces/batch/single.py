@@ -52,7 +52,7 @@ from typing import cast
 import numpy as np
 
 from ..cones import ContactCones
-from ..gfo_program import Cost
+from ..gfo_program import Cost, GFOPlan
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
 from .ipm import INFEASIBLE, STATUS_NAMES, _ipm, infeasibility_radius
@@ -111,34 +111,41 @@ def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
 #: (tests/test_ipm_rows.py), without ``G`` and ``h`` in numpy and two calls' argument parsing
 #: and output arrays. Measured on the power grasp: see docs/performance.md.
 FUSED = True
-#: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`).
-_SOLVE_SINGLE = getattr(_ipm, "solve_single", None) is not None
+#: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`) and takes the
+#: force components' contacts (``SOLVE_SINGLE_VERSION`` 2: a build older than that is not
+#: called; its programs are solved by :func:`_attempt_apart`).
+_SOLVE_SINGLE = (
+    getattr(_ipm, "solve_single", None) is not None
+    and getattr(_ipm, "SOLVE_SINGLE_VERSION", 1) >= 2
+)
 
 
 def _solve_single(plan: SinglePlan, problem: ForceProblem):
-    """``(x, z, f, out, (status,), (iterations,))`` of ``plan``'s program (``G_fixed`` set) for
-    ``problem`` by the compiled ``solve_single``."""
+    """``(x, z, f, out, (status,), (iterations,), largest ||f_i||)`` of ``plan``'s program
+    (``G_fixed`` set) for ``problem`` by the compiled ``solve_single``."""
     E = problem.E_s
     if not E.flags.c_contiguous:
         E = np.ascontiguousarray(E)
-    G0 = cast(np.ndarray, plan.G_fixed)
-    m, nx = G0.shape
+    m, nx, m0 = plan.dims
     c = E.shape[0]
     x, z, f, out = np.zeros(nx), np.zeros(m), np.empty(c), np.empty(11)
     f_max = problem.f_max if plan.fmax_rows.size else 0.0
-    f0, m0 = problem.f0, cast(np.ndarray, plan.M).shape[0]
-    tail = np.zeros(m - m0)  # the reduced epigraph's (rho, E^T f0), as _assemble computes it
-    if m > m0 and f0.any():
+    f0, tail = problem.f0, plan.zero_tail
+    if m > m0 and np.count_nonzero(f0):  # the reduced epigraph's (rho, E^T f0), as _assemble
+        tail = np.zeros(m - m0)
         p = E.T @ f0
         tail[1:] = p
         d = f0 - E @ p
         tail[0] = math.sqrt(float(d @ d))
-    neg_M, M_lim = cast(np.ndarray, plan.neg_M), cast(np.ndarray, plan.M_lim)  # set with M
-    st, it = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]  # _SOLVE_SINGLE
-        E, f0, neg_M, M_lim, G0, plan.cvec, plan.q, plan.spec, x, z, f, out, tail,
+    st, it, fnorm = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
+        E, f0,
+        plan.neg_M, plan.M_lim, plan.G_fixed,  # pyright: ignore[reportArgumentType]  # with M
+        plan.cvec, plan.q, plan.spec, x, z, f, out,
+        tail,  # pyright: ignore[reportArgumentType]  # with M
         m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
+        plan.f_owner,  # pyright: ignore[reportArgumentType]  # set by single_plan
     )  # fmt: skip
-    return x, z, f, out, (st,), (it,)
+    return x, z, f, out, (st,), (it,), fnorm
 
 
 #: Solve a program whose rows are multiples of rows of ``E_s`` or unit vectors
@@ -172,14 +179,43 @@ def _solve_rows(plan: SinglePlan, E, h, q):
 @dataclass(frozen=True, eq=False)
 class FastSolution:
     """A certified interior-point solution in the terms of the Clarabel path: ``x`` (y, or
-    (y, r) for finf), ``z`` in Clarabel's row layout and scale, ``iterations``, ``status`` and
-    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau)`` of the result."""
+    (y, r) for finf), ``z`` in Clarabel's row layout and scale, ``iterations``, ``status``,
+    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau)`` of the result and
+    ``plan`` the pattern's Clarabel plan (:func:`~synergrasp.forces.gfo_program.gfo_plan`: the
+    layout of ``z``)."""
 
     x: np.ndarray
     z: np.ndarray
     iterations: int
     status: str
     diag: tuple
+    plan: GFOPlan
+
+
+def _fast_solution(x, z, iterations: int, status: str, diag: tuple, plan) -> FastSolution:
+    """``FastSolution(...)`` with its fields written into the object's dictionary instead of
+    six frozen ``object.__setattr__`` calls (the same object; no ``__post_init__``)."""
+    out = object.__new__(FastSolution)
+    d = out.__dict__
+    d["x"], d["z"], d["iterations"], d["status"], d["diag"], d["plan"] = (
+        x, z, iterations, status, diag, plan
+    )  # fmt: skip
+    return out
+
+
+def _clarabel_duals(plan: SinglePlan, z: np.ndarray, scale: float, m: int) -> np.ndarray:
+    """``z`` of ``plan``'s program in Clarabel's layout (``m`` rows; rows Clarabel has and this
+    program has not, 0), times ``scale`` (finite, >= 0: the zeros stay +0): copied by slices
+    where the rows are a few runs, then scaled in place."""
+    out = np.zeros(m)
+    if plan.gather is not None:
+        for ours, theirs in plan.gather:
+            out[theirs] = z[ours]
+    else:
+        out[plan.theirs] = z[plan.ours]
+    if scale != 1.0:
+        out *= scale
+    return out
 
 
 #: Run the closure test (:mod:`.single_closure`) before the GFO where it can decide it
@@ -197,16 +233,15 @@ CLOSURE_FIRST = False
 
 
 def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
-    """``(x, z, status, iterations, f, out, upper, radius)``: ``problem``'s program of ``plan``
-    solved and its certificate quantities (:func:`.single_certify.certificates`); ``upper`` the
-    cost of the returned force; ``radius`` the infeasibility radius its dual iterate proves
-    (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE, else 0."""
+    """``(x, z, status, iterations, f, out, upper, radius, fnorm)``: ``problem``'s program of
+    ``plan`` solved and its certificate quantities (:func:`.single_certify.certificates`);
+    ``upper`` the cost of the returned force; ``radius`` the infeasibility radius its dual
+    iterate proves (:func:`.ipm.infeasibility_radius`) where the method stopped INFEASIBLE,
+    else 0; ``fnorm`` the largest ``||f_i||`` where the compiled call gave it, else None."""
+    fnorm = None
     if FUSED and plan.G_fixed is not None and plan.rows is None and _SOLVE_SINGLE:
-        x, z, f, out, st, it = _solve_single(plan, problem)
-        radius = 0.0
-        if st[0] == INFEASIBLE:  # rare: the program in numpy for the radius
-            G, h, q, *_ = _assemble(plan, problem, W_u)
-            radius = float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
+        x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
+        radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
     else:
         x, z, st, it, f, out, radius = _attempt_apart(plan, problem, W_u)
     if cost is Cost.FINF:
@@ -216,7 +251,14 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     else:
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
-    return x, z, st, it, f, out, upper, radius
+    return x, z, st, it, f, out, upper, radius, fnorm
+
+
+def _radius(plan: SinglePlan, problem: ForceProblem, z, W_u) -> float:
+    """The infeasibility radius the dual iterate ``z`` of a program the fused call stopped
+    INFEASIBLE proves (rare: the program assembled in numpy for it)."""
+    G, h, q, *_ = _assemble(plan, problem, W_u)
+    return float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
 
 
 #: Solve an f2 GFO with ``f_max`` (and no torque limits) first without its ``f_max`` cones, as
@@ -230,16 +272,17 @@ RELAX_F_MAX = True
 
 
 @functools.lru_cache(maxsize=512)
-def _relaxation(cost: Cost, cones: ContactCones, e: int) -> tuple[SinglePlan, int, np.ndarray]:
-    """``(plan, m, agg)`` of the relaxation of a pattern (cached): the plan of its program
-    without the ``f_max`` cones, the number of rows ``m`` of the GFO's Clarabel layout with
-    them, and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
+def _relaxation(cones: ContactCones, e: int) -> tuple[SinglePlan, SinglePlan, np.ndarray]:
+    """``(plan, full, agg)`` of the f2 relaxation of a pattern (cached; keyed without the cost,
+    whose enum hashes in Python): the plan of its program
+    without the ``f_max`` cones, the plan with them (whose Clarabel layout the duals take),
+    and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
     (``||f_i||² = (agg @ (f * f))_i``, :meth:`~synergrasp.forces.cones.ContactCones.force_norms`
     in one product: 1.3 instead of 4.2 us with the largest)."""
-    plan = single_plan(cost, cones, e, False, ())
+    plan = single_plan(Cost.F2, cones, e, False, ())
     agg = np.zeros((cones.k, cones.c))
     agg[cones.force_owner, cones.force_rows] = 1.0
-    return plan, single_plan(cost, cones, e, True, ()).m_clarabel, agg
+    return plan, single_plan(Cost.F2, cones, e, True, ()), agg
 
 
 def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
@@ -247,21 +290,28 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     the certificates accept that optimum and its forces meet ``f_max``; what decides it when
     the method proves the relaxation infeasible (then so is the GFO: :func:`_undecided`); else
     None."""
-    plan, m_full, agg = _relaxation(cost, problem.cones, problem.e)
-    x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+    plan, full, agg = _relaxation(problem.cones, problem.E_s.shape[1])
+    if FUSED and _SOLVE_SINGLE and plan.rows is None:  # _attempt's fused branch (fixed rows)
+        x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
+        upper = float(out[9])  # ||f||: f2
+        radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
+    else:
+        x, z, st, it, f, out, upper, radius, fnorm = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         return _undecided(problem, int(it[0]), radius) if radius >= INFEASIBLE_RADIUS else None
-    excess = math.sqrt(max((agg @ (f * f)).tolist())) - problem.f_max
+    if fnorm is None:
+        fnorm = math.sqrt(max((agg @ (f * f)).tolist()))
+    excess = fnorm - problem.f_max
     if not excess <= FEAS_TOL * max(1.0, float(out[8])):
         return None
     # the relaxation's rows (cones, f_min) are the first rows of the GFO's Clarabel layout;
     # its f_max rows get 0
-    z_out = np.zeros(m_full)
-    z_out[plan.theirs] = z[plan.ours] * upper
-    status = _RELAXED_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified, f_max relaxed"
+    z_out = _clarabel_duals(plan, z, upper, full.m_clarabel)
+    st0 = int(st[0])
+    status = _RELAXED_TEXT.get(st0) or f"ipm status {st0}, certified, f_max relaxed"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), excess, tau)
-    return FastSolution(x[: plan.e], z_out, int(it[0]), status, diag)
+    return _fast_solution(x[: plan.e], z_out, int(it[0]), status, diag, full.ref)
 
 
 def solve_fast(
@@ -277,30 +327,31 @@ def solve_fast(
     """
     if CLOSURE_FIRST and (closure := _closure(problem)) is not None:
         return closure, ""
-    key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
-    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
-    if RELAX_F_MAX and cost is Cost.F2 and problem.has_f_max and not problem.tau_rows:
-        relaxed = _solve_relaxed(problem, cost, W_u)
+    tau_rows = problem.tau_rows
+    has_f_max = problem.has_f_max
+    if RELAX_F_MAX and cost is Cost.F2 and has_f_max and not tau_rows:
+        relaxed = _solve_relaxed(problem, cost, None)  # f2: W is None
         if relaxed is not None:
             return relaxed, ""
+    W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
+    key = (cost, problem.cones, problem.e, has_f_max, tau_rows)
     plan = single_plan(*key)
-    x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+    x, z, st, it, f, out, upper, radius, _ = _attempt(plan, problem, cost, W_u)
     if plan.tail is not None and not out[10] <= ORTHONORMAL_TOL:
         plan = single_plan(*key, reduce=False)  # the reduced f2 needs an orthonormal E_s
-        x, z, st, it, f, out, upper, radius = _attempt(plan, problem, cost, W_u)
+        x, z, st, it, f, out, upper, radius, _ = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):
         if (decided := _undecided(problem, int(it[0]), radius)) is not None:
             return decided, ""
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
-    z_out = np.zeros(plan.m_clarabel)
-    z_out[plan.theirs] = z[plan.ours] * (1.0 if cost is Cost.FINF else upper)
+    z_out = _clarabel_duals(plan, z, 1.0 if cost is Cost.FINF else upper, plan.m_clarabel)
     x_out = x if cost is Cost.FINF else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
-    return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
+    return _fast_solution(x_out, z_out, int(it[0]), status, diag, plan.ref), ""
 
 
 def _closure(problem: ForceProblem) -> MarginCertificate | None:
