@@ -40,6 +40,12 @@ setup(
             depends=["src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
             optional=True,
         ),
+        Extension(  # the block-arrow f2 program of one solve (forces.batch.structured_ipm)
+            "synergrasp.forces.batch._structured_ipm",
+            sources=["src/synergrasp/forces/batch/_structured_ipm.c"],
+            depends=["src/synergrasp/forces/batch/_ipm.c", "src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
+            optional=True,
+        ),
     ],
     cmdclass={"build_ext": BuildExt},
 )

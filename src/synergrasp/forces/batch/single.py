@@ -277,6 +277,8 @@ def solve_fast(
     """
     if CLOSURE_FIRST and (closure := _closure(problem)) is not None:
         return closure, ""
+    if STRUCTURED_IPM and (done := _structured_ipm(problem, cost)) is not None:
+        return done, ""
     key = (cost, problem.cones, problem.e, problem.has_f_max, problem.tau_rows)
     W_u = None if W is None else W / (np.linalg.norm(W) or 1.0)
     if RELAX_F_MAX and cost is Cost.F2 and problem.has_f_max and not problem.tau_rows:
@@ -301,6 +303,22 @@ def solve_fast(
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
     return FastSolution(x_out, z_out, int(it[0]), status, diag), ""
+
+
+#: Solve the f2 GFO of a problem with its model in the model's block-sparse coordinates first
+#: (:mod:`.structured_ipm`: the same method, O(c) per iteration) **(choice: True)**; what it
+#: does not decide goes on to the dense program below.
+STRUCTURED_IPM = True
+
+
+def _structured_ipm(problem: ForceProblem, cost: Cost):
+    """:func:`.structured_ipm.solve` where it applies, else None."""
+    from . import structured_ipm
+
+    if not structured_ipm.applies(problem, cost):
+        return None
+    done = structured_ipm.solve(problem)
+    return done if isinstance(done, FastSolution | InfeasibleProgram) else None
 
 
 def _closure(problem: ForceProblem) -> MarginCertificate | None:

@@ -1,0 +1,34 @@
+"""Type stub of the compiled interior-point method on the block-arrow f2 program
+(``_structured_ipm.c``, built at install by setup.py); the Python-level caller and its
+documentation: :func:`synergrasp.forces.batch.structured_ipm.solve`."""
+
+import numpy as np
+
+def solve(
+    ref: np.ndarray,
+    alpha: np.ndarray,
+    bstart: np.ndarray,
+    gfs: np.ndarray,
+    gz: np.ndarray,
+    P: np.ndarray,
+    Q: np.ndarray,
+    Cz: np.ndarray,
+    Cw: np.ndarray,
+    Nw: np.ndarray,
+    h: np.ndarray,
+    cvec: np.ndarray,
+    q: np.ndarray,
+    x: np.ndarray,
+    s: np.ndarray,
+    z: np.ndarray,
+    m: int,
+    c: int,
+    nz: int,
+    l: int,
+    cross: int,
+    tol: float,
+    max_iter: int,
+    refine: int,
+    /,
+) -> tuple[int, int]:
+    """Solve one program in place (``x``, ``s``, ``z``; ``Nw`` computed); (status, iterations)."""

@@ -1,0 +1,242 @@
+"""The fast path's ||f||_2 solve in the stiffness model's coordinates: cost linear in the grasp.
+
+The dense fast path (:mod:`.single`) solves the GFO (34) in the internal-force coordinates ``y``
+of ``f = f0 + E_s y``; every cone row is dense in ``y``, so an iteration costs ``~ c e_s²`` and
+``e_s`` grows with ``c``. :mod:`synergrasp.forces.structured` writes the same force set in
+coordinates local to a finger (``f = f0 + K (J z + G^T w)``, ``G K (J z + G^T w) = 0``, by
+(12)-(13)); this module solves the program in those coordinates by the compiled
+interior-point method of :mod:`.ipm` itself (``_structured_ipm.c`` includes ``_ipm.c`` and
+runs its ``solve_one`` step for step), replacing only the linear algebra:
+
+- the variables are ``x = (z, t)``: ``z`` the joint coordinates of the force map (columns of
+  ``K J`` scaled to unit norm, :func:`~synergrasp.forces.structured.force_map`), ``t`` the
+  epigraph variable; ``w = Nw z`` with ``Nw = -(G K G^T)^-1 G K J`` (6, n') balances the
+  force (``G (f - f0) = 0``), so the program has no equality rows and the method is unchanged;
+- the rows are those of the dense path's f2 program with the full epigraph
+  (:func:`~.single_program.single_plan` with ``reduce=False``: the contact cones, ``f_n -
+  f_min`` and ``(t, f)``), ``G = -[M F, col]`` with ``F = [K J + K G^T Nw]`` instead of
+  ``E_s``. Where ``F`` has ``e_s`` columns (full column rank: ``range F = range E_s``) this is
+  an invertible change of the variables ``y = E_s^T F z``, under which the method's iterates
+  ``s``, ``z`` (the duals) are the dense program's in exact arithmetic;
+- the Newton systems ``G^T W^-2 G dx = r`` are solved as the KKT system in ``(z, w, t)`` with
+  the 6 equalities ``G f = 0`` and the epigraph cone's rank-2 term as two bordering unknowns:
+  one Cholesky per finger block (``K`` and ``J`` are block-diagonal by finger) and a 15 x 15
+  tip (``_structured_ipm.c``). O(c) per iteration.
+
+The answer is certified in the dense program's terms, independently of these coordinates:
+``y = E_s^T (f - f0)`` (orthonormal ``E_s``) and ``t``, the dual iterate as it is (the rows are
+the same), the dense ``G`` (``-(M E_s)``: one gathered row of ``E_s`` per row, O(m e_s)) and
+:func:`.single_certify.certificates` / :func:`.single_certify.accept`, as on the dense fast
+path; an INFEASIBLE stop is accepted when its Farkas ray proves the dense program's
+infeasibility radius (:func:`.ipm.infeasibility_radius`). Anything else (not certified, a zero
+pivot where ``F`` is rank-deficient, a problem without its model, ``f_max``, torque limits,
+fewer synergies than joints, below :data:`FROM` contacts) returns None: the dense fast path
+solves it as before.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..gfo_program import Cost
+from ..problem import ForceProblem
+from ..structured import force_map
+from .ipm import INFEASIBLE, INFEASIBLE_RADIUS, ZERO_PIVOT, infeasibility_radius
+from .single import _STATUS_TEXT, FastSolution, InfeasibleProgram
+from .single_certify import accept, certificates
+from .single_program import SinglePlan, single_plan
+
+try:
+    from . import _structured_ipm  # built by setup.py beside _ipm
+except ImportError:  # an install without a C compiler: the dense fast path
+    _structured_ipm = None
+
+#: Fewest contacts for which the fast path solves the f2 GFO in these coordinates first
+#: **(choice)**: below it the dense method is as fast (see docs/performance.md).
+FROM = 25
+#: Stopping tolerance, iteration limit and refinement: the dense single solve's
+#: (:data:`.single.TOL`, :data:`.single.MAX_ITER`, :data:`.single.REFINE`).
+TOL = 1e-8
+MAX_ITER = 30
+REFINE = 1
+
+
+@functools.lru_cache(maxsize=512)
+def _rows(plan: SinglePlan):
+    """``(ref (m,) int64, alpha (m,), gather (m,) int, alpha_f (m,), alpha_t (m,))`` of the
+    full-epigraph f2 program of ``plan``: row ``i`` of ``G`` is ``alpha_i f[ref_i]``
+    (``0 <= ref_i < c``), ``alpha_i t`` (``ref_i = c``) or 0 (``-1``); ``gather``, ``alpha_f``
+    and ``alpha_t`` build the dense ``G = [alpha_f E_s[gather], alpha_t]`` (``gather = c``: a
+    zero row). None when a row of ``M`` has more than one nonzero or one with a ``t``
+    coefficient."""
+    M, col = plan.M, plan.col
+    if M is None:
+        return None
+    m, c = M.shape
+    nz = M != 0.0
+    if (nz.sum(axis=1) > 1).any() or (nz.any(axis=1) & (col != 0.0)).any():
+        return None
+    has, j = nz.any(axis=1), nz.argmax(axis=1)
+    ref = np.where(has, j, np.where(col != 0.0, c, -1)).astype(np.int64)
+    alpha = np.where(has, -M[np.arange(m), j], -col)
+    alpha_f = np.where(has, alpha, 0.0)
+    alpha_t = np.where(ref == c, alpha, 0.0)
+    return ref, alpha, np.where(has, j, c), alpha_f, alpha_t
+
+
+def applies(problem: ForceProblem, cost: Cost) -> bool:
+    """Whether :func:`solve` is tried: f2, the model with a square ``S``, no ``f_max``, no
+    torque limits, at least :data:`FROM` contacts, the compiled routine built."""
+    model = problem.model
+    return (
+        _structured_ipm is not None
+        and cost is Cost.F2
+        and model is not None
+        and problem.k >= FROM
+        and model.S.shape[0] == model.S.shape[1]
+        and not problem.has_f_max
+        and not problem.tau_rows
+    )
+
+
+def _groups(P: np.ndarray, offsets: np.ndarray):
+    """``(contact order, column order, contact labels, column labels)``: the contacts and the
+    columns of ``P`` (c, n') split into the connected groups of "a contact's rows use a
+    column" (the fingers), each group's contacts and columns contiguous in the orders."""
+    k = offsets.size - 1
+    inc = np.logical_or.reduceat(P != 0.0, offsets[:-1], axis=0)  # (k, n')
+    lab = np.arange(k)
+    while True:  # smallest label of the group, by propagation through the shared columns
+        col_lab = np.where(inc, lab[:, None], k).min(axis=0)
+        new = np.minimum(lab, np.where(inc, col_lab[None, :], k).min(axis=1))
+        if (new == lab).all():
+            break
+        lab = new
+    return np.argsort(lab, kind="stable"), np.argsort(col_lab, kind="stable"), lab, col_lab
+
+
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """The finger structure of one sparsity pattern of ``K J`` (cached, :func:`_layout`):
+    ``perm`` (c,) the force rows by group and contact, ``zorder`` (n',) the columns by group,
+    ``bstart``/``gfs``/``gz`` (int64) the contact blocks, the groups' force rows and columns in
+    those orders, ``take`` (nnz,) the flat indices into ``K J`` of the groups' dense blocks
+    (row-major, group by group), ``ref`` (m,) int64 the program's rows in the permuted
+    forces."""
+
+    perm: np.ndarray
+    zorder: np.ndarray
+    bstart: np.ndarray
+    gfs: np.ndarray
+    gz: np.ndarray
+    take: np.ndarray
+    ref: np.ndarray
+
+
+_LAYOUTS: dict = {}
+#: Layouts kept (:func:`_layout`; a planner's grasps repeat a few contact-link patterns).
+LAYOUT_CACHE = 256
+
+
+def _layout(plan: SinglePlan, ref0: np.ndarray, cones, P: np.ndarray) -> _Layout:
+    """The :class:`_Layout` of ``P`` (c, n'), cached by ``(cones, P's nonzero pattern)``: the
+    groups follow from the pattern alone, as the dense path's plan follows from the cones."""
+    nz = P != 0.0
+    key = (cones, P.shape, np.packbits(nz).tobytes())
+    hit = _LAYOUTS.get(key)
+    if hit is not None:
+        return hit
+    c, n = P.shape
+    offsets = cones.offsets
+    corder, zorder, lab, col_lab = _groups(P, offsets)
+    sizes = np.diff(offsets)[corder]
+    starts = offsets[:-1][corder]
+    perm = np.repeat(starts - np.concatenate([[0], np.cumsum(sizes)[:-1]]), sizes) + np.arange(c)
+    bstart = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    glab = lab[corder]
+    first = np.concatenate([[True], glab[1:] != glab[:-1]])
+    gfs = np.concatenate([bstart[:-1][first], [c]]).astype(np.int64)
+    zlab = col_lab[zorder]
+    gz = np.concatenate([np.searchsorted(zlab, glab[first]), [n]]).astype(np.int64)
+    rowg = np.repeat(np.cumsum(first) - 1, sizes)
+    colg = np.searchsorted(glab[first], zlab)
+    rows, cols = np.nonzero(rowg[:, None] == colg[None, :])  # row-major: the groups' blocks
+    take = perm[rows] * n + zorder[cols]
+    pinv = np.empty(c, dtype=np.int64)
+    pinv[perm] = np.arange(c)
+    ref = np.where((ref0 >= 0) & (ref0 < c), pinv[np.clip(ref0, 0, c - 1)], ref0)
+    out = _Layout(perm, zorder, bstart, gfs, gz, take, ref.astype(np.int64))
+    if len(_LAYOUTS) >= LAYOUT_CACHE:
+        _LAYOUTS.clear()
+    _LAYOUTS[key] = out
+    return out
+
+
+def solve(problem: ForceProblem):
+    """The f2 GFO of ``problem`` (:func:`applies`) in the model's coordinates: a
+    :class:`~.single.FastSolution` (certified optimum), an :class:`~.single.InfeasibleProgram`
+    (the Farkas ray proves the dense program infeasible), ``(status, iterations)`` of the
+    method where it ran but nothing is proved (for :mod:`.single` to decide what follows), or
+    None where the structure does not apply (the dense fast path)."""
+    model, cones, E, f0 = problem.model, problem.cones, problem.E_s, problem.f0
+    plan = single_plan(Cost.F2, cones, problem.e, False, (), reduce=False)
+    rows = _rows(plan)
+    if rows is None or model is None:
+        return None
+    ref0, alpha, gather, alpha_f, alpha_t = rows
+    c, e = E.shape
+    Mf = force_map(model.G, model.J, model.K, model.S)
+    n = Mf.shape[1] - 6
+    if n != e:  # F rank-deficient (or e_s short of it): the dense method's coordinates
+        return None
+    P = Mf[:, :n]
+    lay = _layout(plan, ref0, cones, P)
+    Pg = P.ravel()[lay.take]
+    Q = Mf[lay.perm, n:]
+    GM = model.G @ Mf  # (6, n + 6): G P (columns in zorder below) and G Q = G K G^T, scaled
+    Cz = np.ascontiguousarray(GM[:, lay.zorder])
+    Cw = np.ascontiguousarray(GM[:, n:])
+    v = np.zeros(c + 2)
+    v[:c] = f0
+    v[c] = problem.f_min
+    h = plan.M_lim @ v  # pyright: ignore[reportOptionalOperand]  # set with M (_rows)
+    m = h.size
+    cvec = np.zeros(n + 1)
+    cvec[n] = 1.0
+    x, s, zd, Nw = np.zeros(n + 1), np.zeros(m), np.zeros(m), np.empty((6, n))
+    st, it = _structured_ipm.solve(  # pyright: ignore[reportOptionalMemberAccess]  # applies()
+        lay.ref, alpha, lay.bstart, lay.gfs, lay.gz, Pg, Q, Cz, Cw, Nw, h, cvec, plan.q, x, s,
+        zd, m, c, n, plan.l, plan.q.size - 1, TOL, MAX_ITER, REFINE,
+    )  # fmt: skip
+    if st == ZERO_PIVOT and it == 0:  # the structure's own failure: the dense method
+        return None
+    Gy = np.empty((m, e + 1))
+    np.multiply(alpha_f[:, None], np.vstack([E, np.zeros((1, e))])[gather], out=Gy[:, :e])
+    Gy[:, e] = alpha_t
+    if st == INFEASIBLE:
+        radius = float(infeasibility_radius(Gy[None], h[None], zd[None], plan.l, plan.q)[0])
+        return InfeasibleProgram(it, radius) if radius >= INFEASIBLE_RADIUS else (st, it)
+    zv = x[:n]
+    d = np.empty(c)
+    d[lay.perm] = Q @ (Nw @ zv)
+    d += P[:, lay.zorder] @ zv
+    xy = np.empty(e + 1)
+    xy[:e] = E.T @ d
+    xy[e] = x[n]
+    f, out = certificates(plan, Gy, h, xy, zd, E, f0, plan.q, plan.heads, plan.tails,
+                          plan.tail_owner)  # fmt: skip
+    upper = float(out[9])
+    if not accept(plan, Cost.F2, out, upper):
+        return st, it
+    z_out = np.zeros(plan.m_clarabel)
+    z_out[plan.theirs] = zd[plan.ours] * upper
+    status = f"{_STATUS_TEXT.get(st) or f'ipm status {st}, certified'}, model coordinates"
+    tau = None if problem.J is None else problem.J.T @ f
+    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
+    return FastSolution(xy[:e], z_out, it, status, diag)
+
+
+__all__ = ["FROM", "applies", "solve"]

@@ -1,0 +1,151 @@
+"""The fast path's f2 solve in the stiffness model's coordinates (forces.batch.structured_ipm):
+its iterates are the dense compiled method's on the same program written out densely, its
+certified optima are dense Clarabel's to 1e-6 with the same statuses on the seeded benchmark
+grasps c = 12..30 (unloaded and loaded), and what it does not decide goes to the dense path."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from synergrasp.forces.batch import single, structured_ipm
+from synergrasp.forces.batch.ipm import CONVERGED, solve_cone_batch
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.gfo_program import Cost
+from synergrasp.forces.optimize import solve_gfo
+from synergrasp.forces.problem import force_problem
+from test_structured import bench_grasp
+
+pytestmark = pytest.mark.skipif(
+    structured_ipm._structured_ipm is None, reason="compiled _structured_ipm not built"
+)
+
+W_E = np.array([0.0, 0.0, -0.05, 0.0, 0.0, 0.0])
+
+
+def _capture(problem):
+    """The arguments of the compiled call for ``problem`` and its result."""
+    seen = {}
+    real = structured_ipm._structured_ipm
+
+    class Spy:
+        @staticmethod
+        def solve(*args):
+            inputs = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+            out = real.solve(*args)
+            inputs[9] = args[9].copy()  # Nw: computed by the call
+            seen["args"] = inputs
+            return out
+
+    structured_ipm._structured_ipm = Spy()  # pyright: ignore[reportAttributeAccessIssue]
+    try:
+        out = structured_ipm.solve(problem)
+    finally:
+        structured_ipm._structured_ipm = real
+    return seen["args"], out
+
+
+@pytest.mark.parametrize(("c", "k"), [(12, 0), (12, 1), (15, 1), (20, 3), (20, 7)])
+def test_iterates_are_the_dense_methods(c, k):
+    """The program's G written out densely from the compiled call's own data (rows alpha_i
+    (F z)[ref_i], F = P + Q Nw) and solved by the dense compiled method (solve_cone_batch,
+    refinement 1): the same status and iteration count, x, s and z within 1e-6 — the
+    block-arrow KKT solve is a solve of the same Newton systems."""
+    p = force_problem(bench_grasp(c, k))
+    args, _ = _capture(p)
+    ref, alpha, _, gfs, gz, Pg, Q, _, _, Nw, h, cvec, q = args[:13]
+    m, cc, n, l = args[16:20]
+    P = np.zeros((cc, n))
+    o = 0
+    for g in range(gfs.size - 1):
+        rows, cols = gfs[g + 1] - gfs[g], gz[g + 1] - gz[g]
+        P[gfs[g] : gfs[g + 1], gz[g] : gz[g + 1]] = Pg[o : o + rows * cols].reshape(rows, cols)
+        o += rows * cols
+    assert o == Pg.size
+    F = P + Q @ Nw
+    Gz = np.zeros((m, n + 1))
+    f_rows = (ref >= 0) & (ref < cc)
+    Gz[f_rows, :n] = alpha[f_rows, None] * F[ref[f_rows]]
+    Gz[ref == cc, n] = alpha[ref == cc]
+    X, S, Z, st, it = solve_cone_batch(Gz[None], h[None], cvec, l, q, 1e-8, 1e-8, 30, 1)
+    assert st[0] == CONVERGED
+    x, s, z = (np.zeros(n + 1), np.zeros(m), np.zeros(m))
+    a = list(args)
+    a[13], a[14], a[15] = x, s, z
+    st2, it2 = structured_ipm._structured_ipm.solve(*a)  # pyright: ignore[reportOptionalMemberAccess]
+    assert (st2, it2) == (CONVERGED, int(it[0]))
+    for mine, theirs in ((x, X[0]), (s, S[0]), (z, Z[0])):
+        assert np.abs(mine - theirs).max() <= 1e-6 * max(1.0, np.abs(theirs).max())
+
+
+@pytest.mark.parametrize("load", [None, "load"])
+def test_agrees_with_clarabel(load):
+    """On the benchmark grasps c = 12, 15, 20, 25, 30 (8 each), unloaded and with a load w_E:
+    every optimum the model-coordinate solve certifies is the Clarabel path's (OPTIMAL, value
+    to 1e-6, force within the certificates' gap bound), every program it proves infeasible is
+    one the Clarabel path finds without an optimum, and method="fast" (which uses it from
+    FROM contacts) has the Clarabel path's status on every grasp. It decides at least 30 of
+    the 40 unloaded grasps itself."""
+    cache = SolverCache()
+    decided = 0
+    for c in (12, 15, 20, 25, 30):
+        for k in range(8):
+            p = force_problem(bench_grasp(c, k, w_E=None if load is None else W_E))
+            ref = solve_gfo(p, "f2", cache)
+            direct = structured_ipm.solve(p)
+            if isinstance(direct, single.FastSolution):
+                decided += 1
+                assert ref.status.has_solution, (c, k, ref.reason)
+                f = direct.diag[0]
+                value = math.sqrt(float(f @ f))
+                assert value == pytest.approx(ref.value, rel=1e-6, abs=1e-9)
+                # ½||f||² has Hessian I: a feasible force within GAP_TOL = 1e-7 (relative) of
+                # the optimum in cost lies within sqrt(2e-7) ||f*|| of f* (test_fast_path's)
+                f_ref = np.asarray(ref.f)
+                assert np.linalg.norm(f - f_ref) <= 2 * math.sqrt(2e-7) * np.linalg.norm(f_ref)
+            elif isinstance(direct, single.InfeasibleProgram):
+                decided += 1
+                assert not ref.status.has_solution, (c, k)
+                assert direct.radius >= single.INFEASIBLE_RADIUS
+            got = solve_gfo(p, "f2", cache, method="fast")
+            assert got.status is ref.status, (c, k, ref.reason, got.reason)
+            if ref.status.has_solution:
+                assert got.value == pytest.approx(ref.value, rel=1e-6, abs=1e-9)
+    if load is None:
+        assert decided >= 30, decided
+
+
+def test_solution_is_certified_in_the_dense_programs_terms():
+    """A decided grasp (c = 30, where method="fast" uses it): y = E_s^T (f - f0) reproduces the
+    force (f in f0 + range E_s), G f = 0 (no load) to 1e-9, every normal force >= f_min -
+    1e-7, method="fast" returns it, and the dense path (the model-coordinate solve off)
+    reaches the same optimum to 1e-7 relative."""
+    p = force_problem(bench_grasp(30, 4))
+    assert structured_ipm.applies(p, Cost.F2)
+    got = structured_ipm.solve(p)
+    assert isinstance(got, single.FastSolution)
+    f = got.diag[0]
+    assert np.allclose(p.f0 + p.E_s @ got.x, f, atol=1e-12)
+    assert np.abs(p.model.G @ f).max() <= 1e-9  # pyright: ignore[reportOptionalMemberAccess]
+    assert (f[p.cones.normal] >= p.f_min - 1e-7).all()
+    fast = solve_gfo(p, "f2", SolverCache(), method="fast")
+    assert "model coordinates" in str(fast.solver_status)
+    single.STRUCTURED_IPM = False
+    try:
+        dense = solve_gfo(p, "f2", SolverCache(), method="fast")
+    finally:
+        single.STRUCTURED_IPM = True
+    assert "model coordinates" not in str(dense.solver_status)
+    assert math.sqrt(float(f @ f)) == pytest.approx(dense.value, rel=1e-7)
+
+
+def test_not_applied_below_from_or_with_fewer_synergies():
+    """Below FROM contacts, and with fewer synergies than joints, the dense path solves."""
+    small = force_problem(bench_grasp(structured_ipm.FROM - 2, 0))
+    assert not structured_ipm.applies(small, Cost.F2)
+    coupled = force_problem(bench_grasp(30, 0, n_synergies=10))
+    assert not structured_ipm.applies(coupled, Cost.F2)
+    assert not structured_ipm.applies(force_problem(bench_grasp(30, 4)), Cost.FINF)
+    assert structured_ipm.applies(force_problem(bench_grasp(30, 4)), Cost.F2)
