@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 import warnings
 
@@ -204,6 +205,7 @@ def main() -> None:
             f"fast {r20[9] / ref[9]:.2f}x, Clarabel {r20[8] / ref[8]:.2f}x"
         )
     new_table(rows, new_rows)
+    model_coordinates_table(fast_model, args.grasps, args.repeat)
     print(
         "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
         "statuses equal; dev: largest relative difference of the optima; C/fast: reused "
@@ -254,6 +256,61 @@ def new_table(rows, new_rows) -> None:
             f"({'met' if g <= 4.0 else 'not met'}; {r20[i]:.0f} us at c=20, {ref[i]:.0f} us at "
             f"c=6); on the grasps with an optimum only {r20[i + 2] / ref[i + 2]:.2f}x; baseline "
             f"fast path from arrays (same run) {base[20][7] / base[6][7]:.2f}x"
+        )
+
+
+def model_coordinates_table(fast_model, n_grasps: int, repeat: int) -> None:
+    """The fast path with the model-coordinate solve (``forces.batch.structured_ipm``) at every
+    c (its ``FROM`` set to 0; by default it runs from ``FROM`` contacts), beside the fast path
+    with it off (``single.STRUCTURED_IPM = False``: the dense compiled method, the baseline),
+    both on the problem with its model, in one process: medians over all grasps and over the
+    grasps with an optimum, each / its value at c = 6 (the dense path at c = 6 for both: what
+    the default path costs there), with CPU time per solve beside the wall time."""
+    from synergrasp.forces.batch import single, structured_ipm
+
+    print(
+        f"model-coordinate solve (structured_ipm, FROM = 0) against the dense compiled method, "
+        f"fast path with the model, median us; cpu: process time per solve; load "
+        f"average {os.getloadavg()[0]:.2f}"
+    )
+    print(
+        f"{'c':>3} {'opt':>4} {'by S':>4} | {'S all':>7} {'dense all':>9} {'ratio':>6} | "
+        f"{'S opt':>7} {'dense opt':>9} {'ratio':>6} | {'S cpu':>7} {'dense cpu':>9}"
+    )
+    out = {}
+    saved = structured_ipm.FROM
+    try:
+        for c in CONTACTS:
+            items = cases(c, n_grasps)
+            fc = [it for it in items if fast_model(it).status.has_solution]
+            t = {}
+            for label, on, start in (("S", True, 0), ("dense", False, saved)):
+                single.STRUCTURED_IPM, structured_ipm.FROM = on, start
+                cpu0 = time.process_time()
+                t[label] = (
+                    _median_us(fast_model, items, repeat),
+                    _median_us(fast_model, fc, repeat) if fc else math.nan,
+                    (time.process_time() - cpu0) / (repeat * (len(items) + len(fc))) * 1e6,
+                )
+                if on:
+                    by_s = sum(
+                        "model coordinates" in str(fast_model(it).solver_status) for it in items
+                    )
+            out[c] = t
+            (sa, so, scpu), (da, do, dcpu) = t["S"], t["dense"]
+            print(
+                f"{c:>3} {len(fc):>4} {by_s:>4} | {sa:7.0f} {da:9.0f} {da / sa:6.2f} | {so:7.0f} "
+                f"{do:9.0f} {do / so:6.2f} | {scpu:7.0f} {dcpu:9.0f}"
+            )
+    finally:
+        single.STRUCTURED_IPM, structured_ipm.FROM = True, saved
+    ref = out[6]["dense"]
+    for c in (20, 25, 30):
+        s_all, s_opt = out[c]["S"][0] / ref[0], out[c]["S"][1] / ref[1]
+        d_all, d_opt = out[c]["dense"][0] / ref[0], out[c]["dense"][1] / ref[1]
+        print(
+            f"c = {c} / c = 6 (dense at c = 6): model-coordinate solve {s_all:.2f}x all, "
+            f"{s_opt:.2f}x opt; dense {d_all:.2f}x all, {d_opt:.2f}x opt"
         )
 
 

@@ -55,10 +55,18 @@ except ImportError:  # an install without a C compiler: the dense fast path
     _structured_ipm = None
 
 #: Fewest contacts for which the fast path solves the f2 GFO in these coordinates first
-#: **(choice)**: below it the dense method is as fast (see docs/performance.md).
-FROM = 25
-#: Stopping tolerance, iteration limit and refinement: the dense single solve's
-#: (:data:`.single.TOL`, :data:`.single.MAX_ITER`, :data:`.single.REFINE`).
+#: **(choice: 30)**: the measured crossover (``benchmarks/bench_solve_growth.py``, last table,
+#: 8 grasps per c, load 2.5): the model-coordinate solve against the dense method, median over
+#: all grasps, 0.32x at c = 6, 0.67x at c = 20, 0.85x at c = 25, 1.09x at c = 30 (optima only:
+#: 0.30x, 0.66x, 0.83x, 1.04x). Its cost per iteration grows linearly (the dense one as
+#: c e_s²), but its constant (about 100 us of set-up in numpy, 3x the dense method's per-row
+#: work) is what decides up to 30 contacts (docs/performance.md).
+FROM = 30
+#: Stopping tolerance, iteration limit: the dense single solve's (:data:`.single.TOL`,
+#: :data:`.single.MAX_ITER`); iterative refinement 1 (the dense single solve uses 0): with the
+#: eliminated KKT solve the dual residual stalls above the tolerance in the last iterations
+#: without it (on the c = 12 benchmark grasp 0: NOT_INTERIOR after 20 iterations instead of
+#: converged after 13, the dense method's count with or without refinement).
 TOL = 1e-8
 MAX_ITER = 30
 REFINE = 1
@@ -69,8 +77,8 @@ def _rows(plan: SinglePlan):
     """``(ref (m,) int64, alpha (m,), gather (m,) int, alpha_f (m,), alpha_t (m,))`` of the
     full-epigraph f2 program of ``plan``: row ``i`` of ``G`` is ``alpha_i f[ref_i]``
     (``0 <= ref_i < c``), ``alpha_i t`` (``ref_i = c``) or 0 (``-1``); ``gather``, ``alpha_f``
-    and ``alpha_t`` build the dense ``G = [alpha_f E_s[gather], alpha_t]`` (``gather = c``: a
-    zero row). None when a row of ``M`` has more than one nonzero or one with a ``t``
+    and ``alpha_t`` build the dense ``G = [alpha_f E_s[gather], alpha_t]`` (``alpha_f = 0``
+    where the row has no force term; ``gather`` is 0 there). None when a row of ``M`` has more than one nonzero or one with a ``t``
     coefficient."""
     M, col = plan.M, plan.col
     if M is None:
@@ -84,7 +92,7 @@ def _rows(plan: SinglePlan):
     alpha = np.where(has, -M[np.arange(m), j], -col)
     alpha_f = np.where(has, alpha, 0.0)
     alpha_t = np.where(ref == c, alpha, 0.0)
-    return ref, alpha, np.where(has, j, c), alpha_f, alpha_t
+    return ref, alpha, np.where(has, j, 0), alpha_f, alpha_t
 
 
 def applies(problem: ForceProblem, cost: Cost) -> bool:
@@ -214,7 +222,7 @@ def solve(problem: ForceProblem):
     if st == ZERO_PIVOT and it == 0:  # the structure's own failure: the dense method
         return None
     Gy = np.empty((m, e + 1))
-    np.multiply(alpha_f[:, None], np.vstack([E, np.zeros((1, e))])[gather], out=Gy[:, :e])
+    np.multiply(alpha_f[:, None], E[gather], out=Gy[:, :e])
     Gy[:, e] = alpha_t
     if st == INFEASIBLE:
         radius = float(infeasibility_radius(Gy[None], h[None], zd[None], plan.l, plan.q)[0])
