@@ -270,7 +270,8 @@ def model_coordinates_table(fast_model, n_grasps: int, repeat: int) -> None:
 
     print(
         f"model-coordinate solve (structured_ipm, FROM = 0) against the dense compiled method, "
-        f"fast path with the model, median us; cpu: process time per solve; load "
+        f"fast path with the model, median us; cpu: mean process time per solve over all "
+        f"grasps (all threads); load "
         f"average {os.getloadavg()[0]:.2f}"
     )
     print(
@@ -286,12 +287,15 @@ def model_coordinates_table(fast_model, n_grasps: int, repeat: int) -> None:
             t = {}
             for label, on, start in (("S", True, 0), ("dense", False, saved)):
                 single.STRUCTURED_IPM, structured_ipm.FROM = on, start
-                cpu0 = time.process_time()
-                t[label] = (
+                med = (
                     _median_us(fast_model, items, repeat),
                     _median_us(fast_model, fc, repeat) if fc else math.nan,
-                    (time.process_time() - cpu0) / (repeat * (len(items) + len(fc))) * 1e6,
                 )
+                cpu0 = time.process_time()
+                for _ in range(repeat):
+                    for it in items:
+                        fast_model(it)
+                t[label] = (*med, (time.process_time() - cpu0) / (repeat * len(items)) * 1e6)
                 if on:
                     by_s = sum(
                         "model coordinates" in str(fast_model(it).solver_status) for it in items
