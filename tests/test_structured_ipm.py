@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from synergrasp.forces.batch import single, structured_ipm
+from synergrasp.forces.batch import ipm, single, structured_ipm
 from synergrasp.forces.batch.ipm import CONVERGED, solve_cone_batch
 from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.gfo_program import Cost
@@ -18,11 +18,17 @@ from synergrasp.forces.optimize import solve_gfo
 from synergrasp.forces.problem import force_problem
 from test_structured import bench_grasp
 
-pytestmark = pytest.mark.skipif(
+needs_build = pytest.mark.skipif(
     structured_ipm._structured_ipm is None, reason="compiled _structured_ipm not built"
 )
 
 W_E = np.array([0.0, 0.0, -0.05, 0.0, 0.0, 0.0])
+
+
+def test_built_beside_ipm():
+    """Wherever the compiled method is built, this one is too (both are optional extensions of
+    the same setup.py; a C error in _structured_ipm.c would otherwise only skip these tests)."""
+    assert ipm._ipm is None or structured_ipm._structured_ipm is not None
 
 
 def _capture(problem):
@@ -47,6 +53,7 @@ def _capture(problem):
     return seen["args"], out
 
 
+@needs_build
 @pytest.mark.parametrize(("c", "k"), [(12, 0), (12, 1), (15, 1), (20, 3), (20, 7)])
 def test_iterates_are_the_dense_methods(c, k):
     """The program's G written out densely from the compiled call's own data (rows alpha_i
@@ -80,6 +87,7 @@ def test_iterates_are_the_dense_methods(c, k):
         assert np.abs(mine - theirs).max() <= 1e-6 * max(1.0, np.abs(theirs).max())
 
 
+@needs_build
 @pytest.mark.parametrize("load", [None, "load"])
 def test_agrees_with_clarabel(load):
     """On the benchmark grasps c = 12, 15, 20, 25, 30 (8 each), unloaded and with a load w_E:
@@ -117,6 +125,7 @@ def test_agrees_with_clarabel(load):
         assert decided >= 30, decided
 
 
+@needs_build
 def test_solution_is_certified_in_the_dense_programs_terms():
     """A decided grasp (c = 30, where method="fast" uses it): y = E_s^T (f - f0) reproduces the
     force (f in f0 + range E_s), G f = 0 (no load) to 1e-9, every normal force >= f_min -
@@ -141,6 +150,7 @@ def test_solution_is_certified_in_the_dense_programs_terms():
     assert math.sqrt(float(f @ f)) == pytest.approx(dense.value, rel=1e-7)
 
 
+@needs_build
 def test_not_applied_below_from_or_with_fewer_synergies():
     """Below FROM contacts, and with fewer synergies than joints, the dense path solves."""
     small = force_problem(bench_grasp(structured_ipm.FROM - 2, 0))

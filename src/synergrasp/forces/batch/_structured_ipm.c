@@ -25,10 +25,14 @@
  * not positive (finger block) or zero (tip) is ZERO_PIVOT, for the dense method behind. */
 #include "_ipm.c" /* the method's cone algebra, statuses and constants; its module is unused */
 
-/* Refinement steps of the corrector far from the optimum, where _ipm.c refines none: the
- * eliminated KKT solve is less accurate than the dense Cholesky on a diverging (infeasible)
- * iterate, and one step restores the dense method's Farkas detection (the module doc). */
-#ifndef FAR_REFINE
+/* Refinement steps of the corrector before the last iterations (residuals and gap not yet
+ * within REFINE_NEAR of their tolerances), where _ipm.c refines none: there the eliminated
+ * KKT solve is less accurate than the dense Cholesky once the iterate diverges (an
+ * infeasible program), and G^T z, which the Farkas test needs to ~1e-8 of h^T z, drifts.
+ * Three steps restore the dense method's detection on the benchmark grasps; refining only
+ * where the dual diverges (-h^T z > 10 max(1, |c^T x|)) found 17 instead of 18 of their
+ * Farkas rays and 16 instead of 17 optima (structured_ipm.py). */
+#define FAR_REFINE 3
 
 #define TIP 15 /* w (6), t, the 6 multipliers of G f = 0, sigma (2) */
 #define T_T 6
@@ -577,9 +581,7 @@ static int s_solve_one(SR *R, const double *h, const double *c, const Cone *K, i
             a += (int)K->q[k];
         }
         jordan_div(lam, tmp, K, ds_t);
-        /* a diverging dual (the dual bound far above the cost: a Farkas ray forming) */
-        int diverging = dcost > DIVERGING * mx(1.0, fabs(pcost));
-        int steps = close ? CLOSE_REFINE * refine : near ? refine : diverging ? FAR_REFINE : 0;
+        int steps = close ? CLOSE_REFINE * refine : near ? refine : FAR_REFINE;
         s_newton_refined(&S, bx, bz, ds_t, dx, ds, dz, dzs, dss, wx, wm, steps);
         double amax = mn(max_step(s, ds, K), max_step(z, dz, K));
         if (!(amax > 0.0 && all_finite(dx, nx) && all_finite(ds, m) && all_finite(dz, m)))
