@@ -1,21 +1,26 @@
 """The fast path's f2 solve in the stiffness model's coordinates (forces.batch.structured_ipm):
 its iterates are the dense compiled method's on the same program written out densely, its
 certified optima are dense Clarabel's to 1e-6 with the same statuses on the seeded benchmark
-grasps c = 12..30 (unloaded and loaded), and what it does not decide goes to the dense path."""
+grasps c = 12..30 (unloaded and loaded) and on a mix of hard, soft-finger and frictionless
+contacts, and what it does not decide goes to the dense path."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
 
+from synergrasp.errors import SynergraspWarning
 from synergrasp.forces.batch import ipm, single, structured_ipm
 from synergrasp.forces.batch.ipm import CONVERGED, solve_cone_batch
 from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.gfo_program import Cost
 from synergrasp.forces.optimize import solve_gfo
 from synergrasp.forces.problem import force_problem
+from synergrasp.model.random import random_grasp, random_hand
 from test_structured import bench_grasp
 
 needs_build = pytest.mark.skipif(
@@ -159,3 +164,35 @@ def test_not_applied_below_from_or_with_fewer_synergies():
     assert not structured_ipm.applies(coupled, Cost.F2)
     assert not structured_ipm.applies(force_problem(bench_grasp(30, 4)), Cost.FINF)
     assert structured_ipm.applies(force_problem(bench_grasp(30, 4)), Cost.F2)
+
+
+@needs_build
+def test_contact_mix():
+    """Hard, soft-finger and frictionless contacts mixed (every other contact not hard), c = 20
+    and 30, six seeded grasps each: every optimum the model-coordinate solve certifies is the
+    Clarabel path's to 1e-6, every Farkas ray it proves is on a grasp without an optimum,
+    method="fast" has the Clarabel path's status on every grasp; it decides at least 8."""
+    kinds = ("hard_finger", "soft_finger", "frictionless")
+    cache = SolverCache()
+    decided = 0
+    for c in (20, 30):
+        for k in range(6):
+            rng = np.random.default_rng(500 + 10 * c + k)
+            hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
+            types = [kinds[(i + k) % 3] if i % 2 else "hard_finger" for i in range(c)]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SynergraspWarning)
+                g = random_grasp(rng, hand, c, types=types)
+            p = force_problem(dataclasses.replace(g, mu=1.0, mu_t=0.01, f_min=0.1))
+            ref = solve_gfo(p, "f2", cache)
+            direct = structured_ipm.solve(p)
+            if isinstance(direct, single.FastSolution):
+                decided += 1
+                f = direct.diag[0]
+                assert ref.status.has_solution
+                assert math.sqrt(float(f @ f)) == pytest.approx(ref.value, rel=1e-6, abs=1e-9)
+            elif isinstance(direct, single.InfeasibleProgram):
+                decided += 1
+                assert not ref.status.has_solution
+            assert solve_gfo(p, "f2", cache, method="fast").status is ref.status, (c, k)
+    assert decided >= 8, decided
