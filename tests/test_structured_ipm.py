@@ -42,12 +42,14 @@ def _capture(problem):
     real = structured_ipm._structured_ipm
 
     class Spy:
+        force_map, gather = real.force_map, real.gather  # pyright: ignore[reportOptionalMemberAccess]
+
         @staticmethod
         def solve(*args):
             inputs = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
             out = real.solve(*args)
             inputs[9] = args[9].copy()  # Nw: computed by the call
-            seen["args"] = inputs
+            seen["args"] = inputs[:24]
             return out
 
     structured_ipm._structured_ipm = Spy()  # pyright: ignore[reportAttributeAccessIssue]
@@ -196,3 +198,73 @@ def test_contact_mix():
                 assert not ref.status.has_solution
             assert solve_gfo(p, "f2", cache, method="fast").status is ref.status, (c, k)
     assert decided >= 8, decided
+
+
+@needs_build
+def test_radius_is_the_dense_programs():
+    """The infeasibility radius of a Farkas ray, from E_s without the dense G (_radius), is
+    ipm.infeasibility_radius on the dense G = [alpha_f E_s[gather], alpha_t] to 1e-6 relative
+    (G^T z of a Farkas ray is ~1e-8 of |G| |z|: summed in another order its rounding is ~1e-8
+    relative, far inside the radius' margin over INFEASIBLE_RADIUS), on every benchmark grasp c = 20, 25 whose program the model-coordinate solve stops
+    INFEASIBLE (at least 3), and 0 for a dual outside the cone or with h^T z >= 0."""
+    seen = 0
+    for c in (20, 25):
+        for k in range(8):
+            p = force_problem(bench_grasp(c, k))
+            args, out = _capture(p)
+            if not isinstance(out, single.InfeasibleProgram):
+                continue
+            zd = np.zeros(args[16])
+            a = list(args)
+            a[13], a[14], a[15] = np.zeros(args[18] + 1), np.zeros(args[16]), zd
+            real = structured_ipm._structured_ipm
+            if real.solve(*a)[0] != ipm.INFEASIBLE:  # pyright: ignore[reportOptionalMemberAccess]
+                continue
+            seen += 1
+            plan = structured_ipm.single_plan(Cost.F2, p.cones, p.e, False, (), reduce=False)
+            _, _, gather, alpha_f, alpha_t = structured_ipm._rows(plan)  # pyright: ignore[reportGeneralTypeIssues]
+            h, E = args[10], p.E_s
+            Gy = np.hstack([alpha_f[:, None] * E[gather], alpha_t[:, None]])
+            theirs = float(ipm.infeasibility_radius(Gy[None], h[None], zd[None], plan.l, plan.q)[0])
+            mine = structured_ipm._radius(E, gather, alpha_f, alpha_t, h, zd, plan)
+            assert theirs > 0.0
+            assert mine == pytest.approx(theirs, rel=1e-6)
+            assert mine == out.radius
+            assert structured_ipm._radius(E, gather, alpha_f, alpha_t, h, -zd, plan) == 0.0
+    assert seen >= 3, seen
+
+
+@needs_build
+@pytest.mark.parametrize(("c", "k"), [(12, 2), (20, 5), (30, 1)])
+def test_compiled_set_up_is_numpys(c, k):
+    """The compiled force map (K's zeros skipped) is structured.force_map's [K J, K G^T] with
+    unit columns to 1e-13, and the compiled gather of the solve's blocks is numpy's: P the
+    groups' blocks of M[perm][:, zorder], Q = M[perm, n:], Cz = G M[:, zorder], Cw = G M[:, n:]
+    (1e-13), the blocks covering every nonzero of M's first n columns."""
+    p = force_problem(bench_grasp(c, k))
+    model = p.model
+    assert model is not None
+    M, G = structured_ipm._force_map(model)
+    ref = structured_ipm.force_map(model.G, model.J, model.K, model.S)
+    assert M.shape == ref.shape
+    assert np.abs(M - ref).max() <= 1e-13
+    plan = structured_ipm.single_plan(Cost.F2, p.cones, p.e, False, (), reduce=False)
+    rows = structured_ipm._rows(plan)
+    assert rows is not None
+    n = M.shape[1] - 6
+    lay = structured_ipm._layout(plan, rows[0], p.cones, M[:, :n])
+    Pg, Q, Cz, Cw = np.empty(lay.nnz), np.empty((p.cones.c, 6)), np.empty((6, n)), np.empty((6, 6))
+    real = structured_ipm._structured_ipm
+    real.gather(M, G, lay.perm, lay.zorder, lay.gfs, lay.gz, Pg, Q, Cz, Cw, p.cones.c, n)  # pyright: ignore[reportOptionalMemberAccess]
+    Mp = M[lay.perm][:, lay.zorder]
+    blocks, o = np.zeros_like(Mp), 0
+    for g in range(lay.gfs.size - 1):
+        r0, r1, z0, z1 = lay.gfs[g], lay.gfs[g + 1], lay.gz[g], lay.gz[g + 1]
+        blocks[r0:r1, z0:z1] = Pg[o : o + (r1 - r0) * (z1 - z0)].reshape(r1 - r0, z1 - z0)
+        o += (r1 - r0) * (z1 - z0)
+    assert o == Pg.size
+    assert np.array_equal(blocks, Mp[:, :n])
+    assert np.array_equal(Q, M[lay.perm, n:])
+    GM = model.G @ M
+    assert np.abs(Cz - GM[:, lay.zorder]).max() <= 1e-13
+    assert np.abs(Cw - GM[:, n:]).max() <= 1e-13

@@ -32,7 +32,9 @@
  * Three steps restore the dense method's detection on the benchmark grasps; refining only
  * where the dual diverges (-h^T z > 10 max(1, |c^T x|)) found 17 instead of 18 of their
  * Farkas rays and 16 instead of 17 optima (structured_ipm.py). */
+#ifndef FAR_REFINE
 #define FAR_REFINE 3
+#endif
 
 #define TIP 15 /* w (6), t, the 6 multipliers of G f = 0, sigma (2) */
 #define T_T 6
@@ -677,10 +679,11 @@ static int sr_check(const SR *S, const Cone *K, int m) {
 static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     static const char fn[] = "solve";
-    if (nargs != 24) {
+    if (nargs != 24 && nargs != 25) {
         PyErr_SetString(PyExc_TypeError,
-                        "solve: expected 24 arguments (ref, alpha, bstart, gfs, gz, P, Q, Cz, Cw, "
-                        "Nw, h, cvec, q, x, s, z, m, c, nz, l, cross, tol, max_iter, refine)");
+                        "solve: expected 24 or 25 arguments (ref, alpha, bstart, gfs, gz, P, Q, Cz, "
+                        "Cw, Nw, h, cvec, q, x, s, z, m, c, nz, l, cross, tol, max_iter, refine[, "
+                        "f])");
         return NULL;
     }
     long m = PyLong_AsLong(args[16]), c = PyLong_AsLong(args[17]), nz = PyLong_AsLong(args[18]);
@@ -693,8 +696,9 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
         PyErr_SetString(PyExc_ValueError, "solve: sizes out of range");
         return NULL;
     }
-    Py_buffer v[16];
+    Py_buffer v[16], fb;
     for (int i = 0; i < 16; i++) v[i].obj = NULL;
+    fb.obj = NULL;
     const Py_ssize_t d = sizeof(double), i8 = sizeof(int64_t);
     long nx = nz + 1;
     int ok = 1;
@@ -722,6 +726,7 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
             ok = 0;
         }
     }
+    if (ok && nargs == 25) ok = get_buf(fn, args[24], &fb, 1, d * c, "f");
     SR S;
     memset(&S, 0, sizeof(S));
     void *mem = NULL;
@@ -837,19 +842,177 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
         else st = s_solve_one(&S, (const double *)v[10].buf, (const double *)v[11].buf, &K, (int)m,
                          (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[13].buf,
                          (double *)v[14].buf, (double *)v[15].buf, &it, w);
+        if (fb.obj != NULL) { /* F z of the last iterate, for the caller's certificate */
+            sr_force(&S, (const double *)v[13].buf);
+            memcpy(fb.buf, S.f, sizeof(double) * (size_t)c);
+        }
         Py_END_ALLOW_THREADS;
     }
     free(mem);
     free(imem);
     for (int i = 0; i < 16; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (fb.obj != NULL) PyBuffer_Release(&fb);
     if (!ok) return NULL;
     return Py_BuildValue("(ii)", st, it);
+}
+
+/* force_map(K, J, G, M) -> the number of zero columns: M = [K J, K G^T] (c, n + 6) with K (c, c),
+ * J (c, n), G (6, c), each column scaled to unit norm (structured.force_map's M where it has no
+ * zero column; a zero column is left 0 and counted, for the caller to use that function).  The
+ * products skip K's zeros (K is block-diagonal by contact): O(nnz(K) (n + 6)). */
+static PyObject *py_force_map(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    static const char fn[] = "force_map";
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "force_map: expected 6 arguments (K, J, G, M, c, n)");
+        return NULL;
+    }
+    long c = PyLong_AsLong(args[4]), n = PyLong_AsLong(args[5]);
+    if (PyErr_Occurred()) return NULL;
+    if (c < 1 || n < 0 || c > (1 << 16) || n > (1 << 16)) {
+        PyErr_SetString(PyExc_ValueError, "force_map: sizes out of range");
+        return NULL;
+    }
+    const Py_ssize_t d = sizeof(double);
+    long w = n + 6;
+    Py_buffer v[4];
+    for (int i = 0; i < 4; i++) v[i].obj = NULL;
+    int ok = get_buf(fn, args[0], &v[0], 0, d * c * c, "K");
+    ok = ok && get_buf(fn, args[1], &v[1], 0, d * c * n, "J");
+    ok = ok && get_buf(fn, args[2], &v[2], 0, d * 6 * c, "G");
+    ok = ok && get_buf(fn, args[3], &v[3], 1, d * c * w, "M");
+    long zero = 0;
+    if (ok) {
+        const double *K = (const double *)v[0].buf, *J = (const double *)v[1].buf;
+        const double *G = (const double *)v[2].buf;
+        double *M = (double *)v[3].buf;
+        Py_BEGIN_ALLOW_THREADS;
+        memset(M, 0, sizeof(double) * (size_t)c * w);
+        for (long i = 0; i < c; i++) {
+            double *mi = M + (size_t)i * w;
+            for (long k = 0; k < c; k++) {
+                double kk = K[(size_t)i * c + k];
+                if (kk == 0.0) continue;
+                const double *jk = J + (size_t)k * n;
+                for (long j = 0; j < n; j++) mi[j] += kk * jk[j];
+                for (int b = 0; b < 6; b++) mi[n + b] += kk * G[(size_t)b * c + k];
+            }
+        }
+        for (long j = 0; j < w; j++) {
+            double t = 0.0;
+            for (long i = 0; i < c; i++) t += M[(size_t)i * w + j] * M[(size_t)i * w + j];
+            double nrm = sqrt(t);
+            if (!(nrm > 0.0)) {
+                zero++;
+                continue;
+            }
+            for (long i = 0; i < c; i++) M[(size_t)i * w + j] /= nrm;
+        }
+        Py_END_ALLOW_THREADS;
+    }
+    for (int i = 0; i < 4; i++)
+        if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
+    return PyLong_FromLong(zero);
+}
+
+/* gather(M, G, perm, zorder, gfs, gz, P, Q, Cz, Cw, c, n): the solve's inputs from the force
+ * map M (c, n + 6) in a layout's order (structured_ipm._Layout): P the groups' dense blocks
+ * (row-major, group by group: M[perm[r], zorder[j]], r and j the group's force rows and
+ * columns), Q = M[perm, n:] (c, 6), Cz = G M[:, zorder] (6, n) summed over the groups' blocks
+ * only (M's first n columns are zero outside them), Cw = G M[:, n:] (6, 6). */
+static PyObject *py_gather(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    static const char fn[] = "gather";
+    if (nargs != 12) {
+        PyErr_SetString(PyExc_TypeError, "gather: expected 12 arguments (M, G, perm, zorder, "
+                                         "gfs, gz, P, Q, Cz, Cw, c, n)");
+        return NULL;
+    }
+    long c = PyLong_AsLong(args[10]), n = PyLong_AsLong(args[11]);
+    if (PyErr_Occurred()) return NULL;
+    if (c < 1 || n < 0 || c > (1 << 16) || n > (1 << 16)) {
+        PyErr_SetString(PyExc_ValueError, "gather: sizes out of range");
+        return NULL;
+    }
+    const Py_ssize_t d = sizeof(double), i8 = sizeof(int64_t);
+    long w = n + 6;
+    Py_buffer v[10];
+    for (int i = 0; i < 10; i++) v[i].obj = NULL;
+    int ok = get_buf(fn, args[0], &v[0], 0, d * c * w, "M");
+    ok = ok && get_buf(fn, args[1], &v[1], 0, d * 6 * c, "G");
+    ok = ok && get_buf(fn, args[2], &v[2], 0, i8 * c, "perm");
+    ok = ok && get_buf(fn, args[3], &v[3], 0, i8 * n, "zorder");
+    ok = ok && PyObject_GetBuffer(args[4], &v[4], PyBUF_C_CONTIGUOUS) == 0;
+    long ng = ok ? (long)(v[4].len / i8) - 1 : 0;
+    ok = ok && get_buf(fn, args[5], &v[5], 0, i8 * (ng + 1), "gz");
+    ok = ok && PyObject_GetBuffer(args[6], &v[6], PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) == 0;
+    long nnz = ok ? (long)(v[6].len / d) : 0;
+    ok = ok && get_buf(fn, args[7], &v[7], 1, d * c * 6, "Q");
+    ok = ok && get_buf(fn, args[8], &v[8], 1, d * 6 * n, "Cz");
+    ok = ok && get_buf(fn, args[9], &v[9], 1, d * 36, "Cw");
+    const double *M = ok ? (const double *)v[0].buf : NULL;
+    const double *G = ok ? (const double *)v[1].buf : NULL;
+    const int64_t *perm = ok ? (const int64_t *)v[2].buf : NULL;
+    const int64_t *zorder = ok ? (const int64_t *)v[3].buf : NULL;
+    const int64_t *gfs = ok ? (const int64_t *)v[4].buf : NULL;
+    const int64_t *gz = ok ? (const int64_t *)v[5].buf : NULL;
+    if (ok) { /* the layout's indices in range, P exactly the groups' blocks */
+        long tot = 0;
+        ok = ng >= 1 && gfs[0] == 0 && gfs[ng] == c && gz[0] == 0 && gz[ng] == n;
+        for (long g = 0; ok && g < ng; g++) {
+            ok = gfs[g + 1] >= gfs[g] && gz[g + 1] >= gz[g];
+            tot += (long)((gfs[g + 1] - gfs[g]) * (gz[g + 1] - gz[g]));
+        }
+        ok = ok && tot == nnz;
+        for (long r = 0; ok && r < c; r++) ok = perm[r] >= 0 && perm[r] < c;
+        for (long j = 0; ok && j < n; j++) ok = zorder[j] >= 0 && zorder[j] < n;
+        if (!ok && !PyErr_Occurred())
+            PyErr_SetString(PyExc_ValueError, "gather: the layout does not fit M");
+    }
+    if (ok) {
+        double *P = (double *)v[6].buf, *Q = (double *)v[7].buf, *Cz = (double *)v[8].buf;
+        double *Cw = (double *)v[9].buf;
+        memset(Cz, 0, sizeof(double) * 6 * (size_t)n);
+        memset(Cw, 0, sizeof(double) * 36);
+        long o = 0;
+        for (long g = 0; g < ng; g++) {
+            long z0 = (long)gz[g], nc = (long)gz[g + 1] - z0;
+            for (int64_t r = gfs[g]; r < gfs[g + 1]; r++, o += nc) {
+                const double *mr = M + (size_t)perm[r] * w;
+                for (long j = 0; j < nc; j++) P[o + j] = mr[zorder[z0 + j]];
+                memcpy(Q + (size_t)r * 6, mr + n, sizeof(double) * 6);
+                for (int a = 0; a < 6; a++) {
+                    double ga = G[(size_t)a * c + perm[r]];
+                    if (ga == 0.0) continue;
+                    double *cz = Cz + (size_t)a * n + z0;
+                    for (long j = 0; j < nc; j++) cz[j] += ga * P[o + j];
+                }
+            }
+        }
+        for (long i = 0; i < c; i++) {
+            const double *mq = M + (size_t)i * w + n;
+            for (int a = 0; a < 6; a++) {
+                double ga = G[(size_t)a * c + i];
+                if (ga == 0.0) continue;
+                for (int b = 0; b < 6; b++) Cw[a * 6 + b] += ga * mq[b];
+            }
+        }
+    }
+    for (int i = 0; i < 10; i++)
+        if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
+    Py_RETURN_NONE;
 }
 
 static PyMethodDef s_methods[] = {
     {"solve", (PyCFunction)(void (*)(void))py_solve, METH_FASTCALL,
      "Solve one block-arrow f2 program (see synergrasp.forces.batch.structured_ipm)."},
+    {"force_map", (PyCFunction)(void (*)(void))py_force_map, METH_FASTCALL,
+     "The column-scaled force map [K J, K G^T] of one grasp."},
+    {"gather", (PyCFunction)(void (*)(void))py_gather, METH_FASTCALL,
+     "The solve's blocks of the force map in a layout's order."},
     {NULL, NULL, 0, NULL},
 };
 

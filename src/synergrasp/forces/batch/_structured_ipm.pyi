@@ -29,6 +29,28 @@ def solve(
     tol: float,
     max_iter: int,
     refine: int,
+    f: np.ndarray = ...,
     /,
 ) -> tuple[int, int]:
-    """Solve one program in place (``x``, ``s``, ``z``; ``Nw`` computed); (status, iterations)."""
+    """Solve one program in place (``x``, ``s``, ``z``; ``Nw`` computed; ``f`` (c,), if given,
+    ``F z`` of the last iterate in the layout's order); (status, iterations)."""
+
+def force_map(K: np.ndarray, J: np.ndarray, G: np.ndarray, M: np.ndarray, c: int, n: int, /) -> int:
+    """``M`` (c, n + 6) = ``[K J, K G^T]``, columns scaled to unit norm; the zero columns' count."""
+
+def gather(
+    M: np.ndarray,
+    G: np.ndarray,
+    perm: np.ndarray,
+    zorder: np.ndarray,
+    gfs: np.ndarray,
+    gz: np.ndarray,
+    P: np.ndarray,
+    Q: np.ndarray,
+    Cz: np.ndarray,
+    Cw: np.ndarray,
+    c: int,
+    n: int,
+    /,
+) -> None:
+    """``P``, ``Q``, ``Cz``, ``Cw`` of :func:`solve` from the force map ``M`` in a layout's order."""

@@ -44,7 +44,8 @@ import numpy as np
 from ..gfo_program import Cost
 from ..problem import ForceProblem
 from ..structured import force_map
-from .ipm import INFEASIBLE, INFEASIBLE_RADIUS, ZERO_PIVOT, infeasibility_radius
+from .certificates import in_cone
+from .ipm import INFEASIBLE, INFEASIBLE_RADIUS, ZERO_PIVOT
 from .single import _STATUS_TEXT, FastSolution, InfeasibleProgram
 from .single_certify import accept, certificates
 from .single_program import SinglePlan, single_plan
@@ -131,16 +132,15 @@ class _Layout:
     """The finger structure of one sparsity pattern of ``K J`` (cached, :func:`_layout`):
     ``perm`` (c,) the force rows by group and contact, ``zorder`` (n',) the columns by group,
     ``bstart``/``gfs``/``gz`` (int64) the contact blocks, the groups' force rows and columns in
-    those orders, ``take`` (nnz,) the flat indices into ``K J`` of the groups' dense blocks
-    (row-major, group by group), ``ref`` (m,) int64 the program's rows in the permuted
-    forces."""
+    those orders, ``nnz`` the entries of the groups' dense blocks, ``ref`` (m,) int64 the
+    program's rows in the permuted forces."""
 
     perm: np.ndarray
     zorder: np.ndarray
     bstart: np.ndarray
     gfs: np.ndarray
     gz: np.ndarray
-    take: np.ndarray
+    nnz: int
     ref: np.ndarray
 
 
@@ -169,18 +169,42 @@ def _layout(plan: SinglePlan, ref0: np.ndarray, cones, P: np.ndarray) -> _Layout
     gfs = np.concatenate([bstart[:-1][first], [c]]).astype(np.int64)
     zlab = col_lab[zorder]
     gz = np.concatenate([np.searchsorted(zlab, glab[first]), [n]]).astype(np.int64)
-    rowg = np.repeat(np.cumsum(first) - 1, sizes)
-    colg = np.searchsorted(glab[first], zlab)
-    rows, cols = np.nonzero(rowg[:, None] == colg[None, :])  # row-major: the groups' blocks
-    take = perm[rows] * n + zorder[cols]
+    nnz = int(np.diff(gfs) @ np.diff(gz))
     pinv = np.empty(c, dtype=np.int64)
     pinv[perm] = np.arange(c)
     ref = np.where((ref0 >= 0) & (ref0 < c), pinv[np.clip(ref0, 0, c - 1)], ref0)
-    out = _Layout(perm, zorder, bstart, gfs, gz, take, ref.astype(np.int64))
+    out = _Layout(
+        perm.astype(np.int64), zorder.astype(np.int64), bstart, gfs, gz, nnz, ref.astype(np.int64)
+    )
     if len(_LAYOUTS) >= LAYOUT_CACHE:
         _LAYOUTS.clear()
     _LAYOUTS[key] = out
     return out
+
+
+def _radius(E, gather, alpha_f, alpha_t, h, zd, plan: SinglePlan) -> float:
+    """:func:`.ipm.infeasibility_radius` of the dense program ``G = [alpha_f E_s[gather],
+    alpha_t]`` (m, e_s + 1) for the dual ``zd`` (m,), without forming ``G``: ``G^T zd =
+    (E_s^T g, alpha_t^T zd)`` with ``g`` (c,) the rows' sums ``alpha_f zd`` by force row."""
+    g = np.bincount(gather, weights=alpha_f * zd, minlength=E.shape[0])
+    eg = E.T @ g
+    gz = np.sqrt(float(eg @ eg) + float(alpha_t @ zd) ** 2)
+    hz = float(h @ zd)
+    if not (hz < 0.0 and bool(in_cone(zd[None], plan.l, plan.q)[0])):
+        return 0.0
+    return -hz / gz if gz > 0.0 else float("inf")
+
+
+def _force_map(model):
+    """``(M, G)``: :func:`~synergrasp.forces.structured.force_map` of ``model`` (c, n + 6) by
+    the compiled routine (K's zeros skipped), or by that function where ``M`` has a zero
+    column (which it drops); ``G`` (6, c) C-ordered."""
+    K, J, G = (np.ascontiguousarray(a, dtype=np.float64) for a in (model.K, model.J, model.G))
+    c, n = J.shape
+    M = np.empty((c, n + 6))
+    if _structured_ipm.force_map(K, J, G, M, c, n):  # pyright: ignore[reportOptionalMemberAccess]
+        M = np.ascontiguousarray(force_map(model.G, model.J, model.K, model.S))
+    return M, G
 
 
 def solve(problem: ForceProblem):
@@ -196,17 +220,13 @@ def solve(problem: ForceProblem):
         return None
     ref0, alpha, gather, alpha_f, alpha_t = rows
     c, e = E.shape
-    Mf = force_map(model.G, model.J, model.K, model.S)
+    Mf, G = _force_map(model)
     n = Mf.shape[1] - 6
     if n != e:  # F rank-deficient (or e_s short of it): the dense method's coordinates
         return None
-    P = Mf[:, :n]
-    lay = _layout(plan, ref0, cones, P)
-    Pg = P.ravel()[lay.take]
-    Q = Mf[lay.perm, n:]
-    GM = model.G @ Mf  # (6, n + 6): G P (columns in zorder below) and G Q = G K G^T, scaled
-    Cz = np.ascontiguousarray(GM[:, lay.zorder])
-    Cw = np.ascontiguousarray(GM[:, n:])
+    lay = _layout(plan, ref0, cones, Mf[:, :n])
+    Pg, Q, Cz, Cw = np.empty(lay.nnz), np.empty((c, 6)), np.empty((6, n)), np.empty((6, 6))
+    _structured_ipm.gather(Mf, G, lay.perm, lay.zorder, lay.gfs, lay.gz, Pg, Q, Cz, Cw, c, n)  # pyright: ignore[reportOptionalMemberAccess]
     v = np.zeros(c + 2)
     v[:c] = f0
     v[c] = problem.f_min
@@ -214,23 +234,21 @@ def solve(problem: ForceProblem):
     m = h.size
     cvec = np.zeros(n + 1)
     cvec[n] = 1.0
-    x, s, zd, Nw = np.zeros(n + 1), np.zeros(m), np.zeros(m), np.empty((6, n))
+    x, s, zd, Nw, fz = np.zeros(n + 1), np.zeros(m), np.zeros(m), np.empty((6, n)), np.empty(c)
     st, it = _structured_ipm.solve(  # pyright: ignore[reportOptionalMemberAccess]  # applies()
         lay.ref, alpha, lay.bstart, lay.gfs, lay.gz, Pg, Q, Cz, Cw, Nw, h, cvec, plan.q, x, s,
-        zd, m, c, n, plan.l, plan.q.size - 1, TOL, MAX_ITER, REFINE,
+        zd, m, c, n, plan.l, plan.q.size - 1, TOL, MAX_ITER, REFINE, fz,
     )  # fmt: skip
     if st == ZERO_PIVOT and it == 0:  # the structure's own failure: the dense method
         return None
+    if st == INFEASIBLE:
+        radius = _radius(E, gather, alpha_f, alpha_t, h, zd, plan)
+        return InfeasibleProgram(it, radius) if radius >= INFEASIBLE_RADIUS else (st, it)
     Gy = np.empty((m, e + 1))
     np.multiply(alpha_f[:, None], E[gather], out=Gy[:, :e])
     Gy[:, e] = alpha_t
-    if st == INFEASIBLE:
-        radius = float(infeasibility_radius(Gy[None], h[None], zd[None], plan.l, plan.q)[0])
-        return InfeasibleProgram(it, radius) if radius >= INFEASIBLE_RADIUS else (st, it)
-    zv = x[:n]
     d = np.empty(c)
-    d[lay.perm] = Q @ (Nw @ zv)
-    d += P[:, lay.zorder] @ zv
+    d[lay.perm] = fz  # F z, the compiled call's
     xy = np.empty(e + 1)
     xy[:e] = E.T @ d
     xy[e] = x[n]
