@@ -20,6 +20,7 @@ from synergrasp.forces.conic import SolverCache
 from synergrasp.forces.gfo_program import Cost
 from synergrasp.forces.optimize import solve_gfo
 from synergrasp.forces.problem import force_problem
+from synergrasp.forces.structured import force_map
 from synergrasp.model.random import random_grasp, random_hand
 from test_structured import bench_grasp
 
@@ -238,14 +239,15 @@ def test_radius_is_the_dense_programs():
 @pytest.mark.parametrize(("c", "k"), [(12, 2), (20, 5), (30, 1)])
 def test_compiled_set_up_is_numpys(c, k):
     """The compiled force map (K's zeros skipped) is structured.force_map's [K J, K G^T] with
-    unit columns to 1e-13, and the compiled gather of the solve's blocks is numpy's: P the
+    unit columns and its zero columns dropped (the random hands' fingers without a contact:
+    fewer columns than J has) to 1e-13, and the compiled gather of the solve's blocks is numpy's: P the
     groups' blocks of M[perm][:, zorder], Q = M[perm, n:], Cz = G M[:, zorder], Cw = G M[:, n:]
     (1e-13), the blocks covering every nonzero of M's first n columns."""
     p = force_problem(bench_grasp(c, k))
     model = p.model
     assert model is not None
     M, G = structured_ipm._force_map(model)
-    ref = structured_ipm.force_map(model.G, model.J, model.K, model.S)
+    ref = force_map(model.G, model.J, model.K, model.S)
     assert M.shape == ref.shape
     assert np.abs(M - ref).max() <= 1e-13
     plan = structured_ipm.single_plan(Cost.F2, p.cones, p.e, False, (), reduce=False)

@@ -886,10 +886,10 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
     return Py_BuildValue("(ii)", st, it);
 }
 
-/* force_map(K, J, G, M) -> the number of zero columns: M = [K J, K G^T] (c, n + 6) with K (c, c),
- * J (c, n), G (6, c), each column scaled to unit norm (structured.force_map's M where it has no
- * zero column; a zero column is left 0 and counted, for the caller to use that function).  The
- * products skip K's zeros (K is block-diagonal by contact): O(nnz(K) (n + 6)). */
+/* force_map(K, J, G, M, c, n) -> the kept columns' count w: M[:c w] (the leading c w entries,
+ * row-major (c, w)) = [K J, K G^T] (c, n + 6) with K (c, c), J (c, n), G (6, c), its zero
+ * columns dropped and the others scaled to unit norm: structured.force_map's M.  The products
+ * skip K's zeros (K is block-diagonal by contact): O(nnz(K) (n + 6)). */
 static PyObject *py_force_map(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     static const char fn[] = "force_map";
@@ -904,46 +904,53 @@ static PyObject *py_force_map(PyObject *self, PyObject *const *args, Py_ssize_t 
         return NULL;
     }
     const Py_ssize_t d = sizeof(double);
-    long w = n + 6;
+    long w = n + 6, kept = 0;
     Py_buffer v[4];
     for (int i = 0; i < 4; i++) v[i].obj = NULL;
     int ok = get_buf(fn, args[0], &v[0], 0, d * c * c, "K");
     ok = ok && get_buf(fn, args[1], &v[1], 0, d * c * n, "J");
     ok = ok && get_buf(fn, args[2], &v[2], 0, d * 6 * c, "G");
     ok = ok && get_buf(fn, args[3], &v[3], 1, d * c * w, "M");
-    long zero = 0;
+    double *A = ok ? (double *)malloc(sizeof(double) * ((size_t)c * w + w)) : NULL;
+    if (ok && A == NULL) {
+        PyErr_NoMemory();
+        ok = 0;
+    }
     if (ok) {
         const double *K = (const double *)v[0].buf, *J = (const double *)v[1].buf;
         const double *G = (const double *)v[2].buf;
-        double *M = (double *)v[3].buf;
+        double *M = (double *)v[3].buf, *nrm = A + (size_t)c * w;
         Py_BEGIN_ALLOW_THREADS;
-        memset(M, 0, sizeof(double) * (size_t)c * w);
+        memset(A, 0, sizeof(double) * (size_t)c * w);
         for (long i = 0; i < c; i++) {
-            double *mi = M + (size_t)i * w;
+            double *ai = A + (size_t)i * w;
             for (long k = 0; k < c; k++) {
                 double kk = K[(size_t)i * c + k];
                 if (kk == 0.0) continue;
                 const double *jk = J + (size_t)k * n;
-                for (long j = 0; j < n; j++) mi[j] += kk * jk[j];
-                for (int b = 0; b < 6; b++) mi[n + b] += kk * G[(size_t)b * c + k];
+                for (long j = 0; j < n; j++) ai[j] += kk * jk[j];
+                for (int b = 0; b < 6; b++) ai[n + b] += kk * G[(size_t)b * c + k];
             }
         }
         for (long j = 0; j < w; j++) {
             double t = 0.0;
-            for (long i = 0; i < c; i++) t += M[(size_t)i * w + j] * M[(size_t)i * w + j];
-            double nrm = sqrt(t);
-            if (!(nrm > 0.0)) {
-                zero++;
-                continue;
-            }
-            for (long i = 0; i < c; i++) M[(size_t)i * w + j] /= nrm;
+            for (long i = 0; i < c; i++) t += A[(size_t)i * w + j] * A[(size_t)i * w + j];
+            nrm[j] = sqrt(t);
+            if (nrm[j] > 0.0) kept++;
+        }
+        for (long i = 0; i < c; i++) {
+            const double *ai = A + (size_t)i * w;
+            double *mi = M + (size_t)i * kept;
+            for (long j = 0, o = 0; j < w; j++)
+                if (nrm[j] > 0.0) mi[o++] = ai[j] / nrm[j];
         }
         Py_END_ALLOW_THREADS;
     }
+    free(A);
     for (int i = 0; i < 4; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
-    return PyLong_FromLong(zero);
+    return PyLong_FromLong(kept);
 }
 
 /* gather(M, G, perm, zorder, gfs, gz, P, Q, Cz, Cw, c, n): the solve's inputs from the force

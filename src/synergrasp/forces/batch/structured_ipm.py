@@ -43,8 +43,6 @@ import numpy as np
 
 from ..gfo_program import Cost
 from ..problem import ForceProblem
-from ..structured import force_map
-from .certificates import in_cone
 from .ipm import INFEASIBLE, INFEASIBLE_RADIUS, ZERO_PIVOT
 from .single import _STATUS_TEXT, FastSolution, InfeasibleProgram
 from .single_certify import accept, certificates
@@ -190,21 +188,40 @@ def _radius(E, gather, alpha_f, alpha_t, h, zd, plan: SinglePlan) -> float:
     eg = E.T @ g
     gz = np.sqrt(float(eg @ eg) + float(alpha_t @ zd) ** 2)
     hz = float(h @ zd)
-    if not (hz < 0.0 and bool(in_cone(zd[None], plan.l, plan.q)[0])):
+    if not (hz < 0.0 and _in_cone(zd, plan)):
         return 0.0
     return -hz / gz if gz > 0.0 else float("inf")
 
 
 def _force_map(model):
-    """``(M, G)``: :func:`~synergrasp.forces.structured.force_map` of ``model`` (c, n + 6) by
-    the compiled routine (K's zeros skipped), or by that function where ``M`` has a zero
-    column (which it drops); ``G`` (6, c) C-ordered."""
+    """``(M, G)``: :func:`~synergrasp.forces.structured.force_map` of ``model`` (c, n'' + 6)
+    by the compiled routine (K's zeros skipped, the zero columns dropped); ``G`` (6, c)
+    C-ordered."""
     K, J, G = (np.ascontiguousarray(a, dtype=np.float64) for a in (model.K, model.J, model.G))
     c, n = J.shape
-    M = np.empty((c, n + 6))
-    if _structured_ipm.force_map(K, J, G, M, c, n):  # pyright: ignore[reportOptionalMemberAccess]
-        M = np.ascontiguousarray(force_map(model.G, model.J, model.K, model.S))
-    return M, G
+    M = np.empty(c * (n + 6))
+    w = _structured_ipm.force_map(K, J, G, M, c, n)  # pyright: ignore[reportOptionalMemberAccess]
+    return M[: c * w].reshape(c, w), G
+
+
+@functools.lru_cache(maxsize=512)
+def _cone_heads(plan: SinglePlan) -> np.ndarray:
+    """The first rows (n_soc,) of ``plan``'s second-order cones, less ``plan.l``."""
+    q = np.asarray(plan.q, dtype=int)
+    return np.concatenate([[0], np.cumsum(q)[:-1]]).astype(np.intp)
+
+
+def _in_cone(z: np.ndarray, plan: SinglePlan) -> bool:
+    """:func:`.certificates.in_cone` of one ``z`` (m,), the cones' first rows cached."""
+    l = plan.l
+    if not (z[:l] >= 0.0).all():
+        return False
+    if plan.q.size == 0:
+        return True
+    heads = _cone_heads(plan)
+    sq = z[l:] ** 2
+    sq[heads] = 0.0
+    return bool((z[l + heads] >= np.sqrt(np.add.reduceat(sq, heads))).all())
 
 
 def solve(problem: ForceProblem):
