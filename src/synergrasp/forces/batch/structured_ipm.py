@@ -28,7 +28,10 @@ The answer is certified in the dense program's terms, independently of these coo
 the same), the dense ``G`` (``-(M E_s)``: one gathered row of ``E_s`` per row, O(m e_s)) and
 :func:`.single_certify.certificates` / :func:`.single_certify.accept`, as on the dense fast
 path; an INFEASIBLE stop is accepted when its Farkas ray proves the dense program's
-infeasibility radius (:func:`.ipm.infeasibility_radius`). Anything else (not certified, a zero
+infeasibility radius (:func:`.ipm.infeasibility_radius`'s quantity, from ``E_s`` without the
+dense ``G``: :func:`_radius`). The set-up (the force map, the finger blocks in the layout's
+order) and ``F z`` of the last iterate are compiled too (``_structured_ipm.force_map``,
+``.gather``). Anything else (not certified, a zero
 pivot where ``F`` is rank-deficient, a problem without its model, ``f_max``, torque limits,
 fewer synergies than joints, below :data:`FROM` contacts) returns None: the dense fast path
 solves it as before.
@@ -58,8 +61,10 @@ except ImportError:  # an install without a C compiler: the dense fast path
 #: 8 grasps per c, load 2.5): the model-coordinate solve against the dense method, median over
 #: all grasps, 0.32x at c = 6, 0.67x at c = 20, 0.85x at c = 25, 1.09x at c = 30 (optima only:
 #: 0.30x, 0.66x, 0.83x, 1.04x). Its cost per iteration grows linearly (the dense one as
-#: c e_s²), but its constant (about 100 us of set-up in numpy, 3x the dense method's per-row
-#: work) is what decides up to 30 contacts (docs/performance.md).
+#: c e_s²), but its constant (3x the dense method's per-row work) is what decides up to 30
+#: contacts (docs/performance.md). Re-measured with the set-up compiled (two runs, load
+#: 2.4-2.9): 0.39-0.43x at c = 6, 0.95-0.99x at 20, 0.83-0.93x at 25 and 1.40-1.65x at 30 over
+#: all grasps (optima: 0.89-0.92x at 20, 1.03x at 25, 1.36-1.37x at 30): still 30.
 FROM = 30
 #: Stopping tolerance, iteration limit: the dense single solve's (:data:`.single.TOL`,
 #: :data:`.single.MAX_ITER`); iterative refinement 1 (the dense single solve uses 0): with the
