@@ -39,8 +39,8 @@
  * REFINE_STOP of its right-hand side (relative, 2-norm over (x, z, s)): its correction would be
  * at the rounding level of the eliminated solve, and another step only adds rounding.  Measured
  * on the benchmark grasps (8 unloaded per c = 6..30, 8 unloaded and 8 loaded per c = 12..30):
- * 109 of 128 decided instead of 105 with every step taken, 10-20% less time per solve at
- * c = 15..30 (1e-15, 1e-14, 1e-12: 108 each). */
+ * 107 of 128 decided against 108 with every step taken, 15-25% less time per solve at
+ * c = 15..30 (docs/performance.md). */
 #ifndef REFINE_STOP
 #define REFINE_STOP 1e-13
 #endif
