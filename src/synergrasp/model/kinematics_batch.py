@@ -61,6 +61,9 @@ class _Level:
     #: (1, L, 4, 4) the level's poses before its joints when every parent is a root without
     #: joints (its pose the same at every posture): ``X_P,root · before``, computed once
     fixed: np.ndarray | None = None
+    #: each parent the previous level's link in its place (a chain: every DH finger), so the
+    #: level starts from the previous level's poses themselves
+    chain: bool = False
     at: slice | np.ndarray = field(init=False, repr=False)  # links, as _index gives it
     src: slice | np.ndarray = field(init=False, repr=False)  # parents, as _index gives it
 
@@ -157,7 +160,8 @@ def _plan(tree: KinematicTree) -> tuple[_Level, ...]:
             root = np.empty((1, len(links), 4, 4))
             root[:, 0] = levels[0].before[0]
             fixed = root[:, parents] if before is None else root[:, parents] @ before
-        levels.append(_Level(idx, parents, before, tuple(slots), fixed))
+        chain = d > 0 and np.array_equal(parents, levels[-1].links)
+        levels.append(_Level(idx, parents, before, tuple(slots), fixed, chain))
     plan = tuple(levels)
     object.__setattr__(tree, "_batch_plan", plan)
     return plan
@@ -193,16 +197,17 @@ def tree_kinematics_batch(
     X_PL = np.empty((B, len(tree.links), 4, 4))
     z = np.empty((B, nq, 3)) if axes else None
     o = np.empty((B, nq, 3)) if axes else None
-    prev, last = np.zeros(0, int), None  # the previous level's links and their poses
+    last = X_PL  # the previous level's poses (set by the root level, always the first)
     for lv in _plan(tree):
-        # a chain (each parent the previous level's link in its place): the previous level's
-        # poses themselves, X_PL holds their copy
-        chain = last if last is not None and np.array_equal(lv.parents, prev) else None
+        # a chain: the previous level's poses themselves, X_PL holds their copy
+        chain = last if lv.chain else None
         if lv.parents[0] < 0:  # the root level (one link)
             root = cast(np.ndarray, lv.before)  # never None for the root (see _plan)
-            X = np.broadcast_to(root, (B,) + root.shape).copy()
+            X = np.empty((B,) + root.shape)
+            X[:] = root
         elif lv.fixed is not None:  # the root's children: X_P,root · before, the same products
-            X = np.broadcast_to(lv.fixed, (B,) + lv.fixed.shape[1:]).copy()
+            X = np.empty((B,) + lv.fixed.shape[1:])
+            X[:] = lv.fixed
         elif lv.before is None:
             # a copy: the level's links are written in place
             X = chain if chain is not None else np.array(X_PL[:, lv.src])
@@ -229,5 +234,5 @@ def tree_kinematics_batch(
             else:
                 X[:, sl.where] = Y if sl.after is None else Y @ sl.after
         X_PL[:, lv.at] = X
-        prev, last = lv.links, X
+        last = X
     return X_PL, z, o

@@ -255,7 +255,7 @@ def segment_gaps(a, b, r, obj: Geom, cutoff: float | None = None, X_PO=None) -> 
         a, b = np.asarray(a, float), np.asarray(b, float)
         s = obj.size
         if obj.kind is GeomKind.SPHERE:
-            c = np.broadcast_to(np.asarray(X[..., :3, 3], float), np.shape(a))
+            c = X[..., :3, 3]  # (..., 1, 3) against (..., S, 3): the ufuncs broadcast
             w = c - nearest_on_segments(a, b, c)[0]
         else:
             axis = X[..., :3, 2] * float(s[1])

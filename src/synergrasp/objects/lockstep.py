@@ -418,7 +418,7 @@ class Lockstep:
             p = self.pending
             if p:
                 parts.append(p["X"][p["ok"]])
-                owners.append(np.broadcast_to(p["idx"][:, None], p["ok"].shape)[p["ok"]])
+                owners.append(np.repeat(p["idx"], p["ok"].sum(1)))  # row-major, as the mask
             if len(bi):
                 P = self.base[bi][:, None] + ms[..., None] * self.v[bi][:, None]
                 parts.append(P.reshape(-1, n))
