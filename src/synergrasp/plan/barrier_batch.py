@@ -160,9 +160,19 @@ class _Stack:
 
     def vgh(self, Y, sel):
         """``(V (k,), g (k, e), H (k, e, e))`` of the members ``sel`` at ``Y`` (k, e)."""
+        return self._vgh(Y, sel, False)[1:]
+
+    def trial(self, Y, sel):
+        """:meth:`value` and :meth:`vgh` of the members ``sel`` at ``Y`` (k, e) in one pass:
+        ``(value's V (k,), V, g, H)``, each bit for bit what its own call gives (the same
+        psi, each sum taken as that call takes it)."""
+        return self._vgh(Y, sel, True)
+
+    def _vgh(self, Y, sel, value: bool):
         F = self.f0[sel] + (self.E[sel] @ Y[..., None])[..., 0]
         En = self.En[sel]
-        v, d1, d2 = _phi(self.f_min - F[:, self.normal], self.eps)
+        psis = [self.f_min - F[:, self.normal]]
+        v, d1, d2 = _phi(psis[0], self.eps)
         V = v.sum(1)
         EnT = En.transpose(0, 2, 1)
         g = -(EnT @ d1[..., None])[..., 0]
@@ -170,6 +180,7 @@ class _Stack:
         for T, (Brow, E_lin) in zip(self.terms, self.rows, strict=True):
             Brow, E_lin = Brow[sel], E_lin[sel]
             vv, nrm, psi = self._norm(T, F)
+            psis.append(psi)
             v, d1, d2 = _phi(psi, self.eps)
             V = V + v.sum(1)
             inv = 1.0 / np.maximum(nrm, 1e-300)
@@ -182,7 +193,8 @@ class _Stack:
             cw = d1 * T.alpha * inv
             H = H + (GT * d2[:, None, :]) @ G + (BT * cw[:, None, T.owner]) @ Brow
             H = H - (aT * cw[:, None, :]) @ a
-        return V, g, H
+        Vv = _phi(np.concatenate(psis, 1), self.eps)[0].sum(1) if value else None
+        return Vv, V, g, H
 
 
 def _newton(S: _Stack, Y):
@@ -215,11 +227,21 @@ def _newton(S: _Stack, Y):
         Ynew = Y[live].copy()
         searching = np.ones(len(live), bool)
         stuck = np.zeros(len(live), bool)
+        # the first trial (t = 1, every member) also takes the derivatives there: if every
+        # member accepts it, they are the next iteration's, computed on the same members and
+        # points as the call below would be (_phi's branch is taken over the whole call)
+        first = None
         while searching.any():
             s = np.flatnonzero(searching)
             Yt = Y[live[s]] + t[s, None] * d[s]
-            Vt = S.value(Yt, live[s])
+            if first is None and len(s):
+                first = S.trial(Yt, live[s])
+                Vt = first[0]
+            else:
+                Vt = S.value(Yt, live[s])
             acc = Vt <= Vl[s] - 2e-4 * t[s] * dec[s]
+            if len(s) == len(live) and not acc.all():
+                first = ()  # not every member at t = 1: the derivatives computed below
             Ynew[s[acc]] = Yt[acc]
             t[s[~acc]] *= 0.5
             lost = ~acc & (t[s] < 1e-10)  # no decrease: newton_minimize stops at y
@@ -228,5 +250,5 @@ def _newton(S: _Stack, Y):
         live = live[~stuck]
         Y[live] = Ynew[~stuck]
         if len(live):
-            V[live], g[live], H[live] = S.vgh(Y[live], live)
+            V[live], g[live], H[live] = first[1:] if first else S.vgh(Y[live], live)
     return Y, ok
