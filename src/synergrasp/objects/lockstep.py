@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import InputError
 
 #: Steps generated per window of a segment (the motion bound is taken over a window).
-WINDOW = 24
+WINDOW = 12
 #: Steps evaluated per round from the first one where a link may be in the band: about
 #: :data:`BUDGET` postures over the scanning candidates, at least :data:`AHEAD` and at most
 #: :data:`AHEAD_MAX` each (a round's fixed cost is shared by fewer candidates at the tail).
@@ -214,13 +214,13 @@ class Lockstep:
         # (``hi - x`` for v > 0, ``x - lo`` for v < 0, inf for v = 0; negation is exact, so
         # these are the stepping's values bit for bit) and the limit test ``sg x >= thr``
         # (``x >= hi - tol`` for v > 0, ``x <= lo + tol`` for v < 0, never for v = 0)
-        sg = np.where(v < 0, -1.0, 1.0)
-        self.sg[idx], self.absv[idx] = sg, np.abs(np.where(v, v, 1))
-        self.wall[idx] = np.where(v > 0, hi, np.where(v < 0, -lo, np.inf))
+        sg, absv = np.where(v < 0, -1.0, 1.0), np.abs(np.where(v, v, 1))
+        wall = np.where(v > 0, hi, np.where(v < 0, -lo, np.inf))
+        self.sg[idx], self.absv[idx], self.wall[idx] = sg, absv, wall
         self.thr[idx] = np.where(
             v > 0, hi - _LIMIT_TOL, np.where(v < 0, -(lo + _LIMIT_TOL), np.inf)
         )
-        room0 = _min((self.wall[idx] - sg * x) / self.absv[idx], axis=1)
+        room0 = _min((wall - sg * x) / absv, axis=1)
         self.kcap[idx] = np.minimum(room0 / self.step, 1e6).astype(int) + 3
         self.j[idx] = 0
         self.phase[idx] = SCAN
@@ -427,7 +427,7 @@ class Lockstep:
                 return
             who = np.concatenate(owners)
             D = self.field.distances(np.concatenate(parts), rows[who])
-            np.add.at(self.counts, who, 1)
+            self.counts += np.bincount(who, minlength=len(self.counts))
             at = 0
             if len(o):
                 Do = D[: len(o) * C].reshape(len(o), C, L)
