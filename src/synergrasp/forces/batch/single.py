@@ -327,7 +327,13 @@ def solve_fast(
     """
     if CLOSURE_FIRST and (closure := _closure(problem)) is not None:
         return closure, ""
-    if STRUCTURED_IPM and (done := _structured_ipm(problem, cost)) is not None:
+    # a problem without its model (from arrays) is never the structured method's: tested
+    # before the call, whose import statement alone costs about a microsecond
+    if (
+        STRUCTURED_IPM
+        and problem.model is not None
+        and (done := _structured_ipm(problem, cost)) is not None
+    ):
         return done, ""
     tau_rows = problem.tau_rows
     has_f_max = problem.has_f_max
