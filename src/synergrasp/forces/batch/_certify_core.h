@@ -8,6 +8,9 @@
 #include <math.h>
 #include <stdint.h>
 
+/* Columns of G^T z summed together in certify (a stack block; any size gives the same sums). */
+#define CERTIFY_COLS 16
+
 static void certify(const double *G, const double *h, const double *c, const double *x,
                     const double *z, const double *E, const double *f0, const int64_t *q,
                     const int64_t *spec, long m, long nx, long nf, long ne, long nq, double *s,
@@ -17,12 +20,29 @@ static void certify(const double *G, const double *h, const double *c, const dou
     const long csoc_lo = (long)spec[5], csoc_hi = (long)spec[6];
     const long fmax_lo = (long)spec[7], fmax_hi = (long)spec[8];
     int finite = 1; /* a non-finite iterate is never in the cone (out[7] = 0) */
-    for (long i = 0; i < m; i++) {
-        double acc = 0.0;
-        for (long j = 0; j < nx; j++) acc += G[i * nx + j] * x[j];
-        s[i] = h[i] - acc;
-        if (!isfinite(s[i]) || !isfinite(z[i])) finite = 0;
+    long i4 = 0;
+    for (; i4 + 4 <= m; i4 += 4) { /* four rows' sums at a time, each in column order */
+        const double *g0 = G + i4 * nx, *g1 = g0 + nx, *g2 = g1 + nx, *g3 = g2 + nx;
+        double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+        for (long j = 0; j < nx; j++) {
+            double xj = x[j];
+            a0 += g0[j] * xj;
+            a1 += g1[j] * xj;
+            a2 += g2[j] * xj;
+            a3 += g3[j] * xj;
+        }
+        s[i4] = h[i4] - a0;
+        s[i4 + 1] = h[i4 + 1] - a1;
+        s[i4 + 2] = h[i4 + 2] - a2;
+        s[i4 + 3] = h[i4 + 3] - a3;
     }
+    for (; i4 < m; i4++) {
+        double acc = 0.0;
+        for (long j = 0; j < nx; j++) acc += G[i4 * nx + j] * x[j];
+        s[i4] = h[i4] - acc;
+    }
+    for (long i = 0; i < m; i++)
+        if (!isfinite(s[i]) || !isfinite(z[i])) finite = 0;
     double viol = -INFINITY, margin = INFINITY, excess = -INFINITY, tau = -INFINITY;
     int in_cone = 1;
     for (long i = 0; i < l; i++)
@@ -49,19 +69,48 @@ static void certify(const double *G, const double *h, const double *c, const dou
     }
     double hz = 0.0, rr = 0.0, xx = 0.0;
     for (long i = 0; i < m; i++) hz += h[i] * z[i];
-    for (long j = 0; j < nx; j++) {
-        double acc = 0.0;
-        for (long i = 0; i < m; i++) acc += G[i * nx + j] * z[i];
-        acc += c[j];
-        rr += acc * acc;
-        xx += x[j] * x[j];
-        if (!isfinite(x[j])) finite = 0;
+    /* (G^T z)_j summed in row order, CERTIFY_COLS columns at a time (row by row over a block
+     * of columns: independent chains instead of one strided chain per column), then + c_j */
+    for (long j0 = 0; j0 < nx; j0 += CERTIFY_COLS) {
+        long nb = nx - j0 < CERTIFY_COLS ? nx - j0 : CERTIFY_COLS;
+        double acc[CERTIFY_COLS];
+        for (long b = 0; b < nb; b++) acc[b] = 0.0;
+        for (long i = 0; i < m; i++) {
+            const double *gi = G + i * nx + j0;
+            double zi = z[i];
+            for (long b = 0; b < nb; b++) acc[b] += gi[b] * zi;
+        }
+        for (long b = 0; b < nb; b++) {
+            long j = j0 + b;
+            double a = acc[b] + c[j];
+            rr += a * a;
+            xx += x[j] * x[j];
+            if (!isfinite(x[j])) finite = 0;
+        }
     }
     double fmax = 0.0, ff = 0.0;
-    for (long i = 0; i < nf; i++) {
+    long r4 = 0;
+    for (; r4 + 4 <= nf; r4 += 4) { /* f = f0 + E y, four rows' sums at a time */
+        const double *e0 = E + r4 * ne, *e1 = e0 + ne, *e2 = e1 + ne, *e3 = e2 + ne;
+        double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+        for (long j = 0; j < ne; j++) {
+            double xj = x[j];
+            a0 += e0[j] * xj;
+            a1 += e1[j] * xj;
+            a2 += e2[j] * xj;
+            a3 += e3[j] * xj;
+        }
+        f[r4] = f0[r4] + a0;
+        f[r4 + 1] = f0[r4 + 1] + a1;
+        f[r4 + 2] = f0[r4 + 2] + a2;
+        f[r4 + 3] = f0[r4 + 3] + a3;
+    }
+    for (; r4 < nf; r4++) {
         double acc = 0.0;
-        for (long j = 0; j < ne; j++) acc += E[i * ne + j] * x[j];
-        f[i] = f0[i] + acc;
+        for (long j = 0; j < ne; j++) acc += E[r4 * ne + j] * x[j];
+        f[r4] = f0[r4] + acc;
+    }
+    for (long i = 0; i < nf; i++) {
         double a = fabs(f[i]);
         if (a > fmax || isnan(a)) fmax = a;
         ff += f[i] * f[i];

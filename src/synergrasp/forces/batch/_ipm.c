@@ -1268,8 +1268,25 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
                 for (long j = 0; j < ne; j++) gi[j] += a * ek[j];
             }
         }
-        for (long i = 0; i < m0; i++) { /* h = M_lim (f0, f_min, f_max) */
-            const double *mi = Ml + i * (nf + 2);
+        const long ld = nf + 2;
+        long i = 0;
+        for (; i + 4 <= m0; i += 4) { /* h = M_lim (f0, f_min, f_max), four rows at a time */
+            const double *a0 = Ml + i * ld, *a1 = a0 + ld, *a2 = a1 + ld, *a3 = a2 + ld;
+            double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+            for (long k = 0; k < nf; k++) {
+                double fk = f0[k];
+                t0 += a0[k] * fk;
+                t1 += a1[k] * fk;
+                t2 += a2[k] * fk;
+                t3 += a3[k] * fk;
+            }
+            h[i] = (t0 + a0[nf] * f_min) + a0[nf + 1] * f_max;
+            h[i + 1] = (t1 + a1[nf] * f_min) + a1[nf + 1] * f_max;
+            h[i + 2] = (t2 + a2[nf] * f_min) + a2[nf + 1] * f_max;
+            h[i + 3] = (t3 + a3[nf] * f_min) + a3[nf + 1] * f_max;
+        }
+        for (; i < m0; i++) { /* each row's sum in column order, as one row at a time */
+            const double *mi = Ml + i * ld;
             double t = 0.0;
             for (long k = 0; k < nf; k++) t += mi[k] * f0[k];
             t += mi[nf] * f_min;
