@@ -48,13 +48,20 @@ class Cost(enum.Enum):
         """The member named ``value`` (a member, or its name in any case)."""
         if value.__class__ is cls:  # the common cases without parse_choice's general path
             return value
-        member = cls._value2member_map_.get(value) if value.__class__ is str else None
+        member = _BY_VALUE.get(value) if value.__class__ is str else None
         return cast(Cost, member) if member is not None else parse_choice(cls, value, "cost")
+
+
+#: Cost.F2 and Cost.FINF as module constants (reading a member off its enum class costs about
+#: 70 ns in Python 3.11, a module global a tenth of it; the fast path tests them per solve).
+_F2, _FINF = Cost.F2, Cost.FINF
+#: The members by value, for :meth:`Cost.parse` (its ``_value2member_map_`` is a class lookup).
+_BY_VALUE = {member.value: member for member in Cost}
 
 
 def weight_of(cost: Cost, J, S) -> np.ndarray | None:
     """``W`` of validated ``J`` (c, n) / ``S`` (n, s) (see :func:`cost_weight`)."""
-    if cost in (Cost.F2, Cost.FINF):
+    if cost is _F2 or cost is _FINF:  # module constants: an enum member's class lookup is slow
         return None
     if J is None:
         raise InputError(f"cost {cost.value}: expected the hand Jacobian J (c x n), got none")

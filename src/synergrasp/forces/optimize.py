@@ -169,9 +169,7 @@ def solve_gfo(
         fast, fallback = solve_fast(problem, cost, W)
         if isinstance(fast, fast_solution):  # certified optimal (the common case first)
             info = dict(solver_status=fast.status, iterations=fast.iterations, method="fast")
-            return _optimum(
-                problem, cost, fast.plan, Status.OPTIMAL, fast.x, fast.z, W, info, fast.diag
-            )
+            return _optimum(problem, cost, fast.plan, _OPTIMAL, fast.x, fast.z, W, info, fast.diag)
         if isinstance(fast, margin_certificate):  # certified infeasible: not force-closure
             info: dict[str, Any] = dict(
                 solver_status=fast.status, iterations=fast.iterations, method="fast"
@@ -287,10 +285,12 @@ def _optimum(
 ) -> ForceOptimum:
     """The result from a solution ``x``, duals ``z`` in Clarabel's layout; ``info`` the solver's
     fields; ``diag`` =
-    ``(f, cone_violation, normal_margin, force_excess, tau)`` when already computed."""
+    ``(f, cone_violation, normal_margin, force_excess, tau, dual_f_max)`` when already computed
+    (``dual_f_max`` None: gathered from ``z``)."""
     cones, e = problem.cones, problem.E_s.shape[1]
     y = x[:e]
     c, k = problem.E_s.shape[0], len(cones.types)
+    dual_f_max = None
     if diag is None:
         f = problem.f0 + problem.E_s @ y
         viol = float(np.max(cones.cone_residuals(f)))
@@ -300,13 +300,12 @@ def _optimum(
         )
         tau = problem.tau(f)
     else:
-        f, viol, margin, excess, tau = diag
-    if cost is Cost.FINF:
+        f, viol, margin, excess, tau, dual_f_max = diag
+    if cost is _FINF:
         value = float(np.max(np.abs(f)))
     else:
         value = math.sqrt(f.dot(f)) if W is None else float(np.linalg.norm(W @ f))  # dot: f @ f
-    dual_f_max = None
-    if problem.f_max != math.inf:  # has_f_max (f_max is a float > 0, not NaN)
+    if dual_f_max is None and problem.f_max != math.inf:  # has_f_max (a float > 0, not NaN)
         take, present = _fmax_gather(plan)
         dual_f_max = z[take] if present is None else np.where(present, z[take], 0.0)
     eta = None if (tau is None or problem.S is None) else problem.S.T @ tau
@@ -326,13 +325,11 @@ def _optimum(
     d.update(info)
     d["status"] = status
     d["cost"] = cost
-    d["reason"] = (
-        "optimal" if status is Status.OPTIMAL else "Clarabel reached only reduced accuracy"
-    )
+    d["reason"] = "optimal" if status is _OPTIMAL else "Clarabel reached only reduced accuracy"
     d["value"] = value
     d["y"] = y
     d["f"] = f
-    d["f_contact"] = tuple([f[s] for s in cones.slices])  # cones.split(f): f is a float array
+    d["f_contact"] = tuple(map(f.__getitem__, cones.slices))  # cones.split(f): a float array
     d["tau"] = tau
     d["eta"] = eta
     d["cone_violation"] = viol
@@ -354,6 +351,10 @@ def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray | None]:
     present = idx >= 0
     return np.maximum(idx, 0), None if present.all() else present
 
+
+#: Status.OPTIMAL and Cost.FINF as module constants (a member read off its enum class costs
+#: about 70 ns in Python 3.11; these are tested on every solve).
+_OPTIMAL, _FINF = Status.OPTIMAL, Cost.FINF
 
 #: Every field of :class:`ForceOptimum` with its default.
 _DEFAULTS = {f.name: f.default for f in fields(ForceOptimum) if f.default is not MISSING}

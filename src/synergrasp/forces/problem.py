@@ -228,6 +228,11 @@ def check_limits(f_min, f_max) -> tuple[float, float]:
     return f_min, f_max
 
 
+#: numpy's float64 dtype (an array of another float64 dtype object, e.g. with metadata, takes
+#: the general path of :func:`_float_rows`: the same result).
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _float_rows(x, name: str, rows: int, ndim: int) -> np.ndarray:
     """:func:`~synergrasp.checks.check_array` of ``x`` with shape ``(rows,)`` (``ndim`` 1) or
     ``(rows, any)`` (2): a float64 copy, finite. An ndarray already of that dtype and shape
@@ -236,7 +241,7 @@ def _float_rows(x, name: str, rows: int, ndim: int) -> np.ndarray:
     error message included, goes through ``check_array``."""
     if (
         type(x) is np.ndarray
-        and x.dtype == np.float64
+        and x.dtype is _FLOAT64  # identity: a dtype comparison converts its other side first
         and x.ndim == ndim
         and x.shape[0] == rows
         and np.count_nonzero(np.isfinite(x)) == x.size  # .all() is a ufunc reduction: slower

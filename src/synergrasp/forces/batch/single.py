@@ -180,7 +180,9 @@ def _solve_rows(plan: SinglePlan, E, h, q):
 class FastSolution:
     """A certified interior-point solution in the terms of the Clarabel path: ``x`` (y, or
     (y, r) for finf), ``z`` in Clarabel's row layout and scale, ``iterations``, ``status``,
-    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau)`` of the result and
+    ``diag`` = ``(f, cone_violation, normal_margin, force_excess, tau, dual_f_max)`` of the
+    result (``dual_f_max`` None: in ``z``; a relaxed solution's ``z`` has only the rows before
+    Clarabel's ``f_max`` rows, its ``f_max`` duals zeros in ``diag``) and
     ``plan`` the pattern's Clarabel plan (:func:`~synergrasp.forces.gfo_program.gfo_plan`: the
     layout of ``z``)."""
 
@@ -244,7 +246,7 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
         radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
     else:
         x, z, st, it, f, out, radius = _attempt_apart(plan, problem, W_u)
-    if cost is Cost.FINF:
+    if cost is _FINF:
         upper = float(out[8])
     elif W_u is None:
         upper = float(out[9])
@@ -272,17 +274,25 @@ RELAX_F_MAX = True
 
 
 @functools.lru_cache(maxsize=512)
-def _relaxation(cones: ContactCones, e: int) -> tuple[SinglePlan, SinglePlan, np.ndarray]:
-    """``(plan, full, agg)`` of the f2 relaxation of a pattern (cached; keyed without the cost,
-    whose enum hashes in Python): the plan of its program
+def _relaxation(cones: ContactCones, e: int):
+    """``(plan, full, agg, take)`` of the f2 relaxation of a pattern (cached; keyed without the
+    cost, whose enum hashes in Python): the plan of its program
     without the ``f_max`` cones, the plan with them (whose Clarabel layout the duals take),
-    and ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
+    ``agg`` (k, c), 1 where a component of ``f`` is a force of contact ``i``
     (``||f_i||² = (agg @ (f * f))_i``, :meth:`~synergrasp.forces.cones.ContactCones.force_norms`
-    in one product: 1.3 instead of 4.2 us with the largest)."""
-    plan = single_plan(Cost.F2, cones, e, False, ())
+    in one product: 1.3 instead of 4.2 us with the largest), and ``take`` (n,) int64 the row of
+    the relaxation's ``z`` of each of Clarabel's first ``n`` rows, where those are exactly the
+    rows the relaxation has (its cone and ``f_min`` rows: then its duals in Clarabel's layout
+    are ``z[take]``, the ``f_max`` duals zero), else None."""
+    plan = single_plan(_F2, cones, e, False, ())
     agg = np.zeros((cones.k, cones.c))
     agg[cones.force_owner, cones.force_rows] = 1.0
-    return plan, single_plan(Cost.F2, cones, e, True, ()), agg
+    n = plan.theirs.size
+    take = None
+    if np.array_equal(np.sort(plan.theirs), np.arange(n)):
+        take = np.empty(n, dtype=np.int64)
+        take[plan.theirs] = plan.ours
+    return plan, single_plan(_F2, cones, e, True, ()), agg, take
 
 
 def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
@@ -290,7 +300,7 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     the certificates accept that optimum and its forces meet ``f_max``; what decides it when
     the method proves the relaxation infeasible (then so is the GFO: :func:`_undecided`); else
     None."""
-    plan, full, agg = _relaxation(problem.cones, problem.E_s.shape[1])
+    plan, full, agg, take = _relaxation(problem.cones, problem.E_s.shape[1])
     if FUSED and _SOLVE_SINGLE and plan.rows is None:  # _attempt's fused branch (fixed rows)
         x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
         upper = float(out[9])  # ||f||: f2
@@ -305,12 +315,19 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     if not excess <= FEAS_TOL * max(1.0, float(out[8])):
         return None
     # the relaxation's rows (cones, f_min) are the first rows of the GFO's Clarabel layout;
-    # its f_max rows get 0
-    z_out = _clarabel_duals(plan, z, upper, full.m_clarabel)
+    # its f_max rows get 0: z[take] scaled (the same numbers as _clarabel_duals' first rows),
+    # the f_max duals zeros
+    if take is not None:
+        z_out = z[take]
+        if upper != 1.0:
+            z_out *= upper
+        dual_f_max = np.zeros(full.ref.fmax_duals.shape)
+    else:
+        z_out, dual_f_max = _clarabel_duals(plan, z, upper, full.m_clarabel), None
     st0 = int(st[0])
     status = _RELAXED_TEXT.get(st0) or f"ipm status {st0}, certified, f_max relaxed"
     tau = None if problem.J is None else problem.J.T @ f
-    diag = (f, float(out[0]), float(out[1]), excess, tau)
+    diag = (f, float(out[0]), float(out[1]), excess, tau, dual_f_max)
     return _fast_solution(x[: plan.e], z_out, int(it[0]), status, diag, full.ref)
 
 
@@ -337,7 +354,7 @@ def solve_fast(
         return done, ""
     tau_rows = problem.tau_rows
     has_f_max = problem.has_f_max
-    if RELAX_F_MAX and cost is Cost.F2 and has_f_max and not tau_rows:
+    if RELAX_F_MAX and cost is _F2 and has_f_max and not tau_rows:
         relaxed = _solve_relaxed(problem, cost, None)  # f2: W is None
         if relaxed is not None:
             return relaxed, ""
@@ -354,11 +371,12 @@ def solve_fast(
         from .solve import fallback_reason
 
         return None, fallback_reason(int(st[0]))
-    z_out = _clarabel_duals(plan, z, 1.0 if cost is Cost.FINF else upper, plan.m_clarabel)
-    x_out = x if cost is Cost.FINF else x[: plan.e]
+    finf = cost is _FINF
+    z_out = _clarabel_duals(plan, z, 1.0 if finf else upper, plan.m_clarabel)
+    x_out = x if finf else x[: plan.e]
     status = _STATUS_TEXT.get(int(st[0])) or f"ipm status {int(st[0])}, certified"
     tau = None if problem.J is None else problem.J.T @ f
-    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
+    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau, None)
     return _fast_solution(x_out, z_out, int(it[0]), status, diag, plan.ref), ""
 
 
@@ -420,6 +438,10 @@ class InfeasibleProgram:
     def status(self) -> str:
         return f"ipm {STATUS_NAMES[INFEASIBLE]}, radius {self.radius:.3g}"
 
+
+#: Cost.F2 and Cost.FINF as module constants (a member read off its enum class costs about
+#: 70 ns in Python 3.11).
+_F2, _FINF = Cost.F2, Cost.FINF
 
 #: ``solver_status`` of a certified fast solve, by interior-point status.
 _STATUS_TEXT = {code: f"ipm {name}, certified" for code, name in STATUS_NAMES.items()}

@@ -97,11 +97,19 @@ def accept(plan: SinglePlan, cost: Cost, out: np.ndarray, upper: float) -> bool:
     for the reduced f2 program the bound is the GFO's only when ``E_s`` has orthonormal columns,
     to :data:`ORTHONORMAL_TOL`."""
     viol, margin, excess, tau_viol, hz, rnorm, xnorm, in_cone, f_abs, _, orth = out.tolist()
-    viol = max(viol, -margin, excess, tau_viol)
+    # max(viol, -margin, excess, tau_viol) and max(1.0, .) written out (the builtin's calls
+    # cost more than the comparisons; the same values, NaN included: a later argument replaces
+    # the running maximum only where it compares greater)
+    if -margin > viol:
+        viol = -margin
+    if excess > viol:
+        viol = excess
+    if tau_viol > viol:
+        viol = tau_viol
     lower = -hz - rnorm * 2.0 * (1.0 + xnorm)
     return (
         orth <= ORTHONORMAL_TOL
-        and viol <= FEAS_TOL * max(1.0, f_abs)
+        and viol <= FEAS_TOL * (f_abs if f_abs > 1.0 else 1.0)
         and in_cone == 1.0
-        and upper - lower <= GAP_TOL * max(1.0, upper)
+        and upper - lower <= GAP_TOL * (upper if upper > 1.0 else 1.0)
     )

@@ -283,7 +283,7 @@ def solve(problem: ForceProblem):
     z_out[plan.theirs] = zd[plan.ours] * upper
     status = f"{_STATUS_TEXT.get(st) or f'ipm status {st}, certified'}, model coordinates"
     tau = None if problem.J is None else problem.J.T @ f
-    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau)
+    diag = (f, float(out[0]), float(out[1]), float(out[2]), tau, None)
     return _fast_solution(xy[:e], z_out, it, status, diag, plan.ref)
 
 
