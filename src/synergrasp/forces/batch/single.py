@@ -321,7 +321,7 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
         z_out = z[take]
         if upper != 1.0:
             z_out *= upper
-        dual_f_max = np.zeros(full.ref.fmax_duals.shape)
+        dual_f_max = np.zeros((problem.cones.k, 4))  # GFOPlan.fmax_duals: (k, 4)
     else:
         z_out, dual_f_max = _clarabel_duals(plan, z, upper, full.m_clarabel), None
     st0 = int(st[0])
