@@ -11,6 +11,27 @@
 /* Columns of G^T z summed together in certify (a stack block; any size gives the same sums). */
 #define CERTIFY_COLS 16
 
+/* t[r] = sum_j A[r * ld + j] v[j] for the four rows r = 0..3 of A, each sum in column order
+ * (four independent chains: the same sums as one row at a time, bit for bit).  The four-row
+ * products of certify and of _ipm.c's gemv and solve_single. */
+#if defined(__GNUC__)
+static inline __attribute__((always_inline))
+#else
+static inline
+#endif
+void rows4_dot(const double *A, long ld, const double *v, long n, double t[4]) {
+    const double *a0 = A, *a1 = a0 + ld, *a2 = a1 + ld, *a3 = a2 + ld;
+    double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+    for (long j = 0; j < n; j++) {
+        double vj = v[j];
+        t0 += a0[j] * vj;
+        t1 += a1[j] * vj;
+        t2 += a2[j] * vj;
+        t3 += a3[j] * vj;
+    }
+    t[0] = t0, t[1] = t1, t[2] = t2, t[3] = t3;
+}
+
 static void certify(const double *G, const double *h, const double *c, const double *x,
                     const double *z, const double *E, const double *f0, const int64_t *q,
                     const int64_t *spec, long m, long nx, long nf, long ne, long nq, double *s,
@@ -22,19 +43,9 @@ static void certify(const double *G, const double *h, const double *c, const dou
     int finite = 1; /* a non-finite iterate is never in the cone (out[7] = 0) */
     long i4 = 0;
     for (; i4 + 4 <= m; i4 += 4) { /* four rows' sums at a time, each in column order */
-        const double *g0 = G + i4 * nx, *g1 = g0 + nx, *g2 = g1 + nx, *g3 = g2 + nx;
-        double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
-        for (long j = 0; j < nx; j++) {
-            double xj = x[j];
-            a0 += g0[j] * xj;
-            a1 += g1[j] * xj;
-            a2 += g2[j] * xj;
-            a3 += g3[j] * xj;
-        }
-        s[i4] = h[i4] - a0;
-        s[i4 + 1] = h[i4 + 1] - a1;
-        s[i4 + 2] = h[i4 + 2] - a2;
-        s[i4 + 3] = h[i4 + 3] - a3;
+        double a[4];
+        rows4_dot(G + i4 * nx, nx, x, nx, a);
+        for (int r = 0; r < 4; r++) s[i4 + r] = h[i4 + r] - a[r];
     }
     for (; i4 < m; i4++) {
         double acc = 0.0;
@@ -91,19 +102,9 @@ static void certify(const double *G, const double *h, const double *c, const dou
     double fmax = 0.0, ff = 0.0;
     long r4 = 0;
     for (; r4 + 4 <= nf; r4 += 4) { /* f = f0 + E y, four rows' sums at a time */
-        const double *e0 = E + r4 * ne, *e1 = e0 + ne, *e2 = e1 + ne, *e3 = e2 + ne;
-        double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
-        for (long j = 0; j < ne; j++) {
-            double xj = x[j];
-            a0 += e0[j] * xj;
-            a1 += e1[j] * xj;
-            a2 += e2[j] * xj;
-            a3 += e3[j] * xj;
-        }
-        f[r4] = f0[r4] + a0;
-        f[r4 + 1] = f0[r4 + 1] + a1;
-        f[r4 + 2] = f0[r4 + 2] + a2;
-        f[r4 + 3] = f0[r4 + 3] + a3;
+        double a[4];
+        rows4_dot(E + r4 * ne, ne, x, ne, a);
+        for (int r = 0; r < 4; r++) f[r4 + r] = f0[r4 + r] + a[r];
     }
     for (; r4 < nf; r4++) {
         double acc = 0.0;

@@ -160,19 +160,9 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
                  int m, int n) {
     int i = 0;
     for (; i + 4 <= m; i += 4) {
-        const double *a0 = A + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
-        double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
-        for (int j = 0; j < n; j++) {
-            double vj = v[j];
-            t0 += a0[j] * vj;
-            t1 += a1[j] * vj;
-            t2 += a2[j] * vj;
-            t3 += a3[j] * vj;
-        }
-        out[i] = b[i] + alpha * t0;
-        out[i + 1] = b[i + 1] + alpha * t1;
-        out[i + 2] = b[i + 2] + alpha * t2;
-        out[i + 3] = b[i + 3] + alpha * t3;
+        double t[4];
+        rows4_dot(A + (size_t)i * n, n, v, n, t);
+        for (int r = 0; r < 4; r++) out[i + r] = b[i + r] + alpha * t[r];
     }
     for (; i < m; i++) {
         const double *a = A + (size_t)i * n;
@@ -1271,19 +1261,12 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         const long ld = nf + 2;
         long i = 0;
         for (; i + 4 <= m0; i += 4) { /* h = M_lim (f0, f_min, f_max), four rows at a time */
-            const double *a0 = Ml + i * ld, *a1 = a0 + ld, *a2 = a1 + ld, *a3 = a2 + ld;
-            double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
-            for (long k = 0; k < nf; k++) {
-                double fk = f0[k];
-                t0 += a0[k] * fk;
-                t1 += a1[k] * fk;
-                t2 += a2[k] * fk;
-                t3 += a3[k] * fk;
+            double t[4];
+            rows4_dot(Ml + i * ld, ld, f0, nf, t);
+            for (int r = 0; r < 4; r++) {
+                const double *a = Ml + (i + r) * ld;
+                h[i + r] = (t[r] + a[nf] * f_min) + a[nf + 1] * f_max;
             }
-            h[i] = (t0 + a0[nf] * f_min) + a0[nf + 1] * f_max;
-            h[i + 1] = (t1 + a1[nf] * f_min) + a1[nf + 1] * f_max;
-            h[i + 2] = (t2 + a2[nf] * f_min) + a2[nf + 1] * f_max;
-            h[i + 3] = (t3 + a3[nf] * f_min) + a3[nf + 1] * f_max;
         }
         for (; i < m0; i++) { /* each row's sum in column order, as one row at a time */
             const double *mi = Ml + i * ld;
