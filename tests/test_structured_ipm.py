@@ -70,7 +70,10 @@ def test_iterates_are_the_dense_methods(c, k):
     block-arrow KKT solve is a solve of the same Newton systems."""
     p = force_problem(bench_grasp(c, k))
     args, _ = _capture(p)
-    ref, alpha, _, gfs, gz, Pg, Q, _, _, Nw, h, cvec, q = args[:13]
+    ref, alpha, _, gfs, gz, Pg, Q, Cz, Cw, Nw, h, cvec, q = args[:13]
+    # the compiled balance map, independently: Nw = -Cw^-1 Cz, so G F = Cz + Cw Nw = 0
+    assert np.allclose(Nw, -np.linalg.solve(Cw, Cz), rtol=1e-10, atol=1e-12)
+    assert np.abs(Cz + Cw @ Nw).max() <= 1e-12 * max(1.0, np.abs(Cz).max())
     m, cc, n, l = args[16:20]
     P = np.zeros((cc, n))
     o = 0
@@ -230,7 +233,8 @@ def test_radius_is_the_dense_programs():
             mine = structured_ipm._radius(E, gather, alpha_f, alpha_t, h, zd, plan)
             assert theirs > 0.0
             assert mine == pytest.approx(theirs, rel=1e-6)
-            assert mine == out.radius
+            assert out.radius == pytest.approx(theirs, rel=1e-6)  # what solve returned
+            assert theirs >= single.INFEASIBLE_RADIUS
             assert structured_ipm._radius(E, gather, alpha_f, alpha_t, h, -zd, plan) == 0.0
     assert seen >= 3, seen
 
@@ -254,7 +258,7 @@ def test_compiled_set_up_is_numpys(c, k):
     rows = structured_ipm._rows(plan)
     assert rows is not None
     n = M.shape[1] - 6
-    lay = structured_ipm._layout(plan, rows[0], p.cones, M[:, :n])
+    lay = structured_ipm._layout(rows[0], p.cones, M[:, :n])
     Pg, Q, Cz, Cw = np.empty(lay.nnz), np.empty((p.cones.c, 6)), np.empty((6, n)), np.empty((6, 6))
     real = structured_ipm._structured_ipm
     real.gather(M, G, lay.perm, lay.zorder, lay.gfs, lay.gz, Pg, Q, Cz, Cw, p.cones.c, n)  # pyright: ignore[reportOptionalMemberAccess]

@@ -61,7 +61,6 @@ typedef struct {
     double *Z;  /* (largest group's roots, largest n_g + 6) */
     double *yv; /* (nz,) */
     int *blk;   /* (c,) the contact block of each force row */
-    int *doff;  /* (nblk,) offsets of D's blocks */
     int *poff;  /* (ng,) offsets of P_g */
     int *loff;  /* (ng,) offsets of the Cholesky factors */
     double *Lg; /* finger factors R11 (upper, row-major) */
@@ -767,22 +766,20 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
         S.gz = (const int64_t *)v[4].buf, S.P = (const double *)v[5].buf;
         S.Q = (const double *)v[6].buf, S.Cz = (const double *)v[7].buf;
         S.Cw = (const double *)v[8].buf, S.Nw = (const double *)v[9].buf;
-        imem = (int *)malloc(sizeof(int) * ((size_t)c + 3 * nblk + 3 * ng + 4 + m));
+        imem = (int *)malloc(sizeof(int) * ((size_t)c + 2 * nblk + 3 * ng + 3 + m));
         ok = imem != NULL;
     }
-    size_t np = 0, nd = 0, nl = 0, nzs = 0;
+    size_t np = 0, nl = 0, nzs = 0;
     int maxn = 0;
     if (ok) { /* the block of every row, the offsets, the sizes they need */
-        S.blk = imem, S.doff = imem + c, S.poff = imem + c + nblk + 1, S.loff = S.poff + ng;
+        S.blk = imem, S.poff = imem + c, S.loff = S.poff + ng;
         const int64_t *bs = S.bstart, *gs = S.gfs, *gz = S.gz;
         ok = bs[0] == 0 && bs[nblk] == c;
         for (long b = 0; ok && b < nblk; b++) {
             ok = bs[b + 1] > bs[b];
             for (int64_t r = bs[b]; ok && r < bs[b + 1]; r++) S.blk[r] = (int)b;
-            S.doff[b] = (int)nd;
-            nd += (size_t)(bs[b + 1] - bs[b]) * (size_t)(bs[b + 1] - bs[b]);
         }
-        S.doff[nblk] = (int)nd;
+        ok = ok && gs[0] == 0 && gz[0] == 0; /* the groups start at 0: none indexes below */
         for (long g = 0; ok && g < ng; g++) {
             ok = gs[g + 1] >= gs[g] && gz[g + 1] >= gz[g] && gs[g + 1] <= c && gz[g + 1] <= nz;
             int n = ok ? (int)(gz[g + 1] - gz[g]) : 0;
@@ -837,9 +834,7 @@ static PyObject *py_solve(PyObject *self, PyObject *const *args, Py_ssize_t narg
         for (long g = 0; ok && g < ng; g++) {
             int f0 = (int)gs[g], f1 = (int)gs[g + 1], n = (int)(gz[g + 1] - gz[g]);
             if (f1 == f0) continue;
-            int b0 = S.blk[f0], b1 = f1 < c ? S.blk[f1] : (int)nblk;
             size_t zs = (size_t)(f1 - f0) * (n + 6);
-            (void)b0, (void)b1;
             if (zs > nzs) nzs = zs;
         }
         if (!ok)

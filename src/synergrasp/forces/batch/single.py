@@ -392,8 +392,7 @@ def _structured_ipm(problem: ForceProblem, cost: Cost):
 
     if not structured_ipm.applies(problem, cost):
         return None
-    done = structured_ipm.solve(problem)
-    return done if isinstance(done, FastSolution | InfeasibleProgram) else None
+    return structured_ipm.solve(problem)
 
 
 def _closure(problem: ForceProblem) -> MarginCertificate | None:

@@ -46,8 +46,9 @@ import numpy as np
 
 from ..gfo_program import Cost
 from ..problem import ForceProblem
+from .certificates import in_cone
 from .ipm import INFEASIBLE, INFEASIBLE_RADIUS, ZERO_PIVOT
-from .single import _STATUS_TEXT, InfeasibleProgram, _fast_solution
+from .single import _STATUS_TEXT, InfeasibleProgram, _clarabel_duals, _fast_solution
 from .single_certify import accept, certificates
 from .single_program import SinglePlan, single_plan
 
@@ -152,9 +153,11 @@ _LAYOUTS: dict = {}
 LAYOUT_CACHE = 256
 
 
-def _layout(plan: SinglePlan, ref0: np.ndarray, cones, P: np.ndarray) -> _Layout:
+def _layout(ref0: np.ndarray, cones, P: np.ndarray) -> _Layout:
     """The :class:`_Layout` of ``P`` (c, n'), cached by ``(cones, P's nonzero pattern)``: the
-    groups follow from the pattern alone, as the dense path's plan follows from the cones."""
+    groups follow from the pattern alone, as the dense path's plan follows from the cones;
+    ``ref0``, the rows' force references of the plan of ``(cones, e = n')``, follows from the
+    key too."""
     nz = P != 0.0
     key = (cones, P.shape, np.packbits(nz).tobytes())
     hit = _LAYOUTS.get(key)
@@ -193,7 +196,7 @@ def _radius(E, gather, alpha_f, alpha_t, h, zd, plan: SinglePlan) -> float:
     eg = E.T @ g
     gz = np.sqrt(float(eg @ eg) + float(alpha_t @ zd) ** 2)
     hz = float(h @ zd)
-    if not (hz < 0.0 and _in_cone(zd, plan)):
+    if not (hz < 0.0 and bool(in_cone(zd[None], plan.l, plan.q)[0])):
         return 0.0
     return -hz / gz if gz > 0.0 else float("inf")
 
@@ -209,32 +212,11 @@ def _force_map(model):
     return M[: c * w].reshape(c, w), G
 
 
-@functools.lru_cache(maxsize=512)
-def _cone_heads(plan: SinglePlan) -> np.ndarray:
-    """The first rows (n_soc,) of ``plan``'s second-order cones, less ``plan.l``."""
-    q = np.asarray(plan.q, dtype=int)
-    return np.concatenate([[0], np.cumsum(q)[:-1]]).astype(np.intp)
-
-
-def _in_cone(z: np.ndarray, plan: SinglePlan) -> bool:
-    """:func:`.certificates.in_cone` of one ``z`` (m,), the cones' first rows cached."""
-    l = plan.l
-    if not (z[:l] >= 0.0).all():
-        return False
-    if plan.q.size == 0:
-        return True
-    heads = _cone_heads(plan)
-    sq = z[l:] ** 2
-    sq[heads] = 0.0
-    return bool((z[l + heads] >= np.sqrt(np.add.reduceat(sq, heads))).all())
-
-
 def solve(problem: ForceProblem):
     """The f2 GFO of ``problem`` (:func:`applies`) in the model's coordinates: a
     :class:`~.single.FastSolution` (certified optimum), an :class:`~.single.InfeasibleProgram`
-    (the Farkas ray proves the dense program infeasible), ``(status, iterations)`` of the
-    method where it ran but nothing is proved (for :mod:`.single` to decide what follows), or
-    None where the structure does not apply (the dense fast path)."""
+    (the Farkas ray proves the dense program infeasible), or None where the structure does not
+    apply or nothing is proved (the dense fast path follows)."""
     model, cones, E, f0 = problem.model, problem.cones, problem.E_s, problem.f0
     plan = single_plan(Cost.F2, cones, problem.e, False, (), reduce=False)
     rows = _rows(plan)
@@ -246,7 +228,7 @@ def solve(problem: ForceProblem):
     n = Mf.shape[1] - 6
     if n != e:  # F rank-deficient (or e_s short of it): the dense method's coordinates
         return None
-    lay = _layout(plan, ref0, cones, Mf[:, :n])
+    lay = _layout(ref0, cones, Mf[:, :n])
     Pg, Q, Cz, Cw = np.empty(lay.nnz), np.empty((c, 6)), np.empty((6, n)), np.empty((6, 6))
     _structured_ipm.gather(Mf, G, lay.perm, lay.zorder, lay.gfs, lay.gz, Pg, Q, Cz, Cw, c, n)  # pyright: ignore[reportOptionalMemberAccess]
     v = np.zeros(c + 2)
@@ -265,7 +247,7 @@ def solve(problem: ForceProblem):
         return None
     if st == INFEASIBLE:
         radius = _radius(E, gather, alpha_f, alpha_t, h, zd, plan)
-        return InfeasibleProgram(it, radius) if radius >= INFEASIBLE_RADIUS else (st, it)
+        return InfeasibleProgram(it, radius) if radius >= INFEASIBLE_RADIUS else None
     Gy = np.empty((m, e + 1))
     np.multiply(alpha_f[:, None], E[gather], out=Gy[:, :e])
     Gy[:, e] = alpha_t
@@ -278,9 +260,8 @@ def solve(problem: ForceProblem):
                           plan.tail_owner)  # fmt: skip
     upper = float(out[9])
     if not accept(plan, Cost.F2, out, upper):
-        return st, it
-    z_out = np.zeros(plan.m_clarabel)
-    z_out[plan.theirs] = zd[plan.ours] * upper
+        return None
+    z_out = _clarabel_duals(plan, zd, upper, plan.m_clarabel)
     status = f"{_STATUS_TEXT.get(st) or f'ipm status {st}, certified'}, model coordinates"
     tau = None if problem.J is None else problem.J.T @ f
     diag = (f, float(out[0]), float(out[1]), float(out[2]), tau, None)
