@@ -13,6 +13,7 @@ pytest.importorskip("pyarrow")
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.store import (
     GenerationWriter,
+    gen_name,
     read_candidates,
     read_generation,
     rows_of,
@@ -74,3 +75,30 @@ def test_a_failed_write_is_raised(generations, tmp_path):
         writer.close()
     U, _ = read_generation(out, 0, 0)
     assert len(U) == len(generations[0][1])
+
+
+def test_writes_in_order_at_most_backlog_behind(generations, tmp_path, monkeypatch):
+    """With a slow disk (each write 20 ms), the files are written in the order submitted and
+    no more than GenerationWriter.BACKLOG generations wait at any submit: a killed run loses
+    at most that many finished generations."""
+    import time
+
+    from synergrasp.plan import store
+
+    written, real = [], store._write_table
+
+    def slow(table, path):
+        time.sleep(0.02)
+        real(table, path)
+        written.append(path.name)
+
+    monkeypatch.setattr(store, "_write_table", slow)
+    (tmp_path / "candidates").mkdir()
+    order = []
+    with GenerationWriter(tmp_path) as writer:
+        for g in range(3 * GenerationWriter.BACKLOG):
+            rows = generations[g % len(generations)][1]
+            writer.submit(2, g, rows)
+            order.append(gen_name(2, g))
+            assert len(writer._futures) <= GenerationWriter.BACKLOG
+    assert written == order

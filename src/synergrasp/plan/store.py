@@ -168,10 +168,15 @@ class GenerationWriter:
     (the table is built by :meth:`submit` itself: that holds the interpreter; the encoding,
     fsyncs and rename do not).
 
-    The search goes on while the files are written; a killed run loses the generations not
-    yet renamed into place, which resume evaluates again (the replay asks the same
-    candidates). An error of a write is raised by the next :meth:`submit` or by
-    :meth:`close`, which waits for every file (use it as a context manager)."""
+    The search goes on while the files are written, at most :data:`BACKLOG` generations
+    behind it (:meth:`submit` waits for the oldest beyond that: a stalled disk slows the
+    search instead of piling finished work up in memory); a killed run loses only those
+    generations, which resume evaluates again (the replay asks the same candidates). An error
+    of a write is raised by the next :meth:`submit` or by :meth:`close`, which waits for every
+    file (use it as a context manager)."""
+
+    #: Generations queued at most (written or not) before :meth:`submit` waits.
+    BACKLOG = 4
 
     def __init__(self, out: Path):
         from concurrent.futures import ThreadPoolExecutor
@@ -183,6 +188,8 @@ class GenerationWriter:
     def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
         """Queue one generation's rows (not changed afterwards)."""
         self._check()
+        while len(self._futures) >= self.BACKLOG:  # the oldest first: files in order
+            self._futures.pop(0).result()
         table = _table(rows)
         path = self.out / "candidates" / gen_name(restart, generation)
         self._futures.append(self._pool.submit(_write_table, table, path))
