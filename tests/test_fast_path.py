@@ -529,10 +529,12 @@ def test_result_builder_is_the_constructor(precision_grasp):
             m.rank_G, "f2", None, 0.1, 30.0, method=method,
         )  # fmt: skip
         assert res.method == method and res.status is Status.OPTIMAL
-        fresh = ForceOptimum(**{f.name: getattr(res, f.name) for f in dataclasses.fields(res)})
-        for f in dataclasses.fields(ForceOptimum):
-            assert getattr(res, f.name) is getattr(fresh, f.name), f.name
-        assert vars(res).keys() == vars(fresh).keys() and res.eta is None
+        # exactly the dataclass's fields: no stray key of the solver's info, none missing
+        assert vars(res).keys() == {f.name for f in dataclasses.fields(ForceOptimum)}
+        for name in ("f_palm", "m_palm", "delta_sigma", "delta_xi_E", "torque_excess", "eta"):
+            assert getattr(res, name) is None, name  # the defaults this problem leaves
+        assert res.fallback is None and res.value == pytest.approx(math.sqrt(res.f @ res.f))
+        assert np.array_equal(np.concatenate(res.f_contact), res.f)
         with pytest.raises(dataclasses.FrozenInstanceError):
             res.value = 0.0  # type: ignore[misc]
 
@@ -547,11 +549,15 @@ def test_problem_and_solution_builders_are_the_constructors(precision_grasp):
     g = precision_grasp
     m = g.internal_forces()
     p = ForceProblem.from_arrays(m.E_s, g.contact_types, g.mu, g.mu_t, m.rank_G, None, 0.1, 30.0)
-    values = {f.name: getattr(p, f.name) for f in dataclasses.fields(ForceProblem)}
-    fresh = ForceProblem(**values)
+    from synergrasp.forces.cones import contact_cones
+
+    cones = contact_cones(g.contact_types, g.mu, g.mu_t)  # the constructor, built on its own
+    fresh = ForceProblem(cones, np.array(m.E_s), m.rank_G, np.zeros(m.E_s.shape[0]), 0.1, 30.0)
     assert vars(p).keys() == vars(fresh).keys() and p.model is None and p.f_max == 30.0
-    for f in dataclasses.fields(ForceProblem):
-        assert getattr(p, f.name) is getattr(fresh, f.name), f.name
+    assert p.cones.types == cones.types and np.array_equal(p.cones.normal, cones.normal)
+    for name in ("E_s", "f0"):
+        assert np.array_equal(getattr(p, name), getattr(fresh, name)), name
+    assert (p.rank_G, p.f_min, p.J, p.S, p.tau_max) == (m.rank_G, 0.1, None, None, None)
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.f_max = 1.0  # type: ignore[misc]
 
@@ -563,7 +569,7 @@ def test_problem_and_solution_builders_are_the_constructors(precision_grasp):
     args = (np.zeros(3), np.ones(4), 7, "ipm converged, certified", (1.0,), None)
     built, ref = _fast_solution(*args), FastSolution(*args)
     assert vars(built).keys() == vars(ref).keys()
-    for f in dataclasses.fields(FastSolution):
+    for f in dataclasses.fields(FastSolution):  # the positional order of the builder's fields
         assert getattr(built, f.name) is getattr(ref, f.name), f.name
 
 

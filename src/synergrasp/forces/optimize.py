@@ -44,7 +44,7 @@ from ..errors import InputError
 from .closure import solve_closure
 from .conic import DEFAULT_CACHE, SolverCache
 from .force_optimum import ForceOptimum
-from .gfo_program import Cost, GFOPlan, cost_weight, gfo_plan, weight_of
+from .gfo_program import _FINF, Cost, GFOPlan, cost_weight, gfo_plan, weight_of
 from .problem import ForceProblem, force_problem, particular_force
 from .status import GFOStatus, Status
 
@@ -352,9 +352,9 @@ def _fmax_gather(plan: GFOPlan) -> tuple[np.ndarray, np.ndarray | None]:
     return np.maximum(idx, 0), None if present.all() else present
 
 
-#: Status.OPTIMAL and Cost.FINF as module constants (a member read off its enum class costs
-#: about 70 ns in Python 3.11; these are tested on every solve).
-_OPTIMAL, _FINF = Status.OPTIMAL, Cost.FINF
+#: Status.OPTIMAL as a module constant (a member read off its enum class costs about 70 ns in
+#: Python 3.11; it is tested on every solve; Cost's are gfo_program's _F2, _FINF).
+_OPTIMAL = Status.OPTIMAL
 
 #: Every field of :class:`ForceOptimum` with its default.
 _DEFAULTS = {f.name: f.default for f in fields(ForceOptimum) if f.default is not MISSING}

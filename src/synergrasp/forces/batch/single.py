@@ -52,7 +52,7 @@ from typing import cast
 import numpy as np
 
 from ..cones import ContactCones
-from ..gfo_program import Cost, GFOPlan
+from ..gfo_program import _F2, _FINF, Cost, GFOPlan  # Cost.F2, Cost.FINF as constants
 from ..problem import ForceProblem
 from .certificates import FEAS_TOL
 from .ipm import INFEASIBLE, STATUS_NAMES, _ipm, infeasibility_radius
@@ -437,10 +437,6 @@ class InfeasibleProgram:
     def status(self) -> str:
         return f"ipm {STATUS_NAMES[INFEASIBLE]}, radius {self.radius:.3g}"
 
-
-#: Cost.F2 and Cost.FINF as module constants (a member read off its enum class costs about
-#: 70 ns in Python 3.11).
-_F2, _FINF = Cost.F2, Cost.FINF
 
 #: ``solver_status`` of a certified fast solve, by interior-point status.
 _STATUS_TEXT = {code: f"ipm {name}, certified" for code, name in STATUS_NAMES.items()}
