@@ -35,39 +35,8 @@ def phase1_program(B: BarrierFunction):
     Rows: per friction contact the SOC ``((f_n - s)/alpha, scale * f_i)``; ``f_n - f_min - s >= 0``
     (k rows); per contact the SOC ``(f_max - s, f_i)``.
     """
-    E, f0, e = B.E_s, B.f0, B.e
-    blocks = _phase1_blocks(B)
-    m = sum(size for _, size in blocks)
-    A = np.zeros((m, e + 1))
-    b = np.zeros(m)
-    r = 0
-    T = B._fric
-    for j, al in enumerate(T.alpha):
-        rows = T.rows[T.owner == j]
-        scale = T.scale[T.owner == j]
-        n = T.lin[j]
-        A[r, :e] = -E[n] / al
-        A[r, e] = 1.0 / al
-        b[r] = f0[n] / al
-        A[r + 1 : r + 1 + rows.size, :e] = -(scale[:, None] * E[rows])
-        b[r + 1 : r + 1 + rows.size] = scale * f0[rows]
-        r += 1 + rows.size
-    nrm = B.cones.normal
-    A[r : r + nrm.size, :e] = -E[nrm]
-    A[r : r + nrm.size, e] = 1.0
-    b[r : r + nrm.size] = f0[nrm] - B.f_min
-    r += nrm.size
-    T = B._max
-    for j in range(B.cones.k):
-        rows = T.rows[T.owner == j]
-        A[r, e] = 1.0
-        b[r] = B.f_max
-        A[r + 1 : r + 1 + rows.size, :e] = -E[rows]
-        b[r + 1 : r + 1 + rows.size] = f0[rows]
-        r += 1 + rows.size
-    q = np.zeros(e + 1)
-    q[e] = -1.0
-    return q, A, b, blocks
+    q, A, b, blocks = phase1_programs([B])
+    return q, A[0], b[0], blocks
 
 
 def phase1_programs(Bs):
@@ -75,7 +44,8 @@ def phase1_programs(Bs):
     e + 1), b (G, m), blocks)``. The functions share one structure (the cones' contact types,
     ``mu``, ``mu_t``, ``f_min``, ``f_max``: one row layout and one set of weights, taken from
     the first) and differ in ``E_s`` and ``f0``; each row is the same operation on the same
-    values as in :func:`phase1_program`, so ``A[i]``, ``b[i]`` are its program bit for bit."""
+    values as one function's rows built one at a time (tests/test_barrier_phase1_batch.py), so
+    ``A[i]``, ``b[i]`` are its program bit for bit; :func:`phase1_program` is this for one."""
     B0 = Bs[0]
     e, blocks = B0.e, _phase1_blocks(B0)
     m = sum(size for _, size in blocks)
@@ -99,8 +69,8 @@ def phase1_programs(Bs):
         col[r] = 1.0
         tail += [(r + 1 + i, f, 1.0) for i, f in enumerate(rows)]
         r += 1 + rows.size
-    E = np.array([B.E_s for B in Bs]).reshape(len(Bs), -1, e)  # (G, c, e)
-    f0 = np.array([B.f0 for B in Bs]).reshape(len(Bs), -1)  # (G, c)
+    E = np.array([B.E_s for B in Bs])  # (G, c, e)
+    f0 = np.array([B.f0 for B in Bs])  # (G, c)
     A, b = np.zeros((len(Bs), m, e + 1)), np.zeros((len(Bs), m))
     for rows_, op in ((div, "div"), (mul, "mul"), (neg, "neg"), (tail, "tail")):
         if not rows_:
