@@ -1,5 +1,6 @@
-"""The compiled interior-point method (``synergrasp.forces.batch._ipm``, C99) and the single-solve
-certificates (``synergrasp.forces.batch._certify``, C99), built at install.
+"""The compiled interior-point method (``synergrasp.forces.batch._ipm``, C99), the single-solve
+certificates (``synergrasp.forces.batch._certify``, C99) and the closing of a DH hand's capsules
+(``synergrasp.objects._closing``, C99), built at install.
 
 Everything else is configured in pyproject.toml. The extension is optional: without a C compiler
 the install still succeeds and the batched path sends every instance to the Clarabel path with
@@ -44,6 +45,11 @@ setup(
             "synergrasp.forces.batch._structured_ipm",
             sources=["src/synergrasp/forces/batch/_structured_ipm.c"],
             depends=["src/synergrasp/forces/batch/_ipm.c", "src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
+            optional=True,
+        ),
+        Extension(  # the closing of a DH hand's capsules (objects.closing_compiled)
+            "synergrasp.objects._closing",
+            sources=["src/synergrasp/objects/_closing.c"],
             optional=True,
         ),
     ],

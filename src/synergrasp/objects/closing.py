@@ -158,6 +158,14 @@ def pick_sign(C, names, centre, driven) -> int:
     return 1 if tot[0] <= tot[1] else -1
 
 
+def penetration_error(max_travel: float) -> InputError:
+    """The error of a pre-shape that opening by ``max_travel`` (rad) does not free."""
+    return InputError(
+        f"closing: the pre-shape penetrates the object and opening by {max_travel:.3g} rad "
+        "does not free it; move the object away from the hand"
+    )
+
+
 def check_sign(sign) -> None:
     if sign not in (1, -1):
         raise InputError(f"closing sign: expected +1 or -1, got {sign!r}")
@@ -242,10 +250,7 @@ def close_hand(
 
     while not clear(dist(x)):  # open a penetrating pre-shape first
         if np.any((x - step * d < lo - 1e-12) | (x - step * d > hi + 1e-12)):
-            raise InputError(
-                f"closing: the pre-shape penetrates the object and opening by {max_travel:.3g} "
-                "rad does not free it; move the object away from the hand"
-            )
+            raise penetration_error(max_travel)
         x = x - step * d
     x_open = x.copy()
     stopped = [""] * hand.n

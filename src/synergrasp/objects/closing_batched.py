@@ -41,6 +41,7 @@ from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
 from .closing import MAX_TRAVEL, STEP, ClosingResult, check_band, check_sign, link_drivers
+from .closing_compiled import CompiledRun, applies
 from .field import LinkField
 from .lockstep import LIMIT, NONE, Lockstep
 from .search import closed_contacts_many
@@ -95,9 +96,13 @@ def close_many(
     ).reshape(len(field.names), hand.n)
     rows = np.arange(len(X0))
     centre = np.array([o.centre for o in objs]).reshape(len(X0), 3)
-    run = Lockstep(field, drv, X0, d, lo, hi, tol, step, max_travel, centre)
-    run.start(lambda X, S: field.survey(X, rows, S), sign)
-    run.run(rows)
+    args = (field, drv, X0, d, lo, hi, tol, step, max_travel, centre)
+    if applies(field):  # the whole closing of each candidate in C (:mod:`.closing_compiled`)
+        run = CompiledRun(*args, sign)
+    else:
+        run = Lockstep(*args)
+        run.start(lambda X, S: field.survey(X, rows, S), sign)
+        run.run(rows)
     out: list = list(map(run.errors.get, range(len(X0))))
     done = [i for i, e in enumerate(out) if e is None]
     finals = field.link_distances(run.x[done], done) if done else []

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from .closing import penetration_error
 
 #: Steps generated per window of a segment (the motion bound is taken over a window).
 WINDOW = 12
@@ -164,10 +165,7 @@ class Lockstep:
         ok = has & clear[r, k]
         for i in idx[has & ~ok].tolist():
             self.phase[i] = FAIL
-            self.errors[i] = InputError(
-                f"closing: the pre-shape penetrates the object and opening by "
-                f"{self.max_travel:.3g} rad does not free it; move the object away from the hand"
-            )
+            self.errors[i] = penetration_error(self.max_travel)
         on = idx[~has]
         self.x[on] = X[~has, -1]
         g, kg = idx[ok], k[ok]
