@@ -11,7 +11,8 @@ candidate at a time, then the same analysis), with the ratio, whether both made 
 decisions, the forward kinematics' share of the closing, and the issue's target of 1,000
 evaluations per second; then ``--together`` and twice as many generations per batch
 (``evaluate_generations``, as independent restarts' generations are evaluated) against the
-same generations one at a time, and ``--processes`` worker processes each evaluating its
+same generations one at a time, the compiled closing against the numpy lockstep on a sphere,
+a cylinder and a box (:func:`compiled_vs_lockstep`), and ``--processes`` worker processes each evaluating its
 share in batches of ``--together`` generations against one such process (the machine's two
 cores; the planner's in-process search uses one). Part 2 runs CMA-ES and random search at the same
 budget over several seeds for a sphere, a cylinder and a box (k = 2 synergies, quality barrier)
@@ -182,6 +183,44 @@ def batched_generations(problem, gens, per: int):
     return evs, full, alone, close
 
 
+def compiled_vs_lockstep(grasp_path: Path, n: int, size: int = 64) -> None:
+    """The compiled closing (``objects._closing``, :mod:`synergrasp.objects.closing_compiled`)
+    against the numpy lockstep it replaces (``closing_compiled.ENABLED = False``), measured in
+    turn batch by batch on ``n`` random candidates per object in batches of ``size``; both
+    closings' decisions compared (status, touched links, stops, sign; postures bit for bit)."""
+    from synergrasp.objects import closing_compiled
+
+    for label, spec in OBJECTS.items():
+        problem, _, _ = make_problem(grasp_path, spec, 2, "barrier")
+        U = np.random.default_rng(0).uniform(-1, 1, (n, problem.space.dim))
+        close_generation(problem, U[:size])  # warm
+        t_c = t_l = 0.0
+        same = 0
+        for i in range(0, n, size):
+            t0 = time.perf_counter()
+            a = close_generation(problem, U[i : i + size])[1]
+            t1 = time.perf_counter()
+            closing_compiled.ENABLED = False
+            try:
+                b = close_generation(problem, U[i : i + size])[1]
+            finally:
+                closing_compiled.ENABLED = True
+            t_c, t_l = t_c + t1 - t0, t_l + time.perf_counter() - t1
+            for x, y in zip(a, b, strict=True):
+                if isinstance(x, InputError) or isinstance(y, InputError):
+                    same += str(x) == str(y)
+                    continue
+                same += (x.touched, x.stopped_by, x.sign) == (y.touched, y.stopped_by, y.sign) and (
+                    np.array_equal(x.posture, y.posture) and np.array_equal(x.opened, y.opened)
+                )
+        c_ms, l_ms = t_c / n * 1e3, t_l / n * 1e3
+        print(
+            f"    compiled closing, {label[:14]:<14} {c_ms:7.3f} ms/candidate  baseline (numpy "
+            f"lockstep) {l_ms:7.3f} ms  ratio {l_ms / c_ms:6.2f}   same decisions and postures "
+            f"(bit for bit): {same}/{n}"
+        )
+
+
 def _worker(args):
     """One process's share of :func:`two_processes`: the wall-clock start and end (s,
     ``time.time``) of evaluating its candidates in batches (the problem built and warmed
@@ -314,6 +353,12 @@ def part1(
         f"    closing alone   {big_close / n * 1e3:8.3f} ms/candidate  baseline {c_ms:8.3f} ms  "
         f"ratio {c_ms / (big_close / n * 1e3):6.2f}"
     )
+    print(
+        f"  the closing in batches of {together * pop}, compiled (objects._closing, its forward "
+        "kinematics inside it: the forward-kinematics line above counts only the final "
+        "postures) against the numpy lockstep, on each object:"
+    )
+    compiled_vs_lockstep(grasp_path, n, together * pop)
     same_big = sum(
         (a.status, a.reason, a.touched) == (b.status, b.reason, b.touched)
         and (not a.ok or abs(a.quality - b.quality) <= 1e-9 * abs(a.quality))

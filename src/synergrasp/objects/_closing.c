@@ -46,6 +46,7 @@ typedef struct {
     const int64_t *fing, *caps;
     const uint8_t *drv, *driven;
     const int *fo;         /* (F,) first frame of each finger */
+    const int *capf;       /* (S,) the finger of each capsule */
     const int *cstart;     /* (J + 1,) the nonzeros of each coupling row */
     const int *cidx;       /* their columns */
     const double *cval;    /* their values */
@@ -56,8 +57,8 @@ typedef struct {
 
 typedef struct {
     double *q, *T, *A, *Bp; /* (J,), (NF, 12), (S, 3), (S, 3) */
-    double *D, *Dm, *Db, *lb, *v, *xh, *xm, *ref, *d, *dq; /* (S,) x4, (n,) x5, (J,) */
-    uint8_t *moving, *active;
+    double *D, *lb, *v, *xh, *xm, *ref, *d, *dq; /* (S,) x2, (n,) x5, (J,) */
+    uint8_t *moving, *active, *fneed;            /* (n,), (S,), (F,) */
     long evaluated;
 } Work;
 
@@ -69,13 +70,20 @@ static inline double clip(double x, double lo, double hi) {
 }
 
 /* ---- forward kinematics and capsules --------------------------------------------------- */
-static void capsules(const Model *M, Work *W, const double *x) {
+/* The capsules' end points A, Bp (S, 3) at posture x, of the capsules with need[s] (all if
+ * need is NULL): the fingers that carry one are placed (forward_kinematics' product). */
+static void capsules(const Model *M, Work *W, const double *x, const uint8_t *need) {
     for (int j = 0; j < M->J; j++) {
         double acc = 0.0;
         for (int k = M->cstart[j]; k < M->cstart[j + 1]; k++) acc += M->cval[k] * x[M->cidx[k]];
         W->q[j] = acc + M->q0[j];
     }
+    for (int f = 0; f < M->F; f++) W->fneed[f] = need == NULL;
+    if (need != NULL)
+        for (int s = 0; s < M->S; s++)
+            if (need[s]) W->fneed[M->capf[s]] = 1;
     for (int f = 0; f < M->F; f++) {
+        if (!W->fneed[f]) continue;
         int first = (int)M->fing[3 * f], m = (int)M->fing[3 * f + 1];
         int modified = (int)M->fing[3 * f + 2];
         double *T = W->T + 12 * M->fo[f];
@@ -106,6 +114,7 @@ static void capsules(const Model *M, Work *W, const double *x) {
         }
     }
     for (int s = 0; s < M->S; s++) {
+        if (need != NULL && !need[s]) continue;
         const double *Ts = W->T + 12 * M->caps[2 * s], *Te = W->T + 12 * M->caps[2 * s + 1];
         double *a = W->A + 3 * s, *e = W->Bp + 3 * s;
         for (int r = 0; r < 3; r++) {
@@ -135,16 +144,25 @@ static void closest_segments(const double *a1, const double *b1, const double *a
     for (int i = 0; i < 3; i++) q1[i] = a1[i] + s * d1[i], q2[i] = a2[i] + t * d2[i];
 }
 
+/* Capsule a b, radius r, against the capsule of radius r2 around O's z from -H to H; *t2 the
+ * parameter (0..1) of the nearest point on that axis, *far whether the distance between the
+ * two axes exceeds r2. */
 static double capsule_gap(const double *a, const double *b, double r, const double *X,
-                          double r2, double H) {
-    double ax[3], a2[3], b2[3], q1[3], q2[3], w[3];
+                          double r2, double H, double *t2, int *far) {
+    double ax[3], a2[3], b2[3], q1[3], q2[3], w[3], d2[3];
     for (int i = 0; i < 3; i++) {
         ax[i] = X[4 * i + 2] * H;
         a2[i] = X[4 * i + 3] - ax[i], b2[i] = X[4 * i + 3] + ax[i];
     }
     closest_segments(a, b, a2, b2, q1, q2);
-    for (int i = 0; i < 3; i++) w[i] = q2[i] - q1[i];
-    return sqrt(dot3(w, w)) - r - r2;
+    for (int i = 0; i < 3; i++) w[i] = q2[i] - q1[i], d2[i] = b2[i] - a2[i];
+    double dist = sqrt(dot3(w, w)), E = dot3(d2, d2);
+    if (t2 != NULL) {
+        double v[3] = {q2[0] - a2[0], q2[1] - a2[1], q2[2] - a2[2]};
+        *t2 = E > 0 ? dot3(v, d2) / E : 0.0;
+        *far = dist > r2;
+    }
+    return dist - r - r2;
 }
 
 static void in_frame(const double *X, const double *p, double *o) { /* R^T (p - pos) */
@@ -176,10 +194,17 @@ static double box_sq(const double *pa, const double *u, double t, const double *
 }
 
 static double box_gap(const double *a, const double *b, double r, const double *X,
-                      const double *h) {
+                      const double *h, double cutoff) {
     double pa[3], pb[3], u[3], T[8], cand[15];
     in_frame(X, a, pa);
     in_frame(X, b, pb);
+    double sep = -INFINITY; /* the segment's separation from the box along O's axes */
+    for (int i = 0; i < 3; i++) {
+        double lo = pa[i] < pb[i] ? pa[i] : pb[i], hi = pa[i] < pb[i] ? pb[i] : pa[i];
+        double si = lo - h[i] > -h[i] - hi ? lo - h[i] : -h[i] - hi;
+        sep = si > sep ? si : sep;
+    }
+    if (sep - r > cutoff) return sep - r; /* a lower bound above the band */
     for (int i = 0; i < 3; i++) u[i] = pb[i] - pa[i];
     T[0] = 0.0, T[7] = 1.0;
     for (int i = 0; i < 3; i++) {
@@ -231,8 +256,13 @@ static double cyl_sq(const double *pa, const double *u, double t, double R, doub
 
 static double cylinder_gap(const double *a, const double *b, double r, const double *X,
                            double R, double H, double cutoff) {
-    double bound = capsule_gap(a, b, r, X, R, H); /* the capsule around the axis contains it */
-    if (bound > cutoff) return bound;
+    double t2;
+    int far;
+    double bound = capsule_gap(a, b, r, X, R, H, &t2, &far); /* the capsule around the axis */
+    if (bound > cutoff) return bound; /* contains the cylinder: a lower bound */
+    /* the capsule's nearest point on its cylindrical part, the link's axis outside: that point
+     * is on the cylinder too, and the distances are the same (to rounding) */
+    if (far && t2 > 1e-9 && t2 < 1 - 1e-9) return bound;
     double pa[3], pb[3], u[3], p[3], c[3];
     in_frame(X, a, pa);
     in_frame(X, b, pb);
@@ -267,24 +297,28 @@ static double gap(const Model *M, const double *a, const double *b, const double
         for (int i = 0; i < 3; i++) w[i] = X[4 * i + 3] - (a[i] + t * u[i]);
         return sqrt(dot3(w, w)) - M->r - s[0];
     }
-    case CAPSULE: return capsule_gap(a, b, M->r, X, s[0], s[1]);
-    case BOX: return box_gap(a, b, M->r, X, s);
+    case CAPSULE: return capsule_gap(a, b, M->r, X, s[0], s[1], NULL, NULL);
+    case BOX: return box_gap(a, b, M->r, X, s, M->tol);
     default: return cylinder_gap(a, b, M->r, X, s[0], s[1], M->tol);
     }
 }
 
-/* Every link's distance D (S,) at posture x against the object at pose X. */
-static void distances(const Model *M, Work *W, const double *x, const double *X, double *D) {
-    capsules(M, W, x);
-    for (int s = 0; s < M->S; s++) D[s] = gap(M, W->A + 3 * s, W->Bp + 3 * s, X);
+/* The distances D (S,) at posture x against the object at pose X: every link's, or with
+ * `active` the active links' alone and their class (the stepping's test of their nearest):
+ * ABOVE (all > tol), BAND, BELOW (one < -tol: the others are then not computed). */
+enum { ABOVE, BAND, BELOW };
+static int distances(const Model *M, Work *W, const double *x, const double *X, double *D,
+                     const uint8_t *active) {
+    capsules(M, W, x, active);
     W->evaluated++;
-}
-
-static double nearest_active(const Model *M, const Work *W, const double *D) {
     double g = INFINITY;
-    for (int s = 0; s < M->S; s++)
-        if (W->active[s] && D[s] < g) g = D[s];
-    return g;
+    for (int s = 0; s < M->S; s++) {
+        if (active != NULL && !active[s]) continue;
+        D[s] = gap(M, W->A + 3 * s, W->Bp + 3 * s, X);
+        if (active != NULL && D[s] < -M->tol) return BELOW;
+        if (D[s] < g) g = D[s];
+    }
+    return g <= M->tol ? BAND : ABOVE;
 }
 
 /* The motion bound proves every active link outside the band at posture xn. */
@@ -311,10 +345,15 @@ typedef struct {
     int64_t *stopped, *touch, *sign, *count, *status;
 } Out;
 
-static void touch_links(const Model *M, Work *W, const double *D, Out *o, int64_t *events) {
+/* The stepping's stop_touching: the links of D in the band not touched before touch now, in
+ * link order, each stopping the moving coordinates that drive it.  With `active` only the
+ * active links are read: every other untouched link is still where it was when it became
+ * inactive, outside the band (closing_compiled documents why). */
+static void touch_links(const Model *M, Work *W, const double *D, Out *o, int64_t *events,
+                        const uint8_t *active) {
     int n = M->n, any = 0;
     for (int s = 0; s < M->S; s++) {
-        if (!(D[s] <= M->tol) || o->touch[s] >= 0) continue;
+        if ((active != NULL && !active[s]) || !(D[s] <= M->tol) || o->touch[s] >= 0) continue;
         o->touch[s] = *events;
         any = 1;
         for (int j = 0; j < n; j++)
@@ -339,7 +378,7 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
         for (int k = 0; k < 2; k++) {
             double hs = k == 0 ? M->step : -M->step;
             for (int j = 0; j < n; j++) W->xh[j] = x[j] + hs * d0[j];
-            capsules(M, W, W->xh);
+            capsules(M, W, W->xh, NULL);
             for (int s = 0; s < S; s++) {
                 if (!M->driven[s]) continue;
                 double w[3];
@@ -353,7 +392,7 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
     }
     *o->sign = sg;
     for (int j = 0; j < n; j++) d[j] = sg * d0[j], W->moving[j] = d[j] != 0;
-    distances(M, W, x, X, D);
+    distances(M, W, x, X, D, NULL);
     for (;;) { /* open a penetrating pre-shape */
         int clear = 1;
         for (int s = 0; s < S; s++)
@@ -370,11 +409,11 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
             return;
         }
         for (int j = 0; j < n; j++) x[j] = x[j] - M->step * d[j];
-        distances(M, W, x, X, D);
+        distances(M, W, x, X, D, NULL);
     }
     memcpy(o->x_open, x, sizeof(double) * n);
     int64_t events = 0;
-    touch_links(M, W, D, o, &events);
+    touch_links(M, W, D, o, &events, NULL);
     memcpy(W->ref, x, sizeof(double) * n);
     memcpy(W->lb, D, sizeof(double) * S);
     long steps = 0;
@@ -404,35 +443,28 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
         if (skip && cleared(M, W, W->xh)) { /* no active link can be in the band */
             memcpy(x, W->xh, sizeof(double) * n);
         } else {
-            distances(M, W, W->xh, X, D);
-            double gh = nearest_active(M, W, D);
-            if (gh <= M->tol) {
-                if (gh < -M->tol) { /* passed through the band: bisect back into it */
-                    double a = 0.0, b = h, *Dh = D;
-                    int found = 0;
-                    memcpy(W->Db, D, sizeof(double) * S);
-                    for (int it = 0; it < BISECTIONS; it++) {
-                        double m = 0.5 * (a + b);
-                        for (int j = 0; j < n; j++) W->xm[j] = x[j] + m * W->v[j];
-                        distances(M, W, W->xm, X, W->Dm);
-                        double gm = nearest_active(M, W, W->Dm);
-                        if (gm > M->tol) a = m;
-                        else if (gm < -M->tol) b = m, memcpy(W->Db, W->Dm, sizeof(double) * S);
-                        else {
-                            h = m, Dh = W->Dm, found = 1;
-                            break;
-                        }
-                    }
-                    if (!found) h = b, Dh = W->Db;
-                    for (int j = 0; j < n; j++) x[j] = x[j] + h * W->v[j];
-                    if (Dh != D) memcpy(D, Dh, sizeof(double) * S);
-                } else {
-                    memcpy(x, W->xh, sizeof(double) * n);
+            int cls = distances(M, W, W->xh, X, D, W->active);
+            if (cls == BELOW) { /* passed through the band: bisect back into it */
+                double a = 0.0, b = h;
+                int found = 0;
+                for (int it = 0; it < BISECTIONS && !found; it++) {
+                    double m = 0.5 * (a + b);
+                    for (int j = 0; j < n; j++) W->xm[j] = x[j] + m * W->v[j];
+                    int cm = distances(M, W, W->xm, X, D, W->active);
+                    if (cm == ABOVE) a = m;
+                    else if (cm == BELOW) b = m;
+                    else h = m, found = 1;
                 }
-                touch_links(M, W, D, o, &events);
+                if (!found) { /* the lower end: its distances again (the same posture) */
+                    h = b;
+                    for (int j = 0; j < n; j++) W->xm[j] = x[j] + h * W->v[j];
+                    distances(M, W, W->xm, X, D, NULL);
+                }
+                for (int j = 0; j < n; j++) x[j] = x[j] + h * W->v[j];
             } else {
                 memcpy(x, W->xh, sizeof(double) * n);
             }
+            if (cls != ABOVE) touch_links(M, W, D, o, &events, W->active);
             memcpy(W->ref, x, sizeof(double) * n);
             memcpy(W->lb, D, sizeof(double) * S);
         }
@@ -537,31 +569,41 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
             ok = 0;
         }
     }
-    for (Py_ssize_t k = 0; ok && k < 2 * S; k++)
-        if (caps[k] < 0 || caps[k] >= NF) {
-            PyErr_Format(PyExc_ValueError, "close_batch: capsule %zd: frame %lld out of range",
-                         k / 2, (long long)caps[k]);
-            ok = 0;
-        }
     if (ok) {
-        ibuf = malloc(sizeof(int) * (size_t)(F + J + 1 + J * n));
-        dbuf = malloc(sizeof(double) * (size_t)(J * n + 2 * J + J + 12 * NF + 6 * S + 4 * S +
-                                                6 * n + J));
-        bbuf = malloc((size_t)(S + n + S));
+        ibuf = malloc(sizeof(int) * (size_t)(F + S + J + 1 + J * n));
+        dbuf = calloc((size_t)(J * n + 3 * J + 12 * NF + 8 * S + 5 * n + J), sizeof(double));
+        bbuf = calloc((size_t)(2 * S + n + F), 1);
         if (!ibuf || !dbuf || !bbuf) {
             PyErr_NoMemory();
             ok = 0;
+        }
+    }
+    int *fo = ibuf, *capf = ibuf + F;
+    if (ok) { /* each finger's first frame; each capsule's two frames within one finger's */
+        int nf = 0;
+        for (Py_ssize_t f = 0; f < F; f++) fo[f] = nf, nf += (int)fing[3 * f + 1] + 1;
+        for (Py_ssize_t s = 0; ok && s < S; s++) {
+            int64_t a = caps[2 * s], e = caps[2 * s + 1];
+            int fa = -1;
+            for (Py_ssize_t f = 0; f < F; f++)
+                if (a >= fo[f] && a <= fo[f] + fing[3 * f + 1]) fa = (int)f;
+            if (fa < 0 || e < fo[fa] || e > fo[fa] + fing[3 * fa + 1]) {
+                PyErr_Format(PyExc_ValueError,
+                             "close_batch: capsule %zd: frames %lld, %lld not of one finger",
+                             s, (long long)a, (long long)e);
+                ok = 0;
+            }
+            capf[s] = fa;
         }
     }
     if (ok) {
         Model M;
         Work W;
         const double *C = v[3].buf, *dh = v[0].buf, *tip = v[6].buf;
-        int *fo = ibuf, *cstart = ibuf + F, *cidx = cstart + J + 1;
+        int *cstart = capf + S, *cidx = cstart + J + 1;
         double *cval = dbuf, *ca = cval + J * n, *sa = ca + J, *wk = sa + J;
         uint8_t *has_tip = bbuf;
-        int nf = 0, nz = 0;
-        for (Py_ssize_t f = 0; f < F; f++) fo[f] = nf, nf += (int)fing[3 * f + 1] + 1;
+        int nz = 0;
         for (Py_ssize_t j = 0; j < J; j++) {
             cstart[j] = nz;
             for (Py_ssize_t k = 0; k < n; k++)
@@ -573,14 +615,12 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
             has_tip[s] = tip[3 * s] != 0.0 || tip[3 * s + 1] != 0.0 || tip[3 * s + 2] != 0.0;
         M = (Model){(int)n, (int)J, (int)F, (int)S, (int)NF, (int)kind, dh, v[2].buf, C,
                     v[4].buf, tip, v[9].buf, v[10].buf, fing, caps, v[7].buf, v[8].buf, fo,
-                    cstart, cidx, cval, ca, sa, has_tip, radius, tol, step};
+                    capf, cstart, cidx, cval, ca, sa, has_tip, radius, tol, step};
         W.q = wk, wk += J;
         W.T = wk, wk += 12 * NF;
         W.A = wk, wk += 3 * S;
         W.Bp = wk, wk += 3 * S;
         W.D = wk, wk += S;
-        W.Dm = wk, wk += S;
-        W.Db = wk, wk += S;
         W.lb = wk, wk += S;
         W.v = wk, wk += n;
         W.xh = wk, wk += n;
@@ -588,7 +628,7 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
         W.ref = wk, wk += n;
         W.d = wk, wk += n;
         W.dq = wk, wk += J;
-        W.moving = bbuf + S, W.active = bbuf + S + n;
+        W.moving = bbuf + S, W.active = bbuf + S + n, W.fneed = bbuf + 2 * S + n;
         W.evaluated = 0;
         const double *poses = v[11].buf, *centres = v[12].buf, *X0 = v[13].buf;
         const double *d0 = v[14].buf, *lo = v[15].buf, *hi = v[16].buf;

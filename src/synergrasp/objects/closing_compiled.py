@@ -147,7 +147,13 @@ class CompiledRun:
         drv = np.ascontiguousarray(drv, bool)
         c = np.ascontiguousarray
         _closing.close_batch(  # pyright: ignore[reportOptionalMemberAccess]
-            *(plan[k] for k in ("dh", "fingers", "base", "coupling", "offset", "caps", "tip")),
+            plan["dh"],
+            plan["fingers"],
+            plan["base"],
+            plan["coupling"],
+            plan["offset"],
+            plan["caps"],
+            plan["tip"],
             drv,
             np.any(drv & (d != 0), axis=1),
             plan["reach"],

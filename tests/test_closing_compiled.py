@@ -1,0 +1,283 @@
+"""The compiled closing (objects/_closing.c, objects/closing_compiled.py) against the numpy
+lockstep it replaces on LinkField's fast path and the stepping both reproduce."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("coal")
+
+from synergrasp import paradigmatic_hand
+from synergrasp.errors import InputError, SynergraspWarning
+from synergrasp.forces.batch import ipm
+from synergrasp.model.kinematics import DHConvention
+from synergrasp.model.random import random_hand
+from synergrasp.model.synergies import santello_synergies
+from synergrasp.objects import (
+    CapsuleLinks,
+    close_hand,
+    close_many,
+    closing_batched,
+    sphere,
+)
+from synergrasp.objects import closing_compiled as cc
+
+from .test_closing_batched import CENTRE, OBJECTS, _candidates  # primitives near the palm
+
+compiled = pytest.mark.skipif(cc._closing is None, reason="the compiled closing is not built")
+
+
+def test_built_beside_ipm():
+    """Wherever the compiled interior-point method is built, the compiled closing is too (both
+    optional extensions of the same setup.py: a C error in _closing.c would otherwise only
+    skip these tests)."""
+    assert ipm._ipm is None or cc._closing is not None
+
+
+def _both(monkeypatch, hand, shapes, objs, X0, d, **kw):
+    """close_many compiled, then with the module switch off (the numpy lockstep)."""
+    a = close_many(hand, shapes, objs, X0, d, 5e-4, **kw)
+    with monkeypatch.context() as m:
+        m.setattr(cc, "ENABLED", False)
+        m.setattr(closing_batched, "CompiledRun", None)  # the lockstep path must not reach it
+        b = close_many(hand, shapes, objs, X0, d, 5e-4, **kw)
+    return a, b
+
+
+def _identical(a, b) -> bool:
+    """The same decisions and postures bit for bit (and so the same contacts), or the same
+    error; True if both closed."""
+    if isinstance(a, InputError) or isinstance(b, InputError):
+        assert isinstance(a, InputError) and isinstance(b, InputError) and str(a) == str(b)
+        return False
+    assert (a.touched, a.stopped_by, a.sign) == (b.touched, b.stopped_by, b.sign)
+    assert np.array_equal(a.posture, b.posture) and np.array_equal(a.opened, b.opened)
+    assert np.array_equal(a.travel, b.travel)
+    ca, cb = a.contacts.contacts, b.contacts.contacts
+    assert [(c.finger, c.link, c.p_PC.tolist()) for c in ca] == [
+        (c.finger, c.link, c.p_PC.tolist()) for c in cb
+    ]
+    return True
+
+
+@compiled
+@pytest.mark.parametrize("kind", list(OBJECTS))
+def test_compiled_makes_the_locksteps_decisions_on_hundreds_of_candidates(kind, monkeypatch):
+    """300 seeded candidates per primitive (pre-shapes over the first two synergies, the
+    object moved by up to 2 cm): every status, touched link, stop, sign and contact the
+    lockstep's, the postures equal bit for bit; most close, some are opened first, some fail
+    to open (the same error), some stop at a limit."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    rng = np.random.default_rng(["sphere", "box", "cylinder", "capsule"].index(kind) + 100)
+    objs, X0 = _candidates(kind, 300, rng, 0.02)
+    a, b = _both(monkeypatch, hand, shapes, objs, X0, syn.S[:, 0])
+    closed = sum(_identical(x, y) for x, y in zip(a, b, strict=True))
+    assert closed >= 200
+    ok = [x for x in a if not isinstance(x, InputError)]
+    opened = [
+        np.any(x.opened != x0) for x, x0 in zip(a, X0, strict=True) if not isinstance(x, InputError)
+    ]
+    assert sum(opened) >= 10  # pre-shapes that penetrated, opened first
+    assert sum(len(x.touched) for x in ok) >= 2 * len(ok)
+    assert any("limit" in x.stopped_by for x in ok)
+    # the motion bound skips steps: fewer postures evaluated than the lockstep computes
+    assert np.mean([x.evaluations for x in ok]) < 0.8 * np.mean(
+        [y.evaluations for y in b if not isinstance(y, InputError)]
+    )
+
+
+@compiled
+@pytest.mark.parametrize("kind", list(OBJECTS))
+def test_compiled_makes_the_steppings_decisions(kind):
+    """Against the stepping (close_hand, method="steps"), candidate by candidate, with a
+    larger step: the same decisions, postures to rounding (the stepping's link poses are the
+    same DH product, its distances the numpy closed forms)."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    objs, X0 = _candidates(kind, 10, np.random.default_rng(7), 0.015)
+    step = np.deg2rad(2.0)
+    res = close_many(hand, shapes, objs, X0, syn.S[:, 0], 5e-4, step=step)
+    closed = 0
+    for obj, x0, b in zip(objs, X0, res, strict=True):
+        try:
+            a = close_hand(hand, shapes, obj, x0, syn.S[:, 0], 5e-4, step=step, method="steps")
+        except InputError as exc:
+            assert isinstance(b, InputError) and str(b) == str(exc)
+            continue
+        assert (a.touched, a.stopped_by, a.sign) == (b.touched, b.stopped_by, b.sign)
+        np.testing.assert_allclose(b.posture, a.posture, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b.opened, a.opened, rtol=0, atol=1e-12)
+        closed += 1
+    assert closed >= 5
+
+
+@compiled
+@pytest.mark.parametrize("sign", [None, 1, -1])
+@pytest.mark.parametrize("convention", [DHConvention.STANDARD, DHConvention.MODIFIED])
+def test_other_dh_hands_close_as_the_lockstep(convention, sign, monkeypatch):
+    """Random coupled hands of both DH conventions (MODIFIED with a tip offset on the last
+    limb: the capsule ends the compiled plan reads), forced signs: the lockstep's decisions."""
+    rng = np.random.default_rng(3)
+    hand = random_hand(rng, n_fingers=3, coupled=True, convention=convention)
+    shapes = CapsuleLinks(hand, 0.004)
+    closed = 0
+    for _ in range(4):
+        x0 = rng.uniform(-0.5, 0.5, (40, hand.n))
+        A, B = shapes.segments(x0[:1])
+        mid = ((A + B) / 2)[0].mean(0)
+        objs = [sphere(0.02, mid + rng.uniform(-0.02, 0.02, 3)) for _ in range(40)]
+        a, b = _both(monkeypatch, hand, shapes, objs, x0, rng.normal(size=hand.n), sign=sign)
+        closed += sum(_identical(x, y) for x, y in zip(a, b, strict=True))
+    assert closed >= 40
+
+
+@compiled
+def test_a_long_closing_is_handed_to_the_lockstep(monkeypatch):
+    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep (the
+    same result as the lockstep's for all of them)."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    objs, X0 = _candidates("sphere", 12, np.random.default_rng(9), 0.02)
+    monkeypatch.setattr(cc, "MAX_STEPS", 5)
+    seen = []
+    real = cc.Lockstep
+
+    class Spy(real):
+        def __init__(self, *args):
+            seen.append(len(args[3]))
+            super().__init__(*args)
+
+    monkeypatch.setattr(cc, "Lockstep", Spy)
+    a, b = _both(monkeypatch, hand, shapes, objs, X0, syn.S[:, 0])
+    assert seen and seen[0] >= 8  # most candidates take more than 5 steps
+    assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 6
+
+
+def test_without_the_extension_the_lockstep_closes_and_warns_once(monkeypatch):
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    objs, X0 = _candidates("box", 4, np.random.default_rng(4), 0.02)
+    monkeypatch.setattr(cc, "_closing", None)
+    monkeypatch.setattr(cc, "_warned", False)
+    with pytest.warns(SynergraspWarning, match=r"the compiled closing .* is not built"):
+        a = close_many(hand, shapes, objs, X0, syn.S[:, 0], 5e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no second warning
+        b = close_many(hand, shapes, objs, X0, syn.S[:, 0], 5e-4)
+    monkeypatch.setattr(cc, "ENABLED", False)
+    c = close_many(hand, shapes, objs, X0, syn.S[:, 0], 5e-4)
+    assert sum(_identical(x, y) for x, y in zip(a, c, strict=True)) >= 2
+    assert sum(_identical(x, y) for x, y in zip(b, c, strict=True)) >= 2
+
+
+@compiled
+def test_bad_input_gives_the_same_errors():
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    big = sphere(0.06, CENTRE)  # swallows the hand: opening by 0.2 rad does not free it
+    res = close_many(hand, shapes, [big], syn.q_mean[None], syn.S[:, 0], 5e-4, max_travel=0.2)
+    msg = (
+        "closing: the pre-shape penetrates the object and opening by 0.2 rad does not free it; "
+        "move the object away from the hand"
+    )
+    assert isinstance(res[0], InputError) and str(res[0]) == msg
+    with pytest.raises(InputError, match="^" + msg.replace(".", r"\.") + "$"):
+        close_hand(hand, shapes, big, syn.q_mean, syn.S[:, 0], max_travel=0.2, method="steps")
+    with pytest.raises(
+        InputError, match=r"^pre-shapes: expected shape \(any, 15\), got \(1, 14\); pass an array"
+    ):
+        close_many(hand, shapes, [big], syn.q_mean[None, :14], syn.S[:, 0], 5e-4)
+
+
+def _arguments(monkeypatch):
+    """The arguments of one compiled call (a box, two candidates)."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    objs, X0 = _candidates("box", 2, np.random.default_rng(2), 0.02)
+    seen = {}
+    real = cc._closing
+
+    class Spy:
+        @staticmethod
+        def close_batch(*args):
+            seen["args"] = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+            return real.close_batch(*args)  # pyright: ignore[reportOptionalMemberAccess]
+
+    monkeypatch.setattr(cc, "_closing", Spy)
+    close_many(hand, CapsuleLinks(hand), objs, X0, syn.S[:, 0], 5e-4)
+    return real, seen["args"]
+
+
+@compiled
+def test_the_binding_checks_every_shape_and_index(monkeypatch):
+    """Every buffer's size and type, every size, and the finger and capsule indices the C
+    code follows are checked before use: a ValueError, nothing read out of bounds."""
+    real, args = _arguments(monkeypatch)
+    real.close_batch(*args)  # the captured call itself runs
+
+    def fails(i, value, match):
+        bad = list(args)
+        bad[i] = value
+        with pytest.raises(ValueError, match=match):
+            real.close_batch(*bad)
+
+    fails(0, args[0][:-1], "dh expected 80 items")
+    fails(13, args[13].astype(np.float32), "X0 expected")
+    fails(17, np.empty_like(args[17])[:, ::2], "contiguous")
+    fails(19, args[19].astype(np.int32), "stopped expected")
+    fails(7, args[7].astype(float), "drv expected")
+    fingers = args[1].copy()
+    fingers[2, 0] = 18  # joints 18..21 of 20
+    fails(1, fingers, "finger 2: joints 18")
+    fingers = args[1].copy()
+    fingers[0, 2] = 2
+    fails(1, fingers, "convention 2 out of range")
+    caps = args[5].copy()
+    caps[3, 1] = 25
+    fails(5, caps, "capsule 3: frames .* not of one finger")
+    caps[3, 1] = -1
+    fails(5, caps, "capsule 3")
+    caps = args[5].copy()
+    caps[0, 0] = 5  # a frame of the next finger (the thumb's first limb has no capsule)
+    fails(5, caps, "capsule 0: frames 5, 2 not of one finger")
+    for i, v in ((24, -1), (29, 5), (30, 0.0), (31, -1e-3), (33, 2), (35, 0)):
+        fails(i, v, "out of range")
+    with pytest.raises(TypeError, match="expected 36 arguments"):
+        real.close_batch(*args[:-1])
+    with pytest.raises(ValueError, match="poses expected 48 items"):
+        bad = list(args)
+        bad[24] = 3  # B larger than the buffers
+        real.close_batch(*bad)
+
+
+@compiled
+@pytest.mark.parametrize(
+    "spec",
+    ["sphere:r=0.035", "cylinder:r=0.02,l=0.10,axis=1x0x0", "box:size=0.04x0.04x0.04"],
+)
+def test_the_planners_random_candidates_close_as_with_the_lockstep(spec, monkeypatch):
+    """The benchmark's candidates (benchmarks/bench_plan.py: the planner's template, uniform
+    random search-space points, here 250 per object in batches of 64): every decision and
+    posture the lockstep's."""
+    pytest.importorskip("cma")
+    from pathlib import Path
+
+    from synergrasp.plan.evaluate import close_generation
+    from synergrasp.plan.planner import make_problem
+
+    template = (
+        Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+    )
+    problem = make_problem(template, spec, 2, "barrier")[0]
+    U = np.random.default_rng(0).uniform(-1, 1, (250, problem.space.dim))
+    closed = 0
+    for i in range(0, len(U), 64):
+        a = close_generation(problem, U[i : i + 64])[1]
+        with monkeypatch.context() as m:
+            m.setattr(cc, "ENABLED", False)
+            b = close_generation(problem, U[i : i + 64])[1]
+        closed += sum(_identical(x, y) for x, y in zip(a, b, strict=True))
+    assert closed >= 150
