@@ -219,6 +219,21 @@ def compiled_vs_lockstep(grasp_path: Path, n: int, size: int = 64) -> None:
             f"lockstep) {l_ms:7.3f} ms  ratio {l_ms / c_ms:6.2f}   same decisions and postures "
             f"(bit for bit): {same}/{n}"
         )
+        t_c = t_l = 0.0
+        for i in range(0, n, size):  # the full evaluation with each closing, in turn
+            t0 = time.perf_counter()
+            evaluate_batch(problem, U[i : i + size])
+            t1 = time.perf_counter()
+            closing_compiled.ENABLED = False
+            try:
+                evaluate_batch(problem, U[i : i + size])
+            finally:
+                closing_compiled.ENABLED = True
+            t_c, t_l = t_c + t1 - t0, t_l + time.perf_counter() - t1
+        print(
+            f"      full evaluation in batches of {size} {n / t_c:8.1f} /s  baseline (the numpy "
+            f"lockstep's closing) {n / t_l:8.1f} /s  ratio {t_l / t_c:5.2f}"
+        )
 
 
 def _worker(args):

@@ -25,9 +25,25 @@ setup.py's ``-ffp-contract=off``), so the same decisions give the same postures 
 the distances agree with the numpy paths to rounding (1e-16 m), far below anything a
 decision compares them with (``tests/test_closing_compiled.py``: every decision of hundreds
 of seeded candidates per primitive the same as the lockstep's and the stepping's, the
-postures equal). One step is not evaluated: a scan step whose every active link the motion
-bound (:meth:`~.field.LinkField.motion`) proves outside the band from the last posture whose
-distances are known (its answer, no event, is known; the lockstep skips the same steps).
+postures and contacts bit for bit the lockstep's). What is not computed changes no decision:
+
+- a scan step whose every active link the motion bound (:meth:`~.field.LinkField.motion`)
+  proves outside the band from the last posture whose distances are known is not evaluated
+  (its answer, no event, is known; the lockstep skips such steps too);
+- after the opening only the *active* links (those a moving coordinate drives) are measured,
+  and a posture's measuring stops at the first below the band (the nearest is then below it:
+  the bisection's branch is decided). An untouched link that is not active cannot touch
+  later: every link is measured at the opening's last posture, where one in the band touches;
+  a link becomes inactive only after a posture where it was active, and so measured (an
+  event) or proved outside the band (a step), and outside the band it stays, since no
+  coordinate that moves it moves again. So the stepping's touches (every link of the row in
+  the band) are the active links' ones;
+- as the numpy closed forms give a lower bound above the band where it decides every
+  comparison (a cylinder's enclosing capsule, :func:`~.distance.segment_cylinder`), a box's
+  separation from the capsule's axis along O's axes is taken where it exceeds the band, and a
+  cylinder's enclosing capsule where its nearest point is on its lateral part with the link's
+  axis outside it (that point is on the cylinder too: the same distance to rounding, without
+  the bisection).
 
 The closed postures' contacts are then taken by :func:`~.closing_batched.close_many` as for
 the lockstep. Without the extension (no C compiler at install), or with :data:`ENABLED`
