@@ -50,6 +50,8 @@ typedef struct {
     const int *cstart;     /* (J + 1,) the nonzeros of each coupling row */
     const int *cidx;       /* their columns */
     const double *cval;    /* their values */
+    const int *rstart, *ridx; /* (S + 1,) the nonzero entries of each capsule's reach, joints */
+    const double *rval;       /* their values (m) */
     const double *ca, *sa; /* (J,) cos, sin of each row's alpha */
     const uint8_t *has_tip;
     double r, tol, step;
@@ -262,7 +264,12 @@ static double cylinder_gap(const double *a, const double *b, double r, const dou
     if (bound > cutoff) return bound; /* contains the cylinder: a lower bound */
     /* the capsule's nearest point on its cylindrical part, the link's axis outside: that point
      * is on the cylinder too, and the distances are the same (to rounding) */
-    if (far && t2 > 1e-9 && t2 < 1 - 1e-9) return bound;
+    if (t2 > 1e-9 && t2 < 1 - 1e-9) {
+        if (far) return bound;
+        /* else the link's axis passes within R of an inner point of the cylinder's axis, at
+         * right angles to it: that point of the link's axis is in the solid (deep) */
+        return -r;
+    }
     double pa[3], pb[3], u[3], p[3], c[3];
     in_frame(X, a, pa);
     in_frame(X, b, pb);
@@ -331,9 +338,8 @@ static int cleared(const Model *M, Work *W, const double *xn) {
     }
     for (int s = 0; s < M->S; s++) {
         if (!W->active[s]) continue;
-        const double *R = M->reach + (size_t)M->J * s;
         double mv = 0.0;
-        for (int j = 0; j < M->J; j++) mv += W->dq[j] * R[j];
+        for (int k = M->rstart[s]; k < M->rstart[s + 1]; k++) mv += W->dq[M->ridx[k]] * M->rval[k];
         if (!(W->lb[s] - (mv * (1.0 + 1e-9) + 1e-12) > M->tol)) return 0;
     }
     return 1;
@@ -417,6 +423,7 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
     memcpy(W->ref, x, sizeof(double) * n);
     memcpy(W->lb, D, sizeof(double) * S);
     long steps = 0;
+    int changed = 1; /* moving changed since the active links were found */
     for (;;) {
         int any = 0;
         for (int j = 0; j < n; j++) any |= W->moving[j];
@@ -434,10 +441,13 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
             if (rj < room) room = rj;
         }
         double h = room < M->step ? room : M->step;
-        for (int s = 0; s < S; s++) {
-            int act = 0;
-            for (int j = 0; j < n && !act; j++) act = M->drv[(size_t)n * s + j] && W->moving[j];
-            W->active[s] = (uint8_t)act;
+        if (changed) { /* the links a moving coordinate drives */
+            for (int s = 0; s < S; s++) {
+                int act = 0;
+                for (int j = 0; j < n && !act; j++) act = M->drv[(size_t)n * s + j] && W->moving[j];
+                W->active[s] = (uint8_t)act;
+            }
+            changed = 0;
         }
         for (int j = 0; j < n; j++) W->xh[j] = x[j] + h * W->v[j];
         if (skip && cleared(M, W, W->xh)) { /* no active link can be in the band */
@@ -464,7 +474,7 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
             } else {
                 memcpy(x, W->xh, sizeof(double) * n);
             }
-            if (cls != ABOVE) touch_links(M, W, D, o, &events, W->active);
+            if (cls != ABOVE) touch_links(M, W, D, o, &events, W->active), changed = 1;
             memcpy(W->ref, x, sizeof(double) * n);
             memcpy(W->lb, D, sizeof(double) * S);
         }
@@ -472,7 +482,7 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
             double v = W->v[j];
             if (W->moving[j] && ((v > 0 && x[j] >= hi[j] - LIMIT_TOL) ||
                                  (v < 0 && x[j] <= lo[j] + LIMIT_TOL)))
-                o->stopped[j] = LIMIT, W->moving[j] = 0;
+                o->stopped[j] = LIMIT, W->moving[j] = 0, changed = 1;
         }
     }
     *o->status = ST_OK;
@@ -570,8 +580,9 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
         }
     }
     if (ok) {
-        ibuf = malloc(sizeof(int) * (size_t)(F + S + J + 1 + J * n));
-        dbuf = calloc((size_t)(J * n + 3 * J + 12 * NF + 8 * S + 5 * n + J), sizeof(double));
+        ibuf = malloc(sizeof(int) * (size_t)(F + S + J + 1 + J * n + S + 1 + S * J));
+        dbuf = calloc((size_t)(J * n + S * J + 3 * J + 12 * NF + 8 * S + 5 * n + J),
+                      sizeof(double));
         bbuf = calloc((size_t)(2 * S + n + F), 1);
         if (!ibuf || !dbuf || !bbuf) {
             PyErr_NoMemory();
@@ -601,7 +612,16 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
         Work W;
         const double *C = v[3].buf, *dh = v[0].buf, *tip = v[6].buf;
         int *cstart = capf + S, *cidx = cstart + J + 1;
-        double *cval = dbuf, *ca = cval + J * n, *sa = ca + J, *wk = sa + J;
+        int *rstart = cidx + J * n, *ridx = rstart + S + 1;
+        double *cval = dbuf, *rval = cval + J * n, *ca = rval + S * J, *sa = ca + J, *wk = sa + J;
+        const double *reach = v[9].buf;
+        int nr = 0;
+        for (Py_ssize_t s = 0; s < S; s++) {
+            rstart[s] = nr;
+            for (Py_ssize_t j = 0; j < J; j++)
+                if (reach[s * J + j] != 0.0) ridx[nr] = (int)j, rval[nr] = reach[s * J + j], nr++;
+        }
+        rstart[S] = nr;
         uint8_t *has_tip = bbuf;
         int nz = 0;
         for (Py_ssize_t j = 0; j < J; j++) {
@@ -615,7 +635,8 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
             has_tip[s] = tip[3 * s] != 0.0 || tip[3 * s + 1] != 0.0 || tip[3 * s + 2] != 0.0;
         M = (Model){(int)n, (int)J, (int)F, (int)S, (int)NF, (int)kind, dh, v[2].buf, C,
                     v[4].buf, tip, v[9].buf, v[10].buf, fing, caps, v[7].buf, v[8].buf, fo,
-                    capf, cstart, cidx, cval, ca, sa, has_tip, radius, tol, step};
+                    capf, cstart, cidx, cval, rstart, ridx, rval, ca, sa, has_tip, radius,
+                    tol, step};
         W.q = wk, wk += J;
         W.T = wk, wk += 12 * NF;
         W.A = wk, wk += 3 * S;
