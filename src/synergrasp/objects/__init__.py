@@ -6,7 +6,8 @@ time only. :class:`GraspObject` (:mod:`.shapes`) is a collision shape in the pal
 optional mass; :func:`contacts_from_geometry` (:mod:`.search`) finds the contacts of a hand's link
 shapes (:mod:`.links`) with it through coal (:mod:`.collision`); :func:`close_hand`
 (:mod:`.closing`) closes the hand along a synergy until its links touch, :func:`close_many`
-(:mod:`.closing_batched`) a population of pre-shapes at once; :mod:`.distance` holds the
+(:mod:`.closing_batched`) a population of pre-shapes at once (in C for a DH hand's capsules
+on a primitive, :mod:`.closing_compiled`); :mod:`.distance` holds the
 closed-form capsule distances to primitives.
 """
 

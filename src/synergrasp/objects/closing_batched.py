@@ -28,6 +28,10 @@ and the decisions taken on arrays over all candidates):
 Postures beyond an event are computed and not used, skipped ones are never computed;
 the decisions, and so the closed posture, touched links and contacts, are the stepping's
 (``tests/test_closing_batched.py``).
+
+On :class:`~.field.LinkField`'s fast path (a DH hand's capsules against a primitive) the
+closings are not taken in lockstep but one after another in C (:mod:`.closing_compiled`, the
+same decisions and postures bit for bit); the lockstep takes every other case.
 """
 
 from __future__ import annotations
