@@ -95,9 +95,7 @@ def close_many(
     lo = np.minimum(np.maximum(lo, limits[:, 0]), X0)
     hi = np.maximum(np.minimum(hi, limits[:, 1]), X0)
     field = LinkField(hand, shapes, objs, X0[0], tol)
-    drv = np.array(
-        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
-    ).reshape(len(field.names), hand.n)
+    drv = _drivers(hand, shapes, field)
     rows = np.arange(len(X0))
     centre = np.array([o.centre for o in objs]).reshape(len(X0), 3)
     args = (field, drv, X0, d, lo, hi, tol, step, max_travel, centre)
@@ -112,24 +110,39 @@ def close_many(
     finals = field.link_distances(run.x[done], done) if done else []
     names = np.array(("limit", "", *field.names), object)
     closed = closed_contacts_many(finals, tol, t)
-    for i, gc in zip(done, closed, strict=True):
-        order = np.lexsort((np.arange(len(field.names)), run.touch[i]))
-        touched = tuple(field.names[k] for k in order if run.touch[i, k] >= 0)
-        code = np.where(
-            run.stopped[i] == LIMIT, 0, np.where(run.stopped[i] == NONE, 1, run.stopped[i] + 2)
-        )
-        x = run.x[i].copy()
+    st = run.stopped[done]
+    stops = names[np.where(st == LIMIT, 0, np.where(st == NONE, 1, st + 2))].tolist()
+    touch, travel = run.touch[done].tolist(), run.x[done] - run.x_start[done]
+    for j, (i, gc) in enumerate(zip(done, closed, strict=True)):
+        ev = touch[j]  # the links in the order they touched (link order within an event)
+        order = sorted((k for k, e in enumerate(ev) if e >= 0), key=ev.__getitem__)
         out[i] = ClosingResult(
-            x,
+            run.x[i].copy(),
             gc,
-            touched,
-            tuple(names[code].tolist()),
+            tuple(field.names[k] for k in order),
+            tuple(stops[j]),
             int(run.sign[i]),
-            x - run.x_start[i],
+            travel[j],
             run.x_open[i].copy(),
             int(run.counts[i]),
         )
     return out
+
+
+def _drivers(hand: Hand, shapes, field: LinkField) -> np.ndarray:
+    """The coordinates that move each link of ``field`` (L, n) bool
+    (:func:`~.closing.link_drivers`), kept on the link-shape source for its hand and links."""
+    key = (field.names, field.fingers, field.links)
+    cache = getattr(shapes, "__dict__", {}).get("_drivers")
+    if cache is not None and cache[0] is hand and cache[1] == key:
+        return cache[2]
+    drv = np.array(
+        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
+    ).reshape(len(field.names), hand.n)
+    drv.flags.writeable = False
+    if hasattr(shapes, "__dict__"):
+        object.__setattr__(shapes, "_drivers", (hand, key, drv))
+    return drv
 
 
 def close_batched(
