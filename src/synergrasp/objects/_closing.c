@@ -374,7 +374,7 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
     int n = M->n, S = M->S;
     double *x = o->x, *d = W->d, *D = W->D;
     long base_eval = W->evaluated;
-    memcpy(x, x0, sizeof(double) * n);
+    memmove(x, x0, sizeof(double) * n); /* x0 may be x itself */
     for (int j = 0; j < n; j++) o->stopped[j] = NONE;
     for (int s = 0; s < S; s++) o->touch[s] = -1;
     int sg = sign_in;
