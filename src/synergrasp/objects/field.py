@@ -57,7 +57,7 @@ class LinkField:
             isinstance(shapes, CapsuleLinks)
             and shapes.hand is hand
             and g0.kind in CLOSED_FORM
-            and all(o.geom.kind is g0.kind and np.array_equal(o.geom.size, g0.size) for o in objs)
+            and all(o.geom.kind is g0.kind and _same_size(o.geom.size, g0.size) for o in objs)
             and shapes.radius > tolerance
         )
         self.poses = np.array([o.X_PO for o in objs])
@@ -165,6 +165,12 @@ class LinkField:
 
     def _shapes(self, x) -> Sequence[LinkShape]:
         return self.shapes(x)
+
+
+def _same_size(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.array_equal(a, b)`` of two shapes' sizes (1-D; the same array for the poses of one
+    object, where the test is the identity), without its per-call overhead."""
+    return a is b or a.tolist() == b.tolist()
 
 
 def shape_centres(shapes, X) -> tuple[np.ndarray, tuple[str, ...]]:
