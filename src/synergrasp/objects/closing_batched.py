@@ -28,6 +28,10 @@ and the decisions taken on arrays over all candidates):
 Postures beyond an event are computed and not used, skipped ones are never computed;
 the decisions, and so the closed posture, touched links and contacts, are the stepping's
 (``tests/test_closing_batched.py``).
+
+On :class:`~.field.LinkField`'s fast path (a DH hand's capsules against a primitive) the
+closings are not taken in lockstep but one after another in C (:mod:`.closing_compiled`, the
+same decisions and postures bit for bit); the lockstep takes every other case.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ from ..errors import InputError
 from ..model.contacts import ContactType
 from ..model.hand import Hand
 from .closing import MAX_TRAVEL, STEP, ClosingResult, check_band, check_sign, link_drivers
+from .closing_compiled import CompiledRun, applies
 from .field import LinkField
 from .lockstep import LIMIT, NONE, Lockstep
 from .search import closed_contacts_many
@@ -90,37 +95,54 @@ def close_many(
     lo = np.minimum(np.maximum(lo, limits[:, 0]), X0)
     hi = np.maximum(np.minimum(hi, limits[:, 1]), X0)
     field = LinkField(hand, shapes, objs, X0[0], tol)
-    drv = np.array(
-        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
-    ).reshape(len(field.names), hand.n)
+    drv = _drivers(hand, shapes, field)
     rows = np.arange(len(X0))
     centre = np.array([o.centre for o in objs]).reshape(len(X0), 3)
-    run = Lockstep(field, drv, X0, d, lo, hi, tol, step, max_travel, centre)
-    run.start(lambda X, S: field.survey(X, rows, S), sign)
-    run.run(rows)
+    args = (field, drv, X0, d, lo, hi, tol, step, max_travel, centre)
+    if applies(field):  # the whole closing of each candidate in C (:mod:`.closing_compiled`)
+        run = CompiledRun(*args, sign)
+    else:
+        run = Lockstep(*args)
+        run.start(lambda X, S: field.survey(X, rows, S), sign)
+        run.run(rows)
     out: list = list(map(run.errors.get, range(len(X0))))
     done = [i for i, e in enumerate(out) if e is None]
     finals = field.link_distances(run.x[done], done) if done else []
     names = np.array(("limit", "", *field.names), object)
     closed = closed_contacts_many(finals, tol, t)
-    for i, gc in zip(done, closed, strict=True):
-        order = np.lexsort((np.arange(len(field.names)), run.touch[i]))
-        touched = tuple(field.names[k] for k in order if run.touch[i, k] >= 0)
-        code = np.where(
-            run.stopped[i] == LIMIT, 0, np.where(run.stopped[i] == NONE, 1, run.stopped[i] + 2)
-        )
-        x = run.x[i].copy()
+    st = run.stopped[done]
+    stops = names[np.where(st == LIMIT, 0, np.where(st == NONE, 1, st + 2))].tolist()
+    touch, travel = run.touch[done].tolist(), run.x[done] - run.x_start[done]
+    for j, (i, gc) in enumerate(zip(done, closed, strict=True)):
+        ev = touch[j]  # the links in the order they touched (link order within an event)
+        order = sorted((k for k, e in enumerate(ev) if e >= 0), key=ev.__getitem__)
         out[i] = ClosingResult(
-            x,
+            run.x[i].copy(),
             gc,
-            touched,
-            tuple(names[code].tolist()),
+            tuple(field.names[k] for k in order),
+            tuple(stops[j]),
             int(run.sign[i]),
-            x - run.x_start[i],
+            travel[j],
             run.x_open[i].copy(),
             int(run.counts[i]),
         )
     return out
+
+
+def _drivers(hand: Hand, shapes, field: LinkField) -> np.ndarray:
+    """The coordinates that move each link of ``field`` (L, n) bool
+    (:func:`~.closing.link_drivers`), kept on the link-shape source for its hand and links."""
+    key = (field.names, field.fingers, field.links)
+    cache = getattr(shapes, "__dict__", {}).get("_drivers")
+    if cache is not None and cache[0] is hand and cache[1] == key:
+        return cache[2]
+    drv = np.array(
+        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
+    ).reshape(len(field.names), hand.n)
+    drv.flags.writeable = False
+    if hasattr(shapes, "__dict__"):
+        object.__setattr__(shapes, "_drivers", (hand, key, drv))
+    return drv
 
 
 def close_batched(
