@@ -228,13 +228,13 @@ def test_certificates_reject_a_wrong_iterate():
         assert verdicts(xb, zb) == [False, False]
 
 
-def _growth_problems(contacts, per_c):
-    """Seeded random grasps as ``benchmarks/bench_solve_growth.py`` builds them (hard fingers,
-    mu = 1, f_min = 0.1 N, f0 = 0, all synergies): many are not force-closure."""
+def _growth_models(contacts, per_c):
+    """The models of the seeded random grasps ``benchmarks/bench_solve_growth.py`` builds
+    (``ceil(c / 2)`` fingers x 3 joints, c hard-finger contacts: ``3 c`` force components),
+    ``per_c`` per c."""
     import warnings
 
     from synergrasp.errors import SynergraspWarning
-    from synergrasp.forces.problem import ForceProblem
     from synergrasp.model.random import random_grasp, random_hand
 
     out = []
@@ -244,9 +244,19 @@ def _growth_problems(contacts, per_c):
             hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", SynergraspWarning)
-                m = random_grasp(rng, hand, c).internal_forces()
-            out.append(ForceProblem.from_arrays(m.E_s, ["hard_finger"] * c, 1.0, 0.01, m.rank_G))
+                out.append(random_grasp(rng, hand, c).internal_forces())
     return out
+
+
+def _growth_problems(contacts, per_c):
+    """Seeded random grasps as ``benchmarks/bench_solve_growth.py`` builds them (hard fingers,
+    mu = 1, f_min = 0.1 N, f0 = 0, all synergies): many are not force-closure."""
+    from synergrasp.forces.problem import ForceProblem
+
+    return [
+        ForceProblem.from_arrays(m.E_s, ["hard_finger"] * (m.c // 3), 1.0, 0.01, m.rank_G)
+        for m in _growth_models(contacts, per_c)
+    ]
 
 
 def test_closure_test_decides_not_force_closure_as_clarabel():

@@ -174,13 +174,16 @@ def test_a_binding_f_max_is_solved_on_the_rows_as_clarabel_solves_it(monkeypatch
     np.testing.assert_allclose(fast.dual_f_max, ref.dual_f_max, rtol=0, atol=1e-4 * scale)
 
 
-def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps):
+def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps, monkeypatch):
     """``_ipm.solve_single`` (assembly, method and certificates in one compiled call) against
     the program assembled in numpy, solved and certified apart (``single._attempt_apart``) on
     every fixed-row program (f2 reduced and full, finf; f_max or not; f0 zero or a weight's) of
     seeded random grasps of every contact mix and the power grasp: status, iterations, x, z,
-    the force and every certificate quantity identical to the last bit."""
+    the force and every certificate quantity identical to the last bit (the dense form: the
+    structured rows of large grasps are tests/test_fused_rows.py's)."""
     from synergrasp.forces.batch import single
+
+    monkeypatch.setattr(single, "FUSED_ROWS", False)
 
     power = load_grasp(builtin_grasp_path("power_six_contacts"))
     n = 0
@@ -199,7 +202,7 @@ def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps):
                     plan = single_plan(cost, p.cones, p.e, has_f_max, (), reduce=reduce)
                     assert plan.G_fixed is not None and plan.rows is None
                     x, z, st, it, f, out, _ = single._attempt_apart(plan, p, None)
-                    xb, zb, fb, outb, stb, itb, fnorm = single._solve_single(plan, p)
+                    xb, zb, fb, outb, stb, itb, fnorm, _ = single._solve_single(plan, p)
                     assert (int(st[0]), int(it[0])) == (stb[0], itb[0])
                     for a, b in ((x, xb), (z, zb), (f, fb), (out, outb)):
                         assert np.array_equal(a, b, equal_nan=True)

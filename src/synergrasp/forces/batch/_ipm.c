@@ -983,6 +983,37 @@ void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64
     free(th), free(started);
 }
 
+/* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
+ * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
+ * h^T z < 0 (inf where G^T z = 0), else 0.  gz (nx,) scratch. */
+static double farkas_radius(const double *G, const double *h, const double *z, const Cone *K,
+                            int m, int nx, double *gz) {
+    double hz = 0.0;
+    for (int i = 0; i < m; i++) hz += h[i] * z[i];
+    int in = 1;
+    for (int i = 0; i < K->l; i++)
+        if (!(z[i] >= 0.0)) in = 0;
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double t = 0.0;
+        for (int i = a + 1; i < a + n; i++) t += z[i] * z[i];
+        if (!(z[a] >= sqrt(t))) in = 0;
+        a += n;
+    }
+    if (!(in && hz < 0.0)) return 0.0;
+    for (int j = 0; j < nx; j++) gz[j] = 0.0;
+    for (int i = 0; i < m; i++) {
+        const double *g = G + (size_t)i * nx;
+        double zi = z[i];
+        for (int j = 0; j < nx; j++) gz[j] += g[j] * zi;
+    }
+    double n2 = 0.0;
+    for (int j = 0; j < nx; j++) n2 += gz[j] * gz[j];
+    double nrm = sqrt(n2);
+    return nrm > 0.0 ? -hz / nrm : INFINITY;
+}
+
 /* ------------------------------------------------------------------ Python binding --- */
 
 #include "_buffers.h"
@@ -1171,15 +1202,21 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
  * on the calling thread and certified (certify, as gfo_certificates) in one call: x (nx,),
  * z (m,), f (nf,), out (11,) written; owner (nf,) int64 the contact of each component of f that
  * is a force (-1: none, e.g. a soft finger's moment), whose norms ||f_i|| (each sum of squares
- * in component order) give the largest returned (the f_max check of the relaxation). */
+ * in component order) give the largest returned (the f_max check of the relaxation).
+ * With three more arguments (ref, alpha, gstart: the program's rows as multiples of rows of
+ * E or of unit vectors, as solve_rows' with B = E, gstart[-1] = nf) the method runs on those
+ * structured rows (the normal matrix per contact group) instead of the dense G, which is still
+ * assembled for the certificates.  Returns (status, iterations, largest contact force norm,
+ * infeasibility radius): the radius z proves (farkas_radius) where the status is INFEASIBLE,
+ * else 0. */
 static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     static const char fn[] = "solve_single";
-    if (nargs != 24) {
+    if (nargs != 24 && nargs != 27) {
         PyErr_SetString(PyExc_TypeError,
-                        "solve_single: expected 24 arguments (E, f0, neg_M, M_lim, G_fixed, c, q, "
-                        "spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
-                        "max_iter, refine, owner)");
+                        "solve_single: expected 24 or 27 arguments (E, f0, neg_M, M_lim, G_fixed, "
+                        "c, q, spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
+                        "max_iter, refine, owner[, ref, alpha, gstart])");
         return NULL;
     }
     long m = PyLong_AsLong(args[13]), nx = PyLong_AsLong(args[14]), l = PyLong_AsLong(args[15]);
@@ -1194,10 +1231,11 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         PyErr_SetString(PyExc_ValueError, "solve_single: sizes out of range");
         return NULL;
     }
-    Py_buffer v[14];
-    for (int i = 0; i < 14; i++) v[i].obj = NULL;
-    const Py_ssize_t d = sizeof(double);
-    Py_ssize_t nq = 0;
+    Py_buffer v[17];
+    for (int i = 0; i < 17; i++) v[i].obj = NULL;
+    const Py_ssize_t d = sizeof(double), i8 = sizeof(int64_t);
+    Py_ssize_t nq = 0, ng = 0;
+    const int rows = nargs == 27;
     int ok = get_buf(fn, args[0], &v[0], 0, d * nf * ne, "E");
     ok = ok && get_buf(fn, args[1], &v[1], 0, d * nf, "f0");
     ok = ok && get_buf(fn, args[2], &v[2], 0, d * m0 * nf, "neg_M");
@@ -1224,6 +1262,22 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         }
         if (!ok) PyErr_SetString(PyExc_ValueError, "solve_single: owner not in -1 .. nf - 1");
     }
+    if (ok && rows) { /* the structured rows: every index checked before it is used */
+        ok = get_buf(fn, args[24], &v[14], 0, i8 * m, "ref");
+        ok = ok && get_buf(fn, args[25], &v[15], 0, d * m, "alpha");
+        ok = ok && PyObject_GetBuffer(args[26], &v[16], PyBUF_C_CONTIGUOUS) == 0;
+        if (ok) {
+            const int64_t *gs = (const int64_t *)v[16].buf, *ref = (const int64_t *)v[14].buf;
+            ng = v[16].len / i8 - 1;
+            ok = v[16].len % i8 == 0 && ng >= 1 && gs[0] == 0 && gs[ng] == nf;
+            for (Py_ssize_t g = 0; ok && g < ng; g++) ok = gs[g + 1] >= gs[g];
+            for (long i = 0; ok && i < m; i++) ok = ref[i] < nf + nx;
+            if (!ok)
+                PyErr_SetString(PyExc_ValueError,
+                                "solve_single: gstart not 0 <= ... <= nf increasing from 0 to nf, "
+                                "or ref >= nf + nx");
+        }
+    }
     const int64_t *q = ok ? (const int64_t *)v[6].buf : NULL;
     const int64_t *spec = ok ? (const int64_t *)v[7].buf : NULL;
     if (ok && (cone_rows(l, q, nq) != m || spec[0] != l || !certify_spec_ok(spec, q, (long)nq, m))) {
@@ -1231,14 +1285,35 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
                         "solve_single: l + sum(q) != m, a cone < 1 or spec's rows out of range");
         ok = 0;
     }
-    double *buf = NULL, fnorm = 0.0;
+    double *buf = NULL, fnorm = 0.0, radius = 0.0;
+    int *iw = NULL;
     int st = 0, it = 0;
+    Rows R;
+    size_t work = work_size((int)m, (int)nx, (int)l, (int)nq), extra = (size_t)nk + (size_t)nx;
     if (ok) {
-        size_t need = (size_t)m * nx + 2 * (size_t)m + work_size((int)m, (int)nx, (int)l, (int)nq) +
-                      (size_t)nk;
+        size_t rd = 0;
+        if (rows) {
+            R.B = (const double *)v[0].buf;
+            R.alpha = (const double *)v[15].buf;
+            R.ref = (const int64_t *)v[14].buf;
+            R.r = (int)nf, R.nb = (int)ne, R.ng = (int)ng;
+            R.gstart = (const int64_t *)v[16].buf;
+            rd = rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m);
+            iw = (int *)malloc(sizeof(int) * ((size_t)nf + l + nq + ng + m + 1));
+        }
+        size_t need = (size_t)m * nx + 2 * (size_t)m + work + extra + rd;
         buf = (double *)malloc(sizeof(double) * need);
-        if (buf == NULL) {
+        if (buf == NULL || (rows && iw == NULL)) {
             PyErr_NoMemory();
+            ok = 0;
+        }
+    }
+    if (ok && rows) {
+        Cone K = {(int)l, (int)nq, q};
+        double *rw = buf + (size_t)m * nx + 2 * (size_t)m + work + extra;
+        if (!rows_setup(&R, &K, (int)m, rw, iw)) {
+            PyErr_SetString(PyExc_ValueError, "solve_single: a cone block mixes unit rows and "
+                                              "rows of E, or two groups");
             ok = 0;
         }
     }
@@ -1276,13 +1351,15 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
             h[i] = t + mi[nf + 1] * f_max;
         }
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
-        st = solve_one(G, NULL, h, (const double *)v[5].buf, &K, (int)m, (int)nx, tol, tol,
-                       (int)max_iter, (int)refine, (double *)v[8].buf, s, (double *)v[9].buf,
-                       &it, w);
+        st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
+                       (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
+                       s, (double *)v[9].buf, &it, w);
         certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
                 (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
                 (double *)v[10].buf, (double *)v[11].buf);
-        double *acc = w + work_size((int)m, (int)nx, (int)l, (int)nq); /* (nk,) */
+        double *acc = w + work; /* (nk,), then (nx,) for the radius */
+        if (st == INFEASIBLE)
+            radius = farkas_radius(G, h, (const double *)v[9].buf, &K, (int)m, (int)nx, acc + nk);
         const int64_t *ow = (const int64_t *)v[13].buf;
         const double *fv = (const double *)v[10].buf;
         for (long i = 0; i < nk; i++) acc[i] = 0.0;
@@ -1295,10 +1372,11 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         Py_END_ALLOW_THREADS;
     }
     free(buf);
-    for (int i = 0; i < 14; i++)
+    free(iw);
+    for (int i = 0; i < 17; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
-    return Py_BuildValue("(iid)", st, it, fnorm);
+    return Py_BuildValue("(iidd)", st, it, fnorm, radius);
 }
 
 static PyMethodDef methods[] = {
@@ -1318,11 +1396,12 @@ static struct PyModuleDef module = {
 };
 
 /* SOLVE_SINGLE_VERSION: 2 since solve_single takes the force components' contacts (owner) and
- * returns the largest contact force norm; a caller finding an older build (no attribute: 1)
- * does not call it (forces.batch.single: the program assembled, solved, certified apart). */
+ * returns the largest contact force norm, 3 since it takes the structured rows (optional) and
+ * returns the infeasibility radius; a caller finding an older build (no attribute: 1) does not
+ * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
     PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 2) < 0) {
+    if (mod != NULL && PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0) {
         Py_DECREF(mod);
         return NULL;
     }

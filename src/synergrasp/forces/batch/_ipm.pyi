@@ -77,12 +77,18 @@ def solve_single(
     max_iter: int,
     refine: int,
     owner: np.ndarray,
+    ref: np.ndarray = ...,
+    alpha: np.ndarray = ...,
+    gstart: np.ndarray = ...,
     /,
-) -> tuple[int, int, float]:
+) -> tuple[int, int, float, float]:
     """Assemble, solve and certify the single solve's fixed-row program in one call
     (``_ipm.c``; :func:`synergrasp.forces.batch.single._solve_single`): ``(status, iterations,
-    largest contact force norm)`` (``owner`` (nf,) int64: the contact of each force component,
-    -1 for none), ``x``, ``z``, ``f``, ``out`` written."""
+    largest contact force norm, infeasibility radius)`` (``owner`` (nf,) int64: the contact of
+    each force component, -1 for none; the radius 0 unless the status is INFEASIBLE), ``x``,
+    ``z``, ``f``, ``out`` written; with ``ref``, ``alpha``, ``gstart`` (as ``solve_rows``', with
+    ``B = E``) the method runs on the structured rows."""
 
-#: 2: ``solve_single`` takes ``owner`` and returns the largest contact force norm.
+#: 2: ``solve_single`` takes ``owner`` and returns the largest contact force norm; 3: it takes
+#: the structured rows and returns the infeasibility radius.
 SOLVE_SINGLE_VERSION: int

@@ -112,17 +112,25 @@ def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
 #: and output arrays. Measured on the power grasp: see docs/performance.md.
 FUSED = True
 #: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`) and takes the
-#: force components' contacts (``SOLVE_SINGLE_VERSION`` 2: a build older than that is not
-#: called; its programs are solved by :func:`_attempt_apart`).
+#: structured rows and returns the infeasibility radius (``SOLVE_SINGLE_VERSION`` 3: a build
+#: older than that is not called; its programs are solved by :func:`_attempt_apart`).
 _SOLVE_SINGLE = (
     getattr(_ipm, "solve_single", None) is not None
-    and getattr(_ipm, "SOLVE_SINGLE_VERSION", 1) >= 2
+    and getattr(_ipm, "SOLVE_SINGLE_VERSION", 1) >= 3
 )
+#: Solve the reduced f2 program without ``f_max`` cones on its structured rows in the fused
+#: call where the plan has them (:data:`.single_program.FUSED_ROWS_FROM` contacts and more)
+#: **(choice: True)**: the same method, the normal matrix per contact; its iterates agree with
+#: the dense form's to rounding (tests/test_ipm_rows.py).
+FUSED_ROWS = True
 
 
 def _solve_single(plan: SinglePlan, problem: ForceProblem):
-    """``(x, z, f, out, (status,), (iterations,), largest ||f_i||)`` of ``plan``'s program
-    (``G_fixed`` set) for ``problem`` by the compiled ``solve_single``."""
+    """``(x, z, f, out, (status,), (iterations,), largest ||f_i||, radius)`` of ``plan``'s
+    program (``G_fixed`` set) for ``problem`` by the compiled ``solve_single`` (on
+    ``plan.fused_rows`` where set and :data:`FUSED_ROWS`); ``radius`` the infeasibility radius
+    the dual iterate proves (:func:`.ipm.infeasibility_radius`, computed in the same call)
+    where the status is INFEASIBLE, else 0."""
     E = problem.E_s
     if not E.flags.c_contiguous:
         E = np.ascontiguousarray(E)
@@ -137,15 +145,16 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
         tail[1:] = p
         d = f0 - E @ p
         tail[0] = math.sqrt(float(d @ d))
-    st, it, fnorm = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
+    st, it, fnorm, radius = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
         E, f0,
         plan.neg_M, plan.M_lim, plan.G_fixed,  # pyright: ignore[reportArgumentType]  # with M
         plan.cvec, plan.q, plan.spec, x, z, f, out,
         tail,  # pyright: ignore[reportArgumentType]  # with M
         m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
         plan.f_owner,  # pyright: ignore[reportArgumentType]  # set by single_plan
+        *(plan.fused_rows if FUSED_ROWS and plan.fused_rows is not None else ()),
     )  # fmt: skip
-    return x, z, f, out, (st,), (it,), fnorm
+    return x, z, f, out, (st,), (it,), fnorm, radius
 
 
 #: Solve a program whose rows are multiples of rows of ``E_s`` or unit vectors
@@ -242,8 +251,7 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
     else 0; ``fnorm`` the largest ``||f_i||`` where the compiled call gave it, else None."""
     fnorm = None
     if FUSED and plan.G_fixed is not None and plan.rows is None and _SOLVE_SINGLE:
-        x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
-        radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
+        x, z, f, out, st, it, fnorm, radius = _solve_single(plan, problem)
     else:
         x, z, st, it, f, out, radius = _attempt_apart(plan, problem, W_u)
     if cost is _FINF:
@@ -254,13 +262,6 @@ def _attempt(plan: SinglePlan, problem: ForceProblem, cost: Cost, W_u):
         Wf = W_u @ f
         upper = math.sqrt(float(Wf @ Wf))
     return x, z, st, it, f, out, upper, radius, fnorm
-
-
-def _radius(plan: SinglePlan, problem: ForceProblem, z, W_u) -> float:
-    """The infeasibility radius the dual iterate ``z`` of a program the fused call stopped
-    INFEASIBLE proves (rare: the program assembled in numpy for it)."""
-    G, h, q, *_ = _assemble(plan, problem, W_u)
-    return float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0])
 
 
 #: Solve an f2 GFO with ``f_max`` (and no torque limits) first without its ``f_max`` cones, as
@@ -302,9 +303,8 @@ def _solve_relaxed(problem: ForceProblem, cost: Cost, W_u):
     None."""
     plan, full, agg, take = _relaxation(problem.cones, problem.E_s.shape[1])
     if FUSED and _SOLVE_SINGLE and plan.rows is None:  # _attempt's fused branch (fixed rows)
-        x, z, f, out, st, it, fnorm = _solve_single(plan, problem)
+        x, z, f, out, st, it, fnorm, radius = _solve_single(plan, problem)
         upper = float(out[9])  # ||f||: f2
-        radius = _radius(plan, problem, z, W_u) if st[0] == INFEASIBLE else 0.0
     else:
         x, z, st, it, f, out, upper, radius, fnorm = _attempt(plan, problem, cost, W_u)
     if not accept(plan, cost, out, upper):

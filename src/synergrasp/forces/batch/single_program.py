@@ -50,7 +50,9 @@ class SinglePlan:
     program's rows, columns and ``M``'s rows, ``zero_tail`` (read-only zeros, ``m - m0``) the
     reduced epigraph's ``(rho, E_s^T f0)`` of ``f0 = 0`` (with ``M``); ``f_owner`` (c,) int64
     the contact of each component of ``f`` that is a force, -1 for the others (soft fingers'
-    ``m_n``), for the compiled largest ``||f_i||``.
+    ``m_n``), for the compiled largest ``||f_i||``; ``fused_rows`` ``rows`` of the reduced f2
+    program without ``f_max`` cones from :data:`FUSED_ROWS_FROM` contacts, for the fused
+    ``solve_single`` (None otherwise).
     """
 
     cost: Cost
@@ -85,6 +87,7 @@ class SinglePlan:
     dims: tuple[int, int, int] = (0, 0, 0)
     zero_tail: np.ndarray | None = None
     f_owner: np.ndarray | None = None
+    fused_rows: tuple | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -182,6 +185,9 @@ def single_plan(
         G_fixed=None if M is None else _fixed_part(col, tail, e),
         rows=_structured_rows(M, col, cones, e)
         if M is not None and tail is not None and has_f_max
+        else None,
+        fused_rows=_structured_rows(M, col, cones, e)
+        if M is not None and tail is not None and not has_f_max and k >= FUSED_ROWS_FROM
         else None,
         ref=ref,
         gather=_runs(ours, theirs[ours]),
@@ -355,6 +361,14 @@ def _assemble(plan: SinglePlan, problem: ForceProblem, W_u):
 #: rows: 62 instead of 67 on the power grasp with f_max, 108 instead of 141 on a random grasp
 #: with 20 contacts (e_s = 26).
 REDUCED_F2 = True
+
+#: Contacts from which the reduced f2 program without ``f_max`` cones (the default GFO's, and
+#: the f_max relaxation's) is solved on its structured rows inside the fused compiled call
+#: (:attr:`SinglePlan.fused_rows`: the normal matrix per contact from ``E_s``'s rows, O(c e^2)
+#: over 3c rows instead of the dense O(m e^2) over m ~ 5c + e rows) **(choice)**; below it the
+#: dense normal matrix, which costs no more at that size. Measured by
+#: ``benchmarks/bench_solve_growth.py`` (see docs/performance.md, "one solve's growth").
+FUSED_ROWS_FROM = 8
 
 
 __all__ = ["REDUCED_F2", "SinglePlan", "single_plan"]
