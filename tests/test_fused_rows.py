@@ -185,3 +185,44 @@ def test_bad_structured_rows_are_refused_before_use():
             ipm._ipm.solve_single(*_args(p, plan, rows))
     st, it, _, _ = ipm._ipm.solve_single(*_args(p, plan, (ref, alpha, gstart)))
     assert st in (ipm.CONVERGED, ipm.INFEASIBLE) and it > 0
+
+
+_FINGERPRINT = """
+import hashlib, json, sys
+sys.path.insert(0, sys.argv[1])
+from tests.test_fused_rows import CONTACTS, _growth, _with_rows
+from synergrasp.forces.batch import single
+from synergrasp.forces.batch.single_program import single_plan
+from synergrasp.forces.gfo_program import Cost
+h = hashlib.sha256()
+for p in _growth(CONTACTS, 2):
+    plan = _with_rows(single_plan(Cost.F2, p.cones, p.e, False, ()), p)
+    x, z, f, out, st, it, fnorm, radius = single._solve_single(plan, p)
+    h.update(repr((st, it, fnorm, radius)).encode())
+    for a in (x, z, f, out):
+        h.update(a.tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_the_sse2_and_avx2_kernels_give_the_same_bits():
+    """The structured rows' normal matrix is compiled for any x86-64 and, where the CPU has it,
+    with AVX2 (``_ipm.c``: ``gram_tiles``, ``rows_T``): the same operations on wider vectors,
+    so the solves of the growth grasps are identical to the last bit with the AVX2 kernels off
+    (``SYNERGRASP_NO_AVX2``) and on."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).parents[1])
+    prints = []
+    for off in ("1", ""):
+        env = {**os.environ, "SYNERGRASP_NO_AVX2": off}
+        r = subprocess.run(
+            [sys.executable, "-c", _FINGERPRINT, root],
+            capture_output=True, text=True, timeout=300, env=env,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr[-3000:]
+        prints.append(r.stdout.strip())
+    assert len(prints[0]) == 64 and prints[0] == prints[1]

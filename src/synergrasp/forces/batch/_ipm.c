@@ -261,6 +261,9 @@ CONE_INLINE double soc_step(const double *u, const double *du, int n) {
         qc -= u[i] * u[i];
     }
     qb *= 2.0;
+    /* no positive root where every coefficient is >= 0 and qc > 0: what the roots below give
+     * then (1e300), without their square root and divisions */
+    if (qa >= 0.0 && qb >= 0.0 && qc > 0.0) return 1e300;
     /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
     double r = 1e300;
     if (qa == 0.0) {
@@ -468,11 +471,21 @@ typedef struct {
     int *bgroup; /* (l + nsoc,) the group of each cone block, -1 unit rows, -2 no nonzero row */
     int *coff;   /* (ng,) offset of each group's C_g in C */
     double *C;   /* (sum n_g^2,) */
-    double *T;   /* (r, nb): blockdiag(C_g) B */
+    double *T;   /* (r, ld): blockdiag(C_g) B, zero beyond column nb */
+    double *Bp;  /* (r, ld): B, zero beyond column nb (gram_tiles reads whole tiles) */
+    double *Bt;  /* (nb, r): B^T, for B v as axpys along its rows (rows_gemv) */
+    int ld;      /* nb rounded up to a multiple of GRAM_TJ (and of GRAM_TI) */
     double *bx;  /* (r,) */
-    double *pu;  /* (3, m): a unit block's alpha u, alpha v, alpha (rows_normal) */
+    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha, w (rows_normal) */
     int *ucol;   /* (m,): their columns */
 } Rows;
+
+/* The register tile of gram_tiles: GRAM_TI rows by GRAM_TJ columns of H. */
+#define GRAM_TI 4
+#define GRAM_TJ 8 /* the widest tile: ld's multiple */
+
+/* nb rounded up to a whole number of tiles (GRAM_TJ is a multiple of GRAM_TI). */
+static int rows_ld(int nb) { return (nb + GRAM_TJ - 1) / GRAM_TJ * GRAM_TJ; }
 
 /* Doubles / ints of workspace the structured rows need beyond work_size. */
 static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) {
@@ -481,7 +494,7 @@ static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) 
         size_t n = (size_t)(gstart[g + 1] - gstart[g]);
         c += n * n;
     }
-    return c + (size_t)r * nb + (size_t)r + 3 * (size_t)m;
+    return c + 2 * (size_t)r * rows_ld(nb) + (size_t)r * nb + (size_t)r + 4 * (size_t)m;
 }
 
 /* Fill R's derived arrays (workspace w: rows_doubles doubles, iw: r + l + nsoc + ng + m ints);
@@ -498,10 +511,18 @@ static int rows_setup(Rows *R, const Cone *K, int m, double *w, int *iw) {
         R->coff[g] = off;
         off += n * n;
     }
+    R->ld = rows_ld(R->nb);
     R->C = w;
     R->T = w + off;
-    R->bx = w + off + (size_t)r * R->nb;
+    R->Bp = R->T + (size_t)r * R->ld;
+    R->Bt = R->Bp + (size_t)r * R->ld;
+    R->bx = R->Bt + (size_t)r * R->nb;
     R->pu = R->bx + r;
+    memset(R->T, 0, sizeof(double) * 2 * (size_t)r * R->ld); /* the padding stays zero */
+    for (int a = 0; a < r; a++) {
+        memcpy(R->Bp + (size_t)a * R->ld, R->B + (size_t)a * R->nb, sizeof(double) * R->nb);
+        for (int j = 0; j < R->nb; j++) R->Bt[(size_t)j * r + a] = R->B[(size_t)a * R->nb + j];
+    }
     R->ucol = R->coff + R->ng;
     int row = 0;
     for (int b = 0; b < nblk; b++) {
@@ -522,12 +543,25 @@ static int rows_setup(Rows *R, const Cone *K, int m, double *w, int *iw) {
 /* out = b + alpha G v (b NULL: 0). */
 static void rows_gemv(const Rows *R, const double *v, const double *b, double alpha, double *out,
                       int m) {
-    int r = R->r, nb = R->nb;
-    for (int a = 0; a < r; a++) {
-        const double *ba = R->B + (size_t)a * nb;
-        double t = 0.0;
-        for (int j = 0; j < nb; j++) t += ba[j] * v[j];
-        R->bx[a] = t;
+    int r = R->r, nb = R->nb, j = 0;
+    double *bx = R->bx;
+    /* bx = B v along the rows of B^T, four columns of B per pass: each entry summed in column
+     * order from 0, as a row's dot product (the same bits), vectorised over the rows */
+    for (int a = 0; a < r; a++) bx[a] = 0.0;
+    for (; j + 4 <= nb; j += 4) {
+        const double *c0 = R->Bt + (size_t)j * r, *c1 = c0 + r, *c2 = c1 + r, *c3 = c2 + r;
+        double v0 = v[j], v1 = v[j + 1], v2 = v[j + 2], v3 = v[j + 3];
+        for (int a = 0; a < r; a++) {
+            double t = bx[a] + c0[a] * v0;
+            t += c1[a] * v1;
+            t += c2[a] * v2;
+            bx[a] = t + c3[a] * v3;
+        }
+    }
+    for (; j < nb; j++) {
+        const double *cj = R->Bt + (size_t)j * r;
+        double vj = v[j];
+        for (int a = 0; a < r; a++) bx[a] += cj[a] * vj;
     }
     for (int i = 0; i < m; i++) {
         int64_t ref = R->ref[i];
@@ -549,7 +583,18 @@ static void rows_gemv_t(const Rows *R, const double *v, const double *b, double 
         if (ref < r) wr[ref] += R->alpha[i] * v[i];
         else out[ref - r] += R->alpha[i] * v[i];
     }
-    for (int a = 0; a < r; a++) {
+    int a = 0;
+    for (; a + 4 <= r; a += 4) { /* four rows per pass over out, each sum in row order */
+        const double *b0 = R->B + (size_t)a * nb, *b1 = b0 + nb, *b2 = b1 + nb, *b3 = b2 + nb;
+        double w0 = wr[a], w1 = wr[a + 1], w2 = wr[a + 2], w3 = wr[a + 3];
+        for (int j = 0; j < nb; j++) {
+            double t = out[j] + b0[j] * w0;
+            t += b1[j] * w1;
+            t += b2[j] * w2;
+            out[j] = t + b3[j] * w3;
+        }
+    }
+    for (; a < r; a++) {
         const double *ba = R->B + (size_t)a * nb;
         double wa = wr[a];
         for (int j = 0; j < nb; j++) out[j] += ba[j] * wa;
@@ -576,18 +621,110 @@ static inline void rows_add(const Rows *R, double *H, int nx, int64_t ri, int64_
     if (!diag) Cg[b * n + a] += w;
 }
 
-/* T = C B for one group (C (n, n), B (n, nb)): each entry summed over q in order, in registers
- * (inlined; unrolled for the constant n = 3 of a contact's three rows). */
-CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb, int n) {
+/* T = C B for one group (C (n, n), B (n, nb) with row stride ldb, T with row stride ldt):
+ * each entry summed over q in order, in registers (inlined; unrolled for the constant n = 3
+ * of a contact's three rows). */
+CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb, int ldb,
+                            int ldt, int n) {
     for (int p = 0; p < n; p++) {
         const double *cp = C + p * n;
-        double *tp = T + (size_t)p * nb;
+        double *tp = T + (size_t)p * ldt;
         for (int j = 0; j < nb; j++) {
             double t = cp[0] * B[j];
-            for (int q = 1; q < n; q++) t += cp[q] * B[(size_t)q * nb + j];
+            for (int q = 1; q < n; q++) t += cp[q] * B[(size_t)q * ldb + j];
             tp[j] = t;
         }
     }
+}
+
+/* H += the lower triangle of A^T T, A and T (r, n) with row stride ld (a multiple of GRAM_TJ,
+ * zero beyond column n), H (n, n) with row stride nh: the sums of gram_acc_ld bit for bit
+ * (each entry H_ij + A_0i T_0j + A_1i T_1j + ... in row order), GRAM_TI x tj entries at a time
+ * in registers over all r rows, so that H is loaded and stored once instead of once per four
+ * rows; a tile's entries above the diagonal (or beyond n) are computed and dropped.  Compiled
+ * twice: tj = 4 for any x86-64 (SSE2) and, where the compiler can target it, tj = 8 with AVX2
+ * (the same operations on wider vectors: no fused multiply-add, no reordering, so the same
+ * bits), chosen at run time by gram_tiles. */
+#define DEFINE_GRAM_TILES(NAME, TJ, ATTR)                                                     \
+    ATTR static void NAME(const double *A, const double *T, double *H, int r, int n, int ld,  \
+                          int nh) {                                                           \
+        for (int i0 = 0; i0 < n; i0 += GRAM_TI) {                                             \
+            for (int j0 = 0; j0 < i0 + GRAM_TI && j0 < n; j0 += (TJ)) {                       \
+                double acc[GRAM_TI][TJ];                                                      \
+                for (int a = 0; a < GRAM_TI; a++)                                             \
+                    for (int b = 0; b < (TJ); b++) {                                          \
+                        int i = i0 + a, j = j0 + b;                                           \
+                        acc[a][b] = i < n && j <= i ? H[i * nh + j] : 0.0;                    \
+                    }                                                                         \
+                for (int p = 0; p < r; p++) {                                                 \
+                    const double *ap = A + (size_t)p * ld + i0, *tp = T + (size_t)p * ld + j0; \
+                    for (int a = 0; a < GRAM_TI; a++) {                                       \
+                        double av = ap[a];                                                    \
+                        for (int b = 0; b < (TJ); b++) acc[a][b] += av * tp[b];               \
+                    }                                                                         \
+                }                                                                             \
+                for (int a = 0; a < GRAM_TI; a++)                                             \
+                    for (int b = 0; b < (TJ); b++) {                                          \
+                        int i = i0 + a, j = j0 + b;                                           \
+                        if (i < n && j <= i) H[i * nh + j] = acc[a][b];                       \
+                    }                                                                         \
+            }                                                                                 \
+        }                                                                                     \
+    }
+
+DEFINE_GRAM_TILES(gram_tiles_base, 4, )
+#if defined(__GNUC__) && defined(__x86_64__)
+#define SG_AVX2 1
+DEFINE_GRAM_TILES(gram_tiles_avx2, 8, __attribute__((target("avx2"))))
+
+/* Whether the CPU has AVX2 and the environment does not set SYNERGRASP_NO_AVX2 (asked once;
+ * a race between threads writes the same answer; the variable lets the tests run the SSE2
+ * kernels on an AVX2 machine and compare their bits). */
+static int cpu_avx2(void) {
+    static int avx2 = -1;
+    if (avx2 < 0) {
+        const char *off = getenv("SYNERGRASP_NO_AVX2");
+        avx2 = __builtin_cpu_supports("avx2") && !(off != NULL && off[0] != '\0') ? 1 : 0;
+    }
+    return avx2;
+}
+#endif
+
+static void gram_tiles(const double *A, const double *T, double *H, int r, int n, int ld,
+                       int nh) {
+#ifdef SG_AVX2
+    if (cpu_avx2()) {
+        gram_tiles_avx2(A, T, H, r, n, ld, nh);
+        return;
+    }
+#endif
+    gram_tiles_base(A, T, H, r, n, ld, nh);
+}
+
+/* T = blockdiag(C_g) B (rows_block per group), compiled for any x86-64 and with AVX2 (the
+ * same operations: the same bits), chosen at run time as gram_tiles. */
+#define DEFINE_ROWS_T(NAME, ATTR)                                                              \
+    ATTR static void NAME(const Rows *R) {                                                     \
+        int nb = R->nb;                                                                        \
+        for (int g = 0; g < R->ng; g++) {                                                      \
+            int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);                      \
+            const double *Cg = R->C + R->coff[g], *Bg = R->Bp + (size_t)g0 * R->ld;            \
+            PER_CONE(n, rows_block(Cg, Bg, R->T + (size_t)g0 * R->ld, nb, R->ld, R->ld, n_));  \
+        }                                                                                      \
+    }
+DEFINE_ROWS_T(rows_T_base, )
+#ifdef SG_AVX2
+DEFINE_ROWS_T(rows_T_avx2, __attribute__((target("avx2"))))
+#endif
+
+static void rows_T(const Rows *R) {
+#ifdef SG_AVX2
+    if (cpu_avx2()) {
+        rows_T_avx2(R);
+        return;
+    }
+#endif
+    rows_T_base(R);
 }
 
 /* The lower triangle of H = G^T W^-2 G (identity: G^T G) from the structured rows. */
@@ -627,12 +764,17 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
                 pal[cnt] = aj;
                 R->ucol[cnt++] = (int)(rj - R->r);
             }
+            double *pw = R->pu + 3 * m;
             for (int j = 0; j < cnt; j++) {
                 int cj = R->ucol[j];
                 double pj = pa[j], vj = pv[j];
+                /* the products of w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2)
+                 * in one vectorised pass, then added */
+                double fa = vv4 * pj, fb = 2.0 * pj, fc = 2.0 * vj;
+                for (int i = 0; i < j; i++) pw[i] = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
                 for (int i = 0; i < j; i++) {
                     int ci = R->ucol[i];
-                    double w = (vv4 * pj * pa[i] - 2.0 * pj * pv[i] - 2.0 * vj * pa[i]) * e2;
+                    double w = pw[i];
                     if (ci == cj) H[cj * nx + cj] += 2.0 * w;
                     else if (cj > ci) H[cj * nx + ci] += w;
                     else H[ci * nx + cj] += w;
@@ -662,13 +804,8 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
         }
         a0 += n;
     }
-    int nb = R->nb, r = R->r;
-    for (int g = 0; g < R->ng; g++) { /* T = blockdiag(C_g) B */
-        int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);
-        const double *Cg = R->C + R->coff[g], *Bg = R->B + (size_t)g0 * nb;
-        PER_CONE(n, rows_block(Cg, Bg, R->T + (size_t)g0 * nb, nb, n_));
-    }
-    gram_acc(R->B, R->T, H, r, nb, nx); /* H += B^T T (symmetric, as C is) */
+    rows_T(R);
+    gram_tiles(R->Bp, R->T, H, R->r, R->nb, R->ld, nx); /* H += B^T T (symmetric, as C is) */
 }
 
 /* ------------------------------------------------------------------ the method ------- */
