@@ -80,10 +80,46 @@ static inline double mx(double a, double b) { return b > a ? b : a; }
  * entry still receives H_ik - L_i0 L_k0 - L_i1 L_k1 - ... in column order, the sums of the
  * left-looking (dot-product) form; a column is scaled by the reciprocal pivot (one division
  * per column instead of one per entry). */
+/* Column j of cholesky: its pivot (0 if <= 0 or NaN) and the column scaled into L and U. */
+static inline int chol_column(double *L, double *U, double *dinv, int n, int j) {
+    double t = L[j * n + j];
+    if (!(t > 0.0)) return 0;
+    double p = sqrt(t), r = 1.0 / p;
+    L[j * n + j] = p;
+    U[j * n + j] = p;
+    dinv[j] = r;
+    double *col = U + j * n;
+    for (int i = j + 1; i < n; i++) {
+        double v = L[i * n + j] * r;
+        L[i * n + j] = v;
+        col[i] = v;
+    }
+    return 1;
+}
+
 static int cholesky(const double *H, double *L, double *U, double *dinv, int n) {
     for (int i = 0; i < n; i++)
         for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];
-    for (int j = 0; j < n; j++) {
+    int j = 0;
+    /* two columns per pass over the trailing triangle: column j scaled, its update of column
+     * j + 1 alone, column j + 1 scaled, then each trailing entry receives
+     * (L_ik - L_ij L_kj) - L_i,j+1 L_k,j+1: the two rank-one updates' operations in their
+     * order, the trailing rows loaded and stored once instead of twice */
+    for (; j + 2 <= n; j += 2) {
+        if (!chol_column(L, U, dinv, n, j)) return 0;
+        const double *c0 = U + j * n, *c1 = U + (j + 1) * n;
+        for (int i = j + 1; i < n; i++) L[i * n + j + 1] -= c0[i] * c0[j + 1];
+        if (!chol_column(L, U, dinv, n, j + 1)) return 0;
+        for (int i = j + 2; i < n; i++) {
+            double l0 = c0[i], l1 = c1[i];
+            double *row = L + i * n;
+            for (int k = j + 2; k <= i; k++) {
+                double v = row[k] - l0 * c0[k];
+                row[k] = v - l1 * c1[k];
+            }
+        }
+    }
+    for (; j < n; j++) {
         double t = L[j * n + j];
         if (!(t > 0.0)) return 0;
         double p = sqrt(t), r = 1.0 / p;

@@ -366,9 +366,10 @@ REDUCED_F2 = True
 #: the f_max relaxation's) is solved on its structured rows inside the fused compiled call
 #: (:attr:`SinglePlan.fused_rows`: the normal matrix per contact from ``E_s``'s rows, O(c e^2)
 #: over 3c rows instead of the dense O(m e^2) over m ~ 5c + e rows) **(choice)**; below it the
-#: dense normal matrix, which costs no more at that size. Measured by
-#: ``benchmarks/bench_solve_growth.py`` (see docs/performance.md, "one solve's growth").
-FUSED_ROWS_FROM = 8
+#: dense normal matrix, which costs less there. Measured (the fused call alone, 8 growth grasps
+#: per c, interleaved, best of 12 rounds; rows / dense): 1.04 at c = 6, 1.05 at 8, 0.94 at 10,
+#: 0.88 at 12; ``benchmarks/solve_profile.py`` prints the table over c = 3..30.
+FUSED_ROWS_FROM = 10
 
 
 __all__ = ["REDUCED_F2", "SinglePlan", "single_plan"]
