@@ -17,6 +17,10 @@ mu_t = 0.01 m (unused by hard fingers), f_min = 0.1 N, no f_max, w_E = 0, all sy
   Clarabel behind), on the problem with its model, and
 - the fast path on the problem with its model (``method="fast"``: what the compiled method
   does not decide goes to the structured program before dense Clarabel),
+- last, the per-iteration profile of the default path's fused compiled call
+  (``benchmarks/solve_profile.py``: iterations, µs per call and per iteration with the dense
+  normal matrix and on the structured rows, the default path with each, the share outside the
+  compiled call),
 
 and prints each beside its value at c = 6 (the issue's reference: 20 contacts should cost at
 most 4x what 6 do) and the linear reference c / 6, with the statuses (random grasps are often
@@ -206,6 +210,9 @@ def main() -> None:
         )
     new_table(rows, new_rows)
     model_coordinates_table(fast_model, args.grasps, args.repeat)
+    from solve_profile import profile  # the per-iteration table (benchmarks/solve_profile.py)
+
+    profile(cases, CONTACTS, args.grasps, args.repeat)
     print(
         "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
         "statuses equal; dev: largest relative difference of the optima; C/fast: reused "
