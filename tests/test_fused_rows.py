@@ -180,6 +180,7 @@ def test_bad_structured_rows_are_refused_before_use():
     descending = gstart.copy()
     descending[1], descending[2] = descending[2], descending[1]
     cases["increasing"] = (ref, alpha, descending)
+    cases["gstart not 0 <= "] = (ref, alpha, gstart.astype(np.float64))  # its bits as int64
     for msg, rows in cases.items():
         with pytest.raises(ValueError, match=msg):
             ipm._ipm.solve_single(*_args(p, plan, rows))

@@ -121,7 +121,8 @@ _SOLVE_SINGLE = (
 #: Solve the reduced f2 program without ``f_max`` cones on its structured rows in the fused
 #: call where the plan has them (:data:`.single_program.FUSED_ROWS_FROM` contacts and more)
 #: **(choice: True)**: the same method, the normal matrix per contact; its iterates agree with
-#: the dense form's to rounding (tests/test_ipm_rows.py).
+#: the dense form's to rounding (tests/test_fused_rows.py); 1.32x per iteration at c = 20
+#: (``benchmarks/solve_profile.py``, docs/performance.md).
 FUSED_ROWS = True
 
 
