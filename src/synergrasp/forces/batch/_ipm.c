@@ -80,10 +80,46 @@ static inline double mx(double a, double b) { return b > a ? b : a; }
  * entry still receives H_ik - L_i0 L_k0 - L_i1 L_k1 - ... in column order, the sums of the
  * left-looking (dot-product) form; a column is scaled by the reciprocal pivot (one division
  * per column instead of one per entry). */
+/* Column j of cholesky: its pivot (0 if <= 0 or NaN) and the column scaled into L and U. */
+static inline int chol_column(double *L, double *U, double *dinv, int n, int j) {
+    double t = L[j * n + j];
+    if (!(t > 0.0)) return 0;
+    double p = sqrt(t), r = 1.0 / p;
+    L[j * n + j] = p;
+    U[j * n + j] = p;
+    dinv[j] = r;
+    double *col = U + j * n;
+    for (int i = j + 1; i < n; i++) {
+        double v = L[i * n + j] * r;
+        L[i * n + j] = v;
+        col[i] = v;
+    }
+    return 1;
+}
+
 static int cholesky(const double *H, double *L, double *U, double *dinv, int n) {
     for (int i = 0; i < n; i++)
         for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];
-    for (int j = 0; j < n; j++) {
+    int j = 0;
+    /* two columns per pass over the trailing triangle: column j scaled, its update of column
+     * j + 1 alone, column j + 1 scaled, then each trailing entry receives
+     * (L_ik - L_ij L_kj) - L_i,j+1 L_k,j+1: the two rank-one updates' operations in their
+     * order, the trailing rows loaded and stored once instead of twice */
+    for (; j + 2 <= n; j += 2) {
+        if (!chol_column(L, U, dinv, n, j)) return 0;
+        const double *c0 = U + j * n, *c1 = U + (j + 1) * n;
+        for (int i = j + 1; i < n; i++) L[i * n + j + 1] -= c0[i] * c0[j + 1];
+        if (!chol_column(L, U, dinv, n, j + 1)) return 0;
+        for (int i = j + 2; i < n; i++) {
+            double l0 = c0[i], l1 = c1[i];
+            double *row = L + i * n;
+            for (int k = j + 2; k <= i; k++) {
+                double v = row[k] - l0 * c0[k];
+                row[k] = v - l1 * c1[k];
+            }
+        }
+    }
+    for (; j < n; j++) {
         double t = L[j * n + j];
         if (!(t > 0.0)) return 0;
         double p = sqrt(t), r = 1.0 / p;
@@ -261,6 +297,9 @@ CONE_INLINE double soc_step(const double *u, const double *du, int n) {
         qc -= u[i] * u[i];
     }
     qb *= 2.0;
+    /* no positive root where every coefficient is >= 0 and qc > 0: what the roots below give
+     * then (1e300), without their square root and divisions */
+    if (qa >= 0.0 && qb >= 0.0 && qc > 0.0) return 1e300;
     /* smallest positive root of qa t^2 + qb t + qc (qc > 0) */
     double r = 1e300;
     if (qa == 0.0) {
@@ -468,11 +507,21 @@ typedef struct {
     int *bgroup; /* (l + nsoc,) the group of each cone block, -1 unit rows, -2 no nonzero row */
     int *coff;   /* (ng,) offset of each group's C_g in C */
     double *C;   /* (sum n_g^2,) */
-    double *T;   /* (r, nb): blockdiag(C_g) B */
+    double *T;   /* (r, ld): blockdiag(C_g) B, zero beyond column nb */
+    double *Bp;  /* (r, ld): B, zero beyond column nb (gram_tiles reads whole tiles) */
+    double *Bt;  /* (nb, r): B^T, for B v as axpys along its rows (rows_gemv) */
+    int ld;      /* nb rounded up to a multiple of GRAM_TJ (and of GRAM_TI) */
     double *bx;  /* (r,) */
-    double *pu;  /* (3, m): a unit block's alpha u, alpha v, alpha (rows_normal) */
+    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha, w (rows_normal) */
     int *ucol;   /* (m,): their columns */
 } Rows;
+
+/* The register tile of gram_tiles: GRAM_TI rows by GRAM_TJ columns of H. */
+#define GRAM_TI 4
+#define GRAM_TJ 8 /* the widest tile: ld's multiple */
+
+/* nb rounded up to a whole number of tiles (GRAM_TJ is a multiple of GRAM_TI). */
+static int rows_ld(int nb) { return (nb + GRAM_TJ - 1) / GRAM_TJ * GRAM_TJ; }
 
 /* Doubles / ints of workspace the structured rows need beyond work_size. */
 static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) {
@@ -481,7 +530,7 @@ static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) 
         size_t n = (size_t)(gstart[g + 1] - gstart[g]);
         c += n * n;
     }
-    return c + (size_t)r * nb + (size_t)r + 3 * (size_t)m;
+    return c + 2 * (size_t)r * rows_ld(nb) + (size_t)r * nb + (size_t)r + 4 * (size_t)m;
 }
 
 /* Fill R's derived arrays (workspace w: rows_doubles doubles, iw: r + l + nsoc + ng + m ints);
@@ -498,10 +547,18 @@ static int rows_setup(Rows *R, const Cone *K, int m, double *w, int *iw) {
         R->coff[g] = off;
         off += n * n;
     }
+    R->ld = rows_ld(R->nb);
     R->C = w;
     R->T = w + off;
-    R->bx = w + off + (size_t)r * R->nb;
+    R->Bp = R->T + (size_t)r * R->ld;
+    R->Bt = R->Bp + (size_t)r * R->ld;
+    R->bx = R->Bt + (size_t)r * R->nb;
     R->pu = R->bx + r;
+    memset(R->T, 0, sizeof(double) * 2 * (size_t)r * R->ld); /* the padding stays zero */
+    for (int a = 0; a < r; a++) {
+        memcpy(R->Bp + (size_t)a * R->ld, R->B + (size_t)a * R->nb, sizeof(double) * R->nb);
+        for (int j = 0; j < R->nb; j++) R->Bt[(size_t)j * r + a] = R->B[(size_t)a * R->nb + j];
+    }
     R->ucol = R->coff + R->ng;
     int row = 0;
     for (int b = 0; b < nblk; b++) {
@@ -522,12 +579,25 @@ static int rows_setup(Rows *R, const Cone *K, int m, double *w, int *iw) {
 /* out = b + alpha G v (b NULL: 0). */
 static void rows_gemv(const Rows *R, const double *v, const double *b, double alpha, double *out,
                       int m) {
-    int r = R->r, nb = R->nb;
-    for (int a = 0; a < r; a++) {
-        const double *ba = R->B + (size_t)a * nb;
-        double t = 0.0;
-        for (int j = 0; j < nb; j++) t += ba[j] * v[j];
-        R->bx[a] = t;
+    int r = R->r, nb = R->nb, j = 0;
+    double *bx = R->bx;
+    /* bx = B v along the rows of B^T, four columns of B per pass: each entry summed in column
+     * order from 0, as a row's dot product (the same bits), vectorised over the rows */
+    for (int a = 0; a < r; a++) bx[a] = 0.0;
+    for (; j + 4 <= nb; j += 4) {
+        const double *c0 = R->Bt + (size_t)j * r, *c1 = c0 + r, *c2 = c1 + r, *c3 = c2 + r;
+        double v0 = v[j], v1 = v[j + 1], v2 = v[j + 2], v3 = v[j + 3];
+        for (int a = 0; a < r; a++) {
+            double t = bx[a] + c0[a] * v0;
+            t += c1[a] * v1;
+            t += c2[a] * v2;
+            bx[a] = t + c3[a] * v3;
+        }
+    }
+    for (; j < nb; j++) {
+        const double *cj = R->Bt + (size_t)j * r;
+        double vj = v[j];
+        for (int a = 0; a < r; a++) bx[a] += cj[a] * vj;
     }
     for (int i = 0; i < m; i++) {
         int64_t ref = R->ref[i];
@@ -549,7 +619,18 @@ static void rows_gemv_t(const Rows *R, const double *v, const double *b, double 
         if (ref < r) wr[ref] += R->alpha[i] * v[i];
         else out[ref - r] += R->alpha[i] * v[i];
     }
-    for (int a = 0; a < r; a++) {
+    int a = 0;
+    for (; a + 4 <= r; a += 4) { /* four rows per pass over out, each sum in row order */
+        const double *b0 = R->B + (size_t)a * nb, *b1 = b0 + nb, *b2 = b1 + nb, *b3 = b2 + nb;
+        double w0 = wr[a], w1 = wr[a + 1], w2 = wr[a + 2], w3 = wr[a + 3];
+        for (int j = 0; j < nb; j++) {
+            double t = out[j] + b0[j] * w0;
+            t += b1[j] * w1;
+            t += b2[j] * w2;
+            out[j] = t + b3[j] * w3;
+        }
+    }
+    for (; a < r; a++) {
         const double *ba = R->B + (size_t)a * nb;
         double wa = wr[a];
         for (int j = 0; j < nb; j++) out[j] += ba[j] * wa;
@@ -576,18 +657,110 @@ static inline void rows_add(const Rows *R, double *H, int nx, int64_t ri, int64_
     if (!diag) Cg[b * n + a] += w;
 }
 
-/* T = C B for one group (C (n, n), B (n, nb)): each entry summed over q in order, in registers
- * (inlined; unrolled for the constant n = 3 of a contact's three rows). */
-CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb, int n) {
+/* T = C B for one group (C (n, n), B (n, nb) with row stride ldb, T with row stride ldt):
+ * each entry summed over q in order, in registers (inlined; unrolled for the constant n = 3
+ * of a contact's three rows). */
+CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb, int ldb,
+                            int ldt, int n) {
     for (int p = 0; p < n; p++) {
         const double *cp = C + p * n;
-        double *tp = T + (size_t)p * nb;
+        double *tp = T + (size_t)p * ldt;
         for (int j = 0; j < nb; j++) {
             double t = cp[0] * B[j];
-            for (int q = 1; q < n; q++) t += cp[q] * B[(size_t)q * nb + j];
+            for (int q = 1; q < n; q++) t += cp[q] * B[(size_t)q * ldb + j];
             tp[j] = t;
         }
     }
+}
+
+/* H += the lower triangle of A^T T, A and T (r, n) with row stride ld (a multiple of GRAM_TJ,
+ * zero beyond column n), H (n, n) with row stride nh: the sums of gram_acc_ld bit for bit
+ * (each entry H_ij + A_0i T_0j + A_1i T_1j + ... in row order), GRAM_TI x tj entries at a time
+ * in registers over all r rows, so that H is loaded and stored once instead of once per four
+ * rows; a tile's entries above the diagonal (or beyond n) are computed and dropped.  Compiled
+ * twice: tj = 4 for any x86-64 (SSE2) and, where the compiler can target it, tj = 8 with AVX2
+ * (the same operations on wider vectors: no fused multiply-add, no reordering, so the same
+ * bits), chosen at run time by gram_tiles. */
+#define DEFINE_GRAM_TILES(NAME, TJ, ATTR)                                                     \
+    ATTR static void NAME(const double *A, const double *T, double *H, int r, int n, int ld,  \
+                          int nh) {                                                           \
+        for (int i0 = 0; i0 < n; i0 += GRAM_TI) {                                             \
+            for (int j0 = 0; j0 < i0 + GRAM_TI && j0 < n; j0 += (TJ)) {                       \
+                double acc[GRAM_TI][TJ];                                                      \
+                for (int a = 0; a < GRAM_TI; a++)                                             \
+                    for (int b = 0; b < (TJ); b++) {                                          \
+                        int i = i0 + a, j = j0 + b;                                           \
+                        acc[a][b] = i < n && j <= i ? H[i * nh + j] : 0.0;                    \
+                    }                                                                         \
+                for (int p = 0; p < r; p++) {                                                 \
+                    const double *ap = A + (size_t)p * ld + i0, *tp = T + (size_t)p * ld + j0; \
+                    for (int a = 0; a < GRAM_TI; a++) {                                       \
+                        double av = ap[a];                                                    \
+                        for (int b = 0; b < (TJ); b++) acc[a][b] += av * tp[b];               \
+                    }                                                                         \
+                }                                                                             \
+                for (int a = 0; a < GRAM_TI; a++)                                             \
+                    for (int b = 0; b < (TJ); b++) {                                          \
+                        int i = i0 + a, j = j0 + b;                                           \
+                        if (i < n && j <= i) H[i * nh + j] = acc[a][b];                       \
+                    }                                                                         \
+            }                                                                                 \
+        }                                                                                     \
+    }
+
+DEFINE_GRAM_TILES(gram_tiles_base, 4, )
+#if defined(__GNUC__) && defined(__x86_64__)
+#define SG_AVX2 1
+DEFINE_GRAM_TILES(gram_tiles_avx2, 8, __attribute__((target("avx2"))))
+
+/* Whether the CPU has AVX2 and the environment does not set SYNERGRASP_NO_AVX2 (asked once;
+ * a race between threads writes the same answer; the variable lets the tests run the SSE2
+ * kernels on an AVX2 machine and compare their bits). */
+static int cpu_avx2(void) {
+    static int avx2 = -1;
+    if (avx2 < 0) {
+        const char *off = getenv("SYNERGRASP_NO_AVX2");
+        avx2 = __builtin_cpu_supports("avx2") && !(off != NULL && off[0] != '\0') ? 1 : 0;
+    }
+    return avx2;
+}
+#endif
+
+static void gram_tiles(const double *A, const double *T, double *H, int r, int n, int ld,
+                       int nh) {
+#ifdef SG_AVX2
+    if (cpu_avx2()) {
+        gram_tiles_avx2(A, T, H, r, n, ld, nh);
+        return;
+    }
+#endif
+    gram_tiles_base(A, T, H, r, n, ld, nh);
+}
+
+/* T = blockdiag(C_g) B (rows_block per group), compiled for any x86-64 and with AVX2 (the
+ * same operations: the same bits), chosen at run time as gram_tiles. */
+#define DEFINE_ROWS_T(NAME, ATTR)                                                              \
+    ATTR static void NAME(const Rows *R) {                                                     \
+        int nb = R->nb;                                                                        \
+        for (int g = 0; g < R->ng; g++) {                                                      \
+            int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);                      \
+            const double *Cg = R->C + R->coff[g], *Bg = R->Bp + (size_t)g0 * R->ld;            \
+            PER_CONE(n, rows_block(Cg, Bg, R->T + (size_t)g0 * R->ld, nb, R->ld, R->ld, n_));  \
+        }                                                                                      \
+    }
+DEFINE_ROWS_T(rows_T_base, )
+#ifdef SG_AVX2
+DEFINE_ROWS_T(rows_T_avx2, __attribute__((target("avx2"))))
+#endif
+
+static void rows_T(const Rows *R) {
+#ifdef SG_AVX2
+    if (cpu_avx2()) {
+        rows_T_avx2(R);
+        return;
+    }
+#endif
+    rows_T_base(R);
 }
 
 /* The lower triangle of H = G^T W^-2 G (identity: G^T G) from the structured rows. */
@@ -627,12 +800,17 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
                 pal[cnt] = aj;
                 R->ucol[cnt++] = (int)(rj - R->r);
             }
+            double *pw = R->pu + 3 * m;
             for (int j = 0; j < cnt; j++) {
                 int cj = R->ucol[j];
                 double pj = pa[j], vj = pv[j];
+                /* the products of w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2)
+                 * in one vectorised pass, then added */
+                double fa = vv4 * pj, fb = 2.0 * pj, fc = 2.0 * vj;
+                for (int i = 0; i < j; i++) pw[i] = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
                 for (int i = 0; i < j; i++) {
                     int ci = R->ucol[i];
-                    double w = (vv4 * pj * pa[i] - 2.0 * pj * pv[i] - 2.0 * vj * pa[i]) * e2;
+                    double w = pw[i];
                     if (ci == cj) H[cj * nx + cj] += 2.0 * w;
                     else if (cj > ci) H[cj * nx + ci] += w;
                     else H[ci * nx + cj] += w;
@@ -662,13 +840,8 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
         }
         a0 += n;
     }
-    int nb = R->nb, r = R->r;
-    for (int g = 0; g < R->ng; g++) { /* T = blockdiag(C_g) B */
-        int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);
-        const double *Cg = R->C + R->coff[g], *Bg = R->B + (size_t)g0 * nb;
-        PER_CONE(n, rows_block(Cg, Bg, R->T + (size_t)g0 * nb, nb, n_));
-    }
-    gram_acc(R->B, R->T, H, r, nb, nx); /* H += B^T T (symmetric, as C is) */
+    rows_T(R);
+    gram_tiles(R->Bp, R->T, H, R->r, R->nb, R->ld, nx); /* H += B^T T (symmetric, as C is) */
 }
 
 /* ------------------------------------------------------------------ the method ------- */
@@ -983,6 +1156,37 @@ void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64
     free(th), free(started);
 }
 
+/* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
+ * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
+ * h^T z < 0 (inf where G^T z = 0), else 0.  gz (nx,) scratch. */
+static double farkas_radius(const double *G, const double *h, const double *z, const Cone *K,
+                            int m, int nx, double *gz) {
+    double hz = 0.0;
+    for (int i = 0; i < m; i++) hz += h[i] * z[i];
+    int in = 1;
+    for (int i = 0; i < K->l; i++)
+        if (!(z[i] >= 0.0)) in = 0;
+    int a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        double t = 0.0;
+        for (int i = a + 1; i < a + n; i++) t += z[i] * z[i];
+        if (!(z[a] >= sqrt(t))) in = 0;
+        a += n;
+    }
+    if (!(in && hz < 0.0)) return 0.0;
+    for (int j = 0; j < nx; j++) gz[j] = 0.0;
+    for (int i = 0; i < m; i++) {
+        const double *g = G + (size_t)i * nx;
+        double zi = z[i];
+        for (int j = 0; j < nx; j++) gz[j] += g[j] * zi;
+    }
+    double n2 = 0.0;
+    for (int j = 0; j < nx; j++) n2 += gz[j] * gz[j];
+    double nrm = sqrt(n2);
+    return nrm > 0.0 ? -hz / nrm : INFINITY;
+}
+
 /* ------------------------------------------------------------------ Python binding --- */
 
 #include "_buffers.h"
@@ -1171,15 +1375,21 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
  * on the calling thread and certified (certify, as gfo_certificates) in one call: x (nx,),
  * z (m,), f (nf,), out (11,) written; owner (nf,) int64 the contact of each component of f that
  * is a force (-1: none, e.g. a soft finger's moment), whose norms ||f_i|| (each sum of squares
- * in component order) give the largest returned (the f_max check of the relaxation). */
+ * in component order) give the largest returned (the f_max check of the relaxation).
+ * With three more arguments (ref, alpha, gstart: the program's rows as multiples of rows of
+ * E or of unit vectors, as solve_rows' with B = E, gstart[-1] = nf) the method runs on those
+ * structured rows (the normal matrix per contact group) instead of the dense G, which is still
+ * assembled for the certificates.  Returns (status, iterations, largest contact force norm,
+ * infeasibility radius): the radius z proves (farkas_radius) where the status is INFEASIBLE,
+ * else 0. */
 static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     static const char fn[] = "solve_single";
-    if (nargs != 24) {
+    if (nargs != 24 && nargs != 27) {
         PyErr_SetString(PyExc_TypeError,
-                        "solve_single: expected 24 arguments (E, f0, neg_M, M_lim, G_fixed, c, q, "
-                        "spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
-                        "max_iter, refine, owner)");
+                        "solve_single: expected 24 or 27 arguments (E, f0, neg_M, M_lim, G_fixed, "
+                        "c, q, spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
+                        "max_iter, refine, owner[, ref, alpha, gstart])");
         return NULL;
     }
     long m = PyLong_AsLong(args[13]), nx = PyLong_AsLong(args[14]), l = PyLong_AsLong(args[15]);
@@ -1194,10 +1404,11 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         PyErr_SetString(PyExc_ValueError, "solve_single: sizes out of range");
         return NULL;
     }
-    Py_buffer v[14];
-    for (int i = 0; i < 14; i++) v[i].obj = NULL;
-    const Py_ssize_t d = sizeof(double);
-    Py_ssize_t nq = 0;
+    Py_buffer v[17];
+    for (int i = 0; i < 17; i++) v[i].obj = NULL;
+    const Py_ssize_t d = sizeof(double), i8 = sizeof(int64_t);
+    Py_ssize_t nq = 0, ng = 0;
+    const int rows = nargs == 27;
     int ok = get_buf(fn, args[0], &v[0], 0, d * nf * ne, "E");
     ok = ok && get_buf(fn, args[1], &v[1], 0, d * nf, "f0");
     ok = ok && get_buf(fn, args[2], &v[2], 0, d * m0 * nf, "neg_M");
@@ -1224,6 +1435,22 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         }
         if (!ok) PyErr_SetString(PyExc_ValueError, "solve_single: owner not in -1 .. nf - 1");
     }
+    if (ok && rows) { /* the structured rows: every index checked before it is used */
+        ok = get_buf(fn, args[24], &v[14], 0, i8 * m, "ref");
+        ok = ok && get_buf(fn, args[25], &v[15], 0, d * m, "alpha");
+        ok = ok && PyObject_GetBuffer(args[26], &v[16], PyBUF_C_CONTIGUOUS) == 0;
+        if (ok) {
+            const int64_t *gs = (const int64_t *)v[16].buf, *ref = (const int64_t *)v[14].buf;
+            ng = v[16].len / i8 - 1;
+            ok = v[16].len % i8 == 0 && ng >= 1 && gs[0] == 0 && gs[ng] == nf;
+            for (Py_ssize_t g = 0; ok && g < ng; g++) ok = gs[g + 1] >= gs[g];
+            for (long i = 0; ok && i < m; i++) ok = ref[i] < nf + nx;
+            if (!ok)
+                PyErr_SetString(PyExc_ValueError,
+                                "solve_single: gstart not 0 <= ... <= nf increasing from 0 to nf, "
+                                "or ref >= nf + nx");
+        }
+    }
     const int64_t *q = ok ? (const int64_t *)v[6].buf : NULL;
     const int64_t *spec = ok ? (const int64_t *)v[7].buf : NULL;
     if (ok && (cone_rows(l, q, nq) != m || spec[0] != l || !certify_spec_ok(spec, q, (long)nq, m))) {
@@ -1231,14 +1458,35 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
                         "solve_single: l + sum(q) != m, a cone < 1 or spec's rows out of range");
         ok = 0;
     }
-    double *buf = NULL, fnorm = 0.0;
+    double *buf = NULL, fnorm = 0.0, radius = 0.0;
+    int *iw = NULL;
     int st = 0, it = 0;
+    Rows R;
+    size_t work = work_size((int)m, (int)nx, (int)l, (int)nq), extra = (size_t)nk + (size_t)nx;
     if (ok) {
-        size_t need = (size_t)m * nx + 2 * (size_t)m + work_size((int)m, (int)nx, (int)l, (int)nq) +
-                      (size_t)nk;
+        size_t rd = 0;
+        if (rows) {
+            R.B = (const double *)v[0].buf;
+            R.alpha = (const double *)v[15].buf;
+            R.ref = (const int64_t *)v[14].buf;
+            R.r = (int)nf, R.nb = (int)ne, R.ng = (int)ng;
+            R.gstart = (const int64_t *)v[16].buf;
+            rd = rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m);
+            iw = (int *)malloc(sizeof(int) * ((size_t)nf + l + nq + ng + m + 1));
+        }
+        size_t need = (size_t)m * nx + 2 * (size_t)m + work + extra + rd;
         buf = (double *)malloc(sizeof(double) * need);
-        if (buf == NULL) {
+        if (buf == NULL || (rows && iw == NULL)) {
             PyErr_NoMemory();
+            ok = 0;
+        }
+    }
+    if (ok && rows) {
+        Cone K = {(int)l, (int)nq, q};
+        double *rw = buf + (size_t)m * nx + 2 * (size_t)m + work + extra;
+        if (!rows_setup(&R, &K, (int)m, rw, iw)) {
+            PyErr_SetString(PyExc_ValueError, "solve_single: a cone block mixes unit rows and "
+                                              "rows of E, or two groups");
             ok = 0;
         }
     }
@@ -1276,13 +1524,15 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
             h[i] = t + mi[nf + 1] * f_max;
         }
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
-        st = solve_one(G, NULL, h, (const double *)v[5].buf, &K, (int)m, (int)nx, tol, tol,
-                       (int)max_iter, (int)refine, (double *)v[8].buf, s, (double *)v[9].buf,
-                       &it, w);
+        st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
+                       (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
+                       s, (double *)v[9].buf, &it, w);
         certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
                 (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
                 (double *)v[10].buf, (double *)v[11].buf);
-        double *acc = w + work_size((int)m, (int)nx, (int)l, (int)nq); /* (nk,) */
+        double *acc = w + work; /* (nk,), then (nx,) for the radius */
+        if (st == INFEASIBLE)
+            radius = farkas_radius(G, h, (const double *)v[9].buf, &K, (int)m, (int)nx, acc + nk);
         const int64_t *ow = (const int64_t *)v[13].buf;
         const double *fv = (const double *)v[10].buf;
         for (long i = 0; i < nk; i++) acc[i] = 0.0;
@@ -1295,10 +1545,11 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         Py_END_ALLOW_THREADS;
     }
     free(buf);
-    for (int i = 0; i < 14; i++)
+    free(iw);
+    for (int i = 0; i < 17; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
-    return Py_BuildValue("(iid)", st, it, fnorm);
+    return Py_BuildValue("(iidd)", st, it, fnorm, radius);
 }
 
 static PyMethodDef methods[] = {
@@ -1318,11 +1569,12 @@ static struct PyModuleDef module = {
 };
 
 /* SOLVE_SINGLE_VERSION: 2 since solve_single takes the force components' contacts (owner) and
- * returns the largest contact force norm; a caller finding an older build (no attribute: 1)
- * does not call it (forces.batch.single: the program assembled, solved, certified apart). */
+ * returns the largest contact force norm, 3 since it takes the structured rows (optional) and
+ * returns the infeasibility radius; a caller finding an older build (no attribute: 1) does not
+ * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
     PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 2) < 0) {
+    if (mod != NULL && PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0) {
         Py_DECREF(mod);
         return NULL;
     }
