@@ -124,7 +124,8 @@ def run(args) -> int:
     reasons = ", ".join(f"{k} {v}" for k, v in sorted(res.reasons.items()))
     print(
         f"plan {args.method}: {res.budget} candidates ({res.evaluated} evaluated now, "
-        f"{res.replayed} read back) in {res.seconds:.1f} s ({rate:.2f}/s); {reasons}"
+        f"{res.replayed} read back) in {res.seconds:.1f} s ({rate:.2f}/s; set-up "
+        f"{res.setup_seconds:.1f} s, ranking {res.rank_seconds:.1f} s); {reasons}"
     )
     if not res.best:
         print("no force-closure grasp found; raise --budget or widen the search")

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import json
 import tempfile
-from collections import Counter
+import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from .preshape import LimitedPlanProblem
 from .quality import get_quality
 from .search import METHODS, run_search
 from .space import SearchSpace
-from .store import prepare, read_candidates
+from .store import Tally, prepare, read_candidates
 from .template import template_grasp
 
 
@@ -72,9 +73,13 @@ class PlanResult:
     best : tuple of PlannedGrasp
         The best ``n_best`` accepted candidates, best first.
     seconds : float
-        Wall time of the search (s).
+        Wall time of the search (s): asks, evaluations, tells and the candidates' files.
     problem : PlanProblem
         What was searched (object, space, quality).
+    setup_seconds, rank_seconds : float
+        Wall time before the search (s: the grasp file and object read, the output directory,
+        the optimisers with cma's import, the store with pyarrow's) and after it (the ranking
+        and the grasp files written).
     """
 
     out: Path
@@ -91,6 +96,8 @@ class PlanResult:
     best: tuple
     seconds: float
     problem: PlanProblem
+    setup_seconds: float = float("nan")
+    rank_seconds: float = float("nan")
 
     @property
     def best_quality(self) -> float:
@@ -258,6 +265,7 @@ def plan_grasps(
     -------
     PlanResult
     """
+    t_call = time.perf_counter()
     for name, v, lo in (("budget", budget, 1), ("n_best", n_best, 0), ("seed", seed, 0)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
             raise InputError(f"{name}: expected a whole number >= {lo}, got {v!r}")
@@ -290,8 +298,10 @@ def plan_grasps(
         progress,
         client,
     )
-    df = read_candidates(out)
-    best = _rank_and_write(problem, gf, Path(grasp).parent, df, out, n_best)
+    t_rank = time.perf_counter()
+    tally = cast(Tally, rep.tally)
+    accepted = tally.accepted()
+    best = _rank_and_write(problem, gf, Path(grasp).parent, accepted, out, n_best)
     q = problem.quality
     return PlanResult(
         out,
@@ -303,20 +313,21 @@ def plan_grasps(
         int(budget),
         rep.evaluated,
         rep.replayed,
-        int((df["status"] == "ok").sum()),
-        dict(Counter(df["status"])),
+        len(accepted),
+        tally.reasons(),
         best,
         rep.seconds,
         problem,
+        t_rank - t_call - rep.seconds,
+        time.perf_counter() - t_rank,
     )
 
 
-def _rank_and_write(problem, gf, base_dir, df, out: Path, n_best: int) -> tuple:
-    ok = df[df["status"] == "ok"].sort_values(
-        ["loss", "restart", "generation", "index"], kind="stable"
-    )
+def _rank_and_write(problem, gf, base_dir, accepted: list[dict], out: Path, n_best: int) -> tuple:
+    """Re-evaluate and write the best ``n_best`` distinct candidates of ``accepted`` (the
+    accepted candidates' :data:`~.store.RANK_COLUMNS`, best first: :meth:`.store.Tally.accepted`)."""
     best, seen, ranking = [], set(), []
-    for _, row in ok.iterrows():
+    for row in accepted:
         if len(best) >= n_best:
             break
         u = np.asarray(row["u"], float)

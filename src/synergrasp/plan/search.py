@@ -5,8 +5,9 @@ first ``N mod R`` get one more). Each restart asks its optimiser for a generatio
 generation is evaluated, handed to the store (:mod:`.store`: written on a background thread)
 and told back. In this process the restarts' next generations are evaluated as one batch
 (their closings in one lockstep); on a Dask cluster the restarts are dealt into one group per worker thread, and each group's next
-generations are one task (one batch), so the groups run in parallel while this process alone
-writes files (workers need no shared disk). Either way each candidate's evaluation reads no
+generations are one task (one batch, :func:`evaluate_round`: a worker sends back each
+generation's losses and Parquet table, not its grasp models), so the groups run in parallel
+while this process alone tells, asks and writes files (workers need no shared disk). Either way each candidate's evaluation reads no
 other's: statuses and reasons are those of one generation at a time, and losses agree with
 them to round-off (stacked model builds sum in another order; ``tests/test_plan_batch.py``,
 1e-9), so a run's candidates depend on its restarts and workers only through that round-off;
@@ -105,7 +106,6 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import cast
 
@@ -113,7 +113,15 @@ import numpy as np
 
 from ..errors import InputError
 from .evaluate import REJECT, PlanProblem, evaluate_generations
-from .store import GenerationWriter, read_generation, rows_of, stored_generations
+from .store import (
+    GenerationWriter,
+    Tally,
+    read_generation,
+    rows_of,
+    stored_generations,
+    summary,
+    table_of,
+)
 
 METHODS = ("cma", "random")
 #: CMA-ES's initial step in the box [-1, 1]^d (a fifth of its width).
@@ -229,11 +237,40 @@ def converged(stop, losses) -> bool:
 
 @dataclass(frozen=True)
 class SearchReport:
-    """What :func:`run_search` did: evaluations now / replayed from disk, time (s)."""
+    """What :func:`run_search` did: evaluations now / replayed from disk; ``seconds`` the
+    search's time (asks, evaluations, tells, the files' writes), ``setup_seconds`` the set-up
+    before it (the optimisers, with cma's import, the store's writer with pyarrow's); ``tally``
+    every candidate's status and the accepted ones' ranking columns (:class:`~.store.Tally`)."""
 
     evaluated: int
     replayed: int
     seconds: float
+    setup_seconds: float = 0.0
+    tally: Tally | None = None
+
+
+@dataclass(frozen=True)
+class Evaluated:
+    """One generation as :func:`evaluate_round` returns it: the losses (m,), the Parquet
+    table (:func:`~.store.table_of`), and the statuses and accepted rows
+    (:func:`~.store.summary`)."""
+
+    losses: np.ndarray
+    table: object
+    statuses: list
+    ok: list
+
+
+def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> list[Evaluated]:
+    """The generations ``Us`` of the (restart, generation) ``keys`` evaluated as one batch
+    (:func:`~.evaluate.evaluate_generations`), each turned into its table and summary where it
+    was evaluated: a Dask task sends back these, not the grasp models, and the process that
+    runs the search only tells, asks and queues the files."""
+    out = []
+    for (r, g), evs in zip(keys, evaluate_generations(problem, Us), strict=True):
+        rows = rows_of(evs, problem, method, r, g)
+        out.append(Evaluated(np.array([ev.loss for ev in evs]), table_of(rows), *summary(rows)))
+    return out
 
 
 def dask_client(workers: int | None, scheduler: str | None):
@@ -276,7 +313,6 @@ def run_search(
     scheduler: str | None = None,
     progress: bool = True,
     client=None,
-    on_generation: Callable | None = None,
 ) -> SearchReport:
     """Run (or replay and continue) the search into ``out`` (see the module docstring)."""
     import time
@@ -285,11 +321,14 @@ def run_search(
 
     if method not in METHODS:
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    t_setup = time.perf_counter()
     states = [
         Restart(method, problem.space.dim, seed, r, b)
         for r, b in enumerate(split_budget(budget, restarts))
     ]
     stored = stored_generations(out)
+    tally = Tally()
+    writer = GenerationWriter(out)
     bar = tqdm(
         total=budget,
         unit="cand",
@@ -315,34 +354,39 @@ def run_search(
                     "what the seeded optimiser asks now (another cma version?); start a new "
                     "output directory"
                 )
+            tally.add_stored(out, st.restart, st.generation)
             st.tell(U_s, loss)
             counts["replayed"] += len(U_s)
             bar.update(len(U_s))
         return None
 
-    writer = GenerationWriter(out)
+    def record(keys, done: list[Evaluated]) -> None:
+        """Queue a round's files (written while the search goes on) and tally it."""
+        writer.submit_tables([(r, g, e.table) for (r, g), e in zip(keys, done, strict=True)])
+        for (r, g), e in zip(keys, done, strict=True):
+            tally.add(r, g, e.statuses, e.ok)
+            counts["evaluated"] += len(e.losses)
+            bar.update(len(e.losses))
 
-    def finish(st: Restart, U, evs):
-        rows = rows_of(evs, problem, method, st.restart, st.generation)
-        writer.submit(st.restart, st.generation, rows)  # written while the search goes on
-        st.tell(U, np.array([ev.loss for ev in evs]))
-        counts["evaluated"] += len(evs)
-        bar.update(len(evs))
-        if on_generation is not None:
-            on_generation(st, evs)
+    def asked(group):
+        asks = [(st, U) for st in group if (U := replay(st)) is not None]
+        return asks, [(st.restart, st.generation) for st, _ in asks]
 
     own = None
     try:
         if client is None:
             client, own = dask_client(workers, scheduler)
+            t0 = time.perf_counter()  # a cluster's start is set-up, not search
         if client is None:
             # the restarts' next generations evaluated as one batch (their closings in one
             # lockstep): each restart has its own generator and each candidate's evaluation
-            # reads no other's (losses to round-off, module doc); the order of the writes changes
-            while asks := [(st, U) for st in states if (U := replay(st)) is not None]:
-                evs = evaluate_generations(problem, [U for _, U in asks])
-                for (st, U), ev in zip(asks, evs, strict=True):
-                    finish(st, U, ev)
+            # reads no other's (losses to round-off, module doc)
+            while (ak := asked(states))[0]:
+                asks, keys = ak
+                done = evaluate_round(problem, [U for _, U in asks], method, keys)
+                for (st, U), e in zip(asks, done, strict=True):
+                    st.tell(U, e.losses)
+                record(keys, done)
         else:
             from dask.distributed import as_completed
 
@@ -354,28 +398,36 @@ def run_search(
             n_groups = max(1, min(len(states), sum(threads.values())))
 
             def submit(group):
-                asks = [(st, U) for st in group if (U := replay(st)) is not None]
+                asks, keys = asked(group)
                 if asks:
                     Us = [U for _, U in asks]
-                    fut = client.submit(evaluate_generations, prob_f, Us, pure=False)
-                    futures[fut] = (group, asks)
+                    fut = client.submit(evaluate_round, prob_f, Us, method, keys, pure=False)
+                    futures[fut] = (group, asks, keys)
                     ac.add(fut)
 
             ac = as_completed()
             for g in range(n_groups):
                 submit(states[g::n_groups])
             for fut in ac:
-                group, asks = futures.pop(fut)
-                for (st, U), evs in zip(asks, fut.result(), strict=True):
-                    finish(st, U, evs)
+                group, asks, keys = futures.pop(fut)
+                done = fut.result()
                 fut.release()
-                submit(group)
+                for (st, U), e in zip(asks, done, strict=True):
+                    st.tell(U, e.losses)
+                submit(group)  # the group's next round goes out before this one's files
+                record(keys, done)
     finally:
         bar.close()
         try:
-            writer.close()  # every generation on disk before the candidates are read
+            writer.close()  # every generation on disk before the search returns
         finally:
             if own is not None and client is not None:  # own: the client was made here
                 client.close()
                 own.close()
-    return SearchReport(counts["evaluated"], counts["replayed"], time.perf_counter() - t0)
+    return SearchReport(
+        counts["evaluated"],
+        counts["replayed"],
+        time.perf_counter() - t0,
+        t0 - t_setup,
+        tally,
+    )

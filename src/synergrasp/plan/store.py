@@ -7,11 +7,14 @@ and its decoded values, status, reason, quality, loss, contacts, closure data, t
 is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
 :func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
 
-The search hands each generation's rows to a :class:`GenerationWriter`: it builds the table
-at once and leaves the encoding, the fsyncs and the rename to one background thread, in
-order, while the next generations are evaluated (pyarrow encodes without holding the
-interpreter, and an fsync waits on the disk, not the processor: up to several ms each on a
-busy disk, two per file); a file still appears only once it is on disk.
+The search hands each round's tables (the generations of the restarts evaluated together,
+:func:`table_of` their rows) to a :class:`GenerationWriter`, which leaves the encoding, the
+fsyncs and the renames to one background thread, in order, while the next round is evaluated
+(pyarrow encodes without holding the interpreter, and an fsync waits on the disk, not the
+processor: up to several ms each on a busy disk, two per file); a file still appears only
+once it is on disk. The final ranking needs no file: :class:`Tally` keeps each generation's
+statuses and its accepted candidates' ranking columns (:data:`RANK_COLUMNS`) in memory as the
+search goes (read back from the files only for the generations a resume replays).
 
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
 gives the same candidates; a generation whose file exists is told its stored losses instead of
@@ -147,7 +150,8 @@ def rows_of(evaluations, problem, method: str, restart: int, generation: int) ->
 _LIST_COLUMNS = ("u", "sigma", "dp", "omega", "posture")
 
 
-def _table(rows: list[dict]):
+def table_of(rows: list[dict]):
+    """The pyarrow table of one generation's rows (:func:`rows_of`; the list columns typed)."""
     import pyarrow as pa
 
     table = pa.Table.from_pylist(rows)
@@ -160,26 +164,31 @@ def _table(rows: list[dict]):
 
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
     """Write one generation's rows atomically."""
-    _write_table(_table(rows), out / "candidates" / gen_name(restart, generation))
+    _write_table(table_of(rows), out / "candidates" / gen_name(restart, generation))
 
 
 class GenerationWriter:
-    """:func:`write_generation` on one background thread in the order of :meth:`submit`
-    (the table is built by :meth:`submit` itself: that holds the interpreter; the encoding,
-    fsyncs and rename do not).
+    """:func:`write_generation` on one background thread in the order of the submits; the
+    tables are built by the caller (:func:`table_of`: that holds the interpreter; the
+    encoding, fsyncs and renames do not).
 
-    The search goes on while the files are written, at most :data:`BACKLOG` generations
-    behind it (:meth:`submit` waits for the oldest beyond that: a stalled disk slows the
-    search instead of piling finished work up in memory); a killed run loses only those
-    generations, which resume evaluates again (the replay asks the same candidates). An error
-    of a write is raised by the next :meth:`submit` or by :meth:`close`, which waits for every
-    file (use it as a context manager)."""
+    The search goes on while the files are written, at most :data:`BACKLOG` submits (each a
+    round: the generations evaluated together) behind it (a submit waits for the oldest beyond
+    that: a stalled disk slows the search instead of piling finished work up in memory); a
+    killed run loses only those generations, which resume evaluates again (the replay asks
+    the same candidates). A round is one unit of the thread's queue so that the search does
+    not wait on the files of the round it has just finished: with 8 restarts a round is 8
+    files, and a bound counted in files (4) made every round wait for half its own writes.
+    An error of a write is raised by the next submit or by :meth:`close`, which waits for
+    every file (use it as a context manager)."""
 
-    #: Generations queued at most (written or not) before :meth:`submit` waits.
+    #: Submits (rounds) queued at most (written or not) before the next submit waits.
     BACKLOG = 4
 
     def __init__(self, out: Path):
         from concurrent.futures import ThreadPoolExecutor
+
+        import pyarrow.parquet  # noqa: F401  (imported here, before the search is timed)
 
         self.out = Path(out)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan-store")
@@ -187,12 +196,17 @@ class GenerationWriter:
 
     def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
         """Queue one generation's rows (not changed afterwards)."""
+        self.submit_tables([(restart, generation, table_of(rows))])
+
+    def submit_tables(self, tables: list[tuple[int, int, object]]) -> None:
+        """Queue one round: ``(restart, generation, table)`` each (:func:`table_of`), written
+        in this order."""
         self._check()
         while len(self._futures) >= self.BACKLOG:  # the oldest first: files in order
             self._futures.pop(0).result()
-        table = _table(rows)
-        path = self.out / "candidates" / gen_name(restart, generation)
-        self._futures.append(self._pool.submit(_write_table, table, path))
+        cand = self.out / "candidates"
+        items = [(t, cand / gen_name(r, g)) for r, g, t in tables]
+        self._futures.append(self._pool.submit(_write_tables, items))
 
     def _check(self) -> None:
         done = [f for f in self._futures if f.done()]
@@ -212,6 +226,11 @@ class GenerationWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _write_tables(items) -> None:
+    for table, path in items:
+        _write_table(table, path)
 
 
 def _write_table(table, path: Path) -> None:
@@ -254,3 +273,47 @@ def read_candidates(out):
     tables = [pq.read_table(out / "candidates" / gen_name(*g)) for g in gens]
     table = pa.concat_tables(tables, promote_options="default")  # older files: null postures
     return table.to_pandas()
+
+
+#: The columns the final ranking reads (``planner._rank_and_write``), kept in memory by
+#: :class:`Tally` for the accepted candidates.
+RANK_COLUMNS = ("restart", "generation", "index", "u", "quality", "loss", "contacts")
+
+
+def summary(rows: list[dict]) -> tuple[list[str], list[dict]]:
+    """One generation's statuses and its accepted (``"ok"``) rows cut to :data:`RANK_COLUMNS`."""
+    ok = [{c: r[c] for c in RANK_COLUMNS} for r in rows if r["status"] == "ok"]
+    return [r["status"] for r in rows], ok
+
+
+class Tally:
+    """What the final ranking needs of every evaluated candidate, gathered during the search
+    instead of reread from the files after it: per generation the candidates' statuses and
+    the accepted ones' :data:`RANK_COLUMNS` (a few hundred bytes per accepted candidate)."""
+
+    def __init__(self):
+        self._gens: dict[tuple[int, int], tuple[list[str], list[dict]]] = {}
+
+    def add(self, restart: int, generation: int, statuses: list[str], ok: list[dict]) -> None:
+        self._gens[(restart, generation)] = (statuses, ok)
+
+    def add_stored(self, out: Path, restart: int, generation: int) -> None:
+        """The same from a stored generation's file (a replayed one)."""
+        import pyarrow.parquet as pq
+
+        path = Path(out) / "candidates" / gen_name(restart, generation)
+        rows = pq.read_table(path, columns=["status", *RANK_COLUMNS]).to_pylist()
+        self.add(restart, generation, *summary(rows))
+
+    def reasons(self) -> dict:
+        """Candidates per status, in the order of first appearance by (restart, generation,
+        index), as ``Counter(read_candidates(out)["status"])``."""
+        from collections import Counter
+
+        return dict(Counter(s for key in sorted(self._gens) for s in self._gens[key][0]))
+
+    def accepted(self) -> list[dict]:
+        """The accepted candidates' rows, best first: by loss, then restart, generation and
+        index (as the stable sort of :func:`read_candidates`' accepted rows on those keys)."""
+        rows = [r for key in sorted(self._gens) for r in self._gens[key][1]]
+        return sorted(rows, key=lambda r: (r["loss"], r["restart"], r["generation"], r["index"]))

@@ -1,0 +1,126 @@
+"""A whole planner run's bookkeeping: the ranking kept in memory (plan.store.Tally) is the one
+the candidate files give, after a resume too; the writer's queue counted in rounds; the set-up
+and ranking times reported beside the search's."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("coal")
+pytest.importorskip("cma")
+pytest.importorskip("pyarrow")
+
+from synergrasp.plan import plan_grasps, read_candidates
+from synergrasp.plan import store as store_mod
+from synergrasp.plan.store import GenerationWriter, stored_generations, table_of
+
+TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+SPHERE = "sphere:r=0.035"
+KW: dict = {"budget": 96, "seed": 2, "restarts": 3, "n_best": 4}
+
+
+def from_files(out: Path, n_best: int):
+    """The ranking as read back from the files (pandas' stable sort of the accepted rows on
+    loss, restart, generation, index; the first n_best distinct candidates) and the statuses."""
+    df = read_candidates(out)
+    ok = df[df["status"] == "ok"].sort_values(
+        ["loss", "restart", "generation", "index"], kind="stable"
+    )
+    picked, seen = [], set()
+    for _, row in ok.iterrows():
+        key = np.asarray(row["u"], float).tobytes()
+        if key in seen:
+            continue
+        seen.add(key)
+        picked.append(row)
+        if len(picked) == n_best:
+            break
+    return df, picked
+
+
+def assert_ranked_as_the_files(res) -> None:
+    df, picked = from_files(res.out, KW["n_best"])
+    assert list(res.reasons.items()) == list(Counter(df["status"]).items())  # order too
+    assert res.accepted == int((df["status"] == "ok").sum()) > KW["n_best"]
+    assert len(res.best) == KW["n_best"]
+    for b, row in zip(res.best, picked, strict=True):
+        assert (b.restart, b.generation, b.index) == (
+            int(row["restart"]),
+            int(row["generation"]),
+            int(row["index"]),
+        )
+        np.testing.assert_array_equal(b.u, np.asarray(row["u"], float))
+        assert b.quality == pytest.approx(row["quality"], rel=1e-9)  # re-evaluated
+    qualities = [b.quality for b in res.best]
+    assert qualities == sorted(qualities, reverse=True)  # barrier: larger is better
+
+
+def test_the_ranking_kept_in_memory_is_the_files_ranking_after_a_resume_too(tmp_path):
+    a = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "a", **KW)
+    assert a.evaluated == 96 and a.replayed == 0
+    assert_ranked_as_the_files(a)
+    # kill: the last four generations of restart 0 and two of restart 2 lost; the resumed
+    # run tallies the replayed generations from their files and the rest as it evaluates them
+    cand = a.out / "candidates"
+    lost = [*sorted(cand.glob("gen-000-*.parquet"))[-4:], *sorted(cand.glob("gen-002-*"))[-2:]]
+    for p in lost:
+        p.unlink()
+    c = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=a.out, resume=True, **KW)
+    assert c.evaluated == 6 * 8 and c.replayed == 96 - 6 * 8
+    assert_ranked_as_the_files(c)
+    assert [b.u.tolist() for b in c.best] == [b.u.tolist() for b in a.best]
+    assert c.reasons == a.reasons
+
+
+def test_set_up_and_ranking_times_are_reported_beside_the_search():
+    t0 = time.perf_counter()
+    res = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", budget=16, restarts=1, n_best=1)
+    wall = time.perf_counter() - t0
+    parts = (res.setup_seconds, res.seconds, res.rank_seconds)
+    assert all(np.isfinite(parts)) and min(parts) > 0
+    assert sum(parts) <= wall
+
+
+@pytest.fixture
+def gated(monkeypatch):
+    """Each file write waits for ``gate``; the names written, in order."""
+    gate, written, real = threading.Event(), [], store_mod._write_table
+
+    def write(table, path):
+        assert gate.wait(30)
+        real(table, path)
+        written.append(path.name)
+
+    monkeypatch.setattr(store_mod, "_write_table", write)
+    return gate, written
+
+
+def test_the_writers_queue_holds_rounds_in_order(gated, tmp_path):
+    """BACKLOG rounds of 8 generations queue without waiting while no file can be written;
+    the next round waits until the disk goes on; every file lands in submit order."""
+    gate, written = gated
+    (tmp_path / "candidates").mkdir()
+    rows = [{"restart": 0, "generation": 0, "index": 0, "u": [0.5], "status": "ok"}]
+    table = table_of(rows)
+    rounds = [[(r, g, table) for r in range(8)] for g in range(GenerationWriter.BACKLOG + 1)]
+    writer = GenerationWriter(tmp_path)
+    first = threading.Thread(target=lambda: [writer.submit_tables(t) for t in rounds[:-1]])
+    first.start()
+    first.join(30)
+    assert not first.is_alive() and written == []  # queued, nothing written, no wait
+    last = threading.Thread(target=writer.submit_tables, args=(rounds[-1],))
+    last.start()
+    last.join(0.2)
+    assert last.is_alive()  # BACKLOG rounds queued: the next one waits for the oldest
+    gate.set()
+    last.join(30)
+    writer.close()
+    order = [store_mod.gen_name(r, g) for t in rounds for r, g, _ in t]
+    assert written == order
+    assert stored_generations(tmp_path) == {(r, g) for t in rounds for r, g, _ in t}
