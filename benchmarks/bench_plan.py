@@ -337,15 +337,7 @@ def part1(
             f"{rate_p / rate_1:5.2f}"
         )
     if run_budget:
-        fast, slow = whole_runs(run_budget, together, 2)
-        print(
-            f"  whole plan_grasps runs (budget {run_budget}, {together} restarts, seed 0; the "
-            f"search's time): {max(fast):8.1f} /s  baseline (files written in the search loop) "
-            f"{max(slow):8.1f} /s  ratio {max(fast) / max(slow):5.2f}  (best of 2 each: "
-            f"{', '.join(f'{v:.1f}' for v in fast)} / {', '.join(f'{v:.1f}' for v in slow)}); "
-            f"against the evaluation alone in batches of {together * pop}: "
-            f"{max(fast) / big_rate:.2f}"
-        )
+        whole_runs(problem, run_budget, together, big_rate, pop, processes)
     print(
         f"  TARGET {TARGET:.0f} evaluations/s: generations of {pop} {rate:.1f} /s "
         f"({rate / TARGET:.3f}), batches of {together * pop} {big_rate:.1f} /s "
@@ -361,46 +353,145 @@ def part1(
 
 class _InlineWriter:
     """The baseline of :func:`whole_runs`: each generation's file written, fsynced and renamed
-    in the search loop (:func:`synergrasp.plan.store.write_generation`, as before the
-    background :class:`~synergrasp.plan.store.GenerationWriter`)."""
+    in the search loop (as before the background
+    :class:`~synergrasp.plan.store.GenerationWriter`)."""
 
     def __init__(self, out):
         self.out = out
 
-    def submit(self, restart, generation, rows):
-        from synergrasp.plan.store import write_generation
+    def submit_tables(self, tables):
+        from synergrasp.plan import store
 
-        write_generation(self.out, restart, generation, rows)
+        for r, g, table in tables:
+            store._write_table(table, self.out / "candidates" / store.gen_name(r, g))
 
     def close(self):
         pass
 
 
-def whole_runs(budget: int, restarts: int, reps: int) -> tuple[list[float], list[float]]:
-    """Evaluations per second of whole ``plan_grasps`` runs (paradigmatic hand, 35 mm sphere,
-    k = 2, barrier, seed 0, ``restarts``; the search's time, ``PlanResult.seconds``: asks,
-    evaluations, tells and the candidate files) with the files written on the store's
-    background thread and, in turn, written in the search loop (the baseline): ``reps`` of
-    each, the best seed-0 quality checked equal."""
-    from synergrasp.plan import search
+def _run(budget: int, restarts: int, out: Path, client=None):
+    """One whole seeded run (paradigmatic hand, 35 mm sphere, k = 2, barrier, seed 0)."""
+    return plan_grasps(
+        TEMPLATE, OBJECTS["sphere r 35 mm"], 2, "barrier", budget, 0, out,
+        restarts=restarts, n_best=1, client=client,
+    )  # fmt: skip
 
-    fast, slow, best = [], [], set()
-    store_writer = search.GenerationWriter
-    for _ in range(reps):
-        for rates, writer in ((fast, store_writer), (slow, _InlineWriter)):
-            search.GenerationWriter = writer
-            try:
-                with tempfile.TemporaryDirectory() as d:
-                    r = plan_grasps(
-                        TEMPLATE, OBJECTS["sphere r 35 mm"], 2, "barrier", budget, 0,
-                        Path(d) / "run", restarts=restarts, n_best=1,
-                    )  # fmt: skip
-            finally:
-                search.GenerationWriter = store_writer
-            rates.append(budget / r.seconds)
-            best.add(r.best_quality)
-    assert len(best) == 1, f"the runs found different best grasps: {best}"
-    return fast, slow
+
+def _same_table(a, b) -> tuple[int, int]:
+    """Candidates of two runs' tables with the same u, status, reason and quality (exactly:
+    NaN where rejected), and the count."""
+    same = (
+        (np.stack(a["u"]) == np.stack(b["u"])).all(axis=1)
+        & (a["status"].to_numpy() == b["status"].to_numpy())
+        & (a["reason"].to_numpy() == b["reason"].to_numpy())
+        & ((a["quality"] == b["quality"]) | (a["quality"].isna() & b["quality"].isna())).to_numpy()
+    )
+    return int(same.sum()), len(a)
+
+
+def replayed_evaluation(problem, df) -> tuple[float, int]:
+    """Evaluations per second of a run's own candidates (its table ``df``) evaluated alone, in
+    the run's batches (generation g of every restart together, as the in-process search
+    evaluates them: :func:`evaluate_generations`), and how many got the table's status and
+    quality exactly."""
+    same, t = 0, 0.0
+    for _, gen in df.groupby("generation", sort=True):
+        parts = [part for _, part in gen.groupby("restart", sort=True)]
+        Us = [np.stack(part["u"]) for part in parts]
+        t0 = time.perf_counter()
+        evs = evaluate_generations(problem, Us)
+        t += time.perf_counter() - t0
+        for part, gen_evs in zip(parts, evs, strict=True):
+            for (_, row), ev in zip(part.iterrows(), gen_evs, strict=True):
+                q = row["quality"]
+                same += ev.status == row["status"] and (
+                    ev.quality == q or (np.isnan(q) and np.isnan(ev.quality))
+                )
+    return len(df) / t, same
+
+
+def whole_runs(problem, budget: int, together: int, batch_rate: float, pop: int, workers: int):
+    """Whole ``plan_grasps`` runs (paradigmatic hand, 35 mm sphere, k = 2, barrier, seed 0,
+    ``together`` restarts; the search's time, ``PlanResult.seconds``: asks, evaluations, tells
+    and the candidate files; the set-up and the ranking beside it) in this process (best of
+    2) and on a LocalCluster of ``workers`` single-threaded workers (best of 2, the cluster
+    started outside the timing), against: the evaluation alone in batches of ``together``
+    generations measured above (``batch_rate``); the same run's candidates evaluated alone in
+    its own batches; the files written in the search loop (one run); the in-process run."""
+    from dask.distributed import Client
+
+    from synergrasp.plan import search
+    from synergrasp.plan.search import local_cluster
+
+    runs, tables = {"in process": [], "files in the loop": [], "dask": []}, {}
+    with tempfile.TemporaryDirectory() as d:
+        for i in range(2):
+            r = _run(budget, together, Path(d) / f"a{i}")
+            runs["in process"].append(r)
+        tables["in process"] = r.candidates()
+        store_writer = search.GenerationWriter
+        search.GenerationWriter = _InlineWriter
+        try:
+            runs["files in the loop"].append(_run(budget, together, Path(d) / "inline"))
+        finally:
+            search.GenerationWriter = store_writer
+        replay_rate, replay_same = replayed_evaluation(problem, tables["in process"])
+        if workers > 1:
+            with local_cluster(workers) as cluster, Client(cluster) as client:
+                _run(8 * together, together, Path(d) / "warm", client)  # the workers' imports
+                for i in range(2):
+                    runs["dask"].append(_run(budget, together, Path(d) / f"d{i}", client))
+            tables["dask"] = runs["dask"][-1].candidates()
+    rate = {k: [budget / r.seconds for r in v] for k, v in runs.items()}
+    best = {k: max(v) for k, v in rate.items() if v}
+    each = lambda k: ", ".join(f"{v:.1f}" for v in rate[k])  # noqa: E731
+    qualities = {r.best_quality for v in runs.values() for r in v}
+    a = runs["in process"][0]
+    print(
+        f"  whole plan_grasps runs (budget {budget}, {together} restarts, seed 0; the search's "
+        f"time, PlanResult.seconds; set-up {a.setup_seconds:.2f} s and ranking "
+        f"{a.rank_seconds:.2f} s beside it; best quality {', '.join(map(repr, qualities))}):"
+    )
+    b = best["in process"]
+    print(
+        f"    in process       {b:8.1f} /s  baseline: the evaluation alone in batches of "
+        f"{together * pop} (random candidates, above) {batch_rate:8.1f} /s  ratio "
+        f"{b / batch_rate:5.2f}   (best of {each('in process')})"
+    )
+    print(
+        f"    in process       {b:8.1f} /s  baseline: the run's own candidates evaluated alone "
+        f"in its batches {replay_rate:8.1f} /s  ratio {b / replay_rate:5.2f}   (same status and "
+        f"quality, exactly: {replay_same}/{budget})"
+    )
+    slow = best["files in the loop"]
+    print(
+        f"    in process       {b:8.1f} /s  baseline: the files written in the search loop "
+        f"{slow:8.1f} /s  ratio {b / slow:5.2f}"
+    )
+    if "dask" in best:
+        dk = best["dask"]
+        same, n = _same_table(tables["dask"], tables["in process"])
+        groups = min(together, workers)
+        print(
+            f"    {workers} Dask workers   {dk:8.1f} /s  baseline: in process {b:8.1f} /s  ratio "
+            f"{dk / b:5.2f}   (best of {each('dask')}; {groups} groups of {together // groups} "
+            f"restarts: batches of {together // groups * pop}; the in-process table's u, "
+            f"status, reason and quality exactly: {same}/{n})"
+        )
+        print(
+            f"    {workers} Dask workers   {dk:8.1f} /s  baseline: the evaluation alone in "
+            f"batches of {together * pop} in one process {batch_rate:8.1f} /s  ratio "
+            f"{dk / batch_rate:5.2f}"
+        )
+    print(
+        f"  TARGET {TARGET:.0f} evaluations/s, whole runs: in process {b:.1f} /s "
+        f"({b / TARGET:.3f})"
+        + (
+            f", {workers} Dask workers {best['dask']:.1f} /s ({best['dask'] / TARGET:.3f})"
+            if "dask" in best
+            else ""
+        )
+    )
 
 
 #: The comparison's rows: (hand, template, object label, object spec, k, quality).
@@ -519,7 +610,7 @@ def main() -> None:
     ap.add_argument(
         "--run-budget",
         type=int,
-        default=1600,
+        default=4800,
         help="budget of the whole plan_grasps runs timed (0: none)",
     )
     ap.add_argument(

@@ -18,7 +18,8 @@ pytest.importorskip("pyarrow")
 
 from synergrasp.plan import plan_grasps, read_candidates
 from synergrasp.plan import store as store_mod
-from synergrasp.plan.store import GenerationWriter, stored_generations, table_of
+from synergrasp.plan.planner import make_problem
+from synergrasp.plan.store import GenerationWriter, rows_of, stored_generations, table_of
 
 TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
 SPHERE = "sphere:r=0.035"
@@ -106,8 +107,9 @@ def test_the_writers_queue_holds_rounds_in_order(gated, tmp_path):
     the next round waits until the disk goes on; every file lands in submit order."""
     gate, written = gated
     (tmp_path / "candidates").mkdir()
-    rows = [{"restart": 0, "generation": 0, "index": 0, "u": [0.5], "status": "ok"}]
-    table = table_of(rows)
+    problem, _, _ = make_problem(TEMPLATE, SPHERE, 2, "f2")
+    U = np.random.default_rng(4).uniform(-1, 1, (4, problem.space.dim))
+    table = table_of(rows_of([problem.evaluate(u) for u in U], problem, "cma", 0, 0))
     rounds = [[(r, g, table) for r in range(8)] for g in range(GenerationWriter.BACKLOG + 1)]
     writer = GenerationWriter(tmp_path)
     first = threading.Thread(target=lambda: [writer.submit_tables(t) for t in rounds[:-1]])

@@ -24,6 +24,7 @@ any moment loses at most the generations in flight and never evaluates a stored 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import re
@@ -37,29 +38,34 @@ from ..io.atomic import atomic_write_bytes
 
 FORMAT = "synergrasp-plan/1"
 _GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")
-COLUMNS = (
-    "method",
-    "restart",
-    "generation",
-    "index",
-    "u",
-    "sigma",
-    "dp",
-    "omega",
-    "status",
-    "reason",
-    "quality",
-    "loss",
-    "n_contacts",
-    "contacts",
-    "touched",
-    "max_penetration",
-    "margin",
-    "rank_G",
-    "e_s",
-    "posture",
-    "seconds",
-)
+#: The Parquet columns (:func:`rows_of`) and their types (pyarrow aliases; ``"list"``:
+#: list<double>), given rather than inferred from each generation's rows: every generation
+#: file has the same schema, so they concatenate (a list column where every value is None, a
+#: generation whose closings all failed: no posture, is still list<double>), and the table is
+#: built without pyarrow inferring each column (a third less time than inferring them).
+COLUMNS = {
+    "method": "string",
+    "restart": "int64",
+    "generation": "int64",
+    "index": "int64",
+    "u": "list",
+    "sigma": "list",
+    "dp": "list",
+    "omega": "list",
+    "status": "string",
+    "reason": "string",
+    "quality": "float64",
+    "loss": "float64",
+    "n_contacts": "int64",
+    "contacts": "string",
+    "touched": "string",
+    "max_penetration": "float64",
+    "margin": "float64",
+    "rank_G": "int64",
+    "e_s": "int64",
+    "posture": "list",
+    "seconds": "float64",
+}
 
 
 def gen_name(restart: int, generation: int) -> str:
@@ -144,22 +150,20 @@ def rows_of(evaluations, problem, method: str, restart: int, generation: int) ->
     return rows
 
 
-#: List columns of the Parquet rows (:func:`rows_of`): typed list<double> even in a generation
-#: where every value is None (all its closings failed: no posture), so that every generation
-#: file has the same schema and they concatenate.
-_LIST_COLUMNS = ("u", "sigma", "dp", "omega", "posture")
+@functools.cache
+def _schema():
+    """The pyarrow schema of :data:`COLUMNS`."""
+    import pyarrow as pa
+
+    made = {"list": pa.list_(pa.float64())}
+    return pa.schema([(c, made.get(t) or pa.type_for_alias(t)) for c, t in COLUMNS.items()])
 
 
 def table_of(rows: list[dict]):
-    """The pyarrow table of one generation's rows (:func:`rows_of`; the list columns typed)."""
+    """The pyarrow table of one generation's rows (:func:`rows_of`), typed by :data:`COLUMNS`."""
     import pyarrow as pa
 
-    table = pa.Table.from_pylist(rows)
-    for i, f in enumerate(table.schema):
-        if f.name in _LIST_COLUMNS and pa.types.is_null(f.type):
-            col = pa.array([None] * len(table), type=pa.list_(pa.float64()))
-            table = table.set_column(i, f.name, col)
-    return table
+    return pa.Table.from_pylist(rows, schema=_schema())
 
 
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
