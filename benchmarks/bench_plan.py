@@ -421,7 +421,7 @@ def whole_runs(problem, budget: int, together: int, batch_rate: float, pop: int,
     from dask.distributed import Client
 
     from synergrasp.plan import search
-    from synergrasp.plan.search import local_cluster
+    from synergrasp.plan.cluster import local_cluster
 
     runs, tables = {"in process": [], "files in the loop": [], "dask": []}, {}
     with tempfile.TemporaryDirectory() as d:

@@ -188,12 +188,12 @@ def test_restarts_evaluated_together_equal_restarts_one_by_one(grasp_file, tmp_p
     """The in-process search evaluates the restarts' next generations as one batch
     (``evaluate_generations``); with each generation evaluated on its own instead, the run asks
     the same candidates and gets the same losses and statuses."""
-    from synergrasp.plan import evaluate, search
+    from synergrasp.plan import cluster, evaluate
 
     kw = {"budget": 24, "seed": 5, "restarts": 3, "n_best": 1}
     a = plan_grasps(grasp_file, SPHERE, 2, "f2", out=tmp_path / "a", **kw)
     monkeypatch.setattr(
-        search,
+        cluster,
         "evaluate_generations",
         lambda problem, Us: [evaluate.evaluate_batch(problem, U) for U in Us],
     )

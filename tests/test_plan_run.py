@@ -45,11 +45,11 @@ def from_files(out: Path, n_best: int):
     return df, picked
 
 
-def assert_ranked_as_the_files(res) -> None:
-    df, picked = from_files(res.out, KW["n_best"])
+def assert_ranked_as_the_files(res, n_best: int = KW["n_best"]) -> None:
+    df, picked = from_files(res.out, n_best)
     assert list(res.reasons.items()) == list(Counter(df["status"]).items())  # order too
-    assert res.accepted == int((df["status"] == "ok").sum()) > KW["n_best"]
-    assert len(res.best) == KW["n_best"]
+    assert res.accepted == int((df["status"] == "ok").sum()) > n_best
+    assert len(res.best) == n_best
     for b, row in zip(res.best, picked, strict=True):
         assert (b.restart, b.generation, b.index) == (
             int(row["restart"]),
@@ -126,3 +126,67 @@ def test_the_writers_queue_holds_rounds_in_order(gated, tmp_path):
     order = [store_mod.gen_name(r, g) for t in rounds for r, g, _ in t]
     assert written == order
     assert stored_generations(tmp_path) == {(r, g) for t in rounds for r, g, _ in t}
+
+
+@pytest.fixture(scope="module")
+def client():
+    """Two single-threaded workers of the planner's own LocalCluster (plan.cluster)."""
+    pytest.importorskip("distributed")
+    from dask.distributed import Client
+
+    from synergrasp.plan.cluster import local_cluster
+
+    with local_cluster(2) as cluster, Client(cluster) as c:
+        yield c
+
+
+def test_the_planners_workers_keep_glibcs_heap_trimming(client):
+    """Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in the workers it spawns (a default
+    LocalCluster's workers have it); the planner's cluster leaves the process's own value."""
+    import os
+
+    from dask.distributed import Client, LocalCluster
+
+    here = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    got = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert len(got) == 2 and set(got.values()) == {here}
+    if here is None:
+        with (
+            LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as plain,
+            Client(plain) as c,
+        ):
+            assert set(c.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_")).values()) == {
+                "65536"
+            }
+
+
+def test_restarts_advanced_on_workers_ask_the_in_process_candidates(client, tmp_path, monkeypatch):
+    """Two restarts of 48 (d = 5: six generations of 8, the last one elitist) on two workers,
+    ROUNDS = 4 rounds per task: a restart is pickled to a worker between tasks and its
+    elitist recombines a genotype found in an earlier task. The candidates are the
+    in-process run's exactly (a generation asked in this process and told on a worker is
+    told without its genotypes, pycma's archive being keyed by a per-process hash, and asks
+    others from generation 1 on); then a resume on the workers with a gap in the files
+    (restart 0's generation 2, restart 1's last two) evaluates exactly those."""
+    from synergrasp.plan import cluster
+
+    monkeypatch.setattr(cluster, "ROUNDS", 4)
+    kw = {"budget": 96, "seed": 1, "restarts": 2, "n_best": 2}
+    a = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "a", **kw)
+    d = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "d", client=client, **kw)
+    da, dd = read_candidates(a.out), read_candidates(d.out)
+    assert len(da) == len(dd) == 96 and d.evaluated == 96
+    np.testing.assert_array_equal(np.stack(dd["u"]), np.stack(da["u"]))
+    np.testing.assert_allclose(dd["loss"], da["loss"], rtol=1e-12)
+    assert list(dd["status"]) == list(da["status"]) and d.reasons == a.reasons
+    assert [b.u.tolist() for b in d.best] == [b.u.tolist() for b in a.best]
+    cand = d.out / "candidates"
+    gone = [cand / "gen-000-00002.parquet", *sorted(cand.glob("gen-001-*"))[-2:]]
+    for p in gone:
+        p.unlink()
+    c = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=d.out, resume=True, client=client, **kw)
+    assert c.evaluated == 3 * 8 and c.replayed == 96 - 3 * 8
+    dc = read_candidates(c.out)
+    np.testing.assert_array_equal(np.stack(dc["u"]), np.stack(da["u"]))
+    np.testing.assert_allclose(dc["loss"], da["loss"], rtol=1e-9)
+    assert_ranked_as_the_files(c, 2)

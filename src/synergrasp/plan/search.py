@@ -4,10 +4,10 @@ The budget ``N`` (candidate evaluations) is split over ``restarts`` independent 
 first ``N mod R`` get one more). Each restart asks its optimiser for a generation, the
 generation is evaluated, handed to the store (:mod:`.store`: written on a background thread)
 and told back. In this process the restarts' next generations are evaluated as one batch
-(their closings in one lockstep); on a Dask cluster the restarts are dealt into one group per worker thread, and each group's next
-generations are one task (one batch, :func:`evaluate_round`: a worker sends back each
-generation's losses and Parquet table, not its grasp models), so the groups run in parallel
-while this process alone tells, asks and writes files (workers need no shared disk). Either way each candidate's evaluation reads no
+(their closings in one lockstep); on a Dask cluster the restarts are dealt into one group per
+worker thread, and a task advances a group a few rounds (evaluate its generations as one
+batch, tell, ask: :mod:`.cluster`), so the groups run in parallel while this process alone
+writes the files (workers need no shared disk). Either way each candidate's evaluation reads no
 other's: statuses and reasons are those of one generation at a time, and losses agree with
 them to round-off (stacked model builds sum in another order; ``tests/test_plan_batch.py``,
 1e-9), so a run's candidates depend on its restarts and workers only through that round-off;
@@ -107,21 +107,13 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 
 from ..errors import InputError
-from .evaluate import REJECT, PlanProblem, evaluate_generations
-from .store import (
-    GenerationWriter,
-    Tally,
-    read_generation,
-    rows_of,
-    stored_generations,
-    summary,
-    table_of,
-)
+from .cluster import Evaluated, dask_client, evaluate_round, run_groups
+from .evaluate import REJECT, PlanProblem
+from .store import GenerationWriter, Tally, read_generation, stored_generations
 
 METHODS = ("cma", "random")
 #: CMA-ES's initial step in the box [-1, 1]^d (a fifth of its width).
@@ -183,14 +175,13 @@ class Restart:
         self.pop = popsize(self.dim) * IPOP_FACTOR**self.run
         self.runs.append((self.generation, self.pop))
         u0 = self.rng.uniform(-U0, U0, self.dim)
-        rng = self.rng
         opts = {
             "bounds": [-1.0, 1.0],
             "popsize": self.pop,
             "CMA_elitist": self.elitist,
             "seed": np.nan,
             "verbose": -9,
-            "randn": lambda lam, n: rng.standard_normal((lam, n)),
+            "randn": _Normal(self.rng),
         }
         self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
 
@@ -222,6 +213,17 @@ class Restart:
             self._new_run()
 
 
+class _Normal:
+    """pycma's ``randn``: ``lam`` standard normal samples in ``n`` dimensions (lam, n) from
+    the restart's generator (a class, not a closure: a restart is pickled to Dask workers)."""
+
+    def __init__(self, rng: np.random.Generator):
+        self.rng = rng
+
+    def __call__(self, lam: int, n: int) -> np.ndarray:
+        return self.rng.standard_normal((lam, n))
+
+
 def converged(stop, losses) -> bool:
     """Whether pycma's termination ``stop`` (``es.stop()``, criterion -> value; None, as pycma
     types it, is no criterion) ends a run whose last generation had ``losses`` (m,): any
@@ -247,77 +249,6 @@ class SearchReport:
     seconds: float
     setup_seconds: float = 0.0
     tally: Tally | None = None
-
-
-@dataclass(frozen=True)
-class Evaluated:
-    """One generation as :func:`evaluate_round` returns it: the losses (m,), the Parquet
-    table (:func:`~.store.table_of`), and the statuses and accepted rows
-    (:func:`~.store.summary`)."""
-
-    losses: np.ndarray
-    table: object
-    statuses: list
-    ok: list
-
-
-def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> list[Evaluated]:
-    """The generations ``Us`` of the (restart, generation) ``keys`` evaluated as one batch
-    (:func:`~.evaluate.evaluate_generations`), each turned into its table and summary where it
-    was evaluated: a Dask task sends back these, not the grasp models, and the process that
-    runs the search only tells, asks and queues the files."""
-    out = []
-    for (r, g), evs in zip(keys, evaluate_generations(problem, Us), strict=True):
-        rows = rows_of(evs, problem, method, r, g)
-        out.append(Evaluated(np.array([ev.loss for ev in evs]), table_of(rows), *summary(rows)))
-    return out
-
-
-def local_cluster(workers: int):
-    """A Dask LocalCluster of ``workers`` single-threaded processes (no dashboard) whose
-    workers keep glibc's own heap trimming: Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_ =
-    65536`` in every worker it spawns (``distributed.nanny.pre-spawn-environ``, so that a
-    long-lived worker hands freed memory back to the system), and with it the evaluation's
-    many small NumPy arrays cost 1.15 to 1.3 times the processor time they cost in this
-    process (measured on the paradigmatic hand: 64 candidates per batch, 640 in all, 0.94 s
-    against 0.72 s in a worker; 0.65 s without the setting). A planner's worker holds a few
-    MB, so the trimming buys nothing here; a value the environment sets is still passed on
-    (``benchmarks/bench_plan.py`` prints the whole runs on such a cluster)."""
-    import dask
-    from dask.distributed import LocalCluster
-
-    key = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
-    with dask.config.set({key: None}):  # None: not set in the workers (nanny's rule)
-        return LocalCluster(
-            n_workers=int(workers),
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
-        )
-
-
-def dask_client(workers: int | None, scheduler: str | None):
-    """A Dask client and the local cluster it started (None, None to run in this process).
-
-    ``scheduler``: the address of a running scheduler; ``workers``: a :func:`local_cluster` of
-    that many single-threaded processes.
-    """
-    if scheduler is None and not workers:
-        return None, None
-    from dask.distributed import Client
-
-    if scheduler is None:
-        if workers is None or workers < 1:
-            raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
-        cluster = local_cluster(workers)
-        return Client(cluster), cluster
-    try:
-        return Client(scheduler, timeout="20s"), None
-    except (OSError, ValueError, TimeoutError) as exc:
-        raise InputError(
-            f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler ({exc}); give the "
-            "address the running scheduler prints, e.g. tcp://10.0.0.5:8786"
-        ) from None
 
 
 def run_search(
@@ -359,12 +290,11 @@ def run_search(
     t0 = time.perf_counter()
     counts = {"evaluated": 0, "replayed": 0}
 
-    def replay(st: Restart):
-        """Tell stored generations until one must be evaluated; its candidates, or None."""
-        while not st.done:
+    def replay(st: Restart, ask: bool = True):
+        """Tell stored generations while the next one is on disk; then the candidates of the
+        next one to evaluate (``ask``; None when the restart is done or not ``ask``)."""
+        while not st.done and (st.restart, st.generation) in stored:
             U = st.ask()
-            if (st.restart, st.generation) not in stored:
-                return U
             U_s, loss = read_generation(out, st.restart, st.generation)
             if U_s.shape != U.shape or not np.allclose(U_s, U, rtol=0, atol=1e-12):
                 raise InputError(
@@ -376,7 +306,7 @@ def run_search(
             st.tell(U_s, loss)
             counts["replayed"] += len(U_s)
             bar.update(len(U_s))
-        return None
+        return None if st.done or not ask else st.ask()
 
     def record(keys, done: list[Evaluated]) -> None:
         """Queue a round's files (written while the search goes on) and tally it."""
@@ -385,10 +315,6 @@ def run_search(
             tally.add(r, g, e.statuses, e.ok)
             counts["evaluated"] += len(e.losses)
             bar.update(len(e.losses))
-
-    def asked(group):
-        asks = [(st, U) for st in group if (U := replay(st)) is not None]
-        return asks, [(st.restart, st.generation) for st, _ in asks]
 
     own = None
     try:
@@ -399,41 +325,14 @@ def run_search(
             # the restarts' next generations evaluated as one batch (their closings in one
             # lockstep): each restart has its own generator and each candidate's evaluation
             # reads no other's (losses to round-off, module doc)
-            while (ak := asked(states))[0]:
-                asks, keys = ak
+            while asks := [(st, U) for st in states if (U := replay(st)) is not None]:
+                keys = [(st.restart, st.generation) for st, _ in asks]
                 done = evaluate_round(problem, [U for _, U in asks], method, keys)
                 for (st, U), e in zip(asks, done, strict=True):
                     st.tell(U, e.losses)
                 record(keys, done)
         else:
-            from dask.distributed import as_completed
-
-            # one group of restarts per worker thread, each group's next generations one
-            # task (one batch, as in this process); the groups run side by side
-            prob_f = client.scatter(problem, broadcast=True)
-            futures = {}
-            threads = cast(dict, client.nthreads())  # a dict from a synchronous client
-            n_groups = max(1, min(len(states), sum(threads.values())))
-
-            def submit(group):
-                asks, keys = asked(group)
-                if asks:
-                    Us = [U for _, U in asks]
-                    fut = client.submit(evaluate_round, prob_f, Us, method, keys, pure=False)
-                    futures[fut] = (group, asks, keys)
-                    ac.add(fut)
-
-            ac = as_completed()
-            for g in range(n_groups):
-                submit(states[g::n_groups])
-            for fut in ac:
-                group, asks, keys = futures.pop(fut)
-                done = fut.result()
-                fut.release()
-                for (st, U), e in zip(asks, done, strict=True):
-                    st.tell(U, e.losses)
-                submit(group)  # the group's next round goes out before this one's files
-                record(keys, done)
+            run_groups(client, problem, states, method, stored, replay, record)
     finally:
         bar.close()
         try:

@@ -1,0 +1,175 @@
+"""The search's restarts on a Dask cluster: groups of restarts advanced a few rounds per task.
+
+The restarts are dealt into one group per worker thread (restart ``r`` into group
+``r mod n_groups``). A task (:func:`advance`) takes a group's restarts (their optimisers,
+pickled: about 12 kB each) and runs :data:`ROUNDS` rounds on the worker: ask each restart's
+next generation, evaluate them as one batch (:func:`evaluate_round`), tell each restart its
+losses; it sends back the advanced restarts and each round's losses
+and Parquet tables, never the grasp models. This process writes the files, tallies the
+candidates and sends the group its next task, so the workers need no shared disk and wait on
+this process once per :data:`ROUNDS` rounds instead of once per round. Measured on the
+2-core machine (paradigmatic sphere, budget 4800, 8 restarts on 2 workers): with one round
+per task a worker computed 72 to 77 % of the run's time, idle while this process told and
+asked its group's restarts and the scheduler passed the next task on.
+
+The optimisers' arithmetic is the same wherever it runs (the same NumPy, one thread), so a
+run asks the same candidates on a cluster as in this process (``tests/test_plan.py``); losses
+agree to round-off (:mod:`.search`). A killed run loses the rounds in flight (at most
+:data:`ROUNDS` per group) and those queued for the disk
+(:attr:`~.store.GenerationWriter.BACKLOG`); ``--resume`` evaluates them again. A generation
+already on disk is never evaluated twice: a task stops advancing a restart whose next
+generation is stored (this process replays it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import cast
+
+import numpy as np
+
+from ..errors import InputError
+from .evaluate import PlanProblem, evaluate_generations
+from .store import rows_of, summary, table_of
+
+#: Rounds (a group's generations evaluated together, told and asked again) per task.
+ROUNDS = 4
+
+
+@dataclass(frozen=True)
+class Evaluated:
+    """One generation as :func:`evaluate_round` returns it: the losses (m,), the Parquet
+    table (:func:`~.store.table_of`), and the statuses and accepted rows
+    (:func:`~.store.summary`)."""
+
+    losses: np.ndarray
+    table: object
+    statuses: list
+    ok: list
+
+
+def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> list[Evaluated]:
+    """The generations ``Us`` of the (restart, generation) ``keys`` evaluated as one batch
+    (:func:`~.evaluate.evaluate_generations`), each turned into its table and summary where
+    it was evaluated."""
+    out = []
+    for (r, g), evs in zip(keys, evaluate_generations(problem, Us), strict=True):
+        rows = rows_of(evs, problem, method, r, g)
+        out.append(Evaluated(np.array([ev.loss for ev in evs]), table_of(rows), *summary(rows)))
+    return out
+
+
+def advance(problem: PlanProblem, group: list, method: str, rounds: int, stored):
+    """Up to ``rounds`` rounds of a group of restarts (:class:`~.search.Restart`, each told
+    every generation asked so far): ask each restart's next generation, evaluate them as one
+    batch, tell. A restart goes on while its budget lasts and its next generation is not in
+    ``stored`` (the (restart, generation) on disk: this process replays those). Returns the
+    advanced restarts and, per round, the (restart, generation) keys and their
+    :class:`Evaluated`.
+
+    A generation is asked and told in one process: pycma keys its archive of the asked
+    solutions (from which ``tell`` takes each one's genotype, and the elitist its own) by
+    Python's hash of their bytes, which differs from process to process (``PYTHONHASHSEED``);
+    a generation asked in one and told in another is told without its genotypes (pycma
+    warns "genotype for elitist not found" and recombines other points)."""
+    results = []
+    for _ in range(rounds):
+        asks = [
+            (st, st.ask())
+            for st in group
+            if not st.done and (st.restart, st.generation) not in stored
+        ]
+        if not asks:
+            break
+        keys = [(st.restart, st.generation) for st, _ in asks]
+        done = evaluate_round(problem, [U for _, U in asks], method, keys)
+        for (st, U), e in zip(asks, done, strict=True):
+            st.tell(U, e.losses)
+        results.append((keys, done))
+    return group, results
+
+
+def run_groups(
+    client, problem, states: list, method: str, stored: set, replay: Callable, record: Callable
+) -> None:
+    """Run the restarts ``states`` on ``client``'s cluster (module docstring):
+    ``replay(st, ask=False)`` tells a restart the stored generations it has next;
+    ``record(keys, done)`` queues a round's files and tallies it. ``states`` is updated in
+    place with the advanced restarts."""
+    from dask.distributed import as_completed
+
+    prob_f = client.scatter(problem, broadcast=True)
+    threads = cast(dict, client.nthreads())  # a dict from a synchronous client
+    n_groups = max(1, min(len(states), sum(threads.values())))
+    groups = [list(range(g, len(states), n_groups)) for g in range(n_groups)]
+    futures: dict = {}
+    ac = as_completed()
+
+    def submit(g: int) -> None:
+        group = [states[i] for i in groups[g]]
+        for st in group:
+            replay(st, ask=False)
+        if not all(st.done for st in group):
+            mine = {k for k in stored if k[0] in {st.restart for st in group}}
+            fut = client.submit(advance, prob_f, group, method, ROUNDS, mine, pure=False)
+            futures[fut] = g
+            ac.add(fut)
+
+    for g in range(n_groups):
+        submit(g)
+    for fut in ac:
+        g = futures.pop(fut)
+        group, results = fut.result()
+        fut.release()
+        for i, st in zip(groups[g], group, strict=True):
+            states[i] = st
+        submit(g)  # the group's next task goes out before this one's files
+        for keys, done in results:
+            record(keys, done)
+
+
+def local_cluster(workers: int):
+    """A Dask LocalCluster of ``workers`` single-threaded processes (no dashboard) whose
+    workers keep glibc's own heap trimming: Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_ =
+    65536`` in every worker it spawns (``distributed.nanny.pre-spawn-environ``, so that a
+    long-lived worker hands freed memory back to the system), and with it the evaluation's
+    many small NumPy arrays cost 1.15 to 1.3 times the processor time they cost in this
+    process (measured on the paradigmatic hand: 64 candidates per batch, 640 in all, 0.94 s
+    against 0.72 s in a worker; 0.65 s without the setting). A planner's worker holds a few
+    MB, so the trimming buys nothing here; a value the environment sets is still passed on."""
+    import dask.config
+    from dask.distributed import LocalCluster
+
+    key = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+    with dask.config.set({key: None}):  # None: not set in the workers (nanny's rule)
+        return LocalCluster(
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
+        )
+
+
+def dask_client(workers: int | None, scheduler: str | None):
+    """A Dask client and the local cluster it started (None, None to run in this process).
+
+    ``scheduler``: the address of a running scheduler; ``workers``: a :func:`local_cluster` of
+    that many single-threaded processes.
+    """
+    if scheduler is None and not workers:
+        return None, None
+    from dask.distributed import Client
+
+    if scheduler is None:
+        if workers is None or workers < 1:
+            raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
+        cluster = local_cluster(workers)
+        return Client(cluster), cluster
+    try:
+        return Client(scheduler, timeout="20s"), None
+    except (OSError, ValueError, TimeoutError) as exc:
+        raise InputError(
+            f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler ({exc}); give the "
+            "address the running scheduler prints, e.g. tcp://10.0.0.5:8786"
+        ) from None
