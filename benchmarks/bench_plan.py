@@ -22,6 +22,7 @@ picks the rows) and prints the table of docs/concepts/planning.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import tempfile
@@ -337,7 +338,8 @@ def part1(
             f"{rate_p / rate_1:5.2f}"
         )
     if run_budget:
-        whole_runs(problem, run_budget, together, big_rate, pop, processes)
+        two = rate_p / rate_1 if processes > 1 else float("nan")
+        whole_runs(problem, run_budget, together, big_rate, pop, processes, two)
     print(
         f"  TARGET {TARGET:.0f} evaluations/s: generations of {pop} {rate:.1f} /s "
         f"({rate / TARGET:.3f}), batches of {together * pop} {big_rate:.1f} /s "
@@ -389,108 +391,119 @@ def _same_table(a, b) -> tuple[int, int]:
     return int(same.sum()), len(a)
 
 
-def replayed_evaluation(problem, df) -> tuple[float, int]:
-    """Evaluations per second of a run's own candidates (its table ``df``) evaluated alone, in
-    the run's batches (generation g of every restart together, as the in-process search
-    evaluates them: :func:`evaluate_generations`), and how many got the table's status and
-    quality exactly."""
-    same, t = 0, 0.0
+def replayed_evaluation(problem, df) -> tuple[float, float, int]:
+    """Evaluations per second and per CPU second of a run's own candidates (its table ``df``)
+    evaluated alone, in the run's batches (generation g of every restart together, as the
+    in-process search evaluates them: :func:`evaluate_generations`), and how many got the
+    table's status and quality exactly."""
+    same, t, cpu = 0, 0.0, 0.0
     for _, gen in df.groupby("generation", sort=True):
         parts = [part for _, part in gen.groupby("restart", sort=True)]
         Us = [np.stack(part["u"]) for part in parts]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         evs = evaluate_generations(problem, Us)
-        t += time.perf_counter() - t0
+        t, cpu = t + time.perf_counter() - t0, cpu + time.process_time() - c0
         for part, gen_evs in zip(parts, evs, strict=True):
             for (_, row), ev in zip(part.iterrows(), gen_evs, strict=True):
                 q = row["quality"]
                 same += ev.status == row["status"] and (
                     ev.quality == q or (np.isnan(q) and np.isnan(ev.quality))
                 )
-    return len(df) / t, same
+    return len(df) / t, len(df) / cpu, same
 
 
-def whole_runs(problem, budget: int, together: int, batch_rate: float, pop: int, workers: int):
+def _timed_run(budget: int, restarts: int, out: Path, client=None):
+    """:func:`_run` and the processor time of this process over the whole call (s)."""
+    c0 = time.process_time()
+    r = _run(budget, restarts, out, client)
+    return r, time.process_time() - c0
+
+
+def whole_runs(
+    problem, budget, together, batch_rate, pop, workers, two_processes_ratio, reps: int = 2
+):
     """Whole ``plan_grasps`` runs (paradigmatic hand, 35 mm sphere, k = 2, barrier, seed 0,
     ``together`` restarts; the search's time, ``PlanResult.seconds``: asks, evaluations, tells
-    and the candidate files; the set-up and the ranking beside it) in this process (best of
-    2) and on a LocalCluster of ``workers`` single-threaded workers (best of 2, the cluster
-    started outside the timing), against: the evaluation alone in batches of ``together``
-    generations measured above (``batch_rate``); the same run's candidates evaluated alone in
-    its own batches; the files written in the search loop (one run); the in-process run."""
+    and the candidate files; the set-up and the ranking beside it), ``reps`` times in turn: in
+    this process, the same run's candidates evaluated alone in its own batches right after
+    it (the pair's ratio: the run's bookkeeping, at the load of the moment), and on a
+    LocalCluster of ``workers`` single-threaded workers (started outside the timing); then
+    once with the files written in the search loop. Also against the evaluation alone in
+    batches of ``together`` generations measured earlier (``batch_rate``)."""
     from dask.distributed import Client
 
     from synergrasp.plan import search
     from synergrasp.plan.cluster import local_cluster
 
-    runs, tables = {"in process": [], "files in the loop": [], "dask": []}, {}
-    with tempfile.TemporaryDirectory() as d:
-        for i in range(2):
-            r = _run(budget, together, Path(d) / f"a{i}")
-            runs["in process"].append(r)
-        tables["in process"] = r.candidates()
+    runs, pairs, cpu, dask_runs = [], [], [], []
+    with contextlib.ExitStack() as stack:
+        d = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        client = None
+        if workers > 1:
+            cluster = stack.enter_context(local_cluster(workers))
+            client = stack.enter_context(Client(cluster))
+            _run(8 * together, together, d / "warm", client)  # the workers' imports
+        for i in range(reps):
+            r, c = _timed_run(budget, together, d / f"a{i}")
+            table = r.candidates()
+            replay, replay_cpu, same = replayed_evaluation(problem, table)
+            runs.append(r)
+            pairs.append((budget / r.seconds, replay, same))
+            cpu.append((budget / c, replay_cpu))
+            if client is not None:
+                dask_runs.append(_run(budget, together, d / f"d{i}", client))
         store_writer = search.GenerationWriter
         search.GenerationWriter = _InlineWriter
         try:
-            runs["files in the loop"].append(_run(budget, together, Path(d) / "inline"))
+            inline = _run(budget, together, d / "inline")
         finally:
             search.GenerationWriter = store_writer
-        replay_rate, replay_same = replayed_evaluation(problem, tables["in process"])
-        if workers > 1:
-            with local_cluster(workers) as cluster, Client(cluster) as client:
-                _run(8 * together, together, Path(d) / "warm", client)  # the workers' imports
-                for i in range(2):
-                    runs["dask"].append(_run(budget, together, Path(d) / f"d{i}", client))
-            tables["dask"] = runs["dask"][-1].candidates()
-    rate = {k: [budget / r.seconds for r in v] for k, v in runs.items()}
-    best = {k: max(v) for k, v in rate.items() if v}
-    each = lambda k: ", ".join(f"{v:.1f}" for v in rate[k])  # noqa: E731
-    qualities = {r.best_quality for v in runs.values() for r in v}
-    a = runs["in process"][0]
+        tables = {"in process": table}
+        if dask_runs:
+            tables["dask"] = dask_runs[-1].candidates()
+    rates = [p[0] for p in pairs]
+    b = max(rates)
+    qualities = {r.best_quality for r in [*runs, *dask_runs, inline]}
     print(
         f"  whole plan_grasps runs (budget {budget}, {together} restarts, seed 0; the search's "
-        f"time, PlanResult.seconds; set-up {a.setup_seconds:.2f} s and ranking "
-        f"{a.rank_seconds:.2f} s beside it; best quality {', '.join(map(repr, qualities))}):"
+        f"time, PlanResult.seconds; set-up {runs[-1].setup_seconds:.2f} s and ranking "
+        f"{runs[-1].rank_seconds:.2f} s beside it; best quality "
+        f"{', '.join(map(repr, qualities))}):"
     )
-    b = best["in process"]
+    for (rate, replay, same), (c_run, c_replay) in zip(pairs, cpu, strict=True):
+        print(
+            f"    in process       {rate:8.1f} /s  baseline: the run's own candidates evaluated "
+            f"alone in its batches right after it {replay:8.1f} /s  ratio {rate / replay:5.2f}"
+            f"   (per CPU second, the whole call: {c_run:.1f} against {c_replay:.1f}, "
+            f"{c_run / c_replay:.2f}; same status and quality exactly: {same}/{budget})"
+        )
     print(
         f"    in process       {b:8.1f} /s  baseline: the evaluation alone in batches of "
         f"{together * pop} (random candidates, above) {batch_rate:8.1f} /s  ratio "
-        f"{b / batch_rate:5.2f}   (best of {each('in process')})"
+        f"{b / batch_rate:5.2f}   (best of {', '.join(f'{v:.1f}' for v in rates)})"
     )
-    print(
-        f"    in process       {b:8.1f} /s  baseline: the run's own candidates evaluated alone "
-        f"in its batches {replay_rate:8.1f} /s  ratio {b / replay_rate:5.2f}   (same status and "
-        f"quality, exactly: {replay_same}/{budget})"
-    )
-    slow = best["files in the loop"]
+    slow = budget / inline.seconds
     print(
         f"    in process       {b:8.1f} /s  baseline: the files written in the search loop "
         f"{slow:8.1f} /s  ratio {b / slow:5.2f}"
     )
-    if "dask" in best:
-        dk = best["dask"]
+    if dask_runs:
+        drates = [budget / r.seconds for r in dask_runs]
+        dk = max(drates)
         same, n = _same_table(tables["dask"], tables["in process"])
         groups = min(together, workers)
         print(
             f"    {workers} Dask workers   {dk:8.1f} /s  baseline: in process {b:8.1f} /s  ratio "
-            f"{dk / b:5.2f}   (best of {each('dask')}; {groups} groups of {together // groups} "
-            f"restarts: batches of {together // groups * pop}; the in-process table's u, "
-            f"status, reason and quality exactly: {same}/{n})"
-        )
-        print(
-            f"    {workers} Dask workers   {dk:8.1f} /s  baseline: the evaluation alone in "
-            f"batches of {together * pop} in one process {batch_rate:8.1f} /s  ratio "
-            f"{dk / batch_rate:5.2f}"
+            f"{dk / b:5.2f}   (best of {', '.join(f'{v:.1f}' for v in drates)}; {groups} groups "
+            f"of {together // groups} restarts: batches of {together // groups * pop}; the "
+            f"evaluation alone in {workers} processes against one, above: "
+            f"{two_processes_ratio:.2f}; the in-process table's u, status, reason and quality "
+            f"exactly: {same}/{n})"
         )
     print(
         f"  TARGET {TARGET:.0f} evaluations/s, whole runs: in process {b:.1f} /s "
         f"({b / TARGET:.3f})"
-        + (
-            f", {workers} Dask workers {best['dask']:.1f} /s ({best['dask'] / TARGET:.3f})"
-            if "dask" in best
-            else ""
-        )
+        + (f", {workers} Dask workers {dk:.1f} /s ({dk / TARGET:.3f})" if dask_runs else "")
     )
 
 
