@@ -461,6 +461,11 @@ def whole_runs(
         tables = {"in process": table}
         if dask_runs:
             tables["dask"] = dask_runs[-1].candidates()
+            more = 2 * together  # restarts: batches of `pop * together` on each of 2 workers
+            wide = (
+                _run(budget, more, d / "wide-a"),
+                _run(budget, more, d / "wide-d", client),
+            )
     rates = [p[0] for p in pairs]
     b = max(rates)
     qualities = {r.best_quality for r in [*runs, *dask_runs, inline]}
@@ -499,6 +504,12 @@ def whole_runs(
             f"evaluation alone in {workers} processes against one, above: "
             f"{two_processes_ratio:.2f}; the in-process table's u, status, reason and quality "
             f"exactly: {same}/{n})"
+        )
+        wa, wd = (budget / r.seconds for r in wide)
+        print(
+            f"    {workers} Dask workers   {wd:8.1f} /s  baseline: in process {wa:8.1f} /s  ratio "
+            f"{wd / wa:5.2f}   (both with {2 * together} restarts: batches of "
+            f"{2 * together * pop} in process, {together * pop} on each worker; one run each)"
         )
     print(
         f"  TARGET {TARGET:.0f} evaluations/s, whole runs: in process {b:.1f} /s "

@@ -237,12 +237,20 @@ def _write_tables(items) -> None:
         _write_table(table, path)
 
 
+#: ``pyarrow.parquet.write_table`` options of the candidate files: a generation is a few
+#: rows, so neither compression (snappy: the file 3 % larger), dictionary pages nor column
+#: statistics buy anything (nothing reads the files by predicate); without them a file
+#: encodes in 0.31 ms instead of 0.46 ms of processor time (8 rows, measured), and a run
+#: writes one per generation (600 at budget 4800, 8 restarts).
+WRITE_OPTIONS = {"compression": "none", "use_dictionary": False, "write_statistics": False}
+
+
 def _write_table(table, path: Path) -> None:
     """Write ``table`` atomically to ``path`` (pyarrow releases the interpreter while it
     encodes and writes; the fsyncs wait on the disk)."""
     import pyarrow.parquet as pq
 
-    atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
+    atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp, **WRITE_OPTIONS))
 
 
 def stored_generations(out: Path) -> set[tuple[int, int]]:
