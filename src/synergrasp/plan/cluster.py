@@ -4,16 +4,17 @@ The restarts are dealt into one group per worker thread (restart ``r`` into grou
 ``r mod n_groups``). A task (:func:`advance`) takes a group's restarts (their optimisers,
 pickled: about 12 kB each) and runs :data:`ROUNDS` rounds on the worker: ask each restart's
 next generation, evaluate them as one batch (:func:`evaluate_round`), tell each restart its
-losses; it sends back the advanced restarts and each round's losses
-and Parquet tables, never the grasp models. This process writes the files, tallies the
+losses; it sends back the advanced restarts and each round's losses and Parquet tables,
+never the grasp models. This process writes the files, tallies the
 candidates and sends the group its next task, so the workers need no shared disk and wait on
 this process once per :data:`ROUNDS` rounds instead of once per round. Measured on the
-2-core machine (paradigmatic sphere, budget 4800, 8 restarts on 2 workers): with one round
-per task a worker computed 72 to 77 % of the run's time, idle while this process told and
-asked its group's restarts and the scheduler passed the next task on.
+2-core machine (paradigmatic sphere, budget 4800, 8 restarts on 2 workers, under the other
+sessions' load): with one round per task a worker computed 72 to 77 % of the search's time,
+idle while this process told and asked its group's restarts and the scheduler passed the
+next task on; with four, 82 to 86 %.
 
 The optimisers' arithmetic is the same wherever it runs (the same NumPy, one thread), so a
-run asks the same candidates on a cluster as in this process (``tests/test_plan.py``); losses
+run asks the same candidates on a cluster as in this process (``tests/test_plan_run.py``); losses
 agree to round-off (:mod:`.search`). A killed run loses the rounds in flight (at most
 :data:`ROUNDS` per group) and those queued for the disk
 (:attr:`~.store.GenerationWriter.BACKLOG`); ``--resume`` evaluates them again. A generation
