@@ -190,3 +190,41 @@ def test_restarts_advanced_on_workers_ask_the_in_process_candidates(client, tmp_
     np.testing.assert_array_equal(np.stack(dc["u"]), np.stack(da["u"]))
     np.testing.assert_allclose(dc["loss"], da["loss"], rtol=1e-9)
     assert_ranked_as_the_files(c, 2)
+
+
+def test_files_of_the_default_parquet_options_read_with_the_new_ones(tmp_path):
+    """A run directory started by an earlier version (files with pyarrow's default options:
+    snappy, dictionary pages, statistics) reads back beside files of store.WRITE_OPTIONS: the
+    same schema, the same values, the stored losses a resume tells."""
+    import pyarrow.parquet as pq
+
+    from synergrasp.plan.store import WRITE_OPTIONS, read_generation, write_generation
+
+    assert WRITE_OPTIONS == {
+        "compression": "none",
+        "use_dictionary": False,
+        "write_statistics": False,
+    }
+    problem, _, _ = make_problem(TEMPLATE, SPHERE, 2, "barrier")
+    U = np.random.default_rng(7).uniform(-1, 1, (8, problem.space.dim))
+    rows = rows_of([problem.evaluate(u) for u in U], problem, "cma", 0, 0)
+    (tmp_path / "candidates").mkdir()
+    pq.write_table(table_of(rows), tmp_path / "candidates" / "gen-000-00000.parquet")
+    write_generation(tmp_path, 0, 1, [{**r, "generation": 1} for r in rows])
+    old = pq.ParquetFile(tmp_path / "candidates" / "gen-000-00000.parquet").metadata
+    new = pq.ParquetFile(tmp_path / "candidates" / "gen-000-00001.parquet").metadata
+    assert old.row_group(0).column(0).compression == "SNAPPY"
+    assert new.row_group(0).column(0).compression == "UNCOMPRESSED"
+    assert not new.row_group(0).column(0).is_stats_set
+    df = read_candidates(tmp_path)
+    assert list(df["generation"]) == [0] * 8 + [1] * 8
+    a, b = df[df["generation"] == 0], df[df["generation"] == 1]
+    for col in ("status", "reason", "contacts", "touched", "n_contacts", "rank_G"):
+        assert list(a[col]) == list(b[col]) == [r[col] for r in rows]
+    np.testing.assert_array_equal(np.stack(a["u"]), np.stack(b["u"]))
+    np.testing.assert_array_equal(a["quality"].to_numpy(), b["quality"].to_numpy())
+    U0, l0 = read_generation(tmp_path, 0, 0)
+    U1, l1 = read_generation(tmp_path, 0, 1)
+    np.testing.assert_array_equal(U1, U0)
+    np.testing.assert_array_equal(l1, [r["loss"] for r in rows])
+    np.testing.assert_array_equal(l0, l1)
