@@ -23,6 +23,7 @@ picks the rows) and prints the table of docs/concepts/planning.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import tempfile
@@ -397,15 +398,8 @@ def part1(
             f"{rate_p / rate_1:5.2f}"
         )
     if run_budget:
-        fast, slow = whole_runs(run_budget, together, 2)
-        print(
-            f"  whole plan_grasps runs (budget {run_budget}, {together} restarts, seed 0; the "
-            f"search's time): {max(fast):8.1f} /s  baseline (files written in the search loop) "
-            f"{max(slow):8.1f} /s  ratio {max(fast) / max(slow):5.2f}  (best of 2 each: "
-            f"{', '.join(f'{v:.1f}' for v in fast)} / {', '.join(f'{v:.1f}' for v in slow)}); "
-            f"against the evaluation alone in batches of {together * pop}: "
-            f"{max(fast) / big_rate:.2f}"
-        )
+        two = rate_p / rate_1 if processes > 1 else float("nan")
+        whole_runs(problem, run_budget, together, big_rate, pop, processes, two)
     print(
         f"  TARGET {TARGET:.0f} evaluations/s: generations of {pop} {rate:.1f} /s "
         f"({rate / TARGET:.3f}), batches of {together * pop} {big_rate:.1f} /s "
@@ -421,46 +415,167 @@ def part1(
 
 class _InlineWriter:
     """The baseline of :func:`whole_runs`: each generation's file written, fsynced and renamed
-    in the search loop (:func:`synergrasp.plan.store.write_generation`, as before the
-    background :class:`~synergrasp.plan.store.GenerationWriter`)."""
+    in the search loop (as before the background
+    :class:`~synergrasp.plan.store.GenerationWriter`)."""
 
     def __init__(self, out):
         self.out = out
 
-    def submit(self, restart, generation, rows):
-        from synergrasp.plan.store import write_generation
+    def submit_tables(self, tables):
+        from synergrasp.plan import store
 
-        write_generation(self.out, restart, generation, rows)
+        for r, g, table in tables:
+            store._write_table(table, self.out / "candidates" / store.gen_name(r, g))
 
     def close(self):
         pass
 
 
-def whole_runs(budget: int, restarts: int, reps: int) -> tuple[list[float], list[float]]:
-    """Evaluations per second of whole ``plan_grasps`` runs (paradigmatic hand, 35 mm sphere,
-    k = 2, barrier, seed 0, ``restarts``; the search's time, ``PlanResult.seconds``: asks,
-    evaluations, tells and the candidate files) with the files written on the store's
-    background thread and, in turn, written in the search loop (the baseline): ``reps`` of
-    each, the best seed-0 quality checked equal."""
-    from synergrasp.plan import search
+def _run(budget: int, restarts: int, out: Path, client=None):
+    """One whole seeded run (paradigmatic hand, 35 mm sphere, k = 2, barrier, seed 0)."""
+    return plan_grasps(
+        TEMPLATE, OBJECTS["sphere r 35 mm"], 2, "barrier", budget, 0, out,
+        restarts=restarts, n_best=1, client=client,
+    )  # fmt: skip
 
-    fast, slow, best = [], [], set()
-    store_writer = search.GenerationWriter
-    for _ in range(reps):
-        for rates, writer in ((fast, store_writer), (slow, _InlineWriter)):
-            search.GenerationWriter = writer
-            try:
-                with tempfile.TemporaryDirectory() as d:
-                    r = plan_grasps(
-                        TEMPLATE, OBJECTS["sphere r 35 mm"], 2, "barrier", budget, 0,
-                        Path(d) / "run", restarts=restarts, n_best=1,
-                    )  # fmt: skip
-            finally:
-                search.GenerationWriter = store_writer
-            rates.append(budget / r.seconds)
-            best.add(r.best_quality)
-    assert len(best) == 1, f"the runs found different best grasps: {best}"
-    return fast, slow
+
+def _same_table(a, b) -> tuple[int, int]:
+    """Candidates of two runs' tables with the same u, status, reason and quality (exactly:
+    NaN where rejected), and the count."""
+    same = (
+        (np.stack(a["u"]) == np.stack(b["u"])).all(axis=1)
+        & (a["status"].to_numpy() == b["status"].to_numpy())
+        & (a["reason"].to_numpy() == b["reason"].to_numpy())
+        & ((a["quality"] == b["quality"]) | (a["quality"].isna() & b["quality"].isna())).to_numpy()
+    )
+    return int(same.sum()), len(a)
+
+
+def replayed_evaluation(problem, df) -> tuple[float, float, int]:
+    """Evaluations per second and per CPU second of a run's own candidates (its table ``df``)
+    evaluated alone, in the run's batches (generation g of every restart together, as the
+    in-process search evaluates them: :func:`evaluate_generations`), and how many got the
+    table's status and quality exactly."""
+    same, t, cpu = 0, 0.0, 0.0
+    for _, gen in df.groupby("generation", sort=True):
+        parts = [part for _, part in gen.groupby("restart", sort=True)]
+        Us = [np.stack(part["u"]) for part in parts]
+        t0, c0 = time.perf_counter(), time.process_time()
+        evs = evaluate_generations(problem, Us)
+        t, cpu = t + time.perf_counter() - t0, cpu + time.process_time() - c0
+        for part, gen_evs in zip(parts, evs, strict=True):
+            for (_, row), ev in zip(part.iterrows(), gen_evs, strict=True):
+                q = row["quality"]
+                same += ev.status == row["status"] and (
+                    ev.quality == q or (np.isnan(q) and np.isnan(ev.quality))
+                )
+    return len(df) / t, len(df) / cpu, same
+
+
+def _timed_run(budget: int, restarts: int, out: Path, client=None):
+    """:func:`_run` and the processor time of this process over the whole call (s)."""
+    c0 = time.process_time()
+    r = _run(budget, restarts, out, client)
+    return r, time.process_time() - c0
+
+
+def whole_runs(
+    problem, budget, together, batch_rate, pop, workers, two_processes_ratio, reps: int = 2
+):
+    """Whole ``plan_grasps`` runs (paradigmatic hand, 35 mm sphere, k = 2, barrier, seed 0,
+    ``together`` restarts; the search's time, ``PlanResult.seconds``: asks, evaluations, tells
+    and the candidate files; the set-up and the ranking beside it), ``reps`` times in turn: in
+    this process, the same run's candidates evaluated alone in its own batches right after
+    it (the pair's ratio: the run's bookkeeping, at the load of the moment), and on a
+    LocalCluster of ``workers`` single-threaded workers (started outside the timing); then
+    once with the files written in the search loop. Also against the evaluation alone in
+    batches of ``together`` generations measured earlier (``batch_rate``)."""
+    from dask.distributed import Client
+
+    from synergrasp.plan import search
+    from synergrasp.plan.cluster import local_cluster
+
+    runs, pairs, cpu, dask_runs = [], [], [], []
+    with contextlib.ExitStack() as stack:
+        d = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        client = None
+        if workers > 1:
+            cluster = stack.enter_context(local_cluster(workers))
+            client = stack.enter_context(Client(cluster))
+            _run(8 * together, together, d / "warm", client)  # the workers' imports
+        for i in range(reps):
+            r, c = _timed_run(budget, together, d / f"a{i}")
+            table = r.candidates()
+            replay, replay_cpu, same = replayed_evaluation(problem, table)
+            runs.append(r)
+            pairs.append((budget / r.seconds, replay, same))
+            cpu.append((budget / c, replay_cpu))
+            if client is not None:
+                dask_runs.append(_run(budget, together, d / f"d{i}", client))
+        store_writer = search.GenerationWriter
+        search.GenerationWriter = _InlineWriter
+        try:
+            inline = _run(budget, together, d / "inline")
+        finally:
+            search.GenerationWriter = store_writer
+        tables = {"in process": table}
+        if dask_runs:
+            tables["dask"] = dask_runs[-1].candidates()
+            more = 2 * together  # restarts: batches of `pop * together` on each of 2 workers
+            wide = (
+                _run(budget, more, d / "wide-a"),
+                _run(budget, more, d / "wide-d", client),
+            )
+    rates = [p[0] for p in pairs]
+    b = max(rates)
+    qualities = {r.best_quality for r in [*runs, *dask_runs, inline]}
+    print(
+        f"  whole plan_grasps runs (budget {budget}, {together} restarts, seed 0; the search's "
+        f"time, PlanResult.seconds; set-up {runs[-1].setup_seconds:.2f} s and ranking "
+        f"{runs[-1].rank_seconds:.2f} s beside it; best quality "
+        f"{', '.join(map(repr, qualities))}):"
+    )
+    for (rate, replay, same), (c_run, c_replay) in zip(pairs, cpu, strict=True):
+        print(
+            f"    in process       {rate:8.1f} /s  baseline: the run's own candidates evaluated "
+            f"alone in its batches right after it {replay:8.1f} /s  ratio {rate / replay:5.2f}"
+            f"   (per CPU second, the whole call: {c_run:.1f} against {c_replay:.1f}, "
+            f"{c_run / c_replay:.2f}; same status and quality exactly: {same}/{budget})"
+        )
+    print(
+        f"    in process       {b:8.1f} /s  baseline: the evaluation alone in batches of "
+        f"{together * pop} (random candidates, above) {batch_rate:8.1f} /s  ratio "
+        f"{b / batch_rate:5.2f}   (best of {', '.join(f'{v:.1f}' for v in rates)})"
+    )
+    slow = budget / inline.seconds
+    print(
+        f"    in process       {b:8.1f} /s  baseline: the files written in the search loop "
+        f"{slow:8.1f} /s  ratio {b / slow:5.2f}"
+    )
+    if dask_runs:
+        drates = [budget / r.seconds for r in dask_runs]
+        dk = max(drates)
+        same, n = _same_table(tables["dask"], tables["in process"])
+        groups = min(together, workers)
+        print(
+            f"    {workers} Dask workers   {dk:8.1f} /s  baseline: in process {b:8.1f} /s  ratio "
+            f"{dk / b:5.2f}   (best of {', '.join(f'{v:.1f}' for v in drates)}; {groups} groups "
+            f"of {together // groups} restarts: batches of {together // groups * pop}; the "
+            f"evaluation alone in {workers} processes against one, above: "
+            f"{two_processes_ratio:.2f}; the in-process table's u, status, reason and quality "
+            f"exactly: {same}/{n})"
+        )
+        wa, wd = (budget / r.seconds for r in wide)
+        print(
+            f"    {workers} Dask workers   {wd:8.1f} /s  baseline: in process {wa:8.1f} /s  ratio "
+            f"{wd / wa:5.2f}   (both with {2 * together} restarts: batches of "
+            f"{2 * together * pop} in process, {together * pop} on each worker; one run each)"
+        )
+    print(
+        f"  TARGET {TARGET:.0f} evaluations/s, whole runs: in process {b:.1f} /s "
+        f"({b / TARGET:.3f})"
+        + (f", {workers} Dask workers {dk:.1f} /s ({dk / TARGET:.3f})" if dask_runs else "")
+    )
 
 
 #: The comparison's rows: (hand, template, object label, object spec, k, quality).
@@ -579,7 +694,7 @@ def main() -> None:
     ap.add_argument(
         "--run-budget",
         type=int,
-        default=1600,
+        default=4800,
         help="budget of the whole plan_grasps runs timed (0: none)",
     )
     ap.add_argument(

@@ -4,9 +4,10 @@ The budget ``N`` (candidate evaluations) is split over ``restarts`` independent 
 first ``N mod R`` get one more). Each restart asks its optimiser for a generation, the
 generation is evaluated, handed to the store (:mod:`.store`: written on a background thread)
 and told back. In this process the restarts' next generations are evaluated as one batch
-(their closings in one lockstep); on a Dask cluster the restarts are dealt into one group per worker thread, and each group's next
-generations are one task (one batch), so the groups run in parallel while this process alone
-writes files (workers need no shared disk). Either way each candidate's evaluation reads no
+(their closings in one lockstep); on a Dask cluster the restarts are dealt into one group per
+worker thread, and a task advances a group a few rounds (evaluate its generations as one
+batch, tell, ask: :mod:`.cluster`), so the groups run in parallel while this process alone
+writes the files (workers need no shared disk). Either way each candidate's evaluation reads no
 other's: statuses and reasons are those of one generation at a time, and losses agree with
 them to round-off (stacked model builds sum in another order; ``tests/test_plan_batch.py``,
 1e-9), so a run's candidates depend on its restarts and workers only through that round-off;
@@ -105,15 +106,14 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 
 from ..errors import InputError
-from .evaluate import REJECT, PlanProblem, evaluate_generations
-from .store import GenerationWriter, read_generation, rows_of, stored_generations
+from .cluster import Evaluated, dask_client, evaluate_round, run_groups
+from .evaluate import REJECT, PlanProblem
+from .store import GenerationWriter, Tally, read_generation, stored_generations
 
 METHODS = ("cma", "random")
 #: CMA-ES's initial step in the box [-1, 1]^d (a fifth of its width).
@@ -175,14 +175,13 @@ class Restart:
         self.pop = popsize(self.dim) * IPOP_FACTOR**self.run
         self.runs.append((self.generation, self.pop))
         u0 = self.rng.uniform(-U0, U0, self.dim)
-        rng = self.rng
         opts = {
             "bounds": [-1.0, 1.0],
             "popsize": self.pop,
             "CMA_elitist": self.elitist,
             "seed": np.nan,
             "verbose": -9,
-            "randn": lambda lam, n: rng.standard_normal((lam, n)),
+            "randn": _Normal(self.rng),
         }
         self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
 
@@ -214,6 +213,17 @@ class Restart:
             self._new_run()
 
 
+class _Normal:
+    """pycma's ``randn``: ``lam`` standard normal samples in ``n`` dimensions (lam, n) from
+    the restart's generator (a class, not a closure: a restart is pickled to Dask workers)."""
+
+    def __init__(self, rng: np.random.Generator):
+        self.rng = rng
+
+    def __call__(self, lam: int, n: int) -> np.ndarray:
+        return self.rng.standard_normal((lam, n))
+
+
 def converged(stop, losses) -> bool:
     """Whether pycma's termination ``stop`` (``es.stop()``, criterion -> value; None, as pycma
     types it, is no criterion) ends a run whose last generation had ``losses`` (m,): any
@@ -229,40 +239,16 @@ def converged(stop, losses) -> bool:
 
 @dataclass(frozen=True)
 class SearchReport:
-    """What :func:`run_search` did: evaluations now / replayed from disk, time (s)."""
+    """What :func:`run_search` did: evaluations now / replayed from disk; ``seconds`` the
+    search's time (asks, evaluations, tells, the files' writes), ``setup_seconds`` the set-up
+    before it (the optimisers, with cma's import, the store's writer with pyarrow's); ``tally``
+    every candidate's status and the accepted ones' ranking columns (:class:`~.store.Tally`)."""
 
     evaluated: int
     replayed: int
     seconds: float
-
-
-def dask_client(workers: int | None, scheduler: str | None):
-    """A Dask client and the local cluster it started (None, None to run in this process).
-
-    ``scheduler``: the address of a running scheduler; ``workers``: a LocalCluster of that many
-    single-threaded processes (as ``synergrasp sweep`` does).
-    """
-    if scheduler is None and not workers:
-        return None, None
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler is None:
-        if workers is None or workers < 1:
-            raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
-        cluster = LocalCluster(
-            n_workers=int(workers),
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
-        )
-        return Client(cluster), cluster
-    try:
-        return Client(scheduler, timeout="20s"), None
-    except (OSError, ValueError, TimeoutError) as exc:
-        raise InputError(
-            f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler ({exc}); give the "
-            "address the running scheduler prints, e.g. tcp://10.0.0.5:8786"
-        ) from None
+    setup_seconds: float = 0.0
+    tally: Tally | None = None
 
 
 def run_search(
@@ -276,7 +262,6 @@ def run_search(
     scheduler: str | None = None,
     progress: bool = True,
     client=None,
-    on_generation: Callable | None = None,
 ) -> SearchReport:
     """Run (or replay and continue) the search into ``out`` (see the module docstring)."""
     import time
@@ -285,11 +270,14 @@ def run_search(
 
     if method not in METHODS:
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    t_setup = time.perf_counter()
     states = [
         Restart(method, problem.space.dim, seed, r, b)
         for r, b in enumerate(split_budget(budget, restarts))
     ]
     stored = stored_generations(out)
+    tally = Tally()
+    writer = GenerationWriter(out)
     bar = tqdm(
         total=budget,
         unit="cand",
@@ -302,12 +290,11 @@ def run_search(
     t0 = time.perf_counter()
     counts = {"evaluated": 0, "replayed": 0}
 
-    def replay(st: Restart):
-        """Tell stored generations until one must be evaluated; its candidates, or None."""
-        while not st.done:
+    def replay(st: Restart, ask: bool = True):
+        """Tell stored generations while the next one is on disk; then the candidates of the
+        next one to evaluate (``ask``; None when the restart is done or not ``ask``)."""
+        while not st.done and (st.restart, st.generation) in stored:
             U = st.ask()
-            if (st.restart, st.generation) not in stored:
-                return U
             U_s, loss = read_generation(out, st.restart, st.generation)
             if U_s.shape != U.shape or not np.allclose(U_s, U, rtol=0, atol=1e-12):
                 raise InputError(
@@ -315,67 +302,49 @@ def run_search(
                     "what the seeded optimiser asks now (another cma version?); start a new "
                     "output directory"
                 )
+            tally.add_stored(out, st.restart, st.generation)
             st.tell(U_s, loss)
             counts["replayed"] += len(U_s)
             bar.update(len(U_s))
-        return None
+        return None if st.done or not ask else st.ask()
 
-    writer = GenerationWriter(out)
-
-    def finish(st: Restart, U, evs):
-        rows = rows_of(evs, problem, method, st.restart, st.generation)
-        writer.submit(st.restart, st.generation, rows)  # written while the search goes on
-        st.tell(U, np.array([ev.loss for ev in evs]))
-        counts["evaluated"] += len(evs)
-        bar.update(len(evs))
-        if on_generation is not None:
-            on_generation(st, evs)
+    def record(keys, done: list[Evaluated]) -> None:
+        """Queue a round's files (written while the search goes on) and tally it."""
+        writer.submit_tables([(r, g, e.table) for (r, g), e in zip(keys, done, strict=True)])
+        for (r, g), e in zip(keys, done, strict=True):
+            tally.add(r, g, e.statuses, e.ok)
+            counts["evaluated"] += len(e.losses)
+            bar.update(len(e.losses))
 
     own = None
     try:
         if client is None:
             client, own = dask_client(workers, scheduler)
+            t0 = time.perf_counter()  # a cluster's start is set-up, not search
         if client is None:
             # the restarts' next generations evaluated as one batch (their closings in one
             # lockstep): each restart has its own generator and each candidate's evaluation
-            # reads no other's (losses to round-off, module doc); the order of the writes changes
+            # reads no other's (losses to round-off, module doc)
             while asks := [(st, U) for st in states if (U := replay(st)) is not None]:
-                evs = evaluate_generations(problem, [U for _, U in asks])
-                for (st, U), ev in zip(asks, evs, strict=True):
-                    finish(st, U, ev)
+                keys = [(st.restart, st.generation) for st, _ in asks]
+                done = evaluate_round(problem, [U for _, U in asks], method, keys)
+                for (st, U), e in zip(asks, done, strict=True):
+                    st.tell(U, e.losses)
+                record(keys, done)
         else:
-            from dask.distributed import as_completed
-
-            # one group of restarts per worker thread, each group's next generations one
-            # task (one batch, as in this process); the groups run side by side
-            prob_f = client.scatter(problem, broadcast=True)
-            futures = {}
-            threads = cast(dict, client.nthreads())  # a dict from a synchronous client
-            n_groups = max(1, min(len(states), sum(threads.values())))
-
-            def submit(group):
-                asks = [(st, U) for st in group if (U := replay(st)) is not None]
-                if asks:
-                    Us = [U for _, U in asks]
-                    fut = client.submit(evaluate_generations, prob_f, Us, pure=False)
-                    futures[fut] = (group, asks)
-                    ac.add(fut)
-
-            ac = as_completed()
-            for g in range(n_groups):
-                submit(states[g::n_groups])
-            for fut in ac:
-                group, asks = futures.pop(fut)
-                for (st, U), evs in zip(asks, fut.result(), strict=True):
-                    finish(st, U, evs)
-                fut.release()
-                submit(group)
+            run_groups(client, problem, states, method, stored, replay, record)
     finally:
         bar.close()
         try:
-            writer.close()  # every generation on disk before the candidates are read
+            writer.close()  # every generation on disk before the search returns
         finally:
             if own is not None and client is not None:  # own: the client was made here
                 client.close()
                 own.close()
-    return SearchReport(counts["evaluated"], counts["replayed"], time.perf_counter() - t0)
+    return SearchReport(
+        counts["evaluated"],
+        counts["replayed"],
+        time.perf_counter() - t0,
+        t0 - t_setup,
+        tally,
+    )
