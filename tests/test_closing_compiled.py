@@ -136,25 +136,38 @@ def test_other_dh_hands_close_as_the_lockstep(convention, sign, monkeypatch):
 
 
 @compiled
-def test_a_long_closing_is_handed_to_the_lockstep(monkeypatch):
-    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep (the
-    same result as the lockstep's for all of them)."""
+@pytest.mark.parametrize("sign", [None, 1, -1])
+def test_a_long_closing_is_handed_to_the_lockstep(sign, monkeypatch):
+    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep, each
+    measured against its own object (the same result as the lockstep's for every candidate):
+    short candidates first (one that fails to open, one from a posture at its limits on a far
+    sphere), so the handed-over candidates' indices are not their places in the hand-over."""
     hand, syn = paradigmatic_hand(), santello_synergies()
     shapes = CapsuleLinks(hand)
+    d = syn.S[:, 0]
     objs, X0 = _candidates("sphere", 12, np.random.default_rng(9), 0.02)
+    X0 = np.asarray(X0)
+    first = close_many(hand, shapes, objs, X0, d, 5e-4, sign=sign)
+    fail = [i for i, r in enumerate(first) if isinstance(r, InputError)][:1]
+    far = sphere(0.035, [1.0, 1.0, 1.0])
+    rest = [i for i in range(len(objs)) if i not in fail]
+    sg = first[rest[0]].sign if sign is None else sign
+    x_lim = close_hand(hand, shapes, far, X0[0], d, 5e-4, sign=sg, method="steps").posture
+    objs = [objs[i] for i in fail] + [far] + [objs[i] for i in rest]
+    X0 = np.vstack([X0[fail], x_lim, X0[rest]])
     monkeypatch.setattr(cc, "MAX_STEPS", 5)
     seen = []
     real = cc.Lockstep
 
     class Spy(real):
         def __init__(self, *args):
-            seen.append(len(args[3]))
+            seen.append(len(args[2]))  # the pre-shapes handed over
             super().__init__(*args)
 
     monkeypatch.setattr(cc, "Lockstep", Spy)
-    a, b = _both(monkeypatch, hand, shapes, objs, X0, syn.S[:, 0])
-    assert seen and seen[0] >= 8  # most candidates take more than 5 steps
-    assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 6
+    a, b = _both(monkeypatch, hand, shapes, objs, X0, d, sign=sign)
+    assert seen and 0 < seen[0] < len(X0)  # some, not all, take more than 5 steps
+    assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 2  # each compared
 
 
 def test_without_the_extension_the_lockstep_closes_and_warns_once(monkeypatch):

@@ -103,7 +103,7 @@ def close_many(
         run = CompiledRun(*args, sign)
     else:
         run = Lockstep(*args)
-        run.start(lambda X, S: field.survey(X, rows, S), sign)
+        run.start(rows, sign)
         run.run(rows)
     out: list = list(map(run.errors.get, range(len(X0))))
     done = [i for i, e in enumerate(out) if e is None]

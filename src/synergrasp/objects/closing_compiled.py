@@ -208,7 +208,7 @@ class CompiledRun:
             run = Lockstep(
                 field, drv, X0[long], d, lo[long], hi[long], tol, step, max_travel, centre[long]
             )
-            run.start(lambda X, S: field.survey(X, long, S), sign)
+            run.start(long, sign)
             run.run(long)
             for k, i in enumerate(long.tolist()):
                 if k in run.errors:

@@ -125,15 +125,15 @@ class Lockstep:
         self._ends: list = []
 
     # ---- the first round: the sign and the pre-shapes' distances ----------------------------
-    def start(self, centres, sign) -> None:
-        """Pick each closing sign (:func:`~.closing.pick_sign`, from ``centres(X) -> (C (B, 2,
-        S, 3), names)`` of the postures ``x +- step d`` and the objects' centres) unless
-        ``sign`` forces it, and evaluate every pre-shape (the opening's first posture)."""
+    def start(self, rows, sign) -> None:
+        """Pick each closing sign (:func:`~.closing.pick_sign`, from the capsules' centres at
+        ``x +- step d`` and the objects' centres) unless ``sign`` forces it, and evaluate
+        every pre-shape (the opening's first posture); ``rows`` (B,) the object of each
+        candidate, in both cases (:meth:`~.field.LinkField.survey`, ``distances``)."""
         x, B = self.x, len(self.x)
-        rows = np.arange(B)
         if sign is None:
             S = np.stack([x + sg * self.step * self.d0 for sg in (1, -1)], 1)  # (B, 2, n)
-            D, C, names = centres(x, S)
+            D, C, names = self.field.survey(x, rows, S)
             driven = {nm for nm, m in zip(self.field.names, self.driven, strict=True) if m}
             keep = np.array([nm in driven for nm in names], bool)
             self.counts += 2
@@ -148,7 +148,7 @@ class Lockstep:
         self.d = self.sign[:, None] * self.d0
         self.moving = self.d != 0
         X = steps(x, -(self.step * self.d), 1)
-        self._opened(rows, X, D[:, None])
+        self._opened(np.arange(B), X, D[:, None])
 
     # ---- transitions ------------------------------------------------------------------------
     def _opened(self, idx, X, D) -> None:
