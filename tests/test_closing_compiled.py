@@ -248,6 +248,9 @@ def test_the_binding_checks_every_shape_and_index(monkeypatch):
     fingers = args[1].copy()
     fingers[0, 2] = 2
     fails(1, fingers, "convention 2 out of range")
+    fingers = args[1].copy()
+    fingers[0, 1] = np.iinfo(np.int64).max  # no sum of joints taken past a failed check
+    fails(1, fingers, f"^close_batch: finger 0: joints 0..\\+{fingers[0, 1]} or convention 0 ")
     caps = args[5].copy()
     caps[3, 1] = 25
     fails(5, caps, "capsule 3: frames .* not of one finger")

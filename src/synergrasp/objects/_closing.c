@@ -573,6 +573,7 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
                          f, (long long)first, (long long)m, (long long)conv);
             ok = 0;
         }
+        if (!ok) break;
         NF += m + 1;
         if (ok && NF - (f + 1) > J) { /* the fingers hold at most J joints together */
             PyErr_SetString(PyExc_ValueError, "close_batch: the fingers have more than J joints");
