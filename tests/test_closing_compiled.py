@@ -206,10 +206,16 @@ def test_bad_input_gives_the_same_errors():
         close_many(hand, shapes, [big], syn.q_mean[None, :14], syn.S[:, 0], 5e-4)
 
 
-def _arguments(monkeypatch):
-    """The arguments of one compiled call (a box, two candidates)."""
+def _readonly(a):
+    a = a.copy()
+    a.flags.writeable = False
+    return a
+
+
+def _arguments(monkeypatch, kind="box", B=2, seed=2):
+    """The arguments of one compiled call (B seeded candidates, a box's two by default)."""
     hand, syn = paradigmatic_hand(), santello_synergies()
-    objs, X0 = _candidates("box", 2, np.random.default_rng(2), 0.02)
+    objs, X0 = _candidates(kind, B, np.random.default_rng(seed), 0.02)
     seen = {}
     real = cc._closing
 
@@ -259,14 +265,63 @@ def test_the_binding_checks_every_shape_and_index(monkeypatch):
     caps = args[5].copy()
     caps[0, 0] = 5  # a frame of the next finger (the thumb's first limb has no capsule)
     fails(5, caps, "capsule 0: frames 5, 2 not of one finger")
-    for i, v in ((24, -1), (29, 5), (30, 0.0), (31, -1e-3), (33, 2), (35, 0)):
-        fails(i, v, "out of range")
+    caps = args[5].copy()
+    caps[1, 1] = caps[1, 0] + 9  # a in finger 0's frames, e in the next finger's
+    fails(5, caps, f"^close_batch: capsule 1: frames {caps[1, 0]}, {caps[1, 1]} not of one finger$")
+    fingers = args[1].copy()
+    fingers[4, 0], fingers[4, 1] = 15, 5  # each in range, 21 joints together
+    fails(1, fingers, "^close_batch: the fingers have more than J joints$")
+    ranges = {24: "[0, 16777216]", 25: "[1, 4096]", 26: "[1, 4096]", 28: "[1, 4096]"}
+    ranges |= {27: "[1, 20]", 29: "[0, 3]", 33: "[-1, 1]", 34: "[0, 1]"}
+    ranges |= {35: f"[1, {np.iinfo(np.int64).max}]"}
+    names = dict(
+        zip(
+            range(24, 36), "B n J F S kind radius tol step sign skip max_steps".split(), strict=True
+        )
+    )
+    for i, v in ((24, -1), (25, 0), (26, 4097), (27, 21), (28, 0), (29, 5), (33, 2), (34, 2)):
+        fails(i, v, rf"^close_batch: {names[i]} expected an int in \{ranges[i]}, got {v}$")
+    fails(35, 0, rf"^close_batch: max_steps expected an int in \{ranges[35]}, got 0$")
+    for i, v in ((30, 0.0), (31, float("nan")), (32, -1e-3), (32, 0), (31, float("inf"))):
+        fails(i, v, rf"^close_batch: {names[i]} expected a finite number > 0, got {v}$")
+    fails(
+        17, _readonly(args[17]), "^close_batch: x expected a writable buffer, got a read-only one$"
+    )
+    for i, v in ((25, 15.0), (34, "1"), (24, None)):
+        bad = list(args)
+        bad[i] = v
+        msg = f"^close_batch: {names[i]} expected an int, got {type(v).__name__}$"
+        with pytest.raises(TypeError, match=msg):
+            real.close_batch(*bad)
+    bad = list(args)
+    bad[31] = "5e-4"
+    with pytest.raises(TypeError, match=r"^close_batch: tol expected a float, got str$"):
+        real.close_batch(*bad)
     with pytest.raises(TypeError, match="expected 36 arguments"):
         real.close_batch(*args[:-1])
     with pytest.raises(ValueError, match="poses expected 48 items"):
         bad = list(args)
         bad[24] = 3  # B larger than the buffers
         real.close_batch(*bad)
+
+
+@compiled
+def test_outputs_aliasing_the_index_inputs_change_no_read(monkeypatch):
+    """One int64 buffer of 15 items as both ``fingers`` (5, 3) and the output ``counts``
+    (B = 15): the C code reads the fingers and capsule frames from copies checked once, so
+    the evaluation counts written over them move no read (every result the non-aliased
+    call's; before, the overwritten joint ranges read past the frames' buffer)."""
+    real, args = _arguments(monkeypatch, "sphere", 15, 9)
+    assert args[24] == 15 and args[1].shape == (5, 3)
+    ref = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+    real.close_batch(*ref)  # pyright: ignore[reportOptionalMemberAccess]
+    alias = args[1].reshape(15).copy()
+    bad = list(args)
+    bad[1], bad[22] = alias.reshape(5, 3), alias
+    real.close_batch(*bad)  # pyright: ignore[reportOptionalMemberAccess]
+    for i in (17, 18, 19, 20, 21, 22, 23):
+        assert np.array_equal(bad[i], ref[i]), i
+    assert not np.array_equal(alias, args[1].reshape(15))  # the counts were written over
 
 
 @compiled

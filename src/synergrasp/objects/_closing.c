@@ -23,6 +23,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <limits.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -494,8 +495,14 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
  * `isz` bytes of one of the formats `fmts`, exactly `count` of them; else a ValueError. */
 static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t isz, const char *fmts,
                    Py_ssize_t count, const char *name) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(o, v, flags) < 0) {
+    if (PyObject_GetBuffer(o, v, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        v->obj = NULL;
+        return 0;
+    }
+    if (writable && v->readonly) {
+        PyErr_Format(PyExc_ValueError, "close_batch: %s expected a writable buffer, got a "
+                     "read-only one", name);
+        PyBuffer_Release(v);
         v->obj = NULL;
         return 0;
     }
@@ -520,6 +527,12 @@ static const char *NAMES[NB] = {"dh",      "fingers", "base",    "coupling", "of
                                 "centres", "X0",      "d",       "lo",       "hi",     "x",
                                 "x_open",  "stopped", "touch",   "sign",     "counts", "status"};
 
+/* the 12 scalars after the arrays, and the ranges of the integers among them (F <= J) */
+static const char *SCALARS[12] = {"B",      "n",   "J",    "F",    "S",    "kind",
+                                  "radius", "tol", "step", "sign", "skip", "max_steps"};
+static const long long LOW[12] = {0, 1, 1, 1, 1, SPHERE, 0, 0, 0, -1, 0, 1};
+static const long long HIGH[12] = {1 << 24, 4096, 4096, 4096, 4096, CYLINDER, 0, 0, 0, 1, 1, LONG_MAX};
+
 static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     if (nargs != NB + 12) {
@@ -528,22 +541,43 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
                         "kind, radius, tol, step, sign, skip, max_steps)");
         return NULL;
     }
-    Py_ssize_t B = PyLong_AsSsize_t(args[NB]), n = PyLong_AsSsize_t(args[NB + 1]);
-    Py_ssize_t J = PyLong_AsSsize_t(args[NB + 2]), F = PyLong_AsSsize_t(args[NB + 3]);
-    Py_ssize_t S = PyLong_AsSsize_t(args[NB + 4]);
-    long kind = PyLong_AsLong(args[NB + 5]);
-    double radius = PyFloat_AsDouble(args[NB + 6]), tol = PyFloat_AsDouble(args[NB + 7]);
-    double step = PyFloat_AsDouble(args[NB + 8]);
-    long sign = PyLong_AsLong(args[NB + 9]), skip = PyLong_AsLong(args[NB + 10]);
-    long max_steps = PyLong_AsLong(args[NB + 11]);
-    if (PyErr_Occurred()) return NULL;
-    if (B < 0 || B > (1 << 24) || n < 1 || n > 4096 || J < 1 || J > 4096 || F < 1 || F > J ||
-        S < 1 || S > 4096 || kind < SPHERE || kind > CYLINDER || sign < -1 || sign > 1 ||
-        max_steps < 1 || !(radius > 0 && isfinite(radius)) || !(tol > 0 && isfinite(tol)) ||
-        !(step > 0 && isfinite(step))) {
-        PyErr_SetString(PyExc_ValueError, "close_batch: sizes or parameters out of range");
-        return NULL;
+    long long iv[12];
+    double fv[12];
+    for (int i = 0; i < 12; i++) { /* each converted and checked before the next */
+        PyObject *a = args[NB + i];
+        if (i >= 6 && i <= 8) {
+            if (!PyFloat_Check(a) && !PyLong_Check(a)) {
+                PyErr_Format(PyExc_TypeError, "close_batch: %s expected a float, got %s",
+                             SCALARS[i], Py_TYPE(a)->tp_name);
+                return NULL;
+            }
+            fv[i] = PyFloat_AsDouble(a);
+            if (PyErr_Occurred()) return NULL;
+            if (!(fv[i] > 0 && isfinite(fv[i]))) {
+                PyErr_Format(PyExc_ValueError,
+                             "close_batch: %s expected a finite number > 0, got %R", SCALARS[i], a);
+                return NULL;
+            }
+            continue;
+        }
+        if (!PyLong_Check(a)) {
+            PyErr_Format(PyExc_TypeError, "close_batch: %s expected an int, got %s", SCALARS[i],
+                         Py_TYPE(a)->tp_name);
+            return NULL;
+        }
+        iv[i] = PyLong_AsLongLong(a);
+        if (PyErr_Occurred()) return NULL;
+        long long lo = LOW[i], hi = i == 3 ? iv[2] : HIGH[i]; /* F <= J */
+        if (iv[i] < lo || iv[i] > hi) {
+            PyErr_Format(PyExc_ValueError, "close_batch: %s expected an int in [%lld, %lld], got "
+                         "%lld", SCALARS[i], lo, hi, iv[i]);
+            return NULL;
+        }
     }
+    Py_ssize_t B = (Py_ssize_t)iv[0], n = (Py_ssize_t)iv[1], J = (Py_ssize_t)iv[2];
+    Py_ssize_t F = (Py_ssize_t)iv[3], S = (Py_ssize_t)iv[4];
+    long kind = (long)iv[5], sign = (long)iv[9], skip = (long)iv[10], max_steps = (long)iv[11];
+    double radius = fv[6], tol = fv[7], step = fv[8];
     const Py_ssize_t d8 = sizeof(double), i8 = sizeof(int64_t);
     const char *DF = "d", *IF = "lq", *BF = "B?";
     Py_ssize_t isz[NB] = {d8, i8, d8, d8, d8, i8, d8, 1,  1,  d8, d8, d8,
@@ -558,8 +592,18 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
     int ok = 1;
     for (int i = 0; i < NB && ok; i++)
         ok = get_buf(args[i], &v[i], i >= 17, isz[i], fmt[i], cnt[i], NAMES[i]);
-    const int64_t *fing = ok ? (const int64_t *)v[1].buf : NULL;
-    const int64_t *caps = ok ? (const int64_t *)v[5].buf : NULL;
+    /* the indices are read from copies, checked once: an output aliasing fingers or caps, or
+     * another thread writing them while the GIL is released, cannot move a read out of bounds */
+    int64_t *fing = ok ? malloc(sizeof(int64_t) * (size_t)(3 * F + 2 * S)) : NULL;
+    int64_t *caps = fing != NULL ? fing + 3 * F : NULL;
+    if (ok && fing == NULL) {
+        PyErr_NoMemory();
+        ok = 0;
+    }
+    if (ok) {
+        memcpy(fing, v[1].buf, sizeof(int64_t) * (size_t)(3 * F));
+        memcpy(caps, v[5].buf, sizeof(int64_t) * (size_t)(2 * S));
+    }
     int *ibuf = NULL;
     double *dbuf = NULL;
     uint8_t *bbuf = NULL;
@@ -666,6 +710,7 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
         }
         Py_END_ALLOW_THREADS;
     }
+    free(fing);
     free(ibuf);
     free(dbuf);
     free(bbuf);
