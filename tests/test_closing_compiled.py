@@ -3,6 +3,7 @@ lockstep it replaces on LinkField's fast path and the stepping both reproduce.""
 
 from __future__ import annotations
 
+import signal
 import warnings
 
 import numpy as np
@@ -135,27 +136,8 @@ def test_other_dh_hands_close_as_the_lockstep(convention, sign, monkeypatch):
     assert closed >= 40
 
 
-@compiled
-@pytest.mark.parametrize("sign", [None, 1, -1])
-def test_a_long_closing_is_handed_to_the_lockstep(sign, monkeypatch):
-    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep, each
-    measured against its own object (the same result as the lockstep's for every candidate):
-    short candidates first (one that fails to open, one from a posture at its limits on a far
-    sphere), so the handed-over candidates' indices are not their places in the hand-over."""
-    hand, syn = paradigmatic_hand(), santello_synergies()
-    shapes = CapsuleLinks(hand)
-    d = syn.S[:, 0]
-    objs, X0 = _candidates("sphere", 12, np.random.default_rng(9), 0.02)
-    X0 = np.asarray(X0)
-    first = close_many(hand, shapes, objs, X0, d, 5e-4, sign=sign)
-    fail = [i for i, r in enumerate(first) if isinstance(r, InputError)][:1]
-    far = sphere(0.035, [1.0, 1.0, 1.0])
-    rest = [i for i in range(len(objs)) if i not in fail]
-    sg = first[rest[0]].sign if sign is None else sign
-    x_lim = close_hand(hand, shapes, far, X0[0], d, 5e-4, sign=sg, method="steps").posture
-    objs = [objs[i] for i in fail] + [far] + [objs[i] for i in rest]
-    X0 = np.vstack([X0[fail], x_lim, X0[rest]])
-    monkeypatch.setattr(cc, "MAX_STEPS", 5)
+def _handed(monkeypatch) -> list[int]:
+    """The number of pre-shapes each hand-over to the lockstep takes (filled as it happens)."""
     seen = []
     real = cc.Lockstep
 
@@ -165,7 +147,33 @@ def test_a_long_closing_is_handed_to_the_lockstep(sign, monkeypatch):
             super().__init__(*args)
 
     monkeypatch.setattr(cc, "Lockstep", Spy)
-    a, b = _both(monkeypatch, hand, shapes, objs, X0, d, sign=sign)
+    return seen
+
+
+@compiled
+@pytest.mark.parametrize("sign", [None, 1, -1])
+def test_a_long_closing_is_handed_to_the_lockstep(sign, monkeypatch):
+    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep, each
+    measured against its own object (the same result as the lockstep's for every candidate):
+    a short candidate first (on a far sphere, from a pre-shape at the limits it closes
+    towards: no step), so the handed-over candidates' indices are not their places in the
+    hand-over (with a forced sign they were measured against the wrong objects)."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    d = syn.S[:, 0]
+    objs, X0 = _candidates("sphere", 12, np.random.default_rng(9), 0.02)
+    X0 = np.asarray(X0)
+    far = sphere(0.035, [1.0, 1.0, 1.0])
+    for sg in (1, -1) if sign is None else (sign,):  # unforced: the one picked there
+        x_lim = np.where(sg * d > 0, X0.max(0) + 2, np.where(sg * d < 0, X0.min(0) - 2, X0[0]))
+        limits = np.stack([np.where(sg * d < 0, x_lim, -50), np.where(sg * d > 0, x_lim, 50)], 1)
+        if close_many(hand, shapes, [far], x_lim[None], d, 5e-4, sign=sign)[0].sign == sg:
+            break
+    objs = [far, *objs]  # the limits 2 rad from the others: beyond max_travel
+    X0 = np.vstack([x_lim, X0])
+    monkeypatch.setattr(cc, "MAX_STEPS", 5)
+    seen = _handed(monkeypatch)
+    a, b = _both(monkeypatch, hand, shapes, objs, X0, d, sign=sign, limits=limits)
     assert seen and 0 < seen[0] < len(X0)  # some, not all, take more than 5 steps
     assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 2  # each compared
 
@@ -322,6 +330,52 @@ def test_outputs_aliasing_the_index_inputs_change_no_read(monkeypatch):
     for i in (17, 18, 19, 20, 21, 22, 23):
         assert np.array_equal(bad[i], ref[i]), i
     assert not np.array_equal(alias, args[1].reshape(15))  # the counts were written over
+
+
+@compiled
+@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="no interval timer")
+def test_a_long_batch_stops_at_a_signal(monkeypatch):
+    """A signal handler's exception (Ctrl-C's KeyboardInterrupt) ends a long call between
+    candidates: the call raises it and the last candidates are never closed (their status
+    still the value put there before; without the check every candidate was closed first)."""
+    real, args = _arguments(monkeypatch)
+    B = 20_000  # tens of microseconds each: far longer than the timer
+    big = list(args)
+    for i in (11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 23):  # the per-candidate arrays
+        big[i] = np.ascontiguousarray(np.resize(args[i], (B, *args[i].shape[1:])))
+    big[23][:] = -7
+    big[24] = B
+
+    class Interrupted(Exception):
+        pass
+
+    def handler(signum, frame):
+        raise Interrupted
+
+    old = signal.signal(signal.SIGALRM, handler)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.02)
+        with pytest.raises(Interrupted):
+            real.close_batch(*big)  # pyright: ignore[reportOptionalMemberAccess]
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert big[23][-1] == -7 and np.all(np.isin(big[23][:32], (0, 1, 2)))
+
+
+@compiled
+def test_a_long_opening_is_handed_to_the_lockstep(monkeypatch):
+    """The opening's steps count towards MAX_STEPS too (the C loop is bounded whatever the
+    bounds and the step): a pre-shape that opening does not free within them is handed over,
+    and the lockstep gives the stepping's error."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    big = sphere(0.06, CENTRE)  # swallows the hand: opening by 0.2 rad does not free it
+    seen = _handed(monkeypatch)
+    monkeypatch.setattr(cc, "MAX_STEPS", 3)
+    res = close_many(hand, shapes, [big], syn.q_mean[None], syn.S[:, 0], 5e-4, max_travel=0.2)
+    assert seen == [1] and isinstance(res[0], InputError)
+    assert str(res[0]).startswith("closing: the pre-shape penetrates the object and opening by")
 
 
 @compiled

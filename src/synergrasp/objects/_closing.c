@@ -18,8 +18,10 @@
  * The one addition: a scan step whose every active link is proved outside the band by the
  * motion bound (LinkField.motion: a move dq of the joints moves no point of capsule s by more
  * than sum_j |dq_j| R[s, j], from the last posture whose distances are known) is not
- * evaluated: its answer (no event) is known.  Nothing is kept between calls (no global
- * state); every size and index read from the arguments is checked before it is used. */
+ * evaluated: its answer (no event) is known.  Nothing is kept between calls (the one global,
+ * the main thread's id, is set at import); every size and index read from the arguments is
+ * checked before it is used, and the indices are read from copies.  In the main thread a
+ * signal (Ctrl-C) is checked every SIGNAL_EVERY candidates: the call then raises. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
@@ -400,11 +402,16 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
     *o->sign = sg;
     for (int j = 0; j < n; j++) d[j] = sg * d0[j], W->moving[j] = d[j] != 0;
     distances(M, W, x, X, D, NULL);
+    long steps = 0; /* the opening's and the segments' steps together, at most max_steps */
     for (;;) { /* open a penetrating pre-shape */
         int clear = 1;
         for (int s = 0; s < S; s++)
             if (M->driven[s] && !(D[s] > M->tol)) clear = 0;
         if (clear) break;
+        if (++steps > max_steps) { /* bounds far apart for the step: the caller opens it */
+            *o->status = ST_LONG;
+            return;
+        }
         int out = 0;
         for (int j = 0; j < n; j++) {
             double xn = x[j] - M->step * d[j];
@@ -423,7 +430,6 @@ static void close_one(const Model *M, Work *W, const double *X, const double *ce
     touch_links(M, W, D, o, &events, NULL);
     memcpy(W->ref, x, sizeof(double) * n);
     memcpy(W->lb, D, sizeof(double) * S);
-    long steps = 0;
     int changed = 1; /* moving changed since the active links were found */
     for (;;) {
         int any = 0;
@@ -522,6 +528,10 @@ static int get_buf(PyObject *o, Py_buffer *v, int writable, Py_ssize_t isz, cons
 }
 
 #define NB 24
+/* Candidates between two checks for a signal (Ctrl-C), in the main thread only (the only one
+ * that runs Python's signal handlers; another thread would wait for the GIL for nothing). */
+#define SIGNAL_EVERY 32
+static unsigned long main_thread; /* threading.main_thread().ident, set at import */
 static const char *NAMES[NB] = {"dh",      "fingers", "base",    "coupling", "offset", "caps",
                                 "tip",     "drv",     "driven",  "reach",    "size",   "poses",
                                 "centres", "X0",      "d",       "lo",       "hi",     "x",
@@ -698,8 +708,18 @@ static PyObject *py_close_batch(PyObject *self, PyObject *const *args, Py_ssize_
         W.evaluated = 0;
         const double *poses = v[11].buf, *centres = v[12].buf, *X0 = v[13].buf;
         const double *d0 = v[14].buf, *lo = v[15].buf, *hi = v[16].buf;
+        int in_main = PyThread_get_thread_ident() == main_thread;
         Py_BEGIN_ALLOW_THREADS;
         for (Py_ssize_t b = 0; b < B; b++) {
+            if (in_main && b > 0 && b % SIGNAL_EVERY == 0) { /* Ctrl-C between candidates */
+                Py_BLOCK_THREADS;
+                int stop = PyErr_CheckSignals() < 0;
+                Py_UNBLOCK_THREADS;
+                if (stop) {
+                    ok = 0;
+                    break;
+                }
+            }
             Out o = {(double *)v[17].buf + b * n, (double *)v[18].buf + b * n,
                      (int64_t *)v[19].buf + b * n, (int64_t *)v[20].buf + b * S,
                      (int64_t *)v[21].buf + b,     (int64_t *)v[22].buf + b,
@@ -734,4 +754,14 @@ static struct PyModuleDef module = {
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__closing(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__closing(void) {
+    PyObject *th = PyImport_ImportModule("threading"), *mt = NULL, *id = NULL;
+    if (th != NULL) mt = PyObject_CallMethod(th, "main_thread", NULL);
+    if (mt != NULL) id = PyObject_GetAttrString(mt, "ident");
+    if (id != NULL) main_thread = PyLong_AsUnsignedLong(id);
+    Py_XDECREF(id);
+    Py_XDECREF(mt);
+    Py_XDECREF(th);
+    if (PyErr_Occurred()) return NULL;
+    return PyModule_Create(&module);
+}

@@ -48,8 +48,10 @@ postures and contacts bit for bit the lockstep's). What is not computed changes 
 The closed postures' contacts are then taken by :func:`~.closing_batched.close_many` as for
 the lockstep. Without the extension (no C compiler at install), or with :data:`ENABLED`
 ``False``, the lockstep closes every candidate (one warning says how to build it); a
-candidate whose segments take more than :data:`MAX_STEPS` steps (a direction with tiny
-entries) is handed to the lockstep too.
+candidate whose opening and segments take more than :data:`MAX_STEPS` steps together (a
+direction with tiny entries, bounds far apart) is handed to the lockstep too, so every C
+loop is bounded. A signal (Ctrl-C) is checked between candidates in the main thread: the
+call raises its exception.
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ except ImportError:  # pragma: no cover - a build without a C compiler
 
 #: Module switch: ``False`` sends every closing through the numpy lockstep.
 ENABLED = True
-#: Steps of one candidate's segments beyond which it is handed to the lockstep.
+#: Steps of one candidate's opening and segments beyond which it is handed to the lockstep.
 MAX_STEPS = 1_000_000
 #: Whether a scan step cleared by the motion bound is skipped (the same decisions either way).
 SKIP = True
