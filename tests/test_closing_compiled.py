@@ -14,7 +14,8 @@ pytest.importorskip("coal")
 from synergrasp import paradigmatic_hand
 from synergrasp.errors import InputError, SynergraspWarning
 from synergrasp.forces.batch import ipm
-from synergrasp.model.kinematics import DHConvention
+from synergrasp.model.hand import Hand
+from synergrasp.model.kinematics import DHConvention, Finger
 from synergrasp.model.random import random_hand
 from synergrasp.model.synergies import santello_synergies
 from synergrasp.objects import (
@@ -176,6 +177,22 @@ def test_a_long_closing_is_handed_to_the_lockstep(sign, monkeypatch):
     a, b = _both(monkeypatch, hand, shapes, objs, X0, d, sign=sign, limits=limits)
     assert seen and 0 < seen[0] < len(X0)  # some, not all, take more than 5 steps
     assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 2  # each compared
+
+
+def test_a_hand_without_capsules_is_closed_by_the_lockstep(monkeypatch):
+    """A DH hand whose limbs all have zero length has no capsule: nothing for the C code
+    (which takes at least one), so applies() declines and the lockstep closes it as the
+    stepping does (no touch, every coordinate at its bound); close_batch raised before."""
+    hand = Hand(fingers=(Finger("a", np.zeros((2, 4))),))
+    shapes = CapsuleLinks(hand)
+    assert shapes.labels() == ()
+    obj, x0, d = sphere(0.02, [0.0, 0.0, 0.1]), np.zeros(2), np.array([1.0, 0.5])
+    a, b = _both(monkeypatch, hand, shapes, [obj], x0[None], d)
+    assert _identical(a[0], b[0])
+    c = close_hand(hand, shapes, obj, x0, d, 5e-4, method="steps")
+    assert (a[0].touched, a[0].stopped_by, a[0].sign) == ((), ("limit", "limit"), c.sign)
+    np.testing.assert_allclose(a[0].posture, c.posture, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a[0].posture, [np.pi / 2, np.pi / 2], rtol=0, atol=1e-12)
 
 
 def test_without_the_extension_the_lockstep_closes_and_warns_once(monkeypatch):

@@ -154,7 +154,7 @@ def pick_sign(C, names, centre, driven) -> int:
     """The closing sign (module docstring) from the shapes' centres ``C`` (2, S, 3) at the
     :func:`sign_postures`: the sign whose driven shapes are nearer the object's centre."""
     keep = np.array([name in driven for name in names], bool)
-    tot = [sum(np.linalg.norm(C[k][keep] - centre, axis=1).tolist()) for k in (0, 1)]
+    tot = [sum(np.linalg.norm(C[k][keep].reshape(-1, 3) - centre, axis=1).tolist()) for k in (0, 1)]
     return 1 if tot[0] <= tot[1] else -1
 
 

@@ -137,8 +137,9 @@ def _drivers(hand: Hand, shapes, field: LinkField) -> np.ndarray:
     if cache is not None and cache[0] is hand and cache[1] == key:
         return cache[2]
     drv = np.array(
-        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)]
-    ).reshape(len(field.names), hand.n)
+        [link_drivers(hand, f, lk) for f, lk in zip(field.fingers, field.links, strict=True)],
+        bool,
+    ).reshape(len(field.names), hand.n)  # bool also without links
     drv.flags.writeable = False
     if hasattr(shapes, "__dict__"):
         object.__setattr__(shapes, "_drivers", (hand, key, drv))

@@ -88,10 +88,11 @@ _warned = False
 
 
 def applies(field) -> bool:
-    """Whether the compiled closing takes ``field``'s candidates: its fast path, the switch
-    on and the extension built (a missing extension warns once)."""
+    """Whether the compiled closing takes ``field``'s candidates: its fast path with a capsule
+    to close (the C code takes at least one finger and one capsule), the switch on and the
+    extension built (a missing extension warns once)."""
     global _warned
-    if not (ENABLED and field.fast):
+    if not (ENABLED and field.fast and field.names and field.shapes.hand.fingers):
         return False
     if _closing is None:
         if not _warned:

@@ -224,7 +224,12 @@ class CapsuleLinks:
             last = link == f.n_joints
             end.append(index[dh_link_name(f.name, f.n_joints if last else j)])
             tip.append(f.tip if last else np.zeros(3))
-        plan = (np.array(start), np.array(s_base), np.array(end), np.array(tip, float))
+        plan = (  # (S,) and (S, 3) also without capsules
+            np.array(start, int),
+            np.array(s_base, float).reshape(-1, 3),
+            np.array(end, int),
+            np.array(tip, float).reshape(-1, 3),
+        )
         object.__setattr__(self, "_plan", plan)
         return plan
 

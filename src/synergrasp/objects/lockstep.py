@@ -28,6 +28,8 @@ What is computed ahead does not change a decision, only which postures are evalu
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..errors import InputError
@@ -56,8 +58,8 @@ NONE, LIMIT = -2, -1
 
 #: The reductions on bool and float arrays as the ufuncs themselves (``ndarray.any``,
 #: ``.min`` and ``np.flatnonzero`` go through Python wrappers, a few microseconds per call on
-#: the small arrays of a round): the same results.
-_any, _min = np.logical_or.reduce, np.minimum.reduce
+#: the small arrays of a round): the same results; a minimum over no links is inf.
+_any, _min = np.logical_or.reduce, partial(np.minimum.reduce, initial=np.inf)
 
 
 def _where(a: np.ndarray) -> np.ndarray:
