@@ -15,7 +15,7 @@ from synergrasp import paradigmatic_hand
 from synergrasp.errors import InputError, SynergraspWarning
 from synergrasp.forces.batch import ipm
 from synergrasp.model.hand import Hand
-from synergrasp.model.kinematics import DHConvention, Finger
+from synergrasp.model.kinematics import DHConvention, Finger, forward_kinematics
 from synergrasp.model.random import random_hand
 from synergrasp.model.synergies import santello_synergies
 from synergrasp.objects import (
@@ -135,6 +135,28 @@ def test_other_dh_hands_close_as_the_lockstep(convention, sign, monkeypatch):
         a, b = _both(monkeypatch, hand, shapes, objs, x0, rng.normal(size=hand.n), sign=sign)
         closed += sum(_identical(x, y) for x, y in zip(a, b, strict=True))
     assert closed >= 40
+
+
+@pytest.mark.parametrize("convention", [DHConvention.STANDARD, DHConvention.MODIFIED])
+def test_the_compiled_plans_capsules_are_the_segments(convention):
+    """The plan's capsule frames (numbered finger by finger) and tips, placed by each
+    finger's forward kinematics, give CapsuleLinks.segments' end points (the plan is read
+    from the same segment plan): an independent product of the same transforms."""
+    rng = np.random.default_rng(5)
+    hand = random_hand(rng, n_fingers=3, coupled=True, convention=convention)
+    shapes = CapsuleLinks(hand, 0.004)
+    plan = cc.hand_plan(shapes)
+    x = rng.uniform(-1, 1, hand.n)
+    q = hand.coupling @ x + hand.offset
+    frames = []
+    for f in hand.fingers:
+        frames.extend(forward_kinematics(f, q[hand.joint_slice(f.name)]))  # T_P0 .. T_Pm
+    A, B = shapes.segments(x[None])
+    for s, (i, e) in enumerate(plan["caps"]):
+        np.testing.assert_allclose(frames[i][:3, 3], A[0, s], rtol=0, atol=1e-12)
+        end = frames[e][:3, :3] @ plan["tip"][s] + frames[e][:3, 3]
+        np.testing.assert_allclose(end, B[0, s], rtol=0, atol=1e-12)
+    assert len(plan["caps"]) == len(shapes.labels()) >= 6
 
 
 def _handed(monkeypatch) -> list[int]:

@@ -62,7 +62,7 @@ import numpy as np
 
 from ..errors import SynergraspWarning
 from ..model.geometry import GeomKind
-from ..model.kinematics import DHConvention
+from ..model.kinematics import DHConvention, dh_link_name
 from .closing import penetration_error
 from .lockstep import Lockstep
 
@@ -115,23 +115,27 @@ def hand_plan(shapes) -> dict[str, np.ndarray]:
         return cached
     hand = shapes.hand
     J = hand.n_joints
-    dh, fingers, base, first_frame = np.zeros((J, 4)), [], [], {}
+    dh, fingers, base = np.zeros((J, 4)), [], []
+    frame_of, first = {}, {}  # a link's index in hand.link_names, a finger -> frame, frame 0
     frame = 0
+    index = {name: i for i, name in enumerate(hand.link_names)}
     for f in hand.fingers:
         sl = hand.joint_slice(f.name)
         dh[sl] = f.dh
         fingers.append((sl.start, f.n_joints, int(f.convention is DHConvention.MODIFIED)))
         base.append(f.base)
-        first_frame[f.name] = frame
+        frame_of.update(
+            {index[dh_link_name(f.name, i)]: frame + i for i in range(1, f.n_joints + 1)}
+        )
+        first[f.name] = frame
         frame += f.n_joints + 1
-    caps, tip = [], []
-    for _, name, link in shapes.labels():  # limb_segment's rule
-        f = hand.finger(name)
-        m, std = f.n_joints, f.convention is DHConvention.STANDARD
-        start = link - 1 if std else link
-        end = m if link == m else (link if std else link + 1)
-        caps.append((first_frame[name] + start, first_frame[name] + end))
-        tip.append(f.tip if link == m else np.zeros(3))
+    # the capsules' ends where CapsuleLinks.segments takes them (its segment plan)
+    start, _, end, tip = shapes._segment_plan()
+    based = shapes._segment_masks()[0]
+    caps = [
+        (first[name] if b else frame_of[int(i)], frame_of[int(e)])
+        for (_, name, _), i, e, b in zip(shapes.labels(), start, end, based, strict=True)
+    ]
     plan = {
         "dh": dh,
         "fingers": np.array(fingers, np.int64).reshape(-1, 3),
@@ -139,7 +143,7 @@ def hand_plan(shapes) -> dict[str, np.ndarray]:
         "coupling": np.ascontiguousarray(hand.coupling, float),
         "offset": np.ascontiguousarray(hand.offset, float),
         "caps": np.array(caps, np.int64).reshape(-1, 2),
-        "tip": np.array(tip, float).reshape(-1, 3),
+        "tip": np.ascontiguousarray(tip, float).reshape(-1, 3),
         "reach": np.ascontiguousarray(shapes.reach(), float),
     }
     object.__setattr__(shapes, "_compiled_plan", plan)
@@ -158,7 +162,7 @@ class CompiledRun:
         geom = field.objs[0].geom
         size = np.zeros(3)
         size[: len(geom.size)] = geom.size
-        self.x_start = X0
+        self.x_start = X0.copy()  # as the lockstep's (X0 is the caller's)
         self.x, self.x_open = np.empty((B, n)), np.empty((B, n))
         self.stopped, self.touch = np.empty((B, n), np.int64), np.empty((B, L), np.int64)
         self.sign, self.counts = np.empty(B, np.int64), np.empty(B, np.int64)
