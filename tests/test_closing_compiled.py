@@ -3,6 +3,7 @@ lockstep it replaces on LinkField's fast path and the stepping both reproduce.""
 
 from __future__ import annotations
 
+import signal
 import warnings
 
 import numpy as np
@@ -13,7 +14,8 @@ pytest.importorskip("coal")
 from synergrasp import paradigmatic_hand
 from synergrasp.errors import InputError, SynergraspWarning
 from synergrasp.forces.batch import ipm
-from synergrasp.model.kinematics import DHConvention
+from synergrasp.model.hand import Hand
+from synergrasp.model.kinematics import DHConvention, Finger, forward_kinematics
 from synergrasp.model.random import random_hand
 from synergrasp.model.synergies import santello_synergies
 from synergrasp.objects import (
@@ -135,26 +137,84 @@ def test_other_dh_hands_close_as_the_lockstep(convention, sign, monkeypatch):
     assert closed >= 40
 
 
-@compiled
-def test_a_long_closing_is_handed_to_the_lockstep(monkeypatch):
-    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep (the
-    same result as the lockstep's for all of them)."""
-    hand, syn = paradigmatic_hand(), santello_synergies()
-    shapes = CapsuleLinks(hand)
-    objs, X0 = _candidates("sphere", 12, np.random.default_rng(9), 0.02)
-    monkeypatch.setattr(cc, "MAX_STEPS", 5)
+@pytest.mark.parametrize("convention", [DHConvention.STANDARD, DHConvention.MODIFIED])
+def test_the_compiled_plans_capsules_are_the_segments(convention):
+    """The plan's capsule frames (numbered finger by finger) and tips, placed by each
+    finger's forward kinematics, give CapsuleLinks.segments' end points (the plan is read
+    from the same segment plan): an independent product of the same transforms."""
+    rng = np.random.default_rng(5)
+    hand = random_hand(rng, n_fingers=3, coupled=True, convention=convention)
+    shapes = CapsuleLinks(hand, 0.004)
+    plan = cc.hand_plan(shapes)
+    x = rng.uniform(-1, 1, hand.n)
+    q = hand.coupling @ x + hand.offset
+    frames = []
+    for f in hand.fingers:
+        frames.extend(forward_kinematics(f, q[hand.joint_slice(f.name)]))  # T_P0 .. T_Pm
+    A, B = shapes.segments(x[None])
+    for s, (i, e) in enumerate(plan["caps"]):
+        np.testing.assert_allclose(frames[i][:3, 3], A[0, s], rtol=0, atol=1e-12)
+        end = frames[e][:3, :3] @ plan["tip"][s] + frames[e][:3, 3]
+        np.testing.assert_allclose(end, B[0, s], rtol=0, atol=1e-12)
+    assert len(plan["caps"]) == len(shapes.labels()) >= 6
+
+
+def _handed(monkeypatch) -> list[int]:
+    """The number of pre-shapes each hand-over to the lockstep takes (filled as it happens)."""
     seen = []
     real = cc.Lockstep
 
     class Spy(real):
         def __init__(self, *args):
-            seen.append(len(args[3]))
+            seen.append(len(args[2]))  # the pre-shapes handed over
             super().__init__(*args)
 
     monkeypatch.setattr(cc, "Lockstep", Spy)
-    a, b = _both(monkeypatch, hand, shapes, objs, X0, syn.S[:, 0])
-    assert seen and seen[0] >= 8  # most candidates take more than 5 steps
-    assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 6
+    return seen
+
+
+@compiled
+@pytest.mark.parametrize("sign", [None, 1, -1])
+def test_a_long_closing_is_handed_to_the_lockstep(sign, monkeypatch):
+    """MAX_STEPS: a candidate whose segments take more steps is closed by the lockstep, each
+    measured against its own object (the same result as the lockstep's for every candidate):
+    a short candidate first (on a far sphere, from a pre-shape at the limits it closes
+    towards: no step), so the handed-over candidates' indices are not their places in the
+    hand-over (with a forced sign they were measured against the wrong objects)."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    d = syn.S[:, 0]
+    objs, X0 = _candidates("sphere", 12, np.random.default_rng(9), 0.02)
+    X0 = np.asarray(X0)
+    far = sphere(0.035, [1.0, 1.0, 1.0])
+    for sg in (1, -1) if sign is None else (sign,):  # unforced: the one picked there
+        x_lim = np.where(sg * d > 0, X0.max(0) + 2, np.where(sg * d < 0, X0.min(0) - 2, X0[0]))
+        limits = np.stack([np.where(sg * d < 0, x_lim, -50), np.where(sg * d > 0, x_lim, 50)], 1)
+        if close_many(hand, shapes, [far], x_lim[None], d, 5e-4, sign=sign)[0].sign == sg:
+            break
+    objs = [far, *objs]  # the limits 2 rad from the others: beyond max_travel
+    X0 = np.vstack([x_lim, X0])
+    monkeypatch.setattr(cc, "MAX_STEPS", 5)
+    seen = _handed(monkeypatch)
+    a, b = _both(monkeypatch, hand, shapes, objs, X0, d, sign=sign, limits=limits)
+    assert seen and 0 < seen[0] < len(X0)  # some, not all, take more than 5 steps
+    assert sum(_identical(x, y) for x, y in zip(a, b, strict=True)) >= 2  # each compared
+
+
+def test_a_hand_without_capsules_is_closed_by_the_lockstep(monkeypatch):
+    """A DH hand whose limbs all have zero length has no capsule: nothing for the C code
+    (which takes at least one), so applies() declines and the lockstep closes it as the
+    stepping does (no touch, every coordinate at its bound); close_batch raised before."""
+    hand = Hand(fingers=(Finger("a", np.zeros((2, 4))),))
+    shapes = CapsuleLinks(hand)
+    assert shapes.labels() == ()
+    obj, x0, d = sphere(0.02, [0.0, 0.0, 0.1]), np.zeros(2), np.array([1.0, 0.5])
+    a, b = _both(monkeypatch, hand, shapes, [obj], x0[None], d)
+    assert _identical(a[0], b[0])
+    c = close_hand(hand, shapes, obj, x0, d, 5e-4, method="steps")
+    assert (a[0].touched, a[0].stopped_by, a[0].sign) == ((), ("limit", "limit"), c.sign)
+    np.testing.assert_allclose(a[0].posture, c.posture, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a[0].posture, [np.pi / 2, np.pi / 2], rtol=0, atol=1e-12)
 
 
 def test_without_the_extension_the_lockstep_closes_and_warns_once(monkeypatch):
@@ -193,10 +253,16 @@ def test_bad_input_gives_the_same_errors():
         close_many(hand, shapes, [big], syn.q_mean[None, :14], syn.S[:, 0], 5e-4)
 
 
-def _arguments(monkeypatch):
-    """The arguments of one compiled call (a box, two candidates)."""
+def _readonly(a):
+    a = a.copy()
+    a.flags.writeable = False
+    return a
+
+
+def _arguments(monkeypatch, kind="box", B=2, seed=2):
+    """The arguments of one compiled call (B seeded candidates, a box's two by default)."""
     hand, syn = paradigmatic_hand(), santello_synergies()
-    objs, X0 = _candidates("box", 2, np.random.default_rng(2), 0.02)
+    objs, X0 = _candidates(kind, B, np.random.default_rng(seed), 0.02)
     seen = {}
     real = cc._closing
 
@@ -235,6 +301,9 @@ def test_the_binding_checks_every_shape_and_index(monkeypatch):
     fingers = args[1].copy()
     fingers[0, 2] = 2
     fails(1, fingers, "convention 2 out of range")
+    fingers = args[1].copy()
+    fingers[0, 1] = np.iinfo(np.int64).max  # no sum of joints taken past a failed check
+    fails(1, fingers, f"^close_batch: finger 0: joints 0..\\+{fingers[0, 1]} or convention 0 ")
     caps = args[5].copy()
     caps[3, 1] = 25
     fails(5, caps, "capsule 3: frames .* not of one finger")
@@ -243,14 +312,109 @@ def test_the_binding_checks_every_shape_and_index(monkeypatch):
     caps = args[5].copy()
     caps[0, 0] = 5  # a frame of the next finger (the thumb's first limb has no capsule)
     fails(5, caps, "capsule 0: frames 5, 2 not of one finger")
-    for i, v in ((24, -1), (29, 5), (30, 0.0), (31, -1e-3), (33, 2), (35, 0)):
-        fails(i, v, "out of range")
+    caps = args[5].copy()
+    caps[1, 1] = caps[1, 0] + 9  # a in finger 0's frames, e in the next finger's
+    fails(5, caps, f"^close_batch: capsule 1: frames {caps[1, 0]}, {caps[1, 1]} not of one finger$")
+    fingers = args[1].copy()
+    fingers[4, 0], fingers[4, 1] = 15, 5  # each in range, 21 joints together
+    fails(1, fingers, "^close_batch: the fingers have more than J joints$")
+    ranges = {24: "[0, 16777216]", 25: "[1, 4096]", 26: "[1, 4096]", 28: "[1, 4096]"}
+    ranges |= {27: "[1, 20]", 29: "[0, 3]", 33: "[-1, 1]", 34: "[0, 1]"}
+    ranges |= {35: f"[1, {np.iinfo(np.int64).max}]"}
+    names = dict(
+        zip(
+            range(24, 36), "B n J F S kind radius tol step sign skip max_steps".split(), strict=True
+        )
+    )
+    for i, v in ((24, -1), (25, 0), (26, 4097), (27, 21), (28, 0), (29, 5), (33, 2), (34, 2)):
+        fails(i, v, rf"^close_batch: {names[i]} expected an int in \{ranges[i]}, got {v}$")
+    fails(35, 0, rf"^close_batch: max_steps expected an int in \{ranges[35]}, got 0$")
+    for i, v in ((30, 0.0), (31, float("nan")), (32, -1e-3), (32, 0), (31, float("inf"))):
+        fails(i, v, rf"^close_batch: {names[i]} expected a finite number > 0, got {v}$")
+    fails(
+        17, _readonly(args[17]), "^close_batch: x expected a writable buffer, got a read-only one$"
+    )
+    for i, v in ((25, 15.0), (34, "1"), (24, None)):
+        bad = list(args)
+        bad[i] = v
+        msg = f"^close_batch: {names[i]} expected an int, got {type(v).__name__}$"
+        with pytest.raises(TypeError, match=msg):
+            real.close_batch(*bad)
+    bad = list(args)
+    bad[31] = "5e-4"
+    with pytest.raises(TypeError, match=r"^close_batch: tol expected a float, got str$"):
+        real.close_batch(*bad)
     with pytest.raises(TypeError, match="expected 36 arguments"):
         real.close_batch(*args[:-1])
     with pytest.raises(ValueError, match="poses expected 48 items"):
         bad = list(args)
         bad[24] = 3  # B larger than the buffers
         real.close_batch(*bad)
+
+
+@compiled
+def test_outputs_aliasing_the_index_inputs_change_no_read(monkeypatch):
+    """One int64 buffer of 15 items as both ``fingers`` (5, 3) and the output ``counts``
+    (B = 15): the C code reads the fingers and capsule frames from copies checked once, so
+    the evaluation counts written over them move no read (every result the non-aliased
+    call's; before, the overwritten joint ranges read past the frames' buffer)."""
+    real, args = _arguments(monkeypatch, "sphere", 15, 9)
+    assert args[24] == 15 and args[1].shape == (5, 3)
+    ref = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+    real.close_batch(*ref)  # pyright: ignore[reportOptionalMemberAccess]
+    alias = args[1].reshape(15).copy()
+    bad = list(args)
+    bad[1], bad[22] = alias.reshape(5, 3), alias
+    real.close_batch(*bad)  # pyright: ignore[reportOptionalMemberAccess]
+    for i in (17, 18, 19, 20, 21, 22, 23):
+        assert np.array_equal(bad[i], ref[i]), i
+    assert not np.array_equal(alias, args[1].reshape(15))  # the counts were written over
+
+
+@compiled
+@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="no interval timer")
+def test_a_long_batch_stops_at_a_signal(monkeypatch):
+    """A signal handler's exception (Ctrl-C's KeyboardInterrupt) ends a long call between
+    candidates: the call raises it and the last candidates are never closed (their status
+    still the value put there before; without the check every candidate was closed first)."""
+    real, args = _arguments(monkeypatch)
+    B = 20_000  # tens of microseconds each: far longer than the timer
+    big = list(args)
+    for i in (11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 23):  # the per-candidate arrays
+        big[i] = np.ascontiguousarray(np.resize(args[i], (B, *args[i].shape[1:])))
+    big[23][:] = -7
+    big[24] = B
+
+    class Interrupted(Exception):
+        pass
+
+    def handler(signum, frame):
+        raise Interrupted
+
+    old = signal.signal(signal.SIGALRM, handler)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.02)
+        with pytest.raises(Interrupted):
+            real.close_batch(*big)  # pyright: ignore[reportOptionalMemberAccess]
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert big[23][-1] == -7 and np.all(np.isin(big[23][:32], (0, 1, 2)))
+
+
+@compiled
+def test_a_long_opening_is_handed_to_the_lockstep(monkeypatch):
+    """The opening's steps count towards MAX_STEPS too (the C loop is bounded whatever the
+    bounds and the step): a pre-shape that opening does not free within them is handed over,
+    and the lockstep gives the stepping's error."""
+    hand, syn = paradigmatic_hand(), santello_synergies()
+    shapes = CapsuleLinks(hand)
+    big = sphere(0.06, CENTRE)  # swallows the hand: opening by 0.2 rad does not free it
+    seen = _handed(monkeypatch)
+    monkeypatch.setattr(cc, "MAX_STEPS", 3)
+    res = close_many(hand, shapes, [big], syn.q_mean[None], syn.S[:, 0], 5e-4, max_travel=0.2)
+    assert seen == [1] and isinstance(res[0], InputError)
+    assert str(res[0]).startswith("closing: the pre-shape penetrates the object and opening by")
 
 
 @compiled

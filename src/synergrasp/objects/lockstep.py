@@ -28,6 +28,8 @@ What is computed ahead does not change a decision, only which postures are evalu
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..errors import InputError
@@ -56,8 +58,8 @@ NONE, LIMIT = -2, -1
 
 #: The reductions on bool and float arrays as the ufuncs themselves (``ndarray.any``,
 #: ``.min`` and ``np.flatnonzero`` go through Python wrappers, a few microseconds per call on
-#: the small arrays of a round): the same results.
-_any, _min = np.logical_or.reduce, np.minimum.reduce
+#: the small arrays of a round): the same results; a minimum over no links is inf.
+_any, _min = np.logical_or.reduce, partial(np.minimum.reduce, initial=np.inf)
 
 
 def _where(a: np.ndarray) -> np.ndarray:
@@ -125,15 +127,15 @@ class Lockstep:
         self._ends: list = []
 
     # ---- the first round: the sign and the pre-shapes' distances ----------------------------
-    def start(self, centres, sign) -> None:
-        """Pick each closing sign (:func:`~.closing.pick_sign`, from ``centres(X) -> (C (B, 2,
-        S, 3), names)`` of the postures ``x +- step d`` and the objects' centres) unless
-        ``sign`` forces it, and evaluate every pre-shape (the opening's first posture)."""
+    def start(self, rows, sign) -> None:
+        """Pick each closing sign (:func:`~.closing.pick_sign`, from the capsules' centres at
+        ``x +- step d`` and the objects' centres) unless ``sign`` forces it, and evaluate
+        every pre-shape (the opening's first posture); ``rows`` (B,) the object of each
+        candidate, in both cases (:meth:`~.field.LinkField.survey`, ``distances``)."""
         x, B = self.x, len(self.x)
-        rows = np.arange(B)
         if sign is None:
             S = np.stack([x + sg * self.step * self.d0 for sg in (1, -1)], 1)  # (B, 2, n)
-            D, C, names = centres(x, S)
+            D, C, names = self.field.survey(x, rows, S)
             driven = {nm for nm, m in zip(self.field.names, self.driven, strict=True) if m}
             keep = np.array([nm in driven for nm in names], bool)
             self.counts += 2
@@ -148,7 +150,7 @@ class Lockstep:
         self.d = self.sign[:, None] * self.d0
         self.moving = self.d != 0
         X = steps(x, -(self.step * self.d), 1)
-        self._opened(rows, X, D[:, None])
+        self._opened(np.arange(B), X, D[:, None])
 
     # ---- transitions ------------------------------------------------------------------------
     def _opened(self, idx, X, D) -> None:
