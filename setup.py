@@ -32,7 +32,7 @@ setup(
         Extension(
             "synergrasp.forces.batch._ipm",
             sources=["src/synergrasp/forces/batch/_ipm.c"],
-            depends=["src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
+            depends=["src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_farkas_ray.h", "src/synergrasp/forces/batch/_buffers.h"],
             optional=True,
         ),
         Extension(  # the single-solve fast path's certificates (forces.batch.single)
@@ -44,7 +44,7 @@ setup(
         Extension(  # the block-arrow f2 program of one solve (forces.batch.structured_ipm)
             "synergrasp.forces.batch._structured_ipm",
             sources=["src/synergrasp/forces/batch/_structured_ipm.c"],
-            depends=["src/synergrasp/forces/batch/_ipm.c", "src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
+            depends=["src/synergrasp/forces/batch/_ipm.c", "src/synergrasp/forces/batch/_farkas_ray.h", "src/synergrasp/forces/batch/_certify_core.h", "src/synergrasp/forces/batch/_buffers.h"],
             optional=True,
         ),
         Extension(  # the closing of a DH hand's capsules (objects.closing_compiled)

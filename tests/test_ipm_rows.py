@@ -180,11 +180,20 @@ def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps, monkeypatch)
     every fixed-row program (f2 reduced and full, finf; f_max or not; f0 zero or a weight's) of
     seeded random grasps of every contact mix and the power grasp: status, iterations, x, z,
     the force and every certificate quantity identical to the last bit (the dense form: the
-    structured rows of large grasps are tests/test_fused_rows.py's)."""
+    structured rows of large grasps are tests/test_fused_rows.py's), with the early Farkas ray
+    test off (``_ipm.farkas_ray``: the three calls' method has none; tests/test_farkas_ray.py)."""
     from synergrasp.forces.batch import single
 
     monkeypatch.setattr(single, "FUSED_ROWS", False)
+    ray_was = single._ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]
+    try:
+        _three_calls(single, random_grasps)
+    finally:
+        single._ipm.farkas_ray(ray_was)  # pyright: ignore[reportOptionalMemberAccess]
 
+
+def _three_calls(single, random_grasps):
+    """The comparison of :func:`test_solve_single_is_the_three_calls_bit_for_bit`."""
     power = load_grasp(builtin_grasp_path("power_six_contacts"))
     n = 0
     for g in [*random_grasps, power]:

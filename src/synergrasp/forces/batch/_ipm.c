@@ -938,6 +938,19 @@ static int zero_last_rows(const double *G, const Cone *K, int m, int n) {
     return a;
 }
 
+#include "_farkas_ray.h" /* farkas_radius, ray_try */
+
+/* The early Farkas ray test of a single solve (ray_try): the dense G, the rows before m0 (the
+ * epigraph after), workspace, and the dual objective from which the next try is made. */
+static int farkas_ray_on = 1; /* py_farkas_ray */
+
+typedef struct {
+    const double *G;
+    int m0, paired;
+    double *w, *ratio, next;
+    int *pair;
+} RayCtx;
+
 /* Doubles of workspace one instance needs. */
 static size_t work_size(int m, int nx, int l, int nsoc) {
     return (size_t)3 * nx * nx + (size_t)m * nx + (size_t)21 * m + (size_t)9 * nx + l + nsoc;
@@ -945,7 +958,8 @@ static size_t work_size(int m, int nx, int l, int nsoc) {
 
 static int solve_one(const double *G, const Rows *R, const double *h, const double *c,
                      const Cone *K, int m, int nx, double tol_feas, double tol_gap, int max_iter,
-                     int refine, double *x, double *s, double *z, int *iters, double *w) {
+                     int refine, double *x, double *s, double *z, int *iters, double *w,
+                     RayCtx *ray) {
     int l = K->l, nsoc = K->nsoc, nu = l + nsoc;
     double *H = w;
     w += nx * nx;
@@ -1021,6 +1035,13 @@ static int solve_one(const double *G, const Rows *R, const double *h, const doub
                 double inv = 1.0 / dcost;
                 for (int r = 0; r < m; r++) z[r] *= inv;
                 return INFEASIBLE;
+            }
+            /* the ray the iterate shows, before -h^T z itself reaches 1 / tol (ray_try) */
+            if (ray != NULL && dcost > RAY_FROM * mx(1.0, fabs(pcost)) && dcost >= ray->next) {
+                ray->next = RAY_EVERY * dcost;
+                if (ray_try(ray->G, h, z, K, m, nx, ray->m0, tol_feas, ray->w, ray->pair,
+                            ray->ratio, &ray->paired))
+                    return INFEASIBLE;
             }
         }
         int near = pres <= REFINE_NEAR * tol_feas && dres <= REFINE_NEAR * tol_feas &&
@@ -1113,7 +1134,7 @@ static void *solve_slice(void *arg) {
             int it = 0;
             int st = solve_one(A->G + b * m * nx, NULL, A->h + b * m, A->c, &A->K, m, nx,
                                A->tol_feas, A->tol_gap, A->max_iter, A->refine, A->x + b * nx,
-                               A->s + b * m, A->z + b * m, &it, w);
+                               A->s + b * m, A->z + b * m, &it, w, NULL);
             A->status[b] = (int8_t)st;
             A->iters[b] = it;
         }
@@ -1154,37 +1175,6 @@ void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64
     for (int t = 1; t < nthreads; t++)
         if (started[t]) pthread_join(th[t], NULL);
     free(th), free(started);
-}
-
-/* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
- * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
- * h^T z < 0 (inf where G^T z = 0), else 0.  gz (nx,) scratch. */
-static double farkas_radius(const double *G, const double *h, const double *z, const Cone *K,
-                            int m, int nx, double *gz) {
-    double hz = 0.0;
-    for (int i = 0; i < m; i++) hz += h[i] * z[i];
-    int in = 1;
-    for (int i = 0; i < K->l; i++)
-        if (!(z[i] >= 0.0)) in = 0;
-    int a = K->l;
-    for (int k = 0; k < K->nsoc; k++) {
-        int n = (int)K->q[k];
-        double t = 0.0;
-        for (int i = a + 1; i < a + n; i++) t += z[i] * z[i];
-        if (!(z[a] >= sqrt(t))) in = 0;
-        a += n;
-    }
-    if (!(in && hz < 0.0)) return 0.0;
-    for (int j = 0; j < nx; j++) gz[j] = 0.0;
-    for (int i = 0; i < m; i++) {
-        const double *g = G + (size_t)i * nx;
-        double zi = z[i];
-        for (int j = 0; j < nx; j++) gz[j] += g[j] * zi;
-    }
-    double n2 = 0.0;
-    for (int j = 0; j < nx; j++) n2 += gz[j] * gz[j];
-    double nrm = sqrt(n2);
-    return nrm > 0.0 ? -hz / nrm : INFINITY;
 }
 
 /* ------------------------------------------------------------------ Python binding --- */
@@ -1353,7 +1343,7 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
         Py_BEGIN_ALLOW_THREADS;
         st = solve_one(NULL, &R, (const double *)v[4].buf, (const double *)v[5].buf, &K, (int)m,
                        (int)nx, tol_feas, tol_gap, (int)max_iter, (int)refine, (double *)v[7].buf,
-                       (double *)v[8].buf, (double *)v[9].buf, &it, w);
+                       (double *)v[8].buf, (double *)v[9].buf, &it, w, NULL);
         Py_END_ALLOW_THREADS;
         *(int8_t *)v[10].buf = (int8_t)st;
         *(int32_t *)v[11].buf = it;
@@ -1463,6 +1453,9 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     int st = 0, it = 0;
     Rows R;
     size_t work = work_size((int)m, (int)nx, (int)l, (int)nq), extra = (size_t)nk + (size_t)nx;
+    /* the early ray test's workspace and its pairs (ray_try), after the rows' */
+    size_t ray_w = ray_doubles((int)m, (int)nx) + (size_t)nq;
+    int *ray_pair = NULL;
     if (ok) {
         size_t rd = 0;
         if (rows) {
@@ -1474,9 +1467,10 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
             rd = rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m);
             iw = (int *)malloc(sizeof(int) * ((size_t)nf + l + nq + ng + m + 1));
         }
-        size_t need = (size_t)m * nx + 2 * (size_t)m + work + extra + rd;
+        size_t need = (size_t)m * nx + 2 * (size_t)m + work + extra + rd + ray_w;
         buf = (double *)malloc(sizeof(double) * need);
-        if (buf == NULL || (rows && iw == NULL)) {
+        ray_pair = (int *)malloc(sizeof(int) * ((size_t)nq + 1));
+        if (buf == NULL || ray_pair == NULL || (rows && iw == NULL)) {
             PyErr_NoMemory();
             ok = 0;
         }
@@ -1524,9 +1518,13 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
             h[i] = t + mi[nf + 1] * f_max;
         }
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
+        double *ray_buf = w + work + extra +
+                          (rows ? rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m) : 0);
+        RayCtx ray = {G, (int)m0, 0, ray_buf, ray_buf + ray_doubles((int)m, (int)nx), 0.0,
+                      ray_pair};
         st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
                        (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
-                       s, (double *)v[9].buf, &it, w);
+                       s, (double *)v[9].buf, &it, w, farkas_ray_on ? &ray : NULL);
         certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
                 (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
                 (double *)v[10].buf, (double *)v[11].buf);
@@ -1546,13 +1544,27 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     }
     free(buf);
     free(iw);
+    free(ray_pair);
     for (int i = 0; i < 17; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
     return Py_BuildValue("(iidd)", st, it, fnorm, radius);
 }
 
+/* farkas_ray(on) -> the previous setting: whether solve_single tries the early ray test
+ * (ray_try; on by default); for benchmarks' same-run A/B and the tests' comparison. */
+static PyObject *py_farkas_ray(PyObject *self, PyObject *arg) {
+    (void)self;
+    int on = PyObject_IsTrue(arg);
+    if (on < 0) return NULL;
+    int was = farkas_ray_on;
+    farkas_ray_on = on;
+    return PyBool_FromLong(was);
+}
+
 static PyMethodDef methods[] = {
+    {"farkas_ray", (PyCFunction)py_farkas_ray, METH_O,
+     "Set whether solve_single tries the early Farkas ray test; returns the previous setting."},
     {"solve_batch", (PyCFunction)(void (*)(void))py_solve_batch, METH_FASTCALL,
      "Solve a batch of cone programs in place (see synergrasp.forces.batch.ipm)."},
     {"solve_rows", (PyCFunction)(void (*)(void))py_solve_rows, METH_FASTCALL,

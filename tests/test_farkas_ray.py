@@ -1,0 +1,113 @@
+"""The early Farkas ray test of the single solve (``_farkas_ray.h``, ``_ipm.farkas_ray``).
+
+Seeded random grasps of c = 3..30 hard-finger contacts (as ``benchmarks/bench_solve_growth.py``
+builds them; many are not force-closure): every ray the compiled call returns is checked
+here from the program assembled in numpy, independently of the C test (in the cone, h^T z =
+-1, radius -h^T z / ||G^T z|| >= 1e8 by numpy's own products); with the test on, every
+program the method does not stop as infeasible is solved bit for bit as with it off (a
+failed try leaves the iterate alone); the fast path's statuses are the Clarabel path's and its
+optima within 1e-6.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from synergrasp.forces.batch import single
+from synergrasp.forces.batch.certificates import in_cone
+from synergrasp.forces.batch.ipm import INFEASIBLE, INFEASIBLE_RADIUS, infeasibility_radius
+from synergrasp.forces.batch.single_program import _assemble, single_plan
+from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.gfo_program import Cost
+from synergrasp.forces.optimize import solve_gfo
+
+from .test_fused_rows import _growth
+
+pytestmark = pytest.mark.skipif(
+    single._ipm is None or not hasattr(single._ipm, "farkas_ray"),
+    reason="the compiled interior-point method is not built",
+)
+
+CONTACTS = (3, 6, 10, 15, 20, 25, 30)
+
+
+@pytest.fixture(scope="module")
+def problems():
+    return _growth(CONTACTS, 4, with_model=True)
+
+
+def _solve(plan, p, on: bool):
+    was = single._ipm.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
+    try:
+        return single._solve_single(plan, p)
+    finally:
+        single._ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
+
+
+def test_every_early_ray_is_a_farkas_certificate_checked_in_numpy(problems):
+    """Each program the call stops INFEASIBLE with the ray test on: the returned z, against
+    the program assembled in numpy (``_assemble``), lies in the cone, has h^T z = -1 and
+    proves a radius >= 1e8 by numpy's products (and by ``ipm.infeasibility_radius``; the
+    figures differ where ``G^T z`` is round-off, about 1e14); it
+    stops no later than without the test, which on these grasps needs 13-26 iterations."""
+    early = 0
+    for p in problems:
+        plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+        _, z, _, _, st, it, _, radius = _solve(plan, p, True)
+        if st[0] != INFEASIBLE:
+            continue
+        G, h, q, *_ = _assemble(plan, p, None)
+        assert bool(in_cone(z[None], plan.l, q)[0])
+        assert float(h @ z) == pytest.approx(-1.0, rel=1e-12)
+        by_numpy = -float(h @ z) / float(np.linalg.norm(G.T @ z))
+        assert by_numpy >= INFEASIBLE_RADIUS
+        assert radius >= INFEASIBLE_RADIUS  # the C test's own figure (another sum order)
+        assert float(np.linalg.norm(G.T @ z)) <= 1e-8  # G^T z = 0 to 1e-8 against h^T z = -1
+        assert float(infeasibility_radius(G[None], h[None], z[None], plan.l, q)[0]) >= 1e8
+        off = _solve(plan, p, False)
+        assert it[0] <= off[5][0]
+        early += it[0] < off[5][0]
+    assert early >= 5  # 6 of the 12 programs it stops infeasible, 3-12 iterations earlier
+
+
+def test_feasible_programs_are_solved_bit_for_bit_as_without_the_test(problems):
+    """Every program not stopped INFEASIBLE: x, z, status, iterations and certificates with
+    the ray test on identical to the last bit to those with it off (a failed try changes
+    nothing)."""
+    n = 0
+    for p in problems:
+        plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+        on, off = _solve(plan, p, True), _solve(plan, p, False)
+        if on[4][0] == INFEASIBLE:
+            continue
+        assert (on[4], on[5]) == (off[4], off[5])
+        for a, b in zip(on[:4], off[:4], strict=True):
+            assert np.array_equal(a, b, equal_nan=True)
+        n += 1
+    assert n >= 10
+
+
+def test_fast_path_statuses_and_optima_are_clarabels(problems):
+    """``method="fast"`` (the ray test on) against the Clarabel path on every grasp: the same
+    status, optima within 1e-6 relative."""
+    cache = SolverCache()
+    by_ray = 0
+    for p in problems:
+        fast, ref = solve_gfo(p, "f2", cache, method="fast"), solve_gfo(p, "f2", cache)
+        assert fast.status is ref.status
+        assert (fast.value is None) == (ref.value is None)
+        if ref.value is not None:
+            assert abs(fast.value - ref.value) <= 1e-6 * max(1.0, abs(ref.value))
+        by_ray += "Farkas" in str(fast.solver_status)
+    assert by_ray >= 8  # 9 of the 13 not force-closure: the ray (the rest: margins, S)
+
+
+def test_the_switch_returns_the_previous_setting():
+    ipm = single._ipm
+    was = ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]
+    try:
+        assert ipm.farkas_ray(True) is False  # pyright: ignore[reportOptionalMemberAccess]
+        assert ipm.farkas_ray(True) is True  # pyright: ignore[reportOptionalMemberAccess]
+    finally:
+        ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
