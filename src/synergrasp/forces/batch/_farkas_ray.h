@@ -14,27 +14,39 @@
  *   2. a friction cone's head row that is a positive multiple of an orthant row (f_n and
  *      f_n - f_min) takes RAY_SHIFT of that row's dual (G^T w unchanged): the cone dual the
  *      method keeps on its boundary becomes interior by the orthant dual's size;
- *   3. blocks below RAY_SUPPORT times the largest entry are set to 0 (0 is in every cone);
+ *   3. blocks below `support` times the largest entry are set to 0 (0 is in every cone);
  *   4. the residual r = G^T w is removed by the least change in the blocks kept, each block's
  *      entries weighted by its size (a cone still on its boundary, head - |tail| below
- *      RAY_BOUNDARY head, moves only along its own ray (1, tail / |tail|)), so that every
+ *      `boundary` head, moves only along its own ray (1, tail / |tail|)), so that every
  *      block changes by about ||r|| / (its size) relative: delta = -D A^T (A D A^T)^-1 r;
  *   5. the candidate is accepted only by farkas_radius, the test applied to the method's own
  *      ray (z in the cone, h^T z < 0, -h^T z / ||G^T z|| >= 1 / tol), and returned in z
  *      scaled to h^T z = -1, as that ray is.  The heuristics of 1-4 only pick the candidate:
  *      a wrong pick fails the test and the method goes on.
  *
- * Tried when -h^T z has grown RAY_EVERY times since the last try (from RAY_FROM times
- * max(1, |c^T x|)): an O(nx^2 m) product and an nx Cholesky each, a few per infeasible solve,
- * none on a feasible one near its optimum (h^T z near -c^T x there). */
+ * A try builds two candidates, (support, boundary) = RAY_SUPPORT[v], RAY_BOUNDARY[v]: which
+ * one proves the ray first differs from grasp to grasp (measured on the growth grasps at
+ * c = 20..30: either alone decides some 2-9 iterations later than the pair).  Tried when -h^T z
+ * exceeds RAY_FROM max(1, |c^T x|) and has grown RAY_EVERY times since the last try: an
+ * O(nx^2 m) product and an nx Cholesky per candidate, a few tries per infeasible solve, none
+ * on a feasible one near its optimum (h^T z near -c^T x there).  RAY_FROM 10, RAY_EVERY 4
+ * against 100, 10: 1-2 iterations fewer on most infeasible growth grasps (c = 20: 8, 8, 7, 9
+ * -> 6, 7, 7, 8; c = 25 #0 17 -> 7). */
 #ifndef SG_FARKAS_RAY_H
 #define SG_FARKAS_RAY_H
 
+#ifndef RAY_SHIFT
 #define RAY_SHIFT 0.5
-#define RAY_SUPPORT 1e-3
-#define RAY_BOUNDARY 1e-2
-#define RAY_FROM 1e2
-#define RAY_EVERY 10.0
+#endif
+/* the two candidates of a try: (support, boundary) (1e-3, 1e-2), then (1e-2, 1e-3) */
+static const double RAY_SUPPORT[2] = {1e-3, 1e-2};
+static const double RAY_BOUNDARY[2] = {1e-2, 1e-3};
+#ifndef RAY_FROM
+#define RAY_FROM 10.0
+#endif
+#ifndef RAY_EVERY
+#define RAY_EVERY 4.0
+#endif
 
 /* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
  * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
@@ -101,7 +113,8 @@ static int ray_pair(const double *G, int l, int a, int b, int nx, double *ratio)
  * unchanged.  w: ray_doubles(m, nx) doubles; pair (nsoc,) ints and pratio (nsoc,) doubles,
  * filled on the first call (*paired 0 -> 1). */
 static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
-                   int m0, double tol, double *w, int *pair, double *pratio, int *paired) {
+                   int m0, double tol, double *w, int *pair, double *pratio, int *paired,
+                   double support, double boundary) {
     const int l = K->l, nsoc = K->nsoc;
     double *y = w, *A = w + m, *T = A + (size_t)m * nx, *dw = T + (size_t)m * nx;
     double *vdir = dw + m, *H = vdir + 2 * m;
@@ -132,7 +145,7 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
     int nc = 0;
     for (int i = 0; i < m; i++) vdir[i] = 0.0, vdir[m + i] = 0.0; /* row's column, kind */
     for (int j = 0; j < l; j++) {
-        if (j < m0 && y[j] >= RAY_SUPPORT * big) {
+        if (j < m0 && y[j] >= support * big) {
             memcpy(A + (size_t)nc * nx, G + (size_t)j * nx, sizeof(double) * nx);
             dw[nc] = y[j];
             vdir[j] = nc++, vdir[m + j] = 1.0;
@@ -147,9 +160,9 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
         for (int i = a + 1; i < a + n; i++) tl += y[i] * y[i];
         tl = sqrt(tl);
         double hd = y[a];
-        if (a + n > m0 || !(hd >= RAY_SUPPORT * big)) {
+        if (a + n > m0 || !(hd >= support * big)) {
             for (int i = a; i < a + n; i++) y[i] = 0.0;
-        } else if (hd - tl < RAY_BOUNDARY * hd && tl > 0.0) { /* along its own ray */
+        } else if (hd - tl < boundary * hd && tl > 0.0) { /* along its own ray */
             double *col = A + (size_t)nc * nx, sh = (1.0 - 1e-9) / tl;
             y[a] = hd;
             for (int k = 0; k < nx; k++) col[k] = G[(size_t)a * nx + k];
