@@ -14,38 +14,42 @@
  *   2. a friction cone's head row that is a positive multiple of an orthant row (f_n and
  *      f_n - f_min) takes RAY_SHIFT of that row's dual (G^T w unchanged): the cone dual the
  *      method keeps on its boundary becomes interior by the orthant dual's size;
- *   3. blocks below `support` times the largest entry are set to 0 (0 is in every cone);
- *   4. the residual r = G^T w is removed by the least change in the blocks kept, each block's
- *      entries weighted by its size (a cone still on its boundary, head - |tail| below
- *      `boundary` head, moves only along its own ray (1, tail / |tail|)), so that every
- *      block changes by about ||r|| / (its size) relative: delta = -D A^T (A D A^T)^-1 r;
+ *   3. blocks below RAY_SUPPORT times the largest entry are set to 0 (0 is in every cone);
+ *   4. the residual r = G^T w is removed by the least change in the barrier's metric at w:
+ *      delta = -Hi G (G^T Hi G)^-1 r over the blocks kept, Hi the inverse Hessian of the
+ *      cone's log barrier at w (orthant w_j^2; a second-order cone w w^T - det(w)/2 J, J =
+ *      diag(1, -1, ..)), so that delta^T Hi^-1 delta = r^T (G^T Hi G)^-1 r: a change within
+ *      the Dikin ellipsoid of w, inside the cone, as soon as r is small against w's growth (a
+ *      cone dual near its boundary moves mostly along itself);
  *   5. the candidate is accepted only by farkas_radius, the test applied to the method's own
  *      ray (z in the cone, h^T z < 0, -h^T z / ||G^T z|| >= 1 / tol), and returned in z
  *      scaled to h^T z = -1, as that ray is.  The heuristics of 1-4 only pick the candidate:
  *      a wrong pick fails the test and the method goes on.
  *
- * A try builds two candidates, (support, boundary) = RAY_SUPPORT[v], RAY_BOUNDARY[v]: which
- * one proves the ray first differs from grasp to grasp (measured on the growth grasps at
- * c = 20..30: either alone decides some 2-9 iterations later than the pair).  Tried when -h^T z
- * exceeds RAY_FROM max(1, |c^T x|) and has grown RAY_EVERY times since the last try: an
- * O(nx^2 m) product and an nx Cholesky per candidate, a few tries per infeasible solve, none
- * on a feasible one near its optimum (h^T z near -c^T x there).  RAY_FROM 10, RAY_EVERY 4
- * against 100, 10: 1-2 iterations fewer on most infeasible growth grasps (c = 20: 8, 8, 7, 9
- * -> 6, 7, 7, 8; c = 25 #0 17 -> 7). */
+ * Tried when -h^T z exceeds RAY_FROM max(1, |c^T x|) and has grown RAY_EVERY times since the
+ * last try: an O(nx^2 m) product and an nx Cholesky per try, a few tries per infeasible
+ * solve, none on a feasible one near its optimum (h^T z near -c^T x there).  Measured on the
+ * not-force-closure growth grasps (iterations, this test / without it): c = 20 8, 7, 6, 10, 7
+ * / 17, 18 (a zero pivot), 16, 26, 15; c = 25 8-14 / 15-20; c = 30 8-13 / 15-20 (two zero
+ * pivots).  RAY_SUPPORT 3e-4 against 1e-3: c = 20 #5 10 against 16 iterations, c = 25 and 30
+ * one or two more on some (the sums over the 18 grasps within 3%); RAY_EVERY 2 against 4:
+ * c = 20 #5 10 against 19.  A weight per block by its size instead of the barrier metric (a
+ * cone near its boundary kept on its own ray) decided c = 20 #5 and the c = 25 grasps at
+ * 15-26 iterations. */
 #ifndef SG_FARKAS_RAY_H
 #define SG_FARKAS_RAY_H
 
 #ifndef RAY_SHIFT
 #define RAY_SHIFT 0.5
 #endif
-/* the two candidates of a try: (support, boundary) (1e-3, 1e-2), then (1e-2, 1e-3) */
-static const double RAY_SUPPORT[2] = {1e-3, 1e-2};
-static const double RAY_BOUNDARY[2] = {1e-2, 1e-3};
+#ifndef RAY_SUPPORT
+#define RAY_SUPPORT 3e-4
+#endif
 #ifndef RAY_FROM
 #define RAY_FROM 10.0
 #endif
 #ifndef RAY_EVERY
-#define RAY_EVERY 4.0
+#define RAY_EVERY 2.0
 #endif
 
 /* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
@@ -81,7 +85,7 @@ static double farkas_radius(const double *G, const double *h, const double *z, c
 
 /* Doubles of workspace ray_try needs. */
 static size_t ray_doubles(int m, int nx) {
-    return (size_t)2 * m * nx + (size_t)4 * m + (size_t)4 * nx * nx + (size_t)4 * nx;
+    return (size_t)m + (size_t)4 * m * nx + (size_t)3 * nx * nx + (size_t)3 * nx + (size_t)m + nx;
 }
 
 /* The orthant row whose G row is a positive multiple (ratio) of cone block b's head row a, or
@@ -113,11 +117,9 @@ static int ray_pair(const double *G, int l, int a, int b, int nx, double *ratio)
  * unchanged.  w: ray_doubles(m, nx) doubles; pair (nsoc,) ints and pratio (nsoc,) doubles,
  * filled on the first call (*paired 0 -> 1). */
 static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
-                   int m0, double tol, double *w, int *pair, double *pratio, int *paired,
-                   double support, double boundary) {
+                   int m0, double tol, double *w, int *pair, double *pratio, int *paired) {
     const int l = K->l, nsoc = K->nsoc;
-    double *y = w, *A = w + m, *T = A + (size_t)m * nx, *dw = T + (size_t)m * nx;
-    double *vdir = dw + m, *H = vdir + 2 * m;
+    double *y = w, *A = w + m, *T = A + (size_t)2 * m * nx, *H = T + (size_t)2 * m * nx;
     double *L = H + (size_t)nx * nx, *U = L + (size_t)nx * nx, *dinv = U + (size_t)nx * nx;
     double *r = dinv + nx, *lam = r + nx, *gz = lam + nx;
     if (!*paired) {
@@ -141,81 +143,77 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
     double big = 0.0;
     for (int i = 0; i < m0; i++) big = mx(big, fabs(y[i]));
     if (!(big > 0.0 && isfinite(big))) return 0;
-    /* 3, 4: the columns kept (a row of G, or a boundary cone's G^T (1, u)), weights dw */
+    /* 3, 4: the blocks kept and M = sum_b G_b^T Hb^-1 G_b as columns a_c, weights t_c = wt a_c
+     * (orthant: y_j^2 G_j; cone: g g^T with g = G_b^T y_b, then -+ det / 2 on its rows) */
     int nc = 0;
-    for (int i = 0; i < m; i++) vdir[i] = 0.0, vdir[m + i] = 0.0; /* row's column, kind */
+#define RAY_COL(src, wt)                                              \
+    do {                                                              \
+        memcpy(A + (size_t)nc * nx, (src), sizeof(double) * nx);      \
+        for (int k_ = 0; k_ < nx; k_++)                               \
+            T[(size_t)nc * nx + k_] = (wt) * A[(size_t)nc * nx + k_]; \
+        nc++;                                                         \
+    } while (0)
     for (int j = 0; j < l; j++) {
-        if (j < m0 && y[j] >= support * big) {
-            memcpy(A + (size_t)nc * nx, G + (size_t)j * nx, sizeof(double) * nx);
-            dw[nc] = y[j];
-            vdir[j] = nc++, vdir[m + j] = 1.0;
-        } else {
-            y[j] = 0.0;
-        }
+        if (j < m0 && y[j] >= RAY_SUPPORT * big) RAY_COL(G + (size_t)j * nx, y[j] * y[j]);
+        else y[j] = 0.0;
     }
     a = l;
     for (int b = 0; b < nsoc; b++) {
         int n = (int)K->q[b];
-        double tl = 0.0;
-        for (int i = a + 1; i < a + n; i++) tl += y[i] * y[i];
-        tl = sqrt(tl);
-        double hd = y[a];
-        if (a + n > m0 || !(hd >= support * big)) {
+        double tt = 0.0;
+        for (int i = a + 1; i < a + n; i++) tt += y[i] * y[i];
+        double det = y[a] * y[a] - tt;
+        if (a + n > m0 || !(y[a] >= RAY_SUPPORT * big) || !(det > 0.0)) {
             for (int i = a; i < a + n; i++) y[i] = 0.0;
-        } else if (hd - tl < boundary * hd && tl > 0.0) { /* along its own ray */
-            double *col = A + (size_t)nc * nx, sh = (1.0 - 1e-9) / tl;
-            y[a] = hd;
-            for (int k = 0; k < nx; k++) col[k] = G[(size_t)a * nx + k];
-            for (int i = a + 1; i < a + n; i++) {
-                y[i] *= sh * hd;
-                for (int k = 0; k < nx; k++) col[k] += (y[i] / hd) * G[(size_t)i * nx + k];
-            }
-            dw[nc] = hd;
-            vdir[a] = nc++, vdir[m + a] = 2.0;
         } else {
-            for (int i = a; i < a + n; i++) {
-                memcpy(A + (size_t)nc * nx, G + (size_t)i * nx, sizeof(double) * nx);
-                dw[nc] = hd;
-                vdir[i] = nc++, vdir[m + i] = 1.0;
-            }
+            for (int k = 0; k < nx; k++) gz[k] = 0.0;
+            for (int i = a; i < a + n; i++)
+                for (int k = 0; k < nx; k++) gz[k] += G[(size_t)i * nx + k] * y[i];
+            RAY_COL(gz, 1.0);
+            for (int i = a; i < a + n; i++) RAY_COL(G + (size_t)i * nx, (i == a ? -0.5 : 0.5) * det);
         }
         a += n;
     }
+#undef RAY_COL
     if (nc == 0) return 0;
     for (int k = 0; k < nx; k++) r[k] = 0.0;
     for (int i = 0; i < m0; i++)
         if (y[i] != 0.0)
             for (int k = 0; k < nx; k++) r[k] += G[(size_t)i * nx + k] * y[i];
-    for (int c = 0; c < nc; c++) /* T = D A */
-        for (int k = 0; k < nx; k++) T[(size_t)c * nx + k] = dw[c] * A[(size_t)c * nx + k];
     memset(H, 0, sizeof(double) * nx * nx);
-    gram_acc(A, T, H, nc, nx, nx); /* the lower triangle of A D A^T (all cholesky reads) */
+    gram_acc(A, T, H, nc, nx, nx); /* the lower triangle of M (all cholesky reads) */
     double tr = 0.0;
     for (int i = 0; i < nx; i++) tr += H[i * nx + i];
+    if (!(tr > 0.0)) return 0;
     for (int i = 0; i < nx; i++) H[i * nx + i] += 1e-14 * tr;
     for (int i = 0; i < nx * nx; i++) L[i] = 0.0, U[i] = 0.0;
     if (!cholesky(H, L, U, dinv, nx)) return 0;
     chol_solve(L, U, dinv, r, lam, nx);
-    /* delta_c = -d_c a_c^T lam, added along each kept column's row (or ray) */
-    for (int i = 0; i < m0; i++) {
-        double kind = vdir[m + i];
-        if (kind == 0.0) continue;
-        int c = (int)vdir[i];
-        const double *ac = A + (size_t)c * nx;
-        double t = 0.0;
-        for (int k = 0; k < nx; k++) t += ac[k] * lam[k];
-        double delta = -dw[c] * t;
-        if (kind == 1.0) {
-            y[i] += delta;
-        } else { /* a boundary cone at head row i: (1, u) times (1 + delta / head) */
-            double f = 1.0 + delta / y[i];
-            int n = 0, a2 = l;
-            for (int b = 0; b < nsoc; b++) {
-                if (a2 == i) n = (int)K->q[b];
-                a2 += (int)K->q[b];
+    /* delta_b = -Hb^-1 G_b lam: orthant -y_j^2 (G_j lam); cone -(y_b (y_b^T u) - det/2 J u),
+     * u = G_b lam */
+    for (int j = 0; j < l; j++) {
+        if (y[j] == 0.0) continue;
+        double u = 0.0;
+        for (int k = 0; k < nx; k++) u += G[(size_t)j * nx + k] * lam[k];
+        y[j] -= y[j] * y[j] * u;
+    }
+    a = l;
+    for (int b = 0; b < nsoc; b++) {
+        int n = (int)K->q[b];
+        if (y[a] != 0.0) {
+            double tt = 0.0, yu = 0.0;
+            for (int i = a + 1; i < a + n; i++) tt += y[i] * y[i];
+            double det = y[a] * y[a] - tt;
+            for (int i = a; i < a + n; i++) { /* u_i into gz (n <= m) then the update */
+                double u = 0.0;
+                for (int k = 0; k < nx; k++) u += G[(size_t)i * nx + k] * lam[k];
+                gz[i - a] = u;
+                yu += y[i] * u;
             }
-            for (int k = i; k < i + n; k++) y[k] *= f;
+            for (int i = a; i < a + n; i++)
+                y[i] -= y[i] * yu - 0.5 * det * (i == a ? 1.0 : -1.0) * gz[i - a];
         }
+        a += n;
     }
     double radius = farkas_radius(G, h, y, K, m, nx, gz);
     if (!(radius * tol >= 1.0)) return 0;

@@ -1039,10 +1039,9 @@ static int solve_one(const double *G, const Rows *R, const double *h, const doub
             /* the ray the iterate shows, before -h^T z itself reaches 1 / tol (ray_try) */
             if (ray != NULL && dcost > RAY_FROM * mx(1.0, fabs(pcost)) && dcost >= ray->next) {
                 ray->next = RAY_EVERY * dcost;
-                for (int v = 0; v < 2; v++) /* two supports and boundaries (_farkas_ray.h) */
-                    if (ray_try(ray->G, h, z, K, m, nx, ray->m0, tol_feas, ray->w, ray->pair,
-                                ray->ratio, &ray->paired, RAY_SUPPORT[v], RAY_BOUNDARY[v]))
-                        return INFEASIBLE;
+                if (ray_try(ray->G, h, z, K, m, nx, ray->m0, tol_feas, ray->w, ray->pair,
+                            ray->ratio, &ray->paired))
+                    return INFEASIBLE;
             }
         }
         int near = pres <= REFINE_NEAR * tol_feas && dres <= REFINE_NEAR * tol_feas &&
