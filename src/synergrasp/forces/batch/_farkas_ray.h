@@ -27,7 +27,7 @@
  *      a wrong pick fails the test and the method goes on.
  *
  * Tried when -h^T z exceeds RAY_FROM max(1, |c^T x|) and has grown RAY_EVERY times since the
- * last try: an O(nx^2 m) product and an nx Cholesky per try, a few tries per infeasible
+ * last try: an O(nx^2 m) product (gram_tiles) and an nx Cholesky per try, a few tries per infeasible
  * solve, none on a feasible one near its optimum (h^T z near -c^T x there).  Measured on the
  * not-force-closure growth grasps (iterations, this test / without it): c = 20 8, 7, 6, 10, 7
  * / 17, 18 (a zero pivot), 16, 26, 15; c = 25 8-14 / 15-20; c = 30 8-13 / 15-20 (two zero
@@ -85,7 +85,8 @@ static double farkas_radius(const double *G, const double *h, const double *z, c
 
 /* Doubles of workspace ray_try needs. */
 static size_t ray_doubles(int m, int nx) {
-    return (size_t)m + (size_t)4 * m * nx + (size_t)3 * nx * nx + (size_t)3 * nx + (size_t)m + nx;
+    return (size_t)m + (size_t)4 * m * rows_ld(nx) + (size_t)3 * nx * nx + (size_t)3 * nx +
+           (size_t)m + nx;
 }
 
 /* The orthant row whose G row is a positive multiple (ratio) of cone block b's head row a, or
@@ -119,7 +120,8 @@ static int ray_pair(const double *G, int l, int a, int b, int nx, double *ratio)
 static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
                    int m0, double tol, double *w, int *pair, double *pratio, int *paired) {
     const int l = K->l, nsoc = K->nsoc;
-    double *y = w, *A = w + m, *T = A + (size_t)2 * m * nx, *H = T + (size_t)2 * m * nx;
+    const int ld = rows_ld(nx); /* A and T's row stride, zero beyond nx (gram_tiles) */
+    double *y = w, *A = w + m, *T = A + (size_t)2 * m * ld, *H = T + (size_t)2 * m * ld;
     double *L = H + (size_t)nx * nx, *U = L + (size_t)nx * nx, *dinv = U + (size_t)nx * nx;
     double *r = dinv + nx, *lam = r + nx, *gz = lam + nx;
     if (!*paired) {
@@ -146,12 +148,13 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
     /* 3, 4: the blocks kept and M = sum_b G_b^T Hb^-1 G_b as columns a_c, weights t_c = wt a_c
      * (orthant: y_j^2 G_j; cone: g g^T with g = G_b^T y_b, then -+ det / 2 on its rows) */
     int nc = 0;
-#define RAY_COL(src, wt)                                              \
-    do {                                                              \
-        memcpy(A + (size_t)nc * nx, (src), sizeof(double) * nx);      \
-        for (int k_ = 0; k_ < nx; k_++)                               \
-            T[(size_t)nc * nx + k_] = (wt) * A[(size_t)nc * nx + k_]; \
-        nc++;                                                         \
+#define RAY_COL(src, wt)                                                  \
+    do {                                                                  \
+        double *a_ = A + (size_t)nc * ld, *t_ = T + (size_t)nc * ld;      \
+        memcpy(a_, (src), sizeof(double) * nx);                           \
+        for (int k_ = 0; k_ < nx; k_++) t_[k_] = (wt) * a_[k_];           \
+        for (int k_ = nx; k_ < ld; k_++) a_[k_] = 0.0, t_[k_] = 0.0;      \
+        nc++;                                                             \
     } while (0)
     for (int j = 0; j < l; j++) {
         if (j < m0 && y[j] >= RAY_SUPPORT * big) RAY_COL(G + (size_t)j * nx, y[j] * y[j]);
@@ -181,7 +184,7 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
         if (y[i] != 0.0)
             for (int k = 0; k < nx; k++) r[k] += G[(size_t)i * nx + k] * y[i];
     memset(H, 0, sizeof(double) * nx * nx);
-    gram_acc(A, T, H, nc, nx, nx); /* the lower triangle of M (all cholesky reads) */
+    gram_tiles(A, T, H, nc, nx, ld, nx); /* the lower triangle of M (all cholesky reads) */
     double tr = 0.0;
     for (int i = 0; i < nx; i++) tr += H[i * nx + i];
     if (!(tr > 0.0)) return 0;
