@@ -1,6 +1,7 @@
 """Per-iteration profile of the default single ||f||_2 solve over the growth grasps.
 
     python benchmarks/solve_profile.py [--grasps 8] [--repeat 20]
+    python benchmarks/solve_profile.py --farkas-ray   # the early ray test off / on, same run
 
 Printed by ``benchmarks/bench_solve_growth.py`` after its tables (and alone by this script).
 For each c of ``bench_solve_growth.CONTACTS``, on the same seeded grasps, in one process:
@@ -106,6 +107,65 @@ def profile(cases, contacts, n_grasps: int, repeat: int) -> None:
         )
 
 
+def farkas_ab(cases, contacts, n_grasps: int, repeat: int) -> None:
+    """The default path (``solve_gfo(method="fast")`` on the problem with its model) with the
+    compiled call's early Farkas ray test off (the baseline) and on (``_ipm.farkas_ray``,
+    ``forces/batch/_farkas_ray.h``), in one process, passes alternated: median µs over all
+    grasps and over those with an optimum, each / its value at c = 6, and the median
+    iterations of the fused call on the not-force-closure grasps."""
+    import statistics as st
+
+    from synergrasp.forces.batch import single
+    from synergrasp.forces.batch.ipm import _ipm
+    from synergrasp.forces.batch.single_program import single_plan
+    from synergrasp.forces.conic import SolverCache
+    from synergrasp.forces.gfo_program import Cost
+    from synergrasp.forces.optimize import solve_gfo
+
+    cache = SolverCache()
+
+    def path(it):
+        return solve_gfo(it[3], "f2", cache, method="fast")
+
+    print(f"early Farkas ray test off / on, default path, {n_grasps} grasps per c, {repeat} passes")
+    print(
+        f"{'c':>3} | {'all off':>7} {'/ c=6':>6} {'on':>5} {'/ c=6':>6} | {'opt off':>7} "
+        f"{'/ c=6':>6} {'on':>5} {'/ c=6':>6} | {'it off':>6} {'it on':>5}"
+    )
+    was, ref = _ipm.farkas_ray(True), None  # pyright: ignore[reportOptionalMemberAccess]
+    try:
+        for c in contacts:
+            items = cases(c, n_grasps)
+            opt = [it for it in items if solve_gfo(it[3], "f2", cache).value is not None]
+            t = {}
+            for on in (False, True, False, True):  # the best of two alternated runs each
+                _ipm.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
+                a, o = _median_us(path, items, repeat), _median_us(path, opt, repeat)
+                b = t.get(on, (math.inf, math.inf))
+                t[on] = (min(a, b[0]), min(o, b[1]))
+            its = {}
+            for on in (False, True):
+                _ipm.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
+                for it in items:
+                    p = it[3]
+                    out = single._solve_single(single_plan(Cost.F2, p.cones, p.e, False, ()), p)
+                    if int(out[4][0]) != 1:
+                        its.setdefault(on, []).append(int(out[5][0]))
+            if c == 6:
+                ref = (t[True][0], t[True][1])
+            r = ref or (math.nan, math.nan)
+            i_off = st.median(its[False]) if its.get(False) else math.nan
+            i_on = st.median(its[True]) if its.get(True) else math.nan
+            print(
+                f"{c:>3} | {t[False][0]:7.0f} {t[False][0] / r[0]:6.2f} {t[True][0]:5.0f} "
+                f"{t[True][0] / r[0]:6.2f} | {t[False][1]:7.0f} {t[False][1] / r[1]:6.2f} "
+                f"{t[True][1]:5.0f} {t[True][1] / r[1]:6.2f} | {i_off:6.0f} {i_on:5.0f}"
+            )
+    finally:
+        _ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
+    print("/ c=6: over the default path's figure at c = 6 with the test on (what a user gets)")
+
+
 def _from() -> int:
     from synergrasp.forces.batch.single_program import FUSED_ROWS_FROM
 
@@ -118,7 +178,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grasps", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--farkas-ray", action="store_true", help="the early ray test off / on")
     args = ap.parse_args()
+    if args.farkas_ray:
+        farkas_ab(cases, (6, 10, 15, 20, 25, 30), args.grasps, args.repeat)
+        return
     profile(cases, CONTACTS, args.grasps, args.repeat)
 
 
