@@ -232,16 +232,29 @@ def test_solve_gfo_methods_use_the_structured_program(precision_grasp):
 
 
 def test_fast_path_hands_what_it_does_not_decide_to_the_structured_program():
-    """The benchmark's grasp (c = 20, k = 2): the compiled method stops at a zero pivot; with the
-    model the structured program decides it (NOT_FORCE_CLOSURE, as Clarabel), ``fallback``
-    keeping the method's reason."""
+    """The benchmark's grasp (c = 20, k = 2): without the early Farkas ray test
+    (``_ipm.farkas_ray(False)``) the compiled method stops at a zero pivot; with the model the
+    structured program decides it (NOT_FORCE_CLOSURE, as Clarabel), ``fallback`` keeping the
+    method's reason. With the test (the default) the compiled call proves it infeasible itself,
+    the same status."""
+    from synergrasp.forces.batch.ipm import _ipm
+
+    if _ipm is None or not hasattr(_ipm, "farkas_ray"):
+        pytest.skip("the compiled interior-point method is not built")
     cache = SolverCache()
     p = force_problem(bench_grasp(20, 2))
     ref = solve_gfo(p, "f2", cache)
-    got = solve_gfo(p, "f2", cache, method="fast")
+    was = _ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]
+    try:
+        got = solve_gfo(p, "f2", cache, method="fast")
+    finally:
+        _ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
     assert got.status is ref.status
     assert got.method == "structured"
     assert got.fallback == "interior-point method: zero pivot"
+    early = solve_gfo(p, "f2", cache, method="fast")
+    assert early.status is ref.status and early.method == "fast" and early.fallback is None
+    assert "Farkas" in str(early.solver_status)
 
 
 def test_structured_on_every_contact_mix_and_coupled_hands(random_grasps):
