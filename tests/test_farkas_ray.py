@@ -50,7 +50,7 @@ def test_every_early_ray_is_a_farkas_certificate_checked_in_numpy(problems):
     the program assembled in numpy (``_assemble``), lies in the cone, has h^T z = -1 and
     proves a radius >= 1e8 by numpy's products (and by ``ipm.infeasibility_radius``; the
     figures differ where ``G^T z`` is round-off, about 1e14); it
-    stops no later than without the test, which on these grasps needs 13-26 iterations."""
+    stops no later than without the test, which on these grasps needs 9-20 (or stops at a zero pivot)."""
     early = 0
     for p in problems:
         plan = single_plan(Cost.F2, p.cones, p.e, False, ())
@@ -68,7 +68,7 @@ def test_every_early_ray_is_a_farkas_certificate_checked_in_numpy(problems):
         off = _solve(plan, p, False)
         assert it[0] <= off[5][0]
         early += it[0] < off[5][0]
-    assert early >= 5  # 6 of the 12 programs it stops infeasible, 3-12 iterations earlier
+    assert early >= 9  # all 10 it stops infeasible, 4-11 iterations earlier (zero pivots too)
 
 
 def test_feasible_programs_are_solved_bit_for_bit_as_without_the_test(problems):
@@ -100,7 +100,7 @@ def test_fast_path_statuses_and_optima_are_clarabels(problems):
         if ref.value is not None:
             assert abs(fast.value - ref.value) <= 1e-6 * max(1.0, abs(ref.value))
         by_ray += "Farkas" in str(fast.solver_status)
-    assert by_ray >= 8  # 9 of the 13 not force-closure: the ray (the rest: margins, S)
+    assert by_ray >= 9  # 10 of the 13 not force-closure by the ray (the rest: margins, S)
 
 
 def test_the_switch_returns_the_previous_setting():
