@@ -49,8 +49,8 @@ def test_every_early_ray_is_a_farkas_certificate_checked_in_numpy(problems):
     """Each program the call stops INFEASIBLE with the ray test on: the returned z, against
     the program assembled in numpy (``_assemble``), lies in the cone, has h^T z = -1 and
     proves a radius >= 1e8 by numpy's products (and by ``ipm.infeasibility_radius``; the
-    figures differ where ``G^T z`` is round-off, about 1e14); it
-    stops no later than without the test, which on these grasps needs 9-20 (or stops at a zero pivot)."""
+    figures differ where ``G^T z`` is round-off, about 1e14); it stops no later than without
+    the test, which on these grasps needs 9-20 iterations (or stops at a zero pivot)."""
     early = 0
     for p in problems:
         plan = single_plan(Cost.F2, p.cones, p.e, False, ())
