@@ -89,7 +89,7 @@ def test_fused_rows_are_the_program(random_grasps):
     assert n >= 30
 
 
-def test_fused_rows_agree_with_the_dense_fused_solve(random_grasps, monkeypatch):
+def test_fused_rows_agree_with_the_dense_fused_solve(random_grasps):
     """Structured rows against the dense normal matrix in the same fused call: statuses and
     iteration counts equal, ``x``, ``z`` and the certified force to 1e-6 of their scale, the
     certificate quantities to 1e-6, the radius to 1e-9 relative; the radius is the numpy
@@ -118,7 +118,8 @@ def test_fused_rows_agree_with_the_dense_fused_solve(random_grasps, monkeypatch)
             assert fnb == pytest.approx(fna, rel=1e-6)
         if sta[0] == ipm.INFEASIBLE:
             n_inf += 1
-            assert min(rada, radb) >= single.INFEASIBLE_RADIUS or max(rada, radb) < 1e8
+            R = single.INFEASIBLE_RADIUS  # both proofs or neither
+            assert min(rada, radb) >= R or max(rada, radb) < R
     assert n >= 40 and n_conv >= 15 and n_inf >= 5
 
 
@@ -195,6 +196,7 @@ from tests.test_fused_rows import CONTACTS, _growth, _with_rows
 from synergrasp.forces.batch import single
 from synergrasp.forces.batch.single_program import single_plan
 from synergrasp.forces.gfo_program import Cost
+from synergrasp.forces.batch import _ipm
 h = hashlib.sha256()
 for p in _growth(CONTACTS, 2):
     plan = _with_rows(single_plan(Cost.F2, p.cones, p.e, False, ()), p)
@@ -202,7 +204,7 @@ for p in _growth(CONTACTS, 2):
     h.update(repr((st, it, fnorm, radius)).encode())
     for a in (x, z, f, out):
         h.update(a.tobytes())
-print(h.hexdigest())
+print(_ipm.AVX2, h.hexdigest())
 """
 
 
@@ -225,5 +227,9 @@ def test_the_sse2_and_avx2_kernels_give_the_same_bits():
             capture_output=True, text=True, timeout=300, env=env,
         )  # fmt: skip
         assert r.returncode == 0, r.stderr[-3000:]
-        prints.append(r.stdout.strip())
-    assert len(prints[0]) == 64 and prints[0] == prints[1]
+        prints.append(r.stdout.split())
+    (avx2_off, a), (avx2_on, b) = prints
+    if avx2_on == "0":
+        pytest.skip("this CPU (or this build) has no AVX2 kernels: only the SSE2 ones run")
+    assert (avx2_off, avx2_on) == ("0", "1")  # the variable turned them off, and only it
+    assert len(a) == 64 and a == b

@@ -86,6 +86,25 @@ def test_solve_rows_refuses_a_cone_across_two_groups():
         ipm._ipm.solve_rows(*args, q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0)
 
 
+def test_solve_rows_refuses_a_group_of_more_than_1024_rows():
+    """A group of B's rows is a contact's (3 or 4 rows): one of more than 1024 rows is refused
+    before any buffer is read, so that the groups' blocks C_g (n_g^2 each, at most 2^20 rows in
+    all) keep int offsets; 1024 rows pass that check (and fail the next one, B's size)."""
+    B = np.eye(4)
+    ref = np.array([0, 1, 2, 3], dtype=np.int64)
+    args = (np.ones(4), np.array([1.0, 0, 0, 0]), np.ones(4))
+    out = (np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(1, np.int8), np.zeros(1, np.int32))
+    q = np.array([4], dtype=np.int64)
+    big = np.array([0, 1025], dtype=np.int64)
+    with pytest.raises(ValueError, match="increasing by at most 1024 rows"):
+        ipm._ipm.solve_rows(B, ref, args[0], big, *args[1:], q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0)
+    edge = np.array([0, 1024], dtype=np.int64)
+    with pytest.raises(ValueError, match=r"^solve_rows: B has 128 bytes, expected 32768$"):
+        ipm._ipm.solve_rows(
+            B, ref, args[0], edge, *args[1:], q, *out, 4, 4, 0, 4, 1e-8, 1e-8, 30, 0
+        )
+
+
 def test_a_buffer_of_the_wrong_size_names_its_binding():
     """The compiled bindings share one buffer check (``_buffers.h``): a buffer whose size does
     not match its shape is refused with the binding's own name, the argument and both sizes."""

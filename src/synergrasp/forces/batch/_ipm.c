@@ -120,18 +120,8 @@ static int cholesky(const double *H, double *L, double *U, double *dinv, int n) 
         }
     }
     for (; j < n; j++) {
-        double t = L[j * n + j];
-        if (!(t > 0.0)) return 0;
-        double p = sqrt(t), r = 1.0 / p;
-        L[j * n + j] = p;
-        U[j * n + j] = p;
-        dinv[j] = r;
-        double *col = U + j * n; /* column j of L, below the diagonal, as row j of U */
-        for (int i = j + 1; i < n; i++) {
-            double v = L[i * n + j] * r;
-            L[i * n + j] = v;
-            col[i] = v;
-        }
+        if (!chol_column(L, U, dinv, n, j)) return 0;
+        const double *col = U + j * n; /* column j of L, below the diagonal, as row j of U */
         for (int i = j + 1; i < n; i++) {
             double li = col[i];
             double *row = L + i * n;
@@ -524,6 +514,11 @@ typedef struct {
 static int rows_ld(int nb) { return (nb + GRAM_TJ - 1) / GRAM_TJ * GRAM_TJ; }
 
 /* Doubles / ints of workspace the structured rows need beyond work_size. */
+/* The largest group of rows (a contact's rows: 3 or 4 in practice): with at most 2^20 rows
+ * the groups' C_g (n_g, n_g) sum to at most 2^30 doubles, so their int offsets (coff) and the
+ * indices into one C_g cannot overflow. */
+#define ROWS_GROUP_MAX 1024
+
 static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) {
     size_t c = 0;
     for (int g = 0; g < ng; g++) {
@@ -713,23 +708,27 @@ DEFINE_GRAM_TILES(gram_tiles_base, 4, )
 #define SG_AVX2 1
 DEFINE_GRAM_TILES(gram_tiles_avx2, 8, __attribute__((target("avx2"))))
 
-/* Whether the CPU has AVX2 and the environment does not set SYNERGRASP_NO_AVX2 (asked once;
- * a race between threads writes the same answer; the variable lets the tests run the SSE2
- * kernels on an AVX2 machine and compare their bits). */
-static int cpu_avx2(void) {
-    static int avx2 = -1;
-    if (avx2 < 0) {
-        const char *off = getenv("SYNERGRASP_NO_AVX2");
-        avx2 = __builtin_cpu_supports("avx2") && !(off != NULL && off[0] != '\0') ? 1 : 0;
-    }
-    return avx2;
-}
 #endif
+
+/* Whether the AVX2 kernels run: the CPU has AVX2 and the environment does not set
+ * SYNERGRASP_NO_AVX2 (the variable lets the tests run the SSE2 kernels on an AVX2 machine and
+ * compare their bits).  Decided once by use_avx2() in PyInit__ipm, under the GIL (getenv must
+ * not race a thread's putenv), and only read afterwards, with the GIL released too. */
+static int sg_avx2 = 0;
+
+static int use_avx2(void) {
+#ifdef SG_AVX2
+    const char *off = getenv("SYNERGRASP_NO_AVX2");
+    return __builtin_cpu_supports("avx2") && !(off != NULL && off[0] != '\0') ? 1 : 0;
+#else
+    return 0;
+#endif
+}
 
 static void gram_tiles(const double *A, const double *T, double *H, int r, int n, int ld,
                        int nh) {
 #ifdef SG_AVX2
-    if (cpu_avx2()) {
+    if (sg_avx2) {
         gram_tiles_avx2(A, T, H, r, n, ld, nh);
         return;
     }
@@ -755,7 +754,7 @@ DEFINE_ROWS_T(rows_T_avx2, __attribute__((target("avx2"))))
 
 static void rows_T(const Rows *R) {
 #ifdef SG_AVX2
-    if (cpu_avx2()) {
+    if (sg_avx2) {
         rows_T_avx2(R);
         return;
     }
@@ -1283,11 +1282,14 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
     if (ok) {
         ng = v[3].len / i8 - 1;
         const int64_t *gs = (const int64_t *)v[3].buf;
-        ok = ng >= 0 && gs[0] == 0;
-        for (Py_ssize_t g = 0; ok && g < ng; g++) ok = gs[g + 1] >= gs[g];
+        ok = v[3].len % i8 == 0 && ng >= 0 && gs[0] == 0;
+        for (Py_ssize_t g = 0; ok && g < ng; g++)
+            ok = gs[g + 1] >= gs[g] && gs[g + 1] - gs[g] <= ROWS_GROUP_MAX;
         r = ok ? (long)gs[ng] : 0;
         ok = ok && r <= (1 << 20);
-        if (!ok) PyErr_SetString(PyExc_ValueError, "solve_rows: gstart not 0 <= ... increasing");
+        if (!ok)
+            PyErr_SetString(PyExc_ValueError,
+                            "solve_rows: gstart not 0 <= ... increasing by at most 1024 rows");
     }
     ok = ok && get_buf(fn, args[0], &v[0], 0, d * r * nb, "B");
     ok = ok && get_buf(fn, args[1], &v[1], 0, i8 * m, "ref");
@@ -1433,12 +1435,13 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
             const int64_t *gs = (const int64_t *)v[16].buf, *ref = (const int64_t *)v[14].buf;
             ng = v[16].len / i8 - 1;
             ok = v[16].len % i8 == 0 && ng >= 1 && gs[0] == 0 && gs[ng] == nf;
-            for (Py_ssize_t g = 0; ok && g < ng; g++) ok = gs[g + 1] >= gs[g];
+            for (Py_ssize_t g = 0; ok && g < ng; g++)
+                ok = gs[g + 1] >= gs[g] && gs[g + 1] - gs[g] <= ROWS_GROUP_MAX;
             for (long i = 0; ok && i < m; i++) ok = ref[i] < nf + nx;
             if (!ok)
                 PyErr_SetString(PyExc_ValueError,
-                                "solve_single: gstart not 0 <= ... <= nf increasing from 0 to nf, "
-                                "or ref >= nf + nx");
+                                "solve_single: gstart not 0 <= ... <= nf increasing from 0 to nf "
+                                "by at most 1024 rows, or ref >= nf + nx");
         }
     }
     const int64_t *q = ok ? (const int64_t *)v[6].buf : NULL;
@@ -1585,8 +1588,10 @@ static struct PyModuleDef module = {
  * returns the infeasibility radius; a caller finding an older build (no attribute: 1) does not
  * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
+    sg_avx2 = use_avx2();
     PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0) {
+    if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0 ||
+                        PyModule_AddIntConstant(mod, "AVX2", sg_avx2) < 0)) {
         Py_DECREF(mod);
         return NULL;
     }

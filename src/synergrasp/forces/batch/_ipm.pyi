@@ -92,6 +92,7 @@ def solve_single(
 #: 2: ``solve_single`` takes ``owner`` and returns the largest contact force norm; 3: it takes
 #: the structured rows and returns the infeasibility radius.
 SOLVE_SINGLE_VERSION: int
+AVX2: int  # 1 when the AVX2 kernels run (CPU support, SYNERGRASP_NO_AVX2 unset at import)
 
 def farkas_ray(on: object, /) -> bool:
     """Set whether ``solve_single`` tries the early Farkas ray test (``_farkas_ray.h``; on by

@@ -209,10 +209,12 @@ def _structured_rows(M: np.ndarray, col: np.ndarray, cones: ContactCones, e: int
     of ``x = (y, t)``) or zero (``ref_i = -1``); ``E_s``'s rows grouped by contact
     (``cones.offsets``), so that each cone's rows lie in one contact. None when a row of ``M``
     has more than one nonzero or one together with a ``t`` coefficient (not the case for any
-    reduced f2 program; checked, not assumed). Built only for programs with ``f_max`` cones
-    **(choice)**: on the power grasp the program with them (62 rows) is solved 1.16x faster
-    this way, the one without (38 rows, the f_max relaxation's) no faster (1.01x; products with
-    ``E_s`` and the per-cone terms cost what the dense normal matrix saves at that size)."""
+    reduced f2 program; checked, not assumed). Built **(choice)** for programs with ``f_max``
+    cones (``rows``: on the power grasp the program with them, 62 rows, is solved 1.16x faster
+    this way) and, for the fused ``solve_single``, for those without from
+    :data:`FUSED_ROWS_FROM` contacts (``fused_rows``: below it, e.g. the power grasp's 38-row
+    f_max relaxation, the products with ``E_s`` and the per-cone terms cost what the dense
+    normal matrix saves)."""
     m0, c = M.shape
     nz = M != 0.0
     if (nz.sum(axis=1) > 1).any() or (nz.any(axis=1) & (col[:m0] != 0.0)).any():
