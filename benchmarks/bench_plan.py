@@ -424,7 +424,7 @@ class _InlineWriter:
     def submit_tables(self, tables):
         from synergrasp.plan import store
 
-        for r, g, table in tables:
+        for r, g, table in tables:  # a file per generation, as before the round files
             store._write_table(table, self.out / "candidates" / store.gen_name(r, g))
 
     def close(self):

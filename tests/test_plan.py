@@ -160,12 +160,15 @@ def test_seeded_runs_repeat_and_resume_loses_nothing(grasp_file, tmp_path):
     np.testing.assert_array_equal(np.stack(da["u"]), np.stack(db["u"]))
     np.testing.assert_array_equal(da["loss"], db["loss"])
     assert a.evaluated == 24 and a.replayed == 0
-    # kill: drop the last two generations of restart 1; resume evaluates exactly those
-    files = sorted((a.out / "candidates").glob("gen-001-*.parquet"))
-    lost = sum(len(read_candidates_file(p)) for p in files[-2:])
-    for p in files[-2:]:
+    # kill: drop the last round's file (generation 1 of both restarts, 4 candidates each: the
+    # budget's cut); resume evaluates exactly those
+    files = sorted((a.out / "candidates").glob("round-*.parquet"))
+    assert len(files) == 2
+    lost = sum(len(read_candidates_file(p)) for p in files[-1:])
+    assert lost == 8
+    for p in files[-1:]:
         p.unlink()
-    (a.out / "candidates" / ".gen-001-00009.parquet.1.tmp").write_text("partial")
+    (a.out / "candidates" / ".round-000-00001.parquet.1.tmp").write_text("partial")
     with pytest.raises(InputError, match="already holds a plan; pass --resume"):
         plan_grasps(grasp_file, SPHERE, 2, "f2", out=a.out, **kw)
     c = plan_grasps(grasp_file, SPHERE, 2, "f2", out=a.out, resume=True, **kw)

@@ -108,3 +108,44 @@ def client():
 def test_the_seeded_run_on_two_dask_workers_gives_mains_table_and_ranking(client, tmp_path):
     res = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "d", client=client, **KW)
     assert (table_digest(res.out), ranking_digest(res)) == (TABLE_SHA, RANKING_SHA)
+
+
+def as_generation_files(out: Path) -> None:
+    """Rewrite a run directory's round files as an earlier version wrote its candidates: one
+    ``gen-R-G.parquet`` per generation (:func:`~synergrasp.plan.store.write_generation`)."""
+    import pyarrow.parquet as pq
+
+    from synergrasp.plan.store import write_generation
+
+    for p, _, _ in list(stored_files(out)):
+        rows = pq.read_table(p).to_pylist()
+        for key in dict.fromkeys((r["restart"], r["generation"]) for r in rows):
+            write_generation(out, *key, [r for r in rows if (r["restart"], r["generation"]) == key])
+        p.unlink()
+
+
+def test_a_directory_of_per_generation_files_resumes_to_mains_table_and_ranking(tmp_path):
+    """The earlier format, a file per generation, read and resumed: with restart 0's
+    generation 1 and every restart's generation 3 gone, the resume evaluates those (4 files
+    of 8) and writes its round files beside the older ones; the table and the ranking are
+    main's. A generation stored twice (a round file and a generation file) is refused."""
+    from synergrasp.errors import InputError
+    from synergrasp.plan.store import Stored, gen_name
+
+    res = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "a", **KW)
+    as_generation_files(res.out)
+    cand = res.out / "candidates"
+    assert len(list(cand.glob("gen-*.parquet"))) == 12 and not list(cand.glob("round-*"))
+    for key in [(0, 1), (0, 3), (1, 3), (2, 3)]:
+        (cand / gen_name(*key)).unlink()
+    again = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=res.out, resume=True, **KW)
+    assert (again.evaluated, again.replayed) == (32, 64)
+    assert sorted(p.name for p in cand.glob("round-*")) == [
+        "round-000-00001.parquet",
+        "round-000-00003.parquet",
+    ]
+    assert (table_digest(again.out), ranking_digest(again)) == (TABLE_SHA, RANKING_SHA)
+    write_from = next(stored_files(res.out))[0]  # gen-000-00000: copy it as a round's
+    (cand / "round-000-00000.parquet").write_bytes(write_from.read_bytes())
+    with pytest.raises(InputError, match="restart 0 generation 0 is stored twice"):
+        Stored(res.out)

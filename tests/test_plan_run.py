@@ -66,10 +66,12 @@ def test_the_ranking_kept_in_memory_is_the_files_ranking_after_a_resume_too(tmp_
     a = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "a", **KW)
     assert a.evaluated == 96 and a.replayed == 0
     assert_ranked_as_the_files(a)
-    # kill: the last four generations of restart 0 and two of restart 2 lost; the resumed
-    # run tallies the replayed generations from their files and the rest as it evaluates them
+    # kill: the last two rounds' files lost (generations 2 and 3 of the three restarts); the
+    # resumed run tallies the replayed generations from their files and the rest as it
+    # evaluates them
     cand = a.out / "candidates"
-    lost = [*sorted(cand.glob("gen-000-*.parquet"))[-4:], *sorted(cand.glob("gen-002-*"))[-2:]]
+    lost = sorted(cand.glob("round-*.parquet"))[-2:]
+    assert [p.name for p in lost] == ["round-000-00002.parquet", "round-000-00003.parquet"]
     for p in lost:
         p.unlink()
     c = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=a.out, resume=True, **KW)
@@ -109,8 +111,11 @@ def test_the_writers_queue_holds_rounds_in_order(gated, tmp_path):
     (tmp_path / "candidates").mkdir()
     problem, _, _ = make_problem(TEMPLATE, SPHERE, 2, "f2")
     U = np.random.default_rng(4).uniform(-1, 1, (4, problem.space.dim))
-    table = table_of(rows_of([problem.evaluate(u) for u in U], problem, "cma", 0, 0))
-    rounds = [[(r, g, table) for r in range(8)] for g in range(GenerationWriter.BACKLOG + 1)]
+    evs = [problem.evaluate(u) for u in U]
+    rounds = [
+        [(r, g, table_of(rows_of(evs, problem, "cma", r, g))) for r in range(8)]
+        for g in range(GenerationWriter.BACKLOG + 1)
+    ]
     writer = GenerationWriter(tmp_path)
     first = threading.Thread(target=lambda: [writer.submit_tables(t) for t in rounds[:-1]])
     first.start()
@@ -123,7 +128,7 @@ def test_the_writers_queue_holds_rounds_in_order(gated, tmp_path):
     gate.set()
     last.join(30)
     writer.close()
-    order = [store_mod.gen_name(r, g) for t in rounds for r, g, _ in t]
+    order = [store_mod.round_name(t[0][0], t[0][1]) for t in rounds]  # a file per round
     assert written == order
     assert stored_generations(tmp_path) == {(r, g) for t in rounds for r, g, _ in t}
 
@@ -181,7 +186,9 @@ def test_restarts_advanced_on_workers_ask_the_in_process_candidates(client, tmp_
     assert list(dd["status"]) == list(da["status"]) and d.reasons == a.reasons
     assert [b.u.tolist() for b in d.best] == [b.u.tolist() for b in a.best]
     cand = d.out / "candidates"
-    gone = [cand / "gen-000-00002.parquet", *sorted(cand.glob("gen-001-*"))[-2:]]
+    # a group of one restart per worker: a round's file is one generation
+    gone = [cand / "round-000-00002.parquet", *sorted(cand.glob("round-001-*"))[-2:]]
+    assert all(p.exists() for p in gone)
     for p in gone:
         p.unlink()
     c = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=d.out, resume=True, client=client, **kw)

@@ -200,7 +200,7 @@ def test_resume_across_the_switch_to_elitism_loses_nothing(tmp_path, monkeypatch
     kw: dict = {"budget": 64, "seed": 0, "restarts": 1, "n_best": 1}
     a = plan_grasps(TEMPLATE, "sphere:r=0.035", 2, "barrier", out=tmp_path / "a", **kw)
     da = read_candidates(a.out)
-    files = sorted((a.out / "candidates").glob("gen-000-*.parquet"))
+    files = sorted((a.out / "candidates").glob("round-000-*.parquet"))
     assert len(files) == 8
     for p in files[-3:]:
         p.unlink()

@@ -13,9 +13,9 @@ pytest.importorskip("pyarrow")
 from synergrasp.plan.planner import make_problem
 from synergrasp.plan.store import (
     GenerationWriter,
-    gen_name,
     read_candidates,
     read_generation,
+    round_name,
     rows_of,
     stored_generations,
     write_generation,
@@ -62,18 +62,18 @@ def test_a_failed_write_is_raised(generations, tmp_path):
     raised by close; a rename that fails (a directory in the file's place) is raised by the
     next submit or close, and the generations queued before it are on disk."""
     writer = GenerationWriter(tmp_path / "missing")
-    writer.submit(0, 0, generations[0][1])
+    writer.submit(1, 0, generations[0][1])
     with pytest.raises(FileNotFoundError):
         writer.close()
     out = tmp_path / "out"
-    (out / "candidates" / "gen-000-00001.parquet").mkdir(parents=True)
-    (out / "candidates" / "gen-000-00001.parquet" / "x").write_text("in the way")
+    (out / "candidates" / "round-001-00001.parquet").mkdir(parents=True)
+    (out / "candidates" / "round-001-00001.parquet" / "x").write_text("in the way")
     writer = GenerationWriter(out)
-    writer.submit(0, 0, generations[0][1])
-    writer.submit(0, 1, generations[1][1])
+    writer.submit(1, 0, generations[0][1])
+    writer.submit(1, 1, generations[1][1])
     with pytest.raises(IsADirectoryError):
         writer.close()
-    U, _ = read_generation(out, 0, 0)
+    U, _ = read_generation(out, 1, 0)
     assert len(U) == len(generations[0][1])
 
 
@@ -99,6 +99,37 @@ def test_writes_in_order_at_most_backlog_behind(generations, tmp_path, monkeypat
         for g in range(3 * GenerationWriter.BACKLOG):
             rows = generations[g % len(generations)][1]
             writer.submit(2, g, rows)
-            order.append(gen_name(2, g))
+            order.append(round_name(2, g))
             assert len(writer._futures) <= GenerationWriter.BACKLOG
     assert written == order
+
+
+def test_the_column_built_table_is_the_row_built_one():
+    """plan.table.generation_table (NumPy columns straight to pyarrow) against
+    store.table_of(store.rows_of(...)) (a dict per candidate) on 40 seeded candidates of
+    every fate (closings that failed: null postures; accepted grasps), the same schema and
+    values (NaN where rejected, nulls where no posture), and the same summary."""
+    from synergrasp.plan.store import summary, table_of
+    from synergrasp.plan.table import generation_table
+    from synergrasp.plan.table import summary as table_summary
+
+    problem, _, _ = make_problem(TEMPLATE, "cylinder:r=0.02,l=0.10,axis=1x0x0", 2, "barrier")
+    U = np.random.default_rng(11).uniform(-1, 1, (40, problem.space.dim))
+    U[:3] = np.sign(U[:3])  # the box's corners: the object out of reach
+    evs = [problem.evaluate(u) for u in U]
+    rows = rows_of(evs, problem, "cma", 3, 7)
+    a, b = table_of(rows), generation_table(evs, problem, "cma", 3, 7)
+    assert b.schema == a.schema and b.num_rows == 40
+    for name in a.column_names:  # value for value, nulls in the same places
+        x, y = a.column(name), b.column(name)
+        assert y.null_count == x.null_count, name
+        if name in ("quality", "margin"):  # NaN where rejected (not null): equals() says no
+            assert np.isnan(x.to_numpy()).any(), name
+            np.testing.assert_array_equal(y.to_numpy(), x.to_numpy())
+        else:
+            assert y.equals(x), name
+    postures = a.column("posture").to_pylist()
+    statuses = {r["status"] for r in rows}
+    assert None in postures and "ok" in statuses and len(statuses) >= 3
+    assert table_summary(b) == summary(rows)
+    assert problem.space.rotation == "free"  # decode_many's three rotation coordinates

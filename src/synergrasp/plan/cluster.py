@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from .evaluate import PlanProblem, evaluate_generations
-from .store import rows_of, summary, table_of
+from .table import generation_table, summary
 
 #: Rounds (a group's generations evaluated together, told and asked again) per task.
 ROUNDS = 4
@@ -41,8 +41,8 @@ ROUNDS = 4
 @dataclass(frozen=True)
 class Evaluated:
     """One generation as :func:`evaluate_round` returns it: the losses (m,), the Parquet
-    table (:func:`~.store.table_of`), and the statuses and accepted rows
-    (:func:`~.store.summary`)."""
+    table (:func:`~.table.generation_table`), and the statuses and accepted rows
+    (:func:`~.table.summary`)."""
 
     losses: np.ndarray
     table: object
@@ -52,12 +52,12 @@ class Evaluated:
 
 def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> list[Evaluated]:
     """The generations ``Us`` of the (restart, generation) ``keys`` evaluated as one batch
-    (:func:`~.evaluate.evaluate_generations`), each turned into its table and summary where
-    it was evaluated."""
+    (:func:`~.evaluate.evaluate_generations`), each turned into its table
+    (:func:`~.table.generation_table`) and summary where it was evaluated."""
     out = []
     for (r, g), evs in zip(keys, evaluate_generations(problem, Us), strict=True):
-        rows = rows_of(evs, problem, method, r, g)
-        out.append(Evaluated(np.array([ev.loss for ev in evs]), table_of(rows), *summary(rows)))
+        table = generation_table(evs, problem, method, r, g)
+        out.append(Evaluated(np.array([ev.loss for ev in evs]), table, *summary(table)))
     return out
 
 

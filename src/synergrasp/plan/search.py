@@ -113,7 +113,7 @@ import numpy as np
 from ..errors import InputError
 from .cluster import Evaluated, dask_client, evaluate_round, run_groups
 from .evaluate import REJECT, PlanProblem
-from .store import GenerationWriter, Tally, read_generation, stored_generations
+from .store import GenerationWriter, Stored, Tally
 
 METHODS = ("cma", "random")
 #: CMA-ES's initial step in the box [-1, 1]^d (a fifth of its width).
@@ -275,7 +275,8 @@ def run_search(
         Restart(method, problem.space.dim, seed, r, b)
         for r, b in enumerate(split_budget(budget, restarts))
     ]
-    stored = stored_generations(out)
+    disk = Stored(out)
+    stored = disk.keys
     tally = Tally()
     writer = GenerationWriter(out)
     bar = tqdm(
@@ -295,14 +296,14 @@ def run_search(
         next one to evaluate (``ask``; None when the restart is done or not ``ask``)."""
         while not st.done and (st.restart, st.generation) in stored:
             U = st.ask()
-            U_s, loss = read_generation(out, st.restart, st.generation)
+            U_s, loss = disk.generation(st.restart, st.generation)
             if U_s.shape != U.shape or not np.allclose(U_s, U, rtol=0, atol=1e-12):
                 raise InputError(
                     f"--resume: restart {st.restart} generation {st.generation} on disk is not "
                     "what the seeded optimiser asks now (another cma version?); start a new "
                     "output directory"
                 )
-            tally.add_stored(out, st.restart, st.generation)
+            tally.add(st.restart, st.generation, *disk.summary(st.restart, st.generation))
             st.tell(U_s, loss)
             counts["replayed"] += len(U_s)
             bar.update(len(U_s))

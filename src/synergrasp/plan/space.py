@@ -122,15 +122,23 @@ class SearchSpace:
 
     def decode(self, u) -> Decoded:
         """``u`` (d,) in [-1, 1]^d -> :class:`Decoded` (values outside are clipped)."""
-        u = np.clip(check_vector(u, "candidate", self.dim), -1.0, 1.0)
+        u = check_vector(u, "candidate", self.dim)
+        sigma, dp, omega = self.decode_many(u[None, :])
+        return Decoded(sigma[0], dp[0], omega[0])
+
+    def decode_many(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows ``U`` (m, d) of candidates -> ``sigma`` (m, k), ``dp`` (m, 3) in m and
+        ``omega`` (m, 3) in rad, row i :meth:`decode` of ``U[i]`` (the same products, element
+        by element: the same bits)."""
+        U = np.clip(np.asarray(U, float), -1.0, 1.0)
         k = self.k
-        sigma = self.sigma_range * u[:k]
-        dp = self.position_range * u[k : k + 3]
-        r = u[k + 3 :]
+        sigma = self.sigma_range * U[:, :k]
+        dp = self.position_range * U[:, k : k + 3]
+        r = U[:, k + 3 :]
         if self.rotation == "free":
             omega = self.rotation_range * r
         elif self.rotation == "roll":
-            omega = self.rotation_range * r[0] * np.asarray(self.roll_axis)
+            omega = (self.rotation_range * r[:, :1]) * np.asarray(self.roll_axis)
         else:
-            omega = np.zeros(3)
-        return Decoded(sigma, dp, omega)
+            omega = np.zeros((len(U), 3))
+        return sigma, dp, omega

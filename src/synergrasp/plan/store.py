@@ -1,25 +1,35 @@
-"""Every evaluated candidate on disk: one Parquet chunk per generation, written atomically.
+"""Every evaluated candidate on disk: one Parquet file per round, written atomically.
 
 ``DIR/manifest.json`` says what the run is (a digest of the grasp file, object, search space,
-quality, optimiser, budget, restarts and seed); ``DIR/candidates/gen-R-G.parquet`` holds the
-candidates of generation G of restart R (method, restart, generation, index, the candidate ``u``
-and its decoded values, status, reason, quality, loss, contacts, closure data, time). Each file
-is written to a hidden temporary beside it, fsynced and renamed (as the sweep's chunks,
+quality, optimiser, budget, restarts and seed); ``DIR/candidates/round-R-G.parquet`` holds the
+candidates of one *round*, the generations evaluated together (in this process generation G
+of every restart still searching; on Dask one group's generations), named by its first
+(restart R, generation G) and holding each generation's rows in index order (method,
+restart, generation, index, the candidate ``u`` and its decoded values, status, reason,
+quality, loss, contacts, closure data, time). Each file is written to a hidden temporary
+beside it, fsynced and renamed (as the sweep's chunks,
 :func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
+Directories of earlier versions, one ``gen-R-G.parquet`` per generation, read and resume the
+same way (:class:`Stored` indexes both; a resumed run writes round files beside them).
 
-The search hands each round's tables (the generations of the restarts evaluated together,
-:func:`table_of` their rows) to a :class:`GenerationWriter`, which leaves the encoding, the
-fsyncs and the renames to one background thread, in order, while the next round is evaluated
-(pyarrow encodes without holding the interpreter, and an fsync waits on the disk, not the
-processor: up to several ms each on a busy disk, two per file); a file still appears only
-once it is on disk. The final ranking needs no file: :class:`Tally` keeps each generation's
-statuses and its accepted candidates' ranking columns (:data:`RANK_COLUMNS`) in memory as the
-search goes (read back from the files only for the generations a resume replays).
+The search hands each round's tables (:func:`table_of` the rows of each generation) to a
+:class:`GenerationWriter`, which leaves their concatenation, the encoding, the fsyncs and the
+rename to one background thread, in order, while the next round is evaluated (pyarrow
+encodes without holding the interpreter, and an fsync waits on the disk, not the processor);
+a file still appears only once it is on disk. One file per round instead of per generation:
+with 8 restarts a run writes 75 files instead of 600 at budget 4800, and the writer's
+processor time (a file's footer, two fsyncs and a rename each, partly holding the
+interpreter) fell from 0.9-1.1 s to 0.25-0.3 s of a 4-5 s search on the 2-core machine,
+which the search had been sharing (docs/performance.md). The final ranking needs no file:
+:class:`Tally` keeps each generation's statuses and its accepted candidates' ranking columns
+(:data:`RANK_COLUMNS`) in memory as the search goes (read back from the files only for the
+generations a resume replays).
 
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
-gives the same candidates; a generation whose file exists is told its stored losses instead of
-being evaluated again (its candidates are checked to be the stored ones), so a run killed at
-any moment loses at most the generations in flight and never evaluates a stored one twice.
+gives the same candidates; a generation stored in a file is told its stored losses instead
+of being evaluated again (its candidates are checked to be the stored ones), so a run killed
+at any moment loses at most the rounds in flight (a round's file is there whole or not at
+all) and never evaluates a stored one twice.
 """
 
 from __future__ import annotations
@@ -37,7 +47,8 @@ from ..errors import InputError
 from ..io.atomic import atomic_write_bytes
 
 FORMAT = "synergrasp-plan/1"
-_GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")
+_GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")  # earlier versions: a generation
+_ROUND_RE = re.compile(r"^round-(\d{3})-(\d{5})\.parquet$")
 #: The Parquet columns (:func:`rows_of`) and their types (pyarrow aliases; ``"list"``:
 #: list<double>), given rather than inferred from each generation's rows: every generation
 #: file has the same schema, so they concatenate (a list column where every value is None, a
@@ -69,7 +80,17 @@ COLUMNS = {
 
 
 def gen_name(restart: int, generation: int) -> str:
+    """The file of one generation (the format of earlier versions, still read)."""
     return f"gen-{restart:03d}-{generation:05d}.parquet"
+
+
+def round_name(restart: int, generation: int) -> str:
+    """The file of a round whose first generation is ``generation`` of ``restart``."""
+    return f"round-{restart:03d}-{generation:05d}.parquet"
+
+
+def _is_candidates(name: str) -> bool:
+    return bool(_GEN_RE.match(name) or _ROUND_RE.match(name))
 
 
 def digest(manifest: dict) -> str:
@@ -110,7 +131,7 @@ def prepare(out, manifest: dict, resume: bool) -> Path:
                 "rerun with the same arguments or start a new output directory"
             )
         return out
-    if any(_GEN_RE.match(p.name) for p in cand.iterdir()):
+    if any(_is_candidates(p.name) for p in cand.iterdir()):
         raise InputError(f"--out {out}: candidate files without a manifest; choose an empty one")
     text = json.dumps(manifest, indent=1)
     atomic_write_bytes(path, lambda tmp: tmp.write_text(text, "utf-8"))
@@ -167,24 +188,22 @@ def table_of(rows: list[dict]):
 
 
 def write_generation(out: Path, restart: int, generation: int, rows: list[dict]) -> None:
-    """Write one generation's rows atomically."""
+    """Write one generation's rows atomically as a file of its own (the format of earlier
+    versions: ``gen-R-G.parquet``, still read and resumed)."""
     _write_table(table_of(rows), out / "candidates" / gen_name(restart, generation))
 
 
 class GenerationWriter:
-    """:func:`write_generation` on one background thread in the order of the submits; the
-    tables are built by the caller (:func:`table_of`: that holds the interpreter; the
-    encoding, fsyncs and renames do not).
+    """The rounds' files (:func:`round_name`) written on one background thread in the order
+    of the submits; the generations' tables are built by the caller (:func:`table_of`: that
+    holds the interpreter; the concatenation, encoding, fsyncs and rename do not).
 
     The search goes on while the files are written, at most :data:`BACKLOG` submits (each a
-    round: the generations evaluated together) behind it (a submit waits for the oldest beyond
-    that: a stalled disk slows the search instead of piling finished work up in memory); a
-    killed run loses only those generations, which resume evaluates again (the replay asks
-    the same candidates). A round is one unit of the thread's queue so that the search does
-    not wait on the files of the round it has just finished: with 8 restarts a round is 8
-    files, and a bound counted in files (4) made every round wait for half its own writes.
-    An error of a write is raised by the next submit or by :meth:`close`, which waits for
-    every file (use it as a context manager)."""
+    round: the generations evaluated together, one file) behind it (a submit waits for the
+    oldest beyond that: a stalled disk slows the search instead of piling finished work up in
+    memory); a killed run loses only those rounds, which resume evaluates again (the replay
+    asks the same candidates). An error of a write is raised by the next submit or by
+    :meth:`close`, which waits for every file (use it as a context manager)."""
 
     #: Submits (rounds) queued at most (written or not) before the next submit waits.
     BACKLOG = 4
@@ -199,18 +218,18 @@ class GenerationWriter:
         self._futures: list = []
 
     def submit(self, restart: int, generation: int, rows: list[dict]) -> None:
-        """Queue one generation's rows (not changed afterwards)."""
+        """Queue one generation's rows (not changed afterwards) as a round of its own."""
         self.submit_tables([(restart, generation, table_of(rows))])
 
     def submit_tables(self, tables: list[tuple[int, int, object]]) -> None:
-        """Queue one round: ``(restart, generation, table)`` each (:func:`table_of`), written
-        in this order."""
+        """Queue one round: ``(restart, generation, table)`` each (:func:`table_of`), one
+        file named by the first, the tables' rows in this order."""
         self._check()
         while len(self._futures) >= self.BACKLOG:  # the oldest first: files in order
             self._futures.pop(0).result()
-        cand = self.out / "candidates"
-        items = [(t, cand / gen_name(r, g)) for r, g, t in tables]
-        self._futures.append(self._pool.submit(_write_tables, items))
+        r, g, _ = tables[0]
+        path = self.out / "candidates" / round_name(r, g)
+        self._futures.append(self._pool.submit(_write_round, [t for _, _, t in tables], path))
 
     def _check(self) -> None:
         done = [f for f in self._futures if f.done()]
@@ -232,16 +251,17 @@ class GenerationWriter:
         self.close()
 
 
-def _write_tables(items) -> None:
-    for table, path in items:
-        _write_table(table, path)
+def _write_round(tables: list, path: Path) -> None:
+    """One round's tables as one file (one row group: the chunks combined)."""
+    import pyarrow as pa
+
+    _write_table(pa.concat_tables(tables).combine_chunks(), path)
 
 
-#: ``pyarrow.parquet.write_table`` options of the candidate files: a generation is a few
+#: ``pyarrow.parquet.write_table`` options of the candidate files: a round is a few dozen
 #: rows, so neither compression (snappy: the file 3 % larger), dictionary pages nor column
-#: statistics buy anything (nothing reads the files by predicate); without them a file
-#: encodes in 0.31 ms instead of 0.46 ms of processor time (8 rows, measured), and a run
-#: writes one per generation (600 at budget 4800, 8 restarts).
+#: statistics buy anything (nothing reads the files by predicate); without them a file of 8
+#: rows encodes in 0.31 ms instead of 0.46 ms of processor time (measured).
 WRITE_OPTIONS = {"compression": "none", "use_dictionary": False, "write_statistics": False}
 
 
@@ -253,24 +273,73 @@ def _write_table(table, path: Path) -> None:
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp, **WRITE_OPTIONS))
 
 
+class Stored:
+    """The candidate files of a run directory, indexed: :attr:`keys` the (restart,
+    generation) of every stored generation, from round files (their ``restart`` and
+    ``generation`` columns) and from the per-generation files of earlier versions (their
+    names). A generation stored twice is refused (a directory assembled from two runs)."""
+
+    def __init__(self, out):
+        import pyarrow.parquet as pq
+
+        self.out = Path(out)
+        self._where: dict[tuple[int, int], Path] = {}
+        self._last: tuple[Path | None, object] = (None, None)
+        cand = self.out / "candidates"
+        for p in sorted(cand.iterdir()) if cand.is_dir() else ():
+            if m := _GEN_RE.match(p.name):
+                keys = [(int(m.group(1)), int(m.group(2)))]
+            elif _ROUND_RE.match(p.name) and p.is_file():
+                t = pq.read_table(p, columns=["restart", "generation"])
+                pairs = zip(
+                    t.column("restart").to_pylist(), t.column("generation").to_pylist(), strict=True
+                )
+                keys = list(dict.fromkeys(pairs))
+            else:
+                continue
+            for key in keys:
+                if key in self._where:
+                    raise InputError(
+                        f"{cand}: restart {key[0]} generation {key[1]} is stored twice "
+                        f"({self._where[key].name}, {p.name}); keep the files of one run only"
+                    )
+                self._where[key] = p
+        self.keys: set[tuple[int, int]] = set(self._where)
+
+    def table(self, restart: int, generation: int, columns=None):
+        """The stored rows of one generation (index order) as a pyarrow table."""
+        import pyarrow.compute as pc
+        import pyarrow.parquet as pq
+
+        path = self._where[(restart, generation)]
+        if self._last[0] != path:  # a replay reads a round file's generations in turn
+            self._last = (path, pq.read_table(path))
+        t = self._last[1]
+        if _ROUND_RE.match(path.name):
+            mask = pc.and_(
+                pc.equal(t.column("restart"), restart), pc.equal(t.column("generation"), generation)
+            )
+            t = t.filter(mask)
+        return t if columns is None else t.select(columns)
+
+    def generation(self, restart: int, generation: int) -> tuple[np.ndarray, np.ndarray]:
+        """The stored candidates ``U`` (m, d) and losses (m,) of one generation."""
+        t = self.table(restart, generation, ["u", "loss"])
+        return np.array(t.column("u").to_pylist(), float), np.asarray(t.column("loss"), float)
+
+    def summary(self, restart: int, generation: int) -> tuple[list[str], list[dict]]:
+        """:func:`summary` of one stored generation (for :meth:`Tally.add`)."""
+        return summary(self.table(restart, generation, ["status", *RANK_COLUMNS]).to_pylist())
+
+
 def stored_generations(out: Path) -> set[tuple[int, int]]:
-    """(restart, generation) of every generation file present."""
-    cand = Path(out) / "candidates"
-    if not cand.is_dir():
-        return set()
-    return {
-        (int(m.group(1)), int(m.group(2))) for p in cand.iterdir() if (m := _GEN_RE.match(p.name))
-    }
+    """(restart, generation) of every generation stored (:class:`Stored`)."""
+    return Stored(out).keys
 
 
 def read_generation(out: Path, restart: int, generation: int) -> tuple[np.ndarray, np.ndarray]:
     """The stored candidates ``U`` (m, d) and losses (m,) of one generation."""
-    import pyarrow.parquet as pq
-
-    t = pq.read_table(
-        Path(out) / "candidates" / gen_name(restart, generation), columns=["u", "loss"]
-    )
-    return np.array(t.column("u").to_pylist(), float), np.asarray(t.column("loss"), float)
+    return Stored(out).generation(restart, generation)
 
 
 def read_candidates(out):
@@ -279,11 +348,15 @@ def read_candidates(out):
     import pyarrow.parquet as pq
 
     out = Path(out)
-    gens = sorted(stored_generations(out))
-    if not gens:
-        raise InputError(f"{out}: expected candidate files (candidates/gen-*.parquet), got none")
-    tables = [pq.read_table(out / "candidates" / gen_name(*g)) for g in gens]
+    cand = out / "candidates"
+    files = sorted(p for p in cand.iterdir() if _is_candidates(p.name)) if cand.is_dir() else []
+    if not files:
+        raise InputError(f"{out}: expected candidate files (candidates/round-*.parquet), got none")
+    tables = [pq.read_table(p) for p in files]
     table = pa.concat_tables(tables, promote_options="default")  # older files: null postures
+    table = table.sort_by(
+        [("restart", "ascending"), ("generation", "ascending"), ("index", "ascending")]
+    )
     return table.to_pandas()
 
 
@@ -308,14 +381,6 @@ class Tally:
 
     def add(self, restart: int, generation: int, statuses: list[str], ok: list[dict]) -> None:
         self._gens[(restart, generation)] = (statuses, ok)
-
-    def add_stored(self, out: Path, restart: int, generation: int) -> None:
-        """The same from a stored generation's file (a replayed one)."""
-        import pyarrow.parquet as pq
-
-        path = Path(out) / "candidates" / gen_name(restart, generation)
-        rows = pq.read_table(path, columns=["status", *RANK_COLUMNS]).to_pylist()
-        self.add(restart, generation, *summary(rows))
 
     def reasons(self) -> dict:
         """Candidates per status, in the order of first appearance by (restart, generation,
