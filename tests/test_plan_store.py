@@ -110,7 +110,7 @@ def test_the_column_built_table_is_the_row_built_one():
     every fate (closings that failed: null postures; accepted grasps), the same schema and
     values (NaN where rejected, nulls where no posture), and the same summary."""
     from synergrasp.plan.store import summary, table_of
-    from synergrasp.plan.table import generation_table
+    from synergrasp.plan.table import generation_table, round_table
     from synergrasp.plan.table import summary as table_summary
 
     problem, _, _ = make_problem(TEMPLATE, "cylinder:r=0.02,l=0.10,axis=1x0x0", 2, "barrier")
@@ -131,5 +131,12 @@ def test_the_column_built_table_is_the_row_built_one():
     postures = a.column("posture").to_pylist()
     statuses = {r["status"] for r in rows}
     assert None in postures and "ok" in statuses and len(statuses) >= 3
-    assert table_summary(b) == summary(rows)
+    assert table_summary(evs, 3, 7) == summary(rows)
+    # a round of two generations (the first 25 as restart 3's generation 7, the rest as
+    # restart 5's generation 2) is their two tables one after the other
+    both = round_table([evs[:25], evs[25:]], problem, "cma", [(3, 7), (5, 2)])
+    rows2 = rows_of(evs[:25], problem, "cma", 3, 7) + rows_of(evs[25:], problem, "cma", 5, 2)
+    assert both.column("index").to_pylist() == [*range(25), *range(15)]
+    for name in ("restart", "generation", "u", "posture", "status", "contacts"):
+        assert both.column(name).equals(table_of(rows2).column(name)), name
     assert problem.space.rotation == "free"  # decode_many's three rotation coordinates

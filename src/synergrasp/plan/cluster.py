@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from .evaluate import PlanProblem, evaluate_generations
-from .table import generation_table, summary
+from .table import round_table, summary
 
 #: Rounds (a group's generations evaluated together, told and asked again) per task.
 ROUNDS = 4
@@ -41,7 +41,7 @@ ROUNDS = 4
 @dataclass(frozen=True)
 class Evaluated:
     """One generation as :func:`evaluate_round` returns it: the losses (m,), the Parquet
-    table (:func:`~.table.generation_table`), and the statuses and accepted rows
+    table (a slice of :func:`~.table.round_table`'s), and the statuses and accepted rows
     (:func:`~.table.summary`)."""
 
     losses: np.ndarray
@@ -52,12 +52,15 @@ class Evaluated:
 
 def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> list[Evaluated]:
     """The generations ``Us`` of the (restart, generation) ``keys`` evaluated as one batch
-    (:func:`~.evaluate.evaluate_generations`), each turned into its table
-    (:func:`~.table.generation_table`) and summary where it was evaluated."""
-    out = []
-    for (r, g), evs in zip(keys, evaluate_generations(problem, Us), strict=True):
-        table = generation_table(evs, problem, method, r, g)
-        out.append(Evaluated(np.array([ev.loss for ev in evs]), table, *summary(table)))
+    (:func:`~.evaluate.evaluate_generations`), each turned into its table (a slice of the
+    round's, :func:`~.table.round_table`) and summary where it was evaluated."""
+    gens = evaluate_generations(problem, Us)
+    table = round_table(gens, problem, method, keys)
+    out, start = [], 0
+    for (r, g), evs in zip(keys, gens, strict=True):
+        part = table.slice(start, len(evs))  # zero-copy: the writer joins them again
+        start += len(evs)
+        out.append(Evaluated(np.array([ev.loss for ev in evs]), part, *summary(evs, r, g)))
     return out
 
 

@@ -5,15 +5,16 @@ decoded values of the whole generation at once (:meth:`~.space.SearchSpace.decod
 each list column one flat float64 buffer with its offsets, the scalar columns one array
 each, instead of a dict per candidate and a Python list per list cell that pyarrow then
 converts back (``tests/test_plan_store.py``: the same table, value for value and type for
-type). Its :func:`summary` (the statuses and the accepted candidates' ranking columns, for
-:class:`~.store.Tally`) reads the same arrays.
+type); :func:`round_table` builds a round's generations as one table. Its :func:`summary`
+(the statuses and the accepted candidates' ranking columns, for :class:`~.store.Tally`)
+takes the same values from the evaluations.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .store import RANK_COLUMNS, _schema
+from .store import _schema
 
 
 def _lists(blocks: list[np.ndarray | None], pa):
@@ -38,10 +39,18 @@ def _matrix(M: np.ndarray, pa):
 def generation_table(evaluations, problem, method: str, restart: int, generation: int):
     """The pyarrow table of one generation's :class:`~.evaluate.Evaluation` s, typed by
     :data:`~.store.COLUMNS` (equal to ``table_of(rows_of(...))``)."""
+    return round_table([list(evaluations)], problem, method, [(restart, generation)])
+
+
+def round_table(generations, problem, method: str, keys):
+    """The tables of a round's generations (a list of lists of evaluations, their (restart,
+    generation) ``keys``) as one table, generation after generation, each in index order:
+    pyarrow's per-array cost (some µs a column) paid once a round, not once a generation."""
     import pyarrow as pa
 
-    evs = list(evaluations)
+    evs = [ev for gen in generations for ev in gen]
     m = len(evs)
+    sizes = [len(gen) for gen in generations]
     U = np.array([ev.u for ev in evs], float).reshape(m, problem.space.dim)
     sigma, dp, omega = problem.space.decode_many(U)
 
@@ -49,13 +58,13 @@ def generation_table(evaluations, problem, method: str, restart: int, generation
         return pa.array(np.array([float(getattr(ev, name)) for ev in evs], float))
 
     def i64(values):
-        return pa.array(np.array(values, np.int64))
+        return pa.array(np.asarray(values, np.int64))
 
     cols = {
         "method": pa.array([method] * m, pa.string()),
-        "restart": i64([restart] * m),
-        "generation": i64([generation] * m),
-        "index": i64(range(m)),
+        "restart": i64(np.repeat([r for r, _ in keys], sizes)),
+        "generation": i64(np.repeat([g for _, g in keys], sizes)),
+        "index": i64(np.concatenate([np.arange(n) for n in sizes]) if m else []),
         "u": _matrix(U, pa),
         "sigma": _matrix(sigma, pa),
         "dp": _matrix(dp, pa),
@@ -65,9 +74,7 @@ def generation_table(evaluations, problem, method: str, restart: int, generation
         "quality": f64("quality"),
         "loss": f64("loss"),
         "n_contacts": i64([len(ev.contacts) for ev in evs]),
-        "contacts": pa.array(
-            [" ".join(f"{c.finger}{c.link}" for c in ev.contacts) for ev in evs], pa.string()
-        ),
+        "contacts": pa.array([_contacts(ev) for ev in evs], pa.string()),
         "touched": pa.array([", ".join(ev.touched) for ev in evs], pa.string()),
         "max_penetration": f64("max_penetration"),
         "margin": f64("margin"),
@@ -80,11 +87,24 @@ def generation_table(evaluations, problem, method: str, restart: int, generation
     return pa.Table.from_arrays([cols[f.name] for f in schema], schema=schema)
 
 
-def summary(table) -> tuple[list[str], list[dict]]:
-    """:func:`~.store.summary` of a generation's table: the statuses and the accepted
-    (``"ok"``) rows cut to :data:`~.store.RANK_COLUMNS`."""
-    statuses = table.column("status").to_pylist()
-    ok = [i for i, s in enumerate(statuses) if s == "ok"]
-    if not ok:
-        return statuses, []
-    return statuses, table.select(list(RANK_COLUMNS)).take(ok).to_pylist()
+def _contacts(ev) -> str:
+    return " ".join(f"{c.finger}{c.link}" for c in ev.contacts)
+
+
+def summary(evaluations, restart: int, generation: int) -> tuple[list[str], list[dict]]:
+    """:func:`~.store.summary` of one generation's evaluations: the statuses and the
+    accepted (``"ok"``) candidates' :data:`~.store.RANK_COLUMNS` (the table's values)."""
+    ok = [
+        {
+            "restart": restart,
+            "generation": generation,
+            "index": i,
+            "u": ev.u.tolist(),
+            "quality": float(ev.quality),
+            "loss": float(ev.loss),
+            "contacts": _contacts(ev),
+        }
+        for i, ev in enumerate(evaluations)
+        if ev.status == "ok"
+    ]
+    return [ev.status for ev in evaluations], ok
