@@ -180,7 +180,10 @@ class Restart:
             "popsize": self.pop,
             "CMA_elitist": self.elitist,
             "seed": np.nan,
-            "verbose": -9,
+            "verbose": -9,  # pycma's display and data logging off (verb_disp = verb_log = 0)
+            # no options file: pycma's stop() otherwise stats (and reads, if present) a
+            # cma_signals.in in the working directory after every tell
+            "signals_filename": "",
             "randn": _Normal(self.rng),
         }
         self.es = cma.CMAEvolutionStrategy(u0, SIGMA0, opts)
