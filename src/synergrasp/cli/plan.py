@@ -140,5 +140,5 @@ def run(args) -> int:
         from ..view.gallery import plan_gallery
 
         print(f"gallery: {plan_gallery(res)}")
-    print(f"candidates: {res.out / 'candidates'} (Parquet, one file per generation)")
+    print(f"candidates: {res.out / 'candidates'} (Parquet, one file per round of generations)")
     return 0

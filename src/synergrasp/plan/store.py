@@ -17,10 +17,10 @@ The search hands each round's tables (:func:`table_of` the rows of each generati
 rename to one background thread, in order, while the next round is evaluated (pyarrow
 encodes without holding the interpreter, and an fsync waits on the disk, not the processor);
 a file still appears only once it is on disk. One file per round instead of per generation:
-with 8 restarts a run writes 75 files instead of 600 at budget 4800, and the writer's
-processor time (a file's footer, two fsyncs and a rename each, partly holding the
-interpreter) fell from 0.9-1.1 s to 0.25-0.3 s of a 4-5 s search on the 2-core machine,
-which the search had been sharing (docs/performance.md). The final ranking needs no file:
+with 8 restarts a run writes 75 files instead of 600 at budget 4800, the writer's thread
+takes 0.15 s of processor time instead of 0.68 s (a file's footer, two fsyncs and a rename
+each), and the run's process 3.7-4.0 s instead of 4.6-5.1 s on the 2-core machine, whose
+second core the writer had been taking from the search (docs/performance.md). The final ranking needs no file:
 :class:`Tally` keeps each generation's statuses and its accepted candidates' ranking columns
 (:data:`RANK_COLUMNS`) in memory as the search goes (read back from the files only for the
 generations a resume replays).
