@@ -39,6 +39,7 @@ import hashlib
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -284,7 +285,7 @@ class Stored:
 
         self.out = Path(out)
         self._where: dict[tuple[int, int], Path] = {}
-        self._last: tuple[Path | None, object] = (None, None)
+        self._last: tuple[Path | None, Any] = (None, None)  # (path, pyarrow table)
         cand = self.out / "candidates"
         for p in sorted(cand.iterdir()) if cand.is_dir() else ():
             if m := _GEN_RE.match(p.name):
@@ -308,7 +309,6 @@ class Stored:
 
     def table(self, restart: int, generation: int, columns=None):
         """The stored rows of one generation (index order) as a pyarrow table."""
-        import pyarrow.compute as pc
         import pyarrow.parquet as pq
 
         path = self._where[(restart, generation)]
@@ -316,10 +316,10 @@ class Stored:
             self._last = (path, pq.read_table(path))
         t = self._last[1]
         if _ROUND_RE.match(path.name):
-            mask = pc.and_(
-                pc.equal(t.column("restart"), restart), pc.equal(t.column("generation"), generation)
+            mine = (t.column("restart").to_numpy() == restart) & (
+                t.column("generation").to_numpy() == generation
             )
-            t = t.filter(mask)
+            t = t.take(np.flatnonzero(mine))  # the generation's rows, in file (index) order
         return t if columns is None else t.select(columns)
 
     def generation(self, restart: int, generation: int) -> tuple[np.ndarray, np.ndarray]:
