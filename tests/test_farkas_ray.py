@@ -25,7 +25,7 @@ from synergrasp.forces.optimize import solve_gfo
 from .test_fused_rows import _growth
 
 pytestmark = pytest.mark.skipif(
-    single._ipm is None or not hasattr(single._ipm, "farkas_ray"),
+    single._ipm is None or not hasattr(single._ipm, "farkas_ray_dry"),
     reason="the compiled interior-point method is not built",
 )
 
@@ -37,12 +37,15 @@ def problems():
     return _growth(CONTACTS, 4, with_model=True)
 
 
-def _solve(plan, p, on: bool):
-    was = single._ipm.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
+def _solve(plan, p, on: bool, dry: bool = False):
+    ext = single._ipm
+    was = ext.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
+    was_dry = ext.farkas_ray_dry(dry)  # pyright: ignore[reportOptionalMemberAccess]
     try:
         return single._solve_single(plan, p)
     finally:
-        single._ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
+        ext.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
+        ext.farkas_ray_dry(was_dry)  # pyright: ignore[reportOptionalMemberAccess]
 
 
 def test_every_early_ray_is_a_farkas_certificate_checked_in_numpy(problems):
@@ -88,6 +91,26 @@ def test_feasible_programs_are_solved_bit_for_bit_as_without_the_test(problems):
     assert n >= 10
 
 
+def test_a_failed_try_changes_no_bit_of_a_solve(problems):
+    """The feasible programs above make no try at all (their dual objective never grows), so
+    the tries themselves are checked here: with every try made but refused
+    (``_ipm.farkas_ray_dry``) each program, the infeasible ones with their 1-6 tries included,
+    is solved to the last bit as with the test off; and with the tries accepted the
+    infeasible ones stop earlier (so the dry run did make tries)."""
+    n_inf = sooner = 0
+    for p in problems:
+        plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+        dry, off = _solve(plan, p, True, dry=True), _solve(plan, p, False)
+        assert (dry[4], dry[5]) == (off[4], off[5])
+        for a, b in zip(dry, off, strict=True):
+            assert np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+        on = _solve(plan, p, True)
+        if on[4][0] == INFEASIBLE:
+            n_inf += 1
+            sooner += on[5][0] < off[5][0]
+    assert n_inf >= 9 and sooner >= 9
+
+
 def test_fast_path_statuses_and_optima_are_clarabels(problems):
     """``method="fast"`` (the ray test on) against the Clarabel path on every grasp: the same
     status, optima within 1e-6 relative."""
@@ -99,8 +122,17 @@ def test_fast_path_statuses_and_optima_are_clarabels(problems):
         assert (fast.value is None) == (ref.value is None)
         if ref.value is not None:
             assert abs(fast.value - ref.value) <= 1e-6 * max(1.0, abs(ref.value))
-        by_ray += "Farkas" in str(fast.solver_status)
-    assert by_ray >= 9  # 10 of the 13 not force-closure by the ray (the rest: margins, S)
+        if "Farkas" in str(fast.solver_status):
+            was = single._ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]
+            try:
+                slow = solve_gfo(p, "f2", cache, method="fast")
+            finally:
+                single._ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
+            assert slow.status is fast.status
+            by_ray += fast.iterations < slow.iterations  # decided by the early ray itself
+    # 10 of the 13 not force-closure end on a Farkas ray; 7 of them sooner than without the
+    # test (the early ray's; the three at c = 30 the method's own stop, the same iterations)
+    assert by_ray >= 7
 
 
 def test_the_switch_returns_the_previous_setting():

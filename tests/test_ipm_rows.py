@@ -204,11 +204,13 @@ def test_solve_single_is_the_three_calls_bit_for_bit(random_grasps, monkeypatch)
     from synergrasp.forces.batch import single
 
     monkeypatch.setattr(single, "FUSED_ROWS", False)
-    ray_was = single._ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]
+    switch = getattr(single._ipm, "farkas_ray", None)  # a build before it has no ray test
+    ray_was = switch(False) if switch is not None else None
     try:
         _three_calls(single, random_grasps)
     finally:
-        single._ipm.farkas_ray(ray_was)  # pyright: ignore[reportOptionalMemberAccess]
+        if switch is not None:
+            switch(ray_was)
 
 
 def _three_calls(single, random_grasps):

@@ -80,6 +80,7 @@ static double farkas_radius(const double *G, const double *h, const double *z, c
     double n2 = 0.0;
     for (int j = 0; j < nx; j++) n2 += gz[j] * gz[j];
     double nrm = sqrt(n2);
+    if (!(isfinite(hz) && isfinite(nrm))) return 0.0; /* an inf entry: no proof */
     return nrm > 0.0 ? -hz / nrm : INFINITY;
 }
 
@@ -118,7 +119,8 @@ static int ray_pair(const double *G, int l, int a, int b, int nx, double *ratio)
  * unchanged.  w: ray_doubles(m, nx) doubles; pair (nsoc,) ints and pratio (nsoc,) doubles,
  * filled on the first call (*paired 0 -> 1). */
 static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
-                   int m0, double tol, double *w, int *pair, double *pratio, int *paired) {
+                   int m0, double tol, double *w, int *pair, double *pratio, int *paired,
+                   int dry) {
     const int l = K->l, nsoc = K->nsoc;
     const int ld = rows_ld(nx); /* A and T's row stride, zero beyond nx (gram_tiles) */
     double *y = w, *A = w + m, *T = A + (size_t)2 * m * ld, *H = T + (size_t)2 * m * ld;
@@ -218,11 +220,14 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
         }
         a += n;
     }
-    double radius = farkas_radius(G, h, y, K, m, nx, gz);
-    if (!(radius * tol >= 1.0)) return 0;
+    /* scaled to h^T y = -1 first, so that the vector tested is the one returned */
     double hz = 0.0;
     for (int i = 0; i < m; i++) hz += h[i] * y[i];
-    for (int i = 0; i < m; i++) z[i] = y[i] / -hz;
+    if (!(hz < 0.0)) return 0;
+    for (int i = 0; i < m; i++) y[i] /= -hz;
+    double radius = farkas_radius(G, h, y, K, m, nx, gz);
+    if (!(radius * tol >= 1.0) || dry) return 0;
+    memcpy(z, y, sizeof(double) * (size_t)m);
     return 1;
 }
 

@@ -941,11 +941,12 @@ static int zero_last_rows(const double *G, const Cone *K, int m, int n) {
 
 /* The early Farkas ray test of a single solve (ray_try): the dense G, the rows before m0 (the
  * epigraph after), workspace, and the dual objective from which the next try is made. */
-static int farkas_ray_on = 1; /* py_farkas_ray */
+static int farkas_ray_on = 1;  /* py_farkas_ray */
+static int farkas_ray_dry = 0; /* py_farkas_ray_dry: the tries made, none accepted */
 
 typedef struct {
     const double *G;
-    int m0, paired;
+    int m0, paired, dry;
     double *w, *ratio, next;
     int *pair;
 } RayCtx;
@@ -1039,7 +1040,7 @@ static int solve_one(const double *G, const Rows *R, const double *h, const doub
             if (ray != NULL && dcost > RAY_FROM * mx(1.0, fabs(pcost)) && dcost >= ray->next) {
                 ray->next = RAY_EVERY * dcost;
                 if (ray_try(ray->G, h, z, K, m, nx, ray->m0, tol_feas, ray->w, ray->pair,
-                            ray->ratio, &ray->paired))
+                            ray->ratio, &ray->paired, ray->dry))
                     return INFEASIBLE;
             }
         }
@@ -1180,11 +1181,11 @@ void sg_ipm_solve_batch(const double *G, const double *h, const double *c, int64
 
 #include "_buffers.h"
 
-/* l + sum(q), or -1 when a cone has fewer than one row. */
+/* l + sum(q), or -1 when a cone has fewer than one row or more than 2^20. */
 static int64_t cone_rows(long l, const int64_t *q, Py_ssize_t nq) {
     int64_t sum = l;
     for (Py_ssize_t k = 0; k < nq; k++) {
-        if (q[k] < 1) return -1;
+        if (q[k] < 1 || q[k] > (1 << 20)) return -1; /* no sum can wrap */
         sum += q[k];
     }
     return sum;
@@ -1458,7 +1459,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     size_t work = work_size((int)m, (int)nx, (int)l, (int)nq), extra = (size_t)nk + (size_t)nx;
     /* the early ray test's workspace and its pairs (ray_try), after the rows' */
     size_t ray_w = ray_doubles((int)m, (int)nx) + (size_t)nq;
-    int *ray_pair = NULL;
+    int *ray_pairs = NULL;
     if (ok) {
         size_t rd = 0;
         if (rows) {
@@ -1472,8 +1473,8 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         }
         size_t need = (size_t)m * nx + 2 * (size_t)m + work + extra + rd + ray_w;
         buf = (double *)malloc(sizeof(double) * need);
-        ray_pair = (int *)malloc(sizeof(int) * ((size_t)nq + 1));
-        if (buf == NULL || ray_pair == NULL || (rows && iw == NULL)) {
+        ray_pairs = (int *)malloc(sizeof(int) * ((size_t)nq + 1));
+        if (buf == NULL || ray_pairs == NULL || (rows && iw == NULL)) {
             PyErr_NoMemory();
             ok = 0;
         }
@@ -1523,8 +1524,8 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
         double *ray_buf = w + work + extra +
                           (rows ? rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m) : 0);
-        RayCtx ray = {G, (int)m0, 0, ray_buf, ray_buf + ray_doubles((int)m, (int)nx), 0.0,
-                      ray_pair};
+        RayCtx ray = {G, (int)m0, 0, farkas_ray_dry, ray_buf,
+                      ray_buf + ray_doubles((int)m, (int)nx), 0.0, ray_pairs};
         st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
                        (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
                        s, (double *)v[9].buf, &it, w, farkas_ray_on ? &ray : NULL);
@@ -1547,7 +1548,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     }
     free(buf);
     free(iw);
-    free(ray_pair);
+    free(ray_pairs);
     for (int i = 0; i < 17; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
@@ -1565,7 +1566,20 @@ static PyObject *py_farkas_ray(PyObject *self, PyObject *arg) {
     return PyBool_FromLong(was);
 }
 
+/* farkas_ray_dry(on) -> the previous setting: whether the early ray test's tries are made but
+ * never accepted (the tests' check that a failed try changes no bit of a solve). */
+static PyObject *py_farkas_ray_dry(PyObject *self, PyObject *arg) {
+    (void)self;
+    int on = PyObject_IsTrue(arg);
+    if (on < 0) return NULL;
+    int was = farkas_ray_dry;
+    farkas_ray_dry = on;
+    return PyBool_FromLong(was);
+}
+
 static PyMethodDef methods[] = {
+    {"farkas_ray_dry", (PyCFunction)py_farkas_ray_dry, METH_O,
+     "Set whether the early Farkas ray test's tries are never accepted; returns the previous."},
     {"farkas_ray", (PyCFunction)py_farkas_ray, METH_O,
      "Set whether solve_single tries the early Farkas ray test; returns the previous setting."},
     {"solve_batch", (PyCFunction)(void (*)(void))py_solve_batch, METH_FASTCALL,

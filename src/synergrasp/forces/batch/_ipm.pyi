@@ -97,3 +97,7 @@ AVX2: int  # 1 when the AVX2 kernels run (CPU support, SYNERGRASP_NO_AVX2 unset 
 def farkas_ray(on: object, /) -> bool:
     """Set whether ``solve_single`` tries the early Farkas ray test (``_farkas_ray.h``; on by
     default); returns the previous setting."""
+
+def farkas_ray_dry(on: object, /) -> bool:
+    """Set whether the early Farkas ray test's tries are made but never accepted (the tests'
+    check that a failed try changes no bit of a solve); returns the previous setting."""

@@ -20,7 +20,8 @@ slack ``s = h - G x`` of the program, whose rows are those residuals (see below)
 the compiled ``_certify.gfo_certificates`` (:func:`.single_certify.certificates`; its
 same in numpy, its reference and its fallback without a C compiler). A program whose rows are
 all fixed by the pattern (f2 and finf without torque limits) is assembled, solved and certified
-in one compiled call instead (:data:`FUSED`, ``_ipm.solve_single``: the same numbers), and the
+in one compiled call instead (:data:`FUSED`, ``_ipm.solve_single``: the same numbers, but for
+an early Farkas ray that stops an infeasible program sooner), and the
 reduced f2 program with ``f_max`` cones is solved on its distinct rows (:data:`STRUCTURED_ROWS`). A GFO with ``f0 = 0`` and
 ``f_min > 0`` that the certificates do not decide goes to the closure test of
 :mod:`.single_closure` before Clarabel (:data:`CLOSURE_FIRST`).
@@ -108,8 +109,10 @@ def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
 #: Assemble, solve and certify a fixed-row program (f2 and finf without torque limits, the
 #: f_max relaxation's among them) in one compiled call, ``_ipm.solve_single`` **(choice:
 #: True)**: the same program, method and certificates as :func:`_attempt_apart`'s three calls
-#: (tests/test_ipm_rows.py), without ``G`` and ``h`` in numpy and two calls' argument parsing
-#: and output arrays. Measured on the power grasp: see docs/performance.md.
+#: (tests/test_ipm_rows.py, with the early ray test off), without ``G`` and ``h`` in numpy and
+#: two calls' argument parsing and output arrays; its early Farkas ray test (``_farkas_ray.h``)
+#: stops infeasible programs sooner, feasible ones bit for bit the same
+#: (tests/test_farkas_ray.py). Measured on the power grasp: see docs/performance.md.
 FUSED = True
 #: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`) and takes the
 #: structured rows and returns the infeasibility radius (``SOLVE_SINGLE_VERSION`` 3: a build
