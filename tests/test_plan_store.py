@@ -140,3 +140,26 @@ def test_the_column_built_table_is_the_row_built_one():
     for name in ("restart", "generation", "u", "posture", "status", "contacts"):
         assert both.column(name).equals(table_of(rows2).column(name)), name
     assert problem.space.rotation == "free"  # decode_many's three rotation coordinates
+
+
+def test_files_of_restart_1000_and_generation_100000_are_read(generations, tmp_path):
+    """A name format widens past its padding (restart 1000: ``round-1000-...``; generation
+    100000: ``gen-...-100000``): such files are indexed and read back, none skipped."""
+    from synergrasp.plan.store import Stored, gen_name
+
+    (tmp_path / "candidates").mkdir()
+    rows = generations[0][1]
+    big = [{**r, "restart": 1000, "generation": 100000} for r in rows]
+    with GenerationWriter(tmp_path) as writer:
+        writer.submit(1000, 100000, big)
+    write_generation(tmp_path, 1001, 100000, [{**r, "restart": 1001} for r in big])
+    names = sorted(p.name for p in (tmp_path / "candidates").iterdir())
+    assert names == [gen_name(1001, 100000), round_name(1000, 100000)]
+    assert names == ["gen-1001-100000.parquet", "round-1000-100000.parquet"]
+    assert Stored(tmp_path).keys == {(1000, 100000), (1001, 100000)}
+    U, loss = read_generation(tmp_path, 1001, 100000)
+    np.testing.assert_array_equal(U, [r["u"] for r in rows])
+    np.testing.assert_array_equal(loss, [r["loss"] for r in rows])
+    df = read_candidates(tmp_path)
+    assert len(df) == 2 * len(rows)
+    assert list(df["restart"]) == [1000] * len(rows) + [1001] * len(rows)

@@ -48,8 +48,8 @@ from ..errors import InputError
 from ..io.atomic import atomic_write_bytes
 
 FORMAT = "synergrasp-plan/1"
-_GEN_RE = re.compile(r"^gen-(\d{3})-(\d{5})\.parquet$")  # earlier versions: a generation
-_ROUND_RE = re.compile(r"^round-(\d{3})-(\d{5})\.parquet$")
+_GEN_RE = re.compile(r"^gen-(\d{3,})-(\d{5,})\.parquet$")  # earlier versions: a generation
+_ROUND_RE = re.compile(r"^round-(\d{3,})-(\d{5,})\.parquet$")
 #: The Parquet columns (:func:`rows_of`) and their types (pyarrow aliases; ``"list"``:
 #: list<double>), given rather than inferred from each generation's rows: every generation
 #: file has the same schema, so they concatenate (a list column where every value is None, a
