@@ -235,3 +235,34 @@ def test_files_of_the_default_parquet_options_read_with_the_new_ones(tmp_path):
     np.testing.assert_array_equal(U1, U0)
     np.testing.assert_array_equal(l1, [r["loss"] for r in rows])
     np.testing.assert_array_equal(l0, l1)
+
+
+def test_a_write_error_at_close_does_not_replace_the_searchs_error(tmp_path, monkeypatch):
+    """Every candidate file fails to write (OSError on the writer's thread). When the search
+    raises (here an InputError in its second round) the InputError is what propagates, the
+    write error attached as a note; when the search itself succeeds the write error is raised."""
+    from synergrasp.errors import InputError
+    from synergrasp.plan import search
+
+    def no_disk(table, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(store_mod, "_write_table", no_disk)
+    kw = {"budget": 24, "seed": 2, "restarts": 1, "n_best": 1}
+    with pytest.raises(OSError, match="No space left on device"):
+        plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "a", **kw)
+    real, calls = search.evaluate_round, []
+
+    def second_fails(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise InputError("--resume: restart 0 generation 1 on disk is not what ...")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(search, "evaluate_round", second_fails)
+    with pytest.raises(InputError, match="restart 0 generation 1 on disk") as info:
+        plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "b", **kw)
+    assert info.value.__notes__ == [
+        "also, writing the candidate files failed: OSError: [Errno 28] No space left on device"
+    ]
+    assert len(calls) == 2

@@ -337,14 +337,20 @@ def run_search(
                 record(keys, done)
         else:
             run_groups(client, problem, states, method, stored, replay, record)
-    finally:
+    except BaseException as exc:  # the search's own error stays the one raised
         bar.close()
         try:
-            writer.close()  # every generation on disk before the search returns
+            writer.close()
+        except Exception as w:  # a write error too: a note on the search's
+            exc.add_note(f"also, writing the candidate files failed: {type(w).__name__}: {w}")
         finally:
-            if own is not None and client is not None:  # own: the client was made here
-                client.close()
-                own.close()
+            _close(own, client)
+        raise
+    bar.close()
+    try:
+        writer.close()  # every generation on disk before the search returns
+    finally:
+        _close(own, client)
     return SearchReport(
         counts["evaluated"],
         counts["replayed"],
@@ -352,3 +358,10 @@ def run_search(
         t0 - t_setup,
         tally,
     )
+
+
+def _close(own, client) -> None:
+    """Close the Dask client and cluster if the search made them (``own``)."""
+    if own is not None and client is not None:
+        client.close()
+        own.close()
