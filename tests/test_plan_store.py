@@ -163,3 +163,46 @@ def test_files_of_restart_1000_and_generation_100000_are_read(generations, tmp_p
     df = read_candidates(tmp_path)
     assert len(df) == 2 * len(rows)
     assert list(df["restart"]) == [1000] * len(rows) + [1001] * len(rows)
+
+
+@pytest.mark.parametrize("rotation", ["free", "roll", "fixed"])
+def test_decode_many_is_the_documented_box_mapping(rotation):
+    """SearchSpace.decode_many on 500 seeded rows (some outside the box: clipped) against the
+    module's parametrisation written out per row here (sigma_i = sigma_range u_i, dp_i =
+    position_range u_{k+i}; omega: free rotation_range u_{k+3:k+6}, roll the angle
+    rotation_range u_{k+3} about the unit roll_axis, fixed zero), the rotation it gives
+    against scipy's Rotation (a turn about roll_axis by that angle for "roll"), and against
+    SearchSpace.decode row by row (the same bits)."""
+    from scipy.spatial.transform import Rotation
+
+    from synergrasp.plan.space import SearchSpace, rotation_matrix
+
+    axis = (1.0, -2.0, 2.0)  # |axis| = 3
+    space = SearchSpace(3, 0.7, 0.015, rotation, axis, 1.2)
+    d = 3 + 3 + {"free": 3, "roll": 1, "fixed": 0}[rotation]
+    assert space.dim == d
+    U = np.random.default_rng(21).uniform(-1.3, 1.3, (500, d))
+    sigma, dp, omega = space.decode_many(U)
+    assert sigma.shape == (500, 3) and dp.shape == omega.shape == (500, 3)
+    for i, u in enumerate(U):
+        c = [min(max(v, -1.0), 1.0) for v in u]
+        np.testing.assert_allclose(sigma[i], [0.7 * c[0], 0.7 * c[1], 0.7 * c[2]], rtol=1e-15)
+        np.testing.assert_allclose(dp[i], [0.015 * c[3], 0.015 * c[4], 0.015 * c[5]], rtol=1e-15)
+        if rotation == "free":
+            want = Rotation.from_rotvec([1.2 * c[6], 1.2 * c[7], 1.2 * c[8]])
+        elif rotation == "roll":
+            want = Rotation.from_rotvec(1.2 * c[6] * np.array([1.0, -2.0, 2.0]) / 3.0)
+        else:
+            want = Rotation.identity()
+        np.testing.assert_allclose(omega[i], want.as_rotvec(), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(rotation_matrix(omega[i]), want.as_matrix(), atol=1e-14)
+        one = space.decode(u)
+        for a, b in ((one.sigma, sigma[i]), (one.dp, dp[i]), (one.omega, omega[i])):
+            np.testing.assert_array_equal(a, b)
+    assert (np.abs(U) > 1).any()  # the clip was exercised
+    if rotation == "roll":  # the angle's sign kept: a turn both ways about the axis
+        np.testing.assert_allclose(
+            np.abs(omega @ np.array([1.0, -2.0, 2.0]) / 3.0),
+            np.linalg.norm(omega, axis=1),
+            rtol=1e-12,
+        )
