@@ -167,15 +167,16 @@ def test_the_planners_workers_keep_glibcs_heap_trimming(client):
 
 def test_restarts_advanced_on_workers_ask_the_in_process_candidates(client, tmp_path, monkeypatch):
     """Two restarts of 48 (d = 5: six generations of 8, the last one elitist) on two workers,
-    ROUNDS = 4 rounds per task: a restart is pickled to a worker between tasks and its
-    elitist recombines a genotype found in an earlier task. The candidates are the
+    ROUNDS = 3 rounds per task (not the default 4: generations 0-2 and 3-5): a restart is
+    pickled to a worker between tasks and its elitist recombines a genotype found in an
+    earlier task. The candidates are the
     in-process run's exactly (a generation asked in this process and told on a worker is
     told without its genotypes, pycma's archive being keyed by a per-process hash, and asks
     others from generation 1 on); then a resume on the workers with a gap in the files
     (restart 0's generation 2, restart 1's last two) evaluates exactly those."""
     from synergrasp.plan import cluster
 
-    monkeypatch.setattr(cluster, "ROUNDS", 4)
+    monkeypatch.setattr(cluster, "ROUNDS", 3)
     kw = {"budget": 96, "seed": 1, "restarts": 2, "n_best": 2}
     a = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "a", **kw)
     d = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "d", client=client, **kw)

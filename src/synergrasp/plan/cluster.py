@@ -151,7 +151,8 @@ def local_cluster(workers: int):
             n_workers=int(workers),
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
+            # dask documents None: no dashboard (its annotation says str)
+            dashboard_address=None,  # pyright: ignore[reportArgumentType]
         )
 
 

@@ -8,22 +8,22 @@ of every restart still searching; on Dask one group's generations), named by its
 restart, generation, index, the candidate ``u`` and its decoded values, status, reason,
 quality, loss, contacts, closure data, time). Each file is written to a hidden temporary
 beside it, fsynced and renamed (as the sweep's chunks,
-:func:`synergrasp.sweep.run.atomic_write_bytes`), so it exists complete or not at all.
+:func:`synergrasp.io.atomic.atomic_write_bytes`), so it exists complete or not at all.
 Directories of earlier versions, one ``gen-R-G.parquet`` per generation, read and resume the
 same way (:class:`Stored` indexes both; a resumed run writes round files beside them).
 
-The search hands each round's tables (:func:`table_of` the rows of each generation) to a
-:class:`GenerationWriter`, which leaves their concatenation, the encoding, the fsyncs and the
-rename to one background thread, in order, while the next round is evaluated (pyarrow
-encodes without holding the interpreter, and an fsync waits on the disk, not the processor);
-a file still appears only once it is on disk. One file per round instead of per generation:
-with 8 restarts a run writes 75 files instead of 600 at budget 4800, the writer's thread
-takes 0.15 s of processor time instead of 0.68 s (a file's footer, two fsyncs and a rename
-each), and the run's process 3.7-4.0 s instead of 4.6-5.1 s on the 2-core machine, whose
-second core the writer had been taking from the search (docs/performance.md). The final ranking needs no file:
-:class:`Tally` keeps each generation's statuses and its accepted candidates' ranking columns
-(:data:`RANK_COLUMNS`) in memory as the search goes (read back from the files only for the
-generations a resume replays).
+The search hands each round's tables (:func:`.table.round_table`'s slices, one per
+generation) to a :class:`GenerationWriter`, which leaves their concatenation, the encoding,
+the fsyncs and the rename to one background thread, in order, while the next round is
+evaluated (pyarrow encodes without holding the interpreter, and an fsync waits on the disk,
+not the processor); a file still appears only once it is on disk. One file per round instead
+of per generation: with 8 restarts a run writes 75 files instead of 600 at budget 4800, the
+writer's thread takes 0.15 s of processor time instead of 0.68 s (a file's footer, two fsyncs
+and a rename each), and the run's process 3.7-4.0 s instead of 4.6-5.1 s on the 2-core
+machine, whose second core the writer had been taking from the search (docs/performance.md).
+The final ranking needs no file: :class:`Tally` keeps each generation's statuses and its
+accepted candidates' ranking columns (:data:`RANK_COLUMNS`) in memory as the search goes
+(read back from the files only for the generations a resume replays).
 
 Resume is a deterministic replay: the optimisers are seeded per restart, so asking them again
 gives the same candidates; a generation stored in a file is told its stored losses instead
@@ -196,8 +196,9 @@ def write_generation(out: Path, restart: int, generation: int, rows: list[dict])
 
 class GenerationWriter:
     """The rounds' files (:func:`round_name`) written on one background thread in the order
-    of the submits; the generations' tables are built by the caller (:func:`table_of`: that
-    holds the interpreter; the concatenation, encoding, fsyncs and rename do not).
+    of the submits; the generations' tables are built by the caller (the search's
+    :func:`.table.round_table` slices, or :func:`table_of` in :meth:`submit`: that holds the
+    interpreter; the concatenation, encoding, fsyncs and rename do not).
 
     The search goes on while the files are written, at most :data:`BACKLOG` submits (each a
     round: the generations evaluated together, one file) behind it (a submit waits for the
