@@ -206,3 +206,25 @@ def test_decode_many_is_the_documented_box_mapping(rotation):
             np.linalg.norm(omega, axis=1),
             rtol=1e-12,
         )
+
+
+def test_read_candidates_refuses_a_generation_stored_twice(generations, tmp_path):
+    """A directory holding restart 1's generation 0 twice (an old per-generation file and a
+    round file: two runs mixed) is refused by read_candidates as by Stored (the resume)."""
+    import re
+
+    from synergrasp.errors import InputError
+    from synergrasp.plan.store import Stored
+
+    (tmp_path / "candidates").mkdir()
+    write_generation(tmp_path, 1, 0, generations[0][1])
+    assert len(read_candidates(tmp_path)) == len(generations[0][1])
+    with GenerationWriter(tmp_path) as writer:
+        writer.submit(1, 0, generations[0][1])
+    msg = (
+        f"{tmp_path / 'candidates'}: restart 1 generation 0 is stored twice "
+        "(gen-001-00000.parquet, round-001-00000.parquet); keep the files of one run only"
+    )
+    for read in (Stored, read_candidates):
+        with pytest.raises(InputError, match=re.escape(msg)):
+            read(tmp_path)

@@ -307,6 +307,8 @@ class Stored:
                     )
                 self._where[key] = p
         self.keys: set[tuple[int, int]] = set(self._where)
+        #: The candidate files indexed, by name.
+        self.files: list[Path] = sorted(set(self._where.values()))
 
     def table(self, restart: int, generation: int, columns=None):
         """The stored rows of one generation (index order) as a pyarrow table."""
@@ -344,13 +346,13 @@ def read_generation(out: Path, restart: int, generation: int) -> tuple[np.ndarra
 
 
 def read_candidates(out):
-    """Every evaluated candidate so far as a pandas DataFrame (restart, generation, index order)."""
+    """Every evaluated candidate so far as a pandas DataFrame (restart, generation, index
+    order); the files of :class:`Stored`, so a generation stored twice is refused."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     out = Path(out)
-    cand = out / "candidates"
-    files = sorted(p for p in cand.iterdir() if _is_candidates(p.name)) if cand.is_dir() else []
+    files = Stored(out).files  # a generation stored twice refused, as a resume refuses it
     if not files:
         raise InputError(f"{out}: expected candidate files (candidates/round-*.parquet), got none")
     tables = [pq.read_table(p) for p in files]
