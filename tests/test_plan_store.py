@@ -140,3 +140,91 @@ def test_the_column_built_table_is_the_row_built_one():
     for name in ("restart", "generation", "u", "posture", "status", "contacts"):
         assert both.column(name).equals(table_of(rows2).column(name)), name
     assert problem.space.rotation == "free"  # decode_many's three rotation coordinates
+
+
+def test_files_of_restart_1000_and_generation_100000_are_read(generations, tmp_path):
+    """A name format widens past its padding (restart 1000: ``round-1000-...``; generation
+    100000: ``gen-...-100000``): such files are indexed and read back, none skipped."""
+    from synergrasp.plan.store import Stored, gen_name
+
+    (tmp_path / "candidates").mkdir()
+    rows = generations[0][1]
+    big = [{**r, "restart": 1000, "generation": 100000} for r in rows]
+    with GenerationWriter(tmp_path) as writer:
+        writer.submit(1000, 100000, big)
+    write_generation(tmp_path, 1001, 100000, [{**r, "restart": 1001} for r in big])
+    names = sorted(p.name for p in (tmp_path / "candidates").iterdir())
+    assert names == [gen_name(1001, 100000), round_name(1000, 100000)]
+    assert names == ["gen-1001-100000.parquet", "round-1000-100000.parquet"]
+    assert Stored(tmp_path).keys == {(1000, 100000), (1001, 100000)}
+    U, loss = read_generation(tmp_path, 1001, 100000)
+    np.testing.assert_array_equal(U, [r["u"] for r in rows])
+    np.testing.assert_array_equal(loss, [r["loss"] for r in rows])
+    df = read_candidates(tmp_path)
+    assert len(df) == 2 * len(rows)
+    assert list(df["restart"]) == [1000] * len(rows) + [1001] * len(rows)
+
+
+@pytest.mark.parametrize("rotation", ["free", "roll", "fixed"])
+def test_decode_many_is_the_documented_box_mapping(rotation):
+    """SearchSpace.decode_many on 500 seeded rows (some outside the box: clipped) against the
+    module's parametrisation written out per row here (sigma_i = sigma_range u_i, dp_i =
+    position_range u_{k+i}; omega: free rotation_range u_{k+3:k+6}, roll the angle
+    rotation_range u_{k+3} about the unit roll_axis, fixed zero), the rotation it gives
+    against scipy's Rotation (a turn about roll_axis by that angle for "roll"), and against
+    SearchSpace.decode row by row (the same bits)."""
+    from scipy.spatial.transform import Rotation
+
+    from synergrasp.plan.space import SearchSpace, rotation_matrix
+
+    axis = (1.0, -2.0, 2.0)  # |axis| = 3
+    space = SearchSpace(3, 0.7, 0.015, rotation, axis, 1.2)
+    d = 3 + 3 + {"free": 3, "roll": 1, "fixed": 0}[rotation]
+    assert space.dim == d
+    U = np.random.default_rng(21).uniform(-1.3, 1.3, (500, d))
+    sigma, dp, omega = space.decode_many(U)
+    assert sigma.shape == (500, 3) and dp.shape == omega.shape == (500, 3)
+    for i, u in enumerate(U):
+        c = [min(max(v, -1.0), 1.0) for v in u]
+        np.testing.assert_allclose(sigma[i], [0.7 * c[0], 0.7 * c[1], 0.7 * c[2]], rtol=1e-15)
+        np.testing.assert_allclose(dp[i], [0.015 * c[3], 0.015 * c[4], 0.015 * c[5]], rtol=1e-15)
+        if rotation == "free":
+            want = Rotation.from_rotvec([1.2 * c[6], 1.2 * c[7], 1.2 * c[8]])
+        elif rotation == "roll":
+            want = Rotation.from_rotvec(1.2 * c[6] * np.array([1.0, -2.0, 2.0]) / 3.0)
+        else:
+            want = Rotation.identity()
+        np.testing.assert_allclose(omega[i], want.as_rotvec(), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(rotation_matrix(omega[i]), want.as_matrix(), atol=1e-14)
+        one = space.decode(u)
+        for a, b in ((one.sigma, sigma[i]), (one.dp, dp[i]), (one.omega, omega[i])):
+            np.testing.assert_array_equal(a, b)
+    assert (np.abs(U) > 1).any()  # the clip was exercised
+    if rotation == "roll":  # the angle's sign kept: a turn both ways about the axis
+        np.testing.assert_allclose(
+            np.abs(omega @ np.array([1.0, -2.0, 2.0]) / 3.0),
+            np.linalg.norm(omega, axis=1),
+            rtol=1e-12,
+        )
+
+
+def test_read_candidates_refuses_a_generation_stored_twice(generations, tmp_path):
+    """A directory holding restart 1's generation 0 twice (an old per-generation file and a
+    round file: two runs mixed) is refused by read_candidates as by Stored (the resume)."""
+    import re
+
+    from synergrasp.errors import InputError
+    from synergrasp.plan.store import Stored
+
+    (tmp_path / "candidates").mkdir()
+    write_generation(tmp_path, 1, 0, generations[0][1])
+    assert len(read_candidates(tmp_path)) == len(generations[0][1])
+    with GenerationWriter(tmp_path) as writer:
+        writer.submit(1, 0, generations[0][1])
+    msg = (
+        f"{tmp_path / 'candidates'}: restart 1 generation 0 is stored twice "
+        "(gen-001-00000.parquet, round-001-00000.parquet); keep the files of one run only"
+    )
+    for read in (Stored, read_candidates):
+        with pytest.raises(InputError, match=re.escape(msg)):
+            read(tmp_path)
