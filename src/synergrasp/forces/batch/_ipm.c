@@ -66,6 +66,33 @@
         }                       \
     } while (0)
 
+/* Whether the AVX2 kernels run: the CPU has AVX2 and the environment does not set
+ * SYNERGRASP_NO_AVX2 (the variable lets the tests run the SSE2 kernels on an AVX2 machine and
+ * compare their bits).  Decided once by use_avx2() in PyInit__ipm, under the GIL (getenv must
+ * not race a thread's putenv), and only read afterwards, with the GIL released too. */
+#if defined(__GNUC__) && defined(__x86_64__)
+#define SG_AVX2 1
+#endif
+static int sg_avx2 = 0;
+
+/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled twice from
+ * the always-inlined NAME##_impl: for any x86-64 and with AVX2 (wider vectors for the same
+ * element-wise operations in the same order: no fused multiply-add, no reassociated sum, so
+ * the same bits), chosen at run time by sg_avx2 (the structured rows' products rows_gemv and
+ * rows_gemv_t; cholesky and chol_solve so compiled measured no faster). */
+#ifdef SG_AVX2
+#define SG_DUAL_VOID(NAME, PARAMS, ARGS)                                                 \
+    static void NAME##_base PARAMS { NAME##_impl ARGS; }                                 \
+    __attribute__((target("avx2"))) static void NAME##_avx2 PARAMS { NAME##_impl ARGS; } \
+    static void NAME PARAMS {                                                            \
+        if (sg_avx2) NAME##_avx2 ARGS;                                                   \
+        else NAME##_base ARGS;                                                           \
+    }
+#else
+#define SG_DUAL_VOID(NAME, PARAMS, ARGS) \
+    static void NAME PARAMS { NAME##_impl ARGS; }
+#endif
+
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
 static inline double mx(double a, double b) { return b > a ? b : a; }
@@ -196,6 +223,30 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
         for (int j = 0; j < n; j++) t += a[j] * v[j];
         out[i] = b[i] + alpha * t;
     }
+}
+
+/* One tile of gram_tiles: rows i0 .. i0 + ti - 1 by columns j0 .. j0 + tj - 1 of H (ti, tj
+ * constants after inlining, so that acc stays in registers). */
+CONE_INLINE void gram_tile(const double *A, const double *T, double *H, int r, int n, int ld,
+                           int nh, int i0, int j0, const int ti, const int tj) {
+    double acc[GRAM_TI][GRAM_TJ];
+    for (int a = 0; a < ti; a++)
+        for (int b = 0; b < tj; b++) {
+            int i = i0 + a, j = j0 + b;
+            acc[a][b] = i < n && j <= i ? H[i * nh + j] : 0.0;
+        }
+    for (int p = 0; p < r; p++) {
+        const double *ap = A + (size_t)p * ld + i0, *tp = T + (size_t)p * ld + j0;
+        for (int a = 0; a < ti; a++) {
+            double av = ap[a];
+            for (int b = 0; b < tj; b++) acc[a][b] += av * tp[b];
+        }
+    }
+    for (int a = 0; a < ti; a++)
+        for (int b = 0; b < tj; b++) {
+            int i = i0 + a, j = j0 + b;
+            if (i < n && j <= i) H[i * nh + j] = acc[a][b];
+        }
 }
 
 /* H += the lower triangle of A^T T, A and T (m, n) with row stride ld >= n, H (n, n) with row
@@ -572,8 +623,8 @@ static int rows_setup(Rows *R, const Cone *K, int m, double *w, int *iw) {
 }
 
 /* out = b + alpha G v (b NULL: 0). */
-static void rows_gemv(const Rows *R, const double *v, const double *b, double alpha, double *out,
-                      int m) {
+CONE_INLINE void rows_gemv_impl(const Rows *R, const double *v, const double *b, double alpha,
+                                double *out, int m) {
     int r = R->r, nb = R->nb, j = 0;
     double *bx = R->bx;
     /* bx = B v along the rows of B^T, four columns of B per pass: each entry summed in column
@@ -600,10 +651,13 @@ static void rows_gemv(const Rows *R, const double *v, const double *b, double al
         out[i] = (b == NULL ? 0.0 : b[i]) + alpha * g;
     }
 }
+SG_DUAL_VOID(rows_gemv,
+             (const Rows *R, const double *v, const double *b, double alpha, double *out, int m),
+             (R, v, b, alpha, out, m))
 
 /* out = b + alpha G^T v; out must not alias b or v. */
-static void rows_gemv_t(const Rows *R, const double *v, const double *b, double alpha,
-                        double *out, int m, int nx) {
+CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *b,
+                                  double alpha, double *out, int m, int nx) {
     int r = R->r, nb = R->nb;
     double *wr = R->bx;
     for (int a = 0; a < r; a++) wr[a] = 0.0;
@@ -632,6 +686,10 @@ static void rows_gemv_t(const Rows *R, const double *v, const double *b, double 
     }
     for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
 }
+SG_DUAL_VOID(rows_gemv_t,
+             (const Rows *R, const double *v, const double *b, double alpha, double *out, int m,
+              int nx),
+             (R, v, b, alpha, out, m, nx))
 
 /* w (the entry of W^-2 between rows i and k of one block) times alpha_i alpha_k into H or C_g:
  * the pair (i, k), i != k, stands for both (i, k) and (k, i). */
@@ -676,45 +734,33 @@ CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb,
  * twice: tj = 4 for any x86-64 (SSE2) and, where the compiler can target it, tj = 8 with AVX2
  * (the same operations on wider vectors: no fused multiply-add, no reordering, so the same
  * bits), chosen at run time by gram_tiles. */
+/* The tiles are GRAM_TI x TJ, but narrower where they would only compute entries to drop: a
+ * GRAM_TI x 4 tile on the diagonal where the tile's last TJ - 4 columns lie above it, and
+ * tiles of the 1 .. 3 rows left below the last whole GRAM_TI rows (the products and sums of
+ * each entry kept, so the same bits; fewer products computed and dropped). */
 #define DEFINE_GRAM_TILES(NAME, TJ, ATTR)                                                     \
     ATTR static void NAME(const double *A, const double *T, double *H, int r, int n, int ld,  \
                           int nh) {                                                           \
         for (int i0 = 0; i0 < n; i0 += GRAM_TI) {                                             \
-            for (int j0 = 0; j0 < i0 + GRAM_TI && j0 < n; j0 += (TJ)) {                       \
-                double acc[GRAM_TI][TJ];                                                      \
-                for (int a = 0; a < GRAM_TI; a++)                                             \
-                    for (int b = 0; b < (TJ); b++) {                                          \
-                        int i = i0 + a, j = j0 + b;                                           \
-                        acc[a][b] = i < n && j <= i ? H[i * nh + j] : 0.0;                    \
-                    }                                                                         \
-                for (int p = 0; p < r; p++) {                                                 \
-                    const double *ap = A + (size_t)p * ld + i0, *tp = T + (size_t)p * ld + j0; \
-                    for (int a = 0; a < GRAM_TI; a++) {                                       \
-                        double av = ap[a];                                                    \
-                        for (int b = 0; b < (TJ); b++) acc[a][b] += av * tp[b];               \
-                    }                                                                         \
-                }                                                                             \
-                for (int a = 0; a < GRAM_TI; a++)                                             \
-                    for (int b = 0; b < (TJ); b++) {                                          \
-                        int i = i0 + a, j = j0 + b;                                           \
-                        if (i < n && j <= i) H[i * nh + j] = acc[a][b];                       \
-                    }                                                                         \
+            int nr = n - i0 < GRAM_TI ? n - i0 : GRAM_TI;                                     \
+            for (int j0 = 0; j0 < i0 + nr; j0 += (TJ)) {                                      \
+                int narrow = (TJ) > 4 && j0 + 4 >= i0 + nr; /* columns j0 + 4 .. above */     \
+                if (nr == GRAM_TI && !narrow) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 4, TJ); \
+                else if (nr == GRAM_TI) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 4, 4);       \
+                else if (nr == 3 && !narrow) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 3, TJ); \
+                else if (nr == 3) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 3, 4);             \
+                else if (nr == 2 && !narrow) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 2, TJ); \
+                else if (nr == 2) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 2, 4);             \
+                else if (!narrow) gram_tile(A, T, H, r, n, ld, nh, i0, j0, 1, TJ);            \
+                else gram_tile(A, T, H, r, n, ld, nh, i0, j0, 1, 4);                          \
             }                                                                                 \
         }                                                                                     \
     }
 
 DEFINE_GRAM_TILES(gram_tiles_base, 4, )
-#if defined(__GNUC__) && defined(__x86_64__)
-#define SG_AVX2 1
+#ifdef SG_AVX2
 DEFINE_GRAM_TILES(gram_tiles_avx2, 8, __attribute__((target("avx2"))))
-
 #endif
-
-/* Whether the AVX2 kernels run: the CPU has AVX2 and the environment does not set
- * SYNERGRASP_NO_AVX2 (the variable lets the tests run the SSE2 kernels on an AVX2 machine and
- * compare their bits).  Decided once by use_avx2() in PyInit__ipm, under the GIL (getenv must
- * not race a thread's putenv), and only read afterwards, with the GIL released too. */
-static int sg_avx2 = 0;
 
 static int use_avx2(void) {
 #ifdef SG_AVX2
