@@ -225,6 +225,10 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
     }
 }
 
+/* The register tile of gram_tiles: GRAM_TI rows by GRAM_TJ columns of H. */
+#define GRAM_TI 4
+#define GRAM_TJ 8 /* the widest tile: ld's multiple */
+
 /* One tile of gram_tiles: rows i0 .. i0 + ti - 1 by columns j0 .. j0 + tj - 1 of H (ti, tj
  * constants after inlining, so that acc stays in registers). */
 CONE_INLINE void gram_tile(const double *A, const double *T, double *H, int r, int n, int ld,
@@ -556,10 +560,6 @@ typedef struct {
     double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha, w (rows_normal) */
     int *ucol;   /* (m,): their columns */
 } Rows;
-
-/* The register tile of gram_tiles: GRAM_TI rows by GRAM_TJ columns of H. */
-#define GRAM_TI 4
-#define GRAM_TJ 8 /* the widest tile: ld's multiple */
 
 /* nb rounded up to a whole number of tiles (GRAM_TJ is a multiple of GRAM_TI). */
 static int rows_ld(int nb) { return (nb + GRAM_TJ - 1) / GRAM_TJ * GRAM_TJ; }
