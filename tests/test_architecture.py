@@ -15,7 +15,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "synergrasp"
 # Layers from the bottom up; a module may import its own layer and the layers below it.
 LAYERS = [
     {"errors"},
-    {"linalg", "checks", "_data", "_version"},
+    {"linalg", "checks", "_data", "_version", "_dask"},
     {"model"},
     {"hands", "forces", "objects"},
     {"io", "metrics"},

@@ -31,10 +31,10 @@ import time
 from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
 
 import numpy as np
 
+from .._dask import dask_client
 from .._version import __version__
 from ..errors import InputError
 from ..io.atomic import atomic_write_bytes
@@ -162,30 +162,6 @@ def _same(x):
     return x
 
 
-def _executor(workers: int | None, scheduler: str | None):
-    """A dask Client (and the cluster it started), or None to run in-process."""
-    if scheduler is None and not workers:
-        return None, None
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, ValueError, TimeoutError) as exc:
-            raise InputError(
-                f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler ({exc}); give the "
-                "address a running scheduler prints, e.g. tcp://10.0.0.5:8786"
-            ) from None
-    n_workers = int(cast(int, workers))  # not None here: no scheduler and no workers returned
-    cluster = LocalCluster(
-        n_workers=n_workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,  # pyright: ignore[reportArgumentType]  # dask documents None: no dashboard
-    )
-    return Client(cluster), cluster
-
-
 def run_sweep(
     sweep: Sweep,
     out,
@@ -225,7 +201,7 @@ def run_sweep(
     own = None
     try:
         if client is None:
-            client, own = _executor(workers, scheduler)
+            client, own = dask_client(workers, scheduler)
         if client is None:
             for i in todo:
                 write_chunk(out, i, run_chunk(sweep, i), manifest)
