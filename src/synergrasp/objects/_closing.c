@@ -30,6 +30,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../_stamp.h" /* sg_add_stamp: the build stamp */
+
 #define BISECTIONS 50
 #define LIMIT_TOL 1e-12
 #define DEEP2 1e-24
@@ -763,5 +765,10 @@ PyMODINIT_FUNC PyInit__closing(void) {
     Py_XDECREF(mt);
     Py_XDECREF(th);
     if (PyErr_Occurred()) return NULL;
-    return PyModule_Create(&module);
+    PyObject *mod = PyModule_Create(&module);
+    if (mod != NULL && sg_add_stamp(mod) < 0) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
 }

@@ -44,3 +44,6 @@ def close_batch(
 ) -> None:
     """Close ``B`` candidates in place (``x``, ``x_open``, ``stopped``, ``touch``, ``sign``,
     ``counts``, ``status``)."""
+
+SOURCE_SHA: str  # the build stamp (src/synergrasp/_stamp.h): SHA-256 of SOURCES at build time
+SOURCES: str  # the files hashed, ";"-separated, relative to the project root

@@ -35,6 +35,7 @@
 #include "_buffers.h"
 
 #include "_certify_core.h"
+#include "../../_stamp.h" /* sg_add_stamp: the build stamp */
 
 /* gfo_certificates(G, h, c, x, z, E, f0, q, spec, s, f, out, m, nx, nf, ne) -> None. */
 static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -106,4 +107,11 @@ static struct PyModuleDef module = {
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__certify(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__certify(void) {
+    PyObject *mod = PyModule_Create(&module);
+    if (mod != NULL && sg_add_stamp(mod) < 0) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
+}

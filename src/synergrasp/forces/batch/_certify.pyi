@@ -23,3 +23,6 @@ def gfo_certificates(
     /,
 ) -> None:
     """Fill ``s`` = h - G x, ``f`` = f0 + E x[:ne] and the eleven certificate quantities ``out``."""
+
+SOURCE_SHA: str  # the build stamp (src/synergrasp/_stamp.h): SHA-256 of SOURCES at build time
+SOURCES: str  # the files hashed, ";"-separated, relative to the project root

@@ -23,6 +23,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../../_stamp.h"    /* sg_add_stamp: the build stamp */
 #include "_certify_core.h" /* certify: the fast path's certificates, for solve_single */
 
 #define CONVERGED 1
@@ -1651,7 +1652,7 @@ PyMODINIT_FUNC PyInit__ipm(void) {
     sg_avx2 = use_avx2();
     PyObject *mod = PyModule_Create(&module);
     if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0 ||
-                        PyModule_AddIntConstant(mod, "AVX2", sg_avx2) < 0)) {
+                        PyModule_AddIntConstant(mod, "AVX2", sg_avx2) < 0 || sg_add_stamp(mod) < 0)) {
         Py_DECREF(mod);
         return NULL;
     }

@@ -101,3 +101,6 @@ def farkas_ray(on: object, /) -> bool:
 def farkas_ray_dry(on: object, /) -> bool:
     """Set whether the early Farkas ray test's tries are made but never accepted (the tests'
     check that a failed try changes no bit of a solve); returns the previous setting."""
+
+SOURCE_SHA: str  # the build stamp (src/synergrasp/_stamp.h): SHA-256 of SOURCES at build time
+SOURCES: str  # the files hashed, ";"-separated, relative to the project root

@@ -54,3 +54,6 @@ def gather(
     /,
 ) -> None:
     """``P``, ``Q``, ``Cz``, ``Cw`` of :func:`solve` from the force map ``M`` in a layout's order."""
+
+SOURCE_SHA: str  # the build stamp (src/synergrasp/_stamp.h): SHA-256 of SOURCES at build time
+SOURCES: str  # the files hashed, ";"-separated, relative to the project root
