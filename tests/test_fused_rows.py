@@ -151,7 +151,7 @@ def _args(p, plan, rows):
     E = np.ascontiguousarray(p.E_s)
     x, z, f, out = np.zeros(nx), np.zeros(m), np.empty(p.c), np.empty(11)
     return (
-        E, p.f0, plan.neg_M, plan.M_lim, plan.G_fixed, plan.cvec, plan.q, plan.spec, x, z, f,
+        E, p.f0, *plan.lim_csr, plan.G_fixed, plan.cvec, plan.q, plan.spec, x, z, f,
         out, plan.zero_tail, m, nx, plan.l, m0, p.c, p.f_min, 0.0, 1e-8, 30, 0, plan.f_owner,
         *rows,
     )  # fmt: skip
@@ -186,6 +186,44 @@ def test_bad_structured_rows_are_refused_before_use():
         with pytest.raises(ValueError, match=msg):
             ipm._ipm.solve_single(*_args(p, plan, rows))
     st, it, _, _ = ipm._ipm.solve_single(*_args(p, plan, (ref, alpha, gstart)))
+    assert st in (ipm.CONVERGED, ipm.INFEASIBLE) and it > 0
+
+
+def test_bad_limit_nonzeros_are_refused_before_use():
+    """``M_lim``'s nonzeros (``lim_ptr``, ``lim_idx``, ``lim_val``: SinglePlan.lim_csr) that
+    would read outside ``E`` or ``f0``, rows out of order or arrays of the wrong size are
+    refused with the reason (a ValueError), never read; the plan's own are ``M_lim``'s
+    nonzeros exactly (scipy's CSR of the dense matrix)."""
+    import scipy.sparse as sp
+
+    (p,) = _growth((10,), 1)
+    plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+    ptr, idx, val = plan.lim_csr
+    ref = sp.csr_matrix(plan.M_lim)
+    ref.sort_indices()
+    assert np.array_equal(ptr, ref.indptr) and np.array_equal(idx, ref.indices)
+    assert np.array_equal(val, ref.data) and val.size == np.count_nonzero(plan.M_lim)
+    args = list(_args(p, plan, plan.fused_rows))
+    bad_idx = idx.copy()
+    bad_idx[0] = p.c + 2  # one past the f_max column
+    swapped = idx.copy()
+    r = int(np.flatnonzero(np.diff(ptr) >= 2)[0])  # a row with two nonzeros
+    swapped[ptr[r]], swapped[ptr[r] + 1] = swapped[ptr[r] + 1], swapped[ptr[r]]
+    long_row = ptr.copy()
+    long_row[1:] += p.c + 3  # a first row of more than nf + 2 entries
+    cases = {
+        "lim_idx not increasing in 0 .. nf \\+ 1": (ptr, bad_idx, val),
+        "lim_idx not increasing": (ptr, swapped, val),
+        "lim_ptr not from 0": (np.concatenate([[1], ptr[1:]]), idx, val),
+        "increasing by at most nf \\+ 2": (long_row, idx, val),
+        "lim_ptr has": (ptr[:-1].copy(), idx, val),
+        "lim_idx has": (ptr, idx[:-1].copy(), val),
+        "lim_val has": (ptr, idx, val[:-1].copy()),
+    }
+    for msg, csr in cases.items():
+        with pytest.raises(ValueError, match=msg):
+            ipm._ipm.solve_single(*args[:2], *csr, *args[5:])
+    st, it, _, _ = ipm._ipm.solve_single(*args)
     assert st in (ipm.CONVERGED, ipm.INFEASIBLE) and it > 0
 
 

@@ -1406,8 +1406,8 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
     Py_RETURN_NONE;
 }
 
-/* solve_single(E, f0, neg_M, M_lim, G_fixed, c, q, spec, x, z, f, out, h_tail, m, nx, l, m0,
- *              nf, f_min, f_max, tol, max_iter, refine, owner)
+/* solve_single(E, f0, lim_ptr, lim_idx, lim_val, G_fixed, c, q, spec, x, z, f, out, h_tail, m,
+ *              nx, l, m0, nf, f_min, f_max, tol, max_iter, refine, owner)
  *     -> (status, iterations, largest contact force norm): the single
  * solve's program of a fixed-row pattern (forces.batch.single_program: G = G_fixed with
  * -(M E) in its first m0 rows and ne = nx - 1 columns, h = M_lim (f0, f_min, f_max) followed
@@ -1416,6 +1416,10 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
  * z (m,), f (nf,), out (11,) written; owner (nf,) int64 the contact of each component of f that
  * is a force (-1: none, e.g. a soft finger's moment), whose norms ||f_i|| (each sum of squares
  * in component order) give the largest returned (the f_max check of the relaxation).
+ * M_lim = [M, f_min column, f_max column] (m0, nf + 2) comes as its nonzeros (CSR: lim_ptr
+ * (m0 + 1,) int64, lim_idx (nnz,) int64 increasing within a row, lim_val (nnz,)): a row of M
+ * has one or two nonzeros, so the dense form's O(m0 nf) scan per call was the assembly's
+ * largest term at 20 contacts and more.
  * With three more arguments (ref, alpha, gstart: the program's rows as multiples of rows of
  * E or of unit vectors, as solve_rows' with B = E, gstart[-1] = nf) the method runs on those
  * structured rows (the normal matrix per contact group) instead of the dense G, which is still
@@ -1425,18 +1429,18 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
 static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     static const char fn[] = "solve_single";
-    if (nargs != 24 && nargs != 27) {
+    if (nargs != 25 && nargs != 28) {
         PyErr_SetString(PyExc_TypeError,
-                        "solve_single: expected 24 or 27 arguments (E, f0, neg_M, M_lim, G_fixed, "
-                        "c, q, spec, x, z, f, out, h_tail, m, nx, l, m0, nf, f_min, f_max, tol, "
-                        "max_iter, refine, owner[, ref, alpha, gstart])");
+                        "solve_single: expected 25 or 28 arguments (E, f0, lim_ptr, lim_idx, "
+                        "lim_val, G_fixed, c, q, spec, x, z, f, out, h_tail, m, nx, l, m0, nf, "
+                        "f_min, f_max, tol, max_iter, refine, owner[, ref, alpha, gstart])");
         return NULL;
     }
-    long m = PyLong_AsLong(args[13]), nx = PyLong_AsLong(args[14]), l = PyLong_AsLong(args[15]);
-    long m0 = PyLong_AsLong(args[16]), nf = PyLong_AsLong(args[17]);
-    double f_min = PyFloat_AsDouble(args[18]), f_max = PyFloat_AsDouble(args[19]);
-    double tol = PyFloat_AsDouble(args[20]);
-    long max_iter = PyLong_AsLong(args[21]), refine = PyLong_AsLong(args[22]);
+    long m = PyLong_AsLong(args[14]), nx = PyLong_AsLong(args[15]), l = PyLong_AsLong(args[16]);
+    long m0 = PyLong_AsLong(args[17]), nf = PyLong_AsLong(args[18]);
+    double f_min = PyFloat_AsDouble(args[19]), f_max = PyFloat_AsDouble(args[20]);
+    double tol = PyFloat_AsDouble(args[21]);
+    long max_iter = PyLong_AsLong(args[22]), refine = PyLong_AsLong(args[23]);
     if (PyErr_Occurred()) return NULL;
     long ne = nx - 1;
     if (m < 1 || nx < 2 || nf < 1 || l < 0 || l > m || m0 < 1 || m > (1 << 20) ||
@@ -1444,28 +1448,50 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         PyErr_SetString(PyExc_ValueError, "solve_single: sizes out of range");
         return NULL;
     }
-    Py_buffer v[17];
-    for (int i = 0; i < 17; i++) v[i].obj = NULL;
+    Py_buffer v[18];
+    for (int i = 0; i < 18; i++) v[i].obj = NULL;
     const Py_ssize_t d = sizeof(double), i8 = sizeof(int64_t);
     Py_ssize_t nq = 0, ng = 0;
-    const int rows = nargs == 27;
+    const int rows = nargs == 28;
     int ok = get_buf(fn, args[0], &v[0], 0, d * nf * ne, "E");
     ok = ok && get_buf(fn, args[1], &v[1], 0, d * nf, "f0");
-    ok = ok && get_buf(fn, args[2], &v[2], 0, d * m0 * nf, "neg_M");
-    ok = ok && get_buf(fn, args[3], &v[3], 0, d * m0 * (nf + 2), "M_lim");
-    ok = ok && get_buf(fn, args[4], &v[4], 0, d * m * nx, "G_fixed");
-    ok = ok && get_buf(fn, args[5], &v[5], 0, d * nx, "c");
+    /* M_lim = [M, the f_min and f_max columns of h] (m0, nf + 2) by its nonzeros, row by row
+     * in increasing columns (CSR): lim_ptr (m0 + 1,), lim_idx and lim_val (nnz,) */
+    ok = ok && get_buf(fn, args[2], &v[2], 0, i8 * (m0 + 1), "lim_ptr");
+    Py_ssize_t nnz = 0;
     if (ok) {
-        ok = PyObject_GetBuffer(args[6], &v[6], PyBUF_C_CONTIGUOUS) == 0;
+        const int64_t *pt = (const int64_t *)v[2].buf;
+        ok = pt[0] == 0;
+        for (long i = 0; ok && i < m0; i++) ok = pt[i + 1] >= pt[i] && pt[i + 1] - pt[i] <= nf + 2;
+        if (!ok)
+            PyErr_SetString(PyExc_ValueError,
+                            "solve_single: lim_ptr not from 0 increasing by at most nf + 2");
+        nnz = ok ? (Py_ssize_t)pt[m0] : 0;
+    }
+    ok = ok && get_buf(fn, args[3], &v[3], 0, i8 * nnz, "lim_idx");
+    ok = ok && get_buf(fn, args[4], &v[17], 0, d * nnz, "lim_val");
+    if (ok) {
+        const int64_t *pt = (const int64_t *)v[2].buf, *ix = (const int64_t *)v[3].buf;
+        for (long i = 0; ok && i < m0; i++)
+            for (int64_t p = pt[i]; ok && p < pt[i + 1]; p++)
+                ok = ix[p] >= (p > pt[i] ? ix[p - 1] + 1 : 0) && ix[p] < nf + 2;
+        if (!ok)
+            PyErr_SetString(PyExc_ValueError,
+                            "solve_single: lim_idx not increasing in 0 .. nf + 1 within a row");
+    }
+    ok = ok && get_buf(fn, args[5], &v[4], 0, d * m * nx, "G_fixed");
+    ok = ok && get_buf(fn, args[6], &v[5], 0, d * nx, "c");
+    if (ok) {
+        ok = PyObject_GetBuffer(args[7], &v[6], PyBUF_C_CONTIGUOUS) == 0;
         nq = ok ? v[6].len / (Py_ssize_t)sizeof(int64_t) : 0;
     }
-    ok = ok && get_buf(fn, args[7], &v[7], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
-    ok = ok && get_buf(fn, args[8], &v[8], 1, d * nx, "x");
-    ok = ok && get_buf(fn, args[9], &v[9], 1, d * m, "z");
-    ok = ok && get_buf(fn, args[10], &v[10], 1, d * nf, "f");
-    ok = ok && get_buf(fn, args[11], &v[11], 1, d * 11, "out");
-    ok = ok && get_buf(fn, args[12], &v[12], 0, d * (m - m0), "h_tail");
-    ok = ok && get_buf(fn, args[23], &v[13], 0, (Py_ssize_t)sizeof(int64_t) * nf, "owner");
+    ok = ok && get_buf(fn, args[8], &v[7], 0, 10 * (Py_ssize_t)sizeof(int64_t), "spec");
+    ok = ok && get_buf(fn, args[9], &v[8], 1, d * nx, "x");
+    ok = ok && get_buf(fn, args[10], &v[9], 1, d * m, "z");
+    ok = ok && get_buf(fn, args[11], &v[10], 1, d * nf, "f");
+    ok = ok && get_buf(fn, args[12], &v[11], 1, d * 11, "out");
+    ok = ok && get_buf(fn, args[13], &v[12], 0, d * (m - m0), "h_tail");
+    ok = ok && get_buf(fn, args[24], &v[13], 0, (Py_ssize_t)sizeof(int64_t) * nf, "owner");
     long nk = 0; /* contacts: 1 + the largest owner */
     if (ok) {
         const int64_t *ow = (const int64_t *)v[13].buf;
@@ -1476,9 +1502,9 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         if (!ok) PyErr_SetString(PyExc_ValueError, "solve_single: owner not in -1 .. nf - 1");
     }
     if (ok && rows) { /* the structured rows: every index checked before it is used */
-        ok = get_buf(fn, args[24], &v[14], 0, i8 * m, "ref");
-        ok = ok && get_buf(fn, args[25], &v[15], 0, d * m, "alpha");
-        ok = ok && PyObject_GetBuffer(args[26], &v[16], PyBUF_C_CONTIGUOUS) == 0;
+        ok = get_buf(fn, args[25], &v[14], 0, i8 * m, "ref");
+        ok = ok && get_buf(fn, args[26], &v[15], 0, d * m, "alpha");
+        ok = ok && PyObject_GetBuffer(args[27], &v[16], PyBUF_C_CONTIGUOUS) == 0;
         if (ok) {
             const int64_t *gs = (const int64_t *)v[16].buf, *ref = (const int64_t *)v[14].buf;
             ng = v[16].len / i8 - 1;
@@ -1537,36 +1563,30 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     }
     if (ok) {
         const double *E = (const double *)v[0].buf, *f0 = (const double *)v[1].buf;
-        const double *nM = (const double *)v[2].buf, *Ml = (const double *)v[3].buf;
+        const int64_t *lp = (const int64_t *)v[2].buf, *li = (const int64_t *)v[3].buf;
+        const double *lv = (const double *)v[17].buf;
         double *G = buf, *h = buf + (size_t)m * nx, *s = h + m, *w = s + m;
         Cone K = {(int)l, (int)nq, q};
         Py_BEGIN_ALLOW_THREADS;
         memcpy(G, v[4].buf, sizeof(double) * m * nx);
-        for (long i = 0; i < m0; i++) { /* -(M E), M's zeros skipped (one nonzero per row) */
-            double *gi = G + i * nx;
-            for (long k = 0; k < nf; k++) {
-                double a = nM[i * nf + k];
-                if (a == 0.0) continue;
-                const double *ek = E + k * ne;
-                for (long j = 0; j < ne; j++) gi[j] += a * ek[j];
+        /* G's first m0 rows -(M E) over M's nonzeros, and h = M_lim (f0, f_min, f_max) with
+         * each row's sum in column order from 0: the sums over the dense rows bit for bit (a
+         * zero entry's product +-0 leaves a sum unchanged, f0 and the limits being finite) */
+        for (long i = 0; i < m0; i++) {
+            double *gi = G + i * nx, t = 0.0;
+            for (int64_t p = lp[i]; p < lp[i + 1]; p++) {
+                long k = (long)li[p];
+                double a = lv[p];
+                if (k < nf) {
+                    const double *ek = E + k * ne;
+                    double na = -a; /* -M: negation is exact */
+                    for (long j = 0; j < ne; j++) gi[j] += na * ek[j];
+                    t += a * f0[k];
+                } else {
+                    t += a * (k == nf ? f_min : f_max);
+                }
             }
-        }
-        const long ld = nf + 2;
-        long i = 0;
-        for (; i + 4 <= m0; i += 4) { /* h = M_lim (f0, f_min, f_max), four rows at a time */
-            double t[4];
-            rows4_dot(Ml + i * ld, ld, f0, nf, t);
-            for (int r = 0; r < 4; r++) {
-                const double *a = Ml + (i + r) * ld;
-                h[i + r] = (t[r] + a[nf] * f_min) + a[nf + 1] * f_max;
-            }
-        }
-        for (; i < m0; i++) { /* each row's sum in column order, as one row at a time */
-            const double *mi = Ml + i * ld;
-            double t = 0.0;
-            for (long k = 0; k < nf; k++) t += mi[k] * f0[k];
-            t += mi[nf] * f_min;
-            h[i] = t + mi[nf + 1] * f_max;
+            h[i] = t;
         }
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
         double *ray_buf = w + work + extra +
@@ -1596,7 +1616,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     free(buf);
     free(iw);
     free(ray_pairs);
-    for (int i = 0; i < 17; i++)
+    for (int i = 0; i < 18; i++)
         if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
     return Py_BuildValue("(iidd)", st, it, fnorm, radius);
@@ -1646,12 +1666,13 @@ static struct PyModuleDef module = {
 
 /* SOLVE_SINGLE_VERSION: 2 since solve_single takes the force components' contacts (owner) and
  * returns the largest contact force norm, 3 since it takes the structured rows (optional) and
- * returns the infeasibility radius; a caller finding an older build (no attribute: 1) does not
+ * returns the infeasibility radius, 4 since it takes M_lim by its nonzeros (lim_ptr, lim_idx,
+ * lim_val) instead of neg_M and M_lim dense; a caller finding an older build (no attribute: 1) does not
  * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
     sg_avx2 = use_avx2();
     PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0 ||
+    if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 4) < 0 ||
                         PyModule_AddIntConstant(mod, "AVX2", sg_avx2) < 0 || sg_add_stamp(mod) < 0)) {
         Py_DECREF(mod);
         return NULL;

@@ -115,11 +115,12 @@ def _attempt_apart(plan: SinglePlan, problem: ForceProblem, W_u):
 #: (tests/test_farkas_ray.py). Measured on the power grasp: see docs/performance.md.
 FUSED = True
 #: Whether the compiled ``solve_single`` is there (see :data:`_SOLVE_ROWS`) and takes the
-#: structured rows and returns the infeasibility radius (``SOLVE_SINGLE_VERSION`` 3: a build
-#: older than that is not called; its programs are solved by :func:`_attempt_apart`).
+#: structured rows, returns the infeasibility radius and takes ``M_lim`` by its nonzeros
+#: (``SOLVE_SINGLE_VERSION`` 4: a build older than that is not called; its programs are solved
+#: by :func:`_attempt_apart`).
 _SOLVE_SINGLE = (
     getattr(_ipm, "solve_single", None) is not None
-    and getattr(_ipm, "SOLVE_SINGLE_VERSION", 1) >= 3
+    and getattr(_ipm, "SOLVE_SINGLE_VERSION", 1) >= 4
 )
 #: Solve the reduced f2 program without ``f_max`` cones on its structured rows in the fused
 #: call where the plan has them (:data:`.single_program.FUSED_ROWS_FROM` contacts and more)
@@ -151,7 +152,7 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
         tail[0] = math.sqrt(float(d @ d))
     st, it, fnorm, radius = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
         E, f0,
-        plan.neg_M, plan.M_lim, plan.G_fixed,  # pyright: ignore[reportArgumentType]  # with M
+        *plan.lim_csr, plan.G_fixed,  # pyright: ignore[reportArgumentType,reportOptionalIterable]
         plan.cvec, plan.q, plan.spec, x, z, f, out,
         tail,  # pyright: ignore[reportArgumentType]  # with M
         m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,

@@ -52,7 +52,9 @@ class SinglePlan:
     the contact of each component of ``f`` that is a force, -1 for the others (soft fingers'
     ``m_n``), for the compiled largest ``||f_i||``; ``fused_rows`` ``rows`` of the reduced f2
     program without ``f_max`` cones from :data:`FUSED_ROWS_FROM` contacts, for the fused
-    ``solve_single`` (None otherwise).
+    ``solve_single`` (None otherwise); ``lim_csr`` ``M_lim``'s nonzeros (:func:`_nonzeros`,
+    with ``M``), which the fused call reads instead of ``neg_M`` and ``M_lim`` (a row of ``M``
+    has one or two nonzeros: the dense scan was O(m c) per call).
     """
 
     cost: Cost
@@ -88,6 +90,7 @@ class SinglePlan:
     zero_tail: np.ndarray | None = None
     f_owner: np.ndarray | None = None
     fused_rows: tuple | None = None
+    lim_csr: tuple | None = None
 
 
 @functools.lru_cache(maxsize=512)
@@ -157,6 +160,7 @@ def single_plan(
     cvec[e] = 1.0
     M = np.concatenate([M_orth, M_soc]) if n_tau == 0 and cost in (Cost.F2, Cost.FINF) else None
     n_csoc = sum(kind != NONNEG for kind, _ in cones.cone_blocks())
+    M_lim = None if M is None else _with_limits(M, n_fmin, k, fmax_rows)
     return SinglePlan(
         cost=cost,
         e=e,
@@ -180,7 +184,8 @@ def single_plan(
         neg_col=-col,
         n_contact_soc=n_csoc,
         fmax_socs=slice(n_csoc, n_csoc + (k if has_f_max else 0)),
-        M_lim=None if M is None else _with_limits(M, n_fmin, k, fmax_rows),
+        M_lim=M_lim,
+        lim_csr=None if M_lim is None else _nonzeros(M_lim),
         tail=tail,
         G_fixed=None if M is None else _fixed_part(col, tail, e),
         rows=_structured_rows(M, col, cones, e)
@@ -284,6 +289,17 @@ def _with_limits(M: np.ndarray, n_fmin: int, k: int, fmax_rows: list) -> np.ndar
     out[n_fmin + np.arange(k), -2] = -1.0
     out[np.asarray(fmax_rows, dtype=int), -1] = 1.0
     return out
+
+
+def _nonzeros(A: np.ndarray) -> tuple:
+    """``(ptr (m + 1,), idx (nnz,) int64, val (nnz,))``: ``A``'s nonzeros row by row in
+    increasing columns (CSR), read-only, for the compiled ``solve_single``."""
+    rows, idx = np.nonzero(A)  # row-major order: columns increasing within a row
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=A.shape[0]))])
+    return tuple(
+        _read_only(np.ascontiguousarray(a))
+        for a in (ptr.astype(np.int64), idx.astype(np.int64), A[rows, idx])
+    )
 
 
 def _soc_rows(l: int, q: np.ndarray):
