@@ -17,6 +17,7 @@ from typing import cast
 import numpy as np
 
 from ..errors import GraspFileError, InputError
+from ..io.dirlock import lock_directory
 from ..io.grasp_file import (
     load_grasp_file,
 )
@@ -107,6 +108,13 @@ class PlanResult:
     def candidates(self):
         """Every evaluated candidate as a pandas DataFrame (:func:`.store.read_candidates`)."""
         return read_candidates(self.out)
+
+
+#: What a run started in a directory another run holds is told to do.
+BUSY = (
+    "wait for it to end, or stop it and pass --resume (a stopped run's lock ends with its "
+    "process); or choose another --out"
+)
 
 
 def default_restarts(budget: int) -> int:
@@ -241,7 +249,8 @@ def plan_grasps(
         Candidate evaluations in all.
     seed : int
     out : path, optional
-        Output directory (a temporary one if omitted).
+        Output directory (a temporary one if omitted), locked for the run
+        (:mod:`synergrasp.io.dirlock`: another run in it raises :class:`InputError`).
     method : {"cma", "random"}
     restarts : int, optional
         Default :func:`default_restarts`.
@@ -285,23 +294,24 @@ def plan_grasps(
         "restarts": int(restarts),
         "seed": int(seed),
     }
-    out = prepare(out, manifest, resume)
-    rep = run_search(
-        problem,
-        out,
-        method,
-        int(budget),
-        int(restarts),
-        int(seed),
-        workers,
-        scheduler,
-        progress,
-        client,
-    )
-    t_rank = time.perf_counter()
+    with lock_directory(out, "plan", BUSY):  # one run per directory (io.dirlock)
+        out = prepare(out, manifest, resume)
+        rep = run_search(
+            problem,
+            out,
+            method,
+            int(budget),
+            int(restarts),
+            int(seed),
+            workers,
+            scheduler,
+            progress,
+            client,
+        )
+        t_rank = time.perf_counter()
+        accepted = cast(Tally, rep.tally).accepted()
+        best = _rank_and_write(problem, gf, Path(grasp).parent, accepted, out, n_best)
     tally = cast(Tally, rep.tally)
-    accepted = tally.accepted()
-    best = _rank_and_write(problem, gf, Path(grasp).parent, accepted, out, n_best)
     q = problem.quality
     return PlanResult(
         out,

@@ -101,12 +101,14 @@ def digest(manifest: dict) -> str:
 
 
 def prepare(out, manifest: dict, resume: bool) -> Path:
-    """Create or check ``out``: a new run needs a fresh directory, ``resume`` the same run."""
+    """Create or check ``out``: a new run needs a fresh directory, ``resume`` the same run.
+    Call it holding ``out``'s lock (:func:`~synergrasp.io.dirlock.lock_directory`): it removes
+    the temporaries a killed run left, which a live run's would be."""
     out = Path(out)
     cand = out / "candidates"
     cand.mkdir(parents=True, exist_ok=True)
-    for p in cand.iterdir():  # temporaries of a killed run
-        if p.name.startswith(".") and p.name.endswith(".tmp"):
+    for p in [*cand.iterdir(), *out.iterdir()]:  # temporaries of a killed run
+        if p.name.startswith(".") and p.name.endswith(".tmp") and p.is_file():
             p.unlink()
     manifest = {**manifest, "format": FORMAT, "synergrasp": __version__}
     manifest["digest"] = digest({k: v for k, v in manifest.items() if k != "synergrasp"})

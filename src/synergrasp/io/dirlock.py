@@ -1,0 +1,86 @@
+"""One run at a time per output directory: an exclusive lock on a hidden file in it.
+
+A run that writes into a directory (the planner's ``--out``) holds ``DIR/.synergrasp.lock``
+locked (``fcntl.flock``, exclusive, not waiting) from before it touches the directory until it
+returns. A second run started in the same directory, with or without ``--resume``, then stops
+at once with the first one's process id instead of deleting the first one's temporary files
+mid-write or writing the same files beside it; only the run holding the lock removes the
+temporaries a killed run left (:func:`synergrasp.plan.store.prepare`).
+
+Why ``flock`` and not a pid file: the kernel releases the lock when the process holding it
+ends, however it ends (an exception, SIGKILL, a power cut), so a crashed run never blocks its
+own ``--resume``, and no stale pid has to be judged alive or dead (a pid is reused). The file
+itself stays (its content is the last holder's pid, for the message) and is locked again by
+the next run: it is never deleted, because a run could otherwise lock a file another has just
+unlinked while a third creates and locks a new one. The descriptor is not inherited by child
+processes (``os.open``'s default since Python 3.4, PEP 446), so a Dask worker the run started
+cannot keep the directory locked after the run is gone. ``flock`` is per open file: two runs in
+one process (two threads, two calls) exclude each other too. Where ``fcntl`` does not exist
+(Windows) no lock is taken.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ..errors import InputError
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover (Windows: no flock; the directory is not locked)
+    fcntl = None
+
+#: The lock file's name in the directory (hidden: Parquet readers and globs skip it).
+LOCK_NAME = ".synergrasp.lock"
+
+
+class DirectoryLock:
+    """A held :func:`lock_directory` lock; :meth:`release` (or the ``with`` block's end) frees it."""
+
+    def __init__(self, fd: int | None, path: Path):
+        self._fd, self.path = fd, path
+
+    def release(self) -> None:
+        """Unlock and close (closing releases a ``flock``); a second call does nothing."""
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            os.close(fd)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _holder(fd: int) -> str:
+    """The pid the holder wrote into the lock file ("unknown" while it is being written)."""
+    text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+    return text if text.isdigit() else "unknown"
+
+
+def lock_directory(out, who: str, hint: str) -> DirectoryLock:
+    """Create ``out`` if needed and lock it for this process, or raise :class:`InputError`
+    ``"<who>: <out> is in use by another run (pid N); <hint>"`` if another run holds it."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / LOCK_NAME
+    if fcntl is None:  # pragma: no cover
+        return DirectoryLock(None, path)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        pid = _holder(fd)
+        os.close(fd)
+        raise InputError(f"{who}: {out} is in use by another run (pid {pid}); {hint}") from None
+    except OSError as exc:  # e.g. ENOLCK: a file system without locks
+        os.close(fd)
+        raise InputError(
+            f"{who}: cannot lock {path} ({exc.strerror}); choose an output directory on a "
+            "local disk"
+        ) from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return DirectoryLock(fd, path)
