@@ -149,3 +149,99 @@ def test_the_cli_refuses_a_live_runs_directory_and_resumes_a_killed_one(tmp_path
     text = capsys.readouterr().out
     assert f"plan cma: 48 candidates ({48 - first} evaluated now, {first} read back)" in text
     assert _tmps(out) == [] and len(read_candidates(out)) == 48
+
+
+@pytest.fixture(scope="module")
+def threads_client():
+    """A Dask cluster of two single-threaded workers in this process (threads): a patched
+    function of plan.cluster is the one the workers call."""
+    pytest.importorskip("distributed")
+    from dask.distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as c,
+    ):
+        yield c
+
+
+def test_a_failed_dask_task_keeps_every_other_tasks_finished_generations(
+    threads_client, tmp_path, monkeypatch
+):
+    """Four restarts on two workers (groups {0, 2} and {1, 3}, four rounds per task); the
+    objective fails for restart 1's generation 2, in group 1's first task, while group 0's
+    second task is in flight (the two wait for each other; group 0's then goes on for 1 s). The run raises that error,
+    noted with the group; every generation another task evaluated is on disk (group 0's task
+    in flight is waited for and written); the failed task's own rounds are not. A resume then evaluates only what is missing and gives the uninterrupted run's table."""
+    import numpy as np
+
+    from synergrasp.plan import cluster
+    from synergrasp.plan.store import stored_generations
+
+    real, completed, waited = cluster.evaluate_round, [], []
+    started, failing = threading.Event(), threading.Event()
+
+    def flaky(problem, Us, method, keys):
+        if (1, 2) in keys:  # fails once group 0's second task is running
+            waited.append(started.wait(60))
+            failing.set()
+            raise RuntimeError("objective failed for restart 1")
+        if (0, 4) in keys:  # group 0's second task goes on past the failure (by 1 s)
+            started.set()
+            waited.append(failing.wait(60))
+            time.sleep(1.0)
+        done = real(problem, Us, method, keys)
+        completed.extend(keys)
+        return done
+
+    monkeypatch.setattr(cluster, "evaluate_round", flaky)
+    kw = {"budget": 192, "seed": 3, "restarts": 4, "n_best": 1}
+    out = tmp_path / "d"
+    with pytest.raises(RuntimeError, match="objective failed for restart 1") as info:
+        plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=out, client=threads_client, **kw)
+    assert info.value.__notes__ == [
+        "plan: the Dask task of group 1 of 2 (restarts 1, 3) failed; the generations every "
+        "other task finished are written, so --resume evaluates only the rest"
+    ]
+    assert waited == [True, True]
+    others = {(r, g) for r in (0, 2) for g in range(6)}  # 48 each: 6 generations of 8 (d = 5)
+    assert set(completed) == others | {(1, 0), (1, 1), (3, 0), (3, 1)}  # the failed task's too
+    assert stored_generations(out) == others
+    on_disk = len(read_candidates(out))
+    monkeypatch.setattr(cluster, "evaluate_round", real)
+    again = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=out, resume=True, **kw)
+    assert (again.evaluated, again.replayed) == (192 - on_disk, on_disk)
+    ref = plan_grasps(TEMPLATE, SPHERE, 2, "barrier", out=tmp_path / "ref", **kw)
+    da, dr = read_candidates(again.out), read_candidates(ref.out)
+    np.testing.assert_array_equal(np.stack(da["u"]), np.stack(dr["u"]))
+    np.testing.assert_allclose(da["loss"], dr["loss"], rtol=1e-9)
+    assert list(da["status"]) == list(dr["status"]) and again.reasons == ref.reasons
+
+
+def test_the_cli_puts_an_errors_notes_on_its_one_line(tmp_path, monkeypatch, capsys):
+    """An error of purpose raised with notes (here the search's InputError, with the note that
+    writing the files failed too; on a cluster the note naming the failed group) is one line
+    on stderr, notes after the message, exit 2."""
+    from synergrasp.plan import search
+
+    def no_disk(table, path):
+        raise OSError(28, "No space left on device")
+
+    real, calls = search.evaluate_round, []
+
+    def second_fails(*args, **kwargs):  # the first round's file is queued (and fails)
+        calls.append(1)
+        if len(calls) == 2:
+            raise InputError("--resume: restart 0 generation 1 on disk is not what ...")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(store_mod, "_write_table", no_disk)
+    monkeypatch.setattr(search, "evaluate_round", second_fails)
+    args = ["plan", str(TEMPLATE), "--object", SPHERE, "--synergies", "2", "--budget", "24"]
+    assert main([*args, "--restarts", "1", "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == (
+        "synergrasp: error: --resume: restart 0 generation 1 on disk is not what ...; also, "
+        "writing the candidate files failed: OSError: [Errno 28] No space left on device\n"
+    )

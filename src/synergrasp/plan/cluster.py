@@ -17,7 +17,10 @@ The optimisers' arithmetic is the same wherever it runs (the same NumPy, one thr
 run asks the same candidates on a cluster as in this process (``tests/test_plan_run.py``); losses
 agree to round-off (:mod:`.search`). A killed run loses the rounds in flight (at most
 :data:`ROUNDS` per group) and those queued for the disk
-(:attr:`~.store.GenerationWriter.BACKLOG`); ``--resume`` evaluates them again. A generation
+(:attr:`~.store.GenerationWriter.BACKLOG`); ``--resume`` evaluates them again. When a task
+raises (an evaluation's error, a worker lost for good), no task is sent any more, the tasks in
+flight are waited for and their rounds written, and then the error is raised with a note
+naming the group: only the failed task's own rounds are evaluated again on ``--resume``. A generation
 already on disk is never evaluated twice: a task stops advancing a restart whose next
 generation is stored (this process replays it).
 """
@@ -122,12 +125,35 @@ def run_groups(
 
     for g in range(n_groups):
         submit(g)
+    failed: list = []  # (group, error) of the tasks that raised
     for fut in ac:
         g = futures.pop(fut)
-        group, results = fut.result()
-        fut.release()
+        try:
+            group, results = fut.result()
+        except Exception as exc:  # the others in flight still finish and are kept
+            failed.append((g, exc))
+            continue
+        finally:
+            fut.release()
         for i, st in zip(groups[g], group, strict=True):
             states[i] = st
-        submit(g)  # the group's next task goes out before this one's files
+        if not failed:
+            submit(g)  # the group's next task goes out before this one's files
         for keys, done in results:
             record(keys, done)
+    if failed:
+        raise _failure(failed, groups, states)
+
+
+def _failure(failed: list, groups: list, states: list) -> Exception:
+    """The first failed task's error, with a note naming its group (0-based, as restart ``r``
+    is in group ``r mod n``) and its restarts, and any other group that failed."""
+    g, exc = failed[0]
+    restarts = ", ".join(str(states[i].restart) for i in groups[g])
+    others = "".join(f"; group {h} failed too ({type(e).__name__}: {e})" for h, e in failed[1:])
+    exc.add_note(
+        f"plan: the Dask task of group {g} of {len(groups)} (restarts {restarts}) failed{others}; "
+        "the generations every other task finished are written, so --resume evaluates only "
+        "the rest"
+    )
+    return exc
