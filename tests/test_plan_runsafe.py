@@ -245,3 +245,44 @@ def test_the_cli_puts_an_errors_notes_on_its_one_line(tmp_path, monkeypatch, cap
         "synergrasp: error: --resume: restart 0 generation 1 on disk is not what ...; also, "
         "writing the candidate files failed: OSError: [Errno 28] No space left on device\n"
     )
+
+
+def test_a_dask_tasks_result_pickles_to_the_bytes_of_what_it_holds():
+    """plan.cluster.advance on group 0 of 8 restarts on 2 workers (4 restarts, 4 rounds of 4
+    generations of 8): the task pickled (protocol 5, out-of-band buffers counted, as Dask
+    sends it) is at most 1.1 times what it holds: its rows' bytes (Table.nbytes) and the
+    restarts and the rounds' summaries pickled alone; its table at most 1.1 times its rows.
+    Before, each generation's rows were a slice of its round's table and pickled the round's
+    whole buffers (benchmarks/bench_plan_task_bytes.py: 4.7 times the rows). The rounds
+    unpacked in the driver are the rounds' rows: their keys' restarts and generations, row
+    for row, in order."""
+    import pickle
+
+    import numpy as np
+
+    from synergrasp.plan import cluster
+    from synergrasp.plan.planner import make_problem
+    from synergrasp.plan.search import Restart
+
+    def sent(obj) -> int:
+        frames: list = []
+        head = pickle.dumps(obj, protocol=5, buffer_callback=frames.append)
+        return len(head) + sum(memoryview(f).nbytes for f in frames)
+
+    problem, _, _ = make_problem(TEMPLATE, SPHERE, 2, "barrier")
+    assert problem.space.dim == 5  # generations of 8
+    group = [Restart("cma", 5, 0, r, 600) for r in range(0, 8, 2)]
+    task = cluster.advance(problem, group, "cma", 4, set())
+    assert len(task.rounds) == 4 and task.table.num_rows == 4 * 4 * 8
+    held = task.table.nbytes + sent(task.group) + sent(task.rounds)
+    assert sent(task) <= 1.1 * held
+    assert sent(task.table) <= 1.1 * task.table.nbytes
+    back = pickle.loads(pickle.dumps(task, protocol=5))
+    for g, r in enumerate(back.unpacked()):
+        assert r.keys == [(restart, g) for restart in (0, 2, 4, 6)]
+        want = np.repeat(np.array(r.keys), [len(e.losses) for e in r.generations], axis=0)
+        got = np.column_stack([r.table.column("restart"), r.table.column("generation")])
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(
+            r.table.column("loss").to_numpy(), np.concatenate([e.losses for e in r.generations])
+        )

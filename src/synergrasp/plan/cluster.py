@@ -4,8 +4,8 @@ The restarts are dealt into one group per worker thread (restart ``r`` into grou
 ``r mod n_groups``). A task (:func:`advance`) takes a group's restarts (their optimisers,
 pickled: about 12 kB each) and runs :data:`ROUNDS` rounds on the worker: ask each restart's
 next generation, evaluate them as one batch (:func:`evaluate_round`), tell each restart its
-losses; it sends back the advanced restarts and each round's losses and Parquet tables,
-never the grasp models. This process writes the files, tallies the
+losses; it sends back the advanced restarts and each round's losses and rows (one Parquet
+table for the task: :class:`Task`), never the grasp models. This process writes the files, tallies the
 candidates and sends the group its next task, so the workers need no shared disk and wait on
 this process once per :data:`ROUNDS` rounds instead of once per round. Measured on the
 2-core machine (paradigmatic sphere, budget 4800, 8 restarts on 2 workers, under the other
@@ -43,37 +43,79 @@ ROUNDS = 4
 
 @dataclass(frozen=True)
 class Evaluated:
-    """One generation as :func:`evaluate_round` returns it: the losses (m,), the Parquet
-    table (a slice of :func:`~.table.round_table`'s), and the statuses and accepted rows
+    """One generation of a round: the losses (m,), the statuses and the accepted rows
     (:func:`~.table.summary`)."""
 
     losses: np.ndarray
-    table: object
     statuses: list
     ok: list
 
 
-def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> list[Evaluated]:
+@dataclass(frozen=True)
+class Round:
+    """A round as :func:`evaluate_round` returns it: the (restart, generation) ``keys``, their
+    :class:`Evaluated` in the same order, and one Parquet table of all their rows, generation
+    after generation (:func:`~.table.round_table`; None in a :class:`Task`, which holds its
+    rounds' rows as one table)."""
+
+    keys: list
+    generations: list
+    table: object = None
+
+
+@dataclass(frozen=True)
+class Task:
+    """What a task (:func:`advance`) sends back: the advanced restarts, its rounds (without
+    their tables) and every round's rows as one table, round after round.
+
+    One table for the task, not one per round or per generation: a pyarrow slice pickles
+    the whole buffers it points into (each generation's slice of a round's table carried the
+    round's columns: 4.8 times the bytes of its rows with four restarts per group), and each
+    table pickles its schema and column types (about 3 kB for the 21 columns, 19 % on a
+    round of 32 rows). ``benchmarks/bench_plan_task_bytes.py`` prints the bytes."""
+
+    group: list
+    rounds: list
+    table: object = None
+
+    def unpacked(self) -> list[Round]:
+        """The rounds with their tables: zero-copy slices of :attr:`table` (in this process,
+        not pickled again)."""
+        out, start = [], 0
+        for r in self.rounds:
+            n = sum(len(e.losses) for e in r.generations)
+            out.append(Round(r.keys, r.generations, self.table.slice(start, n)))
+            start += n
+        return out
+
+
+def evaluate_round(problem: PlanProblem, Us, method: str, keys) -> Round:
     """The generations ``Us`` of the (restart, generation) ``keys`` evaluated as one batch
-    (:func:`~.evaluate.evaluate_generations`), each turned into its table (a slice of the
-    round's, :func:`~.table.round_table`) and summary where it was evaluated."""
+    (:func:`~.evaluate.evaluate_generations`), their table (:func:`~.table.round_table`) and
+    each one's summary, where it was evaluated."""
     gens = evaluate_generations(problem, Us)
     table = round_table(gens, problem, method, keys)
-    out, start = [], 0
-    for (r, g), evs in zip(keys, gens, strict=True):
-        part = table.slice(start, len(evs))  # zero-copy: the writer joins them again
-        start += len(evs)
-        out.append(Evaluated(np.array([ev.loss for ev in evs]), part, *summary(evs, r, g)))
-    return out
+    done = [
+        Evaluated(np.array([ev.loss for ev in evs]), *summary(evs, r, g))
+        for (r, g), evs in zip(keys, gens, strict=True)
+    ]
+    return Round(keys, done, table)
 
 
-def advance(problem: PlanProblem, group: list, method: str, rounds: int, stored):
+def pack(group: list, rounds: list[Round]) -> Task:
+    """A :class:`Task` of ``rounds``: their tables concatenated into one of fresh buffers."""
+    import pyarrow as pa
+
+    table = pa.concat_tables([r.table for r in rounds]).combine_chunks() if rounds else None
+    return Task(group, [Round(r.keys, r.generations) for r in rounds], table)
+
+
+def advance(problem: PlanProblem, group: list, method: str, rounds: int, stored) -> Task:
     """Up to ``rounds`` rounds of a group of restarts (:class:`~.search.Restart`, each told
     every generation asked so far): ask each restart's next generation, evaluate them as one
     batch, tell. A restart goes on while its budget lasts and its next generation is not in
     ``stored`` (the (restart, generation) on disk: this process replays those). Returns the
-    advanced restarts and, per round, the (restart, generation) keys and their
-    :class:`Evaluated`.
+    advanced restarts and the rounds (:class:`Task`).
 
     A generation is asked and told in one process: pycma keys its archive of the asked
     solutions (from which ``tell`` takes each one's genotype, and the elitist its own) by
@@ -91,10 +133,10 @@ def advance(problem: PlanProblem, group: list, method: str, rounds: int, stored)
             break
         keys = [(st.restart, st.generation) for st, _ in asks]
         done = evaluate_round(problem, [U for _, U in asks], method, keys)
-        for (st, U), e in zip(asks, done, strict=True):
+        for (st, U), e in zip(asks, done.generations, strict=True):
             st.tell(U, e.losses)
-        results.append((keys, done))
-    return group, results
+        results.append(done)
+    return pack(group, results)
 
 
 def run_groups(
@@ -102,7 +144,7 @@ def run_groups(
 ) -> None:
     """Run the restarts ``states`` on ``client``'s cluster (module docstring):
     ``replay(st, ask=False)`` tells a restart the stored generations it has next;
-    ``record(keys, done)`` queues a round's files and tallies it. ``states`` is updated in
+    ``record(done)`` queues a :class:`Round`'s file and tallies it. ``states`` is updated in
     place with the advanced restarts."""
     from dask.distributed import as_completed
 
@@ -129,18 +171,18 @@ def run_groups(
     for fut in ac:
         g = futures.pop(fut)
         try:
-            group, results = fut.result()
+            task = fut.result()
         except Exception as exc:  # the others in flight still finish and are kept
             failed.append((g, exc))
             continue
         finally:
             fut.release()
-        for i, st in zip(groups[g], group, strict=True):
+        for i, st in zip(groups[g], task.group, strict=True):
             states[i] = st
         if not failed:
             submit(g)  # the group's next task goes out before this one's files
-        for keys, done in results:
-            record(keys, done)
+        for done in task.unpacked():
+            record(done)
     if failed:
         raise _failure(failed, groups, states)
 

@@ -111,7 +111,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .cluster import Evaluated, dask_client, evaluate_round, run_groups
+from .cluster import Round, dask_client, evaluate_round, run_groups
 from .evaluate import REJECT, PlanProblem
 from .store import GenerationWriter, Stored, Tally
 
@@ -312,10 +312,10 @@ def run_search(
             bar.update(len(U_s))
         return None if st.done or not ask else st.ask()
 
-    def record(keys, done: list[Evaluated]) -> None:
-        """Queue a round's files (written while the search goes on) and tally it."""
-        writer.submit_tables([(r, g, e.table) for (r, g), e in zip(keys, done, strict=True)])
-        for (r, g), e in zip(keys, done, strict=True):
+    def record(done: Round) -> None:
+        """Queue a round's file (written while the search goes on) and tally it."""
+        writer.submit_tables([(*done.keys[0], done.table)])
+        for (r, g), e in zip(done.keys, done.generations, strict=True):
             tally.add(r, g, e.statuses, e.ok)
             counts["evaluated"] += len(e.losses)
             bar.update(len(e.losses))
@@ -332,9 +332,9 @@ def run_search(
             while asks := [(st, U) for st in states if (U := replay(st)) is not None]:
                 keys = [(st.restart, st.generation) for st, _ in asks]
                 done = evaluate_round(problem, [U for _, U in asks], method, keys)
-                for (st, U), e in zip(asks, done, strict=True):
+                for (st, U), e in zip(asks, done.generations, strict=True):
                     st.tell(U, e.losses)
-                record(keys, done)
+                record(done)
         else:
             run_groups(client, problem, states, method, stored, replay, record)
     except BaseException as exc:  # the search's own error stays the one raised

@@ -12,8 +12,8 @@ beside it, fsynced and renamed (as the sweep's chunks,
 Directories of earlier versions, one ``gen-R-G.parquet`` per generation, read and resume the
 same way (:class:`Stored` indexes both; a resumed run writes round files beside them).
 
-The search hands each round's tables (:func:`.table.round_table`'s slices, one per
-generation) to a :class:`GenerationWriter`, which leaves their concatenation, the encoding,
+The search hands each round's table (:func:`.table.round_table`'s, or a Dask task's slice of
+one) to a :class:`GenerationWriter`, which leaves the encoding,
 the fsyncs and the rename to one background thread, in order, while the next round is
 evaluated (pyarrow encodes without holding the interpreter, and an fsync waits on the disk,
 not the processor); a file still appears only once it is on disk. One file per round instead
@@ -198,8 +198,8 @@ def write_generation(out: Path, restart: int, generation: int, rows: list[dict])
 
 class GenerationWriter:
     """The rounds' files (:func:`round_name`) written on one background thread in the order
-    of the submits; the generations' tables are built by the caller (the search's
-    :func:`.table.round_table` slices, or :func:`table_of` in :meth:`submit`: that holds the
+    of the submits; the tables are built by the caller (the search's
+    :func:`.table.round_table`, or :func:`table_of` in :meth:`submit`: that holds the
     interpreter; the concatenation, encoding, fsyncs and rename do not).
 
     The search goes on while the files are written, at most :data:`BACKLOG` submits (each a
