@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class Round:
 
     keys: list
     generations: list
-    table: object = None
+    table: Any = None
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ class Task:
 
     group: list
     rounds: list
-    table: object = None
+    table: Any = None
 
     def unpacked(self) -> list[Round]:
         """The rounds with their tables: zero-copy slices of :attr:`table` (in this process,
