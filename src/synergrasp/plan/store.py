@@ -12,8 +12,8 @@ beside it, fsynced and renamed (as the sweep's chunks,
 Directories of earlier versions, one ``gen-R-G.parquet`` per generation, read and resume the
 same way (:class:`Stored` indexes both; a resumed run writes round files beside them).
 
-The search hands each round's tables (:func:`.table.round_table`'s slices, one per
-generation) to a :class:`GenerationWriter`, which leaves their concatenation, the encoding,
+The search hands each round's table (:func:`.table.round_table`'s, or a Dask task's slice of
+one) to a :class:`GenerationWriter`, which leaves the encoding,
 the fsyncs and the rename to one background thread, in order, while the next round is
 evaluated (pyarrow encodes without holding the interpreter, and an fsync waits on the disk,
 not the processor); a file still appears only once it is on disk. One file per round instead
@@ -101,12 +101,14 @@ def digest(manifest: dict) -> str:
 
 
 def prepare(out, manifest: dict, resume: bool) -> Path:
-    """Create or check ``out``: a new run needs a fresh directory, ``resume`` the same run."""
+    """Create or check ``out``: a new run needs a fresh directory, ``resume`` the same run.
+    Call it holding ``out``'s lock (:func:`~synergrasp.io.dirlock.lock_directory`): it removes
+    the temporaries a killed run left, which a live run's would be."""
     out = Path(out)
     cand = out / "candidates"
     cand.mkdir(parents=True, exist_ok=True)
-    for p in cand.iterdir():  # temporaries of a killed run
-        if p.name.startswith(".") and p.name.endswith(".tmp"):
+    for p in [*cand.iterdir(), *out.iterdir()]:  # temporaries of a killed run
+        if p.name.startswith(".") and p.name.endswith(".tmp") and p.is_file():
             p.unlink()
     manifest = {**manifest, "format": FORMAT, "synergrasp": __version__}
     manifest["digest"] = digest({k: v for k, v in manifest.items() if k != "synergrasp"})
@@ -196,8 +198,8 @@ def write_generation(out: Path, restart: int, generation: int, rows: list[dict])
 
 class GenerationWriter:
     """The rounds' files (:func:`round_name`) written on one background thread in the order
-    of the submits; the generations' tables are built by the caller (the search's
-    :func:`.table.round_table` slices, or :func:`table_of` in :meth:`submit`: that holds the
+    of the submits; the tables are built by the caller (the search's
+    :func:`.table.round_table`, or :func:`table_of` in :meth:`submit`: that holds the
     interpreter; the concatenation, encoding, fsyncs and rename do not).
 
     The search goes on while the files are written, at most :data:`BACKLOG` submits (each a
