@@ -230,7 +230,7 @@ def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
         run_sweep(sw, out, progress=False)
     rep = run_sweep(sw, out, resume=True, progress=False)
     assert rep.skipped == len(done) and rep.ran == n_chunks - len(done)
-    assert not list(out.glob(".*"))
+    assert not list(out.glob(".*"))  # no temporaries left (the lock lies beside out)
     res = read_results(out)
     assert res["problem"].is_unique and sorted(res["chunk"].unique()) == list(range(n_chunks))
     _frames_equal(res, ref)
@@ -261,3 +261,29 @@ def test_reading_a_directory_without_chunks(tmp_path):
         f"{tmp_path}: expected finished chunk files (chunk-*.parquet), got none; run the sweep "
         "into this directory first (synergrasp sweep SWEEP.toml --out DIR [--resume])"
     )
+
+
+def test_a_second_sweep_in_a_live_runs_directory_stops_and_touches_nothing(tmp_path):
+    """A sweep started in the ``--out`` of a live run (its lock held, as ``run_sweep`` holds it),
+    with or without ``--resume``, stops with the holder's pid and leaves the live run's
+    temporary alone (before the lock, ``prepare_output`` deleted it before checking anything);
+    once the lock is gone, a resume removes it and runs."""
+    from synergrasp.io.dirlock import lock_directory
+    from synergrasp.sweep.run import BUSY
+
+    sw = load_sweep(_write(tmp_path, SMALL))
+    out = tmp_path / "out"
+    live = lock_directory(out, "sweep", BUSY, beside=True)
+    assert live.path == tmp_path / ".out.synergrasp.lock"  # not in the dataset's directory
+    tmp = out / ".chunk-000000.parquet.4242.tmp"
+    tmp.write_bytes(b"PAR1 being written")
+    msg = f"sweep: {out} is in use by another run (pid {os.getpid()}); {BUSY}"
+    for resume in (False, True):
+        with pytest.raises(InputError) as err:
+            run_sweep(sw, out, resume=resume, progress=False)
+        assert str(err.value) == msg
+        assert tmp.read_bytes() == b"PAR1 being written"
+        assert not list(out.glob("chunk-*.parquet"))
+    live.release()
+    rep = run_sweep(sw, out, resume=True, progress=False)
+    assert rep.ran == sw.chunk_bounds().size - 1 and not tmp.exists()

@@ -60,12 +60,16 @@ def _holder(fd: int) -> str:
     return text if text.isdigit() else "unknown"
 
 
-def lock_directory(out, who: str, hint: str) -> DirectoryLock:
+def lock_directory(out, who: str, hint: str, beside: bool = False) -> DirectoryLock:
     """Create ``out`` if needed and lock it for this process, or raise :class:`InputError`
-    ``"<who>: <out> is in use by another run (pid N); <hint>"`` if another run holds it."""
+    ``"<who>: <out> is in use by another run (pid N); <hint>"`` if another run holds it.
+
+    ``beside``: the lock file is ``.<name>.synergrasp.lock`` in ``out``'s parent instead of
+    :data:`LOCK_NAME` in ``out``, for a directory that is itself a dataset read whole (a
+    sweep's chunks: polars reads every file of a directory, hidden ones too)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / LOCK_NAME
+    path = out.resolve().parent / f".{out.resolve().name}{LOCK_NAME}" if beside else out / LOCK_NAME
     if fcntl is None:  # pragma: no cover
         return DirectoryLock(None, path)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)

@@ -38,6 +38,7 @@ from .._dask import dask_client
 from .._version import __version__
 from ..errors import InputError
 from ..io.atomic import atomic_write_bytes
+from ..io.dirlock import lock_directory
 from ..io.sweep_file import Sweep
 from .chunk import run_chunk
 
@@ -94,8 +95,17 @@ def read_manifest(out) -> dict | None:
         ) from None
 
 
+#: The hint of the error a sweep started in a live run's ``--out`` stops with (io.dirlock).
+BUSY = (
+    "wait for it to end, or stop it and pass --resume (a stopped run's lock ends with its "
+    "process); or choose another --out"
+)
+
+
 def prepare_output(sweep: Sweep, out, resume: bool) -> tuple[Path, set[int]]:
-    """Create or check the output directory; returns it and the chunks already finished."""
+    """Create or check the output directory; returns it and the chunks already finished.
+    Called with the directory locked (:func:`run_sweep`): the temporaries it removes are a
+    killed run's, never a live one's."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for p in out.iterdir():  # temporaries of a killed run
@@ -178,6 +188,13 @@ def run_sweep(
     """
     if workers is not None and workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
+    # one run per directory (io.dirlock); the lock lies beside it: the directory is the dataset
+    with lock_directory(out, "sweep", BUSY, beside=True):
+        return _run_locked(sweep, out, workers, scheduler, resume, progress, client)
+
+
+def _run_locked(sweep: Sweep, out, workers, scheduler, resume, progress, client) -> RunReport:
+    """:func:`run_sweep` with ``out`` locked."""
     out, done = prepare_output(sweep, out, resume)
     manifest = manifest_for(sweep)
     bounds = sweep.chunk_bounds()
