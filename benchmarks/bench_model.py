@@ -1,6 +1,7 @@
 """Building the grasp model (FK, G, J, K, E_s): the stacked builders beside the reference path.
 
     PYTHONPATH=src python benchmarks/bench_model.py [--repeat N] [--postures B]
+    PYTHONPATH=src python benchmarks/bench_model.py --growth --contacts 6,20,30,40,50,60
 
 Every figure is printed beside its baseline measured in the same run, and the ratio
 (baseline / figure: > 1 means the new path is faster). Times are wall-clock medians.
@@ -25,7 +26,8 @@ Every figure is printed beside its baseline measured in the same run, and the ra
     c = 3..30 hard-finger contacts on a hand of ceil(c / 2) fingers x 3 joints (30 joints at
     20 contacts, as in the issue), one model build each: ``grasp_model`` and the reference
     path (validated Grasp + G, J, K + ``internal_forces()``, all subspaces), with each one's
-    ratio to its own c = 6 figure.
+    ratio to its own c = 6 figure (``--contacts`` lists other c: the ratios are then over 6
+    if listed, else over the first c listed; ``--growth`` prints only this table).
 
 Before timing, the script checks the new path's G, J, K against the reference (1e-12) and E_s's
 projector (1e-9).
@@ -40,6 +42,7 @@ import statistics
 import time
 
 import numpy as np
+from bench_solve_growth import contacts_arg  # --contacts, as the solve's growth table
 
 from synergrasp.io.grasp_file import builtin_grasp_path, load_grasp
 from synergrasp.model._threads import blas_single_thread
@@ -195,14 +198,22 @@ def _reference_full(g):
     return r.G, r.J, r.K, r.internal_forces()
 
 
+GROWTH_CONTACTS = (3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30)
+
+
 def growth(args) -> None:
-    print("(4) one model build on seeded random grasps, c contacts, ceil(c/2) fingers x 3 joints")
+    contacts = args.contacts
+    c0 = 6 if 6 in contacts else contacts[0]
+    print(
+        "(4) one model build on seeded random grasps, c contacts, ceil(c/2) fingers x 3 joints;"
+        f" ratios over c = {c0}"
+    )
     print(
         "  (best of N runs; grasp_model timed first: the reference's threaded BLAS leaves busy"
         "\n   threads behind; 'ref 1 thr' is the reference with BLAS held at one thread)"
     )
     cases = []
-    for c in (3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30):
+    for c in contacts:
         rng = np.random.default_rng(1000 + c)
         hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
         g = random_grasp(rng, hand, c)
@@ -213,15 +224,16 @@ def growth(args) -> None:
     with blas_single_thread():
         ref1 = {c: best_s(lambda g=g: _reference_full(g), max(5, rep // 4)) for c, g, rep in cases}
     ref = {c: best_s(lambda g=g: _reference_full(g), max(5, rep // 4)) for c, g, rep in cases}
+    rc = f"/ c={c0}"
     print(
-        f"  {'c':>3} {'n':>3} | {'grasp_model ms':>14} {'/ c=6':>6} | {'reference ms':>12} "
-        f"{'/ c=6':>6} | ratio | {'ref 1 thr ms':>12} {'/ c=6':>6}"
+        f"  {'c':>3} {'n':>3} | {'grasp_model ms':>14} {rc:>6} | {'reference ms':>12} "
+        f"{rc:>6} | ratio | {'ref 1 thr ms':>12} {rc:>6} | {f'c/{c0}':>5}"
     )
     for c, g, _ in cases:
         print(
-            f"  {c:>3} {g.n:>3} | {1e3 * new[c]:>14.3f} {new[c] / new[6]:>6.2f} | "
-            f"{1e3 * ref[c]:>12.3f} {ref[c] / ref[6]:>6.2f} | {ref[c] / new[c]:4.1f}x | "
-            f"{1e3 * ref1[c]:>12.3f} {ref1[c] / ref1[6]:>6.2f}"
+            f"  {c:>3} {g.n:>3} | {1e3 * new[c]:>14.3f} {new[c] / new[c0]:>6.2f} | "
+            f"{1e3 * ref[c]:>12.3f} {ref[c] / ref[c0]:>6.2f} | {ref[c] / new[c]:4.1f}x | "
+            f"{1e3 * ref1[c]:>12.3f} {ref1[c] / ref1[c0]:>6.2f} | {c / c0:5.2f}"
         )
 
 
@@ -229,10 +241,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200)
     ap.add_argument("--postures", type=int, default=10_000)
+    ap.add_argument(
+        "--contacts",
+        type=contacts_arg,
+        default=GROWTH_CONTACTS,
+        help="comma-separated contact counts of the growth table (default 3,4,5,6,8,...,30)",
+    )
+    ap.add_argument("--growth", action="store_true", help="only the growth table (4)")
     args = ap.parse_args()
     print(
         f"bench_model: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; figure | baseline | ratio"
     )
+    if args.growth:
+        growth(args)
+        return
     cherry(args)
     postures(args)
     offsets(args)

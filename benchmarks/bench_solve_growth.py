@@ -1,7 +1,15 @@
 """Growth of one ||f||_2 force optimisation with the size of the grasp.
 
-    python benchmarks/bench_solve_growth.py [--grasps 8] [--repeat 20]
+    python benchmarks/bench_solve_growth.py [--grasps 8] [--repeat 20] [--contacts 3,6,20,30]
     python benchmarks/bench_solve_growth.py --closure-orders   # where the closure test runs
+    python benchmarks/bench_solve_growth.py --crossover --contacts 30,35,40,50,60 --rounds 3
+
+``--contacts`` lists the c of every table (default c = 3..30, the issue's table); each ratio
+"/ c=6" is over the first listed c when 6 is not among them (the header says which), and the
+TARGET lines (20 contacts against 6) are printed only when both are listed. ``--crossover``
+prints only the model-coordinate table (the structured_ipm solve against the dense compiled
+method, statuses checked against Clarabel's), its two paths alternated over ``--rounds``
+rounds: what sets ``structured_ipm.FROM``.
 
 For c = 3..30 hard-finger contacts on seeded random grasps (``synergrasp.model.random``: a hand
 of ceil(c/2) fingers x 3 joints, as ``benchmarks/bench_model.py``'s growth table; mu = 1,
@@ -34,6 +42,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import time
 import warnings
 
@@ -44,6 +53,7 @@ from synergrasp.errors import SynergraspWarning
 from synergrasp.forces.closure import solve_closure
 from synergrasp.forces.cones import contact_cones
 from synergrasp.forces.conic import SolverCache
+from synergrasp.forces.gfo_program import Cost
 from synergrasp.forces.optimize import optimize_forces_arrays, solve_gfo
 from synergrasp.forces.problem import ForceProblem
 from synergrasp.forces.structured import structured_margin
@@ -52,11 +62,36 @@ from synergrasp.model.random import random_grasp, random_hand
 CONTACTS = (3, 4, 6, 8, 10, 12, 15, 20, 25, 30)
 
 
-def cases(c: int, n_grasps: int):
+def contacts_arg(text: str) -> tuple[int, ...]:
+    """``--contacts``: comma-separated contact counts, each >= 3 (``random_grasp``'s grasps
+    need 3), in the order given, without repeats."""
+    try:
+        out = tuple(dict.fromkeys(int(v) for v in text.split(",") if v.strip()))
+    except ValueError:
+        out = ()
+    if not out or min(out) < 3:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated contact counts >= 3 such as 3,6,20,30, got {text!r}"
+        )
+    return out
+
+
+def reference_c(contacts) -> int:
+    """The c the "/ c=6" ratios divide by: 6 when listed, else the first c listed."""
+    return 6 if 6 in contacts else contacts[0]
+
+
+def cases(c: int, n_grasps: int, joints: int = 3):
+    """``n_grasps`` seeded grasps of ``c`` hard-finger contacts on hands of ceil(c/2) fingers x
+    ``joints`` joints: ``(E_s (3c, e_s), contact types, rank G, ForceProblem with its model)``.
+    With 3 joints (the default, the issue's table) a grasp beyond 30 contacts is rarely
+    force-closure (c = 35, 40, 50, 60: 0, 1, 0 and 0 of seeds 0..39; c = 30: 9 of 40): the
+    internal forces the joints control (e_s ~ 1.1-1.3 c) fall short of what the c cones need,
+    so there the solves are almost all infeasibility detection."""
     out = []
     for k in range(n_grasps):
         rng = np.random.default_rng(7000 + 100 * c + k)
-        hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(3, 3))
+        hand = random_hand(rng, n_fingers=math.ceil(c / 2), joints=(joints, joints))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SynergraspWarning)
             g = random_grasp(rng, hand, c)
@@ -67,7 +102,7 @@ def cases(c: int, n_grasps: int):
     return out
 
 
-def closure_orders(fast, n_grasps: int, repeat: int) -> None:
+def closure_orders(fast, n_grasps: int, repeat: int, contacts=CONTACTS) -> None:
     """The fast path's median per c with the closure test of ``forces.batch.single_closure``
     off, after a failed GFO (the default, ``single.CLOSURE_FIRST = False``) and before the GFO,
     in one process (statuses are the same in all three: the test proves only what Clarabel
@@ -79,7 +114,7 @@ def closure_orders(fast, n_grasps: int, repeat: int) -> None:
     print(f"fast path, median µs per solve, {n_grasps} grasps per c, {repeat} passes")
     print(f"{'c':>3} " + " ".join(f"{m:>8}" for m in modes) + f" {'first/after':>11}")
     try:
-        for c in CONTACTS:
+        for c in contacts:
             items = cases(c, n_grasps)
             times = {}
             for mode, (gate, first) in modes.items():
@@ -105,11 +140,33 @@ def main() -> None:
     ap.add_argument("--grasps", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument(
+        "--contacts",
+        type=contacts_arg,
+        default=CONTACTS,
+        help="comma-separated contact counts of every table (default 3,4,6,8,10,12,15,20,25,30)",
+    )
+    ap.add_argument(
         "--closure-orders",
         action="store_true",
         help="only the fast path with its closure test off / after a failed GFO / before it",
     )
+    ap.add_argument(
+        "--crossover",
+        action="store_true",
+        help="only the model-coordinate solve against the dense compiled method (sets FROM)",
+    )
+    ap.add_argument(
+        "--rounds", type=int, default=1, help="alternated rounds of the crossover table"
+    )
+    ap.add_argument(
+        "--joints",
+        type=int,
+        default=3,
+        help="joints per finger (default 3, the issue's hands; more: grasps with an optimum "
+        "beyond 30 contacts)",
+    )
     args = ap.parse_args()
+    contacts = args.contacts
     cache = SolverCache()
 
     def clarabel(it):
@@ -128,6 +185,9 @@ def main() -> None:
     def fast_model(it):
         return solve_gfo(it[3], "f2", cache, method="fast")
 
+    def clarabel_model(it):
+        return solve_gfo(it[3], "f2", cache)
+
     def closure(it):
         return solve_closure(it[3], cache)
 
@@ -135,11 +195,17 @@ def main() -> None:
         return structured_margin(it[3], cache)
 
     if args.closure_orders:
-        closure_orders(fast, args.grasps, args.repeat)
+        closure_orders(fast, args.grasps, args.repeat, contacts)
+        return
+    if args.crossover:
+        model_coordinates_table(
+            fast_model, args.grasps, args.repeat, contacts, args.rounds, clarabel_model,
+            args.joints,
+        )  # fmt: skip
         return
     rows, new_rows = [], []
-    for c in CONTACTS:
-        items = cases(c, args.grasps)
+    for c in contacts:
+        items = cases(c, args.grasps, args.joints)
         a = [clarabel(it) for it in items]
         b = [fast(it) for it in items]
         others = [[path(it) for it in items] for path in (structured, fast_model)]
@@ -184,35 +250,42 @@ def main() -> None:
                 _median_us(margin_s, nfc, args.repeat) if nfc else math.nan,
             )
         )
-    ref = {r[0]: r for r in rows}[6]
+    c_ref = reference_c(contacts)
+    ref = {r[0]: r for r in rows}[c_ref]
+    rc = f"/ c={c_ref}"
     print(
         f"bench_solve_growth: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
-        f"{args.grasps} grasps per c, median of {args.repeat} passes (µs per solve)"
+        f"{args.grasps} grasps per c, median of {args.repeat} passes (µs per solve); "
+        f"{args.joints} joints per finger; ratios over c = {c_ref}"
     )
     print(
         f"{'c':>3} {'e_s':>4} {'opt':>4} {'fast':>4} {'same':>4} {'dev':>8} | "
-        f"{'Clarabel':>9} {'/ c=6':>6} | {'fast path':>9} {'/ c=6':>6} {'C/fast':>6} | "
-        f"{'opt only: Clarabel':>18} {'/ c=6':>6} {'fast':>7} {'/ c=6':>6} | {'c/6':>5}"
+        f"{'Clarabel':>9} {rc:>6} | {'fast path':>9} {rc:>6} {'C/fast':>6} | "
+        f"{'opt only: Clarabel':>18} {rc:>6} {'fast':>7} {rc:>6} | {f'c/{c_ref}':>5}"
     )
     for c, e, n_opt, decided, same, dev, tc, tf, tco, tfo in rows:
         print(
             f"{c:>3} {e:>4} {n_opt:>4} {decided:>4} {same:>4} {dev:8.1e} | {tc:9.0f} "
             f"{tc / ref[6]:6.2f} | {tf:9.0f} {tf / ref[7]:6.2f} {tc / tf:6.2f} | {tco:18.0f} "
-            f"{tco / ref[8]:6.2f} {tfo:7.0f} {tfo / ref[9]:6.2f} | {c / 6:5.2f}"
+            f"{tco / ref[8]:6.2f} {tfo:7.0f} {tfo / ref[9]:6.2f} | {c / c_ref:5.2f}"
         )
     r20 = {r[0]: r for r in rows}.get(20)
-    if r20 is not None:
+    if r20 is None or c_ref != 6:
+        print("TARGET (20 contacts against 6) not printed: --contacts lacks c = 6 or c = 20")
+    else:
         print(
             f"TARGET one f2 solve with 20 contacts <= 4x the cost of 6: fast path "
             f"{r20[7] / ref[7]:.2f}x ({'met' if r20[7] / ref[7] <= 4.0 else 'not met'}), reused "
             f"Clarabel (same run) {r20[6] / ref[6]:.2f}x; on the grasps with an optimum only: "
             f"fast {r20[9] / ref[9]:.2f}x, Clarabel {r20[8] / ref[8]:.2f}x"
         )
-    new_table(rows, new_rows)
-    model_coordinates_table(fast_model, args.grasps, args.repeat)
+    new_table(rows, new_rows, c_ref)
+    model_coordinates_table(
+        fast_model, args.grasps, args.repeat, contacts, args.rounds, clarabel_model, args.joints
+    )
     from solve_profile import profile  # the per-iteration table (benchmarks/solve_profile.py)
 
-    profile(cases, CONTACTS, args.grasps, args.repeat)
+    profile(lambda c, n: cases(c, n, args.joints), contacts, args.grasps, args.repeat)
     print(
         "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
         "statuses equal; dev: largest relative difference of the optima; C/fast: reused "
@@ -233,28 +306,30 @@ def main() -> None:
     )
 
 
-def new_table(rows, new_rows) -> None:
+def new_table(rows, new_rows, c_ref: int = 6) -> None:
     """The structured path's and the fast path's with the model, beside the fast path from
-    arrays (the baseline, same run), and their TARGET lines."""
+    arrays (the baseline, same run), and their TARGET lines (c = 20 against c = 6, printed
+    only when both are listed); ratios over ``c_ref``."""
     base = {r[0]: r for r in rows}
-    ref = {r[0]: r for r in new_rows}[6]
+    ref = {r[0]: r for r in new_rows}[c_ref]
+    rc, rf = f"/ c={c_ref}", f"/ fast c={c_ref}"
     print(
-        f"{'c':>3} {'same':>4} {'by S':>4} {'fast+S by':>9} | {'structured':>10} {'/ c=6':>6} | "
-        f"{'fast+S':>7} {'/ c=6':>6} | {'base fast':>9} {'/ c=6':>6} {'fast/f+S':>8} | "
-        f"{'opt only: S':>11} {'/ c=6':>6} {'f+S':>7} {'/ c=6':>6} | {'closure':>7} "
-        f"{'/ fast c=6':>10} {'S margin':>8} {'/ fast c=6':>10}"
+        f"{'c':>3} {'same':>4} {'by S':>4} {'fast+S by':>9} | {'structured':>10} {rc:>6} | "
+        f"{'fast+S':>7} {rc:>6} | {'base fast':>9} {rc:>6} {'fast/f+S':>8} | "
+        f"{'opt only: S':>11} {rc:>6} {'f+S':>7} {rc:>6} | {'closure':>7} "
+        f"{rf:>10} {'S margin':>8} {rf:>10}"
     )
     for c, same, by_s, (by_f, by_fs), ts, tfs, tso, tfso, tcl, tsm in new_rows:
         tf = base[c][7]
         print(
             f"{c:>3} {same:>4} {by_s:>4} {f'{by_f} / {by_fs}':>9} | {ts:10.0f} "
             f"{ts / ref[4]:6.2f} | {tfs:7.0f} {tfs / ref[5]:6.2f} | {tf:9.0f} "
-            f"{tf / base[6][7]:6.2f} {tf / tfs:8.2f} | {tso:11.0f} {tso / ref[6]:6.2f} "
+            f"{tf / base[c_ref][7]:6.2f} {tf / tfs:8.2f} | {tso:11.0f} {tso / ref[6]:6.2f} "
             f"{tfso:7.0f} {tfso / ref[7]:6.2f} | {tcl:7.0f} {tcl / ref[5]:10.2f} {tsm:8.0f} "
             f"{tsm / ref[5]:10.2f}"
         )
     r20 = {r[0]: r for r in new_rows}.get(20)
-    if r20 is None:
+    if r20 is None or c_ref != 6:
         return
     for label, i in (("structured path", 4), ("fast path with the model", 5)):
         g = r20[i] / ref[i]
@@ -266,63 +341,111 @@ def new_table(rows, new_rows) -> None:
         )
 
 
-def model_coordinates_table(fast_model, n_grasps: int, repeat: int) -> None:
+def _crossover_round(fast_model, items, fc, repeat: int, order) -> dict:
+    """One round of the crossover table: for each ``(label, on, start)`` of ``order``, the fast
+    path's median µs over ``items`` and over ``fc`` with ``single.STRUCTURED_IPM = on`` and
+    ``structured_ipm.FROM = start``, and its mean process time per solve (µs)."""
+    from synergrasp.forces.batch import single, structured_ipm
+
+    t = {}
+    for label, on, start in order:
+        single.STRUCTURED_IPM, structured_ipm.FROM = on, start
+        med = (
+            _median_us(fast_model, items, repeat),
+            _median_us(fast_model, fc, repeat) if fc else math.nan,
+        )
+        cpu0 = time.process_time()
+        for _ in range(repeat):
+            for it in items:
+                fast_model(it)
+        t[label] = (*med, (time.process_time() - cpu0) / (repeat * len(items)) * 1e6)
+    return t
+
+
+def model_coordinates_table(
+    fast_model, n_grasps: int, repeat: int, contacts=CONTACTS, rounds: int = 1,
+    clarabel=None, joints: int = 3,
+) -> None:  # fmt: skip
     """The fast path with the model-coordinate solve (``forces.batch.structured_ipm``) at every
     c (its ``FROM`` set to 0; by default it runs from ``FROM`` contacts), beside the fast path
     with it off (``single.STRUCTURED_IPM = False``: the dense compiled method, the baseline),
-    both on the problem with its model, in one process: medians over all grasps and over the
-    grasps with an optimum, each / its value at c = 6 (the dense path at c = 6 for both: what
-    the default path costs there), with CPU time per solve beside the wall time."""
+    both on the problem with its model, in one process, the two alternated over ``rounds``
+    rounds (S first in even rounds, dense first in odd ones): per c the median over the rounds
+    of the medians over all grasps and over the grasps with an optimum, the ratio dense / S
+    (> 1: the model-coordinate solve is faster), each / the dense path's value at the reference
+    c (6, else the first listed: what the default path costs there), with CPU time per solve;
+    ``same``: grasps on which both paths' statuses are ``clarabel``'s (the Clarabel path's)."""
     from synergrasp.forces.batch import single, structured_ipm
 
     print(
         f"model-coordinate solve (structured_ipm, FROM = 0) against the dense compiled method, "
-        f"fast path with the model, median us; cpu: mean process time per solve over all "
-        f"grasps (all threads); load "
-        f"average {os.getloadavg()[0]:.2f}"
+        f"fast path with the model, median us over {rounds} alternated round(s) of {repeat} "
+        f"passes; {n_grasps} grasps per c, {joints} joints per finger; cpu: mean process time "
+        f"per solve over all grasps (all threads); load average {os.getloadavg()[0]:.2f}; "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; FROM = {structured_ipm.FROM}"
     )
     print(
-        f"{'c':>3} {'opt':>4} {'by S':>4} | {'S all':>7} {'dense all':>9} {'ratio':>6} | "
-        f"{'S opt':>7} {'dense opt':>9} {'ratio':>6} | {'S cpu':>7} {'dense cpu':>9}"
+        f"{'c':>3} {'e_s':>4} {'opt':>4} {'by S':>4} {'same':>4} | {'S all':>7} {'dense all':>9} "
+        f"{'ratio':>6} {'range':>11} | {'S opt':>7} {'dense opt':>9} {'ratio':>6} | "
+        f"{'S cpu':>7} {'dense cpu':>9}"
     )
     out = {}
     saved = structured_ipm.FROM
+    s_on, dense = ("S", True, 0), ("dense", False, saved)
     try:
-        for c in CONTACTS:
-            items = cases(c, n_grasps)
-            fc = [it for it in items if fast_model(it).status.has_solution]
-            t = {}
-            for label, on, start in (("S", True, 0), ("dense", False, saved)):
-                single.STRUCTURED_IPM, structured_ipm.FROM = on, start
-                med = (
-                    _median_us(fast_model, items, repeat),
-                    _median_us(fast_model, fc, repeat) if fc else math.nan,
-                )
-                cpu0 = time.process_time()
-                for _ in range(repeat):
-                    for it in items:
-                        fast_model(it)
-                t[label] = (*med, (time.process_time() - cpu0) / (repeat * len(items)) * 1e6)
-                if on:
-                    by_s = sum(
-                        "model coordinates" in str(fast_model(it).solver_status) for it in items
-                    )
+        for c in contacts:
+            items = cases(c, n_grasps, joints)
+            ref_st = [clarabel(it).status for it in items] if clarabel else None
+            single.STRUCTURED_IPM, structured_ipm.FROM = True, 0
+            by_s = [fast_model(it) for it in items]
+            single.STRUCTURED_IPM = False
+            by_d = [fast_model(it) for it in items]
+            fc = [it for it, r in zip(items, by_d, strict=True) if r.status.has_solution]
+            # decided in model coordinates (an optimum or a proved-infeasible program; the
+            # latter's status does not say which method proved it)
+            n_s = sum(
+                structured_ipm.applies(it[3], Cost.F2) and structured_ipm.solve(it[3]) is not None
+                for it in items
+            )
+            same = (
+                sum(a == x.status == y.status for a, x, y in zip(ref_st, by_s, by_d, strict=True))
+                if ref_st is not None
+                else -1
+            )
+            runs = [
+                _crossover_round(fast_model, items, fc, repeat, (s_on, dense)[:: 1 - 2 * (r % 2)])
+                for r in range(rounds)
+            ]
+            ratios = [x["dense"][0] / x["S"][0] for x in runs]
+            t = {
+                lab: tuple(statistics.median(x[lab][i] for x in runs) for i in range(3))
+                for lab in ("S", "dense")
+            }
             out[c] = t
             (sa, so, scpu), (da, do, dcpu) = t["S"], t["dense"]
+            span = f"{min(ratios):.2f}-{max(ratios):.2f}"
             print(
-                f"{c:>3} {len(fc):>4} {by_s:>4} | {sa:7.0f} {da:9.0f} {da / sa:6.2f} | {so:7.0f} "
-                f"{do:9.0f} {do / so:6.2f} | {scpu:7.0f} {dcpu:9.0f}"
+                f"{c:>3} {items[0][0].shape[1]:>4} {len(fc):>4} {n_s:>4} {same:>4} | {sa:7.0f} "
+                f"{da:9.0f} {da / sa:6.2f} {span:>11} | {so:7.0f} {do:9.0f} {do / so:6.2f} | "
+                f"{scpu:7.0f} {dcpu:9.0f}"
             )
     finally:
         single.STRUCTURED_IPM, structured_ipm.FROM = True, saved
-    ref = out[6]["dense"]
-    for c in (20, 25, 30):
+    c_ref = reference_c(contacts)
+    ref = out[c_ref]["dense"]
+    for c in (x for x in contacts if x >= 20):
         s_all, s_opt = out[c]["S"][0] / ref[0], out[c]["S"][1] / ref[1]
         d_all, d_opt = out[c]["dense"][0] / ref[0], out[c]["dense"][1] / ref[1]
         print(
-            f"c = {c} / c = 6 (dense at c = 6): model-coordinate solve {s_all:.2f}x all, "
-            f"{s_opt:.2f}x opt; dense {d_all:.2f}x all, {d_opt:.2f}x opt"
+            f"c = {c} / c = {c_ref} (dense at c = {c_ref}): model-coordinate solve "
+            f"{s_all:.2f}x all, {s_opt:.2f}x opt; dense {d_all:.2f}x all, {d_opt:.2f}x opt"
         )
+    print(
+        "ratio: dense / S, median over the rounds (range: each round's, over all grasps); "
+        "same: grasps whose statuses (S and dense) are the Clarabel path's; by S: decided by "
+        "the model-coordinate solve itself (the others fall back to the dense method, their "
+        "time included); opt: grasps with an optimum (nan where none)"
+    )
 
 
 if __name__ == "__main__":

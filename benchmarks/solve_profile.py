@@ -56,9 +56,11 @@ def profile(cases, contacts, n_grasps: int, repeat: int) -> None:
         f"per-iteration profile of the default path's fused compiled call, {n_grasps} grasps "
         f"per c, medians of {repeat} passes (µs); rows from FUSED_ROWS_FROM contacts"
     )
+    c_ref = 6 if 6 in contacts else contacts[0]  # the "/ c=6" ratios: over the first c without 6
+    rc = f"/ c={c_ref}"
     print(
         f"{'c':>3} {'it':>3} | {'dense':>6} {'/it':>5} | {'rows':>6} {'/it':>5} {'d/r':>5} | "
-        f"{'path dense':>10} {'/ c=6':>6} | {'path rows':>9} {'/ c=6':>6} {'d/r':>5} | "
+        f"{'path dense':>10} {rc:>6} | {'path rows':>9} {rc:>6} {'d/r':>5} | "
         f"{'outside':>7}"
     )
     rows_out, ref = {}, None
@@ -85,7 +87,7 @@ def profile(cases, contacts, n_grasps: int, repeat: int) -> None:
                 r = path(it)
                 if r.method == "fast" and "model coordinates" not in str(r.solver_status):
                     share.append(1.0 - t_core / _median_us(path, [it], repeat))
-            if c == 6:
+            if c == c_ref:
                 ref = t_rows
             rows_out[c] = (t_dense, t_rows)
             it_med = statistics.median(its)
@@ -99,7 +101,7 @@ def profile(cases, contacts, n_grasps: int, repeat: int) -> None:
             )
     finally:
         single.FUSED_ROWS = saved
-    if 20 in rows_out and ref:
+    if 20 in rows_out and ref and c_ref == 6:
         d20, r20 = rows_out[20]
         print(
             f"c = 20 / c = 6 (default path at c = 6, {ref:.0f} us): structured rows {r20 / ref:.2f}x "
