@@ -81,13 +81,15 @@ def reference_c(contacts) -> int:
     return 6 if 6 in contacts else contacts[0]
 
 
-def cases(c: int, n_grasps: int, joints: int = 3):
+def cases(c: int, n_grasps: int, joints: int = 3, mu: float = 1.0):
     """``n_grasps`` seeded grasps of ``c`` hard-finger contacts on hands of ceil(c/2) fingers x
-    ``joints`` joints: ``(E_s (3c, e_s), contact types, rank G, ForceProblem with its model)``.
-    With 3 joints (the default, the issue's table) a grasp beyond 30 contacts is rarely
-    force-closure (c = 35, 40, 50, 60: 0, 1, 0 and 0 of seeds 0..39; c = 30: 9 of 40): the
-    internal forces the joints control (e_s ~ 1.1-1.3 c) fall short of what the c cones need,
-    so there the solves are almost all infeasibility detection."""
+    ``joints`` joints, friction coefficient ``mu``: ``(E_s (3c, e_s), contact types, rank G,
+    ForceProblem with its model)``. With 3 joints and mu = 1 (the defaults, the issue's table)
+    a grasp beyond 30 contacts is rarely force-closure (c = 35, 40, 50, 60: 0, 1, 0 and 0 of
+    seeds 0..39; c = 30: 9 of 40): the internal forces the joints control (e_s ~ 1.1-1.3 c)
+    fall short of what the c cones need, so there the solves are almost all infeasibility
+    detection. The same grasps with mu = 3 (wider cones; the same program sizes) have optima
+    there (c = 30, 40, 60: 8, 5 and 4 of seeds 0..7)."""
     out = []
     for k in range(n_grasps):
         rng = np.random.default_rng(7000 + 100 * c + k)
@@ -96,7 +98,7 @@ def cases(c: int, n_grasps: int, joints: int = 3):
             warnings.simplefilter("ignore", SynergraspWarning)
             g = random_grasp(rng, hand, c)
             m = g.internal_forces()
-        cones = contact_cones(g.contact_types, 1.0, 0.01)
+        cones = contact_cones(g.contact_types, mu, 0.01)
         problem = ForceProblem(cones, m.E_s, m.rank_G, np.zeros(m.c), 0.1, J=m.J, S=m.S, model=m)
         out.append((m.E_s, g.contact_types, m.rank_G, problem))
     return out
@@ -162,8 +164,13 @@ def main() -> None:
         "--joints",
         type=int,
         default=3,
-        help="joints per finger (default 3, the issue's hands; more: grasps with an optimum "
-        "beyond 30 contacts)",
+        help="joints per finger (default 3, the issue's hands)",
+    )
+    ap.add_argument(
+        "--mu",
+        type=float,
+        default=1.0,
+        help="friction coefficient (default 1; 3: the same grasps with optima beyond 30 contacts)",
     )
     args = ap.parse_args()
     contacts = args.contacts
@@ -171,12 +178,12 @@ def main() -> None:
 
     def clarabel(it):
         E, types, r, _ = it
-        return optimize_forces_arrays(E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache)
+        return optimize_forces_arrays(E, types, args.mu, 0.01, r, "f2", f_min=0.1, cache=cache)
 
     def fast(it):
         E, types, r, _ = it
         return optimize_forces_arrays(
-            E, types, 1.0, 0.01, r, "f2", f_min=0.1, cache=cache, method="fast"
+            E, types, args.mu, 0.01, r, "f2", f_min=0.1, cache=cache, method="fast"
         )
 
     def structured(it):
@@ -200,12 +207,12 @@ def main() -> None:
     if args.crossover:
         model_coordinates_table(
             fast_model, args.grasps, args.repeat, contacts, args.rounds, clarabel_model,
-            args.joints,
+            args.joints, args.mu,
         )  # fmt: skip
         return
     rows, new_rows = [], []
     for c in contacts:
-        items = cases(c, args.grasps, args.joints)
+        items = cases(c, args.grasps, args.joints, args.mu)
         a = [clarabel(it) for it in items]
         b = [fast(it) for it in items]
         others = [[path(it) for it in items] for path in (structured, fast_model)]
@@ -256,7 +263,7 @@ def main() -> None:
     print(
         f"bench_solve_growth: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
         f"{args.grasps} grasps per c, median of {args.repeat} passes (µs per solve); "
-        f"{args.joints} joints per finger; ratios over c = {c_ref}"
+        f"{args.joints} joints per finger, mu = {args.mu:g}; ratios over c = {c_ref}"
     )
     print(
         f"{'c':>3} {'e_s':>4} {'opt':>4} {'fast':>4} {'same':>4} {'dev':>8} | "
@@ -281,11 +288,12 @@ def main() -> None:
         )
     new_table(rows, new_rows, c_ref)
     model_coordinates_table(
-        fast_model, args.grasps, args.repeat, contacts, args.rounds, clarabel_model, args.joints
-    )
+        fast_model, args.grasps, args.repeat, contacts, args.rounds, clarabel_model, args.joints,
+        args.mu,
+    )  # fmt: skip
     from solve_profile import profile  # the per-iteration table (benchmarks/solve_profile.py)
 
-    profile(lambda c, n: cases(c, n, args.joints), contacts, args.grasps, args.repeat)
+    profile(lambda c, n: cases(c, n, args.joints, args.mu), contacts, args.grasps, args.repeat)
     print(
         "opt: grasps with an optimum (Clarabel); fast: decided by the fast path itself; same: "
         "statuses equal; dev: largest relative difference of the optima; C/fast: reused "
@@ -364,7 +372,7 @@ def _crossover_round(fast_model, items, fc, repeat: int, order) -> dict:
 
 def model_coordinates_table(
     fast_model, n_grasps: int, repeat: int, contacts=CONTACTS, rounds: int = 1,
-    clarabel=None, joints: int = 3,
+    clarabel=None, joints: int = 3, mu: float = 1.0,
 ) -> None:  # fmt: skip
     """The fast path with the model-coordinate solve (``forces.batch.structured_ipm``) at every
     c (its ``FROM`` set to 0; by default it runs from ``FROM`` contacts), beside the fast path
@@ -380,8 +388,9 @@ def model_coordinates_table(
     print(
         f"model-coordinate solve (structured_ipm, FROM = 0) against the dense compiled method, "
         f"fast path with the model, median us over {rounds} alternated round(s) of {repeat} "
-        f"passes; {n_grasps} grasps per c, {joints} joints per finger; cpu: mean process time "
-        f"per solve over all grasps (all threads); load average {os.getloadavg()[0]:.2f}; "
+        f"passes; {n_grasps} grasps per c, {joints} joints per finger, mu = {mu:g}; cpu: mean "
+        f"process time per solve over all grasps (all threads); load average "
+        f"{os.getloadavg()[0]:.2f}; "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; FROM = {structured_ipm.FROM}"
     )
     print(
@@ -394,7 +403,7 @@ def model_coordinates_table(
     s_on, dense = ("S", True, 0), ("dense", False, saved)
     try:
         for c in contacts:
-            items = cases(c, n_grasps, joints)
+            items = cases(c, n_grasps, joints, mu)
             ref_st = [clarabel(it).status for it in items] if clarabel else None
             single.STRUCTURED_IPM, structured_ipm.FROM = True, 0
             by_s = [fast_model(it) for it in items]

@@ -100,13 +100,14 @@ def test_iterates_are_the_dense_methods(c, k):
 
 @needs_build
 @pytest.mark.parametrize("load", [None, "load"])
-def test_agrees_with_clarabel(load):
+def test_agrees_with_clarabel(load, monkeypatch):
     """On the benchmark grasps c = 12, 15, 20, 25, 30 (8 each), unloaded and with a load w_E:
     every optimum the model-coordinate solve certifies is the Clarabel path's (OPTIMAL, value
     to 1e-6, force within the certificates' gap bound), every program it proves infeasible is
     one the Clarabel path finds without an optimum, and method="fast" (which uses it from
-    FROM contacts) has the Clarabel path's status on every grasp. It decides at least 30 of
-    the 40 unloaded grasps itself."""
+    FROM contacts, here set to 12 so that it does on every grasp) has the Clarabel path's
+    status on every grasp. It decides at least 30 of the 40 unloaded grasps itself."""
+    monkeypatch.setattr(structured_ipm, "FROM", 12)
     cache = SolverCache()
     decided = 0
     for c in (12, 15, 20, 25, 30):
@@ -136,13 +137,24 @@ def test_agrees_with_clarabel(load):
         assert decided >= 30, decided
 
 
+def _optimal_at_from():
+    """The first benchmark grasp of FROM contacts (mu = 3: with mu = 1 the grasps of 35 and
+    more contacts are almost never force-closure) with an optimum (Clarabel), as a problem."""
+    for k in range(8):
+        g = dataclasses.replace(bench_grasp(structured_ipm.FROM, k), mu=3.0)
+        p = force_problem(g)
+        if solve_gfo(p, "f2", SolverCache()).status.has_solution:
+            return p
+    raise AssertionError(f"no grasp of {structured_ipm.FROM} contacts with an optimum")
+
+
 @needs_build
 def test_solution_is_certified_in_the_dense_programs_terms():
-    """A decided grasp (c = 30, where method="fast" uses it): y = E_s^T (f - f0) reproduces the
-    force (f in f0 + range E_s), G f = 0 (no load) to 1e-9, every normal force >= f_min -
-    1e-7, method="fast" returns it, and the dense path (the model-coordinate solve off)
-    reaches the same optimum to 1e-7 relative."""
-    p = force_problem(bench_grasp(30, 4))
+    """A decided grasp of FROM contacts (the default, where method="fast" starts using it):
+    y = E_s^T (f - f0) reproduces the force (f in f0 + range E_s), G f = 0 (no load) to 1e-9,
+    every normal force >= f_min - 1e-7, method="fast" returns it, and the dense path (the
+    model-coordinate solve off) reaches the same optimum to 1e-7 relative."""
+    p = _optimal_at_from()
     assert structured_ipm.applies(p, Cost.F2)
     got = structured_ipm.solve(p)
     assert isinstance(got, single.FastSolution)
@@ -163,21 +175,26 @@ def test_solution_is_certified_in_the_dense_programs_terms():
 
 @needs_build
 def test_not_applied_below_from_or_with_fewer_synergies():
-    """Below FROM contacts, and with fewer synergies than joints, the dense path solves."""
-    small = force_problem(bench_grasp(structured_ipm.FROM - 2, 0))
+    """Below FROM contacts (the default), and with fewer synergies than joints, the dense
+    path solves; at FROM contacts the f2 GFO (not finf) is the model-coordinate solve's."""
+    c = structured_ipm.FROM
+    small = force_problem(bench_grasp(c - 1, 0))
     assert not structured_ipm.applies(small, Cost.F2)
-    coupled = force_problem(bench_grasp(30, 0, n_synergies=10))
+    coupled = force_problem(bench_grasp(c, 0, n_synergies=10))
     assert not structured_ipm.applies(coupled, Cost.F2)
-    assert not structured_ipm.applies(force_problem(bench_grasp(30, 4)), Cost.FINF)
-    assert structured_ipm.applies(force_problem(bench_grasp(30, 4)), Cost.F2)
+    at_from = force_problem(bench_grasp(c, 4))
+    assert not structured_ipm.applies(at_from, Cost.FINF)
+    assert structured_ipm.applies(at_from, Cost.F2)
 
 
 @needs_build
-def test_contact_mix():
+def test_contact_mix(monkeypatch):
     """Hard, soft-finger and frictionless contacts mixed (every other contact not hard), c = 20
     and 30, six seeded grasps each: every optimum the model-coordinate solve certifies is the
     Clarabel path's to 1e-6, every Farkas ray it proves is on a grasp without an optimum,
-    method="fast" has the Clarabel path's status on every grasp; it decides at least 8."""
+    method="fast" (FROM set to 20: it tries the solve on every grasp) has the Clarabel path's
+    status on every grasp; it decides at least 8."""
+    monkeypatch.setattr(structured_ipm, "FROM", 20)
     kinds = ("hard_finger", "soft_finger", "frictionless")
     cache = SolverCache()
     decided = 0

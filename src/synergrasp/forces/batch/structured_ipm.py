@@ -58,15 +58,32 @@ except ImportError:  # an install without a C compiler: the dense fast path
     _structured_ipm = None
 
 #: Fewest contacts for which the fast path solves the f2 GFO in these coordinates first
-#: **(choice: 30)**: the measured crossover (``benchmarks/bench_solve_growth.py``, last table,
-#: 8 grasps per c, load 2.5): the model-coordinate solve against the dense method, median over
-#: all grasps, 0.32x at c = 6, 0.67x at c = 20, 0.85x at c = 25, 1.09x at c = 30 (optima only:
-#: 0.30x, 0.66x, 0.83x, 1.04x). Its cost per iteration grows linearly (the dense one as
-#: c e_s²), but its constant (3x the dense method's per-row work) is what decides up to 30
-#: contacts (docs/performance.md). Re-measured with the set-up compiled (two runs, load
-#: 2.4-2.9): 0.39-0.43x at c = 6, 0.95-0.99x at 20, 0.83-0.93x at 25 and 1.40-1.65x at 30 over
-#: all grasps (optima: 0.89-0.92x at 20, 1.03x at 25, 1.36-1.37x at 30): still 30.
-FROM = 30
+#: **(choice: 50)**: the measured crossover against the dense compiled method, which has got
+#: faster than it was when 30 was chosen (the structured rows of the fused call, the early
+#: Farkas ray). ``python benchmarks/bench_solve_growth.py --crossover --contacts
+#: 6,20,25,30,35,40,45,50,60 --grasps 16 --repeat 10 --rounds 4`` (``--mu 3`` for the same
+#: grasps with optima beyond 30 contacts, whose mu = 1 grasps are almost all not
+#: force-closure), 2026-12-17 00:26-00:46 UTC, shared machine (load 2-5): dense / model-coordinate
+#: time, the median over 4-5 alternated rounds, 16 grasps per c; three runs with mu = 1 (all
+#: grasps), two with mu = 3 (all grasps / optima only):
+#:
+#: ==== ============== ======================== ========================
+#:  c    mu = 1, all    mu = 3, all              mu = 3, optima
+#: ==== ============== ======================== ========================
+#:  30   0.62-0.63      0.82-0.85                0.82-0.83
+#:  35   0.60-0.62      0.91-0.93                0.98-1.00
+#:  40   0.70-0.75      0.44-0.93                1.00-1.05
+#:  45   0.90-0.93      1.21-1.34                1.22-1.23
+#:  50   1.12-1.15      1.22-1.32                1.34-1.35
+#:  60   1.45-1.49      1.61-1.84                1.70-3.00
+#: ==== ============== ======================== ========================
+#:
+#: (at c = 30 the dense path 496-527 µs against 584-844 µs). From 50 contacts it wins in every
+#: run and either family; at 45 it wins on the grasps with optima but loses on infeasibility
+#: detection. Statuses were the Clarabel path's on every grasp with either path. Its cost per
+#: iteration grows linearly (the dense one as c e_s²), but its constant (3x the dense method's
+#: per-row work) decides below that (docs/performance.md).
+FROM = 50
 #: Stopping tolerance, iteration limit: the dense single solve's (:data:`.single.TOL`,
 #: :data:`.single.MAX_ITER`); iterative refinement 1 (the dense single solve uses 0): with the
 #: eliminated KKT solve the dual residual stalls above the tolerance in the last iterations
