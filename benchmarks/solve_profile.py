@@ -84,8 +84,10 @@ def profile(cases, contacts, n_grasps: int, repeat: int) -> None:
             single.FUSED_ROWS = True
             t_rows = _median_us(path, items, repeat)
             for it, t_core in zip(items, rows if c >= _from() else dense, strict=True):
-                r = path(it)
-                if r.method == "fast" and "model coordinates" not in str(r.solver_status):
+                # the grasps the fused call decides: not those of the model-coordinate solve
+                # (from structured_ipm.FROM contacts; its proofs of infeasibility do not say so
+                # in their status)
+                if path(it).method == "fast" and not _by_model_coordinates(it[3]):
                     share.append(1.0 - t_core / _median_us(path, [it], repeat))
             if c == c_ref:
                 ref = t_rows
@@ -166,6 +168,18 @@ def farkas_ab(cases, contacts, n_grasps: int, repeat: int) -> None:
     finally:
         _ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
     print("/ c=6: over the default path's figure at c = 6 with the test on (what a user gets)")
+
+
+def _by_model_coordinates(problem) -> bool:
+    """Whether the default path decides ``problem`` by the model-coordinate solve."""
+    from synergrasp.forces.batch import single, structured_ipm
+    from synergrasp.forces.gfo_program import Cost
+
+    return (
+        single.STRUCTURED_IPM
+        and structured_ipm.applies(problem, Cost.F2)
+        and structured_ipm.solve(problem) is not None
+    )
 
 
 def _from() -> int:

@@ -63,7 +63,7 @@ except ImportError:  # an install without a C compiler: the dense fast path
 #: Farkas ray). ``python benchmarks/bench_solve_growth.py --crossover --contacts
 #: 6,20,25,30,35,40,45,50,60 --grasps 16 --repeat 10 --rounds 4`` (``--mu 3`` for the same
 #: grasps with optima beyond 30 contacts, whose mu = 1 grasps are almost all not
-#: force-closure), 2026-12-17 00:26-00:46 UTC, shared machine (load 2-5): dense / model-coordinate
+#: force-closure), 2026-12-17 00:26-00:41 UTC, shared machine (load 2-5): dense / model-coordinate
 #: time, the median over 4-5 alternated rounds, 16 grasps per c; three runs with mu = 1 (all
 #: grasps), two with mu = 3 (all grasps / optima only):
 #:
