@@ -78,7 +78,9 @@ except ImportError:  # an install without a C compiler: the dense fast path
 #:  60   1.45-1.49      1.61-1.84                1.70-3.00
 #: ==== ============== ======================== ========================
 #:
-#: (at c = 30 the dense path 496-527 µs against 584-844 µs). From 50 contacts it wins in every
+#: (at c = 30 the dense path 496-527 µs against 584-844 µs; a confirming run, 00:59-01:02 UTC,
+#: at c = 45, 50, 55, 60: mu = 1 all 0.90, 1.13, 1.37, 1.57; mu = 3 optima 1.37, 1.39, 1.56,
+#: 3.72). From 50 contacts it wins in every
 #: run and either family; at 45 it wins on the grasps with optima but loses on infeasibility
 #: detection. Statuses were the Clarabel path's on every grasp with either path. Its cost per
 #: iteration grows linearly (the dense one as c e_s²), but its constant (3x the dense method's
