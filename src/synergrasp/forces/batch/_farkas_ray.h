@@ -52,9 +52,17 @@
 #define RAY_EVERY 2.0
 #endif
 
+/* What the tries made since the last farkas_ray_stats(reset): how many, how each ended (a
+ * ray proved, accepted or refused dry; no block kept; a zero pivot; h^T w >= 0; w out of the
+ * cone; a radius below 1 / tol) and the columns of M summed over the tries.  For the
+ * benchmark's profile (benchmarks/solve_profile.py); plain counters, not exact when solves run
+ * on several threads at once. */
+enum { RAY_PROVED, RAY_EMPTY, RAY_PIVOT, RAY_HZ, RAY_CONE, RAY_SHORT, RAY_OUTCOMES };
+static long ray_tries = 0, ray_cols = 0, ray_outcome[RAY_OUTCOMES];
+
 /* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
  * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
- * h^T z < 0 (inf where G^T z = 0), else 0.  gz (nx,) scratch. */
+ * h^T z < 0 (inf where G^T z = 0), else 0.  gz (2 nx,) scratch (G^T z, then zeros). */
 static double farkas_radius(const double *G, const double *h, const double *z, const Cone *K,
                             int m, int nx, double *gz) {
     double hz = 0.0;
@@ -71,12 +79,9 @@ static double farkas_radius(const double *G, const double *h, const double *z, c
         a += n;
     }
     if (!(in && hz < 0.0)) return 0.0;
-    for (int j = 0; j < nx; j++) gz[j] = 0.0;
-    for (int i = 0; i < m; i++) {
-        const double *g = G + (size_t)i * nx;
-        double zi = z[i];
-        for (int j = 0; j < nx; j++) gz[j] += g[j] * zi;
-    }
+    double *zero = gz + nx;
+    for (int j = 0; j < nx; j++) zero[j] = 0.0;
+    gemv_t(G, z, zero, 1.0, gz, m, nx); /* each sum in row order, as z's own test */
     double n2 = 0.0;
     for (int j = 0; j < nx; j++) n2 += gz[j] * gz[j];
     double nrm = sqrt(n2);
@@ -84,10 +89,21 @@ static double farkas_radius(const double *G, const double *h, const double *z, c
     return nrm > 0.0 ? -hz / nrm : INFINITY;
 }
 
-/* Doubles of workspace ray_try needs. */
-static size_t ray_doubles(int m, int nx) {
-    return (size_t)m + (size_t)4 * m * rows_ld(nx) + (size_t)3 * nx * nx + (size_t)3 * nx +
-           (size_t)m + nx;
+/* The largest cone block before row m0 (ray_try's per-block scratch), at least 1. */
+static int ray_nmax(const Cone *K, int m0) {
+    int nmax = 1, a = K->l;
+    for (int k = 0; k < K->nsoc; k++) {
+        int n = (int)K->q[k];
+        if (a + n <= m0 && n > nmax) nmax = n;
+        a += n;
+    }
+    return nmax;
+}
+
+/* Doubles of workspace ray_try needs (nmax: ray_nmax). */
+static size_t ray_doubles(int m, int nx, int nmax) {
+    return (size_t)2 * m + (size_t)m * rows_ld(nx) + (size_t)3 * nx * nx + (size_t)5 * nx +
+           (size_t)3 * nmax * nmax + nmax + m;
 }
 
 /* The orthant row whose G row is a positive multiple (ratio) of cone block b's head row a, or
@@ -116,16 +132,25 @@ static int ray_pair(const double *G, int l, int a, int b, int nx, double *ratio)
 
 /* Try the candidate ray of z (see the top of this file) for G (m, nx) dense, h; 1 and z
  * replaced by the ray (h^T z = -1) when farkas_radius proves at least 1 / tol, else 0 and z
- * unchanged.  w: ray_doubles(m, nx) doubles; pair (nsoc,) ints and pratio (nsoc,) doubles,
- * filled on the first call (*paired 0 -> 1). */
+ * unchanged.  w: ray_doubles(m, nx, ray_nmax(K, m0)) doubles; pair (nsoc,) ints and pratio
+ * (nsoc,) doubles, filled on the first call (*paired 0 -> 1).
+ *
+ * M = sum_b G_b^T Hb^-1 G_b is formed per cone block: Hb^-1 = y_b y_b^T - det(y_b)/2 J (n, n;
+ * positive definite inside the cone), plus (y_j / ratio)^2 on its head where the paired orthant
+ * row j is kept (y_j^2 G_j^T G_j, G_j = G_a / ratio), factored P = L L^T, and its n columns
+ * L^T G_b (each sum_i L_ik G_(a+i)) taken into one symmetric product; an orthant row left
+ * alone is the column |y_j| G_j.  Thus n columns per contact instead of the n + 2 of the
+ * signed rank-one form (g = G_b^T y_b, each row with -+ det/2, the orthant row), the same M. */
 static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
                    int m0, double tol, double *w, int *pair, double *pratio, int *paired,
                    int dry) {
-    const int l = K->l, nsoc = K->nsoc;
-    const int ld = rows_ld(nx); /* A and T's row stride, zero beyond nx (gram_tiles) */
-    double *y = w, *A = w + m, *T = A + (size_t)2 * m * ld, *H = T + (size_t)2 * m * ld;
+    const int l = K->l, nsoc = K->nsoc, nmax = ray_nmax(K, m0);
+    const int ld = rows_ld(nx); /* A's row stride, zero beyond nx (gram_tiles) */
+    double *y = w, *zero = w + m, *A = zero + m, *H = A + (size_t)m * ld;
     double *L = H + (size_t)nx * nx, *U = L + (size_t)nx * nx, *dinv = U + (size_t)nx * nx;
-    double *r = dinv + nx, *lam = r + nx, *gz = lam + nx;
+    double *r = dinv + nx, *lam = r + nx, *gz = lam + nx; /* gz: 2 nx */
+    double *P = gz + 2 * nx, *PL = P + (size_t)nmax * nmax, *PU = PL + (size_t)nmax * nmax;
+    double *pd = PU + (size_t)nmax * nmax, *u = pd + nmax; /* u: m */
     if (!*paired) {
         int a = l;
         for (int b = 0; b < nsoc; b++) {
@@ -134,7 +159,7 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
         }
         *paired = 1;
     }
-    for (int i = 0; i < m; i++) y[i] = i < m0 ? z[i] : 0.0;
+    for (int i = 0; i < m; i++) y[i] = i < m0 ? z[i] : 0.0, zero[i] = 0.0;
     int a = l;
     for (int b = 0; b < nsoc; b++) { /* 2: the orthant dual shifted into the cone's head */
         if (pair[b] >= 0) {
@@ -146,86 +171,91 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
     }
     double big = 0.0;
     for (int i = 0; i < m0; i++) big = mx(big, fabs(y[i]));
-    if (!(big > 0.0 && isfinite(big))) return 0;
-    /* 3, 4: the blocks kept and M = sum_b G_b^T Hb^-1 G_b as columns a_c, weights t_c = wt a_c
-     * (orthant: y_j^2 G_j; cone: g g^T with g = G_b^T y_b, then -+ det / 2 on its rows) */
+    ray_tries++;
+    if (!(big > 0.0 && isfinite(big))) return ray_outcome[RAY_EMPTY]++, 0;
+    /* 3: the blocks kept (orthant rows first: a cone block takes its pair's weight) */
+    for (int j = 0; j < l; j++)
+        if (!(j < m0 && y[j] >= RAY_SUPPORT * big)) y[j] = 0.0;
+    for (int j = 0; j < l; j++) u[j] = 1.0; /* an orthant row's own column still to add */
     int nc = 0;
-#define RAY_COL(src, wt)                                                  \
-    do {                                                                  \
-        double *a_ = A + (size_t)nc * ld, *t_ = T + (size_t)nc * ld;      \
-        memcpy(a_, (src), sizeof(double) * nx);                           \
-        for (int k_ = 0; k_ < nx; k_++) t_[k_] = (wt) * a_[k_];           \
-        for (int k_ = nx; k_ < ld; k_++) a_[k_] = 0.0, t_[k_] = 0.0;      \
-        nc++;                                                             \
-    } while (0)
-    for (int j = 0; j < l; j++) {
-        if (j < m0 && y[j] >= RAY_SUPPORT * big) RAY_COL(G + (size_t)j * nx, y[j] * y[j]);
-        else y[j] = 0.0;
-    }
     a = l;
-    for (int b = 0; b < nsoc; b++) {
+    for (int b = 0; b < nsoc; b++) { /* 4: the columns L^T G_b of M (above) */
         int n = (int)K->q[b];
-        double tt = 0.0;
-        for (int i = a + 1; i < a + n; i++) tt += y[i] * y[i];
-        double det = y[a] * y[a] - tt;
-        if (a + n > m0 || !(y[a] >= RAY_SUPPORT * big) || !(det > 0.0)) {
+        double det = a + n <= m0 ? soc_det(y, a, n) : 0.0;
+        if (!(a + n <= m0 && y[a] >= RAY_SUPPORT * big && det > 0.0)) {
             for (int i = a; i < a + n; i++) y[i] = 0.0;
-        } else {
-            for (int k = 0; k < nx; k++) gz[k] = 0.0;
-            for (int i = a; i < a + n; i++)
-                for (int k = 0; k < nx; k++) gz[k] += G[(size_t)i * nx + k] * y[i];
-            RAY_COL(gz, 1.0);
-            for (int i = a; i < a + n; i++) RAY_COL(G + (size_t)i * nx, (i == a ? -0.5 : 0.5) * det);
+            a += n;
+            continue;
+        }
+        for (int i = 0; i < n; i++)
+            for (int k = 0; k <= i; k++)
+                P[i * n + k] = y[a + i] * y[a + k] + (i == k ? (i == 0 ? -0.5 : 0.5) * det : 0.0);
+        int j = pair[b];
+        if (j >= 0 && y[j] != 0.0) {
+            double t = y[j] / pratio[b];
+            P[0] += t * t;
+            u[j] = 0.0;
+        }
+        for (int i = 0; i < n * n; i++) PL[i] = 0.0, PU[i] = 0.0;
+        if (!cholesky(P, PL, PU, pd, n)) { /* rounding at the cone's boundary: not kept */
+            for (int i = a; i < a + n; i++) y[i] = 0.0;
+            if (j >= 0) u[j] = 1.0;
+            a += n;
+            continue;
+        }
+        for (int k = 0; k < n; k++, nc++) {
+            double *col = A + (size_t)nc * ld;
+            for (int c = 0; c < ld; c++) col[c] = 0.0;
+            for (int i = k; i < n; i++) {
+                const double *g = G + (size_t)(a + i) * nx;
+                double v = PL[i * n + k];
+                for (int c = 0; c < nx; c++) col[c] += v * g[c];
+            }
         }
         a += n;
     }
-#undef RAY_COL
-    if (nc == 0) return 0;
-    for (int k = 0; k < nx; k++) r[k] = 0.0;
-    for (int i = 0; i < m0; i++)
-        if (y[i] != 0.0)
-            for (int k = 0; k < nx; k++) r[k] += G[(size_t)i * nx + k] * y[i];
+    for (int j = 0; j < l; j++) {
+        if (y[j] == 0.0 || u[j] == 0.0) continue;
+        double *col = A + (size_t)nc++ * ld;
+        const double *g = G + (size_t)j * nx;
+        for (int c = 0; c < nx; c++) col[c] = y[j] * g[c]; /* y_j > 0: |y_j| G_j */
+        for (int c = nx; c < ld; c++) col[c] = 0.0;
+    }
+    if (nc == 0) return ray_outcome[RAY_EMPTY]++, 0;
+    ray_cols += nc;
+    gemv_t(G, y, zero, 1.0, r, m0, nx); /* the residual G^T y (y is 0 after m0) */
     memset(H, 0, sizeof(double) * nx * nx);
-    gram_tiles(A, T, H, nc, nx, ld, nx); /* the lower triangle of M (all cholesky reads) */
+    gram_tiles(A, A, H, nc, nx, ld, nx); /* the lower triangle of M (all cholesky reads) */
     double tr = 0.0;
     for (int i = 0; i < nx; i++) tr += H[i * nx + i];
-    if (!(tr > 0.0)) return 0;
+    if (!(tr > 0.0)) return ray_outcome[RAY_PIVOT]++, 0;
     for (int i = 0; i < nx; i++) H[i * nx + i] += 1e-14 * tr;
     for (int i = 0; i < nx * nx; i++) L[i] = 0.0, U[i] = 0.0;
-    if (!cholesky(H, L, U, dinv, nx)) return 0;
+    if (!cholesky(H, L, U, dinv, nx)) return ray_outcome[RAY_PIVOT]++, 0;
     chol_solve(L, U, dinv, r, lam, nx);
     /* delta_b = -Hb^-1 G_b lam: orthant -y_j^2 (G_j lam); cone -(y_b (y_b^T u) - det/2 J u),
-     * u = G_b lam */
-    for (int j = 0; j < l; j++) {
-        if (y[j] == 0.0) continue;
-        double u = 0.0;
-        for (int k = 0; k < nx; k++) u += G[(size_t)j * nx + k] * lam[k];
-        y[j] -= y[j] * y[j] * u;
-    }
+     * u = G_b lam (on the rows kept) */
+    gemv(G, lam, zero, 1.0, u, m0, nx);
+    for (int j = 0; j < l; j++)
+        if (y[j] != 0.0) y[j] -= y[j] * y[j] * u[j];
     a = l;
     for (int b = 0; b < nsoc; b++) {
         int n = (int)K->q[b];
         if (y[a] != 0.0) {
-            double tt = 0.0, yu = 0.0;
-            for (int i = a + 1; i < a + n; i++) tt += y[i] * y[i];
-            double det = y[a] * y[a] - tt;
-            for (int i = a; i < a + n; i++) { /* u_i into gz (n <= m) then the update */
-                double u = 0.0;
-                for (int k = 0; k < nx; k++) u += G[(size_t)i * nx + k] * lam[k];
-                gz[i - a] = u;
-                yu += y[i] * u;
-            }
+            double det = soc_det(y, a, n), yu = 0.0;
+            for (int i = a; i < a + n; i++) yu += y[i] * u[i];
             for (int i = a; i < a + n; i++)
-                y[i] -= y[i] * yu - 0.5 * det * (i == a ? 1.0 : -1.0) * gz[i - a];
+                y[i] -= y[i] * yu - 0.5 * det * (i == a ? 1.0 : -1.0) * u[i];
         }
         a += n;
     }
     /* scaled to h^T y = -1 first, so that the vector tested is the one returned */
     double hz = 0.0;
     for (int i = 0; i < m; i++) hz += h[i] * y[i];
-    if (!(hz < 0.0)) return 0;
+    if (!(hz < 0.0)) return ray_outcome[RAY_HZ]++, 0;
     for (int i = 0; i < m; i++) y[i] /= -hz;
     double radius = farkas_radius(G, h, y, K, m, nx, gz);
+    ray_outcome[radius * tol >= 1.0 ? RAY_PROVED : radius > 0.0 ? RAY_SHORT : RAY_CONE]++;
     if (!(radius * tol >= 1.0) || dry) return 0;
     memcpy(z, y, sizeof(double) * (size_t)m);
     return 1;

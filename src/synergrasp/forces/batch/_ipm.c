@@ -1502,10 +1502,16 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     int *iw = NULL;
     int st = 0, it = 0;
     Rows R;
-    size_t work = work_size((int)m, (int)nx, (int)l, (int)nq), extra = (size_t)nk + (size_t)nx;
+    /* extra: the contacts' norms (nk,), then farkas_radius's scratch (2 nx,) */
+    size_t work = work_size((int)m, (int)nx, (int)l, (int)nq), extra = (size_t)nk + 2 * (size_t)nx;
     /* the early ray test's workspace and its pairs (ray_try), after the rows' */
-    size_t ray_w = ray_doubles((int)m, (int)nx) + (size_t)nq;
+    size_t ray_d = 0, ray_w = 0;
     int *ray_pairs = NULL;
+    if (ok) {
+        Cone K = {(int)l, (int)nq, q};
+        ray_d = ray_doubles((int)m, (int)nx, ray_nmax(&K, (int)m0));
+        ray_w = ray_d + (size_t)nq;
+    }
     if (ok) {
         size_t rd = 0;
         if (rows) {
@@ -1570,15 +1576,14 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
         double *ray_buf = w + work + extra +
                           (rows ? rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m) : 0);
-        RayCtx ray = {G, (int)m0, 0, farkas_ray_dry, ray_buf,
-                      ray_buf + ray_doubles((int)m, (int)nx), 0.0, ray_pairs};
+        RayCtx ray = {G, (int)m0, 0, farkas_ray_dry, ray_buf, ray_buf + ray_d, 0.0, ray_pairs};
         st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
                        (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
                        s, (double *)v[9].buf, &it, w, farkas_ray_on ? &ray : NULL);
         certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
                 (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
                 (double *)v[10].buf, (double *)v[11].buf);
-        double *acc = w + work; /* (nk,), then (nx,) for the radius */
+        double *acc = w + work; /* (nk,), then (2 nx,) for the radius */
         if (st == INFEASIBLE)
             radius = farkas_radius(G, h, (const double *)v[9].buf, &K, (int)m, (int)nx, acc + nk);
         const int64_t *ow = (const int64_t *)v[13].buf;
@@ -1623,7 +1628,26 @@ static PyObject *py_farkas_ray_dry(PyObject *self, PyObject *arg) {
     return PyBool_FromLong(was);
 }
 
+/* farkas_ray_stats(reset) -> (tries, proved, no block kept, zero pivot, h^T w >= 0, out of
+ * the cone, radius short, columns): the early ray test's tries since the last reset
+ * (_farkas_ray.h: ray_tries, ray_outcome, ray_cols), then zeroed if reset is true. */
+static PyObject *py_farkas_ray_stats(PyObject *self, PyObject *arg) {
+    (void)self;
+    int reset = PyObject_IsTrue(arg);
+    if (reset < 0) return NULL;
+    const long *o = ray_outcome;
+    PyObject *out = Py_BuildValue("(llllllll)", ray_tries, o[RAY_PROVED], o[RAY_EMPTY],
+                                  o[RAY_PIVOT], o[RAY_HZ], o[RAY_CONE], o[RAY_SHORT], ray_cols);
+    if (reset) {
+        ray_tries = ray_cols = 0;
+        for (int k = 0; k < RAY_OUTCOMES; k++) ray_outcome[k] = 0;
+    }
+    return out;
+}
+
 static PyMethodDef methods[] = {
+    {"farkas_ray_stats", (PyCFunction)py_farkas_ray_stats, METH_O,
+     "The early Farkas ray test's tries by outcome since the last reset (then reset if true)."},
     {"farkas_ray_dry", (PyCFunction)py_farkas_ray_dry, METH_O,
      "Set whether the early Farkas ray test's tries are never accepted; returns the previous."},
     {"farkas_ray", (PyCFunction)py_farkas_ray, METH_O,

@@ -101,3 +101,9 @@ def farkas_ray(on: object, /) -> bool:
 def farkas_ray_dry(on: object, /) -> bool:
     """Set whether the early Farkas ray test's tries are made but never accepted (the tests'
     check that a failed try changes no bit of a solve); returns the previous setting."""
+
+def farkas_ray_stats(reset: object, /) -> tuple[int, int, int, int, int, int, int, int]:
+    """The early Farkas ray test's tries since the last reset: ``(tries, proved, no block
+    kept, zero pivot, h^T w >= 0, out of the cone, radius short, columns of M)`` (a proved
+    ray is counted in a dry run too), then zeroed if ``reset`` is true. Plain counters for
+    the benchmark's profile, not exact when solves run on several threads at once."""
