@@ -2,6 +2,7 @@
 
     python benchmarks/solve_profile.py [--grasps 8] [--repeat 20]
     python benchmarks/solve_profile.py --farkas-ray   # the early ray test off / on, same run
+    python benchmarks/solve_profile.py --farkas-ray --against OLD/_ipm.so  # and a previous build
 
 Printed by ``benchmarks/bench_solve_growth.py`` after its tables (and alone by this script).
 For each c of ``bench_solve_growth.CONTACTS``, on the same seeded grasps, in one process:
@@ -107,63 +108,116 @@ def profile(cases, contacts, n_grasps: int, repeat: int) -> None:
         )
 
 
-def farkas_ab(cases, contacts, n_grasps: int, repeat: int) -> None:
-    """The default path (``solve_gfo(method="fast")`` on the problem with its model) with the
-    compiled call's early Farkas ray test off (the baseline) and on (``_ipm.farkas_ray``,
-    ``forces/batch/_farkas_ray.h``), in one process, passes alternated: median µs over all
-    grasps and over those with an optimum, each / its value at c = 6, and the median
-    iterations of the fused call on the not-force-closure grasps."""
-    import statistics as st
+def _previous_ipm(path: str):
+    """A previous build of the compiled module (``_ipm*.so``, e.g. main's, copied aside before
+    rebuilding) loaded beside the current one, for the same-run A/B of ``--against``."""
+    import importlib.util
 
+    spec = importlib.util.spec_from_file_location("previous_build._ipm", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"--against: expected a built _ipm module, got {path!r}")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def farkas_ab(cases, contacts, n_grasps: int, repeat: int, against: str | None = None) -> None:
+    """The default path (``solve_gfo(method="fast")`` on the problem with its model) with the
+    compiled call's early Farkas ray test (``forces/batch/_farkas_ray.h``) off (the
+    baseline), with one projection per try (``_ipm.farkas_ray_rounds(0)``), as built (the
+    blocks a projection takes out of the cone dropped and projected again) and, with
+    ``against``, the previous build of the module as built (its ``solve_single``), in one
+    process, passes alternated (the best of two each): median µs over all grasps and over the
+    not-force-closure ones (infeasible GFO), each / its value at c = 6 as built; then per
+    infeasible program the fused call's median iterations and, as built, its tries and
+    projections (``_ipm.farkas_ray_stats``)."""
     from synergrasp.forces.batch import single
-    from synergrasp.forces.batch.ipm import _ipm
     from synergrasp.forces.batch.single_program import single_plan
     from synergrasp.forces.conic import SolverCache
     from synergrasp.forces.gfo_program import Cost
     from synergrasp.forces.optimize import solve_gfo
 
     cache = SolverCache()
+    ext = single._ipm
+    assert ext is not None and hasattr(ext, "farkas_ray_rounds"), "a build with the ray rounds"
+    rounds = ext.farkas_ray_rounds(0)
+    ext.farkas_ray_rounds(rounds)
+    variants = {"off": (ext, False, rounds), "1 proj": (ext, True, 0), "built": (ext, True, rounds)}
+    if against is not None:
+        variants["prev"] = (_previous_ipm(against), True, None)
+
+    def use(name):
+        mod, on, n = variants[name]
+        single._ipm = mod
+        mod.farkas_ray(on)
+        if n is not None:
+            mod.farkas_ray_rounds(n)
 
     def path(it):
         return solve_gfo(it[3], "f2", cache, method="fast")
 
-    print(f"early Farkas ray test off / on, default path, {n_grasps} grasps per c, {repeat} passes")
+    names = list(variants)
     print(
-        f"{'c':>3} | {'all off':>7} {'/ c=6':>6} {'on':>5} {'/ c=6':>6} | {'opt off':>7} "
-        f"{'/ c=6':>6} {'on':>5} {'/ c=6':>6} | {'it off':>6} {'it on':>5}"
+        f"early Farkas ray test, default path, {n_grasps} grasps per c, {repeat} passes, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; rounds as built: {rounds}"
+        + (f"; prev: {against}" if against else "")
     )
-    was, ref = _ipm.farkas_ray(True), None  # pyright: ignore[reportOptionalMemberAccess]
+    head = " ".join(f"{n:>6}" for n in names)
+    print(
+        f"{'c':>3} {'inf':>3} | all: {head} {'/ c=6':>6} | infeasible: {head} {'/ c=6':>6} | "
+        f"it: {head} | tries {'proj':>4}"
+    )
+    ref, out = None, {}
     try:
         for c in contacts:
             items = cases(c, n_grasps)
-            opt = [it for it in items if solve_gfo(it[3], "f2", cache).value is not None]
-            t = {}
-            for on in (False, True, False, True):  # the best of two alternated runs each
-                _ipm.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
-                a, o = _median_us(path, items, repeat), _median_us(path, opt, repeat)
-                b = t.get(on, (math.inf, math.inf))
-                t[on] = (min(a, b[0]), min(o, b[1]))
-            its = {}
-            for on in (False, True):
-                _ipm.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
-                for it in items:
+            inf = [it for it in items if solve_gfo(it[3], "f2", cache).value is None]
+            t = {n: (math.inf, math.inf) for n in names}
+            for _ in range(2):
+                for n in names:
+                    use(n)
+                    a = _median_us(path, items, repeat)
+                    b = _median_us(path, inf, repeat) if inf else math.nan
+                    t[n] = (min(a, t[n][0]), min(b, t[n][1]))
+            its, tries, proj = {n: [] for n in names}, [], []
+            for n in names:
+                use(n)
+                for it in inf:
                     p = it[3]
-                    out = single._solve_single(single_plan(Cost.F2, p.cones, p.e, False, ()), p)
-                    if int(out[4][0]) != 1:
-                        its.setdefault(on, []).append(int(out[5][0]))
+                    plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+                    ext.farkas_ray_stats(True)
+                    its[n].append(int(single._solve_single(plan, p)[5][0]))
+                    if n == "built":
+                        st = ext.farkas_ray_stats(True)
+                        tries.append(st[0])
+                        proj.append(st[7])
             if c == 6:
-                ref = (t[True][0], t[True][1])
+                ref = t["built"]
             r = ref or (math.nan, math.nan)
-            i_off = st.median(its[False]) if its.get(False) else math.nan
-            i_on = st.median(its[True]) if its.get(True) else math.nan
+            out[c] = t
+            med = {n: statistics.median(v) if v else math.nan for n, v in its.items()}
             print(
-                f"{c:>3} | {t[False][0]:7.0f} {t[False][0] / r[0]:6.2f} {t[True][0]:5.0f} "
-                f"{t[True][0] / r[0]:6.2f} | {t[False][1]:7.0f} {t[False][1] / r[1]:6.2f} "
-                f"{t[True][1]:5.0f} {t[True][1] / r[1]:6.2f} | {i_off:6.0f} {i_on:5.0f}"
+                f"{c:>3} {len(inf):>3} | all: "
+                + " ".join(f"{t[n][0]:6.0f}" for n in names)
+                + f" {t['built'][0] / r[0]:6.2f} | infeasible: "
+                + " ".join(f"{t[n][1]:6.0f}" for n in names)
+                + f" {t['built'][1] / r[1]:6.2f} | it: "
+                + " ".join(f"{med[n]:6.0f}" for n in names)
+                + f" | {sum(tries) / max(1, len(inf)):5.1f} {sum(proj) / max(1, len(inf)):4.1f}"
             )
     finally:
-        _ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
-    print("/ c=6: over the default path's figure at c = 6 with the test on (what a user gets)")
+        use("built")
+        single._ipm = ext
+    if 6 in out and 20 in out:
+        for n in names:
+            a6, a20 = out[6][n][0], out[20][n][0]
+            print(f"c = 20 / c = 6 over all grasps, {n}: {a20 / a6:.2f}x ({a20:.0f} / {a6:.0f} us)")
+    print(
+        "inf: not-force-closure grasps (Clarabel: no optimum); / c=6: as built over its figure "
+        "at c = 6; it: median iterations of the fused call on the infeasible ones; tries, "
+        "proj: per infeasible program as built. From structured_ipm.FROM contacts the default "
+        "path solves these grasps in the model's coordinates first (no ray test there)."
+    )
 
 
 def _from() -> int:
@@ -179,9 +233,10 @@ def main() -> None:
     ap.add_argument("--grasps", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--farkas-ray", action="store_true", help="the early ray test off / on")
+    ap.add_argument("--against", help="with --farkas-ray: a previous build of _ipm to A/B")
     args = ap.parse_args()
     if args.farkas_ray:
-        farkas_ab(cases, (6, 10, 15, 20, 25, 30), args.grasps, args.repeat)
+        farkas_ab(cases, (6, 10, 15, 20, 25, 30), args.grasps, args.repeat, args.against)
         return
     profile(cases, CONTACTS, args.grasps, args.repeat)
 

@@ -25,7 +25,7 @@ from synergrasp.forces.optimize import solve_gfo
 from .test_fused_rows import _growth
 
 pytestmark = pytest.mark.skipif(
-    single._ipm is None or not hasattr(single._ipm, "farkas_ray_dry"),
+    single._ipm is None or not hasattr(single._ipm, "farkas_ray_rounds"),
     reason="the compiled interior-point method is not built",
 )
 
@@ -37,15 +37,18 @@ def problems():
     return _growth(CONTACTS, 4, with_model=True)
 
 
-def _solve(plan, p, on: bool, dry: bool = False):
+def _solve(plan, p, on: bool, dry: bool = False, rounds: int | None = None):
     ext = single._ipm
     was = ext.farkas_ray(on)  # pyright: ignore[reportOptionalMemberAccess]
     was_dry = ext.farkas_ray_dry(dry)  # pyright: ignore[reportOptionalMemberAccess]
+    was_rounds = ext.farkas_ray_rounds(3)  # pyright: ignore[reportOptionalMemberAccess]
+    ext.farkas_ray_rounds(was_rounds if rounds is None else rounds)  # pyright: ignore[reportOptionalMemberAccess]
     try:
         return single._solve_single(plan, p)
     finally:
         ext.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
         ext.farkas_ray_dry(was_dry)  # pyright: ignore[reportOptionalMemberAccess]
+        ext.farkas_ray_rounds(was_rounds)  # pyright: ignore[reportOptionalMemberAccess]
 
 
 def test_every_early_ray_is_a_farkas_certificate_checked_in_numpy(problems):
@@ -135,6 +138,34 @@ def test_fast_path_statuses_and_optima_are_clarabels(problems):
     assert by_ray >= 7
 
 
+def test_dropping_the_blocks_out_of_the_cone_stops_no_later_and_mostly_sooner(problems):
+    """A try projects, drops the blocks its projection left outside the cone (by
+    farkas_radius's own tests on the same vector) and projects again, at most
+    ``farkas_ray_rounds`` times (3 by default): against one projection per try (0), every
+    program ends with the same status and no later; where both stop at the same iteration the
+    first projection was accepted in both, so the ray is the same to the last bit; most
+    infeasible programs stop sooner (tries earlier in the same schedule succeed). Every ray is
+    re-checked in numpy above."""
+    sooner = 0
+    ext = single._ipm
+    for p in problems:
+        plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+        ext.farkas_ray_stats(True)  # pyright: ignore[reportOptionalMemberAccess]
+        many = _solve(plan, p, True)
+        stats = ext.farkas_ray_stats(True)  # pyright: ignore[reportOptionalMemberAccess]
+        one = _solve(plan, p, True, rounds=0)
+        assert stats[7] >= stats[0]  # projections: at least one per try
+        assert many[4] == one[4] or (one[4][0] != INFEASIBLE and many[4][0] == INFEASIBLE)
+        assert many[5][0] <= one[5][0]
+        if many[5][0] == one[5][0]:
+            for a, b in zip(many[:4], one[:4], strict=True):
+                assert np.array_equal(a, b, equal_nan=True)
+        sooner += many[5][0] < one[5][0]
+    # measured: 8 of the 10 stopped infeasible sooner, by 1-9 iterations (c = 25: 5 against
+    # 14); the other two at the same iteration (c = 3, c = 20)
+    assert sooner >= 7
+
+
 def test_the_switch_returns_the_previous_setting():
     ipm = single._ipm
     was = ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]
@@ -143,3 +174,11 @@ def test_the_switch_returns_the_previous_setting():
         assert ipm.farkas_ray(True) is True  # pyright: ignore[reportOptionalMemberAccess]
     finally:
         ipm.farkas_ray(was)  # pyright: ignore[reportOptionalMemberAccess]
+    was = ipm.farkas_ray_rounds(0)  # pyright: ignore[reportOptionalMemberAccess]
+    try:
+        assert ipm.farkas_ray_rounds(2) == 0  # pyright: ignore[reportOptionalMemberAccess]
+        assert ipm.farkas_ray_rounds(2) == 2  # pyright: ignore[reportOptionalMemberAccess]
+        with pytest.raises(ValueError, match=r"farkas_ray_rounds: expected 0 \.\. 64"):
+            ipm.farkas_ray_rounds(-1)  # pyright: ignore[reportOptionalMemberAccess]
+    finally:
+        ipm.farkas_ray_rounds(was)  # pyright: ignore[reportOptionalMemberAccess]

@@ -51,14 +51,18 @@
 #ifndef RAY_EVERY
 #define RAY_EVERY 2.0
 #endif
+#ifndef RAY_ROUNDS
+#define RAY_ROUNDS 3
+#endif
 
 /* What the tries made since the last farkas_ray_stats(reset): how many, how each ended (a
  * ray proved, accepted or refused dry; no block kept; a zero pivot; h^T w >= 0; w out of the
- * cone; a radius below 1 / tol) and the columns of M summed over the tries.  For the
+ * cone; a radius below 1 / tol), the projections (ray_project) and the columns of M summed
+ * over them.  For the
  * benchmark's profile (benchmarks/solve_profile.py); plain counters, not exact when solves run
  * on several threads at once. */
 enum { RAY_PROVED, RAY_EMPTY, RAY_PIVOT, RAY_HZ, RAY_CONE, RAY_SHORT, RAY_OUTCOMES };
-static long ray_tries = 0, ray_cols = 0, ray_outcome[RAY_OUTCOMES];
+static long ray_tries = 0, ray_projections = 0, ray_cols = 0, ray_outcome[RAY_OUTCOMES];
 
 /* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
  * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
@@ -102,8 +106,10 @@ static int ray_nmax(const Cone *K, int m0) {
 
 /* Doubles of workspace ray_try needs (nmax: ray_nmax). */
 static size_t ray_doubles(int m, int nx, int nmax) {
-    return (size_t)2 * m + (size_t)m * rows_ld(nx) + (size_t)3 * nx * nx + (size_t)5 * nx +
-           (size_t)3 * nmax * nmax + nmax + m;
+    /* y, y0, zero, u (m each); A (m columns of ld: at most l + sum q columns); H, L, U
+     * (nx^2); dinv, r, lam (nx); gz (2 nx); P, PL, PU (nmax^2), pd (nmax) */
+    return (size_t)4 * m + (size_t)m * rows_ld(nx) + (size_t)3 * nx * nx + (size_t)5 * nx +
+           (size_t)3 * nmax * nmax + nmax;
 }
 
 /* The orthant row whose G row is a positive multiple (ratio) of cone block b's head row a, or
@@ -130,79 +136,45 @@ static int ray_pair(const double *G, int l, int a, int b, int nx, double *ratio)
     return -1;
 }
 
-/* Try the candidate ray of z (see the top of this file) for G (m, nx) dense, h; 1 and z
- * replaced by the ray (h^T z = -1) when farkas_radius proves at least 1 / tol, else 0 and z
- * unchanged.  w: ray_doubles(m, nx, ray_nmax(K, m0)) doubles; pair (nsoc,) ints and pratio
- * (nsoc,) doubles, filled on the first call (*paired 0 -> 1).
- *
- * M = sum_b G_b^T Hb^-1 G_b is formed per cone block: Hb^-1 = y_b y_b^T - det(y_b)/2 J (n, n;
- * positive definite inside the cone), plus (y_j / ratio)^2 on its head where the paired orthant
- * row j is kept (y_j^2 G_j^T G_j, G_j = G_a / ratio), factored P = L L^T, and its n columns
- * L^T G_b (each sum_i L_ik G_(a+i)) taken into one symmetric product; an orthant row left
- * alone is the column |y_j| G_j.  Thus n columns per contact instead of the n + 2 of the
- * signed rank-one form (g = G_b^T y_b, each row with -+ det/2, the orthant row), the same M. */
-static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
-                   int m0, double tol, double *w, int *pair, double *pratio, int *paired,
-                   int dry) {
-    const int l = K->l, nsoc = K->nsoc, nmax = ray_nmax(K, m0);
-    const int ld = rows_ld(nx); /* A's row stride, zero beyond nx (gram_tiles) */
-    double *y = w, *zero = w + m, *A = zero + m, *H = A + (size_t)m * ld;
-    double *L = H + (size_t)nx * nx, *U = L + (size_t)nx * nx, *dinv = U + (size_t)nx * nx;
-    double *r = dinv + nx, *lam = r + nx, *gz = lam + nx; /* gz: 2 nx */
-    double *P = gz + 2 * nx, *PL = P + (size_t)nmax * nmax, *PU = PL + (size_t)nmax * nmax;
-    double *pd = PU + (size_t)nmax * nmax, *u = pd + nmax; /* u: m */
-    if (!*paired) {
-        int a = l;
-        for (int b = 0; b < nsoc; b++) {
-            pair[b] = a < m0 ? ray_pair(G, l, a, b, nx, &pratio[b]) : -1;
-            a += (int)K->q[b];
-        }
-        *paired = 1;
-    }
-    for (int i = 0; i < m; i++) y[i] = i < m0 ? z[i] : 0.0, zero[i] = 0.0;
-    int a = l;
-    for (int b = 0; b < nsoc; b++) { /* 2: the orthant dual shifted into the cone's head */
-        if (pair[b] >= 0) {
-            double t = RAY_SHIFT * y[pair[b]];
-            y[pair[b]] -= t;
-            y[a] += t / pratio[b];
-        }
-        a += (int)K->q[b];
-    }
-    double big = 0.0;
-    for (int i = 0; i < m0; i++) big = mx(big, fabs(y[i]));
-    ray_tries++;
-    if (!(big > 0.0 && isfinite(big))) return ray_outcome[RAY_EMPTY]++, 0;
-    /* 3: the blocks kept (orthant rows first: a cone block takes its pair's weight) */
-    for (int j = 0; j < l; j++)
+/* Steps 3-4's columns for the candidate y (m0 rows; blocks cut to 0 in y where below
+ * RAY_SUPPORT big): M = sum_b G_b^T Hb^-1 G_b formed per cone block, Hb^-1 = y_b y_b^T -
+ * det(y_b)/2 J (n, n; positive definite inside the cone) plus (y_j / ratio)^2 on its head
+ * where the paired orthant row j is kept (y_j^2 G_j^T G_j, G_j = G_a / ratio), factored P =
+ * L L^T, its n columns L^T G_b (each sum_i L_ik G_(a+i)) into A (row stride ld, zero beyond
+ * nx); an orthant row left alone is the column |y_j| G_j.  So n columns per contact instead
+ * of the n + 2 of the signed rank-one form (g = G_b^T y_b, each row with -+ det/2, the
+ * orthant row), the same M.  Returns the columns; own (l,) and P, PL, PU (nmax^2), pd (nmax)
+ * scratch. */
+static int ray_columns(const double *G, const Cone *K, int m0, int nx, int ld, double big,
+                       double *y, const int *pair, const double *pratio, double *A, double *own,
+                       double *P, double *PL, double *PU, double *pd) {
+    const int l = K->l;
+    for (int j = 0; j < l; j++) {
         if (!(j < m0 && y[j] >= RAY_SUPPORT * big)) y[j] = 0.0;
-    for (int j = 0; j < l; j++) u[j] = 1.0; /* an orthant row's own column still to add */
-    int nc = 0;
-    a = l;
-    for (int b = 0; b < nsoc; b++) { /* 4: the columns L^T G_b of M (above) */
+        own[j] = 1.0; /* the row's own column still to add */
+    }
+    int nc = 0, a = l;
+    for (int b = 0; b < K->nsoc; b++) {
         int n = (int)K->q[b];
         double det = a + n <= m0 ? soc_det(y, a, n) : 0.0;
-        if (!(a + n <= m0 && y[a] >= RAY_SUPPORT * big && det > 0.0)) {
+        int j = pair[b], keep = a + n <= m0 && y[a] >= RAY_SUPPORT * big && det > 0.0;
+        if (keep) {
+            for (int i = 0; i < n; i++)
+                for (int k = 0; k <= i; k++)
+                    P[i * n + k] =
+                        y[a + i] * y[a + k] + (i == k ? (i == 0 ? -0.5 : 0.5) * det : 0.0);
+            if (j >= 0 && y[j] != 0.0) {
+                double t = y[j] / pratio[b];
+                P[0] += t * t;
+            }
+            keep = cholesky(P, PL, PU, pd, n); /* 0: rounding at the boundary, not kept */
+        }
+        if (!keep) {
             for (int i = a; i < a + n; i++) y[i] = 0.0;
             a += n;
             continue;
         }
-        for (int i = 0; i < n; i++)
-            for (int k = 0; k <= i; k++)
-                P[i * n + k] = y[a + i] * y[a + k] + (i == k ? (i == 0 ? -0.5 : 0.5) * det : 0.0);
-        int j = pair[b];
-        if (j >= 0 && y[j] != 0.0) {
-            double t = y[j] / pratio[b];
-            P[0] += t * t;
-            u[j] = 0.0;
-        }
-        for (int i = 0; i < n * n; i++) PL[i] = 0.0, PU[i] = 0.0;
-        if (!cholesky(P, PL, PU, pd, n)) { /* rounding at the cone's boundary: not kept */
-            for (int i = a; i < a + n; i++) y[i] = 0.0;
-            if (j >= 0) u[j] = 1.0;
-            a += n;
-            continue;
-        }
+        if (j >= 0) own[j] = 0.0;
         for (int k = 0; k < n; k++, nc++) {
             double *col = A + (size_t)nc * ld;
             for (int c = 0; c < ld; c++) col[c] = 0.0;
@@ -215,31 +187,37 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
         a += n;
     }
     for (int j = 0; j < l; j++) {
-        if (y[j] == 0.0 || u[j] == 0.0) continue;
+        if (y[j] == 0.0 || own[j] == 0.0) continue;
         double *col = A + (size_t)nc++ * ld;
         const double *g = G + (size_t)j * nx;
         for (int c = 0; c < nx; c++) col[c] = y[j] * g[c]; /* y_j > 0: |y_j| G_j */
         for (int c = nx; c < ld; c++) col[c] = 0.0;
     }
-    if (nc == 0) return ray_outcome[RAY_EMPTY]++, 0;
-    ray_cols += nc;
-    gemv_t(G, y, zero, 1.0, r, m0, nx); /* the residual G^T y (y is 0 after m0) */
+    return nc;
+}
+
+/* Step 4's change of y (m0 rows, its nc columns in A): r = G^T y, lam = M^-1 r, y -= Hb^-1
+ * G_b lam per block kept (orthant y_j^2 (G_j lam); cone y_b (y_b^T u) - det/2 J u, u = G_b
+ * lam).  0 at a zero pivot of M (y then unchanged).  zero (m0,) zeros; u (m0,), H, L, U (nx^2),
+ * dinv, r, lam (nx) scratch. */
+static int ray_project(const double *G, const Cone *K, int m0, int nx, int ld, int nc,
+                       const double *A, const double *zero, double *y, double *u, double *H,
+                       double *L, double *U, double *dinv, double *r, double *lam) {
+    gemv_t(G, y, zero, 1.0, r, m0, nx); /* the residual G^T y */
     memset(H, 0, sizeof(double) * nx * nx);
     gram_tiles(A, A, H, nc, nx, ld, nx); /* the lower triangle of M (all cholesky reads) */
     double tr = 0.0;
     for (int i = 0; i < nx; i++) tr += H[i * nx + i];
-    if (!(tr > 0.0)) return ray_outcome[RAY_PIVOT]++, 0;
+    if (!(tr > 0.0)) return 0;
     for (int i = 0; i < nx; i++) H[i * nx + i] += 1e-14 * tr;
     for (int i = 0; i < nx * nx; i++) L[i] = 0.0, U[i] = 0.0;
-    if (!cholesky(H, L, U, dinv, nx)) return ray_outcome[RAY_PIVOT]++, 0;
+    if (!cholesky(H, L, U, dinv, nx)) return 0;
     chol_solve(L, U, dinv, r, lam, nx);
-    /* delta_b = -Hb^-1 G_b lam: orthant -y_j^2 (G_j lam); cone -(y_b (y_b^T u) - det/2 J u),
-     * u = G_b lam (on the rows kept) */
     gemv(G, lam, zero, 1.0, u, m0, nx);
-    for (int j = 0; j < l; j++)
+    for (int j = 0; j < K->l; j++)
         if (y[j] != 0.0) y[j] -= y[j] * y[j] * u[j];
-    a = l;
-    for (int b = 0; b < nsoc; b++) {
+    int a = K->l;
+    for (int b = 0; b < K->nsoc && a < m0; b++) {
         int n = (int)K->q[b];
         if (y[a] != 0.0) {
             double det = soc_det(y, a, n), yu = 0.0;
@@ -249,11 +227,82 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
         }
         a += n;
     }
-    /* scaled to h^T y = -1 first, so that the vector tested is the one returned */
-    double hz = 0.0;
-    for (int i = 0; i < m; i++) hz += h[i] * y[i];
-    if (!(hz < 0.0)) return ray_outcome[RAY_HZ]++, 0;
-    for (int i = 0; i < m; i++) y[i] /= -hz;
+    return 1;
+}
+
+/* Step 4's active set: the blocks that y (after ray_project, scaled to h^T y = -1) lies
+ * outside the cone on, by farkas_radius's own tests on the same vector, zeroed in the
+ * candidate y0 (an orthant row alone, a cone block whole); returns how many.  0 exactly when
+ * farkas_radius finds y in the cone. */
+static int ray_drop(const double *y, double *y0, const Cone *K, int m0) {
+    int out = 0;
+    for (int j = 0; j < K->l; j++)
+        if (!(y[j] >= 0.0)) y0[j] = 0.0, out++;
+    int a = K->l;
+    for (int b = 0; b < K->nsoc && a < m0; b++) {
+        int n = (int)K->q[b];
+        double t = 0.0;
+        for (int i = a + 1; i < a + n; i++) t += y[i] * y[i];
+        if (!(y[a] >= sqrt(t))) {
+            for (int i = a; i < a + n; i++) y0[i] = 0.0;
+            out++;
+        }
+        a += n;
+    }
+    return out;
+}
+
+/* Try the candidate ray of z (see the top of this file) for G (m, nx) dense, h; 1 and z
+ * replaced by the ray (h^T z = -1) when farkas_radius proves at least 1 / tol, else 0 and z
+ * unchanged.  w: ray_doubles(m, nx, ray_nmax(K, m0)) doubles; pair (nsoc,) ints and pratio
+ * (nsoc,) doubles, filled on the first call (*paired 0 -> 1); at most rounds + 1 projections
+ * (each after ray_drop has dropped the blocks the previous one left the cone on). */
+static int ray_try(const double *G, const double *h, double *z, const Cone *K, int m, int nx,
+                   int m0, double tol, double *w, int *pair, double *pratio, int *paired,
+                   int dry, int rounds) {
+    const int l = K->l, nsoc = K->nsoc, nmax = ray_nmax(K, m0);
+    const int ld = rows_ld(nx); /* A's row stride, zero beyond nx (gram_tiles) */
+    double *y = w, *y0 = w + m, *zero = y0 + m, *u = zero + m, *A = u + m;
+    double *H = A + (size_t)m * ld, *L = H + (size_t)nx * nx, *U = L + (size_t)nx * nx;
+    double *dinv = U + (size_t)nx * nx, *r = dinv + nx, *lam = r + nx, *gz = lam + nx;
+    double *P = gz + 2 * nx, *PL = P + (size_t)nmax * nmax, *PU = PL + (size_t)nmax * nmax;
+    double *pd = PU + (size_t)nmax * nmax;
+    if (!*paired) {
+        int a = l;
+        for (int b = 0; b < nsoc; b++) {
+            pair[b] = a < m0 ? ray_pair(G, l, a, b, nx, &pratio[b]) : -1;
+            a += (int)K->q[b];
+        }
+        *paired = 1;
+    }
+    for (int i = 0; i < m; i++) y0[i] = i < m0 ? z[i] : 0.0, zero[i] = 0.0;
+    int a = l;
+    for (int b = 0; b < nsoc; b++) { /* 2: the orthant dual shifted into the cone's head */
+        if (pair[b] >= 0) {
+            double t = RAY_SHIFT * y0[pair[b]];
+            y0[pair[b]] -= t;
+            y0[a] += t / pratio[b];
+        }
+        a += (int)K->q[b];
+    }
+    double big = 0.0;
+    for (int i = 0; i < m0; i++) big = mx(big, fabs(y0[i]));
+    ray_tries++;
+    if (!(big > 0.0 && isfinite(big))) return ray_outcome[RAY_EMPTY]++, 0;
+    for (int round = 0;; round++) { /* 3, 4, then the blocks out of the cone dropped */
+        memcpy(y, y0, sizeof(double) * (size_t)m);
+        int nc = ray_columns(G, K, m0, nx, ld, big, y, pair, pratio, A, u, P, PL, PU, pd);
+        if (nc == 0) return ray_outcome[RAY_EMPTY]++, 0;
+        ray_cols += nc, ray_projections++;
+        if (!ray_project(G, K, m0, nx, ld, nc, A, zero, y, u, H, L, U, dinv, r, lam))
+            return ray_outcome[RAY_PIVOT]++, 0;
+        /* 5: scaled to h^T y = -1 first, so that the vector tested is the one returned */
+        double hz = 0.0;
+        for (int i = 0; i < m; i++) hz += h[i] * y[i];
+        if (!(hz < 0.0)) return ray_outcome[RAY_HZ]++, 0;
+        for (int i = 0; i < m; i++) y[i] /= -hz;
+        if (round >= rounds || ray_drop(y, y0, K, m0) == 0) break;
+    }
     double radius = farkas_radius(G, h, y, K, m, nx, gz);
     ray_outcome[radius * tol >= 1.0 ? RAY_PROVED : radius > 0.0 ? RAY_SHORT : RAY_CONE]++;
     if (!(radius * tol >= 1.0) || dry) return 0;

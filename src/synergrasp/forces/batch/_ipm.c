@@ -989,10 +989,11 @@ static int zero_last_rows(const double *G, const Cone *K, int m, int n) {
  * epigraph after), workspace, and the dual objective from which the next try is made. */
 static int farkas_ray_on = 1;  /* py_farkas_ray */
 static int farkas_ray_dry = 0; /* py_farkas_ray_dry: the tries made, none accepted */
+static int farkas_ray_rounds = RAY_ROUNDS; /* py_farkas_ray_rounds: blocks dropped, re-solved */
 
 typedef struct {
     const double *G;
-    int m0, paired, dry;
+    int m0, paired, dry, rounds;
     double *w, *ratio, next;
     int *pair;
 } RayCtx;
@@ -1086,7 +1087,7 @@ static int solve_one(const double *G, const Rows *R, const double *h, const doub
             if (ray != NULL && dcost > RAY_FROM * mx(1.0, fabs(pcost)) && dcost >= ray->next) {
                 ray->next = RAY_EVERY * dcost;
                 if (ray_try(ray->G, h, z, K, m, nx, ray->m0, tol_feas, ray->w, ray->pair,
-                            ray->ratio, &ray->paired, ray->dry))
+                            ray->ratio, &ray->paired, ray->dry, ray->rounds))
                     return INFEASIBLE;
             }
         }
@@ -1576,7 +1577,8 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
         double *ray_buf = w + work + extra +
                           (rows ? rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m) : 0);
-        RayCtx ray = {G, (int)m0, 0, farkas_ray_dry, ray_buf, ray_buf + ray_d, 0.0, ray_pairs};
+        RayCtx ray = {G, (int)m0, 0, farkas_ray_dry, farkas_ray_rounds, ray_buf,
+                      ray_buf + ray_d, 0.0, ray_pairs};
         st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
                        (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
                        s, (double *)v[9].buf, &it, w, farkas_ray_on ? &ray : NULL);
@@ -1628,24 +1630,44 @@ static PyObject *py_farkas_ray_dry(PyObject *self, PyObject *arg) {
     return PyBool_FromLong(was);
 }
 
+/* farkas_ray_rounds(n) -> the previous setting: how many times a try drops the blocks its
+ * projection took out of the cone and projects again (ray_try; RAY_ROUNDS by default, 0: one
+ * projection per try); for benchmarks' same-run A/B and the tests. */
+static PyObject *py_farkas_ray_rounds(PyObject *self, PyObject *arg) {
+    (void)self;
+    long n = PyLong_AsLong(arg);
+    if (n == -1 && PyErr_Occurred()) return NULL;
+    if (n < 0 || n > 64) {
+        PyErr_SetString(PyExc_ValueError, "farkas_ray_rounds: expected 0 .. 64");
+        return NULL;
+    }
+    int was = farkas_ray_rounds;
+    farkas_ray_rounds = (int)n;
+    return PyLong_FromLong(was);
+}
+
 /* farkas_ray_stats(reset) -> (tries, proved, no block kept, zero pivot, h^T w >= 0, out of
- * the cone, radius short, columns): the early ray test's tries since the last reset
- * (_farkas_ray.h: ray_tries, ray_outcome, ray_cols), then zeroed if reset is true. */
+ * the cone, radius short, projections, columns): the early ray test's tries since the last
+ * reset (_farkas_ray.h: ray_tries, ray_outcome, ray_projections, ray_cols), then zeroed if
+ * reset is true. */
 static PyObject *py_farkas_ray_stats(PyObject *self, PyObject *arg) {
     (void)self;
     int reset = PyObject_IsTrue(arg);
     if (reset < 0) return NULL;
     const long *o = ray_outcome;
-    PyObject *out = Py_BuildValue("(llllllll)", ray_tries, o[RAY_PROVED], o[RAY_EMPTY],
-                                  o[RAY_PIVOT], o[RAY_HZ], o[RAY_CONE], o[RAY_SHORT], ray_cols);
+    PyObject *out =
+        Py_BuildValue("(lllllllll)", ray_tries, o[RAY_PROVED], o[RAY_EMPTY], o[RAY_PIVOT],
+                      o[RAY_HZ], o[RAY_CONE], o[RAY_SHORT], ray_projections, ray_cols);
     if (reset) {
-        ray_tries = ray_cols = 0;
+        ray_tries = ray_projections = ray_cols = 0;
         for (int k = 0; k < RAY_OUTCOMES; k++) ray_outcome[k] = 0;
     }
     return out;
 }
 
 static PyMethodDef methods[] = {
+    {"farkas_ray_rounds", (PyCFunction)py_farkas_ray_rounds, METH_O,
+     "Set how many times a try drops the blocks out of the cone and projects again."},
     {"farkas_ray_stats", (PyCFunction)py_farkas_ray_stats, METH_O,
      "The early Farkas ray test's tries by outcome since the last reset (then reset if true)."},
     {"farkas_ray_dry", (PyCFunction)py_farkas_ray_dry, METH_O,

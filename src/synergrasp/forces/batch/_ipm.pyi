@@ -102,8 +102,13 @@ def farkas_ray_dry(on: object, /) -> bool:
     """Set whether the early Farkas ray test's tries are made but never accepted (the tests'
     check that a failed try changes no bit of a solve); returns the previous setting."""
 
-def farkas_ray_stats(reset: object, /) -> tuple[int, int, int, int, int, int, int, int]:
+def farkas_ray_stats(reset: object, /) -> tuple[int, int, int, int, int, int, int, int, int]:
     """The early Farkas ray test's tries since the last reset: ``(tries, proved, no block
-    kept, zero pivot, h^T w >= 0, out of the cone, radius short, columns of M)`` (a proved
-    ray is counted in a dry run too), then zeroed if ``reset`` is true. Plain counters for
+    kept, zero pivot, h^T w >= 0, out of the cone, radius short, projections, columns of M)``
+    (a proved ray is counted in a dry run too), then zeroed if ``reset`` is true. Plain counters for
     the benchmark's profile, not exact when solves run on several threads at once."""
+
+def farkas_ray_rounds(n: int, /) -> int:
+    """Set how many times a try of the early Farkas ray test drops the blocks its projection
+    took out of the cone and projects again (``_farkas_ray.h``: ``ray_drop``; 3 by default, 0:
+    one projection per try); returns the previous setting."""
