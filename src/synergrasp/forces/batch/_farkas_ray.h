@@ -43,7 +43,7 @@
 #define RAY_SHIFT 0.5
 #endif
 #ifndef RAY_SUPPORT
-#define RAY_SUPPORT 3e-4
+#define RAY_SUPPORT 3e-3
 #endif
 #ifndef RAY_FROM
 #define RAY_FROM 10.0
