@@ -20,22 +20,30 @@
  *      cone's log barrier at w (orthant w_j^2; a second-order cone w w^T - det(w)/2 J, J =
  *      diag(1, -1, ..)), so that delta^T Hi^-1 delta = r^T (G^T Hi G)^-1 r: a change within
  *      the Dikin ellipsoid of w, inside the cone, as soon as r is small against w's growth (a
- *      cone dual near its boundary moves mostly along itself);
+ *      cone dual near its boundary moves mostly along itself).  G^T Hi G is formed per cone
+ *      block (ray_columns: n columns per contact, the paired orthant row on the cone's head);
+ *      where the change takes blocks out of the cone, those blocks are set to 0 too and 4 is
+ *      repeated from 3's w, up to RAY_ROUNDS times (ray_drop: an active set; the blocks that
+ *      leave are those whose dual is not yet the ray's);
  *   5. the candidate is accepted only by farkas_radius, the test applied to the method's own
  *      ray (z in the cone, h^T z < 0, -h^T z / ||G^T z|| >= 1 / tol), and returned in z
  *      scaled to h^T z = -1, as that ray is.  The heuristics of 1-4 only pick the candidate:
  *      a wrong pick fails the test and the method goes on.
  *
  * Tried when -h^T z exceeds RAY_FROM max(1, |c^T x|) and has grown RAY_EVERY times since the
- * last try: an O(nx^2 m) product (gram_tiles) and an nx Cholesky per try, a few tries per infeasible
- * solve, none on a feasible one near its optimum (h^T z near -c^T x there).  Measured on the
- * not-force-closure growth grasps (iterations, this test / without it): c = 20 8, 7, 6, 10, 7
- * / 17, 18 (a zero pivot), 16, 26, 15; c = 25 8-14 / 15-20; c = 30 8-13 / 15-20 (two zero
- * pivots).  RAY_SUPPORT 3e-4 against 1e-3: c = 20 #5 10 against 16 iterations, c = 25 and 30
- * one or two more on some (the sums over the 18 grasps within 3%); RAY_EVERY 2 against 4:
- * c = 20 #5 10 against 19.  A weight per block by its size instead of the barrier metric (a
- * cone near its boundary kept on its own ray) decided c = 20 #5 and the c = 25 grasps at
- * 15-26 iterations. */
+ * last try: per projection an O(nx^2 n_cols) product (gram_tiles) and an nx Cholesky, one try
+ * per infeasible solve mostly, none on a feasible one near its optimum (h^T z near -c^T x
+ * there).  Measured on the not-force-closure growth grasps (iterations, this test / one
+ * projection per try / without the test): c = 20 6, 7, 5, 6, 5 / 8, 7, 6, 10, 7 / 17, 18 (a
+ * zero pivot), 16, 26, 15; c = 25 5-7 / 8-14 / 15-20; c = 30 6-9 / 8-13 / 15-20.  Earlier
+ * tuning with one projection per try: RAY_SUPPORT 3e-4 against 1e-3, c = 20 #5 10 against 16
+ * iterations; RAY_EVERY 2 against 4: c = 20 #5 10 against 19.  With the rounds, 24 grasps per
+ * c = 6..30 (595 iterations, 93 tries on the infeasible programs; 3e-4: 593, 95, and 266
+ * projections against 192): RAY_SUPPORT 3e-3; 1e-2 stops c = 20 #4 at 16 instead of 5;
+ * RAY_FROM 5 or 7 560 or 575 iterations but 253 or 211 projections and a try on a feasible
+ * program (c = 20 3% faster, c = 10 10% slower): 10 kept.  A weight per block by its size
+ * instead of the barrier metric (a cone near its boundary kept on its own ray) decided c = 20
+ * #5 and the c = 25 grasps at 15-26 iterations. */
 #ifndef SG_FARKAS_RAY_H
 #define SG_FARKAS_RAY_H
 
@@ -51,6 +59,9 @@
 #ifndef RAY_EVERY
 #define RAY_EVERY 2.0
 #endif
+/* Projections after the first per try (step 4's active set).  On the 76 programs of 24 growth
+ * grasps per c = 6..30 without an optimum, iterations (tries, projections) with 0..5 and 8:
+ * 729 (194, 194), 634 (126, 211), 601 (99, 196), 595 (93, 192), 595, 595, 593 (92, 196). */
 #ifndef RAY_ROUNDS
 #define RAY_ROUNDS 3
 #endif
