@@ -174,7 +174,7 @@ static int ray_columns(const double *G, const Cone *K, int m0, int nx, int ld, d
                 for (int k = 0; k <= i; k++)
                     P[i * n + k] =
                         y[a + i] * y[a + k] + (i == k ? (i == 0 ? -0.5 : 0.5) * det : 0.0);
-            if (j >= 0 && y[j] != 0.0) {
+            if (j >= 0 && y[j] != 0.0 && own[j] != 0.0) { /* on the first cone it pairs */
                 double t = y[j] / pratio[b];
                 P[0] += t * t;
             }
@@ -185,7 +185,7 @@ static int ray_columns(const double *G, const Cone *K, int m0, int nx, int ld, d
             a += n;
             continue;
         }
-        if (j >= 0) own[j] = 0.0;
+        if (j >= 0 && y[j] != 0.0) own[j] = 0.0;
         for (int k = 0; k < n; k++, nc++) {
             double *col = A + (size_t)nc * ld;
             for (int c = 0; c < ld; c++) col[c] = 0.0;
