@@ -166,6 +166,37 @@ def test_dropping_the_blocks_out_of_the_cone_stops_no_later_and_mostly_sooner(pr
     assert sooner >= 7
 
 
+def test_the_tries_are_counted_by_outcome_and_exactly_across_threads(problems):
+    """``farkas_ray_stats``: a program stopped by the early ray counts one proved try (its
+    last) and at least one projection per try, one stopped by the method's own ray or
+    feasible counts no proved try; the counts of the same solves run on two threads at once
+    (the call releases the GIL) are exactly twice those run one after the other."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    ext = single._ipm
+    plans = [(single_plan(Cost.F2, p.cones, p.e, False, ()), p) for p in problems]
+    ext.farkas_ray_stats(True)  # pyright: ignore[reportOptionalMemberAccess]
+    early = 0
+    for plan, p in plans:
+        on, off = _solve(plan, p, True), _solve(plan, p, False)
+        st = ext.farkas_ray_stats(True)  # pyright: ignore[reportOptionalMemberAccess]
+        # the method's own test comes before the try in an iteration: an INFEASIBLE stop is
+        # the early ray's where it is sooner than without the test or the latter is not one
+        by_ray = on[4][0] == INFEASIBLE and (on[5][0] < off[5][0] or off[4][0] != INFEASIBLE)
+        assert st[1] == int(by_ray)
+        assert st[7] >= st[0] and (st[8] > 0) == (st[7] > 0)
+        early += by_ray
+    assert early >= 9
+    assert ext.farkas_ray_stats(False) == (0,) * 9  # pyright: ignore[reportOptionalMemberAccess]
+    for plan, p in plans:
+        _solve(plan, p, True)
+    once = ext.farkas_ray_stats(True)  # pyright: ignore[reportOptionalMemberAccess]
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(lambda it: single._solve_single(*it), plans + plans))
+    twice = ext.farkas_ray_stats(True)  # pyright: ignore[reportOptionalMemberAccess]
+    assert twice == tuple(2 * v for v in once) and once[0] >= 9
+
+
 def test_the_switch_returns_the_previous_setting():
     ipm = single._ipm
     was = ipm.farkas_ray(False)  # pyright: ignore[reportOptionalMemberAccess]

@@ -69,11 +69,24 @@
 /* What the tries made since the last farkas_ray_stats(reset): how many, how each ended (a
  * ray proved, accepted or refused dry; no block kept; a zero pivot; h^T w >= 0; w out of the
  * cone; a radius below 1 / tol), the projections (ray_project) and the columns of M summed
- * over them.  For the
- * benchmark's profile (benchmarks/solve_profile.py); plain counters, not exact when solves run
- * on several threads at once. */
+ * over them.  For the benchmark's profile (benchmarks/solve_profile.py); counted with relaxed
+ * atomic adds (GCC, Clang), since solves on several threads may count at once. */
 enum { RAY_PROVED, RAY_EMPTY, RAY_PIVOT, RAY_HZ, RAY_CONE, RAY_SHORT, RAY_OUTCOMES };
 static long ray_tries = 0, ray_projections = 0, ray_cols = 0, ray_outcome[RAY_OUTCOMES];
+#if defined(__GNUC__)
+#define RAY_COUNT(x, n) __atomic_fetch_add(&(x), (long)(n), __ATOMIC_RELAXED)
+#define RAY_TAKE(x, reset)                                  \
+    ((reset) ? __atomic_exchange_n(&(x), 0L, __ATOMIC_RELAXED) \
+             : __atomic_load_n(&(x), __ATOMIC_RELAXED))
+#else
+#define RAY_COUNT(x, n) ((x) += (n))
+#define RAY_TAKE(x, reset) ray_take_plain(&(x), (reset))
+static long ray_take_plain(long *x, int reset) {
+    long v = *x;
+    if (reset) *x = 0;
+    return v;
+}
+#endif
 
 /* The infeasibility radius that z proves for G x + s = h, s in K (ipm.py:
  * infeasibility_radius, the same formula): -h^T z / ||G^T z|| where z lies in K (self-dual) and
@@ -298,24 +311,25 @@ static int ray_try(const double *G, const double *h, double *z, const Cone *K, i
     }
     double big = 0.0;
     for (int i = 0; i < m0; i++) big = mx(big, fabs(y0[i]));
-    ray_tries++;
-    if (!(big > 0.0 && isfinite(big))) return ray_outcome[RAY_EMPTY]++, 0;
+    RAY_COUNT(ray_tries, 1);
+    if (!(big > 0.0 && isfinite(big))) return RAY_COUNT(ray_outcome[RAY_EMPTY], 1), 0;
     for (int round = 0;; round++) { /* 3, 4, then the blocks out of the cone dropped */
         memcpy(y, y0, sizeof(double) * (size_t)m);
         int nc = ray_columns(G, K, m0, nx, ld, big, y, pair, pratio, A, u, P, PL, PU, pd);
-        if (nc == 0) return ray_outcome[RAY_EMPTY]++, 0;
-        ray_cols += nc, ray_projections++;
+        if (nc == 0) return RAY_COUNT(ray_outcome[RAY_EMPTY], 1), 0;
+        RAY_COUNT(ray_cols, nc), RAY_COUNT(ray_projections, 1);
         if (!ray_project(G, K, m0, nx, ld, nc, A, zero, y, u, H, L, U, dinv, r, lam))
-            return ray_outcome[RAY_PIVOT]++, 0;
+            return RAY_COUNT(ray_outcome[RAY_PIVOT], 1), 0;
         /* 5: scaled to h^T y = -1 first, so that the vector tested is the one returned */
         double hz = 0.0;
         for (int i = 0; i < m; i++) hz += h[i] * y[i];
-        if (!(hz < 0.0)) return ray_outcome[RAY_HZ]++, 0;
+        if (!(hz < 0.0)) return RAY_COUNT(ray_outcome[RAY_HZ], 1), 0;
         for (int i = 0; i < m; i++) y[i] /= -hz;
         if (round >= rounds || ray_drop(y, y0, K, m0) == 0) break;
     }
     double radius = farkas_radius(G, h, y, K, m, nx, gz);
-    ray_outcome[radius * tol >= 1.0 ? RAY_PROVED : radius > 0.0 ? RAY_SHORT : RAY_CONE]++;
+    RAY_COUNT(ray_outcome[radius * tol >= 1.0 ? RAY_PROVED : radius > 0.0 ? RAY_SHORT : RAY_CONE],
+              1);
     if (!(radius * tol >= 1.0) || dry) return 0;
     memcpy(z, y, sizeof(double) * (size_t)m);
     return 1;

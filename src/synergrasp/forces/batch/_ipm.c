@@ -1654,15 +1654,12 @@ static PyObject *py_farkas_ray_stats(PyObject *self, PyObject *arg) {
     (void)self;
     int reset = PyObject_IsTrue(arg);
     if (reset < 0) return NULL;
-    const long *o = ray_outcome;
-    PyObject *out =
-        Py_BuildValue("(lllllllll)", ray_tries, o[RAY_PROVED], o[RAY_EMPTY], o[RAY_PIVOT],
-                      o[RAY_HZ], o[RAY_CONE], o[RAY_SHORT], ray_projections, ray_cols);
-    if (reset) {
-        ray_tries = ray_projections = ray_cols = 0;
-        for (int k = 0; k < RAY_OUTCOMES; k++) ray_outcome[k] = 0;
-    }
-    return out;
+    long o[RAY_OUTCOMES];
+    for (int k = 0; k < RAY_OUTCOMES; k++) o[k] = RAY_TAKE(ray_outcome[k], reset);
+    long tries = RAY_TAKE(ray_tries, reset), proj = RAY_TAKE(ray_projections, reset);
+    long cols = RAY_TAKE(ray_cols, reset);
+    return Py_BuildValue("(lllllllll)", tries, o[RAY_PROVED], o[RAY_EMPTY], o[RAY_PIVOT],
+                         o[RAY_HZ], o[RAY_CONE], o[RAY_SHORT], proj, cols);
 }
 
 static PyMethodDef methods[] = {

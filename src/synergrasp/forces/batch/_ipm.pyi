@@ -105,8 +105,8 @@ def farkas_ray_dry(on: object, /) -> bool:
 def farkas_ray_stats(reset: object, /) -> tuple[int, int, int, int, int, int, int, int, int]:
     """The early Farkas ray test's tries since the last reset: ``(tries, proved, no block
     kept, zero pivot, h^T w >= 0, out of the cone, radius short, projections, columns of M)``
-    (a proved ray is counted in a dry run too), then zeroed if ``reset`` is true. Plain counters for
-    the benchmark's profile, not exact when solves run on several threads at once."""
+    (a proved ray is counted in a dry run too), then zeroed if ``reset`` is true. Counters for the
+    benchmark's profile (atomic adds: exact with solves on several threads too)."""
 
 def farkas_ray_rounds(n: int, /) -> int:
     """Set how many times a try of the early Farkas ray test drops the blocks its projection
