@@ -104,3 +104,13 @@ def farkas_ray_dry(on: object, /) -> bool:
 
 SOURCE_SHA: str  # the build stamp (src/synergrasp/_stamp.h): SHA-256 of SOURCES at build time
 SOURCES: str  # the files hashed, ";"-separated, relative to the project root
+def farkas_ray_stats(reset: object, /) -> tuple[int, int, int, int, int, int, int, int, int]:
+    """The early Farkas ray test's tries since the last reset: ``(tries, proved, no block
+    kept, zero pivot, h^T w >= 0, out of the cone, radius short, projections, columns of M)``
+    (a proved ray is counted in a dry run too), then zeroed if ``reset`` is true. Counters for the
+    benchmark's profile (atomic adds: exact with solves on several threads too)."""
+
+def farkas_ray_rounds(n: int, /) -> int:
+    """Set how many times a try of the early Farkas ray test drops the blocks its projection
+    took out of the cone and projects again (``_farkas_ray.h``: ``ray_drop``; 3 by default, 0:
+    one projection per try); returns the previous setting."""
