@@ -247,6 +247,27 @@ def test_the_cli_puts_an_errors_notes_on_its_one_line(tmp_path, monkeypatch, cap
     )
 
 
+def test_the_cli_puts_the_notes_of_a_numerical_error_on_its_line_too(tmp_path, monkeypatch, capsys):
+    """A ValueError (numpy's LinAlgError, from a Dask task's objective) carries the note naming
+    the failed group too: the CLI's one line keeps it (it printed only the error before)."""
+    import numpy as np
+
+    import synergrasp.plan as plan_pkg
+
+    def fails(*args, **kwargs):
+        exc = np.linalg.LinAlgError("Singular matrix")
+        exc.add_note("plan: the Dask task of group 1 of 2 (restarts 1, 3) failed; ...")
+        raise exc
+
+    monkeypatch.setattr(plan_pkg, "plan_grasps", fails)
+    args = ["plan", str(TEMPLATE), "--object", SPHERE, "--synergies", "2", "--budget", "24"]
+    assert main([*args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == (
+        "synergrasp: error: LinAlgError: Singular matrix; plan: the Dask task of group 1 of 2 "
+        "(restarts 1, 3) failed; ...\n"
+    )
+
+
 def test_a_dask_tasks_result_pickles_to_the_bytes_of_what_it_holds():
     """plan.cluster.advance on group 0 of 8 restarts on 2 workers (4 restarts, 4 rounds of 4
     generations of 8): the task pickled (protocol 5, out-of-band buffers counted, as Dask

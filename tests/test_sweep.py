@@ -230,7 +230,7 @@ def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
         run_sweep(sw, out, progress=False)
     rep = run_sweep(sw, out, resume=True, progress=False)
     assert rep.skipped == len(done) and rep.ran == n_chunks - len(done)
-    assert not list(out.glob(".*"))  # no temporaries left (the lock lies beside out)
+    assert not list(out.glob(".*"))  # no temporaries left (and no lock file: the directory)
     res = read_results(out)
     assert res["problem"].is_unique and sorted(res["chunk"].unique()) == list(range(n_chunks))
     _frames_equal(res, ref)
@@ -273,11 +273,10 @@ def test_a_second_sweep_in_a_live_runs_directory_stops_and_touches_nothing(tmp_p
 
     sw = load_sweep(_write(tmp_path, SMALL))
     out = tmp_path / "out"
-    live = lock_directory(out, "sweep", BUSY, beside=True)
-    assert live.path == tmp_path / ".out.synergrasp.lock"  # not in the dataset's directory
+    live = lock_directory(out, "sweep", BUSY, dataset=True)
     tmp = out / ".chunk-000000.parquet.4242.tmp"
     tmp.write_bytes(b"PAR1 being written")
-    msg = f"sweep: {out} is in use by another run (pid {os.getpid()}); {BUSY}"
+    msg = f"sweep: {out} is in use by another run; {BUSY}"
     for resume in (False, True):
         with pytest.raises(InputError) as err:
             run_sweep(sw, out, resume=resume, progress=False)
@@ -287,3 +286,4 @@ def test_a_second_sweep_in_a_live_runs_directory_stops_and_touches_nothing(tmp_p
     live.release()
     rep = run_sweep(sw, out, resume=True, progress=False)
     assert rep.ran == sw.chunk_bounds().size - 1 and not tmp.exists()
+    assert not [p for p in tmp_path.iterdir() if "lock" in p.name]  # nothing beside it either

@@ -113,6 +113,11 @@ def _main(argv: list[str]) -> int:
         warnings.formatwarning = previous
 
 
+def _with_notes(text: str, exc: BaseException) -> str:
+    """``text`` and the error's notes (e.g. which Dask task of a plan failed) on one line."""
+    return "; ".join([text, *getattr(exc, "__notes__", ())])
+
+
 def _run(argv: list[str], debug: bool) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -124,7 +129,7 @@ def _run(argv: list[str], debug: bool) -> int:
     except SynergraspError as exc:
         if debug:
             raise
-        return _fail(str(exc))
+        return _fail(_with_notes(str(exc), exc))
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error to report
         import os
 
@@ -133,7 +138,7 @@ def _run(argv: list[str], debug: bool) -> int:
     except (OSError, ValueError) as exc:
         if debug:
             raise
-        return _fail(f"{type(exc).__name__}: {exc}")
+        return _fail(_with_notes(f"{type(exc).__name__}: {exc}", exc))
     except KeyboardInterrupt:
         return _fail("interrupted")
 

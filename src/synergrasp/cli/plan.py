@@ -92,7 +92,7 @@ def register(sub) -> None:
 def run(args) -> int:
     dask = ("dask", "distributed") if args.workers or args.scheduler else ()
     require_extra("plan", "plan", ("cma", "pandas", "pyarrow", "tomli_w", "coal", *dask))
-    from ..errors import InputError, SynergraspError
+    from ..errors import InputError
     from ..plan import plan_grasps
 
     if args.workers is not None and args.workers < 1:
@@ -103,28 +103,23 @@ def run(args) -> int:
         "position_range": args.position_range,
         "sigma_range": args.sigma_range,
     }
-    try:
-        res = plan_grasps(
-            args.grasp,
-            args.object,
-            args.synergies,
-            args.quality,
-            args.budget,
-            args.seed,
-            args.out,
-            args.method,
-            args.restarts,
-            args.workers,
-            args.scheduler,
-            args.resume,
-            args.best,
-            progress=not args.no_progress,
-            space=space,
-        )
-    except SynergraspError as exc:  # its notes (the Dask group that failed, ...) on its line
-        if not getattr(exc, "__notes__", None):
-            raise
-        raise InputError("; ".join([str(exc), *exc.__notes__])) from exc
+    res = plan_grasps(
+        args.grasp,
+        args.object,
+        args.synergies,
+        args.quality,
+        args.budget,
+        args.seed,
+        args.out,
+        args.method,
+        args.restarts,
+        args.workers,
+        args.scheduler,
+        args.resume,
+        args.best,
+        progress=not args.no_progress,
+        space=space,
+    )
     rate = res.evaluated / res.seconds if res.seconds > 0 else float("inf")
     reasons = ", ".join(f"{k} {v}" for k, v in sorted(res.reasons.items()))
     print(

@@ -12,9 +12,10 @@ ends, however it ends (an exception, SIGKILL, a power cut), so a crashed run nev
 own ``--resume``, and no stale pid has to be judged alive or dead (a pid is reused). The file
 itself stays (its content is the last holder's pid, for the message) and is locked again by
 the next run: it is never deleted, because a run could otherwise lock a file another has just
-unlinked while a third creates and locks a new one. The descriptor is not inherited by child
-processes (``os.open``'s default since Python 3.4, PEP 446), so a Dask worker the run started
-cannot keep the directory locked after the run is gone. ``flock`` is per open file: two runs in
+unlinked while a third creates and locks a new one. The descriptor is closed in a child process
+that executes a program (``os.open``'s default since Python 3.4, PEP 446: Dask's workers are
+spawned, its default), but a child only forked shares the open file and so the lock, until it
+ends too. ``flock`` is per open file: two runs in
 one process (two threads, two calls) exclude each other too. Where ``fcntl`` does not exist
 (Windows) no lock is taken.
 """
@@ -60,31 +61,48 @@ def _holder(fd: int) -> str:
     return text if text.isdigit() else "unknown"
 
 
-def lock_directory(out, who: str, hint: str, beside: bool = False) -> DirectoryLock:
+def lock_directory(out, who: str, hint: str, dataset: bool = False) -> DirectoryLock:
     """Create ``out`` if needed and lock it for this process, or raise :class:`InputError`
     ``"<who>: <out> is in use by another run (pid N); <hint>"`` if another run holds it.
 
-    ``beside``: the lock file is ``.<name>.synergrasp.lock`` in ``out``'s parent instead of
-    :data:`LOCK_NAME` in ``out``, for a directory that is itself a dataset read whole (a
-    sweep's chunks: polars reads every file of a directory, hidden ones too)."""
+    ``dataset``: ``out`` is itself a dataset read whole (a sweep's chunks: polars reads every
+    file of a directory, hidden ones too), so no file is put in it, nor beside it (its parent
+    may not be writable, and may itself be read as a dataset of several sweeps): the lock is
+    taken on the directory itself, which records no pid (the message then names none)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out.resolve().parent / f".{out.resolve().name}{LOCK_NAME}" if beside else out / LOCK_NAME
+    path = out if dataset else out / LOCK_NAME
     if fcntl is None:  # pragma: no cover
         return DirectoryLock(None, path)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY) if dataset else _open_lock_file(path)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
-        pid = _holder(fd)
+        pid = "" if dataset else f" (pid {_holder(fd)})"
         os.close(fd)
-        raise InputError(f"{who}: {out} is in use by another run (pid {pid}); {hint}") from None
+        raise InputError(f"{who}: {out} is in use by another run{pid}; {hint}") from None
     except OSError as exc:  # e.g. ENOLCK: a file system without locks
         os.close(fd)
         raise InputError(
             f"{who}: cannot lock {path} ({exc.strerror}); choose an output directory on a "
             "local disk"
         ) from None
-    os.ftruncate(fd, 0)
-    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    if not dataset:
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        except BaseException:  # e.g. a full disk: no lock left held by a descriptor lost here
+            os.close(fd)
+            raise
     return DirectoryLock(fd, path)
+
+
+def _open_lock_file(path: Path) -> int:
+    """The lock file opened for reading and writing (created if needed)."""
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except PermissionError as exc:
+        raise InputError(
+            f"cannot open the lock file {path} ({exc.strerror}): another user's run left it; "
+            "choose another output directory or make the file writable"
+        ) from None

@@ -181,8 +181,13 @@ def run_groups(
             states[i] = st
         if not failed:
             submit(g)  # the group's next task goes out before this one's files
-        for done in task.unpacked():
-            record(done)
+        try:
+            for done in task.unpacked():
+                record(done)
+        except Exception as exc:  # a write error after a task failed: a note, not its stand-in
+            if not failed:
+                raise
+            failed[0][1].add_note(f"plan: writing the finished generations failed too ({exc})")
     if failed:
         raise _failure(failed, groups, states)
 

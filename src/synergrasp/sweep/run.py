@@ -188,8 +188,8 @@ def run_sweep(
     """
     if workers is not None and workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
-    # one run per directory (io.dirlock); the lock lies beside it: the directory is the dataset
-    with lock_directory(out, "sweep", BUSY, beside=True):
+    # one run per directory (io.dirlock), locked itself: the directory is the dataset
+    with lock_directory(out, "sweep", BUSY, dataset=True):
         return _run_locked(sweep, out, workers, scheduler, resume, progress, client)
 
 
