@@ -227,6 +227,18 @@ def test_bad_limit_nonzeros_are_refused_before_use():
     assert st in (ipm.CONVERGED, ipm.INFEASIBLE) and it > 0
 
 
+def test_more_columns_than_rows_are_refused():
+    """``nx > m`` (the method needs rank G = nx; the early ray's scratch and scale_rows' column
+    scratch hold m) is refused before any buffer is read, where it read past them before."""
+    (p,) = _growth((10,), 1)
+    plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+    args = list(_args(p, plan, plan.fused_rows))
+    nx = args[15]
+    args[14], args[16], args[17] = nx - 1, 0, nx - 1  # m, l, m0
+    with pytest.raises(ValueError, match="solve_single: sizes out of range"):
+        ipm._ipm.solve_single(*args)
+
+
 _FINGERPRINT = """
 import hashlib, json, sys
 sys.path.insert(0, sys.argv[1])

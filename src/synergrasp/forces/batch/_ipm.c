@@ -1256,7 +1256,9 @@ static PyObject *py_solve_batch(PyObject *self, PyObject *const *args, Py_ssize_
     long max_iter = PyLong_AsLong(args[15]), refine = PyLong_AsLong(args[16]);
     long nthreads = PyLong_AsLong(args[17]);
     if (PyErr_Occurred()) return NULL;
-    if (B < 0 || m < 1 || nx < 1 || l < 0 || l > m || m > (1 << 20) || nx > (1 << 12)) {
+    /* nx <= m: the method needs rank G = nx (and scale_rows' column scratch holds m) */
+    if (B < 0 || m < 1 || nx < 1 || nx > m || l < 0 || l > m || m > (1 << 20) ||
+        nx > (1 << 12)) {
         PyErr_SetString(PyExc_ValueError, "solve_batch: sizes out of range");
         return NULL;
     }
@@ -1317,7 +1319,7 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
     double tol_feas = PyFloat_AsDouble(args[16]), tol_gap = PyFloat_AsDouble(args[17]);
     long max_iter = PyLong_AsLong(args[18]), refine = PyLong_AsLong(args[19]);
     if (PyErr_Occurred()) return NULL;
-    if (m < 1 || nx < 1 || l < 0 || l > m || nb < 0 || nb > nx || m > (1 << 20) ||
+    if (m < 1 || nx < 1 || nx > m || l < 0 || l > m || nb < 0 || nb > nx || m > (1 << 20) ||
         nx > (1 << 12)) {
         PyErr_SetString(PyExc_ValueError, "solve_rows: sizes out of range");
         return NULL;
@@ -1444,7 +1446,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     long max_iter = PyLong_AsLong(args[22]), refine = PyLong_AsLong(args[23]);
     if (PyErr_Occurred()) return NULL;
     long ne = nx - 1;
-    if (m < 1 || nx < 2 || nf < 1 || l < 0 || l > m || m0 < 1 || m > (1 << 20) ||
+    if (m < 1 || nx < 2 || nx > m || nf < 1 || l < 0 || l > m || m0 < 1 || m > (1 << 20) ||
         nx > (1 << 12) || nf > (1 << 20) || !(m == m0 || m == m0 + ne + 1)) {
         PyErr_SetString(PyExc_ValueError, "solve_single: sizes out of range");
         return NULL;
@@ -1574,16 +1576,24 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         const double *lv = (const double *)v[17].buf;
         double *G = buf, *h = buf + (size_t)m * nx, *s = h + m, *w = s + m;
         Cone K = {(int)l, (int)nq, q};
+        /* the ray test's switches read under the GIL (py_farkas_ray* set them under it) */
+        const int ray_on = farkas_ray_on, ray_dry = farkas_ray_dry;
+        const int ray_rounds = farkas_ray_rounds;
         Py_BEGIN_ALLOW_THREADS;
         memcpy(G, v[4].buf, sizeof(double) * m * nx);
         /* G's first m0 rows -(M E) over M's nonzeros, and h = M_lim (f0, f_min, f_max) with
          * each row's sum in column order from 0: the sums over the dense rows bit for bit (a
          * zero entry's product +-0 leaves a sum unchanged, f0 and the limits being finite) */
+        /* the caller's arrays are read again here without the GIL: each index bounded at its
+         * use as well, so that a buffer another thread rewrote after the checks cannot lead
+         * outside E, f0 or the nonzeros (the plan's own arrays are read-only) */
         for (long i = 0; i < m0; i++) {
             double *gi = G + i * nx, t = 0.0;
-            for (int64_t p = lp[i]; p < lp[i + 1]; p++) {
+            int64_t p0 = lp[i] < 0 ? 0 : lp[i], p1 = lp[i + 1] > nnz ? nnz : lp[i + 1];
+            for (int64_t p = p0; p < p1; p++) {
                 long k = (long)li[p];
                 double a = lv[p];
+                if (k < 0 || k > nf + 1) continue;
                 if (k < nf) {
                     const double *ek = E + k * ne;
                     double na = -a; /* -M: negation is exact */
@@ -1598,11 +1608,11 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
         double *ray_buf = w + work + extra +
                           (rows ? rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m) : 0);
-        RayCtx ray = {G, (int)m0, 0, farkas_ray_dry, farkas_ray_rounds, ray_buf,
-                      ray_buf + ray_d, 0.0, ray_pairs};
+        RayCtx ray = {G, (int)m0, 0, ray_dry, ray_rounds, ray_buf, ray_buf + ray_d, 0.0,
+                      ray_pairs};
         st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
                        (int)m, (int)nx, tol, tol, (int)max_iter, (int)refine, (double *)v[8].buf,
-                       s, (double *)v[9].buf, &it, w, farkas_ray_on ? &ray : NULL);
+                       s, (double *)v[9].buf, &it, w, ray_on ? &ray : NULL);
         certify(G, h, (const double *)v[5].buf, (const double *)v[8].buf,
                 (const double *)v[9].buf, E, f0, q, spec, m, nx, nf, ne, (long)nq, s,
                 (double *)v[10].buf, (double *)v[11].buf);
@@ -1613,7 +1623,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         const double *fv = (const double *)v[10].buf;
         for (long i = 0; i < nk; i++) acc[i] = 0.0;
         for (long i = 0; i < nf; i++)
-            if (ow[i] >= 0) acc[ow[i]] += fv[i] * fv[i];
+            if (ow[i] >= 0 && ow[i] < nk) acc[ow[i]] += fv[i] * fv[i]; /* bounded at use */
         for (long i = 0; i < nk; i++) { /* a NaN propagates (the caller's test then fails) */
             double r = sqrt(acc[i]);
             if (r > fnorm || isnan(r)) fnorm = r;
