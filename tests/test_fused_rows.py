@@ -190,7 +190,7 @@ def test_bad_structured_rows_are_refused_before_use():
 
 
 _FINGERPRINT = """
-import hashlib, json, sys
+import dataclasses, hashlib, json, sys
 sys.path.insert(0, sys.argv[1])
 from tests.test_fused_rows import CONTACTS, _growth, _with_rows
 from synergrasp.forces.batch import single
@@ -199,37 +199,73 @@ from synergrasp.forces.gfo_program import Cost
 from synergrasp.forces.batch import _ipm
 h = hashlib.sha256()
 for p in _growth(CONTACTS, 2):
-    plan = _with_rows(single_plan(Cost.F2, p.cones, p.e, False, ()), p)
-    x, z, f, out, st, it, fnorm, radius = single._solve_single(plan, p)
-    h.update(repr((st, it, fnorm, radius)).encode())
-    for a in (x, z, f, out):
-        h.update(a.tobytes())
-print(_ipm.AVX2, h.hexdigest())
+    plan = single_plan(Cost.F2, p.cones, p.e, False, ())
+    for plan in (_with_rows(plan, p), dataclasses.replace(plan, fused_rows=None)):
+        x, z, f, out, st, it, fnorm, radius = single._solve_single(plan, p)
+        h.update(repr((st, it, fnorm, radius)).encode())
+        for a in (x, z, f, out):
+            h.update(a.tobytes())
+print(_ipm.AVX2, getattr(_ipm, "AVX512", 0), getattr(_ipm, "ISA", _ipm.AVX2), h.hexdigest())
 """
 
 
-def test_the_sse2_and_avx2_kernels_give_the_same_bits():
-    """The structured rows' normal matrix is compiled for any x86-64 and, where the CPU has it,
-    with AVX2 (``_ipm.c``: ``gram_tiles``, ``rows_T``): the same operations on wider vectors,
-    so the solves of the growth grasps are identical to the last bit with the AVX2 kernels off
-    (``SYNERGRASP_NO_AVX2``) and on."""
+def _cpu_isa() -> int | None:
+    """The kernels' ISA level this CPU supports (0 SSE2, 1 AVX2, 2 AVX-512 with avx512f, dq,
+    bw and vl), read from /proc/cpuinfo independently of the module; None where it cannot be
+    read (not Linux on x86-64)."""
+    import platform
+    from pathlib import Path
+
+    info = Path("/proc/cpuinfo")
+    if platform.machine() not in ("x86_64", "AMD64") or not info.exists():
+        return None
+    flags = next(
+        (set(ln.split(":", 1)[1].split()) for ln in info.read_text().splitlines()
+         if ln.startswith("flags")),
+        set(),
+    )  # fmt: skip
+    if "avx2" not in flags:
+        return 0
+    return 2 if {"avx512f", "avx512dq", "avx512bw", "avx512vl"} <= flags else 1
+
+
+def test_every_isa_level_gives_the_same_bits():
+    """The structured rows' kernels (``_ipm.c``: ``gram_tiles``, ``rows_T``, the products with
+    ``E_s``) and the early ray test's are compiled for any x86-64 (SSE2), with AVX2 and with
+    AVX-512, and chosen at import: the same operations on wider vectors, so the solves of the
+    growth grasps (structured rows and dense, feasible and not) are identical to the last bit
+    at every level the CPU has, lowered by ``SYNERGRASP_NO_AVX2`` (to SSE2) and
+    ``SYNERGRASP_NO_AVX512`` (to AVX2). The levels the module reports are checked against the
+    CPU's flags, so a build that lost a level fails here instead of comparing a level with
+    itself."""
     import os
     import subprocess
     import sys
     from pathlib import Path
 
+    expected = _cpu_isa()
+    if expected is None:
+        pytest.skip("not Linux on x86-64: the CPU's level cannot be read independently")
+    if expected == 0:
+        pytest.skip("this CPU has no AVX2: only the SSE2 kernels run")
     root = str(Path(__file__).parents[1])
-    prints = []
-    for off in ("1", ""):
-        env = {**os.environ, "SYNERGRASP_NO_AVX2": off}
+    prints = {}
+    settings = {
+        "sse2": {"SYNERGRASP_NO_AVX2": "1", "SYNERGRASP_NO_AVX512": ""},
+        "avx2": {"SYNERGRASP_NO_AVX2": "", "SYNERGRASP_NO_AVX512": "1"},
+        "best": {"SYNERGRASP_NO_AVX2": "", "SYNERGRASP_NO_AVX512": ""},
+    }
+    for name, env in settings.items():
         r = subprocess.run(
             [sys.executable, "-c", _FINGERPRINT, root],
-            capture_output=True, text=True, timeout=300, env=env,
+            capture_output=True, text=True, timeout=300, env={**os.environ, **env},
         )  # fmt: skip
         assert r.returncode == 0, r.stderr[-3000:]
-        prints.append(r.stdout.split())
-    (avx2_off, a), (avx2_on, b) = prints
-    if avx2_on == "0":
-        pytest.skip("this CPU (or this build) has no AVX2 kernels: only the SSE2 ones run")
-    assert (avx2_off, avx2_on) == ("0", "1")  # the variable turned them off, and only it
-    assert len(a) == 64 and a == b
+        prints[name] = r.stdout.split()
+    # (AVX2, AVX512, ISA) as the module reports them: each variable lowers the level, and only it
+    assert prints["sse2"][:3] == ["0", "0", "0"]
+    assert prints["avx2"][:3] == ["1", "0", "1"]
+    assert prints["best"][:3] == ["1", str(int(expected == 2)), str(expected)]
+    digests = {name: p[3] for name, p in prints.items()}
+    assert all(len(d) == 64 for d in digests.values())
+    assert len(set(digests.values())) == 1, digests

@@ -66,30 +66,40 @@
         }                       \
     } while (0)
 
-/* Whether the AVX2 kernels run: the CPU has AVX2 and the environment does not set
- * SYNERGRASP_NO_AVX2 (the variable lets the tests run the SSE2 kernels on an AVX2 machine and
- * compare their bits).  Decided once by use_avx2() in PyInit__ipm, under the GIL (getenv must
- * not race a thread's putenv), and only read afterwards, with the GIL released too. */
+/* Which kernels run (the ISA level): 0 for any x86-64 (SSE2), 1 with AVX2, 2 with AVX-512
+ * (avx512f, dq, bw, vl): the highest the CPU has, lowered by the environment's
+ * SYNERGRASP_NO_AVX512 (to 1) and SYNERGRASP_NO_AVX2 (to 0), which let the tests run every
+ * level's kernels on one machine and compare their bits.  Decided once by isa_level() in
+ * PyInit__ipm, under the GIL (getenv must not race a thread's putenv), and only read
+ * afterwards, with the GIL released too.  Every level performs the same operations in the
+ * same order (no fused multiply-add: -ffp-contract=off, and the intrinsics below multiply and
+ * add apart; no reassociated sum), on wider vectors over independent entries, so the results
+ * are the same bits on every level. */
 #if defined(__GNUC__) && defined(__x86_64__)
 #define SG_AVX2 1
+#include <immintrin.h>
+#define SG_AVX2_TARGET __attribute__((target("avx2")))
+#define SG_AVX512_TARGET \
+    __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,prefer-vector-width=512")))
 #endif
-static int sg_avx2 = 0;
+static int sg_isa = 0;
 
-/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled twice from
- * the always-inlined NAME##_impl: for any x86-64 and with AVX2 (wider vectors for the same
- * element-wise operations in the same order: no fused multiply-add, no reassociated sum, so
- * the same bits), chosen at run time by sg_avx2 (the structured rows' products rows_gemv and
- * rows_gemv_t; cholesky and chol_solve so compiled measured no faster). */
+/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled three times
+ * from the always-inlined NAME##_impl: for any x86-64, with AVX2 and with AVX-512 (wider
+ * vectors for the same element-wise operations in the same order: the same bits), chosen at
+ * run time by sg_isa. */
 #ifdef SG_AVX2
-#define SG_DUAL_VOID(NAME, PARAMS, ARGS)                                                 \
-    static void NAME##_base PARAMS { NAME##_impl ARGS; }                                 \
-    __attribute__((target("avx2"))) static void NAME##_avx2 PARAMS { NAME##_impl ARGS; } \
-    static void NAME PARAMS {                                                            \
-        if (sg_avx2) NAME##_avx2 ARGS;                                                   \
-        else NAME##_base ARGS;                                                           \
+#define SG_ISA_VOID(NAME, PARAMS, ARGS)                                    \
+    static void NAME##_base PARAMS { NAME##_impl ARGS; }                   \
+    SG_AVX2_TARGET static void NAME##_avx2 PARAMS { NAME##_impl ARGS; }     \
+    SG_AVX512_TARGET static void NAME##_avx512 PARAMS { NAME##_impl ARGS; } \
+    static void NAME PARAMS {                                              \
+        if (sg_isa >= 2) NAME##_avx512 ARGS;                               \
+        else if (sg_isa == 1) NAME##_avx2 ARGS;                            \
+        else NAME##_base ARGS;                                             \
     }
 #else
-#define SG_DUAL_VOID(NAME, PARAMS, ARGS) \
+#define SG_ISA_VOID(NAME, PARAMS, ARGS) \
     static void NAME PARAMS { NAME##_impl ARGS; }
 #endif
 
@@ -227,7 +237,8 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
 
 /* The register tile of gram_tiles: GRAM_TI rows by GRAM_TJ columns of H. */
 #define GRAM_TI 4
-#define GRAM_TJ 8 /* the widest tile: ld's multiple */
+#define GRAM_TJ 8  /* the widest tile of gram_tile */
+#define GRAM_LD 16 /* ld's multiple: the widest tile of gram_tile_512 (two vectors) */
 
 /* One tile of gram_tiles: rows i0 .. i0 + ti - 1 by columns j0 .. j0 + tj - 1 of H (ti, tj
  * constants after inlining, so that acc stays in registers). */
@@ -555,14 +566,14 @@ typedef struct {
     double *T;   /* (r, ld): blockdiag(C_g) B, zero beyond column nb */
     double *Bp;  /* (r, ld): B, zero beyond column nb (gram_tiles reads whole tiles) */
     double *Bt;  /* (nb, r): B^T, for B v as axpys along its rows (rows_gemv) */
-    int ld;      /* nb rounded up to a multiple of GRAM_TJ (and of GRAM_TI) */
+    int ld;      /* nb rounded up to a multiple of GRAM_LD (rows_ld) */
     double *bx;  /* (r,) */
     double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha, w (rows_normal) */
     int *ucol;   /* (m,): their columns */
 } Rows;
 
-/* nb rounded up to a whole number of tiles (GRAM_TJ is a multiple of GRAM_TI). */
-static int rows_ld(int nb) { return (nb + GRAM_TJ - 1) / GRAM_TJ * GRAM_TJ; }
+/* nb rounded up to a whole number of tiles (GRAM_LD is a multiple of GRAM_TJ and GRAM_TI). */
+static int rows_ld(int nb) { return (nb + GRAM_LD - 1) / GRAM_LD * GRAM_LD; }
 
 /* Doubles / ints of workspace the structured rows need beyond work_size. */
 /* The largest group of rows (a contact's rows: 3 or 4 in practice): with at most 2^20 rows
@@ -651,7 +662,7 @@ CONE_INLINE void rows_gemv_impl(const Rows *R, const double *v, const double *b,
         out[i] = (b == NULL ? 0.0 : b[i]) + alpha * g;
     }
 }
-SG_DUAL_VOID(rows_gemv,
+SG_ISA_VOID(rows_gemv,
              (const Rows *R, const double *v, const double *b, double alpha, double *out, int m),
              (R, v, b, alpha, out, m))
 
@@ -686,7 +697,7 @@ CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *
     }
     for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
 }
-SG_DUAL_VOID(rows_gemv_t,
+SG_ISA_VOID(rows_gemv_t,
              (const Rows *R, const double *v, const double *b, double alpha, double *out, int m,
               int nx),
              (R, v, b, alpha, out, m, nx))
@@ -726,14 +737,15 @@ CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb,
     }
 }
 
-/* H += the lower triangle of A^T T, A and T (r, n) with row stride ld (a multiple of GRAM_TJ,
+/* H += the lower triangle of A^T T, A and T (r, n) with row stride ld (a multiple of GRAM_LD,
  * zero beyond column n), H (n, n) with row stride nh: the sums of gram_acc_ld bit for bit
  * (each entry H_ij + A_0i T_0j + A_1i T_1j + ... in row order), GRAM_TI x tj entries at a time
  * in registers over all r rows, so that H is loaded and stored once instead of once per four
  * rows; a tile's entries above the diagonal (or beyond n) are computed and dropped.  Compiled
  * twice: tj = 4 for any x86-64 (SSE2) and, where the compiler can target it, tj = 8 with AVX2
  * (the same operations on wider vectors: no fused multiply-add, no reordering, so the same
- * bits), chosen at run time by gram_tiles. */
+ * bits); with AVX-512 gram_tiles_avx512 below (16 columns in masked registers); chosen at run
+ * time by gram_tiles. */
 /* The tiles are GRAM_TI x TJ, but narrower where they would only compute entries to drop: a
  * GRAM_TI x 4 tile on the diagonal where the tile's last TJ - 4 columns lie above it, and
  * tiles of the 1 .. 3 rows left below the last whole GRAM_TI rows (the products and sums of
@@ -759,13 +771,80 @@ CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb,
 
 DEFINE_GRAM_TILES(gram_tiles_base, 4, )
 #ifdef SG_AVX2
-DEFINE_GRAM_TILES(gram_tiles_avx2, 8, __attribute__((target("avx2"))))
+DEFINE_GRAM_TILES(gram_tiles_avx2, 8, SG_AVX2_TARGET)
 #endif
 
-static int use_avx2(void) {
 #ifdef SG_AVX2
-    const char *off = getenv("SYNERGRASP_NO_AVX2");
-    return __builtin_cpu_supports("avx2") && !(off != NULL && off[0] != '\0') ? 1 : 0;
+/* One tile of gram_tiles_avx512: rows i0 .. i0 + nr - 1 (nr <= GRAM_TI, all below n) by nv (1
+ * or 2) vectors of eight columns from j0 of H, in AVX-512 registers over all r rows; the
+ * entries above the diagonal masked out of the load and the store (computed and dropped).
+ * Each entry H_ij + A_0i T_0j + A_1i T_1j + ... in row order, a multiplication then an
+ * addition: the sums of gram_tile bit for bit.  Reads T's columns up to j0 + 8 nv, within ld
+ * (a multiple of GRAM_LD). */
+SG_AVX512_TARGET CONE_INLINE void gram_tile_512(const double *A, const double *T, double *H,
+                                                int r, int n, int ld, int nh, int i0, int j0,
+                                                const int nr, const int nv) {
+    __m512d acc[GRAM_TI][2];
+    __mmask8 mk[GRAM_TI][2];
+    (void)n;
+    for (int a = 0; a < nr; a++) {
+        int i = i0 + a; /* row i keeps its columns up to i */
+        for (int v = 0; v < nv; v++) {
+            int cnt = i - (j0 + 8 * v) + 1;
+            cnt = cnt < 0 ? 0 : cnt > 8 ? 8 : cnt;
+            mk[a][v] = (__mmask8)((1u << cnt) - 1u);
+            acc[a][v] = _mm512_maskz_loadu_pd(mk[a][v], H + (size_t)i * nh + (cnt ? j0 + 8 * v : 0));
+        }
+    }
+    for (int p = 0; p < r; p++) {
+        const double *ap = A + (size_t)p * ld + i0, *tp = T + (size_t)p * ld + j0;
+        __m512d t0 = _mm512_loadu_pd(tp), t1 = nv > 1 ? _mm512_loadu_pd(tp + 8) : t0;
+        for (int a = 0; a < nr; a++) {
+            __m512d av = _mm512_set1_pd(ap[a]);
+            acc[a][0] = _mm512_add_pd(acc[a][0], _mm512_mul_pd(av, t0));
+            if (nv > 1) acc[a][1] = _mm512_add_pd(acc[a][1], _mm512_mul_pd(av, t1));
+        }
+    }
+    for (int a = 0; a < nr; a++)
+        for (int v = 0; v < nv; v++)
+            if (mk[a][v])
+                _mm512_mask_storeu_pd(H + (size_t)(i0 + a) * nh + j0 + 8 * v, mk[a][v],
+                                      acc[a][v]);
+}
+
+/* gram_tiles with AVX-512: GRAM_TI rows (fewer in the last block) by 16 columns (two vectors)
+ * at a time, one vector where the rows' last columns need no more. */
+SG_AVX512_TARGET static void gram_tiles_avx512(const double *A, const double *T, double *H,
+                                               int r, int n, int ld, int nh) {
+    for (int i0 = 0; i0 < n; i0 += GRAM_TI) {
+        int need = i0 + GRAM_TI < n ? i0 + GRAM_TI : n; /* columns 0 .. need - 1 */
+        int nr = need - i0;
+        for (int j0 = 0; j0 < need; j0 += 16) {
+            int nv = need - j0 > 8 ? 2 : 1;
+            if (nr == GRAM_TI && nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, GRAM_TI, 2);
+            else if (nr == GRAM_TI) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, GRAM_TI, 1);
+            else if (nr == 3 && nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 3, 2);
+            else if (nr == 3) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 3, 1);
+            else if (nr == 2 && nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 2, 2);
+            else if (nr == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 2, 1);
+            else if (nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 1, 2);
+            else gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 1, 1);
+        }
+    }
+}
+#endif
+
+/* The ISA level of the kernels (sg_isa): the CPU's, lowered by SYNERGRASP_NO_AVX512 and
+ * SYNERGRASP_NO_AVX2 (set and not empty). */
+static int isa_level(void) {
+#ifdef SG_AVX2
+    const char *no2 = getenv("SYNERGRASP_NO_AVX2"), *no512 = getenv("SYNERGRASP_NO_AVX512");
+    if (!__builtin_cpu_supports("avx2") || (no2 != NULL && no2[0] != '\0')) return 0;
+    if (!(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+          __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl")) ||
+        (no512 != NULL && no512[0] != '\0'))
+        return 1;
+    return 2;
 #else
     return 0;
 #endif
@@ -774,7 +853,11 @@ static int use_avx2(void) {
 static void gram_tiles(const double *A, const double *T, double *H, int r, int n, int ld,
                        int nh) {
 #ifdef SG_AVX2
-    if (sg_avx2) {
+    if (sg_isa >= 2) {
+        gram_tiles_avx512(A, T, H, r, n, ld, nh);
+        return;
+    }
+    if (sg_isa == 1) {
         gram_tiles_avx2(A, T, H, r, n, ld, nh);
         return;
     }
@@ -782,8 +865,8 @@ static void gram_tiles(const double *A, const double *T, double *H, int r, int n
     gram_tiles_base(A, T, H, r, n, ld, nh);
 }
 
-/* T = blockdiag(C_g) B (rows_block per group), compiled for any x86-64 and with AVX2 (the
- * same operations: the same bits), chosen at run time as gram_tiles. */
+/* T = blockdiag(C_g) B (rows_block per group), compiled for any x86-64, with AVX2 and with
+ * AVX-512 (the same operations: the same bits), chosen at run time as gram_tiles. */
 #define DEFINE_ROWS_T(NAME, ATTR)                                                              \
     ATTR static void NAME(const Rows *R) {                                                     \
         int nb = R->nb;                                                                        \
@@ -795,12 +878,17 @@ static void gram_tiles(const double *A, const double *T, double *H, int r, int n
     }
 DEFINE_ROWS_T(rows_T_base, )
 #ifdef SG_AVX2
-DEFINE_ROWS_T(rows_T_avx2, __attribute__((target("avx2"))))
+DEFINE_ROWS_T(rows_T_avx2, SG_AVX2_TARGET)
+DEFINE_ROWS_T(rows_T_avx512, SG_AVX512_TARGET)
 #endif
 
 static void rows_T(const Rows *R) {
 #ifdef SG_AVX2
-    if (sg_avx2) {
+    if (sg_isa >= 2) {
+        rows_T_avx512(R);
+        return;
+    }
+    if (sg_isa == 1) {
         rows_T_avx2(R);
         return;
     }
@@ -1648,10 +1736,12 @@ static struct PyModuleDef module = {
  * returns the infeasibility radius; a caller finding an older build (no attribute: 1) does not
  * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
-    sg_avx2 = use_avx2();
+    sg_isa = isa_level();
     PyObject *mod = PyModule_Create(&module);
     if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0 ||
-                        PyModule_AddIntConstant(mod, "AVX2", sg_avx2) < 0)) {
+                        PyModule_AddIntConstant(mod, "AVX2", sg_isa >= 1) < 0 ||
+                        PyModule_AddIntConstant(mod, "AVX512", sg_isa >= 2) < 0 ||
+                        PyModule_AddIntConstant(mod, "ISA", sg_isa) < 0)) {
         Py_DECREF(mod);
         return NULL;
     }

@@ -93,6 +93,8 @@ def solve_single(
 #: the structured rows and returns the infeasibility radius.
 SOLVE_SINGLE_VERSION: int
 AVX2: int  # 1 when the AVX2 kernels run (CPU support, SYNERGRASP_NO_AVX2 unset at import)
+AVX512: int  # 1 when the AVX-512 kernels run (CPU support, no SYNERGRASP_NO_AVX2/_NO_AVX512)
+ISA: int  # the kernels' level: 0 SSE2, 1 AVX2, 2 AVX-512 (the same bits at every level)
 
 def farkas_ray(on: object, /) -> bool:
     """Set whether ``solve_single`` tries the early Farkas ray test (``_farkas_ray.h``; on by
