@@ -176,13 +176,62 @@ static int cholesky(const double *H, double *L, double *U, double *dinv, int n) 
 static void chol_solve(const double *L, const double *U, const double *dinv, const double *b,
                        double *x, int n) {
     for (int i = 0; i < n; i++) x[i] = b[i];
-    for (int j = 0; j < n; j++) {
+    int j = 0;
+    /* four columns per pass (then two, then one): x_j, x_j+1 (its update by x_j, scaled), ...
+     * in registers, then every later x_i receives (((x_i - L_ij x_j) - L_i,j+1 x_j+1) - ...):
+     * the column passes' operations in their order, x loaded and stored once instead of four
+     * times (e_s = 26: 0.30 -> 0.16 us; compiled for AVX2 or AVX-512 no faster, the loops
+     * being short) */
+    for (; j + 4 <= n; j += 4) {
+        const double *c0 = U + j * n, *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
+        double x0 = x[j] * dinv[j];
+        double x1 = (x[j + 1] - c0[j + 1] * x0) * dinv[j + 1];
+        double x2 = ((x[j + 2] - c0[j + 2] * x0) - c1[j + 2] * x1) * dinv[j + 2];
+        double x3 = (((x[j + 3] - c0[j + 3] * x0) - c1[j + 3] * x1) - c2[j + 3] * x2) * dinv[j + 3];
+        x[j] = x0;
+        x[j + 1] = x1;
+        x[j + 2] = x2;
+        x[j + 3] = x3;
+        for (int i = j + 4; i < n; i++)
+            x[i] = (((x[i] - c0[i] * x0) - c1[i] * x1) - c2[i] * x2) - c3[i] * x3;
+    }
+    for (; j + 2 <= n; j += 2) {
+        const double *c0 = U + j * n, *c1 = c0 + n;
+        double x0 = x[j] * dinv[j];
+        double x1 = (x[j + 1] - c0[j + 1] * x0) * dinv[j + 1];
+        x[j] = x0;
+        x[j + 1] = x1;
+        for (int i = j + 2; i < n; i++) x[i] = (x[i] - c0[i] * x0) - c1[i] * x1;
+    }
+    for (; j < n; j++) {
         double xj = x[j] * dinv[j];
         x[j] = xj;
         const double *col = U + j * n;
         for (int i = j + 1; i < n; i++) x[i] -= col[i] * xj;
     }
-    for (int i = n - 1; i >= 0; i--) {
+    int i = n - 1;
+    for (; i >= 3; i -= 4) { /* the same, four rows per pass from the last up, then two, one */
+        const double *r0 = L + i * n, *r1 = r0 - n, *r2 = r1 - n, *r3 = r2 - n;
+        double x0 = x[i] * dinv[i];
+        double x1 = (x[i - 1] - r0[i - 1] * x0) * dinv[i - 1];
+        double x2 = ((x[i - 2] - r0[i - 2] * x0) - r1[i - 2] * x1) * dinv[i - 2];
+        double x3 = (((x[i - 3] - r0[i - 3] * x0) - r1[i - 3] * x1) - r2[i - 3] * x2) * dinv[i - 3];
+        x[i] = x0;
+        x[i - 1] = x1;
+        x[i - 2] = x2;
+        x[i - 3] = x3;
+        for (int k = 0; k < i - 3; k++)
+            x[k] = (((x[k] - r0[k] * x0) - r1[k] * x1) - r2[k] * x2) - r3[k] * x3;
+    }
+    for (; i >= 1; i -= 2) {
+        const double *r0 = L + i * n, *r1 = r0 - n;
+        double x0 = x[i] * dinv[i];
+        double x1 = (x[i - 1] - r0[i - 1] * x0) * dinv[i - 1];
+        x[i] = x0;
+        x[i - 1] = x1;
+        for (int k = 0; k < i - 1; k++) x[k] = (x[k] - r0[k] * x0) - r1[k] * x1;
+    }
+    for (; i >= 0; i--) {
         double xi = x[i] * dinv[i];
         x[i] = xi;
         const double *row = L + i * n;
@@ -879,7 +928,49 @@ static void gram_tiles(const double *A, const double *T, double *H, int r, int n
 DEFINE_ROWS_T(rows_T_base, )
 #ifdef SG_AVX2
 DEFINE_ROWS_T(rows_T_avx2, SG_AVX2_TARGET)
-DEFINE_ROWS_T(rows_T_avx512, SG_AVX512_TARGET)
+
+/* rows_T with AVX-512: per group, eight columns of B's n rows loaded once for the n rows of T,
+ * the last vector masked (T's padding untouched), C's entries broadcast once per group where
+ * n is the contacts' 3; each entry C_p0 B_0j + C_p1 B_1j + ... in q order, a multiplication
+ * then an addition, as rows_block: the same bits. */
+SG_AVX512_TARGET CONE_INLINE void rows_block_512(const double *C, const double *B, double *T,
+                                                 int nb, int ld, const int n) {
+    __mmask8 tail = (__mmask8)(nb % 8 ? (1u << (nb % 8)) - 1u : 0xffu);
+    if (n == 3) {
+        __m512d c[9], b[3];
+        for (int i = 0; i < 9; i++) c[i] = _mm512_set1_pd(C[i]);
+        for (int j = 0; j < nb; j += 8) {
+            __mmask8 mk = j + 8 <= nb ? (__mmask8)0xff : tail;
+            for (int q = 0; q < 3; q++) b[q] = _mm512_maskz_loadu_pd(mk, B + (size_t)q * ld + j);
+            for (int p = 0; p < 3; p++) {
+                __m512d t = _mm512_mul_pd(c[3 * p], b[0]);
+                t = _mm512_add_pd(t, _mm512_mul_pd(c[3 * p + 1], b[1]));
+                t = _mm512_add_pd(t, _mm512_mul_pd(c[3 * p + 2], b[2]));
+                _mm512_mask_storeu_pd(T + (size_t)p * ld + j, mk, t);
+            }
+        }
+        return;
+    }
+    for (int j = 0; j < nb; j += 8) {
+        __mmask8 mk = j + 8 <= nb ? (__mmask8)0xff : tail;
+        for (int p = 0; p < n; p++) {
+            const double *cp = C + p * n;
+            __m512d t = _mm512_mul_pd(_mm512_set1_pd(cp[0]), _mm512_maskz_loadu_pd(mk, B + j));
+            for (int q = 1; q < n; q++)
+                t = _mm512_add_pd(t, _mm512_mul_pd(_mm512_set1_pd(cp[q]),
+                                                   _mm512_maskz_loadu_pd(mk, B + (size_t)q * ld + j)));
+            _mm512_mask_storeu_pd(T + (size_t)p * ld + j, mk, t);
+        }
+    }
+}
+
+SG_AVX512_TARGET static void rows_T_avx512(const Rows *R) {
+    for (int g = 0; g < R->ng; g++) {
+        int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);
+        const double *Cg = R->C + R->coff[g], *Bg = R->Bp + (size_t)g0 * R->ld;
+        PER_CONE(n, rows_block_512(Cg, Bg, R->T + (size_t)g0 * R->ld, R->nb, R->ld, n_));
+    }
+}
 #endif
 
 static void rows_T(const Rows *R) {
