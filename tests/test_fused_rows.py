@@ -205,6 +205,16 @@ for p in _growth(CONTACTS, 2):
         h.update(repr((st, it, fnorm, radius)).encode())
         for a in (x, z, f, out):
             h.update(a.tobytes())
+from synergrasp.forces.batch import structured_ipm
+for p in _growth((20, 30), 2, with_model=True):  # the model-coordinate solve (_structured_ipm)
+    r = structured_ipm.solve(p)
+    h.update(type(r).__name__.encode())
+    for name in ("radius", "iterations", "status", "diag"):
+        h.update(repr(getattr(r, name, None)).encode())
+    for name in ("x", "z"):
+        a = getattr(r, name, None)
+        if a is not None:
+            h.update(a.tobytes())
 print(_ipm.AVX2, getattr(_ipm, "AVX512", 0), getattr(_ipm, "ISA", _ipm.AVX2), h.hexdigest())
 """
 

@@ -424,10 +424,16 @@ CONE_INLINE double soc_step(const double *u, const double *du, int n) {
     return r;
 }
 
-static double max_step(const double *u, const double *du, const Cone *K) {
+/* max_step's orthant rows (from amax = 1e300), in order: the test uses the running amax. */
+CONE_INLINE double max_step_orthant(const double *u, const double *du, int l) {
     double amax = 1e300;
-    for (int i = 0; i < K->l; i++)
+    for (int i = 0; i < l; i++)
         if (du[i] < 0.0 && -u[i] > amax * du[i]) amax = mn(amax, -u[i] / du[i]); /* divide rarely */
+    return amax;
+}
+
+static double max_step_base(const double *u, const double *du, const Cone *K) {
+    double amax = max_step_orthant(u, du, K->l);
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
@@ -456,22 +462,218 @@ CONE_INLINE void apply_w_soc(const double *v, const double *wb, double eta, doub
     }
 }
 
-static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
-                    const double *eta, double *out, int inverse) {
-    int l = K->l;
+/* apply_w's orthant rows, and one cone block of n rows at a (eta its cone's). */
+CONE_INLINE void apply_w_orthant(const double *v, int l, const double *d, double *out,
+                                 int inverse) {
     if (inverse)
         for (int i = 0; i < l; i++) out[i] = v[i] / d[i];
     else
         for (int i = 0; i < l; i++) out[i] = v[i] * d[i];
-    int a = l;
+}
+CONE_INLINE void apply_w_block(const double *v, const double *wbar, double eta, double *out,
+                               int n, int inverse) {
+    if (inverse)
+        PER_CONE(n, apply_w_soc(v, wbar, eta, out, n_, 1));
+    else
+        PER_CONE(n, apply_w_soc(v, wbar, eta, out, n_, 0));
+}
+
+static void apply_w_base(const double *v, const Cone *K, const double *d, const double *wbar,
+                         const double *eta, double *out, int inverse) {
+    apply_w_orthant(v, K->l, d, out, inverse);
+    int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        if (inverse)
-            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 1));
-        else
-            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 0));
+        apply_w_block(v + a, wbar + a, eta[k], out + a, n, inverse);
         a += n;
     }
+}
+
+#ifdef SG_AVX2
+/* Eight (k <= 8) consecutive three-row cones at p (3k doubles) as the vectors of their rows'
+ * first, second and third entries (lane i: cone i; lanes k.. zero), and back. */
+SG_AVX512_TARGET CONE_INLINE void cones3_load(const double *p, int k, __m512d *c) {
+    int t = 3 * k;
+    __mmask8 m0 = (__mmask8)(t >= 8 ? 0xffu : (1u << t) - 1u);
+    __mmask8 m1 = (__mmask8)(t >= 16 ? 0xffu : t > 8 ? (1u << (t - 8)) - 1u : 0u);
+    __mmask8 m2 = (__mmask8)(t >= 24 ? 0xffu : t > 16 ? (1u << (t - 16)) - 1u : 0u);
+    __m512d v0 = _mm512_maskz_loadu_pd(m0, p), v1 = _mm512_maskz_loadu_pd(m1, m1 ? p + 8 : p);
+    __m512d v2 = _mm512_maskz_loadu_pd(m2, m2 ? p + 16 : p);
+    c[0] = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(v0, _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 0, 0), v1),
+        _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 10, 13), v2);
+    c[1] = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(v0, _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 0, 0), v1),
+        _mm512_setr_epi64(0, 1, 2, 3, 4, 8, 11, 14), v2);
+    c[2] = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(v0, _mm512_setr_epi64(2, 5, 8, 11, 14, 0, 0, 0), v1),
+        _mm512_setr_epi64(0, 1, 2, 3, 4, 9, 12, 15), v2);
+}
+
+SG_AVX512_TARGET CONE_INLINE void cones3_store(double *p, int k, const __m512d *c) {
+    int t = 3 * k;
+    __mmask8 m0 = (__mmask8)(t >= 8 ? 0xffu : (1u << t) - 1u);
+    __mmask8 m1 = (__mmask8)(t >= 16 ? 0xffu : t > 8 ? (1u << (t - 8)) - 1u : 0u);
+    __mmask8 m2 = (__mmask8)(t >= 24 ? 0xffu : t > 16 ? (1u << (t - 16)) - 1u : 0u);
+    __m512d o0 = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(c[0], _mm512_setr_epi64(0, 8, 0, 1, 9, 0, 2, 10), c[1]),
+        _mm512_setr_epi64(0, 1, 8, 3, 4, 9, 6, 7), c[2]);
+    __m512d o1 = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(c[0], _mm512_setr_epi64(0, 3, 11, 0, 4, 12, 0, 5), c[1]),
+        _mm512_setr_epi64(10, 1, 2, 11, 4, 5, 12, 7), c[2]);
+    __m512d o2 = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(c[0], _mm512_setr_epi64(13, 0, 6, 14, 0, 7, 15, 0), c[1]),
+        _mm512_setr_epi64(0, 13, 2, 3, 14, 5, 6, 15), c[2]);
+    _mm512_mask_storeu_pd(p, m0, o0);
+    if (m1) _mm512_mask_storeu_pd(p + 8, m1, o1);
+    if (m2) _mm512_mask_storeu_pd(p + 16, m2, o2);
+}
+
+/* The cones of K from cone k on that are three-row cones, at most 8. */
+static inline int cones3_run(const Cone *K, int k) {
+    int run = 0;
+    while (run < 8 && k + run < K->nsoc && K->q[k + run] == 3) run++;
+    return run;
+}
+
+/* soc_step (n = 3) of eight cones, a lane each: the same operations and the same choices (as
+ * masks), so the same root bit for bit. */
+SG_AVX512_TARGET CONE_INLINE __m512d soc_step3_512(const __m512d *u, const __m512d *du) {
+    const __m512d zero = _mm512_setzero_pd(), big = _mm512_set1_pd(1e300);
+    __m512d qa = _mm512_mul_pd(du[0], du[0]), qb = _mm512_mul_pd(u[0], du[0]);
+    __m512d qc = _mm512_mul_pd(u[0], u[0]);
+    for (int i = 1; i < 3; i++) {
+        qa = _mm512_sub_pd(qa, _mm512_mul_pd(du[i], du[i]));
+        qb = _mm512_sub_pd(qb, _mm512_mul_pd(u[i], du[i]));
+        qc = _mm512_sub_pd(qc, _mm512_mul_pd(u[i], u[i]));
+    }
+    qb = _mm512_mul_pd(qb, _mm512_set1_pd(2.0));
+    __mmask8 early = _mm512_cmp_pd_mask(qa, zero, _CMP_GE_OQ) &
+                     _mm512_cmp_pd_mask(qb, zero, _CMP_GE_OQ) &
+                     _mm512_cmp_pd_mask(qc, zero, _CMP_GT_OQ);
+    __mmask8 lin = _mm512_cmp_pd_mask(qa, zero, _CMP_EQ_OQ);
+    __m512d negqc = _mm512_castsi512_pd(_mm512_xor_si512( /* -qc: its sign flipped */
+        _mm512_castpd_si512(qc), _mm512_set1_epi64((long long)0x8000000000000000ULL)));
+    __m512d r_lin = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(qb, zero, _CMP_LT_OQ), big,
+                                         _mm512_div_pd(negqc, qb));
+    __m512d disc = _mm512_sub_pd(_mm512_mul_pd(qb, qb),
+                                 _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(4.0), qa), qc));
+    __mmask8 dpos = _mm512_cmp_pd_mask(disc, zero, _CMP_GE_OQ);
+    __m512d sq = _mm512_sqrt_pd(disc), half = _mm512_set1_pd(-0.5);
+    __m512d qq = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(qb, zero, _CMP_GE_OQ),
+                                      _mm512_mul_pd(half, _mm512_sub_pd(qb, sq)),
+                                      _mm512_mul_pd(half, _mm512_add_pd(qb, sq)));
+    __mmask8 qnz = _mm512_cmp_pd_mask(qq, zero, _CMP_NEQ_UQ);
+    __m512d r1 = _mm512_div_pd(qq, qa), r2 = _mm512_div_pd(qc, qq), r = big;
+    r = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(r1, zero, _CMP_GT_OQ) &
+                                 _mm512_cmp_pd_mask(r1, r, _CMP_LT_OQ),
+                             r, r1);
+    r = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(r2, zero, _CMP_GT_OQ) &
+                                 _mm512_cmp_pd_mask(r2, r, _CMP_LT_OQ),
+                             r, r2);
+    r = _mm512_mask_blend_pd((__mmask8)(dpos & qnz), big, r);
+    r = _mm512_mask_blend_pd(lin, r, r_lin);
+    return _mm512_mask_blend_pd(early, r, big);
+}
+
+/* max_step with the runs of three-row cones eight at a time (soc_step3_512).  Every root is
+ * the scalar one's, and the minimum of them (mn, which keeps its first argument against a
+ * NaN) does not depend on their order: none is NaN or -0 where it is taken (the roots taken
+ * are > 0, the linear one -qc / qb >= +0, qc being a difference of squares), so the same bits
+ * as max_step. */
+SG_AVX512_TARGET static double max_step_avx512(const double *u, const double *du,
+                                               const Cone *K) {
+    double amax = max_step_orthant(u, du, K->l);
+    __m512d acc = _mm512_set1_pd(1e300);
+    int a = K->l;
+    for (int k = 0; k < K->nsoc;) {
+        int run = cones3_run(K, k);
+        if (run >= 2) {
+            __m512d uu[3], dd[3];
+            cones3_load(u + a, run, uu);
+            cones3_load(du + a, run, dd);
+            __m512d r = soc_step3_512(uu, dd);
+            __mmask8 lt = _mm512_mask_cmp_pd_mask((__mmask8)((1u << run) - 1u), r, acc,
+                                                   _CMP_LT_OQ);
+            acc = _mm512_mask_blend_pd(lt, acc, r);
+            k += run;
+            a += 3 * run;
+            continue;
+        }
+        int n = (int)K->q[k];
+        double r;
+        PER_CONE(n, r = soc_step(u + a, du + a, n_));
+        amax = mn(amax, r);
+        a += n;
+        k++;
+    }
+    double lanes[8];
+    _mm512_storeu_pd(lanes, acc);
+    for (int i = 0; i < 8; i++) amax = mn(amax, lanes[i]);
+    return amax;
+}
+
+/* apply_w with the runs of three-row cones eight at a time: apply_w_soc's operations on each
+ * lane, in its order (the sum from 0.0 where it starts there), so the same bits. */
+SG_AVX512_TARGET static void apply_w_avx512(const double *v, const Cone *K, const double *d,
+                                            const double *wbar, const double *eta, double *out,
+                                            int inverse) {
+    apply_w_orthant(v, K->l, d, out, inverse);
+    int a = K->l;
+    const __m512d two = _mm512_set1_pd(2.0), mtwo = _mm512_set1_pd(-2.0);
+    for (int k = 0; k < K->nsoc;) {
+        int run = cones3_run(K, k);
+        if (run >= 2) {
+            __m512d vv[3], w[3], o[3], t;
+            cones3_load(v + a, run, vv);
+            cones3_load(wbar + a, run, w);
+            __m512d e = _mm512_maskz_loadu_pd((__mmask8)((1u << run) - 1u), eta + k);
+            if (inverse) {
+                t = _mm512_mul_pd(w[0], vv[0]);
+                t = _mm512_sub_pd(t, _mm512_mul_pd(w[1], vv[1]));
+                t = _mm512_sub_pd(t, _mm512_mul_pd(w[2], vv[2]));
+                e = _mm512_div_pd(_mm512_set1_pd(1.0), e);
+                o[0] = _mm512_mul_pd(e, _mm512_sub_pd(_mm512_mul_pd(_mm512_mul_pd(two, w[0]), t), vv[0]));
+                for (int i = 1; i < 3; i++)
+                    o[i] = _mm512_mul_pd(e, _mm512_add_pd(_mm512_mul_pd(_mm512_mul_pd(mtwo, w[i]), t), vv[i]));
+            } else {
+                t = _mm512_add_pd(_mm512_setzero_pd(), _mm512_mul_pd(w[0], vv[0]));
+                t = _mm512_add_pd(t, _mm512_mul_pd(w[1], vv[1]));
+                t = _mm512_add_pd(t, _mm512_mul_pd(w[2], vv[2]));
+                o[0] = _mm512_mul_pd(e, _mm512_sub_pd(_mm512_mul_pd(_mm512_mul_pd(two, w[0]), t), vv[0]));
+                for (int i = 1; i < 3; i++)
+                    o[i] = _mm512_mul_pd(e, _mm512_add_pd(_mm512_mul_pd(_mm512_mul_pd(two, w[i]), t), vv[i]));
+            }
+            cones3_store(out + a, run, o);
+            k += run;
+            a += 3 * run;
+            continue;
+        }
+        int n = (int)K->q[k];
+        apply_w_block(v + a, wbar + a, eta[k], out + a, n, inverse);
+        a += n;
+        k++;
+    }
+}
+#endif
+
+/* max_step and apply_w: AVX-512 (the runs of three-row cones eight at a time) or scalar. */
+static double max_step(const double *u, const double *du, const Cone *K) {
+#ifdef SG_AVX2
+    if (sg_isa >= 2) return max_step_avx512(u, du, K);
+#endif
+    return max_step_base(u, du, K);
+}
+
+static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
+                    const double *eta, double *out, int inverse) {
+#ifdef SG_AVX2
+    if (sg_isa >= 2) {
+        apply_w_avx512(v, K, d, wbar, eta, out, inverse);
+        return;
+    }
+#endif
+    apply_w_base(v, K, d, wbar, eta, out, inverse);
 }
 
 /* Gs = W^-1 G, G (m, n), cone block by cone block on whole rows (W is block diagonal): the

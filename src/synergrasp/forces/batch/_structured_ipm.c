@@ -1056,5 +1056,6 @@ static struct PyModuleDef s_module = {
 
 PyMODINIT_FUNC PyInit__structured_ipm(void) {
     (void)module; /* _ipm.c's module definition, included with its method */
+    sg_isa = isa_level(); /* _ipm.c's kernels at the CPU's level, as in _ipm (the same bits) */
     return PyModule_Create(&s_module);
 }
