@@ -90,17 +90,21 @@ static int sg_isa = 0;
  * run time by sg_isa. */
 #ifdef SG_AVX2
 #define SG_ISA_VOID(NAME, PARAMS, ARGS)                                    \
-    static void NAME##_base PARAMS { NAME##_impl ARGS; }                   \
-    SG_AVX2_TARGET static void NAME##_avx2 PARAMS { NAME##_impl ARGS; }     \
     SG_AVX512_TARGET static void NAME##_avx512 PARAMS { NAME##_impl ARGS; } \
-    static void NAME PARAMS {                                              \
-        if (sg_isa >= 2) NAME##_avx512 ARGS;                               \
-        else if (sg_isa == 1) NAME##_avx2 ARGS;                            \
-        else NAME##_base ARGS;                                             \
+    SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS)
+/* The same with NAME##_avx512 written apart (explicit AVX-512 code, the same operations). */
+#define SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS)                         \
+    static void NAME##_base PARAMS { NAME##_impl ARGS; }               \
+    SG_AVX2_TARGET static void NAME##_avx2 PARAMS { NAME##_impl ARGS; } \
+    static void NAME PARAMS {                                          \
+        if (sg_isa >= 2) NAME##_avx512 ARGS;                           \
+        else if (sg_isa == 1) NAME##_avx2 ARGS;                        \
+        else NAME##_base ARGS;                                         \
     }
 #else
 #define SG_ISA_VOID(NAME, PARAMS, ARGS) \
     static void NAME PARAMS { NAME##_impl ARGS; }
+#define SG_ISA_VOID_OWN512 SG_ISA_VOID
 #endif
 
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
@@ -134,38 +138,82 @@ static inline int chol_column(double *L, double *U, double *dinv, int n, int j) 
     return 1;
 }
 
+/* The trailing update of cholesky's pass over columns j, j + 1 on row `row` of L (columns
+ * k0 .. k1, rows c0, c1 of U those columns of L): each entry (L_ik - l0 c0_k) - l1 c1_k. */
+CONE_INLINE void chol_update2(double *row, const double *c0, const double *c1, double l0,
+                              double l1, int k0, int k1) {
+    for (int k = k0; k <= k1; k++) {
+        double v = row[k] - l0 * c0[k];
+        row[k] = v - l1 * c1[k];
+    }
+}
+
+#ifdef SG_AVX2
+/* chol_update2 eight entries at a time in AVX-512 registers, the last vector masked (its
+ * store only: a masked store's data reaches the next pass's loads later than a plain one's),
+ * the same operations per entry: the same bits. */
+SG_AVX512_TARGET CONE_INLINE void chol_update2_512(double *row, const double *c0,
+                                                   const double *c1, double l0, double l1,
+                                                   int k0, int k1) {
+    __m512d a = _mm512_set1_pd(l0), b = _mm512_set1_pd(l1);
+    int k = k0;
+    for (; k + 8 <= k1 + 1; k += 8) {
+        __m512d v = _mm512_sub_pd(_mm512_loadu_pd(row + k),
+                                  _mm512_mul_pd(a, _mm512_loadu_pd(c0 + k)));
+        _mm512_storeu_pd(row + k, _mm512_sub_pd(v, _mm512_mul_pd(b, _mm512_loadu_pd(c1 + k))));
+    }
+    if (k <= k1) {
+        __mmask8 mk = (__mmask8)((1u << (k1 - k + 1)) - 1u);
+        __m512d v = _mm512_sub_pd(_mm512_maskz_loadu_pd(mk, row + k),
+                                  _mm512_mul_pd(a, _mm512_maskz_loadu_pd(mk, c0 + k)));
+        v = _mm512_sub_pd(v, _mm512_mul_pd(b, _mm512_maskz_loadu_pd(mk, c1 + k)));
+        _mm512_mask_storeu_pd(row + k, mk, v);
+    }
+}
+#endif
+
+/* cholesky with the two-column update UPDATE (chol_update2 or chol_update2_512), compiled
+ * with ATTR.  Two columns per pass over the trailing triangle: column j scaled, its update
+ * of column j + 1 alone, column j + 1 scaled, then each trailing entry receives
+ * (L_ik - L_ij L_kj) - L_i,j+1 L_k,j+1: the two rank-one updates' operations in their order,
+ * the trailing rows loaded and stored once instead of twice. */
+#define DEFINE_CHOLESKY(NAME, ATTR, UPDATE)                                                   \
+    ATTR static int NAME(const double *H, double *L, double *U, double *dinv, int n) {        \
+        for (int i = 0; i < n; i++)                                                           \
+            for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];                         \
+        int j = 0;                                                                            \
+        for (; j + 2 <= n; j += 2) {                                                          \
+            if (!chol_column(L, U, dinv, n, j)) return 0;                                     \
+            const double *c0 = U + j * n, *c1 = U + (j + 1) * n;                              \
+            for (int i = j + 1; i < n; i++) L[i * n + j + 1] -= c0[i] * c0[j + 1];            \
+            if (!chol_column(L, U, dinv, n, j + 1)) return 0;                                 \
+            for (int i = j + 2; i < n; i++) UPDATE(L + i * n, c0, c1, c0[i], c1[i], j + 2, i); \
+        }                                                                                     \
+        for (; j < n; j++) { /* column j of L, below the diagonal, as row j of U */           \
+            if (!chol_column(L, U, dinv, n, j)) return 0;                                     \
+            const double *col = U + j * n;                                                    \
+            for (int i = j + 1; i < n; i++) {                                                 \
+                double li = col[i];                                                           \
+                double *row = L + i * n;                                                      \
+                for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];                       \
+            }                                                                                 \
+        }                                                                                     \
+        return 1;                                                                             \
+    }
+DEFINE_CHOLESKY(cholesky_base, , chol_update2)
+#ifdef SG_AVX2
+DEFINE_CHOLESKY(cholesky_avx512, SG_AVX512_TARGET, chol_update2_512)
+#endif
+
+/* AVX-512 from n = CHOL_512_FROM (n = 27: 1.19 -> 1.07 us, n = 40: 3.0 -> 2.5 us; slower
+ * below about 24: n = 9 0.15 -> 0.20 us, the rows too short for its vectors) or scalar; AVX2
+ * measured no faster than SSE2.  Either gives the same bits. */
+#define CHOL_512_FROM 24
 static int cholesky(const double *H, double *L, double *U, double *dinv, int n) {
-    for (int i = 0; i < n; i++)
-        for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];
-    int j = 0;
-    /* two columns per pass over the trailing triangle: column j scaled, its update of column
-     * j + 1 alone, column j + 1 scaled, then each trailing entry receives
-     * (L_ik - L_ij L_kj) - L_i,j+1 L_k,j+1: the two rank-one updates' operations in their
-     * order, the trailing rows loaded and stored once instead of twice */
-    for (; j + 2 <= n; j += 2) {
-        if (!chol_column(L, U, dinv, n, j)) return 0;
-        const double *c0 = U + j * n, *c1 = U + (j + 1) * n;
-        for (int i = j + 1; i < n; i++) L[i * n + j + 1] -= c0[i] * c0[j + 1];
-        if (!chol_column(L, U, dinv, n, j + 1)) return 0;
-        for (int i = j + 2; i < n; i++) {
-            double l0 = c0[i], l1 = c1[i];
-            double *row = L + i * n;
-            for (int k = j + 2; k <= i; k++) {
-                double v = row[k] - l0 * c0[k];
-                row[k] = v - l1 * c1[k];
-            }
-        }
-    }
-    for (; j < n; j++) {
-        if (!chol_column(L, U, dinv, n, j)) return 0;
-        const double *col = U + j * n; /* column j of L, below the diagonal, as row j of U */
-        for (int i = j + 1; i < n; i++) {
-            double li = col[i];
-            double *row = L + i * n;
-            for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];
-        }
-    }
-    return 1;
+#ifdef SG_AVX2
+    if (sg_isa >= 2 && n >= CHOL_512_FROM) return cholesky_avx512(H, L, U, dinv, n);
+#endif
+    return cholesky_base(H, L, U, dinv, n);
 }
 
 /* x = (L L^T)^-1 b by forward and back substitution, both column-oriented (axpy along a row
@@ -913,14 +961,62 @@ CONE_INLINE void rows_gemv_impl(const Rows *R, const double *v, const double *b,
         out[i] = (b == NULL ? 0.0 : b[i]) + alpha * g;
     }
 }
-SG_ISA_VOID(rows_gemv,
-             (const Rows *R, const double *v, const double *b, double alpha, double *out, int m),
-             (R, v, b, alpha, out, m))
+#ifdef SG_AVX2
+/* The first lanes (cnt of 8) of a mask. */
+static inline __mmask8 lanes8(int cnt) {
+    return (__mmask8)(cnt >= 8 ? 0xffu : cnt <= 0 ? 0u : (1u << cnt) - 1u);
+}
 
-/* out = b + alpha G^T v; out must not alias b or v. */
-CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *b,
-                                  double alpha, double *out, int m, int nx) {
+/* rows_gemv with AVX-512: B v for 64 rows at a time in registers over all nb columns (each
+ * entry 0.0 + B_a0 v_0 + B_a1 v_1 + ... in column order, as rows_gemv_impl), then G's rows
+ * gathered eight at a time (a zero row 0.0, as rows_gemv_impl): the same bits. */
+SG_AVX512_TARGET static void rows_gemv_avx512(const Rows *R, const double *v, const double *b,
+                                              double alpha, double *out, int m) {
     int r = R->r, nb = R->nb;
+    double *bx = R->bx;
+    for (int a0 = 0; a0 < r; a0 += 64) {
+        __m512d acc[8];
+        __mmask8 mk[8];
+        for (int u = 0; u < 8; u++) {
+            acc[u] = _mm512_setzero_pd();
+            mk[u] = lanes8(r - a0 - 8 * u);
+        }
+        for (int j = 0; j < nb; j++) {
+            const double *cj = R->Bt + (size_t)j * r + a0;
+            __m512d vj = _mm512_set1_pd(v[j]);
+            for (int u = 0; u < 8; u++)
+                if (mk[u])
+                    acc[u] = _mm512_add_pd(
+                        acc[u], _mm512_mul_pd(_mm512_maskz_loadu_pd(mk[u], cj + 8 * u), vj));
+        }
+        for (int u = 0; u < 8; u++)
+            if (mk[u]) _mm512_mask_storeu_pd(bx + a0 + 8 * u, mk[u], acc[u]);
+    }
+    const __m512i rr = _mm512_set1_epi64(r);
+    const __m512d al = _mm512_set1_pd(alpha), zero = _mm512_setzero_pd();
+    for (int i = 0; i < m; i += 8) {
+        __mmask8 mk = lanes8(m - i);
+        __m512i ref = _mm512_maskz_loadu_epi64(mk, R->ref + i);
+        __mmask8 live = _mm512_mask_cmp_epi64_mask(mk, ref, _mm512_setzero_si512(), _MM_CMPINT_NLT);
+        __mmask8 inb = _mm512_mask_cmp_epi64_mask(live, ref, rr, _MM_CMPINT_LT);
+        __m512d val = _mm512_mask_i64gather_pd(zero, inb, ref, bx, 8);
+        val = _mm512_mask_i64gather_pd(val, (__mmask8)(live & ~inb), _mm512_sub_epi64(ref, rr), v,
+                                       8);
+        __m512d g = _mm512_mask_mul_pd(zero, live, _mm512_maskz_loadu_pd(mk, R->alpha + i), val);
+        __m512d bb = b == NULL ? zero : _mm512_maskz_loadu_pd(mk, b + i);
+        _mm512_mask_storeu_pd(out + i, mk, _mm512_add_pd(bb, _mm512_mul_pd(al, g)));
+    }
+}
+#endif
+SG_ISA_VOID_OWN512(rows_gemv,
+                   (const Rows *R, const double *v, const double *b, double alpha, double *out,
+                    int m),
+                   (R, v, b, alpha, out, m))
+
+/* rows_gemv_t's first part: out = the unit rows' alpha_i v_i (in row order), and in R->bx
+ * (returned) the weight of each row of B, the same sums. */
+CONE_INLINE double *rows_weights(const Rows *R, const double *v, double *out, int m, int nx) {
+    int r = R->r;
     double *wr = R->bx;
     for (int a = 0; a < r; a++) wr[a] = 0.0;
     for (int j = 0; j < nx; j++) out[j] = 0.0;
@@ -930,6 +1026,14 @@ CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *
         if (ref < r) wr[ref] += R->alpha[i] * v[i];
         else out[ref - r] += R->alpha[i] * v[i];
     }
+    return wr;
+}
+
+/* out = b + alpha G^T v; out must not alias b or v. */
+CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *b,
+                                  double alpha, double *out, int m, int nx) {
+    int r = R->r, nb = R->nb;
+    double *wr = rows_weights(R, v, out, m, nx);
     int a = 0;
     for (; a + 4 <= r; a += 4) { /* four rows per pass over out, each sum in row order */
         const double *b0 = R->B + (size_t)a * nb, *b1 = b0 + nb, *b2 = b1 + nb, *b3 = b2 + nb;
@@ -948,10 +1052,38 @@ CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *
     }
     for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
 }
-SG_ISA_VOID(rows_gemv_t,
-             (const Rows *R, const double *v, const double *b, double alpha, double *out, int m,
-              int nx),
-             (R, v, b, alpha, out, m, nx))
+#ifdef SG_AVX2
+/* rows_gemv_t with AVX-512: the unit rows and B's row weights as rows_gemv_t_impl, then
+ * out += B^T w for 32 columns at a time in registers over all r rows (each entry's sum in row
+ * order, a multiplication then an addition), the columns beyond nb untouched: the same bits. */
+SG_AVX512_TARGET static void rows_gemv_t_avx512(const Rows *R, const double *v, const double *b,
+                                                double alpha, double *out, int m, int nx) {
+    int r = R->r, nb = R->nb, ld = R->ld;
+    double *wr = rows_weights(R, v, out, m, nx);
+    for (int j0 = 0; j0 < nb; j0 += 32) {
+        __m512d acc[4];
+        __mmask8 mk[4];
+        for (int u = 0; u < 4; u++) {
+            mk[u] = lanes8(nb - j0 - 8 * u);
+            acc[u] = _mm512_maskz_loadu_pd(mk[u], out + j0 + 8 * u);
+        }
+        for (int a = 0; a < r; a++) {
+            const double *ba = R->Bp + (size_t)a * ld + j0; /* zero beyond nb, ld >= j0 + 32 */
+            __m512d wa = _mm512_set1_pd(wr[a]);
+            for (int u = 0; u < 4; u++)
+                if (mk[u])
+                    acc[u] = _mm512_add_pd(acc[u], _mm512_mul_pd(_mm512_loadu_pd(ba + 8 * u), wa));
+        }
+        for (int u = 0; u < 4; u++)
+            if (mk[u]) _mm512_mask_storeu_pd(out + j0 + 8 * u, mk[u], acc[u]);
+    }
+    for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
+}
+#endif
+SG_ISA_VOID_OWN512(rows_gemv_t,
+                   (const Rows *R, const double *v, const double *b, double alpha, double *out,
+                    int m, int nx),
+                   (R, v, b, alpha, out, m, nx))
 
 /* w (the entry of W^-2 between rows i and k of one block) times alpha_i alpha_k into H or C_g:
  * the pair (i, k), i != k, stands for both (i, k) and (k, i). */
@@ -1231,15 +1363,25 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
                 int cj = R->ucol[j];
                 double pj = pa[j], vj = pv[j];
                 /* the products of w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2)
-                 * in one vectorised pass, then added */
+                 * in one vectorised pass, then added (each to its own entry, so in any order:
+                 * a run of consecutive columns below cj as one vectorised pass along H's row
+                 * cj, e.g. the epigraph's y rows) */
                 double fa = vv4 * pj, fb = 2.0 * pj, fc = 2.0 * vj;
                 for (int i = 0; i < j; i++) pw[i] = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
-                for (int i = 0; i < j; i++) {
+                for (int i = 0; i < j;) {
                     int ci = R->ucol[i];
                     double w = pw[i];
+                    if (ci < cj) { /* a run of consecutive columns below cj: one row of H */
+                        int e = i + 1;
+                        while (e < j && R->ucol[e] == ci + (e - i) && R->ucol[e] < cj) e++;
+                        double *hr = H + cj * nx + ci;
+                        for (int t = 0; t < e - i; t++) hr[t] += pw[i + t]; /* distinct entries */
+                        i = e;
+                        continue;
+                    }
                     if (ci == cj) H[cj * nx + cj] += 2.0 * w;
-                    else if (cj > ci) H[cj * nx + ci] += w;
                     else H[ci * nx + cj] += w;
+                    i++;
                 }
                 H[cj * nx + cj] += (pal[j] * pal[j] + vv4 * pj * pj - 4.0 * pj * vj) * e2;
             }
