@@ -774,14 +774,21 @@ CONE_INLINE int scaling_soc(const double *s, const double *z, double *wb, double
 /* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior.
  * Stored as d (l,: W = diag(d) on the orthant) and, per cone, eta and
  * v (in wbar) with W = eta (2 v v^T - J), v^T J v = 1. */
-static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
-                   double *eta, double *lam) {
-    for (int i = 0; i < K->l; i++) {
+/* scaling's orthant rows; 0 if one is not interior. */
+CONE_INLINE int scaling_orthant(const double *s, const double *z, int l, double *d,
+                                double *lam) {
+    for (int i = 0; i < l; i++) {
         if (!(s[i] > 0.0 && z[i] > 0.0)) return 0;
         d[i] = sqrt(s[i] / z[i]);
         lam[i] = sqrt(s[i] * z[i]);
         if (!(d[i] > 0.0 && lam[i] > 0.0 && d[i] < INFINITY)) return 0; /* under/overflow */
     }
+    return 1;
+}
+
+static int scaling_base(const double *s, const double *z, const Cone *K, double *d,
+                        double *wbar, double *eta, double *lam) {
+    if (!scaling_orthant(s, z, K->l, d, lam)) return 0;
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k], ok;
@@ -791,6 +798,71 @@ static int scaling(const double *s, const double *z, const Cone *K, double *d, d
     }
     apply_w(z, K, d, wbar, eta, lam, 0);
     return 1;
+}
+
+#ifdef SG_AVX2
+/* scaling with AVX-512 on the runs of three-row cones, eight cones a vector: scaling_soc's
+ * operations on each lane in its order (the same bits), 0 where any lane is not interior (as
+ * the scalar loop's first failing cone: the caller then reads none of d, wbar, eta, lam). */
+SG_AVX512_TARGET static int scaling_avx512(const double *s, const double *z, const Cone *K,
+                                           double *d, double *wbar, double *eta, double *lam) {
+    if (!scaling_orthant(s, z, K->l, d, lam)) return 0;
+    const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+    const __m512d two = _mm512_set1_pd(2.0), half = _mm512_set1_pd(0.5);
+    int a = K->l;
+    for (int k = 0; k < K->nsoc;) {
+        int run = cones3_run(K, k);
+        if (run >= 2) {
+            __mmask8 live = (__mmask8)((1u << run) - 1u);
+            __m512d sv[3], zv[3], wb[3];
+            cones3_load(s + a, run, sv);
+            cones3_load(z + a, run, zv);
+            __m512d dets = _mm512_mul_pd(sv[0], sv[0]), detz = _mm512_mul_pd(zv[0], zv[0]);
+            __m512d dot = _mm512_add_pd(zero, _mm512_mul_pd(sv[0], zv[0]));
+            for (int i = 1; i < 3; i++) {
+                dets = _mm512_sub_pd(dets, _mm512_mul_pd(sv[i], sv[i]));
+                detz = _mm512_sub_pd(detz, _mm512_mul_pd(zv[i], zv[i]));
+                dot = _mm512_add_pd(dot, _mm512_mul_pd(sv[i], zv[i]));
+            }
+            __mmask8 ok = _mm512_cmp_pd_mask(dets, zero, _CMP_GT_OQ) &
+                          _mm512_cmp_pd_mask(detz, zero, _CMP_GT_OQ) &
+                          _mm512_cmp_pd_mask(sv[0], zero, _CMP_GT_OQ) &
+                          _mm512_cmp_pd_mask(zv[0], zero, _CMP_GT_OQ);
+            __m512d ns = _mm512_sqrt_pd(dets), nz = _mm512_sqrt_pd(detz);
+            __m512d v = _mm512_div_pd(dot, _mm512_mul_pd(ns, nz));
+            ok &= _mm512_cmp_pd_mask(v, _mm512_set1_pd(MIN_NORMALISED_PRODUCT), _CMP_GE_OQ) &
+                  _mm512_cmp_pd_mask(v, _mm512_set1_pd(INFINITY), _CMP_LT_OQ);
+            if ((__mmask8)(ok & live) != live) return 0;
+            __m512d g2 = _mm512_mul_pd(two, _mm512_sqrt_pd(_mm512_mul_pd(half, _mm512_add_pd(one, v))));
+            _mm512_mask_storeu_pd(eta + k, live, _mm512_sqrt_pd(_mm512_div_pd(ns, nz)));
+            wb[0] = _mm512_div_pd(_mm512_add_pd(_mm512_div_pd(sv[0], ns), _mm512_div_pd(zv[0], nz)), g2);
+            for (int i = 1; i < 3; i++)
+                wb[i] = _mm512_div_pd(_mm512_sub_pd(_mm512_div_pd(sv[i], ns), _mm512_div_pd(zv[i], nz)), g2);
+            __m512d sc = _mm512_div_pd(one, _mm512_sqrt_pd(_mm512_mul_pd(two, _mm512_add_pd(wb[0], one))));
+            wb[0] = _mm512_mul_pd(_mm512_add_pd(wb[0], one), sc);
+            for (int i = 1; i < 3; i++) wb[i] = _mm512_mul_pd(wb[i], sc);
+            cones3_store(wbar + a, run, wb);
+            k += run;
+            a += 3 * run;
+            continue;
+        }
+        int n = (int)K->q[k], ok;
+        PER_CONE(n, ok = scaling_soc(s + a, z + a, wbar + a, eta + k, n_));
+        if (!ok) return 0;
+        a += n;
+        k++;
+    }
+    apply_w(z, K, d, wbar, eta, lam, 0);
+    return 1;
+}
+#endif
+
+static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
+                   double *eta, double *lam) {
+#ifdef SG_AVX2
+    if (sg_isa >= 2) return scaling_avx512(s, z, K, d, wbar, eta, lam);
+#endif
+    return scaling_base(s, z, K, d, wbar, eta, lam);
 }
 
 CONE_INLINE void jordan_soc(const double *u, const double *v, double *out, int n) {
