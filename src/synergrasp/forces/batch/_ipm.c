@@ -939,7 +939,7 @@ typedef struct {
     double *Bt;  /* (nb, r): B^T, for B v as axpys along its rows (rows_gemv) */
     int ld;      /* nb rounded up to a multiple of GRAM_LD (rows_ld) */
     double *bx;  /* (r,) */
-    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha, w (rows_normal) */
+    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha (rows_normal; 4th row spare) */
     int *ucol;   /* (m,): their columns */
 } Rows;
 
@@ -1393,6 +1393,32 @@ static void rows_T(const Rows *R) {
     rows_T_base(R);
 }
 
+/* One cone block of rows_normal whose rows are rows of B's group g (W^-2's entries w times
+ * alpha_i alpha_j into C_g, a pair i != j into both of its entries): rows_normal's general
+ * loop with rows_add's group branch, the group's offsets read once (inlined; unrolled for the
+ * contacts' n = 3), the same operations in the same order. */
+CONE_INLINE void rows_group_block(const Rows *R, int g, const double *v, const double *al,
+                                  const int64_t *ref, double vv4, double e2, int n) {
+    int g0 = (int)R->gstart[g], gn = (int)(R->gstart[g + 1] - g0);
+    double *Cg = R->C + R->coff[g];
+    for (int j = 0; j < n; j++) {
+        int64_t rj = ref[j];
+        if (rj < 0) continue;
+        double uj = j == 0 ? v[0] : -v[j], aj = al[j];
+        int bj = (int)rj - g0;
+        for (int i = 0; i <= j; i++) {
+            int64_t ri = ref[i];
+            if (ri < 0) continue;
+            double ui = i == 0 ? v[0] : -v[i];
+            double w = ((i == j ? 1.0 : 0.0) + vv4 * uj * ui - 2.0 * uj * v[i] - 2.0 * v[j] * ui) * e2;
+            double t = aj * al[i] * w;
+            int bi = (int)ri - g0;
+            Cg[bj * gn + bi] += t;
+            if (i != j) Cg[bi * gn + bj] += t;
+        }
+    }
+}
+
 /* The lower triangle of H = G^T W^-2 G (identity: G^T G) from the structured rows. */
 static void rows_normal(const Rows *R, const Cone *K, const double *d, const double *wbar,
                         const double *eta, double *H, int m, int nx, int identity) {
@@ -1430,33 +1456,37 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
                 pal[cnt] = aj;
                 R->ucol[cnt++] = (int)(rj - R->r);
             }
-            double *pw = R->pu + 3 * m;
             for (int j = 0; j < cnt; j++) {
                 int cj = R->ucol[j];
                 double pj = pa[j], vj = pv[j];
-                /* the products of w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2)
-                 * in one vectorised pass, then added (each to its own entry, so in any order:
-                 * a run of consecutive columns below cj as one vectorised pass along H's row
-                 * cj, e.g. the epigraph's y rows) */
+                /* w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2) added to its own
+                 * entry (so in any order): a run of consecutive columns below cj in one
+                 * vectorised pass along H's row cj (e.g. the epigraph's y rows) */
                 double fa = vv4 * pj, fb = 2.0 * pj, fc = 2.0 * vj;
-                for (int i = 0; i < j; i++) pw[i] = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
                 for (int i = 0; i < j;) {
                     int ci = R->ucol[i];
-                    double w = pw[i];
                     if (ci < cj) { /* a run of consecutive columns below cj: one row of H */
                         int e = i + 1;
                         while (e < j && R->ucol[e] == ci + (e - i) && R->ucol[e] < cj) e++;
-                        double *hr = H + cj * nx + ci;
-                        for (int t = 0; t < e - i; t++) hr[t] += pw[i + t]; /* distinct entries */
+                        double *hr = H + cj * nx + ci; /* distinct entries */
+                        for (int t = i; t < e; t++)
+                            hr[t - i] += (fa * pa[t] - fb * pv[t] - fc * pa[t]) * e2;
                         i = e;
                         continue;
                     }
+                    double w = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
                     if (ci == cj) H[cj * nx + cj] += 2.0 * w;
                     else H[ci * nx + cj] += w;
                     i++;
                 }
                 H[cj * nx + cj] += (pal[j] * pal[j] + vv4 * pj * pj - 4.0 * pj * vj) * e2;
             }
+            a0 += n;
+            continue;
+        }
+        int g = R->bgroup[K->l + k];
+        if (g >= 0 && !identity) { /* rows of one group: C_g's entries, as rows_add's */
+            PER_CONE(n, rows_group_block(R, g, v, al + a0, R->ref + a0, vv4, e2, n_));
             a0 += n;
             continue;
         }
