@@ -32,6 +32,74 @@ void rows4_dot(const double *A, long ld, const double *v, long n, double t[4]) {
     t[0] = t0, t[1] = t1, t[2] = t2, t[3] = t3;
 }
 
+/* The kernels' level of the including module (_ipm.c sets it at import: 2 with AVX-512);
+ * 0 (the default, _certify.c's) runs the scalar sums only. */
+static int certify_isa = 0;
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define CERTIFY_AVX512 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl")))
+
+/* Rows a0 .. a0 + 3 (those below ne; the others 0) by nv vectors of eight columns from b0 of
+ * E^T E, E (nf, ne), into acc (4, 32): each entry 0.0 + E_0a E_0b + E_1a E_1b + ... in row
+ * order, a multiplication then an addition (certify's sums, bit for bit). */
+CERTIFY_AVX512 static inline __attribute__((always_inline)) void orth_tile_512(
+    const double *E, long nf, long ne, long a0, long b0, double *acc, const int nv) {
+    __m512d t[4][4];
+    __mmask8 mk[4];
+    for (int v = 0; v < nv; v++) {
+        long cnt = ne - b0 - 8 * v;
+        mk[v] = (__mmask8)(cnt >= 8 ? 0xffu : cnt <= 0 ? 0u : (1u << cnt) - 1u);
+        for (int r = 0; r < 4; r++) t[r][v] = _mm512_setzero_pd();
+    }
+    for (long i = 0; i < nf; i++) {
+        const double *ei = E + i * ne;
+        __m512d eb[4];
+        for (int v = 0; v < nv; v++) eb[v] = _mm512_maskz_loadu_pd(mk[v], ei + b0 + 8 * v);
+        for (int r = 0; r < 4; r++) {
+            __m512d ea = _mm512_set1_pd(a0 + r < ne ? ei[a0 + r] : 0.0);
+            for (int v = 0; v < nv; v++) t[r][v] = _mm512_add_pd(t[r][v], _mm512_mul_pd(ea, eb[v]));
+        }
+    }
+    for (int r = 0; r < 4; r++)
+        for (int v = 0; v < nv; v++) _mm512_storeu_pd(acc + r * 32 + 8 * v, t[r][v]);
+}
+
+/* max |E^T E - I| over the upper triangle with AVX-512 tiles (4 rows by 32 columns): certify's
+ * entries bit for bit, and their maximum, which does not depend on the order while none is
+ * NaN; 0 (certify then runs its scalar loop, whose last NaN is the one kept) where one is. */
+CERTIFY_AVX512 static int orth_512(const double *E, long nf, long ne, double *orth) {
+    double acc[4 * 32], o = 0.0;
+    for (long a0 = 0; a0 < ne; a0 += 4)
+        for (long b0 = a0; b0 < ne; b0 += 32) {
+            long w = ne - b0;
+            if (w > 24) orth_tile_512(E, nf, ne, a0, b0, acc, 4);
+            else if (w > 16) orth_tile_512(E, nf, ne, a0, b0, acc, 3);
+            else if (w > 8) orth_tile_512(E, nf, ne, a0, b0, acc, 2);
+            else orth_tile_512(E, nf, ne, a0, b0, acc, 1);
+            long bend = ne < b0 + 32 ? ne : b0 + 32;
+            for (long a = a0; a < a0 + 4 && a < ne; a++)
+                for (long b = a > b0 ? a : b0; b < bend; b++) {
+                    double d = fabs(acc[(a - a0) * 32 + (b - b0)] - (a == b ? 1.0 : 0.0));
+                    if (isnan(d)) return 0;
+                    if (d > o) o = d;
+                }
+        }
+    *orth = o;
+    return 1;
+}
+#endif
+
+/* certify's orthonormality residual by the AVX-512 tiles where certify_isa allows: 1 with
+ * *orth set, 0 for the scalar loop. */
+static inline int orth_wide(const double *E, long nf, long ne, double *orth) {
+#if defined(__GNUC__) && defined(__x86_64__)
+    if (certify_isa >= 2) return orth_512(E, nf, ne, orth);
+#endif
+    (void)E, (void)nf, (void)ne, (void)orth;
+    return 0;
+}
+
 static void certify(const double *G, const double *h, const double *c, const double *x,
                     const double *z, const double *E, const double *f0, const int64_t *q,
                     const int64_t *spec, long m, long nx, long nf, long ne, long nq, double *s,
@@ -120,7 +188,7 @@ static void certify(const double *G, const double *h, const double *c, const dou
     out[4] = hz, out[5] = sqrt(rr), out[6] = sqrt(xx), out[7] = (in_cone && finite) ? 1.0 : 0.0;
     out[8] = fmax, out[9] = sqrt(ff);
     double orth = 0.0;
-    if (spec[9] != 0)
+    if (spec[9] != 0 && !orth_wide(E, nf, ne, &orth))
         for (long a = 0; a < ne; a++) {
             long b = a;
             for (; b + 4 <= ne; b += 4) { /* four columns' sums at a time, each in row order */

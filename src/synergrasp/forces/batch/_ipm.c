@@ -107,6 +107,19 @@ static int sg_isa = 0;
 #define SG_ISA_VOID_OWN512 SG_ISA_VOID
 #endif
 
+/* The void function NAME: NAME##_avx512 where sg_isa allows it, else NAME##_base (both
+ * written apart, the same operations). */
+#ifdef SG_AVX2
+#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS) \
+    static void NAME PARAMS {                 \
+        if (sg_isa >= 2) NAME##_avx512 ARGS;  \
+        else NAME##_base ARGS;                \
+    }
+#else
+#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS) \
+    static void NAME PARAMS { NAME##_base ARGS; }
+#endif
+
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
 static inline double mx(double a, double b) { return b > a ? b : a; }
@@ -713,16 +726,10 @@ static double max_step(const double *u, const double *du, const Cone *K) {
     return max_step_base(u, du, K);
 }
 
-static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
-                    const double *eta, double *out, int inverse) {
-#ifdef SG_AVX2
-    if (sg_isa >= 2) {
-        apply_w_avx512(v, K, d, wbar, eta, out, inverse);
-        return;
-    }
-#endif
-    apply_w_base(v, K, d, wbar, eta, out, inverse);
-}
+SG_AVX512_OR_BASE(apply_w,
+                  (const double *v, const Cone *K, const double *d, const double *wbar,
+                   const double *eta, double *out, int inverse),
+                  (v, K, d, wbar, eta, out, inverse))
 
 /* Gs = W^-1 G, G (m, n), cone block by cone block on whole rows (W is block diagonal): the
  * operations of apply_w(inverse) on every column, in the same order; t (n,) scratch. */
@@ -2030,6 +2037,57 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
     Py_RETURN_NONE;
 }
 
+/* G's first m0 rows (row stride nx) += -(M E) (nM = -M (m0, nf), E (nf, ne)), M's zeros
+ * skipped (one nonzero per row in practice): each entry receives its products in k order. */
+static void assemble_me_base(double *G, const double *nM, const double *E, long m0, long nf,
+                             long ne, long nx) {
+    for (long i = 0; i < m0; i++) {
+        double *gi = G + i * nx;
+        for (long k = 0; k < nf; k++) {
+            double a = nM[i * nf + k];
+            if (a == 0.0) continue;
+            const double *ek = E + k * ne;
+            for (long j = 0; j < ne; j++) gi[j] += a * ek[j];
+        }
+    }
+}
+
+#ifdef SG_AVX2
+/* assemble_me_base with AVX-512: M's row scanned eight entries a compare (the nonzeros, NaN
+ * among them, in k order) and each product row added eight columns a vector (masked tail):
+ * the same operations in the same order. */
+SG_AVX512_TARGET static void assemble_me_avx512(double *G, const double *nM, const double *E,
+                                                long m0, long nf, long ne, long nx) {
+    const __m512d zero = _mm512_setzero_pd();
+    for (long i = 0; i < m0; i++) {
+        double *gi = G + i * nx;
+        const double *mi = nM + i * nf;
+        for (long k0 = 0; k0 < nf; k0 += 8) {
+            __mmask8 live = lanes8((int)(nf - k0 < 8 ? nf - k0 : 8));
+            unsigned nzm = _mm512_mask_cmp_pd_mask(live, _mm512_maskz_loadu_pd(live, mi + k0),
+                                                   zero, _CMP_NEQ_UQ);
+            while (nzm) {
+                long k = k0 + __builtin_ctz(nzm);
+                nzm &= nzm - 1;
+                __m512d a = _mm512_set1_pd(mi[k]);
+                const double *ek = E + k * ne;
+                for (long j = 0; j < ne; j += 8) {
+                    __mmask8 mk = lanes8((int)(ne - j < 8 ? ne - j : 8));
+                    __m512d g = _mm512_maskz_loadu_pd(mk, gi + j);
+                    g = _mm512_add_pd(g, _mm512_mul_pd(a, _mm512_maskz_loadu_pd(mk, ek + j)));
+                    _mm512_mask_storeu_pd(gi + j, mk, g);
+                }
+            }
+        }
+    }
+}
+#endif
+
+SG_AVX512_OR_BASE(assemble_me,
+                  (double *G, const double *nM, const double *E, long m0, long nf, long ne,
+                   long nx),
+                  (G, nM, E, m0, nf, ne, nx))
+
 /* solve_single(E, f0, neg_M, M_lim, G_fixed, c, q, spec, x, z, f, out, h_tail, m, nx, l, m0,
  *              nf, f_min, f_max, tol, max_iter, refine, owner)
  *     -> (status, iterations, largest contact force norm): the single
@@ -2166,15 +2224,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         Cone K = {(int)l, (int)nq, q};
         Py_BEGIN_ALLOW_THREADS;
         memcpy(G, v[4].buf, sizeof(double) * m * nx);
-        for (long i = 0; i < m0; i++) { /* -(M E), M's zeros skipped (one nonzero per row) */
-            double *gi = G + i * nx;
-            for (long k = 0; k < nf; k++) {
-                double a = nM[i * nf + k];
-                if (a == 0.0) continue;
-                const double *ek = E + k * ne;
-                for (long j = 0; j < ne; j++) gi[j] += a * ek[j];
-            }
-        }
+        assemble_me(G, nM, E, m0, nf, ne, nx); /* G's first m0 rows += -(M E) */
         const long ld = nf + 2;
         long i = 0;
         for (; i + 4 <= m0; i += 4) { /* h = M_lim (f0, f_min, f_max), four rows at a time */
@@ -2274,6 +2324,7 @@ static struct PyModuleDef module = {
  * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
     sg_isa = isa_level();
+    certify_isa = sg_isa; /* _certify_core.h's orthonormality residual */
     PyObject *mod = PyModule_Create(&module);
     if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0 ||
                         PyModule_AddIntConstant(mod, "AVX2", sg_isa >= 1) < 0 ||
