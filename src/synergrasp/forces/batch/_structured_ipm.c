@@ -1056,7 +1056,5 @@ static struct PyModuleDef s_module = {
 
 PyMODINIT_FUNC PyInit__structured_ipm(void) {
     (void)module; /* _ipm.c's module definition, included with its method */
-    sg_isa = isa_level(); /* _ipm.c's kernels at the CPU's level, as in _ipm (the same bits) */
-    certify_isa = sg_isa;
     return PyModule_Create(&s_module);
 }
