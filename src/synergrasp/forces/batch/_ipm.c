@@ -79,8 +79,12 @@
 #define SG_AVX2 1
 #include <immintrin.h>
 #define SG_AVX2_TARGET __attribute__((target("avx2")))
+#if defined(__clang__) /* no prefer-vector-width target option: its vectoriser's own choice */
+#define SG_AVX512_TARGET __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl")))
+#else
 #define SG_AVX512_TARGET \
     __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,prefer-vector-width=512")))
+#endif
 #endif
 static int sg_isa = 0;
 
