@@ -94,7 +94,7 @@ CERTIFY_AVX512 static int orth_512(const double *E, long nf, long ne, double *or
  * *orth set, 0 for the scalar loop. */
 static inline int orth_wide(const double *E, long nf, long ne, double *orth) {
 #if defined(__GNUC__) && defined(__x86_64__)
-    if (certify_isa >= 2) return orth_512(E, nf, ne, orth);
+    if (certify_isa >= 2 && ne >= 16) return orth_512(E, nf, ne, orth); /* slower below */
 #endif
     (void)E, (void)nf, (void)ne, (void)orth;
     return 0;

@@ -111,18 +111,23 @@ static int sg_isa = 0;
 #define SG_ISA_VOID_OWN512 SG_ISA_VOID
 #endif
 
-/* The void function NAME: NAME##_avx512 where sg_isa allows it, else NAME##_base (both
- * written apart, the same operations). */
+/* The void function NAME: NAME##_avx512 where sg_isa allows it and WIDE holds (the program
+ * large enough for it to pay), else NAME##_base (both written apart, the same operations). */
 #ifdef SG_AVX2
-#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS) \
-    static void NAME PARAMS {                 \
-        if (sg_isa >= 2) NAME##_avx512 ARGS;  \
-        else NAME##_base ARGS;                \
+#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS, WIDE)     \
+    static void NAME PARAMS {                           \
+        if (sg_isa >= 2 && (WIDE)) NAME##_avx512 ARGS;  \
+        else NAME##_base ARGS;                          \
     }
 #else
-#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS) \
+#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS, WIDE) \
     static void NAME PARAMS { NAME##_base ARGS; }
 #endif
+/* The AVX-512 kernels run on programs from these sizes: below them (the power grasp's 6
+ * contacts, e_s = 8) they measured slower, and the core's clock under 512-bit arithmetic
+ * slowed the rest of the solve too (perf: unchanged scalar kernels 5-15% more samples). */
+#define SG_CONES_512_FROM 12 /* second-order cones (max_step, apply_w, scaling) */
+#define SG_COLS_512_FROM 16  /* columns of E_s (assemble_me; certify's orthonormality) */
 
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
@@ -725,7 +730,7 @@ SG_AVX512_TARGET static void apply_w_avx512(const double *v, const Cone *K, cons
 /* max_step and apply_w: AVX-512 (the runs of three-row cones eight at a time) or scalar. */
 static double max_step(const double *u, const double *du, const Cone *K) {
 #ifdef SG_AVX2
-    if (sg_isa >= 2) return max_step_avx512(u, du, K);
+    if (sg_isa >= 2 && K->nsoc >= SG_CONES_512_FROM) return max_step_avx512(u, du, K);
 #endif
     return max_step_base(u, du, K);
 }
@@ -733,7 +738,7 @@ static double max_step(const double *u, const double *du, const Cone *K) {
 SG_AVX512_OR_BASE(apply_w,
                   (const double *v, const Cone *K, const double *d, const double *wbar,
                    const double *eta, double *out, int inverse),
-                  (v, K, d, wbar, eta, out, inverse))
+                  (v, K, d, wbar, eta, out, inverse), K->nsoc >= SG_CONES_512_FROM)
 
 /* Gs = W^-1 G, G (m, n), cone block by cone block on whole rows (W is block diagonal): the
  * operations of apply_w(inverse) on every column, in the same order; t (n,) scratch. */
@@ -871,7 +876,7 @@ SG_AVX512_TARGET static int scaling_avx512(const double *s, const double *z, con
 static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
                    double *eta, double *lam) {
 #ifdef SG_AVX2
-    if (sg_isa >= 2) return scaling_avx512(s, z, K, d, wbar, eta, lam);
+    if (sg_isa >= 2 && K->nsoc >= SG_CONES_512_FROM) return scaling_avx512(s, z, K, d, wbar, eta, lam);
 #endif
     return scaling_base(s, z, K, d, wbar, eta, lam);
 }
@@ -2090,7 +2095,7 @@ SG_AVX512_TARGET static void assemble_me_avx512(double *G, const double *nM, con
 SG_AVX512_OR_BASE(assemble_me,
                   (double *G, const double *nM, const double *E, long m0, long nf, long ne,
                    long nx),
-                  (G, nM, E, m0, nf, ne, nx))
+                  (G, nM, E, m0, nf, ne, nx), ne >= SG_COLS_512_FROM)
 
 /* solve_single(E, f0, neg_M, M_lim, G_fixed, c, q, spec, x, z, f, out, h_tail, m, nx, l, m0,
  *              nf, f_min, f_max, tol, max_iter, refine, owner)
@@ -2328,7 +2333,7 @@ static struct PyModuleDef module = {
  * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
     sg_isa = isa_level();
-    certify_isa = sg_isa; /* _certify_core.h's orthonormality residual */
+    certify_isa = sg_isa; /* _certify_core.h's orthonormality residual (from 16 columns) */
     PyObject *mod = PyModule_Create(&module);
     if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 3) < 0 ||
                         PyModule_AddIntConstant(mod, "AVX2", sg_isa >= 1) < 0 ||
