@@ -67,32 +67,68 @@
         }                       \
     } while (0)
 
-/* Whether the AVX2 kernels run: the CPU has AVX2 and the environment does not set
- * SYNERGRASP_NO_AVX2 (the variable lets the tests run the SSE2 kernels on an AVX2 machine and
- * compare their bits).  Decided once by use_avx2() in PyInit__ipm, under the GIL (getenv must
- * not race a thread's putenv), and only read afterwards, with the GIL released too. */
+/* Which kernels run (the ISA level): 0 for any x86-64 (SSE2), 1 with AVX2, 2 with AVX-512
+ * (avx512f, dq, bw, vl): the highest the CPU has, lowered by the environment's
+ * SYNERGRASP_NO_AVX512 (to 1) and SYNERGRASP_NO_AVX2 (to 0), which let the tests run every
+ * level's kernels on one machine and compare their bits.  Decided once by isa_level() in
+ * PyInit__ipm, under the GIL (getenv must not race a thread's putenv), and only read
+ * afterwards, with the GIL released too.  Every level performs the same operations in the
+ * same order (no fused multiply-add: -ffp-contract=off, and the intrinsics below multiply and
+ * add apart; no reassociated sum), on wider vectors over independent entries, so the results
+ * are the same bits on every level. */
 #if defined(__GNUC__) && defined(__x86_64__)
 #define SG_AVX2 1
+#include <immintrin.h>
+#define SG_AVX2_TARGET __attribute__((target("avx2")))
+#if defined(__clang__) /* no prefer-vector-width target option: its vectoriser's own choice */
+#define SG_AVX512_TARGET __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl")))
+#else
+#define SG_AVX512_TARGET \
+    __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,prefer-vector-width=512")))
 #endif
-static int sg_avx2 = 0;
+#endif
+static int sg_isa = 0;
 
-/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled twice from
- * the always-inlined NAME##_impl: for any x86-64 and with AVX2 (wider vectors for the same
- * element-wise operations in the same order: no fused multiply-add, no reassociated sum, so
- * the same bits), chosen at run time by sg_avx2 (the structured rows' products rows_gemv and
- * rows_gemv_t; cholesky and chol_solve so compiled measured no faster). */
+/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled three times
+ * from the always-inlined NAME##_impl: for any x86-64, with AVX2 and with AVX-512 (wider
+ * vectors for the same element-wise operations in the same order: the same bits), chosen at
+ * run time by sg_isa. */
 #ifdef SG_AVX2
-#define SG_DUAL_VOID(NAME, PARAMS, ARGS)                                                 \
-    static void NAME##_base PARAMS { NAME##_impl ARGS; }                                 \
-    __attribute__((target("avx2"))) static void NAME##_avx2 PARAMS { NAME##_impl ARGS; } \
-    static void NAME PARAMS {                                                            \
-        if (sg_avx2) NAME##_avx2 ARGS;                                                   \
-        else NAME##_base ARGS;                                                           \
+#define SG_ISA_VOID(NAME, PARAMS, ARGS)                                    \
+    SG_AVX512_TARGET static void NAME##_avx512 PARAMS { NAME##_impl ARGS; } \
+    SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS)
+/* The same with NAME##_avx512 written apart (explicit AVX-512 code, the same operations). */
+#define SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS)                         \
+    static void NAME##_base PARAMS { NAME##_impl ARGS; }               \
+    SG_AVX2_TARGET static void NAME##_avx2 PARAMS { NAME##_impl ARGS; } \
+    static void NAME PARAMS {                                          \
+        if (sg_isa >= 2) NAME##_avx512 ARGS;                           \
+        else if (sg_isa == 1) NAME##_avx2 ARGS;                        \
+        else NAME##_base ARGS;                                         \
     }
 #else
-#define SG_DUAL_VOID(NAME, PARAMS, ARGS) \
+#define SG_ISA_VOID(NAME, PARAMS, ARGS) \
     static void NAME PARAMS { NAME##_impl ARGS; }
+#define SG_ISA_VOID_OWN512 SG_ISA_VOID
 #endif
+
+/* The void function NAME: NAME##_avx512 where sg_isa allows it and WIDE holds (the program
+ * large enough for it to pay), else NAME##_base (both written apart, the same operations). */
+#ifdef SG_AVX2
+#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS, WIDE)     \
+    static void NAME PARAMS {                           \
+        if (sg_isa >= 2 && (WIDE)) NAME##_avx512 ARGS;  \
+        else NAME##_base ARGS;                          \
+    }
+#else
+#define SG_AVX512_OR_BASE(NAME, PARAMS, ARGS, WIDE) \
+    static void NAME PARAMS { NAME##_base ARGS; }
+#endif
+/* The AVX-512 kernels run on programs from these sizes: below them (the power grasp's 6
+ * contacts, e_s = 8) they measured slower, and the core's clock under 512-bit arithmetic
+ * slowed the rest of the solve too (perf: unchanged scalar kernels 5-15% more samples). */
+#define SG_CONES_512_FROM 12 /* second-order cones (max_step, apply_w, scaling) */
+#define SG_COLS_512_FROM 16  /* columns of E_s (certify's orthonormality residual) */
 
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
@@ -125,38 +161,82 @@ static inline int chol_column(double *L, double *U, double *dinv, int n, int j) 
     return 1;
 }
 
+/* The trailing update of cholesky's pass over columns j, j + 1 on row `row` of L (columns
+ * k0 .. k1, rows c0, c1 of U those columns of L): each entry (L_ik - l0 c0_k) - l1 c1_k. */
+CONE_INLINE void chol_update2(double *row, const double *c0, const double *c1, double l0,
+                              double l1, int k0, int k1) {
+    for (int k = k0; k <= k1; k++) {
+        double v = row[k] - l0 * c0[k];
+        row[k] = v - l1 * c1[k];
+    }
+}
+
+#ifdef SG_AVX2
+/* chol_update2 eight entries at a time in AVX-512 registers, the last vector masked (its
+ * store only: a masked store's data reaches the next pass's loads later than a plain one's),
+ * the same operations per entry: the same bits. */
+SG_AVX512_TARGET CONE_INLINE void chol_update2_512(double *row, const double *c0,
+                                                   const double *c1, double l0, double l1,
+                                                   int k0, int k1) {
+    __m512d a = _mm512_set1_pd(l0), b = _mm512_set1_pd(l1);
+    int k = k0;
+    for (; k + 8 <= k1 + 1; k += 8) {
+        __m512d v = _mm512_sub_pd(_mm512_loadu_pd(row + k),
+                                  _mm512_mul_pd(a, _mm512_loadu_pd(c0 + k)));
+        _mm512_storeu_pd(row + k, _mm512_sub_pd(v, _mm512_mul_pd(b, _mm512_loadu_pd(c1 + k))));
+    }
+    if (k <= k1) {
+        __mmask8 mk = (__mmask8)((1u << (k1 - k + 1)) - 1u);
+        __m512d v = _mm512_sub_pd(_mm512_maskz_loadu_pd(mk, row + k),
+                                  _mm512_mul_pd(a, _mm512_maskz_loadu_pd(mk, c0 + k)));
+        v = _mm512_sub_pd(v, _mm512_mul_pd(b, _mm512_maskz_loadu_pd(mk, c1 + k)));
+        _mm512_mask_storeu_pd(row + k, mk, v);
+    }
+}
+#endif
+
+/* cholesky with the two-column update UPDATE (chol_update2 or chol_update2_512), compiled
+ * with ATTR.  Two columns per pass over the trailing triangle: column j scaled, its update
+ * of column j + 1 alone, column j + 1 scaled, then each trailing entry receives
+ * (L_ik - L_ij L_kj) - L_i,j+1 L_k,j+1: the two rank-one updates' operations in their order,
+ * the trailing rows loaded and stored once instead of twice. */
+#define DEFINE_CHOLESKY(NAME, ATTR, UPDATE)                                                   \
+    ATTR static int NAME(const double *H, double *L, double *U, double *dinv, int n) {        \
+        for (int i = 0; i < n; i++)                                                           \
+            for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];                         \
+        int j = 0;                                                                            \
+        for (; j + 2 <= n; j += 2) {                                                          \
+            if (!chol_column(L, U, dinv, n, j)) return 0;                                     \
+            const double *c0 = U + j * n, *c1 = U + (j + 1) * n;                              \
+            for (int i = j + 1; i < n; i++) L[i * n + j + 1] -= c0[i] * c0[j + 1];            \
+            if (!chol_column(L, U, dinv, n, j + 1)) return 0;                                 \
+            for (int i = j + 2; i < n; i++) UPDATE(L + i * n, c0, c1, c0[i], c1[i], j + 2, i); \
+        }                                                                                     \
+        for (; j < n; j++) { /* column j of L, below the diagonal, as row j of U */           \
+            if (!chol_column(L, U, dinv, n, j)) return 0;                                     \
+            const double *col = U + j * n;                                                    \
+            for (int i = j + 1; i < n; i++) {                                                 \
+                double li = col[i];                                                           \
+                double *row = L + i * n;                                                      \
+                for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];                       \
+            }                                                                                 \
+        }                                                                                     \
+        return 1;                                                                             \
+    }
+DEFINE_CHOLESKY(cholesky_base, , chol_update2)
+#ifdef SG_AVX2
+DEFINE_CHOLESKY(cholesky_avx512, SG_AVX512_TARGET, chol_update2_512)
+#endif
+
+/* AVX-512 from n = CHOL_512_FROM (n = 27: 1.19 -> 1.07 us, n = 40: 3.0 -> 2.5 us; slower
+ * below about 24: n = 9 0.15 -> 0.20 us, the rows too short for its vectors) or scalar; AVX2
+ * measured no faster than SSE2.  Either gives the same bits. */
+#define CHOL_512_FROM 24
 static int cholesky(const double *H, double *L, double *U, double *dinv, int n) {
-    for (int i = 0; i < n; i++)
-        for (int k = 0; k <= i; k++) L[i * n + k] = H[i * n + k];
-    int j = 0;
-    /* two columns per pass over the trailing triangle: column j scaled, its update of column
-     * j + 1 alone, column j + 1 scaled, then each trailing entry receives
-     * (L_ik - L_ij L_kj) - L_i,j+1 L_k,j+1: the two rank-one updates' operations in their
-     * order, the trailing rows loaded and stored once instead of twice */
-    for (; j + 2 <= n; j += 2) {
-        if (!chol_column(L, U, dinv, n, j)) return 0;
-        const double *c0 = U + j * n, *c1 = U + (j + 1) * n;
-        for (int i = j + 1; i < n; i++) L[i * n + j + 1] -= c0[i] * c0[j + 1];
-        if (!chol_column(L, U, dinv, n, j + 1)) return 0;
-        for (int i = j + 2; i < n; i++) {
-            double l0 = c0[i], l1 = c1[i];
-            double *row = L + i * n;
-            for (int k = j + 2; k <= i; k++) {
-                double v = row[k] - l0 * c0[k];
-                row[k] = v - l1 * c1[k];
-            }
-        }
-    }
-    for (; j < n; j++) {
-        if (!chol_column(L, U, dinv, n, j)) return 0;
-        const double *col = U + j * n; /* column j of L, below the diagonal, as row j of U */
-        for (int i = j + 1; i < n; i++) {
-            double li = col[i];
-            double *row = L + i * n;
-            for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];
-        }
-    }
-    return 1;
+#ifdef SG_AVX2
+    if (sg_isa >= 2 && n >= CHOL_512_FROM) return cholesky_avx512(H, L, U, dinv, n);
+#endif
+    return cholesky_base(H, L, U, dinv, n);
 }
 
 /* x = (L L^T)^-1 b by forward and back substitution, both column-oriented (axpy along a row
@@ -167,13 +247,62 @@ static int cholesky(const double *H, double *L, double *U, double *dinv, int n) 
 static void chol_solve(const double *L, const double *U, const double *dinv, const double *b,
                        double *x, int n) {
     for (int i = 0; i < n; i++) x[i] = b[i];
-    for (int j = 0; j < n; j++) {
+    int j = 0;
+    /* four columns per pass (then two, then one): x_j, x_j+1 (its update by x_j, scaled), ...
+     * in registers, then every later x_i receives (((x_i - L_ij x_j) - L_i,j+1 x_j+1) - ...):
+     * the column passes' operations in their order, x loaded and stored once instead of four
+     * times (e_s = 26: 0.30 -> 0.16 us; compiled for AVX2 or AVX-512 no faster, the loops
+     * being short) */
+    for (; j + 4 <= n; j += 4) {
+        const double *c0 = U + j * n, *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
+        double x0 = x[j] * dinv[j];
+        double x1 = (x[j + 1] - c0[j + 1] * x0) * dinv[j + 1];
+        double x2 = ((x[j + 2] - c0[j + 2] * x0) - c1[j + 2] * x1) * dinv[j + 2];
+        double x3 = (((x[j + 3] - c0[j + 3] * x0) - c1[j + 3] * x1) - c2[j + 3] * x2) * dinv[j + 3];
+        x[j] = x0;
+        x[j + 1] = x1;
+        x[j + 2] = x2;
+        x[j + 3] = x3;
+        for (int i = j + 4; i < n; i++)
+            x[i] = (((x[i] - c0[i] * x0) - c1[i] * x1) - c2[i] * x2) - c3[i] * x3;
+    }
+    for (; j + 2 <= n; j += 2) {
+        const double *c0 = U + j * n, *c1 = c0 + n;
+        double x0 = x[j] * dinv[j];
+        double x1 = (x[j + 1] - c0[j + 1] * x0) * dinv[j + 1];
+        x[j] = x0;
+        x[j + 1] = x1;
+        for (int i = j + 2; i < n; i++) x[i] = (x[i] - c0[i] * x0) - c1[i] * x1;
+    }
+    for (; j < n; j++) {
         double xj = x[j] * dinv[j];
         x[j] = xj;
         const double *col = U + j * n;
         for (int i = j + 1; i < n; i++) x[i] -= col[i] * xj;
     }
-    for (int i = n - 1; i >= 0; i--) {
+    int i = n - 1;
+    for (; i >= 3; i -= 4) { /* the same, four rows per pass from the last up, then two, one */
+        const double *r0 = L + i * n, *r1 = r0 - n, *r2 = r1 - n, *r3 = r2 - n;
+        double x0 = x[i] * dinv[i];
+        double x1 = (x[i - 1] - r0[i - 1] * x0) * dinv[i - 1];
+        double x2 = ((x[i - 2] - r0[i - 2] * x0) - r1[i - 2] * x1) * dinv[i - 2];
+        double x3 = (((x[i - 3] - r0[i - 3] * x0) - r1[i - 3] * x1) - r2[i - 3] * x2) * dinv[i - 3];
+        x[i] = x0;
+        x[i - 1] = x1;
+        x[i - 2] = x2;
+        x[i - 3] = x3;
+        for (int k = 0; k < i - 3; k++)
+            x[k] = (((x[k] - r0[k] * x0) - r1[k] * x1) - r2[k] * x2) - r3[k] * x3;
+    }
+    for (; i >= 1; i -= 2) {
+        const double *r0 = L + i * n, *r1 = r0 - n;
+        double x0 = x[i] * dinv[i];
+        double x1 = (x[i - 1] - r0[i - 1] * x0) * dinv[i - 1];
+        x[i] = x0;
+        x[i - 1] = x1;
+        for (int k = 0; k < i - 1; k++) x[k] = (x[k] - r0[k] * x0) - r1[k] * x1;
+    }
+    for (; i >= 0; i--) {
         double xi = x[i] * dinv[i];
         x[i] = xi;
         const double *row = L + i * n;
@@ -228,7 +357,8 @@ static void gemv(const double *A, const double *v, const double *b, double alpha
 
 /* The register tile of gram_tiles: GRAM_TI rows by GRAM_TJ columns of H. */
 #define GRAM_TI 4
-#define GRAM_TJ 8 /* the widest tile: ld's multiple */
+#define GRAM_TJ 8  /* the widest tile of gram_tile */
+#define GRAM_LD 16 /* ld's multiple: the widest tile of gram_tile_512 (two vectors) */
 
 /* One tile of gram_tiles: rows i0 .. i0 + ti - 1 by columns j0 .. j0 + tj - 1 of H (ti, tj
  * constants after inlining, so that acc stays in registers). */
@@ -365,10 +495,16 @@ CONE_INLINE double soc_step(const double *u, const double *du, int n) {
     return r;
 }
 
-static double max_step(const double *u, const double *du, const Cone *K) {
+/* max_step's orthant rows (from amax = 1e300), in order: the test uses the running amax. */
+CONE_INLINE double max_step_orthant(const double *u, const double *du, int l) {
     double amax = 1e300;
-    for (int i = 0; i < K->l; i++)
+    for (int i = 0; i < l; i++)
         if (du[i] < 0.0 && -u[i] > amax * du[i]) amax = mn(amax, -u[i] / du[i]); /* divide rarely */
+    return amax;
+}
+
+static double max_step_base(const double *u, const double *du, const Cone *K) {
+    double amax = max_step_orthant(u, du, K->l);
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
@@ -397,23 +533,213 @@ CONE_INLINE void apply_w_soc(const double *v, const double *wb, double eta, doub
     }
 }
 
-static void apply_w(const double *v, const Cone *K, const double *d, const double *wbar,
-                    const double *eta, double *out, int inverse) {
-    int l = K->l;
+/* apply_w's orthant rows, and one cone block of n rows at a (eta its cone's). */
+CONE_INLINE void apply_w_orthant(const double *v, int l, const double *d, double *out,
+                                 int inverse) {
     if (inverse)
         for (int i = 0; i < l; i++) out[i] = v[i] / d[i];
     else
         for (int i = 0; i < l; i++) out[i] = v[i] * d[i];
-    int a = l;
+}
+CONE_INLINE void apply_w_block(const double *v, const double *wbar, double eta, double *out,
+                               int n, int inverse) {
+    if (inverse)
+        PER_CONE(n, apply_w_soc(v, wbar, eta, out, n_, 1));
+    else
+        PER_CONE(n, apply_w_soc(v, wbar, eta, out, n_, 0));
+}
+
+static void apply_w_base(const double *v, const Cone *K, const double *d, const double *wbar,
+                         const double *eta, double *out, int inverse) {
+    apply_w_orthant(v, K->l, d, out, inverse);
+    int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k];
-        if (inverse)
-            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 1));
-        else
-            PER_CONE(n, apply_w_soc(v + a, wbar + a, eta[k], out + a, n_, 0));
+        apply_w_block(v + a, wbar + a, eta[k], out + a, n, inverse);
         a += n;
     }
 }
+
+#ifdef SG_AVX2
+/* Eight (k <= 8) consecutive three-row cones at p (3k doubles) as the vectors of their rows'
+ * first, second and third entries (lane i: cone i; lanes k.. zero), and back. */
+SG_AVX512_TARGET CONE_INLINE void cones3_load(const double *p, int k, __m512d *c) {
+    int t = 3 * k;
+    __mmask8 m0 = (__mmask8)(t >= 8 ? 0xffu : (1u << t) - 1u);
+    __mmask8 m1 = (__mmask8)(t >= 16 ? 0xffu : t > 8 ? (1u << (t - 8)) - 1u : 0u);
+    __mmask8 m2 = (__mmask8)(t >= 24 ? 0xffu : t > 16 ? (1u << (t - 16)) - 1u : 0u);
+    __m512d v0 = _mm512_maskz_loadu_pd(m0, p), v1 = _mm512_maskz_loadu_pd(m1, m1 ? p + 8 : p);
+    __m512d v2 = _mm512_maskz_loadu_pd(m2, m2 ? p + 16 : p);
+    c[0] = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(v0, _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 0, 0), v1),
+        _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 10, 13), v2);
+    c[1] = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(v0, _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 0, 0), v1),
+        _mm512_setr_epi64(0, 1, 2, 3, 4, 8, 11, 14), v2);
+    c[2] = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(v0, _mm512_setr_epi64(2, 5, 8, 11, 14, 0, 0, 0), v1),
+        _mm512_setr_epi64(0, 1, 2, 3, 4, 9, 12, 15), v2);
+}
+
+SG_AVX512_TARGET CONE_INLINE void cones3_store(double *p, int k, const __m512d *c) {
+    int t = 3 * k;
+    __mmask8 m0 = (__mmask8)(t >= 8 ? 0xffu : (1u << t) - 1u);
+    __mmask8 m1 = (__mmask8)(t >= 16 ? 0xffu : t > 8 ? (1u << (t - 8)) - 1u : 0u);
+    __mmask8 m2 = (__mmask8)(t >= 24 ? 0xffu : t > 16 ? (1u << (t - 16)) - 1u : 0u);
+    __m512d o0 = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(c[0], _mm512_setr_epi64(0, 8, 0, 1, 9, 0, 2, 10), c[1]),
+        _mm512_setr_epi64(0, 1, 8, 3, 4, 9, 6, 7), c[2]);
+    __m512d o1 = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(c[0], _mm512_setr_epi64(0, 3, 11, 0, 4, 12, 0, 5), c[1]),
+        _mm512_setr_epi64(10, 1, 2, 11, 4, 5, 12, 7), c[2]);
+    __m512d o2 = _mm512_permutex2var_pd(
+        _mm512_permutex2var_pd(c[0], _mm512_setr_epi64(13, 0, 6, 14, 0, 7, 15, 0), c[1]),
+        _mm512_setr_epi64(0, 13, 2, 3, 14, 5, 6, 15), c[2]);
+    _mm512_mask_storeu_pd(p, m0, o0);
+    if (m1) _mm512_mask_storeu_pd(p + 8, m1, o1);
+    if (m2) _mm512_mask_storeu_pd(p + 16, m2, o2);
+}
+
+/* The cones of K from cone k on that are three-row cones, at most 8. */
+static inline int cones3_run(const Cone *K, int k) {
+    int run = 0;
+    while (run < 8 && k + run < K->nsoc && K->q[k + run] == 3) run++;
+    return run;
+}
+
+/* soc_step (n = 3) of eight cones, a lane each: the same operations and the same choices (as
+ * masks), so the same root bit for bit. */
+SG_AVX512_TARGET CONE_INLINE __m512d soc_step3_512(const __m512d *u, const __m512d *du) {
+    const __m512d zero = _mm512_setzero_pd(), big = _mm512_set1_pd(1e300);
+    __m512d qa = _mm512_mul_pd(du[0], du[0]), qb = _mm512_mul_pd(u[0], du[0]);
+    __m512d qc = _mm512_mul_pd(u[0], u[0]);
+    for (int i = 1; i < 3; i++) {
+        qa = _mm512_sub_pd(qa, _mm512_mul_pd(du[i], du[i]));
+        qb = _mm512_sub_pd(qb, _mm512_mul_pd(u[i], du[i]));
+        qc = _mm512_sub_pd(qc, _mm512_mul_pd(u[i], u[i]));
+    }
+    qb = _mm512_mul_pd(qb, _mm512_set1_pd(2.0));
+    __mmask8 early = _mm512_cmp_pd_mask(qa, zero, _CMP_GE_OQ) &
+                     _mm512_cmp_pd_mask(qb, zero, _CMP_GE_OQ) &
+                     _mm512_cmp_pd_mask(qc, zero, _CMP_GT_OQ);
+    __mmask8 lin = _mm512_cmp_pd_mask(qa, zero, _CMP_EQ_OQ);
+    __m512d negqc = _mm512_castsi512_pd(_mm512_xor_si512( /* -qc: its sign flipped */
+        _mm512_castpd_si512(qc), _mm512_set1_epi64((long long)0x8000000000000000ULL)));
+    __m512d r_lin = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(qb, zero, _CMP_LT_OQ), big,
+                                         _mm512_div_pd(negqc, qb));
+    __m512d disc = _mm512_sub_pd(_mm512_mul_pd(qb, qb),
+                                 _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(4.0), qa), qc));
+    __mmask8 dpos = _mm512_cmp_pd_mask(disc, zero, _CMP_GE_OQ);
+    __m512d sq = _mm512_sqrt_pd(disc), half = _mm512_set1_pd(-0.5);
+    __m512d qq = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(qb, zero, _CMP_GE_OQ),
+                                      _mm512_mul_pd(half, _mm512_sub_pd(qb, sq)),
+                                      _mm512_mul_pd(half, _mm512_add_pd(qb, sq)));
+    __mmask8 qnz = _mm512_cmp_pd_mask(qq, zero, _CMP_NEQ_UQ);
+    __m512d r1 = _mm512_div_pd(qq, qa), r2 = _mm512_div_pd(qc, qq), r = big;
+    r = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(r1, zero, _CMP_GT_OQ) &
+                                 _mm512_cmp_pd_mask(r1, r, _CMP_LT_OQ),
+                             r, r1);
+    r = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(r2, zero, _CMP_GT_OQ) &
+                                 _mm512_cmp_pd_mask(r2, r, _CMP_LT_OQ),
+                             r, r2);
+    r = _mm512_mask_blend_pd((__mmask8)(dpos & qnz), big, r);
+    r = _mm512_mask_blend_pd(lin, r, r_lin);
+    return _mm512_mask_blend_pd(early, r, big);
+}
+
+/* max_step with the runs of three-row cones eight at a time (soc_step3_512).  Every root is
+ * the scalar one's, and the minimum of them (mn, which keeps its first argument against a
+ * NaN) does not depend on their order: none is NaN or -0 where it is taken (the roots taken
+ * are > 0, the linear one -qc / qb >= +0, qc being a difference of squares), so the same bits
+ * as max_step. */
+SG_AVX512_TARGET static double max_step_avx512(const double *u, const double *du,
+                                               const Cone *K) {
+    double amax = max_step_orthant(u, du, K->l);
+    __m512d acc = _mm512_set1_pd(1e300);
+    int a = K->l;
+    for (int k = 0; k < K->nsoc;) {
+        int run = cones3_run(K, k);
+        if (run >= 2) {
+            __m512d uu[3], dd[3];
+            cones3_load(u + a, run, uu);
+            cones3_load(du + a, run, dd);
+            __m512d r = soc_step3_512(uu, dd);
+            __mmask8 lt = _mm512_mask_cmp_pd_mask((__mmask8)((1u << run) - 1u), r, acc,
+                                                   _CMP_LT_OQ);
+            acc = _mm512_mask_blend_pd(lt, acc, r);
+            k += run;
+            a += 3 * run;
+            continue;
+        }
+        int n = (int)K->q[k];
+        double r;
+        PER_CONE(n, r = soc_step(u + a, du + a, n_));
+        amax = mn(amax, r);
+        a += n;
+        k++;
+    }
+    double lanes[8];
+    _mm512_storeu_pd(lanes, acc);
+    for (int i = 0; i < 8; i++) amax = mn(amax, lanes[i]);
+    return amax;
+}
+
+/* apply_w with the runs of three-row cones eight at a time: apply_w_soc's operations on each
+ * lane, in its order (the sum from 0.0 where it starts there), so the same bits. */
+SG_AVX512_TARGET static void apply_w_avx512(const double *v, const Cone *K, const double *d,
+                                            const double *wbar, const double *eta, double *out,
+                                            int inverse) {
+    apply_w_orthant(v, K->l, d, out, inverse);
+    int a = K->l;
+    const __m512d two = _mm512_set1_pd(2.0), mtwo = _mm512_set1_pd(-2.0);
+    for (int k = 0; k < K->nsoc;) {
+        int run = cones3_run(K, k);
+        if (run >= 2) {
+            __m512d vv[3], w[3], o[3], t;
+            cones3_load(v + a, run, vv);
+            cones3_load(wbar + a, run, w);
+            __m512d e = _mm512_maskz_loadu_pd((__mmask8)((1u << run) - 1u), eta + k);
+            if (inverse) {
+                t = _mm512_mul_pd(w[0], vv[0]);
+                t = _mm512_sub_pd(t, _mm512_mul_pd(w[1], vv[1]));
+                t = _mm512_sub_pd(t, _mm512_mul_pd(w[2], vv[2]));
+                e = _mm512_div_pd(_mm512_set1_pd(1.0), e);
+                o[0] = _mm512_mul_pd(e, _mm512_sub_pd(_mm512_mul_pd(_mm512_mul_pd(two, w[0]), t), vv[0]));
+                for (int i = 1; i < 3; i++)
+                    o[i] = _mm512_mul_pd(e, _mm512_add_pd(_mm512_mul_pd(_mm512_mul_pd(mtwo, w[i]), t), vv[i]));
+            } else {
+                t = _mm512_add_pd(_mm512_setzero_pd(), _mm512_mul_pd(w[0], vv[0]));
+                t = _mm512_add_pd(t, _mm512_mul_pd(w[1], vv[1]));
+                t = _mm512_add_pd(t, _mm512_mul_pd(w[2], vv[2]));
+                o[0] = _mm512_mul_pd(e, _mm512_sub_pd(_mm512_mul_pd(_mm512_mul_pd(two, w[0]), t), vv[0]));
+                for (int i = 1; i < 3; i++)
+                    o[i] = _mm512_mul_pd(e, _mm512_add_pd(_mm512_mul_pd(_mm512_mul_pd(two, w[i]), t), vv[i]));
+            }
+            cones3_store(out + a, run, o);
+            k += run;
+            a += 3 * run;
+            continue;
+        }
+        int n = (int)K->q[k];
+        apply_w_block(v + a, wbar + a, eta[k], out + a, n, inverse);
+        a += n;
+        k++;
+    }
+}
+#endif
+
+/* max_step and apply_w: AVX-512 (the runs of three-row cones eight at a time) or scalar. */
+static double max_step(const double *u, const double *du, const Cone *K) {
+#ifdef SG_AVX2
+    if (sg_isa >= 2 && K->nsoc >= SG_CONES_512_FROM) return max_step_avx512(u, du, K);
+#endif
+    return max_step_base(u, du, K);
+}
+
+SG_AVX512_OR_BASE(apply_w,
+                  (const double *v, const Cone *K, const double *d, const double *wbar,
+                   const double *eta, double *out, int inverse),
+                  (v, K, d, wbar, eta, out, inverse), K->nsoc >= SG_CONES_512_FROM)
 
 /* Gs = W^-1 G, G (m, n), cone block by cone block on whole rows (W is block diagonal): the
  * operations of apply_w(inverse) on every column, in the same order; t (n,) scratch. */
@@ -465,14 +791,21 @@ CONE_INLINE int scaling_soc(const double *s, const double *z, double *wb, double
 /* Nesterov-Todd scaling (W z = W^-1 s = lam); 0 if s or z is not (numerically) interior.
  * Stored as d (l,: W = diag(d) on the orthant) and, per cone, eta and
  * v (in wbar) with W = eta (2 v v^T - J), v^T J v = 1. */
-static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
-                   double *eta, double *lam) {
-    for (int i = 0; i < K->l; i++) {
+/* scaling's orthant rows; 0 if one is not interior. */
+CONE_INLINE int scaling_orthant(const double *s, const double *z, int l, double *d,
+                                double *lam) {
+    for (int i = 0; i < l; i++) {
         if (!(s[i] > 0.0 && z[i] > 0.0)) return 0;
         d[i] = sqrt(s[i] / z[i]);
         lam[i] = sqrt(s[i] * z[i]);
         if (!(d[i] > 0.0 && lam[i] > 0.0 && d[i] < INFINITY)) return 0; /* under/overflow */
     }
+    return 1;
+}
+
+static int scaling_base(const double *s, const double *z, const Cone *K, double *d,
+                        double *wbar, double *eta, double *lam) {
+    if (!scaling_orthant(s, z, K->l, d, lam)) return 0;
     int a = K->l;
     for (int k = 0; k < K->nsoc; k++) {
         int n = (int)K->q[k], ok;
@@ -482,6 +815,71 @@ static int scaling(const double *s, const double *z, const Cone *K, double *d, d
     }
     apply_w(z, K, d, wbar, eta, lam, 0);
     return 1;
+}
+
+#ifdef SG_AVX2
+/* scaling with AVX-512 on the runs of three-row cones, eight cones a vector: scaling_soc's
+ * operations on each lane in its order (the same bits), 0 where any lane is not interior (as
+ * the scalar loop's first failing cone: the caller then reads none of d, wbar, eta, lam). */
+SG_AVX512_TARGET static int scaling_avx512(const double *s, const double *z, const Cone *K,
+                                           double *d, double *wbar, double *eta, double *lam) {
+    if (!scaling_orthant(s, z, K->l, d, lam)) return 0;
+    const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+    const __m512d two = _mm512_set1_pd(2.0), half = _mm512_set1_pd(0.5);
+    int a = K->l;
+    for (int k = 0; k < K->nsoc;) {
+        int run = cones3_run(K, k);
+        if (run >= 2) {
+            __mmask8 live = (__mmask8)((1u << run) - 1u);
+            __m512d sv[3], zv[3], wb[3];
+            cones3_load(s + a, run, sv);
+            cones3_load(z + a, run, zv);
+            __m512d dets = _mm512_mul_pd(sv[0], sv[0]), detz = _mm512_mul_pd(zv[0], zv[0]);
+            __m512d dot = _mm512_add_pd(zero, _mm512_mul_pd(sv[0], zv[0]));
+            for (int i = 1; i < 3; i++) {
+                dets = _mm512_sub_pd(dets, _mm512_mul_pd(sv[i], sv[i]));
+                detz = _mm512_sub_pd(detz, _mm512_mul_pd(zv[i], zv[i]));
+                dot = _mm512_add_pd(dot, _mm512_mul_pd(sv[i], zv[i]));
+            }
+            __mmask8 ok = _mm512_cmp_pd_mask(dets, zero, _CMP_GT_OQ) &
+                          _mm512_cmp_pd_mask(detz, zero, _CMP_GT_OQ) &
+                          _mm512_cmp_pd_mask(sv[0], zero, _CMP_GT_OQ) &
+                          _mm512_cmp_pd_mask(zv[0], zero, _CMP_GT_OQ);
+            __m512d ns = _mm512_sqrt_pd(dets), nz = _mm512_sqrt_pd(detz);
+            __m512d v = _mm512_div_pd(dot, _mm512_mul_pd(ns, nz));
+            ok &= _mm512_cmp_pd_mask(v, _mm512_set1_pd(MIN_NORMALISED_PRODUCT), _CMP_GE_OQ) &
+                  _mm512_cmp_pd_mask(v, _mm512_set1_pd(INFINITY), _CMP_LT_OQ);
+            if ((__mmask8)(ok & live) != live) return 0;
+            __m512d g2 = _mm512_mul_pd(two, _mm512_sqrt_pd(_mm512_mul_pd(half, _mm512_add_pd(one, v))));
+            _mm512_mask_storeu_pd(eta + k, live, _mm512_sqrt_pd(_mm512_div_pd(ns, nz)));
+            wb[0] = _mm512_div_pd(_mm512_add_pd(_mm512_div_pd(sv[0], ns), _mm512_div_pd(zv[0], nz)), g2);
+            for (int i = 1; i < 3; i++)
+                wb[i] = _mm512_div_pd(_mm512_sub_pd(_mm512_div_pd(sv[i], ns), _mm512_div_pd(zv[i], nz)), g2);
+            __m512d sc = _mm512_div_pd(one, _mm512_sqrt_pd(_mm512_mul_pd(two, _mm512_add_pd(wb[0], one))));
+            wb[0] = _mm512_mul_pd(_mm512_add_pd(wb[0], one), sc);
+            for (int i = 1; i < 3; i++) wb[i] = _mm512_mul_pd(wb[i], sc);
+            cones3_store(wbar + a, run, wb);
+            k += run;
+            a += 3 * run;
+            continue;
+        }
+        int n = (int)K->q[k], ok;
+        PER_CONE(n, ok = scaling_soc(s + a, z + a, wbar + a, eta + k, n_));
+        if (!ok) return 0;
+        a += n;
+        k++;
+    }
+    apply_w(z, K, d, wbar, eta, lam, 0);
+    return 1;
+}
+#endif
+
+static int scaling(const double *s, const double *z, const Cone *K, double *d, double *wbar,
+                   double *eta, double *lam) {
+#ifdef SG_AVX2
+    if (sg_isa >= 2 && K->nsoc >= SG_CONES_512_FROM) return scaling_avx512(s, z, K, d, wbar, eta, lam);
+#endif
+    return scaling_base(s, z, K, d, wbar, eta, lam);
 }
 
 CONE_INLINE void jordan_soc(const double *u, const double *v, double *out, int n) {
@@ -556,14 +954,14 @@ typedef struct {
     double *T;   /* (r, ld): blockdiag(C_g) B, zero beyond column nb */
     double *Bp;  /* (r, ld): B, zero beyond column nb (gram_tiles reads whole tiles) */
     double *Bt;  /* (nb, r): B^T, for B v as axpys along its rows (rows_gemv) */
-    int ld;      /* nb rounded up to a multiple of GRAM_TJ (and of GRAM_TI) */
+    int ld;      /* nb rounded up to a multiple of GRAM_LD (rows_ld) */
     double *bx;  /* (r,) */
-    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha, w (rows_normal) */
+    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha (rows_normal; 4th row spare) */
     int *ucol;   /* (m,): their columns */
 } Rows;
 
-/* nb rounded up to a whole number of tiles (GRAM_TJ is a multiple of GRAM_TI). */
-static int rows_ld(int nb) { return (nb + GRAM_TJ - 1) / GRAM_TJ * GRAM_TJ; }
+/* nb rounded up to a whole number of tiles (GRAM_LD is a multiple of GRAM_TJ and GRAM_TI). */
+static int rows_ld(int nb) { return (nb + GRAM_LD - 1) / GRAM_LD * GRAM_LD; }
 
 /* Doubles / ints of workspace the structured rows need beyond work_size. */
 /* The largest group of rows (a contact's rows: 3 or 4 in practice): with at most 2^20 rows
@@ -652,14 +1050,62 @@ CONE_INLINE void rows_gemv_impl(const Rows *R, const double *v, const double *b,
         out[i] = (b == NULL ? 0.0 : b[i]) + alpha * g;
     }
 }
-SG_DUAL_VOID(rows_gemv,
-             (const Rows *R, const double *v, const double *b, double alpha, double *out, int m),
-             (R, v, b, alpha, out, m))
+#ifdef SG_AVX2
+/* The first lanes (cnt of 8) of a mask. */
+static inline __mmask8 lanes8(int cnt) {
+    return (__mmask8)(cnt >= 8 ? 0xffu : cnt <= 0 ? 0u : (1u << cnt) - 1u);
+}
 
-/* out = b + alpha G^T v; out must not alias b or v. */
-CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *b,
-                                  double alpha, double *out, int m, int nx) {
+/* rows_gemv with AVX-512: B v for 64 rows at a time in registers over all nb columns (each
+ * entry 0.0 + B_a0 v_0 + B_a1 v_1 + ... in column order, as rows_gemv_impl), then G's rows
+ * gathered eight at a time (a zero row 0.0, as rows_gemv_impl): the same bits. */
+SG_AVX512_TARGET static void rows_gemv_avx512(const Rows *R, const double *v, const double *b,
+                                              double alpha, double *out, int m) {
     int r = R->r, nb = R->nb;
+    double *bx = R->bx;
+    for (int a0 = 0; a0 < r; a0 += 64) {
+        __m512d acc[8];
+        __mmask8 mk[8];
+        for (int u = 0; u < 8; u++) {
+            acc[u] = _mm512_setzero_pd();
+            mk[u] = lanes8(r - a0 - 8 * u);
+        }
+        for (int j = 0; j < nb; j++) {
+            const double *cj = R->Bt + (size_t)j * r + a0;
+            __m512d vj = _mm512_set1_pd(v[j]);
+            for (int u = 0; u < 8; u++)
+                if (mk[u])
+                    acc[u] = _mm512_add_pd(
+                        acc[u], _mm512_mul_pd(_mm512_maskz_loadu_pd(mk[u], cj + 8 * u), vj));
+        }
+        for (int u = 0; u < 8; u++)
+            if (mk[u]) _mm512_mask_storeu_pd(bx + a0 + 8 * u, mk[u], acc[u]);
+    }
+    const __m512i rr = _mm512_set1_epi64(r);
+    const __m512d al = _mm512_set1_pd(alpha), zero = _mm512_setzero_pd();
+    for (int i = 0; i < m; i += 8) {
+        __mmask8 mk = lanes8(m - i);
+        __m512i ref = _mm512_maskz_loadu_epi64(mk, R->ref + i);
+        __mmask8 live = _mm512_mask_cmp_epi64_mask(mk, ref, _mm512_setzero_si512(), _MM_CMPINT_NLT);
+        __mmask8 inb = _mm512_mask_cmp_epi64_mask(live, ref, rr, _MM_CMPINT_LT);
+        __m512d val = _mm512_mask_i64gather_pd(zero, inb, ref, bx, 8);
+        val = _mm512_mask_i64gather_pd(val, (__mmask8)(live & ~inb), _mm512_sub_epi64(ref, rr), v,
+                                       8);
+        __m512d g = _mm512_mask_mul_pd(zero, live, _mm512_maskz_loadu_pd(mk, R->alpha + i), val);
+        __m512d bb = b == NULL ? zero : _mm512_maskz_loadu_pd(mk, b + i);
+        _mm512_mask_storeu_pd(out + i, mk, _mm512_add_pd(bb, _mm512_mul_pd(al, g)));
+    }
+}
+#endif
+SG_ISA_VOID_OWN512(rows_gemv,
+                   (const Rows *R, const double *v, const double *b, double alpha, double *out,
+                    int m),
+                   (R, v, b, alpha, out, m))
+
+/* rows_gemv_t's first part: out = the unit rows' alpha_i v_i (in row order), and in R->bx
+ * (returned) the weight of each row of B, the same sums. */
+CONE_INLINE double *rows_weights(const Rows *R, const double *v, double *out, int m, int nx) {
+    int r = R->r;
     double *wr = R->bx;
     for (int a = 0; a < r; a++) wr[a] = 0.0;
     for (int j = 0; j < nx; j++) out[j] = 0.0;
@@ -669,6 +1115,14 @@ CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *
         if (ref < r) wr[ref] += R->alpha[i] * v[i];
         else out[ref - r] += R->alpha[i] * v[i];
     }
+    return wr;
+}
+
+/* out = b + alpha G^T v; out must not alias b or v. */
+CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *b,
+                                  double alpha, double *out, int m, int nx) {
+    int r = R->r, nb = R->nb;
+    double *wr = rows_weights(R, v, out, m, nx);
     int a = 0;
     for (; a + 4 <= r; a += 4) { /* four rows per pass over out, each sum in row order */
         const double *b0 = R->B + (size_t)a * nb, *b1 = b0 + nb, *b2 = b1 + nb, *b3 = b2 + nb;
@@ -687,10 +1141,38 @@ CONE_INLINE void rows_gemv_t_impl(const Rows *R, const double *v, const double *
     }
     for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
 }
-SG_DUAL_VOID(rows_gemv_t,
-             (const Rows *R, const double *v, const double *b, double alpha, double *out, int m,
-              int nx),
-             (R, v, b, alpha, out, m, nx))
+#ifdef SG_AVX2
+/* rows_gemv_t with AVX-512: the unit rows and B's row weights as rows_gemv_t_impl, then
+ * out += B^T w for 32 columns at a time in registers over all r rows (each entry's sum in row
+ * order, a multiplication then an addition), the columns beyond nb untouched: the same bits. */
+SG_AVX512_TARGET static void rows_gemv_t_avx512(const Rows *R, const double *v, const double *b,
+                                                double alpha, double *out, int m, int nx) {
+    int r = R->r, nb = R->nb, ld = R->ld;
+    double *wr = rows_weights(R, v, out, m, nx);
+    for (int j0 = 0; j0 < nb; j0 += 32) {
+        __m512d acc[4];
+        __mmask8 mk[4];
+        for (int u = 0; u < 4; u++) {
+            mk[u] = lanes8(nb - j0 - 8 * u);
+            acc[u] = _mm512_maskz_loadu_pd(mk[u], out + j0 + 8 * u);
+        }
+        for (int a = 0; a < r; a++) {
+            const double *ba = R->Bp + (size_t)a * ld + j0; /* zero beyond nb, ld >= j0 + 32 */
+            __m512d wa = _mm512_set1_pd(wr[a]);
+            for (int u = 0; u < 4; u++)
+                if (mk[u])
+                    acc[u] = _mm512_add_pd(acc[u], _mm512_mul_pd(_mm512_loadu_pd(ba + 8 * u), wa));
+        }
+        for (int u = 0; u < 4; u++)
+            if (mk[u]) _mm512_mask_storeu_pd(out + j0 + 8 * u, mk[u], acc[u]);
+    }
+    for (int j = 0; j < nx; j++) out[j] = b[j] + alpha * out[j];
+}
+#endif
+SG_ISA_VOID_OWN512(rows_gemv_t,
+                   (const Rows *R, const double *v, const double *b, double alpha, double *out,
+                    int m, int nx),
+                   (R, v, b, alpha, out, m, nx))
 
 /* w (the entry of W^-2 between rows i and k of one block) times alpha_i alpha_k into H or C_g:
  * the pair (i, k), i != k, stands for both (i, k) and (k, i). */
@@ -727,14 +1209,15 @@ CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb,
     }
 }
 
-/* H += the lower triangle of A^T T, A and T (r, n) with row stride ld (a multiple of GRAM_TJ,
+/* H += the lower triangle of A^T T, A and T (r, n) with row stride ld (a multiple of GRAM_LD,
  * zero beyond column n), H (n, n) with row stride nh: the sums of gram_acc_ld bit for bit
  * (each entry H_ij + A_0i T_0j + A_1i T_1j + ... in row order), GRAM_TI x tj entries at a time
  * in registers over all r rows, so that H is loaded and stored once instead of once per four
  * rows; a tile's entries above the diagonal (or beyond n) are computed and dropped.  Compiled
  * twice: tj = 4 for any x86-64 (SSE2) and, where the compiler can target it, tj = 8 with AVX2
  * (the same operations on wider vectors: no fused multiply-add, no reordering, so the same
- * bits), chosen at run time by gram_tiles. */
+ * bits); with AVX-512 gram_tiles_avx512 below (16 columns in masked registers); chosen at run
+ * time by gram_tiles. */
 /* The tiles are GRAM_TI x TJ, but narrower where they would only compute entries to drop: a
  * GRAM_TI x 4 tile on the diagonal where the tile's last TJ - 4 columns lie above it, and
  * tiles of the 1 .. 3 rows left below the last whole GRAM_TI rows (the products and sums of
@@ -760,13 +1243,80 @@ CONE_INLINE void rows_block(const double *C, const double *B, double *T, int nb,
 
 DEFINE_GRAM_TILES(gram_tiles_base, 4, )
 #ifdef SG_AVX2
-DEFINE_GRAM_TILES(gram_tiles_avx2, 8, __attribute__((target("avx2"))))
+DEFINE_GRAM_TILES(gram_tiles_avx2, 8, SG_AVX2_TARGET)
 #endif
 
-static int use_avx2(void) {
 #ifdef SG_AVX2
-    const char *off = getenv("SYNERGRASP_NO_AVX2");
-    return __builtin_cpu_supports("avx2") && !(off != NULL && off[0] != '\0') ? 1 : 0;
+/* One tile of gram_tiles_avx512: rows i0 .. i0 + nr - 1 (nr <= GRAM_TI, all below n) by nv (1
+ * or 2) vectors of eight columns from j0 of H, in AVX-512 registers over all r rows; the
+ * entries above the diagonal masked out of the load and the store (computed and dropped).
+ * Each entry H_ij + A_0i T_0j + A_1i T_1j + ... in row order, a multiplication then an
+ * addition: the sums of gram_tile bit for bit.  Reads T's columns up to j0 + 8 nv, within ld
+ * (a multiple of GRAM_LD). */
+SG_AVX512_TARGET CONE_INLINE void gram_tile_512(const double *A, const double *T, double *H,
+                                                int r, int n, int ld, int nh, int i0, int j0,
+                                                const int nr, const int nv) {
+    __m512d acc[GRAM_TI][2];
+    __mmask8 mk[GRAM_TI][2];
+    (void)n;
+    for (int a = 0; a < nr; a++) {
+        int i = i0 + a; /* row i keeps its columns up to i */
+        for (int v = 0; v < nv; v++) {
+            int cnt = i - (j0 + 8 * v) + 1;
+            cnt = cnt < 0 ? 0 : cnt > 8 ? 8 : cnt;
+            mk[a][v] = (__mmask8)((1u << cnt) - 1u);
+            acc[a][v] = _mm512_maskz_loadu_pd(mk[a][v], H + (size_t)i * nh + (cnt ? j0 + 8 * v : 0));
+        }
+    }
+    for (int p = 0; p < r; p++) {
+        const double *ap = A + (size_t)p * ld + i0, *tp = T + (size_t)p * ld + j0;
+        __m512d t0 = _mm512_loadu_pd(tp), t1 = nv > 1 ? _mm512_loadu_pd(tp + 8) : t0;
+        for (int a = 0; a < nr; a++) {
+            __m512d av = _mm512_set1_pd(ap[a]);
+            acc[a][0] = _mm512_add_pd(acc[a][0], _mm512_mul_pd(av, t0));
+            if (nv > 1) acc[a][1] = _mm512_add_pd(acc[a][1], _mm512_mul_pd(av, t1));
+        }
+    }
+    for (int a = 0; a < nr; a++)
+        for (int v = 0; v < nv; v++)
+            if (mk[a][v])
+                _mm512_mask_storeu_pd(H + (size_t)(i0 + a) * nh + j0 + 8 * v, mk[a][v],
+                                      acc[a][v]);
+}
+
+/* gram_tiles with AVX-512: GRAM_TI rows (fewer in the last block) by 16 columns (two vectors)
+ * at a time, one vector where the rows' last columns need no more. */
+SG_AVX512_TARGET static void gram_tiles_avx512(const double *A, const double *T, double *H,
+                                               int r, int n, int ld, int nh) {
+    for (int i0 = 0; i0 < n; i0 += GRAM_TI) {
+        int need = i0 + GRAM_TI < n ? i0 + GRAM_TI : n; /* columns 0 .. need - 1 */
+        int nr = need - i0;
+        for (int j0 = 0; j0 < need; j0 += 16) {
+            int nv = need - j0 > 8 ? 2 : 1;
+            if (nr == GRAM_TI && nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, GRAM_TI, 2);
+            else if (nr == GRAM_TI) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, GRAM_TI, 1);
+            else if (nr == 3 && nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 3, 2);
+            else if (nr == 3) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 3, 1);
+            else if (nr == 2 && nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 2, 2);
+            else if (nr == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 2, 1);
+            else if (nv == 2) gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 1, 2);
+            else gram_tile_512(A, T, H, r, n, ld, nh, i0, j0, 1, 1);
+        }
+    }
+}
+#endif
+
+/* The ISA level of the kernels (sg_isa): the CPU's, lowered by SYNERGRASP_NO_AVX512 and
+ * SYNERGRASP_NO_AVX2 (set and not empty). */
+static int isa_level(void) {
+#ifdef SG_AVX2
+    const char *no2 = getenv("SYNERGRASP_NO_AVX2"), *no512 = getenv("SYNERGRASP_NO_AVX512");
+    if (!__builtin_cpu_supports("avx2") || (no2 != NULL && no2[0] != '\0')) return 0;
+    if (!(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+          __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl")) ||
+        (no512 != NULL && no512[0] != '\0'))
+        return 1;
+    return 2;
 #else
     return 0;
 #endif
@@ -775,7 +1325,11 @@ static int use_avx2(void) {
 static void gram_tiles(const double *A, const double *T, double *H, int r, int n, int ld,
                        int nh) {
 #ifdef SG_AVX2
-    if (sg_avx2) {
+    if (sg_isa >= 2) {
+        gram_tiles_avx512(A, T, H, r, n, ld, nh);
+        return;
+    }
+    if (sg_isa == 1) {
         gram_tiles_avx2(A, T, H, r, n, ld, nh);
         return;
     }
@@ -783,8 +1337,8 @@ static void gram_tiles(const double *A, const double *T, double *H, int r, int n
     gram_tiles_base(A, T, H, r, n, ld, nh);
 }
 
-/* T = blockdiag(C_g) B (rows_block per group), compiled for any x86-64 and with AVX2 (the
- * same operations: the same bits), chosen at run time as gram_tiles. */
+/* T = blockdiag(C_g) B (rows_block per group), compiled for any x86-64, with AVX2 and with
+ * AVX-512 (the same operations: the same bits), chosen at run time as gram_tiles. */
 #define DEFINE_ROWS_T(NAME, ATTR)                                                              \
     ATTR static void NAME(const Rows *R) {                                                     \
         int nb = R->nb;                                                                        \
@@ -796,17 +1350,90 @@ static void gram_tiles(const double *A, const double *T, double *H, int r, int n
     }
 DEFINE_ROWS_T(rows_T_base, )
 #ifdef SG_AVX2
-DEFINE_ROWS_T(rows_T_avx2, __attribute__((target("avx2"))))
+DEFINE_ROWS_T(rows_T_avx2, SG_AVX2_TARGET)
+
+/* rows_T with AVX-512: per group, eight columns of B's n rows loaded once for the n rows of T,
+ * the last vector masked (T's padding untouched), C's entries broadcast once per group where
+ * n is the contacts' 3; each entry C_p0 B_0j + C_p1 B_1j + ... in q order, a multiplication
+ * then an addition, as rows_block: the same bits. */
+SG_AVX512_TARGET CONE_INLINE void rows_block_512(const double *C, const double *B, double *T,
+                                                 int nb, int ld, const int n) {
+    __mmask8 tail = (__mmask8)(nb % 8 ? (1u << (nb % 8)) - 1u : 0xffu);
+    if (n == 3) {
+        __m512d c[9], b[3];
+        for (int i = 0; i < 9; i++) c[i] = _mm512_set1_pd(C[i]);
+        for (int j = 0; j < nb; j += 8) {
+            __mmask8 mk = j + 8 <= nb ? (__mmask8)0xff : tail;
+            for (int q = 0; q < 3; q++) b[q] = _mm512_maskz_loadu_pd(mk, B + (size_t)q * ld + j);
+            for (int p = 0; p < 3; p++) {
+                __m512d t = _mm512_mul_pd(c[3 * p], b[0]);
+                t = _mm512_add_pd(t, _mm512_mul_pd(c[3 * p + 1], b[1]));
+                t = _mm512_add_pd(t, _mm512_mul_pd(c[3 * p + 2], b[2]));
+                _mm512_mask_storeu_pd(T + (size_t)p * ld + j, mk, t);
+            }
+        }
+        return;
+    }
+    for (int j = 0; j < nb; j += 8) {
+        __mmask8 mk = j + 8 <= nb ? (__mmask8)0xff : tail;
+        for (int p = 0; p < n; p++) {
+            const double *cp = C + p * n;
+            __m512d t = _mm512_mul_pd(_mm512_set1_pd(cp[0]), _mm512_maskz_loadu_pd(mk, B + j));
+            for (int q = 1; q < n; q++)
+                t = _mm512_add_pd(t, _mm512_mul_pd(_mm512_set1_pd(cp[q]),
+                                                   _mm512_maskz_loadu_pd(mk, B + (size_t)q * ld + j)));
+            _mm512_mask_storeu_pd(T + (size_t)p * ld + j, mk, t);
+        }
+    }
+}
+
+SG_AVX512_TARGET static void rows_T_avx512(const Rows *R) {
+    for (int g = 0; g < R->ng; g++) {
+        int g0 = (int)R->gstart[g], n = (int)(R->gstart[g + 1] - g0);
+        const double *Cg = R->C + R->coff[g], *Bg = R->Bp + (size_t)g0 * R->ld;
+        PER_CONE(n, rows_block_512(Cg, Bg, R->T + (size_t)g0 * R->ld, R->nb, R->ld, n_));
+    }
+}
 #endif
 
 static void rows_T(const Rows *R) {
 #ifdef SG_AVX2
-    if (sg_avx2) {
+    if (sg_isa >= 2) {
+        rows_T_avx512(R);
+        return;
+    }
+    if (sg_isa == 1) {
         rows_T_avx2(R);
         return;
     }
 #endif
     rows_T_base(R);
+}
+
+/* One cone block of rows_normal whose rows are rows of B's group g (W^-2's entries w times
+ * alpha_i alpha_j into C_g, a pair i != j into both of its entries): rows_normal's general
+ * loop with rows_add's group branch, the group's offsets read once (inlined; unrolled for the
+ * contacts' n = 3), the same operations in the same order. */
+CONE_INLINE void rows_group_block(const Rows *R, int g, const double *v, const double *al,
+                                  const int64_t *ref, double vv4, double e2, int n) {
+    int g0 = (int)R->gstart[g], gn = (int)(R->gstart[g + 1] - g0);
+    double *Cg = R->C + R->coff[g];
+    for (int j = 0; j < n; j++) {
+        int64_t rj = ref[j];
+        if (rj < 0) continue;
+        double uj = j == 0 ? v[0] : -v[j], aj = al[j];
+        int bj = (int)rj - g0;
+        for (int i = 0; i <= j; i++) {
+            int64_t ri = ref[i];
+            if (ri < 0) continue;
+            double ui = i == 0 ? v[0] : -v[i];
+            double w = ((i == j ? 1.0 : 0.0) + vv4 * uj * ui - 2.0 * uj * v[i] - 2.0 * v[j] * ui) * e2;
+            double t = aj * al[i] * w;
+            int bi = (int)ri - g0;
+            Cg[bj * gn + bi] += t;
+            if (i != j) Cg[bi * gn + bj] += t;
+        }
+    }
 }
 
 /* The lower triangle of H = G^T W^-2 G (identity: G^T G) from the structured rows. */
@@ -846,23 +1473,37 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
                 pal[cnt] = aj;
                 R->ucol[cnt++] = (int)(rj - R->r);
             }
-            double *pw = R->pu + 3 * m;
             for (int j = 0; j < cnt; j++) {
                 int cj = R->ucol[j];
                 double pj = pa[j], vj = pv[j];
-                /* the products of w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2)
-                 * in one vectorised pass, then added */
+                /* w (as (vv4 pj) pa_i - (2 pj) pv_i - (2 vj) pa_i, times e2) added to its own
+                 * entry (so in any order): a run of consecutive columns below cj in one
+                 * vectorised pass along H's row cj (e.g. the epigraph's y rows) */
                 double fa = vv4 * pj, fb = 2.0 * pj, fc = 2.0 * vj;
-                for (int i = 0; i < j; i++) pw[i] = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
-                for (int i = 0; i < j; i++) {
+                for (int i = 0; i < j;) {
                     int ci = R->ucol[i];
-                    double w = pw[i];
+                    if (ci < cj) { /* a run of consecutive columns below cj: one row of H */
+                        int e = i + 1;
+                        while (e < j && R->ucol[e] == ci + (e - i) && R->ucol[e] < cj) e++;
+                        double *hr = H + cj * nx + ci; /* distinct entries */
+                        for (int t = i; t < e; t++)
+                            hr[t - i] += (fa * pa[t] - fb * pv[t] - fc * pa[t]) * e2;
+                        i = e;
+                        continue;
+                    }
+                    double w = (fa * pa[i] - fb * pv[i] - fc * pa[i]) * e2;
                     if (ci == cj) H[cj * nx + cj] += 2.0 * w;
-                    else if (cj > ci) H[cj * nx + ci] += w;
                     else H[ci * nx + cj] += w;
+                    i++;
                 }
                 H[cj * nx + cj] += (pal[j] * pal[j] + vv4 * pj * pj - 4.0 * pj * vj) * e2;
             }
+            a0 += n;
+            continue;
+        }
+        int g = R->bgroup[K->l + k];
+        if (g >= 0 && !identity) { /* rows of one group: C_g's entries, as rows_add's */
+            PER_CONE(n, rows_group_block(R, g, v, al + a0, R->ref + a0, vv4, e2, n_));
             a0 += n;
             continue;
         }
@@ -1723,10 +2364,13 @@ static struct PyModuleDef module = {
  * lim_val) instead of neg_M and M_lim dense; a caller finding an older build (no attribute: 1) does not
  * call it (forces.batch.single: the program assembled, solved, certified apart). */
 PyMODINIT_FUNC PyInit__ipm(void) {
-    sg_avx2 = use_avx2();
+    sg_isa = isa_level();
+    certify_isa = sg_isa; /* _certify_core.h's orthonormality residual (from 16 columns) */
     PyObject *mod = PyModule_Create(&module);
     if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 4) < 0 ||
-                        PyModule_AddIntConstant(mod, "AVX2", sg_avx2) < 0 || sg_add_stamp(mod) < 0)) {
+                        PyModule_AddIntConstant(mod, "AVX2", sg_isa >= 1) < 0 ||
+                        PyModule_AddIntConstant(mod, "AVX512", sg_isa >= 2) < 0 ||
+                        PyModule_AddIntConstant(mod, "ISA", sg_isa) < 0 || sg_add_stamp(mod) < 0)) {
         Py_DECREF(mod);
         return NULL;
     }
