@@ -55,8 +55,9 @@ def solve_rows(
 def solve_single(
     E: np.ndarray,
     f0: np.ndarray,
-    neg_M: np.ndarray,
-    M_lim: np.ndarray,
+    lim_ptr: np.ndarray,
+    lim_idx: np.ndarray,
+    lim_val: np.ndarray,
     G_fixed: np.ndarray,
     c: np.ndarray,
     q: np.ndarray,
@@ -85,12 +86,14 @@ def solve_single(
     """Assemble, solve and certify the single solve's fixed-row program in one call
     (``_ipm.c``; :func:`synergrasp.forces.batch.single._solve_single`): ``(status, iterations,
     largest contact force norm, infeasibility radius)`` (``owner`` (nf,) int64: the contact of
-    each force component, -1 for none; the radius 0 unless the status is INFEASIBLE), ``x``,
+    each force component, -1 for none; the radius 0 unless the status is INFEASIBLE; ``M_lim``
+    by its nonzeros, ``SinglePlan.lim_csr``), ``x``,
     ``z``, ``f``, ``out`` written; with ``ref``, ``alpha``, ``gstart`` (as ``solve_rows``', with
     ``B = E``) the method runs on the structured rows."""
 
 #: 2: ``solve_single`` takes ``owner`` and returns the largest contact force norm; 3: it takes
-#: the structured rows and returns the infeasibility radius.
+#: the structured rows and returns the infeasibility radius; 4: it takes ``M_lim`` by its
+#: nonzeros (``lim_ptr``, ``lim_idx``, ``lim_val``).
 SOLVE_SINGLE_VERSION: int
 AVX2: int  # 1 when the AVX2 kernels run (CPU support, SYNERGRASP_NO_AVX2 unset at import)
 AVX512: int  # 1 when the AVX-512 kernels run (CPU support, no SYNERGRASP_NO_AVX2/_NO_AVX512)

@@ -139,8 +139,8 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
     E = problem.E_s
     if not E.flags.c_contiguous:
         E = np.ascontiguousarray(E)
-    m, nx, m0 = plan.dims
-    c = E.shape[0]
+    (m, nx, m0), c = plan.dims, E.shape[0]
+    ptr, idx, val = plan.lim_csr  # pyright: ignore[reportGeneralTypeIssues]  # set with M
     x, z, f, out = np.zeros(nx), np.zeros(m), np.empty(c), np.empty(11)
     f_max = problem.f_max if plan.fmax_rows.size else 0.0
     f0, tail = problem.f0, plan.zero_tail
@@ -152,7 +152,7 @@ def _solve_single(plan: SinglePlan, problem: ForceProblem):
         tail[0] = math.sqrt(float(d @ d))
     st, it, fnorm, radius = _ipm.solve_single(  # pyright: ignore[reportOptionalMemberAccess]
         E, f0,
-        *plan.lim_csr, plan.G_fixed,  # pyright: ignore[reportArgumentType,reportOptionalIterable]
+        ptr, idx, val, plan.G_fixed,  # pyright: ignore[reportArgumentType]  # with M
         plan.cvec, plan.q, plan.spec, x, z, f, out,
         tail,  # pyright: ignore[reportArgumentType]  # with M
         m, nx, plan.l, m0, c, problem.f_min, f_max, TOL, MAX_ITER, REFINE,
