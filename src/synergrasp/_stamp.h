@@ -13,9 +13,14 @@
 #ifndef SG_SOURCES
 #define SG_SOURCES ""
 #endif
-/* Add SOURCE_SHA and SOURCES to mod: 0, or -1 with the exception set. */
-static inline int sg_add_stamp(PyObject *mod) {
-    if (PyModule_AddStringConstant(mod, "SOURCE_SHA", SG_SOURCE_SHA) < 0) return -1;
-    return PyModule_AddStringConstant(mod, "SOURCES", SG_SOURCES);
+/* mod with SOURCE_SHA and SOURCES added (a module's PyInit returns sg_stamped(mod)); NULL,
+ * mod released, if mod is NULL or adding fails. */
+static inline PyObject *sg_stamped(PyObject *mod) {
+    if (mod != NULL && (PyModule_AddStringConstant(mod, "SOURCE_SHA", SG_SOURCE_SHA) < 0 ||
+                        PyModule_AddStringConstant(mod, "SOURCES", SG_SOURCES) < 0)) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
 }
 #endif

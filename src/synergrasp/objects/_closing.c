@@ -30,7 +30,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../_stamp.h" /* sg_add_stamp: the build stamp */
+#include "../_stamp.h" /* sg_stamped: the build stamp */
 
 #define BISECTIONS 50
 #define LIMIT_TOL 1e-12
@@ -765,10 +765,5 @@ PyMODINIT_FUNC PyInit__closing(void) {
     Py_XDECREF(mt);
     Py_XDECREF(th);
     if (PyErr_Occurred()) return NULL;
-    PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && sg_add_stamp(mod) < 0) {
-        Py_DECREF(mod);
-        return NULL;
-    }
-    return mod;
+    return sg_stamped(PyModule_Create(&module));
 }

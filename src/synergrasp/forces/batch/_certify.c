@@ -35,7 +35,7 @@
 #include "_buffers.h"
 
 #include "_certify_core.h"
-#include "../../_stamp.h" /* sg_add_stamp: the build stamp */
+#include "../../_stamp.h" /* sg_stamped: the build stamp */
 
 /* gfo_certificates(G, h, c, x, z, E, f0, q, spec, s, f, out, m, nx, nf, ne) -> None. */
 static PyObject *py_certificates(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -108,10 +108,5 @@ static struct PyModuleDef module = {
 };
 
 PyMODINIT_FUNC PyInit__certify(void) {
-    PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && sg_add_stamp(mod) < 0) {
-        Py_DECREF(mod);
-        return NULL;
-    }
-    return mod;
+    return sg_stamped(PyModule_Create(&module));
 }

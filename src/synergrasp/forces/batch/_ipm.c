@@ -23,7 +23,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../../_stamp.h"    /* sg_add_stamp: the build stamp */
+#include "../../_stamp.h"    /* sg_stamped: the build stamp */
 #include "_certify_core.h" /* certify: the fast path's certificates, for solve_single */
 
 #define CONVERGED 1
@@ -2282,24 +2282,23 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
 
 /* farkas_ray(on) -> the previous setting: whether solve_single tries the early ray test
  * (ray_try; on by default); for benchmarks' same-run A/B and the tests' comparison. */
-static PyObject *py_farkas_ray(PyObject *self, PyObject *arg) {
-    (void)self;
+static PyObject *swap_flag(int *flag, PyObject *arg) {
     int on = PyObject_IsTrue(arg);
     if (on < 0) return NULL;
-    int was = farkas_ray_on;
-    farkas_ray_on = on;
+    int was = *flag;
+    *flag = on;
     return PyBool_FromLong(was);
+}
+static PyObject *py_farkas_ray(PyObject *self, PyObject *arg) {
+    (void)self;
+    return swap_flag(&farkas_ray_on, arg);
 }
 
 /* farkas_ray_dry(on) -> the previous setting: whether the early ray test's tries are made but
  * never accepted (the tests' check that a failed try changes no bit of a solve). */
 static PyObject *py_farkas_ray_dry(PyObject *self, PyObject *arg) {
     (void)self;
-    int on = PyObject_IsTrue(arg);
-    if (on < 0) return NULL;
-    int was = farkas_ray_dry;
-    farkas_ray_dry = on;
-    return PyBool_FromLong(was);
+    return swap_flag(&farkas_ray_dry, arg);
 }
 
 /* farkas_ray_rounds(n) -> the previous setting: how many times a try drops the blocks its
@@ -2370,9 +2369,9 @@ PyMODINIT_FUNC PyInit__ipm(void) {
     if (mod != NULL && (PyModule_AddIntConstant(mod, "SOLVE_SINGLE_VERSION", 4) < 0 ||
                         PyModule_AddIntConstant(mod, "AVX2", sg_isa >= 1) < 0 ||
                         PyModule_AddIntConstant(mod, "AVX512", sg_isa >= 2) < 0 ||
-                        PyModule_AddIntConstant(mod, "ISA", sg_isa) < 0 || sg_add_stamp(mod) < 0)) {
+                        PyModule_AddIntConstant(mod, "ISA", sg_isa) < 0)) {
         Py_DECREF(mod);
         return NULL;
     }
-    return mod;
+    return sg_stamped(mod);
 }

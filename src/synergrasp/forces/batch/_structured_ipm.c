@@ -1056,10 +1056,5 @@ static struct PyModuleDef s_module = {
 
 PyMODINIT_FUNC PyInit__structured_ipm(void) {
     (void)module; /* _ipm.c's module definition, included with its method */
-    PyObject *mod = PyModule_Create(&s_module);
-    if (mod != NULL && sg_add_stamp(mod) < 0) {
-        Py_DECREF(mod);
-        return NULL;
-    }
-    return mod;
+    return sg_stamped(PyModule_Create(&s_module));
 }
