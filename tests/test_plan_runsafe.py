@@ -21,9 +21,9 @@ pytest.importorskip("pyarrow")
 
 from synergrasp.cli.app import main
 from synergrasp.errors import InputError
+from synergrasp.io.dirlock import BUSY
 from synergrasp.plan import plan_grasps, read_candidates
 from synergrasp.plan import store as store_mod
-from synergrasp.plan.planner import BUSY
 
 TEMPLATE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
 SPHERE = "sphere:r=0.035"

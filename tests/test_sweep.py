@@ -268,8 +268,7 @@ def test_a_second_sweep_in_a_live_runs_directory_stops_and_touches_nothing(tmp_p
     with or without ``--resume``, stops with the holder's pid and leaves the live run's
     temporary alone (before the lock, ``prepare_output`` deleted it before checking anything);
     once the lock is gone, a resume removes it and runs."""
-    from synergrasp.io.dirlock import lock_directory
-    from synergrasp.sweep.run import BUSY
+    from synergrasp.io.dirlock import BUSY, lock_directory
 
     sw = load_sweep(_write(tmp_path, SMALL))
     out = tmp_path / "out"

@@ -32,6 +32,12 @@ try:
 except ImportError:  # pragma: no cover (Windows: no flock; the directory is not locked)
     fcntl = None
 
+#: What a run started in a directory another run holds is told to do (plan and sweep alike).
+BUSY = (
+    "wait for it to end, or stop it and pass --resume (a stopped run's lock ends with its "
+    "process); or choose another --out"
+)
+
 #: The lock file's name in the directory (hidden: Parquet readers and globs skip it).
 LOCK_NAME = ".synergrasp.lock"
 
@@ -61,7 +67,7 @@ def _holder(fd: int) -> str:
     return text if text.isdigit() else "unknown"
 
 
-def lock_directory(out, who: str, hint: str, dataset: bool = False) -> DirectoryLock:
+def lock_directory(out, who: str, hint: str = BUSY, dataset: bool = False) -> DirectoryLock:
     """Create ``out`` if needed and lock it for this process, or raise :class:`InputError`
     ``"<who>: <out> is in use by another run (pid N); <hint>"`` if another run holds it.
 

@@ -110,13 +110,6 @@ class PlanResult:
         return read_candidates(self.out)
 
 
-#: What a run started in a directory another run holds is told to do.
-BUSY = (
-    "wait for it to end, or stop it and pass --resume (a stopped run's lock ends with its "
-    "process); or choose another --out"
-)
-
-
 def default_restarts(budget: int) -> int:
     """One restart per 100 evaluations, 1 to 8."""
     return max(1, min(8, budget // 100))
@@ -294,7 +287,7 @@ def plan_grasps(
         "restarts": int(restarts),
         "seed": int(seed),
     }
-    with lock_directory(out, "plan", BUSY):  # one run per directory (io.dirlock)
+    with lock_directory(out, "plan"):  # one run per directory (io.dirlock)
         out = prepare(out, manifest, resume)
         rep = run_search(
             problem,

@@ -95,13 +95,6 @@ def read_manifest(out) -> dict | None:
         ) from None
 
 
-#: The hint of the error a sweep started in a live run's ``--out`` stops with (io.dirlock).
-BUSY = (
-    "wait for it to end, or stop it and pass --resume (a stopped run's lock ends with its "
-    "process); or choose another --out"
-)
-
-
 def prepare_output(sweep: Sweep, out, resume: bool) -> tuple[Path, set[int]]:
     """Create or check the output directory; returns it and the chunks already finished.
     Called with the directory locked (:func:`run_sweep`): the temporaries it removes are a
@@ -189,7 +182,7 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
     # one run per directory (io.dirlock), locked itself: the directory is the dataset
-    with lock_directory(out, "sweep", BUSY, dataset=True):
+    with lock_directory(out, "sweep", dataset=True):
         return _run_locked(sweep, out, workers, scheduler, resume, progress, client)
 
 
