@@ -64,7 +64,7 @@ def _with_rows(plan, p):
 
 def test_the_fused_rows_are_built():
     """Wherever the compiled method is built, its fused call takes the structured rows and
-    returns the radius (``SOLVE_SINGLE_VERSION`` 3): a stale or partial build fails here
+    returns the radius (``SOLVE_SINGLE_VERSION`` 4, what single.py calls): a stale or partial build fails here
     instead of silently solving every program apart."""
     assert single._SOLVE_SINGLE and single.FUSED_ROWS
     (p,) = _growth((20,), 1)

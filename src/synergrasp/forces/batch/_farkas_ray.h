@@ -1,5 +1,6 @@
 /* The Farkas ray of a single solve, proved early: included by _ipm.c after its Cone and
- * Cholesky routines, before solve_one (which calls ray_try when given the dense G).
+ * Cholesky routines, before solve_one (which calls ray_try when given a RayCtx: solve_single's,
+ * holding the dense G, on the dense and on the structured rows alike).
  *
  * Why.  On an infeasible GFO the infeasible-start method's dual iterate z is a dual-feasible
  * point (G^T z = -c + the dual residual, O(1)) plus a growing multiple of a Farkas ray, so the
@@ -234,8 +235,7 @@ static int ray_project(const double *G, const Cone *K, int m0, int nx, int ld, i
     for (int i = 0; i < nx; i++) tr += H[i * nx + i];
     if (!(tr > 0.0)) return 0;
     for (int i = 0; i < nx; i++) H[i * nx + i] += 1e-14 * tr;
-    for (int i = 0; i < nx * nx; i++) L[i] = 0.0, U[i] = 0.0;
-    if (!cholesky(H, L, U, dinv, nx)) return 0;
+    if (!cholesky(H, L, U, dinv, nx)) return 0; /* writes all L, U the solve reads */
     chol_solve(L, U, dinv, r, lam, nx);
     gemv(G, lam, zero, 1.0, u, m0, nx);
     for (int j = 0; j < K->l; j++)

@@ -89,15 +89,11 @@
 #endif
 static int sg_isa = 0;
 
-/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled three times
- * from the always-inlined NAME##_impl: for any x86-64, with AVX2 and with AVX-512 (wider
- * vectors for the same element-wise operations in the same order: the same bits), chosen at
- * run time by sg_isa. */
+/* The void function NAME (PARAMS, ARGS its parameter and argument lists) compiled twice from
+ * the always-inlined NAME##_impl, for any x86-64 and with AVX2, beside NAME##_avx512 written
+ * apart (explicit AVX-512 code: the same element-wise operations in the same order, so the
+ * same bits), chosen at run time by sg_isa. */
 #ifdef SG_AVX2
-#define SG_ISA_VOID(NAME, PARAMS, ARGS)                                    \
-    SG_AVX512_TARGET static void NAME##_avx512 PARAMS { NAME##_impl ARGS; } \
-    SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS)
-/* The same with NAME##_avx512 written apart (explicit AVX-512 code, the same operations). */
 #define SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS)                         \
     static void NAME##_base PARAMS { NAME##_impl ARGS; }               \
     SG_AVX2_TARGET static void NAME##_avx2 PARAMS { NAME##_impl ARGS; } \
@@ -107,9 +103,8 @@ static int sg_isa = 0;
         else NAME##_base ARGS;                                         \
     }
 #else
-#define SG_ISA_VOID(NAME, PARAMS, ARGS) \
+#define SG_ISA_VOID_OWN512(NAME, PARAMS, ARGS) \
     static void NAME PARAMS { NAME##_impl ARGS; }
-#define SG_ISA_VOID_OWN512 SG_ISA_VOID
 #endif
 
 /* The void function NAME: NAME##_avx512 where sg_isa allows it and WIDE holds (the program
@@ -128,7 +123,6 @@ static int sg_isa = 0;
  * contacts, e_s = 8) they measured slower, and the core's clock under 512-bit arithmetic
  * slowed the rest of the solve too (perf: unchanged scalar kernels 5-15% more samples). */
 #define SG_CONES_512_FROM 12 /* second-order cones (max_step, apply_w, scaling) */
-#define SG_COLS_512_FROM 16  /* columns of E_s (certify's orthonormality residual) */
 
 /* Python's min/max semantics (the first argument unless the second compares less/greater). */
 static inline double mn(double a, double b) { return b < a ? b : a; }
@@ -212,16 +206,8 @@ SG_AVX512_TARGET CONE_INLINE void chol_update2_512(double *row, const double *c0
             if (!chol_column(L, U, dinv, n, j + 1)) return 0;                                 \
             for (int i = j + 2; i < n; i++) UPDATE(L + i * n, c0, c1, c0[i], c1[i], j + 2, i); \
         }                                                                                     \
-        for (; j < n; j++) { /* column j of L, below the diagonal, as row j of U */           \
-            if (!chol_column(L, U, dinv, n, j)) return 0;                                     \
-            const double *col = U + j * n;                                                    \
-            for (int i = j + 1; i < n; i++) {                                                 \
-                double li = col[i];                                                           \
-                double *row = L + i * n;                                                      \
-                for (int k = j + 1; k <= i; k++) row[k] -= li * col[k];                       \
-            }                                                                                 \
-        }                                                                                     \
-        return 1;                                                                             \
+        /* an odd n leaves its last column, which updates nothing */                         \
+        return j < n ? chol_column(L, U, dinv, n, j) : 1;                                     \
     }
 DEFINE_CHOLESKY(cholesky_base, , chol_update2)
 #ifdef SG_AVX2
@@ -386,8 +372,8 @@ CONE_INLINE void gram_tile(const double *A, const double *T, double *H, int r, i
 
 /* H += the lower triangle of A^T T, A and T (m, n) with row stride ld >= n, H (n, n) with row
  * stride nh, by rank-one updates row by row: each entry summed in row order, the inner loop
- * vectorises; four rows per pass over H, as in gemv_t.  gram (T = A) and the structured rows'
- * B^T (C B) use it. */
+ * vectorises; four rows per pass over H, as in gemv_t.  gram (T = A) uses it (the structured
+ * rows' B^T (C B) is gram_tiles, the same sums). */
 static void gram_acc_ld(const double *A, const double *T, double *H, int m, int n, int ld,
                         int nh) {
     int r = 0;
@@ -463,7 +449,6 @@ static void shift_into_cone(double *u, const Cone *K) {
     }
 }
 
-/* Largest alpha with u + alpha du in the cone (u interior); 1e300 if none. */
 /* Smallest positive root of |u + t du|_J = 0 for one cone block (u interior); 1e300 if none. */
 CONE_INLINE double soc_step(const double *u, const double *du, int n) {
     double qa = du[0] * du[0], qb = u[0] * du[0], qc = u[0] * u[0];
@@ -729,6 +714,7 @@ SG_AVX512_TARGET static void apply_w_avx512(const double *v, const Cone *K, cons
 #endif
 
 /* max_step and apply_w: AVX-512 (the runs of three-row cones eight at a time) or scalar. */
+/* Largest alpha with u + alpha du in the cone (u interior); 1e300 if none. */
 static double max_step(const double *u, const double *du, const Cone *K) {
 #ifdef SG_AVX2
     if (sg_isa >= 2 && K->nsoc >= SG_CONES_512_FROM) return max_step_avx512(u, du, K);
@@ -956,7 +942,7 @@ typedef struct {
     double *Bt;  /* (nb, r): B^T, for B v as axpys along its rows (rows_gemv) */
     int ld;      /* nb rounded up to a multiple of GRAM_LD (rows_ld) */
     double *bx;  /* (r,) */
-    double *pu;  /* (4, m): a unit block's alpha u, alpha v, alpha (rows_normal; 4th row spare) */
+    double *pu;  /* (3, m): a unit block's alpha u, alpha v, alpha (rows_normal) */
     int *ucol;   /* (m,): their columns */
 } Rows;
 
@@ -975,7 +961,7 @@ static size_t rows_doubles(const int64_t *gstart, int ng, int nb, int r, int m) 
         size_t n = (size_t)(gstart[g + 1] - gstart[g]);
         c += n * n;
     }
-    return c + 2 * (size_t)r * rows_ld(nb) + (size_t)r * nb + (size_t)r + 4 * (size_t)m;
+    return c + 2 * (size_t)r * rows_ld(nb) + (size_t)r * nb + (size_t)r + 3 * (size_t)m;
 }
 
 /* Fill R's derived arrays (workspace w: rows_doubles doubles, iw: r + l + nsoc + ng + m ints);
@@ -1507,23 +1493,9 @@ static void rows_normal(const Rows *R, const Cone *K, const double *d, const dou
             a0 += n;
             continue;
         }
-        for (int j = 0; j < n; j++) {
+        for (int j = 0; j < n; j++) { /* identity (G^T G): the diagonal alpha_j^2 only */
             int64_t rj = R->ref[a0 + j];
-            if (rj < 0) continue;
-            double uj = identity ? 0.0 : (j == 0 ? v[0] : -v[j]), aj = al[a0 + j];
-            for (int i = 0; i <= j; i++) {
-                int64_t ri = R->ref[a0 + i];
-                if (ri < 0) continue;
-                double w;
-                if (identity) {
-                    if (i != j) continue;
-                    w = 1.0;
-                } else {
-                    double ui = i == 0 ? v[0] : -v[i];
-                    w = ((i == j ? 1.0 : 0.0) + vv4 * uj * ui - 2.0 * uj * v[i] - 2.0 * v[j] * ui) * e2;
-                }
-                rows_add(R, H, nx, rj, ri, aj * al[a0 + i] * w, i == j);
-            }
+            if (rj >= 0) rows_add(R, H, nx, rj, rj, al[a0 + j] * al[a0 + j], 1);
         }
         a0 += n;
     }
@@ -2051,8 +2023,8 @@ static PyObject *py_solve_rows(PyObject *self, PyObject *const *args, Py_ssize_t
 }
 
 /* solve_single(E, f0, lim_ptr, lim_idx, lim_val, G_fixed, c, q, spec, x, z, f, out, h_tail, m,
- *              nx, l, m0, nf, f_min, f_max, tol, max_iter, refine, owner)
- *     -> (status, iterations, largest contact force norm): the single
+ *              nx, l, m0, nf, f_min, f_max, tol, max_iter, refine, owner[, ref, alpha, gstart])
+ *     -> (status, iterations, largest contact force norm, infeasibility radius): the single
  * solve's program of a fixed-row pattern (forces.batch.single_program: G = G_fixed with
  * -(M E) in its first m0 rows and ne = nx - 1 columns, h = M_lim (f0, f_min, f_max) followed
  * by h_tail (m - m0,), the reduced f2 epigraph's (rho, E^T f0) or nothing) assembled, solved
@@ -2183,8 +2155,8 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
         ray_d = ray_doubles((int)m, (int)nx, ray_nmax(&K, (int)m0));
         ray_w = ray_d + (size_t)nq;
     }
+    size_t rd = 0; /* the structured rows' workspace (rows_doubles), after work + extra */
     if (ok) {
-        size_t rd = 0;
         if (rows) {
             R.B = (const double *)v[0].buf;
             R.alpha = (const double *)v[15].buf;
@@ -2247,8 +2219,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
             h[i] = t;
         }
         memcpy(h + m0, v[12].buf, sizeof(double) * (m - m0)); /* (rho, E^T f0) */
-        double *ray_buf = w + work + extra +
-                          (rows ? rows_doubles(R.gstart, (int)ng, (int)ne, (int)nf, (int)m) : 0);
+        double *ray_buf = w + work + extra + rd;
         RayCtx ray = {G, (int)m0, 0, ray_dry, ray_rounds, ray_buf, ray_buf + ray_d, 0.0,
                       ray_pairs};
         st = solve_one(rows ? NULL : G, rows ? &R : NULL, h, (const double *)v[5].buf, &K,
@@ -2280,8 +2251,7 @@ static PyObject *py_solve_single(PyObject *self, PyObject *const *args, Py_ssize
     return Py_BuildValue("(iidd)", st, it, fnorm, radius);
 }
 
-/* farkas_ray(on) -> the previous setting: whether solve_single tries the early ray test
- * (ray_try; on by default); for benchmarks' same-run A/B and the tests' comparison. */
+/* Set *flag to arg's truth, return the previous setting (py_farkas_ray, py_farkas_ray_dry). */
 static PyObject *swap_flag(int *flag, PyObject *arg) {
     int on = PyObject_IsTrue(arg);
     if (on < 0) return NULL;
@@ -2289,6 +2259,8 @@ static PyObject *swap_flag(int *flag, PyObject *arg) {
     *flag = on;
     return PyBool_FromLong(was);
 }
+/* farkas_ray(on) -> the previous setting: whether solve_single tries the early ray test
+ * (ray_try; on by default); for benchmarks' same-run A/B and the tests' comparison. */
 static PyObject *py_farkas_ray(PyObject *self, PyObject *arg) {
     (void)self;
     return swap_flag(&farkas_ray_on, arg);
