@@ -414,9 +414,10 @@ def part1(
 
 
 class _InlineWriter:
-    """The baseline of :func:`whole_runs`: each generation's file written, fsynced and renamed
-    in the search loop (as before the background
-    :class:`~synergrasp.plan.store.GenerationWriter`)."""
+    """The baseline of :func:`whole_runs`: each round's file written, fsynced and renamed in
+    the search loop instead of by the background
+    :class:`~synergrasp.plan.store.GenerationWriter` (the search submits one table per round,
+    so these are the same files; not the per-generation files of before the round files)."""
 
     def __init__(self, out):
         self.out = out
@@ -424,8 +425,8 @@ class _InlineWriter:
     def submit_tables(self, tables):
         from synergrasp.plan import store
 
-        for r, g, table in tables:  # a file per generation, as before the round files
-            store._write_table(table, self.out / "candidates" / store.gen_name(r, g))
+        for r, g, table in tables:  # one round's table, under its round file's name
+            store._write_table(table, self.out / "candidates" / store.round_name(r, g))
 
     def close(self):
         pass
@@ -549,7 +550,7 @@ def whole_runs(
     )
     slow = budget / inline.seconds
     print(
-        f"    in process       {b:8.1f} /s  baseline: the files written in the search loop "
+        f"    in process       {b:8.1f} /s  baseline: the round files written in the search loop "
         f"{slow:8.1f} /s  ratio {b / slow:5.2f}"
     )
     if dask_runs:

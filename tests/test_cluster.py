@@ -208,3 +208,28 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys):
     assert err.rstrip().endswith(
         "give the address a running scheduler prints, e.g. tcp://10.0.0.5:8786"
     )
+
+
+def test_zero_workers_is_refused_not_taken_for_in_process(tmp_path):
+    """``workers=0`` (a likely slip for "no cluster") is refused where every runner reaches its
+    workers (``synergrasp._dask.dask_client``) and by the planner before it touches ``--out``;
+    it used to run the planner in process without a word, while a sweep refused it."""
+    from synergrasp._dask import dask_client
+    from synergrasp.errors import InputError
+
+    msg = "--workers: expected a number of processes >= 1, got 0"
+    with pytest.raises(InputError) as err:
+        dask_client(0, None)
+    assert str(err.value) == msg
+    assert dask_client(None, None) == (None, None)  # no cluster asked for: in process
+    pytest.importorskip("cma")
+    pytest.importorskip("coal")
+    from synergrasp.plan import plan_grasps
+
+    template = (
+        Path(__file__).resolve().parents[1] / "examples" / "grasps" / "plan_paradigmatic.toml"
+    )
+    out = tmp_path / "o"
+    with pytest.raises(InputError) as err:
+        plan_grasps(template, "sphere:r=0.035", 2, budget=8, out=out, workers=0, progress=False)
+    assert str(err.value) == msg and not out.exists()

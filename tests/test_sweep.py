@@ -265,7 +265,7 @@ def test_reading_a_directory_without_chunks(tmp_path):
 
 def test_a_second_sweep_in_a_live_runs_directory_stops_and_touches_nothing(tmp_path):
     """A sweep started in the ``--out`` of a live run (its lock held, as ``run_sweep`` holds it),
-    with or without ``--resume``, stops with the holder's pid and leaves the live run's
+    with or without ``--resume``, stops (a directory lock records no pid) and leaves the live run's
     temporary alone (before the lock, ``prepare_output`` deleted it before checking anything);
     once the lock is gone, a resume removes it and runs."""
     from synergrasp.io.dirlock import BUSY, lock_directory

@@ -18,8 +18,10 @@ def local_cluster(workers: int):
     long-lived worker hands freed memory back to the system), and with it the evaluation's
     many small NumPy arrays cost 1.15 to 1.3 times the processor time they cost in this
     process (measured on the paradigmatic hand: 64 candidates per batch, 640 in all, 0.94 s
-    against 0.72 s in a worker; 0.65 s without the setting). A planner's or a sweep's worker
-    holds a few MB, so the trimming buys nothing here; a value the environment sets is still passed on."""
+    against 0.72 s in a worker; 0.65 s without the setting: the planner's measurement; a
+    sweep's chunks were not measured apart, they are the same small-array work). A planner's
+    or a sweep's worker holds a few MB, so the trimming buys nothing here; a value the
+    environment sets is still passed on."""
     import dask.config
     from dask.distributed import LocalCluster
 
@@ -34,19 +36,24 @@ def local_cluster(workers: int):
         )
 
 
+def check_workers(workers: int | None) -> None:
+    """Refuse a number of worker processes below 1 (None: none asked for)."""
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
+
+
 def dask_client(workers: int | None, scheduler: str | None):
     """A Dask client and the local cluster it started (None, None to run in this process).
 
     ``scheduler``: the address of a running scheduler; ``workers``: a :func:`local_cluster` of
-    that many single-threaded processes.
+    that many single-threaded processes (0 is refused, not taken for "in this process").
     """
-    if scheduler is None and not workers:
+    check_workers(workers)
+    if scheduler is None and workers is None:
         return None, None
     from dask.distributed import Client
 
     if scheduler is None:
-        if workers is None or workers < 1:
-            raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
         cluster = local_cluster(workers)
         return Client(cluster), cluster
     try:

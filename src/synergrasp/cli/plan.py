@@ -92,11 +92,8 @@ def register(sub) -> None:
 def run(args) -> int:
     dask = ("dask", "distributed") if args.workers or args.scheduler else ()
     require_extra("plan", "plan", ("cma", "pandas", "pyarrow", "tomli_w", "coal", *dask))
-    from ..errors import InputError
     from ..plan import plan_grasps
 
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers: expected a number of processes >= 1, got {args.workers}")
     space = {
         "rotation": args.rotation,
         "roll_axis": tuple(args.roll_axis),

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from ..errors import InputError
 from ._common import require_extra
 
 
@@ -30,8 +29,6 @@ def run(args) -> int:
     require_extra("sweep", "sweep", ("pandas", "pyarrow", *dask))
     from ..sweep import load_sweep, run_sweep, summary_table
 
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers: expected a number of processes >= 1, got {args.workers}")
     sweep = load_sweep(args.sweep)
     rep = run_sweep(
         sweep, args.out, args.workers, args.scheduler, args.resume, progress=not args.no_progress

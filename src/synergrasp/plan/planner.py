@@ -16,6 +16,7 @@ from typing import cast
 
 import numpy as np
 
+from .._dask import check_workers
 from ..errors import GraspFileError, InputError
 from ..io.dirlock import lock_directory
 from ..io.grasp_file import (
@@ -276,6 +277,7 @@ def plan_grasps(
     restarts = default_restarts(budget) if restarts is None else restarts
     if isinstance(restarts, bool) or not isinstance(restarts, int) or not 1 <= restarts <= budget:
         raise InputError(f"restarts: expected a whole number 1..budget, got {restarts!r}")
+    check_workers(workers)
     problem, gf, described = make_problem(
         grasp, object, synergies, quality, space, close_synergy, tolerance, shapes=shapes
     )

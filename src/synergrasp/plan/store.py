@@ -288,7 +288,7 @@ class Stored:
 
         self.out = Path(out)
         self._where: dict[tuple[int, int], Path] = {}
-        self._last: tuple[Path | None, Any] = (None, None)  # (path, pyarrow table)
+        self._read: dict[Path, Any] = {}  # path -> pyarrow table, each file read once
         cand = self.out / "candidates"
         for p in sorted(cand.iterdir()) if cand.is_dir() else ():
             if m := _GEN_RE.match(p.name):
@@ -317,9 +317,9 @@ class Stored:
         import pyarrow.parquet as pq
 
         path = self._where[(restart, generation)]
-        if self._last[0] != path:  # a replay reads a round file's generations in turn
-            self._last = (path, pq.read_table(path))
-        t = self._last[1]
+        if path not in self._read:  # a replay reads a round file's restarts one by one
+            self._read[path] = pq.read_table(path)
+        t = self._read[path]
         if _ROUND_RE.match(path.name):
             mine = (t.column("restart").to_numpy() == restart) & (
                 t.column("generation").to_numpy() == generation

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._dask import dask_client
+from .._dask import check_workers, dask_client
 from .._version import __version__
 from ..errors import InputError
 from ..io.atomic import atomic_write_bytes
@@ -179,8 +179,7 @@ def run_sweep(
     ``client``: an existing ``dask.distributed.Client`` to use instead of ``workers`` /
     ``scheduler``.
     """
-    if workers is not None and workers < 1:
-        raise InputError(f"--workers: expected a number of processes >= 1, got {workers}")
+    check_workers(workers)  # before the directory is touched
     # one run per directory (io.dirlock), locked itself: the directory is the dataset
     with lock_directory(out, "sweep", dataset=True):
         return _run_locked(sweep, out, workers, scheduler, resume, progress, client)
