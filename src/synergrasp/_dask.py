@@ -49,13 +49,15 @@ def dask_client(workers: int | None, scheduler: str | None):
     that many single-threaded processes (0 is refused, not taken for "in this process").
     """
     check_workers(workers)
-    if scheduler is None and workers is None:
-        return None, None
-    from dask.distributed import Client
-
     if scheduler is None:
+        if workers is None:
+            return None, None
+        from dask.distributed import Client
+
         cluster = local_cluster(workers)
         return Client(cluster), cluster
+    from dask.distributed import Client
+
     try:
         return Client(scheduler, timeout="20s"), None
     except (OSError, ValueError, TimeoutError) as exc:
